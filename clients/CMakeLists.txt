@@ -1,0 +1,1 @@
+# owned by the clients work; filled in as the module lands

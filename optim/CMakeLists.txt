@@ -1,0 +1,1 @@
+# owned by the optim work; filled in as the module lands

@@ -1,0 +1,1 @@
+# owned by the server work; filled in as the module lands

@@ -1,0 +1,87 @@
+// One episode of DESIGN.md §6: settle, control, measure. Also the trajectory recorder.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "sim/condition.h"
+#include "sim/policy.h"
+#include "sim/robot.h"
+
+namespace sim {
+
+// What one evaluation measured (DESIGN.md §12). When `stable` is false, distance_m is 0.
+struct Evaluation {
+  double distance_m = 0.0;             // xy distance of the centre of mass, start to end of control
+  double path_length_m = 0.0;          // xy path length of the centre of mass during control
+  std::array<double, 3> final_com_m{};  // centre of mass at the end of control
+  double rotation_rad = 0.0;           // |integral of the structure's horizontal angular velocity|
+  int face_changes = 0;                // changes of the set of rod ends touching the ground
+  double rod_axial_spin_rad_s = 0.0;   // mean |axial spin| of the rods during control
+  double airborne_fraction = 0.0;      // [-] fraction of control samples with no body on the ground
+  double energy_J = 0.0;               // positive work of cable shortening by the motors
+  double peak_tension_N = 0.0;         // largest actuated cable tension during control
+  double peak_motor_speed_m_s = 0.0;   // largest |d l0/dt| of an actuated cable
+  double stretch_blocked_fraction = 0.0;  // [-] cable-steps in which the stretch limit blocked shortening
+  bool stable = true;
+  uint64_t seed = 0;
+};
+
+// JSON of an evaluation, with the condition and episode echoed (DESIGN.md §12).
+nlohmann::json ToJson(const Evaluation& evaluation, const Condition& condition, const Episode& episode);
+
+// Body poses and velocities of a settled robot: the state after the settle phase. Depends only on the
+// robot, the broken cables and (with start jitter) the evaluation seed.
+struct SettledState {
+  struct Body {
+    std::array<double, 3> p_WB;         // position, m
+    std::array<double, 4> q_WB;         // orientation quaternion (x, y, z, w)
+    std::array<double, 3> v_WB;         // linear velocity, m/s
+    std::array<double, 3> w_WB;         // angular velocity, rad/s
+  };
+  std::vector<Body> bodies;             // 6 rods then the payload
+};
+
+// A cache of settled states keyed by what they depend on. Thread safety: basic (internally locked;
+// one cache may be shared by all threads of a pool).
+class SettledCache {
+ public:
+  std::shared_ptr<const SettledState> Find(const std::string& key) const;
+  void Insert(const std::string& key, std::shared_ptr<const SettledState> state);
+  size_t size() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<const SettledState>> states_;
+};
+
+// Runs one episode of `policy` from a fresh Bullet world and returns what it measured. `seed` drives the
+// actuation noise and start jitter. `cache` may be null (then the settle is always simulated); results are
+// bit-identical with and without it. Thread safety: constant (any number of concurrent calls).
+Evaluation Evaluate(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                    const Policy& policy, uint64_t seed, SettledCache* cache = nullptr);
+
+// Frames of the 12 nodes and the payload from the drop to the end of control, `fps` per second, t_s from
+// the drop. The control part is the same simulation as Evaluate's.
+struct Frame {
+  double t_s;
+  std::array<std::array<double, 3>, kNumNodes> nodes;
+  std::array<double, 3> payload;
+  std::array<double, kNumCables> rest_lengths_m;
+};
+struct Trajectory {
+  double fps;
+  std::vector<Frame> frames;
+  Evaluation evaluation;
+};
+Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                            const Policy& policy, uint64_t seed, double fps);
+nlohmann::json ToJson(const Trajectory& trajectory);
+
+}  // namespace sim

@@ -1,0 +1,26 @@
+include(GoogleTest)
+
+# tensegrity_gtest(NAME <target> SOURCES <files...> LIBS <targets...> [QUICK])
+# One GoogleTest executable; every test in it is registered with CTest, labelled "quick" when QUICK is
+# given (the sub-two-minute tier, `ctest --preset quick`).
+function(tensegrity_gtest)
+  cmake_parse_arguments(T "QUICK" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR})
+  set(labels ${T_LABELS})
+  if(T_QUICK)
+    list(APPEND labels quick)
+  endif()
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 600)
+  endif()
+  gtest_discover_tests(${T_NAME} PROPERTIES LABELS "${labels}" TIMEOUT ${T_TIMEOUT}
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+foreach(dir sim optim store server e2e bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
