@@ -34,6 +34,8 @@ add_subdirectory(sim)
 add_subdirectory(optim)
 add_subdirectory(store)
 add_subdirectory(server)
+# The benchmarks are part of the CLI (`tensegrity bench`), so they build with or without the tests.
+add_subdirectory(tests/bench)
 add_subdirectory(clients)
 
 if(TENSEGRITY_BUILD_TESTS)

@@ -2,6 +2,8 @@ add_library(tensegrity_sim STATIC
   robot.cc
   condition.cc
   policy.cc
+  placement.cc
+  json_fields.cc
   world.cc
   evaluate.cc
 )

@@ -8,12 +8,12 @@
 #include <variant>
 
 // Aborts with file and line when a programmer invariant is broken. Never caught.
-#define SIM_DEMAND(cond)                                                                  \
-  do {                                                                                    \
-    if (!(cond)) {                                                                        \
+#define SIM_DEMAND(cond)                                                                \
+  do {                                                                                  \
+    if (!(cond)) {                                                                      \
       std::fprintf(stderr, "%s:%d: invariant failed: %s\n", __FILE__, __LINE__, #cond); \
-      std::abort();                                                                       \
-    }                                                                                     \
+      std::abort();                                                                     \
+    }                                                                                   \
   } while (0)
 
 namespace sim {
@@ -30,14 +30,26 @@ struct Error {
 template <class T>
 class Result {
  public:
-  Result(T value) : v_(std::move(value)) {}         // NOLINT: implicit by design
-  Result(Error error) : v_(std::move(error)) {}     // NOLINT: implicit by design
+  Result(T value) : v_(std::move(value)) {}      // NOLINT: implicit by design
+  Result(Error error) : v_(std::move(error)) {}  // NOLINT: implicit by design
   bool ok() const { return v_.index() == 0; }
   explicit operator bool() const { return ok(); }
-  const T& value() const& { SIM_DEMAND(ok()); return std::get<0>(v_); }
-  T& value() & { SIM_DEMAND(ok()); return std::get<0>(v_); }
-  T&& value() && { SIM_DEMAND(ok()); return std::get<0>(std::move(v_)); }
-  const Error& error() const { SIM_DEMAND(!ok()); return std::get<1>(v_); }
+  const T& value() const& {
+    SIM_DEMAND(ok());
+    return std::get<0>(v_);
+  }
+  T& value() & {
+    SIM_DEMAND(ok());
+    return std::get<0>(v_);
+  }
+  T&& value() && {
+    SIM_DEMAND(ok());
+    return std::get<0>(std::move(v_));
+  }
+  const Error& error() const {
+    SIM_DEMAND(!ok());
+    return std::get<1>(v_);
+  }
   const T& operator*() const& { return value(); }
   const T* operator->() const { return &value(); }
 

@@ -18,16 +18,16 @@ namespace sim {
 
 // What one evaluation measured (DESIGN.md §12). When `stable` is false, distance_m is 0.
 struct Evaluation {
-  double distance_m = 0.0;             // xy distance of the centre of mass, start to end of control
-  double path_length_m = 0.0;          // xy path length of the centre of mass during control
-  std::array<double, 3> final_com_m{};  // centre of mass at the end of control
-  double rotation_rad = 0.0;           // |integral of the structure's horizontal angular velocity|
-  int face_changes = 0;                // changes of the set of rod ends touching the ground
-  double rod_axial_spin_rad_s = 0.0;   // mean |axial spin| of the rods during control
-  double airborne_fraction = 0.0;      // [-] fraction of control samples with no body on the ground
-  double energy_J = 0.0;               // positive work of cable shortening by the motors
-  double peak_tension_N = 0.0;         // largest actuated cable tension during control
-  double peak_motor_speed_m_s = 0.0;   // largest |d l0/dt| of an actuated cable
+  double distance_m = 0.0;                // xy distance of the centre of mass, start to end of control
+  double path_length_m = 0.0;             // xy path length of the centre of mass during control
+  std::array<double, 3> final_com_m{};    // centre of mass at the end of control
+  double rotation_rad = 0.0;              // |integral of the structure's horizontal angular velocity|
+  int face_changes = 0;                   // changes of the set of rod ends touching the ground
+  double rod_axial_spin_rad_s = 0.0;      // mean |axial spin| of the rods during control
+  double airborne_fraction = 0.0;         // [-] fraction of control samples with no body on the ground
+  double energy_J = 0.0;                  // positive work of cable shortening by the motors
+  double peak_tension_N = 0.0;            // largest actuated cable tension during control
+  double peak_motor_speed_m_s = 0.0;      // largest |d l0/dt| of an actuated cable
   double stretch_blocked_fraction = 0.0;  // [-] cable-steps in which the stretch limit blocked shortening
   bool stable = true;
   uint64_t seed = 0;
@@ -40,12 +40,14 @@ nlohmann::json ToJson(const Evaluation& evaluation, const Condition& condition, 
 // robot, the broken cables and (with start jitter) the evaluation seed.
 struct SettledState {
   struct Body {
-    std::array<double, 3> p_WB;         // position, m
-    std::array<double, 4> q_WB;         // orientation quaternion (x, y, z, w)
-    std::array<double, 3> v_WB;         // linear velocity, m/s
-    std::array<double, 3> w_WB;         // angular velocity, rad/s
+    std::array<double, 3> p_WB;  // position, m
+    std::array<double, 9> R_WB;  // orientation matrix, row-major (kept whole: a quaternion
+                                 // round trip would change the state by an ulp)
+    std::array<double, 3> v_WB;  // linear velocity, m/s
+    std::array<double, 3> w_WB;  // angular velocity, rad/s
   };
-  std::vector<Body> bodies;             // 6 rods then the payload
+  std::vector<Body> bodies;  // 6 rods then the payload
+  bool stable = true;        // false if the settle itself diverged
 };
 
 // A cache of settled states keyed by what they depend on. Thread safety: basic (internally locked;

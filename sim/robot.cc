@@ -1,1 +1,105 @@
-// placeholder until sim/ lands
+#include "sim/robot.h"
+
+#include <cmath>
+
+#include "sim/json_fields.h"
+
+namespace sim {
+
+const std::array<std::array<int, 2>, kNumCables> kCables = {{
+    {0, 4},  {0, 5},  {0, 8}, {0, 10}, {1, 6},  {1, 7},  {1, 8}, {1, 10},  //
+    {2, 4},  {2, 5},  {2, 9}, {2, 11}, {3, 6},  {3, 7},  {3, 9}, {3, 11},  //
+    {4, 10}, {4, 11}, {5, 8}, {5, 9},  {6, 10}, {6, 11}, {7, 8}, {7, 9},
+}};
+
+const std::array<int, kNumPayloadCables> kPayloadNodes = {0, 1, 2, 3, 8, 9, 10, 11};
+
+// Each triangle closes three cables of kCables: {0,4,10} {0,5,8} {1,6,10} {1,7,8} {2,4,11} {2,5,9}
+// {3,6,11} {3,7,9} (node sets); tests/sim/robot_test.cc checks that they close and cover every cable once.
+const std::array<std::array<int, 3>, kNumTriangles> kTriangles = {{
+    {0, 3, 16},    // nodes 0, 4, 10
+    {1, 2, 18},    // nodes 0, 5, 8
+    {4, 7, 20},    // nodes 1, 6, 10
+    {5, 6, 22},    // nodes 1, 7, 8
+    {8, 11, 17},   // nodes 2, 4, 11
+    {9, 10, 19},   // nodes 2, 5, 9
+    {12, 15, 21},  // nodes 3, 6, 11
+    {13, 14, 23},  // nodes 3, 7, 9
+}};
+
+double RobotSpec::cable_length_m() const { return std::sqrt(6.0) / 4.0 * rod_length_m; }
+
+double RobotSpec::payload_cable_rest_length_m() const {
+  return payload_rest_ratio * std::sqrt(5.0) / 4.0 * rod_length_m;
+}
+
+std::array<std::array<double, 3>, kNumNodes> RestNodePositions(double rod_length_m) {
+  const double h = rod_length_m / 2, s = rod_length_m / 4;
+  return {{{-s, -h, 0},
+           {-s, h, 0},
+           {s, -h, 0},
+           {s, h, 0},
+           {0, -s, -h},
+           {0, -s, h},
+           {0, s, -h},
+           {0, s, h},
+           {-h, 0, s},
+           {h, 0, s},
+           {-h, 0, -s},
+           {h, 0, -s}}};
+}
+
+nlohmann::json ToJson(const RobotSpec& r) {
+  return {{"rod_length_m", r.rod_length_m},
+          {"rod_radius_m", r.rod_radius_m},
+          {"rod_mass_kg", r.rod_mass_kg},
+          {"payload_radius_m", r.payload_radius_m},
+          {"payload_mass_kg", r.payload_mass_kg},
+          {"stiffness_N_per_m", r.stiffness_N_per_m},
+          {"damping_N_s_per_m", r.damping_N_s_per_m},
+          {"settle_damping_N_s_per_m", r.settle_damping_N_s_per_m},
+          {"payload_stiffness_N_per_m", r.payload_stiffness_N_per_m},
+          {"payload_damping_N_s_per_m", r.payload_damping_N_s_per_m},
+          {"payload_rest_ratio", r.payload_rest_ratio},
+          {"settle_rest_ratio", r.settle_rest_ratio},
+          {"rod_axial_damping_N_m_s_per_rad", r.rod_axial_damping_N_m_s_per_rad},
+          {"friction", r.friction},
+          {"restitution", r.restitution},
+          {"gravity_m_per_s2", r.gravity_m_per_s2},
+          {"drop_height_m", r.drop_height_m},
+          {"ground", r.ground},
+          {"max_stretch", r.max_stretch}};
+}
+
+Result<RobotSpec> RobotFromJson(const nlohmann::json& j, const std::string& prefix) {
+  RobotSpec r;
+  internal::FieldReader f(j, prefix);
+  // Ranges admit absurd-but-finite robots (the simulator reports them unstable); they exclude values
+  // that make the model meaningless (zero or negative sizes and masses).
+  f.Number("rod_length_m", &r.rod_length_m, 0.1, 100.0);
+  f.Number("rod_radius_m", &r.rod_radius_m, 0.001, 5.0);
+  f.Number("rod_mass_kg", &r.rod_mass_kg, 0.01, 1e4);
+  f.Number("payload_radius_m", &r.payload_radius_m, 0.001, 10.0);
+  f.Number("payload_mass_kg", &r.payload_mass_kg, 0.01, 1e4);
+  f.Number("stiffness_N_per_m", &r.stiffness_N_per_m, 0.0, 1e12);
+  f.Number("damping_N_s_per_m", &r.damping_N_s_per_m, 0.0, 1e9);
+  f.Number("settle_damping_N_s_per_m", &r.settle_damping_N_s_per_m, 0.0, 1e9);
+  f.Number("payload_stiffness_N_per_m", &r.payload_stiffness_N_per_m, 0.0, 1e12);
+  f.Number("payload_damping_N_s_per_m", &r.payload_damping_N_s_per_m, 0.0, 1e9);
+  f.Number("payload_rest_ratio", &r.payload_rest_ratio, 0.1, 2.0);
+  f.Number("settle_rest_ratio", &r.settle_rest_ratio, 0.1, 1.2);
+  f.Number("rod_axial_damping_N_m_s_per_rad", &r.rod_axial_damping_N_m_s_per_rad, 0.0, 1e6);
+  f.Number("friction", &r.friction, 0.0, 10.0);
+  f.Number("restitution", &r.restitution, 0.0, 1.0);
+  f.Number("gravity_m_per_s2", &r.gravity_m_per_s2, 0.0, 100.0);
+  f.Number("drop_height_m", &r.drop_height_m, 0.0, 100.0);
+  f.Bool("ground", &r.ground);
+  f.Number("max_stretch", &r.max_stretch, 0.0, 10.0);
+  if (auto error = f.Finish()) return *error;
+  if (r.payload_radius_m >= r.payload_cable_rest_length_m()) {
+    return InvalidField(prefix + ".payload_radius_m", "must be smaller than the payload cable rest length");
+  }
+  return r;
+}
+
+}  // namespace sim

@@ -32,17 +32,28 @@ struct RobotSpec {
   double payload_mass_kg = 20.0;
   double stiffness_N_per_m = 2000.0;
   double damping_N_s_per_m = 50.0;
+  // Actuated cable damping while settling only (controller off). The settle is an artificial phase that
+  // only has to reach the resting equilibrium; with c = 50 the robot still rocks on its resting face at
+  // 2-4 cm/s after 5 s, with 200 it is at rest (< 1 cm/s). Control uses damping_N_s_per_m.
+  double settle_damping_N_s_per_m = 200.0;
   double payload_stiffness_N_per_m = 2000.0;
   double payload_damping_N_s_per_m = 50.0;
-  double payload_rest_ratio = 0.99;         // [-] of the centre-to-end distance sqrt(5)/4 L
-  double settle_rest_ratio = 0.85;          // [-] of l_g, actuated rest length while settling
+  double payload_rest_ratio = 0.99;  // [-] of the centre-to-end distance sqrt(5)/4 L
+  double settle_rest_ratio = 0.85;   // [-] of l_g, actuated rest length while settling
   double rod_axial_damping_N_m_s_per_rad = 1.0;
-  double friction = 1.0;                    // [-] ground and bodies
-  double restitution = 0.0;                 // [-]
-  double gravity_m_per_s2 = 9.81;           // magnitude, along -z
-  double drop_height_m = 0.02;              // lowest point above the ground at placement
-  bool ground = true;                       // false: no ground plane (form-finding tests)
-  double max_stretch = 0.25;                // [-] (l - l0)/l0 above which the motor never shortens
+  double friction = 1.0;           // [-] ground and bodies
+  double restitution = 0.0;        // [-]
+  double gravity_m_per_s2 = 9.81;  // magnitude, along -z
+  double drop_height_m = 0.02;     // lowest point above the ground at placement
+  bool ground = true;              // false: no ground plane (form-finding tests)
+  double max_stretch = 0.25;       // [-] (l - l0)/l0 above which the motor never shortens
+
+  // The robot as simulated during the settle phase (settle damping in place of the cable damping).
+  RobotSpec Settling() const {
+    RobotSpec settling = *this;
+    settling.damping_N_s_per_m = settle_damping_N_s_per_m;
+    return settling;
+  }
 
   // Geometric cable length in the rest geometry, sqrt(6)/4 L.
   double cable_length_m() const;

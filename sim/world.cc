@@ -1,1 +1,252 @@
-// placeholder until sim/ lands
+#include "sim/world.h"
+
+#include <btBulletDynamicsCommon.h>
+
+#include <cmath>
+
+namespace sim::internal {
+namespace {
+
+btVector3 V(const std::array<double, 3>& a) { return btVector3(a[0], a[1], a[2]); }
+std::array<double, 3> A(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+
+}  // namespace
+
+struct World::Impl {
+  RobotSpec robot;
+  std::array<bool, kNumCables> cable_present{};
+  double half_length_m = 0.0;  // node offset from the rod centre along its axis
+
+  btDefaultCollisionConfiguration collision_config;
+  btCollisionDispatcher dispatcher{&collision_config};
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &collision_config};
+
+  std::unique_ptr<btCapsuleShapeZ> rod_shape;
+  std::unique_ptr<btSphereShape> payload_shape;
+  std::unique_ptr<btStaticPlaneShape> ground_shape;
+  std::vector<std::unique_ptr<btSphereShape>> obstacle_shapes;
+  // Bodies 0..5 rods, 6 payload, then static ones (ground, obstacles).
+  std::vector<std::unique_ptr<btRigidBody>> bodies;
+  std::array<double, kNumBodies> mass_kg{};
+
+  ~Impl() {
+    for (auto& body : bodies) world.removeRigidBody(body.get());
+  }
+
+  btRigidBody* AddBody(btCollisionShape* shape, double mass_kg, const btTransform& X_WB) {
+    btVector3 inertia(0, 0, 0);
+    if (mass_kg > 0) shape->calculateLocalInertia(mass_kg, inertia);
+    btRigidBody::btRigidBodyConstructionInfo info(mass_kg, nullptr, shape, inertia);
+    info.m_startWorldTransform = X_WB;
+    info.m_friction = robot.friction;
+    info.m_restitution = robot.restitution;
+    info.m_rollingFriction = 0;
+    info.m_spinningFriction = 0;
+    info.m_linearDamping = 0;
+    info.m_angularDamping = 0;
+    auto body = std::make_unique<btRigidBody>(info);
+    // Bodies never sleep (set per object, never through Bullet's globals).
+    body->setActivationState(DISABLE_DEACTIVATION);
+    body->setSleepingThresholds(0, 0);
+    world.addRigidBody(body.get());
+    bodies.push_back(std::move(body));
+    return bodies.back().get();
+  }
+};
+
+World::World(const RobotSpec& robot, const NodePositions& nodes,
+             const std::array<bool, kNumCables>& cable_present, const std::vector<Obstacle>& obstacles)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.robot = robot;
+  m.cable_present = cable_present;
+  m.half_length_m = robot.rod_length_m / 2;
+  m.world.setGravity(btVector3(0, 0, -robot.gravity_m_per_s2));
+
+  // Rods: capsules whose end-cap centres are the nodes (cables attach on the axis at the rod ends).
+  m.rod_shape = std::make_unique<btCapsuleShapeZ>(robot.rod_radius_m, robot.rod_length_m);
+  btVector3 centre(0, 0, 0);
+  for (int r = 0; r < kNumRods; ++r) {
+    const btVector3 a = V(nodes[2 * r]), b = V(nodes[2 * r + 1]);
+    centre += (a + b) / (2.0 * kNumRods);
+    const btVector3 axis = (b - a).normalized();
+    btTransform X_WR(shortestArcQuat(btVector3(0, 0, 1), axis), (a + b) / 2);
+    m.AddBody(m.rod_shape.get(), robot.rod_mass_kg, X_WR);
+    m.mass_kg[r] = robot.rod_mass_kg;
+  }
+  m.payload_shape = std::make_unique<btSphereShape>(robot.payload_radius_m);
+  m.AddBody(m.payload_shape.get(), robot.payload_mass_kg, btTransform(btQuaternion::getIdentity(), centre));
+  m.mass_kg[kNumRods] = robot.payload_mass_kg;
+
+  if (robot.ground) {
+    m.ground_shape = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), 0);
+    m.AddBody(m.ground_shape.get(), 0, btTransform::getIdentity());
+  }
+  for (const Obstacle& o : obstacles) {
+    m.obstacle_shapes.push_back(std::make_unique<btSphereShape>(o.radius_m));
+    m.AddBody(m.obstacle_shapes.back().get(), 0,
+              btTransform(btQuaternion::getIdentity(), btVector3(o.x_m, o.y_m, 0)));
+  }
+  Sense();
+}
+
+World::~World() = default;
+
+const btRigidBody& World::body(int i) const { return *impl_->bodies[i]; }
+double World::body_mass_kg(int i) const { return impl_->mass_kg[i]; }
+
+void World::SetState(const SettledState& state) {
+  SIM_DEMAND(state.bodies.size() == static_cast<size_t>(kNumBodies));
+  for (int i = 0; i < kNumBodies; ++i) {
+    const SettledState::Body& s = state.bodies[i];
+    btRigidBody& body = *impl_->bodies[i];
+    const auto& R = s.R_WB;
+    btMatrix3x3 basis(R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8]);
+    body.setCenterOfMassTransform(btTransform(basis, V(s.p_WB)));
+    body.setLinearVelocity(V(s.v_WB));
+    body.setAngularVelocity(V(s.w_WB));
+  }
+  Sense();
+}
+
+SettledState World::GetState() const {
+  SettledState state;
+  for (int i = 0; i < kNumBodies; ++i) {
+    const btRigidBody& body = *impl_->bodies[i];
+    const btMatrix3x3& b = body.getWorldTransform().getBasis();
+    state.bodies.push_back({A(body.getWorldTransform().getOrigin()),
+                            {b[0][0], b[0][1], b[0][2], b[1][0], b[1][1], b[1][2], b[2][0], b[2][1], b[2][2]},
+                            A(body.getLinearVelocity()),
+                            A(body.getAngularVelocity())});
+  }
+  return state;
+}
+
+std::array<double, 3> World::NodePosition(int n) const {
+  const btTransform& X_WR = impl_->bodies[n / 2]->getWorldTransform();
+  const btVector3 axis = X_WR.getBasis().getColumn(2) * impl_->half_length_m;
+  return A(X_WR.getOrigin() + (n % 2 ? axis : -axis));
+}
+
+void World::Sense() {
+  const Impl& m = *impl_;
+  for (int r = 0; r < kNumRods; ++r) {
+    const btRigidBody& rod = *m.bodies[r];
+    const btTransform& X_WR = rod.getWorldTransform();
+    const btVector3 axis = X_WR.getBasis().getColumn(2) * m.half_length_m;
+    const btVector3& v = rod.getLinearVelocity();
+    const btVector3& w = rod.getAngularVelocity();
+    const btVector3 offsets[2] = {-axis, axis};
+    for (int e = 0; e < 2; ++e) {
+      nodes_[2 * r + e] = {A(X_WR.getOrigin() + offsets[e]), A(v + w.cross(offsets[e]))};
+    }
+  }
+  for (int i = 0; i < kNumCables; ++i) {
+    const NodeState& a = nodes_[kCables[i][0]];
+    const NodeState& b = nodes_[kCables[i][1]];
+    const btVector3 d = V(b.p_WN) - V(a.p_WN);
+    const double l = d.length();
+    cable_length_m_[i] = l;
+    cable_dldt_m_s_[i] = l > 0 ? (V(b.v_WN) - V(a.v_WN)).dot(d) / l : 0.0;
+  }
+}
+
+bool World::ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m, double dt_s) {
+  Impl& m = *impl_;
+  const RobotSpec& robot = m.robot;
+  std::array<btVector3, kNumNodes> node_force;
+  node_force.fill(btVector3(0, 0, 0));
+  bool finite = true;
+
+  // Actuated cables: tension-only springs with damping, F = k (l - l0) + c dl/dt when l > l0, never
+  // negative, applied equal and opposite at the two rod ends.
+  for (int i = 0; i < kNumCables; ++i) {
+    double tension = 0.0;
+    const double l = cable_length_m_[i];
+    if (m.cable_present[i] && l > rest_lengths_m[i]) {
+      tension =
+          robot.stiffness_N_per_m * (l - rest_lengths_m[i]) + robot.damping_N_s_per_m * cable_dldt_m_s_[i];
+      if (tension < 0) tension = 0;
+      const int a = kCables[i][0], b = kCables[i][1];
+      const btVector3 f = (V(nodes_[b].p_WN) - V(nodes_[a].p_WN)) * (tension / l);
+      node_force[a] += f;
+      node_force[b] -= f;
+    }
+    finite = finite && std::isfinite(tension);
+    cable_tension_N_[i] = tension;
+  }
+
+  // Payload cables: from the payload's centre to 8 rod ends.
+  btRigidBody& payload = *m.bodies[kNumRods];
+  const btVector3 p_payload = payload.getWorldTransform().getOrigin();
+  const btVector3 v_payload = payload.getLinearVelocity();
+  const double payload_rest_m = robot.payload_cable_rest_length_m();
+  btVector3 payload_force(0, 0, 0);
+  for (int n : kPayloadNodes) {
+    const btVector3 d = V(nodes_[n].p_WN) - p_payload;
+    const double l = d.length();
+    if (l <= payload_rest_m) continue;
+    const double dldt = (V(nodes_[n].v_WN) - v_payload).dot(d) / l;
+    double tension =
+        robot.payload_stiffness_N_per_m * (l - payload_rest_m) + robot.payload_damping_N_s_per_m * dldt;
+    if (tension < 0) tension = 0;
+    finite = finite && std::isfinite(tension);
+    const btVector3 f = d * (tension / l);
+    payload_force += f;
+    node_force[n] -= f;
+  }
+  payload.applyCentralForce(payload_force);
+
+  // Rod ends' forces, and the axial damping torque -c (w . axis) axis that stands in for the end caps
+  // and offset anchors that resist a real rod's spin about its own axis (DESIGN.md §4).
+  for (int r = 0; r < kNumRods; ++r) {
+    btRigidBody& rod = *m.bodies[r];
+    const btVector3& origin = rod.getWorldTransform().getOrigin();
+    for (int e = 0; e < 2; ++e) {
+      const int n = 2 * r + e;
+      rod.applyForce(node_force[n], V(nodes_[n].p_WN) - origin);
+    }
+    const btVector3 axis = rod.getWorldTransform().getBasis().getColumn(2);
+    const double spin_rad_s = rod.getAngularVelocity().dot(axis);
+    rod.applyTorque(axis * (-robot.rod_axial_damping_N_m_s_per_rad * spin_rad_s));
+  }
+
+  m.world.stepSimulation(dt_s, 0);
+  return finite;
+}
+
+double World::MechanicalEnergy(const std::array<double, kNumCables>& rest_lengths_m) const {
+  const Impl& m = *impl_;
+  double energy_J = 0.0;
+  for (int i = 0; i < kNumBodies; ++i) {
+    const btRigidBody& body = *m.bodies[i];
+    const btVector3& v = body.getLinearVelocity();
+    const btVector3& w = body.getAngularVelocity();
+    const btMatrix3x3& R = body.getWorldTransform().getBasis();
+    const btVector3 w_B = R.transpose() * w;
+    const btVector3 I = body.getLocalInertia();
+    energy_J += 0.5 * m.mass_kg[i] * v.length2();
+    energy_J += 0.5 * (I.x() * w_B.x() * w_B.x() + I.y() * w_B.y() * w_B.y() + I.z() * w_B.z() * w_B.z());
+    energy_J += m.mass_kg[i] * m.robot.gravity_m_per_s2 * body.getWorldTransform().getOrigin().z();
+  }
+  for (int i = 0; i < kNumCables; ++i) {
+    const double stretch = cable_length_m_[i] - rest_lengths_m[i];
+    if (m.cable_present[i] && stretch > 0) energy_J += 0.5 * m.robot.stiffness_N_per_m * stretch * stretch;
+  }
+  const btVector3 p_payload = m.bodies[kNumRods]->getWorldTransform().getOrigin();
+  for (int n : kPayloadNodes) {
+    const double stretch = (V(nodes_[n].p_WN) - p_payload).length() - m.robot.payload_cable_rest_length_m();
+    if (stretch > 0) energy_J += 0.5 * m.robot.payload_stiffness_N_per_m * stretch * stretch;
+  }
+  return energy_J;
+}
+
+std::array<double, 3> World::LinearMomentum() const {
+  btVector3 momentum(0, 0, 0);
+  for (int i = 0; i < kNumBodies; ++i) momentum += impl_->bodies[i]->getLinearVelocity() * impl_->mass_kg[i];
+  return A(momentum);
+}
+
+}  // namespace sim::internal

@@ -19,7 +19,7 @@ function(tensegrity_gtest)
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(dir sim optim store server e2e bench)
+foreach(dir sim optim store server e2e)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,0 +1,73 @@
+// Internal: one rollout's Bullet world with the robot's rods, payload, cables and ground.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <vector>
+
+#include "sim/condition.h"
+#include "sim/evaluate.h"
+#include "sim/placement.h"
+#include "sim/robot.h"
+
+class btRigidBody;
+
+namespace sim::internal {
+
+// The state of one node (rod end): world position and velocity.
+struct NodeState {
+  std::array<double, 3> p_WN;
+  std::array<double, 3> v_WN;
+};
+
+// Owns a fresh btDiscreteDynamicsWorld with 6 capsule rods, the payload sphere, an optional ground plane
+// and optional static half-sphere obstacles, and applies the cable forces each step. Never reused across
+// rollouts. Thread safety: none (one World per thread).
+class World {
+ public:
+  // Bodies start at rest in the pose given by `nodes` (each rod from its two ends; the payload at the
+  // centre of the nodes). `cable_present[i]` false removes actuated cable i.
+  World(const RobotSpec& robot, const NodePositions& nodes, const std::array<bool, kNumCables>& cable_present,
+        const std::vector<Obstacle>& obstacles);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  // Sets every body's pose and velocity (a cached settled state).
+  void SetState(const SettledState& state);
+  SettledState GetState() const;
+
+  // Reads the current body state: node positions and velocities, and actuated cable lengths.
+  void Sense();
+  // Applies the cable forces for the given actuated rest lengths (on the state of the last Sense), the
+  // payload cables and the rods' axial damping, then advances exactly one Bullet step of dt_s. Returns
+  // false if a force became non-finite (a diverged simulation).
+  bool ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m, double dt_s);
+
+  // As of the last Sense: node i's state, and actuated cable i's length.
+  const NodeState& node(int i) const { return nodes_[i]; }
+  // Node n's position in the current body state (not only as of the last Sense).
+  std::array<double, 3> NodePosition(int n) const;
+  double cable_length_m(int i) const { return cable_length_m_[i]; }
+  // As of the last ActuateAndStep: tension of actuated cable i (0 when slack or broken).
+  double cable_tension_N(int i) const { return cable_tension_N_[i]; }
+  // Total mechanical energy: kinetic + cable springs (for the rest lengths of the last step) + gravity.
+  double MechanicalEnergy(const std::array<double, kNumCables>& rest_lengths_m) const;
+  // Total linear momentum, kg m/s.
+  std::array<double, 3> LinearMomentum() const;
+
+  // Bodies: 0..5 rods, 6 payload.
+  static constexpr int kNumBodies = kNumRods + 1;
+  const btRigidBody& body(int i) const;
+  double body_mass_kg(int i) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::array<NodeState, kNumNodes> nodes_{};
+  std::array<double, kNumCables> cable_length_m_{};
+  std::array<double, kNumCables> cable_dldt_m_s_{};
+  std::array<double, kNumCables> cable_tension_N_{};
+};
+
+}  // namespace sim::internal

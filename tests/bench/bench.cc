@@ -1,0 +1,121 @@
+#include "bench.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "bare_bullet.h"
+#include "sim/evaluate.h"
+#include "sim/rng.h"
+
+namespace bench {
+namespace {
+
+double Seconds(const std::function<void()>& work) {
+  const auto start = std::chrono::steady_clock::now();
+  work();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Median of `repeats` timings: robust to a single disturbed run on a shared machine.
+double MedianSeconds(int repeats, const std::function<void()>& work) {
+  std::vector<double> times;
+  for (int i = 0; i < repeats; ++i) times.push_back(Seconds(work));
+  std::sort(times.begin(), times.end());
+  return times[times.size() / 2];
+}
+
+sim::Policy RandomPolicy(uint64_t seed, const sim::RobotSpec& robot) {
+  sim::internal::Rng rng(seed);
+  std::vector<double> genome(sim::kGenomeSize);
+  for (double& g : genome) g = rng.Uniform();
+  return sim::GenomeToPolicy(genome, robot);
+}
+
+// Evaluates `policies` on `threads` worker threads pulling indices from a shared counter.
+void EvaluateOnThreads(const std::vector<sim::Policy>& policies, int threads, const sim::RobotSpec& robot,
+                       const sim::Episode& episode, sim::SettledCache* cache) {
+  std::atomic<size_t> next{0};
+  std::vector<std::thread> workers;
+  for (int t = 0; t < threads; ++t) {
+    workers.emplace_back([&] {
+      for (size_t i; (i = next++) < policies.size();)
+        sim::Evaluate(robot, {}, episode, policies[i], i, cache);
+    });
+  }
+  for (auto& w : workers) w.join();
+}
+
+}  // namespace
+
+int RunBench(int argc, char** argv) {
+  bool quick = false;
+  int threads = 2;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--quick")) {
+      quick = true;
+    } else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
+      threads = std::max(1, std::atoi(argv[++i]));
+    } else {
+      std::fprintf(stderr, "tensegrity bench: unknown argument %s (use --quick, --threads N)\n", argv[i]);
+      return 2;
+    }
+  }
+  const sim::RobotSpec robot;
+  sim::Episode episode;  // 5 s + 60 s at 1 ms
+  if (quick) episode.duration_s = 10;
+  const int repeats = quick ? 1 : 3;
+  const sim::Policy policy = RandomPolicy(1, robot);
+  const long steps = std::lround((episode.settle_s + episode.duration_s) / episode.dt_s);
+
+  std::fprintf(stderr, "bench: one evaluation vs a bare Bullet loop (%ld steps, median of %d)\n", steps,
+               repeats);
+  const double eval_s =
+      MedianSeconds(repeats, [&] { sim::Evaluate(robot, {}, episode, policy, 1, nullptr); });
+  const double bare_s = MedianSeconds(repeats, [&] { BareBulletRollout(robot, episode, policy); });
+
+  std::fprintf(stderr, "bench: settled-state reuse\n");
+  sim::SettledCache cache;
+  sim::Evaluate(robot, {}, episode, policy, 1, &cache);  // warm the cache
+  const double cached_s =
+      MedianSeconds(repeats, [&] { sim::Evaluate(robot, {}, episode, policy, 1, &cache); });
+
+  std::fprintf(stderr, "bench: batch of 8 evaluations on 1 and %d threads\n", threads);
+  std::vector<sim::Policy> batch;
+  for (int i = 0; i < 8; ++i) batch.push_back(RandomPolicy(100 + i, robot));
+  const double one_s = Seconds([&] { EvaluateOnThreads(batch, 1, robot, episode, &cache); });
+  const double many_s = Seconds([&] { EvaluateOnThreads(batch, threads, robot, episode, &cache); });
+
+  nlohmann::json out = {
+      {"episode", sim::ToJson(episode)},
+      {"hardware_threads", std::thread::hardware_concurrency()},
+      {"evaluation",
+       {{"seconds_per_evaluation", eval_s},
+        {"bare_bullet_seconds", bare_s},
+        {"ratio_to_bare_bullet", eval_s / bare_s},
+        {"target_ratio_max", 1.15},
+        {"microseconds_per_step", 1e6 * eval_s / steps}}},
+      {"settled_state_reuse",
+       {{"seconds_without_cache", eval_s},
+        {"seconds_with_cache", cached_s},
+        {"saving_fraction", 1.0 - cached_s / eval_s},
+        {"settle_fraction_of_steps", episode.settle_s / (episode.settle_s + episode.duration_s)}}},
+      {"batch_of_8",
+       {{"threads", threads},
+        {"seconds_1_thread", one_s},
+        {"seconds_n_threads", many_s},
+        {"speedup", one_s / many_s},
+        {"target_speedup_min", 1.8}}},
+  };
+  std::cout << out.dump(2) << std::endl;
+  return 0;
+}
+
+}  // namespace bench

@@ -1,0 +1,245 @@
+// Episodes: motors, conditions, stability, determinism, trajectories, settled-state reuse.
+#include "sim/evaluate.h"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "sim_test_util.h"
+
+namespace sim {
+namespace {
+
+using testing::RandomGenome;
+using testing::SameBits;
+
+// Short episodes keep the suite fast; the physics per step is the same as in a full one.
+Episode Short(double duration_s = 8.0) { return Episode{2.0, duration_s, 0.001}; }
+
+Policy RandomPolicy(uint64_t seed, const RobotSpec& robot = {}) {
+  internal::Rng rng(seed);
+  return GenomeToPolicy(RandomGenome(rng), robot);
+}
+
+// The hand-coded travelling wave that rolls best among a few headings (chosen by this helper, not
+// hard-coded): a policy that certainly moves far.
+Policy RollingPolicy(const RobotSpec& robot, const Episode& episode, SettledCache* cache) {
+  Policy best;
+  double best_m = -1;
+  for (int d = 0; d < 8; ++d) {
+    Policy p = HandcodedPolicy(robot, 4.0, d * 3.14159265358979323846 / 4);
+    const double m = Evaluate(robot, {}, episode, p, 1, cache).distance_m;
+    if (m > best_m) best_m = m, best = p;
+  }
+  return best;
+}
+
+TEST(EvaluateTest, MotorNeverExceedsItsSpeedLimit) {
+  const RobotSpec robot;
+  for (double max_speed : {0.5, 5.0}) {
+    Condition condition;
+    condition.max_speed_m_s = max_speed;
+    const Trajectory t = RecordTrajectory(robot, condition, Short(4), RandomPolicy(3), 1, 1000);
+    // Frames are 1 ms apart, one per step: rest lengths move at most max_speed x 1 ms between them.
+    // Tolerance: rounding of t_s and of rest-length sums, 1e-9 relative.
+    for (size_t f = 1; f < t.frames.size(); ++f) {
+      const double dt = t.frames[f].t_s - t.frames[f - 1].t_s;
+      for (int i = 0; i < kNumCables; ++i) {
+        ASSERT_LE(std::abs(t.frames[f].rest_lengths_m[i] - t.frames[f - 1].rest_lengths_m[i]),
+                  max_speed * dt * (1 + 1e-9) + 1e-12);
+      }
+    }
+    EXPECT_LE(t.evaluation.peak_motor_speed_m_s, max_speed * (1 + 1e-9));
+    // A random policy's targets are metres away from the settle length: the limit is reached.
+    EXPECT_GT(t.evaluation.peak_motor_speed_m_s, 0.99 * max_speed);
+  }
+}
+
+TEST(EvaluateTest, CableStretchedPastTheLimitIsNeverShortened) {
+  RobotSpec robot;
+  robot.max_stretch = 0.2;  // reached often by random policies at this stiffness
+  const Trajectory t = RecordTrajectory(robot, {}, Short(6), RandomPolicy(8, robot), 1, 1000);
+  int blocked_checks = 0;
+  // Frame f holds the state the motor saw at the next step; frame f+1 the rest length it chose.
+  for (size_t f = 0; f + 1 < t.frames.size(); ++f) {
+    if (t.frames[f].t_s < 2.0) continue;  // settling: controller off
+    for (int i = 0; i < kNumCables; ++i) {
+      const double l = testing::Distance(t.frames[f].nodes[kCables[i][0]], t.frames[f].nodes[kCables[i][1]]);
+      const double l0 = t.frames[f].rest_lengths_m[i];
+      if ((l - l0) / l0 > robot.max_stretch) {
+        ++blocked_checks;
+        ASSERT_GE(t.frames[f + 1].rest_lengths_m[i], l0)
+            << "cable " << i << " shortened at t=" << t.frames[f].t_s;
+      }
+    }
+  }
+  EXPECT_GT(blocked_checks, 0) << "the test never saw a stretched cable";
+  EXPECT_GT(t.evaluation.stretch_blocked_fraction, 0.0);
+}
+
+TEST(EvaluateTest, ZeroNoiseEqualsNominalBitForBit) {
+  const RobotSpec robot;
+  const Policy policy = RandomPolicy(4);
+  auto zero = ConditionFromJson("noise:0");
+  ASSERT_TRUE(zero.ok());
+  const Evaluation nominal = Evaluate(robot, {}, Short(), policy, 1);
+  EXPECT_TRUE(SameBits(nominal, Evaluate(robot, *zero, Short(), policy, 1)));
+  // Without noise or jitter the seed plays no part.
+  EXPECT_TRUE(SameBits(nominal, Evaluate(robot, {}, Short(), policy, 99)));
+}
+
+TEST(EvaluateTest, NoiseChangesTheResultReproduciblyPerSeed) {
+  const RobotSpec robot;
+  const Policy policy = RandomPolicy(4);
+  Condition noisy;
+  noisy.noise = 0.1;
+  const Evaluation nominal = Evaluate(robot, {}, Short(), policy, 1);
+  const Evaluation a = Evaluate(robot, noisy, Short(), policy, 1);
+  const Evaluation b = Evaluate(robot, noisy, Short(), policy, 1);
+  const Evaluation c = Evaluate(robot, noisy, Short(), policy, 2);
+  EXPECT_TRUE(SameBits(a, b));
+  EXPECT_NE(a.final_com_m, nominal.final_com_m);
+  EXPECT_NE(a.final_com_m, c.final_com_m);
+}
+
+TEST(EvaluateTest, BrokenCableChangesTheOutcome) {
+  const RobotSpec robot;
+  const Policy policy = RandomPolicy(4);
+  auto broken = ConditionFromJson("broken:3");
+  ASSERT_TRUE(broken.ok());
+  const Evaluation a = Evaluate(robot, {}, Short(), policy, 1);
+  const Evaluation b = Evaluate(robot, *broken, Short(), policy, 1);
+  EXPECT_TRUE(b.stable);
+  EXPECT_NE(a.final_com_m, b.final_com_m);
+}
+
+TEST(EvaluateTest, ObstaclesChangeTheOutcomeOfARollingPolicy) {
+  const RobotSpec robot;
+  const Episode episode = Short(20);
+  SettledCache cache;
+  const Policy rolling = RollingPolicy(robot, episode, &cache);
+  const Evaluation free = Evaluate(robot, {}, episode, rolling, 1, &cache);
+  // It must travel past the clearance ring, where the obstacles start, for the test to mean anything.
+  ASSERT_GT(free.distance_m, 12.0);
+  Condition dense;
+  dense.obstacles = Obstacles{};
+  dense.obstacles->count = 80;
+  dense.obstacles->area_m = 2 * (free.distance_m + 10);
+  const Evaluation blocked = Evaluate(robot, dense, episode, rolling, 1, &cache);
+  EXPECT_TRUE(blocked.stable);
+  EXPECT_NE(free.final_com_m, blocked.final_com_m);
+}
+
+TEST(EvaluateTest, RandomGenomesInsideTheBoundsAreAllStable) {
+  // 200 random policies over a 30 s episode, on two threads.
+  const RobotSpec robot;
+  const Episode episode{5.0, 30.0, 0.001};
+  SettledCache cache;
+  std::array<int, 2> unstable{};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 2; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = t; i < 200; i += 2) {
+        const Evaluation e = Evaluate(robot, {}, episode, RandomPolicy(1000 + i), 1, &cache);
+        if (!e.stable || !std::isfinite(e.distance_m)) ++unstable[t];
+      }
+    });
+  }
+  for (auto& thread : threads) thread.join();
+  EXPECT_EQ(unstable[0] + unstable[1], 0);
+}
+
+TEST(EvaluateTest, AbsurdRobotIsReportedUnstableWithZeroFitness) {
+  auto robot = RobotFromJson({{"stiffness_N_per_m", 1e9}});
+  ASSERT_TRUE(robot.ok());
+  const Evaluation e = Evaluate(*robot, {}, Short(2), RandomPolicy(1), 1);
+  EXPECT_FALSE(e.stable);
+  EXPECT_EQ(e.distance_m, 0.0);
+  EXPECT_FALSE(std::isnan(e.energy_J));
+}
+
+TEST(EvaluateTest, SamePolicyAndSeedGiveIdenticalResultsAlsoOnTwoThreads) {
+  const RobotSpec robot;
+  Condition noisy;
+  noisy.noise = 0.05;
+  noisy.start_jitter_m = 0.1;
+  const Policy p1 = RandomPolicy(21), p2 = RandomPolicy(22);
+  const Evaluation serial1 = Evaluate(robot, noisy, Short(), p1, 5);
+  const Evaluation serial2 = Evaluate(robot, noisy, Short(), p2, 6);
+  EXPECT_TRUE(SameBits(serial1, Evaluate(robot, noisy, Short(), p1, 5)));
+  Evaluation parallel1, parallel2;
+  SettledCache cache;
+  std::thread a([&] { parallel1 = Evaluate(robot, noisy, Short(), p1, 5, &cache); });
+  std::thread b([&] { parallel2 = Evaluate(robot, noisy, Short(), p2, 6, &cache); });
+  a.join();
+  b.join();
+  EXPECT_TRUE(SameBits(serial1, parallel1));
+  EXPECT_TRUE(SameBits(serial2, parallel2));
+}
+
+TEST(EvaluateTest, SettledStateReuseGivesTheSameResultAsSettlingAgain) {
+  const RobotSpec robot;
+  SettledCache cache;
+  const Policy policy = RandomPolicy(7);
+  const Evaluation fresh = Evaluate(robot, {}, Short(), policy, 1, nullptr);
+  const Evaluation first = Evaluate(robot, {}, Short(), policy, 1, &cache);
+  const Evaluation reused = Evaluate(robot, {}, Short(), policy, 1, &cache);
+  EXPECT_EQ(cache.size(), 1u);
+  EXPECT_TRUE(SameBits(fresh, first));
+  EXPECT_TRUE(SameBits(fresh, reused));
+  // Broken cables change what the robot settles into: a second entry.
+  Condition broken;
+  broken.broken_cables = {5};
+  Evaluate(robot, broken, Short(), policy, 1, &cache);
+  EXPECT_EQ(cache.size(), 2u);
+}
+
+TEST(EvaluateTest, StartJitterPerturbsTheDropPerSeed) {
+  const RobotSpec robot;
+  Condition jitter;
+  jitter.start_jitter_m = 0.2;
+  const Policy policy = RandomPolicy(7);
+  const Evaluation a = Evaluate(robot, jitter, Short(), policy, 1);
+  EXPECT_TRUE(SameBits(a, Evaluate(robot, jitter, Short(), policy, 1)));
+  EXPECT_NE(a.final_com_m, Evaluate(robot, jitter, Short(), policy, 2).final_com_m);
+  EXPECT_TRUE(a.stable);
+}
+
+TEST(EvaluateTest, TrajectoryReplaysTheEvaluationFromDropToEnd) {
+  const RobotSpec robot;
+  const Episode episode = Short(3);
+  const Policy policy = RandomPolicy(12);
+  const Trajectory t = RecordTrajectory(robot, {}, episode, policy, 1, 30);
+  // Frames at 30 fps from t = 0 to settle + duration inclusive.
+  const size_t expected =
+      static_cast<size_t>(std::floor((episode.settle_s + episode.duration_s) * 30 + 1e-9)) + 1;
+  ASSERT_EQ(t.frames.size(), expected);
+  EXPECT_EQ(t.frames.front().t_s, 0.0);
+  for (size_t f = 1; f < t.frames.size(); ++f)
+    EXPECT_NEAR(t.frames[f].t_s - t.frames[f - 1].t_s, 1.0 / 30, 1e-3);
+  // Recording does not perturb the simulation.
+  EXPECT_TRUE(SameBits(t.evaluation, Evaluate(robot, {}, episode, policy, 1)));
+  // The last frame's payload is near the final centre of mass (the payload hangs inside the structure).
+  EXPECT_LT(testing::Distance(t.frames.back().payload, t.evaluation.final_com_m), robot.rod_length_m / 2);
+  const nlohmann::json j = ToJson(t);
+  EXPECT_EQ(j["frames"][0]["nodes"].size(), static_cast<size_t>(kNumNodes));
+  EXPECT_EQ(j["frames"][0]["rest_lengths_m"].size(), static_cast<size_t>(kNumCables));
+}
+
+TEST(EvaluateTest, HandcodedWaveRollsRatherThanSlides) {
+  // How a good gait moves: rolling over faces turns the structure. A ball of radius R rolling a distance d
+  // turns by d / R; with the structure's circumradius sqrt(5)/4 L ~ 5.6 m and its face inradius ~ 4.1 m as
+  // the bounds of R, rotation must be within a factor 2 of d / 5 m, and the robot must change faces.
+  const RobotSpec robot;
+  const Episode episode = Short(20);
+  SettledCache cache;
+  const Evaluation e = Evaluate(robot, {}, episode, RollingPolicy(robot, episode, &cache), 1, &cache);
+  ASSERT_GT(e.distance_m, 10.0);
+  EXPECT_GT(e.rotation_rad, 0.5 * e.distance_m / 5.0);
+  EXPECT_LT(e.rotation_rad, 2.0 * e.distance_m / 5.0 + 3.0);
+  EXPECT_GE(e.face_changes, 2);
+  EXPECT_LT(e.rod_axial_spin_rad_s, 5.0);
+}
+
+}  // namespace
+}  // namespace sim
