@@ -1,1 +1,28 @@
-# owned by the store work; filled in as the module lands
+# tensegrity_store: the SQLite store (store/store.h). Only this target includes sqlite3.h.
+
+# Embed the numbered migrations (store/migrations/NNN_name.sql) into a generated source.
+file(GLOB store_migrations CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/migrations/*.sql)
+set(store_migrations_cc ${CMAKE_CURRENT_BINARY_DIR}/migrations_embedded.cc)
+add_custom_command(
+  OUTPUT ${store_migrations_cc}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${store_migrations_cc} "-DSOURCES=${store_migrations}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
+  DEPENDS ${store_migrations} ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
+  COMMENT "Embedding store migrations"
+  VERBATIM)
+
+add_library(tensegrity_store STATIC
+  db.cc
+  fault_vfs.cc
+  records.cc
+  store.cc
+  jobs.cc
+  generations.cc
+  policies.cc
+  experiments.cc
+  ${store_migrations_cc}
+)
+target_include_directories(tensegrity_store PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tensegrity_store
+  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE SQLite::SQLite3)

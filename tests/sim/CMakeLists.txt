@@ -1,5 +1,5 @@
 tensegrity_gtest(NAME sim_unit_tests QUICK
-  SOURCES robot_test.cc condition_test.cc policy_test.cc
+  SOURCES robot_test.cc condition_test.cc policy_test.cc json_fuzz_test.cc
   LIBS tensegrity_sim)
 tensegrity_gtest(NAME sim_physics_tests QUICK
   SOURCES world_test.cc

@@ -1,0 +1,181 @@
+// Store: experiments (a base spec varied over arms, several runs each) and their jobs.
+#include <utility>
+
+#include "store/db.h"
+#include "store/store.h"
+#include "store/store_internal.h"
+
+namespace store {
+
+using internal::Connection;
+using internal::Statement;
+
+namespace {
+
+constexpr std::string_view kExperimentColumns = "id, name, base, vary, runs, created_at, updated_at";
+
+// Experiment `experiment_id` with its jobs; "not_found".
+Result<ExperimentRecord> LoadExperiment(Connection& connection, int64_t experiment_id) {
+  Result<Statement> query =
+      connection.Prepare("SELECT " + std::string(kExperimentColumns) + " FROM experiments WHERE id = ?");
+  if (!query) return query.error();
+  if (Status bound = query->BindAll(experiment_id); !bound) return bound.error();
+  Result<bool> row = query->Step();
+  if (!row) return row.error();
+  if (!*row) return NotFound("id", "no experiment " + FormatId(experiment_id));
+
+  ExperimentRecord experiment;
+  experiment.id = query->Int(0);
+  experiment.name = query->Text(1);
+  Result<nlohmann::json> base = internal::ParseJsonColumn(query->Text(2), "experiment base");
+  if (!base) return base.error();
+  experiment.base = std::move(base).value();
+  Result<nlohmann::json> vary = internal::ParseJsonColumn(query->Text(3), "experiment vary");
+  if (!vary) return vary.error();
+  experiment.vary = std::move(vary).value();
+  experiment.runs = query->Int(4);
+  experiment.created_at = query->Text(5);
+  experiment.updated_at = query->Text(6);
+
+  // Its jobs, by arm and run.
+  Result<Statement> jobs = connection.Prepare(
+      "SELECT arm_index, arm, run, job_id FROM experiment_jobs WHERE experiment_id = ? ORDER BY arm_index, "
+      "run");
+  if (!jobs) return jobs.error();
+  if (Status bound = jobs->BindAll(experiment_id); !bound) return bound.error();
+  for (;;) {
+    Result<bool> job_row = jobs->Step();
+    if (!job_row) return job_row.error();
+    if (!*job_row) break;
+    Result<nlohmann::json> arm = internal::ParseJsonColumn(jobs->Text(1), "experiment arm");
+    if (!arm) return arm.error();
+    experiment.jobs.push_back(
+        ExperimentJob{jobs->Int(0), std::move(arm).value(), jobs->Int(2), jobs->Int(3)});
+  }
+  return experiment;
+}
+
+}  // namespace
+
+Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment) {
+  // Preamble: shape and JSON of everything before the transaction starts.
+  if (experiment.runs < 1) return InvalidArgument("runs", "must be >= 1");
+  if (!experiment.base.is_object()) return InvalidArgument("base", "a job spec is a JSON object");
+  Result<std::string> base = internal::DumpJson(experiment.base, "base");
+  if (!base) return base.error();
+  Result<std::string> vary = internal::DumpJson(experiment.vary, "vary");
+  if (!vary) return vary.error();
+  std::vector<std::string> arms;
+  for (size_t a = 0; a < experiment.arms.size(); ++a) {
+    const std::string field = "arms[" + std::to_string(a) + "]";
+    const NewExperimentArm& arm = experiment.arms[a];
+    if (static_cast<int64_t>(arm.jobs.size()) != experiment.runs) {
+      return InvalidArgument(field + ".jobs", "an arm has one job per run (" +
+                                                  std::to_string(experiment.runs) + "), not " +
+                                                  std::to_string(arm.jobs.size()));
+    }
+    for (size_t r = 0; r < arm.jobs.size(); ++r) {
+      if (!arm.jobs[r].spec.is_object()) {
+        return InvalidArgument(field + ".jobs[" + std::to_string(r) + "].spec",
+                               "a job spec is a JSON object");
+      }
+    }
+    Result<std::string> text = internal::DumpJson(arm.arm, field + ".arm");
+    if (!text) return text.error();
+    arms.push_back(std::move(text).value());
+  }
+
+  return Write<ExperimentRecord>("CreateExperiment", [&](Connection& connection) -> Result<ExperimentRecord> {
+    // The experiment row.
+    const std::string now(internal::kNowSql);
+    Status inserted = connection.Run(
+        "INSERT INTO experiments (name, base, vary, runs, created_at, updated_at) VALUES (?, ?, ?, ?, " +
+            now + ", " + now + ")",
+        experiment.name, *base, *vary, experiment.runs);
+    if (!inserted) return inserted.error();
+    const int64_t experiment_id = connection.LastInsertRowId();
+
+    // Its jobs, each linked to its arm and run.
+    for (size_t a = 0; a < experiment.arms.size(); ++a) {
+      for (size_t r = 0; r < experiment.arms[a].jobs.size(); ++r) {
+        Result<int64_t> job_id = internal::InsertJob(connection, experiment.arms[a].jobs[r]);
+        if (!job_id) return job_id.error();
+        Status linked = connection.Run(
+            "INSERT INTO experiment_jobs (experiment_id, arm_index, arm, run, job_id) VALUES (?, ?, ?, ?, ?)",
+            experiment_id, static_cast<int64_t>(a), arms[a], static_cast<int64_t>(r), *job_id);
+        if (!linked) return linked.error();
+      }
+    }
+    return LoadExperiment(connection, experiment_id);
+  });
+}
+
+Result<ExperimentRecord> Store::GetExperiment(int64_t experiment_id) const {
+  return Read<ExperimentRecord>(
+      [&](Connection& connection) { return LoadExperiment(connection, experiment_id); });
+}
+
+Result<Page<ExperimentRecord>> Store::ListExperiments(int64_t limit, std::string_view page_token) const {
+  if (Status checked = internal::CheckLimit(limit, "limit"); !checked) return checked.error();
+  std::optional<int64_t> before_id;
+  if (!page_token.empty()) {
+    Result<int64_t> id = internal::ParseIdPageToken(page_token);
+    if (!id) return id.error();
+    before_id = *id;
+  }
+
+  return Read<Page<ExperimentRecord>>([&](Connection& connection) -> Result<Page<ExperimentRecord>> {
+    // Newest first, keyset-paginated by id; one id past the page tells whether another follows.
+    Result<Statement> query = connection.Prepare(
+        "SELECT id FROM experiments WHERE (?1 IS NULL OR id < ?1) ORDER BY id DESC LIMIT ?2");
+    if (!query) return query.error();
+    if (Status bound = query->BindAll(before_id, limit + 1); !bound) return bound.error();
+    std::vector<int64_t> ids;
+    for (;;) {
+      Result<bool> row = query->Step();
+      if (!row) return row.error();
+      if (!*row) break;
+      ids.push_back(query->Int(0));
+    }
+    Page<ExperimentRecord> page;
+    for (int64_t id : ids) {
+      if (static_cast<int64_t>(page.items.size()) == limit) {
+        page.next_page_token = FormatId(page.items.back().id);
+        break;
+      }
+      Result<ExperimentRecord> experiment = LoadExperiment(connection, id);
+      if (!experiment) return experiment.error();
+      page.items.push_back(std::move(experiment).value());
+    }
+    return page;
+  });
+}
+
+Status Store::DeleteExperiment(int64_t experiment_id) {
+  return Write<Done>("DeleteExperiment", [&](Connection& connection) -> Status {
+    Result<ExperimentRecord> experiment = LoadExperiment(connection, experiment_id);
+    if (!experiment) return experiment.error();
+
+    // None of its jobs may be running.
+    Result<Statement> running = connection.Prepare(
+        "SELECT j.id FROM experiment_jobs e JOIN jobs j ON j.id = e.job_id "
+        "WHERE e.experiment_id = ? AND j.state = 'running' LIMIT 1");
+    if (!running) return running.error();
+    if (Status bound = running->BindAll(experiment_id); !bound) return bound;
+    Result<bool> row = running->Step();
+    if (!row) return row.error();
+    if (*row) {
+      return Conflict("state", "job " + FormatId(running->Int(0)) + " of experiment " +
+                                   FormatId(experiment_id) + " is running; cancel or pause it first");
+    }
+
+    // Its jobs (with their children and links), then the experiment itself.
+    Status jobs = connection.Run(
+        "DELETE FROM jobs WHERE id IN (SELECT job_id FROM experiment_jobs WHERE experiment_id = ?)",
+        experiment_id);
+    if (!jobs) return jobs;
+    return connection.Run("DELETE FROM experiments WHERE id = ?", experiment_id);
+  });
+}
+
+}  // namespace store

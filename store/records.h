@@ -1,0 +1,241 @@
+// Plain records read from and written to the store. JSON columns are carried as nlohmann::json; ids are
+// SQLite integers (1 and up) that the API shows as decimal strings (FormatId, ParseId in store/store.h).
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "store/error.h"
+
+namespace store {
+
+// The life cycle of a job (DESIGN.md §10): queued -> running -> completed | failed | cancelled, plus
+// paused (by request) and interrupted (found running at start-up). The store checks only that a
+// transition starts from a state the caller allows (Store::TransitionJob); the graph is the server's.
+enum class JobState { kQueued, kRunning, kPaused, kInterrupted, kCompleted, kFailed, kCancelled };
+
+// What a job does: an optimisation run, or the evaluation of a stored policy on a set of seeds.
+enum class JobKind { kOptimize, kEvaluate };
+
+// The wire and column names of states and kinds: "queued", "running", ..., "optimize", "evaluate".
+std::string_view ToString(JobState state);
+std::string_view ToString(JobKind kind);
+
+// Parses a wire name; "invalid_argument" (field "state" or "kind") for anything else.
+Result<JobState> ParseJobState(std::string_view name);
+Result<JobKind> ParseJobKind(std::string_view name);
+
+// A job's progress as GET /v1/jobs/{id} shows it. `generation` is the number of the last committed
+// generation (0 before the first: generations are numbered from 1); `evaluations` counts evaluations
+// committed so far; `best_fitness_m` is the best fitness so far (absent before the first generation);
+// `eta_s` is the runner's estimate of the remaining wall time (absent when unknown).
+struct JobProgress {
+  int64_t generation = 0;
+  int64_t evaluations = 0;
+  std::optional<double> best_fitness_m;
+  std::optional<double> eta_s;
+};
+
+// The input of Store::CreateJob. `spec` is the job spec with defaults filled in (a JSON object).
+struct NewJob {
+  JobKind kind = JobKind::kOptimize;
+  std::string name;
+  nlohmann::json spec = nlohmann::json::object();
+  JobState state = JobState::kQueued;
+};
+
+// One row of `jobs`. Timestamps are UTC ISO 8601 with milliseconds ("2024-05-01T12:34:56.789Z").
+struct JobRecord {
+  int64_t id = 0;
+  JobKind kind = JobKind::kOptimize;
+  std::string name;
+  nlohmann::json spec;
+  JobState state = JobState::kQueued;
+  JobProgress progress;
+  std::optional<std::string> heartbeat_at;  // last commit or Store::Heartbeat while running
+  std::optional<std::string> error;         // why the job failed, when it did
+  std::string created_at;
+  std::string updated_at;
+};
+
+// One line of a job's event log: state changes ("state", "queued -> running: started"), budget
+// extensions ("extend"), and whatever the runner records (Store::AddEvent).
+struct EventRecord {
+  int64_t id = 0;
+  int64_t job_id = 0;
+  std::string at;
+  std::string kind;
+  std::string message;
+};
+
+// The statistics of one generation (a history row, DESIGN.md §12). `generation` counts from 1;
+// `evaluations` is the job's cumulative evaluation count at the end of this generation; `best_m`,
+// `mean_m`, `median_m`, `worst_m` are over this generation's scores; `best_so_far_m` over the whole run;
+// `wall_s` is the generation's wall time. A NaN fitness is stored as NULL and read back as NaN.
+struct GenerationStats {
+  int64_t generation = 0;
+  int64_t evaluations = 0;
+  double best_m = 0;
+  double best_so_far_m = 0;
+  double mean_m = 0;
+  double median_m = 0;
+  double worst_m = 0;
+  double wall_s = 0;
+};
+
+// A checkpoint: the complete optimiser state (RNG included) after `generation`, as the optimiser's
+// save() produced it, plus the version of that state's format. Stored compactly as MessagePack, which
+// keeps every double bit for bit, infinities and NaN included, and carries binary values.
+struct Checkpoint {
+  int64_t schema_version = 1;
+  nlohmann::json state;
+};
+
+// A stored checkpoint.
+struct CheckpointRecord {
+  int64_t job_id = 0;
+  int64_t generation = 0;
+  int64_t schema_version = 1;
+  nlohmann::json state;
+  std::string created_at;
+};
+
+// The input of a policy: `policy` is its body (a JSON object with "cables" and/or "genome", DESIGN.md
+// §12); the rest describes where it came from. `generation` and `fitness_m` are absent for an import
+// that does not state them; condition, robot and episode are JSON (null when not given).
+struct NewPolicy {
+  nlohmann::json policy = nlohmann::json::object();
+  std::optional<double> fitness_m;
+  std::optional<int64_t> generation;
+  nlohmann::json condition;
+  nlohmann::json robot;
+  nlohmann::json episode;
+};
+
+// One row of `policies`: the best policy of a job (job_id set, one row per job, updated in place so its
+// id is stable) or an imported policy (job_id absent).
+struct PolicyRecord {
+  int64_t id = 0;
+  std::optional<int64_t> job_id;
+  std::optional<int64_t> generation;
+  std::optional<double> fitness_m;
+  nlohmann::json policy;
+  nlohmann::json condition;
+  nlohmann::json robot;
+  nlohmann::json episode;
+  std::string created_at;
+  std::string updated_at;
+};
+
+// One evaluation of one generation, kept so that an NLopt job can replay its recorded prefix (DESIGN.md
+// §9). `idx` is the evaluation's index within its generation (0 and up); `genome` is the normalised
+// genome, stored as raw IEEE-754 doubles, so it reads back bit for bit; `score` is its fitness (m).
+struct EvaluationRow {
+  int64_t idx = 0;
+  std::vector<double> genome;
+  double score = 0;
+  uint64_t seed = 0;
+};
+
+// A stored evaluation row with its generation.
+struct EvaluationRecord {
+  int64_t generation = 0;
+  int64_t idx = 0;
+  std::vector<double> genome;
+  double score = 0;
+  uint64_t seed = 0;
+};
+
+// Everything one generation produces, written by Store::CommitGeneration in one transaction.
+// `checkpoint` is normally present every generation (the runner resumes from the latest one);
+// `best_policy` is present when the best policy improved in this generation; `evaluations` holds this
+// generation's evaluations (needed for NLopt, optional for the others). The job's progress becomes
+// {stats.generation, stats.evaluations, best_fitness_m (stats.best_so_far_m when absent), eta_s}.
+struct GenerationCommit {
+  GenerationStats stats;
+  std::optional<Checkpoint> checkpoint;
+  std::optional<NewPolicy> best_policy;
+  std::vector<EvaluationRow> evaluations;
+  std::optional<double> best_fitness_m;
+  std::optional<double> eta_s;
+  // The states in which the job may take the commit; anything else is a "conflict" (a job cancelled or
+  // paused while its generation ran does not take it).
+  std::vector<JobState> allowed_states = {JobState::kRunning};
+};
+
+// What Store::CommitGeneration did. `replayed` is true when the generation was already committed with
+// the same statistics, so nothing was written; `best_policy_id` is the id of the job's best policy after
+// the commit (absent when the job has none yet).
+struct CommitOutcome {
+  bool replayed = false;
+  std::optional<int64_t> best_policy_id;
+};
+
+// One evaluation result of an evaluation job: `evaluation` is the §12 evaluation object of seed `seed`;
+// `idx` orders the results (0 and up).
+struct EvaluationResult {
+  int64_t idx = 0;
+  uint64_t seed = 0;
+  nlohmann::json evaluation;
+};
+
+// One arm of a new experiment: `arm` describes it (e.g. {"algorithm.name": "ccea"}), `jobs` holds one
+// job per run, in run order.
+struct NewExperimentArm {
+  nlohmann::json arm;
+  std::vector<NewJob> jobs;
+};
+
+// The input of Store::CreateExperiment (POST /v1/experiments): the base job spec, the varied fields, the
+// number of runs per arm, and the arms with their jobs (each arm has exactly `runs` jobs).
+struct NewExperiment {
+  std::string name;
+  nlohmann::json base = nlohmann::json::object();
+  nlohmann::json vary = nlohmann::json::object();
+  int64_t runs = 1;
+  std::vector<NewExperimentArm> arms;
+};
+
+// One job of an experiment: its arm (index and description), its run index (0 and up) and its job id.
+struct ExperimentJob {
+  int64_t arm_index = 0;
+  nlohmann::json arm;
+  int64_t run = 0;
+  int64_t job_id = 0;
+};
+
+// One row of `experiments` with its jobs ordered by (arm_index, run).
+struct ExperimentRecord {
+  int64_t id = 0;
+  std::string name;
+  nlohmann::json base;
+  nlohmann::json vary;
+  int64_t runs = 0;
+  std::vector<ExperimentJob> jobs;
+  std::string created_at;
+  std::string updated_at;
+};
+
+// One page of a list: the items and the opaque token of the next page (empty on the last page).
+template <class T>
+struct Page {
+  std::vector<T> items;
+  std::string next_page_token;
+};
+
+// The API shapes of DESIGN.md §12, ids as decimal strings: the job resource {"id", "name", "kind",
+// "state", "spec", "progress", "created_at", "updated_at", "heartbeat_at", "error"}; the history row;
+// the policy {"id", policy body..., "fitness_m", "job_id", "generation", "condition", "robot", "episode",
+// "created_at"}; the event; the experiment with its jobs.
+void to_json(nlohmann::json& j, const JobProgress& progress);
+void to_json(nlohmann::json& j, const JobRecord& job);
+void to_json(nlohmann::json& j, const GenerationStats& stats);
+void to_json(nlohmann::json& j, const PolicyRecord& policy);
+void to_json(nlohmann::json& j, const EventRecord& event);
+void to_json(nlohmann::json& j, const ExperimentRecord& experiment);
+
+}  // namespace store

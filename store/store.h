@@ -1,0 +1,295 @@
+// The SQLite store of tensegrityd (DESIGN.md §10): jobs, per-generation history, checkpoints, best
+// policies, evaluations, event logs, evaluation results and experiments, in one database file.
+//
+// Durability: WAL journal, synchronous=FULL, foreign keys on. Every write method is one transaction; a
+// method that returns success has committed, and its effect survives kill -9 and power loss. A method
+// that fails has rolled back: the database holds everything or nothing of it.
+//
+// Thread safety: a Store is safe to call from any number of threads at once. Writes go through one
+// writer connection, serialised by a mutex; reads take a connection of their own from a small pool, so
+// that a read never waits for a running write (WAL readers see the last committed state).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "store/error.h"
+#include "store/records.h"
+
+namespace store {
+
+namespace internal {
+class Connection;
+class ReaderPool;
+}  // namespace internal
+
+// Parses an id as the API shows it: 1 to 18 ASCII decimal digits, no leading zero (so "0" and "007"
+// are refused and every id has one spelling). Anything else (signs, spaces, dots, slashes, "..",
+// percent escapes, NUL, 19 digits) is "invalid_id" with field "id". The server validates every id from
+// a path or query through this before it reaches SQL.
+Result<int64_t> ParseId(std::string_view text);
+
+// The API spelling of an id: its decimal digits.
+std::string FormatId(int64_t id);
+
+// A simulated disk failure for fault-injection tests: the write fails as if SQLite had returned
+// SQLITE_IOERR (kIoError) or SQLITE_FULL (kDiskFull).
+enum class InjectedFault { kNone, kIoError, kDiskFull };
+
+// Called before every write step on the writer connection: each sqlite3_step of a statement that writes
+// (sqlite3_stmt_readonly false, migrations included) and each COMMIT, with that statement's SQL. Return
+// kNone to let it run; anything else makes it fail without running, and the operation rolls back and
+// returns "io_error". Runs on the writing thread with the write mutex held.
+using FaultHook = std::function<InjectedFault(std::string_view sql)>;
+
+// Called before every write, sync and truncate that the writer connection makes to the database's files,
+// with the operation and the file ("write /path/t.db-wal", "sync /path/t.db-wal", "truncate ..."). Return
+// kNone to let it run; anything else fails that file call as a failing disk would (SQLITE_IOERR_WRITE,
+// _FSYNC, _TRUNCATE, or SQLITE_FULL), deep inside SQLite, which then reports the error (a failed
+// checkpoint after a commit does not fail the commit: the WAL still holds it). Runs with the write mutex
+// held, or in the Store's destructor (the final checkpoint).
+using FileFaultHook = std::function<InjectedFault(std::string_view operation)>;
+
+// Called inside every write transaction just before its COMMIT, with the name of the operation
+// ("CommitGeneration", "TransitionJob", ...), on the writing thread with the write mutex held. Tests use
+// it to hold a transaction open while reads run on other threads.
+using BeforeCommitHook = std::function<void(std::string_view operation)>;
+
+// How to open a store. The defaults are the daemon's.
+struct StoreOptions {
+  // How long a statement waits for another process's lock before it fails with "busy".
+  int busy_timeout_ms = 5000;
+  // Checkpoints kept per job besides the latest (so at most checkpoint_retention + 1 are kept). >= 0.
+  int checkpoint_retention = 3;
+  // Read connections kept open for reuse (more are opened when more threads read at once). >= 0.
+  int max_idle_readers = 4;
+  // Caps the database file at this many pages (PRAGMA max_page_count; page size 4096 B), past which
+  // writes fail with "io_error" (database full). 0 keeps SQLite's limit.
+  int64_t max_page_count = 0;
+  // Test hooks (see the types); empty in the daemon.
+  FaultHook fault_hook = nullptr;
+  FileFaultHook file_fault_hook = nullptr;
+  BeforeCommitHook before_commit_hook = nullptr;
+};
+
+// Which jobs Store::ListJobs returns: those in any of `states` (all when empty) and of `kind` (any when
+// absent), newest first, at most `limit` (1..kMaxListLimit) after the position `page_token` (from the
+// previous page; empty for the first page).
+struct JobQuery {
+  std::vector<JobState> states;
+  std::optional<JobKind> kind;
+  int64_t limit = 50;
+  std::string page_token;
+};
+
+// The order of Store::ListPolicies.
+enum class PolicySort {
+  kFitnessDesc,  // best fitness first, policies without a fitness last; ties newest first
+  kCreatedDesc,  // newest first
+};
+
+// Which policies Store::ListPolicies returns: those of `job_id` (all when absent), in `sort` order, at
+// most `limit` (1..kMaxListLimit) after `page_token`.
+struct PolicyQuery {
+  std::optional<int64_t> job_id;
+  PolicySort sort = PolicySort::kFitnessDesc;
+  int64_t limit = 50;
+  std::string page_token;
+};
+
+// The largest page a list returns.
+inline constexpr int64_t kMaxListLimit = 1000;
+
+// A state change of Store::TransitionJob: the job moves to `to` only if it is in one of `allowed_from`.
+// `error`, when present, becomes the job's error (an empty string clears it). `message` goes into the
+// event row.
+struct JobTransition {
+  std::vector<JobState> allowed_from;
+  JobState to = JobState::kQueued;
+  std::optional<std::string> error;
+  std::string message;
+};
+
+// A change of a job's spec (POST /v1/jobs/{id}/extend): the job takes `spec` (its complete new spec)
+// and, when `to` is present, moves to that state, provided it is in one of `allowed_from`.
+struct SpecUpdate {
+  nlohmann::json spec;
+  std::vector<JobState> allowed_from;
+  std::optional<JobState> to;
+  std::string message;
+};
+
+// The SQLite settings of the writer connection, for diagnostics and tests: journal_mode ("wal"),
+// foreign_keys (true), synchronous (2 = FULL), busy_timeout_ms.
+struct ConnectionSettings {
+  std::string journal_mode;
+  bool foreign_keys = false;
+  int64_t synchronous = 0;
+  int64_t busy_timeout_ms = 0;
+};
+
+// The store. Create it with Open; every method returns a Result and never throws.
+class Store {
+ public:
+  // Opens (creating if needed) the database at `path`, sets WAL, synchronous=FULL, foreign keys and the
+  // busy timeout, and applies the embedded migrations that are newer than the file's schema version, all
+  // in one transaction. Errors: "io_error" (cannot open or create, read-only file, disk failure),
+  // "unsupported_schema" (the file's schema version is newer than this binary's), "corrupt" (not a
+  // database), "busy", "invalid_argument" (bad options, or a path where WAL is impossible such as
+  // ":memory:").
+  static Result<std::unique_ptr<Store>> Open(const std::string& path, StoreOptions options = {});
+
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  // The schema version this binary writes (the number of its newest migration).
+  static int64_t LatestSchemaVersion();
+
+  // The schema version of the open database (PRAGMA user_version).
+  Result<int64_t> SchemaVersion() const;
+
+  // The writer connection's settings (waits for a running write to finish).
+  Result<ConnectionSettings> Settings();
+
+  // PRAGMA integrity_check: "ok" for a sound database, else SQLite's findings, one per line.
+  Result<std::string> IntegrityCheck() const;
+
+  // --- jobs ------------------------------------------------------------------------------------------
+
+  // Creates a job (and its "created" event) and returns it. "invalid_argument" when spec is not an object.
+  Result<JobRecord> CreateJob(const NewJob& job);
+
+  // The job `id`; "not_found" when there is none.
+  Result<JobRecord> GetJob(int64_t id) const;
+
+  // A page of jobs (see JobQuery); "invalid_argument" for a limit out of range, "invalid_id" (field
+  // "page_token") for a token this store did not hand out.
+  Result<Page<JobRecord>> ListJobs(const JobQuery& query) const;
+
+  // Every job in one of `states`, oldest first (start-up recovery).
+  Result<std::vector<JobRecord>> ListJobsInStates(std::span<const JobState> states) const;
+
+  // Compare-and-set of a job's state: moves job `id` to transition.to if it is in one of
+  // transition.allowed_from, and records a "state" event, in one transaction. Moving to running also
+  // sets the heartbeat. Returns the updated job. "not_found"; "conflict" when the job is in another
+  // state (the message names it).
+  Result<JobRecord> TransitionJob(int64_t id, const JobTransition& transition);
+
+  // Replaces job `id`'s spec (and state, see SpecUpdate) if it is in one of update.allowed_from, with an
+  // "extend" event, in one transaction. Returns the updated job. "not_found", "conflict",
+  // "invalid_argument" (spec not an object).
+  Result<JobRecord> UpdateJobSpec(int64_t id, const SpecUpdate& update);
+
+  // Sets job `id`'s heartbeat to now (and its eta when given). "not_found".
+  Status Heartbeat(int64_t id, std::optional<double> eta_s = std::nullopt);
+
+  // Deletes job `id` and everything of it (history, checkpoints, best policy, evaluations, events,
+  // results, experiment links). "not_found"; "conflict" while it is running.
+  Status DeleteJob(int64_t id);
+
+  // Appends an event to job `id`'s log. "not_found".
+  Status AddEvent(int64_t id, std::string_view kind, std::string_view message);
+
+  // Job `id`'s events with ids above `after_event_id`, oldest first, at most `limit` (1..kMaxListLimit).
+  Result<std::vector<EventRecord>> ListEvents(int64_t id, int64_t after_event_id = 0,
+                                              int64_t limit = kMaxListLimit) const;
+
+  // --- generations -----------------------------------------------------------------------------------
+
+  // Commits generation commit.stats.generation of job `id` in ONE transaction: its statistics row, the
+  // checkpoint (pruning all but the newest checkpoint_retention + 1), the best-policy upsert, the
+  // evaluation rows, the job's progress and heartbeat. Either all of it is stored or, on any error,
+  // none of it.
+  //
+  // Generations are consecutive from 1: a new generation must be the job's last committed generation +
+  // 1 ("conflict" for a gap). Replaying a generation already committed (a runner recomputing after a
+  // crash) is an error-free no-op when its statistics equal the stored ones bit for bit (wall_s aside),
+  // reported as outcome.replayed; if they differ it is a "conflict" (the run is not deterministic).
+  // Errors: "not_found"; "conflict" (job not in commit.allowed_states, gap, mismatching replay);
+  // "invalid_argument" (generation < 1, negative counts, duplicate or negative evaluation idx,
+  // non-object JSON); "io_error" and the other storage errors.
+  Result<CommitOutcome> CommitGeneration(int64_t id, const GenerationCommit& commit);
+
+  // Job `id`'s history rows with generation > after, in order, at most `limit` (>= 1). "not_found".
+  Result<std::vector<GenerationStats>> ListGenerations(int64_t id, int64_t after = 0,
+                                                       int64_t limit = INT64_MAX) const;
+
+  // Job `id`'s newest checkpoint, absent when it has none. "not_found"; "corrupt" when it cannot be
+  // decoded.
+  Result<std::optional<CheckpointRecord>> LatestCheckpoint(int64_t id) const;
+
+  // The generations of job `id`'s stored checkpoints, ascending. "not_found".
+  Result<std::vector<int64_t>> ListCheckpointGenerations(int64_t id) const;
+
+  // Job `id`'s evaluation rows of generations > after_generation, ordered by (generation, idx): the
+  // recorded prefix an NLopt job replays. "not_found".
+  Result<std::vector<EvaluationRecord>> ListEvaluations(int64_t id, int64_t after_generation = 0) const;
+
+  // --- policies --------------------------------------------------------------------------------------
+
+  // Job `id`'s best policy, absent when it has none yet. "not_found" when there is no such job.
+  Result<std::optional<PolicyRecord>> BestPolicy(int64_t id) const;
+
+  // The policy `policy_id`. "not_found".
+  Result<PolicyRecord> GetPolicy(int64_t policy_id) const;
+
+  // A page of policies (see PolicyQuery). "invalid_argument" (limit), "invalid_id" (page_token).
+  Result<Page<PolicyRecord>> ListPolicies(const PolicyQuery& query) const;
+
+  // Stores an imported policy (no job) and returns it. "invalid_argument" when policy.policy is not an
+  // object.
+  Result<PolicyRecord> ImportPolicy(const NewPolicy& policy);
+
+  // --- evaluation jobs -------------------------------------------------------------------------------
+
+  // Stores results of evaluation job `id` in one transaction; a result with an idx already stored
+  // replaces it (evaluations are deterministic, so a recomputed result is the same). "not_found",
+  // "invalid_argument" (negative idx, non-object evaluation).
+  Status AddEvaluationResults(int64_t id, std::span<const EvaluationResult> results);
+
+  // The results of evaluation job `id`, ordered by idx. "not_found".
+  Result<std::vector<EvaluationResult>> ListEvaluationResults(int64_t id) const;
+
+  // --- experiments -----------------------------------------------------------------------------------
+
+  // Creates an experiment with all its jobs (each with a "created" event) in one transaction and returns
+  // it. "invalid_argument" when runs < 1, an arm has other than `runs` jobs, or JSON is malformed.
+  Result<ExperimentRecord> CreateExperiment(const NewExperiment& experiment);
+
+  // The experiment `experiment_id` with its jobs. "not_found".
+  Result<ExperimentRecord> GetExperiment(int64_t experiment_id) const;
+
+  // A page of experiments, newest first, at most `limit` (1..kMaxListLimit) after `page_token`.
+  Result<Page<ExperimentRecord>> ListExperiments(int64_t limit = 50, std::string_view page_token = {}) const;
+
+  // Deletes an experiment and all its jobs. "not_found"; "conflict" while one of its jobs is running.
+  Status DeleteExperiment(int64_t experiment_id);
+
+ private:
+  Store(StoreOptions options, std::unique_ptr<internal::Connection> writer,
+        std::unique_ptr<internal::ReaderPool> readers);
+
+  // Runs `body` on the writer connection inside BEGIN IMMEDIATE ... COMMIT with the write mutex held,
+  // rolling back when body or COMMIT fails. `operation` names it for the before-commit hook.
+  template <class T, class Body>
+  Result<T> Write(std::string_view operation, Body&& body);
+
+  // Runs `body` on a pooled read connection inside one read transaction (one consistent snapshot).
+  template <class T, class Body>
+  Result<T> Read(Body&& body) const;
+
+  const StoreOptions options_;
+  std::mutex write_mutex_;
+  std::unique_ptr<internal::Connection> writer_;   // used only with write_mutex_ held
+  std::unique_ptr<internal::ReaderPool> readers_;  // thread-safe on its own
+};
+
+}  // namespace store

@@ -1,0 +1,127 @@
+// Pieces shared by the store's source files (internal to store/): the transaction templates of Store and
+// row helpers for jobs.
+#pragma once
+
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "store/db.h"
+#include "store/store.h"
+
+namespace store {
+
+template <class T, class Body>
+Result<T> Store::Write(std::string_view operation, Body&& body) {
+  std::lock_guard lock(write_mutex_);
+  internal::Connection& connection = *writer_;
+
+  // Take the write lock at once (IMMEDIATE), so that no statement inside can fail to upgrade it.
+  if (Status begin = connection.ExecDirect("BEGIN IMMEDIATE"); !begin) return begin.error();
+
+  // The body; any failure (or exception from a JSON library call) rolls everything back.
+  std::optional<Result<T>> result;
+  try {
+    result.emplace(body(connection));
+  } catch (const std::exception& e) {
+    result.emplace(Error{"internal", "", std::string(operation) + ": " + e.what()});
+  } catch (...) {
+    result.emplace(Error{"internal", "", std::string(operation) + ": unknown exception"});
+  }
+  if (!result->ok()) {
+    connection.RollbackIfActive();
+    return std::move(*result);
+  }
+
+  // Commit; a failed COMMIT leaves the transaction to be rolled back.
+  if (options_.before_commit_hook) options_.before_commit_hook(operation);
+  if (Status commit = connection.Commit(); !commit) {
+    connection.RollbackIfActive();
+    return commit.error();
+  }
+  return std::move(*result);
+}
+
+template <class T, class Body>
+Result<T> Store::Read(Body&& body) const {
+  Result<std::unique_ptr<internal::Connection>> leased = readers_->Acquire();
+  if (!leased) return leased.error();
+  std::unique_ptr<internal::Connection> connection = std::move(leased).value();
+
+  // One read transaction, so that the body's statements see one snapshot.
+  std::optional<Result<T>> result;
+  if (Status begin = connection->ExecDirect("BEGIN"); !begin) {
+    result.emplace(begin.error());
+  } else {
+    try {
+      result.emplace(body(*connection));
+    } catch (const std::exception& e) {
+      result.emplace(Error{"internal", "", std::string("reading: ") + e.what()});
+    } catch (...) {
+      result.emplace(Error{"internal", "", "reading: unknown exception"});
+    }
+  }
+  readers_->Release(std::move(connection));
+  return std::move(*result);
+}
+
+namespace internal {
+
+// The columns of a job row, in the order JobFromRow reads them.
+inline constexpr std::string_view kJobColumns =
+    "id, kind, name, spec, state, generation, evaluations, best_fitness_m, eta_s, heartbeat_at, error, "
+    "created_at, updated_at";
+
+// The job of the current row of a statement that selected kJobColumns.
+Result<JobRecord> JobFromRow(const Statement& row);
+
+// Job `id` as stored now; "not_found".
+Result<JobRecord> LoadJob(Connection& connection, int64_t id);
+
+// Job `id`'s state; "not_found".
+Result<JobState> LoadJobState(Connection& connection, int64_t id);
+
+// "not_found" unless job `id` exists.
+Status RequireJob(Connection& connection, int64_t id);
+
+// Inserts a job and its "created" event; returns its id.
+Result<int64_t> InsertJob(Connection& connection, const NewJob& job);
+
+// Appends an event to job `id`'s log.
+Status InsertEvent(Connection& connection, int64_t id, std::string_view kind, std::string_view message);
+
+// A policy's JSON columns, serialised before a transaction starts.
+struct PolicyText {
+  std::string policy, condition, robot, episode;
+};
+
+// The JSON columns of `policy`; "invalid_argument" (naming `field`.policy etc.) when the body is not an
+// object or a value cannot be serialised.
+Result<PolicyText> SerialisePolicy(const NewPolicy& policy, const std::string& field);
+
+// Inserts or updates job `id`'s best policy (one row per job, so its id stays the same); its generation
+// is policy.generation, else `generation`.
+Status UpsertBestPolicy(Connection& connection, int64_t id, const NewPolicy& policy, const PolicyText& text,
+                        int64_t generation);
+
+// "invalid_argument" (naming `field`) unless 1 <= limit <= kMaxListLimit.
+Status CheckLimit(int64_t limit, std::string_view field);
+
+// The ids of a page token that holds one id ("invalid_id", field "page_token", for anything else).
+Result<int64_t> ParseIdPageToken(std::string_view token);
+
+// "?, ?, ?" for n parameters (n >= 1).
+std::string Placeholders(size_t n);
+
+// "queued, paused": states for messages.
+std::string JoinStates(std::span<const JobState> states);
+
+// Whether `state` is one of `states`.
+bool Contains(std::span<const JobState> states, JobState state);
+
+}  // namespace internal
+}  // namespace store

@@ -1,0 +1,362 @@
+// Tests of store/jobs.cc: the job life cycle, lists, events and evaluation-job results.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <set>
+#include <span>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "store/store.h"
+#include "tests/store/store_test_util.h"
+
+namespace store {
+namespace {
+
+using testing::MakeCommit;
+using testing::MakeJob;
+using testing::Move;
+using testing::OpenOrDie;
+using testing::RawDb;
+using testing::TempDir;
+
+class StoreJobsTest : public ::testing::Test {
+ protected:
+  TempDir dir_;
+  std::string path_ = dir_.File("t.db");
+  std::unique_ptr<Store> store_ = OpenOrDie(path_);
+};
+
+TEST_F(StoreJobsTest, CreateThenGetReturnsTheSameJob) {
+  NewJob job = MakeJob("first");
+  JobRecord created = store_->CreateJob(job).value();
+  EXPECT_GE(created.id, 1);
+  EXPECT_EQ(created.name, "first");
+  EXPECT_EQ(created.kind, JobKind::kOptimize);
+  EXPECT_EQ(created.state, JobState::kQueued);
+  EXPECT_EQ(created.spec, job.spec);
+  EXPECT_EQ(created.progress.generation, 0);
+  EXPECT_EQ(created.progress.evaluations, 0);
+  EXPECT_FALSE(created.progress.best_fitness_m);
+  EXPECT_FALSE(created.error);
+  // UTC ISO 8601 with milliseconds: 2024-05-01T12:34:56.789Z is 24 characters.
+  EXPECT_EQ(created.created_at.size(), 24u) << created.created_at;
+  EXPECT_EQ(created.created_at.back(), 'Z');
+
+  JobRecord fetched = store_->GetJob(created.id).value();
+  EXPECT_EQ(fetched.id, created.id);
+  EXPECT_EQ(fetched.spec, created.spec);
+  EXPECT_EQ(fetched.created_at, created.created_at);
+
+  // The API shape carries the id as a string.
+  nlohmann::json resource = fetched;
+  EXPECT_EQ(resource["id"], FormatId(created.id));
+  EXPECT_EQ(resource["state"], "queued");
+  EXPECT_EQ(resource["progress"]["generation"], 0);
+  EXPECT_TRUE(resource["progress"]["best_fitness_m"].is_null());
+}
+
+TEST_F(StoreJobsTest, IdsAreNeverReused) {
+  const int64_t first = store_->CreateJob(MakeJob()).value().id;
+  ASSERT_TRUE(store_->DeleteJob(first).ok());
+  const int64_t second = store_->CreateJob(MakeJob()).value().id;
+  EXPECT_GT(second, first);
+}
+
+TEST_F(StoreJobsTest, UnknownJobIsNotFound) {
+  Result<JobRecord> job = store_->GetJob(12345);
+  ASSERT_FALSE(job.ok());
+  EXPECT_EQ(job.error().code, "not_found");
+  EXPECT_EQ(store_->TransitionJob(12345, Move({JobState::kQueued}, JobState::kRunning)).error().code,
+            "not_found");
+  EXPECT_EQ(store_->DeleteJob(12345).error().code, "not_found");
+  EXPECT_EQ(store_->Heartbeat(12345).error().code, "not_found");
+  EXPECT_EQ(store_->ListGenerations(12345).error().code, "not_found");
+  EXPECT_EQ(store_->LatestCheckpoint(12345).error().code, "not_found");
+  EXPECT_EQ(store_->BestPolicy(12345).error().code, "not_found");
+  EXPECT_EQ(store_->ListEvents(12345).error().code, "not_found");
+}
+
+TEST_F(StoreJobsTest, SpecMustBeAnObject) {
+  NewJob job = MakeJob();
+  job.spec = nlohmann::json::array();
+  Result<JobRecord> created = store_->CreateJob(job);
+  ASSERT_FALSE(created.ok());
+  EXPECT_EQ(created.error().code, "invalid_argument");
+  EXPECT_EQ(created.error().field, "spec");
+}
+
+TEST_F(StoreJobsTest, InvalidUtf8IsRefusedNotThrown) {
+  NewJob job = MakeJob();
+  job.spec["name"] = std::string("\xff\xfe");
+  Result<JobRecord> created = store_->CreateJob(job);
+  ASSERT_FALSE(created.ok());
+  EXPECT_EQ(created.error().code, "invalid_argument");
+}
+
+TEST_F(StoreJobsTest, PaginationVisitsEveryJobOnceNewestFirst) {
+  // 23 jobs in pages of 5: 5 + 5 + 5 + 5 + 3, with no duplicates and no gaps.
+  constexpr int kJobs = 23;
+  std::vector<int64_t> created;
+  for (int i = 0; i < kJobs; ++i)
+    created.push_back(store_->CreateJob(MakeJob(std::string("j").append(std::to_string(i)))).value().id);
+
+  std::vector<int64_t> seen;
+  JobQuery query;
+  query.limit = 5;
+  int pages = 0;
+  for (;;) {
+    Page<JobRecord> page = store_->ListJobs(query).value();
+    ++pages;
+    for (const JobRecord& job : page.items) seen.push_back(job.id);
+    if (page.next_page_token.empty()) break;
+    query.page_token = page.next_page_token;
+    ASSERT_LE(pages, kJobs) << "pagination does not end";
+  }
+  EXPECT_EQ(pages, 5);
+  std::vector<int64_t> expected(created.rbegin(), created.rend());
+  EXPECT_EQ(seen, expected);
+}
+
+TEST_F(StoreJobsTest, PaginationIsStableWhileJobsAreCreated) {
+  std::vector<int64_t> created;
+  for (int i = 0; i < 6; ++i) created.push_back(store_->CreateJob(MakeJob()).value().id);
+  JobQuery query;
+  query.limit = 4;
+  Page<JobRecord> first = store_->ListJobs(query).value();
+  ASSERT_EQ(first.items.size(), 4u);
+  // Jobs created between pages have higher ids and so belong to no later page.
+  for (int i = 0; i < 3; ++i) store_->CreateJob(MakeJob()).value();
+  query.page_token = first.next_page_token;
+  Page<JobRecord> second = store_->ListJobs(query).value();
+  ASSERT_EQ(second.items.size(), 2u);
+  EXPECT_TRUE(second.next_page_token.empty());
+  std::set<int64_t> seen;
+  for (const auto* page : {&first, &second}) {
+    for (const JobRecord& job : page->items) EXPECT_TRUE(seen.insert(job.id).second);
+  }
+  EXPECT_EQ(seen, std::set<int64_t>(created.begin(), created.end()));
+}
+
+TEST_F(StoreJobsTest, ListFiltersByStateAndKind) {
+  const int64_t a = store_->CreateJob(MakeJob("a")).value().id;
+  const int64_t b = store_->CreateJob(MakeJob("b")).value().id;
+  NewJob evaluation = MakeJob("c");
+  evaluation.kind = JobKind::kEvaluate;
+  const int64_t c = store_->CreateJob(evaluation).value().id;
+  ASSERT_TRUE(store_->TransitionJob(b, Move({JobState::kQueued}, JobState::kRunning)).ok());
+
+  JobQuery running;
+  running.states = {JobState::kRunning};
+  Page<JobRecord> page = store_->ListJobs(running).value();
+  ASSERT_EQ(page.items.size(), 1u);
+  EXPECT_EQ(page.items[0].id, b);
+
+  JobQuery queued_optimize;
+  queued_optimize.states = {JobState::kQueued};
+  queued_optimize.kind = JobKind::kOptimize;
+  page = store_->ListJobs(queued_optimize).value();
+  ASSERT_EQ(page.items.size(), 1u);
+  EXPECT_EQ(page.items[0].id, a);
+
+  JobQuery evaluate;
+  evaluate.kind = JobKind::kEvaluate;
+  page = store_->ListJobs(evaluate).value();
+  ASSERT_EQ(page.items.size(), 1u);
+  EXPECT_EQ(page.items[0].id, c);
+
+  std::vector<JobState> recover = {JobState::kRunning, JobState::kQueued};
+  std::vector<JobRecord> jobs = store_->ListJobsInStates(recover).value();
+  ASSERT_EQ(jobs.size(), 3u);
+  EXPECT_EQ(jobs[0].id, a);  // oldest first
+}
+
+TEST_F(StoreJobsTest, BadLimitsAndTokensAreRefused) {
+  JobQuery query;
+  for (int64_t limit : {int64_t{0}, int64_t{-1}, kMaxListLimit + 1}) {
+    query.limit = limit;
+    Result<Page<JobRecord>> page = store_->ListJobs(query);
+    ASSERT_FALSE(page.ok());
+    EXPECT_EQ(page.error().code, "invalid_argument");
+  }
+  query.limit = 10;
+  for (const char* token : {"x", "-1", "0", "1 OR 1=1", "../2", "1:2"}) {
+    query.page_token = token;
+    Result<Page<JobRecord>> page = store_->ListJobs(query);
+    ASSERT_FALSE(page.ok()) << token;
+    EXPECT_EQ(page.error().code, "invalid_id");
+    EXPECT_EQ(page.error().field, "page_token");
+  }
+}
+
+TEST_F(StoreJobsTest, TransitionIsACompareAndSet) {
+  const int64_t id = store_->CreateJob(MakeJob()).value().id;
+
+  // Allowed: queued -> running sets the heartbeat.
+  JobRecord running =
+      store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning, "started")).value();
+  EXPECT_EQ(running.state, JobState::kRunning);
+  EXPECT_TRUE(running.heartbeat_at);
+
+  // Not allowed: the job is no longer queued; nothing changes.
+  Result<JobRecord> again = store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning));
+  ASSERT_FALSE(again.ok());
+  EXPECT_EQ(again.error().code, "conflict");
+  EXPECT_NE(again.error().message.find("running"), std::string::npos) << again.error().message;
+  EXPECT_EQ(store_->GetJob(id).value().state, JobState::kRunning);
+
+  // Failing with an error records it; the event log tells the story.
+  JobTransition fail = Move({JobState::kRunning, JobState::kPaused}, JobState::kFailed, "disk full");
+  fail.error = "disk full";
+  JobRecord failed = store_->TransitionJob(id, fail).value();
+  EXPECT_EQ(failed.state, JobState::kFailed);
+  EXPECT_EQ(failed.error, "disk full");
+
+  std::vector<EventRecord> events = store_->ListEvents(id).value();
+  ASSERT_EQ(events.size(), 3u);
+  EXPECT_EQ(events[0].message, "created as queued");
+  EXPECT_EQ(events[1].message, "queued -> running: started");
+  EXPECT_EQ(events[2].message, "running -> failed: disk full");
+  EXPECT_EQ(events[2].kind, "state");
+
+  // An empty error clears it.
+  JobTransition retry = Move({JobState::kFailed}, JobState::kQueued);
+  retry.error = "";
+  EXPECT_FALSE(store_->TransitionJob(id, retry).value().error);
+}
+
+TEST_F(StoreJobsTest, ConcurrentTransitionsLetExactlyOneWin) {
+  // Two threads race to start the same queued job; the compare-and-set lets one of them win.
+  const int64_t id = store_->CreateJob(MakeJob()).value().id;
+  std::atomic<int> wins{0};
+  std::atomic<int> conflicts{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&] {
+      Result<JobRecord> result = store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning));
+      if (result.ok()) {
+        ++wins;
+      } else if (result.error().code == "conflict") {
+        ++conflicts;
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  EXPECT_EQ(wins.load(), 1);
+  EXPECT_EQ(conflicts.load(), 3);
+}
+
+TEST_F(StoreJobsTest, DeleteWhileRunningIsAConflict) {
+  const int64_t id = store_->CreateJob(MakeJob()).value().id;
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  Status deleted = store_->DeleteJob(id);
+  ASSERT_FALSE(deleted.ok());
+  EXPECT_EQ(deleted.error().code, "conflict");
+  EXPECT_TRUE(store_->GetJob(id).ok());
+}
+
+TEST_F(StoreJobsTest, DeleteCascadesToEveryChild) {
+  const int64_t id = store_->CreateJob(MakeJob()).value().id;
+  const int64_t other = store_->CreateJob(MakeJob("other")).value().id;
+  for (int64_t job : {id, other}) {
+    ASSERT_TRUE(store_->TransitionJob(job, Move({JobState::kQueued}, JobState::kRunning)).ok());
+    for (int64_t g = 1; g <= 3; ++g) ASSERT_TRUE(store_->CommitGeneration(job, MakeCommit(g)).ok());
+    ASSERT_TRUE(store_->TransitionJob(job, Move({JobState::kRunning}, JobState::kCompleted)).ok());
+  }
+  EvaluationResult result{0, 7, {{"distance_m", 1.5}}};
+  ASSERT_TRUE(store_->AddEvaluationResults(id, std::span(&result, 1)).ok());
+
+  ASSERT_TRUE(store_->DeleteJob(id).ok());
+  EXPECT_EQ(store_->GetJob(id).error().code, "not_found");
+
+  // Nothing of the deleted job is left; the other job is whole.
+  RawDb raw(path_);
+  const std::string job = FormatId(id);
+  for (const char* table :
+       {"generations", "checkpoints", "policies", "evaluations", "events", "evaluation_results"}) {
+    EXPECT_EQ(raw.Int(std::string("SELECT COUNT(*) FROM ") + table + " WHERE job_id = " + job), 0) << table;
+  }
+  EXPECT_EQ(store_->ListGenerations(other).value().size(), 3u);
+  EXPECT_TRUE(store_->BestPolicy(other).value());
+  EXPECT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
+}
+
+TEST_F(StoreJobsTest, UpdateSpecExtendsTheBudget) {
+  const int64_t id = store_->CreateJob(MakeJob()).value().id;
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kRunning}, JobState::kCompleted)).ok());
+
+  SpecUpdate update;
+  update.spec = store_->GetJob(id).value().spec;
+  update.spec["budget"]["generations"] = 110;
+  update.allowed_from = {JobState::kCompleted, JobState::kPaused, JobState::kRunning};
+  update.to = JobState::kQueued;
+  update.message = "+100 generations";
+  JobRecord extended = store_->UpdateJobSpec(id, update).value();
+  EXPECT_EQ(extended.spec["budget"]["generations"], 110);
+  EXPECT_EQ(extended.state, JobState::kQueued);
+  EXPECT_EQ(store_->ListEvents(id).value().back().kind, "extend");
+
+  // In a state not allowed: conflict, spec unchanged.
+  update.spec["budget"]["generations"] = 999;
+  update.allowed_from = {JobState::kCompleted};
+  Result<JobRecord> refused = store_->UpdateJobSpec(id, update);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, "conflict");
+  EXPECT_EQ(store_->GetJob(id).value().spec["budget"]["generations"], 110);
+}
+
+TEST_F(StoreJobsTest, HeartbeatUpdatesEta) {
+  const int64_t id = store_->CreateJob(MakeJob()).value().id;
+  ASSERT_TRUE(store_->Heartbeat(id, 12.5).ok());
+  JobRecord job = store_->GetJob(id).value();
+  EXPECT_TRUE(job.heartbeat_at);
+  EXPECT_EQ(job.progress.eta_s, 12.5);
+  // Without an eta the stored one stays.
+  ASSERT_TRUE(store_->Heartbeat(id).ok());
+  EXPECT_EQ(store_->GetJob(id).value().progress.eta_s, 12.5);
+}
+
+TEST_F(StoreJobsTest, EventsPageByAfterId) {
+  const int64_t id = store_->CreateJob(MakeJob()).value().id;
+  for (int i = 0; i < 5; ++i)
+    ASSERT_TRUE(store_->AddEvent(id, "note", std::string("n").append(std::to_string(i))).ok());
+  std::vector<EventRecord> first = store_->ListEvents(id, 0, 3).value();
+  ASSERT_EQ(first.size(), 3u);
+  std::vector<EventRecord> rest = store_->ListEvents(id, first.back().id).value();
+  ASSERT_EQ(rest.size(), 3u);  // 1 creation event + 5 notes = 6
+  EXPECT_EQ(rest.back().message, "n4");
+}
+
+TEST_F(StoreJobsTest, EvaluationResultsRoundTripAndReplace) {
+  NewJob job = MakeJob("eval");
+  job.kind = JobKind::kEvaluate;
+  const int64_t id = store_->CreateJob(job).value().id;
+  // Seeds are unsigned 64-bit: the largest must survive the signed column.
+  std::vector<EvaluationResult> results = {{1, UINT64_MAX, {{"distance_m", 2.0}}},
+                                           {0, 3, {{"distance_m", 1.0}}}};
+  ASSERT_TRUE(store_->AddEvaluationResults(id, results).ok());
+  std::vector<EvaluationResult> stored = store_->ListEvaluationResults(id).value();
+  ASSERT_EQ(stored.size(), 2u);
+  EXPECT_EQ(stored[0].idx, 0);
+  EXPECT_EQ(stored[1].seed, UINT64_MAX);
+  EXPECT_EQ(stored[1].evaluation["distance_m"], 2.0);
+
+  // The same idx again replaces the result.
+  EvaluationResult again{0, 3, {{"distance_m", 1.25}}};
+  ASSERT_TRUE(store_->AddEvaluationResults(id, std::span(&again, 1)).ok());
+  stored = store_->ListEvaluationResults(id).value();
+  ASSERT_EQ(stored.size(), 2u);
+  EXPECT_EQ(stored[0].evaluation["distance_m"], 1.25);
+
+  // A bad result refuses the whole batch.
+  std::vector<EvaluationResult> bad = {{5, 1, {{"distance_m", 1.0}}}, {-1, 1, nlohmann::json::object()}};
+  Status refused = store_->AddEvaluationResults(id, bad);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().field, "results[1].idx");
+  EXPECT_EQ(store_->ListEvaluationResults(id).value().size(), 2u);
+}
+
+}  // namespace
+}  // namespace store
