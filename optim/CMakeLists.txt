@@ -1,1 +1,20 @@
-# owned by the optim work; filled in as the module lands
+# optim/: optimisers behind one ask/tell interface, and the parallel batch evaluator (DESIGN.md §2, §8, §9).
+add_library(tensegrity_optim STATIC
+  rng.cc
+  json_util.cc
+  config.cc
+  optimizer.cc
+  random_search.cc
+  centralized.cc
+  ccea.cc
+  handcoded.cc
+  nlopt_optimizer.cc
+  cmaes.cc
+  evaluator.cc
+  driver.cc
+)
+target_include_directories(tensegrity_optim PUBLIC ${PROJECT_SOURCE_DIR})
+# NLopt's C++ API (nlopt.hpp) is header-only over the C library, so the C library target suffices.
+target_link_libraries(tensegrity_optim
+  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE PkgConfig::NLOPT)

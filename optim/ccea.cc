@@ -1,0 +1,233 @@
+// `ccea` (DESIGN.md §8): cooperative coevolution, one agent per cable with its own population of short
+// genomes (Iscen et al. 2013, Algorithm 1). See optim/ccea.h for the steps.
+#include "optim/ccea.h"
+
+#include <algorithm>
+#include <stdexcept>
+#include <utility>
+
+#include "optim/algorithms.h"
+#include "optim/json_util.h"
+
+namespace optim::internal {
+
+void to_json(nlohmann::json& j, const CceaMember& member) {
+  j = nlohmann::json{{"genes", member.genes},
+                     {"fitness", ScoreToJson(member.fitness)},
+                     {"history_sum", ScoreToJson(member.history_sum)},
+                     {"history_count", member.history_count}};
+}
+
+void to_json(nlohmann::json& j, const CceaState& state) {
+  j = nlohmann::json{{"agents", state.agents}, {"teams", state.teams}, {"rng", state.rng}};
+}
+
+CceaState CceaStateFromJson(const nlohmann::json& j, const AlgorithmConfig& config) {
+  CceaState state;
+  const auto& agents = j.at("agents");
+  if (!agents.is_array() || agents.size() != static_cast<size_t>(config.agents)) {
+    throw std::invalid_argument("state.agents must have `agents` entries");
+  }
+  for (const auto& agent : agents) {
+    if (!agent.is_array() || agent.size() != static_cast<size_t>(config.population)) {
+      throw std::invalid_argument("every agent must have `population` members");
+    }
+    std::vector<CceaMember> members;
+    for (const auto& m : agent) {
+      CceaMember member;
+      member.genes = GenesFromJson(m.at("genes"), static_cast<size_t>(config.genes_per_agent));
+      member.fitness = ScoreFromJson(m.at("fitness"));
+      member.history_sum = ScoreFromJson(m.at("history_sum"));
+      member.history_count = m.at("history_count").get<int64_t>();
+      if (member.history_count < 0) throw std::invalid_argument("negative history_count");
+      members.push_back(std::move(member));
+    }
+    state.agents.push_back(std::move(members));
+  }
+  state.teams = j.at("teams").get<std::vector<std::vector<int>>>();
+  if (state.teams.size() != static_cast<size_t>(config.samples)) {
+    throw std::invalid_argument("state.teams must have `samples` teams");
+  }
+  for (const auto& team : state.teams) {
+    if (team.size() != static_cast<size_t>(config.agents))
+      throw std::invalid_argument("a team needs one member per agent");
+    for (int m : team) {
+      if (m < 0 || m >= config.population) throw std::invalid_argument("team member index out of range");
+    }
+  }
+  state.rng = j.at("rng").get<Rng>();
+  return state;
+}
+
+CceaState CceaInitialState(const AlgorithmConfig& config, uint64_t seed) {
+  CceaState state;
+  state.rng = Rng(DerivedSeed(kCceaDomain, seed, 0));
+  state.agents.resize(static_cast<size_t>(config.agents));
+  for (auto& agent : state.agents) {
+    for (int m = 0; m < config.population; ++m) {
+      CceaMember member;
+      member.genes = UniformGenome(config.genes_per_agent, state.rng);
+      agent.push_back(std::move(member));
+    }
+  }
+  state.teams = CceaDrawTeams(config, state.rng);
+  return state;
+}
+
+std::vector<Genome> CceaTeamGenomes(const CceaState& state) {
+  std::vector<Genome> genomes;
+  genomes.reserve(state.teams.size());
+  for (const auto& team : state.teams) {
+    Genome genome;
+    for (size_t a = 0; a < team.size(); ++a) {
+      const auto& genes = state.agents[a][static_cast<size_t>(team[a])].genes;
+      genome.insert(genome.end(), genes.begin(), genes.end());
+    }
+    genomes.push_back(std::move(genome));
+  }
+  return genomes;
+}
+
+void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
+                std::span<const double> team_scores, std::vector<std::vector<CceaMember>>& agents) {
+  OPTIM_DEMAND(teams.size() == team_scores.size());
+  // This call's scores per member: sum, max and count.
+  struct Tally {
+    double sum = 0.0;
+    double max = -HUGE_VAL;
+    int64_t count = 0;
+  };
+  std::vector<std::vector<Tally>> tallies(agents.size());
+  for (size_t a = 0; a < agents.size(); ++a) tallies[a].resize(agents[a].size());
+  for (size_t t = 0; t < teams.size(); ++t) {
+    const double score = SanitizeScore(team_scores[t]);
+    OPTIM_DEMAND(teams[t].size() == agents.size());
+    for (size_t a = 0; a < agents.size(); ++a) {
+      const auto m = static_cast<size_t>(teams[t][a]);
+      OPTIM_DEMAND(m < agents[a].size());
+      Tally& tally = tallies[a][m];
+      tally.sum += score;
+      tally.max = std::max(tally.max, score);
+      ++tally.count;
+      agents[a][m].history_sum += score;
+      ++agents[a][m].history_count;
+    }
+  }
+
+  // The new fitness of every member that was in a team; the others keep theirs.
+  for (size_t a = 0; a < agents.size(); ++a) {
+    for (size_t m = 0; m < agents[a].size(); ++m) {
+      const Tally& tally = tallies[a][m];
+      if (tally.count == 0) continue;
+      CceaMember& member = agents[a][m];
+      switch (fitness) {
+        case CceaFitness::kAverage:
+          member.fitness = tally.sum / static_cast<double>(tally.count);
+          break;
+        case CceaFitness::kLeniency:
+          member.fitness = tally.max;
+          break;
+        case CceaFitness::kHistorical:
+          member.fitness = member.history_sum / static_cast<double>(member.history_count);
+          break;
+      }
+    }
+  }
+}
+
+void CceaReplaceWorst(const AlgorithmConfig& config, std::vector<std::vector<CceaMember>>& agents, Rng& rng) {
+  for (auto& agent : agents) {
+    const int n = static_cast<int>(agent.size()), k = config.survivors;
+    OPTIM_DEMAND(2 * k <= n);
+    std::vector<double> fitness;
+    for (const auto& member : agent) fitness.push_back(member.fitness);
+    const std::vector<int> order = RankDescending(fitness);
+    for (int i = 0; i < k; ++i) {
+      const auto source = static_cast<size_t>(order[static_cast<size_t>(i)]);
+      CceaMember& child = agent[static_cast<size_t>(order[static_cast<size_t>(n - k + i)])];
+      child.genes = agent[source].genes;
+      MutateGenes(child.genes, config.mutation_scale, config.mutation_rate, rng);
+      child.fitness = -HUGE_VAL;
+      child.history_sum = 0.0;
+      child.history_count = 0;
+    }
+  }
+}
+
+std::vector<std::vector<int>> CceaDrawTeams(const AlgorithmConfig& config, Rng& rng) {
+  std::vector<std::vector<int>> teams(static_cast<size_t>(config.samples));
+  for (auto& team : teams) {
+    team.resize(static_cast<size_t>(config.agents));
+    for (int& member : team)
+      member = static_cast<int>(rng.UniformInt(static_cast<uint64_t>(config.population)));
+  }
+  return teams;
+}
+
+CceaState CceaTell(const AlgorithmConfig& config, CceaState state, std::span<const double> team_scores) {
+  CceaCredit(config.fitness, state.teams, team_scores, state.agents);
+  CceaReplaceWorst(config, state.agents, state.rng);
+  state.teams = CceaDrawTeams(config, state.rng);
+  return state;
+}
+
+namespace {
+
+class Ccea final : public Optimizer {
+ public:
+  Ccea(const AlgorithmConfig& config, int dimension, uint64_t seed)
+      : Optimizer(config, dimension, seed), state_(CceaInitialState(config, seed)) {}
+
+  std::vector<Genome> Ask() override { return CceaTeamGenomes(state_); }
+
+  void Tell(std::span<const double> scores) override {
+    OPTIM_DEMAND(scores.size() == state_.teams.size());
+    RecordScores(Ask(), scores);
+    state_ = CceaTell(config_, std::move(state_), scores);
+    ++generation_;
+  }
+
+  nlohmann::json Save() const override { return SaveEnvelope(state_); }
+
+  nlohmann::json population() const override {
+    nlohmann::json populations = nlohmann::json::array();
+    for (size_t a = 0; a < state_.agents.size(); ++a) {
+      nlohmann::json members = nlohmann::json::array();
+      for (const auto& member : state_.agents[a]) {
+        members.push_back(MemberView(member.genes, member.fitness, member.history_count));
+      }
+      populations.push_back({{"name", "agent " + std::to_string(a)}, {"members", std::move(members)}});
+    }
+    return {{"algorithm", "ccea"},
+            {"generation", generation_},
+            {"fitness", ToString(config_.fitness)},
+            {"populations", std::move(populations)}};
+  }
+
+  // Restores the state; throws std::exception when it is malformed.
+  void LoadState(const nlohmann::json& saved) {
+    LoadProgress(saved);
+    state_ = CceaStateFromJson(saved.at("state"), config_);
+    if (evaluations_ != generation_ * config_.samples) {
+      throw std::invalid_argument("evaluations must be generation x samples");
+    }
+  }
+
+ private:
+  CceaState state_;
+};
+
+}  // namespace
+
+std::unique_ptr<Optimizer> MakeCcea(const AlgorithmConfig& config, int dimension, uint64_t seed) {
+  return std::make_unique<Ccea>(config, dimension, seed);
+}
+
+Result<std::unique_ptr<Optimizer>> LoadCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                            const nlohmann::json& saved) {
+  auto optimizer = std::make_unique<Ccea>(config, dimension, seed);
+  optimizer->LoadState(saved);
+  return std::unique_ptr<Optimizer>(std::move(optimizer));
+}
+
+}  // namespace optim::internal

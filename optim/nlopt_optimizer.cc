@@ -1,0 +1,313 @@
+// `nlopt` (DESIGN.md §8-§9): any of the listed NLopt derivative-free algorithms, maximising over the box.
+//
+// NLopt has no ask/tell: nlopt::opt::optimize runs on a worker thread owned by the optimiser, seeded with
+// nlopt_srand in that thread (NLopt's generator is thread-local), and its objective callback hands each
+// point to Ask() and blocks until Tell() brings the score. Ask() returns a batch of one; a "generation"
+// is a block of `samples` consecutive evaluations (for history and checkpoints).
+//
+// Save() is the configuration plus the recorded list of (x, score), x exactly as NLopt proposed it (Ask()
+// hands out x clipped to [0, 1], which NLopt's bounded algorithms already respect). Load() replays: a
+// fresh NLopt run with the same seeds whose callback serves the recorded scores, checking that each
+// proposed point equals the recorded one bit for bit; a mismatch (or a run that ends before the records
+// do) makes Load() return a "replay_mismatch" Error naming the record. Then the run continues with new
+// points. NaN and infinite scores are passed to NLopt as the lowest / largest finite double.
+//
+// Runs and termination: run r (r = 0, 1, ...) starts at a uniform random point drawn from
+// DerivedSeed(kNloptStartDomain, seed, r) (so that the deterministic local algorithms differ between job
+// seeds; GN_DIRECT_L ignores it) after nlopt_srand(DerivedSeed(kNloptSrandDomain, seed, r)). When NLopt
+// ends a run by itself (a stopping tolerance such as xtol_rel, or round-off), the optimiser starts the
+// next run. Runs are a pure function of the seed and the scores, so replay reproduces them. GN_DIRECT_L is
+// deterministic and ignores the start point, so when its run ends the optimiser is exhausted (a restart
+// would repeat it point for point), and so is one whose run ends without asking any point. An NLopt error
+// (invalid arguments, out of memory, failure) is reported by failure() ("nlopt_failed").
+//
+// Destroying the optimiser stops NLopt mid-run (the blocked callback throws nlopt::forced_stop, which
+// NLopt's C++ wrapper turns into force_stop) and joins the worker thread.
+#include <algorithm>
+#include <condition_variable>
+#include <limits>
+#include <mutex>
+#include <nlopt.hpp>
+#include <stdexcept>
+#include <thread>
+#include <utility>
+
+#include "optim/algorithms.h"
+#include "optim/json_util.h"
+
+namespace optim::internal {
+namespace {
+
+nlopt::algorithm AlgorithmOf(const std::string& name) {
+  if (name == "GN_CRS2_LM") return nlopt::GN_CRS2_LM;
+  if (name == "GN_ISRES") return nlopt::GN_ISRES;
+  if (name == "GN_ESCH") return nlopt::GN_ESCH;
+  if (name == "LN_SBPLX") return nlopt::LN_SBPLX;
+  if (name == "LN_NELDERMEAD") return nlopt::LN_NELDERMEAD;
+  if (name == "LN_BOBYQA") return nlopt::LN_BOBYQA;
+  if (name == "LN_COBYLA") return nlopt::LN_COBYLA;
+  if (name == "GN_DIRECT_L") return nlopt::GN_DIRECT_L;
+  OPTIM_DEMAND(false);
+  return nlopt::GN_CRS2_LM;
+}
+
+// The value NLopt sees for a score: finite, NaN ranking worst.
+double ForNlopt(double score) {
+  if (std::isnan(score)) return std::numeric_limits<double>::lowest();
+  return std::clamp(score, std::numeric_limits<double>::lowest(), std::numeric_limits<double>::max());
+}
+
+// One evaluation as NLopt proposed it and the score it got.
+struct Record {
+  std::vector<double> x;
+  double score = 0.0;
+};
+
+class NloptOptimizer final : public Optimizer {
+ public:
+  // A fresh run (no records) or the replay of `records`; starts the worker thread.
+  NloptOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed, std::vector<Record> records)
+      : Optimizer(config, dimension, seed), records_(std::move(records)), replay_count_(records_.size()) {
+    // Progress as the recorded run had it.
+    for (const Record& record : records_) {
+      const Genome genome = ClipToBox(record.x);
+      RecordScores(std::span<const Genome>(&genome, 1), std::span<const double>(&record.score, 1));
+      generation_ = evaluations_ / config_.samples;
+    }
+    worker_ = std::thread([this] { WorkerMain(); });
+  }
+
+  ~NloptOptimizer() override {
+    {
+      std::lock_guard lock(mu_);
+      shutdown_ = true;
+    }
+    cv_.notify_all();
+    worker_.join();
+  }
+
+  std::vector<Genome> Ask() override {
+    std::unique_lock lock(mu_);
+    WaitSettled(lock);
+    if (!pending_) return {};
+    return {ClipToBox(*pending_)};
+  }
+
+  void Tell(std::span<const double> scores) override {
+    Genome genome;
+    {
+      std::unique_lock lock(mu_);
+      WaitSettled(lock);
+      if (!pending_) {
+        OPTIM_DEMAND(scores.empty());
+        return;
+      }
+      OPTIM_DEMAND(scores.size() == 1);
+      genome = ClipToBox(*pending_);
+      records_.push_back({std::move(*pending_), scores[0]});
+      pending_.reset();
+      score_ = scores[0];
+    }
+    cv_.notify_all();
+    RecordScores(std::span<const Genome>(&genome, 1), scores);
+    generation_ = evaluations_ / config_.samples;
+  }
+
+  nlohmann::json Save() const override {
+    nlohmann::json records = nlohmann::json::array();
+    {
+      std::lock_guard lock(mu_);
+      for (const Record& record : records_) {
+        records.push_back({{"x", record.x}, {"score", ScoreToJson(record.score)}});
+      }
+    }
+    return SaveEnvelope({{"records", std::move(records)}});
+  }
+
+  nlohmann::json population() const override {
+    std::unique_lock lock(mu_);
+    WaitSettled(lock);
+    // The most recent block of up to `samples` evaluations.
+    nlohmann::json members = nlohmann::json::array();
+    const size_t count = std::min(records_.size(), static_cast<size_t>(config_.samples));
+    for (size_t i = records_.size() - count; i < records_.size(); ++i) {
+      members.push_back(MemberView(ClipToBox(records_[i].x), records_[i].score, 1));
+    }
+    nlohmann::json view = {
+        {"algorithm", "nlopt"},
+        {"nlopt_algorithm", config_.nlopt_algorithm},
+        {"generation", generation_},
+        {"restarts", restarts_},
+        {"populations", {{{"name", "recent evaluations"}, {"members", std::move(members)}}}}};
+    if (pending_) view["pending"] = ClipToBox(*pending_);
+    return view;
+  }
+
+  int64_t batch_offset() const override { return evaluations_ % config_.samples; }
+
+  bool exhausted() const override {
+    std::unique_lock lock(mu_);
+    WaitSettled(lock);
+    return exhausted_;
+  }
+
+  std::optional<Error> failure() const override {
+    std::unique_lock lock(mu_);
+    WaitSettled(lock);
+    return failure_;
+  }
+
+  // After construction from records: waits until the replay is over and reports how it went.
+  std::optional<Error> ReplayResult() const {
+    std::unique_lock lock(mu_);
+    WaitSettled(lock);
+    if (failure_) return failure_;
+    if (served_ < replay_count_) {
+      return Error{"replay_mismatch", "state.records[" + std::to_string(served_) + "]",
+                   "NLopt ended before proposing the recorded point " + std::to_string(served_)};
+    }
+    return std::nullopt;
+  }
+
+ private:
+  // Waits until the worker has a new point waiting for a score, or has stopped.
+  void WaitSettled(std::unique_lock<std::mutex>& lock) const {
+    cv_.wait(lock, [&] { return pending_.has_value() || finished_; });
+  }
+
+  static double Callback(unsigned n, const double* x, double* /*grad*/, void* data) {
+    return static_cast<NloptOptimizer*>(data)->Objective(n, x);
+  }
+
+  // The objective NLopt calls on the worker thread: serves a recorded score while replaying, else hands
+  // the point over and waits for Tell(). Throws nlopt::forced_stop to end the run.
+  double Objective(unsigned n, const double* x) {
+    std::unique_lock lock(mu_);
+    // Once stopping, every call ends at once: some algorithms (e.g. CRS2 while building its population)
+    // keep calling the objective for a while after force_stop, and the first failure must be the one kept.
+    if (shutdown_ || failure_) throw nlopt::forced_stop();
+    const size_t index = served_++;
+    if (index < replay_count_) {
+      const Record& record = records_[index];
+      if (!BitEqual(std::span<const double>(x, n), record.x)) {
+        failure_ =
+            Error{"replay_mismatch", "state.records[" + std::to_string(index) + "].x",
+                  "NLopt proposed a different point than the recorded evaluation " + std::to_string(index)};
+        throw nlopt::forced_stop();
+      }
+      return ForNlopt(record.score);
+    }
+    pending_ = std::vector<double>(x, x + n);
+    cv_.notify_all();
+    cv_.wait(lock, [&] { return score_.has_value() || shutdown_; });
+    if (!score_) throw nlopt::forced_stop();
+    const double score = *score_;
+    score_.reset();
+    return ForNlopt(score);
+  }
+
+  // One NLopt run after another (see the file comment) until shutdown, failure or exhaustion.
+  void WorkerMain() {
+    for (int64_t restart = 0;; ++restart) {
+      size_t served_before = 0;
+      {
+        std::lock_guard lock(mu_);
+        if (shutdown_ || failure_) break;
+        served_before = served_;
+      }
+      try {
+        nlopt::srand(DerivedSeed(kNloptSrandDomain, seed_, static_cast<uint64_t>(restart)));
+        nlopt::opt opt(AlgorithmOf(config_.nlopt_algorithm), static_cast<unsigned>(dimension_));
+        opt.set_lower_bounds(0.0);
+        opt.set_upper_bounds(1.0);
+        opt.set_max_objective(&NloptOptimizer::Callback, this);
+        if (config_.xtol_rel > 0.0) opt.set_xtol_rel(config_.xtol_rel);
+        if (config_.initial_step > 0.0) opt.set_initial_step(config_.initial_step);
+        if (config_.population > 0) opt.set_population(static_cast<unsigned>(config_.population));
+        Rng start_rng(DerivedSeed(kNloptStartDomain, seed_, static_cast<uint64_t>(restart)));
+        std::vector<double> x = UniformGenome(dimension_, start_rng);
+        double best_score = 0.0;
+        opt.optimize(x, best_score);
+      } catch (const nlopt::roundoff_limited&) {
+        // A normal end of the run.
+      } catch (const nlopt::forced_stop&) {
+        std::lock_guard lock(mu_);
+        if (!shutdown_ && !failure_) failure_ = Error{"nlopt_failed", "", "NLopt stopped unexpectedly"};
+      } catch (const std::exception& e) {
+        std::lock_guard lock(mu_);
+        if (!shutdown_ && !failure_) failure_ = Error{"nlopt_failed", "", std::string("NLopt: ") + e.what()};
+      }
+      std::lock_guard lock(mu_);
+      if (shutdown_ || failure_) break;
+      // A run that asked nothing, or a deterministic one that ignores its start point, cannot be restarted
+      // usefully: it would repeat itself.
+      if (served_ == served_before || config_.nlopt_algorithm == "GN_DIRECT_L") {
+        exhausted_ = true;
+        break;
+      }
+      ++restarts_;
+    }
+    {
+      std::lock_guard lock(mu_);
+      finished_ = true;
+    }
+    cv_.notify_all();
+  }
+
+  // Shared with the worker thread; everything below is guarded by mu_.
+  mutable std::mutex mu_;
+  mutable std::condition_variable cv_;
+  std::vector<Record> records_;                 // every evaluation, replayed or told, in order
+  size_t replay_count_ = 0;                     // records to serve from the saved state
+  size_t served_ = 0;                           // callbacks so far
+  std::optional<std::vector<double>> pending_;  // a proposed point waiting for its score
+  std::optional<double> score_;                 // the score Tell() handed over, not yet taken by the worker
+  bool shutdown_ = false;                       // the destructor asks the worker to stop
+  bool finished_ = false;                       // the worker loop has ended
+  bool exhausted_ = false;
+  std::optional<Error> failure_;
+  int64_t restarts_ = 0;
+  std::thread worker_;  // last: started once everything above exists
+};
+
+}  // namespace
+
+std::unique_ptr<Optimizer> MakeNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed) {
+  return std::make_unique<NloptOptimizer>(config, dimension, seed, std::vector<Record>{});
+}
+
+Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                             const nlohmann::json& saved) {
+  // The recorded evaluations.
+  const auto& list = saved.at("state").at("records");
+  if (!list.is_array()) return InvalidState("state.records", "must be an array");
+  std::vector<Record> records;
+  records.reserve(list.size());
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string field = "state.records[" + std::to_string(i) + "]";
+    Record record;
+    const auto& x = list[i].at("x");
+    if (!x.is_array() || x.size() != static_cast<size_t>(dimension)) {
+      return InvalidState(field + ".x", "must have " + std::to_string(dimension) + " numbers");
+    }
+    for (const auto& value : x) {
+      if (!value.is_number()) return InvalidState(field + ".x", "must hold numbers");
+      record.x.push_back(value.get<double>());
+    }
+    record.score = ScoreFromJson(list[i].at("score"));
+    records.push_back(std::move(record));
+  }
+
+  // Replay them and check the envelope against the replayed progress.
+  auto optimizer = std::make_unique<NloptOptimizer>(config, dimension, seed, std::move(records));
+  if (auto error = optimizer->ReplayResult()) return *error;
+  const nlohmann::json replayed = optimizer->Save();
+  for (const char* key : {"generation", "evaluations", "best"}) {
+    if (replayed.at(key) != saved.at(key)) {
+      return InvalidState(key, "does not match the recorded evaluations");
+    }
+  }
+  return std::unique_ptr<Optimizer>(std::move(optimizer));
+}
+
+}  // namespace optim::internal

@@ -1,0 +1,174 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+
+#include "tests/optim/test_objectives.h"
+
+namespace optim {
+namespace {
+
+using nlohmann::json;
+
+json Nlopt(const std::string& algorithm, int samples = 10) {
+  return {{"name", "nlopt"}, {"nlopt_algorithm", algorithm}, {"samples", samples}};
+}
+
+// A saved CRS2 run of 60 evaluations on the sphere in 8 dimensions.
+json SavedRun(int evaluations = 60) {
+  ThreadPool pool(1);
+  auto optimizer = testing::Make(Nlopt("GN_CRS2_LM"), 8, 3);
+  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 3, Budget{std::nullopt, evaluations});
+  return optimizer->Save();
+}
+
+TEST(NloptTest, AsksOnePointAtATimeAndCountsGenerationsInBlocksOfSamples) {
+  auto optimizer = testing::Make(Nlopt("LN_SBPLX", 4), 5, 1);
+  for (int i = 0; i < 9; ++i) {
+    const auto batch = optimizer->Ask();
+    ASSERT_EQ(batch.size(), 1u);
+    EXPECT_EQ(optimizer->batch_offset(), i % 4);
+    optimizer->Tell(std::vector<double>{testing::ShiftedSphere(batch[0], 0)});
+  }
+  EXPECT_EQ(optimizer->evaluations(), 9);
+  EXPECT_EQ(optimizer->generation(), 2);  // floor(9 / 4)
+  EXPECT_EQ(optimizer->Save()["state"]["records"].size(), 9u);
+}
+
+TEST(NloptTest, EveryAlgorithmImprovesOnItsFirstGeneration) {
+  // Each listed algorithm, 400 evaluations on the 8-d sphere: the best must beat the best of the first
+  // generation (50 evaluations) - DIRECT, the local methods and the population methods all make progress
+  // on a convex quadratic at this budget.
+  ThreadPool pool(1);
+  for (const auto name : kNloptAlgorithmNames) {
+    auto optimizer = testing::Make(Nlopt(std::string(name), 50), 8, 2);
+    const auto rows =
+        testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 2, Budget{std::nullopt, 400});
+    ASSERT_EQ(rows.size(), 8u) << name;
+    EXPECT_GT(optimizer->best().score, rows.front()["best_m"].get<double>()) << name;
+    EXPECT_FALSE(optimizer->failure().has_value()) << name;
+  }
+}
+
+TEST(NloptTest, ConvergedRunsRestartAndStayReplayable) {
+  // A loose xtol_rel ends Nelder-Mead runs quickly; the optimiser starts new runs from fresh random points.
+  ThreadPool pool(1);
+  auto optimizer = testing::Make(
+      {{"name", "nlopt"}, {"nlopt_algorithm", "LN_NELDERMEAD"}, {"xtol_rel", 0.05}, {"samples", 10}}, 3, 4);
+  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 4, Budget{std::nullopt, 300});
+  EXPECT_GT(optimizer->population()["restarts"].get<int>(), 1);
+  auto loaded = Load(json::parse(optimizer->Save().dump()));
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  EXPECT_EQ(loaded.value()->population()["restarts"], optimizer->population()["restarts"]);
+  EXPECT_EQ(loaded.value()->Ask(), optimizer->Ask());
+}
+
+TEST(NloptTest, SaveLoadMidGenerationContinuesBitForBit) {
+  // A cut inside a block of `samples` evaluations (37 of 10-evaluation generations): the replayed run must
+  // continue exactly (the history row of a partial generation belongs to the caller, so the states and
+  // best are compared).
+  ThreadPool pool(1);
+  auto whole = testing::Make(Nlopt("LN_BOBYQA"), 8, 5);
+  testing::RunToBudget(*whole, pool, testing::NoisySphere, 5, Budget{std::nullopt, 90});
+  auto first = testing::Make(Nlopt("LN_BOBYQA"), 8, 5);
+  testing::RunToBudget(*first, pool, testing::NoisySphere, 5, Budget{std::nullopt, 37});
+  EXPECT_EQ(first->batch_offset(), 7);
+  auto loaded = Load(json::parse(first->Save().dump()));
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  first.reset();
+  auto second = std::move(loaded).value();
+  EXPECT_EQ(second->batch_offset(), 7);
+  testing::RunToBudget(*second, pool, testing::NoisySphere, 5, Budget{std::nullopt, 90});
+  EXPECT_EQ(second->Save(), whole->Save());
+  EXPECT_EQ(second->best().genome, whole->best().genome);
+}
+
+TEST(NloptTest, TamperedRecordedPointIsReported) {
+  json saved = SavedRun();
+  ASSERT_TRUE(Load(saved).ok());
+  // One ulp in one gene of record 37.
+  double& gene = saved["state"]["records"][37]["x"][5].get_ref<double&>();
+  gene = std::nextafter(gene, 2.0);
+  auto loaded = Load(saved);
+  ASSERT_FALSE(loaded.ok());
+  EXPECT_EQ(loaded.error().code, "replay_mismatch");
+  EXPECT_EQ(loaded.error().field, "state.records[37].x");
+}
+
+TEST(NloptTest, RemovedOrExtraRecordsAreReported) {
+  const json saved = SavedRun();
+  // A missing record shifts every later one: the next proposed point mismatches.
+  json removed = saved;
+  removed["state"]["records"].erase(20);
+  removed["evaluations"] = 59;
+  auto loaded = Load(removed);
+  ASSERT_FALSE(loaded.ok());
+  EXPECT_EQ(loaded.error().code, "replay_mismatch");
+  EXPECT_EQ(loaded.error().field, "state.records[20].x");
+  // A changed score that makes a record the best changes NLopt's path or the best: either is reported.
+  json rescored = saved;
+  rescored["state"]["records"][30]["score"] = 1.0;
+  auto rescored_loaded = Load(rescored);
+  EXPECT_FALSE(rescored_loaded.ok());
+  // Counters that disagree with the records are reported.
+  json miscounted = saved;
+  miscounted["evaluations"] = 61;
+  EXPECT_EQ(Load(miscounted).error().field, "evaluations");
+}
+
+TEST(NloptTest, DestructionStopsTheWorkerMidRun) {
+  // Destroying while NLopt waits for a score, right after a Tell (NLopt computing), and mid-replay-free
+  // continuation of a heavy 96-d COBYLA run: each must join the worker without hanging.
+  {
+    auto waiting = testing::Make(Nlopt("GN_CRS2_LM"), 8, 1);
+    ASSERT_EQ(waiting->Ask().size(), 1u);
+  }
+  {
+    auto computing = testing::Make(Nlopt("LN_COBYLA"), 96, 1);
+    for (int i = 0; i < 100; ++i)
+      computing->Tell(std::vector<double>{testing::ShiftedSphere(computing->Ask()[0], 0)});
+  }
+  { auto never_asked = testing::Make(Nlopt("LN_BOBYQA"), 96, 1); }
+  SUCCEED();
+}
+
+TEST(NloptTest, ConcurrentRunsInOneProcessAreIndependent) {
+  // NLopt's generator is thread-local and seeded per worker, so two jobs running at once (as in the
+  // daemon) produce what each produces alone.
+  auto alone = [](uint64_t seed) {
+    ThreadPool pool(1);
+    auto optimizer = testing::Make(Nlopt("GN_ISRES"), 8, seed);
+    testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, seed, Budget{std::nullopt, 200});
+    return optimizer->Save();
+  };
+  const json a = alone(1), b = alone(2);
+  ThreadPool shared(2);
+  json together_a, together_b;
+  std::thread job_a([&] {
+    auto optimizer = testing::Make(Nlopt("GN_ISRES"), 8, 1);
+    testing::RunToBudget(*optimizer, shared, testing::ShiftedSphere, 1, Budget{std::nullopt, 200});
+    together_a = optimizer->Save();
+  });
+  std::thread job_b([&] {
+    auto optimizer = testing::Make(Nlopt("GN_ISRES"), 8, 2);
+    testing::RunToBudget(*optimizer, shared, testing::ShiftedSphere, 2, Budget{std::nullopt, 200});
+    together_b = optimizer->Save();
+  });
+  job_a.join();
+  job_b.join();
+  EXPECT_EQ(together_a, a);
+  EXPECT_EQ(together_b, b);
+  EXPECT_NE(a, b);
+}
+
+TEST(NloptTest, EvaluationBudgetStopsExactly) {
+  ThreadPool pool(1);
+  auto optimizer = testing::Make(Nlopt("GN_CRS2_LM", 10), 8, 1);
+  const auto rows =
+      testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 1, Budget{std::nullopt, 35});
+  EXPECT_EQ(optimizer->evaluations(), 35);
+  EXPECT_EQ(rows.size(), 3u);  // complete generations only; the last 5 evaluations have no row yet
+}
+
+}  // namespace
+}  // namespace optim

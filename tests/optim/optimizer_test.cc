@@ -1,0 +1,273 @@
+// Properties every algorithm must have, checked for each of them: improvement on analytic objectives,
+// save -> load -> continue equal to an uninterrupted run, thread-count independence, and state JSON
+// round trips.
+#include "optim/optimizer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "optim/json_util.h"
+#include "tests/optim/test_objectives.h"
+
+namespace optim {
+namespace {
+
+using nlohmann::json;
+using testing::Make;
+
+// One configuration under test: the algorithm block, the genome dimension, a generation budget for the
+// relation tests, and the generations after which a run is cut, saved and resumed.
+struct Case {
+  std::string label;
+  json config;
+  int dimension;
+  int64_t generations;
+  std::vector<int64_t> cuts;
+};
+
+std::vector<Case> AllCases() {
+  std::vector<Case> cases = {
+      {"random", {{"name", "random"}, {"samples", 20}}, 96, 6, {1, 3, 5}},
+      {"centralized", {{"name", "centralized"}}, 96, 12, {1, 5, 11}},
+      {"centralized_crossover_new_only",
+       {{"name", "centralized"},
+        {"crossover", true},
+        {"reevaluate_survivors", false},
+        {"mutation_rate", 0.5}},
+       96,
+       12,
+       {1, 6, 11}},
+      {"ccea_average", {{"name", "ccea"}}, 96, 6, {1, 3, 5}},
+      {"ccea_leniency", {{"name", "ccea"}, {"fitness", "leniency"}}, 96, 6, {1, 3, 5}},
+      {"ccea_historical_repeats",
+       {{"name", "ccea"}, {"fitness", "historical"}, {"repeats", 2}},
+       96,
+       6,
+       {1, 4}},
+      {"handcoded", {{"name", "handcoded"}}, 2, 8, {1, 4, 7}},
+      {"cmaes", {{"name", "cmaes"}}, 96, 8, {1, 4, 7}},
+      // At d = 10 the eigendecomposition is refreshed every 3 generations, so cuts fall between updates.
+      {"cmaes_d10", {{"name", "cmaes"}}, 10, 20, {1, 7, 14}},
+      // Nelder-Mead with a loose tolerance converges within a few dozen evaluations and restarts.
+      {"nlopt_restarting",
+       {{"name", "nlopt"}, {"nlopt_algorithm", "LN_NELDERMEAD"}, {"xtol_rel", 0.05}, {"samples", 10}},
+       3,
+       30,
+       {4, 15, 27}},
+  };
+  for (const auto name : kNloptAlgorithmNames) {
+    cases.push_back({"nlopt_" + std::string(name),
+                     {{"name", "nlopt"}, {"nlopt_algorithm", name}, {"samples", 10}},
+                     8,
+                     12,
+                     {1, 5, 11}});
+  }
+  return cases;
+}
+
+// Test names print the label, not the bytes of the struct.
+void PrintTo(const Case& c, std::ostream* os) { *os << c.label; }
+
+class EveryAlgorithmTest : public ::testing::TestWithParam<Case> {};
+
+TEST_P(EveryAlgorithmTest, SaveLoadContinueEqualsAnUninterruptedRun) {
+  const Case& c = GetParam();
+  constexpr uint64_t kSeed = 2024;
+  ThreadPool pool(2);
+  const Budget full{c.generations, std::nullopt};
+
+  // The uninterrupted run.
+  auto reference = Make(c.config, c.dimension, kSeed);
+  const auto reference_rows = testing::RunToBudget(*reference, pool, testing::NoisySphere, kSeed, full);
+  ASSERT_EQ(static_cast<int64_t>(reference_rows.size()), c.generations);
+  const json reference_state = reference->Save();
+
+  for (int64_t cut : c.cuts) {
+    SCOPED_TRACE("cut after generation " + std::to_string(cut));
+    // Run to the cut, save through text (as the store does), destroy, load, continue.
+    auto first = Make(c.config, c.dimension, kSeed);
+    auto rows = testing::RunToBudget(*first, pool, testing::NoisySphere, kSeed, Budget{cut, std::nullopt});
+    const std::string checkpoint = first->Save().dump();
+    first.reset();
+    auto loaded = Load(json::parse(checkpoint));
+    ASSERT_TRUE(loaded.ok()) << loaded.error().code << " " << loaded.error().field << " "
+                             << loaded.error().message;
+    auto second = std::move(loaded).value();
+    EXPECT_EQ(second->generation(), cut);
+    const auto rest = testing::RunToBudget(*second, pool, testing::NoisySphere, kSeed, full);
+    rows.insert(rows.end(), rest.begin(), rest.end());
+
+    // Same history, same best, same final state, bit for bit.
+    EXPECT_EQ(rows, reference_rows);
+    EXPECT_EQ(second->best().score, reference->best().score);
+    EXPECT_TRUE(internal::BitEqual(second->best().genome, reference->best().genome));
+    EXPECT_EQ(second->Save(), reference_state);
+  }
+}
+
+TEST_P(EveryAlgorithmTest, OneAndTwoThreadsGiveBitIdenticalHistories) {
+  const Case& c = GetParam();
+  constexpr uint64_t kSeed = 77;
+  std::vector<std::vector<json>> histories;
+  std::vector<json> states;
+  for (int threads : {1, 2}) {
+    ThreadPool pool(threads);
+    auto optimizer = Make(c.config, c.dimension, kSeed);
+    histories.push_back(testing::RunToBudget(*optimizer, pool, testing::NoisySphere, kSeed,
+                                             Budget{c.generations, std::nullopt}));
+    states.push_back(optimizer->Save());
+  }
+  EXPECT_EQ(histories[0], histories[1]);
+  EXPECT_EQ(states[0], states[1]);
+}
+
+TEST_P(EveryAlgorithmTest, StateJsonRoundTripsAtEveryStage) {
+  const Case& c = GetParam();
+  ThreadPool pool(2);
+  auto optimizer = Make(c.config, c.dimension, 5);
+  for (int64_t generation = 0; generation <= 2; ++generation) {
+    // Fresh, then after one and two generations.
+    if (generation > 0)
+      testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 5, Budget{generation, std::nullopt});
+    const json state = optimizer->Save();
+    auto loaded = Load(json::parse(state.dump()));
+    ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+    EXPECT_EQ(loaded.value()->Save(), state);
+    EXPECT_EQ(loaded.value()->Ask(), optimizer->Ask());
+    // The population view is valid JSON with the documented shape.
+    const json view = optimizer->population();
+    EXPECT_NO_THROW(view.dump());
+    ASSERT_TRUE(view.contains("populations"));
+    for (const auto& population : view["populations"]) {
+      for (const auto& member : population["members"]) {
+        EXPECT_TRUE(member.contains("genome") && member.contains("fitness_m") &&
+                    member.contains("history_length"));
+      }
+    }
+  }
+}
+
+TEST_P(EveryAlgorithmTest, AskIsRepeatableAndInsideTheBox) {
+  const Case& c = GetParam();
+  auto optimizer = Make(c.config, c.dimension, 9);
+  const auto batch = optimizer->Ask();
+  ASSERT_FALSE(batch.empty());
+  EXPECT_EQ(optimizer->Ask(), batch);
+  for (const auto& genome : batch) {
+    ASSERT_EQ(genome.size(), static_cast<size_t>(c.dimension));
+    for (double gene : genome) {
+      EXPECT_GE(gene, 0.0);
+      EXPECT_LE(gene, 1.0);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(All, EveryAlgorithmTest, ::testing::ValuesIn(AllCases()),
+                         [](const ::testing::TestParamInfo<Case>& info) { return info.param.label; });
+
+TEST(LoadTest, RejectsMalformedStatesWithAnError) {
+  ThreadPool pool(1);
+  auto optimizer = Make({{"name", "centralized"}}, 96, 1);
+  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 1, Budget{2, std::nullopt});
+  const json good = optimizer->Save();
+
+  // Each corruption is reported as an Error naming a field, never a crash.
+  std::vector<std::pair<std::string, json>> corruptions;
+  json j = good;
+  j["schema_version"] = 99;
+  corruptions.push_back({"schema_version", j});
+  j = good;
+  j.erase("state");
+  corruptions.push_back({"state", j});
+  j = good;
+  j["state"]["members"].erase(0);
+  corruptions.push_back({"state", j});
+  j = good;
+  j["state"]["members"][0][0] = 1.5;
+  corruptions.push_back({"state", j});
+  j = good;
+  j["state"]["rng"] = "zero";
+  corruptions.push_back({"state", j});
+  j = good;
+  j["algorithm"]["survivors"] = 50;
+  corruptions.push_back({"algorithm.survivors", j});
+  j = good;
+  j["dimension"] = 95;
+  corruptions.push_back({"state", j});
+  corruptions.push_back({"", json(42)});
+  for (const auto& [field, corrupt] : corruptions) {
+    auto loaded = Load(corrupt);
+    ASSERT_FALSE(loaded.ok()) << field;
+    EXPECT_EQ(loaded.error().field, field) << loaded.error().message;
+  }
+}
+
+// "Substantial" improvement on the shifted sphere in [0,1]^96, with 5000 evaluations: the best error
+// sum (x_i - c_i)^2 must be at most a quarter of E0 = E[error of a uniform random genome] (about 10.0,
+// closed form in test_objectives.h). Random search with the same budget only reaches about 0.65 E0
+// (trial: 6.6; the error's sd at a random genome is ~1.1, and the best of 5000 lies ~4 sd below E0), so
+// passing needs real optimisation; the weakest here (centralized) reaches ~1.3 = 0.13 E0. (random and
+// handcoded have their own criteria in their tests.)
+TEST(ImprovementTest, EveryAlgorithmImprovesSubstantiallyOnTheShiftedSphere) {
+  constexpr int64_t kEvaluations = 5000;
+  const double e0 = testing::SphereUniformMeanError(96);
+  ThreadPool pool(2);
+  const std::vector<json> configs = {{{"name", "centralized"}},
+                                     {{"name", "ccea"}},
+                                     {{"name", "ccea"}, {"fitness", "leniency"}},
+                                     {{"name", "ccea"}, {"fitness", "historical"}},
+                                     {{"name", "cmaes"}},
+                                     {{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}}};
+  for (const auto& config : configs) {
+    auto optimizer = Make(config, 96, 3);
+    const auto rows =
+        testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 3, Budget{std::nullopt, kEvaluations});
+    EXPECT_LE(-optimizer->best().score, e0 / 4.0) << config.dump();
+    EXPECT_GT(optimizer->best().score, rows.front()["best_m"].get<double>()) << config.dump();
+  }
+}
+
+// The same on the separable Rastrigin, 10000 evaluations. At a uniform random genome the error has mean
+// R0 ~ 2011 and sd S ~ 134 (quadrature, test_objectives.h); the best of N random genomes lies about
+// sqrt(2 ln N) S ~ 4.3 S below R0 (normal extreme value), so requiring R0 - 5 S (~1340) asks for more than
+// random search with the same budget can do (trial: ~1430). The weakest algorithm here, centralized,
+// reaches ~1170-1240 on trial seeds.
+TEST(ImprovementTest, EveryAlgorithmImprovesSubstantiallyOnTheSeparableRastrigin) {
+  constexpr int64_t kEvaluations = 10000;
+  const auto [r0, variance] = testing::RastriginUniformMoments(96);
+  const double threshold = r0 - 5.0 * std::sqrt(variance);
+  ThreadPool pool(2);
+  const std::vector<json> configs = {{{"name", "centralized"}},
+                                     {{"name", "ccea"}},
+                                     {{"name", "ccea"}, {"fitness", "leniency"}},
+                                     {{"name", "ccea"}, {"fitness", "historical"}},
+                                     {{"name", "cmaes"}},
+                                     {{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}}};
+  for (const auto& config : configs) {
+    auto optimizer = Make(config, 96, 4);
+    const auto rows = testing::RunToBudget(*optimizer, pool, testing::SeparableRastrigin, 4,
+                                           Budget{std::nullopt, kEvaluations});
+    EXPECT_LE(-optimizer->best().score, threshold) << config.dump();
+    EXPECT_GT(optimizer->best().score, rows.front()["best_m"].get<double>()) << config.dump();
+  }
+}
+
+// Coevolution exploits separability: at equal evaluations (5000) CCEA must beat the centralized EA on
+// the separable Rastrigin for each of three seeds (on trial seeds ~850 vs ~1250: a wide margin).
+TEST(ImprovementTest, CceaBeatsCentralizedOnTheSeparableRastrigin) {
+  constexpr int64_t kEvaluations = 5000;
+  ThreadPool pool(2);
+  for (uint64_t seed : {11u, 12u, 13u}) {
+    auto ccea = Make({{"name", "ccea"}}, 96, seed);
+    auto centralized = Make({{"name", "centralized"}}, 96, seed);
+    testing::RunToBudget(*ccea, pool, testing::SeparableRastrigin, seed, Budget{std::nullopt, kEvaluations});
+    testing::RunToBudget(*centralized, pool, testing::SeparableRastrigin, seed,
+                         Budget{std::nullopt, kEvaluations});
+    EXPECT_EQ(ccea->evaluations(), centralized->evaluations());
+    EXPECT_GT(ccea->best().score, centralized->best().score) << "seed " << seed;
+  }
+}
+
+}  // namespace
+}  // namespace optim

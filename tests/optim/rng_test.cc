@@ -1,0 +1,132 @@
+#include "optim/rng.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+#include <thread>
+#include <vector>
+
+namespace optim {
+namespace {
+
+TEST(RngTest, SameSeedGivesSameSequence) {
+  Rng a(42), b(42), c(43);
+  bool differs = false;
+  for (int i = 0; i < 100; ++i) {
+    const uint64_t x = a.Next();
+    EXPECT_EQ(x, b.Next());
+    differs = differs || x != c.Next();
+  }
+  EXPECT_TRUE(differs);
+}
+
+TEST(RngTest, UniformHasTheMomentsOfU01) {
+  // For U(0,1): mean 1/2, variance 1/12. With N samples the sample mean has sd sqrt(1/12 / N); the test
+  // allows 5 sd (a false failure has probability ~6e-7, and the seed is fixed anyway).
+  constexpr int kN = 100000;
+  Rng rng(7);
+  double sum = 0.0, sum_sq = 0.0;
+  for (int i = 0; i < kN; ++i) {
+    const double u = rng.Uniform();
+    ASSERT_GE(u, 0.0);
+    ASSERT_LT(u, 1.0);
+    sum += u;
+    sum_sq += u * u;
+  }
+  const double mean = sum / kN, var = sum_sq / kN - mean * mean;
+  EXPECT_NEAR(mean, 0.5, 5.0 * std::sqrt(1.0 / 12.0 / kN));
+  // Var of (u - 1/2)^2 is 1/80 - 1/144 = 1/180, so the sample variance has sd ~ sqrt(1/180 / N).
+  EXPECT_NEAR(var, 1.0 / 12.0, 5.0 * std::sqrt(1.0 / 180.0 / kN));
+}
+
+TEST(RngTest, UniformIntCoversEveryResidueEvenly) {
+  // Counts of each of 3 values in N draws are Binomial(N, 1/3): sd sqrt(N * 1/3 * 2/3).
+  constexpr int kN = 30000;
+  Rng rng(9);
+  int counts[3] = {0, 0, 0};
+  for (int i = 0; i < kN; ++i) {
+    const uint64_t k = rng.UniformInt(3);
+    ASSERT_LT(k, 3u);
+    ++counts[k];
+  }
+  for (int count : counts) EXPECT_NEAR(count, kN / 3.0, 5.0 * std::sqrt(kN * (1.0 / 3.0) * (2.0 / 3.0)));
+  EXPECT_EQ(rng.UniformInt(1), 0u);
+}
+
+TEST(RngTest, NormalHasZeroMeanAndUnitVariance) {
+  // Sample mean sd 1/sqrt(N); sample variance sd sqrt(2/N) for a normal.
+  constexpr int kN = 100000;
+  Rng rng(11);
+  double sum = 0.0, sum_sq = 0.0;
+  for (int i = 0; i < kN; ++i) {
+    const double z = rng.Normal();
+    sum += z;
+    sum_sq += z * z;
+  }
+  const double mean = sum / kN, var = sum_sq / kN - mean * mean;
+  EXPECT_NEAR(mean, 0.0, 5.0 / std::sqrt(kN));
+  EXPECT_NEAR(var, 1.0, 5.0 * std::sqrt(2.0 / kN));
+}
+
+TEST(RngTest, JsonRoundTripContinuesTheSequence) {
+  Rng rng(5);
+  for (int i = 0; i < 17; ++i) rng.Next();
+  const nlohmann::json j = rng;
+  Rng loaded = nlohmann::json::parse(j.dump()).get<Rng>();
+  EXPECT_EQ(loaded, rng);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(loaded.Next(), rng.Next());
+}
+
+TEST(RngTest, AllZeroStateIsRejected) {
+  const nlohmann::json j = {{"xoshiro256ss", {0, 0, 0, 0}}};
+  EXPECT_THROW(j.get<Rng>(), std::invalid_argument);
+  EXPECT_THROW(nlohmann::json({{"xoshiro256ss", {1, 2}}}).get<Rng>(), nlohmann::json::exception);
+}
+
+TEST(RngDeathTest, UnseededGeneratorAborts) {
+  Rng unseeded;
+  EXPECT_FALSE(unseeded.seeded());
+  EXPECT_DEATH(unseeded.Next(), "seeded");
+}
+
+TEST(EvaluationSeedTest, IsAPureFunctionOfItsArguments) {
+  EXPECT_EQ(EvaluationSeed(1, 2, 3), EvaluationSeed(1, 2, 3));
+  // Swapping arguments between positions gives different seeds.
+  EXPECT_NE(EvaluationSeed(1, 2, 3), EvaluationSeed(1, 3, 2));
+  EXPECT_NE(EvaluationSeed(1, 2, 3), EvaluationSeed(2, 1, 3));
+  EXPECT_NE(EvaluationSeed(0, 0, 0), 0u);
+}
+
+TEST(EvaluationSeedTest, HasNoCollisionsOverAGridOfJobsGenerationsAndIndices) {
+  std::set<uint64_t> seen;
+  for (uint64_t job = 0; job < 4; ++job) {
+    for (uint64_t g = 0; g < 100; ++g) {
+      for (uint64_t i = 0; i < 100; ++i) seen.insert(EvaluationSeed(job, g, i));
+    }
+  }
+  EXPECT_EQ(seen.size(), 4u * 100u * 100u);
+}
+
+TEST(EvaluationSeedTest, DoesNotDependOnTheCallingThread) {
+  std::vector<uint64_t> here, there;
+  for (uint64_t i = 0; i < 64; ++i) here.push_back(EvaluationSeed(9, i / 8, i % 8));
+  std::thread worker([&] {
+    for (uint64_t i = 0; i < 64; ++i) there.push_back(EvaluationSeed(9, i / 8, i % 8));
+  });
+  worker.join();
+  EXPECT_EQ(here, there);
+}
+
+TEST(ReevaluationSeedTest, IsDisjointFromEvaluationSeeds) {
+  std::set<uint64_t> evaluation;
+  for (uint64_t g = 0; g < 100; ++g) {
+    for (uint64_t i = 0; i < 100; ++i) evaluation.insert(EvaluationSeed(3, g, i));
+  }
+  for (uint64_t s = 0; s < 100; ++s) {
+    for (uint64_t i = 0; i < 100; ++i) EXPECT_EQ(evaluation.count(ReevaluationSeed(3, s, i)), 0u);
+  }
+}
+
+}  // namespace
+}  // namespace optim
