@@ -15,8 +15,15 @@ function(tensegrity_gtest)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
-  gtest_discover_tests(${T_NAME} PROPERTIES LABELS "${labels}" TIMEOUT ${T_TIMEOUT}
-                       DISCOVERY_TIMEOUT 60)
+  # One label word: gtest_discover_tests (CMake 3.25) splits a list of labels into separate, misaligned
+  # property arguments. ctest -L takes a regular expression, so "optim-quick" matches both -L optim and
+  # -L quick.
+  list(JOIN labels "-" labels)
+  set(properties TIMEOUT ${T_TIMEOUT})
+  if(labels)
+    list(APPEND properties LABELS ${labels})
+  endif()
+  gtest_discover_tests(${T_NAME} PROPERTIES ${properties} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 foreach(dir sim optim store server e2e)

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <functional>
 #include <iostream>
 #include <string>
@@ -12,6 +13,8 @@
 #include <vector>
 
 #include "bare_bullet.h"
+#include "optim/evaluator.h"
+#include "optim_overhead.h"
 #include "sim/evaluate.h"
 #include "sim/rng.h"
 
@@ -39,18 +42,21 @@ sim::Policy RandomPolicy(uint64_t seed, const sim::RobotSpec& robot) {
   return sim::GenomeToPolicy(genome, robot);
 }
 
-// Evaluates `policies` on `threads` worker threads pulling indices from a shared counter.
-void EvaluateOnThreads(const std::vector<sim::Policy>& policies, int threads, const sim::RobotSpec& robot,
-                       const sim::Episode& episode, sim::SettledCache* cache) {
-  std::atomic<size_t> next{0};
-  std::vector<std::thread> workers;
-  for (int t = 0; t < threads; ++t) {
-    workers.emplace_back([&] {
-      for (size_t i; (i = next++) < policies.size();)
-        sim::Evaluate(robot, {}, episode, policies[i], i, cache);
-    });
-  }
-  for (auto& w : workers) w.join();
+// Evaluates `genomes` as one batch on a pool of `threads` workers: the evaluator the optimisers use.
+double BatchSeconds(const std::vector<optim::Genome>& genomes, int threads, const sim::RobotSpec& robot,
+                    const sim::Episode& episode, sim::SettledCache* cache) {
+  optim::ThreadPool pool(threads);
+  const optim::Objective objective = [&](std::span<const double> genome, uint64_t seed) {
+    return sim::Evaluate(robot, {}, episode, sim::GenomeToPolicy(genome, robot), seed, cache).distance_m;
+  };
+  return Seconds([&] { (void)optim::EvaluateBatch(pool, objective, genomes, 1, 0, 1); });
+}
+
+// Process CPU time, to tell a saturated machine from poor scaling.
+double CpuSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
 }  // namespace
@@ -88,10 +94,16 @@ int RunBench(int argc, char** argv) {
       MedianSeconds(repeats, [&] { sim::Evaluate(robot, {}, episode, policy, 1, &cache); });
 
   std::fprintf(stderr, "bench: batch of 8 evaluations on 1 and %d threads\n", threads);
-  std::vector<sim::Policy> batch;
-  for (int i = 0; i < 8; ++i) batch.push_back(RandomPolicy(100 + i, robot));
-  const double one_s = Seconds([&] { EvaluateOnThreads(batch, 1, robot, episode, &cache); });
-  const double many_s = Seconds([&] { EvaluateOnThreads(batch, threads, robot, episode, &cache); });
+  std::vector<optim::Genome> batch;
+  for (int i = 0; i < 8; ++i) batch.push_back(sim::PolicyToGenome(RandomPolicy(100 + i, robot), robot));
+  const double cpu0 = CpuSeconds();
+  const double one_s = BatchSeconds(batch, 1, robot, episode, &cache);
+  const double cpu1 = CpuSeconds();
+  const double many_s = BatchSeconds(batch, threads, robot, episode, &cache);
+  const double cpu2 = CpuSeconds();
+
+  std::fprintf(stderr, "bench: optimiser overhead per generation\n");
+  const nlohmann::json overhead = tensegrity::bench::MeasureOptimizerOverhead(eval_s, quick ? 3 : 10);
 
   nlohmann::json out = {
       {"episode", sim::ToJson(episode)},
@@ -112,7 +124,10 @@ int RunBench(int argc, char** argv) {
         {"seconds_1_thread", one_s},
         {"seconds_n_threads", many_s},
         {"speedup", one_s / many_s},
+        {"cpu_seconds_1_thread", cpu1 - cpu0},
+        {"cpu_seconds_n_threads", cpu2 - cpu1},
         {"target_speedup_min", 1.8}}},
+      {"optimizer_overhead", overhead},
   };
   std::cout << out.dump(2) << std::endl;
   return 0;

@@ -1,0 +1,71 @@
+#include "server/http.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+
+namespace server {
+
+std::optional<std::string> HttpRequest::Query(const std::string& name) const {
+  auto it = query.find(name);
+  if (it == query.end()) return std::nullopt;
+  return it->second;
+}
+
+Reply JsonReply(const nlohmann::json& body, int status) {
+  Reply reply;
+  reply.status = status;
+  reply.body = body.dump();
+  return reply;
+}
+
+Expected<nlohmann::json> ParseJsonBody(const HttpRequest& request) {
+  // Parse without exceptions; report where the syntax broke, never what the parser said about internals.
+  if (request.body.empty()) return BadRequest("The request body is empty; a JSON object is expected.");
+  nlohmann::json body = nlohmann::json::parse(request.body, nullptr, /*allow_exceptions=*/false);
+  if (body.is_discarded()) {
+    return BadRequest("The request body is not valid JSON.");
+  }
+  return body;
+}
+
+Expected<int64_t> ParseIntParam(const std::string& text, const std::string& field, int64_t min, int64_t max) {
+  int64_t value = 0;
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(text.data(), end, value);
+  if (text.empty() || ec != std::errc() || ptr != end) {
+    return InvalidField(field, "must be an integer, got '" + text.substr(0, 40) + "'");
+  }
+  if (value < min || value > max) {
+    return InvalidField(field, "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
+                                   std::to_string(value));
+  }
+  return value;
+}
+
+Expected<double> ParseDoubleParam(const std::string& text, const std::string& field, double min, double max) {
+  char* end = nullptr;
+  const double value = text.empty() ? 0.0 : std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(value)) {
+    return InvalidField(field, "must be a number, got '" + text.substr(0, 40) + "'");
+  }
+  if (value < min || value > max) {
+    return InvalidField(field, "must be in [" + nlohmann::json(min).dump() + ", " +
+                                   nlohmann::json(max).dump() + "], got " + nlohmann::json(value).dump());
+  }
+  return value;
+}
+
+bool ConstantTimeEquals(const std::string& a, const std::string& b) {
+  // Fold every byte of the longer string so the time does not reveal the first mismatch.
+  const size_t n = std::max(a.size(), b.size());
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (size_t i = 0; i < n; ++i) {
+    const unsigned char x = i < a.size() ? static_cast<unsigned char>(a[i]) : 0;
+    const unsigned char y = i < b.size() ? static_cast<unsigned char>(b[i]) : 0;
+    diff |= static_cast<unsigned char>(x ^ y);
+  }
+  return diff == 0;
+}
+
+}  // namespace server

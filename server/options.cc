@@ -1,0 +1,107 @@
+#include "server/options.h"
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+namespace server {
+
+namespace {
+
+// "host:port" or ":port" or "port" -> host and port; false when malformed.
+bool SplitListen(const std::string& listen, std::string& host, int& port) {
+  const auto colon = listen.rfind(':');
+  std::string port_text = colon == std::string::npos ? listen : listen.substr(colon + 1);
+  if (colon != std::string::npos && colon > 0) host = listen.substr(0, colon);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (port_text.empty() || port_text.size() > 5) return false;
+  for (char c : port_text) {
+    if (c < '0' || c > '9') return false;
+  }
+  port = std::stoi(port_text);
+  return port >= 0 && port <= 65535;
+}
+
+}  // namespace
+
+ParsedOptions ParseDaemonOptions(int argc, char** argv) {
+  DaemonOptions options;
+  CLI::App app{"tensegrityd: optimisation jobs for a six-rod tensegrity robot, over HTTP"};
+  std::string listen = options.host + ":" + std::to_string(options.port);
+  std::string token_file;
+  app.add_option("--db", options.db_path, "SQLite database file (its folder is created)")
+      ->capture_default_str();
+  app.add_option("--listen", listen, "host:port to bind (port 0: any free port)")->capture_default_str();
+  app.add_option("--threads", options.threads, "evaluation threads shared by all jobs (0: all cores)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
+  app.add_option("--concurrent-jobs", options.concurrent_jobs, "jobs running at once")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  app.add_option("--token-file", token_file,
+                 "file holding a bearer token; then every route but /healthz needs it")
+      ->check(CLI::ExistingFile);
+  app.add_option("--body-limit-bytes", options.body_limit_bytes, "largest accepted request body")
+      ->check(CLI::Range(size_t{1024}, size_t{1} << 30))
+      ->capture_default_str();
+  app.add_option("--read-timeout-s", options.read_timeout_s, "HTTP read timeout")
+      ->check(CLI::Range(1, 3600))
+      ->capture_default_str();
+  app.add_option("--write-timeout-s", options.write_timeout_s, "HTTP write timeout")
+      ->check(CLI::Range(1, 3600))
+      ->capture_default_str();
+  app.add_option("--http-threads", options.http_threads, "HTTP worker threads")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  app.add_option("--max-queued-jobs", options.max_queued_jobs, "queued jobs past which submissions get 503")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  // Anomaly tests only: "write:N" fails the Nth store write after start-up (see store/ fault injection).
+  app.add_option("--fault-injection", options.fault_spec)->group("");
+
+  ParsedOptions parsed;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    parsed.exit_code = app.exit(e);
+    return parsed;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "tensegrityd: " << e.what() << "\n";
+    parsed.exit_code = 2;
+    return parsed;
+  }
+
+  // Checks that span values CLI11 cannot express.
+  if (!SplitListen(listen, options.host, options.port)) {
+    std::cerr << "tensegrityd: --listen: expected host:port, got '" << listen << "'\n";
+    parsed.exit_code = 2;
+    return parsed;
+  }
+  if (options.db_path.empty()) {
+    std::cerr << "tensegrityd: --db: must not be empty\n";
+    parsed.exit_code = 2;
+    return parsed;
+  }
+  if (!token_file.empty()) {
+    std::ifstream in(token_file);
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string token = text.str();
+    while (!token.empty() &&
+           (token.back() == '\n' || token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) {
+      token.pop_back();
+    }
+    if (!in || token.empty()) {
+      std::cerr << "tensegrityd: --token-file: '" << token_file << "' holds no token\n";
+      parsed.exit_code = 2;
+      return parsed;
+    }
+    options.token = token;
+  }
+  parsed.options = options;
+  return parsed;
+}
+
+}  // namespace server

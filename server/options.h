@@ -1,0 +1,34 @@
+// Command-line options of tensegrityd (DESIGN.md §13).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace server {
+
+// Everything the daemon is configured with. Defaults are DESIGN.md §13's. Thread safety: constant.
+struct DaemonOptions {
+  std::string db_path = "data/tensegrity.db";
+  std::string host = "127.0.0.1";     // loopback by default
+  int port = 8080;                    // 0: any free port (tests)
+  int threads = 0;                    // evaluation threads; 0 = all cores
+  int concurrent_jobs = 2;            // jobs running at once, sharing the evaluation pool
+  std::string token;                  // empty: no authentication; read from --token-file
+  size_t body_limit_bytes = 1 << 20;  // 1 MiB (DESIGN.md §11: 413 past it)
+  int read_timeout_s = 10;
+  int write_timeout_s = 10;
+  int http_threads = 8;
+  int max_queued_jobs = 1000;  // queued jobs past which POST /v1/jobs answers 503
+  std::string fault_spec;      // hidden: store fault injection for anomaly tests ("" = none)
+};
+
+// Parses argv. On --help prints usage and returns exit code 0 in `exit_code`; on bad flags prints a message
+// naming the flag and sets `exit_code` = 2. Reads the token file (trailing whitespace removed).
+struct ParsedOptions {
+  std::optional<DaemonOptions> options;
+  int exit_code = 0;
+};
+ParsedOptions ParseDaemonOptions(int argc, char** argv);
+
+}  // namespace server

@@ -1,0 +1,110 @@
+#include "server/problem.h"
+
+namespace server {
+
+ApiError BadRequest(std::string detail) { return ApiError{400, std::move(detail), {}}; }
+ApiError Unauthorized(std::string detail) { return ApiError{401, std::move(detail), {}}; }
+ApiError NotFound(std::string detail) { return ApiError{404, std::move(detail), {}}; }
+ApiError Conflict(std::string detail) { return ApiError{409, std::move(detail), {}}; }
+ApiError PayloadTooLarge(std::string detail) { return ApiError{413, std::move(detail), {}}; }
+ApiError NotImplemented(std::string detail) { return ApiError{501, std::move(detail), {}}; }
+ApiError Unavailable(std::string detail) { return ApiError{503, std::move(detail), {}}; }
+ApiError Internal() { return ApiError{500, "The server failed to handle the request; see its log.", {}}; }
+
+ApiError Unprocessable(std::vector<FieldError> errors) {
+  std::string detail =
+      "The request has " + std::to_string(errors.size()) + " invalid field" + (errors.size() == 1 ? "" : "s");
+  for (size_t i = 0; i < errors.size() && i < 3; ++i) {
+    detail += (i == 0 ? ": " : "; ") + errors[i].field + ": " + errors[i].message;
+  }
+  if (errors.size() > 3) detail += "; ...";
+  return ApiError{422, std::move(detail), std::move(errors)};
+}
+
+ApiError InvalidField(std::string field, std::string message) {
+  return Unprocessable({FieldError{std::move(field), std::move(message)}});
+}
+
+ApiError FromSimError(const sim::Error& error) {
+  if (error.code == "invalid_field") return InvalidField(error.field, error.message);
+  if (error.code == "parse_error") {
+    ApiError api = BadRequest(error.message);
+    if (!error.field.empty()) api.errors.push_back({error.field, error.message});
+    return api;
+  }
+  return Internal();
+}
+
+std::string StatusTitle(int status) {
+  switch (status) {
+    case 400:
+      return "Bad Request";
+    case 401:
+      return "Unauthorized";
+    case 403:
+      return "Forbidden";
+    case 404:
+      return "Not Found";
+    case 405:
+      return "Method Not Allowed";
+    case 408:
+      return "Request Timeout";
+    case 409:
+      return "Conflict";
+    case 413:
+      return "Content Too Large";
+    case 414:
+      return "URI Too Long";
+    case 415:
+      return "Unsupported Media Type";
+    case 416:
+      return "Range Not Satisfiable";
+    case 422:
+      return "Unprocessable Content";
+    case 429:
+      return "Too Many Requests";
+    case 500:
+      return "Internal Server Error";
+    case 501:
+      return "Not Implemented";
+    case 503:
+      return "Service Unavailable";
+    default:
+      return status >= 500 ? "Server Error" : "Client Error";
+  }
+}
+
+namespace {
+
+// A stable, lower-case slug of the title: "Unprocessable Content" -> "unprocessable-content".
+std::string Slug(const std::string& title) {
+  std::string slug;
+  for (char c : title) {
+    if (c >= 'A' && c <= 'Z') {
+      slug += static_cast<char>(c - 'A' + 'a');
+    } else if ((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9')) {
+      slug += c;
+    } else if (!slug.empty() && slug.back() != '-') {
+      slug += '-';
+    }
+  }
+  return slug;
+}
+
+}  // namespace
+
+nlohmann::json ProblemJson(const ApiError& error, const std::string& instance) {
+  const std::string title = StatusTitle(error.status);
+  nlohmann::json errors = nlohmann::json::array();
+  for (const FieldError& field : error.errors) {
+    errors.push_back({{"field", field.field}, {"message", field.message}});
+  }
+  return {{"type", "/problems/" + Slug(title)},
+          {"title", title},
+          {"status", error.status},
+          {"detail", error.detail.empty() ? title : error.detail},
+          {"instance", instance},
+          {"errors", std::move(errors)}};
+}
+
+}  // namespace server

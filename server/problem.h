@@ -1,0 +1,85 @@
+// The one error value of server/: an HTTP status plus the RFC 9457 problem details that describe it.
+// Every failing handler returns an ApiError; routes.cc turns it into application/problem+json.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "sim/error.h"
+
+namespace server {
+
+// One offending input value: `field` is its dotted path ("algorithm.samples"), `message` says why.
+struct FieldError {
+  std::string field;
+  std::string message;
+};
+
+// An expected failure of a request. `status` is the HTTP status (400, 401, 404, 409, 413, 422, 500, 501,
+// 503); `detail` is a sentence for humans that never contains internals (SQL, paths, exception text).
+struct ApiError {
+  int status = 500;
+  std::string detail;
+  std::vector<FieldError> errors;
+};
+
+// Common errors. Each names what the caller got wrong.
+ApiError BadRequest(std::string detail);                        // 400, e.g. malformed JSON
+ApiError Unauthorized(std::string detail);                      // 401
+ApiError NotFound(std::string detail);                          // 404
+ApiError Conflict(std::string detail);                          // 409, wrong state
+ApiError PayloadTooLarge(std::string detail);                   // 413
+ApiError Unprocessable(std::vector<FieldError> errors);         // 422, one entry per bad field
+ApiError InvalidField(std::string field, std::string message);  // 422 with one field
+ApiError Internal();                                            // 500, says nothing more
+ApiError NotImplemented(std::string detail);                    // 501
+ApiError Unavailable(std::string detail);                       // 503
+
+// A sim::Error (code "invalid_field" / "parse_error" / "io_error") as an ApiError (422 / 400 / 500).
+ApiError FromSimError(const sim::Error& error);
+
+// The reason phrase of an HTTP status ("Unprocessable Content" for 422).
+std::string StatusTitle(int status);
+
+// The RFC 9457 body: {type, title, status, detail, instance, errors: [{field, message}]}. `type` is a
+// stable URI-reference per status ("/problems/unprocessable"); `instance` is the request path.
+nlohmann::json ProblemJson(const ApiError& error, const std::string& instance);
+
+inline constexpr const char* kProblemContentType = "application/problem+json";
+inline constexpr const char* kJsonContentType = "application/json";
+
+// A value or an ApiError (std::expected once we reach C++23).
+template <class T>
+class Expected {
+ public:
+  Expected(T value) : v_(std::move(value)) {}         // NOLINT: implicit by design
+  Expected(ApiError error) : v_(std::move(error)) {}  // NOLINT: implicit by design
+  bool ok() const { return v_.index() == 0; }
+  explicit operator bool() const { return ok(); }
+  const T& value() const& {
+    SIM_DEMAND(ok());
+    return std::get<0>(v_);
+  }
+  T& value() & {
+    SIM_DEMAND(ok());
+    return std::get<0>(v_);
+  }
+  T&& value() && {
+    SIM_DEMAND(ok());
+    return std::get<0>(std::move(v_));
+  }
+  const ApiError& error() const {
+    SIM_DEMAND(!ok());
+    return std::get<1>(v_);
+  }
+  const T& operator*() const& { return value(); }
+  const T* operator->() const { return &value(); }
+
+ private:
+  std::variant<T, ApiError> v_;
+};
+
+}  // namespace server

@@ -1,0 +1,394 @@
+#include "server/runner.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <set>
+#include <stop_token>
+
+#include "server/job.h"
+#include "server/spec.h"
+#include "sim/evaluate.h"
+#include "store/store.h"
+
+namespace server {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using S = store::JobState;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// One job thread's flags. `stop`: abandon the generation in progress and leave (shutdown, pause,
+// cancel, delete). `changed`: re-read the job's state and spec at the next safe point.
+struct ActiveJob {
+  std::stop_source stop;
+  std::atomic<bool> changed{false};
+  std::atomic<bool> finished{false};
+  std::thread thread;
+};
+
+}  // namespace
+
+class RunnerImpl {
+ public:
+  RunnerImpl(const RunnerOptions& options, store::Store& store, Metrics& metrics)
+      : options_(options), store_(store), metrics_(metrics), pool_(MakeEvaluationPool(options.threads)) {}
+
+  void Start();
+  bool Stop(int grace_ms);
+  void Notify(int64_t id);
+  bool IsActive(int64_t id) const;
+  int active() const;
+  void JoinAll();
+
+ private:
+  void SchedulerLoop();
+  void StartJob(int64_t id);
+  void RunJob(int64_t id, ActiveJob& flags);
+  void RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags);
+  void RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags);
+  // Moves a job to failed with `error`; when even that write fails, logs it (the job then stays
+  // running in the store and is recovered at the next start).
+  void FailJob(int64_t id, const std::string& error);
+  bool Transition(int64_t id, std::vector<S> from, S to, const std::string& message,
+                  std::optional<std::string> error = std::nullopt);
+
+  const RunnerOptions options_;
+  store::Store& store_;
+  Metrics& metrics_;
+  std::unique_ptr<EvaluationPool> pool_;
+  sim::SettledCache cache_;  // shared by every job (settled states depend on robot and broken cables)
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  bool stopping_ = false;
+  bool started_ = false;
+  std::map<int64_t, std::shared_ptr<ActiveJob>> active_;
+  std::thread scheduler_;
+};
+
+bool RunnerImpl::Transition(int64_t id, std::vector<S> from, S to, const std::string& message,
+                            std::optional<std::string> error) {
+  store::JobTransition transition;
+  transition.allowed_from = std::move(from);
+  transition.to = to;
+  transition.message = message;
+  transition.error = std::move(error);
+  auto before = store_.GetJob(id);
+  // A failed disk write is retried a few times (a transient I/O error must not strand the job).
+  auto after = store_.TransitionJob(id, transition);
+  for (int attempt = 1;
+       attempt < 4 && !after && (after.error().code == "io_error" || after.error().code == "busy");
+       ++attempt) {
+    spdlog::warn("job {}: state {} not recorded ({}); retrying", id, store::ToString(to),
+                 after.error().message);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20 * attempt));
+    after = store_.TransitionJob(id, transition);
+  }
+  if (!after) {
+    if (after.error().code != "conflict" && after.error().code != "not_found") {
+      spdlog::error("job {}: cannot record state {}: {}", id, store::ToString(to), after.error().message);
+    }
+    return false;
+  }
+  spdlog::info("job {}: {} -> {} ({})", id, before ? store::ToString(before->state) : "?",
+               store::ToString(to), message);
+  return true;
+}
+
+void RunnerImpl::FailJob(int64_t id, const std::string& error) {
+  spdlog::error("job {}: {}", id, error);
+  if (!Transition(id, {S::kRunning, S::kQueued, S::kInterrupted}, S::kFailed, "failed", error)) {
+    spdlog::error("job {}: could not be marked failed; it stays as it is and is retried at the next start",
+                  id);
+  }
+}
+
+void RunnerImpl::Start() {
+  // Start-up recovery: a job found running was interrupted by a crash or a stop.
+  const S running[] = {S::kRunning};
+  auto found = store_.ListJobsInStates(running);
+  if (found) {
+    for (const auto& job : *found)
+      Transition(job.id, {S::kRunning}, S::kInterrupted, "found running at start-up");
+  } else {
+    spdlog::error("start-up recovery: cannot list running jobs: {}", found.error().message);
+  }
+  std::lock_guard lock(mutex_);
+  started_ = true;
+  scheduler_ = std::thread([this] { SchedulerLoop(); });
+}
+
+void RunnerImpl::SchedulerLoop() {
+  std::unique_lock lock(mutex_);
+  while (!stopping_) {
+    // Reap finished job threads.
+    for (auto it = active_.begin(); it != active_.end();) {
+      if (it->second->finished) {
+        it->second->thread.join();
+        it = active_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    // Fill free slots: interrupted jobs first, then queued ones, oldest first.
+    if (static_cast<int>(active_.size()) < options_.concurrent_jobs) {
+      lock.unlock();
+      std::vector<int64_t> candidates;
+      for (S state : {S::kInterrupted, S::kQueued}) {
+        const S states[] = {state};
+        auto jobs = store_.ListJobsInStates(states);
+        if (!jobs) continue;
+        for (const auto& job : *jobs) candidates.push_back(job.id);
+      }
+      lock.lock();
+      for (int64_t id : candidates) {
+        if (stopping_ || static_cast<int>(active_.size()) >= options_.concurrent_jobs) break;
+        if (active_.count(id)) continue;
+        StartJob(id);
+      }
+    }
+    // Sleep until notified; the timeout is a safety net, not the mechanism.
+    wake_.wait_for(lock, std::chrono::seconds(1));
+  }
+}
+
+void RunnerImpl::StartJob(int64_t id) {
+  auto flags = std::make_shared<ActiveJob>();
+  active_[id] = flags;
+  flags->thread = std::thread([this, id, flags] {
+    RunJob(id, *flags);
+    flags->finished = true;
+    std::lock_guard lock(mutex_);
+    wake_.notify_all();
+  });
+}
+
+void RunnerImpl::RunJob(int64_t id, ActiveJob& flags) {
+  auto job = store_.GetJob(id);
+  if (!job) return;
+  const S from = job->state;
+  if (from != S::kQueued && from != S::kInterrupted) return;
+  if (!Transition(id, {from}, S::kRunning,
+                  from == S::kInterrupted ? "resumed from last checkpoint" : "started")) {
+    return;
+  }
+  auto running = store_.GetJob(id);
+  if (!running) return;
+  if (running->kind == store::JobKind::kEvaluate) {
+    RunEvaluateJob(*running, flags);
+  } else {
+    RunOptimizeJob(*running, flags);
+  }
+}
+
+void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
+  const int64_t id = job.id;
+  auto spec = JobSpecFromStored(job.spec);
+  if (!spec) return FailJob(id, "the stored spec is invalid: " + spec.error().detail);
+
+  // The optimiser: fresh, or loaded from the latest checkpoint (then the lost part of a generation is
+  // recomputed with the same seeds).
+  auto checkpoint = store_.LatestCheckpoint(id);
+  if (!checkpoint) return FailJob(id, "cannot read the checkpoint: " + checkpoint.error().message);
+  std::optional<nlohmann::json> state;
+  int64_t checkpoint_generation = 0;
+  if (checkpoint->has_value()) {
+    state = (*checkpoint)->state;
+    checkpoint_generation = (*checkpoint)->generation;
+  }
+  auto run = JobRun::Create(*spec, *pool_, &cache_, state, flags.stop.get_token(),
+                            [this](double seconds) { metrics_.ObserveEvaluation(seconds); });
+  if (!run) return FailJob(id, "cannot build the optimiser: " + run.error().detail);
+  if (checkpoint_generation > 0) {
+    spdlog::info("job {}: resuming after generation {}", id, checkpoint_generation);
+  }
+
+  nlohmann::json budget = spec->budget;
+  for (;;) {
+    // A safe point: take extensions and notice pause/cancel/delete.
+    if (flags.changed.exchange(false)) {
+      auto now = store_.GetJob(id);
+      if (!now || now->state != S::kRunning) return;
+      const nlohmann::json new_budget = now->spec.value("budget", nlohmann::json::object());
+      if (new_budget != budget) {
+        budget = new_budget;
+        (*run)->UpdateBudget(budget);
+      }
+    }
+    if (flags.stop.stop_requested()) return;
+
+    if ((*run)->Done()) {
+      // Completed; an extension that raced with the completion re-queues the job.
+      if (!Transition(id, {S::kRunning}, S::kCompleted, "budget spent")) return;
+      auto now = store_.GetJob(id);
+      if (now && now->spec.value("budget", nlohmann::json::object()) != budget) {
+        Transition(id, {S::kCompleted}, S::kQueued, "extended while completing");
+      }
+      return;
+    }
+
+    // One generation, then its single commit.
+    auto generation = (*run)->Step();
+    if (!generation) {
+      if (flags.stop.stop_requested()) return;  // abandoned: the checkpoint of the last generation stays
+      return FailJob(id, generation.error().detail);
+    }
+    store::GenerationCommit commit;
+    commit.stats.generation = generation->generation;
+    commit.stats.evaluations = generation->evaluations;
+    commit.stats.best_m = generation->best_m;
+    commit.stats.best_so_far_m = generation->best_so_far_m;
+    commit.stats.mean_m = generation->mean_m;
+    commit.stats.median_m = generation->median_m;
+    commit.stats.worst_m = generation->worst_m;
+    commit.stats.wall_s = generation->wall_s;
+    commit.checkpoint = store::Checkpoint{1, generation->checkpoint};
+    if (generation->best_policy) {
+      store::NewPolicy policy;
+      policy.policy = {{"cables", generation->best_policy->at("cables")},
+                       {"genome", generation->best_policy->at("genome")}};
+      policy.fitness_m = generation->best_policy->at("fitness_m").get<double>();
+      policy.generation = generation->best_policy->at("generation").get<int64_t>();
+      policy.condition = generation->best_policy->at("condition");
+      policy.robot = generation->best_policy->at("robot");
+      policy.episode = generation->best_policy->at("episode");
+      commit.best_policy = std::move(policy);
+    }
+    for (const auto& row : generation->evaluation_rows) {
+      commit.evaluations.push_back({row.idx, row.genome, row.score, row.seed});
+    }
+    commit.best_fitness_m = generation->best_fitness_m;
+    commit.eta_s = generation->eta_s;
+    const auto commit_start = Clock::now();
+    auto outcome = store_.CommitGeneration(id, commit);
+    metrics_.ObserveCommit(SecondsSince(commit_start));
+    if (!outcome) {
+      if (outcome.error().code == "conflict" || outcome.error().code == "not_found") {
+        // Paused, cancelled or deleted while the generation ran: the generation is not taken.
+        spdlog::info("job {}: generation {} not committed ({})", id, generation->generation,
+                     outcome.error().message);
+        return;
+      }
+      return FailJob(id, "store write failed (" + outcome.error().code + "): " + outcome.error().message);
+    }
+  }
+}
+
+void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
+  const int64_t id = job.id;
+  auto spec = EvaluationSpecFromStored(job.spec);
+  if (!spec) return FailJob(id, "the stored evaluation spec is invalid");
+  auto done = store_.ListEvaluationResults(id);
+  if (!done) return FailJob(id, "cannot read results: " + done.error().message);
+  std::set<int64_t> have;
+  for (const auto& r : *done) have.insert(r.idx);
+
+  // The seeds not yet evaluated, in chunks of one pool's width, each chunk one transaction.
+  std::vector<int64_t> todo;
+  for (int64_t i = 0; i < static_cast<int64_t>(spec->seeds.size()); ++i) {
+    if (!have.count(i)) todo.push_back(i);
+  }
+  const size_t chunk = static_cast<size_t>(std::max(1, pool_->size()));
+  for (size_t start = 0; start < todo.size(); start += chunk) {
+    if (flags.stop.stop_requested()) return;
+    std::vector<int64_t> indices(
+        todo.begin() + static_cast<std::ptrdiff_t>(start),
+        todo.begin() + static_cast<std::ptrdiff_t>(std::min(todo.size(), start + chunk)));
+    auto results = EvaluateSeeds(*spec, indices, *pool_, &cache_, flags.stop.get_token(),
+                                 [this](double seconds) { metrics_.ObserveEvaluation(seconds); });
+    if (flags.stop.stop_requested()) return;
+    std::vector<store::EvaluationResult> rows;
+    for (size_t i = 0; i < indices.size(); ++i) {
+      rows.push_back({indices[i], spec->seeds[static_cast<size_t>(indices[i])], results[i]});
+    }
+    auto added = store_.AddEvaluationResults(id, rows);
+    if (!added)
+      return FailJob(id, "store write failed (" + added.error().code + "): " + added.error().message);
+  }
+  Transition(id, {S::kRunning}, S::kCompleted, "evaluated " + std::to_string(spec->seeds.size()) + " seeds");
+}
+
+bool RunnerImpl::Stop(int grace_ms) {
+  std::vector<std::shared_ptr<ActiveJob>> jobs;
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) return true;
+    stopping_ = true;
+    for (auto& [id, flags] : active_) {
+      flags->stop.request_stop();
+      jobs.push_back(flags);
+    }
+    wake_.notify_all();
+  }
+  if (scheduler_.joinable()) scheduler_.join();
+  // Wait for the job threads up to the grace period (they leave at their next safe point).
+  const auto deadline = Clock::now() + std::chrono::milliseconds(grace_ms);
+  bool all = true;
+  for (auto& flags : jobs) {
+    while (!flags->finished && Clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    all = all && flags->finished;
+  }
+  return all;
+}
+
+void RunnerImpl::JoinAll() {
+  std::map<int64_t, std::shared_ptr<ActiveJob>> jobs;
+  {
+    std::lock_guard lock(mutex_);
+    jobs.swap(active_);
+  }
+  for (auto& [id, flags] : jobs) {
+    flags->stop.request_stop();
+    if (flags->thread.joinable()) flags->thread.join();
+  }
+}
+
+void RunnerImpl::Notify(int64_t id) {
+  std::shared_ptr<ActiveJob> flags;
+  {
+    std::lock_guard lock(mutex_);
+    auto it = active_.find(id);
+    if (it != active_.end()) flags = it->second;
+    wake_.notify_all();
+  }
+  if (!flags) return;
+  // A job that is no longer running (paused, cancelled, deleted) abandons its generation at once.
+  auto job = store_.GetJob(id);
+  if (!job || job->state != S::kRunning) flags->stop.request_stop();
+  flags->changed = true;
+}
+
+bool RunnerImpl::IsActive(int64_t id) const {
+  std::lock_guard lock(mutex_);
+  auto it = active_.find(id);
+  return it != active_.end() && !it->second->finished;
+}
+
+int RunnerImpl::active() const {
+  std::lock_guard lock(mutex_);
+  int n = 0;
+  for (const auto& [id, flags] : active_) n += flags->finished ? 0 : 1;
+  return n;
+}
+
+Runner::Runner(const RunnerOptions& options, store::Store& store, Metrics& metrics)
+    : impl_(std::make_unique<RunnerImpl>(options, store, metrics)) {}
+
+Runner::~Runner() {
+  impl_->Stop(0);
+  impl_->JoinAll();
+}
+
+void Runner::Start() { impl_->Start(); }
+bool Runner::Stop(int grace_ms) { return impl_->Stop(grace_ms); }
+void Runner::Notify(int64_t id) { impl_->Notify(id); }
+bool Runner::IsActive(int64_t id) const { return impl_->IsActive(id); }
+int Runner::active() const { return impl_->active(); }
+
+}  // namespace server

@@ -1,0 +1,67 @@
+// The job runner and scheduler (DESIGN.md §10): runs up to `concurrent_jobs` queued jobs at once on one
+// shared evaluation pool, commits every generation in one store transaction, and resumes interrupted
+// jobs from their last checkpoint.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "server/metrics.h"
+
+namespace store {
+class Store;
+}
+namespace sim {
+class SettledCache;
+}
+
+namespace server {
+
+struct RunnerOptions {
+  int threads = 0;          // evaluation threads; 0 = all cores
+  int concurrent_jobs = 2;  // jobs running at once
+};
+
+class RunnerImpl;
+
+// State changes requested through the API (pause, cancel, ...) are written to the store by the Service
+// with a compare-and-set; the runner notices them through Notify and through the store refusing the
+// next commit of a job that is no longer `running`.
+// Thread safety: basic (every method may be called from any thread).
+class Runner {
+ public:
+  Runner(const RunnerOptions& options, store::Store& store, Metrics& metrics);
+  ~Runner();
+
+  // Marks every job found `running` as `interrupted` (one state change each), then starts the
+  // scheduler, which resumes `interrupted` jobs first and then takes `queued` jobs oldest first.
+  void Start();
+
+  // Asks every running job to stop at once (the generation in progress is abandoned; the job stays
+  // `running` with its last checkpoint) and waits at most `grace_ms` for the job threads. Returns true
+  // if every job thread ended; false if some are still inside an evaluation (the caller may then exit
+  // the process: nothing they would write is acknowledged).
+  bool Stop(int grace_ms);
+
+  // Something changed for job `id` (queued, resumed, paused, cancelled, extended, deleted): the scheduler
+  // looks again, and a running job re-reads its state and spec at its next safe point.
+  void Notify(int64_t id);
+
+  // Whether a thread of the runner is working on job `id` (so that it may not be deleted or started
+  // twice).
+  bool IsActive(int64_t id) const;
+
+  // Number of job threads working now.
+  int active() const;
+
+ private:
+  std::unique_ptr<RunnerImpl> impl_;
+};
+
+}  // namespace server

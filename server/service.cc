@@ -1,0 +1,475 @@
+#include "server/service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+
+#include "server/job.h"
+#include "server/runner.h"
+#include "server/spec.h"
+#include "sim/evaluate.h"
+#include "sim/policy.h"
+#include "store/store.h"
+
+namespace server {
+
+namespace {
+
+// A store error as an ApiError. Ids that do not parse are 404s (no such resource can exist); disk and
+// lock trouble is 503; anything else is a 500 that says nothing more.
+ApiError FromStoreError(const store::Error& error, const std::string& what) {
+  if (error.code == "not_found") return NotFound("No " + what + " with that id.");
+  if (error.code == "conflict") return Conflict(error.message);
+  if (error.code == "invalid_id") {
+    if (error.field == "page_token") return InvalidField("page_token", error.message);
+    return NotFound("No " + what + " with that id.");
+  }
+  if (error.code == "invalid_argument") {
+    return InvalidField(error.field.empty() ? "body" : error.field, error.message);
+  }
+  spdlog::error("store error ({}): {}", error.code, error.message);
+  if (error.code == "io_error" || error.code == "busy") return Unavailable("The database is unavailable.");
+  return Internal();
+}
+
+// Every path id goes through store::ParseId before it reaches SQL.
+Expected<int64_t> ParsePathId(const std::string& text, const std::string& what) {
+  auto id = store::ParseId(text);
+  if (!id) return NotFound("No " + what + " with id '" + text.substr(0, 40) + "'.");
+  return *id;
+}
+
+// Comma-separated state names ("running,queued") for GET /v1/jobs?status=.
+Expected<std::vector<store::JobState>> ParseStates(const std::string& text) {
+  std::vector<store::JobState> states;
+  size_t start = 0;
+  while (start <= text.size()) {
+    const size_t comma = text.find(',', start);
+    const std::string name =
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    auto state = store::ParseJobState(name);
+    if (!state) {
+      return InvalidField("status",
+                          "must be queued, running, paused, interrupted, completed, failed or cancelled");
+    }
+    states.push_back(*state);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return states;
+}
+
+// Mean and standard deviation of the distances of an evaluation job's results.
+nlohmann::json Summary(const std::vector<store::EvaluationResult>& results) {
+  if (results.empty()) return nullptr;
+  double sum = 0;
+  for (const auto& r : results) sum += r.evaluation.value("distance_m", 0.0);
+  const double mean = sum / static_cast<double>(results.size());
+  double squares = 0;
+  for (const auto& r : results) {
+    const double d = r.evaluation.value("distance_m", 0.0) - mean;
+    squares += d * d;
+  }
+  const double sd = results.size() > 1 ? std::sqrt(squares / static_cast<double>(results.size() - 1)) : 0.0;
+  return {{"runs", results.size()}, {"distance_mean_m", mean}, {"distance_sd_m", sd}};
+}
+
+}  // namespace
+
+Service::Service(const DaemonOptions& options, store::Store& store, Runner& runner, Metrics& metrics)
+    : options_(options), store_(store), runner_(runner), metrics_(metrics) {}
+
+// ---- jobs -----------------------------------------------------------------------------------------
+
+Expected<nlohmann::json> Service::CreateJob(const nlohmann::json& body) {
+  auto spec = ParseJobSpec(body);
+  if (!spec) return spec.error();
+
+  // Queue depth limit (STYLE §5): refuse rather than grow without bound.
+  const store::JobState queued[] = {store::JobState::kQueued};
+  auto waiting = store_.ListJobsInStates(queued);
+  if (!waiting) return FromStoreError(waiting.error(), "job");
+  if (static_cast<int64_t>(waiting->size()) >= options_.max_queued_jobs) {
+    return Unavailable("The queue is full (" + std::to_string(options_.max_queued_jobs) + " jobs).");
+  }
+
+  store::NewJob job;
+  job.kind = store::JobKind::kOptimize;
+  job.name = spec->name;
+  job.spec = ToJson(*spec);
+  auto created = store_.CreateJob(job);
+  if (!created) return FromStoreError(created.error(), "job");
+  spdlog::info("job {}: created -> queued ({})", created->id, spec->algorithm.value("name", "?"));
+  runner_.Notify(created->id);
+  return nlohmann::json(*created);
+}
+
+Expected<nlohmann::json> Service::ListJobs(const ListQuery& query) {
+  store::JobQuery q;
+  if (query.status) {
+    auto states = ParseStates(*query.status);
+    if (!states) return states.error();
+    q.states = *states;
+  }
+  q.limit = query.limit;
+  q.page_token = query.page_token.value_or("");
+  auto page = store_.ListJobs(q);
+  if (!page) return FromStoreError(page.error(), "job");
+  nlohmann::json jobs = nlohmann::json::array();
+  for (const auto& job : page->items) jobs.push_back(job);
+  return nlohmann::json{
+      {"jobs", jobs},
+      {"next_page_token",
+       page->next_page_token.empty() ? nlohmann::json(nullptr) : nlohmann::json(page->next_page_token)}};
+}
+
+Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+  auto job = store_.GetJob(*id);
+  if (!job) return FromStoreError(job.error(), "job");
+  nlohmann::json resource = *job;
+  if (job->kind == store::JobKind::kEvaluate) {
+    auto results = store_.ListEvaluationResults(*id);
+    if (!results) return FromStoreError(results.error(), "job");
+    nlohmann::json evaluations = nlohmann::json::array();
+    for (const auto& r : *results) evaluations.push_back(r.evaluation);
+    resource["results"] = evaluations;
+    resource["summary"] = Summary(*results);
+  }
+  return resource;
+}
+
+Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+  if (runner_.IsActive(*id)) return Conflict("The job is running; pause or cancel it first.");
+  auto deleted = store_.DeleteJob(*id);
+  if (!deleted) return FromStoreError(deleted.error(), "job");
+  spdlog::info("job {}: deleted", *id);
+  runner_.Notify(*id);
+  return nlohmann::json{{"id", store::FormatId(*id)}, {"deleted", true}};
+}
+
+Expected<nlohmann::json> Service::History(const std::string& id_text, int64_t after) {
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+  auto rows = store_.ListGenerations(*id, std::max<int64_t>(after, 0));
+  if (!rows) return FromStoreError(rows.error(), "job");
+  nlohmann::json history = nlohmann::json::array();
+  for (const auto& row : *rows) history.push_back(row);
+  return nlohmann::json{{"job_id", store::FormatId(*id)}, {"history", history}};
+}
+
+Expected<nlohmann::json> Service::Population(const std::string& id_text) {
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+  auto job = store_.GetJob(*id);
+  if (!job) return FromStoreError(job.error(), "job");
+  if (job->kind != store::JobKind::kOptimize) return NotFound("An evaluation job has no population.");
+  auto checkpoint = store_.LatestCheckpoint(*id);
+  if (!checkpoint) return FromStoreError(checkpoint.error(), "job");
+  if (!checkpoint->has_value()) {
+    return nlohmann::json{
+        {"job_id", store::FormatId(*id)}, {"generation", 0}, {"populations", nlohmann::json::array()}};
+  }
+  nlohmann::json population = PopulationFromCheckpoint((*checkpoint)->state);
+  population["job_id"] = store::FormatId(*id);
+  population["generation"] = (*checkpoint)->generation;
+  return population;
+}
+
+Expected<nlohmann::json> Service::Best(const std::string& id_text) {
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+  auto best = store_.BestPolicy(*id);
+  if (!best) return FromStoreError(best.error(), "job");
+  if (!best->has_value()) return NotFound("The job has no best policy yet.");
+  return nlohmann::json(**best);
+}
+
+namespace {
+
+// One API state change through the store's compare-and-set, logged.
+Expected<nlohmann::json> Transition(store::Store& store, Runner& runner, const std::string& id_text,
+                                    std::vector<store::JobState> from, store::JobState to,
+                                    const std::string& verb) {
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+  auto before = store.GetJob(*id);
+  if (!before) return FromStoreError(before.error(), "job");
+  store::JobTransition transition;
+  transition.allowed_from = std::move(from);
+  transition.to = to;
+  transition.message = verb + " requested";
+  auto after = store.TransitionJob(*id, transition);
+  if (!after) {
+    if (after.error().code == "conflict") {
+      return Conflict("Cannot " + verb + " a job that is " + std::string(store::ToString(before->state)) +
+                      ".");
+    }
+    return FromStoreError(after.error(), "job");
+  }
+  spdlog::info("job {}: {} -> {} ({})", *id, store::ToString(before->state), store::ToString(to), verb);
+  runner.Notify(*id);
+  return nlohmann::json(*after);
+}
+
+}  // namespace
+
+Expected<nlohmann::json> Service::Pause(const std::string& id) {
+  using S = store::JobState;
+  return Transition(store_, runner_, id, {S::kQueued, S::kRunning, S::kInterrupted}, S::kPaused, "pause");
+}
+
+Expected<nlohmann::json> Service::Resume(const std::string& id) {
+  using S = store::JobState;
+  return Transition(store_, runner_, id, {S::kPaused}, S::kQueued, "resume");
+}
+
+Expected<nlohmann::json> Service::Cancel(const std::string& id) {
+  using S = store::JobState;
+  return Transition(store_, runner_, id, {S::kQueued, S::kRunning, S::kPaused, S::kInterrupted},
+                    S::kCancelled, "cancel");
+}
+
+Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohmann::json& body) {
+  using S = store::JobState;
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+
+  // The body: {"generations": N} and/or {"evaluations": N}, positive integers added to the budget.
+  std::vector<FieldError> errors;
+  if (!body.is_object()) return InvalidField("body", "must be a JSON object");
+  for (const auto& [key, value] : body.items()) {
+    if (key != "generations" && key != "evaluations") {
+      errors.push_back({key, "unknown field"});
+    } else if (!value.is_number_unsigned() || value.get<uint64_t>() < 1 ||
+               value.get<uint64_t>() > 1000000000) {
+      errors.push_back({key, "must be an integer in [1, 1000000000]"});
+    }
+  }
+  if (body.empty()) errors.push_back({"generations", "is required (a positive integer)"});
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+
+  auto job = store_.GetJob(*id);
+  if (!job) return FromStoreError(job.error(), "job");
+  if (job->kind != store::JobKind::kOptimize) return Conflict("An evaluation job cannot be extended.");
+  const S state = job->state;
+  if (state != S::kCompleted && state != S::kPaused && state != S::kRunning && state != S::kQueued &&
+      state != S::kInterrupted) {
+    return Conflict("Cannot extend a job that is " + std::string(store::ToString(state)) + ".");
+  }
+
+  // Add to each given budget key (a key without a limit yet counts from the job's progress).
+  nlohmann::json spec = job->spec;
+  nlohmann::json budget = spec.value("budget", nlohmann::json::object());
+  for (const auto& [key, value] : body.items()) {
+    const int64_t done = key == "generations" ? job->progress.generation : job->progress.evaluations;
+    const int64_t current =
+        budget.contains(key) && budget.at(key).is_number_integer() ? budget.at(key).get<int64_t>() : done;
+    budget[key] = std::max(current, done) + value.get<int64_t>();
+  }
+  auto normalised = NormaliseBudget(budget);
+  if (!normalised) return InvalidField(normalised.error().field, normalised.error().message);
+  spec["budget"] = *normalised;
+
+  store::SpecUpdate update;
+  update.spec = spec;
+  update.allowed_from = {state};
+  if (state == S::kCompleted) update.to = S::kQueued;
+  update.message = "extend " + body.dump();
+  auto updated = store_.UpdateJobSpec(*id, update);
+  if (!updated) return FromStoreError(updated.error(), "job");
+  spdlog::info("job {}: extended by {}{}", *id, body.dump(),
+               state == S::kCompleted ? "; completed -> queued" : "");
+  runner_.Notify(*id);
+  return nlohmann::json(*updated);
+}
+
+// ---- policies -------------------------------------------------------------------------------------
+
+Expected<nlohmann::json> Service::ListPolicies(const ListQuery& query) {
+  store::PolicyQuery q;
+  if (query.job_id) {
+    auto id = store::ParseId(*query.job_id);
+    if (!id) return InvalidField("job_id", "must be a job id");
+    q.job_id = *id;
+  }
+  q.sort = query.sort == "-created_at" || query.sort == "created_at" ? store::PolicySort::kCreatedDesc
+                                                                     : store::PolicySort::kFitnessDesc;
+  q.limit = query.limit;
+  q.page_token = query.page_token.value_or("");
+  auto page = store_.ListPolicies(q);
+  if (!page) return FromStoreError(page.error(), "policy");
+  nlohmann::json policies = nlohmann::json::array();
+  for (const auto& policy : page->items) policies.push_back(policy);
+  return nlohmann::json{
+      {"policies", policies},
+      {"next_page_token",
+       page->next_page_token.empty() ? nlohmann::json(nullptr) : nlohmann::json(page->next_page_token)}};
+}
+
+Expected<nlohmann::json> Service::GetPolicy(const std::string& id_text) {
+  auto id = ParsePathId(id_text, "policy");
+  if (!id) return id.error();
+  auto policy = store_.GetPolicy(*id);
+  if (!policy) return FromStoreError(policy.error(), "policy");
+  return nlohmann::json(*policy);
+}
+
+Expected<nlohmann::json> Service::ImportPolicy(const nlohmann::json& body) {
+  if (!body.is_object()) return InvalidField("body", "must be a JSON object");
+  std::vector<FieldError> errors;
+  store::NewPolicy policy;
+
+  // Informational keys of an exported policy are accepted and ignored; anything else unknown is named.
+  for (const auto& [key, value] : body.items()) {
+    static constexpr const char* kKnown[] = {"cables",  "genome",     "robot",      "condition",
+                                             "episode", "fitness_m",  "generation", "id",
+                                             "job_id",  "created_at", "updated_at", "name"};
+    bool known = false;
+    for (const char* k : kKnown) known = known || key == k;
+    if (!known) errors.push_back({key, "unknown field"});
+  }
+
+  sim::RobotSpec robot;
+  if (body.contains("robot") && !body.at("robot").is_null()) {
+    auto parsed = sim::RobotFromJson(body.at("robot"), "robot");
+    if (!parsed) {
+      errors.push_back({parsed.error().field, parsed.error().message});
+    } else {
+      robot = *parsed;
+      policy.robot = sim::ToJson(robot);
+    }
+  }
+  if (body.contains("condition") && !body.at("condition").is_null()) {
+    auto parsed = sim::ConditionFromJson(body.at("condition"), "condition");
+    if (!parsed) {
+      errors.push_back({parsed.error().field, parsed.error().message});
+    } else {
+      policy.condition = sim::ToJson(*parsed);
+    }
+  }
+  if (body.contains("episode") && !body.at("episode").is_null()) {
+    auto parsed = sim::EpisodeFromJson(body.at("episode"), "episode");
+    if (!parsed) {
+      errors.push_back({parsed.error().field, parsed.error().message});
+    } else {
+      policy.episode = sim::ToJson(*parsed);
+    }
+  }
+  if (body.contains("fitness_m") && !body.at("fitness_m").is_null()) {
+    if (!body.at("fitness_m").is_number()) {
+      errors.push_back({"fitness_m", "must be a number"});
+    } else {
+      policy.fitness_m = body.at("fitness_m").get<double>();
+    }
+  }
+  nlohmann::json signals = nlohmann::json::object();
+  if (body.contains("cables")) signals["cables"] = body.at("cables");
+  if (body.contains("genome")) signals["genome"] = body.at("genome");
+  if (signals.empty()) {
+    errors.push_back({"cables", "a policy needs \"cables\" or \"genome\""});
+  } else {
+    auto typed = sim::PolicyFromJson(signals, robot);
+    if (!typed) {
+      errors.push_back({typed.error().field.empty() ? "cables" : typed.error().field, typed.error().message});
+    } else {
+      policy.policy = sim::ToJson(*typed, robot);
+      // A given genome is kept exactly (the derived one may be an ulp off).
+      if (signals.contains("genome")) policy.policy["genome"] = signals.at("genome");
+    }
+  }
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+
+  auto stored = store_.ImportPolicy(policy);
+  if (!stored) return FromStoreError(stored.error(), "policy");
+  spdlog::info("policy {}: imported", stored->id);
+  return nlohmann::json(*stored);
+}
+
+Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, const nlohmann::json& body) {
+  auto id = ParsePathId(id_text, "policy");
+  if (!id) return id.error();
+  auto policy = store_.GetPolicy(*id);
+  if (!policy) return FromStoreError(policy.error(), "policy");
+  nlohmann::json stored = policy->policy;
+  stored["robot"] = policy->robot;
+  stored["condition"] = policy->condition;
+  stored["episode"] = policy->episode;
+  auto spec = ParseEvaluationRequest(store::FormatId(*id), stored, body);
+  if (!spec) return spec.error();
+
+  store::NewJob job;
+  job.kind = store::JobKind::kEvaluate;
+  job.name = "evaluate policy " + store::FormatId(*id);
+  job.spec = ToJson(*spec);
+  auto created = store_.CreateJob(job);
+  if (!created) return FromStoreError(created.error(), "job");
+  spdlog::info("job {}: created -> queued (evaluate policy {} on {} seeds)", created->id, *id,
+               spec->seeds.size());
+  runner_.Notify(created->id);
+  return nlohmann::json(*created);
+}
+
+Expected<nlohmann::json> Service::Trajectory(const std::string& id_text, const TrajectoryQuery& query) {
+  auto id = ParsePathId(id_text, "policy");
+  if (!id) return id.error();
+  auto policy = store_.GetPolicy(*id);
+  if (!policy) return FromStoreError(policy.error(), "policy");
+
+  // The policy's own robot, condition and episode unless the query overrides them.
+  std::vector<FieldError> errors;
+  sim::RobotSpec robot;
+  if (policy->robot.is_object()) {
+    auto parsed = sim::RobotFromJson(policy->robot);
+    if (!parsed) return Internal();
+    robot = *parsed;
+  }
+  const nlohmann::json condition_json =
+      query.condition ? *query.condition
+                      : (policy->condition.is_null() ? nlohmann::json::object() : policy->condition);
+  auto condition = sim::ConditionFromJson(condition_json, "condition");
+  if (!condition) errors.push_back({condition.error().field, condition.error().message});
+  const nlohmann::json episode_json =
+      query.episode ? *query.episode
+                    : (policy->episode.is_null() ? nlohmann::json::object() : policy->episode);
+  auto episode = sim::EpisodeFromJson(episode_json, "episode");
+  if (!episode) errors.push_back({episode.error().field, episode.error().message});
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+
+  // Bound the reply: at most kMaxFrames frames.
+  constexpr double kMaxFrames = 20000;
+  const double frames = query.fps * (episode->settle_s + episode->duration_s);
+  if (frames > kMaxFrames) {
+    return InvalidField("fps", "fps x (settle_s + duration_s) must be at most 20000 frames, got " +
+                                   std::to_string(static_cast<int64_t>(frames)));
+  }
+  auto typed = sim::PolicyFromJson(policy->policy, robot);
+  if (!typed) return Internal();
+  sim::Trajectory trajectory =
+      sim::RecordTrajectory(robot, *condition, *episode, *typed, query.seed, query.fps);
+  return sim::ToJson(trajectory);
+}
+
+// ---- operations -----------------------------------------------------------------------------------
+
+Expected<nlohmann::json> Service::Health() {
+  return nlohmann::json{{"status", "ok"}, {"active_jobs", runner_.active()}};
+}
+
+std::string Service::MetricsText() {
+  std::map<std::string, int64_t> by_state;
+  using S = store::JobState;
+  const S all[] = {S::kQueued,    S::kRunning, S::kPaused,   S::kInterrupted,
+                   S::kCompleted, S::kFailed,  S::kCancelled};
+  for (S state : all) by_state[std::string(store::ToString(state))] = 0;
+  auto jobs = store_.ListJobsInStates(all);
+  if (jobs) {
+    for (const auto& job : *jobs) ++by_state[std::string(store::ToString(job.state))];
+  }
+  return metrics_.Render(by_state);
+}
+
+}  // namespace server

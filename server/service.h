@@ -1,0 +1,77 @@
+// The operations behind the REST API (DESIGN.md §11), one function per handler. Handlers parse and
+// serialise; the Service validates against the store and the runner and never sees HTTP.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "server/metrics.h"
+#include "server/options.h"
+#include "server/problem.h"
+
+namespace store {
+class Store;
+}
+
+namespace server {
+
+class Runner;
+
+// Query of GET /v1/jobs and GET /v1/policies.
+struct ListQuery {
+  std::optional<std::string> status;  // jobs: a state name
+  std::optional<std::string> job_id;  // policies: of one job
+  std::string sort = "-fitness";      // policies: -fitness | -created_at
+  int64_t limit = 50;
+  std::optional<std::string> page_token;
+};
+
+// One trajectory request.
+struct TrajectoryQuery {
+  double fps = 30.0;
+  std::optional<nlohmann::json> condition;
+  std::optional<nlohmann::json> episode;
+  uint64_t seed = 0;
+};
+
+// Thread safety: basic (every method may be called from any HTTP thread at once).
+class Service {
+ public:
+  Service(const DaemonOptions& options, store::Store& store, Runner& runner, Metrics& metrics);
+
+  // Jobs. Each returns the job resource of DESIGN.md §12 unless said otherwise.
+  Expected<nlohmann::json> CreateJob(const nlohmann::json& spec);
+  Expected<nlohmann::json> ListJobs(const ListQuery& query);  // {"jobs": [...], "next_page_token"}
+  Expected<nlohmann::json> GetJob(const std::string& id);
+  Expected<nlohmann::json> DeleteJob(const std::string& id);
+  Expected<nlohmann::json> History(const std::string& id, int64_t after);  // {"history": [rows]}
+  Expected<nlohmann::json> Population(const std::string& id);
+  Expected<nlohmann::json> Best(const std::string& id);
+  Expected<nlohmann::json> Pause(const std::string& id);
+  Expected<nlohmann::json> Resume(const std::string& id);
+  Expected<nlohmann::json> Cancel(const std::string& id);
+  Expected<nlohmann::json> Extend(const std::string& id, const nlohmann::json& body);
+
+  // Policies.
+  Expected<nlohmann::json> ListPolicies(const ListQuery& query);  // {"policies": [...], "next_page_token"}
+  Expected<nlohmann::json> GetPolicy(const std::string& id);
+  Expected<nlohmann::json> ImportPolicy(const nlohmann::json& body);
+  Expected<nlohmann::json> EvaluatePolicy(const std::string& id, const nlohmann::json& body);  // a job
+  Expected<nlohmann::json> Trajectory(const std::string& id, const TrajectoryQuery& query);
+
+  // Operations.
+  Expected<nlohmann::json> Health();
+  std::string MetricsText();
+  Metrics& metrics() { return metrics_; }
+
+ private:
+  const DaemonOptions& options_;
+  store::Store& store_;
+  Runner& runner_;
+  Metrics& metrics_;
+};
+
+}  // namespace server

@@ -1,0 +1,217 @@
+#include "server/spec.h"
+
+#include <set>
+#include <utility>
+
+#include "server/job.h"
+#include "sim/policy.h"
+
+namespace server {
+
+namespace {
+
+// Adds `error` unless one for the same field is already there.
+void AddError(std::vector<FieldError>& errors, std::string field, std::string message) {
+  for (const FieldError& e : errors) {
+    if (e.field == field) return;
+  }
+  errors.push_back({std::move(field), std::move(message)});
+}
+
+// Parses one block with `parse` (a function json -> Result with .error().field/.message). When the whole
+// block fails and it is an object, each key is parsed on its own (on top of `base`, e.g. the algorithm
+// name) so that every bad key is named, not only the first; cross-field errors come from the whole parse.
+template <class Parse>
+auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse parse,
+                std::vector<FieldError>& errors, const nlohmann::json& base = nlohmann::json::object())
+    -> decltype(parse(block)) {
+  auto whole = parse(block);
+  if (whole) return whole;
+  if (block.is_object()) {
+    for (const auto& [key, value] : block.items()) {
+      if (base.contains(key)) continue;
+      nlohmann::json single = base;
+      single[key] = value;
+      auto one = parse(single);
+      if (!one)
+        AddError(errors, one.error().field.empty() ? prefix + "." + key : one.error().field,
+                 one.error().message);
+    }
+  }
+  AddError(errors, whole.error().field.empty() ? prefix : whole.error().field, whole.error().message);
+  return whole;
+}
+
+}  // namespace
+
+nlohmann::json ToJson(const JobSpec& spec) {
+  return {{"name", spec.name},
+          {"algorithm", spec.algorithm},
+          {"budget", spec.budget},
+          {"robot", sim::ToJson(spec.robot)},
+          {"condition", sim::ToJson(spec.condition)},
+          {"episode", sim::ToJson(spec.episode)},
+          {"seed", spec.seed}};
+}
+
+Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
+  if (!spec.is_object()) return InvalidField("spec", "must be a JSON object");
+  std::vector<FieldError> errors;
+  JobSpec parsed;
+
+  // Unknown keys first, so that a typo ("budjet") is named rather than silently defaulted.
+  static constexpr const char* kKeys[] = {"name",   "algorithm", "condition", "episode",
+                                          "budget", "robot",     "seed"};
+  for (const auto& [key, value] : spec.items()) {
+    bool known = false;
+    for (const char* k : kKeys) known = known || key == k;
+    if (!known) AddError(errors, key, "unknown field");
+  }
+
+  // name: a string of bounded length.
+  if (spec.contains("name")) {
+    const auto& name = spec.at("name");
+    if (!name.is_string()) {
+      AddError(errors, "name", "must be a string");
+    } else if (name.get<std::string>().size() > kMaxJobNameLength) {
+      AddError(errors, "name", "must be at most " + std::to_string(kMaxJobNameLength) + " bytes");
+    } else {
+      parsed.name = name.get<std::string>();
+    }
+  }
+
+  // seed: a non-negative integer (not 1.5, not "1", not -1).
+  if (spec.contains("seed")) {
+    const auto& seed = spec.at("seed");
+    if (seed.is_number_unsigned() || (seed.is_number_integer() && seed.get<int64_t>() >= 0)) {
+      parsed.seed = seed.get<uint64_t>();
+    } else {
+      AddError(errors, "seed", "must be a non-negative integer");
+    }
+  }
+
+  // The sim blocks, each with its defaults.
+  if (spec.contains("robot")) {
+    auto robot = ParseBlock(
+        spec.at("robot"), "robot", [](const nlohmann::json& j) { return sim::RobotFromJson(j, "robot"); },
+        errors);
+    if (robot) parsed.robot = *robot;
+  }
+  if (spec.contains("condition")) {
+    auto condition = ParseBlock(
+        spec.at("condition"), "condition",
+        [](const nlohmann::json& j) { return sim::ConditionFromJson(j, "condition"); }, errors);
+    if (condition) parsed.condition = *condition;
+  }
+  if (spec.contains("episode")) {
+    auto episode = ParseBlock(
+        spec.at("episode"), "episode",
+        [](const nlohmann::json& j) { return sim::EpisodeFromJson(j, "episode"); }, errors);
+    if (episode) parsed.episode = *episode;
+  }
+
+  // The optimiser blocks (optim's validation, defaults filled).
+  if (!spec.contains("algorithm")) {
+    AddError(errors, "algorithm", "is required (an object with a \"name\")");
+  } else {
+    const auto& algorithm = spec.at("algorithm");
+    nlohmann::json base = nlohmann::json::object();
+    if (algorithm.is_object() && algorithm.contains("name")) base["name"] = algorithm.at("name");
+    auto normalised = ParseBlock(algorithm, "algorithm", NormaliseAlgorithm, errors, base);
+    if (normalised) parsed.algorithm = *normalised;
+  }
+  auto budget = ParseBlock(spec.value("budget", nlohmann::json::object()), "budget", NormaliseBudget, errors);
+  if (budget) parsed.budget = *budget;
+
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+  return parsed;
+}
+
+Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) { return ParseJobSpec(stored); }
+
+nlohmann::json ToJson(const EvaluationSpec& spec) {
+  return {{"policy_id", spec.policy_id},          {"policy", spec.policy},
+          {"robot", sim::ToJson(spec.robot)},     {"condition", sim::ToJson(spec.condition)},
+          {"episode", sim::ToJson(spec.episode)}, {"seeds", spec.seeds}};
+}
+
+Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
+                                                const nlohmann::json& body) {
+  if (!body.is_object()) return InvalidField("body", "must be a JSON object");
+  std::vector<FieldError> errors;
+  EvaluationSpec spec;
+  spec.policy_id = policy_id;
+  for (const auto& [key, value] : body.items()) {
+    if (key != "condition" && key != "episode" && key != "seeds") AddError(errors, key, "unknown field");
+  }
+
+  // The policy's robot, then the request's condition and episode over the policy's own.
+  if (policy.contains("robot") && policy.at("robot").is_object()) {
+    auto robot = sim::RobotFromJson(policy.at("robot"), "policy.robot");
+    if (!robot) return Internal();
+    spec.robot = *robot;
+  }
+  nlohmann::json condition = body.contains("condition") ? body.at("condition")
+                             : policy.contains("condition") && !policy.at("condition").is_null()
+                                 ? policy.at("condition")
+                                 : nlohmann::json::object();
+  auto parsed_condition = ParseBlock(
+      condition, "condition", [](const nlohmann::json& j) { return sim::ConditionFromJson(j, "condition"); },
+      errors);
+  if (parsed_condition) spec.condition = *parsed_condition;
+  nlohmann::json episode = body.contains("episode") ? body.at("episode")
+                           : policy.contains("episode") && !policy.at("episode").is_null()
+                               ? policy.at("episode")
+                               : nlohmann::json::object();
+  auto parsed_episode = ParseBlock(
+      episode, "episode", [](const nlohmann::json& j) { return sim::EpisodeFromJson(j, "episode"); }, errors);
+  if (parsed_episode) spec.episode = *parsed_episode;
+
+  // seeds: non-negative integers, at least one, bounded.
+  if (!body.contains("seeds")) {
+    spec.seeds = {0};
+  } else if (!body.at("seeds").is_array() || body.at("seeds").empty()) {
+    AddError(errors, "seeds", "must be a non-empty array of non-negative integers");
+  } else if (body.at("seeds").size() > static_cast<size_t>(kMaxEvaluationSeeds)) {
+    AddError(errors, "seeds", "must hold at most " + std::to_string(kMaxEvaluationSeeds) + " seeds");
+  } else {
+    for (size_t i = 0; i < body.at("seeds").size(); ++i) {
+      const auto& seed = body.at("seeds")[i];
+      if (!seed.is_number_unsigned()) {
+        AddError(errors, "seeds[" + std::to_string(i) + "]", "must be a non-negative integer");
+      } else {
+        spec.seeds.push_back(seed.get<uint64_t>());
+      }
+    }
+  }
+
+  // The policy body as stored: cables and genome (both present for stored policies).
+  nlohmann::json signals = nlohmann::json::object();
+  if (policy.contains("cables")) signals["cables"] = policy.at("cables");
+  if (policy.contains("genome")) signals["genome"] = policy.at("genome");
+  auto typed = sim::PolicyFromJson(signals, spec.robot);
+  if (!typed) return Internal();
+  spec.policy = sim::ToJson(*typed, spec.robot);
+  // The stored genome is the exact one (the derived one may be an ulp off).
+  if (signals.contains("genome")) spec.policy["genome"] = signals.at("genome");
+
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+  return spec;
+}
+
+Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored) {
+  EvaluationSpec spec;
+  spec.policy_id = stored.value("policy_id", "");
+  spec.policy = stored.at("policy");
+  auto robot = sim::RobotFromJson(stored.at("robot"));
+  auto condition = sim::ConditionFromJson(stored.at("condition"));
+  auto episode = sim::EpisodeFromJson(stored.at("episode"));
+  if (!robot || !condition || !episode || !stored.at("seeds").is_array()) return Internal();
+  spec.robot = *robot;
+  spec.condition = *condition;
+  spec.episode = *episode;
+  for (const auto& seed : stored.at("seeds")) spec.seeds.push_back(seed.get<uint64_t>());
+  return spec;
+}
+
+}  // namespace server

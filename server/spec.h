@@ -1,0 +1,63 @@
+// The job spec of DESIGN.md §12: validation of the whole spec with every bad field named, and the
+// spec with its defaults filled in (echoed back in the job resource).
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "server/problem.h"
+#include "sim/condition.h"
+#include "sim/robot.h"
+
+namespace server {
+
+inline constexpr size_t kMaxJobNameLength = 200;
+inline constexpr int kMaxEvaluationSeeds = 1000;  // seeds of one evaluation job
+
+// A validated optimisation job spec. `algorithm` and `budget` hold the blocks with every default filled
+// in, as optim's AlgorithmFromJson/BudgetFromJson normalise them. Thread safety: constant.
+struct JobSpec {
+  std::string name;
+  nlohmann::json algorithm;
+  nlohmann::json budget;
+  sim::RobotSpec robot;
+  sim::Condition condition;
+  sim::Episode episode;
+  uint64_t seed = 1;
+};
+
+// The spec with every field (what the job resource shows and the store keeps).
+nlohmann::json ToJson(const JobSpec& spec);
+
+// Validates a whole job spec: unknown top-level keys, "name" (string, at most kMaxJobNameLength bytes),
+// "seed" (non-negative integer), and the blocks "algorithm" (required), "budget", "robot", "condition"
+// (object or shorthand string), "episode". Every bad field is reported (422 with one entry each), not
+// only the first; a spec that is not an object is a 422 on field "spec".
+Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec);
+
+// An evaluation job (POST /v1/policies/{id}/evaluate): the policy with its robot, on `seeds`, under a
+// condition and episode (defaults: the policy's own, else DESIGN.md's).
+struct EvaluationSpec {
+  std::string policy_id;
+  nlohmann::json policy;  // {"cables", "genome"}
+  sim::RobotSpec robot;
+  sim::Condition condition;
+  sim::Episode episode;
+  std::vector<uint64_t> seeds;
+};
+
+nlohmann::json ToJson(const EvaluationSpec& spec);
+
+// Validates the body {condition, episode, seeds} of an evaluation request against the stored policy
+// (its JSON from the store: "cables"/"genome", "robot", "condition", "episode"). Every bad field is
+// named. "seeds" defaults to [0]; at most kMaxEvaluationSeeds non-negative integers.
+Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
+                                                const nlohmann::json& body);
+
+// Re-reads a stored spec (written by ToJson above); the store holds only validated specs.
+Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored);
+Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored);
+
+}  // namespace server

@@ -1,0 +1,11 @@
+# End-to-end tests: the real tensegrityd and tensegrity binaries, real curl and sqlite3, bash scripts.
+add_executable(e2e_json json_get.cc)
+target_link_libraries(e2e_json PRIVATE nlohmann_json::nlohmann_json)
+
+foreach(name api crash_resume lifecycle bad_input fault_injection)
+  add_test(NAME e2e_${name}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
+                   $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(e2e_${name} PROPERTIES LABELS "e2e" TIMEOUT 300)
+endforeach()

@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# Crash-resume (DESIGN.md §9-§10, §15): kill -9 the daemon at several points of a running job (right
+# after a commit, and in the middle of a generation), restart it, let the job finish: its final best
+# genome and whole history (wall_s aside) are bit-identical to an uninterrupted run of the same spec;
+# PRAGMA integrity_check is ok after every kill. Then SIGTERM mid-job: it stops within 2 s and the job
+# resumes at the next start. Run for centralized and for nlopt (resumed by replay).
+source "$(dirname "$0")/common.sh"
+
+run_case() {
+  local label=$1 spec=$2
+  local generations
+  generations=$(json /budget/generations <"$spec")
+
+  # The reference: one uninterrupted run.
+  DB="$WORK/$label-reference.db"
+  start_daemon
+  submit "$spec"
+  local ref_id=$JOB_ID
+  wait_state "$ref_id" completed
+  local ref_history ref_best
+  ref_history=$(history_without_wall "$ref_id")
+  ref_best=$(curl -s "$URL/v1/jobs/$ref_id/best" | json /genome)
+  stop_daemon
+  [[ $(wc -l <<<"$ref_history") == $((generations + 1)) ]] || fail "$label reference history: $ref_history"
+
+  # The interrupted run: kill -9 right after commits and mid-generation, restarting each time.
+  DB="$WORK/$label-crash.db"
+  start_daemon
+  submit "$spec"
+  local id=$JOB_ID g=0 kills=0
+  for point in after-commit mid-generation after-commit mid-generation; do
+    wait_generation "$id" $((g + 1))
+    g=$(json /progress/generation <<<"$BODY")
+    ((g < generations)) || break
+    if [[ $point == mid-generation ]]; then
+      # Half a generation's wall time into the next generation (from the last committed row).
+      local wall
+      wall=$(curl -s "$URL/v1/jobs/$id/history?after=$((g - 1))" | json /history/0/wall_s)
+      sleep "$(awk -v w="$wall" 'BEGIN { printf "%.3f", w / 2 }')"
+    fi
+    kill9_daemon
+    kills=$((kills + 1))
+    start_daemon
+    req GET "/v1/jobs/$id"
+    local state
+    state=$(json /state <<<"$BODY")
+    [[ $state == running || $state == interrupted || $state == completed ]] || fail "$label after restart: $BODY"
+  done
+  ((kills >= 2)) || fail "$label: only $kills kills landed before the job finished; make generations slower"
+  wait_state "$id" completed
+  [[ "$(history_without_wall "$id")" == "$ref_history" ]] ||
+    fail "$label history after $kills kills differs:"$'\n'"$(history_without_wall "$id")"$'\n'"reference:"$'\n'"$ref_history"
+  [[ "$(curl -s "$URL/v1/jobs/$id/best" | json /genome)" == "$ref_best" ]] || fail "$label best genome differs"
+
+  # SIGTERM while running: stops within 2 s; the job resumes and ends the same.
+  submit "$spec"
+  local term_id=$JOB_ID
+  wait_generation "$term_id" 1
+  stop_daemon
+  check_integrity
+  start_daemon
+  wait_state "$term_id" completed
+  [[ "$(history_without_wall "$term_id")" == "$ref_history" ]] || fail "$label history after SIGTERM differs"
+  stop_daemon
+  check_integrity
+  echo "$label: $kills kills, identical history and best"
+}
+
+# Generations of 8 evaluations of 1 s settle + 3 s control: long enough to land kills inside them.
+cat >"$WORK/centralized.json" <<'EOF'
+{"algorithm": {"name": "centralized", "population": 8, "survivors": 4},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 5}
+EOF
+cat >"$WORK/nlopt.json" <<'EOF'
+{"algorithm": {"name": "nlopt", "nlopt_algorithm": "LN_SBPLX", "samples": 6},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 6}, "seed": 9}
+EOF
+
+run_case centralized "$WORK/centralized.json"
+run_case nlopt "$WORK/nlopt.json"
+echo "PASS crash_resume"
