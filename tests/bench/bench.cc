@@ -96,11 +96,18 @@ int RunBench(int argc, char** argv) {
   std::fprintf(stderr, "bench: batch of 8 evaluations on 1 and %d threads\n", threads);
   std::vector<optim::Genome> batch;
   for (int i = 0; i < 8; ++i) batch.push_back(sim::PolicyToGenome(RandomPolicy(100 + i, robot), robot));
-  const double cpu0 = CpuSeconds();
-  const double one_s = BatchSeconds(batch, 1, robot, episode, &cache);
-  const double cpu1 = CpuSeconds();
-  const double many_s = BatchSeconds(batch, threads, robot, episode, &cache);
-  const double cpu2 = CpuSeconds();
+  // Alternate 1-thread and n-thread runs and keep the fastest of each: the least disturbed by whatever
+  // else the machine runs. CPU seconds tell a saturated machine from poor scaling.
+  double one_s = 1e300, many_s = 1e300, one_cpu_s = 0, many_cpu_s = 0;
+  for (int r = 0; r < repeats; ++r) {
+    const double cpu0 = CpuSeconds();
+    const double t1 = BatchSeconds(batch, 1, robot, episode, &cache);
+    const double cpu1 = CpuSeconds();
+    const double tn = BatchSeconds(batch, threads, robot, episode, &cache);
+    const double cpu2 = CpuSeconds();
+    if (t1 < one_s) one_s = t1, one_cpu_s = cpu1 - cpu0;
+    if (tn < many_s) many_s = tn, many_cpu_s = cpu2 - cpu1;
+  }
 
   std::fprintf(stderr, "bench: optimiser overhead per generation\n");
   const nlohmann::json overhead = tensegrity::bench::MeasureOptimizerOverhead(eval_s, quick ? 3 : 10);
@@ -124,8 +131,9 @@ int RunBench(int argc, char** argv) {
         {"seconds_1_thread", one_s},
         {"seconds_n_threads", many_s},
         {"speedup", one_s / many_s},
-        {"cpu_seconds_1_thread", cpu1 - cpu0},
-        {"cpu_seconds_n_threads", cpu2 - cpu1},
+        {"cpu_seconds_1_thread", one_cpu_s},
+        {"cpu_seconds_n_threads", many_cpu_s},
+        {"repeats_fastest_of", repeats},
         {"target_speedup_min", 1.8}}},
       {"optimizer_overhead", overhead},
   };
