@@ -52,6 +52,22 @@ double BatchSeconds(const std::vector<optim::Genome>& genomes, int threads, cons
   return Seconds([&] { (void)optim::EvaluateBatch(pool, objective, genomes, 1, 0, 1); });
 }
 
+// Runs the bare Bullet rollout of each policy on `threads` plain threads: the scaling the machine itself
+// allows for this work, as a baseline for the evaluator's.
+double BareBatchSeconds(const std::vector<sim::Policy>& policies, int threads, const sim::RobotSpec& robot,
+                        const sim::Episode& episode) {
+  return Seconds([&] {
+    std::atomic<size_t> next{0};
+    std::vector<std::thread> workers;
+    for (int t = 0; t < threads; ++t) {
+      workers.emplace_back([&] {
+        for (size_t i; (i = next++) < policies.size();) BareBulletRollout(robot, episode, policies[i]);
+      });
+    }
+    for (auto& w : workers) w.join();
+  });
+}
+
 // Process CPU time, to tell a saturated machine from poor scaling.
 double CpuSeconds() {
   timespec t;
@@ -95,10 +111,16 @@ int RunBench(int argc, char** argv) {
 
   std::fprintf(stderr, "bench: batch of 8 evaluations on 1 and %d threads\n", threads);
   std::vector<optim::Genome> batch;
-  for (int i = 0; i < 8; ++i) batch.push_back(sim::PolicyToGenome(RandomPolicy(100 + i, robot), robot));
+  std::vector<sim::Policy> bare_batch;
+  for (int i = 0; i < 8; ++i) {
+    bare_batch.push_back(
+        sim::GenomeToPolicy(sim::PolicyToGenome(RandomPolicy(100 + i, robot), robot), robot));
+    batch.push_back(sim::PolicyToGenome(bare_batch.back(), robot));
+  }
   // Alternate 1-thread and n-thread runs and keep the fastest of each: the least disturbed by whatever
   // else the machine runs. CPU seconds tell a saturated machine from poor scaling.
-  double one_s = 1e300, many_s = 1e300, one_cpu_s = 0, many_cpu_s = 0;
+  double one_s = 1e300, many_s = 1e300, one_cpu_s = 0, many_cpu_s = 0, bare_one_s = 1e300,
+         bare_many_s = 1e300;
   for (int r = 0; r < repeats; ++r) {
     const double cpu0 = CpuSeconds();
     const double t1 = BatchSeconds(batch, 1, robot, episode, &cache);
@@ -107,6 +129,8 @@ int RunBench(int argc, char** argv) {
     const double cpu2 = CpuSeconds();
     if (t1 < one_s) one_s = t1, one_cpu_s = cpu1 - cpu0;
     if (tn < many_s) many_s = tn, many_cpu_s = cpu2 - cpu1;
+    bare_one_s = std::min(bare_one_s, BareBatchSeconds(bare_batch, 1, robot, episode));
+    bare_many_s = std::min(bare_many_s, BareBatchSeconds(bare_batch, threads, robot, episode));
   }
 
   std::fprintf(stderr, "bench: optimiser overhead per generation\n");
@@ -134,6 +158,7 @@ int RunBench(int argc, char** argv) {
         {"cpu_seconds_1_thread", one_cpu_s},
         {"cpu_seconds_n_threads", many_cpu_s},
         {"repeats_fastest_of", repeats},
+        {"bare_bullet_speedup", bare_one_s / bare_many_s},
         {"target_speedup_min", 1.8}}},
       {"optimizer_overhead", overhead},
   };
