@@ -5,7 +5,6 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
-#include <variant>
 #include <vector>
 
 #include "sim/error.h"
@@ -51,35 +50,8 @@ nlohmann::json ProblemJson(const ApiError& error, const std::string& instance);
 inline constexpr const char* kProblemContentType = "application/problem+json";
 inline constexpr const char* kJsonContentType = "application/json";
 
-// A value or an ApiError (std::expected once we reach C++23).
+// A value or an ApiError: sim's Result with the API's error type.
 template <class T>
-class Expected {
- public:
-  Expected(T value) : v_(std::move(value)) {}         // NOLINT: implicit by design
-  Expected(ApiError error) : v_(std::move(error)) {}  // NOLINT: implicit by design
-  bool ok() const { return v_.index() == 0; }
-  explicit operator bool() const { return ok(); }
-  const T& value() const& {
-    SIM_DEMAND(ok());
-    return std::get<0>(v_);
-  }
-  T& value() & {
-    SIM_DEMAND(ok());
-    return std::get<0>(v_);
-  }
-  T&& value() && {
-    SIM_DEMAND(ok());
-    return std::get<0>(std::move(v_));
-  }
-  const ApiError& error() const {
-    SIM_DEMAND(!ok());
-    return std::get<1>(v_);
-  }
-  const T& operator*() const& { return value(); }
-  const T* operator->() const { return &value(); }
-
- private:
-  std::variant<T, ApiError> v_;
-};
+using Expected = sim::Result<T, ApiError>;
 
 }  // namespace server

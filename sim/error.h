@@ -26,12 +26,13 @@ struct Error {
   std::string message;
 };
 
-// A value or an Error (std::expected once we reach C++23).
-template <class T>
+// A value or an error, by default sim's Error (std::expected once we reach C++23). server/ uses it with
+// its own error type.
+template <class T, class E = Error>
 class Result {
  public:
-  Result(T value) : v_(std::move(value)) {}      // NOLINT: implicit by design
-  Result(Error error) : v_(std::move(error)) {}  // NOLINT: implicit by design
+  Result(T value) : v_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(E error) : v_(std::move(error)) {}  // NOLINT: implicit by design
   bool ok() const { return v_.index() == 0; }
   explicit operator bool() const { return ok(); }
   const T& value() const& {
@@ -46,7 +47,7 @@ class Result {
     SIM_DEMAND(ok());
     return std::get<0>(std::move(v_));
   }
-  const Error& error() const {
+  const E& error() const {
     SIM_DEMAND(!ok());
     return std::get<1>(v_);
   }
@@ -54,7 +55,7 @@ class Result {
   const T* operator->() const { return &value(); }
 
  private:
-  std::variant<T, Error> v_;
+  std::variant<T, E> v_;
 };
 
 inline Error InvalidField(std::string field, std::string message) {

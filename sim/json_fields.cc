@@ -65,9 +65,4 @@ std::optional<Error> FieldReader::Finish() {
   return error_;
 }
 
-std::optional<Error> RequireObject(const nlohmann::json& j, const std::string& prefix) {
-  if (j.is_object()) return std::nullopt;
-  return InvalidField(prefix, "must be a JSON object");
-}
-
 }  // namespace sim::internal

@@ -37,7 +37,4 @@ class FieldReader {
   std::optional<Error> error_;
 };
 
-// An Error when `j` is not an object, else nullopt.
-std::optional<Error> RequireObject(const nlohmann::json& j, const std::string& prefix);
-
 }  // namespace sim::internal

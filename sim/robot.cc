@@ -34,7 +34,12 @@ double RobotSpec::payload_cable_rest_length_m() const {
 }
 
 std::array<std::array<double, 3>, kNumNodes> RestNodePositions(double rod_length_m) {
-  const double h = rod_length_m / 2, s = rod_length_m / 4;
+  return OctahedronNodePositions(rod_length_m, rod_length_m / 2);
+}
+
+std::array<std::array<double, 3>, kNumNodes> OctahedronNodePositions(double rod_length_m,
+                                                                     double pair_separation_m) {
+  const double h = rod_length_m / 2, s = pair_separation_m / 2;
   return {{{-s, -h, 0},
            {-s, h, 0},
            {s, -h, 0},

@@ -63,6 +63,9 @@ struct RobotSpec {
 
 // Node positions of the expanded octahedron centred at the origin (DESIGN.md §4), in metres.
 std::array<std::array<double, 3>, kNumNodes> RestNodePositions(double rod_length_m);
+// The same layout with the two rods of each parallel pair `pair_separation_m` apart (L/2 at rest).
+std::array<std::array<double, 3>, kNumNodes> OctahedronNodePositions(double rod_length_m,
+                                                                     double pair_separation_m);
 
 // JSON with every field. Parsing starts from the defaults, applies the given keys, and rejects unknown
 // keys, wrong types and out-of-range values with an Error naming `prefix.key`.

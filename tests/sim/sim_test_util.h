@@ -30,19 +30,7 @@ inline std::array<double, kNumCables> SettleRestLengths(const RobotSpec& robot) 
 // then moved by up to `max_move_m` in a random direction (the World rebuilds each rod from its ends).
 inline NodePositions DistortedNodes(double rod_length_m, double pair_separation_ratio, double max_move_m,
                                     uint64_t seed) {
-  const double h = rod_length_m / 2, s = pair_separation_ratio * rod_length_m / 2;
-  NodePositions nodes = {{{-s, -h, 0},
-                          {-s, h, 0},
-                          {s, -h, 0},
-                          {s, h, 0},
-                          {0, -s, -h},
-                          {0, -s, h},
-                          {0, s, -h},
-                          {0, s, h},
-                          {-h, 0, s},
-                          {h, 0, s},
-                          {-h, 0, -s},
-                          {h, 0, -s}}};
+  NodePositions nodes = OctahedronNodePositions(rod_length_m, pair_separation_ratio * rod_length_m);
   internal::Rng rng(seed);
   for (auto& p : nodes) {
     double d[3];
