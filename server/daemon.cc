@@ -5,10 +5,16 @@
 #include <httplib.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
+#include <condition_variable>
+#include <deque>
 #include <filesystem>
+#include <mutex>
 #include <regex>
 #include <string_view>
+#include <thread>
 
 #include "server/routes.h"
 #include "server/runner.h"
@@ -36,6 +42,98 @@ void WriteReply(const Reply& reply, httplib::Response& res) {
   for (const auto& [name, value] : reply.headers) res.set_header(name, value);
   res.set_content(reply.body, reply.content_type.c_str());
 }
+
+// Logs an exception caught at an httplib callback boundary (inside a catch block).
+void LogCaught(const char* where) noexcept {
+  try {
+    throw;
+  } catch (const std::exception& e) {
+    spdlog::error("exception in {}: {}", where, e.what());
+  } catch (...) {
+    spdlog::error("non-standard exception in {}", where);
+  }
+}
+
+// Runs one httplib callback body; whatever it throws becomes a 500 problem+json, so that no exception
+// leaves a handler, the pre-routing handler, the error handler or the exception handler (httplib calls
+// the error handler outside its own try block: an escape there aborts the process).
+template <class Fn>
+void Guard(const char* where, httplib::Response& res, Fn&& fn) noexcept {
+  try {
+    fn();
+  } catch (...) {
+    LogCaught(where);
+    try {
+      WriteReply(ProblemReply(Internal(), "/"), res);
+    } catch (...) {
+      res.status = 500;
+    }
+  }
+}
+
+// The token of an "Authorization: Bearer TOKEN" header, the scheme in any case; "" if absent.
+std::string BearerToken(const std::string& authorization) {
+  constexpr std::string_view kScheme = "bearer";
+  if (authorization.size() <= kScheme.size() || authorization[kScheme.size()] != ' ') return "";
+  for (size_t i = 0; i < kScheme.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(authorization[i])) != kScheme[i]) return "";
+  }
+  const size_t start = authorization.find_first_not_of(' ', kScheme.size());
+  return start == std::string::npos ? "" : authorization.substr(start);
+}
+
+// A task queue that starts a thread whenever no idle one can take a task, up to `max_threads`; past
+// that, tasks wait. httplib gives each connection one task for its whole life, so a fixed pool lets a
+// few slow clients block everyone. Threads stay until shutdown. Thread safety: basic.
+class GrowingThreadPool : public httplib::TaskQueue {
+ public:
+  explicit GrowingThreadPool(size_t max_threads) : max_threads_(max_threads) {}
+  ~GrowingThreadPool() override = default;
+
+  void enqueue(std::function<void()> fn) override {
+    std::unique_lock<std::mutex> lock(mutex_);
+    tasks_.push_back(std::move(fn));
+    if (tasks_.size() > idle_ && threads_.size() < max_threads_) {
+      threads_.emplace_back([this] { Work(); });
+    } else {
+      wake_.notify_one();
+    }
+  }
+
+  void shutdown() override {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      stopping_ = true;
+    }
+    wake_.notify_all();
+    for (std::thread& thread : threads_) thread.join();
+  }
+
+ private:
+  void Work() {
+    for (;;) {
+      std::function<void()> task;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        ++idle_;
+        wake_.wait(lock, [this] { return !tasks_.empty() || stopping_; });
+        --idle_;
+        if (tasks_.empty()) return;  // stopping, nothing left
+        task = std::move(tasks_.front());
+        tasks_.pop_front();
+      }
+      task();
+    }
+  }
+
+  const size_t max_threads_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::function<void()>> tasks_;
+  std::vector<std::thread> threads_;  // guarded by mutex_ until shutdown
+  size_t idle_ = 0;
+  bool stopping_ = false;
+};
 
 // Store fault injection for anomaly tests: --fault-injection N fails the Nth store write step after
 // start-up once, "N+" fails it and every later one. Counting starts when armed (after Open).
@@ -88,6 +186,11 @@ class DaemonImpl {
   int port = 0;
 
   void Install();
+  httplib::Server::HandlerResponse PreRoute(const httplib::Request& req, httplib::Response& res);
+  void HandlePost(const Route& route, const httplib::Request& req, httplib::Response& res,
+                  const httplib::ContentReader& reader);
+  bool IsAllowedOrigin(const std::string& origin) const;
+  bool IsOwnOrigin(const std::string& origin, const httplib::Request& req) const;
   std::string RouteLabel(const std::string& method, const std::string& path) const;
 };
 
@@ -108,23 +211,17 @@ void DaemonImpl::Install() {
   // Headers and body go out in separate writes: without TCP_NODELAY, Nagle and delayed ACKs add ~40 ms
   // to every keep-alive reply.
   http.set_tcp_nodelay(true);
-  const int http_threads = options.http_threads;
-  http.new_task_queue = [http_threads] { return new httplib::ThreadPool(static_cast<size_t>(http_threads)); };
+  // One thread per connection, started on demand up to --http-threads, so that slow clients holding
+  // connections do not starve the others (httplib's fixed pool of 8 did).
+  const size_t http_threads = static_cast<size_t>(options.http_threads);
+  http.new_task_queue = [http_threads] { return new GrowingThreadPool(http_threads); };
 
-  // Bearer token on every route but /healthz, compared in constant time.
-  if (!options.token.empty()) {
-    const std::string expected = "Bearer " + options.token;
-    http.set_pre_routing_handler([expected](const httplib::Request& req, httplib::Response& res) {
-      if (req.path == "/healthz") return httplib::Server::HandlerResponse::Unhandled;
-      const std::string given = req.get_header_value("Authorization");
-      if (ConstantTimeEquals(given, expected)) return httplib::Server::HandlerResponse::Unhandled;
-      WriteReply(ProblemReply(Unauthorized(given.empty() ? "Missing Authorization: Bearer token."
-                                                         : "Invalid bearer token."),
-                              req.path),
-                 res);
-      return httplib::Server::HandlerResponse::Handled;
-    });
-  }
+  // Before routing: Range is ignored, preflights and foreign origins are answered, the token checked.
+  http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    auto handled = httplib::Server::HandlerResponse::Handled;
+    Guard("the pre-routing handler", res, [&] { handled = PreRoute(req, res); });
+    return handled;
+  });
 
   // Every route of the table. POST bodies are read by hand, whatever their content type (so that
   // `curl -d @job.json` works), and limited to body_limit_bytes.
@@ -134,40 +231,12 @@ void DaemonImpl::Install() {
     if (method == "POST") {
       http.Post(pattern, [this, &route](const httplib::Request& req, httplib::Response& res,
                                         const httplib::ContentReader& reader) {
-        if (req.is_multipart_form_data()) {
-          WriteReply(ProblemReply(BadRequest("Multipart bodies are not accepted; send JSON."), req.path),
-                     res);
-          return;
-        }
-        std::string body;
-        bool too_large = false;
-        const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
-        if (has_body) {
-          const bool ok = reader([&](const char* data, size_t length) {
-            if (body.size() + length > options.body_limit_bytes) {
-              too_large = true;
-              return false;
-            }
-            body.append(data, length);
-            return true;
-          });
-          if (too_large || res.status == 413) {
-            WriteReply(ProblemReply(PayloadTooLarge("The request body exceeds " +
-                                                    std::to_string(options.body_limit_bytes) + " bytes."),
-                                    req.path),
-                       res);
-            return;
-          }
-          if (!ok) {
-            WriteReply(ProblemReply(BadRequest("The request body could not be read."), req.path), res);
-            return;
-          }
-        }
-        WriteReply(Dispatch(route, *service, ToHttpRequest(req, route, std::move(body))), res);
+        Guard("a POST handler", res, [&] { HandlePost(route, req, res, reader); });
       });
     } else {
       auto handler = [this, &route](const httplib::Request& req, httplib::Response& res) {
-        WriteReply(Dispatch(route, *service, ToHttpRequest(req, route, req.body)), res);
+        Guard("a handler", res,
+              [&] { WriteReply(Dispatch(route, *service, ToHttpRequest(req, route, req.body)), res); });
       };
       if (method == "GET") http.Get(pattern, handler);
       if (method == "DELETE") http.Delete(pattern, handler);
@@ -176,28 +245,135 @@ void DaemonImpl::Install() {
 
   // The one error handler: every 4xx/5xx that is not already problem+json (httplib's own 400, 404, 413,
   // 414, 500) gets one, and no exception text leaves the process.
-  http.set_error_handler(
-      httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
-        res.headers.erase("EXCEPTION_WHAT");
-        if (res.get_header_value("Content-Type") == kProblemContentType) {
-          return httplib::Server::HandlerResponse::Unhandled;
-        }
-        ApiError error{res.status, "", {}};
-        if (res.status == 404)
-          error.detail = "No route matches " + req.method + " " + req.path.substr(0, 200) + ".";
-        if (res.status == 413) error.detail = "The request body is too large.";
-        if (res.status >= 500) error = Internal();
-        WriteReply(ProblemReply(error, req.path.substr(0, 200)), res);
-        return httplib::Server::HandlerResponse::Handled;
-      }));
+  http.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request& req,
+                                                                 httplib::Response& res) {
+    Guard("the error handler", res, [&] {
+      res.headers.erase("EXCEPTION_WHAT");
+      if (res.get_header_value("Content-Type") == kProblemContentType) return;
+      ApiError error{res.status, "", {}};
+      if (res.status == 404)
+        error.detail = "No route matches " + req.method.substr(0, 20) + " " + req.path.substr(0, 200) + ".";
+      if (res.status == 413) error.detail = "The request body is too large.";
+      if (res.status >= 500) error = Internal();
+      WriteReply(ProblemReply(error, req.path.substr(0, 200)), res);
+    });
+    return httplib::Server::HandlerResponse::Handled;
+  }));
   http.set_exception_handler([](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
-    WriteReply(ExceptionReply(ep, req.path), res);
+    Guard("the exception handler", res,
+          [&] { WriteReply(ExceptionReply(ep, req.path.substr(0, 200)), res); });
   });
 
   // Request metrics, labelled by route template so that ids do not make new series.
   http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-    metrics.CountRequest(req.method, RouteLabel(req.method, req.path), res.status);
+    try {
+      metrics.CountRequest(req.method, RouteLabel(req.method, req.path), res.status);
+    } catch (...) {
+      LogCaught("the request logger");
+    }
   });
+}
+
+httplib::Server::HandlerResponse DaemonImpl::PreRoute(const httplib::Request& req, httplib::Response& res) {
+  using httplib::Server;
+  // Range: a JSON API has no use for byte ranges, and httplib would build one multipart copy of the
+  // body per range (2,660 ranges of a 20 KB reply made 54.7 MB). RFC 9110 §14.2 lets a server ignore
+  // Range; httplib offers no switch, but hands us its own, non-const Request object.
+  const_cast<httplib::Request&>(req).ranges.clear();
+
+  // Origin: browsers send it on cross-origin requests. Allowed origins get CORS headers (and their
+  // preflights an answer, without a token: browsers send none on a preflight); a foreign origin may read
+  // nothing (no CORS headers) and change nothing (403).
+  const std::string origin = req.get_header_value("Origin");
+  const bool allowed = !origin.empty() && IsAllowedOrigin(origin);
+  if (allowed) {
+    res.set_header("Access-Control-Allow-Origin", origin);
+    res.set_header("Vary", "Origin");
+    res.set_header("Access-Control-Expose-Headers", "Location, WWW-Authenticate");
+    if (req.method == "OPTIONS") {
+      res.status = 204;
+      res.set_header("Access-Control-Allow-Methods", "GET, POST, DELETE, OPTIONS");
+      res.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type");
+      res.set_header("Access-Control-Max-Age", "600");
+      return Server::HandlerResponse::Handled;
+    }
+  }
+  const bool changes_state = req.method != "GET" && req.method != "HEAD" && req.method != "OPTIONS";
+  if (changes_state && !origin.empty() && !allowed && !IsOwnOrigin(origin, req)) {
+    WriteReply(ProblemReply(Forbidden("Requests from origin " + origin.substr(0, 200) +
+                                      " may not change state; start tensegrityd with --allow-origin " +
+                                      origin.substr(0, 200) + " to allow it."),
+                            req.path.substr(0, 200)),
+               res);
+    return Server::HandlerResponse::Handled;
+  }
+
+  // Bearer token on every route but /healthz, compared in constant time; the scheme is
+  // case-insensitive (RFC 9110 §11.1).
+  if (options.token.empty() || req.path == "/healthz") return Server::HandlerResponse::Unhandled;
+  const std::string given = req.get_header_value("Authorization");
+  if (ConstantTimeEquals(BearerToken(given), options.token)) return Server::HandlerResponse::Unhandled;
+  WriteReply(ProblemReply(Unauthorized(given.empty() ? "Missing Authorization: Bearer token."
+                                                     : "Invalid bearer token."),
+                          req.path.substr(0, 200)),
+             res);
+  return Server::HandlerResponse::Handled;
+}
+
+void DaemonImpl::HandlePost(const Route& route, const httplib::Request& req, httplib::Response& res,
+                            const httplib::ContentReader& reader) {
+  if (req.is_multipart_form_data()) {
+    WriteReply(ProblemReply(BadRequest("Multipart bodies are not accepted; send JSON."), req.path), res);
+    return;
+  }
+  std::string body;
+  bool too_large = false;
+  const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
+  if (has_body) {
+    const bool ok = reader([&](const char* data, size_t length) {
+      if (body.size() + length > options.body_limit_bytes) {
+        too_large = true;
+        return false;
+      }
+      body.append(data, length);
+      return true;
+    });
+    if (too_large || res.status == 413) {
+      WriteReply(ProblemReply(PayloadTooLarge("The request body exceeds " +
+                                              std::to_string(options.body_limit_bytes) + " bytes."),
+                              req.path),
+                 res);
+      return;
+    }
+    if (!ok) {
+      WriteReply(ProblemReply(BadRequest("The request body could not be read."), req.path), res);
+      return;
+    }
+  }
+  WriteReply(Dispatch(route, *service, ToHttpRequest(req, route, std::move(body))), res);
+}
+
+bool DaemonImpl::IsAllowedOrigin(const std::string& origin) const {
+  return std::find(options.allowed_origins.begin(), options.allowed_origins.end(), origin) !=
+         options.allowed_origins.end();
+}
+
+bool DaemonImpl::IsOwnOrigin(const std::string& origin, const httplib::Request& req) const {
+  // The daemon's own pages are served from http://HOST:PORT where HOST is the --listen host, the address
+  // the connection arrived on, or (on loopback) any loopback name. A Host header is not trusted: DNS
+  // rebinding makes a foreign page's requests carry its own name.
+  const std::string suffix = ":" + std::to_string(port);
+  auto bracket = [](const std::string& host) {
+    return host.find(':') != std::string::npos ? "[" + host + "]" : host;
+  };
+  std::vector<std::string> hosts = {bracket(options.host), bracket(req.local_addr)};
+  if (IsLoopbackHost(options.host) || IsLoopbackHost(req.local_addr)) {
+    hosts.insert(hosts.end(), {"localhost", "127.0.0.1", "[::1]"});
+  }
+  for (const std::string& host : hosts) {
+    if (origin == "http://" + host + suffix) return true;
+  }
+  return false;
 }
 
 Expected<std::unique_ptr<Daemon>> Daemon::Create(const DaemonOptions& options) {

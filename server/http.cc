@@ -15,7 +15,7 @@ std::optional<std::string> HttpRequest::Query(const std::string& name) const {
 Reply JsonReply(const nlohmann::json& body, int status) {
   Reply reply;
   reply.status = status;
-  reply.body = body.dump();
+  reply.body = DumpJson(body);
   return reply;
 }
 

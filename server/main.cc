@@ -11,9 +11,9 @@
 #include "server/options.h"
 
 int main(int argc, char** argv) {
-  auto parsed = server::ParseDaemonOptions(argc, argv);
-  // Logs go to stderr; stdout carries only the "listening on" line.
+  // Logs go to stderr (option warnings included); stdout carries only the "listening on" line.
   spdlog::set_default_logger(spdlog::stderr_color_mt("tensegrityd"));
+  auto parsed = server::ParseDaemonOptions(argc, argv);
   if (!parsed.options) return parsed.exit_code;
 
   // Block the stop signals in every thread; one thread waits for them with sigwait.

@@ -1,5 +1,8 @@
 #include "server/options.h"
 
+#include <spdlog/spdlog.h>
+#include <sys/stat.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
@@ -26,6 +29,10 @@ bool SplitListen(const std::string& listen, std::string& host, int& port) {
 
 }  // namespace
 
+bool IsLoopbackHost(const std::string& host) {
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
 ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   DaemonOptions options;
   CLI::App app{"tensegrityd: optimisation jobs for a six-rod tensegrity robot, over HTTP"};
@@ -33,7 +40,9 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   std::string token_file;
   app.add_option("--db", options.db_path, "SQLite database file (its folder is created)")
       ->capture_default_str();
-  app.add_option("--listen", listen, "host:port to bind (port 0: any free port)")->capture_default_str();
+  app.add_option("--listen", listen, "host:port to bind (port 0: any free port; the last one given wins)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
+      ->capture_default_str();
   app.add_option("--threads", options.threads, "evaluation threads shared by all jobs (0: all cores)")
       ->check(CLI::Range(0, 4096))
       ->capture_default_str();
@@ -52,12 +61,18 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   app.add_option("--write-timeout-s", options.write_timeout_s, "HTTP write timeout")
       ->check(CLI::Range(1, 3600))
       ->capture_default_str();
-  app.add_option("--http-threads", options.http_threads, "HTTP worker threads")
-      ->check(CLI::Range(1, 1024))
+  app.add_option("--http-threads", options.http_threads,
+                 "most HTTP threads, one per open connection, started on demand (more connections wait)")
+      ->check(CLI::Range(1, 4096))
       ->capture_default_str();
   app.add_option("--max-queued-jobs", options.max_queued_jobs, "queued jobs past which submissions get 503")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
+  app.add_option(
+         "--allow-origin", options.allowed_origins,
+         "a web origin (scheme://host[:port]) that may change state and gets CORS headers; repeatable")
+      ->take_all();
+  app.add_flag("--insecure", options.insecure, "allow a non-loopback --listen without --token-file");
   // Anomaly tests only: "write:N" fails the Nth store write after start-up (see store/ fault injection).
   app.add_option("--fault-injection", options.fault_spec)->group("");
 
@@ -99,6 +114,27 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
       return parsed;
     }
     options.token = token;
+    // A token others can read protects nothing.
+    struct stat info {};
+    if (stat(token_file.c_str(), &info) == 0 && (info.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
+      spdlog::warn("--token-file {} is readable by group or others (mode {:o}); chmod 600 it", token_file,
+                   info.st_mode & 0777);
+    }
+  }
+  // Listening rule: only loopback is reachable without a token.
+  if (!IsLoopbackHost(options.host) && options.token.empty() && !options.insecure) {
+    std::cerr << "tensegrityd: --listen " << listen
+              << ": a non-loopback address needs --token-file (or --insecure to serve it unauthenticated)\n";
+    parsed.exit_code = 2;
+    return parsed;
+  }
+  for (const std::string& origin : options.allowed_origins) {
+    if (origin.find("://") == std::string::npos || origin.back() == '/') {
+      std::cerr << "tensegrityd: --allow-origin: expected scheme://host[:port] without a path, got '"
+                << origin << "'\n";
+      parsed.exit_code = 2;
+      return parsed;
+    }
   }
   parsed.options = options;
   return parsed;

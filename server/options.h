@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace server {
 
@@ -18,13 +19,20 @@ struct DaemonOptions {
   size_t body_limit_bytes = 1 << 20;  // 1 MiB (DESIGN.md §11: 413 past it)
   int read_timeout_s = 10;
   int write_timeout_s = 10;
-  int http_threads = 8;
-  int max_queued_jobs = 1000;  // queued jobs past which POST /v1/jobs answers 503
-  std::string fault_spec;      // hidden: store fault injection for anomaly tests ("" = none)
+  int http_threads = 256;                    // most HTTP threads (one per open connection), started on demand
+  int max_queued_jobs = 1000;                // queued jobs past which POST /v1/jobs answers 503
+  std::vector<std::string> allowed_origins;  // --allow-origin: may change state, and get CORS headers
+  bool insecure = false;                     // --insecure: allow a non-loopback --listen without a token
+  std::string fault_spec;                    // hidden: store fault injection for anomaly tests ("" = none)
 };
 
+// True for a loopback host: "localhost", 127.0.0.0/8 or ::1 (a wildcard such as 0.0.0.0 is not).
+bool IsLoopbackHost(const std::string& host);
+
 // Parses argv. On --help prints usage and returns exit code 0 in `exit_code`; on bad flags prints a message
-// naming the flag and sets `exit_code` = 2. Reads the token file (trailing whitespace removed).
+// naming the flag and sets `exit_code` = 2. Reads the token file (trailing whitespace removed) and warns
+// when group or others may read it. Refuses (exit 2) a non-loopback --listen without --token-file
+// unless --insecure is given.
 struct ParsedOptions {
   std::optional<DaemonOptions> options;
   int exit_code = 0;

@@ -4,6 +4,7 @@ namespace server {
 
 ApiError BadRequest(std::string detail) { return ApiError{400, std::move(detail), {}}; }
 ApiError Unauthorized(std::string detail) { return ApiError{401, std::move(detail), {}}; }
+ApiError Forbidden(std::string detail) { return ApiError{403, std::move(detail), {}}; }
 ApiError NotFound(std::string detail) { return ApiError{404, std::move(detail), {}}; }
 ApiError Conflict(std::string detail) { return ApiError{409, std::move(detail), {}}; }
 ApiError PayloadTooLarge(std::string detail) { return ApiError{413, std::move(detail), {}}; }
@@ -96,8 +97,13 @@ std::string Slug(const std::string& title) {
 nlohmann::json ProblemJson(const ApiError& error, const std::string& instance) {
   const std::string title = StatusTitle(error.status);
   nlohmann::json errors = nlohmann::json::array();
-  for (const FieldError& field : error.errors) {
-    errors.push_back({{"field", field.field}, {"message", field.message}});
+  for (size_t i = 0; i < error.errors.size() && i < kMaxProblemErrors; ++i) {
+    errors.push_back({{"field", error.errors[i].field}, {"message", error.errors[i].message}});
+  }
+  if (error.errors.size() > kMaxProblemErrors) {
+    errors.push_back({{"field", "errors"},
+                      {"message", "and " + std::to_string(error.errors.size() - kMaxProblemErrors) +
+                                      " more invalid fields not listed"}});
   }
   return {{"type", "/problems/" + Slug(title)},
           {"title", title},
@@ -105,6 +111,10 @@ nlohmann::json ProblemJson(const ApiError& error, const std::string& instance) {
           {"detail", error.detail.empty() ? title : error.detail},
           {"instance", instance},
           {"errors", std::move(errors)}};
+}
+
+std::string DumpJson(const nlohmann::json& value) {
+  return value.dump(-1, ' ', /*ensure_ascii=*/false, nlohmann::json::error_handler_t::replace);
 }
 
 }  // namespace server

@@ -28,6 +28,7 @@ struct ApiError {
 // Common errors. Each names what the caller got wrong.
 ApiError BadRequest(std::string detail);                        // 400, e.g. malformed JSON
 ApiError Unauthorized(std::string detail);                      // 401
+ApiError Forbidden(std::string detail);                         // 403, e.g. a foreign Origin
 ApiError NotFound(std::string detail);                          // 404
 ApiError Conflict(std::string detail);                          // 409, wrong state
 ApiError PayloadTooLarge(std::string detail);                   // 413
@@ -43,9 +44,18 @@ ApiError FromSimError(const sim::Error& error);
 // The reason phrase of an HTTP status ("Unprocessable Content" for 422).
 std::string StatusTitle(int status);
 
+// The most entries of a problem's `errors` list; past it one last entry (field "errors") says how many
+// more there were, so that a body with 95,000 bad keys gets a small reply.
+inline constexpr size_t kMaxProblemErrors = 100;
+
 // The RFC 9457 body: {type, title, status, detail, instance, errors: [{field, message}]}. `type` is a
-// stable URI-reference per status ("/problems/unprocessable"); `instance` is the request path.
+// stable URI-reference per status ("/problems/unprocessable"); `instance` is the request path. `errors`
+// holds at most kMaxProblemErrors entries plus one that counts the rest.
 nlohmann::json ProblemJson(const ApiError& error, const std::string& instance);
+
+// The one serialisation of JSON that goes on the wire: compact, with invalid UTF-8 (from paths, query
+// values, ids) replaced by U+FFFD instead of throwing. Never throws for a well-formed json value.
+std::string DumpJson(const nlohmann::json& value);
 
 inline constexpr const char* kProblemContentType = "application/problem+json";
 inline constexpr const char* kJsonContentType = "application/json";

@@ -77,7 +77,7 @@ std::string HistoryCsv(const nlohmann::json& rows) {
         std::snprintf(buffer, sizeof buffer, "%.17g", value.get<double>());
         out << buffer;
       } else if (!value.is_null()) {
-        out << value.dump();
+        out << DumpJson(value);
       }
     }
     out << '\n';
@@ -323,7 +323,7 @@ Reply ProblemReply(const ApiError& error, const std::string& instance) {
   Reply reply;
   reply.status = error.status;
   reply.content_type = kProblemContentType;
-  reply.body = ProblemJson(error, instance).dump();
+  reply.body = DumpJson(ProblemJson(error, instance));
   if (error.status == 401) reply.headers.emplace_back("WWW-Authenticate", "Bearer");
   return reply;
 }

@@ -1,6 +1,7 @@
 #include "server/spec.h"
 
 #include <set>
+#include <unordered_set>
 #include <utility>
 
 #include "server/job.h"
@@ -10,21 +11,29 @@ namespace server {
 
 namespace {
 
-// Adds `error` unless one for the same field is already there.
-void AddError(std::vector<FieldError>& errors, std::string field, std::string message) {
-  for (const FieldError& e : errors) {
-    if (e.field == field) return;
+// The field errors of one request, at most one per field, in the order found. The set makes each
+// addition O(1): a linear scan made 95,000 unknown keys cost 12.6 s. Thread safety: none.
+class FieldErrors {
+ public:
+  // Adds an error unless one for the same field is already there.
+  void Add(std::string field, std::string message) {
+    if (!fields_.insert(field).second) return;
+    list_.push_back({std::move(field), std::move(message)});
   }
-  errors.push_back({std::move(field), std::move(message)});
-}
+  bool empty() const { return list_.empty(); }
+  std::vector<FieldError> Take() { return std::move(list_); }
+
+ private:
+  std::vector<FieldError> list_;
+  std::unordered_set<std::string> fields_;
+};
 
 // Parses one block with `parse` (a function json -> Result with .error().field/.message). When the whole
 // block fails and it is an object, each key is parsed on its own (on top of `base`, e.g. the algorithm
 // name) so that every bad key is named, not only the first; cross-field errors come from the whole parse.
 template <class Parse>
-auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse parse,
-                std::vector<FieldError>& errors, const nlohmann::json& base = nlohmann::json::object())
-    -> decltype(parse(block)) {
+auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse parse, FieldErrors& errors,
+                const nlohmann::json& base = nlohmann::json::object()) -> decltype(parse(block)) {
   auto whole = parse(block);
   if (whole) return whole;
   if (block.is_object()) {
@@ -34,11 +43,10 @@ auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse pa
       single[key] = value;
       auto one = parse(single);
       if (!one)
-        AddError(errors, one.error().field.empty() ? prefix + "." + key : one.error().field,
-                 one.error().message);
+        errors.Add(one.error().field.empty() ? prefix + "." + key : one.error().field, one.error().message);
     }
   }
-  AddError(errors, whole.error().field.empty() ? prefix : whole.error().field, whole.error().message);
+  errors.Add(whole.error().field.empty() ? prefix : whole.error().field, whole.error().message);
   return whole;
 }
 
@@ -56,7 +64,7 @@ nlohmann::json ToJson(const JobSpec& spec) {
 
 Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
   if (!spec.is_object()) return InvalidField("spec", "must be a JSON object");
-  std::vector<FieldError> errors;
+  FieldErrors errors;
   JobSpec parsed;
 
   // Unknown keys first, so that a typo ("budjet") is named rather than silently defaulted.
@@ -65,16 +73,16 @@ Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
   for (const auto& [key, value] : spec.items()) {
     bool known = false;
     for (const char* k : kKeys) known = known || key == k;
-    if (!known) AddError(errors, key, "unknown field");
+    if (!known) errors.Add(key, "unknown field");
   }
 
   // name: a string of bounded length.
   if (spec.contains("name")) {
     const auto& name = spec.at("name");
     if (!name.is_string()) {
-      AddError(errors, "name", "must be a string");
+      errors.Add("name", "must be a string");
     } else if (name.get<std::string>().size() > kMaxJobNameLength) {
-      AddError(errors, "name", "must be at most " + std::to_string(kMaxJobNameLength) + " bytes");
+      errors.Add("name", "must be at most " + std::to_string(kMaxJobNameLength) + " bytes");
     } else {
       parsed.name = name.get<std::string>();
     }
@@ -86,7 +94,7 @@ Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
     if (seed.is_number_unsigned() || (seed.is_number_integer() && seed.get<int64_t>() >= 0)) {
       parsed.seed = seed.get<uint64_t>();
     } else {
-      AddError(errors, "seed", "must be a non-negative integer");
+      errors.Add("seed", "must be a non-negative integer");
     }
   }
 
@@ -112,7 +120,7 @@ Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
 
   // The optimiser blocks (optim's validation, defaults filled).
   if (!spec.contains("algorithm")) {
-    AddError(errors, "algorithm", "is required (an object with a \"name\")");
+    errors.Add("algorithm", "is required (an object with a \"name\")");
   } else {
     const auto& algorithm = spec.at("algorithm");
     nlohmann::json base = nlohmann::json::object();
@@ -123,7 +131,7 @@ Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
   auto budget = ParseBlock(spec.value("budget", nlohmann::json::object()), "budget", NormaliseBudget, errors);
   if (budget) parsed.budget = *budget;
 
-  if (!errors.empty()) return Unprocessable(std::move(errors));
+  if (!errors.empty()) return Unprocessable(errors.Take());
   return parsed;
 }
 
@@ -138,11 +146,11 @@ nlohmann::json ToJson(const EvaluationSpec& spec) {
 Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
                                                 const nlohmann::json& body) {
   if (!body.is_object()) return InvalidField("body", "must be a JSON object");
-  std::vector<FieldError> errors;
+  FieldErrors errors;
   EvaluationSpec spec;
   spec.policy_id = policy_id;
   for (const auto& [key, value] : body.items()) {
-    if (key != "condition" && key != "episode" && key != "seeds") AddError(errors, key, "unknown field");
+    if (key != "condition" && key != "episode" && key != "seeds") errors.Add(key, "unknown field");
   }
 
   // The policy's robot, then the request's condition and episode over the policy's own.
@@ -171,14 +179,14 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, co
   if (!body.contains("seeds")) {
     spec.seeds = {0};
   } else if (!body.at("seeds").is_array() || body.at("seeds").empty()) {
-    AddError(errors, "seeds", "must be a non-empty array of non-negative integers");
+    errors.Add("seeds", "must be a non-empty array of non-negative integers");
   } else if (body.at("seeds").size() > static_cast<size_t>(kMaxEvaluationSeeds)) {
-    AddError(errors, "seeds", "must hold at most " + std::to_string(kMaxEvaluationSeeds) + " seeds");
+    errors.Add("seeds", "must hold at most " + std::to_string(kMaxEvaluationSeeds) + " seeds");
   } else {
     for (size_t i = 0; i < body.at("seeds").size(); ++i) {
       const auto& seed = body.at("seeds")[i];
       if (!seed.is_number_unsigned()) {
-        AddError(errors, "seeds[" + std::to_string(i) + "]", "must be a non-negative integer");
+        errors.Add("seeds[" + std::to_string(i) + "]", "must be a non-negative integer");
       } else {
         spec.seeds.push_back(seed.get<uint64_t>());
       }
@@ -195,7 +203,7 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, co
   // The stored genome is the exact one (the derived one may be an ulp off).
   if (signals.contains("genome")) spec.policy["genome"] = signals.at("genome");
 
-  if (!errors.empty()) return Unprocessable(std::move(errors));
+  if (!errors.empty()) return Unprocessable(errors.Take());
   return spec;
 }
 

@@ -46,5 +46,33 @@ TEST(ProblemTest, InternalErrorLeaksNothing) {
   EXPECT_TRUE(problem["errors"].empty());
 }
 
+TEST(ProblemTest, ErrorListIsCappedWithACount) {
+  // kMaxProblemErrors + 1 entries: the first kMaxProblemErrors fields, then one counting the rest.
+  std::vector<FieldError> errors;
+  for (int i = 0; i < 1000; ++i) {
+    std::string key = "k";  // not "k" + to_string: GCC 12 warns falsely (-Wrestrict)
+    key += std::to_string(i);
+    errors.push_back({key, "unknown field"});
+  }
+  const nlohmann::json problem = ProblemJson(Unprocessable(errors), "/v1/jobs");
+  ASSERT_EQ(problem["errors"].size(), kMaxProblemErrors + 1);
+  EXPECT_EQ(problem["errors"][kMaxProblemErrors - 1]["field"], "k99");
+  EXPECT_EQ(problem["errors"][kMaxProblemErrors]["field"], "errors");
+  EXPECT_NE(problem["errors"][kMaxProblemErrors]["message"].get<std::string>().find("900 more"),
+            std::string::npos);
+  // At the edge: exactly kMaxProblemErrors entries get no count entry.
+  errors.resize(kMaxProblemErrors);
+  EXPECT_EQ(ProblemJson(Unprocessable(errors), "/v1/jobs")["errors"].size(), kMaxProblemErrors);
+}
+
+TEST(ProblemTest, DumpReplacesInvalidUtf8) {
+  // 0xFF is never valid UTF-8; the plain dump throws type_error.316 on it, which aborted the daemon.
+  const nlohmann::json problem = ProblemJson(NotFound("No job with id '\xff'."), "/v1/jobs/\xff\xc3");
+  EXPECT_THROW(problem.dump(), nlohmann::json::type_error);
+  const std::string text = DumpJson(problem);
+  const nlohmann::json parsed = nlohmann::json::parse(text);
+  EXPECT_EQ(parsed["instance"], "/v1/jobs/\xEF\xBF\xBD\xEF\xBF\xBD");  // two U+FFFD
+}
+
 }  // namespace
 }  // namespace server

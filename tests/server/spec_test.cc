@@ -51,6 +51,25 @@ TEST(SpecTest, EveryBadFieldIsNamed) {
   }
 }
 
+TEST(SpecTest, EveryUnknownKeyIsNamedOnce) {
+  // 20,000 unknown keys at the top level and in a block: each named once (the list is capped only
+  // when the problem is serialised). The old linear de-duplication made this quadratic.
+  nlohmann::json spec = {{"algorithm", {{"name", "random"}}}, {"episode", nlohmann::json::object()}};
+  for (int i = 0; i < 20000; ++i) {
+    const std::string n = std::to_string(i);
+    spec[std::string("k") += n] = 1;  // not "k" + n: GCC 12 warns falsely (-Wrestrict)
+    spec["episode"][std::string("e") += n] = 1;
+  }
+  auto parsed = ParseJobSpec(spec);
+  ASSERT_FALSE(parsed);
+  EXPECT_EQ(parsed.error().status, 422);
+  const std::set<std::string> fields = Fields(parsed.error());
+  EXPECT_EQ(fields.size(), parsed.error().errors.size());  // no duplicates
+  EXPECT_TRUE(fields.count("k19999"));
+  EXPECT_TRUE(fields.count("episode.e19999"));
+  EXPECT_LT(DumpJson(ProblemJson(parsed.error(), "/v1/jobs")).size(), size_t{65536});
+}
+
 TEST(SpecTest, AlgorithmIsRequiredAndNamesAreChecked) {
   auto missing = ParseJobSpec(nlohmann::json::object());
   ASSERT_FALSE(missing.ok());
