@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -298,6 +299,11 @@ int main(int argc, char** argv) {
   CLI::App* pause = add_client("pause", "pause a job", true);
   CLI::App* resume = add_client("resume", "resume a paused job", true);
   CLI::App* cancel = add_client("cancel", "cancel a job", true);
+  std::string backup_file;
+  CLI::App* backup =
+      add_client("backup", "write a consistent copy of the daemon's database to a new .db file", false);
+  backup->add_option("file", backup_file, "the new file, on the daemon's machine (made absolute here)")
+      ->required();
 
   try {
     app.parse(argc, argv);
@@ -342,6 +348,13 @@ int main(int argc, char** argv) {
     if (*pause) return PrintReply(client.Post("/v1/jobs/" + id + "/pause", "{}"));
     if (*resume) return PrintReply(client.Post("/v1/jobs/" + id + "/resume", "{}"));
     if (*cancel) return PrintReply(client.Post("/v1/jobs/" + id + "/cancel", "{}"));
+    if (*backup) {
+      // The daemon wants an absolute path; a relative one is taken from this shell's folder.
+      const std::string path = std::filesystem::absolute(backup_file).lexically_normal().string();
+      return PrintReply(client.Post(
+          "/v1/backup",
+          nlohmann::json{{"path", path}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+    }
   } catch (const UsageError& e) {
     std::cerr << "tensegrity: " << e.message << "\n";
     return kUsageError;

@@ -263,6 +263,11 @@ bool Daemon::Serve() {
 void Daemon::Stop(int grace_ms) {
   if (impl_->http.is_running()) impl_->http.stop();
   impl_->runner->Stop(grace_ms);
+  // Then the WAL into the .db and every connection closed, so that the .db file stands alone; a job
+  // thread still inside an evaluation can write nothing more (it resumes from its last commit).
+  if (auto closed = impl_->store->Close(); !closed) {
+    spdlog::warn("closing the database: {}", closed.error().message);
+  }
 }
 
 }  // namespace server

@@ -210,6 +210,12 @@ Expected<Reply> HandleGetExperiment(Service&, const HttpRequest&) {
   return NotImplemented("Experiments are not implemented yet.");
 }
 
+Expected<Reply> HandleBackup(Service& service, const HttpRequest& request) {
+  auto body = ParseJsonBody(request);
+  if (!body) return body.error();
+  return Json(service.Backup(*body));
+}
+
 Expected<Reply> HandleHealth(Service& service, const HttpRequest&) { return Json(service.Health()); }
 
 Expected<Reply> HandleMetrics(Service& service, const HttpRequest&) {
@@ -259,6 +265,7 @@ std::vector<Route> RouteTable() {
     ROUTE("GET",    "/v1/policies/{id}/trajectory",    HandleGetTrajectory,    "Frames of a policy's episode", "fps,condition,episode,seed", false, true),
     ROUTE("POST",   "/v1/experiments",                 HandleCreateExperiment, "Submit an experiment", "", true, true),
     ROUTE("GET",    "/v1/experiments/{id}",            HandleGetExperiment,    "An experiment and its summary", "", false, true),
+    ROUTE("POST",   "/v1/backup",                      HandleBackup,           "Write a consistent copy of the database to a new file", "", true, true),
     ROUTE("GET",    "/healthz",                        HandleHealth,           "Liveness", "", false, false),
     ROUTE("GET",    "/metrics",                        HandleMetrics,          "Prometheus metrics", "", false, true),
     ROUTE("GET",    "/v1/openapi.json",                HandleOpenApi,          "This document", "", false, true),

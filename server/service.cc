@@ -455,6 +455,24 @@ Expected<nlohmann::json> Service::Trajectory(const std::string& id_text, const T
 
 // ---- operations -----------------------------------------------------------------------------------
 
+Expected<nlohmann::json> Service::Backup(const nlohmann::json& body) {
+  // The body: {"path": "/absolute/new/file.db"} and nothing else.
+  if (!body.is_object()) return InvalidField("body", "must be a JSON object");
+  std::vector<FieldError> errors;
+  for (const auto& [key, value] : body.items()) {
+    if (key != "path") errors.push_back({key, "unknown field"});
+  }
+  if (!body.contains("path") || !body.at("path").is_string()) {
+    errors.push_back({"path", "is required: the absolute path of a new .db file on the daemon's machine"});
+  }
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+
+  auto backup = store_.Backup(body.at("path").get<std::string>());
+  if (!backup) return FromStoreError(backup.error(), "backup");
+  spdlog::info("backup written to {} ({} bytes)", backup->path, backup->size_bytes);
+  return nlohmann::json{{"path", backup->path}, {"size_bytes", backup->size_bytes}};
+}
+
 Expected<nlohmann::json> Service::Health() {
   return nlohmann::json{{"status", "ok"}, {"active_jobs", runner_.active()}};
 }

@@ -63,6 +63,9 @@ class Service {
   Expected<nlohmann::json> Trajectory(const std::string& id, const TrajectoryQuery& query);
 
   // Operations.
+  // Writes a consistent copy of the database to body.path (absolute, new, ending in .db; see
+  // store::Store::Backup) and returns {"path", "size_bytes"}; a bad path is a 422 naming "path".
+  Expected<nlohmann::json> Backup(const nlohmann::json& body);
   Expected<nlohmann::json> Health();
   std::string MetricsText();
   Metrics& metrics() { return metrics_; }

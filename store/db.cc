@@ -289,6 +289,7 @@ Result<std::unique_ptr<Connection>> ReaderPool::Acquire() {
   // Reuse an idle connection when there is one.
   {
     std::lock_guard lock(mutex_);
+    if (closed_) return ClosedError();
     if (!idle_.empty()) {
       std::unique_ptr<Connection> connection = std::move(idle_.back());
       idle_.pop_back();
@@ -304,7 +305,54 @@ void ReaderPool::Release(std::unique_ptr<Connection> connection) {
   // A connection is never returned inside a transaction.
   connection->RollbackIfActive();
   std::lock_guard lock(mutex_);
-  if (idle_.size() < max_idle_) idle_.push_back(std::move(connection));
+  if (!closed_ && idle_.size() < max_idle_) idle_.push_back(std::move(connection));
+}
+
+void ReaderPool::Close() {
+  std::vector<std::unique_ptr<Connection>> closing;
+  {
+    std::lock_guard lock(mutex_);
+    closed_ = true;
+    closing.swap(idle_);
+  }
+  // The connections close here, outside the lock.
+}
+
+Error ClosedError() { return Error{"io_error", "", "the store is closed (the daemon is stopping)"}; }
+
+// --- Backup ------------------------------------------------------------------------------------------
+
+Status BackupDatabase(Connection& source, const std::string& destination, int busy_timeout_ms) {
+  sqlite3* target = nullptr;
+  int rc = sqlite3_open_v2(destination.c_str(), &target, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  auto fail = [&](int code, sqlite3* db, const std::string& context) -> Status {
+    Error error = SqliteError(code, db, context);
+    sqlite3_close_v2(target);
+    return error;
+  };
+  if (rc != SQLITE_OK) return fail(rc, target, "opening the backup file \"" + destination + "\"");
+  sqlite3_extended_result_codes(target, 1);
+  sqlite3_busy_timeout(target, busy_timeout_ms);
+
+  // All pages in one step: the source holds one read transaction throughout, so the copy is the state
+  // of one commit even while the writer commits more (WAL readers keep their snapshot).
+  sqlite3_backup* backup = sqlite3_backup_init(target, "main", source.handle(), "main");
+  if (backup == nullptr) {
+    return fail(sqlite3_errcode(target), target, "starting the backup to \"" + destination + "\"");
+  }
+  rc = sqlite3_backup_step(backup, -1);
+  const int finished = sqlite3_backup_finish(backup);
+  if (rc != SQLITE_DONE) return fail(rc, target, "copying the database to \"" + destination + "\"");
+  if (finished != SQLITE_OK) return fail(finished, target, "finishing the backup to \"" + destination + "\"");
+
+  // The copy carries the WAL flag of its source; switch it to a rollback journal so that it is one file.
+  char* message = nullptr;
+  rc = sqlite3_exec(target, "PRAGMA journal_mode = DELETE", nullptr, nullptr, &message);
+  sqlite3_free(message);
+  if (rc != SQLITE_OK) return fail(rc, target, "setting the journal mode of \"" + destination + "\"");
+  rc = sqlite3_close_v2(target);
+  if (rc != SQLITE_OK) return SqliteError(rc, nullptr, "closing the backup file \"" + destination + "\"");
+  return Done{};
 }
 
 // --- JSON columns ------------------------------------------------------------------------------------

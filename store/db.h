@@ -156,8 +156,12 @@ class Connection {
 class ReaderPool {
  public:
   ReaderPool(std::string path, int busy_timeout_ms, int max_idle);
+  // An idle connection or a new one; "io_error" once the pool is closed.
   Result<std::unique_ptr<Connection>> Acquire();
+  // Takes a connection back (closing it when the pool is full or closed).
   void Release(std::unique_ptr<Connection> connection);
+  // Closes every idle connection and refuses new ones; connections still leased close on Release.
+  void Close();
 
  private:
   const std::string path_;
@@ -165,7 +169,16 @@ class ReaderPool {
   const size_t max_idle_;
   std::mutex mutex_;
   std::vector<std::unique_ptr<Connection>> idle_;  // guarded by mutex_
+  bool closed_ = false;                            // guarded by mutex_
 };
+
+// The error of any store call after Store::Close: "io_error", saying that the store is closed.
+Error ClosedError();
+
+// Copies the database of `source` (its committed state at the start of the copy: one read transaction)
+// into a new database file at `destination` with SQLite's online backup API, in rollback-journal mode
+// so that the file stands alone. The destination must be an empty or missing file.
+Status BackupDatabase(Connection& source, const std::string& destination, int busy_timeout_ms);
 
 // JSON text of a value for a JSON column; "invalid_argument" (naming `field`) when it cannot be
 // serialised (invalid UTF-8 in a string).

@@ -1,6 +1,11 @@
 #include "store/store.h"
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <utility>
 
 #include "store/db.h"
@@ -115,7 +120,78 @@ Store::Store(StoreOptions options, std::unique_ptr<internal::Connection> writer,
              std::unique_ptr<internal::ReaderPool> readers)
     : options_(std::move(options)), writer_(std::move(writer)), readers_(std::move(readers)) {}
 
-Store::~Store() = default;
+Store::~Store() { Close(); }
+
+Status Store::Close() {
+  std::lock_guard lock(write_mutex_);
+  if (!writer_) return Done{};
+
+  // Readers first, so that no idle one pins the WAL; then the WAL into the database file.
+  readers_->Close();
+  Status checkpointed = Done{};
+  Result<std::string> busy = writer_->QueryDirect("PRAGMA wal_checkpoint(TRUNCATE)");
+  if (!busy) {
+    checkpointed = busy.error();
+  } else if (*busy != "0") {
+    checkpointed = Error{"busy", "", "the WAL checkpoint at close was blocked by a reader"};
+  }
+
+  // Closing the last connection also removes the (now empty) -wal and -shm files.
+  writer_.reset();
+  return checkpointed;
+}
+
+Result<BackupInfo> Store::Backup(const std::string& path) const {
+  namespace fs = std::filesystem;
+  // Preamble: an absolute, normal path of a new .db file in an existing folder.
+  const fs::path target(path);
+  if (path.empty() || !target.is_absolute()) {
+    return InvalidArgument("path", "the backup path must be absolute, not \"" + path + "\"");
+  }
+  if (target.lexically_normal() != target || !target.has_filename()) {
+    return InvalidArgument("path", "the backup path must be a normal file path (no \".\" or \"..\" parts)");
+  }
+  if (target.extension() != ".db") return InvalidArgument("path", "the backup file name must end in \".db\"");
+  std::error_code ec;
+  if (!fs::is_directory(target.parent_path(), ec)) {
+    return InvalidArgument("path", "the folder " + target.parent_path().string() + " does not exist");
+  }
+  if (fs::symlink_status(target, ec).type() != fs::file_type::not_found) {
+    return InvalidArgument("path", "the file " + path + " exists; a backup never overwrites a file");
+  }
+
+  // A temporary file beside the target, so that the final link stays within one file system.
+  std::string temporary = path + ".partial-XXXXXX";
+  const int fd = mkstemp(temporary.data());
+  if (fd < 0)
+    return Error{"io_error", "path", "cannot create a file beside " + path + ": " + std::strerror(errno)};
+  close(fd);
+  auto fail = [&](Error error) -> Result<BackupInfo> {
+    unlink(temporary.c_str());
+    return error;
+  };
+
+  // The copy, from a pooled reader (one read transaction: a consistent snapshot).
+  Result<std::unique_ptr<internal::Connection>> leased = readers_->Acquire();
+  if (!leased) return fail(leased.error());
+  std::unique_ptr<internal::Connection> source = std::move(leased).value();
+  Status copied = internal::BackupDatabase(*source, temporary, options_.busy_timeout_ms);
+  readers_->Release(std::move(source));
+  if (!copied) return fail(copied.error());
+
+  // Into place: link() refuses an existing target atomically, so a file made meanwhile is never replaced.
+  if (link(temporary.c_str(), path.c_str()) != 0) {
+    const int link_errno = errno;
+    if (link_errno == EEXIST) {
+      return fail(InvalidArgument("path", "the file " + path + " exists; a backup never overwrites a file"));
+    }
+    return fail(Error{"io_error", "path", "cannot create " + path + ": " + std::strerror(link_errno)});
+  }
+  unlink(temporary.c_str());
+  const auto size = fs::file_size(target, ec);
+  if (ec) return Error{"io_error", "path", "cannot read the size of " + path + ": " + ec.message()};
+  return BackupInfo{path, static_cast<int64_t>(size)};
+}
 
 Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
   // Preamble: the path must name a file (readers open it too), the options must be in range.
@@ -154,6 +230,7 @@ Result<int64_t> Store::SchemaVersion() const {
 
 Result<ConnectionSettings> Store::Settings() {
   std::lock_guard lock(write_mutex_);
+  if (!writer_) return internal::ClosedError();
   auto pragma = [&](std::string_view name) { return writer_->QueryDirect("PRAGMA " + std::string(name)); };
   ConnectionSettings settings;
   Result<std::string> journal_mode = pragma("journal_mode");

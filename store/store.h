@@ -54,7 +54,7 @@ using FaultHook = std::function<InjectedFault(std::string_view sql)>;
 // kNone to let it run; anything else fails that file call as a failing disk would (SQLITE_IOERR_WRITE,
 // _FSYNC, _TRUNCATE, or SQLITE_FULL), deep inside SQLite, which then reports the error (a failed
 // checkpoint after a commit does not fail the commit: the WAL still holds it). Runs with the write mutex
-// held, or in the Store's destructor (the final checkpoint).
+// held, or in Store::Close (the final checkpoint).
 using FileFaultHook = std::function<InjectedFault(std::string_view operation)>;
 
 // Called inside every write transaction just before its COMMIT, with the name of the operation
@@ -135,6 +135,12 @@ struct ConnectionSettings {
   int64_t busy_timeout_ms = 0;
 };
 
+// A backup written by Store::Backup: its absolute path and its size in bytes.
+struct BackupInfo {
+  std::string path;
+  int64_t size_bytes = 0;
+};
+
 // The store. Create it with Open; every method returns a Result and never throws.
 class Store {
  public:
@@ -161,6 +167,22 @@ class Store {
 
   // PRAGMA integrity_check: "ok" for a sound database, else SQLite's findings, one per line.
   Result<std::string> IntegrityCheck() const;
+
+  // Makes the database file complete on its own and lets go of it: waits for a running write, copies
+  // the WAL into the database file and truncates it (PRAGMA wal_checkpoint(TRUNCATE)), and closes the
+  // writer and every idle reader (a reader still in use closes when its read ends). Afterwards every
+  // method fails with "io_error" ("the store is closed"), so a job thread that outlives the daemon's
+  // stop writes nothing. Idempotent; the destructor calls it. Returns the checkpoint's error ("busy"
+  // when a reader kept the WAL in use past the busy timeout), after closing all the same.
+  Status Close();
+
+  // Writes a consistent copy of the database (the state of one commit, taken while writes go on) to a
+  // new file at `path` with SQLite's online backup API; the copy uses a rollback journal, so that it is
+  // one self-contained file. The file appears whole or not at all: it is written beside `path` under a
+  // temporary name and linked into place. `path` must be absolute and normal (no "." or ".."
+  // components), end in ".db", lie in an existing folder and name no existing file: anything else is
+  // "invalid_argument" with field "path". Disk failures are "io_error".
+  Result<BackupInfo> Backup(const std::string& path) const;
 
   // --- jobs ------------------------------------------------------------------------------------------
 
@@ -288,7 +310,7 @@ class Store {
 
   const StoreOptions options_;
   std::mutex write_mutex_;
-  std::unique_ptr<internal::Connection> writer_;   // used only with write_mutex_ held
+  std::unique_ptr<internal::Connection> writer_;   // used only with write_mutex_ held; null once closed
   std::unique_ptr<internal::ReaderPool> readers_;  // thread-safe on its own
 };
 

@@ -18,6 +18,7 @@ namespace store {
 template <class T, class Body>
 Result<T> Store::Write(std::string_view operation, Body&& body) {
   std::lock_guard lock(write_mutex_);
+  if (!writer_) return internal::ClosedError();
   internal::Connection& connection = *writer_;
 
   // Take the write lock at once (IMMEDIATE), so that no statement inside can fail to upgrade it.

@@ -10,6 +10,7 @@ tensegrity_gtest(NAME store_test QUICK TIMEOUT 120
     experiments_test.cc
     concurrency_test.cc
     fault_injection_test.cc
+    close_backup_test.cc
   LIBS tensegrity_store SQLite::SQLite3 Threads::Threads)
 
 # Forks children and kills them with SIGKILL; a separate executable so that no other test's threads

@@ -1,0 +1,192 @@
+// Tests of Store::Close (the database file stands alone after a clean stop) and Store::Backup (a
+// consistent copy taken while generations commit).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "store/store.h"
+#include "tests/store/store_test_util.h"
+
+namespace store {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::MakeCommit;
+using testing::MakeJob;
+using testing::Move;
+using testing::OpenOrDie;
+using testing::RawDb;
+using testing::TempDir;
+
+// Size of a file, 0 when it does not exist.
+uintmax_t SizeOrZero(const std::string& path) {
+  std::error_code ec;
+  const uintmax_t size = fs::file_size(path, ec);
+  return ec ? 0 : size;
+}
+
+// A running job of `store` with generations 1..generations committed; returns its id.
+int64_t JobWithGenerations(Store& store, int64_t generations) {
+  const int64_t job = store.CreateJob(MakeJob()).value().id;
+  STORE_DEMAND(store.TransitionJob(job, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  for (int64_t g = 1; g <= generations; ++g) STORE_DEMAND(store.CommitGeneration(job, MakeCommit(g)).ok());
+  return job;
+}
+
+// Whether the file list of `dir` holds a name starting with `prefix` (a leftover temporary file).
+bool HasFileStartingWith(const std::string& dir, const std::string& prefix) {
+  for (const fs::directory_entry& entry : fs::directory_iterator(dir)) {
+    if (entry.path().filename().string().starts_with(prefix)) return true;
+  }
+  return false;
+}
+
+TEST(StoreCloseTest, TheDatabaseFileAloneHoldsEverythingAfterClose) {
+  TempDir dir;
+  const std::string path = dir.File("t.db");
+  std::unique_ptr<Store> store = OpenOrDie(path);
+  const int64_t job = JobWithGenerations(*store, 5);
+
+  // While open, the commits sit in the WAL (synchronous=FULL appends there; nothing checkpoints 5 small
+  // commits, the auto-checkpoint needs 1000 pages).
+  EXPECT_GT(SizeOrZero(path + "-wal"), 0u);
+
+  ASSERT_TRUE(store->Close().ok());
+  EXPECT_EQ(SizeOrZero(path + "-wal"), 0u);
+
+  // Only the .db travels: a copy in another folder, opened on its own, has the job and its generations.
+  TempDir other;
+  const std::string copy = other.File("copy.db");
+  fs::copy_file(path, copy);
+  RawDb raw(copy);
+  EXPECT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM jobs WHERE id = " + std::to_string(job)), 1);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM generations WHERE job_id = " + std::to_string(job)), 5);
+  EXPECT_EQ(raw.Int("SELECT generation FROM jobs WHERE id = " + std::to_string(job)), 5);
+}
+
+TEST(StoreCloseTest, EveryCallFailsAfterCloseAndCloseIsIdempotent) {
+  TempDir dir;
+  const std::string path = dir.File("t.db");
+  std::unique_ptr<Store> store = OpenOrDie(path);
+  const int64_t job = JobWithGenerations(*store, 2);
+  ASSERT_TRUE(store->Close().ok());
+  ASSERT_TRUE(store->Close().ok());
+
+  // A job thread that outlives the daemon's stop can neither write nor read.
+  Result<CommitOutcome> late = store->CommitGeneration(job, MakeCommit(3));
+  ASSERT_FALSE(late.ok());
+  EXPECT_EQ(late.error().code, "io_error");
+  EXPECT_EQ(store->GetJob(job).error().code, "io_error");
+  EXPECT_EQ(store->Settings().error().code, "io_error");
+  EXPECT_EQ(store->Backup(dir.File("b.db")).error().code, "io_error");
+
+  // The file still holds generation 2 only.
+  store.reset();
+  RawDb raw(path);
+  EXPECT_EQ(raw.Int("SELECT max(generation) FROM generations"), 2);
+}
+
+TEST(StoreCloseTest, AReaderStillLeasedAtCloseDoesNotKeepTheWalFull) {
+  // A read running on another thread while Close runs: it finishes, Close waits for it in the checkpoint
+  // (busy timeout) and the WAL ends empty.
+  TempDir dir;
+  const std::string path = dir.File("t.db");
+  std::atomic<bool> reading{true};
+  std::unique_ptr<Store> store = OpenOrDie(path);
+  const int64_t job = JobWithGenerations(*store, 3);
+  std::thread reader([&] {
+    while (reading.load()) {
+      if (!store->ListGenerations(job).ok()) break;  // closed
+    }
+  });
+  std::this_thread::yield();
+  Status closed = store->Close();
+  reading = false;
+  reader.join();
+  ASSERT_TRUE(closed.ok()) << closed.error().message;
+  EXPECT_EQ(SizeOrZero(path + "-wal"), 0u);
+}
+
+TEST(StoreBackupTest, BackupIsACompleteSingleFile) {
+  TempDir dir;
+  std::unique_ptr<Store> store = OpenOrDie(dir.File("t.db"));
+  const int64_t job = JobWithGenerations(*store, 4);
+
+  const std::string target = dir.File("backup.db");
+  Result<BackupInfo> backup = store->Backup(target);
+  ASSERT_TRUE(backup.ok()) << backup.error().message;
+  EXPECT_EQ(backup->path, target);
+  EXPECT_EQ(backup->size_bytes, static_cast<int64_t>(fs::file_size(target)));
+  EXPECT_FALSE(HasFileStartingWith(dir.File(""), "backup.db.partial"));
+
+  // A rollback-journal file: no -wal appears beside it, and it opens as the same data.
+  RawDb raw(target);
+  EXPECT_EQ(raw.Text("PRAGMA journal_mode"), "delete");
+  EXPECT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM generations WHERE job_id = " + std::to_string(job)), 4);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), Store::LatestSchemaVersion());
+}
+
+TEST(StoreBackupTest, BackupsTakenWhileGenerationsCommitAreConsistent) {
+  // A writer commits generations as fast as it can while backups are taken. Each backup is the state of
+  // one commit: the job's progress equals its newest history row, the history is 1..g without a gap,
+  // and the newest checkpoint is g's.
+  TempDir dir;
+  std::unique_ptr<Store> store = OpenOrDie(dir.File("t.db"));
+  const int64_t job = JobWithGenerations(*store, 1);
+  constexpr int64_t kGenerations = 200;
+  std::thread writer([&] {
+    for (int64_t g = 2; g <= kGenerations; ++g)
+      STORE_DEMAND(store->CommitGeneration(job, MakeCommit(g)).ok());
+  });
+  std::vector<int64_t> seen;
+  for (int i = 0; i < 8; ++i) {
+    std::string name = std::to_string(i);
+    name += ".db";
+    const std::string target = dir.File(name);
+    Result<BackupInfo> backup = store->Backup(target);
+    ASSERT_TRUE(backup.ok()) << backup.error().message;
+    RawDb raw(target);
+    ASSERT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
+    const std::string id = std::to_string(job);
+    const int64_t progress = raw.Int("SELECT generation FROM jobs WHERE id = " + id);
+    EXPECT_EQ(raw.Int("SELECT max(generation) FROM generations WHERE job_id = " + id), progress);
+    EXPECT_EQ(raw.Int("SELECT count(*) FROM generations WHERE job_id = " + id), progress);
+    EXPECT_EQ(raw.Int("SELECT max(generation) FROM checkpoints WHERE job_id = " + id), progress);
+    seen.push_back(progress);
+  }
+  writer.join();
+  // Backups follow each other in time, so what they hold never goes back.
+  for (size_t i = 1; i < seen.size(); ++i) EXPECT_LE(seen[i - 1], seen[i]);
+}
+
+TEST(StoreBackupTest, BadPathsAreRefusedNamingThePath) {
+  TempDir dir;
+  std::unique_ptr<Store> store = OpenOrDie(dir.File("t.db"));
+  const std::string existing = dir.File("existing.db");
+  std::ofstream(existing) << "keep me";
+  for (const std::string& path :
+       {std::string("relative.db"), std::string(""), dir.File("sub/../x.db"), dir.File("./x.db"),
+        dir.File("x.txt"), dir.File("missing/x.db"), existing, dir.File("")}) {
+    Result<BackupInfo> backup = store->Backup(path);
+    ASSERT_FALSE(backup.ok()) << path;
+    EXPECT_EQ(backup.error().code, "invalid_argument") << path;
+    EXPECT_EQ(backup.error().field, "path") << path;
+  }
+  // The existing file is untouched and no temporary file is left.
+  std::ifstream in(existing);
+  std::string text;
+  std::getline(in, text);
+  EXPECT_EQ(text, "keep me");
+  EXPECT_FALSE(HasFileStartingWith(dir.File(""), "existing.db.partial"));
+}
+
+}  // namespace
+}  // namespace store
