@@ -1,5 +1,6 @@
 #include "sim/condition.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -9,16 +10,43 @@
 
 namespace sim {
 
-std::vector<Obstacle> PlaceObstacles(const Obstacles& o) {
-  // Uniform positions in the square, rejecting any whose surface comes within the clearance of the start
-  // (the origin, where the robot's centre of mass is placed). Bounded tries keep bad settings finite.
-  internal::Rng rng(o.seed);
+namespace {
+
+// Stream of the evaluation seed for obstacle layouts (the noise and jitter streams are in evaluate.cc).
+constexpr uint64_t kObstacleStream = 0x3c6ef372fe94f82bULL;
+constexpr double kPi = 3.14159265358979323846;
+
+}  // namespace
+
+double ObstacleExtent_m(const Obstacles& o, double rod_length_m, const Episode& episode) {
+  if (o.extent_m) return *o.extent_m;
+  const double reach_m = kReachSpeed_m_s * episode.duration_s + rod_length_m + o.radius_max_m;
+  if (o.density_per_100m2 <= 0) return reach_m;
+  // The radius whose disc outside the clearance holds kMaxObstacles at this density.
+  const double largest_m = std::sqrt(kMaxObstacles / (o.density_per_100m2 / 100.0) / kPi + o.clearance_m * o.clearance_m);
+  return std::min(reach_m, largest_m);
+}
+
+int ObstacleCount(const Obstacles& o, double extent_m) {
+  const double area_m2 = kPi * std::max(0.0, extent_m * extent_m - o.clearance_m * o.clearance_m);
+  return static_cast<int>(std::lround(o.density_per_100m2 / 100.0 * area_m2));
+}
+
+std::vector<Obstacle> PlaceObstacles(const Obstacles& o, double rod_length_m, const Episode& episode,
+                                     uint64_t evaluation_seed) {
+  // Centres uniform over the disc (by rejection from its bounding square), radii uniform; any whose
+  // surface comes within the clearance of the start (the origin, below the robot's centre of mass) is
+  // drawn again. Bounded tries keep bad settings finite.
+  const double extent_m = ObstacleExtent_m(o, rod_length_m, episode);
+  const int count = ObstacleCount(o, extent_m);
+  internal::Rng rng(o.layout_seed ? *o.layout_seed : evaluation_seed ^ kObstacleStream);
   std::vector<Obstacle> placed;
-  const double half = o.area_m / 2;
-  for (int tries = 0; static_cast<int>(placed.size()) < o.count && tries < 1000 * (o.count + 1); ++tries) {
-    const double x = rng.Uniform(-half, half), y = rng.Uniform(-half, half);
+  placed.reserve(count);
+  for (long tries = 0; static_cast<int>(placed.size()) < count && tries < 1000L * (count + 1); ++tries) {
+    const double x = rng.Uniform(-extent_m, extent_m), y = rng.Uniform(-extent_m, extent_m);
     const double r = rng.Uniform(o.radius_min_m, o.radius_max_m);
-    if (std::hypot(x, y) - r < o.clearance_m) continue;
+    const double from_start_m = std::hypot(x, y);
+    if (from_start_m > extent_m || from_start_m - r < o.clearance_m) continue;
     placed.push_back({x, y, r});
   }
   return placed;
@@ -28,10 +56,11 @@ nlohmann::json ToJson(const Condition& c) {
   nlohmann::json obstacles = nullptr;
   if (c.obstacles) {
     const Obstacles& o = *c.obstacles;
-    obstacles = {{"count", o.count},
-                 {"radius_m", {o.radius_min_m, o.radius_max_m}},
-                 {"area_m", o.area_m},
-                 {"seed", o.seed},
+    obstacles = {{"density_per_100m2", o.density_per_100m2},
+                 {"radius_min_m", o.radius_min_m},
+                 {"radius_max_m", o.radius_max_m},
+                 {"extent_m", o.extent_m ? nlohmann::json(*o.extent_m) : nlohmann::json(nullptr)},
+                 {"layout_seed", o.layout_seed ? nlohmann::json(*o.layout_seed) : nlohmann::json(nullptr)},
                  {"clearance_m", o.clearance_m}};
   }
   return {{"noise", c.noise},
@@ -46,28 +75,28 @@ namespace {
 Result<Obstacles> ObstaclesFromJson(const nlohmann::json& j, const std::string& prefix) {
   Obstacles o;
   internal::FieldReader f(j, prefix);
-  long long count = o.count, seed = static_cast<long long>(o.seed);
-  f.Integer("count", &count, 0, 10000);
-  if (const nlohmann::json* r = f.Raw("radius_m")) {
-    if (r->is_number()) {
-      f.Number("radius_m", &o.radius_min_m, 0.01, 100.0);
-      o.radius_max_m = o.radius_min_m;
-    } else if (r->is_array() && r->size() == 2 && (*r)[0].is_number() && (*r)[1].is_number()) {
-      o.radius_min_m = (*r)[0].get<double>();
-      o.radius_max_m = (*r)[1].get<double>();
-      if (!(o.radius_min_m >= 0.01 && o.radius_min_m <= o.radius_max_m && o.radius_max_m <= 100.0)) {
-        f.Fail("radius_m", "must be [min, max] with 0.01 <= min <= max <= 100");
-      }
-    } else {
-      f.Fail("radius_m", "must be a number or [min, max]");
-    }
+  // At most 10 obstacles per m^2 (the radii would overlap long before), radii between 1 cm and 100 m.
+  f.Number("density_per_100m2", &o.density_per_100m2, 0.0, 1000.0);
+  f.Number("radius_min_m", &o.radius_min_m, 0.01, 100.0);
+  f.Number("radius_max_m", &o.radius_max_m, 0.01, 100.0);
+  if (const nlohmann::json* e = f.Raw("extent_m"); e && !e->is_null()) {
+    double extent_m = 0;
+    f.Number("extent_m", &extent_m, 1.0, 1e4);
+    o.extent_m = extent_m;
   }
-  f.Number("area_m", &o.area_m, 1.0, 1e5);
-  f.Integer("seed", &seed, 0, (1LL << 62));
+  if (const nlohmann::json* s = f.Raw("layout_seed"); s && !s->is_null()) {
+    long long seed = 0;
+    f.Integer("layout_seed", &seed, 0, (1LL << 62));
+    o.layout_seed = static_cast<uint64_t>(seed);
+  }
   f.Number("clearance_m", &o.clearance_m, 0.0, 1e4);
+  if (!f.failed() && o.radius_min_m > o.radius_max_m) f.Fail("radius_max_m", "must be at least radius_min_m");
   if (auto error = f.Finish()) return *error;
-  o.count = static_cast<int>(count);
-  o.seed = static_cast<uint64_t>(seed);
+  // Bound the number of bodies of one world (each is a static sphere in the broadphase).
+  if (o.extent_m && ObstacleCount(o, *o.extent_m) > kMaxObstacles) {
+    return InvalidField(prefix + ".density_per_100m2",
+                        "with extent_m gives more than " + std::to_string(kMaxObstacles) + " obstacles");
+  }
   return o;
 }
 

@@ -12,17 +12,31 @@
 
 namespace sim {
 
-// Static half spheres (spheres centred on the ground plane), placed uniformly in a square of side
-// `area_m` centred on the start, none within `clearance_m` of the start.
+// A field of static half spheres (spheres centred on the ground plane, DESIGN.md §7): `density_per_100m2`
+// obstacles per 100 m^2 with radii uniform in [radius_min_m, radius_max_m], centres uniform over the disc
+// of radius `extent_m` around the start (by default the reach radius, ObstacleExtent_m), none whose
+// surface comes within `clearance_m` of the start. Each evaluation lays the field out afresh from its own
+// seed unless `layout_seed` fixes one layout. The defaults cover density x E[pi r^2] / 100 =
+// 1.2 x 3.40 / 100 = 4.1 % of the ground (E[r^2] = (1.5^3 - 0.5^3) / (3 x 1.0) = 1.083 m^2).
 struct Obstacles {
-  int count = 30;
+  double density_per_100m2 = 1.2;
   double radius_min_m = 0.5;
   double radius_max_m = 1.5;
-  double area_m = 200.0;
-  uint64_t seed = 7;
+  std::optional<double> extent_m;        // placement radius; default: the reach radius of the episode
+  std::optional<uint64_t> layout_seed;   // one fixed layout; default: each evaluation's seed
   double clearance_m = 8.0;
 };
 
+// The highest mean horizontal speed the reach radius allows for: the fastest gaits found with on-axis
+// cable anchors averaged 2.3 m/s (137 m in 60 s), so 2.5 m/s bounds what a robot reaches in an episode.
+inline constexpr double kReachSpeed_m_s = 2.5;
+
+// The most obstacles one world holds (each a static sphere in the broadphase). An explicit extent_m that
+// would need more is refused; a derived reach radius that would need more (episodes of some 300 s at the
+// default density) is shrunk to the radius that holds this many.
+inline constexpr int kMaxObstacles = 20000;
+
+// One obstacle: a sphere of `radius_m` centred at (x_m, y_m, 0).
 struct Obstacle {
   double x_m, y_m, radius_m;
 };
@@ -35,10 +49,8 @@ struct Condition {
   double start_jitter_m = 0.0;         // per-evaluation perturbation of the drop
 };
 
-// Obstacle layout for a condition: deterministic in `obstacles.seed`, independent of evaluation seeds.
-std::vector<Obstacle> PlaceObstacles(const Obstacles& obstacles);
-
-// JSON object with every field (obstacles as null or an object with "radius_m": [min, max]).
+// JSON object with every field (obstacles as null or an object with every field of Obstacles; an unset
+// extent_m or layout_seed as null).
 nlohmann::json ToJson(const Condition& condition);
 // Accepts the object form (missing keys default) or the shorthands "nominal", "noise:X", "broken:I[,J..]",
 // "obstacles". Errors name `prefix.key`.
@@ -53,5 +65,20 @@ struct Episode {
 
 nlohmann::json ToJson(const Episode& episode);
 Result<Episode> EpisodeFromJson(const nlohmann::json& j, const std::string& prefix = "episode");
+
+// The radius around the start that the obstacle field covers: `extent_m` if set, else the reach radius
+// kReachSpeed_m_s x duration_s plus one rod length (the robot's own extent, above its circumradius
+// sqrt(5)/4 L) plus radius_max_m, 2.5 x 60 + 10 + 1.5 = 161.5 m by default, shrunk if need be so that
+// the field holds at most kMaxObstacles.
+double ObstacleExtent_m(const Obstacles& obstacles, double rod_length_m, const Episode& episode);
+
+// The number of obstacles in a field: density x the area of the disc outside the clearance,
+// round(density / 100 x pi (extent^2 - clearance^2)); 982 by default.
+int ObstacleCount(const Obstacles& obstacles, double extent_m);
+
+// The obstacle layout of one evaluation: deterministic in `layout_seed` if set, else in
+// `evaluation_seed` (a stream of its own, independent of noise and jitter draws).
+std::vector<Obstacle> PlaceObstacles(const Obstacles& obstacles, double rod_length_m, const Episode& episode,
+                                     uint64_t evaluation_seed);
 
 }  // namespace sim

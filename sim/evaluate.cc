@@ -189,6 +189,13 @@ btVector3 StructureAngularVelocity(const World& world, const Com& com) {
   return I.inverse() * L;
 }
 
+// The obstacles of one evaluation's control phase (none without the condition).
+std::vector<Obstacle> ObstacleLayout(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                                     uint64_t seed) {
+  if (!condition.obstacles) return {};
+  return PlaceObstacles(*condition.obstacles, robot.rod_length_m, episode, seed);
+}
+
 // Runs the control phase from a settled state and measures it.
 Evaluation Control(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                    const Policy& policy, uint64_t seed, const SettledState& settled,
@@ -200,8 +207,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
     return out;
   }
   const std::array<bool, kNumCables> present = PresentCables(condition);
-  World world(robot, PlacedNodePositions(robot), present,
-              condition.obstacles ? PlaceObstacles(*condition.obstacles) : std::vector<Obstacle>{});
+  World world(robot, PlacedNodePositions(robot), present, ObstacleLayout(robot, condition, episode, seed));
   world.SetState(settled);
 
   const double l_g = robot.cable_length_m();
@@ -304,6 +310,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   out.distance_m = std::hypot(end.p.x() - start.p.x(), end.p.y() - start.p.y());
   out.final_com_m = {end.p.x(), end.p.y(), end.p.z()};
   out.rotation_rad = rotation.length();
+  out.obstacles_touched = world.obstacles_touched();
   out.rod_axial_spin_rad_s = samples ? spin_sum / (samples * kNumRods) : 0.0;
   out.airborne_fraction = samples ? static_cast<double>(airborne_samples) / samples : 0.0;
   const long present_count = std::count(present.begin(), present.end(), true);
@@ -326,6 +333,9 @@ Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, 
   SIM_DEMAND(fps > 0);
   Trajectory trajectory;
   trajectory.fps = fps;
+  trajectory.rod_radius_m = robot.rod_radius_m;
+  trajectory.payload_radius_m = robot.payload_radius_m;
+  trajectory.obstacles = ObstacleLayout(robot, condition, episode, seed);
   struct Recorder {
     Trajectory* trajectory;
     double fps;
@@ -341,6 +351,7 @@ Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, 
       const btVector3& p = world.body(kNumRods).getWorldTransform().getOrigin();
       frame.payload = {p.x(), p.y(), p.z()};
       frame.rest_lengths_m = rest;
+      for (int i = 0; i < kNumCables; ++i) frame.tensions_N[i] = world.cable_tension_N(i);
       self->trajectory->frames.push_back(frame);
       while (self->next_frame / self->fps <= t_s + 1e-9) ++self->next_frame;
     }
@@ -363,6 +374,7 @@ nlohmann::json ToJson(const Evaluation& e, const Condition& condition, const Epi
           {"peak_tension_N", e.peak_tension_N},
           {"peak_motor_speed_m_s", e.peak_motor_speed_m_s},
           {"stretch_blocked_fraction", e.stretch_blocked_fraction},
+          {"obstacles_touched", e.obstacles_touched},
           {"stable", e.stable},
           {"seed", e.seed},
           {"condition", ToJson(condition)},
@@ -370,12 +382,27 @@ nlohmann::json ToJson(const Evaluation& e, const Condition& condition, const Epi
 }
 
 nlohmann::json ToJson(const Trajectory& t) {
+  nlohmann::json rods = nlohmann::json::array(), payload_cables = nlohmann::json::array();
+  for (int r = 0; r < kNumRods; ++r) rods.push_back({2 * r, 2 * r + 1});
+  for (int n : kPayloadNodes) payload_cables.push_back({n});
+  const nlohmann::json layout = {{"rods", rods},
+                                 {"cables", kCables},
+                                 {"payload_cables", payload_cables},
+                                 {"rod_radius_m", t.rod_radius_m},
+                                 {"payload_radius_m", t.payload_radius_m}};
+  nlohmann::json obstacles = nlohmann::json::array();
+  for (const Obstacle& o : t.obstacles) {
+    obstacles.push_back({{"center_m", {o.x_m, o.y_m, 0.0}}, {"radius_m", o.radius_m}});
+  }
   nlohmann::json frames = nlohmann::json::array();
   for (const Frame& f : t.frames) {
-    frames.push_back(
-        {{"t_s", f.t_s}, {"nodes", f.nodes}, {"payload", f.payload}, {"rest_lengths_m", f.rest_lengths_m}});
+    frames.push_back({{"t_s", f.t_s},
+                      {"nodes", f.nodes},
+                      {"payload", f.payload},
+                      {"rest_lengths_m", f.rest_lengths_m},
+                      {"tensions_N", f.tensions_N}});
   }
-  return {{"fps", t.fps}, {"frames", frames}};
+  return {{"fps", t.fps}, {"layout", layout}, {"obstacles", obstacles}, {"frames", frames}};
 }
 
 }  // namespace sim

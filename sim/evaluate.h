@@ -29,6 +29,7 @@ struct Evaluation {
   double peak_tension_N = 0.0;            // largest actuated cable tension during control
   double peak_motor_speed_m_s = 0.0;      // largest |d l0/dt| of an actuated cable
   double stretch_blocked_fraction = 0.0;  // [-] cable-steps in which the stretch limit blocked shortening
+  int obstacles_touched = 0;              // distinct obstacles any robot body contacted during control
   bool stable = true;
   uint64_t seed = 0;
 };
@@ -76,14 +77,22 @@ struct Frame {
   std::array<std::array<double, 3>, kNumNodes> nodes;
   std::array<double, 3> payload;
   std::array<double, kNumCables> rest_lengths_m;
+  std::array<double, kNumCables> tensions_N;  // as of the last step (0 at the drop)
 };
+// A recorded episode with what a viewer needs to draw it: the rod and payload radii (the topology is
+// kCables and kPayloadNodes) and the obstacle layout of the control phase.
 struct Trajectory {
   double fps;
+  double rod_radius_m = 0.0;
+  double payload_radius_m = 0.0;
+  std::vector<Obstacle> obstacles;
   std::vector<Frame> frames;
   Evaluation evaluation;
 };
 Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                             const Policy& policy, uint64_t seed, double fps);
+// {"fps", "layout": {"rods", "cables", "payload_cables", "rod_radius_m", "payload_radius_m"},
+//  "obstacles": [{"center_m", "radius_m"}], "frames": [...]} (DESIGN.md §12).
 nlohmann::json ToJson(const Trajectory& trajectory);
 
 }  // namespace sim

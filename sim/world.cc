@@ -2,6 +2,7 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace sim::internal {
@@ -30,6 +31,9 @@ struct World::Impl {
   // Bodies 0..5 rods, 6 payload, then static ones (ground, obstacles).
   std::vector<std::unique_ptr<btRigidBody>> bodies;
   std::array<double, kNumBodies> mass_kg{};
+  // Per obstacle: touched by a robot body yet; obstacle k's body has user index k.
+  std::vector<char> obstacle_touched;
+  int obstacles_touched = 0;
 
   ~Impl() {
     for (auto& body : bodies) world.removeRigidBody(body.get());
@@ -50,9 +54,28 @@ struct World::Impl {
     // Bodies never sleep (set per object, never through Bullet's globals).
     body->setActivationState(DISABLE_DEACTIVATION);
     body->setSleepingThresholds(0, 0);
+    body->setUserIndex(-1);  // not an obstacle
     world.addRigidBody(body.get());
     bodies.push_back(std::move(body));
     return bodies.back().get();
+  }
+
+  // Marks the obstacles in contact with a robot body: a contact point of an obstacle's manifold within
+  // kTouchDistance_m (Bullet also keeps points up to its contact margin apart).
+  void MarkTouchedObstacles() {
+    constexpr double kTouchDistance_m = 0.005;
+    for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {
+      const btPersistentManifold* manifold = dispatcher.getManifoldByIndexInternal(i);
+      const int k = std::max(manifold->getBody0()->getUserIndex(), manifold->getBody1()->getUserIndex());
+      if (k < 0 || obstacle_touched[k]) continue;
+      for (int c = 0; c < manifold->getNumContacts(); ++c) {
+        if (manifold->getContactPoint(c).getDistance() <= kTouchDistance_m) {
+          obstacle_touched[k] = 1;
+          ++obstacles_touched;
+          break;
+        }
+      }
+    }
   }
 };
 
@@ -84,15 +107,24 @@ World::World(const RobotSpec& robot, const NodePositions& nodes,
     m.ground_shape = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), 0);
     m.AddBody(m.ground_shape.get(), 0, btTransform::getIdentity());
   }
-  for (const Obstacle& o : obstacles) {
+  // Obstacles never move: they rest (ISLAND_SLEEPING) so that Bullet does not recompute their bounding
+  // boxes every step; the active robot bodies still collide with them.
+  m.world.setForceUpdateAllAabbs(false);
+  m.obstacle_touched.assign(obstacles.size(), 0);
+  for (size_t k = 0; k < obstacles.size(); ++k) {
+    const Obstacle& o = obstacles[k];
     m.obstacle_shapes.push_back(std::make_unique<btSphereShape>(o.radius_m));
-    m.AddBody(m.obstacle_shapes.back().get(), 0,
-              btTransform(btQuaternion::getIdentity(), btVector3(o.x_m, o.y_m, 0)));
+    btRigidBody* body = m.AddBody(m.obstacle_shapes.back().get(), 0,
+                                  btTransform(btQuaternion::getIdentity(), btVector3(o.x_m, o.y_m, 0)));
+    body->setUserIndex(static_cast<int>(k));
+    body->forceActivationState(ISLAND_SLEEPING);
   }
   Sense();
 }
 
 World::~World() = default;
+
+int World::obstacles_touched() const { return impl_->obstacles_touched; }
 
 const btRigidBody& World::body(int i) const { return *impl_->bodies[i]; }
 double World::body_mass_kg(int i) const { return impl_->mass_kg[i]; }
@@ -214,6 +246,7 @@ bool World::ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m,
   }
 
   m.world.stepSimulation(dt_s, 0);
+  if (!m.obstacle_touched.empty()) m.MarkTouchedObstacles();
   return finite;
 }
 

@@ -53,6 +53,9 @@ class World {
   double cable_tension_N(int i) const { return cable_tension_N_[i]; }
   // Total mechanical energy: kinetic + cable springs (for the rest lengths of the last step) + gravity.
   double MechanicalEnergy(const std::array<double, kNumCables>& rest_lengths_m) const;
+  // Obstacles (indices into the constructor's list) that any robot body has touched since construction,
+  // counted after every step.
+  int obstacles_touched() const;
   // Total linear momentum, kg m/s.
   std::array<double, 3> LinearMomentum() const;
 

@@ -23,15 +23,20 @@ TEST(ConditionTest, ShorthandsParse) {
   auto obstacles = ConditionFromJson("obstacles");
   ASSERT_TRUE(obstacles.ok());
   ASSERT_TRUE(obstacles->obstacles.has_value());
-  EXPECT_EQ(obstacles->obstacles->count, 30);
+  Condition defaults;
+  defaults.obstacles = Obstacles{};
+  EXPECT_EQ(ToJson(*obstacles), ToJson(defaults));
 }
 
 TEST(ConditionTest, ObjectFormFillsDefaultsAndRoundTrips) {
   auto c = ConditionFromJson(
-      {{"noise", 0.2}, {"obstacles", {{"count", 5}, {"radius_m", {1, 2}}, {"area_m", 50}, {"seed", 3}}}});
+      {{"noise", 0.2},
+       {"obstacles", {{"density_per_100m2", 2}, {"radius_min_m", 1}, {"radius_max_m", 2}, {"layout_seed", 3}}}});
   ASSERT_TRUE(c.ok()) << c.error().field << ": " << c.error().message;
   EXPECT_EQ(c->max_speed_m_s, 5.0);
   EXPECT_EQ(c->obstacles->radius_max_m, 2.0);
+  EXPECT_EQ(c->obstacles->layout_seed, 3u);
+  EXPECT_FALSE(c->obstacles->extent_m.has_value());
   auto again = ConditionFromJson(ToJson(*c));
   ASSERT_TRUE(again.ok());
   EXPECT_EQ(ToJson(*again), ToJson(*c));
@@ -45,8 +50,10 @@ TEST(ConditionTest, BadConditionsNameTheField) {
       {{{"noise", -1}}, "condition.noise"},
       {{{"noise", "high"}}, "condition.noise"},
       {{{"broken_cables", {1, 99}}}, "condition.broken_cables[1]"},
-      {{{"obstacles", {{"count", -3}}}}, "condition.obstacles.count"},
-      {{{"obstacles", {{"radius_m", {2, 1}}}}}, "condition.obstacles.radius_m"},
+      {{{"obstacles", {{"density_per_100m2", -3}}}}, "condition.obstacles.density_per_100m2"},
+      {{{"obstacles", {{"radius_min_m", 2}, {"radius_max_m", 1}}}}, "condition.obstacles.radius_max_m"},
+      {{{"obstacles", {{"count", 30}}}}, "condition.obstacles.count"},
+      {{{"obstacles", {{"extent_m", 1e4}, {"density_per_100m2", 100}}}}, "condition.obstacles.density_per_100m2"},
       {{{"gravity", 1}}, "condition.gravity"},
   };
   for (const auto& [input, field] : cases) {
@@ -56,22 +63,65 @@ TEST(ConditionTest, BadConditionsNameTheField) {
   }
 }
 
-TEST(ConditionTest, ObstaclesAreDeterministicAndKeepClearOfTheStart) {
+TEST(ConditionTest, DefaultObstaclesCoverAFewPercentOfTheReachableGround) {
   const Obstacles o;
-  const auto a = PlaceObstacles(o), b = PlaceObstacles(o);
-  ASSERT_EQ(a.size(), 30u);
+  const Episode episode;
+  const double extent_m = ObstacleExtent_m(o, 10.0, episode);
+  // Reach: 2.5 m/s x 60 s + one 10 m rod + the largest radius 1.5 m.
+  EXPECT_DOUBLE_EQ(extent_m, 2.5 * 60 + 10 + 1.5);
+  const auto field = PlaceObstacles(o, 10.0, episode, 1);
+  ASSERT_EQ(static_cast<int>(field.size()), ObstacleCount(o, extent_m));
+  // Expected cover: density x E[pi r^2] / 100 with r uniform in [a, b]: E[r^2] = (b^3 - a^3) / (3 (b - a))
+  // = 1.0833 m^2 for [0.5, 1.5], so 1.2 x pi x 1.0833 / 100 = 4.08 %.
+  const double a = o.radius_min_m, b = o.radius_max_m;
+  const double mean_area_m2 = M_PI * (b * b * b - a * a * a) / (3 * (b - a));
+  const double expected = o.density_per_100m2 * mean_area_m2 / 100;
+  EXPECT_GT(expected, 0.03);
+  EXPECT_LT(expected, 0.05);
+  // Realised: the footprint area over the area of the disc outside the clearance. The sum of N = 981
+  // i.i.d. areas pi r^2 has a relative standard deviation sd(r^2) / (E[r^2] sqrt(N)) = 0.58 / 1.08 / 31.3
+  // = 1.7 % (E[r^4] = (b^5 - a^5) / (5 (b - a)) = 1.5125 m^4, var(r^2) = 1.5125 - 1.0833^2 = 0.339 m^4);
+  // the tolerance of 8 % is 4.7 sd.
+  double area_m2 = 0;
+  for (const Obstacle& obstacle : field) area_m2 += M_PI * obstacle.radius_m * obstacle.radius_m;
+  const double cover = area_m2 / (M_PI * (extent_m * extent_m - o.clearance_m * o.clearance_m));
+  EXPECT_NEAR(cover, expected, 0.08 * expected) << "cover " << cover;
+}
+
+TEST(ConditionTest, ObstaclesAreLaidOutPerSeedInsideTheReachAndClearOfTheStart) {
+  const Obstacles o;
+  const Episode episode;
+  const double extent_m = ObstacleExtent_m(o, 10.0, episode);
+  const auto a = PlaceObstacles(o, 10.0, episode, 1), b = PlaceObstacles(o, 10.0, episode, 1);
+  const auto other = PlaceObstacles(o, 10.0, episode, 2);
+  ASSERT_EQ(a.size(), other.size());
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].x_m, b[i].x_m);
     EXPECT_EQ(a[i].y_m, b[i].y_m);
     EXPECT_EQ(a[i].radius_m, b[i].radius_m);
     EXPECT_GE(std::hypot(a[i].x_m, a[i].y_m) - a[i].radius_m, o.clearance_m);
-    EXPECT_LE(std::abs(a[i].x_m), o.area_m / 2);
+    EXPECT_LE(std::hypot(a[i].x_m, a[i].y_m), extent_m);
     EXPECT_GE(a[i].radius_m, o.radius_min_m);
     EXPECT_LE(a[i].radius_m, o.radius_max_m);
   }
-  Obstacles other = o;
-  other.seed = 8;
-  EXPECT_NE(PlaceObstacles(other)[0].x_m, a[0].x_m);
+  // Another evaluation seed gives another layout; a fixed layout_seed gives one layout for every seed.
+  EXPECT_NE(a[0].x_m, other[0].x_m);
+  Obstacles fixed = o;
+  fixed.layout_seed = 7;
+  const auto f1 = PlaceObstacles(fixed, 10.0, episode, 1), f2 = PlaceObstacles(fixed, 10.0, episode, 2);
+  ASSERT_EQ(f1.size(), f2.size());
+  for (size_t i = 0; i < f1.size(); ++i) {
+    EXPECT_EQ(f1[i].x_m, f2[i].x_m);
+    EXPECT_EQ(f1[i].radius_m, f2[i].radius_m);
+  }
+}
+
+TEST(ConditionTest, ObstacleFieldIsBoundedForLongEpisodes) {
+  const Obstacles o;
+  const Episode hour{5.0, 3600.0, 0.001};
+  const auto field = PlaceObstacles(o, 10.0, hour, 1);
+  EXPECT_EQ(static_cast<int>(field.size()), kMaxObstacles);
+  EXPECT_LT(ObstacleExtent_m(o, 10.0, hour), 2.5 * 3600);
 }
 
 TEST(ConditionTest, EpisodeValidation) {

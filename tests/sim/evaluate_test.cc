@@ -121,13 +121,19 @@ TEST(EvaluateTest, ObstaclesChangeTheOutcomeOfARollingPolicy) {
   const Evaluation free = Evaluate(robot, {}, episode, rolling, 1, &cache);
   // It must travel past the clearance ring, where the obstacles start, for the test to mean anything.
   ASSERT_GT(free.distance_m, 12.0);
-  Condition dense;
-  dense.obstacles = Obstacles{};
-  dense.obstacles->count = 80;
-  dense.obstacles->area_m = 2 * (free.distance_m + 10);
-  const Evaluation blocked = Evaluate(robot, dense, episode, rolling, 1, &cache);
-  EXPECT_TRUE(blocked.stable);
-  EXPECT_NE(free.final_com_m, blocked.final_com_m);
+  // The default field, laid out from each seed: the robot meets obstacles, and they change where it ends.
+  Condition field;
+  field.obstacles = Obstacles{};
+  int touched_seeds = 0, changed_seeds = 0;
+  for (uint64_t seed = 1; seed <= 3; ++seed) {
+    const Evaluation met = Evaluate(robot, field, episode, rolling, seed, &cache);
+    EXPECT_TRUE(met.stable);
+    if (met.obstacles_touched > 0) ++touched_seeds;
+    if (met.distance_m != free.distance_m) ++changed_seeds;
+  }
+  EXPECT_GE(touched_seeds, 1);
+  EXPECT_GE(changed_seeds, 1);
+  EXPECT_EQ(free.obstacles_touched, 0);
 }
 
 TEST(EvaluateTest, RandomGenomesInsideTheBoundsAreAllStable) {
