@@ -7,6 +7,7 @@
 #include <deque>
 #include <exception>
 #include <mutex>
+#include <stdexcept>
 #include <thread>
 
 #include "optim/config.h"
@@ -106,6 +107,9 @@ class EvaluationPoolImpl {
 EvaluationPool::EvaluationPool(int threads) : impl_(std::make_unique<EvaluationPoolImpl>(threads)) {}
 EvaluationPool::~EvaluationPool() = default;
 int EvaluationPool::size() const { return impl_->pool.size(); }
+void EvaluationPool::ParallelFor(size_t count, const std::function<void(size_t)>& fn) {
+  impl_->ParallelFor(count, fn);
+}
 
 std::unique_ptr<EvaluationPool> MakeEvaluationPool(int threads) {
   return std::make_unique<EvaluationPool>(threads);
@@ -132,10 +136,12 @@ class JobRunImpl {
     return [this](std::span<const double> genome, uint64_t seed) {
       const auto start = Clock::now();
       const sim::Policy policy = ToPolicy(config, genome, spec.robot);
-      const double distance_m =
-          sim::Evaluate(spec.robot, spec.condition, spec.episode, policy, seed, cache).distance_m;
+      const sim::Evaluation evaluation =
+          sim::Evaluate(spec.robot, spec.condition, spec.episode, policy, seed, cache, stop);
+      // A stopped episode has no score: the batch fails and the generation is abandoned.
+      if (evaluation.stopped) throw std::runtime_error("stopped");
       if (observe) observe(SecondsSince(start));
-      return distance_m;
+      return evaluation.distance_m;
     };
   }
 
@@ -242,7 +248,8 @@ Expected<GenerationResult> JobRun::Step() {
                                              static_cast<uint64_t>(generation), run.config.repeats,
                                              static_cast<uint64_t>(offset), run.stop);
     if (!batch_scores) {
-      if (batch_scores.error().code == "cancelled") return Unavailable("stopped");
+      if (batch_scores.error().code == "cancelled" || run.stop.stop_requested())
+        return Unavailable("stopped");
       ApiError error = Internal();
       error.detail = "the evaluation failed: " + batch_scores.error().message;
       return error;
@@ -334,15 +341,18 @@ Expected<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
     error.detail = "the stored policy is invalid: " + policy.error().message;
     return error;
   }
-  pool.impl().ParallelFor(indices.size(), [&](size_t i) {
+  pool.ParallelFor(indices.size(), [&](size_t i) {
     if (stop.stop_requested()) return;
     const uint64_t seed = spec.seeds[static_cast<size_t>(indices[i])];
     const auto start = Clock::now();
     const sim::Evaluation evaluation =
-        sim::Evaluate(spec.robot, spec.condition, spec.episode, *policy, seed, cache);
+        sim::Evaluate(spec.robot, spec.condition, spec.episode, *policy, seed, cache, stop);
+    if (evaluation.stopped) return;
     if (observe) observe(SecondsSince(start));
     results[i] = sim::ToJson(evaluation, spec.condition, spec.episode);
   });
+  // A stopped evaluation is never returned, so never stored.
+  if (stop.stop_requested()) return Unavailable("stopped");
   return results;
 }
 

@@ -36,6 +36,9 @@ class EvaluationPool {
   explicit EvaluationPool(int threads);
   ~EvaluationPool();
   int size() const;
+  // Runs fn(0..count-1) on the pool threads and returns when every call has ended; the first exception
+  // of fn (lowest index) is rethrown on the calling thread.
+  void ParallelFor(size_t count, const std::function<void(size_t)>& fn);
   EvaluationPoolImpl& impl() { return *impl_; }
 
  private:
@@ -104,8 +107,9 @@ class JobRun {
 nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint);
 
 // Evaluates seeds `indices` (into spec.seeds) of an evaluation job on the pool: the evaluation JSON of
-// §12 for each, in the order of `indices`. Errors: 500 when the stored policy is invalid. An exception
-// of an evaluation is rethrown on the calling thread.
+// §12 for each, in the order of `indices`. Errors: 503 "stopped" when `stop` was raised (nothing of the
+// chunk is kept); 500 when the stored policy is invalid. An exception of an evaluation is rethrown on the
+// calling thread.
 Expected<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
                                                     std::span<const int64_t> indices, EvaluationPool& pool,
                                                     sim::SettledCache* cache, std::stop_token stop,

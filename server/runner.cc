@@ -43,6 +43,8 @@ class RunnerImpl {
   void Notify(int64_t id);
   bool IsActive(int64_t id) const;
   int active() const;
+  bool WaitUntilInactive(int64_t id, int timeout_ms) const;
+  void RunOnPool(const std::function<void(std::stop_token)>& work);
   void JoinAll();
 
  private:
@@ -63,8 +65,9 @@ class RunnerImpl {
   std::unique_ptr<EvaluationPool> pool_;
   sim::SettledCache cache_;  // shared by every job (settled states depend on robot and broken cables)
 
+  std::stop_source shutdown_;  // raised by Stop: ends work run through RunOnPool
   mutable std::mutex mutex_;
-  std::condition_variable wake_;
+  mutable std::condition_variable wake_;
   bool stopping_ = false;
   bool started_ = false;
   std::map<int64_t, std::shared_ptr<ActiveJob>> active_;
@@ -340,6 +343,7 @@ bool RunnerImpl::Stop(int grace_ms) {
     std::lock_guard lock(mutex_);
     if (stopping_) return true;
     stopping_ = true;
+    shutdown_.request_stop();
     for (auto& [id, flags] : active_) {
       flags->stop.request_stop();
       jobs.push_back(flags);
@@ -347,15 +351,15 @@ bool RunnerImpl::Stop(int grace_ms) {
     wake_.notify_all();
   }
   if (scheduler_.joinable()) scheduler_.join();
-  // Wait for the job threads up to the grace period (they leave at their next safe point).
-  const auto deadline = Clock::now() + std::chrono::milliseconds(grace_ms);
-  bool all = true;
-  for (auto& flags : jobs) {
-    while (!flags->finished && Clock::now() < deadline)
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    all = all && flags->finished;
-  }
-  return all;
+  // Wait for the job threads up to the grace period (the simulation loop sees the stop within a few
+  // milliseconds; the threads then leave at once).
+  std::unique_lock lock(mutex_);
+  return wake_.wait_for(lock, std::chrono::milliseconds(grace_ms), [&] {
+    for (auto& flags : jobs) {
+      if (!flags->finished) return false;
+    }
+    return true;
+  });
 }
 
 void RunnerImpl::JoinAll() {
@@ -391,6 +395,19 @@ bool RunnerImpl::IsActive(int64_t id) const {
   return it != active_.end() && !it->second->finished;
 }
 
+bool RunnerImpl::WaitUntilInactive(int64_t id, int timeout_ms) const {
+  std::unique_lock lock(mutex_);
+  return wake_.wait_for(lock, std::chrono::milliseconds(timeout_ms), [&] {
+    auto it = active_.find(id);
+    return it == active_.end() || it->second->finished;
+  });
+}
+
+void RunnerImpl::RunOnPool(const std::function<void(std::stop_token)>& work) {
+  const std::stop_token stop = shutdown_.get_token();
+  pool_->ParallelFor(1, [&](size_t) { work(stop); });
+}
+
 int RunnerImpl::active() const {
   std::lock_guard lock(mutex_);
   int n = 0;
@@ -411,5 +428,9 @@ bool Runner::Stop(int grace_ms) { return impl_->Stop(grace_ms); }
 void Runner::Notify(int64_t id) { impl_->Notify(id); }
 bool Runner::IsActive(int64_t id) const { return impl_->IsActive(id); }
 int Runner::active() const { return impl_->active(); }
+bool Runner::WaitUntilInactive(int64_t id, int timeout_ms) const {
+  return impl_->WaitUntilInactive(id, timeout_ms);
+}
+void Runner::RunOnPool(const std::function<void(std::stop_token)>& work) { impl_->RunOnPool(work); }
 
 }  // namespace server

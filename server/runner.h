@@ -6,9 +6,11 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <stop_token>
 #include <thread>
 #include <vector>
 
@@ -59,6 +61,15 @@ class Runner {
 
   // Number of job threads working now.
   int active() const;
+
+  // Waits at most `timeout_ms` until no thread of the runner works on job `id` (one asked to stop by a
+  // pause, cancel or delete leaves within a few milliseconds). Returns whether none does.
+  bool WaitUntilInactive(int64_t id, int timeout_ms) const;
+
+  // Runs `work` on one thread of the shared evaluation pool (not on the caller's, e.g. an HTTP thread)
+  // and waits for it. `work` gets the runner's shutdown token: Stop raises it, and the work should end
+  // within a few milliseconds then. An exception of `work` is rethrown here.
+  void RunOnPool(const std::function<void(std::stop_token)>& work);
 
  private:
   std::unique_ptr<RunnerImpl> impl_;

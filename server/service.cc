@@ -74,6 +74,9 @@ nlohmann::json Summary(const std::vector<store::EvaluationResult>& results) {
   return {{"runs", results.size()}, {"distance_mean_m", mean}, {"distance_sd_m", sd}};
 }
 
+// How long DELETE waits for the thread of a job that was just paused or cancelled to end.
+constexpr int kRunEndWait_ms = 1000;
+
 }  // namespace
 
 Service::Service(const DaemonOptions& options, store::Store& store, Runner& runner, Metrics& metrics)
@@ -143,7 +146,17 @@ Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
 Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
   auto id = ParsePathId(id_text, "job");
   if (!id) return id.error();
-  if (runner_.IsActive(*id)) return Conflict("The job is running; pause or cancel it first.");
+  auto job = store_.GetJob(*id);
+  if (!job) return FromStoreError(job.error(), "job");
+  if (job->state == store::JobState::kRunning) {
+    return Conflict("The job is running; pause or cancel it first.");
+  }
+  // A job paused or cancelled a moment ago may still have its thread ending (it leaves within
+  // milliseconds of the request): wait for it rather than refuse.
+  if (!runner_.WaitUntilInactive(*id, kRunEndWait_ms)) {
+    return Conflict("The job is " + std::string(store::ToString(job->state)) +
+                    " but its run has not ended yet; try again.");
+  }
   auto deleted = store_.DeleteJob(*id);
   if (!deleted) return FromStoreError(deleted.error(), "job");
   spdlog::info("job {}: deleted", *id);
@@ -205,8 +218,11 @@ Expected<nlohmann::json> Transition(store::Store& store, Runner& runner, const s
   auto after = store.TransitionJob(*id, transition);
   if (!after) {
     if (after.error().code == "conflict") {
-      return Conflict("Cannot " + verb + " a job that is " + std::string(store::ToString(before->state)) +
-                      ".");
+      // The compare-and-set lost: name the state the job is in now (another request may have changed
+      // it since `before` was read).
+      auto now = store.GetJob(*id);
+      if (!now) return FromStoreError(now.error(), "job");
+      return Conflict("Cannot " + verb + " a job that is " + std::string(store::ToString(now->state)) + ".");
     }
     return FromStoreError(after.error(), "job");
   }
@@ -448,8 +464,12 @@ Expected<nlohmann::json> Service::Trajectory(const std::string& id_text, const T
   }
   auto typed = sim::PolicyFromJson(policy->policy, robot);
   if (!typed) return Internal();
-  sim::Trajectory trajectory =
-      sim::RecordTrajectory(robot, *condition, *episode, *typed, query.seed, query.fps);
+  // Simulated on the evaluation pool (not on this HTTP thread), ended early by a shutdown.
+  sim::Trajectory trajectory;
+  runner_.RunOnPool([&](std::stop_token stop) {
+    trajectory = sim::RecordTrajectory(robot, *condition, *episode, *typed, query.seed, query.fps, stop);
+  });
+  if (trajectory.evaluation.stopped) return Unavailable("The daemon is stopping.");
   return sim::ToJson(trajectory);
 }
 

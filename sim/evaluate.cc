@@ -120,9 +120,16 @@ std::string SettleKey(const RobotSpec& robot, const Condition& condition, const 
   return key.dump();
 }
 
-// Drops the robot and lets it settle with the controller off (DESIGN.md §6) in a world of its own.
+// Whether `stop` is raised, looked at every kStopCheckSteps steps only.
+bool StopAt(long step, const std::stop_token& stop) {
+  return step % kStopCheckSteps == 0 && stop.stop_requested();
+}
+
+// Drops the robot and lets it settle with the controller off (DESIGN.md §6) in a world of its own. Null
+// when `stop` was raised before the end.
 std::shared_ptr<const SettledState> Settle(const RobotSpec& robot, const Condition& condition,
-                                           const Episode& episode, uint64_t seed, const Observer& observe) {
+                                           const Episode& episode, uint64_t seed, const Observer& observe,
+                                           const std::stop_token& stop) {
   World world(robot.Settling(), DropPose(robot, condition, seed), PresentCables(condition), {});
   std::array<double, kNumCables> rest;
   rest.fill(robot.settle_rest_ratio * robot.cable_length_m());
@@ -131,6 +138,7 @@ std::shared_ptr<const SettledState> Settle(const RobotSpec& robot, const Conditi
   bool stable = true;
   observe(world, 0.0, rest);
   for (long k = 0; k < steps && stable; ++k) {
+    if (StopAt(k, stop)) return nullptr;
     world.Sense();
     stable = world.ActuateAndStep(rest, episode.dt_s);
     if ((k + 1) % sample_every == 0 || k + 1 == steps) stable = stable && BodiesSane(world);
@@ -142,12 +150,13 @@ std::shared_ptr<const SettledState> Settle(const RobotSpec& robot, const Conditi
 }
 
 std::shared_ptr<const SettledState> SettledFor(const RobotSpec& robot, const Condition& condition,
-                                               const Episode& episode, uint64_t seed, SettledCache* cache) {
-  if (!cache) return Settle(robot, condition, episode, seed, {});
+                                               const Episode& episode, uint64_t seed, SettledCache* cache,
+                                               const std::stop_token& stop) {
+  if (!cache) return Settle(robot, condition, episode, seed, {}, stop);
   const std::string key = SettleKey(robot, condition, episode, seed);
   if (auto found = cache->Find(key)) return found;
-  auto state = Settle(robot, condition, episode, seed, {});
-  cache->Insert(key, state);
+  auto state = Settle(robot, condition, episode, seed, {}, stop);
+  if (state) cache->Insert(key, state);
   return state;
 }
 
@@ -191,18 +200,22 @@ btVector3 StructureAngularVelocity(const World& world, const Com& com) {
 
 // Runs the control phase from a settled state and measures it.
 Evaluation Control(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                   const Policy& policy, uint64_t seed, const SettledState& settled,
-                   const Observer& observe) {
+                   const Policy& policy, uint64_t seed, const SettledState* settled, const Observer& observe,
+                   const std::stop_token& stop) {
   Evaluation out;
   out.seed = seed;
-  if (!settled.stable) {
+  if (!settled) {
+    out.stopped = true;
+    return out;
+  }
+  if (!settled->stable) {
     out.stable = false;
     return out;
   }
   const std::array<bool, kNumCables> present = PresentCables(condition);
   World world(robot, PlacedNodePositions(robot), present,
               condition.obstacles ? PlaceObstacles(*condition.obstacles) : std::vector<Obstacle>{});
-  world.SetState(settled);
+  world.SetState(*settled);
 
   const double l_g = robot.cable_length_m();
   const double target_min_m = kTargetMin_m, target_max_m = kTargetMaxRatio * l_g;
@@ -237,6 +250,12 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   observe(world, settle_end_s, rest);
 
   for (long k = 0; k < steps && stable; ++k) {
+    if (StopAt(k, stop)) {
+      Evaluation stopped;
+      stopped.stopped = true;
+      stopped.seed = seed;
+      return stopped;
+    }
     const double t_s = k * episode.dt_s;
     world.Sense();
     // Motor model (DESIGN.md §5): the rest length follows the (noisy, clamped) sinusoid target at most
@@ -316,13 +335,13 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
 }  // namespace
 
 Evaluation Evaluate(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                    const Policy& policy, uint64_t seed, SettledCache* cache) {
-  const auto settled = SettledFor(robot, condition, episode, seed, cache);
-  return Control(robot, condition, episode, policy, seed, *settled, {});
+                    const Policy& policy, uint64_t seed, SettledCache* cache, std::stop_token stop) {
+  const auto settled = SettledFor(robot, condition, episode, seed, cache, stop);
+  return Control(robot, condition, episode, policy, seed, settled.get(), {}, stop);
 }
 
 Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                            const Policy& policy, uint64_t seed, double fps) {
+                            const Policy& policy, uint64_t seed, double fps, std::stop_token stop) {
   SIM_DEMAND(fps > 0);
   Trajectory trajectory;
   trajectory.fps = fps;
@@ -346,8 +365,8 @@ Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, 
     }
   } recorder{&trajectory, fps};
   const Observer observe{&Recorder::Observe, &recorder};
-  const auto settled = Settle(robot, condition, episode, seed, observe);
-  trajectory.evaluation = Control(robot, condition, episode, policy, seed, *settled, observe);
+  const auto settled = Settle(robot, condition, episode, seed, observe, stop);
+  trajectory.evaluation = Control(robot, condition, episode, policy, seed, settled.get(), observe, stop);
   return trajectory;
 }
 

@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <stop_token>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,9 @@ struct Evaluation {
   double peak_motor_speed_m_s = 0.0;      // largest |d l0/dt| of an actuated cable
   double stretch_blocked_fraction = 0.0;  // [-] cable-steps in which the stretch limit blocked shortening
   bool stable = true;
+  // The stop token was raised before the episode ended: the measurements are incomplete and callers
+  // discard the evaluation (it is never stored, counted or reported).
+  bool stopped = false;
   uint64_t seed = 0;
 };
 
@@ -65,9 +69,15 @@ class SettledCache {
 
 // Runs one episode of `policy` from a fresh Bullet world and returns what it measured. `seed` drives the
 // actuation noise and start jitter. `cache` may be null (then the settle is always simulated); results are
-// bit-identical with and without it. Thread safety: constant (any number of concurrent calls).
+// bit-identical with and without it. `stop` is checked every kStopCheckSteps physics steps (settle and
+// control); once it is raised the episode ends early with `stopped` set (a stopped settle is not cached).
+// Thread safety: constant (any number of concurrent calls).
 Evaluation Evaluate(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                    const Policy& policy, uint64_t seed, SettledCache* cache = nullptr);
+                    const Policy& policy, uint64_t seed, SettledCache* cache = nullptr,
+                    std::stop_token stop = {});
+
+// Physics steps between two checks of a stop token: 256 steps of 1 ms take about 3 ms of CPU.
+inline constexpr long kStopCheckSteps = 256;
 
 // Frames of the 12 nodes and the payload from the drop to the end of control, `fps` per second, t_s from
 // the drop. The control part is the same simulation as Evaluate's.
@@ -82,8 +92,10 @@ struct Trajectory {
   std::vector<Frame> frames;
   Evaluation evaluation;
 };
+// Records the frames of one episode. `stop` as for Evaluate: once raised, the recording ends early with
+// `evaluation.stopped` set (the frames are then incomplete).
 Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                            const Policy& policy, uint64_t seed, double fps);
+                            const Policy& policy, uint64_t seed, double fps, std::stop_token stop = {});
 nlohmann::json ToJson(const Trajectory& trajectory);
 
 }  // namespace sim

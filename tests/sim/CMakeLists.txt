@@ -5,5 +5,5 @@ tensegrity_gtest(NAME sim_physics_tests QUICK LABELS sim
   SOURCES world_test.cc
   LIBS tensegrity_sim)
 tensegrity_gtest(NAME sim_episode_tests LABELS sim
-  SOURCES evaluate_test.cc
+  SOURCES evaluate_test.cc evaluate_stop_test.cc
   LIBS tensegrity_sim)
