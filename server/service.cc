@@ -288,6 +288,12 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   }
   auto normalised = NormaliseBudget(budget);
   if (!normalised) return InvalidField(normalised.error().field, normalised.error().message);
+  // The extended job stays within the physics steps of a job.
+  auto episode = sim::EpisodeFromJson(spec.value("episode", nlohmann::json::object()));
+  if (!episode) return Internal();
+  if (auto error = CheckJobSteps(spec.value("algorithm", nlohmann::json::object()), *normalised, *episode)) {
+    return InvalidField(body.contains("generations") ? "generations" : "evaluations", error->message);
+  }
   spec["budget"] = *normalised;
 
   store::SpecUpdate update;
@@ -453,6 +459,9 @@ Expected<nlohmann::json> Service::Trajectory(const std::string& id_text, const T
                     : (policy->episode.is_null() ? nlohmann::json::object() : policy->episode);
   auto episode = sim::EpisodeFromJson(episode_json, "episode");
   if (!episode) errors.push_back({episode.error().field, episode.error().message});
+  if (episode) {
+    if (auto error = CheckEpisodeSteps(*episode, "episode")) errors.push_back(*error);
+  }
   if (!errors.empty()) return Unprocessable(std::move(errors));
 
   // Bound the reply: at most kMaxFrames frames.

@@ -1,5 +1,7 @@
 #include "server/spec.h"
 
+#include <algorithm>
+#include <cmath>
 #include <set>
 #include <utility>
 
@@ -42,7 +44,47 @@ auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse pa
   return whole;
 }
 
+// A step count for messages ("4e+08" would hide the scale less well than "400000000").
+std::string StepsText(double steps) { return std::to_string(static_cast<long long>(std::llround(steps))); }
+
 }  // namespace
+
+double EpisodeSteps(const sim::Episode& episode) {
+  return std::round(episode.settle_s / episode.dt_s) + std::round(episode.duration_s / episode.dt_s);
+}
+
+std::optional<FieldError> CheckEpisodeSteps(const sim::Episode& episode, const std::string& field) {
+  const double steps = EpisodeSteps(episode);
+  if (steps <= kMaxStepsPerEpisode) return std::nullopt;
+  return FieldError{field, "(settle_s + duration_s) / dt_s must be at most " +
+                               StepsText(kMaxStepsPerEpisode) + " physics steps, got " + StepsText(steps)};
+}
+
+std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, const nlohmann::json& budget,
+                                        const sim::Episode& episode) {
+  // Episodes: the evaluation budget, or the generations times the largest batch, whichever is smaller.
+  double batch = 1;
+  for (const char* key : {"samples", "population"}) {
+    if (algorithm.contains(key) && algorithm.at(key).is_number()) {
+      batch = std::max(batch, algorithm.at(key).get<double>());
+    }
+  }
+  if (algorithm.contains("repeats") && algorithm.at("repeats").is_number()) {
+    batch *= algorithm.at("repeats").get<double>();
+  }
+  double episodes = HUGE_VAL;
+  if (budget.contains("evaluations") && budget.at("evaluations").is_number()) {
+    episodes = budget.at("evaluations").get<double>();
+  }
+  if (budget.contains("generations") && budget.at("generations").is_number()) {
+    episodes = std::min(episodes, budget.at("generations").get<double>() * batch);
+  }
+  const double steps = episodes * EpisodeSteps(episode);
+  if (steps <= kMaxStepsPerJob) return std::nullopt;
+  return FieldError{"budget", "episodes x (settle_s + duration_s) / dt_s must be at most " +
+                                  StepsText(kMaxStepsPerJob) + " physics steps per job, got about " +
+                                  StepsText(steps)};
+}
 
 nlohmann::json ToJson(const JobSpec& spec) {
   return {{"name", spec.name},
@@ -123,6 +165,15 @@ Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
   auto budget = ParseBlock(spec.value("budget", nlohmann::json::object()), "budget", NormaliseBudget, errors);
   if (budget) parsed.budget = *budget;
 
+  // The physics steps of one episode and of the whole job.
+  if (auto error = CheckEpisodeSteps(parsed.episode, "episode"))
+    AddError(errors, error->field, error->message);
+  if (parsed.algorithm.is_object() && parsed.budget.is_object()) {
+    if (auto error = CheckJobSteps(parsed.algorithm, parsed.budget, parsed.episode)) {
+      AddError(errors, error->field, error->message);
+    }
+  }
+
   if (!errors.empty()) return Unprocessable(std::move(errors));
   return parsed;
 }
@@ -166,6 +217,7 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, co
   auto parsed_episode = ParseBlock(
       episode, "episode", [](const nlohmann::json& j) { return sim::EpisodeFromJson(j, "episode"); }, errors);
   if (parsed_episode) spec.episode = *parsed_episode;
+  if (auto error = CheckEpisodeSteps(spec.episode, "episode")) AddError(errors, error->field, error->message);
 
   // seeds: non-negative integers, at least one, bounded.
   if (!body.contains("seeds")) {

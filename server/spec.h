@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,26 @@ namespace server {
 
 inline constexpr size_t kMaxJobNameLength = 200;
 inline constexpr int kMaxEvaluationSeeds = 1000;  // seeds of one evaluation job
+
+// Physics steps of one episode, (settle_s + duration_s) / dt_s, at most: 2e6 steps take about 22 s of
+// CPU (2000 s simulated at the default dt of 1 ms). Bounds every trajectory and evaluation request.
+inline constexpr double kMaxStepsPerEpisode = 2e6;
+// Physics steps of one job, episodes x steps per episode, at most: 1e11 steps take about 13 CPU-days.
+// An optimisation job's episodes are its budget (`evaluations`, or `generations` x the largest batch
+// of its algorithm, max(samples, population) x repeats, whichever is smaller); an evaluation job's
+// are its seeds.
+inline constexpr double kMaxStepsPerJob = 1e11;
+
+// The physics steps of one episode: settle plus control.
+double EpisodeSteps(const sim::Episode& episode);
+
+// The 422 entry for an episode over kMaxStepsPerEpisode (on field `field`), if it is.
+std::optional<FieldError> CheckEpisodeSteps(const sim::Episode& episode, const std::string& field);
+
+// The 422 entry (on field "budget") for an optimisation job whose normalised `algorithm` and `budget`
+// would simulate more than kMaxStepsPerJob steps of `episode`, if it would.
+std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, const nlohmann::json& budget,
+                                        const sim::Episode& episode);
 
 // A validated optimisation job spec. `algorithm` and `budget` hold the blocks with every default filled
 // in, as optim's AlgorithmFromJson/BudgetFromJson normalise them. Thread safety: constant.

@@ -108,5 +108,42 @@ TEST(SpecTest, NonObjectSpecIsRefused) {
   EXPECT_TRUE(Fields(parsed.error()).count("spec"));
 }
 
+
+// Physics-step limits (issue 7): at the edge accepted, one step past it a 422 naming the field.
+nlohmann::json SpecWith(const std::string& episode, const std::string& budget) {
+  return nlohmann::json::parse(R"({"algorithm": {"name": "random", "samples": 10}, "episode": )" + episode +
+                               R"(, "budget": )" + budget + "}");
+}
+
+TEST(SpecTest, StepsPerEpisodeAreLimitedAtTheEdge) {
+  // 1 s + 1999 s at 1 ms: 1000 + 1999000 = 2e6 steps, exactly kMaxStepsPerEpisode.
+  auto at_edge = ParseJobSpec(SpecWith(R"({"settle_s": 1, "duration_s": 1999})", R"({"generations": 1})"));
+  ASSERT_TRUE(at_edge.ok());
+  EXPECT_EQ(EpisodeSteps(at_edge->episode), kMaxStepsPerEpisode);
+  // One more millisecond of control: 2e6 + 1 steps.
+  auto past = ParseJobSpec(SpecWith(R"({"settle_s": 1, "duration_s": 1999.001})", R"({"generations": 1})"));
+  ASSERT_FALSE(past.ok());
+  EXPECT_EQ(past.error().status, 422);
+  EXPECT_EQ(Fields(past.error()), std::set<std::string>{"episode"});
+  // The issue's request: 3600 s at dt 1e-5 is 3.6e8 steps of control plus 5e5 of settling.
+  auto huge = ParseJobSpec(SpecWith(R"({"duration_s": 3600, "dt_s": 1e-5})", R"({"generations": 1})"));
+  ASSERT_FALSE(huge.ok());
+  EXPECT_EQ(Fields(huge.error()), std::set<std::string>{"episode"});
+}
+
+TEST(SpecTest, StepsPerJobAreLimitedAtTheEdge) {
+  // Episodes of 1 s + 9 s at 1 ms = 1e4 steps; 1e11 / 1e4 = 1e7 episodes per job.
+  const std::string episode = R"({"settle_s": 1, "duration_s": 9})";
+  EXPECT_TRUE(ParseJobSpec(SpecWith(episode, R"({"evaluations": 10000000})")).ok());
+  auto past = ParseJobSpec(SpecWith(episode, R"({"evaluations": 10000001})"));
+  ASSERT_FALSE(past.ok());
+  EXPECT_EQ(Fields(past.error()), std::set<std::string>{"budget"});
+  // By generations: 10 samples per generation, so 1e6 generations are 1e7 episodes.
+  EXPECT_TRUE(ParseJobSpec(SpecWith(episode, R"({"generations": 1000000})")).ok());
+  EXPECT_FALSE(ParseJobSpec(SpecWith(episode, R"({"generations": 1000001})")).ok());
+  // Both: the smaller bound counts.
+  EXPECT_TRUE(ParseJobSpec(SpecWith(episode, R"({"generations": 9000000, "evaluations": 10000000})")).ok());
+}
+
 }  // namespace
 }  // namespace server
