@@ -44,6 +44,7 @@ class RunnerImpl {
   bool IsActive(int64_t id) const;
   int active() const;
   bool WaitUntilInactive(int64_t id, int timeout_ms) const;
+  std::optional<std::string> StoreFault() const;
   void RunOnPool(const std::function<void(std::stop_token)>& work);
   void JoinAll();
 
@@ -58,6 +59,19 @@ class RunnerImpl {
   void FailJob(int64_t id, const std::string& error);
   bool Transition(int64_t id, std::vector<S> from, S to, const std::string& message,
                   std::optional<std::string> error = std::nullopt);
+  // A store write of job `id` failed (disk full, I/O error, busy): the job is interrupted, not failed.
+  // Records it `interrupted` (retrying with backoff until that is recorded or the job is asked to
+  // stop: then it stays `running` in the store and the next start resumes it), holds it until POST
+  // /resume or the next start, and reports the store degraded until a write succeeds again.
+  void InterruptJob(int64_t id, const std::string& error, ActiveJob& flags);
+  // Whether `error` is a storage fault (an interruption) rather than a refusal of the write.
+  static bool IsStoreFault(const std::string& code) { return code == "io_error" || code == "busy"; }
+  // After a state change could not be recorded: a job still `running` in the store met a store fault.
+  void InterruptIfRunning(int64_t id, ActiveJob& flags) {
+    auto now = store_.GetJob(id);
+    if (now && now->state == S::kRunning) InterruptJob(id, "the job's state could not be recorded", flags);
+  }
+  void StoreHealthy();
 
   const RunnerOptions options_;
   store::Store& store_;
@@ -71,6 +85,8 @@ class RunnerImpl {
   bool stopping_ = false;
   bool started_ = false;
   std::map<int64_t, std::shared_ptr<ActiveJob>> active_;
+  std::set<int64_t> held_;                  // interrupted by a store fault: not resumed until asked
+  std::optional<std::string> store_fault_;  // the last failed store write, until one succeeds
   std::thread scheduler_;
 };
 
@@ -96,8 +112,13 @@ bool RunnerImpl::Transition(int64_t id, std::vector<S> from, S to, const std::st
     if (after.error().code != "conflict" && after.error().code != "not_found") {
       spdlog::error("job {}: cannot record state {}: {}", id, store::ToString(to), after.error().message);
     }
+    if (IsStoreFault(after.error().code)) {
+      std::lock_guard lock(mutex_);
+      store_fault_ = after.error().code + ": " + after.error().message;
+    }
     return false;
   }
+  StoreHealthy();
   spdlog::info("job {}: {} -> {} ({})", id, before ? store::ToString(before->state) : "?",
                store::ToString(to), message);
   return true;
@@ -109,6 +130,49 @@ void RunnerImpl::FailJob(int64_t id, const std::string& error) {
     spdlog::error("job {}: could not be marked failed; it stays as it is and is retried at the next start",
                   id);
   }
+}
+
+void RunnerImpl::InterruptJob(int64_t id, const std::string& error, ActiveJob& flags) {
+  spdlog::error("job {}: store write failed ({}); the job is interrupted", id, error);
+  {
+    std::lock_guard lock(mutex_);
+    store_fault_ = error;
+  }
+  store::JobTransition transition;
+  transition.allowed_from = {S::kRunning};
+  transition.to = S::kInterrupted;
+  transition.message = "store write failed: " + error;
+  std::mutex wait_mutex;
+  std::condition_variable_any wait;
+  for (int attempt = 0;; ++attempt) {
+    auto after = store_.TransitionJob(id, transition);
+    if (after) {
+      std::lock_guard lock(mutex_);
+      held_.insert(id);
+      spdlog::info("job {}: running -> interrupted (store write failed; POST /resume continues it)", id);
+      return;
+    }
+    // Paused, cancelled or deleted meanwhile: that state stands.
+    if (!IsStoreFault(after.error().code)) return;
+    // Still failing: try again after 50 ms, doubling up to 2 s, until asked to stop.
+    const auto backoff = std::chrono::milliseconds(std::min(2000, 50 << std::min(attempt, 6)));
+    std::unique_lock lock(wait_mutex);
+    if (wait.wait_for(lock, flags.stop.get_token(), backoff, [] { return false; }) ||
+        flags.stop.stop_requested()) {
+      spdlog::warn("job {}: stopping with its interruption unrecorded; the next start resumes it", id);
+      return;
+    }
+  }
+}
+
+void RunnerImpl::StoreHealthy() {
+  std::lock_guard lock(mutex_);
+  store_fault_.reset();
+}
+
+std::optional<std::string> RunnerImpl::StoreFault() const {
+  std::lock_guard lock(mutex_);
+  return store_fault_;
 }
 
 void RunnerImpl::Start() {
@@ -146,7 +210,9 @@ void RunnerImpl::SchedulerLoop() {
         const S states[] = {state};
         auto jobs = store_.ListJobsInStates(states);
         if (!jobs) continue;
-        for (const auto& job : *jobs) candidates.push_back(job.id);
+        for (const auto& job : *jobs) {
+          if (state == S::kQueued || !held_.count(job.id)) candidates.push_back(job.id);
+        }
       }
       lock.lock();
       for (int64_t id : candidates) {
@@ -243,7 +309,7 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
 
     if ((*run)->Done()) {
       // Completed; an extension that raced with the completion re-queues the job.
-      if (!Transition(id, {S::kRunning}, S::kCompleted, "budget spent")) return;
+      if (!Transition(id, {S::kRunning}, S::kCompleted, "budget spent")) return InterruptIfRunning(id, flags);
       auto now = store_.GetJob(id);
       if (now && now->spec.value("budget", nlohmann::json::object()) != budget) {
         Transition(id, {S::kCompleted}, S::kQueued, "extended while completing");
@@ -297,8 +363,12 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
                      outcome.error().message);
         return;
       }
+      if (IsStoreFault(outcome.error().code)) {
+        return InterruptJob(id, outcome.error().code + ": " + outcome.error().message, flags);
+      }
       return FailJob(id, "store write failed (" + outcome.error().code + "): " + outcome.error().message);
     }
+    StoreHealthy();
   }
 }
 
@@ -331,10 +401,17 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
       rows.push_back({indices[i], spec->seeds[static_cast<size_t>(indices[i])], (*results)[i]});
     }
     auto added = store_.AddEvaluationResults(id, rows);
+    if (!added && IsStoreFault(added.error().code)) {
+      return InterruptJob(id, added.error().code + ": " + added.error().message, flags);
+    }
     if (!added)
       return FailJob(id, "store write failed (" + added.error().code + "): " + added.error().message);
+    StoreHealthy();
   }
-  Transition(id, {S::kRunning}, S::kCompleted, "evaluated " + std::to_string(spec->seeds.size()) + " seeds");
+  if (!Transition(id, {S::kRunning}, S::kCompleted,
+                  "evaluated " + std::to_string(spec->seeds.size()) + " seeds")) {
+    InterruptIfRunning(id, flags);
+  }
 }
 
 bool RunnerImpl::Stop(int grace_ms) {
@@ -380,6 +457,7 @@ void RunnerImpl::Notify(int64_t id) {
     std::lock_guard lock(mutex_);
     auto it = active_.find(id);
     if (it != active_.end()) flags = it->second;
+    held_.erase(id);  // resumed (or otherwise changed) by request: no longer held after a store fault
     wake_.notify_all();
   }
   if (!flags) return;
@@ -431,6 +509,7 @@ int Runner::active() const { return impl_->active(); }
 bool Runner::WaitUntilInactive(int64_t id, int timeout_ms) const {
   return impl_->WaitUntilInactive(id, timeout_ms);
 }
+std::optional<std::string> Runner::StoreFault() const { return impl_->StoreFault(); }
 void Runner::RunOnPool(const std::function<void(std::stop_token)>& work) { impl_->RunOnPool(work); }
 
 }  // namespace server

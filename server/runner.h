@@ -10,7 +10,9 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stop_token>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -61,6 +63,10 @@ class Runner {
 
   // Number of job threads working now.
   int active() const;
+
+  // The last store write of a job that failed (disk full, I/O error, busy), until a later one succeeds;
+  // empty while the store is healthy.
+  std::optional<std::string> StoreFault() const;
 
   // Waits at most `timeout_ms` until no thread of the runner works on job `id` (one asked to stop by a
   // pause, cancel or delete leaves within a few milliseconds). Returns whether none does.

@@ -240,7 +240,8 @@ Expected<nlohmann::json> Service::Pause(const std::string& id) {
 
 Expected<nlohmann::json> Service::Resume(const std::string& id) {
   using S = store::JobState;
-  return Transition(store_, runner_, id, {S::kPaused}, S::kQueued, "resume");
+  // Paused by request, or interrupted (by a store fault, or found running at start-up).
+  return Transition(store_, runner_, id, {S::kPaused, S::kInterrupted}, S::kQueued, "resume");
 }
 
 Expected<nlohmann::json> Service::Cancel(const std::string& id) {
@@ -485,7 +486,14 @@ Expected<nlohmann::json> Service::Trajectory(const std::string& id_text, const T
 // ---- operations -----------------------------------------------------------------------------------
 
 Expected<nlohmann::json> Service::Health() {
-  return nlohmann::json{{"status", "ok"}, {"active_jobs", runner_.active()}};
+  // Degraded while job writes fail (disk full, I/O error, busy): reads still work, and the jobs hit
+  // are interrupted, to be resumed once the disk recovers (docs/jobs.md).
+  nlohmann::json health = {{"status", "ok"}, {"active_jobs", runner_.active()}};
+  if (auto fault = runner_.StoreFault()) {
+    health["status"] = "degraded";
+    health["store"] = *fault;
+  }
+  return health;
 }
 
 std::string Service::MetricsText() {
