@@ -10,20 +10,21 @@ HUGE='{"duration_s": 3600, "dt_s": 1e-5}'
 req POST /v1/jobs -d "{\"algorithm\": {\"name\": \"random\"}, \"episode\": $HUGE}"
 expect_problem 422 episode
 # At the edge (1 + 1999 s at 1 ms = 2e6 steps) a job is accepted; cancel it at once.
-req POST /v1/jobs -d '{"algorithm": {"name": "random", "samples": 2}, "episode": {"settle_s": 1, "duration_s": 1999},
-  "budget": {"generations": 1}}'
-expect_status 201 "job at the edge"
-EDGE=$(json /id <<<"$BODY")
-req POST "/v1/jobs/$EDGE/cancel"
-expect_status 200 "cancel edge job"
+# random_job SAMPLES DURATION_S GENERATIONS: a job spec of 1 s settle plus DURATION_S at 1 ms.
+random_job() {
+  echo "{\"algorithm\": {\"name\": \"random\", \"samples\": $1}, \"episode\": {\"settle_s\": 1,
+    \"duration_s\": $2}, \"budget\": {\"generations\": $3}}"
+}
+random_job 2 1999 1 >"$WORK/edge.json"
+submit "$WORK/edge.json"
+req POST "/v1/jobs/$JOB_ID/pause"
+expect_status 200 "pause edge job"
 # Steps per job: 1e4-step episodes, 10 per generation: 1e6 generations are the limit, extend past it.
-req POST /v1/jobs -d '{"algorithm": {"name": "random", "samples": 10}, "episode": {"settle_s": 1, "duration_s": 9},
-  "budget": {"generations": 1000001}}'
+req POST /v1/jobs -d "$(random_job 10 9 1000001)"
 expect_problem 422 budget
-req POST /v1/jobs -d '{"algorithm": {"name": "random", "samples": 10}, "episode": {"settle_s": 1, "duration_s": 9},
-  "budget": {"generations": 999999}}'
-expect_status 201 "job one generation short of the limit"
-BIG=$(json /id <<<"$BODY")
+random_job 10 9 999999 >"$WORK/big.json"
+submit "$WORK/big.json"
+BIG=$JOB_ID
 req POST "/v1/jobs/$BIG/pause"
 req POST "/v1/jobs/$BIG/extend" -d '{"generations": 2}'
 expect_problem 422 generations

@@ -41,6 +41,15 @@ wait_idle() {
   fail "the runner still works $1 s later"
 }
 
+# idle_after ID VERB WHAT: POST /v1/jobs/ID/VERB; the runner must be idle within 1 s of it.
+idle_after() {
+  req POST "/v1/jobs/$1/$2"
+  expect_status 200 "$3"
+  wait_idle 10
+  echo "$3: runner idle ${IDLE_MS} ms after the request"
+  ((IDLE_MS < 1000)) || fail "$3 took ${IDLE_MS} ms to free the runner"
+}
+
 start_daemon
 req POST /v1/policies -d @../fixtures/handcoded_policy.json
 expect_status 201 "import policy"
@@ -71,11 +80,7 @@ start_daemon
 wait_state "$EVAL" running
 sleep 0.5
 START=$(now)
-req POST "/v1/jobs/$EVAL/cancel"
-expect_status 200 "cancel evaluation"
-wait_idle 10
-echo "cancel evaluation job: runner idle ${IDLE_MS} ms after the request"
-((IDLE_MS < 1000)) || fail "cancel took ${IDLE_MS} ms to end the evaluation"
+idle_after "$EVAL" cancel "cancel of a running evaluation job"
 req GET "/v1/jobs/$EVAL"
 [[ "$(json --length /results <<<"$BODY")" == 0 ]] || fail "a stopped evaluation was stored: $BODY"
 START=$(now)
@@ -88,14 +93,21 @@ NEXT_MS=$(elapsed_ms "$START")
 echo "1-generation job after the cancel: completed in ${NEXT_MS} ms"
 ((NEXT_MS < 10000)) || fail "the next job waited ${NEXT_MS} ms for the pool"
 
+# start_long_job: submits an optimisation job of long episodes and waits until it is mid-episode; sets
+# JOB_ID and START (the time after the wait).
+start_long_job() {
+  req POST /v1/jobs -d "{\"algorithm\": {\"name\": \"random\", \"samples\": 2}, \"episode\": $LONG_EPISODE,
+    \"budget\": {\"generations\": 5}}"
+  expect_status 201 "submit long"
+  JOB_ID=$(json /id <<<"$BODY")
+  wait_state "$JOB_ID" running
+  sleep 0.5
+  START=$(now)
+}
+
 # 4. DELETE at once after cancelling a running optimisation job: never 409 for a job shown cancelled.
-req POST /v1/jobs -d "{\"algorithm\": {\"name\": \"random\", \"samples\": 2}, \"episode\": $LONG_EPISODE,
-  \"budget\": {\"generations\": 5}}"
-expect_status 201 "submit long"
-LONG=$(json /id <<<"$BODY")
-wait_state "$LONG" running
-sleep 0.5
-START=$(now)
+start_long_job
+LONG=$JOB_ID
 req POST "/v1/jobs/$LONG/cancel"
 expect_status 200 "cancel long"
 req DELETE "/v1/jobs/$LONG"
@@ -107,18 +119,9 @@ req GET "/v1/jobs/$LONG"
 expect_problem 404
 
 # 5. Pause mid-episode: the runner leaves within 1 s, and a resumed job is not corrupted.
-req POST /v1/jobs -d "{\"algorithm\": {\"name\": \"random\", \"samples\": 2}, \"episode\": $LONG_EPISODE,
-  \"budget\": {\"generations\": 5}}"
-expect_status 201 "submit pausable"
-PAUSED=$(json /id <<<"$BODY")
-wait_state "$PAUSED" running
-sleep 0.5
-START=$(now)
-req POST "/v1/jobs/$PAUSED/pause"
-expect_status 200 "pause"
-wait_idle 10
-echo "pause of a running job: runner idle ${IDLE_MS} ms after the request"
-((IDLE_MS < 1000)) || fail "pause took ${IDLE_MS} ms"
+start_long_job
+PAUSED=$JOB_ID
+idle_after "$PAUSED" pause "pause of a running optimisation job"
 req GET "/v1/jobs/$PAUSED"
 [[ "$(json /progress/generation <<<"$BODY")" == 0 ]] || fail "a stopped generation was committed: $BODY"
 stop_daemon
