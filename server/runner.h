@@ -6,9 +6,13 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <stop_token>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -59,6 +63,19 @@ class Runner {
 
   // Number of job threads working now.
   int active() const;
+
+  // The last store write of a job that failed (disk full, I/O error, busy), until a later one succeeds;
+  // empty while the store is healthy.
+  std::optional<std::string> StoreFault() const;
+
+  // Waits at most `timeout_ms` until no thread of the runner works on job `id` (one asked to stop by a
+  // pause, cancel or delete leaves within a few milliseconds). Returns whether none does.
+  bool WaitUntilInactive(int64_t id, int timeout_ms) const;
+
+  // Runs `work` on one thread of the shared evaluation pool (not on the caller's, e.g. an HTTP thread)
+  // and waits for it. `work` gets the runner's shutdown token: Stop raises it, and the work should end
+  // within a few milliseconds then. An exception of `work` is rethrown here.
+  void RunOnPool(const std::function<void(std::stop_token)>& work);
 
  private:
   std::unique_ptr<RunnerImpl> impl_;
