@@ -2,12 +2,17 @@
 // checks the bearer token, and shapes every 4xx/5xx (httplib's own 404/413 included) as problem+json.
 #include "server/daemon.h"
 
+#include <arpa/inet.h>
 #include <httplib.h>
+#include <netinet/in.h>
 #include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <charconv>
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
@@ -134,6 +139,30 @@ class GrowingThreadPool : public httplib::TaskQueue {
   size_t idle_ = 0;
   bool stopping_ = false;
 };
+
+// Shuts down (both ways) every connected TCP socket of this process whose local port is `port`: the
+// server side of each HTTP connection still open. httplib's stop() closes only the listening socket and
+// then joins its workers, which a client trickling header bytes keeps busy for ever; after this their
+// reads see end-of-file and they return. httplib offers no hook to track accepted sockets, so they are
+// found by scanning the process's file descriptors.
+void ShutdownConnections(int port) {
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd", ec)) {
+    int fd = -1;
+    const std::string name = entry.path().filename().string();
+    if (std::from_chars(name.data(), name.data() + name.size(), fd).ec != std::errc()) continue;
+    struct stat info {};
+    if (fstat(fd, &info) != 0 || !S_ISSOCK(info.st_mode)) continue;
+    sockaddr_storage local{}, peer{};
+    socklen_t local_length = sizeof local, peer_length = sizeof peer;
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&local), &local_length) != 0) continue;
+    if (getpeername(fd, reinterpret_cast<sockaddr*>(&peer), &peer_length) != 0) continue;  // not connected
+    int local_port = -1;
+    if (local.ss_family == AF_INET) local_port = ntohs(reinterpret_cast<sockaddr_in*>(&local)->sin_port);
+    if (local.ss_family == AF_INET6) local_port = ntohs(reinterpret_cast<sockaddr_in6*>(&local)->sin6_port);
+    if (local_port == port) ::shutdown(fd, SHUT_RDWR);
+  }
+}
 
 // Store fault injection for anomaly tests: --fault-injection N fails the Nth store write step after
 // start-up once, "N+" fails it and every later one. Counting starts when armed (after Open).
@@ -437,7 +466,10 @@ bool Daemon::Serve() {
 }
 
 void Daemon::Stop(int grace_ms) {
-  if (impl_->http.is_running()) impl_->http.stop();
+  if (impl_->http.is_running()) {
+    impl_->http.stop();
+    ShutdownConnections(impl_->port);
+  }
   impl_->runner->Stop(grace_ms);
 }
 

@@ -19,7 +19,7 @@ struct DaemonOptions {
   size_t body_limit_bytes = 1 << 20;  // 1 MiB (DESIGN.md §11: 413 past it)
   int read_timeout_s = 10;
   int write_timeout_s = 10;
-  int http_threads = 256;                    // most HTTP threads (one per open connection), started on demand
+  int http_threads = 512;                    // most HTTP threads (one per open connection), started on demand
   int max_queued_jobs = 1000;                // queued jobs past which POST /v1/jobs answers 503
   std::vector<std::string> allowed_origins;  // --allow-origin: may change state, and get CORS headers
   bool insecure = false;                     // --insecure: allow a non-loopback --listen without a token
