@@ -9,3 +9,10 @@ foreach(name api crash_resume lifecycle bad_input fault_injection http_hardening
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(e2e_${name} PROPERTIES LABELS "e2e" TIMEOUT 300)
 endforeach()
+
+# The HTTP fuzz: 10,000 malformed requests, /healthz checked after each (about 15 s).
+add_test(NAME e2e_http_fuzz
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/http_fuzz_test.sh $<TARGET_FILE:tensegrityd>
+                 $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(e2e_http_fuzz PROPERTIES LABELS "e2e;fuzz" TIMEOUT 180)

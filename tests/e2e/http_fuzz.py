@@ -1,0 +1,245 @@
+#!/usr/bin/env python3
+"""HTTP fuzz test (issue 7): sends COUNT malformed requests over raw TCP to a live tensegrityd, with a
+fixed seed, and checks after each one that /healthz still answers (on a keep-alive connection, so the
+check costs one round trip). Malformations: random bytes in method, path, query, headers and body;
+invalid UTF-8; percent-encoded nulls; truncated and oversized parts; bad Content-Length; chunked
+garbage; many ranges; foreign origins; mutated job specs.
+
+Every input in REGRESSIONS (a folder of *.bin files, each one raw request) is replayed first. When the
+daemon dies or stops answering, the request that did it is written to FOUND (default: the current
+folder) as a new regression case, and the exit status is 1.
+
+Usage: http_fuzz.py URL [--count 10000] [--seed 7] [--regressions DIR] [--found DIR] [--pid PID]
+"""
+import argparse
+import http.client
+import os
+import random
+import socket
+import sys
+import time
+import urllib.parse
+
+ROUTES = [
+    ("POST", "/v1/jobs"), ("GET", "/v1/jobs"), ("GET", "/v1/jobs/{id}"), ("DELETE", "/v1/jobs/{id}"),
+    ("GET", "/v1/jobs/{id}/history"), ("GET", "/v1/jobs/{id}/population"), ("GET", "/v1/jobs/{id}/best"),
+    ("POST", "/v1/jobs/{id}/pause"), ("POST", "/v1/jobs/{id}/resume"), ("POST", "/v1/jobs/{id}/cancel"),
+    ("POST", "/v1/jobs/{id}/extend"), ("GET", "/v1/policies"), ("POST", "/v1/policies"),
+    ("GET", "/v1/policies/{id}"), ("POST", "/v1/policies/{id}/evaluate"),
+    ("GET", "/v1/policies/{id}/trajectory"), ("POST", "/v1/experiments"), ("GET", "/v1/experiments/{id}"),
+    ("GET", "/healthz"), ("GET", "/metrics"), ("GET", "/v1/openapi.json"), ("GET", "/"),
+]
+QUERY_KEYS = ["limit", "status", "page_token", "after", "format", "job_id", "sort", "fps", "seed",
+              "condition", "episode"]
+HEADERS = ["Content-Type", "Content-Length", "Transfer-Encoding", "Range", "Origin", "Authorization",
+           "Connection", "Expect", "Accept-Encoding", "Host", "Cookie", "X-Forwarded-For"]
+METHODS = ["GET", "POST", "DELETE", "PUT", "PATCH", "OPTIONS", "HEAD", "TRACE", "CONNECT", "get", "PRI"]
+# A small valid spec (one 1 s episode) whose mutations exercise the validators; when one stays valid
+# it costs one short evaluation.
+SPEC = (b'{"algorithm": {"name": "random", "samples": 1}, "episode": {"settle_s": 0.5, "duration_s": 0.5},'
+        b' "budget": {"generations": 1}, "seed": 3, "condition": {"noise": 0.1}, "name": "fuzz"}')
+NASTY = [b"%FF", b"%00", b"%C3%28", b"%ED%A0%80", b"\xff", b"\xc3\x28", b"\x00", b"%", b"%%", b"%2", b"..",
+         b"%2e%2e%2f", b"\r", b"\n", b" ", b"?", b"#", b"&", b"=", b";", b"\\", b"\xf0\x9f\x92\xa9", b"'",
+         b'"', b"{", b"}", b"-1", b"99999999999999999999", b"1e309", b"NaN", b"\t"]
+
+
+def nasty_text(rng, max_parts=6):
+    parts = []
+    for _ in range(rng.randint(0, max_parts)):
+        choice = rng.random()
+        if choice < 0.4:
+            parts.append(rng.choice(NASTY))
+        elif choice < 0.7:
+            parts.append(bytes(rng.randrange(256) for _ in range(rng.randint(1, 8))))
+        else:
+            parts.append(str(rng.randint(-5, 100)).encode())
+    return b"".join(parts)
+
+
+def mutate(rng, data):
+    data = bytearray(data)
+    for _ in range(rng.randint(1, 8)):
+        op = rng.random()
+        pos = rng.randrange(len(data) + 1)
+        if op < 0.3 and data:
+            data[min(pos, len(data) - 1)] = rng.randrange(256)
+        elif op < 0.5:
+            data[pos:pos] = rng.choice(NASTY)
+        elif op < 0.7 and data:
+            del data[pos:pos + rng.randint(1, 10)]
+        elif op < 0.8:
+            data[pos:pos] = data[:rng.randint(0, len(data))]  # duplicate a prefix
+        else:
+            data[pos:pos] = b'"k%d": %d,' % (rng.randrange(1000), rng.randrange(10))
+    return bytes(data)
+
+
+def make_body(rng):
+    choice = rng.random()
+    if choice < 0.35:
+        return mutate(rng, SPEC)
+    if choice < 0.5:
+        return bytes(rng.randrange(256) for _ in range(rng.randint(0, 300)))
+    if choice < 0.6:
+        return b"{" + b",".join(b'"k%d":1' % i for i in range(rng.randint(1, 3000))) + b"}"
+    if choice < 0.7:
+        return b"[" * rng.randint(1, 5000)  # deep nesting
+    if choice < 0.8:
+        return b'{"algorithm": {"name": "' + nasty_text(rng) + b'"}}'
+    return b""
+
+
+def make_request(rng):
+    """One malformed request as raw bytes."""
+    method, path = rng.choice(ROUTES)
+    if rng.random() < 0.15:
+        method = rng.choice(METHODS)
+    if rng.random() < 0.05:
+        method = nasty_text(rng, 3).decode("latin-1") or "X"
+    ident = rng.choice([b"1", b"2", b"0", b"-1", b"abc", nasty_text(rng)]) or b"1"
+    raw_path = path.encode().replace(b"{id}", ident)
+    if rng.random() < 0.3:
+        raw_path += b"/" + nasty_text(rng)
+    if rng.random() < 0.03:
+        raw_path += b"a" * rng.choice([3000, 9000, 70000])  # oversized request line
+    query = b"&".join(rng.choice(QUERY_KEYS).encode() + b"=" + nasty_text(rng)
+                      for _ in range(rng.randint(0, 4)))
+    target = raw_path + (b"?" + query if query else b"")
+    version = rng.choice([b"HTTP/1.1"] * 8 + [b"HTTP/1.0", b"HTTP/2", b"HTTP/1.1 x", b""])
+    lines = [method.encode("latin-1") + b" " + target + b" " + version]
+
+    body = make_body(rng) if rng.random() < 0.6 else b""
+    headers = [(b"Host", b"fuzz")]
+    length = rng.random()
+    chunked = False
+    if length < 0.55:
+        headers.append((b"Content-Length", str(len(body)).encode()))
+    elif length < 0.65:
+        headers.append((b"Content-Length",
+                        rng.choice([b"-1", b"abc", b"99999999999999999999", b"1e3", b"", b" 5", b"0x10",
+                                    str(len(body) + rng.randint(1, 100)).encode(),
+                                    str(max(0, len(body) - rng.randint(1, 10))).encode()])))
+    elif length < 0.8:
+        headers.append((b"Transfer-Encoding", rng.choice([b"chunked", b"gzip, chunked", b"identity", b"x"])))
+        chunked = True
+    for _ in range(rng.randint(0, 4)):
+        name = rng.choice(HEADERS).encode()
+        if rng.random() < 0.2:
+            name = nasty_text(rng, 2) or b"X"
+        value = rng.choice([
+            nasty_text(rng),
+            b"bytes=" + b",".join(b"0-" for _ in range(rng.randint(1, 2660))),
+            b"http://evil.example", b"Bearer " + nasty_text(rng), b"bearer", b"100-continue", b"close",
+        ])
+        headers.append((name, value))
+    if rng.random() < 0.02:
+        headers.append((b"X-Big", b"v" * rng.choice([9000, 20000])))  # oversized header
+    if rng.random() < 0.02:
+        headers.extend((b"X-%d" % i, b"v") for i in range(rng.choice([200, 2000])))  # many headers
+    for name, value in headers:
+        lines.append(name + b": " + value)
+    head = b"\r\n".join(lines) + b"\r\n\r\n"
+
+    if chunked:
+        pieces = []
+        rest = body
+        while rest:
+            n = rng.randint(1, 64)
+            size = rng.choice([b"%x" % n, b"%x" % (n + 3), b"zz", b"-1", b"ffffffffffffffff", b"%x;ext" % n])
+            pieces.append(size + b"\r\n" + rest[:n] + rng.choice([b"\r\n", b"", b"\n"]))
+            rest = rest[n:]
+        if rng.random() < 0.7:
+            pieces.append(b"0\r\n\r\n")
+        body = b"".join(pieces)
+    request = head + body
+    if rng.random() < 0.1:
+        request = request[:rng.randrange(len(request) + 1)]  # truncated anywhere
+    return request
+
+
+def send(host, port, request, read_reply):
+    """Sends one raw request; returns its status code when read_reply (0 if none came)."""
+    try:
+        with socket.create_connection((host, port), timeout=2) as sock:
+            sock.sendall(request)
+            if not read_reply:
+                return 0
+            sock.shutdown(socket.SHUT_WR)
+            sock.settimeout(0.5)
+            head = sock.recv(64)
+            parts = head.split(b" ")
+            return int(parts[1]) if len(parts) > 1 and parts[1].isdigit() else 0
+    except (OSError, ValueError):
+        return 0
+
+
+class Health:
+    """/healthz on a keep-alive connection, reconnecting when the server closed it."""
+
+    def __init__(self, host, port):
+        self.host, self.port, self.conn = host, port, None
+
+    def ok(self):
+        for _ in range(2):  # one retry: the server may have closed an idle keep-alive connection
+            try:
+                if self.conn is None:
+                    self.conn = http.client.HTTPConnection(self.host, self.port, timeout=5)
+                self.conn.request("GET", "/healthz")
+                reply = self.conn.getresponse()
+                reply.read()
+                if reply.status == 200:
+                    return True
+            except (OSError, http.client.HTTPException):
+                pass
+            if self.conn is not None:
+                self.conn.close()
+            self.conn = None
+        return False
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("url")
+    parser.add_argument("--count", type=int, default=10000)
+    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--regressions", default="")
+    parser.add_argument("--found", default=".")
+    parser.add_argument("--pid", type=int, default=0)
+    args = parser.parse_args()
+    url = urllib.parse.urlsplit(args.url)
+    host, port = url.hostname, url.port
+    health = Health(host, port)
+
+    cases = []
+    if args.regressions and os.path.isdir(args.regressions):
+        for name in sorted(os.listdir(args.regressions)):
+            if name.endswith(".bin"):
+                with open(os.path.join(args.regressions, name), "rb") as f:
+                    cases.append((name, f.read()))
+    rng = random.Random(args.seed)
+    cases.extend((f"seed {args.seed} request {i}", None) for i in range(args.count))
+
+    start = time.monotonic()
+    statuses = {}
+    for index, (name, request) in enumerate(cases):
+        if request is None:
+            request = make_request(rng)
+        status = send(host, port, request, read_reply=index % 10 == 0)
+        statuses[status] = statuses.get(status, 0) + 1
+        alive = args.pid == 0 or os.path.exists(f"/proc/{args.pid}")
+        if not alive or not health.ok():
+            path = os.path.join(args.found, f"http_fuzz_{args.seed}_{index}.bin")
+            with open(path, "wb") as f:
+                f.write(request)
+            print(f"FAIL: after {name} the daemon {'died' if not alive else 'stopped answering /healthz'}; "
+                  f"the request is saved as {path}", file=sys.stderr)
+            return 1
+    elapsed = time.monotonic() - start
+    sampled = ", ".join(f"{k}: {v}" for k, v in sorted(statuses.items()) if k)
+    print(f"{len(cases)} malformed requests in {elapsed:.1f} s, /healthz answered after each; "
+          f"statuses of the sampled replies: {sampled}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
