@@ -23,7 +23,8 @@ double ObstacleExtent_m(const Obstacles& o, double rod_length_m, const Episode& 
   const double reach_m = kReachSpeed_m_s * episode.duration_s + rod_length_m + o.radius_max_m;
   if (o.density_per_100m2 <= 0) return reach_m;
   // The radius whose disc outside the clearance holds kMaxObstacles at this density.
-  const double largest_m = std::sqrt(kMaxObstacles / (o.density_per_100m2 / 100.0) / kPi + o.clearance_m * o.clearance_m);
+  const double largest_m =
+      std::sqrt(kMaxObstacles / (o.density_per_100m2 / 100.0) / kPi + o.clearance_m * o.clearance_m);
   return std::min(reach_m, largest_m);
 }
 

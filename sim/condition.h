@@ -22,8 +22,8 @@ struct Obstacles {
   double density_per_100m2 = 1.2;
   double radius_min_m = 0.5;
   double radius_max_m = 1.5;
-  std::optional<double> extent_m;        // placement radius; default: the reach radius of the episode
-  std::optional<uint64_t> layout_seed;   // one fixed layout; default: each evaluation's seed
+  std::optional<double> extent_m;       // placement radius; default: the reach radius of the episode
+  std::optional<uint64_t> layout_seed;  // one fixed layout; default: each evaluation's seed
   double clearance_m = 8.0;
 };
 

@@ -125,7 +125,7 @@ std::shared_ptr<const SettledState> Settle(const RobotSpec& robot, const Conditi
                                            const Episode& episode, uint64_t seed, const Observer& observe) {
   World world(robot.Settling(), DropPose(robot, condition, seed), PresentCables(condition), {});
   std::array<double, kNumCables> rest;
-  rest.fill(robot.settle_rest_ratio * robot.cable_length_m());
+  rest.fill(robot.settle_rest_length_m());
   const long steps = std::lround(episode.settle_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
   bool stable = true;
@@ -190,8 +190,8 @@ btVector3 StructureAngularVelocity(const World& world, const Com& com) {
 }
 
 // The obstacles of one evaluation's control phase (none without the condition).
-std::vector<Obstacle> ObstacleLayout(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                                     uint64_t seed) {
+std::vector<Obstacle> ObstacleLayout(const RobotSpec& robot, const Condition& condition,
+                                     const Episode& episode, uint64_t seed) {
   if (!condition.obstacles) return {};
   return PlaceObstacles(*condition.obstacles, robot.rod_length_m, episode, seed);
 }
@@ -216,7 +216,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   const bool noisy = condition.noise > 0;
   internal::Rng noise_rng(seed ^ kNoiseStream);
   std::array<double, kNumCables> rest;
-  rest.fill(robot.settle_rest_ratio * l_g);
+  rest.fill(robot.settle_rest_length_m());
 
   const long steps = std::lround(episode.duration_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
@@ -351,7 +351,10 @@ Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, 
       const btVector3& p = world.body(kNumRods).getWorldTransform().getOrigin();
       frame.payload = {p.x(), p.y(), p.z()};
       frame.rest_lengths_m = rest;
-      for (int i = 0; i < kNumCables; ++i) frame.tensions_N[i] = world.cable_tension_N(i);
+      for (int i = 0; i < kNumCables; ++i) {
+        frame.tensions_N[i] = world.cable_tension_N(i);
+        frame.cable_lengths_m[i] = world.CableSpan_m(i);
+      }
       self->trajectory->frames.push_back(frame);
       while (self->next_frame / self->fps <= t_s + 1e-9) ++self->next_frame;
     }

@@ -77,7 +77,8 @@ struct Frame {
   std::array<std::array<double, 3>, kNumNodes> nodes;
   std::array<double, 3> payload;
   std::array<double, kNumCables> rest_lengths_m;
-  std::array<double, kNumCables> tensions_N;  // as of the last step (0 at the drop)
+  std::array<double, kNumCables> tensions_N;       // as of the last step (0 at the drop)
+  std::array<double, kNumCables> cable_lengths_m;  // between the anchors (not in the JSON)
 };
 // A recorded episode with what a viewer needs to draw it: the rod and payload radii (the topology is
 // kCables and kPayloadNodes) and the obstacle layout of the control phase.

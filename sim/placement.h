@@ -7,8 +7,6 @@
 
 namespace sim {
 
-using NodePositions = std::array<std::array<double, 3>, kNumNodes>;
-
 // The rest geometry rotated so that closed cable triangle 0 (nodes 0, 4, 10) lies flat facing the ground,
 // translated so that the structure's centre is above the origin and its lowest point (a rod end's cap) is
 // `drop_height_m` above the ground.

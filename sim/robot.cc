@@ -33,6 +33,66 @@ double RobotSpec::payload_cable_rest_length_m() const {
   return payload_rest_ratio * std::sqrt(5.0) / 4.0 * rod_length_m;
 }
 
+namespace {
+
+Vector3 Sub(const Vector3& a, const Vector3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+double Dot(const Vector3& a, const Vector3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+Vector3 Scale(const Vector3& a, double k) { return {a[0] * k, a[1] * k, a[2] * k}; }
+Vector3 Unit(const Vector3& a) { return Scale(a, 1.0 / std::sqrt(Dot(a, a))); }
+Vector3 Cross(const Vector3& a, const Vector3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+// The component of v perpendicular to the unit vector n.
+Vector3 Perpendicular(const Vector3& v, const Vector3& n) { return Sub(v, Scale(n, Dot(v, n))); }
+
+}  // namespace
+
+std::array<Vector3, 3> RodAxes(const NodePositions& nodes, int rod) {
+  const Vector3& a = nodes[2 * rod];
+  const Vector3& b = nodes[2 * rod + 1];
+  Vector3 centre{0, 0, 0};
+  for (const Vector3& p : nodes) centre = {centre[0] + p[0], centre[1] + p[1], centre[2] + p[2]};
+  centre = Scale(centre, 1.0 / kNumNodes);
+  const Vector3 z = Unit(Sub(b, a));
+  const Vector3 outward = Perpendicular(Sub(Scale({a[0] + b[0], a[1] + b[1], a[2] + b[2]}, 0.5), centre), z);
+  SIM_DEMAND(Dot(outward, outward) > 1e-12);
+  const Vector3 x = Unit(outward);
+  return {x, Cross(z, x), z};
+}
+
+std::array<std::array<Vector3, 2>, kNumCables> CableAnchors(const RobotSpec& robot) {
+  const NodePositions nodes = RestNodePositions(robot.rod_length_m);
+  std::array<std::array<Vector3, 2>, kNumCables> anchors;
+  for (int i = 0; i < kNumCables; ++i) {
+    for (int e = 0; e < 2; ++e) {
+      const int node = kCables[i][e], other = kCables[i][1 - e], rod = node / 2;
+      const std::array<Vector3, 3> axes = RodAxes(nodes, rod);
+      // Towards the other end, perpendicular to the axis; expressed in the body frame, where the node
+      // sits at -L/2 or +L/2 on z.
+      const Vector3 facing = Unit(Perpendicular(Sub(nodes[other], nodes[node]), axes[2]));
+      const Vector3 offset_W = Scale(facing, robot.cable_anchor_offset_m);
+      anchors[i][e] = {Dot(offset_W, axes[0]), Dot(offset_W, axes[1]),
+                       (node % 2 ? 0.5 : -0.5) * robot.rod_length_m};
+    }
+  }
+  return anchors;
+}
+
+double RobotSpec::anchored_cable_length_m() const {
+  // Cable 0 in the rest geometry: each anchor is its node moved by its offset, rotated back to the world.
+  const NodePositions nodes = RestNodePositions(rod_length_m);
+  const auto anchors = CableAnchors(*this);
+  Vector3 ends[2];
+  for (int e = 0; e < 2; ++e) {
+    const int node = kCables[0][e];
+    const std::array<Vector3, 3> axes = RodAxes(nodes, node / 2);
+    const Vector3& a = anchors[0][e];
+    ends[e] = nodes[node];
+    for (int k = 0; k < 3; ++k) ends[e][k] += a[0] * axes[0][k] + a[1] * axes[1][k];
+  }
+  return std::sqrt(Dot(Sub(ends[1], ends[0]), Sub(ends[1], ends[0])));
+}
+
 std::array<std::array<double, 3>, kNumNodes> RestNodePositions(double rod_length_m) {
   return OctahedronNodePositions(rod_length_m, rod_length_m / 2);
 }
@@ -67,6 +127,7 @@ nlohmann::json ToJson(const RobotSpec& r) {
           {"payload_damping_N_s_per_m", r.payload_damping_N_s_per_m},
           {"payload_rest_ratio", r.payload_rest_ratio},
           {"settle_rest_ratio", r.settle_rest_ratio},
+          {"cable_anchor_offset_m", r.cable_anchor_offset_m},
           {"rod_axial_damping_N_m_s_per_rad", r.rod_axial_damping_N_m_s_per_rad},
           {"friction", r.friction},
           {"restitution", r.restitution},
@@ -93,6 +154,7 @@ Result<RobotSpec> RobotFromJson(const nlohmann::json& j, const std::string& pref
   f.Number("payload_damping_N_s_per_m", &r.payload_damping_N_s_per_m, 0.0, 1e9);
   f.Number("payload_rest_ratio", &r.payload_rest_ratio, 0.1, 2.0);
   f.Number("settle_rest_ratio", &r.settle_rest_ratio, 0.1, 1.2);
+  f.Number("cable_anchor_offset_m", &r.cable_anchor_offset_m, 0.0, 5.0);
   f.Number("rod_axial_damping_N_m_s_per_rad", &r.rod_axial_damping_N_m_s_per_rad, 0.0, 1e6);
   f.Number("friction", &r.friction, 0.0, 10.0);
   f.Number("restitution", &r.restitution, 0.0, 1.0);
@@ -101,6 +163,10 @@ Result<RobotSpec> RobotFromJson(const nlohmann::json& j, const std::string& pref
   f.Bool("ground", &r.ground);
   f.Number("max_stretch", &r.max_stretch, 0.0, 10.0);
   if (auto error = f.Finish()) return *error;
+  if (r.cable_anchor_offset_m > r.rod_radius_m) {
+    return InvalidField(prefix + ".cable_anchor_offset_m",
+                        "must be at most rod_radius_m (anchors sit on the end caps)");
+  }
   if (r.payload_radius_m >= r.payload_cable_rest_length_m()) {
     return InvalidField(prefix + ".payload_radius_m", "must be smaller than the payload cable rest length");
   }

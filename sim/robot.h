@@ -40,6 +40,11 @@ struct RobotSpec {
   double payload_damping_N_s_per_m = 50.0;
   double payload_rest_ratio = 0.99;  // [-] of the centre-to-end distance sqrt(5)/4 L
   double settle_rest_ratio = 0.85;   // [-] of l_g, actuated rest length while settling
+  // Radial offset of every actuated cable's anchor from its rod's axis (DESIGN.md §4): the cable is tied
+  // to the end cap at this distance from the axis, on the side facing the cable's other end in the rest
+  // geometry, fixed in the rod's body. A rod spinning about its own axis then winds its cables, which
+  // resist with a torque of about offset x tension x sin(twist) per cable. 0 anchors on the axis.
+  double cable_anchor_offset_m = 0.25;
   double rod_axial_damping_N_m_s_per_rad = 1.0;
   double friction = 1.0;           // [-] ground and bodies
   double restitution = 0.0;        // [-]
@@ -55,8 +60,15 @@ struct RobotSpec {
     return settling;
   }
 
-  // Geometric cable length in the rest geometry, sqrt(6)/4 L.
+  // Geometric cable length in the rest geometry between rod ends (nodes), sqrt(6)/4 L: the unit of the
+  // policy bounds (DESIGN.md §5).
   double cable_length_m() const;
+  // Distance between an actuated cable's two anchors in the rest geometry (the same for every cable by
+  // the octahedron's symmetry): sqrt(6)/4 L shortened by the anchor offsets, 5.753 m by default.
+  double anchored_cable_length_m() const;
+  // Actuated rest length while settling, settle_rest_ratio x anchored_cable_length_m (the same strain, and
+  // so the same pretension, whatever the anchor offset).
+  double settle_rest_length_m() const { return settle_rest_ratio * anchored_cable_length_m(); }
   // Payload cable rest length, payload_rest_ratio * sqrt(5)/4 L.
   double payload_cable_rest_length_m() const;
 };
@@ -66,6 +78,20 @@ std::array<std::array<double, 3>, kNumNodes> RestNodePositions(double rod_length
 // The same layout with the two rods of each parallel pair `pair_separation_m` apart (L/2 at rest).
 std::array<std::array<double, 3>, kNumNodes> OctahedronNodePositions(double rod_length_m,
                                                                      double pair_separation_m);
+
+using NodePositions = std::array<std::array<double, 3>, kNumNodes>;
+using Vector3 = std::array<double, 3>;
+
+// A rod's body frame from the node positions of a whole structure: z along the rod from node 2r to node
+// 2r+1, x from the structure's centre (the mean of the nodes) towards the rod's midpoint, made
+// perpendicular to z, y = z x x. Returns the three unit axes {x, y, z} expressed in the world frame.
+// Precondition: the rod's midpoint is off the centre and off the line of the rod through it.
+std::array<Vector3, 3> RodAxes(const NodePositions& nodes, int rod);
+
+// Cable anchors in the body frames of their rods (the frame of RodAxes, origin at the rod's centre):
+// anchors[i][e] for end e of actuated cable i (kCables[i][e] is its node). Each lies on its end cap,
+// cable_anchor_offset_m from the axis towards the cable's other end in the rest geometry.
+std::array<std::array<Vector3, 2>, kNumCables> CableAnchors(const RobotSpec& robot);
 
 // JSON with every field. Parsing starts from the defaults, applies the given keys, and rejects unknown
 // keys, wrong types and out-of-range values with an Error naming `prefix.key`.

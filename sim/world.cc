@@ -17,6 +17,8 @@ struct World::Impl {
   RobotSpec robot;
   std::array<bool, kNumCables> cable_present{};
   double half_length_m = 0.0;  // node offset from the rod centre along its axis
+  // Actuated cable anchors in their rods' body frames: anchor_B[i][e] for end e of cable i.
+  std::array<std::array<btVector3, 2>, kNumCables> anchor_B;
 
   btDefaultCollisionConfiguration collision_config;
   btCollisionDispatcher dispatcher{&collision_config};
@@ -60,6 +62,11 @@ struct World::Impl {
     return bodies.back().get();
   }
 
+  // Anchor e of actuated cable i from its rod's centre, in the world frame, in the current body state.
+  btVector3 AnchorOffset(int i, int e) const {
+    return bodies[kCables[i][e] / 2]->getWorldTransform().getBasis() * anchor_B[i][e];
+  }
+
   // Marks the obstacles in contact with a robot body: a contact point of an obstacle's manifold within
   // kTouchDistance_m (Bullet also keeps points up to its contact margin apart).
   void MarkTouchedObstacles() {
@@ -88,16 +95,23 @@ World::World(const RobotSpec& robot, const NodePositions& nodes,
   m.half_length_m = robot.rod_length_m / 2;
   m.world.setGravity(btVector3(0, 0, -robot.gravity_m_per_s2));
 
-  // Rods: capsules whose end-cap centres are the nodes (cables attach on the axis at the rod ends).
+  // Rods: capsules whose end-cap centres are the nodes, in the body frames of RodAxes (R: a rod's frame),
+  // so that the anchors of CableAnchors sit on the caps facing their cables.
   m.rod_shape = std::make_unique<btCapsuleShapeZ>(robot.rod_radius_m, robot.rod_length_m);
   btVector3 centre(0, 0, 0);
   for (int r = 0; r < kNumRods; ++r) {
     const btVector3 a = V(nodes[2 * r]), b = V(nodes[2 * r + 1]);
     centre += (a + b) / (2.0 * kNumRods);
-    const btVector3 axis = (b - a).normalized();
-    btTransform X_WR(shortestArcQuat(btVector3(0, 0, 1), axis), (a + b) / 2);
-    m.AddBody(m.rod_shape.get(), robot.rod_mass_kg, X_WR);
+    const std::array<Vector3, 3> axes = RodAxes(nodes, r);
+    const btMatrix3x3 R_WR(axes[0][0], axes[1][0], axes[2][0],  //
+                           axes[0][1], axes[1][1], axes[2][1],  //
+                           axes[0][2], axes[1][2], axes[2][2]);
+    m.AddBody(m.rod_shape.get(), robot.rod_mass_kg, btTransform(R_WR, (a + b) / 2));
     m.mass_kg[r] = robot.rod_mass_kg;
+  }
+  const auto anchors = CableAnchors(robot);
+  for (int i = 0; i < kNumCables; ++i) {
+    for (int e = 0; e < 2; ++e) m.anchor_B[i][e] = V(anchors[i][e]);
   }
   m.payload_shape = std::make_unique<btSphereShape>(robot.payload_radius_m);
   m.AddBody(m.payload_shape.get(), robot.payload_mass_kg, btTransform(btQuaternion::getIdentity(), centre));
@@ -162,6 +176,14 @@ std::array<double, 3> World::NodePosition(int n) const {
   return A(X_WR.getOrigin() + (n % 2 ? axis : -axis));
 }
 
+double World::CableSpan_m(int i) const {
+  const Impl& m = *impl_;
+  btVector3 p_WA[2];
+  for (int e = 0; e < 2; ++e)
+    p_WA[e] = m.bodies[kCables[i][e] / 2]->getWorldTransform().getOrigin() + m.AnchorOffset(i, e);
+  return (p_WA[1] - p_WA[0]).length();
+}
+
 void World::Sense() {
   const Impl& m = *impl_;
   for (int r = 0; r < kNumRods; ++r) {
@@ -175,13 +197,21 @@ void World::Sense() {
       nodes_[2 * r + e] = {A(X_WR.getOrigin() + offsets[e]), A(v + w.cross(offsets[e]))};
     }
   }
+  // Actuated cables run between their anchors (p_RA: anchor A from rod R's centre, in the world frame).
   for (int i = 0; i < kNumCables; ++i) {
-    const NodeState& a = nodes_[kCables[i][0]];
-    const NodeState& b = nodes_[kCables[i][1]];
-    const btVector3 d = V(b.p_WN) - V(a.p_WN);
+    btVector3 p_WA[2], v_WA[2];
+    for (int e = 0; e < 2; ++e) {
+      const btRigidBody& rod = *m.bodies[kCables[i][e] / 2];
+      const btVector3 p_RA = m.AnchorOffset(i, e);
+      p_WA[e] = rod.getWorldTransform().getOrigin() + p_RA;
+      v_WA[e] = rod.getLinearVelocity() + rod.getAngularVelocity().cross(p_RA);
+      anchor_offset_W_[i][e] = p_RA;
+    }
+    const btVector3 d = p_WA[1] - p_WA[0];
     const double l = d.length();
     cable_length_m_[i] = l;
-    cable_dldt_m_s_[i] = l > 0 ? (V(b.v_WN) - V(a.v_WN)).dot(d) / l : 0.0;
+    cable_direction_[i] = l > 0 ? d / l : btVector3(0, 0, 0);
+    cable_dldt_m_s_[i] = l > 0 ? (v_WA[1] - v_WA[0]).dot(d) / l : 0.0;
   }
 }
 
@@ -193,7 +223,7 @@ bool World::ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m,
   bool finite = true;
 
   // Actuated cables: tension-only springs with damping, F = k (l - l0) + c dl/dt when l > l0, never
-  // negative, applied equal and opposite at the two rod ends.
+  // negative, applied equal and opposite at the two anchors.
   for (int i = 0; i < kNumCables; ++i) {
     double tension = 0.0;
     const double l = cable_length_m_[i];
@@ -201,10 +231,9 @@ bool World::ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m,
       tension =
           robot.stiffness_N_per_m * (l - rest_lengths_m[i]) + robot.damping_N_s_per_m * cable_dldt_m_s_[i];
       if (tension < 0) tension = 0;
-      const int a = kCables[i][0], b = kCables[i][1];
-      const btVector3 f = (V(nodes_[b].p_WN) - V(nodes_[a].p_WN)) * (tension / l);
-      node_force[a] += f;
-      node_force[b] -= f;
+      const btVector3 f = cable_direction_[i] * tension;
+      m.bodies[kCables[i][0] / 2]->applyForce(f, anchor_offset_W_[i][0]);
+      m.bodies[kCables[i][1] / 2]->applyForce(-f, anchor_offset_W_[i][1]);
     }
     finite = finite && std::isfinite(tension);
     cable_tension_N_[i] = tension;
@@ -231,8 +260,8 @@ bool World::ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m,
   }
   payload.applyCentralForce(payload_force);
 
-  // Rod ends' forces, and the axial damping torque -c (w . axis) axis that stands in for the end caps
-  // and offset anchors that resist a real rod's spin about its own axis (DESIGN.md §4).
+  // Payload cables' forces at the rod ends, and a small axial damping torque -c (w . axis) axis (the
+  // anchors' lever arms resist a rod's spin about its own axis; this damps what remains, DESIGN.md §4).
   for (int r = 0; r < kNumRods; ++r) {
     btRigidBody& rod = *m.bodies[r];
     const btVector3& origin = rod.getWorldTransform().getOrigin();

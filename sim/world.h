@@ -1,6 +1,8 @@
 // Internal: one rollout's Bullet world with the robot's rods, payload, cables and ground.
 #pragma once
 
+#include <LinearMath/btVector3.h>
+
 #include <array>
 #include <memory>
 #include <vector>
@@ -37,7 +39,8 @@ class World {
   void SetState(const SettledState& state);
   SettledState GetState() const;
 
-  // Reads the current body state: node positions and velocities, and actuated cable lengths.
+  // Reads the current body state: node positions and velocities, and actuated cable lengths between the
+  // cables' anchors (RobotSpec::cable_anchor_offset_m).
   void Sense();
   // Applies the cable forces for the given actuated rest lengths (on the state of the last Sense), the
   // payload cables and the rods' axial damping, then advances exactly one Bullet step of dt_s. Returns
@@ -49,6 +52,9 @@ class World {
   // Node n's position in the current body state (not only as of the last Sense).
   std::array<double, 3> NodePosition(int n) const;
   double cable_length_m(int i) const { return cable_length_m_[i]; }
+  // Actuated cable i's length between its anchors in the current body state (not only as of the last
+  // Sense).
+  double CableSpan_m(int i) const;
   // As of the last ActuateAndStep: tension of actuated cable i (0 when slack or broken).
   double cable_tension_N(int i) const { return cable_tension_N_[i]; }
   // Total mechanical energy: kinetic + cable springs (for the rest lengths of the last step) + gravity.
@@ -71,6 +77,9 @@ class World {
   std::array<double, kNumCables> cable_length_m_{};
   std::array<double, kNumCables> cable_dldt_m_s_{};
   std::array<double, kNumCables> cable_tension_N_{};
+  // As of the last Sense: unit vector from anchor 0 to anchor 1, and each anchor from its rod's centre.
+  std::array<btVector3, kNumCables> cable_direction_{};
+  std::array<std::array<btVector3, 2>, kNumCables> anchor_offset_W_{};
 };
 
 }  // namespace sim::internal

@@ -31,7 +31,8 @@ TEST(ConditionTest, ShorthandsParse) {
 TEST(ConditionTest, ObjectFormFillsDefaultsAndRoundTrips) {
   auto c = ConditionFromJson(
       {{"noise", 0.2},
-       {"obstacles", {{"density_per_100m2", 2}, {"radius_min_m", 1}, {"radius_max_m", 2}, {"layout_seed", 3}}}});
+       {"obstacles",
+        {{"density_per_100m2", 2}, {"radius_min_m", 1}, {"radius_max_m", 2}, {"layout_seed", 3}}}});
   ASSERT_TRUE(c.ok()) << c.error().field << ": " << c.error().message;
   EXPECT_EQ(c->max_speed_m_s, 5.0);
   EXPECT_EQ(c->obstacles->radius_max_m, 2.0);
@@ -53,7 +54,8 @@ TEST(ConditionTest, BadConditionsNameTheField) {
       {{{"obstacles", {{"density_per_100m2", -3}}}}, "condition.obstacles.density_per_100m2"},
       {{{"obstacles", {{"radius_min_m", 2}, {"radius_max_m", 1}}}}, "condition.obstacles.radius_max_m"},
       {{{"obstacles", {{"count", 30}}}}, "condition.obstacles.count"},
-      {{{"obstacles", {{"extent_m", 1e4}, {"density_per_100m2", 100}}}}, "condition.obstacles.density_per_100m2"},
+      {{{"obstacles", {{"extent_m", 1e4}, {"density_per_100m2", 100}}}},
+       "condition.obstacles.density_per_100m2"},
       {{{"gravity", 1}}, "condition.gravity"},
   };
   for (const auto& [input, field] : cases) {

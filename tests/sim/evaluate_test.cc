@@ -64,7 +64,7 @@ TEST(EvaluateTest, CableStretchedPastTheLimitIsNeverShortened) {
   for (size_t f = 0; f + 1 < t.frames.size(); ++f) {
     if (t.frames[f].t_s < 2.0) continue;  // settling: controller off
     for (int i = 0; i < kNumCables; ++i) {
-      const double l = testing::Distance(t.frames[f].nodes[kCables[i][0]], t.frames[f].nodes[kCables[i][1]]);
+      const double l = t.frames[f].cable_lengths_m[i];
       const double l0 = t.frames[f].rest_lengths_m[i];
       if ((l - l0) / l0 > robot.max_stretch) {
         ++blocked_checks;
@@ -230,6 +230,24 @@ TEST(EvaluateTest, TrajectoryReplaysTheEvaluationFromDropToEnd) {
   const nlohmann::json j = ToJson(t);
   EXPECT_EQ(j["frames"][0]["nodes"].size(), static_cast<size_t>(kNumNodes));
   EXPECT_EQ(j["frames"][0]["rest_lengths_m"].size(), static_cast<size_t>(kNumCables));
+  EXPECT_EQ(j["frames"].back()["tensions_N"].size(), static_cast<size_t>(kNumCables));
+  // What a viewer needs besides the frames: the topology, the radii and the obstacles.
+  EXPECT_EQ(j["layout"]["rods"].size(), static_cast<size_t>(kNumRods));
+  EXPECT_EQ(j["layout"]["rods"][1], nlohmann::json({2, 3}));
+  EXPECT_EQ(j["layout"]["cables"].size(), static_cast<size_t>(kNumCables));
+  EXPECT_EQ(j["layout"]["cables"][0], nlohmann::json({0, 4}));
+  EXPECT_EQ(j["layout"]["payload_cables"].size(), static_cast<size_t>(kNumPayloadCables));
+  EXPECT_EQ(j["layout"]["rod_radius_m"], robot.rod_radius_m);
+  EXPECT_EQ(j["layout"]["payload_radius_m"], robot.payload_radius_m);
+  EXPECT_TRUE(j["obstacles"].empty());
+  // With obstacles, the layout is the evaluation's own (the same seed's field).
+  Condition field;
+  field.obstacles = Obstacles{};
+  const nlohmann::json with = ToJson(RecordTrajectory(robot, field, Short(1), policy, 4, 5));
+  const auto placed = PlaceObstacles(*field.obstacles, robot.rod_length_m, Short(1), 4);
+  ASSERT_EQ(with["obstacles"].size(), placed.size());
+  EXPECT_EQ(with["obstacles"][0]["center_m"], nlohmann::json({placed[0].x_m, placed[0].y_m, 0.0}));
+  EXPECT_EQ(with["obstacles"][0]["radius_m"], placed[0].radius_m);
 }
 
 TEST(EvaluateTest, HandcodedWaveRollsRatherThanSlides) {

@@ -13,16 +13,26 @@ namespace {
 
 nlohmann::json Mutant(internal::Rng& rng) {
   switch (rng.Next() % 10) {
-    case 0: return nullptr;
-    case 1: return "x";
-    case 2: return -1e308;
-    case 3: return std::numeric_limits<double>::max();
-    case 4: return nlohmann::json::array({1, 2});
-    case 5: return nlohmann::json::object({{"a", 1}});
-    case 6: return true;
-    case 7: return static_cast<int64_t>(rng.Next());
-    case 8: return std::numeric_limits<uint64_t>::max();
-    default: return rng.Uniform(-10, 10);
+    case 0:
+      return nullptr;
+    case 1:
+      return "x";
+    case 2:
+      return -1e308;
+    case 3:
+      return std::numeric_limits<double>::max();
+    case 4:
+      return nlohmann::json::array({1, 2});
+    case 5:
+      return nlohmann::json::object({{"a", 1}});
+    case 6:
+      return true;
+    case 7:
+      return static_cast<int64_t>(rng.Next());
+    case 8:
+      return std::numeric_limits<uint64_t>::max();
+    default:
+      return rng.Uniform(-10, 10);
   }
 }
 
@@ -61,7 +71,8 @@ TEST(JsonFuzzTest, LoadersNeverCrashAndNameTheField) {
   rich.broken_cables = {1, 2};
   const nlohmann::json condition_json = ToJson(rich);
   const nlohmann::json episode_json = ToJson(Episode{});
-  const nlohmann::json policy_json = ToJson(GenomeToPolicy(std::vector<double>(kGenomeSize, 0.3), robot), robot);
+  const nlohmann::json policy_json =
+      ToJson(GenomeToPolicy(std::vector<double>(kGenomeSize, 0.3), robot), robot);
   internal::Rng rng(2024);
   for (int i = 0; i < 3000; ++i) {
     nlohmann::json r = robot_json, c = condition_json, e = episode_json, p = policy_json;

@@ -22,7 +22,7 @@ inline std::array<bool, kNumCables> AllCables() {
 
 inline std::array<double, kNumCables> SettleRestLengths(const RobotSpec& robot) {
   std::array<double, kNumCables> rest;
-  rest.fill(robot.settle_rest_ratio * robot.cable_length_m());
+  rest.fill(robot.settle_rest_length_m());
   return rest;
 }
 
