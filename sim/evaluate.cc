@@ -242,6 +242,18 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   double settle_end_s = episode.settle_s;
   observe(world, settle_end_s, rest);
 
+  // The motor model's step from rest length from_m towards the target to_m (clamped); *blocked when the
+  // stretch limit stops a shortening.
+  const auto motor_step_m = [&](int i, double to_m, double from_m, bool* blocked) {
+    double delta = std::clamp(std::clamp(to_m, target_min_m, target_max_m) - from_m, -max_step_m, max_step_m);
+    *blocked = delta < 0 && (world.cable_length_m(i) - from_m) / from_m > robot.max_stretch;
+    if (*blocked || !present[i]) delta = 0;
+    return delta;
+  };
+  std::array<double, kNumCables> clean_rest = rest;
+  double deviation_sum = 0;
+  long deviation_count = 0;
+
   for (long k = 0; k < steps && stable; ++k) {
     const double t_s = k * episode.dt_s;
     world.Sense();
@@ -250,16 +262,21 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
     std::array<double, kNumCables> shortening_m;
     for (int i = 0; i < kNumCables; ++i) {
       const CableSignal& c = policy.cables[i];
-      double target = c.C_m + c.A_m * std::sin(c.omega_rad_s * t_s + c.phi_rad);
+      const double clean_target = c.C_m + c.A_m * std::sin(c.omega_rad_s * t_s + c.phi_rad);
+      double target = clean_target;
       if (noisy) target += condition.noise * c.A_m * noise_rng.Normal();
-      target = std::clamp(target, target_min_m, target_max_m);
-      double delta = std::clamp(target - rest[i], -max_step_m, max_step_m);
-      if (delta < 0 && (world.cable_length_m(i) - rest[i]) / rest[i] > robot.max_stretch) {
-        delta = 0;
-        if (present[i]) ++blocked_cable_steps;
-      }
-      if (!present[i]) delta = 0;
+      bool blocked = false;
+      const double delta = motor_step_m(i, target, rest[i], &blocked);
+      if (blocked && present[i]) ++blocked_cable_steps;
       rest[i] += delta;
+      // Under noise, a noiseless twin of the motor (same model, same cable lengths) measures the noise's
+      // realised effect on the rest length.
+      if (noisy && present[i] && c.A_m > 0) {
+        clean_rest[i] += motor_step_m(i, clean_target, clean_rest[i], &blocked);
+        const double deviation = (rest[i] - clean_rest[i]) / c.A_m;
+        deviation_sum += deviation * deviation;
+        ++deviation_count;
+      }
       shortening_m[i] = -delta;
       out.peak_motor_speed_m_s = std::max(out.peak_motor_speed_m_s, std::abs(delta) / episode.dt_s);
     }
@@ -311,6 +328,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   out.final_com_m = {end.p.x(), end.p.y(), end.p.z()};
   out.rotation_rad = rotation.length();
   out.obstacles_touched = world.obstacles_touched();
+  out.noise_rest_length_dev_rel = deviation_count ? std::sqrt(deviation_sum / deviation_count) : 0.0;
   out.rod_axial_spin_rad_s = samples ? spin_sum / (samples * kNumRods) : 0.0;
   out.airborne_fraction = samples ? static_cast<double>(airborne_samples) / samples : 0.0;
   const long present_count = std::count(present.begin(), present.end(), true);
@@ -378,6 +396,7 @@ nlohmann::json ToJson(const Evaluation& e, const Condition& condition, const Epi
           {"peak_motor_speed_m_s", e.peak_motor_speed_m_s},
           {"stretch_blocked_fraction", e.stretch_blocked_fraction},
           {"obstacles_touched", e.obstacles_touched},
+          {"noise_rest_length_dev_rel", e.noise_rest_length_dev_rel},
           {"stable", e.stable},
           {"seed", e.seed},
           {"condition", ToJson(condition)},

@@ -30,6 +30,10 @@ struct Evaluation {
   double peak_motor_speed_m_s = 0.0;      // largest |d l0/dt| of an actuated cable
   double stretch_blocked_fraction = 0.0;  // [-] cable-steps in which the stretch limit blocked shortening
   int obstacles_touched = 0;              // distinct obstacles any robot body contacted during control
+  // [-] Under noise: the RMS over control steps and present cables with A_i > 0 of (l0 - l0') / A_i, where
+  // l0' is the rest length of a noiseless twin of the motor (same model and cable lengths, target without
+  // noise). 0 without noise.
+  double noise_rest_length_dev_rel = 0.0;
   bool stable = true;
   uint64_t seed = 0;
 };

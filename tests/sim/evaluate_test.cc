@@ -102,6 +102,30 @@ TEST(EvaluateTest, NoiseChangesTheResultReproduciblyPerSeed) {
   EXPECT_NE(a.final_com_m, c.final_com_m);
 }
 
+// The realised noise on the rest lengths, for a constant target (omega = 0) with the stretch limit off:
+// noise sd sigma = 0.1 A per step is far above the motor's step delta = max_speed x dt = 5 mm, so the
+// motor steps +-delta towards the noisy target every step and the deviation e from the noiseless motor
+// (which sits on the target) follows e' = e + delta sign(n - e): drift -delta e sqrt(2 / pi) / sigma,
+// step variance delta^2, a stationary variance delta^2 / (2 delta sqrt(2 / pi) / sigma) =
+// delta sigma sqrt(2 pi) / 4. With A = 0.2 l_g = 1.225 m: RMS = sqrt(0.005 x 0.1225 x 0.6267) / A =
+// 0.0160. Sampling error over 24 cables x 8000 steps (correlation time sigma / (delta sqrt(2 / pi)) = 31
+// steps) is about 1 %; the linearised drift overstates the restoring a little: 6 % tolerance.
+TEST(EvaluateTest, NoiseDeviationOfTheRestLengthsMatchesTheMotorModel) {
+  RobotSpec robot;
+  robot.max_stretch = 10;  // off
+  const double l_g = robot.cable_length_m();
+  Policy constant;
+  for (CableSignal& c : constant.cables) c = {0.8 * l_g, 0.2 * l_g, 0.0, 0.0};
+  Condition noisy;
+  noisy.noise = 0.1;
+  const Episode episode{1.0, 8.0, 0.001};
+  const double delta_m = noisy.max_speed_m_s * episode.dt_s, sigma_m = noisy.noise * 0.2 * l_g;
+  const double expected = std::sqrt(delta_m * sigma_m * std::sqrt(2 * M_PI) / 4) / (0.2 * l_g);
+  const Evaluation e = Evaluate(robot, noisy, episode, constant, 3);
+  EXPECT_NEAR(e.noise_rest_length_dev_rel, expected, 0.06 * expected);
+  EXPECT_EQ(Evaluate(robot, {}, episode, constant, 3).noise_rest_length_dev_rel, 0.0);
+}
+
 TEST(EvaluateTest, BrokenCableChangesTheOutcome) {
   const RobotSpec robot;
   const Policy policy = RandomPolicy(4);

@@ -70,7 +70,8 @@ inline bool SameBits(const Evaluation& a, const Evaluation& b) {
          a.energy_J == b.energy_J && a.peak_tension_N == b.peak_tension_N &&
          a.peak_motor_speed_m_s == b.peak_motor_speed_m_s &&
          a.stretch_blocked_fraction == b.stretch_blocked_fraction && a.stable == b.stable &&
-         a.airborne_fraction == b.airborne_fraction && a.obstacles_touched == b.obstacles_touched;
+         a.airborne_fraction == b.airborne_fraction && a.obstacles_touched == b.obstacles_touched &&
+         a.noise_rest_length_dev_rel == b.noise_rest_length_dev_rel;
 }
 
 }  // namespace sim::testing
