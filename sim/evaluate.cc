@@ -132,7 +132,7 @@ std::shared_ptr<const SettledState> Settle(const RobotSpec& robot, const Conditi
                                            const std::stop_token& stop) {
   World world(robot.Settling(), DropPose(robot, condition, seed), PresentCables(condition), {});
   std::array<double, kNumCables> rest;
-  rest.fill(robot.settle_rest_ratio * robot.cable_length_m());
+  rest.fill(robot.settle_rest_length_m());
   const long steps = std::lround(episode.settle_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
   bool stable = true;
@@ -199,8 +199,8 @@ btVector3 StructureAngularVelocity(const World& world, const Com& com) {
 }
 
 // The obstacles of one evaluation's control phase (none without the condition).
-std::vector<Obstacle> ObstacleLayout(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                                     uint64_t seed) {
+std::vector<Obstacle> ObstacleLayout(const RobotSpec& robot, const Condition& condition,
+                                     const Episode& episode, uint64_t seed) {
   if (!condition.obstacles) return {};
   return PlaceObstacles(*condition.obstacles, robot.rod_length_m, episode, seed);
 }
@@ -229,7 +229,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   const bool noisy = condition.noise > 0;
   internal::Rng noise_rng(seed ^ kNoiseStream);
   std::array<double, kNumCables> rest;
-  rest.fill(robot.settle_rest_ratio * l_g);
+  rest.fill(robot.settle_rest_length_m());
 
   const long steps = std::lround(episode.duration_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
@@ -255,6 +255,18 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   double settle_end_s = episode.settle_s;
   observe(world, settle_end_s, rest);
 
+  // The motor model's step from rest length from_m towards the target to_m (clamped); *blocked when the
+  // stretch limit stops a shortening.
+  const auto motor_step_m = [&](int i, double to_m, double from_m, bool* blocked) {
+    double delta = std::clamp(std::clamp(to_m, target_min_m, target_max_m) - from_m, -max_step_m, max_step_m);
+    *blocked = delta < 0 && (world.cable_length_m(i) - from_m) / from_m > robot.max_stretch;
+    if (*blocked || !present[i]) delta = 0;
+    return delta;
+  };
+  std::array<double, kNumCables> clean_rest = rest;
+  double deviation_sum = 0;
+  long deviation_count = 0;
+
   for (long k = 0; k < steps && stable; ++k) {
     if (StopAt(k, stop)) {
       Evaluation stopped;
@@ -269,16 +281,21 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
     std::array<double, kNumCables> shortening_m;
     for (int i = 0; i < kNumCables; ++i) {
       const CableSignal& c = policy.cables[i];
-      double target = c.C_m + c.A_m * std::sin(c.omega_rad_s * t_s + c.phi_rad);
+      const double clean_target = c.C_m + c.A_m * std::sin(c.omega_rad_s * t_s + c.phi_rad);
+      double target = clean_target;
       if (noisy) target += condition.noise * c.A_m * noise_rng.Normal();
-      target = std::clamp(target, target_min_m, target_max_m);
-      double delta = std::clamp(target - rest[i], -max_step_m, max_step_m);
-      if (delta < 0 && (world.cable_length_m(i) - rest[i]) / rest[i] > robot.max_stretch) {
-        delta = 0;
-        if (present[i]) ++blocked_cable_steps;
-      }
-      if (!present[i]) delta = 0;
+      bool blocked = false;
+      const double delta = motor_step_m(i, target, rest[i], &blocked);
+      if (blocked && present[i]) ++blocked_cable_steps;
       rest[i] += delta;
+      // Under noise, a noiseless twin of the motor (same model, same cable lengths) measures the noise's
+      // realised effect on the rest length.
+      if (noisy && present[i] && c.A_m > 0) {
+        clean_rest[i] += motor_step_m(i, clean_target, clean_rest[i], &blocked);
+        const double deviation = (rest[i] - clean_rest[i]) / c.A_m;
+        deviation_sum += deviation * deviation;
+        ++deviation_count;
+      }
       shortening_m[i] = -delta;
       out.peak_motor_speed_m_s = std::max(out.peak_motor_speed_m_s, std::abs(delta) / episode.dt_s);
     }
@@ -330,6 +347,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   out.final_com_m = {end.p.x(), end.p.y(), end.p.z()};
   out.rotation_rad = rotation.length();
   out.obstacles_touched = world.obstacles_touched();
+  out.noise_rest_length_dev_rel = deviation_count ? std::sqrt(deviation_sum / deviation_count) : 0.0;
   out.rod_axial_spin_rad_s = samples ? spin_sum / (samples * kNumRods) : 0.0;
   out.airborne_fraction = samples ? static_cast<double>(airborne_samples) / samples : 0.0;
   const long present_count = std::count(present.begin(), present.end(), true);
@@ -370,7 +388,10 @@ Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, 
       const btVector3& p = world.body(kNumRods).getWorldTransform().getOrigin();
       frame.payload = {p.x(), p.y(), p.z()};
       frame.rest_lengths_m = rest;
-      for (int i = 0; i < kNumCables; ++i) frame.tensions_N[i] = world.cable_tension_N(i);
+      for (int i = 0; i < kNumCables; ++i) {
+        frame.tensions_N[i] = world.cable_tension_N(i);
+        frame.cable_lengths_m[i] = world.CableSpan_m(i);
+      }
       self->trajectory->frames.push_back(frame);
       while (self->next_frame / self->fps <= t_s + 1e-9) ++self->next_frame;
     }
@@ -394,6 +415,7 @@ nlohmann::json ToJson(const Evaluation& e, const Condition& condition, const Epi
           {"peak_motor_speed_m_s", e.peak_motor_speed_m_s},
           {"stretch_blocked_fraction", e.stretch_blocked_fraction},
           {"obstacles_touched", e.obstacles_touched},
+          {"noise_rest_length_dev_rel", e.noise_rest_length_dev_rel},
           {"stable", e.stable},
           {"seed", e.seed},
           {"condition", ToJson(condition)},

@@ -31,6 +31,10 @@ struct Evaluation {
   double peak_motor_speed_m_s = 0.0;      // largest |d l0/dt| of an actuated cable
   double stretch_blocked_fraction = 0.0;  // [-] cable-steps in which the stretch limit blocked shortening
   int obstacles_touched = 0;              // distinct obstacles any robot body contacted during control
+  // [-] Under noise: the RMS over control steps and present cables with A_i > 0 of (l0 - l0') / A_i, where
+  // l0' is the rest length of a noiseless twin of the motor (same model and cable lengths, target without
+  // noise). 0 without noise.
+  double noise_rest_length_dev_rel = 0.0;
   bool stable = true;
   // The stop token was raised before the episode ended: the measurements are incomplete and callers
   // discard the evaluation (it is never stored, counted or reported).
@@ -87,7 +91,8 @@ struct Frame {
   std::array<std::array<double, 3>, kNumNodes> nodes;
   std::array<double, 3> payload;
   std::array<double, kNumCables> rest_lengths_m;
-  std::array<double, kNumCables> tensions_N;  // as of the last step (0 at the drop)
+  std::array<double, kNumCables> tensions_N;       // as of the last step (0 at the drop)
+  std::array<double, kNumCables> cable_lengths_m;  // between the anchors (not in the JSON)
 };
 // A recorded episode with what a viewer needs to draw it: the rod and payload radii (the topology is
 // kCables and kPayloadNodes) and the obstacle layout of the control phase.

@@ -64,7 +64,7 @@ TEST(EvaluateTest, CableStretchedPastTheLimitIsNeverShortened) {
   for (size_t f = 0; f + 1 < t.frames.size(); ++f) {
     if (t.frames[f].t_s < 2.0) continue;  // settling: controller off
     for (int i = 0; i < kNumCables; ++i) {
-      const double l = testing::Distance(t.frames[f].nodes[kCables[i][0]], t.frames[f].nodes[kCables[i][1]]);
+      const double l = t.frames[f].cable_lengths_m[i];
       const double l0 = t.frames[f].rest_lengths_m[i];
       if ((l - l0) / l0 > robot.max_stretch) {
         ++blocked_checks;
@@ -100,6 +100,30 @@ TEST(EvaluateTest, NoiseChangesTheResultReproduciblyPerSeed) {
   EXPECT_TRUE(SameBits(a, b));
   EXPECT_NE(a.final_com_m, nominal.final_com_m);
   EXPECT_NE(a.final_com_m, c.final_com_m);
+}
+
+// The realised noise on the rest lengths, for a constant target (omega = 0) with the stretch limit off:
+// noise sd sigma = 0.1 A per step is far above the motor's step delta = max_speed x dt = 5 mm, so the
+// motor steps +-delta towards the noisy target every step and the deviation e from the noiseless motor
+// (which sits on the target) follows e' = e + delta sign(n - e): drift -delta e sqrt(2 / pi) / sigma,
+// step variance delta^2, a stationary variance delta^2 / (2 delta sqrt(2 / pi) / sigma) =
+// delta sigma sqrt(2 pi) / 4. With A = 0.2 l_g = 1.225 m: RMS = sqrt(0.005 x 0.1225 x 0.6267) / A =
+// 0.0160. Sampling error over 24 cables x 8000 steps (correlation time sigma / (delta sqrt(2 / pi)) = 31
+// steps) is about 1 %; the linearised drift overstates the restoring a little: 6 % tolerance.
+TEST(EvaluateTest, NoiseDeviationOfTheRestLengthsMatchesTheMotorModel) {
+  RobotSpec robot;
+  robot.max_stretch = 10;  // off
+  const double l_g = robot.cable_length_m();
+  Policy constant;
+  for (CableSignal& c : constant.cables) c = {0.8 * l_g, 0.2 * l_g, 0.0, 0.0};
+  Condition noisy;
+  noisy.noise = 0.1;
+  const Episode episode{1.0, 8.0, 0.001};
+  const double delta_m = noisy.max_speed_m_s * episode.dt_s, sigma_m = noisy.noise * 0.2 * l_g;
+  const double expected = std::sqrt(delta_m * sigma_m * std::sqrt(2 * M_PI) / 4) / (0.2 * l_g);
+  const Evaluation e = Evaluate(robot, noisy, episode, constant, 3);
+  EXPECT_NEAR(e.noise_rest_length_dev_rel, expected, 0.06 * expected);
+  EXPECT_EQ(Evaluate(robot, {}, episode, constant, 3).noise_rest_length_dev_rel, 0.0);
 }
 
 TEST(EvaluateTest, BrokenCableChangesTheOutcome) {
@@ -230,6 +254,24 @@ TEST(EvaluateTest, TrajectoryReplaysTheEvaluationFromDropToEnd) {
   const nlohmann::json j = ToJson(t);
   EXPECT_EQ(j["frames"][0]["nodes"].size(), static_cast<size_t>(kNumNodes));
   EXPECT_EQ(j["frames"][0]["rest_lengths_m"].size(), static_cast<size_t>(kNumCables));
+  EXPECT_EQ(j["frames"].back()["tensions_N"].size(), static_cast<size_t>(kNumCables));
+  // What a viewer needs besides the frames: the topology, the radii and the obstacles.
+  EXPECT_EQ(j["layout"]["rods"].size(), static_cast<size_t>(kNumRods));
+  EXPECT_EQ(j["layout"]["rods"][1], nlohmann::json({2, 3}));
+  EXPECT_EQ(j["layout"]["cables"].size(), static_cast<size_t>(kNumCables));
+  EXPECT_EQ(j["layout"]["cables"][0], nlohmann::json({0, 4}));
+  EXPECT_EQ(j["layout"]["payload_cables"].size(), static_cast<size_t>(kNumPayloadCables));
+  EXPECT_EQ(j["layout"]["rod_radius_m"], robot.rod_radius_m);
+  EXPECT_EQ(j["layout"]["payload_radius_m"], robot.payload_radius_m);
+  EXPECT_TRUE(j["obstacles"].empty());
+  // With obstacles, the layout is the evaluation's own (the same seed's field).
+  Condition field;
+  field.obstacles = Obstacles{};
+  const nlohmann::json with = ToJson(RecordTrajectory(robot, field, Short(1), policy, 4, 5));
+  const auto placed = PlaceObstacles(*field.obstacles, robot.rod_length_m, Short(1), 4);
+  ASSERT_EQ(with["obstacles"].size(), placed.size());
+  EXPECT_EQ(with["obstacles"][0]["center_m"], nlohmann::json({placed[0].x_m, placed[0].y_m, 0.0}));
+  EXPECT_EQ(with["obstacles"][0]["radius_m"], placed[0].radius_m);
 }
 
 TEST(EvaluateTest, HandcodedWaveRollsRatherThanSlides) {
