@@ -31,3 +31,8 @@ foreach(dir sim optim store server e2e)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# The libFuzzer harnesses of the decoders (tests/fuzz): built with clang in a build tree of their own by
+# run_fuzzers.sh, then run for a fixed count each; exit 77 (skipped) only when clang cannot build them.
+add_test(NAME fuzz_decoders COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzzers.sh ${CMAKE_BINARY_DIR}/fuzz)
+set_tests_properties(fuzz_decoders PROPERTIES LABELS fuzz TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

@@ -1,0 +1,45 @@
+# The libFuzzer harnesses: a CMake project of its own, configured and built with clang by
+# run_fuzzers.sh (never part of the main g++ build). It compiles the decoders' modules (sim, optim
+# through their own CMake lists, and the two server files of the job-spec decoder) with
+# -fsanitize=fuzzer-no-link,address,undefined, and links each harness with -fsanitize=fuzzer.
+cmake_minimum_required(VERSION 3.25)
+project(tensegrity_fuzz LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+get_filename_component(repo ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
+
+# Sanitizers everywhere; a UBSan finding aborts like an ASan one, so the fuzzer reports it.
+set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+add_compile_options(-O1 -gline-tables-only ${sanitizers} -fsanitize=fuzzer-no-link -fno-fast-math -ffp-contract=off)
+add_link_options(${sanitizers})
+# The modules' CMake lists name their include root PROJECT_SOURCE_DIR, which is this folder here.
+include_directories(${repo})
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
+pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(${repo}/sim sim)
+add_subdirectory(${repo}/optim optim)
+# The job-spec decoder alone of server/ (the rest needs httplib, the store and the runner).
+add_library(fuzz_server_spec STATIC ${repo}/server/spec.cc ${repo}/server/problem.cc ${repo}/server/job.cc)
+target_link_libraries(fuzz_server_spec PUBLIC tensegrity_sim tensegrity_optim nlohmann_json::nlohmann_json)
+
+foreach(harness job_spec policy condition optim_load)
+  add_executable(${harness}_fuzzer ${harness}_fuzzer.cc)
+  target_link_options(${harness}_fuzzer PRIVATE -fsanitize=fuzzer)
+endforeach()
+
+# nlohmann/json.hpp dominates every file's compile time under the sanitizers: precompile it once.
+target_precompile_headers(tensegrity_sim PRIVATE <nlohmann/json.hpp> <vector> <string>)
+foreach(target tensegrity_optim fuzz_server_spec job_spec_fuzzer policy_fuzzer condition_fuzzer optim_load_fuzzer)
+  target_precompile_headers(${target} REUSE_FROM tensegrity_sim)
+endforeach()
+target_link_libraries(job_spec_fuzzer PRIVATE fuzz_server_spec)
+target_link_libraries(policy_fuzzer PRIVATE tensegrity_sim)
+target_link_libraries(condition_fuzzer PRIVATE tensegrity_sim)
+target_link_libraries(optim_load_fuzzer PRIVATE tensegrity_optim)

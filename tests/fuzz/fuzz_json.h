@@ -1,0 +1,31 @@
+// Shared by the libFuzzer harnesses: the fuzzer's bytes as a JSON document, as the daemon decodes a
+// request body (nlohmann parse without exceptions; not JSON means nothing to decode), and a check that
+// aborts (a crash the fuzzer reports) when a property of the decoder does not hold.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+namespace fuzz {
+
+// The input as JSON, absent when it does not parse.
+inline std::optional<nlohmann::json> ParseInput(const uint8_t* data, size_t size) {
+  nlohmann::json value = nlohmann::json::parse(data, data + size, nullptr, /*allow_exceptions=*/false);
+  if (value.is_discarded()) return std::nullopt;
+  return value;
+}
+
+}  // namespace fuzz
+
+// Aborts with the failed property when `cond` is false.
+#define FUZZ_CHECK(cond)                                                               \
+  do {                                                                                 \
+    if (!(cond)) {                                                                     \
+      std::fprintf(stderr, "%s:%d: property failed: %s\n", __FILE__, __LINE__, #cond); \
+      std::abort();                                                                    \
+    }                                                                                  \
+  } while (0)

@@ -1,0 +1,26 @@
+// libFuzzer harness of optim::Load (an optimiser rebuilt from a saved state: a job's checkpoint).
+// Properties: no exception and no sanitizer finding for any state; a loaded optimiser saves a state
+// that loads again to the same state, and asks a batch of genomes of its dimension with every gene in
+// [0, 1] (or nothing, when exhausted or failed).
+#include "optim/optimizer.h"
+#include "tests/fuzz/fuzz_json.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
+  if (!input) return 0;
+  optim::Result<std::unique_ptr<optim::Optimizer>> loaded = optim::Load(*input);
+  if (!loaded) {
+    (void)nlohmann::json{{"field", loaded.error().field}, {"message", loaded.error().message}}.dump();
+    return 0;
+  }
+  optim::Optimizer& optimizer = **loaded;
+  const nlohmann::json saved = optimizer.Save();
+  optim::Result<std::unique_ptr<optim::Optimizer>> again = optim::Load(saved);
+  FUZZ_CHECK(again.ok());
+  FUZZ_CHECK((*again)->Save() == saved);
+  for (const optim::Genome& genome : optimizer.Ask()) {
+    FUZZ_CHECK(genome.size() == static_cast<size_t>(optimizer.dimension()));
+    for (double gene : genome) FUZZ_CHECK(gene >= 0.0 && gene <= 1.0);
+  }
+  return 0;
+}
