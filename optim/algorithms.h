@@ -22,32 +22,43 @@ inline constexpr uint64_t kCmaesDomain = 4;
 inline constexpr uint64_t kNloptSrandDomain = 5;
 inline constexpr uint64_t kNloptStartDomain = 6;
 
-std::unique_ptr<Optimizer> MakeRandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed);
-std::unique_ptr<Optimizer> MakeCentralized(const AlgorithmConfig& config, int dimension, uint64_t seed);
-std::unique_ptr<Optimizer> MakeCcea(const AlgorithmConfig& config, int dimension, uint64_t seed);
-std::unique_ptr<Optimizer> MakeHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed);
-std::unique_ptr<Optimizer> MakeNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed);
-std::unique_ptr<Optimizer> MakeCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed);
+std::unique_ptr<Optimizer> MakeRandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                            const Problem& problem);
+std::unique_ptr<Optimizer> MakeCentralized(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                           const Problem& problem);
+std::unique_ptr<Optimizer> MakeCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                    const Problem& problem);
+std::unique_ptr<Optimizer> MakeHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                         const Problem& problem);
+std::unique_ptr<Optimizer> MakeNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                     const Problem& problem);
+std::unique_ptr<Optimizer> MakeCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                     const Problem& problem);
 
 // Each loader rebuilds its algorithm from a Save() JSON whose envelope (config, dimension, seed) was
 // already checked. They throw std::exception on a malformed state (Load turns that into an Error) and
 // return an Error for problems they name themselves.
 Result<std::unique_ptr<Optimizer>> LoadRandomSearch(const AlgorithmConfig& config, int dimension,
-                                                    uint64_t seed, const nlohmann::json& saved);
+                                                    uint64_t seed, const Problem& problem,
+                                                    const nlohmann::json& saved);
 Result<std::unique_ptr<Optimizer>> LoadCentralized(const AlgorithmConfig& config, int dimension,
-                                                   uint64_t seed, const nlohmann::json& saved);
+                                                   uint64_t seed, const Problem& problem,
+                                                   const nlohmann::json& saved);
 Result<std::unique_ptr<Optimizer>> LoadCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                            const nlohmann::json& saved);
+                                            const Problem& problem, const nlohmann::json& saved);
 Result<std::unique_ptr<Optimizer>> LoadHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                                 const nlohmann::json& saved);
+                                                 const Problem& problem, const nlohmann::json& saved);
 Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const nlohmann::json& saved);
+                                             const Problem& problem, const nlohmann::json& saved);
 Result<std::unique_ptr<Optimizer>> LoadCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const nlohmann::json& saved);
+                                             const Problem& problem, const nlohmann::json& saved);
 
 // Mutates genes in place as DESIGN.md §8 defines for centralized and ccea: each gene, with probability
-// `rate` (no draw when rate >= 1), gets uniform noise in [-scale, scale) and is clipped to [0, 1].
-void MutateGenes(std::span<double> genes, double scale, double rate, Rng& rng);
+// `rate` (no draw when rate >= 1), gets uniform noise in [-scale, scale) and is clipped to [0, 1], or
+// for a periodic gene (periodic[i] != 0, the phase) wrapped mod 1 into [0, 1). Precondition:
+// periodic.size() == genes.size().
+void MutateGenes(std::span<double> genes, std::span<const char> periodic, double scale, double rate,
+                 Rng& rng);
 
 // Indices 0..scores.size()-1 sorted by score, best (largest) first; NaN ranks as -infinity and ties keep
 // index order (a stable sort).

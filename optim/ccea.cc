@@ -135,8 +135,12 @@ void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
   }
 }
 
-void CceaReplaceWorst(const AlgorithmConfig& config, std::vector<std::vector<CceaMember>>& agents, Rng& rng) {
-  for (auto& agent : agents) {
+void CceaReplaceWorst(const AlgorithmConfig& config, std::span<const char> periodic,
+                      std::vector<std::vector<CceaMember>>& agents, Rng& rng) {
+  const auto genes = static_cast<size_t>(config.genes_per_agent);
+  OPTIM_DEMAND(periodic.size() == agents.size() * genes);
+  for (size_t a = 0; a < agents.size(); ++a) {
+    auto& agent = agents[a];
     const int n = static_cast<int>(agent.size()), k = config.survivors;
     OPTIM_DEMAND(2 * k <= n);
     std::vector<double> fitness;
@@ -146,7 +150,8 @@ void CceaReplaceWorst(const AlgorithmConfig& config, std::vector<std::vector<Cce
       const auto source = static_cast<size_t>(order[static_cast<size_t>(i)]);
       CceaMember& child = agent[static_cast<size_t>(order[static_cast<size_t>(n - k + i)])];
       child.genes = agent[source].genes;
-      MutateGenes(child.genes, config.mutation_scale, config.mutation_rate, rng);
+      MutateGenes(child.genes, periodic.subspan(a * genes, genes), config.mutation_scale,
+                  config.mutation_rate, rng);
       child.fitness = -HUGE_VAL;
       child.history_sum = 0.0;
       child.history_count = 0;
@@ -164,9 +169,13 @@ std::vector<std::vector<int>> CceaDrawTeams(const AlgorithmConfig& config, Rng& 
   return teams;
 }
 
-CceaState CceaTell(const AlgorithmConfig& config, CceaState state, std::span<const double> team_scores) {
-  CceaCredit(config.fitness, state.teams, team_scores, state.agents);
-  CceaReplaceWorst(config, state.agents, state.rng);
+CceaState CceaTell(const AlgorithmConfig& config, std::span<const char> periodic, CceaState state,
+                   std::span<const double> team_scores) {
+  OPTIM_DEMAND(!team_scores.empty() && team_scores.size() <= state.teams.size());
+  const std::vector<std::vector<int>> told(
+      state.teams.begin(), state.teams.begin() + static_cast<std::ptrdiff_t>(team_scores.size()));
+  CceaCredit(config.fitness, told, team_scores, state.agents);
+  CceaReplaceWorst(config, periodic, state.agents, state.rng);
   state.teams = CceaDrawTeams(config, state.rng);
   return state;
 }
@@ -175,15 +184,14 @@ namespace {
 
 class Ccea final : public Optimizer {
  public:
-  Ccea(const AlgorithmConfig& config, int dimension, uint64_t seed)
-      : Optimizer(config, dimension, seed), state_(CceaInitialState(config, seed)) {}
+  Ccea(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
+      : Optimizer(config, dimension, seed, problem), state_(CceaInitialState(config, seed)) {}
 
   std::vector<Genome> Ask() override { return CceaTeamGenomes(state_); }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(scores.size() == state_.teams.size());
     RecordScores(Ask(), scores);
-    state_ = CceaTell(config_, std::move(state_), scores);
+    state_ = CceaTell(config_, periodic_mask(), std::move(state_), scores);
     ++generation_;
   }
 
@@ -208,9 +216,7 @@ class Ccea final : public Optimizer {
   void LoadState(const nlohmann::json& saved) {
     LoadProgress(saved);
     state_ = CceaStateFromJson(saved.at("state"), config_);
-    if (evaluations_ != generation_ * config_.samples) {
-      throw std::invalid_argument("evaluations must be generation x samples");
-    }
+    CheckCandidateCount(config_.samples);
   }
 
  private:
@@ -219,13 +225,14 @@ class Ccea final : public Optimizer {
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeCcea(const AlgorithmConfig& config, int dimension, uint64_t seed) {
-  return std::make_unique<Ccea>(config, dimension, seed);
+std::unique_ptr<Optimizer> MakeCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                    const Problem& problem) {
+  return std::make_unique<Ccea>(config, dimension, seed, problem);
 }
 
 Result<std::unique_ptr<Optimizer>> LoadCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                            const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<Ccea>(config, dimension, seed);
+                                            const Problem& problem, const nlohmann::json& saved) {
+  auto optimizer = std::make_unique<Ccea>(config, dimension, seed, problem);
   optimizer->LoadState(saved);
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }

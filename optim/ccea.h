@@ -60,12 +60,17 @@ void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
 // Per agent: ranks the members by fitness (best first, stable), and overwrites the `survivors` worst
 // with copies of the `survivors` best (i-th best over i-th from the bottom), each mutated
 // (MutateGenes), with fitness -infinity and an empty history. Draws from rng in agent, copy, gene order.
-void CceaReplaceWorst(const AlgorithmConfig& config, std::vector<std::vector<CceaMember>>& agents, Rng& rng);
+// `periodic` marks the genes that wrap around (one entry per gene of the whole genome, agent-major).
+void CceaReplaceWorst(const AlgorithmConfig& config, std::span<const char> periodic,
+                      std::vector<std::vector<CceaMember>>& agents, Rng& rng);
 
 // Draws `samples` teams, each one uniform member per agent (in team, then agent order).
 std::vector<std::vector<int>> CceaDrawTeams(const AlgorithmConfig& config, Rng& rng);
 
 // One generation (Algorithm 1): credit, replace the worst, draw the next teams.
-CceaState CceaTell(const AlgorithmConfig& config, CceaState state, std::span<const double> team_scores);
+// team_scores may cover only the first teams (a truncated last generation): the others count as not
+// drawn. Precondition: 1 <= team_scores.size() <= state.teams.size().
+CceaState CceaTell(const AlgorithmConfig& config, std::span<const char> periodic, CceaState state,
+                   std::span<const double> team_scores);
 
 }  // namespace optim::internal

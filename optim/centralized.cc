@@ -1,11 +1,14 @@
 // `centralized` (DESIGN.md §8; Iscen et al. 2013, the centralized baseline): a population of whole
-// genomes. Each generation the population is evaluated (or only its new members, with
-// reevaluate_survivors = false), ranked, and the worst k replaced by copies of the best k: copy i of the
+// genomes. Each generation the new members are evaluated, plus the survivors when the problem is noisy
+// (and reevaluate_survivors is on): a deterministic objective would only repeat their scores bit for bit.
+// A member's fitness is the mean of all its scores so far (a running mean over its re-evaluations).
+// Then the population is ranked and the worst k replaced by copies of the best k: copy i of the
 // best-ranked i-th member overwrites the i-th from the bottom; with crossover the copies are paired
-// (0,1), (2,3), ... and swap all genes from a uniform cut point in [1, d); then each copy is mutated.
+// (0,1), (2,3), ... and swap all genes from a uniform cut point in [1, d); then each copy is mutated
+// (periodic genes wrap around).
 //
-// State: the members, their scores (-infinity until scored), which members the current batch holds, and
-// the generator. Ask() only reads the state.
+// State: the members, the sums and counts of their scores (fitness = sum / count, -infinity until
+// scored), which members the current batch holds, and the generator. Ask() only reads the state.
 #include <algorithm>
 #include <stdexcept>
 #include <utility>
@@ -18,12 +21,12 @@ namespace {
 
 class Centralized final : public Optimizer {
  public:
-  Centralized(const AlgorithmConfig& config, int dimension, uint64_t seed)
-      : Optimizer(config, dimension, seed), rng_(DerivedSeed(kCentralizedDomain, seed, 0)) {
+  Centralized(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
+      : Optimizer(config, dimension, seed, problem), rng_(DerivedSeed(kCentralizedDomain, seed, 0)) {
     // Generation 0: uniform random members, all to be evaluated.
     for (int i = 0; i < config_.population; ++i) {
       members_.push_back(UniformGenome(dimension_, rng_));
-      fitness_.push_back(-HUGE_VAL);
+      score_sum_.push_back(0.0);
       scored_.push_back(0);
       pending_.push_back(i);
     }
@@ -37,17 +40,18 @@ class Centralized final : public Optimizer {
   }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(scores.size() == pending_.size());
-    // Credit the scores.
+    OPTIM_DEMAND(!scores.empty() && scores.size() <= pending_.size());
+    // Credit the scores (a truncated batch credits its prefix only).
     RecordScores(Ask(), scores);
-    for (size_t i = 0; i < pending_.size(); ++i) {
-      fitness_[static_cast<size_t>(pending_[i])] = SanitizeScore(scores[i]);
-      scored_[static_cast<size_t>(pending_[i])] = 1;
+    for (size_t i = 0; i < scores.size(); ++i) {
+      const auto member = static_cast<size_t>(pending_[i]);
+      score_sum_[member] += SanitizeScore(scores[i]);
+      ++scored_[member];
     }
 
     // Rank and copy the best k over the worst k.
     const int n = config_.population, k = config_.survivors;
-    const std::vector<int> order = RankDescending(fitness_);
+    const std::vector<int> order = RankDescending(Fitness());
     std::vector<int> children;
     for (int i = 0; i < k; ++i) {
       const auto source = static_cast<size_t>(order[static_cast<size_t>(i)]);
@@ -68,14 +72,15 @@ class Centralized final : public Optimizer {
 
     // Mutate the copies; they have no score yet.
     for (int child : children) {
-      MutateGenes(members_[static_cast<size_t>(child)], config_.mutation_scale, config_.mutation_rate, rng_);
-      fitness_[static_cast<size_t>(child)] = -HUGE_VAL;
+      MutateGenes(members_[static_cast<size_t>(child)], periodic_mask(), config_.mutation_scale,
+                  config_.mutation_rate, rng_);
+      score_sum_[static_cast<size_t>(child)] = 0.0;
       scored_[static_cast<size_t>(child)] = 0;
     }
 
-    // The next batch: everyone, or only the copies (in index order).
+    // The next batch: everyone under noise, else only the copies (in index order).
     pending_.clear();
-    if (config_.reevaluate_survivors) {
+    if (config_.reevaluate_survivors && problem().noisy) {
       for (int i = 0; i < n; ++i) pending_.push_back(i);
     } else {
       std::sort(children.begin(), children.end());
@@ -85,10 +90,10 @@ class Centralized final : public Optimizer {
   }
 
   nlohmann::json Save() const override {
-    nlohmann::json fitness = nlohmann::json::array();
-    for (double f : fitness_) fitness.push_back(ScoreToJson(f));
+    nlohmann::json sums = nlohmann::json::array();
+    for (double sum : score_sum_) sums.push_back(ScoreToJson(sum));
     return SaveEnvelope({{"members", members_},
-                         {"fitness", std::move(fitness)},
+                         {"score_sum", std::move(sums)},
                          {"scored", scored_},
                          {"pending", pending_},
                          {"rng", rng_}});
@@ -96,8 +101,9 @@ class Centralized final : public Optimizer {
 
   nlohmann::json population() const override {
     nlohmann::json members = nlohmann::json::array();
+    const std::vector<double> fitness = Fitness();
     for (size_t i = 0; i < members_.size(); ++i)
-      members.push_back(MemberView(members_[i], fitness_[i], scored_[i]));
+      members.push_back(MemberView(members_[i], fitness[i], scored_[i]));
     return {{"algorithm", "centralized"},
             {"generation", generation_},
             {"populations", {{{"name", "population"}, {"members", std::move(members)}}}}};
@@ -109,17 +115,20 @@ class Centralized final : public Optimizer {
     const auto& state = saved.at("state");
     const auto n = static_cast<size_t>(config_.population);
     const auto& members = state.at("members");
-    const auto& fitness = state.at("fitness");
-    if (!members.is_array() || members.size() != n || !fitness.is_array() || fitness.size() != n) {
-      throw std::invalid_argument("state.members and state.fitness must have population entries");
+    const auto& sums = state.at("score_sum");
+    if (!members.is_array() || members.size() != n || !sums.is_array() || sums.size() != n) {
+      throw std::invalid_argument("state.members and state.score_sum must have population entries");
     }
     for (size_t i = 0; i < n; ++i) {
       members_[i] = GenesFromJson(members[i], static_cast<size_t>(dimension_));
-      fitness_[i] = ScoreFromJson(fitness[i]);
+      score_sum_[i] = ScoreFromJson(sums[i]);
     }
-    scored_ = state.at("scored").get<std::vector<int>>();
+    scored_ = state.at("scored").get<std::vector<int64_t>>();
     pending_ = state.at("pending").get<std::vector<int>>();
     if (scored_.size() != n) throw std::invalid_argument("state.scored must have population entries");
+    for (int64_t count : scored_) {
+      if (count < 0) throw std::invalid_argument("state.scored must not be negative");
+    }
     for (int index : pending_) {
       if (index < 0 || static_cast<size_t>(index) >= n)
         throw std::invalid_argument("state.pending out of range");
@@ -128,22 +137,33 @@ class Centralized final : public Optimizer {
   }
 
  private:
+  // The fitness of every member: the mean of its scores, -infinity before its first.
+  std::vector<double> Fitness() const {
+    std::vector<double> fitness(members_.size(), -HUGE_VAL);
+    for (size_t i = 0; i < fitness.size(); ++i) {
+      if (scored_[i] > 0) fitness[i] = score_sum_[i] / static_cast<double>(scored_[i]);
+    }
+    return fitness;
+  }
+
   Rng rng_;
   std::vector<Genome> members_;
-  std::vector<double> fitness_;
-  std::vector<int> scored_;   // 1 when fitness_ holds a score, else 0
-  std::vector<int> pending_;  // the members of the current batch, in Ask() order
+  std::vector<double> score_sum_;  // the sum of each member's scores, in the order they were told
+  std::vector<int64_t> scored_;    // how many scores each member has had
+  std::vector<int> pending_;       // the members of the current batch, in Ask() order
 };
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeCentralized(const AlgorithmConfig& config, int dimension, uint64_t seed) {
-  return std::make_unique<Centralized>(config, dimension, seed);
+std::unique_ptr<Optimizer> MakeCentralized(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                           const Problem& problem) {
+  return std::make_unique<Centralized>(config, dimension, seed, problem);
 }
 
 Result<std::unique_ptr<Optimizer>> LoadCentralized(const AlgorithmConfig& config, int dimension,
-                                                   uint64_t seed, const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<Centralized>(config, dimension, seed);
+                                                   uint64_t seed, const Problem& problem,
+                                                   const nlohmann::json& saved) {
+  auto optimizer = std::make_unique<Centralized>(config, dimension, seed, problem);
   optimizer->LoadState(saved);
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }

@@ -12,9 +12,9 @@
 // the whole state as plain JSON data is simpler and fully deterministic.
 //
 // Box handling: candidates x_k = m + sigma B D z_k are sampled unconstrained; Ask() hands out x_k clipped
-// to [0, 1] (so the objective is f(clip(x))), the update uses the unclipped x_k, and the new mean is
-// clipped to [0, 1]. sigma is capped at kMaxSigma (a flat objective would otherwise grow it without
-// bound). Scores are maximised (candidates ranked best first).
+// to [0, 1] (so the objective is f(clip(x))), periodic genes (the phase) wrapped mod 1 instead; the update
+// uses the unclipped x_k, and the new mean is put into the box the same way. sigma is capped at kMaxSigma (a
+// flat objective would otherwise grow it without bound). Scores are maximised (candidates ranked best first).
 //
 // State: mean, sigma, C, the evolution paths p_sigma and p_c, the eigendecomposition B, D of C as of
 // generation eigen_generation (updated lazily, every `eigen_interval` generations, as the tutorial
@@ -135,8 +135,8 @@ std::vector<double> FiniteVector(const nlohmann::json& j, size_t size, const cha
 
 class Cmaes final : public Optimizer {
  public:
-  Cmaes(const AlgorithmConfig& config, int dimension, uint64_t seed)
-      : Optimizer(config, dimension, seed),
+  Cmaes(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
+      : Optimizer(config, dimension, seed, problem),
         params_(MakeParams(dimension, config.population)),
         rng_(DerivedSeed(kCmaesDomain, seed, 0)) {
     const auto n = static_cast<size_t>(dimension_);
@@ -155,13 +155,20 @@ class Cmaes final : public Optimizer {
   std::vector<Genome> Ask() override {
     std::vector<Genome> batch;
     batch.reserve(candidates_.size());
-    for (const auto& x : candidates_) batch.push_back(ClipToBox(x));
+    for (const auto& x : candidates_) batch.push_back(IntoBox(x));
     return batch;
   }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(scores.size() == candidates_.size());
+    OPTIM_DEMAND(!scores.empty() && scores.size() <= candidates_.size());
     RecordScores(Ask(), scores);
+    // A truncated generation (the end of an evaluations budget) is too few samples to adapt on: keep the
+    // distribution, draw the next candidates.
+    if (scores.size() < candidates_.size()) {
+      ++generation_;
+      SampleCandidates();
+      return;
+    }
     const auto n = static_cast<size_t>(dimension_);
     const CmaesParams& p = params_;
 
@@ -214,8 +221,10 @@ class Cmaes final : public Optimizer {
       }
     }
 
-    // The new mean m + sigma y_w (c_m = 1, eq. 41), clipped into the box, then the step size (eq. 44).
-    for (size_t i = 0; i < n; ++i) mean_[i] = std::clamp(mean_[i] + sigma_ * y_w[i], 0.0, 1.0);
+    // The new mean m + sigma y_w (c_m = 1, eq. 41), into the box (clipped; periodic genes wrapped, a
+    // shift by a whole period the objective cannot see), then the step size (eq. 44).
+    for (size_t i = 0; i < n; ++i) mean_[i] += sigma_ * y_w[i];
+    mean_ = IntoBox(mean_);
     sigma_ = std::min(kMaxSigma, sigma_ * std::exp((p.c_sigma / p.d_sigma) * (norm_p_sigma / p.chi_n - 1.0)));
     ++generation_;
 
@@ -239,7 +248,7 @@ class Cmaes final : public Optimizer {
 
   nlohmann::json population() const override {
     nlohmann::json members = nlohmann::json::array();
-    for (const auto& x : candidates_) members.push_back(MemberView(ClipToBox(x), -HUGE_VAL, 0));
+    for (const auto& x : candidates_) members.push_back(MemberView(IntoBox(x), -HUGE_VAL, 0));
     return {{"algorithm", "cmaes"},
             {"generation", generation_},
             {"mean", mean_},
@@ -274,8 +283,7 @@ class Cmaes final : public Optimizer {
     for (size_t k = 0; k < candidates_.size(); ++k)
       candidates_[k] = FiniteVector(candidates[k], n, "candidate");
     rng_ = state.at("rng").get<Rng>();
-    if (evaluations_ != generation_ * params_.lambda)
-      throw std::invalid_argument("evaluations must be generation x lambda");
+    CheckCandidateCount(params_.lambda);
   }
 
  private:
@@ -316,13 +324,14 @@ class Cmaes final : public Optimizer {
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed) {
-  return std::make_unique<Cmaes>(config, dimension, seed);
+std::unique_ptr<Optimizer> MakeCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                     const Problem& problem) {
+  return std::make_unique<Cmaes>(config, dimension, seed, problem);
 }
 
 Result<std::unique_ptr<Optimizer>> LoadCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<Cmaes>(config, dimension, seed);
+                                             const Problem& problem, const nlohmann::json& saved) {
+  auto optimizer = std::make_unique<Cmaes>(config, dimension, seed, problem);
   optimizer->LoadState(saved);
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }

@@ -55,7 +55,7 @@ inline constexpr std::array<std::string_view, 8> kNloptAlgorithmNames = {
 //   centralized: population (10), survivors (5), mutation_scale (0.1), mutation_rate (1.0),
 //                crossover (false), reevaluate_survivors (true)
 //   ccea:        agents (24), genes_per_agent (4), population (10), survivors (5), samples (50),
-//                mutation_scale (0.1), mutation_rate (1.0), fitness ("average")
+//                mutation_scale (0.1), mutation_rate (1.0), fitness ("historical")
 //   handcoded:   grid ([16, 8]), samples (16)
 //   nlopt:       nlopt_algorithm ("GN_CRS2_LM"), samples (50), xtol_rel (1e-6), initial_step (0),
 //                population (0)
@@ -79,21 +79,23 @@ struct AlgorithmConfig {
   // nlopt: consecutive evaluations forming one generation of history. [1, kMaxSamples].
   int samples = 50;
   // centralized and ccea: a mutated gene gets uniform noise in [-mutation_scale, mutation_scale], then
-  // is clipped to [0, 1]: [0, 1].
+  // is clipped to [0, 1] (a periodic gene wraps around instead): [0, 1].
   double mutation_scale = 0.1;
   // centralized and ccea: the probability that a gene of a copy is mutated: [0, 1].
   double mutation_rate = 1.0;
   // centralized: pair the new copies and swap all genes after a uniform cut point in [1, d).
   bool crossover = false;
-  // centralized: evaluate every member each generation (the paper's scheme; survivors' scores are
-  // replaced by fresh ones). false: evaluate only the new copies; survivors keep their score.
+  // centralized, on a noisy problem (Problem::noisy): evaluate the survivors again each generation and
+  // rank every member by the mean of all its scores. false: evaluate only the new copies; survivors keep
+  // their score. On a deterministic problem survivors are never re-evaluated (their scores would repeat
+  // bit for bit).
   bool reevaluate_survivors = true;
   // ccea: agents and genes per agent, each [1, kMaxAgents]; the genome has agents * genes_per_agent
   // genes, agent i owning genes [i * genes_per_agent, (i + 1) * genes_per_agent).
   int agents = 24;
   int genes_per_agent = 4;
-  // ccea: the fitness assignment.
-  CceaFitness fitness = CceaFitness::kAverage;
+  // ccea: the fitness assignment; the default is the paper's (Algorithm 1: the historical average).
+  CceaFitness fitness = CceaFitness::kHistorical;
   // handcoded: grid resolution per reduced-genome axis, each [1, 10000], 1..kMaxGridAxes axes, at most
   // kMaxGridPoints points; the reduced genome has grid.size() genes. Grid point i of an axis with r
   // values sits at (i + 0.5) / r (cell midpoints). The default is 16 omega values x 8 wave directions.
@@ -126,10 +128,11 @@ std::string ToString(CceaFitness fitness);
 // agents * genes_per_agent, handcoded needs grid.size() (its reduced genome).
 std::optional<int> RequiredDimension(const AlgorithmConfig& config);
 
-// The `budget` block: a run stops after `generations` generations or `evaluations` evaluations (scores
-// told), whichever comes first; the budget is checked between generations, so the last generation is
-// completed even when it passes `evaluations` (NLopt's generations are single evaluations, so it stops
-// exactly). At least one is set.
+// The `budget` block: a run stops after `generations` generations or `evaluations` evaluations
+// (simulated episodes, every repeat counted; re-evaluations of the best are counted apart and not
+// charged), whichever comes first. An evaluations budget is never overshot: the last generation's batch
+// is cut to the candidates that fit (its first (E - evaluations) / repeats, in Ask() order), and the run
+// ends when not one more candidate fits. At least one is set.
 struct Budget {
   std::optional<int64_t> generations;  // [1, kMaxGenerations]
   std::optional<int64_t> evaluations;  // [1, kMaxEvaluations]

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <vector>
 
 #include "optim/json_util.h"
@@ -12,6 +13,7 @@ void to_json(nlohmann::json& j, const GenerationStats& stats) {
   using internal::ScoreForDisplay;
   j = nlohmann::json{{"generation", stats.generation},
                      {"evaluations", stats.evaluations},
+                     {"reevaluations", stats.reevaluations},
                      {"best_m", ScoreForDisplay(stats.best_m)},
                      {"best_so_far_m", ScoreForDisplay(stats.best_so_far_m)},
                      {"mean_m", ScoreForDisplay(stats.mean_m)},
@@ -43,6 +45,54 @@ GenerationStats ComputeStats(int64_t generation, int64_t evaluations, std::span<
   return stats;
 }
 
+GenerationStats ComputeStats(int64_t generation, const Optimizer& optimizer, std::span<const double> scores) {
+  GenerationStats stats =
+      ComputeStats(generation, optimizer.evaluations(), scores, optimizer.reported_best().score);
+  stats.reevaluations = optimizer.reevaluations();
+  return stats;
+}
+
+namespace {
+
+// Re-evaluates the optimiser's pending candidate, if any, and tells the scores; the error if that failed.
+std::optional<Error> SettleReevaluation(Optimizer& optimizer, ThreadPool& pool, const Objective& objective,
+                                        uint64_t job_seed, std::stop_token stop) {
+  const auto& pending = optimizer.pending_reevaluation();
+  if (!pending) return std::nullopt;
+  auto again = Reevaluate(pool, objective, pending->genome, job_seed, pending->stream,
+                          optimizer.config().reeval, stop);
+  if (!again.ok()) return again.error();
+  optimizer.TellReevaluation(again.value().scores);
+  return std::nullopt;
+}
+
+}  // namespace
+
+Result<BatchOutcome> RunBatch(Optimizer& optimizer, ThreadPool& pool, const Objective& objective,
+                              uint64_t job_seed, const Budget& budget, std::stop_token stop) {
+  if (auto error = SettleReevaluation(optimizer, pool, objective, job_seed, stop)) return *error;
+  // Ask, and cut the batch to what the budget allows.
+  BatchOutcome outcome;
+  outcome.generation = optimizer.generation();
+  outcome.offset = optimizer.batch_offset();
+  outcome.genomes = optimizer.Ask();
+  const int64_t allowed = optimizer.CandidatesLeft(budget);
+  if (static_cast<int64_t>(outcome.genomes.size()) > allowed) {
+    outcome.genomes.resize(static_cast<size_t>(allowed));
+  }
+  if (outcome.genomes.empty()) return outcome;
+
+  // Evaluate with the seeds of the batch's place in its generation, tell, re-evaluate a new best.
+  auto scores =
+      EvaluateBatch(pool, objective, outcome.genomes, job_seed, static_cast<uint64_t>(outcome.generation),
+                    optimizer.config().repeats, static_cast<uint64_t>(outcome.offset), stop);
+  if (!scores.ok()) return scores.error();
+  outcome.scores = std::move(scores).value();
+  optimizer.Tell(outcome.scores);
+  if (auto error = SettleReevaluation(optimizer, pool, objective, job_seed, stop)) return *error;
+  return outcome;
+}
+
 Result<RunOutcome> RunGenerations(Optimizer& optimizer, ThreadPool& pool, const Objective& objective,
                                   uint64_t job_seed, const Budget& budget,
                                   const GenerationCallback& on_generation, std::stop_token stop) {
@@ -52,21 +102,16 @@ Result<RunOutcome> RunGenerations(Optimizer& optimizer, ThreadPool& pool, const 
   auto started = std::chrono::steady_clock::now();
   while (!optimizer.Done(budget)) {
     if (stop.stop_requested()) return Error{"cancelled", "", "the run was cancelled"};
-    // One batch: ask, evaluate with the seeds of its place in the generation, tell.
-    const int64_t generation = optimizer.generation();
-    const std::vector<Genome> batch = optimizer.Ask();
-    if (batch.empty()) break;
-    auto scores =
-        EvaluateBatch(pool, objective, batch, job_seed, static_cast<uint64_t>(generation),
-                      optimizer.config().repeats, static_cast<uint64_t>(optimizer.batch_offset()), stop);
-    if (!scores.ok()) return scores.error();
-    optimizer.Tell(scores.value());
-    generation_scores.insert(generation_scores.end(), scores.value().begin(), scores.value().end());
+    auto batch = RunBatch(optimizer, pool, objective, job_seed, budget, stop);
+    if (!batch.ok()) return batch.error();
+    if (batch.value().genomes.empty()) break;
+    const int64_t generation = batch.value().generation;
+    generation_scores.insert(generation_scores.end(), batch.value().scores.begin(),
+                             batch.value().scores.end());
     if (optimizer.generation() == generation) continue;
 
     // A generation is complete: its statistics, then the callback.
-    GenerationStats stats =
-        ComputeStats(generation, optimizer.evaluations(), generation_scores, optimizer.best().score);
+    GenerationStats stats = ComputeStats(generation, optimizer, generation_scores);
     const auto now = std::chrono::steady_clock::now();
     stats.wall_s = std::chrono::duration<double>(now - started).count();
     started = now;

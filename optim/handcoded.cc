@@ -3,8 +3,9 @@
 // of phases) belongs to the caller (sim::HandcodedGenomeToPolicy); here the algorithm only walks the grid.
 //
 // Grid points are numbered row-major (the first axis varies slowest); point p has, on axis a with r_a
-// values, index i_a and gene (i_a + 0.5) / r_a. Generation g asks points [g * samples, (g + 1) * samples)
-// (the last batch may be shorter); the algorithm is exhausted when every point was asked once. There is
+// values, index i_a and gene (i_a + 0.5) / r_a. Each generation asks the next `samples` points after the
+// c told so far, [c, c + samples) (the last batch may be shorter; a truncated Tell leaves the rest to
+// the next generation); the algorithm is exhausted when every point was asked once. There is
 // no randomness, so the saved state is just the envelope.
 #include <algorithm>
 #include <stdexcept>
@@ -18,15 +19,15 @@ namespace {
 
 class Handcoded final : public Optimizer {
  public:
-  Handcoded(const AlgorithmConfig& config, int dimension, uint64_t seed)
-      : Optimizer(config, dimension, seed) {
+  Handcoded(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
+      : Optimizer(config, dimension, seed, problem) {
     total_points_ = 1;
     for (int r : config_.grid) total_points_ *= r;
   }
 
   std::vector<Genome> Ask() override {
     std::vector<Genome> batch;
-    const int64_t first = generation_ * config_.samples;
+    const int64_t first = candidates_;
     const int64_t end = std::min<int64_t>(total_points_, first + config_.samples);
     for (int64_t p = first; p < end; ++p) batch.push_back(GridPoint(p));
     return batch;
@@ -34,19 +35,19 @@ class Handcoded final : public Optimizer {
 
   void Tell(std::span<const double> scores) override {
     const std::vector<Genome> batch = Ask();
-    OPTIM_DEMAND(scores.size() == batch.size());
-    if (batch.empty()) return;
+    OPTIM_DEMAND(scores.size() <= batch.size());
+    if (scores.empty()) return;
     RecordScores(batch, scores);
     ++generation_;
   }
 
-  bool exhausted() const override { return generation_ * config_.samples >= total_points_; }
+  bool exhausted() const override { return candidates_ >= total_points_; }
 
   nlohmann::json Save() const override { return SaveEnvelope(nlohmann::json::object()); }
 
   nlohmann::json population() const override {
     nlohmann::json members = nlohmann::json::array();
-    const int64_t first = generation_ * config_.samples;
+    const int64_t first = candidates_;
     const int64_t end = std::min<int64_t>(total_points_, first + config_.samples);
     for (int64_t p = first; p < end; ++p) members.push_back(MemberView(GridPoint(p), -HUGE_VAL, 0));
     return {{"algorithm", "handcoded"},
@@ -60,10 +61,8 @@ class Handcoded final : public Optimizer {
   // Restores the envelope; throws std::invalid_argument when its counters disagree.
   void LoadState(const nlohmann::json& saved) {
     LoadProgress(saved);
-    if (evaluations_ != std::min<int64_t>(total_points_, generation_ * config_.samples) ||
-        (generation_ - 1) * config_.samples >= total_points_) {
-      throw std::invalid_argument("evaluations and generation do not match the grid");
-    }
+    CheckCandidateCount(config_.samples);
+    if (candidates_ > total_points_) throw std::invalid_argument("more candidates than grid points");
   }
 
  private:
@@ -83,13 +82,14 @@ class Handcoded final : public Optimizer {
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed) {
-  return std::make_unique<Handcoded>(config, dimension, seed);
+std::unique_ptr<Optimizer> MakeHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                         const Problem& problem) {
+  return std::make_unique<Handcoded>(config, dimension, seed, problem);
 }
 
 Result<std::unique_ptr<Optimizer>> LoadHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                                 const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<Handcoded>(config, dimension, seed);
+                                                 const Problem& problem, const nlohmann::json& saved) {
+  auto optimizer = std::make_unique<Handcoded>(config, dimension, seed, problem);
   optimizer->LoadState(saved);
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }

@@ -149,4 +149,11 @@ std::vector<double> ClipToBox(std::span<const double> genes) {
   return out;
 }
 
+double WrapUnit(double x) {
+  if (!std::isfinite(x)) return 0.0;
+  const double wrapped = x - std::floor(x);
+  // x - floor(x) rounds up to 1 for tiny negative x.
+  return wrapped < 1.0 ? wrapped : 0.0;
+}
+
 }  // namespace optim::internal

@@ -75,4 +75,8 @@ bool BitEqual(std::span<const double> a, std::span<const double> b);
 // Clips every gene to [0, 1].
 std::vector<double> ClipToBox(std::span<const double> genes);
 
+// x mod 1, in [0, 1): a periodic gene (a phase) moved past either end of the box comes back at the
+// other. Non-finite x is returned as 0.
+double WrapUnit(double x);
+
 }  // namespace optim::internal

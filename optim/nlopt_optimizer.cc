@@ -66,13 +66,16 @@ struct Record {
 class NloptOptimizer final : public Optimizer {
  public:
   // A fresh run (no records) or the replay of `records`; starts the worker thread.
-  NloptOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed, std::vector<Record> records)
-      : Optimizer(config, dimension, seed), records_(std::move(records)), replay_count_(records_.size()) {
+  NloptOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem,
+                 std::vector<Record> records)
+      : Optimizer(config, dimension, seed, problem),
+        records_(std::move(records)),
+        replay_count_(records_.size()) {
     // Progress as the recorded run had it.
     for (const Record& record : records_) {
       const Genome genome = ClipToBox(record.x);
       RecordScores(std::span<const Genome>(&genome, 1), std::span<const double>(&record.score, 1));
-      generation_ = evaluations_ / config_.samples;
+      generation_ = candidates_ / config_.samples;
     }
     worker_ = std::thread([this] { WorkerMain(); });
   }
@@ -110,8 +113,11 @@ class NloptOptimizer final : public Optimizer {
     }
     cv_.notify_all();
     RecordScores(std::span<const Genome>(&genome, 1), scores);
-    generation_ = evaluations_ / config_.samples;
+    generation_ = candidates_ / config_.samples;
   }
+
+  // Restores the re-evaluation progress of a saved state (replay recomputes everything else).
+  void RestoreReevaluations(const nlohmann::json& saved) { LoadReevaluationProgress(saved); }
 
   nlohmann::json Save() const override {
     nlohmann::json records = nlohmann::json::array();
@@ -143,7 +149,7 @@ class NloptOptimizer final : public Optimizer {
     return view;
   }
 
-  int64_t batch_offset() const override { return evaluations_ % config_.samples; }
+  int64_t batch_offset() const override { return candidates_ % config_.samples; }
 
   bool exhausted() const override {
     std::unique_lock lock(mu_);
@@ -272,12 +278,13 @@ class NloptOptimizer final : public Optimizer {
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed) {
-  return std::make_unique<NloptOptimizer>(config, dimension, seed, std::vector<Record>{});
+std::unique_ptr<Optimizer> MakeNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                     const Problem& problem) {
+  return std::make_unique<NloptOptimizer>(config, dimension, seed, problem, std::vector<Record>{});
 }
 
 Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const nlohmann::json& saved) {
+                                             const Problem& problem, const nlohmann::json& saved) {
   // The recorded evaluations.
   const auto& list = saved.at("state").at("records");
   if (!list.is_array()) return InvalidState("state.records", "must be an array");
@@ -299,7 +306,7 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
   }
 
   // Replay them and check the envelope against the replayed progress.
-  auto optimizer = std::make_unique<NloptOptimizer>(config, dimension, seed, std::move(records));
+  auto optimizer = std::make_unique<NloptOptimizer>(config, dimension, seed, problem, std::move(records));
   if (auto error = optimizer->ReplayResult()) return *error;
   const nlohmann::json replayed = optimizer->Save();
   for (const char* key : {"generation", "evaluations", "best"}) {
@@ -307,6 +314,7 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
       return InvalidState(key, "does not match the recorded evaluations");
     }
   }
+  optimizer->RestoreReevaluations(saved);
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }
 

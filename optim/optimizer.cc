@@ -1,36 +1,129 @@
 #include "optim/optimizer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <exception>
+#include <limits>
+#include <stdexcept>
 #include <string>
 
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
+#include "optim/rng.h"
 
 namespace optim {
 
-Optimizer::Optimizer(AlgorithmConfig config, int dimension, uint64_t seed)
-    : config_(std::move(config)), dimension_(dimension), seed_(seed) {}
+void to_json(nlohmann::json& j, const Problem& problem) {
+  j = nlohmann::json{{"noisy", problem.noisy}, {"periodic_genes", problem.periodic_genes}};
+}
+
+void from_json(const nlohmann::json& j, Problem& problem) {
+  problem = Problem{};
+  if (!j.is_object()) throw std::invalid_argument("problem must be an object");
+  if (j.contains("noisy")) problem.noisy = j.at("noisy").get<bool>();
+  if (j.contains("periodic_genes")) problem.periodic_genes = j.at("periodic_genes").get<std::vector<int>>();
+}
+
+namespace {
+
+// The re-evaluation stream of candidate `index` of generation `generation` (a domain of its own).
+constexpr uint64_t kReevaluationStreamDomain = 7;
+
+nlohmann::json BestToJson(const Best& best) {
+  return nlohmann::json{{"genome", best.genome},
+                        {"score", internal::ScoreToJson(best.score)},
+                        {"generation", best.generation},
+                        {"training_score", internal::ScoreToJson(best.training_score)},
+                        {"reevaluation_seeds", best.reevaluation_seeds},
+                        {"reevaluation_sd", best.reevaluation_sd}};
+}
+
+Best BestFromJson(const nlohmann::json& j, int dimension) {
+  Best best;
+  best.score = internal::ScoreFromJson(j.at("score"));
+  best.generation = j.at("generation").get<int64_t>();
+  const auto& genome = j.at("genome");
+  best.genome = genome.empty() ? Genome{} : internal::GenesFromJson(genome, static_cast<size_t>(dimension));
+  best.training_score =
+      j.contains("training_score") ? internal::ScoreFromJson(j["training_score"]) : best.score;
+  best.reevaluation_seeds = j.value("reevaluation_seeds", int64_t{0});
+  best.reevaluation_sd = j.value("reevaluation_sd", 0.0);
+  return best;
+}
+
+}  // namespace
+
+Optimizer::Optimizer(AlgorithmConfig config, int dimension, uint64_t seed, Problem problem)
+    : config_(std::move(config)), dimension_(dimension), seed_(seed), problem_(std::move(problem)) {
+  periodic_mask_.assign(static_cast<size_t>(dimension_), 0);
+  for (int gene : problem_.periodic_genes) {
+    OPTIM_DEMAND(gene >= 0 && gene < dimension_);
+    periodic_mask_[static_cast<size_t>(gene)] = 1;
+  }
+}
 
 Optimizer::~Optimizer() = default;
 
 bool Optimizer::Done(const Budget& budget) const {
   if (budget.generations && generation() >= *budget.generations) return true;
-  if (budget.evaluations && evaluations() >= *budget.evaluations) return true;
+  if (CandidatesLeft(budget) == 0) return true;
   return exhausted() || failure().has_value();
 }
 
+int64_t Optimizer::CandidatesLeft(const Budget& budget) const {
+  if (!budget.evaluations) return std::numeric_limits<int64_t>::max();
+  return std::max<int64_t>(0, (*budget.evaluations - evaluations_) / config_.repeats);
+}
+
 void Optimizer::RecordScores(std::span<const Genome> genomes, std::span<const double> scores) {
-  OPTIM_DEMAND(genomes.size() == scores.size());
+  OPTIM_DEMAND(scores.size() <= genomes.size());
+  const bool reevaluate = problem_.noisy && config_.reeval > 0;
   for (size_t i = 0; i < scores.size(); ++i) {
     const double score = internal::SanitizeScore(scores[i]);
     if (score > best_.score) {
-      best_.score = score;
-      best_.genome = genomes[i];
-      best_.generation = generation_;
+      best_ = Best{genomes[i], score, generation_, score, 0, 0.0};
+      // A new luckiest draw: re-evaluate it before it may be reported (the last one of this Tell).
+      if (reevaluate) {
+        const auto index = static_cast<uint64_t>(batch_offset()) + i;
+        pending_ = ReevaluationRequest{
+            genomes[i], DerivedSeed(kReevaluationStreamDomain, static_cast<uint64_t>(generation_), index)};
+      }
     }
   }
-  evaluations_ += static_cast<int64_t>(scores.size());
+  candidates_ += static_cast<int64_t>(scores.size());
+  evaluations_ += static_cast<int64_t>(scores.size()) * config_.repeats;
+}
+
+void Optimizer::TellReevaluation(std::span<const double> scores) {
+  OPTIM_DEMAND(pending_.has_value() && scores.size() == static_cast<size_t>(config_.reeval));
+  // Mean and sample standard deviation, summed in seed order.
+  double sum = 0.0;
+  for (double s : scores) sum += internal::SanitizeScore(s);
+  const double n = static_cast<double>(scores.size());
+  const double mean = sum / n;
+  double squares = 0.0;
+  for (double s : scores)
+    squares += (internal::SanitizeScore(s) - mean) * (internal::SanitizeScore(s) - mean);
+  const double sd = scores.size() > 1 ? std::sqrt(squares / (n - 1.0)) : 0.0;
+  reevaluations_ += static_cast<int64_t>(scores.size());
+  // The candidate is best_ as told (a later Tell cannot come before this call).
+  if (mean > reported_.score) {
+    reported_ = Best{pending_->genome,
+                     mean,
+                     best_.generation,
+                     best_.score,
+                     static_cast<int64_t>(scores.size()),
+                     std::isfinite(sd) ? sd : 0.0};
+  }
+  pending_.reset();
+}
+
+Genome Optimizer::IntoBox(std::span<const double> genome) const {
+  Genome out(genome.begin(), genome.end());
+  for (size_t i = 0; i < out.size(); ++i) {
+    out[i] = periodic_mask_[i] ? internal::WrapUnit(out[i]) : std::clamp(out[i], 0.0, 1.0);
+  }
+  return out;
 }
 
 nlohmann::json Optimizer::SaveEnvelope(nlohmann::json state) const {
@@ -38,24 +131,58 @@ nlohmann::json Optimizer::SaveEnvelope(nlohmann::json state) const {
                         {"algorithm", ToJson(config_)},
                         {"dimension", dimension_},
                         {"seed", seed_},
+                        {"problem", problem_},
                         {"generation", generation_},
                         {"evaluations", evaluations_},
+                        {"candidates", candidates_},
+                        {"reevaluations", reevaluations_},
                         {"best",
                          {{"genome", best_.genome},
                           {"score", internal::ScoreToJson(best_.score)},
                           {"generation", best_.generation}}},
+                        {"reported_best", BestToJson(reported_)},
+                        {"pending_reevaluation",
+                         pending_ ? nlohmann::json{{"genome", pending_->genome}, {"stream", pending_->stream}}
+                                  : nlohmann::json(nullptr)},
                         {"state", std::move(state)}};
 }
 
 void Optimizer::LoadProgress(const nlohmann::json& saved) {
   generation_ = saved.at("generation").get<int64_t>();
   evaluations_ = saved.at("evaluations").get<int64_t>();
-  if (generation_ < 0 || evaluations_ < 0) throw std::invalid_argument("negative generation or evaluations");
-  const auto& best = saved.at("best");
-  best_.score = internal::ScoreFromJson(best.at("score"));
-  best_.generation = best.at("generation").get<int64_t>();
-  const auto& genome = best.at("genome");
-  best_.genome = genome.empty() ? Genome{} : internal::GenesFromJson(genome, static_cast<size_t>(dimension_));
+  // States saved before episodes were counted hold candidates in "evaluations".
+  if (!saved.contains("candidates")) {
+    candidates_ = evaluations_;
+    evaluations_ = candidates_ * config_.repeats;
+  } else {
+    candidates_ = saved["candidates"].get<int64_t>();
+  }
+  if (generation_ < 0 || evaluations_ < 0 || candidates_ < 0)
+    throw std::invalid_argument("negative generation, evaluations or candidates");
+  if (evaluations_ != candidates_ * config_.repeats)
+    throw std::invalid_argument("evaluations must be candidates x repeats");
+  best_ = BestFromJson(saved.at("best"), dimension_);
+  LoadReevaluationProgress(saved);
+}
+
+void Optimizer::CheckCandidateCount(int64_t per_generation) const {
+  if (candidates_ < generation_ || candidates_ > generation_ * per_generation) {
+    throw std::invalid_argument("candidates must be between generation and generation x " +
+                                std::to_string(per_generation));
+  }
+}
+
+void Optimizer::LoadReevaluationProgress(const nlohmann::json& saved) {
+  reevaluations_ = saved.value("reevaluations", int64_t{0});
+  if (reevaluations_ < 0) throw std::invalid_argument("negative reevaluations");
+  reported_ = saved.contains("reported_best") ? BestFromJson(saved["reported_best"], dimension_) : Best{};
+  pending_.reset();
+  if (saved.contains("pending_reevaluation") && !saved["pending_reevaluation"].is_null()) {
+    const auto& pending = saved["pending_reevaluation"];
+    pending_ =
+        ReevaluationRequest{internal::GenesFromJson(pending.at("genome"), static_cast<size_t>(dimension_)),
+                            pending.at("stream").get<uint64_t>()};
+  }
 }
 
 namespace {
@@ -99,16 +226,29 @@ std::optional<Error> CheckDimension(const AlgorithmConfig& config, int dimension
 
 }  // namespace
 
-Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, int dimension,
-                                                 uint64_t seed) {
+// Checks the periodic genes against the dimension.
+std::optional<Error> CheckProblem(const Problem& problem, int dimension) {
+  for (size_t i = 0; i < problem.periodic_genes.size(); ++i) {
+    const int gene = problem.periodic_genes[i];
+    if (gene < 0 || gene >= dimension || (i > 0 && gene <= problem.periodic_genes[i - 1])) {
+      return InvalidField("problem.periodic_genes", "must be distinct, increasing gene indices in [0, " +
+                                                        std::to_string(dimension) + ")");
+    }
+  }
+  return std::nullopt;
+}
+
+Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                                 const Problem& problem) {
   if (auto error = CheckDimension(config, dimension)) return *error;
+  if (auto error = CheckProblem(problem, dimension)) return *error;
   const std::string& name = config.name;
-  if (name == "random") return internal::MakeRandomSearch(config, dimension, seed);
-  if (name == "centralized") return internal::MakeCentralized(config, dimension, seed);
-  if (name == "ccea") return internal::MakeCcea(config, dimension, seed);
-  if (name == "handcoded") return internal::MakeHandcoded(config, dimension, seed);
-  if (name == "nlopt") return internal::MakeNlopt(config, dimension, seed);
-  if (name == "cmaes") return internal::MakeCmaes(config, dimension, seed);
+  if (name == "random") return internal::MakeRandomSearch(config, dimension, seed, problem);
+  if (name == "centralized") return internal::MakeCentralized(config, dimension, seed, problem);
+  if (name == "ccea") return internal::MakeCcea(config, dimension, seed, problem);
+  if (name == "handcoded") return internal::MakeHandcoded(config, dimension, seed, problem);
+  if (name == "nlopt") return internal::MakeNlopt(config, dimension, seed, problem);
+  if (name == "cmaes") return internal::MakeCmaes(config, dimension, seed, problem);
   return InvalidField("algorithm.name", "unknown algorithm '" + name + "'");
 }
 
@@ -126,16 +266,18 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved) {
     const int dimension = saved.at("dimension").get<int>();
     const uint64_t seed = saved.at("seed").get<uint64_t>();
     if (auto error = CheckDimension(*config, dimension)) return *error;
+    const Problem problem = saved.contains("problem") ? saved["problem"].get<Problem>() : Problem{};
+    if (auto error = CheckProblem(problem, dimension)) return *error;
     if (!saved.contains("state") || !saved["state"].is_object()) return InvalidState("state", "missing");
 
     // The algorithm's own state.
     const std::string& name = config->name;
-    if (name == "random") return internal::LoadRandomSearch(*config, dimension, seed, saved);
-    if (name == "centralized") return internal::LoadCentralized(*config, dimension, seed, saved);
-    if (name == "ccea") return internal::LoadCcea(*config, dimension, seed, saved);
-    if (name == "handcoded") return internal::LoadHandcoded(*config, dimension, seed, saved);
-    if (name == "nlopt") return internal::LoadNlopt(*config, dimension, seed, saved);
-    if (name == "cmaes") return internal::LoadCmaes(*config, dimension, seed, saved);
+    if (name == "random") return internal::LoadRandomSearch(*config, dimension, seed, problem, saved);
+    if (name == "centralized") return internal::LoadCentralized(*config, dimension, seed, problem, saved);
+    if (name == "ccea") return internal::LoadCcea(*config, dimension, seed, problem, saved);
+    if (name == "handcoded") return internal::LoadHandcoded(*config, dimension, seed, problem, saved);
+    if (name == "nlopt") return internal::LoadNlopt(*config, dimension, seed, problem, saved);
+    if (name == "cmaes") return internal::LoadCmaes(*config, dimension, seed, problem, saved);
     return InvalidField("algorithm.name", "unknown algorithm '" + name + "'");
   } catch (const std::exception& e) {
     return InvalidState("state", std::string("malformed saved state: ") + e.what());
@@ -144,9 +286,14 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved) {
 
 namespace internal {
 
-void MutateGenes(std::span<double> genes, double scale, double rate, Rng& rng) {
-  for (double& gene : genes) {
-    if (rate >= 1.0 || rng.Uniform() < rate) gene = std::clamp(gene + rng.Uniform(-scale, scale), 0.0, 1.0);
+void MutateGenes(std::span<double> genes, std::span<const char> periodic, double scale, double rate,
+                 Rng& rng) {
+  OPTIM_DEMAND(periodic.size() == genes.size());
+  for (size_t i = 0; i < genes.size(); ++i) {
+    if (rate >= 1.0 || rng.Uniform() < rate) {
+      const double moved = genes[i] + rng.Uniform(-scale, scale);
+      genes[i] = periodic[i] ? WrapUnit(moved) : std::clamp(moved, 0.0, 1.0);
+    }
   }
 }
 

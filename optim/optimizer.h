@@ -27,13 +27,45 @@ namespace optim {
 // A normalised genome: every gene in [0, 1]. Its meaning (a policy) belongs to the caller.
 using Genome = std::vector<double>;
 
-// The best genome ever told and its score. Before any Tell, `genome` is empty, `score` is -infinity and
+// What an optimiser knows of its objective besides the box, given by the caller (the daemon derives it
+// from the job's condition and the genome layout) and saved with the state.
+struct Problem {
+  // Whether two evaluations of one genome can differ (actuation noise or start jitter). Then centralized
+  // re-evaluates its survivors (averaging their scores) and the reported best is ranked by its
+  // re-evaluated mean (see Optimizer::pending_reevaluation); otherwise repeats would be bit-identical.
+  bool noisy = false;
+  // Genes that wrap around (a phase): 0 and 1 are the same point, so mutation and sampling take them
+  // mod 1 instead of clipping them to [0, 1]. Sorted, distinct, each in [0, dimension).
+  std::vector<int> periodic_genes;
+};
+
+// {"noisy", "periodic_genes"}.
+void to_json(nlohmann::json& j, const Problem& problem);
+// Throws std::exception on a malformed object; missing keys keep the defaults.
+void from_json(const nlohmann::json& j, Problem& problem);
+
+// The best genome and its score. Before any Tell, `genome` is empty, `score` is -infinity and
 // `generation` is -1. Ties keep the earliest.
 struct Best {
   Genome genome;
+  // The score it is ranked by: the score told (one episode, or the mean of `repeats`), or for the
+  // reported best of a noisy problem the mean of its re-evaluations.
   double score = -HUGE_VAL;
   // The generation in which it was evaluated.
   int64_t generation = -1;
+  // The score told during the run (equal to `score` when it was not re-evaluated).
+  double training_score = -HUGE_VAL;
+  // The re-evaluation behind `score`: its number of episodes (0 when not re-evaluated) and their sample
+  // standard deviation.
+  int64_t reevaluation_seeds = 0;
+  double reevaluation_sd = 0.0;
+};
+
+// A genome to re-evaluate before it may be reported (noisy problems): `reeval` episodes seeded
+// ReevaluationSeed(job seed, stream, i), i = 0..reeval-1.
+struct ReevaluationRequest {
+  Genome genome;
+  uint64_t stream = 0;
 };
 
 // The version of the Save() format; Load() rejects others.
@@ -51,11 +83,16 @@ class Optimizer {
   // The batch of genomes to evaluate in the current generation. Calling Ask again before Tell returns
   // the same batch (Ask does not change the state). Empty only when exhausted() or failure().
   virtual std::vector<Genome> Ask() = 0;
-  // Takes the scores of the current batch, in Ask()'s order, and advances. Precondition:
-  // scores.size() == Ask().size().
+  // Takes the scores of the current batch, in Ask()'s order, and advances. The scores may cover only a
+  // prefix of the batch (the last, truncated generation of an evaluations budget, see CandidatesLeft):
+  // the candidates past it count as never evaluated (centralized and ccea: their members keep their
+  // previous fitness; cmaes: the distribution is not updated; handcoded: the grid goes on from the first
+  // point not told). Precondition: 1 <= scores.size() <= Ask().size().
   virtual void Tell(std::span<const double> scores) = 0;
   // The complete state: {"schema_version", "algorithm" (ToJson of the config), "dimension", "seed",
-  // "generation", "evaluations", "best": {"genome", "score", "generation"}, "state": {...}}. Scores that
+  // "problem", "generation", "evaluations", "candidates", "reevaluations", "best": {"genome", "score",
+  // "generation"}, "reported_best" (the same plus "training_score", "reevaluation_seeds",
+  // "reevaluation_sd"), "pending_reevaluation" (null or {"genome", "stream"}), "state": {...}}. Scores that
   // are not finite are stored as the strings "inf", "-inf", "nan". Valid at any point, also between Ask
   // and Tell and (nlopt) inside a generation. Its size is bounded by the configuration, except for nlopt,
   // whose state is every evaluation so far (dimension + 1 numbers each).
@@ -73,46 +110,91 @@ class Optimizer {
   // Why the optimiser cannot go on (nlopt: a replayed point mismatched, or NLopt failed), if it cannot.
   virtual std::optional<Error> failure() const { return std::nullopt; }
 
-  // Whether a run should stop: the budget is spent (generation() >= generations or evaluations() >=
-  // evaluations), or exhausted(), or failure().
+  // Whether a run should stop: the budget is spent (generation() >= generations, or not one more
+  // candidate fits: CandidatesLeft(budget) == 0), or exhausted(), or failure().
   bool Done(const Budget& budget) const;
+  // How many candidates of the next batch the budget allows: with an evaluations budget E,
+  // (E - evaluations()) / repeats (rounded down), else unlimited (INT64_MAX). The driver evaluates only
+  // that prefix of the batch and tells it, so that evaluations() never exceeds E.
+  int64_t CandidatesLeft(const Budget& budget) const;
 
-  // The best genome and score ever told.
+  // The best genome and score ever told (by its told score: under noise, its luckiest draw).
   const Best& best() const { return best_; }
-  // Generations completed (for nlopt: evaluations / samples).
+  // The best to report. For a noisy problem with reeval > 0: every candidate that beat best() when told
+  // was re-evaluated (pending_reevaluation), and this is the one with the highest re-evaluated mean
+  // (ties keep the earliest); otherwise it is best().
+  const Best& reported_best() const { return problem_.noisy && config_.reeval > 0 ? reported_ : best_; }
+  // The candidate that beat best() in the last Tell and awaits its re-evaluation (noisy problems with
+  // reeval > 0 only). Its stream is a hash of (generation, index of the candidate in its
+  // generation). The driver evaluates it and calls TellReevaluation before the next Ask.
+  const std::optional<ReevaluationRequest>& pending_reevaluation() const { return pending_; }
+  // Takes the `reeval` scores of pending_reevaluation(), counts them as reevaluations() and ranks their
+  // mean against reported_best(). Precondition: pending_reevaluation() and scores.size() == reeval.
+  void TellReevaluation(std::span<const double> scores);
+  // Generations completed (for nlopt: candidates / samples).
   int64_t generation() const { return generation_; }
-  // Scores told so far (one per candidate, whatever `repeats` is).
+  // Simulated episodes told so far: every candidate counts `repeats` times. Re-evaluations are not
+  // included (see reevaluations()) and do not count against a budget.
   int64_t evaluations() const { return evaluations_; }
+  // Candidates told so far (evaluations() / repeats).
+  int64_t candidates() const { return candidates_; }
+  // Episodes spent re-evaluating candidates for the reported best (pending_reevaluation).
+  int64_t reevaluations() const { return reevaluations_; }
+  // What the optimiser knows of its objective.
+  const Problem& problem() const { return problem_; }
   // The configuration, dimension and seed the optimiser was made with.
   const AlgorithmConfig& config() const { return config_; }
   int dimension() const { return dimension_; }
   uint64_t seed() const { return seed_; }
 
  protected:
-  Optimizer(AlgorithmConfig config, int dimension, uint64_t seed);
+  Optimizer(AlgorithmConfig config, int dimension, uint64_t seed, Problem problem);
 
-  // Counts `scores` as evaluations of `genomes` and updates best() (strictly better replaces).
+  // Counts `scores` as evaluations of the first scores.size() `genomes` (repeats each), updates best()
+  // (strictly better replaces) and, for a noisy problem, asks for the re-evaluation of a new best.
   void RecordScores(std::span<const Genome> genomes, std::span<const double> scores);
+  // Genes of `genome` into the box: periodic genes mod 1, the others clipped to [0, 1].
+  Genome IntoBox(std::span<const double> genome) const;
+  // Whether gene i is periodic (one entry per gene).
+  const std::vector<char>& periodic_mask() const { return periodic_mask_; }
   // The envelope of Save() around an algorithm's own `state`.
   nlohmann::json SaveEnvelope(nlohmann::json state) const;
-  // Restores generation, evaluations and best from a Save() envelope. Throws std::exception on a
-  // malformed envelope.
+  // Restores generation, evaluations, candidates, best and the re-evaluation progress from a Save()
+  // envelope (states saved before candidates and reevaluations existed get candidates = evaluations and
+  // no re-evaluations). Throws std::exception on a malformed envelope.
   void LoadProgress(const nlohmann::json& saved);
+  // Throws std::invalid_argument unless generation() <= candidates() <= generation() x per_generation
+  // (every generation told 1 to per_generation candidates).
+  void CheckCandidateCount(int64_t per_generation) const;
+  // Restores only the re-evaluation progress (reported best, pending request, count); nlopt replays the
+  // rest.
+  void LoadReevaluationProgress(const nlohmann::json& saved);
 
   AlgorithmConfig config_;
   int dimension_;
   uint64_t seed_;
   int64_t generation_ = 0;
   int64_t evaluations_ = 0;
+  int64_t candidates_ = 0;
+  int64_t reevaluations_ = 0;
   Best best_;
+
+ private:
+  Problem problem_;
+  std::vector<char> periodic_mask_;
+  Best reported_;
+  std::optional<ReevaluationRequest> pending_;
 };
 
-// Makes a fresh optimiser for genomes of `dimension` genes, seeded with `seed` (the job seed). Errors:
+// Makes a fresh optimiser for genomes of `dimension` genes, seeded with `seed` (the job seed), for
+// `problem` (default: deterministic, no periodic genes). Errors: a periodic gene outside
+// [0, dimension) or out of order (field "problem.periodic_genes"),
 // a dimension outside [1, kMaxDimension] (field "dimension"), one that does not match
 // RequiredDimension(config) (field "algorithm.agents" or "algorithm.grid"), or a state that would exceed
 // kMaxGenesInFlight ("algorithm.population" / "algorithm.samples"), or for cmaes and nlopt a dimension
 // above kMaxMatrixDimension ("dimension").
-Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed);
+Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                                 const Problem& problem = {});
 
 // Rebuilds an optimiser from Save()'s JSON (also after a dump/parse round trip); it continues exactly as
 // the saved one would have. Errors: "invalid_state" for a malformed or inconsistent state (field

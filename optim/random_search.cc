@@ -13,8 +13,8 @@ namespace {
 
 class RandomSearch final : public Optimizer {
  public:
-  RandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed)
-      : Optimizer(config, dimension, seed) {}
+  RandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
+      : Optimizer(config, dimension, seed, problem) {}
 
   std::vector<Genome> Ask() override {
     Rng rng(DerivedSeed(kRandomDomain, seed_, static_cast<uint64_t>(generation_)));
@@ -25,7 +25,7 @@ class RandomSearch final : public Optimizer {
   }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(scores.size() == static_cast<size_t>(config_.samples));
+    OPTIM_DEMAND(!scores.empty() && scores.size() <= static_cast<size_t>(config_.samples));
     const std::vector<Genome> batch = Ask();
     RecordScores(batch, scores);
     ++generation_;
@@ -48,21 +48,21 @@ class RandomSearch final : public Optimizer {
   // Restores the envelope; throws std::invalid_argument when its counters disagree.
   void LoadState(const nlohmann::json& saved) {
     LoadProgress(saved);
-    if (evaluations_ != generation_ * config_.samples) {
-      throw std::invalid_argument("evaluations must be generation x samples");
-    }
+    CheckCandidateCount(config_.samples);
   }
 };
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeRandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed) {
-  return std::make_unique<RandomSearch>(config, dimension, seed);
+std::unique_ptr<Optimizer> MakeRandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed,
+                                            const Problem& problem) {
+  return std::make_unique<RandomSearch>(config, dimension, seed, problem);
 }
 
 Result<std::unique_ptr<Optimizer>> LoadRandomSearch(const AlgorithmConfig& config, int dimension,
-                                                    uint64_t seed, const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<RandomSearch>(config, dimension, seed);
+                                                    uint64_t seed, const Problem& problem,
+                                                    const nlohmann::json& saved) {
+  auto optimizer = std::make_unique<RandomSearch>(config, dimension, seed, problem);
   optimizer->LoadState(saved);
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }

@@ -41,8 +41,18 @@ sim::Policy ToPolicy(const optim::AlgorithmConfig& config, std::span<const doubl
                                     : sim::GenomeToPolicy(genome, robot);
 }
 
-// A condition is noisy when two evaluations of one policy can differ.
-bool Noisy(const sim::Condition& condition) { return condition.noise > 0 || condition.start_jitter_m > 0; }
+// What the optimiser knows of the simulated objective: noisy when two evaluations of one policy can differ
+// (actuation noise or start jitter), and the phase gene of every cable (gene 4i+3) wraps around. The
+// hand-coded reduced genome has no phase gene (and is walked as a grid).
+optim::Problem SimProblem(const optim::AlgorithmConfig& config, const sim::Condition& condition) {
+  optim::Problem problem;
+  problem.noisy = condition.noise > 0 || condition.start_jitter_m > 0;
+  if (config.name != "handcoded") {
+    for (int cable = 0; cable < sim::kNumCables; ++cable)
+      problem.periodic_genes.push_back(cable * sim::kGenesPerCable + 3);
+  }
+  return problem;
+}
 
 }  // namespace
 
@@ -189,9 +199,10 @@ Expected<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, Evaluation
       return error;
     }
     impl->optimizer = std::move(loaded).value();
-    impl->reported_best_score = impl->optimizer->best().score;
+    impl->reported_best_score = impl->optimizer->reported_best().score;
   } else {
-    auto made = optim::MakeOptimizer(impl->config, GenomeSize(impl->config), spec.seed);
+    auto made = optim::MakeOptimizer(impl->config, GenomeSize(impl->config), spec.seed,
+                                     SimProblem(impl->config, spec.condition));
     if (!made) return InvalidField(made.error().field, made.error().message);
     impl->optimizer = std::move(made).value();
   }
@@ -218,35 +229,31 @@ Expected<GenerationResult> JobRun::Step() {
   const bool per_point = run.config.name == "nlopt";
   const optim::Objective objective = run.Objective();
 
-  // Ask/evaluate/tell until the generation is complete: one round for batch algorithms, `samples`
-  // single points for NLopt (whose generation is a block of consecutive evaluations), as
-  // optim::RunGenerations does.
+  // Batches until the generation is complete: one for batch algorithms, `samples` single points for
+  // NLopt (whose generation is a block of consecutive evaluations), as optim::RunGenerations does; the
+  // last batch of an evaluations budget is cut to fit, and a new best under noise is re-evaluated.
   GenerationResult result;
   std::vector<double> scores;
   while (optimizer.generation() == generation && !optimizer.Done(run.budget)) {
-    const std::vector<optim::Genome> batch = optimizer.Ask();
-    if (batch.empty()) break;
-    const int64_t offset = optimizer.batch_offset();
-    auto batch_scores = optim::EvaluateBatch(run.pool->impl().pool, objective, batch, run.spec.seed,
-                                             static_cast<uint64_t>(generation), run.config.repeats,
-                                             static_cast<uint64_t>(offset), run.stop);
-    if (!batch_scores) {
-      if (batch_scores.error().code == "cancelled") return Unavailable("stopped");
+    auto batch =
+        optim::RunBatch(optimizer, run.pool->impl().pool, objective, run.spec.seed, run.budget, run.stop);
+    if (!batch) {
+      if (batch.error().code == "cancelled") return Unavailable("stopped");
       ApiError error = Internal();
-      error.detail = "the evaluation failed: " + batch_scores.error().message;
+      error.detail = "the evaluation failed: " + batch.error().message;
       return error;
     }
-    optimizer.Tell(*batch_scores);
+    if (batch->genomes.empty()) break;
     if (per_point) {
-      for (size_t j = 0; j < batch.size(); ++j) {
+      for (size_t j = 0; j < batch->genomes.size(); ++j) {
         const uint64_t index =
-            (static_cast<uint64_t>(offset) + j) * static_cast<uint64_t>(run.config.repeats);
+            (static_cast<uint64_t>(batch->offset) + j) * static_cast<uint64_t>(run.config.repeats);
         result.evaluation_rows.push_back(
-            {offset + static_cast<int64_t>(j), batch[j], (*batch_scores)[j],
+            {batch->offset + static_cast<int64_t>(j), batch->genomes[j], batch->scores[j],
              optim::EvaluationSeed(run.spec.seed, static_cast<uint64_t>(generation), index)});
       }
     }
-    scores.insert(scores.end(), batch_scores->begin(), batch_scores->end());
+    scores.insert(scores.end(), batch->scores.begin(), batch->scores.end());
   }
   if (auto failure = optimizer.failure()) {
     ApiError error = Internal();
@@ -260,10 +267,10 @@ Expected<GenerationResult> JobRun::Step() {
   }
 
   // This generation's statistics, numbered from 1 as the store's history is.
-  const optim::GenerationStats stats =
-      optim::ComputeStats(generation, optimizer.evaluations(), scores, optimizer.best().score);
+  const optim::GenerationStats stats = optim::ComputeStats(generation, optimizer, scores);
   result.generation = generation + 1;
   result.evaluations = stats.evaluations;
+  result.reevaluations = stats.reevaluations;
   result.best_m = stats.best_m;
   result.best_so_far_m = stats.best_so_far_m;
   result.mean_m = stats.mean_m;
@@ -271,29 +278,18 @@ Expected<GenerationResult> JobRun::Step() {
   result.worst_m = stats.worst_m;
   result.checkpoint = optimizer.Save();
 
-  // The best policy when it improved; at the end of a noisy run, re-evaluated on fresh seeds.
-  const optim::Best& best = optimizer.best();
-  const bool improved = !best.genome.empty() && best.score > run.reported_best_score;
-  double reported = best.score;
-  bool reevaluated = false;
-  nlohmann::json reevaluation;
-  if (optimizer.Done(run.budget) && Noisy(run.spec.condition) && run.config.reeval > 0 &&
-      !best.genome.empty()) {
-    auto again = optim::Reevaluate(run.pool->impl().pool, objective, best.genome, run.spec.seed,
-                                   /*stream=*/0, run.config.reeval, run.stop);
-    if (!again) return Unavailable("stopped");
-    reported = again->mean;
-    reevaluation = {{"seeds", again->scores.size()},
-                    {"mean_m", again->mean},
-                    {"sd_m", again->sd},
-                    {"training_fitness_m", best.score}};
-    reevaluated = true;
-  }
-  if (improved || reevaluated) {
-    nlohmann::json policy = run.Policy(best.genome, reported, best.generation + 1);
-    if (reevaluated) policy["reevaluation"] = reevaluation;
+  // The best policy when the reported best improved (under noise: ranked by its re-evaluated mean).
+  const optim::Best& best = optimizer.reported_best();
+  if (!best.genome.empty() && best.score > run.reported_best_score) {
+    nlohmann::json policy = run.Policy(best.genome, best.score, best.generation + 1);
+    if (best.reevaluation_seeds > 0) {
+      policy["reevaluation"] = {{"seeds", best.reevaluation_seeds},
+                                {"mean_m", best.score},
+                                {"sd_m", best.reevaluation_sd},
+                                {"training_fitness_m", best.training_score}};
+    }
     result.best_policy = policy;
-    result.best_fitness_m = reported;
+    result.best_fitness_m = best.score;
     run.reported_best_score = best.score;
   }
 
@@ -343,6 +339,7 @@ Expected<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
     if (!generation) return generation.error();
     history.push_back({{"generation", generation->generation},
                        {"evaluations", generation->evaluations},
+                       {"reevaluations", generation->reevaluations},
                        {"best_m", generation->best_m},
                        {"best_so_far_m", generation->best_so_far_m},
                        {"mean_m", generation->mean_m},

@@ -49,13 +49,14 @@ using ObserveEvaluationFn = std::function<void(double seconds)>;
 
 // What one generation produced, ready for Store::CommitGeneration (the runner) or for printing (the CLI).
 struct GenerationResult {
-  int64_t generation = 0;   // 1 and up (the history's numbering)
-  int64_t evaluations = 0;  // cumulative
+  int64_t generation = 0;     // 1 and up (the history's numbering)
+  int64_t evaluations = 0;    // cumulative simulated episodes, repeats included
+  int64_t reevaluations = 0;  // cumulative episodes re-evaluating new bests (noisy conditions)
   double best_m = 0, best_so_far_m = 0, mean_m = 0, median_m = 0, worst_m = 0;
   double wall_s = 0;
   nlohmann::json checkpoint;  // the optimiser's Save() after this generation
-  // The run's best policy when it improved in this generation (or was re-evaluated at the end): the
-  // policy JSON of §12 without id/job_id/created_at.
+  // The run's reported best policy when it improved in this generation (under noise ranked by its
+  // re-evaluated mean, with a "reevaluation" block): the policy JSON of §12 without id/job_id/created_at.
   std::optional<nlohmann::json> best_policy;
   // This generation's evaluations for NLopt replay (empty for the other algorithms).
   struct Row {
@@ -65,7 +66,7 @@ struct GenerationResult {
     uint64_t seed = 0;
   };
   std::vector<Row> evaluation_rows;
-  std::optional<double> best_fitness_m;  // the reported best (re-evaluated mean when that happened)
+  std::optional<double> best_fitness_m;  // the reported best (re-evaluated mean under noise)
   std::optional<double> eta_s;           // remaining wall time at this generation's pace
 };
 
@@ -86,8 +87,9 @@ class JobRun {
 
   // Whether the budget is spent (or the algorithm has nothing more to ask).
   bool Done() const;
-  // Runs the next generation. When it is the last one and the condition is noisy, the best is
-  // re-evaluated on `reeval` fresh seeds and reported with that mean. Errors: 503 "stopped" when `stop`
+  // Runs the next generation (the last one of an evaluations budget cut to fit). Under a noisy condition
+  // every candidate that beats the best draw so far is re-evaluated on `reeval` fresh seeds and the best
+  // is reported by that mean (docs/algorithms.md). Errors: 503 "stopped" when `stop`
   // was raised (nothing of the generation is kept); 500 when the optimiser fails.
   Expected<GenerationResult> Step();
   // Replaces the budget (POST /v1/jobs/{id}/extend while running); `budget` is normalised.

@@ -108,7 +108,7 @@ TEST(CceaReplaceWorstTest, SurvivorsKeepHistoryAndCopiesClearIt) {
   // mutation_scale 0 the copies' genes equal their sources exactly.
   auto agents = FourMembers();
   Rng rng(1);
-  CceaReplaceWorst(FourMembersKeepTwo(0.0), agents, rng);
+  CceaReplaceWorst(FourMembersKeepTwo(0.0), std::vector<char>(1, 0), agents, rng);
   const auto& members = agents[0];
   EXPECT_EQ(members[2].fitness, 5.0);
   EXPECT_EQ(members[2].history_sum, 10.0);
@@ -128,7 +128,7 @@ TEST(CceaReplaceWorstTest, MutationStaysWithinScaleAndBox) {
   constexpr double kScale = 0.05;
   auto agents = FourMembers();
   Rng rng(2);
-  CceaReplaceWorst(FourMembersKeepTwo(kScale), agents, rng);
+  CceaReplaceWorst(FourMembersKeepTwo(kScale), std::vector<char>(1, 0), agents, rng);
   const auto& members = agents[0];
   EXPECT_LE(std::abs(members[3].genes[0] - 0.30), kScale);
   EXPECT_LE(std::abs(members[1].genes[0] - 0.10), kScale);
@@ -158,7 +158,7 @@ TEST(CceaTellTest, HistoricalFitnessAccumulatesOverGenerationsForSurvivors) {
       for (int a = 0; a < 3; ++a) ++expected_count[a][team[a]];
     }
     const CceaState before = state;
-    state = CceaTell(config, state, scores);
+    state = CceaTell(config, std::vector<char>(6, 0), state, scores);
     for (int a = 0; a < 3; ++a) {
       for (int m = 0; m < 6; ++m) {
         const auto& member = state.agents[a][m];
@@ -194,7 +194,7 @@ TEST(CceaStateTest, JsonRoundTrip) {
   CceaState state = CceaInitialState(config, 8);
   std::vector<double> scores(50);
   for (size_t i = 0; i < scores.size(); ++i) scores[i] = static_cast<double>(i) / 7.0;
-  state = CceaTell(config, state, scores);
+  state = CceaTell(config, std::vector<char>(96, 0), state, scores);
   const nlohmann::json j = state;
   const CceaState loaded = CceaStateFromJson(nlohmann::json::parse(j.dump()), config);
   EXPECT_EQ(nlohmann::json(loaded), j);

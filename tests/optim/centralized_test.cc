@@ -27,10 +27,16 @@ TEST(CentralizedTest, WorstKAreReplacedByCopiesOfTheBestK) {
                    [](const Genome& a, const Genome& b) { return a[0] > b[0]; });
   optimizer->Tell(FirstGene(batch));
   const auto next = optimizer->Ask();
-  ASSERT_EQ(next.size(), 10u);  // reevaluate_survivors: everyone again
+  ASSERT_EQ(next.size(), 5u);  // a deterministic problem: only the copies
   for (int i = 0; i < 5; ++i) {
-    EXPECT_EQ(std::count(next.begin(), next.end(), ranked[i]), 2) << i;
+    EXPECT_EQ(std::count(next.begin(), next.end(), ranked[i]), 1) << i;
   }
+  int copies_in_population = 0;
+  const json view = optimizer->population();
+  for (const auto& member : view["populations"][0]["members"]) {
+    for (int i = 0; i < 5; ++i) copies_in_population += member["genome"].get<Genome>() == ranked[i];
+  }
+  EXPECT_EQ(copies_in_population, 10);
   EXPECT_EQ(optimizer->best().genome, ranked[0]);
   EXPECT_EQ(optimizer->best().score, ranked[0][0]);
   EXPECT_EQ(optimizer->generation(), 1);
@@ -38,12 +44,77 @@ TEST(CentralizedTest, WorstKAreReplacedByCopiesOfTheBestK) {
 }
 
 TEST(CentralizedTest, WithoutReevaluationOnlyTheCopiesAreAsked) {
-  auto optimizer = testing::Make({{"name", "centralized"}, {"reevaluate_survivors", false}}, 4, 2);
+  auto optimizer =
+      testing::Make({{"name", "centralized"}, {"reevaluate_survivors", false}}, 4, 2, Problem{true, {}});
   EXPECT_EQ(optimizer->Ask().size(), 10u);  // generation 0 evaluates everyone
   optimizer->Tell(FirstGene(optimizer->Ask()));
   EXPECT_EQ(optimizer->Ask().size(), 5u);
   optimizer->Tell(FirstGene(optimizer->Ask()));
   EXPECT_EQ(optimizer->evaluations(), 15);
+}
+
+TEST(CentralizedTest, SurvivorsAreReevaluatedOnlyUnderNoiseAndAveraged) {
+  // Deterministic: 10, then 5 per generation. Noisy: 10 every generation, and a survivor's fitness is
+  // the mean of all its scores (history_length counts them).
+  auto plain = testing::Make({{"name", "centralized"}, {"mutation_scale", 0.0}}, 4, 2);
+  plain->Tell(FirstGene(plain->Ask()));
+  EXPECT_EQ(plain->Ask().size(), 5u);
+
+  auto noisy = testing::Make({{"name", "centralized"}, {"mutation_scale", 0.0}}, 4, 2, Problem{true, {}});
+  const auto first = noisy->Ask();
+  noisy->Tell(FirstGene(first));
+  const auto second = noisy->Ask();
+  ASSERT_EQ(second.size(), 10u);
+  // Tell the survivors (those that kept a score; the batch is every member in index order) their first
+  // gene plus 1, so that their mean becomes gene + 0.5, and the copies gene - 1 (so survivors stay).
+  const json before = noisy->population()["populations"][0]["members"];
+  std::vector<double> scores;
+  for (size_t i = 0; i < second.size(); ++i)
+    scores.push_back(second[i][0] + (before[i]["history_length"] == 1 ? 1.0 : -1.0));
+  noisy->Tell(scores);
+  EXPECT_EQ(noisy->evaluations(), 20);
+  const json after_members = noisy->Save()["state"];
+  int survivors = 0;
+  for (size_t i = 0; i < before.size(); ++i) {
+    if (before[i]["history_length"] != 1) continue;  // a fresh copy
+    // A survivor still in place after the second ranking has 2 scores: gene and gene + 1.
+    if (after_members["scored"][i] == 2) {
+      ++survivors;
+      const double gene = before[i]["genome"][0].get<double>();
+      EXPECT_EQ(after_members["score_sum"][i].get<double>(), gene + (gene + 1.0));
+      EXPECT_EQ(noisy->population()["populations"][0]["members"][i]["fitness_m"].get<double>(),
+                (gene + (gene + 1.0)) / 2.0);
+    }
+  }
+  EXPECT_GT(survivors, 0);
+  // With reevaluate_survivors off, even a noisy problem evaluates only the copies.
+  auto off =
+      testing::Make({{"name", "centralized"}, {"reevaluate_survivors", false}}, 4, 2, Problem{true, {}});
+  off->Tell(FirstGene(off->Ask()));
+  EXPECT_EQ(off->Ask().size(), 5u);
+}
+
+TEST(CentralizedTest, PhaseGenesWrapAroundInsteadOfClipping) {
+  // Gene 1 periodic, gene 0 not: mutating many copies of members near the top of the box, the
+  // periodic gene comes back near 0 (never exactly 1), the other piles up at exactly 1.
+  auto optimizer = testing::Make(
+      {{"name", "centralized"}, {"mutation_scale", 0.5}, {"population", 100}, {"survivors", 50}}, 2, 3,
+      Problem{false, {1}});
+  int wrapped = 0, clipped = 0;
+  for (int generation = 0; generation < 5; ++generation) {
+    for (const auto& genome : optimizer->Ask()) {
+      EXPECT_GE(genome[1], 0.0);
+      EXPECT_LT(genome[1], 1.0);
+      clipped += genome[0] == 1.0 || genome[0] == 0.0;
+      wrapped += genome[1] < 0.02 || genome[1] > 0.98;
+    }
+    // Reward both genes near 1 so that parents sit near the top of the box.
+    std::vector<double> scores;
+    for (const auto& genome : optimizer->Ask()) scores.push_back(genome[0] + genome[1]);
+    optimizer->Tell(scores);
+  }
+  EXPECT_GT(clipped, 0);
+  EXPECT_GT(wrapped, 0);
 }
 
 TEST(CentralizedTest, MutationMovesEachGeneByAtMostTheScale) {

@@ -28,7 +28,7 @@ TEST(AlgorithmConfigTest, DefaultsAreThoseOfDesignSection8) {
                         {"samples", 50},
                         {"mutation_scale", 0.1},
                         {"mutation_rate", 1.0},
-                        {"fitness", "average"}}));
+                        {"fitness", "historical"}}));
   const json centralized = ToJson(AlgorithmFromJson({{"name", "centralized"}}).value());
   EXPECT_EQ(centralized, json({{"name", "centralized"},
                                {"repeats", 1},

@@ -30,11 +30,11 @@ TEST(ComputeStatsTest, GivesBestMeanMedianWorst) {
 TEST(ComputeStatsTest, JsonHasTheHistoryRowKeysAndNullForNonFinite) {
   const std::vector<double> scores = {NAN, 1.0};
   const json row = ComputeStats(0, 2, scores, 1.0);
-  for (const char* key :
-       {"generation", "evaluations", "best_m", "best_so_far_m", "mean_m", "median_m", "worst_m", "wall_s"}) {
+  for (const char* key : {"generation", "evaluations", "reevaluations", "best_m", "best_so_far_m", "mean_m",
+                          "median_m", "worst_m", "wall_s"}) {
     EXPECT_TRUE(row.contains(key)) << key;
   }
-  EXPECT_EQ(row.size(), 8u);
+  EXPECT_EQ(row.size(), 9u);
   EXPECT_EQ(row["best_m"], 1.0);
   EXPECT_TRUE(row["worst_m"].is_null());  // NaN counts as -inf, shown as null
 }
@@ -54,7 +54,8 @@ TEST(RunGenerationsTest, RowsMatchTheScoresAndBestSoFarIsMonotone) {
   ASSERT_EQ(rows.size(), 20u);
   for (size_t g = 0; g < rows.size(); ++g) {
     EXPECT_EQ(rows[g].generation, static_cast<int64_t>(g));
-    EXPECT_EQ(rows[g].evaluations, static_cast<int64_t>(10 * (g + 1)));
+    // Deterministic: the 10 first members, then only the 5 new copies of each generation.
+    EXPECT_EQ(rows[g].evaluations, static_cast<int64_t>(10 + 5 * g));
     EXPECT_LE(rows[g].worst_m, rows[g].median_m);
     EXPECT_LE(rows[g].median_m, rows[g].best_m);
     EXPECT_LE(rows[g].best_m, rows[g].best_so_far_m);
@@ -91,16 +92,122 @@ TEST(RunGenerationsTest, CallbackCanStopAndTheRunResumesWhereItStopped) {
   EXPECT_EQ(split->Save(), whole->Save());
 }
 
-TEST(RunGenerationsTest, EvaluationBudgetFinishesTheCurrentGeneration) {
-  // 120 evaluations with 50 per generation: generation 2 starts at 100 < 120 and completes (150).
+TEST(RunGenerationsTest, EvaluationBudgetIsNeverOvershot) {
+  // 120 evaluations with 50 per generation: generations 0 and 1 take 100, generation 2 is cut to its
+  // first 20 teams (120), and the run ends there.
   ThreadPool pool(2);
   auto optimizer = testing::Make({{"name", "ccea"}}, 96, 3);
-  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 3, Budget{std::nullopt, 120});
-  EXPECT_EQ(optimizer->evaluations(), 150);
+  const auto rows =
+      testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 3, Budget{std::nullopt, 120});
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[2]["evaluations"], 120);
+  EXPECT_EQ(optimizer->evaluations(), 120);
+  EXPECT_EQ(optimizer->generation(), 3);
+  EXPECT_TRUE(optimizer->Done(Budget{std::nullopt, 120}));
   // Whichever comes first: 2 generations are reached before 1000 evaluations.
   auto both = testing::Make({{"name", "ccea"}}, 96, 3);
   testing::RunToBudget(*both, pool, testing::ShiftedSphere, 3, Budget{2, 1000});
   EXPECT_EQ(both->generation(), 2);
+}
+
+TEST(RunGenerationsTest, EvaluationsCountEveryRepeatAndTheBudgetCutsWholeCandidates) {
+  // random, 10 samples, 3 repeats: 30 episodes per generation. A budget of 50 episodes allows generation
+  // 0 (30) and then floor((50 - 30) / 3) = 6 candidates (18 episodes): 48, and not one more candidate.
+  ThreadPool pool(2);
+  auto optimizer = testing::Make({{"name", "random"}, {"samples", 10}, {"repeats", 3}}, 4, 1);
+  const Budget budget{std::nullopt, 50};
+  const auto rows = testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 1, budget);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0]["evaluations"], 30);
+  EXPECT_EQ(rows[1]["evaluations"], 48);
+  EXPECT_EQ(optimizer->candidates(), 16);
+  EXPECT_EQ(optimizer->CandidatesLeft(budget), 0);
+  // The cut batch is the prefix of the full one: its scores are those of the first 6 genomes.
+  auto fresh = testing::Make({{"name", "random"}, {"samples", 10}, {"repeats", 3}}, 4, 1);
+  testing::RunToBudget(*fresh, pool, testing::NoisySphere, 1, Budget{1, std::nullopt});
+  const auto full = fresh->Ask();
+  auto scores = EvaluateBatch(pool, testing::NoisySphere, std::span(full).first(6), 1, 1, 3);
+  ASSERT_TRUE(scores.ok());
+  double best = rows[0]["best_m"].get<double>();
+  for (double s : scores.value()) best = std::max(best, s);
+  EXPECT_EQ(optimizer->best().score, best);
+}
+
+TEST(RunGenerationsTest, DeterministicCentralizedEvaluatesOnlyItsNewCopies) {
+  // Today's figure before the fix was 10 per generation (everyone again); a deterministic objective gives
+  // survivors the same score bit for bit, so only the k = 5 copies are evaluated after generation 0.
+  ThreadPool pool(2);
+  auto optimizer = testing::Make({{"name", "centralized"}}, 8, 4);
+  const auto rows =
+      testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 4, Budget{4, std::nullopt});
+  ASSERT_EQ(rows.size(), 4u);
+  for (size_t g = 0; g < rows.size(); ++g) EXPECT_EQ(rows[g]["evaluations"], 10 + 5 * static_cast<int>(g));
+  EXPECT_EQ(optimizer->reevaluations(), 0);
+}
+
+// A noisy objective whose noise (uniform in [0, 1)) dwarfs the sphere's spread: the luckiest draw is far
+// above any genome's mean.
+double VeryNoisySphere(std::span<const double> x, uint64_t seed) {
+  Rng rng(seed);
+  return testing::ShiftedSphere(x, seed) + rng.Uniform();
+}
+
+TEST(RunGenerationsTest, UnderNoiseTheReportedBestIsItsReevaluatedMean) {
+  ThreadPool pool(2);
+  const Problem noisy{true, {}};
+  auto optimizer = testing::Make({{"name", "random"}, {"samples", 20}, {"reeval", 8}}, 3, 5, noisy);
+  const auto rows = testing::RunToBudget(*optimizer, pool, VeryNoisySphere, 5, Budget{5, std::nullopt});
+  const Best& reported = optimizer->reported_best();
+  ASSERT_FALSE(reported.genome.empty());
+  EXPECT_EQ(reported.reevaluation_seeds, 8);
+  // Every re-evaluation is counted apart from the evaluations, 8 per new best draw.
+  EXPECT_EQ(optimizer->evaluations(), 100);
+  EXPECT_GT(optimizer->reevaluations(), 0);
+  EXPECT_EQ(optimizer->reevaluations() % 8, 0);
+  EXPECT_EQ(rows.back()["reevaluations"], optimizer->reevaluations());
+  // The luckiest draw is biased upward: the reported mean is below it, and the row reports the mean.
+  EXPECT_LT(reported.score, optimizer->best().score);
+  EXPECT_EQ(rows.back()["best_so_far_m"], reported.score);
+  EXPECT_EQ(reported.training_score,
+            reported.genome == optimizer->best().genome ? optimizer->best().score : reported.training_score);
+  // Deterministic problems report the best told, with no re-evaluation.
+  auto plain = testing::Make({{"name", "random"}, {"samples", 20}, {"reeval", 8}}, 3, 5);
+  testing::RunToBudget(*plain, pool, VeryNoisySphere, 5, Budget{5, std::nullopt});
+  EXPECT_EQ(plain->reevaluations(), 0);
+  EXPECT_EQ(plain->reported_best().score, plain->best().score);
+}
+
+TEST(ReevaluationTest, ANewBestDrawIsReevaluatedOnItsOwnStreamAndRankedByTheMean) {
+  // By hand: after a Tell with a new best draw the optimiser asks for that genome's re-evaluation; the
+  // reported best is the mean of exactly those scores (Reevaluate on the requested stream).
+  ThreadPool pool(2);
+  auto optimizer =
+      testing::Make({{"name", "random"}, {"samples", 10}, {"reeval", 4}}, 3, 6, Problem{true, {}});
+  for (int generation = 0; generation < 3; ++generation) {
+    const auto batch = optimizer->Ask();
+    auto scores = EvaluateBatch(pool, VeryNoisySphere, batch, 6, static_cast<uint64_t>(generation), 1);
+    ASSERT_TRUE(scores.ok());
+    const double best_before = optimizer->best().score;
+    const double reported_before = optimizer->reported_best().score;
+    optimizer->Tell(scores.value());
+    const bool new_draw = optimizer->best().score > best_before;
+    ASSERT_EQ(optimizer->pending_reevaluation().has_value(), new_draw);
+    if (!new_draw) continue;
+    EXPECT_EQ(optimizer->pending_reevaluation()->genome, optimizer->best().genome);
+    auto again = Reevaluate(pool, VeryNoisySphere, optimizer->pending_reevaluation()->genome, 6,
+                            optimizer->pending_reevaluation()->stream, 4);
+    ASSERT_TRUE(again.ok());
+    optimizer->TellReevaluation(again.value().scores);
+    EXPECT_FALSE(optimizer->pending_reevaluation().has_value());
+    if (again.value().mean > reported_before) {
+      EXPECT_EQ(optimizer->reported_best().score, again.value().mean);
+      EXPECT_EQ(optimizer->reported_best().training_score, optimizer->best().score);
+      EXPECT_EQ(optimizer->reported_best().reevaluation_sd, again.value().sd);
+    } else {
+      EXPECT_EQ(optimizer->reported_best().score, reported_before);
+    }
+  }
+  EXPECT_EQ(optimizer->reevaluations() % 4, 0);
 }
 
 TEST(RunGenerationsTest, StopTokenCancels) {

@@ -24,7 +24,18 @@ struct Case {
   int dimension;
   int64_t generations;
   std::vector<int64_t> cuts;
+  // What the optimiser is told of the objective (noisy cases re-evaluate survivors and new bests).
+  Problem problem = {};
+  // An evaluations budget on top of `generations` (one that cuts the last generation short).
+  std::optional<int64_t> evaluations = std::nullopt;
 };
+
+// The phase genes of the robot's genome layout: gene 4i+3 of every 4-gene group.
+std::vector<int> PhaseGenes(int dimension) {
+  std::vector<int> genes;
+  for (int g = 3; g < dimension; g += 4) genes.push_back(g);
+  return genes;
+}
 
 std::vector<Case> AllCases() {
   std::vector<Case> cases = {
@@ -56,6 +67,30 @@ std::vector<Case> AllCases() {
        30,
        {4, 15, 27}},
   };
+  // Noisy problems with periodic genes: survivors and new bests are re-evaluated, phases wrap; and
+  // evaluations budgets that cut the last generation (12 x 10 - 5 for centralized's first 10 + 5 per
+  // generation: 10 + 5 x 11 = 65 fits 12 generations, 62 cuts the 12th to 2 of its 5).
+  const Problem noisy{true, PhaseGenes(96)};
+  cases.push_back({"centralized_noisy", {{"name", "centralized"}, {"reeval", 3}}, 96, 8, {1, 4, 7}, noisy});
+  cases.push_back({"centralized_truncated", {{"name", "centralized"}}, 96, 12, {1, 6, 11}, {}, 62});
+  cases.push_back({"ccea_noisy", {{"name", "ccea"}, {"reeval", 2}}, 96, 6, {1, 3, 5}, noisy});
+  cases.push_back({"ccea_truncated_repeats", {{"name", "ccea"}, {"repeats", 2}}, 96, 4, {1, 3}, {}, 310});
+  cases.push_back({"cmaes_noisy", {{"name", "cmaes"}, {"reeval", 2}}, 96, 6, {1, 3, 5}, noisy});
+  cases.push_back({"cmaes_truncated", {{"name", "cmaes"}}, 10, 8, {1, 4, 7}, {}, 75});
+  cases.push_back({"random_noisy_truncated",
+                   {{"name", "random"}, {"samples", 20}, {"reeval", 2}},
+                   96,
+                   6,
+                   {1, 3, 5},
+                   noisy,
+                   110});
+  cases.push_back({"handcoded_truncated", {{"name", "handcoded"}, {"samples", 10}}, 2, 8, {1, 4, 7}, {}, 75});
+  cases.push_back({"nlopt_noisy",
+                   {{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}, {"samples", 10}, {"reeval", 2}},
+                   8,
+                   12,
+                   {1, 5, 11},
+                   Problem{true, PhaseGenes(8)}});
   for (const auto name : kNloptAlgorithmNames) {
     cases.push_back({"nlopt_" + std::string(name),
                      {{"name", "nlopt"}, {"nlopt_algorithm", name}, {"samples", 10}},
@@ -75,19 +110,22 @@ TEST_P(EveryAlgorithmTest, SaveLoadContinueEqualsAnUninterruptedRun) {
   const Case& c = GetParam();
   constexpr uint64_t kSeed = 2024;
   ThreadPool pool(2);
-  const Budget full{c.generations, std::nullopt};
+  const Budget full{c.generations, c.evaluations};
 
   // The uninterrupted run.
-  auto reference = Make(c.config, c.dimension, kSeed);
+  auto reference = Make(c.config, c.dimension, kSeed, c.problem);
   const auto reference_rows = testing::RunToBudget(*reference, pool, testing::NoisySphere, kSeed, full);
   ASSERT_EQ(static_cast<int64_t>(reference_rows.size()), c.generations);
+  if (c.evaluations) {
+    EXPECT_LE(reference->evaluations(), *c.evaluations);
+  }
   const json reference_state = reference->Save();
 
   for (int64_t cut : c.cuts) {
     SCOPED_TRACE("cut after generation " + std::to_string(cut));
     // Run to the cut, save through text (as the store does), destroy, load, continue.
-    auto first = Make(c.config, c.dimension, kSeed);
-    auto rows = testing::RunToBudget(*first, pool, testing::NoisySphere, kSeed, Budget{cut, std::nullopt});
+    auto first = Make(c.config, c.dimension, kSeed, c.problem);
+    auto rows = testing::RunToBudget(*first, pool, testing::NoisySphere, kSeed, Budget{cut, c.evaluations});
     const std::string checkpoint = first->Save().dump();
     first.reset();
     auto loaded = Load(json::parse(checkpoint));
@@ -113,9 +151,9 @@ TEST_P(EveryAlgorithmTest, OneAndTwoThreadsGiveBitIdenticalHistories) {
   std::vector<json> states;
   for (int threads : {1, 2}) {
     ThreadPool pool(threads);
-    auto optimizer = Make(c.config, c.dimension, kSeed);
+    auto optimizer = Make(c.config, c.dimension, kSeed, c.problem);
     histories.push_back(testing::RunToBudget(*optimizer, pool, testing::NoisySphere, kSeed,
-                                             Budget{c.generations, std::nullopt}));
+                                             Budget{c.generations, c.evaluations}));
     states.push_back(optimizer->Save());
   }
   EXPECT_EQ(histories[0], histories[1]);
@@ -125,7 +163,7 @@ TEST_P(EveryAlgorithmTest, OneAndTwoThreadsGiveBitIdenticalHistories) {
 TEST_P(EveryAlgorithmTest, StateJsonRoundTripsAtEveryStage) {
   const Case& c = GetParam();
   ThreadPool pool(2);
-  auto optimizer = Make(c.config, c.dimension, 5);
+  auto optimizer = Make(c.config, c.dimension, 5, c.problem);
   for (int64_t generation = 0; generation <= 2; ++generation) {
     // Fresh, then after one and two generations.
     if (generation > 0)
@@ -150,7 +188,7 @@ TEST_P(EveryAlgorithmTest, StateJsonRoundTripsAtEveryStage) {
 
 TEST_P(EveryAlgorithmTest, AskIsRepeatableAndInsideTheBox) {
   const Case& c = GetParam();
-  auto optimizer = Make(c.config, c.dimension, 9);
+  auto optimizer = Make(c.config, c.dimension, 9, c.problem);
   const auto batch = optimizer->Ask();
   ASSERT_FALSE(batch.empty());
   EXPECT_EQ(optimizer->Ask(), batch);

@@ -108,8 +108,9 @@ inline AlgorithmConfig Config(const nlohmann::json& j) {
 }
 
 // A fresh optimiser; aborts on a bad configuration (a test bug).
-inline std::unique_ptr<Optimizer> Make(const nlohmann::json& j, int dimension, uint64_t seed) {
-  auto optimizer = MakeOptimizer(Config(j), dimension, seed);
+inline std::unique_ptr<Optimizer> Make(const nlohmann::json& j, int dimension, uint64_t seed,
+                                       const Problem& problem = {}) {
+  auto optimizer = MakeOptimizer(Config(j), dimension, seed, problem);
   OPTIM_DEMAND(optimizer.ok());
   return std::move(optimizer).value();
 }
