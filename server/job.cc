@@ -5,6 +5,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <deque>
+#include <exception>
 #include <mutex>
 #include <thread>
 
@@ -83,20 +84,30 @@ class EvaluationPoolImpl {
  public:
   explicit EvaluationPoolImpl(int threads) : pool(threads) {}
 
-  // Runs fn(0..count-1) on the pool and returns when all are done. fn must not throw.
+  // Runs fn(0..count-1) on the pool and returns when all are done. An exception of fn never leaves
+  // a pool thread: the first one (lowest index) is rethrown here, on the caller's thread, once every
+  // call has ended.
   void ParallelFor(size_t count, const std::function<void(size_t)>& fn) {
     std::mutex mutex;
     std::condition_variable done;
     size_t remaining = count;
+    std::vector<std::exception_ptr> errors(count);
     for (size_t i = 0; i < count; ++i) {
       pool.Submit([&, i] {
-        fn(i);
+        try {
+          fn(i);
+        } catch (...) {
+          errors[i] = std::current_exception();
+        }
         std::lock_guard lock(mutex);
         if (--remaining == 0) done.notify_all();
       });
     }
     std::unique_lock lock(mutex);
     done.wait(lock, [&] { return remaining == 0; });
+    for (const auto& error : errors) {
+      if (error) std::rethrow_exception(error);
+    }
   }
 
   optim::ThreadPool pool;
@@ -308,12 +319,17 @@ nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint) {
   return (*loaded)->population();
 }
 
-std::vector<nlohmann::json> EvaluateSeeds(const EvaluationSpec& spec, std::span<const int64_t> indices,
-                                          EvaluationPool& pool, sim::SettledCache* cache,
-                                          std::stop_token stop, ObserveEvaluationFn observe) {
+Expected<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
+                                                    std::span<const int64_t> indices, EvaluationPool& pool,
+                                                    sim::SettledCache* cache, std::stop_token stop,
+                                                    ObserveEvaluationFn observe) {
   std::vector<nlohmann::json> results(indices.size());
   auto policy = sim::PolicyFromJson(spec.policy, spec.robot);
-  SIM_DEMAND(policy.ok());  // stored evaluation specs hold validated policies
+  if (!policy) {
+    ApiError error = Internal();
+    error.detail = "the stored policy is invalid: " + policy.error().message;
+    return error;
+  }
   pool.impl().ParallelFor(indices.size(), [&](size_t i) {
     if (stop.stop_requested()) return;
     const uint64_t seed = spec.seeds[static_cast<size_t>(indices[i])];

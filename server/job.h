@@ -106,10 +106,12 @@ class JobRun {
 nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint);
 
 // Evaluates seeds `indices` (into spec.seeds) of an evaluation job on the pool: the evaluation JSON of
-// §12 for each, in the order of `indices`.
-std::vector<nlohmann::json> EvaluateSeeds(const EvaluationSpec& spec, std::span<const int64_t> indices,
-                                          EvaluationPool& pool, sim::SettledCache* cache,
-                                          std::stop_token stop, ObserveEvaluationFn observe);
+// §12 for each, in the order of `indices`. Errors: 500 when the stored policy is invalid. An exception
+// of an evaluation is rethrown on the calling thread.
+Expected<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
+                                                    std::span<const int64_t> indices, EvaluationPool& pool,
+                                                    sim::SettledCache* cache, std::stop_token stop,
+                                                    ObserveEvaluationFn observe);
 
 // Progress of a local run, after each generation.
 struct LocalProgress {

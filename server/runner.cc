@@ -161,7 +161,23 @@ void RunnerImpl::StartJob(int64_t id) {
   auto flags = std::make_shared<ActiveJob>();
   active_[id] = flags;
   flags->thread = std::thread([this, id, flags] {
-    RunJob(id, *flags);
+    // No exception leaves a job thread: whatever escapes the run fails the job with its message (a
+    // failed job is never resumed, so a throwing job cannot become a crash loop).
+    std::optional<std::string> failure;
+    try {
+      RunJob(id, *flags);
+    } catch (const std::exception& e) {
+      failure = std::string("internal error: ") + e.what();
+    } catch (...) {
+      failure = "internal error: unknown exception";
+    }
+    if (failure) {
+      try {
+        FailJob(id, *failure);
+      } catch (...) {
+        spdlog::error("job {}: {}; it could not be marked failed", id, *failure);
+      }
+    }
     flags->finished = true;
     std::lock_guard lock(mutex_);
     wake_.notify_all();
@@ -250,8 +266,12 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     commit.checkpoint = store::Checkpoint{1, generation->checkpoint};
     if (generation->best_policy) {
       store::NewPolicy policy;
-      policy.policy = {{"cables", generation->best_policy->at("cables")},
-                       {"genome", generation->best_policy->at("genome")}};
+      // The signals: the cables plus the optimiser's exact genome, full (`genome`) or reduced
+      // (`reduced_genome`, hand-coded), whichever the run has.
+      policy.policy = {{"cables", generation->best_policy->at("cables")}};
+      for (const char* key : {"genome", "reduced_genome"}) {
+        if (generation->best_policy->contains(key)) policy.policy[key] = generation->best_policy->at(key);
+      }
       policy.fitness_m = generation->best_policy->at("fitness_m").get<double>();
       policy.generation = generation->best_policy->at("generation").get<int64_t>();
       policy.condition = generation->best_policy->at("condition");
@@ -302,9 +322,10 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
     auto results = EvaluateSeeds(*spec, indices, *pool_, &cache_, flags.stop.get_token(),
                                  [this](double seconds) { metrics_.ObserveEvaluation(seconds); });
     if (flags.stop.stop_requested()) return;
+    if (!results) return FailJob(id, results.error().detail);
     std::vector<store::EvaluationResult> rows;
     for (size_t i = 0; i < indices.size(); ++i) {
-      rows.push_back({indices[i], spec->seeds[static_cast<size_t>(indices[i])], results[i]});
+      rows.push_back({indices[i], spec->seeds[static_cast<size_t>(indices[i])], (*results)[i]});
     }
     auto added = store_.AddEvaluationResults(id, rows);
     if (!added)

@@ -118,6 +118,7 @@ wait_state() {
     state=$(json /state <<<"$BODY" 2>/dev/null || true)
     [[ "$state" == "$want" ]] && return 0
     if [[ "$state" == failed && "$want" != failed ]]; then fail "job $id failed: $BODY"; fi
+    kill -0 "$DAEMON_PID" 2>/dev/null || fail "tensegrityd died while job $id was $state"
     sleep 0.05
   done
   fail "job $id did not reach $want within ${timeout}s (state $state)"
