@@ -301,6 +301,7 @@ nlohmann::json OpenApiDocument(const std::vector<Route>& routes) {
                                  {{"200", {{"description", "OK"}}},
                                   {"400", problem},
                                   {"401", problem},
+                                  {"403", problem},
                                   {"404", problem},
                                   {"409", problem},
                                   {"413", problem},
