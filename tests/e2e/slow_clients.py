@@ -4,7 +4,7 @@ INTERVAL seconds and never finish their request; meanwhile /healthz and GET /v1/
 within LIMIT seconds. Prints the worst latencies; exit 1 past the limit. Bounded in time: the trickle
 runs for DURATION seconds, every client socket has a timeout.
 
-Usage: slow_clients.py URL JOB_ID [--connections 64] [--interval 2] [--duration 6] [--limit 1]
+Usage: slow_clients.py URL JOB_ID [--connections 64] [--interval 2] [--duration 6] [--limit 1] [--ready F]
 """
 import argparse
 import http.client
@@ -57,6 +57,7 @@ def main():
     parser.add_argument("--duration", type=float, default=6.0)
     parser.add_argument("--limit", type=float, default=1.0)
     parser.add_argument("--token", default="")
+    parser.add_argument("--ready", default="", help="a file created once every slow client is connected")
     args = parser.parse_args()
     url = urllib.parse.urlsplit(args.url)
     host, port = url.hostname, url.port
@@ -71,6 +72,8 @@ def main():
         time.sleep(0.01)
     # Let every slow client send its first bytes and be handed to a server thread.
     time.sleep(min(1.0, args.interval))
+    if args.ready:
+        open(args.ready, "w").close()
 
     worst = {"/healthz": 0.0, f"/v1/jobs/{args.job_id}": 0.0}
     failures = []

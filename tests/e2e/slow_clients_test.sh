@@ -12,12 +12,13 @@ python3 "$(dirname "$0")/slow_clients.py" "$URL" "$JOB_ID" --connections 64 --in
 
 # Shutdown with slow clients still connected.
 python3 "$(dirname "$0")/slow_clients.py" "$URL" "$JOB_ID" --connections 64 --interval 0.5 --duration 30 \
-  --limit 5 >/dev/null 2>&1 &
+  --limit 5 --ready "$WORK/ready" >/dev/null 2>&1 &
 TRICKLE=$!
-for ((i = 0; i < 100; i++)); do
-  (($(ss -tn state established "( sport = :${URL##*:} )" | wc -l) > 64)) && break
+for ((i = 0; i < 200; i++)); do
+  [[ -e "$WORK/ready" ]] && break
   sleep 0.05
 done
+[[ -e "$WORK/ready" ]] || fail "the slow clients did not connect"
 stop_daemon
 kill "$TRICKLE" 2>/dev/null || true
 wait "$TRICKLE" 2>/dev/null || true
