@@ -296,7 +296,13 @@ void DaemonImpl::Install() {
   // Request metrics, labelled by route template so that ids do not make new series.
   http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
     try {
-      metrics.CountRequest(req.method, RouteLabel(req.method, req.path), res.status);
+      // Any bytes may stand in the method: only the standard ones become label values, so that
+      // clients can neither add series without bound nor break the exposition format.
+      static constexpr std::string_view kMethods[] = {"GET",    "HEAD",  "POST",   "PUT",
+                                                      "DELETE", "PATCH", "OPTIONS"};
+      const bool standard =
+          std::find(std::begin(kMethods), std::end(kMethods), req.method) != std::end(kMethods);
+      metrics.CountRequest(standard ? req.method : "other", RouteLabel(req.method, req.path), res.status);
     } catch (...) {
       LogCaught("the request logger");
     }

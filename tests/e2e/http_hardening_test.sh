@@ -37,6 +37,14 @@ req POST /v1/jobs --data-binary $'{"name": "\xff", "algorithm": {"name": "random
 expect_problem 400
 healthy "invalid UTF-8 bodies"
 
+# Methods of any bytes: answered, and counted in /metrics as "other" (no new series per method, no
+# broken exposition format).
+req 'FUZZ"}x' /v1/jobs
+[[ "$STATUS" =~ ^4 ]] || fail "odd method: $STATUS"
+req GET /metrics
+grep -q 'FUZZ' <<<"$BODY" && fail "a client's method became a metrics label: $(grep FUZZ <<<"$BODY")"
+grep -q 'method="other"' <<<"$BODY" || fail "odd method not counted as other"
+
 # Range: ignored. 2,660 ranges of the whole 20 KB OpenAPI document made a 54.7 MB multipart reply.
 RANGES="bytes=$(python3 -c 'print(",".join(["0-"] * 2660))')"
 full=$(curl -s -o /dev/null -w '%{size_download}' "${AUTH[@]}" "$URL/v1/openapi.json")
