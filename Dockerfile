@@ -7,4 +7,6 @@ RUN cmake --preset release -DTENSEGRITY_BUILD_TESTS=OFF && cmake --build --prese
     && install -m 755 build/release/server/tensegrityd build/release/clients/tensegrity /usr/local/bin/
 VOLUME /data
 EXPOSE 8080
-ENTRYPOINT ["tensegrityd", "--db", "/data/tensegrity.db", "--listen", "0.0.0.0:8080"]
+# A non-loopback --listen needs a token (docs/http.md): mount one at /run/secrets/tensegrity-token.
+ENTRYPOINT ["tensegrityd", "--db", "/data/tensegrity.db", "--listen", "0.0.0.0:8080", \
+            "--token-file", "/run/secrets/tensegrity-token"]
