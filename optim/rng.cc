@@ -97,7 +97,15 @@ void to_json(nlohmann::json& j, const Rng& rng) {
 }
 
 void from_json(const nlohmann::json& j, Rng& rng) {
-  const auto words = j.at("xoshiro256ss").get<std::array<uint64_t, 4>>();
+  // Four unsigned 64-bit integers (get() refuses another count or a non-array); anything else (a float, which
+  // would convert with undefined behaviour, or a negative number) is a malformed state.
+  const nlohmann::json& stored = j.at("xoshiro256ss");
+  for (const nlohmann::json& word : stored) {
+    const bool is_uint64 =
+        word.is_number_unsigned() || (word.is_number_integer() && word.get<int64_t>() >= 0);
+    if (!is_uint64) throw std::invalid_argument("xoshiro256ss: a word is not a uint64");
+  }
+  const auto words = stored.get<std::array<uint64_t, 4>>();
   if (words[0] == 0 && words[1] == 0 && words[2] == 0 && words[3] == 0) {
     throw std::invalid_argument("all-zero xoshiro256** state");
   }

@@ -84,6 +84,16 @@ TEST(RngTest, AllZeroStateIsRejected) {
   EXPECT_THROW(nlohmann::json({{"xoshiro256ss", {1, 2}}}).get<Rng>(), nlohmann::json::exception);
 }
 
+TEST(RngTest, StateWordsThatAreNotUint64AreRejected) {
+  // Found by tests/fuzz (optim_load, corpus/optim_load/regression_rng_float_word.json): a float word
+  // converted to uint64_t with undefined behaviour; negative or fractional words were truncated.
+  for (const char* words :
+       {"[1, 7.4e38, 3, 4]", "[1, 2.5, 3, 4]", "[1, -2, 3, 4]", "[1, 2, 3]", "[1, \"2\", 3, 4]"}) {
+    const nlohmann::json j = {{"xoshiro256ss", nlohmann::json::parse(words)}};
+    EXPECT_ANY_THROW(j.get<Rng>()) << words;
+  }
+}
+
 TEST(RngDeathTest, UnseededGeneratorAborts) {
   Rng unseeded;
   EXPECT_FALSE(unseeded.seeded());
