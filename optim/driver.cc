@@ -62,7 +62,7 @@ std::optional<Error> SettleReevaluation(Optimizer& optimizer, ThreadPool& pool, 
   auto again = Reevaluate(pool, objective, pending->genome, job_seed, pending->stream,
                           optimizer.config().reeval, stop);
   if (!again.ok()) return again.error();
-  optimizer.TellReevaluation(again.value().scores);
+  optimizer.TellReevaluation(again.value().mean, again.value().sd);
   return std::nullopt;
 }
 

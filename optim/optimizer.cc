@@ -33,6 +33,7 @@ nlohmann::json BestToJson(const Best& best) {
   return nlohmann::json{{"genome", best.genome},
                         {"score", internal::ScoreToJson(best.score)},
                         {"generation", best.generation},
+                        {"index", best.index},
                         {"training_score", internal::ScoreToJson(best.training_score)},
                         {"reevaluation_seeds", best.reevaluation_seeds},
                         {"reevaluation_sd", best.reevaluation_sd}};
@@ -42,6 +43,7 @@ Best BestFromJson(const nlohmann::json& j, int dimension) {
   Best best;
   best.score = internal::ScoreFromJson(j.at("score"));
   best.generation = j.at("generation").get<int64_t>();
+  best.index = j.value("index", int64_t{-1});
   const auto& genome = j.at("genome");
   best.genome = genome.empty() ? Genome{} : internal::GenesFromJson(genome, static_cast<size_t>(dimension));
   best.training_score =
@@ -81,12 +83,13 @@ void Optimizer::RecordScores(std::span<const Genome> genomes, std::span<const do
   for (size_t i = 0; i < scores.size(); ++i) {
     const double score = internal::SanitizeScore(scores[i]);
     if (score > best_.score) {
-      best_ = Best{genomes[i], score, generation_, score, 0, 0.0};
+      const int64_t index = batch_offset() + static_cast<int64_t>(i);
+      best_ = Best{genomes[i], score, generation_, index, score, 0, 0.0};
       // A new luckiest draw: re-evaluate it before it may be reported (the last one of this Tell).
       if (reevaluate) {
-        const auto index = static_cast<uint64_t>(batch_offset()) + i;
         pending_ = ReevaluationRequest{
-            genomes[i], DerivedSeed(kReevaluationStreamDomain, static_cast<uint64_t>(generation_), index)};
+            genomes[i], DerivedSeed(kReevaluationStreamDomain, static_cast<uint64_t>(generation_),
+                                    static_cast<uint64_t>(index))};
       }
     }
   }
@@ -94,26 +97,14 @@ void Optimizer::RecordScores(std::span<const Genome> genomes, std::span<const do
   evaluations_ += static_cast<int64_t>(scores.size()) * config_.repeats;
 }
 
-void Optimizer::TellReevaluation(std::span<const double> scores) {
-  OPTIM_DEMAND(pending_.has_value() && scores.size() == static_cast<size_t>(config_.reeval));
-  // Mean and sample standard deviation, summed in seed order.
-  double sum = 0.0;
-  for (double s : scores) sum += internal::SanitizeScore(s);
-  const double n = static_cast<double>(scores.size());
-  const double mean = sum / n;
-  double squares = 0.0;
-  for (double s : scores)
-    squares += (internal::SanitizeScore(s) - mean) * (internal::SanitizeScore(s) - mean);
-  const double sd = scores.size() > 1 ? std::sqrt(squares / (n - 1.0)) : 0.0;
-  reevaluations_ += static_cast<int64_t>(scores.size());
+void Optimizer::TellReevaluation(double mean_m, double sd_m) {
+  OPTIM_DEMAND(pending_.has_value());
+  const double mean = internal::SanitizeScore(mean_m);
+  const double sd = std::isfinite(sd_m) ? sd_m : 0.0;
+  reevaluations_ += config_.reeval;
   // The candidate is best_ as told (a later Tell cannot come before this call).
   if (mean > reported_.score) {
-    reported_ = Best{pending_->genome,
-                     mean,
-                     best_.generation,
-                     best_.score,
-                     static_cast<int64_t>(scores.size()),
-                     std::isfinite(sd) ? sd : 0.0};
+    reported_ = Best{pending_->genome, mean, best_.generation, best_.index, best_.score, config_.reeval, sd};
   }
   pending_.reset();
 }

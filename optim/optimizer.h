@@ -51,8 +51,10 @@ struct Best {
   // The score it is ranked by: the score told (one episode, or the mean of `repeats`), or for the
   // reported best of a noisy problem the mean of its re-evaluations.
   double score = -HUGE_VAL;
-  // The generation in which it was evaluated.
+  // The generation in which it was evaluated, and its index among the candidates of that generation (so
+  // that its first episode was seeded EvaluationSeed(job seed, generation, index x repeats)).
   int64_t generation = -1;
+  int64_t index = -1;
   // The score told during the run (equal to `score` when it was not re-evaluated).
   double training_score = -HUGE_VAL;
   // The re-evaluation behind `score`: its number of episodes (0 when not re-evaluated) and their sample
@@ -128,9 +130,10 @@ class Optimizer {
   // reeval > 0 only). Its stream is a hash of (generation, index of the candidate in its
   // generation). The driver evaluates it and calls TellReevaluation before the next Ask.
   const std::optional<ReevaluationRequest>& pending_reevaluation() const { return pending_; }
-  // Takes the `reeval` scores of pending_reevaluation(), counts them as reevaluations() and ranks their
-  // mean against reported_best(). Precondition: pending_reevaluation() and scores.size() == reeval.
-  void TellReevaluation(std::span<const double> scores);
+  // Takes the mean and sample standard deviation of the `reeval` re-evaluations of
+  // pending_reevaluation() (optim::Reevaluate), counts them as reevaluations() and ranks the mean against
+  // reported_best(). NaN ranks as -infinity. Precondition: pending_reevaluation().
+  void TellReevaluation(double mean_m, double sd_m);
   // Generations completed (for nlopt: candidates / samples).
   int64_t generation() const { return generation_; }
   // Simulated episodes told so far: every candidate counts `repeats` times. Re-evaluations are not

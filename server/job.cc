@@ -298,6 +298,10 @@ Expected<GenerationResult> JobRun::Step() {
                                 {"mean_m", best.score},
                                 {"sd_m", best.reevaluation_sd},
                                 {"training_fitness_m", best.training_score}};
+    } else if (run.config.repeats == 1 && best.index >= 0) {
+      // The seed of the one episode behind fitness_m: `tensegrity eval --seed` reproduces it bit for bit.
+      policy["evaluation_seed"] = optim::EvaluationSeed(run.spec.seed, static_cast<uint64_t>(best.generation),
+                                                        static_cast<uint64_t>(best.index));
     }
     result.best_policy = policy;
     result.best_fitness_m = best.score;

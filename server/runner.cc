@@ -267,9 +267,10 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     if (generation->best_policy) {
       store::NewPolicy policy;
       // The signals: the cables plus the optimiser's exact genome, full (`genome`) or reduced
-      // (`reduced_genome`, hand-coded), whichever the run has.
+      // (`reduced_genome`, hand-coded), whichever the run has; and how fitness_m came about (the
+      // `evaluation_seed` of its one episode, or its `reevaluation` under noise).
       policy.policy = {{"cables", generation->best_policy->at("cables")}};
-      for (const char* key : {"genome", "reduced_genome"}) {
+      for (const char* key : {"genome", "reduced_genome", "evaluation_seed", "reevaluation"}) {
         if (generation->best_policy->contains(key)) policy.policy[key] = generation->best_policy->at(key);
       }
       policy.fitness_m = generation->best_policy->at("fitness_m").get<double>();

@@ -197,7 +197,7 @@ TEST(ReevaluationTest, ANewBestDrawIsReevaluatedOnItsOwnStreamAndRankedByTheMean
     auto again = Reevaluate(pool, VeryNoisySphere, optimizer->pending_reevaluation()->genome, 6,
                             optimizer->pending_reevaluation()->stream, 4);
     ASSERT_TRUE(again.ok());
-    optimizer->TellReevaluation(again.value().scores);
+    optimizer->TellReevaluation(again.value().mean, again.value().sd);
     EXPECT_FALSE(optimizer->pending_reevaluation().has_value());
     if (again.value().mean > reported_before) {
       EXPECT_EQ(optimizer->reported_best().score, again.value().mean);
