@@ -3,7 +3,7 @@
 # after a commit, and in the middle of a generation), restart it, let the job finish: its final best
 # genome and whole history (wall_s aside) are bit-identical to an uninterrupted run of the same spec;
 # PRAGMA integrity_check is ok after every kill. Then SIGTERM mid-job: it stops within 2 s and the job
-# resumes at the next start. Run for centralized and for nlopt (resumed by replay).
+# resumes at the next start. Run for centralized, nlopt (resumed by replay), ccea, handcoded and cmaes.
 source "$(dirname "$0")/common.sh"
 
 run_case() {
@@ -19,7 +19,7 @@ run_case() {
   wait_state "$ref_id" completed
   local ref_history ref_best
   ref_history=$(history_without_wall "$ref_id")
-  ref_best=$(curl -s "$URL/v1/jobs/$ref_id/best" | json /genome)
+  ref_best=$(curl -s "$URL/v1/jobs/$ref_id/best" | json /cables)
   stop_daemon
   [[ $(wc -l <<<"$ref_history") == $((generations + 1)) ]] || fail "$label reference history: $ref_history"
 
@@ -50,7 +50,7 @@ run_case() {
   wait_state "$id" completed
   [[ "$(history_without_wall "$id")" == "$ref_history" ]] ||
     fail "$label history after $kills kills differs:"$'\n'"$(history_without_wall "$id")"$'\n'"reference:"$'\n'"$ref_history"
-  [[ "$(curl -s "$URL/v1/jobs/$id/best" | json /genome)" == "$ref_best" ]] || fail "$label best genome differs"
+  [[ "$(curl -s "$URL/v1/jobs/$id/best" | json /cables)" == "$ref_best" ]] || fail "$label best policy differs"
 
   # SIGTERM while running: stops within 2 s; the job resumes and ends the same.
   submit "$spec"
@@ -76,6 +76,22 @@ cat >"$WORK/nlopt.json" <<'EOF'
  "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 6}, "seed": 9}
 EOF
 
+cat >"$WORK/ccea.json" <<'EOF'
+{"algorithm": {"name": "ccea", "population": 4, "survivors": 2, "samples": 8},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 6}
+EOF
+cat >"$WORK/handcoded.json" <<'EOF'
+{"algorithm": {"name": "handcoded", "grid": [16, 4], "samples": 8},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 7}
+EOF
+cat >"$WORK/cmaes.json" <<'EOF'
+{"algorithm": {"name": "cmaes", "population": 8},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 8}
+EOF
+
 run_case centralized "$WORK/centralized.json"
 run_case nlopt "$WORK/nlopt.json"
+run_case ccea "$WORK/ccea.json"
+run_case handcoded "$WORK/handcoded.json"
+run_case cmaes "$WORK/cmaes.json"
 echo "PASS crash_resume"
