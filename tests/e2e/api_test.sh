@@ -25,7 +25,8 @@ JSON_ID=$JOB_ID
 wait_state "$FORM_ID" completed
 wait_state "$JSON_ID" completed
 [[ "$(json /progress/generation <<<"$BODY")" == 4 ]] || fail "generation after completion: $BODY"
-[[ "$(json /progress/evaluations <<<"$BODY")" == 24 ]] || fail "evaluations after completion: $BODY"
+# Nominal condition: 6 members, then only the 3 new copies in each of the 3 later generations.
+[[ "$(json /progress/evaluations <<<"$BODY")" == 15 ]] || fail "evaluations after completion: $BODY"
 STORED_FITNESS=$(json /progress/best_fitness_m <<<"$BODY")
 
 # Same spec and seed: the two jobs have identical histories.
@@ -83,7 +84,8 @@ req GET "/v1/policies?job_id=$FORM_ID"
 [[ "$(json --length /policies <<<"$BODY")" == 1 ]] || fail "policies of a job: $BODY"
 METRICS=$(curl -s "$URL/metrics")
 grep -q '^tensegrity_jobs{state="completed"} 2$' <<<"$METRICS" || fail "metrics jobs by state"
-grep -q '^tensegrity_evaluations_total 48$' <<<"$METRICS" || fail "metrics evaluations"
+# Two jobs of 15 evaluations each (6 + 3 x 3).
+grep -q '^tensegrity_evaluations_total 30$' <<<"$METRICS" || fail "metrics evaluations"
 grep -q '^tensegrity_generation_commit_seconds_count 8$' <<<"$METRICS" || fail "metrics commits"
 grep -q 'tensegrity_http_requests_total{method="POST",route="/v1/jobs",status="201"} 2' <<<"$METRICS" ||
   fail "metrics requests"

@@ -135,6 +135,34 @@ TEST(CceaReplaceWorstTest, MutationStaysWithinScaleAndBox) {
   EXPECT_NE(members[3].genes[0], 0.30);  // mutation_rate 1: every gene moves (a zero draw has p = 2^-53)
 }
 
+TEST(CceaReplaceWorstTest, PeriodicGenesWrapAroundInsteadOfClipping) {
+  // Member 1 becomes a copy of member 0 (gene 0.10); with scale 0.5 its gene moves into [-0.4, 0.6).
+  // Clipped, the negative part piles up at exactly 0; wrapped, it lands in [0.6, 1).
+  constexpr double kScale = 0.5;
+  int clipped_to_zero = 0, wrapped_high = 0, plain_high = 0, periodic_zero = 0;
+  for (uint64_t seed = 1; seed <= 200; ++seed) {
+    for (const char periodic : {0, 1}) {
+      auto agents = FourMembers();
+      Rng rng(seed);
+      CceaReplaceWorst(FourMembersKeepTwo(kScale), std::vector<char>(1, periodic), agents, rng);
+      const double gene = agents[0][1].genes[0];
+      ASSERT_GE(gene, 0.0);
+      ASSERT_LT(gene, 1.0);
+      if (periodic) {
+        wrapped_high += gene >= 0.6;
+        periodic_zero += gene == 0.0;
+      } else {
+        clipped_to_zero += gene == 0.0;
+        plain_high += gene >= 0.6;
+      }
+    }
+  }
+  EXPECT_GT(clipped_to_zero, 0);
+  EXPECT_EQ(plain_high, 0);
+  EXPECT_GT(wrapped_high, 0);
+  EXPECT_EQ(periodic_zero, 0);
+}
+
 TEST(CceaTellTest, HistoricalFitnessAccumulatesOverGenerationsForSurvivors) {
   // Score each team by a fixed function of its genome; after every Tell each survivor's history count
   // grows by the teams it was in, and every copy starts empty.

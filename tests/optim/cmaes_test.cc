@@ -45,6 +45,29 @@ TEST(CmaesTest, AdaptsToAnIllConditionedEllipsoid) {
   EXPECT_LT(-optimizer->best().score, 1e-6);
 }
 
+TEST(CmaesTest, PeriodicGenesWrapInsteadOfClipping) {
+  // sigma0 = 1 puts many samples outside [0, 1]: the plain gene 0 is clipped onto exactly 0 or 1, the
+  // periodic gene 1 is wrapped into [0, 1) and never lands exactly on an end.
+  auto optimizer = testing::Make({{"name", "cmaes"}, {"sigma0", 1.0}}, 2, 4, Problem{false, {1}});
+  int clipped = 0, periodic_at_an_end = 0;
+  for (int generation = 0; generation < 5; ++generation) {
+    const auto batch = optimizer->Ask();
+    std::vector<double> scores;
+    for (const auto& genome : batch) {
+      clipped += genome[0] == 0.0 || genome[0] == 1.0;
+      periodic_at_an_end += genome[1] == 0.0 || genome[1] == 1.0;
+      EXPECT_GE(genome[1], 0.0);
+      EXPECT_LT(genome[1], 1.0);
+      scores.push_back(-genome[0]);
+    }
+    optimizer->Tell(scores);
+  }
+  EXPECT_GT(clipped, 0);
+  EXPECT_EQ(periodic_at_an_end, 0);
+  // The mean stays in the box too (the saved state requires it).
+  EXPECT_TRUE(Load(optimizer->Save()).ok());
+}
+
 TEST(CmaesTest, CandidatesAreClippedIntoTheBox) {
   // A huge sigma0 puts most raw samples outside [0,1]; Ask must still hand out genes in the box.
   auto optimizer = testing::Make({{"name", "cmaes"}, {"sigma0", 1.0}}, 20, 3);
