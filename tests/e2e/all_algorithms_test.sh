@@ -75,6 +75,19 @@ for g in 0 1 2 3 4; do
   [[ "$(json "/history/$g/evaluations" <<<"$history")" == "$want" ]] ||
     fail "centralized generation $((g + 1)): expected $want evaluations: $history"
 done
+# Under noise: survivors are re-evaluated (6 evaluations in every generation), and the best is reported
+# by the mean of its `reeval` re-evaluations, counted apart from the evaluations.
+printf '{"name": "noisy", "algorithm": {"name": "centralized", "population": 6, "survivors": 3, "reeval": 2}, %s, "condition": {"noise": 0.1}, "budget": {"generations": 3}, "seed": 4}\n' \
+  "$EPISODE" >"$WORK/noisy.json"
+submit "$WORK/noisy.json"
+wait_state "$JOB_ID" completed 120
+[[ "$(json /progress/evaluations <<<"$BODY")" == 18 ]] || fail "noisy centralized evaluations: $BODY"
+best=$(curl -s "$URL/v1/jobs/$JOB_ID/best")
+[[ "$(json /reevaluation/seeds <<<"$best")" == 2 ]] || fail "noisy best without its re-evaluation: $best"
+[[ "$(json /reevaluation/mean_m <<<"$best")" == "$(json /fitness_m <<<"$best")" ]] ||
+  fail "noisy best not reported by its re-evaluated mean: $best"
+[[ "$(json /progress/best_fitness_m <<<"$BODY")" == "$(json /fitness_m <<<"$best")" ]] ||
+  fail "noisy progress best is not the re-evaluated mean"
 stop_daemon
 check_integrity
 echo "PASS all_algorithms"
