@@ -29,11 +29,15 @@ struct World::Impl {
   std::unique_ptr<btCapsuleShapeZ> rod_shape;
   std::unique_ptr<btSphereShape> payload_shape;
   std::unique_ptr<btStaticPlaneShape> ground_shape;
+  // The obstacle field: one static body whose compound shape holds a sphere per obstacle (child k is
+  // obstacle k), so that Bullet's per-step work over collision objects does not grow with the field.
   std::vector<std::unique_ptr<btSphereShape>> obstacle_shapes;
-  // Bodies 0..5 rods, 6 payload, then static ones (ground, obstacles).
+  std::unique_ptr<btCompoundShape> field_shape;
+  const btCollisionObject* field = nullptr;
+  // Bodies 0..5 rods, 6 payload, then static ones (ground, obstacle field).
   std::vector<std::unique_ptr<btRigidBody>> bodies;
   std::array<double, kNumBodies> mass_kg{};
-  // Per obstacle: touched by a robot body yet; obstacle k's body has user index k.
+  // Per obstacle: touched by a robot body yet.
   std::vector<char> obstacle_touched;
   int obstacles_touched = 0;
 
@@ -56,7 +60,6 @@ struct World::Impl {
     // Bodies never sleep (set per object, never through Bullet's globals).
     body->setActivationState(DISABLE_DEACTIVATION);
     body->setSleepingThresholds(0, 0);
-    body->setUserIndex(-1);  // not an obstacle
     world.addRigidBody(body.get());
     bodies.push_back(std::move(body));
     return bodies.back().get();
@@ -67,20 +70,24 @@ struct World::Impl {
     return bodies[kCables[i][e] / 2]->getWorldTransform().getBasis() * anchor_B[i][e];
   }
 
-  // Marks the obstacles in contact with a robot body: a contact point of an obstacle's manifold within
-  // kTouchDistance_m (Bullet also keeps points up to its contact margin apart).
+  // Marks the obstacles in contact with a robot body: a contact point of the field's manifolds within
+  // kTouchDistance_m (Bullet also keeps points up to its contact margin apart). A compound's contact
+  // point names its child in m_index0 or m_index1, on the field's side.
   void MarkTouchedObstacles() {
     constexpr double kTouchDistance_m = 0.005;
     for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {
       const btPersistentManifold* manifold = dispatcher.getManifoldByIndexInternal(i);
-      const int k = std::max(manifold->getBody0()->getUserIndex(), manifold->getBody1()->getUserIndex());
-      if (k < 0 || obstacle_touched[k]) continue;
+      const bool field_first = manifold->getBody0() == field;
+      if (!field_first && manifold->getBody1() != field) continue;
       for (int c = 0; c < manifold->getNumContacts(); ++c) {
-        if (manifold->getContactPoint(c).getDistance() <= kTouchDistance_m) {
-          obstacle_touched[k] = 1;
-          ++obstacles_touched;
-          break;
+        const btManifoldPoint& point = manifold->getContactPoint(c);
+        const int k = field_first ? point.m_index0 : point.m_index1;
+        if (point.getDistance() > kTouchDistance_m || k < 0 ||
+            k >= static_cast<int>(obstacle_touched.size()) || obstacle_touched[k]) {
+          continue;
         }
+        obstacle_touched[k] = 1;
+        ++obstacles_touched;
       }
     }
   }
@@ -121,17 +128,15 @@ World::World(const RobotSpec& robot, const NodePositions& nodes,
     m.ground_shape = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), 0);
     m.AddBody(m.ground_shape.get(), 0, btTransform::getIdentity());
   }
-  // Obstacles never move: they rest (ISLAND_SLEEPING) so that Bullet does not recompute their bounding
-  // boxes every step; the active robot bodies still collide with them.
-  m.world.setForceUpdateAllAabbs(false);
-  m.obstacle_touched.assign(obstacles.size(), 0);
-  for (size_t k = 0; k < obstacles.size(); ++k) {
-    const Obstacle& o = obstacles[k];
-    m.obstacle_shapes.push_back(std::make_unique<btSphereShape>(o.radius_m));
-    btRigidBody* body = m.AddBody(m.obstacle_shapes.back().get(), 0,
-                                  btTransform(btQuaternion::getIdentity(), btVector3(o.x_m, o.y_m, 0)));
-    body->setUserIndex(static_cast<int>(k));
-    body->forceActivationState(ISLAND_SLEEPING);
+  if (!obstacles.empty()) {
+    m.field_shape = std::make_unique<btCompoundShape>(true, static_cast<int>(obstacles.size()));
+    for (const Obstacle& o : obstacles) {
+      m.obstacle_shapes.push_back(std::make_unique<btSphereShape>(o.radius_m));
+      m.field_shape->addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(o.x_m, o.y_m, 0)),
+                                   m.obstacle_shapes.back().get());
+    }
+    m.field = m.AddBody(m.field_shape.get(), 0, btTransform::getIdentity());
+    m.obstacle_touched.assign(obstacles.size(), 0);
   }
   Sense();
 }
