@@ -28,11 +28,12 @@ struct Obstacles {
 };
 
 // The highest mean horizontal speed the reach radius allows for: the fastest gait found so far, a
-// hand-coded grid search with end-cap anchors, averaged 3.1 m/s (187 m in 60 s); 4 m/s bounds it.
-inline constexpr double kReachSpeed_m_s = 4.0;
+// hand-coded grid search with end-cap anchors, averaged 3.1 m/s (187 m in 60 s) and 4.3 m/s once among
+// obstacles that kicked it on; 5 m/s bounds it.
+inline constexpr double kReachSpeed_m_s = 5.0;
 
 // The most obstacles one world holds (each a static sphere in the broadphase). An explicit extent_m that
-// would need more is refused; a derived reach radius that would need more (episodes of some 180 s at the
+// would need more is refused; a derived reach radius that would need more (episodes over 143 s at the
 // default density) is shrunk to the radius that holds this many.
 inline constexpr int kMaxObstacles = 20000;
 
@@ -68,12 +69,12 @@ Result<Episode> EpisodeFromJson(const nlohmann::json& j, const std::string& pref
 
 // The radius around the start that the obstacle field covers: `extent_m` if set, else the reach radius
 // kReachSpeed_m_s x duration_s plus one rod length (the robot's own extent, above its circumradius
-// sqrt(5)/4 L) plus radius_max_m, 4 x 60 + 10 + 1.5 = 251.5 m by default, shrunk if need be so that
+// sqrt(5)/4 L) plus radius_max_m, 5 x 60 + 10 + 1.5 = 311.5 m by default, shrunk if need be so that
 // the field holds at most kMaxObstacles.
 double ObstacleExtent_m(const Obstacles& obstacles, double rod_length_m, const Episode& episode);
 
 // The number of obstacles in a field: density x the area of the disc outside the clearance,
-// round(density / 100 x pi (extent^2 - clearance^2)); 2382 by default.
+// round(density / 100 x pi (extent^2 - clearance^2)); 3656 by default.
 int ObstacleCount(const Obstacles& obstacles, double extent_m);
 
 // The obstacle layout of one evaluation: deterministic in `layout_seed` if set, else in

@@ -69,8 +69,8 @@ TEST(ConditionTest, DefaultObstaclesCoverAFewPercentOfTheReachableGround) {
   const Obstacles o;
   const Episode episode;
   const double extent_m = ObstacleExtent_m(o, 10.0, episode);
-  // Reach: 4 m/s x 60 s + one 10 m rod + the largest radius 1.5 m.
-  EXPECT_DOUBLE_EQ(extent_m, 4.0 * 60 + 10 + 1.5);
+  // Reach: 5 m/s x 60 s + one 10 m rod + the largest radius 1.5 m.
+  EXPECT_DOUBLE_EQ(extent_m, 5.0 * 60 + 10 + 1.5);
   const auto field = PlaceObstacles(o, 10.0, episode, 1);
   ASSERT_EQ(static_cast<int>(field.size()), ObstacleCount(o, extent_m));
   // Expected cover: density x E[pi r^2] / 100 with r uniform in [a, b]: E[r^2] = (b^3 - a^3) / (3 (b - a))
@@ -80,14 +80,14 @@ TEST(ConditionTest, DefaultObstaclesCoverAFewPercentOfTheReachableGround) {
   const double expected = o.density_per_100m2 * mean_area_m2 / 100;
   EXPECT_GT(expected, 0.03);
   EXPECT_LT(expected, 0.05);
-  // Realised: the footprint area over the area of the disc outside the clearance. The sum of N = 2382
-  // i.i.d. areas pi r^2 has a relative standard deviation sd(r^2) / (E[r^2] sqrt(N)) = 0.58 / 1.08 / 48.8
-  // = 1.1 % (E[r^4] = (b^5 - a^5) / (5 (b - a)) = 1.5125 m^4, var(r^2) = 1.5125 - 1.0833^2 = 0.339 m^4);
-  // the tolerance of 5 % is 4.5 sd.
+  // Realised: the footprint area over the area of the disc outside the clearance. The sum of N = 3656
+  // i.i.d. areas pi r^2 has a relative standard deviation sd(r^2) / (E[r^2] sqrt(N)) = 0.58 / 1.08 / 60.5
+  // = 0.9 % (E[r^4] = (b^5 - a^5) / (5 (b - a)) = 1.5125 m^4, var(r^2) = 1.5125 - 1.0833^2 = 0.339 m^4);
+  // the tolerance of 4 % is 4.5 sd.
   double area_m2 = 0;
   for (const Obstacle& obstacle : field) area_m2 += M_PI * obstacle.radius_m * obstacle.radius_m;
   const double cover = area_m2 / (M_PI * (extent_m * extent_m - o.clearance_m * o.clearance_m));
-  EXPECT_NEAR(cover, expected, 0.05 * expected) << "cover " << cover;
+  EXPECT_NEAR(cover, expected, 0.04 * expected) << "cover " << cover;
 }
 
 TEST(ConditionTest, ObstaclesAreLaidOutPerSeedInsideTheReachAndClearOfTheStart) {
@@ -123,7 +123,7 @@ TEST(ConditionTest, ObstacleFieldIsBoundedForLongEpisodes) {
   const Episode hour{5.0, 3600.0, 0.001};
   const auto field = PlaceObstacles(o, 10.0, hour, 1);
   EXPECT_EQ(static_cast<int>(field.size()), kMaxObstacles);
-  EXPECT_LT(ObstacleExtent_m(o, 10.0, hour), 4.0 * 3600);
+  EXPECT_LT(ObstacleExtent_m(o, 10.0, hour), 5.0 * 3600);
 }
 
 TEST(ConditionTest, EpisodeValidation) {
