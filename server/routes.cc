@@ -63,8 +63,9 @@ nlohmann::json JsonOrString(const std::string& text) {
 
 // The history rows of a job as CSV (DESIGN.md §12 columns), doubles with 17 significant digits.
 std::string HistoryCsv(const nlohmann::json& rows) {
-  static constexpr const char* kColumns[] = {"generation", "evaluations", "best_m",  "best_so_far_m",
-                                             "mean_m",     "median_m",    "worst_m", "wall_s"};
+  static constexpr const char* kColumns[] = {"generation", "evaluations",   "reevaluations",
+                                             "best_m",     "best_so_far_m", "mean_m",
+                                             "median_m",   "worst_m",       "wall_s"};
   std::ostringstream out;
   for (size_t i = 0; i < std::size(kColumns); ++i) out << (i ? "," : "") << kColumns[i];
   out << '\n';

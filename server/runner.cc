@@ -326,6 +326,7 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     store::GenerationCommit commit;
     commit.stats.generation = generation->generation;
     commit.stats.evaluations = generation->evaluations;
+    commit.stats.reevaluations = generation->reevaluations;
     commit.stats.best_m = generation->best_m;
     commit.stats.best_so_far_m = generation->best_so_far_m;
     commit.stats.mean_m = generation->mean_m;

@@ -346,14 +346,27 @@ Expected<nlohmann::json> Service::ImportPolicy(const nlohmann::json& body) {
   std::vector<FieldError> errors;
   store::NewPolicy policy;
 
-  // Informational keys of an exported policy are accepted and ignored; anything else unknown is named.
+  // Informational keys of an exported policy are accepted: the record's own fields are ignored, and how
+  // a job's best came about (kInformational) is kept as given when well-formed; anything else unknown is
+  // named.
+  static constexpr const char* kInformational[] = {"evaluation_seed", "reevaluation", "reduced_genome"};
   for (const auto& [key, value] : body.items()) {
     static constexpr const char* kKnown[] = {"cables",  "genome",     "robot",      "condition",
                                              "episode", "fitness_m",  "generation", "id",
                                              "job_id",  "created_at", "updated_at", "name"};
     bool known = false;
     for (const char* k : kKnown) known = known || key == k;
+    for (const char* k : kInformational) known = known || key == k;
     if (!known) errors.push_back({key, "unknown field"});
+  }
+  if (body.contains("evaluation_seed") && !body.at("evaluation_seed").is_number_unsigned()) {
+    errors.push_back({"evaluation_seed", "must be an unsigned 64-bit integer"});
+  }
+  if (body.contains("reevaluation") && !body.at("reevaluation").is_object()) {
+    errors.push_back({"reevaluation", "must be an object"});
+  }
+  if (body.contains("reduced_genome") && !body.at("reduced_genome").is_array()) {
+    errors.push_back({"reduced_genome", "must be an array"});
   }
 
   sim::RobotSpec robot;
@@ -400,8 +413,21 @@ Expected<nlohmann::json> Service::ImportPolicy(const nlohmann::json& body) {
       errors.push_back({typed.error().field.empty() ? "cables" : typed.error().field, typed.error().message});
     } else {
       policy.policy = sim::ToJson(*typed, robot);
-      // A given genome is kept exactly (the derived one may be an ulp off).
-      if (signals.contains("genome")) policy.policy["genome"] = signals.at("genome");
+      // A given genome is kept exactly (the derived one may be an ulp off). A genome derived from given
+      // cables is kept only when it gives back exactly those cables: evaluation prefers the genome, and
+      // an ulp off (or a policy outside the genome's box, as hand-coded ones may be) would make the
+      // imported policy evaluate differently from the one exported.
+      if (signals.contains("genome")) {
+        policy.policy["genome"] = signals.at("genome");
+      } else {
+        auto derived = sim::PolicyFromJson({{"genome", policy.policy.at("genome")}}, robot);
+        if (!derived || sim::ToJson(*derived, robot).at("cables") != policy.policy.at("cables")) {
+          policy.policy.erase("genome");
+        }
+      }
+      for (const char* key : kInformational) {
+        if (body.contains(key)) policy.policy[key] = body.at(key);
+      }
     }
   }
   if (!errors.empty()) return Unprocessable(std::move(errors));

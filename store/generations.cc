@@ -46,17 +46,18 @@ bool SameValue(double a, double b) {
 // The statistics that identify a generation's result; wall time is not part of it (it differs between
 // a run and its recomputation).
 bool SameStatistics(const GenerationStats& a, const GenerationStats& b) {
-  return a.generation == b.generation && a.evaluations == b.evaluations && SameValue(a.best_m, b.best_m) &&
+  return a.generation == b.generation && a.evaluations == b.evaluations &&
+         a.reevaluations == b.reevaluations && SameValue(a.best_m, b.best_m) &&
          SameValue(a.best_so_far_m, b.best_so_far_m) && SameValue(a.mean_m, b.mean_m) &&
          SameValue(a.median_m, b.median_m) && SameValue(a.worst_m, b.worst_m);
 }
 
 constexpr std::string_view kGenerationColumns =
-    "generation, evaluations, best_m, best_so_far_m, mean_m, median_m, worst_m, wall_s";
+    "generation, evaluations, reevaluations, best_m, best_so_far_m, mean_m, median_m, worst_m, wall_s";
 
 GenerationStats StatsFromRow(const Statement& row) {
-  return GenerationStats{row.Int(0),    row.Int(1),    row.Double(2), row.Double(3),
-                         row.Double(4), row.Double(5), row.Double(6), row.Double(7)};
+  return GenerationStats{row.Int(0),    row.Int(1),    row.Int(2),    row.Double(3), row.Double(4),
+                         row.Double(5), row.Double(6), row.Double(7), row.Double(8)};
 }
 
 // The id of job `id`'s best policy, if it has one.
@@ -78,6 +79,7 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
   const int64_t generation = stats.generation;
   if (generation < 1) return InvalidArgument("stats.generation", "generations are numbered from 1");
   if (stats.evaluations < 0) return InvalidArgument("stats.evaluations", "must be >= 0");
+  if (stats.reevaluations < 0) return InvalidArgument("stats.reevaluations", "must be >= 0");
   if (commit.allowed_states.empty()) {
     return InvalidArgument("allowed_states", "a commit needs at least one state the job may be in");
   }
@@ -141,10 +143,11 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
     }
 
     // The statistics row.
-    Status history = connection.Run("INSERT INTO generations (job_id, " + std::string(kGenerationColumns) +
-                                        ") VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                                    id, generation, stats.evaluations, stats.best_m, stats.best_so_far_m,
-                                    stats.mean_m, stats.median_m, stats.worst_m, stats.wall_s);
+    Status history =
+        connection.Run("INSERT INTO generations (job_id, " + std::string(kGenerationColumns) +
+                           ") VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                       id, generation, stats.evaluations, stats.reevaluations, stats.best_m,
+                       stats.best_so_far_m, stats.mean_m, stats.median_m, stats.worst_m, stats.wall_s);
     if (!history) return history.error();
 
     // The checkpoint, and retention: keep the newest checkpoint_retention + 1.
@@ -189,10 +192,10 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
     const double best_fitness_m = commit.best_fitness_m.value_or(stats.best_so_far_m);
     const std::string now(internal::kNowSql);
     Status progress = connection.Run(
-        "UPDATE jobs SET generation = ?, evaluations = ?, best_fitness_m = ?, "
+        "UPDATE jobs SET generation = ?, evaluations = ?, reevaluations = ?, best_fitness_m = ?, "
         "eta_s = ?, heartbeat_at = " +
             now + ", updated_at = " + now + " WHERE id = ?",
-        generation, stats.evaluations, best_fitness_m, commit.eta_s, id);
+        generation, stats.evaluations, stats.reevaluations, best_fitness_m, commit.eta_s, id);
     if (!progress) return progress.error();
 
     Result<std::optional<int64_t>> policy_id = BestPolicyId(connection, id);

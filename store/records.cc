@@ -66,6 +66,7 @@ Result<JobKind> ParseJobKind(std::string_view name) {
 void to_json(nlohmann::json& j, const JobProgress& progress) {
   j = nlohmann::json{{"generation", progress.generation},
                      {"evaluations", progress.evaluations},
+                     {"reevaluations", progress.reevaluations},
                      {"best_fitness_m", OrNull(progress.best_fitness_m)},
                      {"eta_s", OrNull(progress.eta_s)}};
 }
@@ -84,10 +85,15 @@ void to_json(nlohmann::json& j, const JobRecord& job) {
 }
 
 void to_json(nlohmann::json& j, const GenerationStats& stats) {
-  j = nlohmann::json{{"generation", stats.generation}, {"evaluations", stats.evaluations},
-                     {"best_m", stats.best_m},         {"best_so_far_m", stats.best_so_far_m},
-                     {"mean_m", stats.mean_m},         {"median_m", stats.median_m},
-                     {"worst_m", stats.worst_m},       {"wall_s", stats.wall_s}};
+  j = nlohmann::json{{"generation", stats.generation},
+                     {"evaluations", stats.evaluations},
+                     {"reevaluations", stats.reevaluations},
+                     {"best_m", stats.best_m},
+                     {"best_so_far_m", stats.best_so_far_m},
+                     {"mean_m", stats.mean_m},
+                     {"median_m", stats.median_m},
+                     {"worst_m", stats.worst_m},
+                     {"wall_s", stats.wall_s}};
 }
 
 void to_json(nlohmann::json& j, const PolicyRecord& policy) {

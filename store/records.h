@@ -31,11 +31,14 @@ Result<JobKind> ParseJobKind(std::string_view name);
 
 // A job's progress as GET /v1/jobs/{id} shows it. `generation` is the number of the last committed
 // generation (0 before the first: generations are numbered from 1); `evaluations` counts evaluations
-// committed so far; `best_fitness_m` is the best fitness so far (absent before the first generation);
+// committed so far (simulated episodes, repeats included, as the budget counts them); `reevaluations`
+// counts the episodes spent re-evaluating candidates for the best under noise (not charged to the
+// budget); `best_fitness_m` is the best fitness so far (absent before the first generation);
 // `eta_s` is the runner's estimate of the remaining wall time (absent when unknown).
 struct JobProgress {
   int64_t generation = 0;
   int64_t evaluations = 0;
+  int64_t reevaluations = 0;
   std::optional<double> best_fitness_m;
   std::optional<double> eta_s;
 };
@@ -73,12 +76,14 @@ struct EventRecord {
 };
 
 // The statistics of one generation (a history row, DESIGN.md §12). `generation` counts from 1;
-// `evaluations` is the job's cumulative evaluation count at the end of this generation; `best_m`,
+// `evaluations` is the job's cumulative evaluation count at the end of this generation (episodes,
+// repeats included) and `reevaluations` its cumulative count of re-evaluation episodes; `best_m`,
 // `mean_m`, `median_m`, `worst_m` are over this generation's scores; `best_so_far_m` over the whole run;
 // `wall_s` is the generation's wall time. A NaN fitness is stored as NULL and read back as NaN.
 struct GenerationStats {
   int64_t generation = 0;
   int64_t evaluations = 0;
+  int64_t reevaluations = 0;
   double best_m = 0;
   double best_so_far_m = 0;
   double mean_m = 0;
@@ -154,7 +159,8 @@ struct EvaluationRecord {
 // `checkpoint` is normally present every generation (the runner resumes from the latest one);
 // `best_policy` is present when the best policy improved in this generation; `evaluations` holds this
 // generation's evaluations (needed for NLopt, optional for the others). The job's progress becomes
-// {stats.generation, stats.evaluations, best_fitness_m (stats.best_so_far_m when absent), eta_s}.
+// {stats.generation, stats.evaluations, stats.reevaluations, best_fitness_m (stats.best_so_far_m when
+// absent), eta_s}.
 struct GenerationCommit {
   GenerationStats stats;
   std::optional<Checkpoint> checkpoint;

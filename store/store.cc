@@ -286,6 +286,7 @@ Result<JobRecord> JobFromRow(const Statement& row) {
   job.error = row.OptionalText(10);
   job.created_at = row.Text(11);
   job.updated_at = row.Text(12);
+  job.progress.reevaluations = row.Int(13);
   return job;
 }
 

@@ -75,7 +75,7 @@ namespace internal {
 // The columns of a job row, in the order JobFromRow reads them.
 inline constexpr std::string_view kJobColumns =
     "id, kind, name, spec, state, generation, evaluations, best_fitness_m, eta_s, heartbeat_at, error, "
-    "created_at, updated_at";
+    "created_at, updated_at, reevaluations";
 
 // The job of the current row of a statement that selected kJobColumns.
 Result<JobRecord> JobFromRow(const Statement& row);

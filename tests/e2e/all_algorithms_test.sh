@@ -65,6 +65,18 @@ for label in "${CASES[@]}"; do
     fail "$label: tensegrity eval failed"
   distance=$(json /distance_m <"$WORK/$label.eval.json")
   [[ "$distance" == "$fitness" ]] || fail "$label: eval gives $distance m, the job reported $fitness m"
+
+  # Export -> import: the best as served imports unchanged (its informational keys kept), and the
+  # imported policy, as GET /v1/policies/{id} serves it, reproduces the distance too.
+  req POST /v1/policies -d @"$WORK/$label.best.json"
+  expect_status 201 "$label: import of the job's best"
+  curl -s "$URL/v1/policies/$(json /id <<<"$BODY")" >"$WORK/$label.imported.json"
+  [[ "$(json /evaluation_seed <"$WORK/$label.imported.json")" == "$seed" ]] ||
+    fail "$label: the imported best lost its evaluation_seed"
+  "$TENSEGRITY" eval --policy "$WORK/$label.imported.json" --seed "$seed" >"$WORK/$label.eval2.json" ||
+    fail "$label: tensegrity eval of the imported best failed"
+  [[ "$(json /distance_m <"$WORK/$label.eval2.json")" == "$fitness" ]] ||
+    fail "$label: the imported best gives $(json /distance_m <"$WORK/$label.eval2.json") m, not $fitness m"
   echo "$label: $rows generations, $evaluations evaluations, best $fitness m reproduced"
 done
 
@@ -77,10 +89,15 @@ for g in 0 1 2 3 4; do
 done
 # Under noise: survivors are re-evaluated (6 evaluations in every generation), and the best is reported
 # by the mean of its `reeval` re-evaluations, counted apart from the evaluations.
-printf '{"name": "noisy", "algorithm": {"name": "centralized", "population": 6, "survivors": 3, "reeval": 2}, %s, "condition": {"noise": 0.1}, "budget": {"generations": 3}, "seed": 4}\n' \
-  "$EPISODE" >"$WORK/noisy.json"
-submit "$WORK/noisy.json"
-wait_state "$JOB_ID" completed 120
+# run_noisy LABEL ALGORITHM_JSON BUDGET_JSON SEED: runs a job under noise 0.1 to completion (sets JOB_ID
+# and BODY, the completed job).
+run_noisy() {
+  printf '{"name": "%s", "algorithm": %s, %s, "condition": {"noise": 0.1}, "budget": %s, "seed": %s}\n' \
+    "$1" "$2" "$EPISODE" "$3" "$4" >"$WORK/$1.json"
+  submit "$WORK/$1.json"
+  wait_state "$JOB_ID" completed 120
+}
+run_noisy noisy '{"name": "centralized", "population": 6, "survivors": 3, "reeval": 2}' '{"generations": 3}' 4
 [[ "$(json /progress/evaluations <<<"$BODY")" == 18 ]] || fail "noisy centralized evaluations: $BODY"
 best=$(curl -s "$URL/v1/jobs/$JOB_ID/best")
 [[ "$(json /reevaluation/seeds <<<"$best")" == 2 ]] || fail "noisy best without its re-evaluation: $best"
@@ -88,6 +105,49 @@ best=$(curl -s "$URL/v1/jobs/$JOB_ID/best")
   fail "noisy best not reported by its re-evaluated mean: $best"
 [[ "$(json /progress/best_fitness_m <<<"$BODY")" == "$(json /fitness_m <<<"$best")" ]] ||
   fail "noisy progress best is not the re-evaluated mean"
+# check_reevaluations ID JOB: re-evaluation episodes in every history row (generation 1 always has a new
+# best, so 2 at least), cumulative, whole re-evaluations of `reeval` 2, and the progress's equal to the
+# last row's; `evaluations` in the rows is as without them (checked by the callers).
+check_reevaluations() {
+  local id=$1 job=$2 history rows previous=0 r g
+  history=$(curl -s "$URL/v1/jobs/$id/history")
+  rows=$(json --length /history <<<"$history")
+  for ((g = 0; g < rows; g++)); do
+    r=$(json "/history/$g/reevaluations" <<<"$history") || fail "history row $((g + 1)) without reevaluations"
+    ((r >= 2 && r >= previous && r % 2 == 0)) || fail "job $id row $((g + 1)): reevaluations $r: $history"
+    previous=$r
+  done
+  [[ "$(json /progress/reevaluations <<<"$job")" == "$previous" ]] ||
+    fail "job $id: progress reevaluations is not the last row's: $job"
+  curl -s "$URL/v1/jobs/$id/history?format=csv" | head -n 2 | tail -n 1 | cut -d, -f3 | grep -qx '[1-9][0-9]*' ||
+    fail "job $id: CSV history without reevaluations"
+  echo "job $id: $previous re-evaluation episodes in $rows generations, apart from the evaluations"
+}
+check_reevaluations "$JOB_ID" "$BODY"
+# The exported noisy best (with its reevaluation block) imports unchanged and evaluates locally.
+req POST /v1/policies -d "$best"
+expect_status 201 "import of the noisy best"
+[[ "$(json /reevaluation/seeds <<<"$BODY")" == 2 ]] || fail "the imported noisy best lost its reevaluation: $BODY"
+echo "$best" >"$WORK/noisy.best.json"
+# An informational key of the wrong type is refused, naming it.
+bad=$(sed 's/"evaluation_seed":[0-9]*/"evaluation_seed":-1/' "$WORK/random.best.json")
+grep -q '"evaluation_seed":-1' <<<"$bad" || fail "cannot make a bad evaluation_seed from: $bad"
+req POST /v1/policies -d "$bad"
+expect_problem 422 evaluation_seed
+"$TENSEGRITY" eval --policy "$WORK/noisy.best.json" >/dev/null || fail "tensegrity eval of the noisy best failed"
+
+# Under noise with repeats 2 and an evaluations budget of 30: 12 episodes per generation (6 candidates
+# x 2), the third generation cut to 3 candidates (6 episodes), so `evaluations` is exactly the budget's
+# 30 episodes; re-evaluations are counted apart and not charged to it.
+run_noisy noisy_budget '{"name": "centralized", "population": 6, "survivors": 3, "repeats": 2, "reeval": 2}' \
+  '{"evaluations": 30}' 5
+[[ "$(json /progress/evaluations <<<"$BODY")" == 30 ]] || fail "noisy budget job evaluations: $BODY"
+history=$(curl -s "$URL/v1/jobs/$JOB_ID/history")
+for g in 0 1 2; do
+  [[ "$(json "/history/$g/evaluations" <<<"$history")" == "$((g == 2 ? 30 : 12 * (g + 1)))" ]] ||
+    fail "noisy budget generation $((g + 1)) evaluations: $history"
+done
+check_reevaluations "$JOB_ID" "$BODY"
 stop_daemon
 check_integrity
 echo "PASS all_algorithms"

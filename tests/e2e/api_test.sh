@@ -41,7 +41,7 @@ req GET "/v1/jobs/$FORM_ID/history?after=2"
 [[ "$(json --length /history <<<"$BODY")" == 2 ]] || fail "history after=2: $BODY"
 [[ "$(json /history/0/generation <<<"$BODY")" == 3 ]] || fail "history after=2 starts at 3: $BODY"
 CSV=$(curl -s "$URL/v1/jobs/$FORM_ID/history?format=csv")
-head -n 1 <<<"$CSV" | grep -q '^generation,evaluations,best_m,best_so_far_m,mean_m,median_m,worst_m,wall_s$' ||
+head -n 1 <<<"$CSV" | grep -q '^generation,evaluations,reevaluations,best_m,best_so_far_m,mean_m,median_m,worst_m,wall_s$' ||
   fail "CSV header"
 
 # Population and best policy.

@@ -138,5 +138,5 @@ wait_generation() {
 
 # history_without_wall ID: the job's history rows minus wall_s (the only non-deterministic column).
 history_without_wall() {
-  curl -s "$URL/v1/jobs/$1/history?format=csv" | cut -d, -f1-7
+  curl -s "$URL/v1/jobs/$1/history?format=csv" | cut -d, -f1-8
 }

@@ -112,7 +112,8 @@ req POST "/v1/policies/$POLICY/evaluate" -d '{"seeds": [-1], "episode": {"dt_s":
 expect_problem 422 "seeds\[0\]"
 grep -q '"field":"episode.dt_s"' <<<"$BODY" || fail "evaluate names episode.dt_s: $BODY"
 
-# Import: only the genome, only the cables; both derive the other.
+# Import: only the genome (the cables are derived), only the cables (kept exactly as given: a genome
+# derived from them is kept only when it gives them back bit for bit, since evaluation prefers it).
 GENOME=$(json /genome <"$WORK/best.json")
 CABLES=$(json /cables <"$WORK/best.json")
 req POST /v1/policies -d "{\"genome\": $GENOME}"
@@ -121,7 +122,10 @@ expect_status 201 "import genome"
 IMPORTED=$(json /id <<<"$BODY")
 req POST /v1/policies -d "{\"cables\": $CABLES, \"episode\": {\"settle_s\": 1, \"duration_s\": 2}}"
 expect_status 201 "import cables"
-[[ "$(json --length /genome <<<"$BODY")" == 96 ]] || fail "import cables derives genome: $BODY"
+[[ "$(json /cables <<<"$BODY")" == "$CABLES" ]] || fail "import cables keeps them exactly: $BODY"
+if json /genome <<<"$BODY" >/dev/null 2>&1; then
+  [[ "$(json --length /genome <<<"$BODY")" == 96 ]] || fail "import cables derives a 96-gene genome: $BODY"
+fi
 CABLES_ID=$(json /id <<<"$BODY")
 req POST /v1/policies -d '{"genome": [0.5]}'
 expect_problem 422

@@ -51,6 +51,7 @@ TEST_F(StoreGenerationsTest, CommitMakesEveryPartVisible) {
   ASSERT_EQ(history.size(), 1u);
   EXPECT_EQ(history[0].generation, 1);
   EXPECT_EQ(history[0].evaluations, commit.stats.evaluations);
+  EXPECT_EQ(history[0].reevaluations, commit.stats.reevaluations);
   EXPECT_EQ(Bits(history[0].mean_m), Bits(commit.stats.mean_m));
   EXPECT_EQ(Bits(history[0].median_m), Bits(commit.stats.median_m));
   EXPECT_EQ(Bits(history[0].wall_s), Bits(commit.stats.wall_s));
@@ -90,9 +91,37 @@ TEST_F(StoreGenerationsTest, CommitMakesEveryPartVisible) {
   JobRecord job = store_->GetJob(job_).value();
   EXPECT_EQ(job.progress.generation, 1);
   EXPECT_EQ(job.progress.evaluations, commit.stats.evaluations);
+  EXPECT_EQ(job.progress.reevaluations, commit.stats.reevaluations);
   EXPECT_EQ(job.progress.best_fitness_m, commit.stats.best_so_far_m);
   EXPECT_EQ(job.progress.eta_s, commit.eta_s);
   EXPECT_TRUE(job.heartbeat_at);
+}
+
+TEST_F(StoreGenerationsTest, ReevaluationsRoundTripApartFromEvaluations) {
+  Start();
+  GenerationCommit commit = MakeCommit(1);
+  commit.stats.reevaluations = 20;  // two re-evaluations of ten episodes, not charged to the budget
+  ASSERT_TRUE(store_->CommitGeneration(job_, commit).ok());
+  GenerationStats row = store_->ListGenerations(job_).value().at(0);
+  EXPECT_EQ(row.evaluations, commit.stats.evaluations);
+  EXPECT_EQ(row.reevaluations, 20);
+  JobRecord job = store_->GetJob(job_).value();
+  EXPECT_EQ(job.progress.evaluations, commit.stats.evaluations);
+  EXPECT_EQ(job.progress.reevaluations, 20);
+
+  // A replay of the generation with another count is not the same generation.
+  commit.stats.reevaluations = 10;
+  Result<CommitOutcome> replay = store_->CommitGeneration(job_, commit);
+  ASSERT_FALSE(replay.ok());
+  EXPECT_EQ(replay.error().code, "conflict");
+
+  // A negative count is refused, naming the field.
+  GenerationCommit negative = MakeCommit(2);
+  negative.stats.reevaluations = -1;
+  Result<CommitOutcome> refused = store_->CommitGeneration(job_, negative);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, "invalid_argument");
+  EXPECT_EQ(refused.error().field, "stats.reevaluations");
 }
 
 TEST_F(StoreGenerationsTest, CheckpointRetentionKeepsTheNewestNPlusOne) {

@@ -46,14 +46,15 @@ TEST(StoreRecordsTest, PolicyJsonHasTheBodyAndStringIds) {
 }
 
 TEST(StoreRecordsTest, HistoryRowHasTheDesignFields) {
-  GenerationStats stats{3, 150, 9.5, 10.0, 4.0, 3.5, 0.5, 12.25};
+  GenerationStats stats{3, 150, 20, 9.5, 10.0, 4.0, 3.5, 0.5, 12.25};
   nlohmann::json j = stats;
-  for (const char* key :
-       {"generation", "evaluations", "best_m", "best_so_far_m", "mean_m", "median_m", "worst_m", "wall_s"}) {
+  for (const char* key : {"generation", "evaluations", "reevaluations", "best_m", "best_so_far_m", "mean_m",
+                          "median_m", "worst_m", "wall_s"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
-  EXPECT_EQ(j.size(), 8u);
+  EXPECT_EQ(j.size(), 9u);
   EXPECT_EQ(j["best_so_far_m"], 10.0);
+  EXPECT_EQ(j["reevaluations"], 20);
 }
 
 TEST(StoreRecordsTest, JobResourceHasTheDesignFields) {
@@ -62,6 +63,7 @@ TEST(StoreRecordsTest, JobResourceHasTheDesignFields) {
   job.name = "n";
   job.state = JobState::kPaused;
   job.progress.generation = 4;
+  job.progress.reevaluations = 30;
   job.progress.best_fitness_m = 2.0;
   nlohmann::json j = job;
   for (const char* key : {"id", "name", "state", "spec", "progress", "created_at", "updated_at", "error"}) {
@@ -71,6 +73,7 @@ TEST(StoreRecordsTest, JobResourceHasTheDesignFields) {
   EXPECT_EQ(j["state"], "paused");
   EXPECT_EQ(j["progress"]["generation"], 4);
   EXPECT_EQ(j["progress"]["best_fitness_m"], 2.0);
+  EXPECT_EQ(j["progress"]["reevaluations"], 30);
   EXPECT_TRUE(j["progress"]["eta_s"].is_null());
 }
 

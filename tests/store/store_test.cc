@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string>
 
+#include "store/migration.h"
 #include "tests/store/store_test_util.h"
 
 namespace store {
@@ -70,6 +71,50 @@ TEST(StoreOpenTest, NewerSchemaIsRefused) {
   // Refusing changed nothing.
   RawDb raw(path);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), Store::LatestSchemaVersion() + 1);
+}
+
+TEST(StoreOpenTest, SchemaVersionOneMigratesKeepingItsRows) {
+  // A database as a binary of schema version 1 left it: migration 001 only, one job with history.
+  TempDir dir;
+  const std::string path = dir.File("old.db");
+  { std::ofstream empty(path); }  // an empty file is an empty SQLite database
+  {
+    RawDb raw(path);
+    raw.Exec(std::string(internal::EmbeddedMigrations().front().sql));
+    raw.Exec(
+        "INSERT INTO schema_migrations VALUES (1, 'initial', '2026-01-01T00:00:00.000Z');"
+        "INSERT INTO jobs (id, kind, name, spec, state, generation, evaluations, best_fitness_m, created_at, "
+        "updated_at) VALUES (7, 'optimize', 'old', '{}', 'running', 1, 10, 2.5, '2026-01-01T00:00:00.000Z', "
+        "'2026-01-01T00:00:00.000Z');"
+        "INSERT INTO generations (job_id, generation, evaluations, best_m, best_so_far_m, mean_m, median_m, "
+        "worst_m, wall_s) VALUES (7, 1, 10, 2.5, 2.5, 1, 1, 0, 0.5);"
+        "PRAGMA user_version = 1;");
+  }
+
+  // Opening applies the newer migrations; the old rows read zero re-evaluations.
+  auto store = OpenOrDie(path);
+  EXPECT_EQ(store->SchemaVersion().value(), Store::LatestSchemaVersion());
+  JobRecord job = store->GetJob(7).value();
+  EXPECT_EQ(job.progress.evaluations, 10);
+  EXPECT_EQ(job.progress.reevaluations, 0);
+  std::vector<GenerationStats> history = store->ListGenerations(7).value();
+  ASSERT_EQ(history.size(), 1u);
+  EXPECT_EQ(history[0].evaluations, 10);
+  EXPECT_EQ(history[0].reevaluations, 0);
+
+  // The migrated job takes generations that carry re-evaluations.
+  GenerationCommit commit = testing::MakeCommit(2, 5);
+  commit.stats.evaluations = 15;
+  commit.stats.reevaluations = 10;
+  ASSERT_TRUE(store->CommitGeneration(7, commit).ok());
+  history = store->ListGenerations(7).value();
+  ASSERT_EQ(history.size(), 2u);
+  EXPECT_EQ(history[1].evaluations, 15);
+  EXPECT_EQ(history[1].reevaluations, 10);
+  EXPECT_EQ(store->GetJob(7).value().progress.reevaluations, 10);
+  EXPECT_EQ(store->IntegrityCheck().value(), "ok");
+  RawDb raw(path);
+  EXPECT_EQ(raw.Int("SELECT COUNT(*) FROM schema_migrations"), Store::LatestSchemaVersion());
 }
 
 TEST(StoreOpenTest, WalForeignKeysAndFullSync) {

@@ -112,14 +112,15 @@ inline NewJob MakeJob(const std::string& name = "job") {
 
 // A commit of generation `generation` whose every number is a function of the generation, so that a
 // test can tell exactly what a stored row must hold: `evaluations_per_generation` evaluations of
-// `genes` genes each, a checkpoint of `checkpoint_doubles` doubles, and a best policy when
-// `with_policy`. Fitness values (m): best = g, mean = g / 2, median = g / 3, worst = 0.
+// `genes` genes each (and `generation` re-evaluations in all), a checkpoint of `checkpoint_doubles`
+// doubles, and a best policy when `with_policy`. Fitness values (m): best = g, mean = g / 2, median = g / 3,
+// worst = 0.
 inline GenerationCommit MakeCommit(int64_t generation, int evaluations_per_generation = 3,
                                    bool with_policy = true, int checkpoint_doubles = 16, int genes = 96) {
   GenerationCommit commit;
   const double g = static_cast<double>(generation);
-  commit.stats =
-      GenerationStats{generation, generation * evaluations_per_generation, g, g, g / 2, g / 3, 0.0, 0.01};
+  commit.stats = GenerationStats{
+      generation, generation * evaluations_per_generation, generation, g, g, g / 2, g / 3, 0.0, 0.01};
   std::vector<double> population(static_cast<size_t>(checkpoint_doubles));
   for (size_t i = 0; i < population.size(); ++i) population[i] = g + static_cast<double>(i) / 7.0;
   commit.checkpoint = Checkpoint{1, {{"generation", generation}, {"population", population}}};
