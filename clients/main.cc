@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -11,6 +12,8 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "server/client.h"
 #include "server/job.h"
@@ -133,9 +136,10 @@ int RunTrajectory(const LocalFlags& flags) {
 
 // ---- progress bar ---------------------------------------------------------------------------------
 
-// One line on stderr, redrawn in place: generation, evaluations, best, eta.
+// One line on stderr, redrawn in place: generation, evaluations, best and, while the job runs, the eta
+// (a paused, cancelled or ended job has none that means anything).
 void DrawProgress(int64_t generation, std::optional<int64_t> generations, int64_t evaluations,
-                  std::optional<double> best_m, std::optional<double> eta_s) {
+                  std::optional<double> best_m, std::optional<double> eta_s, bool running) {
   constexpr int kWidth = 24;
   std::string bar;
   if (generations && *generations > 0) {
@@ -143,11 +147,15 @@ void DrawProgress(int64_t generation, std::optional<int64_t> generations, int64_
         static_cast<int>(kWidth * std::min<double>(1.0, double(generation) / double(*generations)));
     bar = "[" + std::string(filled, '#') + std::string(kWidth - filled, ' ') + "] ";
   }
-  std::fprintf(stderr, "\r%sgeneration %lld%s  evaluations %lld  best %s m  eta %s   ", bar.c_str(),
-               static_cast<long long>(generation),
-               generations ? ("/" + std::to_string(*generations)).c_str() : "",
-               static_cast<long long>(evaluations), best_m ? std::to_string(*best_m).c_str() : "-",
-               eta_s ? (std::to_string(static_cast<int64_t>(std::lround(*eta_s))) + " s").c_str() : "-");
+  std::string eta;
+  if (running) {
+    eta = "  eta " +
+          (eta_s ? std::to_string(static_cast<int64_t>(std::lround(*eta_s))) + " s" : std::string("-"));
+  }
+  std::fprintf(
+      stderr, "\r%sgeneration %lld%s  evaluations %lld  best %s m%s   ", bar.c_str(),
+      static_cast<long long>(generation), generations ? ("/" + std::to_string(*generations)).c_str() : "",
+      static_cast<long long>(evaluations), best_m ? std::to_string(*best_m).c_str() : "-", eta.c_str());
   std::fflush(stderr);
 }
 
@@ -167,7 +175,7 @@ int RunOptimize(const std::string& spec_path, int threads, bool quiet) {
           ? std::optional<int64_t>(spec->budget.at("generations").get<int64_t>())
           : std::nullopt;
   auto result = server::RunJobLocally(*spec, threads, [&](const server::LocalProgress& p) {
-    if (!quiet) DrawProgress(p.generation, generations, p.evaluations, p.best_so_far_m, p.eta_s);
+    if (!quiet) DrawProgress(p.generation, generations, p.evaluations, p.best_so_far_m, p.eta_s, true);
   });
   if (!quiet) std::fprintf(stderr, "\n");
   if (!result) {
@@ -180,29 +188,42 @@ int RunOptimize(const std::string& spec_path, int threads, bool quiet) {
 
 // ---- client verbs ---------------------------------------------------------------------------------
 
+// Exit codes of the client verbs: 0 success, 1 the daemon answered with an error (or the job waited
+// for did not complete), 2 a usage or input error, 3 no daemon answered at the URL.
+constexpr int kDaemonError = 1;
+constexpr int kUnreachable = 3;
+constexpr const char* kDefaultUrl = "http://127.0.0.1:8080";
+
 struct ClientFlags {
-  std::string url = "http://127.0.0.1:8080";
-  std::string token_file;
+  std::string url;         // --url, else $TENSEGRITY_URL, else kDefaultUrl
+  std::string token_file;  // --token-file, else $TENSEGRITY_TOKEN holds the token itself
+  bool json = false;
 };
 
 std::string Token(const ClientFlags& flags) {
-  if (flags.token_file.empty()) return "";
-  std::string token = ReadFile(flags.token_file);
+  std::string token;
+  if (!flags.token_file.empty()) {
+    token = ReadFile(flags.token_file);
+  } else if (const char* env = std::getenv("TENSEGRITY_TOKEN")) {
+    token = env;
+  }
   while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
   return token;
 }
 
-// Prints a reply: the body on stdout for 2xx (exit 0), the problem's detail and fields on stderr
-// otherwise (exit 1).
-int PrintReply(const server::ClientResponse& response) {
+// The "host:port" of a URL, for the hint that starts a daemon there.
+std::string HostPort(const std::string& url) {
+  std::string rest = url.substr(url.find("://") == std::string::npos ? 0 : url.find("://") + 3);
+  return rest.substr(0, rest.find('/'));
+}
+
+// Prints why a request failed, and returns the exit code: no answer (3) or an HTTP error (1).
+int PrintFailure(const server::ClientResponse& response, const std::string& url) {
   if (!response.ok) {
-    std::cerr << "tensegrity: no answer: " << response.error << "\n";
-    return 1;
-  }
-  if (response.status >= 200 && response.status < 300) {
-    nlohmann::json body = nlohmann::json::parse(response.body, nullptr, false);
-    std::cout << (body.is_discarded() ? response.body : body.dump(2)) << "\n";
-    return 0;
+    std::cerr << "tensegrity: cannot reach " << url << ": " << response.error
+              << "; is tensegrityd running? start it with: tensegrityd --db data/tensegrity.db --listen "
+              << HostPort(url) << "\n";
+    return kUnreachable;
   }
   nlohmann::json problem = nlohmann::json::parse(response.body, nullptr, false);
   std::cerr << "tensegrity: HTTP " << response.status;
@@ -213,33 +234,172 @@ int PrintReply(const server::ClientResponse& response) {
     }
   }
   std::cerr << "\n";
-  return 1;
+  return kDaemonError;
 }
 
-int RunWait(server::ApiClient& client, const std::string& id, bool quiet) {
+bool Succeeded(const server::ClientResponse& response) {
+  return response.ok && response.status >= 200 && response.status < 300;
+}
+
+// A cell of a table: numbers in their shortest form (fitness to the millimetre), null as "-".
+std::string Cell(const nlohmann::json& value, bool metres = false) {
+  if (value.is_null()) return "-";
+  if (value.is_string()) return value.get<std::string>();
+  if (metres && value.is_number()) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3f", value.get<double>());
+    return text;
+  }
+  return value.dump();
+}
+
+// Prints rows under a header, each column as wide as its widest cell.
+void PrintTable(const std::vector<std::string>& header, const std::vector<std::vector<std::string>>& rows) {
+  std::vector<size_t> width(header.size());
+  for (size_t c = 0; c < header.size(); ++c) width[c] = header[c].size();
+  for (const auto& row : rows) {
+    for (size_t c = 0; c < row.size(); ++c) width[c] = std::max(width[c], row[c].size());
+  }
+  auto line = [&](const std::vector<std::string>& cells) {
+    std::string text;
+    for (size_t c = 0; c < cells.size(); ++c) {
+      text += cells[c];
+      if (c + 1 < cells.size()) text += std::string(width[c] - cells[c].size() + 2, ' ');
+    }
+    std::cout << text << "\n";
+  };
+  line(header);
+  for (const auto& row : rows) line(row);
+}
+
+nlohmann::json Field(const nlohmann::json& object, const char* key) {
+  return object.is_object() && object.contains(key) ? object.at(key) : nlohmann::json(nullptr);
+}
+
+std::string Algorithm(const nlohmann::json& job) {
+  return Cell(Field(Field(Field(job, "spec"), "algorithm"), "name"));
+}
+
+// A job in a few lines: what it is, where it stands, and the eta only while it runs.
+void PrintJobSummary(const nlohmann::json& job) {
+  const nlohmann::json progress = Field(job, "progress");
+  const nlohmann::json budget = Field(Field(job, "spec"), "budget");
+  const std::string state = Cell(Field(job, "state"));
+  std::string generation = Cell(Field(progress, "generation"));
+  if (!Field(budget, "generations").is_null()) generation += " / " + Cell(Field(budget, "generations"));
+  std::string evaluations = Cell(Field(progress, "evaluations"));
+  if (!Field(budget, "evaluations").is_null()) evaluations += " / " + Cell(Field(budget, "evaluations"));
+  std::vector<std::pair<std::string, std::string>> lines = {
+      {"job", Cell(Field(job, "id"))},    {"name", Cell(Field(job, "name"))},
+      {"kind", Cell(Field(job, "kind"))}, {"state", state},
+      {"algorithm", Algorithm(job)},      {"generation", generation},
+      {"evaluations", evaluations},       {"best_fitness_m", Cell(Field(progress, "best_fitness_m"), true)}};
+  if (state == "running" && !Field(progress, "eta_s").is_null()) {
+    lines.emplace_back("eta_s", std::to_string(std::lround(Field(progress, "eta_s").get<double>())));
+  }
+  lines.emplace_back("updated_at", Cell(Field(job, "updated_at")));
+  if (!Field(job, "error").is_null()) lines.emplace_back("error", Cell(Field(job, "error")));
+  for (const auto& [key, value] : lines) std::printf("%-15s %s\n", (key + ":").c_str(), value.c_str());
+}
+
+// How a successful reply is shown without --json.
+enum class View { kJob, kJobs, kPolicies, kHistory, kJson, kRaw, kDeleted };
+
+void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
+  switch (view) {
+    case View::kJob:
+      PrintJobSummary(body);
+      return;
+    case View::kJobs: {
+      std::vector<std::vector<std::string>> rows;
+      for (const auto& job : Field(body, "jobs")) {
+        const nlohmann::json progress = Field(job, "progress");
+        rows.push_back({Cell(Field(job, "id")), Cell(Field(job, "name")), Cell(Field(job, "state")),
+                        Algorithm(job), Cell(Field(progress, "generation")),
+                        Cell(Field(progress, "evaluations")), Cell(Field(progress, "best_fitness_m"), true),
+                        Cell(Field(job, "updated_at"))});
+      }
+      PrintTable(
+          {"id", "name", "state", "algorithm", "generation", "evaluations", "best_fitness_m", "updated_at"},
+          rows);
+      if (!Field(body, "next_page_token").is_null()) std::cout << "(more: raise --limit)\n";
+      return;
+    }
+    case View::kPolicies: {
+      std::vector<std::vector<std::string>> rows;
+      for (const auto& policy : Field(body, "policies")) {
+        rows.push_back({Cell(Field(policy, "id")), Cell(Field(policy, "job_id")),
+                        Cell(Field(policy, "generation")), Cell(Field(policy, "fitness_m"), true),
+                        Cell(Field(policy, "created_at"))});
+      }
+      PrintTable({"id", "job_id", "generation", "fitness_m", "created_at"}, rows);
+      return;
+    }
+    case View::kHistory: {
+      std::vector<std::vector<std::string>> rows;
+      for (const auto& row : Field(body, "history")) {
+        rows.push_back({Cell(Field(row, "generation")), Cell(Field(row, "evaluations")),
+                        Cell(Field(row, "best_m"), true), Cell(Field(row, "best_so_far_m"), true),
+                        Cell(Field(row, "mean_m"), true), Cell(Field(row, "median_m"), true),
+                        Cell(Field(row, "worst_m"), true)});
+      }
+      PrintTable({"generation", "evaluations", "best_m", "best_so_far_m", "mean_m", "median_m", "worst_m"},
+                 rows);
+      return;
+    }
+    case View::kDeleted:
+      std::cout << "deleted\n";
+      return;
+    case View::kJson:
+      std::cout << body.dump(2) << "\n";
+      return;
+    case View::kRaw:
+      std::cout << raw;
+      return;
+  }
+}
+
+// Prints a reply: for 2xx, the body on stdout (as JSON with --json, else in `view`; exit 0); otherwise
+// the failure on stderr (exit 1 or 3).
+int PrintReply(const server::ClientResponse& response, const ClientFlags& flags, View view) {
+  if (!Succeeded(response)) return PrintFailure(response, flags.url);
+  nlohmann::json body = nlohmann::json::parse(response.body, nullptr, false);
+  if (view == View::kRaw) {
+    PrintHuman(view, body, response.body);
+  } else if (body.is_discarded()) {
+    std::cout << response.body << "\n";
+  } else if (flags.json) {
+    std::cout << body.dump(2) << "\n";
+  } else {
+    PrintHuman(view, body, response.body);
+  }
+  return 0;
+}
+
+int RunWait(server::ApiClient& client, const ClientFlags& flags, const std::string& id, bool quiet) {
   const std::string path = "/v1/jobs/" + id;
   for (;;) {
     auto response = client.Get(path);
-    if (!response.ok || response.status != 200) return PrintReply(response);
+    if (!Succeeded(response)) return PrintFailure(response, flags.url);
     const nlohmann::json job = nlohmann::json::parse(response.body);
     const std::string state = job.value("state", "");
-    const nlohmann::json& progress = job.at("progress");
-    std::optional<int64_t> generations;
-    const auto& budget = job.at("spec").value("budget", nlohmann::json::object());
-    if (budget.contains("generations")) generations = budget.at("generations").get<int64_t>();
+    const nlohmann::json progress = Field(job, "progress");
+    const nlohmann::json generations = Field(Field(Field(job, "spec"), "budget"), "generations");
     auto number = [&](const char* key) {
-      return progress.contains(key) && progress.at(key).is_number()
-                 ? std::optional<double>(progress.at(key).get<double>())
-                 : std::nullopt;
+      return Field(progress, key).is_number() ? std::optional<double>(progress.at(key).get<double>())
+                                              : std::nullopt;
     };
     if (!quiet) {
-      DrawProgress(progress.value("generation", int64_t{0}), generations,
-                   progress.value("evaluations", int64_t{0}), number("best_fitness_m"), number("eta_s"));
+      DrawProgress(
+          progress.value("generation", int64_t{0}),
+          generations.is_number() ? std::optional<int64_t>(generations.get<int64_t>()) : std::nullopt,
+          progress.value("evaluations", int64_t{0}), number("best_fitness_m"), number("eta_s"),
+          state == "running");
     }
     if (state == "completed" || state == "failed" || state == "cancelled") {
       if (!quiet) std::fprintf(stderr, "\n");
-      std::cout << job.dump(2) << "\n";
-      return state == "completed" ? 0 : 1;
+      PrintReply(response, flags, View::kJob);
+      return state == "completed" ? 0 : kDaemonError;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
@@ -249,7 +409,14 @@ int RunWait(server::ApiClient& client, const std::string& id, bool quiet) {
 
 int main(int argc, char** argv) {
   CLI::App app{"tensegrity: simulate, optimise and manage tensegrity gaits"};
+  app.option_defaults()->always_capture_default();
+  app.set_version_flag("--version", std::string("tensegrity ") + TENSEGRITY_VERSION);
   app.require_subcommand(1);
+  app.footer(
+      "Client verbs talk to the tensegrityd at --url ($TENSEGRITY_URL, default http://127.0.0.1:8080) with "
+      "the "
+      "token of --token-file ($TENSEGRITY_TOKEN). Exit codes: 0 success, 1 the daemon refused or the job "
+      "did not complete, 2 usage or input error, 3 no daemon answered.\n");
 
   LocalFlags eval_flags;
   CLI::App* eval = app.add_subcommand("eval", "simulate a policy locally and print its evaluation");
@@ -266,7 +433,7 @@ int main(int argc, char** argv) {
   optimize->add_option("--threads", threads, "evaluation threads (0: all cores)")->check(CLI::Range(0, 4096));
   optimize->add_flag("--quiet", quiet, "no progress bar");
 
-  CLI::App* bench = app.add_subcommand("bench", "run the benchmarks");
+  CLI::App* bench = app.add_subcommand("bench", "run the benchmarks (bench --help lists their flags)");
   bench->allow_extras();
   bench->prefix_command();
 
@@ -276,32 +443,59 @@ int main(int argc, char** argv) {
   std::string status_filter;
   std::string job_filter;
   int64_t limit = 50;
-  auto add_client = [&](const std::string& name, const std::string& help, bool with_id) {
+  auto add_client = [&](const std::string& name, const std::string& help, const std::string& id_help) {
     CLI::App* command = app.add_subcommand(name, help);
-    command->add_option("--url", client_flags.url, "daemon URL")->capture_default_str();
-    command->add_option("--token-file", client_flags.token_file, "bearer token file")
+    // Not CLI11's envname: it would fill the one shared variable from every subcommand's option.
+    command->add_option("--url", client_flags.url, "daemon URL (else $TENSEGRITY_URL)")
+        ->default_str(kDefaultUrl);
+    command->add_option("--token-file", client_flags.token_file, "bearer token file (else $TENSEGRITY_TOKEN)")
         ->check(CLI::ExistingFile);
-    if (with_id) command->add_option("id", id, "job id")->required();
-    command->add_flag("--quiet", quiet, "no progress bar");
+    command->add_flag("--json", client_flags.json, "print the daemon's JSON reply (for scripts)");
+    if (!id_help.empty()) command->add_option("id", id, id_help)->required();
     return command;
   };
-  CLI::App* submit = add_client("submit", "submit a job spec", false);
+  CLI::App* submit = add_client("submit", "submit a job spec", "");
   submit->add_option("--spec", spec_path, "job spec JSON file")->required();
-  CLI::App* status = add_client("status", "show a job", true);
-  CLI::App* wait = add_client("wait", "wait for a job to end, with a progress bar", true);
-  CLI::App* jobs = add_client("jobs", "list jobs", false);
+  CLI::App* status = add_client("status", "show a job", "job id");
+  CLI::App* wait = add_client("wait", "wait for a job to end, with a progress bar", "job id");
+  wait->add_flag("--quiet", quiet, "no progress bar");
+  CLI::App* jobs = add_client("jobs", "list jobs", "");
   jobs->add_option("--status", status_filter, "only jobs in these states (comma-separated)");
   jobs->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));
-  CLI::App* best = add_client("best", "show a job's best policy", true);
-  CLI::App* policies = add_client("policies", "list policies", false);
+  CLI::App* best = add_client("best", "print a job's best policy (JSON, ready for eval --policy)", "job id");
+  CLI::App* policies = add_client("policies", "list policies", "");
   policies->add_option("--job", job_filter, "only the policy of this job");
   policies->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));
-  CLI::App* pause = add_client("pause", "pause a job", true);
-  CLI::App* resume = add_client("resume", "resume a paused job", true);
-  CLI::App* cancel = add_client("cancel", "cancel a job", true);
+  CLI::App* pause = add_client("pause", "pause a job", "job id");
+  CLI::App* resume = add_client("resume", "resume a paused job", "job id");
+  CLI::App* cancel = add_client("cancel", "cancel a job", "job id");
+  int64_t extend_generations = 0;
+  int64_t extend_evaluations = 0;
+  CLI::App* extend = add_client(
+      "extend", "add generations or evaluations to a job's budget (re-queues a completed job)", "job id");
+  auto* extend_g = extend->add_option("--generations", extend_generations, "generations to add")
+                       ->check(CLI::PositiveNumber);
+  auto* extend_e = extend->add_option("--evaluations", extend_evaluations, "evaluations to add")
+                       ->check(CLI::PositiveNumber);
+  extend_g->excludes(extend_e)->default_str("");
+  extend_e->default_str("");
+  CLI::App* remove = add_client("delete", "delete a job that is not running", "job id");
+  bool csv = false;
+  CLI::App* history = add_client("history", "a job's per-generation statistics", "job id");
+  history->add_flag("--csv", csv, "the daemon's CSV (every column, exact numbers)");
+  CLI::App* population = add_client("population", "print a job's current population(s) (JSON)", "job id");
+  std::string evaluate_condition;
+  std::string evaluate_episode;
+  std::vector<uint64_t> evaluate_seeds;
+  CLI::App* evaluate =
+      add_client("evaluate", "evaluate a stored policy on the daemon (an evaluation job)", "policy id");
+  evaluate->add_option("--condition", evaluate_condition,
+                       "condition JSON or shorthand (default: the policy's)");
+  evaluate->add_option("--episode", evaluate_episode, "episode JSON (default: the policy's)");
+  evaluate->add_option("--seeds", evaluate_seeds, "evaluation seeds (default: 0)")->delimiter(',');
   std::string backup_file;
   CLI::App* backup =
-      add_client("backup", "write a consistent copy of the daemon's database to a new .db file", false);
+      add_client("backup", "write a consistent copy of the daemon's database to a new .db file", "");
   backup->add_option("file", backup_file, "the new file, on the daemon's machine (made absolute here)")
       ->required();
 
@@ -327,33 +521,60 @@ int main(int argc, char** argv) {
 #endif
     }
 
+    if (client_flags.url.empty()) {
+      const char* env = std::getenv("TENSEGRITY_URL");
+      client_flags.url = env != nullptr && *env != '\0' ? env : kDefaultUrl;
+    }
     server::ApiClient client(client_flags.url, Token(client_flags));
+    auto show = [&](const server::ClientResponse& response, View view) {
+      return PrintReply(response, client_flags, view);
+    };
+    const std::string job_path = "/v1/jobs/" + id;
     if (*submit) {
       const nlohmann::json spec = ParseJsonText(ReadFile(spec_path), "--spec " + spec_path);
-      return PrintReply(client.Post("/v1/jobs", spec.dump()));
+      return show(client.Post("/v1/jobs", spec.dump()), View::kJob);
     }
-    if (*status) return PrintReply(client.Get("/v1/jobs/" + id));
-    if (*wait) return RunWait(client, id, quiet);
+    if (*status) return show(client.Get(job_path), View::kJob);
+    if (*wait) return RunWait(client, client_flags, id, quiet);
     if (*jobs) {
       std::string path = "/v1/jobs?limit=" + std::to_string(limit);
       if (!status_filter.empty()) path += "&status=" + status_filter;
-      return PrintReply(client.Get(path));
+      return show(client.Get(path), View::kJobs);
     }
-    if (*best) return PrintReply(client.Get("/v1/jobs/" + id + "/best"));
+    if (*best) return show(client.Get(job_path + "/best"), View::kJson);
     if (*policies) {
       std::string path = "/v1/policies?limit=" + std::to_string(limit);
       if (!job_filter.empty()) path += "&job_id=" + job_filter;
-      return PrintReply(client.Get(path));
+      return show(client.Get(path), View::kPolicies);
     }
-    if (*pause) return PrintReply(client.Post("/v1/jobs/" + id + "/pause", "{}"));
-    if (*resume) return PrintReply(client.Post("/v1/jobs/" + id + "/resume", "{}"));
-    if (*cancel) return PrintReply(client.Post("/v1/jobs/" + id + "/cancel", "{}"));
+    if (*pause) return show(client.Post(job_path + "/pause", "{}"), View::kJob);
+    if (*resume) return show(client.Post(job_path + "/resume", "{}"), View::kJob);
+    if (*cancel) return show(client.Post(job_path + "/cancel", "{}"), View::kJob);
+    if (*extend) {
+      if (!*extend_g && !*extend_e) throw UsageError{"extend: give --generations N or --evaluations N"};
+      const nlohmann::json body = *extend_g ? nlohmann::json{{"generations", extend_generations}}
+                                            : nlohmann::json{{"evaluations", extend_evaluations}};
+      return show(client.Post(job_path + "/extend", body.dump()), View::kJob);
+    }
+    if (*remove) return show(client.Delete(job_path), View::kDeleted);
+    if (*history) {
+      if (csv) return show(client.Get(job_path + "/history?format=csv"), View::kRaw);
+      return show(client.Get(job_path + "/history"), View::kHistory);
+    }
+    if (*population) return show(client.Get(job_path + "/population"), View::kJson);
+    if (*evaluate) {
+      nlohmann::json body = nlohmann::json::object();
+      if (!evaluate_condition.empty()) body["condition"] = JsonOrString(evaluate_condition);
+      if (!evaluate_episode.empty()) body["episode"] = ParseJsonText(evaluate_episode, "--episode");
+      if (!evaluate_seeds.empty()) body["seeds"] = evaluate_seeds;
+      return show(client.Post("/v1/policies/" + id + "/evaluate", body.dump()), View::kJob);
+    }
     if (*backup) {
       // The daemon wants an absolute path; a relative one is taken from this shell's folder.
       const std::string path = std::filesystem::absolute(backup_file).lexically_normal().string();
-      return PrintReply(client.Post(
-          "/v1/backup",
-          nlohmann::json{{"path", path}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+      return show(client.Post("/v1/backup", nlohmann::json{{"path", path}}.dump(
+                                                -1, ' ', false, nlohmann::json::error_handler_t::replace)),
+                  View::kJson);
     }
   } catch (const UsageError& e) {
     std::cerr << "tensegrity: " << e.message << "\n";

@@ -17,7 +17,9 @@ class ApiClientImpl {
   ClientResponse From(const httplib::Result& result) {
     ClientResponse response;
     if (!result) {
-      response.error = httplib::to_string(result.error());
+      // A refused or failed connect reads better in words than as httplib's enum name.
+      response.error = result.error() == httplib::Error::Connection ? "connection refused or host unreachable"
+                                                                    : httplib::to_string(result.error());
       return response;
     }
     response.ok = true;

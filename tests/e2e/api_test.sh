@@ -93,10 +93,10 @@ req GET /v1/openapi.json
 json '/paths/~1v1~1jobs~1{id}~1history/get/operationId' <<<"$BODY" | grep -q HandleGetHistory || fail "openapi"
 
 # CLI client verbs.
-grep -q '"state": "completed"' <<<"$("$TENSEGRITY" status --url "$URL" "$FORM_ID")" || fail "tensegrity status"
+grep -q '"state": "completed"' <<<"$("$TENSEGRITY" status --json --url "$URL" "$FORM_ID")" || fail "tensegrity status"
 "$TENSEGRITY" wait --url "$URL" --quiet "$FORM_ID" >/dev/null || fail "tensegrity wait"
 grep -q '"fitness_m"' <<<"$("$TENSEGRITY" best --url "$URL" "$FORM_ID")" || fail "tensegrity best"
-grep -q '"jobs"' <<<"$("$TENSEGRITY" jobs --url "$URL" --status completed)" || fail "tensegrity jobs"
+grep -q '"jobs"' <<<"$("$TENSEGRITY" jobs --json --url "$URL" --status completed)" || fail "tensegrity jobs"
 
 # SIGTERM: stops within 2 s.
 stop_daemon
