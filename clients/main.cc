@@ -76,13 +76,17 @@ struct LocalFlags {
   double fps = 30.0;
 };
 
-void AddLocalFlags(CLI::App& command, LocalFlags& flags, bool with_fps) {
-  command.add_option("--policy", flags.policy_path, "policy JSON file (cables and/or genome)")->required();
+// Returns the --policy option (required unless the caller says otherwise).
+CLI::Option* AddLocalFlags(CLI::App& command, LocalFlags& flags, bool with_fps) {
+  CLI::Option* policy =
+      command.add_option("--policy", flags.policy_path, "policy JSON file (cables and/or genome)")
+          ->required();
   command.add_option("--condition", flags.condition, "condition JSON or shorthand (default: the policy's)");
   command.add_option("--episode", flags.episode, "episode JSON (default: the policy's, else DESIGN.md §6)");
   command.add_option("--robot", flags.robot, "robot JSON (default: the policy's, else DESIGN.md §4)");
   command.add_option("--seed", flags.seed, "evaluation seed (noise and start jitter)");
   if (with_fps) command.add_option("--fps", flags.fps, "frames per second")->check(CLI::Range(1.0, 1000.0));
+  return policy;
 }
 
 // The robot, condition, episode and policy of a local run: flags first, then the policy file's own
@@ -422,8 +426,12 @@ int main(int argc, char** argv) {
   CLI::App* eval = app.add_subcommand("eval", "simulate a policy locally and print its evaluation");
   AddLocalFlags(*eval, eval_flags, false);
   LocalFlags trajectory_flags;
-  CLI::App* trajectory = app.add_subcommand("trajectory", "print the frames of a policy's episode");
-  AddLocalFlags(*trajectory, trajectory_flags, true);
+  CLI::App* trajectory = app.add_subcommand(
+      "trajectory",
+      "print the frames of a policy's episode: of a file (--policy), or of a stored policy on "
+      "the daemon (--policy-id, with --url and --token-file)");
+  CLI::Option* trajectory_policy = AddLocalFlags(*trajectory, trajectory_flags, true);
+  trajectory_policy->required(false);
 
   std::string spec_path;
   int threads = 0;
@@ -454,6 +462,21 @@ int main(int argc, char** argv) {
     if (!id_help.empty()) command->add_option("id", id, id_help)->required();
     return command;
   };
+  // trajectory of a stored policy: the daemon simulates it with the policy's own robot.
+  std::string trajectory_policy_id;
+  CLI::Option* trajectory_remote = trajectory->add_option("--policy-id", trajectory_policy_id,
+                                                          "a stored policy's id (simulated by the daemon)");
+  trajectory_remote->excludes(trajectory_policy)->excludes("--robot");
+  CLI::Option* trajectory_url = trajectory
+                                    ->add_option("--url", client_flags.url,
+                                                 "daemon URL, with --policy-id (else "
+                                                 "$TENSEGRITY_URL)")
+                                    ->default_str(kDefaultUrl);
+  CLI::Option* trajectory_token =
+      trajectory->add_option("--token-file", client_flags.token_file, "bearer token file, with --policy-id")
+          ->check(CLI::ExistingFile);
+  trajectory_url->needs(trajectory_remote);
+  trajectory_token->needs(trajectory_remote);
   CLI::App* submit = add_client("submit", "submit a job spec", "");
   submit->add_option("--spec", spec_path, "job spec JSON file")->required();
   CLI::App* status = add_client("status", "show a job", "job id");
@@ -508,7 +531,10 @@ int main(int argc, char** argv) {
 
   try {
     if (*eval) return RunEval(eval_flags);
-    if (*trajectory) return RunTrajectory(trajectory_flags);
+    if (*trajectory && !*trajectory_remote) {
+      if (!*trajectory_policy) throw UsageError{"trajectory: give --policy FILE or --policy-id ID"};
+      return RunTrajectory(trajectory_flags);
+    }
     if (*optimize) return RunOptimize(spec_path, threads, quiet);
     if (*bench) {
 #ifdef TENSEGRITY_HAVE_BENCH
@@ -530,6 +556,19 @@ int main(int argc, char** argv) {
       return PrintReply(response, client_flags, view);
     };
     const std::string job_path = "/v1/jobs/" + id;
+    if (*trajectory) {
+      std::vector<std::pair<std::string, std::string>> query;
+      if (trajectory->count("--fps") > 0)
+        query.emplace_back("fps", nlohmann::json(trajectory_flags.fps).dump());
+      if (trajectory->count("--seed") > 0) query.emplace_back("seed", std::to_string(trajectory_flags.seed));
+      if (!trajectory_flags.condition.empty()) query.emplace_back("condition", trajectory_flags.condition);
+      if (!trajectory_flags.episode.empty()) query.emplace_back("episode", trajectory_flags.episode);
+      const server::ClientResponse response =
+          client.Get("/v1/policies/" + trajectory_policy_id + "/trajectory", query);
+      if (!Succeeded(response)) return PrintFailure(response, client_flags.url);
+      std::cout << response.body << (response.body.ends_with('\n') ? "" : "\n");
+      return 0;
+    }
     if (*submit) {
       const nlohmann::json spec = ParseJsonText(ReadFile(spec_path), "--spec " + spec_path);
       return show(client.Post("/v1/jobs", spec.dump()), View::kJob);

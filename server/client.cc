@@ -43,6 +43,12 @@ ClientResponse ApiClient::Get(const std::string& path) {
   return impl_->From(impl_->client.Get(path.c_str(), impl_->headers));
 }
 
+ClientResponse ApiClient::Get(const std::string& path,
+                              const std::vector<std::pair<std::string, std::string>>& query) {
+  const httplib::Params params(query.begin(), query.end());
+  return impl_->From(impl_->client.Get(path, params, impl_->headers));
+}
+
 ClientResponse ApiClient::Post(const std::string& path, const std::string& json_body) {
   return impl_->From(impl_->client.Post(path.c_str(), impl_->headers, json_body, "application/json"));
 }

@@ -4,6 +4,8 @@
 
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace server {
 
@@ -29,6 +31,8 @@ class ApiClient {
   ~ApiClient();
 
   ClientResponse Get(const std::string& path);
+  // GET with query parameters (name, value), percent-encoded here.
+  ClientResponse Get(const std::string& path, const std::vector<std::pair<std::string, std::string>>& query);
   ClientResponse Post(const std::string& path, const std::string& json_body);
   ClientResponse Delete(const std::string& path);
 

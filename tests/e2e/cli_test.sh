@@ -147,6 +147,25 @@ expect_rc 0 best
 POLICY=$(json /id <<<"$OUT")
 FITNESS=$(json /fitness_m <<<"$OUT")
 
+# trajectory of a stored policy (--policy-id, simulated by the daemon) equals the local trajectory of
+# its exported JSON (same robot, condition, episode, seed); --policy and --policy-id exclude each other,
+# and --url only goes with --policy-id.
+echo "$OUT" >"$WORK/best.json"
+"$TENSEGRITY" trajectory --policy "$WORK/best.json" --fps 10 --seed 4 | json /frames >"$WORK/local_frames.json" ||
+  fail "local trajectory"
+(($(json --length "" <"$WORK/local_frames.json") > 10)) || fail "local trajectory has too few frames"
+cli trajectory --policy-id "$POLICY" --fps 10 --seed 4
+expect_rc 0 "trajectory --policy-id"
+[[ "$(json /frames <<<"$OUT")" == "$(cat "$WORK/local_frames.json")" ]] ||
+  fail "the daemon's trajectory of policy $POLICY differs from the local one"
+cli trajectory --policy "$WORK/best.json" --policy-id "$POLICY"
+expect_rc 2 "trajectory with --policy and --policy-id"
+cli trajectory --policy "$WORK/best.json" --url "$URL"
+expect_rc 2 "trajectory --url without --policy-id"
+cli trajectory
+expect_rc 2 "trajectory without a policy"
+grep -q -- "--policy-id" <<<"$ERR" || fail "trajectory without a policy: $ERR"
+
 # evaluate: an evaluation job on the given seeds; the deterministic condition reproduces the fitness.
 cli evaluate "$POLICY" --seeds 1,2 --json
 expect_rc 0 evaluate
