@@ -26,7 +26,7 @@ cat >"$WORK/short.json" <<'JSON'
 JSON
 
 # --version prints the project version of CMakeLists.txt.
-VERSION=$(sed -n 's/^project(tensegrityd VERSION \([0-9.]*\) .*/\1/p' ../../CMakeLists.txt)
+VERSION=$(sed -n 's/^project(tensegrityd VERSION \([0-9.]*\) .*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
 [[ -n "$VERSION" ]] || fail "no version in CMakeLists.txt"
 cli --version
 expect_rc 0 --version
@@ -118,7 +118,9 @@ grep -q '^eta_s:' <<<"$OUT" && fail "cancelled job shows an eta: $OUT"
 cli wait "$SHORT"
 expect_rc 0 wait
 grep -q '^state: *completed' <<<"$OUT" || fail "wait: $OUT"
-tail -c 200 <<<"$ERR" | grep -q 'eta' && fail "the final progress line of a completed job shows an eta: $ERR"
+LAST_FRAME=${ERR##*$'\r'}
+grep -q 'generation 2/2' <<<"$LAST_FRAME" || fail "the final progress line: $LAST_FRAME"
+grep -q 'eta' <<<"$LAST_FRAME" && fail "the final progress line of a completed job shows an eta: $LAST_FRAME"
 cli wait "$LONG" --quiet
 expect_rc 1 "wait on a cancelled job"
 [[ -z "$ERR" ]] || fail "wait --quiet drew progress: $ERR"
