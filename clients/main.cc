@@ -245,10 +245,10 @@ bool Succeeded(const server::ClientResponse& response) {
   return response.ok && response.status >= 200 && response.status < 300;
 }
 
-// A cell of a table: numbers in their shortest form (fitness to the millimetre), null as "-".
+// A cell of a table: numbers in their shortest form (fitness to the millimetre), null and "" as "-".
 std::string Cell(const nlohmann::json& value, bool metres = false) {
   if (value.is_null()) return "-";
-  if (value.is_string()) return value.get<std::string>();
+  if (value.is_string()) return value.get<std::string>().empty() ? "-" : value.get<std::string>();
   if (metres && value.is_number()) {
     char text[32];
     std::snprintf(text, sizeof text, "%.3f", value.get<double>());
