@@ -82,6 +82,8 @@ void to_json(nlohmann::json& j, const JobRecord& job) {
                      {"updated_at", job.updated_at},
                      {"heartbeat_at", OrNull(job.heartbeat_at)},
                      {"error", OrNull(job.error)}};
+  // An ETA means something only while the job runs; a finished, paused or queued job shows none.
+  if (job.state != JobState::kRunning) j["progress"]["eta_s"] = nullptr;
 }
 
 void to_json(nlohmann::json& j, const GenerationStats& stats) {

@@ -28,6 +28,7 @@ wait_state "$JSON_ID" completed
 # Nominal condition: 6 members, then only the 3 new copies in each of the 3 later generations.
 [[ "$(json /progress/evaluations <<<"$BODY")" == 15 ]] || fail "evaluations after completion: $BODY"
 STORED_FITNESS=$(json /progress/best_fitness_m <<<"$BODY")
+[[ "$(json /progress/eta_s <<<"$BODY")" == null ]] || fail "a completed job still shows an ETA: $BODY"
 
 # Same spec and seed: the two jobs have identical histories.
 [[ "$(history_without_wall "$FORM_ID")" == "$(history_without_wall "$JSON_ID")" ]] ||
