@@ -1,9 +1,9 @@
 cmake_minimum_required(VERSION 3.25)
 project(tensegrityd VERSION 0.1.0 LANGUAGES C CXX)
 
-# C++20, no compiler extensions, and no value-changing floating-point optimisations: results must be
+# C++23 (std::expected), no compiler extensions, and no value-changing floating-point optimisations: results must be
 # bit-identical for one build whatever the thread count (DESIGN.md §9).
-set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
@@ -30,6 +30,7 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(pagmo REQUIRED)
 
+add_subdirectory(base)
 add_subdirectory(sim)
 add_subdirectory(optim)
 add_subdirectory(store)

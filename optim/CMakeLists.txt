@@ -16,5 +16,5 @@ add_library(tensegrity_optim STATIC
 target_include_directories(tensegrity_optim PUBLIC ${PROJECT_SOURCE_DIR})
 # NLopt's C++ API (nlopt.hpp) is header-only over the C library, so the C library target suffices.
 target_link_libraries(tensegrity_optim
-  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC tensegrity_base nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE PkgConfig::NLOPT)

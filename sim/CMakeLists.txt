@@ -8,4 +8,4 @@ add_library(tensegrity_sim STATIC
   evaluate.cc
 )
 target_include_directories(tensegrity_sim PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(tensegrity_sim PUBLIC PkgConfig::BULLET nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(tensegrity_sim PUBLIC tensegrity_base PkgConfig::BULLET nlohmann_json::nlohmann_json Threads::Threads)

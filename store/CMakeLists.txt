@@ -24,5 +24,5 @@ add_library(tensegrity_store STATIC
 )
 target_include_directories(tensegrity_store PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tensegrity_store
-  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC tensegrity_base nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE SQLite::SQLite3)

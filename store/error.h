@@ -2,20 +2,13 @@
 // database) are returned, never thrown.
 #pragma once
 
-#include <cstdio>
-#include <cstdlib>
 #include <string>
 #include <utility>
-#include <variant>
 
-// Aborts with file and line when a programmer invariant is broken. Never caught.
-#define STORE_DEMAND(cond)                                                              \
-  do {                                                                                  \
-    if (!(cond)) {                                                                      \
-      std::fprintf(stderr, "%s:%d: invariant failed: %s\n", __FILE__, __LINE__, #cond); \
-      std::abort();                                                                     \
-    }                                                                                   \
-  } while (0)
+#include "base/result.h"
+
+// Aborts with file and line when a programmer invariant is broken (base/demand.h). Never caught.
+#define STORE_DEMAND(cond) BASE_DEMAND(cond)
 
 namespace store {
 
@@ -31,46 +24,14 @@ namespace store {
 //   "unsupported_schema" the database was written by a newer binary (its schema version is too high);
 //   "internal"           any other SQLite failure (a bug: the message carries SQLite's text).
 // `field` names the offending input value ("page_token", "stats.generation"), empty when none applies.
-struct Error {
-  std::string code;
-  std::string field;
-  std::string message;
-};
+using Error = base::Error<std::string>;
 
 // A value or an Error (std::expected once we reach C++23).
 template <class T>
-class Result {
- public:
-  Result(T value) : v_(std::move(value)) {}      // NOLINT: implicit by design
-  Result(Error error) : v_(std::move(error)) {}  // NOLINT: implicit by design
-  bool ok() const { return v_.index() == 0; }
-  explicit operator bool() const { return ok(); }
-  const T& value() const& {
-    STORE_DEMAND(ok());
-    return std::get<0>(v_);
-  }
-  T& value() & {
-    STORE_DEMAND(ok());
-    return std::get<0>(v_);
-  }
-  T&& value() && {
-    STORE_DEMAND(ok());
-    return std::get<0>(std::move(v_));
-  }
-  const Error& error() const {
-    STORE_DEMAND(!ok());
-    return std::get<1>(v_);
-  }
-  const T& operator*() const& { return value(); }
-  const T* operator->() const { return &value(); }
-  T* operator->() { return &value(); }
-
- private:
-  std::variant<T, Error> v_;
-};
+using Result = base::Result<T, Error>;
 
 // The value of a Result that carries nothing but success.
-struct Done {};
+using base::Done;
 
 // Success or an Error.
 using Status = Result<Done>;

@@ -1,0 +1,6 @@
+# base: the header-only library below sim, optim and store (error values, invariants, the RNG, declared
+# JSON fields). It depends on the standard library and nlohmann/json only.
+add_library(tensegrity_base INTERFACE)
+target_include_directories(tensegrity_base INTERFACE ${PROJECT_SOURCE_DIR})
+target_link_libraries(tensegrity_base INTERFACE nlohmann_json::nlohmann_json)
+target_compile_features(tensegrity_base INTERFACE cxx_std_23)
