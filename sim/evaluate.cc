@@ -205,7 +205,212 @@ std::vector<Obstacle> ObstacleLayout(const RobotSpec& robot, const Condition& co
   return PlaceObstacles(*condition.obstacles, robot.rod_length_m, episode, seed);
 }
 
-// Runs the control phase from a settled state and measures it.
+// One control step is a chain of named stages, as MuJoCo's forward pass is (docs/model.md, "The control
+// step"): World::Sense (sensors), Motor::Step (motor), World::ActuateAndStep (physics), GaitMeter::
+// ObserveStep (per-step statistics), then every sample period BodiesSane (stability check), World::Sense
+// and GaitMeter::ObserveSample (sampled statistics). The stages' operations and their order are fixed:
+// results are bit-identical.
+
+// What one motor step did, for the gait meter.
+struct MotorStep {
+  std::array<double, kNumCables> delta_m{};  // change of each rest length this step, m (0 for a broken cable)
+  int blocked_cables = 0;  // present cables whose shortening the stretch limit blocked this step
+  // Under noise: (l0 - l0') / A_i of each present cable with A_i > 0, in cable order, where l0' is the
+  // rest length of the motor's noiseless twin; the first noise_deviations entries are set.
+  std::array<double, kNumCables> noise_deviation_rel{};
+  int noise_deviations = 0;
+};
+
+// The motor stage (DESIGN.md §5). Reads the policy's target y_i(t), the actuation noise (drawn from the
+// evaluation seed's noise stream, one draw per cable and step) and the cable lengths of the World's last
+// Sense; writes the actuated rest lengths l0, which follow the (noisy, clamped) target at most max_speed,
+// and never shortens a cable stretched past max_stretch. Under noise a noiseless twin of the motor (same
+// model, same cable lengths) measures the noise's realised effect on the rest lengths. Thread safety: none.
+class Motor {
+ public:
+  Motor(const RobotSpec& robot, const Condition& condition, const Episode& episode, const Policy& policy,
+        uint64_t seed, const std::array<bool, kNumCables>& present)
+      : robot_(robot),
+        condition_(condition),
+        policy_(policy),
+        present_(present),
+        target_max_m_(kTargetMaxRatio * robot.cable_length_m()),
+        max_step_m_(condition.max_speed_m_s * episode.dt_s),
+        noisy_(condition.noise > 0),
+        noise_rng_(seed ^ kNoiseStream) {
+    rest_m_.fill(robot.settle_rest_length_m());
+    clean_rest_m_ = rest_m_;
+  }
+
+  // The actuated rest lengths, m: the settle rest length until the first Step.
+  const std::array<double, kNumCables>& rest_lengths_m() const { return rest_m_; }
+
+  // Advances every rest length by one step towards its target at control time t_s.
+  MotorStep Step(const World& world, double t_s) {
+    MotorStep step;
+    for (int i = 0; i < kNumCables; ++i) {
+      const CableSignal& c = policy_.cables[i];
+      const double clean_target = c.C_m + c.A_m * std::sin(c.omega_rad_s * t_s + c.phi_rad);
+      double target = clean_target;
+      if (noisy_) target += condition_.noise * c.A_m * noise_rng_.Normal();
+      bool blocked = false;
+      const double delta = StepTowards(world, i, target, rest_m_[i], &blocked);
+      if (blocked && present_[i]) ++step.blocked_cables;
+      rest_m_[i] += delta;
+      if (noisy_ && present_[i] && c.A_m > 0) {
+        clean_rest_m_[i] += StepTowards(world, i, clean_target, clean_rest_m_[i], &blocked);
+        step.noise_deviation_rel[step.noise_deviations++] = (rest_m_[i] - clean_rest_m_[i]) / c.A_m;
+      }
+      step.delta_m[i] = delta;
+    }
+    return step;
+  }
+
+ private:
+  // The motor model's step of cable i from rest length from_m towards the target to_m (clamped to the
+  // target bounds, then to the speed limit); *blocked when the stretch limit stops a shortening.
+  double StepTowards(const World& world, int i, double to_m, double from_m, bool* blocked) const {
+    double delta =
+        std::clamp(std::clamp(to_m, kTargetMin_m, target_max_m_) - from_m, -max_step_m_, max_step_m_);
+    *blocked = delta < 0 && (world.cable_length_m(i) - from_m) / from_m > robot_.max_stretch;
+    if (*blocked || !present_[i]) delta = 0;
+    return delta;
+  }
+
+  const RobotSpec& robot_;
+  const Condition& condition_;
+  const Policy& policy_;
+  const std::array<bool, kNumCables> present_;
+  const double target_max_m_;  // the upper target bound, kTargetMaxRatio l_g
+  const double max_step_m_;    // the speed limit's largest step
+  const bool noisy_;
+  internal::Rng noise_rng_;
+  std::array<double, kNumCables> rest_m_;
+  std::array<double, kNumCables> clean_rest_m_;  // the noiseless twin's rest lengths
+};
+
+// The gait meter: accumulates every statistic of the control phase (Evaluation) from the state the other
+// stages leave, and computes the evaluation at the end. Reads the World (bodies, cable tensions, sensed
+// nodes) and the motor's steps; writes only its own sums. Thread safety: none.
+class GaitMeter {
+ public:
+  // `world` in its state at the start of control, sensed.
+  GaitMeter(const RobotSpec& robot, const Episode& episode, const std::array<bool, kNumCables>& present,
+            const World& world)
+      : dt_s_(episode.dt_s),
+        steps_(std::lround(episode.duration_s / episode.dt_s)),
+        present_count_(std::count(present.begin(), present.end(), true)),
+        sample_dt_s_(SampleEvery(episode) * episode.dt_s),
+        touch_z_m_(robot.rod_radius_m + kTouchMargin_m),
+        face_debounce_samples_(std::max(1, static_cast<int>(std::lround(kFaceDebounce_s / sample_dt_s_)))),
+        start_(CentreOfMass(world)),
+        last_com_(start_.p),
+        face_(TouchingMask(world)),
+        candidate_(face_) {}
+
+  // Every step, after the physics stage: the motors' positive work against the cable tensions (a
+  // shortening cable's tension times its shortening), peak motor speed and tension, blocked cable-steps
+  // and the noise deviations.
+  void ObserveStep(const MotorStep& motor, const World& world) {
+    blocked_cable_steps_ += motor.blocked_cables;
+    for (int j = 0; j < motor.noise_deviations; ++j) {
+      const double deviation = motor.noise_deviation_rel[j];
+      deviation_sum_ += deviation * deviation;
+      ++deviation_count_;
+    }
+    for (int i = 0; i < kNumCables; ++i) {
+      peak_motor_speed_m_s_ = std::max(peak_motor_speed_m_s_, std::abs(motor.delta_m[i]) / dt_s_);
+    }
+    for (int i = 0; i < kNumCables; ++i) {
+      const double tension = world.cable_tension_N(i);
+      const double shortening_m = -motor.delta_m[i];
+      if (shortening_m > 0) energy_J_ += tension * shortening_m;
+      peak_tension_N_ = std::max(peak_tension_N_, tension);
+    }
+  }
+
+  // Every sample period, on the state of a fresh World::Sense: the centre of mass's xy path, the
+  // structure's horizontal rotation, the rods' axial spin, airborne samples and debounced face changes.
+  void ObserveSample(const World& world) {
+    ++samples_;
+    const Com com = CentreOfMass(world);
+    path_length_m_ += std::hypot(com.p.x() - last_com_.x(), com.p.y() - last_com_.y());
+    last_com_ = com.p;
+    const btVector3 w = StructureAngularVelocity(world, com);
+    rotation_ += btVector3(w.x(), w.y(), 0) * sample_dt_s_;
+    for (int r = 0; r < kNumRods; ++r) {
+      const btRigidBody& rod = world.body(r);
+      spin_sum_ += std::abs(rod.getAngularVelocity().dot(rod.getWorldTransform().getBasis().getColumn(2)));
+    }
+    const unsigned mask = TouchingMask(world);
+    if (mask == 0) ++airborne_samples_;
+    if (mask != candidate_) {
+      candidate_ = mask;
+      candidate_samples_ = 0;
+    }
+    if (candidate_ != face_ && ++candidate_samples_ >= face_debounce_samples_) {
+      face_ = candidate_;
+      ++face_changes_;
+    }
+  }
+
+  // The evaluation (without its seed) at the end of control, `stable` as the stability checks found it.
+  // A diverged rollout scores 0 and reports no measurements (the documented penalty).
+  Evaluation Finish(const World& world, bool stable) const {
+    Evaluation out;
+    const Com end = CentreOfMass(world);
+    out.stable = stable && std::isfinite(end.p.x()) && std::isfinite(end.p.y()) && std::isfinite(end.p.z());
+    if (!out.stable) return out;
+    out.distance_m = std::hypot(end.p.x() - start_.p.x(), end.p.y() - start_.p.y());
+    out.path_length_m = path_length_m_;
+    out.final_com_m = {end.p.x(), end.p.y(), end.p.z()};
+    out.rotation_rad = rotation_.length();
+    out.face_changes = face_changes_;
+    out.energy_J = energy_J_;
+    out.peak_tension_N = peak_tension_N_;
+    out.peak_motor_speed_m_s = peak_motor_speed_m_s_;
+    out.obstacles_touched = world.obstacles_touched();
+    out.noise_rest_length_dev_rel = deviation_count_ ? std::sqrt(deviation_sum_ / deviation_count_) : 0.0;
+    out.rod_axial_spin_rad_s = samples_ ? spin_sum_ / (samples_ * kNumRods) : 0.0;
+    out.airborne_fraction = samples_ ? static_cast<double>(airborne_samples_) / samples_ : 0.0;
+    out.stretch_blocked_fraction = steps_ > 0 && present_count_ > 0
+                                       ? static_cast<double>(blocked_cable_steps_) / (steps_ * present_count_)
+                                       : 0.0;
+    return out;
+  }
+
+ private:
+  // The rod ends (bit n for node n) within touch height of the ground, as of the World's last Sense.
+  unsigned TouchingMask(const World& world) const {
+    unsigned mask = 0;
+    for (int n = 0; n < kNumNodes; ++n) {
+      if (world.node(n).p_WN[2] < touch_z_m_) mask |= 1u << n;
+    }
+    return mask;
+  }
+
+  const double dt_s_;
+  const long steps_;          // control steps of the episode
+  const long present_count_;  // present actuated cables
+  const double sample_dt_s_;
+  const double touch_z_m_;
+  const int face_debounce_samples_;
+  const Com start_;
+  btVector3 last_com_;
+  btVector3 rotation_{0, 0, 0};
+  // The current face (touching set) and a candidate that becomes it once held for the debounce time.
+  unsigned face_, candidate_;
+  int candidate_samples_ = 0;
+  int face_changes_ = 0;
+  long samples_ = 0, airborne_samples_ = 0, blocked_cable_steps_ = 0;
+  double spin_sum_ = 0, path_length_m_ = 0;
+  double energy_J_ = 0, peak_tension_N_ = 0, peak_motor_speed_m_s_ = 0;
+  double deviation_sum_ = 0;
+  long deviation_count_ = 0;
+};
+
+// Runs the control phase from a settled state and measures it: the stages above, kStopCheckSteps steps
+// between two looks at `stop`.
 Evaluation Control(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                    const Policy& policy, uint64_t seed, const SettledState* settled, const Observer& observe,
                    const std::stop_token& stop) {
@@ -223,49 +428,13 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   World world(robot, PlacedNodePositions(robot), present, ObstacleLayout(robot, condition, episode, seed));
   world.SetState(*settled);
 
-  const double l_g = robot.cable_length_m();
-  const double target_min_m = kTargetMin_m, target_max_m = kTargetMaxRatio * l_g;
-  const double max_step_m = condition.max_speed_m_s * episode.dt_s;
-  const bool noisy = condition.noise > 0;
-  internal::Rng noise_rng(seed ^ kNoiseStream);
-  std::array<double, kNumCables> rest;
-  rest.fill(robot.settle_rest_length_m());
-
+  Motor motor(robot, condition, episode, policy, seed, present);
+  GaitMeter meter(robot, episode, present, world);
   const long steps = std::lround(episode.duration_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
-  const double sample_dt_s = sample_every * episode.dt_s;
-  const double touch_z_m = robot.rod_radius_m + kTouchMargin_m;
-  const auto touching_mask = [&]() {
-    unsigned mask = 0;
-    for (int n = 0; n < kNumNodes; ++n) {
-      if (world.node(n).p_WN[2] < touch_z_m) mask |= 1u << n;
-    }
-    return mask;
-  };
-
-  const Com start = CentreOfMass(world);
-  btVector3 last_com = start.p;
-  btVector3 rotation(0, 0, 0);
-  unsigned face = touching_mask(), candidate = face;
-  int candidate_samples = 0;
-  const int face_debounce_samples = std::max(1, static_cast<int>(std::lround(kFaceDebounce_s / sample_dt_s)));
-  long samples = 0, airborne_samples = 0, blocked_cable_steps = 0;
-  double spin_sum = 0;
+  const double settle_end_s = episode.settle_s;
   bool stable = true;
-  double settle_end_s = episode.settle_s;
-  observe(world, settle_end_s, rest);
-
-  // The motor model's step from rest length from_m towards the target to_m (clamped); *blocked when the
-  // stretch limit stops a shortening.
-  const auto motor_step_m = [&](int i, double to_m, double from_m, bool* blocked) {
-    double delta = std::clamp(std::clamp(to_m, target_min_m, target_max_m) - from_m, -max_step_m, max_step_m);
-    *blocked = delta < 0 && (world.cable_length_m(i) - from_m) / from_m > robot.max_stretch;
-    if (*blocked || !present[i]) delta = 0;
-    return delta;
-  };
-  std::array<double, kNumCables> clean_rest = rest;
-  double deviation_sum = 0;
-  long deviation_count = 0;
+  observe(world, settle_end_s, motor.rest_lengths_m());
 
   for (long k = 0; k < steps && stable; ++k) {
     if (StopAt(k, stop)) {
@@ -274,86 +443,21 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
       stopped.seed = seed;
       return stopped;
     }
-    const double t_s = k * episode.dt_s;
     world.Sense();
-    // Motor model (DESIGN.md §5): the rest length follows the (noisy, clamped) sinusoid target at most
-    // max_speed; a cable stretched past max_stretch is never shortened further.
-    std::array<double, kNumCables> shortening_m;
-    for (int i = 0; i < kNumCables; ++i) {
-      const CableSignal& c = policy.cables[i];
-      const double clean_target = c.C_m + c.A_m * std::sin(c.omega_rad_s * t_s + c.phi_rad);
-      double target = clean_target;
-      if (noisy) target += condition.noise * c.A_m * noise_rng.Normal();
-      bool blocked = false;
-      const double delta = motor_step_m(i, target, rest[i], &blocked);
-      if (blocked && present[i]) ++blocked_cable_steps;
-      rest[i] += delta;
-      // Under noise, a noiseless twin of the motor (same model, same cable lengths) measures the noise's
-      // realised effect on the rest length.
-      if (noisy && present[i] && c.A_m > 0) {
-        clean_rest[i] += motor_step_m(i, clean_target, clean_rest[i], &blocked);
-        const double deviation = (rest[i] - clean_rest[i]) / c.A_m;
-        deviation_sum += deviation * deviation;
-        ++deviation_count;
-      }
-      shortening_m[i] = -delta;
-      out.peak_motor_speed_m_s = std::max(out.peak_motor_speed_m_s, std::abs(delta) / episode.dt_s);
-    }
-    stable = world.ActuateAndStep(rest, episode.dt_s);
-    for (int i = 0; i < kNumCables; ++i) {
-      const double tension = world.cable_tension_N(i);
-      if (shortening_m[i] > 0) out.energy_J += tension * shortening_m[i];
-      out.peak_tension_N = std::max(out.peak_tension_N, tension);
-    }
-    observe(world, settle_end_s + (k + 1) * episode.dt_s, rest);
+    const MotorStep motor_step = motor.Step(world, k * episode.dt_s);
+    stable = world.ActuateAndStep(motor.rest_lengths_m(), episode.dt_s);
+    meter.ObserveStep(motor_step, world);
+    observe(world, settle_end_s + (k + 1) * episode.dt_s, motor.rest_lengths_m());
 
     if ((k + 1) % sample_every != 0) continue;
-    // Measurements every sample period.
     stable = stable && BodiesSane(world);
     if (!stable) break;
     world.Sense();
-    ++samples;
-    const Com com = CentreOfMass(world);
-    out.path_length_m += std::hypot(com.p.x() - last_com.x(), com.p.y() - last_com.y());
-    last_com = com.p;
-    const btVector3 w = StructureAngularVelocity(world, com);
-    rotation += btVector3(w.x(), w.y(), 0) * sample_dt_s;
-    for (int r = 0; r < kNumRods; ++r) {
-      const btRigidBody& rod = world.body(r);
-      spin_sum += std::abs(rod.getAngularVelocity().dot(rod.getWorldTransform().getBasis().getColumn(2)));
-    }
-    const unsigned mask = touching_mask();
-    if (mask == 0) ++airborne_samples;
-    if (mask != candidate) {
-      candidate = mask;
-      candidate_samples = 0;
-    }
-    if (candidate != face && ++candidate_samples >= face_debounce_samples) {
-      face = candidate;
-      ++out.face_changes;
-    }
+    meter.ObserveSample(world);
   }
 
-  const Com end = CentreOfMass(world);
-  out.stable = stable && std::isfinite(end.p.x()) && std::isfinite(end.p.y()) && std::isfinite(end.p.z());
-  if (!out.stable) {
-    // Documented penalty: a diverged rollout scores 0 and reports no measurements.
-    Evaluation failed;
-    failed.stable = false;
-    failed.seed = seed;
-    return failed;
-  }
-  out.distance_m = std::hypot(end.p.x() - start.p.x(), end.p.y() - start.p.y());
-  out.final_com_m = {end.p.x(), end.p.y(), end.p.z()};
-  out.rotation_rad = rotation.length();
-  out.obstacles_touched = world.obstacles_touched();
-  out.noise_rest_length_dev_rel = deviation_count ? std::sqrt(deviation_sum / deviation_count) : 0.0;
-  out.rod_axial_spin_rad_s = samples ? spin_sum / (samples * kNumRods) : 0.0;
-  out.airborne_fraction = samples ? static_cast<double>(airborne_samples) / samples : 0.0;
-  const long present_count = std::count(present.begin(), present.end(), true);
-  out.stretch_blocked_fraction = steps > 0 && present_count > 0
-                                     ? static_cast<double>(blocked_cable_steps) / (steps * present_count)
-                                     : 0.0;
+  out = meter.Finish(world, stable);
+  out.seed = seed;
   return out;
 }
 

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sim/cable_law.h"
+
 namespace sim::internal {
 namespace {
 
@@ -227,15 +229,14 @@ bool World::ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m,
   node_force.fill(btVector3(0, 0, 0));
   bool finite = true;
 
-  // Actuated cables: tension-only springs with damping, F = k (l - l0) + c dl/dt when l > l0, never
-  // negative, applied equal and opposite at the two anchors.
+  // Actuated cables: the cable law (sim/cable_law.h) on the sensed length and its rate, applied equal and
+  // opposite at the two anchors.
   for (int i = 0; i < kNumCables; ++i) {
     double tension = 0.0;
     const double l = cable_length_m_[i];
     if (m.cable_present[i] && l > rest_lengths_m[i]) {
-      tension =
-          robot.stiffness_N_per_m * (l - rest_lengths_m[i]) + robot.damping_N_s_per_m * cable_dldt_m_s_[i];
-      if (tension < 0) tension = 0;
+      tension = CableTension_N(l - rest_lengths_m[i], cable_dldt_m_s_[i], robot.stiffness_N_per_m,
+                               robot.damping_N_s_per_m);
       const btVector3 f = cable_direction_[i] * tension;
       m.bodies[kCables[i][0] / 2]->applyForce(f, anchor_offset_W_[i][0]);
       m.bodies[kCables[i][1] / 2]->applyForce(-f, anchor_offset_W_[i][1]);
@@ -244,7 +245,7 @@ bool World::ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m,
     cable_tension_N_[i] = tension;
   }
 
-  // Payload cables: from the payload's centre to 8 rod ends.
+  // Payload cables: the cable law from the payload's centre to 8 rod ends.
   btRigidBody& payload = *m.bodies[kNumRods];
   const btVector3 p_payload = payload.getWorldTransform().getOrigin();
   const btVector3 v_payload = payload.getLinearVelocity();
@@ -255,9 +256,8 @@ bool World::ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m,
     const double l = d.length();
     if (l <= payload_rest_m) continue;
     const double dldt = (V(nodes_[n].v_WN) - v_payload).dot(d) / l;
-    double tension =
-        robot.payload_stiffness_N_per_m * (l - payload_rest_m) + robot.payload_damping_N_s_per_m * dldt;
-    if (tension < 0) tension = 0;
+    const double tension = CableTension_N(l - payload_rest_m, dldt, robot.payload_stiffness_N_per_m,
+                                          robot.payload_damping_N_s_per_m);
     finite = finite && std::isfinite(tension);
     const btVector3 f = d * (tension / l);
     payload_force += f;
@@ -298,14 +298,16 @@ double World::MechanicalEnergy(const std::array<double, kNumCables>& rest_length
     energy_J += 0.5 * (I.x() * w_B.x() * w_B.x() + I.y() * w_B.y() * w_B.y() + I.z() * w_B.z() * w_B.z());
     energy_J += m.mass_kg[i] * m.robot.gravity_m_per_s2 * body.getWorldTransform().getOrigin().z();
   }
+  // The cables' elastic energy (sim/cable_law.h; a slack cable adds an exact 0).
   for (int i = 0; i < kNumCables; ++i) {
-    const double stretch = cable_length_m_[i] - rest_lengths_m[i];
-    if (m.cable_present[i] && stretch > 0) energy_J += 0.5 * m.robot.stiffness_N_per_m * stretch * stretch;
+    if (m.cable_present[i]) {
+      energy_J += CableEnergy_J(cable_length_m_[i] - rest_lengths_m[i], m.robot.stiffness_N_per_m);
+    }
   }
   const btVector3 p_payload = m.bodies[kNumRods]->getWorldTransform().getOrigin();
   for (int n : kPayloadNodes) {
     const double stretch = (V(nodes_[n].p_WN) - p_payload).length() - m.robot.payload_cable_rest_length_m();
-    if (stretch > 0) energy_J += 0.5 * m.robot.payload_stiffness_N_per_m * stretch * stretch;
+    energy_J += CableEnergy_J(stretch, m.robot.payload_stiffness_N_per_m);
   }
   return energy_J;
 }

@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "sim/cable_law.h"
 #include "sim/placement.h"
 
 namespace bench {
@@ -78,7 +79,7 @@ double BareBulletRollout(const sim::RobotSpec& robot, const sim::Episode& episod
       const double l = d.length();
       if (l <= rest[i]) continue;
       const double tension =
-          std::fmax(0.0, robot.stiffness_N_per_m * (l - rest[i]) + damping * (v[b] - v[a]).dot(d) / l);
+          sim::CableTension_N(l - rest[i], (v[b] - v[a]).dot(d) / l, robot.stiffness_N_per_m, damping);
       f[a] += d * (tension / l);
       f[b] -= d * (tension / l);
     }
@@ -88,9 +89,9 @@ double BareBulletRollout(const sim::RobotSpec& robot, const sim::Episode& episod
       const btVector3 d = p[n] - pc;
       const double l = d.length();
       if (l <= payload_rest) continue;
-      const double tension = std::fmax(
-          0.0, robot.payload_stiffness_N_per_m * (l - payload_rest) +
-                   robot.payload_damping_N_s_per_m * (v[n] - bodies[6]->getLinearVelocity()).dot(d) / l);
+      const double tension =
+          sim::CableTension_N(l - payload_rest, (v[n] - bodies[6]->getLinearVelocity()).dot(d) / l,
+                              robot.payload_stiffness_N_per_m, robot.payload_damping_N_s_per_m);
       fc += d * (tension / l);
       f[n] -= d * (tension / l);
     }

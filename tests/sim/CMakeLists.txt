@@ -1,9 +1,11 @@
 tensegrity_gtest(NAME sim_unit_tests QUICK LABELS sim
-  SOURCES robot_test.cc condition_test.cc policy_test.cc json_fuzz_test.cc
+  SOURCES robot_test.cc condition_test.cc policy_test.cc json_fuzz_test.cc cable_law_test.cc
   LIBS tensegrity_sim)
 tensegrity_gtest(NAME sim_physics_tests QUICK LABELS sim
   SOURCES world_test.cc
   LIBS tensegrity_sim)
 tensegrity_gtest(NAME sim_episode_tests LABELS sim
-  SOURCES evaluate_test.cc evaluate_stop_test.cc
+  SOURCES evaluate_test.cc evaluate_stop_test.cc gait_test.cc
   LIBS tensegrity_sim)
+# gait_test.cc evaluates the policy of tests/fixtures.
+target_compile_definitions(sim_episode_tests PRIVATE TENSEGRITY_FIXTURES_DIR="${PROJECT_SOURCE_DIR}/tests/fixtures")
