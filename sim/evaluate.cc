@@ -208,8 +208,8 @@ std::vector<Obstacle> ObstacleLayout(const RobotSpec& robot, const Condition& co
 // One control step is a chain of named stages, as MuJoCo's forward pass is (docs/model.md, "The control
 // step"): World::Sense (sensors), Motor::Step (motor), World::ActuateAndStep (physics), GaitMeter::
 // ObserveStep (per-step statistics), then every sample period BodiesSane (stability check), World::Sense
-// and GaitMeter::ObserveSample (sampled statistics). The stages' operations and their order are fixed:
-// results are bit-identical.
+// and GaitMeter::ObserveSample (sampled statistics). The stages keep the operations, and their order, of
+// the single loop they replace: results are bit-identical to it.
 
 // What one motor step did, for the gait meter.
 struct MotorStep {
@@ -443,12 +443,14 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
       stopped.seed = seed;
       return stopped;
     }
+    // Sensors, motor, physics, the per-step statistics, then the recorder (trajectories only).
     world.Sense();
     const MotorStep motor_step = motor.Step(world, k * episode.dt_s);
     stable = world.ActuateAndStep(motor.rest_lengths_m(), episode.dt_s);
     meter.ObserveStep(motor_step, world);
     observe(world, settle_end_s + (k + 1) * episode.dt_s, motor.rest_lengths_m());
 
+    // Every sample period: the stability check, then the sampled statistics on a fresh Sense.
     if ((k + 1) % sample_every != 0) continue;
     stable = stable && BodiesSane(world);
     if (!stable) break;

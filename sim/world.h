@@ -42,9 +42,10 @@ class World {
   // Reads the current body state: node positions and velocities, and actuated cable lengths between the
   // cables' anchors (RobotSpec::cable_anchor_offset_m).
   void Sense();
-  // Applies the cable forces for the given actuated rest lengths (on the state of the last Sense), the
-  // payload cables and the rods' axial damping, then advances exactly one Bullet step of dt_s. Returns
-  // false if a force became non-finite (a diverged simulation).
+  // The physics stage of a control step: applies the cable forces of the cable law (sim/cable_law.h) for
+  // the given actuated rest lengths (on the state of the last Sense), the payload cables and the rods'
+  // axial damping, then advances exactly one Bullet step of dt_s. Returns false if a force became
+  // non-finite (a diverged simulation).
   bool ActuateAndStep(const std::array<double, kNumCables>& rest_lengths_m, double dt_s);
 
   // As of the last Sense: node i's state, and actuated cable i's length.
@@ -57,7 +58,8 @@ class World {
   double CableSpan_m(int i) const;
   // As of the last ActuateAndStep: tension of actuated cable i (0 when slack or broken).
   double cable_tension_N(int i) const { return cable_tension_N_[i]; }
-  // Total mechanical energy: kinetic + cable springs (for the rest lengths of the last step) + gravity.
+  // Total mechanical energy, J: kinetic + cable springs (sim::CableEnergy_J, for the given rest lengths
+  // and the cable lengths of the last Sense) + gravity.
   double MechanicalEnergy(const std::array<double, kNumCables>& rest_lengths_m) const;
   // Obstacles (indices into the constructor's list) that any robot body has touched since construction,
   // counted after every step.
