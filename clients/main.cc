@@ -183,7 +183,7 @@ int RunOptimize(const std::string& spec_path, int threads, bool quiet) {
   });
   if (!quiet) std::fprintf(stderr, "\n");
   if (!result) {
-    std::cerr << "tensegrity: optimize failed: " << result.error().detail << "\n";
+    std::cerr << "tensegrity: optimize failed: " << result.error().message << "\n";
     return 1;
   }
   std::cout << result->dump(2) << "\n";

@@ -48,8 +48,10 @@ Result<std::unique_ptr<Optimizer>> LoadCcea(const AlgorithmConfig& config, int d
                                             const Problem& problem, const nlohmann::json& saved);
 Result<std::unique_ptr<Optimizer>> LoadHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                                  const Problem& problem, const nlohmann::json& saved);
+// nlopt replays `evaluations` (those told before the save, see optim::Load).
 Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const Problem& problem, const nlohmann::json& saved);
+                                             const Problem& problem, const nlohmann::json& saved,
+                                             std::span<const EvaluationRecord> evaluations);
 Result<std::unique_ptr<Optimizer>> LoadCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                              const Problem& problem, const nlohmann::json& saved);
 

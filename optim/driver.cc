@@ -6,21 +6,9 @@
 #include <vector>
 
 #include "optim/json_util.h"
+#include "optim/rng.h"
 
 namespace optim {
-
-void to_json(nlohmann::json& j, const GenerationStats& stats) {
-  using internal::ScoreForDisplay;
-  j = nlohmann::json{{"generation", stats.generation},
-                     {"evaluations", stats.evaluations},
-                     {"reevaluations", stats.reevaluations},
-                     {"best_m", ScoreForDisplay(stats.best_m)},
-                     {"best_so_far_m", ScoreForDisplay(stats.best_so_far_m)},
-                     {"mean_m", ScoreForDisplay(stats.mean_m)},
-                     {"median_m", ScoreForDisplay(stats.median_m)},
-                     {"worst_m", ScoreForDisplay(stats.worst_m)},
-                     {"wall_s", stats.wall_s}};
-}
 
 GenerationStats ComputeStats(int64_t generation, int64_t evaluations, std::span<const double> scores,
                              double best_so_far_m) {
@@ -93,31 +81,48 @@ Result<BatchOutcome> RunBatch(Optimizer& optimizer, ThreadPool& pool, const Obje
   return outcome;
 }
 
-Result<RunOutcome> RunGenerations(Optimizer& optimizer, ThreadPool& pool, const Objective& objective,
-                                  uint64_t job_seed, const Budget& budget,
-                                  const GenerationCallback& on_generation, std::stop_token stop) {
-  RunOutcome outcome;
-  // Scores of the generation in progress (several batches for nlopt).
-  std::vector<double> generation_scores;
-  auto started = std::chrono::steady_clock::now();
-  while (!optimizer.Done(budget)) {
+Result<std::optional<GenerationOutcome>> RunGeneration(Optimizer& optimizer, ThreadPool& pool,
+                                                       const Objective& objective, uint64_t job_seed,
+                                                       const Budget& budget, std::stop_token stop) {
+  const auto started = std::chrono::steady_clock::now();
+  const int64_t index = optimizer.generation();  // the 0-based index of the generation computed now
+  const bool replayed = optimizer.replays_evaluations();
+  GenerationOutcome outcome;
+  std::vector<double> scores;
+  while (optimizer.generation() == index && !optimizer.Done(budget)) {
     if (stop.stop_requested()) return Error{"cancelled", "", "the run was cancelled"};
     auto batch = RunBatch(optimizer, pool, objective, job_seed, budget, stop);
     if (!batch.ok()) return batch.error();
     if (batch.value().genomes.empty()) break;
-    const int64_t generation = batch.value().generation;
-    generation_scores.insert(generation_scores.end(), batch.value().scores.begin(),
-                             batch.value().scores.end());
-    if (optimizer.generation() == generation) continue;
+    if (replayed) {
+      for (size_t j = 0; j < batch.value().genomes.size(); ++j) {
+        const int64_t idx = batch.value().offset + static_cast<int64_t>(j);
+        const uint64_t first_episode =
+            static_cast<uint64_t>(idx) * static_cast<uint64_t>(optimizer.config().repeats);
+        outcome.evaluations.push_back(
+            {index + 1, idx, batch.value().genomes[j], batch.value().scores[j],
+             EvaluationSeed(job_seed, static_cast<uint64_t>(index), first_episode)});
+      }
+    }
+    scores.insert(scores.end(), batch.value().scores.begin(), batch.value().scores.end());
+  }
+  if (auto failure = optimizer.failure()) return *failure;
+  if (scores.empty()) return std::optional<GenerationOutcome>();
+  outcome.stats = ComputeStats(index + 1, optimizer, scores);
+  outcome.stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  return std::optional<GenerationOutcome>(std::move(outcome));
+}
 
-    // A generation is complete: its statistics, then the callback.
-    GenerationStats stats = ComputeStats(generation, optimizer, generation_scores);
-    const auto now = std::chrono::steady_clock::now();
-    stats.wall_s = std::chrono::duration<double>(now - started).count();
-    started = now;
-    generation_scores.clear();
+Result<RunOutcome> RunGenerations(Optimizer& optimizer, ThreadPool& pool, const Objective& objective,
+                                  uint64_t job_seed, const Budget& budget,
+                                  const GenerationCallback& on_generation, std::stop_token stop) {
+  RunOutcome outcome;
+  while (!optimizer.Done(budget)) {
+    auto generation = RunGeneration(optimizer, pool, objective, job_seed, budget, stop);
+    if (!generation.ok()) return generation.error();
+    if (!generation.value()) break;
     ++outcome.generations_run;
-    if (on_generation && !on_generation(stats)) {
+    if (on_generation && !on_generation(*generation.value())) {
       outcome.reason = StopReason::kCallback;
       return outcome;
     }

@@ -1,14 +1,17 @@
-// The generation loop shared by the CLI (`tensegrity optimize`) and the daemon's job runner: Ask ->
-// EvaluateBatch -> Tell -> statistics -> callback, until the budget is spent, the algorithm is
-// exhausted, the callback asks to stop, or the run is cancelled.
+// The generation step of every run: RunGeneration (Ask -> EvaluateBatch -> Tell, batch after batch until
+// the generation is complete, then its statistics) is what the daemon's job runner and `tensegrity
+// optimize` (server/job.cc, JobRun::Step) and the loop below (RunGenerations, used by the tests and the
+// benchmarks) call for each generation.
 #pragma once
 
 #include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <span>
 #include <stop_token>
 
+#include "base/history.h"
 #include "optim/config.h"
 #include "optim/error.h"
 #include "optim/evaluator.h"
@@ -16,31 +19,12 @@
 
 namespace optim {
 
-// One row of a job's history (DESIGN.md §12). Scores are in the objective's unit (metres for the robot).
-// Non-finite values appear as null in JSON.
-struct GenerationStats {
-  // The generation this row describes (0-based), the episodes told after it (cumulative, repeats
-  // included) and the episodes spent on re-evaluating new bests (cumulative; noisy problems only).
-  int64_t generation = 0;
-  int64_t evaluations = 0;
-  int64_t reevaluations = 0;
-  // This generation's best, mean, median (mean of the middle two for an even count) and worst score.
-  double best_m = 0.0;
-  double mean_m = 0.0;
-  double median_m = 0.0;
-  double worst_m = 0.0;
-  // The reported best after this generation (Optimizer::reported_best: under noise its re-evaluated
-  // mean, else the best score told).
-  double best_so_far_m = 0.0;
-  // Wall-clock seconds the generation took (the only field that is not deterministic).
-  double wall_s = 0.0;
-};
-
-// {"generation", "evaluations", "reevaluations", "best_m", "best_so_far_m", "mean_m", "median_m",
-// "worst_m", "wall_s"}.
-void to_json(nlohmann::json& j, const GenerationStats& stats);
+// One row of a job's history, numbered from 1 (base/history.h; its JSON and CSV writers are there).
+using base::EvaluationRecord;
+using base::GenerationStats;
 
 // Statistics of one generation's scores (NaN counts as -infinity); wall_s and reevaluations are left 0.
+// `generation` is the row's number (from 1).
 // The mean is summed in order. Precondition: scores is not empty.
 GenerationStats ComputeStats(int64_t generation, int64_t evaluations, std::span<const double> scores,
                              double best_so_far_m);
@@ -66,9 +50,28 @@ struct BatchOutcome {
 Result<BatchOutcome> RunBatch(Optimizer& optimizer, ThreadPool& pool, const Objective& objective,
                               uint64_t job_seed, const Budget& budget, std::stop_token stop = {});
 
+// What one generation produced.
+struct GenerationOutcome {
+  // Its history row (generation numbered from 1, wall_s the time of its batches).
+  GenerationStats stats;
+  // Its evaluations in order, when the optimiser replays them on Load (Optimizer::replays_evaluations,
+  // nlopt): the caller stores them and gives them back to Load. Empty for the other algorithms.
+  std::vector<EvaluationRecord> evaluations;
+};
+
+// Runs the next generation of `optimizer`: RunBatch after RunBatch until the optimiser's generation()
+// advances or optimizer.Done(budget) (one batch for the batch algorithms, `samples` single points for
+// nlopt; the last generation of an evaluations budget is cut to fit and still gets its row). Returns no
+// outcome when the optimiser asked for nothing (exhausted). Errors: "cancelled" (stop requested; the
+// generation is abandoned and the optimiser holds the state of its last Tell), "objective_failed", or
+// the optimiser's failure(). Precondition: !optimizer.Done(budget).
+Result<std::optional<GenerationOutcome>> RunGeneration(Optimizer& optimizer, ThreadPool& pool,
+                                                       const Objective& objective, uint64_t job_seed,
+                                                       const Budget& budget, std::stop_token stop = {});
+
 // Called after every completed generation (after Tell, so optimizer.Save() is the checkpoint of that
 // generation). Return false to stop the run.
-using GenerationCallback = std::function<bool(const GenerationStats& stats)>;
+using GenerationCallback = std::function<bool(const GenerationOutcome& generation)>;
 
 // Why RunGenerations returned normally.
 enum class StopReason {
@@ -85,14 +88,10 @@ struct RunOutcome {
 };
 
 // Runs `optimizer` from its current state until optimizer.Done(budget) or the callback stops it, one
-// RunBatch at a time (so an evaluations budget is never overshot: the last batch is cut to fit), so the
-// history is bit-identical for any thread count and for a run resumed from
-// any Save() taken in the callback. For nlopt a generation is told one point at a time; the callback
-// runs when a block of `samples` evaluations is complete (evaluations past the last complete block, with
-// an evaluations budget that is not a multiple of `samples`, are told but get no row). `on_generation`
-// may be empty. Errors: "cancelled" (stop requested; the
-// optimizer keeps the state of its last Tell, so a checkpoint taken in the last callback stays valid),
-// "objective_failed", or the optimizer's failure().
+// RunGeneration at a time (so an evaluations budget is never overshot: the last batch is cut to fit),
+// so the history is bit-identical for any thread count and for a run resumed from any Save() taken in
+// the callback. `on_generation` may be empty. Errors as RunGeneration ("cancelled": a checkpoint taken
+// in the last callback stays valid).
 Result<RunOutcome> RunGenerations(Optimizer& optimizer, ThreadPool& pool, const Objective& objective,
                                   uint64_t job_seed, const Budget& budget,
                                   const GenerationCallback& on_generation, std::stop_token stop = {});

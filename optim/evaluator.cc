@@ -68,6 +68,7 @@ Result<std::vector<double>> RunTasks(ThreadPool& pool, const Objective& objectiv
     size_t remaining = 0;
     int running = 0;
     bool cancelled = false;
+    bool stopped = false;  // an evaluation reported that it was stopped
     std::vector<double> scores;
     std::vector<std::optional<std::string>> errors;
   };
@@ -91,7 +92,7 @@ Result<std::vector<double>> RunTasks(ThreadPool& pool, const Objective& objectiv
         }
         ++shared->running;
       }
-      double score = 0.0;
+      std::optional<double> score;
       std::optional<std::string> error;
       try {
         score = objective(std::span<const double>(task.genome, task.size), task.seed);
@@ -101,7 +102,11 @@ Result<std::vector<double>> RunTasks(ThreadPool& pool, const Objective& objectiv
         error = "unknown exception";
       }
       std::lock_guard lock(shared->mu);
-      shared->scores[i] = score;
+      if (score) {
+        shared->scores[i] = *score;
+      } else if (!error) {
+        shared->stopped = true;
+      }
       shared->errors[i] = std::move(error);
       --shared->running;
       --shared->remaining;
@@ -112,7 +117,7 @@ Result<std::vector<double>> RunTasks(ThreadPool& pool, const Objective& objectiv
   // Wait for all of them, or for a stop request and then for the running ones.
   std::unique_lock lock(shared->mu);
   const bool complete = shared->cv.wait(lock, stop, [&] { return shared->remaining == 0; });
-  if (!complete) {
+  if (!complete || shared->stopped) {
     shared->cancelled = true;
     shared->cv.wait(lock, [&] { return shared->running == 0; });
     return Error{"cancelled", "", "the batch was cancelled"};

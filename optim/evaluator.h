@@ -9,6 +9,7 @@
 #include <deque>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <stop_token>
 #include <thread>
@@ -19,11 +20,12 @@
 
 namespace optim {
 
-// The objective: the score of `genome` (to be maximised) in the evaluation seeded `seed`. It is called
-// concurrently from pool threads, so it must be safe to call from several threads at once (thread
-// safety `constant`: e.g. build a fresh simulation per call). It should not throw; if it does, the batch
-// fails with "objective_failed".
-using Objective = std::function<double(std::span<const double> genome, uint64_t seed)>;
+// The objective: the score of `genome` (to be maximised) in the evaluation seeded `seed`, or no score
+// when the evaluation was stopped before it ended (its caller's stop token was raised): the batch then
+// ends as "cancelled". It is called concurrently from pool threads, so it must be safe to call from
+// several threads at once (thread safety `constant`: e.g. build a fresh simulation per call). It should
+// not throw; if it does, the batch fails with "objective_failed".
+using Objective = std::function<std::optional<double>(std::span<const double> genome, uint64_t seed)>;
 
 // A fixed set of worker threads running queued tasks in FIFO order. Several callers (jobs) may submit
 // and wait at once; their tasks interleave in submission order. The destructor runs the tasks still
@@ -56,9 +58,10 @@ class ThreadPool {
 // repeats summed in repeat order (so repeats = 1 returns the objective's value unchanged). Repeat r of
 // genomes[j] is seeded EvaluationSeed(job_seed, generation, (first_index + j) * repeats + r); pass
 // first_index = Optimizer::batch_offset() when a generation is asked in several batches (nlopt).
-// Errors: "cancelled" when `stop` is requested before the batch is complete (the call returns once the
-// evaluations already running have finished; queued ones are skipped), "objective_failed" when the
-// objective threw (the lowest failing index is reported). Precondition: repeats >= 1.
+// Errors: "cancelled" when `stop` is requested before the batch is complete or an evaluation was stopped
+// (the call returns once the evaluations already running have finished; queued ones are skipped),
+// "objective_failed" when the objective threw (the lowest failing index is reported). Precondition: repeats
+// >= 1.
 Result<std::vector<double>> EvaluateBatch(ThreadPool& pool, const Objective& objective,
                                           std::span<const Genome> genomes, uint64_t job_seed,
                                           uint64_t generation, int repeats, uint64_t first_index = 0,

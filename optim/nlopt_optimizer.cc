@@ -5,12 +5,16 @@
 // point to Ask() and blocks until Tell() brings the score. Ask() returns a batch of one; a "generation"
 // is a block of `samples` consecutive evaluations (for history and checkpoints).
 //
-// Save() is the configuration plus the recorded list of (x, score), x exactly as NLopt proposed it (Ask()
-// hands out x clipped to [0, 1], which NLopt's bounded algorithms already respect). Load() replays: a
-// fresh NLopt run with the same seeds whose callback serves the recorded scores, checking that each
-// proposed point equals the recorded one bit for bit; a mismatch (or a run that ends before the records
-// do) makes Load() return a "replay_mismatch" Error naming the record. Then the run continues with new
-// points. NaN and infinite scores are passed to NLopt as the lowest / largest finite double.
+// Save() is the configuration and the progress counters only (constant size): the evaluations (the genome
+// Ask() handed out, x clipped to [0, 1], which NLopt's bounded algorithms already respect, and its score)
+// are kept by the caller (the driver reports them per generation, the daemon stores them in its
+// evaluations table) and given back to Load(), which replays them (DESIGN.md §9): a fresh NLopt run with
+// the same seeds whose callback serves the recorded scores, checking that each proposed point, clipped,
+// equals the recorded genome bit for bit; a mismatch (or a run that ends before the records do) makes
+// Load() return a "replay_mismatch" Error naming the evaluation. Then the run continues with new points.
+// States saved before this hold the evaluations themselves ("state.records", [{"x", "score"}]); Load()
+// replays those when it is given none. NaN and infinite scores are passed to NLopt as the lowest /
+// largest finite double.
 //
 // Runs and termination: run r (r = 0, 1, ...) starts at a uniform random point drawn from
 // DerivedSeed(kNloptStartDomain, seed, r) (so that the deterministic local algorithms differ between job
@@ -57,9 +61,9 @@ double ForNlopt(double score) {
   return std::clamp(score, std::numeric_limits<double>::lowest(), std::numeric_limits<double>::max());
 }
 
-// One evaluation as NLopt proposed it and the score it got.
+// One evaluation: the genome handed out (NLopt's point clipped to the box) and the score it got.
 struct Record {
-  std::vector<double> x;
+  Genome genome;
   double score = 0.0;
 };
 
@@ -73,8 +77,7 @@ class NloptOptimizer final : public Optimizer {
         replay_count_(records_.size()) {
     // Progress as the recorded run had it.
     for (const Record& record : records_) {
-      const Genome genome = ClipToBox(record.x);
-      RecordScores(std::span<const Genome>(&genome, 1), std::span<const double>(&record.score, 1));
+      RecordScores(std::span<const Genome>(&record.genome, 1), std::span<const double>(&record.score, 1));
       generation_ = candidates_ / config_.samples;
     }
     worker_ = std::thread([this] { WorkerMain(); });
@@ -107,7 +110,7 @@ class NloptOptimizer final : public Optimizer {
       }
       OPTIM_DEMAND(scores.size() == 1);
       genome = ClipToBox(*pending_);
-      records_.push_back({std::move(*pending_), scores[0]});
+      records_.push_back({genome, scores[0]});
       pending_.reset();
       score_ = scores[0];
     }
@@ -119,16 +122,10 @@ class NloptOptimizer final : public Optimizer {
   // Restores the re-evaluation progress of a saved state (replay recomputes everything else).
   void RestoreReevaluations(const nlohmann::json& saved) { LoadReevaluationProgress(saved); }
 
-  nlohmann::json Save() const override {
-    nlohmann::json records = nlohmann::json::array();
-    {
-      std::lock_guard lock(mu_);
-      for (const Record& record : records_) {
-        records.push_back({{"x", record.x}, {"score", ScoreToJson(record.score)}});
-      }
-    }
-    return SaveEnvelope({{"records", std::move(records)}});
-  }
+  // The evaluations are replayed from the caller's records, not saved (see the file comment).
+  nlohmann::json Save() const override { return SaveEnvelope(nlohmann::json::object()); }
+
+  bool replays_evaluations() const override { return true; }
 
   nlohmann::json population() const override {
     std::unique_lock lock(mu_);
@@ -137,7 +134,7 @@ class NloptOptimizer final : public Optimizer {
     nlohmann::json members = nlohmann::json::array();
     const size_t count = std::min(records_.size(), static_cast<size_t>(config_.samples));
     for (size_t i = records_.size() - count; i < records_.size(); ++i) {
-      members.push_back(MemberView(ClipToBox(records_[i].x), records_[i].score, 1));
+      members.push_back(MemberView(records_[i].genome, records_[i].score, 1));
     }
     nlohmann::json view = {
         {"algorithm", "nlopt"},
@@ -169,7 +166,7 @@ class NloptOptimizer final : public Optimizer {
     WaitSettled(lock);
     if (failure_) return failure_;
     if (served_ < replay_count_) {
-      return Error{"replay_mismatch", "state.records[" + std::to_string(served_) + "]",
+      return Error{"replay_mismatch", "evaluations[" + std::to_string(served_) + "]",
                    "NLopt ended before proposing the recorded point " + std::to_string(served_)};
     }
     return std::nullopt;
@@ -195,9 +192,9 @@ class NloptOptimizer final : public Optimizer {
     const size_t index = served_++;
     if (index < replay_count_) {
       const Record& record = records_[index];
-      if (!BitEqual(std::span<const double>(x, n), record.x)) {
+      if (!BitEqual(ClipToBox(std::span<const double>(x, n)), record.genome)) {
         failure_ =
-            Error{"replay_mismatch", "state.records[" + std::to_string(index) + "].x",
+            Error{"replay_mismatch", "evaluations[" + std::to_string(index) + "].genome",
                   "NLopt proposed a different point than the recorded evaluation " + std::to_string(index)};
         throw nlopt::forced_stop();
       }
@@ -284,34 +281,49 @@ std::unique_ptr<Optimizer> MakeNlopt(const AlgorithmConfig& config, int dimensio
 }
 
 Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const Problem& problem, const nlohmann::json& saved) {
-  // The recorded evaluations.
-  const auto& list = saved.at("state").at("records");
-  if (!list.is_array()) return InvalidState("state.records", "must be an array");
+                                             const Problem& problem, const nlohmann::json& saved,
+                                             std::span<const EvaluationRecord> evaluations) {
+  // The evaluations to replay: the caller's, or those of a state that holds them itself.
   std::vector<Record> records;
-  records.reserve(list.size());
-  for (size_t i = 0; i < list.size(); ++i) {
-    const std::string field = "state.records[" + std::to_string(i) + "]";
-    Record record;
-    const auto& x = list[i].at("x");
-    if (!x.is_array() || x.size() != static_cast<size_t>(dimension)) {
-      return InvalidState(field + ".x", "must have " + std::to_string(dimension) + " numbers");
+  const auto& state = saved.at("state");
+  if (evaluations.empty() && state.contains("records")) {
+    const auto& list = state.at("records");
+    if (!list.is_array()) return InvalidState("state.records", "must be an array");
+    records.reserve(list.size());
+    for (size_t i = 0; i < list.size(); ++i) {
+      const std::string field = "state.records[" + std::to_string(i) + "].x";
+      const auto& x = list[i].at("x");
+      if (!x.is_array() || x.size() != static_cast<size_t>(dimension)) {
+        return InvalidState(field, "must have " + std::to_string(dimension) + " numbers");
+      }
+      Record record;
+      for (const auto& value : x) {
+        if (!value.is_number()) return InvalidState(field, "must hold numbers");
+        record.genome.push_back(value.get<double>());
+      }
+      record.genome = ClipToBox(record.genome);
+      record.score = ScoreFromJson(list[i].at("score"));
+      records.push_back(std::move(record));
     }
-    for (const auto& value : x) {
-      if (!value.is_number()) return InvalidState(field + ".x", "must hold numbers");
-      record.x.push_back(value.get<double>());
+  }
+  records.reserve(evaluations.size());
+  for (size_t i = 0; i < evaluations.size(); ++i) {
+    if (evaluations[i].genome.size() != static_cast<size_t>(dimension)) {
+      return InvalidState("evaluations[" + std::to_string(i) + "].genome",
+                          "must have " + std::to_string(dimension) + " genes");
     }
-    record.score = ScoreFromJson(list[i].at("score"));
-    records.push_back(std::move(record));
+    records.push_back({evaluations[i].genome, evaluations[i].score});
   }
 
   // Replay them and check the envelope against the replayed progress.
+  const size_t replay_count = records.size();
   auto optimizer = std::make_unique<NloptOptimizer>(config, dimension, seed, problem, std::move(records));
   if (auto error = optimizer->ReplayResult()) return *error;
   const nlohmann::json replayed = optimizer->Save();
   for (const char* key : {"generation", "evaluations", "best"}) {
     if (replayed.at(key) != saved.at(key)) {
-      return InvalidState(key, "does not match the recorded evaluations");
+      return InvalidState(key,
+                          "does not match the " + std::to_string(replay_count) + " evaluations replayed");
     }
   }
   optimizer->RestoreReevaluations(saved);

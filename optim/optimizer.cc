@@ -243,7 +243,8 @@ Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, 
   return InvalidField("algorithm.name", "unknown algorithm '" + name + "'");
 }
 
-Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved) {
+Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
+                                        std::span<const EvaluationRecord> evaluations) {
   try {
     // The envelope: version, configuration, dimension, seed.
     if (!saved.is_object()) return InvalidState("", "a saved state must be a JSON object");
@@ -267,7 +268,7 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved) {
     if (name == "centralized") return internal::LoadCentralized(*config, dimension, seed, problem, saved);
     if (name == "ccea") return internal::LoadCcea(*config, dimension, seed, problem, saved);
     if (name == "handcoded") return internal::LoadHandcoded(*config, dimension, seed, problem, saved);
-    if (name == "nlopt") return internal::LoadNlopt(*config, dimension, seed, problem, saved);
+    if (name == "nlopt") return internal::LoadNlopt(*config, dimension, seed, problem, saved, evaluations);
     if (name == "cmaes") return internal::LoadCmaes(*config, dimension, seed, problem, saved);
     return InvalidField("algorithm.name", "unknown algorithm '" + name + "'");
   } catch (const std::exception& e) {

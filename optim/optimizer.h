@@ -2,7 +2,7 @@
 // the box [0,1]^d, hands out one batch per generation, takes the scores back, and saves its complete
 // state (RNG included) as JSON from which Load() rebuilds an optimiser that continues bit for bit.
 //
-// Typical use (see also RunGenerations in optim/driver.h):
+// Typical use (see also RunGeneration in optim/driver.h):
 //   auto optimizer = MakeOptimizer(config, 96, seed);          // or Load(saved_state)
 //   while (!optimizer->Done(budget)) {
 //     std::vector<Genome> batch = optimizer->Ask();
@@ -19,6 +19,7 @@
 #include <span>
 #include <vector>
 
+#include "base/history.h"
 #include "optim/config.h"
 #include "optim/error.h"
 
@@ -26,6 +27,9 @@ namespace optim {
 
 // A normalised genome: every gene in [0, 1]. Its meaning (a policy) belongs to the caller.
 using Genome = std::vector<double>;
+
+// One evaluated candidate (base/history.h): what an optimiser that replays (nlopt) is given back on Load.
+using base::EvaluationRecord;
 
 // What an optimiser knows of its objective besides the box, given by the caller (the daemon derives it
 // from the job's condition and the genome layout) and saved with the state.
@@ -96,8 +100,10 @@ class Optimizer {
   // "generation"}, "reported_best" (the same plus "training_score", "reevaluation_seeds",
   // "reevaluation_sd"), "pending_reevaluation" (null or {"genome", "stream"}), "state": {...}}. Scores that
   // are not finite are stored as the strings "inf", "-inf", "nan". Valid at any point, also between Ask
-  // and Tell and (nlopt) inside a generation. Its size is bounded by the configuration, except for nlopt,
-  // whose state is every evaluation so far (dimension + 1 numbers each).
+  // and Tell and (nlopt) inside a generation. Its size is bounded by the configuration: an optimiser that
+  // replays its evaluations (replays_evaluations(), nlopt) does not hold them in it; its caller keeps them
+  // (the driver reports them per generation, the store's evaluations table holds them) and gives them
+  // back to Load.
   virtual nlohmann::json Save() const = 0;
   // A view of the current population(s) for people (GET /v1/jobs/{id}/population):
   // {"algorithm", "generation", "populations": [{"name", "members": [{"genome", "fitness_m",
@@ -107,6 +113,9 @@ class Optimizer {
   // The position within the current generation of Ask()'s first genome, for the evaluation seeds (0 for
   // every algorithm that asks a whole generation at once; NLopt asks one point at a time).
   virtual int64_t batch_offset() const { return 0; }
+  // Whether Load needs the evaluations told so far (nlopt: it rebuilds its state by replaying them, DESIGN.md
+  // §9); GenerationOutcome::evaluations carries them generation by generation.
+  virtual bool replays_evaluations() const { return false; }
   // Whether the algorithm has nothing more to ask (handcoded: the grid is done).
   virtual bool exhausted() const { return false; }
   // Why the optimiser cannot go on (nlopt: a replayed point mismatched, or NLopt failed), if it cannot.
@@ -200,11 +209,15 @@ Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, 
                                                  const Problem& problem = {});
 
 // Rebuilds an optimiser from Save()'s JSON (also after a dump/parse round trip); it continues exactly as
-// the saved one would have. Errors: "invalid_state" for a malformed or inconsistent state (field
-// "schema_version", "state", "generation", "evaluations", "best", "state.records[i].x", ...; the message
-// says what is wrong), "invalid_field" for a bad "algorithm" block or dimension, and for nlopt
-// "replay_mismatch" when a recorded point differs from the one NLopt proposes on replay (field
-// "state.records[i].x", i the first mismatching record).
-Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved);
+// the saved one would have. `evaluations` are, for an optimiser that replays_evaluations() (nlopt), every
+// candidate told before the save, in order (ignored by the others); a state saved before evaluations
+// left the checkpoint holds them itself as "state.records" [{"x", "score"}], used when `evaluations` is
+// empty. Errors: "invalid_state" for a malformed or inconsistent state (field "schema_version",
+// "state", "generation", "evaluations" (also: fewer or more evaluations than the state counts), "best",
+// "evaluations[i].genome", ...; the message says what is wrong), "invalid_field" for a bad "algorithm"
+// block or dimension, and for nlopt "replay_mismatch" when a recorded point differs from the one NLopt
+// proposes on replay (field "evaluations[i].genome", i the first mismatching evaluation).
+Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
+                                        std::span<const EvaluationRecord> evaluations = {});
 
 }  // namespace optim

@@ -411,7 +411,7 @@ bool DaemonImpl::IsOwnOrigin(const std::string& origin, const httplib::Request& 
   return false;
 }
 
-Expected<std::unique_ptr<Daemon>> Daemon::Create(const DaemonOptions& options) {
+sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOptions& options) {
   auto impl = std::make_unique<DaemonImpl>();
   impl->options = options;
 
@@ -419,17 +419,22 @@ Expected<std::unique_ptr<Daemon>> Daemon::Create(const DaemonOptions& options) {
   const std::filesystem::path db_path(options.db_path);
   std::error_code ec;
   if (db_path.has_parent_path()) std::filesystem::create_directories(db_path.parent_path(), ec);
-  if (ec) return Unavailable("cannot create the folder of --db " + options.db_path + ": " + ec.message());
+  if (ec) {
+    return StartError{StartErrorCode::kDatabase,
+                      "cannot create the folder of --db " + options.db_path + ": " + ec.message()};
+  }
   store::StoreOptions store_options;
   bool fault_ok = true;
   impl->faults = ParseFaultSpec(options.fault_spec, fault_ok);
-  if (!fault_ok) return InvalidField("--fault-injection", "expected N or N+ with N >= 1");
+  if (!fault_ok)
+    return StartError{StartErrorCode::kInvalidOption, "--fault-injection: expected N or N+ with N >= 1"};
   if (impl->faults) {
     store_options.fault_hook = [faults = impl->faults](std::string_view) { return faults->Next(); };
   }
   auto opened = store::Store::Open(options.db_path, store_options);
   if (!opened) {
-    return Unavailable("cannot open the database " + options.db_path + ": " + opened.error().message);
+    return StartError{StartErrorCode::kDatabase,
+                      "cannot open the database " + options.db_path + ": " + opened.error().message};
   }
   impl->store = std::move(opened).value();
   if (impl->faults) impl->faults->armed = true;
@@ -453,7 +458,8 @@ Expected<std::unique_ptr<Daemon>> Daemon::Create(const DaemonOptions& options) {
     impl->port = impl->http.bind_to_port(options.host, options.port) ? options.port : -1;
   }
   if (impl->port <= 0) {
-    return Unavailable("cannot listen on " + options.host + ":" + std::to_string(options.port));
+    return StartError{StartErrorCode::kListen,
+                      "cannot listen on " + options.host + ":" + std::to_string(options.port)};
   }
   return std::unique_ptr<Daemon>(new Daemon(std::move(impl)));
 }

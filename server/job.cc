@@ -1,12 +1,13 @@
 #include "server/job.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
-#include <deque>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
@@ -127,6 +128,14 @@ std::unique_ptr<EvaluationPool> MakeEvaluationPool(int threads) {
 
 // ---- one run --------------------------------------------------------------------------------------
 
+namespace {
+
+JobError Failure(JobErrorCode code, std::string message, std::string field = "") {
+  return JobError{code, std::move(field), std::move(message)};
+}
+
+}  // namespace
+
 class JobRunImpl {
  public:
   JobSpec spec;
@@ -141,40 +150,50 @@ class JobRunImpl {
   double wall_per_generation_s = 0;        // running mean, for eta
   int64_t generations_timed = 0;
 
-  // The objective of DESIGN.md §6: the distance of the genome's policy in one seeded episode.
+  optim::ThreadPool& threads() { return pool->impl_->pool; }
+
+  // The objective of DESIGN.md §6: the distance of the genome's policy in one seeded episode; none when
+  // the episode was stopped (the batch then ends as cancelled and the generation is abandoned).
   optim::Objective Objective() const {
-    return [this](std::span<const double> genome, uint64_t seed) {
+    return [this](std::span<const double> genome, uint64_t seed) -> std::optional<double> {
       const auto start = Clock::now();
       const sim::Policy policy = ToPolicy(config, genome, spec.robot);
       const sim::Evaluation evaluation =
           sim::Evaluate(spec.robot, spec.condition, spec.episode, policy, seed, cache, stop);
-      // A stopped episode has no score: the batch fails and the generation is abandoned.
-      if (evaluation.stopped) throw std::runtime_error("stopped");
+      if (evaluation.stopped) return std::nullopt;
       if (observe) observe(SecondsSince(start));
       return evaluation.distance_m;
     };
   }
 
-  // The policy JSON of DESIGN.md §12 (without id, job_id, created_at) for a genome.
-  nlohmann::json Policy(const optim::Genome& genome, double fitness_m, int64_t generation) const {
-    const sim::Policy policy = ToPolicy(config, genome, spec.robot);
-    nlohmann::json body = sim::ToJson(policy, spec.robot);
+  // The best policy as the store keeps it (DESIGN.md §12): the cables plus the optimiser's exact genome,
+  // and how fitness_m came about (the `evaluation_seed` of its one episode, or its `reevaluation` under
+  // noise).
+  store::NewPolicy Policy(const optim::Best& best) const {
+    const sim::Policy policy = ToPolicy(config, best.genome, spec.robot);
+    store::NewPolicy stored;
+    stored.policy = {{"cables", sim::ToJson(policy, spec.robot).at("cables")}};
     // The optimiser's exact genome, not the one re-derived from the cables (an ulp off, and distance is
     // chaotic): PolicyFromJson prefers it, so the stored policy re-evaluates bit for bit. A reduced
     // (handcoded) genome is kept instead: its policy may lie outside the 96-gene box, so the cables alone
     // describe it exactly.
-    if (config.name == "handcoded") {
-      body.erase("genome");
-      body["reduced_genome"] = genome;
-    } else {
-      body["genome"] = genome;
+    stored.policy[config.name == "handcoded" ? "reduced_genome" : "genome"] = best.genome;
+    if (best.reevaluation_seeds > 0) {
+      stored.policy["reevaluation"] = {{"seeds", best.reevaluation_seeds},
+                                       {"mean_m", best.score},
+                                       {"sd_m", best.reevaluation_sd},
+                                       {"training_fitness_m", best.training_score}};
+    } else if (config.repeats == 1 && best.index >= 0) {
+      // The seed of the one episode behind fitness_m: `tensegrity eval --seed` reproduces it bit for bit.
+      stored.policy["evaluation_seed"] = optim::EvaluationSeed(
+          spec.seed, static_cast<uint64_t>(best.generation), static_cast<uint64_t>(best.index));
     }
-    body["fitness_m"] = fitness_m;
-    body["generation"] = generation;
-    body["condition"] = sim::ToJson(spec.condition);
-    body["robot"] = sim::ToJson(spec.robot);
-    body["episode"] = sim::ToJson(spec.episode);
-    return body;
+    stored.fitness_m = best.score;
+    stored.generation = best.generation + 1;  // the history's numbering (from 1)
+    stored.condition = sim::ToJson(spec.condition);
+    stored.robot = sim::ToJson(spec.robot);
+    stored.episode = sim::ToJson(spec.episode);
+    return stored;
   }
 
   std::optional<double> Eta() const {
@@ -193,15 +212,17 @@ class JobRunImpl {
   }
 };
 
-Expected<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EvaluationPool& pool,
-                                                 sim::SettledCache* cache,
-                                                 const std::optional<nlohmann::json>& checkpoint,
-                                                 std::stop_token stop, ObserveEvaluationFn observe) {
+JobResult<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EvaluationPool& pool,
+                                                  sim::SettledCache* cache,
+                                                  const std::optional<nlohmann::json>& checkpoint,
+                                                  std::span<const base::EvaluationRecord> evaluations,
+                                                  std::stop_token stop, ObserveEvaluationFn observe) {
   auto impl = std::make_unique<JobRunImpl>();
   impl->spec = spec;
   auto config = optim::AlgorithmFromJson(spec.algorithm);
+  if (!config) return Failure(JobErrorCode::kInvalidSpec, config.error().message, config.error().field);
   auto budget = optim::BudgetFromJson(spec.budget);
-  if (!config || !budget) return InvalidField("algorithm", "the stored algorithm or budget is invalid");
+  if (!budget) return Failure(JobErrorCode::kInvalidSpec, budget.error().message, budget.error().field);
   impl->config = *config;
   impl->budget = *budget;
   impl->pool = &pool;
@@ -209,18 +230,17 @@ Expected<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, Evaluation
   impl->stop = std::move(stop);
   impl->observe = std::move(observe);
   if (checkpoint) {
-    auto loaded = optim::Load(*checkpoint);
+    auto loaded = optim::Load(*checkpoint, evaluations);
     if (!loaded) {
-      ApiError error = Internal();
-      error.detail = "the checkpoint cannot be loaded: " + loaded.error().message;
-      return error;
+      return Failure(JobErrorCode::kInvalidCheckpoint,
+                     "the checkpoint cannot be loaded: " + loaded.error().message, loaded.error().field);
     }
     impl->optimizer = std::move(loaded).value();
     impl->reported_best_score = impl->optimizer->reported_best().score;
   } else {
     auto made = optim::MakeOptimizer(impl->config, GenomeSize(impl->config), spec.seed,
                                      SimProblem(impl->config, spec.condition));
-    if (!made) return InvalidField(made.error().field, made.error().message);
+    if (!made) return Failure(JobErrorCode::kInvalidSpec, made.error().message, made.error().field);
     impl->optimizer = std::move(made).value();
   }
   return std::unique_ptr<JobRun>(new JobRun(std::move(impl)));
@@ -233,152 +253,121 @@ bool JobRun::Done() const { return impl_->optimizer->Done(impl_->budget); }
 int64_t JobRun::generation() const { return impl_->optimizer->generation(); }
 int64_t JobRun::evaluations() const { return impl_->optimizer->evaluations(); }
 
-void JobRun::UpdateBudget(const nlohmann::json& budget) {
+std::optional<JobError> JobRun::UpdateBudget(const nlohmann::json& budget) {
   auto parsed = optim::BudgetFromJson(budget);
-  if (parsed) impl_->budget = *parsed;
+  if (!parsed) return Failure(JobErrorCode::kInvalidSpec, parsed.error().message, parsed.error().field);
+  impl_->budget = *parsed;
+  return std::nullopt;
 }
 
-Expected<GenerationResult> JobRun::Step() {
+JobResult<store::GenerationCommit> JobRun::Step() {
   JobRunImpl& run = *impl_;
   optim::Optimizer& optimizer = *run.optimizer;
   const auto start = Clock::now();
-  const int64_t generation = optimizer.generation();  // 0-based index of the generation computed now
-  const bool per_point = run.config.name == "nlopt";
-  const optim::Objective objective = run.Objective();
-
-  // Batches until the generation is complete: one for batch algorithms, `samples` single points for
-  // NLopt (whose generation is a block of consecutive evaluations), as optim::RunGenerations does; the
-  // last batch of an evaluations budget is cut to fit, and a new best under noise is re-evaluated.
-  GenerationResult result;
-  std::vector<double> scores;
-  while (optimizer.generation() == generation && !optimizer.Done(run.budget)) {
-    auto batch =
-        optim::RunBatch(optimizer, run.pool->impl().pool, objective, run.spec.seed, run.budget, run.stop);
-    if (!batch) {
-      if (batch.error().code == "cancelled" || run.stop.stop_requested()) return Unavailable("stopped");
-      ApiError error = Internal();
-      error.detail = "the evaluation failed: " + batch.error().message;
-      return error;
+  auto generation =
+      optim::RunGeneration(optimizer, run.threads(), run.Objective(), run.spec.seed, run.budget, run.stop);
+  if (!generation) {
+    if (generation.error().code == "cancelled") return Failure(JobErrorCode::kStopped, "stopped");
+    if (generation.error().code == "objective_failed") {
+      return Failure(JobErrorCode::kEvaluationFailed, "the evaluation failed: " + generation.error().message);
     }
-    if (batch->genomes.empty()) break;
-    if (per_point) {
-      for (size_t j = 0; j < batch->genomes.size(); ++j) {
-        const uint64_t index =
-            (static_cast<uint64_t>(batch->offset) + j) * static_cast<uint64_t>(run.config.repeats);
-        result.evaluation_rows.push_back(
-            {batch->offset + static_cast<int64_t>(j), batch->genomes[j], batch->scores[j],
-             optim::EvaluationSeed(run.spec.seed, static_cast<uint64_t>(generation), index)});
-      }
-    }
-    scores.insert(scores.end(), batch->scores.begin(), batch->scores.end());
+    return Failure(JobErrorCode::kOptimizerFailed, "the optimiser failed: " + generation.error().message);
   }
-  if (auto failure = optimizer.failure()) {
-    ApiError error = Internal();
-    error.detail = "the optimiser failed: " + failure->message;
-    return error;
-  }
-  if (scores.empty()) {
-    ApiError error = Internal();
-    error.detail = "the optimiser asked for nothing";
-    return error;
-  }
+  if (!*generation) return Failure(JobErrorCode::kOptimizerFailed, "the optimiser asked for nothing");
 
-  // This generation's statistics, numbered from 1 as the store's history is.
-  const optim::GenerationStats stats = optim::ComputeStats(generation, optimizer, scores);
-  result.generation = generation + 1;
-  result.evaluations = stats.evaluations;
-  result.reevaluations = stats.reevaluations;
-  result.best_m = stats.best_m;
-  result.best_so_far_m = stats.best_so_far_m;
-  result.mean_m = stats.mean_m;
-  result.median_m = stats.median_m;
-  result.worst_m = stats.worst_m;
-  result.checkpoint = optimizer.Save();
+  store::GenerationCommit result;
+  result.stats = (*generation)->stats;
+  result.evaluations = std::move(generation.value()->evaluations);
+  result.checkpoint = store::Checkpoint{optim::kStateSchemaVersion, optimizer.Save()};
 
   // The best policy when the reported best improved (under noise: ranked by its re-evaluated mean).
   const optim::Best& best = optimizer.reported_best();
   if (!best.genome.empty() && best.score > run.reported_best_score) {
-    nlohmann::json policy = run.Policy(best.genome, best.score, best.generation + 1);
-    if (best.reevaluation_seeds > 0) {
-      policy["reevaluation"] = {{"seeds", best.reevaluation_seeds},
-                                {"mean_m", best.score},
-                                {"sd_m", best.reevaluation_sd},
-                                {"training_fitness_m", best.training_score}};
-    } else if (run.config.repeats == 1 && best.index >= 0) {
-      // The seed of the one episode behind fitness_m: `tensegrity eval --seed` reproduces it bit for bit.
-      policy["evaluation_seed"] = optim::EvaluationSeed(run.spec.seed, static_cast<uint64_t>(best.generation),
-                                                        static_cast<uint64_t>(best.index));
-    }
-    result.best_policy = policy;
+    result.best_policy = run.Policy(best);
     result.best_fitness_m = best.score;
     run.reported_best_score = best.score;
   }
 
   // Pace and eta.
-  result.wall_s = SecondsSince(start);
+  result.stats.wall_s = SecondsSince(start);
   ++run.generations_timed;
   run.wall_per_generation_s +=
-      (result.wall_s - run.wall_per_generation_s) / static_cast<double>(run.generations_timed);
+      (result.stats.wall_s - run.wall_per_generation_s) / static_cast<double>(run.generations_timed);
   result.eta_s = run.Eta();
   return result;
 }
 
-nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint) {
-  auto loaded = optim::Load(checkpoint);
+nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
+                                        std::span<const base::EvaluationRecord> evaluations) {
+  auto loaded = optim::Load(checkpoint, evaluations);
   if (!loaded) return {{"populations", nlohmann::json::array()}, {"error", "checkpoint cannot be loaded"}};
   return (*loaded)->population();
 }
 
-Expected<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
-                                                    std::span<const int64_t> indices, EvaluationPool& pool,
-                                                    sim::SettledCache* cache, std::stop_token stop,
-                                                    ObserveEvaluationFn observe) {
+JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
+                                                     std::span<const int64_t> indices, EvaluationPool& pool,
+                                                     sim::SettledCache* cache, std::stop_token stop,
+                                                     ObserveEvaluationFn observe) {
   std::vector<nlohmann::json> results(indices.size());
   auto policy = sim::PolicyFromJson(spec.policy, spec.robot);
   if (!policy) {
-    ApiError error = Internal();
-    error.detail = "the stored policy is invalid: " + policy.error().message;
-    return error;
+    return Failure(JobErrorCode::kInvalidSpec, "the stored policy is invalid: " + policy.error().message,
+                   policy.error().field);
   }
+  std::atomic<bool> stopped{false};
   pool.ParallelFor(indices.size(), [&](size_t i) {
-    if (stop.stop_requested()) return;
+    if (stop.stop_requested()) {
+      stopped = true;
+      return;
+    }
     const uint64_t seed = spec.seeds[static_cast<size_t>(indices[i])];
     const auto start = Clock::now();
     const sim::Evaluation evaluation =
         sim::Evaluate(spec.robot, spec.condition, spec.episode, *policy, seed, cache, stop);
-    if (evaluation.stopped) return;
+    if (evaluation.stopped) {
+      stopped = true;
+      return;
+    }
     if (observe) observe(SecondsSince(start));
     results[i] = sim::ToJson(evaluation, spec.condition, spec.episode);
   });
   // A stopped evaluation is never returned, so never stored.
-  if (stop.stop_requested()) return Unavailable("stopped");
+  if (stopped) return Failure(JobErrorCode::kStopped, "stopped");
   return results;
 }
 
-Expected<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
-                                       const std::function<void(const LocalProgress&)>& progress) {
+namespace {
+
+// The best policy as `tensegrity optimize` prints it: the policy JSON of §12 without id, job_id and
+// created_at.
+nlohmann::json LocalPolicyJson(const store::NewPolicy& policy) {
+  nlohmann::json body = policy.policy;
+  body["fitness_m"] = policy.fitness_m ? nlohmann::json(*policy.fitness_m) : nlohmann::json();
+  body["generation"] = policy.generation ? nlohmann::json(*policy.generation) : nlohmann::json();
+  body["condition"] = policy.condition;
+  body["robot"] = policy.robot;
+  body["episode"] = policy.episode;
+  return body;
+}
+
+}  // namespace
+
+JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
+                                        const std::function<void(const LocalProgress&)>& progress) {
   EvaluationPool pool(threads);
   sim::SettledCache cache;
-  auto run = JobRun::Create(spec, pool, &cache, std::nullopt, {}, nullptr);
+  auto run = JobRun::Create(spec, pool, &cache, std::nullopt, {}, {}, nullptr);
   if (!run) return run.error();
-  nlohmann::json history = nlohmann::json::array();
+  std::vector<base::GenerationStats> history;
   nlohmann::json best = nullptr;
   while (!(*run)->Done()) {
     auto generation = (*run)->Step();
     if (!generation) return generation.error();
-    history.push_back({{"generation", generation->generation},
-                       {"evaluations", generation->evaluations},
-                       {"reevaluations", generation->reevaluations},
-                       {"best_m", generation->best_m},
-                       {"best_so_far_m", generation->best_so_far_m},
-                       {"mean_m", generation->mean_m},
-                       {"median_m", generation->median_m},
-                       {"worst_m", generation->worst_m},
-                       {"wall_s", generation->wall_s}});
-    if (generation->best_policy) best = *generation->best_policy;
+    history.push_back(generation->stats);
+    if (generation->best_policy) best = LocalPolicyJson(*generation->best_policy);
     if (progress) {
-      progress(
-          {generation->generation, generation->evaluations, generation->best_so_far_m, generation->eta_s});
+      progress({generation->stats.generation, generation->stats.evaluations, generation->stats.best_so_far_m,
+                generation->eta_s});
     }
   }
   return nlohmann::json{{"best", best}, {"history", history}};

@@ -26,8 +26,8 @@ int main(int argc, char** argv) {
 
   auto daemon = server::Daemon::Create(*parsed.options);
   if (!daemon) {
-    spdlog::error("{}", daemon.error().detail);
-    return daemon.error().status == 422 ? 2 : 1;
+    spdlog::error("{}", daemon.error().message);
+    return daemon.error().code == server::StartErrorCode::kInvalidOption ? 2 : 1;
   }
   server::Daemon& d = *daemon.value();
   // Tests read the chosen port from this line when --listen asks for port 0.

@@ -4,10 +4,9 @@
 
 #include <spdlog/spdlog.h>
 
-#include <cstdio>
 #include <regex>
-#include <sstream>
 
+#include "base/history.h"
 #include "server/service.h"
 
 namespace server {
@@ -61,31 +60,6 @@ nlohmann::json JsonOrString(const std::string& text) {
   return value;
 }
 
-// The history rows of a job as CSV (DESIGN.md §12 columns), doubles with 17 significant digits.
-std::string HistoryCsv(const nlohmann::json& rows) {
-  static constexpr const char* kColumns[] = {"generation", "evaluations",   "reevaluations",
-                                             "best_m",     "best_so_far_m", "mean_m",
-                                             "median_m",   "worst_m",       "wall_s"};
-  std::ostringstream out;
-  for (size_t i = 0; i < std::size(kColumns); ++i) out << (i ? "," : "") << kColumns[i];
-  out << '\n';
-  for (const auto& row : rows) {
-    for (size_t i = 0; i < std::size(kColumns); ++i) {
-      const auto& value = row.contains(kColumns[i]) ? row.at(kColumns[i]) : nlohmann::json();
-      out << (i ? "," : "");
-      if (value.is_number_float()) {
-        char buffer[32];
-        std::snprintf(buffer, sizeof buffer, "%.17g", value.get<double>());
-        out << buffer;
-      } else if (!value.is_null()) {
-        out << DumpJson(value);
-      }
-    }
-    out << '\n';
-  }
-  return out.str();
-}
-
 // ---- Handlers -------------------------------------------------------------------------------------
 
 Expected<Reply> HandleCreateJob(Service& service, const HttpRequest& request) {
@@ -119,10 +93,13 @@ Expected<Reply> HandleGetHistory(Service& service, const HttpRequest& request) {
   if (format != "json" && format != "csv") return InvalidField("format", "must be json or csv");
   auto history = service.History(request.path_params.at(0), after);
   if (!history) return history.error();
-  if (format == "json") return JsonReply(*history);
+  // The one JSON and the one CSV writer of the history row (base/history.h); the path's id is canonical
+  // once the service accepted it.
+  if (format == "json")
+    return JsonReply(nlohmann::json{{"job_id", request.path_params.at(0)}, {"history", *history}});
   Reply reply;
   reply.content_type = "text/csv";
-  reply.body = HistoryCsv(history->at("history"));
+  reply.body = base::HistoryCsv(*history);
   return reply;
 }
 

@@ -22,6 +22,15 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+// Sleeps for `duration` unless `stop` is requested first, and then returns at once. Returns whether
+// `stop` was requested.
+bool SleepUnlessStopped(std::stop_token stop, std::chrono::milliseconds duration) {
+  std::mutex mutex;
+  std::condition_variable_any wake;
+  std::unique_lock lock(mutex);
+  return wake.wait_for(lock, stop, duration, [&] { return stop.stop_requested(); });
+}
+
 // One job thread's flags. `stop`: abandon the generation in progress and leave (shutdown, pause,
 // cancel, delete). `changed`: re-read the job's state and spec at the next safe point.
 struct ActiveJob {
@@ -142,8 +151,6 @@ void RunnerImpl::InterruptJob(int64_t id, const std::string& error, ActiveJob& f
   transition.allowed_from = {S::kRunning};
   transition.to = S::kInterrupted;
   transition.message = "store write failed: " + error;
-  std::mutex wait_mutex;
-  std::condition_variable_any wait;
   for (int attempt = 0;; ++attempt) {
     auto after = store_.TransitionJob(id, transition);
     if (after) {
@@ -156,9 +163,7 @@ void RunnerImpl::InterruptJob(int64_t id, const std::string& error, ActiveJob& f
     if (!IsStoreFault(after.error().code)) return;
     // Still failing: try again after 50 ms, doubling up to 2 s, until asked to stop.
     const auto backoff = std::chrono::milliseconds(std::min(2000, 50 << std::min(attempt, 6)));
-    std::unique_lock lock(wait_mutex);
-    if (wait.wait_for(lock, flags.stop.get_token(), backoff, [] { return false; }) ||
-        flags.stop.stop_requested()) {
+    if (SleepUnlessStopped(flags.stop.get_token(), backoff)) {
       spdlog::warn("job {}: stopping with its interruption unrecorded; the next start resumes it", id);
       return;
     }
@@ -276,19 +281,25 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
   auto spec = JobSpecFromStored(job.spec);
   if (!spec) return FailJob(id, "the stored spec is invalid: " + spec.error().detail);
 
-  // The optimiser: fresh, or loaded from the latest checkpoint (then the lost part of a generation is
-  // recomputed with the same seeds).
+  // The optimiser: fresh, or loaded from the latest checkpoint and the evaluations recorded up to it (NLopt
+  // replays them; the other algorithms record none). The lost part of a generation is recomputed with
+  // the same seeds.
   auto checkpoint = store_.LatestCheckpoint(id);
   if (!checkpoint) return FailJob(id, "cannot read the checkpoint: " + checkpoint.error().message);
   std::optional<nlohmann::json> state;
+  std::vector<base::EvaluationRecord> evaluations;
   int64_t checkpoint_generation = 0;
   if (checkpoint->has_value()) {
     state = (*checkpoint)->state;
     checkpoint_generation = (*checkpoint)->generation;
+    auto recorded = store_.ListEvaluations(id, 0, checkpoint_generation);
+    if (!recorded) return FailJob(id, "cannot read the evaluations: " + recorded.error().message);
+    evaluations = std::move(recorded).value();
   }
-  auto run = JobRun::Create(*spec, *pool_, &cache_, state, flags.stop.get_token(),
+  auto run = JobRun::Create(*spec, *pool_, &cache_, state, evaluations, flags.stop.get_token(),
                             [this](double seconds) { metrics_.ObserveEvaluation(seconds); });
-  if (!run) return FailJob(id, "cannot build the optimiser: " + run.error().detail);
+  if (!run) return FailJob(id, "cannot build the optimiser: " + run.error().message);
+  evaluations.clear();
   if (checkpoint_generation > 0) {
     spdlog::info("job {}: resuming after generation {}", id, checkpoint_generation);
   }
@@ -302,7 +313,9 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
       const nlohmann::json new_budget = now->spec.value("budget", nlohmann::json::object());
       if (new_budget != budget) {
         budget = new_budget;
-        (*run)->UpdateBudget(budget);
+        if (auto error = (*run)->UpdateBudget(budget)) {
+          return FailJob(id, "the extended budget is invalid: " + error->message);
+        }
       }
     }
     if (flags.stop.stop_requested()) return;
@@ -311,8 +324,9 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
       // Completed; an extension that raced with the completion re-queues the job.
       if (!Transition(id, {S::kRunning}, S::kCompleted, "budget spent")) return InterruptIfRunning(id, flags);
       auto now = store_.GetJob(id);
-      if (now && now->spec.value("budget", nlohmann::json::object()) != budget) {
-        Transition(id, {S::kCompleted}, S::kQueued, "extended while completing");
+      if (now && now->spec.value("budget", nlohmann::json::object()) != budget &&
+          !Transition(id, {S::kCompleted}, S::kQueued, "extended while completing")) {
+        spdlog::error("job {}: extended while completing, but could not be queued again", id);
       }
       return;
     }
@@ -320,48 +334,17 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     // One generation, then its single commit.
     auto generation = (*run)->Step();
     if (!generation) {
-      if (flags.stop.stop_requested()) return;  // abandoned: the checkpoint of the last generation stays
-      return FailJob(id, generation.error().detail);
+      // Stopped: abandoned, the checkpoint of the last generation stays.
+      if (generation.error().code == JobErrorCode::kStopped) return;
+      return FailJob(id, generation.error().message);
     }
-    store::GenerationCommit commit;
-    commit.stats.generation = generation->generation;
-    commit.stats.evaluations = generation->evaluations;
-    commit.stats.reevaluations = generation->reevaluations;
-    commit.stats.best_m = generation->best_m;
-    commit.stats.best_so_far_m = generation->best_so_far_m;
-    commit.stats.mean_m = generation->mean_m;
-    commit.stats.median_m = generation->median_m;
-    commit.stats.worst_m = generation->worst_m;
-    commit.stats.wall_s = generation->wall_s;
-    commit.checkpoint = store::Checkpoint{1, generation->checkpoint};
-    if (generation->best_policy) {
-      store::NewPolicy policy;
-      // The signals: the cables plus the optimiser's exact genome, full (`genome`) or reduced
-      // (`reduced_genome`, hand-coded), whichever the run has; and how fitness_m came about (the
-      // `evaluation_seed` of its one episode, or its `reevaluation` under noise).
-      policy.policy = {{"cables", generation->best_policy->at("cables")}};
-      for (const char* key : {"genome", "reduced_genome", "evaluation_seed", "reevaluation"}) {
-        if (generation->best_policy->contains(key)) policy.policy[key] = generation->best_policy->at(key);
-      }
-      policy.fitness_m = generation->best_policy->at("fitness_m").get<double>();
-      policy.generation = generation->best_policy->at("generation").get<int64_t>();
-      policy.condition = generation->best_policy->at("condition");
-      policy.robot = generation->best_policy->at("robot");
-      policy.episode = generation->best_policy->at("episode");
-      commit.best_policy = std::move(policy);
-    }
-    for (const auto& row : generation->evaluation_rows) {
-      commit.evaluations.push_back({row.idx, row.genome, row.score, row.seed});
-    }
-    commit.best_fitness_m = generation->best_fitness_m;
-    commit.eta_s = generation->eta_s;
     const auto commit_start = Clock::now();
-    auto outcome = store_.CommitGeneration(id, commit);
+    auto outcome = store_.CommitGeneration(id, *generation);
     metrics_.ObserveCommit(SecondsSince(commit_start));
     if (!outcome) {
       if (outcome.error().code == "conflict" || outcome.error().code == "not_found") {
         // Paused, cancelled or deleted while the generation ran: the generation is not taken.
-        spdlog::info("job {}: generation {} not committed ({})", id, generation->generation,
+        spdlog::info("job {}: generation {} not committed ({})", id, generation->stats.generation,
                      outcome.error().message);
         return;
       }
@@ -397,7 +380,7 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
     auto results = EvaluateSeeds(*spec, indices, *pool_, &cache_, flags.stop.get_token(),
                                  [this](double seconds) { metrics_.ObserveEvaluation(seconds); });
     if (flags.stop.stop_requested()) return;
-    if (!results) return FailJob(id, results.error().detail);
+    if (!results) return FailJob(id, results.error().message);
     std::vector<store::EvaluationResult> rows;
     for (size_t i = 0; i < indices.size(); ++i) {
       rows.push_back({indices[i], spec->seeds[static_cast<size_t>(indices[i])], (*results)[i]});

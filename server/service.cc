@@ -89,10 +89,9 @@ Expected<nlohmann::json> Service::CreateJob(const nlohmann::json& body) {
   if (!spec) return spec.error();
 
   // Queue depth limit (STYLE §5): refuse rather than grow without bound.
-  const store::JobState queued[] = {store::JobState::kQueued};
-  auto waiting = store_.ListJobsInStates(queued);
-  if (!waiting) return FromStoreError(waiting.error(), "job");
-  if (static_cast<int64_t>(waiting->size()) >= options_.max_queued_jobs) {
+  auto counts = store_.CountJobsByState();
+  if (!counts) return FromStoreError(counts.error(), "job");
+  if (counts->at(store::JobState::kQueued) >= options_.max_queued_jobs) {
     return Unavailable("The queue is full (" + std::to_string(options_.max_queued_jobs) + " jobs).");
   }
 
@@ -164,14 +163,12 @@ Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
   return nlohmann::json{{"id", store::FormatId(*id)}, {"deleted", true}};
 }
 
-Expected<nlohmann::json> Service::History(const std::string& id_text, int64_t after) {
+Expected<std::vector<base::GenerationStats>> Service::History(const std::string& id_text, int64_t after) {
   auto id = ParsePathId(id_text, "job");
   if (!id) return id.error();
   auto rows = store_.ListGenerations(*id, std::max<int64_t>(after, 0));
   if (!rows) return FromStoreError(rows.error(), "job");
-  nlohmann::json history = nlohmann::json::array();
-  for (const auto& row : *rows) history.push_back(row);
-  return nlohmann::json{{"job_id", store::FormatId(*id)}, {"history", history}};
+  return std::move(rows).value();
 }
 
 Expected<nlohmann::json> Service::Population(const std::string& id_text) {
@@ -186,7 +183,9 @@ Expected<nlohmann::json> Service::Population(const std::string& id_text) {
     return nlohmann::json{
         {"job_id", store::FormatId(*id)}, {"generation", 0}, {"populations", nlohmann::json::array()}};
   }
-  nlohmann::json population = PopulationFromCheckpoint((*checkpoint)->state);
+  auto evaluations = store_.ListEvaluations(*id, 0, (*checkpoint)->generation);
+  if (!evaluations) return FromStoreError(evaluations.error(), "job");
+  nlohmann::json population = PopulationFromCheckpoint((*checkpoint)->state, *evaluations);
   population["job_id"] = store::FormatId(*id);
   population["generation"] = (*checkpoint)->generation;
   return population;
@@ -542,13 +541,12 @@ Expected<nlohmann::json> Service::Health() {
 
 std::string Service::MetricsText() {
   std::map<std::string, int64_t> by_state;
-  using S = store::JobState;
-  const S all[] = {S::kQueued,    S::kRunning, S::kPaused,   S::kInterrupted,
-                   S::kCompleted, S::kFailed,  S::kCancelled};
-  for (S state : all) by_state[std::string(store::ToString(state))] = 0;
-  auto jobs = store_.ListJobsInStates(all);
-  if (jobs) {
-    for (const auto& job : *jobs) ++by_state[std::string(store::ToString(job.state))];
+  auto counts = store_.CountJobsByState();
+  if (counts) {
+    for (const auto& [state, count] : *counts) by_state[std::string(store::ToString(state))] = count;
+  } else {
+    // The metrics stay available without the job counts (the store's fault shows in /healthz).
+    spdlog::warn("metrics: cannot count the jobs: {}", counts.error().message);
   }
   return metrics_.Render(by_state);
 }

@@ -7,7 +7,9 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
+#include "base/history.h"
 #include "server/metrics.h"
 #include "server/options.h"
 #include "server/problem.h"
@@ -47,7 +49,8 @@ class Service {
   Expected<nlohmann::json> ListJobs(const ListQuery& query);  // {"jobs": [...], "next_page_token"}
   Expected<nlohmann::json> GetJob(const std::string& id);
   Expected<nlohmann::json> DeleteJob(const std::string& id);
-  Expected<nlohmann::json> History(const std::string& id, int64_t after);  // {"history": [rows]}
+  // The history rows of job `id` with generation > after (the routes write them as JSON or CSV).
+  Expected<std::vector<base::GenerationStats>> History(const std::string& id, int64_t after);
   Expected<nlohmann::json> Population(const std::string& id);
   Expected<nlohmann::json> Best(const std::string& id);
   Expected<nlohmann::json> Pause(const std::string& id);

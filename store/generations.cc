@@ -88,6 +88,10 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
     if (commit.evaluations[i].idx < 0) {
       return InvalidArgument("evaluations[" + std::to_string(i) + "].idx", "must be >= 0");
     }
+    if (commit.evaluations[i].generation != generation) {
+      return InvalidArgument("evaluations[" + std::to_string(i) + "].generation",
+                             "must be the commit's generation " + std::to_string(generation));
+    }
     indices.push_back(commit.evaluations[i].idx);
   }
   std::sort(indices.begin(), indices.end());
@@ -177,7 +181,7 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
       Result<Statement> insert = connection.Prepare(
           "INSERT INTO evaluations (job_id, generation, idx, genome, score, seed) VALUES (?, ?, ?, ?, ?, ?)");
       if (!insert) return insert.error();
-      for (const EvaluationRow& evaluation : commit.evaluations) {
+      for (const EvaluationRecord& evaluation : commit.evaluations) {
         const std::vector<unsigned char> genome = GenomeBytes(evaluation.genome);
         // Seeds are unsigned 64-bit; the column holds their two's-complement bit pattern.
         Status bound = insert->BindAll(id, generation, evaluation.idx, internal::Blob{genome},
@@ -277,15 +281,16 @@ Result<std::vector<int64_t>> Store::ListCheckpointGenerations(int64_t id) const 
   });
 }
 
-Result<std::vector<EvaluationRecord>> Store::ListEvaluations(int64_t id, int64_t after_generation) const {
+Result<std::vector<EvaluationRecord>> Store::ListEvaluations(int64_t id, int64_t after_generation,
+                                                             int64_t through_generation) const {
   return Read<std::vector<EvaluationRecord>>([&](Connection& connection)
                                                  -> Result<std::vector<EvaluationRecord>> {
     if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
     Result<Statement> query = connection.Prepare(
         "SELECT generation, idx, genome, score, seed FROM evaluations WHERE job_id = ? AND generation > ? "
-        "ORDER BY generation, idx");
+        "AND generation <= ? ORDER BY generation, idx");
     if (!query) return query.error();
-    if (Status bound = query->BindAll(id, after_generation); !bound) return bound.error();
+    if (Status bound = query->BindAll(id, after_generation, through_generation); !bound) return bound.error();
     std::vector<EvaluationRecord> evaluations;
     for (;;) {
       Result<bool> row = query->Step();

@@ -72,6 +72,28 @@ Result<Page<JobRecord>> Store::ListJobs(const JobQuery& query) const {
   });
 }
 
+Result<std::map<JobState, int64_t>> Store::CountJobsByState() const {
+  using Counts = std::map<JobState, int64_t>;
+  return Read<Counts>([&](Connection& connection) -> Result<Counts> {
+    Result<Statement> statement = connection.Prepare("SELECT state, COUNT(*) FROM jobs GROUP BY state");
+    if (!statement) return statement.error();
+    Counts counts;
+    for (JobState state : {JobState::kQueued, JobState::kRunning, JobState::kPaused, JobState::kInterrupted,
+                           JobState::kCompleted, JobState::kFailed, JobState::kCancelled}) {
+      counts[state] = 0;
+    }
+    for (;;) {
+      Result<bool> row = statement->Step();
+      if (!row) return row.error();
+      if (!*row) break;
+      Result<JobState> state = ParseJobState(statement->Text(0));
+      if (!state) return Error{"corrupt", "", "a job has the unknown state " + statement->Text(0)};
+      counts[*state] = statement->Int(1);
+    }
+    return counts;
+  });
+}
+
 Result<std::vector<JobRecord>> Store::ListJobsInStates(std::span<const JobState> states) const {
   if (states.empty()) return std::vector<JobRecord>{};
   const std::string sql = "SELECT " + std::string(internal::kJobColumns) + " FROM jobs WHERE state IN (" +

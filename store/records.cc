@@ -86,18 +86,6 @@ void to_json(nlohmann::json& j, const JobRecord& job) {
   if (job.state != JobState::kRunning) j["progress"]["eta_s"] = nullptr;
 }
 
-void to_json(nlohmann::json& j, const GenerationStats& stats) {
-  j = nlohmann::json{{"generation", stats.generation},
-                     {"evaluations", stats.evaluations},
-                     {"reevaluations", stats.reevaluations},
-                     {"best_m", stats.best_m},
-                     {"best_so_far_m", stats.best_so_far_m},
-                     {"mean_m", stats.mean_m},
-                     {"median_m", stats.median_m},
-                     {"worst_m", stats.worst_m},
-                     {"wall_s", stats.wall_s}};
-}
-
 void to_json(nlohmann::json& j, const PolicyRecord& policy) {
   // The policy body ("cables", "genome", ...) with the record's fields beside it.
   j = policy.policy.is_object() ? policy.policy : nlohmann::json::object();

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "base/history.h"
 #include "store/error.h"
 
 namespace store {
@@ -75,22 +76,9 @@ struct EventRecord {
   std::string message;
 };
 
-// The statistics of one generation (a history row, DESIGN.md §12). `generation` counts from 1;
-// `evaluations` is the job's cumulative evaluation count at the end of this generation (episodes,
-// repeats included) and `reevaluations` its cumulative count of re-evaluation episodes; `best_m`,
-// `mean_m`, `median_m`, `worst_m` are over this generation's scores; `best_so_far_m` over the whole run;
-// `wall_s` is the generation's wall time. A NaN fitness is stored as NULL and read back as NaN.
-struct GenerationStats {
-  int64_t generation = 0;
-  int64_t evaluations = 0;
-  int64_t reevaluations = 0;
-  double best_m = 0;
-  double best_so_far_m = 0;
-  double mean_m = 0;
-  double median_m = 0;
-  double worst_m = 0;
-  double wall_s = 0;
-};
+// The statistics of one generation: the history row of DESIGN.md §12 (base/history.h, with its JSON and
+// CSV writers). `generation` counts from 1. A NaN fitness is stored as NULL and read back as NaN.
+using base::GenerationStats;
 
 // A checkpoint: the complete optimiser state (RNG included) after `generation`, as the optimiser's
 // save() produced it, plus the version of that state's format. Stored compactly as MessagePack, which
@@ -136,36 +124,24 @@ struct PolicyRecord {
   std::string updated_at;
 };
 
-// One evaluation of one generation, kept so that an NLopt job can replay its recorded prefix (DESIGN.md
-// §9). `idx` is the evaluation's index within its generation (0 and up); `genome` is the normalised
-// genome, stored as raw IEEE-754 doubles, so it reads back bit for bit; `score` is its fitness (m).
-struct EvaluationRow {
-  int64_t idx = 0;
-  std::vector<double> genome;
-  double score = 0;
-  uint64_t seed = 0;
-};
+// One evaluation of one generation (base/history.h), kept so that an NLopt job can replay its recorded
+// prefix (DESIGN.md §9). `idx` is the evaluation's index within its generation (0 and up); `genome` is
+// the normalised genome, stored as raw IEEE-754 doubles, so it reads back bit for bit; `score` is its
+// fitness (m).
+using base::EvaluationRecord;
 
-// A stored evaluation row with its generation.
-struct EvaluationRecord {
-  int64_t generation = 0;
-  int64_t idx = 0;
-  std::vector<double> genome;
-  double score = 0;
-  uint64_t seed = 0;
-};
-
-// Everything one generation produces, written by Store::CommitGeneration in one transaction.
-// `checkpoint` is normally present every generation (the runner resumes from the latest one);
-// `best_policy` is present when the best policy improved in this generation; `evaluations` holds this
-// generation's evaluations (needed for NLopt, optional for the others). The job's progress becomes
-// {stats.generation, stats.evaluations, stats.reevaluations, best_fitness_m (stats.best_so_far_m when
-// absent), eta_s}.
+// Everything one generation produces: the typed result the job runner builds (server::JobRun::Step) and
+// Store::CommitGeneration writes as it is, in one transaction. `checkpoint` is normally present every
+// generation (the runner resumes from the latest one); `best_policy` is present when the best policy
+// improved in this generation; `evaluations` holds this generation's evaluations, each of generation
+// stats.generation (needed for NLopt, which replays them, optional for the others). The job's progress
+// becomes {stats.generation, stats.evaluations, stats.reevaluations, best_fitness_m (stats.best_so_far_m
+// when absent), eta_s}.
 struct GenerationCommit {
   GenerationStats stats;
   std::optional<Checkpoint> checkpoint;
   std::optional<NewPolicy> best_policy;
-  std::vector<EvaluationRow> evaluations;
+  std::vector<EvaluationRecord> evaluations;
   std::optional<double> best_fitness_m;
   std::optional<double> eta_s;
   // The states in which the job may take the commit; anything else is a "conflict" (a job cancelled or
@@ -234,12 +210,12 @@ struct Page {
 };
 
 // The API shapes of DESIGN.md §12, ids as decimal strings: the job resource {"id", "name", "kind",
-// "state", "spec", "progress", "created_at", "updated_at", "heartbeat_at", "error"}; the history row;
+// "state", "spec", "progress", "created_at", "updated_at", "heartbeat_at", "error"} (the history row's
+// writer is base::to_json);
 // the policy {"id", policy body..., "fitness_m", "job_id", "generation", "condition", "robot", "episode",
 // "created_at"}; the event; the experiment with its jobs.
 void to_json(nlohmann::json& j, const JobProgress& progress);
 void to_json(nlohmann::json& j, const JobRecord& job);
-void to_json(nlohmann::json& j, const GenerationStats& stats);
 void to_json(nlohmann::json& j, const PolicyRecord& policy);
 void to_json(nlohmann::json& j, const EventRecord& event);
 void to_json(nlohmann::json& j, const ExperimentRecord& experiment);

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -196,6 +197,9 @@ class Store {
   // "page_token") for a token this store did not hand out.
   Result<Page<JobRecord>> ListJobs(const JobQuery& query) const;
 
+  // The number of jobs in each state (every state present, 0 when none), in one query.
+  Result<std::map<JobState, int64_t>> CountJobsByState() const;
+
   // Every job in one of `states`, oldest first (start-up recovery).
   Result<std::vector<JobRecord>> ListJobsInStates(std::span<const JobState> states) const;
 
@@ -251,9 +255,11 @@ class Store {
   // The generations of job `id`'s stored checkpoints, ascending. "not_found".
   Result<std::vector<int64_t>> ListCheckpointGenerations(int64_t id) const;
 
-  // Job `id`'s evaluation rows of generations > after_generation, ordered by (generation, idx): the
-  // recorded prefix an NLopt job replays. "not_found".
-  Result<std::vector<EvaluationRecord>> ListEvaluations(int64_t id, int64_t after_generation = 0) const;
+  // Job `id`'s evaluation rows of generations after_generation < g <= through_generation, ordered by
+  // (generation, idx): the recorded prefix an NLopt job replays (through its checkpoint's generation).
+  // "not_found".
+  Result<std::vector<EvaluationRecord>> ListEvaluations(int64_t id, int64_t after_generation = 0,
+                                                        int64_t through_generation = INT64_MAX) const;
 
   // --- policies --------------------------------------------------------------------------------------
 

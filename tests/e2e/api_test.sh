@@ -44,6 +44,16 @@ req GET "/v1/jobs/$FORM_ID/history?after=2"
 CSV=$(curl -s "$URL/v1/jobs/$FORM_ID/history?format=csv")
 head -n 1 <<<"$CSV" | grep -q '^generation,evaluations,reevaluations,best_m,best_so_far_m,mean_m,median_m,worst_m,wall_s$' ||
   fail "CSV header"
+# Every CSV number is the JSON's, in the same shortest exact form (an integral double lacks the ".0").
+req GET "/v1/jobs/$FORM_ID/history"
+for row in 1 2 3 4; do
+  for column in 1 2 3 4 5 6 7 8 9; do
+    key=$(head -n 1 <<<"$CSV" | cut -d, -f"$column")
+    in_csv=$(sed -n "$((row + 1))p" <<<"$CSV" | cut -d, -f"$column")
+    in_json=$(json "/history/$((row - 1))/$key" <<<"$BODY")
+    [[ "$in_csv" == "${in_json%.0}" ]] || fail "history row $row $key: CSV $in_csv, JSON $in_json"
+  done
+done
 
 # Population and best policy.
 req GET "/v1/jobs/$FORM_ID/population"

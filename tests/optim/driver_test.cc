@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <optional>
 
 #include "tests/optim/test_objectives.h"
 
@@ -44,8 +46,9 @@ TEST(RunGenerationsTest, RowsMatchTheScoresAndBestSoFarIsMonotone) {
   auto optimizer = testing::Make({{"name", "centralized"}}, 10, 1);
   std::vector<GenerationStats> rows;
   auto outcome = RunGenerations(*optimizer, pool, testing::ShiftedSphere, 1, Budget{20, std::nullopt},
-                                [&](const GenerationStats& s) {
-                                  rows.push_back(s);
+                                [&](const GenerationOutcome& g) {
+                                  rows.push_back(g.stats);
+                                  EXPECT_TRUE(g.evaluations.empty());  // centralized replays nothing
                                   return true;
                                 });
   ASSERT_TRUE(outcome.ok());
@@ -53,7 +56,7 @@ TEST(RunGenerationsTest, RowsMatchTheScoresAndBestSoFarIsMonotone) {
   EXPECT_EQ(outcome->generations_run, 20);
   ASSERT_EQ(rows.size(), 20u);
   for (size_t g = 0; g < rows.size(); ++g) {
-    EXPECT_EQ(rows[g].generation, static_cast<int64_t>(g));
+    EXPECT_EQ(rows[g].generation, static_cast<int64_t>(g) + 1);  // numbered from 1
     // Deterministic: the 10 first members, then only the 5 new copies of each generation.
     EXPECT_EQ(rows[g].evaluations, static_cast<int64_t>(10 + 5 * g));
     EXPECT_LE(rows[g].worst_m, rows[g].median_m);
@@ -75,11 +78,11 @@ TEST(RunGenerationsTest, CallbackCanStopAndTheRunResumesWhereItStopped) {
 
   auto split = testing::Make({{"name", "ccea"}}, 96, 2);
   std::vector<json> rows;
-  auto record = [&](const GenerationStats& s) {
-    GenerationStats copy = s;
+  auto record = [&](const GenerationOutcome& g) {
+    GenerationStats copy = g.stats;
     copy.wall_s = 0.0;
     rows.push_back(copy);
-    return s.generation != 3;
+    return g.stats.generation != 4;
   };
   auto first = RunGenerations(*split, pool, testing::NoisySphere, 2, Budget{6, std::nullopt}, record);
   ASSERT_TRUE(first.ok());
@@ -217,7 +220,7 @@ TEST(RunGenerationsTest, StopTokenCancels) {
   int generations = 0;
   auto outcome = RunGenerations(
       *optimizer, pool, testing::ShiftedSphere, 1, Budget{100, std::nullopt},
-      [&](const GenerationStats&) {
+      [&](const GenerationOutcome&) {
         if (++generations == 2) stop.request_stop();
         return true;
       },
@@ -226,6 +229,54 @@ TEST(RunGenerationsTest, StopTokenCancels) {
   EXPECT_EQ(outcome.error().code, "cancelled");
   // The optimizer keeps the state of its last Tell: the checkpoint of generation 2 is valid.
   EXPECT_EQ(optimizer->generation(), 2);
+}
+
+TEST(RunGenerationsTest, AStoppedEvaluationCancelsTheGeneration) {
+  // An objective that reports its evaluation stopped (no score) ends the batch as "cancelled", whatever
+  // the caller's token says, and nothing of the generation is told.
+  ThreadPool pool(2);
+  auto optimizer = testing::Make({{"name", "random"}, {"samples", 6}}, 4, 1);
+  std::atomic<int> calls{0};
+  auto stopping = [&](std::span<const double> x, uint64_t seed) -> std::optional<double> {
+    if (++calls > 8) return std::nullopt;
+    return testing::ShiftedSphere(x, seed);
+  };
+  auto outcome = RunGenerations(*optimizer, pool, stopping, 1, Budget{5, std::nullopt}, nullptr);
+  ASSERT_FALSE(outcome.ok());
+  EXPECT_EQ(outcome.error().code, "cancelled");
+  EXPECT_EQ(optimizer->generation(), 1);
+  EXPECT_EQ(optimizer->evaluations(), 6);
+}
+
+TEST(RunGenerationTest, NloptReportsEveryEvaluationWithItsSeedAndTheCutLastGenerationGetsARow) {
+  // nlopt asks one point at a time: a generation is `samples` of them, each reported (for the replay)
+  // with its generation (from 1), index and first episode's seed; with repeats 2 the seed of candidate
+  // j is that of episode 2j. A budget of 25 evaluations = 12 candidates: generations of 5, 5 and 2.
+  ThreadPool pool(1);
+  auto optimizer = testing::Make(
+      {{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}, {"samples", 5}, {"repeats", 2}}, 4, 3);
+  const Budget budget{std::nullopt, 25};
+  std::vector<GenerationOutcome> generations;
+  while (!optimizer->Done(budget)) {
+    auto generation = RunGeneration(*optimizer, pool, testing::NoisySphere, 3, budget);
+    ASSERT_TRUE(generation.ok());
+    ASSERT_TRUE(generation.value().has_value());
+    generations.push_back(*generation.value());
+  }
+  ASSERT_EQ(generations.size(), 3u);
+  const std::vector<size_t> sizes = {5, 5, 2};
+  for (size_t g = 0; g < generations.size(); ++g) {
+    EXPECT_EQ(generations[g].stats.generation, static_cast<int64_t>(g) + 1);
+    ASSERT_EQ(generations[g].evaluations.size(), sizes[g]);
+    for (size_t j = 0; j < sizes[g]; ++j) {
+      const EvaluationRecord& e = generations[g].evaluations[j];
+      EXPECT_EQ(e.generation, static_cast<int64_t>(g) + 1);
+      EXPECT_EQ(e.idx, static_cast<int64_t>(j));
+      EXPECT_EQ(e.seed, EvaluationSeed(3, g, 2 * j));
+      EXPECT_EQ(e.genome.size(), 4u);
+    }
+  }
+  EXPECT_EQ(generations.back().stats.evaluations, 24);
 }
 
 TEST(RunGenerationsTest, ObjectiveFailureIsReturned) {

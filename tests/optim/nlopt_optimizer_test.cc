@@ -14,12 +14,21 @@ json Nlopt(const std::string& algorithm, int samples = 10) {
   return {{"name", "nlopt"}, {"nlopt_algorithm", algorithm}, {"samples", samples}};
 }
 
+// A saved run: its checkpoint and the evaluations it replays (as the daemon's table holds them).
+struct Saved {
+  json state;
+  std::vector<EvaluationRecord> evaluations;
+};
+
 // A saved CRS2 run of 60 evaluations on the sphere in 8 dimensions.
-json SavedRun(int evaluations = 60) {
+Saved SavedRun(int evaluations = 60) {
   ThreadPool pool(1);
   auto optimizer = testing::Make(Nlopt("GN_CRS2_LM"), 8, 3);
-  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 3, Budget{std::nullopt, evaluations});
-  return optimizer->Save();
+  Saved saved;
+  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 3, Budget{std::nullopt, evaluations},
+                       &saved.evaluations);
+  saved.state = optimizer->Save();
+  return saved;
 }
 
 TEST(NloptTest, AsksOnePointAtATimeAndCountsGenerationsInBlocksOfSamples) {
@@ -31,8 +40,43 @@ TEST(NloptTest, AsksOnePointAtATimeAndCountsGenerationsInBlocksOfSamples) {
     optimizer->Tell(std::vector<double>{testing::ShiftedSphere(batch[0], 0)});
   }
   EXPECT_EQ(optimizer->evaluations(), 9);
-  EXPECT_EQ(optimizer->generation(), 2);  // floor(9 / 4)
-  EXPECT_EQ(optimizer->Save()["state"]["records"].size(), 9u);
+  EXPECT_EQ(optimizer->generation(), 2);                  // floor(9 / 4)
+  EXPECT_EQ(optimizer->Save()["state"], json::object());  // the evaluations are the caller's to keep
+}
+
+TEST(NloptTest, TheCheckpointDoesNotGrowWithTheGenerations) {
+  // 2 and 30 generations of 10 evaluations in 8 dimensions: the evaluations (9 numbers each, 2700 after
+  // 30 generations) are not in the checkpoint, which holds the counters and the best only.
+  ThreadPool pool(1);
+  auto optimizer = testing::Make(Nlopt("LN_SBPLX"), 8, 2);
+  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 2, Budget{2, std::nullopt});
+  const size_t early = json::to_msgpack(optimizer->Save()).size();
+  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 2, Budget{30, std::nullopt});
+  ASSERT_EQ(optimizer->evaluations(), 300);
+  const size_t late = json::to_msgpack(optimizer->Save()).size();
+  EXPECT_LE(late, early + 16) << early << " bytes after 2 generations, " << late << " after 30";
+}
+
+TEST(NloptTest, AStateThatHoldsItsEvaluationsStillLoads) {
+  // Checkpoints written before the evaluations left them hold [{"x", "score"}] in "state.records": they
+  // load without evaluations and continue as the run would have.
+  ThreadPool pool(1);
+  const Saved saved = SavedRun();
+  json legacy = saved.state;
+  legacy["state"]["records"] = json::array();
+  for (const EvaluationRecord& e : saved.evaluations) {
+    legacy["state"]["records"].push_back({{"x", e.genome}, {"score", e.score}});
+  }
+  auto from_legacy = Load(legacy);
+  ASSERT_TRUE(from_legacy.ok()) << from_legacy.error().message;
+  auto from_table = Load(saved.state, saved.evaluations);
+  ASSERT_TRUE(from_table.ok()) << from_table.error().message;
+  EXPECT_EQ(from_legacy.value()->Save(), saved.state);
+  EXPECT_EQ(from_legacy.value()->Ask(), from_table.value()->Ask());
+  // Without its evaluations a state of 60 evaluations does not load.
+  auto bare = Load(saved.state);
+  ASSERT_FALSE(bare.ok());
+  EXPECT_EQ(bare.error().code, "invalid_state");
 }
 
 TEST(NloptTest, EveryAlgorithmImprovesOnItsFirstGeneration) {
@@ -55,9 +99,10 @@ TEST(NloptTest, ConvergedRunsRestartAndStayReplayable) {
   ThreadPool pool(1);
   auto optimizer = testing::Make(
       {{"name", "nlopt"}, {"nlopt_algorithm", "LN_NELDERMEAD"}, {"xtol_rel", 0.05}, {"samples", 10}}, 3, 4);
-  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 4, Budget{std::nullopt, 300});
+  std::vector<EvaluationRecord> evaluations;
+  testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 4, Budget{std::nullopt, 300}, &evaluations);
   EXPECT_GT(optimizer->population()["restarts"].get<int>(), 1);
-  auto loaded = Load(json::parse(optimizer->Save().dump()));
+  auto loaded = Load(json::parse(optimizer->Save().dump()), evaluations);
   ASSERT_TRUE(loaded.ok()) << loaded.error().message;
   EXPECT_EQ(loaded.value()->population()["restarts"], optimizer->population()["restarts"]);
   EXPECT_EQ(loaded.value()->Ask(), optimizer->Ask());
@@ -71,9 +116,11 @@ TEST(NloptTest, SaveLoadMidGenerationContinuesBitForBit) {
   auto whole = testing::Make(Nlopt("LN_BOBYQA"), 8, 5);
   testing::RunToBudget(*whole, pool, testing::NoisySphere, 5, Budget{std::nullopt, 90});
   auto first = testing::Make(Nlopt("LN_BOBYQA"), 8, 5);
-  testing::RunToBudget(*first, pool, testing::NoisySphere, 5, Budget{std::nullopt, 37});
+  std::vector<EvaluationRecord> evaluations;
+  testing::RunToBudget(*first, pool, testing::NoisySphere, 5, Budget{std::nullopt, 37}, &evaluations);
   EXPECT_EQ(first->batch_offset(), 7);
-  auto loaded = Load(json::parse(first->Save().dump()));
+  ASSERT_EQ(evaluations.size(), 37u);
+  auto loaded = Load(json::parse(first->Save().dump()), evaluations);
   ASSERT_TRUE(loaded.ok()) << loaded.error().message;
   first.reset();
   auto second = std::move(loaded).value();
@@ -84,36 +131,40 @@ TEST(NloptTest, SaveLoadMidGenerationContinuesBitForBit) {
 }
 
 TEST(NloptTest, TamperedRecordedPointIsReported) {
-  json saved = SavedRun();
-  ASSERT_TRUE(Load(saved).ok());
-  // One ulp in one gene of record 37.
-  double& gene = saved["state"]["records"][37]["x"][5].get_ref<double&>();
+  Saved saved = SavedRun();
+  ASSERT_TRUE(Load(saved.state, saved.evaluations).ok());
+  // One ulp in one gene of evaluation 37.
+  double& gene = saved.evaluations[37].genome[5];
   gene = std::nextafter(gene, 2.0);
-  auto loaded = Load(saved);
+  auto loaded = Load(saved.state, saved.evaluations);
   ASSERT_FALSE(loaded.ok());
   EXPECT_EQ(loaded.error().code, "replay_mismatch");
-  EXPECT_EQ(loaded.error().field, "state.records[37].x");
+  EXPECT_EQ(loaded.error().field, "evaluations[37].genome");
 }
 
 TEST(NloptTest, RemovedOrExtraRecordsAreReported) {
-  const json saved = SavedRun();
-  // A missing record shifts every later one: the next proposed point mismatches.
-  json removed = saved;
-  removed["state"]["records"].erase(20);
-  removed["evaluations"] = 59;
-  auto loaded = Load(removed);
+  const Saved saved = SavedRun();
+  // A missing evaluation shifts every later one: the next proposed point mismatches.
+  std::vector<EvaluationRecord> removed = saved.evaluations;
+  removed.erase(removed.begin() + 20);
+  json fewer = saved.state;
+  fewer["evaluations"] = 59;
+  auto loaded = Load(fewer, removed);
   ASSERT_FALSE(loaded.ok());
   EXPECT_EQ(loaded.error().code, "replay_mismatch");
-  EXPECT_EQ(loaded.error().field, "state.records[20].x");
-  // A changed score that makes a record the best changes NLopt's path or the best: either is reported.
-  json rescored = saved;
-  rescored["state"]["records"][30]["score"] = 1.0;
-  auto rescored_loaded = Load(rescored);
-  EXPECT_FALSE(rescored_loaded.ok());
-  // Counters that disagree with the records are reported.
-  json miscounted = saved;
+  EXPECT_EQ(loaded.error().field, "evaluations[20].genome");
+  // A changed score that makes an evaluation the best changes NLopt's path or the best: either is
+  // reported.
+  std::vector<EvaluationRecord> rescored = saved.evaluations;
+  rescored[30].score = 1.0;
+  EXPECT_FALSE(Load(saved.state, rescored).ok());
+  // Counters that disagree with the evaluations are reported, and so are evaluations missing at the end.
+  json miscounted = saved.state;
   miscounted["evaluations"] = 61;
-  EXPECT_EQ(Load(miscounted).error().field, "evaluations");
+  EXPECT_EQ(Load(miscounted, saved.evaluations).error().field, "evaluations");
+  std::vector<EvaluationRecord> truncated = saved.evaluations;
+  truncated.pop_back();
+  EXPECT_EQ(Load(saved.state, truncated).error().code, "invalid_state");
 }
 
 TEST(NloptTest, DestructionStopsTheWorkerMidRun) {
@@ -167,7 +218,11 @@ TEST(NloptTest, EvaluationBudgetStopsExactly) {
   const auto rows =
       testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 1, Budget{std::nullopt, 35});
   EXPECT_EQ(optimizer->evaluations(), 35);
-  EXPECT_EQ(rows.size(), 3u);  // complete generations only; the last 5 evaluations have no row yet
+  // Three complete generations and the cut fourth one (5 evaluations), with a row as every generation
+  // of a job has.
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(rows.back()["generation"], 4);
+  EXPECT_EQ(rows.back()["evaluations"], 35);
 }
 
 }  // namespace

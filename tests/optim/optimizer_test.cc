@@ -125,10 +125,12 @@ TEST_P(EveryAlgorithmTest, SaveLoadContinueEqualsAnUninterruptedRun) {
     SCOPED_TRACE("cut after generation " + std::to_string(cut));
     // Run to the cut, save through text (as the store does), destroy, load, continue.
     auto first = Make(c.config, c.dimension, kSeed, c.problem);
-    auto rows = testing::RunToBudget(*first, pool, testing::NoisySphere, kSeed, Budget{cut, c.evaluations});
+    std::vector<EvaluationRecord> evaluations;  // replayed by nlopt, as the daemon's table holds them
+    auto rows = testing::RunToBudget(*first, pool, testing::NoisySphere, kSeed, Budget{cut, c.evaluations},
+                                     &evaluations);
     const std::string checkpoint = first->Save().dump();
     first.reset();
-    auto loaded = Load(json::parse(checkpoint));
+    auto loaded = Load(json::parse(checkpoint), evaluations);
     ASSERT_TRUE(loaded.ok()) << loaded.error().code << " " << loaded.error().field << " "
                              << loaded.error().message;
     auto second = std::move(loaded).value();
@@ -164,12 +166,15 @@ TEST_P(EveryAlgorithmTest, StateJsonRoundTripsAtEveryStage) {
   const Case& c = GetParam();
   ThreadPool pool(2);
   auto optimizer = Make(c.config, c.dimension, 5, c.problem);
+  std::vector<EvaluationRecord> evaluations;
   for (int64_t generation = 0; generation <= 2; ++generation) {
     // Fresh, then after one and two generations.
-    if (generation > 0)
-      testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 5, Budget{generation, std::nullopt});
+    if (generation > 0) {
+      testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 5, Budget{generation, std::nullopt},
+                           &evaluations);
+    }
     const json state = optimizer->Save();
-    auto loaded = Load(json::parse(state.dump()));
+    auto loaded = Load(json::parse(state.dump()), evaluations);
     ASSERT_TRUE(loaded.ok()) << loaded.error().message;
     EXPECT_EQ(loaded.value()->Save(), state);
     EXPECT_EQ(loaded.value()->Ask(), optimizer->Ask());

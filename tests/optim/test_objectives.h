@@ -116,17 +116,21 @@ inline std::unique_ptr<Optimizer> Make(const nlohmann::json& j, int dimension, u
 }
 
 // Runs `optimizer` to `budget` on `objective` and returns the history rows (wall_s zeroed, so rows can be
-// compared exactly).
+// compared exactly). The evaluations an optimiser replays on Load (nlopt) are appended to `evaluations`
+// when given, as the daemon stores them.
 inline std::vector<nlohmann::json> RunToBudget(Optimizer& optimizer, ThreadPool& pool,
                                                const Objective& objective, uint64_t job_seed,
-                                               const Budget& budget) {
+                                               const Budget& budget,
+                                               std::vector<EvaluationRecord>* evaluations = nullptr) {
   std::vector<nlohmann::json> rows;
-  auto outcome = RunGenerations(optimizer, pool, objective, job_seed, budget, [&](const GenerationStats& s) {
-    GenerationStats copy = s;
-    copy.wall_s = 0.0;
-    rows.push_back(copy);
-    return true;
-  });
+  auto outcome =
+      RunGenerations(optimizer, pool, objective, job_seed, budget, [&](const GenerationOutcome& g) {
+        GenerationStats copy = g.stats;
+        copy.wall_s = 0.0;
+        rows.push_back(copy);
+        if (evaluations) evaluations->insert(evaluations->end(), g.evaluations.begin(), g.evaluations.end());
+        return true;
+      });
   OPTIM_DEMAND(outcome.ok());
   return rows;
 }

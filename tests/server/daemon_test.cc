@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "server/client.h"
+#include "server/problem.h"
 
 namespace server {
 namespace {
@@ -25,7 +26,7 @@ class DaemonTest : public ::testing::Test {
     options.threads = 1;
     options.token = token;
     auto daemon = Daemon::Create(options);
-    ASSERT_TRUE(daemon.ok()) << daemon.error().detail;
+    ASSERT_TRUE(daemon.ok()) << daemon.error().message;
     daemon_ = std::move(daemon).value();
     serving_ = std::thread([this] { daemon_->Serve(); });
     url_ = "http://127.0.0.1:" + std::to_string(daemon_->port());

@@ -4,6 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <stop_token>
+#include <vector>
+
+#include "optim/optimizer.h"
+
 namespace server {
 namespace {
 
@@ -63,6 +68,80 @@ TEST(JobTest, OneAndTwoThreadsGiveBitIdenticalRunsOnTheSimulator) {
   EXPECT_EQ(WithoutWallTime((*one)["history"]), WithoutWallTime((*two)["history"]));
   EXPECT_EQ((*one)["best"]["genome"], (*two)["best"]["genome"]);
   EXPECT_EQ((*one)["best"]["fitness_m"], (*two)["best"]["fitness_m"]);
+}
+
+TEST(JobTest, NloptCheckpointsStayConstantSizeAndResumeByReplayingTheirEvaluations) {
+  // The daemon's path without the daemon: each Step is one commit. NLopt's checkpoints do not grow (its
+  // evaluations travel in the commit, for the store's table), and a run rebuilt from the checkpoint of
+  // generation 3 plus the evaluations of generations 1-3 continues bit for bit.
+  const JobSpec spec =
+      Spec({{"algorithm", {{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}, {"samples", 4}}},
+            {"budget", {{"generations", 6}}},
+            {"episode", {{"settle_s", 0.5}, {"duration_s", 1}}},
+            {"seed", 4}});
+  EvaluationPool pool(2);
+  auto whole = JobRun::Create(spec, pool, nullptr, std::nullopt, {}, {}, nullptr);
+  ASSERT_TRUE(whole.ok()) << whole.error().message;
+  std::vector<store::GenerationCommit> commits;
+  while (!(*whole)->Done()) {
+    auto commit = (*whole)->Step();
+    ASSERT_TRUE(commit.ok()) << commit.error().message;
+    commits.push_back(*commit);
+  }
+  ASSERT_EQ(commits.size(), 6u);
+  std::vector<base::EvaluationRecord> first_three;
+  for (size_t g = 0; g < commits.size(); ++g) {
+    EXPECT_EQ(commits[g].stats.generation, static_cast<int64_t>(g) + 1);
+    ASSERT_EQ(commits[g].evaluations.size(), 4u);
+    EXPECT_EQ(commits[g].checkpoint->schema_version, optim::kStateSchemaVersion);
+    const size_t size = nlohmann::json::to_msgpack(commits[g].checkpoint->state).size();
+    const size_t first = nlohmann::json::to_msgpack(commits[0].checkpoint->state).size();
+    EXPECT_LE(size, first + 16) << "generation " << g + 1;
+    if (g < 3)
+      first_three.insert(first_three.end(), commits[g].evaluations.begin(), commits[g].evaluations.end());
+  }
+
+  auto resumed = JobRun::Create(spec, pool, nullptr, commits[2].checkpoint->state, first_three, {}, nullptr);
+  ASSERT_TRUE(resumed.ok()) << resumed.error().message;
+  for (size_t g = 3; g < 6; ++g) {
+    auto commit = (*resumed)->Step();
+    ASSERT_TRUE(commit.ok()) << commit.error().message;
+    nlohmann::json got = commit->stats, want = commits[g].stats;
+    got.erase("wall_s");
+    want.erase("wall_s");
+    EXPECT_EQ(got, want) << "generation " << g + 1;
+    EXPECT_EQ(commit->checkpoint->state, commits[g].checkpoint->state);
+    ASSERT_EQ(commit->best_policy.has_value(), commits[g].best_policy.has_value());
+    if (commit->best_policy) {
+      EXPECT_EQ(commit->best_policy->policy, commits[g].best_policy->policy);
+    }
+  }
+  // Without its evaluations the checkpoint does not load.
+  auto bare = JobRun::Create(spec, pool, nullptr, commits[2].checkpoint->state, {}, {}, nullptr);
+  ASSERT_FALSE(bare.ok());
+  EXPECT_EQ(bare.error().code, JobErrorCode::kInvalidCheckpoint);
+}
+
+TEST(JobTest, AStoppedRunReportsStoppedAndAHandcodedBestIsTyped) {
+  // A stop raised before a generation gives kStopped (never a failure); the hand-coded best carries its
+  // reduced genome (the crash of the untyped hand-off).
+  const JobSpec spec = Spec({{"algorithm", {{"name", "handcoded"}, {"grid", {2, 2}}, {"samples", 2}}},
+                             {"episode", {{"settle_s", 0.5}, {"duration_s", 1}}},
+                             {"seed", 2}});
+  EvaluationPool pool(2);
+  std::stop_source stop;
+  auto run = JobRun::Create(spec, pool, nullptr, std::nullopt, {}, stop.get_token(), nullptr);
+  ASSERT_TRUE(run.ok());
+  auto commit = (*run)->Step();
+  ASSERT_TRUE(commit.ok()) << commit.error().message;
+  ASSERT_TRUE(commit->best_policy);
+  EXPECT_TRUE(commit->best_policy->policy.contains("reduced_genome"));
+  EXPECT_FALSE(commit->best_policy->policy.contains("genome"));
+  EXPECT_EQ(commit->best_policy->generation, 1);
+  stop.request_stop();
+  auto stopped = (*run)->Step();
+  ASSERT_FALSE(stopped.ok());
+  EXPECT_EQ(stopped.error().code, JobErrorCode::kStopped);
 }
 
 }  // namespace

@@ -289,6 +289,10 @@ TEST_F(StoreGenerationsTest, EvaluationsComeBackInReplayOrder) {
   std::vector<EvaluationRecord> after = store_->ListEvaluations(job_, 2).value();
   ASSERT_EQ(after.size(), 10u);
   EXPECT_EQ(after.front().generation, 3);
+  // Up to a checkpoint's generation (what a resumed NLopt job replays).
+  std::vector<EvaluationRecord> through = store_->ListEvaluations(job_, 0, 3).value();
+  ASSERT_EQ(through.size(), 15u);
+  EXPECT_EQ(through.back().generation, 3);
 }
 
 TEST_F(StoreGenerationsTest, NanStatisticsReadBackAsNanAndReplayEqual) {
@@ -313,6 +317,10 @@ TEST_F(StoreGenerationsTest, InvalidCommitsAreRefusedBeforeAnyWrite) {
   GenerationCommit negative = MakeCommit(1);
   negative.evaluations[2].idx = -1;
   EXPECT_EQ(store_->CommitGeneration(job_, negative).error().field, "evaluations[2].idx");
+
+  GenerationCommit elsewhere = MakeCommit(1);
+  elsewhere.evaluations[1].generation = 2;  // an evaluation of another generation
+  EXPECT_EQ(store_->CommitGeneration(job_, elsewhere).error().field, "evaluations[1].generation");
 
   GenerationCommit bad_policy = MakeCommit(1);
   bad_policy.best_policy->policy = "not an object";

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <map>
 #include <set>
 #include <span>
 #include <string>
@@ -55,6 +56,23 @@ TEST_F(StoreJobsTest, CreateThenGetReturnsTheSameJob) {
   EXPECT_EQ(resource["state"], "queued");
   EXPECT_EQ(resource["progress"]["generation"], 0);
   EXPECT_TRUE(resource["progress"]["best_fitness_m"].is_null());
+}
+
+TEST_F(StoreJobsTest, CountJobsByStateCountsEveryState) {
+  // Every state is present, 0 when no job is in it.
+  std::map<JobState, int64_t> none = store_->CountJobsByState().value();
+  ASSERT_EQ(none.size(), 7u);
+  for (const auto& [state, count] : none) EXPECT_EQ(count, 0) << ToString(state);
+  std::vector<int64_t> ids;
+  for (int i = 0; i < 5; ++i) ids.push_back(store_->CreateJob(MakeJob("j")).value().id);
+  ASSERT_TRUE(store_->TransitionJob(ids[0], Move({JobState::kQueued}, JobState::kRunning)).ok());
+  ASSERT_TRUE(store_->TransitionJob(ids[1], Move({JobState::kQueued}, JobState::kCancelled)).ok());
+  ASSERT_TRUE(store_->TransitionJob(ids[2], Move({JobState::kQueued}, JobState::kCancelled)).ok());
+  std::map<JobState, int64_t> counts = store_->CountJobsByState().value();
+  EXPECT_EQ(counts[JobState::kQueued], 2);
+  EXPECT_EQ(counts[JobState::kRunning], 1);
+  EXPECT_EQ(counts[JobState::kCancelled], 2);
+  EXPECT_EQ(counts[JobState::kCompleted], 0);
 }
 
 TEST_F(StoreJobsTest, IdsAreNeverReused) {

@@ -3,6 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
 #include "store/store.h"
 
 namespace store {
@@ -55,6 +60,27 @@ TEST(StoreRecordsTest, HistoryRowHasTheDesignFields) {
   EXPECT_EQ(j.size(), 9u);
   EXPECT_EQ(j["best_so_far_m"], 10.0);
   EXPECT_EQ(j["reevaluations"], 20);
+}
+
+TEST(StoreRecordsTest, HistoryCsvWritesTheShortestExactNumbersOfTheJson) {
+  // 0.816284179 printed with 17 significant digits is 0.81628417900000005; the shortest form that reads
+  // back exactly is the JSON's. A score that is not finite is null in JSON and an empty CSV field.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<GenerationStats> rows = {{1, 6, 0, 0.816284179, 0.816284179, 0.1 + 0.2, 1e-7, -2.5, 3.0},
+                                             {2, 9, 4, 1.0 / 3.0, 1.0 / 3.0, -HUGE_VAL, nan, nan, 0.25}};
+  const std::string csv = base::HistoryCsv(rows);
+  EXPECT_EQ(csv,
+            "generation,evaluations,reevaluations,best_m,best_so_far_m,mean_m,median_m,worst_m,wall_s\n"
+            "1,6,0,0.816284179,0.816284179,0.30000000000000004,1e-07,-2.5,3\n"
+            "2,9,4,0.3333333333333333,0.3333333333333333,,,,0.25\n");
+  const nlohmann::json j = rows[1];
+  EXPECT_TRUE(j["mean_m"].is_null());
+  EXPECT_TRUE(j["median_m"].is_null());
+  // The JSON text of every finite number is the CSV's (but for the ".0" JSON gives an integral double).
+  EXPECT_EQ(nlohmann::json(rows[0]).dump(),
+            "{\"best_m\":0.816284179,\"best_so_far_m\":0.816284179,\"evaluations\":6,\"generation\":1,"
+            "\"mean_m\":0.30000000000000004,\"median_m\":1e-07,\"reevaluations\":0,\"wall_s\":3.0,"
+            "\"worst_m\":-2.5}");
 }
 
 TEST(StoreRecordsTest, JobResourceHasTheDesignFields) {

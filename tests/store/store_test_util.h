@@ -134,7 +134,8 @@ inline GenerationCommit MakeCommit(int64_t generation, int evaluations_per_gener
     commit.best_policy = policy;
   }
   for (int i = 0; i < evaluations_per_generation; ++i) {
-    EvaluationRow row;
+    EvaluationRecord row;
+    row.generation = generation;
     row.idx = i;
     row.genome.assign(static_cast<size_t>(genes), g / 1000.0 + i / 100000.0);
     row.score = g - i;

@@ -1,0 +1,105 @@
+// The records of a run that every module shares (DESIGN.md §12): the history row of one generation and
+// one evaluation of a candidate, with the one JSON writer and the one CSV writer of the history. optim
+// computes them, the store commits and reads them, the server and the CLI write them out.
+//
+// Generation numbers count from 1: generation N is the N-th generation of a run, the one after which
+// the optimiser has completed N generations (optim::Optimizer::generation() == N). The 0-based index
+// N - 1 appears only inside optim, in the evaluation seeds (optim::EvaluationSeed) and in
+// optim::Best::generation.
+#pragma once
+
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <span>
+#include <string>
+#include <system_error>
+#include <type_traits>
+#include <vector>
+
+namespace base {
+
+// One row of a job's history. Scores are in the objective's unit (metres for the robot).
+struct GenerationStats {
+  // The generation this row describes (from 1), the episodes told after it (cumulative, repeats
+  // included) and the episodes spent on re-evaluating new bests (cumulative; noisy problems only).
+  int64_t generation = 0;
+  int64_t evaluations = 0;
+  int64_t reevaluations = 0;
+  // This generation's best score, the reported best after it (under noise its re-evaluated mean, else
+  // the best score told), and this generation's mean, median (mean of the middle two for an even count)
+  // and worst score.
+  double best_m = 0.0;
+  double best_so_far_m = 0.0;
+  double mean_m = 0.0;
+  double median_m = 0.0;
+  double worst_m = 0.0;
+  // Wall-clock seconds the generation took (the only field that is not deterministic).
+  double wall_s = 0.0;
+};
+
+// One evaluated candidate: its generation (from 1), its index among the candidates of that generation
+// (from 0), the normalised genome, its score (the mean of its repeats) and the seed of its first episode.
+struct EvaluationRecord {
+  int64_t generation = 0;
+  int64_t idx = 0;
+  std::vector<double> genome;
+  double score = 0.0;
+  uint64_t seed = 0;
+};
+
+// The history's columns, in JSON key and CSV column order.
+inline constexpr const char* kHistoryColumns[] = {"generation", "evaluations",   "reevaluations",
+                                                  "best_m",     "best_so_far_m", "mean_m",
+                                                  "median_m",   "worst_m",       "wall_s"};
+
+// The JSON row {"generation", "evaluations", "reevaluations", "best_m", "best_so_far_m", "mean_m",
+// "median_m", "worst_m", "wall_s"}; a score that is not finite is null.
+inline void to_json(nlohmann::json& j, const GenerationStats& stats) {
+  const auto score = [](double value) { return std::isfinite(value) ? nlohmann::json(value) : nullptr; };
+  j = nlohmann::json{{"generation", stats.generation},
+                     {"evaluations", stats.evaluations},
+                     {"reevaluations", stats.reevaluations},
+                     {"best_m", score(stats.best_m)},
+                     {"best_so_far_m", score(stats.best_so_far_m)},
+                     {"mean_m", score(stats.mean_m)},
+                     {"median_m", score(stats.median_m)},
+                     {"worst_m", score(stats.worst_m)},
+                     {"wall_s", score(stats.wall_s)}};
+}
+
+// The history as CSV: a header line of kHistoryColumns, then one line per row. Numbers are written in
+// the shortest form that reads back exactly (std::to_chars), as the JSON has them; a value that is not
+// finite is an empty field (null in the JSON).
+inline std::string HistoryCsv(std::span<const GenerationStats> rows) {
+  std::string out;
+  for (const char* column : kHistoryColumns) {
+    if (column != kHistoryColumns[0]) out += ',';
+    out += column;
+  }
+  out += '\n';
+  char buffer[32];
+  const auto number = [&](auto value) {
+    if constexpr (std::is_floating_point_v<decltype(value)>) {
+      if (!std::isfinite(value)) return;
+    }
+    const auto [end, error] = std::to_chars(buffer, buffer + sizeof buffer, value);
+    if (error == std::errc()) out.append(buffer, end);
+  };
+  for (const GenerationStats& row : rows) {
+    number(row.generation);
+    for (int64_t count : {row.evaluations, row.reevaluations}) {
+      out += ',';
+      number(count);
+    }
+    for (double value : {row.best_m, row.best_so_far_m, row.mean_m, row.median_m, row.worst_m, row.wall_s}) {
+      out += ',';
+      number(value);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+}  // namespace base
