@@ -2,6 +2,7 @@
 // Properties: no exception and no sanitizer finding for any state; a loaded optimiser saves a state
 // that loads again to the same state, and asks a batch of genomes of its dimension with every gene in
 // [0, 1] (or nothing, when exhausted or failed).
+#include "optim/json_util.h"
 #include "optim/optimizer.h"
 #include "tests/fuzz/fuzz_json.h"
 
@@ -15,7 +16,19 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   optim::Optimizer& optimizer = **loaded;
   const nlohmann::json saved = optimizer.Save();
-  optim::Result<std::unique_ptr<optim::Optimizer>> again = optim::Load(saved);
+  // An optimiser that replays its evaluations (nlopt) keeps them out of Save(): it is given back those
+  // it was loaded with (the corpus holds them in "state.records", as checkpoints written before the
+  // evaluations table did), as the daemon gives back its table's rows.
+  std::vector<optim::EvaluationRecord> evaluations;
+  if (optimizer.replays_evaluations() && (*input)["state"].contains("records")) {
+    for (const auto& record : (*input)["state"]["records"]) {
+      optim::EvaluationRecord evaluation;
+      evaluation.genome = optim::internal::ClipToBox(record.at("x").get<std::vector<double>>());
+      evaluation.score = optim::internal::ScoreFromJson(record.at("score"));
+      evaluations.push_back(std::move(evaluation));
+    }
+  }
+  optim::Result<std::unique_ptr<optim::Optimizer>> again = optim::Load(saved, evaluations);
   FUZZ_CHECK(again.ok());
   FUZZ_CHECK((*again)->Save() == saved);
   for (const optim::Genome& genome : optimizer.Ask()) {
