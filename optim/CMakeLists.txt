@@ -3,6 +3,7 @@ add_library(tensegrity_optim STATIC
   rng.cc
   json_util.cc
   config.cc
+  registry.cc
   optimizer.cc
   random_search.cc
   centralized.cc

@@ -1,12 +1,14 @@
-// Internal: the constructors and loaders of the algorithms behind MakeOptimizer and Load, and helpers
-// they share. Arguments are validated by the callers (optimizer.cc).
+// Internal: helpers the algorithms share (seed domains, mutation, ranking, field declarations). Each
+// algorithm's row (optim/registry.h) is defined in its own file.
 #pragma once
 
 #include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <span>
+#include <string>
 
+#include "base/fields.h"
 #include "optim/config.h"
 #include "optim/error.h"
 #include "optim/optimizer.h"
@@ -22,36 +24,28 @@ inline constexpr uint64_t kCmaesDomain = 4;
 inline constexpr uint64_t kNloptSrandDomain = 5;
 inline constexpr uint64_t kNloptStartDomain = 6;
 
-std::unique_ptr<Optimizer> MakeRandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                            const Problem& problem);
-std::unique_ptr<Optimizer> MakeCentralized(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                           const Problem& problem);
-std::unique_ptr<Optimizer> MakeCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                    const Problem& problem);
-std::unique_ptr<Optimizer> MakeHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                         const Problem& problem);
-std::unique_ptr<Optimizer> MakeNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                     const Problem& problem);
-std::unique_ptr<Optimizer> MakeCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                     const Problem& problem);
+// The cross-field bound of centralized and ccea: survivors <= population / 2, so that the best k and the
+// worst k never overlap (an error on `survivors` otherwise).
+template <class P>
+void SurvivorsAtMostHalf(const P& params, const std::string& prefix, base::FieldErrors& errors) {
+  if (params.survivors > params.population / 2) {
+    errors.Add(base::FieldPath(prefix, "survivors"),
+               "must be at most population / 2 = " + std::to_string(params.population / 2) + ", got " +
+                   std::to_string(params.survivors));
+  }
+}
 
-// Each loader rebuilds its algorithm from a Save() JSON whose envelope (config, dimension, seed) was
-// already checked. They throw std::exception on a malformed state (Load turns that into an Error) and
-// return an Error for problems they name themselves.
-Result<std::unique_ptr<Optimizer>> LoadRandomSearch(const AlgorithmConfig& config, int dimension,
-                                                    uint64_t seed, const Problem& problem,
-                                                    const nlohmann::json& saved);
-Result<std::unique_ptr<Optimizer>> LoadCentralized(const AlgorithmConfig& config, int dimension,
-                                                   uint64_t seed, const Problem& problem,
-                                                   const nlohmann::json& saved);
-Result<std::unique_ptr<Optimizer>> LoadCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                            const Problem& problem, const nlohmann::json& saved);
-Result<std::unique_ptr<Optimizer>> LoadHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                                 const Problem& problem, const nlohmann::json& saved);
-Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const Problem& problem, const nlohmann::json& saved);
-Result<std::unique_ptr<Optimizer>> LoadCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const Problem& problem, const nlohmann::json& saved);
+// Declares the mutation fields of centralized and ccea (members `mutation_scale` and `mutation_rate` of P;
+// MutateGenes applies them).
+template <class P>
+base::Fields<P>& MutationFields(base::Fields<P>& fields) {
+  return fields
+      .Number(
+          "mutation_scale", &P::mutation_scale, 0.0, 1.0, "",
+          "a mutated gene gets uniform noise in [-scale, scale), then is clipped to [0, 1] (a phase wraps)")
+      .Number("mutation_rate", &P::mutation_rate, 0.0, 1.0, "",
+              "the probability that a gene of a copy is mutated");
+}
 
 // Mutates genes in place as DESIGN.md §8 defines for centralized and ccea: each gene, with probability
 // `rate` (no draw when rate >= 1), gets uniform noise in [-scale, scale) and is clipped to [0, 1], or

@@ -4,10 +4,12 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
+#include "optim/registry.h"
 
 namespace optim::internal {
 
@@ -22,7 +24,7 @@ void to_json(nlohmann::json& j, const CceaState& state) {
   j = nlohmann::json{{"agents", state.agents}, {"teams", state.teams}, {"rng", state.rng}};
 }
 
-CceaState CceaStateFromJson(const nlohmann::json& j, const AlgorithmConfig& config) {
+CceaState CceaStateFromJson(const nlohmann::json& j, const CceaConfig& config) {
   CceaState state;
   const auto& agents = j.at("agents");
   if (!agents.is_array() || agents.size() != static_cast<size_t>(config.agents)) {
@@ -59,7 +61,7 @@ CceaState CceaStateFromJson(const nlohmann::json& j, const AlgorithmConfig& conf
   return state;
 }
 
-CceaState CceaInitialState(const AlgorithmConfig& config, uint64_t seed) {
+CceaState CceaInitialState(const CceaConfig& config, uint64_t seed) {
   CceaState state;
   state.rng = Rng(DerivedSeed(kCceaDomain, seed, 0));
   state.agents.resize(static_cast<size_t>(config.agents));
@@ -135,7 +137,7 @@ void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
   }
 }
 
-void CceaReplaceWorst(const AlgorithmConfig& config, std::span<const char> periodic,
+void CceaReplaceWorst(const CceaConfig& config, std::span<const char> periodic,
                       std::vector<std::vector<CceaMember>>& agents, Rng& rng) {
   const auto genes = static_cast<size_t>(config.genes_per_agent);
   OPTIM_DEMAND(periodic.size() == agents.size() * genes);
@@ -159,7 +161,7 @@ void CceaReplaceWorst(const AlgorithmConfig& config, std::span<const char> perio
   }
 }
 
-std::vector<std::vector<int>> CceaDrawTeams(const AlgorithmConfig& config, Rng& rng) {
+std::vector<std::vector<int>> CceaDrawTeams(const CceaConfig& config, Rng& rng) {
   std::vector<std::vector<int>> teams(static_cast<size_t>(config.samples));
   for (auto& team : teams) {
     team.resize(static_cast<size_t>(config.agents));
@@ -169,7 +171,7 @@ std::vector<std::vector<int>> CceaDrawTeams(const AlgorithmConfig& config, Rng& 
   return teams;
 }
 
-CceaState CceaTell(const AlgorithmConfig& config, std::span<const char> periodic, CceaState state,
+CceaState CceaTell(const CceaConfig& config, std::span<const char> periodic, CceaState state,
                    std::span<const double> team_scores) {
   OPTIM_DEMAND(!team_scores.empty() && team_scores.size() <= state.teams.size());
   const std::vector<std::vector<int>> told(
@@ -182,16 +184,58 @@ CceaState CceaTell(const AlgorithmConfig& config, std::span<const char> periodic
 
 namespace {
 
+// The fitness assignments by name.
+const std::vector<std::pair<std::string, CceaFitness>>& FitnessNames() {
+  static const auto* names =
+      new std::vector<std::pair<std::string, CceaFitness>>{{"average", CceaFitness::kAverage},
+                                                           {"leniency", CceaFitness::kLeniency},
+                                                           {"historical", CceaFitness::kHistorical}};
+  return *names;
+}
+
+std::string FitnessName(CceaFitness fitness) {
+  for (const auto& [name, value] : FitnessNames()) {
+    if (value == fitness) return name;
+  }
+  OPTIM_DEMAND(false);
+  return "";
+}
+
+const base::Fields<CceaConfig>& CceaFields() {
+  static const auto* fields = [] {
+    auto* f = new base::Fields<CceaConfig>("Cooperative coevolution of one population per agent.");
+    f->Integer("agents", &CceaConfig::agents, 1, kMaxAgents, "",
+               "agents, each evolving its own slice of the genome (24: one per cable)")
+        .Integer("genes_per_agent", &CceaConfig::genes_per_agent, 1, kMaxAgents, "",
+                 "genes of each agent's slice; agents x genes_per_agent is the genome size (96)")
+        .Integer("population", &CceaConfig::population, 2, kMaxPopulation, "", "members of each agent (n)")
+        .Integer("survivors", &CceaConfig::survivors, 1, kMaxPopulation / 2, "",
+                 "k, per agent: the k worst replaced each generation by mutated copies of the k best; at "
+                 "most n / 2")
+        .Integer("samples", &CceaConfig::samples, 1, kMaxSamples, "",
+                 "teams (one random member of each agent) drawn and evaluated per generation");
+    MutationFields(*f).Enum(
+        "fitness", &CceaConfig::fitness, FitnessNames(),
+        "a member's fitness from its teams' scores: average or leniency (max) of this generation's, or "
+        "historical (mean of all since it was created; the paper's)");
+    return f;
+  }();
+  return *fields;
+}
+
 class Ccea final : public Optimizer {
  public:
-  Ccea(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
-      : Optimizer(config, dimension, seed, problem), state_(CceaInitialState(config, seed)) {}
+  Ccea(const AlgorithmConfig& config, const CceaConfig& params, int dimension, uint64_t seed,
+       const Problem& problem)
+      : Optimizer(config, dimension, seed, problem),
+        params_(params),
+        state_(CceaInitialState(params, seed)) {}
 
   std::vector<Genome> Ask() override { return CceaTeamGenomes(state_); }
 
   void Tell(std::span<const double> scores) override {
     RecordScores(Ask(), scores);
-    state_ = CceaTell(config_, periodic_mask(), std::move(state_), scores);
+    state_ = CceaTell(params_, periodic_mask(), std::move(state_), scores);
     ++generation_;
   }
 
@@ -208,33 +252,52 @@ class Ccea final : public Optimizer {
     }
     return {{"algorithm", "ccea"},
             {"generation", generation_},
-            {"fitness", ToString(config_.fitness)},
+            {"fitness", FitnessName(params_.fitness)},
             {"populations", std::move(populations)}};
   }
 
   // Restores the state; throws std::exception when it is malformed.
   void LoadState(const nlohmann::json& saved) {
     LoadProgress(saved);
-    state_ = CceaStateFromJson(saved.at("state"), config_);
-    CheckCandidateCount(config_.samples);
+    state_ = CceaStateFromJson(saved.at("state"), params_);
+    CheckCandidateCount(params_.samples);
   }
 
  private:
+  const CceaConfig params_;
   CceaState state_;
 };
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                    const Problem& problem) {
-  return std::make_unique<Ccea>(config, dimension, seed, problem);
-}
-
-Result<std::unique_ptr<Optimizer>> LoadCcea(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                            const Problem& problem, const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<Ccea>(config, dimension, seed, problem);
-  optimizer->LoadState(saved);
-  return std::unique_ptr<Optimizer>(std::move(optimizer));
+const Algorithm& CceaAlgorithm() {
+  static const auto* row = new AlgorithmRow<CceaConfig>({
+      .name = "ccea",
+      .summary = "Cooperative coevolution: one population per agent (a cable), teams evaluated together "
+                 "(Iscen et al. 2013, Algorithm 1).",
+      .fields = &CceaFields(),
+      .check_params =
+          [](const CceaConfig& p, const std::string& prefix, base::FieldErrors& errors) {
+            if (p.agents * p.genes_per_agent > kMaxDimension) {
+              errors.Add(base::FieldPath(prefix, "genes_per_agent"),
+                         "agents * genes_per_agent must be at most " + std::to_string(kMaxDimension));
+            }
+            SurvivorsAtMostHalf(p, prefix, errors);
+          },
+      .required_dimension = [](const CceaConfig& p) -> std::optional<DimensionRequirement> {
+        return DimensionRequirement{p.agents * p.genes_per_agent, "algorithm.agents"};
+      },
+      // The step limit's bound, as documented in docs/jobs.md (a generation evaluates `samples` teams).
+      .largest_batch = [](const CceaConfig& p) -> int64_t { return std::max(p.samples, p.population); },
+      .check_dimension =
+          [](const CceaConfig& p, int dimension) {
+            if (auto error = CheckGenesInFlight(p.samples, dimension, "algorithm.samples")) return error;
+            return CheckGenesInFlight(p.population, dimension, "algorithm.population");
+          },
+      .make = MakeOf<Ccea, CceaConfig>,
+      .load = LoadOf<Ccea, CceaConfig>,
+  });
+  return *row;
 }
 
 }  // namespace optim::internal

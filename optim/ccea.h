@@ -14,6 +14,28 @@
 
 namespace optim::internal {
 
+// How a CCEA member's fitness is assigned from the scores of the teams it was in (DESIGN.md §8).
+enum class CceaFitness {
+  kAverage,     // mean of this generation's scores
+  kLeniency,    // max of this generation's scores
+  kHistorical,  // mean of all scores since the member was created
+};
+
+// The parameters of `ccea` (their declaration, with ranges and docs, is in ccea.cc).
+struct CceaConfig {
+  // Agents and genes per agent; the genome has agents * genes_per_agent genes, agent i owning genes
+  // [i * genes_per_agent, (i + 1) * genes_per_agent).
+  int agents = 24;
+  int genes_per_agent = 4;
+  int population = 10;  // members per agent, n
+  int survivors = 5;    // k, per agent: the k worst replaced by mutated copies of the k best; k <= n / 2
+  int samples = 50;     // teams drawn and evaluated per generation
+  double mutation_scale = 0.1;
+  double mutation_rate = 1.0;
+  // The paper's Algorithm 1: the historical average.
+  CceaFitness fitness = CceaFitness::kHistorical;
+};
+
 // One member of an agent's population.
 struct CceaMember {
   // The agent's genes (genes_per_agent of them, in [0, 1]).
@@ -39,11 +61,11 @@ void to_json(nlohmann::json& j, const CceaMember& member);
 void to_json(nlohmann::json& j, const CceaState& state);
 // Restores a state saved by to_json, checking its shape against `config`. Throws std::exception when it
 // is malformed.
-CceaState CceaStateFromJson(const nlohmann::json& j, const AlgorithmConfig& config);
+CceaState CceaStateFromJson(const nlohmann::json& j, const CceaConfig& config);
 
 // The first generation: `population` uniform random members per agent (fitness -infinity, empty history)
 // and the first `samples` teams, from a generator seeded with DerivedSeed(kCceaDomain, seed, 0).
-CceaState CceaInitialState(const AlgorithmConfig& config, uint64_t seed);
+CceaState CceaInitialState(const CceaConfig& config, uint64_t seed);
 
 // The genomes of the current teams: team t is the concatenation over agents a = 0..A-1 of the genes of
 // member teams[t][a] of agent a.
@@ -61,16 +83,16 @@ void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
 // with copies of the `survivors` best (i-th best over i-th from the bottom), each mutated
 // (MutateGenes), with fitness -infinity and an empty history. Draws from rng in agent, copy, gene order.
 // `periodic` marks the genes that wrap around (one entry per gene of the whole genome, agent-major).
-void CceaReplaceWorst(const AlgorithmConfig& config, std::span<const char> periodic,
+void CceaReplaceWorst(const CceaConfig& config, std::span<const char> periodic,
                       std::vector<std::vector<CceaMember>>& agents, Rng& rng);
 
 // Draws `samples` teams, each one uniform member per agent (in team, then agent order).
-std::vector<std::vector<int>> CceaDrawTeams(const AlgorithmConfig& config, Rng& rng);
+std::vector<std::vector<int>> CceaDrawTeams(const CceaConfig& config, Rng& rng);
 
 // One generation (Algorithm 1): credit, replace the worst, draw the next teams.
 // team_scores may cover only the first teams (a truncated last generation): the others count as not
 // drawn. Precondition: 1 <= team_scores.size() <= state.teams.size().
-CceaState CceaTell(const AlgorithmConfig& config, std::span<const char> periodic, CceaState state,
+CceaState CceaTell(const CceaConfig& config, std::span<const char> periodic, CceaState state,
                    std::span<const double> team_scores);
 
 }  // namespace optim::internal

@@ -15,16 +15,51 @@
 
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
+#include "optim/registry.h"
 
 namespace optim::internal {
+
+// The parameters of `centralized`.
+struct CentralizedConfig {
+  int population = 10;               // whole genomes, n
+  int survivors = 5;                 // k, the best kept and copied over the k worst; k <= n / 2
+  double mutation_scale = 0.1;       // a mutated gene moves by uniform noise in [-scale, scale)
+  double mutation_rate = 1.0;        // the probability that a gene of a copy is mutated
+  bool crossover = false;            // pair the copies and swap all genes after a uniform cut point
+  bool reevaluate_survivors = true;  // on a noisy problem, evaluate the survivors again each generation
+};
+
 namespace {
+
+const base::Fields<CentralizedConfig>& CentralizedFields() {
+  static const auto* fields = [] {
+    auto* f =
+        new base::Fields<CentralizedConfig>("A population of whole genomes (Iscen et al. 2013's baseline).");
+    f->Integer("population", &CentralizedConfig::population, 2, kMaxPopulation, "",
+               "whole genomes in the population (n)")
+        .Integer(
+            "survivors", &CentralizedConfig::survivors, 1, kMaxPopulation / 2, "",
+            "k: the k worst are replaced each generation by mutated copies of the k best; at most n / 2");
+    MutationFields(*f)
+        .Bool("crossover", &CentralizedConfig::crossover,
+              "pair the new copies and swap all genes after a uniform cut point in [1, d)")
+        .Bool("reevaluate_survivors", &CentralizedConfig::reevaluate_survivors,
+              "on a noisy problem, evaluate the survivors again and rank every member by the mean of its "
+              "scores");
+    return f;
+  }();
+  return *fields;
+}
 
 class Centralized final : public Optimizer {
  public:
-  Centralized(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
-      : Optimizer(config, dimension, seed, problem), rng_(DerivedSeed(kCentralizedDomain, seed, 0)) {
+  Centralized(const AlgorithmConfig& config, const CentralizedConfig& params, int dimension, uint64_t seed,
+              const Problem& problem)
+      : Optimizer(config, dimension, seed, problem),
+        params_(params),
+        rng_(DerivedSeed(kCentralizedDomain, seed, 0)) {
     // Generation 0: uniform random members, all to be evaluated.
-    for (int i = 0; i < config_.population; ++i) {
+    for (int i = 0; i < params_.population; ++i) {
       members_.push_back(UniformGenome(dimension_, rng_));
       score_sum_.push_back(0.0);
       scored_.push_back(0);
@@ -50,7 +85,7 @@ class Centralized final : public Optimizer {
     }
 
     // Rank and copy the best k over the worst k.
-    const int n = config_.population, k = config_.survivors;
+    const int n = params_.population, k = params_.survivors;
     const std::vector<int> order = RankDescending(Fitness());
     std::vector<int> children;
     for (int i = 0; i < k; ++i) {
@@ -61,7 +96,7 @@ class Centralized final : public Optimizer {
     }
 
     // Single-point crossover between consecutive pairs of copies.
-    if (config_.crossover && dimension_ >= 2) {
+    if (params_.crossover && dimension_ >= 2) {
       for (size_t i = 0; i + 1 < children.size(); i += 2) {
         const auto cut = static_cast<size_t>(1 + rng_.UniformInt(static_cast<uint64_t>(dimension_ - 1)));
         auto& a = members_[static_cast<size_t>(children[i])];
@@ -72,15 +107,15 @@ class Centralized final : public Optimizer {
 
     // Mutate the copies; they have no score yet.
     for (int child : children) {
-      MutateGenes(members_[static_cast<size_t>(child)], periodic_mask(), config_.mutation_scale,
-                  config_.mutation_rate, rng_);
+      MutateGenes(members_[static_cast<size_t>(child)], periodic_mask(), params_.mutation_scale,
+                  params_.mutation_rate, rng_);
       score_sum_[static_cast<size_t>(child)] = 0.0;
       scored_[static_cast<size_t>(child)] = 0;
     }
 
     // The next batch: everyone under noise, else only the copies (in index order).
     pending_.clear();
-    if (config_.reevaluate_survivors && problem().noisy) {
+    if (params_.reevaluate_survivors && problem().noisy) {
       for (int i = 0; i < n; ++i) pending_.push_back(i);
     } else {
       std::sort(children.begin(), children.end());
@@ -113,7 +148,7 @@ class Centralized final : public Optimizer {
   void LoadState(const nlohmann::json& saved) {
     LoadProgress(saved);
     const auto& state = saved.at("state");
-    const auto n = static_cast<size_t>(config_.population);
+    const auto n = static_cast<size_t>(params_.population);
     const auto& members = state.at("members");
     const auto& sums = state.at("score_sum");
     if (!members.is_array() || members.size() != n || !sums.is_array() || sums.size() != n) {
@@ -146,6 +181,7 @@ class Centralized final : public Optimizer {
     return fitness;
   }
 
+  const CentralizedConfig params_;
   Rng rng_;
   std::vector<Genome> members_;
   std::vector<double> score_sum_;  // the sum of each member's scores, in the order they were told
@@ -155,17 +191,21 @@ class Centralized final : public Optimizer {
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeCentralized(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                           const Problem& problem) {
-  return std::make_unique<Centralized>(config, dimension, seed, problem);
-}
-
-Result<std::unique_ptr<Optimizer>> LoadCentralized(const AlgorithmConfig& config, int dimension,
-                                                   uint64_t seed, const Problem& problem,
-                                                   const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<Centralized>(config, dimension, seed, problem);
-  optimizer->LoadState(saved);
-  return std::unique_ptr<Optimizer>(std::move(optimizer));
+const Algorithm& CentralizedAlgorithm() {
+  static const auto* row = new AlgorithmRow<CentralizedConfig>({
+      .name = "centralized",
+      .summary = "A population of whole genomes; the worst k replaced by mutated copies of the best k.",
+      .fields = &CentralizedFields(),
+      .check_params = SurvivorsAtMostHalf<CentralizedConfig>,
+      .largest_batch = [](const CentralizedConfig& p) -> int64_t { return p.population; },
+      .check_dimension =
+          [](const CentralizedConfig& p, int dimension) {
+            return CheckGenesInFlight(p.population, dimension, "algorithm.population");
+          },
+      .make = MakeOf<Centralized, CentralizedConfig>,
+      .load = LoadOf<Centralized, CentralizedConfig>,
+  });
+  return *row;
 }
 
 }  // namespace optim::internal

@@ -22,13 +22,60 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
+#include "optim/registry.h"
 
 namespace optim::internal {
+
+// The configuration of `cmaes`.
+struct CmaesConfig {
+  int population = 0;   // lambda; 0 for Hansen's default 4 + floor(3 ln d)
+  double sigma0 = 0.3;  // the initial step size, in genome units
+};
+
 namespace {
+
+// Reads `population`: 0 (the default lambda) or [2, kMaxPopulation].
+void ReadLambda(const nlohmann::json& v, const std::string& path, CmaesConfig& out,
+                base::FieldErrors& errors) {
+  const auto x = base::Fields<CmaesConfig>::ReadInteger(v, path, 0, kMaxPopulation, errors);
+  if (!x) return;
+  if (*x == 1)
+    return errors.Add(path, "must be 0 (default) or in [2, " + std::to_string(kMaxPopulation) + "], got 1");
+  out.population = static_cast<int>(*x);
+}
+
+// Reads `sigma0`: a number in (0, 1].
+void ReadSigma0(const nlohmann::json& v, const std::string& path, CmaesConfig& out,
+                base::FieldErrors& errors) {
+  const auto x = base::Fields<CmaesConfig>::ReadNumber(v, path, 0.0, 1.0, errors);
+  if (!x) return;
+  if (!(*x > 0.0)) return errors.Add(path, "must be in (0, 1], got " + v.dump());
+  out.sigma0 = *x;
+}
+
+const base::Fields<CmaesConfig>& CmaesFields() {
+  static const auto* fields = [] {
+    auto* f = new base::Fields<CmaesConfig>("CMA-ES (Hansen 2016), our own implementation.");
+    f->Custom(
+         "population", "integer", ("0 or [2, " + std::to_string(kMaxPopulation) + "]").c_str(),
+         {{"type", "integer"}, {"minimum", 0}, {"maximum", kMaxPopulation}, {"not", {{"enum", {1}}}}},
+         ReadLambda, [](const CmaesConfig& c) { return nlohmann::json(c.population); }, "",
+         "lambda, candidates sampled per generation; 0 for Hansen's default 4 + floor(3 ln d) (17 for 96 "
+         "genes)")
+        .Custom(
+            "sigma0", "number", "(0, 1]",
+            {{"type", "number"}, {"exclusiveMinimum", true}, {"minimum", 0}, {"maximum", 1}}, ReadSigma0,
+            [](const CmaesConfig& c) { return nlohmann::json(c.sigma0); }, "",
+            "the initial step size sigma_0, in genome units (the box is [0, 1])");
+    return f;
+  }();
+  return *fields;
+}
 
 constexpr double kMaxSigma = 10.0;  // [genome units]; 30x the box width of sigma0's default scale
 
@@ -135,14 +182,15 @@ std::vector<double> FiniteVector(const nlohmann::json& j, size_t size, const cha
 
 class Cmaes final : public Optimizer {
  public:
-  Cmaes(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
+  Cmaes(const AlgorithmConfig& config, const CmaesConfig& cmaes, int dimension, uint64_t seed,
+        const Problem& problem)
       : Optimizer(config, dimension, seed, problem),
-        params_(MakeParams(dimension, config.population)),
+        params_(MakeParams(dimension, cmaes.population)),
         rng_(DerivedSeed(kCmaesDomain, seed, 0)) {
     const auto n = static_cast<size_t>(dimension_);
     // Initial distribution: a uniform random mean, sigma0, C = B = D = I, zero paths.
     mean_ = UniformGenome(dimension_, rng_);
-    sigma_ = config_.sigma0;
+    sigma_ = cmaes.sigma0;
     C_.assign(n * n, 0.0);
     B_.assign(n * n, 0.0);
     for (size_t i = 0; i < n; ++i) C_[i * n + i] = B_[i * n + i] = 1.0;
@@ -324,16 +372,23 @@ class Cmaes final : public Optimizer {
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                     const Problem& problem) {
-  return std::make_unique<Cmaes>(config, dimension, seed, problem);
-}
-
-Result<std::unique_ptr<Optimizer>> LoadCmaes(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                             const Problem& problem, const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<Cmaes>(config, dimension, seed, problem);
-  optimizer->LoadState(saved);
-  return std::unique_ptr<Optimizer>(std::move(optimizer));
+const Algorithm& CmaesAlgorithm() {
+  static const auto* row = new AlgorithmRow<CmaesConfig>({
+      .name = "cmaes",
+      .summary = "CMA-ES, a reference evolution strategy beyond the paper (Hansen 2016).",
+      .fields = &CmaesFields(),
+      // The step limit's bound as documented in docs/jobs.md: `population` as given (the default lambda,
+      // 0 here, depends on the dimension and counts as 1).
+      .largest_batch = [](const CmaesConfig& c) -> int64_t { return std::max(1, c.population); },
+      .check_dimension =
+          [](const CmaesConfig& c, int dimension) {
+            if (auto error = CheckMatrixDimension("cmaes", dimension)) return error;
+            return CheckGenesInFlight(c.population, dimension, "algorithm.population");
+          },
+      .make = MakeOf<Cmaes, CmaesConfig>,
+      .load = LoadOf<Cmaes, CmaesConfig>,
+  });
+  return *row;
 }
 
 }  // namespace optim::internal

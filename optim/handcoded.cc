@@ -9,26 +9,86 @@
 // no randomness, so the saved state is just the envelope.
 #include <algorithm>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
+#include "optim/registry.h"
 
 namespace optim::internal {
+
+// The parameters of `handcoded`.
+struct HandcodedConfig {
+  // Grid resolution per reduced-genome axis (the default: 16 omega values x 8 wave directions); the
+  // reduced genome has grid.size() genes.
+  std::vector<int> grid = {16, 8};
+  int samples = 16;  // grid points per generation
+};
+
 namespace {
+
+// The largest resolution of one grid axis.
+constexpr int kMaxGridResolution = 10000;
+
+// Reads `grid`: 1 to kMaxGridAxes integers in [1, kMaxGridResolution], at most kMaxGridPoints points.
+void ReadGrid(const nlohmann::json& v, const std::string& path, HandcodedConfig& out,
+              base::FieldErrors& errors) {
+  if (!v.is_array() || v.empty() || v.size() > static_cast<size_t>(kMaxGridAxes)) {
+    return errors.Add(path, "must be an array of 1 to " + std::to_string(kMaxGridAxes) + " integers");
+  }
+  std::vector<int> axes;
+  int64_t points = 1;
+  for (size_t i = 0; i < v.size(); ++i) {
+    const auto r = base::Fields<HandcodedConfig>::ReadInteger(v[i], path + "[" + std::to_string(i) + "]", 1,
+                                                              kMaxGridResolution, errors);
+    if (!r) return;
+    axes.push_back(static_cast<int>(*r));
+    points *= *r;
+  }
+  if (points > kMaxGridPoints) {
+    return errors.Add(
+        path, "has " + std::to_string(points) + " points, more than " + std::to_string(kMaxGridPoints));
+  }
+  out.grid = std::move(axes);
+}
+
+const base::Fields<HandcodedConfig>& HandcodedFields() {
+  static const auto* fields = [] {
+    auto* f =
+        new base::Fields<HandcodedConfig>("A grid search over the hand-coded controller's reduced genome.");
+    const std::string range = "1 to " + std::to_string(kMaxGridAxes) + " axes, each [1, " +
+                              std::to_string(kMaxGridResolution) + "], at most " +
+                              std::to_string(kMaxGridPoints) + " points";
+    f->Custom(
+         "grid", "array", range.c_str(),
+         {{"type", "array"},
+          {"minItems", 1},
+          {"maxItems", kMaxGridAxes},
+          {"items", {{"type", "integer"}, {"minimum", 1}, {"maximum", kMaxGridResolution}}}},
+         ReadGrid, [](const HandcodedConfig& p) { return nlohmann::json(p.grid); }, "",
+         "values per reduced-genome axis (omega, wave direction); point i of an axis of r values sits at "
+         "(i + 0.5) / r")
+        .Integer("samples", &HandcodedConfig::samples, 1, kMaxSamples, "",
+                 "grid points evaluated per generation");
+    return f;
+  }();
+  return *fields;
+}
 
 class Handcoded final : public Optimizer {
  public:
-  Handcoded(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
-      : Optimizer(config, dimension, seed, problem) {
+  Handcoded(const AlgorithmConfig& config, const HandcodedConfig& params, int dimension, uint64_t seed,
+            const Problem& problem)
+      : Optimizer(config, dimension, seed, problem), params_(params) {
     total_points_ = 1;
-    for (int r : config_.grid) total_points_ *= r;
+    for (int r : params_.grid) total_points_ *= r;
   }
 
   std::vector<Genome> Ask() override {
     std::vector<Genome> batch;
     const int64_t first = candidates_;
-    const int64_t end = std::min<int64_t>(total_points_, first + config_.samples);
+    const int64_t end = std::min<int64_t>(total_points_, first + params_.samples);
     for (int64_t p = first; p < end; ++p) batch.push_back(GridPoint(p));
     return batch;
   }
@@ -48,11 +108,11 @@ class Handcoded final : public Optimizer {
   nlohmann::json population() const override {
     nlohmann::json members = nlohmann::json::array();
     const int64_t first = candidates_;
-    const int64_t end = std::min<int64_t>(total_points_, first + config_.samples);
+    const int64_t end = std::min<int64_t>(total_points_, first + params_.samples);
     for (int64_t p = first; p < end; ++p) members.push_back(MemberView(GridPoint(p), -HUGE_VAL, 0));
     return {{"algorithm", "handcoded"},
             {"generation", generation_},
-            {"grid", config_.grid},
+            {"grid", params_.grid},
             {"points_total", total_points_},
             {"points_asked", std::min<int64_t>(total_points_, first)},
             {"populations", {{{"name", "grid batch"}, {"members", std::move(members)}}}}};
@@ -61,37 +121,43 @@ class Handcoded final : public Optimizer {
   // Restores the envelope; throws std::invalid_argument when its counters disagree.
   void LoadState(const nlohmann::json& saved) {
     LoadProgress(saved);
-    CheckCandidateCount(config_.samples);
+    CheckCandidateCount(params_.samples);
     if (candidates_ > total_points_) throw std::invalid_argument("more candidates than grid points");
   }
 
  private:
   // The genes of grid point p (row-major, cell midpoints).
   Genome GridPoint(int64_t p) const {
-    Genome genome(config_.grid.size());
+    Genome genome(params_.grid.size());
     for (size_t a = genome.size(); a-- > 0;) {
-      const int r = config_.grid[a];
+      const int r = params_.grid[a];
       genome[a] = (static_cast<double>(p % r) + 0.5) / r;
       p /= r;
     }
     return genome;
   }
 
+  const HandcodedConfig params_;
   int64_t total_points_ = 0;
 };
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                         const Problem& problem) {
-  return std::make_unique<Handcoded>(config, dimension, seed, problem);
-}
-
-Result<std::unique_ptr<Optimizer>> LoadHandcoded(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                                 const Problem& problem, const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<Handcoded>(config, dimension, seed, problem);
-  optimizer->LoadState(saved);
-  return std::unique_ptr<Optimizer>(std::move(optimizer));
+const Algorithm& HandcodedAlgorithm() {
+  static const auto* row = new AlgorithmRow<HandcodedConfig>({
+      .name = "handcoded",
+      .summary = "The paper's hand-coded controller: a grid search over its reduced genome (omega, wave "
+                 "direction).",
+      .traits = {.reduced_genome = true, .exhaustive = true},
+      .fields = &HandcodedFields(),
+      .required_dimension = [](const HandcodedConfig& p) -> std::optional<DimensionRequirement> {
+        return DimensionRequirement{static_cast<int>(p.grid.size()), "algorithm.grid"};
+      },
+      .largest_batch = [](const HandcodedConfig& p) -> int64_t { return p.samples; },
+      .make = MakeOf<Handcoded, HandcodedConfig>,
+      .load = LoadOf<Handcoded, HandcodedConfig>,
+  });
+  return *row;
 }
 
 }  // namespace optim::internal

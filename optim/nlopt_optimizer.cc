@@ -34,21 +34,52 @@
 
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
+#include "optim/registry.h"
 
 namespace optim::internal {
 namespace {
 
-nlopt::algorithm AlgorithmOf(const std::string& name) {
-  if (name == "GN_CRS2_LM") return nlopt::GN_CRS2_LM;
-  if (name == "GN_ISRES") return nlopt::GN_ISRES;
-  if (name == "GN_ESCH") return nlopt::GN_ESCH;
-  if (name == "LN_SBPLX") return nlopt::LN_SBPLX;
-  if (name == "LN_NELDERMEAD") return nlopt::LN_NELDERMEAD;
-  if (name == "LN_BOBYQA") return nlopt::LN_BOBYQA;
-  if (name == "LN_COBYLA") return nlopt::LN_COBYLA;
-  if (name == "GN_DIRECT_L") return nlopt::GN_DIRECT_L;
-  OPTIM_DEMAND(false);
-  return nlopt::GN_CRS2_LM;
+// The NLopt algorithm behind each name of kNloptAlgorithmNames (same order), and whether it ignores its
+// start point (deterministic: a restart would repeat its run point for point).
+struct NloptVariant {
+  nlopt::algorithm id;
+  bool ignores_start;
+};
+constexpr NloptVariant kNloptVariants[] = {{nlopt::GN_CRS2_LM, false},    {nlopt::GN_ISRES, false},
+                                           {nlopt::GN_ESCH, false},       {nlopt::LN_SBPLX, false},
+                                           {nlopt::LN_NELDERMEAD, false}, {nlopt::LN_BOBYQA, false},
+                                           {nlopt::LN_COBYLA, false},     {nlopt::GN_DIRECT_L, true}};
+static_assert(std::size(kNloptVariants) == kNloptAlgorithmNames.size());
+
+// The configuration of `nlopt`: one row for every NLopt algorithm, `nlopt_algorithm` picks it.
+struct NloptConfig {
+  size_t variant = 0;         // index into kNloptAlgorithmNames and kNloptVariants (GN_CRS2_LM)
+  int samples = 50;           // consecutive evaluations forming one generation of history
+  double xtol_rel = 1e-6;     // NLopt's relative x tolerance; 0 disables it
+  double initial_step = 0.0;  // NLopt's initial step for the local algorithms; 0 keeps NLopt's default
+  int population = 0;         // the population of GN_CRS2_LM, GN_ISRES and GN_ESCH; 0 for NLopt's default
+};
+
+const base::Fields<NloptConfig>& NloptFields() {
+  static const auto* fields = [] {
+    std::vector<std::pair<std::string, size_t>> variants;
+    for (size_t i = 0; i < kNloptAlgorithmNames.size(); ++i)
+      variants.emplace_back(kNloptAlgorithmNames[i], i);
+    auto* f = new base::Fields<NloptConfig>("An NLopt derivative-free algorithm over the box.");
+    f->Enum("nlopt_algorithm", &NloptConfig::variant, std::move(variants),
+            "the NLopt algorithm (global GN_*, local LN_*)")
+        .Integer(
+            "samples", &NloptConfig::samples, 1, kMaxSamples, "",
+            "consecutive evaluations (one point at a time) forming one generation of history and checkpoints")
+        .Number("xtol_rel", &NloptConfig::xtol_rel, 0.0, 1.0, "",
+                "NLopt's relative x tolerance; 0 disables it; a run that stops on it is restarted")
+        .Number("initial_step", &NloptConfig::initial_step, 0.0, 1.0, "",
+                "NLopt's initial step (every gene) for the local algorithms; 0 keeps NLopt's default")
+        .Integer("population", &NloptConfig::population, 0, kMaxPopulation, "",
+                 "the population of GN_CRS2_LM, GN_ISRES and GN_ESCH; 0 for NLopt's default");
+    return f;
+  }();
+  return *fields;
 }
 
 // The value NLopt sees for a score: finite, NaN ranking worst.
@@ -69,13 +100,14 @@ class NloptOptimizer final : public Optimizer {
   NloptOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem,
                  std::vector<Record> records)
       : Optimizer(config, dimension, seed, problem),
+        params_(config.Params<NloptConfig>()),
         records_(std::move(records)),
         replay_count_(records_.size()) {
     // Progress as the recorded run had it.
     for (const Record& record : records_) {
       const Genome genome = ClipToBox(record.x);
       RecordScores(std::span<const Genome>(&genome, 1), std::span<const double>(&record.score, 1));
-      generation_ = candidates_ / config_.samples;
+      generation_ = candidates_ / params_.samples;
     }
     worker_ = std::thread([this] { WorkerMain(); });
   }
@@ -113,7 +145,7 @@ class NloptOptimizer final : public Optimizer {
     }
     cv_.notify_all();
     RecordScores(std::span<const Genome>(&genome, 1), scores);
-    generation_ = candidates_ / config_.samples;
+    generation_ = candidates_ / params_.samples;
   }
 
   // Restores the re-evaluation progress of a saved state (replay recomputes everything else).
@@ -135,13 +167,13 @@ class NloptOptimizer final : public Optimizer {
     WaitSettled(lock);
     // The most recent block of up to `samples` evaluations.
     nlohmann::json members = nlohmann::json::array();
-    const size_t count = std::min(records_.size(), static_cast<size_t>(config_.samples));
+    const size_t count = std::min(records_.size(), static_cast<size_t>(params_.samples));
     for (size_t i = records_.size() - count; i < records_.size(); ++i) {
       members.push_back(MemberView(ClipToBox(records_[i].x), records_[i].score, 1));
     }
     nlohmann::json view = {
         {"algorithm", "nlopt"},
-        {"nlopt_algorithm", config_.nlopt_algorithm},
+        {"nlopt_algorithm", kNloptAlgorithmNames[params_.variant]},
         {"generation", generation_},
         {"restarts", restarts_},
         {"populations", {{{"name", "recent evaluations"}, {"members", std::move(members)}}}}};
@@ -149,7 +181,7 @@ class NloptOptimizer final : public Optimizer {
     return view;
   }
 
-  int64_t batch_offset() const override { return candidates_ % config_.samples; }
+  int64_t batch_offset() const override { return candidates_ % params_.samples; }
 
   bool exhausted() const override {
     std::unique_lock lock(mu_);
@@ -223,13 +255,13 @@ class NloptOptimizer final : public Optimizer {
       }
       try {
         nlopt::srand(DerivedSeed(kNloptSrandDomain, seed_, static_cast<uint64_t>(restart)));
-        nlopt::opt opt(AlgorithmOf(config_.nlopt_algorithm), static_cast<unsigned>(dimension_));
+        nlopt::opt opt(kNloptVariants[params_.variant].id, static_cast<unsigned>(dimension_));
         opt.set_lower_bounds(0.0);
         opt.set_upper_bounds(1.0);
         opt.set_max_objective(&NloptOptimizer::Callback, this);
-        if (config_.xtol_rel > 0.0) opt.set_xtol_rel(config_.xtol_rel);
-        if (config_.initial_step > 0.0) opt.set_initial_step(config_.initial_step);
-        if (config_.population > 0) opt.set_population(static_cast<unsigned>(config_.population));
+        if (params_.xtol_rel > 0.0) opt.set_xtol_rel(params_.xtol_rel);
+        if (params_.initial_step > 0.0) opt.set_initial_step(params_.initial_step);
+        if (params_.population > 0) opt.set_population(static_cast<unsigned>(params_.population));
         Rng start_rng(DerivedSeed(kNloptStartDomain, seed_, static_cast<uint64_t>(restart)));
         std::vector<double> x = UniformGenome(dimension_, start_rng);
         double best_score = 0.0;
@@ -247,7 +279,7 @@ class NloptOptimizer final : public Optimizer {
       if (shutdown_ || failure_) break;
       // A run that asked nothing, or a deterministic one that ignores its start point, cannot be restarted
       // usefully: it would repeat itself.
-      if (served_ == served_before || config_.nlopt_algorithm == "GN_DIRECT_L") {
+      if (served_ == served_before || kNloptVariants[params_.variant].ignores_start) {
         exhausted_ = true;
         break;
       }
@@ -260,6 +292,7 @@ class NloptOptimizer final : public Optimizer {
     cv_.notify_all();
   }
 
+  const NloptConfig params_;
   // Shared with the worker thread; everything below is guarded by mu_.
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
@@ -316,6 +349,26 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
   }
   optimizer->RestoreReevaluations(saved);
   return std::unique_ptr<Optimizer>(std::move(optimizer));
+}
+
+const Algorithm& NloptAlgorithm() {
+  static const auto* row = new AlgorithmRow<NloptConfig>({
+      .name = "nlopt",
+      .summary = "Any of the listed NLopt derivative-free algorithms, maximising over the box, one point at "
+                 "a time.",
+      .traits = {.per_point = true},
+      .fields = &NloptFields(),
+      // The step limit's bound as documented in docs/jobs.md (a generation is `samples` evaluations).
+      .largest_batch = [](const NloptConfig& c) -> int64_t { return std::max(c.samples, c.population); },
+      .check_dimension = [](const NloptConfig&,
+                            int dimension) { return CheckMatrixDimension("nlopt", dimension); },
+      .make = [](const AlgorithmConfig& config, const NloptConfig&, int dimension, uint64_t seed,
+                 const Problem& problem) { return MakeNlopt(config, dimension, seed, problem); },
+      .load = [](const AlgorithmConfig& config, const NloptConfig&, int dimension, uint64_t seed,
+                 const Problem& problem,
+                 const nlohmann::json& saved) { return LoadNlopt(config, dimension, seed, problem, saved); },
+  });
+  return *row;
 }
 
 }  // namespace optim::internal

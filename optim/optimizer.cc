@@ -9,6 +9,7 @@
 
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
+#include "optim/registry.h"
 #include "optim/rng.h"
 
 namespace optim {
@@ -178,41 +179,19 @@ void Optimizer::LoadReevaluationProgress(const nlohmann::json& saved) {
 
 namespace {
 
-// Checks the dimension against the configuration and the limits.
-std::optional<Error> CheckDimension(const AlgorithmConfig& config, int dimension) {
+// Checks the dimension against the limits, the configuration's required dimension and the algorithm's
+// own limits.
+std::optional<Error> CheckDimension(const Algorithm& algorithm, const AlgorithmConfig& config,
+                                    int dimension) {
   if (dimension < 1 || dimension > kMaxDimension) {
     return InvalidField("dimension", "must be in [1, " + std::to_string(kMaxDimension) + "], got " +
                                          std::to_string(dimension));
   }
-  if (auto required = RequiredDimension(config); required && *required != dimension) {
-    const std::string field = config.name == "ccea" ? "algorithm.agents" : "algorithm.grid";
-    return InvalidField(field, "the genome has " + std::to_string(dimension) + " genes but " + config.name +
-                                   " needs " + std::to_string(*required));
+  if (auto required = algorithm.required_dimension(config); required && required->genes != dimension) {
+    return InvalidField(required->field, "the genome has " + std::to_string(dimension) + " genes but " +
+                                             config.name + " needs " + std::to_string(required->genes));
   }
-  const int64_t d = dimension;
-  if (config.name == "centralized" && config.population * d > kMaxGenesInFlight) {
-    return InvalidField("algorithm.population",
-                        "population x dimension exceeds " + std::to_string(kMaxGenesInFlight) + " genes");
-  }
-  if ((config.name == "random" || config.name == "ccea") && config.samples * d > kMaxGenesInFlight) {
-    return InvalidField("algorithm.samples",
-                        "samples x dimension exceeds " + std::to_string(kMaxGenesInFlight) + " genes");
-  }
-  if (config.name == "ccea" && static_cast<int64_t>(config.population) * d > kMaxGenesInFlight) {
-    return InvalidField("algorithm.population",
-                        "population x dimension exceeds " + std::to_string(kMaxGenesInFlight) + " genes");
-  }
-  if ((config.name == "cmaes" || config.name == "nlopt") && dimension > kMaxMatrixDimension) {
-    return InvalidField("dimension",
-                        config.name + " supports at most " + std::to_string(kMaxMatrixDimension) + " genes");
-  }
-  if (config.name == "cmaes") {
-    if (config.population * d > kMaxGenesInFlight) {
-      return InvalidField("algorithm.population",
-                          "population x dimension exceeds " + std::to_string(kMaxGenesInFlight) + " genes");
-    }
-  }
-  return std::nullopt;
+  return algorithm.CheckDimension(config, dimension);
 }
 
 }  // namespace
@@ -231,16 +210,13 @@ std::optional<Error> CheckProblem(const Problem& problem, int dimension) {
 
 Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                                  const Problem& problem) {
-  if (auto error = CheckDimension(config, dimension)) return *error;
+  const Algorithm* algorithm = FindAlgorithm(config.name);
+  if (algorithm == nullptr || !config.params.has_value()) {
+    return InvalidField("algorithm.name", "is not a configuration made by AlgorithmFromJson");
+  }
+  if (auto error = CheckDimension(*algorithm, config, dimension)) return *error;
   if (auto error = CheckProblem(problem, dimension)) return *error;
-  const std::string& name = config.name;
-  if (name == "random") return internal::MakeRandomSearch(config, dimension, seed, problem);
-  if (name == "centralized") return internal::MakeCentralized(config, dimension, seed, problem);
-  if (name == "ccea") return internal::MakeCcea(config, dimension, seed, problem);
-  if (name == "handcoded") return internal::MakeHandcoded(config, dimension, seed, problem);
-  if (name == "nlopt") return internal::MakeNlopt(config, dimension, seed, problem);
-  if (name == "cmaes") return internal::MakeCmaes(config, dimension, seed, problem);
-  return InvalidField("algorithm.name", "unknown algorithm '" + name + "'");
+  return algorithm->Make(config, dimension, seed, problem);
 }
 
 Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved) {
@@ -256,20 +232,14 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved) {
     if (!config.ok()) return config.error();
     const int dimension = saved.at("dimension").get<int>();
     const uint64_t seed = saved.at("seed").get<uint64_t>();
-    if (auto error = CheckDimension(*config, dimension)) return *error;
+    const Algorithm& algorithm = AlgorithmOf(*config);
+    if (auto error = CheckDimension(algorithm, *config, dimension)) return *error;
     const Problem problem = saved.contains("problem") ? saved["problem"].get<Problem>() : Problem{};
     if (auto error = CheckProblem(problem, dimension)) return *error;
     if (!saved.contains("state") || !saved["state"].is_object()) return InvalidState("state", "missing");
 
     // The algorithm's own state.
-    const std::string& name = config->name;
-    if (name == "random") return internal::LoadRandomSearch(*config, dimension, seed, problem, saved);
-    if (name == "centralized") return internal::LoadCentralized(*config, dimension, seed, problem, saved);
-    if (name == "ccea") return internal::LoadCcea(*config, dimension, seed, problem, saved);
-    if (name == "handcoded") return internal::LoadHandcoded(*config, dimension, seed, problem, saved);
-    if (name == "nlopt") return internal::LoadNlopt(*config, dimension, seed, problem, saved);
-    if (name == "cmaes") return internal::LoadCmaes(*config, dimension, seed, problem, saved);
-    return InvalidField("algorithm.name", "unknown algorithm '" + name + "'");
+    return algorithm.Load(*config, dimension, seed, problem, saved);
   } catch (const std::exception& e) {
     return InvalidState("state", std::string("malformed saved state: ") + e.what());
   }

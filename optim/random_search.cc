@@ -7,25 +7,40 @@
 
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
+#include "optim/registry.h"
 
 namespace optim::internal {
+
+// The parameters of `random`.
+struct RandomConfig {
+  int samples = 50;  // genomes per generation
+};
+
 namespace {
+
+const base::Fields<RandomConfig>& RandomFields() {
+  static const auto* fields =
+      &(*new base::Fields<RandomConfig>("Uniform random genomes, the best kept."))
+           .Integer("samples", &RandomConfig::samples, 1, kMaxSamples, "", "genomes drawn per generation");
+  return *fields;
+}
 
 class RandomSearch final : public Optimizer {
  public:
-  RandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed, const Problem& problem)
-      : Optimizer(config, dimension, seed, problem) {}
+  RandomSearch(const AlgorithmConfig& config, const RandomConfig& params, int dimension, uint64_t seed,
+               const Problem& problem)
+      : Optimizer(config, dimension, seed, problem), params_(params) {}
 
   std::vector<Genome> Ask() override {
     Rng rng(DerivedSeed(kRandomDomain, seed_, static_cast<uint64_t>(generation_)));
     std::vector<Genome> batch;
-    batch.reserve(static_cast<size_t>(config_.samples));
-    for (int i = 0; i < config_.samples; ++i) batch.push_back(UniformGenome(dimension_, rng));
+    batch.reserve(static_cast<size_t>(params_.samples));
+    for (int i = 0; i < params_.samples; ++i) batch.push_back(UniformGenome(dimension_, rng));
     return batch;
   }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(!scores.empty() && scores.size() <= static_cast<size_t>(config_.samples));
+    OPTIM_DEMAND(!scores.empty() && scores.size() <= static_cast<size_t>(params_.samples));
     const std::vector<Genome> batch = Ask();
     RecordScores(batch, scores);
     ++generation_;
@@ -37,7 +52,7 @@ class RandomSearch final : public Optimizer {
     // The batch of the current generation, not yet scored.
     Rng rng(DerivedSeed(kRandomDomain, seed_, static_cast<uint64_t>(generation_)));
     nlohmann::json members = nlohmann::json::array();
-    for (int i = 0; i < config_.samples; ++i) {
+    for (int i = 0; i < params_.samples; ++i) {
       members.push_back(MemberView(UniformGenome(dimension_, rng), -HUGE_VAL, 0));
     }
     return {{"algorithm", "random"},
@@ -48,23 +63,29 @@ class RandomSearch final : public Optimizer {
   // Restores the envelope; throws std::invalid_argument when its counters disagree.
   void LoadState(const nlohmann::json& saved) {
     LoadProgress(saved);
-    CheckCandidateCount(config_.samples);
+    CheckCandidateCount(params_.samples);
   }
+
+ private:
+  const RandomConfig params_;
 };
 
 }  // namespace
 
-std::unique_ptr<Optimizer> MakeRandomSearch(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                            const Problem& problem) {
-  return std::make_unique<RandomSearch>(config, dimension, seed, problem);
-}
-
-Result<std::unique_ptr<Optimizer>> LoadRandomSearch(const AlgorithmConfig& config, int dimension,
-                                                    uint64_t seed, const Problem& problem,
-                                                    const nlohmann::json& saved) {
-  auto optimizer = std::make_unique<RandomSearch>(config, dimension, seed, problem);
-  optimizer->LoadState(saved);
-  return std::unique_ptr<Optimizer>(std::move(optimizer));
+const Algorithm& RandomSearchAlgorithm() {
+  static const auto* row = new AlgorithmRow<RandomConfig>({
+      .name = "random",
+      .summary = "Uniform random genomes, the best kept: a sanity floor for the others.",
+      .fields = &RandomFields(),
+      .largest_batch = [](const RandomConfig& p) -> int64_t { return p.samples; },
+      .check_dimension =
+          [](const RandomConfig& p, int dimension) {
+            return CheckGenesInFlight(p.samples, dimension, "algorithm.samples");
+          },
+      .make = MakeOf<RandomSearch, RandomConfig>,
+      .load = LoadOf<RandomSearch, RandomConfig>,
+  });
+  return *row;
 }
 
 }  // namespace optim::internal

@@ -14,6 +14,7 @@
 #include "optim/driver.h"
 #include "optim/evaluator.h"
 #include "optim/optimizer.h"
+#include "optim/registry.h"
 #include "optim/rng.h"
 #include "sim/policy.h"
 
@@ -31,16 +32,21 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+// Whether the algorithm searches the hand-coded controller's reduced genome (optim::AlgorithmTraits).
+bool ReducedGenome(const optim::AlgorithmConfig& config) {
+  return optim::AlgorithmOf(config).traits().reduced_genome;
+}
+
 // The genome size the simulator gives an algorithm: the reduced 2-gene genome for handcoded, else one
 // gene per cable parameter.
 int GenomeSize(const optim::AlgorithmConfig& config) {
-  return config.name == "handcoded" ? sim::kHandcodedGenomeSize : sim::kGenomeSize;
+  return ReducedGenome(config) ? sim::kHandcodedGenomeSize : sim::kGenomeSize;
 }
 
 sim::Policy ToPolicy(const optim::AlgorithmConfig& config, std::span<const double> genome,
                      const sim::RobotSpec& robot) {
-  return config.name == "handcoded" ? sim::HandcodedGenomeToPolicy(genome, robot)
-                                    : sim::GenomeToPolicy(genome, robot);
+  return ReducedGenome(config) ? sim::HandcodedGenomeToPolicy(genome, robot)
+                               : sim::GenomeToPolicy(genome, robot);
 }
 
 // What the optimiser knows of the simulated objective: noisy when two evaluations of one policy can differ
@@ -49,7 +55,7 @@ sim::Policy ToPolicy(const optim::AlgorithmConfig& config, std::span<const doubl
 optim::Problem SimProblem(const optim::AlgorithmConfig& config, const sim::Condition& condition) {
   optim::Problem problem;
   problem.noisy = condition.noise > 0 || condition.start_jitter_m > 0;
-  if (config.name != "handcoded") {
+  if (!ReducedGenome(config)) {
     for (int cable = 0; cable < sim::kNumCables; ++cable)
       problem.periodic_genes.push_back(cable * sim::kGenesPerCable + 3);
   }
@@ -61,13 +67,14 @@ optim::Problem SimProblem(const optim::AlgorithmConfig& config, const sim::Condi
 sim::Result<nlohmann::json> NormaliseAlgorithm(const nlohmann::json& algorithm) {
   auto config = optim::AlgorithmFromJson(algorithm, "algorithm");
   if (!config) return ToSimError(config.error());
-  const auto required = optim::RequiredDimension(*config);
-  if (required && *required != GenomeSize(*config)) {
-    if (config->name == "handcoded") {
-      return sim::InvalidField("algorithm.grid", "the hand-coded controller has 2 axes (omega, direction)");
+  const auto required = optim::AlgorithmOf(*config).required_dimension(*config);
+  if (required && required->genes != GenomeSize(*config)) {
+    if (ReducedGenome(*config)) {
+      return sim::InvalidField(required->field, "the hand-coded controller has 2 axes (omega, direction)");
     }
-    return sim::InvalidField("algorithm.agents", "agents x genes_per_agent must be " +
-                                                     std::to_string(sim::kGenomeSize) + " (24 cables x 4)");
+    return sim::InvalidField(required->field, "must make a genome of " + std::to_string(sim::kGenomeSize) +
+                                                  " genes (24 cables x 4), not " +
+                                                  std::to_string(required->genes));
   }
   return optim::ToJson(*config);
 }
@@ -163,7 +170,7 @@ class JobRunImpl {
     // chaotic): PolicyFromJson prefers it, so the stored policy re-evaluates bit for bit. A reduced
     // (handcoded) genome is kept instead: its policy may lie outside the 96-gene box, so the cables alone
     // describe it exactly.
-    if (config.name == "handcoded") {
+    if (ReducedGenome(config)) {
       body.erase("genome");
       body["reduced_genome"] = genome;
     } else {
@@ -243,7 +250,7 @@ Expected<GenerationResult> JobRun::Step() {
   optim::Optimizer& optimizer = *run.optimizer;
   const auto start = Clock::now();
   const int64_t generation = optimizer.generation();  // 0-based index of the generation computed now
-  const bool per_point = run.config.name == "nlopt";
+  const bool per_point = optim::AlgorithmOf(run.config).traits().per_point;
   const optim::Objective objective = run.Objective();
 
   // Batches until the generation is complete: one for batch algorithms, `samples` single points for

@@ -6,6 +6,8 @@
 #include <unordered_set>
 #include <utility>
 
+#include "optim/config.h"
+#include "optim/registry.h"
 #include "server/job.h"
 #include "sim/policy.h"
 
@@ -70,15 +72,11 @@ std::optional<FieldError> CheckEpisodeSteps(const sim::Episode& episode, const s
 
 std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, const nlohmann::json& budget,
                                         const sim::Episode& episode) {
-  // Episodes: the evaluation budget, or the generations times the largest batch, whichever is smaller.
+  // Episodes: the evaluation budget, or the generations times the largest batch (the algorithm's
+  // bound, times repeats), whichever is smaller.
   double batch = 1;
-  for (const char* key : {"samples", "population"}) {
-    if (algorithm.contains(key) && algorithm.at(key).is_number()) {
-      batch = std::max(batch, algorithm.at(key).get<double>());
-    }
-  }
-  if (algorithm.contains("repeats") && algorithm.at("repeats").is_number()) {
-    batch *= algorithm.at("repeats").get<double>();
+  if (auto config = optim::AlgorithmFromJson(algorithm); config.ok()) {
+    batch = static_cast<double>(optim::AlgorithmOf(*config).LargestBatch(*config)) * config->repeats;
   }
   double episodes = HUGE_VAL;
   if (budget.contains("evaluations") && budget.at("evaluations").is_number()) {
@@ -174,8 +172,7 @@ Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
   if (budget) parsed.budget = *budget;
 
   // The physics steps of one episode and of the whole job.
-  if (auto error = CheckEpisodeSteps(parsed.episode, "episode"))
-    errors.Add(error->field, error->message);
+  if (auto error = CheckEpisodeSteps(parsed.episode, "episode")) errors.Add(error->field, error->message);
   if (parsed.algorithm.is_object() && parsed.budget.is_object()) {
     if (auto error = CheckJobSteps(parsed.algorithm, parsed.budget, parsed.episode)) {
       errors.Add(error->field, error->message);

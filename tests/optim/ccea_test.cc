@@ -86,15 +86,15 @@ TEST(CceaCreditTest, NanScoresCountAsMinusInfinity) {
 }
 
 // One agent of four one-gene members with fitness [3, -inf, 5, 1] and some history.
-AlgorithmConfig FourMembersKeepTwo(double mutation_scale) {
-  auto config = testing::Config({{"name", "ccea"},
-                                 {"agents", 1},
-                                 {"genes_per_agent", 1},
-                                 {"population", 4},
-                                 {"survivors", 2},
-                                 {"samples", 3},
-                                 {"mutation_scale", mutation_scale}});
-  return config;
+CceaConfig FourMembersKeepTwo(double mutation_scale) {
+  return testing::Config({{"name", "ccea"},
+                          {"agents", 1},
+                          {"genes_per_agent", 1},
+                          {"population", 4},
+                          {"survivors", 2},
+                          {"samples", 3},
+                          {"mutation_scale", mutation_scale}})
+      .Params<CceaConfig>();
 }
 
 std::vector<std::vector<CceaMember>> FourMembers() {
@@ -166,13 +166,14 @@ TEST(CceaReplaceWorstTest, PeriodicGenesWrapAroundInsteadOfClipping) {
 TEST(CceaTellTest, HistoricalFitnessAccumulatesOverGenerationsForSurvivors) {
   // Score each team by a fixed function of its genome; after every Tell each survivor's history count
   // grows by the teams it was in, and every copy starts empty.
-  auto config = testing::Config({{"name", "ccea"},
-                                 {"agents", 3},
-                                 {"genes_per_agent", 2},
-                                 {"population", 6},
-                                 {"survivors", 2},
-                                 {"samples", 20},
-                                 {"fitness", "historical"}});
+  const CceaConfig config = testing::Config({{"name", "ccea"},
+                                             {"agents", 3},
+                                             {"genes_per_agent", 2},
+                                             {"population", 6},
+                                             {"survivors", 2},
+                                             {"samples", 20},
+                                             {"fitness", "historical"}})
+                                .Params<CceaConfig>();
   CceaState state = CceaInitialState(config, 5);
   for (int generation = 0; generation < 5; ++generation) {
     std::vector<double> scores;
@@ -204,7 +205,7 @@ TEST(CceaTellTest, HistoricalFitnessAccumulatesOverGenerationsForSurvivors) {
 }
 
 TEST(CceaTellTest, TeamsAreOneMemberPerAgentAndGenomesConcatenateThem) {
-  auto config = testing::Config({{"name", "ccea"}});
+  const CceaConfig config = testing::Config({{"name", "ccea"}}).Params<CceaConfig>();
   const CceaState state = CceaInitialState(config, 3);
   const auto genomes = CceaTeamGenomes(state);
   ASSERT_EQ(genomes.size(), 50u);
@@ -218,7 +219,8 @@ TEST(CceaTellTest, TeamsAreOneMemberPerAgentAndGenomesConcatenateThem) {
 }
 
 TEST(CceaStateTest, JsonRoundTrip) {
-  auto config = testing::Config({{"name", "ccea"}, {"fitness", "historical"}});
+  const CceaConfig config =
+      testing::Config({{"name", "ccea"}, {"fitness", "historical"}}).Params<CceaConfig>();
   CceaState state = CceaInitialState(config, 8);
   std::vector<double> scores(50);
   for (size_t i = 0; i < scores.size(); ++i) scores[i] = static_cast<double>(i) / 7.0;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "optim/optimizer.h"
+#include "optim/registry.h"
 
 namespace optim {
 namespace {
@@ -47,7 +48,7 @@ TEST(AlgorithmConfigTest, DefaultsAreThoseOfDesignSection8) {
 }
 
 TEST(AlgorithmConfigTest, EchoRoundTripsForEveryAlgorithm) {
-  for (const auto name : kAlgorithmNames) {
+  for (const auto& name : AlgorithmNames()) {
     const json echo = ToJson(AlgorithmFromJson({{"name", name}}).value());
     auto again = AlgorithmFromJson(echo);
     ASSERT_TRUE(again.ok()) << name << ": " << again.error().field << " " << again.error().message;
