@@ -193,7 +193,7 @@ class Optimizer {
 // `problem` (default: deterministic, no periodic genes). Errors: a periodic gene outside
 // [0, dimension) or out of order (field "problem.periodic_genes"),
 // a dimension outside [1, kMaxDimension] (field "dimension"), one that does not match
-// RequiredDimension(config) (field "algorithm.agents" or "algorithm.grid"), or a state that would exceed
+// the algorithm's required_dimension (field "algorithm.agents" or "algorithm.grid"), or a state that would exceed
 // kMaxGenesInFlight ("algorithm.population" / "algorithm.samples"), or for cmaes and nlopt a dimension
 // above kMaxMatrixDimension ("dimension").
 Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed,

@@ -156,6 +156,43 @@ TEST(RegistryTest, FactoryAndLoaderRoundTripAFreshAndAToldOptimizer) {
   }
 }
 
+TEST(RegistryTest, TraitsDescribeWhatTheOptimizersDo) {
+  ThreadPool pool(2);
+  for (const Algorithm* row : Algorithms()) {
+    SCOPED_TRACE(row->name());
+    const AlgorithmConfig config = row->Defaults();
+    const int dimension = DimensionFor(*row, config);
+    auto a = MakeOptimizer(config, dimension, 1);
+    auto b = MakeOptimizer(config, dimension, 2);
+    ASSERT_TRUE(a.ok() && b.ok());
+    // per_point: one point per Ask, its position in the generation's block is batch_offset().
+    const std::vector<Genome> batch = (*a)->Ask();
+    if (row->traits().per_point) {
+      EXPECT_EQ(batch.size(), 1u);
+      testing::RunToBudget(**a, pool, testing::ShiftedSphere, 1, Budget{1, std::nullopt});
+      EXPECT_EQ((*a)->batch_offset(), 0);
+      EXPECT_EQ((*a)->candidates(), ToJson(config)["samples"].get<int64_t>());
+    } else {
+      EXPECT_GT(batch.size(), 1u);
+      EXPECT_EQ((*a)->batch_offset(), 0);
+    }
+    // exhaustive: the seed changes nothing, and the run ends by itself before a large budget.
+    if (row->traits().exhaustive) {
+      EXPECT_EQ((*b)->Ask(), batch);
+      testing::RunToBudget(**b, pool, testing::ShiftedSphere, 2, Budget{kMaxGenerations, std::nullopt});
+      EXPECT_TRUE((*b)->exhausted());
+      EXPECT_LT((*b)->generation(), kMaxGenerations);
+    } else {
+      EXPECT_NE((*b)->Ask(), batch);
+    }
+    // reduced_genome: the configuration fixes the (small) reduced genome.
+    if (row->traits().reduced_genome) {
+      ASSERT_TRUE(row->required_dimension(config).has_value());
+      EXPECT_LT(row->required_dimension(config)->genes, 96);
+    }
+  }
+}
+
 TEST(RegistryTest, LargestBatchIsTheLargerOfSamplesAndPopulation) {
   // docs/jobs.md: a job's episodes are bounded by generations x max(samples, population) x repeats.
   for (const Algorithm* row : Algorithms()) {
