@@ -219,7 +219,8 @@ Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, 
   return algorithm->Make(config, dimension, seed, problem);
 }
 
-Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved) {
+Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
+                                        std::span<const EvaluationRecord> evaluations) {
   try {
     // The envelope: version, configuration, dimension, seed.
     if (!saved.is_object()) return InvalidState("", "a saved state must be a JSON object");
@@ -239,7 +240,7 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved) {
     if (!saved.contains("state") || !saved["state"].is_object()) return InvalidState("state", "missing");
 
     // The algorithm's own state.
-    return algorithm.Load(*config, dimension, seed, problem, saved);
+    return algorithm.Load(*config, dimension, seed, problem, saved, evaluations);
   } catch (const std::exception& e) {
     return InvalidState("state", std::string("malformed saved state: ") + e.what());
   }

@@ -164,7 +164,7 @@ struct AlgorithmSpec {
       const AlgorithmConfig& config, const P& params, int dimension, uint64_t seed, const Problem& problem)>;
   using Loader = std::function<Result<std::unique_ptr<Optimizer>>(
       const AlgorithmConfig& config, const P& params, int dimension, uint64_t seed, const Problem& problem,
-      const nlohmann::json& saved)>;
+      const nlohmann::json& saved, std::span<const EvaluationRecord> evaluations)>;
 
   std::string name{};
   std::string summary{};
@@ -234,7 +234,8 @@ class AlgorithmRow final : public Algorithm {
 };
 
 // The factory and loader of an Optimizer class T constructed as T(config, params, dimension, seed, problem)
-// whose LoadState(saved) restores a Save() JSON (throwing std::exception on a malformed one).
+// whose LoadState(saved) restores a Save() JSON (throwing std::exception on a malformed one); it replays
+// no evaluations.
 template <class T, class P>
 std::unique_ptr<Optimizer> MakeOf(const AlgorithmConfig& config, const P& params, int dimension,
                                   uint64_t seed, const Problem& problem) {
