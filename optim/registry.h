@@ -96,11 +96,12 @@ class Algorithm {
   // ---- factory and loader (called by MakeOptimizer and Load once the envelope is checked) ----
   virtual std::unique_ptr<Optimizer> Make(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                           const Problem& problem) const = 0;
-  // Rebuilds from a Save() JSON whose envelope (config, dimension, seed, problem) was checked. May throw
+  // Rebuilds from a Save() JSON whose envelope (config, dimension, seed, problem) was checked, and (for an
+  // optimiser that replays_evaluations(), nlopt) the evaluations told before the save. May throw
   // std::exception on a malformed state (Load turns it into an Error).
   virtual Result<std::unique_ptr<Optimizer>> Load(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                                  const Problem& problem,
-                                                  const nlohmann::json& saved) const = 0;
+                                                  const Problem& problem, const nlohmann::json& saved,
+                                                  std::span<const EvaluationRecord> evaluations) const = 0;
 
   // ---- derived from the above and the shared fields ----
   // The configuration with every default (name, repeats 1, reeval 10, the parameters' defaults).
@@ -222,9 +223,9 @@ class AlgorithmRow final : public Algorithm {
     return spec_.make(config, Of(config), dimension, seed, problem);
   }
   Result<std::unique_ptr<Optimizer>> Load(const AlgorithmConfig& config, int dimension, uint64_t seed,
-                                          const Problem& problem,
-                                          const nlohmann::json& saved) const override {
-    return spec_.load(config, Of(config), dimension, seed, problem, saved);
+                                          const Problem& problem, const nlohmann::json& saved,
+                                          std::span<const EvaluationRecord> evaluations) const override {
+    return spec_.load(config, Of(config), dimension, seed, problem, saved, evaluations);
   }
 
  private:
@@ -243,8 +244,8 @@ std::unique_ptr<Optimizer> MakeOf(const AlgorithmConfig& config, const P& params
 }
 template <class T, class P>
 Result<std::unique_ptr<Optimizer>> LoadOf(const AlgorithmConfig& config, const P& params, int dimension,
-                                          uint64_t seed, const Problem& problem,
-                                          const nlohmann::json& saved) {
+                                          uint64_t seed, const Problem& problem, const nlohmann::json& saved,
+                                          std::span<const EvaluationRecord> /*evaluations*/) {
   auto optimizer = std::make_unique<T>(config, params, dimension, seed, problem);
   optimizer->LoadState(saved);
   return std::unique_ptr<Optimizer>(std::move(optimizer));
