@@ -139,18 +139,19 @@ TEST(RegistryTest, FactoryAndLoaderRoundTripAFreshAndAToldOptimizer) {
     auto made = MakeOptimizer(config, dimension, 11);
     ASSERT_TRUE(made.ok()) << made.error().field << ": " << made.error().message;
     std::unique_ptr<Optimizer> optimizer = std::move(made).value();
+    std::vector<EvaluationRecord> evaluations;  // what an optimiser that replays_evaluations() gets back
     for (int generation = 0; generation < 2; ++generation) {
       // Fresh, then after one generation: the saved state loads into an optimiser that saves the same
       // state and asks the same batch.
       const json saved = optimizer->Save();
-      auto loaded = Load(json::parse(saved.dump()));
+      auto loaded = Load(json::parse(saved.dump()), evaluations);
       ASSERT_TRUE(loaded.ok()) << loaded.error().field << ": " << loaded.error().message;
       EXPECT_EQ((*loaded)->Save(), saved);
       EXPECT_EQ((*loaded)->Ask(), optimizer->Ask());
       EXPECT_EQ((*loaded)->config().name, row->name());
       // One generation on the sphere.
       const Budget budget{generation + 1, std::nullopt};
-      testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 11, budget);
+      testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 11, budget, &evaluations);
       ASSERT_EQ(optimizer->generation(), generation + 1);
     }
   }
