@@ -28,15 +28,75 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
-find_package(pagmo REQUIRED)
 
+# tensegrity_headers(<target> [PUBLIC <header>...] [INTERNAL <header>...])
+# The include discipline that enforces the layering (DESIGN.md §2): a target's users see only its PUBLIC
+# headers, so that including another module's internal header, or a module the target does not link,
+# fails to compile. Headers are file names in the calling folder, which names the module ("sim" for
+# sim/world.h). They are linked (symbolic links, made at configure time) into
+#   <build>/include/<target>/<module>/<header>            the PUBLIC (INTERFACE) include root, and
+#   <build>/include/<target>-internal/<module>/<header>   the INTERNAL one, seen by the target's own
+#                                                           sources and by <target>_internal's users,
+# so that sources keep including "sim/world.h". Tests that need a module's internals link
+# <target>_internal; nothing else may.
+function(tensegrity_headers target)
+  cmake_parse_arguments(H "" "" "PUBLIC;INTERNAL" ${ARGN})
+  get_filename_component(module ${CMAKE_CURRENT_SOURCE_DIR} NAME)
+  get_target_property(type ${target} TYPE)
+  foreach(kind public internal)
+    set(root ${PROJECT_BINARY_DIR}/include/${target})
+    set(headers ${H_PUBLIC})
+    if(kind STREQUAL "internal")
+      string(APPEND root -internal)
+      set(headers ${H_INTERNAL})
+    endif()
+    # Made afresh, so that a header taken off a list is no longer visible.
+    file(REMOVE_RECURSE ${root})
+    file(MAKE_DIRECTORY ${root}/${module})
+    foreach(header ${headers})
+      if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${header})
+        message(FATAL_ERROR "tensegrity_headers(${target}): no ${module}/${header}")
+      endif()
+      file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/${header} ${root}/${module}/${header} SYMBOLIC)
+      set_property(GLOBAL APPEND PROPERTY tensegrity_listed_headers ${CMAKE_CURRENT_SOURCE_DIR}/${header})
+    endforeach()
+  endforeach()
+  set_property(GLOBAL APPEND PROPERTY tensegrity_header_dirs ${CMAKE_CURRENT_SOURCE_DIR})
+  set(public_root ${PROJECT_BINARY_DIR}/include/${target})
+  set(internal_root ${PROJECT_BINARY_DIR}/include/${target}-internal)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    target_include_directories(${target} INTERFACE ${public_root})
+  else()
+    target_include_directories(${target} PUBLIC ${public_root} PRIVATE ${internal_root})
+  endif()
+  add_library(${target}_internal INTERFACE)
+  target_include_directories(${target}_internal INTERFACE ${internal_root})
+  target_link_libraries(${target}_internal INTERFACE ${target})
+endfunction()
+
+# Dependencies point one way (DESIGN.md §2): clients -> server -> {sim, optim, store}. server is four
+# libraries: jobs (job specs and running one job in-process: no store, so the CLI can run jobs locally),
+# runner (the daemon's queue of jobs on the store), http (the daemon: routes, service, options) and client
+# (the HTTP client of the CLI).
 add_subdirectory(sim)
 add_subdirectory(optim)
 add_subdirectory(store)
 add_subdirectory(server)
-# The benchmarks are part of the CLI (`tensegrity bench`), so they build with or without the tests.
-add_subdirectory(tests/bench)
 add_subdirectory(clients)
+
+# Every header of a module is on one of its targets' lists: an unlisted one could be included by no one.
+get_property(listed GLOBAL PROPERTY tensegrity_listed_headers)
+get_property(header_dirs GLOBAL PROPERTY tensegrity_header_dirs)
+list(REMOVE_DUPLICATES header_dirs)
+foreach(dir ${header_dirs})
+  file(GLOB headers ${dir}/*.h)
+  foreach(header ${headers})
+    if(NOT header IN_LIST listed)
+      file(RELATIVE_PATH name ${PROJECT_SOURCE_DIR} ${header})
+      message(FATAL_ERROR "${name} is on no tensegrity_headers() list (PUBLIC or INTERNAL) of its folder")
+    endif()
+  endforeach()
+endforeach()
 
 if(TENSEGRITY_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -1,6 +1,9 @@
-# tensegrity: the command-line client (DESIGN.md §13). `bench` runs the lead's benchmarks when the
-# tensegrity_bench library (tests/bench) is part of the build.
+# tensegrity: the command-line client (DESIGN.md §13). It runs policies and jobs locally (sim, optim and
+# the store-free jobs library) and talks to a daemon through the HTTP client; it links neither the store
+# nor the daemon (tests/layering checks both).
+add_subdirectory(bench)
+
 add_executable(tensegrity main.cc)
-target_link_libraries(tensegrity PRIVATE tensegrity_server CLI11::CLI11 $<TARGET_NAME_IF_EXISTS:tensegrity_bench>)
-target_compile_definitions(tensegrity PRIVATE $<$<TARGET_EXISTS:tensegrity_bench>:TENSEGRITY_HAVE_BENCH>
-                                              TENSEGRITY_VERSION="${PROJECT_VERSION}")
+target_link_libraries(tensegrity PRIVATE tensegrity_client tensegrity_jobs tensegrity_sim tensegrity_bench
+                                         nlohmann_json::nlohmann_json CLI11::CLI11)
+target_compile_definitions(tensegrity PRIVATE TENSEGRITY_VERSION="${PROJECT_VERSION}")

@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "bench/bench.h"
 #include "server/client.h"
 #include "server/job.h"
 #include "server/spec.h"
@@ -22,10 +23,6 @@
 #include "sim/evaluate.h"
 #include "sim/policy.h"
 #include "sim/robot.h"
-
-#ifdef TENSEGRITY_HAVE_BENCH
-#include "tests/bench/bench.h"
-#endif
 
 namespace {
 
@@ -441,9 +438,12 @@ int main(int argc, char** argv) {
   optimize->add_option("--threads", threads, "evaluation threads (0: all cores)")->check(CLI::Range(0, 4096));
   optimize->add_flag("--quiet", quiet, "no progress bar");
 
-  CLI::App* bench = app.add_subcommand("bench", "run the benchmarks (bench --help lists their flags)");
-  bench->allow_extras();
-  bench->prefix_command();
+  bench::BenchOptions bench_options;
+  CLI::App* bench = app.add_subcommand("bench", "measure the simulator's and the optimisers' speed (JSON)");
+  bench->footer(bench::kBenchDescription);
+  bench->add_flag("--quick", bench_options.quick, "short episodes and single runs: a smoke run, not figures");
+  bench->add_option("--threads", bench_options.threads, "workers of the batch benchmark")
+      ->check(CLI::Range(1, 4096));
 
   // Client verbs against a daemon.
   ClientFlags client_flags;
@@ -536,16 +536,7 @@ int main(int argc, char** argv) {
       return RunTrajectory(trajectory_flags);
     }
     if (*optimize) return RunOptimize(spec_path, threads, quiet);
-    if (*bench) {
-#ifdef TENSEGRITY_HAVE_BENCH
-      std::vector<std::string> rest = bench->remaining();
-      std::vector<char*> args = {argv[0]};
-      for (auto& a : rest) args.push_back(a.data());
-      return bench::RunBench(static_cast<int>(args.size()), args.data());
-#else
-      throw UsageError{"bench: this build has no benchmarks (tests/bench not built)"};
-#endif
-    }
+    if (*bench) return bench::RunBench(bench_options);
 
     if (client_flags.url.empty()) {
       const char* env = std::getenv("TENSEGRITY_URL");

@@ -13,7 +13,19 @@ add_library(tensegrity_optim STATIC
   evaluator.cc
   driver.cc
 )
-target_include_directories(tensegrity_optim PUBLIC ${PROJECT_SOURCE_DIR})
+tensegrity_headers(tensegrity_optim
+  PUBLIC
+    config.h
+    driver.h
+    error.h
+    evaluator.h
+    optimizer.h
+    rng.h
+  INTERNAL
+    algorithms.h
+    ccea.h
+    json_util.h
+)
 # NLopt's C++ API (nlopt.hpp) is header-only over the C library, so the C library target suffices.
 target_link_libraries(tensegrity_optim
   PUBLIC nlohmann_json::nlohmann_json Threads::Threads

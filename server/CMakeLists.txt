@@ -1,23 +1,66 @@
-# tensegrity_server: the daemon's HTTP layer, validation, runner and the job wiring shared with the
-# `tensegrity` CLI. Only this module includes httplib.
-add_library(tensegrity_server STATIC
-  client.cc
-  daemon.cc
-  http.cc
+# server/: four libraries, one way (DESIGN.md §2). Only http and client include httplib; only runner and
+# http include the store.
+
+# tensegrity_jobs: job specs (validation, problem details) and running one job in-process. No store: the
+# `tensegrity optimize` CLI verb runs jobs with it.
+add_library(tensegrity_jobs STATIC
   job.cc
-  metrics.cc
-  options.cc
   problem.cc
-  routes.cc
-  runner.cc
-  service.cc
   spec.cc
 )
-target_include_directories(tensegrity_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(tensegrity_server
-  PUBLIC tensegrity_sim tensegrity_optim tensegrity_store nlohmann_json::nlohmann_json spdlog::spdlog
-         Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB CLI11::CLI11)
+tensegrity_headers(tensegrity_jobs
+  PUBLIC
+    job.h
+    problem.h
+    spec.h
+)
+target_link_libraries(tensegrity_jobs
+  PUBLIC tensegrity_sim tensegrity_optim nlohmann_json::nlohmann_json Threads::Threads)
+
+# tensegrity_runner: the daemon's jobs on the store (queue, evaluation pool, checkpoints) and its metrics.
+add_library(tensegrity_runner STATIC
+  metrics.cc
+  runner.cc
+)
+tensegrity_headers(tensegrity_runner
+  PUBLIC
+    metrics.h
+    runner.h
+)
+target_link_libraries(tensegrity_runner
+  PUBLIC tensegrity_jobs tensegrity_store Threads::Threads
+  PRIVATE spdlog::spdlog)
+
+# tensegrity_http: the daemon itself: options, the API's operations (service), routes and the HTTP layer.
+add_library(tensegrity_http STATIC
+  daemon.cc
+  http.cc
+  options.cc
+  routes.cc
+  service.cc
+)
+tensegrity_headers(tensegrity_http
+  PUBLIC
+    daemon.h
+    options.h
+  INTERNAL
+    http.h
+    routes.h
+    service.h
+)
+target_link_libraries(tensegrity_http
+  PUBLIC tensegrity_runner tensegrity_jobs tensegrity_store nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE PkgConfig::HTTPLIB CLI11::CLI11 spdlog::spdlog)
+
+# tensegrity_client: the HTTP client of the `tensegrity` CLI.
+add_library(tensegrity_client STATIC
+  client.cc
+)
+tensegrity_headers(tensegrity_client
+  PUBLIC
+    client.h
+)
+target_link_libraries(tensegrity_client PRIVATE PkgConfig::HTTPLIB)
 
 add_executable(tensegrityd main.cc)
-target_link_libraries(tensegrityd PRIVATE tensegrity_server spdlog::spdlog)
+target_link_libraries(tensegrityd PRIVATE tensegrity_http spdlog::spdlog)

@@ -258,7 +258,7 @@ std::vector<Route> RouteTable() {
     ROUTE("POST",   "/v1/jobs/{id}/pause",             HandlePauseJob,         "Pause a queued or running job", "", false, true),
     ROUTE("POST",   "/v1/jobs/{id}/resume",            HandleResumeJob,        "Resume a paused job", "", false, true),
     ROUTE("POST",   "/v1/jobs/{id}/cancel",            HandleCancelJob,        "Cancel a job", "", false, true),
-    ROUTE("POST",   "/v1/jobs/{id}/extend",            HandleExtendJob,        "Raise a job's generation budget", "", true, true),
+    ROUTE("POST",   "/v1/jobs/{id}/extend",            HandleExtendJob,        "Add generations and/or evaluations to a job's budget (a completed job runs again)", "", true, true),
     ROUTE("GET",    "/v1/policies",                    HandleListPolicies,     "List policies", "job_id,sort,limit,page_token", false, true),
     ROUTE("POST",   "/v1/policies",                    HandleImportPolicy,     "Import a policy", "", true, true),
     ROUTE("GET",    "/v1/policies/{id}",               HandleGetPolicy,        "A policy", "", false, true),

@@ -7,5 +7,17 @@ add_library(tensegrity_sim STATIC
   world.cc
   evaluate.cc
 )
-target_include_directories(tensegrity_sim PUBLIC ${PROJECT_SOURCE_DIR})
+tensegrity_headers(tensegrity_sim
+  PUBLIC
+    condition.h
+    error.h
+    evaluate.h
+    policy.h
+    robot.h
+  INTERNAL
+    json_fields.h
+    placement.h
+    rng.h
+    world.h
+)
 target_link_libraries(tensegrity_sim PUBLIC PkgConfig::BULLET nlohmann_json::nlohmann_json Threads::Threads)

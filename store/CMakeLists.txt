@@ -22,7 +22,17 @@ add_library(tensegrity_store STATIC
   experiments.cc
   ${store_migrations_cc}
 )
-target_include_directories(tensegrity_store PUBLIC ${PROJECT_SOURCE_DIR})
+tensegrity_headers(tensegrity_store
+  PUBLIC
+    error.h
+    records.h
+    store.h
+  INTERNAL
+    db.h
+    fault_vfs.h
+    migration.h
+    store_internal.h
+)
 target_link_libraries(tensegrity_store
   PUBLIC nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE SQLite::SQLite3)

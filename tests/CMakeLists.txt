@@ -1,5 +1,11 @@
 include(GoogleTest)
 
+# The tests' include root: "tests/..." and nothing else of the source tree.
+set(tests_include_root ${PROJECT_BINARY_DIR}/include/tests)
+file(REMOVE_RECURSE ${tests_include_root})
+file(MAKE_DIRECTORY ${tests_include_root})
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR} ${tests_include_root}/tests SYMBOLIC)
+
 # tensegrity_gtest(NAME <target> SOURCES <files...> LIBS <targets...> [QUICK])
 # One GoogleTest executable; every test in it is registered with CTest, labelled "quick" when QUICK is
 # given (the sub-two-minute tier, `ctest --preset quick`).
@@ -7,7 +13,9 @@ function(tensegrity_gtest)
   cmake_parse_arguments(T "QUICK" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
-  target_include_directories(${T_NAME} PRIVATE ${PROJECT_SOURCE_DIR})
+  # Tests include their shared helpers as "tests/<module>/<helper>.h"; a module's internal headers only
+  # through its <target>_internal library.
+  target_include_directories(${T_NAME} PRIVATE ${tests_include_root})
   set(labels ${T_LABELS})
   if(T_QUICK)
     list(APPEND labels quick)
@@ -26,7 +34,7 @@ function(tensegrity_gtest)
   gtest_discover_tests(${T_NAME} PROPERTIES ${properties} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(dir sim optim store server e2e)
+foreach(dir sim optim store server e2e layering)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

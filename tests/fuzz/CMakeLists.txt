@@ -14,8 +14,11 @@ get_filename_component(repo ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 add_compile_options(-O1 -gline-tables-only ${sanitizers} -fsanitize=fuzzer-no-link -fno-fast-math -ffp-contract=off)
 add_link_options(${sanitizers})
-# The modules' CMake lists name their include root PROJECT_SOURCE_DIR, which is this folder here.
+# The whole repository is on the include path here, so the modules' header lists (tensegrity_headers()
+# in the top CMakeLists.txt, which enforces the layering in the main build) have nothing to do.
 include_directories(${repo})
+function(tensegrity_headers target)
+endfunction()
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)

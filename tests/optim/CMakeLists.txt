@@ -1,11 +1,11 @@
 # Unit tests of optim/ (tests/optim/<file>_test.cc tests optim/<file>.cc), all in the quick tier and
 # labelled "optim" (`ctest -L optim`).
 foreach(name rng config evaluator driver ccea centralized handcoded random_search cmaes nlopt_optimizer optimizer)
-  tensegrity_gtest(NAME optim_${name}_test SOURCES ${name}_test.cc LIBS tensegrity_optim LABELS optim QUICK TIMEOUT 120)
+  tensegrity_gtest(NAME optim_${name}_test SOURCES ${name}_test.cc LIBS tensegrity_optim_internal LABELS optim QUICK TIMEOUT 120)
 endforeach()
 
 # Builds and smoke-tests the overhead benchmark the `tensegrity bench` command calls (timing is printed by
 # the benchmark, never asserted).
 tensegrity_gtest(NAME optim_overhead_test
-  SOURCES optim_overhead_test.cc ${PROJECT_SOURCE_DIR}/tests/bench/optim_overhead.cc
-  LIBS tensegrity_optim LABELS optim QUICK TIMEOUT 120)
+  SOURCES optim_overhead_test.cc
+  LIBS tensegrity_bench tensegrity_optim LABELS optim QUICK TIMEOUT 120)

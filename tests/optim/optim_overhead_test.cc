@@ -1,6 +1,6 @@
 // Smoke test of the overhead benchmark: it runs for every algorithm and reports the documented fields.
 // Timings are the benchmark's business and are not asserted (STYLE.md §7, DESIGN.md §15).
-#include "tests/bench/optim_overhead.h"
+#include "bench/optim_overhead.h"
 
 #include <gtest/gtest.h>
 

@@ -1,10 +1,10 @@
 tensegrity_gtest(NAME server_test
   SOURCES spec_test.cc problem_test.cc http_test.cc routes_test.cc daemon_test.cc
-  LIBS tensegrity_server
+  LIBS tensegrity_http_internal tensegrity_client
   QUICK TIMEOUT 120)
 
 # The optimisers on the real simulator (issue 3): seconds each, so not in the quick tier.
 tensegrity_gtest(NAME server_job_test
   SOURCES job_test.cc
-  LIBS tensegrity_server
+  LIBS tensegrity_jobs
   LABELS optim-sim TIMEOUT 300)

@@ -11,10 +11,10 @@ tensegrity_gtest(NAME store_test QUICK TIMEOUT 120
     concurrency_test.cc
     fault_injection_test.cc
     close_backup_test.cc
-  LIBS tensegrity_store SQLite::SQLite3 Threads::Threads)
+  LIBS tensegrity_store_internal SQLite::SQLite3 Threads::Threads)
 
 # Forks children and kills them with SIGKILL; a separate executable so that no other test's threads
 # exist at fork().
 tensegrity_gtest(NAME store_crash_test QUICK TIMEOUT 120
   SOURCES crash_test.cc
-  LIBS tensegrity_store SQLite::SQLite3)
+  LIBS tensegrity_store_internal SQLite::SQLite3)

@@ -2,7 +2,7 @@
 # Server benchmark (DESIGN.md §15; not run by CTest): while two jobs saturate both cores, the p50/p99
 # latency of GET /v1/jobs/{id} and of its history from a second process (wrk), the generation commit
 # time (from /metrics), and the database bytes per generation.
-# Usage: tests/bench/server_bench.sh [BUILD_DIR] [SECONDS]   (defaults: build/release, 10)
+# Usage: clients/bench/server_bench.sh [BUILD_DIR] [SECONDS]   (defaults: build/release, 10)
 set -euo pipefail
 
 BUILD=${1:-build/release}

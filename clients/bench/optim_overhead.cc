@@ -1,4 +1,4 @@
-#include "tests/bench/optim_overhead.h"
+#include "bench/optim_overhead.h"
 
 #include <chrono>
 #include <string>

@@ -4,7 +4,6 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <ctime>
 #include <functional>
 #include <iostream>
@@ -77,19 +76,9 @@ double CpuSeconds() {
 
 }  // namespace
 
-int RunBench(int argc, char** argv) {
-  bool quick = false;
-  int threads = 2;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--quick")) {
-      quick = true;
-    } else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
-      threads = std::max(1, std::atoi(argv[++i]));
-    } else {
-      std::fprintf(stderr, "tensegrity bench: unknown argument %s (use --quick, --threads N)\n", argv[i]);
-      return 2;
-    }
-  }
+int RunBench(const BenchOptions& options) {
+  const bool quick = options.quick;
+  const int threads = std::max(1, options.threads);
   const sim::RobotSpec robot;
   sim::Episode episode;  // 5 s + 60 s at 1 ms
   if (quick) episode.duration_s = 10;
