@@ -1,9 +1,9 @@
 cmake_minimum_required(VERSION 3.25)
 project(tensegrityd VERSION 0.1.0 LANGUAGES C CXX)
 
-# C++20, no compiler extensions, and no value-changing floating-point optimisations: results must be
+# C++23 (std::expected), no compiler extensions, and no value-changing floating-point optimisations: results must be
 # bit-identical for one build whatever the thread count (DESIGN.md §9).
-set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
@@ -74,10 +74,11 @@ function(tensegrity_headers target)
   target_link_libraries(${target}_internal INTERFACE ${target})
 endfunction()
 
-# Dependencies point one way (DESIGN.md §2): clients -> server -> {sim, optim, store}. server is four
+# Dependencies point one way (DESIGN.md §2): clients -> server -> {sim, optim, store} -> base. server is four
 # libraries: jobs (job specs and running one job in-process: no store, so the CLI can run jobs locally),
 # runner (the daemon's queue of jobs on the store), http (the daemon: routes, service, options) and client
 # (the HTTP client of the CLI).
+add_subdirectory(base)
 add_subdirectory(sim)
 add_subdirectory(optim)
 add_subdirectory(store)

@@ -28,5 +28,5 @@ tensegrity_headers(tensegrity_optim
 )
 # NLopt's C++ API (nlopt.hpp) is header-only over the C library, so the C library target suffices.
 target_link_libraries(tensegrity_optim
-  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC tensegrity_base nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE PkgConfig::NLOPT)

@@ -20,4 +20,4 @@ tensegrity_headers(tensegrity_sim
     rng.h
     world.h
 )
-target_link_libraries(tensegrity_sim PUBLIC PkgConfig::BULLET nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(tensegrity_sim PUBLIC tensegrity_base PkgConfig::BULLET nlohmann_json::nlohmann_json Threads::Threads)

@@ -34,5 +34,5 @@ tensegrity_headers(tensegrity_store
     store_internal.h
 )
 target_link_libraries(tensegrity_store
-  PUBLIC nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC tensegrity_base nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE SQLite::SQLite3)
