@@ -13,8 +13,9 @@ function(layering_check name source header expect)
   set_tests_properties(layering_${name} PROPERTIES LABELS "layering;quick" TIMEOUT 60)
 endfunction()
 
-# sim, optim and store know nothing of each other, nor of server.
+# sim, optim and store know nothing of each other, nor of server; all of them see base.
 layering_check(sim_own_internal      sim/robot.cc    sim/world.h            VISIBLE)
+layering_check(sim_base              sim/robot.cc    base/result.h          VISIBLE)
 layering_check(sim_optim             sim/robot.cc    optim/optimizer.h      HIDDEN)
 layering_check(sim_store             sim/robot.cc    store/store.h          HIDDEN)
 layering_check(sim_server            sim/robot.cc    server/job.h           HIDDEN)
