@@ -5,7 +5,7 @@
 # the daemon is found through $TENSEGRITY_URL (the walk-through's one default, 127.0.0.1:8080, must be
 # written ${TENSEGRITY_URL:-...}), and ./build/release/ is the build under test. It runs in a scratch
 # folder where clients/ and tests/ are the repository's, so its relative paths work and its files stay
-# out of the tree.
+# out of the tree. README=FILE runs another copy (to check that a broken walk-through fails).
 source "$(dirname "$0")/common.sh"
 
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
