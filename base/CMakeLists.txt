@@ -5,6 +5,7 @@ tensegrity_headers(tensegrity_base
   PUBLIC
     demand.h
     fields.h
+    history.h
     result.h
     rng.h
 )

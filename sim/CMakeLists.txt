@@ -15,6 +15,7 @@ tensegrity_headers(tensegrity_sim
     policy.h
     robot.h
   INTERNAL
+    cable_law.h
     json_fields.h
     placement.h
     rng.h
