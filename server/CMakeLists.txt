@@ -1,8 +1,9 @@
 # server/: four libraries, one way (DESIGN.md §2). Only http and client include httplib; only runner and
 # http include the store.
 
-# tensegrity_jobs: job specs (validation, problem details) and running one job in-process. No store: the
-# `tensegrity optimize` CLI verb runs jobs with it.
+# tensegrity_jobs: job specs (validation, problem details) and running one job in-process, producing the
+# store's record types (tensegrity_records) but not the store: the `tensegrity optimize` CLI verb runs
+# jobs with it.
 add_library(tensegrity_jobs STATIC
   job.cc
   problem.cc
@@ -15,7 +16,7 @@ tensegrity_headers(tensegrity_jobs
     spec.h
 )
 target_link_libraries(tensegrity_jobs
-  PUBLIC tensegrity_sim tensegrity_optim nlohmann_json::nlohmann_json Threads::Threads)
+  PUBLIC tensegrity_sim tensegrity_optim tensegrity_records nlohmann_json::nlohmann_json Threads::Threads)
 
 # tensegrity_runner: the daemon's jobs on the store (queue, evaluation pool, checkpoints) and its metrics.
 add_library(tensegrity_runner STATIC

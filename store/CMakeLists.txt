@@ -11,10 +11,23 @@ add_custom_command(
   COMMENT "Embedding store migrations"
   VERBATIM)
 
+# tensegrity_records: the store's record types (jobs, policies, the typed generation commit) and their
+# JSON, without SQLite: the job runner produces them, and the CLI runs jobs without the store.
+add_library(tensegrity_records STATIC
+  records.cc
+)
+tensegrity_headers(tensegrity_records
+  PUBLIC
+    error.h
+    records.h
+  INTERNAL
+    store.h
+)
+target_link_libraries(tensegrity_records PUBLIC tensegrity_base nlohmann_json::nlohmann_json)
+
 add_library(tensegrity_store STATIC
   db.cc
   fault_vfs.cc
-  records.cc
   store.cc
   jobs.cc
   generations.cc
@@ -24,8 +37,6 @@ add_library(tensegrity_store STATIC
 )
 tensegrity_headers(tensegrity_store
   PUBLIC
-    error.h
-    records.h
     store.h
   INTERNAL
     db.h
@@ -34,5 +45,5 @@ tensegrity_headers(tensegrity_store
     store_internal.h
 )
 target_link_libraries(tensegrity_store
-  PUBLIC tensegrity_base nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC tensegrity_records tensegrity_base nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE SQLite::SQLite3)

@@ -31,6 +31,8 @@ nlohmann::json OrNull(const std::optional<T>& value) {
 
 }  // namespace
 
+std::string FormatId(int64_t id) { return std::to_string(id); }
+
 std::string_view ToString(JobState state) {
   for (const auto& [value, name] : kStateNames) {
     if (value == state) return name;

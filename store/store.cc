@@ -114,8 +114,6 @@ Result<int64_t> ParseId(std::string_view text) {
   return value;
 }
 
-std::string FormatId(int64_t id) { return std::to_string(id); }
-
 Store::Store(StoreOptions options, std::unique_ptr<internal::Connection> writer,
              std::unique_ptr<internal::ReaderPool> readers)
     : options_(std::move(options)), writer_(std::move(writer)), readers_(std::move(readers)) {}

@@ -29,6 +29,7 @@ layering_check(store_server          store/store.cc  server/runner.h        HIDD
 layering_check(jobs_sim              server/job.cc    sim/evaluate.h        VISIBLE)
 layering_check(jobs_optim            server/job.cc    optim/driver.h        VISIBLE)
 layering_check(jobs_sim_internal     server/job.cc    sim/world.h           HIDDEN)
+layering_check(jobs_records          server/job.cc    store/records.h       VISIBLE)
 layering_check(jobs_store            server/job.cc    store/store.h         HIDDEN)
 layering_check(jobs_runner           server/job.cc    server/runner.h       HIDDEN)
 layering_check(runner_store          server/runner.cc store/store.h         VISIBLE)
