@@ -4,9 +4,12 @@
 // Result<T>), and reading the wrong alternative aborts (BASE_DEMAND) instead of throwing.
 #pragma once
 
-#include <expected>
 #include <string>
 #include <utility>
+#include <variant>
+#if __has_include(<expected>)
+#include <expected>
+#endif
 
 #include "base/demand.h"
 
@@ -22,6 +25,7 @@ struct Error {
   std::string message;
 };
 
+#if defined(__cpp_lib_expected)
 // A value of type T or an error of type E. Thread safety: that of T and E.
 template <class T, class E>
 class Result : public std::expected<T, E> {
@@ -56,6 +60,45 @@ class Result : public std::expected<T, E> {
   const T* operator->() const { return &value(); }
   T* operator->() { return &value(); }
 };
+#else
+// Only for a toolchain without std::expected: Debian 12's clang 14 cannot compile libstdc++ 12's
+// <expected> (it needs C++20 concepts at level 202002), and clang builds only the libFuzzer harnesses
+// (tests/fuzz/). The same interface as above on std::variant; g++ builds, which make every shipped
+// binary and every result, use std::expected.
+template <class T, class E>
+class Result {
+ public:
+  Result(T value) : v_(std::in_place_index<0>, std::move(value)) {}  // NOLINT: implicit by design
+  Result(E error) : v_(std::in_place_index<1>, std::move(error)) {}  // NOLINT: implicit by design
+
+  bool ok() const { return v_.index() == 0; }
+  bool has_value() const { return ok(); }
+  explicit operator bool() const { return ok(); }
+  const T& value() const& {
+    BASE_DEMAND(ok());
+    return std::get<0>(v_);
+  }
+  T& value() & {
+    BASE_DEMAND(ok());
+    return std::get<0>(v_);
+  }
+  T&& value() && {
+    BASE_DEMAND(ok());
+    return std::get<0>(std::move(v_));
+  }
+  const E& error() const {
+    BASE_DEMAND(!ok());
+    return std::get<1>(v_);
+  }
+  const T& operator*() const& { return value(); }
+  T& operator*() & { return value(); }
+  const T* operator->() const { return &value(); }
+  T* operator->() { return &value(); }
+
+ private:
+  std::variant<T, E> v_;
+};
+#endif
 
 // The value of a Result that carries nothing but success.
 struct Done {};
