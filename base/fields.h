@@ -28,7 +28,9 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <unordered_set>
 #include <utility>
 #include <vector>
@@ -106,12 +108,15 @@ class Fields {
 
   explicit Fields(std::string description = "") : description_(std::move(description)) {}
 
+  // The max_items of an array without an upper bound on its length.
+  static constexpr size_t kUnbounded = std::numeric_limits<size_t>::max();
+
   // A finite number in [min, max].
   template <class M>
   Fields& Number(const char* name, M S::*member, double min, double max, const char* unit, const char* doc) {
     Field f = Base(name, "number", unit, doc);
-    f.range = "[" + ShortestNumber(min) + ", " + ShortestNumber(max) + "]";
-    f.schema = {{"type", "number"}, {"minimum", min}, {"maximum", max}};
+    f.range = NumberRange(min, max);
+    f.schema = NumberSchema(min, max);
     f.read = [member, min, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (auto x = ReadNumber(v, path, min, max, e)) out.*member = *x;
     };
@@ -123,8 +128,9 @@ class Fields {
   Fields& OptionalNumber(const char* name, std::optional<double> S::*member, double min, double max,
                          const char* unit, const char* doc) {
     Field f = Base(name, "number", unit, doc);
-    f.range = "[" + ShortestNumber(min) + ", " + ShortestNumber(max) + "] or null";
-    f.schema = {{"type", {"number", "null"}}, {"minimum", min}, {"maximum", max}};
+    f.range = NumberRange(min, max).empty() ? "or null" : NumberRange(min, max) + " or null";
+    f.schema = NumberSchema(min, max);
+    f.schema["type"] = {"number", "null"};
     f.read = [member, min, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (v.is_null()) {
         (out.*member).reset();
@@ -239,7 +245,133 @@ class Fields {
       out.*member = fields.Read(v, path, e, out.*member);
     };
     f.write = [member, &fields](const S& s) { return fields.Write(s.*member); };
+    f.reset = [member](S& s) { s.*member = M{}; };
     return Add(std::move(f));
+  }
+
+  // An optional nested block: null or absent means unset; a present block reads over M{}.
+  template <class M>
+  Fields& OptionalObject(const char* name, std::optional<M> S::*member, const Fields<M>& fields,
+                         const char* doc) {
+    Field f = Base(name, "object", "", doc);
+    f.range = "or null";
+    f.schema = Nullable(fields.Schema(M{}));
+    f.nested = [&fields](const std::string& prefix) { return fields.Docs(M{}, prefix); };
+    f.read = [member, &fields](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+      if (v.is_null()) return (out.*member).reset();
+      out.*member = fields.Read(v, path, e, M{});
+    };
+    f.write = [member, &fields](const S& s) {
+      return s.*member ? fields.Write(*(s.*member)) : nlohmann::json(nullptr);
+    };
+    return Add(std::move(f));
+  }
+
+  // An unsigned integer in [0, max] (the whole uint64 range when max is UINT64_MAX).
+  template <class M>
+  requires std::is_unsigned_v<M> Fields& Unsigned(const char* name, M S::*member, uint64_t max,
+                                                  const char* unit, const char* doc) {
+    Field f = Base(name, "integer", unit, doc);
+    f.range = "[0, " + std::to_string(max) + "]";
+    f.schema = {{"type", "integer"}, {"minimum", 0}, {"maximum", max}};
+    f.read = [member, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+      if (auto x = ReadIntegral<uint64_t>(v, path, 0, max, e)) out.*member = static_cast<M>(*x);
+    };
+    f.write = [member](const S& s) { return nlohmann::json(s.*member); };
+    return Add(std::move(f));
+  }
+
+  // An array of [min_items, max_items] integers, each in [min, max] (unsigned element types read the
+  // whole uint64 range); element errors name "name[i]".
+  template <class M, class T = std::conditional_t<std::is_unsigned_v<M>, uint64_t, int64_t>>
+  Fields& IntegerArray(const char* name, std::vector<M> S::*member, std::type_identity_t<T> min,
+                       std::type_identity_t<T> max, size_t min_items, size_t max_items, const char* unit,
+                       const char* doc) {
+    Field f = Base(name, "array", unit, doc);
+    f.range =
+        ItemsRange(min_items, max_items) + " of [" + std::to_string(min) + ", " + std::to_string(max) + "]";
+    f.schema = ArraySchema({{"type", "integer"}, {"minimum", min}, {"maximum", max}}, min_items, max_items);
+    f.read = [=](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+      ReadArray(v, path, min_items, max_items, "integers", e, out.*member,
+                [&](const nlohmann::json& x, const std::string& at) -> std::optional<M> {
+                  if (auto i = ReadIntegral<T>(x, at, min, max, e)) return static_cast<M>(*i);
+                  return std::nullopt;
+                });
+    };
+    f.write = [member](const S& s) { return nlohmann::json(s.*member); };
+    f.reset = [member](S& s) { (s.*member).clear(); };
+    return Add(std::move(f));
+  }
+
+  // An array of [min_items, max_items] finite numbers, each in [min, max].
+  Fields& NumberArray(const char* name, std::vector<double> S::*member, double min, double max,
+                      size_t min_items, size_t max_items, const char* unit, const char* doc) {
+    Field f = Base(name, "array", unit, doc);
+    const std::string range = NumberRange(min, max);
+    f.range = ItemsRange(min_items, max_items) + (range.empty() ? " numbers" : " of " + range);
+    f.schema = ArraySchema(NumberSchema(min, max), min_items, max_items);
+    f.read = [=](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+      ReadArray(
+          v, path, min_items, max_items, "numbers", e, out.*member,
+          [&](const nlohmann::json& x, const std::string& at) { return ReadNumber(x, at, min, max, e); });
+    };
+    f.write = [member](const S& s) { return nlohmann::json(s.*member); };
+    f.reset = [member](S& s) { (s.*member).clear(); };
+    return Add(std::move(f));
+  }
+
+  // An array of [min_items, max_items] blocks, each read by `fields` over M{}; errors name "name[i].key".
+  template <class M>
+  Fields& ObjectArray(const char* name, std::vector<M> S::*member, const Fields<M>& fields, size_t min_items,
+                      size_t max_items, const char* doc) {
+    Field f = Base(name, "array", "", doc);
+    f.range = ItemsRange(min_items, max_items);
+    f.schema = ArraySchema(fields.Schema(M{}), min_items, max_items);
+    f.nested = [&fields](const std::string& prefix) { return fields.Docs(M{}, prefix + "[]"); };
+    f.read = [=, &fields](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+      ReadArray(v, path, min_items, max_items, "objects", e, out.*member,
+                [&](const nlohmann::json& x, const std::string& at) -> std::optional<M> {
+                  const size_t before = e.size();
+                  M m = fields.Read(x, at, e);
+                  if (e.size() != before) return std::nullopt;
+                  return m;
+                });
+    };
+    f.write = [member, &fields](const S& s) {
+      nlohmann::json a = nlohmann::json::array();
+      for (const M& m : s.*member) a.push_back(fields.Write(m));
+      return a;
+    };
+    f.reset = [member](S& s) { (s.*member).clear(); };
+    return Add(std::move(f));
+  }
+
+  // The fields of another block M, declared once, inline at this level, read into `member` (with M's
+  // cross-field checks).
+  template <class M>
+  Fields& Embed(M S::*member, const Fields<M>& fields) {
+    for (const typename Fields<M>::Field& g : fields.fields_) {
+      Field f;
+      f.name = g.name;
+      f.type = g.type;
+      f.unit = g.unit;
+      f.range = g.range;
+      f.doc = g.doc;
+      f.required = g.required;
+      f.schema = g.schema;
+      f.nested = g.nested;
+      f.read = [member, read = g.read](const nlohmann::json& v, const std::string& path, S& out,
+                                       FieldErrors& e) { read(v, path, out.*member, e); };
+      f.write = [member, write = g.write](const S& s) { return write(s.*member); };
+      if (g.reset) f.reset = [member, reset = g.reset](S& s) { reset(s.*member); };
+      Add(std::move(f));
+    }
+    for (const auto& check : fields.checks_) {
+      checks_.push_back([member, check](const S& s, const std::string& prefix, FieldErrors& errors) {
+        check(s.*member, prefix, errors);
+      });
+    }
+    return *this;
   }
 
   // Anything else (arrays, shorthands, unions): the caller reads, writes and describes it. `schema` is
@@ -261,24 +393,61 @@ class Fields {
     return *this;
   }
 
+  // Marks the last declared field (an Object or an array) as accepting null, read as its type's default
+  // (M{}, an empty array).
+  Fields& Nullable() {
+    Field& f = fields_.back();
+    if (!f.reset) throw std::logic_error("Fields::Nullable: field " + f.name + " has no empty value");
+    f.nullable = true;
+    f.schema = Nullable(std::move(f.schema));
+    f.range = f.range.empty() ? "or null" : f.range + " or null";
+    return *this;
+  }
+
+  // A string shorthand for the whole block: Read hands a string to `parse` (which reports its own
+  // errors at `path`), and the schema becomes "the object or a string described by string_schema".
+  using ShorthandFn = std::function<S(const std::string& text, const std::string& path, FieldErrors& errors)>;
+  Fields& Shorthand(ShorthandFn parse, nlohmann::json string_schema) {
+    shorthand_ = std::move(parse);
+    string_schema_ = std::move(string_schema);
+    return *this;
+  }
+
+  // A cross-field check, run after a read of the block that found no error in its fields; it reports
+  // at `prefix`-based paths.
+  using CheckFn = std::function<void(const S& value, const std::string& prefix, FieldErrors& errors)>;
+  Fields& Check(CheckFn check) {
+    checks_.push_back(std::move(check));
+    return *this;
+  }
+
   // Reads the JSON object `j` (at dotted path `prefix`) into a copy of `defaults`: every present field is
   // checked and set, absent ones keep their default, unknown keys and a non-object are refused. Every
   // problem goes to `errors`; the returned value is meaningful only when none was added.
   S Read(const nlohmann::json& j, const std::string& prefix, FieldErrors& errors, S defaults = S{}) const {
+    if (shorthand_ && j.is_string()) return shorthand_(j.get<std::string>(), prefix, errors);
     if (!j.is_object()) {
-      errors.Add(prefix, "must be an object");
+      errors.Add(prefix, shorthand_ ? "must be an object or a string" : "must be an object");
       return defaults;
     }
+    const size_t before = errors.size() + errors.dropped();
     for (const Field& f : fields_) {
       const auto it = j.find(f.name);
       if (it == j.end()) {
         if (f.required) errors.Add(FieldPath(prefix, f.name), "is required");
         continue;
       }
+      if (f.nullable && it->is_null()) {
+        f.reset(defaults);
+        continue;
+      }
       f.read(*it, FieldPath(prefix, f.name), defaults, errors);
     }
     for (const auto& [key, _] : j.items()) {
       if (!Has(key)) errors.Add(FieldPath(prefix, key), "is not a known field; known: " + Join(Names()));
+    }
+    if (errors.size() + errors.dropped() == before) {
+      for (const CheckFn& check : checks_) check(defaults, prefix, errors);
     }
     return defaults;
   }
@@ -302,8 +471,9 @@ class Fields {
       if (f.required) required.push_back(f.name);
     }
     nlohmann::json schema = {{"type", "object"}, {"additionalProperties", false}, {"properties", properties}};
-    if (!description_.empty()) schema["description"] = description_;
     if (!required.empty()) schema["required"] = required;
+    if (shorthand_) schema = {{"oneOf", {std::move(schema), string_schema_}}};
+    if (!description_.empty()) schema["description"] = description_;
     return schema;
   }
 
@@ -344,19 +514,40 @@ class Fields {
     }
     const double x = v.get<double>();
     if (!std::isfinite(x) || x < min || x > max) {
-      e.Add(path, "must be in [" + ShortestNumber(min) + ", " + ShortestNumber(max) + "], got " + v.dump());
+      const std::string range = NumberRange(min, max);
+      e.Add(path, "must be " +
+                      (range.empty()     ? "finite"
+                       : range[0] == '[' ? "in " + range
+                                         : range) +
+                      ", got " + v.dump());
       return std::nullopt;
     }
     return x;
   }
   static std::optional<int64_t> ReadInteger(const nlohmann::json& v, const std::string& path, int64_t min,
                                             int64_t max, FieldErrors& e) {
-    if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(INT64_MAX))) {
+    return ReadIntegral<int64_t>(v, path, min, max, e);
+  }
+  // A JSON integer in [min, max] as T (int64_t or uint64_t); integers outside T's range are out of range.
+  template <class T>
+  static std::optional<T> ReadIntegral(const nlohmann::json& v, const std::string& path, T min, T max,
+                                       FieldErrors& e) {
+    if (!v.is_number_integer()) {
       e.Add(path, "must be an integer");
       return std::nullopt;
     }
-    const int64_t x = v.get<int64_t>();
-    if (x < min || x > max) {
+    bool in_range;
+    T x{};
+    if (v.is_number_unsigned()) {
+      const uint64_t u = v.get<uint64_t>();
+      in_range = std::in_range<T>(u) && static_cast<T>(u) >= min && static_cast<T>(u) <= max;
+      x = static_cast<T>(u);
+    } else {
+      const int64_t i = v.get<int64_t>();
+      in_range = std::in_range<T>(i) && static_cast<T>(i) >= min && static_cast<T>(i) <= max;
+      x = static_cast<T>(i);
+    }
+    if (!in_range) {
       e.Add(path, "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + v.dump());
       return std::nullopt;
     }
@@ -364,14 +555,77 @@ class Fields {
   }
 
  private:
+  template <class>
+  friend class Fields;
+
   struct Field {
     std::string name, type, unit, range, doc;
     bool required = false;
+    bool nullable = false;
     nlohmann::json schema;
     ReadFn read;
     WriteFn write;
+    std::function<void(S&)> reset;  // sets the empty value (null reads as it), if the field has one
     std::function<std::vector<FieldDoc>(const std::string&)> nested;
   };
+
+  // "[min, max]", with an unbounded side (the largest finite double) left out; "" when both are.
+  static std::string NumberRange(double min, double max) {
+    constexpr double kBig = std::numeric_limits<double>::max();
+    if (min <= -kBig && max >= kBig) return "";
+    if (min <= -kBig) return "at most " + ShortestNumber(max);
+    if (max >= kBig) return "at least " + ShortestNumber(min);
+    return "[" + ShortestNumber(min) + ", " + ShortestNumber(max) + "]";
+  }
+  static nlohmann::json NumberSchema(double min, double max) {
+    constexpr double kBig = std::numeric_limits<double>::max();
+    nlohmann::json schema = {{"type", "number"}};
+    if (min > -kBig) schema["minimum"] = min;
+    if (max < kBig) schema["maximum"] = max;
+    return schema;
+  }
+  // "24 items", "1 to 1000 items", "any number of items" (max_items = kUnbounded).
+  static std::string ItemCount(size_t min_items, size_t max_items) {
+    if (max_items == kUnbounded)
+      return min_items == 0 ? "any number of" : "at least " + std::to_string(min_items);
+    if (min_items == max_items) return std::to_string(min_items);
+    return std::to_string(min_items) + " to " + std::to_string(max_items);
+  }
+  static std::string ItemsRange(size_t min_items, size_t max_items) {
+    return ItemCount(min_items, max_items) + " items";
+  }
+  static nlohmann::json ArraySchema(nlohmann::json items, size_t min_items, size_t max_items) {
+    nlohmann::json schema = {{"type", "array"}, {"items", std::move(items)}, {"minItems", min_items}};
+    if (max_items != kUnbounded) schema["maxItems"] = max_items;
+    return schema;
+  }
+  // The schema that also admits null.
+  static nlohmann::json Nullable(nlohmann::json schema) {
+    if (schema.contains("type") && schema["type"].is_string()) {
+      schema["type"] = {schema["type"], "null"};
+      return schema;
+    }
+    return {{"oneOf", {std::move(schema), {{"type", "null"}}}}};
+  }
+  // Reads an array of [min_items, max_items] elements with `element` (nullopt after reporting at
+  // "path[i]") into `out`; `what` names the elements in the size message.
+  template <class M, class Element>
+  static void ReadArray(const nlohmann::json& v, const std::string& path, size_t min_items, size_t max_items,
+                        const char* what, FieldErrors& e, std::vector<M>& out, Element element) {
+    if (!v.is_array() || v.size() < min_items || v.size() > max_items) {
+      return e.Add(path, "must be an array of " + ItemCount(min_items, max_items) + " " + what);
+    }
+    std::vector<M> items;
+    bool ok = true;
+    for (size_t i = 0; i < v.size(); ++i) {
+      if (auto x = element(v[i], path + "[" + std::to_string(i) + "]")) {
+        items.push_back(std::move(*x));
+      } else {
+        ok = false;
+      }
+    }
+    if (ok) out = std::move(items);
+  }
 
   static Field Base(const char* name, const char* type, const char* unit, const char* doc) {
     Field f;
@@ -399,6 +653,9 @@ class Fields {
 
   std::string description_;
   std::vector<Field> fields_;
+  ShorthandFn shorthand_;
+  nlohmann::json string_schema_;
+  std::vector<CheckFn> checks_;
 };
 
 // A markdown reference table of `rows` (| field | type | unit | range | default | description |), the

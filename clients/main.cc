@@ -409,6 +409,29 @@ int RunWait(server::ApiClient& client, const ClientFlags& flags, const std::stri
   }
 }
 
+// `tensegrity spec [BLOCK]`: the field reference of the spec files, from the declarations the daemon
+// validates with; --markdown prints the tables of docs/jobs.md.
+int RunSpec(const std::string& block, bool markdown) {
+  const std::vector<server::SpecBlock> blocks = server::JobSpecBlocks();
+  std::string names;
+  bool found = false;
+  for (const server::SpecBlock& b : blocks) {
+    names += (names.empty() ? "" : ", ") + b.name;
+    if (!block.empty() && b.name != block) continue;
+    found = true;
+    if (markdown) {
+      std::cout << base::MarkdownTable(b.rows);
+    } else {
+      std::cout << b.name << ": " << b.description << "\n" << base::TextTable(b.rows) << "\n";
+    }
+  }
+  if (!found) throw UsageError{"spec: unknown block '" + block + "'; known: " + names};
+  if (!markdown && block.empty()) {
+    std::cout << "algorithm, budget: optim's blocks; see docs/jobs.md.\n";
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -440,6 +463,14 @@ int main(int argc, char** argv) {
   optimize->add_option("--spec", spec_path, "job spec JSON file")->required();
   optimize->add_option("--threads", threads, "evaluation threads (0: all cores)")->check(CLI::Range(0, 4096));
   optimize->add_flag("--quiet", quiet, "no progress bar");
+
+  std::string spec_block;
+  bool spec_markdown = false;
+  CLI::App* spec = app.add_subcommand(
+      "spec", "print the field reference of job spec files: every field's type, unit, range, default");
+  spec->add_option("block", spec_block,
+                   "one block: job, condition, obstacles, episode, robot, evaluate, policy (default: all)");
+  spec->add_flag("--markdown", spec_markdown, "markdown tables (as in docs/jobs.md)")->group("");
 
   CLI::App* bench = app.add_subcommand("bench", "run the benchmarks (bench --help lists their flags)");
   bench->allow_extras();
@@ -479,6 +510,7 @@ int main(int argc, char** argv) {
   trajectory_token->needs(trajectory_remote);
   CLI::App* submit = add_client("submit", "submit a job spec", "");
   submit->add_option("--spec", spec_path, "job spec JSON file")->required();
+  submit->footer("The fields of a job spec, with their ranges and defaults: tensegrity spec [BLOCK].");
   CLI::App* status = add_client("status", "show a job", "job id");
   CLI::App* wait = add_client("wait", "wait for a job to end, with a progress bar", "job id");
   wait->add_flag("--quiet", quiet, "no progress bar");
@@ -536,6 +568,7 @@ int main(int argc, char** argv) {
       return RunTrajectory(trajectory_flags);
     }
     if (*optimize) return RunOptimize(spec_path, threads, quiet);
+    if (*spec) return RunSpec(spec_block, spec_markdown);
     if (*bench) {
 #ifdef TENSEGRITY_HAVE_BENCH
       std::vector<std::string> rest = bench->remaining();

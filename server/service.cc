@@ -342,95 +342,14 @@ Expected<nlohmann::json> Service::GetPolicy(const std::string& id_text) {
 }
 
 Expected<nlohmann::json> Service::ImportPolicy(const nlohmann::json& body) {
-  if (!body.is_object()) return InvalidField("body", "must be a JSON object");
-  std::vector<FieldError> errors;
+  auto parsed = ParsePolicyImport(body);
+  if (!parsed) return parsed.error();
   store::NewPolicy policy;
-
-  // Informational keys of an exported policy are accepted: the record's own fields are ignored, and how
-  // a job's best came about (kInformational) is kept as given when well-formed; anything else unknown is
-  // named.
-  static constexpr const char* kInformational[] = {"evaluation_seed", "reevaluation", "reduced_genome"};
-  for (const auto& [key, value] : body.items()) {
-    static constexpr const char* kKnown[] = {"cables",  "genome",     "robot",      "condition",
-                                             "episode", "fitness_m",  "generation", "id",
-                                             "job_id",  "created_at", "updated_at", "name"};
-    bool known = false;
-    for (const char* k : kKnown) known = known || key == k;
-    for (const char* k : kInformational) known = known || key == k;
-    if (!known) errors.push_back({key, "unknown field"});
-  }
-  if (body.contains("evaluation_seed") && !body.at("evaluation_seed").is_number_unsigned()) {
-    errors.push_back({"evaluation_seed", "must be an unsigned 64-bit integer"});
-  }
-  if (body.contains("reevaluation") && !body.at("reevaluation").is_object()) {
-    errors.push_back({"reevaluation", "must be an object"});
-  }
-  if (body.contains("reduced_genome") && !body.at("reduced_genome").is_array()) {
-    errors.push_back({"reduced_genome", "must be an array"});
-  }
-
-  sim::RobotSpec robot;
-  if (body.contains("robot") && !body.at("robot").is_null()) {
-    auto parsed = sim::RobotFromJson(body.at("robot"), "robot");
-    if (!parsed) {
-      errors.push_back({parsed.error().field, parsed.error().message});
-    } else {
-      robot = *parsed;
-      policy.robot = sim::ToJson(robot);
-    }
-  }
-  if (body.contains("condition") && !body.at("condition").is_null()) {
-    auto parsed = sim::ConditionFromJson(body.at("condition"), "condition");
-    if (!parsed) {
-      errors.push_back({parsed.error().field, parsed.error().message});
-    } else {
-      policy.condition = sim::ToJson(*parsed);
-    }
-  }
-  if (body.contains("episode") && !body.at("episode").is_null()) {
-    auto parsed = sim::EpisodeFromJson(body.at("episode"), "episode");
-    if (!parsed) {
-      errors.push_back({parsed.error().field, parsed.error().message});
-    } else {
-      policy.episode = sim::ToJson(*parsed);
-    }
-  }
-  if (body.contains("fitness_m") && !body.at("fitness_m").is_null()) {
-    if (!body.at("fitness_m").is_number()) {
-      errors.push_back({"fitness_m", "must be a number"});
-    } else {
-      policy.fitness_m = body.at("fitness_m").get<double>();
-    }
-  }
-  nlohmann::json signals = nlohmann::json::object();
-  if (body.contains("cables")) signals["cables"] = body.at("cables");
-  if (body.contains("genome")) signals["genome"] = body.at("genome");
-  if (signals.empty()) {
-    errors.push_back({"cables", "a policy needs \"cables\" or \"genome\""});
-  } else {
-    auto typed = sim::PolicyFromJson(signals, robot);
-    if (!typed) {
-      errors.push_back({typed.error().field.empty() ? "cables" : typed.error().field, typed.error().message});
-    } else {
-      policy.policy = sim::ToJson(*typed, robot);
-      // A given genome is kept exactly (the derived one may be an ulp off). A genome derived from given
-      // cables is kept only when it gives back exactly those cables: evaluation prefers the genome, and
-      // an ulp off (or a policy outside the genome's box, as hand-coded ones may be) would make the
-      // imported policy evaluate differently from the one exported.
-      if (signals.contains("genome")) {
-        policy.policy["genome"] = signals.at("genome");
-      } else {
-        auto derived = sim::PolicyFromJson({{"genome", policy.policy.at("genome")}}, robot);
-        if (!derived || sim::ToJson(*derived, robot).at("cables") != policy.policy.at("cables")) {
-          policy.policy.erase("genome");
-        }
-      }
-      for (const char* key : kInformational) {
-        if (body.contains(key)) policy.policy[key] = body.at(key);
-      }
-    }
-  }
-  if (!errors.empty()) return Unprocessable(std::move(errors));
+  policy.policy = std::move(parsed->policy);
+  policy.fitness_m = parsed->fitness_m;
+  policy.robot = std::move(parsed->robot);
+  policy.condition = std::move(parsed->condition);
+  policy.episode = std::move(parsed->episode);
 
   auto stored = store_.ImportPolicy(policy);
   if (!stored) return FromStoreError(stored.error(), "policy");

@@ -2,8 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <set>
-#include <unordered_set>
+#include <limits>
 #include <utility>
 
 #include "server/job.h"
@@ -13,29 +12,14 @@ namespace server {
 
 namespace {
 
-// The field errors of one request, at most one per field, in the order found. The set makes each
-// addition O(1): a linear scan made 95,000 unknown keys cost 12.6 s. Thread safety: none.
-class FieldErrors {
- public:
-  // Adds an error unless one for the same field is already there.
-  void Add(std::string field, std::string message) {
-    if (!fields_.insert(field).second) return;
-    list_.push_back({std::move(field), std::move(message)});
-  }
-  bool empty() const { return list_.empty(); }
-  std::vector<FieldError> Take() { return std::move(list_); }
-
- private:
-  std::vector<FieldError> list_;
-  std::unordered_set<std::string> fields_;
-};
-
-// Parses one block with `parse` (a function json -> Result with .error().field/.message). When the whole
-// block fails and it is an object, each key is parsed on its own (on top of `base`, e.g. the algorithm
-// name) so that every bad key is named, not only the first; cross-field errors come from the whole parse.
+// Parses one optim block with `parse` (a function json -> Result with .error().field/.message). When the
+// whole block fails and it is an object, each key is parsed on its own (on top of `base`, e.g. the
+// algorithm name) so that every bad key is named, not only the first; cross-field errors come from the
+// whole parse.
 template <class Parse>
-auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse parse, FieldErrors& errors,
-                const nlohmann::json& base = nlohmann::json::object()) -> decltype(parse(block)) {
+auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse parse,
+                base::FieldErrors& errors, const nlohmann::json& base = nlohmann::json::object())
+    -> decltype(parse(block)) {
   auto whole = parse(block);
   if (whole) return whole;
   if (block.is_object()) {
@@ -50,6 +34,16 @@ auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse pa
   }
   errors.Add(whole.error().field.empty() ? prefix : whole.error().field, whole.error().message);
   return whole;
+}
+
+// Every error of a request is kept (the problem document caps the list it shows).
+constexpr size_t kAllErrors = std::numeric_limits<size_t>::max();
+
+// True when some error in `errors` is on `block` or below it.
+bool HasErrorIn(const base::FieldErrors& errors, const std::string& block) {
+  return std::ranges::any_of(errors.list(), [&](const base::FieldError& e) {
+    return e.field == block || e.field.starts_with(block + ".") || e.field.starts_with(block + "[");
+  });
 }
 
 // A step count for messages ("4e+08" would hide the scale less well than "400000000").
@@ -94,99 +88,191 @@ std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, const n
                                   StepsText(steps)};
 }
 
-nlohmann::json ToJson(const JobSpec& spec) {
-  return {{"name", spec.name},
-          {"algorithm", spec.algorithm},
-          {"budget", spec.budget},
-          {"robot", sim::ToJson(spec.robot)},
-          {"condition", sim::ToJson(spec.condition)},
-          {"episode", sim::ToJson(spec.episode)},
-          {"seed", spec.seed}};
+ApiError Unprocessable(const base::FieldErrors& errors) {
+  std::vector<FieldError> list;
+  for (const base::FieldError& e : errors.list()) list.push_back({e.field, e.message});
+  return Unprocessable(std::move(list));
 }
 
+namespace {
+
+// The top level of a job spec. The optimiser blocks are optim's: read (and normalised) by optim's
+// parsers, their schemas are optim's to declare.
+const base::Fields<JobSpec>& JobSpecFields() {
+  static const auto* fields =
+      &(*new base::Fields<JobSpec>("An optimisation job (DESIGN.md §12): POST /v1/jobs, tensegrity submit."))
+           .String("name", &JobSpec::name, kMaxJobNameLength, "a label for people")
+           .Unsigned("seed", &JobSpec::seed, UINT64_MAX, "", "the seed of the whole run")
+           .Custom(
+               "algorithm", "object", "", {{"type", "object"}},  // the algorithm registry's schema goes here
+               [](const nlohmann::json& v, const std::string& path, JobSpec& out, base::FieldErrors& errors) {
+                 nlohmann::json base = nlohmann::json::object();
+                 if (v.is_object() && v.contains("name")) base["name"] = v.at("name");
+                 auto normalised = ParseBlock(v, path, NormaliseAlgorithm, errors, base);
+                 if (normalised) out.algorithm = *normalised;
+               },
+               [](const JobSpec& spec) { return spec.algorithm; }, "",
+               "the optimiser: {\"name\": ...} and its settings, every default filled in")
+           .Required()
+           .Custom(
+               "budget", "object", "", {{"type", {"object", "null"}}},
+               [](const nlohmann::json& v, const std::string& path, JobSpec& out, base::FieldErrors& errors) {
+                 auto normalised = ParseBlock(v, path, NormaliseBudget, errors);
+                 if (normalised) out.budget = *normalised;
+               },
+               [](const JobSpec& spec) { return spec.budget; }, "",
+               "when the run stops: \"generations\" and/or \"evaluations\"")
+           .Object("robot", &JobSpec::robot, sim::RobotFields(), "the robot and its world")
+           .Object("condition", &JobSpec::condition, sim::ConditionFields(),
+                   "the test condition, or a shorthand string")
+           .Nullable()
+           .Object("episode", &JobSpec::episode, sim::EpisodeFields(), "episode timing")
+           .Nullable();
+  return *fields;
+}
+
+// A job spec with every default: the budget as optim normalises an empty block.
+JobSpec DefaultJobSpec() {
+  JobSpec spec;
+  if (auto budget = NormaliseBudget(nlohmann::json::object())) spec.budget = *budget;
+  return spec;
+}
+
+// The body of an evaluation request.
+struct EvaluationRequest {
+  sim::Condition condition;
+  sim::Episode episode;
+  std::vector<uint64_t> seeds = {0};
+};
+
+const base::Fields<EvaluationRequest>& EvaluationRequestFields() {
+  static const auto* fields =
+      &(*new base::Fields<EvaluationRequest>(
+            "An evaluation of a stored policy: POST /v1/policies/{id}/evaluate. The condition and episode "
+            "default to the policy's own."))
+           .Object("condition", &EvaluationRequest::condition, sim::ConditionFields(),
+                   "the test condition, or a shorthand string")
+           .Nullable()
+           .Object("episode", &EvaluationRequest::episode, sim::EpisodeFields(), "episode timing")
+           .Nullable()
+           .IntegerArray("seeds", &EvaluationRequest::seeds, 0, UINT64_MAX, 1, kMaxEvaluationSeeds, "",
+                         "one episode per seed");
+  return *fields;
+}
+
+// The body of a policy import, as read (the signals are checked on the robot afterwards).
+struct PolicyImportBody {
+  sim::PolicySignals signals;
+  std::optional<sim::RobotSpec> robot;
+  std::optional<sim::Condition> condition;
+  std::optional<sim::Episode> episode;
+  std::optional<double> fitness_m;
+  nlohmann::json informational = nlohmann::json::object();  // the informational keys, as given
+};
+
+using ImportFields = base::Fields<PolicyImportBody>;
+
+// An informational key of an exported policy, kept as given when `valid`.
+ImportFields::ReadFn Informational(const char* key, bool (*valid)(const nlohmann::json&),
+                                   const char* message) {
+  return [key, valid, message](const nlohmann::json& v, const std::string& path, PolicyImportBody& out,
+                               base::FieldErrors& errors) {
+    if (!valid(v)) return errors.Add(path, message);
+    out.informational[key] = v;
+  };
+}
+
+const ImportFields& PolicyImportFields() {
+  constexpr double kAny = std::numeric_limits<double>::max();
+  const auto ignore = [](const nlohmann::json&, const std::string&, PolicyImportBody&, base::FieldErrors&) {};
+  const auto none = [](const PolicyImportBody&) { return nlohmann::json(nullptr); };
+  static const auto* fields = [&] {
+    auto* f = new ImportFields(
+        "A policy to store (POST /v1/policies, tensegrity eval --policy): its signals, optionally with the "
+        "robot, condition and episode it was found for.");
+    f->Embed(&PolicyImportBody::signals, sim::PolicySignalsFields())
+        .OptionalObject("robot", &PolicyImportBody::robot, sim::RobotFields(),
+                        "the robot the policy drives; null: the default robot")
+        .OptionalObject("condition", &PolicyImportBody::condition, sim::ConditionFields(),
+                        "the condition it was found for")
+        .OptionalObject("episode", &PolicyImportBody::episode, sim::EpisodeFields(),
+                        "the episode it was found for")
+        .OptionalNumber("fitness_m", &PolicyImportBody::fitness_m, -kAny, kAny, "m", "its fitness");
+    f->Custom("evaluation_seed", "integer", "[0, 18446744073709551615]",
+              {{"type", "integer"}, {"minimum", 0}, {"maximum", UINT64_MAX}},
+              Informational(
+                  "evaluation_seed", [](const nlohmann::json& v) { return v.is_number_unsigned(); },
+                  "must be an unsigned 64-bit integer"),
+              none, "", "informational: the seed of the evaluation that scored it")
+        .Custom(
+            "reevaluation", "object", "", {{"type", "object"}},
+            Informational(
+                "reevaluation", [](const nlohmann::json& v) { return v.is_object(); }, "must be an object"),
+            none, "", "informational: its re-evaluation on fresh seeds")
+        .Custom(
+            "reduced_genome", "array", "", {{"type", "array"}},
+            Informational(
+                "reduced_genome", [](const nlohmann::json& v) { return v.is_array(); }, "must be an array"),
+            none, "", "informational: the genome of a reduced controller (hand-coded)");
+    for (const char* key : {"id", "job_id", "generation", "name", "created_at", "updated_at"}) {
+      f->Custom(key, "any", "", nlohmann::json::object(), ignore, none, "",
+                "ignored (a field of an exported policy record)");
+    }
+    return f;
+  }();
+  return *fields;
+}
+
+}  // namespace
+
+nlohmann::json ToJson(const JobSpec& spec) { return JobSpecFields().Write(spec); }
+
 Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
-  if (!spec.is_object()) return InvalidField("spec", "must be a JSON object");
-  FieldErrors errors;
-  JobSpec parsed;
-
-  // Unknown keys first, so that a typo ("budjet") is named rather than silently defaulted.
-  static constexpr const char* kKeys[] = {"name",   "algorithm", "condition", "episode",
-                                          "budget", "robot",     "seed"};
-  for (const auto& [key, value] : spec.items()) {
-    bool known = false;
-    for (const char* k : kKeys) known = known || key == k;
-    if (!known) errors.Add(key, "unknown field");
+  if (!spec.is_object()) return InvalidField("spec", "must be an object");
+  base::FieldErrors errors(kAllErrors);
+  JobSpec parsed = JobSpecFields().Read(spec, "", errors, DefaultJobSpec());
+  // The physics steps of one episode and of the whole job (for blocks that read without error).
+  if (!HasErrorIn(errors, "episode")) {
+    if (auto error = CheckEpisodeSteps(parsed.episode, "episode")) errors.Add(error->field, error->message);
   }
-
-  // name: a string of bounded length.
-  if (spec.contains("name")) {
-    const auto& name = spec.at("name");
-    if (!name.is_string()) {
-      errors.Add("name", "must be a string");
-    } else if (name.get<std::string>().size() > kMaxJobNameLength) {
-      errors.Add("name", "must be at most " + std::to_string(kMaxJobNameLength) + " bytes");
-    } else {
-      parsed.name = name.get<std::string>();
-    }
-  }
-
-  // seed: a non-negative integer (not 1.5, not "1", not -1).
-  if (spec.contains("seed")) {
-    const auto& seed = spec.at("seed");
-    if (seed.is_number_unsigned() || (seed.is_number_integer() && seed.get<int64_t>() >= 0)) {
-      parsed.seed = seed.get<uint64_t>();
-    } else {
-      errors.Add("seed", "must be a non-negative integer");
-    }
-  }
-
-  // The sim blocks, each with its defaults.
-  if (spec.contains("robot")) {
-    auto robot = ParseBlock(
-        spec.at("robot"), "robot", [](const nlohmann::json& j) { return sim::RobotFromJson(j, "robot"); },
-        errors);
-    if (robot) parsed.robot = *robot;
-  }
-  if (spec.contains("condition")) {
-    auto condition = ParseBlock(
-        spec.at("condition"), "condition",
-        [](const nlohmann::json& j) { return sim::ConditionFromJson(j, "condition"); }, errors);
-    if (condition) parsed.condition = *condition;
-  }
-  if (spec.contains("episode")) {
-    auto episode = ParseBlock(
-        spec.at("episode"), "episode",
-        [](const nlohmann::json& j) { return sim::EpisodeFromJson(j, "episode"); }, errors);
-    if (episode) parsed.episode = *episode;
-  }
-
-  // The optimiser blocks (optim's validation, defaults filled).
-  if (!spec.contains("algorithm")) {
-    errors.Add("algorithm", "is required (an object with a \"name\")");
-  } else {
-    const auto& algorithm = spec.at("algorithm");
-    nlohmann::json base = nlohmann::json::object();
-    if (algorithm.is_object() && algorithm.contains("name")) base["name"] = algorithm.at("name");
-    auto normalised = ParseBlock(algorithm, "algorithm", NormaliseAlgorithm, errors, base);
-    if (normalised) parsed.algorithm = *normalised;
-  }
-  auto budget = ParseBlock(spec.value("budget", nlohmann::json::object()), "budget", NormaliseBudget, errors);
-  if (budget) parsed.budget = *budget;
-
-  // The physics steps of one episode and of the whole job.
-  if (auto error = CheckEpisodeSteps(parsed.episode, "episode"))
-    errors.Add(error->field, error->message);
-  if (parsed.algorithm.is_object() && parsed.budget.is_object()) {
+  if (parsed.algorithm.is_object() && !HasErrorIn(errors, "budget") && !HasErrorIn(errors, "episode")) {
     if (auto error = CheckJobSteps(parsed.algorithm, parsed.budget, parsed.episode)) {
       errors.Add(error->field, error->message);
     }
   }
-
-  if (!errors.empty()) return Unprocessable(errors.Take());
+  if (!errors.empty()) return Unprocessable(errors);
   return parsed;
 }
 
 Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) { return ParseJobSpec(stored); }
+
+nlohmann::json JobSpecSchema() { return JobSpecFields().Schema(DefaultJobSpec()); }
+nlohmann::json EvaluationRequestSchema() { return EvaluationRequestFields().Schema(); }
+nlohmann::json PolicyImportSchema() { return PolicyImportFields().Schema(); }
+
+std::vector<SpecBlock> JobSpecBlocks() {
+  const std::vector<base::FieldDoc> job = JobSpecFields().Docs(DefaultJobSpec());
+  // The rows of `all` below `prefix` (without those below `except`), or the top level when prefix is "".
+  const auto rows = [](const std::vector<base::FieldDoc>& all, const std::string& prefix,
+                       const std::string& except = "") {
+    std::vector<base::FieldDoc> out;
+    for (const base::FieldDoc& row : all) {
+      const bool in = prefix.empty() ? row.name.find_first_of(".[") == std::string::npos
+                                     : row.name.starts_with(prefix + ".");
+      if (in && (except.empty() || !row.name.starts_with(except + "."))) out.push_back(row);
+    }
+    return out;
+  };
+  return {
+      {"job", JobSpecFields().description(), rows(job, "")},
+      {"condition", sim::ConditionFields().description(), rows(job, "condition", "condition.obstacles")},
+      {"obstacles", sim::ObstaclesFields().description(), rows(job, "condition.obstacles")},
+      {"episode", sim::EpisodeFields().description(), rows(job, "episode")},
+      {"robot", sim::RobotFields().description(), rows(job, "robot")},
+      {"evaluate", EvaluationRequestFields().description(), rows(EvaluationRequestFields().Docs(), "")},
+      {"policy", PolicyImportFields().description(), PolicyImportFields().Docs()},
+  };
+}
 
 nlohmann::json ToJson(const EvaluationSpec& spec) {
   return {{"policy_id", spec.policy_id},          {"policy", spec.policy},
@@ -196,13 +282,10 @@ nlohmann::json ToJson(const EvaluationSpec& spec) {
 
 Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
                                                 const nlohmann::json& body) {
-  if (!body.is_object()) return InvalidField("body", "must be a JSON object");
-  FieldErrors errors;
+  if (!body.is_object()) return InvalidField("body", "must be an object");
+  base::FieldErrors errors(kAllErrors);
   EvaluationSpec spec;
   spec.policy_id = policy_id;
-  for (const auto& [key, value] : body.items()) {
-    if (key != "condition" && key != "episode" && key != "seeds") errors.Add(key, "unknown field");
-  }
 
   // The policy's robot, then the request's condition and episode over the policy's own.
   if (policy.contains("robot") && policy.at("robot").is_object()) {
@@ -210,53 +293,64 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, co
     if (!robot) return Internal();
     spec.robot = *robot;
   }
-  nlohmann::json condition = body.contains("condition") ? body.at("condition")
-                             : policy.contains("condition") && !policy.at("condition").is_null()
-                                 ? policy.at("condition")
-                                 : nlohmann::json::object();
-  auto parsed_condition = ParseBlock(
-      condition, "condition", [](const nlohmann::json& j) { return sim::ConditionFromJson(j, "condition"); },
-      errors);
-  if (parsed_condition) spec.condition = *parsed_condition;
-  nlohmann::json episode = body.contains("episode") ? body.at("episode")
-                           : policy.contains("episode") && !policy.at("episode").is_null()
-                               ? policy.at("episode")
-                               : nlohmann::json::object();
-  auto parsed_episode = ParseBlock(
-      episode, "episode", [](const nlohmann::json& j) { return sim::EpisodeFromJson(j, "episode"); }, errors);
-  if (parsed_episode) spec.episode = *parsed_episode;
-  if (auto error = CheckEpisodeSteps(spec.episode, "episode")) errors.Add(error->field, error->message);
-
-  // seeds: non-negative integers, at least one, bounded.
-  if (!body.contains("seeds")) {
-    spec.seeds = {0};
-  } else if (!body.at("seeds").is_array() || body.at("seeds").empty()) {
-    errors.Add("seeds", "must be a non-empty array of non-negative integers");
-  } else if (body.at("seeds").size() > static_cast<size_t>(kMaxEvaluationSeeds)) {
-    errors.Add("seeds", "must hold at most " + std::to_string(kMaxEvaluationSeeds) + " seeds");
-  } else {
-    for (size_t i = 0; i < body.at("seeds").size(); ++i) {
-      const auto& seed = body.at("seeds")[i];
-      if (!seed.is_number_unsigned()) {
-        errors.Add("seeds[" + std::to_string(i) + "]", "must be a non-negative integer");
-      } else {
-        spec.seeds.push_back(seed.get<uint64_t>());
-      }
-    }
+  EvaluationRequest defaults;
+  if (policy.contains("condition") && !policy.at("condition").is_null()) {
+    defaults.condition = sim::ConditionFields().Read(policy.at("condition"), "condition", errors);
+  }
+  if (policy.contains("episode") && !policy.at("episode").is_null()) {
+    defaults.episode = sim::EpisodeFields().Read(policy.at("episode"), "episode", errors);
+  }
+  const EvaluationRequest request = EvaluationRequestFields().Read(body, "", errors, defaults);
+  spec.condition = request.condition;
+  spec.episode = request.episode;
+  spec.seeds = request.seeds;
+  if (!HasErrorIn(errors, "episode")) {
+    if (auto error = CheckEpisodeSteps(spec.episode, "episode")) errors.Add(error->field, error->message);
   }
 
   // The policy body as stored: cables and genome (both present for stored policies).
-  nlohmann::json signals = nlohmann::json::object();
-  if (policy.contains("cables")) signals["cables"] = policy.at("cables");
-  if (policy.contains("genome")) signals["genome"] = policy.at("genome");
-  auto typed = sim::PolicyFromJson(signals, spec.robot);
+  auto typed = sim::PolicyFromJson(policy, spec.robot);
   if (!typed) return Internal();
   spec.policy = sim::ToJson(*typed, spec.robot);
   // The stored genome is the exact one (the derived one may be an ulp off).
-  if (signals.contains("genome")) spec.policy["genome"] = signals.at("genome");
+  if (policy.contains("genome")) spec.policy["genome"] = policy.at("genome");
 
-  if (!errors.empty()) return Unprocessable(errors.Take());
+  if (!errors.empty()) return Unprocessable(errors);
   return spec;
+}
+
+Expected<PolicyImport> ParsePolicyImport(const nlohmann::json& body) {
+  if (!body.is_object()) return InvalidField("body", "must be an object");
+  base::FieldErrors errors(kAllErrors);
+  const PolicyImportBody read = PolicyImportFields().Read(body, "", errors);
+  PolicyImport out;
+  // The signals are checked on the given robot, or on the default one when none is given or it is bad.
+  const sim::RobotSpec robot =
+      HasErrorIn(errors, "robot") ? sim::RobotSpec{} : read.robot.value_or(sim::RobotSpec{});
+  if (read.robot) out.robot = sim::ToJson(*read.robot);
+  if (read.condition) out.condition = sim::ToJson(*read.condition);
+  if (read.episode) out.episode = sim::ToJson(*read.episode);
+  out.fitness_m = read.fitness_m;
+  if (!HasErrorIn(errors, "cables") && !HasErrorIn(errors, "genome")) {
+    if (auto typed = sim::PolicyFromSignals(read.signals, robot, "", errors)) {
+      out.policy = sim::ToJson(*typed, robot);
+      // A given genome is kept exactly (the derived one may be an ulp off). A genome derived from given
+      // cables is kept only when it gives back exactly those cables: evaluation prefers the genome, and
+      // an ulp off (or a policy outside the genome's box, as hand-coded ones may be) would make the
+      // imported policy evaluate differently from the one exported.
+      if (!read.signals.genome.empty()) {
+        out.policy["genome"] = body.at("genome");
+      } else {
+        auto derived = sim::PolicyFromJson({{"genome", out.policy.at("genome")}}, robot);
+        if (!derived || sim::ToJson(*derived, robot).at("cables") != out.policy.at("cables")) {
+          out.policy.erase("genome");
+        }
+      }
+      out.policy.update(read.informational);
+    }
+  }
+  if (!errors.empty()) return Unprocessable(errors);
+  return out;
 }
 
 Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "base/fields.h"
 #include "server/problem.h"
 #include "sim/condition.h"
 #include "sim/robot.h"
@@ -76,6 +77,42 @@ nlohmann::json ToJson(const EvaluationSpec& spec);
 // named. "seeds" defaults to [0]; at most kMaxEvaluationSeeds non-negative integers.
 Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
                                                 const nlohmann::json& body);
+
+// A policy given to POST /v1/policies (an exported one, or one written by hand): its signals on its
+// robot, and what the store keeps of it. The record fields of an exported policy ("id", "job_id",
+// "generation", "name", "created_at", "updated_at") are accepted and ignored; how a job's best came
+// about ("evaluation_seed", "reevaluation", "reduced_genome") is kept as given when well-formed.
+struct PolicyImport {
+  nlohmann::json policy;  // {"cables", "genome"} plus the informational keys given
+  std::optional<double> fitness_m;
+  nlohmann::json robot;      // null when not given
+  nlohmann::json condition;  // null when not given
+  nlohmann::json episode;    // null when not given
+};
+
+// Validates the body of POST /v1/policies, every bad field named (422).
+Expected<PolicyImport> ParsePolicyImport(const nlohmann::json& body);
+
+// The 422 of every error in `errors`.
+ApiError Unprocessable(const base::FieldErrors& errors);
+
+// The JSON Schemas of the request bodies, derived from the same declarations as the parsers (for the
+// OpenAPI document): the job spec (POST /v1/jobs), an evaluation request (POST
+// /v1/policies/{id}/evaluate) and a policy import (POST /v1/policies).
+nlohmann::json JobSpecSchema();
+nlohmann::json EvaluationRequestSchema();
+nlohmann::json PolicyImportSchema();
+
+// The reference of one block of the spec files: its name ("condition"), a sentence, and one row per
+// field with its dotted path ("condition.noise"). JobSpecBlocks() lists "job" (the top level),
+// "condition", "obstacles", "episode", "robot", "evaluate" (an evaluation request) and "policy" (a
+// policy file); `tensegrity spec` prints them and docs/jobs.md holds their markdown tables.
+struct SpecBlock {
+  std::string name;
+  std::string description;
+  std::vector<base::FieldDoc> rows;
+};
+std::vector<SpecBlock> JobSpecBlocks();
 
 // Re-reads a stored spec (written by ToJson above); the store holds only validated specs.
 Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored);

@@ -3,7 +3,6 @@ add_library(tensegrity_sim STATIC
   condition.cc
   policy.cc
   placement.cc
-  json_fields.cc
   world.cc
   evaluate.cc
 )

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <string>
 
-#include "sim/json_fields.h"
 #include "sim/rng.h"
 #include "sim/robot.h"
 
@@ -53,55 +52,10 @@ std::vector<Obstacle> PlaceObstacles(const Obstacles& o, double rod_length_m, co
   return placed;
 }
 
-nlohmann::json ToJson(const Condition& c) {
-  nlohmann::json obstacles = nullptr;
-  if (c.obstacles) {
-    const Obstacles& o = *c.obstacles;
-    obstacles = {{"density_per_100m2", o.density_per_100m2},
-                 {"radius_min_m", o.radius_min_m},
-                 {"radius_max_m", o.radius_max_m},
-                 {"extent_m", o.extent_m ? nlohmann::json(*o.extent_m) : nlohmann::json(nullptr)},
-                 {"layout_seed", o.layout_seed ? nlohmann::json(*o.layout_seed) : nlohmann::json(nullptr)},
-                 {"clearance_m", o.clearance_m}};
-  }
-  return {{"noise", c.noise},
-          {"broken_cables", c.broken_cables},
-          {"obstacles", obstacles},
-          {"max_speed_m_s", c.max_speed_m_s},
-          {"start_jitter_m", c.start_jitter_m}};
-}
-
 namespace {
 
-Result<Obstacles> ObstaclesFromJson(const nlohmann::json& j, const std::string& prefix) {
-  Obstacles o;
-  internal::FieldReader f(j, prefix);
-  // At most 10 obstacles per m^2 (the radii would overlap long before), radii between 1 cm and 100 m.
-  f.Number("density_per_100m2", &o.density_per_100m2, 0.0, 1000.0);
-  f.Number("radius_min_m", &o.radius_min_m, 0.01, 100.0);
-  f.Number("radius_max_m", &o.radius_max_m, 0.01, 100.0);
-  if (const nlohmann::json* e = f.Raw("extent_m"); e && !e->is_null()) {
-    double extent_m = 0;
-    f.Number("extent_m", &extent_m, 1.0, 1e4);
-    o.extent_m = extent_m;
-  }
-  if (const nlohmann::json* s = f.Raw("layout_seed"); s && !s->is_null()) {
-    long long seed = 0;
-    f.Integer("layout_seed", &seed, 0, (1LL << 62));
-    o.layout_seed = static_cast<uint64_t>(seed);
-  }
-  f.Number("clearance_m", &o.clearance_m, 0.0, 1e4);
-  if (!f.failed() && o.radius_min_m > o.radius_max_m) f.Fail("radius_max_m", "must be at least radius_min_m");
-  if (auto error = f.Finish()) return *error;
-  // Bound the number of bodies of one world (each is a static sphere in the broadphase).
-  if (o.extent_m && ObstacleCount(o, *o.extent_m) > kMaxObstacles) {
-    return InvalidField(prefix + ".density_per_100m2",
-                        "with extent_m gives more than " + std::to_string(kMaxObstacles) + " obstacles");
-  }
-  return o;
-}
-
-Result<Condition> FromShorthand(const std::string& s, const std::string& prefix) {
+// The shorthands of a condition: "nominal", "obstacles", "noise:X", "broken:I[,J...]".
+Condition FromShorthand(const std::string& s, const std::string& prefix, base::FieldErrors& errors) {
   Condition c;
   const auto number_after = [&](size_t pos, double* out) {
     try {
@@ -119,7 +73,7 @@ Result<Condition> FromShorthand(const std::string& s, const std::string& prefix)
   }
   if (s.rfind("noise:", 0) == 0) {
     if (!number_after(6, &c.noise) || c.noise < 0 || c.noise > 10) {
-      return InvalidField(prefix, "\"noise:X\" needs X in [0, 10], got \"" + s + "\"");
+      errors.Add(prefix, "\"noise:X\" needs X in [0, 10], got \"" + s + "\"");
     }
     return c;
   }
@@ -130,67 +84,103 @@ Result<Condition> FromShorthand(const std::string& s, const std::string& prefix)
       const std::string item = s.substr(pos, comma - pos);
       if (item.empty() || item.size() > 2 || item.find_first_not_of("0123456789") != std::string::npos ||
           std::stoi(item) >= kNumCables) {
-        return InvalidField(prefix, "\"broken:I[,J...]\" needs cable indices in [0, 23], got \"" + s + "\"");
+        errors.Add(prefix, "\"broken:I[,J...]\" needs cable indices in [0, 23], got \"" + s + "\"");
+        return c;
       }
       c.broken_cables.push_back(std::stoi(item));
       pos = comma + 1;
     }
     return c;
   }
-  return InvalidField(prefix, "unknown condition \"" + s +
-                                  "\"; use an object or one of \"nominal\", \"noise:X\", \"broken:I\", "
-                                  "\"obstacles\"");
+  errors.Add(prefix, "unknown condition \"" + s +
+                         "\"; use an object or one of \"nominal\", \"noise:X\", \"broken:I\", \"obstacles\"");
+  return c;
 }
 
 }  // namespace
 
-Result<Condition> ConditionFromJson(const nlohmann::json& j, const std::string& prefix) {
-  if (j.is_string()) return FromShorthand(j.get<std::string>(), prefix);
-  if (j.is_null()) return Condition{};
-  Condition c;
-  internal::FieldReader f(j, prefix);
-  f.Number("noise", &c.noise, 0.0, 10.0);
-  f.Number("max_speed_m_s", &c.max_speed_m_s, 1e-3, 1000.0);
-  f.Number("start_jitter_m", &c.start_jitter_m, 0.0, 5.0);
-  if (const nlohmann::json* b = f.Raw("broken_cables")) {
-    if (!b->is_array()) {
-      f.Fail("broken_cables", "must be an array of cable indices");
-    } else {
-      for (size_t i = 0; i < b->size(); ++i) {
-        const nlohmann::json& v = (*b)[i];
-        if (!v.is_number_integer() || v.get<long long>() < 0 || v.get<long long>() >= kNumCables) {
-          f.Fail("broken_cables[" + std::to_string(i) + "]", "must be a cable index in [0, 23]");
-          break;
-        }
-        c.broken_cables.push_back(v.get<int>());
-      }
-    }
-  }
-  if (const nlohmann::json* o = f.Raw("obstacles"); o && !o->is_null()) {
-    Result<Obstacles> obstacles = o->is_string() && o->get<std::string>() == "default"
-                                      ? Result<Obstacles>(Obstacles{})
-                                      : ObstaclesFromJson(*o, f.Path("obstacles"));
-    if (!obstacles) return obstacles.error();
-    c.obstacles = *obstacles;
-  }
-  if (auto error = f.Finish()) return *error;
-  return c;
+const base::Fields<Obstacles>& ObstaclesFields() {
+  // At most 10 obstacles per m^2 (the radii would overlap long before), radii between 1 cm and 100 m.
+  static const auto* fields =
+      &(*new base::Fields<Obstacles>(
+            "A field of static half spheres centred on the ground (DESIGN.md §7); the string \"default\" "
+            "means every default."))
+           .Number("density_per_100m2", &Obstacles::density_per_100m2, 0.0, 1000.0, "1/(100 m^2)",
+                   "obstacles per 100 m^2 of ground")
+           .Number("radius_min_m", &Obstacles::radius_min_m, 0.01, 100.0, "m", "smallest sphere radius")
+           .Number("radius_max_m", &Obstacles::radius_max_m, 0.01, 100.0, "m",
+                   "largest sphere radius, at least radius_min_m")
+           .OptionalNumber("extent_m", &Obstacles::extent_m, 1.0, 1e4, "m",
+                           "radius of the disc the centres cover; null: the reach radius of the episode")
+           .OptionalInteger("layout_seed", &Obstacles::layout_seed, 0, int64_t{1} << 62, "",
+                            "one fixed layout; null: each evaluation lays the field out from its own seed")
+           .Number("clearance_m", &Obstacles::clearance_m, 0.0, 1e4, "m",
+                   "no sphere surface within this distance of the start")
+           .Shorthand(
+               [](const std::string& s, const std::string& path, base::FieldErrors& errors) {
+                 if (s != "default") errors.Add(path, "must be an object, null or \"default\"");
+                 return Obstacles{};
+               },
+               {{"type", "string"}, {"enum", {"default"}}, {"description", "every default"}})
+           .Check([](const Obstacles& o, const std::string& prefix, base::FieldErrors& errors) {
+             if (o.radius_min_m > o.radius_max_m) {
+               errors.Add(base::FieldPath(prefix, "radius_max_m"), "must be at least radius_min_m");
+               return;
+             }
+             // Bound the number of bodies of one world (each is a static sphere in the broadphase).
+             if (o.extent_m && ObstacleCount(o, *o.extent_m) > kMaxObstacles) {
+               errors.Add(base::FieldPath(prefix, "density_per_100m2"),
+                          "with extent_m gives more than " + std::to_string(kMaxObstacles) + " obstacles");
+             }
+           });
+  return *fields;
 }
 
-nlohmann::json ToJson(const Episode& e) {
-  return {{"settle_s", e.settle_s}, {"duration_s", e.duration_s}, {"dt_s", e.dt_s}};
+const base::Fields<Condition>& ConditionFields() {
+  static const auto* fields =
+      &(*new base::Fields<Condition>(
+            "The test condition (DESIGN.md §7); also the shorthands \"nominal\", \"noise:X\", "
+            "\"broken:I[,J...]\" and \"obstacles\"."))
+           .Number("noise", &Condition::noise, 0.0, 10.0, "",
+                   "standard deviation of the rest-length noise, as a fraction of each cable's amplitude")
+           .IntegerArray("broken_cables", &Condition::broken_cables, 0, kNumCables - 1, 0,
+                         base::Fields<Condition>::kUnbounded, "",
+                         "indices of the actuated cables removed from the robot")
+           .OptionalObject("obstacles", &Condition::obstacles, ObstaclesFields(),
+                           "half-sphere obstacles; null: flat ground")
+           .Number("max_speed_m_s", &Condition::max_speed_m_s, 1e-3, 1000.0, "m/s",
+                   "motor speed limit of rest-length change")
+           .Number("start_jitter_m", &Condition::start_jitter_m, 0.0, 5.0, "m",
+                   "per-evaluation perturbation of the drop position")
+           .Shorthand(FromShorthand,
+                      {{"type", "string"},
+                       {"pattern", "^(nominal|obstacles|noise:.+|broken:[0-9]{1,2}(,[0-9]{1,2})*)$"},
+                       {"description",
+                        "\"nominal\", \"noise:X\" (X in [0, 10]), "
+                        "\"broken:I[,J...]\" (indices in [0, 23]) or \"obstacles\""}});
+  return *fields;
 }
+
+const base::Fields<Episode>& EpisodeFields() {
+  // Limits: one episode is at most an hour of simulated time, and a step is between 10 us and 10 ms.
+  static const auto* fields =
+      &(*new base::Fields<Episode>("Episode timing (DESIGN.md §6)."))
+           .Number("settle_s", &Episode::settle_s, 0.0, 600.0, "s", "settling time before control starts")
+           .Number("duration_s", &Episode::duration_s, 0.0, 3600.0, "s", "controlled time")
+           .Number("dt_s", &Episode::dt_s, 1e-5, 0.01, "s", "physics time step");
+  return *fields;
+}
+
+nlohmann::json ToJson(const Condition& c) { return ConditionFields().Write(c); }
+
+Result<Condition> ConditionFromJson(const nlohmann::json& j, const std::string& prefix) {
+  return ReadFirstError(ConditionFields(), j, prefix, true);
+}
+
+nlohmann::json ToJson(const Episode& e) { return EpisodeFields().Write(e); }
 
 Result<Episode> EpisodeFromJson(const nlohmann::json& j, const std::string& prefix) {
-  if (j.is_null()) return Episode{};
-  Episode e;
-  internal::FieldReader f(j, prefix);
-  // Limits: one episode is at most an hour of simulated time, and a step is between 10 us and 10 ms.
-  f.Number("settle_s", &e.settle_s, 0.0, 600.0);
-  f.Number("duration_s", &e.duration_s, 0.0, 3600.0);
-  f.Number("dt_s", &e.dt_s, 1e-5, 0.01);
-  if (auto error = f.Finish()) return *error;
-  return e;
+  return ReadFirstError(EpisodeFields(), j, prefix, true);
 }
 
 }  // namespace sim

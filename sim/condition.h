@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "base/fields.h"
 #include "sim/error.h"
 
 namespace sim {
@@ -50,11 +51,17 @@ struct Condition {
   double start_jitter_m = 0.0;         // per-evaluation perturbation of the drop
 };
 
+// The declared fields of the `obstacles` block (also read from the string "default") and of the
+// `condition` block (also read from the shorthands "nominal", "noise:X", "broken:I[,J..]", "obstacles"):
+// the one declaration behind their parsers, JSON, schemas and reference tables.
+const base::Fields<Obstacles>& ObstaclesFields();
+const base::Fields<Condition>& ConditionFields();
+
 // JSON object with every field (obstacles as null or an object with every field of Obstacles; an unset
 // extent_m or layout_seed as null).
 nlohmann::json ToJson(const Condition& condition);
-// Accepts the object form (missing keys default) or the shorthands "nominal", "noise:X", "broken:I[,J..]",
-// "obstacles". Errors name `prefix.key`.
+// Accepts null (the defaults), the object form (missing keys default) or a shorthand. The first error,
+// naming `prefix.key` (ConditionFields().Read reports all of them).
 Result<Condition> ConditionFromJson(const nlohmann::json& j, const std::string& prefix = "condition");
 
 // Episode timing of DESIGN.md §6.
@@ -64,7 +71,9 @@ struct Episode {
   double dt_s = 0.001;
 };
 
+const base::Fields<Episode>& EpisodeFields();
 nlohmann::json ToJson(const Episode& episode);
+// Accepts null (the defaults) or the object form; the first error.
 Result<Episode> EpisodeFromJson(const nlohmann::json& j, const std::string& prefix = "episode");
 
 // The radius around the start that the obstacle field covers: `extent_m` if set, else the reach radius

@@ -4,6 +4,7 @@
 #include <string>
 #include <utility>
 
+#include "base/fields.h"
 #include "base/result.h"
 
 // Aborts with file and line when a programmer invariant is broken (base/demand.h). Never caught.
@@ -22,6 +23,18 @@ using Result = base::Result<T, E>;
 
 inline Error InvalidField(std::string field, std::string message) {
   return Error{"invalid_field", std::move(field), std::move(message)};
+}
+
+// Reads `j` (at dotted path `prefix`) with `fields` (null as the defaults if `null_is_default`); the first
+// error, if any.
+template <class S>
+Result<S> ReadFirstError(const base::Fields<S>& fields, const nlohmann::json& j, const std::string& prefix,
+                         bool null_is_default) {
+  if (null_is_default && j.is_null()) return S{};
+  base::FieldErrors errors;
+  S value = fields.Read(j, prefix, errors);
+  if (!errors.empty()) return InvalidField(errors.front().field, errors.front().message);
+  return value;
 }
 
 }  // namespace sim

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "sim/placement.h"
@@ -13,6 +14,8 @@ constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
 // Relative tolerance for "cables and genome agree" and "inside the bounds": a few ulps of the mapping's
 // round trip, far below any physical significance.
 constexpr double kAgreementTol = 1e-9;
+
+constexpr const char* kNeedsSignals = "a policy needs \"cables\" or \"genome\"";
 
 double Clip01(double x) { return std::clamp(x, 0.0, 1.0); }
 
@@ -50,94 +53,110 @@ std::vector<double> PolicyToGenome(const Policy& policy, const RobotSpec& robot)
 
 nlohmann::json ToJson(const Policy& policy, const RobotSpec& robot) {
   nlohmann::json cables = nlohmann::json::array();
-  for (const CableSignal& c : policy.cables) {
-    cables.push_back(
-        {{"C_m", c.C_m}, {"A_m", c.A_m}, {"omega_rad_s", c.omega_rad_s}, {"phi_rad", c.phi_rad}});
-  }
+  for (const CableSignal& c : policy.cables) cables.push_back(CableSignalFields().Write(c));
   return {{"cables", cables}, {"genome", PolicyToGenome(policy, robot)}};
 }
+
+const base::Fields<CableSignal>& CableSignalFields() {
+  constexpr double kAny = std::numeric_limits<double>::max();
+  static const auto* fields =
+      &(*new base::Fields<CableSignal>(
+            "One cable's target rest length y(t) = C + A sin(omega t + phi), t from the start of control."))
+           .Number("C_m", &CableSignal::C_m, 0.0, kAny, "m", "mean C, in [0.5, 1] x l_g = sqrt(6)/4 L")
+           .Required()
+           .Number("A_m", &CableSignal::A_m, 0.0, kAny, "m", "amplitude A, in [0, 0.3] x l_g")
+           .Required()
+           .Number("omega_rad_s", &CableSignal::omega_rad_s, 0.0, kAny, "rad/s",
+                   "angular frequency omega, in [0, 4 pi]")
+           .Required()
+           .Number("phi_rad", &CableSignal::phi_rad, -kAny, kAny, "rad", "phase phi")
+           .Required();
+  return *fields;
+}
+
+const base::Fields<PolicySignals>& PolicySignalsFields() {
+  static const auto* fields =
+      &(*new base::Fields<PolicySignals>(
+            "An open-loop policy (DESIGN.md §5): \"cables\", \"genome\" or both (then they must agree)."))
+           .ObjectArray("cables", &PolicySignals::cables, CableSignalFields(), kNumCables, kNumCables,
+                        "the 24 cable signals")
+           .Nullable()
+           .NumberArray("genome", &PolicySignals::genome, 0.0, 1.0, kGenomeSize, kGenomeSize, "",
+                        "the normalised genome: C, A, omega, phi of cable i in genes 4i..4i+3")
+           .Nullable()
+           .Check([](const PolicySignals& p, const std::string& prefix, base::FieldErrors& errors) {
+             if (p.cables.empty() && p.genome.empty()) {
+               errors.Add(base::FieldPath(prefix, "cables"), kNeedsSignals);
+             }
+           });
+  return *fields;
+}
+
+nlohmann::json PolicySchema() { return PolicySignalsFields().Schema(); }
 
 namespace {
 
 bool Near(double a, double b, double scale) { return std::abs(a - b) <= kAgreementTol * scale; }
 
-Result<Policy> CablesFromJson(const nlohmann::json& cables, const RobotSpec& robot) {
-  if (!cables.is_array() || cables.size() != static_cast<size_t>(kNumCables)) {
-    return InvalidField("cables", "must be an array of 24 cable signals");
+// The robot-dependent bounds of one signal's key, with the agreement tolerance.
+void CheckBound(double value, double lo, double hi, const std::string& path, base::FieldErrors& errors) {
+  if (value < lo * (1 - kAgreementTol) || value > hi * (1 + kAgreementTol)) {
+    errors.Add(path, "must be in [" + base::ShortestNumber(lo) + ", " + base::ShortestNumber(hi) + "], got " +
+                         base::ShortestNumber(value));
   }
-  const double l_g = robot.cable_length_m();
-  Policy policy;
-  for (int i = 0; i < kNumCables; ++i) {
-    const std::string field = "cables[" + std::to_string(i) + "]";
-    const nlohmann::json& c = cables[i];
-    if (!c.is_object()) return InvalidField(field, "must be an object {C_m, A_m, omega_rad_s, phi_rad}");
-    for (const auto& [key, value] : c.items()) {
-      if (key != "C_m" && key != "A_m" && key != "omega_rad_s" && key != "phi_rad") {
-        return InvalidField(field + "." + key, "unknown field");
-      }
-    }
-    double values[4];
-    const char* keys[4] = {"C_m", "A_m", "omega_rad_s", "phi_rad"};
-    for (int k = 0; k < 4; ++k) {
-      if (!c.contains(keys[k]) || !c[keys[k]].is_number() || !std::isfinite(c[keys[k]].get<double>())) {
-        return InvalidField(field + "." + keys[k], "must be a finite number");
-      }
-      values[k] = c[keys[k]].get<double>();
-    }
-    const double c_lo = kCMinRatio * l_g, c_hi = kCMaxRatio * l_g, a_hi = kAMaxRatio * l_g;
-    if (values[0] < c_lo * (1 - kAgreementTol) || values[0] > c_hi * (1 + kAgreementTol)) {
-      return InvalidField(field + ".C_m",
-                          "must be in [" + std::to_string(c_lo) + ", " + std::to_string(c_hi) + "]");
-    }
-    if (values[1] < 0 || values[1] > a_hi * (1 + kAgreementTol)) {
-      return InvalidField(field + ".A_m", "must be in [0, " + std::to_string(a_hi) + "]");
-    }
-    if (values[2] < 0 || values[2] > kOmegaMax_rad_s * (1 + kAgreementTol)) {
-      return InvalidField(field + ".omega_rad_s", "must be in [0, 4 pi]");
-    }
-    policy.cables[i] = {values[0], values[1], values[2], values[3]};
-  }
-  return policy;
 }
 
 }  // namespace
 
-Result<Policy> PolicyFromJson(const nlohmann::json& j, const RobotSpec& robot) {
-  if (!j.is_object()) return InvalidField("policy", "must be a JSON object with \"cables\" or \"genome\"");
-  const bool has_cables = j.contains("cables") && !j["cables"].is_null();
-  const bool has_genome = j.contains("genome") && !j["genome"].is_null();
-  if (!has_cables && !has_genome) return InvalidField("cables", "a policy needs \"cables\" or \"genome\"");
-  std::optional<Policy> from_genome;
-  if (has_genome) {
-    const nlohmann::json& g = j["genome"];
-    if (!g.is_array() || g.size() != static_cast<size_t>(kGenomeSize)) {
-      return InvalidField("genome", "must be an array of 96 numbers in [0, 1]");
-    }
-    std::vector<double> genome(kGenomeSize);
-    for (int i = 0; i < kGenomeSize; ++i) {
-      if (!g[i].is_number() || !(g[i].get<double>() >= 0.0 && g[i].get<double>() <= 1.0)) {
-        return InvalidField("genome[" + std::to_string(i) + "]", "must be a number in [0, 1]");
-      }
-      genome[i] = g[i].get<double>();
-    }
-    from_genome = GenomeToPolicy(genome, robot);
+std::optional<Policy> PolicyFromSignals(const PolicySignals& signals, const RobotSpec& robot,
+                                        const std::string& prefix, base::FieldErrors& errors) {
+  const size_t before = errors.size();
+  if (signals.cables.empty() && signals.genome.empty()) {
+    errors.Add(base::FieldPath(prefix, "cables"), kNeedsSignals);
+    return std::nullopt;
   }
-  if (!has_cables) return *from_genome;
-  Result<Policy> from_cables = CablesFromJson(j["cables"], robot);
-  if (!from_cables || !from_genome) return from_cables;
-  // Both given: they must describe the same signals (phases compared modulo 2 pi).
+  std::optional<Policy> from_genome;
+  if (!signals.genome.empty()) from_genome = GenomeToPolicy(signals.genome, robot);
+  if (signals.cables.empty()) return from_genome;
   const double l_g = robot.cable_length_m();
+  Policy from_cables;
   for (int i = 0; i < kNumCables; ++i) {
-    const CableSignal& a = from_cables->cables[i];
+    const std::string field = base::FieldPath(prefix, "cables[" + std::to_string(i) + "]");
+    const CableSignal& c = signals.cables[i];
+    CheckBound(c.C_m, kCMinRatio * l_g, kCMaxRatio * l_g, field + ".C_m", errors);
+    CheckBound(c.A_m, 0, kAMaxRatio * l_g, field + ".A_m", errors);
+    CheckBound(c.omega_rad_s, 0, kOmegaMax_rad_s, field + ".omega_rad_s", errors);
+    from_cables.cables[i] = c;
+  }
+  if (errors.size() != before) return std::nullopt;
+  if (!from_genome) return from_cables;
+  // Both given: they must describe the same signals (phases compared modulo 2 pi).
+  for (int i = 0; i < kNumCables; ++i) {
+    const CableSignal& a = from_cables.cables[i];
     const CableSignal& b = from_genome->cables[i];
     const double dphi = std::remainder(a.phi_rad - b.phi_rad, kTwoPi);
     if (!Near(a.C_m, b.C_m, l_g) || !Near(a.A_m, b.A_m, l_g) ||
         !Near(a.omega_rad_s, b.omega_rad_s, kOmegaMax_rad_s) || !Near(dphi, 0.0, kTwoPi)) {
-      return InvalidField("cables[" + std::to_string(i) + "]", "disagrees with \"genome\"");
+      errors.Add(base::FieldPath(prefix, "cables[" + std::to_string(i) + "]"), "disagrees with \"genome\"");
+      return std::nullopt;
     }
   }
   // The genome is the optimiser's exact value; prefer it so that stored policies re-evaluate bit for bit.
-  return *from_genome;
+  return from_genome;
+}
+
+Result<Policy> PolicyFromJson(const nlohmann::json& j, const RobotSpec& robot) {
+  if (!j.is_object()) return InvalidField("policy", "must be an object with \"cables\" or \"genome\"");
+  nlohmann::json signals = nlohmann::json::object();
+  for (const char* key : {"cables", "genome"}) {
+    if (j.contains(key)) signals[key] = j.at(key);
+  }
+  base::FieldErrors errors;
+  const PolicySignals read = PolicySignalsFields().Read(signals, "", errors);
+  std::optional<Policy> policy;
+  if (errors.empty()) policy = PolicyFromSignals(read, robot, "", errors);
+  if (!errors.empty()) return InvalidField(errors.front().field, errors.front().message);
+  return *policy;
 }
 
 Policy HandcodedPolicy(const RobotSpec& robot, double omega_rad_s, double direction_rad) {

@@ -3,9 +3,12 @@
 
 #include <array>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
+#include "base/fields.h"
 #include "sim/error.h"
 #include "sim/robot.h"
 
@@ -37,8 +40,30 @@ Policy GenomeToPolicy(std::span<const double> genome, const RobotSpec& robot);
 // The inverse mapping; values outside the bounds are clipped to [0,1].
 std::vector<double> PolicyToGenome(const Policy& policy, const RobotSpec& robot);
 
-// JSON of a policy: {"cables": [...24], "genome": [...96]}. PolicyFromJson accepts an object with only
-// "cables" or only "genome" (or both, then they must agree) and derives the other; errors name the field.
+// A policy's signals as given in JSON: "cables" (24 signals) and/or "genome" (96 genes); an empty vector
+// is an absent (or null) key.
+struct PolicySignals {
+  std::vector<CableSignal> cables;
+  std::vector<double> genome;
+};
+
+// The declared fields of one cable signal and of a policy's signals (DESIGN.md §5): the one declaration
+// behind the policy parser, its JSON Schema and its reference table. The bounds of C_m, A_m and
+// omega_rad_s depend on the robot (fractions of l_g) and are checked by PolicyFromSignals.
+const base::Fields<CableSignal>& CableSignalFields();
+const base::Fields<PolicySignals>& PolicySignalsFields();
+// The JSON Schema of a policy's signals {"cables", "genome"} (bounds for the default robot in the docs).
+nlohmann::json PolicySchema();
+
+// The policy of read `signals` on `robot`: checks the robot-dependent bounds of the cables and, when both
+// are given, that cables and genome agree; reports at paths below `prefix` ("" for "cables[2].C_m").
+// The genome is preferred when given (it is the optimiser's exact value).
+std::optional<Policy> PolicyFromSignals(const PolicySignals& signals, const RobotSpec& robot,
+                                        const std::string& prefix, base::FieldErrors& errors);
+
+// JSON of a policy: {"cables": [...24], "genome": [...96]}. PolicyFromJson reads the "cables" and
+// "genome" keys of an object (other keys are ignored: stored policies carry informational ones), only
+// one of them (the other is derived) or both (then they must agree); the first error, naming the field.
 nlohmann::json ToJson(const Policy& policy, const RobotSpec& robot);
 Result<Policy> PolicyFromJson(const nlohmann::json& j, const RobotSpec& robot);
 

@@ -2,8 +2,6 @@
 
 #include <cmath>
 
-#include "sim/json_fields.h"
-
 namespace sim {
 
 const std::array<std::array<int, 2>, kNumCables> kCables = {{
@@ -114,63 +112,59 @@ std::array<std::array<double, 3>, kNumNodes> OctahedronNodePositions(double rod_
            {h, 0, -s}}};
 }
 
-nlohmann::json ToJson(const RobotSpec& r) {
-  return {{"rod_length_m", r.rod_length_m},
-          {"rod_radius_m", r.rod_radius_m},
-          {"rod_mass_kg", r.rod_mass_kg},
-          {"payload_radius_m", r.payload_radius_m},
-          {"payload_mass_kg", r.payload_mass_kg},
-          {"stiffness_N_per_m", r.stiffness_N_per_m},
-          {"damping_N_s_per_m", r.damping_N_s_per_m},
-          {"settle_damping_N_s_per_m", r.settle_damping_N_s_per_m},
-          {"payload_stiffness_N_per_m", r.payload_stiffness_N_per_m},
-          {"payload_damping_N_s_per_m", r.payload_damping_N_s_per_m},
-          {"payload_rest_ratio", r.payload_rest_ratio},
-          {"settle_rest_ratio", r.settle_rest_ratio},
-          {"cable_anchor_offset_m", r.cable_anchor_offset_m},
-          {"rod_axial_damping_N_m_s_per_rad", r.rod_axial_damping_N_m_s_per_rad},
-          {"friction", r.friction},
-          {"restitution", r.restitution},
-          {"gravity_m_per_s2", r.gravity_m_per_s2},
-          {"drop_height_m", r.drop_height_m},
-          {"ground", r.ground},
-          {"max_stretch", r.max_stretch}};
-}
-
-Result<RobotSpec> RobotFromJson(const nlohmann::json& j, const std::string& prefix) {
-  RobotSpec r;
-  internal::FieldReader f(j, prefix);
+const base::Fields<RobotSpec>& RobotFields() {
+  using R = RobotSpec;
   // Ranges admit absurd-but-finite robots (the simulator reports them unstable); they exclude values
   // that make the model meaningless (zero or negative sizes and masses).
-  f.Number("rod_length_m", &r.rod_length_m, 0.1, 100.0);
-  f.Number("rod_radius_m", &r.rod_radius_m, 0.001, 5.0);
-  f.Number("rod_mass_kg", &r.rod_mass_kg, 0.01, 1e4);
-  f.Number("payload_radius_m", &r.payload_radius_m, 0.001, 10.0);
-  f.Number("payload_mass_kg", &r.payload_mass_kg, 0.01, 1e4);
-  f.Number("stiffness_N_per_m", &r.stiffness_N_per_m, 0.0, 1e12);
-  f.Number("damping_N_s_per_m", &r.damping_N_s_per_m, 0.0, 1e9);
-  f.Number("settle_damping_N_s_per_m", &r.settle_damping_N_s_per_m, 0.0, 1e9);
-  f.Number("payload_stiffness_N_per_m", &r.payload_stiffness_N_per_m, 0.0, 1e12);
-  f.Number("payload_damping_N_s_per_m", &r.payload_damping_N_s_per_m, 0.0, 1e9);
-  f.Number("payload_rest_ratio", &r.payload_rest_ratio, 0.1, 2.0);
-  f.Number("settle_rest_ratio", &r.settle_rest_ratio, 0.1, 1.2);
-  f.Number("cable_anchor_offset_m", &r.cable_anchor_offset_m, 0.0, 5.0);
-  f.Number("rod_axial_damping_N_m_s_per_rad", &r.rod_axial_damping_N_m_s_per_rad, 0.0, 1e6);
-  f.Number("friction", &r.friction, 0.0, 10.0);
-  f.Number("restitution", &r.restitution, 0.0, 1.0);
-  f.Number("gravity_m_per_s2", &r.gravity_m_per_s2, 0.0, 100.0);
-  f.Number("drop_height_m", &r.drop_height_m, 0.0, 100.0);
-  f.Bool("ground", &r.ground);
-  f.Number("max_stretch", &r.max_stretch, 0.0, 10.0);
-  if (auto error = f.Finish()) return *error;
-  if (r.cable_anchor_offset_m > r.rod_radius_m) {
-    return InvalidField(prefix + ".cable_anchor_offset_m",
-                        "must be at most rod_radius_m (anchors sit on the end caps)");
-  }
-  if (r.payload_radius_m >= r.payload_cable_rest_length_m()) {
-    return InvalidField(prefix + ".payload_radius_m", "must be smaller than the payload cable rest length");
-  }
-  return r;
+  static const auto* fields =
+      &(*new base::Fields<R>("Every physical parameter of the robot and its world (DESIGN.md §4)."))
+           .Number("rod_length_m", &R::rod_length_m, 0.1, 100.0, "m", "rod length L")
+           .Number("rod_radius_m", &R::rod_radius_m, 0.001, 5.0, "m", "rod radius")
+           .Number("rod_mass_kg", &R::rod_mass_kg, 0.01, 1e4, "kg", "mass of one rod")
+           .Number("payload_radius_m", &R::payload_radius_m, 0.001, 10.0, "m",
+                   "payload sphere radius, below the payload cable rest length")
+           .Number("payload_mass_kg", &R::payload_mass_kg, 0.01, 1e4, "kg", "payload mass")
+           .Number("stiffness_N_per_m", &R::stiffness_N_per_m, 0.0, 1e12, "N/m", "actuated cable stiffness")
+           .Number("damping_N_s_per_m", &R::damping_N_s_per_m, 0.0, 1e9, "N s/m",
+                   "actuated cable damping under control")
+           .Number("settle_damping_N_s_per_m", &R::settle_damping_N_s_per_m, 0.0, 1e9, "N s/m",
+                   "actuated cable damping while settling")
+           .Number("payload_stiffness_N_per_m", &R::payload_stiffness_N_per_m, 0.0, 1e12, "N/m",
+                   "payload cable stiffness")
+           .Number("payload_damping_N_s_per_m", &R::payload_damping_N_s_per_m, 0.0, 1e9, "N s/m",
+                   "payload cable damping")
+           .Number("payload_rest_ratio", &R::payload_rest_ratio, 0.1, 2.0, "",
+                   "payload cable rest length, as a fraction of the centre-to-end distance sqrt(5)/4 L")
+           .Number("settle_rest_ratio", &R::settle_rest_ratio, 0.1, 1.2, "",
+                   "actuated rest length while settling, as a fraction of the anchored cable length")
+           .Number("cable_anchor_offset_m", &R::cable_anchor_offset_m, 0.0, 5.0, "m",
+                   "radial offset of the cable anchors from the rod axis, at most rod_radius_m")
+           .Number("rod_axial_damping_N_m_s_per_rad", &R::rod_axial_damping_N_m_s_per_rad, 0.0, 1e6,
+                   "N m s/rad", "damping of a rod's spin about its own axis")
+           .Number("friction", &R::friction, 0.0, 10.0, "", "friction coefficient of ground and bodies")
+           .Number("restitution", &R::restitution, 0.0, 1.0, "", "restitution coefficient")
+           .Number("gravity_m_per_s2", &R::gravity_m_per_s2, 0.0, 100.0, "m/s^2", "gravity, along -z")
+           .Number("drop_height_m", &R::drop_height_m, 0.0, 100.0, "m",
+                   "lowest point above the ground at placement")
+           .Bool("ground", &R::ground, "false: no ground plane (form-finding tests)")
+           .Number("max_stretch", &R::max_stretch, 0.0, 10.0, "",
+                   "cable strain (l - l0)/l0 above which the motor never shortens")
+           .Check([](const R& r, const std::string& prefix, base::FieldErrors& errors) {
+             if (r.cable_anchor_offset_m > r.rod_radius_m) {
+               errors.Add(base::FieldPath(prefix, "cable_anchor_offset_m"),
+                          "must be at most rod_radius_m (anchors sit on the end caps)");
+             } else if (r.payload_radius_m >= r.payload_cable_rest_length_m()) {
+               errors.Add(base::FieldPath(prefix, "payload_radius_m"),
+                          "must be smaller than the payload cable rest length");
+             }
+           });
+  return *fields;
+}
+
+nlohmann::json ToJson(const RobotSpec& r) { return RobotFields().Write(r); }
+
+Result<RobotSpec> RobotFromJson(const nlohmann::json& j, const std::string& prefix) {
+  return ReadFirstError(RobotFields(), j, prefix, false);
 }
 
 }  // namespace sim

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "base/fields.h"
 #include "sim/error.h"
 
 namespace sim {
@@ -95,6 +96,9 @@ std::array<std::array<Vector3, 2>, kNumCables> CableAnchors(const RobotSpec& rob
 
 // JSON with every field. Parsing starts from the defaults, applies the given keys, and rejects unknown
 // keys, wrong types and out-of-range values with an Error naming `prefix.key`.
+// The declared fields of the `robot` block: the one declaration behind its parser, JSON, schema and
+// reference table.
+const base::Fields<RobotSpec>& RobotFields();
 nlohmann::json ToJson(const RobotSpec& robot);
 Result<RobotSpec> RobotFromJson(const nlohmann::json& j, const std::string& prefix = "robot");
 

@@ -37,6 +37,15 @@ cli jobs --help
 grep -q -- '--limit.*=50' <<<"$OUT" || fail "jobs --help lacks the --limit default: $OUT"
 grep -q -- '--url.*=http://127.0.0.1:8080' <<<"$OUT" || fail "jobs --help lacks the --url default: $OUT"
 grep -q -- '--quiet' <<<"$OUT" && fail "jobs --help offers --quiet"
+# The spec reference: every field with its range and default, from the declarations the daemon uses;
+# submit --help points to it; an unknown block is a usage error.
+cli spec condition
+expect_rc 0 "spec condition"
+grep -q 'condition.noise  *number \[0, 10\] (default 0)' <<<"$OUT" || fail "spec condition lacks condition.noise: $OUT"
+cli submit --help
+grep -q 'tensegrity spec' <<<"$OUT" || fail "submit --help does not point to tensegrity spec: $OUT"
+cli spec wind
+expect_rc 2 "spec wind"
 cli wait --help
 grep -q -- '--quiet' <<<"$OUT" || fail "wait --help lacks --quiet"
 

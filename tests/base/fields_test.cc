@@ -1,0 +1,232 @@
+// base::Fields: one declaration gives the parser (every error, field-named), the JSON with every field,
+// the JSON Schema and the reference rows; the extensions (unsigned, arrays, optional and nullable
+// blocks, shorthands, cross-field checks, embedded blocks).
+#include "base/fields.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace base {
+namespace {
+
+struct Inner {
+  double x = 1.0;
+  int64_t n = 2;
+};
+
+struct Outer {
+  std::string name;
+  uint64_t seed = 1;
+  std::vector<int> picks;
+  std::vector<uint64_t> seeds = {0};
+  std::vector<double> genes;
+  std::vector<Inner> items;
+  Inner inner;
+  std::optional<Inner> maybe;
+  std::optional<double> level;
+  double free = 0.0;
+};
+
+const Fields<Inner>& InnerFields() {
+  static const auto* fields =
+      &(*new Fields<Inner>("An inner block."))
+           .Number("x", &Inner::x, 0.0, 10.0, "m", "a length")
+           .Integer("n", &Inner::n, 0, 5, "", "a count")
+           .Shorthand(
+               [](const std::string& text, const std::string& path, FieldErrors& errors) {
+                 Inner i;
+                 if (text == "big") {
+                   i.x = 10.0;
+                 } else {
+                   errors.Add(path, "unknown shorthand");
+                 }
+                 return i;
+               },
+               {{"type", "string"}, {"enum", {"big"}}})
+           .Check([](const Inner& i, const std::string& prefix, FieldErrors& errors) {
+             if (i.n > 0 && i.x > 9.0) errors.Add(FieldPath(prefix, "n"), "must be 0 when x > 9");
+           });
+  return *fields;
+}
+
+const Fields<Outer>& OuterFields() {
+  constexpr double kAny = std::numeric_limits<double>::max();
+  static const auto* fields =
+      &(*new Fields<Outer>("An outer block."))
+           .String("name", &Outer::name, 8, "a label")
+           .Unsigned("seed", &Outer::seed, UINT64_MAX, "", "a seed")
+           .IntegerArray("picks", &Outer::picks, 0, 23, 0, Fields<Outer>::kUnbounded, "", "indices")
+           .IntegerArray("seeds", &Outer::seeds, 0, UINT64_MAX, 1, 3, "", "seeds")
+           .NumberArray("genes", &Outer::genes, 0.0, 1.0, 2, 2, "", "two genes")
+           .Nullable()
+           .ObjectArray("items", &Outer::items, InnerFields(), 0, 2, "items")
+           .Object("inner", &Outer::inner, InnerFields(), "inner")
+           .Nullable()
+           .OptionalObject("maybe", &Outer::maybe, InnerFields(), "maybe")
+           .OptionalNumber("level", &Outer::level, -kAny, kAny, "m", "any level")
+           .Number("free", &Outer::free, 0.0, kAny, "", "non-negative");
+  return *fields;
+}
+
+std::vector<std::string> Paths(const FieldErrors& errors) {
+  std::vector<std::string> paths;
+  for (const FieldError& e : errors.list()) paths.push_back(e.field);
+  return paths;
+}
+
+TEST(FieldsTest, ReadsEveryKindAndKeepsDefaults) {
+  FieldErrors errors;
+  const Outer o = OuterFields().Read({{"name", "a"},
+                                      {"seed", UINT64_MAX},
+                                      {"picks", {3, 3, 23}},
+                                      {"seeds", {5, 6}},
+                                      {"genes", {0.25, 1}},
+                                      {"items", {{{"x", 2}}, "big"}},
+                                      {"inner", nullptr},
+                                      {"maybe", {{"n", 4}}},
+                                      {"level", -1e300}},
+                                     "", errors);
+  ASSERT_TRUE(errors.empty()) << errors.front().field << ": " << errors.front().message;
+  EXPECT_EQ(o.seed, UINT64_MAX);
+  EXPECT_EQ(o.picks, (std::vector<int>{3, 3, 23}));
+  EXPECT_EQ(o.seeds, (std::vector<uint64_t>{5, 6}));
+  EXPECT_EQ(o.genes, (std::vector<double>{0.25, 1.0}));
+  ASSERT_EQ(o.items.size(), 2u);
+  EXPECT_EQ(o.items[0].x, 2.0);
+  EXPECT_EQ(o.items[1].x, 10.0);  // the shorthand
+  EXPECT_EQ(o.inner.x, 1.0);      // null: the default
+  ASSERT_TRUE(o.maybe.has_value());
+  EXPECT_EQ(o.maybe->n, 4);
+  EXPECT_EQ(o.maybe->x, 1.0);
+  EXPECT_EQ(*o.level, -1e300);
+
+  FieldErrors none;
+  const Outer defaults = OuterFields().Read(nlohmann::json::object(), "", none);
+  EXPECT_TRUE(none.empty());
+  EXPECT_EQ(defaults.seeds, (std::vector<uint64_t>{0}));
+  EXPECT_FALSE(defaults.maybe.has_value());
+}
+
+TEST(FieldsTest, ReportsEveryBadFieldByItsPath) {
+  FieldErrors errors;
+  OuterFields().Read({{"name", "far too long"},
+                      {"seed", -1},
+                      {"picks", {1, 24, "x"}},
+                      {"seeds", nlohmann::json::array()},
+                      {"genes", {0.5, 2}},
+                      {"items", {{{"x", 11}}, {{"y", 1}}}},
+                      {"inner", "small"},
+                      {"maybe", {{"x", 10}, {"n", 1}}},
+                      {"free", -1},
+                      {"typo", 1}},
+                     "top", errors);
+  EXPECT_EQ(Paths(errors),
+            (std::vector<std::string>{"top.name", "top.seed", "top.picks[1]", "top.picks[2]", "top.seeds",
+                                      "top.genes[1]", "top.items[0].x", "top.items[1].y", "top.inner",
+                                      "top.maybe.n", "top.free", "top.typo"}));
+  const auto message = [&](const std::string& field) {
+    for (const FieldError& e : errors.list()) {
+      if (e.field == field) return e.message;
+    }
+    return std::string();
+  };
+  EXPECT_EQ(message("top.seed"), "must be in [0, 18446744073709551615], got -1");
+  EXPECT_EQ(message("top.picks[1]"), "must be in [0, 23], got 24");
+  EXPECT_EQ(message("top.picks[2]"), "must be an integer");
+  EXPECT_EQ(message("top.seeds"), "must be an array of 1 to 3 integers");
+  EXPECT_EQ(message("top.genes[1]"), "must be in [0, 1], got 2");
+  EXPECT_EQ(message("top.inner"), "unknown shorthand");
+  EXPECT_EQ(message("top.maybe.n"), "must be 0 when x > 9");  // the cross-field check
+  EXPECT_EQ(message("top.free"), "must be at least 0, got -1");
+  EXPECT_EQ(message("top.typo").rfind("is not a known field; known: name, seed, picks", 0), 0u);
+}
+
+TEST(FieldsTest, CrossFieldChecksRunOnlyOnBlocksThatReadCleanly) {
+  FieldErrors errors;
+  InnerFields().Read({{"x", 10}, {"n", 9}}, "inner", errors);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors.front().field, "inner.n");
+  EXPECT_EQ(errors.front().message, "must be in [0, 5], got 9");
+}
+
+TEST(FieldsTest, IntegersOutsideInt64AreOutOfRangeNotNonIntegers) {
+  FieldErrors errors;
+  InnerFields().Read({{"n", UINT64_MAX}}, "", errors);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors.front().message, "must be in [0, 5], got 18446744073709551615");
+}
+
+TEST(FieldsTest, WriteEchoesEveryFieldAndReadsBack) {
+  Outer o;
+  o.maybe = Inner{3.0, 1};
+  o.items = {Inner{}};
+  o.genes = {0.5, 0.5};
+  const nlohmann::json j = OuterFields().Write(o);
+  EXPECT_EQ(j.size(), 10u);
+  EXPECT_TRUE(j.at("level").is_null());
+  EXPECT_EQ(j.at("maybe"), (nlohmann::json{{"x", 3.0}, {"n", 1}}));
+  FieldErrors errors;
+  const Outer again = OuterFields().Read(j, "", errors);
+  EXPECT_TRUE(errors.empty());
+  EXPECT_EQ(OuterFields().Write(again), j);
+}
+
+TEST(FieldsTest, EmbedDeclaresAnotherBlocksFieldsInline) {
+  struct Wrapper {
+    Inner inner;
+    bool flag = false;
+  };
+  Fields<Wrapper> fields;
+  fields.Embed(&Wrapper::inner, InnerFields()).Bool("flag", &Wrapper::flag, "a flag");
+  EXPECT_EQ(fields.Names(), (std::vector<std::string>{"x", "n", "flag"}));
+  FieldErrors errors;
+  const Wrapper w = fields.Read({{"x", 3}, {"flag", true}}, "", errors);
+  EXPECT_TRUE(errors.empty());
+  EXPECT_EQ(w.inner.x, 3.0);
+  EXPECT_TRUE(w.flag);
+  fields.Read({{"x", 10}, {"n", 1}}, "", errors);  // Inner's check comes along
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors.front().field, "n");
+}
+
+TEST(FieldsTest, SchemaDescribesTypesBoundsDefaultsAndAlternatives) {
+  const nlohmann::json s = OuterFields().Schema();
+  EXPECT_EQ(s.at("additionalProperties"), false);
+  const nlohmann::json& p = s.at("properties");
+  EXPECT_EQ(p.at("seed").at("maximum"), UINT64_MAX);
+  EXPECT_EQ(p.at("seeds").at("items").at("type"), "integer");
+  EXPECT_EQ(p.at("seeds").at("maxItems"), 3);
+  EXPECT_EQ(p.at("seeds").at("default"), nlohmann::json::array({0}));
+  EXPECT_FALSE(p.at("picks").contains("maxItems"));
+  EXPECT_EQ(p.at("genes").at("type"), (nlohmann::json{"array", "null"}));
+  EXPECT_FALSE(p.at("level").contains("minimum"));
+  EXPECT_EQ(p.at("free").at("minimum"), 0.0);
+  EXPECT_FALSE(p.at("free").contains("maximum"));
+  // A block with a shorthand is one of its object form and the string; a nullable one also admits null.
+  const nlohmann::json& inner = p.at("inner");
+  ASSERT_TRUE(inner.contains("oneOf"));
+  EXPECT_EQ(inner.at("oneOf").at(1), (nlohmann::json{{"type", "null"}}));
+  EXPECT_EQ(inner.at("oneOf").at(0).at("oneOf").at(1).at("enum"), nlohmann::json::array({"big"}));
+  EXPECT_EQ(inner.at("description"), "inner");
+}
+
+TEST(FieldsTest, DocsExpandNestedBlocksAndArraysOfBlocks) {
+  std::vector<std::string> names;
+  for (const FieldDoc& row : OuterFields().Docs({}, "top")) names.push_back(row.name);
+  EXPECT_NE(std::find(names.begin(), names.end(), "top.items[].x"), names.end());
+  EXPECT_NE(std::find(names.begin(), names.end(), "top.maybe.n"), names.end());
+  const std::string text = TextTable(OuterFields().Docs());
+  EXPECT_NE(text.find("seeds"), std::string::npos);
+  EXPECT_NE(text.find("1 to 3 items of [0, 18446744073709551615] (default [0])"), std::string::npos) << text;
+  EXPECT_NE(text.find("genes"), std::string::npos);
+  EXPECT_NE(text.find("2 items of [0, 1] or null"), std::string::npos) << text;
+}
+
+}  // namespace
+}  // namespace base
