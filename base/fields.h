@@ -94,6 +94,7 @@ struct FieldDoc {
   nlohmann::json default_value;  // the default (null when the field has none or is required)
   std::string doc;               // one line
   bool required = false;
+  bool block = false;  // a nested block whose fields are rows of their own (its default is theirs)
 };
 
 // The fields of a JSON object block read into a struct S. Declared once (usually as a function-local
@@ -482,8 +483,9 @@ class Fields {
   std::vector<FieldDoc> Docs(const S& defaults = S{}, const std::string& prefix = "") const {
     std::vector<FieldDoc> rows;
     for (const Field& f : fields_) {
-      rows.push_back({FieldPath(prefix, f.name), f.type, f.unit, f.range,
-                      f.required ? nlohmann::json(nullptr) : f.write(defaults), f.doc, f.required});
+      const nlohmann::json def = f.required ? nlohmann::json(nullptr) : f.write(defaults);
+      rows.push_back({FieldPath(prefix, f.name), f.type, f.unit, f.range, def, f.doc, f.required,
+                      f.nested && !def.is_null()});
       if (f.nested) {
         for (FieldDoc& row : f.nested(FieldPath(prefix, f.name))) rows.push_back(std::move(row));
       }
@@ -664,6 +666,7 @@ inline std::string MarkdownTable(const std::vector<FieldDoc>& rows) {
   std::string out = "| field | type | unit | range | default | description |\n|---|---|---|---|---|---|\n";
   for (const FieldDoc& r : rows) {
     const std::string def = r.required                  ? "required"
+                            : r.block                   ? "(its fields)"
                             : r.default_value.is_null() ? "null"
                                                         : r.default_value.dump();
     out += "| `" + r.name + "` | " + r.type + " | " + r.unit + " | " + r.range + " | " + def + " | " + r.doc +
@@ -681,7 +684,7 @@ inline std::string TextTable(const std::vector<FieldDoc>& rows) {
     std::string line = "  " + r.name + std::string(width - r.name.size() + 2, ' ') + r.type;
     if (!r.unit.empty()) line += " [" + r.unit + "]";
     if (!r.range.empty()) line += " " + r.range;
-    line += r.required ? " (required)" : " (default " + r.default_value.dump() + ")";
+    line += r.required ? " (required)" : r.block ? "" : " (default " + r.default_value.dump() + ")";
     out += line + "\n" + std::string(width + 4, ' ') + r.doc + "\n";
   }
   return out;

@@ -41,7 +41,7 @@ grep -q -- '--quiet' <<<"$OUT" && fail "jobs --help offers --quiet"
 # submit --help points to it; an unknown block is a usage error.
 cli spec condition
 expect_rc 0 "spec condition"
-grep -q 'condition.noise  *number \[0, 10\] (default 0)' <<<"$OUT" || fail "spec condition lacks condition.noise: $OUT"
+grep -q 'condition.noise  *number \[0, 10\] (default 0.0)' <<<"$OUT" || fail "spec condition lacks condition.noise: $OUT"
 cli submit --help
 grep -q 'tensegrity spec' <<<"$OUT" || fail "submit --help does not point to tensegrity spec: $OUT"
 cli spec wind

@@ -5,7 +5,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(tensegrity_fuzz LANGUAGES C CXX)
 
-set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 get_filename_component(repo ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
@@ -23,6 +23,7 @@ pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Threads REQUIRED)
 
+add_subdirectory(${repo}/base base)
 add_subdirectory(${repo}/sim sim)
 add_subdirectory(${repo}/optim optim)
 # The job-spec decoder alone of server/ (the rest needs httplib, the store and the runner).

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 namespace sim {
 namespace {
@@ -63,6 +66,32 @@ TEST(ConditionTest, BadConditionsNameTheField) {
     ASSERT_FALSE(c.ok()) << input.dump();
     EXPECT_EQ(c.error().field, field) << input.dump();
   }
+}
+
+TEST(ConditionTest, TheDeclaredFieldsReportEveryBadFieldInBaseWording) {
+  base::FieldErrors errors;
+  ConditionFields().Read(
+      nlohmann::json::parse(R"({"noise": 11, "broken_cables": [1, 24], "max_speed_m_s": "x",
+                                                   "obstacles": {"radius_min_m": 0}, "wind": 1})"),
+      "condition", errors);
+  std::vector<std::pair<std::string, std::string>> got;
+  for (const auto& e : errors.list()) got.emplace_back(e.field, e.message);
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"condition.noise", "must be in [0, 10], got 11"},
+      {"condition.broken_cables[1]", "must be in [0, 23], got 24"},
+      {"condition.obstacles.radius_min_m", "must be in [0.01, 100], got 0"},
+      {"condition.max_speed_m_s", "must be a number"},
+      {"condition.wind",
+       "is not a known field; known: noise, broken_cables, obstacles, max_speed_m_s, "
+       "start_jitter_m"},
+  };
+  EXPECT_EQ(got, expected);
+  // "default" obstacles and null obstacles.
+  auto c = ConditionFromJson({{"obstacles", "default"}});
+  ASSERT_TRUE(c.ok());
+  EXPECT_TRUE(c->obstacles.has_value());
+  EXPECT_FALSE(ConditionFromJson({{"obstacles", "some"}}).ok());
+  EXPECT_FALSE(ConditionFromJson({{"obstacles", nullptr}})->obstacles.has_value());
 }
 
 TEST(ConditionTest, DefaultObstaclesCoverAFewPercentOfTheReachableGround) {
