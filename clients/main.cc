@@ -427,7 +427,7 @@ int RunSpec(const std::string& block, bool markdown) {
   }
   if (!found) throw UsageError{"spec: unknown block '" + block + "'; known: " + names};
   if (!markdown && block.empty()) {
-    std::cout << "algorithm, budget: optim's blocks; see docs/jobs.md.\n";
+    std::cout << "algorithm, budget: the optimiser's blocks, see docs/algorithms.md.\n";
   }
   return 0;
 }

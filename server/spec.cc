@@ -97,14 +97,16 @@ ApiError Unprocessable(const base::FieldErrors& errors) {
 namespace {
 
 // The top level of a job spec. The optimiser blocks are optim's: read (and normalised) by optim's
-// parsers, their schemas are optim's to declare.
+// parsers, their schemas are optim's to declare. TODO(registry merge): the algorithm block's schema is
+// optim::AlgorithmSchema() and the budget's optim::BudgetFields().Schema() once the registry is in;
+// until then both are described as plain objects.
 const base::Fields<JobSpec>& JobSpecFields() {
   static const auto* fields =
       &(*new base::Fields<JobSpec>("An optimisation job (DESIGN.md §12): POST /v1/jobs, tensegrity submit."))
            .String("name", &JobSpec::name, kMaxJobNameLength, "a label for people")
            .Unsigned("seed", &JobSpec::seed, UINT64_MAX, "", "the seed of the whole run")
            .Custom(
-               "algorithm", "object", "", {{"type", "object"}},  // the algorithm registry's schema goes here
+               "algorithm", "object", "", {{"type", "object"}},
                [](const nlohmann::json& v, const std::string& path, JobSpec& out, base::FieldErrors& errors) {
                  nlohmann::json base = nlohmann::json::object();
                  if (v.is_object() && v.contains("name")) base["name"] = v.at("name");
