@@ -3,7 +3,6 @@ add_library(tensegrity_sim STATIC
   condition.cc
   policy.cc
   placement.cc
-  json_fields.cc
   world.cc
   evaluate.cc
 )
@@ -16,7 +15,6 @@ tensegrity_headers(tensegrity_sim
     robot.h
   INTERNAL
     cable_law.h
-    json_fields.h
     placement.h
     rng.h
     world.h
