@@ -423,9 +423,7 @@ int RunSpec(const std::string& block, bool markdown) {
     }
   }
   if (!found) throw UsageError{"spec: unknown block '" + block + "'; known: " + names};
-  if (!markdown && block.empty()) {
-    std::cout << "algorithm, budget: the optimiser's blocks, see docs/algorithms.md.\n";
-  }
+  if (!markdown && block.empty()) std::cout << "Each algorithm's own fields: docs/algorithms.md.\n";
   return 0;
 }
 
@@ -465,8 +463,10 @@ int main(int argc, char** argv) {
   bool spec_markdown = false;
   CLI::App* spec = app.add_subcommand(
       "spec", "print the field reference of job spec files: every field's type, unit, range, default");
-  spec->add_option("block", spec_block,
-                   "one block: job, condition, obstacles, episode, robot, evaluate, policy (default: all)");
+  spec->add_option(
+      "block", spec_block,
+      "one block: job, condition, obstacles, episode, robot, algorithm, budget, evaluate, policy "
+      "(default: all)");
   spec->add_flag("--markdown", spec_markdown, "markdown tables (as in docs/jobs.md)")->group("");
 
   bench::BenchOptions bench_options;

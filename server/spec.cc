@@ -94,17 +94,22 @@ ApiError Unprocessable(const base::FieldErrors& errors) {
 
 namespace {
 
+// The budget block's schema: optim's declaration, null admitted (the default budget).
+nlohmann::json BudgetSchema() {
+  nlohmann::json schema = optim::BudgetFields().Schema();
+  schema["type"] = {"object", "null"};
+  return schema;
+}
+
 // The top level of a job spec. The optimiser blocks are optim's: read (and normalised) by optim's
-// parsers, their schemas are optim's to declare. TODO(registry merge): the algorithm block's schema is
-// optim::AlgorithmSchema() and the budget's optim::BudgetFields().Schema() once the registry is in;
-// until then both are described as plain objects.
+// parsers, their schemas are optim's declarations (the algorithm registry's, the budget's).
 const base::Fields<JobSpec>& JobSpecFields() {
   static const auto* fields =
       &(*new base::Fields<JobSpec>("An optimisation job (DESIGN.md §12): POST /v1/jobs, tensegrity submit."))
            .String("name", &JobSpec::name, kMaxJobNameLength, "a label for people")
            .Unsigned("seed", &JobSpec::seed, UINT64_MAX, "", "the seed of the whole run")
            .Custom(
-               "algorithm", "object", "", {{"type", "object"}},
+               "algorithm", "object", "", optim::AlgorithmSchema(),
                [](const nlohmann::json& v, const std::string& path, JobSpec& out, base::FieldErrors& errors) {
                  nlohmann::json base = nlohmann::json::object();
                  if (v.is_object() && v.contains("name")) base["name"] = v.at("name");
@@ -115,7 +120,7 @@ const base::Fields<JobSpec>& JobSpecFields() {
                "the optimiser: {\"name\": ...} and its settings, every default filled in")
            .Required()
            .Custom(
-               "budget", "object", "", {{"type", {"object", "null"}}},
+               "budget", "object", "", BudgetSchema(),
                [](const nlohmann::json& v, const std::string& path, JobSpec& out, base::FieldErrors& errors) {
                  auto normalised = ParseBlock(v, path, NormaliseBudget, errors);
                  if (normalised) out.budget = *normalised;
@@ -263,12 +268,20 @@ std::vector<SpecBlock> JobSpecBlocks() {
     }
     return out;
   };
+  const auto prefixed = [](const std::string& prefix, std::vector<base::FieldDoc> docs) {
+    for (base::FieldDoc& row : docs) row.name = base::FieldPath(prefix, row.name);
+    return docs;
+  };
   return {
       {"job", JobSpecFields().description(), rows(job, "")},
       {"condition", sim::ConditionFields().description(), rows(job, "condition", "condition.obstacles")},
       {"obstacles", sim::ObstaclesFields().description(), rows(job, "condition.obstacles")},
       {"episode", sim::EpisodeFields().description(), rows(job, "episode")},
       {"robot", sim::RobotFields().description(), rows(job, "robot")},
+      {"algorithm",
+       "The optimiser's settings every algorithm shares; each algorithm's own are in docs/algorithms.md.",
+       prefixed("algorithm", optim::SharedAlgorithmDocs())},
+      {"budget", optim::BudgetFields().description(), optim::BudgetFields().Docs(optim::Budget{}, "budget")},
       {"evaluate", EvaluationRequestFields().description(), rows(EvaluationRequestFields().Docs(), "")},
       {"policy", PolicyImportFields().description(), PolicyImportFields().Docs()},
   };

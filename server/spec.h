@@ -105,8 +105,9 @@ nlohmann::json PolicyImportSchema();
 
 // The reference of one block of the spec files: its name ("condition"), a sentence, and one row per
 // field with its dotted path ("condition.noise"). JobSpecBlocks() lists "job" (the top level),
-// "condition", "obstacles", "episode", "robot", "evaluate" (an evaluation request) and "policy" (a
-// policy file); `tensegrity spec` prints them and docs/jobs.md holds their markdown tables.
+// "condition", "obstacles", "episode", "robot", "algorithm" (the fields every algorithm shares),
+// "budget", "evaluate" (an evaluation request) and "policy" (a policy file); `tensegrity spec` prints
+// them and docs/jobs.md holds their markdown tables.
 struct SpecBlock {
   std::string name;
   std::string description;

@@ -238,6 +238,8 @@ TEST(SpecTest, SchemasAreDerivedFromTheDeclarations) {
   EXPECT_EQ(noise.at("default"), 0.0);
   EXPECT_EQ(job.at("properties").at("robot").at("properties").at("rod_length_m").at("default"), 10.0);
   EXPECT_EQ(job.at("properties").at("budget").at("default"), nlohmann::json({{"generations", 100}}));
+  EXPECT_TRUE(job.at("properties").at("budget").at("properties").contains("evaluations"));
+  EXPECT_TRUE(job.at("properties").at("algorithm").contains("oneOf"));  // the registry's rows
   EXPECT_EQ(EvaluationRequestSchema().at("properties").at("seeds").at("maxItems"), kMaxEvaluationSeeds);
   EXPECT_EQ(PolicyImportSchema().at("properties").at("genome").at("maxItems"), 96);
 }
@@ -248,8 +250,8 @@ TEST(SpecTest, TheReferenceListsEveryBlock) {
     names.insert(block.name);
     EXPECT_FALSE(block.rows.empty()) << block.name;
   }
-  EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "episode", "robot", "evaluate",
-                                          "policy"}));
+  EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "episode", "robot", "algorithm",
+                                          "budget", "evaluate", "policy"}));
 }
 
 }  // namespace
