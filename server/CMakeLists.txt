@@ -6,6 +6,8 @@ add_library(tensegrity_server STATIC
   http.cc
   job.cc
   metrics.cc
+  openapi.cc
+  openapi_pending.cc
   options.cc
   problem.cc
   routes.cc
@@ -18,6 +20,8 @@ target_link_libraries(tensegrity_server
   PUBLIC tensegrity_sim tensegrity_optim tensegrity_store nlohmann_json::nlohmann_json spdlog::spdlog
          Threads::Threads
   PRIVATE PkgConfig::HTTPLIB CLI11::CLI11)
+
+target_compile_definitions(tensegrity_server PRIVATE TENSEGRITY_VERSION="${PROJECT_VERSION}")
 
 add_executable(tensegrityd main.cc)
 target_link_libraries(tensegrityd PRIVATE tensegrity_server spdlog::spdlog)

@@ -343,9 +343,9 @@ httplib::Server::HandlerResponse DaemonImpl::PreRoute(const httplib::Request& re
     return Server::HandlerResponse::Handled;
   }
 
-  // Bearer token on every route but /healthz, compared in constant time; the scheme is
-  // case-insensitive (RFC 9110 §11.1).
-  if (options.token.empty() || req.path == "/healthz") return Server::HandlerResponse::Unhandled;
+  // Bearer token on every route but the public ones (/healthz, the documentation), compared in constant
+  // time; the scheme is case-insensitive (RFC 9110 §11.1).
+  if (options.token.empty() || !RequiresToken(req.path)) return Server::HandlerResponse::Unhandled;
   const std::string given = req.get_header_value("Authorization");
   if (ConstantTimeEquals(BearerToken(given), options.token)) return Server::HandlerResponse::Unhandled;
   WriteReply(ProblemReply(Unauthorized(given.empty() ? "Missing Authorization: Bearer token."

@@ -8,6 +8,7 @@
 #include <regex>
 #include <sstream>
 
+#include "server/openapi.h"
 #include "server/service.h"
 
 namespace server {
@@ -226,8 +227,25 @@ Expected<Reply> HandleMetrics(Service& service, const HttpRequest&) {
   return reply;
 }
 
-Expected<Reply> HandleOpenApi(Service&, const HttpRequest&) {
-  return JsonReply(OpenApiDocument(RouteTable()));
+Expected<Reply> HandleOpenApi(Service& service, const HttpRequest&) {
+  return JsonReply(OpenApiDocument(RouteTable(), service.ApiOptions()));
+}
+
+Reply Html(std::string body) {
+  Reply reply;
+  reply.content_type = "text/html; charset=utf-8";
+  reply.body = std::move(body);
+  return reply;
+}
+
+Expected<Reply> HandleDocs(Service& service, const HttpRequest&) {
+  return Html(DocsHtml(OpenApiDocument(RouteTable(), service.ApiOptions())));
+}
+
+Expected<Reply> HandleProblemType(Service&, const HttpRequest& request) {
+  std::string page = ProblemPageHtml(request.path_params.at(0));
+  if (page.empty()) return NotFound("No problem type '" + request.path_params.at(0).substr(0, 40) + "'; see /docs.");
+  return Html(std::move(page));
 }
 
 Expected<Reply> HandleDashboard(Service&, const HttpRequest&) {
@@ -235,97 +253,134 @@ Expected<Reply> HandleDashboard(Service&, const HttpRequest&) {
   reply.content_type = "text/html; charset=utf-8";
   reply.body =
       "<!doctype html><html><head><meta charset=\"utf-8\"><title>tensegrityd</title></head><body>"
-      "<h1>tensegrityd</h1><p>The API is described by <a href=\"/v1/openapi.json\">/v1/openapi.json</a>; "
+      "<h1>tensegrityd</h1><p>The API is described by <a href=\"/docs\">/docs</a> and "
+      "<a href=\"/v1/openapi.json\">/v1/openapi.json</a>; "
       "jobs are listed at <a href=\"/v1/jobs\">/v1/jobs</a>.</p></body></html>";
   return reply;
+}
+
+// The query parameters shared by the list routes.
+Param LimitParam() {
+  return {"limit", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000}, {"default", 50}}, "page size"};
+}
+Param PageTokenParam() {
+  return {"page_token", {{"type", "string"}}, "the next_page_token of the previous page"};
 }
 
 }  // namespace
 
 // clang-format off
-#define ROUTE(method, path, handler, summary, query, body, auth) \
-  Route{method, path, &handler, #handler, summary, query, body, auth}
-
 std::vector<Route> RouteTable() {
+  using O = Outcome;
+  const char* kJson = kJsonContentType;
   return {
-    ROUTE("POST",   "/v1/jobs",                        HandleCreateJob,        "Submit a job spec", "", true, true),
-    ROUTE("GET",    "/v1/jobs",                        HandleListJobs,         "List jobs", "status,limit,page_token", false, true),
-    ROUTE("GET",    "/v1/jobs/{id}",                   HandleGetJob,           "A job: spec, state, progress", "", false, true),
-    ROUTE("DELETE", "/v1/jobs/{id}",                   HandleDeleteJob,        "Delete a job that is not running", "", false, true),
-    ROUTE("GET",    "/v1/jobs/{id}/history",           HandleGetHistory,       "Per-generation statistics", "after,format", false, true),
-    ROUTE("GET",    "/v1/jobs/{id}/population",        HandleGetPopulation,    "Current population(s)", "", false, true),
-    ROUTE("GET",    "/v1/jobs/{id}/best",              HandleGetBest,          "Best policy so far", "", false, true),
-    ROUTE("POST",   "/v1/jobs/{id}/pause",             HandlePauseJob,         "Pause a queued or running job", "", false, true),
-    ROUTE("POST",   "/v1/jobs/{id}/resume",            HandleResumeJob,        "Resume a paused job", "", false, true),
-    ROUTE("POST",   "/v1/jobs/{id}/cancel",            HandleCancelJob,        "Cancel a job", "", false, true),
-    ROUTE("POST",   "/v1/jobs/{id}/extend",            HandleExtendJob,        "Raise a job's generation budget", "", true, true),
-    ROUTE("GET",    "/v1/policies",                    HandleListPolicies,     "List policies", "job_id,sort,limit,page_token", false, true),
-    ROUTE("POST",   "/v1/policies",                    HandleImportPolicy,     "Import a policy", "", true, true),
-    ROUTE("GET",    "/v1/policies/{id}",               HandleGetPolicy,        "A policy", "", false, true),
-    ROUTE("POST",   "/v1/policies/{id}/evaluate",      HandleEvaluatePolicy,   "Evaluate a policy (an evaluation job)", "", true, true),
-    ROUTE("GET",    "/v1/policies/{id}/trajectory",    HandleGetTrajectory,    "Frames of a policy's episode", "fps,condition,episode,seed", false, true),
-    ROUTE("POST",   "/v1/experiments",                 HandleCreateExperiment, "Submit an experiment", "", true, true),
-    ROUTE("GET",    "/v1/experiments/{id}",            HandleGetExperiment,    "An experiment and its summary", "", false, true),
-    ROUTE("POST",   "/v1/backup",                      HandleBackup,           "Write a consistent copy of the database to a new file", "", true, true),
-    ROUTE("GET",    "/healthz",                        HandleHealth,           "Liveness", "", false, false),
-    ROUTE("GET",    "/metrics",                        HandleMetrics,          "Prometheus metrics", "", false, true),
-    ROUTE("GET",    "/v1/openapi.json",                HandleOpenApi,          "This document", "", false, true),
-    ROUTE("GET",    "/",                               HandleDashboard,        "Dashboard", "", false, true),
+    {"POST", "/v1/jobs", &HandleCreateJob, "createJob", "jobs", "Submit a job spec",
+     "Validates the spec (every bad field is named in one 422), stores it with every default filled in and queues it. The job runs when a worker is free.",
+     {}, "JobSpec", true, {O{201, "The job, queued", "Job", kJson, true}}, {400, 413, 422, 503}, true},
+    {"GET", "/v1/jobs", &HandleListJobs, "listJobs", "jobs", "List jobs",
+     "Newest first, one page at a time.",
+     {{"status", {{"type", "string"}, {"enum", {"queued", "running", "paused", "completed", "cancelled", "failed", "interrupted"}}}, "only jobs in this state"},
+      LimitParam(), PageTokenParam()},
+     "", false, {O{200, "One page of jobs", "JobList"}}, {422, 503}, true},
+    {"GET", "/v1/jobs/{id}", &HandleGetJob, "getJob", "jobs", "A job: spec, state, progress",
+     "The job with its spec, state, progress (with an ETA while it runs) and, for an evaluation job, its results.",
+     {}, "", false, {O{200, "The job", "Job"}}, {404, 503}, true},
+    {"DELETE", "/v1/jobs/{id}", &HandleDeleteJob, "deleteJob", "jobs", "Delete a job that is not running",
+     "Deletes the job with its history, checkpoints and events; its policies stay.",
+     {}, "", false, {O{200, "Deleted", "Deleted"}}, {404, 409, 503}, true},
+    {"GET", "/v1/jobs/{id}/history", &HandleGetHistory, "getJobHistory", "jobs", "Per-generation statistics",
+     "The learning curve: one row per committed generation, as JSON or CSV (the same shortest exact numbers).",
+     {{"after", {{"type", "integer"}, {"minimum", -1}, {"default", -1}}, "only generations after this one"},
+      {"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"}},
+     "", false, {O{200, "The history (JSON, or CSV with a header row)", "History", kJson, false, true}}, {404, 422, 503}, true},
+    {"GET", "/v1/jobs/{id}/population", &HandleGetPopulation, "getJobPopulation", "jobs", "Current population(s)",
+     "The members of the current generation with their fitness: one population for centralized evolution, one per agent for CCEA.",
+     {}, "", false, {O{200, "The population(s)", "Population"}}, {404, 503}, true},
+    {"GET", "/v1/jobs/{id}/best", &HandleGetBest, "getJobBest", "jobs", "Best policy so far",
+     "The job's best policy, ranked by its re-evaluated mean where the algorithm re-evaluates.",
+     {}, "", false, {O{200, "The best policy", "Policy"}}, {404, 503}, true},
+    {"POST", "/v1/jobs/{id}/pause", &HandlePauseJob, "pauseJob", "jobs", "Pause a queued or running job",
+     "A running job stops after its current generation is committed; resume continues it bit-identically.",
+     {}, "", false, {O{200, "The job, paused", "Job"}}, {404, 409, 503}, true},
+    {"POST", "/v1/jobs/{id}/resume", &HandleResumeJob, "resumeJob", "jobs", "Resume a paused job",
+     "Queues a paused or interrupted job again; it continues from its last checkpoint.",
+     {}, "", false, {O{200, "The job, queued", "Job"}}, {404, 409, 503}, true},
+    {"POST", "/v1/jobs/{id}/cancel", &HandleCancelJob, "cancelJob", "jobs", "Cancel a job",
+     "Ends the job for good; what it committed stays readable.",
+     {}, "", false, {O{200, "The job, cancelled", "Job"}}, {404, 409, 503}, true},
+    {"POST", "/v1/jobs/{id}/extend", &HandleExtendJob, "extendJob", "jobs", "Add generations or evaluations to a job's budget",
+     "ADDS the given generations and/or evaluations to the job's budget (a key the budget lacks counts from the job's progress). A completed job is queued again and continues from its last checkpoint.",
+     {}, "ExtendRequest", true, {O{200, "The job with its new budget", "Job"}}, {400, 404, 409, 413, 422, 503}, true},
+    {"GET", "/v1/policies", &HandleListPolicies, "listPolicies", "policies", "List policies",
+     "One page at a time, newest first or best first.",
+     {{"job_id", {{"type", "string"}, {"pattern", "^[1-9][0-9]*$"}}, "only policies found by this job"},
+      {"sort", {{"type", "string"}, {"enum", {"-created_at", "-fitness"}}, {"default", "-created_at"}}, "-created_at (newest first) or -fitness (best first)"},
+      LimitParam(), PageTokenParam()},
+     "", false, {O{200, "One page of policies", "PolicyList"}}, {422, 503}, true},
+    {"POST", "/v1/policies", &HandleImportPolicy, "importPolicy", "policies", "Import a policy",
+     "Stores a policy given by its 24 cables or its 96-gene genome, with the robot, condition and episode it is meant for.",
+     {}, "PolicyImport", true, {O{201, "The stored policy", "Policy", kJson, true}}, {400, 413, 422, 503}, true},
+    {"GET", "/v1/policies/{id}", &HandleGetPolicy, "getPolicy", "policies", "A policy",
+     "The policy's cables, genome, provenance and fitness.",
+     {}, "", false, {O{200, "The policy", "Policy"}}, {404, 503}, true},
+    {"POST", "/v1/policies/{id}/evaluate", &HandleEvaluatePolicy, "evaluatePolicy", "policies", "Evaluate a policy (an evaluation job)",
+     "Queues an evaluation job that runs the policy on the given seeds under a condition and episode (default: the policy's own). The body may be empty.",
+     {}, "EvaluationRequest", false, {O{202, "The evaluation job, queued", "Job", kJson, true}}, {400, 404, 413, 422, 503}, true},
+    {"GET", "/v1/policies/{id}/trajectory", &HandleGetTrajectory, "getPolicyTrajectory", "policies", "Frames of a policy's episode",
+     "Simulates one episode of the policy on the evaluation pool and returns its frames for replay.",
+     {{"fps", {{"type", "number"}, {"minimum", 1}, {"maximum", 1000}, {"default", 30}}, "frames per second of simulated time"},
+      {"condition", {{"type", "string"}}, "a condition as JSON or a shorthand (nominal, noise:X, broken:I[,J...], obstacles); default: the policy's"},
+      {"episode", {{"type", "string"}}, "an episode as JSON; default: the policy's"},
+      {"seed", {{"type", "integer"}, {"minimum", 0}}, "the episode's seed; default: the policy's evaluation seed"}},
+     "", false, {O{200, "The frames", "Trajectory"}}, {404, 422, 503}, true},
+    {"POST", "/v1/experiments", &HandleCreateExperiment, "createExperiment", "experiments", "Submit an experiment",
+     "Not implemented yet: answers 501.",
+     {}, "", false, {}, {501}, true},
+    {"GET", "/v1/experiments/{id}", &HandleGetExperiment, "getExperiment", "experiments", "An experiment and its summary",
+     "Not implemented yet: answers 501.",
+     {}, "", false, {}, {501}, true},
+    {"POST", "/v1/backup", &HandleBackup, "backupDatabase", "operations", "Write a consistent copy of the database to a new file",
+     "Copies the database, while jobs keep running, into a new file on the daemon's machine.",
+     {}, "BackupRequest", true, {O{200, "The backup written", "BackupResult"}}, {400, 409, 413, 422, 503}, true},
+    {"GET", "/healthz", &HandleHealth, "getHealth", "operations", "Liveness",
+     "Always 200 while the daemon serves; `degraded` when the store is failing. Needs no token.",
+     {}, "", false, {O{200, "The daemon's health", "Health"}}, {}, false},
+    {"GET", "/metrics", &HandleMetrics, "getMetrics", "operations", "Prometheus metrics",
+     "Jobs by state, evaluations, requests by route and status, in the Prometheus text format.",
+     {}, "", false, {O{200, "The metrics", "", "text/plain; version=0.0.4"}}, {}, true},
+    {"GET", "/v1/openapi.json", &HandleOpenApi, "getOpenApi", "documentation", "This document",
+     "The OpenAPI 3.1 document of the API. Needs no token.",
+     {}, "", false, {O{200, "The document", "", kJson}}, {}, false},
+    {"GET", "/docs", &HandleDocs, "getDocs", "documentation", "The API reference",
+     "This document as a readable HTML page. Needs no token.",
+     {}, "", false, {O{200, "The page", "", "text/html"}}, {}, false},
+    {"GET", "/problems/{type}", &HandleProblemType, "getProblemType", "documentation", "A problem type",
+     "The page describing a problem `type` of an error reply. Needs no token.",
+     {}, "", false, {O{200, "The page", "", "text/html"}}, {404}, false},
+    {"GET", "/", &HandleDashboard, "getDashboard", "documentation", "Dashboard",
+     "The start page.",
+     {}, "", false, {O{200, "The page", "", "text/html"}}, {}, true},
   };
 }
-#undef ROUTE
 // clang-format on
+
+bool RequiresToken(const std::string& path) {
+  static const std::vector<std::regex> kPublic = [] {
+    std::vector<std::regex> patterns;
+    for (const Route& route : RouteTable()) {
+      if (!route.auth) patterns.emplace_back(RoutePattern(route.path));
+    }
+    return patterns;
+  }();
+  for (const std::regex& pattern : kPublic) {
+    if (std::regex_match(path, pattern)) return false;
+  }
+  return true;
+}
 
 std::string RoutePattern(const std::string& path_template) {
   const std::regex kParam(R"(\{[a-z_]+\})");
   return std::regex_replace(path_template, kParam, "([^/]+)");
-}
-
-nlohmann::json OpenApiDocument(const std::vector<Route>& routes) {
-  const std::regex kParam(R"(\{([a-z_]+)\})");
-  const nlohmann::json problem = {{"description", "Problem (RFC 9457)"},
-                                  {"content", {{kProblemContentType, {{"schema", {{"type", "object"}}}}}}}};
-  nlohmann::json paths = nlohmann::json::object();
-  for (const Route& route : routes) {
-    std::string method = route.method;
-    for (char& c : method) c = static_cast<char>(c - 'A' + 'a');
-    nlohmann::json parameters = nlohmann::json::array();
-    const std::string path = route.path;
-    for (std::sregex_iterator it(path.begin(), path.end(), kParam), end; it != end; ++it) {
-      parameters.push_back(
-          {{"name", (*it)[1].str()}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}});
-    }
-    std::stringstream query(route.query);
-    for (std::string name; std::getline(query, name, ',');) {
-      if (!name.empty()) {
-        parameters.push_back(
-            {{"name", name}, {"in", "query"}, {"required", false}, {"schema", {{"type", "string"}}}});
-      }
-    }
-    nlohmann::json operation = {{"operationId", route.name},
-                                {"summary", route.summary},
-                                {"parameters", parameters},
-                                {"responses",
-                                 {{"200", {{"description", "OK"}}},
-                                  {"400", problem},
-                                  {"401", problem},
-                                  {"403", problem},
-                                  {"404", problem},
-                                  {"409", problem},
-                                  {"413", problem},
-                                  {"422", problem}}}};
-    if (route.body) {
-      operation["requestBody"] = {{"required", true},
-                                  {"content", {{kJsonContentType, {{"schema", {{"type", "object"}}}}}}}};
-    }
-    if (!route.auth) operation["security"] = nlohmann::json::array();
-    paths[route.path][method] = operation;
-  }
-  return {{"openapi", "3.0.3"},
-          {"info", {{"title", "tensegrityd"}, {"version", "0.1.0"}}},
-          {"components", {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}}}},
-          {"security", {{{"bearer", nlohmann::json::array()}}}},
-          {"paths", paths}};
 }
 
 Reply ProblemReply(const ApiError& error, const std::string& instance) {

@@ -16,28 +16,54 @@ class Service;
 
 using HandlerFn = Expected<Reply> (*)(Service& service, const HttpRequest& request);
 
-// One route: `path` is an OpenAPI template ("/v1/jobs/{id}"); `query` lists the query parameters the
-// handler reads ("status,limit,page_token"); `body` says whether it takes a JSON body; `auth` is false only
-// for /healthz.
+// A query parameter of a route: its name, JSON Schema and one line for the API document.
+struct Param {
+  const char* name;
+  nlohmann::json schema;
+  const char* description;
+};
+
+// One documented successful reply of a route: `schema` names a component schema of the API document
+// ("Job"), empty for a plain string body; `media` is its content type, empty for no body.
+struct Outcome {
+  int status;
+  const char* description;
+  const char* schema = "";
+  const char* media = kJsonContentType;
+  bool location = false;  // whether it carries a Location header
+  bool csv = false;       // whether ?format=csv gives the same as text/csv
+};
+
+// One route, everything the daemon and its API document know of it: `path` is an OpenAPI template
+// ("/v1/jobs/{id}"); `operation_id` is stable (clients generate method names from it); `request` names
+// the component schema of the JSON body ("" for none); `problems` lists the error statuses the handler
+// answers with (401 when a token is set, 403 for state changes and 500 are added to every route);
+// `auth` is false for the routes anyone may read (/healthz, the documentation).
 struct Route {
   const char* method;
   const char* path;
   HandlerFn handler;
-  const char* name;     // the handler's name, e.g. "HandleCreateJob" (OpenAPI operationId)
-  const char* summary;  // one line for the OpenAPI document
-  const char* query;
-  bool body;
+  const char* operation_id;
+  const char* tag;
+  const char* summary;
+  const char* description;
+  std::vector<Param> query;
+  const char* request;
+  bool body_required;
+  std::vector<Outcome> responses;
+  std::vector<int> problems;
   bool auth;
 };
+
+// Whether a request for `path` needs the bearer token (when one is set): false only for the paths of
+// routes declared with auth = false.
+bool RequiresToken(const std::string& path);
 
 // Every route of the daemon.
 std::vector<Route> RouteTable();
 
 // The regular expression httplib matches for a template: each {name} becomes ([^/]+).
 std::string RoutePattern(const std::string& path_template);
-
-// The OpenAPI 3.0 document describing `routes`.
-nlohmann::json OpenApiDocument(const std::vector<Route>& routes);
 
 // Runs a route's handler and turns its outcome into a reply: an ApiError becomes problem+json; any
 // exception becomes a 500 that says nothing about its cause (logged instead).

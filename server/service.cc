@@ -529,6 +529,8 @@ Expected<nlohmann::json> Service::Backup(const nlohmann::json& body) {
   return nlohmann::json{{"path", backup->path}, {"size_bytes", backup->size_bytes}};
 }
 
+OpenApiOptions Service::ApiOptions() const { return {!options_.token.empty(), TENSEGRITY_VERSION}; }
+
 Expected<nlohmann::json> Service::Health() {
   // Degraded while job writes fail (disk full, I/O error, busy): reads still work, and the jobs hit
   // are interrupted, to be resumed once the disk recovers (docs/jobs.md).

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "server/metrics.h"
+#include "server/openapi.h"
 #include "server/options.h"
 #include "server/problem.h"
 
@@ -41,6 +42,9 @@ struct TrajectoryQuery {
 class Service {
  public:
   Service(const DaemonOptions& options, store::Store& store, Runner& runner, Metrics& metrics);
+
+  // What the API document says about this daemon (whether a token is required, the version).
+  OpenApiOptions ApiOptions() const;
 
   // Jobs. Each returns the job resource of DESIGN.md §12 unless said otherwise.
   Expected<nlohmann::json> CreateJob(const nlohmann::json& spec);

@@ -2,7 +2,7 @@
 add_executable(e2e_json json_get.cc)
 target_link_libraries(e2e_json PRIVATE nlohmann_json::nlohmann_json)
 
-foreach(name api cli crash_resume lifecycle bad_input fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms)
+foreach(name api cli crash_resume lifecycle bad_input fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms openapi)
   add_test(NAME e2e_${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
                    $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
@@ -16,3 +16,10 @@ add_test(NAME e2e_http_fuzz
                  $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(e2e_http_fuzz PROPERTIES LABELS "e2e;fuzz" TIMEOUT 180)
+
+# The OpenAPI lint: Redocly's recommended rules on the live document, 0 errors (npm, pinned lock file).
+add_test(NAME openapi_lint
+         COMMAND bash ${PROJECT_SOURCE_DIR}/tests/openapi/lint_test.sh $<TARGET_FILE:tensegrityd>
+                 $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(openapi_lint PROPERTIES LABELS "e2e" TIMEOUT 300)

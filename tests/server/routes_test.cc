@@ -6,20 +6,22 @@
 #include <regex>
 #include <set>
 
+#include "server/openapi.h"
+
 namespace server {
 namespace {
 
 TEST(RoutesTest, EveryRouteIsInTheOpenApiDocument) {
   const std::vector<Route> routes = RouteTable();
-  const nlohmann::json document = OpenApiDocument(routes);
-  EXPECT_EQ(document["openapi"], "3.0.3");
+  const nlohmann::json document = OpenApiDocument(routes, {false, "0.1.0"});
+  EXPECT_EQ(document["openapi"], "3.1.0");
   size_t operations = 0;
   for (const Route& route : routes) {
     std::string method = route.method;
     for (char& c : method) c = static_cast<char>(std::tolower(c));
     ASSERT_TRUE(document["paths"].contains(route.path)) << route.path;
     ASSERT_TRUE(document["paths"][route.path].contains(method)) << route.method << " " << route.path;
-    EXPECT_EQ(document["paths"][route.path][method]["operationId"], route.name);
+    EXPECT_EQ(document["paths"][route.path][method]["operationId"], route.operation_id);
     ++operations;
   }
   // And nothing else: the document has exactly the table's operations.
@@ -33,7 +35,9 @@ TEST(RoutesTest, EveryRouteOfDesignSection11IsDeclaredOnce) {
   std::set<std::string> names;
   for (const Route& route : RouteTable()) {
     EXPECT_TRUE(declared.insert(std::string(route.method) + " " + route.path).second) << route.path;
-    EXPECT_TRUE(names.insert(route.name).second) << route.name;
+    EXPECT_TRUE(names.insert(route.operation_id).second) << route.operation_id;
+    // Stable, client-friendly operationIds: lowerCamelCase, not handler names.
+    EXPECT_TRUE(std::regex_match(route.operation_id, std::regex("[a-z][A-Za-z]+"))) << route.operation_id;
   }
   for (const char* route : {"POST /v1/jobs",
                             "GET /v1/jobs",
@@ -61,9 +65,82 @@ TEST(RoutesTest, EveryRouteOfDesignSection11IsDeclaredOnce) {
   }
 }
 
-TEST(RoutesTest, OnlyHealthzIsPublic) {
-  for (const Route& route : RouteTable())
-    EXPECT_EQ(route.auth, std::string(route.path) != "/healthz") << route.path;
+TEST(RoutesTest, OnlyHealthAndTheDocumentationArePublic) {
+  const std::set<std::string> kPublic = {"/healthz", "/v1/openapi.json", "/docs", "/problems/{type}"};
+  for (const Route& route : RouteTable()) EXPECT_EQ(route.auth, !kPublic.count(route.path)) << route.path;
+  EXPECT_FALSE(RequiresToken("/healthz"));
+  EXPECT_FALSE(RequiresToken("/problems/not-found"));
+  EXPECT_TRUE(RequiresToken("/v1/jobs"));
+  EXPECT_TRUE(RequiresToken("/problems/a/b"));
+  EXPECT_TRUE(RequiresToken("/docs/x"));
+}
+
+// Every $ref of a document points at a schema it has.
+void ExpectRefsResolve(const nlohmann::json& node, const nlohmann::json& schemas) {
+  if (node.is_object()) {
+    if (node.contains("$ref")) {
+      const std::string ref = node["$ref"];
+      const std::string prefix = "#/components/schemas/";
+      ASSERT_EQ(ref.rfind(prefix, 0), 0u) << ref;
+      EXPECT_TRUE(schemas.contains(ref.substr(prefix.size()))) << ref;
+    }
+    for (const auto& [_, child] : node.items()) ExpectRefsResolve(child, schemas);
+  } else if (node.is_array()) {
+    for (const auto& child : node) ExpectRefsResolve(child, schemas);
+  }
+}
+
+TEST(RoutesTest, TheDocumentIsTyped) {
+  const nlohmann::json document = OpenApiDocument(RouteTable(), {false, "1.2.3"});
+  EXPECT_EQ(document["info"]["version"], "1.2.3");
+  ASSERT_FALSE(document["servers"].empty());
+  ExpectRefsResolve(document, document["components"]["schemas"]);
+  const auto& create = document["paths"]["/v1/jobs"]["post"];
+  EXPECT_EQ(create["requestBody"]["content"]["application/json"]["schema"]["$ref"],
+            "#/components/schemas/JobSpec");
+  EXPECT_TRUE(create["responses"].contains("201"));
+  EXPECT_TRUE(create["responses"]["201"]["headers"].contains("Location"));
+  EXPECT_TRUE(create["responses"].contains("422"));
+  EXPECT_EQ(create["responses"]["422"]["content"]["application/problem+json"]["schema"]["$ref"],
+            "#/components/schemas/Problem");
+  EXPECT_TRUE(document["paths"]["/v1/policies/{id}/evaluate"]["post"]["responses"].contains("202"));
+  EXPECT_TRUE(document["paths"]["/v1/experiments"]["post"]["responses"].contains("501"));
+  EXPECT_FALSE(document["paths"]["/v1/policies/{id}/evaluate"]["post"]["requestBody"]["required"]);
+  // Query parameters are typed and enumerated.
+  for (const auto& p : document["paths"]["/v1/jobs"]["get"]["parameters"]) {
+    if (p["name"] == "limit") EXPECT_EQ(p["schema"]["type"], "integer");
+    if (p["name"] == "status") EXPECT_TRUE(p["schema"].contains("enum"));
+  }
+  // Every operation documents at least one status and has a tag.
+  for (const auto& [path, methods] : document["paths"].items()) {
+    for (const auto& [method, operation] : methods.items()) {
+      EXPECT_FALSE(operation["responses"].empty()) << method << " " << path;
+      EXPECT_EQ(operation["tags"].size(), 1u) << method << " " << path;
+    }
+  }
+}
+
+TEST(RoutesTest, SecurityIsDeclaredOnlyWithAToken) {
+  const nlohmann::json open = OpenApiDocument(RouteTable(), {false, "0"});
+  EXPECT_FALSE(open.contains("security"));
+  EXPECT_FALSE(open["components"].contains("securitySchemes"));
+  EXPECT_FALSE(open["paths"]["/v1/jobs"]["get"]["responses"].contains("401"));
+  const nlohmann::json secured = OpenApiDocument(RouteTable(), {true, "0"});
+  EXPECT_EQ(secured["components"]["securitySchemes"]["bearer"]["scheme"], "bearer");
+  EXPECT_TRUE(secured["paths"]["/v1/jobs"]["get"]["responses"].contains("401"));
+  EXPECT_EQ(secured["paths"]["/healthz"]["get"]["security"], nlohmann::json::array());
+}
+
+TEST(RoutesTest, EveryProblemTypeHasAPage) {
+  for (const ProblemType& type : ProblemTypes()) {
+    EXPECT_NE(ProblemPageHtml(type.slug).find(std::to_string(type.status)), std::string::npos) << type.slug;
+    // The slug is the one ProblemJson writes for that status.
+    EXPECT_EQ(ProblemJson(ApiError{type.status, "", {}}, "/")["type"], "/problems/" + type.slug);
+  }
+  EXPECT_EQ(ProblemPageHtml("no-such-type"), "");
+  const std::string docs = DocsHtml(OpenApiDocument(RouteTable(), {true, "0"}));
+  EXPECT_NE(docs.find("createJob"), std::string::npos);
+  EXPECT_NE(docs.find("schema-JobSpec"), std::string::npos);
 }
 
 TEST(RoutesTest, PatternsMatchOneSegmentPerParameter) {

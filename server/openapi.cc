@@ -1,0 +1,593 @@
+#include "server/openapi.h"
+
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "server/problem.h"
+#include "server/spec.h"
+#include "sim/policy.h"
+
+namespace sim {
+nlohmann::json PolicySchema();
+nlohmann::json ConditionSchema();
+nlohmann::json EpisodeSchema();
+}  // namespace sim
+namespace server {
+nlohmann::json JobSpecSchema();
+nlohmann::json EvaluationRequestSchema();
+namespace {
+
+using nlohmann::json;
+
+json Ref(const std::string& component) { return {{"$ref", "#/components/schemas/" + component}}; }
+// A reference or null.
+json NullableRef(const std::string& component, const char* description) {
+  return {{"anyOf", {Ref(component), {{"type", "null"}}}}, {"description", description}};
+}
+
+json Number(const char* description) { return {{"type", "number"}, {"description", description}}; }
+json NullableNumber(const char* description) {
+  return {{"type", {"number", "null"}}, {"description", description}};
+}
+json Integer(const char* description, int64_t minimum = 0) {
+  return {{"type", "integer"}, {"minimum", minimum}, {"description", description}};
+}
+json String(const char* description) { return {{"type", "string"}, {"description", description}}; }
+json Timestamp(const char* description) {
+  return {{"type", "string"}, {"format", "date-time"}, {"description", description}};
+}
+json Id(const char* description) {
+  return {{"type", "string"}, {"pattern", "^[1-9][0-9]*$"}, {"description", description}};
+}
+json Array(json items, const char* description) {
+  return {{"type", "array"}, {"items", std::move(items)}, {"description", description}};
+}
+// An object whose every listed property is present (the daemon always writes every key).
+json Object(const char* description, json properties) {
+  json required = json::array();
+  for (const auto& [key, _] : properties.items()) required.push_back(key);
+  return {{"type", "object"},
+          {"description", description},
+          {"properties", std::move(properties)},
+          {"required", std::move(required)}};
+}
+
+// The job states of store/records.h.
+const std::vector<std::string> kJobStates = {"queued",    "running", "paused",     "completed",
+                                             "cancelled", "failed",  "interrupted"};
+
+// The response bodies. Each is the shape that store/records.cc and server/service.cc write; the e2e test
+// `openapi` validates live replies against them.
+json ResponseSchemas() {
+  json s = json::object();
+  s["Problem"] = Object(
+      "An error (RFC 9457 problem details). `type` resolves to a page describing the problem.",
+      {{"type", {{"type", "string"}, {"description", "/problems/{slug}: the page describing this problem"}}},
+       {"title", String("the reason phrase of the status")},
+       {"status",
+        {{"type", "integer"}, {"minimum", 400}, {"maximum", 599}, {"description", "the HTTP status"}}},
+       {"detail", String("what went wrong, for people")},
+       {"instance", String("the request path")},
+       {"errors", Array(Object("One offending input value.",
+                               {{"field", String("its dotted path, e.g. algorithm.samples")},
+                                {"message", String("why it was refused")}}),
+                        "one entry per bad field (422), at most 100 plus one that counts the rest")}});
+  s["Progress"] = Object(
+      "How far a job is.",
+      {{"generation", Integer("generations committed")},
+       {"evaluations", Integer("episodes evaluated for selection")},
+       {"reevaluations", Integer("episodes spent re-evaluating survivors and the best")},
+       {"best_fitness_m", NullableNumber("the best fitness so far [m], null before the first generation")},
+       {"eta_s", NullableNumber("estimated seconds to the end of the budget; null unless running")}});
+  s["EvaluationResult"] = {
+      {"type", "object"},
+      {"description", "One episode of an evaluation job (sim::Evaluation as JSON)."},
+      {"properties",
+       {{"seed", Integer("the episode's seed")},
+        {"distance_m", Number("horizontal distance of the centre of mass from its settled start [m]")},
+        {"stable", {{"type", "boolean"}, {"description", "false when the simulation became unstable"}}},
+        {"condition", Ref("Condition")},
+        {"episode", Ref("Episode")}}},
+      {"required", {"seed", "distance_m", "stable"}}};
+  s["Job"] = {
+      {"type", "object"},
+      {"description", "A job: its spec with every default filled in, its state and progress."},
+      {"properties",
+       {{"id", Id("the job id")},
+        {"kind",
+         {{"type", "string"},
+          {"enum", {"optimize", "evaluate"}},
+          {"description", "optimisation or evaluation job"}}},
+        {"name", String("the spec's name")},
+        {"state", {{"type", "string"}, {"enum", kJobStates}, {"description", "the job's state"}}},
+        {"spec",
+         {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
+          {"description", "the spec with every default filled in"}}},
+        {"progress", Ref("Progress")},
+        {"error", {{"type", {"string", "null"}}, {"description", "why a failed or interrupted job stopped"}}},
+        {"created_at", Timestamp("when the job was submitted (UTC)")},
+        {"updated_at", Timestamp("its last state or progress change (UTC)")},
+        {"heartbeat_at",
+         {{"type", {"string", "null"}}, {"description", "the last heartbeat of the thread running it"}}},
+        {"results",
+         {{"type", {"array", "null"}},
+          {"items", Ref("EvaluationResult")},
+          {"description", "an evaluation job's episodes, one per seed (null until it ran)"}}},
+        {"summary",
+         {{"anyOf", {Ref("EvaluationSummary"), {{"type", "null"}}}},
+          {"description", "an evaluation job's summary (null until it ran)"}}}}},
+      {"required",
+       {"id", "kind", "name", "state", "spec", "progress", "error", "created_at", "updated_at",
+        "heartbeat_at"}}};
+  s["EvaluationSummary"] =
+      Object("An evaluation job's summary.",
+             {{"runs", Integer("episodes")},
+              {"distance_mean_m", Number("mean distance [m]")},
+              {"distance_sd_m", Number("sample standard deviation of the distance [m]")}});
+  s["EvaluationJobSpec"] = {{"type", "object"},
+                            {"description", "The stored spec of an evaluation job."},
+                            {"properties",
+                             {{"policy_id", Id("the evaluated policy")},
+                              {"policy", Ref("PolicyImport")},
+                              {"robot", {{"type", "object"}}},
+                              {"condition", Ref("Condition")},
+                              {"episode", Ref("Episode")},
+                              {"seeds", Array(Integer("a seed"), "the episodes' seeds")}}},
+                            {"required", {"policy_id", "policy", "condition", "episode", "seeds"}}};
+  s["JobList"] = Object("One page of jobs, newest first.",
+                        {{"jobs", Array(Ref("Job"), "the jobs of this page")},
+                         {"next_page_token",
+                          {{"type", {"string", "null"}},
+                           {"description", "pass as page_token for the next page; null on the last"}}}});
+  s["HistoryRow"] = Object("The statistics of one generation (DESIGN.md §12).",
+                           {{"generation", Integer("the generation, from 1", 1)},
+                            {"evaluations", Integer("episodes evaluated for selection so far")},
+                            {"reevaluations", Integer("re-evaluation episodes so far")},
+                            {"best_m", Number("the best fitness of this generation [m]")},
+                            {"best_so_far_m", Number("the best fitness up to this generation [m]")},
+                            {"mean_m", Number("mean fitness of this generation [m]")},
+                            {"median_m", Number("median fitness of this generation [m]")},
+                            {"worst_m", Number("worst fitness of this generation [m]")},
+                            {"wall_s", Number("wall-clock seconds the generation took [s]")}});
+  s["History"] = Object(
+      "A job's learning curve.",
+      {{"job_id", Id("the job")}, {"history", Array(Ref("HistoryRow"), "one row per generation, in order")}});
+  s["Population"] = Object(
+      "The current population(s) of a job: one for centralized evolution, one per agent for CCEA.",
+      {{"job_id", Id("the job")},
+       {"algorithm", String("the algorithm's name")},
+       {"generation", Integer("the generation they belong to")},
+       {"populations",
+        Array(
+            {{"type", "object"},
+             {"properties",
+              {{"name", String("the population's name (an agent, or \"population\")")},
+               {"members", Array({{"type", "object"},
+                                  {"properties",
+                                   {{"genome", Array({{"type", "number"}, {"minimum", 0}, {"maximum", 1}},
+                                                     "the member's genes in [0, 1]")},
+                                    {"fitness_m", NullableNumber("its fitness [m], null when not finite")}}},
+                                  {"required", {"genome", "fitness_m"}}},
+                                 "the members")}}},
+             {"required", {"name", "members"}}},
+            "the populations")}});
+  s["Cable"] = Object("One cable's sinusoid y(t) = C + A sin(omega t + phi) (DESIGN.md §5).",
+                      {{"C_m", Number("centre rest length [m]")},
+                       {"A_m", Number("amplitude [m]")},
+                       {"omega_rad_s", Number("angular frequency [rad/s]")},
+                       {"phi_rad", Number("phase [rad]")}});
+  s["Policy"] = {
+      {"type", "object"},
+      {"description",
+       "A stored policy: the 24 cables' sinusoids, its genome, where it came from and its fitness."},
+      {"properties",
+       {{"id", Id("the policy id")},
+        {"job_id",
+         {{"type", {"string", "null"}}, {"description", "the job that found it; null when imported"}}},
+        {"generation", {{"type", {"integer", "null"}}, {"description", "the generation that found it"}}},
+        {"fitness_m", NullableNumber("its fitness [m] (re-evaluated mean where the job re-evaluates)")},
+        {"evaluation_seed",
+         {{"type", {"integer", "null"}},
+          {"description", "the seed that reproduces fitness_m with `tensegrity eval --seed`"}}},
+        {"cables",
+         {{"type", "array"},
+          {"items", Ref("Cable")},
+          {"minItems", 24},
+          {"maxItems", 24},
+          {"description", "the 24 cables"}}},
+        {"genome", Array({{"type", "number"}}, "the 96 genes in [0, 1]")},
+        {"reduced_genome", Array({{"type", "number"}}, "a hand-coded policy's genes")},
+        {"robot", {{"type", {"object", "null"}}, {"description", "the robot it was found on"}}},
+        {"condition", NullableRef("Condition", "the condition it was found under")},
+        {"episode", NullableRef("Episode", "the episode it was found with")},
+        {"created_at", Timestamp("when it was stored (UTC)")},
+        {"updated_at", Timestamp("its last change (UTC)")}}},
+      {"required", {"id", "cables", "created_at"}}};
+  s["PolicyList"] = Object("One page of policies.",
+                           {{"policies", Array(Ref("Policy"), "the policies of this page")},
+                            {"next_page_token",
+                             {{"type", {"string", "null"}},
+                              {"description", "pass as page_token for the next page; null on the last"}}}});
+  s["Trajectory"] = {
+      {"type", "object"},
+      {"description", "The frames of one episode of a policy, for replay (DESIGN.md §12)."},
+      {"properties",
+       {{"fps", Number("frames per second of simulated time")},
+        {"layout",
+         Object("The robot's structure.",
+                {{"rods", Array(Array({{"type", "integer"}}, "the two node indices"), "6 rods")},
+                 {"cables", Array(Array({{"type", "integer"}}, "the two node indices"), "24 cables")},
+                 {"payload_cables",
+                  Array(Array({{"type", "integer"}}, "the rod end the cable holds"), "the payload's cables")},
+                 {"rod_radius_m", Number("rod radius [m]")},
+                 {"payload_radius_m", Number("payload radius [m]")}})},
+        {"obstacles",
+         Array(Object("A half sphere on the ground.",
+                      {{"center_m", Array({{"type", "number"}}, "its centre x, y, z (z = 0) [m]")},
+                       {"radius_m", Number("its radius [m]")}}),
+               "the obstacles")},
+        {"frames",
+         Array(Object("The state at one time.",
+                      {{"t_s", Number("time since the start of control [s]")},
+                       {"nodes", Array(Array({{"type", "number"}}, "x, y, z [m]"), "the 12 rod ends")},
+                       {"payload", Array({{"type", "number"}}, "the payload's centre x, y, z [m]")},
+                       {"rest_lengths_m", Array({{"type", "number"}}, "the 24 cables' rest lengths [m]")},
+                       {"tensions_N", Array({{"type", "number"}}, "the 24 cables' tensions [N]")}}),
+               "the frames in time order")}}},
+      {"required", {"fps", "layout", "obstacles", "frames"}}};
+  s["Health"] = {{"type", "object"},
+                 {"description", "Liveness: `degraded` (still 200) when the store is failing."},
+                 {"properties",
+                  {{"status", {{"type", "string"}, {"enum", {"ok", "degraded"}}}},
+                   {"active_jobs", Integer("jobs running now")},
+                   {"store", String("the store's fault, when degraded")}}},
+                 {"required", {"status", "active_jobs"}}};
+  s["Deleted"] =
+      Object("A deleted job.", {{"deleted", {{"type", "boolean"}, {"const", true}}}, {"id", Id("the job")}});
+  s["BackupResult"] = Object("A backup written.",
+                             {{"path", String("the new file")}, {"size_bytes", Integer("its size [bytes]")}});
+  s["ExtendRequest"] = {{"type", "object"},
+                        {"description", "What to ADD to a job's budget: a completed job is queued again."},
+                        {"additionalProperties", false},
+                        {"minProperties", 1},
+                        {"properties",
+                         {{"generations",
+                           {{"type", "integer"},
+                            {"minimum", 1},
+                            {"maximum", 1000000000},
+                            {"description", "generations to add"}}},
+                          {"evaluations",
+                           {{"type", "integer"},
+                            {"minimum", 1},
+                            {"maximum", 1000000000},
+                            {"description", "evaluations to add"}}}}}};
+  s["BackupRequest"] = {
+      {"type", "object"},
+      {"additionalProperties", false},
+      {"required", {"path"}},
+      {"properties", {{"path", String("the absolute path of a new .db file on the daemon's machine")}}}};
+  return s;
+}
+
+const std::vector<ProblemType> kProblemTypes = {
+    {"bad-request", 400,
+     "The request is malformed: the body is not JSON (multipart bodies are refused too) or is empty where "
+     "one is needed."},
+    {"unauthorized", 401,
+     "The daemon was started with --token-file and the request has no valid `Authorization: Bearer TOKEN` "
+     "header."},
+    {"forbidden", 403,
+     "A browser page from a foreign origin tried to change state; start the daemon with --allow-origin "
+     "ORIGIN to allow it."},
+    {"not-found", 404,
+     "No route, job, policy or experiment with that path or id (ids are positive integers)."},
+    {"method-not-allowed", 405,
+     "The path exists but not with this method; the `Allow` header lists the methods it has."},
+    {"conflict", 409,
+     "The job is in the wrong state for the request (for example pausing a completed job, deleting a running "
+     "one)."},
+    {"payload-too-large", 413, "The body is larger than --body-limit-bytes (1 MiB by default)."},
+    {"range-not-satisfiable", 416,
+     "A malformed Range header (well-formed ones are ignored: replies are always whole)."},
+    {"unprocessable-content", 422,
+     "The body or a query parameter is well-formed but invalid: `errors` names every bad field with its "
+     "dotted path and why."},
+    {"internal-server-error", 500, "A bug in the daemon; the log has the cause."},
+    {"not-implemented", 501, "The route is part of the API but not built yet (experiments)."},
+    {"service-unavailable", 503,
+     "The database is unavailable, the queue is full, or the daemon is stopping; retry later."},
+};
+
+std::string HtmlEscape(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+const char* kStyle =
+    "<style>body{font-family:system-ui,sans-serif;max-width:70rem;margin:2rem auto;padding:0 "
+    "1rem;line-height:1.4}"
+    "code,pre{background:#f4f4f4;padding:0 .2rem}table{border-collapse:collapse;margin:.5rem 0}"
+    "td,th{border:1px solid #ccc;padding:.2rem .5rem;text-align:left;vertical-align:top}"
+    ".op{border-left:4px solid #36c;padding-left:.8rem;margin:1.5rem "
+    "0}.m{font-weight:bold;text-transform:uppercase}</style>";
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+}  // namespace
+
+const std::vector<ProblemType>& ProblemTypes() { return kProblemTypes; }
+
+json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& options) {
+  const std::regex kParam(R"(\{([a-z_]+)\})");
+  json paths = json::object();
+  std::set<std::string> tags;
+  for (const Route& route : routes) {
+    json parameters = json::array();
+    const std::string path = route.path;
+    for (std::sregex_iterator it(path.begin(), path.end(), kParam), end; it != end; ++it) {
+      const std::string name = (*it)[1].str();
+      json schema =
+          name == "id" ? json{{"type", "string"}, {"pattern", "^[1-9][0-9]*$"}} : json{{"type", "string"}};
+      parameters.push_back(
+          {{"name", name},
+           {"in", "path"},
+           {"required", true},
+           {"description", name == "id" ? "the resource's id (a positive integer)" : "the " + name},
+           {"schema", schema}});
+    }
+    for (const Param& param : route.query) {
+      parameters.push_back({{"name", param.name},
+                            {"in", "query"},
+                            {"required", false},
+                            {"description", param.description},
+                            {"schema", param.schema}});
+    }
+    json responses = json::object();
+    for (const Outcome& outcome : route.responses) {
+      json response = {{"description", outcome.description}};
+      if (outcome.media[0] != '\0') {
+        const bool is_json = std::string(outcome.media) == kJsonContentType;
+        json schema = outcome.schema[0] != '\0' ? Ref(outcome.schema)
+                      : is_json                 ? json{{"type", "object"}}
+                                                : json{{"type", "string"}};
+        response["content"] = {{outcome.media, {{"schema", schema}}}};
+        if (outcome.csv) {
+          response["content"]["text/csv"] = {
+              {"schema", {{"type", "string"}, {"description", "the same rows as CSV with a header row"}}}};
+        }
+      }
+      if (outcome.location) {
+        response["headers"] = {
+            {"Location",
+             {{"description", "the path of the created resource"}, {"schema", {{"type", "string"}}}}}};
+      }
+      responses[std::to_string(outcome.status)] = std::move(response);
+    }
+    std::vector<int> problems = route.problems;
+    if (route.auth && options.token_required) problems.push_back(401);
+    if (std::string(route.method) != "GET") problems.push_back(403);
+    problems.push_back(500);
+    for (int status : problems) {
+      const std::string key = std::to_string(status);
+      if (responses.contains(key)) continue;
+      responses[key] = {{"description", StatusTitle(status)},
+                        {"content", {{kProblemContentType, {{"schema", Ref("Problem")}}}}}};
+    }
+    json operation = {{"operationId", route.operation_id},
+                      {"tags", {route.tag}},
+                      {"summary", route.summary},
+                      {"description", route.description},
+                      {"responses", responses}};
+    if (!parameters.empty()) operation["parameters"] = parameters;
+    if (route.request[0] != '\0') {
+      operation["requestBody"] = {{"required", route.body_required},
+                                  {"content", {{kJsonContentType, {{"schema", Ref(route.request)}}}}}};
+    }
+    if (!route.auth || !options.token_required) operation["security"] = json::array();
+    tags.insert(route.tag);
+    paths[route.path][Lower(route.method)] = operation;
+  }
+
+  json schemas = ResponseSchemas();
+  schemas["JobSpec"] = JobSpecSchema();
+  schemas["EvaluationRequest"] = EvaluationRequestSchema();
+  schemas["PolicyImport"] = sim::PolicySchema();
+  schemas["Condition"] = sim::ConditionSchema();
+  schemas["Episode"] = sim::EpisodeSchema();
+
+  json tag_list = json::array();
+  const std::map<std::string, std::string> kTagText = {
+      {"jobs", "Optimisation and evaluation jobs: submit, watch, pause, resume, cancel, extend."},
+      {"policies", "Policies found by jobs or imported: query, export, evaluate, replay."},
+      {"experiments", "Multi-seed experiments comparing methods (not implemented yet)."},
+      {"operations", "Health, metrics, backups."},
+      {"documentation", "This document, its readable form and the problem types."}};
+  for (const std::string& tag : tags) {
+    auto it = kTagText.find(tag);
+    tag_list.push_back({{"name", tag}, {"description", it == kTagText.end() ? tag : it->second}});
+  }
+  json document = {
+      {"openapi", "3.1.0"},
+      {"info",
+       {{"title", "tensegrityd"},
+        {"version", options.version},
+        {"description",
+         "Learns to make a six-rod tensegrity robot roll: optimisation jobs (centralized evolution, "
+         "cooperative coevolution, hand-coded, CMA-ES and NLopt baselines) on a Bullet simulation, the "
+         "policies they find, and their evaluation. Errors are application/problem+json (RFC 9457); each "
+         "`type` resolves to a page under /problems/. A readable form of this document is at /docs."}}},
+      {"servers", {{{"url", "/"}, {"description", "this daemon"}}}},
+      {"tags", tag_list},
+      {"paths", paths},
+      {"components", {{"schemas", schemas}}}};
+  if (options.token_required) {
+    document["components"]["securitySchemes"] = {
+        {"bearer", {{"type", "http"}, {"scheme", "bearer"}, {"description", "the token of --token-file"}}}};
+    document["security"] = {{{"bearer", json::array()}}};
+  }
+  return document;
+}
+
+std::string ProblemPageHtml(const std::string& slug) {
+  for (const ProblemType& type : kProblemTypes) {
+    if (type.slug != slug) continue;
+    return "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>" +
+           HtmlEscape(StatusTitle(type.status)) + " - tensegrityd</title>" + kStyle + "</head><body><h1>" +
+           std::to_string(type.status) + " " + HtmlEscape(StatusTitle(type.status)) + "</h1><p>" +
+           HtmlEscape(type.meaning) +
+           "</p><p>The body is <code>application/problem+json</code>: <code>type</code> (this page), "
+           "<code>title</code>, <code>status</code>, <code>detail</code>, <code>instance</code> (the "
+           "request path) and <code>errors</code> (one <code>{field, message}</code> per bad field). "
+           "See <a href=\"/docs\">the API reference</a>.</p></body></html>";
+  }
+  return "";
+}
+
+namespace {
+
+// The type of a schema as one short text ("integer [1, 1000]", "Job", "array of Cable").
+std::string TypeText(const json& schema) {
+  if (schema.contains("$ref")) {
+    const std::string ref = schema["$ref"];
+    const std::string name = ref.substr(ref.rfind('/') + 1);
+    return "<a href=\"#schema-" + name + "\">" + name + "</a>";
+  }
+  std::string text;
+  if (schema.contains("type")) {
+    text = schema["type"].is_array() ? [&] {
+      std::string joined;
+      for (const auto& t : schema["type"]) joined += (joined.empty() ? "" : " | ") + t.get<std::string>();
+      return joined;
+    }()
+                                     : schema["type"].get<std::string>();
+  } else if (schema.contains("anyOf") || schema.contains("oneOf")) {
+    for (const auto& option : schema.contains("anyOf") ? schema["anyOf"] : schema["oneOf"]) {
+      text += (text.empty() ? "" : " | ") + TypeText(option);
+    }
+  } else {
+    text = "any";
+  }
+  if (schema.contains("items")) text += " of " + TypeText(schema["items"]);
+  if (schema.contains("enum")) {
+    std::string values;
+    for (const auto& v : schema["enum"]) values += (values.empty() ? "" : ", ") + v.dump();
+    text += " (one of " + HtmlEscape(values) + ")";
+  }
+  if (schema.contains("minimum") || schema.contains("maximum")) {
+    text += " [" + (schema.contains("minimum") ? schema["minimum"].dump() : "") + ", " +
+            (schema.contains("maximum") ? schema["maximum"].dump() : "") + "]";
+  }
+  return text;
+}
+
+std::string FieldTable(const json& schema) {
+  if (!schema.contains("properties")) return "<p>" + TypeText(schema) + "</p>";
+  std::set<std::string> required;
+  if (schema.contains("required")) {
+    for (const auto& r : schema["required"]) required.insert(r.get<std::string>());
+  }
+  std::string out = "<table><tr><th>field</th><th>type</th><th>default</th><th>description</th></tr>";
+  for (const auto& [name, property] : schema["properties"].items()) {
+    out +=
+        "<tr><td><code>" + HtmlEscape(name) + "</code>" + (required.count(name) ? " *" : "") + "</td><td>" +
+        TypeText(property) + "</td><td>" +
+        (property.contains("default") ? "<code>" + HtmlEscape(property["default"].dump()) + "</code>" : "") +
+        "</td><td>" + HtmlEscape(property.value("description", "")) + "</td></tr>";
+  }
+  return out + "</table>";
+}
+
+}  // namespace
+
+std::string DocsHtml(const json& document) {
+  std::ostringstream out;
+  out << "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>tensegrityd API "
+         "reference</title>"
+      << kStyle << "</head><body><h1>tensegrityd API reference</h1><p>"
+      << HtmlEscape(document["info"].value("description", "")) << "</p><p>Version "
+      << HtmlEscape(document["info"].value("version", "")) << ". The machine-readable document is "
+      << "<a href=\"/v1/openapi.json\">/v1/openapi.json</a> (OpenAPI 3.1)."
+      << (document.contains("security")
+              ? " Every route marked 🔒 needs <code>Authorization: Bearer TOKEN</code>."
+              : "")
+      << "</p>";
+  for (const auto& tag : document["tags"]) {
+    const std::string name = tag["name"];
+    out << "<h2 id=\"tag-" << HtmlEscape(name) << "\">" << HtmlEscape(name) << "</h2><p>"
+        << HtmlEscape(tag.value("description", "")) << "</p>";
+    for (const auto& [path, methods] : document["paths"].items()) {
+      for (const auto& [method, operation] : methods.items()) {
+        if (operation["tags"][0] != name) continue;
+        const bool secured = document.contains("security") && !operation.contains("security");
+        out << "<div class=\"op\" id=\"op-" << HtmlEscape(operation["operationId"])
+            << "\"><h3><span class=\"m\">" << HtmlEscape(method) << "</span> <code>" << HtmlEscape(path)
+            << "</code>" << (secured ? " 🔒" : "") << "</h3><p><b>"
+            << HtmlEscape(operation.value("summary", "")) << ".</b> "
+            << HtmlEscape(operation.value("description", "")) << " <small>(operationId <code>"
+            << HtmlEscape(operation["operationId"]) << "</code>)</small></p>";
+        if (operation.contains("parameters")) {
+          out << "<table><tr><th>parameter</th><th>in</th><th>type</th><th>description</th></tr>";
+          for (const auto& p : operation["parameters"]) {
+            out << "<tr><td><code>" << HtmlEscape(p["name"]) << "</code></td><td>" << HtmlEscape(p["in"])
+                << "</td><td>" << TypeText(p["schema"]) << "</td><td>"
+                << HtmlEscape(p.value("description", "")) << "</td></tr>";
+          }
+          out << "</table>";
+        }
+        if (operation.contains("requestBody")) {
+          const auto& content = operation["requestBody"]["content"];
+          out << "<p>Body (" << (operation["requestBody"].value("required", false) ? "required" : "optional")
+              << "): " << TypeText(content.begin().value()["schema"]) << "</p>";
+        }
+        out << "<table><tr><th>status</th><th>meaning</th><th>body</th></tr>";
+        for (const auto& [status, response] : operation["responses"].items()) {
+          std::string body;
+          if (response.contains("content")) {
+            for (const auto& [media, value] : response["content"].items()) {
+              body += (body.empty() ? "" : "; ") + HtmlEscape(media) + " " + TypeText(value["schema"]);
+            }
+          }
+          out << "<tr><td>" << status << "</td><td>" << HtmlEscape(response.value("description", ""))
+              << "</td><td>" << body << "</td></tr>";
+        }
+        out << "</table></div>";
+      }
+    }
+  }
+  out << "<h2>Schemas</h2>";
+  for (const auto& [name, schema] : document["components"]["schemas"].items()) {
+    out << "<h3 id=\"schema-" << HtmlEscape(name) << "\">" << HtmlEscape(name) << "</h3><p>"
+        << HtmlEscape(schema.value("description", "")) << "</p>" << FieldTable(schema);
+  }
+  out << "<h2>Problem types</h2><table><tr><th>type</th><th>status</th><th>meaning</th></tr>";
+  for (const ProblemType& type : kProblemTypes) {
+    out << "<tr><td><a href=\"/problems/" << type.slug << "\">/problems/" << type.slug << "</a></td><td>"
+        << type.status << "</td><td>" << HtmlEscape(type.meaning) << "</td></tr>";
+  }
+  out << "</table></body></html>";
+  return out.str();
+}
+
+}  // namespace server

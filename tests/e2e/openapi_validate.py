@@ -1,0 +1,222 @@
+#!/usr/bin/python3
+"""Validates a live tensegrityd against its own /v1/openapi.json.
+
+Drives every route (successes and the error statuses that are cheap to provoke) with real HTTP requests,
+and checks each reply: its status is documented for the operation, its content type is the documented
+one, and a JSON body validates against the documented schema (JSON Schema 2020-12, as OpenAPI 3.1
+uses). Every problem `type` must resolve to a page. At the end every documented success status of every
+operation must have been seen. Usage: openapi_validate.py URL [TOKEN]
+"""
+import json
+import os
+import re
+import sys
+import time
+import urllib.error
+import urllib.request
+
+import jsonschema
+
+URL = sys.argv[1].rstrip("/")
+TOKEN = sys.argv[2] if len(sys.argv) > 2 else ""
+
+failures = []
+seen = set()  # (operationId, status)
+
+
+def fail(message):
+    failures.append(message)
+    print("FAIL:", message, file=sys.stderr)
+
+
+def request(method, path, body=None, raw=None, headers=None, token=True):
+    data = raw if raw is not None else (None if body is None else json.dumps(body).encode())
+    req = urllib.request.Request(URL + path, data=data, method=method)
+    if data is not None and (headers is None or "Content-Type" not in headers):
+        req.add_header("Content-Type", "application/json")
+    for key, value in (headers or {}).items():
+        req.add_header(key, value)
+    if TOKEN and token:
+        req.add_header("Authorization", "Bearer " + TOKEN)
+    try:
+        with urllib.request.urlopen(req, timeout=60) as reply:
+            return reply.status, reply.headers, reply.read()
+    except urllib.error.HTTPError as error:
+        return error.code, error.headers, error.read()
+
+
+status, _, body = request("GET", "/v1/openapi.json", token=False)
+assert status == 200, f"/v1/openapi.json answered {status} without a token"
+DOC = json.loads(body)
+RESOLVER = jsonschema.RefResolver(base_uri="", referrer=DOC)
+
+OPERATIONS = []  # (regex, method, path template, operation)
+for template, methods in DOC["paths"].items():
+    pattern = "^" + re.sub(r"\{[a-z_]+\}", "[^/]+", template) + "$"
+    for method, operation in methods.items():
+        OPERATIONS.append((re.compile(pattern), method.upper(), template, operation))
+
+
+def operation_of(method, path):
+    bare = path.split("?")[0]
+    matches = [op for op in OPERATIONS if op[1] == method and op[0].match(bare)]
+    # Prefer the most specific template (fewest parameters), e.g. /v1/jobs over /v1/jobs/{id}.
+    matches.sort(key=lambda op: op[2].count("{"))
+    return matches[0] if matches else None
+
+
+def check(method, path, expect, body=None, raw=None, headers=None, token=True):
+    """Sends a request, checks the reply against the document, returns (status, parsed body)."""
+    status, reply_headers, payload = request(method, path, body, raw, headers, token)
+    found = operation_of(method, path)
+    where = f"{method} {path} -> {status}"
+    if found is None:
+        fail(f"{where}: no operation in the document")
+        return status, None
+    _, _, template, operation = found
+    if status != expect:
+        fail(f"{where}: expected {expect}; body {payload[:300]!r}")
+    responses = operation["responses"]
+    if str(status) not in responses:
+        fail(f"{where}: status not documented for {operation['operationId']} ({sorted(responses)})")
+        return status, None
+    seen.add((operation["operationId"], str(status)))
+    response = responses[str(status)]
+    media = (reply_headers.get("Content-Type") or "").split(";")[0].strip()
+    content = response.get("content", {})
+    if not content:
+        if payload:
+            fail(f"{where}: a body where the document has none")
+        return status, None
+    documented = {m.split(";")[0].strip(): v for m, v in content.items()}
+    if media not in documented:
+        fail(f"{where}: content type {media!r} not documented ({sorted(documented)})")
+        return status, None
+    if "location" in {h.lower() for h in response.get("headers", {})} and not reply_headers.get("Location"):
+        fail(f"{where}: documented Location header missing")
+    if not media.endswith("json"):
+        return status, payload.decode("utf-8", "replace")
+    parsed = json.loads(payload)
+    schema = documented[media]["schema"]
+    try:
+        jsonschema.Draft202012Validator(schema, resolver=RESOLVER).validate(parsed)
+    except jsonschema.ValidationError as error:
+        path_text = "/".join(str(p) for p in error.absolute_path)
+        fail(f"{where}: body does not match {schema}: at {path_text}: {error.message[:300]}")
+    if media == "application/problem+json":
+        page_status, _, _ = request("GET", parsed["type"], token=False)
+        if page_status != 200:
+            fail(f"{where}: problem type {parsed['type']} answers {page_status}")
+    return status, parsed
+
+
+def wait_state(job_id, states, timeout=120):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        _, job = check("GET", f"/v1/jobs/{job_id}", 200)
+        if job and job["state"] in states:
+            return job
+        time.sleep(0.1)
+    fail(f"job {job_id} did not reach {states}")
+    return None
+
+
+TINY = {"name": "tiny", "algorithm": {"name": "centralized", "population": 4, "survivors": 2},
+        "budget": {"generations": 2}, "episode": {"settle_s": 0.2, "duration_s": 0.5}, "seed": 3}
+LONG = dict(TINY, name="long", budget={"generations": 100000})
+
+# Jobs: create, read, list, history, population, best.
+_, job = check("POST", "/v1/jobs", 201, TINY)
+jid = job["id"]
+wait_state(jid, {"completed"})
+check("GET", "/v1/jobs", 200)
+check("GET", "/v1/jobs?limit=1&status=completed", 200)
+check("GET", f"/v1/jobs/{jid}/history", 200)
+check("GET", f"/v1/jobs/{jid}/history?format=csv&after=0", 200)
+check("GET", f"/v1/jobs/{jid}/population", 200)
+_, best = check("GET", f"/v1/jobs/{jid}/best", 200)
+check("POST", f"/v1/jobs/{jid}/extend", 200, {"generations": 1})
+wait_state(jid, {"completed"})
+
+# Other algorithms' jobs validate too (CCEA's population has one entry per agent, hand-coded a reduced genome).
+for algorithm in ({"name": "ccea", "population": 4, "survivors": 2, "samples": 2},
+                  {"name": "handcoded", "samples": 2}, {"name": "cmaes"}, {"name": "random", "samples": 3}):
+    _, other = check("POST", "/v1/jobs", 201, dict(TINY, algorithm=algorithm, budget={"evaluations": 6}))
+    if other:
+        wait_state(other["id"], {"completed"})
+        check("GET", f"/v1/jobs/{other['id']}/best", 200)
+        if algorithm["name"] != "handcoded":
+            check("GET", f"/v1/jobs/{other['id']}/population", 200)
+
+# Pause, resume, cancel, delete on a long job.
+_, long_job = check("POST", "/v1/jobs", 201, LONG)
+lid = long_job["id"]
+wait_state(lid, {"running"})
+check("POST", f"/v1/jobs/{lid}/pause", 200)
+wait_state(lid, {"paused"})
+check("POST", f"/v1/jobs/{lid}/resume", 200)
+check("POST", f"/v1/jobs/{lid}/cancel", 200)
+wait_state(lid, {"cancelled"})
+check("POST", f"/v1/jobs/{lid}/pause", 409)
+check("DELETE", f"/v1/jobs/{lid}", 200)
+
+# Policies.
+check("GET", "/v1/policies", 200)
+check("GET", f"/v1/policies?sort=-fitness&limit=2&job_id={jid}", 200)
+pid = best["id"]
+check("GET", f"/v1/policies/{pid}", 200)
+_, imported = check("POST", "/v1/policies", 201, {"cables": best["cables"]})
+_, evaluation = check("POST", f"/v1/policies/{pid}/evaluate", 202,
+                      {"seeds": [1, 2], "episode": {"settle_s": 0.2, "duration_s": 0.5}})
+if evaluation:
+    wait_state(evaluation["id"], {"completed"})
+check("POST", f"/v1/policies/{pid}/evaluate", 202, raw=b"")
+check("GET", f"/v1/policies/{pid}/trajectory?fps=5&seed=1&condition=noise:0.1&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D", 200)
+check("GET", f"/v1/policies/{pid}/trajectory?fps=5&condition=obstacles&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D", 200)
+
+# Operations and documentation.
+check("GET", "/healthz", 200, token=False)
+check("GET", "/metrics", 200)
+check("GET", "/v1/openapi.json", 200, token=False)
+check("GET", "/docs", 200, token=False)
+check("GET", "/problems/unprocessable-content", 200, token=False)
+check("GET", "/problems/no-such-problem", 404, token=False)
+check("GET", "/", 200)
+check("POST", "/v1/experiments", 501, {})
+check("GET", "/v1/experiments/1", 501)
+check("POST", "/v1/backup", 422, {"path": "relative.db"})
+backup = f"/tmp/openapi-validate-{os.getpid()}-{time.time_ns()}.db"
+check("POST", "/v1/backup", 200, {"path": backup})
+if os.path.exists(backup):
+    os.remove(backup)
+
+# Errors.
+check("GET", "/v1/jobs/999999", 404)
+check("GET", "/v1/jobs/abc", 404)
+check("GET", "/v1/jobs?limit=0", 422)
+check("GET", "/v1/jobs?status=sleeping", 422)
+check("GET", f"/v1/jobs/{jid}/history?format=xml", 422)
+check("POST", "/v1/jobs", 400, raw=b"{not json")
+check("POST", "/v1/jobs", 422, {"algorithm": {"name": "centralized", "population": -1}, "seed": "x"})
+check("POST", "/v1/jobs", 422, [])
+check("POST", f"/v1/jobs/{jid}/extend", 422, {"generations": 0})
+check("DELETE", "/v1/jobs/999999", 404)
+check("POST", "/v1/policies", 422, {})
+check("GET", "/v1/policies/999999", 404)
+check("GET", f"/v1/policies/{pid}/trajectory?fps=0", 422)
+check("POST", "/v1/jobs", 400, raw=b"--x\r\n\r\n--x--\r\n", headers={"Content-Type": "multipart/form-data; boundary=x"})
+check("POST", "/v1/jobs", 403, TINY, headers={"Origin": "http://evil.example"})
+if TOKEN:
+    check("GET", "/v1/jobs", 401, token=False)
+    check("GET", "/healthz", 200, token=False)
+
+# Every documented success of every operation was seen.
+for _, method, template, operation in OPERATIONS:
+    for status in operation["responses"]:
+        if status.startswith("2") and (operation["operationId"], status) not in seen:
+            fail(f"{method} {template}: documented {status} never exercised")
+
+if failures:
+    print(f"{len(failures)} failures", file=sys.stderr)
+    sys.exit(1)
+print(f"openapi_validate: {len(seen)} (operation, status) pairs checked against the document")
