@@ -36,6 +36,7 @@ target_link_libraries(tensegrity_runner
 add_library(tensegrity_http STATIC
   daemon.cc
   http.cc
+  openapi.cc
   options.cc
   routes.cc
   service.cc
@@ -46,6 +47,7 @@ tensegrity_headers(tensegrity_http
     options.h
   INTERNAL
     http.h
+    openapi.h
     routes.h
     service.h
 )
@@ -62,6 +64,8 @@ tensegrity_headers(tensegrity_client
     client.h
 )
 target_link_libraries(tensegrity_client PRIVATE PkgConfig::HTTPLIB)
+
+target_compile_definitions(tensegrity_http PRIVATE TENSEGRITY_VERSION="${PROJECT_VERSION}")
 
 add_executable(tensegrityd main.cc)
 target_link_libraries(tensegrityd PRIVATE tensegrity_http spdlog::spdlog)
