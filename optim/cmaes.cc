@@ -69,7 +69,7 @@ const base::Fields<CmaesConfig>& CmaesFields() {
          "genes)")
         .Custom(
             "sigma0", "number", "(0, 1]",
-            {{"type", "number"}, {"exclusiveMinimum", true}, {"minimum", 0}, {"maximum", 1}}, ReadSigma0,
+            {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}}, ReadSigma0,
             [](const CmaesConfig& c) { return nlohmann::json(c.sigma0); }, "",
             "the initial step size sigma_0, in genome units (the box is [0, 1])");
     return f;

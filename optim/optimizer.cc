@@ -231,8 +231,19 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
     if (!saved.contains("algorithm")) return InvalidState("algorithm", "missing");
     auto config = AlgorithmFromJson(saved["algorithm"], "algorithm");
     if (!config.ok()) return config.error();
-    const int dimension = saved.at("dimension").get<int>();
-    const uint64_t seed = saved.at("seed").get<uint64_t>();
+    // Typed before they are read: a float converted to an integer is undefined behaviour.
+    const nlohmann::json& dimension_json = saved.at("dimension");
+    if (!dimension_json.is_number_integer() || dimension_json.get<int64_t>() < 1 ||
+        dimension_json.get<int64_t>() > kMaxGenesInFlight) {
+      return InvalidState("dimension", "must be a positive integer");
+    }
+    const nlohmann::json& seed_json = saved.at("seed");
+    if (!seed_json.is_number_unsigned() &&
+        !(seed_json.is_number_integer() && seed_json.get<int64_t>() >= 0)) {
+      return InvalidState("seed", "must be a non-negative integer");
+    }
+    const int dimension = static_cast<int>(dimension_json.get<int64_t>());
+    const uint64_t seed = seed_json.get<uint64_t>();
     const Algorithm& algorithm = AlgorithmOf(*config);
     if (auto error = CheckDimension(algorithm, *config, dimension)) return *error;
     const Problem problem = saved.contains("problem") ? saved["problem"].get<Problem>() : Problem{};

@@ -132,7 +132,7 @@ std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std:
 // The fields every algorithm shares (name, repeats, reeval): their doc rows.
 std::vector<base::FieldDoc> SharedAlgorithmDocs();
 
-// The JSON Schema (OpenAPI 3.0 subset) of the `algorithm` block: {"oneOf": [one Algorithm::Schema() per
+// The JSON Schema (JSON Schema 2020-12, as OpenAPI 3.1 uses) of the `algorithm` block: {"oneOf": [one Algorithm::Schema() per
 // row], "discriminator": {"propertyName": "name"}}.
 nlohmann::json AlgorithmSchema();
 // The same with every row as a reference: {"oneOf": [{"$ref": ref_prefix + AlgorithmSchemaName(row)}],

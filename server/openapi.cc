@@ -281,7 +281,7 @@ const std::vector<ProblemType> kProblemTypes = {
     {"conflict", 409,
      "The job is in the wrong state for the request (for example pausing a completed job, deleting a running "
      "one)."},
-    {"payload-too-large", 413, "The body is larger than --body-limit-bytes (1 MiB by default)."},
+    {"content-too-large", 413, "The body is larger than --body-limit-bytes (1 MiB by default)."},
     {"range-not-satisfiable", 416,
      "A malformed Range header (well-formed ones are ignored: replies are always whole)."},
     {"unprocessable-content", 422,

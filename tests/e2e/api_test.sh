@@ -101,7 +101,7 @@ grep -q '^tensegrity_generation_commit_seconds_count 8$' <<<"$METRICS" || fail "
 grep -q 'tensegrity_http_requests_total{method="POST",route="/v1/jobs",status="201"} 2' <<<"$METRICS" ||
   fail "metrics requests"
 req GET /v1/openapi.json
-json '/paths/~1v1~1jobs~1{id}~1history/get/operationId' <<<"$BODY" | grep -q HandleGetHistory || fail "openapi"
+json '/paths/~1v1~1jobs~1{id}~1history/get/operationId' <<<"$BODY" | grep -qx getJobHistory || fail "openapi"
 
 # CLI client verbs.
 grep -q '"state": "completed"' <<<"$("$TENSEGRITY" status --json --url "$URL" "$FORM_ID")" || fail "tensegrity status"

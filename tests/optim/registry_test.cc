@@ -35,6 +35,9 @@ std::vector<json> CandidateValues(const json& property) {
   } else if (property["type"] == "integer") {
     const int64_t lo = property["minimum"], hi = property["maximum"];
     values = {lo, lo + 1, lo + 2, hi};
+  } else if (property["type"] == "number" && property.contains("exclusiveMinimum")) {
+    const double lo = property["exclusiveMinimum"], hi = property["maximum"];
+    values = {(lo + hi) / 2, hi};  // the lower end itself is refused
   } else if (property["type"] == "number") {
     const double lo = property["minimum"], hi = property["maximum"];
     values = {lo, (lo + hi) / 2, hi};

@@ -113,7 +113,7 @@ TEST_F(DaemonTest, BodyOverTheLimitIs413) {
   EXPECT_TRUE(client.Get("/healthz").ok);
 }
 
-TEST_F(DaemonTest, TokenIsRequiredEverywhereButHealthz) {
+TEST_F(DaemonTest, TokenIsRequiredEverywhereButHealthAndTheDocumentation) {
   Start("s3cret");
   ApiClient none(url_, "");
   ApiClient wrong(url_, "s3creT");
@@ -123,7 +123,11 @@ TEST_F(DaemonTest, TokenIsRequiredEverywhereButHealthz) {
   Problem(wrong.Get("/v1/jobs"), 401);
   Problem(none.Post("/v1/jobs", "{}"), 401);
   Problem(none.Get("/metrics"), 401);
-  Problem(none.Get("/v1/openapi.json"), 401);
+  Problem(none.Get("/"), 401);
+  // The API document, its readable form and the problem pages describe the API and hold no data.
+  EXPECT_EQ(none.Get("/v1/openapi.json").status, 200);
+  EXPECT_EQ(none.Get("/docs").status, 200);
+  EXPECT_EQ(none.Get("/problems/conflict").status, 200);
   EXPECT_EQ(right.Get("/v1/jobs").status, 200);
   EXPECT_EQ(right.Get("/v1/openapi.json").status, 200);
 }
