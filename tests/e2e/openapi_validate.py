@@ -31,15 +31,17 @@ def fail(message):
 
 def request(method, path, body=None, raw=None, headers=None, token=True):
     data = raw if raw is not None else (None if body is None else json.dumps(body).encode())
+    if data is None and method == "POST":
+        data = b""  # Content-Length: 0, as curl sends for a POST without a body
     req = urllib.request.Request(URL + path, data=data, method=method)
-    if data is not None and (headers is None or "Content-Type" not in headers):
+    if data and (headers is None or "Content-Type" not in headers):
         req.add_header("Content-Type", "application/json")
     for key, value in (headers or {}).items():
         req.add_header(key, value)
     if TOKEN and token:
         req.add_header("Authorization", "Bearer " + TOKEN)
     try:
-        with urllib.request.urlopen(req, timeout=60) as reply:
+        with urllib.request.urlopen(req, timeout=120) as reply:
             return reply.status, reply.headers, reply.read()
     except urllib.error.HTTPError as error:
         return error.code, error.headers, error.read()
