@@ -28,6 +28,8 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+# Boost.Math (header-only): the Student-t and normal quantiles of the statistics (optim/stats.h).
+find_package(Boost 1.74 REQUIRED)
 
 # tensegrity_headers(<target> [PUBLIC <header>...] [INTERNAL <header>...])
 # The include discipline that enforces the layering (DESIGN.md §2): a target's users see only its PUBLIC

@@ -13,6 +13,7 @@ add_library(tensegrity_optim STATIC
   cmaes.cc
   evaluator.cc
   driver.cc
+  stats.cc
 )
 tensegrity_headers(tensegrity_optim
   PUBLIC
@@ -23,6 +24,7 @@ tensegrity_headers(tensegrity_optim
     optimizer.h
     registry.h
     rng.h
+    stats.h
   INTERNAL
     algorithms.h
     ccea.h
@@ -31,4 +33,4 @@ tensegrity_headers(tensegrity_optim
 # NLopt's C++ API (nlopt.hpp) is header-only over the C library, so the C library target suffices.
 target_link_libraries(tensegrity_optim
   PUBLIC tensegrity_base nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::NLOPT)
+  PRIVATE PkgConfig::NLOPT Boost::headers)

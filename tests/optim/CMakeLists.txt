@@ -1,6 +1,6 @@
 # Unit tests of optim/ (tests/optim/<file>_test.cc tests optim/<file>.cc), all in the quick tier and
 # labelled "optim" (`ctest -L optim`).
-foreach(name rng config registry evaluator driver ccea centralized handcoded random_search cmaes nlopt_optimizer optimizer)
+foreach(name rng stats config registry evaluator driver ccea centralized handcoded random_search cmaes nlopt_optimizer optimizer)
   tensegrity_gtest(NAME optim_${name}_test SOURCES ${name}_test.cc LIBS tensegrity_optim_internal LABELS optim QUICK TIMEOUT 120)
 endforeach()
 # The registry test compares docs/algorithms.md with the tables it generates.
