@@ -604,7 +604,11 @@ class Fields {
   // The schema that also admits null.
   static nlohmann::json Nullable(nlohmann::json schema) {
     if (schema.contains("type") && schema["type"].is_string()) {
-      schema["type"] = {schema["type"], "null"};
+      // Built step by step: clang 14 leaks the old value in `schema["type"] = {schema["type"], ...}`.
+      nlohmann::json types = nlohmann::json::array();
+      types.push_back(schema["type"].get<std::string>());
+      types.push_back("null");
+      schema["type"] = std::move(types);
       return schema;
     }
     return {{"oneOf", {std::move(schema), {{"type", "null"}}}}};

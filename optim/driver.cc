@@ -90,7 +90,7 @@ Result<std::optional<GenerationOutcome>> RunGeneration(Optimizer& optimizer, Thr
   GenerationOutcome outcome;
   std::vector<double> scores;
   while (optimizer.generation() == index && !optimizer.Done(budget)) {
-    if (stop.stop_requested()) return Error{"cancelled", "", "the run was cancelled"};
+    if (stop.stop_requested()) return Error{ErrorCode::kCancelled, "", "the run was cancelled"};
     auto batch = RunBatch(optimizer, pool, objective, job_seed, budget, stop);
     if (!batch.ok()) return batch.error();
     if (batch.value().genomes.empty()) break;

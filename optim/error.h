@@ -15,7 +15,35 @@ namespace optim {
 // An expected failure. `code` is stable ("invalid_field", "invalid_state", "replay_mismatch",
 // "cancelled", "objective_failed", "nlopt_failed"); `field` is the dotted path of the offending input
 // value ("algorithm.samples", "state.records[5].x"), empty when none applies.
-using Error = base::Error<std::string>;
+// The stable codes of optim's errors; ToString gives the snake_case name used in logs and messages.
+enum class ErrorCode {
+  kInvalidField,     // an input value is missing, of the wrong type or out of range
+  kInvalidState,     // a saved optimiser state cannot be loaded
+  kReplayMismatch,   // the evaluations replayed into NLopt do not match what it proposes
+  kCancelled,        // the batch or run was stopped
+  kObjectiveFailed,  // the objective threw
+  kNloptFailed,      // NLopt stopped unexpectedly
+};
+
+inline const char* ToString(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kInvalidField:
+      return "invalid_field";
+    case ErrorCode::kInvalidState:
+      return "invalid_state";
+    case ErrorCode::kReplayMismatch:
+      return "replay_mismatch";
+    case ErrorCode::kCancelled:
+      return "cancelled";
+    case ErrorCode::kObjectiveFailed:
+      return "objective_failed";
+    case ErrorCode::kNloptFailed:
+      return "nlopt_failed";
+  }
+  return "unknown";
+}
+
+using Error = base::Error<ErrorCode>;
 
 // A value or an Error (std::expected once we reach C++23).
 template <class T>
@@ -23,12 +51,12 @@ using Result = base::Result<T, Error>;
 
 // An Error for an input value that is missing, of the wrong type or out of range.
 inline Error InvalidField(std::string field, std::string message) {
-  return Error{"invalid_field", std::move(field), std::move(message)};
+  return Error{ErrorCode::kInvalidField, std::move(field), std::move(message)};
 }
 
 // An Error for a saved optimiser state that cannot be loaded.
 inline Error InvalidState(std::string field, std::string message) {
-  return Error{"invalid_state", std::move(field), std::move(message)};
+  return Error{ErrorCode::kInvalidState, std::move(field), std::move(message)};
 }
 
 }  // namespace optim

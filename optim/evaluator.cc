@@ -72,7 +72,7 @@ Result<std::vector<double>> RunTasks(ThreadPool& pool, const Objective& objectiv
     std::vector<double> scores;
     std::vector<std::optional<std::string>> errors;
   };
-  if (stop.stop_requested()) return Error{"cancelled", "", "the batch was cancelled"};
+  if (stop.stop_requested()) return Error{ErrorCode::kCancelled, "", "the batch was cancelled"};
   auto shared = std::make_shared<Shared>();
   shared->remaining = tasks.size();
   shared->scores.assign(tasks.size(), 0.0);
@@ -120,11 +120,11 @@ Result<std::vector<double>> RunTasks(ThreadPool& pool, const Objective& objectiv
   if (!complete || shared->stopped) {
     shared->cancelled = true;
     shared->cv.wait(lock, [&] { return shared->running == 0; });
-    return Error{"cancelled", "", "the batch was cancelled"};
+    return Error{ErrorCode::kCancelled, "", "the batch was cancelled"};
   }
   for (size_t i = 0; i < tasks.size(); ++i) {
     if (shared->errors[i]) {
-      return Error{"objective_failed", "",
+      return Error{ErrorCode::kObjectiveFailed, "",
                    "evaluation " + std::to_string(i) + " threw: " + *shared->errors[i]};
     }
   }

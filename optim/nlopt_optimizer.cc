@@ -198,7 +198,7 @@ class NloptOptimizer final : public Optimizer {
     WaitSettled(lock);
     if (failure_) return failure_;
     if (served_ < replay_count_) {
-      return Error{"replay_mismatch", "evaluations[" + std::to_string(served_) + "]",
+      return Error{ErrorCode::kReplayMismatch, "evaluations[" + std::to_string(served_) + "]",
                    "NLopt ended before proposing the recorded point " + std::to_string(served_)};
     }
     return std::nullopt;
@@ -226,7 +226,7 @@ class NloptOptimizer final : public Optimizer {
       const Record& record = records_[index];
       if (!BitEqual(ClipToBox(std::span<const double>(x, n)), record.genome)) {
         failure_ =
-            Error{"replay_mismatch", "evaluations[" + std::to_string(index) + "].genome",
+            Error{ErrorCode::kReplayMismatch, "evaluations[" + std::to_string(index) + "].genome",
                   "NLopt proposed a different point than the recorded evaluation " + std::to_string(index)};
         throw nlopt::forced_stop();
       }
@@ -267,10 +267,12 @@ class NloptOptimizer final : public Optimizer {
         // A normal end of the run.
       } catch (const nlopt::forced_stop&) {
         std::lock_guard lock(mu_);
-        if (!shutdown_ && !failure_) failure_ = Error{"nlopt_failed", "", "NLopt stopped unexpectedly"};
+        if (!shutdown_ && !failure_)
+          failure_ = Error{ErrorCode::kNloptFailed, "", "NLopt stopped unexpectedly"};
       } catch (const std::exception& e) {
         std::lock_guard lock(mu_);
-        if (!shutdown_ && !failure_) failure_ = Error{"nlopt_failed", "", std::string("NLopt: ") + e.what()};
+        if (!shutdown_ && !failure_)
+          failure_ = Error{ErrorCode::kNloptFailed, "", std::string("NLopt: ") + e.what()};
       }
       std::lock_guard lock(mu_);
       if (shutdown_ || failure_) break;

@@ -25,9 +25,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-sim::Error ToSimError(const optim::Error& error) {
-  return sim::Error{error.code, error.field, error.message};
-}
+// An error of optim's config readers (they report only invalid fields) as the validation error of a spec.
+sim::Error ToSimError(const optim::Error& error) { return sim::InvalidField(error.field, error.message); }
 
 double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -274,8 +273,9 @@ JobResult<store::GenerationCommit> JobRun::Step() {
   auto generation =
       optim::RunGeneration(optimizer, run.threads(), run.Objective(), run.spec.seed, run.budget, run.stop);
   if (!generation) {
-    if (generation.error().code == "cancelled") return Failure(JobErrorCode::kStopped, "stopped");
-    if (generation.error().code == "objective_failed") {
+    if (generation.error().code == optim::ErrorCode::kCancelled)
+      return Failure(JobErrorCode::kStopped, "stopped");
+    if (generation.error().code == optim::ErrorCode::kObjectiveFailed) {
       return Failure(JobErrorCode::kEvaluationFailed, "the evaluation failed: " + generation.error().message);
     }
     return Failure(JobErrorCode::kOptimizerFailed, "the optimiser failed: " + generation.error().message);

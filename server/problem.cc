@@ -27,11 +27,9 @@ ApiError InvalidField(std::string field, std::string message) {
 }
 
 ApiError FromSimError(const sim::Error& error) {
-  if (error.code == "invalid_field") return InvalidField(error.field, error.message);
-  if (error.code == "parse_error") {
-    ApiError api = BadRequest(error.message);
-    if (!error.field.empty()) api.errors.push_back({error.field, error.message});
-    return api;
+  switch (error.code) {
+    case sim::ErrorCode::kInvalidField:
+      return InvalidField(error.field, error.message);
   }
   return Internal();
 }

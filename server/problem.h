@@ -38,7 +38,7 @@ ApiError Internal();                                            // 500, says not
 ApiError NotImplemented(std::string detail);                    // 501
 ApiError Unavailable(std::string detail);                       // 503
 
-// A sim::Error (code "invalid_field" / "parse_error" / "io_error") as an ApiError (422 / 400 / 500).
+// A sim::Error as an ApiError: an invalid field is a 422 naming it.
 ApiError FromSimError(const sim::Error& error);
 
 // The reason phrase of an HTTP status ("Unprocessable Content" for 422).

@@ -74,7 +74,9 @@ class RunnerImpl {
   // /resume or the next start, and reports the store degraded until a write succeeds again.
   void InterruptJob(int64_t id, const std::string& error, ActiveJob& flags);
   // Whether `error` is a storage fault (an interruption) rather than a refusal of the write.
-  static bool IsStoreFault(const std::string& code) { return code == "io_error" || code == "busy"; }
+  static bool IsStoreFault(store::ErrorCode code) {
+    return code == store::ErrorCode::kIoError || code == store::ErrorCode::kBusy;
+  }
   // After a state change could not be recorded: a job still `running` in the store met a store fault.
   void InterruptIfRunning(int64_t id, ActiveJob& flags) {
     auto now = store_.GetJob(id);
@@ -110,7 +112,8 @@ bool RunnerImpl::Transition(int64_t id, std::vector<S> from, S to, const std::st
   // A failed disk write is retried a few times (a transient I/O error must not strand the job).
   auto after = store_.TransitionJob(id, transition);
   for (int attempt = 1;
-       attempt < 4 && !after && (after.error().code == "io_error" || after.error().code == "busy");
+       attempt < 4 && !after &&
+       (after.error().code == store::ErrorCode::kIoError || after.error().code == store::ErrorCode::kBusy);
        ++attempt) {
     spdlog::warn("job {}: state {} not recorded ({}); retrying", id, store::ToString(to),
                  after.error().message);
@@ -118,12 +121,13 @@ bool RunnerImpl::Transition(int64_t id, std::vector<S> from, S to, const std::st
     after = store_.TransitionJob(id, transition);
   }
   if (!after) {
-    if (after.error().code != "conflict" && after.error().code != "not_found") {
+    if (after.error().code != store::ErrorCode::kConflict &&
+        after.error().code != store::ErrorCode::kNotFound) {
       spdlog::error("job {}: cannot record state {}: {}", id, store::ToString(to), after.error().message);
     }
     if (IsStoreFault(after.error().code)) {
       std::lock_guard lock(mutex_);
-      store_fault_ = after.error().code + ": " + after.error().message;
+      store_fault_ = std::string(store::ToString(after.error().code)) + ": " + after.error().message;
     }
     return false;
   }
@@ -342,16 +346,19 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     auto outcome = store_.CommitGeneration(id, *generation);
     metrics_.ObserveCommit(SecondsSince(commit_start));
     if (!outcome) {
-      if (outcome.error().code == "conflict" || outcome.error().code == "not_found") {
+      if (outcome.error().code == store::ErrorCode::kConflict ||
+          outcome.error().code == store::ErrorCode::kNotFound) {
         // Paused, cancelled or deleted while the generation ran: the generation is not taken.
         spdlog::info("job {}: generation {} not committed ({})", id, generation->stats.generation,
                      outcome.error().message);
         return;
       }
       if (IsStoreFault(outcome.error().code)) {
-        return InterruptJob(id, outcome.error().code + ": " + outcome.error().message, flags);
+        return InterruptJob(
+            id, std::string(store::ToString(outcome.error().code)) + ": " + outcome.error().message, flags);
       }
-      return FailJob(id, "store write failed (" + outcome.error().code + "): " + outcome.error().message);
+      return FailJob(id, "store write failed (" + std::string(store::ToString(outcome.error().code)) +
+                             "): " + outcome.error().message);
     }
     StoreHealthy();
   }
@@ -387,10 +394,12 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
     }
     auto added = store_.AddEvaluationResults(id, rows);
     if (!added && IsStoreFault(added.error().code)) {
-      return InterruptJob(id, added.error().code + ": " + added.error().message, flags);
+      return InterruptJob(id, std::string(store::ToString(added.error().code)) + ": " + added.error().message,
+                          flags);
     }
     if (!added)
-      return FailJob(id, "store write failed (" + added.error().code + "): " + added.error().message);
+      return FailJob(id, "store write failed (" + std::string(store::ToString(added.error().code)) +
+                             "): " + added.error().message);
     StoreHealthy();
   }
   if (!Transition(id, {S::kRunning}, S::kCompleted,

@@ -18,17 +18,18 @@ namespace {
 // A store error as an ApiError. Ids that do not parse are 404s (no such resource can exist); disk and
 // lock trouble is 503; anything else is a 500 that says nothing more.
 ApiError FromStoreError(const store::Error& error, const std::string& what) {
-  if (error.code == "not_found") return NotFound("No " + what + " with that id.");
-  if (error.code == "conflict") return Conflict(error.message);
-  if (error.code == "invalid_id") {
+  if (error.code == store::ErrorCode::kNotFound) return NotFound("No " + what + " with that id.");
+  if (error.code == store::ErrorCode::kConflict) return Conflict(error.message);
+  if (error.code == store::ErrorCode::kInvalidId) {
     if (error.field == "page_token") return InvalidField("page_token", error.message);
     return NotFound("No " + what + " with that id.");
   }
-  if (error.code == "invalid_argument") {
+  if (error.code == store::ErrorCode::kInvalidArgument) {
     return InvalidField(error.field.empty() ? "body" : error.field, error.message);
   }
-  spdlog::error("store error ({}): {}", error.code, error.message);
-  if (error.code == "io_error" || error.code == "busy") return Unavailable("The database is unavailable.");
+  spdlog::error("store error ({}): {}", store::ToString(error.code), error.message);
+  if (error.code == store::ErrorCode::kIoError || error.code == store::ErrorCode::kBusy)
+    return Unavailable("The database is unavailable.");
   return Internal();
 }
 
@@ -216,7 +217,7 @@ Expected<nlohmann::json> Transition(store::Store& store, Runner& runner, const s
   transition.message = verb + " requested";
   auto after = store.TransitionJob(*id, transition);
   if (!after) {
-    if (after.error().code == "conflict") {
+    if (after.error().code == store::ErrorCode::kConflict) {
       // The compare-and-set lost: name the state the job is in now (another request may have changed
       // it since `before` was read).
       auto now = store.GetJob(*id);

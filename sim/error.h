@@ -12,9 +12,22 @@
 
 namespace sim {
 
-// An expected failure. `code` is stable ("invalid_field", "parse_error", "io_error"); `field` is the
+// An expected failure: `code` is one of ErrorCode (sim reads input only, so it has one); `field` is the
 // dotted path of the offending input value ("robot.stiffness_N_per_m"), empty when none applies.
-using Error = base::Error<std::string>;
+// The stable codes of sim's errors; ToString gives the snake_case name used in logs and messages.
+enum class ErrorCode {
+  kInvalidField,  // an input value is missing, of the wrong type or out of range
+};
+
+inline const char* ToString(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kInvalidField:
+      return "invalid_field";
+  }
+  return "unknown";
+}
+
+using Error = base::Error<ErrorCode>;
 
 // A value or an error, by default sim's Error (std::expected once we reach C++23). server/ uses it with
 // its own error type.
@@ -22,7 +35,7 @@ template <class T, class E = Error>
 using Result = base::Result<T, E>;
 
 inline Error InvalidField(std::string field, std::string message) {
-  return Error{"invalid_field", std::move(field), std::move(message)};
+  return Error{ErrorCode::kInvalidField, std::move(field), std::move(message)};
 }
 
 // Reads `j` (at dotted path `prefix`) with `fields` (null as the defaults if `null_is_default`); the first

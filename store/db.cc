@@ -18,22 +18,22 @@ Error SqliteError(int rc, sqlite3* db, std::string_view context) {
   switch (rc & 0xff) {
     case SQLITE_BUSY:
     case SQLITE_LOCKED:
-      return Error{"busy", "", std::move(message)};
+      return Error{ErrorCode::kBusy, "", std::move(message)};
     case SQLITE_IOERR:
     case SQLITE_FULL:
     case SQLITE_READONLY:
     case SQLITE_CANTOPEN:
     case SQLITE_PERM:
     case SQLITE_NOLFS:
-      return Error{"io_error", "", std::move(message)};
+      return Error{ErrorCode::kIoError, "", std::move(message)};
     case SQLITE_CORRUPT:
     case SQLITE_NOTADB:
-      return Error{"corrupt", "", std::move(message)};
+      return Error{ErrorCode::kCorrupt, "", std::move(message)};
     case SQLITE_CONSTRAINT:
     case SQLITE_TOOBIG:
-      return Error{"invalid_argument", "", std::move(message)};
+      return Error{ErrorCode::kInvalidArgument, "", std::move(message)};
     default:
-      return Error{"internal", "", std::move(message)};
+      return Error{ErrorCode::kInternal, "", std::move(message)};
   }
 }
 
@@ -101,9 +101,9 @@ Result<bool> Statement::Step() {
       case InjectedFault::kNone:
         break;
       case InjectedFault::kIoError:
-        return Error{"io_error", "", "disk I/O error (injected SQLITE_IOERR)"};
+        return Error{ErrorCode::kIoError, "", "disk I/O error (injected SQLITE_IOERR)"};
       case InjectedFault::kDiskFull:
-        return Error{"io_error", "", "database or disk is full (injected SQLITE_FULL)"};
+        return Error{ErrorCode::kIoError, "", "database or disk is full (injected SQLITE_FULL)"};
     }
   }
 
@@ -211,7 +211,7 @@ Result<Statement> Connection::Prepare(std::string_view sql) {
     return SqliteError(rc, db_, "preparing \"" + std::string(sql) + "\"");
   }
   if (statement == nullptr) {
-    return Error{"internal", "", "preparing \"" + std::string(sql) + "\": no statement"};
+    return Error{ErrorCode::kInternal, "", "preparing \"" + std::string(sql) + "\": no statement"};
   }
   return Statement(this, statement);
 }
@@ -318,7 +318,7 @@ void ReaderPool::Close() {
   // The connections close here, outside the lock.
 }
 
-Error ClosedError() { return Error{"io_error", "", "the store is closed (the daemon is stopping)"}; }
+Error ClosedError() { return Error{ErrorCode::kIoError, "", "the store is closed (the daemon is stopping)"}; }
 
 // --- Backup ------------------------------------------------------------------------------------------
 
@@ -368,7 +368,7 @@ Result<std::string> DumpJson(const nlohmann::json& value, std::string_view field
 Result<nlohmann::json> ParseJsonColumn(std::string_view text, std::string_view what) {
   nlohmann::json value = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (value.is_discarded()) {
-    return Error{"corrupt", "", "stored " + std::string(what) + " is not valid JSON"};
+    return Error{ErrorCode::kCorrupt, "", "stored " + std::string(what) + " is not valid JSON"};
   }
   return value;
 }

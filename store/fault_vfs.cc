@@ -158,7 +158,7 @@ FaultVfs::FaultVfs(FileFaultHook hook) : hook_(std::move(hook)) {}
 Result<std::unique_ptr<FaultVfs>> FaultVfs::Register(FileFaultHook hook) {
   auto shim = std::unique_ptr<FaultVfs>(new FaultVfs(std::move(hook)));
   shim->real_ = sqlite3_vfs_find(nullptr);
-  if (shim->real_ == nullptr) return Error{"internal", "", "SQLite has no default VFS"};
+  if (shim->real_ == nullptr) return Error{ErrorCode::kInternal, "", "SQLite has no default VFS"};
 
   // A name unique in the process: the shim's address.
   char name[64];
@@ -185,7 +185,8 @@ Result<std::unique_ptr<FaultVfs>> FaultVfs::Register(FileFaultHook hook) {
   vfs.xGetLastError = GetLastError;
   vfs.xCurrentTimeInt64 = CurrentTimeInt64;
   if (const int rc = sqlite3_vfs_register(&vfs, /*makeDflt=*/0); rc != SQLITE_OK) {
-    return Error{"internal", "", std::string("cannot register the fault VFS: ") + sqlite3_errstr(rc)};
+    return Error{ErrorCode::kInternal, "",
+                 std::string("cannot register the fault VFS: ") + sqlite3_errstr(rc)};
   }
   return shim;
 }

@@ -29,7 +29,7 @@ std::vector<unsigned char> GenomeBytes(const std::vector<double>& genome) {
 
 Result<std::vector<double>> GenomeFromBytes(const std::vector<unsigned char>& bytes) {
   if (bytes.size() % sizeof(double) != 0) {
-    return Error{"corrupt", "",
+    return Error{ErrorCode::kCorrupt, "",
                  "a stored genome is " + std::to_string(bytes.size()) + " bytes, not whole doubles"};
   }
   std::vector<double> genome(bytes.size() / sizeof(double));
@@ -248,13 +248,13 @@ Result<std::optional<CheckpointRecord>> Store::LatestCheckpoint(int64_t id) cons
     checkpoint.generation = query->Int(0);
     checkpoint.schema_version = query->Int(1);
     if (query->Text(2) != "msgpack") {
-      return Error{"corrupt", "",
+      return Error{ErrorCode::kCorrupt, "",
                    "checkpoint of job " + FormatId(id) + " has unknown format " + query->Text(2)};
     }
     const std::vector<unsigned char> bytes = query->BlobBytes(3);
     checkpoint.state = nlohmann::json::from_msgpack(bytes, /*strict=*/true, /*allow_exceptions=*/false);
     if (checkpoint.state.is_discarded()) {
-      return Error{"corrupt", "",
+      return Error{ErrorCode::kCorrupt, "",
                    "checkpoint " + std::to_string(checkpoint.generation) + " of job " + FormatId(id) +
                        " cannot be decoded"};
     }

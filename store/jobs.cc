@@ -87,7 +87,7 @@ Result<std::map<JobState, int64_t>> Store::CountJobsByState() const {
       if (!row) return row.error();
       if (!*row) break;
       Result<JobState> state = ParseJobState(statement->Text(0));
-      if (!state) return Error{"corrupt", "", "a job has the unknown state " + statement->Text(0)};
+      if (!state) return Error{ErrorCode::kCorrupt, "", "a job has the unknown state " + statement->Text(0)};
       counts[*state] = statement->Int(1);
     }
     return counts;

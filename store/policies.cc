@@ -222,7 +222,7 @@ Result<PolicyRecord> Store::ImportPolicy(const NewPolicy& policy) {
     if (Status bound = query->BindAll(policy_id); !bound) return bound.error();
     Result<bool> row = query->Step();
     if (!row) return row.error();
-    if (!*row) return Error{"internal", "", "imported policy vanished"};
+    if (!*row) return Error{ErrorCode::kInternal, "", "imported policy vanished"};
     return PolicyFromRow(*query);
   });
 }

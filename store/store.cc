@@ -22,14 +22,14 @@ constexpr size_t kMaxIdDigits = 18;
 Status ConfigureWriter(internal::Connection& writer, const std::string& path, const StoreOptions& options) {
   // A database SQLite could open only read-only (a write-protected file) cannot take a job's state.
   if (sqlite3_db_readonly(writer.handle(), "main") == 1) {
-    return Error{"io_error", "", "database \"" + path + "\" is read-only"};
+    return Error{ErrorCode::kIoError, "", "database \"" + path + "\" is read-only"};
   }
 
   // WAL, so that readers never wait for the writer; it persists in the file once set.
   Result<std::string> journal_mode = writer.QueryDirect("PRAGMA journal_mode = WAL");
   if (!journal_mode) return journal_mode.error();
   if (*journal_mode != "wal") {
-    return Error{"io_error", "path",
+    return Error{ErrorCode::kIoError, "path",
                  "database \"" + path + "\" cannot use WAL (journal_mode is \"" + *journal_mode +
                      "\"); it must be a file in a writable folder on a local file system"};
   }
@@ -67,13 +67,13 @@ Status Migrate(internal::Connection& writer, const std::string& path) {
   if (!version) return fail(version.error());
   const int64_t current = std::strtoll(version->c_str(), nullptr, 10);
   if (current > latest) {
-    return fail(Error{"unsupported_schema", "",
+    return fail(Error{ErrorCode::kUnsupportedSchema, "",
                       "database \"" + path + "\" has schema version " + std::to_string(current) +
                           ", newer than this binary's " + std::to_string(latest) +
                           "; use a newer tensegrityd"});
   }
   if (current < 0) {
-    return fail(Error{"corrupt", "", "database \"" + path + "\" has a negative schema version"});
+    return fail(Error{ErrorCode::kCorrupt, "", "database \"" + path + "\" has a negative schema version"});
   }
 
   // Each newer migration, recorded in schema_migrations; then the version in the file header.
@@ -131,7 +131,7 @@ Status Store::Close() {
   if (!busy) {
     checkpointed = busy.error();
   } else if (*busy != "0") {
-    checkpointed = Error{"busy", "", "the WAL checkpoint at close was blocked by a reader"};
+    checkpointed = Error{ErrorCode::kBusy, "", "the WAL checkpoint at close was blocked by a reader"};
   }
 
   // Closing the last connection also removes the (now empty) -wal and -shm files.
@@ -162,7 +162,8 @@ Result<BackupInfo> Store::Backup(const std::string& path) const {
   std::string temporary = path + ".partial-XXXXXX";
   const int fd = mkstemp(temporary.data());
   if (fd < 0)
-    return Error{"io_error", "path", "cannot create a file beside " + path + ": " + std::strerror(errno)};
+    return Error{ErrorCode::kIoError, "path",
+                 "cannot create a file beside " + path + ": " + std::strerror(errno)};
   close(fd);
   auto fail = [&](Error error) -> Result<BackupInfo> {
     unlink(temporary.c_str());
@@ -183,11 +184,12 @@ Result<BackupInfo> Store::Backup(const std::string& path) const {
     if (link_errno == EEXIST) {
       return fail(InvalidArgument("path", "the file " + path + " exists; a backup never overwrites a file"));
     }
-    return fail(Error{"io_error", "path", "cannot create " + path + ": " + std::strerror(link_errno)});
+    return fail(
+        Error{ErrorCode::kIoError, "path", "cannot create " + path + ": " + std::strerror(link_errno)});
   }
   unlink(temporary.c_str());
   const auto size = fs::file_size(target, ec);
-  if (ec) return Error{"io_error", "path", "cannot read the size of " + path + ": " + ec.message()};
+  if (ec) return Error{ErrorCode::kIoError, "path", "cannot read the size of " + path + ": " + ec.message()};
   return BackupInfo{path, static_cast<int64_t>(size)};
 }
 
@@ -267,14 +269,14 @@ Result<JobRecord> JobFromRow(const Statement& row) {
   JobRecord job;
   job.id = row.Int(0);
   Result<JobKind> kind = ParseJobKind(row.Text(1));
-  if (!kind) return Error{"corrupt", "", "job " + FormatId(job.id) + " has an unknown kind"};
+  if (!kind) return Error{ErrorCode::kCorrupt, "", "job " + FormatId(job.id) + " has an unknown kind"};
   job.kind = *kind;
   job.name = row.Text(2);
   Result<nlohmann::json> spec = ParseJsonColumn(row.Text(3), "job spec");
   if (!spec) return spec.error();
   job.spec = std::move(spec).value();
   Result<JobState> state = ParseJobState(row.Text(4));
-  if (!state) return Error{"corrupt", "", "job " + FormatId(job.id) + " has an unknown state"};
+  if (!state) return Error{ErrorCode::kCorrupt, "", "job " + FormatId(job.id) + " has an unknown state"};
   job.state = *state;
   job.progress.generation = row.Int(5);
   job.progress.evaluations = row.Int(6);
@@ -307,7 +309,7 @@ Result<JobState> LoadJobState(Connection& connection, int64_t id) {
   if (!row) return row.error();
   if (!*row) return NotFound("id", "no job " + FormatId(id));
   Result<JobState> state = ParseJobState(query->Text(0));
-  if (!state) return Error{"corrupt", "", "job " + FormatId(id) + " has an unknown state"};
+  if (!state) return Error{ErrorCode::kCorrupt, "", "job " + FormatId(id) + " has an unknown state"};
   return state;
 }
 

@@ -29,9 +29,9 @@ Result<T> Store::Write(std::string_view operation, Body&& body) {
   try {
     result.emplace(body(connection));
   } catch (const std::exception& e) {
-    result.emplace(Error{"internal", "", std::string(operation) + ": " + e.what()});
+    result.emplace(Error{ErrorCode::kInternal, "", std::string(operation) + ": " + e.what()});
   } catch (...) {
-    result.emplace(Error{"internal", "", std::string(operation) + ": unknown exception"});
+    result.emplace(Error{ErrorCode::kInternal, "", std::string(operation) + ": unknown exception"});
   }
   if (!result->ok()) {
     connection.RollbackIfActive();
@@ -61,9 +61,9 @@ Result<T> Store::Read(Body&& body) const {
     try {
       result.emplace(body(*connection));
     } catch (const std::exception& e) {
-      result.emplace(Error{"internal", "", std::string("reading: ") + e.what()});
+      result.emplace(Error{ErrorCode::kInternal, "", std::string("reading: ") + e.what()});
     } catch (...) {
-      result.emplace(Error{"internal", "", "reading: unknown exception"});
+      result.emplace(Error{ErrorCode::kInternal, "", "reading: unknown exception"});
     }
   }
   readers_->Release(std::move(connection));

@@ -110,7 +110,7 @@ TEST(EvaluateBatchTest, StopRequestReturnsEarlyWithCancelled) {
   stop.request_stop();
   job.join();  // returns while the gate still blocks the pool
   ASSERT_FALSE(result.ok());
-  EXPECT_EQ(result.error().code, "cancelled");
+  EXPECT_EQ(result.error().code, optim::ErrorCode::kCancelled);
   gate.set_value();
   // The pool still works after a cancelled batch, and the skipped tasks called nothing.
   EXPECT_TRUE(EvaluateBatch(pool, SeedValue, genomes, 1, 0, 1).ok());
@@ -126,7 +126,7 @@ TEST(EvaluateBatchTest, ThrowingObjectiveFailsTheBatch) {
   std::vector<Genome> genomes = {{0.1}, {0.9}, {0.2}};
   auto result = EvaluateBatch(pool, throwing, genomes, 1, 0, 1);
   ASSERT_FALSE(result.ok());
-  EXPECT_EQ(result.error().code, "objective_failed");
+  EXPECT_EQ(result.error().code, optim::ErrorCode::kObjectiveFailed);
   EXPECT_NE(result.error().message.find("evaluation 1"), std::string::npos);
 }
 

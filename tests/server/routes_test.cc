@@ -108,8 +108,12 @@ TEST(RoutesTest, TheDocumentIsTyped) {
   EXPECT_FALSE(document["paths"]["/v1/policies/{id}/evaluate"]["post"]["requestBody"]["required"]);
   // Query parameters are typed and enumerated.
   for (const auto& p : document["paths"]["/v1/jobs"]["get"]["parameters"]) {
-    if (p["name"] == "limit") EXPECT_EQ(p["schema"]["type"], "integer");
-    if (p["name"] == "status") EXPECT_TRUE(p["schema"].contains("enum"));
+    if (p["name"] == "limit") {
+      EXPECT_EQ(p["schema"]["type"], "integer");
+    }
+    if (p["name"] == "status") {
+      EXPECT_TRUE(p["schema"].contains("enum"));
+    }
   }
   // Every operation documents at least one status and has a tag.
   for (const auto& [path, methods] : document["paths"].items()) {

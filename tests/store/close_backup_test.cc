@@ -82,10 +82,10 @@ TEST(StoreCloseTest, EveryCallFailsAfterCloseAndCloseIsIdempotent) {
   // A job thread that outlives the daemon's stop can neither write nor read.
   Result<CommitOutcome> late = store->CommitGeneration(job, MakeCommit(3));
   ASSERT_FALSE(late.ok());
-  EXPECT_EQ(late.error().code, "io_error");
-  EXPECT_EQ(store->GetJob(job).error().code, "io_error");
-  EXPECT_EQ(store->Settings().error().code, "io_error");
-  EXPECT_EQ(store->Backup(dir.File("b.db")).error().code, "io_error");
+  EXPECT_EQ(late.error().code, store::ErrorCode::kIoError);
+  EXPECT_EQ(store->GetJob(job).error().code, store::ErrorCode::kIoError);
+  EXPECT_EQ(store->Settings().error().code, store::ErrorCode::kIoError);
+  EXPECT_EQ(store->Backup(dir.File("b.db")).error().code, store::ErrorCode::kIoError);
 
   // The file still holds generation 2 only.
   store.reset();
@@ -177,7 +177,7 @@ TEST(StoreBackupTest, BadPathsAreRefusedNamingThePath) {
         dir.File("x.txt"), dir.File("missing/x.db"), existing, dir.File("")}) {
     Result<BackupInfo> backup = store->Backup(path);
     ASSERT_FALSE(backup.ok()) << path;
-    EXPECT_EQ(backup.error().code, "invalid_argument") << path;
+    EXPECT_EQ(backup.error().code, store::ErrorCode::kInvalidArgument) << path;
     EXPECT_EQ(backup.error().field, "path") << path;
   }
   // The existing file is untouched and no temporary file is left.

@@ -85,15 +85,15 @@ TEST_F(StoreJobsTest, IdsAreNeverReused) {
 TEST_F(StoreJobsTest, UnknownJobIsNotFound) {
   Result<JobRecord> job = store_->GetJob(12345);
   ASSERT_FALSE(job.ok());
-  EXPECT_EQ(job.error().code, "not_found");
+  EXPECT_EQ(job.error().code, store::ErrorCode::kNotFound);
   EXPECT_EQ(store_->TransitionJob(12345, Move({JobState::kQueued}, JobState::kRunning)).error().code,
-            "not_found");
-  EXPECT_EQ(store_->DeleteJob(12345).error().code, "not_found");
-  EXPECT_EQ(store_->Heartbeat(12345).error().code, "not_found");
-  EXPECT_EQ(store_->ListGenerations(12345).error().code, "not_found");
-  EXPECT_EQ(store_->LatestCheckpoint(12345).error().code, "not_found");
-  EXPECT_EQ(store_->BestPolicy(12345).error().code, "not_found");
-  EXPECT_EQ(store_->ListEvents(12345).error().code, "not_found");
+            store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->DeleteJob(12345).error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->Heartbeat(12345).error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->ListGenerations(12345).error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->LatestCheckpoint(12345).error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->BestPolicy(12345).error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->ListEvents(12345).error().code, store::ErrorCode::kNotFound);
 }
 
 TEST_F(StoreJobsTest, SpecMustBeAnObject) {
@@ -101,7 +101,7 @@ TEST_F(StoreJobsTest, SpecMustBeAnObject) {
   job.spec = nlohmann::json::array();
   Result<JobRecord> created = store_->CreateJob(job);
   ASSERT_FALSE(created.ok());
-  EXPECT_EQ(created.error().code, "invalid_argument");
+  EXPECT_EQ(created.error().code, store::ErrorCode::kInvalidArgument);
   EXPECT_EQ(created.error().field, "spec");
 }
 
@@ -110,7 +110,7 @@ TEST_F(StoreJobsTest, InvalidUtf8IsRefusedNotThrown) {
   job.spec["name"] = std::string("\xff\xfe");
   Result<JobRecord> created = store_->CreateJob(job);
   ASSERT_FALSE(created.ok());
-  EXPECT_EQ(created.error().code, "invalid_argument");
+  EXPECT_EQ(created.error().code, store::ErrorCode::kInvalidArgument);
 }
 
 TEST_F(StoreJobsTest, PaginationVisitsEveryJobOnceNewestFirst) {
@@ -196,14 +196,14 @@ TEST_F(StoreJobsTest, BadLimitsAndTokensAreRefused) {
     query.limit = limit;
     Result<Page<JobRecord>> page = store_->ListJobs(query);
     ASSERT_FALSE(page.ok());
-    EXPECT_EQ(page.error().code, "invalid_argument");
+    EXPECT_EQ(page.error().code, store::ErrorCode::kInvalidArgument);
   }
   query.limit = 10;
   for (const char* token : {"x", "-1", "0", "1 OR 1=1", "../2", "1:2"}) {
     query.page_token = token;
     Result<Page<JobRecord>> page = store_->ListJobs(query);
     ASSERT_FALSE(page.ok()) << token;
-    EXPECT_EQ(page.error().code, "invalid_id");
+    EXPECT_EQ(page.error().code, store::ErrorCode::kInvalidId);
     EXPECT_EQ(page.error().field, "page_token");
   }
 }
@@ -220,7 +220,7 @@ TEST_F(StoreJobsTest, TransitionIsACompareAndSet) {
   // Not allowed: the job is no longer queued; nothing changes.
   Result<JobRecord> again = store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning));
   ASSERT_FALSE(again.ok());
-  EXPECT_EQ(again.error().code, "conflict");
+  EXPECT_EQ(again.error().code, store::ErrorCode::kConflict);
   EXPECT_NE(again.error().message.find("running"), std::string::npos) << again.error().message;
   EXPECT_EQ(store_->GetJob(id).value().state, JobState::kRunning);
 
@@ -255,7 +255,7 @@ TEST_F(StoreJobsTest, ConcurrentTransitionsLetExactlyOneWin) {
       Result<JobRecord> result = store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning));
       if (result.ok()) {
         ++wins;
-      } else if (result.error().code == "conflict") {
+      } else if (result.error().code == store::ErrorCode::kConflict) {
         ++conflicts;
       }
     });
@@ -270,7 +270,7 @@ TEST_F(StoreJobsTest, DeleteWhileRunningIsAConflict) {
   ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning)).ok());
   Status deleted = store_->DeleteJob(id);
   ASSERT_FALSE(deleted.ok());
-  EXPECT_EQ(deleted.error().code, "conflict");
+  EXPECT_EQ(deleted.error().code, store::ErrorCode::kConflict);
   EXPECT_TRUE(store_->GetJob(id).ok());
 }
 
@@ -286,7 +286,7 @@ TEST_F(StoreJobsTest, DeleteCascadesToEveryChild) {
   ASSERT_TRUE(store_->AddEvaluationResults(id, std::span(&result, 1)).ok());
 
   ASSERT_TRUE(store_->DeleteJob(id).ok());
-  EXPECT_EQ(store_->GetJob(id).error().code, "not_found");
+  EXPECT_EQ(store_->GetJob(id).error().code, store::ErrorCode::kNotFound);
 
   // Nothing of the deleted job is left; the other job is whole.
   RawDb raw(path_);
@@ -321,7 +321,7 @@ TEST_F(StoreJobsTest, UpdateSpecExtendsTheBudget) {
   update.allowed_from = {JobState::kCompleted};
   Result<JobRecord> refused = store_->UpdateJobSpec(id, update);
   ASSERT_FALSE(refused.ok());
-  EXPECT_EQ(refused.error().code, "conflict");
+  EXPECT_EQ(refused.error().code, store::ErrorCode::kConflict);
   EXPECT_EQ(store_->GetJob(id).value().spec["budget"]["generations"], 110);
 }
 

@@ -51,7 +51,8 @@ class TempDir {
 // Opens `path` or fails the test.
 inline std::unique_ptr<Store> OpenOrDie(const std::string& path, StoreOptions options = {}) {
   Result<std::unique_ptr<Store>> store = Store::Open(path, std::move(options));
-  if (!store) std::fprintf(stderr, "%s: %s\n", store.error().code.c_str(), store.error().message.c_str());
+  if (!store)
+    std::fprintf(stderr, "%s: %s\n", store::ToString(store.error().code), store.error().message.c_str());
   STORE_DEMAND(store.ok());
   return std::move(store).value();
 }
