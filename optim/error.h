@@ -12,9 +12,6 @@
 
 namespace optim {
 
-// An expected failure. `code` is stable ("invalid_field", "invalid_state", "replay_mismatch",
-// "cancelled", "objective_failed", "nlopt_failed"); `field` is the dotted path of the offending input
-// value ("algorithm.samples", "state.records[5].x"), empty when none applies.
 // The stable codes of optim's errors; ToString gives the snake_case name used in logs and messages.
 enum class ErrorCode {
   kInvalidField,     // an input value is missing, of the wrong type or out of range
@@ -43,6 +40,8 @@ inline const char* ToString(ErrorCode code) {
   return "unknown";
 }
 
+// An expected failure: its code, the dotted path of the offending input value ("algorithm.samples",
+// "state.records[5].x"), empty when none applies, and a message for people.
 using Error = base::Error<ErrorCode>;
 
 // A value or an Error (std::expected once we reach C++23).

@@ -18,18 +18,27 @@ namespace {
 // A store error as an ApiError. Ids that do not parse are 404s (no such resource can exist); disk and
 // lock trouble is 503; anything else is a 500 that says nothing more.
 ApiError FromStoreError(const store::Error& error, const std::string& what) {
-  if (error.code == store::ErrorCode::kNotFound) return NotFound("No " + what + " with that id.");
-  if (error.code == store::ErrorCode::kConflict) return Conflict(error.message);
-  if (error.code == store::ErrorCode::kInvalidId) {
-    if (error.field == "page_token") return InvalidField("page_token", error.message);
-    return NotFound("No " + what + " with that id.");
-  }
-  if (error.code == store::ErrorCode::kInvalidArgument) {
-    return InvalidField(error.field.empty() ? "body" : error.field, error.message);
+  using C = store::ErrorCode;
+  switch (error.code) {
+    case C::kNotFound:
+      return NotFound("No " + what + " with that id.");
+    case C::kConflict:
+      return Conflict(error.message);
+    case C::kInvalidId:
+      if (error.field == "page_token") return InvalidField("page_token", error.message);
+      return NotFound("No " + what + " with that id.");
+    case C::kInvalidArgument:
+      return InvalidField(error.field.empty() ? "body" : error.field, error.message);
+    case C::kIoError:
+    case C::kBusy:
+      spdlog::error("store error ({}): {}", store::ToString(error.code), error.message);
+      return Unavailable("The database is unavailable.");
+    case C::kCorrupt:
+    case C::kUnsupportedSchema:
+    case C::kInternal:
+      break;
   }
   spdlog::error("store error ({}): {}", store::ToString(error.code), error.message);
-  if (error.code == store::ErrorCode::kIoError || error.code == store::ErrorCode::kBusy)
-    return Unavailable("The database is unavailable.");
   return Internal();
 }
 

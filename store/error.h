@@ -12,22 +12,11 @@
 
 namespace store {
 
-// An expected failure. `code` is stable:
-//   "not_found"          no job, policy or experiment with that id;
-//   "conflict"           the record is in the wrong state for the request (a job not in an allowed state,
-//                        a generation that does not follow the last committed one or contradicts it);
-//   "invalid_id"         an id or page token that is not of the documented form (see ParseId);
-//   "invalid_argument"   any other input the store refuses (negative limit, non-object JSON, ...);
-//   "io_error"           the disk failed: I/O error, disk or database full, read-only file, cannot open;
-//   "busy"               another process held the database lock for longer than the busy timeout;
-//   "corrupt"            the file is not a database, is damaged, or holds undecodable data;
-//   "unsupported_schema" the database was written by a newer binary (its schema version is too high);
-//   "internal"           any other SQLite failure (a bug: the message carries SQLite's text).
-// `field` names the offending input value ("page_token", "stats.generation"), empty when none applies.
 // The stable codes of store's errors; ToString gives the snake_case name used in logs and messages.
 enum class ErrorCode {
   kNotFound,           // no job, policy or experiment with that id
-  kConflict,           // the record is in the wrong state for the request
+  kConflict,           // the record is in the wrong state (a job not in an allowed state, a generation
+                       // that does not follow the last committed one or contradicts it)
   kInvalidId,          // an id or page token that is not of the documented form
   kInvalidArgument,    // any other input the store refuses
   kIoError,            // the disk failed (I/O error, disk full, read-only, cannot open)
@@ -61,6 +50,8 @@ inline const char* ToString(ErrorCode code) {
   return "unknown";
 }
 
+// An expected failure: its code, the offending input value's name ("page_token", "stats.generation"),
+// empty when none applies, and a message for people (for kInternal it carries SQLite's text).
 using Error = base::Error<ErrorCode>;
 
 // A value or an Error (std::expected once we reach C++23).
