@@ -8,6 +8,7 @@
 #include "server/spec.h"
 #include "sim/condition.h"
 #include "sim/policy.h"
+#include "store/records.h"
 
 namespace server {
 namespace {
@@ -46,10 +47,6 @@ json Object(const char* description, json properties) {
           {"properties", std::move(properties)},
           {"required", std::move(required)}};
 }
-
-// The job states of store/records.h.
-const std::vector<std::string> kJobStates = {"queued",    "running", "paused",     "completed",
-                                             "cancelled", "failed",  "interrupted"};
 
 // The response bodies. Each is the shape that store/records.cc and server/service.cc write; the e2e test
 // `openapi` validates live replies against them.
@@ -94,7 +91,7 @@ json ResponseSchemas() {
           {"enum", {"optimize", "evaluate"}},
           {"description", "optimisation or evaluation job"}}},
         {"name", String("the spec's name")},
-        {"state", {{"type", "string"}, {"enum", kJobStates}, {"description", "the job's state"}}},
+        {"state", {{"type", "string"}, {"enum", store::JobStateNames()}, {"description", "the job's state"}}},
         {"spec",
          {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
           {"description", "the spec with every default filled in"}}},
@@ -241,26 +238,6 @@ json ResponseSchemas() {
       Object("A deleted job.", {{"deleted", {{"type", "boolean"}, {"const", true}}}, {"id", Id("the job")}});
   s["BackupResult"] = Object("A backup written.",
                              {{"path", String("the new file")}, {"size_bytes", Integer("its size [bytes]")}});
-  s["ExtendRequest"] = {{"type", "object"},
-                        {"description", "What to ADD to a job's budget: a completed job is queued again."},
-                        {"additionalProperties", false},
-                        {"minProperties", 1},
-                        {"properties",
-                         {{"generations",
-                           {{"type", "integer"},
-                            {"minimum", 1},
-                            {"maximum", 1000000000},
-                            {"description", "generations to add"}}},
-                          {"evaluations",
-                           {{"type", "integer"},
-                            {"minimum", 1},
-                            {"maximum", 1000000000},
-                            {"description", "evaluations to add"}}}}}};
-  s["BackupRequest"] = {
-      {"type", "object"},
-      {"additionalProperties", false},
-      {"required", {"path"}},
-      {"properties", {{"path", String("the absolute path of a new .db file on the daemon's machine")}}}};
   return s;
 }
 
@@ -407,6 +384,8 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   json schemas = ResponseSchemas();
   schemas["JobSpec"] = JobSpecSchema();
   schemas["EvaluationRequest"] = EvaluationRequestSchema();
+  schemas["ExtendRequest"] = ExtendRequestSchema();
+  schemas["BackupRequest"] = BackupRequestSchema();
   schemas["PolicyImport"] = PolicyImportSchema();
   schemas["Condition"] = sim::ConditionFields().Schema();
   schemas["Episode"] = sim::EpisodeFields().Schema();

@@ -9,6 +9,7 @@
 #include "base/history.h"
 #include "server/openapi.h"
 #include "server/service.h"
+#include "store/records.h"
 
 namespace server {
 
@@ -221,7 +222,8 @@ Expected<Reply> HandleDocs(Service& service, const HttpRequest&) {
 
 Expected<Reply> HandleProblemType(Service&, const HttpRequest& request) {
   std::string page = ProblemPageHtml(request.path_params.at(0));
-  if (page.empty()) return NotFound("No problem type '" + request.path_params.at(0).substr(0, 40) + "'; see /docs.");
+  if (page.empty())
+    return NotFound("No problem type '" + request.path_params.at(0).substr(0, 40) + "'; see /docs.");
   return Html(std::move(page));
 }
 
@@ -256,7 +258,7 @@ std::vector<Route> RouteTable() {
      {}, "JobSpec", true, {O{201, "The job, queued", "Job", kJson, true}}, {400, 413, 422, 503}, true},
     {"GET", "/v1/jobs", &HandleListJobs, "listJobs", "jobs", "List jobs",
      "Newest first, one page at a time.",
-     {{"status", {{"type", "string"}, {"enum", {"queued", "running", "paused", "completed", "cancelled", "failed", "interrupted"}}}, "only jobs in this state"},
+     {{"status", {{"type", "string"}, {"enum", store::JobStateNames()}}, "only jobs in this state"},
       LimitParam(), PageTokenParam()},
      "", false, {O{200, "One page of jobs", "JobList"}}, {422, 503}, true},
     {"GET", "/v1/jobs/{id}", &HandleGetJob, "getJob", "jobs", "A job: spec, state, progress",

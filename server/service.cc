@@ -254,19 +254,8 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   auto id = ParsePathId(id_text, "job");
   if (!id) return id.error();
 
-  // The body: {"generations": N} and/or {"evaluations": N}, positive integers added to the budget.
-  std::vector<FieldError> errors;
-  if (!body.is_object()) return InvalidField("body", "must be a JSON object");
-  for (const auto& [key, value] : body.items()) {
-    if (key != "generations" && key != "evaluations") {
-      errors.push_back({key, "unknown field"});
-    } else if (!value.is_number_unsigned() || value.get<uint64_t>() < 1 ||
-               value.get<uint64_t>() > 1000000000) {
-      errors.push_back({key, "must be an integer in [1, 1000000000]"});
-    }
-  }
-  if (body.empty()) errors.push_back({"generations", "is required (a positive integer)"});
-  if (!errors.empty()) return Unprocessable(std::move(errors));
+  auto request = ParseExtendRequest(body);
+  if (!request) return request.error();
 
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
@@ -280,12 +269,14 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   // Add to each given budget key (a key without a limit yet counts from the job's progress).
   nlohmann::json spec = job->spec;
   nlohmann::json budget = spec.value("budget", nlohmann::json::object());
-  for (const auto& [key, value] : body.items()) {
-    const int64_t done = key == "generations" ? job->progress.generation : job->progress.evaluations;
+  const auto add = [&](const char* key, std::optional<int64_t> amount, int64_t done) {
+    if (!amount) return;
     const int64_t current =
         budget.contains(key) && budget.at(key).is_number_integer() ? budget.at(key).get<int64_t>() : done;
-    budget[key] = std::max(current, done) + value.get<int64_t>();
-  }
+    budget[key] = std::max(current, done) + *amount;
+  };
+  add("generations", request->generations, job->progress.generation);
+  add("evaluations", request->evaluations, job->progress.evaluations);
   auto normalised = NormaliseBudget(budget);
   if (!normalised) return InvalidField(normalised.error().field, normalised.error().message);
   // The extended job stays within the physics steps of a job.
@@ -430,18 +421,10 @@ Expected<nlohmann::json> Service::Trajectory(const std::string& id_text, const T
 // ---- operations -----------------------------------------------------------------------------------
 
 Expected<nlohmann::json> Service::Backup(const nlohmann::json& body) {
-  // The body: {"path": "/absolute/new/file.db"} and nothing else.
-  if (!body.is_object()) return InvalidField("body", "must be a JSON object");
-  std::vector<FieldError> errors;
-  for (const auto& [key, value] : body.items()) {
-    if (key != "path") errors.push_back({key, "unknown field"});
-  }
-  if (!body.contains("path") || !body.at("path").is_string()) {
-    errors.push_back({"path", "is required: the absolute path of a new .db file on the daemon's machine"});
-  }
-  if (!errors.empty()) return Unprocessable(std::move(errors));
+  auto request = ParseBackupRequest(body);
+  if (!request) return request.error();
 
-  auto backup = store_.Backup(body.at("path").get<std::string>());
+  auto backup = store_.Backup(request->path);
   if (!backup) return FromStoreError(backup.error(), "backup");
   spdlog::info("backup written to {} ({} bytes)", backup->path, backup->size_bytes);
   return nlohmann::json{{"path", backup->path}, {"size_bytes", backup->size_bytes}};

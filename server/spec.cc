@@ -165,6 +165,39 @@ const base::Fields<EvaluationRequest>& EvaluationRequestFields() {
   return *fields;
 }
 
+// The most a single extension adds to either budget.
+constexpr int64_t kMaxExtension = 1000000000;
+
+const base::Fields<ExtendRequest>& ExtendRequestFields() {
+  static const auto* fields =
+      &(*new base::Fields<ExtendRequest>(
+            "What to ADD to a job's budget (POST /v1/jobs/{id}/extend), at least one of the two: a budget "
+            "key the job has no limit for yet counts from its progress; a completed job is queued again."))
+           .OptionalInteger("generations", &ExtendRequest::generations, 1, kMaxExtension, "",
+                            "generations to add")
+           .OptionalInteger("evaluations", &ExtendRequest::evaluations, 1, kMaxExtension, "",
+                            "evaluations to add")
+           .Check([](const ExtendRequest& request, const std::string& prefix, base::FieldErrors& errors) {
+             if (!request.generations && !request.evaluations) {
+               errors.Add(base::FieldPath(prefix, "generations"),
+                          "is required (a positive integer), unless evaluations is given");
+             }
+           });
+  return *fields;
+}
+
+// The longest backup path accepted (PATH_MAX on Linux).
+constexpr size_t kMaxPathBytes = 4096;
+
+const base::Fields<BackupRequest>& BackupRequestFields() {
+  static const auto* fields = &(*new base::Fields<BackupRequest>(
+                                    "Where to write a consistent copy of the database (POST /v1/backup)."))
+                                   .String("path", &BackupRequest::path, kMaxPathBytes,
+                                           "the absolute path of a new .db file on the daemon's machine")
+                                   .Required();
+  return *fields;
+}
+
 // The body of a policy import, as read (the signals are checked on the robot afterwards).
 struct PolicyImportBody {
   sim::PolicySignals signals;
@@ -253,6 +286,12 @@ Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) { return Parse
 
 nlohmann::json JobSpecSchema() { return JobSpecFields().Schema(DefaultJobSpec()); }
 nlohmann::json EvaluationRequestSchema() { return EvaluationRequestFields().Schema(); }
+nlohmann::json ExtendRequestSchema() {
+  nlohmann::json schema = ExtendRequestFields().Schema();
+  schema["minProperties"] = 1;  // the Check above: at least one of the two
+  return schema;
+}
+nlohmann::json BackupRequestSchema() { return BackupRequestFields().Schema(); }
 nlohmann::json PolicyImportSchema() { return PolicyImportFields().Schema(); }
 
 std::vector<SpecBlock> JobSpecBlocks() {
@@ -330,6 +369,22 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, co
 
   if (!errors.empty()) return Unprocessable(errors);
   return spec;
+}
+
+Expected<ExtendRequest> ParseExtendRequest(const nlohmann::json& body) {
+  base::FieldErrors errors(kAllErrors);
+  const ExtendRequest request = ExtendRequestFields().Read(body, "", errors);
+  if (!errors.empty())
+    return body.is_object() ? Unprocessable(errors) : InvalidField("body", "must be an object");
+  return request;
+}
+
+Expected<BackupRequest> ParseBackupRequest(const nlohmann::json& body) {
+  base::FieldErrors errors(kAllErrors);
+  const BackupRequest request = BackupRequestFields().Read(body, "", errors);
+  if (!errors.empty())
+    return body.is_object() ? Unprocessable(errors) : InvalidField("body", "must be an object");
+  return request;
 }
 
 Expected<PolicyImport> ParsePolicyImport(const nlohmann::json& body) {

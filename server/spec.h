@@ -93,15 +93,31 @@ struct PolicyImport {
 // Validates the body of POST /v1/policies, every bad field named (422).
 Expected<PolicyImport> ParsePolicyImport(const nlohmann::json& body);
 
+// The body of POST /v1/jobs/{id}/extend: what to ADD to the job's budget, at least one of the two.
+struct ExtendRequest {
+  std::optional<int64_t> generations;
+  std::optional<int64_t> evaluations;
+};
+Expected<ExtendRequest> ParseExtendRequest(const nlohmann::json& body);
+
+// The body of POST /v1/backup: where to write the copy.
+struct BackupRequest {
+  std::string path;
+};
+Expected<BackupRequest> ParseBackupRequest(const nlohmann::json& body);
+
 // The 422 of every error in `errors`.
 ApiError Unprocessable(const base::FieldErrors& errors);
 
 // The JSON Schemas of the request bodies, derived from the same declarations as the parsers (for the
 // OpenAPI document): the job spec (POST /v1/jobs), an evaluation request (POST
-// /v1/policies/{id}/evaluate) and a policy import (POST /v1/policies).
+// /v1/policies/{id}/evaluate), a policy import (POST /v1/policies), an extension (POST
+// /v1/jobs/{id}/extend) and a backup request (POST /v1/backup).
 nlohmann::json JobSpecSchema();
 nlohmann::json EvaluationRequestSchema();
 nlohmann::json PolicyImportSchema();
+nlohmann::json ExtendRequestSchema();
+nlohmann::json BackupRequestSchema();
 
 // The reference of one block of the spec files: its name ("condition"), a sentence, and one row per
 // field with its dotted path ("condition.noise"). JobSpecBlocks() lists "job" (the top level),

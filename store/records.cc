@@ -33,6 +33,12 @@ nlohmann::json OrNull(const std::optional<T>& value) {
 
 std::string FormatId(int64_t id) { return std::to_string(id); }
 
+std::vector<std::string> JobStateNames() {
+  std::vector<std::string> names;
+  for (const auto& [_, name] : kStateNames) names.emplace_back(name);
+  return names;
+}
+
 std::string_view ToString(JobState state) {
   for (const auto& [value, name] : kStateNames) {
     if (value == state) return name;

@@ -5,10 +5,10 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <cstdio>
-#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <optional>
+
+#include "base/demand.h"
 
 namespace fuzz {
 
@@ -21,11 +21,5 @@ inline std::optional<nlohmann::json> ParseInput(const uint8_t* data, size_t size
 
 }  // namespace fuzz
 
-// Aborts with the failed property when `cond` is false.
-#define FUZZ_CHECK(cond)                                                               \
-  do {                                                                                 \
-    if (!(cond)) {                                                                     \
-      std::fprintf(stderr, "%s:%d: property failed: %s\n", __FILE__, __LINE__, #cond); \
-      std::abort();                                                                    \
-    }                                                                                  \
-  } while (0)
+// Aborts with file, line and the failed property when `cond` is false (a crash the fuzzer reports).
+#define FUZZ_CHECK(cond) BASE_DEMAND(cond)

@@ -254,5 +254,47 @@ TEST(SpecTest, TheReferenceListsEveryBlock) {
                                           "budget", "evaluate", "policy"}));
 }
 
+TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {
+  auto both = ParseExtendRequest({{"generations", 3}, {"evaluations", 100}});
+  ASSERT_TRUE(both.has_value());
+  EXPECT_EQ(both->generations, 3);
+  EXPECT_EQ(both->evaluations, 100);
+  auto one = ParseExtendRequest({{"evaluations", 7}});
+  ASSERT_TRUE(one.has_value());
+  EXPECT_FALSE(one->generations.has_value());
+
+  // Nothing to add, a zero, a fraction and an unknown key: each named.
+  auto empty = ParseExtendRequest(nlohmann::json::object());
+  ASSERT_FALSE(empty.has_value());
+  EXPECT_EQ(empty.error().status, 422);
+  EXPECT_EQ(empty.error().errors.at(0).field, "generations");
+  auto bad = ParseExtendRequest({{"generations", 0}, {"evaluations", 1.5}, {"epochs", 2}});
+  ASSERT_FALSE(bad.has_value());
+  std::vector<std::string> fields;
+  for (const auto& e : bad.error().errors) fields.push_back(e.field);
+  EXPECT_EQ(fields, (std::vector<std::string>{"generations", "evaluations", "epochs"}));
+  EXPECT_EQ(ParseExtendRequest(nlohmann::json::array()).error().errors.at(0).field, "body");
+  // The schema says the same: both keys optional, at least one, nothing else.
+  const nlohmann::json schema = ExtendRequestSchema();
+  EXPECT_EQ(schema["minProperties"], 1);
+  EXPECT_EQ(schema["additionalProperties"], false);
+  EXPECT_EQ(schema["properties"]["generations"]["minimum"], 1);
+}
+
+TEST(SpecTest, BackupRequestNeedsAPathString) {
+  auto ok = ParseBackupRequest({{"path", "/tmp/x.db"}});
+  ASSERT_TRUE(ok.has_value());
+  EXPECT_EQ(ok->path, "/tmp/x.db");
+  for (const nlohmann::json& body : {nlohmann::json::object(), nlohmann::json{{"path", 3}}}) {
+    auto bad = ParseBackupRequest(body);
+    ASSERT_FALSE(bad.has_value());
+    EXPECT_EQ(bad.error().errors.at(0).field, "path") << body;
+  }
+  auto extra = ParseBackupRequest({{"path", "/tmp/x.db"}, {"overwrite", true}});
+  ASSERT_FALSE(extra.has_value());
+  EXPECT_EQ(extra.error().errors.at(0).field, "overwrite");
+  EXPECT_EQ(BackupRequestSchema()["required"], nlohmann::json::array({"path"}));
+}
+
 }  // namespace
 }  // namespace server
