@@ -108,6 +108,7 @@ Result<std::optional<GenerationOutcome>> RunGeneration(Optimizer& optimizer, Thr
   }
   if (auto failure = optimizer.failure()) return *failure;
   if (scores.empty()) return std::optional<GenerationOutcome>();
+  if (optimizer.generation() == index) optimizer.CloseGeneration();  // cut short by the budget
   outcome.stats = ComputeStats(index + 1, optimizer, scores);
   outcome.stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   return std::optional<GenerationOutcome>(std::move(outcome));

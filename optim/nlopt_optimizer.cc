@@ -96,6 +96,7 @@ double ForNlopt(double score) {
 struct Record {
   Genome genome;
   double score = 0.0;
+  int64_t generation = 0;  // its generation, 1-based; 0 when unknown (a state that held its records)
 };
 
 class NloptOptimizer final : public Optimizer {
@@ -108,10 +109,15 @@ class NloptOptimizer final : public Optimizer {
         records_(std::move(records)),
         replay_count_(records_.size()) {
     // Progress as the recorded run had it.
+    // Generation boundaries as recorded: a record of a later generation closes the current one (a
+    // generation cut short by the budget before an extension), and the last one is closed too, since a
+    // state is saved between generations.
     for (const Record& record : records_) {
+      if (record.generation > generation_ + 1) CloseGeneration();
       RecordScores(std::span<const Genome>(&record.genome, 1), std::span<const double>(&record.score, 1));
-      generation_ = candidates_ / params_.samples;
+      AdvanceIfFull();
     }
+    if (!records_.empty() && records_.back().generation > generation_) CloseGeneration();
     worker_ = std::thread([this] { WorkerMain(); });
   }
 
@@ -148,7 +154,15 @@ class NloptOptimizer final : public Optimizer {
     }
     cv_.notify_all();
     RecordScores(std::span<const Genome>(&genome, 1), scores);
-    generation_ = candidates_ / params_.samples;
+    AdvanceIfFull();
+  }
+
+  // A generation cut short (by the budget, or NLopt's own stop) is over: the next point starts the next
+  // generation, so that an extended job numbers its generations on.
+  void CloseGeneration() override {
+    if (candidates_ == generation_start_) return;
+    ++generation_;
+    generation_start_ = candidates_;
   }
 
   // Restores the re-evaluation progress of a saved state (replay recomputes everything else).
@@ -178,7 +192,7 @@ class NloptOptimizer final : public Optimizer {
     return view;
   }
 
-  int64_t batch_offset() const override { return candidates_ % params_.samples; }
+  int64_t batch_offset() const override { return candidates_ - generation_start_; }
 
   bool exhausted() const override {
     std::unique_lock lock(mu_);
@@ -205,6 +219,11 @@ class NloptOptimizer final : public Optimizer {
   }
 
  private:
+  // A generation is `samples` consecutive evaluations: the one that fills it starts the next.
+  void AdvanceIfFull() {
+    if (candidates_ - generation_start_ >= params_.samples) CloseGeneration();
+  }
+
   // Waits until the worker has a new point waiting for a score, or has stopped.
   void WaitSettled(std::unique_lock<std::mutex>& lock) const {
     cv_.wait(lock, [&] { return pending_.has_value() || finished_; });
@@ -292,6 +311,7 @@ class NloptOptimizer final : public Optimizer {
   }
 
   const NloptConfig params_;
+  int64_t generation_start_ = 0;  // candidates() when the current generation began
   // Shared with the worker thread; everything below is guarded by mu_.
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
@@ -347,7 +367,12 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
       return InvalidState("evaluations[" + std::to_string(i) + "].genome",
                           "must have " + std::to_string(dimension) + " genes");
     }
-    records.push_back({evaluations[i].genome, evaluations[i].score});
+    const int64_t generation = evaluations[i].generation;
+    if (generation < 1 || (i > 0 && generation < evaluations[i - 1].generation)) {
+      return InvalidState("evaluations[" + std::to_string(i) + "].generation",
+                          "must be at least 1 and not below the previous evaluation's");
+    }
+    records.push_back({evaluations[i].genome, evaluations[i].score, generation});
   }
 
   // Replay them and check the envelope against the replayed progress.

@@ -116,6 +116,11 @@ class Optimizer {
   // Whether Load needs the evaluations told so far (nlopt: it rebuilds its state by replaying them, DESIGN.md
   // §9); GenerationOutcome::evaluations carries them generation by generation.
   virtual bool replays_evaluations() const { return false; }
+  // Ends the current generation early: RunGeneration calls it when the budget (or exhaustion) cut the
+  // generation short. An algorithm that advances in Tell (every one that asks a whole generation at once)
+  // has nothing to do; nlopt starts its next generation with the next point, so that a job extended
+  // after the cut numbers its generations on.
+  virtual void CloseGeneration() {}
   // Whether the algorithm has nothing more to ask (handcoded: the grid is done).
   virtual bool exhausted() const { return false; }
   // Why the optimiser cannot go on (nlopt: a replayed point mismatched, or NLopt failed), if it cannot.
@@ -202,8 +207,8 @@ class Optimizer {
 // `problem` (default: deterministic, no periodic genes). Errors: a periodic gene outside
 // [0, dimension) or out of order (field "problem.periodic_genes"),
 // a dimension outside [1, kMaxDimension] (field "dimension"), one that does not match
-// the algorithm's required_dimension (field "algorithm.agents" or "algorithm.grid"), or a state that would exceed
-// kMaxGenesInFlight ("algorithm.population" / "algorithm.samples"), or for cmaes and nlopt a dimension
+// the algorithm's required_dimension (field "algorithm.agents" or "algorithm.grid"), or a state that would
+// exceed kMaxGenesInFlight ("algorithm.population" / "algorithm.samples"), or for cmaes and nlopt a dimension
 // above kMaxMatrixDimension ("dimension").
 Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                                  const Problem& problem = {});

@@ -279,6 +279,55 @@ TEST(RunGenerationTest, NloptReportsEveryEvaluationWithItsSeedAndTheCutLastGener
   EXPECT_EQ(generations.back().stats.evaluations, 24);
 }
 
+TEST(RunGenerationTest, NloptExtendedAfterACutGenerationNumbersItsGenerationsOn) {
+  // A budget of 8 evaluations cuts generation 2 (samples 5) at 3 points; extending the budget to 18
+  // goes on with generation 3 (5 points, from offset 0) and 4, never a second generation 2 (the store
+  // refuses a generation number twice). Saved at the cut and loaded with the evaluations, the run
+  // continues with the same points and rows.
+  ThreadPool pool(1);
+  const json config = {{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}, {"samples", 5}};
+  auto optimizer = testing::Make(config, 4, 7);
+  std::vector<EvaluationRecord> evaluations;
+  auto rows =
+      testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 7, Budget{std::nullopt, 8}, &evaluations);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1]["generation"], 2);
+  EXPECT_EQ(rows[1]["evaluations"], 8);
+  const json saved = optimizer->Save();
+  EXPECT_EQ(saved["generation"], 2);
+
+  std::vector<EvaluationRecord> more;
+  auto extended =
+      testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 7, Budget{std::nullopt, 18}, &more);
+  ASSERT_EQ(extended.size(), 2u);
+  EXPECT_EQ(extended[0]["generation"], 3);
+  EXPECT_EQ(extended[0]["evaluations"], 13);
+  EXPECT_EQ(extended[1]["generation"], 4);
+  ASSERT_EQ(more.size(), 10u);
+  EXPECT_EQ(more[0].generation, 3);
+  EXPECT_EQ(more[0].idx, 0);
+  EXPECT_EQ(more[0].seed, EvaluationSeed(7, 2, 0));
+
+  auto loaded = Load(saved, evaluations);
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  std::vector<EvaluationRecord> again;
+  auto resumed =
+      testing::RunToBudget(*loaded.value(), pool, testing::NoisySphere, 7, Budget{std::nullopt, 18}, &again);
+  EXPECT_EQ(resumed, extended);
+  ASSERT_EQ(again.size(), more.size());
+  for (size_t i = 0; i < more.size(); ++i) {
+    EXPECT_EQ(again[i].genome, more[i].genome) << i;
+    EXPECT_EQ(again[i].seed, more[i].seed) << i;
+  }
+  // The evaluations of a later checkpoint replay too (the cut generation 2 inside them).
+  std::vector<EvaluationRecord> all = evaluations;
+  all.insert(all.end(), more.begin(), more.end());
+  auto reloaded = Load(optimizer->Save(), all);
+  ASSERT_TRUE(reloaded.ok()) << reloaded.error().message;
+  EXPECT_EQ(reloaded.value()->generation(), 4);
+  EXPECT_EQ(reloaded.value()->Save(), optimizer->Save());
+}
+
 TEST(RunGenerationsTest, ObjectiveFailureIsReturned) {
   ThreadPool pool(1);
   auto optimizer = testing::Make({{"name", "random"}}, 4, 1);
