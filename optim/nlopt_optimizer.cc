@@ -110,14 +110,14 @@ class NloptOptimizer final : public Optimizer {
         replay_count_(records_.size()) {
     // Progress as the recorded run had it.
     // Generation boundaries as recorded: a record of a later generation closes the current one (a
-    // generation cut short by the budget before an extension), and the last one is closed too, since a
-    // state is saved between generations.
+    // generation cut short by the budget before an extension). Whether the last one was closed so is
+    // the saved state's to say (LoadNlopt).
     for (const Record& record : records_) {
       if (record.generation > generation_ + 1) CloseGeneration();
       RecordScores(std::span<const Genome>(&record.genome, 1), std::span<const double>(&record.score, 1));
       AdvanceIfFull();
     }
-    if (!records_.empty() && records_.back().generation > generation_) CloseGeneration();
+
     worker_ = std::thread([this] { WorkerMain(); });
   }
 
@@ -375,10 +375,15 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
     records.push_back({evaluations[i].genome, evaluations[i].score, generation});
   }
 
-  // Replay them and check the envelope against the replayed progress.
+  // Replay them and check the envelope against the replayed progress; a last generation that the budget
+  // cut short was closed when it was saved.
   const size_t replay_count = records.size();
+  const int64_t last_generation = records.empty() ? 0 : records.back().generation;
   auto optimizer = std::make_unique<NloptOptimizer>(config, dimension, seed, problem, std::move(records));
   if (auto error = optimizer->ReplayResult()) return *error;
+  if (last_generation > optimizer->generation() && saved.at("generation") == last_generation) {
+    optimizer->CloseGeneration();
+  }
   const nlohmann::json replayed = optimizer->Save();
   for (const char* key : {"generation", "evaluations", "best"}) {
     if (replayed.at(key) != saved.at(key)) {
