@@ -108,23 +108,26 @@ TEST(NloptTest, ConvergedRunsRestartAndStayReplayable) {
   EXPECT_EQ(loaded.value()->Ask(), optimizer->Ask());
 }
 
-TEST(NloptTest, SaveLoadMidGenerationContinuesBitForBit) {
-  // A cut inside a block of `samples` evaluations (37 of 10-evaluation generations): the replayed run must
-  // continue exactly (the history row of a partial generation belongs to the caller, so the states and
-  // best are compared).
+TEST(NloptTest, SaveLoadAfterACutGenerationContinuesBitForBit) {
+  // A budget of 37 cuts generation 4 (10-evaluation generations) at 7 points and closes it; raised to 90
+  // (an extension), the run goes on with generation 5. Saved at the cut and loaded with the evaluations,
+  // it must continue exactly as the optimiser that was never saved.
   ThreadPool pool(1);
   auto whole = testing::Make(Nlopt("LN_BOBYQA"), 8, 5);
+  testing::RunToBudget(*whole, pool, testing::NoisySphere, 5, Budget{std::nullopt, 37});
+  EXPECT_EQ(whole->generation(), 4);
+  EXPECT_EQ(whole->batch_offset(), 0);
   testing::RunToBudget(*whole, pool, testing::NoisySphere, 5, Budget{std::nullopt, 90});
   auto first = testing::Make(Nlopt("LN_BOBYQA"), 8, 5);
   std::vector<EvaluationRecord> evaluations;
   testing::RunToBudget(*first, pool, testing::NoisySphere, 5, Budget{std::nullopt, 37}, &evaluations);
-  EXPECT_EQ(first->batch_offset(), 7);
   ASSERT_EQ(evaluations.size(), 37u);
   auto loaded = Load(json::parse(first->Save().dump()), evaluations);
   ASSERT_TRUE(loaded.ok()) << loaded.error().message;
   first.reset();
   auto second = std::move(loaded).value();
-  EXPECT_EQ(second->batch_offset(), 7);
+  EXPECT_EQ(second->generation(), 4);
+  EXPECT_EQ(second->batch_offset(), 0);
   testing::RunToBudget(*second, pool, testing::NoisySphere, 5, Budget{std::nullopt, 90});
   EXPECT_EQ(second->Save(), whole->Save());
   EXPECT_EQ(second->best().genome, whole->best().genome);
