@@ -83,6 +83,21 @@ wait_state "$SHORT" completed
 # The first two generations are those of the unextended run (same seeds).
 [[ "$(curl -s "$URL/v1/jobs/$SHORT/history" | json --length /history)" == 4 ]] || fail "extended history"
 
+# Extend an NLopt job whose evaluations budget cut its last generation short (7 = 5 + 2): the extension
+# goes on with generation 3, never a second generation 2.
+cat >"$WORK/nlopt.json" <<'EOF'
+{"algorithm": {"name": "nlopt", "nlopt_algorithm": "LN_SBPLX", "samples": 5},
+ "episode": {"settle_s": 0.1, "duration_s": 0.2, "dt_s": 0.01}, "budget": {"evaluations": 7}, "seed": 4}
+EOF
+submit "$WORK/nlopt.json"
+CUT=$JOB_ID
+wait_state "$CUT" completed
+req POST "/v1/jobs/$CUT/extend" -d '{"evaluations": 6}'
+expect_status 200 "extend nlopt after a cut"
+wait_state "$CUT" completed
+[[ "$(json /progress/evaluations <<<"$BODY")" == 13 ]] || fail "nlopt extended to $(json /progress/evaluations <<<"$BODY")"
+[[ "$(curl -s "$URL/v1/jobs/$CUT/history" | json /history/2/generation)" == 3 ]] || fail "nlopt extended history"
+
 # Delete: not-running jobs go; a second delete is 404 and so is every read.
 req DELETE "/v1/jobs/$LONG"
 expect_status 200 delete
