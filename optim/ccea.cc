@@ -288,7 +288,7 @@ const Algorithm& CceaAlgorithm() {
         return DimensionRequirement{p.agents * p.genes_per_agent, "algorithm.agents"};
       },
       // The step limit's bound, as documented in docs/jobs.md (a generation evaluates `samples` teams).
-      .largest_batch = [](const CceaConfig& p) -> int64_t { return std::max(p.samples, p.population); },
+      .largest_batch = [](const CceaConfig& p, int) -> int64_t { return std::max(p.samples, p.population); },
       .check_dimension =
           [](const CceaConfig& p, int dimension) {
             if (auto error = CheckGenesInFlight(p.samples, dimension, "algorithm.samples")) return error;

@@ -197,7 +197,7 @@ const Algorithm& CentralizedAlgorithm() {
       .summary = "A population of whole genomes; the worst k replaced by mutated copies of the best k.",
       .fields = &CentralizedFields(),
       .check_params = SurvivorsAtMostHalf<CentralizedConfig>,
-      .largest_batch = [](const CentralizedConfig& p) -> int64_t { return p.population; },
+      .largest_batch = [](const CentralizedConfig& p, int) -> int64_t { return p.population; },
       .check_dimension =
           [](const CentralizedConfig& p, int dimension) {
             return CheckGenesInFlight(p.population, dimension, "algorithm.population");

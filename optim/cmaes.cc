@@ -68,9 +68,8 @@ const base::Fields<CmaesConfig>& CmaesFields() {
          "lambda, candidates sampled per generation; 0 for Hansen's default 4 + floor(3 ln d) (17 for 96 "
          "genes)")
         .Custom(
-            "sigma0", "number", "(0, 1]",
-            {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}}, ReadSigma0,
-            [](const CmaesConfig& c) { return nlohmann::json(c.sigma0); }, "",
+            "sigma0", "number", "(0, 1]", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}},
+            ReadSigma0, [](const CmaesConfig& c) { return nlohmann::json(c.sigma0); }, "",
             "the initial step size sigma_0, in genome units (the box is [0, 1])");
     return f;
   }();
@@ -379,7 +378,9 @@ const Algorithm& CmaesAlgorithm() {
       .fields = &CmaesFields(),
       // The step limit's bound as documented in docs/jobs.md: `population` as given (the default lambda,
       // 0 here, depends on the dimension and counts as 1).
-      .largest_batch = [](const CmaesConfig& c) -> int64_t { return std::max(1, c.population); },
+      .largest_batch = [](const CmaesConfig& c, int dimension) -> int64_t {
+        return MakeParams(dimension, c.population).lambda;
+      },
       .check_dimension =
           [](const CmaesConfig& c, int dimension) {
             if (auto error = CheckMatrixDimension("cmaes", dimension)) return error;

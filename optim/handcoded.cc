@@ -153,7 +153,7 @@ const Algorithm& HandcodedAlgorithm() {
       .required_dimension = [](const HandcodedConfig& p) -> std::optional<DimensionRequirement> {
         return DimensionRequirement{static_cast<int>(p.grid.size()), "algorithm.grid"};
       },
-      .largest_batch = [](const HandcodedConfig& p) -> int64_t { return p.samples; },
+      .largest_batch = [](const HandcodedConfig& p, int) -> int64_t { return p.samples; },
       .make = MakeOf<Handcoded, HandcodedConfig>,
       .load = LoadOf<Handcoded, HandcodedConfig>,
   });

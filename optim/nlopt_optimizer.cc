@@ -403,7 +403,7 @@ const Algorithm& NloptAlgorithm() {
       .traits = {.per_point = true},
       .fields = &NloptFields(),
       // The step limit's bound as documented in docs/jobs.md (a generation is `samples` evaluations).
-      .largest_batch = [](const NloptConfig& c) -> int64_t { return std::max(c.samples, c.population); },
+      .largest_batch = [](const NloptConfig& c, int) -> int64_t { return std::max(c.samples, c.population); },
       .check_dimension = [](const NloptConfig&,
                             int dimension) { return CheckMatrixDimension("nlopt", dimension); },
       .make = [](const AlgorithmConfig& config, const NloptConfig&, int dimension, uint64_t seed,

@@ -77,7 +77,7 @@ const Algorithm& RandomSearchAlgorithm() {
       .name = "random",
       .summary = "Uniform random genomes, the best kept: a sanity floor for the others.",
       .fields = &RandomFields(),
-      .largest_batch = [](const RandomConfig& p) -> int64_t { return p.samples; },
+      .largest_batch = [](const RandomConfig& p, int) -> int64_t { return p.samples; },
       .check_dimension =
           [](const RandomConfig& p, int dimension) {
             return CheckGenesInFlight(p.samples, dimension, "algorithm.samples");

@@ -86,9 +86,10 @@ class Algorithm {
   // ---- traits that depend on the configuration ----
   // The genome size the configuration fixes, if it fixes one.
   virtual std::optional<DimensionRequirement> required_dimension(const AlgorithmConfig& config) const = 0;
-  // The batch bound of the job step limit (server CheckJobSteps, docs/jobs.md): the largest of the
-  // algorithm's `samples` and `population` fields (those it has; at least 1). Not multiplied by repeats.
-  virtual int64_t LargestBatch(const AlgorithmConfig& config) const = 0;
+  // The batch bound of the job step limit (server CheckJobSteps, docs/jobs.md) on a genome of `dimension`
+  // genes: the largest of the algorithm's `samples` and `population` fields (those it has; at least 1;
+  // cmaes's default population is its lambda for that dimension). Not multiplied by repeats.
+  virtual int64_t LargestBatch(const AlgorithmConfig& config, int dimension) const = 0;
   // The algorithm's limits on the dimension (matrix sizes, genes held at once), as an invalid_field
   // Error naming "dimension" or the field that makes it too large. required_dimension is checked apart.
   virtual std::optional<Error> CheckDimension(const AlgorithmConfig& config, int dimension) const = 0;
@@ -132,8 +133,8 @@ std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std:
 // The fields every algorithm shares (name, repeats, reeval): their doc rows.
 std::vector<base::FieldDoc> SharedAlgorithmDocs();
 
-// The JSON Schema (JSON Schema 2020-12, as OpenAPI 3.1 uses) of the `algorithm` block: {"oneOf": [one Algorithm::Schema() per
-// row], "discriminator": {"propertyName": "name"}}.
+// The JSON Schema (JSON Schema 2020-12, as OpenAPI 3.1 uses) of the `algorithm` block: {"oneOf": [one
+// Algorithm::Schema() per row], "discriminator": {"propertyName": "name"}}.
 nlohmann::json AlgorithmSchema();
 // The same with every row as a reference: {"oneOf": [{"$ref": ref_prefix + AlgorithmSchemaName(row)}],
 // "discriminator": {"propertyName": "name", "mapping": {name: ref}}}, for an OpenAPI document whose
@@ -176,7 +177,7 @@ struct AlgorithmSpec {
   std::function<void(const P& params, const std::string& prefix, base::FieldErrors& errors)> check_params{};
   // See Algorithm::required_dimension, LargestBatch and CheckDimension (absent: none, 1, none).
   std::function<std::optional<DimensionRequirement>(const P& params)> required_dimension{};
-  std::function<int64_t(const P& params)> largest_batch{};
+  std::function<int64_t(const P& params, int dimension)> largest_batch{};
   std::function<std::optional<Error>(const P& params, int dimension)> check_dimension{};
   Factory make{};
   Loader load{};
@@ -212,8 +213,8 @@ class AlgorithmRow final : public Algorithm {
   std::optional<DimensionRequirement> required_dimension(const AlgorithmConfig& config) const override {
     return spec_.required_dimension ? spec_.required_dimension(Of(config)) : std::nullopt;
   }
-  int64_t LargestBatch(const AlgorithmConfig& config) const override {
-    return spec_.largest_batch ? spec_.largest_batch(Of(config)) : 1;
+  int64_t LargestBatch(const AlgorithmConfig& config, int dimension) const override {
+    return spec_.largest_batch ? spec_.largest_batch(Of(config), dimension) : 1;
   }
   std::optional<Error> CheckDimension(const AlgorithmConfig& config, int dimension) const override {
     return spec_.check_dimension ? spec_.check_dimension(Of(config), dimension) : std::nullopt;

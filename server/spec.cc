@@ -70,7 +70,9 @@ std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, const n
   // bound, times repeats), whichever is smaller.
   double batch = 1;
   if (auto config = optim::AlgorithmFromJson(algorithm); config.ok()) {
-    batch = static_cast<double>(optim::AlgorithmOf(*config).LargestBatch(*config)) * config->repeats;
+    // The full genome bounds every algorithm's batch (cmaes's default lambda grows with it).
+    batch = static_cast<double>(optim::AlgorithmOf(*config).LargestBatch(*config, sim::kGenomeSize)) *
+            config->repeats;
   }
   double episodes = HUGE_VAL;
   if (budget.contains("evaluations") && budget.at("evaluations").is_number()) {

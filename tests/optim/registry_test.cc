@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <set>
@@ -198,14 +199,19 @@ TEST(RegistryTest, TraitsDescribeWhatTheOptimizersDo) {
 }
 
 TEST(RegistryTest, LargestBatchIsTheLargerOfSamplesAndPopulation) {
-  // docs/jobs.md: a job's episodes are bounded by generations x max(samples, population) x repeats.
-  for (const Algorithm* row : Algorithms()) {
-    const json echo = ToJson(row->Defaults());
-    int64_t expected = 1;
-    for (const char* key : {"samples", "population"}) {
-      if (echo.contains(key)) expected = std::max(expected, echo[key].get<int64_t>());
+  // docs/jobs.md: a job's episodes are bounded by generations x max(samples, population) x repeats; a
+  // population of 0 (cmaes) is Hansen's default lambda = 4 + floor(3 ln d) for d genes.
+  for (int dimension : {2, 96}) {
+    const int64_t lambda = 4 + static_cast<int64_t>(std::floor(3.0 * std::log(dimension)));  // 6, 17
+    for (const Algorithm* row : Algorithms()) {
+      const json echo = ToJson(row->Defaults());
+      int64_t expected = 1;
+      for (const char* key : {"samples", "population"}) {
+        if (echo.contains(key)) expected = std::max(expected, echo[key].get<int64_t>());
+      }
+      if (echo.contains("population") && echo["population"] == 0) expected = std::max(expected, lambda);
+      EXPECT_EQ(row->LargestBatch(row->Defaults(), dimension), expected) << row->name() << " " << dimension;
     }
-    EXPECT_EQ(row->LargestBatch(row->Defaults()), expected) << row->name();
   }
 }
 
