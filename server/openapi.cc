@@ -4,6 +4,7 @@
 #include <set>
 #include <sstream>
 
+#include "optim/registry.h"
 #include "server/problem.h"
 #include "server/spec.h"
 #include "sim/condition.h"
@@ -383,6 +384,16 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
 
   json schemas = ResponseSchemas();
   schemas["JobSpec"] = JobSpecSchema();
+  // The algorithm block as references to one component per registry row (a discriminator needs them).
+  {
+    json& algorithm = schemas["JobSpec"]["properties"]["algorithm"];
+    const json description = algorithm.value("description", json(""));
+    algorithm = optim::AlgorithmSchema("#/components/schemas/");
+    algorithm["description"] = description;
+    for (const optim::Algorithm* row : optim::Algorithms()) {
+      schemas[optim::AlgorithmSchemaName(*row)] = row->Schema();
+    }
+  }
   schemas["EvaluationRequest"] = EvaluationRequestSchema();
   schemas["ExtendRequest"] = ExtendRequestSchema();
   schemas["BackupRequest"] = BackupRequestSchema();

@@ -256,8 +256,13 @@ void RunnerImpl::StartJob(int64_t id) {
         spdlog::error("job {}: {}; it could not be marked failed", id, *failure);
       }
     }
-    flags->finished = true;
-    std::lock_guard lock(mutex_);
+    // `finished` is set under the lock, which the thread then never takes again: the scheduler joins
+    // finished threads while holding it, so a thread still waiting for the lock after setting
+    // `finished` would deadlock the scheduler (and every request that takes the lock after it).
+    {
+      std::lock_guard lock(mutex_);
+      flags->finished = true;
+    }
     wake_.notify_all();
   });
 }
