@@ -25,6 +25,7 @@ pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
 pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED)  # Boost.Math in optim/stats.cc
 
 add_subdirectory(${repo}/base base)
 add_subdirectory(${repo}/sim sim)
