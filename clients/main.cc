@@ -71,6 +71,7 @@ struct LocalFlags {
   std::string robot;
   uint64_t seed = 0;
   double fps = 30.0;
+  bool csv = false;  // trajectory: one row per frame (sim::TrajectoryCsv)
 };
 
 // Returns the --policy option (required unless the caller says otherwise).
@@ -82,7 +83,10 @@ CLI::Option* AddLocalFlags(CLI::App& command, LocalFlags& flags, bool with_fps) 
   command.add_option("--episode", flags.episode, "episode JSON (default: the policy's, else DESIGN.md §6)");
   command.add_option("--robot", flags.robot, "robot JSON (default: the policy's, else DESIGN.md §4)");
   command.add_option("--seed", flags.seed, "evaluation seed (noise and start jitter)");
-  if (with_fps) command.add_option("--fps", flags.fps, "frames per second")->check(CLI::Range(1.0, 1000.0));
+  if (with_fps) {
+    command.add_option("--fps", flags.fps, "frames per second")->check(CLI::Range(1.0, 1000.0));
+    command.add_flag("--csv", flags.csv, "CSV, one row per frame (columns: docs/http.md), instead of JSON");
+  }
   return policy;
 }
 
@@ -131,8 +135,36 @@ int RunTrajectory(const LocalFlags& flags) {
   const LocalRun run = LoadLocalRun(flags);
   const sim::Trajectory trajectory =
       sim::RecordTrajectory(run.robot, run.condition, run.episode, run.policy, flags.seed, flags.fps);
-  std::cout << sim::ToJson(trajectory).dump() << "\n";
+  if (flags.csv) {
+    std::cout << sim::TrajectoryCsv(trajectory);
+  } else {
+    std::cout << sim::ToJson(trajectory).dump() << "\n";
+  }
   return 0;
+}
+
+// The sweep block of `evaluate --sweep FIELD=V1,V2,...` (repeatable): each value JSON if it parses (a
+// number), else the string (broken_cable=each); the daemon names a bad field or value.
+nlohmann::json SweepBody(const std::vector<std::string>& flags) {
+  nlohmann::json sweep = nlohmann::json::object();
+  for (const std::string& flag : flags) {
+    const size_t equals = flag.find('=');
+    if (equals == std::string::npos || equals == 0 || equals + 1 == flag.size()) {
+      throw UsageError{"--sweep " + flag +
+                       ": must be FIELD=V1,V2,... (e.g. noise=0,0.1 or broken_cable=each)"};
+    }
+    const std::string field = flag.substr(0, equals);
+    const std::string values = flag.substr(equals + 1);
+    if (values == "each") {
+      sweep[field] = "each";
+      continue;
+    }
+    nlohmann::json list = nlohmann::json::array();
+    std::stringstream stream(values);
+    for (std::string value; std::getline(stream, value, ',');) list.push_back(JsonOrString(value));
+    sweep[field] = list;
+  }
+  return sweep;
 }
 
 // ---- progress bar ---------------------------------------------------------------------------------
@@ -281,6 +313,35 @@ std::string Algorithm(const nlohmann::json& job) {
   return Cell(Field(Field(Field(job, "spec"), "algorithm"), "name"));
 }
 
+// An evaluation job's levels, one row each: what the level changes, the distance over seeds (mean, sd,
+// 95 % CI, median) and how the policy moved and loaded its hardware (means; maxima of peak tension and
+// motor speed).
+void PrintEvaluationLevels(const nlohmann::json& levels) {
+  if (!levels.is_array() || levels.empty()) return;
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& level : levels) {
+    const nlohmann::json distance = Field(level, "distance_m");
+    const std::string condition = Field(level, "field").is_null()
+                                      ? "-"
+                                      : Cell(Field(level, "field")) + "=" + Cell(Field(level, "value"));
+    const std::string ci = Field(distance, "ci95_low").is_null()
+                               ? "-"
+                               : "[" + Cell(Field(distance, "ci95_low"), true) + ", " +
+                                     Cell(Field(distance, "ci95_high"), true) + "]";
+    rows.push_back({Cell(Field(level, "level")), condition,
+                    Cell(Field(level, "runs")) + "/" + Cell(Field(level, "seeds")),
+                    Cell(Field(distance, "mean"), true), Cell(Field(distance, "sd"), true), ci,
+                    Cell(Field(distance, "median"), true), Cell(Field(level, "rotation_rad_mean"), true),
+                    Cell(Field(level, "airborne_fraction_mean"), true),
+                    Cell(Field(level, "peak_tension_N_max"), true),
+                    Cell(Field(level, "peak_motor_speed_m_s_max"), true)});
+  }
+  std::cout << "\n";
+  PrintTable({"level", "condition", "runs", "mean_m", "sd_m", "ci95_m", "median_m", "rotation_rad",
+              "airborne", "max_tension_N", "max_motor_m_s"},
+             rows);
+}
+
 // A job in a few lines: what it is, where it stands, and the eta only while it runs.
 void PrintJobSummary(const nlohmann::json& job) {
   const nlohmann::json progress = Field(job, "progress");
@@ -301,6 +362,7 @@ void PrintJobSummary(const nlohmann::json& job) {
   lines.emplace_back("updated_at", Cell(Field(job, "updated_at")));
   if (!Field(job, "error").is_null()) lines.emplace_back("error", Cell(Field(job, "error")));
   for (const auto& [key, value] : lines) std::printf("%-15s %s\n", (key + ":").c_str(), value.c_str());
+  PrintEvaluationLevels(Field(job, "levels"));
 }
 
 // How a successful reply is shown without --json.
@@ -495,7 +557,7 @@ int main(int argc, char** argv) {
   };
   // trajectory of a stored policy: the daemon simulates it with the policy's own robot.
   std::string trajectory_policy_id;
-  CLI::Option* trajectory_remote = trajectory->add_option("--policy-id", trajectory_policy_id,
+  CLI::Option* trajectory_remote = trajectory->add_option("--policy-id,--id", trajectory_policy_id,
                                                           "a stored policy's id (simulated by the daemon)");
   trajectory_remote->excludes(trajectory_policy)->excludes("--robot");
   CLI::Option* trajectory_url = trajectory
@@ -542,12 +604,29 @@ int main(int argc, char** argv) {
   std::string evaluate_condition;
   std::string evaluate_episode;
   std::vector<uint64_t> evaluate_seeds;
+  int64_t evaluate_count = 0;
+  uint64_t evaluate_first_seed = 0;
+  std::vector<std::string> evaluate_sweeps;
+  bool evaluate_wait = false;
   CLI::App* evaluate =
-      add_client("evaluate", "evaluate a stored policy on the daemon (an evaluation job)", "policy id");
+      add_client("evaluate", "evaluate a stored policy on the daemon (an evaluation job, optionally a sweep)",
+                 "policy id");
   evaluate->add_option("--condition", evaluate_condition,
-                       "condition JSON or shorthand (default: the policy's)");
+                       "condition JSON or shorthand (default: the policy's; with --sweep, the base)");
   evaluate->add_option("--episode", evaluate_episode, "episode JSON (default: the policy's)");
-  evaluate->add_option("--seeds", evaluate_seeds, "evaluation seeds (default: 0)")->delimiter(',');
+  auto* evaluate_seeds_option =
+      evaluate->add_option("--seeds", evaluate_seeds, "evaluation seeds (default: 0)")->delimiter(',');
+  auto* evaluate_count_option =
+      evaluate->add_option("--count", evaluate_count, "N seeds: --seed, --seed + 1, ...")
+          ->check(CLI::PositiveNumber)
+          ->default_str("");
+  evaluate->add_option("--seed", evaluate_first_seed, "with --count: the first seed")
+      ->needs(evaluate_count_option);
+  evaluate_seeds_option->excludes(evaluate_count_option);
+  evaluate->add_option("--sweep", evaluate_sweeps,
+                       "a sweep field and its levels: noise=0,0.1,0.5 | start_jitter_m=0,0.1 | "
+                       "obstacles=0.6,1.2 (densities) | broken_cable=each or =3,7 (repeatable)");
+  evaluate->add_flag("--wait", evaluate_wait, "wait for the job, then print its levels");
   std::string backup_file;
   CLI::App* backup =
       add_client("backup", "write a consistent copy of the daemon's database to a new .db file", "");
@@ -587,6 +666,7 @@ int main(int argc, char** argv) {
       if (trajectory->count("--seed") > 0) query.emplace_back("seed", std::to_string(trajectory_flags.seed));
       if (!trajectory_flags.condition.empty()) query.emplace_back("condition", trajectory_flags.condition);
       if (!trajectory_flags.episode.empty()) query.emplace_back("episode", trajectory_flags.episode);
+      if (trajectory_flags.csv) query.emplace_back("format", "csv");
       const server::ClientResponse response =
           client.Get("/v1/policies/" + trajectory_policy_id + "/trajectory", query);
       if (!Succeeded(response)) return PrintFailure(response, client_flags.url);
@@ -630,7 +710,16 @@ int main(int argc, char** argv) {
       if (!evaluate_condition.empty()) body["condition"] = JsonOrString(evaluate_condition);
       if (!evaluate_episode.empty()) body["episode"] = ParseJsonText(evaluate_episode, "--episode");
       if (!evaluate_seeds.empty()) body["seeds"] = evaluate_seeds;
-      return show(client.Post("/v1/policies/" + id + "/evaluate", body.dump()), View::kJob);
+      if (evaluate->count("--count") > 0) {
+        body["count"] = evaluate_count;
+        if (evaluate->count("--seed") > 0) body["seed"] = evaluate_first_seed;
+      }
+      if (!evaluate_sweeps.empty()) body["sweep"] = SweepBody(evaluate_sweeps);
+      const server::ClientResponse created = client.Post("/v1/policies/" + id + "/evaluate", body.dump());
+      if (!evaluate_wait || !Succeeded(created)) return show(created, View::kJob);
+      const nlohmann::json job = nlohmann::json::parse(created.body, nullptr, false);
+      if (job.is_discarded() || !job.contains("id")) return show(created, View::kJob);
+      return RunWait(client, client_flags, job.at("id").get<std::string>(), true);
     }
     if (*backup) {
       // The daemon wants an absolute path; a relative one is taken from this shell's folder.

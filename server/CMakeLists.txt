@@ -5,12 +5,14 @@
 # store's record types (tensegrity_records) but not the store: the `tensegrity optimize` CLI verb runs
 # jobs with it.
 add_library(tensegrity_jobs STATIC
+  evaluation.cc
   job.cc
   problem.cc
   spec.cc
 )
 tensegrity_headers(tensegrity_jobs
   PUBLIC
+    evaluation.h
     job.h
     problem.h
     spec.h

@@ -327,16 +327,17 @@ JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
       stopped = true;
       return;
     }
-    const uint64_t seed = spec.seeds[static_cast<size_t>(indices[i])];
+    const size_t k = static_cast<size_t>(indices[i]);
+    const sim::Condition& condition = spec.ConditionOf(k);
     const auto start = Clock::now();
     const sim::Evaluation evaluation =
-        sim::Evaluate(spec.robot, spec.condition, spec.episode, *policy, seed, cache, stop);
+        sim::Evaluate(spec.robot, condition, spec.episode, *policy, spec.SeedOf(k), cache, stop);
     if (evaluation.stopped) {
       stopped = true;
       return;
     }
     if (observe) observe(SecondsSince(start));
-    results[i] = sim::ToJson(evaluation, spec.condition, spec.episode);
+    results[i] = sim::ToJson(evaluation, condition, spec.episode);
   });
   // A stopped evaluation is never returned, so never stored.
   if (stopped) return Failure(JobErrorCode::kStopped, "stopped");

@@ -113,10 +113,10 @@ class JobRun {
 nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
                                         std::span<const base::EvaluationRecord> evaluations);
 
-// Evaluates seeds `indices` (into spec.seeds) of an evaluation job on the pool: the evaluation JSON of
-// §12 for each, in the order of `indices`. Errors: kStopped when `stop` was raised (nothing of the chunk
-// is kept); kInvalidSpec when the stored policy is invalid. An exception of an evaluation is rethrown on
-// the calling thread.
+// Evaluates episodes `indices` (k in [0, spec.EpisodeCount()): level k / seeds, seed k % seeds) of an
+// evaluation job on the pool: the evaluation JSON of §12 for each, in the order of `indices`. Errors:
+// kStopped when `stop` was raised (nothing of the chunk is kept); kInvalidSpec when the stored policy is
+// invalid. An exception of an evaluation is rethrown on the calling thread.
 JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
                                                      std::span<const int64_t> indices, EvaluationPool& pool,
                                                      sim::SettledCache* cache, std::stop_token stop,

@@ -51,6 +51,51 @@ json Object(const char* description, json properties) {
 const std::vector<std::string> kJobStates = {"queued",    "running", "paused",     "completed",
                                              "cancelled", "failed",  "interrupted"};
 
+// The components of an evaluation job's results per level (server/evaluation.h).
+json EvaluationSchemas() {
+  const auto figure = [](const char* description) {
+    return json{{"type", {"number", "null"}}, {"description", description}};
+  };
+  json s = json::object();
+  s["SampleSummary"] = Object(
+      "The summary of a sample (optim::Summarize); a figure that is not defined (the sd of one value, "
+      "anything of none) is null.",
+      {{"n", Integer("values")},
+       {"mean", figure("mean")},
+       {"sd", figure("sample standard deviation (divisor n - 1)")},
+       {"se", figure("standard error of the mean")},
+       {"ci95_low", figure("lower end of the two-sided 95 % confidence interval of the mean (Student t)")},
+       {"ci95_high", figure("upper end of the 95 % confidence interval of the mean")},
+       {"min", figure("smallest value")},
+       {"q1", figure("first quartile (type 7)")},
+       {"median", figure("median")},
+       {"q3", figure("third quartile (type 7)")},
+       {"max", figure("largest value")}});
+  s["EvaluationLevel"] = Object(
+      "One level of an evaluation job (a plain evaluation has one, with field and value null): its "
+      "condition and the summary of its episodes over seeds (figures null while it has none).",
+      {{"level", Integer("its index; result rows carry it")},
+       {"field",
+        {{"type", {"string", "null"}},
+         {"enum", {"noise", "start_jitter_m", "obstacles", "broken_cable", nullptr}},
+         {"description", "the swept field"}}},
+       {"value", {{"description", "its value at this level (a number, or a cable index)"}}},
+       {"condition", Ref("Condition")},
+       {"seeds", Integer("episodes planned (the seeds)")},
+       {"runs", Integer("episodes done")},
+       {"distance_m", Ref("SampleSummary")},
+       {"rotation_rad_mean", figure("mean net rotation [rad]")},
+       {"face_changes_mean", figure("mean face changes")},
+       {"airborne_fraction_mean", figure("mean airborne fraction")},
+       {"energy_J_mean", figure("mean motor energy [J]")},
+       {"peak_tension_N_mean", figure("mean peak cable tension [N]")},
+       {"peak_tension_N_max", figure("largest peak cable tension [N]")},
+       {"peak_motor_speed_m_s_mean", figure("mean peak motor speed [m/s]")},
+       {"peak_motor_speed_m_s_max", figure("largest peak motor speed [m/s]")},
+       {"stable_fraction", figure("fraction of stable episodes")}});
+  return s;
+}
+
 // The response bodies. Each is the shape that store/records.cc and server/service.cc write; the e2e test
 // `openapi` validates live replies against them.
 json ResponseSchemas() {
@@ -81,9 +126,11 @@ json ResponseSchemas() {
        {{"seed", Integer("the episode's seed")},
         {"distance_m", Number("horizontal distance of the centre of mass from its settled start [m]")},
         {"stable", {{"type", "boolean"}, {"description", "false when the simulation became unstable"}}},
+        {"level", Integer("the sweep level it belongs to (0 for a plain evaluation)")},
         {"condition", Ref("Condition")},
         {"episode", Ref("Episode")}}},
       {"required", {"seed", "distance_m", "stable"}}};
+  s.update(EvaluationSchemas());
   s["Job"] = {
       {"type", "object"},
       {"description", "A job: its spec with every default filled in, its state and progress."},
@@ -110,7 +157,11 @@ json ResponseSchemas() {
           {"description", "an evaluation job's episodes, one per seed (null until it ran)"}}},
         {"summary",
          {{"anyOf", {Ref("EvaluationSummary"), {{"type", "null"}}}},
-          {"description", "an evaluation job's summary (null until it ran)"}}}}},
+          {"description", "an evaluation job's summary over every episode (null until it ran)"}}},
+        {"levels",
+         Array(
+             Ref("EvaluationLevel"),
+             "an evaluation job's levels (one for a plain evaluation), each with its summary over seeds")}}},
       {"required",
        {"id", "kind", "name", "state", "spec", "progress", "error", "created_at", "updated_at",
         "heartbeat_at"}}};
@@ -119,16 +170,23 @@ json ResponseSchemas() {
              {{"runs", Integer("episodes")},
               {"distance_mean_m", Number("mean distance [m]")},
               {"distance_sd_m", Number("sample standard deviation of the distance [m]")}});
-  s["EvaluationJobSpec"] = {{"type", "object"},
-                            {"description", "The stored spec of an evaluation job."},
-                            {"properties",
-                             {{"policy_id", Id("the evaluated policy")},
-                              {"policy", Ref("PolicyImport")},
-                              {"robot", {{"type", "object"}}},
-                              {"condition", Ref("Condition")},
-                              {"episode", Ref("Episode")},
-                              {"seeds", Array(Integer("a seed"), "the episodes' seeds")}}},
-                            {"required", {"policy_id", "policy", "condition", "episode", "seeds"}}};
+  s["EvaluationJobSpec"] = {
+      {"type", "object"},
+      {"description", "The stored spec of an evaluation job."},
+      {"properties",
+       {{"policy_id", Id("the evaluated policy")},
+        {"policy", Ref("PolicyImport")},
+        {"robot", {{"type", "object"}}},
+        {"condition", Ref("Condition")},
+        {"episode", Ref("Episode")},
+        {"seeds", Array(Integer("a seed"), "the episodes' seeds")},
+        {"levels",
+         Array(Object("One level of a sweep.", {{"level", Integer("its index")},
+                                                {"field", String("the swept field")},
+                                                {"value", {{"description", "its value at this level"}}},
+                                                {"condition", Ref("Condition")}}),
+               "a sweep's levels (absent for a plain evaluation)")}}},
+      {"required", {"policy_id", "policy", "condition", "episode", "seeds"}}};
   s["JobList"] = Object("One page of jobs, newest first.",
                         {{"jobs", Array(Ref("Job"), "the jobs of this page")},
                          {"next_page_token",
@@ -223,7 +281,7 @@ json ResponseSchemas() {
                "the obstacles")},
         {"frames",
          Array(Object("The state at one time.",
-                      {{"t_s", Number("time since the start of control [s]")},
+                      {{"t_s", Number("time since the drop (the settle phase comes first) [s]")},
                        {"nodes", Array(Array({{"type", "number"}}, "x, y, z [m]"), "the 12 rod ends")},
                        {"payload", Array({{"type", "number"}}, "the payload's centre x, y, z [m]")},
                        {"rest_lengths_m", Array({{"type", "number"}}, "the 24 cables' rest lengths [m]")},

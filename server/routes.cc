@@ -75,7 +75,25 @@ Expected<Reply> HandleListJobs(Service& service, const HttpRequest& request) {
   return Json(service.ListJobs(*query));
 }
 
+// The ?format= of a route that also answers CSV: true for csv, false for json, else a 422.
+Expected<bool> WantsCsv(const HttpRequest& request) {
+  const std::string format = request.Query("format").value_or("json");
+  if (format != "json" && format != "csv") return InvalidField("format", "must be json or csv");
+  return format == "csv";
+}
+
+Expected<Reply> CsvReply(const Expected<std::string>& result) {
+  if (!result) return result.error();
+  Reply reply;
+  reply.content_type = "text/csv";
+  reply.body = *result;
+  return reply;
+}
+
 Expected<Reply> HandleGetJob(Service& service, const HttpRequest& request) {
+  auto csv = WantsCsv(request);
+  if (!csv) return csv.error();
+  if (*csv) return CsvReply(service.EvaluationResultsCsv(request.path_params.at(0)));
   return Json(service.GetJob(request.path_params.at(0)));
 }
 
@@ -90,18 +108,14 @@ Expected<Reply> HandleGetHistory(Service& service, const HttpRequest& request) {
     if (!parsed) return parsed.error();
     after = *parsed;
   }
-  const std::string format = request.Query("format").value_or("json");
-  if (format != "json" && format != "csv") return InvalidField("format", "must be json or csv");
+  auto csv = WantsCsv(request);
+  if (!csv) return csv.error();
   auto history = service.History(request.path_params.at(0), after);
   if (!history) return history.error();
   // The one JSON and the one CSV writer of the history row (base/history.h); the path's id is canonical
   // once the service accepted it.
-  if (format == "json")
-    return JsonReply(nlohmann::json{{"job_id", request.path_params.at(0)}, {"history", *history}});
-  Reply reply;
-  reply.content_type = "text/csv";
-  reply.body = base::HistoryCsv(*history);
-  return reply;
+  if (!*csv) return JsonReply(nlohmann::json{{"job_id", request.path_params.at(0)}, {"history", *history}});
+  return CsvReply(base::HistoryCsv(*history));
 }
 
 Expected<Reply> HandleGetPopulation(Service& service, const HttpRequest& request) {
@@ -175,9 +189,12 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
       errors.insert(errors.end(), parsed.error().errors.begin(), parsed.error().errors.end());
     }
   }
+  auto csv = WantsCsv(request);
+  if (!csv) errors.insert(errors.end(), csv.error().errors.begin(), csv.error().errors.end());
   if (!errors.empty()) return Unprocessable(std::move(errors));
   if (auto condition = request.Query("condition")) query.condition = JsonOrString(*condition);
   if (auto episode = request.Query("episode")) query.episode = JsonOrString(*episode);
+  if (*csv) return CsvReply(service.TrajectoryCsv(request.path_params.at(0), query));
   return Json(service.Trajectory(request.path_params.at(0), query));
 }
 
@@ -221,7 +238,8 @@ Expected<Reply> HandleDocs(Service& service, const HttpRequest&) {
 
 Expected<Reply> HandleProblemType(Service&, const HttpRequest& request) {
   std::string page = ProblemPageHtml(request.path_params.at(0));
-  if (page.empty()) return NotFound("No problem type '" + request.path_params.at(0).substr(0, 40) + "'; see /docs.");
+  if (page.empty())
+    return NotFound("No problem type '" + request.path_params.at(0).substr(0, 40) + "'; see /docs.");
   return Html(std::move(page));
 }
 
@@ -239,6 +257,9 @@ Expected<Reply> HandleDashboard(Service&, const HttpRequest&) {
 // The query parameters shared by the list routes.
 Param LimitParam() {
   return {"limit", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000}, {"default", 50}}, "page size"};
+}
+Param FormatParam() {
+  return {"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"};
 }
 Param PageTokenParam() {
   return {"page_token", {{"type", "string"}}, "the next_page_token of the previous page"};
@@ -260,15 +281,15 @@ std::vector<Route> RouteTable() {
       LimitParam(), PageTokenParam()},
      "", false, {O{200, "One page of jobs", "JobList"}}, {422, 503}, true},
     {"GET", "/v1/jobs/{id}", &HandleGetJob, "getJob", "jobs", "A job: spec, state, progress",
-     "The job with its spec, state, progress (with an ETA while it runs) and, for an evaluation job, its results.",
-     {}, "", false, {O{200, "The job", "Job"}}, {404, 503}, true},
+     "The job with its spec, state, progress (with an ETA while it runs) and, for an evaluation job, its results: one row per level and seed, and per level the summary over seeds (?format=csv: the rows as CSV).",
+     {FormatParam()}, "", false, {O{200, "The job (JSON), or an evaluation job's rows (CSV with a header row)", "Job", kJson, false, true}}, {404, 422, 503}, true},
     {"DELETE", "/v1/jobs/{id}", &HandleDeleteJob, "deleteJob", "jobs", "Delete a job that is not running",
      "Deletes the job with its history, checkpoints and events; its policies stay.",
      {}, "", false, {O{200, "Deleted", "Deleted"}}, {404, 409, 503}, true},
     {"GET", "/v1/jobs/{id}/history", &HandleGetHistory, "getJobHistory", "jobs", "Per-generation statistics",
      "The learning curve: one row per committed generation, as JSON or CSV (the same shortest exact numbers).",
      {{"after", {{"type", "integer"}, {"minimum", -1}, {"default", -1}}, "only generations after this one"},
-      {"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"}},
+      FormatParam()},
      "", false, {O{200, "The history (JSON, or CSV with a header row)", "History", kJson, false, true}}, {404, 422, 503}, true},
     {"GET", "/v1/jobs/{id}/population", &HandleGetPopulation, "getJobPopulation", "jobs", "Current population(s)",
      "The members of the current generation with their fitness: one population for centralized evolution, one per agent for CCEA.",
@@ -301,15 +322,16 @@ std::vector<Route> RouteTable() {
      "The policy's cables, genome, provenance and fitness.",
      {}, "", false, {O{200, "The policy", "Policy"}}, {404, 503}, true},
     {"POST", "/v1/policies/{id}/evaluate", &HandleEvaluatePolicy, "evaluatePolicy", "policies", "Evaluate a policy (an evaluation job)",
-     "Queues an evaluation job that runs the policy on the given seeds under a condition and episode (default: the policy's own). The body may be empty.",
+     "Queues an evaluation job that runs the policy on the given seeds (or `count` seeds from `seed`) under a condition and episode (default: the policy's own), and with a `sweep` on each of its levels (noise, start jitter, obstacle densities, each broken cable). The body may be empty.",
      {}, "EvaluationRequest", false, {O{202, "The evaluation job, queued", "Job", kJson, true}}, {400, 404, 413, 422, 503}, true},
     {"GET", "/v1/policies/{id}/trajectory", &HandleGetTrajectory, "getPolicyTrajectory", "policies", "Frames of a policy's episode",
      "Simulates one episode of the policy on the evaluation pool and returns its frames for replay.",
      {{"fps", {{"type", "number"}, {"minimum", 1}, {"maximum", 1000}, {"default", 30}}, "frames per second of simulated time"},
       {"condition", {{"type", "string"}}, "a condition as JSON or a shorthand (nominal, noise:X, broken:I[,J...], obstacles); default: the policy's"},
       {"episode", {{"type", "string"}}, "an episode as JSON; default: the policy's"},
-      {"seed", {{"type", "integer"}, {"minimum", 0}}, "the episode's seed; default: the policy's evaluation seed"}},
-     "", false, {O{200, "The frames", "Trajectory"}}, {404, 422, 503}, true},
+      {"seed", {{"type", "integer"}, {"minimum", 0}}, "the episode's seed; default: the policy's evaluation seed"},
+      FormatParam()},
+     "", false, {O{200, "The frames (JSON, or CSV: one row per frame)", "Trajectory", kJson, false, true}}, {404, 422, 503}, true},
     {"POST", "/v1/experiments", &HandleCreateExperiment, "createExperiment", "experiments", "Submit an experiment",
      "Not implemented yet: answers 501.",
      {}, "", false, {}, {501}, true},

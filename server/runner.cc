@@ -366,9 +366,10 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
   std::set<int64_t> have;
   for (const auto& r : *done) have.insert(r.idx);
 
-  // The seeds not yet evaluated, in chunks of one pool's width, each chunk one transaction.
+  // The episodes (levels x seeds) not yet evaluated, in chunks of one pool's width, each chunk one
+  // transaction.
   std::vector<int64_t> todo;
-  for (int64_t i = 0; i < static_cast<int64_t>(spec->seeds.size()); ++i) {
+  for (int64_t i = 0; i < static_cast<int64_t>(spec->EpisodeCount()); ++i) {
     if (!have.count(i)) todo.push_back(i);
   }
   const size_t chunk = static_cast<size_t>(std::max(1, pool_->size()));
@@ -383,7 +384,7 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
     if (!results) return FailJob(id, results.error().message);
     std::vector<store::EvaluationResult> rows;
     for (size_t i = 0; i < indices.size(); ++i) {
-      rows.push_back({indices[i], spec->seeds[static_cast<size_t>(indices[i])], (*results)[i]});
+      rows.push_back({indices[i], spec->SeedOf(static_cast<size_t>(indices[i])), (*results)[i]});
     }
     auto added = store_.AddEvaluationResults(id, rows);
     if (!added && IsStoreFault(added.error().code)) {
@@ -394,7 +395,9 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
     StoreHealthy();
   }
   if (!Transition(id, {S::kRunning}, S::kCompleted,
-                  "evaluated " + std::to_string(spec->seeds.size()) + " seeds")) {
+                  "evaluated " + std::to_string(spec->EpisodeCount()) + " episodes (" +
+                      std::to_string(spec->LevelCount()) + " levels x " + std::to_string(spec->seeds.size()) +
+                      " seeds)")) {
     InterruptIfRunning(id, flags);
   }
 }

@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "optim/stats.h"
+#include "server/evaluation.h"
 #include "server/job.h"
 #include "server/runner.h"
 #include "server/spec.h"
@@ -59,19 +61,16 @@ Expected<std::vector<store::JobState>> ParseStates(const std::string& text) {
   return states;
 }
 
-// Mean and standard deviation of the distances of an evaluation job's results.
+// The overall summary of an evaluation job's results, over every episode (of every level): runs,
+// distance mean and sample standard deviation (0 for one run).
 nlohmann::json Summary(const std::vector<store::EvaluationResult>& results) {
   if (results.empty()) return nullptr;
-  double sum = 0;
-  for (const auto& r : results) sum += r.evaluation.value("distance_m", 0.0);
-  const double mean = sum / static_cast<double>(results.size());
-  double squares = 0;
-  for (const auto& r : results) {
-    const double d = r.evaluation.value("distance_m", 0.0) - mean;
-    squares += d * d;
-  }
-  const double sd = results.size() > 1 ? std::sqrt(squares / static_cast<double>(results.size() - 1)) : 0.0;
-  return {{"runs", results.size()}, {"distance_mean_m", mean}, {"distance_sd_m", sd}};
+  std::vector<double> distances;
+  for (const auto& r : results) distances.push_back(r.evaluation.value("distance_m", 0.0));
+  const optim::SampleSummary summary = optim::Summarize(distances);
+  return {{"runs", results.size()},
+          {"distance_mean_m", summary.mean},
+          {"distance_sd_m", results.size() > 1 ? summary.sd : 0.0}};
 }
 
 // How long DELETE waits for the thread of a job that was just paused or cancelled to end.
@@ -134,12 +133,35 @@ Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
   if (job->kind == store::JobKind::kEvaluate) {
     auto results = store_.ListEvaluationResults(*id);
     if (!results) return FromStoreError(results.error(), "job");
+    auto spec = EvaluationSpecFromStored(job->spec);
+    if (!spec) return Internal();
+    // The per-seed rows (each with its level) and the summary of each level.
     nlohmann::json evaluations = nlohmann::json::array();
-    for (const auto& r : *results) evaluations.push_back(r.evaluation);
+    for (const auto& r : *results) {
+      evaluations.push_back(r.evaluation);
+      evaluations.back()["level"] = static_cast<size_t>(r.idx) / spec->seeds.size();
+    }
     resource["results"] = evaluations;
     resource["summary"] = Summary(*results);
+    resource["levels"] = EvaluationLevelSummaries(*spec, *results);
   }
   return resource;
+}
+
+Expected<std::string> Service::EvaluationResultsCsv(const std::string& id_text) {
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+  auto job = store_.GetJob(*id);
+  if (!job) return FromStoreError(job.error(), "job");
+  if (job->kind != store::JobKind::kEvaluate) {
+    return InvalidField("format",
+                        "csv is for evaluation jobs (an optimisation job's rows: /history?format=csv)");
+  }
+  auto results = store_.ListEvaluationResults(*id);
+  if (!results) return FromStoreError(results.error(), "job");
+  auto spec = EvaluationSpecFromStored(job->spec);
+  if (!spec) return Internal();
+  return EvaluationCsv(*spec, *results);
 }
 
 Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
@@ -380,7 +402,20 @@ Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, con
   return nlohmann::json(*created);
 }
 
-Expected<nlohmann::json> Service::Trajectory(const std::string& id_text, const TrajectoryQuery& query) {
+Expected<nlohmann::json> Service::Trajectory(const std::string& id, const TrajectoryQuery& query) {
+  auto trajectory = RecordPolicyTrajectory(id, query);
+  if (!trajectory) return trajectory.error();
+  return sim::ToJson(*trajectory);
+}
+
+Expected<std::string> Service::TrajectoryCsv(const std::string& id, const TrajectoryQuery& query) {
+  auto trajectory = RecordPolicyTrajectory(id, query);
+  if (!trajectory) return trajectory.error();
+  return sim::TrajectoryCsv(*trajectory);
+}
+
+Expected<sim::Trajectory> Service::RecordPolicyTrajectory(const std::string& id_text,
+                                                          const TrajectoryQuery& query) {
   auto id = ParsePathId(id_text, "policy");
   if (!id) return id.error();
   auto policy = store_.GetPolicy(*id);
@@ -418,13 +453,21 @@ Expected<nlohmann::json> Service::Trajectory(const std::string& id_text, const T
   }
   auto typed = sim::PolicyFromJson(policy->policy, robot);
   if (!typed) return Internal();
+  // The seed: the query's, else the one that scored the policy (a job's nominal best), else 0.
+  uint64_t seed = 0;
+  if (query.seed) {
+    seed = *query.seed;
+  } else if (policy->policy.contains("evaluation_seed") &&
+             policy->policy.at("evaluation_seed").is_number_unsigned()) {
+    seed = policy->policy.at("evaluation_seed").get<uint64_t>();
+  }
   // Simulated on the evaluation pool (not on this HTTP thread), ended early by a shutdown.
   sim::Trajectory trajectory;
   runner_.RunOnPool([&](std::stop_token stop) {
-    trajectory = sim::RecordTrajectory(robot, *condition, *episode, *typed, query.seed, query.fps, stop);
+    trajectory = sim::RecordTrajectory(robot, *condition, *episode, *typed, seed, query.fps, stop);
   });
   if (trajectory.evaluation.stopped) return Unavailable("The daemon is stopping.");
-  return sim::ToJson(trajectory);
+  return trajectory;
 }
 
 // ---- operations -----------------------------------------------------------------------------------

@@ -14,6 +14,7 @@
 #include "server/openapi.h"
 #include "server/options.h"
 #include "server/problem.h"
+#include "sim/evaluate.h"
 
 namespace store {
 class Store;
@@ -37,7 +38,7 @@ struct TrajectoryQuery {
   double fps = 30.0;
   std::optional<nlohmann::json> condition;
   std::optional<nlohmann::json> episode;
-  uint64_t seed = 0;
+  std::optional<uint64_t> seed;  // default: the policy's evaluation_seed, else 0
 };
 
 // Thread safety: basic (every method may be called from any HTTP thread at once).
@@ -52,6 +53,8 @@ class Service {
   Expected<nlohmann::json> CreateJob(const nlohmann::json& spec);
   Expected<nlohmann::json> ListJobs(const ListQuery& query);  // {"jobs": [...], "next_page_token"}
   Expected<nlohmann::json> GetJob(const std::string& id);
+  // An evaluation job's results as CSV (server/evaluation.h); 422 on "format" for another job.
+  Expected<std::string> EvaluationResultsCsv(const std::string& id);
   Expected<nlohmann::json> DeleteJob(const std::string& id);
   // The history rows of job `id` with generation > after (the routes write them as JSON or CSV).
   Expected<std::vector<base::GenerationStats>> History(const std::string& id, int64_t after);
@@ -68,6 +71,8 @@ class Service {
   Expected<nlohmann::json> ImportPolicy(const nlohmann::json& body);
   Expected<nlohmann::json> EvaluatePolicy(const std::string& id, const nlohmann::json& body);  // a job
   Expected<nlohmann::json> Trajectory(const std::string& id, const TrajectoryQuery& query);
+  // The same frames as CSV (sim::TrajectoryCsv).
+  Expected<std::string> TrajectoryCsv(const std::string& id, const TrajectoryQuery& query);
 
   // Operations.
   // Writes a consistent copy of the database to body.path (absolute, new, ending in .db; see
@@ -78,6 +83,9 @@ class Service {
   Metrics& metrics() { return metrics_; }
 
  private:
+  // Simulates one episode of policy `id` on the evaluation pool; a bad query field is a 422 naming it.
+  Expected<sim::Trajectory> RecordPolicyTrajectory(const std::string& id, const TrajectoryQuery& query);
+
   const DaemonOptions& options_;
   store::Store& store_;
   Runner& runner_;

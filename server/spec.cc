@@ -143,26 +143,138 @@ JobSpec DefaultJobSpec() {
   return spec;
 }
 
+// The sweep block of an evaluation request: the values of each swept condition field, as given.
+struct Sweep {
+  std::vector<double> noise;
+  std::vector<double> start_jitter_m;
+  std::vector<double> obstacles;  // densities per 100 m^2
+  std::vector<int> broken_cable;  // "each": 0 .. kNumCables - 1
+};
+
+const base::Fields<Sweep>& SweepFields() {
+  constexpr double kAny = std::numeric_limits<double>::max();
+  // The values' ranges are the condition's (each level is read by sim::ConditionFields).
+  static const auto* fields =
+      &(*new base::Fields<Sweep>(
+            "Levels of a robustness sweep: each value is the base condition with that one field changed; "
+            "every level runs on the same seeds."))
+           .NumberArray(
+               "noise", &Sweep::noise, -kAny, kAny, 1, kMaxSweepLevels, "",
+               "noise levels (each a condition.noise), e.g. [0, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1]")
+           .Nullable()
+           .NumberArray("start_jitter_m", &Sweep::start_jitter_m, -kAny, kAny, 1, kMaxSweepLevels, "m",
+                        "start jitter levels (each a condition.start_jitter_m)")
+           .Nullable()
+           .NumberArray("obstacles", &Sweep::obstacles, -kAny, kAny, 1, kMaxSweepLevels, "1/(100 m^2)",
+                        "obstacle densities (each a condition.obstacles.density_per_100m2, over the base "
+                        "condition's obstacles or the default field)")
+           .Nullable()
+           .Custom(
+               "broken_cable", "array", "\"each\" or 1-24 of [0, 23]",
+               {{"oneOf",
+                 {{{"type", "string"}, {"enum", {"each"}}},
+                  {{"type", "array"},
+                   {"minItems", 1},
+                   {"maxItems", sim::kNumCables},
+                   {"items", {{"type", "integer"}, {"minimum", 0}, {"maximum", sim::kNumCables - 1}}}}}}},
+               [](const nlohmann::json& v, const std::string& path, Sweep& out, base::FieldErrors& errors) {
+                 out.broken_cable.clear();
+                 if (v.is_string() && v.get<std::string>() == "each") {
+                   for (int i = 0; i < sim::kNumCables; ++i) out.broken_cable.push_back(i);
+                   return;
+                 }
+                 if (!v.is_array() || v.empty() || v.size() > static_cast<size_t>(sim::kNumCables)) {
+                   return errors.Add(path, "must be \"each\" or a list of 1 to 24 cable indices");
+                 }
+                 for (size_t i = 0; i < v.size(); ++i) {
+                   const std::string at = path + "[" + std::to_string(i) + "]";
+                   if (!v[i].is_number_integer() || v[i].get<int64_t>() < 0 ||
+                       v[i].get<int64_t>() >= sim::kNumCables) {
+                     errors.Add(at, "must be a cable index in [0, 23]");
+                   } else if (std::ranges::find(out.broken_cable, v[i].get<int>()) !=
+                              out.broken_cable.end()) {
+                     errors.Add(at, "is listed twice");
+                   } else {
+                     out.broken_cable.push_back(v[i].get<int>());
+                   }
+                 }
+               },
+               [](const Sweep& sweep) { return nlohmann::json(sweep.broken_cable); }, "",
+               "cables broken one at a time (condition.broken_cables = [i]): \"each\" (all 24 in turn) or "
+               "a list");
+  return *fields;
+}
+
 // The body of an evaluation request.
 struct EvaluationRequest {
   sim::Condition condition;
   sim::Episode episode;
   std::vector<uint64_t> seeds = {0};
+  std::optional<int64_t> count;
+  uint64_t seed = 0;
+  std::optional<Sweep> sweep;
 };
 
 const base::Fields<EvaluationRequest>& EvaluationRequestFields() {
   static const auto* fields =
       &(*new base::Fields<EvaluationRequest>(
             "An evaluation of a stored policy: POST /v1/policies/{id}/evaluate. The condition and episode "
-            "default to the policy's own."))
+            "default to the policy's own. The seeds are `seeds`, or `count` consecutive ones from `seed`; "
+            "a `sweep` runs each of its levels on those seeds."))
            .Object("condition", &EvaluationRequest::condition, sim::ConditionFields(),
-                   "the test condition, or a shorthand string")
+                   "the test condition, or a shorthand string; with a sweep, the base of every level")
            .Nullable()
            .Object("episode", &EvaluationRequest::episode, sim::EpisodeFields(), "episode timing")
            .Nullable()
            .IntegerArray("seeds", &EvaluationRequest::seeds, 0, UINT64_MAX, 1, kMaxEvaluationSeeds, "",
-                         "one episode per seed");
+                         "one episode per seed (not with count)")
+           .OptionalInteger("count", &EvaluationRequest::count, 1, kMaxEvaluationSeeds, "",
+                            "instead of seeds: the N seeds seed, seed + 1, ..., seed + N - 1")
+           .Unsigned("seed", &EvaluationRequest::seed, UINT64_MAX, "", "with count: the first seed")
+           .OptionalObject("sweep", &EvaluationRequest::sweep, SweepFields(),
+                           "levels of a robustness sweep, each run on every seed; at most 10000 episodes "
+                           "(levels x seeds) in all");
   return *fields;
+}
+
+// The levels of a sweep over `base`, in the order noise, start_jitter_m, obstacles, broken_cable; each
+// level's condition is read by sim::ConditionFields, so a bad value is named as "sweep.noise[2]".
+std::vector<EvaluationLevel> SweepLevels(const Sweep& sweep, const sim::Condition& base,
+                                         base::FieldErrors& errors) {
+  std::vector<EvaluationLevel> levels;
+  const nlohmann::json base_json = sim::ToJson(base);
+  const auto level = [&](const std::string& field, size_t i, const nlohmann::json& value,
+                         const nlohmann::json& condition) {
+    base::FieldErrors one;
+    sim::Condition derived = sim::ConditionFields().Read(condition, "", one);
+    if (!one.empty()) {
+      return errors.Add("sweep." + field + "[" + std::to_string(i) + "]",
+                        one.front().field + " " + one.front().message);
+    }
+    levels.push_back({field, value, std::move(derived)});
+  };
+  for (size_t i = 0; i < sweep.noise.size(); ++i) {
+    nlohmann::json c = base_json;
+    c["noise"] = sweep.noise[i];
+    level("noise", i, sweep.noise[i], c);
+  }
+  for (size_t i = 0; i < sweep.start_jitter_m.size(); ++i) {
+    nlohmann::json c = base_json;
+    c["start_jitter_m"] = sweep.start_jitter_m[i];
+    level("start_jitter_m", i, sweep.start_jitter_m[i], c);
+  }
+  for (size_t i = 0; i < sweep.obstacles.size(); ++i) {
+    nlohmann::json c = base_json;
+    if (c["obstacles"].is_null()) c["obstacles"] = sim::ObstaclesFields().Write(sim::Obstacles{});
+    c["obstacles"]["density_per_100m2"] = sweep.obstacles[i];
+    level("obstacles", i, sweep.obstacles[i], c);
+  }
+  for (size_t i = 0; i < sweep.broken_cable.size(); ++i) {
+    nlohmann::json c = base_json;
+    c["broken_cables"] = {sweep.broken_cable[i]};
+    level("broken_cable", i, sweep.broken_cable[i], c);
+  }
+  return levels;
 }
 
 // The body of a policy import, as read (the signals are checked on the robot afterwards).
@@ -282,15 +394,76 @@ std::vector<SpecBlock> JobSpecBlocks() {
        "The optimiser's settings every algorithm shares; each algorithm's own are in docs/algorithms.md.",
        prefixed("algorithm", optim::SharedAlgorithmDocs())},
       {"budget", optim::BudgetFields().description(), optim::BudgetFields().Docs(optim::Budget{}, "budget")},
-      {"evaluate", EvaluationRequestFields().description(), rows(EvaluationRequestFields().Docs(), "")},
+      {"evaluate", EvaluationRequestFields().description(),
+       [&] {
+         // The top level and the sweep's lists (the condition and episode have tables of their own).
+         const std::vector<base::FieldDoc> all = EvaluationRequestFields().Docs();
+         std::vector<base::FieldDoc> out = rows(all, "");
+         for (base::FieldDoc& row : rows(all, "sweep")) out.push_back(std::move(row));
+         return out;
+       }()},
       {"policy", PolicyImportFields().description(), PolicyImportFields().Docs()},
   };
 }
 
+namespace {
+
+// The seeds (`count` from `seed`, else `seeds`) and the sweep's levels of an evaluation request, with
+// the limits on its episodes and physics steps.
+void ReadEvaluationSeedsAndSweep(const nlohmann::json& body, const EvaluationRequest& request,
+                                 base::FieldErrors& errors, EvaluationSpec& spec) {
+  if (body.contains("count") && body.contains("seeds")) errors.Add("count", "give seeds or count, not both");
+  if (body.contains("seed") && !body.contains("count")) errors.Add("seed", "is the first seed of count");
+  if (request.count && !HasErrorIn(errors, "seed") && !HasErrorIn(errors, "count")) {
+    const uint64_t n = static_cast<uint64_t>(*request.count);
+    if (request.seed > UINT64_MAX - (n - 1)) {
+      errors.Add("seed", "seed + count - 1 must be at most 18446744073709551615");
+    } else {
+      spec.seeds.clear();
+      for (uint64_t i = 0; i < n; ++i) spec.seeds.push_back(request.seed + i);
+    }
+  }
+  if (request.sweep && !HasErrorIn(errors, "condition")) {
+    spec.levels = SweepLevels(*request.sweep, spec.condition, errors);
+    if (spec.levels.empty() && !HasErrorIn(errors, "sweep")) {
+      errors.Add("sweep", "needs at least one of noise, start_jitter_m, obstacles, broken_cable");
+    }
+  }
+  if (HasErrorIn(errors, "sweep") || HasErrorIn(errors, "seeds") || HasErrorIn(errors, "count") ||
+      HasErrorIn(errors, "episode")) {
+    return;
+  }
+  // At most kMaxEvaluationEpisodes episodes of at most kMaxStepsPerEpisode steps: 2e10 steps, within
+  // kMaxStepsPerJob.
+  static_assert(kMaxEvaluationEpisodes * kMaxStepsPerEpisode <= kMaxStepsPerJob);
+  const size_t episodes = spec.EpisodeCount();
+  if (episodes > static_cast<size_t>(kMaxEvaluationEpisodes)) {
+    errors.Add("sweep", "levels x seeds must be at most " + std::to_string(kMaxEvaluationEpisodes) +
+                            " episodes, got " + std::to_string(episodes));
+  }
+}
+
+}  // namespace
+
 nlohmann::json ToJson(const EvaluationSpec& spec) {
-  return {{"policy_id", spec.policy_id},          {"policy", spec.policy},
-          {"robot", sim::ToJson(spec.robot)},     {"condition", sim::ToJson(spec.condition)},
-          {"episode", sim::ToJson(spec.episode)}, {"seeds", spec.seeds}};
+  nlohmann::json j = {{"policy_id", spec.policy_id},          {"policy", spec.policy},
+                      {"robot", sim::ToJson(spec.robot)},     {"condition", sim::ToJson(spec.condition)},
+                      {"episode", sim::ToJson(spec.episode)}, {"seeds", spec.seeds}};
+  // A plain evaluation is stored as before sweeps existed.
+  if (!spec.levels.empty()) j["levels"] = EvaluationLevelsJson(spec);
+  return j;
+}
+
+nlohmann::json EvaluationLevelsJson(const EvaluationSpec& spec) {
+  nlohmann::json levels = nlohmann::json::array();
+  for (size_t k = 0; k < spec.LevelCount(); ++k) {
+    const bool plain = spec.levels.empty();
+    levels.push_back({{"level", k},
+                      {"field", plain ? nlohmann::json(nullptr) : nlohmann::json(spec.levels[k].field)},
+                      {"value", plain ? nlohmann::json(nullptr) : spec.levels[k].value},
+                      {"condition", sim::ToJson(plain ? spec.condition : spec.levels[k].condition)}});
+  }
+  return levels;
 }
 
 Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
@@ -320,6 +493,7 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, co
   if (!HasErrorIn(errors, "episode")) {
     if (auto error = CheckEpisodeSteps(spec.episode, "episode")) errors.Add(error->field, error->message);
   }
+  ReadEvaluationSeedsAndSweep(body, request, errors, spec);
 
   // The policy body as stored: cables and genome (both present for stored policies).
   auto typed = sim::PolicyFromJson(policy, spec.robot);
@@ -378,6 +552,12 @@ Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored) 
   spec.condition = *condition;
   spec.episode = *episode;
   for (const auto& seed : stored.at("seeds")) spec.seeds.push_back(seed.get<uint64_t>());
+  if (spec.seeds.empty()) return Internal();
+  for (const auto& level : stored.value("levels", nlohmann::json::array())) {
+    auto level_condition = sim::ConditionFromJson(level.at("condition"));
+    if (!level_condition) return Internal();
+    spec.levels.push_back({level.at("field").get<std::string>(), level.at("value"), *level_condition});
+  }
   return spec;
 }
 

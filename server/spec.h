@@ -17,6 +17,10 @@ namespace server {
 
 inline constexpr size_t kMaxJobNameLength = 200;
 inline constexpr int kMaxEvaluationSeeds = 1000;  // seeds of one evaluation job
+// Episodes of one evaluation job (levels of a sweep x seeds), at most; each sweep list has at most
+// kMaxSweepLevels values.
+inline constexpr int kMaxEvaluationEpisodes = 10000;
+inline constexpr int kMaxSweepLevels = 100;
 
 // Physics steps of one episode, (settle_s + duration_s) / dt_s, at most: 2e6 steps take about 22 s of
 // CPU (2000 s simulated at the default dt of 1 ms). Bounds every trajectory and evaluation request.
@@ -59,8 +63,20 @@ nlohmann::json ToJson(const JobSpec& spec);
 // only the first; a spec that is not an object is a 422 on field "spec".
 Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec);
 
+// One level of a robustness sweep: the request's base condition with one field changed (`field` as
+// named in the sweep: "noise", "start_jitter_m", "obstacles" (a density), "broken_cable"; `value` its
+// value there).
+struct EvaluationLevel {
+  std::string field;
+  nlohmann::json value;
+  sim::Condition condition;
+};
+
 // An evaluation job (POST /v1/policies/{id}/evaluate): the policy with its robot, on `seeds`, under a
-// condition and episode (defaults: the policy's own, else DESIGN.md's).
+// condition and episode (defaults: the policy's own, else DESIGN.md's). With a sweep, every level runs
+// on the same seeds and `condition` is the base the levels derive from; without one, `levels` is empty
+// and the one level is `condition` itself. Episode k (its result's idx) is level k / seeds.size() on
+// seed seeds[k % seeds.size()].
 struct EvaluationSpec {
   std::string policy_id;
   nlohmann::json policy;  // {"cables", "genome"}
@@ -68,13 +84,29 @@ struct EvaluationSpec {
   sim::Condition condition;
   sim::Episode episode;
   std::vector<uint64_t> seeds;
+  std::vector<EvaluationLevel> levels;
+
+  // Levels (at least 1) and episodes (levels x seeds); the condition and seed of episode `k`.
+  size_t LevelCount() const { return levels.empty() ? 1 : levels.size(); }
+  size_t EpisodeCount() const { return LevelCount() * seeds.size(); }
+  const sim::Condition& ConditionOf(size_t k) const {
+    return levels.empty() ? condition : levels[k / seeds.size()].condition;
+  }
+  uint64_t SeedOf(size_t k) const { return seeds[k % seeds.size()]; }
 };
 
 nlohmann::json ToJson(const EvaluationSpec& spec);
+// The levels of an evaluation job, [{"level", "field", "value", "condition"}] (one level with field and
+// value null for a plain evaluation).
+nlohmann::json EvaluationLevelsJson(const EvaluationSpec& spec);
 
-// Validates the body {condition, episode, seeds} of an evaluation request against the stored policy
-// (its JSON from the store: "cables"/"genome", "robot", "condition", "episode"). Every bad field is
-// named. "seeds" defaults to [0]; at most kMaxEvaluationSeeds non-negative integers.
+// Validates the body {condition, episode, seeds | count [+ seed], sweep} of an evaluation request
+// against the stored policy (its JSON from the store: "cables"/"genome", "robot", "condition",
+// "episode"). Every bad field is named. "seeds" defaults to [0]; at most kMaxEvaluationSeeds
+// non-negative integers; "count": N stands for the seeds seed, seed + 1, ..., seed + N - 1 ("seed"
+// defaults to 0). A "sweep" gives the levels (in the order noise, start_jitter_m, obstacles,
+// broken_cable; each value a list, broken_cable also "each" for all 24 cables); at most
+// kMaxEvaluationEpisodes episodes and kMaxStepsPerJob physics steps in all.
 Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
                                                 const nlohmann::json& body);
 

@@ -552,4 +552,44 @@ nlohmann::json ToJson(const Trajectory& t) {
   return {{"fps", t.fps}, {"layout", layout}, {"obstacles", obstacles}, {"frames", frames}};
 }
 
+std::vector<std::string> TrajectoryCsvColumns() {
+  std::vector<std::string> columns = {"t_s"};
+  for (int n = 0; n < kNumNodes; ++n) {
+    for (const char* axis : {"x", "y", "z"})
+      columns.push_back("node" + std::to_string(n) + "_" + axis + "_m");
+  }
+  for (const char* axis : {"x", "y", "z"}) columns.push_back(std::string("payload_") + axis + "_m");
+  for (int i = 0; i < kNumCables; ++i) columns.push_back("rest_length" + std::to_string(i) + "_m");
+  for (int i = 0; i < kNumCables; ++i) columns.push_back("tension" + std::to_string(i) + "_N");
+  return columns;
+}
+
+std::string TrajectoryCsv(const Trajectory& t) {
+  std::string out;
+  for (const std::string& column : TrajectoryCsvColumns()) {
+    if (!out.empty()) out += ',';
+    out += column;
+  }
+  out += '\n';
+  for (const Frame& f : t.frames) {
+    // A value that is not finite is an empty cell (null in the JSON).
+    const auto number = [&](double x) {
+      if (std::isfinite(x)) out += base::ShortestNumber(x);
+    };
+    number(f.t_s);
+    const auto cell = [&](double x) {
+      out += ',';
+      number(x);
+    };
+    for (const auto& node : f.nodes) {
+      for (double x : node) cell(x);
+    }
+    for (double x : f.payload) cell(x);
+    for (double x : f.rest_lengths_m) cell(x);
+    for (double x : f.tensions_N) cell(x);
+    out += '\n';
+  }
+  return out;
+}
+
 }  // namespace sim

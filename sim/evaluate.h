@@ -111,5 +111,11 @@ Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, 
 // {"fps", "layout": {"rods", "cables", "payload_cables", "rod_radius_m", "payload_radius_m"},
 //  "obstacles": [{"center_m", "radius_m"}], "frames": [...]} (DESIGN.md §12).
 nlohmann::json ToJson(const Trajectory& trajectory);
+// The frames as CSV, one row per frame: t_s, node{i}_x_m, node{i}_y_m, node{i}_z_m (i = 0..11),
+// payload_x_m, payload_y_m, payload_z_m, rest_length{j}_m (j = 0..23), tension{j}_N (j = 0..23), numbers
+// in the shortest exact form (as the JSON has them; one not finite is empty). The header names come from
+// TrajectoryCsvColumns.
+std::vector<std::string> TrajectoryCsvColumns();
+std::string TrajectoryCsv(const Trajectory& trajectory);
 
 }  // namespace sim

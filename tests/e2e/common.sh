@@ -28,10 +28,11 @@ fail() {
 # json POINTER <<< "$body": one value of a JSON document.
 json() { "$JSON" "$@"; }
 
-# start_daemon [flags...]: starts tensegrityd on a free port with $DB; sets URL and DAEMON_PID.
+# start_daemon [flags...]: starts tensegrityd on a free port with $DB and $DAEMON_THREADS (default 2)
+# evaluation threads; sets URL and DAEMON_PID.
 start_daemon() {
   : >"$WORK/daemon.out"
-  "$TENSEGRITYD" --db "$DB" --listen 127.0.0.1:0 --threads 2 "$@" >"$WORK/daemon.out" 2>>"$WORK/daemon.err" &
+  "$TENSEGRITYD" --db "$DB" --listen 127.0.0.1:0 --threads "${DAEMON_THREADS:-2}" "$@" >"$WORK/daemon.out" 2>>"$WORK/daemon.err" &
   DAEMON_PID=$!
   DAEMON_PIDS+=("$DAEMON_PID")
   local i port=""

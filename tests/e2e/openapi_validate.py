@@ -173,6 +173,16 @@ _, evaluation = check("POST", f"/v1/policies/{pid}/evaluate", 202,
 if evaluation:
     wait_state(evaluation["id"], {"completed"})
 check("POST", f"/v1/policies/{pid}/evaluate", 202, raw=b"")
+_, sweep = check("POST", f"/v1/policies/{pid}/evaluate", 202,
+                 {"count": 2, "seed": 3, "sweep": {"noise": [0, 0.1], "broken_cable": [3]},
+                  "episode": {"settle_s": 0.2, "duration_s": 0.5}})
+if sweep:
+    wait_state(sweep["id"], {"completed"})
+    check("GET", f"/v1/jobs/{sweep['id']}", 200)
+    check("GET", f"/v1/jobs/{sweep['id']}?format=csv", 200)
+check("POST", f"/v1/policies/{pid}/evaluate", 422, {"sweep": {"noise": [0, -1]}})
+check("GET", f"/v1/policies/{pid}/trajectory?fps=5&format=csv&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D", 200)
+check("GET", f"/v1/jobs/{jid}?format=csv", 422)
 check("GET", f"/v1/policies/{pid}/trajectory?fps=5&seed=1&condition=noise:0.1&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D", 200)
 check("GET", f"/v1/policies/{pid}/trajectory?fps=5&condition=obstacles&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D", 200)
 

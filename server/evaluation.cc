@@ -1,0 +1,111 @@
+#include "server/evaluation.h"
+
+#include <cmath>
+#include <vector>
+
+#include "optim/stats.h"
+
+namespace server {
+
+namespace {
+
+// A figure of a summary: null when it is not defined (NaN).
+nlohmann::json Figure(double value) {
+  return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json();
+}
+
+nlohmann::json SummaryJson(const optim::SampleSummary& s) {
+  return {{"n", s.n},
+          {"mean", Figure(s.mean)},
+          {"sd", Figure(s.sd)},
+          {"se", Figure(s.se)},
+          {"ci95_low", Figure(s.ci95_low)},
+          {"ci95_high", Figure(s.ci95_high)},
+          {"min", Figure(s.min)},
+          {"q1", Figure(s.q1)},
+          {"median", Figure(s.median)},
+          {"q3", Figure(s.q3)},
+          {"max", Figure(s.max)}};
+}
+
+// The values of `key` over `rows` (a missing or non-numeric value counts as NaN).
+std::vector<double> Column(const std::vector<const nlohmann::json*>& rows, const char* key) {
+  std::vector<double> values;
+  values.reserve(rows.size());
+  for (const nlohmann::json* row : rows) {
+    const auto it = row->find(key);
+    values.push_back(it != row->end() && it->is_number() ? it->get<double>() : NAN);
+  }
+  return values;
+}
+
+// A CSV cell of a JSON value: numbers in their shortest exact form, booleans as true/false, null empty.
+std::string CsvCell(const nlohmann::json& value) {
+  if (value.is_number_float()) {
+    const double x = value.get<double>();
+    return std::isfinite(x) ? base::ShortestNumber(x) : "";
+  }
+  if (value.is_number() || value.is_boolean()) return value.dump();
+  if (value.is_string()) return value.get<std::string>();
+  return "";
+}
+
+}  // namespace
+
+nlohmann::json EvaluationLevelSummaries(const EvaluationSpec& spec,
+                                        std::span<const store::EvaluationResult> results) {
+  nlohmann::json levels = EvaluationLevelsJson(spec);
+  const size_t seeds = spec.seeds.size();
+  for (size_t k = 0; k < levels.size(); ++k) {
+    std::vector<const nlohmann::json*> rows;
+    for (const store::EvaluationResult& r : results) {
+      if (r.idx >= 0 && static_cast<size_t>(r.idx) / seeds == k) rows.push_back(&r.evaluation);
+    }
+    nlohmann::json& level = levels[k];
+    level["seeds"] = seeds;
+    level["runs"] = rows.size();
+    const std::vector<double> distance = Column(rows, "distance_m");
+    level["distance_m"] = SummaryJson(optim::Summarize(distance));
+    for (const char* key : {"rotation_rad", "face_changes", "airborne_fraction", "energy_J", "peak_tension_N",
+                            "peak_motor_speed_m_s"}) {
+      level[std::string(key) + "_mean"] = Figure(optim::Summarize(Column(rows, key)).mean);
+    }
+    for (const char* key : {"peak_tension_N", "peak_motor_speed_m_s"}) {
+      level[std::string(key) + "_max"] = Figure(optim::Summarize(Column(rows, key)).max);
+    }
+    double stable = 0;
+    for (const nlohmann::json* row : rows) stable += row->value("stable", false) ? 1.0 : 0.0;
+    level["stable_fraction"] = rows.empty() ? nlohmann::json() : nlohmann::json(stable / double(rows.size()));
+  }
+  return levels;
+}
+
+std::string EvaluationCsv(const EvaluationSpec& spec, std::span<const store::EvaluationResult> results) {
+  std::string out;
+  for (const char* column : kEvaluationCsvColumns) {
+    if (column != kEvaluationCsvColumns[0]) out += ',';
+    out += column;
+  }
+  out += '\n';
+  const size_t seeds = spec.seeds.size();
+  for (const store::EvaluationResult& r : results) {
+    const size_t k = static_cast<size_t>(r.idx) / seeds;
+    const bool plain = spec.levels.empty() || k >= spec.levels.size();
+    out += std::to_string(k);
+    out += ',';
+    out += plain ? "" : spec.levels[k].field;
+    out += ',';
+    out += plain ? "" : CsvCell(spec.levels[k].value);
+    out += ',';
+    out += std::to_string(r.seed);
+    for (size_t c = 4; c < std::size(kEvaluationCsvColumns); ++c) {
+      out += ',';
+      const auto it = r.evaluation.find(kEvaluationCsvColumns[c]);
+      if (it != r.evaluation.end()) out += CsvCell(*it);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+}  // namespace server

@@ -1,0 +1,178 @@
+#!/usr/bin/env bash
+# Robustness evaluation and replay data (issue 9), on the real daemon with curl, jq and the CLI: a sweep
+# over 3 noise levels and 2 broken cables on 2 seeds (short episodes) gives per level a summary that
+# agrees with its per-seed rows; its noise-0 level equals a plain evaluation of the same seeds bit for
+# bit, `count` gives the same seeds, and the results are the same with 1 and 2 evaluation threads; the
+# CSV has one row per level and seed. The trajectory has the §12 keys, fps x time + 1 frames, and its
+# CSV the documented columns; bad query fields are 422s naming them. A sweep killed with -9 completes
+# after a restart with the results of an uninterrupted run.
+source "$(dirname "$0")/common.sh"
+
+EPISODE='{"settle_s": 1, "duration_s": 3}'
+BASE='{"start_jitter_m": 0.05}'  # seeds then differ, so that the comparisons below mean something
+SWEEP_REQUEST='{"seeds": [1, 2], "episode": '$EPISODE', "condition": '$BASE',
+                "sweep": {"noise": [0, 0.1, 0.5], "broken_cable": [3, 7]}}'
+
+# evaluate BODY: an evaluation job of $POLICY, run to completion; sets EVAL_ID and BODY (the job).
+evaluate() {
+  req POST "/v1/policies/$POLICY/evaluate" -d "$1"
+  expect_status 202 "evaluate $1"
+  EVAL_ID=$(json /id <<<"$BODY")
+  wait_state "$EVAL_ID" completed
+}
+
+# cli ARGS...: runs the CLI against the daemon; sets OUT, ERR and RC.
+cli() {
+  RC=0
+  "$TENSEGRITY" "$@" --url "$URL" >"$WORK/out" 2>"$WORK/err" || RC=$?
+  OUT=$(cat "$WORK/out")
+  ERR=$(cat "$WORK/err")
+}
+
+start_daemon
+req POST /v1/policies -d @"$(dirname "$0")/../fixtures/handcoded_policy.json"
+expect_status 201 "import the hand-coded policy"
+POLICY=$(json /id <<<"$BODY")
+
+# ---- the sweep and its summaries -------------------------------------------------------------------
+evaluate "$SWEEP_REQUEST"
+SWEEP_ID=$EVAL_ID
+SWEEP=$BODY
+jq -e '(.levels | length) == 5 and (.results | length) == 10' <<<"$SWEEP" >/dev/null ||
+  fail "sweep: 5 levels x 2 seeds expected: $SWEEP"
+jq -e '[.levels[] | .field] == ["noise", "noise", "noise", "broken_cable", "broken_cable"] and
+       [.levels[] | .value] == [0, 0.1, 0.5, 3, 7] and
+       .levels[1].condition.noise == 0.1 and .levels[1].condition.broken_cables == [] and
+       .levels[3].condition.broken_cables == [3] and .levels[4].condition.broken_cables == [7] and
+       .levels[4].condition.noise == 0 and (.levels | all(.condition.start_jitter_m == 0.05))' \
+  <<<"$SWEEP" >/dev/null || fail "sweep levels are not the base condition with one field changed: $(jq -c .levels <<<"$SWEEP")"
+# Each level's summary, recomputed from its per-seed rows.
+jq -e 'def abs: if . < 0 then -. else . end;
+  . as $job | all(range(0; 5); . as $k |
+    [$job.results[] | select(.level == $k)] as $rows | $job.levels[$k] as $level |
+    ($rows | length) == 2 and $level.runs == 2 and $level.seeds == 2 and ($rows | map(.seed)) == [1, 2] and
+    ($rows | all(.condition == $level.condition)) and
+    ((($rows | map(.distance_m) | add / length) - $level.distance_m.mean) | abs) <= 1e-12 * (1 + ($level.distance_m.mean | abs)) and
+    $level.distance_m.n == 2 and $level.distance_m.min == ($rows | map(.distance_m) | min) and
+    $level.distance_m.max == ($rows | map(.distance_m) | max) and
+    $level.distance_m.ci95_low <= $level.distance_m.mean and $level.distance_m.mean <= $level.distance_m.ci95_high and
+    ((($rows | map(.rotation_rad) | add / length) - $level.rotation_rad_mean) | abs) <= 1e-12 * (1 + ($level.rotation_rad_mean | abs)) and
+    $level.peak_tension_N_max == ($rows | map(.peak_tension_N) | max) and
+    $level.peak_motor_speed_m_s_max == ($rows | map(.peak_motor_speed_m_s) | max))' \
+  <<<"$SWEEP" >/dev/null || fail "per-level summaries disagree with the per-seed rows: $(jq -c .levels <<<"$SWEEP")"
+jq -e '.results[0].distance_m != .results[1].distance_m' <<<"$SWEEP" >/dev/null ||
+  fail "the two seeds gave the same distance under start jitter"
+
+# The noise-0 level is a plain evaluation of the same seeds, bit for bit; count 2 from seed 1 is seeds 1, 2.
+evaluate '{"seeds": [1, 2], "episode": '"$EPISODE"', "condition": '"$BASE"'}'
+PLAIN=$BODY
+jq -e '(.levels | length) == 1 and .levels[0].field == null and .levels[0].runs == 2' <<<"$PLAIN" >/dev/null ||
+  fail "plain evaluation levels: $(jq -c .levels <<<"$PLAIN")"
+LEVEL0=$(jq -c '[.results[] | select(.level == 0)]' <<<"$SWEEP")
+[[ "$(jq -c .results <<<"$PLAIN")" == "$LEVEL0" ]] ||
+  fail "noise 0 level differs from the plain evaluation:"$'\n'"$(jq -c .results <<<"$PLAIN")"$'\n'"$LEVEL0"
+[[ "$(json /results/0/distance_m <<<"$PLAIN")" == "$(json /results/0/distance_m <<<"$SWEEP")" ]] ||
+  fail "noise 0 distance is not bit-identical"
+cli evaluate "$POLICY" --count 2 --seed 1 --condition "$BASE" --episode "$EPISODE" --wait --json
+((RC == 0)) || fail "evaluate --count --wait: rc $RC: $ERR"
+[[ "$(jq -c .results <<<"$OUT")" == "$(jq -c .results <<<"$PLAIN")" ]] || fail "count 2 from seed 1 differs from seeds [1, 2]"
+[[ "$(jq -c .spec.seeds <<<"$OUT")" == "[1,2]" ]] || fail "count seeds: $(jq -c .spec <<<"$OUT")"
+
+# The CSV: a header, then one row per level and seed, with the JSON's numbers.
+curl -sf "$URL/v1/jobs/$SWEEP_ID?format=csv" >"$WORK/sweep.csv" || fail "GET ?format=csv"
+HEADER="level,field,value,seed,distance_m,path_length_m,rotation_rad,face_changes,rod_axial_spin_rad_s,airborne_fraction,energy_J,peak_tension_N,peak_motor_speed_m_s,stretch_blocked_fraction,obstacles_touched,noise_rest_length_dev_rel,stable"
+[[ "$(head -n 1 "$WORK/sweep.csv")" == "$HEADER" ]] || fail "CSV header: $(head -n 1 "$WORK/sweep.csv")"
+(($(wc -l <"$WORK/sweep.csv") == 11)) || fail "CSV rows: $(cat "$WORK/sweep.csv")"
+[[ "$(sed -n 2p "$WORK/sweep.csv" | cut -d, -f1-4)" == "0,noise,0,1" ]] || fail "CSV row 1: $(sed -n 2p "$WORK/sweep.csv")"
+[[ "$(sed -n 11p "$WORK/sweep.csv" | cut -d, -f1-4)" == "4,broken_cable,7,2" ]] || fail "CSV row 10: $(sed -n 11p "$WORK/sweep.csv")"
+for row in 0 5 9; do
+  csv_distance=$(sed -n "$((row + 2))p" "$WORK/sweep.csv" | cut -d, -f5)
+  jq -e --argjson d "$csv_distance" ".results[$row].distance_m == \$d" <<<"$SWEEP" >/dev/null ||
+    fail "CSV distance of row $row ($csv_distance) is not the JSON's"
+done
+req GET "/v1/jobs/$SWEEP_ID?format=xml"
+expect_problem 422 format
+
+# The CLI: a table per level, and its errors.
+cli evaluate "$POLICY" --seeds 1,2 --condition "$BASE" --episode "$EPISODE" --sweep noise=0,0.1,0.5 \
+  --sweep broken_cable=3,7 --wait
+((RC == 0)) || fail "evaluate --sweep --wait: rc $RC: $ERR"
+grep -q 'mean_m' <<<"$OUT" && grep -q 'noise=0.1 ' <<<"$OUT" && grep -q 'broken_cable=7 ' <<<"$OUT" ||
+  fail "evaluate --wait table: $OUT"
+cli evaluate "$POLICY" --sweep noise=0,-1 --episode "$EPISODE"
+((RC == 1)) || fail "evaluate with a bad sweep level: rc $RC"
+grep -q 'sweep.noise\[1\]' <<<"$ERR" || fail "bad sweep level not named: $ERR"
+cli evaluate "$POLICY" --sweep noise
+((RC == 2)) || fail "evaluate --sweep without values: rc $RC"
+cli evaluate "$POLICY" --seeds 1 --count 2
+((RC == 2)) || fail "evaluate --seeds with --count: rc $RC"
+req POST "/v1/policies/$POLICY/evaluate" -d '{"count": 1000, "sweep": {"broken_cable": "each"}}'
+expect_problem 422 sweep
+
+# ---- the trajectory ------------------------------------------------------------------------------
+EPISODE_Q=$(jq -rn --arg e "$EPISODE" '$e | @uri')
+req GET "/v1/policies/$POLICY/trajectory?fps=10&episode=$EPISODE_Q&condition=obstacles"
+expect_status 200 trajectory
+echo "$BODY" >"$WORK/trajectory.json"
+jq -e '(keys == ["fps", "frames", "layout", "obstacles"]) and
+       (.layout | keys == ["cables", "payload_cables", "payload_radius_m", "rod_radius_m", "rods"]) and
+       (.layout.rods | length) == 6 and (.layout.cables | length) == 24 and (.layout.payload_cables | length) == 8 and
+       (.obstacles | length) > 0 and (.obstacles[0] | keys == ["center_m", "radius_m"]) and
+       (.frames | length) == 41 and .frames[0].t_s == 0 and
+       (.frames[-1].t_s - 4 | if . < 0 then -. else . end) < 1e-6 and
+       (.frames | all((keys == ["nodes", "payload", "rest_lengths_m", "t_s", "tensions_N"]) and
+                      (.nodes | length) == 12 and (.payload | length) == 3 and
+                      (.rest_lengths_m | length) == 24 and (.tensions_N | length) == 24))' \
+  "$WORK/trajectory.json" >/dev/null ||
+  fail "trajectory keys or frame count (fps 10 x 4 s + 1 = 41): $(jq -c '{fps, n: (.frames | length), first: .frames[0].t_s, last: .frames[-1].t_s, layout: (.layout | keys)}' "$WORK/trajectory.json")"
+curl -sf "$URL/v1/policies/$POLICY/trajectory?fps=10&episode=$EPISODE_Q&condition=obstacles&format=csv" \
+  >"$WORK/trajectory.csv" || fail "trajectory CSV"
+(($(wc -l <"$WORK/trajectory.csv") == 42)) || fail "trajectory CSV rows: $(wc -l <"$WORK/trajectory.csv")"
+COLUMNS_CSV=$(head -n 1 "$WORK/trajectory.csv")
+(($(tr ',' '\n' <<<"$COLUMNS_CSV" | wc -l) == 1 + 36 + 3 + 24 + 24)) || fail "trajectory CSV columns: $COLUMNS_CSV"
+[[ "$COLUMNS_CSV" == t_s,node0_x_m,node0_y_m,node0_z_m,node1_x_m,*,node11_z_m,payload_x_m,payload_y_m,payload_z_m,rest_length0_m,*,rest_length23_m,tension0_N,*,tension23_N ]] ||
+  fail "trajectory CSV header: $COLUMNS_CSV"
+csv_x=$(sed -n 42p "$WORK/trajectory.csv" | cut -d, -f2)
+jq -e --argjson x "$csv_x" '.frames[-1].nodes[0][0] == $x' "$WORK/trajectory.json" >/dev/null ||
+  fail "trajectory CSV node0_x_m of the last frame ($csv_x) is not the JSON's"
+cli trajectory --id "$POLICY" --fps 10 --episode "$EPISODE" --condition obstacles --csv
+((RC == 0)) || fail "trajectory --id --csv: rc $RC: $ERR"
+[[ "$OUT" == "$(cat "$WORK/trajectory.csv")" ]] || fail "CLI trajectory CSV differs from the daemon's"
+for bad in "fps=0:fps" "condition=%7B%22noise%22%3A-1%7D:condition.noise" \
+  "episode=%7B%22dt_s%22%3A1%7D:episode.dt_s" "format=xml:format" "condition=windy:condition"; do
+  req GET "/v1/policies/$POLICY/trajectory?${bad%%:*}"
+  expect_problem 422 "${bad##*:}"
+done
+
+# ---- the same results with one evaluation thread ---------------------------------------------------
+stop_daemon
+DAEMON_THREADS=1 start_daemon
+evaluate "$SWEEP_REQUEST"
+[[ "$(jq -c '{results, levels}' <<<"$BODY")" == "$(jq -c '{results, levels}' <<<"$SWEEP")" ]] ||
+  fail "the sweep differs between --threads 1 and --threads 2"
+
+# ---- kill -9 during a sweep: it completes after a restart with the same results --------------------
+LONG_REQUEST='{"count": 4, "seed": 10, "episode": {"settle_s": 1, "duration_s": 10},
+               "sweep": {"noise": [0, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0]}}'
+evaluate "$LONG_REQUEST"
+REFERENCE=$(jq -c '{results, levels}' <<<"$BODY")
+stop_daemon
+start_daemon
+req POST "/v1/policies/$POLICY/evaluate" -d "$LONG_REQUEST"
+expect_status 202 "the sweep to kill"
+KILL_ID=$(json /id <<<"$BODY")
+done_before=0
+for ((i = 0; i < 2000; i++)); do
+  done_before=$(curl -s "$URL/v1/jobs/$KILL_ID" | jq '.results | length')
+  ((done_before >= 2)) && break
+  sleep 0.02
+done
+((done_before >= 2 && done_before < 32)) || fail "no kill point: $done_before of 32 episodes done"
+kill9_daemon
+start_daemon
+req GET "/v1/jobs/$KILL_ID"
+(($(jq '.results | length' <<<"$BODY") >= done_before)) || fail "results lost by kill -9: $BODY"
+wait_state "$KILL_ID" completed
+[[ "$(jq -c '{results, levels}' <<<"$BODY")" == "$REFERENCE" ]] || fail "the sweep resumed after kill -9 differs"
+stop_daemon
+echo "e2e_robustness: ok (killed at $done_before of 32 episodes)"

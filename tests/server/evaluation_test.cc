@@ -1,0 +1,218 @@
+// Robustness evaluation requests (count, seeds, sweep) and the per-level summaries and CSV of their
+// results (server/evaluation.h).
+#include "server/evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+#include <sstream>
+
+#include "server/spec.h"
+
+namespace server {
+namespace {
+
+std::set<std::string> ErrorFields(const ApiError& error) {
+  std::set<std::string> fields;
+  for (const auto& e : error.errors) fields.insert(e.field);
+  return fields;
+}
+
+// A stored policy: the default robot, no condition or episode of its own.
+const nlohmann::json& Policy() {
+  static const nlohmann::json policy = [] {
+    nlohmann::json p;
+    p["genome"] = std::vector<double>(96, 0.5);
+    return p;
+  }();
+  return policy;
+}
+
+Expected<EvaluationSpec> Parse(const char* body) {
+  return ParseEvaluationRequest("7", Policy(), nlohmann::json::parse(body));
+}
+
+TEST(EvaluationRequestTest, CountGivesConsecutiveSeedsFromSeed) {
+  auto spec = Parse(R"({"count": 3, "seed": 10})");
+  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  EXPECT_EQ(spec->seeds, (std::vector<uint64_t>{10, 11, 12}));
+  EXPECT_TRUE(spec->levels.empty());
+  EXPECT_EQ(spec->EpisodeCount(), 3u);
+  auto from_zero = Parse(R"({"count": 2})");
+  ASSERT_TRUE(from_zero.ok());
+  EXPECT_EQ(from_zero->seeds, (std::vector<uint64_t>{0, 1}));
+  // A plain evaluation is stored without levels (as before sweeps existed).
+  EXPECT_FALSE(ToJson(*spec).contains("levels"));
+}
+
+TEST(EvaluationRequestTest, CountAndSeedsErrorsNameTheirField) {
+  auto both = Parse(R"({"count": 3, "seeds": [1]})");
+  ASSERT_FALSE(both.ok());
+  EXPECT_EQ(ErrorFields(both.error()), std::set<std::string>{"count"});
+  auto seed_alone = Parse(R"({"seed": 4})");
+  ASSERT_FALSE(seed_alone.ok());
+  EXPECT_EQ(ErrorFields(seed_alone.error()), std::set<std::string>{"seed"});
+  auto too_many = Parse(R"({"count": 1001})");
+  ASSERT_FALSE(too_many.ok());
+  EXPECT_EQ(ErrorFields(too_many.error()), std::set<std::string>{"count"});
+  auto zero = Parse(R"({"count": 0})");
+  ASSERT_FALSE(zero.ok());
+  EXPECT_EQ(ErrorFields(zero.error()), std::set<std::string>{"count"});
+  auto overflow = Parse(R"({"count": 2, "seed": 18446744073709551615})");
+  ASSERT_FALSE(overflow.ok());
+  EXPECT_EQ(ErrorFields(overflow.error()), std::set<std::string>{"seed"});
+}
+
+TEST(EvaluationRequestTest, ASweepDerivesOneLevelPerValueFromTheBaseCondition) {
+  auto spec = Parse(
+      R"({"condition": {"max_speed_m_s": 3, "broken_cables": [5]}, "seeds": [1, 2],
+          "sweep": {"noise": [0, 0.1], "start_jitter_m": [0.05], "obstacles": [0.6],
+                    "broken_cable": [3, 7]}})");
+  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  ASSERT_EQ(spec->levels.size(), 6u);
+  EXPECT_EQ(spec->EpisodeCount(), 12u);
+  const std::vector<std::string> fields = {"noise",     "noise",        "start_jitter_m",
+                                           "obstacles", "broken_cable", "broken_cable"};
+  for (size_t k = 0; k < fields.size(); ++k) {
+    EXPECT_EQ(spec->levels[k].field, fields[k]) << k;
+    EXPECT_EQ(spec->levels[k].condition.max_speed_m_s, 3.0) << k;  // the base, one field changed
+  }
+  EXPECT_EQ(spec->levels[1].condition.noise, 0.1);
+  EXPECT_EQ(spec->levels[1].condition.broken_cables, std::vector<int>{5});
+  EXPECT_EQ(spec->levels[2].condition.start_jitter_m, 0.05);
+  ASSERT_TRUE(spec->levels[3].condition.obstacles.has_value());
+  EXPECT_EQ(spec->levels[3].condition.obstacles->density_per_100m2, 0.6);
+  EXPECT_EQ(spec->levels[4].condition.broken_cables, std::vector<int>{3});
+  EXPECT_EQ(spec->levels[5].condition.broken_cables, std::vector<int>{7});
+  EXPECT_FALSE(spec->levels[0].condition.obstacles.has_value());
+  // Episode k: level k / seeds on seed k % seeds.
+  EXPECT_EQ(spec->SeedOf(5), 2u);
+  EXPECT_EQ(spec->ConditionOf(5).start_jitter_m, 0.05);
+  // Stored and read back unchanged.
+  auto stored = EvaluationSpecFromStored(ToJson(*spec));
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(ToJson(*stored), ToJson(*spec));
+}
+
+TEST(EvaluationRequestTest, BrokenCableEachBreaksEveryCableInTurn) {
+  auto spec = Parse(R"({"sweep": {"broken_cable": "each"}})");
+  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  ASSERT_EQ(spec->levels.size(), 24u);
+  for (int i = 0; i < 24; ++i) EXPECT_EQ(spec->levels[i].condition.broken_cables, std::vector<int>{i});
+}
+
+TEST(EvaluationRequestTest, SweepErrorsNameTheLevel) {
+  auto bad = Parse(
+      R"({"sweep": {"noise": [0, 0.1, -1, 11, "x"], "start_jitter_m": [9], "broken_cable": [3, 24, 3],
+                    "obstacles": [], "wind": [1]}})");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(ErrorFields(bad.error()),
+            (std::set<std::string>{"sweep.noise[2]", "sweep.noise[3]", "sweep.noise[4]",
+                                   "sweep.start_jitter_m[0]", "sweep.broken_cable[1]",
+                                   "sweep.broken_cable[2]", "sweep.obstacles", "sweep.wind"}));
+  auto empty = Parse(R"({"sweep": {}})");
+  ASSERT_FALSE(empty.ok());
+  EXPECT_EQ(ErrorFields(empty.error()), std::set<std::string>{"sweep"});
+  auto each = Parse(R"({"sweep": {"broken_cable": "all"}})");
+  ASSERT_FALSE(each.ok());
+  EXPECT_EQ(ErrorFields(each.error()), std::set<std::string>{"sweep.broken_cable"});
+}
+
+TEST(EvaluationRequestTest, TheEpisodesOfARequestAreBounded) {
+  // 24 levels x 1000 seeds = 24000 episodes > 10000.
+  auto many = Parse(R"({"count": 1000, "sweep": {"broken_cable": "each"}})");
+  ASSERT_FALSE(many.ok());
+  EXPECT_EQ(ErrorFields(many.error()), std::set<std::string>{"sweep"});
+  auto ok = Parse(R"({"count": 400, "sweep": {"broken_cable": "each"}})");
+  EXPECT_TRUE(ok.ok());
+  // 10 levels x 1000 seeds of the longest episode: 2e10 steps, within the steps of a job.
+  auto longest = Parse(
+      R"({"count": 1000, "episode": {"duration_s": 1995, "settle_s": 5},
+          "sweep": {"noise": [0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]}})");
+  EXPECT_TRUE(longest.ok());
+  auto eleven =
+      Parse(R"({"count": 1000, "sweep": {"noise": [0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1]}})");
+  ASSERT_FALSE(eleven.ok());
+  EXPECT_EQ(ErrorFields(eleven.error()), std::set<std::string>{"sweep"});
+}
+
+TEST(EvaluationRequestTest, TheSchemaComesFromTheDeclarations) {
+  const nlohmann::json schema = EvaluationRequestSchema();
+  EXPECT_EQ(schema.at("properties").at("count").at("maximum"), kMaxEvaluationSeeds);
+  EXPECT_TRUE(schema.at("properties").at("sweep").contains("properties") ||
+              schema.at("properties").at("sweep").contains("anyOf") ||
+              schema.at("properties").at("sweep").contains("oneOf"))
+      << schema.at("properties").at("sweep").dump();
+}
+
+// Results of a 2-level x 2-seed job, as the store lists them.
+std::vector<store::EvaluationResult> Results() {
+  std::vector<store::EvaluationResult> results;
+  const double distances[] = {1.0, 3.0, 10.0, 20.0};
+  const double tensions[] = {5.0, 7.0, 50.0, 40.0};
+  for (int k = 0; k < 4; ++k) {
+    results.push_back({k,
+                       static_cast<uint64_t>(1 + k % 2),
+                       {{"distance_m", distances[k]},
+                        {"path_length_m", 2.5},
+                        {"rotation_rad", 1.0 * k},
+                        {"face_changes", k},
+                        {"rod_axial_spin_rad_s", 0.0},
+                        {"airborne_fraction", 0.25},
+                        {"energy_J", 100.0},
+                        {"peak_tension_N", tensions[k]},
+                        {"peak_motor_speed_m_s", 0.5 * k},
+                        {"stretch_blocked_fraction", 0.0},
+                        {"obstacles_touched", 0},
+                        {"noise_rest_length_dev_rel", 0.0},
+                        {"stable", k != 3}}});
+  }
+  return results;
+}
+
+TEST(EvaluationSummaryTest, EachLevelSummarisesItsSeeds) {
+  auto spec = Parse(R"({"seeds": [1, 2], "sweep": {"noise": [0, 0.5]}})");
+  ASSERT_TRUE(spec.ok());
+  const nlohmann::json levels = EvaluationLevelSummaries(*spec, Results());
+  ASSERT_EQ(levels.size(), 2u);
+  EXPECT_EQ(levels[0].at("field"), "noise");
+  EXPECT_EQ(levels[1].at("value"), 0.5);
+  EXPECT_EQ(levels[0].at("runs"), 2);
+  EXPECT_EQ(levels[0].at("distance_m").at("mean"), 2.0);
+  EXPECT_NEAR(levels[0].at("distance_m").at("sd").get<double>(), std::sqrt(2.0), 1e-15);
+  // mean -+ t(0.975, 1) sd / sqrt(2) = 2 -+ 12.7062047 x 1 = [-10.7062, 14.7062].
+  EXPECT_NEAR(levels[0].at("distance_m").at("ci95_low").get<double>(), 2.0 - 12.706204736174698, 1e-9);
+  EXPECT_EQ(levels[1].at("distance_m").at("median"), 15.0);
+  EXPECT_EQ(levels[1].at("peak_tension_N_mean"), 45.0);
+  EXPECT_EQ(levels[1].at("peak_tension_N_max"), 50.0);
+  EXPECT_EQ(levels[1].at("peak_motor_speed_m_s_max"), 1.5);
+  EXPECT_EQ(levels[1].at("face_changes_mean"), 2.5);
+  EXPECT_EQ(levels[1].at("stable_fraction"), 0.5);
+  // A level without runs yet has null figures.
+  const std::vector<store::EvaluationResult> first(Results().begin(), Results().begin() + 1);
+  const nlohmann::json partial = EvaluationLevelSummaries(*spec, first);
+  EXPECT_EQ(partial[0].at("runs"), 1);
+  EXPECT_TRUE(partial[0].at("distance_m").at("sd").is_null());
+  EXPECT_EQ(partial[1].at("runs"), 0);
+  EXPECT_TRUE(partial[1].at("distance_m").at("mean").is_null());
+}
+
+TEST(EvaluationSummaryTest, TheCsvHasOneRowPerLevelAndSeed) {
+  auto spec = Parse(R"({"seeds": [1, 2], "sweep": {"noise": [0, 0.5]}})");
+  ASSERT_TRUE(spec.ok());
+  const std::string csv = EvaluationCsv(*spec, Results());
+  std::istringstream lines(csv);
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(lines, line);) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 5u);
+  EXPECT_EQ(rows[0].substr(0, 30), "level,field,value,seed,distanc");
+  EXPECT_EQ(rows[1], "0,noise,0,1,1,2.5,0,0,0,0.25,100,5,0,0,0,0,true");
+  EXPECT_EQ(rows[4], "1,noise,0.5,2,20,2.5,3,3,0,0.25,100,40,1.5,0,0,0,false");
+  // A plain evaluation: field and value empty.
+  auto plain = Parse(R"({"seeds": [1, 2, 3, 4]})");
+  ASSERT_TRUE(plain.ok());
+  EXPECT_NE(EvaluationCsv(*plain, Results()).find("\n0,,,2,3,"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace server
