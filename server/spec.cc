@@ -412,8 +412,9 @@ namespace {
 // the limits on its episodes and physics steps.
 void ReadEvaluationSeedsAndSweep(const nlohmann::json& body, const EvaluationRequest& request,
                                  base::FieldErrors& errors, EvaluationSpec& spec) {
-  if (body.contains("count") && body.contains("seeds")) errors.Add("count", "give seeds or count, not both");
-  if (body.contains("seed") && !body.contains("count")) errors.Add("seed", "is the first seed of count");
+  const auto given = [&](const char* key) { return body.contains(key) && !body.at(key).is_null(); };
+  if (given("count") && given("seeds")) errors.Add("count", "give seeds or count, not both");
+  if (given("seed") && !given("count")) errors.Add("seed", "is the first seed of count");
   if (request.count && !HasErrorIn(errors, "seed") && !HasErrorIn(errors, "count")) {
     const uint64_t n = static_cast<uint64_t>(*request.count);
     if (request.seed > UINT64_MAX - (n - 1)) {

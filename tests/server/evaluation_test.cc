@@ -103,13 +103,26 @@ TEST(EvaluationRequestTest, BrokenCableEachBreaksEveryCableInTurn) {
 
 TEST(EvaluationRequestTest, SweepErrorsNameTheLevel) {
   auto bad = Parse(
-      R"({"sweep": {"noise": [0, 0.1, -1, 11, "x"], "start_jitter_m": [9], "broken_cable": [3, 24, 3],
+      R"({"sweep": {"noise": [0, 0.1, -1, 11], "start_jitter_m": [9], "broken_cable": [3, 24, 3],
                     "obstacles": [], "wind": [1]}})");
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(ErrorFields(bad.error()),
-            (std::set<std::string>{"sweep.noise[2]", "sweep.noise[3]", "sweep.noise[4]",
-                                   "sweep.start_jitter_m[0]", "sweep.broken_cable[1]",
-                                   "sweep.broken_cable[2]", "sweep.obstacles", "sweep.wind"}));
+            (std::set<std::string>{"sweep.noise[2]", "sweep.noise[3]", "sweep.start_jitter_m[0]",
+                                   "sweep.broken_cable[1]", "sweep.broken_cable[2]", "sweep.obstacles",
+                                   "sweep.wind"}));
+  // The message is the condition's.
+  for (const auto& e : bad.error().errors) {
+    if (e.field == "sweep.noise[2]") {
+      EXPECT_NE(e.message.find("[0, 10]"), std::string::npos) << e.message;
+    }
+  }
+  auto not_a_number = Parse(R"({"sweep": {"noise": [0, "x"]}})");
+  ASSERT_FALSE(not_a_number.ok());
+  EXPECT_EQ(ErrorFields(not_a_number.error()), std::set<std::string>{"sweep.noise[1]"});
+  // A sweep over a bad base condition is named on the base only.
+  auto bad_base = Parse(R"({"condition": {"noise": -1}, "sweep": {"noise": [0.1]}})");
+  ASSERT_FALSE(bad_base.ok());
+  EXPECT_EQ(ErrorFields(bad_base.error()), std::set<std::string>{"condition.noise"});
   auto empty = Parse(R"({"sweep": {}})");
   ASSERT_FALSE(empty.ok());
   EXPECT_EQ(ErrorFields(empty.error()), std::set<std::string>{"sweep"});
@@ -189,7 +202,7 @@ TEST(EvaluationSummaryTest, EachLevelSummarisesItsSeeds) {
   EXPECT_EQ(levels[1].at("face_changes_mean"), 2.5);
   EXPECT_EQ(levels[1].at("stable_fraction"), 0.5);
   // A level without runs yet has null figures.
-  const std::vector<store::EvaluationResult> first(Results().begin(), Results().begin() + 1);
+  const std::vector<store::EvaluationResult> first = {Results().front()};
   const nlohmann::json partial = EvaluationLevelSummaries(*spec, first);
   EXPECT_EQ(partial[0].at("runs"), 1);
   EXPECT_TRUE(partial[0].at("distance_m").at("sd").is_null());
