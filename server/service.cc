@@ -83,6 +83,18 @@ nlohmann::json Summary(const std::vector<store::EvaluationResult>& results) {
           {"distance_sd_m", results.size() > 1 ? summary.sd : 0.0}};
 }
 
+// The stored spec of an evaluation job, or none when the row cannot be read (a damaged row throws in
+// the decoder: the job then fails when it runs, and its resource must still read).
+std::optional<EvaluationSpec> StoredEvaluationSpec(const nlohmann::json& stored) {
+  try {
+    auto spec = EvaluationSpecFromStored(stored);
+    if (spec) return std::move(spec).value();
+  } catch (const std::exception& e) {
+    spdlog::warn("an evaluation job's stored spec cannot be read: {}", e.what());
+  }
+  return std::nullopt;
+}
+
 // How long DELETE waits for the thread of a job that was just paused or cancelled to end.
 constexpr int kRunEndWait_ms = 1000;
 
@@ -143,17 +155,16 @@ Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
   if (job->kind == store::JobKind::kEvaluate) {
     auto results = store_.ListEvaluationResults(*id);
     if (!results) return FromStoreError(results.error(), "job");
-    auto spec = EvaluationSpecFromStored(job->spec);
-    if (!spec) return Internal();
+    const std::optional<EvaluationSpec> spec = StoredEvaluationSpec(job->spec);
     // The per-seed rows (each with its level) and the summary of each level.
     nlohmann::json evaluations = nlohmann::json::array();
     for (const auto& r : *results) {
       evaluations.push_back(r.evaluation);
-      evaluations.back()["level"] = static_cast<size_t>(r.idx) / spec->seeds.size();
+      if (spec) evaluations.back()["level"] = static_cast<size_t>(r.idx) / spec->seeds.size();
     }
     resource["results"] = evaluations;
     resource["summary"] = Summary(*results);
-    resource["levels"] = EvaluationLevelSummaries(*spec, *results);
+    resource["levels"] = spec ? EvaluationLevelSummaries(*spec, *results) : nlohmann::json();
   }
   return resource;
 }
@@ -169,7 +180,7 @@ Expected<std::string> Service::EvaluationResultsCsv(const std::string& id_text) 
   }
   auto results = store_.ListEvaluationResults(*id);
   if (!results) return FromStoreError(results.error(), "job");
-  auto spec = EvaluationSpecFromStored(job->spec);
+  const std::optional<EvaluationSpec> spec = StoredEvaluationSpec(job->spec);
   if (!spec) return Internal();
   return EvaluationCsv(*spec, *results);
 }
