@@ -2,7 +2,7 @@
 add_executable(e2e_json json_get.cc)
 target_link_libraries(e2e_json PRIVATE nlohmann_json::nlohmann_json)
 
-foreach(name api cli crash_resume lifecycle bad_input fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi)
+foreach(name api cli crash_resume lifecycle bad_input fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi examples)
   add_test(NAME e2e_${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
                    $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
@@ -23,3 +23,11 @@ add_test(NAME openapi_lint
                  $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(openapi_lint PROPERTIES LABELS "e2e" TIMEOUT 300)
+
+# The Python client (clients/python/) against a live daemon that the test starts (tests/python/); standard
+# library only, Python 3.11 as Debian 12 has it.
+find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter)
+add_test(NAME e2e_python_client
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/python/test_client.py $<TARGET_FILE:tensegrityd>
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tests/python)
+set_tests_properties(e2e_python_client PROPERTIES LABELS "e2e" TIMEOUT 300)

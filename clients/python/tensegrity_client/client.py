@@ -1,0 +1,379 @@
+"""A standard-library-only client of the tensegrityd HTTP API (docs/DESIGN.md §11, §12).
+
+Every method is one route: it sends the request, and returns the parsed JSON reply (a dict), or the text
+of a CSV or Prometheus reply. An error reply raises ApiError carrying the problem+json; no daemon at the
+URL raises DaemonUnreachable.
+"""
+
+import csv
+import io
+import json
+import os
+import sys
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+
+DEFAULT_URL = "http://127.0.0.1:8080"
+
+# A job in one of these states does not change any more (paused and interrupted ones may resume).
+FINAL_STATES = frozenset({"completed", "failed", "cancelled"})
+
+
+class ApiError(Exception):
+    """An error reply of the daemon (application/problem+json, RFC 9457).
+
+    status, title, detail, type and instance are the problem's members; errors is its list of
+    {"field", "message"} (empty when the problem names no field); problem is the whole parsed body.
+    """
+
+    def __init__(self, status, problem, method="", path=""):
+        self.status = status
+        self.problem = problem
+        self.title = problem.get("title", "")
+        self.detail = problem.get("detail", "")
+        self.type = problem.get("type", "")
+        self.instance = problem.get("instance", "")
+        self.errors = list(problem.get("errors") or [])
+        self.method = method
+        self.path = path
+        text = f"{method} {path}: {status} {self.title}".strip()
+        if self.detail:
+            text += f": {self.detail}"
+        for error in self.errors:
+            text += f"\n  {error.get('field', '')}: {error.get('message', '')}"
+        super().__init__(text)
+
+    @property
+    def fields(self):
+        """The names of the fields the problem finds fault with, e.g. ["algorithm.samples"]."""
+        return [error.get("field", "") for error in self.errors]
+
+
+class DaemonUnreachable(ConnectionError):
+    """No daemon answered at the URL (refused, unknown host, timed out)."""
+
+    def __init__(self, url, reason):
+        self.url = url
+        self.reason = reason
+        host_port = urllib.parse.urlsplit(url).netloc or "HOST:PORT"
+        super().__init__(
+            f"cannot reach {url}: {reason}; is tensegrityd running? start it with: "
+            f"tensegrityd --db data/tensegrity.db --listen {host_port}")
+
+
+def _query(params):
+    """The query string of the params whose value is not None; dict or list values are sent as JSON."""
+    items = []
+    for key, value in params.items():
+        if value is None:
+            continue
+        if isinstance(value, (dict, list)):
+            value = json.dumps(value, separators=(",", ":"))
+        elif isinstance(value, bool):
+            value = "true" if value else "false"
+        items.append((key, str(value)))
+    return "?" + urllib.parse.urlencode(items) if items else ""
+
+
+def _quote(identifier):
+    return urllib.parse.quote(str(identifier), safe="")
+
+
+def progress_bar(resource, stream=None, width=24):
+    """Draws one line on stderr (or stream), redrawn in place, for a job resource: a bar when the budget
+    has generations, generation, evaluations, best and, while running, the eta. Usable as the progress
+    callback of Client.wait; Client.wait(progress=True) uses it."""
+    stream = stream or sys.stderr
+    progress = resource.get("progress") or {}
+    generation = progress.get("generation") or 0
+    budget = ((resource.get("spec") or {}).get("budget") or {})
+    generations = budget.get("generations")
+    bar = ""
+    if isinstance(generations, int) and generations > 0:
+        filled = int(width * min(1.0, generation / generations))
+        bar = "[" + "#" * filled + " " * (width - filled) + "] "
+    best = progress.get("best_fitness_m")
+    line = (f"\r{bar}generation {generation}{'/' + str(generations) if generations else ''}"
+            f"  evaluations {progress.get('evaluations') or 0}"
+            f"  best {'-' if best is None else f'{best:.3f}'} m")
+    if resource.get("state") == "running":
+        eta = progress.get("eta_s")
+        line += f"  eta {'-' if eta is None else str(round(eta)) + ' s'}"
+    stream.write(line + "   ")
+    stream.flush()
+
+
+def experiment_progress_bar(experiment, stream=None, width=24):
+    """The progress line of an experiment: its jobs that ended out of all of them."""
+    stream = stream or sys.stderr
+    states = [job.get("state", "") for job in experiment.get("jobs") or []]
+    done = sum(state in FINAL_STATES for state in states)
+    total = len(states)
+    filled = int(width * done / total) if total else 0
+    running = sum(state == "running" for state in states)
+    stream.write(f"\r[{'#' * filled}{' ' * (width - filled)}] jobs {done}/{total} ended, {running} running   ")
+    stream.flush()
+
+
+class Client:
+    """The daemon at url (else $TENSEGRITY_URL, else http://127.0.0.1:8080), sending the bearer token
+    (else $TENSEGRITY_TOKEN, the token itself) when there is one. timeout_s bounds each request."""
+
+    def __init__(self, url=None, token=None, timeout_s=120.0):
+        self.url = (url or os.environ.get("TENSEGRITY_URL") or DEFAULT_URL).rstrip("/")
+        self.token = token if token is not None else os.environ.get("TENSEGRITY_TOKEN") or None
+        self.timeout_s = timeout_s
+
+    # ---- the one request function --------------------------------------------------------------
+
+    def request(self, method, path, body=None, query=None, text=False):
+        """Sends one request; returns the parsed JSON reply, or its text when text is true.
+
+        body is sent as JSON (a POST without one sends Content-Length: 0); query is a dict of query
+        parameters (None values left out)."""
+        full_path = path + _query(query or {})
+        data = None if body is None else json.dumps(body).encode("utf-8")
+        if data is None and method in ("POST", "PUT", "PATCH"):
+            data = b""
+        req = urllib.request.Request(self.url + full_path, data=data, method=method)
+        if body is not None:
+            req.add_header("Content-Type", "application/json")
+        req.add_header("Accept", "text/csv, application/json" if text else "application/json")
+        if self.token:
+            req.add_header("Authorization", "Bearer " + self.token)
+        try:
+            with urllib.request.urlopen(req, timeout=self.timeout_s) as reply:
+                payload = reply.read()
+        except urllib.error.HTTPError as error:
+            raise self._api_error(error, method, full_path) from None
+        except urllib.error.URLError as error:
+            raise DaemonUnreachable(self.url, error.reason) from None
+        except (ConnectionError, TimeoutError) as error:  # reset, or a timeout while reading the reply
+            raise DaemonUnreachable(self.url, error) from None
+        if text:
+            return payload.decode("utf-8")
+        return json.loads(payload) if payload else None
+
+    @staticmethod
+    def _api_error(error, method, path):
+        payload = error.read()
+        try:
+            problem = json.loads(payload)
+            if not isinstance(problem, dict):
+                raise ValueError("not an object")
+        except ValueError:
+            problem = {"title": error.reason or "", "detail": payload.decode("utf-8", "replace")[:500]}
+        problem.setdefault("status", error.code)
+        return ApiError(error.code, problem, method, path)
+
+    def _pages(self, path, key, query):
+        """Every item of a paged list, following next_page_token."""
+        query = dict(query)
+        while True:
+            page = self.request("GET", path, query=query)
+            yield from page.get(key) or []
+            token = page.get("next_page_token")
+            if not token:
+                return
+            query["page_token"] = token
+
+    def _wait(self, get, is_done, timeout_s, poll_s, progress, default_bar):
+        """Polls get() until is_done(resource); progress is None/False, True (default_bar on stderr) or
+        a callable given each resource. Raises TimeoutError after timeout_s (None: no limit)."""
+        draw = default_bar if progress is True else (progress or None)
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        try:
+            while True:
+                resource = get()
+                if draw:
+                    draw(resource)
+                if is_done(resource):
+                    return resource
+                if deadline is not None and time.monotonic() >= deadline:
+                    raise TimeoutError(f"still not done after {timeout_s} s: {resource.get('state', '')}")
+                time.sleep(poll_s if deadline is None else max(0.0, min(poll_s, deadline - time.monotonic())))
+        finally:
+            if progress is True:
+                sys.stderr.write("\n")
+                sys.stderr.flush()
+
+    # ---- jobs ----------------------------------------------------------------------------------
+
+    def submit(self, spec):
+        """POST /v1/jobs: submits a job spec (a dict); returns the job resource (state queued)."""
+        return self.request("POST", "/v1/jobs", spec)
+
+    def job(self, job_id):
+        """GET /v1/jobs/{id}: spec, state, progress (and an evaluation job's results and summary)."""
+        return self.request("GET", f"/v1/jobs/{_quote(job_id)}")
+
+    def jobs(self, status=None, limit=None, page_token=None):
+        """GET /v1/jobs: one page, {"jobs": [...], "next_page_token"}; status is a state or a
+        comma-separated list of states."""
+        return self.request("GET", "/v1/jobs", query={"status": status, "limit": limit, "page_token": page_token})
+
+    def iter_jobs(self, status=None, page_size=None):
+        """Every job (newest first), page after page."""
+        return self._pages("/v1/jobs", "jobs", {"status": status, "limit": page_size})
+
+    def history(self, job_id, after=None):
+        """GET /v1/jobs/{id}/history: the per-generation rows as dicts (generations after `after`)."""
+        return self.request("GET", f"/v1/jobs/{_quote(job_id)}/history", query={"after": after})["history"]
+
+    def history_csv(self, job_id, after=None):
+        """GET /v1/jobs/{id}/history?format=csv: the daemon's CSV text, header row first."""
+        return self.request("GET", f"/v1/jobs/{_quote(job_id)}/history", query={"after": after, "format": "csv"},
+                            text=True)
+
+    def population(self, job_id):
+        """GET /v1/jobs/{id}/population: the current population(s) with fitness."""
+        return self.request("GET", f"/v1/jobs/{_quote(job_id)}/population")
+
+    def best(self, job_id):
+        """GET /v1/jobs/{id}/best: the job's best policy so far."""
+        return self.request("GET", f"/v1/jobs/{_quote(job_id)}/best")
+
+    def pause(self, job_id):
+        """POST /v1/jobs/{id}/pause; returns the job (409 ApiError unless queued, running or interrupted)."""
+        return self.request("POST", f"/v1/jobs/{_quote(job_id)}/pause")
+
+    def resume(self, job_id):
+        """POST /v1/jobs/{id}/resume: a paused or interrupted job is queued again."""
+        return self.request("POST", f"/v1/jobs/{_quote(job_id)}/resume")
+
+    def cancel(self, job_id):
+        """POST /v1/jobs/{id}/cancel: ends the job for good; its history and best stay."""
+        return self.request("POST", f"/v1/jobs/{_quote(job_id)}/cancel")
+
+    def extend(self, job_id, generations=None, evaluations=None):
+        """POST /v1/jobs/{id}/extend: ADDS generations and/or evaluations to the budget."""
+        body = {key: value for key, value in (("generations", generations), ("evaluations", evaluations))
+                if value is not None}
+        return self.request("POST", f"/v1/jobs/{_quote(job_id)}/extend", body)
+
+    def delete(self, job_id):
+        """DELETE /v1/jobs/{id} (409 ApiError while it runs); returns {"id", "deleted": true}."""
+        return self.request("DELETE", f"/v1/jobs/{_quote(job_id)}")
+
+    def wait(self, job_id, timeout_s=None, poll_s=0.5, progress=None):
+        """Polls the job until it is completed, failed or cancelled and returns it (check its "state").
+
+        progress: True draws a progress bar on stderr; a callable is called with each job resource
+        polled. Raises TimeoutError after timeout_s seconds (None: wait for ever)."""
+        return self._wait(lambda: self.job(job_id), lambda job: job.get("state") in FINAL_STATES, timeout_s,
+                          poll_s, progress, progress_bar)
+
+    # ---- policies ------------------------------------------------------------------------------
+
+    def policies(self, job_id=None, sort=None, limit=None, page_token=None):
+        """GET /v1/policies: one page, {"policies": [...], "next_page_token"}; sort is -created_at or
+        -fitness."""
+        return self.request("GET", "/v1/policies",
+                            query={"job_id": job_id, "sort": sort, "limit": limit, "page_token": page_token})
+
+    def iter_policies(self, job_id=None, sort=None, page_size=None):
+        """Every policy, page after page."""
+        return self._pages("/v1/policies", "policies", {"job_id": job_id, "sort": sort, "limit": page_size})
+
+    def policy(self, policy_id):
+        """GET /v1/policies/{id}: cables, genome, provenance and fitness."""
+        return self.request("GET", f"/v1/policies/{_quote(policy_id)}")
+
+    def import_policy(self, policy):
+        """POST /v1/policies: stores a policy given by its cables or genome; returns the stored policy."""
+        return self.request("POST", "/v1/policies", policy)
+
+    def evaluate(self, policy_id, request=None, *, condition=None, episode=None, seeds=None, **extra):
+        """POST /v1/policies/{id}/evaluate: queues an evaluation job and returns it (wait() for its
+        results). request is the whole body as a dict; condition, episode, seeds and any other keyword
+        (e.g. count=, sweep=) are added to it as given."""
+        body = dict(request or {})
+        body.update({key: value for key, value in
+                     dict(extra, condition=condition, episode=episode, seeds=seeds).items() if value is not None})
+        return self.request("POST", f"/v1/policies/{_quote(policy_id)}/evaluate", body)
+
+    def trajectory(self, policy_id, fps=None, condition=None, episode=None, seed=None, **query):
+        """GET /v1/policies/{id}/trajectory: the frames of one episode (a dict; DESIGN.md §12).
+        condition is a dict or a shorthand ("noise:0.1"); episode a dict; more query keys pass through."""
+        query.update(fps=fps, condition=condition, episode=episode, seed=seed)
+        as_text = query.get("format") not in (None, "json")
+        return self.request("GET", f"/v1/policies/{_quote(policy_id)}/trajectory", query=query, text=as_text)
+
+    def trajectory_csv(self, policy_id, fps=None, condition=None, episode=None, seed=None):
+        """The trajectory as CSV text (?format=csv: one row per frame)."""
+        return self.trajectory(policy_id, fps, condition, episode, seed, format="csv")
+
+    # ---- experiments ---------------------------------------------------------------------------
+
+    def create_experiment(self, request=None, *, name=None, base=None, vary=None, arms=None, runs=None, **extra):
+        """POST /v1/experiments {name, base: job spec, vary: {"dotted.field": [values]} | arms: [{"name",
+        "set": {...}}], runs}; returns the experiment (its jobs are ordinary jobs, queued)."""
+        body = dict(request or {})
+        body.update({key: value for key, value in
+                     dict(extra, name=name, base=base, vary=vary, arms=arms, runs=runs).items() if value is not None})
+        return self.request("POST", "/v1/experiments", body)
+
+    def experiment(self, experiment_id):
+        """GET /v1/experiments/{id}: its jobs with their states and the summary per arm and between arms."""
+        return self.request("GET", f"/v1/experiments/{_quote(experiment_id)}")
+
+    def experiments(self, limit=None, page_token=None):
+        """GET /v1/experiments: one page, {"experiments": [...], "next_page_token"}."""
+        return self.request("GET", "/v1/experiments", query={"limit": limit, "page_token": page_token})
+
+    def iter_experiments(self, page_size=None):
+        """Every experiment, page after page."""
+        return self._pages("/v1/experiments", "experiments", {"limit": page_size})
+
+    def experiment_csv(self, experiment_id, table=None):
+        """GET /v1/experiments/{id}?format=csv: the tidy CSV text (table: "runs" or "curves"; None: the
+        daemon's default)."""
+        return self.request("GET", f"/v1/experiments/{_quote(experiment_id)}",
+                            query={"format": "csv", "table": table}, text=True)
+
+    def delete_experiment(self, experiment_id):
+        """DELETE /v1/experiments/{id} (409 ApiError while one of its jobs runs)."""
+        return self.request("DELETE", f"/v1/experiments/{_quote(experiment_id)}")
+
+    def wait_experiment(self, experiment_id, timeout_s=None, poll_s=1.0, progress=None):
+        """Polls the experiment until every one of its jobs is completed, failed or cancelled; returns the
+        experiment (with its final summary). progress and timeout_s as in wait()."""
+
+        def done(experiment):
+            jobs = experiment.get("jobs") or []
+            return bool(jobs) and all(job.get("state") in FINAL_STATES for job in jobs)
+
+        def get():
+            experiment = self.experiment(experiment_id)
+            for job in experiment.get("jobs") or []:  # an entry without its state: ask the job
+                if "state" not in job and job.get("job_id", job.get("id")) is not None:
+                    job["state"] = self.job(job.get("job_id", job.get("id")))["state"]
+            return experiment
+
+        return self._wait(get, done, timeout_s, poll_s, progress, experiment_progress_bar)
+
+    # ---- operations ----------------------------------------------------------------------------
+
+    def health(self):
+        """GET /healthz: {"status": "ok" | "degraded", ...}; needs no token."""
+        return self.request("GET", "/healthz")
+
+    def metrics(self):
+        """GET /metrics: the Prometheus text."""
+        return self.request("GET", "/metrics", text=True)
+
+    def backup(self, path):
+        """POST /v1/backup: writes a consistent copy of the database to path ON THE DAEMON'S MACHINE
+        (absolute, ending in .db, not existing yet); returns {"path", "size_bytes"}."""
+        return self.request("POST", "/v1/backup", {"path": path})
+
+    def openapi(self):
+        """GET /v1/openapi.json: the API document."""
+        return self.request("GET", "/v1/openapi.json")
+
+
+def read_csv(text):
+    """The rows of a CSV reply as dicts of strings (csv.DictReader); no pandas needed."""
+    return list(csv.DictReader(io.StringIO(text)))
