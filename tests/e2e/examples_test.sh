@@ -65,16 +65,18 @@ for name in os.listdir(calls_dir):
         has_data = any(a in ("-d", "--data", "--data-raw", "--data-binary", "--json") for a in args)
         method = "POST" if has_data and "-G" not in args and "--get" not in args else "GET"
     called.append((method, urllib.parse.urlsplit(url).path))
-missing = []
+missing, skipped = [], 0
 for method, template in routes:
     if skip_experiments and template.startswith("/v1/experiments"):
+        skipped += 1
         continue
     pattern = re.compile("^" + re.sub(r"\{[a-z_]+\}", "[^/]+", template) + "$")
     if not any(m == method and pattern.match(path) for m, path in called):
         missing.append(f"{method} {template}")
 for route in missing:
     print(f"no walk-through calls {route} (add it to clients/examples/curl/)", file=sys.stderr)
-print(f"{len(called)} curl calls cover {len(routes) - len(missing)} of {len(routes)} routes")
+print(f"{len(called)} curl calls cover {len(routes) - skipped - len(missing)} of {len(routes)} routes"
+      + (f" ({skipped} experiments routes not checked)" if skipped else ""))
 sys.exit(1 if missing else 0)
 PY
 

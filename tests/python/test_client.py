@@ -13,6 +13,7 @@ import io
 import os
 import pathlib
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -34,6 +35,17 @@ TINY = {"name": "py-tiny", "algorithm": {"name": "centralized", "population": 4,
 LONG = dict(TINY, name="py-long", budget={"generations": 100000})
 
 
+RUNNING = []  # the daemons started and not stopped yet
+
+
+def kill_daemons_and_exit(signum, _frame):
+    """SIGTERM (ctest's timeout) or SIGINT: no daemon outlives the test."""
+    for daemon in RUNNING:
+        daemon.process.kill()
+        shutil.rmtree(daemon.dir, ignore_errors=True)
+    os._exit(128 + signum)
+
+
 class Daemon:
     """tensegrityd on 127.0.0.1:0 with a database in its own temporary folder."""
 
@@ -44,6 +56,7 @@ class Daemon:
         self.process = subprocess.Popen(
             [TENSEGRITYD, "--db", os.path.join(self.dir, "t.db"), "--listen", "127.0.0.1:0", "--threads", "2",
              *flags], stdout=self.out, stderr=self.err)
+        RUNNING.append(self)
         self.url = None
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and self.url is None:
@@ -70,6 +83,7 @@ class Daemon:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
+        RUNNING.remove(self)
         self.out.close()
         self.err.close()
         shutil.rmtree(self.dir, ignore_errors=True)
@@ -103,7 +117,7 @@ class ClientTest(unittest.TestCase):
 
     @classmethod
     def setUpClass(cls):
-        cls.client = Client(DAEMON.url)
+        cls.client = Client(DAEMON.url, timeout_s=30)  # a hung daemon fails the test, not the ctest timeout
         if ClientTest.completed is None:
             job = cls.client.submit(TINY)
             ClientTest.completed = cls.client.wait(job["id"], timeout_s=60, poll_s=0.05)
@@ -270,7 +284,10 @@ class PoliciesTest(ClientTest):
         best = self.client.best(self.completed["id"])
         job = self.client.evaluate(best["id"], seeds=[1, 2], episode=EPISODE)
         self.assertIn(job["state"], {"queued", "running"})
-        done = self.client.wait(job["id"], timeout_s=60, poll_s=0.05)
+        stderr = io.StringIO()
+        with contextlib.redirect_stderr(stderr):
+            done = self.client.wait(job["id"], timeout_s=60, poll_s=0.05, progress=True)
+        self.assertIn("evaluation on 2 seeds: completed", stderr.getvalue())
         self.assertEqual(done["state"], "completed")
         self.assertEqual([result["seed"] for result in done["results"]], [1, 2])
         self.assertEqual(done["spec"]["episode"]["duration_s"], 0.5)
@@ -480,6 +497,8 @@ class ExperimentsTest(ClientTest):
 
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, kill_daemons_and_exit)
+    signal.signal(signal.SIGINT, kill_daemons_and_exit)
     if len(sys.argv) > 1 and not sys.argv[1].startswith("-"):
         TENSEGRITYD = sys.argv.pop(1)
     unittest.main(verbosity=2)

@@ -88,7 +88,12 @@ def progress_bar(resource, stream=None, width=24):
     stream = stream or sys.stderr
     progress = resource.get("progress") or {}
     generation = progress.get("generation") or 0
-    budget = ((resource.get("spec") or {}).get("budget") or {})
+    spec = resource.get("spec") or {}
+    if "budget" not in spec and isinstance(spec.get("seeds"), list):  # an evaluation job: no generations
+        stream.write(f"\revaluation on {len(spec['seeds'])} seeds: {resource.get('state', '')}   ")
+        stream.flush()
+        return
+    budget = spec.get("budget") or {}
     generations = budget.get("generations")
     bar = ""
     if isinstance(generations, int) and generations > 0:
