@@ -90,6 +90,20 @@ class Daemon:
 
 
 DAEMON = None
+CALLED = set()  # the public methods of Client the tests called
+EXPERIMENTS_SKIPPED = []
+
+
+def count_calls(name, method):
+    def counted(*args, **kwargs):
+        CALLED.add(name)
+        return method(*args, **kwargs)
+    return counted
+
+
+PUBLIC_METHODS = sorted(name for name, value in vars(Client).items() if callable(value) and not name.startswith("_"))
+for _name in PUBLIC_METHODS:
+    setattr(Client, _name, count_calls(_name, getattr(Client, _name)))
 
 
 def setUpModule():
@@ -102,6 +116,15 @@ def setUpModule():
 def tearDownModule():
     if DAEMON is not None:
         DAEMON.stop()
+    # Every method of the client was called by some test (the experiments ones unless skipped).
+    expected = {name for name in PUBLIC_METHODS if not (EXPERIMENTS_SKIPPED and "experiment" in name)}
+    if not unittest_selected_tests() and expected - CALLED:
+        raise AssertionError(f"methods of Client no test called: {sorted(expected - CALLED)}")
+
+
+def unittest_selected_tests():
+    """True when the command line picked some tests (then not every method is meant to be called)."""
+    return any(not arg.startswith("-") for arg in sys.argv[1:])
 
 
 def free_port():
@@ -440,6 +463,7 @@ class ExperimentsTest(ClientTest):
             cls.client.create_experiment({})
         except ApiError as error:
             if error.status == 501:
+                EXPERIMENTS_SKIPPED.append(True)
                 raise unittest.SkipTest("POST /v1/experiments answers 501 (not implemented in this daemon)")
 
     def test_create_wait_summary_csv_list_delete(self):
