@@ -320,6 +320,18 @@ class PoliciesTest(ClientTest):
         self.assertEqual(done["spec"]["seeds"], [4])
         self.assertEqual(done["spec"]["condition"]["noise"], 0.1)
 
+    def test_evaluation_csv(self):
+        best = self.client.best(self.completed["id"])
+        job = self.client.wait(self.client.evaluate(best["id"], seeds=[1, 2], episode=EPISODE)["id"], 60, 0.05)
+        text = self.client.job_csv(job["id"])
+        if text.lstrip().startswith("{"):
+            self.skipTest("this daemon has no evaluation CSV yet (GET /v1/jobs/{id}?format=csv answers JSON)")
+        rows = read_csv(text)
+        self.assertEqual(len(rows), 2)  # one level, two seeds
+        self.assertEqual(sorted(row["seed"] for row in rows), ["1", "2"])
+        self.assertEqual(sorted(float(row["distance_m"]) for row in rows),
+                         sorted(result["distance_m"] for result in job["results"]))
+
     def test_evaluate_passes_extra_keys_through(self):
         best = self.client.best(self.completed["id"])
         with self.assertRaises(ApiError) as caught:
@@ -474,24 +486,29 @@ class ExperimentsTest(ClientTest):
         seen = []
         experiment = self.client.wait_experiment(experiment_id, timeout_s=120, poll_s=0.1, progress=seen.append)
         self.assertTrue(seen)
+        self.assertEqual(experiment["state"], "completed")
         self.assertEqual(len(experiment["jobs"]), 4)  # 2 arms x 2 runs
         self.assertTrue(all(job["state"] == "completed" for job in experiment["jobs"]))
-        summary = experiment.get("summary", experiment)
-        arms = summary["arms"]
+        arms = experiment["summary"]["arms"]
         self.assertEqual(len(arms), 2)
         for arm in arms:
-            self.assertEqual(arm["runs"], 2)
-            self.assertIn("final_mean_m", arm)
+            self.assertEqual(arm["completed"], 2)
+            finals = [self.client.job(job["job_id"])["progress"]["best_fitness_m"]
+                      for job in experiment["jobs"] if job["arm"] == arm["arm"]]
+            self.assertAlmostEqual(arm["final_mean_m"], sum(finals) / 2, places=12)
             self.assertIn("final_sd_m", arm)
-            self.assertIn("ci95_m", arm)
-        self.assertEqual(len(summary["comparisons"]), 1)
-        self.assertIn("p_value", summary["comparisons"][0])
-        self.assertIn("mann_whitney_p", summary["comparisons"][0])
+            self.assertEqual(len(arm["ci95_m"]), 2)
+        comparisons = experiment["summary"]["comparisons"]
+        self.assertEqual(len(comparisons), 1)
+        self.assertIn("p_value", comparisons[0])
+        self.assertIn("mann_whitney_p", comparisons[0])
 
-        rows = read_csv(self.client.experiment_csv(experiment_id))
-        self.assertTrue(rows)
-        self.assertIn("arm", rows[0])
-        self.assertTrue(read_csv(self.client.experiment_csv(experiment_id, table="runs")))
+        curves = read_csv(self.client.experiment_csv(experiment_id))  # table=curves, the default
+        self.assertEqual(len(curves), 4 * 2)  # one row per arm, run and generation
+        self.assertEqual({row["arm"] for row in curves}, {arm["arm"] for arm in arms})
+        runs = read_csv(self.client.experiment_csv(experiment_id, table="runs"))
+        self.assertEqual(len(runs), 4)
+        self.assertIn("final_fitness_m", runs[0])
 
         page = self.client.experiments(limit=1)
         self.assertEqual(len(page["experiments"]), 1)
@@ -500,12 +517,26 @@ class ExperimentsTest(ClientTest):
         stderr = io.StringIO()
         with contextlib.redirect_stderr(stderr):
             self.client.wait_experiment(experiment_id, timeout_s=10, progress=True)
-        self.assertIn("jobs 4/4 ended", stderr.getvalue())
+        self.assertIn("completed  jobs 4/4 ended", stderr.getvalue())
 
         self.client.delete_experiment(experiment_id)
         with self.assertRaises(ApiError) as caught:
             self.client.experiment(experiment_id)
         self.assertEqual(caught.exception.status, 404)
+
+    def test_pause_resume_cancel(self):
+        created = self.client.create_experiment(name="py-exp-long", base=LONG,
+                                                arms=[{"name": "only", "set": {}}], runs=1)
+        experiment_id = created["id"]
+        try:
+            self.assertEqual(self.client.pause_experiment(experiment_id)["state"], "paused")
+            self.assertIn(self.client.resume_experiment(experiment_id)["state"], {"queued", "running"})
+            with self.assertRaises(TimeoutError):
+                self.client.wait_experiment(experiment_id, timeout_s=0.3, poll_s=0.05)
+        finally:
+            cancelled = self.client.cancel_experiment(experiment_id)
+        self.assertEqual(cancelled["state"], "cancelled")
+        self.assertEqual(self.client.wait_experiment(experiment_id, timeout_s=30, poll_s=0.05)["state"], "cancelled")
 
     def test_invalid_request_names_the_field(self):
         with self.assertRaises(ApiError) as caught:

@@ -30,27 +30,54 @@ expect 422 -d '{"base": {"algorithm": {"name": "centralized"}}, "vary": {"algori
 # GET /v1/experiments: the experiments, newest first, one page at a time.
 api "$URL/v1/experiments?limit=10" | jq -c '[.experiments[] | {id, name}]'
 
-# GET /v1/experiments/{id}: its jobs with their states; poll until every job has ended.
-until api "$URL/v1/experiments/$EXP" |
-    jq -e '[.jobs[].state] | all(. == "completed" or . == "failed" or . == "cancelled")' >/dev/null; do
-  sleep 0.5
+# GET /v1/experiments/{id}: its state, progress and jobs; poll until it has ended (completed, failed or cancelled).
+until api "$URL/v1/experiments/$EXP" | jq -e '.state | IN("completed", "failed", "cancelled")' >/dev/null; do
+  api "$URL/v1/experiments/$EXP" | jq -c '{state, progress: .progress.fraction}'
+  sleep 1
 done
-until api "$URL/v1/experiments/$ARMS" |
-    jq -e '[.jobs[].state] | all(. == "completed" or . == "failed" or . == "cancelled")' >/dev/null; do
+until api "$URL/v1/experiments/$ARMS" | jq -e '.state | IN("completed", "failed", "cancelled")' >/dev/null; do
   sleep 0.5
 done
 
-# The summary per arm (final fitness mean, sd, 95 % CI) and between arms (Welch's t, Mann-Whitney U).
-api "$URL/v1/experiments/$EXP" | jq '.summary // . | {arms: [.arms[] | {arm, runs, final_mean_m, final_sd_m, ci95_m}],
-                                                     comparisons}'
+# Each job of it: arm, run, seed, state and final fitness (each is also at GET /v1/jobs/{job_id}).
+api "$URL/v1/experiments/$EXP" | jq -c '.jobs[] | {job_id, arm, run, seed, state, best_fitness_m}'
 
-# GET /v1/experiments/{id}?format=csv: the tidy CSV (one row per arm, run and evaluation count).
+# The summary per arm: final fitness mean, sd, 95 % CI, median, over the completed runs.
+api "$URL/v1/experiments/$EXP" | jq -c '.summary.arms[] | {arm, completed, final_mean_m, final_sd_m, ci95_m, final_median_m}'
+
+# The mean learning curve of the first arm at equal evaluation counts, with its standard error.
+api "$URL/v1/experiments/$EXP" | jq -c '.summary.arms[0].curve.evaluations'
+
+# Between arms: Welch's t-test and the Mann-Whitney U test with their p-values, and the effect sizes.
+api "$URL/v1/experiments/$EXP" | jq -c '.summary.comparisons[] | {a, b, t, df, p_value, mann_whitney_u, mann_whitney_p, effect_size}'
+
+# GET /v1/experiments/{id}?format=csv: the tidy curves table (one row per arm, run and generation).
 api "$URL/v1/experiments/$EXP?format=csv"
 
-# ?format=csv&table=runs: one row per run (its arm and final fitness).
+# ?format=csv&table=runs: one row per arm and run, with its final fitness.
 api "$URL/v1/experiments/$ARMS?format=csv&table=runs"
 
-# DELETE /v1/experiments/{id}: deletes the experiment (not while one of its jobs runs: 409).
+# A long experiment to control: one arm, one run of 100,000 generations.
+LONG=$(api -d '{"name": "curl-long-experiment", "runs": 1, "arms": [{"name": "only", "set": {}}],
+               "base": {"algorithm": {"name": "centralized", "population": 6, "survivors": 3},
+                        "episode": {"settle_s": 1, "duration_s": 2}, "budget": {"generations": 100000}}}' \
+         "$URL/v1/experiments" | jq -r .id)
+until api "$URL/v1/experiments/$LONG" | jq -e '.state == "running"' >/dev/null; do sleep 0.2; done
+
+# DELETE /v1/experiments/{id} while one of its jobs runs: refused, 409 (pause or cancel it first).
+expect 409 -X DELETE "$URL/v1/experiments/$LONG"
+
+# POST /v1/experiments/{id}/pause: pauses every job of it that can be paused.
+api -X POST "$URL/v1/experiments/$LONG/pause" | jq -r .state
+
+# POST /v1/experiments/{id}/resume: queues its paused jobs again.
+api -X POST "$URL/v1/experiments/$LONG/resume" | jq -r .state
+
+# POST /v1/experiments/{id}/cancel: cancels its unfinished jobs; what they committed stays.
+api -X POST "$URL/v1/experiments/$LONG/cancel" | jq -r .state
+
+# DELETE /v1/experiments/{id}: deletes the experiment and its jobs.
+api -X DELETE "$URL/v1/experiments/$LONG" | jq -c .
 api -X DELETE "$URL/v1/experiments/$ARMS" | jq -c .
 
 # An unknown experiment: 404.

@@ -111,14 +111,17 @@ def progress_bar(resource, stream=None, width=24):
 
 
 def experiment_progress_bar(experiment, stream=None, width=24):
-    """The progress line of an experiment: its jobs that ended out of all of them."""
+    """The progress line of an experiment: a bar of its progress.fraction (the mean share of each job's
+    budget done), its state and how many of its jobs ended."""
     stream = stream or sys.stderr
-    states = [job.get("state", "") for job in experiment.get("jobs") or []]
-    done = sum(state in FINAL_STATES for state in states)
-    total = len(states)
-    filled = int(width * done / total) if total else 0
-    running = sum(state == "running" for state in states)
-    stream.write(f"\r[{'#' * filled}{' ' * (width - filled)}] jobs {done}/{total} ended, {running} running   ")
+    jobs = experiment.get("jobs") or []
+    done = sum(job.get("state") in FINAL_STATES for job in jobs)
+    fraction = (experiment.get("progress") or {}).get("fraction")
+    if not isinstance(fraction, (int, float)):
+        fraction = done / len(jobs) if jobs else 0.0
+    filled = int(width * min(1.0, max(0.0, fraction)))
+    stream.write(f"\r[{'#' * filled}{' ' * (width - filled)}] {experiment.get('state', '')}"
+                 f"  jobs {done}/{len(jobs)} ended   ")
     stream.flush()
 
 
@@ -222,6 +225,11 @@ class Client:
     def iter_jobs(self, status=None, page_size=None):
         """Every job (newest first), page after page."""
         return self._pages("/v1/jobs", "jobs", {"status": status, "limit": page_size})
+
+    def job_csv(self, job_id):
+        """GET /v1/jobs/{id}?format=csv: an evaluation job's results as CSV text (one row per level and
+        seed)."""
+        return self.request("GET", f"/v1/jobs/{_quote(job_id)}", query={"format": "csv"}, text=True)
 
     def history(self, job_id, after=None):
         """GET /v1/jobs/{id}/history: the per-generation rows as dicts (generations after `after`)."""
@@ -342,22 +350,30 @@ class Client:
         """DELETE /v1/experiments/{id} (409 ApiError while one of its jobs runs)."""
         return self.request("DELETE", f"/v1/experiments/{_quote(experiment_id)}")
 
+    def pause_experiment(self, experiment_id):
+        """POST /v1/experiments/{id}/pause: pauses every job of it that can be paused; returns it."""
+        return self.request("POST", f"/v1/experiments/{_quote(experiment_id)}/pause")
+
+    def resume_experiment(self, experiment_id):
+        """POST /v1/experiments/{id}/resume: queues its paused (and interrupted) jobs again."""
+        return self.request("POST", f"/v1/experiments/{_quote(experiment_id)}/resume")
+
+    def cancel_experiment(self, experiment_id):
+        """POST /v1/experiments/{id}/cancel: cancels its unfinished jobs."""
+        return self.request("POST", f"/v1/experiments/{_quote(experiment_id)}/cancel")
+
     def wait_experiment(self, experiment_id, timeout_s=None, poll_s=1.0, progress=None):
-        """Polls the experiment until every one of its jobs is completed, failed or cancelled; returns the
-        experiment (with its final summary). progress and timeout_s as in wait()."""
+        """Polls the experiment until it is completed, failed or cancelled (none of its jobs queued,
+        running or paused) and returns it, with its final summary. progress and timeout_s as in wait()."""
 
         def done(experiment):
+            if "state" in experiment:
+                return experiment["state"] in FINAL_STATES
             jobs = experiment.get("jobs") or []
             return bool(jobs) and all(job.get("state") in FINAL_STATES for job in jobs)
 
-        def get():
-            experiment = self.experiment(experiment_id)
-            for job in experiment.get("jobs") or []:  # an entry without its state: ask the job
-                if "state" not in job and job.get("job_id", job.get("id")) is not None:
-                    job["state"] = self.job(job.get("job_id", job.get("id")))["state"]
-            return experiment
-
-        return self._wait(get, done, timeout_s, poll_s, progress, experiment_progress_bar)
+        return self._wait(lambda: self.experiment(experiment_id), done, timeout_s, poll_s, progress,
+                          experiment_progress_bar)
 
     # ---- operations ----------------------------------------------------------------------------
 
