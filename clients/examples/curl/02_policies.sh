@@ -36,6 +36,9 @@ wait_job "$EVAL" completed
 # GET /v1/jobs/{id} of the evaluation job: one result per seed and their summary.
 api "$URL/v1/jobs/$EVAL" | jq -c '{summary, distances: [.results[].distance_m]}'
 
+# GET /v1/jobs/{id}?format=csv of the evaluation job: its results as CSV, one row per seed.
+api "$URL/v1/jobs/$EVAL?format=csv" | cut -c1-160
+
 # POST /v1/policies/{id}/evaluate with an empty body: the policy's own condition and episode, seed 0.
 EVAL0=$(api -X POST "$URL/v1/policies/$IMPORTED/evaluate" | jq -r .id)
 wait_job "$EVAL0" completed
@@ -46,6 +49,10 @@ api "$URL/v1/jobs/$EVAL0" | jq -c '[.results[] | {seed, distance_m, rotation_rad
 api -G "$URL/v1/policies/$PID/trajectory" --data-urlencode 'fps=10' \
     --data-urlencode 'episode={"settle_s": 1, "duration_s": 2}' |
   jq -c '{fps, frames: (.frames | length), rods: (.layout.rods | length), first_t_s: .frames[0].t_s}'
+
+# ?format=csv: the same frames as CSV, one row per frame (t_s, node and payload coordinates, rest lengths, tensions).
+api -G "$URL/v1/policies/$PID/trajectory" --data-urlencode 'fps=2' --data-urlencode 'format=csv' \
+    --data-urlencode 'episode={"settle_s": 1, "duration_s": 2}' | cut -c1-160
 
 # The same under a shorthand condition (noise:0.1, broken:3, obstacles) on a given seed.
 api -G "$URL/v1/policies/$PID/trajectory" --data-urlencode 'fps=5' --data-urlencode 'condition=obstacles' \
