@@ -89,8 +89,10 @@ def progress_bar(resource, stream=None, width=24):
     progress = resource.get("progress") or {}
     generation = progress.get("generation") or 0
     spec = resource.get("spec") or {}
-    if "budget" not in spec and isinstance(spec.get("seeds"), list):  # an evaluation job: no generations
-        stream.write(f"\revaluation on {len(spec['seeds'])} seeds: {resource.get('state', '')}   ")
+    if "budget" not in spec and "policy_id" in spec:  # an evaluation job: no generations
+        seeds = spec.get("seeds")
+        what = f"evaluation on {len(seeds)} seeds" if isinstance(seeds, list) else "evaluation"
+        stream.write(f"\r{what}: {resource.get('state', '')}   ")
         stream.flush()
         return
     budget = spec.get("budget") or {}
