@@ -348,6 +348,20 @@ class PoliciesTest(ClientTest):
         self.assertEqual(done["state"], "completed")
         self.assertEqual(len(done["results"]), 3)
 
+    def test_evaluate_a_sweep(self):
+        best = self.client.best(self.completed["id"])
+        try:
+            job = self.client.evaluate(best["id"], seeds=[1, 2], episode=EPISODE, sweep={"noise": [0, 0.1]})
+        except ApiError as error:
+            if error.fields == ["sweep"]:
+                self.skipTest("this daemon has no `sweep` in evaluation requests yet")
+            raise
+        done = self.client.wait(job["id"], timeout_s=60, poll_s=0.05)
+        self.assertEqual(done["state"], "completed")
+        self.assertEqual(len(done["levels"]), 2)
+        self.assertEqual(len(done["results"]), 4)  # 2 levels x 2 seeds
+        self.assertEqual(len(read_csv(self.client.job_csv(job["id"]))), 4)
+
     def test_trajectory(self):
         best = self.client.best(self.completed["id"])
         trajectory = self.client.trajectory(best["id"], fps=10, episode=EPISODE)
