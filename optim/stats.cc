@@ -1,9 +1,11 @@
 #include "optim/stats.h"
 
 #include <algorithm>
+#include <boost/math/distributions/normal.hpp>
 #include <boost/math/distributions/students_t.hpp>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <vector>
 
 #include "optim/error.h"
@@ -68,6 +70,151 @@ SampleSummary Summarize(std::span<const double> values) {
   summary.median = SortedQuantile(sorted, 0.5);
   summary.q3 = SortedQuantile(sorted, 0.75);
   return summary;
+}
+
+double NormalCdf(double x) { return boost::math::cdf(boost::math::normal_distribution<double>(), x); }
+
+double NormalQuantile(double p) {
+  OPTIM_DEMAND(p > 0.0 && p < 1.0);
+  return boost::math::quantile(boost::math::normal_distribution<double>(), p);
+}
+
+WelchTest Welch(std::span<const double> a, std::span<const double> b) {
+  WelchTest test;
+  test.t = test.df = test.p_value = test.cohens_d = kNaN;
+  if (a.size() < 2 || b.size() < 2) return test;
+  const SampleSummary sa = Summarize(a);
+  const SampleSummary sb = Summarize(b);
+  const double na = static_cast<double>(a.size());
+  const double nb = static_cast<double>(b.size());
+  const double va = sa.sd * sa.sd / na;
+  const double vb = sb.sd * sb.sd / nb;
+  const double pooled =
+      std::sqrt(((na - 1.0) * sa.sd * sa.sd + (nb - 1.0) * sb.sd * sb.sd) / (na + nb - 2.0));
+  if (pooled > 0.0) test.cohens_d = (sa.mean - sb.mean) / pooled;
+  if (va + vb <= 0.0) return test;
+  test.t = (sa.mean - sb.mean) / std::sqrt(va + vb);
+  test.df = (va + vb) * (va + vb) / (va * va / (na - 1.0) + vb * vb / (nb - 1.0));
+  const boost::math::students_t_distribution<double> t_distribution(test.df);
+  test.p_value =
+      std::min(1.0, 2.0 * boost::math::cdf(boost::math::complement(t_distribution, std::fabs(test.t))));
+  return test;
+}
+
+namespace {
+
+// P(U >= u) under the null hypothesis for samples of sizes m and n without ties: the number of
+// orderings of m x's and n y's with U = u (x's above y's) obeys N(i, j, u) = N(i - 1, j, u - j) +
+// N(i, j - 1, u) (the largest value is an x, beating all j y's, or a y); counts held as doubles (only
+// additions, so relative error stays near the rounding unit).
+double ExactUpperTail(std::size_t m, std::size_t n, double u) {
+  if (m > n) std::swap(m, n);
+  const std::size_t top = m * n;
+  std::vector<std::vector<double>> counts(m + 1, std::vector<double>(top + 1, 0.0));
+  for (auto& row : counts) row[0] = 1.0;  // no y's yet: U = 0
+  for (std::size_t j = 1; j <= n; ++j) {
+    for (std::size_t i = 1; i <= m; ++i) {
+      // counts[i] holds layer j - 1, counts[i - 1] already layer j.
+      for (std::size_t v = top; v + 1 > j; --v) counts[i][v] += counts[i - 1][v - j];
+    }
+  }
+  const std::vector<double>& distribution = counts[m];
+  const double total = std::accumulate(distribution.begin(), distribution.end(), 0.0);
+  double tail = 0.0;
+  for (std::size_t v = 0; v <= top; ++v) {
+    if (static_cast<double>(v) >= u) tail += distribution[v];
+  }
+  return tail / total;
+}
+
+}  // namespace
+
+MannWhitneyTest MannWhitney(std::span<const double> a, std::span<const double> b, MannWhitneyMethod method) {
+  MannWhitneyTest test;
+  test.u = test.p_value = test.a12 = kNaN;
+  if (a.empty() || b.empty()) return test;
+  // Midranks of the pooled sample (1-based), and the sizes of the tied groups.
+  struct Item {
+    double value;
+    bool first;
+  };
+  std::vector<Item> pooled;
+  for (double v : a) pooled.push_back({v, true});
+  for (double v : b) pooled.push_back({v, false});
+  std::sort(pooled.begin(), pooled.end(), [](const Item& x, const Item& y) { return x.value < y.value; });
+  double rank_sum_a = 0.0;
+  double tie_term = 0.0;  // sum of t^3 - t over tied groups
+  bool ties = false;
+  for (std::size_t start = 0; start < pooled.size();) {
+    std::size_t end = start;
+    while (end < pooled.size() && pooled[end].value == pooled[start].value) ++end;
+    const double group = static_cast<double>(end - start);
+    const double midrank = (static_cast<double>(start + 1) + static_cast<double>(end)) / 2.0;
+    for (std::size_t k = start; k < end; ++k) {
+      if (pooled[k].first) rank_sum_a += midrank;
+    }
+    if (end - start > 1) ties = true;
+    tie_term += group * group * group - group;
+    start = end;
+  }
+  const double na = static_cast<double>(a.size());
+  const double nb = static_cast<double>(b.size());
+  test.u = rank_sum_a - na * (na + 1.0) / 2.0;
+  test.a12 = test.u / (na * nb);
+  const double u_max = std::max(test.u, na * nb - test.u);
+  if (method == MannWhitneyMethod::kAuto) {
+    const bool small = std::min(a.size(), b.size()) <= kMannWhitneyExactMax;
+    method = small && !ties ? MannWhitneyMethod::kExact : MannWhitneyMethod::kAsymptotic;
+  }
+  if (method == MannWhitneyMethod::kExact && !ties) {
+    test.exact = true;
+    test.p_value = std::min(1.0, 2.0 * ExactUpperTail(a.size(), b.size(), u_max));
+    return test;
+  }
+  const double n = na + nb;
+  const double sd = std::sqrt(na * nb / 12.0 * ((n + 1.0) - tie_term / (n * (n - 1.0))));
+  if (!(sd > 0.0)) return test;  // every value tied: no test (scipy gives NaN too)
+  const double z = (u_max - na * nb / 2.0 - 0.5) / sd;
+  test.p_value = std::min(
+      1.0, 2.0 * boost::math::cdf(boost::math::complement(boost::math::normal_distribution<double>(), z)));
+  return test;
+}
+
+std::vector<double> CurveGrid(std::span<const RunCurve> runs) {
+  if (runs.empty()) return {};
+  double from = -std::numeric_limits<double>::infinity();
+  double to = std::numeric_limits<double>::infinity();
+  for (const RunCurve& run : runs) {
+    if (run.x.empty()) return {};
+    from = std::max(from, run.x.front());
+    to = std::min(to, run.x.back());
+  }
+  std::vector<double> grid;
+  for (const RunCurve& run : runs) {
+    for (double x : run.x) {
+      if (x >= from && x <= to) grid.push_back(x);
+    }
+  }
+  std::sort(grid.begin(), grid.end());
+  grid.erase(std::unique(grid.begin(), grid.end()), grid.end());
+  return grid;
+}
+
+std::vector<CurvePoint> MeanCurve(std::span<const RunCurve> runs, std::span<const double> grid) {
+  std::vector<CurvePoint> curve;
+  std::vector<std::size_t> next(runs.size(), 0);  // per run: the first row beyond the current point
+  std::vector<double> values;
+  for (double x : grid) {
+    values.clear();
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+      const RunCurve& run = runs[r];
+      while (next[r] < run.x.size() && run.x[next[r]] <= x) ++next[r];
+      if (next[r] > 0) values.push_back(run.best_so_far[next[r] - 1]);
+    }
+    const SampleSummary summary = Summarize(values);
+    curve.push_back({x, summary.n, summary.mean, summary.se});
+  }
+  return curve;
 }
 
 }  // namespace optim

@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <span>
+#include <vector>
 
 namespace optim {
 
@@ -33,5 +34,63 @@ double Quantile(std::span<const double> values, double p);
 // The two-sided (1 - alpha) quantile of Student's t with `df` degrees of freedom (df > 0), e.g.
 // StudentTQuantile(0.975, 9) = 2.262157. Pure.
 double StudentTQuantile(double p, double df);
+
+// The standard normal distribution's cdf and p-quantile (0 < p < 1), from Boost.Math. Pure.
+double NormalCdf(double x);
+double NormalQuantile(double p);
+
+// Welch's unequal-variances t-test of the means of samples a and b (two-sided). With fewer than two
+// values in a sample, or both variances zero, every figure is NaN.
+struct WelchTest {
+  double t = 0.0;         // (mean_a - mean_b) / sqrt(s_a^2 / n_a + s_b^2 / n_b)
+  double df = 0.0;        // Welch-Satterthwaite: (v_a + v_b)^2 / (v_a^2 / (n_a - 1) + v_b^2 / (n_b - 1)),
+                          // v = s^2 / n
+  double p_value = 0.0;   // 2 P(T_df > |t|), Boost.Math's Student-t complement cdf
+  double cohens_d = 0.0;  // (mean_a - mean_b) / pooled sd, pooled sd^2 = ((n_a-1) s_a^2 + (n_b-1) s_b^2)
+                          // / (n_a + n_b - 2); NaN when the pooled sd is zero
+};
+WelchTest Welch(std::span<const double> a, std::span<const double> b);
+
+// The two-sided Mann-Whitney U test of samples a and b, as scipy.stats.mannwhitneyu. NaN figures when a
+// sample is empty.
+struct MannWhitneyTest {
+  double u = 0.0;        // U of the first sample: R_a - n_a (n_a + 1) / 2, R_a its midrank sum
+  double p_value = 0.0;  // two-sided
+  bool exact = false;    // p from the exact null distribution of U (else the normal approximation)
+  double a12 = 0.0;      // Vargha-Delaney A12 = U / (n_a n_b): P(a > b) + P(a = b) / 2
+};
+// The p-value follows scipy's method="auto" (scipy 1.10, Debian 12): exact when either sample has at
+// most kMannWhitneyExactMax values and there are no ties, otherwise the normal approximation with tie
+// correction and continuity correction (method="asymptotic"). `exact` forces the choice (an exact p
+// with ties is refused: asymptotic is used).
+inline constexpr std::size_t kMannWhitneyExactMax = 8;
+enum class MannWhitneyMethod { kAuto, kExact, kAsymptotic };
+MannWhitneyTest MannWhitney(std::span<const double> a, std::span<const double> b,
+                            MannWhitneyMethod method = MannWhitneyMethod::kAuto);
+
+// One run's learning curve: its history rows' x (generation or evaluation count, ascending) and the
+// best-so-far fitness at each.
+struct RunCurve {
+  std::vector<double> x;
+  std::vector<double> best_so_far;
+};
+
+// One point of a mean learning curve: at x, the n runs' best-so-far (each run's value at x is that of its
+// last row with x_row <= x) summarised by their mean and standard error (NaN below n = 2).
+struct CurvePoint {
+  double x = 0.0;
+  std::size_t n = 0;
+  double mean = 0.0;
+  double se = 0.0;
+};
+
+// The grid of a set of runs compared at equal cost: the union of their x values from the largest first
+// x to the smallest last x, so that every run has a value at every point (empty when there are no
+// runs, or a run has no rows, or the ranges do not overlap). Pure.
+std::vector<double> CurveGrid(std::span<const RunCurve> runs);
+
+// The mean curve of `runs` on `grid` (ascending); a run without a row at or below a point is left out
+// of it. Pure.
+std::vector<CurvePoint> MeanCurve(std::span<const RunCurve> runs, std::span<const double> grid);
 
 }  // namespace optim

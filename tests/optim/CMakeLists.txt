@@ -11,3 +11,13 @@ target_compile_definitions(optim_registry_test PRIVATE TENSEGRITY_SOURCE_DIR="${
 tensegrity_gtest(NAME optim_overhead_test
   SOURCES optim_overhead_test.cc
   LIBS tensegrity_bench tensegrity_optim LABELS optim QUICK TIMEOUT 120)
+
+# optim/stats against an independent reference: a small program prints its figures for fixed samples
+# and a Python script compares them with scipy.stats (Debian's python3-scipy at /usr/bin/python3, as
+# .ci/install-deps installs it).
+add_executable(stats_reference stats_reference.cc)
+target_link_libraries(stats_reference PRIVATE tensegrity_optim_internal nlohmann_json::nlohmann_json)
+add_test(NAME optim_stats_reference
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/stats_reference_test.py
+                 $<TARGET_FILE:stats_reference>)
+set_tests_properties(optim_stats_reference PROPERTIES LABELS "optim-quick" TIMEOUT 120)

@@ -67,5 +67,111 @@ TEST(StatsTest, QuantileInterpolatesBetweenOrderStatistics) {
   EXPECT_NEAR(Quantile(values, 0.9), 27.0, kTol);
 }
 
+TEST(StatsTest, WelchByHand) {
+  // a = {1, 2, 3, 4}: mean 2.5, variance 5/3; b = {2, 4, 6, 8, 10}: mean 6, variance 10. v_a = 5/12,
+  // v_b = 2, so t = -3.5 / sqrt(29/12) and df = (29/12)^2 / ((5/12)^2 / 3 + 2^2 / 4) = 2523/457.
+  const std::vector<double> a = {1, 2, 3, 4};
+  const std::vector<double> b = {2, 4, 6, 8, 10};
+  const WelchTest w = Welch(a, b);
+  EXPECT_NEAR(w.t, -3.5 / std::sqrt(29.0 / 12.0), kTol);
+  EXPECT_NEAR(w.df, 2523.0 / 457.0, kTol);
+  // Pooled variance (3 * 5/3 + 4 * 10) / 7 = 45/7.
+  EXPECT_NEAR(w.cohens_d, -3.5 / std::sqrt(45.0 / 7.0), kTol);
+  // The p-value is the two-sided tail of Student's t at |t|: between the 5 % and 10 % critical values.
+  EXPECT_GT(w.p_value, 0.05);
+  EXPECT_LT(w.p_value, 0.1);
+  EXPECT_NEAR(StudentTQuantile(1.0 - w.p_value / 2.0, w.df), std::fabs(w.t), 1e-9);
+  // Swapping the samples flips t and d, and keeps df and p.
+  const WelchTest swapped = Welch(b, a);
+  EXPECT_NEAR(swapped.t, -w.t, kTol);
+  EXPECT_NEAR(swapped.df, w.df, kTol);
+  EXPECT_NEAR(swapped.p_value, w.p_value, kTol);
+}
+
+TEST(StatsTest, WelchDegenerate) {
+  const std::vector<double> one = {1.0};
+  const std::vector<double> two = {1.0, 2.0};
+  EXPECT_TRUE(std::isnan(Welch(one, two).t));
+  EXPECT_TRUE(std::isnan(Welch(one, two).p_value));
+  const std::vector<double> flat = {3.0, 3.0, 3.0};
+  EXPECT_TRUE(std::isnan(Welch(flat, flat).t));
+  EXPECT_TRUE(std::isnan(Welch(flat, flat).cohens_d));
+}
+
+TEST(StatsTest, MannWhitneyUWithTiesByHand) {
+  // Pooled sorted: 1a 2a 2b 3a 4a 4b 6b 8b 10b; midranks 1, 2.5, 2.5, 4, 5.5, 5.5, 7, 8, 9: R_a = 13,
+  // U_a = 13 - 4 * 5 / 2 = 3 (pairs a > b: 0 + 0.5 + 1 + 1.5). Ties: the normal approximation.
+  const std::vector<double> a = {4, 2, 3, 1};
+  const std::vector<double> b = {10, 2, 8, 4, 6};
+  const MannWhitneyTest m = MannWhitney(a, b);
+  EXPECT_NEAR(m.u, 3.0, kTol);
+  EXPECT_FALSE(m.exact);
+  EXPECT_NEAR(m.a12, 3.0 / 20.0, kTol);
+  // z = (17 - 10 - 0.5) / sqrt(20 / 12 (10 - (6 + 6) / 72)), two tied pairs (t^3 - t = 6 each).
+  const double z = 6.5 / std::sqrt(20.0 / 12.0 * (10.0 - 12.0 / 72.0));
+  EXPECT_NEAR(m.p_value, 2.0 * (1.0 - NormalCdf(z)), 1e-12);
+  // U of b is n_a n_b - U_a; the p-value is symmetric.
+  const MannWhitneyTest swapped = MannWhitney(b, a);
+  EXPECT_NEAR(swapped.u, 17.0, kTol);
+  EXPECT_NEAR(swapped.p_value, m.p_value, kTol);
+}
+
+TEST(StatsTest, MannWhitneyExactByHand) {
+  // a = {1, 3, 5}, b = {2, 4, 6, 8}: U_a = 0 + 1 + 2 = 3, no ties, small: exact. Of the C(7, 3) = 35
+  // orderings, those with U <= 3 are the partitions of 0..3 into at most 3 parts of at most 4: 1 + 1 +
+  // 2 + 3 = 7, so p = 2 * 7/35 = 0.4.
+  const std::vector<double> a = {5, 1, 3};
+  const std::vector<double> b = {2, 8, 4, 6};
+  const MannWhitneyTest m = MannWhitney(a, b);
+  EXPECT_NEAR(m.u, 3.0, kTol);
+  EXPECT_TRUE(m.exact);
+  EXPECT_NEAR(m.p_value, 0.4, 1e-12);
+  // Completely separated samples: U = 0, p = 2 / 35.
+  const std::vector<double> low = {1, 2, 3};
+  const std::vector<double> high = {4, 5, 6, 7};
+  EXPECT_NEAR(MannWhitney(low, high).p_value, 2.0 / 35.0, 1e-12);
+  EXPECT_NEAR(MannWhitney(high, low).u, 12.0, kTol);
+  // The middle of the distribution is capped at 1.
+  const std::vector<double> x = {1, 4};
+  const std::vector<double> y = {2, 3};
+  EXPECT_EQ(MannWhitney(x, y).p_value, 1.0);
+  // Forced asymptotic: the normal approximation without tie term.
+  const MannWhitneyTest asymptotic = MannWhitney(a, b, MannWhitneyMethod::kAsymptotic);
+  EXPECT_FALSE(asymptotic.exact);
+  EXPECT_NEAR(asymptotic.p_value, 2.0 * (1.0 - NormalCdf((9.0 - 6.0 - 0.5) / std::sqrt(12.0 * 8.0 / 12.0))),
+              1e-12);
+}
+
+TEST(StatsTest, NormalQuantileAndCdf) {
+  EXPECT_NEAR(NormalQuantile(0.975), 1.959963984540054, 1e-12);
+  EXPECT_NEAR(NormalCdf(0.0), 0.5, 1e-15);
+  EXPECT_NEAR(NormalCdf(NormalQuantile(0.1)), 0.1, 1e-12);
+}
+
+TEST(StatsTest, LearningCurvesAtEqualCost) {
+  // Run 1 commits at 10, 20, 30 evaluations; run 2 at 15, 30, 45. The grid is the union of their counts
+  // within [15, 30]: 15, 20, 30. At 15 run 1 is at its row of 10.
+  const std::vector<RunCurve> runs = {{{10, 20, 30}, {1.0, 2.0, 3.0}}, {{15, 30, 45}, {5.0, 6.0, 7.0}}};
+  const std::vector<double> grid = CurveGrid(runs);
+  ASSERT_EQ(grid, (std::vector<double>{15, 20, 30}));
+  const std::vector<CurvePoint> curve = MeanCurve(runs, grid);
+  ASSERT_EQ(curve.size(), 3u);
+  EXPECT_EQ(curve[0].n, 2u);
+  EXPECT_NEAR(curve[0].mean, 3.0, kTol);  // (1 + 5) / 2
+  EXPECT_NEAR(curve[0].se, std::sqrt(8.0) / std::sqrt(2.0), kTol);
+  EXPECT_NEAR(curve[1].mean, 3.5, kTol);  // (2 + 5) / 2
+  EXPECT_NEAR(curve[2].mean, 4.5, kTol);  // (3 + 6) / 2
+  // A point before a run's first row leaves that run out; one run has no standard error.
+  const std::vector<double> early = {12};
+  const std::vector<CurvePoint> one = MeanCurve(runs, early);
+  EXPECT_EQ(one[0].n, 1u);
+  EXPECT_EQ(one[0].mean, 1.0);
+  EXPECT_TRUE(std::isnan(one[0].se));
+  // No runs, or runs that do not overlap: an empty grid.
+  EXPECT_TRUE(CurveGrid({}).empty());
+  const std::vector<RunCurve> apart = {{{1, 2}, {0, 0}}, {{3, 4}, {0, 0}}};
+  EXPECT_TRUE(CurveGrid(apart).empty());
+}
+
 }  // namespace
 }  // namespace optim

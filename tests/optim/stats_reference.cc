@@ -1,0 +1,68 @@
+// Prints optim/stats' figures for fixed samples as JSON, for tests/optim/stats_reference_test.py to
+// compare with an independent reference (scipy.stats).
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "optim/stats.h"
+
+namespace {
+
+// NaN as null (JSON has no NaN).
+nlohmann::json Number(double x) { return x == x ? nlohmann::json(x) : nlohmann::json(nullptr); }
+
+struct Case {
+  const char* name;
+  std::vector<double> a;
+  std::vector<double> b;
+};
+
+}  // namespace
+
+int main() {
+  const std::vector<Case> cases = {
+      {"small_ties", {1, 2, 3, 4}, {2, 4, 6, 8, 10}},
+      {"small_exact", {1, 3, 5}, {2, 4, 6, 8}},
+      {"exact_5_6", {12.5, 30.1, 7.25, 55.0, 21.0}, {3.5, 9.75, 1.0, 14.0, 6.5, 2.25}},
+      {"exact_3_20", {40.0, 41.5, 39.0}, {1,  2,  3,  4,  5,  6,  7,  8,  9,  10,
+                                          11, 12, 13, 14, 15, 16, 17, 18, 19, 42}},
+      {"asymptotic_12_15",
+       {137.5, 56.1, 104.5, 88.0, 91.25, 120.0, 77.7, 66.6, 140.2, 99.9, 101.1, 85.0},
+       {56.1, 40.0, 61.5, 38.2, 77.0, 50.5, 45.25, 59.0, 52.0, 48.8, 63.3, 41.1, 39.9, 70.0, 55.5}},
+      {"heavy_tailed_ties",
+       {0.5, 0.5, 1.0, 2.0, 50.0, 0.5, 3.0, 1.0, 400.0, 2.0},
+       {0.25, 0.5, 1.0, 1.0, 0.75, 5.0, 0.5, 2.0, 1.5, 0.25, 0.125}},
+      {"equal_means", {1, 2, 3, 4, 5, 6, 7, 8, 9}, {5, 5, 5, 5, 5, 4, 6, 4, 6}},
+  };
+  nlohmann::json out = nlohmann::json::array();
+  for (const Case& c : cases) {
+    const optim::WelchTest w = optim::Welch(c.a, c.b);
+    const optim::MannWhitneyTest m = optim::MannWhitney(c.a, c.b);
+    const optim::MannWhitneyTest asym = optim::MannWhitney(c.a, c.b, optim::MannWhitneyMethod::kAsymptotic);
+    const optim::MannWhitneyTest exact = optim::MannWhitney(c.a, c.b, optim::MannWhitneyMethod::kExact);
+    const optim::SampleSummary s = optim::Summarize(c.a);
+    out.push_back({{"name", c.name},
+                   {"a", c.a},
+                   {"b", c.b},
+                   {"mean_a", Number(s.mean)},
+                   {"sd_a", Number(s.sd)},
+                   {"ci95_a", {Number(s.ci95_low), Number(s.ci95_high)}},
+                   {"welch", {{"t", Number(w.t)}, {"df", Number(w.df)}, {"p", Number(w.p_value)}}},
+                   {"mann_whitney",
+                    {{"u", Number(m.u)},
+                     {"p_auto", Number(m.p_value)},
+                     {"auto_exact", m.exact},
+                     {"p_asymptotic", Number(asym.p_value)},
+                     {"p_exact", exact.exact ? Number(exact.p_value) : nlohmann::json(nullptr)}}}});
+  }
+  nlohmann::json quantiles = nlohmann::json::array();
+  for (double p : {0.001, 0.025, 0.5, 0.9, 0.975}) {
+    quantiles.push_back({{"p", p},
+                         {"normal", optim::NormalQuantile(p)},
+                         {"normal_cdf_of_1_5", optim::NormalCdf(1.5)},
+                         {"t_3", optim::StudentTQuantile(p, 3)},
+                         {"t_7_5", optim::StudentTQuantile(p, 7.5)}});
+  }
+  std::printf("%s\n", nlohmann::json{{"cases", out}, {"quantiles", quantiles}}.dump(2).c_str());
+  return 0;
+}
