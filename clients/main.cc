@@ -1,6 +1,7 @@
 // tensegrity: the command-line client (DESIGN.md §13). Local verbs simulate without a daemon (eval,
 // trajectory, optimize, bench); the others talk to a tensegrityd at --url.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -303,8 +304,94 @@ void PrintJobSummary(const nlohmann::json& job) {
   for (const auto& [key, value] : lines) std::printf("%-15s %s\n", (key + ":").c_str(), value.c_str());
 }
 
+// ---- experiments (docs/experiments.md) ------------------------------------------------------------
+
+// A statistic to four significant digits ("-" for null).
+std::string Significant(const nlohmann::json& value) {
+  if (!value.is_number()) return Cell(value);
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", value.get<double>());
+  return text;
+}
+
+// An experiment: its state and progress, the arms table, then the comparisons table.
+void PrintExperiment(const nlohmann::json& experiment) {
+  const nlohmann::json progress = Field(experiment, "progress");
+  const nlohmann::json summary = Field(experiment, "summary");
+  std::printf(
+      "experiment %s  %s  state %s  jobs %s/%s completed  (%.0f %% of the budgets)\n",
+      Cell(Field(experiment, "id")).c_str(), Cell(Field(experiment, "name")).c_str(),
+      Cell(Field(experiment, "state")).c_str(), Cell(Field(progress, "completed")).c_str(),
+      Cell(Field(progress, "jobs")).c_str(),
+      100.0 * (Field(progress, "fraction").is_number() ? progress.at("fraction").get<double>() : 0.0));
+  std::vector<std::vector<std::string>> arms;
+  for (const auto& arm : Field(summary, "arms")) {
+    const nlohmann::json ci = Field(arm, "ci95_m");
+    const std::string interval =
+        ci.is_array() && ci.size() == 2 ? "[" + Cell(ci[0], true) + ", " + Cell(ci[1], true) + "]" : "-";
+    arms.push_back({Cell(Field(arm, "arm")), Cell(Field(arm, "completed")) + "/" + Cell(Field(arm, "runs")),
+                    Cell(Field(arm, "final_mean_m"), true), Cell(Field(arm, "final_sd_m"), true), interval,
+                    Cell(Field(arm, "final_median_m"), true), Cell(Field(arm, "final_q1_m"), true),
+                    Cell(Field(arm, "final_q3_m"), true)});
+  }
+  std::cout << "\n";
+  PrintTable({"arm", "completed", "mean_m", "sd_m", "ci95_m", "median_m", "q1_m", "q3_m"}, arms);
+  std::vector<std::vector<std::string>> comparisons;
+  for (const auto& c : Field(summary, "comparisons")) {
+    comparisons.push_back({Cell(Field(c, "a")), Cell(Field(c, "b")),
+                           Cell(Field(c, "mean_difference_m"), true), Significant(Field(c, "t")),
+                           Significant(Field(c, "df")), Significant(Field(c, "p_value")),
+                           Significant(Field(c, "effect_size")), Significant(Field(c, "mann_whitney_u")),
+                           Significant(Field(c, "mann_whitney_p")), Cell(Field(c, "mann_whitney_method")),
+                           Significant(Field(c, "a12"))});
+  }
+  if (!comparisons.empty()) {
+    std::cout << "\nComparisons over completed runs (Welch's t-test; Mann-Whitney U, two-sided):\n";
+    PrintTable({"a", "b", "diff_m", "t", "df", "p_value", "cohens_d", "U", "mw_p", "mw_method", "A12"},
+               comparisons);
+  }
+}
+
+// Polls an experiment until every job has ended, with one progress line over all its jobs; then prints
+// it. Exit 0 when every job completed.
+int RunExperimentWait(server::ApiClient& client, const ClientFlags& flags, const std::string& id,
+                      bool quiet) {
+  const std::string path = "/v1/experiments/" + id;
+  for (;;) {
+    auto response = client.Get(path);
+    if (!Succeeded(response)) return PrintFailure(response, flags.url);
+    const nlohmann::json experiment = nlohmann::json::parse(response.body);
+    const std::string state = experiment.value("state", "");
+    const nlohmann::json progress = Field(experiment, "progress");
+    if (!quiet) {
+      constexpr int kWidth = 24;
+      const double fraction =
+          Field(progress, "fraction").is_number() ? progress.at("fraction").get<double>() : 0.0;
+      const int filled = static_cast<int>(kWidth * std::clamp(fraction, 0.0, 1.0));
+      const nlohmann::json by_state = Field(progress, "by_state");
+      std::fprintf(stderr, "\r[%s%s] %3.0f %%  jobs %s/%s completed  running %s  evaluations %s   ",
+                   std::string(filled, '#').c_str(), std::string(kWidth - filled, ' ').c_str(),
+                   100.0 * fraction, Cell(Field(progress, "completed")).c_str(),
+                   Cell(Field(progress, "jobs")).c_str(),
+                   by_state.is_object() ? std::to_string(by_state.value("running", 0)).c_str() : "0",
+                   Cell(Field(progress, "evaluations")).c_str());
+      std::fflush(stderr);
+    }
+    if (state == "completed" || state == "failed" || state == "cancelled") {
+      if (!quiet) std::fprintf(stderr, "\n");
+      if (flags.json) {
+        std::cout << experiment.dump(2) << "\n";
+      } else {
+        PrintExperiment(experiment);
+      }
+      return state == "completed" ? 0 : kDaemonError;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+}
+
 // How a successful reply is shown without --json.
-enum class View { kJob, kJobs, kPolicies, kHistory, kJson, kRaw, kDeleted };
+enum class View { kJob, kJobs, kPolicies, kHistory, kJson, kRaw, kDeleted, kExperiment, kExperiments };
 
 void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
   switch (view) {
@@ -351,6 +438,19 @@ void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
     case View::kDeleted:
       std::cout << "deleted\n";
       return;
+    case View::kExperiment:
+      PrintExperiment(body);
+      return;
+    case View::kExperiments: {
+      std::vector<std::vector<std::string>> rows;
+      for (const auto& e : Field(body, "experiments")) {
+        rows.push_back({Cell(Field(e, "id")), Cell(Field(e, "name")), std::to_string(Field(e, "arms").size()),
+                        Cell(Field(e, "runs")), Cell(Field(e, "jobs")), Cell(Field(e, "created_at"))});
+      }
+      PrintTable({"id", "name", "arms", "runs", "jobs", "created_at"}, rows);
+      if (!Field(body, "next_page_token").is_null()) std::cout << "(more: raise --limit)\n";
+      return;
+    }
     case View::kJson:
       std::cout << body.dump(2) << "\n";
       return;
@@ -482,8 +582,10 @@ int main(int argc, char** argv) {
   std::string status_filter;
   std::string job_filter;
   int64_t limit = 50;
-  auto add_client = [&](const std::string& name, const std::string& help, const std::string& id_help) {
-    CLI::App* command = app.add_subcommand(name, help);
+  // A client verb below `parent` (the app, or a verb group such as `experiment`).
+  auto add_client_on = [&](CLI::App& parent, const std::string& name, const std::string& help,
+                           const std::string& id_help) {
+    CLI::App* command = parent.add_subcommand(name, help);
     // Not CLI11's envname: it would fill the one shared variable from every subcommand's option.
     command->add_option("--url", client_flags.url, "daemon URL (else $TENSEGRITY_URL)")
         ->default_str(kDefaultUrl);
@@ -492,6 +594,9 @@ int main(int argc, char** argv) {
     command->add_flag("--json", client_flags.json, "print the daemon's JSON reply (for scripts)");
     if (!id_help.empty()) command->add_option("id", id, id_help)->required();
     return command;
+  };
+  auto add_client = [&](const std::string& name, const std::string& help, const std::string& id_help) {
+    return add_client_on(app, name, help, id_help);
   };
   // trajectory of a stored policy: the daemon simulates it with the policy's own robot.
   std::string trajectory_policy_id;
@@ -548,6 +653,28 @@ int main(int argc, char** argv) {
                        "condition JSON or shorthand (default: the policy's)");
   evaluate->add_option("--episode", evaluate_episode, "episode JSON (default: the policy's)");
   evaluate->add_option("--seeds", evaluate_seeds, "evaluation seeds (default: 0)")->delimiter(',');
+  // Experiments.
+  CLI::App* experiment =
+      app.add_subcommand("experiment", "an experiment: arms x runs of jobs, with statistics");
+  experiment->require_subcommand(1);
+  CLI::App* experiment_create = add_client_on(*experiment, "create", "submit an experiment request", "");
+  experiment_create->add_option("--spec", spec_path, "experiment request JSON file (docs/experiments.md)")
+      ->required();
+  CLI::App* experiment_status =
+      add_client_on(*experiment, "status", "an experiment's arms and comparisons tables", "experiment id");
+  CLI::App* experiment_wait =
+      add_client_on(*experiment, "wait", "wait for every job of an experiment to end, with a progress bar",
+                    "experiment id");
+  experiment_wait->add_flag("--quiet", quiet, "no progress bar");
+  std::string export_table = "curves";
+  std::string export_output;
+  CLI::App* experiment_export =
+      add_client_on(*experiment, "export", "an experiment's tidy CSV (curves or runs)", "experiment id");
+  experiment_export->add_option("--table", export_table, "curves (one row per arm, run, generation) or runs")
+      ->check(CLI::IsMember({"curves", "runs"}));
+  experiment_export->add_option("-o,--output", export_output, "write to this file (default: stdout)");
+  CLI::App* experiments = add_client("experiments", "list experiments", "");
+  experiments->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));
   std::string backup_file;
   CLI::App* backup =
       add_client("backup", "write a consistent copy of the daemon's database to a new .db file", "");
@@ -632,6 +759,28 @@ int main(int argc, char** argv) {
       if (!evaluate_seeds.empty()) body["seeds"] = evaluate_seeds;
       return show(client.Post("/v1/policies/" + id + "/evaluate", body.dump()), View::kJob);
     }
+    const std::string experiment_path = "/v1/experiments/" + id;
+    if (*experiment_create) {
+      const nlohmann::json request = ParseJsonText(ReadFile(spec_path), "--spec " + spec_path);
+      return show(client.Post("/v1/experiments", request.dump()), View::kExperiment);
+    }
+    if (*experiment_status) return show(client.Get(experiment_path), View::kExperiment);
+    if (*experiment_wait) return RunExperimentWait(client, client_flags, id, quiet);
+    if (*experiment_export) {
+      const server::ClientResponse response =
+          client.Get(experiment_path + "?format=csv&table=" + export_table);
+      if (!Succeeded(response)) return PrintFailure(response, client_flags.url);
+      if (export_output.empty()) {
+        std::cout << response.body;
+        return 0;
+      }
+      std::ofstream out(export_output, std::ios::binary);
+      out << response.body;
+      if (!out.flush()) throw UsageError{"cannot write '" + export_output + "'"};
+      return 0;
+    }
+    if (*experiments)
+      return show(client.Get("/v1/experiments?limit=" + std::to_string(limit)), View::kExperiments);
     if (*backup) {
       // The daemon wants an absolute path; a relative one is taken from this shell's folder.
       const std::string path = std::filesystem::absolute(backup_file).lexically_normal().string();

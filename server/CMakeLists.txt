@@ -5,12 +5,14 @@
 # store's record types (tensegrity_records) but not the store: the `tensegrity optimize` CLI verb runs
 # jobs with it.
 add_library(tensegrity_jobs STATIC
+  experiment.cc
   job.cc
   problem.cc
   spec.cc
 )
 tensegrity_headers(tensegrity_jobs
   PUBLIC
+    experiment.h
     job.h
     problem.h
     spec.h
@@ -40,6 +42,7 @@ add_library(tensegrity_http STATIC
   options.cc
   routes.cc
   service.cc
+  service_experiments.cc
 )
 tensegrity_headers(tensegrity_http
   PUBLIC
@@ -50,6 +53,7 @@ tensegrity_headers(tensegrity_http
     openapi.h
     routes.h
     service.h
+    service_internal.h
 )
 target_link_libraries(tensegrity_http
   PUBLIC tensegrity_runner tensegrity_jobs tensegrity_store nlohmann_json::nlohmann_json Threads::Threads

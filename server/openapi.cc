@@ -4,6 +4,7 @@
 #include <set>
 #include <sstream>
 
+#include "server/experiment.h"
 #include "server/problem.h"
 #include "server/spec.h"
 #include "sim/condition.h"
@@ -50,6 +51,123 @@ json Object(const char* description, json properties) {
 // The job states of store/records.h.
 const std::vector<std::string> kJobStates = {"queued",    "running", "paused",     "completed",
                                              "cancelled", "failed",  "interrupted"};
+
+// The experiment replies (server/service_experiments.cc, server/experiment.cc; docs/experiments.md).
+void AddExperimentSchemas(json& s) {
+  const json nullable = {{"type", {"number", "null"}}};
+  const auto figure = [](const char* description) { return NullableNumber(description); };
+  const json set = {{"type", "object"}, {"description", "the dotted spec fields the arm sets over the base"}};
+  const auto curve_point = [&](const char* x, const char* description) {
+    return Object(description, {{x, Integer(x)},
+                                {"n", Integer("completed runs at this point")},
+                                {"mean_m", figure("mean best-so-far fitness [m]")},
+                                {"se_m", figure("its standard error [m], null below 2 runs")}});
+  };
+  s["ExperimentArmSummary"] = Object(
+      "One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).",
+      {{"arm", String("the arm's name")},
+       {"arm_index", Integer("its index")},
+       {"set", set},
+       {"runs", Integer("its runs")},
+       {"completed", Integer("its completed runs, over which everything below is computed")},
+       {"final_mean_m", figure("mean final fitness [m]")},
+       {"final_sd_m", figure("sample standard deviation [m]")},
+       {"final_se_m", figure("standard error of the mean [m]")},
+       {"ci95_m",
+        {{"type", "array"},
+         {"items", nullable},
+         {"minItems", 2},
+         {"maxItems", 2},
+         {"description", "95 % confidence interval of the mean (Student-t) [m]"}}},
+       {"final_median_m", figure("median [m]")},
+       {"final_q1_m", figure("first quartile (type 7) [m]")},
+       {"final_q3_m", figure("third quartile (type 7) [m]")},
+       {"final_min_m", figure("smallest [m]")},
+       {"final_max_m", figure("largest [m]")},
+       {"curve", Object("The mean learning curve with its standard error.",
+                        {{"evaluations", Array(curve_point("evaluations", "At an evaluation count."),
+                                               "against evaluations (equal cost)")},
+                         {"generations",
+                          Array(curve_point("generation", "At a generation."), "against generations")}})}});
+  s["ExperimentComparison"] = Object("Arm a against arm b over their completed runs' final fitness.",
+                                     {{"a", String("arm a")},
+                                      {"b", String("arm b")},
+                                      {"n_a", Integer("completed runs of a")},
+                                      {"n_b", Integer("completed runs of b")},
+                                      {"mean_difference_m", figure("mean of a minus mean of b [m]")},
+                                      {"t", figure("Welch's t")},
+                                      {"df", figure("Welch-Satterthwaite degrees of freedom")},
+                                      {"p_value", figure("Welch's two-sided p")},
+                                      {"effect_size", figure("Cohen's d (pooled standard deviation)")},
+                                      {"mann_whitney_u", figure("Mann-Whitney U of a")},
+                                      {"mann_whitney_p", figure("Mann-Whitney two-sided p")},
+                                      {"mann_whitney_method",
+                                       {{"type", {"string", "null"}},
+                                        {"enum", {"exact", "asymptotic", nullptr}},
+                                        {"description", "how its p was computed"}}},
+                                      {"a12", figure("Vargha-Delaney A12 = U / (n_a n_b)")}});
+  s["ExperimentSummary"] =
+      Object("The statistics of an experiment (docs/experiments.md).",
+             {{"completed_runs", Integer("completed runs, over which the statistics are computed")},
+              {"total_runs", Integer("all runs")},
+              {"arms", Array(Ref("ExperimentArmSummary"), "one per arm")},
+              {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")}});
+  s["ExperimentJob"] =
+      Object("One job of an experiment.",
+             {{"job_id", Id("the job")},
+              {"arm", String("its arm")},
+              {"arm_index", Integer("its arm's index")},
+              {"run", Integer("its run, from 0")},
+              {"seed", Integer("its seed (the arm's seed + run)")},
+              {"state", {{"type", "string"}, {"enum", kJobStates}, {"description", "the job's state"}}},
+              {"generation", Integer("generations committed")},
+              {"evaluations", Integer("episodes evaluated")},
+              {"best_fitness_m", figure("its best fitness so far [m]")}});
+  s["Experiment"] = Object(
+      "An experiment: its request, its jobs with their states, and its summary.",
+      {{"id", Id("the experiment id")},
+       {"name", String("its name")},
+       {"base", {{"type", "object"}, {"description", "the base job spec as given"}}},
+       {"vary",
+        {{"type", {"object", "null"}}, {"description", "the varied fields as given (null with arms)"}}},
+       {"arms", Array(Object("An arm.", {{"name", String("its name")}, {"set", set}}), "the arms, by index")},
+       {"runs", Integer("runs per arm", 1)},
+       {"state",
+        {{"type", "string"},
+         {"enum", {"queued", "running", "paused", "completed", "failed", "cancelled"}},
+         {"description", "from its jobs': running while one runs, queued while one waits, ..."}}},
+       {"progress",
+        Object("Over all its jobs.", {{"jobs", Integer("jobs")},
+                                      {"completed", Integer("completed jobs")},
+                                      {"by_state",
+                                       {{"type", "object"},
+                                        {"additionalProperties", {{"type", "integer"}}},
+                                        {"description", "jobs per state"}}},
+                                      {"fraction",
+                                       {{"type", "number"},
+                                        {"minimum", 0},
+                                        {"maximum", 1},
+                                        {"description", "mean share of the jobs' budgets done"}}},
+                                      {"evaluations", Integer("episodes evaluated by all its jobs")}})},
+       {"jobs", Array(Ref("ExperimentJob"), "by arm, then run")},
+       {"summary", Ref("ExperimentSummary")},
+       {"created_at", Timestamp("when it was submitted (UTC)")},
+       {"updated_at", Timestamp("its last change (UTC)")}});
+  s["ExperimentListItem"] =
+      Object("An experiment in a list.", {{"id", Id("the experiment id")},
+                                          {"name", String("its name")},
+                                          {"arms", Array(String("an arm's name"), "its arms' names")},
+                                          {"runs", Integer("runs per arm", 1)},
+                                          {"jobs", Integer("its jobs")},
+                                          {"created_at", Timestamp("when it was submitted (UTC)")},
+                                          {"updated_at", Timestamp("its last change (UTC)")}});
+  s["ExperimentList"] =
+      Object("One page of experiments, newest first.",
+             {{"experiments", Array(Ref("ExperimentListItem"), "the experiments of this page")},
+              {"next_page_token",
+               {{"type", {"string", "null"}},
+                {"description", "pass as page_token for the next page; null on the last"}}}});
+}
 
 // The response bodies. Each is the shape that store/records.cc and server/service.cc write; the e2e test
 // `openapi` validates live replies against them.
@@ -261,6 +379,7 @@ json ResponseSchemas() {
       {"additionalProperties", false},
       {"required", {"path"}},
       {"properties", {{"path", String("the absolute path of a new .db file on the daemon's machine")}}}};
+  AddExperimentSchemas(s);
   return s;
 }
 
@@ -408,6 +527,7 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   schemas["JobSpec"] = JobSpecSchema();
   schemas["EvaluationRequest"] = EvaluationRequestSchema();
   schemas["PolicyImport"] = PolicyImportSchema();
+  schemas["ExperimentRequest"] = ExperimentRequestSchema();
   schemas["Condition"] = sim::ConditionFields().Schema();
   schemas["Episode"] = sim::EpisodeFields().Schema();
 

@@ -181,12 +181,51 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
   return Json(service.Trajectory(request.path_params.at(0), query));
 }
 
-Expected<Reply> HandleCreateExperiment(Service&, const HttpRequest&) {
-  return NotImplemented("Experiments are not implemented yet.");
+// ---- experiments (docs/experiments.md) ------------------------------------------------------------
+
+Expected<Reply> HandleCreateExperiment(Service& service, const HttpRequest& request) {
+  auto body = ParseJsonBody(request);
+  if (!body) return body.error();
+  return Created(service.CreateExperiment(*body), "/v1/experiments/", 201);
 }
 
-Expected<Reply> HandleGetExperiment(Service&, const HttpRequest&) {
-  return NotImplemented("Experiments are not implemented yet.");
+Expected<Reply> HandleListExperiments(Service& service, const HttpRequest& request) {
+  auto query = ParseListQuery(request);
+  if (!query) return query.error();
+  return Json(service.ListExperiments(*query));
+}
+
+// JSON with the summary, or ?format=csv: the table ?table=curves (default) or runs.
+Expected<Reply> HandleGetExperiment(Service& service, const HttpRequest& request) {
+  const std::string format = request.Query("format").value_or("json");
+  if (format != "json" && format != "csv") return InvalidField("format", "must be json or csv");
+  const std::optional<std::string> table = request.Query("table");
+  if (format == "json") {
+    if (table) return InvalidField("table", "applies only with format=csv");
+    return Json(service.GetExperiment(request.path_params.at(0)));
+  }
+  auto csv = service.ExperimentCsv(request.path_params.at(0), table.value_or("curves"));
+  if (!csv) return csv.error();
+  Reply reply;
+  reply.content_type = "text/csv";
+  reply.body = std::move(csv).value();
+  return reply;
+}
+
+Expected<Reply> HandleDeleteExperiment(Service& service, const HttpRequest& request) {
+  return Json(service.DeleteExperiment(request.path_params.at(0)));
+}
+
+Expected<Reply> HandlePauseExperiment(Service& service, const HttpRequest& request) {
+  return Json(service.ExperimentAction(request.path_params.at(0), "pause"));
+}
+
+Expected<Reply> HandleResumeExperiment(Service& service, const HttpRequest& request) {
+  return Json(service.ExperimentAction(request.path_params.at(0), "resume"));
+}
+
+Expected<Reply> HandleCancelExperiment(Service& service, const HttpRequest& request) {
+  return Json(service.ExperimentAction(request.path_params.at(0), "cancel"));
 }
 
 Expected<Reply> HandleBackup(Service& service, const HttpRequest& request) {
@@ -311,11 +350,29 @@ std::vector<Route> RouteTable() {
       {"seed", {{"type", "integer"}, {"minimum", 0}}, "the episode's seed; default: the policy's evaluation seed"}},
      "", false, {O{200, "The frames", "Trajectory"}}, {404, 422, 503}, true},
     {"POST", "/v1/experiments", &HandleCreateExperiment, "createExperiment", "experiments", "Submit an experiment",
-     "Not implemented yet: answers 501.",
-     {}, "", false, {}, {501}, true},
+     "Expands a base job spec over arms (\"vary\": the cartesian product of dotted fields' values, or named \"arms\") times runs (run r uses the arm's seed + r), validates every job spec (errors name the request field) and queues the jobs in one transaction. At most 1000 jobs.",
+     {}, "ExperimentRequest", true, {O{201, "The experiment, its jobs queued", "Experiment", kJson, true}}, {400, 413, 422, 503}, true},
+    {"GET", "/v1/experiments", &HandleListExperiments, "listExperiments", "experiments", "List experiments",
+     "Newest first, one page at a time.",
+     {LimitParam(), PageTokenParam()},
+     "", false, {O{200, "One page of experiments", "ExperimentList"}}, {422, 503}, true},
     {"GET", "/v1/experiments/{id}", &HandleGetExperiment, "getExperiment", "experiments", "An experiment and its summary",
-     "Not implemented yet: answers 501.",
-     {}, "", false, {}, {501}, true},
+     "Its jobs with their states, progress over all of them, and per arm the final fitness mean, sd, 95 % CI, median and quartiles and the mean learning curve with its standard error (against evaluations and generations); Welch and Mann-Whitney tests between every pair of arms. Statistics are over completed runs. ?format=csv gives a tidy table instead: ?table=curves (one row per arm, run and generation) or ?table=runs.",
+     {{"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"},
+      {"table", {{"type", "string"}, {"enum", {"curves", "runs"}}, {"default", "curves"}}, "with format=csv: curves or runs"}},
+     "", false, {O{200, "The experiment (JSON), or a CSV table with a header row", "Experiment", kJson, false, true}}, {404, 422, 503}, true},
+    {"DELETE", "/v1/experiments/{id}", &HandleDeleteExperiment, "deleteExperiment", "experiments", "Delete an experiment and its jobs",
+     "Deletes the experiment with all its jobs (their histories and checkpoints); refused while one of them runs.",
+     {}, "", false, {O{200, "Deleted", "Deleted"}}, {404, 409, 503}, true},
+    {"POST", "/v1/experiments/{id}/pause", &HandlePauseExperiment, "pauseExperiment", "experiments", "Pause every job of an experiment",
+     "Pauses each of its queued, running or interrupted jobs (others are left as they are).",
+     {}, "", false, {O{200, "The experiment", "Experiment"}}, {404, 503}, true},
+    {"POST", "/v1/experiments/{id}/resume", &HandleResumeExperiment, "resumeExperiment", "experiments", "Resume an experiment's paused jobs",
+     "Queues each of its paused or interrupted jobs again; each continues from its last checkpoint.",
+     {}, "", false, {O{200, "The experiment", "Experiment"}}, {404, 503}, true},
+    {"POST", "/v1/experiments/{id}/cancel", &HandleCancelExperiment, "cancelExperiment", "experiments", "Cancel an experiment's unfinished jobs",
+     "Cancels each of its jobs that has not ended; what they committed stays readable.",
+     {}, "", false, {O{200, "The experiment", "Experiment"}}, {404, 503}, true},
     {"POST", "/v1/backup", &HandleBackup, "backupDatabase", "operations", "Write a consistent copy of the database to a new file",
      "Copies the database, while jobs keep running, into a new file on the daemon's machine.",
      {}, "BackupRequest", true, {O{200, "The backup written", "BackupResult"}}, {400, 409, 413, 422, 503}, true},

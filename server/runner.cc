@@ -252,8 +252,10 @@ void RunnerImpl::StartJob(int64_t id) {
         spdlog::error("job {}: {}; it could not be marked failed", id, *failure);
       }
     }
-    flags->finished = true;
+    // Marked finished under the lock: the scheduler joins finished threads while holding it, so a
+    // thread marked finished before taking the lock could wait for it forever (a deadlock).
     std::lock_guard lock(mutex_);
+    flags->finished = true;
     wake_.notify_all();
   });
 }

@@ -6,6 +6,7 @@
 
 #include "server/job.h"
 #include "server/runner.h"
+#include "server/service_internal.h"
 #include "server/spec.h"
 #include "sim/evaluate.h"
 #include "sim/policy.h"
@@ -13,10 +14,6 @@
 
 namespace server {
 
-namespace {
-
-// A store error as an ApiError. Ids that do not parse are 404s (no such resource can exist); disk and
-// lock trouble is 503; anything else is a 500 that says nothing more.
 ApiError FromStoreError(const store::Error& error, const std::string& what) {
   if (error.code == "not_found") return NotFound("No " + what + " with that id.");
   if (error.code == "conflict") return Conflict(error.message);
@@ -32,12 +29,13 @@ ApiError FromStoreError(const store::Error& error, const std::string& what) {
   return Internal();
 }
 
-// Every path id goes through store::ParseId before it reaches SQL.
 Expected<int64_t> ParsePathId(const std::string& text, const std::string& what) {
   auto id = store::ParseId(text);
   if (!id) return NotFound("No " + what + " with id '" + text.substr(0, 40) + "'.");
   return *id;
 }
+
+namespace {
 
 // Comma-separated state names ("running,queued") for GET /v1/jobs?status=.
 Expected<std::vector<store::JobState>> ParseStates(const std::string& text) {

@@ -69,6 +69,17 @@ class Service {
   Expected<nlohmann::json> EvaluatePolicy(const std::string& id, const nlohmann::json& body);  // a job
   Expected<nlohmann::json> Trajectory(const std::string& id, const TrajectoryQuery& query);
 
+  // Experiments (service_experiments.cc; docs/experiments.md). The resource is {"id", "name", "base",
+  // "vary", "arms", "runs", "state", "progress", "jobs", "summary", "created_at", "updated_at"}.
+  Expected<nlohmann::json> CreateExperiment(const nlohmann::json& body);
+  Expected<nlohmann::json> ListExperiments(const ListQuery& query);  // {"experiments": [...], ...}
+  Expected<nlohmann::json> GetExperiment(const std::string& id);
+  // The tidy CSV of table "runs" or "curves".
+  Expected<std::string> ExperimentCsv(const std::string& id, const std::string& table);
+  Expected<nlohmann::json> DeleteExperiment(const std::string& id);
+  // Pauses, resumes or cancels (`verb`) every job of the experiment that can be; returns the resource.
+  Expected<nlohmann::json> ExperimentAction(const std::string& id, const std::string& verb);
+
   // Operations.
   // Writes a consistent copy of the database to body.path (absolute, new, ending in .db; see
   // store::Store::Backup) and returns {"path", "size_bytes"}; a bad path is a 422 naming "path".

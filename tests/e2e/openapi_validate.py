@@ -184,8 +184,26 @@ check("GET", "/docs", 200, token=False)
 check("GET", "/problems/unprocessable-content", 200, token=False)
 check("GET", "/problems/no-such-problem", 404, token=False)
 check("GET", "/", 200)
-check("POST", "/v1/experiments", 501, {})
-check("GET", "/v1/experiments/1", 501)
+# Experiments (docs/experiments.md): a tiny one, 2 arms x 2 runs of TINY.
+_, experiment = check("POST", "/v1/experiments", 201,
+                      {"name": "tiny", "base": TINY, "vary": {"algorithm.population": [4, 6]}, "runs": 2})
+eid = experiment["id"]
+for experiment_job in experiment["jobs"]:
+    wait_state(experiment_job["job_id"], {"completed"})
+check("GET", f"/v1/experiments/{eid}", 200)
+check("GET", f"/v1/experiments/{eid}?format=csv", 200)
+check("GET", f"/v1/experiments/{eid}?format=csv&table=runs", 200)
+check("GET", "/v1/experiments", 200)
+check("GET", "/v1/experiments?limit=1", 200)
+check("POST", f"/v1/experiments/{eid}/pause", 200)
+check("POST", f"/v1/experiments/{eid}/resume", 200)
+check("POST", f"/v1/experiments/{eid}/cancel", 200)
+check("POST", "/v1/experiments", 422, {"base": TINY, "vary": {"algorithm.population": [0]}})
+check("POST", "/v1/experiments", 400, raw=b"{not json")
+check("GET", f"/v1/experiments/{eid}?format=csv&table=nope", 422)
+check("GET", "/v1/experiments/999999", 404)
+check("DELETE", f"/v1/experiments/{eid}", 200)
+check("DELETE", f"/v1/experiments/{eid}", 404)
 check("POST", "/v1/backup", 422, {"path": "relative.db"})
 backup = f"/tmp/openapi-validate-{os.getpid()}-{time.time_ns()}.db"
 check("POST", "/v1/backup", 200, {"path": backup})

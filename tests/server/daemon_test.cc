@@ -132,11 +132,13 @@ TEST_F(DaemonTest, TokenIsRequiredEverywhereButHealthAndTheDocumentation) {
   EXPECT_EQ(right.Get("/v1/openapi.json").status, 200);
 }
 
-TEST_F(DaemonTest, ExperimentsAreNotImplementedYet) {
+TEST_F(DaemonTest, ExperimentsAreServed) {
   Start();
   ApiClient client(url_, "");
-  Problem(client.Post("/v1/experiments", "{}"), 501);
-  Problem(client.Get("/v1/experiments/1"), 501);
+  // An empty request names the missing base; an unknown id is a 404 (no longer 501).
+  Problem(client.Post("/v1/experiments", "{}"), 422);
+  Problem(client.Get("/v1/experiments/1"), 404);
+  EXPECT_EQ(client.Get("/v1/experiments").status, 200);
 }
 
 TEST_F(DaemonTest, EveryTableRouteIsInstalled) {

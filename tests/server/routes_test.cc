@@ -56,7 +56,12 @@ TEST(RoutesTest, EveryRouteOfDesignSection11IsDeclaredOnce) {
                             "POST /v1/policies/{id}/evaluate",
                             "GET /v1/policies/{id}/trajectory",
                             "POST /v1/experiments",
+                            "GET /v1/experiments",
                             "GET /v1/experiments/{id}",
+                            "DELETE /v1/experiments/{id}",
+                            "POST /v1/experiments/{id}/pause",
+                            "POST /v1/experiments/{id}/resume",
+                            "POST /v1/experiments/{id}/cancel",
                             "GET /healthz",
                             "GET /metrics",
                             "GET /v1/openapi.json",
@@ -104,7 +109,14 @@ TEST(RoutesTest, TheDocumentIsTyped) {
   EXPECT_EQ(create["responses"]["422"]["content"]["application/problem+json"]["schema"]["$ref"],
             "#/components/schemas/Problem");
   EXPECT_TRUE(document["paths"]["/v1/policies/{id}/evaluate"]["post"]["responses"].contains("202"));
-  EXPECT_TRUE(document["paths"]["/v1/experiments"]["post"]["responses"].contains("501"));
+  // Experiments (no longer 501): a typed request and a 201 with Location.
+  const auto& experiment = document["paths"]["/v1/experiments"]["post"];
+  EXPECT_EQ(experiment["requestBody"]["content"]["application/json"]["schema"]["$ref"],
+            "#/components/schemas/ExperimentRequest");
+  EXPECT_TRUE(experiment["responses"]["201"]["headers"].contains("Location"));
+  EXPECT_FALSE(experiment["responses"].contains("501"));
+  EXPECT_TRUE(
+      document["paths"]["/v1/experiments/{id}"]["get"]["responses"]["200"]["content"].contains("text/csv"));
   EXPECT_FALSE(document["paths"]["/v1/policies/{id}/evaluate"]["post"]["requestBody"]["required"]);
   // Query parameters are typed and enumerated.
   for (const auto& p : document["paths"]["/v1/jobs"]["get"]["parameters"]) {

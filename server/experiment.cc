@@ -1,0 +1,452 @@
+#include "server/experiment.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <limits>
+#include <span>
+#include <utility>
+
+#include "base/fields.h"
+#include "optim/stats.h"
+#include "server/spec.h"
+
+namespace server {
+
+namespace {
+
+// One arm as requested in "arms".
+struct ArmRequest {
+  std::string name;
+  nlohmann::json set = nlohmann::json::object();
+};
+
+// The request body as read.
+struct ExperimentRequest {
+  std::string name;
+  nlohmann::json base = nlohmann::json::object();
+  nlohmann::json vary;  // null when absent
+  std::vector<ArmRequest> arms;
+  int64_t runs = 1;
+};
+
+constexpr size_t kMaxDottedSegments = 8;
+
+// Whether `key` is a dotted path of identifiers ("condition.noise", "algorithm.name").
+bool IsDottedPath(const std::string& key) {
+  size_t segments = 0;
+  size_t start = 0;
+  for (;;) {
+    const size_t dot = key.find('.', start);
+    const std::string segment = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (segment.empty() || std::isdigit(static_cast<unsigned char>(segment[0]))) return false;
+    for (char c : segment) {
+      if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_') return false;
+    }
+    if (++segments > kMaxDottedSegments) return false;
+    if (dot == std::string::npos) return true;
+    start = dot + 1;
+  }
+}
+
+constexpr const char* kDottedMessage =
+    "must be a dotted path of job spec fields, e.g. \"condition.noise\" (letters, digits and _, at most 8 "
+    "parts)";
+
+// The settings {"dotted.field": value} of an arm.
+nlohmann::json SetSchema() {
+  return {{"type", "object"},
+          {"propertyNames", {{"pattern", "^[A-Za-z_][A-Za-z0-9_]*(\\.[A-Za-z_][A-Za-z0-9_]*)*$"}}}};
+}
+
+const base::Fields<ArmRequest>& ArmFields() {
+  static const auto* fields =
+      &(*new base::Fields<ArmRequest>("One named arm of an experiment: the base spec with some fields set."))
+           .String("name", &ArmRequest::name, kMaxExperimentNameLength, "the arm's name (unique)")
+           .Required()
+           .Custom(
+               "set", "object", "dotted spec field -> value", SetSchema(),
+               [](const nlohmann::json& v, const std::string& path, ArmRequest& out,
+                  base::FieldErrors& errors) {
+                 if (!v.is_object()) return errors.Add(path, "must be an object of dotted field -> value");
+                 for (const auto& [key, _] : v.items()) {
+                   if (!IsDottedPath(key)) errors.Add(path + "." + key, kDottedMessage);
+                 }
+                 out.set = v;
+               },
+               [](const ArmRequest& arm) { return arm.set; }, "",
+               "the spec fields this arm sets over the base, by dotted path ({\"condition.noise\": 0.1})");
+  return *fields;
+}
+
+const base::Fields<ExperimentRequest>& ExperimentFields() {
+  static const auto* fields = [] {
+    nlohmann::json base_schema = JobSpecSchema();
+    base_schema.erase("required");  // "vary" or "arms" may give the algorithm
+    nlohmann::json vary_schema = {
+        {"type", {"object", "null"}},
+        {"minProperties", 1},
+        {"propertyNames", SetSchema().at("propertyNames")},
+        {"additionalProperties", {{"type", "array"}, {"minItems", 1}, {"maxItems", kMaxVaryValues}}}};
+    auto* f = new base::Fields<ExperimentRequest>(
+        "An experiment (docs/experiments.md): POST /v1/experiments, tensegrity experiment create.");
+    f->String("name", &ExperimentRequest::name, kMaxExperimentNameLength, "a label for people")
+        .Custom(
+            "base", "object", "", base_schema,
+            [](const nlohmann::json& v, const std::string& path, ExperimentRequest& out,
+               base::FieldErrors& errors) {
+              if (!v.is_object()) return errors.Add(path, "must be a job spec (an object)");
+              out.base = v;
+            },
+            [](const ExperimentRequest& r) { return r.base; }, "",
+            "the job spec every arm starts from (docs/jobs.md)")
+        .Required()
+        .Custom(
+            "vary", "object", "dotted spec field -> array of values", vary_schema,
+            [](const nlohmann::json& v, const std::string& path, ExperimentRequest& out,
+               base::FieldErrors& errors) {
+              if (v.is_null()) return;
+              if (!v.is_object() || v.empty()) {
+                return errors.Add(path, "must be an object of dotted field -> array of values");
+              }
+              for (const auto& [key, values] : v.items()) {
+                if (!IsDottedPath(key)) errors.Add(path + "." + key, kDottedMessage);
+                if (!values.is_array() || values.empty() || values.size() > kMaxVaryValues) {
+                  errors.Add(path + "." + key,
+                             "must be an array of 1 to " + std::to_string(kMaxVaryValues) + " values");
+                }
+              }
+              out.vary = v;
+            },
+            [](const ExperimentRequest& r) { return r.vary; }, "",
+            "the cartesian product of these fields' values, one arm each (or give \"arms\")")
+        .ObjectArray("arms", &ExperimentRequest::arms, ArmFields(), 1, kMaxExperimentArms,
+                     "named arms, each the base with some fields set (or give \"vary\")")
+        .Integer("runs", &ExperimentRequest::runs, 1, kMaxExperimentRuns, "",
+                 "runs per arm: run r uses the arm's seed + r")
+        .Check([](const ExperimentRequest& r, const std::string&, base::FieldErrors& errors) {
+          const bool vary = !r.vary.is_null();
+          const bool arms = !r.arms.empty();
+          if (vary == arms) errors.Add(vary ? "arms" : "vary", "give exactly one of \"vary\" and \"arms\"");
+          for (size_t i = 0; i < r.arms.size(); ++i) {
+            for (size_t j = 0; j < i; ++j) {
+              if (r.arms[j].name == r.arms[i].name) {
+                errors.Add("arms[" + std::to_string(i) + "].name",
+                           "duplicates the name of arms[" + std::to_string(j) + "]");
+              }
+            }
+          }
+        });
+    return f;
+  }();
+  return *fields;
+}
+
+// One setting of an arm with the request field it came from ("vary.condition.noise[2]").
+struct Setting {
+  std::string key;
+  nlohmann::json value;
+  std::string source;
+};
+
+// A value in an arm name: strings bare, anything else as JSON.
+std::string ValueText(const nlohmann::json& value) {
+  return value.is_string() ? value.get<std::string>() : value.dump();
+}
+
+// Sets the dotted field `key` of `spec` to `value`, creating objects on the way; false when a step on
+// the way is not an object (a condition shorthand string, say).
+bool SetDotted(nlohmann::json& spec, const std::string& key, const nlohmann::json& value) {
+  nlohmann::json* at = &spec;
+  size_t start = 0;
+  for (;;) {
+    const size_t dot = key.find('.', start);
+    const std::string segment = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (!at->is_object()) {
+      if (!at->is_null()) return false;
+      *at = nlohmann::json::object();
+    }
+    if (dot == std::string::npos) {
+      (*at)[segment] = value;
+      return true;
+    }
+    at = &(*at)[segment];
+    start = dot + 1;
+  }
+}
+
+// The request field behind an error of an expanded spec on `field`: the setting on it, above it or
+// below it, else the base's field.
+std::string SourceOf(const std::string& field, const std::vector<Setting>& settings) {
+  for (const Setting& s : settings) {
+    if (field == s.key || field.starts_with(s.key + ".") || field.starts_with(s.key + "[") ||
+        s.key.starts_with(field + ".")) {
+      return s.source;
+    }
+  }
+  return field.empty() || field == "spec" ? "base" : "base." + field;
+}
+
+// At most `max` bytes of `text`, not cutting a UTF-8 sequence.
+std::string Truncated(std::string text, size_t max) {
+  if (text.size() <= max) return text;
+  size_t end = max;
+  while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) --end;
+  text.resize(end);
+  return text;
+}
+
+// NaN (and infinities) as null.
+nlohmann::json Figure(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
+
+// A CSV field: numbers in their shortest exact form (empty when not finite), text quoted when needed.
+std::string CsvNumber(double x) { return std::isfinite(x) ? base::ShortestNumber(x) : ""; }
+std::string CsvText(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (char c : text) {
+    if (c == '"') quoted += '"';
+    quoted += c;
+  }
+  return quoted + "\"";
+}
+
+}  // namespace
+
+Expected<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
+  if (!body.is_object()) return InvalidField("body", "must be an object");
+  base::FieldErrors errors(std::numeric_limits<size_t>::max());
+  const ExperimentRequest request = ExperimentFields().Read(body, "", errors);
+  if (!errors.empty()) return Unprocessable(errors);
+
+  // The arms and their settings.
+  std::vector<std::pair<std::string, std::vector<Setting>>> arms;
+  if (!request.vary.is_null()) {
+    size_t count = 1;
+    for (const auto& [key, values] : request.vary.items()) {
+      count *= values.size();
+      if (count > kMaxExperimentArms) {
+        return InvalidField("vary", "the product of the values' counts must be at most " +
+                                        std::to_string(kMaxExperimentArms) + " arms");
+      }
+    }
+    // The cartesian product, the last key varying fastest.
+    std::vector<std::string> keys;
+    for (const auto& [key, _] : request.vary.items()) keys.push_back(key);
+    for (size_t a = 0; a < count; ++a) {
+      std::vector<Setting> settings(keys.size());
+      size_t rest = a;
+      for (size_t k = keys.size(); k-- > 0;) {
+        const nlohmann::json& values = request.vary.at(keys[k]);
+        const size_t i = rest % values.size();
+        rest /= values.size();
+        settings[k] = {keys[k], values[i], "vary." + keys[k] + "[" + std::to_string(i) + "]"};
+      }
+      std::string name;
+      for (const Setting& s : settings) name += (name.empty() ? "" : ", ") + s.key + "=" + ValueText(s.value);
+      arms.emplace_back(Truncated(name, kMaxExperimentNameLength), std::move(settings));
+    }
+  } else {
+    for (size_t a = 0; a < request.arms.size(); ++a) {
+      std::vector<Setting> settings;
+      for (const auto& [key, value] : request.arms[a].set.items()) {
+        settings.push_back({key, value, "arms[" + std::to_string(a) + "].set." + key});
+      }
+      arms.emplace_back(request.arms[a].name, std::move(settings));
+    }
+  }
+  if (static_cast<int64_t>(arms.size()) * request.runs > kMaxExperimentJobs) {
+    return InvalidField("runs", "arms x runs must be at most " + std::to_string(kMaxExperimentJobs) +
+                                    " jobs, got " + std::to_string(arms.size()) + " x " +
+                                    std::to_string(request.runs));
+  }
+
+  // Each arm's spec per run, validated by the job-spec parser.
+  ExperimentPlan plan;
+  plan.name = request.name;
+  plan.base = request.base;
+  plan.vary = request.vary;
+  if (request.vary.is_null()) plan.arms_given = body.at("arms");
+  plan.runs = request.runs;
+  for (auto& [name, settings] : arms) {
+    ExperimentArm arm;
+    arm.name = name;
+    nlohmann::json spec = request.base;
+    bool ok = true;
+    for (const Setting& s : settings) {
+      arm.set[s.key] = s.value;
+      if (!SetDotted(spec, s.key, s.value)) {
+        errors.Add(s.source,
+                   "cannot set " + s.key + ": a field on its way is not an object in the base spec");
+        ok = false;
+      }
+    }
+    if (!ok) continue;
+    // Seeds: the arm's spec seed (default 1) + run.
+    uint64_t seed = 1;
+    const bool seed_given = spec.contains("seed");
+    if (seed_given && spec.at("seed").is_number_unsigned()) seed = spec.at("seed").get<uint64_t>();
+    if (seed > std::numeric_limits<uint64_t>::max() - static_cast<uint64_t>(request.runs - 1)) {
+      errors.Add(SourceOf("seed", settings), "seed + runs - 1 must fit in 64 bits");
+      continue;
+    }
+    const std::string label = request.name.empty() ? std::string("experiment") : request.name;
+    for (int64_t r = 0; r < request.runs; ++r) {
+      nlohmann::json run_spec = spec;
+      if (!seed_given || spec.at("seed").is_number_unsigned())
+        run_spec["seed"] = seed + static_cast<uint64_t>(r);
+      run_spec["name"] = Truncated(label + " / " + name + " / run " + std::to_string(r), kMaxJobNameLength);
+      auto parsed = ParseJobSpec(run_spec);
+      if (!parsed) {
+        for (const FieldError& e : parsed.error().errors) errors.Add(SourceOf(e.field, settings), e.message);
+        if (parsed.error().errors.empty()) errors.Add("base", parsed.error().detail);
+        break;
+      }
+      arm.specs.push_back(ToJson(*parsed));
+    }
+    plan.arms.push_back(std::move(arm));
+  }
+  if (!errors.empty()) return Unprocessable(errors);
+  return plan;
+}
+
+nlohmann::json ExperimentRequestSchema() { return ExperimentFields().Schema(); }
+
+namespace {
+
+// The rows of the completed runs of arm `arm_index`, in run order.
+std::vector<const ExperimentRun*> CompletedRuns(const std::vector<ExperimentRun>& runs, int64_t arm_index) {
+  std::vector<const ExperimentRun*> out;
+  for (const ExperimentRun& run : runs) {
+    if (run.arm_index == arm_index && run.state == "completed" && run.best_fitness_m &&
+        std::isfinite(*run.best_fitness_m)) {
+      out.push_back(&run);
+    }
+  }
+  return out;
+}
+
+// The mean curve of `runs` against evaluations (by_evaluations) or generations.
+nlohmann::json CurveJson(const std::vector<const ExperimentRun*>& runs, bool by_evaluations) {
+  std::vector<optim::RunCurve> curves;
+  for (const ExperimentRun* run : runs) {
+    optim::RunCurve curve;
+    for (const base::GenerationStats& row : run->history) {
+      curve.x.push_back(static_cast<double>(by_evaluations ? row.evaluations : row.generation));
+      curve.best_so_far.push_back(row.best_so_far_m);
+    }
+    curves.push_back(std::move(curve));
+  }
+  const std::vector<double> grid = optim::CurveGrid(curves);
+  nlohmann::json points = nlohmann::json::array();
+  for (const optim::CurvePoint& p : optim::MeanCurve(curves, grid)) {
+    points.push_back({{by_evaluations ? "evaluations" : "generation", static_cast<int64_t>(p.x)},
+                      {"n", p.n},
+                      {"mean_m", Figure(p.mean)},
+                      {"se_m", Figure(p.se)}});
+  }
+  return points;
+}
+
+// The name of arm `index` ("" when out of range).
+std::string ArmName(const std::vector<ExperimentArm>& arms, int64_t index) {
+  return index >= 0 && index < static_cast<int64_t>(arms.size()) ? arms[static_cast<size_t>(index)].name : "";
+}
+
+std::vector<double> Finals(const std::vector<const ExperimentRun*>& runs) {
+  std::vector<double> finals;
+  for (const ExperimentRun* run : runs) finals.push_back(*run->best_fitness_m);
+  return finals;
+}
+
+}  // namespace
+
+nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
+                                 const std::vector<ExperimentRun>& runs) {
+  nlohmann::json arm_rows = nlohmann::json::array();
+  std::vector<std::vector<double>> finals(arms.size());
+  int64_t completed = 0;
+  for (size_t a = 0; a < arms.size(); ++a) {
+    const std::vector<const ExperimentRun*> done = CompletedRuns(runs, static_cast<int64_t>(a));
+    finals[a] = Finals(done);
+    completed += static_cast<int64_t>(done.size());
+    const optim::SampleSummary s = optim::Summarize(finals[a]);
+    const auto total = std::count_if(runs.begin(), runs.end(), [&](const ExperimentRun& r) {
+      return r.arm_index == static_cast<int64_t>(a);
+    });
+    arm_rows.push_back(
+        {{"arm", arms[a].name},
+         {"arm_index", a},
+         {"set", arms[a].set},
+         {"runs", total},
+         {"completed", done.size()},
+         {"final_mean_m", Figure(s.mean)},
+         {"final_sd_m", Figure(s.sd)},
+         {"final_se_m", Figure(s.se)},
+         {"ci95_m", {Figure(s.ci95_low), Figure(s.ci95_high)}},
+         {"final_median_m", Figure(s.median)},
+         {"final_q1_m", Figure(s.q1)},
+         {"final_q3_m", Figure(s.q3)},
+         {"final_min_m", Figure(s.min)},
+         {"final_max_m", Figure(s.max)},
+         {"curve", {{"evaluations", CurveJson(done, true)}, {"generations", CurveJson(done, false)}}}});
+  }
+  nlohmann::json comparisons = nlohmann::json::array();
+  for (size_t a = 0; a < arms.size(); ++a) {
+    for (size_t b = a + 1; b < arms.size(); ++b) {
+      const optim::WelchTest welch = optim::Welch(finals[a], finals[b]);
+      const optim::MannWhitneyTest mw = optim::MannWhitney(finals[a], finals[b]);
+      const double difference = finals[a].empty() || finals[b].empty()
+                                    ? std::numeric_limits<double>::quiet_NaN()
+                                    : optim::Summarize(finals[a]).mean - optim::Summarize(finals[b]).mean;
+      comparisons.push_back({{"a", arms[a].name},
+                             {"b", arms[b].name},
+                             {"n_a", finals[a].size()},
+                             {"n_b", finals[b].size()},
+                             {"mean_difference_m", Figure(difference)},
+                             {"t", Figure(welch.t)},
+                             {"df", Figure(welch.df)},
+                             {"p_value", Figure(welch.p_value)},
+                             {"effect_size", Figure(welch.cohens_d)},
+                             {"mann_whitney_u", Figure(mw.u)},
+                             {"mann_whitney_p", Figure(mw.p_value)},
+                             {"mann_whitney_method", std::isfinite(mw.p_value)
+                                                         ? nlohmann::json(mw.exact ? "exact" : "asymptotic")
+                                                         : nlohmann::json(nullptr)},
+                             {"a12", Figure(mw.a12)}});
+    }
+  }
+  return {{"completed_runs", completed},
+          {"total_runs", runs.size()},
+          {"arms", std::move(arm_rows)},
+          {"comparisons", std::move(comparisons)}};
+}
+
+std::string ExperimentRunsCsv(const std::vector<ExperimentArm>& arms,
+                              const std::vector<ExperimentRun>& runs) {
+  std::string out = "arm,arm_index,run,job_id,seed,state,generations,evaluations,final_fitness_m\n";
+  for (const ExperimentRun& run : runs) {
+    const std::string arm = ArmName(arms, run.arm_index);
+    out += CsvText(arm) + "," + std::to_string(run.arm_index) + "," + std::to_string(run.run) + "," +
+           run.job_id + "," + std::to_string(run.seed) + "," + run.state + "," +
+           std::to_string(run.generation) + "," + std::to_string(run.evaluations) + "," +
+           (run.best_fitness_m ? CsvNumber(*run.best_fitness_m) : std::string()) + "\n";
+  }
+  return out;
+}
+
+std::string ExperimentCurvesCsv(const std::vector<ExperimentArm>& arms,
+                                const std::vector<ExperimentRun>& runs) {
+  std::string out = "arm,arm_index,run,job_id,state,generation,evaluations,best_so_far_m,best_m,mean_m\n";
+  for (const ExperimentRun& run : runs) {
+    const std::string prefix = CsvText(ArmName(arms, run.arm_index)) + "," + std::to_string(run.arm_index) +
+                               "," + std::to_string(run.run) + "," + run.job_id + "," + run.state + ",";
+    for (const base::GenerationStats& row : run.history) {
+      out += prefix + std::to_string(row.generation) + "," + std::to_string(row.evaluations) + "," +
+             CsvNumber(row.best_so_far_m) + "," + CsvNumber(row.best_m) + "," + CsvNumber(row.mean_m) + "\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace server

@@ -1,0 +1,267 @@
+// Service: experiments (docs/experiments.md). An experiment's jobs are ordinary jobs: created here in
+// one transaction, then queued, run, paused and resumed by the runner like any other.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+
+#include "server/experiment.h"
+#include "server/runner.h"
+#include "server/service.h"
+#include "server/service_internal.h"
+#include "store/store.h"
+
+namespace server {
+
+namespace {
+
+// How long DELETE waits for the thread of a job that was just paused or cancelled to end.
+constexpr int kRunEndWait_ms = 1000;
+
+// An experiment with its jobs read back: the arms (by index), the runs with their history.
+struct LoadedExperiment {
+  store::ExperimentRecord record;
+  std::vector<ExperimentArm> arms;
+  std::vector<ExperimentRun> runs;
+  std::vector<store::JobRecord> jobs;  // parallel to runs
+};
+
+Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text, bool with_history) {
+  auto id = ParsePathId(id_text, "experiment");
+  if (!id) return id.error();
+  auto record = store.GetExperiment(*id);
+  if (!record) return FromStoreError(record.error(), "experiment");
+  LoadedExperiment loaded;
+  loaded.record = std::move(record).value();
+  for (const store::ExperimentJob& link : loaded.record.jobs) {
+    const auto index = static_cast<size_t>(link.arm_index);
+    if (loaded.arms.size() <= index) loaded.arms.resize(index + 1);
+    loaded.arms[index].name = link.arm.value("name", "");
+    loaded.arms[index].set = link.arm.value("set", nlohmann::json::object());
+    auto job = store.GetJob(link.job_id);
+    if (!job) return FromStoreError(job.error(), "experiment");
+    ExperimentRun run;
+    run.arm_index = link.arm_index;
+    run.run = link.run;
+    run.job_id = store::FormatId(link.job_id);
+    run.state = store::ToString(job->state);
+    run.seed = job->spec.value("seed", uint64_t{0});
+    run.best_fitness_m = job->progress.best_fitness_m;
+    run.generation = job->progress.generation;
+    run.evaluations = job->progress.evaluations;
+    if (with_history) {
+      auto rows = store.ListGenerations(link.job_id, 0);
+      if (!rows) return FromStoreError(rows.error(), "experiment");
+      run.history = std::move(rows).value();
+    }
+    loaded.runs.push_back(std::move(run));
+    loaded.jobs.push_back(std::move(job).value());
+  }
+  return loaded;
+}
+
+// The share of a job's budget done: 1 once completed, else the larger of generations and evaluations
+// against their limits.
+double JobFraction(const store::JobRecord& job) {
+  if (job.state == store::JobState::kCompleted) return 1.0;
+  const nlohmann::json budget = job.spec.value("budget", nlohmann::json::object());
+  double fraction = 0.0;
+  if (budget.contains("generations") && budget.at("generations").is_number() &&
+      budget.at("generations").get<double>() > 0) {
+    fraction = std::max(
+        fraction, static_cast<double>(job.progress.generation) / budget.at("generations").get<double>());
+  }
+  if (budget.contains("evaluations") && budget.at("evaluations").is_number() &&
+      budget.at("evaluations").get<double>() > 0) {
+    fraction = std::max(
+        fraction, static_cast<double>(job.progress.evaluations) / budget.at("evaluations").get<double>());
+  }
+  return std::min(fraction, 1.0);
+}
+
+// The experiment's state from its jobs': running while one runs, else queued while one waits (queued
+// or interrupted), else paused while one is paused, else completed when all completed, else failed
+// when one failed, else cancelled.
+std::string ExperimentState(const std::vector<store::JobRecord>& jobs) {
+  using S = store::JobState;
+  const auto any = [&](std::initializer_list<S> states) {
+    return std::ranges::any_of(jobs, [&](const store::JobRecord& job) {
+      return std::ranges::find(states, job.state) != states.end();
+    });
+  };
+  if (any({S::kRunning})) return "running";
+  if (any({S::kQueued, S::kInterrupted})) return "queued";
+  if (any({S::kPaused})) return "paused";
+  if (!any({S::kFailed, S::kCancelled})) return "completed";
+  if (any({S::kFailed})) return "failed";
+  return "cancelled";
+}
+
+// The resource of GET /v1/experiments/{id}, with the summary when `summary`.
+nlohmann::json Resource(const LoadedExperiment& e, bool summary) {
+  nlohmann::json arms = nlohmann::json::array();
+  for (const ExperimentArm& arm : e.arms) arms.push_back({{"name", arm.name}, {"set", arm.set}});
+  nlohmann::json jobs = nlohmann::json::array();
+  nlohmann::json by_state = nlohmann::json::object();
+  double fraction = 0.0;
+  int64_t evaluations = 0;
+  for (size_t i = 0; i < e.runs.size(); ++i) {
+    const ExperimentRun& run = e.runs[i];
+    const store::JobRecord& job = e.jobs[i];
+    jobs.push_back({{"job_id", run.job_id},
+                    {"arm", e.arms[static_cast<size_t>(run.arm_index)].name},
+                    {"arm_index", run.arm_index},
+                    {"run", run.run},
+                    {"seed", run.seed},
+                    {"state", run.state},
+                    {"generation", run.generation},
+                    {"evaluations", run.evaluations},
+                    {"best_fitness_m", run.best_fitness_m ? nlohmann::json(*run.best_fitness_m) : nullptr}});
+    by_state[run.state] = by_state.value(run.state, 0) + 1;
+    fraction += JobFraction(job);
+    evaluations += job.progress.evaluations;
+  }
+  const auto total = static_cast<int64_t>(e.runs.size());
+  nlohmann::json resource = {{"id", store::FormatId(e.record.id)},
+                             {"name", e.record.name},
+                             {"base", e.record.base},
+                             {"vary", e.record.vary.is_object() ? e.record.vary : nlohmann::json(nullptr)},
+                             {"arms", std::move(arms)},
+                             {"runs", e.record.runs},
+                             {"state", ExperimentState(e.jobs)},
+                             {"progress",
+                              {{"jobs", total},
+                               {"completed", by_state.value("completed", 0)},
+                               {"by_state", std::move(by_state)},
+                               {"fraction", total > 0 ? fraction / static_cast<double>(total) : 1.0},
+                               {"evaluations", evaluations}}},
+                             {"jobs", std::move(jobs)},
+                             {"created_at", e.record.created_at},
+                             {"updated_at", e.record.updated_at}};
+  if (summary) resource["summary"] = ExperimentSummary(e.arms, e.runs);
+  return resource;
+}
+
+}  // namespace
+
+Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
+  auto plan = ParseExperimentRequest(body);
+  if (!plan) return plan.error();
+
+  // The queue's depth limit holds for the experiment's jobs too (STYLE §5).
+  int64_t jobs = 0;
+  for (const ExperimentArm& arm : plan->arms) jobs += static_cast<int64_t>(arm.specs.size());
+  auto counts = store_.CountJobsByState();
+  if (!counts) return FromStoreError(counts.error(), "experiment");
+  if (counts->at(store::JobState::kQueued) + jobs > options_.max_queued_jobs) {
+    return Unavailable("The queue cannot take " + std::to_string(jobs) + " more jobs (at most " +
+                       std::to_string(options_.max_queued_jobs) + " queued).");
+  }
+
+  store::NewExperiment experiment;
+  experiment.name = plan->name;
+  experiment.base = plan->base;
+  // The varied fields as given: the "vary" object, or the list of named arms.
+  experiment.vary = plan->vary.is_null() ? plan->arms_given : plan->vary;
+  experiment.runs = plan->runs;
+  for (const ExperimentArm& arm : plan->arms) {
+    store::NewExperimentArm stored;
+    stored.arm = {{"name", arm.name}, {"set", arm.set}};
+    for (const nlohmann::json& spec : arm.specs) {
+      store::NewJob job;
+      job.kind = store::JobKind::kOptimize;
+      job.name = spec.value("name", "");
+      job.spec = spec;
+      stored.jobs.push_back(std::move(job));
+    }
+    experiment.arms.push_back(std::move(stored));
+  }
+  auto created = store_.CreateExperiment(experiment);
+  if (!created) return FromStoreError(created.error(), "experiment");
+  spdlog::info("experiment {}: created ({} arms x {} runs)", created->id, plan->arms.size(), plan->runs);
+  for (const store::ExperimentJob& job : created->jobs) runner_.Notify(job.job_id);
+  return GetExperiment(store::FormatId(created->id));
+}
+
+Expected<nlohmann::json> Service::ListExperiments(const ListQuery& query) {
+  auto page = store_.ListExperiments(query.limit, query.page_token.value_or(""));
+  if (!page) return FromStoreError(page.error(), "experiment");
+  nlohmann::json experiments = nlohmann::json::array();
+  for (const store::ExperimentRecord& record : page->items) {
+    nlohmann::json arms = nlohmann::json::array();
+    for (const store::ExperimentJob& job : record.jobs) {
+      if (job.run == 0) arms.push_back(job.arm.value("name", ""));
+    }
+    experiments.push_back({{"id", store::FormatId(record.id)},
+                           {"name", record.name},
+                           {"arms", std::move(arms)},
+                           {"runs", record.runs},
+                           {"jobs", record.jobs.size()},
+                           {"created_at", record.created_at},
+                           {"updated_at", record.updated_at}});
+  }
+  return nlohmann::json{
+      {"experiments", std::move(experiments)},
+      {"next_page_token",
+       page->next_page_token.empty() ? nlohmann::json(nullptr) : nlohmann::json(page->next_page_token)}};
+}
+
+Expected<nlohmann::json> Service::GetExperiment(const std::string& id) {
+  auto loaded = Load(store_, id, true);
+  if (!loaded) return loaded.error();
+  return Resource(*loaded, true);
+}
+
+Expected<std::string> Service::ExperimentCsv(const std::string& id, const std::string& table) {
+  if (table != "runs" && table != "curves") return InvalidField("table", "must be runs or curves");
+  auto loaded = Load(store_, id, table == "curves");
+  if (!loaded) return loaded.error();
+  return table == "runs" ? ExperimentRunsCsv(loaded->arms, loaded->runs)
+                         : ExperimentCurvesCsv(loaded->arms, loaded->runs);
+}
+
+Expected<nlohmann::json> Service::DeleteExperiment(const std::string& id_text) {
+  auto loaded = Load(store_, id_text, false);
+  if (!loaded) return loaded.error();
+  for (const store::JobRecord& job : loaded->jobs) {
+    if (job.state == store::JobState::kRunning) {
+      return Conflict("Job " + store::FormatId(job.id) +
+                      " of the experiment is running; pause or cancel the experiment first.");
+    }
+  }
+  // A job paused or cancelled a moment ago may still have its thread ending.
+  for (const store::JobRecord& job : loaded->jobs) {
+    if (!runner_.WaitUntilInactive(job.id, kRunEndWait_ms)) {
+      return Conflict("Job " + store::FormatId(job.id) +
+                      " of the experiment has not ended its run yet; try again.");
+    }
+  }
+  auto deleted = store_.DeleteExperiment(loaded->record.id);
+  if (!deleted) return FromStoreError(deleted.error(), "experiment");
+  spdlog::info("experiment {}: deleted with its {} jobs", loaded->record.id, loaded->jobs.size());
+  for (const store::JobRecord& job : loaded->jobs) runner_.Notify(job.id);
+  return nlohmann::json{{"id", store::FormatId(loaded->record.id)}, {"deleted", true}};
+}
+
+Expected<nlohmann::json> Service::ExperimentAction(const std::string& id, const std::string& verb) {
+  using S = store::JobState;
+  auto loaded = Load(store_, id, false);
+  if (!loaded) return loaded.error();
+  // Only the jobs the verb applies to; a job that changed state meanwhile is left as it is (409).
+  for (const store::JobRecord& job : loaded->jobs) {
+    const std::string job_id = store::FormatId(job.id);
+    Expected<nlohmann::json> changed = nlohmann::json(nullptr);
+    if (verb == "pause" &&
+        (job.state == S::kQueued || job.state == S::kRunning || job.state == S::kInterrupted)) {
+      changed = Pause(job_id);
+    } else if (verb == "resume" && (job.state == S::kPaused || job.state == S::kInterrupted)) {
+      changed = Resume(job_id);
+    } else if (verb == "cancel" && job.state != S::kCompleted && job.state != S::kFailed &&
+               job.state != S::kCancelled) {
+      changed = Cancel(job_id);
+    }
+    if (!changed && changed.error().status != 409) return changed.error();
+  }
+  return GetExperiment(id);
+}
+
+}  // namespace server
