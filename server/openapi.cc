@@ -407,7 +407,7 @@ const std::vector<ProblemType> kProblemTypes = {
      "The body or a query parameter is well-formed but invalid: `errors` names every bad field with its "
      "dotted path and why."},
     {"internal-server-error", 500, "A bug in the daemon; the log has the cause."},
-    {"not-implemented", 501, "The route is part of the API but not built yet (experiments)."},
+    {"not-implemented", 501, "The route is part of the API but not built yet."},
     {"service-unavailable", 503,
      "The database is unavailable, the queue is full, or the daemon is stopping; retry later."},
 };
@@ -535,7 +535,7 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   const std::map<std::string, std::string> kTagText = {
       {"jobs", "Optimisation and evaluation jobs: submit, watch, pause, resume, cancel, extend."},
       {"policies", "Policies found by jobs or imported: query, export, evaluate, replay."},
-      {"experiments", "Multi-seed experiments comparing methods (not implemented yet)."},
+      {"experiments", "Multi-seed experiments comparing methods: arms x runs of jobs, with statistics (docs/experiments.md)."},
       {"operations", "Health, metrics, backups."},
       {"documentation", "This document, its readable form and the problem types."}};
   for (const std::string& tag : tags) {
