@@ -457,9 +457,13 @@ void RunnerImpl::Notify(int64_t id) {
     wake_.notify_all();
   }
   if (!flags) return;
-  // A job that is no longer running (paused, cancelled, deleted) abandons its generation at once.
+  // A job that is no longer running (paused, cancelled, deleted) abandons its generation at once. One
+  // still queued (or interrupted) is being started by its thread right now: stopping it would leave it
+  // `running` in the store with no thread (the thread's own transition decides whether it runs).
   auto job = store_.GetJob(id);
-  if (!job || job->state != S::kRunning) flags->stop.request_stop();
+  if (!job || (job->state != S::kRunning && job->state != S::kQueued && job->state != S::kInterrupted)) {
+    flags->stop.request_stop();
+  }
   flags->changed = true;
 }
 

@@ -178,7 +178,8 @@ Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
   auto created = store_.CreateExperiment(experiment);
   if (!created) return FromStoreError(created.error(), "experiment");
   spdlog::info("experiment {}: created ({} arms x {} runs)", created->id, plan->arms.size(), plan->runs);
-  for (const store::ExperimentJob& job : created->jobs) runner_.Notify(job.job_id);
+  // One wake-up: the scheduler takes every queued job.
+  if (!created->jobs.empty()) runner_.Notify(created->jobs.front().job_id);
   return GetExperiment(store::FormatId(created->id));
 }
 
