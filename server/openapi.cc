@@ -9,6 +9,7 @@
 #include "server/spec.h"
 #include "sim/condition.h"
 #include "sim/policy.h"
+#include "store/records.h"
 
 namespace server {
 namespace {
@@ -47,10 +48,6 @@ json Object(const char* description, json properties) {
           {"properties", std::move(properties)},
           {"required", std::move(required)}};
 }
-
-// The job states of store/records.h.
-const std::vector<std::string> kJobStates = {"queued",    "running", "paused",     "completed",
-                                             "cancelled", "failed",  "interrupted"};
 
 // The experiment replies (server/service_experiments.cc, server/experiment.cc; docs/experiments.md).
 void AddExperimentSchemas(json& s) {
@@ -112,17 +109,17 @@ void AddExperimentSchemas(json& s) {
               {"total_runs", Integer("all runs")},
               {"arms", Array(Ref("ExperimentArmSummary"), "one per arm")},
               {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")}});
-  s["ExperimentJob"] =
-      Object("One job of an experiment.",
-             {{"job_id", Id("the job")},
-              {"arm", String("its arm")},
-              {"arm_index", Integer("its arm's index")},
-              {"run", Integer("its run, from 0")},
-              {"seed", Integer("its seed (the arm's seed + run)")},
-              {"state", {{"type", "string"}, {"enum", kJobStates}, {"description", "the job's state"}}},
-              {"generation", Integer("generations committed")},
-              {"evaluations", Integer("episodes evaluated")},
-              {"best_fitness_m", figure("its best fitness so far [m]")}});
+  s["ExperimentJob"] = Object(
+      "One job of an experiment.",
+      {{"job_id", Id("the job")},
+       {"arm", String("its arm")},
+       {"arm_index", Integer("its arm's index")},
+       {"run", Integer("its run, from 0")},
+       {"seed", Integer("its seed (the arm's seed + run)")},
+       {"state", {{"type", "string"}, {"enum", store::JobStateNames()}, {"description", "the job's state"}}},
+       {"generation", Integer("generations committed")},
+       {"evaluations", Integer("episodes evaluated")},
+       {"best_fitness_m", figure("its best fitness so far [m]")}});
   s["Experiment"] = Object(
       "An experiment: its request, its jobs with their states, and its summary.",
       {{"id", Id("the experiment id")},
@@ -212,7 +209,7 @@ json ResponseSchemas() {
           {"enum", {"optimize", "evaluate"}},
           {"description", "optimisation or evaluation job"}}},
         {"name", String("the spec's name")},
-        {"state", {{"type", "string"}, {"enum", kJobStates}, {"description", "the job's state"}}},
+        {"state", {{"type", "string"}, {"enum", store::JobStateNames()}, {"description", "the job's state"}}},
         {"spec",
          {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
           {"description", "the spec with every default filled in"}}},
@@ -359,26 +356,6 @@ json ResponseSchemas() {
       Object("A deleted job.", {{"deleted", {{"type", "boolean"}, {"const", true}}}, {"id", Id("the job")}});
   s["BackupResult"] = Object("A backup written.",
                              {{"path", String("the new file")}, {"size_bytes", Integer("its size [bytes]")}});
-  s["ExtendRequest"] = {{"type", "object"},
-                        {"description", "What to ADD to a job's budget: a completed job is queued again."},
-                        {"additionalProperties", false},
-                        {"minProperties", 1},
-                        {"properties",
-                         {{"generations",
-                           {{"type", "integer"},
-                            {"minimum", 1},
-                            {"maximum", 1000000000},
-                            {"description", "generations to add"}}},
-                          {"evaluations",
-                           {{"type", "integer"},
-                            {"minimum", 1},
-                            {"maximum", 1000000000},
-                            {"description", "evaluations to add"}}}}}};
-  s["BackupRequest"] = {
-      {"type", "object"},
-      {"additionalProperties", false},
-      {"required", {"path"}},
-      {"properties", {{"path", String("the absolute path of a new .db file on the daemon's machine")}}}};
   AddExperimentSchemas(s);
   return s;
 }
@@ -526,6 +503,8 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   json schemas = ResponseSchemas();
   schemas["JobSpec"] = JobSpecSchema();
   schemas["EvaluationRequest"] = EvaluationRequestSchema();
+  schemas["ExtendRequest"] = ExtendRequestSchema();
+  schemas["BackupRequest"] = BackupRequestSchema();
   schemas["PolicyImport"] = PolicyImportSchema();
   schemas["ExperimentRequest"] = ExperimentRequestSchema();
   schemas["Condition"] = sim::ConditionFields().Schema();
@@ -535,7 +514,9 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   const std::map<std::string, std::string> kTagText = {
       {"jobs", "Optimisation and evaluation jobs: submit, watch, pause, resume, cancel, extend."},
       {"policies", "Policies found by jobs or imported: query, export, evaluate, replay."},
-      {"experiments", "Multi-seed experiments comparing methods: arms x runs of jobs, with statistics (docs/experiments.md)."},
+      {"experiments",
+       "Multi-seed experiments comparing methods: arms x runs of jobs, with statistics "
+       "(docs/experiments.md)."},
       {"operations", "Health, metrics, backups."},
       {"documentation", "This document, its readable form and the problem types."}};
   for (const std::string& tag : tags) {
