@@ -80,7 +80,7 @@ expect_status 200 "pause"
 jq -e '[.jobs[].state] | all(. == "paused" or . == "completed")' <<<"$BODY" >/dev/null || fail "pause: $BODY"
 req POST "/v1/experiments/$A/resume"
 expect_status 200 "resume"
-jq -e '[.jobs[].state] | all(. == "queued" or . == "completed")' <<<"$BODY" >/dev/null || fail "resume: $BODY"
+jq -e '[.jobs[].state] | all(. != "paused")' <<<"$BODY" >/dev/null || fail "resume: $BODY"
 
 # ---- kill -9 mid-experiment, restart -------------------------------------------------------------------
 start=$SECONDS

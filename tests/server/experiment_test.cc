@@ -12,6 +12,13 @@
 namespace server {
 namespace {
 
+// "field: message" of every error, for failure messages.
+std::string Describe(const ApiError& error) {
+  std::string text;
+  for (const auto& e : error.errors) text += e.field + ": " + e.message + "\n";
+  return text;
+}
+
 std::set<std::string> Fields(const ApiError& error) {
   std::set<std::string> fields;
   for (const auto& e : error.errors) fields.insert(e.field);
@@ -27,16 +34,16 @@ nlohmann::json Base() {
 TEST(ExperimentTest, VaryIsTheCartesianProductWithSeedsPerRun) {
   nlohmann::json body = {{"name", "noise x survivors"},
                          {"base", Base()},
-                         {"vary", {{"condition.noise", {0.0, 0.1}}, {"algorithm.survivors", {2, 3, 4}}}},
+                         {"vary", {{"condition.noise", {0.0, 0.1}}, {"algorithm.survivors", {1, 2, 3}}}},
                          {"runs", 3}};
   auto plan = ParseExperimentRequest(body);
-  ASSERT_TRUE(plan.ok()) << plan.error().errors.size();
+  ASSERT_TRUE(plan.ok()) << Describe(plan.error());
   ASSERT_EQ(plan->arms.size(), 6u);
   // Keys in sorted order, the last (condition.noise) varying fastest.
-  EXPECT_EQ(plan->arms[0].name, "algorithm.survivors=2, condition.noise=0.0");
-  EXPECT_EQ(plan->arms[1].name, "algorithm.survivors=2, condition.noise=0.1");
-  EXPECT_EQ(plan->arms[5].name, "algorithm.survivors=4, condition.noise=0.1");
-  EXPECT_EQ(plan->arms[3].set, (nlohmann::json{{"algorithm.survivors", 3}, {"condition.noise", 0.1}}));
+  EXPECT_EQ(plan->arms[0].name, "algorithm.survivors=1, condition.noise=0.0");
+  EXPECT_EQ(plan->arms[1].name, "algorithm.survivors=1, condition.noise=0.1");
+  EXPECT_EQ(plan->arms[5].name, "algorithm.survivors=3, condition.noise=0.1");
+  EXPECT_EQ(plan->arms[3].set, (nlohmann::json{{"algorithm.survivors", 2}, {"condition.noise", 0.1}}));
   for (const ExperimentArm& arm : plan->arms) {
     ASSERT_EQ(arm.specs.size(), 3u);
     for (size_t r = 0; r < 3; ++r) {
@@ -46,7 +53,7 @@ TEST(ExperimentTest, VaryIsTheCartesianProductWithSeedsPerRun) {
       EXPECT_TRUE(arm.specs[r]["name"].get<std::string>().ends_with("run " + std::to_string(r)));
     }
   }
-  EXPECT_EQ(plan->arms[3].specs[0]["algorithm"]["survivors"], 3);
+  EXPECT_EQ(plan->arms[3].specs[0]["algorithm"]["survivors"], 2);
   EXPECT_EQ(plan->arms[3].specs[0]["condition"]["noise"], 0.1);
   // The specs have every default filled in (what the job resource echoes).
   EXPECT_TRUE(plan->arms[0].specs[0].contains("robot"));
@@ -60,11 +67,12 @@ TEST(ExperimentTest, NamedArmsSetWholeBlocksAndDefaultSeed) {
   nlohmann::json body = {
       {"base", base},
       {"arms",
-       {{{"name", "centralized"}, {"set", {{"algorithm", {{"name", "centralized"}, {"population", 4}}}}}},
+       {{{"name", "centralized"},
+         {"set", {{"algorithm", {{"name", "centralized"}, {"population", 4}, {"survivors", 2}}}}}},
         {{"name", "cmaes"}, {"set", {{"algorithm", {{"name", "cmaes"}, {"population", 4}}}}}}}},
       {"runs", 2}};
   auto plan = ParseExperimentRequest(body);
-  ASSERT_TRUE(plan.ok());
+  ASSERT_TRUE(plan.ok()) << Describe(plan.error());
   ASSERT_EQ(plan->arms.size(), 2u);
   EXPECT_EQ(plan->arms[1].name, "cmaes");
   EXPECT_EQ(plan->arms[1].specs[1]["algorithm"]["name"], "cmaes");
