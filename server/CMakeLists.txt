@@ -6,6 +6,7 @@
 # jobs with it.
 add_library(tensegrity_jobs STATIC
   evaluation.cc
+  experiment.cc
   job.cc
   problem.cc
   spec.cc
@@ -13,6 +14,7 @@ add_library(tensegrity_jobs STATIC
 tensegrity_headers(tensegrity_jobs
   PUBLIC
     evaluation.h
+    experiment.h
     job.h
     problem.h
     spec.h
@@ -42,6 +44,7 @@ add_library(tensegrity_http STATIC
   options.cc
   routes.cc
   service.cc
+  service_experiments.cc
 )
 tensegrity_headers(tensegrity_http
   PUBLIC
@@ -52,6 +55,7 @@ tensegrity_headers(tensegrity_http
     openapi.h
     routes.h
     service.h
+    service_internal.h
 )
 target_link_libraries(tensegrity_http
   PUBLIC tensegrity_runner tensegrity_jobs tensegrity_store nlohmann_json::nlohmann_json Threads::Threads
