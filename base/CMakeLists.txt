@@ -8,6 +8,7 @@ tensegrity_headers(tensegrity_base
     history.h
     result.h
     rng.h
+    wire.h
 )
 target_link_libraries(tensegrity_base INTERFACE nlohmann_json::nlohmann_json)
 target_compile_features(tensegrity_base INTERFACE cxx_std_23)

@@ -35,6 +35,8 @@
 #include <utility>
 #include <vector>
 
+#include "base/wire.h"
+
 namespace base {
 
 // One offending input value: `field` is its dotted path ("algorithm.samples"), `message` says why.
@@ -74,15 +76,6 @@ class FieldErrors {
 // The dotted path of `key` below `prefix` ("condition" + "noise" = "condition.noise").
 inline std::string FieldPath(const std::string& prefix, const std::string& key) {
   return prefix.empty() ? key : prefix + "." + key;
-}
-
-// The shortest text that reads back as the same double ("0.1", "1e-05", "inf").
-inline std::string ShortestNumber(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  char buffer[32];
-  const auto end = std::to_chars(buffer, buffer + sizeof buffer, x).ptr;
-  return std::string(buffer, end);
 }
 
 // What a field documents of itself: one row of a reference table.

@@ -18,6 +18,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "base/wire.h"
+
 namespace base {
 
 // One row of a job's history. Scores are in the objective's unit (metres for the robot).
@@ -57,7 +59,7 @@ inline constexpr const char* kHistoryColumns[] = {"generation", "evaluations",  
 // The JSON row {"generation", "evaluations", "reevaluations", "best_m", "best_so_far_m", "mean_m",
 // "median_m", "worst_m", "wall_s"}; a score that is not finite is null.
 inline void to_json(nlohmann::json& j, const GenerationStats& stats) {
-  const auto score = [](double value) { return std::isfinite(value) ? nlohmann::json(value) : nullptr; };
+  const auto score = [](double value) { return FiniteOrNull(value); };
   j = nlohmann::json{{"generation", stats.generation},
                      {"evaluations", stats.evaluations},
                      {"reevaluations", stats.reevaluations},
@@ -79,13 +81,12 @@ inline std::string HistoryCsv(std::span<const GenerationStats> rows) {
     out += column;
   }
   out += '\n';
-  char buffer[32];
   const auto number = [&](auto value) {
     if constexpr (std::is_floating_point_v<decltype(value)>) {
-      if (!std::isfinite(value)) return;
+      out += CsvNumber(value);
+    } else {
+      out += std::to_string(value);
     }
-    const auto [end, error] = std::to_chars(buffer, buffer + sizeof buffer, value);
-    if (error == std::errc()) out.append(buffer, end);
   };
   for (const GenerationStats& row : rows) {
     number(row.generation);

@@ -3,16 +3,14 @@
 #include <cmath>
 #include <vector>
 
+#include "base/wire.h"
 #include "optim/stats.h"
 
 namespace server {
 
 namespace {
 
-// A figure of a summary: null when it is not defined (NaN).
-nlohmann::json Figure(double value) {
-  return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json();
-}
+constexpr auto& Figure = base::FiniteOrNull;  // a figure that is not defined (NaN) is null
 
 nlohmann::json SummaryJson(const optim::SampleSummary& s) {
   return {{"n", s.n},
@@ -39,16 +37,7 @@ std::vector<double> Column(const std::vector<const nlohmann::json*>& rows, const
   return values;
 }
 
-// A CSV cell of a JSON value: numbers in their shortest exact form, booleans as true/false, null empty.
-std::string CsvCell(const nlohmann::json& value) {
-  if (value.is_number_float()) {
-    const double x = value.get<double>();
-    return std::isfinite(x) ? base::ShortestNumber(x) : "";
-  }
-  if (value.is_number() || value.is_boolean()) return value.dump();
-  if (value.is_string()) return value.get<std::string>();
-  return "";
-}
+using base::CsvCell;
 
 }  // namespace
 

@@ -196,20 +196,9 @@ std::string Truncated(std::string text, size_t max) {
   return text;
 }
 
-// NaN (and infinities) as null.
-nlohmann::json Figure(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
-
-// A CSV field: numbers in their shortest exact form (empty when not finite), text quoted when needed.
-std::string CsvNumber(double x) { return std::isfinite(x) ? base::ShortestNumber(x) : ""; }
-std::string CsvText(const std::string& text) {
-  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
-  std::string quoted = "\"";
-  for (char c : text) {
-    if (c == '"') quoted += '"';
-    quoted += c;
-  }
-  return quoted + "\"";
-}
+using base::CsvNumber;
+using base::CsvText;
+constexpr auto& Figure = base::FiniteOrNull;  // NaN (and infinities) as null
 
 }  // namespace
 
