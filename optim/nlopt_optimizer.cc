@@ -368,9 +368,11 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
                           "must have " + std::to_string(dimension) + " genes");
     }
     const int64_t generation = evaluations[i].generation;
-    if (generation < 1 || (i > 0 && generation < evaluations[i - 1].generation)) {
+    // 0 is "unknown" (the boundaries then fall every `samples` evaluations, as before cut generations
+    // were closed); known generations never go down.
+    if (generation < 0 || (i > 0 && generation < evaluations[i - 1].generation)) {
       return InvalidState("evaluations[" + std::to_string(i) + "].generation",
-                          "must be at least 1 and not below the previous evaluation's");
+                          "must be at least 0 and not below the previous evaluation's");
     }
     records.push_back({evaluations[i].genome, evaluations[i].score, generation});
   }

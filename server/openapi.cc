@@ -563,21 +563,22 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
 
   json schemas = ResponseSchemas();
   schemas["JobSpec"] = JobSpecSchema();
-  // The algorithm block as references to one component per registry row (a discriminator needs them).
-  {
-    json& algorithm = schemas["JobSpec"]["properties"]["algorithm"];
-    const json description = algorithm.value("description", json(""));
-    algorithm = optim::AlgorithmSchema("#/components/schemas/");
-    algorithm["description"] = description;
-    for (const optim::Algorithm* row : optim::Algorithms()) {
-      schemas[optim::AlgorithmSchemaName(*row)] = row->Schema();
-    }
+  schemas["ExperimentRequest"] = ExperimentRequestSchema();
+  // The algorithm block (of a job spec, and of an experiment's base spec) as references to one component
+  // per registry row: a discriminator can select only named schemas.
+  for (json* algorithm : {&schemas["JobSpec"]["properties"]["algorithm"],
+                          &schemas["ExperimentRequest"]["properties"]["base"]["properties"]["algorithm"]}) {
+    const json description = algorithm->value("description", json(""));
+    *algorithm = optim::AlgorithmSchema("#/components/schemas/");
+    (*algorithm)["description"] = description;
+  }
+  for (const optim::Algorithm* row : optim::Algorithms()) {
+    schemas[optim::AlgorithmSchemaName(*row)] = row->Schema();
   }
   schemas["EvaluationRequest"] = EvaluationRequestSchema();
   schemas["ExtendRequest"] = ExtendRequestSchema();
   schemas["BackupRequest"] = BackupRequestSchema();
   schemas["PolicyImport"] = PolicyImportSchema();
-  schemas["ExperimentRequest"] = ExperimentRequestSchema();
   schemas["Condition"] = sim::ConditionFields().Schema();
   schemas["Episode"] = sim::EpisodeFields().Schema();
 
