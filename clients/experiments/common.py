@@ -1,0 +1,427 @@
+"""Shared parts of the scripts that reproduce the paper's results (clients/experiments/README.md).
+
+Each script (fig3_methods.py, ...) declares its arms and calls the functions here: parse the arguments,
+create the experiment (POST /v1/experiments) and wait for it with progress, fetch its summary and CSV,
+evaluate the best policies with sweeps (POST /v1/policies/{id}/evaluate), describe how each best moves,
+and write a markdown report with PNG plots into the output directory (default docs/results/<figure>/).
+
+Scales (--scale):
+- paper: the paper's set-up, n = 10, k = 5, s = 50 (clients/examples/ccea_paper.json), 10 runs, 60 s
+  episodes after a 5 s settle (DESIGN.md's defaults), 5000 evaluations (100 CCEA generations of 50 teams).
+- quick: under 20 minutes per script on 2 cores. 1 s settle + 3 s episodes, 3 runs, 100 evaluations, and
+  CCEA with s = 10 teams per generation so that it makes 10 generations in that budget (with s = 50 it
+  would make 2). Why: the simulator runs about 3-4 simulated seconds per core-second (the 144 episodes
+  of 3 s of clients/examples/experiment_quick.json take about a minute on 2 cores), so 2 cores give about
+  8000 simulated seconds in 20 minutes, i.e. about 1500 four-second episodes for the training and the
+  sweeps together. Figure 3's 5 arms x 3 runs x 100 evaluations are 1500 episodes.
+- smoke (hidden; for tests/e2e/paper_scripts_test.sh): 0.1 s settle + 0.3 s episodes, 2 runs, 8
+  evaluations, tiny populations: seconds, not results.
+--runs N overrides the runs of the scale.
+
+Only the standard library, the project's client (clients/python) and matplotlib (python3-matplotlib).
+"""
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(REPO, "clients", "python"))
+
+from tensegrity_client import ApiError, Client, read_csv  # noqa: E402  (after the path is set)
+
+# The sweep of the paper's Figure 7 (docs/evaluation.md).
+NOISE_LEVELS = [0, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0]
+# The start jitter under which every reported best is described (the issue's 0.1 m).
+DESCRIBE_JITTER_M = 0.1
+# A best whose mean airborne fraction is at least this is called hopping, else rolling.
+HOPPING_AIRBORNE_FRACTION = 0.25
+
+SCALES = {
+    "paper": {"settle_s": 5.0, "duration_s": 60.0, "runs": 10, "evaluations": 5000, "population": 10,
+              "survivors": 5, "samples": 50, "handcoded_grid": [16, 8], "handcoded_samples": 16,
+              "cmaes_population": 0, "nlopt_samples": 50, "eval_seeds": 10, "repeats": 5, "poll_s": 2.0},
+    "quick": {"settle_s": 1.0, "duration_s": 3.0, "runs": 3, "evaluations": 100, "population": 10,
+              "survivors": 5, "samples": 10, "handcoded_grid": [10, 4], "handcoded_samples": 10,
+              "cmaes_population": 10, "nlopt_samples": 10, "eval_seeds": 3, "repeats": 3, "poll_s": 1.0},
+    "smoke": {"settle_s": 0.1, "duration_s": 0.3, "runs": 2, "evaluations": 8, "population": 4,
+              "survivors": 2, "samples": 4, "handcoded_grid": [4, 2], "handcoded_samples": 4,
+              "cmaes_population": 4, "nlopt_samples": 4, "eval_seeds": 2, "repeats": 2, "poll_s": 0.1},
+}
+
+
+def parse_args(figure, doc):
+    """The arguments every script takes; figure names the default output directory."""
+    parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--url", help="the daemon (default $TENSEGRITY_URL, else http://127.0.0.1:8080)")
+    parser.add_argument("--scale", default="quick", help="quick (under 20 minutes on 2 cores) or paper")
+    parser.add_argument("--out", help=f"output directory (default docs/results/{figure}/)")
+    parser.add_argument("--runs", type=int, help="runs (seeds) per arm, overriding the scale's")
+    parser.add_argument("--seed", type=int, default=1, help="the first seed of every arm (default 1)")
+    parser.add_argument("--timeout", type=float, default=None, help="give up waiting after this many seconds")
+    args = parser.parse_args()
+    if args.scale not in SCALES:
+        parser.error(f"--scale must be quick or paper, not {args.scale!r}")
+    if args.runs is not None and not 1 <= args.runs <= 100:
+        parser.error("--runs must be in [1, 100]")
+    try:
+        import matplotlib  # noqa: F401  (checked now, not after an hour of experiments)
+    except ImportError:
+        parser.error("matplotlib is missing: apt-get install python3-matplotlib (.ci/install-deps), and run "
+                     "the script with that python (/usr/bin/python3)")
+    args.figure = figure
+    args.figure_script = os.path.basename(sys.argv[0])
+    args.params = dict(SCALES[args.scale])
+    if args.runs is not None:
+        args.params["runs"] = args.runs
+    args.out = args.out or os.path.join(REPO, "docs", "results", figure)
+    os.makedirs(args.out, exist_ok=True)
+    args.client = Client(args.url)
+    args.started = time.monotonic()
+    return args
+
+
+def episode(params):
+    return {"settle_s": params["settle_s"], "duration_s": params["duration_s"]}
+
+
+def base_spec(args, condition=None, algorithm=None):
+    """The spec every arm starts from: the scale's episode and budget, the seed, a condition."""
+    spec = {"episode": episode(args.params), "budget": {"evaluations": args.params["evaluations"]},
+            "seed": args.seed, "condition": condition or {"noise": 0}}
+    if algorithm is not None:
+        spec["algorithm"] = algorithm
+    return spec
+
+
+# ---- the algorithms at a scale ------------------------------------------------------------------
+
+def ccea(params, **fields):
+    return dict({"name": "ccea", "population": params["population"], "survivors": params["survivors"],
+                 "samples": params["samples"], "fitness": "historical"}, **fields)
+
+
+def centralized(params, **fields):
+    return dict({"name": "centralized", "population": params["population"], "survivors": params["survivors"]},
+                **fields)
+
+
+def handcoded(params):
+    return {"name": "handcoded", "grid": params["handcoded_grid"], "samples": params["handcoded_samples"]}
+
+
+def cmaes(params):
+    return {"name": "cmaes", "population": params["cmaes_population"]}
+
+
+def nlopt(params, method):
+    return {"name": "nlopt", "nlopt_algorithm": method, "samples": params["nlopt_samples"]}
+
+
+# ---- running ------------------------------------------------------------------------------------
+
+def run_experiment(args, name, base, arms):
+    """Creates the experiment (arms: [(name, {dotted field: value})]), waits for it with a progress
+    bar, and returns {"request", "experiment" (with its summary), "runs_csv", "curves_csv"}."""
+    request = {"name": f"{args.figure} ({args.scale}): {name}", "base": base,
+               "arms": [{"name": arm, "set": settings} for arm, settings in arms], "runs": args.params["runs"]}
+    log(args, f"creating experiment: {request['name']}, {len(arms)} arms x {request['runs']} runs")
+    try:
+        created = args.client.create_experiment(request)
+    except ApiError as error:
+        sys.exit(f"{args.figure}: the daemon refused the experiment: {error}")
+    experiment = args.client.wait_experiment(created["id"], timeout_s=args.timeout, poll_s=args.params["poll_s"],
+                                              progress=True)
+    if experiment["state"] != "completed":
+        log(args, f"experiment {created['id']} ended {experiment['state']}; reporting its completed runs")
+    runs_csv = args.client.experiment_csv(created["id"], table="runs")
+    curves_csv = args.client.experiment_csv(created["id"], table="curves")
+    tag = slug(name)
+    write(args, f"{tag}_runs.csv", runs_csv)
+    write(args, f"{tag}_curves.csv", curves_csv)
+    return {"name": name, "request": request, "experiment": experiment, "runs_csv": runs_csv,
+            "curves_csv": curves_csv}
+
+
+def best_policies(args, result):
+    """{arm: [(run, job_id, policy)]} of the completed runs, by run."""
+    out = {}
+    for job in result["experiment"]["jobs"]:
+        if job["state"] != "completed":
+            continue
+        policy = args.client.best(job["job_id"])
+        out.setdefault(job["arm"], []).append((job["run"], job["job_id"], policy))
+    return out
+
+
+def best_of_arm(policies):
+    """The (run, job_id, policy) of the arm's highest reported fitness."""
+    return max(policies, key=lambda item: item[2].get("fitness_m") or -math.inf)
+
+
+def sweep(args, policy_id, sweep_levels, condition=None):
+    """Evaluates the policy on the scale's eval_seeds seeds at every level; returns the job's levels."""
+    request = {"count": args.params["eval_seeds"], "seed": 1000, "episode": episode(args.params),
+               "sweep": sweep_levels}
+    if condition is not None:
+        request["condition"] = condition
+    job = args.client.evaluate(policy_id, request)
+    done = args.client.wait(job["id"], timeout_s=args.timeout, poll_s=args.params["poll_s"])
+    if done["state"] != "completed":
+        sys.exit(f"{args.figure}: evaluation job {job['id']} of policy {policy_id} ended {done['state']}")
+    return done["levels"]
+
+
+def level_means(per_run_levels, key="mean"):
+    """Per level, over runs: (value, mean of the runs' distance means, se across runs or None, n)."""
+    rows = []
+    for index, level in enumerate(per_run_levels[0]):
+        values = [levels[index]["distance_m"][key] for levels in per_run_levels
+                  if levels[index]["distance_m"][key] is not None]
+        se = statistics.stdev(values) / math.sqrt(len(values)) if len(values) >= 2 else None
+        rows.append((level["value"], statistics.fmean(values) if values else None, se, len(values)))
+    return rows
+
+
+def sweep_runs(args, items, sweep_levels, condition=None):
+    """Sweeps the best policy of every run (items: [(run, job_id, policy)]); returns their levels, by run."""
+    return [sweep(args, policy["id"], sweep_levels, condition) for _, _, policy in items]
+
+
+def levels_table(value_header, series):
+    """series: [(label, level_means rows)], all over the same levels: one row per level with each
+    series' mean ± SE over runs and the share of its first level's mean it keeps."""
+    header = f"| {value_header} |" + "".join(f" {label}: mean ± SE (m) | kept |" for label, _ in series)
+    lines = [header, "|---|" + "---|---|" * len(series)]
+    for index, row in enumerate(series[0][1]):
+        cells = [f"| {row[0]} |"]
+        for _, rows in series:
+            value, mean, se, n = rows[index]
+            first = rows[0][1]
+            kept = f"{100 * mean / first:.0f} %" if mean is not None and first else "-"
+            cells.append(f" {fmt(mean)} ± {fmt(se)} (n={n}) | {kept} |")
+        lines.append("".join(cells))
+    return lines
+
+
+def describe(args, policy, condition=None):
+    """How a best moves: its levels at start jitter 0 and DESCRIBE_JITTER_M (on the policy's own
+    condition unless one is given) -> a dict for the report."""
+    levels = sweep(args, policy["id"], {"start_jitter_m": [0, DESCRIBE_JITTER_M]}, condition)
+    nominal, jittered = levels[0], levels[1]
+    distance = nominal["distance_m"]["mean"]
+    kept = jittered["distance_m"]["mean"]
+    airborne = nominal["airborne_fraction_mean"]
+    return {"policy_id": policy["id"], "fitness_m": policy.get("fitness_m"), "distance_m": distance,
+            "rotation_rev": None if nominal["rotation_rad_mean"] is None else nominal["rotation_rad_mean"] / (2 * math.pi),
+            "face_changes": nominal["face_changes_mean"], "airborne_fraction": airborne,
+            "gait": None if airborne is None else ("hopping" if airborne >= HOPPING_AIRBORNE_FRACTION else "rolling"),
+            "jitter_distance_m": kept,
+            "kept_fraction": kept / distance if distance and kept is not None and distance > 0 else None,
+            "peak_tension_N_max": nominal["peak_tension_N_max"],
+            "peak_motor_speed_m_s_max": nominal["peak_motor_speed_m_s_max"]}
+
+
+# ---- the report ---------------------------------------------------------------------------------
+
+def fmt(value, digits=2):
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        if abs(value) != 0 and (abs(value) < 10 ** -digits or abs(value) >= 1e6):
+            return f"{value:.{digits}e}"
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def arm_table(result):
+    """The statistics table: one row per arm (final fitness over the completed runs)."""
+    lines = ["| arm | runs | mean (m) | sd | 95 % CI | median [q1, q3] | min..max |",
+             "|---|---|---|---|---|---|---|"]
+    for arm in result["experiment"]["summary"]["arms"]:
+        low, high = arm["ci95_m"]
+        lines.append(f"| {arm['arm']} | {arm['completed']}/{arm['runs']} | {fmt(arm['final_mean_m'])} | "
+                     f"{fmt(arm['final_sd_m'])} | [{fmt(low)}, {fmt(high)}] | {fmt(arm['final_median_m'])} "
+                     f"[{fmt(arm['final_q1_m'])}, {fmt(arm['final_q3_m'])}] | "
+                     f"{fmt(arm['final_min_m'])}..{fmt(arm['final_max_m'])} |")
+    return lines
+
+
+def comparison_table(result):
+    lines = ["| a vs b | mean difference (m) | Welch t (df) | p (Welch) | Cohen's d | Mann-Whitney U | p (MW) | A12 |",
+             "|---|---|---|---|---|---|---|---|"]
+    for c in result["experiment"]["summary"]["comparisons"]:
+        lines.append(f"| {c['a']} vs {c['b']} | {fmt(c['mean_difference_m'])} | {fmt(c['t'])} ({fmt(c['df'], 1)}) | "
+                     f"{fmt(c['p_value'], 4)} | {fmt(c['effect_size'])} | {fmt(c['mann_whitney_u'], 1)} | "
+                     f"{fmt(c['mann_whitney_p'], 4)} {c['mann_whitney_method'] or ''} | {fmt(c['a12'])} |")
+    return lines
+
+
+def ratio_lines(result, pairs):
+    """Lines 'a / b = r' of the arms' final means, for the pairs (a, b) given."""
+    means = {arm["arm"]: arm["final_mean_m"] for arm in result["experiment"]["summary"]["arms"]}
+    lines = []
+    for a, b in pairs:
+        if means.get(a) is not None and means.get(b):
+            lines.append(f"- {a} / {b} = {means[a] / means[b]:.2f}")
+    return lines
+
+
+def movement_table(descriptions):
+    """descriptions: [(label, describe(...))]."""
+    lines = [f"| best of | policy | fitness (m) | distance (m) | rotation (rev) | face changes | airborne | gait | "
+             f"distance at jitter {DESCRIBE_JITTER_M} m | kept | peak tension (N) | peak motor speed (m/s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, d in descriptions:
+        kept = "-" if d["kept_fraction"] is None else f"{100 * d['kept_fraction']:.0f} %"
+        lines.append(f"| {label} | {d['policy_id']} | {fmt(d['fitness_m'])} | {fmt(d['distance_m'])} | "
+                     f"{fmt(d['rotation_rev'])} | {fmt(d['face_changes'], 1)} | {fmt(d['airborne_fraction'])} | "
+                     f"{d['gait'] or '-'} | {fmt(d['jitter_distance_m'])} | {kept} | "
+                     f"{fmt(d['peak_tension_N_max'], 0)} | {fmt(d['peak_motor_speed_m_s_max'])} |")
+    return lines
+
+
+def describe_bests(args, result, conditions=None):
+    """Describes the best policy of every arm of the result; conditions: {arm: condition} to describe
+    in (default: the policy's own)."""
+    policies = best_policies(args, result)
+    out = []
+    for arm in [a["arm"] for a in result["experiment"]["summary"]["arms"]]:
+        if arm not in policies:
+            continue
+        run, _, policy = best_of_arm(policies[arm])
+        out.append((f"{arm} (run {run})", describe(args, policy, (conditions or {}).get(arm))))
+    return out, policies
+
+
+def plot_curves(args, result, filename, title):
+    """The mean best-so-far with its SE band against evaluations, one line per arm."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(7, 4.5))
+    for arm in result["experiment"]["summary"]["arms"]:
+        points = arm["curve"]["evaluations"]
+        if not points:
+            continue
+        x = [p["evaluations"] for p in points]
+        y = [p["mean_m"] for p in points]
+        se = [p["se_m"] or 0.0 for p in points]
+        line, = axes.plot(x, y, label=f"{arm['arm']} (n={arm['completed']})", drawstyle="steps-post")
+        axes.fill_between(x, [a - b for a, b in zip(y, se)], [a + b for a, b in zip(y, se)], step="post",
+                          alpha=0.2, color=line.get_color())
+    axes.set_xlabel("evaluations (simulated episodes)")
+    axes.set_ylabel("best distance so far (m), mean ± SE")
+    axes.set_title(title)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(os.path.join(args.out, filename), dpi=110)
+    plt.close(figure)
+    return filename
+
+
+def plot_levels(args, series, filename, title, xlabel, log_x=False):
+    """series: [(label, level_means rows)]: distance against the swept value, mean ± SE over runs."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(7, 4.5))
+    for label, rows in series:
+        x = [row[0] for row in rows]
+        y = [row[1] if row[1] is not None else math.nan for row in rows]
+        err = [row[2] or 0.0 for row in rows]
+        axes.errorbar(x, y, yerr=err, marker="o", capsize=3, label=label)
+    if log_x:
+        axes.set_xscale("symlog", linthresh=0.01)
+    axes.set_xlabel(xlabel)
+    axes.set_ylabel("distance (m), mean ± SE over runs")
+    axes.set_title(title)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(os.path.join(args.out, filename), dpi=110)
+    plt.close(figure)
+    return filename
+
+
+def machine_lines():
+    try:
+        uname = subprocess.run(["uname", "-a"], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        uname = " ".join(platform.uname())
+    try:
+        commit = subprocess.run(["git", "-C", REPO, "rev-parse", "HEAD"], capture_output=True, text=True,
+                                check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+        commit += " (with uncommitted changes)" if dirty else ""
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown (not a git checkout)"
+    return [f"- date: {datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
+            f"- machine: `{uname}`, {os.cpu_count()} CPUs (nproc {len(os.sched_getaffinity(0))})",
+            f"- commit: `{commit}`"]
+
+
+def write_report(args, title, sections, results):
+    """Writes report.md: the header (date, machine, commit, scale, daemon), the sections (lists of lines,
+    in order), then each experiment's spec; and results.json with everything the report shows."""
+    health = {}
+    try:
+        health = args.client.health()
+    except Exception:  # noqa: BLE001  (the report must be written even when the daemon went away)
+        pass
+    lines = [f"# {title}", "", *machine_lines(),
+             f"- scale: `{args.scale}` ({json.dumps(args.params)})",
+             f"- daemon: {args.client.url} (version {health.get('version', 'unknown')})",
+             f"- wall time: {time.monotonic() - args.started:.0f} s",
+             f"- script: `clients/experiments/{args.figure_script}`", ""]
+    for section in sections:
+        lines.extend(section)
+        lines.append("")
+    lines.append("## The experiments as requested")
+    lines.append("")
+    for result in results:
+        lines.extend([f"### {result['name']} (experiment {result['experiment']['id']})", "", "```json",
+                      json.dumps(result["request"], indent=1), "```", ""])
+    write(args, "report.md", "\n".join(lines))
+    log(args, f"wrote {os.path.join(args.out, 'report.md')}")
+
+
+def statistics_section(result, heading):
+    return [f"## {heading}", "", "Final fitness (the reported best of each run) over the completed runs:", "",
+            *arm_table(result), "", "Between arms (two-sided):", "", *comparison_table(result)]
+
+
+def movement_section(args, descriptions):
+    return ["## How each best moves", "",
+            f"Each arm's best policy on {args.params['eval_seeds']} fresh seeds, at start jitter 0 and "
+            f"{DESCRIBE_JITTER_M} m (its own condition); gait: hopping when airborne at least "
+            f"{HOPPING_AIRBORNE_FRACTION:.0%} of the time, else rolling.", "", *movement_table(descriptions)]
+
+
+def slug(text):
+    return "".join(c if c.isalnum() else "_" for c in text.lower()).strip("_")
+
+
+def write(args, filename, text):
+    with open(os.path.join(args.out, filename), "w", encoding="utf-8") as stream:
+        stream.write(text if text.endswith("\n") else text + "\n")
+
+
+def log(args, message):
+    sys.stderr.write(f"[{args.figure} {time.monotonic() - args.started:6.0f} s] {message}\n")
+    sys.stderr.flush()
+
+
+__all__ = ["ApiError", "read_csv"]

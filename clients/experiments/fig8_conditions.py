@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Figure 8 of the paper: obstacles and a broken cable, the nominal policy vs one retrained in the condition.
+
+Training: one experiment of three CCEA arms differing only in their condition: nominal, obstacles (the
+default field: half-spheres of radius 0.5-1.5 m at 1.2 per 100 m^2, none within 8 m of the start, laid
+out per evaluation from its seed) and broken cable BROKEN_CABLE (removed from the robot).
+Evaluation on fresh seeds, every completed run's best: the nominal arm's bests in the nominal condition,
+among obstacles and with the cable broken; each retrained arm's bests in its own condition. The table
+gives the mean over runs with the SE across runs.
+The paper's claims: obstacles halve a nominal policy's distance; a broken cable stops it until it is
+retrained in that condition.
+
+BROKEN_CABLE = 0 is our choice (the paper names none; `broken_cable: "each"` in a sweep tries all 24).
+Scales (common.py): paper 10 runs x 5000 evaluations of 60 s; quick 3 runs x 100 evaluations of 1 s + 3 s
+(900 training episodes; obstacles slow the simulation a little: under 15 minutes on 2 cores). At quick
+scale a 3 s episode covers a few metres, less than the 8 m clearance, so the obstacles are rarely met:
+the obstacle figure needs the paper scale (or longer quick episodes).
+"""
+
+import common
+
+BROKEN_CABLE = 0
+OBSTACLES = {"density_per_100m2": 1.2}
+
+
+def main():
+    args = common.parse_args("fig8", __doc__)
+    p = args.params
+    conditions = {"nominal": {"noise": 0},
+                  "obstacles": {"noise": 0, "obstacles": OBSTACLES},
+                  f"broken cable {BROKEN_CABLE}": {"noise": 0, "broken_cables": [BROKEN_CABLE]}}
+    arms = [(name, {"condition": condition}) for name, condition in conditions.items()]
+    result = common.run_experiment(args, "conditions", common.base_spec(args, algorithm=common.ccea(p)), arms)
+    curves = common.plot_curves(args, result, "fig8_training.png", "Figure 8: training in each condition")
+    policies = common.best_policies(args, result)
+    rows = []  # (condition, nominal policy level row, retrained level row)
+    if "nominal" in policies:
+        per_run = common.sweep_runs(args, policies["nominal"], {"noise": [0], "obstacles": [OBSTACLES["density_per_100m2"]],
+                                                                "broken_cable": [BROKEN_CABLE]}, {"noise": 0})
+        nominal_levels = common.level_means(per_run)
+        labels = list(conditions)
+        for index, label in enumerate(labels):
+            retrained = None
+            if label != "nominal" and label in policies:
+                own = common.sweep_runs(args, policies[label], {"noise": [0]}, conditions[label])
+                retrained = common.level_means(own)[0]
+            rows.append((label, nominal_levels[index], retrained))
+    table = ["| condition | nominal policy: mean ± SE (m) | kept of nominal | retrained in it: mean ± SE (m) |",
+             "|---|---|---|---|"]
+    for label, nominal_row, retrained in rows:
+        base = rows[0][1][1]
+        kept = f"{100 * nominal_row[1] / base:.0f} %" if nominal_row[1] is not None and base else "-"
+        again = "-" if retrained is None else f"{common.fmt(retrained[1])} ± {common.fmt(retrained[2])} (n={retrained[3]})"
+        table.append(f"| {label} | {common.fmt(nominal_row[1])} ± {common.fmt(nominal_row[2])} (n={nominal_row[3]}) | "
+                     f"{kept} | {again} |")
+    sections = [common.statistics_section(result, "Training: final fitness (each arm in its own condition)"),
+                ["## Training curves", "", f"![mean best-so-far against evaluations, SE band]({curves})"],
+                ["## The nominal policy in each condition, and retrained", "",
+                 f"Each run's best on {p['eval_seeds']} fresh seeds. The paper: obstacles halve a nominal "
+                 "policy; a broken cable stops it until retrained.", "", *table]]
+    if rows:
+        plot = plot_bars(args, rows)
+        sections[-1].extend(["", f"![nominal vs retrained]({plot})"])
+    descriptions, _ = common.describe_bests(args, result)
+    sections.append(common.movement_section(args, descriptions))
+    common.write_report(args, "Figure 8: obstacles and a broken cable", sections, [result])
+
+
+def plot_bars(args, rows):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(7, 4.5))
+    x = range(len(rows))
+    nominal = [row[1][1] or 0.0 for row in rows]
+    nominal_se = [row[1][2] or 0.0 for row in rows]
+    retrained = [(row[2][1] or 0.0) if row[2] else 0.0 for row in rows]
+    retrained_se = [(row[2][2] or 0.0) if row[2] else 0.0 for row in rows]
+    axes.bar([i - 0.2 for i in x], nominal, 0.4, yerr=nominal_se, capsize=3, label="nominal policy")
+    axes.bar([i + 0.2 for i in x], retrained, 0.4, yerr=retrained_se, capsize=3, label="retrained in the condition")
+    axes.set_xticks(list(x), [row[0] for row in rows])
+    axes.set_ylabel("distance (m), mean ± SE over runs")
+    axes.set_title("Figure 8: nominal policy vs retrained")
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(f"{args.out}/fig8_conditions.png", dpi=110)
+    plt.close(figure)
+    return "fig8_conditions.png"
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The paper's scripts (clients/experiments/) at their hidden smoke scale (tiny episodes, 2 runs, 1-2
+# generations) against a live daemon: each must end with 0 and write its report, with one row per arm
+# in the statistics table, one comparison per pair of arms, the machine and commit, and every PNG plot
+# the report shows.
+source "$(dirname "$0")/common.sh" "$@"
+REPO=$(cd "$(dirname "$0")/../.." && pwd)
+
+# The python with matplotlib (Debian's python3-matplotlib, .ci/install-deps): /usr/bin/python3 first,
+# since another python3 may come first on the PATH.
+PYTHON=""
+for candidate in /usr/bin/python3 python3; do
+  if "$candidate" -c 'import matplotlib' 2>/dev/null; then PYTHON=$candidate; break; fi
+done
+[[ -n "$PYTHON" ]] || fail "no python3 with matplotlib (apt-get install python3-matplotlib)"
+
+start_daemon
+
+# script -> its arms
+declare -A ARMS=([fig3_methods]=5 [fig4_fitness]=3 [fig5_samples]=4 [fig7_noise]=2 [fig8_conditions]=3
+                 [robust_jitter]=2)
+for script in fig3_methods fig4_fitness fig5_samples fig7_noise fig8_conditions robust_jitter; do
+  out="$WORK/results/$script"
+  start=$SECONDS
+  if ! "$PYTHON" "$REPO/clients/experiments/$script.py" --url "$URL" --scale smoke --out "$out" --timeout 120 \
+      >"$WORK/$script.log" 2>&1; then
+    tail -n 40 "$WORK/$script.log" >&2
+    fail "$script.py failed"
+  fi
+  report="$out/report.md"
+  [[ -s "$report" ]] || fail "$script: no report.md"
+  want=${ARMS[$script]}
+  # The statistics table: the rows after its header and separator, up to the first line not a row.
+  rows=$(awk '/^\| arm \| runs \|/ { on = 1; getline; next } on && /^\|/ { n++; next } on { exit } END { print n + 0 }' "$report")
+  [[ "$rows" == "$want" ]] || fail "$script: $rows rows in the statistics table, expected $want: $(cat "$report")"
+  pairs=$(awk '/^\| a vs b \|/ { on = 1; getline; next } on && /^\|/ { n++; next } on { exit } END { print n + 0 }' "$report")
+  [[ "$pairs" == "$((want * (want - 1) / 2))" ]] || fail "$script: $pairs comparisons for $want arms"
+  # Every arm completed both runs (2/2), and has a mean.
+  [[ "$(grep -c '^| [^|]* | 2/2 | [0-9-]' "$report")" == "$want" ]] || fail "$script: an arm without 2/2 runs: $(cat "$report")"
+  grep -q '^- commit: `[0-9a-f]\{40\}' "$report" || fail "$script: the report does not name the commit"
+  grep -q '^- machine: `Linux' "$report" || fail "$script: the report does not name the machine"
+  grep -q '"runs": 2' "$report" || fail "$script: the report does not show the spec"
+  grep -q '^| best of |' "$report" || fail "$script: the report does not describe how the bests move"
+  grep -Eq '\| (rolling|hopping) \|' "$report" || fail "$script: no gait in the movement table"
+  plots=$(grep -o '](\([a-z0-9_]*\.png\))' "$report" | sed 's/^](//; s/)$//')
+  [[ -n "$plots" ]] || fail "$script: the report shows no plot"
+  for png in $plots; do
+    [[ "$(head -c 4 "$out/$png" | od -An -c | tr -d ' ')" == "211PNG" ]] || fail "$script: $png is not a PNG"
+  done
+  [[ -s "$(ls "$out"/*_runs.csv)" ]] || fail "$script: no runs CSV"
+  echo "ok $script ($((SECONDS - start)) s, $want arms, plots: $(echo $plots))"
+done
+echo "PASS paper_scripts"
