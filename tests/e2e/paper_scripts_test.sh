@@ -14,6 +14,7 @@ for candidate in /usr/bin/python3 python3; do
 done
 [[ -n "$PYTHON" ]] || fail "no python3 with matplotlib (apt-get install python3-matplotlib)"
 
+export PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the source tree
 start_daemon
 
 # script -> its arms
