@@ -167,16 +167,21 @@ def best_of_arm(policies):
     return max(policies, key=lambda item: item[2].get("fitness_m") or -math.inf)
 
 
-def sweep(args, policy_id, sweep_levels, condition=None):
-    """Evaluates the policy on the scale's eval_seeds seeds at every level; returns the job's levels."""
+def submit_sweep(args, policy_id, sweep_levels, condition=None):
+    """Queues an evaluation of the policy on the scale's eval_seeds fresh seeds (1000, 1001, ...) at
+    every level of the sweep (under condition, else the policy's own); returns the job's id."""
     request = {"count": args.params["eval_seeds"], "seed": 1000, "episode": episode(args.params),
                "sweep": sweep_levels}
     if condition is not None:
         request["condition"] = condition
-    job = args.client.evaluate(policy_id, request)
-    done = args.client.wait(job["id"], timeout_s=args.timeout, poll_s=args.params["poll_s"])
+    return args.client.evaluate(policy_id, request)["id"]
+
+
+def sweep_levels_of(args, job_id):
+    """Waits for an evaluation job; returns its levels (exits when it did not complete)."""
+    done = args.client.wait(job_id, timeout_s=args.timeout, poll_s=args.params["poll_s"])
     if done["state"] != "completed":
-        sys.exit(f"{args.figure}: evaluation job {job['id']} of policy {policy_id} ended {done['state']}")
+        sys.exit(f"{args.figure}: evaluation job {job_id} ended {done['state']}")
     return done["levels"]
 
 
@@ -193,7 +198,8 @@ def level_means(per_run_levels, key="mean"):
 
 def sweep_runs(args, items, sweep_levels, condition=None):
     """Sweeps the best policy of every run (items: [(run, job_id, policy)]); returns their levels, by run."""
-    return [sweep(args, policy["id"], sweep_levels, condition) for _, _, policy in items]
+    jobs = [submit_sweep(args, policy["id"], sweep_levels, condition) for _, _, policy in items]
+    return [sweep_levels_of(args, job_id) for job_id in jobs]
 
 
 def levels_table(value_header, series):
@@ -212,16 +218,21 @@ def levels_table(value_header, series):
     return lines
 
 
-def describe(args, policy, condition=None):
-    """How a best moves: its levels at start jitter 0 and DESCRIBE_JITTER_M (on the policy's own
-    condition unless one is given) -> a dict for the report."""
-    levels = sweep(args, policy["id"], {"start_jitter_m": [0, DESCRIBE_JITTER_M]}, condition)
-    nominal, jittered = levels[0], levels[1]
+def submit_describe(args, policy, condition=None):
+    """Queues the evaluation behind describe(): start jitter 0 and DESCRIBE_JITTER_M, on the policy's own
+    condition unless one is given; returns the job's id."""
+    return submit_sweep(args, policy["id"], {"start_jitter_m": [0, DESCRIBE_JITTER_M]}, condition)
+
+
+def describe(args, policy, job_id):
+    """How a best moves, from its submit_describe() job -> a dict for the movement table."""
+    nominal, jittered = sweep_levels_of(args, job_id)
     distance = nominal["distance_m"]["mean"]
     kept = jittered["distance_m"]["mean"]
     airborne = nominal["airborne_fraction_mean"]
+    rotation = nominal["rotation_rad_mean"]
     return {"policy_id": policy["id"], "fitness_m": policy.get("fitness_m"), "distance_m": distance,
-            "rotation_rev": None if nominal["rotation_rad_mean"] is None else nominal["rotation_rad_mean"] / (2 * math.pi),
+            "rotation_rev": None if rotation is None else rotation / (2 * math.pi),
             "face_changes": nominal["face_changes_mean"], "airborne_fraction": airborne,
             "gait": None if airborne is None else ("hopping" if airborne >= HOPPING_AIRBORNE_FRACTION else "rolling"),
             "jitter_distance_m": kept,
@@ -293,13 +304,12 @@ def describe_bests(args, result, conditions=None):
     """Describes the best policy of every arm of the result; conditions: {arm: condition} to describe
     in (default: the policy's own)."""
     policies = best_policies(args, result)
-    out = []
+    queued = []
     for arm in [a["arm"] for a in result["experiment"]["summary"]["arms"]]:
-        if arm not in policies:
-            continue
-        run, _, policy = best_of_arm(policies[arm])
-        out.append((f"{arm} (run {run})", describe(args, policy, (conditions or {}).get(arm))))
-    return out, policies
+        if arm in policies:
+            run, _, policy = best_of_arm(policies[arm])
+            queued.append((f"{arm} (run {run})", policy, submit_describe(args, policy, (conditions or {}).get(arm))))
+    return [(label, describe(args, policy, job_id)) for label, policy, job_id in queued], policies
 
 
 def plot_curves(args, result, filename, title):
