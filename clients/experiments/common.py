@@ -312,13 +312,33 @@ def describe_bests(args, result, conditions=None):
     return [(label, describe(args, policy, job_id)) for label, policy, job_id in queued], policies
 
 
-def plot_curves(args, result, filename, title):
-    """The mean best-so-far with its SE band against evaluations, one line per arm."""
+def new_axes():
+    """A figure and its axes, drawn off-screen (matplotlib's Agg backend)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(figsize=(7, 4.5))
+    return plt.subplots(figsize=(7, 4.5))
+
+
+def save_plot(args, figure, axes, filename, title, xlabel, ylabel):
+    """Labels the axes, saves the figure as args.out/filename (PNG) and returns filename."""
+    import matplotlib.pyplot as plt
+
+    axes.set_xlabel(xlabel)
+    axes.set_ylabel(ylabel)
+    axes.set_title(title)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(os.path.join(args.out, filename), dpi=110)
+    plt.close(figure)
+    return filename
+
+
+def plot_curves(args, result, filename, title):
+    """The mean best-so-far with its SE band against evaluations, one line per arm."""
+    figure, axes = new_axes()
     for arm in result["experiment"]["summary"]["arms"]:
         points = arm["curve"]["evaluations"]
         if not points:
@@ -329,24 +349,13 @@ def plot_curves(args, result, filename, title):
         line, = axes.plot(x, y, label=f"{arm['arm']} (n={arm['completed']})", drawstyle="steps-post")
         axes.fill_between(x, [a - b for a, b in zip(y, se)], [a + b for a, b in zip(y, se)], step="post",
                           alpha=0.2, color=line.get_color())
-    axes.set_xlabel("evaluations (simulated episodes)")
-    axes.set_ylabel("best distance so far (m), mean ± SE")
-    axes.set_title(title)
-    axes.grid(alpha=0.3)
-    axes.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(os.path.join(args.out, filename), dpi=110)
-    plt.close(figure)
-    return filename
+    return save_plot(args, figure, axes, filename, title, "evaluations (simulated episodes)",
+                     "best distance so far (m), mean ± SE")
 
 
 def plot_levels(args, series, filename, title, xlabel, log_x=False):
     """series: [(label, level_means rows)]: distance against the swept value, mean ± SE over runs."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(figsize=(7, 4.5))
+    figure, axes = new_axes()
     for label, rows in series:
         x = [row[0] for row in rows]
         y = [row[1] if row[1] is not None else math.nan for row in rows]
@@ -354,15 +363,7 @@ def plot_levels(args, series, filename, title, xlabel, log_x=False):
         axes.errorbar(x, y, yerr=err, marker="o", capsize=3, label=label)
     if log_x:
         axes.set_xscale("symlog", linthresh=0.01)
-    axes.set_xlabel(xlabel)
-    axes.set_ylabel("distance (m), mean ± SE over runs")
-    axes.set_title(title)
-    axes.grid(alpha=0.3)
-    axes.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(os.path.join(args.out, filename), dpi=110)
-    plt.close(figure)
-    return filename
+    return save_plot(args, figure, axes, filename, title, xlabel, "distance (m), mean ± SE over runs")
 
 
 def machine_lines():

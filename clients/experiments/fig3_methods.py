@@ -3,7 +3,8 @@
 
 One experiment of five arms on the same budget of evaluations (simulated episodes), every arm on the
 same seeds, nominal condition:
-- handcoded: the paper's hand-coded controller, a grid search over (omega, wave direction);
+- handcoded: the paper's hand-coded controller, a grid search over (omega, wave direction); under the
+  nominal condition its grid and its episodes do not depend on the seed, so its runs are equal (sd 0);
 - centralized: n = 10 whole genomes, the k = 5 worst replaced each generation (paper scale);
 - ccea: one population of n = 10 per cable, k = 5, s teams per generation, historical fitness;
 - cmaes: CMA-ES (beyond the paper), Hansen's default population at paper scale;

@@ -67,11 +67,8 @@ def main():
 
 
 def plot_bars(args, rows):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(figsize=(7, 4.5))
+    """Bars of the nominal policy and the retrained one in each condition, mean ± SE over runs."""
+    figure, axes = common.new_axes()
     x = range(len(rows))
     nominal = [row[1][1] or 0.0 for row in rows]
     nominal_se = [row[1][2] or 0.0 for row in rows]
@@ -80,13 +77,8 @@ def plot_bars(args, rows):
     axes.bar([i - 0.2 for i in x], nominal, 0.4, yerr=nominal_se, capsize=3, label="nominal policy")
     axes.bar([i + 0.2 for i in x], retrained, 0.4, yerr=retrained_se, capsize=3, label="retrained in the condition")
     axes.set_xticks(list(x), [row[0] for row in rows])
-    axes.set_ylabel("distance (m), mean ± SE over runs")
-    axes.set_title("Figure 8: nominal policy vs retrained")
-    axes.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(f"{args.out}/fig8_conditions.png", dpi=110)
-    plt.close(figure)
-    return "fig8_conditions.png"
+    return common.save_plot(args, figure, axes, "fig8_conditions.png", "Figure 8: nominal policy vs retrained",
+                            "condition", "distance (m), mean ± SE over runs")
 
 
 if __name__ == "__main__":
