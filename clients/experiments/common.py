@@ -8,12 +8,16 @@ and write a markdown report with PNG plots into the output directory (default do
 Scales (--scale):
 - paper: the paper's set-up, n = 10, k = 5, s = 50 (clients/examples/ccea_paper.json), 10 runs, 60 s
   episodes after a 5 s settle (DESIGN.md's defaults), 5000 evaluations (100 CCEA generations of 50 teams).
-- quick: under 20 minutes per script on 2 cores. 1 s settle + 3 s episodes, 3 runs, 100 evaluations, and
-  CCEA with s = 10 teams per generation so that it makes 10 generations in that budget (with s = 50 it
-  would make 2). Why: the simulator runs about 3-4 simulated seconds per core-second (the 144 episodes
-  of 3 s of clients/examples/experiment_quick.json take about a minute on 2 cores), so 2 cores give about
-  8000 simulated seconds in 20 minutes, i.e. about 1500 four-second episodes for the training and the
-  sweeps together. Figure 3's 5 arms x 3 runs x 100 evaluations are 1500 episodes.
+- quick: under 20 minutes per script on 2 cores. The paper's 5 s settle, but 20 s of control instead
+  of 60 s, 5 runs per arm, 400 evaluations, and CCEA with s = 10 teams per generation so that it makes 40
+  generations in that budget (with s = 50 it would make 8). Why: one 5 s + 60 s evaluation costs about
+  0.42 core-seconds (`tensegrity bench`; a 40-evaluation CCEA job of full episodes takes 17 s on 2 cores
+  through the daemon), and the settle is computed once per robot and condition, so a 20 s episode costs
+  about 0.13 core-seconds. Figure 3's 5 arms x 5 runs x 400 evaluations are 10000 episodes, about 11
+  minutes on 2 cores; with full 60 s episodes the same figure would take about 35 minutes. 20 s is also
+  long enough for a learning gait to reach the obstacles (none within 8 m of the start, Figure 8).
+  Distances are therefore about a third of the paper scale's; the comparisons, not the metres, are
+  what the quick scale shows.
 - smoke (hidden; for tests/e2e/paper_scripts_test.sh): 0.1 s settle + 0.3 s episodes, 2 runs, 8
   evaluations, tiny populations: seconds, not results.
 --runs N overrides the runs of the scale.
@@ -48,13 +52,16 @@ HOPPING_AIRBORNE_FRACTION = 0.25
 SCALES = {
     "paper": {"settle_s": 5.0, "duration_s": 60.0, "runs": 10, "evaluations": 5000, "population": 10,
               "survivors": 5, "samples": 50, "handcoded_grid": [16, 8], "handcoded_samples": 16,
-              "cmaes_population": 0, "nlopt_samples": 50, "eval_seeds": 10, "repeats": 5, "poll_s": 2.0},
-    "quick": {"settle_s": 1.0, "duration_s": 3.0, "runs": 3, "evaluations": 100, "population": 10,
+              "cmaes_population": 0, "nlopt_samples": 50, "eval_seeds": 10, "repeats": 5, "poll_s": 5.0, "screen_runs": 3,
+              "screen_evaluations": 1000},
+    "quick": {"settle_s": 5.0, "duration_s": 20.0, "runs": 5, "evaluations": 400, "population": 10,
               "survivors": 5, "samples": 10, "handcoded_grid": [10, 4], "handcoded_samples": 10,
-              "cmaes_population": 10, "nlopt_samples": 10, "eval_seeds": 3, "repeats": 3, "poll_s": 1.0},
+              "cmaes_population": 0, "nlopt_samples": 10, "eval_seeds": 5, "repeats": 3, "poll_s": 2.0, "screen_runs": 2,
+              "screen_evaluations": 200},
     "smoke": {"settle_s": 0.1, "duration_s": 0.3, "runs": 2, "evaluations": 8, "population": 4,
               "survivors": 2, "samples": 4, "handcoded_grid": [4, 2], "handcoded_samples": 4,
-              "cmaes_population": 4, "nlopt_samples": 4, "eval_seeds": 2, "repeats": 2, "poll_s": 0.1},
+              "cmaes_population": 4, "nlopt_samples": 4, "eval_seeds": 2, "repeats": 2, "poll_s": 0.1, "screen_runs": 1,
+              "screen_evaluations": 4},
 }
 
 
@@ -128,11 +135,13 @@ def nlopt(params, method):
 
 # ---- running ------------------------------------------------------------------------------------
 
-def run_experiment(args, name, base, arms):
-    """Creates the experiment (arms: [(name, {dotted field: value})]), waits for it with a progress
-    bar, and returns {"request", "experiment" (with its summary), "runs_csv", "curves_csv"}."""
+def run_experiment(args, name, base, arms, runs=None):
+    """Creates the experiment (arms: [(name, {dotted field: value})]; runs: default the scale's), waits
+    for it with a progress bar, and returns {"request", "experiment" (with its summary), "runs_csv",
+    "curves_csv"}."""
     request = {"name": f"{args.figure} ({args.scale}): {name}", "base": base,
-               "arms": [{"name": arm, "set": settings} for arm, settings in arms], "runs": args.params["runs"]}
+               "arms": [{"name": arm, "set": settings} for arm, settings in arms],
+               "runs": runs or args.params["runs"]}
     log(args, f"creating experiment: {request['name']}, {len(arms)} arms x {request['runs']} runs")
     try:
         created = args.client.create_experiment(request)

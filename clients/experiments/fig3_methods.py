@@ -8,35 +8,55 @@ same seeds, nominal condition:
 - centralized: n = 10 whole genomes, the k = 5 worst replaced each generation (paper scale);
 - ccea: one population of n = 10 per cable, k = 5, s teams per generation, historical fitness;
 - cmaes: CMA-ES (beyond the paper), Hansen's default population at paper scale;
-- nlopt: NLOPT_METHOD below (beyond the paper).
+- nlopt: the best NLopt method of a screen (beyond the paper).
 
 The paper reads Figure 3 against generations; here every curve is against evaluations (the summary's
 curve.evaluations), because the arms spend different numbers of episodes per generation (docs/experiments.md).
 The paper's claim: CCEA about 2x centralized and about 5x hand-coded.
 
-NLopt method: GN_CRS2_LM, the daemon's default and the only global NLopt method of the list with a
-population that fits the budget. It is chosen a priori, not by a screen: nobody has yet run the eight
-methods against each other. To check, run `--nlopt LN_SBPLX` (etc.) at quick scale and compare.
+NLopt method: first a screen, one experiment of the eight NLopt methods the daemon offers
+(docs/algorithms.md) on screen_runs runs of screen_evaluations evaluations (quick: 2 x 200, paper: 3 x
+1000); the method of the highest mean final fitness goes into the figure. `--nlopt METHOD` skips the
+screen.
 
-Scales (common.py): paper 5000 evaluations x 10 runs of 60 s episodes; quick 100 evaluations x 3 runs of
-1 s + 3 s episodes, CCEA s = 10 (about 1500 episodes, about 15 minutes on 2 cores), hand-coded grid 10 x 4.
+Scales (common.py): paper 5000 evaluations x 10 runs of 60 s episodes; quick 400 evaluations x 5 runs of
+5 s + 20 s episodes, CCEA s = 10, hand-coded grid 10 x 4 (10000 episodes, plus 3200 in the screen: about
+15 minutes on 2 cores).
 """
 
 import sys
 
 import common
 
-NLOPT_METHOD = "GN_CRS2_LM"
+NLOPT_METHODS = ["GN_CRS2_LM", "GN_ISRES", "GN_ESCH", "GN_DIRECT_L", "LN_SBPLX", "LN_NELDERMEAD", "LN_BOBYQA",
+                 "LN_COBYLA"]
+
+
+def screen_nlopt(args):
+    """The NLopt screen: every method on the scale's screen runs and budget -> (best method, result)."""
+    p = args.params
+    base = dict(common.base_spec(args), budget={"evaluations": p["screen_evaluations"]})
+    arms = [(method, {"algorithm": common.nlopt(p, method)}) for method in NLOPT_METHODS]
+    result = common.run_experiment(args, "nlopt screen", base, arms, runs=p["screen_runs"])
+    means = {arm["arm"]: arm["final_mean_m"] for arm in result["experiment"]["summary"]["arms"]
+             if arm["final_mean_m"] is not None}
+    if not means:
+        sys.exit("fig3: no NLopt method of the screen completed a run")
+    return max(means, key=means.get), result
 
 
 def main():
-    nlopt_method = NLOPT_METHOD
+    nlopt_method = None
     if "--nlopt" in sys.argv:  # an extra option of this script only
         at = sys.argv.index("--nlopt")
         nlopt_method = sys.argv[at + 1]
         del sys.argv[at:at + 2]
     args = common.parse_args("fig3", __doc__)
     p = args.params
+    screen = None
+    if nlopt_method is None:
+        nlopt_method, screen = screen_nlopt(args)
+        common.log(args, f"the NLopt screen chose {nlopt_method}")
     arms = [("handcoded", {"algorithm": common.handcoded(p)}),
             ("centralized", {"algorithm": common.centralized(p)}),
             ("ccea", {"algorithm": common.ccea(p)}),
@@ -48,13 +68,18 @@ def main():
     descriptions, _ = common.describe_bests(args, result)
     ratios = common.ratio_lines(result, [("ccea", "centralized"), ("ccea", "handcoded"),
                                          ("ccea", "cmaes"), ("ccea", f"nlopt {nlopt_method}")])
-    common.write_report(args, "Figure 3: hand-coded vs centralized vs CCEA (and CMA-ES, NLopt)", [
+    sections = [
         common.statistics_section(result, "Final fitness at equal evaluations"),
         ["## Ratios of the means", "", "The paper: CCEA about 2x centralized and about 5x hand-coded.", "",
          *ratios],
         ["## Learning curves", "", f"![mean best-so-far against evaluations, SE band]({plot})"],
-        common.movement_section(args, descriptions),
-    ], [result])
+        common.movement_section(args, descriptions)]
+    if screen is not None:
+        sections.append([f"## The NLopt screen ({p['screen_runs']} runs x {p['screen_evaluations']} evaluations)", "",
+                         f"The figure's NLopt arm is the method of the highest mean: {nlopt_method}.", "",
+                         *common.arm_table(screen)])
+    common.write_report(args, "Figure 3: hand-coded vs centralized vs CCEA (and CMA-ES, NLopt)", sections,
+                        [result] + ([screen] if screen else []))
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ created; the paper's Algorithm 1). Same budget, seeds and condition (nominal) fo
 The paper's claim: historical average is the best and the most consistent (smallest spread).
 
 Scales (common.py): paper n = 10, k = 5, s = 50, 5000 evaluations x 10 runs of 60 s episodes; quick s = 10,
-100 evaluations x 3 runs of 1 s + 3 s episodes (900 episodes, under 10 minutes on 2 cores).
+400 evaluations x 5 runs of 5 s + 20 s episodes (6000 episodes, about 7 minutes on 2 cores).
 """
 
 import common

@@ -5,10 +5,10 @@ One experiment of four CCEA arms (historical fitness) differing only in algorith
 evaluations: more samples per generation give each member more teams (a better estimate of its
 fitness) but fewer generations for the same budget.
 
-At paper scale the budget is 5000 evaluations: s = 1000 makes 5 generations. At quick scale (100
-evaluations, 3 runs of 1 s + 3 s episodes, under 15 minutes on 2 cores) s = 100 makes one generation and
-s = 1000 only part of its first one (the budget truncates it: docs/algorithms.md), so the quick figure
-shows the early cost of large s only; the paper scale is needed for the paper's comparison.
+At paper scale the budget is 5000 evaluations: s = 1000 makes 5 generations. At quick scale (400
+evaluations, 5 runs of 5 s + 20 s episodes: 8000 episodes, about 9 minutes on 2 cores) s = 100 makes 4
+generations and s = 1000 only part of its first one (the budget truncates it: docs/algorithms.md), so the
+quick figure shows the early cost of large s; the paper scale is needed for the paper's comparison.
 """
 
 import common

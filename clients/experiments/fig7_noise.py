@@ -11,8 +11,8 @@ standard error across runs.
 The paper's claim: the gaits are robust below about 15 % noise.
 
 TRAIN_NOISE = 0.1 is our choice (inside the range the paper calls robust). Scales (common.py): paper 10
-runs x 5000 evaluations of 60 s, 10 seeds per level; quick 3 runs x 100 evaluations of 1 s + 3 s, 3 seeds
-per level (600 training episodes plus re-evaluations, and 144 sweep episodes: about 10 minutes on 2 cores).
+runs x 5000 evaluations of 60 s, 10 seeds per level; quick 5 runs x 400 evaluations of 5 s + 20 s, 5 seeds
+per level (4000 training episodes plus re-evaluations, and 400 sweep episodes: about 6 minutes on 2 cores).
 """
 
 import common

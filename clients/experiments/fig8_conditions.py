@@ -11,10 +11,9 @@ The paper's claims: obstacles halve a nominal policy's distance; a broken cable 
 retrained in that condition.
 
 BROKEN_CABLE = 0 is our choice (the paper names none; `broken_cable: "each"` in a sweep tries all 24).
-Scales (common.py): paper 10 runs x 5000 evaluations of 60 s; quick 3 runs x 100 evaluations of 1 s + 3 s
-(900 training episodes; obstacles slow the simulation a little: under 15 minutes on 2 cores). At quick
-scale a 3 s episode covers a few metres, less than the 8 m clearance, so the obstacles are rarely met:
-the obstacle figure needs the paper scale (or longer quick episodes).
+Scales (common.py): paper 10 runs x 5000 evaluations of 60 s; quick 5 runs x 400 evaluations of 5 s + 20 s
+(6000 training episodes; obstacles slow the simulation a little: about 8 minutes on 2 cores). The first
+obstacles are 8 m from the start: a 20 s episode of a learning gait reaches them, a 3 s one would not.
 """
 
 import common

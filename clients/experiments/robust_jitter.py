@@ -10,9 +10,10 @@ start jitter 0, 0.05, 0.1 and 0.2 m on fresh seeds, mean over runs with the SE a
 (issue 9): does training under jitter yield gaits that keep their distance? Today's nominal CCEA best
 keeps only about a third of it under 0.1 m jitter.
 
-Scales (common.py): paper 10 runs x 5000 evaluations of 60 s, 10 seeds per level; quick 3 runs x 100
-evaluations of 1 s + 3 s, 3 seeds per level (600 training episodes, re-evaluations, 96 sweep episodes:
-about 10 minutes on 2 cores).
+Scales (common.py): paper 10 runs x 5000 evaluations of 60 s, 10 seeds per level; quick 5 runs x 400
+evaluations of 5 s + 20 s, 5 seeds per level (4000 training episodes, re-evaluations, 200 sweep episodes:
+about 6 minutes on 2 cores; a jittered start cannot reuse the settled state, so its episodes cost the
+settle too).
 """
 
 import common

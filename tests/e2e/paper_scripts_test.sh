@@ -48,7 +48,9 @@ for script in fig3_methods fig4_fitness fig5_samples fig7_noise fig8_conditions 
   for png in $plots; do
     [[ "$(head -c 4 "$out/$png" | od -An -c | tr -d ' ')" == "211PNG" ]] || fail "$script: $png is not a PNG"
   done
-  [[ -s "$(ls "$out"/*_runs.csv)" ]] || fail "$script: no runs CSV"
+  csvs=("$out"/*_runs.csv)
+  [[ -s "${csvs[0]}" ]] || fail "$script: no runs CSV"
+  for csv in "${csvs[@]}"; do [[ -s "$csv" ]] || fail "$script: $csv is empty"; done
   echo "ok $script ($((SECONDS - start)) s, $want arms, plots: $(echo $plots))"
 done
 echo "PASS paper_scripts"
