@@ -415,6 +415,17 @@ class Fields {
     return *this;
   }
 
+  // At least one of the declared fields `names` must be given (a block of optional fields that is
+  // empty otherwise, e.g. what to add to a budget): Read names the first when none is present, and the
+  // schema says the same with an anyOf of requireds.
+  Fields& AtLeastOneOf(std::vector<std::string> names) {
+    for (const std::string& name : names) {
+      if (!Has(name)) throw std::logic_error("Fields::AtLeastOneOf: no field " + name);
+    }
+    at_least_one_of_ = std::move(names);
+    return *this;
+  }
+
   // Reads the JSON object `j` (at dotted path `prefix`) into a copy of `defaults`: every present field is
   // checked and set, absent ones keep their default, unknown keys and a non-object are refused. Every
   // problem goes to `errors`; the returned value is meaningful only when none was added.
@@ -439,6 +450,13 @@ class Fields {
     }
     for (const auto& [key, _] : j.items()) {
       if (!Has(key)) errors.Add(FieldPath(prefix, key), "is not a known field; known: " + Join(Names()));
+    }
+    if (!at_least_one_of_.empty() &&
+        std::none_of(at_least_one_of_.begin(), at_least_one_of_.end(),
+                     [&](const std::string& name) { return j.contains(name); })) {
+      const std::vector<std::string> others(at_least_one_of_.begin() + 1, at_least_one_of_.end());
+      errors.Add(FieldPath(prefix, at_least_one_of_.front()),
+                 "is required" + (others.empty() ? std::string() : ", unless " + Join(others) + " is given"));
     }
     if (errors.size() + errors.dropped() == before) {
       for (const CheckFn& check : checks_) check(defaults, prefix, errors);
@@ -466,6 +484,7 @@ class Fields {
     }
     nlohmann::json schema = {{"type", "object"}, {"additionalProperties", false}, {"properties", properties}};
     if (!required.empty()) schema["required"] = required;
+    for (const std::string& name : at_least_one_of_) schema["anyOf"].push_back({{"required", {name}}});
     if (shorthand_) schema = {{"oneOf", {std::move(schema), string_schema_}}};
     if (!description_.empty()) schema["description"] = description_;
     return schema;
@@ -655,6 +674,7 @@ class Fields {
   ShorthandFn shorthand_;
   nlohmann::json string_schema_;
   std::vector<CheckFn> checks_;
+  std::vector<std::string> at_least_one_of_;
 };
 
 // A markdown reference table of `rows` (| field | type | unit | range | default | description |), the

@@ -3,6 +3,7 @@
 // Quantiles of the Student-t and normal distributions come from Boost.Math.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <span>
 #include <vector>
@@ -24,6 +25,27 @@ struct SampleSummary {
   double q3 = 0.0;
   double max = 0.0;
 };
+
+// The figures of a SampleSummary besides n, each declared once with its name and meaning: every reply
+// that shows a summary writes them, and documents them in its schema, by iterating this list.
+struct SummaryFigure {
+  const char* name;
+  double SampleSummary::*member;
+  const char* description;
+};
+inline constexpr std::array<SummaryFigure, 10> kSummaryFigures = {{
+    {"mean", &SampleSummary::mean, "mean"},
+    {"sd", &SampleSummary::sd, "sample standard deviation (divisor n - 1)"},
+    {"se", &SampleSummary::se, "standard error of the mean"},
+    {"ci95_low", &SampleSummary::ci95_low,
+     "lower end of the two-sided 95 % confidence interval of the mean (Student t)"},
+    {"ci95_high", &SampleSummary::ci95_high, "upper end of the 95 % confidence interval of the mean"},
+    {"min", &SampleSummary::min, "smallest value"},
+    {"q1", &SampleSummary::q1, "first quartile (type 7)"},
+    {"median", &SampleSummary::median, "median"},
+    {"q3", &SampleSummary::q3, "third quartile (type 7)"},
+    {"max", &SampleSummary::max, "largest value"},
+}};
 
 // The summary of `values` (any order; NaN values are the caller's to remove). Pure.
 SampleSummary Summarize(std::span<const double> values);

@@ -13,17 +13,9 @@ namespace {
 constexpr auto& Figure = base::FiniteOrNull;  // a figure that is not defined (NaN) is null
 
 nlohmann::json SummaryJson(const optim::SampleSummary& s) {
-  return {{"n", s.n},
-          {"mean", Figure(s.mean)},
-          {"sd", Figure(s.sd)},
-          {"se", Figure(s.se)},
-          {"ci95_low", Figure(s.ci95_low)},
-          {"ci95_high", Figure(s.ci95_high)},
-          {"min", Figure(s.min)},
-          {"q1", Figure(s.q1)},
-          {"median", Figure(s.median)},
-          {"q3", Figure(s.q3)},
-          {"max", Figure(s.max)}};
+  nlohmann::json j = {{"n", s.n}};
+  for (const optim::SummaryFigure& figure : optim::kSummaryFigures) j[figure.name] = Figure(s.*figure.member);
+  return j;
 }
 
 // The values of `key` over `rows` (a missing or non-numeric value counts as NaN).

@@ -350,35 +350,33 @@ std::vector<double> Finals(const std::vector<const ExperimentRun*>& runs) {
 
 }  // namespace
 
+std::string FinalFigureName(const optim::SummaryFigure& figure) {
+  return std::string("final_") + figure.name + "_m";
+}
+
 nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                                  const std::vector<ExperimentRun>& runs) {
   nlohmann::json arm_rows = nlohmann::json::array();
   std::vector<std::vector<double>> finals(arms.size());
+  std::vector<optim::SampleSummary> summaries(arms.size());
   int64_t completed = 0;
   for (size_t a = 0; a < arms.size(); ++a) {
     const std::vector<const ExperimentRun*> done = CompletedRuns(runs, static_cast<int64_t>(a));
     finals[a] = Finals(done);
     completed += static_cast<int64_t>(done.size());
-    const optim::SampleSummary s = optim::Summarize(finals[a]);
+    summaries[a] = optim::Summarize(finals[a]);
+    const optim::SampleSummary& s = summaries[a];
     const auto total = std::count_if(runs.begin(), runs.end(), [&](const ExperimentRun& r) {
       return r.arm_index == static_cast<int64_t>(a);
     });
-    arm_rows.push_back(
-        {{"arm", arms[a].name},
-         {"arm_index", a},
-         {"set", arms[a].set},
-         {"runs", total},
-         {"completed", done.size()},
-         {"final_mean_m", Figure(s.mean)},
-         {"final_sd_m", Figure(s.sd)},
-         {"final_se_m", Figure(s.se)},
-         {"ci95_m", {Figure(s.ci95_low), Figure(s.ci95_high)}},
-         {"final_median_m", Figure(s.median)},
-         {"final_q1_m", Figure(s.q1)},
-         {"final_q3_m", Figure(s.q3)},
-         {"final_min_m", Figure(s.min)},
-         {"final_max_m", Figure(s.max)},
-         {"curve", {{"evaluations", CurveJson(done, true)}, {"generations", CurveJson(done, false)}}}});
+    nlohmann::json row = {{"arm", arms[a].name},      {"arm_index", a},
+                          {"set", arms[a].set},       {"runs", total},
+                          {"completed", done.size()}, {"ci95_m", {Figure(s.ci95_low), Figure(s.ci95_high)}}};
+    for (const optim::SummaryFigure& figure : optim::kSummaryFigures) {
+      row[FinalFigureName(figure)] = Figure(s.*figure.member);
+    }
+    row["curve"] = {{"evaluations", CurveJson(done, true)}, {"generations", CurveJson(done, false)}};
+    arm_rows.push_back(std::move(row));
   }
   nlohmann::json comparisons = nlohmann::json::array();
   for (size_t a = 0; a < arms.size(); ++a) {
@@ -387,7 +385,7 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
       const optim::MannWhitneyTest mw = optim::MannWhitney(finals[a], finals[b]);
       const double difference = finals[a].empty() || finals[b].empty()
                                     ? std::numeric_limits<double>::quiet_NaN()
-                                    : optim::Summarize(finals[a]).mean - optim::Summarize(finals[b]).mean;
+                                    : summaries[a].mean - summaries[b].mean;
       comparisons.push_back({{"a", arms[a].name},
                              {"b", arms[b].name},
                              {"n_a", finals[a].size()},

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "base/history.h"
+#include "optim/stats.h"
 #include "server/problem.h"
 
 namespace server {
@@ -62,12 +63,14 @@ struct ExperimentRun {
 };
 
 // The summary of DESIGN.md §12 over the completed runs: {"completed_runs", "total_runs", "arms": [{"arm",
-// "arm_index", "set", "runs", "completed", "final_mean_m", "final_sd_m", "final_se_m", "ci95_m",
-// "final_median_m", "final_q1_m", "final_q3_m", "final_min_m", "final_max_m", "curve": {"evaluations":
+// "arm_index", "set", "runs", "completed", "ci95_m" (the interval as a pair), "final_<figure>_m" for every
+// figure of optim::kSummaryFigures ("final_mean_m", "final_sd_m", ...), "curve": {"evaluations":
 // [...], "generations": [...]}}], "comparisons": [{"a", "b", ...}]} (every pair of arms, a before b).
 // `arms` gives each arm's name and settings, by arm index. Figures that do not exist are null.
 nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                                  const std::vector<ExperimentRun>& runs);
+// The key of a summary figure of the final fitness in an arm's row: "final_" + name + "_m".
+std::string FinalFigureName(const optim::SummaryFigure& figure);
 
 // The tidy CSV tables: "runs" (one row per arm and run) and "curves" (one row per arm, run and history
 // row). Columns in docs/experiments.md.

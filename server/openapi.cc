@@ -56,20 +56,12 @@ json EvaluationSchemas() {
     return json{{"type", {"number", "null"}}, {"description", description}};
   };
   json s = json::object();
+  json summary = {{"n", Integer("values")}};
+  for (const optim::SummaryFigure& f : optim::kSummaryFigures) summary[f.name] = figure(f.description);
   s["SampleSummary"] = Object(
       "The summary of a sample (optim::Summarize); a figure that is not defined (the sd of one value, "
       "anything of none) is null.",
-      {{"n", Integer("values")},
-       {"mean", figure("mean")},
-       {"sd", figure("sample standard deviation (divisor n - 1)")},
-       {"se", figure("standard error of the mean")},
-       {"ci95_low", figure("lower end of the two-sided 95 % confidence interval of the mean (Student t)")},
-       {"ci95_high", figure("upper end of the 95 % confidence interval of the mean")},
-       {"min", figure("smallest value")},
-       {"q1", figure("first quartile (type 7)")},
-       {"median", figure("median")},
-       {"q3", figure("third quartile (type 7)")},
-       {"max", figure("largest value")}});
+      std::move(summary));
   s["EvaluationLevel"] = Object(
       "One level of an evaluation job (a plain evaluation has one, with field and value null): its "
       "condition and the summary of its episodes over seeds (figures null while it has none).",
@@ -106,32 +98,30 @@ void AddExperimentSchemas(json& s) {
                                 {"mean_m", figure("mean best-so-far fitness [m]")},
                                 {"se_m", figure("its standard error [m], null below 2 runs")}});
   };
-  s["ExperimentArmSummary"] = Object(
-      "One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).",
-      {{"arm", String("the arm's name")},
-       {"arm_index", Integer("its index")},
-       {"set", set},
-       {"runs", Integer("its runs")},
-       {"completed", Integer("its completed runs, over which everything below is computed")},
-       {"final_mean_m", figure("mean final fitness [m]")},
-       {"final_sd_m", figure("sample standard deviation [m]")},
-       {"final_se_m", figure("standard error of the mean [m]")},
-       {"ci95_m",
-        {{"type", "array"},
-         {"items", nullable},
-         {"minItems", 2},
-         {"maxItems", 2},
-         {"description", "95 % confidence interval of the mean (Student-t) [m]"}}},
-       {"final_median_m", figure("median [m]")},
-       {"final_q1_m", figure("first quartile (type 7) [m]")},
-       {"final_q3_m", figure("third quartile (type 7) [m]")},
-       {"final_min_m", figure("smallest [m]")},
-       {"final_max_m", figure("largest [m]")},
-       {"curve", Object("The mean learning curve with its standard error.",
-                        {{"evaluations", Array(curve_point("evaluations", "At an evaluation count."),
-                                               "against evaluations (equal cost)")},
-                         {"generations",
-                          Array(curve_point("generation", "At a generation."), "against generations")}})}});
+  json arm = {{"arm", String("the arm's name")},
+              {"arm_index", Integer("its index")},
+              {"set", set},
+              {"runs", Integer("its runs")},
+              {"completed", Integer("its completed runs, over which everything below is computed")},
+              {"ci95_m",
+               {{"type", "array"},
+                {"items", nullable},
+                {"minItems", 2},
+                {"maxItems", 2},
+                {"description",
+                 "95 % confidence interval of the mean (Student-t) [m]: final_ci95_low_m, "
+                 "final_ci95_high_m as a pair"}}}};
+  for (const optim::SummaryFigure& f : optim::kSummaryFigures) {
+    arm[FinalFigureName(f)] = figure((std::string(f.description) + " of the final fitness [m]").c_str());
+  }
+  arm["curve"] = Object(
+      "The mean learning curve with its standard error.",
+      {{"evaluations",
+        Array(curve_point("evaluations", "At an evaluation count."), "against evaluations (equal cost)")},
+       {"generations", Array(curve_point("generation", "At a generation."), "against generations")}});
+  s["ExperimentArmSummary"] =
+      Object("One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).",
+             std::move(arm));
   s["ExperimentComparison"] = Object("Arm a against arm b over their completed runs' final fitness.",
                                      {{"a", String("arm a")},
                                       {"b", String("arm b")},

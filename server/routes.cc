@@ -29,18 +29,19 @@ Expected<Reply> Created(const Expected<nlohmann::json>& result, const std::strin
   return reply;
 }
 
+// The numeric query parameters, each declared once for its route's document and its handler.
+constexpr NumberQuery<int64_t> kLimitQuery{"limit", 1, 1000, 50, "page size"};
+constexpr NumberQuery<int64_t> kAfterQuery{"after", -1, int64_t{1} << 40, -1,
+                                           "only generations after this one"};
+constexpr NumberQuery<double> kFpsQuery{"fps", 1.0, 1000.0, 30.0, "frames per second of simulated time"};
+constexpr NumberQuery<int64_t> kSeedQuery{"seed", 0, INT64_MAX, std::nullopt,
+                                          "the episode's seed; default: the policy's evaluation seed"};
+
 // The common list query parameters; each bad one is named.
 Expected<ListQuery> ParseListQuery(const HttpRequest& request) {
   ListQuery query;
   std::vector<FieldError> errors;
-  if (auto limit = request.Query("limit")) {
-    auto parsed = ParseIntParam(*limit, "limit", 1, 1000);
-    if (parsed) {
-      query.limit = *parsed;
-    } else {
-      errors.insert(errors.end(), parsed.error().errors.begin(), parsed.error().errors.end());
-    }
-  }
+  query.limit = *kLimitQuery.Read(request, errors);
   query.status = request.Query("status");
   query.job_id = request.Query("job_id");
   query.page_token = request.Query("page_token");
@@ -103,12 +104,9 @@ Expected<Reply> HandleDeleteJob(Service& service, const HttpRequest& request) {
 }
 
 Expected<Reply> HandleGetHistory(Service& service, const HttpRequest& request) {
-  int64_t after = -1;
-  if (auto text = request.Query("after")) {
-    auto parsed = ParseIntParam(*text, "after", -1, int64_t{1} << 40);
-    if (!parsed) return parsed.error();
-    after = *parsed;
-  }
+  std::vector<FieldError> errors;
+  const int64_t after = *kAfterQuery.Read(request, errors);
+  if (!errors.empty()) return Unprocessable(std::move(errors));
   auto csv = WantsCsv(request);
   if (!csv) return csv.error();
   auto history = service.History(request.path_params.at(0), after);
@@ -174,22 +172,9 @@ Expected<Reply> HandleEvaluatePolicy(Service& service, const HttpRequest& reques
 Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request) {
   TrajectoryQuery query;
   std::vector<FieldError> errors;
-  if (auto fps = request.Query("fps")) {
-    auto parsed = ParseDoubleParam(*fps, "fps", 1.0, 1000.0);
-    if (parsed) {
-      query.fps = *parsed;
-    } else {
-      errors.insert(errors.end(), parsed.error().errors.begin(), parsed.error().errors.end());
-    }
-  }
-  if (auto seed = request.Query("seed")) {
-    auto parsed = ParseIntParam(*seed, "seed", 0, INT64_MAX);
-    if (parsed) {
-      query.seed = static_cast<uint64_t>(*parsed);
-    } else {
-      errors.insert(errors.end(), parsed.error().errors.begin(), parsed.error().errors.end());
-    }
-  }
+  query.fps = *kFpsQuery.Read(request, errors);
+  if (const std::optional<int64_t> seed = kSeedQuery.Read(request, errors))
+    query.seed = static_cast<uint64_t>(*seed);
   auto csv = WantsCsv(request);
   if (!csv) errors.insert(errors.end(), csv.error().errors.begin(), csv.error().errors.end());
   if (!errors.empty()) return Unprocessable(std::move(errors));
@@ -295,9 +280,7 @@ Expected<Reply> HandleDashboard(Service&, const HttpRequest&) {
 }
 
 // The query parameters shared by the list routes.
-Param LimitParam() {
-  return {"limit", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000}, {"default", 50}}, "page size"};
-}
+Param LimitParam() { return kLimitQuery.ToParam(); }
 Param FormatParam() {
   return {"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"};
 }
@@ -328,8 +311,7 @@ std::vector<Route> RouteTable() {
      {}, "", false, {O{200, "Deleted", "Deleted"}}, {404, 409, 503}, true},
     {"GET", "/v1/jobs/{id}/history", &HandleGetHistory, "getJobHistory", "jobs", "Per-generation statistics",
      "The learning curve: one row per committed generation, as JSON or CSV (the same shortest exact numbers).",
-     {{"after", {{"type", "integer"}, {"minimum", -1}, {"default", -1}}, "only generations after this one"},
-      FormatParam()},
+     {kAfterQuery.ToParam(), FormatParam()},
      "", false, {O{200, "The history (JSON, or CSV with a header row)", "History", kJson, false, true}}, {404, 422, 503}, true},
     {"GET", "/v1/jobs/{id}/population", &HandleGetPopulation, "getJobPopulation", "jobs", "Current population(s)",
      "The members of the current generation with their fitness: one population for centralized evolution, one per agent for CCEA.",
@@ -366,10 +348,10 @@ std::vector<Route> RouteTable() {
      {}, "EvaluationRequest", false, {O{202, "The evaluation job, queued", "Job", kJson, true}}, {400, 404, 413, 422, 503}, true},
     {"GET", "/v1/policies/{id}/trajectory", &HandleGetTrajectory, "getPolicyTrajectory", "policies", "Frames of a policy's episode",
      "Simulates one episode of the policy on the evaluation pool and returns its frames for replay.",
-     {{"fps", {{"type", "number"}, {"minimum", 1}, {"maximum", 1000}, {"default", 30}}, "frames per second of simulated time"},
+     {kFpsQuery.ToParam(),
       {"condition", {{"type", "string"}}, "a condition as JSON or a shorthand (nominal, noise:X, broken:I[,J...], obstacles); default: the policy's"},
       {"episode", {{"type", "string"}}, "an episode as JSON; default: the policy's"},
-      {"seed", {{"type", "integer"}, {"minimum", 0}}, "the episode's seed; default: the policy's evaluation seed"},
+      kSeedQuery.ToParam(),
       FormatParam()},
      "", false, {O{200, "The frames (JSON, or CSV: one row per frame)", "Trajectory", kJson, false, true}}, {404, 422, 503}, true},
     {"POST", "/v1/experiments", &HandleCreateExperiment, "createExperiment", "experiments", "Submit an experiment",

@@ -4,7 +4,9 @@
 
 #include <exception>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "server/http.h"
@@ -21,6 +23,42 @@ struct Param {
   const char* name;
   nlohmann::json schema;
   const char* description;
+};
+
+// A numeric query parameter, declared once: the route table documents it (ToParam) and its handler reads
+// it (Read) with the same name, bounds and default. T is int64_t or double.
+template <class T>
+struct NumberQuery {
+  const char* name;
+  T min;
+  T max;
+  std::optional<T> fallback;  // the value when absent; none: the handler decides (its description says how)
+  const char* description;
+
+  Param ToParam() const {
+    nlohmann::json schema = {
+        {"type", std::is_integral_v<T> ? "integer" : "number"}, {"minimum", min}, {"maximum", max}};
+    if (fallback) schema["default"] = *fallback;
+    return {name, std::move(schema), description};
+  }
+  // The parameter's value in `request`, else the fallback; a malformed or out-of-range value is added
+  // to `errors` (named) and gives the fallback.
+  std::optional<T> Read(const HttpRequest& request, std::vector<FieldError>& errors) const {
+    const std::optional<std::string> text = request.Query(name);
+    if (!text) return fallback;
+    Expected<T> parsed = [&]() -> Expected<T> {
+      if constexpr (std::is_integral_v<T>) {
+        return ParseIntParam(*text, name, min, max);
+      } else {
+        return ParseDoubleParam(*text, name, min, max);
+      }
+    }();
+    if (!parsed) {
+      errors.insert(errors.end(), parsed.error().errors.begin(), parsed.error().errors.end());
+      return fallback;
+    }
+    return *parsed;
+  }
 };
 
 // One documented successful reply of a route: `schema` names a component schema of the API document

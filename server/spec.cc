@@ -291,12 +291,7 @@ const base::Fields<ExtendRequest>& ExtendRequestFields() {
                             "generations to add")
            .OptionalInteger("evaluations", &ExtendRequest::evaluations, 1, kMaxExtension, "",
                             "evaluations to add")
-           .Check([](const ExtendRequest& request, const std::string& prefix, base::FieldErrors& errors) {
-             if (!request.generations && !request.evaluations) {
-               errors.Add(base::FieldPath(prefix, "generations"),
-                          "is required (a positive integer), unless evaluations is given");
-             }
-           });
+           .AtLeastOneOf({"generations", "evaluations"});
   return *fields;
 }
 
@@ -400,11 +395,7 @@ Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) { return Parse
 
 nlohmann::json JobSpecSchema() { return JobSpecFields().Schema(DefaultJobSpec()); }
 nlohmann::json EvaluationRequestSchema() { return EvaluationRequestFields().Schema(); }
-nlohmann::json ExtendRequestSchema() {
-  nlohmann::json schema = ExtendRequestFields().Schema();
-  schema["minProperties"] = 1;  // the Check above: at least one of the two
-  return schema;
-}
+nlohmann::json ExtendRequestSchema() { return ExtendRequestFields().Schema(); }
 nlohmann::json BackupRequestSchema() { return BackupRequestFields().Schema(); }
 nlohmann::json PolicyImportSchema() { return PolicyImportFields().Schema(); }
 
@@ -537,11 +528,13 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, co
   }
   ReadEvaluationSeedsAndSweep(body, request, errors, spec);
 
-  // The policy body as stored: cables and genome (both present for stored policies).
+  // The policy's signals exactly as stored: its cables, and its genome only when it has one (the exact
+  // one of its optimiser). A genome derived from the cables may be an ulp off, or clamped into the gene
+  // box (a hand-coded policy keeps a reduced genome instead), and PolicyFromJson prefers a genome to the
+  // cables: the episodes would then run another policy than the one stored.
   auto typed = sim::PolicyFromJson(policy, spec.robot);
   if (!typed) return Internal();
-  spec.policy = sim::ToJson(*typed, spec.robot);
-  // The stored genome is the exact one (the derived one may be an ulp off).
+  spec.policy = {{"cables", sim::ToJson(*typed, spec.robot).at("cables")}};
   if (policy.contains("genome")) spec.policy["genome"] = policy.at("genome");
 
   if (!errors.empty()) return Unprocessable(errors);

@@ -18,6 +18,9 @@ Scales (--scale):
   long enough for a learning gait to reach the obstacles (none within 8 m of the start, Figure 8).
   Distances are therefore about a third of the paper scale's; the comparisons, not the metres, are
   what the quick scale shows.
+  The hand-coded grid has as many points as the budget has evaluations (20 x 20 at quick scale, 100 x 50
+  at paper scale), so that it too spends the budget: a grid that ends early would compare a search of
+  40 episodes with searches of 400.
 - smoke (hidden; for tests/e2e/paper_scripts_test.sh): 0.1 s settle + 0.3 s episodes, 2 runs, 8
   evaluations, tiny populations: seconds, not results.
 --runs N overrides the runs of the scale.
@@ -51,11 +54,11 @@ HOPPING_AIRBORNE_FRACTION = 0.25
 
 SCALES = {
     "paper": {"settle_s": 5.0, "duration_s": 60.0, "runs": 10, "evaluations": 5000, "population": 10,
-              "survivors": 5, "samples": 50, "handcoded_grid": [16, 8], "handcoded_samples": 16,
+              "survivors": 5, "samples": 50, "handcoded_grid": [100, 50], "handcoded_samples": 50,
               "cmaes_population": 0, "nlopt_samples": 50, "eval_seeds": 10, "repeats": 5, "poll_s": 5.0, "screen_runs": 3,
               "screen_evaluations": 1000},
     "quick": {"settle_s": 5.0, "duration_s": 20.0, "runs": 5, "evaluations": 400, "population": 10,
-              "survivors": 5, "samples": 10, "handcoded_grid": [10, 4], "handcoded_samples": 10,
+              "survivors": 5, "samples": 10, "handcoded_grid": [20, 20], "handcoded_samples": 20,
               "cmaes_population": 0, "nlopt_samples": 10, "eval_seeds": 5, "repeats": 3, "poll_s": 2.0, "screen_runs": 2,
               "screen_evaluations": 200},
     "smoke": {"settle_s": 0.1, "duration_s": 0.3, "runs": 2, "evaluations": 8, "population": 4,

@@ -20,7 +20,7 @@ NLopt method: first a screen, one experiment of the eight NLopt methods the daem
 screen.
 
 Scales (common.py): paper 5000 evaluations x 10 runs of 60 s episodes; quick 400 evaluations x 5 runs of
-5 s + 20 s episodes, CCEA s = 10, hand-coded grid 10 x 4 (10000 episodes, plus 3200 in the screen: about
+5 s + 20 s episodes, CCEA s = 10, hand-coded grid 20 x 20 (10000 episodes, plus 3200 in the screen: about
 15 minutes on 2 cores).
 """
 

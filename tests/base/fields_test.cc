@@ -155,6 +155,26 @@ TEST(FieldsTest, CrossFieldChecksRunOnlyOnBlocksThatReadCleanly) {
   EXPECT_EQ(errors.front().message, "must be in [0, 5], got 9");
 }
 
+TEST(FieldsTest, AtLeastOneOfRefusesAnEmptyBlockAndSaysSoInItsSchema) {
+  const Fields<Inner> fields = Fields<Inner>("Either.")
+                                   .Number("x", &Inner::x, 0.0, 10.0, "m", "a length")
+                                   .Integer("n", &Inner::n, 0, 5, "", "a count")
+                                   .AtLeastOneOf({"x", "n"});
+  for (const nlohmann::json& given : {nlohmann::json{{"x", 2}}, nlohmann::json{{"n", 1}}}) {
+    FieldErrors errors;
+    fields.Read(given, "b", errors);
+    EXPECT_TRUE(errors.empty()) << given;
+  }
+  FieldErrors errors;
+  fields.Read(nlohmann::json::object(), "b", errors);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors.front().field, "b.x");
+  EXPECT_EQ(errors.front().message, "is required, unless n is given");
+  EXPECT_EQ(fields.Schema()["anyOf"], nlohmann::json::parse(R"([{"required": ["x"]}, {"required": ["n"]}])"));
+  EXPECT_THROW(Fields<Inner>("").Number("x", &Inner::x, 0.0, 1.0, "", "").AtLeastOneOf({"y"}),
+               std::logic_error);
+}
+
 TEST(FieldsTest, IntegersOutsideInt64AreOutOfRangeNotNonIntegers) {
   FieldErrors errors;
   InnerFields().Read({{"n", UINT64_MAX}}, "", errors);

@@ -3,8 +3,8 @@
 # crossover; ccea with each fitness; handcoded; nlopt with each of its 8 algorithms; cmaes. Each job runs
 # to completion on a tiny episode and budget; its progress never passes an evaluations budget; and its
 # best policy, re-evaluated by `tensegrity eval` on the seed the job recorded (same robot, condition and
-# episode, taken from the policy), gives exactly the distance the job reported (both printed in the
-# shortest round-trip form).
+# episode, taken from the policy) and by the daemon's own evaluation job, gives exactly the distance the
+# job reported (both printed in the shortest round-trip form).
 source "$(dirname "$0")/common.sh"
 
 EPISODE='"episode": {"settle_s": 0.5, "duration_s": 1}'
@@ -65,6 +65,14 @@ for label in "${CASES[@]}"; do
     fail "$label: tensegrity eval failed"
   distance=$(json /distance_m <"$WORK/$label.eval.json")
   [[ "$distance" == "$fitness" ]] || fail "$label: eval gives $distance m, the job reported $fitness m"
+
+  # The daemon's own evaluation job of the best, on that seed, runs the same policy: the same distance
+  # (a hand-coded best was once evaluated from a genome re-derived from its cables, another policy).
+  req POST "/v1/policies/$(json /id <"$WORK/$label.best.json")/evaluate" -d "{\"seeds\": [$seed]}"
+  expect_status 202 "$label: evaluation job of the best"
+  wait_state "$(json /id <<<"$BODY")" completed 60
+  [[ "$(json /levels/0/distance_m/mean <<<"$BODY")" == "$fitness" ]] ||
+    fail "$label: the daemon's evaluation gives $(json /levels/0/distance_m/mean <<<"$BODY") m, the job reported $fitness m"
 
   # Export -> import: the best as served imports unchanged (its informational keys kept), and the
   # imported policy, as GET /v1/policies/{id} serves it, reproduces the distance too.

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "server/spec.h"
+#include "sim/policy.h"
 
 namespace server {
 namespace {
@@ -129,6 +130,25 @@ TEST(EvaluationRequestTest, SweepErrorsNameTheLevel) {
   auto each = Parse(R"({"sweep": {"broken_cable": "all"}})");
   ASSERT_FALSE(each.ok());
   EXPECT_EQ(ErrorFields(each.error()), std::set<std::string>{"sweep.broken_cable"});
+}
+
+// A stored policy without a genome (a hand-coded best keeps its reduced genome; an imported policy may
+// give only cables) is evaluated from its cables, not from a genome derived from them.
+TEST(EvaluationRequestTest, APolicyWithoutAGenomeRunsOnItsStoredCables) {
+  const sim::RobotSpec robot;
+  const sim::Policy handcoded = sim::HandcodedPolicy(robot, 4.39822971502571, 0.0);
+  const nlohmann::json cables = sim::ToJson(handcoded, robot).at("cables");
+  const nlohmann::json stored = {{"cables", cables}, {"reduced_genome", {0.35, 0.625}}};
+  auto spec = ParseEvaluationRequest("17", stored, nlohmann::json::object());
+  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  EXPECT_FALSE(spec->policy.contains("genome")) << spec->policy.dump();
+  auto run = sim::PolicyFromJson(spec->policy, robot);
+  ASSERT_TRUE(run.ok());
+  EXPECT_EQ(sim::ToJson(*run, robot).at("cables"), cables);
+  // A stored genome (the optimiser's exact one) is kept as it is.
+  auto with_genome = ParseEvaluationRequest("7", Policy(), nlohmann::json::object());
+  ASSERT_TRUE(with_genome.ok());
+  EXPECT_EQ(with_genome->policy.at("genome"), Policy().at("genome"));
 }
 
 TEST(EvaluationRequestTest, TheEpisodesOfARequestAreBounded) {

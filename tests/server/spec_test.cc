@@ -268,6 +268,7 @@ TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {
   ASSERT_FALSE(empty.has_value());
   EXPECT_EQ(empty.error().status, 422);
   EXPECT_EQ(empty.error().errors.at(0).field, "generations");
+  EXPECT_EQ(empty.error().errors.at(0).message, "is required, unless evaluations is given");
   auto bad = ParseExtendRequest({{"generations", 0}, {"evaluations", 1.5}, {"epochs", 2}});
   ASSERT_FALSE(bad.has_value());
   std::vector<std::string> fields;
@@ -276,7 +277,8 @@ TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {
   EXPECT_EQ(ParseExtendRequest(nlohmann::json::array()).error().errors.at(0).field, "body");
   // The schema says the same: both keys optional, at least one, nothing else.
   const nlohmann::json schema = ExtendRequestSchema();
-  EXPECT_EQ(schema["minProperties"], 1);
+  EXPECT_EQ(schema["anyOf"],
+            nlohmann::json::parse(R"([{"required": ["generations"]}, {"required": ["evaluations"]}])"));
   EXPECT_EQ(schema["additionalProperties"], false);
   EXPECT_EQ(schema["properties"]["generations"]["minimum"], 1);
 }

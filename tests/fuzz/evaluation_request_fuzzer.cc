@@ -1,0 +1,39 @@
+// libFuzzer harness of the evaluation-request decoder (server::ParseEvaluationRequest, the body of
+// POST /v1/policies/{id}/evaluate with its count, seeds and sweep block), against a fixed stored policy.
+// Properties: no exception and no sanitizer finding for any input; a refused request's problem+json body
+// serialises as the daemon sends it; an accepted one has 1..kMaxEvaluationSeeds seeds and at most
+// kMaxEvaluationEpisodes episodes, its stored form serialises, and its plain form (the condition,
+// episode and seeds it resolved to, without the sweep) decodes again to the same condition, episode and
+// seeds.
+#include <vector>
+
+#include "server/problem.h"
+#include "server/spec.h"
+#include "sim/policy.h"
+#include "tests/fuzz/fuzz_json.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
+  if (!input) return 0;
+  // A stored policy as the store gives it: a mid-range genome on the default robot.
+  static const nlohmann::json policy = {{"genome", std::vector<double>(96, 0.5)}};
+  server::Expected<server::EvaluationSpec> spec = server::ParseEvaluationRequest("p1", policy, *input);
+  if (!spec) {
+    (void)server::ProblemJson(spec.error(), "/v1/policies/p1/evaluate").dump();
+    return 0;
+  }
+  FUZZ_CHECK(!spec->seeds.empty() && spec->seeds.size() <= static_cast<size_t>(server::kMaxEvaluationSeeds));
+  FUZZ_CHECK(spec->EpisodeCount() >= 1 &&
+             spec->EpisodeCount() <= static_cast<size_t>(server::kMaxEvaluationEpisodes));
+  (void)server::ToJson(*spec).dump();
+  (void)server::EvaluationLevelsJson(*spec).dump();
+  const nlohmann::json plain = {{"condition", sim::ToJson(spec->condition)},
+                                {"episode", sim::ToJson(spec->episode)},
+                                {"seeds", spec->seeds}};
+  server::Expected<server::EvaluationSpec> again = server::ParseEvaluationRequest("p1", policy, plain);
+  FUZZ_CHECK(again.ok());
+  FUZZ_CHECK(sim::ToJson(again->condition) == plain.at("condition"));
+  FUZZ_CHECK(sim::ToJson(again->episode) == plain.at("episode"));
+  FUZZ_CHECK(again->seeds == spec->seeds);
+  return 0;
+}
