@@ -13,6 +13,9 @@ endif()
 
 option(TENSEGRITY_WERROR "Treat compiler warnings as errors" OFF)
 option(TENSEGRITY_BUILD_TESTS "Build the test suite" ON)
+# Distributed evaluation under mpirun (docs/mpi.md) when MPI is found; OFF builds without it (the daemon is
+# then always one process, as it is without mpirun).
+option(TENSEGRITY_MPI "Build with MPI (distributed evaluation) when it is found" ON)
 
 add_compile_options(-Wall -Wextra -fno-fast-math -ffp-contract=off)
 if(TENSEGRITY_WERROR)
@@ -30,6 +33,14 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 # Boost.Math (header-only): the Student-t and normal quantiles of the statistics (optim/stats.h).
 find_package(Boost 1.74 REQUIRED)
+if(TENSEGRITY_MPI)
+  find_package(MPI COMPONENTS CXX)
+endif()
+if(MPI_CXX_FOUND)
+  message(STATUS "MPI: distributed evaluation built (MPI ${MPI_CXX_VERSION})")
+else()
+  message(STATUS "MPI: not built (TENSEGRITY_MPI=${TENSEGRITY_MPI}); tensegrityd runs in one process")
+endif()
 
 # tensegrity_headers(<target> [PUBLIC <header>...] [INTERNAL <header>...])
 # The include discipline that enforces the layering (DESIGN.md §2): a target's users see only its PUBLIC

@@ -10,6 +10,7 @@ add_library(tensegrity_jobs STATIC
   job.cc
   problem.cc
   spec.cc
+  task.cc
 )
 tensegrity_headers(tensegrity_jobs
   PUBLIC
@@ -18,6 +19,7 @@ tensegrity_headers(tensegrity_jobs
     job.h
     problem.h
     spec.h
+    task.h
 )
 target_link_libraries(tensegrity_jobs
   PUBLIC tensegrity_sim tensegrity_optim tensegrity_records nlohmann_json::nlohmann_json Threads::Threads)
@@ -73,5 +75,21 @@ target_link_libraries(tensegrity_client PRIVATE PkgConfig::HTTPLIB)
 
 target_compile_definitions(tensegrity_http PRIVATE TENSEGRITY_VERSION="${PROJECT_VERSION}")
 
+# tensegrity_mpi: rank 0's communicator and the evaluator ranks of `mpirun -np N tensegrityd` (docs/mpi.md);
+# without MPI it is rank 0 of 1.
+add_library(tensegrity_mpi STATIC
+  mpi.cc
+)
+tensegrity_headers(tensegrity_mpi
+  PUBLIC
+    mpi.h
+)
+target_link_libraries(tensegrity_mpi PUBLIC tensegrity_jobs PRIVATE spdlog::spdlog)
+if(MPI_CXX_FOUND)
+  # The C API only (no C++ bindings).
+  target_compile_definitions(tensegrity_mpi PRIVATE TENSEGRITY_HAVE_MPI=1 OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
+  target_link_libraries(tensegrity_mpi PRIVATE MPI::MPI_CXX)
+endif()
+
 add_executable(tensegrityd main.cc)
-target_link_libraries(tensegrityd PRIVATE tensegrity_http spdlog::spdlog)
+target_link_libraries(tensegrityd PRIVATE tensegrity_http tensegrity_mpi spdlog::spdlog)

@@ -442,6 +442,7 @@ sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOpti
   RunnerOptions runner_options;
   runner_options.threads = options.threads;
   runner_options.concurrent_jobs = options.concurrent_jobs;
+  runner_options.remote = options.remote;
   impl->runner = std::make_unique<Runner>(runner_options, *impl->store, impl->metrics);
   impl->service = std::make_unique<Service>(impl->options, *impl->store, *impl->runner, impl->metrics);
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <exception>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -41,12 +42,6 @@ bool ReducedGenome(const optim::AlgorithmConfig& config) {
 // gene per cable parameter.
 int GenomeSize(const optim::AlgorithmConfig& config) {
   return ReducedGenome(config) ? sim::kHandcodedGenomeSize : sim::kGenomeSize;
-}
-
-sim::Policy ToPolicy(const optim::AlgorithmConfig& config, std::span<const double> genome,
-                     const sim::RobotSpec& robot) {
-  return ReducedGenome(config) ? sim::HandcodedGenomeToPolicy(genome, robot)
-                               : sim::GenomeToPolicy(genome, robot);
 }
 
 // What the optimiser knows of the simulated objective: noisy when two evaluations of one policy can differ
@@ -90,7 +85,8 @@ sim::Result<nlohmann::json> NormaliseBudget(const nlohmann::json& budget) {
 // optim's pool, plus a parallel-for for work that is not a batch of scores (evaluation jobs).
 class EvaluationPoolImpl {
  public:
-  explicit EvaluationPoolImpl(int threads) : pool(threads) {}
+  EvaluationPoolImpl(int threads, std::shared_ptr<RemoteEvaluator> remote_evaluator)
+      : remote(std::move(remote_evaluator)), pool(remote ? std::max(1, remote->slots()) : threads) {}
 
   // Runs fn(0..count-1) on the pool and returns when all are done. An exception of fn never leaves
   // a pool thread: the first one (lowest index) is rethrown here, on the caller's thread, once every
@@ -118,18 +114,46 @@ class EvaluationPoolImpl {
     }
   }
 
+  // Runs one task, on the remote evaluator when there is one, else here, and observes its wall time:
+  // none when it was stopped. Throws std::runtime_error when the task could not run.
+  std::optional<sim::Evaluation> Run(const TaskSetup& setup, const EncodedSetup& encoded,
+                                     std::span<const double> genome, uint64_t seed, sim::SettledCache* cache,
+                                     std::stop_token stop, const ObserveEvaluationFn& observe) {
+    if (remote) {
+      TaskOutcome outcome = remote->Run(encoded, genome, seed, std::move(stop));
+      if (outcome.status == TaskStatus::kStopped) return std::nullopt;
+      if (outcome.status == TaskStatus::kFailed) throw std::runtime_error(outcome.error);
+      if (observe) observe(outcome.seconds, outcome.rank);
+      return outcome.evaluation;
+    }
+    const auto start = Clock::now();
+    sim::Evaluation evaluation = RunTask(setup, genome, seed, cache, std::move(stop));
+    if (evaluation.stopped) return std::nullopt;
+    if (observe) observe(SecondsSince(start), 0);
+    return evaluation;
+  }
+
+  // The set-up's wire form when it is to travel (an empty one without a remote evaluator).
+  EncodedSetup Encode(const TaskSetup& setup) const { return remote ? EncodeSetup(setup) : EncodedSetup{}; }
+
+  const std::shared_ptr<RemoteEvaluator> remote;
   optim::ThreadPool pool;
 };
 
-EvaluationPool::EvaluationPool(int threads) : impl_(std::make_unique<EvaluationPoolImpl>(threads)) {}
+struct EvaluationPoolAccess {
+  static EvaluationPoolImpl& Of(EvaluationPool& pool) { return *pool.impl_; }
+};
+
+EvaluationPool::EvaluationPool(int threads, std::shared_ptr<RemoteEvaluator> remote)
+    : impl_(std::make_unique<EvaluationPoolImpl>(threads, std::move(remote))) {}
 EvaluationPool::~EvaluationPool() = default;
 int EvaluationPool::size() const { return impl_->pool.size(); }
 void EvaluationPool::ParallelFor(size_t count, const std::function<void(size_t)>& fn) {
   impl_->ParallelFor(count, fn);
 }
 
-std::unique_ptr<EvaluationPool> MakeEvaluationPool(int threads) {
-  return std::make_unique<EvaluationPool>(threads);
+std::unique_ptr<EvaluationPool> MakeEvaluationPool(int threads, std::shared_ptr<RemoteEvaluator> remote) {
+  return std::make_unique<EvaluationPool>(threads, std::move(remote));
 }
 
 // ---- one run --------------------------------------------------------------------------------------
@@ -147,6 +171,8 @@ class JobRunImpl {
   JobSpec spec;
   optim::AlgorithmConfig config;
   optim::Budget budget;
+  TaskSetup setup;       // what every evaluation of the run depends on besides genome and seed
+  EncodedSetup encoded;  // its wire form (with a remote evaluator)
   std::unique_ptr<optim::Optimizer> optimizer;
   EvaluationPool* pool = nullptr;
   sim::SettledCache* cache = nullptr;
@@ -162,13 +188,9 @@ class JobRunImpl {
   // the episode was stopped (the batch then ends as cancelled and the generation is abandoned).
   optim::Objective Objective() const {
     return [this](std::span<const double> genome, uint64_t seed) -> std::optional<double> {
-      const auto start = Clock::now();
-      const sim::Policy policy = ToPolicy(config, genome, spec.robot);
-      const sim::Evaluation evaluation =
-          sim::Evaluate(spec.robot, spec.condition, spec.episode, policy, seed, cache, stop);
-      if (evaluation.stopped) return std::nullopt;
-      if (observe) observe(SecondsSince(start));
-      return evaluation.distance_m;
+      auto evaluation = pool->impl_->Run(setup, encoded, genome, seed, cache, stop, observe);
+      if (!evaluation) return std::nullopt;
+      return evaluation->distance_m;
     };
   }
 
@@ -176,7 +198,7 @@ class JobRunImpl {
   // and how fitness_m came about (the `evaluation_seed` of its one episode, or its `reevaluation` under
   // noise).
   store::NewPolicy Policy(const optim::Best& best) const {
-    const sim::Policy policy = ToPolicy(config, best.genome, spec.robot);
+    const sim::Policy policy = TaskPolicy(setup, best.genome);
     store::NewPolicy stored;
     stored.policy = {{"cables", sim::ToJson(policy, spec.robot).at("cables")}};
     // The optimiser's exact genome, not the one re-derived from the cables (an ulp off, and distance is
@@ -231,6 +253,11 @@ JobResult<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, Evaluatio
   if (!budget) return Failure(JobErrorCode::kInvalidSpec, budget.error().message, budget.error().field);
   impl->config = *config;
   impl->budget = *budget;
+  impl->setup.robot = spec.robot;
+  impl->setup.condition = spec.condition;
+  impl->setup.episode = spec.episode;
+  impl->setup.reduced_genome = ReducedGenome(*config);
+  impl->encoded = EvaluationPoolAccess::Of(pool).Encode(impl->setup);
   impl->pool = &pool;
   impl->cache = cache;
   impl->stop = std::move(stop);
@@ -316,10 +343,19 @@ JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
                                                      sim::SettledCache* cache, std::stop_token stop,
                                                      ObserveEvaluationFn observe) {
   std::vector<nlohmann::json> results(indices.size());
-  auto policy = sim::PolicyFromJson(spec.policy, spec.robot);
-  if (!policy) {
-    return Failure(JobErrorCode::kInvalidSpec, "the stored policy is invalid: " + policy.error().message,
-                   policy.error().field);
+  // One set-up per level of the chunk (its condition), with its wire form.
+  std::map<size_t, std::pair<TaskSetup, EncodedSetup>> setups;
+  for (const int64_t index : indices) {
+    const size_t level = static_cast<size_t>(index) / spec.seeds.size();
+    if (setups.contains(level)) continue;
+    auto setup =
+        PolicySetup(spec.robot, spec.ConditionOf(static_cast<size_t>(index)), spec.episode, spec.policy);
+    if (!setup) {
+      return Failure(JobErrorCode::kInvalidSpec, "the stored policy is invalid: " + setup.error().message,
+                     setup.error().field);
+    }
+    EncodedSetup encoded = EvaluationPoolAccess::Of(pool).Encode(*setup);
+    setups.emplace(level, std::pair{std::move(setup).value(), std::move(encoded)});
   }
   std::atomic<bool> stopped{false};
   pool.ParallelFor(indices.size(), [&](size_t i) {
@@ -328,16 +364,14 @@ JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
       return;
     }
     const size_t k = static_cast<size_t>(indices[i]);
-    const sim::Condition& condition = spec.ConditionOf(k);
-    const auto start = Clock::now();
-    const sim::Evaluation evaluation =
-        sim::Evaluate(spec.robot, condition, spec.episode, *policy, spec.SeedOf(k), cache, stop);
-    if (evaluation.stopped) {
+    const auto& [setup, encoded] = setups.at(k / spec.seeds.size());
+    auto evaluation =
+        EvaluationPoolAccess::Of(pool).Run(setup, encoded, {}, spec.SeedOf(k), cache, stop, observe);
+    if (!evaluation) {
       stopped = true;
       return;
     }
-    if (observe) observe(SecondsSince(start));
-    results[i] = sim::ToJson(evaluation, condition, spec.episode);
+    results[i] = sim::ToJson(*evaluation, setup.condition, spec.episode);
   });
   // A stopped evaluation is never returned, so never stored.
   if (stopped) return Failure(JobErrorCode::kStopped, "stopped");

@@ -15,6 +15,7 @@
 
 #include "base/history.h"
 #include "server/spec.h"
+#include "server/task.h"
 #include "sim/error.h"
 #include "sim/evaluate.h"
 #include "store/records.h"
@@ -34,8 +35,11 @@ class JobRunImpl;
 // jobs may run at once).
 class EvaluationPool {
  public:
-  // `threads` 0 means all cores.
-  explicit EvaluationPool(int threads);
+  // `threads` 0 means all cores. With a `remote` evaluator (an MPI job's rank 0, docs/mpi.md) every
+  // evaluation runs as a task on the evaluator ranks instead, and the pool has remote->slots() threads,
+  // each waiting for one task's outcome (the order and seeds of the tasks, hence the results, are the
+  // same).
+  explicit EvaluationPool(int threads, std::shared_ptr<RemoteEvaluator> remote = nullptr);
   ~EvaluationPool();
   int size() const;
   // Runs fn(0..count-1) on the pool threads and returns when every call has ended; the first exception
@@ -43,14 +47,17 @@ class EvaluationPool {
   void ParallelFor(size_t count, const std::function<void(size_t)>& fn);
 
  private:
-  friend class JobRunImpl;  // runs its generations on the pool's threads
+  friend class JobRunImpl;             // runs its generations on the pool's threads
+  friend struct EvaluationPoolAccess;  // evaluation jobs' episodes (EvaluateSeeds)
   std::unique_ptr<EvaluationPoolImpl> impl_;
 };
 
-std::unique_ptr<EvaluationPool> MakeEvaluationPool(int threads);
+std::unique_ptr<EvaluationPool> MakeEvaluationPool(int threads,
+                                                   std::shared_ptr<RemoteEvaluator> remote = nullptr);
 
-// Called after every evaluation with its wall time (metrics). Must be thread-safe.
-using ObserveEvaluationFn = std::function<void(double seconds)>;
+// Called after every evaluation with its wall time and the MPI rank that ran it (0 without MPI) (metrics).
+// Must be thread-safe.
+using ObserveEvaluationFn = std::function<void(double seconds, int rank)>;
 
 // Why a run or an evaluation chunk cannot go on. These never reach a client as such: the runner fails
 // (or, when stopped, leaves) the job with the message, the CLI prints it.

@@ -1,32 +1,57 @@
-// tensegrityd: parses flags, blocks SIGTERM/SIGINT before any thread starts, serves until one arrives.
+// tensegrityd: blocks SIGTERM/SIGINT before any thread starts, parses flags, serves until one arrives.
+// Under mpirun (docs/mpi.md) rank 0 is the daemon, its evaluations run on ranks 1..N-1, which serve
+// tasks until rank 0 stops them.
 #include <signal.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <memory>
+#include <string>
 #include <thread>
 
 #include "server/daemon.h"
+#include "server/mpi.h"
 #include "server/options.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr (option warnings included); stdout carries only the "listening on" line.
   spdlog::set_default_logger(spdlog::stderr_color_mt("tensegrityd"));
-  auto parsed = server::ParseDaemonOptions(argc, argv);
-  if (!parsed.options) return parsed.exit_code;
-
-  // Block the stop signals in every thread; one thread waits for them with sigwait.
+  // Block the stop signals in every thread (MPI's own threads too: before MPI starts them); one thread
+  // waits for them with sigwait.
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
   sigaddset(&stop_signals, SIGTERM);
   sigaddset(&stop_signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
+  const server::MpiWorld world = server::InitMpi(&argc, &argv);
+  auto parsed = server::ParseDaemonOptions(argc, argv);
+  if (!parsed.options) {
+    server::FinalizeMpi(world);
+    return parsed.exit_code;
+  }
+
+  // An evaluator rank: the stop signals stay blocked (mpirun forwards them; rank 0 stops it).
+  if (world.rank > 0) {
+    spdlog::set_default_logger(spdlog::stderr_color_mt("tensegrityd-rank" + std::to_string(world.rank)));
+    const int code = server::ServeMpiTasks(world, parsed.options->threads);
+    server::FinalizeMpi(world);
+    return code;
+  }
+  const std::shared_ptr<server::MpiEvaluator> evaluators = server::StartMpiEvaluator(world);
+  parsed.options->remote = evaluators;
+  // Stops the evaluator ranks and finalises MPI (every rank calls MPI_Finalize).
+  auto end_mpi = [&] {
+    if (evaluators) evaluators->Shutdown();
+    server::FinalizeMpi(world);
+  };
 
   auto daemon = server::Daemon::Create(*parsed.options);
   if (!daemon) {
     spdlog::error("{}", daemon.error().message);
+    end_mpi();
     return daemon.error().code == server::StartErrorCode::kInvalidOption ? 2 : 1;
   }
   server::Daemon& d = *daemon.value();
@@ -44,6 +69,7 @@ int main(int argc, char** argv) {
   const bool served = d.Serve();
   if (!served) kill(getpid(), SIGTERM);  // wakes the stopper
   stopper.join();
+  end_mpi();
   spdlog::info("stopped");
   spdlog::default_logger()->flush();
   // Jobs still inside an evaluation have nothing unacknowledged to write: leave without joining them.

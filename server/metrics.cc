@@ -30,9 +30,9 @@ void Metrics::CountRequest(const std::string& method, const std::string& route, 
   ++requests_[{method, route, status}];
 }
 
-void Metrics::ObserveEvaluation(double seconds) {
+void Metrics::ObserveEvaluation(double seconds, int rank) {
   std::lock_guard lock(mutex_);
-  ++evaluations_total_;
+  ++evaluations_by_rank_[rank];
   evaluation_seconds_.Observe(seconds);
 }
 
@@ -82,9 +82,14 @@ std::string Metrics::Render(const std::map<std::string, int64_t>& jobs_by_state)
   for (const auto& [state, count] : jobs_by_state) {
     out << "tensegrity_jobs{state=\"" << Escape(state) << "\"} " << count << '\n';
   }
-  out << "# HELP tensegrity_evaluations_total Simulated episodes since start-up.\n"
-         "# TYPE tensegrity_evaluations_total counter\n"
-      << "tensegrity_evaluations_total " << evaluations_total_ << '\n';
+  // One series per MPI rank that evaluated (rank 0 always: the only one without MPI); sum() is the total.
+  out << "# HELP tensegrity_evaluations_total Simulated episodes since start-up, by the MPI rank that ran "
+         "them.\n# TYPE tensegrity_evaluations_total counter\n";
+  auto by_rank = evaluations_by_rank_;
+  by_rank.try_emplace(0, 0);
+  for (const auto& [rank, count] : by_rank) {
+    out << "tensegrity_evaluations_total{rank=\"" << rank << "\"} " << count << '\n';
+  }
   RenderHistogram(out, "tensegrity_evaluation_seconds", "Wall time of one evaluation.", evaluation_seconds_);
   RenderHistogram(out, "tensegrity_generation_commit_seconds",
                   "Wall time of the store transaction that ends a generation.", commit_seconds_);

@@ -30,8 +30,8 @@ class Metrics {
 
   // One HTTP request answered: `route` is the route template (or "unmatched"), `status` the HTTP status.
   void CountRequest(const std::string& method, const std::string& route, int status);
-  // One evaluation took `seconds` of wall time.
-  void ObserveEvaluation(double seconds);
+  // One evaluation took `seconds` of wall time on MPI rank `rank` (0 without MPI).
+  void ObserveEvaluation(double seconds, int rank = 0);
   // One generation's store transaction took `seconds`.
   void ObserveCommit(double seconds);
 
@@ -41,7 +41,7 @@ class Metrics {
  private:
   mutable std::mutex mutex_;
   std::map<std::tuple<std::string, std::string, int>, uint64_t> requests_;
-  uint64_t evaluations_total_ = 0;
+  std::map<int, uint64_t> evaluations_by_rank_;
   Histogram evaluation_seconds_;
   Histogram commit_seconds_;
 };

@@ -406,13 +406,15 @@ json ResponseSchemas() {
                        {"tensions_N", Array({{"type", "number"}}, "the 24 cables' tensions [N]")}}),
                "the frames in time order")}}},
       {"required", {"fps", "layout", "obstacles", "frames"}}};
-  s["Health"] = {{"type", "object"},
-                 {"description", "Liveness: `degraded` (still 200) when the store is failing."},
-                 {"properties",
-                  {{"status", {{"type", "string"}, {"enum", {"ok", "degraded"}}}},
-                   {"active_jobs", Integer("jobs running now")},
-                   {"store", String("the store's fault, when degraded")}}},
-                 {"required", {"status", "active_jobs"}}};
+  s["Health"] = {
+      {"type", "object"},
+      {"description", "Liveness: `degraded` (still 200) when the store is failing."},
+      {"properties",
+       {{"status", {{"type", "string"}, {"enum", {"ok", "degraded"}}}},
+        {"active_jobs", Integer("jobs running now")},
+        {"mpi_ranks", Integer("processes of the MPI job the daemon runs in (1 without MPI; docs/mpi.md)", 1)},
+        {"store", String("the store's fault, when degraded")}}},
+      {"required", {"status", "active_jobs", "mpi_ranks"}}};
   s["Deleted"] =
       Object("A deleted job.", {{"deleted", {{"type", "boolean"}, {"const", true}}}, {"id", Id("the job")}});
   s["BackupResult"] = Object("A backup written.",

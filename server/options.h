@@ -2,11 +2,14 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace server {
+
+class RemoteEvaluator;
 
 // Everything the daemon is configured with. Defaults are DESIGN.md §13's. Thread safety: constant.
 struct DaemonOptions {
@@ -24,6 +27,8 @@ struct DaemonOptions {
   std::vector<std::string> allowed_origins;  // --allow-origin: may change state, and get CORS headers
   bool insecure = false;                     // --insecure: allow a non-loopback --listen without a token
   std::string fault_spec;                    // hidden: store fault injection for anomaly tests ("" = none)
+  // Not a flag: under mpirun, rank 0's evaluator ranks (server/mpi.h, docs/mpi.md); null runs here.
+  std::shared_ptr<RemoteEvaluator> remote;
 };
 
 // True for a loopback host: "localhost", 127.0.0.0/8 or ::1 (a wildcard such as 0.0.0.0 is not).

@@ -45,7 +45,10 @@ struct ActiveJob {
 class RunnerImpl {
  public:
   RunnerImpl(const RunnerOptions& options, store::Store& store, Metrics& metrics)
-      : options_(options), store_(store), metrics_(metrics), pool_(MakeEvaluationPool(options.threads)) {}
+      : options_(options),
+        store_(store),
+        metrics_(metrics),
+        pool_(MakeEvaluationPool(options.threads, options.remote)) {}
 
   void Start();
   bool Stop(int grace_ms);
@@ -306,7 +309,7 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     evaluations = std::move(recorded).value();
   }
   auto run = JobRun::Create(*spec, *pool_, &cache_, state, evaluations, flags.stop.get_token(),
-                            [this](double seconds) { metrics_.ObserveEvaluation(seconds); });
+                            [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
   if (!run) return FailJob(id, "cannot build the optimiser: " + run.error().message);
   evaluations.clear();
   if (checkpoint_generation > 0) {
@@ -390,8 +393,9 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
     std::vector<int64_t> indices(
         todo.begin() + static_cast<std::ptrdiff_t>(start),
         todo.begin() + static_cast<std::ptrdiff_t>(std::min(todo.size(), start + chunk)));
-    auto results = EvaluateSeeds(*spec, indices, *pool_, &cache_, flags.stop.get_token(),
-                                 [this](double seconds) { metrics_.ObserveEvaluation(seconds); });
+    auto results =
+        EvaluateSeeds(*spec, indices, *pool_, &cache_, flags.stop.get_token(),
+                      [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
     if (flags.stop.stop_requested()) return;
     if (!results) return FailJob(id, results.error().message);
     std::vector<store::EvaluationResult> rows;

@@ -27,9 +27,12 @@ class SettledCache;
 
 namespace server {
 
+class RemoteEvaluator;
+
 struct RunnerOptions {
-  int threads = 0;          // evaluation threads; 0 = all cores
-  int concurrent_jobs = 2;  // jobs running at once
+  int threads = 0;                          // evaluation threads; 0 = all cores
+  int concurrent_jobs = 2;                  // jobs running at once
+  std::shared_ptr<RemoteEvaluator> remote;  // the MPI evaluator ranks, or null (EvaluationPool)
 };
 
 class RunnerImpl;

@@ -497,7 +497,9 @@ OpenApiOptions Service::ApiOptions() const { return {!options_.token.empty(), TE
 Expected<nlohmann::json> Service::Health() {
   // Degraded while job writes fail (disk full, I/O error, busy): reads still work, and the jobs hit
   // are interrupted, to be resumed once the disk recovers (docs/jobs.md).
-  nlohmann::json health = {{"status", "ok"}, {"active_jobs", runner_.active()}};
+  nlohmann::json health = {{"status", "ok"},
+                           {"active_jobs", runner_.active()},
+                           {"mpi_ranks", options_.remote ? options_.remote->ranks() : 1}};
   if (auto fault = runner_.StoreFault()) {
     health["status"] = "degraded";
     health["store"] = *fault;

@@ -29,10 +29,12 @@ fail() {
 json() { "$JSON" "$@"; }
 
 # start_daemon [flags...]: starts tensegrityd on a free port with $DB and $DAEMON_THREADS (default 2)
-# evaluation threads; sets URL and DAEMON_PID.
+# evaluation threads; sets URL and DAEMON_PID. With DAEMON_LAUNCHER set (an array, e.g. mpirun and its
+# flags) the daemon is started through it, and DAEMON_PID is the launcher's.
+DAEMON_LAUNCHER=()
 start_daemon() {
   : >"$WORK/daemon.out"
-  "$TENSEGRITYD" --db "$DB" --listen 127.0.0.1:0 --threads "${DAEMON_THREADS:-2}" "$@" >"$WORK/daemon.out" 2>>"$WORK/daemon.err" &
+  ${DAEMON_LAUNCHER[@]+"${DAEMON_LAUNCHER[@]}"} "$TENSEGRITYD" --db "$DB" --listen 127.0.0.1:0 --threads "${DAEMON_THREADS:-2}" "$@" >"$WORK/daemon.out" 2>>"$WORK/daemon.err" &
   DAEMON_PID=$!
   DAEMON_PIDS+=("$DAEMON_PID")
   local i port=""

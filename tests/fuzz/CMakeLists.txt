@@ -30,21 +30,25 @@ find_package(Boost 1.74 REQUIRED)  # Boost.Math in optim/stats.cc
 add_subdirectory(${repo}/base base)
 add_subdirectory(${repo}/sim sim)
 add_subdirectory(${repo}/optim optim)
-# The job-spec decoder alone of server/ (the rest needs httplib, the store and the runner).
-add_library(fuzz_server_spec STATIC ${repo}/server/spec.cc ${repo}/server/problem.cc ${repo}/server/job.cc)
+# The job-spec decoder and the MPI task messages alone of server/ (the rest needs httplib, the store and
+# the runner).
+add_library(fuzz_server_spec STATIC ${repo}/server/spec.cc ${repo}/server/problem.cc ${repo}/server/job.cc
+                                    ${repo}/server/task.cc)
 target_link_libraries(fuzz_server_spec PUBLIC tensegrity_sim tensegrity_optim nlohmann_json::nlohmann_json)
 
-foreach(harness job_spec policy condition optim_load)
+foreach(harness job_spec policy condition optim_load task_message)
   add_executable(${harness}_fuzzer ${harness}_fuzzer.cc)
   target_link_options(${harness}_fuzzer PRIVATE -fsanitize=fuzzer)
 endforeach()
 
 # nlohmann/json.hpp dominates every file's compile time under the sanitizers: precompile it once.
 target_precompile_headers(tensegrity_sim PRIVATE <nlohmann/json.hpp> <vector> <string>)
-foreach(target tensegrity_optim fuzz_server_spec job_spec_fuzzer policy_fuzzer condition_fuzzer optim_load_fuzzer)
+foreach(target tensegrity_optim fuzz_server_spec job_spec_fuzzer policy_fuzzer condition_fuzzer optim_load_fuzzer
+               task_message_fuzzer)
   target_precompile_headers(${target} REUSE_FROM tensegrity_sim)
 endforeach()
 target_link_libraries(job_spec_fuzzer PRIVATE fuzz_server_spec)
 target_link_libraries(policy_fuzzer PRIVATE tensegrity_sim)
 target_link_libraries(condition_fuzzer PRIVATE tensegrity_sim)
 target_link_libraries(optim_load_fuzzer PRIVATE tensegrity_optim)
+target_link_libraries(task_message_fuzzer PRIVATE fuzz_server_spec)

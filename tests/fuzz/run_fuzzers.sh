@@ -11,7 +11,7 @@ SRC=$(cd "$(dirname "$0")" && pwd)
 BUILD=${1:?usage: run_fuzzers.sh BUILD_DIR [HARNESS...]}
 shift
 HARNESSES=("$@")
-((${#HARNESSES[@]})) || HARNESSES=(job_spec policy condition optim_load)
+((${#HARNESSES[@]})) || HARNESSES=(job_spec policy condition optim_load task_message)
 RUNS=${FUZZ_RUNS:-50000}
 mkdir -p "$BUILD"
 BUILD=$(cd "$BUILD" && pwd)

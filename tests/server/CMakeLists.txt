@@ -8,3 +8,9 @@ tensegrity_gtest(NAME server_job_test
   SOURCES job_test.cc
   LIBS tensegrity_jobs
   LABELS optim-sim TIMEOUT 300)
+
+# Evaluation tasks (the MPI wire form) and a job run through a loopback remote evaluator: tiny episodes.
+tensegrity_gtest(NAME server_task_test
+  SOURCES task_test.cc
+  LIBS tensegrity_jobs
+  QUICK TIMEOUT 120)

@@ -1,0 +1,471 @@
+#include "server/mpi.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cstdlib>
+
+#ifdef TENSEGRITY_HAVE_MPI
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <list>
+#include <map>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "optim/evaluator.h"
+#endif
+
+namespace server {
+
+#ifndef TENSEGRITY_HAVE_MPI
+
+bool MpiBuilt() { return false; }
+MpiWorld InitMpi(int*, char***) { return {}; }
+void FinalizeMpi(const MpiWorld&) {}
+std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld&) { return nullptr; }
+int ServeMpiTasks(const MpiWorld&, int) {
+  spdlog::error("this tensegrityd was built without MPI");
+  return 1;
+}
+
+#else
+
+namespace {
+
+constexpr int kTag = 11;
+// Set-ups a rank holds at most; past it rank 0 tells it to forget them all (TaskMessage::reset).
+constexpr size_t kMaxHeldSetups = 256;
+// How long a communicator loop sleeps when nothing happened, doubling from the first to the second.
+constexpr auto kIdleFirst = std::chrono::microseconds(200);
+constexpr auto kIdleMost = std::chrono::milliseconds(5);
+
+using Clock = std::chrono::steady_clock;
+
+// Sends without blocking (a large set-up would otherwise wait for its receiver), each message's bytes
+// kept until MPI has sent them. Thread safety: none (the communicator thread's).
+class Outbox {
+ public:
+  void Send(int rank, std::string bytes) {
+    pending_.push_back({std::move(bytes), MPI_REQUEST_NULL});
+    Pending& p = pending_.back();
+    MPI_Isend(p.bytes.data(), static_cast<int>(p.bytes.size()), MPI_BYTE, rank, kTag, MPI_COMM_WORLD,
+              &p.request);
+  }
+  // Forgets the messages sent; true when none is left.
+  bool Progress() {
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      int done = 0;
+      MPI_Test(&it->request, &done, MPI_STATUS_IGNORE);
+      it = done ? pending_.erase(it) : std::next(it);
+    }
+    return pending_.empty();
+  }
+  void Flush() {
+    for (Pending& p : pending_) MPI_Wait(&p.request, MPI_STATUS_IGNORE);
+    pending_.clear();
+  }
+
+ private:
+  struct Pending {
+    std::string bytes;
+    MPI_Request request;
+  };
+  std::list<Pending> pending_;  // stable addresses for MPI
+};
+
+struct Received {
+  int rank = 0;
+  std::optional<Message> message;  // none: the bytes did not decode
+};
+
+Received ReceiveFrom(const MPI_Status& status) {
+  int count = 0;
+  MPI_Get_count(&status, MPI_BYTE, &count);
+  std::string bytes(static_cast<size_t>(count), '\0');
+  MPI_Recv(bytes.data(), count, MPI_BYTE, status.MPI_SOURCE, kTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  Received received{status.MPI_SOURCE, DecodeMessage(bytes)};
+  if (!received.message)
+    spdlog::error("mpi: an undecodable message of {} bytes from rank {}", count, status.MPI_SOURCE);
+  return received;
+}
+
+// The next message of any rank if one has arrived.
+std::optional<Received> Poll() {
+  int flag = 0;
+  MPI_Status status;
+  MPI_Iprobe(MPI_ANY_SOURCE, kTag, MPI_COMM_WORLD, &flag, &status);
+  if (!flag) return std::nullopt;
+  return ReceiveFrom(status);
+}
+
+// The next message, waiting for it.
+Received Receive() {
+  MPI_Status status;
+  MPI_Probe(MPI_ANY_SOURCE, kTag, MPI_COMM_WORLD, &status);
+  return ReceiveFrom(status);
+}
+
+// The end of a communicator thread that met an exception: the MPI job cannot go on (its tasks would
+// wait for ever), so it ends, as when a rank dies (docs/mpi.md: restart resumes from the checkpoints).
+[[noreturn]] void AbortJob(const char* where) {
+  try {
+    throw;
+  } catch (const std::exception& e) {
+    spdlog::critical("mpi: {}: {}", where, e.what());
+  } catch (...) {
+    spdlog::critical("mpi: {}: unknown exception", where);
+  }
+  spdlog::default_logger()->flush();
+  MPI_Abort(MPI_COMM_WORLD, 1);
+  std::abort();
+}
+
+// ---- rank 0 --------------------------------------------------------------------------------------
+
+class MpiEvaluatorImpl final : public MpiEvaluator {
+ public:
+  MpiEvaluatorImpl(const MpiWorld& world, std::vector<int> threads)
+      : world_(world), free_(std::move(threads)), held_(static_cast<size_t>(world.size)) {
+    for (int t : free_) slots_ += t;
+    thread_ = std::thread([this] {
+      try {
+        Loop();
+      } catch (...) {
+        AbortJob("the communicator thread");
+      }
+    });
+  }
+  ~MpiEvaluatorImpl() override { Shutdown(); }
+
+  int ranks() const override { return world_.size; }
+  int slots() const override { return slots_; }
+
+  TaskOutcome Run(const EncodedSetup& setup, std::span<const double> genome, uint64_t seed,
+                  std::stop_token stop) override {
+    auto task = std::make_shared<Task>();
+    task->setup = setup;
+    task->genome.assign(genome.begin(), genome.end());
+    task->seed = seed;
+    std::unique_lock lock(mutex_);
+    if (stopping_) return Stopped();
+    task->id = next_id_++;
+    queue_.push_back(task);
+    wake_.notify_one();
+    done_.wait(lock, stop, [&] { return task->done; });
+    if (task->done) return task->outcome;
+    // Stopped first: off the queue, or cancelled where it runs (its result is then dropped).
+    const auto queued = std::find(queue_.begin(), queue_.end(), task);
+    if (queued != queue_.end()) {
+      queue_.erase(queued);
+    } else {
+      cancels_.push_back(task->id);
+      wake_.notify_one();
+    }
+    return Stopped();
+  }
+
+  void Shutdown() override {
+    {
+      std::lock_guard lock(mutex_);
+      if (!thread_.joinable()) return;
+      stopping_ = true;
+      // Whatever still waits ends as stopped: nothing of it is kept, its job resumes at the next start.
+      for (auto& task : queue_) Finish(*task, Stopped());
+      for (auto& [id, task] : running_) Finish(*task, Stopped());
+      queue_.clear();
+    }
+    wake_.notify_one();
+    done_.notify_all();
+    thread_.join();
+  }
+
+ private:
+  struct Task {
+    uint64_t id = 0;
+    EncodedSetup setup;
+    std::vector<double> genome;
+    uint64_t seed = 0;
+    int rank = 0;
+    bool done = false;
+    TaskOutcome outcome;
+  };
+
+  static TaskOutcome Stopped() { return TaskOutcome{TaskStatus::kStopped, {}, 0.0, 0, ""}; }
+  static void Finish(Task& task, TaskOutcome outcome) {
+    if (task.done) return;
+    task.outcome = std::move(outcome);
+    task.done = true;
+  }
+
+  // The free evaluator with the most free slots (-1: none).
+  int FreeRank() const {
+    int best = -1;
+    for (int rank = 1; rank < world_.size; ++rank) {
+      if (free_[rank] > 0 && (best < 0 || free_[rank] > free_[best])) best = rank;
+    }
+    return best;
+  }
+
+  // Under the lock: the messages to send now (cancels, then queued tasks for the free slots).
+  std::vector<std::pair<int, std::string> > TakeSends() {
+    std::vector<std::pair<int, std::string> > sends;
+    for (uint64_t id : cancels_) {
+      const auto it = running_.find(id);
+      if (it != running_.end()) sends.emplace_back(it->second->rank, EncodeMessage(CancelMessage{id}));
+    }
+    cancels_.clear();
+    for (int rank = FreeRank(); rank > 0 && !queue_.empty(); rank = FreeRank()) {
+      std::shared_ptr<Task> task = std::move(queue_.front());
+      queue_.pop_front();
+      --free_[rank];
+      task->rank = rank;
+      running_[task->id] = task;
+      TaskMessage message;
+      message.id = task->id;
+      message.key = task->setup.key;
+      message.genome = task->genome;
+      message.seed = task->seed;
+      std::set<uint64_t>& held = held_[static_cast<size_t>(rank)];
+      if (!held.contains(task->setup.key)) {
+        if (held.size() >= kMaxHeldSetups) {
+          held.clear();
+          message.reset = true;
+        }
+        held.insert(task->setup.key);
+        message.setup = task->setup.text;
+      }
+      sends.emplace_back(rank, EncodeMessage(message));
+    }
+    return sends;
+  }
+
+  void OnMessage(const Received& received) {
+    if (!received.message) return;
+    const auto* result = std::get_if<ResultMessage>(&*received.message);
+    if (!result) return;
+    std::lock_guard lock(mutex_);
+    const auto it = running_.find(result->id);
+    if (it == running_.end()) return;
+    ++free_[it->second->rank];
+    Finish(*it->second,
+           TaskOutcome{result->status, result->evaluation, result->seconds, received.rank, result->error});
+    running_.erase(it);
+    done_.notify_all();
+  }
+
+  void Loop() {
+    Outbox outbox;
+    Clock::duration idle = kIdleFirst;
+    for (;;) {
+      std::vector<std::pair<int, std::string> > sends;
+      bool stopping = false;
+      {
+        std::lock_guard lock(mutex_);
+        stopping = stopping_;
+        if (!stopping) sends = TakeSends();
+      }
+      if (stopping) break;
+      for (auto& [rank, bytes] : sends) outbox.Send(rank, std::move(bytes));
+      outbox.Progress();
+      bool received = false;
+      while (auto message = Poll()) {
+        received = true;
+        OnMessage(*message);
+      }
+      if (!sends.empty() || received) {
+        idle = kIdleFirst;
+        continue;
+      }
+      std::unique_lock lock(mutex_);
+      wake_.wait_for(lock, idle, [&] { return stopping_ || !queue_.empty() || !cancels_.empty(); });
+      idle = std::min<Clock::duration>(idle * 2, kIdleMost);
+    }
+    // The stop message to every evaluator; each answers with one when its tasks have ended.
+    for (int rank = 1; rank < world_.size; ++rank) outbox.Send(rank, EncodeMessage(StopMessage{}));
+    outbox.Flush();
+    std::set<int> left;
+    while (static_cast<int>(left.size()) < world_.size - 1) {
+      const Received received = Receive();
+      if (received.message && std::holds_alternative<StopMessage>(*received.message))
+        left.insert(received.rank);
+    }
+    spdlog::info("mpi: {} evaluator rank(s) stopped", left.size());
+  }
+
+  const MpiWorld world_;
+  int slots_ = 0;
+  std::mutex mutex_;
+  std::condition_variable_any done_;  // a task is done
+  std::condition_variable_any wake_;  // the communicator has something to send
+  std::deque<std::shared_ptr<Task> > queue_;
+  std::map<uint64_t, std::shared_ptr<Task> > running_;  // sent, not returned (cancelled ones too)
+  std::vector<uint64_t> cancels_;
+  std::vector<int> free_;                  // free slots per rank (rank 0: none)
+  std::vector<std::set<uint64_t> > held_;  // the set-up keys each rank holds
+  uint64_t next_id_ = 1;
+  bool stopping_ = false;
+  std::thread thread_;
+};
+
+}  // namespace
+
+bool MpiBuilt() { return true; }
+
+MpiWorld InitMpi(int* argc, char*** argv) {
+  MpiWorld world;
+  if (!std::getenv("OMPI_COMM_WORLD_SIZE") && !std::getenv("PMIX_RANK") && !std::getenv("PMI_RANK"))
+    return world;
+  int provided = 0;
+  MPI_Init_thread(argc, argv, MPI_THREAD_SERIALIZED, &provided);
+  world.initialised = true;
+  MPI_Comm_rank(MPI_COMM_WORLD, &world.rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &world.size);
+  if (provided < MPI_THREAD_SERIALIZED) {
+    spdlog::critical("mpi: MPI_Init_thread granted thread level {}, MPI_THREAD_SERIALIZED is needed",
+                     provided);
+    MPI_Abort(MPI_COMM_WORLD, 1);
+    std::exit(1);
+  }
+  if (world.rank == 0) spdlog::info("mpi: rank 0 of {} (thread level {})", world.size, provided);
+  return world;
+}
+
+void FinalizeMpi(const MpiWorld& world) {
+  if (world.initialised) MPI_Finalize();
+}
+
+std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world) {
+  if (world.size <= 1) return nullptr;
+  std::vector<int> threads(static_cast<size_t>(world.size), 0);
+  for (int hellos = 0; hellos < world.size - 1;) {
+    const Received received = Receive();
+    const auto* hello = received.message ? std::get_if<HelloMessage>(&*received.message) : nullptr;
+    if (!hello || threads[static_cast<size_t>(received.rank)] != 0) continue;
+    threads[static_cast<size_t>(received.rank)] = hello->threads;
+    ++hellos;
+  }
+  auto evaluator = std::make_shared<MpiEvaluatorImpl>(world, threads);
+  spdlog::info("mpi: {} evaluator rank(s), {} evaluation slots", world.size - 1, evaluator->slots());
+  return evaluator;
+}
+
+// ---- ranks 1..N-1 --------------------------------------------------------------------------------
+
+int ServeMpiTasks(const MpiWorld& world, int threads) {
+  // Declared before the pool: its tasks use them until the pool has joined.
+  sim::SettledCache cache;
+  std::map<uint64_t, sim::Result<std::shared_ptr<const TaskSetup> > > setups;
+  std::mutex mutex;
+  std::condition_variable wake;
+  std::deque<ResultMessage> done;                                  // guarded by mutex
+  std::map<uint64_t, std::shared_ptr<std::stop_source> > running;  // the communicator's
+  Outbox outbox;
+  bool stopping = false;
+  try {
+    optim::ThreadPool pool(threads);
+    outbox.Send(0, EncodeMessage(HelloMessage{pool.size()}));
+    auto finished = [&](ResultMessage result) {
+      std::lock_guard lock(mutex);
+      done.push_back(std::move(result));
+      wake.notify_one();
+    };
+    auto on_task = [&](TaskMessage& task) {
+      if (task.reset) setups.clear();
+      if (!task.setup.empty()) {
+        auto setup = DecodeSetup(task.setup);
+        if (setup) {
+          setups.insert_or_assign(task.key, std::make_shared<const TaskSetup>(std::move(setup).value()));
+        } else {
+          setups.insert_or_assign(task.key, setup.error());
+        }
+      }
+      const auto it = setups.find(task.key);
+      std::string error = it == setups.end() ? "rank " + std::to_string(world.rank) + " holds no such set-up"
+                          : !it->second.ok() ? "the set-up is invalid: " + it->second.error().field + ": " +
+                                                   it->second.error().message
+                                             : TaskGenomeError(**it->second, task.genome).value_or("");
+      if (!error.empty()) {
+        finished(ResultMessage{task.id, TaskStatus::kFailed, {}, 0.0, std::move(error)});
+        return;
+      }
+      auto stop = std::make_shared<std::stop_source>();
+      running[task.id] = stop;
+      pool.Submit([&finished, &cache, setup = *it->second, stop, id = task.id,
+                   genome = std::move(task.genome), seed = task.seed] {
+        ResultMessage result{id, TaskStatus::kOk, {}, 0.0, ""};
+        const auto start = Clock::now();
+        try {
+          result.evaluation = RunTask(*setup, genome, seed, &cache, stop->get_token());
+          if (result.evaluation.stopped) result.status = TaskStatus::kStopped;
+        } catch (const std::exception& e) {
+          result.status = TaskStatus::kFailed;
+          result.error = e.what();
+        } catch (...) {
+          result.status = TaskStatus::kFailed;
+          result.error = "unknown exception";
+        }
+        result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+        try {
+          finished(std::move(result));
+        } catch (...) {
+          AbortJob("an evaluator thread");
+        }
+      });
+    };
+
+    Clock::duration idle = kIdleFirst;
+    for (;;) {
+      bool active = false;
+      while (auto received = Poll()) {
+        active = true;
+        if (!received->message) continue;
+        if (auto* task = std::get_if<TaskMessage>(&*received->message)) {
+          on_task(*task);
+        } else if (const auto* cancel = std::get_if<CancelMessage>(&*received->message)) {
+          const auto it = running.find(cancel->id);
+          if (it != running.end()) it->second->request_stop();
+        } else if (std::holds_alternative<StopMessage>(*received->message)) {
+          stopping = true;
+          for (auto& [id, stop] : running) stop->request_stop();
+        }
+      }
+      std::deque<ResultMessage> results;
+      {
+        std::lock_guard lock(mutex);
+        results.swap(done);
+      }
+      for (ResultMessage& result : results) {
+        running.erase(result.id);
+        outbox.Send(0, EncodeMessage(result));
+        active = true;
+      }
+      outbox.Progress();
+      if (stopping && running.empty()) break;
+      if (active) {
+        idle = kIdleFirst;
+        continue;
+      }
+      std::unique_lock lock(mutex);
+      wake.wait_for(lock, idle, [&] { return !done.empty(); });
+      idle = std::min<Clock::duration>(idle * 2, kIdleMost);
+    }
+    outbox.Send(0, EncodeMessage(StopMessage{}));
+    outbox.Flush();
+  } catch (...) {
+    AbortJob("an evaluator rank");
+  }
+  return 0;
+}
+
+#endif
+
+}  // namespace server

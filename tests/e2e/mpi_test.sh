@@ -1,0 +1,134 @@
+#!/usr/bin/env bash
+# tensegrityd under Open MPI (docs/mpi.md), 3 ranks on this machine: rank 0 serves the API, ranks 1 and 2
+# evaluate. A tiny job and a tiny experiment give the same history and best genome (bit for bit) as on a
+# single-process daemon; /healthz says mpi_ranks 3 and /metrics counts evaluations on ranks 1 and 2;
+# kill -9 of one evaluator rank mid-job ends the MPI job, and the daemon restarted under mpirun resumes
+# the job from its checkpoint and ends with the same result; SIGTERM to rank 0 stops every rank cleanly
+# (mpirun exits 0). Skipped (77) only without mpirun or with a tensegrityd built without MPI.
+source "$(dirname "$0")/common.sh"
+
+if ! command -v mpirun >/dev/null 2>&1; then
+  echo "SKIP: mpirun not found (apt-get install openmpi-bin libopenmpi-dev, as .ci/install-deps does)"
+  exit 77
+fi
+if ! ldd "$TENSEGRITYD" | grep -q 'libmpi'; then
+  echo "SKIP: $TENSEGRITYD was built without MPI (-DTENSEGRITY_MPI=OFF, or MPI not found by CMake)"
+  exit 77
+fi
+command -v jq >/dev/null || fail "jq is needed"
+MPIRUN=(mpirun --allow-run-as-root --oversubscribe -np 3 --mca btl self,vader)
+
+cat >"$WORK/job.json" <<'JSON'
+{"name": "mpi", "algorithm": {"name": "ccea", "samples": 4}, "budget": {"generations": 14},
+ "condition": "noise:0.05", "episode": {"settle_s": 0.1, "duration_s": 0.5}, "seed": 5}
+JSON
+cat >"$WORK/experiment.json" <<'JSON'
+{"name": "mpi experiment",
+ "base": {"episode": {"settle_s": 0.1, "duration_s": 0.5}, "budget": {"generations": 3}, "seed": 2},
+ "arms": [{"name": "random", "set": {"algorithm": {"name": "random", "samples": 4}}},
+          {"name": "centralized", "set": {"algorithm": {"name": "centralized", "population": 4, "survivors": 2}}}],
+ "runs": 2}
+JSON
+
+# result JOB_ID: its history (wall_s aside) and best genome, one text.
+result() {
+  history_without_wall "$1"
+  curl -s "$URL/v1/jobs/$1/best" | jq -c .genome
+}
+
+# run_experiment: creates the experiment, waits until it completes; sets EXPERIMENT_JOBS (job ids).
+run_experiment() {
+  req POST /v1/experiments -d @"$WORK/experiment.json"
+  expect_status 201 "experiment"
+  local id start=$SECONDS
+  id=$(jq -r .id <<<"$BODY")
+  until [[ $(curl -s "$URL/v1/experiments/$id" | jq -r .state) == completed ]]; do
+    ((SECONDS - start < 120)) || fail "experiment $id did not complete"
+    kill -0 "$DAEMON_PID" 2>/dev/null || fail "the daemon died during experiment $id"
+    sleep 0.1
+  done
+  mapfile -t EXPERIMENT_JOBS < <(curl -s "$URL/v1/experiments/$id" | jq -r '.jobs[].job_id')
+  ((${#EXPERIMENT_JOBS[@]} == 4)) || fail "experiment jobs: ${EXPERIMENT_JOBS[*]}"
+}
+
+# rank_pid K: the pid of MPI rank K of the running mpirun.
+rank_pid() {
+  local pid
+  for pid in $(pgrep -P "$DAEMON_PID"); do
+    if tr '\0' '\n' <"/proc/$pid/environ" 2>/dev/null | grep -qx "OMPI_COMM_WORLD_RANK=$1"; then
+      echo "$pid"
+      return 0
+    fi
+  done
+  return 1
+}
+
+# wait_mpirun_exit TIMEOUT_S: waits for mpirun to end; sets MPIRUN_RC.
+wait_mpirun_exit() {
+  local start=$SECONDS
+  while kill -0 "$DAEMON_PID" 2>/dev/null; do
+    ((SECONDS - start < $1)) || fail "mpirun did not end within $1 s"
+    # A zombie (exited, not yet waited for) counts as ended.
+    [[ $(ps -o stat= -p "$DAEMON_PID" 2>/dev/null) == Z* ]] && break
+    sleep 0.1
+  done
+  MPIRUN_RC=0
+  wait "$DAEMON_PID" 2>/dev/null || MPIRUN_RC=$?
+}
+
+# ---- the reference: one process --------------------------------------------------------------------
+DB="$WORK/reference.db"
+start_daemon
+[[ $(curl -s "$URL/healthz" | jq .mpi_ranks) == 1 ]] || fail "single process: mpi_ranks is not 1"
+submit "$WORK/job.json"
+wait_state "$JOB_ID" completed
+REF_JOB=$(result "$JOB_ID")
+run_experiment
+REF_EXPERIMENT=""
+for id in "${EXPERIMENT_JOBS[@]}"; do REF_EXPERIMENT+=$(result "$id")$'\n'; done
+stop_daemon
+
+# ---- under mpirun: kill -9 an evaluator mid-job, restart, resume --------------------------------------
+DB="$WORK/mpi.db"
+DAEMON_LAUNCHER=("${MPIRUN[@]}")
+DAEMON_THREADS=1 start_daemon
+[[ $(curl -s "$URL/healthz" | jq .mpi_ranks) == 3 ]] || fail "mpi_ranks is not 3: $(curl -s "$URL/healthz")"
+submit "$WORK/job.json"
+MPI_JOB=$JOB_ID
+wait_generation "$MPI_JOB" 3
+EVALUATOR=$(rank_pid 1) || fail "no rank 1 under mpirun $DAEMON_PID"
+kill -9 "$EVALUATOR"
+wait_mpirun_exit 30
+((MPIRUN_RC != 0)) || fail "mpirun exited 0 after a rank was killed"
+req GET "/v1/jobs/$MPI_JOB" >/dev/null 2>&1 || true
+check_integrity
+echo "rank 1 killed at generation >= 3: mpirun ended ($MPIRUN_RC)"
+
+DAEMON_THREADS=1 start_daemon
+wait_state "$MPI_JOB" completed
+[[ $(result "$MPI_JOB") == "$REF_JOB" ]] || fail "the resumed MPI job differs from the single-process one:
+$(result "$MPI_JOB")
+--- reference
+$REF_JOB"
+echo "job: resumed under mpirun, identical history and best genome"
+
+run_experiment
+MPI_EXPERIMENT=""
+for id in "${EXPERIMENT_JOBS[@]}"; do MPI_EXPERIMENT+=$(result "$id")$'\n'; done
+[[ "$MPI_EXPERIMENT" == "$REF_EXPERIMENT" ]] || fail "the MPI experiment differs from the single-process one"
+echo "experiment: identical histories and best genomes"
+
+METRICS=$(curl -s "$URL/metrics")
+for rank in 1 2; do
+  n=$(sed -n "s/^tensegrity_evaluations_total{rank=\"$rank\"} \([0-9]*\)$/\1/p" <<<"$METRICS")
+  [[ -n "$n" ]] && ((n > 0)) || fail "no evaluations counted on rank $rank: $(grep evaluations_total <<<"$METRICS")"
+done
+grep '^tensegrity_evaluations_total' <<<"$METRICS"
+
+# ---- SIGTERM to rank 0: every rank stops, mpirun exits 0 ---------------------------------------------
+kill -TERM "$(rank_pid 0)" || fail "no rank 0"
+wait_mpirun_exit 20
+((MPIRUN_RC == 0)) || fail "mpirun exited $MPIRUN_RC after SIGTERM to rank 0"
+grep -q "evaluator rank(s) stopped" "$WORK/daemon.err" || fail "rank 0 did not report the evaluators stopped"
+check_integrity
+echo "SIGTERM: clean stop of all ranks"
