@@ -15,12 +15,14 @@ RUN cmake --preset release -DTENSEGRITY_WERROR=OFF -DTENSEGRITY_BUILD_TESTS=OFF 
 
 FROM debian:bookworm-slim
 # The shared libraries the two binaries load (ldd, then dpkg -S), by Debian package: Bullet (double
-# precision), NLopt, SQLite, spdlog, fmt, cpp-httplib and what it is built with (OpenSSL, zlib, Brotli);
-# curl for the health check.
+# precision), NLopt, SQLite, spdlog, fmt, cpp-httplib and what it is built with (OpenSSL, zlib, Brotli),
+# Open MPI's library and what it loads (libevent, hwloc, udev: tensegrityd links MPI, docs/mpi.md; the
+# container runs the single-process daemon, mpirun is not in it); curl for the health check.
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
          libbullet3.24 libnlopt0 libsqlite3-0 libspdlog1.10 libfmt9 libcpp-httplib0.11 \
-         libssl3 zlib1g libbrotli1 curl \
+         libssl3 zlib1g libbrotli1 \
+         libopenmpi3 libevent-core-2.1-7 libevent-pthreads-2.1-7 libhwloc15 libudev1 curl \
     && rm -rf /var/lib/apt/lists/*
 RUN useradd --system --uid 10001 --user-group --home-dir /data --no-create-home tensegrity \
     && install -d -o tensegrity -g tensegrity -m 750 /data

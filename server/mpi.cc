@@ -371,13 +371,14 @@ int ServeMpiTasks(const MpiWorld& world, int threads) {
   Outbox outbox;
   bool stopping = false;
   try {
-    optim::ThreadPool pool(threads);
-    outbox.Send(0, EncodeMessage(HelloMessage{pool.size()}));
+    // Declared before the pool, whose tasks call it until the pool has joined.
     auto finished = [&](ResultMessage result) {
       std::lock_guard lock(mutex);
       done.push_back(std::move(result));
       wake.notify_one();
     };
+    optim::ThreadPool pool(threads);
+    outbox.Send(0, EncodeMessage(HelloMessage{pool.size()}));
     auto on_task = [&](TaskMessage& task) {
       if (task.reset) setups.clear();
       if (!task.setup.empty()) {
