@@ -74,7 +74,7 @@ for n in $RANKS; do
     waves = int((per_gen + slots - 1) / slots)
     overhead = gen_sum / gens - waves * t
     printf "%-5d %-5d %-7d %-9.2f %-10.4f %-9.3f %-12.4f %-10.3f %-8.2f\n", n, slots, evals, rate, t,
-      gen_sum / gens, overhead, overhead / t, base > 0 ? rate / base : 1
+      gen_sum / gens, overhead, overhead / t, (base > 0 ? rate / base : 1)
   }'
   [[ -z "$BASE_RATE" ]] && BASE_RATE=$(awk -v e="$evals" -v g="$gen_sum" 'BEGIN { print e / g }')
   # A clean stop: SIGTERM to the daemon (rank 0), which stops the evaluator ranks.
