@@ -39,11 +39,13 @@ target_link_libraries(tensegrity_runner
 # tensegrity_http: the daemon itself: options, the API's operations (service), routes and the HTTP layer.
 add_library(tensegrity_http STATIC
   daemon.cc
+  events.cc
   http.cc
   openapi.cc
   options.cc
   routes.cc
   service.cc
+  service_events.cc
   service_experiments.cc
 )
 tensegrity_headers(tensegrity_http
@@ -51,11 +53,13 @@ tensegrity_headers(tensegrity_http
     daemon.h
     options.h
   INTERNAL
+    events.h
     http.h
     openapi.h
     routes.h
     service.h
     service_internal.h
+    web_assets.h
 )
 target_link_libraries(tensegrity_http
   PUBLIC tensegrity_runner tensegrity_jobs tensegrity_store nlohmann_json::nlohmann_json Threads::Threads
@@ -75,3 +79,36 @@ target_compile_definitions(tensegrity_http PRIVATE TENSEGRITY_VERSION="${PROJECT
 
 add_executable(tensegrityd main.cc)
 target_link_libraries(tensegrityd PRIVATE tensegrity_http spdlog::spdlog)
+
+# The dashboard (docs/dashboard.md): server/web's page, style and modules, and the two libraries it
+# imports, vendored from server/web/node_modules (npm ci, pinned by server/web/package-lock.json; run by
+# .ci/install-deps), embedded in tensegrityd as byte arrays (server/web/embed.cmake) and served from them.
+set(web ${CMAKE_CURRENT_SOURCE_DIR}/web)
+set(web_vendor
+  ${web}/node_modules/three/build/three.module.js
+  ${web}/node_modules/three/build/three.core.js
+  ${web}/node_modules/uplot/dist/uPlot.esm.js
+  ${web}/node_modules/uplot/dist/uPlot.min.css)
+foreach(file ${web_vendor})
+  if(NOT EXISTS ${file})
+    message(FATAL_ERROR "${file} is missing: run .ci/install-deps (it runs npm ci in server/web)")
+  endif()
+endforeach()
+file(GLOB web_modules CONFIGURE_DEPENDS ${web}/src/*.js)
+set(web_files ${web}/index.html ${web}/style.css ${web_modules} ${web_vendor})
+set(web_list "")
+foreach(file ${web_files})
+  get_filename_component(name ${file} NAME)
+  string(APPEND web_list "${name}|${file}\n")
+endforeach()
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/web_assets.list.tmp "${web_list}")
+file(COPY_FILE ${CMAKE_CURRENT_BINARY_DIR}/web_assets.list.tmp ${CMAKE_CURRENT_BINARY_DIR}/web_assets.list
+     ONLY_IF_DIFFERENT)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets_data.cc
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/web_assets_data.cc
+          -DLIST=${CMAKE_CURRENT_BINARY_DIR}/web_assets.list -P ${web}/embed.cmake
+  DEPENDS ${web_files} ${web}/embed.cmake ${CMAKE_CURRENT_BINARY_DIR}/web_assets.list
+  COMMENT "Embedding the dashboard's files"
+  VERBATIM)
+target_sources(tensegrity_http PRIVATE web_assets.cc ${CMAKE_CURRENT_BINARY_DIR}/web_assets_data.cc)

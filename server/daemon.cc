@@ -21,6 +21,7 @@
 #include <string_view>
 #include <thread>
 
+#include "server/events.h"
 #include "server/routes.h"
 #include "server/runner.h"
 #include "server/service.h"
@@ -38,6 +39,7 @@ HttpRequest ToHttpRequest(const httplib::Request& req, const Route& route, std::
   request.route = route.path;
   for (size_t i = 1; i < req.matches.size(); ++i) request.path_params.push_back(req.matches[i].str());
   for (const auto& [key, value] : req.params) request.query.emplace(key, value);
+  for (const auto& [key, value] : req.headers) request.headers.emplace(key, value);
   request.body = std::move(body);
   return request;
 }
@@ -45,7 +47,25 @@ HttpRequest ToHttpRequest(const httplib::Request& req, const Route& route, std::
 void WriteReply(const Reply& reply, httplib::Response& res) {
   res.status = reply.status;
   for (const auto& [name, value] : reply.headers) res.set_header(name, value);
-  res.set_content(reply.body, reply.content_type.c_str());
+  if (!reply.stream) {
+    res.set_content(reply.body, reply.content_type.c_str());
+    return;
+  }
+  // Streamed in chunks; httplib stops calling once the server stops or a write fails. The body ends
+  // the stream by returning false (it does not throw: StreamBody's contract, checked here anyway).
+  res.set_chunked_content_provider(reply.content_type,
+                                   [stream = reply.stream](size_t, httplib::DataSink& sink) {
+                                     bool more = false;
+                                     try {
+                                       more = stream([&sink](std::string_view data) {
+                                         return data.empty() || sink.write(data.data(), data.size());
+                                       });
+                                     } catch (...) {
+                                       spdlog::error("exception in a streaming reply");
+                                     }
+                                     if (!more) sink.done();
+                                     return true;
+                                   });
 }
 
 // Logs an exception caught at an httplib callback boundary (inside a catch block).
@@ -348,6 +368,10 @@ httplib::Server::HandlerResponse DaemonImpl::PreRoute(const httplib::Request& re
   if (options.token.empty() || !RequiresToken(req.path)) return Server::HandlerResponse::Unhandled;
   const std::string given = req.get_header_value("Authorization");
   if (ConstantTimeEquals(BearerToken(given), options.token)) return Server::HandlerResponse::Unhandled;
+  // A browser's EventSource cannot send headers: the event stream alone also takes ?access_token=.
+  if (req.path == kEventsPath && req.has_param("access_token") &&
+      ConstantTimeEquals(req.get_param_value("access_token"), options.token))
+    return Server::HandlerResponse::Unhandled;
   WriteReply(ProblemReply(Unauthorized(given.empty() ? "Missing Authorization: Bearer token."
                                                      : "Invalid bearer token."),
                           req.path.substr(0, 200)),
@@ -442,6 +466,10 @@ sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOpti
   RunnerOptions runner_options;
   runner_options.threads = options.threads;
   runner_options.concurrent_jobs = options.concurrent_jobs;
+  // Job changes go to the event streams (GET /v1/events); the service exists before the runner starts.
+  runner_options.on_change = [impl = impl.get()](int64_t id, const char* kind) {
+    if (impl->service) impl->service->PublishJobEvent(id, kind);
+  };
   impl->runner = std::make_unique<Runner>(runner_options, *impl->store, impl->metrics);
   impl->service = std::make_unique<Service>(impl->options, *impl->store, *impl->runner, impl->metrics);
 
@@ -478,6 +506,7 @@ bool Daemon::Serve() {
 }
 
 void Daemon::Stop(int grace_ms) {
+  impl_->service->CloseEvents();  // event streams end at once
   if (impl_->http.is_running()) {
     impl_->http.stop();
     ShutdownConnections(impl_->port);

@@ -3,10 +3,12 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -21,11 +23,21 @@ struct HttpRequest {
   std::string route;                     // the matching template, e.g. "/v1/jobs/{id}"
   std::vector<std::string> path_params;  // the values of the template's {…} parts, in order
   std::multimap<std::string, std::string> query;
-  std::string body;  // raw bytes, whatever the content type
+  std::multimap<std::string, std::string> headers;  // names as received
+  std::string body;                                 // raw bytes, whatever the content type
 
   // The first value of query parameter `name`, if present.
   std::optional<std::string> Query(const std::string& name) const;
+  // The first value of header `name` (any case), if present.
+  std::optional<std::string> Header(const std::string& name) const;
 };
+
+// Writes bytes of a streaming reply to the client; false once the client is gone.
+using StreamWrite = std::function<bool(std::string_view)>;
+// A streaming body (server-sent events): called again and again until it returns false (done or the
+// client gone). Each call waits at most about a second, so that a stopping daemon is not held up, and
+// writes what it has through `write`. It must not throw.
+using StreamBody = std::function<bool(const StreamWrite& write)>;
 
 // One reply. Handlers fill it; routes.cc writes it. Thread safety: none.
 struct Reply {
@@ -33,6 +45,7 @@ struct Reply {
   std::string content_type = kJsonContentType;
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
+  StreamBody stream;  // when set, the body is streamed (chunked) from it instead of `body`
 };
 
 // A JSON reply with the given status.

@@ -1,5 +1,6 @@
 #include "server/openapi.h"
 
+#include <algorithm>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -523,7 +524,14 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
         json schema = outcome.schema[0] != '\0' ? Ref(outcome.schema)
                       : is_json                 ? json{{"type", "object"}}
                                                 : json{{"type", "string"}};
-        response["content"] = {{outcome.media, {{"schema", schema}}}};
+        // A list of media types ("text/javascript, text/css") documents each with the same schema.
+        response["content"] = json::object();
+        const std::string media = outcome.media;
+        for (size_t start = 0; start < media.size();) {
+          const size_t end = std::min(media.find(", ", start), media.size());
+          response["content"][media.substr(start, end - start)] = {{"schema", schema}};
+          start = end + 2;
+        }
         if (outcome.csv) {
           response["content"]["text/csv"] = {
               {"schema", {{"type", "string"}, {"description", "the same rows as CSV with a header row"}}}};
@@ -590,7 +598,8 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
        "Multi-seed experiments comparing methods: arms x runs of jobs, with statistics "
        "(docs/experiments.md)."},
       {"operations", "Health, metrics, backups."},
-      {"documentation", "This document, its readable form and the problem types."}};
+      {"documentation", "This document, its readable form and the problem types."},
+      {"dashboard", "The web dashboard served at / (docs/dashboard.md) and its embedded files."}};
   for (const std::string& tag : tags) {
     auto it = kTagText.find(tag);
     tag_list.push_back({{"name", tag}, {"description", it == kTagText.end() ? tag : it->second}});

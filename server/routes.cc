@@ -4,11 +4,13 @@
 
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <regex>
 
 #include "base/history.h"
 #include "server/openapi.h"
 #include "server/service.h"
+#include "server/web_assets.h"
 #include "store/records.h"
 
 namespace server {
@@ -283,14 +285,74 @@ Expected<Reply> HandleProblemType(Service&, const HttpRequest& request) {
   return Html(std::move(page));
 }
 
-Expected<Reply> HandleDashboard(Service&, const HttpRequest&) {
+// ---- the dashboard (docs/dashboard.md) --------------------------------------------------------------
+
+// An embedded file with its ETag; 304 when the client has it already. The files change only with the
+// daemon, so clients revalidate (no-cache) rather than keep stale copies after an upgrade.
+Reply AssetReply(const WebAsset& asset, const HttpRequest& request) {
   Reply reply;
-  reply.content_type = "text/html; charset=utf-8";
-  reply.body =
-      "<!doctype html><html><head><meta charset=\"utf-8\"><title>tensegrityd</title></head><body>"
-      "<h1>tensegrityd</h1><p>The API is described by <a href=\"/docs\">/docs</a> and "
-      "<a href=\"/v1/openapi.json\">/v1/openapi.json</a>; "
-      "jobs are listed at <a href=\"/v1/jobs\">/v1/jobs</a>.</p></body></html>";
+  reply.content_type = std::string(asset.content_type);
+  reply.headers = {{"ETag", std::string(asset.etag)},
+                   {"Cache-Control", "no-cache"},
+                   {"X-Content-Type-Options", "nosniff"}};
+  if (request.Header("If-None-Match") == asset.etag) {
+    reply.status = 304;
+    return reply;
+  }
+  reply.body = std::string(asset.data);
+  return reply;
+}
+
+Expected<Reply> HandleDashboard(Service&, const HttpRequest& request) {
+  const WebAsset* page = FindWebAsset("index.html");
+  if (!page) return Internal();
+  return AssetReply(*page, request);
+}
+
+Expected<Reply> HandleAsset(Service&, const HttpRequest& request) {
+  // Only names of the embedded set: nothing is read from the file system.
+  const std::string& name = request.path_params.at(0);
+  const WebAsset* asset = name == "index.html" ? nullptr : FindWebAsset(name);
+  if (!asset) return NotFound("No dashboard file '" + name.substr(0, 80) + "'.");
+  return AssetReply(*asset, request);
+}
+
+// The event stream: a preamble, then each event as it comes, a comment line after kEventHeartbeatSeconds
+// of silence, and a "resync" event when this reader fell behind and lost some (the page reloads then).
+Expected<Reply> HandleEvents(Service& service, const HttpRequest&) {
+  auto subscription = service.SubscribeEvents();
+  if (!subscription) return subscription.error();
+  using Clock = std::chrono::steady_clock;
+  struct State {
+    bool started = false;
+    Clock::time_point last_write;
+    size_t dropped = 0;
+  };
+  Reply reply;
+  reply.content_type = "text/event-stream";
+  reply.headers = {{"Cache-Control", "no-cache"}, {"X-Accel-Buffering", "no"}};
+  reply.stream = [events = *subscription, state = std::make_shared<State>()](const StreamWrite& write) {
+    if (!state->started) {
+      state->started = true;
+      state->last_write = Clock::now();
+      return write("retry: 3000\n: tensegrityd events\n\n");
+    }
+    std::vector<std::string> blocks = events->Wait(std::chrono::milliseconds(500));
+    if (events->closed()) return false;
+    if (const size_t dropped = events->dropped(); dropped != state->dropped) {
+      blocks.push_back(SseBlock("resync", "{\"dropped\":" + std::to_string(dropped - state->dropped) + "}"));
+      state->dropped = dropped;
+    }
+    if (blocks.empty()) {
+      if (Clock::now() - state->last_write < std::chrono::seconds(kEventHeartbeatSeconds)) return true;
+      blocks.push_back(": heartbeat\n\n");
+    }
+    for (const std::string& block : blocks) {
+      if (!write(block)) return false;
+    }
+    state->last_write = Clock::now();
+    return true;
+  };
   return reply;
 }
 
@@ -414,9 +476,16 @@ std::vector<Route> RouteTable() {
     {"GET", "/problems/{type}", &HandleProblemType, "getProblemType", "documentation", "A problem type",
      "The page describing a problem `type` of an error reply. Needs no token.",
      {}, "", false, {O{200, "The page", "", "text/html"}}, {404}, false},
-    {"GET", "/", &HandleDashboard, "getDashboard", "documentation", "Dashboard",
-     "The start page.",
-     {}, "", false, {O{200, "The page", "", "text/html"}}, {}, true},
+    {"GET", "/v1/events", &HandleEvents, "streamEvents", "jobs", "Live job events (server-sent events)",
+     "A text/event-stream that stays open: `event: job` when a job's state changes (created, started, paused, resumed, cancelled, completed, failed, extended; `deleted` when gone) and `event: generation` when a generation is committed, each with the job resource (id, state, progress, ...) as data; `event: resync` when this reader fell behind and lost events; a comment line every 15 s. At most 16 streams at once (then 503). With a token, a browser's EventSource may pass it as ?access_token= (this route only).",
+     {{"access_token", {{"type", "string"}}, "the bearer token, for clients that cannot send headers (EventSource)"}},
+     "", false, {O{200, "The event stream", "", "text/event-stream"}}, {503}, true},
+    {"GET", "/", &HandleDashboard, "getDashboard", "dashboard", "The dashboard",
+     "The web dashboard (docs/dashboard.md): one page that talks to this API. Holds no data, so it needs no token (the page asks for one).",
+     {}, "", false, {O{200, "The page", "", "text/html"}, O{304, "Not modified (If-None-Match)", "", ""}}, {}, false},
+    {"GET", "/assets/{name}", &HandleAsset, "getDashboardAsset", "dashboard", "A file of the dashboard",
+     "The dashboard's scripts, styles and vendored libraries, embedded in the daemon at build time; with an ETag. Needs no token.",
+     {}, "", false, {O{200, "The file", "", "text/javascript, text/css"}, O{304, "Not modified (If-None-Match)", "", ""}}, {404}, false},
   };
 }
 // clang-format on

@@ -50,6 +50,8 @@ class RunnerImpl {
   void Start();
   bool Stop(int grace_ms);
   void Notify(int64_t id);
+  // Tells options_.on_change; never throws.
+  void Changed(int64_t id, const char* kind) noexcept;
   bool IsActive(int64_t id) const;
   int active() const;
   bool WaitUntilInactive(int64_t id, int timeout_ms) const;
@@ -134,6 +136,7 @@ bool RunnerImpl::Transition(int64_t id, std::vector<S> from, S to, const std::st
   StoreHealthy();
   spdlog::info("job {}: {} -> {} ({})", id, before ? store::ToString(before->state) : "?",
                store::ToString(to), message);
+  Changed(id, "job");
   return true;
 }
 
@@ -366,6 +369,7 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
                              "): " + outcome.error().message);
     }
     StoreHealthy();
+    Changed(id, "generation");
   }
 }
 
@@ -462,6 +466,7 @@ void RunnerImpl::Notify(int64_t id) {
     held_.erase(id);  // resumed (or otherwise changed) by request: no longer held after a store fault
     wake_.notify_all();
   }
+  Changed(id, "job");
   if (!flags) return;
   // A job that is no longer running (paused, cancelled, deleted) abandons its generation at once. One
   // still queued (or interrupted) is being started by its thread right now: stopping it would leave it
@@ -471,6 +476,17 @@ void RunnerImpl::Notify(int64_t id) {
     flags->stop.request_stop();
   }
   flags->changed = true;
+}
+
+void RunnerImpl::Changed(int64_t id, const char* kind) noexcept {
+  if (!options_.on_change) return;
+  try {
+    options_.on_change(id, kind);
+  } catch (const std::exception& e) {
+    spdlog::warn("job {}: publishing a {} event: {}", id, kind, e.what());
+  } catch (...) {
+    spdlog::warn("job {}: publishing a {} event failed", id, kind);
+  }
 }
 
 bool RunnerImpl::IsActive(int64_t id) const {

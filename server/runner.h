@@ -30,6 +30,10 @@ namespace server {
 struct RunnerOptions {
   int threads = 0;          // evaluation threads; 0 = all cores
   int concurrent_jobs = 2;  // jobs running at once
+  // Called after a job's state changed (kind "job": a transition of the runner, or Notify) or a
+  // generation was committed ("generation"), on the thread that did it; must return quickly. What it
+  // throws is logged and dropped.
+  std::function<void(int64_t id, const char* kind)> on_change;
 };
 
 class RunnerImpl;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "base/history.h"
+#include "server/events.h"
 #include "server/metrics.h"
 #include "server/openapi.h"
 #include "server/options.h"
@@ -93,6 +94,15 @@ class Service {
   std::string MetricsText();
   Metrics& metrics() { return metrics_; }
 
+  // Live events (service_events.cc; GET /v1/events). A new reader of job and generation events, or a
+  // 503 when kMaxEventStreams already read.
+  Expected<std::shared_ptr<EventSubscription>> SubscribeEvents();
+  // Publishes job `id` as it is now in the store (kind "job" or "generation"); "deleted" when it is
+  // gone. Does nothing while no one reads. Called from the runner's threads.
+  void PublishJobEvent(int64_t id, const char* kind);
+  // Ends every stream (the daemon is stopping).
+  void CloseEvents();
+
  private:
   // Simulates one episode of policy `id` on the evaluation pool; a bad query field is a 422 naming it.
   Expected<sim::Trajectory> RecordPolicyTrajectory(const std::string& id, const TrajectoryQuery& query);
@@ -101,6 +111,7 @@ class Service {
   store::Store& store_;
   Runner& runner_;
   Metrics& metrics_;
+  std::shared_ptr<EventBus> events_ = EventBus::Create(kMaxEventStreams, kEventQueueCapacity);
 };
 
 }  // namespace server

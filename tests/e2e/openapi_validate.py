@@ -193,7 +193,34 @@ check("GET", "/v1/openapi.json", 200, token=False)
 check("GET", "/docs", 200, token=False)
 check("GET", "/problems/unprocessable-content", 200, token=False)
 check("GET", "/problems/no-such-problem", 404, token=False)
-check("GET", "/", 200)
+check("GET", "/", 200, token=False)
+etag_status, etag_headers, _ = request("GET", "/assets/app.js", token=False)
+check("GET", "/assets/app.js", 304, headers={"If-None-Match": etag_headers.get("ETag", "")}, token=False)
+check("GET", "/", 304, headers={"If-None-Match": request("GET", "/", token=False)[1].get("ETag", "")},
+      token=False)
+
+
+def check_stream(path):
+    """The event stream stays open: read its preamble, check status and content type, and close it."""
+    req = urllib.request.Request(URL + path)
+    if TOKEN:
+        req.add_header("Authorization", "Bearer " + TOKEN)
+    found = operation_of("GET", path)
+    with urllib.request.urlopen(req, timeout=20) as reply:
+        media = (reply.headers.get("Content-Type") or "").split(";")[0].strip()
+        documented = found[3]["responses"].get(str(reply.status), {}).get("content", {})
+        if media not in documented:
+            fail(f"GET {path} -> {reply.status}: content type {media!r} not documented")
+        first = reply.read1(200)
+        if b"retry:" not in first:
+            fail(f"GET {path}: no stream preamble: {first!r}")
+        seen.add((found[3]["operationId"], str(reply.status)))
+
+
+check_stream("/v1/events")
+check("GET", "/assets/app.js", 200, token=False)
+check("GET", "/assets/style.css", 200, token=False)
+check("GET", "/assets/no-such-file.js", 404, token=False)
 # Experiments (docs/experiments.md): a tiny one, 2 arms x 2 runs of TINY.
 _, experiment = check("POST", "/v1/experiments", 201,
                       {"name": "tiny", "base": TINY, "vary": {"algorithm.population": [4, 6]}, "runs": 2})

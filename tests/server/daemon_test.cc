@@ -123,7 +123,9 @@ TEST_F(DaemonTest, TokenIsRequiredEverywhereButHealthAndTheDocumentation) {
   Problem(wrong.Get("/v1/jobs"), 401);
   Problem(none.Post("/v1/jobs", "{}"), 401);
   Problem(none.Get("/metrics"), 401);
-  Problem(none.Get("/"), 401);
+  // The dashboard page and its files hold no data (the page asks for the token).
+  EXPECT_EQ(none.Get("/").status, 200);
+  EXPECT_EQ(none.Get("/assets/app.js").status, 200);
   // The API document, its readable form and the problem pages describe the API and hold no data.
   EXPECT_EQ(none.Get("/v1/openapi.json").status, 200);
   EXPECT_EQ(none.Get("/docs").status, 200);

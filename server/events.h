@@ -1,0 +1,95 @@
+// The event bus behind GET /v1/events (docs/dashboard.md): job state changes and generation commits,
+// published by the runner's threads and the HTTP threads, read by the server-sent event streams. A
+// publisher never waits for a reader: each subscriber has a bounded queue that drops its oldest event
+// when full (and says so), and the number of subscribers is capped.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace server {
+
+inline constexpr const char* kEventsPath = "/v1/events";
+// At most this many event streams at once (each holds an HTTP thread), then 503.
+inline constexpr size_t kMaxEventStreams = 16;
+// Events a slow reader may fall behind by; past that its oldest are dropped.
+inline constexpr size_t kEventQueueCapacity = 256;
+// A comment line goes out after this long without an event, so that proxies keep the stream open and a
+// gone client is noticed.
+inline constexpr int kEventHeartbeatSeconds = 15;
+
+// One event as a server-sent event block ("event: job\ndata: {...}\n\n").
+std::string SseBlock(const std::string& event, const std::string& data);
+
+class EventBus;
+
+// A reader's queue. Thread safety: basic. Unsubscribes when destroyed.
+class EventSubscription {
+ public:
+  ~EventSubscription();
+  EventSubscription(const EventSubscription&) = delete;
+  EventSubscription& operator=(const EventSubscription&) = delete;
+
+  // Waits at most `timeout` for events, then returns (and removes) every queued block, oldest first;
+  // empty when none came or the bus is closing.
+  std::vector<std::string> Wait(std::chrono::milliseconds timeout);
+
+  // How many events were dropped because this reader was too slow.
+  size_t dropped() const;
+
+  // Whether the bus closed (the daemon is stopping): the stream should end.
+  bool closed() const;
+
+ private:
+  friend class EventBus;
+  explicit EventSubscription(std::shared_ptr<EventBus> bus) : bus_(std::move(bus)) {}
+  void Push(std::string block, size_t capacity);
+  void Close();
+
+  std::shared_ptr<EventBus> bus_;
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<std::string> queue_;
+  size_t dropped_ = 0;
+  bool closed_ = false;
+};
+
+// Thread safety: basic (every method may be called from any thread).
+class EventBus : public std::enable_shared_from_this<EventBus> {
+ public:
+  // At most `max_subscribers` at once, each with at most `queue_capacity` pending events.
+  static std::shared_ptr<EventBus> Create(size_t max_subscribers, size_t queue_capacity);
+
+  // A new reader, or null when `max_subscribers` are already reading (the route answers 503).
+  std::unique_ptr<EventSubscription> Subscribe();
+
+  // Queues one event for every reader; never blocks on a reader.
+  void Publish(const std::string& event, const std::string& data);
+
+  // Whether anyone reads (publishers skip building events otherwise).
+  bool HasSubscribers() const;
+
+  // Wakes every reader and refuses new ones (the daemon is stopping).
+  void Close();
+  bool closed() const;
+
+ private:
+  friend class EventSubscription;
+  EventBus(size_t max_subscribers, size_t queue_capacity)
+      : max_subscribers_(max_subscribers), queue_capacity_(queue_capacity) {}
+  void Remove(EventSubscription* subscription);
+
+  const size_t max_subscribers_;
+  const size_t queue_capacity_;
+  mutable std::mutex mutex_;
+  std::vector<EventSubscription*> subscribers_;  // guarded by mutex_
+  bool closed_ = false;
+};
+
+}  // namespace server

@@ -1,0 +1,59 @@
+// The dashboard's entry: the token field, the live-update indicator and a hash router over the pages.
+import { setToken, token, connectEvents, onLiveMode, ApiError } from './api.js';
+import { h } from './util.js';
+import { jobsPage, jobPage } from './jobs.js';
+import { submitPage } from './submit.js';
+import { experimentsPage, experimentPage } from './experiments.js';
+import { policiesPage, policyPage } from './policies.js';
+
+const routes = [
+  [/^#?\/?(jobs)?$/, (m, s) => jobsPage(m, s), 'jobs'],
+  [/^#\/jobs\/(\d+)$/, (m, s, id) => jobPage(m, s, id), 'jobs'],
+  [/^#\/submit$/, (m) => submitPage(m), 'submit'],
+  [/^#\/experiments$/, (m) => experimentsPage(m), 'experiments'],
+  [/^#\/experiments\/(\d+)$/, (m, s, id) => experimentPage(m, s, id), 'experiments'],
+  [/^#\/policies$/, (m) => policiesPage(m), 'policies'],
+  [/^#\/policies\/(\d+)$/, (m, s, id, q) => policyPage(m, s, id, q), 'policies'],
+];
+
+let controller = null;
+async function route() {
+  controller?.abort();
+  controller = new AbortController();
+  const main = document.getElementById('main');
+  const [path, query = ''] = (location.hash || '#/jobs').split('?');
+  const found = routes.find(([re]) => re.test(path));
+  for (const a of document.querySelectorAll('nav a[data-nav]')) a.classList.toggle('active', found && a.dataset.nav === found[2]);
+  if (!found) { main.replaceChildren(h('h1', {}, 'Not found'), h('p', {}, h('a', { href: '#/jobs' }, 'Jobs'))); return; }
+  const match = path.match(found[0]);
+  try {
+    await found[1](main, controller.signal, match[1], new URLSearchParams(query));
+  } catch (e) {
+    if (controller.signal.aborted) return;
+    const needsToken = e instanceof ApiError && e.status === 401;
+    main.replaceChildren(h('h1', {}, needsToken ? 'A token is needed' : 'Something went wrong'),
+      h('p', { class: 'error', id: 'page-error' }, needsToken ? 'This daemon runs with --token-file: enter the token above.' : e.message));
+  }
+}
+
+function start() {
+  const form = document.getElementById('login');
+  const input = document.getElementById('token');
+  input.value = token();
+  form.addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    setToken(input.value.trim());
+    connectEvents();
+    route();
+  });
+  const live = document.getElementById('live');
+  onLiveMode((mode) => {
+    live.className = `live ${mode === 'live' ? 'on' : mode}`;
+    live.textContent = mode === 'live' ? '● live' : mode === 'polling' ? '● polling' : '● connecting';
+  });
+  window.addEventListener('hashchange', route);
+  connectEvents();
+  route();
+}
+
+start();

@@ -1,0 +1,155 @@
+// The jobs list and a job's page: state, progress and best distance updating live; the learning curve
+// growing while the job runs; its spec, events and the pause / resume / cancel / extend buttons.
+import { get, post, onJobEvent } from './api.js';
+import { h, fmt, stateBadge, jobFraction, progressBar, conditionText, attempt, toast } from './util.js';
+import { learningCurve, setRows } from './plots.js';
+
+function algorithmName(job) {
+  return job.kind === 'evaluate' ? 'evaluation' : (job.spec?.algorithm?.name || '–');
+}
+
+function jobRow(job) {
+  const p = job.progress || {};
+  return h('tr', { 'data-job': job.id },
+    h('td', {}, h('a', { href: `#/jobs/${job.id}` }, job.id)),
+    h('td', {}, job.name || ''),
+    h('td', {}, stateBadge(job.state)),
+    h('td', {}, algorithmName(job)),
+    h('td', {}, conditionText(job.spec?.condition)),
+    h('td', {}, progressBar(jobFraction(job)), ' ', h('span', { class: 'muted' }, `gen ${p.generation ?? 0} · ${fmt(p.evaluations ?? 0)} ev`)),
+    h('td', { class: 'num best' }, fmt(p.best_fitness_m)),
+    h('td', { class: 'muted' }, (job.updated_at || '').replace('T', ' ').slice(0, 19)));
+}
+
+export async function jobsPage(main, signal) {
+  main.replaceChildren(h('h1', {}, 'Jobs'), h('p', { class: 'muted' }, 'Loading…'));
+  const tbody = h('tbody', { id: 'jobs-body' });
+  const table = h('table', { id: 'jobs' },
+    h('thead', {}, h('tr', {}, ['id', 'name', 'state', 'algorithm', 'condition', 'progress', 'best [m]', 'updated'].map((t) => h('th', { class: t === 'best [m]' ? 'num' : '' }, t)))),
+    tbody);
+  const empty = h('p', { class: 'muted' }, 'No jobs yet: ', h('a', { href: '#/submit' }, 'submit one'), '.');
+  async function load() {
+    const list = await get('/v1/jobs?limit=200');
+    tbody.replaceChildren(...list.jobs.map(jobRow));
+    empty.hidden = list.jobs.length > 0;
+  }
+  await load();
+  main.replaceChildren(h('div', { class: 'actions' }, h('h1', {}, 'Jobs'), h('a', { href: '#/submit' }, h('button', { class: 'primary' }, 'New job'))), table, empty);
+  let reloading = null;
+  const off = onJobEvent((kind, job) => {
+    if (kind === 'resync') { reloading ??= load().finally(() => { reloading = null; }); return; }
+    const row = tbody.querySelector(`tr[data-job="${job.id}"]`);
+    if (job.state === 'deleted') { row?.remove(); return; }
+    const fresh = jobRow(job);
+    if (row) row.replaceWith(fresh); else { tbody.prepend(fresh); empty.hidden = true; }
+  });
+  signal.addEventListener('abort', off);
+}
+
+export async function jobPage(main, signal, id) {
+  let job = await get(`/v1/jobs/${id}`);
+  let rows = job.kind === 'evaluate' ? [] : (await get(`/v1/jobs/${id}/history`)).history;
+  let x = 'generation';
+  const title = h('h1', {}, `Job ${job.id} `, h('span', { id: 'job-state' }, stateBadge(job.state)), ' ', h('span', { class: 'muted' }, job.name || ''));
+  const summary = h('div', { class: 'card', id: 'job-summary' });
+  const chartEl = h('div', { id: 'curve' });
+  const points = h('span', { id: 'curve-points', class: 'muted' });
+  const eventsEl = h('ul', { class: 'events', id: 'job-events' });
+  const extendInput = h('input', { type: 'number', min: 1, value: 10, style: 'width:5rem', 'aria-label': 'generations to add' });
+  const buttons = {
+    pause: h('button', { id: 'pause', onclick: () => act('pause') }, 'Pause'),
+    resume: h('button', { id: 'resume', onclick: () => act('resume') }, 'Resume'),
+    cancel: h('button', { id: 'cancel', onclick: () => confirm(`Cancel job ${id}?`) && act('cancel') }, 'Cancel'),
+    extend: h('button', { id: 'extend', onclick: () => act('extend', { generations: Number(extendInput.value) }) }, 'Extend by'),
+  };
+  const bestLink = h('span', { id: 'best-link' });
+
+  function logEvent(text) {
+    eventsEl.prepend(h('li', {}, h('span', { class: 'muted' }, new Date().toLocaleTimeString(), ' '), text));
+  }
+  async function act(verb, body) {
+    const updated = await attempt(() => post(`/v1/jobs/${id}/${verb}`, body));
+    if (updated) { show(updated); logEvent(`${verb} requested`); }
+  }
+  function show(j) {
+    job = j;
+    const p = j.progress || {};
+    const budget = j.spec?.budget || {};
+    document.getElementById('job-state')?.replaceChildren(stateBadge(j.state));
+    summary.replaceChildren(
+      h('div', {}, h('b', {}, 'algorithm '), algorithmName(j), ' · ', h('b', {}, 'condition '), conditionText(j.spec?.condition)),
+      h('div', {}, progressBar(jobFraction(j)), ` generation ${p.generation ?? 0}${budget.generations ? ' / ' + budget.generations : ''}`,
+        ` · evaluations ${fmt(p.evaluations ?? 0)}${budget.evaluations ? ' / ' + fmt(budget.evaluations) : ''}`,
+        p.eta_s ? ` · ETA ${fmt(p.eta_s, 2)} s` : ''),
+      h('div', {}, h('b', {}, 'best distance '), h('span', { id: 'job-best' }, `${fmt(p.best_fitness_m)} m`), ' ', bestLink),
+      j.error ? h('div', { class: 'error' }, j.error) : null);
+    const s = j.state;
+    buttons.pause.disabled = !['queued', 'running', 'interrupted'].includes(s);
+    buttons.resume.disabled = !['paused', 'interrupted'].includes(s);
+    buttons.cancel.disabled = ['completed', 'failed', 'cancelled'].includes(s);
+    buttons.extend.disabled = j.kind === 'evaluate' || ['failed', 'cancelled'].includes(s);
+    if (p.best_fitness_m !== null && p.best_fitness_m !== undefined && j.kind !== 'evaluate') {
+      get(`/v1/jobs/${id}/best`).then((best) => {
+        bestLink.replaceChildren(h('a', { href: `#/policies/${best.id}`, id: 'best-policy' }, `policy ${best.id} (replay)`));
+      }).catch(() => {});
+    }
+  }
+
+  let plot = null;
+  function drawCurve() {
+    points.textContent = `${rows.length} generations`;
+    if (!plot) plot = learningCurve(chartEl, rows, x); else setRows(plot, rows, x);
+  }
+  const xSelect = h('select', { id: 'curve-x', onchange: () => { x = xSelect.value; plot?.destroy(); plot = null; drawCurve(); } },
+    h('option', { value: 'generation' }, 'against generations'), h('option', { value: 'evaluations' }, 'against evaluations'));
+
+  const parts = [title, summary,
+    h('div', { class: 'card actions' }, buttons.pause, buttons.resume, buttons.cancel, buttons.extend, extendInput, 'generations')];
+  if (job.kind !== 'evaluate') {
+    parts.push(h('div', { class: 'card' }, h('div', { class: 'actions' }, h('h2', {}, 'Learning curve'), xSelect, points), chartEl));
+  } else {
+    parts.push(evaluationCard(job));
+  }
+  parts.push(h('div', { class: 'grid2' },
+    h('div', { class: 'card' }, h('h2', {}, 'Spec'), h('pre', { id: 'job-spec' }, JSON.stringify(job.spec, null, 2))),
+    h('div', { class: 'card' }, h('h2', {}, 'Events (live)'), eventsEl)));
+  main.replaceChildren(...parts);
+  show(job);
+  logEvent(`opened: ${job.state}`);
+  if (job.kind !== 'evaluate') drawCurve();
+
+  let fetching = null;
+  async function more() {
+    const last = rows.length ? rows[rows.length - 1].generation : -1;
+    const fresh = (await get(`/v1/jobs/${id}/history?after=${last}`)).history;
+    if (fresh.length) { rows = rows.concat(fresh); drawCurve(); }
+  }
+  const off = onJobEvent((kind, j) => {
+    if (kind === 'resync') {
+      get(`/v1/jobs/${id}`).then(show).catch(() => {});
+      if (job.kind !== 'evaluate') fetching ??= more().finally(() => { fetching = null; });
+      return;
+    }
+    if (j.id !== job.id) return;
+    if (j.state === 'deleted') { logEvent('deleted'); return; }
+    if (kind === 'job' && j.state !== job.state) logEvent(`state: ${j.state}`);
+    show(j);
+    if (kind === 'generation' && job.kind !== 'evaluate') fetching ??= more().finally(() => { fetching = null; });
+    if (j.kind === 'evaluate' && j.state === 'completed') get(`/v1/jobs/${id}`).then((full) => main.querySelector('#evaluation')?.replaceWith(evaluationCard(full)));
+  });
+  signal.addEventListener('abort', () => { off(); plot?.destroy(); });
+}
+
+// An evaluation job's results: the summary per level.
+function evaluationCard(job) {
+  const levels = job.levels || [];
+  return h('div', { class: 'card', id: 'evaluation' }, h('h2', {}, 'Evaluation'),
+    job.spec?.policy_id ? h('p', {}, 'policy ', h('a', { href: `#/policies/${job.spec.policy_id}` }, job.spec.policy_id)) : null,
+    levels.length
+      ? h('table', {}, h('thead', {}, h('tr', {}, ['level', 'condition', 'n', 'mean [m]', 'sd [m]'].map((t) => h('th', {}, t)))),
+        h('tbody', {}, levels.map((l, i) => h('tr', {}, h('td', {}, i), h('td', {}, JSON.stringify(l.level ?? l.condition ?? '')),
+          h('td', {}, l.summary?.n ?? l.n ?? ''), h('td', { class: 'num' }, fmt(l.summary?.mean_m ?? l.mean_m)), h('td', { class: 'num' }, fmt(l.summary?.sd_m ?? l.sd_m))))))
+      : h('pre', {}, JSON.stringify(job.summary ?? {}, null, 2)));
+}
+
+export { toast };

@@ -1,0 +1,130 @@
+// The dashboard in a real browser against a live daemon (tests/e2e/browser_test.sh starts it):
+//   node dashboard.mjs URL ARTIFACTS_DIR
+// Loads /, submits a job through the form and sees it in the list, sees its curve gain points while it
+// runs, pauses it from its page, replays its best policy (the canvas draws a non-blank image that
+// changes between two frames), sees a validation error beside a bad field, and sees one band per arm on
+// an experiment's page. Screenshots go to ARTIFACTS_DIR.
+import fs from 'node:fs';
+import path from 'node:path';
+import { launch, api, waitFor, canvasStats, pixelDifference } from './lib.mjs';
+
+const [base, artifacts] = process.argv.slice(2);
+if (!base || !artifacts) { console.error('usage: dashboard.mjs URL ARTIFACTS_DIR'); process.exit(2); }
+fs.mkdirSync(artifacts, { recursive: true });
+const daemon = api(base);
+const checks = [];
+function pass(what) { checks.push(what); console.log(`ok ${checks.length} - ${what}`); }
+
+const browser = await launch();
+const page = await browser.newPage({ viewport: { width: 1280, height: 860 } });
+const consoleErrors = [];
+page.on('pageerror', (e) => consoleErrors.push(String(e)));
+page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+const shot = (name) => page.screenshot({ path: path.join(artifacts, `${name}.png`) });
+
+try {
+  // An experiment runs in the background meanwhile: 2 arms x 2 runs of a tiny job.
+  const experiment = await daemon.post('/v1/experiments', {
+    name: 'browser test', runs: 2, vary: { 'algorithm.population': [4, 8] },
+    base: { algorithm: { name: 'centralized', survivors: 2 }, budget: { generations: 4 }, episode: { settle_s: 0.1, duration_s: 0.5 }, seed: 11 },
+  });
+
+  // 1. The start page: the jobs list, live.
+  await page.goto(`${base}/`);
+  await page.waitForSelector('#jobs');
+  await page.waitForSelector('#live.on', { timeout: 10000 });
+  pass('/ loads the jobs list and its event stream is live');
+
+  // 2. Submit through the form; the job page opens.
+  await page.goto(`${base}/#/submit`);
+  await page.waitForSelector('#submit-form');
+  await page.selectOption('#algorithm', 'centralized');
+  const fill = async (name, value) => page.fill(`#submit-form [name="${name}"]`, String(value));
+  await fill('name', 'from the browser');
+  await fill('algorithm.population', 6);
+  await fill('algorithm.survivors', 2);
+  await fill('budget.generations', 400);
+  await fill('episode.settle_s', 0.1);
+  await fill('episode.duration_s', 0.5);
+  await page.click('#submit');
+  await page.waitForURL(/#\/jobs\/\d+$/);
+  const jobId = page.url().match(/#\/jobs\/(\d+)$/)[1];
+  pass(`the form submitted job ${jobId}`);
+
+  // 3. Its curve gains points while it runs.
+  const points = async () => Number((await page.textContent('#curve-points')).match(/\d+/)?.[0] || 0);
+  const first = await waitFor('a first generation on the curve', async () => { const n = await points(); return n >= 2 && n; });
+  const later = await waitFor('more generations on the curve', async () => { const n = await points(); return n > first && n; });
+  await page.waitForSelector('#curve canvas');
+  await shot('job-running');
+  pass(`the curve grew from ${first} to ${later} generations while the job ran`);
+
+  // 4. The list shows it.
+  await page.goto(`${base}/#/jobs`);
+  await page.waitForSelector(`#jobs tr[data-job="${jobId}"]`);
+  const rowText = await page.textContent(`#jobs tr[data-job="${jobId}"]`);
+  if (!rowText.includes('from the browser') || !rowText.includes('centralized')) throw new Error(`row: ${rowText}`);
+  await shot('jobs');
+  pass('the job appears in the list with its name and algorithm');
+
+  // 5. Pause it from its page.
+  await page.goto(`${base}/#/jobs/${jobId}`);
+  await page.waitForSelector('#pause:not([disabled])');
+  await page.click('#pause');
+  await page.waitForFunction(() => document.querySelector('#job-state')?.textContent === 'paused', null, { timeout: 20000 });
+  const paused = await daemon.get(`/v1/jobs/${jobId}`);
+  if (paused.state !== 'paused') throw new Error(`state after pause: ${paused.state}`);
+  pass('the pause button paused the job (the API agrees)');
+
+  // 6. A validation error beside its field.
+  await page.goto(`${base}/#/submit`);
+  await page.waitForSelector('#submit-form');
+  await page.selectOption('#algorithm', 'centralized');
+  await fill('episode.duration_s', -1);
+  await page.click('#submit');
+  const err = await page.waitForSelector('.field[data-field="episode.duration_s"].invalid .field-error');
+  const message = await err.textContent();
+  if (!message.trim()) throw new Error('empty field error');
+  await shot('validation');
+  pass(`the 422 is shown beside episode.duration_s: "${message.trim()}"`);
+
+  // 7. The replay of its best policy draws, and frames differ.
+  const best = await daemon.get(`/v1/jobs/${jobId}/best`);
+  await page.goto(`${base}/#/policies/${best.id}`);
+  await page.waitForFunction(() => window.__replay, null, { timeout: 60000 });
+  await page.waitForSelector('#view-a canvas');
+  await page.evaluate(() => window.__replay.seek(0));
+  const a = await canvasStats(page, '#view-a canvas');
+  await page.evaluate(() => window.__replay.seek(window.__replay.duration * 0.9));
+  const b = await canvasStats(page, '#view-a canvas');
+  if (a.spread < 5) throw new Error(`the replay canvas is blank (spread ${a.spread.toFixed(2)})`);
+  const changed = pixelDifference(a, b);
+  if (changed < 10) throw new Error(`two frames differ in only ${changed} of 4096 sampled pixels`);
+  await page.evaluate(() => window.__replay.seek(window.__replay.duration * 0.5));
+  await shot('replay');
+  pass(`the replay draws (pixel spread ${a.spread.toFixed(1)}) and ${changed} of 4096 sampled pixels change between two frames`);
+
+  // 8. The experiment page: one band per arm.
+  await waitFor('the experiment to complete', async () => (await daemon.get(`/v1/experiments/${experiment.id}`)).state === 'completed', 120000, 500);
+  await page.goto(`${base}/#/experiments/${experiment.id}`);
+  await page.waitForSelector('#arms-chart canvas');
+  const bands = await page.getAttribute('#arms-chart', 'data-bands');
+  const arms = await page.getAttribute('#arms-chart', 'data-arms');
+  if (arms !== '2' || bands !== arms) throw new Error(`arms ${arms}, bands ${bands}`);
+  const rows = await page.$$eval('#comparisons tbody tr', (trs) => trs.length);
+  if (rows !== 1) throw new Error(`comparisons: ${rows} rows`);
+  await shot('experiment');
+  pass(`the experiment page shows ${bands} bands for ${arms} arms and the comparison with its p-value`);
+
+  if (consoleErrors.length) throw new Error(`errors in the page: ${consoleErrors.join(' | ')}`);
+  await daemon.post(`/v1/jobs/${jobId}/cancel`).catch(() => {});
+  console.log(`${checks.length} passed, 0 failed`);
+} catch (e) {
+  await shot('failure').catch(() => {});
+  console.error(`FAIL: ${e.message}`);
+  if (consoleErrors.length) console.error(`page errors: ${consoleErrors.join(' | ')}`);
+  console.log(`${checks.length} passed, 1 failed`);
+  process.exitCode = 1;
+} finally {
+  await browser.close();
+}

@@ -1,0 +1,81 @@
+// Shared by the browser tests: playwright-core from server/web/node_modules (npm ci, .ci/install-deps),
+// Debian's chromium, and the daemon's API through Node's fetch.
+import { createRequire } from 'node:module';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const require = createRequire(path.join(here, '../../server/web/package.json'));
+export const { chromium } = require('playwright-core');
+
+export const SKIP = 77;
+
+// Chromium headless with WebGL in software (SwiftShader): CI machines have no GPU.
+export async function launch() {
+  const executablePath = process.env.CHROMIUM || '/usr/bin/chromium';
+  try {
+    return await chromium.launch({
+      executablePath,
+      headless: true,
+      args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'],
+    });
+  } catch (e) {
+    console.log(`SKIP: chromium cannot start (${executablePath}): ${String(e.message).split('\n')[0]}`);
+    process.exit(SKIP);
+  }
+}
+
+export function api(base) {
+  async function call(method, p, body) {
+    const res = await fetch(base + p, { method, headers: body ? { 'Content-Type': 'application/json' } : {}, body: body ? JSON.stringify(body) : undefined });
+    const text = await res.text();
+    let json = null;
+    try { json = JSON.parse(text); } catch { /* not JSON */ }
+    if (!res.ok) throw new Error(`${method} ${p}: ${res.status} ${text.slice(0, 300)}`);
+    return json;
+  }
+  return { get: (p) => call('GET', p), post: (p, b) => call('POST', p, b) };
+}
+
+export async function waitFor(what, fn, timeoutMs = 60000, everyMs = 200) {
+  const start = Date.now();
+  for (;;) {
+    const v = await fn();
+    if (v) return v;
+    if (Date.now() - start > timeoutMs) throw new Error(`timed out waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, everyMs));
+  }
+}
+
+// Statistics of a canvas's pixels, read in the page: {mean, spread, hash} over a 64x64 sample.
+export async function canvasStats(page, selector) {
+  return page.evaluate((sel) => {
+    const src = document.querySelector(sel);
+    const c = document.createElement('canvas');
+    c.width = 64;
+    c.height = 64;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(src, 0, 0, 64, 64);
+    const d = ctx.getImageData(0, 0, 64, 64).data;
+    let sum = 0;
+    let sum2 = 0;
+    let hash = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      const v = (d[i] + d[i + 1] + d[i + 2]) / 3;
+      sum += v;
+      sum2 += v * v;
+      hash = (hash * 31 + d[i] + 7 * d[i + 1] + 13 * d[i + 2]) >>> 0;
+    }
+    const n = d.length / 4;
+    const mean = sum / n;
+    return { mean, spread: Math.sqrt(Math.max(0, sum2 / n - mean * mean)), hash, pixels: Array.from(d) };
+  }, selector);
+}
+
+export function pixelDifference(a, b) {
+  let changed = 0;
+  for (let i = 0; i < a.pixels.length; i += 4) {
+    if (Math.abs(a.pixels[i] - b.pixels[i]) + Math.abs(a.pixels[i + 1] - b.pixels[i + 1]) + Math.abs(a.pixels[i + 2] - b.pixels[i + 2]) > 24) changed += 1;
+  }
+  return changed;
+}
