@@ -65,19 +65,25 @@ TEST(RoutesTest, EveryRouteOfDesignSection11IsDeclaredOnce) {
                             "GET /healthz",
                             "GET /metrics",
                             "GET /v1/openapi.json",
+                            "GET /v1/events",
                             "GET /"}) {
     EXPECT_TRUE(declared.count(route)) << "missing: " << route;
   }
 }
 
-TEST(RoutesTest, OnlyHealthAndTheDocumentationArePublic) {
-  const std::set<std::string> kPublic = {"/healthz", "/v1/openapi.json", "/docs", "/problems/{type}"};
+TEST(RoutesTest, OnlyHealthTheDocumentationAndTheDashboardArePublic) {
+  // The dashboard's page and files hold no data (the page asks for the token).
+  const std::set<std::string> kPublic = {"/healthz", "/v1/openapi.json", "/docs", "/problems/{type}",
+                                         "/",        "/assets/{name}"};
   for (const Route& route : RouteTable()) EXPECT_EQ(route.auth, !kPublic.count(route.path)) << route.path;
   EXPECT_FALSE(RequiresToken("/healthz"));
   EXPECT_FALSE(RequiresToken("/problems/not-found"));
   EXPECT_TRUE(RequiresToken("/v1/jobs"));
   EXPECT_TRUE(RequiresToken("/problems/a/b"));
   EXPECT_TRUE(RequiresToken("/docs/x"));
+  EXPECT_FALSE(RequiresToken("/assets/app.js"));
+  EXPECT_TRUE(RequiresToken("/assets/a/b"));
+  EXPECT_TRUE(RequiresToken("/v1/events"));
 }
 
 // Every $ref of a document points at a schema it has.

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Operations and documentation, route by route: health, metrics, backup, the OpenAPI document, the API
-# reference, the problem pages and the start page.
+# reference, the problem pages, the dashboard and the event stream.
 # Run against a daemon: TENSEGRITY_URL=http://127.0.0.1:8080 bash clients/examples/curl/03_operations.sh
 source "$(dirname "$0")/common.sh"
 
@@ -31,5 +31,11 @@ api "$URL/problems/conflict" | grep -o '<title>[^<]*</title>'
 # An unknown problem type: 404.
 expect 404 "$URL/problems/no-such-problem" >/dev/null
 
-# GET /: the start page, linking the reference and the jobs.
+# GET /: the web dashboard (docs/dashboard.md), one page; it and its files need no token.
 api "$URL/" | grep -o '<title>[^<]*</title>'
+
+# GET /assets/{name}: the dashboard's embedded files (its modules, the vendored three.js and uPlot).
+api -o /dev/null -w '%{content_type}, %{size_download} bytes\n' "$URL/assets/app.js"
+
+# GET /v1/events: live job events (server-sent events) as the dashboard reads them; here 2 seconds of it.
+{ api -N --max-time 2 "$URL/v1/events" || true; } | head -n 2

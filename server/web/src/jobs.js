@@ -63,6 +63,7 @@ export async function jobPage(main, signal, id) {
     extend: h('button', { id: 'extend', onclick: () => act('extend', { generations: Number(extendInput.value) }) }, 'Extend by'),
   };
   const bestLink = h('span', { id: 'best-link' });
+  let shownBest = null;  // the best distance whose policy the link shows
 
   function logEvent(text) {
     eventsEl.prepend(h('li', {}, h('span', { class: 'muted' }, new Date().toLocaleTimeString(), ' '), text));
@@ -88,7 +89,8 @@ export async function jobPage(main, signal, id) {
     buttons.resume.disabled = !['paused', 'interrupted'].includes(s);
     buttons.cancel.disabled = ['completed', 'failed', 'cancelled'].includes(s);
     buttons.extend.disabled = j.kind === 'evaluate' || ['failed', 'cancelled'].includes(s);
-    if (p.best_fitness_m !== null && p.best_fitness_m !== undefined && j.kind !== 'evaluate') {
+    if (p.best_fitness_m !== null && p.best_fitness_m !== undefined && j.kind !== 'evaluate' && p.best_fitness_m !== shownBest) {
+      shownBest = p.best_fitness_m;
       get(`/v1/jobs/${id}/best`).then((best) => {
         bestLink.replaceChildren(h('a', { href: `#/policies/${best.id}`, id: 'best-policy' }, `policy ${best.id} (replay)`));
       }).catch(() => {});
