@@ -19,7 +19,8 @@ const browser = await launch();
 const page = await browser.newPage({ viewport: { width: 1280, height: 860 } });
 const consoleErrors = [];
 page.on('pageerror', (e) => consoleErrors.push(String(e)));
-page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+// The 422 of the validation step is logged by the browser as a failed resource: expected.
+page.on('console', (m) => { if (m.type() === 'error' && !/status of 422/.test(m.text())) consoleErrors.push(m.text()); });
 const shot = (name) => page.screenshot({ path: path.join(artifacts, `${name}.png`) });
 
 try {
@@ -43,7 +44,7 @@ try {
   await fill('name', 'from the browser');
   await fill('algorithm.population', 6);
   await fill('algorithm.survivors', 2);
-  await fill('budget.generations', 400);
+  await fill('budget.generations', 20000);  // runs until paused
   await fill('episode.settle_s', 0.1);
   await fill('episode.duration_s', 0.5);
   await page.click('#submit');
@@ -59,22 +60,21 @@ try {
   await shot('job-running');
   pass(`the curve grew from ${first} to ${later} generations while the job ran`);
 
-  // 4. The list shows it.
-  await page.goto(`${base}/#/jobs`);
-  await page.waitForSelector(`#jobs tr[data-job="${jobId}"]`);
-  const rowText = await page.textContent(`#jobs tr[data-job="${jobId}"]`);
-  if (!rowText.includes('from the browser') || !rowText.includes('centralized')) throw new Error(`row: ${rowText}`);
-  await shot('jobs');
-  pass('the job appears in the list with its name and algorithm');
-
-  // 5. Pause it from its page.
-  await page.goto(`${base}/#/jobs/${jobId}`);
+  // 4. Pause it from its page.
   await page.waitForSelector('#pause:not([disabled])');
   await page.click('#pause');
   await page.waitForFunction(() => document.querySelector('#job-state')?.textContent === 'paused', null, { timeout: 20000 });
   const paused = await daemon.get(`/v1/jobs/${jobId}`);
   if (paused.state !== 'paused') throw new Error(`state after pause: ${paused.state}`);
   pass('the pause button paused the job (the API agrees)');
+
+  // 5. The list shows it.
+  await page.goto(`${base}/#/jobs`);
+  await page.waitForSelector(`#jobs tr[data-job="${jobId}"]`);
+  const rowText = await page.textContent(`#jobs tr[data-job="${jobId}"]`);
+  if (!rowText.includes('from the browser') || !rowText.includes('centralized') || !rowText.includes('paused')) throw new Error(`row: ${rowText}`);
+  await shot('jobs');
+  pass('the job appears in the list with its name, algorithm and state');
 
   // 6. A validation error beside its field.
   await page.goto(`${base}/#/submit`);

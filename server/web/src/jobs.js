@@ -83,7 +83,7 @@ export async function jobPage(main, signal, id) {
         ` · evaluations ${fmt(p.evaluations ?? 0)}${budget.evaluations ? ' / ' + fmt(budget.evaluations) : ''}`,
         p.eta_s ? ` · ETA ${fmt(p.eta_s, 2)} s` : ''),
       h('div', {}, h('b', {}, 'best distance '), h('span', { id: 'job-best' }, `${fmt(p.best_fitness_m)} m`), ' ', bestLink),
-      j.error ? h('div', { class: 'error' }, j.error) : null);
+      ...(j.error ? [h('div', { class: 'error' }, j.error)] : []));
     const s = j.state;
     buttons.pause.disabled = !['queued', 'running', 'interrupted'].includes(s);
     buttons.resume.disabled = !['paused', 'interrupted'].includes(s);

@@ -75,7 +75,8 @@ export async function policyPage(main, signal, id, query) {
   const scrub = h('input', { type: 'range', min: 0, max: 1000, value: 0, id: 'scrub', 'aria-label': 'time' });
   const clock = h('span', { id: 'clock', class: 'muted' });
   let lastPlotRedraw = 0;
-  const player = new Player(replays, (t) => {
+  let player = null;  // the constructor draws the first frame, calling back before it returns
+  player = new Player(replays, (t) => {
     cursor.t = t;
     clock.textContent = `${t.toFixed(2)} s / ${(player?.t0 + player?.duration || 0).toFixed(2)} s`;
     if (player) scrub.value = String(Math.round((player.time / Math.max(1e-9, player.duration)) * 1000));

@@ -41,7 +41,10 @@ export class Replay {
     this.camera.up.set(0, 0, 1);
     this.azimuth = -Math.PI / 2.6;
     this.elevation = 0.45;
-    this.range = 3.2;
+    // The camera stands off by a few robot sizes (the longest rod of the first frame).
+    const n0 = this.frames[0].nodes;
+    const size = Math.max(0.1, ...trajectory.layout.rods.map(([a, b]) => Math.hypot(n0[a][0] - n0[b][0], n0[a][1] - n0[b][1], n0[a][2] - n0[b][2])));
+    this.range = 3.2 * size;
     this.build();
     this.resize();
     this.ro = new ResizeObserver(() => { this.resize(); this.draw(this.lastIndex ?? 0); });
@@ -117,7 +120,7 @@ export class Replay {
     });
     el.addEventListener('wheel', (e) => {
       e.preventDefault();
-      this.range = Math.min(40, Math.max(0.5, this.range * Math.exp(e.deltaY * 0.001)));
+      this.range = Math.min(400, Math.max(0.05, this.range * Math.exp(e.deltaY * 0.001)));
       this.draw(this.lastIndex ?? 0);
     }, { passive: false });
   }
@@ -171,7 +174,7 @@ export class Replay {
     this.pathGeometry.setDrawRange(0, k + 1);
     // Follow the centroid.
     const target = new THREE.Vector3(...this.centroids[k]);
-    target.z = Math.max(0.2, target.z);
+    
     const ce = Math.cos(this.elevation);
     this.camera.position.set(target.x + this.range * ce * Math.cos(this.azimuth), target.y + this.range * ce * Math.sin(this.azimuth),
       target.z + this.range * Math.sin(this.elevation));

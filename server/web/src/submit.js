@@ -65,18 +65,34 @@ function setPath(obj, path, value) {
   o[keys[keys.length - 1]] = value;
 }
 
-// The rows of an object schema's properties under `prefix` (nested objects one level deeper).
-function rows(doc, schema, prefix, inputs, depth = 0) {
+// The object form of a schema: itself when it has properties, else its first oneOf/anyOf branch that
+// has (the condition is an object or a shorthand string).
+function objectSchema(doc, schema, depth = 0) {
+  const s = resolve(doc, schema);
+  if (s.properties) return s;
+  if (depth > 4) return null;
+  for (const branch of s.oneOf || s.anyOf || []) {
+    const found = objectSchema(doc, branch, depth + 1);
+    if (found) return found;
+  }
+  return null;
+}
+
+// The rows of an object schema's properties under `prefix` (nested objects one level deeper); a field's
+// default is its own, else its key in the enclosing object's default.
+function rows(doc, schema, prefix, inputs, depth = 0, parentDefault = undefined) {
   const out = [];
   for (const [key, raw] of Object.entries(schema.properties || {})) {
     const s = resolve(doc, raw);
     const path = prefix ? `${prefix}.${key}` : key;
-    if (s.type === 'object' && s.properties && depth < 2) {
+    const def = s.default ?? parentDefault?.[key];
+    const object = depth < 2 ? objectSchema(doc, s) : null;
+    if (object) {
       out.push(h('label', {}, path), h('div', { class: 'field', 'data-field': path },
-        h('span', { class: 'hint' }, s.description || ''), h('span', { class: 'field-error' })));
-      out.push(...rows(doc, s, path, inputs, depth + 1));
+        h('span', { class: 'hint' }, s.description || object.description || ''), h('span', { class: 'field-error' })));
+      out.push(...rows(doc, object, path, inputs, depth + 1, def ?? undefined));
     } else {
-      out.push(h('label', { for: path }, path), inputFor(path, s, inputs));
+      out.push(h('label', { for: path }, path), inputFor(path, s, inputs, def ?? undefined));
     }
   }
   return out;
