@@ -17,6 +17,7 @@ function pass(what) { checks.push(what); console.log(`ok ${checks.length} - ${wh
 
 const browser = await launch();
 const page = await browser.newPage({ viewport: { width: 1280, height: 860 } });
+page.setDefaultTimeout(90000);  // a loaded CI machine draws slowly (screenshots wait for a frame)
 const consoleErrors = [];
 page.on('pageerror', (e) => consoleErrors.push(String(e)));
 // The 422 of the validation step is logged by the browser as a failed resource: expected.

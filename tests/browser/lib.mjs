@@ -10,14 +10,18 @@ export const { chromium } = require('playwright-core');
 
 export const SKIP = 77;
 
-// Chromium headless with WebGL in software (SwiftShader): CI machines have no GPU.
-export async function launch() {
+// Chromium headless with WebGL in software (SwiftShader): CI machines have no GPU. Without a display,
+// headless chromium paces requestAnimationFrame at 1-2 per second here; `unpaced` adds the two flags that
+// lift that, so that playback runs as on a screen (the frame-rate figure needs it; the tests do not).
+export async function launch({ unpaced = false } = {}) {
   const executablePath = process.env.CHROMIUM || '/usr/bin/chromium';
+  const args = ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'];
+  if (unpaced) args.push('--disable-gpu-vsync', '--disable-frame-rate-limit');
   try {
     return await chromium.launch({
       executablePath,
       headless: true,
-      args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'],
+      args,
     });
   } catch (e) {
     console.log(`SKIP: chromium cannot start (${executablePath}): ${String(e.message).split('\n')[0]}`);

@@ -58,7 +58,7 @@ const job = await daemon.post('/v1/jobs', { name: 'fps', algorithm: { name: 'cen
 await waitFor('the job', async () => (await daemon.get(`/v1/jobs/${job.id}`)).state === 'completed', 120000, 300);
 const best = await daemon.get(`/v1/jobs/${job.id}/best`);
 const episode = JSON.stringify({ settle_s: 5, duration_s: 60 });
-const browser = await launch();
+const browser = await launch({ unpaced: true });
 try {
   const page = await browser.newPage({ viewport: { width: 1280, height: 860 } });
   const t0 = Date.now();
@@ -74,10 +74,16 @@ try {
     p.play();
     await new Promise((r) => setTimeout(r, s * 1000));
     p.pause();
-    return { drawn: p.drawn - before, wall: (performance.now() - start) / 1000, played: p.time };
+    const wall = (performance.now() - start) / 1000;
+    const drawn = p.drawn - before;
+    // The renderer's own rate: frames drawn back to back for 3 s, stepping through the trajectory.
+    const t1 = performance.now();
+    let n = 0;
+    while (performance.now() - t1 < 3000) { p.seek((n * 0.5) % p.duration); n += 1; }
+    return { drawn, wall, played: p.time, backToBack: n / ((performance.now() - t1) / 1000) };
   }, seconds);
   console.log(`replay: ${info.frames} frames, ${info.duration.toFixed(1)} s of trajectory, loaded (simulated and parsed) in ${loaded.toFixed(1)} s`);
-  console.log(`replay_fps: ${(result.drawn / result.wall).toFixed(1)} frames/s drawn over ${result.wall.toFixed(1)} s of wall time at 1x (played ${result.played.toFixed(1)} s; 1280x860 viewport, headless chromium, WebGL in software)`);
+  console.log(`replay_fps: ${(result.drawn / result.wall).toFixed(1)} frames/s while playing at 1x for ${result.wall.toFixed(1)} s of wall time; ${result.backToBack.toFixed(1)} frames/s drawn back to back (1280x860 viewport, headless chromium ${browser.version()}, WebGL in software)`);
 } finally {
   await browser.close();
 }

@@ -76,31 +76,22 @@ function hexAlpha(hex, a) {
   return `rgba(${n >> 16},${(n >> 8) & 255},${n & 255},${a})`;
 }
 
-// A time series chart with a vertical cursor line at `cursor.t` (set it, then plot.redraw()).
-export function timeSeries(el, title, xs, ys, labels, yLabel, cursor, height = 220) {
+// A time series chart with a vertical line at time `t` moved by plot.setTime(t): an element over the
+// plot, so that moving it redraws nothing (the replay moves it every frame).
+export function timeSeries(el, title, xs, ys, labels, yLabel, height = 220) {
   const series = [{ label: 't [s]' }, ...ys.map((_, i) => ({ label: labels[i], stroke: palette[i % palette.length], width: 1 }))];
-  return chart(el, {
+  const plot = chart(el, {
     title, height,
     scales: { x: { time: false } },
     axes: [{ label: 't [s]' }, { label: yLabel }],
     legend: { show: ys.length <= 4 },
     series,
-    hooks: {
-      draw: [(u) => {
-        if (cursor.t === undefined) return;
-        const x = u.valToPos(cursor.t, 'x', true);
-        const ctx = u.ctx;
-        ctx.save();
-        ctx.strokeStyle = '#c92a2a';
-        ctx.lineWidth = 1.5;
-        ctx.beginPath();
-        ctx.moveTo(x, u.bbox.top);
-        ctx.lineTo(x, u.bbox.top + u.bbox.height);
-        ctx.stroke();
-        ctx.restore();
-      }],
-    },
   }, [xs, ...ys]);
+  const line = document.createElement('div');
+  line.className = 'time-cursor';
+  plot.over.append(line);
+  plot.setTime = (t) => { line.style.transform = `translateX(${plot.valToPos(t, 'x')}px)`; };
+  return plot;
 }
 
 // Points (x, mean ± sd) as a line with a band: the robustness sweeps.

@@ -63,25 +63,22 @@ export async function policyPage(main, signal, id, query) {
   if (b) replays.push(new Replay(vb, b, second));
 
   // Plots: the 24 rest lengths and the distance, with the replay's time as a cursor.
-  const cursor = { t: a.frames[0].t_s };
   const ts = a.frames.map((f) => f.t_s);
   const rest = Array.from({ length: a.frames[0].rest_lengths_m.length }, (_, j) => a.frames.map((f) => f.rest_lengths_m[j]));
-  const restPlot = timeSeries(restEl, 'rest lengths of the 24 cables', ts, rest, rest.map((_, j) => `cable ${j}`), 'rest length [m]', cursor);
+  const restPlot = timeSeries(restEl, 'rest lengths of the 24 cables', ts, rest, rest.map((_, j) => `cable ${j}`), 'rest length [m]');
   const dist = [distances(a)];
   const distLabels = ['distance'];
   if (b) { dist.push(distances(b).slice(0, ts.length)); distLabels.push(`distance (${second})`); }
-  const distPlot = timeSeries(distEl, 'distance of the centroid from its start', ts, dist, distLabels, 'distance [m]', cursor);
+  const distPlot = timeSeries(distEl, 'distance of the centroid from its start', ts, dist, distLabels, 'distance [m]');
 
   const scrub = h('input', { type: 'range', min: 0, max: 1000, value: 0, id: 'scrub', 'aria-label': 'time' });
   const clock = h('span', { id: 'clock', class: 'muted' });
-  let lastPlotRedraw = 0;
   let player = null;  // the constructor draws the first frame, calling back before it returns
   player = new Player(replays, (t) => {
-    cursor.t = t;
     clock.textContent = `${t.toFixed(2)} s / ${(player?.t0 + player?.duration || 0).toFixed(2)} s`;
     if (player) scrub.value = String(Math.round((player.time / Math.max(1e-9, player.duration)) * 1000));
-    const now = performance.now();
-    if (now - lastPlotRedraw > 200 || !player?.playing) { lastPlotRedraw = now; restPlot.redraw(false); distPlot.redraw(false); }
+    restPlot.setTime(t);
+    distPlot.setTime(t);
   });
   window.__replay = player;  // for the browser tests and the frame-rate measurement
   const playBtn = h('button', { id: 'play', class: 'primary', onclick: () => (player.playing ? player.pause() : player.play()) }, 'Play');
