@@ -48,8 +48,11 @@ req GET /healthz
 expect_status 200 "health with 16 streams open"
 kill "${PIDS[0]}"
 wait "${PIDS[0]}" 2>/dev/null || true
+# The daemon notices a gone reader when a write to it fails: the next events (or the 15-s heartbeat).
+req POST /v1/jobs -d "$TINY"
+expect_status 201 "a second job"
 ok=0
-for ((j = 0; j < 40; j++)); do
+for ((j = 0; j < 200; j++)); do
   code=$(curl -s -o /dev/null -w '%{http_code}' --max-time 1 "$URL/v1/events" || true)
   [[ "$code" == 200 ]] && { ok=1; break; }
   sleep 0.1
