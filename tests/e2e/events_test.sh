@@ -11,7 +11,7 @@ TINY='{"name": "sse", "algorithm": {"name": "centralized", "population": 4, "sur
 start_daemon
 curl -sN "$URL/v1/events" >"$WORK/events" 2>/dev/null &
 STREAM=$!
-for ((i = 0; i < 100; i++)); do grep -q 'tensegrityd events' "$WORK/events" && break; sleep 0.05; done
+for ((i = 0; i < 600; i++)); do grep -q 'tensegrityd events' "$WORK/events" && break; sleep 0.05; done
 grep -q '^retry: ' "$WORK/events" || fail "no stream preamble: $(cat "$WORK/events")"
 req POST /v1/jobs -d "$TINY"
 expect_status 201 "submit"
@@ -33,6 +33,12 @@ last_generation=$(grep -A1 '^event: generation$' "$WORK/events" | grep '^data: '
 [[ "$last_generation" == 3 ]] || fail "the last generation event has generation $last_generation"
 echo "events: $generations generation events and the job's queued, running, completed"
 
+# The daemon notices a gone reader when a write to it fails: a second job's events free the place of the
+# stream closed above.
+req POST /v1/jobs -d "$TINY"
+expect_status 201 "a second job"
+wait_state "$(json /id <<<"$BODY")" completed
+
 # The cap: 16 streams at once, the 17th is a 503 problem (and streams that end free their place).
 PIDS=()
 for ((i = 0; i < 16; i++)); do
@@ -40,7 +46,8 @@ for ((i = 0; i < 16; i++)); do
   PIDS+=($!)
 done
 for ((i = 0; i < 16; i++)); do
-  for ((j = 0; j < 100; j++)); do grep -q 'tensegrityd events' "$WORK/stream.$i" && break; sleep 0.05; done
+  for ((j = 0; j < 600; j++)); do grep -q 'tensegrityd events' "$WORK/stream.$i" && break; sleep 0.05; done
+  grep -q 'tensegrityd events' "$WORK/stream.$i" || fail "stream $i did not start within 30 s"
 done
 req GET /v1/events --max-time 5
 expect_problem 503
