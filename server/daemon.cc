@@ -335,6 +335,14 @@ httplib::Server::HandlerResponse DaemonImpl::PreRoute(const httplib::Request& re
   // body per range (2,660 ranges of a 20 KB reply made 54.7 MB). RFC 9110 §14.2 lets a server ignore
   // Range; httplib offers no switch, but hands us its own, non-const Request object.
   const_cast<httplib::Request&>(req).ranges.clear();
+  // The dashboard's files are large (three.js: 1.5 MB): httplib's brotli (quality 11) takes seconds per
+  // reply, its gzip milliseconds; so for them only gzip is offered to it.
+  if (req.path == "/" || req.path.rfind("/assets/", 0) == 0) {
+    const std::string accept = req.get_header_value("Accept-Encoding");
+    auto& headers = const_cast<httplib::Request&>(req).headers;
+    headers.erase("Accept-Encoding");
+    if (accept.find("gzip") != std::string::npos) headers.emplace("Accept-Encoding", "gzip");
+  }
 
   // Origin: browsers send it on cross-origin requests. Allowed origins get CORS headers (and their
   // preflights an answer, without a token: browsers send none on a preflight); a foreign origin may read
