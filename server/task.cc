@@ -1,6 +1,7 @@
 #include "server/task.h"
 
 #include <bit>
+#include <limits>
 #include <type_traits>
 
 namespace server {
@@ -145,7 +146,11 @@ class Reader {
   double F64() { return std::bit_cast<double>(U64()); }
   // An evaluation's field, by its type.
   void Field(double& v) { v = F64(); }
-  void Field(int& v) { v = static_cast<int>(I64()); }
+  void Field(int& v) {
+    const int64_t wide = I64();
+    if (wide < std::numeric_limits<int>::min() || wide > std::numeric_limits<int>::max()) ok_ = false;
+    v = static_cast<int>(wide);
+  }
   void Field(bool& v) { v = Bool(); }
   void Field(uint64_t& v) { v = U64(); }
   bool Bool() {

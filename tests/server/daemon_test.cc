@@ -157,6 +157,8 @@ TEST_F(DaemonTest, EveryTableRouteIsInstalled) {
       concrete.append(path, 0, brace).append("1").append(path, brace + 4, std::string::npos);
     }
     for (const auto& [method, operation] : methods.items()) {
+      // An event stream never ends by itself (GET /v1/events; tests/e2e/events_test.sh reads it).
+      if (operation.dump().find("text/event-stream") != std::string::npos) continue;
       ClientResponse response = method == "get"      ? client.Get(concrete)
                                 : method == "delete" ? client.Delete(concrete)
                                                      : client.Post(concrete, "{}");
