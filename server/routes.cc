@@ -202,19 +202,14 @@ Expected<Reply> HandleListExperiments(Service& service, const HttpRequest& reque
 
 // JSON with the summary, or ?format=csv: the table ?table=curves (default) or runs.
 Expected<Reply> HandleGetExperiment(Service& service, const HttpRequest& request) {
-  const std::string format = request.Query("format").value_or("json");
-  if (format != "json" && format != "csv") return InvalidField("format", "must be json or csv");
+  auto csv = WantsCsv(request);
+  if (!csv) return csv.error();
   const std::optional<std::string> table = request.Query("table");
-  if (format == "json") {
+  if (!*csv) {
     if (table) return InvalidField("table", "applies only with format=csv");
     return Json(service.GetExperiment(request.path_params.at(0)));
   }
-  auto csv = service.ExperimentCsv(request.path_params.at(0), table.value_or("curves"));
-  if (!csv) return csv.error();
-  Reply reply;
-  reply.content_type = "text/csv";
-  reply.body = std::move(csv).value();
-  return reply;
+  return CsvReply(service.ExperimentCsv(request.path_params.at(0), table.value_or("curves")));
 }
 
 Expected<Reply> HandleDeleteExperiment(Service& service, const HttpRequest& request) {
