@@ -53,9 +53,7 @@ json Object(const char* description, json properties) {
 
 // The components of an evaluation job's results per level (server/evaluation.h).
 json EvaluationSchemas() {
-  const auto figure = [](const char* description) {
-    return json{{"type", {"number", "null"}}, {"description", description}};
-  };
+  const auto figure = NullableNumber;
   json s = json::object();
   json summary = {{"n", Integer("values")}};
   for (const optim::SummaryFigure& f : optim::kSummaryFigures) summary[f.name] = figure(f.description);
