@@ -453,7 +453,18 @@ int RunExperimentWait(server::ApiClient& client, const ClientFlags& flags, const
 }
 
 // How a successful reply is shown without --json.
-enum class View { kJob, kJobs, kPolicies, kHistory, kJson, kRaw, kDeleted, kExperiment, kExperiments };
+enum class View {
+  kJob,
+  kJobs,
+  kPolicies,
+  kHistory,
+  kEvents,
+  kJson,
+  kRaw,
+  kDeleted,
+  kExperiment,
+  kExperiments
+};
 
 void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
   switch (view) {
@@ -495,6 +506,18 @@ void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
       }
       PrintTable({"generation", "evaluations", "best_m", "best_so_far_m", "mean_m", "median_m", "worst_m"},
                  rows);
+      return;
+    }
+    case View::kEvents: {
+      std::vector<std::vector<std::string>> rows;
+      for (const auto& event : Field(body, "events")) {
+        rows.push_back({Cell(Field(event, "id")), Cell(Field(event, "at")), Cell(Field(event, "kind")),
+                        Cell(Field(event, "message"))});
+      }
+      PrintTable({"id", "at", "kind", "message"}, rows);
+      if (!Field(body, "next_after").is_null()) {
+        std::cout << "(more: --after " << Cell(Field(body, "next_after")) << ")\n";
+      }
       return;
     }
     case View::kDeleted:
@@ -705,6 +728,12 @@ int main(int argc, char** argv) {
   bool csv = false;
   CLI::App* history = add_client("history", "a job's per-generation statistics", "job id");
   history->add_flag("--csv", csv, "the daemon's CSV (every column, exact numbers)");
+  int64_t events_after = 0;
+  CLI::App* events =
+      add_client("events", "a job's event log: its creation, state changes, extensions", "job id");
+  events->add_option("--after", events_after, "only events after this event id")
+      ->check(CLI::NonNegativeNumber);
+  events->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));
   CLI::App* population = add_client("population", "print a job's current population(s) (JSON)", "job id");
   std::string evaluate_condition;
   std::string evaluate_episode;
@@ -830,6 +859,11 @@ int main(int argc, char** argv) {
     if (*history) {
       if (csv) return show(client.Get(job_path + "/history?format=csv"), View::kRaw);
       return show(client.Get(job_path + "/history"), View::kHistory);
+    }
+    if (*events) {
+      return show(client.Get(job_path + "/events",
+                             {{"after", std::to_string(events_after)}, {"limit", std::to_string(limit)}}),
+                  View::kEvents);
     }
     if (*population) return show(client.Get(job_path + "/population"), View::kJson);
     if (*evaluate) {

@@ -28,6 +28,9 @@ json Number(const char* description) { return {{"type", "number"}, {"description
 json NullableNumber(const char* description) {
   return {{"type", {"number", "null"}}, {"description", description}};
 }
+json NullableString(const char* description) {
+  return {{"type", {"string", "null"}}, {"description", description}};
+}
 json Integer(const char* description, int64_t minimum = 0) {
   return {{"type", "integer"}, {"minimum", minimum}, {"description", description}};
 }
@@ -196,9 +199,7 @@ void AddExperimentSchemas(json& s) {
   s["ExperimentList"] =
       Object("One page of experiments, newest first.",
              {{"experiments", Array(Ref("ExperimentListItem"), "the experiments of this page")},
-              {"next_page_token",
-               {{"type", {"string", "null"}},
-                {"description", "pass as page_token for the next page; null on the last"}}}});
+              {"next_page_token", NullableString("pass as page_token for the next page; null on the last")}});
 }
 
 // The response bodies. Each is the shape that store/records.cc and server/service.cc write; the e2e test
@@ -251,11 +252,10 @@ json ResponseSchemas() {
          {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
           {"description", "the spec with every default filled in"}}},
         {"progress", Ref("Progress")},
-        {"error", {{"type", {"string", "null"}}, {"description", "why a failed or interrupted job stopped"}}},
+        {"error", NullableString("why a failed or interrupted job stopped")},
         {"created_at", Timestamp("when the job was submitted (UTC)")},
         {"updated_at", Timestamp("its last state or progress change (UTC)")},
-        {"heartbeat_at",
-         {{"type", {"string", "null"}}, {"description", "the last heartbeat of the thread running it"}}},
+        {"heartbeat_at", NullableString("the last heartbeat of the thread running it")},
         {"results",
          {{"type", {"array", "null"}},
           {"items", Ref("EvaluationResult")},
@@ -294,11 +294,10 @@ json ResponseSchemas() {
                                                 {"condition", Ref("Condition")}}),
                "a sweep's levels (absent for a plain evaluation)")}}},
       {"required", {"policy_id", "policy", "condition", "episode", "seeds"}}};
-  s["JobList"] = Object("One page of jobs, newest first.",
-                        {{"jobs", Array(Ref("Job"), "the jobs of this page")},
-                         {"next_page_token",
-                          {{"type", {"string", "null"}},
-                           {"description", "pass as page_token for the next page; null on the last"}}}});
+  s["JobList"] =
+      Object("One page of jobs, newest first.",
+             {{"jobs", Array(Ref("Job"), "the jobs of this page")},
+              {"next_page_token", NullableString("pass as page_token for the next page; null on the last")}});
   s["HistoryRow"] = Object("The statistics of one generation (DESIGN.md §12).",
                            {{"generation", Integer("the generation, from 1", 1)},
                             {"evaluations", Integer("episodes evaluated for selection so far")},
@@ -312,6 +311,21 @@ json ResponseSchemas() {
   s["History"] = Object(
       "A job's learning curve.",
       {{"job_id", Id("the job")}, {"history", Array(Ref("HistoryRow"), "one row per generation, in order")}});
+  s["Event"] = Object(
+      "One line of a job's event log.",
+      {{"id", Id("the event (ids grow over the whole database)")},
+       {"job_id", Id("its job")},
+       {"at", String("when (UTC, ISO 8601)")},
+       {"kind",
+        String(
+            "state (the creation and every state change, with its reason) or extend (a budget extension)")},
+       {"message", String("what happened, e.g. \"queued -> running: started\"")}});
+  s["EventList"] =
+      Object("One page of a job's event log, oldest first.",
+             {{"job_id", Id("the job")},
+              {"events", Array(Ref("Event"), "the events of this page")},
+              {"next_after",
+               NullableString("pass as ?after= for the next page; null when this page was not full")}});
   s["Population"] = Object(
       "The current population(s) of a job: one for centralized evolution, one per agent for CCEA.",
       {{"job_id", Id("the job")},
@@ -342,8 +356,7 @@ json ResponseSchemas() {
        "A stored policy: the 24 cables' sinusoids, its genome, where it came from and its fitness."},
       {"properties",
        {{"id", Id("the policy id")},
-        {"job_id",
-         {{"type", {"string", "null"}}, {"description", "the job that found it; null when imported"}}},
+        {"job_id", NullableString("the job that found it; null when imported")},
         {"generation", {{"type", {"integer", "null"}}, {"description", "the generation that found it"}}},
         {"fitness_m", NullableNumber("its fitness [m] (re-evaluated mean where the job re-evaluates)")},
         {"evaluation_seed",
@@ -363,11 +376,10 @@ json ResponseSchemas() {
         {"created_at", Timestamp("when it was stored (UTC)")},
         {"updated_at", Timestamp("its last change (UTC)")}}},
       {"required", {"id", "cables", "created_at"}}};
-  s["PolicyList"] = Object("One page of policies.",
-                           {{"policies", Array(Ref("Policy"), "the policies of this page")},
-                            {"next_page_token",
-                             {{"type", {"string", "null"}},
-                              {"description", "pass as page_token for the next page; null on the last"}}}});
+  s["PolicyList"] =
+      Object("One page of policies.",
+             {{"policies", Array(Ref("Policy"), "the policies of this page")},
+              {"next_page_token", NullableString("pass as page_token for the next page; null on the last")}});
   s["Trajectory"] = {
       {"type", "object"},
       {"description", "The frames of one episode of a policy, for replay (DESIGN.md §12)."},

@@ -35,6 +35,8 @@ Expected<Reply> Created(const Expected<nlohmann::json>& result, const std::strin
 constexpr NumberQuery<int64_t> kLimitQuery{"limit", 1, 1000, 50, "page size"};
 constexpr NumberQuery<int64_t> kAfterQuery{"after", -1, int64_t{1} << 40, -1,
                                            "only generations after this one"};
+constexpr NumberQuery<int64_t> kAfterEventQuery{
+    "after", 0, INT64_MAX, 0, "only events after this event id (the next_after of the previous page)"};
 constexpr NumberQuery<double> kFpsQuery{"fps", 1.0, 1000.0, 30.0, "frames per second of simulated time"};
 constexpr NumberQuery<int64_t> kSeedQuery{"seed", 0, INT64_MAX, std::nullopt,
                                           "the episode's seed; default: the policy's evaluation seed"};
@@ -117,6 +119,14 @@ Expected<Reply> HandleGetHistory(Service& service, const HttpRequest& request) {
   // once the service accepted it.
   if (!*csv) return JsonReply(nlohmann::json{{"job_id", request.path_params.at(0)}, {"history", *history}});
   return CsvReply(base::HistoryCsv(*history));
+}
+
+Expected<Reply> HandleGetJobEvents(Service& service, const HttpRequest& request) {
+  std::vector<FieldError> errors;
+  const int64_t after = *kAfterEventQuery.Read(request, errors);
+  const int64_t limit = *kLimitQuery.Read(request, errors);
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+  return Json(service.Events(request.path_params.at(0), after, limit));
 }
 
 Expected<Reply> HandleGetPopulation(Service& service, const HttpRequest& request) {
@@ -370,6 +380,10 @@ std::vector<Route> RouteTable() {
      "The learning curve: one row per committed generation, as JSON or CSV (the same shortest exact numbers).",
      {kAfterQuery.ToParam(), FormatParam()},
      "", false, {O{200, "The history (JSON, or CSV with a header row)", "History", kJson, false, true}}, {404, 422, 503}, true},
+    {"GET", "/v1/jobs/{id}/events", &HandleGetJobEvents, "getJobEvents", "jobs", "A job's event log",
+     "What happened to the job, oldest first: its creation, every state change with its reason, budget extensions. Page with ?after= the last event id of the previous page (`next_after`).",
+     {kAfterEventQuery.ToParam(), LimitParam()},
+     "", false, {O{200, "One page of the job's events", "EventList"}}, {404, 422, 503}, true},
     {"GET", "/v1/jobs/{id}/population", &HandleGetPopulation, "getJobPopulation", "jobs", "Current population(s)",
      "The members of the current generation with their fitness: one population for centralized evolution, one per agent for CCEA.",
      {}, "", false, {O{200, "The population(s)", "Population"}}, {404, 503}, true},

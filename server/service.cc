@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <utility>
 
 #include "optim/stats.h"
 #include "server/evaluation.h"
@@ -210,6 +211,16 @@ Expected<std::vector<base::GenerationStats>> Service::History(const std::string&
   auto rows = store_.ListGenerations(*id, std::max<int64_t>(after, 0));
   if (!rows) return FromStoreError(rows.error(), "job");
   return std::move(rows).value();
+}
+
+Expected<nlohmann::json> Service::Events(const std::string& id_text, int64_t after, int64_t limit) {
+  auto id = ParsePathId(id_text, "job");
+  if (!id) return id.error();
+  auto events = store_.ListEvents(*id, after, limit);
+  if (!events) return FromStoreError(events.error(), "job");
+  nlohmann::json next_after = nullptr;
+  if (std::cmp_equal(events->size(), limit)) next_after = store::FormatId(events->back().id);
+  return nlohmann::json{{"job_id", store::FormatId(*id)}, {"events", *events}, {"next_after", next_after}};
 }
 
 Expected<nlohmann::json> Service::Population(const std::string& id_text) {

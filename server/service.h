@@ -59,6 +59,9 @@ class Service {
   Expected<nlohmann::json> DeleteJob(const std::string& id);
   // The history rows of job `id` with generation > after (the routes write them as JSON or CSV).
   Expected<std::vector<base::GenerationStats>> History(const std::string& id, int64_t after);
+  // Job `id`'s event log after event id `after`, at most `limit` events, oldest first; `next_after` is
+  // the last id when the page is full (more may follow), else null.
+  Expected<nlohmann::json> Events(const std::string& id, int64_t after, int64_t limit);
   Expected<nlohmann::json> Population(const std::string& id);
   Expected<nlohmann::json> Best(const std::string& id);
   Expected<nlohmann::json> Pause(const std::string& id);

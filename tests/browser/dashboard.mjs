@@ -68,6 +68,14 @@ try {
   const paused = await daemon.get(`/v1/jobs/${jobId}`);
   if (paused.state !== 'paused') throw new Error(`state after pause: ${paused.state}`);
   pass('the pause button paused the job (the API agrees)');
+  // Its event log, from the store: the creation first (oldest at the bottom), the pause on top.
+  await page.waitForFunction(() => /-> paused/.test(document.querySelector('#job-events li')?.textContent || ''), null, { timeout: 20000 });
+  const logged = await page.$$eval('#job-events li', (items) => items.map((li) => li.textContent));
+  const stored = (await daemon.get(`/v1/jobs/${jobId}/events`)).events.map((e) => e.message);
+  if (!logged[logged.length - 1].includes('created as queued') || logged.length !== stored.length) {
+    throw new Error(`event log on the page: ${JSON.stringify(logged)}; stored: ${JSON.stringify(stored)}`);
+  }
+  pass(`the job page lists the job's ${logged.length} stored events, the pause on top`);
 
   // 5. The list shows it.
   await page.goto(`${base}/#/jobs`);

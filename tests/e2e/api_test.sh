@@ -55,6 +55,23 @@ for row in 1 2 3 4; do
   done
 done
 
+# The event log: the creation, then queued -> running -> completed, oldest first; paged with after=.
+req GET "/v1/jobs/$FORM_ID/events"
+expect_status 200 events
+[[ "$(json /events/0/message <<<"$BODY")" == "created as queued" ]] || fail "first event: $BODY"
+[[ "$(json --length /events <<<"$BODY")" == 3 ]] || fail "events of a job that ran once: $BODY"
+[[ "$(json /events/2/message <<<"$BODY")" == "running -> completed"* ]] || fail "last event: $BODY"
+[[ "$(json /next_after <<<"$BODY")" == null ]] || fail "a short page has no next_after: $BODY"
+LAST_EVENT=$(json /events/2/id <<<"$BODY")
+req GET "/v1/jobs/$FORM_ID/events?limit=2"
+[[ "$(json /next_after <<<"$BODY")" == "$(json /events/1/id <<<"$BODY")" ]] || fail "full page's next_after: $BODY"
+req GET "/v1/jobs/$FORM_ID/events?after=$(json /next_after <<<"$BODY")"
+[[ "$(json --length /events <<<"$BODY")" == 1 && "$(json /events/0/id <<<"$BODY")" == "$LAST_EVENT" ]] ||
+  fail "events after the first page: $BODY"
+req GET "/v1/jobs/$FORM_ID/events?after=x"
+expect_status 422 "events after=x"
+grep -q '"field":"after"' <<<"$BODY" || fail "the bad after is named: $BODY"
+
 # Population and best policy.
 req GET "/v1/jobs/$FORM_ID/population"
 expect_status 200 population

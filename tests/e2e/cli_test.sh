@@ -144,6 +144,21 @@ cli history "$SHORT" --json
 cli history "$SHORT" --csv
 [[ "$OUT" == "$(curl -s "$URL/v1/jobs/$SHORT/history?format=csv")" ]] || fail "history --csv differs from the API"
 
+# events: the log of the long job (created, started, paused, extended, cancelled), oldest first.
+cli events "$LONG"
+expect_rc 0 events
+head -n 1 <<<"$OUT" | grep -Eq '^id +at +kind +message' || fail "events header: $OUT"
+sed -n 2p <<<"$OUT" | grep -q 'created as queued' || fail "the first event is the creation: $OUT"
+grep -q 'running -> paused' <<<"$OUT" || fail "events lack the pause: $OUT"
+grep -q ' extend ' <<<"$OUT" || fail "events lack the extension: $OUT"
+tail -n 1 <<<"$OUT" | grep -q -- '-> cancelled' || fail "the last event is the cancellation: $OUT"
+cli events "$LONG" --limit 1
+(($(wc -l <<<"$OUT") == 3)) && grep -q '^(more: --after [0-9]*)$' <<<"$OUT" || fail "events --limit 1: $OUT"
+cli events "$LONG" --json --after "$(sed -n 's/^(more: --after \([0-9]*\))$/\1/p' <<<"$OUT")"
+[[ "$(json /events/0/message <<<"$OUT")" == "queued -> running"* ]] || fail "events --after: $OUT"
+cli events "$LONG" --after -1
+expect_rc 2 "events --after -1"
+
 # population: the daemon's JSON.
 cli population "$SHORT"
 expect_rc 0 population

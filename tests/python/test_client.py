@@ -213,6 +213,15 @@ class JobsTest(ClientTest):
                 self.assertEqual(float(csv_row[key]), json_row[key], key)  # the same exact numbers
         self.assertEqual(len(read_csv(self.client.history_csv(job_id, after=2))), 1)
 
+    def test_events_log_the_jobs_life(self):
+        job_id = self.completed["id"]
+        events = self.client.events(job_id)
+        self.assertEqual(events[0]["kind"], "state")
+        self.assertTrue(events[0]["message"].startswith("created"), events[0])
+        self.assertIn("running -> completed", events[-1]["message"])
+        self.assertTrue(all(event["job_id"] == job_id for event in events))
+        self.assertEqual(self.client.events(job_id, after=events[0]["id"]), events[1:])
+
     def test_population_and_best(self):
         job_id = self.completed["id"]
         population = self.client.population(job_id)

@@ -242,6 +242,18 @@ class Client:
         return self.request("GET", f"/v1/jobs/{_quote(job_id)}/history", query={"after": after, "format": "csv"},
                             text=True)
 
+    def events(self, job_id, after=None):
+        """GET /v1/jobs/{id}/events: the job's event log (dicts with id, at, kind, message), oldest first;
+        every event after event id `after`, page after page."""
+        query = {"after": after, "limit": 1000}
+        events = []
+        while True:
+            page = self.request("GET", f"/v1/jobs/{_quote(job_id)}/events", query=query)
+            events.extend(page["events"])
+            if page.get("next_after") is None:
+                return events
+            query["after"] = page["next_after"]
+
     def population(self, job_id):
         """GET /v1/jobs/{id}/population: the current population(s) with fitness."""
         return self.request("GET", f"/v1/jobs/{_quote(job_id)}/population")

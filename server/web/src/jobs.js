@@ -1,7 +1,7 @@
 // The jobs list and a job's page: state, progress and best distance updating live; the learning curve
 // growing while the job runs; its spec, events and the pause / resume / cancel / extend buttons.
 import { get, post, onJobEvent } from './api.js';
-import { h, fmt, stateBadge, jobFraction, progressBar, conditionText, attempt, toast } from './util.js';
+import { h, fmt, duration, stateBadge, jobFraction, progressBar, conditionText, attempt, toast } from './util.js';
 import { learningCurve, setRows } from './plots.js';
 
 function algorithmName(job) {
@@ -65,12 +65,29 @@ export async function jobPage(main, signal, id) {
   const bestLink = h('span', { id: 'best-link' });
   let shownBest = null;  // the best distance whose policy the link shows
 
-  function logEvent(text) {
-    eventsEl.prepend(h('li', {}, h('span', { class: 'muted' }, new Date().toLocaleTimeString(), ' '), text));
+  // The job's event log (GET /v1/jobs/{id}/events), newest on top; fetched again after each state change.
+  let lastEvent = 0;
+  let loadingEvents = null;
+  function logEvent(at, kind, text) {
+    eventsEl.prepend(h('li', { 'data-kind': kind }, h('span', { class: 'muted' }, at, ' '), text));
+  }
+  async function loadEvents() {
+    for (;;) {
+      const page = await get(`/v1/jobs/${id}/events?after=${lastEvent}&limit=1000`);
+      for (const e of page.events) logEvent(new Date(e.at).toLocaleString(), e.kind, e.message);
+      if (page.events.length) lastEvent = page.events[page.events.length - 1].id;
+      if (page.next_after === null) return;
+    }
+  }
+  let eventsWanted = false;  // asked again while a load runs: load once more after it
+  function refreshEvents() {
+    eventsWanted = true;
+    loadingEvents ??= (async () => { while (eventsWanted) { eventsWanted = false; await loadEvents(); } })()
+      .catch(() => {}).finally(() => { loadingEvents = null; });
   }
   async function act(verb, body) {
     const updated = await attempt(() => post(`/v1/jobs/${id}/${verb}`, body));
-    if (updated) { show(updated); logEvent(`${verb} requested`); }
+    if (updated) { show(updated); refreshEvents(); }
   }
   function show(j) {
     job = j;
@@ -81,7 +98,7 @@ export async function jobPage(main, signal, id) {
       h('div', {}, h('b', {}, 'algorithm '), algorithmName(j), ' · ', h('b', {}, 'condition '), conditionText(j.spec?.condition)),
       h('div', {}, progressBar(jobFraction(j)), ` generation ${p.generation ?? 0}${budget.generations ? ' / ' + budget.generations : ''}`,
         ` · evaluations ${fmt(p.evaluations ?? 0)}${budget.evaluations ? ' / ' + fmt(budget.evaluations) : ''}`,
-        p.eta_s ? ` · ETA ${fmt(p.eta_s, 2)} s` : ''),
+        p.eta_s ? ` · ETA ${duration(p.eta_s)}` : ''),
       h('div', {}, h('b', {}, 'best distance '), h('span', { id: 'job-best' }, `${fmt(p.best_fitness_m)} m`), ' ', bestLink),
       ...(j.error ? [h('div', { class: 'error' }, j.error)] : []));
     const s = j.state;
@@ -114,10 +131,10 @@ export async function jobPage(main, signal, id) {
   }
   parts.push(h('div', { class: 'grid2' },
     h('div', { class: 'card' }, h('h2', {}, 'Spec'), h('pre', { id: 'job-spec' }, JSON.stringify(job.spec, null, 2))),
-    h('div', { class: 'card' }, h('h2', {}, 'Events (live)'), eventsEl)));
+    h('div', { class: 'card' }, h('h2', {}, 'Events'), eventsEl)));
   main.replaceChildren(...parts);
   show(job);
-  logEvent(`opened: ${job.state}`);
+  refreshEvents();
   if (job.kind !== 'evaluate') drawCurve();
 
   let fetching = null;
@@ -129,12 +146,13 @@ export async function jobPage(main, signal, id) {
   const off = onJobEvent((kind, j) => {
     if (kind === 'resync') {
       get(`/v1/jobs/${id}`).then(show).catch(() => {});
+      refreshEvents();
       if (job.kind !== 'evaluate') fetching ??= more().finally(() => { fetching = null; });
       return;
     }
     if (j.id !== job.id) return;
-    if (j.state === 'deleted') { logEvent('deleted'); return; }
-    if (kind === 'job' && j.state !== job.state) logEvent(`state: ${j.state}`);
+    if (j.state === 'deleted') { logEvent(new Date().toLocaleString(), 'deleted', 'deleted'); return; }
+    if (kind === 'job') refreshEvents();
     show(j);
     if (kind === 'generation' && job.kind !== 'evaluate') fetching ??= more().finally(() => { fetching = null; });
     if (j.kind === 'evaluate' && j.state === 'completed') get(`/v1/jobs/${id}`).then((full) => main.querySelector('#evaluation')?.replaceWith(evaluationCard(full)));

@@ -20,7 +20,17 @@ export function fmt(x, digits = 3) {
   if (x === null || x === undefined || Number.isNaN(x)) return '–';
   if (typeof x !== 'number') return String(x);
   if (Math.abs(x) >= 1000 || Number.isInteger(x)) return x.toLocaleString('en-US', { maximumFractionDigits: digits });
+  if (Math.abs(x) >= 10 ** digits) return x.toFixed(0);  // toPrecision would give 1.9e+2
   return x.toPrecision(digits);
+}
+
+// A duration in seconds as people read it: "45 s", "3 min 10 s", "2 h 5 min".
+export function duration(s) {
+  if (s === null || s === undefined || !Number.isFinite(s)) return '–';
+  const total = Math.round(s);
+  if (total < 60) return `${total} s`;
+  if (total < 3600) return `${Math.floor(total / 60)} min ${total % 60} s`;
+  return `${Math.floor(total / 3600)} h ${Math.floor((total % 3600) / 60)} min`;
 }
 
 export function pval(p) {
