@@ -27,6 +27,9 @@ api "$URL/v1/jobs/$ID/history?after=2" | jq -c '[.history[].generation]'
 # GET /v1/jobs/{id}/history?format=csv: the same rows as CSV with a header row (pandas.read_csv reads it).
 api "$URL/v1/jobs/$ID/history?format=csv"
 
+# GET /v1/jobs/{id}/events: the job's event log, oldest first (its creation, every state change).
+api "$URL/v1/jobs/$ID/events" | jq -r '.events[] | "\(.at) \(.message)"'
+
 # GET /v1/jobs/{id}/population: the current population with each member's fitness.
 api "$URL/v1/jobs/$ID/population" | jq -c '[.populations[0].members[].fitness_m]'
 
