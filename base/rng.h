@@ -9,6 +9,8 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "base/demand.h"
 
@@ -81,6 +83,12 @@ class Rng {
     uint64_t x = Next();
     while (x > limit) x = Next();
     return x % n;
+  }
+  // Puts `items` in a uniformly random order (Fisher-Yates, from the back), drawing items.size() - 1
+  // integers.
+  template <class T>
+  void Shuffle(std::vector<T>& items) {
+    for (size_t i = items.size(); i > 1; --i) std::swap(items[i - 1], items[UniformInt(i)]);
   }
   // A standard normal sample by the Marsaglia polar method; the spare value is discarded, so the state
   // stays the four words.

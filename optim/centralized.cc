@@ -3,9 +3,9 @@
 // (and reevaluate_survivors is on): a deterministic objective would only repeat their scores bit for bit.
 // A member's fitness is the mean of all its scores so far (a running mean over its re-evaluations).
 // Then the population is ranked and the worst k replaced by copies of the best k: copy i of the
-// best-ranked i-th member overwrites the i-th from the bottom; with crossover the copies are paired
-// (0,1), (2,3), ... and swap all genes from a uniform cut point in [1, d); then each copy is mutated
-// (periodic genes wrap around).
+// best-ranked i-th member overwrites the i-th from the bottom; with crossover the copies are paired at
+// random (a fresh shuffle each generation; with k odd one copy is left out) and each pair swaps all genes
+// from a uniform cut point in [1, d); then each copy is mutated (periodic genes wrap around).
 //
 // State: the members, the sums and counts of their scores (fitness = sum / count, -infinity until
 // scored), which members the current batch holds, and the generator. Ask() only reads the state.
@@ -25,7 +25,7 @@ struct CentralizedConfig {
   int survivors = 5;                 // k, the best kept and copied over the k worst; k <= n / 2
   double mutation_scale = 0.1;       // a mutated gene moves by uniform noise in [-scale, scale)
   double mutation_rate = 1.0;        // the probability that a gene of a copy is mutated
-  bool crossover = false;            // pair the copies and swap all genes after a uniform cut point
+  bool crossover = false;            // pair the copies at random, swap all genes after a uniform cut
   bool reevaluate_survivors = true;  // on a noisy problem, evaluate the survivors again each generation
 };
 
@@ -42,7 +42,7 @@ const base::Fields<CentralizedConfig>& CentralizedFields() {
             "k: the k worst are replaced each generation by mutated copies of the k best; at most n / 2");
     MutationFields(*f)
         .Bool("crossover", &CentralizedConfig::crossover,
-              "pair the new copies and swap all genes after a uniform cut point in [1, d)")
+              "pair the new copies at random and swap all genes after a uniform cut point in [1, d)")
         .Bool("reevaluate_survivors", &CentralizedConfig::reevaluate_survivors,
               "on a noisy problem, evaluate the survivors again and rank every member by the mean of its "
               "scores");
@@ -95,12 +95,14 @@ class Centralized final : public Optimizer {
       children.push_back(target);
     }
 
-    // Single-point crossover between consecutive pairs of copies.
+    // Single-point crossover between random pairs of copies (with k odd, a random one is left uncrossed).
     if (params_.crossover && dimension_ >= 2) {
-      for (size_t i = 0; i + 1 < children.size(); i += 2) {
+      std::vector<int> mates = children;
+      rng_.Shuffle(mates);
+      for (size_t i = 0; i + 1 < mates.size(); i += 2) {
         const auto cut = static_cast<size_t>(1 + rng_.UniformInt(static_cast<uint64_t>(dimension_ - 1)));
-        auto& a = members_[static_cast<size_t>(children[i])];
-        auto& b = members_[static_cast<size_t>(children[i + 1])];
+        auto& a = members_[static_cast<size_t>(mates[i])];
+        auto& b = members_[static_cast<size_t>(mates[i + 1])];
         for (size_t g = cut; g < a.size(); ++g) std::swap(a[g], b[g]);
       }
     }

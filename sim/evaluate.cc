@@ -20,7 +20,12 @@ std::shared_ptr<const SettledState> SettledCache::Find(const std::string& key) c
 
 void SettledCache::Insert(const std::string& key, std::shared_ptr<const SettledState> state) {
   std::lock_guard lock(mutex_);
-  states_.emplace(key, std::move(state));
+  if (!states_.emplace(key, std::move(state)).second) return;
+  inserted_.push_back(key);
+  while (states_.size() > capacity_) {
+    states_.erase(inserted_.front());
+    inserted_.pop_front();
+  }
 }
 
 size_t SettledCache::size() const {

@@ -1,8 +1,10 @@
 // One episode of DESIGN.md §6: settle, control, measure. Also the trajectory recorder.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -59,17 +61,25 @@ struct SettledState {
   bool stable = true;        // false if the settle itself diverged
 };
 
-// A cache of settled states keyed by what they depend on. Thread safety: basic (internally locked;
-// one cache may be shared by all threads of a pool).
+// A cache of settled states keyed by what they depend on. It holds at most `capacity` states and forgets
+// the oldest first: under start jitter every seed settles differently, so a long-running daemon would
+// otherwise keep one state per evaluation (a few KB each with its key). Forgetting changes no result (a state
+// is settled again, bit-identically). Thread safety: basic (internally locked; one cache may be shared by all
+// threads of a pool).
 class SettledCache {
  public:
+  static constexpr size_t kDefaultCapacity = 4096;
+  explicit SettledCache(size_t capacity = kDefaultCapacity) : capacity_(std::max<size_t>(capacity, 1)) {}
+
   std::shared_ptr<const SettledState> Find(const std::string& key) const;
   void Insert(const std::string& key, std::shared_ptr<const SettledState> state);
   size_t size() const;
 
  private:
+  const size_t capacity_;
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<const SettledState>> states_;
+  std::deque<std::string> inserted_;  // the keys of states_, oldest first
 };
 
 // Runs one episode of `policy` from a fresh Bullet world and returns what it measured. `seed` drives the

@@ -29,9 +29,11 @@ export async function launch({ unpaced = false } = {}) {
   }
 }
 
-export function api(base) {
+export function api(base, token = '') {
   async function call(method, p, body) {
-    const res = await fetch(base + p, { method, headers: body ? { 'Content-Type': 'application/json' } : {}, body: body ? JSON.stringify(body) : undefined });
+    const headers = body ? { 'Content-Type': 'application/json' } : {};
+    if (token) headers.Authorization = `Bearer ${token}`;
+    const res = await fetch(base + p, { method, headers, body: body ? JSON.stringify(body) : undefined });
     const text = await res.text();
     let json = null;
     try { json = JSON.parse(text); } catch { /* not JSON */ }

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <set>
 
 #include "tests/optim/test_objectives.h"
 
@@ -172,6 +173,33 @@ TEST(CentralizedTest, CrossoverSwapsATailBetweenPairedCopies) {
     EXPECT_TRUE(tail_from_partner);
   }
   EXPECT_EQ(crossed, 4);  // two pairs; uniform random parents differ in every gene almost surely
+}
+
+TEST(CentralizedTest, CrossoverPairsTheCopiesAtRandom) {
+  // With k = 3 one copy stays uncrossed each generation: which one must vary (a fixed pairing of
+  // (0,1) would always leave the copy of the third best out). The problem is deterministic, so the next
+  // batch is the three copies.
+  std::set<long> uncrossed_ranks;  // the rank of the parent whose copy was left as it was
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    auto optimizer = testing::Make(
+        {{"name", "centralized"}, {"mutation_scale", 0.0}, {"crossover", true}, {"survivors", 3}}, 10, seed);
+    const auto batch = optimizer->Ask();
+    std::vector<Genome> ranked = batch;
+    std::stable_sort(ranked.begin(), ranked.end(),
+                     [](const Genome& a, const Genome& b) { return a[0] > b[0]; });
+    optimizer->Tell(FirstGene(batch));
+    const auto copies = optimizer->Ask();
+    ASSERT_EQ(copies.size(), 3u);
+    int uncrossed = 0;
+    for (const auto& genome : copies) {
+      const auto parent = std::find(ranked.begin(), ranked.begin() + 3, genome);
+      if (parent == ranked.begin() + 3) continue;  // crossed: it matches no parent
+      ++uncrossed;
+      uncrossed_ranks.insert(parent - ranked.begin());
+    }
+    EXPECT_EQ(uncrossed, 1) << "seed " << seed;
+  }
+  EXPECT_GE(uncrossed_ranks.size(), 2u);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <set>
 #include <thread>
 #include <vector>
@@ -126,6 +127,26 @@ TEST(EvaluationSeedTest, DoesNotDependOnTheCallingThread) {
   });
   worker.join();
   EXPECT_EQ(here, there);
+}
+
+TEST(RngTest, ShuffleGivesEveryOrderOfThreeEquallyOften) {
+  // 6 orders of {0, 1, 2}, 60000 shuffles: each order 10000 +- 5 sd (sd = sqrt(60000 * 1/6 * 5/6) = 91).
+  Rng rng(5);
+  std::map<std::vector<int>, int> seen;
+  for (int i = 0; i < 60000; ++i) {
+    std::vector<int> items = {0, 1, 2};
+    rng.Shuffle(items);
+    ++seen[items];
+  }
+  ASSERT_EQ(seen.size(), 6u);
+  for (const auto& [order, count] : seen) EXPECT_NEAR(count, 10000, 5 * 91.3);
+  // Deterministic: the same seed, the same order.
+  Rng a(8), b(8);
+  std::vector<int> x(20), y(20);
+  for (int i = 0; i < 20; ++i) x[static_cast<size_t>(i)] = y[static_cast<size_t>(i)] = i;
+  a.Shuffle(x);
+  b.Shuffle(y);
+  EXPECT_EQ(x, y);
 }
 
 TEST(ReevaluationSeedTest, IsDisjointFromEvaluationSeeds) {

@@ -224,6 +224,31 @@ TEST(EvaluateTest, SettledStateReuseGivesTheSameResultAsSettlingAgain) {
   EXPECT_EQ(cache.size(), 2u);
 }
 
+TEST(EvaluateTest, TheSettledCacheForgetsItsOldestStatesBeyondItsCapacity) {
+  SettledCache cache(2);
+  auto state = std::make_shared<const SettledState>();
+  cache.Insert("a", state);
+  cache.Insert("b", state);
+  cache.Insert("b", state);  // already there: nothing changes
+  EXPECT_EQ(cache.size(), 2u);
+  cache.Insert("c", state);  // "a" is the oldest
+  EXPECT_EQ(cache.size(), 2u);
+  EXPECT_EQ(cache.Find("a"), nullptr);
+  EXPECT_NE(cache.Find("b"), nullptr);
+  EXPECT_NE(cache.Find("c"), nullptr);
+
+  // Under start jitter each seed has its own state; one forgotten is settled again, to the same bits.
+  const RobotSpec robot;
+  Condition jitter;
+  jitter.start_jitter_m = 0.1;
+  const Policy policy = RandomPolicy(7);
+  SettledCache small(1);
+  const Evaluation first = Evaluate(robot, jitter, Short(), policy, 1, &small);
+  Evaluate(robot, jitter, Short(), policy, 2, &small);
+  EXPECT_EQ(small.size(), 1u);
+  EXPECT_TRUE(SameBits(first, Evaluate(robot, jitter, Short(), policy, 1, &small)));
+}
+
 TEST(EvaluateTest, StartJitterPerturbsTheDropPerSeed) {
   const RobotSpec robot;
   Condition jitter;
