@@ -77,13 +77,18 @@ try {
   }
   pass(`the job page lists the job's ${logged.length} stored events, the pause on top`);
 
-  // 5. The list shows it.
+  // 5. The list shows it, and a job's condition as its spec has it (a job paused before it ran).
+  const conditioned = await daemon.post('/v1/jobs', { name: 'conditions', algorithm: { name: 'random' },
+    condition: { noise: 0.1, broken_cables: [3], start_jitter_m: 0.05, obstacles: { density_per_100m2: 2 } }, budget: { generations: 1000 }, episode: { settle_s: 0.1, duration_s: 0.5 } });
+  await daemon.post(`/v1/jobs/${conditioned.id}/pause`, {});
   await page.goto(`${base}/#/jobs`);
+  const conditionCell = await page.textContent(`#jobs tr[data-job="${conditioned.id}"]`);
+  if (!conditionCell.includes('noise 0.1, broken 3, jitter 0.05 m, obstacles 2/100 m²')) throw new Error(`condition in the list: ${conditionCell}`);
   await page.waitForSelector(`#jobs tr[data-job="${jobId}"]`);
   const rowText = await page.textContent(`#jobs tr[data-job="${jobId}"]`);
   if (!rowText.includes('from the browser') || !rowText.includes('centralized') || !rowText.includes('paused')) throw new Error(`row: ${rowText}`);
   await shot('jobs');
-  pass('the job appears in the list with its name, algorithm and state');
+  pass('the job appears in the list with its name, algorithm and state, and a condition reads as its spec has it');
 
   // 6. A validation error beside its field.
   await page.goto(`${base}/#/submit`);

@@ -61,11 +61,10 @@ export function conditionText(c) {
   if (typeof c === 'string') return c;
   const parts = [];
   if (c.noise) parts.push(`noise ${c.noise}`);
-  if (c.noise_sd) parts.push(`noise ${c.noise_sd}`);
   if (c.broken_cables?.length) parts.push(`broken ${c.broken_cables.join(',')}`);
-  if (c.start_jitter_m) parts.push(`jitter ${c.start_jitter_m}`);
-  if (c.obstacles && (c.obstacles.density || c.obstacles.count)) parts.push('obstacles');
-  return parts.length ? parts.join(', ') : (c.name || 'nominal');
+  if (c.start_jitter_m) parts.push(`jitter ${c.start_jitter_m} m`);
+  if (c.obstacles) parts.push(`obstacles ${c.obstacles.density_per_100m2 ?? ''}/100 m²`);
+  return parts.length ? parts.join(', ') : 'nominal';
 }
 
 export function toast(text, ms = 4000) {
