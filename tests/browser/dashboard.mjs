@@ -118,7 +118,25 @@ try {
   await shot('replay');
   pass(`the replay draws (pixel spread ${a.spread.toFixed(1)}) and ${changed} of 4096 sampled pixels change between two frames`);
 
-  // 8. The experiment page: one band per arm.
+  // 8. A sweep of that policy: its evaluation job's page lists each level's distance as the API has it,
+  // and the policy's page plots distance against the swept field.
+  const sweep = await daemon.post(`/v1/policies/${best.id}/evaluate`, { count: 2, episode: { settle_s: 0.1, duration_s: 0.5 }, sweep: { noise: [0, 0.1] } });
+  await waitFor('the sweep to complete', async () => (await daemon.get(`/v1/jobs/${sweep.id}`)).state === 'completed', 120000, 300);
+  const swept = await daemon.get(`/v1/jobs/${sweep.id}`);
+  await page.goto(`${base}/#/jobs/${sweep.id}`);
+  await page.waitForSelector('#evaluation tr[data-level="1"]');
+  for (const level of swept.levels) {
+    const cells = await page.$$eval(`#evaluation tr[data-level="${level.level}"] td`, (tds) => tds.map((td) => td.textContent));
+    const mean = Number(cells[3]);
+    if (cells[1] !== `noise = ${level.value}` || cells[2] !== '2' || !(Math.abs(mean - level.distance_m.mean) <= 0.0051 * Math.max(1, Math.abs(mean)))) {
+      throw new Error(`evaluation level ${level.level} on the page: ${JSON.stringify(cells)}; API: ${JSON.stringify(level.distance_m)}`);
+    }
+  }
+  await page.goto(`${base}/#/policies/${best.id}`);
+  await page.waitForSelector('#sweeps .sweep[data-field="noise"] canvas');
+  pass(`the sweep's job page lists both levels' distances as the API has them, and the policy page plots distance vs noise`);
+
+  // 9. The experiment page: one band per arm.
   await waitFor('the experiment to complete', async () => (await daemon.get(`/v1/experiments/${experiment.id}`)).state === 'completed', 120000, 500);
   await page.goto(`${base}/#/experiments/${experiment.id}`);
   await page.waitForSelector('#arms-chart canvas');

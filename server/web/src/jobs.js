@@ -160,16 +160,28 @@ export async function jobPage(main, signal, id) {
   signal.addEventListener('abort', () => { off(); plot?.destroy(); });
 }
 
-// An evaluation job's results: the summary per level.
+// An evaluation job's results: per level (one for a plain evaluation, one per swept value), what it
+// ran under and the distance over its seeds (the API's `levels[].distance_m` summary).
 function evaluationCard(job) {
   const levels = job.levels || [];
+  const header = ['level', 'condition', 'seeds', 'mean [m]', 'sd [m]', '95 % CI [m]', 'rotation [rad]', 'airborne'];
   return h('div', { class: 'card', id: 'evaluation' }, h('h2', {}, 'Evaluation'),
     job.spec?.policy_id ? h('p', {}, 'policy ', h('a', { href: `#/policies/${job.spec.policy_id}` }, job.spec.policy_id)) : null,
     levels.length
-      ? h('table', {}, h('thead', {}, h('tr', {}, ['level', 'condition', 'n', 'mean [m]', 'sd [m]'].map((t) => h('th', {}, t)))),
-        h('tbody', {}, levels.map((l, i) => h('tr', {}, h('td', {}, i), h('td', {}, JSON.stringify(l.level ?? l.condition ?? '')),
-          h('td', {}, l.summary?.n ?? l.n ?? ''), h('td', { class: 'num' }, fmt(l.summary?.mean_m ?? l.mean_m)), h('td', { class: 'num' }, fmt(l.summary?.sd_m ?? l.sd_m))))))
-      : h('pre', {}, JSON.stringify(job.summary ?? {}, null, 2)));
+      ? h('table', {}, h('thead', {}, h('tr', {}, header.map((t) => h('th', {}, t)))),
+        h('tbody', {}, levels.map((l) => {
+          const d = l.distance_m || {};
+          return h('tr', { 'data-level': l.level },
+            h('td', {}, l.level),
+            h('td', {}, l.field ? `${l.field} = ${JSON.stringify(l.value)}` : conditionText(l.condition)),
+            h('td', { class: 'num' }, d.n ?? 0),
+            h('td', { class: 'num' }, fmt(d.mean)),
+            h('td', { class: 'num' }, fmt(d.sd)),
+            h('td', { class: 'num' }, d.n ? `${fmt(d.ci95_low)} – ${fmt(d.ci95_high)}` : '–'),
+            h('td', { class: 'num' }, fmt(l.rotation_rad_mean)),
+            h('td', { class: 'num' }, fmt(l.airborne_fraction_mean, 2)));
+        })))
+      : h('p', { class: 'muted' }, 'No results yet.'));
 }
 
 export { toast };
