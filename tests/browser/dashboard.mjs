@@ -118,6 +118,32 @@ try {
   await shot('replay');
   pass(`the replay draws (pixel spread ${a.spread.toFixed(1)}) and ${changed} of 4096 sampled pixels change between two frames`);
 
+  // The cables stay drawn after the robot has rolled far from its start: at the end of a 30-s replay of
+  // the hand-coded gait (tests/fixtures) the renderer drew every cable and payload cable besides the path
+  // (three.js culls by the bounding sphere a geometry had at its first frame unless told not to).
+  const gait = JSON.parse(fs.readFileSync(new URL('../fixtures/handcoded_policy.json', import.meta.url)));
+  const rolling = await daemon.post('/v1/policies', { cables: gait.cables });
+  await page.goto(`${base}/#/policies/${rolling.id}?fps=10&episode=${encodeURIComponent(JSON.stringify({ settle_s: 1, duration_s: 30 }))}`);
+  await page.waitForFunction(() => window.__replay && window.__replay.duration > 29, null, { timeout: 120000 });
+  const drawn = await page.evaluate(() => {
+    const player = window.__replay;
+    const r = player.replays[0];
+    const c = r.centroids;
+    const [dx, dy] = [c[0][0] - c[c.length - 1][0], c[0][1] - c[c.length - 1][1]];
+    // The camera between the robot and its start, looking at the robot: the start is behind it.
+    r.azimuth = Math.atan2(dy, dx);
+    r.range = 15;
+    // Which cable objects the renderer drew in the last frame (three.js calls onAfterRender for each).
+    const cables = [];
+    r.scene.traverse((o) => { if (o.isLineSegments && (o.geometry === r.cableGeometry || o.geometry === r.payloadCableGeometry)) cables.push(o); });
+    const rendered = new Set();
+    for (const o of cables) o.onAfterRender = () => rendered.add(o);
+    player.seek(player.duration);
+    return { objects: cables.length, rendered: rendered.size, travelled: Math.hypot(dx, dy) };
+  });
+  if (drawn.objects !== 2 || drawn.rendered !== 2) throw new Error(`at the end of the replay (robot ${drawn.travelled.toFixed(1)} m from its start) the renderer drew ${drawn.rendered} of the ${drawn.objects} cable objects`);
+  pass(`after rolling ${drawn.travelled.toFixed(1)} m the replay still draws the cables and the payload's cables`);
+
   // 8. A sweep of that policy: its evaluation job's page lists each level's distance as the API has it,
   // and the policy's page plots distance against the swept field.
   const sweep = await daemon.post(`/v1/policies/${best.id}/evaluate`, { count: 2, episode: { settle_s: 0.1, duration_s: 0.5 }, sweep: { noise: [0, 0.1] } });

@@ -79,11 +79,17 @@ export class Replay {
     this.cableGeometry = new THREE.BufferGeometry();
     this.cableGeometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(n * 6), 3));
     this.cableGeometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(n * 6), 3));
-    s.add(new THREE.LineSegments(this.cableGeometry, new THREE.LineBasicMaterial({ vertexColors: true, linewidth: 2 })));
+    // Their vertices move every frame while three.js keeps the bounding sphere of the first: without this
+    // the cables vanish (culled) once the robot has rolled out of view of its start.
+    const cables = new THREE.LineSegments(this.cableGeometry, new THREE.LineBasicMaterial({ vertexColors: true, linewidth: 2 }));
+    cables.frustumCulled = false;
+    s.add(cables);
     const pc = (layout.payload_cables || []).length;
     this.payloadCableGeometry = new THREE.BufferGeometry();
     this.payloadCableGeometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(pc * 6), 3));
-    s.add(new THREE.LineSegments(this.payloadCableGeometry, new THREE.LineBasicMaterial({ color: '#a16207' })));
+    const payloadCables = new THREE.LineSegments(this.payloadCableGeometry, new THREE.LineBasicMaterial({ color: '#a16207' }));
+    payloadCables.frustumCulled = false;
+    s.add(payloadCables);
     this.payload = new THREE.Mesh(new THREE.SphereGeometry(layout.payload_radius_m || 0.05, 20, 14),
       new THREE.MeshStandardMaterial({ color: '#f59e0b', roughness: 0.4 }));
     s.add(this.payload);
