@@ -13,24 +13,20 @@ Usage: http_fuzz.py URL [--count 10000] [--seed 7] [--regressions DIR] [--found 
 """
 import argparse
 import http.client
+import json
 import os
 import random
+import re
 import socket
 import sys
 import time
 import urllib.parse
 
-ROUTES = [
-    ("POST", "/v1/jobs"), ("GET", "/v1/jobs"), ("GET", "/v1/jobs/{id}"), ("DELETE", "/v1/jobs/{id}"),
-    ("GET", "/v1/jobs/{id}/history"), ("GET", "/v1/jobs/{id}/population"), ("GET", "/v1/jobs/{id}/best"),
-    ("POST", "/v1/jobs/{id}/pause"), ("POST", "/v1/jobs/{id}/resume"), ("POST", "/v1/jobs/{id}/cancel"),
-    ("POST", "/v1/jobs/{id}/extend"), ("GET", "/v1/policies"), ("POST", "/v1/policies"),
-    ("GET", "/v1/policies/{id}"), ("POST", "/v1/policies/{id}/evaluate"),
-    ("GET", "/v1/policies/{id}/trajectory"), ("POST", "/v1/experiments"), ("GET", "/v1/experiments/{id}"),
-    ("GET", "/healthz"), ("GET", "/metrics"), ("GET", "/v1/openapi.json"), ("GET", "/"),
-]
-QUERY_KEYS = ["limit", "status", "page_token", "after", "format", "job_id", "sort", "fps", "seed",
-              "condition", "episode"]
+# The routes and query parameters to fuzz come from the daemon's own API document (read in main), so a
+# new route is fuzzed as soon as it is declared. Streams (text/event-stream) stay open by design and are
+# left out.
+ROUTES = []
+QUERY_KEYS = []
 HEADERS = ["Content-Type", "Content-Length", "Transfer-Encoding", "Range", "Origin", "Authorization",
            "Connection", "Expect", "Accept-Encoding", "Host", "Cookie", "X-Forwarded-For"]
 METHODS = ["GET", "POST", "DELETE", "PUT", "PATCH", "OPTIONS", "HEAD", "TRACE", "CONNECT", "get", "PRI"]
@@ -97,7 +93,7 @@ def make_request(rng):
     if rng.random() < 0.05:
         method = nasty_text(rng, 3).decode("latin-1") or "X"
     ident = rng.choice([b"1", b"2", b"0", b"-1", b"abc", nasty_text(rng)]) or b"1"
-    raw_path = path.encode().replace(b"{id}", ident)
+    raw_path = re.sub(rb"\{[a-z_]+\}", lambda _: ident, path.encode())
     if rng.random() < 0.3:
         raw_path += b"/" + nasty_text(rng)
     if rng.random() < 0.03:
@@ -197,6 +193,24 @@ class Health:
         return False
 
 
+def load_routes(host, port):
+    """ROUTES and QUERY_KEYS from GET /v1/openapi.json (which needs no token)."""
+    connection = http.client.HTTPConnection(host, port, timeout=30)
+    connection.request("GET", "/v1/openapi.json")
+    document = json.loads(connection.getresponse().read())
+    connection.close()
+    keys = set()
+    for path, operations in document["paths"].items():
+        for method, operation in operations.items():
+            media = {m for reply in operation.get("responses", {}).values() for m in reply.get("content", {})}
+            if "text/event-stream" in media:
+                continue
+            ROUTES.append((method.upper(), path))
+            keys.update(p["name"] for p in operation.get("parameters", []) if p.get("in") == "query")
+    QUERY_KEYS.extend(sorted(keys))
+    assert len(ROUTES) >= 20 and "after" in QUERY_KEYS, f"too few routes in the API document: {ROUTES}"
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("url")
@@ -209,6 +223,7 @@ def main():
     url = urllib.parse.urlsplit(args.url)
     host, port = url.hostname, url.port
     health = Health(host, port)
+    load_routes(host, port)
 
     cases = []
     if args.regressions and os.path.isdir(args.regressions):
