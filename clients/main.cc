@@ -400,16 +400,18 @@ void PrintExperiment(const nlohmann::json& experiment) {
   PrintTable({"arm", "completed", "mean_m", "sd_m", "ci95_m", "median_m", "q1_m", "q3_m"}, arms);
   std::vector<std::vector<std::string>> comparisons;
   for (const auto& c : Field(summary, "comparisons")) {
-    comparisons.push_back({Cell(Field(c, "a")), Cell(Field(c, "b")),
-                           Cell(Field(c, "mean_difference_m"), true), Significant(Field(c, "t")),
-                           Significant(Field(c, "df")), Significant(Field(c, "p_value")),
-                           Significant(Field(c, "effect_size")), Significant(Field(c, "mann_whitney_u")),
-                           Significant(Field(c, "mann_whitney_p")), Cell(Field(c, "mann_whitney_method")),
-                           Significant(Field(c, "a12"))});
+    comparisons.push_back(
+        {Cell(Field(c, "a")), Cell(Field(c, "b")), Cell(Field(c, "mean_difference_m"), true),
+         Significant(Field(c, "t")), Significant(Field(c, "df")), Significant(Field(c, "p_value")),
+         Significant(Field(c, "effect_size")), Significant(Field(c, "mann_whitney_u")),
+         Significant(Field(c, "mann_whitney_p")), Cell(Field(c, "mann_whitney_method")),
+         Significant(Field(c, "a12")), Cell(Field(c, "pairs")), Significant(Field(c, "wilcoxon_p"))});
   }
   if (!comparisons.empty()) {
-    std::cout << "\nComparisons over completed runs (Welch's t-test; Mann-Whitney U, two-sided):\n";
-    PrintTable({"a", "b", "diff_m", "t", "df", "p_value", "cohens_d", "U", "mw_p", "mw_method", "A12"},
+    std::cout << "\nComparisons over completed runs (Welch's t-test; Mann-Whitney U; Wilcoxon signed-rank of "
+                 "the runs paired by seed; two-sided):\n";
+    PrintTable({"a", "b", "diff_m", "t", "df", "p_value", "cohens_d", "U", "mw_p", "mw_method", "A12",
+                "pairs", "wilcoxon_p"},
                comparisons);
   }
 }

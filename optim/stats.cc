@@ -180,6 +180,55 @@ MannWhitneyTest MannWhitney(std::span<const double> a, std::span<const double> b
   return test;
 }
 
+WilcoxonTest Wilcoxon(std::span<const double> a, std::span<const double> b) {
+  OPTIM_DEMAND(a.size() == b.size());
+  WilcoxonTest test;
+  test.statistic = test.w_plus = test.p_value = kNaN;
+  std::vector<double> d;  // the nonzero differences
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (a[i] != b[i]) d.push_back(a[i] - b[i]);
+  }
+  test.n = d.size();
+  if (d.empty()) return test;
+  std::sort(d.begin(), d.end(), [](double x, double y) { return std::abs(x) < std::abs(y); });
+  double w_plus = 0.0;
+  double tie_term = 0.0;  // sum of t^3 - t over tied groups of |d|
+  for (std::size_t start = 0; start < d.size();) {
+    std::size_t end = start;
+    while (end < d.size() && std::abs(d[end]) == std::abs(d[start])) ++end;
+    const double midrank = (static_cast<double>(start + 1) + static_cast<double>(end)) / 2.0;
+    for (std::size_t k = start; k < end; ++k) {
+      if (d[k] > 0) w_plus += midrank;
+    }
+    const double group = static_cast<double>(end - start);
+    tie_term += group * group * group - group;
+    start = end;
+  }
+  const double n = static_cast<double>(d.size());
+  const double total = n * (n + 1.0) / 2.0;
+  test.w_plus = w_plus;
+  test.statistic = std::min(w_plus, total - w_plus);
+  if (d.size() == a.size() && d.size() <= kWilcoxonExactMax && tie_term == 0.0) {
+    // Under the null each rank's sign is a fair coin: counts[s] subsets of {1..n} sum to s.
+    const auto top = static_cast<std::size_t>(total);
+    std::vector<double> counts(top + 1, 0.0);
+    counts[0] = 1.0;
+    for (std::size_t k = 1; k <= d.size(); ++k) {
+      for (std::size_t s = top; s >= k; --s) counts[s] += counts[s - k];
+    }
+    double lower = 0.0;
+    for (std::size_t s = 0; static_cast<double>(s) <= test.statistic; ++s) lower += counts[s];
+    test.exact = true;
+    test.p_value = std::min(1.0, 2.0 * lower / std::ldexp(1.0, static_cast<int>(d.size())));
+    return test;
+  }
+  const double sd = std::sqrt((n * (n + 1.0) * (2.0 * n + 1.0) - 0.5 * tie_term) / 24.0);
+  const double z = (test.statistic - total / 2.0) / sd;
+  test.p_value = std::min(1.0, 2.0 * boost::math::cdf(boost::math::complement(
+                                         boost::math::normal_distribution<double>(), std::abs(z))));
+  return test;
+}
+
 std::vector<double> CurveGrid(std::span<const RunCurve> runs) {
   if (runs.empty()) return {};
   double from = -std::numeric_limits<double>::infinity();

@@ -90,6 +90,24 @@ enum class MannWhitneyMethod { kAuto, kExact, kAsymptotic };
 MannWhitneyTest MannWhitney(std::span<const double> a, std::span<const double> b,
                             MannWhitneyMethod method = MannWhitneyMethod::kAuto);
 
+// The two-sided Wilcoxon signed-rank test of paired samples (a[i] with b[i]), as scipy.stats.wilcoxon(a,
+// b) with its defaults (scipy 1.10, Debian 12): zero differences are dropped; the statistic is the
+// smaller of the rank sums of the positive and of the negative differences (midranks of |a - b|); the
+// p-value comes from the exact null distribution when there are at most kWilcoxonExactMax pairs, no zero
+// difference and no tie among |a - b|, else from the normal approximation with tie correction (no
+// continuity correction). With ties scipy 1.10 still takes the exact distribution of untied ranks (and
+// warns that it is wrong); here they take the approximation. NaN figures when no nonzero difference
+// remains. Precondition: a.size() == b.size().
+struct WilcoxonTest {
+  std::size_t n = 0;       // the pairs with a nonzero difference
+  double statistic = 0.0;  // min(W+, W-)
+  double w_plus = 0.0;     // the rank sum of the pairs with a > b
+  double p_value = 0.0;    // two-sided
+  bool exact = false;      // p from the exact null distribution (else the normal approximation)
+};
+inline constexpr std::size_t kWilcoxonExactMax = 50;
+WilcoxonTest Wilcoxon(std::span<const double> a, std::span<const double> b);
+
 // One run's learning curve: its history rows' x (generation or evaluation count, ascending) and the
 // best-so-far fitness at each.
 struct RunCurve {

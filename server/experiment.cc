@@ -348,6 +348,22 @@ std::vector<double> Finals(const std::vector<const ExperimentRun*>& runs) {
   return finals;
 }
 
+// The finals of arms a and b paired by run: run r of each, both completed, with the same seed (an arm
+// that varies the seed has no pairs).
+std::pair<std::vector<double>, std::vector<double>> PairedFinals(const std::vector<const ExperimentRun*>& a,
+                                                                 const std::vector<const ExperimentRun*>& b) {
+  std::pair<std::vector<double>, std::vector<double>> pairs;
+  for (const ExperimentRun* x : a) {
+    for (const ExperimentRun* y : b) {
+      if (x->run == y->run && x->seed == y->seed) {
+        pairs.first.push_back(*x->best_fitness_m);
+        pairs.second.push_back(*y->best_fitness_m);
+      }
+    }
+  }
+  return pairs;
+}
+
 }  // namespace
 
 std::string FinalFigureName(const optim::SummaryFigure& figure) {
@@ -358,10 +374,12 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                                  const std::vector<ExperimentRun>& runs) {
   nlohmann::json arm_rows = nlohmann::json::array();
   std::vector<std::vector<double>> finals(arms.size());
+  std::vector<std::vector<const ExperimentRun*>> completed_runs(arms.size());
   std::vector<optim::SampleSummary> summaries(arms.size());
   int64_t completed = 0;
   for (size_t a = 0; a < arms.size(); ++a) {
-    const std::vector<const ExperimentRun*> done = CompletedRuns(runs, static_cast<int64_t>(a));
+    const std::vector<const ExperimentRun*>& done = completed_runs[a] =
+        CompletedRuns(runs, static_cast<int64_t>(a));
     finals[a] = Finals(done);
     completed += static_cast<int64_t>(done.size());
     summaries[a] = optim::Summarize(finals[a]);
@@ -383,6 +401,8 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
     for (size_t b = a + 1; b < arms.size(); ++b) {
       const optim::WelchTest welch = optim::Welch(finals[a], finals[b]);
       const optim::MannWhitneyTest mw = optim::MannWhitney(finals[a], finals[b]);
+      const auto [paired_a, paired_b] = PairedFinals(completed_runs[a], completed_runs[b]);
+      const optim::WilcoxonTest wilcoxon = optim::Wilcoxon(paired_a, paired_b);
       const double difference = finals[a].empty() || finals[b].empty()
                                     ? std::numeric_limits<double>::quiet_NaN()
                                     : summaries[a].mean - summaries[b].mean;
@@ -400,7 +420,13 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                              {"mann_whitney_method", std::isfinite(mw.p_value)
                                                          ? nlohmann::json(mw.exact ? "exact" : "asymptotic")
                                                          : nlohmann::json(nullptr)},
-                             {"a12", Figure(mw.a12)}});
+                             {"a12", Figure(mw.a12)},
+                             {"pairs", paired_a.size()},
+                             {"wilcoxon_w", Figure(wilcoxon.statistic)},
+                             {"wilcoxon_p", Figure(wilcoxon.p_value)},
+                             {"wilcoxon_method", std::isfinite(wilcoxon.p_value)
+                                                     ? nlohmann::json(wilcoxon.exact ? "exact" : "asymptotic")
+                                                     : nlohmann::json(nullptr)}});
     }
   }
   return {{"completed_runs", completed},

@@ -124,23 +124,33 @@ void AddExperimentSchemas(json& s) {
   s["ExperimentArmSummary"] =
       Object("One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).",
              std::move(arm));
-  s["ExperimentComparison"] = Object("Arm a against arm b over their completed runs' final fitness.",
-                                     {{"a", String("arm a")},
-                                      {"b", String("arm b")},
-                                      {"n_a", Integer("completed runs of a")},
-                                      {"n_b", Integer("completed runs of b")},
-                                      {"mean_difference_m", figure("mean of a minus mean of b [m]")},
-                                      {"t", figure("Welch's t")},
-                                      {"df", figure("Welch-Satterthwaite degrees of freedom")},
-                                      {"p_value", figure("Welch's two-sided p")},
-                                      {"effect_size", figure("Cohen's d (pooled standard deviation)")},
-                                      {"mann_whitney_u", figure("Mann-Whitney U of a")},
-                                      {"mann_whitney_p", figure("Mann-Whitney two-sided p")},
-                                      {"mann_whitney_method",
-                                       {{"type", {"string", "null"}},
-                                        {"enum", {"exact", "asymptotic", nullptr}},
-                                        {"description", "how its p was computed"}}},
-                                      {"a12", figure("Vargha-Delaney A12 = U / (n_a n_b)")}});
+  // How a p-value was computed: from the exact null distribution or the normal approximation.
+  auto method = [](const char* description) {
+    return json{{"type", {"string", "null"}},
+                {"enum", {"exact", "asymptotic", nullptr}},
+                {"description", description}};
+  };
+  s["ExperimentComparison"] =
+      Object("Arm a against arm b over their completed runs' final fitness.",
+             {{"a", String("arm a")},
+              {"b", String("arm b")},
+              {"n_a", Integer("completed runs of a")},
+              {"n_b", Integer("completed runs of b")},
+              {"mean_difference_m", figure("mean of a minus mean of b [m]")},
+              {"t", figure("Welch's t")},
+              {"df", figure("Welch-Satterthwaite degrees of freedom")},
+              {"p_value", figure("Welch's two-sided p")},
+              {"effect_size", figure("Cohen's d (pooled standard deviation)")},
+              {"mann_whitney_u", figure("Mann-Whitney U of a")},
+              {"mann_whitney_p", figure("Mann-Whitney two-sided p")},
+              {"mann_whitney_method", method("how its p was computed")},
+              {"a12", figure("Vargha-Delaney A12 = U / (n_a n_b)")},
+              {"pairs", Integer("runs completed in both arms with the same run index and "
+                                "seed, paired for the signed-rank test")},
+              {"wilcoxon_w", figure("Wilcoxon signed-rank statistic min(W+, W-) of "
+                                    "the pairs' differences a - b")},
+              {"wilcoxon_p", figure("Wilcoxon signed-rank two-sided p")},
+              {"wilcoxon_method", method("how the signed-rank p was computed")}});
   s["ExperimentSummary"] =
       Object("The statistics of an experiment (docs/experiments.md).",
              {{"completed_runs", Integer("completed runs, over which the statistics are computed")},

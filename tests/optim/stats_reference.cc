@@ -1,5 +1,6 @@
 // Prints optim/stats' figures for fixed samples as JSON, for tests/optim/stats_reference_test.py to
 // compare with an independent reference (scipy.stats).
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <vector>
@@ -55,6 +56,38 @@ int main() {
                      {"p_asymptotic", Number(asym.p_value)},
                      {"p_exact", exact.exact ? Number(exact.p_value) : nlohmann::json(nullptr)}}}});
   }
+  // Paired samples for the signed-rank test: Darwin's differences (scipy's example), ties, zeros, one
+  // pair left, more than 50 pairs, and every equal-sized case above.
+  std::vector<Case> paired = {
+      {"darwin", {6, 8, 14, 16, 23, 24, 28, 29, 41, -48, 49, 56, 60, -67, 75}, std::vector<double>(15, 0.0)},
+      {"paired_ties", {1, 2, 2, -3, 4, 5, 6, 7}, std::vector<double>(8, 0.0)},
+      {"paired_zeros", {1, 2, 3, 4, 5, 6}, {1, 2.5, 3, 3, 7, 5.5}},
+      {"one_pair_left", {1, 2, 3}, {1, 2, 3.5}},
+      {"runs_of_two_arms",
+       {41.2, 38.9, 55.0, 47.3, 39.8, 60.1, 44.4, 52.6, 49.9, 58.2},
+       {35.5, 40.1, 47.7, 41.0, 33.9, 51.2, 45.8, 40.3, 42.2, 50.0}},
+  };
+  std::vector<double> many_a, many_b;
+  for (int i = 0; i < 60; ++i) {
+    many_a.push_back(std::sin(i * 1.7) * 10.0 + 0.3 * i);
+    many_b.push_back(std::cos(i * 0.9) * 10.0);
+  }
+  paired.push_back({"sixty_pairs", many_a, many_b});
+  for (const Case& c : cases) {
+    if (c.a.size() == c.b.size()) paired.push_back(c);
+  }
+  nlohmann::json wilcoxon = nlohmann::json::array();
+  for (const Case& c : paired) {
+    const optim::WilcoxonTest w = optim::Wilcoxon(c.a, c.b);
+    wilcoxon.push_back({{"name", c.name},
+                        {"a", c.a},
+                        {"b", c.b},
+                        {"n", w.n},
+                        {"statistic", Number(w.statistic)},
+                        {"w_plus", Number(w.w_plus)},
+                        {"p", Number(w.p_value)},
+                        {"exact", w.exact}});
+  }
   nlohmann::json quantiles = nlohmann::json::array();
   for (double p : {0.001, 0.025, 0.5, 0.9, 0.975}) {
     quantiles.push_back({{"p", p},
@@ -63,6 +96,8 @@ int main() {
                          {"t_3", optim::StudentTQuantile(p, 3)},
                          {"t_7_5", optim::StudentTQuantile(p, 7.5)}});
   }
-  std::printf("%s\n", nlohmann::json{{"cases", out}, {"quantiles", quantiles}}.dump(2).c_str());
+  std::printf(
+      "%s\n",
+      nlohmann::json{{"cases", out}, {"wilcoxon", wilcoxon}, {"quantiles", quantiles}}.dump(2).c_str());
   return 0;
 }

@@ -6,6 +6,7 @@ import json
 import math
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 from scipy import stats
@@ -64,9 +65,33 @@ for q in report["quantiles"]:
     check(f"t(3) quantile {p}", q["t_3"], float(stats.t.ppf(p, 3)))
     check(f"t(7.5) quantile {p}", q["t_7_5"], float(stats.t.ppf(p, 7.5)))
 
+# The signed-rank test: the statistic, and the p of the method our rule picks (exact only without
+# zeros and ties, at most 50 pairs; scipy 1.10 also takes "exact" with ties, and warns).
+paired = 0
+for case in report["wilcoxon"]:
+    name, a, b = case["name"], np.array(case["a"]), np.array(case["b"])
+    d = a - b
+    nonzero = d[d != 0]
+    ties = len(np.unique(np.abs(nonzero))) < len(nonzero)
+    expect_exact = len(nonzero) == len(d) and len(d) <= 50 and not ties
+    if case["exact"] != expect_exact:
+        failures.append(f"wilcoxon {name}: exact={case['exact']}, the rule says {expect_exact}")
+    if case["n"] != len(nonzero):
+        failures.append(f"wilcoxon {name}: n {case['n']}, nonzero differences {len(nonzero)}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # scipy warns about tiny samples for the approximation
+        theirs = stats.wilcoxon(a, b, method="exact" if expect_exact else "approx")
+    check(f"wilcoxon {name} statistic", case["statistic"], float(theirs.statistic))
+    check(f"wilcoxon {name} p", case["p"], float(theirs.pvalue))
+    w_minus = len(nonzero) * (len(nonzero) + 1) / 2 - case["w_plus"]
+    check(f"wilcoxon {name} min(W+, W-)", case["statistic"], min(case["w_plus"], w_minus))
+    paired += 1
+if paired < 7:
+    failures.append(f"only {paired} paired cases")
+
 if checked < 5:
     failures.append(f"only {checked} cases")
 for f in failures:
     print("FAIL", f)
-print(f"{checked} cases, {len(failures)} failures")
+print(f"{checked} cases, {paired} paired cases, {len(failures)} failures")
 sys.exit(1 if failures else 0)

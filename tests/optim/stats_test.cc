@@ -142,6 +142,33 @@ TEST(StatsTest, MannWhitneyExactByHand) {
               1e-12);
 }
 
+TEST(StatsTest, WilcoxonSignedRankByHand) {
+  // Darwin's paired differences (scipy's example): W- = 10 + 14 = 24, exact p = 2 * 676 / 2^15.
+  const std::vector<double> d = {6, 8, 14, 16, 23, 24, 28, 29, 41, -48, 49, 56, 60, -67, 75};
+  const std::vector<double> zero(d.size(), 0.0);
+  const WilcoxonTest darwin = Wilcoxon(d, zero);
+  EXPECT_EQ(darwin.n, 15u);
+  EXPECT_EQ(darwin.statistic, 24.0);
+  EXPECT_EQ(darwin.w_plus, 120.0 - 24.0);
+  EXPECT_TRUE(darwin.exact);
+  EXPECT_EQ(darwin.p_value, 0.041259765625);
+  // Ties: |d| = 2 twice gets midrank 2.5; W- = 4 (the -3), normal approximation with tie correction:
+  // sigma^2 = (8 * 9 * 17 - 0.5 * (2^3 - 2)) / 24, z = (4 - 18) / sigma.
+  const std::vector<double> tied = {1, 2, 2, -3, 4, 5, 6, 7};
+  const WilcoxonTest t = Wilcoxon(tied, std::vector<double>(tied.size(), 0.0));
+  EXPECT_EQ(t.statistic, 4.0);
+  EXPECT_FALSE(t.exact);
+  const double z = (4.0 - 18.0) / std::sqrt((8.0 * 9.0 * 17.0 - 3.0) / 24.0);
+  EXPECT_NEAR(t.p_value, 2.0 * NormalCdf(z), 1e-12);
+  // Zero differences are dropped (and force the approximation, as in scipy); none left: NaN.
+  const std::vector<double> a = {1, 2, 3}, b = {1, 2, 3.5};
+  const WilcoxonTest one = Wilcoxon(a, b);
+  EXPECT_EQ(one.n, 1u);
+  EXPECT_FALSE(one.exact);
+  EXPECT_NEAR(one.p_value, 2.0 * NormalCdf(-1.0), 1e-12);  // z = (0 - 0.5) / 0.5
+  EXPECT_TRUE(std::isnan(Wilcoxon(a, a).p_value));
+}
+
 TEST(StatsTest, NormalQuantileAndCdf) {
   EXPECT_NEAR(NormalQuantile(0.975), 1.959963984540054, 1e-12);
   EXPECT_NEAR(NormalCdf(0.0), 0.5, 1e-15);

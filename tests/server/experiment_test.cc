@@ -233,6 +233,26 @@ TEST(ExperimentTest, SummaryOverCompletedRuns) {
   EXPECT_EQ(c["mann_whitney_method"], "exact");
   EXPECT_NEAR(c["mann_whitney_p"].get<double>(), 0.2, 1e-12);  // 2 / C(5, 2)
   EXPECT_EQ(c["a12"], 0.0);
+  // Paired by run and seed: runs 0 and 1 completed in both arms (3 - 6, 5 - 9); b's run 2 still runs.
+  EXPECT_EQ(c["pairs"], 2);
+  EXPECT_EQ(c["wilcoxon_w"], 0.0);  // both differences negative
+  EXPECT_EQ(c["wilcoxon_method"], "exact");
+  EXPECT_DOUBLE_EQ(c["wilcoxon_p"].get<double>(), 0.5);  // 2 P(W <= 0) = 2 / 2^2
+}
+
+TEST(ExperimentTest, OnlyRunsWithTheSameSeedArePaired) {
+  const std::vector<ExperimentArm> arms = {{"a", {}, {}}, {"b", {{"seed", 100}}, {}}};
+  std::vector<ExperimentRun> runs = {
+      MakeRun(0, 0, "completed", 3.0, {{4, 3.0}}), MakeRun(0, 1, "completed", 5.0, {{4, 5.0}}),
+      MakeRun(1, 0, "completed", 6.0, {{4, 6.0}}), MakeRun(1, 1, "completed", 9.0, {{4, 9.0}})};
+  for (ExperimentRun& run : runs) {
+    if (run.arm_index == 1) run.seed += 100;  // the arm varies the seed: no run shares its stream
+  }
+  const nlohmann::json c = ExperimentSummary(arms, runs)["comparisons"][0];
+  EXPECT_EQ(c["pairs"], 0);
+  EXPECT_TRUE(c["wilcoxon_p"].is_null());
+  EXPECT_TRUE(c["wilcoxon_method"].is_null());
+  EXPECT_FALSE(c["p_value"].is_null());  // the unpaired tests still compare them
 }
 
 TEST(ExperimentTest, SummaryWithoutCompletedRunsIsNull) {

@@ -47,13 +47,14 @@ export async function experimentPage(main, signal, id) {
           h('td', {}, `${a.completed} / ${a.runs}`), h('td', { class: 'num' }, fmt(a.final_mean_m)), h('td', { class: 'num' }, fmt(a.final_sd_m)),
           h('td', { class: 'num' }, fmt(a.final_se_m)), h('td', {}, a.ci95_m ? `[${fmt(a.ci95_m[0])}, ${fmt(a.ci95_m[1])}]` : '–'),
           h('td', { class: 'num' }, fmt(a.final_median_m)), h('td', {}, `${fmt(a.final_q1_m)} – ${fmt(a.final_q3_m)}`))))),
-      h('h2', {}, 'Comparisons (Welch t-test, Mann-Whitney U)'),
-      h('table', { id: 'comparisons' }, h('thead', {}, h('tr', {}, ['a', 'b', 'n', 'mean a − b [m]', 't', 'df', 'p (Welch)', 'U', 'p (MW)', 'd', 'A12'].map((t) => h('th', {}, t)))),
+      h('h2', {}, 'Comparisons (Welch t-test, Mann-Whitney U, Wilcoxon signed-rank of the runs paired by seed)'),
+      h('table', { id: 'comparisons' }, h('thead', {}, h('tr', {}, ['a', 'b', 'n', 'mean a − b [m]', 't', 'df', 'p (Welch)', 'U', 'p (MW)', 'd', 'A12', 'pairs', 'p (Wilcoxon)'].map((t) => h('th', {}, t)))),
         h('tbody', {}, s.comparisons.map((c) => h('tr', {},
           h('td', {}, c.a), h('td', {}, c.b), h('td', {}, `${c.n_a} / ${c.n_b}`), h('td', { class: 'num' }, fmt(c.mean_difference_m)),
           h('td', { class: 'num' }, fmt(c.t)), h('td', { class: 'num' }, fmt(c.df)), h('td', { class: 'num' }, h('b', {}, pval(c.p_value))),
           h('td', { class: 'num' }, fmt(c.mann_whitney_u)), h('td', { class: 'num' }, pval(c.mann_whitney_p)),
-          h('td', { class: 'num' }, fmt(c.effect_size)), h('td', { class: 'num' }, fmt(c.a12)))))));
+          h('td', { class: 'num' }, fmt(c.effect_size)), h('td', { class: 'num' }, fmt(c.a12)),
+          h('td', { class: 'num' }, c.pairs), h('td', { class: 'num' }, pval(c.wilcoxon_p)))))));
     runs.replaceChildren(h('h2', {}, 'Runs'), h('table', {}, h('thead', {}, h('tr', {}, ['job', 'arm', 'run', 'seed', 'state', 'generation', 'best [m]'].map((t) => h('th', {}, t)))),
       h('tbody', {}, (e.jobs || []).map((j) => h('tr', {}, h('td', {}, h('a', { href: `#/jobs/${j.job_id}` }, j.job_id)), h('td', {}, j.arm), h('td', {}, j.run),
         h('td', {}, j.seed), h('td', {}, stateBadge(j.state)), h('td', {}, j.generation), h('td', { class: 'num' }, fmt(j.best_fitness_m)))))));
