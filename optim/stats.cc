@@ -127,6 +127,28 @@ double ExactUpperTail(std::size_t m, std::size_t n, double u) {
   return tail / total;
 }
 
+// The groups of equal keys of a sequence sorted by key: visit(start, end, midrank) for each group
+// [start, end) (midrank: the mean of its 1-based ranks); returns the tie term sum of t^3 - t over the
+// groups, t their sizes (0 when no two keys are equal).
+template <class Equal, class Visit>
+double ForEachTiedGroup(std::size_t size, Equal equal, Visit visit) {
+  double tie_term = 0.0;
+  for (std::size_t start = 0; start < size;) {
+    std::size_t end = start;
+    while (end < size && equal(end, start)) ++end;
+    visit(start, end, (static_cast<double>(start + 1) + static_cast<double>(end)) / 2.0);
+    const double group = static_cast<double>(end - start);
+    tie_term += group * group * group - group;
+    start = end;
+  }
+  return tie_term;
+}
+
+// P(Z > z) for a standard normal Z.
+double NormalUpperTail(double z) {
+  return boost::math::cdf(boost::math::complement(boost::math::normal_distribution<double>(), z));
+}
+
 }  // namespace
 
 MannWhitneyTest MannWhitney(std::span<const double> a, std::span<const double> b, MannWhitneyMethod method) {
@@ -143,20 +165,14 @@ MannWhitneyTest MannWhitney(std::span<const double> a, std::span<const double> b
   for (double v : b) pooled.push_back({v, false});
   std::sort(pooled.begin(), pooled.end(), [](const Item& x, const Item& y) { return x.value < y.value; });
   double rank_sum_a = 0.0;
-  double tie_term = 0.0;  // sum of t^3 - t over tied groups
-  bool ties = false;
-  for (std::size_t start = 0; start < pooled.size();) {
-    std::size_t end = start;
-    while (end < pooled.size() && pooled[end].value == pooled[start].value) ++end;
-    const double group = static_cast<double>(end - start);
-    const double midrank = (static_cast<double>(start + 1) + static_cast<double>(end)) / 2.0;
-    for (std::size_t k = start; k < end; ++k) {
-      if (pooled[k].first) rank_sum_a += midrank;
-    }
-    if (end - start > 1) ties = true;
-    tie_term += group * group * group - group;
-    start = end;
-  }
+  const double tie_term = ForEachTiedGroup(
+      pooled.size(), [&](std::size_t i, std::size_t j) { return pooled[i].value == pooled[j].value; },
+      [&](std::size_t start, std::size_t end, double midrank) {
+        for (std::size_t k = start; k < end; ++k) {
+          if (pooled[k].first) rank_sum_a += midrank;
+        }
+      });
+  const bool ties = tie_term > 0.0;
   const double na = static_cast<double>(a.size());
   const double nb = static_cast<double>(b.size());
   test.u = rank_sum_a - na * (na + 1.0) / 2.0;
@@ -175,8 +191,7 @@ MannWhitneyTest MannWhitney(std::span<const double> a, std::span<const double> b
   const double sd = std::sqrt(na * nb / 12.0 * ((n + 1.0) - tie_term / (n * (n - 1.0))));
   if (!(sd > 0.0)) return test;  // every value tied: no test (scipy gives NaN too)
   const double z = (u_max - na * nb / 2.0 - 0.5) / sd;
-  test.p_value = std::min(
-      1.0, 2.0 * boost::math::cdf(boost::math::complement(boost::math::normal_distribution<double>(), z)));
+  test.p_value = std::min(1.0, 2.0 * NormalUpperTail(z));
   return test;
 }
 
@@ -192,18 +207,13 @@ WilcoxonTest Wilcoxon(std::span<const double> a, std::span<const double> b) {
   if (d.empty()) return test;
   std::sort(d.begin(), d.end(), [](double x, double y) { return std::abs(x) < std::abs(y); });
   double w_plus = 0.0;
-  double tie_term = 0.0;  // sum of t^3 - t over tied groups of |d|
-  for (std::size_t start = 0; start < d.size();) {
-    std::size_t end = start;
-    while (end < d.size() && std::abs(d[end]) == std::abs(d[start])) ++end;
-    const double midrank = (static_cast<double>(start + 1) + static_cast<double>(end)) / 2.0;
-    for (std::size_t k = start; k < end; ++k) {
-      if (d[k] > 0) w_plus += midrank;
-    }
-    const double group = static_cast<double>(end - start);
-    tie_term += group * group * group - group;
-    start = end;
-  }
+  const double tie_term = ForEachTiedGroup(
+      d.size(), [&](std::size_t i, std::size_t j) { return std::abs(d[i]) == std::abs(d[j]); },
+      [&](std::size_t start, std::size_t end, double midrank) {
+        for (std::size_t k = start; k < end; ++k) {
+          if (d[k] > 0) w_plus += midrank;
+        }
+      });
   const double n = static_cast<double>(d.size());
   const double total = n * (n + 1.0) / 2.0;
   test.w_plus = w_plus;
@@ -224,8 +234,7 @@ WilcoxonTest Wilcoxon(std::span<const double> a, std::span<const double> b) {
   }
   const double sd = std::sqrt((n * (n + 1.0) * (2.0 * n + 1.0) - 0.5 * tie_term) / 24.0);
   const double z = (test.statistic - total / 2.0) / sd;
-  test.p_value = std::min(1.0, 2.0 * boost::math::cdf(boost::math::complement(
-                                         boost::math::normal_distribution<double>(), std::abs(z))));
+  test.p_value = std::min(1.0, 2.0 * NormalUpperTail(std::abs(z)));
   return test;
 }
 
