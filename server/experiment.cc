@@ -364,6 +364,12 @@ std::pair<std::vector<double>, std::vector<double>> PairedFinals(const std::vect
   return pairs;
 }
 
+// How a test's p was computed: "exact", "asymptotic", or null when there is no p.
+nlohmann::json PMethod(double p_value, bool exact) {
+  if (!std::isfinite(p_value)) return nullptr;
+  return exact ? "exact" : "asymptotic";
+}
+
 }  // namespace
 
 std::string FinalFigureName(const optim::SummaryFigure& figure) {
@@ -417,16 +423,12 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                              {"effect_size", Figure(welch.cohens_d)},
                              {"mann_whitney_u", Figure(mw.u)},
                              {"mann_whitney_p", Figure(mw.p_value)},
-                             {"mann_whitney_method", std::isfinite(mw.p_value)
-                                                         ? nlohmann::json(mw.exact ? "exact" : "asymptotic")
-                                                         : nlohmann::json(nullptr)},
+                             {"mann_whitney_method", PMethod(mw.p_value, mw.exact)},
                              {"a12", Figure(mw.a12)},
                              {"pairs", paired_a.size()},
                              {"wilcoxon_w", Figure(wilcoxon.statistic)},
                              {"wilcoxon_p", Figure(wilcoxon.p_value)},
-                             {"wilcoxon_method", std::isfinite(wilcoxon.p_value)
-                                                     ? nlohmann::json(wilcoxon.exact ? "exact" : "asymptotic")
-                                                     : nlohmann::json(nullptr)}});
+                             {"wilcoxon_method", PMethod(wilcoxon.p_value, wilcoxon.exact)}});
     }
   }
   return {{"completed_runs", completed},
