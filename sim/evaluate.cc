@@ -20,8 +20,9 @@ std::shared_ptr<const SettledState> SettledCache::Find(const std::string& key) c
 
 void SettledCache::Insert(const std::string& key, std::shared_ptr<const SettledState> state) {
   std::lock_guard lock(mutex_);
-  if (!states_.emplace(key, std::move(state)).second) return;
-  inserted_.push_back(key);
+  const auto [it, inserted] = states_.emplace(key, std::move(state));
+  if (!inserted) return;
+  inserted_.push_back(it);
   while (states_.size() > capacity_) {
     states_.erase(inserted_.front());
     inserted_.pop_front();

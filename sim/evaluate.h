@@ -78,8 +78,9 @@ class SettledCache {
  private:
   const size_t capacity_;
   mutable std::mutex mutex_;
-  std::map<std::string, std::shared_ptr<const SettledState>> states_;
-  std::deque<std::string> inserted_;  // the keys of states_, oldest first
+  using States = std::map<std::string, std::shared_ptr<const SettledState>>;
+  States states_;
+  std::deque<States::iterator> inserted_;  // the entries of states_, oldest first (map iterators stay valid)
 };
 
 // Runs one episode of `policy` from a fresh Bullet world and returns what it measured. `seed` drives the
