@@ -1,5 +1,5 @@
-# server/: four libraries, one way (DESIGN.md §2). Only http and client include httplib; only runner and
-# http include the store.
+# server/: four libraries, one way (DESIGN.md §2). Only client includes httplib (the daemon's HTTP wire is
+# server/http_server.cc, on Boost.Beast's parser); only runner and http include the store.
 
 # tensegrity_jobs: job specs (validation, problem details) and running one job in-process, producing the
 # store's record types (tensegrity_records) but not the store: the `tensegrity optimize` CLI verb runs
@@ -43,6 +43,7 @@ add_library(tensegrity_http STATIC
   daemon.cc
   events.cc
   http.cc
+  http_server.cc
   openapi.cc
   options.cc
   routes.cc
@@ -57,6 +58,7 @@ tensegrity_headers(tensegrity_http
   INTERNAL
     events.h
     http.h
+    http_server.h
     openapi.h
     routes.h
     service.h
@@ -65,7 +67,7 @@ tensegrity_headers(tensegrity_http
 )
 target_link_libraries(tensegrity_http
   PUBLIC tensegrity_runner tensegrity_jobs tensegrity_store nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB CLI11::CLI11 spdlog::spdlog)
+  PRIVATE CLI11::CLI11 spdlog::spdlog)
 
 # tensegrity_client: the HTTP client of the `tensegrity` CLI.
 add_library(tensegrity_client STATIC
@@ -124,8 +126,10 @@ file(COPY_FILE ${CMAKE_CURRENT_BINARY_DIR}/web_assets.list.tmp ${CMAKE_CURRENT_B
      ONLY_IF_DIFFERENT)
 add_custom_command(
   OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets_data.cc
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/web_gz
   COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/web_assets_data.cc
-          -DLIST=${CMAKE_CURRENT_BINARY_DIR}/web_assets.list -P ${web}/embed.cmake
+          -DLIST=${CMAKE_CURRENT_BINARY_DIR}/web_assets.list -DGZDIR=${CMAKE_CURRENT_BINARY_DIR}/web_gz
+          -P ${web}/embed.cmake
   DEPENDS ${web_files} ${web}/embed.cmake ${CMAKE_CURRENT_BINARY_DIR}/web_assets.list
   COMMENT "Embedding the dashboard's files"
   VERBATIM)

@@ -1,27 +1,21 @@
-// The HTTP layer: installs the route table on a cpp-httplib server with the limits of DaemonOptions,
-// checks the bearer token, and shapes every 4xx/5xx (httplib's own 404/413 included) as problem+json.
+// The HTTP layer's policy: the route table on the wire of server/http_server.h, with the checks every
+// request passes before its body is read (Host, Origin, cross-site fetches, the bearer token, the route
+// and its method), the admission of heavy requests, and one problem+json shape for every 4xx/5xx.
 #include "server/daemon.h"
 
 #include <arpa/inet.h>
-#include <httplib.h>
-#include <netinet/in.h>
+#include <malloc.h>
 #include <spdlog/spdlog.h>
-#include <sys/socket.h>
-#include <sys/stat.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cctype>
-#include <charconv>
-#include <condition_variable>
-#include <deque>
 #include <filesystem>
 #include <mutex>
-#include <regex>
 #include <string_view>
-#include <thread>
 
 #include "server/events.h"
+#include "server/http_server.h"
 #include "server/routes.h"
 #include "server/runner.h"
 #include "server/service.h"
@@ -30,71 +24,6 @@
 namespace server {
 
 namespace {
-
-// The first value of each query parameter, kept as a multimap like httplib's.
-HttpRequest ToHttpRequest(const httplib::Request& req, const Route& route, std::string body) {
-  HttpRequest request;
-  request.method = req.method;
-  request.path = req.path;
-  request.route = route.path;
-  for (size_t i = 1; i < req.matches.size(); ++i) request.path_params.push_back(req.matches[i].str());
-  for (const auto& [key, value] : req.params) request.query.emplace(key, value);
-  for (const auto& [key, value] : req.headers) request.headers.emplace(key, value);
-  request.body = std::move(body);
-  return request;
-}
-
-void WriteReply(const Reply& reply, httplib::Response& res) {
-  res.status = reply.status;
-  for (const auto& [name, value] : reply.headers) res.set_header(name, value);
-  if (!reply.stream) {
-    res.set_content(reply.body, reply.content_type.c_str());
-    return;
-  }
-  // Streamed in chunks; httplib stops calling once the server stops or a write fails. The body ends
-  // the stream by returning false (it does not throw: StreamBody's contract, checked here anyway).
-  res.set_chunked_content_provider(reply.content_type,
-                                   [stream = reply.stream](size_t, httplib::DataSink& sink) {
-                                     bool more = false;
-                                     try {
-                                       more = stream([&sink](std::string_view data) {
-                                         return data.empty() || sink.write(data.data(), data.size());
-                                       });
-                                     } catch (...) {
-                                       spdlog::error("exception in a streaming reply");
-                                     }
-                                     if (!more) sink.done();
-                                     return true;
-                                   });
-}
-
-// Logs an exception caught at an httplib callback boundary (inside a catch block).
-void LogCaught(const char* where) noexcept {
-  try {
-    throw;
-  } catch (const std::exception& e) {
-    spdlog::error("exception in {}: {}", where, e.what());
-  } catch (...) {
-    spdlog::error("non-standard exception in {}", where);
-  }
-}
-
-// Runs one httplib callback body; whatever it throws becomes a 500 problem+json, so that no exception
-// leaves a handler, the pre-routing handler, the error handler or the exception handler (httplib calls
-// the error handler outside its own try block: an escape there aborts the process).
-template <class Fn>
-void Guard(const char* where, httplib::Response& res, Fn&& fn) noexcept {
-  try {
-    fn();
-  } catch (...) {
-    LogCaught(where);
-    try {
-      WriteReply(ProblemReply(Internal(), "/"), res);
-    } catch (...) {
-      res.status = 500;
-    }
-  }
-}
 
 // The token of an "Authorization: Bearer TOKEN" header, the scheme in any case; "" if absent.
 std::string BearerToken(const std::string& authorization) {
@@ -107,82 +36,73 @@ std::string BearerToken(const std::string& authorization) {
   return start == std::string::npos ? "" : authorization.substr(start);
 }
 
-// A task queue that starts a thread whenever no idle one can take a task, up to `max_threads`; past
-// that, tasks wait. httplib gives each connection one task for its whole life, so a fixed pool lets a
-// few slow clients block everyone. Threads stay until shutdown. Thread safety: basic.
-class GrowingThreadPool : public httplib::TaskQueue {
- public:
-  explicit GrowingThreadPool(size_t max_threads) : max_threads_(max_threads) {}
-  ~GrowingThreadPool() override = default;
+std::string Lower(std::string_view text) {
+  std::string out(text);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
 
-  void enqueue(std::function<void()> fn) override {
-    std::unique_lock<std::mutex> lock(mutex_);
-    tasks_.push_back(std::move(fn));
-    if (tasks_.size() > idle_ && threads_.size() < max_threads_) {
-      threads_.emplace_back([this] { Work(); });
-    } else {
-      wake_.notify_one();
-    }
+// The host part of a Host header ("Example:8080" -> "example", "[::1]:80" -> "::1"), lower case.
+std::string HostName(std::string_view host) {
+  if (!host.empty() && host.front() == '[') {
+    const size_t close = host.find(']');
+    return Lower(host.substr(1, close == std::string_view::npos ? std::string_view::npos : close - 1));
   }
+  const size_t colon = host.rfind(':');
+  if (colon != std::string_view::npos && host.find(':') == colon) host = host.substr(0, colon);
+  return Lower(host);
+}
 
-  void shutdown() override {
+// Whether `name` is an IPv4 or IPv6 literal: a page of another site cannot make a browser send one for
+// this daemon (DNS rebinding needs a name).
+bool IsIpLiteral(const std::string& name) {
+  unsigned char address[16];
+  return inet_pton(AF_INET, name.c_str(), address) == 1 || inet_pton(AF_INET6, name.c_str(), address) == 1;
+}
+
+// Admission of heavy requests (routes declared heavy): at most `limit` at once; the last to end gives
+// the memory it used back to the system (glibc keeps freed memory in its arenas otherwise).
+// Thread safety: basic.
+class HeavyGate {
+ public:
+  explicit HeavyGate(int limit) : limit_(limit) {}
+
+  // One admitted request; its slot is free again when the last copy is destroyed.
+  class Slot {
+   public:
+    explicit Slot(HeavyGate& gate) : gate_(gate) {}
+    ~Slot() { gate_.Leave(); }
+    Slot(const Slot&) = delete;
+    Slot& operator=(const Slot&) = delete;
+
+   private:
+    HeavyGate& gate_;
+  };
+
+  // A slot, or null when every slot is taken.
+  std::shared_ptr<Slot> TryEnter() {
     {
-      std::unique_lock<std::mutex> lock(mutex_);
-      stopping_ = true;
+      std::lock_guard lock(mutex_);
+      if (active_ >= limit_) return nullptr;
+      ++active_;
     }
-    wake_.notify_all();
-    for (std::thread& thread : threads_) thread.join();
+    return std::make_shared<Slot>(*this);
   }
 
  private:
-  void Work() {
-    for (;;) {
-      std::function<void()> task;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        ++idle_;
-        wake_.wait(lock, [this] { return !tasks_.empty() || stopping_; });
-        --idle_;
-        if (tasks_.empty()) return;  // stopping, nothing left
-        task = std::move(tasks_.front());
-        tasks_.pop_front();
-      }
-      task();
+  void Leave() {
+    bool last = false;
+    {
+      std::lock_guard lock(mutex_);
+      last = --active_ == 0;
     }
+    if (last) malloc_trim(0);
   }
 
-  const size_t max_threads_;
+  const int limit_;
   std::mutex mutex_;
-  std::condition_variable wake_;
-  std::deque<std::function<void()>> tasks_;
-  std::vector<std::thread> threads_;  // guarded by mutex_ until shutdown
-  size_t idle_ = 0;
-  bool stopping_ = false;
+  int active_ = 0;
 };
-
-// Shuts down (both ways) every connected TCP socket of this process whose local port is `port`: the
-// server side of each HTTP connection still open. httplib's stop() closes only the listening socket and
-// then joins its workers, which a client trickling header bytes keeps busy for ever; after this their
-// reads see end-of-file and they return. httplib offers no hook to track accepted sockets, so they are
-// found by scanning the process's file descriptors.
-void ShutdownConnections(int port) {
-  std::error_code ec;
-  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd", ec)) {
-    int fd = -1;
-    const std::string name = entry.path().filename().string();
-    if (std::from_chars(name.data(), name.data() + name.size(), fd).ec != std::errc()) continue;
-    struct stat info {};
-    if (fstat(fd, &info) != 0 || !S_ISSOCK(info.st_mode)) continue;
-    sockaddr_storage local{}, peer{};
-    socklen_t local_length = sizeof local, peer_length = sizeof peer;
-    if (getsockname(fd, reinterpret_cast<sockaddr*>(&local), &local_length) != 0) continue;
-    if (getpeername(fd, reinterpret_cast<sockaddr*>(&peer), &peer_length) != 0) continue;  // not connected
-    int local_port = -1;
-    if (local.ss_family == AF_INET) local_port = ntohs(reinterpret_cast<sockaddr_in*>(&local)->sin_port);
-    if (local.ss_family == AF_INET6) local_port = ntohs(reinterpret_cast<sockaddr_in6*>(&local)->sin6_port);
-    if (local_port == port) ::shutdown(fd, SHUT_RDWR);
-  }
-}
 
 // Store fault injection for anomaly tests: --fault-injection N fails the Nth store write step after
 // start-up once, "N+" fails it and every later one. Counting starts when armed (after Open).
@@ -219,6 +139,9 @@ std::shared_ptr<FaultInjector> ParseFaultSpec(const std::string& spec, bool& ok)
   return injector;
 }
 
+// How long a client refused for lack of a heavy-request slot is told to wait.
+constexpr const char* kHeavyRetryAfter_s = "1";
+
 }  // namespace
 
 class DaemonImpl {
@@ -228,196 +151,32 @@ class DaemonImpl {
   Metrics metrics;
   std::unique_ptr<Runner> runner;
   std::unique_ptr<Service> service;
-  httplib::Server http;
   std::vector<Route> routes;
-  std::vector<std::pair<std::string, std::regex>> route_patterns;  // for metrics labels
+  std::unique_ptr<HttpServer> http;
   std::shared_ptr<FaultInjector> faults;
-  int port = 0;
+  std::unique_ptr<HeavyGate> heavy;
+  BoundAddress bound;
 
-  void Install();
-  httplib::Server::HandlerResponse PreRoute(const httplib::Request& req, httplib::Response& res);
-  void HandlePost(const Route& route, const httplib::Request& req, httplib::Response& res,
-                  const httplib::ContentReader& reader);
+  HttpCallbacks Callbacks();
+  std::optional<Reply> CheckHead(HttpRequest& request) const;
+  Reply Handle(const HttpRequest& request);
+  bool IsServedHost(const std::string& host_header) const;
   bool IsAllowedOrigin(const std::string& origin) const;
-  bool IsOwnOrigin(const std::string& origin, const httplib::Request& req) const;
-  std::string RouteLabel(const std::string& method, const std::string& path) const;
+  bool IsOwnOrigin(const std::string& origin) const;
+  void AddCorsHeaders(const HttpRequest& request, Reply& reply) const;
 };
 
-std::string DaemonImpl::RouteLabel(const std::string& method, const std::string& path) const {
-  for (size_t i = 0; i < routes.size(); ++i) {
-    if (method == routes[i].method && std::regex_match(path, route_patterns[i].second)) return routes[i].path;
+bool DaemonImpl::IsServedHost(const std::string& host_header) const {
+  // Like Jupyter's check: a browser page of another site that resolved its own name to this machine
+  // (DNS rebinding) sends that name, never one of these.
+  const std::string name = HostName(host_header);
+  if (name.empty()) return false;
+  if (IsIpLiteral(name) || name == "localhost" || name.ends_with(".localhost")) return true;
+  if (name == Lower(options.host)) return true;
+  for (const std::string& allowed : options.allowed_hosts) {
+    if (allowed == "*" || Lower(allowed) == name) return true;
   }
-  return "unmatched";
-}
-
-void DaemonImpl::Install() {
-  // Limits, set at run time on the compiled library.
-  http.set_payload_max_length(options.body_limit_bytes);
-  http.set_read_timeout(options.read_timeout_s, 0);
-  http.set_write_timeout(options.write_timeout_s, 0);
-  // Idle keep-alive connections hold a worker; a short timeout keeps shutdown within DESIGN.md's 2 s.
-  http.set_keep_alive_timeout(1);
-  // Headers and body go out in separate writes: without TCP_NODELAY, Nagle and delayed ACKs add ~40 ms
-  // to every keep-alive reply.
-  http.set_tcp_nodelay(true);
-  // One thread per connection, started on demand up to --http-threads, so that slow clients holding
-  // connections do not starve the others (httplib's fixed pool of 8 did).
-  const size_t http_threads = static_cast<size_t>(options.http_threads);
-  http.new_task_queue = [http_threads] { return new GrowingThreadPool(http_threads); };
-
-  // Before routing: Range is ignored, preflights and foreign origins are answered, the token checked.
-  http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-    auto handled = httplib::Server::HandlerResponse::Handled;
-    Guard("the pre-routing handler", res, [&] { handled = PreRoute(req, res); });
-    return handled;
-  });
-
-  // Every route of the table. POST bodies are read by hand, whatever their content type (so that
-  // `curl -d @job.json` works), and limited to body_limit_bytes.
-  for (const Route& route : routes) {
-    const std::string pattern = RoutePattern(route.path);
-    const std::string method = route.method;
-    if (method == "POST") {
-      http.Post(pattern, [this, &route](const httplib::Request& req, httplib::Response& res,
-                                        const httplib::ContentReader& reader) {
-        Guard("a POST handler", res, [&] { HandlePost(route, req, res, reader); });
-      });
-    } else {
-      auto handler = [this, &route](const httplib::Request& req, httplib::Response& res) {
-        Guard("a handler", res,
-              [&] { WriteReply(Dispatch(route, *service, ToHttpRequest(req, route, req.body)), res); });
-      };
-      if (method == "GET") http.Get(pattern, handler);
-      if (method == "DELETE") http.Delete(pattern, handler);
-    }
-  }
-
-  // The one error handler: every 4xx/5xx that is not already problem+json (httplib's own 400, 404, 413,
-  // 414, 500) gets one, and no exception text leaves the process.
-  http.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request& req,
-                                                                 httplib::Response& res) {
-    Guard("the error handler", res, [&] {
-      res.headers.erase("EXCEPTION_WHAT");
-      if (res.get_header_value("Content-Type") == kProblemContentType) return;
-      ApiError error{res.status, "", {}};
-      if (res.status == 404)
-        error.detail = "No route matches " + req.method.substr(0, 20) + " " + req.path.substr(0, 200) + ".";
-      if (res.status == 413) error.detail = "The request body is too large.";
-      if (res.status >= 500) error = Internal();
-      WriteReply(ProblemReply(error, req.path.substr(0, 200)), res);
-    });
-    return httplib::Server::HandlerResponse::Handled;
-  }));
-  http.set_exception_handler([](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
-    Guard("the exception handler", res,
-          [&] { WriteReply(ExceptionReply(ep, req.path.substr(0, 200)), res); });
-  });
-
-  // Request metrics, labelled by route template so that ids do not make new series.
-  http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
-    try {
-      // Any bytes may stand in the method: only the standard ones become label values, so that
-      // clients can neither add series without bound nor break the exposition format.
-      static constexpr std::string_view kMethods[] = {"GET",    "HEAD",  "POST",   "PUT",
-                                                      "DELETE", "PATCH", "OPTIONS"};
-      const bool standard =
-          std::find(std::begin(kMethods), std::end(kMethods), req.method) != std::end(kMethods);
-      metrics.CountRequest(standard ? req.method : "other", RouteLabel(req.method, req.path), res.status);
-    } catch (...) {
-      LogCaught("the request logger");
-    }
-  });
-}
-
-httplib::Server::HandlerResponse DaemonImpl::PreRoute(const httplib::Request& req, httplib::Response& res) {
-  using httplib::Server;
-  // Range: a JSON API has no use for byte ranges, and httplib would build one multipart copy of the
-  // body per range (2,660 ranges of a 20 KB reply made 54.7 MB). RFC 9110 §14.2 lets a server ignore
-  // Range; httplib offers no switch, but hands us its own, non-const Request object.
-  const_cast<httplib::Request&>(req).ranges.clear();
-  // The dashboard's files are large (three.js: 1.5 MB): httplib's brotli (quality 11) takes seconds per
-  // reply, its gzip milliseconds; so for them only gzip is offered to it.
-  if (req.path == "/" || req.path.rfind("/assets/", 0) == 0) {
-    const std::string accept = req.get_header_value("Accept-Encoding");
-    auto& headers = const_cast<httplib::Request&>(req).headers;
-    headers.erase("Accept-Encoding");
-    if (accept.find("gzip") != std::string::npos) headers.emplace("Accept-Encoding", "gzip");
-  }
-
-  // Origin: browsers send it on cross-origin requests. Allowed origins get CORS headers (and their
-  // preflights an answer, without a token: browsers send none on a preflight); a foreign origin may read
-  // nothing (no CORS headers) and change nothing (403).
-  const std::string origin = req.get_header_value("Origin");
-  const bool allowed = !origin.empty() && IsAllowedOrigin(origin);
-  if (allowed) {
-    res.set_header("Access-Control-Allow-Origin", origin);
-    res.set_header("Vary", "Origin");
-    res.set_header("Access-Control-Expose-Headers", "Location, WWW-Authenticate");
-    if (req.method == "OPTIONS") {
-      res.status = 204;
-      res.set_header("Access-Control-Allow-Methods", "GET, POST, DELETE, OPTIONS");
-      res.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type");
-      res.set_header("Access-Control-Max-Age", "600");
-      return Server::HandlerResponse::Handled;
-    }
-  }
-  const bool changes_state = req.method != "GET" && req.method != "HEAD" && req.method != "OPTIONS";
-  if (changes_state && !origin.empty() && !allowed && !IsOwnOrigin(origin, req)) {
-    WriteReply(ProblemReply(Forbidden("Requests from origin " + origin.substr(0, 200) +
-                                      " may not change state; start tensegrityd with --allow-origin " +
-                                      origin.substr(0, 200) + " to allow it."),
-                            req.path.substr(0, 200)),
-               res);
-    return Server::HandlerResponse::Handled;
-  }
-
-  // Bearer token on every route but the public ones (/healthz, the documentation), compared in constant
-  // time; the scheme is case-insensitive (RFC 9110 §11.1).
-  if (options.token.empty() || !RequiresToken(req.path)) return Server::HandlerResponse::Unhandled;
-  const std::string given = req.get_header_value("Authorization");
-  if (ConstantTimeEquals(BearerToken(given), options.token)) return Server::HandlerResponse::Unhandled;
-  // A browser's EventSource cannot send headers: the event stream alone also takes ?access_token=.
-  if (req.path == kEventsPath && req.has_param("access_token") &&
-      ConstantTimeEquals(req.get_param_value("access_token"), options.token))
-    return Server::HandlerResponse::Unhandled;
-  WriteReply(ProblemReply(Unauthorized(given.empty() ? "Missing Authorization: Bearer token."
-                                                     : "Invalid bearer token."),
-                          req.path.substr(0, 200)),
-             res);
-  return Server::HandlerResponse::Handled;
-}
-
-void DaemonImpl::HandlePost(const Route& route, const httplib::Request& req, httplib::Response& res,
-                            const httplib::ContentReader& reader) {
-  if (req.is_multipart_form_data()) {
-    WriteReply(ProblemReply(BadRequest("Multipart bodies are not accepted; send JSON."), req.path), res);
-    return;
-  }
-  std::string body;
-  bool too_large = false;
-  const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
-  if (has_body) {
-    const bool ok = reader([&](const char* data, size_t length) {
-      if (body.size() + length > options.body_limit_bytes) {
-        too_large = true;
-        return false;
-      }
-      body.append(data, length);
-      return true;
-    });
-    if (too_large || res.status == 413) {
-      WriteReply(ProblemReply(PayloadTooLarge("The request body exceeds " +
-                                              std::to_string(options.body_limit_bytes) + " bytes."),
-                              req.path),
-                 res);
-      return;
-    }
-    if (!ok) {
-      WriteReply(ProblemReply(BadRequest("The request body could not be read."), req.path), res);
-      return;
-    }
-  }
-  WriteReply(Dispatch(route, *service, ToHttpRequest(req, route, std::move(body))), res);
+  return false;
 }
 
 bool DaemonImpl::IsAllowedOrigin(const std::string& origin) const {
@@ -425,22 +184,179 @@ bool DaemonImpl::IsAllowedOrigin(const std::string& origin) const {
          options.allowed_origins.end();
 }
 
-bool DaemonImpl::IsOwnOrigin(const std::string& origin, const httplib::Request& req) const {
-  // The daemon's own pages are served from http://HOST:PORT where HOST is the --listen host, the address
-  // the connection arrived on, or (on loopback) any loopback name. A Host header is not trusted: DNS
-  // rebinding makes a foreign page's requests carry its own name.
-  const std::string suffix = ":" + std::to_string(port);
+bool DaemonImpl::IsOwnOrigin(const std::string& origin) const {
+  // The daemon's own pages are served from http://HOST:PORT where HOST is the --listen host, the bound
+  // address, or (on loopback) any loopback name.
+  const std::string suffix = ":" + std::to_string(bound.port);
   auto bracket = [](const std::string& host) {
     return host.find(':') != std::string::npos ? "[" + host + "]" : host;
   };
-  std::vector<std::string> hosts = {bracket(options.host), bracket(req.local_addr)};
-  if (IsLoopbackHost(options.host) || IsLoopbackHost(req.local_addr)) {
-    hosts.insert(hosts.end(), {"localhost", "127.0.0.1", "[::1]"});
-  }
+  std::vector<std::string> hosts = {bracket(options.host), bracket(bound.address)};
+  if (bound.loopback) hosts.insert(hosts.end(), {"localhost", "127.0.0.1", "[::1]"});
   for (const std::string& host : hosts) {
     if (origin == "http://" + host + suffix) return true;
   }
   return false;
+}
+
+void DaemonImpl::AddCorsHeaders(const HttpRequest& request, Reply& reply) const {
+  const std::optional<std::string> origin = request.Header("Origin");
+  if (!origin || !IsAllowedOrigin(*origin)) return;
+  reply.headers.emplace_back("Access-Control-Allow-Origin", *origin);
+  reply.headers.emplace_back("Vary", "Origin");
+  reply.headers.emplace_back("Access-Control-Expose-Headers", "Location, WWW-Authenticate, Retry-After");
+}
+
+std::optional<Reply> DaemonImpl::CheckHead(HttpRequest& request) const {
+  const std::string instance = request.path.substr(0, 200);
+  const auto refuse = [&](const ApiError& error) -> std::optional<Reply> {
+    Reply reply = ProblemReply(error, instance);
+    AddCorsHeaders(request, reply);
+    return reply;
+  };
+
+  // Host: only the names this daemon serves (a missing Host is HTTP/1.0's, which the wire allows).
+  if (const std::optional<std::string> host = request.Header("Host"); host && !IsServedHost(*host)) {
+    return refuse(Forbidden("Host '" + host->substr(0, 100) +
+                            "' is not a name this daemon serves; start tensegrityd with --allow-host NAME to "
+                            "serve it."));
+  }
+
+  // Origin: allowed origins get CORS headers, and their preflights an answer (without a token: browsers
+  // send none on a preflight); a foreign origin may read nothing (no CORS headers) and change nothing.
+  const std::string origin = request.Header("Origin").value_or("");
+  const bool allowed = !origin.empty() && IsAllowedOrigin(origin);
+  if (allowed && request.method == "OPTIONS") {
+    Reply reply;
+    reply.status = 204;
+    reply.content_type.clear();
+    AddCorsHeaders(request, reply);
+    reply.headers.emplace_back("Access-Control-Allow-Methods", "GET, POST, DELETE, OPTIONS");
+    reply.headers.emplace_back("Access-Control-Allow-Headers", "Authorization, Content-Type");
+    reply.headers.emplace_back("Access-Control-Max-Age", "600");
+    return reply;
+  }
+  const bool changes_state =
+      request.method != "GET" && request.method != "HEAD" && request.method != "OPTIONS";
+  if (changes_state && !origin.empty() && !allowed && !IsOwnOrigin(origin)) {
+    return refuse(Forbidden("Requests from origin " + origin.substr(0, 200) +
+                            " may not change state; start tensegrityd with --allow-origin " +
+                            origin.substr(0, 200) + " to allow it."));
+  }
+
+  const RouteMatch match = MatchRoute(routes, request.method, request.path);
+  const bool is_public = !RequiresToken(routes, request.path);
+
+  // A fetch that a page of another site made (an <img>, a form, a script), which no Origin check sees on
+  // a GET: browsers say so in Sec-Fetch-Site. It may start no work and read nothing of the API.
+  const std::string fetch_site = Lower(request.Header("Sec-Fetch-Site").value_or(""));
+  if (!is_public && !allowed && (fetch_site == "cross-site" || fetch_site == "same-site")) {
+    return refuse(Forbidden("A page of another site may not use the API (Sec-Fetch-Site: " + fetch_site +
+                            "); start tensegrityd with --allow-origin ORIGIN to allow one."));
+  }
+
+  // The bearer token on every route but the public ones, compared in constant time; the scheme is
+  // case-insensitive (RFC 9110 §11.1). A browser's EventSource cannot send headers: the event stream
+  // alone also takes ?access_token=.
+  if (!options.token.empty() && !is_public) {
+    const std::string given = request.Header("Authorization").value_or("");
+    const bool ok = ConstantTimeEquals(BearerToken(given), options.token) ||
+                    (request.path == kEventsPath && request.Query("access_token") &&
+                     ConstantTimeEquals(*request.Query("access_token"), options.token));
+    if (!ok) {
+      return refuse(
+          Unauthorized(given.empty() ? "Missing Authorization: Bearer token." : "Invalid bearer token."));
+    }
+  }
+
+  // The route and its method.
+  if (!match.route) {
+    if (match.allowed.empty()) {
+      return refuse(NotFound("No route matches " + request.method.substr(0, 20) + " " + instance + "."));
+    }
+    std::string allow;
+    for (const std::string& method : match.allowed) allow += (allow.empty() ? "" : ", ") + method;
+    if (request.method == "OPTIONS") {
+      Reply reply;
+      reply.status = 204;
+      reply.content_type.clear();
+      reply.headers.emplace_back("Allow", allow);
+      return reply;
+    }
+    auto reply = refuse(ApiError{
+        405,
+        request.method.substr(0, 20) + " is not allowed on " + instance + "; it allows " + allow + ".",
+        {}});
+    reply->headers.emplace_back("Allow", allow);
+    return reply;
+  }
+  request.route = match.route->path;
+  request.path_params = match.params;
+  if (request.Header("Content-Type").value_or("").starts_with("multipart/form-data")) {
+    return refuse(BadRequest("Multipart bodies are not accepted; send JSON."));
+  }
+  return std::nullopt;
+}
+
+Reply DaemonImpl::Handle(const HttpRequest& request) {
+  const RouteMatch match = MatchRoute(routes, request.method, request.path);
+  if (!match.route) return ProblemReply(Internal(), request.path.substr(0, 200));  // CheckHead ran
+  HttpRequest routed = request;
+  routed.route = match.route->path;
+  routed.path_params = match.params;
+  // Heavy requests (large replies or simulations) are admitted a few at a time; a streamed reply keeps
+  // its slot until it ends.
+  std::shared_ptr<HeavyGate::Slot> slot;
+  if (match.route->heavy) {
+    slot = heavy->TryEnter();
+    if (!slot) {
+      Reply reply = ProblemReply(
+          Unavailable("Too many heavy requests are running (at most " +
+                      std::to_string(options.max_heavy_requests) + " at once); retry in a moment."),
+          request.path.substr(0, 200));
+      reply.headers.emplace_back("Retry-After", kHeavyRetryAfter_s);
+      AddCorsHeaders(request, reply);
+      return reply;
+    }
+  }
+  Reply reply = Dispatch(*match.route, *service, routed);
+  if (reply.stream && slot) {
+    reply.stream = [stream = std::move(reply.stream), slot](const StreamWrite& write) {
+      return stream(write);
+    };
+  }
+  AddCorsHeaders(request, reply);
+  return reply;
+}
+
+HttpCallbacks DaemonImpl::Callbacks() {
+  HttpCallbacks callbacks;
+  callbacks.check_head = [this](HttpRequest& request) { return CheckHead(request); };
+  callbacks.handle = [this](const HttpRequest& request) { return Handle(request); };
+  // The one shape of the wire's own refusals (malformed framing, timeouts, limits).
+  callbacks.problem = [](int status, const std::string& detail, const HttpRequest& head) {
+    ApiError error{status, detail, {}};
+    if (status >= 500 && status != 503 && status != 505) error = Internal();
+    return ProblemReply(error, head.path.substr(0, 200));
+  };
+  // Request metrics, labelled by route template so that ids do not make new series. Any bytes may
+  // stand in the method: only the standard ones become label values, so that clients can neither add
+  // series without bound nor break the exposition format.
+  callbacks.log = [this](const HttpRequest& request, int status) {
+    static constexpr std::string_view kMethods[] = {"GET",    "HEAD",  "POST",   "PUT",
+                                                    "DELETE", "PATCH", "OPTIONS"};
+    const bool standard =
+        std::find(std::begin(kMethods), std::end(kMethods), request.method) != std::end(kMethods);
+    const RouteMatch match = MatchRoute(routes, request.method, request.path);
+    metrics.CountRequest(standard ? request.method : "other", match.route ? match.route->path : "unmatched",
+                         status);
+  };
+  // Every reply: no framing by other sites (clickjacking), no content sniffing.
+  callbacks.common_headers = {{"X-Content-Type-Options", "nosniff"},
+                              {"X-Frame-Options", "DENY"},
+                              {"Content-Security-Policy", "frame-ancestors 'none'"},
+                              {"Referrer-Policy", "no-referrer"}};
+  return callbacks;
 }
 
 sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOptions& options) {
@@ -481,22 +397,27 @@ sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOpti
   };
   impl->runner = std::make_unique<Runner>(runner_options, *impl->store, impl->metrics);
   impl->service = std::make_unique<Service>(impl->options, *impl->store, *impl->runner, impl->metrics);
-
   impl->routes = RouteTable();
-  for (const Route& route : impl->routes) {
-    impl->route_patterns.emplace_back(route.path, std::regex(RoutePattern(route.path)));
-  }
-  impl->Install();
+  impl->heavy = std::make_unique<HeavyGate>(options.max_heavy_requests);
 
   // Bind now, so that a taken port is reported before anything runs.
-  if (options.port == 0) {
-    impl->port = impl->http.bind_to_any_port(options.host);
-  } else {
-    impl->port = impl->http.bind_to_port(options.host, options.port) ? options.port : -1;
-  }
-  if (impl->port <= 0) {
-    return StartError{StartErrorCode::kListen,
-                      "cannot listen on " + options.host + ":" + std::to_string(options.port)};
+  HttpServerOptions wire;
+  wire.body_limit_bytes = options.body_limit_bytes;
+  wire.read_timeout_s = options.read_timeout_s;
+  wire.write_timeout_s = options.write_timeout_s;
+  wire.max_connections = static_cast<size_t>(options.http_threads);
+  auto http = HttpServer::Listen(options.host, options.port, wire, impl->Callbacks());
+  if (!http) return StartError{StartErrorCode::kListen, http.error()};
+  impl->http = std::move(http).value();
+  impl->bound = impl->http->bound();
+  // The listening rule, judged on the address actually bound (a name such as 127.evil.example may
+  // resolve anywhere): only loopback is reachable without a token.
+  if (!impl->bound.loopback && options.token.empty() && !options.insecure) {
+    return StartError{
+        StartErrorCode::kInvalidOption,
+        "--listen " + options.host + " bound " + impl->bound.address +
+            ", which is not a loopback address: it needs a token (--token-file), or --insecure to serve it "
+            "unauthenticated"};
   }
   return std::unique_ptr<Daemon>(new Daemon(std::move(impl)));
 }
@@ -505,22 +426,20 @@ Daemon::Daemon(std::unique_ptr<DaemonImpl> impl) : impl_(std::move(impl)) {}
 
 Daemon::~Daemon() { Stop(); }
 
-int Daemon::port() const { return impl_->port; }
+int Daemon::port() const { return impl_->bound.port; }
 
 bool Daemon::Serve() {
   impl_->runner->Start();
-  spdlog::info("tensegrityd listening on {}:{} (database {})", impl_->options.host, impl_->port,
+  spdlog::info("tensegrityd listening on {}:{} (database {})", impl_->bound.address, impl_->bound.port,
                impl_->options.db_path);
-  return impl_->http.listen_after_bind();
+  return impl_->http->Serve();
 }
 
 void Daemon::Stop(int grace_ms) {
   impl_->service->CloseEvents();  // event streams end at once
-  if (impl_->http.is_running()) {
-    impl_->http.stop();
-    ShutdownConnections(impl_->port);
-  }
-  impl_->runner->Stop(grace_ms);
+  impl_->http->Stop();            // the listening socket closes; every connection is shut down
+  impl_->runner->Stop(grace_ms);  // work that requests started on the pool ends too
+  impl_->http->Join();
   // Then the WAL into the .db and every connection closed, so that the .db file stands alone; a job
   // thread still inside an evaluation can write nothing more (it resumes from its last commit).
   if (auto closed = impl_->store->Close(); !closed) {

@@ -25,6 +25,7 @@ struct HttpRequest {
   std::multimap<std::string, std::string> query;
   std::multimap<std::string, std::string> headers;  // names as received
   std::string body;                                 // raw bytes, whatever the content type
+  std::string remote_address;                       // the client's numeric address ("127.0.0.1")
 
   // The first value of query parameter `name`, if present.
   std::optional<std::string> Query(const std::string& name) const;
@@ -34,9 +35,11 @@ struct HttpRequest {
 
 // Writes bytes of a streaming reply to the client; false once the client is gone.
 using StreamWrite = std::function<bool(std::string_view)>;
-// A streaming body (server-sent events): called again and again until it returns false (done or the
-// client gone). Each call waits at most about a second, so that a stopping daemon is not held up, and
-// writes what it has through `write`. It must not throw.
+// A streaming body (server-sent events, trajectories): called again and again until it returns false
+// (done, or a write failed because the client is gone). Each call waits at most about half a second, so
+// that a client that left or a stopping daemon is noticed between calls, and writes what it has through
+// `write`. It must not throw. When the client goes, the wire stops calling it and destroys it: whatever
+// work it started must end then (its destructor cancels it).
 using StreamBody = std::function<bool(const StreamWrite& write)>;
 
 // One reply. Handlers fill it; routes.cc writes it. Thread safety: none.
@@ -46,6 +49,11 @@ struct Reply {
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
   StreamBody stream;  // when set, the body is streamed (chunked) from it instead of `body`
+  // Bytes that may stand anywhere between two writes of `stream` without changing what the reader gets
+  // (JSON whitespace, an SSE comment line): the wire sends them once when the client has sent FIN, to
+  // tell a half-closed client (which acknowledges them) from a gone one (which resets). Empty: the
+  // stream cannot be probed, and a gone client is noticed at the stream's next write.
+  std::string stream_probe;
 };
 
 // A JSON reply with the given status.

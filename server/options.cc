@@ -29,10 +29,6 @@ bool SplitListen(const std::string& listen, std::string& host, int& port) {
 
 }  // namespace
 
-bool IsLoopbackHost(const std::string& host) {
-  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
-}
-
 ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   DaemonOptions options;
   CLI::App app{"tensegrityd: optimisation jobs for a six-rod tensegrity robot, over HTTP"};
@@ -72,6 +68,15 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
          "--allow-origin", options.allowed_origins,
          "a web origin (scheme://host[:port]) that may change state and gets CORS headers; repeatable")
       ->take_all();
+  app.add_option("--allow-host", options.allowed_hosts,
+                 "a Host name to serve besides IP literals, localhost and the --listen host (\"*\": any; "
+                 "for a reverse proxy or a DNS name of this machine); repeatable")
+      ->take_all();
+  app.add_option("--max-heavy-requests", options.max_heavy_requests,
+                 "heavy requests (trajectories, histories, populations, experiment summaries, backups) "
+                 "served at once; more get 503 with Retry-After")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   app.add_flag("--insecure", options.insecure, "allow a non-loopback --listen without --token-file");
   // Anomaly tests only: "write:N" fails the Nth store write after start-up (see store/ fault injection).
   app.add_option("--fault-injection", options.fault_spec)->group("");
@@ -120,13 +125,6 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
       spdlog::warn("--token-file {} is readable by group or others (mode {:o}); chmod 600 it", token_file,
                    info.st_mode & 0777);
     }
-  }
-  // Listening rule: only loopback is reachable without a token.
-  if (!IsLoopbackHost(options.host) && options.token.empty() && !options.insecure) {
-    std::cerr << "tensegrityd: --listen " << listen
-              << ": a non-loopback address needs --token-file (or --insecure to serve it unauthenticated)\n";
-    parsed.exit_code = 2;
-    return parsed;
   }
   for (const std::string& origin : options.allowed_origins) {
     if (origin.find("://") == std::string::npos || origin.back() == '/') {

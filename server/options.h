@@ -25,19 +25,19 @@ struct DaemonOptions {
   int http_threads = 512;                    // most HTTP threads (one per open connection), started on demand
   int max_queued_jobs = 1000;                // queued jobs past which POST /v1/jobs answers 503
   std::vector<std::string> allowed_origins;  // --allow-origin: may change state, and get CORS headers
+  std::vector<std::string> allowed_hosts;    // --allow-host: Host names served besides IP literals, localhost
+                                             // and the --listen host ("*": any)
+  int max_heavy_requests = 2;                // heavy requests (routes declared heavy) at once; more get 503
   bool insecure = false;                     // --insecure: allow a non-loopback --listen without a token
   std::string fault_spec;                    // hidden: store fault injection for anomaly tests ("" = none)
   // Not a flag: under mpirun, rank 0's evaluator ranks (server/mpi.h, docs/mpi.md); null runs here.
   std::shared_ptr<RemoteEvaluator> remote;
 };
 
-// True for a loopback host: "localhost", 127.0.0.0/8 or ::1 (a wildcard such as 0.0.0.0 is not).
-bool IsLoopbackHost(const std::string& host);
-
 // Parses argv. On --help prints usage and returns exit code 0 in `exit_code`; on bad flags prints a message
 // naming the flag and sets `exit_code` = 2. Reads the token file (trailing whitespace removed) and warns
-// when group or others may read it. Refuses (exit 2) a non-loopback --listen without --token-file
-// unless --insecure is given.
+// when group or others may read it. (A --listen address that binds a non-loopback address without a
+// token is refused by Daemon::Create, on the address actually bound.)
 struct ParsedOptions {
   std::optional<DaemonOptions> options;
   int exit_code = 0;

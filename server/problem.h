@@ -41,7 +41,8 @@ ApiError Unavailable(std::string detail);                       // 503
 // A sim::Error as an ApiError: an invalid field is a 422 naming it.
 ApiError FromSimError(const sim::Error& error);
 
-// The reason phrase of an HTTP status ("Unprocessable Content" for 422).
+// The reason phrase of an HTTP status ("Unprocessable Content" for 422): the problem title and the
+// status line's phrase.
 std::string StatusTitle(int status);
 
 // The most entries of a problem's `errors` list; past it one last entry (field "errors") says how many

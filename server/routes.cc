@@ -4,10 +4,11 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
-#include <regex>
 
 #include "base/history.h"
+#include "server/http_server.h"
 #include "server/openapi.h"
 #include "server/service.h"
 #include "server/web_assets.h"
@@ -277,19 +278,43 @@ Expected<Reply> HandleProblemType(Service&, const HttpRequest& request) {
 
 // ---- the dashboard (docs/dashboard.md) --------------------------------------------------------------
 
-// An embedded file with its ETag; 304 when the client has it already. The files change only with the
-// daemon, so clients revalidate (no-cache) rather than keep stale copies after an upgrade.
+// Whether an Accept-Encoding header accepts gzip (RFC 9110 §12.5.3): "gzip" or "*" listed without q=0.
+bool AcceptsGzip(std::string_view accept) {
+  while (!accept.empty()) {
+    const size_t comma = accept.find(',');
+    std::string_view item = accept.substr(0, comma);
+    accept = comma == std::string_view::npos ? std::string_view() : accept.substr(comma + 1);
+    const size_t semicolon = item.find(';');
+    std::string_view coding = item.substr(0, semicolon);
+    while (!coding.empty() && coding.front() == ' ') coding.remove_prefix(1);
+    while (!coding.empty() && coding.back() == ' ') coding.remove_suffix(1);
+    std::string name(coding);
+    for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (name != "gzip" && name != "*") continue;
+    std::string params(semicolon == std::string_view::npos ? "" : item.substr(semicolon + 1));
+    params.erase(std::remove(params.begin(), params.end(), ' '), params.end());
+    const bool refused = params == "q=0" || params == "q=0.0" || params == "q=0.00" || params == "q=0.000";
+    if (!refused) return true;
+  }
+  return false;
+}
+
+// An embedded file with its ETag, gzip-compressed when the client accepts it (each encoding has its own
+// ETag); 304 when the client has it already. The files change only with the daemon, so clients
+// revalidate (no-cache) rather than keep stale copies after an upgrade.
 Reply AssetReply(const WebAsset& asset, const HttpRequest& request) {
+  const bool gzip = AcceptsGzip(request.Header("Accept-Encoding").value_or(""));
+  std::string etag(asset.etag);
+  if (gzip) etag.insert(etag.size() - 1, "-gzip");
   Reply reply;
   reply.content_type = std::string(asset.content_type);
-  reply.headers = {{"ETag", std::string(asset.etag)},
-                   {"Cache-Control", "no-cache"},
-                   {"X-Content-Type-Options", "nosniff"}};
-  if (request.Header("If-None-Match") == asset.etag) {
+  reply.headers = {{"ETag", etag}, {"Cache-Control", "no-cache"}, {"Vary", "Accept-Encoding"}};
+  if (request.Header("If-None-Match") == etag) {
     reply.status = 304;
     return reply;
   }
-  reply.body = std::string(asset.data);
+  if (gzip) reply.headers.emplace_back("Content-Encoding", "gzip");
+  reply.body = std::string(gzip ? asset.gzip : asset.data);
   return reply;
 }
 
@@ -379,14 +404,14 @@ std::vector<Route> RouteTable() {
     {"GET", "/v1/jobs/{id}/history", &HandleGetHistory, "getJobHistory", "jobs", "Per-generation statistics",
      "The learning curve: one row per committed generation, as JSON or CSV (the same shortest exact numbers).",
      {kAfterQuery.ToParam(), FormatParam()},
-     "", false, {O{200, "The history (JSON, or CSV with a header row)", "History", kJson, false, true}}, {404, 422, 503}, true},
+     "", false, {O{200, "The history (JSON, or CSV with a header row)", "History", kJson, false, true}}, {404, 422, 503}, true, /*heavy=*/true},
     {"GET", "/v1/jobs/{id}/events", &HandleGetJobEvents, "getJobEvents", "jobs", "A job's event log",
      "What happened to the job, oldest first: its creation, every state change with its reason, budget extensions. Page with ?after= the last event id of the previous page (`next_after`).",
      {kAfterEventQuery.ToParam(), LimitParam()},
      "", false, {O{200, "One page of the job's events", "EventList"}}, {404, 422, 503}, true},
     {"GET", "/v1/jobs/{id}/population", &HandleGetPopulation, "getJobPopulation", "jobs", "Current population(s)",
      "The members of the current generation with their fitness: one population for centralized evolution, one per agent for CCEA.",
-     {}, "", false, {O{200, "The population(s)", "Population"}}, {404, 503}, true},
+     {}, "", false, {O{200, "The population(s)", "Population"}}, {404, 503}, true, /*heavy=*/true},
     {"GET", "/v1/jobs/{id}/best", &HandleGetBest, "getJobBest", "jobs", "Best policy so far",
      "The job's best policy, ranked by its re-evaluated mean where the algorithm re-evaluates.",
      {}, "", false, {O{200, "The best policy", "Policy"}}, {404, 503}, true},
@@ -424,7 +449,7 @@ std::vector<Route> RouteTable() {
       {"episode", {{"type", "string"}}, "an episode as JSON; default: the policy's"},
       kSeedQuery.ToParam(),
       FormatParam()},
-     "", false, {O{200, "The frames (JSON, or CSV: one row per frame)", "Trajectory", kJson, false, true}}, {404, 422, 503}, true},
+     "", false, {O{200, "The frames (JSON, or CSV: one row per frame)", "Trajectory", kJson, false, true}}, {404, 422, 503}, true, /*heavy=*/true},
     {"POST", "/v1/experiments", &HandleCreateExperiment, "createExperiment", "experiments", "Submit an experiment",
      "Expands a base job spec over arms (\"vary\": the cartesian product of dotted fields' values, or named \"arms\") times runs (run r uses the arm's seed + r), validates every job spec (errors name the request field) and queues the jobs in one transaction. At most 1000 jobs.",
      {}, "ExperimentRequest", true, {O{201, "The experiment, its jobs queued", "Experiment", kJson, true}}, {400, 413, 422, 503}, true},
@@ -436,7 +461,7 @@ std::vector<Route> RouteTable() {
      "Its jobs with their states, progress over all of them, and per arm the final fitness mean, sd, 95 % CI, median and quartiles and the mean learning curve with its standard error (against evaluations and generations); Welch and Mann-Whitney tests between every pair of arms. Statistics are over completed runs. ?format=csv gives a tidy table instead: ?table=curves (one row per arm, run and generation) or ?table=runs.",
      {{"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"},
       {"table", {{"type", "string"}, {"enum", {"curves", "runs"}}, {"default", "curves"}}, "with format=csv: curves or runs"}},
-     "", false, {O{200, "The experiment (JSON), or a CSV table with a header row", "Experiment", kJson, false, true}}, {404, 422, 503}, true},
+     "", false, {O{200, "The experiment (JSON), or a CSV table with a header row", "Experiment", kJson, false, true}}, {404, 422, 503}, true, /*heavy=*/true},
     {"DELETE", "/v1/experiments/{id}", &HandleDeleteExperiment, "deleteExperiment", "experiments", "Delete an experiment and its jobs",
      "Deletes the experiment with all its jobs (their histories and checkpoints); refused while one of them runs.",
      {}, "", false, {O{200, "Deleted", "Deleted"}}, {404, 409, 503}, true},
@@ -451,7 +476,7 @@ std::vector<Route> RouteTable() {
      {}, "", false, {O{200, "The experiment", "Experiment"}}, {404, 503}, true},
     {"POST", "/v1/backup", &HandleBackup, "backupDatabase", "operations", "Write a consistent copy of the database to a new file",
      "Copies the database, while jobs keep running, into a new file on the daemon's machine.",
-     {}, "BackupRequest", true, {O{200, "The backup written", "BackupResult"}}, {400, 409, 413, 422, 503}, true},
+     {}, "BackupRequest", true, {O{200, "The backup written", "BackupResult"}}, {400, 409, 413, 422, 503}, true, /*heavy=*/true},
     {"GET", "/healthz", &HandleHealth, "getHealth", "operations", "Liveness",
      "Always 200 while the daemon serves; `degraded` when the store is failing. Needs no token.",
      {}, "", false, {O{200, "The daemon's health", "Health"}}, {}, false},
@@ -481,23 +506,78 @@ std::vector<Route> RouteTable() {
 }
 // clang-format on
 
-bool RequiresToken(const std::string& path) {
-  static const std::vector<std::regex> kPublic = [] {
-    std::vector<std::regex> patterns;
-    for (const Route& route : RouteTable()) {
-      if (!route.auth) patterns.emplace_back(RoutePattern(route.path));
-    }
-    return patterns;
-  }();
-  for (const std::regex& pattern : kPublic) {
-    if (std::regex_match(path, pattern)) return false;
+namespace {
+
+// The path's segments after its leading '/', each percent-decoded; nullopt for a malformed escape.
+std::optional<std::vector<std::string>> DecodedSegments(std::string_view path) {
+  std::vector<std::string> segments;
+  if (path.empty() || path.front() != '/') return std::nullopt;
+  path.remove_prefix(1);
+  for (;;) {
+    const size_t slash = path.find('/');
+    auto segment = PercentDecode(path.substr(0, slash), /*plus_is_space=*/false);
+    if (!segment) return std::nullopt;
+    segments.push_back(std::move(*segment));
+    if (slash == std::string_view::npos) break;
+    path.remove_prefix(slash + 1);
   }
-  return true;
+  return segments;
 }
 
-std::string RoutePattern(const std::string& path_template) {
-  const std::regex kParam(R"(\{[a-z_]+\})");
-  return std::regex_replace(path_template, kParam, "([^/]+)");
+// Whether `segments` fit the template `path`; its {…} values go to `params`.
+bool Fits(std::string_view path, const std::vector<std::string>& segments, std::vector<std::string>& params) {
+  params.clear();
+  path.remove_prefix(1);
+  size_t i = 0;
+  for (;;) {
+    const size_t slash = path.find('/');
+    const std::string_view part = path.substr(0, slash);
+    if (i >= segments.size()) return false;
+    if (part.size() > 2 && part.front() == '{' && part.back() == '}') {
+      if (segments[i].empty()) return false;
+      params.push_back(segments[i]);
+    } else if (part != segments[i]) {
+      return false;
+    }
+    ++i;
+    if (slash == std::string_view::npos) break;
+    path.remove_prefix(slash + 1);
+  }
+  return i == segments.size();
+}
+
+}  // namespace
+
+RouteMatch MatchRoute(std::span<const Route> routes, std::string_view method, std::string_view path) {
+  RouteMatch match;
+  const auto segments = DecodedSegments(path);
+  if (!segments) return match;
+  std::vector<std::string> params;
+  for (const Route& route : routes) {
+    if (!Fits(route.path, *segments, params)) continue;
+    const std::string_view route_method = route.method;
+    if (std::find(match.allowed.begin(), match.allowed.end(), route_method) == match.allowed.end())
+      match.allowed.emplace_back(route_method);
+    if (route_method == "GET" &&
+        std::find(match.allowed.begin(), match.allowed.end(), "HEAD") == match.allowed.end())
+      match.allowed.emplace_back("HEAD");
+    if (!match.route && (route_method == method || (route_method == "GET" && method == "HEAD"))) {
+      match.route = &route;
+      match.params = params;
+    }
+  }
+  if (match.route) match.allowed.clear();
+  return match;
+}
+
+bool RequiresToken(std::span<const Route> routes, std::string_view path) {
+  const auto segments = DecodedSegments(path);
+  if (!segments) return true;
+  std::vector<std::string> params;
+  for (const Route& route : routes) {
+    if (!route.auth && Fits(route.path, *segments, params)) return false;
+  }
+  return true;
 }
 
 Reply ProblemReply(const ApiError& error, const std::string& instance) {

@@ -5,7 +5,9 @@
 #include <exception>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
@@ -76,7 +78,9 @@ struct Outcome {
 // ("/v1/jobs/{id}"); `operation_id` is stable (clients generate method names from it); `request` names
 // the component schema of the JSON body ("" for none); `problems` lists the error statuses the handler
 // answers with (401 when a token is set, 403 for state changes and 500 are added to every route);
-// `auth` is false for the routes anyone may read (/healthz, the documentation).
+// `auth` is false for the routes anyone may read (/healthz, the documentation); `heavy` marks a route
+// whose work or reply is large (a simulation, a checkpoint decoded, many rows): at most
+// --max-heavy-requests of them run at once, the rest get 503 with Retry-After.
 struct Route {
   const char* method;
   const char* path;
@@ -91,17 +95,29 @@ struct Route {
   std::vector<Outcome> responses;
   std::vector<int> problems;
   bool auth;
+  bool heavy = false;
 };
-
-// Whether a request for `path` needs the bearer token (when one is set): false only for the paths of
-// routes declared with auth = false.
-bool RequiresToken(const std::string& path);
 
 // Every route of the daemon.
 std::vector<Route> RouteTable();
 
-// The regular expression httplib matches for a template: each {name} becomes ([^/]+).
-std::string RoutePattern(const std::string& path_template);
+// The route of a request. `route` is the one whose method (GET routes also answer HEAD) and template
+// match, with `params` the template's {…} values in order; when only templates match, `allowed` lists
+// their methods (for 405 and its Allow header).
+struct RouteMatch {
+  const Route* route = nullptr;
+  std::vector<std::string> params;
+  std::vector<std::string> allowed;
+};
+
+// Matches `path` (as received, without the query) against `routes` segment by segment: each segment is
+// percent-decoded on its own (so "%2F" never splits one), a literal segment must equal its decoded
+// counterpart and a {name} takes exactly one non-empty segment. A malformed escape matches nothing.
+RouteMatch MatchRoute(std::span<const Route> routes, std::string_view method, std::string_view path);
+
+// Whether a request for `path` needs the bearer token (when one is set): false only for the paths of
+// routes declared with auth = false; an unknown path needs it (so that a 401 hides which paths exist).
+bool RequiresToken(std::span<const Route> routes, std::string_view path);
 
 // Runs a route's handler and turns its outcome into a reply: an ApiError becomes problem+json; any
 // exception becomes a 500 that says nothing about its cause (logged instead).

@@ -12,6 +12,7 @@ struct WebAsset {
   std::string_view content_type;  // e.g. "text/javascript; charset=utf-8"
   std::string_view etag;          // a strong ETag, quoted
   std::string_view data;
+  std::string_view gzip;  // the same bytes gzip-compressed (Content-Encoding: gzip)
 };
 
 // Every embedded file (generated).

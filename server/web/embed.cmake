@@ -1,7 +1,9 @@
 # Writes a C++ source that embeds the dashboard's files in the daemon (server/web_assets.h), run at build
 # time by server/CMakeLists.txt:
-#   cmake -DOUT=<file.cc> -DLIST=<file> -P embed.cmake
+#   cmake -DOUT=<file.cc> -DLIST=<file> -DGZDIR=<folder> -P embed.cmake
 # where each line of LIST is "name|absolute path" (the content type follows from the name's extension).
+# Each file is also embedded gzip-compressed (level 9, written under GZDIR), for clients that accept it:
+# compressing at build time costs the daemon nothing per reply.
 # Each file's bytes are included by the assembler (.incbin: no megabytes of array text to compile), with
 # its content type, size and an ETag (the first 16 hex digits of its SHA-256), so that the daemon serves
 # exactly the files it was built with and reads none at run time. A changed file changes its ETag and so
@@ -29,12 +31,22 @@ foreach(entry IN LISTS entries)
   file(SHA256 "${path}" digest)
   string(SUBSTRING "${digest}" 0 16 etag)
   file(SIZE "${path}" size)
+  set(gz "${GZDIR}/${index}.gz")
+  file(ARCHIVE_CREATE OUTPUT "${gz}" PATHS "${path}" FORMAT raw COMPRESSION GZip COMPRESSION_LEVEL 9)
+  file(SIZE "${gz}" gz_size)
   set(symbol "tensegrity_web_asset_${index}")
-  string(APPEND blobs
-    "__asm__(\".section .rodata.tensegrity_web,\\\"a\\\"\\n.balign 16\\n.globl ${symbol}\\n.hidden ${symbol}\\n"
-    "${symbol}:\\n.incbin \\\"${path}\\\"\\n.byte 0\\n.previous\\n\");\n"
-    "extern \"C\" const char ${symbol}[];  // ${name}, ${size} bytes, ETag ${etag}\n")
-  string(APPEND table "      {\"${name}\", \"${type}\", \"\\\"${etag}\\\"\", std::string_view(${symbol}, ${size})},\n")
+  foreach(blob "${symbol}|${path}" "${symbol}_gz|${gz}")
+    string(REPLACE "|" ";" blob_parts "${blob}")
+    list(GET blob_parts 0 blob_symbol)
+    list(GET blob_parts 1 blob_path)
+    string(APPEND blobs
+      "__asm__(\".section .rodata.tensegrity_web,\\\"a\\\"\\n.balign 16\\n.globl ${blob_symbol}\\n.hidden ${blob_symbol}\\n"
+      "${blob_symbol}:\\n.incbin \\\"${blob_path}\\\"\\n.byte 0\\n.previous\\n\");\n"
+      "extern \"C\" const char ${blob_symbol}[];\n")
+  endforeach()
+  string(APPEND blobs "// ${name}: ${size} bytes, ${gz_size} gzip-compressed, ETag ${etag}\n")
+  string(APPEND table "      {\"${name}\", \"${type}\", \"\\\"${etag}\\\"\", std::string_view(${symbol}, ${size}),\n"
+                      "       std::string_view(${symbol}_gz, ${gz_size})},\n")
   math(EXPR index "${index} + 1")
 endforeach()
 file(WRITE "${OUT}.tmp"

@@ -27,6 +27,9 @@ import urllib.parse
 # left out.
 ROUTES = []
 QUERY_KEYS = []
+# The Host header of most requests: the daemon's own address (set in main), so that they reach the
+# routes; a few carry a foreign or a nasty one (the daemon refuses hosts it does not serve: issue 18).
+HOST = b"127.0.0.1"
 HEADERS = ["Content-Type", "Content-Length", "Transfer-Encoding", "Range", "Origin", "Authorization",
            "Connection", "Expect", "Accept-Encoding", "Host", "Cookie", "X-Forwarded-For"]
 METHODS = ["GET", "POST", "DELETE", "PUT", "PATCH", "OPTIONS", "HEAD", "TRACE", "CONNECT", "get", "PRI"]
@@ -105,7 +108,8 @@ def make_request(rng):
     lines = [method.encode("latin-1") + b" " + target + b" " + version]
 
     body = make_body(rng) if rng.random() < 0.6 else b""
-    headers = [(b"Host", b"fuzz")]
+    host = HOST if rng.random() < 0.9 else rng.choice([b"fuzz", b"evil.example:80", nasty_text(rng, 2)])
+    headers = [(b"Host", host)]
     length = rng.random()
     chunked = False
     if length < 0.55:
@@ -222,6 +226,8 @@ def main():
     args = parser.parse_args()
     url = urllib.parse.urlsplit(args.url)
     host, port = url.hostname, url.port
+    global HOST
+    HOST = url.netloc.encode()
     health = Health(host, port)
     load_routes(host, port)
 

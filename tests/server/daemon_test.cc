@@ -64,11 +64,13 @@ class DaemonTest : public ::testing::Test {
   std::string url_;
 };
 
-TEST_F(DaemonTest, UnknownRouteIsA404Problem) {
+TEST_F(DaemonTest, UnknownRouteIsA404ProblemAndAWrongMethodA405) {
   Start();
   ApiClient client(url_, "");
   Problem(client.Get("/v1/nothing"), 404);
-  Problem(client.Delete("/v1/jobs"), 404);
+  // The path exists with other methods (the Allow header lists them: tests/e2e/http_hardening_test.sh).
+  const nlohmann::json wrong = Problem(client.Delete("/v1/jobs"), 405);
+  EXPECT_NE(wrong.value("detail", "").find("POST"), std::string::npos) << wrong.dump();
 }
 
 TEST_F(DaemonTest, IdsThatAreNotIdsAre404BeforeTheStore) {

@@ -76,14 +76,21 @@ TEST(RoutesTest, OnlyHealthTheDocumentationAndTheDashboardArePublic) {
   const std::set<std::string> kPublic = {"/healthz", "/v1/openapi.json", "/docs", "/problems/{type}",
                                          "/",        "/assets/{name}"};
   for (const Route& route : RouteTable()) EXPECT_EQ(route.auth, !kPublic.count(route.path)) << route.path;
-  EXPECT_FALSE(RequiresToken("/healthz"));
-  EXPECT_FALSE(RequiresToken("/problems/not-found"));
-  EXPECT_TRUE(RequiresToken("/v1/jobs"));
-  EXPECT_TRUE(RequiresToken("/problems/a/b"));
-  EXPECT_TRUE(RequiresToken("/docs/x"));
-  EXPECT_FALSE(RequiresToken("/assets/app.js"));
-  EXPECT_TRUE(RequiresToken("/assets/a/b"));
-  EXPECT_TRUE(RequiresToken("/v1/events"));
+  const std::vector<Route> routes = RouteTable();
+  EXPECT_FALSE(RequiresToken(routes, "/healthz"));
+  EXPECT_FALSE(RequiresToken(routes, "/%68ealthz"));  // the same path, one letter escaped
+  EXPECT_FALSE(RequiresToken(routes, "/problems/not-found"));
+  EXPECT_TRUE(RequiresToken(routes, "/v1/jobs"));
+  EXPECT_TRUE(RequiresToken(routes, "/problems/a/b"));
+  // An escaped slash stays in its segment: one {type}, a public page (404 for a type that does not exist).
+  EXPECT_FALSE(RequiresToken(routes, "/problems/a%2Fb"));
+  EXPECT_TRUE(RequiresToken(routes, "/docs/x"));
+  EXPECT_TRUE(RequiresToken(routes, "/healthz/"));
+  EXPECT_TRUE(RequiresToken(routes, "//healthz"));
+  EXPECT_TRUE(RequiresToken(routes, "/healthz%"));  // malformed escape: matches nothing
+  EXPECT_FALSE(RequiresToken(routes, "/assets/app.js"));
+  EXPECT_TRUE(RequiresToken(routes, "/assets/a/b"));
+  EXPECT_TRUE(RequiresToken(routes, "/v1/events"));
 }
 
 // Every $ref of a document points at a schema it has.
@@ -165,11 +172,33 @@ TEST(RoutesTest, EveryProblemTypeHasAPage) {
   EXPECT_NE(docs.find("schema-JobSpec"), std::string::npos);
 }
 
-TEST(RoutesTest, PatternsMatchOneSegmentPerParameter) {
-  const std::regex pattern(RoutePattern("/v1/jobs/{id}/history"));
-  EXPECT_TRUE(std::regex_match("/v1/jobs/12/history", pattern));
-  EXPECT_FALSE(std::regex_match("/v1/jobs/1/2/history", pattern));
-  EXPECT_FALSE(std::regex_match("/v1/jobs//history", pattern));
+TEST(RoutesTest, TemplatesMatchOneDecodedSegmentPerParameter) {
+  const std::vector<Route> routes = RouteTable();
+  const RouteMatch history = MatchRoute(routes, "GET", "/v1/jobs/12/history");
+  ASSERT_NE(history.route, nullptr);
+  EXPECT_STREQ(history.route->path, "/v1/jobs/{id}/history");
+  EXPECT_EQ(history.params, std::vector<std::string>{"12"});
+  EXPECT_EQ(MatchRoute(routes, "GET", "/v1/jobs/1/2/history").route, nullptr);
+  EXPECT_EQ(MatchRoute(routes, "GET", "/v1/jobs//history").route, nullptr);
+  // An escaped slash is part of the segment, and reaches the handler decoded (which refuses the id).
+  const RouteMatch escaped = MatchRoute(routes, "GET", "/v1/jobs/1%2F2/history");
+  ASSERT_NE(escaped.route, nullptr);
+  EXPECT_EQ(escaped.params, std::vector<std::string>{"1/2"});
+  EXPECT_EQ(MatchRoute(routes, "GET", "/%FF").route, nullptr);
+  EXPECT_EQ(MatchRoute(routes, "GET", "/v1/jobs/%G1").allowed.size(), 0u);
+}
+
+TEST(RoutesTest, HeadMatchesGetAndAWrongMethodListsTheAllowedOnes) {
+  const std::vector<Route> routes = RouteTable();
+  const RouteMatch head = MatchRoute(routes, "HEAD", "/healthz");
+  ASSERT_NE(head.route, nullptr);
+  EXPECT_STREQ(head.route->method, "GET");
+  const RouteMatch post = MatchRoute(routes, "POST", "/healthz");
+  EXPECT_EQ(post.route, nullptr);
+  EXPECT_EQ(post.allowed, (std::vector<std::string>{"GET", "HEAD"}));
+  const RouteMatch put = MatchRoute(routes, "PUT", "/v1/jobs/3");
+  EXPECT_EQ(put.route, nullptr);
+  EXPECT_EQ(put.allowed, (std::vector<std::string>{"GET", "HEAD", "DELETE"}));
 }
 
 }  // namespace
