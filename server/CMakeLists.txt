@@ -50,6 +50,7 @@ add_library(tensegrity_http STATIC
   service.cc
   service_events.cc
   service_experiments.cc
+  trajectory_stream.cc
 )
 tensegrity_headers(tensegrity_http
   PUBLIC
@@ -63,6 +64,7 @@ tensegrity_headers(tensegrity_http
     routes.h
     service.h
     service_internal.h
+    trajectory_stream.h
     web_assets.h
 )
 target_link_libraries(tensegrity_http

@@ -59,14 +59,19 @@ void EventSubscription::Close() {
   ready_.notify_all();
 }
 
-std::shared_ptr<EventBus> EventBus::Create(size_t max_subscribers, size_t queue_capacity) {
-  return std::shared_ptr<EventBus>(new EventBus(max_subscribers, std::max<size_t>(1, queue_capacity)));
+std::shared_ptr<EventBus> EventBus::Create(size_t max_subscribers, size_t max_per_client,
+                                           size_t queue_capacity) {
+  return std::shared_ptr<EventBus>(
+      new EventBus(max_subscribers, max_per_client, std::max<size_t>(1, queue_capacity)));
 }
 
-std::unique_ptr<EventSubscription> EventBus::Subscribe() {
+std::unique_ptr<EventSubscription> EventBus::Subscribe(const std::string& client) {
   std::lock_guard lock(mutex_);
   if (closed_ || subscribers_.size() >= max_subscribers_) return nullptr;
-  std::unique_ptr<EventSubscription> subscription(new EventSubscription(shared_from_this()));
+  const auto of_client = std::count_if(subscribers_.begin(), subscribers_.end(),
+                                       [&](const EventSubscription* s) { return s->client_ == client; });
+  if (static_cast<size_t>(of_client) >= max_per_client_) return nullptr;
+  std::unique_ptr<EventSubscription> subscription(new EventSubscription(shared_from_this(), client));
   subscribers_.push_back(subscription.get());
   return subscription;
 }

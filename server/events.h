@@ -18,6 +18,8 @@ namespace server {
 inline constexpr const char* kEventsPath = "/v1/events";
 // At most this many event streams at once (each holds an HTTP thread), then 503.
 inline constexpr size_t kMaxEventStreams = 16;
+// At most this many of them from one client address, so that one client cannot hold every slot.
+inline constexpr size_t kMaxEventStreamsPerClient = 8;
 // Events a slow reader may fall behind by; past that its oldest are dropped.
 inline constexpr size_t kEventQueueCapacity = 256;
 // A comment line goes out after this long without an event, so that proxies keep the stream open and a
@@ -48,11 +50,13 @@ class EventSubscription {
 
  private:
   friend class EventBus;
-  explicit EventSubscription(std::shared_ptr<EventBus> bus) : bus_(std::move(bus)) {}
+  EventSubscription(std::shared_ptr<EventBus> bus, std::string client)
+      : bus_(std::move(bus)), client_(std::move(client)) {}
   void Push(std::string block, size_t capacity);
   void Close();
 
   std::shared_ptr<EventBus> bus_;
+  const std::string client_;
   mutable std::mutex mutex_;
   std::condition_variable ready_;
   std::deque<std::string> queue_;
@@ -63,11 +67,14 @@ class EventSubscription {
 // Thread safety: basic (every method may be called from any thread).
 class EventBus : public std::enable_shared_from_this<EventBus> {
  public:
-  // At most `max_subscribers` at once, each with at most `queue_capacity` pending events.
-  static std::shared_ptr<EventBus> Create(size_t max_subscribers, size_t queue_capacity);
+  // At most `max_subscribers` at once (`max_per_client` from one client), each with at most
+  // `queue_capacity` pending events.
+  static std::shared_ptr<EventBus> Create(size_t max_subscribers, size_t max_per_client,
+                                          size_t queue_capacity);
 
-  // A new reader, or null when `max_subscribers` are already reading (the route answers 503).
-  std::unique_ptr<EventSubscription> Subscribe();
+  // A new reader for `client` (its address), or null when `max_subscribers` are already reading, or
+  // `max_per_client` for that client (the route answers 503).
+  std::unique_ptr<EventSubscription> Subscribe(const std::string& client);
 
   // Queues one event for every reader; never blocks on a reader.
   void Publish(const std::string& event, const std::string& data);
@@ -81,11 +88,12 @@ class EventBus : public std::enable_shared_from_this<EventBus> {
 
  private:
   friend class EventSubscription;
-  EventBus(size_t max_subscribers, size_t queue_capacity)
-      : max_subscribers_(max_subscribers), queue_capacity_(queue_capacity) {}
+  EventBus(size_t max_subscribers, size_t max_per_client, size_t queue_capacity)
+      : max_subscribers_(max_subscribers), max_per_client_(max_per_client), queue_capacity_(queue_capacity) {}
   void Remove(EventSubscription* subscription);
 
   const size_t max_subscribers_;
+  const size_t max_per_client_;
   const size_t queue_capacity_;
   mutable std::mutex mutex_;
   std::vector<EventSubscription*> subscribers_;  // guarded by mutex_

@@ -35,12 +35,17 @@ struct HttpRequest {
 
 // Writes bytes of a streaming reply to the client; false once the client is gone.
 using StreamWrite = std::function<bool(std::string_view)>;
-// A streaming body (server-sent events, trajectories): called again and again until it returns false
-// (done, or a write failed because the client is gone). Each call waits at most about half a second, so
-// that a client that left or a stopping daemon is noticed between calls, and writes what it has through
-// `write`. It must not throw. When the client goes, the wire stops calling it and destroys it: whatever
-// work it started must end then (its destructor cancels it).
-using StreamBody = std::function<bool(const StreamWrite& write)>;
+// What a streaming body says after each call: more to come, the end (the reply is complete), or an abort
+// (it cannot be completed, e.g. the daemon is stopping: the connection closes without the last chunk, so
+// that the client sees a truncated reply, never a whole-looking one).
+enum class StreamStep { kMore, kEnd, kAbort };
+
+// A streaming body (server-sent events, trajectories, histories): called again and again until it
+// returns kEnd or kAbort (a failed write means the client is gone: abort). Each call waits at most about half
+// a second, so that a client that left or a stopping daemon is noticed between calls, and writes what it has
+// through `write`. It must not throw. When the client goes, the wire stops calling it and destroys it:
+// whatever work it started must end then (its destructor cancels it).
+using StreamBody = std::function<StreamStep(const StreamWrite& write)>;
 
 // One reply. Handlers fill it; routes.cc writes it. Thread safety: none.
 struct Reply {

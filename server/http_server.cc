@@ -561,18 +561,15 @@ class HttpServer::Impl {
         probed = true;
         if (!reply.stream_probe.empty() && !write(reply.stream_probe)) return false;
       }
-      bool more = false;
+      StreamStep step = StreamStep::kAbort;
       try {
-        more = reply.stream(write);
+        step = reply.stream(write);
       } catch (...) {
         spdlog::error("exception in a streamed reply");
-        return false;
       }
-      if (!more) break;
+      if (step == StreamStep::kAbort) return false;  // no last chunk: the client sees the reply cut
+      if (step == StreamStep::kEnd) break;
     }
-    // A stream that ended because a write failed leaves the connection unusable; a finished one ends
-    // with the last chunk.
-    if (connection.Look() == Peer::kGone) return false;
     return !chunked || connection.WriteAll("0\r\n\r\n", timeout);
   }
 

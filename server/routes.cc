@@ -182,6 +182,9 @@ Expected<Reply> HandleEvaluatePolicy(Service& service, const HttpRequest& reques
   return Created(service.EvaluatePolicy(request.path_params.at(0), body), "/v1/jobs/", 202);
 }
 
+// The frames as they are simulated (chunked): the JSON object's fps, layout and obstacles first, then
+// each frame, or the CSV's header and then one row per frame. The simulation runs on the evaluation
+// pool and ends when the client goes; an episode that the daemon's stop cuts short aborts the reply.
 Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request) {
   TrajectoryQuery query;
   std::vector<FieldError> errors;
@@ -193,8 +196,57 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
   if (!errors.empty()) return Unprocessable(std::move(errors));
   if (auto condition = request.Query("condition")) query.condition = JsonOrString(*condition);
   if (auto episode = request.Query("episode")) query.episode = JsonOrString(*episode);
-  if (*csv) return CsvReply(service.TrajectoryCsv(request.path_params.at(0), query));
-  return Json(service.Trajectory(request.path_params.at(0), query));
+  auto plan = service.PlanTrajectory(request.path_params.at(0), query);
+  if (!plan) return plan.error();
+
+  struct State {
+    bool csv = false;
+    std::string prefix;  // what goes before the first frame
+    bool started = false;
+    bool first = true;
+    std::unique_ptr<FrameStream> frames;
+  };
+  auto state = std::make_shared<State>();
+  state->csv = *csv;
+  if (state->csv) {
+    state->prefix = sim::TrajectoryCsvHeader();
+  } else {
+    // {"fps", "layout", "obstacles"} of §12 (their order is JSON's), then "frames": [...].
+    nlohmann::json head = sim::ToJson(
+        sim::TrajectoryHeader(plan->robot, plan->condition, plan->episode, plan->seed, plan->fps));
+    head.erase("frames");
+    state->prefix = DumpJson(head);
+    state->prefix.pop_back();
+    state->prefix += ",\"frames\":[";
+  }
+  state->frames = service.StartTrajectory(std::move(plan).value());
+
+  Reply reply;
+  reply.content_type = state->csv ? "text/csv" : kJsonContentType;
+  reply.stream_probe = state->csv ? "" : "\n";  // JSON whitespace
+  reply.stream = [state](const StreamWrite& write) {
+    if (!state->started) {
+      state->started = true;
+      return write(state->prefix) ? StreamStep::kMore : StreamStep::kAbort;
+    }
+    const FrameStream::Batch batch = state->frames->Next(std::chrono::milliseconds(200));
+    std::string out;
+    for (const sim::Frame& frame : batch.frames) {
+      if (state->csv) {
+        sim::AppendTrajectoryCsvRow(frame, out);
+      } else {
+        if (!state->first) out += ',';
+        state->first = false;
+        out += DumpJson(sim::FrameJson(frame));
+      }
+    }
+    if (!out.empty() && !write(out)) return StreamStep::kAbort;
+    if (!batch.ended) return StreamStep::kMore;
+    if (batch.stopped) return StreamStep::kAbort;
+    if (!state->csv && !write("]}")) return StreamStep::kAbort;
+    return StreamStep::kEnd;
+  };
+  return reply;
 }
 
 // ---- experiments (docs/experiments.md) ------------------------------------------------------------
@@ -334,8 +386,8 @@ Expected<Reply> HandleAsset(Service&, const HttpRequest& request) {
 
 // The event stream: a preamble, then each event as it comes, a comment line after kEventHeartbeatSeconds
 // of silence, and a "resync" event when this reader fell behind and lost some (the page reloads then).
-Expected<Reply> HandleEvents(Service& service, const HttpRequest&) {
-  auto subscription = service.SubscribeEvents();
+Expected<Reply> HandleEvents(Service& service, const HttpRequest& request) {
+  auto subscription = service.SubscribeEvents(request.remote_address);
   if (!subscription) return subscription.error();
   using Clock = std::chrono::steady_clock;
   struct State {
@@ -346,27 +398,29 @@ Expected<Reply> HandleEvents(Service& service, const HttpRequest&) {
   Reply reply;
   reply.content_type = "text/event-stream";
   reply.headers = {{"Cache-Control", "no-cache"}, {"X-Accel-Buffering", "no"}};
+  reply.stream_probe = ":\n";  // a comment line: readers ignore it
   reply.stream = [events = *subscription, state = std::make_shared<State>()](const StreamWrite& write) {
     if (!state->started) {
       state->started = true;
       state->last_write = Clock::now();
-      return write("retry: 3000\n: tensegrityd events\n\n");
+      return write("retry: 3000\n: tensegrityd events\n\n") ? StreamStep::kMore : StreamStep::kAbort;
     }
     std::vector<std::string> blocks = events->Wait(std::chrono::milliseconds(500));
-    if (events->closed()) return false;
+    if (events->closed()) return StreamStep::kEnd;
     if (const size_t dropped = events->dropped(); dropped != state->dropped) {
       blocks.push_back(SseBlock("resync", "{\"dropped\":" + std::to_string(dropped - state->dropped) + "}"));
       state->dropped = dropped;
     }
     if (blocks.empty()) {
-      if (Clock::now() - state->last_write < std::chrono::seconds(kEventHeartbeatSeconds)) return true;
+      if (Clock::now() - state->last_write < std::chrono::seconds(kEventHeartbeatSeconds))
+        return StreamStep::kMore;
       blocks.push_back(": heartbeat\n\n");
     }
     for (const std::string& block : blocks) {
-      if (!write(block)) return false;
+      if (!write(block)) return StreamStep::kAbort;
     }
     state->last_write = Clock::now();
-    return true;
+    return StreamStep::kMore;
   };
   return reply;
 }

@@ -423,20 +423,7 @@ Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, con
   return nlohmann::json(*created);
 }
 
-Expected<nlohmann::json> Service::Trajectory(const std::string& id, const TrajectoryQuery& query) {
-  auto trajectory = RecordPolicyTrajectory(id, query);
-  if (!trajectory) return trajectory.error();
-  return sim::ToJson(*trajectory);
-}
-
-Expected<std::string> Service::TrajectoryCsv(const std::string& id, const TrajectoryQuery& query) {
-  auto trajectory = RecordPolicyTrajectory(id, query);
-  if (!trajectory) return trajectory.error();
-  return sim::TrajectoryCsv(*trajectory);
-}
-
-Expected<sim::Trajectory> Service::RecordPolicyTrajectory(const std::string& id_text,
-                                                          const TrajectoryQuery& query) {
+Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, const TrajectoryQuery& query) {
   auto id = ParsePathId(id_text, "policy");
   if (!id) return id.error();
   auto policy = store_.GetPolicy(*id);
@@ -444,11 +431,12 @@ Expected<sim::Trajectory> Service::RecordPolicyTrajectory(const std::string& id_
 
   // The policy's own robot, condition and episode unless the query overrides them.
   std::vector<FieldError> errors;
-  sim::RobotSpec robot;
+  TrajectoryPlan plan;
+  plan.fps = query.fps;
   if (policy->robot.is_object()) {
     auto parsed = sim::RobotFromJson(policy->robot);
     if (!parsed) return Internal();
-    robot = *parsed;
+    plan.robot = *parsed;
   }
   const nlohmann::json condition_json =
       query.condition ? *query.condition
@@ -464,31 +452,31 @@ Expected<sim::Trajectory> Service::RecordPolicyTrajectory(const std::string& id_
     if (auto error = CheckEpisodeSteps(*episode, "episode")) errors.push_back(*error);
   }
   if (!errors.empty()) return Unprocessable(std::move(errors));
+  plan.condition = *condition;
+  plan.episode = *episode;
 
-  // Bound the reply: at most kMaxFrames frames.
-  constexpr double kMaxFrames = 20000;
+  // Bound the reply: at most kMaxTrajectoryFrames frames.
   const double frames = query.fps * (episode->settle_s + episode->duration_s);
-  if (frames > kMaxFrames) {
-    return InvalidField("fps", "fps x (settle_s + duration_s) must be at most 20000 frames, got " +
+  if (frames > static_cast<double>(kMaxTrajectoryFrames)) {
+    return InvalidField("fps", "fps x (settle_s + duration_s) must be at most " +
+                                   std::to_string(kMaxTrajectoryFrames) + " frames, got " +
                                    std::to_string(static_cast<int64_t>(frames)));
   }
-  auto typed = sim::PolicyFromJson(policy->policy, robot);
+  auto typed = sim::PolicyFromJson(policy->policy, plan.robot);
   if (!typed) return Internal();
+  plan.policy = *typed;
   // The seed: the query's, else the one that scored the policy (a job's nominal best), else 0.
-  uint64_t seed = 0;
   if (query.seed) {
-    seed = *query.seed;
+    plan.seed = *query.seed;
   } else if (policy->policy.contains("evaluation_seed") &&
              policy->policy.at("evaluation_seed").is_number_unsigned()) {
-    seed = policy->policy.at("evaluation_seed").get<uint64_t>();
+    plan.seed = policy->policy.at("evaluation_seed").get<uint64_t>();
   }
-  // Simulated on the evaluation pool (not on this HTTP thread), ended early by a shutdown.
-  sim::Trajectory trajectory;
-  runner_.RunOnPool([&](std::stop_token stop) {
-    trajectory = sim::RecordTrajectory(robot, *condition, *episode, *typed, seed, query.fps, stop);
-  });
-  if (trajectory.evaluation.stopped) return Unavailable("The daemon is stopping.");
-  return trajectory;
+  return plan;
+}
+
+std::unique_ptr<FrameStream> Service::StartTrajectory(TrajectoryPlan plan) {
+  return std::make_unique<FrameStream>(runner_, std::move(plan));
 }
 
 // ---- operations -----------------------------------------------------------------------------------

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -15,6 +16,7 @@
 #include "server/openapi.h"
 #include "server/options.h"
 #include "server/problem.h"
+#include "server/trajectory_stream.h"
 #include "sim/evaluate.h"
 
 namespace store {
@@ -33,6 +35,9 @@ struct ListQuery {
   int64_t limit = 50;
   std::optional<std::string> page_token;
 };
+
+// The most frames of one trajectory (fps x (settle_s + duration_s)): about 34 MB of JSON.
+inline constexpr int64_t kMaxTrajectoryFrames = 20000;
 
 // One trajectory request.
 struct TrajectoryQuery {
@@ -74,9 +79,12 @@ class Service {
   Expected<nlohmann::json> GetPolicy(const std::string& id);
   Expected<nlohmann::json> ImportPolicy(const nlohmann::json& body);
   Expected<nlohmann::json> EvaluatePolicy(const std::string& id, const nlohmann::json& body);  // a job
-  Expected<nlohmann::json> Trajectory(const std::string& id, const TrajectoryQuery& query);
-  // The same frames as CSV (sim::TrajectoryCsv).
-  Expected<std::string> TrajectoryCsv(const std::string& id, const TrajectoryQuery& query);
+  // What a trajectory of policy `id` under `query` simulates; a bad query field is a 422 naming it, an
+  // episode of more than kMaxTrajectoryFrames frames a 422 on "fps".
+  Expected<TrajectoryPlan> PlanTrajectory(const std::string& id, const TrajectoryQuery& query);
+  // Starts simulating `plan` on the evaluation pool; its frames come out of the stream, and destroying
+  // the stream ends the simulation.
+  std::unique_ptr<FrameStream> StartTrajectory(TrajectoryPlan plan);
 
   // Experiments (service_experiments.cc; docs/experiments.md). The resource is {"id", "name", "base",
   // "vary", "arms", "runs", "state", "progress", "jobs", "summary", "created_at", "updated_at"}.
@@ -97,9 +105,10 @@ class Service {
   std::string MetricsText();
   Metrics& metrics() { return metrics_; }
 
-  // Live events (service_events.cc; GET /v1/events). A new reader of job and generation events, or a
-  // 503 when kMaxEventStreams already read.
-  Expected<std::shared_ptr<EventSubscription>> SubscribeEvents();
+  // Live events (service_events.cc; GET /v1/events). A new reader of job and generation events for
+  // `client` (its address), or a 503 when kMaxEventStreams already read, or kMaxEventStreamsPerClient
+  // of that client.
+  Expected<std::shared_ptr<EventSubscription>> SubscribeEvents(const std::string& client);
   // Publishes job `id` as it is now in the store (kind "job" or "generation"); "deleted" when it is
   // gone. Does nothing while no one reads. Called from the runner's threads.
   void PublishJobEvent(int64_t id, const char* kind);
@@ -107,14 +116,12 @@ class Service {
   void CloseEvents();
 
  private:
-  // Simulates one episode of policy `id` on the evaluation pool; a bad query field is a 422 naming it.
-  Expected<sim::Trajectory> RecordPolicyTrajectory(const std::string& id, const TrajectoryQuery& query);
-
   const DaemonOptions& options_;
   store::Store& store_;
   Runner& runner_;
   Metrics& metrics_;
-  std::shared_ptr<EventBus> events_ = EventBus::Create(kMaxEventStreams, kEventQueueCapacity);
+  std::shared_ptr<EventBus> events_ =
+      EventBus::Create(kMaxEventStreams, kMaxEventStreamsPerClient, kEventQueueCapacity);
 };
 
 }  // namespace server

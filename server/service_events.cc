@@ -6,11 +6,12 @@
 
 namespace server {
 
-Expected<std::shared_ptr<EventSubscription>> Service::SubscribeEvents() {
-  std::unique_ptr<EventSubscription> subscription = events_->Subscribe();
+Expected<std::shared_ptr<EventSubscription>> Service::SubscribeEvents(const std::string& client) {
+  std::unique_ptr<EventSubscription> subscription = events_->Subscribe(client);
   if (!subscription) {
-    return Unavailable("Too many event streams are open (at most " + std::to_string(kMaxEventStreams) +
-                       "); poll /v1/jobs instead, or close one.");
+    return Unavailable("Too many event streams are open (at most " + std::to_string(kMaxEventStreams) + ", " +
+                       std::to_string(kMaxEventStreamsPerClient) +
+                       " from one address); poll /v1/jobs instead, or close one.");
   }
   return std::shared_ptr<EventSubscription>(std::move(subscription));
 }

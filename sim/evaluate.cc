@@ -477,16 +477,22 @@ Evaluation Evaluate(const RobotSpec& robot, const Condition& condition, const Ep
   return Control(robot, condition, episode, policy, seed, settled.get(), {}, stop);
 }
 
-Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                            const Policy& policy, uint64_t seed, double fps, std::stop_token stop) {
-  SIM_DEMAND(fps > 0);
+Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                            uint64_t seed, double fps) {
   Trajectory trajectory;
   trajectory.fps = fps;
   trajectory.rod_radius_m = robot.rod_radius_m;
   trajectory.payload_radius_m = robot.payload_radius_m;
   trajectory.obstacles = ObstacleLayout(robot, condition, episode, seed);
+  return trajectory;
+}
+
+Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                            const Policy& policy, uint64_t seed, double fps,
+                            const std::function<void(const Frame&)>& on_frame, std::stop_token stop) {
+  SIM_DEMAND(fps > 0);
   struct Recorder {
-    Trajectory* trajectory;
+    const std::function<void(const Frame&)>* on_frame;
     double fps;
     long next_frame = 0;
     static void Observe(void* context, const World& world, double t_s,
@@ -504,13 +510,21 @@ Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, 
         frame.tensions_N[i] = world.cable_tension_N(i);
         frame.cable_lengths_m[i] = world.CableSpan_m(i);
       }
-      self->trajectory->frames.push_back(frame);
+      (*self->on_frame)(frame);
       while (self->next_frame / self->fps <= t_s + 1e-9) ++self->next_frame;
     }
-  } recorder{&trajectory, fps};
+  } recorder{&on_frame, fps};
   const Observer observe{&Recorder::Observe, &recorder};
   const auto settled = Settle(robot, condition, episode, seed, observe, stop);
-  trajectory.evaluation = Control(robot, condition, episode, policy, seed, settled.get(), observe, stop);
+  return Control(robot, condition, episode, policy, seed, settled.get(), observe, stop);
+}
+
+Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                            const Policy& policy, uint64_t seed, double fps, std::stop_token stop) {
+  Trajectory trajectory = TrajectoryHeader(robot, condition, episode, seed, fps);
+  trajectory.evaluation = StreamTrajectory(
+      robot, condition, episode, policy, seed, fps,
+      [&trajectory](const Frame& frame) { trajectory.frames.push_back(frame); }, stop);
   return trajectory;
 }
 
@@ -548,14 +562,16 @@ nlohmann::json ToJson(const Trajectory& t) {
     obstacles.push_back({{"center_m", {o.x_m, o.y_m, 0.0}}, {"radius_m", o.radius_m}});
   }
   nlohmann::json frames = nlohmann::json::array();
-  for (const Frame& f : t.frames) {
-    frames.push_back({{"t_s", f.t_s},
-                      {"nodes", f.nodes},
-                      {"payload", f.payload},
-                      {"rest_lengths_m", f.rest_lengths_m},
-                      {"tensions_N", f.tensions_N}});
-  }
+  for (const Frame& f : t.frames) frames.push_back(FrameJson(f));
   return {{"fps", t.fps}, {"layout", layout}, {"obstacles", obstacles}, {"frames", frames}};
+}
+
+nlohmann::json FrameJson(const Frame& f) {
+  return {{"t_s", f.t_s},
+          {"nodes", f.nodes},
+          {"payload", f.payload},
+          {"rest_lengths_m", f.rest_lengths_m},
+          {"tensions_N", f.tensions_N}};
 }
 
 std::vector<std::string> TrajectoryCsvColumns() {
@@ -570,31 +586,38 @@ std::vector<std::string> TrajectoryCsvColumns() {
   return columns;
 }
 
-std::string TrajectoryCsv(const Trajectory& t) {
+std::string TrajectoryCsvHeader() {
   std::string out;
   for (const std::string& column : TrajectoryCsvColumns()) {
     if (!out.empty()) out += ',';
     out += column;
   }
   out += '\n';
-  for (const Frame& f : t.frames) {
-    // A value that is not finite is an empty cell (null in the JSON).
-    const auto number = [&](double x) {
-      if (std::isfinite(x)) out += base::ShortestNumber(x);
-    };
-    number(f.t_s);
-    const auto cell = [&](double x) {
-      out += ',';
-      number(x);
-    };
-    for (const auto& node : f.nodes) {
-      for (double x : node) cell(x);
-    }
-    for (double x : f.payload) cell(x);
-    for (double x : f.rest_lengths_m) cell(x);
-    for (double x : f.tensions_N) cell(x);
-    out += '\n';
+  return out;
+}
+
+void AppendTrajectoryCsvRow(const Frame& f, std::string& out) {
+  // A value that is not finite is an empty cell (null in the JSON).
+  const auto number = [&](double x) {
+    if (std::isfinite(x)) out += base::ShortestNumber(x);
+  };
+  number(f.t_s);
+  const auto cell = [&](double x) {
+    out += ',';
+    number(x);
+  };
+  for (const auto& node : f.nodes) {
+    for (double x : node) cell(x);
   }
+  for (double x : f.payload) cell(x);
+  for (double x : f.rest_lengths_m) cell(x);
+  for (double x : f.tensions_N) cell(x);
+  out += '\n';
+}
+
+std::string TrajectoryCsv(const Trajectory& t) {
+  std::string out = TrajectoryCsvHeader();
+  for (const Frame& f : t.frames) AppendTrajectoryCsvRow(f, out);
   return out;
 }
 

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -119,6 +120,21 @@ struct Trajectory {
 // `evaluation.stopped` set (the frames are then incomplete).
 Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                             const Policy& policy, uint64_t seed, double fps, std::stop_token stop = {});
+// The same episode, each frame handed to `on_frame` as soon as it is recorded (on the calling thread)
+// instead of kept: for replies that stream frames, whose memory must not grow with the episode. Returns
+// what the episode measured. RecordTrajectory is this with a sink that keeps every frame.
+Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                            const Policy& policy, uint64_t seed, double fps,
+                            const std::function<void(const Frame&)>& on_frame, std::stop_token stop = {});
+// What a trajectory holds besides its frames (fps, radii, obstacle layout), as RecordTrajectory gives it.
+Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                            uint64_t seed, double fps);
+// One frame as the trajectory's JSON has it: {"t_s", "nodes", "payload", "rest_lengths_m", "tensions_N"}.
+nlohmann::json FrameJson(const Frame& frame);
+// One frame as a row of TrajectoryCsv (with its newline).
+void AppendTrajectoryCsvRow(const Frame& frame, std::string& out);
+// TrajectoryCsv's header row (with its newline).
+std::string TrajectoryCsvHeader();
 // {"fps", "layout": {"rods", "cables", "payload_cables", "rod_radius_m", "payload_radius_m"},
 //  "obstacles": [{"center_m", "radius_m"}], "frames": [...]} (DESIGN.md §12).
 nlohmann::json ToJson(const Trajectory& trajectory);

@@ -18,10 +18,10 @@ TEST(SseBlockTest, EachLineOfTheDataIsADataField) {
 }
 
 TEST(EventBusTest, EveryReaderGetsEveryEventInOrder) {
-  auto bus = EventBus::Create(4, 16);
+  auto bus = EventBus::Create(4, 4, 16);
   EXPECT_FALSE(bus->HasSubscribers());
-  auto a = bus->Subscribe();
-  auto b = bus->Subscribe();
+  auto a = bus->Subscribe("a");
+  auto b = bus->Subscribe("a");
   ASSERT_TRUE(a && b);
   EXPECT_TRUE(bus->HasSubscribers());
   bus->Publish("job", "1");
@@ -36,8 +36,8 @@ TEST(EventBusTest, EveryReaderGetsEveryEventInOrder) {
 }
 
 TEST(EventBusTest, ASlowReaderLosesItsOldestEventsAndIsToldHowMany) {
-  auto bus = EventBus::Create(4, 3);
-  auto reader = bus->Subscribe();
+  auto bus = EventBus::Create(4, 4, 3);
+  auto reader = bus->Subscribe("a");
   for (int i = 0; i < 10; ++i) bus->Publish("job", std::to_string(i));  // returns at once: nobody reads
   const std::vector<std::string> blocks = reader->Wait(milliseconds(0));
   ASSERT_EQ(blocks.size(), 3u);
@@ -47,17 +47,31 @@ TEST(EventBusTest, ASlowReaderLosesItsOldestEventsAndIsToldHowMany) {
 }
 
 TEST(EventBusTest, ReadersAreCappedAndALeavingOneFreesItsPlace) {
-  auto bus = EventBus::Create(2, 8);
-  auto a = bus->Subscribe();
-  auto b = bus->Subscribe();
-  EXPECT_EQ(bus->Subscribe(), nullptr);
+  auto bus = EventBus::Create(2, 2, 8);
+  auto a = bus->Subscribe("a");
+  auto b = bus->Subscribe("a");
+  EXPECT_EQ(bus->Subscribe("a"), nullptr);
   a.reset();
-  EXPECT_NE(bus->Subscribe(), nullptr);
+  EXPECT_NE(bus->Subscribe("a"), nullptr);
+}
+
+TEST(EventBusTest, OneClientGetsAtMostItsShareOfThePlaces) {
+  auto bus = EventBus::Create(4, 2, 8);
+  auto a1 = bus->Subscribe("10.0.0.1");
+  auto a2 = bus->Subscribe("10.0.0.1");
+  ASSERT_TRUE(a1 && a2);
+  EXPECT_EQ(bus->Subscribe("10.0.0.1"), nullptr);  // its share is taken, the bus is not full
+  auto b1 = bus->Subscribe("10.0.0.2");
+  auto b2 = bus->Subscribe("10.0.0.2");
+  ASSERT_TRUE(b1 && b2);
+  EXPECT_EQ(bus->Subscribe("10.0.0.3"), nullptr);  // the bus is full
+  a1.reset();
+  EXPECT_NE(bus->Subscribe("10.0.0.1"), nullptr);
 }
 
 TEST(EventBusTest, WaitWakesOnPublishAndOnClose) {
-  auto bus = EventBus::Create(2, 8);
-  auto reader = bus->Subscribe();
+  auto bus = EventBus::Create(2, 2, 8);
+  auto reader = bus->Subscribe("a");
   std::thread publisher([&] {
     std::this_thread::sleep_for(milliseconds(50));
     bus->Publish("job", "late");
@@ -75,7 +89,7 @@ TEST(EventBusTest, WaitWakesOnPublishAndOnClose) {
   EXPECT_TRUE(reader->Wait(milliseconds(5000)).empty());
   closer.join();
   EXPECT_TRUE(reader->closed());
-  EXPECT_EQ(bus->Subscribe(), nullptr);  // closed: no new readers
+  EXPECT_EQ(bus->Subscribe("a"), nullptr);  // closed: no new readers
 }
 
 }  // namespace
