@@ -49,11 +49,13 @@ add_library(tensegrity_http STATIC
   service.cc
   service_events.cc
   service_experiments.cc
+  token.cc
 )
 tensegrity_headers(tensegrity_http
   PUBLIC
     daemon.h
     options.h
+    token.h
   INTERNAL
     events.h
     http.h

@@ -14,6 +14,7 @@
 #include "server/daemon.h"
 #include "server/mpi.h"
 #include "server/options.h"
+#include "server/token.h"
 
 int main(int argc, char** argv) {
   // Logs go to stderr (option warnings included); stdout carries only the "listening on" line.
@@ -48,6 +49,13 @@ int main(int argc, char** argv) {
     server::FinalizeMpi(world);
   };
 
+  // The default token (server/token.h): made beside the database at the first start, read after.
+  if (auto token = server::ResolveDefaultToken(*parsed.options); !token) {
+    spdlog::error("{}", token.error().message);
+    end_mpi();
+    return token.error().code == server::TokenErrorCode::kIo ? 1 : 2;
+  }
+
   auto daemon = server::Daemon::Create(*parsed.options);
   if (!daemon) {
     spdlog::error("{}", daemon.error().message);
@@ -58,6 +66,19 @@ int main(int argc, char** argv) {
   // Tests read the chosen port from this line when --listen asks for port 0.
   std::printf("listening on %s:%d\n", parsed.options->host.c_str(), d.port());
   std::fflush(stdout);
+  // The dashboard's URL, with the default token in its fragment (as Jupyter prints its URL), and where
+  // clients find the token.
+  const server::DaemonOptions& options = *parsed.options;
+  spdlog::info("dashboard: {}", server::DashboardUrl(options, d.port()));
+  if (server::UsesDefaultToken(options)) {
+    const server::DefaultTokenFiles files = server::DefaultTokenFilesOf(options.db_path);
+    spdlog::info("bearer token in {} (the CLI and the Python client read it from there; curl -H @{})",
+                 files.token_path, files.header_path);
+  } else if (options.no_token) {
+    spdlog::warn("--no-token: no bearer token; whoever can connect may use and delete everything");
+  } else {
+    spdlog::info("bearer token of --token-file {}", options.token_file);
+  }
 
   std::thread stopper([&d, stop_signals] {
     int signal_number = 0;

@@ -1,13 +1,10 @@
 #include "server/options.h"
 
-#include <spdlog/spdlog.h>
-#include <sys/stat.h>
-
 #include <CLI/CLI.hpp>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <sstream>
+
+#include "server/token.h"
 
 namespace server {
 
@@ -37,7 +34,6 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   DaemonOptions options;
   CLI::App app{"tensegrityd: optimisation jobs for a six-rod tensegrity robot, over HTTP"};
   std::string listen = options.host + ":" + std::to_string(options.port);
-  std::string token_file;
   app.add_option("--db", options.db_path, "SQLite database file (its folder is created)")
       ->capture_default_str();
   app.add_option("--listen", listen, "host:port to bind (port 0: any free port; the last one given wins)")
@@ -49,9 +45,15 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   app.add_option("--concurrent-jobs", options.concurrent_jobs, "jobs running at once")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
-  app.add_option("--token-file", token_file,
-                 "file holding a bearer token; then every route but /healthz needs it")
-      ->check(CLI::ExistingFile);
+  // The token (server/token.h): --token-file, else the default file beside --db, else none (--no-token).
+  CLI::Option* token_file_option =
+      app.add_option(
+             "--token-file", options.token_file,
+             "file holding the bearer token (default: one made beside --db, e.g. data/tensegrity.token)")
+          ->check(CLI::ExistingFile);
+  app.add_flag("--no-token", options.no_token,
+               "no bearer token: anyone who can connect may use the API (loopback only, unless --insecure)")
+      ->excludes(token_file_option);
   app.add_option("--body-limit-bytes", options.body_limit_bytes, "largest accepted request body")
       ->check(CLI::Range(size_t{1024}, size_t{1} << 30))
       ->capture_default_str();
@@ -72,7 +74,8 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
          "--allow-origin", options.allowed_origins,
          "a web origin (scheme://host[:port]) that may change state and gets CORS headers; repeatable")
       ->take_all();
-  app.add_flag("--insecure", options.insecure, "allow a non-loopback --listen without --token-file");
+  app.add_flag("--insecure", options.insecure,
+               "allow a non-loopback --listen with --no-token (unauthenticated)");
   // Anomaly tests only: "write:N" fails the Nth store write after start-up (see store/ fault injection).
   app.add_option("--fault-injection", options.fault_spec)->group("");
 
@@ -99,32 +102,21 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
     parsed.exit_code = 2;
     return parsed;
   }
-  if (!token_file.empty()) {
-    std::ifstream in(token_file);
-    std::stringstream text;
-    text << in.rdbuf();
-    std::string token = text.str();
-    while (!token.empty() &&
-           (token.back() == '\n' || token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) {
-      token.pop_back();
-    }
-    if (!in || token.empty()) {
-      std::cerr << "tensegrityd: --token-file: '" << token_file << "' holds no token\n";
+  if (!options.token_file.empty()) {
+    auto token = ReadTokenFile(options.token_file);
+    if (!token) {
+      std::cerr << "tensegrityd: --token-file: " << token.error().message << "\n";
       parsed.exit_code = 2;
       return parsed;
     }
-    options.token = token;
-    // A token others can read protects nothing.
-    struct stat info {};
-    if (stat(token_file.c_str(), &info) == 0 && (info.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
-      spdlog::warn("--token-file {} is readable by group or others (mode {:o}); chmod 600 it", token_file,
-                   info.st_mode & 0777);
-    }
+    options.token = std::move(token).value();
   }
-  // Listening rule: only loopback is reachable without a token.
-  if (!IsLoopbackHost(options.host) && options.token.empty() && !options.insecure) {
-    std::cerr << "tensegrityd: --listen " << listen
-              << ": a non-loopback address needs --token-file (or --insecure to serve it unauthenticated)\n";
+  // Listening rule: only loopback is reachable without a token (there is one unless --no-token).
+  if (!IsLoopbackHost(options.host) && options.no_token && !options.insecure) {
+    std::cerr
+        << "tensegrityd: --listen " << listen
+        << ": a non-loopback address needs a token: drop --no-token (the default token, or --token-file), "
+           "or add --insecure to serve it unauthenticated\n";
     parsed.exit_code = 2;
     return parsed;
   }

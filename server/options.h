@@ -18,15 +18,19 @@ struct DaemonOptions {
   int port = 8080;                    // 0: any free port (tests)
   int threads = 0;                    // evaluation threads; 0 = all cores
   int concurrent_jobs = 2;            // jobs running at once, sharing the evaluation pool
-  std::string token;                  // empty: no authentication; read from --token-file
   size_t body_limit_bytes = 1 << 20;  // 1 MiB (DESIGN.md §11: 413 past it)
   int read_timeout_s = 10;
   int write_timeout_s = 10;
   int http_threads = 512;                    // most HTTP threads (one per open connection), started on demand
   int max_queued_jobs = 1000;                // queued jobs past which POST /v1/jobs answers 503
   std::vector<std::string> allowed_origins;  // --allow-origin: may change state, and get CORS headers
-  bool insecure = false;                     // --insecure: allow a non-loopback --listen without a token
-  std::string fault_spec;                    // hidden: store fault injection for anomaly tests ("" = none)
+  bool insecure = false;                     // --insecure: allow a non-loopback --listen with --no-token
+  // The bearer token (server/token.h, docs/http.md "Tokens"): that of --token-file, else (unless
+  // --no-token) the default one kept beside the database, filled by ResolveDefaultToken on rank 0.
+  std::string token;       // empty: no authentication
+  std::string token_file;  // --token-file as given ("": none)
+  bool no_token = false;   // --no-token: no token at all (a non-loopback --listen then needs --insecure)
+  std::string fault_spec;  // hidden: store fault injection for anomaly tests ("" = none)
   // Not a flag: under mpirun, rank 0's evaluator ranks (server/mpi.h, docs/mpi.md); null runs here.
   std::shared_ptr<RemoteEvaluator> remote;
 };
@@ -35,9 +39,9 @@ struct DaemonOptions {
 bool IsLoopbackHost(const std::string& host);
 
 // Parses argv. On --help prints usage and returns exit code 0 in `exit_code`; on bad flags prints a message
-// naming the flag and sets `exit_code` = 2. Reads the token file (trailing whitespace removed) and warns
-// when group or others may read it. Refuses (exit 2) a non-loopback --listen without --token-file
-// unless --insecure is given.
+// naming the flag and sets `exit_code` = 2. Reads --token-file (server/token.h: ReadTokenFile); the
+// default token is not made here (ResolveDefaultToken). Refuses (exit 2) --no-token with --token-file,
+// and a non-loopback --listen with --no-token unless --insecure is given.
 struct ParsedOptions {
   std::optional<DaemonOptions> options;
   int exit_code = 0;

@@ -11,6 +11,18 @@ DAEMON_PIDS=()
 URL=""
 CURL_ARGS=()  # extra curl arguments of every req (e.g. an Authorization header)
 DB="$WORK/data/tensegrity.db"
+# The daemon's default token files beside $DB (server/token.h: the database's name, .token and .header).
+TOKEN_FILE="${DB%.db}.token"
+HEADER_FILE="${DB%.db}.header"
+# The token start_daemon found ("" with --token-file or --no-token, whose tests send their own), and the
+# dashboard URL the daemon logged. Every curl sends the token through $CURL_HOME/.curlrc (`curl -q`
+# leaves it out); the CLI and the Python client get it as $TENSEGRITY_TOKEN.
+TOKEN=""
+DASHBOARD_URL=""
+export CURL_HOME="$WORK/curl"
+mkdir -p "$CURL_HOME"
+: >"$CURL_HOME/.curlrc"
+unset TENSEGRITY_TOKEN TENSEGRITY_TOKEN_FILE
 
 cleanup() {
   local pid
@@ -29,8 +41,9 @@ fail() {
 json() { "$JSON" "$@"; }
 
 # start_daemon [flags...]: starts tensegrityd on a free port with $DB and $DAEMON_THREADS (default 2)
-# evaluation threads; sets URL and DAEMON_PID. With DAEMON_LAUNCHER set (an array, e.g. mpirun and its
-# flags) the daemon is started through it, and DAEMON_PID is the launcher's.
+# evaluation threads; sets URL, DAEMON_PID, DASHBOARD_URL and TOKEN (use_token). With DAEMON_LAUNCHER set
+# (an array, e.g. mpirun and its flags) the daemon is started through it, and DAEMON_PID is the
+# launcher's.
 DAEMON_LAUNCHER=()
 start_daemon() {
   : >"$WORK/daemon.out"
@@ -47,10 +60,36 @@ start_daemon() {
   [[ -n "$port" ]] || fail "tensegrityd did not report its port"
   URL="http://127.0.0.1:$port"
   for ((i = 0; i < 200; i++)); do
-    curl -sf "$URL/healthz" >/dev/null 2>&1 && return 0
+    curl -sf "$URL/healthz" >/dev/null 2>&1 && break
     sleep 0.05
   done
-  fail "tensegrityd did not answer /healthz"
+  ((i < 200)) || fail "tensegrityd did not answer /healthz"
+  # The line is logged before the daemon serves: it is there once /healthz answers.
+  DASHBOARD_URL=$(sed -n 's/.*dashboard: \(http[^ ]*\).*/\1/p' "$WORK/daemon.err" | tail -n 1)
+  [[ -n "$DASHBOARD_URL" ]] || fail "tensegrityd logged no dashboard URL"
+  local flag own=0
+  for flag in "$@"; do
+    [[ "$flag" == --token-file* || "$flag" == --no-token ]] && own=1
+  done
+  if ((own)); then
+    use_token ""
+  else
+    [[ -f "$TOKEN_FILE" ]] || fail "tensegrityd made no token file $TOKEN_FILE"
+    use_token "$(cat "$TOKEN_FILE")"
+  fi
+}
+
+# use_token TOKEN: curl (through $CURL_HOME/.curlrc), the CLI and the Python client ($TENSEGRITY_TOKEN)
+# send TOKEN from now on; "" sends none.
+use_token() {
+  TOKEN=$1
+  if [[ -n "$TOKEN" ]]; then
+    printf 'header = "Authorization: Bearer %s"\n' "$TOKEN" >"$CURL_HOME/.curlrc"
+    export TENSEGRITY_TOKEN=$TOKEN
+  else
+    : >"$CURL_HOME/.curlrc"
+    unset TENSEGRITY_TOKEN
+  fi
 }
 
 # kill9_daemon: kill -9, then check the database.

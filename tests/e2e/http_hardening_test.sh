@@ -134,15 +134,16 @@ grep -qi '^access-control-allow-origin: http://notebook.example:8888' "$WORK/hea
 healthy "origins"
 stop_daemon
 
-# Listening rule: a non-loopback address needs --token-file, unless --insecure; exit 2 with a message.
+# Listening rule: a non-loopback address needs a token (the default one, or --token-file): with
+# --no-token it needs --insecure; exit 2 with a message.
 set +e
-"$TENSEGRITYD" --db "$WORK/x.db" --listen 0.0.0.0:0 >/dev/null 2>"$WORK/listen.err"
+"$TENSEGRITYD" --db "$WORK/x.db" --listen 0.0.0.0:0 --no-token >/dev/null 2>"$WORK/listen.err"
 code=$?
 set -e
 [[ $code == 2 ]] || fail "non-loopback without a token: exit $code"
 grep -q -- "--token-file" "$WORK/listen.err" || fail "listening rule message: $(cat "$WORK/listen.err")"
 grep -q -- "--insecure" "$WORK/listen.err" || fail "listening rule message: $(cat "$WORK/listen.err")"
-start_daemon --listen 0.0.0.0:0 --insecure
+start_daemon --listen 0.0.0.0:0 --no-token --insecure
 stop_daemon
 # A token file that others can read: a warning naming it.
 chmod 644 "$WORK/token"

@@ -1,25 +1,24 @@
 #!/usr/bin/env bash
 # The API document against the live daemon: every route's replies validate against the schemas of
-# /v1/openapi.json (tests/e2e/openapi_validate.py), without and with a bearer token; security is declared
-# only when a token is set; /docs and the problem pages are served without a token.
+# /v1/openapi.json (tests/e2e/openapi_validate.py), with --no-token and with the default bearer token;
+# security is declared only when a token is set; /docs and the problem pages are served without a token.
 source "$(dirname "$0")/common.sh" "$@"
 
 # Debian's python3 with Debian's python3-jsonschema (from .ci/install-deps), whatever python3 is first on PATH.
 PY=/usr/bin/python3
 "$PY" -c 'import jsonschema' 2>/dev/null || fail "python3-jsonschema is missing (run .ci/install-deps)"
 
-start_daemon
+start_daemon --no-token
 "$PY" "$(dirname "$0")/openapi_validate.py" "$URL" || fail "replies do not match the document (no token)"
 doc=$(curl -sf "$URL/v1/openapi.json")
 [[ $(json /security <<<"$doc" 2>/dev/null || echo absent) == absent ]] || fail "security declared without a token"
 stop_daemon
 
-echo -n "s3cret-token" >"$WORK/token"
-chmod 600 "$WORK/token"
-start_daemon --token-file "$WORK/token"
-"$PY" "$(dirname "$0")/openapi_validate.py" "$URL" "s3cret-token" || fail "replies do not match the document (token)"
-doc=$(curl -sf "$URL/v1/openapi.json") || fail "/v1/openapi.json needs no token"
+# The default token (made beside the database); curl -q: without it.
+start_daemon
+"$PY" "$(dirname "$0")/openapi_validate.py" "$URL" "$TOKEN" || fail "replies do not match the document (token)"
+doc=$(curl -q -sf "$URL/v1/openapi.json") || fail "/v1/openapi.json needs no token"
 [[ $(json /components/securitySchemes/bearer/scheme <<<"$doc") == bearer ]] || fail "no bearer scheme with a token"
-curl -sf "$URL/docs" | grep -q "API reference" || fail "/docs is not served without a token"
+curl -q -sf "$URL/docs" | grep -q "API reference" || fail "/docs is not served without a token"
 stop_daemon
 echo "e2e_openapi: ok"

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Lints the live /v1/openapi.json (without and with a token) with Redocly's recommended rules: 0 errors.
+# Lints the live /v1/openapi.json (with --no-token and with the default token) with Redocly's
+# recommended rules: 0 errors.
 # @redocly/cli comes from the npm registry, pinned by tests/openapi/package-lock.json, installed with
 # `npm ci` into the build tree (once; later runs reuse it).
 source "$(dirname "$0")/../e2e/common.sh" "$@"
@@ -25,13 +26,11 @@ lint() {  # lint NAME: lints $WORK/NAME.json, prints the summary, fails on any e
   grep -E ' (error|warning) ' "$out" || true
 }
 
-start_daemon
+start_daemon --no-token
 curl -sf "$URL/v1/openapi.json" >"$WORK/no-token.json" || fail "no document"
 stop_daemon
-echo -n "lint-token" >"$WORK/token"
-chmod 600 "$WORK/token"
-start_daemon --token-file "$WORK/token"
-curl -sf "$URL/v1/openapi.json" >"$WORK/token.json" || fail "no document with a token"
+start_daemon  # the default token
+curl -q -sf "$URL/v1/openapi.json" >"$WORK/token.json" || fail "no document with a token"
 stop_daemon
 
 lint no-token
