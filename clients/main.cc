@@ -1,5 +1,8 @@
 // tensegrity: the command-line client (DESIGN.md §13). Local verbs simulate without a daemon (eval,
 // trajectory, optimize, bench); the others talk to a tensegrityd at --url.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -230,16 +233,49 @@ constexpr const char* kDefaultUrl = "http://127.0.0.1:8080";
 
 struct ClientFlags {
   std::string url;         // --url, else $TENSEGRITY_URL, else kDefaultUrl
-  std::string token_file;  // --token-file, else $TENSEGRITY_TOKEN holds the token itself
+  std::string token_file;  // --token-file; else Token() looks further (docs/cli.md, "The token")
   bool json = false;
 };
 
+// The default token file of a daemon started here with its default --db (data/tensegrity.db).
+constexpr const char* kDefaultTokenFile = "data/tensegrity.token";
+
+// True for a URL whose host is loopback: localhost, 127.0.0.0/8 written as a dotted quad, or [::1]. The
+// host is parsed, not matched as a prefix: 127.attacker.example is not loopback.
+bool IsLoopbackUrl(const std::string& url) {
+  const size_t scheme = url.find("://");
+  std::string authority = url.substr(scheme == std::string::npos ? 0 : scheme + 3);
+  authority = authority.substr(0, authority.find_first_of("/?#"));
+  if (const size_t at = authority.rfind('@'); at != std::string::npos) authority = authority.substr(at + 1);
+  std::string host;
+  if (!authority.empty() && authority.front() == '[') {
+    const size_t close = authority.find(']');
+    if (close == std::string::npos) return false;
+    host = authority.substr(1, close - 1);
+  } else {
+    host = authority.substr(0, authority.find(':'));
+  }
+  std::transform(host.begin(), host.end(), host.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (host == "localhost" || host == "::1") return true;
+  in_addr address{};
+  return inet_pton(AF_INET, host.c_str(), &address) == 1 && (ntohl(address.s_addr) >> 24) == 127;
+}
+
+// The bearer token, first found of: --token-file, $TENSEGRITY_TOKEN (the token itself),
+// $TENSEGRITY_TOKEN_FILE, and the daemon's default file data/tensegrity.token in the working folder, the
+// last for a loopback URL only (a token made for a local daemon is never sent elsewhere). "" if none.
 std::string Token(const ClientFlags& flags) {
   std::string token;
+  const char* env_token = std::getenv("TENSEGRITY_TOKEN");
+  const char* env_file = std::getenv("TENSEGRITY_TOKEN_FILE");
   if (!flags.token_file.empty()) {
     token = ReadFile(flags.token_file);
-  } else if (const char* env = std::getenv("TENSEGRITY_TOKEN")) {
-    token = env;
+  } else if (env_token != nullptr && *env_token != '\0') {
+    token = env_token;
+  } else if (env_file != nullptr && *env_file != '\0') {
+    token = ReadFile(env_file);
+  } else if (IsLoopbackUrl(flags.url) && std::filesystem::exists(kDefaultTokenFile)) {
+    token = ReadFile(kDefaultTokenFile);
   }
   while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
   return token;
@@ -266,6 +302,10 @@ int PrintFailure(const server::ClientResponse& response, const std::string& url)
     for (const auto& e : problem.value("errors", nlohmann::json::array())) {
       std::cerr << "\n  " << e.value("field", "") << ": " << e.value("message", "");
     }
+  }
+  if (response.status == 401) {
+    std::cerr << "\n  the token: --token-file FILE, $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, or "
+              << kDefaultTokenFile << " here for a loopback --url (docs/cli.md)";
   }
   std::cerr << "\n";
   return kDaemonError;
@@ -624,7 +664,9 @@ int main(int argc, char** argv) {
   app.footer(
       "Client verbs talk to the tensegrityd at --url ($TENSEGRITY_URL, default http://127.0.0.1:8080) with "
       "the "
-      "token of --token-file ($TENSEGRITY_TOKEN). Exit codes: 0 success, 1 the daemon refused or the job "
+      "token of --token-file, else $TENSEGRITY_TOKEN, else $TENSEGRITY_TOKEN_FILE, else "
+      "data/tensegrity.token "
+      "(loopback URLs only). Exit codes: 0 success, 1 the daemon refused or the job "
       "did not complete, 2 usage or input error, 3 no daemon answered.\n");
 
   LocalFlags eval_flags;
@@ -676,7 +718,10 @@ int main(int argc, char** argv) {
     // Not CLI11's envname: it would fill the one shared variable from every subcommand's option.
     command->add_option("--url", client_flags.url, "daemon URL (else $TENSEGRITY_URL)")
         ->default_str(kDefaultUrl);
-    command->add_option("--token-file", client_flags.token_file, "bearer token file (else $TENSEGRITY_TOKEN)")
+    command
+        ->add_option(
+            "--token-file", client_flags.token_file,
+            "bearer token file (else $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, data/tensegrity.token)")
         ->check(CLI::ExistingFile);
     command->add_flag("--json", client_flags.json, "print the daemon's JSON reply (for scripts)");
     if (!id_help.empty()) command->add_option("id", id, id_help)->required();

@@ -1,17 +1,19 @@
 // The dashboard in a real browser against a live daemon (tests/e2e/browser_test.sh starts it):
-//   node dashboard.mjs URL ARTIFACTS_DIR
-// Loads /, submits a job through the form and sees it in the list, sees its curve gain points while it
+//   node dashboard.mjs DASHBOARD_URL ARTIFACTS_DIR
+// DASHBOARD_URL is the one the daemon logs, with its default token in the fragment (…/#token=T). Opens it
+// (the page keeps the token and takes it out of the address bar; without it a page asks for one), submits a job through the form and sees it in the list, sees its curve gain points while it
 // runs, pauses it from its page, replays its best policy (the canvas draws a non-blank image that
 // changes between two frames), sees a validation error beside a bad field, and sees one band per arm on
 // an experiment's page. Screenshots go to ARTIFACTS_DIR.
 import fs from 'node:fs';
 import path from 'node:path';
-import { launch, api, waitFor, canvasStats, pixelDifference } from './lib.mjs';
+import { launch, api, fromDashboardUrl, waitFor, canvasStats, pixelDifference } from './lib.mjs';
 
-const [base, artifacts] = process.argv.slice(2);
-if (!base || !artifacts) { console.error('usage: dashboard.mjs URL ARTIFACTS_DIR'); process.exit(2); }
+const [dashboardUrl, artifacts] = process.argv.slice(2);
+if (!dashboardUrl || !artifacts) { console.error('usage: dashboard.mjs DASHBOARD_URL ARTIFACTS_DIR'); process.exit(2); }
+const { base, token } = fromDashboardUrl(dashboardUrl);
 fs.mkdirSync(artifacts, { recursive: true });
-const daemon = api(base);
+const daemon = api(base, token);
 const checks = [];
 function pass(what) { checks.push(what); console.log(`ok ${checks.length} - ${what}`); }
 
@@ -31,11 +33,43 @@ try {
     base: { algorithm: { name: 'centralized', survivors: 2 }, budget: { generations: 4 }, episode: { settle_s: 0.1, duration_s: 0.5 }, seed: 11 },
   });
 
-  // 1. The start page: the jobs list, live.
-  await page.goto(`${base}/`);
+  // 1. The start page through the logged URL: the token is taken from the fragment (which no request
+  // carries), kept for the tab and removed from the address bar and the history; the jobs list, live.
+  if (!token) throw new Error(`the dashboard URL carries no token: ${dashboardUrl}`);
+  const requested = [];
+  page.on('request', (r) => requested.push(r.url()));
+  const entriesBefore = await page.evaluate(() => history.length);  // the new tab's about:blank
+  await page.goto(dashboardUrl);
   await page.waitForSelector('#jobs');
   await page.waitForSelector('#live.on', { timeout: 10000 });
-  pass('/ loads the jobs list and its event stream is live');
+  if (page.url() !== `${base}/`) throw new Error(`the address bar still shows ${page.url()}`);
+  const kept = await page.evaluate(() => ({ stored: sessionStorage.getItem('tensegrityd.token'), field: document.getElementById('token').value, entries: history.length }));
+  if (kept.stored !== token || kept.field !== token) throw new Error(`the token was not kept: ${JSON.stringify(kept)}`);
+  if (kept.entries !== entriesBefore + 1) throw new Error(`the history grew by ${kept.entries - entriesBefore} entries (the URL with the token stayed)`);
+  const leaked = requested.filter((u) => u.includes(token) && !u.startsWith(`${base}/v1/events?access_token=`));
+  if (leaked.length) throw new Error(`requests carried the token in their URL: ${leaked.join(', ')}`);
+  pass('the logged URL (…/#token=…) logs in: the token is kept, gone from the address bar and history, the jobs list is live');
+
+  // 1b. The same page without the fragment, in a fresh tab: it asks for the token and lists nothing.
+  const stranger = await browser.newContext();
+  const strangerPage = await stranger.newPage();
+  await strangerPage.goto(`${base}/`);
+  await strangerPage.waitForSelector('#page-error');
+  const asked = await strangerPage.textContent('#page-error');
+  if (!/token/.test(asked)) throw new Error(`the page without a token says: ${asked}`);
+  await stranger.close();
+  pass('without the token a fresh tab lists nothing and asks for it');
+
+  // 1c. The link pasted into a tab already showing the dashboard (only the fragment changes).
+  const pasted = await browser.newContext();
+  const pastedPage = await pasted.newPage();
+  await pastedPage.goto(`${base}/#/jobs`);
+  await pastedPage.waitForSelector('#page-error');
+  await pastedPage.goto(dashboardUrl);
+  await pastedPage.waitForSelector('#jobs');
+  if (pastedPage.url() !== `${base}/`) throw new Error(`after pasting, the address bar shows ${pastedPage.url()}`);
+  await pasted.close();
+  pass('the link pasted into an open dashboard tab logs in too');
 
   // 2. Submit through the form; the job page opens.
   await page.goto(`${base}/#/submit`);

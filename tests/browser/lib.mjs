@@ -29,7 +29,21 @@ export async function launch({ unpaced = false } = {}) {
   }
 }
 
-export function api(base, token = '') {
+// The daemon's address and token from the dashboard URL it logs at start-up (http://HOST:PORT/#token=T,
+// the token in the fragment; none with --token-file or --no-token), else from $TENSEGRITY_TOKEN.
+export function fromDashboardUrl(url) {
+  const parsed = new URL(url);
+  const token = new URLSearchParams(parsed.hash.slice(1)).get('token') || process.env.TENSEGRITY_TOKEN || '';
+  return { base: parsed.origin, token };
+}
+
+// Opens the dashboard in `page` logged in as a user does: through the URL with the token's fragment.
+export async function login(page, base, token) {
+  await page.goto(token ? `${base}/#token=${encodeURIComponent(token)}` : `${base}/`);
+}
+
+// The API for the tests' own calls, with the bearer token (default: $TENSEGRITY_TOKEN).
+export function api(base, token = process.env.TENSEGRITY_TOKEN || '') {
   async function call(method, p, body) {
     const headers = body ? { 'Content-Type': 'application/json' } : {};
     if (token) headers.Authorization = `Bearer ${token}`;

@@ -1,17 +1,18 @@
 // Figures of the dashboard (docs/dashboard.md), printed, never asserted:
-//   node replay_fps.mjs URL [SECONDS]
+//   node replay_fps.mjs DASHBOARD_URL [SECONDS]   (the URL the daemon logs, with its token)
 // 1. The served assets: every file the page loads (/ and what it references, modules followed through
 //    their imports), raw and as sent with Accept-Encoding: gzip.
 // 2. How fast the replay plays a 65-s trajectory (settle 5 s + 60 s of control, 30 frames per second)
 //    in headless chromium: frames drawn per second of wall time at 1x over SECONDS (default 10) of play.
 // It runs a 2-generation job on the daemon to get a policy.
 import http from 'node:http';
-import { launch, api, waitFor } from './lib.mjs';
+import { launch, api, fromDashboardUrl, login, waitFor } from './lib.mjs';
 
-const [base, secondsArg] = process.argv.slice(2);
-if (!base) { console.error('usage: replay_fps.mjs URL [SECONDS]'); process.exit(2); }
+const [dashboardUrl, secondsArg] = process.argv.slice(2);
+if (!dashboardUrl) { console.error('usage: replay_fps.mjs DASHBOARD_URL [SECONDS]'); process.exit(2); }
+const { base, token } = fromDashboardUrl(dashboardUrl);
 const seconds = Number(secondsArg || 10);
-const daemon = api(base);
+const daemon = api(base, token);
 
 function fetchRaw(p, gzip) {
   return new Promise((resolve, reject) => {
@@ -61,6 +62,7 @@ const episode = JSON.stringify({ settle_s: 5, duration_s: 60 });
 const browser = await launch({ unpaced: true });
 try {
   const page = await browser.newPage({ viewport: { width: 1280, height: 860 } });
+  await login(page, base, token);
   const t0 = Date.now();
   await page.goto(`${base}/#/policies/${best.id}?fps=30&episode=${encodeURIComponent(episode)}`);
   await page.waitForFunction(() => window.__replay, null, { timeout: 300000 });

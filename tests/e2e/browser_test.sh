@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The dashboard in headless chromium against a live daemon (tests/browser/dashboard.mjs; docs/dashboard.md).
-# Then tests/browser/access.mjs: the token field and --allow-origin. Screenshots go to
+# The dashboard in headless chromium against a live daemon (tests/browser/dashboard.mjs; docs/dashboard.md),
+# opened through the dashboard URL the daemon logs (its default token in the fragment). Then
+# tests/browser/access.mjs: the token field and --allow-origin. Screenshots go to
 # <build>/browser-artifacts. Skips (exit 0, saying so) only when chromium cannot start.
 source "$(dirname "$0")/common.sh"
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
@@ -8,9 +9,9 @@ ARTIFACTS="$(cd "$(dirname "$TENSEGRITYD")/.." && pwd)/browser-artifacts"
 
 command -v node >/dev/null || fail "node is missing (run .ci/install-deps)"
 [[ -d "$ROOT/server/web/node_modules/playwright-core" ]] || fail "playwright-core is missing (run .ci/install-deps)"
-start_daemon
+start_daemon  # the default token: the page logs in through the URL the daemon logged
 status=0
-node "$ROOT/tests/browser/dashboard.mjs" "$URL" "$ARTIFACTS" || status=$?
+node "$ROOT/tests/browser/dashboard.mjs" "$DASHBOARD_URL" "$ARTIFACTS" || status=$?
 if ((status == 77)); then
   echo "SKIP: the browser test did not run: chromium cannot start here"
   exit 0

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The tensegrity CLI as a newcomer meets it, through the real binary against a live daemon: --version,
 # the connection error with no daemon (exit 3), TENSEGRITY_URL / TENSEGRITY_TOKEN and flags winning over
-# them, tables by default and --json for scripts, the eta only while a job runs, and the thin verbs
+# them, the daemon's default token file found in the working folder (loopback URLs only), tables by default and --json for scripts, the eta only while a job runs, and the thin verbs
 # (extend, delete, history, population, evaluate) with their exit codes.
 source "$(dirname "$0")/common.sh"
 
@@ -226,4 +226,47 @@ TENSEGRITY_TOKEN=s3cret-token-of-the-cli-test cli jobs --token-file "$WORK/wrong
 expect_rc 1 "--token-file over TENSEGRITY_TOKEN"
 cli jobs --token-file "$WORK/token"
 expect_rc 0 "--token-file"
+stop_daemon
+
+# The default token (docs/cli.md, "The token"): with no flag and no environment, the CLI reads
+# data/tensegrity.token of its working folder (the daemon's is $WORK/data), for a loopback URL only;
+# $TENSEGRITY_TOKEN_FILE comes before it, $TENSEGRITY_TOKEN before that, --token-file first.
+start_daemon --listen 0.0.0.0:0  # reachable on loopback and on this machine's other addresses
+export TENSEGRITY_URL=$URL
+unset TENSEGRITY_TOKEN  # nothing set, as for a user
+mkdir -p "$WORK/elsewhere"
+cd "$WORK"
+cli jobs
+expect_rc 0 "the default token file of the working folder"
+cli jobs --url "http://localhost:${URL##*:}"
+expect_rc 0 "localhost is loopback"
+TENSEGRITY_TOKEN_FILE="$WORK/wrong" cli jobs
+expect_rc 1 "\$TENSEGRITY_TOKEN_FILE before the default file"
+TENSEGRITY_TOKEN=wrong TENSEGRITY_TOKEN_FILE="$TOKEN_FILE" cli jobs
+expect_rc 1 "\$TENSEGRITY_TOKEN before \$TENSEGRITY_TOKEN_FILE"
+TENSEGRITY_TOKEN=wrong cli jobs --token-file "$TOKEN_FILE"
+expect_rc 0 "--token-file before \$TENSEGRITY_TOKEN"
+TENSEGRITY_TOKEN_FILE="$WORK/missing" cli jobs
+expect_rc 2 "an unreadable \$TENSEGRITY_TOKEN_FILE"
+grep -q "cannot read '$WORK/missing'" <<<"$ERR" || fail "unreadable \$TENSEGRITY_TOKEN_FILE: $ERR"
+# Another address of this machine: the default token is not sent there (401), an explicit one is.
+OTHER=$(hostname -I 2>/dev/null | tr ' ' '\n' | grep -E '^[0-9]+\.[0-9]+\.[0-9]+\.[0-9]+$' | grep -v '^127\.' | head -n 1 || true)
+if [[ -n "$OTHER" ]]; then
+  cli jobs --url "http://$OTHER:${URL##*:}"
+  expect_rc 1 "the default token sent to $OTHER"
+  grep -q "HTTP 401" <<<"$ERR" || fail "non-loopback URL: $ERR"
+  TENSEGRITY_TOKEN_FILE="$TOKEN_FILE" cli jobs --url "http://$OTHER:${URL##*:}"
+  expect_rc 0 "\$TENSEGRITY_TOKEN_FILE to $OTHER"
+else
+  echo "SKIP: no non-loopback IPv4 address here: the default token's loopback rule is not checked"
+fi
+cd "$WORK/elsewhere"
+cli jobs
+expect_rc 1 "no token file in the working folder"
+grep -q "HTTP 401" <<<"$ERR" || fail "no token: $ERR"
+grep -q "data/tensegrity.token" <<<"$ERR" || fail "the 401 does not say where the CLI looks for the token: $ERR"
+TENSEGRITY_TOKEN_FILE="$TOKEN_FILE" cli jobs
+expect_rc 0 "\$TENSEGRITY_TOKEN_FILE"
+cd - >/dev/null
+stop_daemon
 echo "PASS"

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """The Python client (clients/python/tensegrity_client) against a LIVE tensegrityd.
 
-The test starts the real daemon on a free port with a fresh temporary database (and a second one with a
-token file), drives every method of the client and checks the replies and the errors. Tiny job specs
+The test starts the real daemon on a free port with a fresh temporary database and its default token
+(and a second one with a token file), drives every method of the client and checks the replies and the
+errors, and how the client finds the token (find_token). Tiny job specs
 (0.2 s settle, 0.5 s control) keep the whole run under a minute. The experiments tests run only when
 POST /v1/experiments does not answer 501.
 
@@ -26,7 +27,7 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, str(REPO / "clients" / "python"))
 
-from tensegrity_client import ApiError, Client, DaemonUnreachable, read_csv  # noqa: E402
+from tensegrity_client import ApiError, Client, DaemonUnreachable, is_loopback_url, read_csv  # noqa: E402
 
 TENSEGRITYD = os.environ.get("TENSEGRITYD", "")
 EPISODE = {"settle_s": 0.2, "duration_s": 0.5}
@@ -47,15 +48,18 @@ def kill_daemons_and_exit(signum, _frame):
 
 
 class Daemon:
-    """tensegrityd on 127.0.0.1:0 with a database in its own temporary folder."""
+    """tensegrityd on 127.0.0.1:0 with its default database path, data/tensegrity.db, in its own temporary
+    folder (so its default token is data/tensegrity.token there: token_file, and token once started)."""
 
     def __init__(self, *flags):
         self.dir = tempfile.mkdtemp(prefix="tensegrity-py.")
+        self.token_file = os.path.join(self.dir, "data", "tensegrity.token")
+        self.token = None
         self.out = open(os.path.join(self.dir, "daemon.out"), "w+")
         self.err = open(os.path.join(self.dir, "daemon.err"), "w+")
         self.process = subprocess.Popen(
-            [TENSEGRITYD, "--db", os.path.join(self.dir, "t.db"), "--listen", "127.0.0.1:0", "--threads", "2",
-             *flags], stdout=self.out, stderr=self.err)
+            [TENSEGRITYD, "--db", os.path.join(self.dir, "data", "tensegrity.db"), "--listen", "127.0.0.1:0",
+             "--threads", "2", *flags], stdout=self.out, stderr=self.err)
         RUNNING.append(self)
         self.url = None
         deadline = time.monotonic() + 20
@@ -70,6 +74,9 @@ class Daemon:
         if self.url is None:
             self.stop()
             raise RuntimeError("tensegrityd did not report its port")
+        if os.path.exists(self.token_file):
+            with open(self.token_file) as f:
+                self.token = f.read().strip()
 
     def log(self):
         self.err.seek(0)
@@ -127,6 +134,17 @@ def unittest_selected_tests():
     return any(not arg.startswith("-") for arg in sys.argv[1:])
 
 
+@contextlib.contextmanager
+def in_folder(path):
+    """The working folder is `path` inside the block."""
+    before = os.getcwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(before)
+
+
 def free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -140,7 +158,8 @@ class ClientTest(unittest.TestCase):
 
     @classmethod
     def setUpClass(cls):
-        cls.client = Client(DAEMON.url, timeout_s=30)  # a hung daemon fails the test, not the ctest timeout
+        # A hung daemon fails the test, not the ctest timeout.
+        cls.client = Client(DAEMON.url, token=DAEMON.token, timeout_s=30)
         if ClientTest.completed is None:
             job = cls.client.submit(TINY)
             ClientTest.completed = cls.client.wait(job["id"], timeout_s=60, poll_s=0.05)
@@ -433,9 +452,9 @@ class EnvironmentAndTokenTest(unittest.TestCase):
             self.assertEqual(Client().url, DAEMON.url)
             self.assertEqual(Client().health()["status"], "ok")
             self.assertEqual(Client("http://example.invalid:1").url, "http://example.invalid:1")  # argument wins
-        with mock.patch.dict(os.environ, {}, clear=True):
+        with mock.patch.dict(os.environ, {}, clear=True), in_folder(tempfile.gettempdir()):
             self.assertEqual(Client().url, "http://127.0.0.1:8080")
-            self.assertIsNone(Client().token)
+            self.assertIsNone(Client().token)  # no data/tensegrity.token here
 
     def test_token_from_the_argument_or_the_environment(self):
         daemon = None
@@ -460,6 +479,54 @@ class EnvironmentAndTokenTest(unittest.TestCase):
             if daemon:
                 daemon.stop()
             shutil.rmtree(token_dir, ignore_errors=True)
+
+
+    def test_default_token_file_of_the_daemon(self):
+        """find_token: token, token_file, $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, then
+        data/tensegrity.token in the working folder (the daemon's default), for a loopback URL only."""
+        self.assertTrue(DAEMON.token and len(DAEMON.token) == 64, DAEMON.token)
+        elsewhere = tempfile.mkdtemp(prefix="tensegrity-py-elsewhere.")
+        wrong = os.path.join(elsewhere, "wrong.token")
+        with open(wrong, "w") as f:
+            f.write("wrong\n")
+        port = DAEMON.url.rsplit(":", 1)[1]
+        try:
+            with mock.patch.dict(os.environ, {}, clear=True):
+                # In the daemon's folder: its default file, with nothing else set.
+                with in_folder(DAEMON.dir):
+                    client = Client(DAEMON.url)
+                    self.assertEqual(client.token, DAEMON.token)
+                    self.assertIn("jobs", client.jobs())
+                    self.assertEqual(Client(f"http://localhost:{port}").token, DAEMON.token)
+                    # Never sent to an address that is not loopback, however it is spelt.
+                    for url in (f"http://192.0.2.1:{port}", f"http://127.0.0.1.example.invalid:{port}",
+                                f"http://example.invalid:{port}"):
+                        self.assertIsNone(Client(url).token, url)
+                    # Everything explicit comes first.
+                    self.assertEqual(Client(DAEMON.url, token="given").token, "given")
+                    self.assertEqual(Client(DAEMON.url, token_file=wrong).token, "wrong")
+                    with mock.patch.dict(os.environ, {"TENSEGRITY_TOKEN_FILE": wrong}):
+                        self.assertEqual(Client(DAEMON.url).token, "wrong")
+                        with mock.patch.dict(os.environ, {"TENSEGRITY_TOKEN": "env"}):
+                            self.assertEqual(Client(DAEMON.url).token, "env")
+                # Elsewhere: no token, a 401; $TENSEGRITY_TOKEN_FILE names the daemon's file.
+                with in_folder(elsewhere):
+                    with self.assertRaises(ApiError) as caught:
+                        Client(DAEMON.url).jobs()
+                    self.assertEqual(caught.exception.status, 401)
+                    with mock.patch.dict(os.environ, {"TENSEGRITY_TOKEN_FILE": DAEMON.token_file}):
+                        self.assertIn("jobs", Client(DAEMON.url).jobs())
+                        self.assertEqual(Client(f"http://192.0.2.1:{port}").token, DAEMON.token)  # explicit
+        finally:
+            shutil.rmtree(elsewhere, ignore_errors=True)
+
+    def test_loopback_urls(self):
+        for url in ("http://127.0.0.1:8080", "http://127.1.2.3:1/x", "http://LOCALHOST:8080", "http://[::1]:8080",
+                    "http://user@localhost:8080"):
+            self.assertTrue(is_loopback_url(url), url)
+        for url in ("http://127.attacker.example:8080", "http://127.0.0.1.nip.io:8080", "http://0.0.0.0:8080",
+                    "http://192.0.2.1:8080", "http://[::2]:8080", "http://127.1:8080", "http://localhost.evil:1", ""):
+            self.assertFalse(is_loopback_url(url), url)
 
 
 class OperationsTest(ClientTest):

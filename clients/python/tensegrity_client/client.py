@@ -7,6 +7,7 @@ URL raises DaemonUnreachable.
 
 import csv
 import io
+import ipaddress
 import json
 import os
 import sys
@@ -16,6 +17,8 @@ import urllib.parse
 import urllib.request
 
 DEFAULT_URL = "http://127.0.0.1:8080"
+# The token file of a daemon started in the working folder with its default --db (data/tensegrity.db).
+DEFAULT_TOKEN_FILE = os.path.join("data", "tensegrity.token")
 
 # A job in one of these states does not change any more (paused and interrupted ones may resume).
 FINAL_STATES = frozenset({"completed", "failed", "cancelled"})
@@ -127,13 +130,48 @@ def experiment_progress_bar(experiment, stream=None, width=24):
     stream.flush()
 
 
-class Client:
-    """The daemon at url (else $TENSEGRITY_URL, else http://127.0.0.1:8080), sending the bearer token
-    (else $TENSEGRITY_TOKEN, the token itself) when there is one. timeout_s bounds each request."""
+def is_loopback_url(url):
+    """True for a URL whose host is loopback: localhost, 127.0.0.0/8 as a dotted quad, or [::1]. The host
+    is parsed, not matched as a prefix: 127.attacker.example is not loopback."""
+    host = (urllib.parse.urlsplit(url).hostname or "").lower()
+    if host in ("localhost", "::1"):
+        return True
+    try:
+        return ipaddress.IPv4Address(host).is_loopback
+    except ValueError:
+        return False
 
-    def __init__(self, url=None, token=None, timeout_s=120.0):
+
+def find_token(url, token=None, token_file=None):
+    """The bearer token, first found of: token, token_file, $TENSEGRITY_TOKEN (the token itself),
+    $TENSEGRITY_TOKEN_FILE, and the daemon's default file data/tensegrity.token in the working folder,
+    the last for a loopback url only (a token made for a local daemon is never sent elsewhere); None if
+    none."""
+    def read(path):
+        with open(path, encoding="utf-8") as f:
+            return f.read().rstrip()
+
+    if token is not None:
+        return token or None
+    if token_file:
+        return read(token_file) or None
+    if os.environ.get("TENSEGRITY_TOKEN"):
+        return os.environ["TENSEGRITY_TOKEN"]
+    if os.environ.get("TENSEGRITY_TOKEN_FILE"):
+        return read(os.environ["TENSEGRITY_TOKEN_FILE"]) or None
+    if is_loopback_url(url) and os.path.isfile(DEFAULT_TOKEN_FILE):
+        return read(DEFAULT_TOKEN_FILE) or None
+    return None
+
+
+class Client:
+    """The daemon at url (else $TENSEGRITY_URL, else http://127.0.0.1:8080), sending the bearer token found
+    by find_token (token, token_file, $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, data/tensegrity.token for a
+    loopback url) when there is one; the token is looked up once, here. timeout_s bounds each request."""
+
+    def __init__(self, url=None, token=None, timeout_s=120.0, token_file=None):
         self.url = (url or os.environ.get("TENSEGRITY_URL") or DEFAULT_URL).rstrip("/")
-        self.token = token if token is not None else os.environ.get("TENSEGRITY_TOKEN") or None
+        self.token = find_token(self.url, token, token_file)
         self.timeout_s = timeout_s
 
     # ---- the one request function --------------------------------------------------------------

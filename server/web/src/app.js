@@ -32,11 +32,25 @@ async function route() {
     if (controller.signal.aborted) return;
     const needsToken = e instanceof ApiError && e.status === 401;
     main.replaceChildren(h('h1', {}, needsToken ? 'A token is needed' : 'Something went wrong'),
-      h('p', { class: 'error', id: 'page-error' }, needsToken ? 'This daemon runs with --token-file: enter the token above.' : e.message));
+      h('p', { class: 'error', id: 'page-error' }, needsToken ? 'This daemon needs its token: open the link it logged at start-up (…/#token=…), or enter the token of its token file (data/tensegrity.token by default) above.' : e.message));
   }
 }
 
+// The link the daemon logs carries its token in the fragment (#token=...), which browsers never send: it
+// goes into the tab's token store, then out of the address bar and the history (replaceState), so that
+// it is not bookmarked, shared or left on screen. True when it found one.
+function takeTokenFromFragment() {
+  const match = /^#token=([^&]*)$/.exec(location.hash);
+  if (!match) return false;
+  let value = match[1];
+  try { value = decodeURIComponent(value); } catch { /* not percent-encoded: as it is */ }
+  setToken(value.trim());
+  history.replaceState(null, '', location.pathname + location.search);
+  return true;
+}
+
 function start() {
+  takeTokenFromFragment();
   const form = document.getElementById('login');
   const input = document.getElementById('token');
   input.value = token();
@@ -51,7 +65,14 @@ function start() {
     live.className = `live ${mode === 'live' ? 'on' : mode}`;
     live.textContent = mode === 'live' ? '● live' : mode === 'polling' ? '● polling' : '● connecting';
   });
-  window.addEventListener('hashchange', route);
+  // The link pasted into a tab that shows the dashboard already changes only the fragment.
+  window.addEventListener('hashchange', () => {
+    if (takeTokenFromFragment()) {
+      input.value = token();
+      connectEvents();
+    }
+    route();
+  });
   connectEvents();
   route();
 }
