@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The curl walk-throughs of clients/examples/curl/, run as a user would (TENSEGRITY_URL set, nothing else)
-# against a live daemon on a fresh database: any unexpected HTTP status fails its script (curl
-# --fail-with-body; the errors shown on purpose must have their status). Every curl they run is logged
-# through a shim on PATH, and every route of the route table (server/routes.cc) must have been called.
+# The curl walk-throughs of clients/examples/curl/, run as a user would (TENSEGRITY_URL set, nothing else:
+# not the harness's token; in the folder of the daemon's data/, where they find its default token
+# data/tensegrity.token) against a live daemon on a fresh database: any unexpected HTTP status fails its
+# script (curl --fail-with-body; the errors shown on purpose must have their status). Every curl they
+# run is logged through a shim on PATH, and every route of the route table (server/routes.cc) must have
+# been called.
 # 04_experiments.sh is skipped, with a message, while POST /v1/experiments answers 501.
 source "$(dirname "$0")/common.sh"
 
@@ -11,7 +13,7 @@ EXAMPLES=$REPO/clients/examples/curl
 REAL_CURL=$(command -v curl)
 
 # The shim: each call's arguments, NUL-separated, in a file of its own; then the real curl.
-mkdir -p "$WORK/bin" "$WORK/calls"
+mkdir -p "$WORK/bin" "$WORK/calls" "$WORK/user"
 cat >"$WORK/bin/curl" <<SHIM
 #!/usr/bin/env bash
 printf '%s\0' "\$@" >"\$(mktemp "$WORK/calls/call.XXXXXXXX")"
@@ -34,7 +36,8 @@ for script in "${SCRIPTS[@]}"; do
   name=$(basename "$script")
   if [[ "$name" == *experiments* && $SKIP_EXPERIMENTS == 1 ]]; then continue; fi
   start=$SECONDS
-  (cd "$WORK" && TENSEGRITY_URL="$URL" PATH="$WORK/bin:$PATH" timeout 240 bash "$script") \
+  (cd "$WORK" && env -u TENSEGRITY_TOKEN CURL_HOME="$WORK/user" TENSEGRITY_URL="$URL" PATH="$WORK/bin:$PATH" \
+    timeout 240 bash "$script") \
     >"$WORK/$name.out" 2>"$WORK/$name.err" || {
     echo "--- $name output (tail)" >&2
     tail -n 30 "$WORK/$name.out" >&2

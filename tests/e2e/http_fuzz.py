@@ -7,7 +7,8 @@ garbage; many ranges; foreign origins; mutated job specs.
 
 Every input in REGRESSIONS (a folder of *.bin files, each one raw request) is replayed first. When the
 daemon dies or stops answering, the request that did it is written to FOUND (default: the current
-folder) as a new regression case, and the exit status is 1.
+folder) as a new regression case (without the token, which each replay adds: see TOKEN), and the exit
+status is 1.
 
 Usage: http_fuzz.py URL [--count 10000] [--seed 7] [--regressions DIR] [--found DIR] [--pid PID]
 """
@@ -34,6 +35,10 @@ METHODS = ["GET", "POST", "DELETE", "PUT", "PATCH", "OPTIONS", "HEAD", "TRACE", 
 # it costs one short evaluation.
 SPEC = (b'{"algorithm": {"name": "random", "samples": 1}, "episode": {"settle_s": 0.5, "duration_s": 0.5},'
         b' "budget": {"generations": 1}, "seed": 3, "condition": {"noise": 0.1}, "name": "fuzz"}')
+# The daemon's bearer token ($TENSEGRITY_TOKEN, set by the e2e harness), given to 90 % of the requests
+# (decided by a second RNG, so that the requests themselves stay those of the seed) and to every kept
+# regression case: the fuzz then reaches the handlers behind the token check, and the check itself.
+TOKEN = os.environ.get("TENSEGRITY_TOKEN", "").encode()
 NASTY = [b"%FF", b"%00", b"%C3%28", b"%ED%A0%80", b"\xff", b"\xc3\x28", b"\x00", b"%", b"%%", b"%2", b"..",
          b"%2e%2e%2f", b"\r", b"\n", b" ", b"?", b"#", b"&", b"=", b";", b"\\", b"\xf0\x9f\x92\xa9", b"'",
          b'"', b"{", b"}", b"-1", b"99999999999999999999", b"1e309", b"NaN", b"\t"]
@@ -153,6 +158,14 @@ def make_request(rng):
     return request
 
 
+def authorize(request):
+    """The request with an Authorization header of TOKEN after its first line (as it is without one)."""
+    end = request.find(b"\n")
+    if not TOKEN or end < 0:
+        return request
+    return request[:end + 1] + b"Authorization: Bearer " + TOKEN + b"\r\n" + request[end + 1:]
+
+
 def send(host, port, request, read_reply):
     """Sends one raw request; returns its status code when read_reply (0 if none came)."""
     try:
@@ -232,14 +245,17 @@ def main():
                 with open(os.path.join(args.regressions, name), "rb") as f:
                     cases.append((name, f.read()))
     rng = random.Random(args.seed)
+    token_rng = random.Random(args.seed + 1)
     cases.extend((f"seed {args.seed} request {i}", None) for i in range(args.count))
 
     start = time.monotonic()
     statuses = {}
     for index, (name, request) in enumerate(cases):
-        if request is None:
+        generated = request is None
+        if generated:
             request = make_request(rng)
-        status = send(host, port, request, read_reply=index % 10 == 0)
+        sent = authorize(request) if not generated or token_rng.random() < 0.9 else request
+        status = send(host, port, sent, read_reply=index % 10 == 0)
         statuses[status] = statuses.get(status, 0) + 1
         alive = args.pid == 0 or os.path.exists(f"/proc/{args.pid}")
         if not alive or not health.ok():

@@ -4,8 +4,10 @@
 # command that fails (curl -f on an HTTP error, a CLI exit code) fails the test. Two substitutions only:
 # the daemon is found through $TENSEGRITY_URL (the walk-through's one default, 127.0.0.1:8080, must be
 # written ${TENSEGRITY_URL:-...}), and ./build/release/ is the build under test. It runs in a scratch
-# folder where clients/ and tests/ are the repository's, so its relative paths work and its files stay
-# out of the tree. README=FILE runs another copy (to check that a broken walk-through fails).
+# folder where clients/ and tests/ are the repository's and data/ is the daemon's (as for a daemon
+# started there on its default --db), so its relative paths work, it finds the daemon's token files
+# there and nowhere else (not the harness's), and its files stay out of the tree. README=FILE runs
+# another copy (to check that a broken walk-through fails).
 source "$(dirname "$0")/common.sh"
 
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
@@ -31,8 +33,11 @@ start_daemon
 mkdir -p "$WORK/run"
 ln -s "$REPO/clients" "$WORK/run/clients"
 ln -s "$REPO/tests" "$WORK/run/tests"
+ln -s "$(dirname "$DB")" "$WORK/run/data"
+mkdir -p "$WORK/user"
 start=$SECONDS
-(cd "$WORK/run" && TENSEGRITY_URL="$URL" timeout 240 bash -euo pipefail -x "$WORK/walkthrough.sh") \
+(cd "$WORK/run" && env -u TENSEGRITY_TOKEN CURL_HOME="$WORK/user" TENSEGRITY_URL="$URL" \
+  timeout 240 bash -euo pipefail -x "$WORK/walkthrough.sh") \
   >"$WORK/walkthrough.out" 2>"$WORK/walkthrough.err" || {
   echo "--- walk-through output" >&2
   cat "$WORK/walkthrough.out" >&2
@@ -48,6 +53,7 @@ expect_status 200 "list jobs"
 grep -q '"state":"cancelled"' <<<"$BODY" || fail "no cancelled job after the walk-through: $BODY"
 grep -q '"state":"completed"' <<<"$BODY" || fail "no completed job after the walk-through: $BODY"
 [[ -s "$WORK/run/best.json" ]] || fail "the walk-through wrote no best.json"
+grep -qx 401 "$WORK/walkthrough.out" || fail "the walk-through's request without the token did not get 401"
 echo "readme: $BLOCKS blocks, $(grep -c . "$WORK/walkthrough.sh") lines, ran in ${elapsed}s"
 cat "$WORK/walkthrough.out"
 check_integrity
