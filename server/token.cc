@@ -152,21 +152,38 @@ base::Result<std::string, TokenError> ReadDefaultToken(const std::string& path) 
   return token;
 }
 
-// Creates the default token file: O_EXCL (never over an existing file or link), 0600, the token and a
-// newline, fsynced. Returns "" when another process created it first (then read that one).
+// A new file beside `path` (mkostemp: O_CREAT|O_EXCL, never an existing name or link) with mode 0600,
+// holding `text`, fsynced; its name, for link() or rename() into place.
+base::Result<std::string, TokenError> WriteTemporary(const std::string& path, const std::string& text) {
+  std::string temporary = path + ".XXXXXX";
+  const Fd fd(mkostemp(temporary.data(), O_CLOEXEC));
+  if (fd.get() < 0) return IoError("create a file beside", path);
+  // mkostemp makes it 0600 whatever the umask; say so once more, as the file's whole point.
+  if (fchmod(fd.get(), 0600) != 0 || !WriteAll(fd.get(), text)) {
+    const TokenError error = IoError("write", temporary);
+    unlink(temporary.c_str());
+    return error;
+  }
+  return temporary;
+}
+
+// Creates the default token file, complete or not at all: the token is written to a temporary file
+// that is then hard-linked to `path`, and link(2), like O_CREAT|O_EXCL|O_NOFOLLOW, fails on any existing
+// name (a symlink included, which it never follows). So neither a kill -9 nor a second daemon starting
+// at the same moment can see the name with a partial token. Returns "" when the name exists already
+// (then read that file).
 base::Result<std::string, TokenError> CreateDefaultToken(const std::string& path) {
   auto token = NewToken();
   if (!token) return token.error();
-  const Fd fd(open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600));
-  if (fd.get() < 0 && errno == EEXIST) return std::string();
-  if (fd.get() < 0) return IoError("create", path);
-  // The umask may only have removed bits; set exactly 0600.
-  if (fchmod(fd.get(), 0600) != 0 || !WriteAll(fd.get(), token.value() + "\n")) {
-    const TokenError error = IoError("write", path);
-    unlink(path.c_str());
-    return error;
-  }
-  return token;
+  auto temporary = WriteTemporary(path, token.value() + "\n");
+  if (!temporary) return temporary.error();
+  const int linked = link(temporary->c_str(), path.c_str());
+  const int link_errno = errno;
+  unlink(temporary->c_str());
+  if (linked == 0) return token;
+  errno = link_errno;
+  if (errno == EEXIST) return std::string();
+  return IoError("create", path);
 }
 
 // True when `path` is our own private regular file holding exactly `text`.
@@ -177,16 +194,14 @@ bool HoldsPrivately(const std::string& path, const std::string& text) {
   return held && held.value() == text;
 }
 
-// Writes `text` to `path` with mode 0600: a fresh file (mkstemp: O_EXCL, 0600) renamed over it, so the
-// name never shows a partial file and a symlink there is replaced, not followed.
+// Writes `text` to `path` with mode 0600: a temporary file renamed over it, so the name never shows a
+// partial file, and a symlink there is replaced, not followed.
 base::Result<base::Done, TokenError> WritePrivately(const std::string& path, const std::string& text) {
-  std::string temporary = path + ".XXXXXX";
-  const Fd fd(mkostemp(temporary.data(), O_CLOEXEC));
-  if (fd.get() < 0) return IoError("create a file beside", path);
-  if (fchmod(fd.get(), 0600) != 0 || !WriteAll(fd.get(), text) ||
-      rename(temporary.c_str(), path.c_str()) != 0) {
+  auto temporary = WriteTemporary(path, text);
+  if (!temporary) return temporary.error();
+  if (rename(temporary->c_str(), path.c_str()) != 0) {
     const TokenError error = IoError("write", path);
-    unlink(temporary.c_str());
+    unlink(temporary->c_str());
     return error;
   }
   return base::Done{};

@@ -33,12 +33,13 @@ DefaultTokenFiles DefaultTokenFilesOf(const std::string& db_path);
 // cannot be read or holds nothing; warns (log) when group or others may read it, as before.
 base::Result<std::string, TokenError> ReadTokenFile(const std::string& path);
 
-// The default token. When files.token_path does not exist, creates it (and its folder) with
-// O_CREAT|O_EXCL|O_NOFOLLOW, mode 0600, holding 32 bytes of the kernel's CSPRNG (getrandom) as 64 hex
-// digits; otherwise reads it, and refuses (kUnsafe) a symlink, anything but a regular file, a file not
-// owned by the effective user, or one whose mode lets group or others read or write it, and (kNotToken)
-// a file that holds no token. Then writes files.header_path (mode 0600, atomically by rename) unless it
-// already holds that header. Thread safety: none (files).
+// The default token. When files.token_path does not exist, creates it (and its folder), mode 0600,
+// holding 32 bytes of the kernel's CSPRNG (getrandom) as 64 hex digits: written to a temporary file
+// (O_CREAT|O_EXCL) and hard-linked into place, which fails on any existing name and follows no symlink,
+// so the name never shows a partial token. Otherwise reads it, and refuses (kUnsafe) a symlink, anything but
+// a regular file, a file not owned by the effective user, or one whose mode lets group or others read or
+// write it, and (kNotToken) a file that holds no token. Then writes files.header_path (mode 0600, atomically
+// by rename) unless it already holds that header. Thread safety: none (files).
 base::Result<std::string, TokenError> LoadOrCreateDefaultToken(const DefaultTokenFiles& files);
 
 // Fills options.token from the default files beside options.db_path, unless --token-file gave one or

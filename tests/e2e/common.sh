@@ -11,7 +11,8 @@ DAEMON_PIDS=()
 URL=""
 CURL_ARGS=()  # extra curl arguments of every req (e.g. an Authorization header)
 DB="$WORK/data/tensegrity.db"
-# The daemon's default token files beside $DB (server/token.h: the database's name, .token and .header).
+# The daemon's default token files beside $DB (server/token.h: the database's name, .token and .header),
+# set again by each start_daemon (tests change DB).
 TOKEN_FILE="${DB%.db}.token"
 HEADER_FILE="${DB%.db}.header"
 # The token start_daemon found ("" with --token-file or --no-token, whose tests send their own), and the
@@ -67,6 +68,8 @@ start_daemon() {
   # The line is logged before the daemon serves: it is there once /healthz answers.
   DASHBOARD_URL=$(sed -n 's/.*dashboard: \(http[^ ]*\).*/\1/p' "$WORK/daemon.err" | tail -n 1)
   [[ -n "$DASHBOARD_URL" ]] || fail "tensegrityd logged no dashboard URL"
+  TOKEN_FILE="${DB%.db}.token"
+  HEADER_FILE="${DB%.db}.header"
   local flag own=0
   for flag in "$@"; do
     [[ "$flag" == --token-file* || "$flag" == --no-token ]] && own=1

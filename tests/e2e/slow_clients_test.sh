@@ -7,11 +7,11 @@ start_daemon
 submit <(echo '{"algorithm": {"name": "random", "samples": 1}, "episode": {"settle_s": 1, "duration_s": 1},
   "budget": {"generations": 1}}')
 wait_state "$JOB_ID" completed
-python3 "$(dirname "$0")/slow_clients.py" "$URL" "$JOB_ID" --connections 64 --interval 2 --duration 6 --limit 1 ||
-  fail "slow clients blocked the daemon"
+python3 "$(dirname "$0")/slow_clients.py" "$URL" "$JOB_ID" --token "$TOKEN" --connections 64 --interval 2 \
+  --duration 6 --limit 1 || fail "slow clients blocked the daemon"
 
 # Shutdown with slow clients still connected.
-python3 "$(dirname "$0")/slow_clients.py" "$URL" "$JOB_ID" --connections 64 --interval 0.5 --duration 30 \
+python3 "$(dirname "$0")/slow_clients.py" "$URL" "$JOB_ID" --token "$TOKEN" --connections 64 --interval 0.5 --duration 30 \
   --limit 5 --ready "$WORK/ready" >/dev/null 2>&1 &
 TRICKLE=$!
 for ((i = 0; i < 200; i++)); do

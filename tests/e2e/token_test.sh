@@ -162,11 +162,12 @@ mkdir -p "$WORK/other"
 echo "token-of-the-file" >"$WORK/given.token"
 chmod 600 "$WORK/given.token"
 DB_SAVED=$DB
+DEFAULT_HEADER=$HEADER_FILE
 DB="$WORK/other/t.db"
 start_daemon --token-file "$WORK/given.token"
 code=$(status -H "Authorization: Bearer token-of-the-file" "$URL/v1/jobs")
 [[ "$code" == 200 ]] || fail "--token-file: $code"
-code=$(status -H @"$HEADER_FILE" "$URL/v1/jobs")
+code=$(status -H @"$DEFAULT_HEADER" "$URL/v1/jobs")
 [[ "$code" == 401 ]] || fail "--token-file: the default token was accepted: $code"
 [[ "$DASHBOARD_URL" == "$URL/" ]] || fail "--token-file: its token is logged: $DASHBOARD_URL"
 ! grep -q "token-of-the-file" "$WORK/daemon.err" || fail "--token-file: the token is in the log"
