@@ -1,6 +1,6 @@
 # tensegrityd in two stages: build with the full toolchain, run with the runtime libraries only.
 #   docker build -t tensegrityd .
-#   docker run ... (README.md, "Docker": a volume for /data and a token file)
+#   docker run ... (README.md, "Docker": a volume for /data, which also keeps the bearer token)
 
 FROM debian:bookworm AS build
 WORKDIR /src
@@ -36,6 +36,7 @@ EXPOSE 8080
 # /healthz needs no token; "degraded" (the database cannot be written) still answers 200.
 HEALTHCHECK --interval=30s --timeout=5s --start-period=10s --retries=3 \
   CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
-# A non-loopback --listen needs a token (docs/http.md): mount one at /run/secrets/tensegrity-token.
-ENTRYPOINT ["tensegrityd", "--db", "/data/tensegrity.db", "--listen", "0.0.0.0:8080", \
-            "--token-file", "/run/secrets/tensegrity-token"]
+# A non-loopback --listen needs a token (docs/http.md): the default one, made at the first start beside
+# the database in the volume (/data/tensegrity.token, 0600, and /data/tensegrity.header for curl), and
+# reused after. Give --token-file FILE after the image name to use a token of your own instead.
+ENTRYPOINT ["tensegrityd", "--db", "/data/tensegrity.db", "--listen", "0.0.0.0:8080"]

@@ -2,7 +2,8 @@
 # The container image (Dockerfile), checked without Docker (CI machines have no Docker daemon): every
 # shared library the two binaries load comes from a package the runtime stage installs (or from the
 # debian:bookworm-slim base: libc6, libgcc-s1, libstdc++6, which apt itself needs), every package named
-# there exists in Debian, and the image runs as a non-root user with a health check on /healthz;
+# there exists in Debian, and the image runs as a non-root user with a health check on /healthz and a
+# bearer token (the default one, beside the database in the volume);
 # .dockerignore keeps host build trees and databases out of the build context.
 # Usage: dockerfile_test.sh TENSEGRITYD TENSEGRITY E2E_JSON
 source "$(dirname "$0")/common.sh"
@@ -48,7 +49,11 @@ done
 grep -Eq '^USER +[a-z]' <<<"$RUNTIME" || fail "the image does not switch to a non-root user"
 grep -q 'useradd .*--uid 10001' <<<"$RUNTIME" || fail "no uid-10001 system user"
 grep -q '^HEALTHCHECK .*' <<<"$RUNTIME" && grep -q '/healthz' <<<"$RUNTIME" || fail "no HEALTHCHECK on /healthz"
-grep -q -- '--token-file' <<<"$RUNTIME" || fail "the entry point listens without a token"
+# The entry point listens with a token: the default one, kept beside the database in the volume.
+ENTRY=$(grep '^ENTRYPOINT' <<<"$RUNTIME") || fail "no ENTRYPOINT"
+grep -Eq -- '--no-token|--insecure' <<<"$ENTRY" && fail "the entry point listens without a token: $ENTRY"
+grep -q '"--db", "/data/' <<<"$ENTRY" && grep -q '^VOLUME /data' <<<"$RUNTIME" ||
+  fail "the database (and so its default token) is not in the volume /data: $ENTRY"
 for pattern in build/ data/ '*.db'; do
   grep -qxF "$pattern" "$ROOT/.dockerignore" || fail ".dockerignore lacks $pattern"
 done
