@@ -51,11 +51,13 @@ add_library(tensegrity_http STATIC
   service_events.cc
   service_experiments.cc
   trajectory_stream.cc
+  token.cc
 )
 tensegrity_headers(tensegrity_http
   PUBLIC
     daemon.h
     options.h
+    token.h
   INTERNAL
     events.h
     http.h

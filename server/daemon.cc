@@ -416,8 +416,8 @@ sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOpti
     return StartError{
         StartErrorCode::kInvalidOption,
         "--listen " + options.host + " bound " + impl->bound.address +
-            ", which is not a loopback address: it needs a token (--token-file), or --insecure to serve it "
-            "unauthenticated"};
+            ", which is not a loopback address: it needs a token: drop --no-token (the default token, or "
+            "--token-file), or add --insecure to serve it unauthenticated"};
   }
   return std::unique_ptr<Daemon>(new Daemon(std::move(impl)));
 }

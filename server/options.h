@@ -18,7 +18,6 @@ struct DaemonOptions {
   int port = 8080;                    // 0: any free port (tests)
   int threads = 0;                    // evaluation threads; 0 = all cores
   int concurrent_jobs = 2;            // jobs running at once, sharing the evaluation pool
-  std::string token;                  // empty: no authentication; read from --token-file
   size_t body_limit_bytes = 1 << 20;  // 1 MiB (DESIGN.md §11: 413 past it)
   int read_timeout_s = 10;
   int write_timeout_s = 10;
@@ -28,16 +27,22 @@ struct DaemonOptions {
   std::vector<std::string> allowed_hosts;    // --allow-host: Host names served besides IP literals, localhost
                                              // and the --listen host ("*": any)
   int max_heavy_requests = 2;                // heavy requests (routes declared heavy) at once; more get 503
-  bool insecure = false;                     // --insecure: allow a non-loopback --listen without a token
-  std::string fault_spec;                    // hidden: store fault injection for anomaly tests ("" = none)
+  bool insecure = false;                     // --insecure: allow a non-loopback --listen with --no-token
+  // The bearer token (server/token.h, docs/http.md "Tokens"): that of --token-file, else (unless
+  // --no-token) the default one kept beside the database, filled by ResolveDefaultToken on rank 0.
+  std::string token;       // empty: no authentication
+  std::string token_file;  // --token-file as given ("": none)
+  bool no_token = false;   // --no-token: no token at all (a non-loopback --listen then needs --insecure)
+  std::string fault_spec;  // hidden: store fault injection for anomaly tests ("" = none)
   // Not a flag: under mpirun, rank 0's evaluator ranks (server/mpi.h, docs/mpi.md); null runs here.
   std::shared_ptr<RemoteEvaluator> remote;
 };
 
 // Parses argv. On --help prints usage and returns exit code 0 in `exit_code`; on bad flags prints a message
-// naming the flag and sets `exit_code` = 2. Reads the token file (trailing whitespace removed) and warns
-// when group or others may read it. (A --listen address that binds a non-loopback address without a
-// token is refused by Daemon::Create, on the address actually bound.)
+// naming the flag and sets `exit_code` = 2. Reads --token-file (server/token.h: ReadTokenFile); the
+// default token is not made here (ResolveDefaultToken). Refuses (exit 2) --no-token with --token-file.
+// (A --listen that binds a non-loopback address without a token, i.e. with --no-token and without
+// --insecure, is refused by Daemon::Create, on the address actually bound.)
 struct ParsedOptions {
   std::optional<DaemonOptions> options;
   int exit_code = 0;
