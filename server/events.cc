@@ -87,6 +87,11 @@ bool EventBus::HasSubscribers() const {
   return !subscribers_.empty();
 }
 
+size_t EventBus::subscribers() const {
+  std::lock_guard lock(mutex_);
+  return subscribers_.size();
+}
+
 void EventBus::Close() {
   std::lock_guard lock(mutex_);
   closed_ = true;

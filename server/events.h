@@ -81,6 +81,8 @@ class EventBus : public std::enable_shared_from_this<EventBus> {
 
   // Whether anyone reads (publishers skip building events otherwise).
   bool HasSubscribers() const;
+  // How many read.
+  size_t subscribers() const;
 
   // Wakes every reader and refuses new ones (the daemon is stopping).
   void Close();

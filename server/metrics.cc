@@ -74,7 +74,7 @@ void RenderHistogram(std::ostringstream& out, const std::string& name, const std
 
 }  // namespace
 
-std::string Metrics::Render(const std::map<std::string, int64_t>& jobs_by_state) const {
+std::string Metrics::Render(const std::map<std::string, int64_t>& jobs_by_state, size_t event_streams) const {
   std::lock_guard lock(mutex_);
   std::ostringstream out;
   out.precision(9);
@@ -82,6 +82,9 @@ std::string Metrics::Render(const std::map<std::string, int64_t>& jobs_by_state)
   for (const auto& [state, count] : jobs_by_state) {
     out << "tensegrity_jobs{state=\"" << Escape(state) << "\"} " << count << '\n';
   }
+  out << "# HELP tensegrity_event_streams Open event streams (GET /v1/events).\n"
+         "# TYPE tensegrity_event_streams gauge\ntensegrity_event_streams "
+      << event_streams << '\n';
   // One series per MPI rank that evaluated (rank 0 always: the only one without MPI); sum() is the total.
   out << "# HELP tensegrity_evaluations_total Simulated episodes since start-up, by the MPI rank that ran "
          "them.\n# TYPE tensegrity_evaluations_total counter\n";

@@ -35,8 +35,9 @@ class Metrics {
   // One generation's store transaction took `seconds`.
   void ObserveCommit(double seconds);
 
-  // The Prometheus text. `jobs_by_state` is sampled by the caller (from the store) at scrape time.
-  std::string Render(const std::map<std::string, int64_t>& jobs_by_state) const;
+  // The Prometheus text. `jobs_by_state` (from the store) and `event_streams` (open GET /v1/events
+  // streams) are sampled by the caller at scrape time.
+  std::string Render(const std::map<std::string, int64_t>& jobs_by_state, size_t event_streams = 0) const;
 
  private:
   mutable std::mutex mutex_;

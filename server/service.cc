@@ -515,7 +515,7 @@ std::string Service::MetricsText() {
     // The metrics stay available without the job counts (the store's fault shows in /healthz).
     spdlog::warn("metrics: cannot count the jobs: {}", counts.error().message);
   }
-  return metrics_.Render(by_state);
+  return metrics_.Render(by_state, events_->subscribers());
 }
 
 }  // namespace server

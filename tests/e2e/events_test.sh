@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # GET /v1/events (docs/dashboard.md): a stream read with curl -N sees a tiny job's state changes and
-# generation commits as server-sent events; the 17th stream at once is a 503 problem; with a token the
+# generation commits as server-sent events; the 9th stream of one address and the 17th in all are 503
+# problems, and readers killed with -9 free their places within 2 s; with a token the
 # stream takes ?access_token= (and no other route does); SIGTERM stops the daemon within 2 s with
 # streams open.
 source "$(dirname "$0")/common.sh"
@@ -33,43 +34,54 @@ last_generation=$(grep -A1 '^event: generation$' "$WORK/events" | grep '^data: '
 [[ "$last_generation" == 3 ]] || fail "the last generation event has generation $last_generation"
 echo "events: $generations generation events and the job's queued, running, completed"
 
-# The daemon notices a gone reader when a write to it fails: a second job's events free the place of the
-# stream closed above.
-req POST /v1/jobs -d "$TINY"
-expect_status 201 "a second job"
-wait_state "$(json /id <<<"$BODY")" completed
+# streams_open: the daemon's count of open event streams (/metrics).
+streams_open() { curl -s "$URL/metrics" | sed -n 's/^tensegrity_event_streams //p'; }
+# The stream killed above is gone from the daemon's count (it noticed without an event to write).
+for ((j = 0; j < 100; j++)); do [[ "$(streams_open)" == 0 ]] && break; sleep 0.05; done
+[[ "$(streams_open)" == 0 ]] || fail "the stream closed above is still counted: $(streams_open)"
 
-# The cap: 16 streams at once, the 17th is a 503 problem (and streams that end free their place).
+# The caps: at most 8 streams from one client address, 16 in all (two loopback source addresses here);
+# the next is a 503 problem naming both.
+# open_streams ADDRESS FIRST COUNT: COUNT streams from ADDRESS, numbered from FIRST, each started.
 PIDS=()
-for ((i = 0; i < 16; i++)); do
-  curl -sN "$URL/v1/events" >"$WORK/stream.$i" 2>/dev/null &
-  PIDS+=($!)
-done
-for ((i = 0; i < 16; i++)); do
-  for ((j = 0; j < 600; j++)); do grep -q 'tensegrityd events' "$WORK/stream.$i" && break; sleep 0.05; done
-  grep -q 'tensegrityd events' "$WORK/stream.$i" || fail "stream $i did not start within 30 s"
-done
-req GET /v1/events --max-time 5
+open_streams() {
+  local address=$1 first=$2 count=$3 i j
+  for ((i = first; i < first + count; i++)); do
+    curl -sN --interface "$address" "$URL/v1/events" >"$WORK/stream.$i" 2>/dev/null &
+    PIDS[i]=$!
+  done
+  for ((i = first; i < first + count; i++)); do
+    for ((j = 0; j < 600; j++)); do grep -q 'tensegrityd events' "$WORK/stream.$i" && break; sleep 0.05; done
+    grep -q 'tensegrityd events' "$WORK/stream.$i" || fail "stream $i did not start within 30 s"
+  done
+}
+open_streams 127.0.0.1 0 8
+req GET /v1/events --max-time 5 --interface 127.0.0.1
+expect_problem 503
+grep -q 'from one address' <<<"$BODY" || fail "the per-address cap is not named: $BODY"
+open_streams 127.0.0.2 8 8
+req GET /v1/events --max-time 5 --interface 127.0.0.3
 expect_problem 503
 req GET /healthz
 expect_status 200 "health with 16 streams open"
-kill "${PIDS[0]}"
-wait "${PIDS[0]}" 2>/dev/null || true
-# The daemon notices a gone reader when a write to it fails: the next events (or the 15-s heartbeat).
-req POST /v1/jobs -d "$TINY"
-expect_status 201 "a second job"
-ok=0
-for ((j = 0; j < 200; j++)); do
-  code=$(curl -s -o /dev/null -w '%{http_code}' --max-time 1 "$URL/v1/events" || true)
-  [[ "$code" == 200 ]] && { ok=1; break; }
-  sleep 0.1
-done
-((ok)) || fail "a closed stream did not free its place"
-echo "events: the 17th stream was refused (503), a closed one freed its place"
 
-# SIGTERM with 15 streams open: stopped within 2 s (stop_daemon checks).
+# Readers that go free their places at once (issue 18: they were held until the next 15-s heartbeat):
+# kill -9 every stream of 127.0.0.1, then a new one from it is served within 2 s, with no event sent
+# meanwhile.
+for ((i = 0; i < 8; i++)); do kill -9 "${PIDS[i]}" 2>/dev/null || true; done
+for ((i = 0; i < 8; i++)); do wait "${PIDS[i]}" 2>/dev/null || true; done
+start_ms=$(date +%s%3N)
+for ((j = 0; j < 100; j++)); do [[ "$(streams_open)" == 8 ]] && break; sleep 0.02; done
+freed_ms=$(($(date +%s%3N) - start_ms))
+[[ "$(streams_open)" == 8 ]] || fail "killed streams did not free their places: $(streams_open) open"
+((freed_ms < 2000)) || fail "killed streams freed their places after ${freed_ms} ms (at most 2000)"
+code=$(curl -s -o /dev/null -w '%{http_code}' --max-time 1 --interface 127.0.0.1 "$URL/v1/events" || true)
+[[ "$code" == 200 ]] || fail "a stream from the address whose streams were killed: $code"
+echo "events: the 9th stream of one address and the 17th in all were refused (503); 8 killed readers freed their places within ${freed_ms} ms"
+
+# SIGTERM with 8 streams open: stopped within 2 s (stop_daemon checks).
 stop_daemon
-for pid in "${PIDS[@]:1}"; do wait "$pid" 2>/dev/null || true; done
+for ((i = 8; i < 16; i++)); do wait "${PIDS[i]}" 2>/dev/null || true; done
 echo "events: SIGTERM with open streams stopped the daemon within 2 s"
 
 # A token: the stream takes ?access_token=, the other routes do not.
