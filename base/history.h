@@ -71,16 +71,21 @@ inline void to_json(nlohmann::json& j, const GenerationStats& stats) {
                      {"wall_s", score(stats.wall_s)}};
 }
 
-// The history as CSV: a header line of kHistoryColumns, then one line per row. Numbers are written in
-// the shortest form that reads back exactly (std::to_chars), as the JSON has them; a value that is not
-// finite is an empty field (null in the JSON).
-inline std::string HistoryCsv(std::span<const GenerationStats> rows) {
+// The history's CSV header line: kHistoryColumns.
+inline std::string HistoryCsvHeader() {
   std::string out;
   for (const char* column : kHistoryColumns) {
     if (column != kHistoryColumns[0]) out += ',';
     out += column;
   }
   out += '\n';
+  return out;
+}
+
+// Appends one CSV line per row to `out`. Numbers are written in the shortest form that reads back
+// exactly (std::to_chars), as the JSON has them; a value that is not finite is an empty field (null in
+// the JSON).
+inline void AppendHistoryCsvRows(std::span<const GenerationStats> rows, std::string& out) {
   const auto number = [&](auto value) {
     if constexpr (std::is_floating_point_v<decltype(value)>) {
       out += CsvNumber(value);
@@ -100,6 +105,12 @@ inline std::string HistoryCsv(std::span<const GenerationStats> rows) {
     }
     out += '\n';
   }
+}
+
+// The history as CSV: the header line, then one line per row.
+inline std::string HistoryCsv(std::span<const GenerationStats> rows) {
+  std::string out = HistoryCsvHeader();
+  AppendHistoryCsvRows(rows, out);
   return out;
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <span>
@@ -63,5 +64,22 @@ Genome UniformGenome(int dimension, Rng& rng);
 
 // A population view member: {"genome", "fitness_m", "history_length"}.
 nlohmann::json MemberView(std::span<const double> genome, double fitness, int64_t history_length);
+
+// Builds a population view one page of members at a time (Optimizer::population): populations are
+// added in order, and only the members on the page are made. Thread safety: none.
+class PopulationPager {
+ public:
+  explicit PopulationPager(MemberPage page) : page_(page) {}
+  // Adds population `name` of `size` members; `member(i)` makes member i's view (MemberView), called
+  // only for the members on the page.
+  void Add(std::string name, size_t size, const std::function<nlohmann::json(size_t)>& member);
+  // `view` with "populations" and "members_total".
+  nlohmann::json Finish(nlohmann::json view) &&;
+
+ private:
+  MemberPage page_;
+  int64_t seen_ = 0;  // members of the populations added so far
+  nlohmann::json populations_ = nlohmann::json::array();
+};
 
 }  // namespace optim::internal

@@ -241,19 +241,16 @@ class Ccea final : public Optimizer {
 
   nlohmann::json Save() const override { return SaveEnvelope(state_); }
 
-  nlohmann::json population() const override {
-    nlohmann::json populations = nlohmann::json::array();
+  nlohmann::json population(MemberPage page) const override {
+    PopulationPager pager(page);
     for (size_t a = 0; a < state_.agents.size(); ++a) {
-      nlohmann::json members = nlohmann::json::array();
-      for (const auto& member : state_.agents[a]) {
-        members.push_back(MemberView(member.genes, member.fitness, member.history_count));
-      }
-      populations.push_back({{"name", "agent " + std::to_string(a)}, {"members", std::move(members)}});
+      const auto& agent = state_.agents[a];
+      pager.Add("agent " + std::to_string(a), agent.size(), [&](size_t i) {
+        return MemberView(agent[i].genes, agent[i].fitness, agent[i].history_count);
+      });
     }
-    return {{"algorithm", "ccea"},
-            {"generation", generation_},
-            {"fitness", FitnessName(params_.fitness)},
-            {"populations", std::move(populations)}};
+    return std::move(pager).Finish(
+        {{"algorithm", "ccea"}, {"generation", generation_}, {"fitness", FitnessName(params_.fitness)}});
   }
 
   // Restores the state; throws std::exception when it is malformed.

@@ -136,14 +136,12 @@ class Centralized final : public Optimizer {
                          {"rng", rng_}});
   }
 
-  nlohmann::json population() const override {
-    nlohmann::json members = nlohmann::json::array();
+  nlohmann::json population(MemberPage page) const override {
     const std::vector<double> fitness = Fitness();
-    for (size_t i = 0; i < members_.size(); ++i)
-      members.push_back(MemberView(members_[i], fitness[i], scored_[i]));
-    return {{"algorithm", "centralized"},
-            {"generation", generation_},
-            {"populations", {{{"name", "population"}, {"members", std::move(members)}}}}};
+    PopulationPager pager(page);
+    pager.Add("population", members_.size(),
+              [&](size_t i) { return MemberView(members_[i], fitness[i], scored_[i]); });
+    return std::move(pager).Finish({{"algorithm", "centralized"}, {"generation", generation_}});
   }
 
   // Restores the state; throws std::exception when it is malformed or inconsistent with the config.

@@ -293,15 +293,15 @@ class Cmaes final : public Optimizer {
                          {"rng", rng_}});
   }
 
-  nlohmann::json population() const override {
-    nlohmann::json members = nlohmann::json::array();
-    for (const auto& x : candidates_) members.push_back(MemberView(IntoBox(x), -HUGE_VAL, 0));
-    return {{"algorithm", "cmaes"},
-            {"generation", generation_},
-            {"mean", mean_},
-            {"sigma", sigma_},
-            {"lambda", params_.lambda},
-            {"populations", {{{"name", "candidates"}, {"members", std::move(members)}}}}};
+  nlohmann::json population(MemberPage page) const override {
+    PopulationPager pager(page);
+    pager.Add("candidates", candidates_.size(),
+              [&](size_t i) { return MemberView(IntoBox(candidates_[i]), -HUGE_VAL, 0); });
+    return std::move(pager).Finish({{"algorithm", "cmaes"},
+                                    {"generation", generation_},
+                                    {"mean", mean_},
+                                    {"sigma", sigma_},
+                                    {"lambda", params_.lambda}});
   }
 
   // Restores the state; throws std::exception when it is malformed.

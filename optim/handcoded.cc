@@ -105,17 +105,17 @@ class Handcoded final : public Optimizer {
 
   nlohmann::json Save() const override { return SaveEnvelope(nlohmann::json::object()); }
 
-  nlohmann::json population() const override {
-    nlohmann::json members = nlohmann::json::array();
+  nlohmann::json population(MemberPage page) const override {
     const int64_t first = candidates_;
     const int64_t end = std::min<int64_t>(total_points_, first + params_.samples);
-    for (int64_t p = first; p < end; ++p) members.push_back(MemberView(GridPoint(p), -HUGE_VAL, 0));
-    return {{"algorithm", "handcoded"},
-            {"generation", generation_},
-            {"grid", params_.grid},
-            {"points_total", total_points_},
-            {"points_asked", std::min<int64_t>(total_points_, first)},
-            {"populations", {{{"name", "grid batch"}, {"members", std::move(members)}}}}};
+    PopulationPager pager(page);
+    pager.Add("grid batch", static_cast<size_t>(std::max<int64_t>(end - first, 0)),
+              [&](size_t i) { return MemberView(GridPoint(first + static_cast<int64_t>(i)), -HUGE_VAL, 0); });
+    return std::move(pager).Finish({{"algorithm", "handcoded"},
+                                    {"generation", generation_},
+                                    {"grid", params_.grid},
+                                    {"points_total", total_points_},
+                                    {"points_asked", std::min<int64_t>(total_points_, first)}});
   }
 
   // Restores the envelope; throws std::invalid_argument when its counters disagree.

@@ -173,21 +173,19 @@ class NloptOptimizer final : public Optimizer {
 
   bool replays_evaluations() const override { return true; }
 
-  nlohmann::json population() const override {
+  nlohmann::json population(MemberPage page) const override {
     std::unique_lock lock(mu_);
     WaitSettled(lock);
     // The most recent block of up to `samples` evaluations.
-    nlohmann::json members = nlohmann::json::array();
     const size_t count = std::min(records_.size(), static_cast<size_t>(params_.samples));
-    for (size_t i = records_.size() - count; i < records_.size(); ++i) {
-      members.push_back(MemberView(records_[i].genome, records_[i].score, 1));
-    }
-    nlohmann::json view = {
-        {"algorithm", "nlopt"},
-        {"nlopt_algorithm", kNloptAlgorithmNames[params_.variant]},
-        {"generation", generation_},
-        {"restarts", restarts_},
-        {"populations", {{{"name", "recent evaluations"}, {"members", std::move(members)}}}}};
+    const size_t first = records_.size() - count;
+    PopulationPager pager(page);
+    pager.Add("recent evaluations", count,
+              [&](size_t i) { return MemberView(records_[first + i].genome, records_[first + i].score, 1); });
+    nlohmann::json view = std::move(pager).Finish({{"algorithm", "nlopt"},
+                                                   {"nlopt_algorithm", kNloptAlgorithmNames[params_.variant]},
+                                                   {"generation", generation_},
+                                                   {"restarts", restarts_}});
     if (pending_) view["pending"] = ClipToBox(*pending_);
     return view;
   }

@@ -290,5 +290,23 @@ nlohmann::json MemberView(std::span<const double> genome, double fitness, int64_
                         {"history_length", history_length}};
 }
 
+void PopulationPager::Add(std::string name, size_t size,
+                          const std::function<nlohmann::json(size_t)>& member) {
+  nlohmann::json members = nlohmann::json::array();
+  // This population's members at positions seen_+1 .. seen_+size; the page covers after+1 .. after+limit.
+  const int64_t first = std::max<int64_t>(page_.after - seen_, 0);
+  const int64_t room = page_.limit - std::max<int64_t>(seen_ + first - page_.after, 0);  // page places left
+  const int64_t count = std::max<int64_t>(std::min(static_cast<int64_t>(size) - first, room), 0);
+  for (int64_t i = first; i < first + count; ++i) members.push_back(member(static_cast<size_t>(i)));
+  seen_ += static_cast<int64_t>(size);
+  populations_.push_back({{"name", std::move(name)}, {"members", std::move(members)}});
+}
+
+nlohmann::json PopulationPager::Finish(nlohmann::json view) && {
+  view["populations"] = std::move(populations_);
+  view["members_total"] = seen_;
+  return view;
+}
+
 }  // namespace internal
 }  // namespace optim

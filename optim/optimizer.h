@@ -80,6 +80,13 @@ inline constexpr int kStateSchemaVersion = 1;
 // An optimiser with ask/tell steps and a value-like, fully serialisable state. Scores are maximised; a
 // NaN score ranks as -infinity. Thread safety: none (one caller thread; the nlopt algorithm uses a worker
 // thread of its own internally).
+// One page of a population view: the members at positions after+1 .. after+limit when the members of
+// every population are counted from 1 in order, first population first.
+struct MemberPage {
+  int64_t after = 0;
+  int64_t limit = INT64_MAX;
+};
+
 class Optimizer {
  public:
   virtual ~Optimizer();
@@ -106,9 +113,11 @@ class Optimizer {
   // back to Load.
   virtual nlohmann::json Save() const = 0;
   // A view of the current population(s) for people (GET /v1/jobs/{id}/population):
-  // {"algorithm", "generation", "populations": [{"name", "members": [{"genome", "fitness_m",
-  // "history_length"}]}], ...algorithm-specific extras}. fitness_m is null until a member has a score.
-  virtual nlohmann::json population() const = 0;
+  // {"algorithm", "generation", "members_total", "populations": [{"name", "members": [{"genome",
+  // "fitness_m", "history_length"}]}], ...algorithm-specific extras}. fitness_m is null until a member has
+  // a score. Only the members on `page` are made (each population is listed, with the part of its
+  // members the page covers), so that a view of a large population costs what its page costs.
+  virtual nlohmann::json population(MemberPage page = {}) const = 0;
 
   // The position within the current generation of Ask()'s first genome, for the evaluation seeds (0 for
   // every algorithm that asks a whole generation at once; NLopt asks one point at a time).

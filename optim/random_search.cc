@@ -48,16 +48,18 @@ class RandomSearch final : public Optimizer {
 
   nlohmann::json Save() const override { return SaveEnvelope(nlohmann::json::object()); }
 
-  nlohmann::json population() const override {
-    // The batch of the current generation, not yet scored.
+  nlohmann::json population(MemberPage page) const override {
+    // The batch of the current generation, not yet scored: drawn in order, so every genome before the
+    // page is drawn too.
     Rng rng(DerivedSeed(kRandomDomain, seed_, static_cast<uint64_t>(generation_)));
-    nlohmann::json members = nlohmann::json::array();
-    for (int i = 0; i < params_.samples; ++i) {
-      members.push_back(MemberView(UniformGenome(dimension_, rng), -HUGE_VAL, 0));
-    }
-    return {{"algorithm", "random"},
-            {"generation", generation_},
-            {"populations", {{{"name", "batch"}, {"members", std::move(members)}}}}};
+    size_t drawn = 0;
+    Genome genome;
+    PopulationPager pager(page);
+    pager.Add("batch", static_cast<size_t>(params_.samples), [&](size_t i) {
+      for (; drawn <= i; ++drawn) genome = UniformGenome(dimension_, rng);
+      return MemberView(genome, -HUGE_VAL, 0);
+    });
+    return std::move(pager).Finish({{"algorithm", "random"}, {"generation", generation_}});
   }
 
   // Restores the envelope; throws std::invalid_argument when its counters disagree.

@@ -332,10 +332,15 @@ JobResult<store::GenerationCommit> JobRun::Step() {
 }
 
 nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
-                                        std::span<const base::EvaluationRecord> evaluations) {
+                                        std::span<const base::EvaluationRecord> evaluations,
+                                        optim::MemberPage page) {
   auto loaded = optim::Load(checkpoint, evaluations);
-  if (!loaded) return {{"populations", nlohmann::json::array()}, {"error", "checkpoint cannot be loaded"}};
-  return (*loaded)->population();
+  if (!loaded) {
+    return {{"populations", nlohmann::json::array()},
+            {"members_total", 0},
+            {"error", "checkpoint cannot be loaded"}};
+  }
+  return (*loaded)->population(page);
 }
 
 JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "base/history.h"
+#include "optim/optimizer.h"
 #include "server/spec.h"
 #include "server/task.h"
 #include "sim/error.h"
@@ -118,7 +119,8 @@ class JobRun {
 // The population(s) in a saved optimiser state (with the evaluations it replays, as JobRun::Create takes
 // them), for GET /v1/jobs/{id}/population.
 nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
-                                        std::span<const base::EvaluationRecord> evaluations);
+                                        std::span<const base::EvaluationRecord> evaluations,
+                                        optim::MemberPage page = {});
 
 // Evaluates episodes `indices` (k in [0, spec.EpisodeCount()): level k / seeds, seed k % seeds) of an
 // evaluation job on the pool: the evaluation JSON of §12 for each, in the order of `indices`. Errors:

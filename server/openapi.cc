@@ -28,6 +28,9 @@ json Number(const char* description) { return {{"type", "number"}, {"description
 json NullableNumber(const char* description) {
   return {{"type", {"number", "null"}}, {"description", description}};
 }
+json NullableInteger(const char* description) {
+  return {{"type", {"integer", "null"}}, {"description", description}};
+}
 json NullableString(const char* description) {
   return {{"type", {"string", "null"}}, {"description", description}};
 }
@@ -318,9 +321,12 @@ json ResponseSchemas() {
                             {"median_m", Number("median fitness of this generation [m]")},
                             {"worst_m", Number("worst fitness of this generation [m]")},
                             {"wall_s", Number("wall-clock seconds the generation took [s]")}});
-  s["History"] = Object(
-      "A job's learning curve.",
-      {{"job_id", Id("the job")}, {"history", Array(Ref("HistoryRow"), "one row per generation, in order")}});
+  s["History"] =
+      Object("A job's learning curve.",
+             {{"job_id", Id("the job")},
+              {"history", Array(Ref("HistoryRow"), "one row per generation, in order")},
+              {"next_after",
+               NullableInteger("pass as ?after= for the next page; null when this page was not full")}});
   s["Event"] = Object(
       "One line of a job's event log.",
       {{"id", Id("the event (ids grow over the whole database)")},
@@ -341,6 +347,8 @@ json ResponseSchemas() {
       {{"job_id", Id("the job")},
        {"algorithm", String("the algorithm's name")},
        {"generation", Integer("the generation they belong to")},
+       {"members_total", Integer("the members of every population")},
+       {"next_after", NullableInteger("pass as ?after= for the next page; null on the last page")},
        {"populations",
         Array(
             {{"type", "object"},

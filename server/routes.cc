@@ -34,8 +34,15 @@ Expected<Reply> Created(const Expected<nlohmann::json>& result, const std::strin
 
 // The numeric query parameters, each declared once for its route's document and its handler.
 constexpr NumberQuery<int64_t> kLimitQuery{"limit", 1, 1000, 50, "page size"};
-constexpr NumberQuery<int64_t> kAfterQuery{"after", -1, int64_t{1} << 40, -1,
-                                           "only generations after this one"};
+constexpr NumberQuery<int64_t> kAfterQuery{
+    "after", -1, int64_t{1} << 40, -1,
+    "only generations after this one (the next_after of the previous page)"};
+constexpr NumberQuery<int64_t> kHistoryLimitQuery{"limit", 1, 100000, 10000, "rows per page"};
+constexpr NumberQuery<int64_t> kMemberAfterQuery{
+    "after", 0, int64_t{1} << 40, 0, "members before the page (the next_after of the previous page)"};
+constexpr NumberQuery<int64_t> kMemberLimitQuery{"limit", 1, 10000, 1000, "members per page"};
+// History rows read from the store at a time while a page streams.
+constexpr int64_t kHistoryChunkRows = 1000;
 constexpr NumberQuery<int64_t> kAfterEventQuery{
     "after", 0, INT64_MAX, 0, "only events after this event id (the next_after of the previous page)"};
 constexpr NumberQuery<double> kFpsQuery{"fps", 1.0, 1000.0, 30.0, "frames per second of simulated time"};
@@ -108,18 +115,72 @@ Expected<Reply> HandleDeleteJob(Service& service, const HttpRequest& request) {
   return Json(service.DeleteJob(request.path_params.at(0)));
 }
 
+// A page of the history (at most ?limit= rows after ?after=), streamed as the store gives it
+// kHistoryChunkRows at a time, so that memory does not grow with the page: JSON
+// {"job_id", "history": [...], "next_after"} (next_after: the last row's generation when the page is
+// full, else null), or CSV with a header row.
 Expected<Reply> HandleGetHistory(Service& service, const HttpRequest& request) {
   std::vector<FieldError> errors;
   const int64_t after = *kAfterQuery.Read(request, errors);
+  const int64_t limit = *kHistoryLimitQuery.Read(request, errors);
   if (!errors.empty()) return Unprocessable(std::move(errors));
   auto csv = WantsCsv(request);
   if (!csv) return csv.error();
-  auto history = service.History(request.path_params.at(0), after);
-  if (!history) return history.error();
-  // The one JSON and the one CSV writer of the history row (base/history.h); the path's id is canonical
-  // once the service accepted it.
-  if (!*csv) return JsonReply(nlohmann::json{{"job_id", request.path_params.at(0)}, {"history", *history}});
-  return CsvReply(base::HistoryCsv(*history));
+  const std::string& id = request.path_params.at(0);
+  // The first chunk before the reply starts, so that an unknown job is a 404.
+  auto first = service.History(id, after, std::min(limit, kHistoryChunkRows));
+  if (!first) return first.error();
+
+  struct State {
+    std::string id;
+    bool csv = false;
+    int64_t remaining = 0;  // rows still to send
+    int64_t cursor = 0;     // the last generation sent
+    int64_t sent = 0;
+    bool started = false;
+    std::vector<base::GenerationStats> chunk;
+  };
+  auto state = std::make_shared<State>();
+  state->id = id;
+  state->csv = *csv;
+  state->remaining = limit;
+  state->cursor = std::max<int64_t>(after, 0);
+  state->chunk = std::move(first).value();
+  Reply reply;
+  reply.content_type = state->csv ? "text/csv" : kJsonContentType;
+  reply.stream_probe = state->csv ? "" : "\n";
+  reply.stream = [&service, state](const StreamWrite& write) {
+    std::string out;
+    if (!state->started) {
+      state->started = true;
+      // The path's id is canonical once the service accepted it.
+      out = state->csv ? base::HistoryCsvHeader() : "{\"job_id\":" + DumpJson(state->id) + ",\"history\":[";
+    } else {
+      auto next = service.History(state->id, state->cursor, std::min(state->remaining, kHistoryChunkRows));
+      if (!next) return StreamStep::kAbort;  // the job was deleted meanwhile, or the store failed
+      state->chunk = std::move(next).value();
+    }
+    const bool last = std::cmp_less(state->chunk.size(), std::min(state->remaining, kHistoryChunkRows)) ||
+                      std::cmp_equal(state->chunk.size(), state->remaining);
+    if (state->csv) {
+      base::AppendHistoryCsvRows(state->chunk, out);
+    } else {
+      for (const base::GenerationStats& row : state->chunk) {
+        if (state->sent + (&row - state->chunk.data()) > 0) out += ',';
+        out += DumpJson(nlohmann::json(row));
+      }
+    }
+    state->sent += static_cast<int64_t>(state->chunk.size());
+    state->remaining -= static_cast<int64_t>(state->chunk.size());
+    if (!state->chunk.empty()) state->cursor = state->chunk.back().generation;
+    if (last && !state->csv) {
+      const bool full = state->remaining == 0;
+      out += "],\"next_after\":" + (full ? std::to_string(state->cursor) : std::string("null")) + "}";
+    }
+    if (!write(out)) return StreamStep::kAbort;
+    return last ? StreamStep::kEnd : StreamStep::kMore;
+  };
+  return reply;
 }
 
 Expected<Reply> HandleGetJobEvents(Service& service, const HttpRequest& request) {
@@ -131,7 +192,11 @@ Expected<Reply> HandleGetJobEvents(Service& service, const HttpRequest& request)
 }
 
 Expected<Reply> HandleGetPopulation(Service& service, const HttpRequest& request) {
-  return Json(service.Population(request.path_params.at(0)));
+  std::vector<FieldError> errors;
+  const int64_t after = *kMemberAfterQuery.Read(request, errors);
+  const int64_t limit = *kMemberLimitQuery.Read(request, errors);
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+  return Json(service.Population(request.path_params.at(0), after, limit));
 }
 
 Expected<Reply> HandleGetBest(Service& service, const HttpRequest& request) {
@@ -456,16 +521,16 @@ std::vector<Route> RouteTable() {
      "Deletes the job with its history, checkpoints and events; its policies stay.",
      {}, "", false, {O{200, "Deleted", "Deleted"}}, {404, 409, 503}, true},
     {"GET", "/v1/jobs/{id}/history", &HandleGetHistory, "getJobHistory", "jobs", "Per-generation statistics",
-     "The learning curve: one row per committed generation, as JSON or CSV (the same shortest exact numbers).",
-     {kAfterQuery.ToParam(), FormatParam()},
+     "The learning curve: one row per committed generation, as JSON or CSV (the same shortest exact numbers), one page at a time: at most ?limit= rows (10,000 by default, 100,000 at most) after ?after=; the JSON's next_after is the last row's generation when the page is full (ask again with after=next_after), else null. Streamed as it is read.",
+     {kAfterQuery.ToParam(), kHistoryLimitQuery.ToParam(), FormatParam()},
      "", false, {O{200, "The history (JSON, or CSV with a header row)", "History", kJson, false, true}}, {404, 422, 503}, true, /*heavy=*/true},
     {"GET", "/v1/jobs/{id}/events", &HandleGetJobEvents, "getJobEvents", "jobs", "A job's event log",
      "What happened to the job, oldest first: its creation, every state change with its reason, budget extensions. Page with ?after= the last event id of the previous page (`next_after`).",
      {kAfterEventQuery.ToParam(), LimitParam()},
      "", false, {O{200, "One page of the job's events", "EventList"}}, {404, 422, 503}, true},
     {"GET", "/v1/jobs/{id}/population", &HandleGetPopulation, "getJobPopulation", "jobs", "Current population(s)",
-     "The members of the current generation with their fitness: one population for centralized evolution, one per agent for CCEA.",
-     {}, "", false, {O{200, "The population(s)", "Population"}}, {404, 503}, true, /*heavy=*/true},
+     "The members of the current generation with their fitness: one population for centralized evolution, one per agent for CCEA. One page at a time: the members are counted in order, first population first, and a page holds at most ?limit= of them (1,000 by default, 10,000 at most) after the first ?after= (every population is listed, with the part of its members on the page); next_after is the ?after= of the next page, null on the last.",
+     {kMemberAfterQuery.ToParam(), kMemberLimitQuery.ToParam()}, "", false, {O{200, "The population(s)", "Population"}}, {404, 503}, true, /*heavy=*/true},
     {"GET", "/v1/jobs/{id}/best", &HandleGetBest, "getJobBest", "jobs", "Best policy so far",
      "The job's best policy, ranked by its re-evaluated mean where the algorithm re-evaluates.",
      {}, "", false, {O{200, "The best policy", "Policy"}}, {404, 503}, true},

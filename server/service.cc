@@ -205,10 +205,11 @@ Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
   return nlohmann::json{{"id", store::FormatId(*id)}, {"deleted", true}};
 }
 
-Expected<std::vector<base::GenerationStats>> Service::History(const std::string& id_text, int64_t after) {
+Expected<std::vector<base::GenerationStats>> Service::History(const std::string& id_text, int64_t after,
+                                                              int64_t limit) {
   auto id = ParsePathId(id_text, "job");
   if (!id) return id.error();
-  auto rows = store_.ListGenerations(*id, std::max<int64_t>(after, 0));
+  auto rows = store_.ListGenerations(*id, std::max<int64_t>(after, 0), limit);
   if (!rows) return FromStoreError(rows.error(), "job");
   return std::move(rows).value();
 }
@@ -223,7 +224,7 @@ Expected<nlohmann::json> Service::Events(const std::string& id_text, int64_t aft
   return nlohmann::json{{"job_id", store::FormatId(*id)}, {"events", *events}, {"next_after", next_after}};
 }
 
-Expected<nlohmann::json> Service::Population(const std::string& id_text) {
+Expected<nlohmann::json> Service::Population(const std::string& id_text, int64_t after, int64_t limit) {
   auto id = ParsePathId(id_text, "job");
   if (!id) return id.error();
   auto job = store_.GetJob(*id);
@@ -232,14 +233,19 @@ Expected<nlohmann::json> Service::Population(const std::string& id_text) {
   auto checkpoint = store_.LatestCheckpoint(*id);
   if (!checkpoint) return FromStoreError(checkpoint.error(), "job");
   if (!checkpoint->has_value()) {
-    return nlohmann::json{
-        {"job_id", store::FormatId(*id)}, {"generation", 0}, {"populations", nlohmann::json::array()}};
+    return nlohmann::json{{"job_id", store::FormatId(*id)},
+                          {"generation", 0},
+                          {"populations", nlohmann::json::array()},
+                          {"members_total", 0},
+                          {"next_after", nullptr}};
   }
   auto evaluations = store_.ListEvaluations(*id, 0, (*checkpoint)->generation);
   if (!evaluations) return FromStoreError(evaluations.error(), "job");
-  nlohmann::json population = PopulationFromCheckpoint((*checkpoint)->state, *evaluations);
+  nlohmann::json population = PopulationFromCheckpoint((*checkpoint)->state, *evaluations, {after, limit});
   population["job_id"] = store::FormatId(*id);
   population["generation"] = (*checkpoint)->generation;
+  const int64_t total = population.value("members_total", int64_t{0});
+  population["next_after"] = after + limit < total ? nlohmann::json(after + limit) : nlohmann::json(nullptr);
   return population;
 }
 

@@ -62,12 +62,16 @@ class Service {
   // An evaluation job's results as CSV (server/evaluation.h); 422 on "format" for another job.
   Expected<std::string> EvaluationResultsCsv(const std::string& id);
   Expected<nlohmann::json> DeleteJob(const std::string& id);
-  // The history rows of job `id` with generation > after (the routes write them as JSON or CSV).
-  Expected<std::vector<base::GenerationStats>> History(const std::string& id, int64_t after);
+  // The history rows of job `id` with generation > after, at most `limit` (the routes write them as JSON
+  // or CSV).
+  Expected<std::vector<base::GenerationStats>> History(const std::string& id, int64_t after, int64_t limit);
   // Job `id`'s event log after event id `after`, at most `limit` events, oldest first; `next_after` is
   // the last id when the page is full (more may follow), else null.
   Expected<nlohmann::json> Events(const std::string& id, int64_t after, int64_t limit);
-  Expected<nlohmann::json> Population(const std::string& id);
+  // The members at positions after+1 .. after+limit of job `id`'s current population(s) (members counted
+  // in order, first population first), with "members_total" and "next_after" (after+limit while more
+  // follow, else null).
+  Expected<nlohmann::json> Population(const std::string& id, int64_t after, int64_t limit);
   Expected<nlohmann::json> Best(const std::string& id);
   Expected<nlohmann::json> Pause(const std::string& id);
   Expected<nlohmann::json> Resume(const std::string& id);

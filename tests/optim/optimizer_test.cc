@@ -191,6 +191,41 @@ TEST_P(EveryAlgorithmTest, StateJsonRoundTripsAtEveryStage) {
   }
 }
 
+TEST_P(EveryAlgorithmTest, PopulationPagesTogetherAreTheWholeView) {
+  // Pages of every size, laid end to end, give each population's members exactly once and in order,
+  // with the same total; the extras of the view do not depend on the page.
+  const Case& c = GetParam();
+  ThreadPool pool(2);
+  auto optimizer = Make(c.config, c.dimension, 5, c.problem);
+  std::vector<EvaluationRecord> evaluations;
+  testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 5, Budget{2, std::nullopt}, &evaluations);
+  const json whole = optimizer->population();
+  const int64_t total = whole.at("members_total").get<int64_t>();
+  int64_t counted = 0;
+  for (const auto& population : whole["populations"])
+    counted += static_cast<int64_t>(population["members"].size());
+  ASSERT_EQ(total, counted);
+  for (const int64_t limit : {int64_t{1}, int64_t{3}, int64_t{7}, total + 1}) {
+    json joined = whole;
+    for (auto& population : joined["populations"]) population["members"] = json::array();
+    for (int64_t after = 0; after < total; after += limit) {
+      const json page = optimizer->population({after, limit});
+      EXPECT_EQ(page.at("members_total"), total);
+      ASSERT_EQ(page["populations"].size(), whole["populations"].size());
+      int64_t on_page = 0;
+      for (size_t p = 0; p < page["populations"].size(); ++p) {
+        for (const auto& member : page["populations"][p]["members"]) {
+          joined["populations"][p]["members"].push_back(member);
+          ++on_page;
+        }
+      }
+      EXPECT_EQ(on_page, std::min(limit, total - after)) << "after " << after << ", limit " << limit;
+    }
+    EXPECT_EQ(joined, whole) << "limit " << limit;
+  }
+  EXPECT_EQ(optimizer->population({total, 10})["populations"].size(), whole["populations"].size());
+}
+
 TEST_P(EveryAlgorithmTest, AskIsRepeatableAndInsideTheBox) {
   const Case& c = GetParam();
   auto optimizer = Make(c.config, c.dimension, 9, c.problem);
