@@ -460,7 +460,12 @@ const std::vector<ProblemType> kProblemTypes = {
     {"internal-server-error", 500, "A bug in the daemon; the log has the cause."},
     {"not-implemented", 501, "The route is part of the API but not built yet."},
     {"service-unavailable", 503,
-     "The database is unavailable, the queue is full, or the daemon is stopping; retry later."},
+     "The database is unavailable, the limit of unfinished jobs (--max-unfinished-jobs) is reached, or the "
+     "daemon is stopping; retry later."},
+    {"insufficient-storage", 507,
+     "The database is past --max-store-mib, so no more jobs are taken (running jobs go on; delete jobs to "
+     "make room), or a backup's file system lacks the database's size plus --backup-reserve-mib (`errors` "
+     "names `path`)."},
 };
 
 std::string HtmlEscape(const std::string& text) {

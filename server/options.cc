@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -28,6 +29,13 @@ bool SplitListen(const std::string& listen, std::string& host, int& port) {
 }
 
 }  // namespace
+
+std::string BackupFolder(const DaemonOptions& options) {
+  if (!options.backup_dir.empty()) return options.backup_dir;
+  std::error_code ec;
+  const std::filesystem::path db = std::filesystem::absolute(options.db_path, ec);
+  return (ec ? std::filesystem::path(options.db_path) : db).parent_path().string();
+}
 
 bool IsLoopbackHost(const std::string& host) {
   return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
@@ -65,14 +73,31 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
                  "most HTTP threads, one per open connection, started on demand (more connections wait)")
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
-  app.add_option("--max-queued-jobs", options.max_queued_jobs, "queued jobs past which submissions get 503")
-      ->check(CLI::Range(1, 1000000))
-      ->capture_default_str();
   app.add_option(
          "--allow-origin", options.allowed_origins,
          "a web origin (scheme://host[:port]) that may change state and gets CORS headers; repeatable")
       ->take_all();
   app.add_flag("--insecure", options.insecure, "allow a non-loopback --listen without --token-file");
+  // The store's limits: unfinished jobs, the database's size, where backups go (docs/store.md).
+  app.add_option(
+         "--max-unfinished-jobs,--max-queued-jobs", options.max_unfinished_jobs,
+         "unfinished jobs (queued, running, paused, interrupted) past which requests that create jobs "
+         "get 503 (--max-queued-jobs: its old name)")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  app.add_option(
+         "--max-store-mib", options.max_store_mib,
+         "database size [MiB] past which requests that create jobs get 507 (running jobs go on); 0: no "
+         "limit")
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 30))
+      ->capture_default_str();
+  app.add_option("--backup-dir", options.backup_dir,
+                 "the folder POST /v1/backup may write in (and below); default: the --db file's folder")
+      ->check(CLI::ExistingDirectory);
+  app.add_option("--backup-reserve-mib", options.backup_reserve_mib,
+                 "free space [MiB] a backup must leave on its file system, beyond the database's size")
+      ->check(CLI::Range(int64_t{0}, int64_t{1} << 30))
+      ->capture_default_str();
   // Anomaly tests only: "write:N" fails the Nth store write after start-up (see store/ fault injection).
   app.add_option("--fault-injection", options.fault_spec)->group("");
 

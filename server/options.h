@@ -23,13 +23,20 @@ struct DaemonOptions {
   int read_timeout_s = 10;
   int write_timeout_s = 10;
   int http_threads = 512;                    // most HTTP threads (one per open connection), started on demand
-  int max_queued_jobs = 1000;                // queued jobs past which POST /v1/jobs answers 503
   std::vector<std::string> allowed_origins;  // --allow-origin: may change state, and get CORS headers
   bool insecure = false;                     // --insecure: allow a non-loopback --listen without a token
-  std::string fault_spec;                    // hidden: store fault injection for anomaly tests ("" = none)
+  // The store's limits (docs/store.md, docs/jobs.md "Admission").
+  int max_unfinished_jobs = 1000;   // --max-unfinished-jobs (old name --max-queued-jobs): 503 past it
+  int64_t max_store_mib = 10240;    // --max-store-mib: job-creating requests get 507 past it; 0: none
+  std::string backup_dir;           // --backup-dir: where backups may go; "" = the --db file's folder
+  int64_t backup_reserve_mib = 64;  // --backup-reserve-mib: free space a backup must leave [MiB]
+  std::string fault_spec;           // hidden: store fault injection for anomaly tests ("" = none)
   // Not a flag: under mpirun, rank 0's evaluator ranks (server/mpi.h, docs/mpi.md); null runs here.
   std::shared_ptr<RemoteEvaluator> remote;
 };
+
+// The folder backups go to: --backup-dir, else the folder of the --db file (made absolute).
+std::string BackupFolder(const DaemonOptions& options);
 
 // True for a loopback host: "localhost", 127.0.0.0/8 or ::1 (a wildcard such as 0.0.0.0 is not).
 bool IsLoopbackHost(const std::string& host);

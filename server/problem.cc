@@ -10,6 +10,9 @@ ApiError Conflict(std::string detail) { return ApiError{409, std::move(detail), 
 ApiError PayloadTooLarge(std::string detail) { return ApiError{413, std::move(detail), {}}; }
 ApiError NotImplemented(std::string detail) { return ApiError{501, std::move(detail), {}}; }
 ApiError Unavailable(std::string detail) { return ApiError{503, std::move(detail), {}}; }
+ApiError InsufficientStorage(std::string detail, std::vector<FieldError> errors) {
+  return ApiError{507, std::move(detail), std::move(errors)};
+}
 ApiError Internal() { return ApiError{500, "The server failed to handle the request; see its log.", {}}; }
 
 ApiError Unprocessable(std::vector<FieldError> errors) {
@@ -68,6 +71,8 @@ std::string StatusTitle(int status) {
       return "Not Implemented";
     case 503:
       return "Service Unavailable";
+    case 507:
+      return "Insufficient Storage";
     default:
       return status >= 500 ? "Server Error" : "Client Error";
   }

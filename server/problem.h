@@ -18,7 +18,7 @@ struct FieldError {
 };
 
 // An expected failure of a request. `status` is the HTTP status (400, 401, 404, 409, 413, 422, 500, 501,
-// 503); `detail` is a sentence for humans that never contains internals (SQL, paths, exception text).
+// 503, 507); `detail` is a sentence for humans that never contains internals (SQL, paths, exception text).
 struct ApiError {
   int status = 500;
   std::string detail;
@@ -37,6 +37,9 @@ ApiError InvalidField(std::string field, std::string message);  // 422 with one 
 ApiError Internal();                                            // 500, says nothing more
 ApiError NotImplemented(std::string detail);                    // 501
 ApiError Unavailable(std::string detail);                       // 503
+// 507: the store is past its size limit, or a backup's file system lacks the space; `errors` may name
+// the field whose value needs the space ("path").
+ApiError InsufficientStorage(std::string detail, std::vector<FieldError> errors = {});
 
 // A sim::Error as an ApiError: an invalid field is a 422 naming it.
 ApiError FromSimError(const sim::Error& error);

@@ -33,6 +33,12 @@ ApiError FromStoreError(const store::Error& error, const std::string& what) {
     case C::kBusy:
       spdlog::error("store error ({}): {}", store::ToString(error.code), error.message);
       return Unavailable("The database is unavailable.");
+    case C::kLimitReached:
+      return Unavailable("Too many unfinished jobs: " + error.message + " (--max-unfinished-jobs).");
+    case C::kInsufficientSpace:
+      if (!error.field.empty()) return InsufficientStorage(error.message, {{error.field, error.message}});
+      return InsufficientStorage("The store is full: " + error.message +
+                                 " (--max-store-mib); delete jobs to make room. Running jobs go on.");
     case C::kCorrupt:
     case C::kUnsupportedSchema:
     case C::kInternal:
@@ -100,7 +106,19 @@ constexpr int kRunEndWait_ms = 1000;
 }  // namespace
 
 Service::Service(const DaemonOptions& options, store::Store& store, Runner& runner, Metrics& metrics)
-    : options_(options), store_(store), runner_(runner), metrics_(metrics) {}
+    : options_(options), store_(store), runner_(runner), metrics_(metrics) {
+  // Start-up: what backups killed mid-copy left in the backup folder (docs/store.md).
+  auto removed = store::RemoveStaleBackupFiles(BackupFolder(options_));
+  if (!removed) {
+    spdlog::warn("cannot clean the backup folder: {}", removed.error().message);
+  } else {
+    for (const std::string& name : *removed) spdlog::info("removed {} left by an interrupted backup", name);
+  }
+}
+
+store::Admission Service::JobAdmission() const {
+  return {options_.max_unfinished_jobs, options_.max_store_mib << 20};
+}
 
 // ---- jobs -----------------------------------------------------------------------------------------
 
@@ -108,18 +126,13 @@ Expected<nlohmann::json> Service::CreateJob(const nlohmann::json& body) {
   auto spec = ParseJobSpec(body);
   if (!spec) return spec.error();
 
-  // Queue depth limit (STYLE §5): refuse rather than grow without bound.
-  auto counts = store_.CountJobsByState();
-  if (!counts) return FromStoreError(counts.error(), "job");
-  if (counts->at(store::JobState::kQueued) >= options_.max_queued_jobs) {
-    return Unavailable("The queue is full (" + std::to_string(options_.max_queued_jobs) + " jobs).");
-  }
-
+  // Stored with the admission limits checked in the same transaction (STYLE §5: refuse rather than
+  // grow without bound).
   store::NewJob job;
   job.kind = store::JobKind::kOptimize;
   job.name = spec->name;
   job.spec = ToJson(*spec);
-  auto created = store_.CreateJob(job);
+  auto created = store_.CreateJob(job, JobAdmission());
   if (!created) return FromStoreError(created.error(), "job");
   spdlog::info("job {}: created -> queued ({})", created->id, spec->algorithm.value("name", "?"));
   runner_.Notify(created->id);
@@ -309,45 +322,57 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   auto request = ParseExtendRequest(body);
   if (!request) return request.error();
 
-  auto job = store_.GetJob(*id);
-  if (!job) return FromStoreError(job.error(), "job");
-  if (job->kind != store::JobKind::kOptimize) return Conflict("An evaluation job cannot be extended.");
-  const S state = job->state;
-  if (state != S::kCompleted && state != S::kPaused && state != S::kRunning && state != S::kQueued &&
-      state != S::kInterrupted) {
-    return Conflict("Cannot extend a job that is " + std::string(store::ToString(state)) + ".");
-  }
+  // The new budget is computed from the job as read inside the write transaction (one read-modify-write:
+  // concurrent extends each add their amount). Refusals are store errors that FromStoreError turns into
+  // the same 409s and 422s.
+  const std::string field = body.contains("generations") ? "generations" : "evaluations";
+  const std::string message = "extend " + body.dump();
+  S extended_from = S::kQueued;
+  auto change = [&](const store::JobRecord& job) -> store::Result<store::SpecUpdate> {
+    if (job.kind != store::JobKind::kOptimize) {
+      return store::Conflict("kind", "An evaluation job cannot be extended.");
+    }
+    const S state = job.state;
+    if (state != S::kCompleted && state != S::kPaused && state != S::kRunning && state != S::kQueued &&
+        state != S::kInterrupted) {
+      return store::Conflict("state",
+                             "Cannot extend a job that is " + std::string(store::ToString(state)) + ".");
+    }
 
-  // Add to each given budget key (a key without a limit yet counts from the job's progress).
-  nlohmann::json spec = job->spec;
-  nlohmann::json budget = spec.value("budget", nlohmann::json::object());
-  const auto add = [&](const char* key, std::optional<int64_t> amount, int64_t done) {
-    if (!amount) return;
-    const int64_t current =
-        budget.contains(key) && budget.at(key).is_number_integer() ? budget.at(key).get<int64_t>() : done;
-    budget[key] = std::max(current, done) + *amount;
+    // Add to each given budget key (a key without a limit yet counts from the job's progress).
+    nlohmann::json spec = job.spec;
+    nlohmann::json budget = spec.value("budget", nlohmann::json::object());
+    const auto add = [&](const char* key, std::optional<int64_t> amount, int64_t done) {
+      if (!amount) return;
+      const int64_t current =
+          budget.contains(key) && budget.at(key).is_number_integer() ? budget.at(key).get<int64_t>() : done;
+      budget[key] = std::max(current, done) + *amount;
+    };
+    add("generations", request->generations, job.progress.generation);
+    add("evaluations", request->evaluations, job.progress.evaluations);
+    auto normalised = NormaliseBudget(budget);
+    if (!normalised) return store::InvalidArgument(normalised.error().field, normalised.error().message);
+    // The extended job stays within the physics steps of a job.
+    auto episode = sim::EpisodeFromJson(spec.value("episode", nlohmann::json::object()));
+    if (!episode)
+      return store::Error{store::ErrorCode::kInternal, "", "job " + id_text + ": stored episode invalid"};
+    if (auto error =
+            CheckJobSteps(spec.value("algorithm", nlohmann::json::object()), *normalised, *episode)) {
+      return store::InvalidArgument(field, error->message);
+    }
+    spec["budget"] = *normalised;
+
+    store::SpecUpdate update;
+    update.spec = std::move(spec);
+    if (state == S::kCompleted) update.to = S::kQueued;
+    update.message = message;
+    extended_from = state;
+    return update;
   };
-  add("generations", request->generations, job->progress.generation);
-  add("evaluations", request->evaluations, job->progress.evaluations);
-  auto normalised = NormaliseBudget(budget);
-  if (!normalised) return InvalidField(normalised.error().field, normalised.error().message);
-  // The extended job stays within the physics steps of a job.
-  auto episode = sim::EpisodeFromJson(spec.value("episode", nlohmann::json::object()));
-  if (!episode) return Internal();
-  if (auto error = CheckJobSteps(spec.value("algorithm", nlohmann::json::object()), *normalised, *episode)) {
-    return InvalidField(body.contains("generations") ? "generations" : "evaluations", error->message);
-  }
-  spec["budget"] = *normalised;
-
-  store::SpecUpdate update;
-  update.spec = spec;
-  update.allowed_from = {state};
-  if (state == S::kCompleted) update.to = S::kQueued;
-  update.message = "extend " + body.dump();
-  auto updated = store_.UpdateJobSpec(*id, update);
+  auto updated = store_.UpdateJobSpec(*id, change);
   if (!updated) return FromStoreError(updated.error(), "job");
   spdlog::info("job {}: extended by {}{}", *id, body.dump(),
-               state == S::kCompleted ? "; completed -> queued" : "");
+               extended_from == S::kCompleted ? "; completed -> queued" : "");
   runner_.Notify(*id);
   return nlohmann::json(*updated);
 }
@@ -415,7 +440,7 @@ Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, con
   job.kind = store::JobKind::kEvaluate;
   job.name = "evaluate policy " + store::FormatId(*id);
   job.spec = ToJson(*spec);
-  auto created = store_.CreateJob(job);
+  auto created = store_.CreateJob(job, JobAdmission());
   if (!created) return FromStoreError(created.error(), "job");
   spdlog::info("job {}: created -> queued (evaluate policy {} on {} seeds)", created->id, *id,
                spec->seeds.size());
@@ -497,7 +522,7 @@ Expected<nlohmann::json> Service::Backup(const nlohmann::json& body) {
   auto request = ParseBackupRequest(body);
   if (!request) return request.error();
 
-  auto backup = store_.Backup(request->path);
+  auto backup = store_.Backup(request->path, {BackupFolder(options_), options_.backup_reserve_mib << 20});
   if (!backup) return FromStoreError(backup.error(), "backup");
   spdlog::info("backup written to {} ({} bytes)", backup->path, backup->size_bytes);
   return nlohmann::json{{"path", backup->path}, {"size_bytes", backup->size_bytes}};

@@ -19,7 +19,8 @@
 
 namespace store {
 class Store;
-}
+struct Admission;
+}  // namespace store
 
 namespace server {
 
@@ -90,8 +91,9 @@ class Service {
   Expected<nlohmann::json> ExperimentAction(const std::string& id, const std::string& verb);
 
   // Operations.
-  // Writes a consistent copy of the database to body.path (absolute, new, ending in .db; see
-  // store::Store::Backup) and returns {"path", "size_bytes"}; a bad path is a 422 naming "path".
+  // Writes a consistent copy of the database to body.path (absolute, new, ending in .db, in the backup
+  // folder --backup-dir or below it; see store::Store::Backup) and returns {"path", "size_bytes"}; a bad
+  // path is a 422 naming "path", too little free space a 507 naming "path".
   Expected<nlohmann::json> Backup(const nlohmann::json& body);
   Expected<nlohmann::json> Health();
   std::string MetricsText();
@@ -107,6 +109,9 @@ class Service {
   void CloseEvents();
 
  private:
+  // The limits of a request that creates jobs (--max-unfinished-jobs, --max-store-mib).
+  store::Admission JobAdmission() const;
+
   // Simulates one episode of policy `id` on the evaluation pool; a bad query field is a 422 naming it.
   Expected<sim::Trajectory> RecordPolicyTrajectory(const std::string& id, const TrajectoryQuery& query);
 

@@ -147,16 +147,6 @@ Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
   auto plan = ParseExperimentRequest(body);
   if (!plan) return plan.error();
 
-  // The queue's depth limit holds for the experiment's jobs too (STYLE §5).
-  int64_t jobs = 0;
-  for (const ExperimentArm& arm : plan->arms) jobs += static_cast<int64_t>(arm.specs.size());
-  auto counts = store_.CountJobsByState();
-  if (!counts) return FromStoreError(counts.error(), "experiment");
-  if (counts->at(store::JobState::kQueued) + jobs > options_.max_queued_jobs) {
-    return Unavailable("The queue cannot take " + std::to_string(jobs) + " more jobs (at most " +
-                       std::to_string(options_.max_queued_jobs) + " queued).");
-  }
-
   store::NewExperiment experiment;
   experiment.name = plan->name;
   experiment.base = plan->base;
@@ -175,7 +165,8 @@ Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
     }
     experiment.arms.push_back(std::move(stored));
   }
-  auto created = store_.CreateExperiment(experiment);
+  // The admission limits hold for all its jobs at once, checked in the creating transaction (STYLE §5).
+  auto created = store_.CreateExperiment(experiment, JobAdmission());
   if (!created) return FromStoreError(created.error(), "experiment");
   spdlog::info("experiment {}: created ({} arms x {} runs)", created->id, plan->arms.size(), plan->runs);
   // One wake-up: the scheduler takes every queued job.

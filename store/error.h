@@ -24,6 +24,9 @@ enum class ErrorCode {
   kCorrupt,            // the file is not a database, is damaged, or holds undecodable data
   kUnsupportedSchema,  // the database was written by a newer binary
   kInternal,           // any other SQLite failure (a bug)
+  kLimitReached,       // creating the jobs would pass the limit of unfinished jobs (Admission)
+  kInsufficientSpace,  // the store is past its size limit (Admission), or a backup's file system has too
+                       // little free space
 };
 
 inline const char* ToString(ErrorCode code) {
@@ -46,6 +49,10 @@ inline const char* ToString(ErrorCode code) {
       return "unsupported_schema";
     case ErrorCode::kInternal:
       return "internal";
+    case ErrorCode::kLimitReached:
+      return "limit_reached";
+    case ErrorCode::kInsufficientSpace:
+      return "insufficient_space";
   }
   return "unknown";
 }

@@ -57,7 +57,8 @@ Result<ExperimentRecord> LoadExperiment(Connection& connection, int64_t experime
 
 }  // namespace
 
-Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment) {
+Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment,
+                                                 const Admission& admission) {
   // Preamble: shape and JSON of everything before the transaction starts.
   if (experiment.runs < 1) return InvalidArgument("runs", "must be >= 1");
   if (!experiment.base.is_object()) return InvalidArgument("base", "a job spec is a JSON object");
@@ -85,7 +86,13 @@ Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment
     arms.push_back(std::move(text).value());
   }
 
+  int64_t jobs = 0;
+  for (const NewExperimentArm& arm : experiment.arms) jobs += static_cast<int64_t>(arm.jobs.size());
+
   return Write<ExperimentRecord>("CreateExperiment", [&](Connection& connection) -> Result<ExperimentRecord> {
+    // Admission of all its jobs at once.
+    if (Status admitted = internal::Admit(connection, admission, jobs); !admitted) return admitted.error();
+
     // The experiment row.
     const std::string now(internal::kNowSql);
     Status inserted = connection.Run(
@@ -152,7 +159,7 @@ Result<Page<ExperimentRecord>> Store::ListExperiments(int64_t limit, std::string
 }
 
 Status Store::DeleteExperiment(int64_t experiment_id) {
-  return Write<Done>("DeleteExperiment", [&](Connection& connection) -> Status {
+  Status deleted = Write<Done>("DeleteExperiment", [&](Connection& connection) -> Status {
     Result<ExperimentRecord> experiment = LoadExperiment(connection, experiment_id);
     if (!experiment) return experiment.error();
 
@@ -174,8 +181,17 @@ Status Store::DeleteExperiment(int64_t experiment_id) {
         "DELETE FROM jobs WHERE id IN (SELECT job_id FROM experiment_jobs WHERE experiment_id = ?)",
         experiment_id);
     if (!jobs) return jobs;
-    return connection.Run("DELETE FROM experiments WHERE id = ?", experiment_id);
+    Status removed = connection.Run("DELETE FROM experiments WHERE id = ?", experiment_id);
+    if (!removed) return removed;
+    return internal::ReclaimFreePages(connection);
   });
+
+  // The file shrinks now, not at some later checkpoint.
+  if (deleted) {
+    std::lock_guard lock(write_mutex_);
+    TruncateWal();
+  }
+  return deleted;
 }
 
 }  // namespace store

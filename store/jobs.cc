@@ -10,9 +10,10 @@ namespace store {
 using internal::Connection;
 using internal::Statement;
 
-Result<JobRecord> Store::CreateJob(const NewJob& job) {
+Result<JobRecord> Store::CreateJob(const NewJob& job, const Admission& admission) {
   if (!job.spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
   return Write<JobRecord>("CreateJob", [&](Connection& connection) -> Result<JobRecord> {
+    if (Status admitted = internal::Admit(connection, admission, 1); !admitted) return admitted.error();
     Result<int64_t> id = internal::InsertJob(connection, job);
     if (!id) return id.error();
     return internal::LoadJob(connection, *id);
@@ -150,32 +151,30 @@ Result<JobRecord> Store::TransitionJob(int64_t id, const JobTransition& transiti
   });
 }
 
-Result<JobRecord> Store::UpdateJobSpec(int64_t id, const SpecUpdate& update) {
-  if (!update.spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
-  if (update.allowed_from.empty()) {
-    return InvalidArgument("allowed_from", "an update needs at least one state to start from");
-  }
-  Result<std::string> spec = internal::DumpJson(update.spec, "spec");
-  if (!spec) return spec.error();
+Result<JobRecord> Store::UpdateJobSpec(int64_t id, const SpecChange& change) {
   return Write<JobRecord>("UpdateJobSpec", [&](Connection& connection) -> Result<JobRecord> {
-    // Compare.
-    Result<JobState> from = internal::LoadJobState(connection, id);
-    if (!from) return from.error();
-    if (!internal::Contains(update.allowed_from, *from)) {
-      return Conflict("state", "job " + FormatId(id) + " is " + std::string(ToString(*from)) + ", not " +
-                                   internal::JoinStates(update.allowed_from));
-    }
+    // Read: the job as it is now, under the write lock, so that nothing changes it before the write.
+    Result<JobRecord> job = internal::LoadJob(connection, id);
+    if (!job) return job.error();
 
-    // Set the spec (and the state), with the event.
-    const JobState to = update.to.value_or(*from);
+    // Modify.
+    Result<SpecUpdate> update = change(*job);
+    if (!update) return update.error();
+    if (!update->spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
+    Result<std::string> spec = internal::DumpJson(update->spec, "spec");
+    if (!spec) return spec.error();
+
+    // Write the spec (and the state), with the event.
+    const JobState from = job->state;
+    const JobState to = update->to.value_or(from);
     Status updated =
         connection.Run("UPDATE jobs SET spec = ?, state = ?, updated_at = " + std::string(internal::kNowSql) +
                            " WHERE id = ?",
                        *spec, ToString(to), id);
     if (!updated) return updated.error();
     std::string message = "spec updated";
-    if (to != *from) message += "; " + std::string(ToString(*from)) + " -> " + std::string(ToString(to));
-    if (!update.message.empty()) message += ": " + update.message;
+    if (to != from) message += "; " + std::string(ToString(from)) + " -> " + std::string(ToString(to));
+    if (!update->message.empty()) message += ": " + update->message;
     if (Status event = internal::InsertEvent(connection, id, "extend", message); !event) return event.error();
     return internal::LoadJob(connection, id);
   });
@@ -193,15 +192,23 @@ Status Store::Heartbeat(int64_t id, std::optional<double> eta_s) {
 }
 
 Status Store::DeleteJob(int64_t id) {
-  return Write<Done>("DeleteJob", [&](Connection& connection) -> Status {
+  Status deleted = Write<Done>("DeleteJob", [&](Connection& connection) -> Status {
     Result<JobState> state = internal::LoadJobState(connection, id);
     if (!state) return state.error();
     if (*state == JobState::kRunning) {
       return Conflict("state", "job " + FormatId(id) + " is running; cancel or pause it first");
     }
-    // The children go with it (ON DELETE CASCADE).
-    return connection.Run("DELETE FROM jobs WHERE id = ?", id);
+    // The children go with it (ON DELETE CASCADE); then their pages go back to the file system.
+    if (Status removed = connection.Run("DELETE FROM jobs WHERE id = ?", id); !removed) return removed;
+    return internal::ReclaimFreePages(connection);
   });
+
+  // The file shrinks now, not at some later checkpoint.
+  if (deleted) {
+    std::lock_guard lock(write_mutex_);
+    TruncateWal();
+  }
+  return deleted;
 }
 
 Status Store::AddEvent(int64_t id, std::string_view kind, std::string_view message) {

@@ -1,7 +1,13 @@
 #include "store/store.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -25,6 +31,10 @@ Status ConfigureWriter(internal::Connection& writer, const std::string& path, co
     return Error{ErrorCode::kIoError, "", "database \"" + path + "\" is read-only"};
   }
 
+  // Incremental auto-vacuum, so that a delete can give its pages back (DeleteJob). It takes effect
+  // here on a new file (before its first table); an older file is converted after the migrations.
+  if (Status set = writer.ExecDirect("PRAGMA auto_vacuum = INCREMENTAL"); !set) return set.error();
+
   // WAL, so that readers never wait for the writer; it persists in the file once set.
   Result<std::string> journal_mode = writer.QueryDirect("PRAGMA journal_mode = WAL");
   if (!journal_mode) return journal_mode.error();
@@ -36,9 +46,12 @@ Status ConfigureWriter(internal::Connection& writer, const std::string& path, co
 
   // synchronous=FULL: every acknowledged commit must survive kill -9 and power loss (DESIGN.md §10, §15);
   // NORMAL in WAL mode could lose the last commits on power loss. Foreign keys enforce the cascades.
-  // journal_size_limit trims the WAL file back to 64 MiB after checkpoints.
+  // journal_size_limit trims the WAL file back to kWalLimitBytes after checkpoints (Store::BoundWal
+  // truncates it when a commit leaves it larger).
+  const std::string journal_size_limit = "PRAGMA journal_size_limit = " + std::to_string(kWalLimitBytes);
   for (std::string_view pragma :
-       {"PRAGMA synchronous = FULL", "PRAGMA foreign_keys = ON", "PRAGMA journal_size_limit = 67108864"}) {
+       {std::string_view("PRAGMA synchronous = FULL"), std::string_view("PRAGMA foreign_keys = ON"),
+        std::string_view(journal_size_limit)}) {
     if (Status set = writer.ExecDirect(pragma); !set) return set.error();
   }
   if (options.max_page_count > 0) {
@@ -99,6 +112,32 @@ Status Migrate(internal::Connection& writer, const std::string& path) {
   return Done{};
 }
 
+// Brings a file from before incremental auto-vacuum to it (a one-time VACUUM, which rewrites the whole
+// file: about as long as copying it, with as much free space needed), and prunes the checkpoints past
+// `retention` + 1 per job that an earlier version kept, giving their pages back. Housekeeping: a failure
+// (too little free space for the VACUUM) leaves the file as it was, to be compacted at a later open,
+// and does not fail the open. Bypasses the fault hook (it is not one of the store's operations).
+void Compact(internal::Connection& writer, int retention) {
+  Result<std::string> auto_vacuum = writer.QueryDirect("PRAGMA auto_vacuum");
+  if (auto_vacuum && *auto_vacuum != "2" && writer.ExecDirect("VACUUM")) {
+    (void)writer.QueryDirect("PRAGMA wal_checkpoint(TRUNCATE)");
+  }
+
+  // The older checkpoints, by rank within their job, in one transaction with the vacuum of their pages.
+  // (A pragma value cannot be a bound parameter, nor can one of sqlite3_exec; this one is an integer of
+  // our own options.)
+  if (!writer.ExecDirect("BEGIN IMMEDIATE")) return;
+  const std::string prune =
+      "DELETE FROM checkpoints WHERE (job_id, generation) IN (SELECT job_id, generation FROM (SELECT "
+      "job_id, generation, ROW_NUMBER() OVER (PARTITION BY job_id ORDER BY generation DESC) AS rank "
+      "FROM checkpoints) WHERE rank > " +
+      std::to_string(int64_t{retention} + 1) + ")";
+  if (!writer.ExecDirect(prune) || !writer.ExecDirect("PRAGMA incremental_vacuum") ||
+      !writer.ExecDirect("COMMIT")) {
+    writer.RollbackIfActive();
+  }
+}
+
 }  // namespace
 
 Result<int64_t> ParseId(std::string_view text) {
@@ -114,9 +153,33 @@ Result<int64_t> ParseId(std::string_view text) {
   return value;
 }
 
-Store::Store(StoreOptions options, std::unique_ptr<internal::Connection> writer,
+Store::Store(std::string path, StoreOptions options, std::unique_ptr<internal::Connection> writer,
              std::unique_ptr<internal::ReaderPool> readers)
-    : options_(std::move(options)), writer_(std::move(writer)), readers_(std::move(readers)) {}
+    : path_(std::move(path)),
+      options_(std::move(options)),
+      writer_(std::move(writer)),
+      readers_(std::move(readers)) {}
+
+void Store::BoundWal() {
+  // Cheap: one stat of the -wal file after each commit; most commits leave it well below the bound.
+  struct stat info {};
+  if (stat((path_ + "-wal").c_str(), &info) != 0 || info.st_size <= kWalLimitBytes) return;
+  TruncateWal();
+}
+
+void Store::TruncateWal() {
+  // Without waiting for readers (busy timeout 0): one on an older snapshot makes the checkpoint stop
+  // short, and a later write tries again. Its errors are not the write's: the commit stands.
+  if (!writer_) return;
+  sqlite3* db = writer_->handle();
+  sqlite3_busy_timeout(db, 0);
+  sqlite3_wal_checkpoint_v2(db, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
+  sqlite3_busy_timeout(db, options_.busy_timeout_ms);
+}
+
+Result<StoreSize> Store::Size() const {
+  return Read<StoreSize>([](internal::Connection& connection) { return internal::LoadSize(connection); });
+}
 
 Store::~Store() { Close(); }
 
@@ -139,7 +202,89 @@ Status Store::Close() {
   return checkpointed;
 }
 
-Result<BackupInfo> Store::Backup(const std::string& path) const {
+namespace {
+
+// Whether `inner` is `outer` or lies below it, component by component (both canonical).
+bool IsWithin(const std::filesystem::path& inner, const std::filesystem::path& outer) {
+  auto [o, i] = std::mismatch(outer.begin(), outer.end(), inner.begin(), inner.end());
+  return o == outer.end();
+}
+
+// The kinds of name RemoveStaleBackupFiles removes: a temporary file of Backup (this version's name, or
+// the one beside the target that versions before issue 18 used), or a sidecar SQLite made beside one.
+enum class PartialName { kNone, kFile, kSidecar };
+
+PartialName ClassifyPartialName(std::string_view name, std::string* base) {
+  // A sidecar is its file's name and a suffix.
+  for (std::string_view suffix : {"-journal", "-wal", "-shm"}) {
+    if (name.size() > suffix.size() && name.ends_with(suffix)) {
+      const std::string_view file = name.substr(0, name.size() - suffix.size());
+      if (ClassifyPartialName(file, nullptr) != PartialName::kFile) return PartialName::kNone;
+      if (base != nullptr) *base = std::string(file);
+      return PartialName::kSidecar;
+    }
+  }
+  // mkstemp's six letters or digits after the prefix: ".partial-backup-XXXXXX", or "NAME.db.partial-XXXXXX".
+  constexpr std::string_view kOldInfix = ".db.partial-";
+  const auto six_alnum = [](std::string_view tail) {
+    return tail.size() == 6 &&
+           std::ranges::all_of(tail, [](char c) { return std::isalnum(static_cast<unsigned char>(c)); });
+  };
+  if (name.starts_with(kPartialBackupPrefix) && six_alnum(name.substr(kPartialBackupPrefix.size()))) {
+    return PartialName::kFile;
+  }
+  const size_t infix = name.rfind(kOldInfix);
+  if (infix != std::string_view::npos && infix > 0 && six_alnum(name.substr(infix + kOldInfix.size()))) {
+    return PartialName::kFile;
+  }
+  return PartialName::kNone;
+}
+
+}  // namespace
+
+Result<std::vector<std::string>> RemoveStaleBackupFiles(const std::string& folder) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::directory_iterator entries(folder, ec);
+  if (ec)
+    return Error{ErrorCode::kIoError, "", "cannot list the backup folder " + folder + ": " + ec.message()};
+
+  // The regular files with a backup's temporary name (never a symbolic link or a folder), in order.
+  std::vector<std::string> files, sidecars;
+  for (const fs::directory_entry& entry : entries) {
+    if (entry.symlink_status(ec).type() != fs::file_type::regular) continue;
+    const std::string name = entry.path().filename().string();
+    const PartialName kind = ClassifyPartialName(name, nullptr);
+    if (kind == PartialName::kFile) files.push_back(name);
+    if (kind == PartialName::kSidecar) sidecars.push_back(name);
+  }
+  std::ranges::sort(files);
+  std::ranges::sort(sidecars);
+
+  // A temporary file goes unless a live backup holds its lock; a sidecar goes with its file, or when
+  // its file is gone.
+  std::vector<std::string> removed, live;
+  for (const std::string& name : files) {
+    const std::string path = (fs::path(folder) / name).string();
+    const int fd = open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+    if (fd < 0) continue;
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      live.push_back(name);
+    } else if (unlink(path.c_str()) == 0) {
+      removed.push_back(name);
+    }
+    close(fd);
+  }
+  for (const std::string& name : sidecars) {
+    std::string base;
+    ClassifyPartialName(name, &base);
+    if (std::ranges::find(live, base) != live.end()) continue;
+    if (unlink((fs::path(folder) / name).c_str()) == 0) removed.push_back(name);
+  }
+  return removed;
+}
+
+Result<BackupInfo> Store::Backup(const std::string& path, const BackupPolicy& policy) const {
   namespace fs = std::filesystem;
   // Preamble: an absolute, normal path of a new .db file in an existing folder.
   const fs::path target(path);
@@ -150,36 +295,94 @@ Result<BackupInfo> Store::Backup(const std::string& path) const {
     return InvalidArgument("path", "the backup path must be a normal file path (no \".\" or \"..\" parts)");
   }
   if (target.extension() != ".db") return InvalidArgument("path", "the backup file name must end in \".db\"");
+
+  // The folder, symbolic links resolved, must be the backup folder or below it, on its file system.
   std::error_code ec;
-  if (!fs::is_directory(target.parent_path(), ec)) {
+  const fs::path root = fs::canonical(policy.folder, ec);
+  if (ec) {
+    return Error{ErrorCode::kIoError, "",
+                 "the backup folder " + policy.folder + " cannot be resolved: " + ec.message()};
+  }
+  const fs::path folder = fs::canonical(target.parent_path(), ec);
+  if (ec || !fs::is_directory(folder, ec)) {
     return InvalidArgument("path", "the folder " + target.parent_path().string() + " does not exist");
   }
-  if (fs::symlink_status(target, ec).type() != fs::file_type::not_found) {
+  if (!IsWithin(folder, root)) {
+    return InvalidArgument("path", "backups are written only in the backup folder " + root.string() +
+                                       " (--backup-dir) or below it; " + target.parent_path().string() +
+                                       " is not (symbolic links resolved)");
+  }
+  struct stat root_info {
+  }, folder_info{};
+  if (stat(root.c_str(), &root_info) != 0 || stat(folder.c_str(), &folder_info) != 0) {
+    return Error{ErrorCode::kIoError, "path",
+                 "cannot read the folder " + folder.string() + ": " + std::strerror(errno)};
+  }
+  if (root_info.st_dev != folder_info.st_dev) {
+    return InvalidArgument("path", "the folder " + target.parent_path().string() +
+                                       " is on another file system than the backup folder " + root.string());
+  }
+  const fs::path destination = folder / target.filename();
+  if (fs::symlink_status(destination, ec).type() != fs::file_type::not_found) {
     return InvalidArgument("path", "the file " + path + " exists; a backup never overwrites a file");
   }
 
-  // A temporary file beside the target, so that the final link stays within one file system.
-  std::string temporary = path + ".partial-XXXXXX";
-  const int fd = mkstemp(temporary.data());
-  if (fd < 0)
+  // A reader for the copy (one read transaction: a consistent snapshot), and the size it will take.
+  Result<std::unique_ptr<internal::Connection>> leased = readers_->Acquire();
+  if (!leased) return leased.error();
+  std::unique_ptr<internal::Connection> source = std::move(leased).value();
+  auto release = [&] {
+    if (source) readers_->Release(std::move(source));
+  };
+  Result<StoreSize> size = internal::LoadSize(*source);
+  if (!size) {
+    release();
+    return size.error();
+  }
+  const int64_t needed = size->used_bytes + size->free_bytes + policy.reserve_bytes;
+  struct statvfs space {};
+  if (statvfs(folder.c_str(), &space) != 0) {
+    release();
     return Error{ErrorCode::kIoError, "path",
-                 "cannot create a file beside " + path + ": " + std::strerror(errno)};
-  close(fd);
+                 "cannot read the free space of " + folder.string() + ": " + std::strerror(errno)};
+  }
+  const auto available = static_cast<int64_t>(std::min<uint64_t>(
+      static_cast<uint64_t>(space.f_bavail) * space.f_frsize, static_cast<uint64_t>(INT64_MAX)));
+  if (available < needed) {
+    release();
+    return Error{ErrorCode::kInsufficientSpace, "path",
+                 "the file system of " + target.parent_path().string() + " has " + std::to_string(available) +
+                     " bytes free; the backup needs " + std::to_string(needed) + " (the database's " +
+                     std::to_string(size->used_bytes + size->free_bytes) + " and a reserve of " +
+                     std::to_string(policy.reserve_bytes) + ")"};
+  }
+
+  // The temporary file in the backup folder, created new (O_EXCL, never through a symbolic link) and
+  // locked while it is written, so that RemoveStaleBackupFiles leaves it alone.
+  std::string temporary = (root / (std::string(kPartialBackupPrefix) + "XXXXXX")).string();
+  const int fd = mkostemp(temporary.data(), O_CLOEXEC | O_NOFOLLOW);
+  if (fd < 0) {
+    release();
+    return Error{ErrorCode::kIoError, "path",
+                 "cannot create a file in " + root.string() + ": " + std::strerror(errno)};
+  }
+  flock(fd, LOCK_EX);
+  // The descriptor closes last: closing a file's descriptor drops every POSIX lock the process holds on
+  // it, SQLite's included.
   auto fail = [&](Error error) -> Result<BackupInfo> {
+    release();
     unlink(temporary.c_str());
+    close(fd);
     return error;
   };
 
-  // The copy, from a pooled reader (one read transaction: a consistent snapshot).
-  Result<std::unique_ptr<internal::Connection>> leased = readers_->Acquire();
-  if (!leased) return fail(leased.error());
-  std::unique_ptr<internal::Connection> source = std::move(leased).value();
+  // The copy.
   Status copied = internal::BackupDatabase(*source, temporary, options_.busy_timeout_ms);
-  readers_->Release(std::move(source));
+  release();
   if (!copied) return fail(copied.error());
 
   // Into place: link() refuses an existing target atomically, so a file made meanwhile is never replaced.
-  if (link(temporary.c_str(), path.c_str()) != 0) {
+  if (link(temporary.c_str(), destination.c_str()) != 0) {
     const int link_errno = errno;
     if (link_errno == EEXIST) {
       return fail(InvalidArgument("path", "the file " + path + " exists; a backup never overwrites a file"));
@@ -188,9 +391,10 @@ Result<BackupInfo> Store::Backup(const std::string& path) const {
         Error{ErrorCode::kIoError, "path", "cannot create " + path + ": " + std::strerror(link_errno)});
   }
   unlink(temporary.c_str());
-  const auto size = fs::file_size(target, ec);
+  close(fd);
+  const auto bytes = fs::file_size(destination, ec);
   if (ec) return Error{ErrorCode::kIoError, "path", "cannot read the size of " + path + ": " + ec.message()};
-  return BackupInfo{path, static_cast<int64_t>(size)};
+  return BackupInfo{path, static_cast<int64_t>(bytes)};
 }
 
 Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
@@ -209,11 +413,13 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions
   if (!writer) return writer.error();
   if (Status configured = ConfigureWriter(**writer, path, options); !configured) return configured.error();
   if (Status migrated = Migrate(**writer, path); !migrated) return migrated.error();
+  Compact(**writer, options.checkpoint_retention);
 
   // Readers open lazily, one per concurrent reading thread.
   auto readers =
       std::make_unique<internal::ReaderPool>(path, options.busy_timeout_ms, options.max_idle_readers);
-  return std::unique_ptr<Store>(new Store(std::move(options), std::move(writer).value(), std::move(readers)));
+  return std::unique_ptr<Store>(
+      new Store(path, std::move(options), std::move(writer).value(), std::move(readers)));
 }
 
 int64_t Store::LatestSchemaVersion() { return internal::EmbeddedMigrations().back().version; }
@@ -339,6 +545,50 @@ Status InsertEvent(Connection& connection, int64_t id, std::string_view kind, st
   return connection.Run(
       "INSERT INTO events (job_id, at, kind, message) VALUES (?, " + std::string(kNowSql) + ", ?, ?)", id,
       kind, message);
+}
+
+Result<StoreSize> LoadSize(Connection& connection) {
+  int64_t values[3] = {0, 0, 0};
+  const char* pragmas[3] = {"PRAGMA page_count", "PRAGMA freelist_count", "PRAGMA page_size"};
+  for (int i = 0; i < 3; ++i) {
+    Result<Statement> query = connection.Prepare(pragmas[i]);
+    if (!query) return query.error();
+    Result<bool> row = query->Step();
+    if (!row) return row.error();
+    if (*row) values[i] = query->Int(0);
+  }
+  return StoreSize{(values[0] - values[1]) * values[2], values[1] * values[2]};
+}
+
+Status ReclaimFreePages(Connection& connection) { return connection.Run("PRAGMA incremental_vacuum"); }
+
+Status Admit(Connection& connection, const Admission& admission, int64_t new_jobs) {
+  if (admission.max_unfinished_jobs > 0) {
+    Result<Statement> query = connection.Prepare(
+        "SELECT COUNT(*) FROM jobs WHERE state IN ('queued', 'running', 'paused', 'interrupted')");
+    if (!query) return query.error();
+    Result<bool> row = query->Step();
+    if (!row) return row.error();
+    const int64_t unfinished = *row ? query->Int(0) : 0;
+    if (unfinished + new_jobs > admission.max_unfinished_jobs) {
+      return Error{ErrorCode::kLimitReached, "",
+                   std::to_string(unfinished) +
+                       " jobs are unfinished (queued, running, paused or "
+                       "interrupted); " +
+                       std::to_string(new_jobs) + " more would pass the limit of " +
+                       std::to_string(admission.max_unfinished_jobs)};
+    }
+  }
+  if (admission.max_store_bytes > 0) {
+    Result<StoreSize> size = LoadSize(connection);
+    if (!size) return size.error();
+    if (size->used_bytes > admission.max_store_bytes) {
+      return Error{ErrorCode::kInsufficientSpace, "",
+                   "the database holds " + std::to_string(size->used_bytes) + " bytes, past its limit of " +
+                       std::to_string(admission.max_store_bytes)};
+    }
+  }
+  return Done{};
 }
 
 Status CheckLimit(int64_t limit, std::string_view field) {

@@ -68,7 +68,10 @@ struct StoreOptions {
   // How long a statement waits for another process's lock before it fails with "busy".
   int busy_timeout_ms = 5000;
   // Checkpoints kept per job besides the latest (so at most checkpoint_retention + 1 are kept). >= 0.
-  int checkpoint_retention = 3;
+  // Resume, extend and GET /population read only the latest, so the daemon keeps that one alone: a
+  // job's checkpoints take the bytes of one optimiser state (docs/store.md, "Retention"). Open prunes
+  // the older ones that a file from an earlier version (which kept 4) still holds.
+  int checkpoint_retention = 0;
   // Read connections kept open for reuse (more are opened when more threads read at once). >= 0.
   int max_idle_readers = 4;
   // Caps the database file at this many pages (PRAGMA max_page_count; page size 4096 B), past which
@@ -108,6 +111,11 @@ struct PolicyQuery {
 // The largest page a list returns.
 inline constexpr int64_t kMaxListLimit = 1000;
 
+// The bound of the -wal file between writes [bytes]: a commit that leaves it larger is followed by a
+// truncating checkpoint, and PRAGMA journal_size_limit trims it to this after every other checkpoint.
+// A single transaction larger than this (a big checkpoint) still passes through the WAL whole.
+inline constexpr int64_t kWalLimitBytes = int64_t{8} << 20;
+
 // A state change of Store::TransitionJob: the job moves to `to` only if it is in one of `allowed_from`.
 // `error`, when present, becomes the job's error (an empty string clears it). `message` goes into the
 // event row.
@@ -118,13 +126,37 @@ struct JobTransition {
   std::string message;
 };
 
-// A change of a job's spec (POST /v1/jobs/{id}/extend): the job takes `spec` (its complete new spec)
-// and, when `to` is present, moves to that state, provided it is in one of `allowed_from`.
+// A change of a job's spec (POST /v1/jobs/{id}/extend): the job takes `spec` (its complete new spec,
+// a JSON object) and, when `to` is present, moves to that state. `message` goes into the event row.
 struct SpecUpdate {
   nlohmann::json spec;
-  std::vector<JobState> allowed_from;
   std::optional<JobState> to;
   std::string message;
+};
+
+// Computes a job's SpecUpdate from the job as stored, read inside the write transaction that then
+// writes the update, so that no other write comes between the read and the write (N concurrent
+// extends add N). Returning an Error writes nothing, and Store::UpdateJobSpec returns that Error as
+// it is. Runs on the writing thread with the store's write lock held: it must be quick and must not
+// call the Store.
+using SpecChange = std::function<Result<SpecUpdate>(const JobRecord& job)>;
+
+// The limits a request that creates jobs must stay within, checked inside the transaction that creates
+// them (so that concurrent requests cannot pass a limit together). Jobs already stored are never
+// touched by them: running jobs go on committing past the size limit.
+struct Admission {
+  // Most unfinished jobs (queued, running, paused or interrupted, of any kind) once the new ones are
+  // stored; past it the creation fails with "limit_reached". 0: no limit.
+  int64_t max_unfinished_jobs = 0;
+  // Most bytes of database pages in use (page_count - freelist_count, times page_size) before the
+  // creation; past it the creation fails with "insufficient_space". 0: no limit.
+  int64_t max_store_bytes = 0;
+};
+
+// The space of the database, for admission and diagnostics: pages in use and free, in bytes.
+struct StoreSize {
+  int64_t used_bytes = 0;  // (page_count - freelist_count) x page_size
+  int64_t free_bytes = 0;  // freelist_count x page_size
 };
 
 // The SQLite settings of the writer connection, for diagnostics and tests: journal_mode ("wal"),
@@ -141,6 +173,24 @@ struct BackupInfo {
   std::string path;
   int64_t size_bytes = 0;
 };
+
+// Where Store::Backup may write: under `folder` (an existing folder; its real path counts), leaving at
+// least `reserve_bytes` free on the target's file system once the copy is made.
+struct BackupPolicy {
+  std::string folder;
+  int64_t reserve_bytes = 0;
+};
+
+// The prefix of the temporary files of backups ("<folder>/.partial-backup-XXXXXX"), for
+// RemoveStaleBackupFiles.
+inline constexpr std::string_view kPartialBackupPrefix = ".partial-backup-";
+
+// Removes what a backup killed mid-copy left in backup folder `folder`: regular files named
+// kPartialBackupPrefix + 6 letters or digits (mkstemp's), and their "-journal", "-wal" and "-shm"
+// sidecars, unless a live backup still holds the file (each backup holds a flock on its temporary file
+// while it copies). Nothing else is touched: no other name, no symbolic link, no subfolder. Returns the
+// names removed. "io_error" when the folder cannot be listed.
+Result<std::vector<std::string>> RemoveStaleBackupFiles(const std::string& folder);
 
 // The store. Create it with Open; every method returns a Result and never throws.
 class Store {
@@ -179,16 +229,24 @@ class Store {
 
   // Writes a consistent copy of the database (the state of one commit, taken while writes go on) to a
   // new file at `path` with SQLite's online backup API; the copy uses a rollback journal, so that it is
-  // one self-contained file. The file appears whole or not at all: it is written beside `path` under a
-  // temporary name and linked into place. `path` must be absolute and normal (no "." or ".."
-  // components), end in ".db", lie in an existing folder and name no existing file: anything else is
-  // "invalid_argument" with field "path". Disk failures are "io_error".
-  Result<BackupInfo> Backup(const std::string& path) const;
+  // one self-contained file. The file appears whole or not at all: it is written in policy.folder under
+  // a temporary name (kPartialBackupPrefix + 6 characters, created O_EXCL | O_NOFOLLOW, mode 0600, held
+  // with a flock while it is written) and linked into place. `path` must be absolute and normal (no "."
+  // or ".." components), end in ".db", lie in an existing folder whose real path (symbolic links
+  // resolved) is policy.folder's real path or below it, on the same file system, and name nothing that
+  // exists (not even a symbolic link): anything else is "invalid_argument" with field "path". When the
+  // target's file system has less free space than the database's size plus policy.reserve_bytes, it is
+  // "insufficient_space" with field "path", and nothing is written. Disk failures are "io_error".
+  Result<BackupInfo> Backup(const std::string& path, const BackupPolicy& policy) const;
+
+  // The space of the database (see StoreSize).
+  Result<StoreSize> Size() const;
 
   // --- jobs ------------------------------------------------------------------------------------------
 
-  // Creates a job (and its "created" event) and returns it. "invalid_argument" when spec is not an object.
-  Result<JobRecord> CreateJob(const NewJob& job);
+  // Creates a job (and its "created" event) and returns it, if `admission` allows one more job.
+  // "invalid_argument" when spec is not an object; "limit_reached", "insufficient_space" (Admission).
+  Result<JobRecord> CreateJob(const NewJob& job, const Admission& admission = {});
 
   // The job `id`; "not_found" when there is none.
   Result<JobRecord> GetJob(int64_t id) const;
@@ -209,16 +267,18 @@ class Store {
   // state (the message names it).
   Result<JobRecord> TransitionJob(int64_t id, const JobTransition& transition);
 
-  // Replaces job `id`'s spec (and state, see SpecUpdate) if it is in one of update.allowed_from, with an
-  // "extend" event, in one transaction. Returns the updated job. "not_found", "conflict",
-  // "invalid_argument" (spec not an object).
-  Result<JobRecord> UpdateJobSpec(int64_t id, const SpecUpdate& update);
+  // Reads job `id`, computes its update with `change` from what it read, and writes the new spec (and
+  // state, see SpecUpdate) with an "extend" event, all in one transaction. Returns the updated job.
+  // "not_found"; whatever `change` returns; "invalid_argument" (the new spec is not an object).
+  Result<JobRecord> UpdateJobSpec(int64_t id, const SpecChange& change);
 
   // Sets job `id`'s heartbeat to now (and its eta when given). "not_found".
   Status Heartbeat(int64_t id, std::optional<double> eta_s = std::nullopt);
 
   // Deletes job `id` and everything of it (history, checkpoints, best policy, evaluations, events,
-  // results, experiment links). "not_found"; "conflict" while it is running.
+  // results, experiment links), and gives the freed pages back to the file system (incremental vacuum,
+  // in the same transaction; the file shrinks at the WAL checkpoint that follows). "not_found";
+  // "conflict" while it is running.
   Status DeleteJob(int64_t id);
 
   // Appends an event to job `id`'s log. "not_found".
@@ -289,8 +349,9 @@ class Store {
   // --- experiments -----------------------------------------------------------------------------------
 
   // Creates an experiment with all its jobs (each with a "created" event) in one transaction and returns
-  // it. "invalid_argument" when runs < 1, an arm has other than `runs` jobs, or JSON is malformed.
-  Result<ExperimentRecord> CreateExperiment(const NewExperiment& experiment);
+  // it, if `admission` allows all its jobs. "invalid_argument" when runs < 1, an arm has other than
+  // `runs` jobs, or JSON is malformed; "limit_reached", "insufficient_space" (Admission).
+  Result<ExperimentRecord> CreateExperiment(const NewExperiment& experiment, const Admission& admission = {});
 
   // The experiment `experiment_id` with its jobs. "not_found".
   Result<ExperimentRecord> GetExperiment(int64_t experiment_id) const;
@@ -298,17 +359,31 @@ class Store {
   // A page of experiments, newest first, at most `limit` (1..kMaxListLimit) after `page_token`.
   Result<Page<ExperimentRecord>> ListExperiments(int64_t limit = 50, std::string_view page_token = {}) const;
 
-  // Deletes an experiment and all its jobs. "not_found"; "conflict" while one of its jobs is running.
+  // Deletes an experiment and all its jobs, and gives the freed pages back as DeleteJob does.
+  // "not_found"; "conflict" while one of its jobs is running.
   Status DeleteExperiment(int64_t experiment_id);
 
  private:
-  Store(StoreOptions options, std::unique_ptr<internal::Connection> writer,
+  Store(std::string path, StoreOptions options, std::unique_ptr<internal::Connection> writer,
         std::unique_ptr<internal::ReaderPool> readers);
 
   // Runs `body` on the writer connection inside BEGIN IMMEDIATE ... COMMIT with the write mutex held,
-  // rolling back when body or COMMIT fails. `operation` names it for the before-commit hook.
+  // rolling back when body or COMMIT fails. `operation` names it for the before-commit hook. After a
+  // commit, bounds the WAL (BoundWal).
   template <class T, class Body>
   Result<T> Write(std::string_view operation, Body&& body);
+
+  // Keeps the -wal file at most kWalLimitBytes between writes: when a commit left it larger, copies it
+  // into the database and truncates it (wal_checkpoint(TRUNCATE)) without waiting for readers; a
+  // reader on an older snapshot defers that to a later write. Never fails the write that called it.
+  // Called with the write mutex held.
+  void BoundWal();
+
+  // Copies the WAL into the database file and truncates both (the file shrinks by the pages a delete
+  // gave back), without waiting for readers, as BoundWal does. Called with the write mutex held.
+  void TruncateWal();
+
+  const std::string path_;
 
   // Runs `body` on a pooled read connection inside one read transaction (one consistent snapshot).
   template <class T, class Body>

@@ -44,6 +44,7 @@ Result<T> Store::Write(std::string_view operation, Body&& body) {
     connection.RollbackIfActive();
     return commit.error();
   }
+  BoundWal();
   return std::move(*result);
 }
 
@@ -108,6 +109,18 @@ Result<PolicyText> SerialisePolicy(const NewPolicy& policy, const std::string& f
 // is policy.generation, else `generation`.
 Status UpsertBestPolicy(Connection& connection, int64_t id, const NewPolicy& policy, const PolicyText& text,
                         int64_t generation);
+
+// The database's pages in use and free, in bytes (PRAGMA page_count, freelist_count, page_size).
+Result<StoreSize> LoadSize(Connection& connection);
+
+// Gives every free page back to the file system (PRAGMA incremental_vacuum, inside the caller's write
+// transaction; the file shrinks when the WAL is checkpointed).
+Status ReclaimFreePages(Connection& connection);
+
+// "limit_reached" when `new_jobs` more unfinished jobs would pass admission.max_unfinished_jobs,
+// "insufficient_space" when the database already uses more than admission.max_store_bytes; read inside
+// the caller's write transaction.
+Status Admit(Connection& connection, const Admission& admission, int64_t new_jobs);
 
 // "invalid_argument" (naming `field`) unless 1 <= limit <= kMaxListLimit.
 Status CheckLimit(int64_t limit, std::string_view field);

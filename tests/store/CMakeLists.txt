@@ -11,6 +11,7 @@ tensegrity_gtest(NAME store_test QUICK TIMEOUT 120
     concurrency_test.cc
     fault_injection_test.cc
     close_backup_test.cc
+    space_test.cc
   LIBS tensegrity_store_internal SQLite::SQLite3 Threads::Threads)
 
 # Forks children and kills them with SIGKILL; a separate executable so that no other test's threads

@@ -1,7 +1,11 @@
 // Tests of Store::Close (the database file stands alone after a clean stop) and Store::Backup (a
 // consistent copy taken while generations commit).
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
@@ -22,14 +26,8 @@ using testing::MakeJob;
 using testing::Move;
 using testing::OpenOrDie;
 using testing::RawDb;
+using testing::SizeOrZero;
 using testing::TempDir;
-
-// Size of a file, 0 when it does not exist.
-uintmax_t SizeOrZero(const std::string& path) {
-  std::error_code ec;
-  const uintmax_t size = fs::file_size(path, ec);
-  return ec ? 0 : size;
-}
 
 // A running job of `store` with generations 1..generations committed; returns its id.
 int64_t JobWithGenerations(Store& store, int64_t generations) {
@@ -55,10 +53,10 @@ TEST(StoreCloseTest, TheDatabaseFileAloneHoldsEverythingAfterClose) {
 
   // While open, the commits sit in the WAL (synchronous=FULL appends there; nothing checkpoints 5 small
   // commits, the auto-checkpoint needs 1000 pages).
-  EXPECT_GT(SizeOrZero(path + "-wal"), 0u);
+  EXPECT_GT(SizeOrZero(path + "-wal"), 0);
 
   ASSERT_TRUE(store->Close().ok());
-  EXPECT_EQ(SizeOrZero(path + "-wal"), 0u);
+  EXPECT_EQ(SizeOrZero(path + "-wal"), 0);
 
   // Only the .db travels: a copy in another folder, opened on its own, has the job and its generations.
   TempDir other;
@@ -85,7 +83,7 @@ TEST(StoreCloseTest, EveryCallFailsAfterCloseAndCloseIsIdempotent) {
   EXPECT_EQ(late.error().code, store::ErrorCode::kIoError);
   EXPECT_EQ(store->GetJob(job).error().code, store::ErrorCode::kIoError);
   EXPECT_EQ(store->Settings().error().code, store::ErrorCode::kIoError);
-  EXPECT_EQ(store->Backup(dir.File("b.db")).error().code, store::ErrorCode::kIoError);
+  EXPECT_EQ(store->Backup(dir.File("b.db"), {dir.File("")}).error().code, store::ErrorCode::kIoError);
 
   // The file still holds generation 2 only.
   store.reset();
@@ -111,7 +109,7 @@ TEST(StoreCloseTest, AReaderStillLeasedAtCloseDoesNotKeepTheWalFull) {
   reading = false;
   reader.join();
   ASSERT_TRUE(closed.ok()) << closed.error().message;
-  EXPECT_EQ(SizeOrZero(path + "-wal"), 0u);
+  EXPECT_EQ(SizeOrZero(path + "-wal"), 0);
 }
 
 TEST(StoreBackupTest, BackupIsACompleteSingleFile) {
@@ -120,11 +118,11 @@ TEST(StoreBackupTest, BackupIsACompleteSingleFile) {
   const int64_t job = JobWithGenerations(*store, 4);
 
   const std::string target = dir.File("backup.db");
-  Result<BackupInfo> backup = store->Backup(target);
+  Result<BackupInfo> backup = store->Backup(target, {dir.File("")});
   ASSERT_TRUE(backup.ok()) << backup.error().message;
   EXPECT_EQ(backup->path, target);
   EXPECT_EQ(backup->size_bytes, static_cast<int64_t>(fs::file_size(target)));
-  EXPECT_FALSE(HasFileStartingWith(dir.File(""), "backup.db.partial"));
+  EXPECT_FALSE(HasFileStartingWith(dir.File(""), std::string(kPartialBackupPrefix)));
 
   // A rollback-journal file: no -wal appears beside it, and it opens as the same data.
   RawDb raw(target);
@@ -151,7 +149,7 @@ TEST(StoreBackupTest, BackupsTakenWhileGenerationsCommitAreConsistent) {
     std::string name = std::to_string(i);
     name += ".db";
     const std::string target = dir.File(name);
-    Result<BackupInfo> backup = store->Backup(target);
+    Result<BackupInfo> backup = store->Backup(target, {dir.File("")});
     ASSERT_TRUE(backup.ok()) << backup.error().message;
     RawDb raw(target);
     ASSERT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
@@ -175,7 +173,7 @@ TEST(StoreBackupTest, BadPathsAreRefusedNamingThePath) {
   for (const std::string& path :
        {std::string("relative.db"), std::string(""), dir.File("sub/../x.db"), dir.File("./x.db"),
         dir.File("x.txt"), dir.File("missing/x.db"), existing, dir.File("")}) {
-    Result<BackupInfo> backup = store->Backup(path);
+    Result<BackupInfo> backup = store->Backup(path, {dir.File("")});
     ASSERT_FALSE(backup.ok()) << path;
     EXPECT_EQ(backup.error().code, store::ErrorCode::kInvalidArgument) << path;
     EXPECT_EQ(backup.error().field, "path") << path;
@@ -185,7 +183,104 @@ TEST(StoreBackupTest, BadPathsAreRefusedNamingThePath) {
   std::string text;
   std::getline(in, text);
   EXPECT_EQ(text, "keep me");
-  EXPECT_FALSE(HasFileStartingWith(dir.File(""), "existing.db.partial"));
+  EXPECT_FALSE(HasFileStartingWith(dir.File(""), std::string(kPartialBackupPrefix)));
+}
+
+TEST(StoreBackupTest, BackupsStayInTheBackupFolderWithSymbolicLinksResolved) {
+  // The backup folder is root/; outside/ is beside it. A symbolic link may lead within the folder, never
+  // out of it, and is never the backup file itself.
+  TempDir dir;
+  std::unique_ptr<Store> store = OpenOrDie(dir.File("t.db"));
+  JobWithGenerations(*store, 1);
+  fs::create_directories(dir.File("root/sub"));
+  fs::create_directories(dir.File("outside"));
+  fs::create_directory_symlink(dir.File("outside"), dir.File("root/escape"));
+  fs::create_directory_symlink(dir.File("root/sub"), dir.File("root/alias"));
+  fs::create_symlink(dir.File("outside/target.db"), dir.File("root/dangling.db"));
+  const BackupPolicy policy{dir.File("root")};
+
+  for (const std::string& path :
+       {dir.File("outside/x.db"), dir.File("x.db"), dir.File("root/escape/x.db"),
+        dir.File("root/dangling.db"), std::string("/dev/shm/x.db"), std::string("/proc/self/x.db")}) {
+    Result<BackupInfo> backup = store->Backup(path, policy);
+    ASSERT_FALSE(backup.ok()) << path;
+    EXPECT_EQ(backup.error().code, store::ErrorCode::kInvalidArgument) << path;
+    EXPECT_EQ(backup.error().field, "path") << path;
+  }
+  EXPECT_TRUE(fs::is_empty(dir.File("outside")));
+  EXPECT_FALSE(fs::exists(dir.File("x.db")));
+
+  // Inside: the folder itself, a subfolder, and a subfolder through a link that stays inside.
+  for (const std::string& path :
+       {dir.File("root/a.db"), dir.File("root/sub/b.db"), dir.File("root/alias/c.db")}) {
+    Result<BackupInfo> backup = store->Backup(path, policy);
+    ASSERT_TRUE(backup.ok()) << path << ": " << backup.error().message;
+    EXPECT_EQ(backup->path, path);
+  }
+  EXPECT_TRUE(fs::exists(dir.File("root/sub/c.db")));
+  // Mode 0600: a copy of the database is as private as the database.
+  EXPECT_EQ(fs::status(dir.File("root/a.db")).permissions() & fs::perms::all,
+            fs::perms::owner_read | fs::perms::owner_write);
+  EXPECT_FALSE(HasFileStartingWith(dir.File("root"), std::string(kPartialBackupPrefix)));
+}
+
+TEST(StoreBackupTest, TooLittleFreeSpaceIsRefusedBeforeAnythingIsWritten) {
+  // A reserve larger than any disk: the check fails before a byte is written.
+  TempDir dir;
+  std::unique_ptr<Store> store = OpenOrDie(dir.File("t.db"));
+  JobWithGenerations(*store, 1);
+  Result<BackupInfo> backup = store->Backup(dir.File("full.db"), {dir.File(""), int64_t{1} << 60});
+  ASSERT_FALSE(backup.ok());
+  EXPECT_EQ(backup.error().code, store::ErrorCode::kInsufficientSpace);
+  EXPECT_EQ(backup.error().field, "path");
+  EXPECT_NE(backup.error().message.find("bytes free"), std::string::npos) << backup.error().message;
+  EXPECT_FALSE(fs::exists(dir.File("full.db")));
+  EXPECT_FALSE(HasFileStartingWith(dir.File(""), std::string(kPartialBackupPrefix)));
+  // Without the reserve, the same backup fits.
+  EXPECT_TRUE(store->Backup(dir.File("full.db"), {dir.File("")}).ok());
+}
+
+TEST(StoreBackupTest, StaleTemporaryFilesAreRemovedAndNothingElse) {
+  TempDir dir;
+  const std::string folder = dir.File("backups");
+  fs::create_directories(folder);
+  auto touch = [&](const std::string& name) { std::ofstream(folder + "/" + name) << "x"; };
+  // What killed backups leave: this version's temporary name and the older one, with their journals.
+  const std::vector<std::string> stale = {".partial-backup-AbC123",     ".partial-backup-AbC123-journal",
+                                          "study.db.partial-Zz9X01",    "study.db.partial-Zz9X01-journal",
+                                          ".partial-backup-q1w2e3-wal", ".partial-backup-q1w2e3-shm"};
+  for (const std::string& name : stale) touch(name);
+  // Names that only look alike, a link and a folder with a temporary name, a link's target.
+  const std::vector<std::string> kept = {
+      "notes.txt", ".partial-backup-short",  ".partial-backup-ABCDEFG", "study.db.partial-abc",
+      "study.db",  ".partial-backup-AbC12!", "x.partial-AbC123",        ".partial-backup-AbC123-journal.bak"};
+  for (const std::string& name : kept) touch(name);
+  std::ofstream(dir.File("precious")) << "keep";
+  fs::create_symlink(dir.File("precious"), folder + "/.partial-backup-LINK01");
+  fs::create_directory(folder + "/.partial-backup-DIR001");
+  // A backup still copying holds its lock: its files stay.
+  touch(".partial-backup-LIVE01");
+  touch(".partial-backup-LIVE01-journal");
+  const int live = open((folder + "/.partial-backup-LIVE01").c_str(), O_RDONLY | O_CLOEXEC);
+  ASSERT_GE(live, 0);
+  ASSERT_EQ(flock(live, LOCK_EX), 0);
+
+  Result<std::vector<std::string>> removed = RemoveStaleBackupFiles(folder);
+  close(live);
+  ASSERT_TRUE(removed.ok()) << removed.error().message;
+  std::vector<std::string> expected = stale;
+  std::ranges::sort(expected);
+  std::vector<std::string> got = *removed;
+  std::ranges::sort(got);
+  EXPECT_EQ(got, expected);
+  for (const std::string& name : stale) EXPECT_FALSE(fs::exists(folder + "/" + name)) << name;
+  for (const std::string& name : kept) EXPECT_TRUE(fs::exists(folder + "/" + name)) << name;
+  EXPECT_TRUE(fs::is_symlink(folder + "/.partial-backup-LINK01"));
+  EXPECT_TRUE(fs::exists(dir.File("precious")));
+  EXPECT_TRUE(fs::is_directory(folder + "/.partial-backup-DIR001"));
+  EXPECT_TRUE(fs::exists(folder + "/.partial-backup-LIVE01"));
+  EXPECT_TRUE(fs::exists(folder + "/.partial-backup-LIVE01-journal"));
+  EXPECT_EQ(RemoveStaleBackupFiles(dir.File("missing")).error().code, store::ErrorCode::kIoError);
 }
 
 }  // namespace

@@ -148,11 +148,14 @@ std::vector<Step> Sequence() {
       [](Store& store, Expected& expected) { return store.AddEvent(expected.job, "note", "hello"); });
   steps.push_back(Transition({JobState::kRunning}, JobState::kPaused));
   steps.push_back([](Store& store, Expected& expected) -> Status {
-    SpecUpdate update;
-    update.spec = MakeJob().spec;
-    update.spec["budget"]["generations"] = 20;
-    update.allowed_from = {JobState::kPaused};
-    Result<JobRecord> job = store.UpdateJobSpec(expected.job, update);
+    Result<JobRecord> job =
+        store.UpdateJobSpec(expected.job, [](const JobRecord& stored) -> Result<SpecUpdate> {
+          if (stored.state != JobState::kPaused) return Conflict("state", "not paused");
+          SpecUpdate update;
+          update.spec = stored.spec;
+          update.spec["budget"]["generations"] = 20;
+          return update;
+        });
     if (!job) return job.error();
     return Done{};
   });

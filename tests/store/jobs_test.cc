@@ -1,6 +1,7 @@
 // Tests of store/jobs.cc: the job life cycle, lists, events and evaluation-job results.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <map>
 #include <set>
@@ -300,29 +301,145 @@ TEST_F(StoreJobsTest, DeleteCascadesToEveryChild) {
   EXPECT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
 }
 
+// A SpecChange that adds `amount` generations to the budget of a job in one of `allowed` states, and
+// queues a completed job again; refused with "conflict" in any other state.
+SpecChange AddGenerations(int64_t amount, std::vector<JobState> allowed) {
+  return [amount, allowed](const JobRecord& job) -> Result<SpecUpdate> {
+    if (std::ranges::find(allowed, job.state) == allowed.end()) {
+      return Conflict("state", "job is " + std::string(ToString(job.state)));
+    }
+    SpecUpdate update;
+    update.spec = job.spec;
+    update.spec["budget"]["generations"] = job.spec["budget"].value("generations", int64_t{0}) + amount;
+    if (job.state == JobState::kCompleted) update.to = JobState::kQueued;
+    update.message = "+" + std::to_string(amount) + " generations";
+    return update;
+  };
+}
+
 TEST_F(StoreJobsTest, UpdateSpecExtendsTheBudget) {
   const int64_t id = store_->CreateJob(MakeJob()).value().id;
   ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning)).ok());
   ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kRunning}, JobState::kCompleted)).ok());
+  const int64_t before = store_->GetJob(id).value().spec["budget"]["generations"];
 
-  SpecUpdate update;
-  update.spec = store_->GetJob(id).value().spec;
-  update.spec["budget"]["generations"] = 110;
-  update.allowed_from = {JobState::kCompleted, JobState::kPaused, JobState::kRunning};
-  update.to = JobState::kQueued;
-  update.message = "+100 generations";
-  JobRecord extended = store_->UpdateJobSpec(id, update).value();
-  EXPECT_EQ(extended.spec["budget"]["generations"], 110);
+  // The change sees the job as stored (completed) and queues it again.
+  JobRecord extended =
+      store_->UpdateJobSpec(id, AddGenerations(100, {JobState::kCompleted, JobState::kPaused})).value();
+  EXPECT_EQ(extended.spec["budget"]["generations"], before + 100);
   EXPECT_EQ(extended.state, JobState::kQueued);
   EXPECT_EQ(store_->ListEvents(id).value().back().kind, "extend");
+  EXPECT_NE(store_->ListEvents(id).value().back().message.find("completed -> queued"), std::string::npos);
 
-  // In a state not allowed: conflict, spec unchanged.
-  update.spec["budget"]["generations"] = 999;
-  update.allowed_from = {JobState::kCompleted};
-  Result<JobRecord> refused = store_->UpdateJobSpec(id, update);
+  // The change's error is returned as it is, and nothing is written.
+  const size_t events = store_->ListEvents(id).value().size();
+  Result<JobRecord> refused = store_->UpdateJobSpec(id, AddGenerations(899, {JobState::kCompleted}));
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.error().code, store::ErrorCode::kConflict);
-  EXPECT_EQ(store_->GetJob(id).value().spec["budget"]["generations"], 110);
+  EXPECT_EQ(refused.error().message, "job is queued");
+  EXPECT_EQ(store_->GetJob(id).value().spec["budget"]["generations"], before + 100);
+  EXPECT_EQ(store_->ListEvents(id).value().size(), events);
+
+  // A change that makes the spec something other than an object is refused.
+  Result<JobRecord> malformed = store_->UpdateJobSpec(id, [](const JobRecord&) -> Result<SpecUpdate> {
+    return SpecUpdate{nlohmann::json::array(), std::nullopt, ""};
+  });
+  ASSERT_FALSE(malformed.ok());
+  EXPECT_EQ(malformed.error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(store_->UpdateJobSpec(999, AddGenerations(1, {JobState::kQueued})).error().code,
+            store::ErrorCode::kNotFound);
+}
+
+TEST_F(StoreJobsTest, ConcurrentSpecChangesEachApplyToTheStoredSpec) {
+  // 8 threads x 25 extends of one generation each, with state changes between: every acknowledged
+  // change is in the final budget (a read outside the write transaction would lose some).
+  const int64_t id = store_->CreateJob(MakeJob()).value().id;
+  const int64_t before = store_->GetJob(id).value().spec["budget"]["generations"];
+  constexpr int kThreads = 8, kEach = 25;
+  std::atomic<int64_t> acknowledged{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < kEach; ++i) {
+        if (store_->UpdateJobSpec(id, AddGenerations(1, {JobState::kQueued, JobState::kPaused})).ok()) {
+          ++acknowledged;
+        }
+        if (t == 0) {
+          // Pause and resume between the extends: both states allow them, so none is refused.
+          (void)store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kPaused));
+          (void)store_->TransitionJob(id, Move({JobState::kPaused}, JobState::kQueued));
+        }
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  EXPECT_EQ(acknowledged.load(), kThreads * kEach);
+  EXPECT_EQ(store_->GetJob(id).value().spec["budget"]["generations"], before + acknowledged.load());
+}
+
+TEST_F(StoreJobsTest, AdmissionCountsEveryUnfinishedJob) {
+  // Queued, running, paused and interrupted jobs count, of both kinds; finished ones do not.
+  const Admission admission{.max_unfinished_jobs = 4};
+  std::vector<int64_t> ids;
+  for (int i = 0; i < 4; ++i) ids.push_back(store_->CreateJob(MakeJob(), admission).value().id);
+  ASSERT_TRUE(store_->TransitionJob(ids[0], Move({JobState::kQueued}, JobState::kRunning)).ok());
+  ASSERT_TRUE(store_->TransitionJob(ids[1], Move({JobState::kQueued}, JobState::kPaused)).ok());
+  ASSERT_TRUE(store_->TransitionJob(ids[2], Move({JobState::kQueued}, JobState::kInterrupted)).ok());
+  NewJob evaluation = MakeJob();
+  evaluation.kind = JobKind::kEvaluate;
+  Result<JobRecord> fifth = store_->CreateJob(evaluation, admission);
+  ASSERT_FALSE(fifth.ok());
+  EXPECT_EQ(fifth.error().code, ErrorCode::kLimitReached);
+  EXPECT_NE(fifth.error().message.find("4 jobs are unfinished"), std::string::npos) << fifth.error().message;
+  EXPECT_EQ(store_->CountJobsByState().value().at(JobState::kQueued), 1);  // nothing was created
+
+  // An experiment's jobs count all at once.
+  NewExperiment experiment;
+  experiment.base = MakeJob().spec;
+  experiment.runs = 2;
+  experiment.arms.push_back(NewExperimentArm{{{"name", "a"}}, {MakeJob(), MakeJob()}});
+  ASSERT_TRUE(store_->TransitionJob(ids[3], Move({JobState::kQueued}, JobState::kCancelled)).ok());
+  EXPECT_EQ(store_->CreateExperiment(experiment, admission).error().code, ErrorCode::kLimitReached);
+  ASSERT_TRUE(store_->TransitionJob(ids[0], Move({JobState::kRunning}, JobState::kCompleted)).ok());
+  EXPECT_TRUE(store_->CreateExperiment(experiment, admission).ok());  // 2 + 2 = 4
+  EXPECT_EQ(store_->CreateJob(MakeJob(), admission).error().code, ErrorCode::kLimitReached);
+  EXPECT_TRUE(store_->CreateJob(MakeJob()).ok());  // no limit without an Admission
+}
+
+TEST_F(StoreJobsTest, ConcurrentCreatesNeverPassTheLimit) {
+  // 8 threads race to create 10 jobs each under a limit of 20: exactly 20 are created.
+  const Admission admission{.max_unfinished_jobs = 20};
+  std::atomic<int> created{0}, refused{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 8; ++t) {
+    threads.emplace_back([&] {
+      for (int i = 0; i < 10; ++i) {
+        Result<JobRecord> job = store_->CreateJob(MakeJob(), admission);
+        if (job.ok()) ++created;
+        if (!job.ok() && job.error().code == ErrorCode::kLimitReached) ++refused;
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  EXPECT_EQ(created.load(), 20);
+  EXPECT_EQ(refused.load(), 60);
+  EXPECT_EQ(store_->CountJobsByState().value().at(JobState::kQueued), 20);
+}
+
+TEST_F(StoreJobsTest, StoreSizeLimitRefusesNewJobsOnly) {
+  // Past max_store_bytes a creation is "insufficient_space"; a running job still commits.
+  const int64_t running = store_->CreateJob(MakeJob()).value().id;
+  ASSERT_TRUE(store_->TransitionJob(running, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  const int64_t used = store_->Size().value().used_bytes;
+  const Admission admission{.max_store_bytes = used};
+  EXPECT_TRUE(store_->CreateJob(MakeJob(), admission).ok());  // at the limit: still taken
+  ASSERT_TRUE(store_->CommitGeneration(running, MakeCommit(1, 3, true, 100000)).ok());
+  ASSERT_GT(store_->Size().value().used_bytes, used);
+  Result<JobRecord> refused = store_->CreateJob(MakeJob(), admission);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, ErrorCode::kInsufficientSpace);
+  EXPECT_TRUE(store_->CommitGeneration(running, MakeCommit(2)).ok());
+  EXPECT_EQ(store_->GetJob(running).value().state, JobState::kRunning);
 }
 
 TEST_F(StoreJobsTest, HeartbeatUpdatesEta) {

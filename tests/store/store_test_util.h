@@ -48,6 +48,13 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+// The size of file `path` in bytes, 0 when it does not exist.
+inline int64_t SizeOrZero(const std::string& path) {
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  return ec ? 0 : static_cast<int64_t>(size);
+}
+
 // Opens `path` or fails the test.
 inline std::unique_ptr<Store> OpenOrDie(const std::string& path, StoreOptions options = {}) {
   Result<std::unique_ptr<Store>> store = Store::Open(path, std::move(options));
