@@ -154,19 +154,21 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
                        stats.best_so_far_m, stats.mean_m, stats.median_m, stats.worst_m, stats.wall_s);
     if (!history) return history.error();
 
-    // The checkpoint, and retention: keep the newest checkpoint_retention + 1.
+    // Retention, then the checkpoint: the newest checkpoint_retention stay beside the new one. Pruning
+    // first lets the new checkpoint reuse the freed pages in this same transaction, so that a job's
+    // checkpoints take the pages of checkpoint_retention + 1 states, not one more.
     if (commit.checkpoint) {
+      Status pruned = connection.Run(
+          "DELETE FROM checkpoints WHERE job_id = ?1 AND generation NOT IN "
+          "(SELECT generation FROM checkpoints WHERE job_id = ?1 ORDER BY generation DESC LIMIT ?2)",
+          id, int64_t{options_.checkpoint_retention});
+      if (!pruned) return pruned.error();
       Status saved = connection.Run(
           "INSERT INTO checkpoints (job_id, generation, schema_version, format, state, created_at) "
           "VALUES (?, ?, ?, 'msgpack', ?, " +
               std::string(internal::kNowSql) + ")",
           id, generation, commit.checkpoint->schema_version, internal::Blob{checkpoint_bytes});
       if (!saved) return saved.error();
-      Status pruned = connection.Run(
-          "DELETE FROM checkpoints WHERE job_id = ?1 AND generation NOT IN "
-          "(SELECT generation FROM checkpoints WHERE job_id = ?1 ORDER BY generation DESC LIMIT ?2)",
-          id, int64_t{options_.checkpoint_retention} + 1);
-      if (!pruned) return pruned.error();
     }
 
     // The best policy, when it improved.

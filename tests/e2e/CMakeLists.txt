@@ -19,6 +19,18 @@ add_test(NAME e2e_http_fuzz
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(e2e_http_fuzz PROPERTIES LABELS "e2e;fuzz" TIMEOUT 180)
 
+# Issue 18, the store side: the fuzz's concurrency mode (parallel extends and job control on live jobs,
+# about 5 s) and the store's disk (checkpoint retention, space after a delete, the WAL bound, killed
+# backups, the backup folder, admission and the store-size limit; about 16 s).
+foreach(name concurrency_fuzz disk)
+  add_test(NAME e2e_${name}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
+                   $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(e2e_${name} PROPERTIES LABELS "e2e" TIMEOUT 180)
+endforeach()
+set_tests_properties(e2e_concurrency_fuzz PROPERTIES LABELS "e2e;fuzz")
+
 # The OpenAPI lint: Redocly's recommended rules on the live document, 0 errors (npm, pinned lock file).
 add_test(NAME openapi_lint
          COMMAND bash ${PROJECT_SOURCE_DIR}/tests/openapi/lint_test.sh $<TARGET_FILE:tensegrityd>

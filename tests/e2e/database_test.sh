@@ -39,7 +39,8 @@ cp "$DB" "$WORK/copy/only.db"  # the .db alone, as a user shares it
   fail "copied .db lacks the job's best policy"
 
 # --- 2. Online backups while a job commits generations -----------------------------------------------
-start_daemon --concurrent-jobs 1
+# The backups of this test go to $WORK (the backup folder is the database's folder by default).
+start_daemon --concurrent-jobs 1 --backup-dir "$WORK"
 submit "$WORK/long.json"
 LONG=$JOB_ID
 wait_generation "$LONG" 2
@@ -91,7 +92,7 @@ expect_problem 422 overwrite
 req POST /v1/backup -d '{"path": '
 expect_problem 400
 [[ ! -e "$WORK/x.txt" && ! -e "$WORK/y.db" && ! -e "$WORK/up.db" ]] || fail "a refused backup made a file"
-ls "$WORK" | grep -q partial && fail "a temporary backup file was left behind"
+ls -A "$WORK" | grep -q partial && fail "a temporary backup file was left behind"
 
 # After the stop, each backup's history is a prefix of the job's full history, value for value.
 stop_daemon
@@ -104,7 +105,7 @@ done
 
 # --- 3. With a token, a backup needs it like every other route ------------------------------------
 echo "s3cret-token-for-backup" >"$WORK/token"
-start_daemon --token-file "$WORK/token"
+start_daemon --token-file "$WORK/token" --backup-dir "$WORK"
 req POST /v1/backup -d "{\"path\": \"$WORK/tok.db\"}"
 expect_problem 401
 [[ ! -e "$WORK/tok.db" ]] || fail "an unauthorised backup made a file"

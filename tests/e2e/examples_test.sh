@@ -19,7 +19,8 @@ exec "$REAL_CURL" "\$@"
 SHIM
 chmod +x "$WORK/bin/curl"
 
-start_daemon
+# 03_operations.sh writes its backup in a mktemp -d folder: let the daemon write there.
+start_daemon --backup-dir "${TMPDIR:-/tmp}"
 
 req POST /v1/experiments -d '{}'
 SKIP_EXPERIMENTS=0

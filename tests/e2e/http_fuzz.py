@@ -10,6 +10,13 @@ daemon dies or stops answering, the request that did it is written to FOUND (def
 folder) as a new regression case, and the exit status is 1.
 
 Usage: http_fuzz.py URL [--count 10000] [--seed 7] [--regressions DIR] [--found DIR] [--pid PID]
+
+With --mode concurrency it instead storms three jobs (one running, one paused, one queued; start the
+daemon with --concurrent-jobs 1) with parallel, valid requests (issue 18): rounds of --workers requests
+at once, mixing POST /extend {"generations": 1} with pause, resume, status and, once, cancel of the third
+job. It then checks that each job's budget is its initial budget plus the extends that answered 200,
+that each 200 left one "extend" event, and that no extend of a job that could only be queued, running
+or paused got a 409. Exit status 1 on any mismatch.
 """
 import argparse
 import http.client
@@ -19,6 +26,7 @@ import random
 import re
 import socket
 import sys
+import threading
 import time
 import urllib.parse
 
@@ -211,6 +219,122 @@ def load_routes(host, port):
     assert len(ROUTES) >= 20 and "after" in QUERY_KEYS, f"too few routes in the API document: {ROUTES}"
 
 
+# ---- Concurrency mode (issue 18): parallel extends and job control on live jobs ----------------------
+
+# A job that runs for as long as the storm lasts (generations of one 1 s episode).
+CONCURRENCY_SPEC = {"algorithm": {"name": "random", "samples": 1}, "episode": {"settle_s": 0.5, "duration_s": 0.5},
+                    "budget": {"generations": 100000}, "seed": 3, "name": "storm"}
+
+
+def call(host, port, method, path, body=None):
+    """One request on a new connection; returns (status, parsed JSON body or None)."""
+    connection = http.client.HTTPConnection(host, port, timeout=60)
+    try:
+        data = json.dumps(body).encode() if body is not None else None
+        connection.request(method, path, body=data, headers={"Content-Type": "application/json"} if data else {})
+        reply = connection.getresponse()
+        text = reply.read()
+        try:
+            return reply.status, json.loads(text) if text else None
+        except ValueError:
+            return reply.status, None
+    finally:
+        connection.close()
+
+
+def storm_plan(rng, rounds, workers):
+    """The requests of each round: (job index, verb). Job 0 starts running, job 1 paused, job 2 queued;
+    job 2 is cancelled once, in the middle round."""
+    plan = []
+    for r in range(rounds):
+        batch = []
+        for w in range(workers):
+            job = rng.randrange(3)
+            verb = rng.choices(["extend", "status", "pause", "resume"], weights=[6, 2, 1, 1])[0]
+            if job == 2 and verb in ("pause", "resume"):
+                verb = "extend"  # job 2 stays queued until its cancel: its extends are valid until then
+            batch.append((job, verb))
+        if r == rounds // 2:
+            batch[0] = (2, "cancel")
+        plan.append(batch)
+    return plan
+
+
+def run_concurrency(host, port, rounds, workers, seed):
+    """Runs the storm; returns the exit status (0: every count holds)."""
+    # The three jobs: 0 running, 1 paused, 2 queued behind them (--concurrent-jobs 1).
+    ids = []
+    for _ in range(3):
+        status, job = call(host, port, "POST", "/v1/jobs", CONCURRENCY_SPEC)
+        assert status == 201, f"POST /v1/jobs: {status} {job}"
+        ids.append(job["id"])
+    status, _ = call(host, port, "POST", f"/v1/jobs/{ids[1]}/pause")
+    assert status == 200, f"pause: {status}"
+    deadline = time.monotonic() + 30
+    while call(host, port, "GET", f"/v1/jobs/{ids[0]}")[1]["state"] != "running":
+        assert time.monotonic() < deadline, "the first job did not start"
+        time.sleep(0.02)
+    initial = [call(host, port, "GET", f"/v1/jobs/{i}")[1]["spec"]["budget"]["generations"] for i in ids]
+    events_before = [extend_events(host, port, i) for i in ids]
+
+    # The rounds: `workers` requests at once, released together.
+    acknowledged = [0, 0, 0]
+    spurious = []
+    statuses = {}
+    lock = threading.Lock()
+
+    def one(job, verb, barrier):
+        barrier.wait()
+        path = f"/v1/jobs/{ids[job]}" + ("" if verb == "status" else "/" + verb)
+        status, body = call(host, port, "GET" if verb == "status" else "POST", path,
+                            {"generations": 1} if verb == "extend" else None)
+        with lock:
+            statuses[(verb, status)] = statuses.get((verb, status), 0) + 1
+            if verb == "extend" and status == 200:
+                acknowledged[job] += 1
+            # Jobs 0 and 1 are only ever queued, running or paused, where an extend is valid: anything but
+            # 200 is spurious. Job 2's extends may meet its cancel (409); nothing else.
+            if verb == "extend" and status != 200 and (job < 2 or status != 409):
+                spurious.append((ids[job], status, body.get("detail") if isinstance(body, dict) else None))
+
+    for batch in storm_plan(random.Random(seed), rounds, workers):
+        barrier = threading.Barrier(len(batch))
+        threads = [threading.Thread(target=one, args=(job, verb, barrier)) for job, verb in batch]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+
+    # The counts: budget = initial + acknowledged extends, one event per acknowledged extend.
+    failures = list(f"spurious reply to a valid extend: {s}" for s in spurious)
+    for k, job_id in enumerate(ids):
+        budget = call(host, port, "GET", f"/v1/jobs/{job_id}")[1]["spec"]["budget"]["generations"]
+        events = extend_events(host, port, job_id) - events_before[k]
+        print(f"job {job_id}: {acknowledged[k]} extends acknowledged, budget {initial[k]} -> {budget} "
+              f"(+{budget - initial[k]}), {events} extend events")
+        if budget != initial[k] + acknowledged[k]:
+            failures.append(f"job {job_id}: budget rose by {budget - initial[k]}, "
+                            f"but {acknowledged[k]} extends were acknowledged")
+        if events != acknowledged[k]:
+            failures.append(f"job {job_id}: {events} extend events for {acknowledged[k]} acknowledged extends")
+    print("replies: " + ", ".join(f"{verb} {status}: {n}" for (verb, status), n in sorted(statuses.items())))
+    for failure in failures:
+        print("FAIL: " + failure, file=sys.stderr)
+    return 1 if failures else 0
+
+
+def extend_events(host, port, job_id):
+    """How many "extend" events job `job_id` has."""
+    count, after = 0, 0
+    while True:
+        status, page = call(host, port, "GET", f"/v1/jobs/{job_id}/events?limit=1000&after={after}")
+        assert status == 200, f"events: {status}"
+        count += sum(1 for e in page["events"] if e["kind"] == "extend")
+        if page["next_after"] is None:
+            return count
+        after = page["next_after"]
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("url")
@@ -219,9 +343,14 @@ def main():
     parser.add_argument("--regressions", default="")
     parser.add_argument("--found", default=".")
     parser.add_argument("--pid", type=int, default=0)
+    parser.add_argument("--mode", choices=["malformed", "concurrency"], default="malformed")
+    parser.add_argument("--rounds", type=int, default=25, help="concurrency mode: rounds of requests")
+    parser.add_argument("--workers", type=int, default=8, help="concurrency mode: requests at once")
     args = parser.parse_args()
     url = urllib.parse.urlsplit(args.url)
     host, port = url.hostname, url.port
+    if args.mode == "concurrency":
+        return run_concurrency(host, port, args.rounds, args.workers, args.seed)
     health = Health(host, port)
     load_routes(host, port)
 

@@ -8,7 +8,8 @@ source "$(dirname "$0")/common.sh" "$@"
 PY=/usr/bin/python3
 "$PY" -c 'import jsonschema' 2>/dev/null || fail "python3-jsonschema is missing (run .ci/install-deps)"
 
-start_daemon
+# openapi_validate.py writes its backup in /tmp.
+start_daemon --backup-dir /tmp
 "$PY" "$(dirname "$0")/openapi_validate.py" "$URL" || fail "replies do not match the document (no token)"
 doc=$(curl -sf "$URL/v1/openapi.json")
 [[ $(json /security <<<"$doc" 2>/dev/null || echo absent) == absent ]] || fail "security declared without a token"
@@ -16,7 +17,7 @@ stop_daemon
 
 echo -n "s3cret-token" >"$WORK/token"
 chmod 600 "$WORK/token"
-start_daemon --token-file "$WORK/token"
+start_daemon --backup-dir /tmp --token-file "$WORK/token"
 "$PY" "$(dirname "$0")/openapi_validate.py" "$URL" "s3cret-token" || fail "replies do not match the document (token)"
 doc=$(curl -sf "$URL/v1/openapi.json") || fail "/v1/openapi.json needs no token"
 [[ $(json /components/securitySchemes/bearer/scheme <<<"$doc") == bearer ]] || fail "no bearer scheme with a token"

@@ -473,7 +473,8 @@ class OperationsTest(ClientTest):
         self.assertEqual(document["paths"]["/v1/jobs"]["post"]["operationId"], "createJob")
 
     def test_backup(self):
-        folder = tempfile.mkdtemp(prefix="tensegrity-py-backup.")
+        # Backups go only under the daemon's backup folder, by default the database's folder.
+        folder = tempfile.mkdtemp(prefix="backup.", dir=DAEMON.dir)
         try:
             path = os.path.join(folder, "copy.db")
             reply = self.client.backup(path)

@@ -103,10 +103,19 @@ TEST(StoreSpaceTest, TheWalStaysUnderItsBoundBetweenWrites) {
   EXPECT_EQ(raw.Int("SELECT max(generation) FROM generations"), 12);
 }
 
-TEST(StoreSpaceTest, OnlyTheLatestCheckpointIsKeptByDefault) {
+TEST(StoreSpaceTest, OnlyTheLatestCheckpointIsKeptAndItReusesThePagesOfTheOneBefore) {
+  // Each commit replaces the job's checkpoint in its transaction: the database holds one checkpoint's
+  // pages (about 2.7 MB), with no free page left behind, after every generation.
   TempDir dir;
   std::unique_ptr<Store> store = OpenOrDie(dir.File("t.db"));
-  const int64_t job = JobWithCheckpoints(*store, 5, 16);
+  const int64_t job = JobWithCheckpoints(*store, 1, kBigCheckpointDoubles);
+  const StoreSize first = store->Size().value();
+  for (int64_t g = 2; g <= 5; ++g) {
+    ASSERT_TRUE(store->CommitGeneration(job, MakeCommit(g, 3, true, kBigCheckpointDoubles)).ok());
+    const StoreSize now = store->Size().value();
+    EXPECT_EQ(now.free_bytes, 0) << "generation " << g;
+    EXPECT_LT(now.used_bytes, first.used_bytes + 100'000) << "generation " << g;  // history rows only
+  }
   EXPECT_EQ(store->ListCheckpointGenerations(job).value(), (std::vector<int64_t>{5}));
   EXPECT_EQ(store->LatestCheckpoint(job).value()->generation, 5);
 }

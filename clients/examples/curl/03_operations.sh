@@ -11,7 +11,9 @@ api "$URL/healthz" | jq -c .
 api "$URL/metrics" | grep -E '^tensegrity_(jobs|evaluations_total)'
 
 # POST /v1/backup: a consistent copy of the database while jobs run. The path is on the DAEMON's machine
-# (absolute, ending in .db, in an existing folder, not existing yet); this assumes the daemon runs here.
+# (absolute, ending in .db, not existing yet, in an existing folder within the daemon's backup folder:
+# --backup-dir, by default the database's folder); this assumes the daemon runs here with
+# --backup-dir /tmp (or $TMPDIR).
 BACKUP_DIR=$(mktemp -d)
 api -d "{\"path\": \"$BACKUP_DIR/backup.db\"}" "$URL/v1/backup" | jq -c .
 rm -rf "$BACKUP_DIR"
