@@ -299,11 +299,13 @@ const base::Fields<ExtendRequest>& ExtendRequestFields() {
 constexpr size_t kMaxPathBytes = 4096;
 
 const base::Fields<BackupRequest>& BackupRequestFields() {
-  static const auto* fields = &(*new base::Fields<BackupRequest>(
-                                    "Where to write a consistent copy of the database (POST /v1/backup)."))
-                                   .String("path", &BackupRequest::path, kMaxPathBytes,
-                                           "the absolute path of a new .db file on the daemon's machine")
-                                   .Required();
+  static const auto* fields =
+      &(*new base::Fields<BackupRequest>(
+            "Where to write a consistent copy of the database (POST /v1/backup)."))
+           .String("path", &BackupRequest::path, kMaxPathBytes,
+                   "the absolute path of a new .db file on the daemon's machine, in its backup "
+                   "folder (--backup-dir; default: the database's folder) or below it")
+           .Required();
   return *fields;
 }
 
