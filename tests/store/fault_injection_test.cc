@@ -51,6 +51,7 @@ struct Expected {
   int64_t state_events = 0;
   int64_t policies_imported = 0;
   int64_t experiments = 0;
+  int64_t experiment_id = 0;  // the last one created
 };
 
 constexpr int kEvaluationsPerGeneration = 3;
@@ -131,7 +132,7 @@ Step Commit(int64_t generation) {
   };
 }
 
-// Create, start, commit, heartbeat, pause, extend, resume, commit, complete, import, experiment.
+// Create, start, commit, heartbeat, pause, extend, resume, commit, complete, import, experiment, delete it.
 std::vector<Step> Sequence() {
   std::vector<Step> steps;
   steps.push_back([](Store& store, Expected& expected) -> Status {
@@ -179,6 +180,13 @@ std::vector<Step> Sequence() {
     Result<ExperimentRecord> created = store.CreateExperiment(experiment);
     if (!created) return created.error();
     ++expected.experiments;
+    expected.experiment_id = created->id;
+    return Done{};
+  });
+  // Deleting it frees its pages (incremental vacuum) in the same transaction.
+  steps.push_back([](Store& store, Expected& expected) -> Status {
+    if (Status deleted = store.DeleteExperiment(expected.experiment_id); !deleted) return deleted;
+    --expected.experiments;
     return Done{};
   });
   return steps;
