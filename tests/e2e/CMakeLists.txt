@@ -2,7 +2,7 @@
 add_executable(e2e_json json_get.cc)
 target_link_libraries(e2e_json PRIVATE nlohmann_json::nlohmann_json)
 
-foreach(name api cli crash_resume lifecycle bad_input fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi dockerfile robustness examples experiment paper_scripts mpi events browser)
+foreach(name api cli crash_resume lifecycle bad_input fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi dockerfile robustness examples experiment paper_scripts mpi events browser concurrency_fuzz disk)
   add_test(NAME e2e_${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
                    $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
@@ -19,16 +19,7 @@ add_test(NAME e2e_http_fuzz
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(e2e_http_fuzz PROPERTIES LABELS "e2e;fuzz" TIMEOUT 180)
 
-# Issue 18, the store side: the fuzz's concurrency mode (parallel extends and job control on live jobs,
-# about 5 s) and the store's disk (checkpoint retention, space after a delete, the WAL bound, killed
-# backups, the backup folder, admission and the store-size limit; about 16 s).
-foreach(name concurrency_fuzz disk)
-  add_test(NAME e2e_${name}
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
-                   $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(e2e_${name} PROPERTIES LABELS "e2e" TIMEOUT 180)
-endforeach()
+# The HTTP fuzz's concurrency mode (issue 18): parallel extends and job control on live jobs (about 5 s).
 set_tests_properties(e2e_concurrency_fuzz PROPERTIES LABELS "e2e;fuzz")
 
 # The OpenAPI lint: Redocly's recommended rules on the live document, 0 errors (npm, pinned lock file).
