@@ -7,11 +7,11 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <utility>
 
 #include "store/db.h"
@@ -210,34 +210,30 @@ bool IsWithin(const std::filesystem::path& inner, const std::filesystem::path& o
   return o == outer.end();
 }
 
-// The kinds of name RemoveStaleBackupFiles removes: a temporary file of Backup (this version's name, or
-// the one beside the target that versions before issue 18 used), or a sidecar SQLite made beside one.
-enum class PartialName { kNone, kFile, kSidecar };
+// Whether `name` is that of a temporary file of Backup: this version's ".partial-backup-XXXXXX", or the
+// "NAME.db.partial-XXXXXX" beside the target that versions before issue 18 used, XXXXXX being mkstemp's
+// six ASCII letters or digits.
+bool IsPartialBackupName(std::string_view name) {
+  const auto six_alnum = [](std::string_view tail) {
+    return tail.size() == 6 && std::ranges::all_of(tail, [](char c) {
+             return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
+           });
+  };
+  if (name.starts_with(kPartialBackupPrefix)) return six_alnum(name.substr(kPartialBackupPrefix.size()));
+  constexpr std::string_view kOldInfix = ".db.partial-";
+  const size_t infix = name.rfind(kOldInfix);
+  return infix != std::string_view::npos && infix > 0 && six_alnum(name.substr(infix + kOldInfix.size()));
+}
 
-PartialName ClassifyPartialName(std::string_view name, std::string* base) {
-  // A sidecar is its file's name and a suffix.
+// The temporary file a sidecar SQLite made belongs to ("-journal", "-wal" or "-shm" after its name), or
+// none when `name` is no such sidecar.
+std::optional<std::string> PartialBackupOfSidecar(std::string_view name) {
   for (std::string_view suffix : {"-journal", "-wal", "-shm"}) {
-    if (name.size() > suffix.size() && name.ends_with(suffix)) {
-      const std::string_view file = name.substr(0, name.size() - suffix.size());
-      if (ClassifyPartialName(file, nullptr) != PartialName::kFile) return PartialName::kNone;
-      if (base != nullptr) *base = std::string(file);
-      return PartialName::kSidecar;
+    if (name.ends_with(suffix) && IsPartialBackupName(name.substr(0, name.size() - suffix.size()))) {
+      return std::string(name.substr(0, name.size() - suffix.size()));
     }
   }
-  // mkstemp's six letters or digits after the prefix: ".partial-backup-XXXXXX", or "NAME.db.partial-XXXXXX".
-  constexpr std::string_view kOldInfix = ".db.partial-";
-  const auto six_alnum = [](std::string_view tail) {
-    return tail.size() == 6 &&
-           std::ranges::all_of(tail, [](char c) { return std::isalnum(static_cast<unsigned char>(c)); });
-  };
-  if (name.starts_with(kPartialBackupPrefix) && six_alnum(name.substr(kPartialBackupPrefix.size()))) {
-    return PartialName::kFile;
-  }
-  const size_t infix = name.rfind(kOldInfix);
-  if (infix != std::string_view::npos && infix > 0 && six_alnum(name.substr(infix + kOldInfix.size()))) {
-    return PartialName::kFile;
-  }
-  return PartialName::kNone;
+  return std::nullopt;
 }
 
 }  // namespace
@@ -251,13 +247,16 @@ Result<std::vector<std::string>> RemoveStaleBackupFiles(const std::string& folde
 
   // The regular files with a backup's temporary name (never a symbolic link or a folder), in order.
   std::vector<std::string> files, sidecars;
-  for (const fs::directory_entry& entry : entries) {
-    if (entry.symlink_status(ec).type() != fs::file_type::regular) continue;
-    const std::string name = entry.path().filename().string();
-    const PartialName kind = ClassifyPartialName(name, nullptr);
-    if (kind == PartialName::kFile) files.push_back(name);
-    if (kind == PartialName::kSidecar) sidecars.push_back(name);
+  // (increment(ec), not ++, which throws on an error).
+  for (; entries != fs::directory_iterator() && !ec; entries.increment(ec)) {
+    std::error_code gone;  // an entry removed meanwhile is skipped, not an error of the listing
+    if (entries->symlink_status(gone).type() != fs::file_type::regular) continue;
+    const std::string name = entries->path().filename().string();
+    if (IsPartialBackupName(name)) files.push_back(name);
+    if (PartialBackupOfSidecar(name)) sidecars.push_back(name);
   }
+  if (ec)
+    return Error{ErrorCode::kIoError, "", "cannot list the backup folder " + folder + ": " + ec.message()};
   std::ranges::sort(files);
   std::ranges::sort(sidecars);
 
@@ -276,9 +275,7 @@ Result<std::vector<std::string>> RemoveStaleBackupFiles(const std::string& folde
     close(fd);
   }
   for (const std::string& name : sidecars) {
-    std::string base;
-    ClassifyPartialName(name, &base);
-    if (std::ranges::find(live, base) != live.end()) continue;
+    if (std::ranges::find(live, *PartialBackupOfSidecar(name)) != live.end()) continue;
     if (unlink((fs::path(folder) / name).c_str()) == 0) removed.push_back(name);
   }
   return removed;
