@@ -8,14 +8,15 @@ source "$(dirname "$0")/common.sh" "$@"
 PY=/usr/bin/python3
 "$PY" -c 'import jsonschema' 2>/dev/null || fail "python3-jsonschema is missing (run .ci/install-deps)"
 
-start_daemon --no-token
+# openapi_validate.py writes its backup in /tmp.
+start_daemon --no-token --backup-dir /tmp
 "$PY" "$(dirname "$0")/openapi_validate.py" "$URL" || fail "replies do not match the document (no token)"
 doc=$(curl -sf "$URL/v1/openapi.json")
 [[ $(json /security <<<"$doc" 2>/dev/null || echo absent) == absent ]] || fail "security declared without a token"
 stop_daemon
 
 # The default token (made beside the database); curl -q: without it.
-start_daemon
+start_daemon --backup-dir /tmp
 "$PY" "$(dirname "$0")/openapi_validate.py" "$URL" "$TOKEN" || fail "replies do not match the document (token)"
 doc=$(curl -q -sf "$URL/v1/openapi.json") || fail "/v1/openapi.json needs no token"
 [[ $(json /components/securitySchemes/bearer/scheme <<<"$doc") == bearer ]] || fail "no bearer scheme with a token"
