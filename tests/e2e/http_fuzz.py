@@ -248,7 +248,10 @@ def call(host, port, method, path, body=None):
     connection = http.client.HTTPConnection(host, port, timeout=60)
     try:
         data = json.dumps(body).encode() if body is not None else None
-        connection.request(method, path, body=data, headers={"Content-Type": "application/json"} if data else {})
+        headers = {"Content-Type": "application/json"} if data else {}
+        if TOKEN:
+            headers["Authorization"] = "Bearer " + TOKEN.decode()
+        connection.request(method, path, body=data, headers=headers)
         reply = connection.getresponse()
         text = reply.read()
         try:
