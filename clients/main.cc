@@ -604,6 +604,43 @@ int PrintReply(const server::ClientResponse& response, const ClientFlags& flags,
   return 0;
 }
 
+// Job `job_path`'s whole history, page after page (the daemon sends at most kHistoryPageRows rows a
+// page), as one reply: JSON {"job_id", "history", "next_after": null} or one CSV with one header row.
+// A failed page is the reply.
+server::ClientResponse WholeHistory(server::ApiClient& client, const std::string& job_path, bool csv) {
+  constexpr int64_t kHistoryPageRows = 10000;
+  server::ClientResponse whole;
+  nlohmann::json rows = nlohmann::json::array();
+  for (int64_t after = -1;;) {
+    server::ClientResponse page =
+        client.Get(job_path + "/history", {{"after", std::to_string(after)},
+                                           {"limit", std::to_string(kHistoryPageRows)},
+                                           {"format", csv ? "csv" : "json"}});
+    if (!page.ok || page.status != 200) return page;
+    if (csv) {
+      // The header once; a page with fewer rows than asked is the last.
+      const size_t header_end = page.body.find('\n');
+      const std::string body = page.body.substr(header_end == std::string::npos ? page.body.size() : header_end + 1);
+      if (whole.body.empty()) whole = page;
+      else whole.body += body;
+      const auto count = static_cast<int64_t>(std::count(body.begin(), body.end(), '\n'));
+      if (count < kHistoryPageRows || body.empty()) return whole;
+      const size_t last_start = body.rfind('\n', body.size() - 2);
+      after = std::stoll(body.substr(last_start == std::string::npos ? 0 : last_start + 1));
+      continue;
+    }
+    nlohmann::json parsed = nlohmann::json::parse(page.body, nullptr, false);
+    if (parsed.is_discarded() || !parsed.contains("history")) return page;
+    for (auto& row : parsed["history"]) rows.push_back(std::move(row));
+    if (!parsed.contains("next_after") || !parsed["next_after"].is_number_integer()) {
+      parsed["history"] = std::move(rows);
+      page.body = parsed.dump();
+      return page;
+    }
+    after = parsed["next_after"].get<int64_t>();
+  }
+}
+
 int RunWait(server::ApiClient& client, const ClientFlags& flags, const std::string& id, bool quiet) {
   const std::string path = "/v1/jobs/" + id;
   for (;;) {
@@ -903,10 +940,7 @@ int main(int argc, char** argv) {
       return show(client.Post(job_path + "/extend", body.dump()), View::kJob);
     }
     if (*remove) return show(client.Delete(job_path), View::kDeleted);
-    if (*history) {
-      if (csv) return show(client.Get(job_path + "/history?format=csv"), View::kRaw);
-      return show(client.Get(job_path + "/history"), View::kHistory);
-    }
+    if (*history) return show(WholeHistory(client, job_path, csv), csv ? View::kRaw : View::kHistory);
     if (*events) {
       return show(client.Get(job_path + "/events",
                              {{"after", std::to_string(events_after)}, {"limit", std::to_string(limit)}}),

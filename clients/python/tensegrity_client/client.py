@@ -271,14 +271,35 @@ class Client:
         seed)."""
         return self.request("GET", f"/v1/jobs/{_quote(job_id)}", query={"format": "csv"}, text=True)
 
+    # Rows of one history page (the daemon's default; it sends at most 100,000).
+    HISTORY_PAGE_ROWS = 10000
+
     def history(self, job_id, after=None):
-        """GET /v1/jobs/{id}/history: the per-generation rows as dicts (generations after `after`)."""
-        return self.request("GET", f"/v1/jobs/{_quote(job_id)}/history", query={"after": after})["history"]
+        """GET /v1/jobs/{id}/history: the per-generation rows as dicts (generations after `after`), page
+        after page."""
+        rows = []
+        while True:
+            page = self.request("GET", f"/v1/jobs/{_quote(job_id)}/history",
+                                query={"after": after, "limit": self.HISTORY_PAGE_ROWS})
+            rows.extend(page["history"])
+            if page.get("next_after") is None:
+                return rows
+            after = page["next_after"]
 
     def history_csv(self, job_id, after=None):
-        """GET /v1/jobs/{id}/history?format=csv: the daemon's CSV text, header row first."""
-        return self.request("GET", f"/v1/jobs/{_quote(job_id)}/history", query={"after": after, "format": "csv"},
-                            text=True)
+        """GET /v1/jobs/{id}/history?format=csv: the daemon's CSV text, header row first, page after page
+        (a page with fewer rows than asked is the last)."""
+        text = ""
+        while True:
+            page = self.request("GET", f"/v1/jobs/{_quote(job_id)}/history",
+                                query={"after": after, "format": "csv", "limit": self.HISTORY_PAGE_ROWS}, text=True)
+            header, _, body = page.partition("\n")
+            text = text or header + "\n"
+            text += body
+            rows = body.splitlines()
+            if len(rows) < self.HISTORY_PAGE_ROWS:
+                return text
+            after = int(rows[-1].split(",", 1)[0])
 
     def events(self, job_id, after=None):
         """GET /v1/jobs/{id}/events: the job's event log (dicts with id, at, kind, message), oldest first;

@@ -46,9 +46,20 @@ export async function jobsPage(main, signal) {
   signal.addEventListener('abort', off);
 }
 
+// Every history row after generation `after`, page after page (the daemon pages at 10,000 rows).
+async function historyAfter(id, after) {
+  let rows = [];
+  for (;;) {
+    const page = await get(`/v1/jobs/${id}/history?after=${after}`);
+    rows = rows.concat(page.history);
+    if (page.next_after === null || page.next_after === undefined) return rows;
+    after = page.next_after;
+  }
+}
+
 export async function jobPage(main, signal, id) {
   let job = await get(`/v1/jobs/${id}`);
-  let rows = job.kind === 'evaluate' ? [] : (await get(`/v1/jobs/${id}/history`)).history;
+  let rows = job.kind === 'evaluate' ? [] : await historyAfter(id, -1);
   let x = 'generation';
   const title = h('h1', {}, `Job ${job.id} `, h('span', { id: 'job-state' }, stateBadge(job.state)), ' ', h('span', { class: 'muted' }, job.name || ''));
   const summary = h('div', { class: 'card', id: 'job-summary' });
@@ -140,7 +151,7 @@ export async function jobPage(main, signal, id) {
   let fetching = null;
   async function more() {
     const last = rows.length ? rows[rows.length - 1].generation : -1;
-    const fresh = (await get(`/v1/jobs/${id}/history?after=${last}`)).history;
+    const fresh = await historyAfter(id, last);
     if (fresh.length) { rows = rows.concat(fresh); drawCurve(); }
   }
   const off = onJobEvent((kind, j) => {
