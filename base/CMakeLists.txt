@@ -6,6 +6,7 @@ tensegrity_headers(tensegrity_base
     demand.h
     fields.h
     history.h
+    json.h
     result.h
     rng.h
     wire.h

@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "base/json.h"
 #include "bench/bench.h"
 #include "server/client.h"
 #include "server/job.h"
@@ -42,16 +43,29 @@ std::string ReadFile(const std::string& path) {
   return text.str();
 }
 
+// A file or flag value `what` as JSON (base::ParseJson): a usage error (exit 2) when it is not JSON or
+// nests deeper than base::kMaxJsonDepth levels.
 nlohmann::json ParseJsonText(const std::string& text, const std::string& what) {
-  nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) throw UsageError{what + " is not valid JSON"};
-  return j;
+  auto parsed = base::ParseJson(text);
+  if (!parsed) throw UsageError{what + " " + parsed.error().message};
+  return std::move(parsed).value();
 }
 
-// A flag value that is JSON, or a bare string (condition shorthands such as noise:0.1).
-nlohmann::json JsonOrString(const std::string& text) {
-  nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  return j.is_discarded() ? nlohmann::json(text) : j;
+// A flag value `what` that is JSON, or a bare string (condition shorthands such as noise:0.1); JSON nested
+// deeper than base::kMaxJsonDepth levels is a usage error.
+nlohmann::json JsonOrString(const std::string& text, const std::string& what) {
+  auto parsed = base::ParseJson(text);
+  if (parsed) return std::move(parsed).value();
+  if (parsed.error().kind == base::JsonError::Kind::kTooDeep) {
+    throw UsageError{what + " " + parsed.error().message};
+  }
+  return text;
+}
+
+// A reply of the daemon as JSON (base::ParseJson), or a discarded value when it does not read.
+nlohmann::json ReplyJson(const std::string& body) {
+  auto parsed = base::ParseJson(body);
+  return parsed ? std::move(parsed).value() : nlohmann::json(nlohmann::json::value_t::discarded);
 }
 
 template <class T>
@@ -104,7 +118,7 @@ LocalRun LoadLocalRun(const LocalFlags& flags) {
   const nlohmann::json file = ParseJsonText(ReadFile(flags.policy_path), "--policy " + flags.policy_path);
   if (!file.is_object()) throw UsageError{"--policy " + flags.policy_path + ": must hold a JSON object"};
   auto block = [&](const std::string& flag_value, const std::string& key, const std::string& flag) {
-    if (!flag_value.empty()) return std::make_pair(JsonOrString(flag_value), flag);
+    if (!flag_value.empty()) return std::make_pair(JsonOrString(flag_value, flag), flag);
     if (file.contains(key) && !file.at(key).is_null()) return std::make_pair(file.at(key), flags.policy_path);
     return std::make_pair(nlohmann::json::object(), std::string("default"));
   };
@@ -162,7 +176,8 @@ nlohmann::json SweepBody(const std::vector<std::string>& flags) {
     }
     nlohmann::json list = nlohmann::json::array();
     std::stringstream stream(values);
-    for (std::string value; std::getline(stream, value, ',');) list.push_back(JsonOrString(value));
+    for (std::string value; std::getline(stream, value, ',');)
+      list.push_back(JsonOrString(value, "--sweep " + field));
     sweep[field] = list;
   }
   return sweep;
@@ -259,7 +274,7 @@ int PrintFailure(const server::ClientResponse& response, const std::string& url)
               << HostPort(url) << "\n";
     return kUnreachable;
   }
-  nlohmann::json problem = nlohmann::json::parse(response.body, nullptr, false);
+  nlohmann::json problem = ReplyJson(response.body);
   std::cerr << "tensegrity: HTTP " << response.status;
   if (!problem.is_discarded() && problem.is_object()) {
     std::cerr << ": " << problem.value("detail", "");
@@ -268,6 +283,14 @@ int PrintFailure(const server::ClientResponse& response, const std::string& url)
     }
   }
   std::cerr << "\n";
+  return kDaemonError;
+}
+
+// A 2xx reply whose body is not the JSON object expected: printed as a daemon error (exit 1).
+int PrintBadReply(const server::ClientResponse& response) {
+  auto parsed = base::ParseJson(response.body);
+  std::cerr << "tensegrity: HTTP " << response.status << ": the reply "
+            << (parsed ? std::string("is not a JSON object") : parsed.error().message) << "\n";
   return kDaemonError;
 }
 
@@ -424,7 +447,8 @@ int RunExperimentWait(server::ApiClient& client, const ClientFlags& flags, const
   for (;;) {
     auto response = client.Get(path);
     if (!Succeeded(response)) return PrintFailure(response, flags.url);
-    const nlohmann::json experiment = nlohmann::json::parse(response.body);
+    const nlohmann::json experiment = ReplyJson(response.body);
+    if (!experiment.is_object()) return PrintBadReply(response);
     const std::string state = experiment.value("state", "");
     const nlohmann::json progress = Field(experiment, "progress");
     if (!quiet) {
@@ -551,7 +575,7 @@ void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
 // the failure on stderr (exit 1 or 3).
 int PrintReply(const server::ClientResponse& response, const ClientFlags& flags, View view) {
   if (!Succeeded(response)) return PrintFailure(response, flags.url);
-  nlohmann::json body = nlohmann::json::parse(response.body, nullptr, false);
+  nlohmann::json body = ReplyJson(response.body);
   if (view == View::kRaw) {
     PrintHuman(view, body, response.body);
   } else if (body.is_discarded()) {
@@ -569,7 +593,8 @@ int RunWait(server::ApiClient& client, const ClientFlags& flags, const std::stri
   for (;;) {
     auto response = client.Get(path);
     if (!Succeeded(response)) return PrintFailure(response, flags.url);
-    const nlohmann::json job = nlohmann::json::parse(response.body);
+    const nlohmann::json job = ReplyJson(response.body);
+    if (!job.is_object()) return PrintBadReply(response);
     const std::string state = job.value("state", "");
     const nlohmann::json progress = Field(job, "progress");
     const nlohmann::json generations = Field(Field(Field(job, "spec"), "budget"), "generations");
@@ -870,7 +895,7 @@ int main(int argc, char** argv) {
     if (*population) return show(client.Get(job_path + "/population"), View::kJson);
     if (*evaluate) {
       nlohmann::json body = nlohmann::json::object();
-      if (!evaluate_condition.empty()) body["condition"] = JsonOrString(evaluate_condition);
+      if (!evaluate_condition.empty()) body["condition"] = JsonOrString(evaluate_condition, "--condition");
       if (!evaluate_episode.empty()) body["episode"] = ParseJsonText(evaluate_episode, "--episode");
       if (!evaluate_seeds.empty()) body["seeds"] = evaluate_seeds;
       if (evaluate->count("--count") > 0) {
@@ -880,7 +905,7 @@ int main(int argc, char** argv) {
       if (!evaluate_sweeps.empty()) body["sweep"] = SweepBody(evaluate_sweeps);
       const server::ClientResponse created = client.Post("/v1/policies/" + id + "/evaluate", body.dump());
       if (!evaluate_wait || !Succeeded(created)) return show(created, View::kJob);
-      const nlohmann::json job = nlohmann::json::parse(created.body, nullptr, false);
+      const nlohmann::json job = ReplyJson(created.body);
       if (job.is_discarded() || !job.contains("id")) return show(created, View::kJob);
       return RunWait(client, client_flags, job.at("id").get<std::string>(), true);
     }

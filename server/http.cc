@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <utility>
 
 namespace server {
 
@@ -32,13 +33,12 @@ Reply JsonReply(const nlohmann::json& body, int status) {
 }
 
 Expected<nlohmann::json> ParseJsonBody(const HttpRequest& request) {
-  // Parse without exceptions; report where the syntax broke, never what the parser said about internals.
+  // The bounded parser (base/json.h): report where the syntax broke, or the depth bound, never what the
+  // parser said about internals.
   if (request.body.empty()) return BadRequest("The request body is empty; a JSON object is expected.");
-  nlohmann::json body = nlohmann::json::parse(request.body, nullptr, /*allow_exceptions=*/false);
-  if (body.is_discarded()) {
-    return BadRequest("The request body is not valid JSON.");
-  }
-  return body;
+  auto body = base::ParseJson(request.body);
+  if (!body) return BadRequest("The request body " + body.error().message + ".");
+  return std::move(body).value();
 }
 
 Expected<int64_t> ParseIntParam(const std::string& text, const std::string& field, int64_t min, int64_t max) {

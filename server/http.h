@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "base/json.h"
 #include "server/problem.h"
 
 namespace server {
@@ -51,7 +52,8 @@ struct Reply {
 // A JSON reply with the given status.
 Reply JsonReply(const nlohmann::json& body, int status = 200);
 
-// The request body parsed as JSON (400 naming the position when malformed, 400 when empty).
+// The request body parsed as JSON by base::ParseJson: 400 when empty, when malformed (naming the byte
+// where it broke), and when nested deeper than base::kMaxJsonDepth (64) levels (naming the bound).
 Expected<nlohmann::json> ParseJsonBody(const HttpRequest& request);
 
 // Checked parsers for query values: an integer in [min, max] (422 naming `field` otherwise).

@@ -59,12 +59,14 @@ Expected<ListQuery> ParseListQuery(const HttpRequest& request) {
   return query;
 }
 
-// A JSON-valued query parameter (condition=..., episode=...): JSON if it parses, else the raw string
-// (so that shorthands such as condition=noise:0.1 work unquoted).
+// A JSON-valued query parameter (condition=..., episode=...): JSON if it parses with the bounded parser
+// (base::ParseJson), else the raw string (so that shorthands such as condition=noise:0.1 work unquoted).
+// A value nested deeper than base::kMaxJsonDepth is such a string too, which the condition and episode
+// readers refuse (422 naming the parameter): no deep document is built.
 nlohmann::json JsonOrString(const std::string& text) {
-  nlohmann::json value = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (value.is_discarded()) return text;
-  return value;
+  auto value = base::ParseJson(text);
+  if (!value) return text;
+  return std::move(value).value();
 }
 
 // ---- Handlers -------------------------------------------------------------------------------------

@@ -4,6 +4,8 @@
 #include <limits>
 #include <type_traits>
 
+#include "base/json.h"
+
 namespace server {
 
 sim::Result<TaskSetup> PolicySetup(const sim::RobotSpec& robot, const sim::Condition& condition,
@@ -64,7 +66,9 @@ EncodedSetup EncodeSetup(const TaskSetup& setup) {
 }
 
 sim::Result<TaskSetup> DecodeSetup(std::string_view text) {
-  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  auto parsed = base::ParseJson(text);
+  if (!parsed) return sim::InvalidField("setup", parsed.error().message);
+  const nlohmann::json& j = *parsed;
   if (!j.is_object()) return sim::InvalidField("setup", "must be a JSON object");
   for (const char* key : {"robot", "condition", "episode"}) {
     if (!j.contains(key)) return sim::InvalidField(key, "is required");

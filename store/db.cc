@@ -5,6 +5,8 @@
 #include <limits>
 #include <utility>
 
+#include "base/json.h"
+
 namespace store::internal {
 
 Error SqliteError(int rc, sqlite3* db, std::string_view context) {
@@ -366,11 +368,11 @@ Result<std::string> DumpJson(const nlohmann::json& value, std::string_view field
 }
 
 Result<nlohmann::json> ParseJsonColumn(std::string_view text, std::string_view what) {
-  nlohmann::json value = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (value.is_discarded()) {
-    return Error{ErrorCode::kCorrupt, "", "stored " + std::string(what) + " is not valid JSON"};
-  }
-  return value;
+  // The bounded parser: a column nested past base::kMaxJsonDepth (never written by this store) is corrupt.
+  auto value = base::ParseJson(text);
+  if (!value)
+    return Error{ErrorCode::kCorrupt, "", "stored " + std::string(what) + " " + value.error().message};
+  return std::move(value).value();
 }
 
 }  // namespace store::internal

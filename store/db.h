@@ -184,7 +184,8 @@ Status BackupDatabase(Connection& source, const std::string& destination, int bu
 // serialised (invalid UTF-8 in a string).
 Result<std::string> DumpJson(const nlohmann::json& value, std::string_view field);
 
-// A JSON column's value; "corrupt" when the stored text does not parse.
+// A JSON column's value (base::ParseJson); "corrupt" when the stored text does not parse or nests deeper
+// than base::kMaxJsonDepth levels.
 Result<nlohmann::json> ParseJsonColumn(std::string_view text, std::string_view what);
 
 }  // namespace store::internal

@@ -1,22 +1,26 @@
 // Shared by the libFuzzer harnesses: the fuzzer's bytes as a JSON document, as the daemon decodes a
-// request body (nlohmann parse without exceptions; not JSON means nothing to decode), and a check that
-// aborts (a crash the fuzzer reports) when a property of the decoder does not hold.
+// request body (base::ParseJson: not JSON, or nested deeper than base::kMaxJsonDepth, means nothing to
+// decode), and a check that aborts (a crash the fuzzer reports) when a property of the decoder does not
+// hold.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string_view>
+#include <utility>
 
 #include "base/demand.h"
+#include "base/json.h"
 
 namespace fuzz {
 
-// The input as JSON, absent when it does not parse.
+// The input as JSON, absent when it does not parse or nests too deep.
 inline std::optional<nlohmann::json> ParseInput(const uint8_t* data, size_t size) {
-  nlohmann::json value = nlohmann::json::parse(data, data + size, nullptr, /*allow_exceptions=*/false);
-  if (value.is_discarded()) return std::nullopt;
-  return value;
+  auto value = base::ParseJson(std::string_view(reinterpret_cast<const char*>(data), size));
+  if (!value) return std::nullopt;
+  return std::move(value).value();
 }
 
 }  // namespace fuzz
