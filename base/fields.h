@@ -52,6 +52,7 @@ class FieldErrors {
  public:
   explicit FieldErrors(size_t cap = 100) : cap_(cap) {}
   void Add(std::string field, std::string message) {
+    ++added_;
     std::string key = field + '\0' + message;
     if (!seen_.insert(std::move(key)).second) return;
     if (list_.size() >= cap_) {
@@ -63,12 +64,15 @@ class FieldErrors {
   bool empty() const { return list_.empty(); }
   size_t size() const { return list_.size(); }
   size_t dropped() const { return dropped_; }
+  // Every call of Add so far, repeats and dropped ones included: whether a read added a problem.
+  size_t added() const { return added_; }
   const std::vector<FieldError>& list() const { return list_; }
   const FieldError& front() const { return list_.front(); }
 
  private:
   size_t cap_;
   size_t dropped_ = 0;
+  size_t added_ = 0;
   std::vector<FieldError> list_;
   std::unordered_set<std::string> seen_;
 };
@@ -325,9 +329,9 @@ class Fields {
     f.read = [=, &fields](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       ReadArray(v, path, min_items, max_items, "objects", e, out.*member,
                 [&](const nlohmann::json& x, const std::string& at) -> std::optional<M> {
-                  const size_t before = e.size();
+                  const size_t before = e.added();
                   M m = fields.Read(x, at, e);
-                  if (e.size() != before) return std::nullopt;
+                  if (e.added() != before) return std::nullopt;
                   return m;
                 });
     };
@@ -361,9 +365,10 @@ class Fields {
       Add(std::move(f));
     }
     for (const auto& check : fields.checks_) {
-      checks_.push_back([member, check](const S& s, const std::string& prefix, FieldErrors& errors) {
-        check(s.*member, prefix, errors);
-      });
+      checks_.push_back({check.reads, [member, check = check.check](const S& s, const std::string& prefix,
+                                                                    FieldErrors& errors) {
+                           check(s.*member, prefix, errors);
+                         }});
     }
     return *this;
   }
@@ -407,11 +412,23 @@ class Fields {
     return *this;
   }
 
-  // A cross-field check, run after a read of the block that found no error in its fields; it reports
-  // at `prefix`-based paths.
+  // A cross-field check, run after a read of the block that found no error at all; it reports at
+  // `prefix`-based paths. A check is judged on the values given (over the defaults of the fields not
+  // given), never on a default standing in for a value that was refused.
   using CheckFn = std::function<void(const S& value, const std::string& prefix, FieldErrors& errors)>;
   Fields& Check(CheckFn check) {
-    checks_.push_back(std::move(check));
+    checks_.push_back({{}, std::move(check)});
+    return *this;
+  }
+  // A cross-field check of the declared fields `reads` only: run after every read of the block in
+  // which none of them was refused (other fields of the block may have been), so that a bad value
+  // elsewhere does not hide it.
+  Fields& Check(std::vector<std::string> reads, CheckFn check) {
+    for (const std::string& name : reads) {
+      if (!Has(name)) throw std::logic_error("Fields::Check: no field " + name);
+    }
+    if (reads.empty()) throw std::logic_error("Fields::Check: a check reads at least one field");
+    checks_.push_back({std::move(reads), std::move(check)});
     return *this;
   }
 
@@ -435,18 +452,24 @@ class Fields {
       errors.Add(prefix, shorthand_ ? "must be an object or a string" : "must be an object");
       return defaults;
     }
-    const size_t before = errors.size() + errors.dropped();
+    const size_t before = errors.added();
+    std::vector<std::string> refused;  // the fields with an error, for the checks that read them
     for (const Field& f : fields_) {
       const auto it = j.find(f.name);
       if (it == j.end()) {
-        if (f.required) errors.Add(FieldPath(prefix, f.name), "is required");
+        if (f.required) {
+          errors.Add(FieldPath(prefix, f.name), "is required");
+          refused.push_back(f.name);
+        }
         continue;
       }
       if (f.nullable && it->is_null()) {
         f.reset(defaults);
         continue;
       }
+      const size_t field_before = errors.added();
       f.read(*it, FieldPath(prefix, f.name), defaults, errors);
+      if (errors.added() != field_before) refused.push_back(f.name);
     }
     for (const auto& [key, _] : j.items()) {
       if (!Has(key)) errors.Add(FieldPath(prefix, key), "is not a known field; known: " + Join(Names()));
@@ -458,8 +481,13 @@ class Fields {
       errors.Add(FieldPath(prefix, at_least_one_of_.front()),
                  "is required" + (others.empty() ? std::string() : ", unless " + Join(others) + " is given"));
     }
-    if (errors.size() + errors.dropped() == before) {
-      for (const CheckFn& check : checks_) check(defaults, prefix, errors);
+    const bool clean = errors.added() == before;
+    for (const CrossCheck& check : checks_) {
+      const bool reads_refused =
+          std::any_of(check.reads.begin(), check.reads.end(), [&](const std::string& n) {
+            return std::find(refused.begin(), refused.end(), n) != refused.end();
+          });
+      if (check.reads.empty() ? clean : !reads_refused) check.check(defaults, prefix, errors);
     }
     return defaults;
   }
@@ -673,7 +701,11 @@ class Fields {
   std::vector<Field> fields_;
   ShorthandFn shorthand_;
   nlohmann::json string_schema_;
-  std::vector<CheckFn> checks_;
+  struct CrossCheck {
+    std::vector<std::string> reads;  // empty: every field (run only on a block read without error)
+    CheckFn check;
+  };
+  std::vector<CrossCheck> checks_;
   std::vector<std::string> at_least_one_of_;
 };
 

@@ -24,15 +24,20 @@ inline constexpr uint64_t kCmaesDomain = 4;
 inline constexpr uint64_t kNloptSrandDomain = 5;
 inline constexpr uint64_t kNloptStartDomain = 6;
 
-// The cross-field bound of centralized and ccea: survivors <= population / 2, so that the best k and the
-// worst k never overlap (an error on `survivors` otherwise).
+// Declares the cross-field bound of centralized and ccea on their fields `population` and `survivors`:
+// survivors <= population / 2, so that the best k and the worst k never overlap (an error on `survivors`
+// otherwise), judged on the two values read (skipped when either was refused).
 template <class P>
-void SurvivorsAtMostHalf(const P& params, const std::string& prefix, base::FieldErrors& errors) {
-  if (params.survivors > params.population / 2) {
-    errors.Add(base::FieldPath(prefix, "survivors"),
-               "must be at most population / 2 = " + std::to_string(params.population / 2) + ", got " +
-                   std::to_string(params.survivors));
-  }
+base::Fields<P>* SurvivorsAtMostHalf(base::Fields<P>& fields) {
+  fields.Check({"population", "survivors"},
+               [](const P& p, const std::string& prefix, base::FieldErrors& errors) {
+                 if (p.survivors > p.population / 2) {
+                   errors.Add(base::FieldPath(prefix, "survivors"),
+                              "must be at most population / 2 = " + std::to_string(p.population / 2) +
+                                  ", got " + std::to_string(p.survivors));
+                 }
+               });
+  return &fields;
 }
 
 // Declares the mutation fields of centralized and ccea (members `mutation_scale` and `mutation_rate` of P;

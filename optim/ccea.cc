@@ -214,11 +214,18 @@ const base::Fields<CceaConfig>& CceaFields() {
                  "most n / 2")
         .Integer("samples", &CceaConfig::samples, 1, kMaxSamples, "",
                  "teams (one random member of each agent) drawn and evaluated per generation");
-    MutationFields(*f).Enum(
-        "fitness", &CceaConfig::fitness, FitnessNames(),
-        "a member's fitness from its teams' scores: average or leniency (max) of this generation's, or "
-        "historical (mean of all since it was created; the paper's)");
-    return f;
+    MutationFields(*f)
+        .Enum("fitness", &CceaConfig::fitness, FitnessNames(),
+              "a member's fitness from its teams' scores: average or leniency (max) of this generation's, or "
+              "historical (mean of all since it was created; the paper's)")
+        .Check({"agents", "genes_per_agent"},
+               [](const CceaConfig& p, const std::string& prefix, base::FieldErrors& errors) {
+                 if (p.agents * p.genes_per_agent > kMaxDimension) {
+                   errors.Add(base::FieldPath(prefix, "genes_per_agent"),
+                              "agents * genes_per_agent must be at most " + std::to_string(kMaxDimension));
+                 }
+               });
+    return SurvivorsAtMostHalf(*f);
   }();
   return *fields;
 }
@@ -276,14 +283,6 @@ const Algorithm& CceaAlgorithm() {
       .summary = "Cooperative coevolution: one population per agent (a cable), teams evaluated together "
                  "(Iscen et al. 2013, Algorithm 1).",
       .fields = &CceaFields(),
-      .check_params =
-          [](const CceaConfig& p, const std::string& prefix, base::FieldErrors& errors) {
-            if (p.agents * p.genes_per_agent > kMaxDimension) {
-              errors.Add(base::FieldPath(prefix, "genes_per_agent"),
-                         "agents * genes_per_agent must be at most " + std::to_string(kMaxDimension));
-            }
-            SurvivorsAtMostHalf(p, prefix, errors);
-          },
       .required_dimension = [](const CceaConfig& p) -> std::optional<DimensionRequirement> {
         return DimensionRequirement{p.agents * p.genes_per_agent, "algorithm.agents"};
       },

@@ -46,7 +46,7 @@ const base::Fields<CentralizedConfig>& CentralizedFields() {
         .Bool("reevaluate_survivors", &CentralizedConfig::reevaluate_survivors,
               "on a noisy problem, evaluate the survivors again and rank every member by the mean of its "
               "scores");
-    return f;
+    return SurvivorsAtMostHalf(*f);
   }();
   return *fields;
 }
@@ -198,7 +198,6 @@ const Algorithm& CentralizedAlgorithm() {
       .name = "centralized",
       .summary = "A population of whole genomes; the worst k replaced by mutated copies of the best k.",
       .fields = &CentralizedFields(),
-      .check_params = SurvivorsAtMostHalf<CentralizedConfig>,
       .largest_batch = [](const CentralizedConfig& p, int) -> int64_t { return p.population; },
       .check_dimension =
           [](const CentralizedConfig& p, int dimension) {

@@ -1,5 +1,8 @@
 #include "optim/config.h"
 
+#include <algorithm>
+#include <limits>
+
 namespace optim {
 namespace {
 
@@ -39,9 +42,9 @@ const base::Fields<Budget>& BudgetFields() {
 std::optional<Budget> ReadBudget(const nlohmann::json& j, const std::string& prefix,
                                  base::FieldErrors& errors) {
   if (j.is_null()) return DefaultBudget();
-  const size_t before = errors.size();
+  const size_t before = errors.added();
   Budget budget = BudgetFields().Read(j, prefix, errors);
-  if (errors.size() != before) return std::nullopt;
+  if (errors.added() != before) return std::nullopt;
   if (!budget.generations && !budget.evaluations) budget = DefaultBudget();
   return budget;
 }
@@ -51,6 +54,16 @@ Result<Budget> BudgetFromJson(const nlohmann::json& j, const std::string& prefix
   auto budget = ReadBudget(j, prefix, errors);
   if (!budget) return InvalidField(errors.front().field, errors.front().message);
   return *budget;
+}
+
+int64_t CandidatesLeft(const Budget& budget, int64_t evaluations, int repeats) {
+  if (!budget.evaluations) return std::numeric_limits<int64_t>::max();
+  return std::max<int64_t>(0, (*budget.evaluations - evaluations) / repeats);
+}
+
+bool BudgetSpent(const Budget& budget, int64_t generations, int64_t evaluations, int repeats) {
+  if (budget.generations && generations >= *budget.generations) return true;
+  return CandidatesLeft(budget, evaluations, repeats) == 0;
 }
 
 nlohmann::json ToJson(const Budget& budget) {

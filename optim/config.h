@@ -98,4 +98,14 @@ const base::Fields<Budget>& BudgetFields();
 // The JSON of a budget: the keys that are set.
 nlohmann::json ToJson(const Budget& budget);
 
+// Whether `budget` is spent by a run that has done `generations` generations and `evaluations`
+// evaluations of candidates evaluated `repeats` times each: generations >= budget.generations, or not one
+// more candidate fits the evaluations budget ((budget.evaluations - evaluations) / repeats == 0). The one
+// definition of Optimizer::Done's budget part, also used where only a job's progress is known.
+bool BudgetSpent(const Budget& budget, int64_t generations, int64_t evaluations, int repeats);
+
+// How many candidates the evaluations budget still admits after `evaluations` evaluations of candidates
+// evaluated `repeats` times each (INT64_MAX without an evaluations budget).
+int64_t CandidatesLeft(const Budget& budget, int64_t evaluations, int repeats);
+
 }  // namespace optim

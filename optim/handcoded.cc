@@ -154,6 +154,18 @@ const Algorithm& HandcodedAlgorithm() {
         return DimensionRequirement{static_cast<int>(p.grid.size()), "algorithm.grid"};
       },
       .largest_batch = [](const HandcodedConfig& p, int) -> int64_t { return p.samples; },
+      // The grid is walked once, `samples` points a generation.
+      .exhaustion = [](const HandcodedConfig& p) -> std::optional<Exhaustion> {
+        int64_t points = 1;
+        std::string axes;
+        for (int r : p.grid) {
+          points *= r;
+          axes += (axes.empty() ? "" : ", ") + std::to_string(r);
+        }
+        return Exhaustion{
+            points, (points + p.samples - 1) / p.samples,
+            "the grid [" + axes + "] has " + std::to_string(points) + " point" + (points == 1 ? "" : "s")};
+      },
       .make = MakeOf<Handcoded, HandcodedConfig>,
       .load = LoadOf<Handcoded, HandcodedConfig>,
   });

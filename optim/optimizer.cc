@@ -68,14 +68,12 @@ Optimizer::Optimizer(AlgorithmConfig config, int dimension, uint64_t seed, Probl
 Optimizer::~Optimizer() = default;
 
 bool Optimizer::Done(const Budget& budget) const {
-  if (budget.generations && generation() >= *budget.generations) return true;
-  if (CandidatesLeft(budget) == 0) return true;
+  if (BudgetSpent(budget, generation(), evaluations_, config_.repeats)) return true;
   return exhausted() || failure().has_value();
 }
 
 int64_t Optimizer::CandidatesLeft(const Budget& budget) const {
-  if (!budget.evaluations) return std::numeric_limits<int64_t>::max();
-  return std::max<int64_t>(0, (*budget.evaluations - evaluations_) / config_.repeats);
+  return optim::CandidatesLeft(budget, evaluations_, config_.repeats);
 }
 
 void Optimizer::RecordScores(std::span<const Genome> genomes, std::span<const double> scores) {

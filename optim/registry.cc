@@ -110,9 +110,38 @@ std::vector<base::FieldDoc> Algorithm::Docs() const {
 
 std::vector<base::FieldDoc> SharedAlgorithmDocs() { return SharedFields().Docs(); }
 
+void CheckBudgetReachable(const AlgorithmConfig& config, const Budget& budget, const std::string& prefix,
+                          base::FieldErrors& errors) {
+  const std::optional<Exhaustion> end = AlgorithmOf(config).exhaustion(config);
+  if (!end) return;
+  // Spent at or before the end: the budget binds (or both end together).
+  if (BudgetSpent(budget, end->generations, end->candidates * config.repeats, config.repeats)) return;
+  const std::string generations =
+      std::to_string(end->generations) + " generation" + (end->generations == 1 ? "" : "s");
+  if (budget.generations) {
+    errors.Add(base::FieldPath(prefix, "generations"),
+               "must be at most " + std::to_string(end->generations) + ": " + end->what + ", all asked in " +
+                   generations + ", got " + std::to_string(*budget.generations));
+  }
+  if (budget.evaluations) {
+    const int64_t most = end->candidates * config.repeats;
+    errors.Add(
+        base::FieldPath(prefix, "evaluations"),
+        "must be at most " + std::to_string(most) + ": " + end->what +
+            (config.repeats > 1 ? ", each evaluated " + std::to_string(config.repeats) + " times" : "") +
+            ", got " + std::to_string(*budget.evaluations));
+  }
+}
+
+Budget DefaultBudgetFor(const AlgorithmConfig& config) {
+  constexpr int64_t kDefaultGenerations = 100;
+  const std::optional<Exhaustion> end = AlgorithmOf(config).exhaustion(config);
+  return Budget{end ? std::min(kDefaultGenerations, end->generations) : kDefaultGenerations, std::nullopt};
+}
+
 std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std::string& prefix,
                                              base::FieldErrors& errors) {
-  const size_t before = errors.size();
+  const size_t before = errors.added();
   if (!j.is_object()) {
     errors.Add(prefix, "must be an object");
     return std::nullopt;
@@ -146,7 +175,7 @@ std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std:
   }
   AlgorithmConfig config = SharedFields().Read(shared, prefix, errors, row->Defaults());
   config.params = row->ReadParams(own, prefix, errors);
-  if (errors.size() != before) return std::nullopt;
+  if (errors.added() != before) return std::nullopt;
   return config;
 }
 

@@ -4,8 +4,8 @@
 //   - its typed parameters (a struct with only its own fields) and their declaration (base::Fields: name,
 //     type, range, unit, default, one-line doc), from which the parser, the JSON echo, the JSON Schema and
 //     the reference docs are derived;
-//   - its cross-field bounds (survivors <= population / 2, ...) and its limits that depend on the genome
-//     dimension;
+//   - its cross-field bounds (survivors <= population / 2, ...), declared on its fields with the fields
+//     they read, and its limits that depend on the genome dimension;
 //   - its factory (configuration + dimension + seed + Problem -> a fresh Optimizer) and its loader (saved
 //     state -> an Optimizer that continues bit for bit);
 //   - the traits the daemon asks of it (AlgorithmTraits, required_dimension, LargestBatch).
@@ -57,6 +57,14 @@ struct DimensionRequirement {
   std::string field;  // "algorithm.agents", "algorithm.grid"
 };
 
+// What an exhaustive configuration (AlgorithmTraits::exhaustive) asks in all before it ends by itself,
+// known before it runs.
+struct Exhaustion {
+  int64_t candidates = 0;   // candidates asked in all (handcoded: the grid's points)
+  int64_t generations = 0;  // the generations that takes
+  std::string what;         // the set, for messages ("the grid [1, 1] has 1 point")
+};
+
 // One registry row. Rows are constant, made once (internal::AlgorithmRow), and used from any thread.
 class Algorithm {
  public:
@@ -71,8 +79,8 @@ class Algorithm {
   // The declared keys, in order.
   virtual std::vector<std::string> ParamNames() const = 0;
   // Reads the JSON object `own` (only this algorithm's keys; dotted path `prefix`) over the defaults,
-  // then checks the cross-field bounds when every field was valid. Problems go to `errors`; the value is
-  // meaningful only when none was added.
+  // with the cross-field bounds judged on the values given (each skipped when a field it reads was
+  // refused). Problems go to `errors`; the value is meaningful only when none was added.
   virtual std::any ReadParams(const nlohmann::json& own, const std::string& prefix,
                               base::FieldErrors& errors) const = 0;
   // The JSON object of `params` (one of ReadParams' values) with every field.
@@ -93,6 +101,9 @@ class Algorithm {
   // The algorithm's limits on the dimension (matrix sizes, genes held at once), as an invalid_field
   // Error naming "dimension" or the field that makes it too large. required_dimension is checked apart.
   virtual std::optional<Error> CheckDimension(const AlgorithmConfig& config, int dimension) const = 0;
+  // What the configuration asks before it ends by itself, when that is known before it runs (handcoded:
+  // its grid); none for the others (an NLopt run may still end by itself: Optimizer::exhausted()).
+  virtual std::optional<Exhaustion> exhaustion(const AlgorithmConfig& config) const = 0;
 
   // ---- factory and loader (called by MakeOptimizer and Load once the envelope is checked) ----
   virtual std::unique_ptr<Optimizer> Make(const AlgorithmConfig& config, int dimension, uint64_t seed,
@@ -129,6 +140,17 @@ std::vector<std::string> AlgorithmNames();
 // algorithm's cross-field bounds. Returns the configuration when no problem was added.
 std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std::string& prefix,
                                              base::FieldErrors& errors);
+
+// The limits of `budget` that `config` can never reach, because the algorithm ends by itself first (its
+// Algorithm::exhaustion(), asked `repeats` times per candidate): an error on `prefix`.generations and/or
+// `prefix`.evaluations, for each such limit given, naming the set and the most that can be spent. None
+// when the budget is spent first, or the algorithm's end is not known before it runs.
+void CheckBudgetReachable(const AlgorithmConfig& config, const Budget& budget, const std::string& prefix,
+                          base::FieldErrors& errors);
+
+// The budget of an empty `budget` block for `config`: 100 generations, or fewer when its exhaustion()
+// ends it sooner (handcoded: the generations its grid takes).
+Budget DefaultBudgetFor(const AlgorithmConfig& config);
 
 // The fields every algorithm shares (name, repeats, reeval): their doc rows.
 std::vector<base::FieldDoc> SharedAlgorithmDocs();
@@ -171,14 +193,15 @@ struct AlgorithmSpec {
   std::string name{};
   std::string summary{};
   AlgorithmTraits traits{};
+  // The parameters' fields, with their cross-field bounds (base::Fields::Check, each naming the fields it
+  // reads, so that it is judged on the values given and skipped when one of them was refused).
   const base::Fields<P>* fields = nullptr;
-  // Cross-field bounds, run once every field read is valid: adds its problems to `errors` (fields below
-  // `prefix`).
-  std::function<void(const P& params, const std::string& prefix, base::FieldErrors& errors)> check_params{};
-  // See Algorithm::required_dimension, LargestBatch and CheckDimension (absent: none, 1, none).
+  // See Algorithm::required_dimension, LargestBatch, CheckDimension and exhaustion (absent: none, 1,
+  // none, none).
   std::function<std::optional<DimensionRequirement>(const P& params)> required_dimension{};
   std::function<int64_t(const P& params, int dimension)> largest_batch{};
   std::function<std::optional<Error>(const P& params, int dimension)> check_dimension{};
+  std::function<std::optional<Exhaustion>(const P& params)> exhaustion{};
   Factory make{};
   Loader load{};
 };
@@ -198,10 +221,7 @@ class AlgorithmRow final : public Algorithm {
   std::vector<std::string> ParamNames() const override { return spec_.fields->Names(); }
   std::any ReadParams(const nlohmann::json& own, const std::string& prefix,
                       base::FieldErrors& errors) const override {
-    const size_t before = errors.size();
-    P params = spec_.fields->Read(own, prefix, errors);
-    if (errors.size() == before && spec_.check_params) spec_.check_params(params, prefix, errors);
-    return params;
+    return spec_.fields->Read(own, prefix, errors);
   }
   nlohmann::json WriteParams(const std::any& params) const override {
     return spec_.fields->Write(std::any_cast<const P&>(params));
@@ -218,6 +238,9 @@ class AlgorithmRow final : public Algorithm {
   }
   std::optional<Error> CheckDimension(const AlgorithmConfig& config, int dimension) const override {
     return spec_.check_dimension ? spec_.check_dimension(Of(config), dimension) : std::nullopt;
+  }
+  std::optional<Exhaustion> exhaustion(const AlgorithmConfig& config) const override {
+    return spec_.exhaustion ? spec_.exhaustion(Of(config)) : std::nullopt;
   }
   std::unique_ptr<Optimizer> Make(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                   const Problem& problem) const override {

@@ -336,8 +336,12 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     if (flags.stop.stop_requested()) return;
 
     if ((*run)->Done()) {
-      // Completed; an extension that raced with the completion re-queues the job.
-      if (!Transition(id, {S::kRunning}, S::kCompleted, "budget spent")) return InterruptIfRunning(id, flags);
+      // Completed (the budget spent, or the algorithm ended by itself: say which); an extension that
+      // raced with the completion re-queues the job.
+      const std::string reason =
+          EndedByItself(spec->algorithm, budget, (*run)->generation(), (*run)->evaluations())
+              .value_or("budget spent");
+      if (!Transition(id, {S::kRunning}, S::kCompleted, reason)) return InterruptIfRunning(id, flags);
       auto now = store_.GetJob(id);
       if (now && now->spec.value("budget", nlohmann::json::object()) != budget &&
           !Transition(id, {S::kCompleted}, S::kQueued, "extended while completing")) {

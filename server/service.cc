@@ -337,6 +337,12 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   if (auto error = CheckJobSteps(spec.value("algorithm", nlohmann::json::object()), *normalised, *episode)) {
     return InvalidField(body.contains("generations") ? "generations" : "evaluations", error->message);
   }
+  // A budget the job can use: not one its algorithm never reaches, nor one of a job that ended by itself.
+  if (auto refusal = CheckExtension(
+          spec.value("algorithm", nlohmann::json::object()), spec.value("budget", nlohmann::json::object()),
+          *normalised, job->progress.generation, job->progress.evaluations, state == S::kCompleted)) {
+    return *refusal;
+  }
   spec["budget"] = *normalised;
 
   store::SpecUpdate update;

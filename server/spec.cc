@@ -14,30 +14,6 @@ namespace server {
 
 namespace {
 
-// Parses one optim block with `parse` (a function json -> Result with .error().field/.message). When the
-// whole block fails and it is an object, each key is parsed on its own (on top of `base`, e.g. the
-// algorithm name) so that every bad key is named, not only the first; cross-field errors come from the
-// whole parse.
-template <class Parse>
-auto ParseBlock(const nlohmann::json& block, const std::string& prefix, Parse parse,
-                base::FieldErrors& errors, const nlohmann::json& base = nlohmann::json::object())
-    -> decltype(parse(block)) {
-  auto whole = parse(block);
-  if (whole) return whole;
-  if (block.is_object()) {
-    for (const auto& [key, value] : block.items()) {
-      if (base.contains(key)) continue;
-      nlohmann::json single = base;
-      single[key] = value;
-      auto one = parse(single);
-      if (!one)
-        errors.Add(one.error().field.empty() ? prefix + "." + key : one.error().field, one.error().message);
-    }
-  }
-  errors.Add(whole.error().field.empty() ? prefix : whole.error().field, whole.error().message);
-  return whole;
-}
-
 // Every error of a request is kept (the problem document caps the list it shows).
 constexpr size_t kAllErrors = std::numeric_limits<size_t>::max();
 
@@ -113,10 +89,13 @@ const base::Fields<JobSpec>& JobSpecFields() {
            .Custom(
                "algorithm", "object", "", optim::AlgorithmSchema(),
                [](const nlohmann::json& v, const std::string& path, JobSpec& out, base::FieldErrors& errors) {
-                 nlohmann::json base = nlohmann::json::object();
-                 if (v.is_object() && v.contains("name")) base["name"] = v.at("name");
-                 auto normalised = ParseBlock(v, path, NormaliseAlgorithm, errors, base);
-                 if (normalised) out.algorithm = *normalised;
+                 // optim's reader names every bad field and judges each cross-field bound on the values
+                 // given; then the genome size the robot needs.
+                 auto config = optim::ReadAlgorithm(v, path, errors);
+                 if (!config) return;
+                 auto normalised = NormaliseAlgorithm(optim::ToJson(*config));
+                 if (!normalised) return errors.Add(normalised.error().field, normalised.error().message);
+                 out.algorithm = *normalised;
                },
                [](const JobSpec& spec) { return spec.algorithm; }, "",
                "the optimiser: {\"name\": ...} and its settings, every default filled in")
@@ -124,8 +103,7 @@ const base::Fields<JobSpec>& JobSpecFields() {
            .Custom(
                "budget", "object", "", BudgetSchema(),
                [](const nlohmann::json& v, const std::string& path, JobSpec& out, base::FieldErrors& errors) {
-                 auto normalised = ParseBlock(v, path, NormaliseBudget, errors);
-                 if (normalised) out.budget = *normalised;
+                 if (auto budget = optim::ReadBudget(v, path, errors)) out.budget = optim::ToJson(*budget);
                },
                [](const JobSpec& spec) { return spec.budget; }, "",
                "when the run stops: \"generations\" and/or \"evaluations\"")
@@ -319,6 +297,15 @@ struct PolicyImportBody {
 
 using ImportFields = base::Fields<PolicyImportBody>;
 
+// Whether `v` is a container (object or array, by `is`) of numbers (an object's may be null: a sd of one
+// value), as an exported policy's informational blocks are: nothing nested is kept.
+template <bool (nlohmann::json::*is)() const noexcept>
+bool IsFlat(const nlohmann::json& v) {
+  if (!(v.*is)()) return false;
+  return std::ranges::all_of(
+      v, [&](const nlohmann::json& x) { return x.is_number() || (v.is_object() && x.is_null()); });
+}
+
 // An informational key of an exported policy, kept as given when `valid`.
 ImportFields::ReadFn Informational(const char* key, bool (*valid)(const nlohmann::json&),
                                    const char* message) {
@@ -351,15 +338,14 @@ const ImportFields& PolicyImportFields() {
                   "evaluation_seed", [](const nlohmann::json& v) { return v.is_number_unsigned(); },
                   "must be an unsigned 64-bit integer"),
               none, "", "informational: the seed of the evaluation that scored it")
+        .Custom("reevaluation", "object", "",
+                {{"type", "object"}, {"additionalProperties", {{"type", {"number", "null"}}}}},
+                Informational("reevaluation", IsFlat<&nlohmann::json::is_object>,
+                              "must be an object of numbers (seeds, mean_m, sd_m, training_fitness_m)"),
+                none, "", "informational: its re-evaluation on fresh seeds")
         .Custom(
-            "reevaluation", "object", "", {{"type", "object"}},
-            Informational(
-                "reevaluation", [](const nlohmann::json& v) { return v.is_object(); }, "must be an object"),
-            none, "", "informational: its re-evaluation on fresh seeds")
-        .Custom(
-            "reduced_genome", "array", "", {{"type", "array"}},
-            Informational(
-                "reduced_genome", [](const nlohmann::json& v) { return v.is_array(); }, "must be an array"),
+            "reduced_genome", "array", "", {{"type", "array"}, {"items", {{"type", "number"}}}},
+            Informational("reduced_genome", IsFlat<&nlohmann::json::is_array>, "must be an array of numbers"),
             none, "", "informational: the genome of a reduced controller (hand-coded)");
     for (const char* key : {"id", "job_id", "generation", "name", "created_at", "updated_at"}) {
       f->Custom(key, "any", "", nlohmann::json::object(), ignore, none, "",
@@ -374,10 +360,25 @@ const ImportFields& PolicyImportFields() {
 
 nlohmann::json ToJson(const JobSpec& spec) { return JobSpecFields().Write(spec); }
 
-Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
+namespace {
+
+// Reads a job spec. A `submitted` one (not one read back from the store, accepted before) also gets the
+// budget rules of its algorithm: an empty budget is optim::DefaultBudgetFor it, a given one must be
+// reachable (optim::CheckBudgetReachable).
+Expected<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
   if (!spec.is_object()) return InvalidField("spec", "must be an object");
   base::FieldErrors errors(kAllErrors);
   JobSpec parsed = JobSpecFields().Read(spec, "", errors, DefaultJobSpec());
+  if (submitted && parsed.algorithm.is_object() && !HasErrorIn(errors, "budget")) {
+    auto config = optim::AlgorithmFromJson(parsed.algorithm);
+    auto budget = optim::BudgetFromJson(parsed.budget);
+    const auto given = spec.find("budget");
+    if (config && (given == spec.end() || given->is_null() || given->empty())) {
+      parsed.budget = optim::ToJson(optim::DefaultBudgetFor(*config));
+    } else if (config && budget) {
+      optim::CheckBudgetReachable(*config, *budget, "budget", errors);
+    }
+  }
   // The physics steps of one episode and of the whole job (for blocks that read without error).
   if (!HasErrorIn(errors, "episode")) {
     if (auto error = CheckEpisodeSteps(parsed.episode, "episode")) errors.Add(error->field, error->message);
@@ -391,7 +392,59 @@ Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) {
   return parsed;
 }
 
-Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) { return ParseJobSpec(stored); }
+}  // namespace
+
+Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) { return ReadJobSpec(spec, /*submitted=*/true); }
+
+Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) {
+  return ReadJobSpec(stored, /*submitted=*/false);
+}
+
+std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const nlohmann::json& budget,
+                                         int64_t generation, int64_t evaluations) {
+  auto config = optim::AlgorithmFromJson(algorithm);
+  auto parsed = optim::BudgetFromJson(budget);
+  if (!config || !parsed || optim::BudgetSpent(*parsed, generation, evaluations, config->repeats)) {
+    return std::nullopt;
+  }
+  const std::optional<optim::Exhaustion> end = optim::AlgorithmOf(*config).exhaustion(*config);
+  return "its algorithm has nothing more to ask (" +
+         (end ? end->what + ", all asked"
+              : std::string("its run ended by itself, and a restart would repeat it")) +
+         ")";
+}
+
+std::optional<ApiError> CheckExtension(const nlohmann::json& algorithm, const nlohmann::json& budget,
+                                       const nlohmann::json& extended, int64_t generation,
+                                       int64_t evaluations, bool completed) {
+  auto config = optim::AlgorithmFromJson(algorithm);
+  auto after = optim::BudgetFromJson(extended);
+  if (!config || !after) return Internal();
+  const int repeats = config->repeats;
+  // Completed with budget left: the algorithm ended by itself, and would end again at once.
+  if (completed) {
+    if (auto reason = EndedByItself(algorithm, budget, generation, evaluations)) {
+      return Conflict("The job completed before its budget was spent: " + *reason +
+                      ", so a larger budget would run nothing.");
+    }
+  }
+  // A limit the algorithm can never reach.
+  base::FieldErrors errors(kAllErrors);
+  optim::CheckBudgetReachable(*config, *after, "", errors);
+  if (!errors.empty()) return Unprocessable(errors);
+  // Still spent: the other limit binds, or too few evaluations for one more candidate.
+  if (!optim::BudgetSpent(*after, generation, evaluations, repeats)) return std::nullopt;
+  if (after->generations && generation >= *after->generations) {
+    return InvalidField("generations", "is spent (" + std::to_string(generation) + " of " +
+                                           std::to_string(*after->generations) +
+                                           " run): give generations to add too");
+  }
+  const int64_t left = *after->evaluations - evaluations;
+  return InvalidField("evaluations", "leaves " + std::to_string(left) +
+                                         " evaluations, and one more candidate needs " +
+                                         std::to_string(repeats) + " (repeats): give at least " +
+                                         std::to_string(repeats - left) + " evaluations to add");
+}
 
 nlohmann::json JobSpecSchema() { return JobSpecFields().Schema(DefaultJobSpec()); }
 nlohmann::json EvaluationRequestSchema() { return EvaluationRequestFields().Schema(); }

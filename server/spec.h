@@ -60,7 +60,11 @@ nlohmann::json ToJson(const JobSpec& spec);
 // Validates a whole job spec: unknown top-level keys, "name" (string, at most kMaxJobNameLength bytes),
 // "seed" (non-negative integer), and the blocks "algorithm" (required), "budget", "robot", "condition"
 // (object or shorthand string), "episode". Every bad field is reported (422 with one entry each), not
-// only the first; a spec that is not an object is a 422 on field "spec".
+// only the first, and each cross-field bound is judged on the values given; a spec that is not an
+// object is a 422 on field "spec". The budget follows the algorithm: an empty or absent one is
+// optim::DefaultBudgetFor it (handcoded: at most the generations its grid takes), and a limit the
+// algorithm can never reach (a handcoded budget beyond its grid) is a 422 on budget.generations /
+// budget.evaluations naming the grid's size.
 Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec);
 
 // One level of a robustness sweep: the request's base condition with one field changed (`field` as
@@ -132,6 +136,27 @@ struct ExtendRequest {
 };
 Expected<ExtendRequest> ParseExtendRequest(const nlohmann::json& body);
 
+// Why an optimisation job with `algorithm` and `budget` (its stored spec's), which ended at `generation`
+// generations and `evaluations` evaluations, ended before its budget was spent: "its algorithm has
+// nothing more to ask (the grid [1, 1] has 1 point, all asked)" (handcoded), or "... (its run ended by
+// itself, and a restart would repeat it)" (an NLopt run that ends, Optimizer::exhausted()). None when the
+// budget was spent.
+std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const nlohmann::json& budget,
+                                         int64_t generation, int64_t evaluations);
+
+// Why POST /v1/jobs/{id}/extend must be refused for an optimisation job whose stored spec has
+// `algorithm` and `budget`, now at `generation` generations and `evaluations` evaluations (`completed`:
+// it has ended), when its budget would become `extended` (normalised), if it must:
+//   - 409 when the job completed before its budget was spent: its algorithm ended by itself (the
+//     handcoded grid is walked; an NLopt run ended that a restart would repeat), and a larger budget
+//     would run nothing;
+//   - 422 on "generations" / "evaluations" for a limit the algorithm can never reach
+//     (optim::CheckBudgetReachable), or when the extended budget is still spent (the other limit binds,
+//     or too few evaluations are added for one more candidate of `repeats` evaluations).
+std::optional<ApiError> CheckExtension(const nlohmann::json& algorithm, const nlohmann::json& budget,
+                                       const nlohmann::json& extended, int64_t generation,
+                                       int64_t evaluations, bool completed);
+
 // The body of POST /v1/backup: where to write the copy.
 struct BackupRequest {
   std::string path;
@@ -163,7 +188,8 @@ struct SpecBlock {
 };
 std::vector<SpecBlock> JobSpecBlocks();
 
-// Re-reads a stored spec (written by ToJson above); the store holds only validated specs.
+// Re-reads a stored spec (written by ToJson above); the store holds only validated specs (accepted under
+// the rules of their time: the budget rules of ParseJobSpec are not applied again).
 Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored);
 Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored);
 

@@ -155,6 +155,41 @@ TEST(FieldsTest, CrossFieldChecksRunOnlyOnBlocksThatReadCleanly) {
   EXPECT_EQ(errors.front().message, "must be in [0, 5], got 9");
 }
 
+TEST(FieldsTest, ChecksThatNameTheirFieldsRunWhenOnlyOtherFieldsWereRefused) {
+  struct Pair {
+    int64_t low = 0, high = 10;
+    std::string label;
+  };
+  const Fields<Pair> fields =
+      Fields<Pair>("A pair.")
+          .Integer("low", &Pair::low, 0, 100, "", "the low end")
+          .Integer("high", &Pair::high, 0, 100, "", "the high end")
+          .String("label", &Pair::label, 3, "a label")
+          .Check({"low", "high"}, [](const Pair& p, const std::string& prefix, FieldErrors& errors) {
+            if (p.low > p.high) errors.Add(FieldPath(prefix, "high"), "must be at least low");
+          });
+  const auto problems = [&](const nlohmann::json& j) {
+    FieldErrors errors;
+    fields.Read(j, "p", errors);
+    std::vector<std::string> out;
+    for (const FieldError& e : errors.list()) out.push_back(e.field + ": " + e.message);
+    return out;
+  };
+  // Judged on the values given, also when another field was refused.
+  EXPECT_EQ(problems({{"low", 20}, {"high", 30}, {"label", "toolong"}}),
+            std::vector<std::string>{"p.label: must be at most 3 bytes"});
+  EXPECT_EQ(problems({{"low", 20}, {"high", 5}, {"label", "toolong"}}),
+            (std::vector<std::string>{"p.label: must be at most 3 bytes", "p.high: must be at least low"}));
+  // Judged on a default for a field not given.
+  EXPECT_EQ(problems({{"low", 20}}), std::vector<std::string>{"p.high: must be at least low"});
+  // Skipped when a field it reads was refused: never judged on the default standing in for it.
+  EXPECT_EQ(problems({{"low", 20}, {"high", -1}}),
+            std::vector<std::string>{"p.high: must be in [0, 100], got -1"});
+  EXPECT_EQ(problems({{"low", "x"}, {"high", 5}}), std::vector<std::string>{"p.low: must be an integer"});
+  EXPECT_THROW(Fields<Pair>("").Integer("low", &Pair::low, 0, 1, "", "").Check({"lo"}, nullptr),
+               std::logic_error);
+}
+
 TEST(FieldsTest, AtLeastOneOfRefusesAnEmptyBlockAndSaysSoInItsSchema) {
   const Fields<Inner> fields = Fields<Inner>("Either.")
                                    .Number("x", &Inner::x, 0.0, 10.0, "m", "a length")

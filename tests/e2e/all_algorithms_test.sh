@@ -27,7 +27,8 @@ for fitness in average leniency historical; do
   add_case "ccea_$fitness" "{\"name\": \"ccea\", \"population\": 4, \"survivors\": 2, \"samples\": 6, \"fitness\": \"$fitness\"}" \
     '{"generations": 3}'
 done
-add_case handcoded '{"name": "handcoded", "grid": [4, 2], "samples": 4}' '{"generations": 5}'
+# The 8 points of its grid, 4 a generation: 2 generations (a larger budget is refused: docs/algorithms.md).
+add_case handcoded '{"name": "handcoded", "grid": [4, 2], "samples": 4}' '{"generations": 2}'
 for name in GN_CRS2_LM GN_ISRES GN_ESCH LN_SBPLX LN_NELDERMEAD LN_BOBYQA LN_COBYLA GN_DIRECT_L; do
   add_case "nlopt_$name" "{\"name\": \"nlopt\", \"nlopt_algorithm\": \"$name\", \"samples\": 5}" '{"generations": 3}'
 done

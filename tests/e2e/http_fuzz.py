@@ -3,7 +3,9 @@
 fixed seed, and checks after each one that /healthz still answers (on a keep-alive connection, so the
 check costs one round trip). Malformations: random bytes in method, path, query, headers and body;
 invalid UTF-8; percent-encoded nulls; truncated and oversized parts; bad Content-Length; chunked
-garbage; many ranges; foreign origins; mutated job specs.
+garbage; many ranges; foreign origins; mutated job specs. Before them, the nesting cases (issue 18):
+bodies and JSON query values nested 63 to 100000 levels deep through every route that reads JSON, each
+reply checked (400 naming the depth bound past 64 levels; never that error within it).
 
 Every input in REGRESSIONS (a folder of *.bin files, each one raw request) is replayed first. When the
 daemon dies or stops answering, the request that did it is written to FOUND (default: the current
@@ -211,6 +213,115 @@ def load_routes(host, port):
     assert len(ROUTES) >= 20 and "after" in QUERY_KEYS, f"too few routes in the API document: {ROUTES}"
 
 
+# ---- nesting (issue 18) ------------------------------------------------------------------------------
+# Bodies and JSON query values nested 63, 64, 65, 1000 and 100000 levels deep through every route that
+# reads JSON: up to 64 levels the parser reads them (the route answers what it answers, never the depth
+# error); past 64 every body gets a 400 naming the bound, while parsing (the 60000-deep bodies of issue 18
+# killed the daemon with SIGSEGV). /healthz is checked after each.
+NESTING_DEPTHS = [63, 64, 65, 1000, 100000]
+DEPTH_LIMIT = 64
+DEPTH_MESSAGE = b"nests deeper than 64 levels"
+JSON_QUERY_KEYS = ["condition", "episode"]
+
+
+def nested(depth):
+    """A JSON document `depth` levels deep, objects and arrays in turn: {"a": [{"a": [... 1 ...]}]}."""
+    opens, closes = [], []
+    for level in range(depth):
+        opens.append(b'{"a":' if level % 2 == 0 else b"[")
+        closes.append(b"}" if level % 2 == 0 else b"]")
+    return b"".join(opens) + b"1" + b"".join(reversed(closes))
+
+
+def json_routes(host, port):
+    """The routes whose operation takes a JSON body, and the GET routes with a JSON-valued query parameter,
+    from the daemon's API document."""
+    connection = http.client.HTTPConnection(host, port, timeout=30)
+    connection.request("GET", "/v1/openapi.json")
+    document = json.loads(connection.getresponse().read())
+    connection.close()
+    bodies, queries = [], []
+    for path, operations in document["paths"].items():
+        for method, operation in operations.items():
+            target = re.sub(r"\{[a-z_]+\}", "1", path)
+            if "application/json" in operation.get("requestBody", {}).get("content", {}):
+                bodies.append((method.upper(), target))
+            for parameter in operation.get("parameters", []):
+                if parameter.get("in") == "query" and parameter["name"] in JSON_QUERY_KEYS:
+                    queries.append((method.upper(), target, parameter["name"]))
+    assert ("POST", "/v1/jobs") in bodies and ("POST", "/v1/experiments") in bodies, bodies
+    assert queries, "no route with a JSON query parameter in the API document"
+    return bodies, queries
+
+
+def nesting_requests(bodies, queries):
+    """(name, raw request, depth, is_body) for every JSON route and depth: the body nested as a whole and
+    inside a field ({"algorithm": ...}, as the spec readers see it), and each JSON query value nested."""
+    cases = []
+    for depth in NESTING_DEPTHS:
+        for method, target in bodies:
+            for form, body in (("whole", nested(depth)), ("field", b'{"algorithm":' + nested(depth - 1) + b"}")):
+                head = (f"{method} {target} HTTP/1.1\r\nHost: fuzz\r\nContent-Type: application/json\r\n"
+                        f"Content-Length: {len(body)}\r\nConnection: close\r\n\r\n").encode()
+                cases.append((f"{method} {target} body {form} depth {depth}", head + body, depth, True))
+        for method, target, key in queries:
+            value = urllib.parse.quote_from_bytes(nested(depth)).encode()
+            request = (method.encode() + b" " + target.encode() + b"?" + key.encode() + b"=" + value +
+                       b" HTTP/1.1\r\nHost: fuzz\r\nConnection: close\r\n\r\n")
+            cases.append((f"{method} {target}?{key} depth {depth}", request, depth, False))
+    return cases
+
+
+def exchange(host, port, request):
+    """Sends one raw request and reads its whole reply: (status, body); (0, b"") when none came."""
+    try:
+        with socket.create_connection((host, port), timeout=10) as sock:
+            sock.sendall(request)
+            reply = b""
+            while True:
+                chunk = sock.recv(65536)
+                if not chunk:
+                    break
+                reply += chunk
+    except OSError:
+        return 0, b""
+    head, _, body = reply.partition(b"\r\n\r\n")
+    parts = head.split(b" ")
+    return (int(parts[1]) if len(parts) > 1 and parts[1].isdigit() else 0), body
+
+
+def run_nesting(host, port, health, pid, found):
+    """Sends every nesting case and checks its reply; returns the number of failures (each printed, and the
+    request saved in `found` when the daemon died or stopped answering)."""
+    bodies, queries = json_routes(host, port)
+    cases = nesting_requests(bodies, queries)
+    failures = 0
+    for index, (name, request, depth, is_body) in enumerate(cases):
+        status, body = exchange(host, port, request)
+        alive = pid == 0 or os.path.exists(f"/proc/{pid}")
+        if not alive or not health.ok():
+            path = os.path.join(found, f"http_fuzz_nesting_{index}.bin")
+            with open(path, "wb") as f:
+                f.write(request)
+            print(f"FAIL: after {name} the daemon {'died' if not alive else 'stopped answering /healthz'}; "
+                  f"the request is saved as {path}", file=sys.stderr)
+            return failures + 1
+        refused_for_depth = status == 400 and DEPTH_MESSAGE in body
+        if not 400 <= status < 500:
+            problem = f"answered {status}, not a 4xx"
+        elif is_body and depth > DEPTH_LIMIT and not refused_for_depth:
+            problem = f"answered {status} without the depth error: {body[:200]!r}"
+        elif depth <= DEPTH_LIMIT and DEPTH_MESSAGE in body:
+            problem = f"refused a document within the bound: {body[:200]!r}"
+        else:
+            continue
+        failures += 1
+        print(f"FAIL: {name}: {problem}", file=sys.stderr)
+    print(f"nesting: {len(cases)} requests ({len(bodies)} routes with JSON bodies, {len(queries)} JSON query "
+          f"parameters, depths {NESTING_DEPTHS}), /healthz answered after each; {failures} failures")
+    return failures
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("url")
@@ -224,6 +335,8 @@ def main():
     host, port = url.hostname, url.port
     health = Health(host, port)
     load_routes(host, port)
+    if run_nesting(host, port, health, args.pid, args.found):
+        return 1
 
     cases = []
     if args.regressions and os.path.isdir(args.regressions):

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <string>
+#include <vector>
+
 #include "optim/optimizer.h"
 #include "optim/registry.h"
 
@@ -113,6 +117,40 @@ TEST(AlgorithmConfigTest, OutOfRangeIsNamed) {
   EXPECT_EQ(ErrorField({{"name", "random"}, {"samples", 18446744073709551615ULL}}), "algorithm.samples");
 }
 
+// Every problem ReadAlgorithm finds in `j`, as "field: message" lines.
+std::vector<std::string> Problems(const json& j) {
+  base::FieldErrors errors;
+  ReadAlgorithm(j, "algorithm", errors);
+  std::vector<std::string> out;
+  for (const base::FieldError& e : errors.list()) out.push_back(e.field + ": " + e.message);
+  return out;
+}
+
+TEST(AlgorithmConfigTest, CrossFieldBoundsAreJudgedOnTheValuesGiven) {
+  using Lines = std::vector<std::string>;
+  // Issue 18 finding 10: survivors 5000 of a population of 10000 is fine; only the rate is wrong (it was
+  // also reported "survivors: must be at most population / 2 = 5", judged on the default population).
+  for (const char* name : {"centralized", "ccea"}) {
+    EXPECT_EQ(Problems({{"name", name}, {"population", 10000}, {"survivors", 5000}, {"mutation_rate", 2}}),
+              Lines{"algorithm.mutation_rate: must be in [0, 1], got 2"})
+        << name;
+    // A bound whose fields were both read is judged, whatever else was refused...
+    EXPECT_EQ(Problems({{"name", name}, {"population", 10}, {"survivors", 8}, {"mutation_rate", 2}}),
+              (Lines{"algorithm.mutation_rate: must be in [0, 1], got 2",
+                     "algorithm.survivors: must be at most population / 2 = 5, got 8"}))
+        << name;
+    // ... and skipped when one of them was refused: never judged on a default in its place.
+    EXPECT_EQ(Problems({{"name", name}, {"population", 1}, {"survivors", 3}}),
+              Lines{"algorithm.population: must be in [2, 10000], got 1"})
+        << name;
+  }
+  EXPECT_EQ(Problems({{"name", "ccea"}, {"agents", 1000}, {"genes_per_agent", 11}, {"samples", 0}}),
+            (Lines{"algorithm.samples: must be in [1, 100000], got 0",
+                   "algorithm.genes_per_agent: agents * genes_per_agent must be at most 10000"}));
+  EXPECT_EQ(Problems({{"name", "ccea"}, {"agents", 0}, {"genes_per_agent", 11}}),
+            Lines{"algorithm.agents: must be in [1, 1000], got 0"});
+}
+
 TEST(AlgorithmConfigTest, ErrorFieldsUseThePrefix) {
   EXPECT_EQ(ErrorField({{"name", "ccea"}, {"samples", 0}}, "spec.algorithm"), "spec.algorithm.samples");
 }
@@ -150,6 +188,71 @@ TEST(BudgetTest, ParsesDefaultsAndRejectsBadValues) {
   EXPECT_EQ(BudgetFromJson({{"evaluations", kMaxEvaluations + 1}}).error().field, "budget.evaluations");
   EXPECT_EQ(BudgetFromJson(json::array()).error().field, "budget");
   EXPECT_EQ(BudgetFromJson({{"generations", 0}}, "job.budget").error().field, "job.budget.generations");
+}
+
+// The problems CheckBudgetReachable finds in `budget` for `algorithm`.
+std::vector<std::string> Unreachable(const json& algorithm, const json& budget) {
+  base::FieldErrors errors;
+  CheckBudgetReachable(AlgorithmFromJson(algorithm).value(), BudgetFromJson(budget).value(), "budget",
+                       errors);
+  std::vector<std::string> out;
+  for (const base::FieldError& e : errors.list()) out.push_back(e.field + ": " + e.message);
+  return out;
+}
+
+TEST(BudgetTest, AGridBudgetMayNotExceedTheGrid) {
+  using Lines = std::vector<std::string>;
+  // Issue 18 finding 10: grid [1, 1] and 3 generations ran 1 generation and stopped.
+  const json one = {{"name", "handcoded"}, {"grid", {1, 1}}};
+  EXPECT_EQ(Unreachable(one, {{"generations", 3}}),
+            Lines{"budget.generations: must be at most 1: the grid [1, 1] has 1 point, all asked in 1 "
+                  "generation, got 3"});
+  EXPECT_EQ(Unreachable(one, {{"generations", 1}}), Lines{});
+  // 8 points, 4 a generation: 2 generations, 8 evaluations (16 with 2 repeats).
+  const json grid = {{"name", "handcoded"}, {"grid", {4, 2}}, {"samples", 4}};
+  EXPECT_EQ(Unreachable(grid, {{"generations", 2}}), Lines{});
+  EXPECT_EQ(Unreachable(grid, {{"generations", 3}}).size(), 1u);
+  EXPECT_EQ(Unreachable(grid, {{"evaluations", 8}}), Lines{});
+  EXPECT_EQ(Unreachable(grid, {{"evaluations", 9}}),
+            Lines{"budget.evaluations: must be at most 8: the grid [4, 2] has 8 points, got 9"});
+  json repeated = grid;
+  repeated["repeats"] = 2;
+  // 17 evaluations fit 8 candidates of 2: spent when the grid is; 18 fit a ninth.
+  EXPECT_EQ(Unreachable(repeated, {{"evaluations", 17}}), Lines{});
+  EXPECT_EQ(
+      Unreachable(repeated, {{"evaluations", 18}}),
+      Lines{"budget.evaluations: must be at most 16: the grid [4, 2] has 8 points, each evaluated 2 times, "
+            "got 18"});
+  // Whichever limit comes first binds: a generations limit past the grid is fine when evaluations end first.
+  EXPECT_EQ(Unreachable(grid, {{"generations", 100}, {"evaluations", 8}}), Lines{});
+  EXPECT_EQ(Unreachable(grid, {{"generations", 100}, {"evaluations", 100}}).size(), 2u);
+  // The others do not end by themselves before they run.
+  for (const char* name : {"random", "centralized", "ccea", "nlopt", "cmaes"}) {
+    EXPECT_EQ(Unreachable({{"name", name}}, {{"generations", kMaxGenerations}}), Lines{}) << name;
+  }
+}
+
+TEST(BudgetTest, AnEmptyBudgetIsAtMostTheGrid) {
+  // 100 generations, or the grid's when fewer: 16 x 8 points, 16 a generation, take 8.
+  EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "handcoded"}}).value())),
+            json({{"generations", 8}}));
+  EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "handcoded"}, {"grid", {100, 50}}}).value())),
+            json({{"generations", 100}}));
+  EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "random"}}).value())),
+            json({{"generations", 100}}));
+}
+
+TEST(BudgetTest, SpentIsTheBudgetPartOfDone) {
+  const Budget both{10, 50};
+  EXPECT_FALSE(BudgetSpent(both, 9, 0, 1));
+  EXPECT_TRUE(BudgetSpent(both, 10, 0, 1));
+  EXPECT_FALSE(BudgetSpent(both, 0, 49, 1));
+  EXPECT_TRUE(BudgetSpent(both, 0, 50, 1));
+  // 2 evaluations left do not fit a candidate of 3.
+  EXPECT_TRUE(BudgetSpent(both, 0, 48, 3));
+  EXPECT_FALSE(BudgetSpent(both, 0, 47, 3));
+  EXPECT_EQ(CandidatesLeft(both, 44, 3), 2);
+  EXPECT_EQ(CandidatesLeft(Budget{10, std::nullopt}, 44, 3), std::numeric_limits<int64_t>::max());
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <set>
+#include <string>
+#include <vector>
 
 namespace server {
 namespace {
@@ -49,6 +51,102 @@ TEST(SpecTest, EveryBadFieldIsNamed) {
                             "episode.duration_s", "budget.generations", "condition.noise"}) {
     EXPECT_TRUE(fields.count(field)) << "not named: " << field;
   }
+}
+
+// Every problem of a refused spec, as "field: message" lines.
+std::vector<std::string> Problems(const nlohmann::json& spec) {
+  auto parsed = ParseJobSpec(spec);
+  std::vector<std::string> out;
+  if (!parsed) {
+    for (const auto& e : parsed.error().errors) out.push_back(e.field + ": " + e.message);
+  }
+  return out;
+}
+
+TEST(SpecTest, CrossFieldBoundsAreJudgedOnTheValuesGiven) {
+  using Lines = std::vector<std::string>;
+  // Issue 18 finding 10: the keys of a refused block were also read one at a time over the defaults, so
+  // survivors 5000 was judged against the default population of 10.
+  EXPECT_EQ(
+      Problems(
+          {{"algorithm",
+            {{"name", "centralized"}, {"population", 10000}, {"survivors", 5000}, {"mutation_rate", 2}}}}),
+      Lines{"algorithm.mutation_rate: must be in [0, 1], got 2"});
+  EXPECT_EQ(
+      Problems({{"algorithm", {{"name", "ccea"}, {"population", 100}, {"survivors", 50}, {"samples", 0}}}}),
+      Lines{"algorithm.samples: must be in [1, 100000], got 0"});
+  // Every bad key is still named, each once.
+  EXPECT_EQ(Problems({{"algorithm", {{"name", "centralized"}, {"population", 1}, {"survivors", 9}, {"x", 1}}},
+                      {"budget", {{"generations", 0}, {"evaluations", 0}}}}),
+            (Lines{"algorithm.x: is not a known field; known: name, repeats, reeval, population, survivors, "
+                   "mutation_scale, mutation_rate, crossover, reevaluate_survivors",
+                   "algorithm.population: must be in [2, 10000], got 1",
+                   "budget.generations: must be in [1, 10000000], got 0",
+                   "budget.evaluations: must be in [1, 10000000000], got 0"}));
+}
+
+TEST(SpecTest, AGridBudgetBeyondTheGridIsRefusedAtSubmit) {
+  using Lines = std::vector<std::string>;
+  const nlohmann::json grid = {{"name", "handcoded"}, {"grid", {1, 1}}};
+  // Issue 18 finding 10: grid [1, 1] with 3 generations stopped after 1.
+  EXPECT_EQ(
+      Problems({{"algorithm", grid}, {"budget", {{"generations", 3}}}}),
+      Lines{"budget.generations: must be at most 1: the grid [1, 1] has 1 point, all asked in 1 generation, "
+            "got 3"});
+  // An empty budget is the grid's (at most 100 generations).
+  for (const nlohmann::json& empty : {nlohmann::json(nullptr), nlohmann::json::object()}) {
+    auto defaulted = ParseJobSpec({{"algorithm", grid}, {"budget", empty}});
+    ASSERT_TRUE(defaulted.ok());
+    EXPECT_EQ(defaulted->budget, nlohmann::json({{"generations", 1}}));
+  }
+  auto absent = ParseJobSpec({{"algorithm", {{"name", "handcoded"}}}});
+  ASSERT_TRUE(absent.ok());
+  EXPECT_EQ(absent->budget, nlohmann::json({{"generations", 8}}));  // 16 x 8 points, 16 a generation
+  // A job stored before the rule reads back as it was.
+  nlohmann::json stored = ToJson(*absent);
+  stored["budget"] = {{"generations", 100}};
+  auto old = JobSpecFromStored(stored);
+  ASSERT_TRUE(old.ok());
+  EXPECT_EQ(old->budget, stored["budget"]);
+}
+
+TEST(SpecTest, AnExtensionThatCannotRunIsRefused) {
+  const nlohmann::json grid = {{"name", "handcoded"}, {"grid", {2, 2}}, {"samples", 2}, {"repeats", 1}};
+  const nlohmann::json random = {{"name", "random"}, {"repeats", 3}};
+  const nlohmann::json g2 = {{"generations", 2}};
+  // A grid walked: 409 (and a larger budget than the grid is a 422 whatever the state).
+  auto walked = CheckExtension(grid, g2, {{"generations", 3}}, 2, 4, true);
+  ASSERT_TRUE(walked);
+  EXPECT_EQ(walked->status, 422);
+  EXPECT_EQ(walked->errors.at(0).field, "generations");
+  // Completed with budget left: the algorithm ended by itself (an old stored grid job, or NLopt).
+  auto ended = CheckExtension(grid, {{"generations", 5}}, {{"generations", 6}}, 2, 4, true);
+  ASSERT_TRUE(ended);
+  EXPECT_EQ(ended->status, 409);
+  EXPECT_NE(ended->detail.find("the grid [2, 2] has 4 points, all asked"), std::string::npos)
+      << ended->detail;
+  auto nlopt = CheckExtension({{"name", "nlopt"}, {"nlopt_algorithm", "GN_DIRECT_L"}}, g2,
+                              {{"generations", 3}}, 1, 20, true);
+  ASSERT_TRUE(nlopt);
+  EXPECT_EQ(nlopt->status, 409);
+  // The other limit binds: extending one alone runs nothing.
+  auto other = CheckExtension(random, {{"generations", 10}, {"evaluations", 30}},
+                              {{"generations", 10}, {"evaluations", 60}}, 10, 30, true);
+  ASSERT_TRUE(other);
+  EXPECT_EQ(other->status, 422);
+  EXPECT_EQ(other->errors.at(0).field, "generations");
+  // Too few evaluations for one more candidate of 3 repeats: 2 left after adding 2.
+  auto few = CheckExtension(random, {{"evaluations", 30}}, {{"evaluations", 32}}, 10, 30, true);
+  ASSERT_TRUE(few);
+  EXPECT_EQ(few->errors.at(0).field, "evaluations");
+  EXPECT_EQ(
+      few->errors.at(0).message,
+      "leaves 2 evaluations, and one more candidate needs 3 (repeats): give at least 1 evaluations to add");
+  // Budgets that let the job run.
+  EXPECT_FALSE(CheckExtension(random, {{"evaluations", 30}}, {{"evaluations", 33}}, 10, 30, true));
+  EXPECT_FALSE(CheckExtension(random, g2, {{"generations", 3}}, 2, 6, true));
+  EXPECT_FALSE(CheckExtension(grid, {{"generations", 1}}, g2, 1, 2, true));
+  EXPECT_FALSE(CheckExtension(random, g2, {{"generations", 3}}, 1, 3, false));
 }
 
 TEST(SpecTest, EveryUnknownKeyIsNamedOnce) {
@@ -206,6 +304,12 @@ TEST(SpecTest, APolicyImportNamesEveryBadField) {
   EXPECT_EQ(bad.error().status, 422);
   EXPECT_EQ(Fields(bad.error()),
             (std::set<std::string>{"zz", "evaluation_seed", "reduced_genome", "robot.x", "genome"}));
+  // The informational blocks hold numbers only: nothing nested is stored.
+  auto nested = ParsePolicyImport({{"genome", std::vector<double>(96, 0.5)},
+                                   {"reevaluation", {{"seeds", {{"a", 1}}}}},
+                                   {"reduced_genome", {{0.5}}}});
+  ASSERT_FALSE(nested.ok());
+  EXPECT_EQ(Fields(nested.error()), (std::set<std::string>{"reevaluation", "reduced_genome"}));
   auto none = ParsePolicyImport(nlohmann::json::parse(R"({"fitness_m": 3})"));
   ASSERT_FALSE(none.ok());
   EXPECT_EQ(Fields(none.error()), std::set<std::string>{"cables"});

@@ -230,7 +230,11 @@ TEST(RemoteEvaluationTest, AJobOfTasksGivesTheInProcessHistoryAndBest) {
   for (const char* algorithm : {"ccea", "centralized", "handcoded"}) {
     nlohmann::json algo = {{"name", algorithm}};
     if (std::string(algorithm) == "ccea") algo["samples"] = 4;
-    if (std::string(algorithm) == "handcoded") algo["grid"] = {2, 2};
+    // A 2 x 2 grid, 2 points a generation: walked in the 2 generations of the budget.
+    if (std::string(algorithm) == "handcoded") {
+      algo["grid"] = {2, 2};
+      algo["samples"] = 2;
+    }
     const JobSpec spec = Spec({{"algorithm", algo},
                                {"budget", {{"generations", 2}}},
                                {"condition", "noise:0.05"},
