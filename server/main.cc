@@ -40,7 +40,8 @@ int main(int argc, char** argv) {
     server::FinalizeMpi(world);
     return code;
   }
-  const std::shared_ptr<server::MpiEvaluator> evaluators = server::StartMpiEvaluator(world);
+  const std::shared_ptr<server::MpiEvaluator> evaluators =
+      server::StartMpiEvaluator(world, parsed.options->mpi_watchdog_s);
   parsed.options->remote = evaluators;
   // Stops the evaluator ranks and finalises MPI (every rank calls MPI_Finalize).
   auto end_mpi = [&] {

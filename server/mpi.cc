@@ -31,7 +31,7 @@ namespace server {
 bool MpiBuilt() { return false; }
 MpiWorld InitMpi(int*, char***) { return {}; }
 void FinalizeMpi(const MpiWorld&) {}
-std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld&) { return nullptr; }
+std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld&, double) { return nullptr; }
 int ServeMpiTasks(const MpiWorld&, int) {
   spdlog::error("this tensegrityd was built without MPI");
   return 1;
@@ -47,6 +47,8 @@ constexpr size_t kMaxHeldSetups = 256;
 // How long a communicator loop sleeps when nothing happened, doubling from the first to the second.
 constexpr auto kIdleFirst = std::chrono::microseconds(200);
 constexpr auto kIdleMost = std::chrono::milliseconds(5);
+// How often rank 0's watchdog looks at the ranks, at most.
+constexpr auto kWatchdogTick = std::chrono::milliseconds(20);
 
 using Clock = std::chrono::steady_clock;
 
@@ -133,8 +135,14 @@ Received Receive() {
 
 class MpiEvaluatorImpl final : public MpiEvaluator {
  public:
-  MpiEvaluatorImpl(const MpiWorld& world, std::vector<int> threads)
-      : world_(world), free_(std::move(threads)), held_(static_cast<size_t>(world.size)) {
+  MpiEvaluatorImpl(const MpiWorld& world, std::vector<int> threads, double watchdog_s)
+      : world_(world),
+        watchdog_s_(watchdog_s),
+        free_(std::move(threads)),
+        held_(static_cast<size_t>(world.size)),
+        heard_(static_cast<size_t>(world.size), Clock::now()),
+        pinged_(static_cast<size_t>(world.size), Clock::now()),
+        silent_(static_cast<size_t>(world.size), false) {
     for (int t : free_) slots_ += t;
     thread_ = std::thread([this] {
       try {
@@ -148,6 +156,23 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
 
   int ranks() const override { return world_.size; }
   int slots() const override { return slots_; }
+  double watchdog_s() const override { return watchdog_s_; }
+
+  std::vector<SilentRank> SilentRanks() const override {
+    std::lock_guard lock(mutex_);
+    const auto now = Clock::now();
+    std::vector<SilentRank> silent;
+    for (int rank = 1; rank < world_.size; ++rank) {
+      if (silent_[static_cast<size_t>(rank)])
+        silent.push_back({rank, Seconds(now - heard_[static_cast<size_t>(rank)])});
+    }
+    return silent;
+  }
+
+  void Watch(WatchHandlers handlers) override {
+    std::lock_guard lock(watch_mutex_);
+    handlers_ = std::move(handlers);
+  }
 
   TaskOutcome Run(const EncodedSetup& setup, std::span<const double> genome, uint64_t seed,
                   std::stop_token stop) override {
@@ -155,6 +180,7 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
     task->setup = setup;
     task->genome.assign(genome.begin(), genome.end());
     task->seed = seed;
+    task->stop = stop;
     std::unique_lock lock(mutex_);
     if (stopping_) return Stopped();
     task->id = next_id_++;
@@ -194,10 +220,21 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
     EncodedSetup setup;
     std::vector<double> genome;
     uint64_t seed = 0;
+    std::stop_token stop;  // the caller's: the watchdog names it when the task cannot end by itself
     int rank = 0;
     bool done = false;
+    bool reported = false;  // queued while no rank answers, and named to the watcher
     TaskOutcome outcome;
   };
+
+  // What one watchdog round found, to act on outside the lock.
+  struct WatchRound {
+    std::vector<int> pings;  // ranks to ask
+    std::vector<std::pair<SilentRank, std::vector<std::stop_token> > > silent;
+    std::vector<int> answers;  // ranks silent before that answered again
+  };
+
+  static double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
   static TaskOutcome Stopped() { return TaskOutcome{TaskStatus::kStopped, {}, 0.0, 0, ""}; }
   static void Finish(Task& task, TaskOutcome outcome) {
@@ -206,13 +243,74 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
     task.done = true;
   }
 
-  // The free evaluator with the most free slots (-1: none).
+  // The free evaluator with the most free slots (-1: none); a silent rank gets nothing.
   int FreeRank() const {
     int best = -1;
     for (int rank = 1; rank < world_.size; ++rank) {
+      if (silent_[static_cast<size_t>(rank)]) continue;
       if (free_[rank] > 0 && (best < 0 || free_[rank] > free_[best])) best = rank;
     }
     return best;
+  }
+
+  // Under the lock: the watchdog's round at `now`. A rank not heard from for a quarter of the watchdog's
+  // time is pinged (at most once a quarter); one not heard from for all of it is silent: it gets no more
+  // tasks, and the callers waiting for the tasks it holds are named. While every evaluator is silent,
+  // the callers of queued tasks are named too (each task once).
+  WatchRound Watchdog(Clock::time_point now) {
+    WatchRound round;
+    if (watchdog_s_ <= 0) return round;
+    const auto limit =
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(watchdog_s_));
+    const auto interval = limit / 4;
+    int first_silent = 0;
+    for (int rank = 1; rank < world_.size; ++rank) {
+      const auto r = static_cast<size_t>(rank);
+      const auto silence = now - heard_[r];
+      if (silence >= interval && now - pinged_[r] >= interval) {
+        round.pings.push_back(rank);
+        pinged_[r] = now;
+      }
+      if (!silent_[r] && silence >= limit) {
+        silent_[r] = true;
+        std::vector<std::stop_token> waiting;
+        for (const auto& [id, task] : running_) {
+          if (task->rank == rank && !task->done) waiting.push_back(task->stop);
+        }
+        round.silent.push_back({SilentRank{rank, Seconds(silence)}, std::move(waiting)});
+      }
+      if (silent_[r] && first_silent == 0) first_silent = rank;
+    }
+    if (first_silent > 0 && std::find(silent_.begin() + 1, silent_.end(), false) == silent_.end()) {
+      std::vector<std::stop_token> waiting;
+      for (auto& task : queue_) {
+        if (task->reported) continue;
+        task->reported = true;
+        waiting.push_back(task->stop);
+      }
+      const auto r = static_cast<size_t>(first_silent);
+      if (!waiting.empty())
+        round.silent.push_back({SilentRank{first_silent, Seconds(now - heard_[r])}, waiting});
+    }
+    return round;
+  }
+
+  // Outside the lock: pings the ranks, logs and tells the watcher.
+  void Act(WatchRound& round, Outbox& outbox) {
+    for (int rank : round.pings) outbox.Send(rank, EncodeMessage(PingMessage{}));
+    if (round.silent.empty() && round.answers.empty()) return;
+    std::lock_guard lock(watch_mutex_);
+    for (const auto& [rank, waiting] : round.silent) {
+      spdlog::warn(
+          "mpi: rank {} has answered nothing for {:.1f} s (watchdog {} s): it gets no more tasks, and "
+          "{} waiting evaluation(s) are abandoned",
+          rank.rank, rank.silent_s, watchdog_s_, waiting.size());
+      if (handlers_.silent) handlers_.silent(rank, waiting);
+    }
+    for (int rank : round.answers) {
+      spdlog::info("mpi: rank {} answers again", rank);
+      if (handlers_.answers) handlers_.answers(rank);
+    }
   }
 
   // Under the lock: the messages to send now (cancels, then queued tasks for the free slots).
@@ -248,11 +346,20 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
     return sends;
   }
 
-  void OnMessage(const Received& received) {
+  // A message from a rank (any message, even one that does not decode, says it lives); takes the lock.
+  void OnMessage(const Received& received, WatchRound& round) {
+    std::lock_guard lock(mutex_);
+    const auto r = static_cast<size_t>(received.rank);
+    if (r < heard_.size()) {
+      heard_[r] = Clock::now();
+      if (silent_[r]) {
+        silent_[r] = false;
+        round.answers.push_back(received.rank);
+      }
+    }
     if (!received.message) return;
     const auto* result = std::get_if<ResultMessage>(&*received.message);
     if (!result) return;
-    std::lock_guard lock(mutex_);
     const auto it = running_.find(result->id);
     if (it == running_.end()) return;
     ++free_[it->second->rank];
@@ -265,6 +372,7 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
   void Loop() {
     Outbox outbox;
     Clock::duration idle = kIdleFirst;
+    Clock::time_point last_watch = Clock::now();
     for (;;) {
       std::vector<std::pair<int, std::string> > sends;
       bool stopping = false;
@@ -277,10 +385,21 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
       for (auto& [rank, bytes] : sends) outbox.Send(rank, std::move(bytes));
       outbox.Progress();
       bool received = false;
+      WatchRound round;
       while (auto message = Poll()) {
         received = true;
-        OnMessage(*message);
+        OnMessage(*message, round);
       }
+      // The watchdog, every kWatchdogTick at most.
+      const auto now = Clock::now();
+      if (now - last_watch >= kWatchdogTick) {
+        last_watch = now;
+        std::lock_guard lock(mutex_);
+        WatchRound found = Watchdog(now);
+        round.pings = std::move(found.pings);
+        round.silent = std::move(found.silent);
+      }
+      Act(round, outbox);
       if (!sends.empty() || received) {
         idle = kIdleFirst;
         continue;
@@ -289,21 +408,44 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
       wake_.wait_for(lock, idle, [&] { return stopping_ || !queue_.empty() || !cancels_.empty(); });
       idle = std::min<Clock::duration>(idle * 2, kIdleMost);
     }
-    // The stop message to every evaluator; each answers with one when its tasks have ended.
+    // The stop message to every evaluator; each answers with one when its tasks have ended. With the
+    // watchdog, a rank that has not answered within its time (a stopped process) ends the MPI job: MPI
+    // could not finalise with it (the jobs were stopped first and resume at the next start).
     for (int rank = 1; rank < world_.size; ++rank) outbox.Send(rank, EncodeMessage(StopMessage{}));
-    outbox.Flush();
+    const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(watchdog_s_));
     std::set<int> left;
     while (static_cast<int>(left.size()) < world_.size - 1) {
-      const Received received = Receive();
-      if (received.message && std::holds_alternative<StopMessage>(*received.message))
-        left.insert(received.rank);
+      outbox.Progress();
+      auto received = Poll();
+      if (!received) {
+        if (watchdog_s_ > 0 && Clock::now() > deadline) {
+          std::string missing;
+          for (int rank = 1; rank < world_.size; ++rank) {
+            if (!left.contains(rank)) missing += (missing.empty() ? "" : ", ") + std::to_string(rank);
+          }
+          spdlog::critical(
+              "mpi: rank(s) {} did not answer the stop message within {} s (watchdog); ending the "
+              "MPI job",
+              missing, watchdog_s_);
+          spdlog::default_logger()->flush();
+          MPI_Abort(MPI_COMM_WORLD, 1);
+          std::abort();
+        }
+        std::this_thread::sleep_for(kIdleFirst);
+        continue;
+      }
+      if (received->message && std::holds_alternative<StopMessage>(*received->message))
+        left.insert(received->rank);
     }
+    outbox.Flush();
     spdlog::info("mpi: {} evaluator rank(s) stopped", left.size());
   }
 
   const MpiWorld world_;
+  const double watchdog_s_;  // 0: no watchdog
   int slots_ = 0;
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   std::condition_variable_any done_;  // a task is done
   std::condition_variable_any wake_;  // the communicator has something to send
   std::deque<std::shared_ptr<Task> > queue_;
@@ -311,8 +453,13 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
   std::vector<uint64_t> cancels_;
   std::vector<int> free_;                  // free slots per rank (rank 0: none)
   std::vector<std::set<uint64_t> > held_;  // the set-up keys each rank holds
+  std::vector<Clock::time_point> heard_;   // when each rank's last message arrived
+  std::vector<Clock::time_point> pinged_;  // when each rank was last pinged
+  std::vector<bool> silent_;               // the ranks the watchdog found silent (until they answer)
   uint64_t next_id_ = 1;
   bool stopping_ = false;
+  std::mutex watch_mutex_;  // held while the handlers run, and to replace them
+  WatchHandlers handlers_;
   std::thread thread_;
 };
 
@@ -343,7 +490,7 @@ void FinalizeMpi(const MpiWorld& world) {
   if (world.initialised) MPI_Finalize();
 }
 
-std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world) {
+std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world, double watchdog_s) {
   if (world.size <= 1) return nullptr;
   std::vector<int> threads(static_cast<size_t>(world.size), 0);
   for (int hellos = 0; hellos < world.size - 1;) {
@@ -353,8 +500,9 @@ std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world) {
     threads[static_cast<size_t>(received.rank)] = hello->threads;
     ++hellos;
   }
-  auto evaluator = std::make_shared<MpiEvaluatorImpl>(world, threads);
-  spdlog::info("mpi: {} evaluator rank(s), {} evaluation slots", world.size - 1, evaluator->slots());
+  auto evaluator = std::make_shared<MpiEvaluatorImpl>(world, threads, watchdog_s);
+  spdlog::info("mpi: {} evaluator rank(s), {} evaluation slots, watchdog {}", world.size - 1,
+               evaluator->slots(), watchdog_s > 0 ? std::to_string(watchdog_s) + " s" : std::string("off"));
   return evaluator;
 }
 
@@ -434,6 +582,8 @@ int ServeMpiTasks(const MpiWorld& world, int threads) {
         } else if (const auto* cancel = std::get_if<CancelMessage>(&*received->message)) {
           const auto it = running.find(cancel->id);
           if (it != running.end()) it->second->request_stop();
+        } else if (std::holds_alternative<PingMessage>(*received->message)) {
+          outbox.Send(0, EncodeMessage(PingMessage{}));  // the watchdog's question, answered at once
         } else if (std::holds_alternative<StopMessage>(*received->message)) {
           stopping = true;
           for (auto& [id, stop] : running) stop->request_stop();

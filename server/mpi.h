@@ -29,12 +29,19 @@ void FinalizeMpi(const MpiWorld& world);
 
 // Rank 0 of a world of size > 1: the remote evaluator over MPI, its communicator thread started once
 // every evaluator rank has said how many threads it runs. Shutdown() (or the destructor) sends every
-// evaluator the stop message and joins the thread; tasks still waiting then end as kFailed.
+// evaluator the stop message and joins the thread; tasks still waiting then end as kStopped.
+//
+// The watchdog (`watchdog_s` > 0; 0 turns it off): rank 0 pings a rank it has heard nothing from for
+// watchdog_s / 4 (the rank's communicator thread answers at once, however long its evaluations run), and
+// a rank silent for watchdog_s (a stopped or hung process) is reported: SilentRanks() lists it, it gets
+// no more tasks, and the watcher (RemoteEvaluator::Watch, the runner) is given the stop tokens of the
+// evaluations waiting for it, until it answers again. At Shutdown, a rank that does not answer the stop
+// message within watchdog_s ends the MPI job (MPI_Abort: MPI cannot finalise without it).
 class MpiEvaluator : public RemoteEvaluator {
  public:
   virtual void Shutdown() = 0;
 };
-std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world);
+std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world, double watchdog_s);
 
 // Ranks 1..N-1: run the tasks rank 0 sends on `threads` threads (0 = all cores), each rank with its own
 // set-up and settled-state caches, until the stop message. Returns the exit code (0).

@@ -419,12 +419,19 @@ json ResponseSchemas() {
       {"required", {"fps", "layout", "obstacles", "frames"}}};
   s["Health"] = {
       {"type", "object"},
-      {"description", "Liveness: `degraded` (still 200) when the store is failing."},
+      {"description",
+       "Liveness: `degraded` (still 200) when the store is failing, or an MPI evaluator rank is silent."},
       {"properties",
        {{"status", {{"type", "string"}, {"enum", {"ok", "degraded"}}}},
         {"active_jobs", Integer("jobs running now")},
         {"mpi_ranks", Integer("processes of the MPI job the daemon runs in (1 without MPI; docs/mpi.md)", 1)},
-        {"store", String("the store's fault, when degraded")}}},
+        {"store", String("the store's fault, when degraded")},
+        {"mpi", String("the silent MPI ranks in words, when degraded by the MPI watchdog (docs/mpi.md)")},
+        {"mpi_silent_ranks",
+         Array(Object("An evaluator rank that has answered nothing for at least --mpi-watchdog-s.",
+                      {{"rank", Integer("its MPI rank", 1)},
+                       {"silent_s", Number("since its last message [s]")}}),
+               "the silent MPI ranks, when degraded by the MPI watchdog")}}},
       {"required", {"status", "active_jobs", "mpi_ranks"}}};
   s["Deleted"] =
       Object("A deleted job.", {{"deleted", {{"type", "boolean"}, {"const", true}}}, {"id", Id("the job")}});

@@ -73,6 +73,13 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
          "a web origin (scheme://host[:port]) that may change state and gets CORS headers; repeatable")
       ->take_all();
   app.add_flag("--insecure", options.insecure, "allow a non-loopback --listen without --token-file");
+  // The MPI watchdog (docs/mpi.md).
+  app.add_option(
+         "--mpi-watchdog-s", options.mpi_watchdog_s,
+         "under mpirun: an evaluator rank silent this long makes /healthz degraded and interrupts its "
+         "jobs (0: off)")
+      ->check(CLI::Range(0.0, 86400.0))
+      ->capture_default_str();
   // Anomaly tests only: "write:N" fails the Nth store write after start-up (see store/ fault injection).
   app.add_option("--fault-injection", options.fault_spec)->group("");
 
@@ -91,6 +98,12 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   // Checks that span values CLI11 cannot express.
   if (!SplitListen(listen, options.host, options.port)) {
     std::cerr << "tensegrityd: --listen: expected host:port, got '" << listen << "'\n";
+    parsed.exit_code = 2;
+    return parsed;
+  }
+  if (options.mpi_watchdog_s > 0 && options.mpi_watchdog_s < 1) {
+    std::cerr << "tensegrityd: --mpi-watchdog-s: must be 0 (off) or at least 1, got "
+              << options.mpi_watchdog_s << "\n";
     parsed.exit_code = 2;
     return parsed;
   }

@@ -27,6 +27,10 @@ struct DaemonOptions {
   std::vector<std::string> allowed_origins;  // --allow-origin: may change state, and get CORS headers
   bool insecure = false;                     // --insecure: allow a non-loopback --listen without a token
   std::string fault_spec;                    // hidden: store fault injection for anomaly tests ("" = none)
+  // --mpi-watchdog-s: under mpirun, an evaluator rank that answers nothing (no result, no reply to a
+  // ping) for this long makes /healthz degraded and interrupts the jobs waiting on it (docs/mpi.md);
+  // 0 turns the watchdog off.
+  double mpi_watchdog_s = 60.0;
   // Not a flag: under mpirun, rank 0's evaluator ranks (server/mpi.h, docs/mpi.md); null runs here.
   std::shared_ptr<RemoteEvaluator> remote;
 };

@@ -2,12 +2,16 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
+#include <iomanip>
 #include <set>
+#include <sstream>
 #include <stop_token>
 
 #include "server/job.h"
 #include "server/spec.h"
+#include "server/task.h"
 #include "sim/evaluate.h"
 #include "store/store.h"
 
@@ -37,6 +41,7 @@ struct ActiveJob {
   std::stop_source stop;
   std::atomic<bool> changed{false};
   std::atomic<bool> finished{false};
+  std::optional<std::string> silent_rank;  // set (under the runner's lock) when the MPI watchdog stopped it
   std::thread thread;
 };
 
@@ -48,7 +53,18 @@ class RunnerImpl {
       : options_(options),
         store_(store),
         metrics_(metrics),
-        pool_(MakeEvaluationPool(options.threads, options.remote)) {}
+        pool_(MakeEvaluationPool(options.threads, options.remote)) {
+    // The MPI watchdog's reports (docs/mpi.md).
+    if (options_.remote) {
+      options_.remote->Watch({[this](const SilentRank& rank, const std::vector<std::stop_token>& waiting) {
+                                OnRankSilent(rank, waiting);
+                              },
+                              [this](int rank) { OnRankAnswers(rank); }});
+    }
+  }
+  ~RunnerImpl() {
+    if (options_.remote) options_.remote->Watch({});
+  }
 
   void Start();
   bool Stop(int grace_ms);
@@ -88,6 +104,15 @@ class RunnerImpl {
     if (now && now->state == S::kRunning) InterruptJob(id, "the job's state could not be recorded", flags);
   }
   void StoreHealthy();
+  // The MPI watchdog found `rank` silent: every active job whose stop token is in `waiting` (it waits for
+  // an evaluation that rank holds) is stopped, to be recorded `interrupted` by its own thread
+  // (InterruptSilent). Called on the evaluator's thread.
+  void OnRankSilent(const SilentRank& rank, const std::vector<std::stop_token>& waiting);
+  // A silent rank answers again: the jobs it interrupted are no longer held.
+  void OnRankAnswers(int rank);
+  // A job stopped by the watchdog: records it `interrupted` (resumable: its last checkpoint stands) and
+  // holds it until a rank answers again, POST /resume, or the next start.
+  void InterruptSilent(int64_t id, const std::string& reason);
 
   const RunnerOptions options_;
   store::Store& store_;
@@ -102,6 +127,7 @@ class RunnerImpl {
   bool started_ = false;
   std::map<int64_t, std::shared_ptr<ActiveJob>> active_;
   std::set<int64_t> held_;                  // interrupted by a store fault: not resumed until asked
+  std::set<int64_t> held_for_mpi_;          // the part of held_ interrupted by the MPI watchdog
   std::optional<std::string> store_fault_;  // the last failed store write, until one succeeds
   std::thread scheduler_;
 };
@@ -289,6 +315,49 @@ void RunnerImpl::RunJob(int64_t id, ActiveJob& flags) {
   } else {
     RunOptimizeJob(*running, flags);
   }
+  // Stopped by the MPI watchdog: interrupted, not left `running` with no thread.
+  std::optional<std::string> silent;
+  {
+    std::lock_guard lock(mutex_);
+    silent = flags.silent_rank;
+  }
+  if (silent) InterruptSilent(id, *silent);
+}
+
+void RunnerImpl::OnRankSilent(const SilentRank& rank, const std::vector<std::stop_token>& waiting) {
+  std::ostringstream reason;
+  reason << "MPI rank " << rank.rank << " answered nothing for " << std::fixed << std::setprecision(1)
+         << rank.silent_s << " s (--mpi-watchdog-s " << options_.remote->watchdog_s() << ")";
+  std::lock_guard lock(mutex_);
+  for (auto& [id, flags] : active_) {
+    if (flags->finished || flags->silent_rank) continue;
+    if (std::find(waiting.begin(), waiting.end(), flags->stop.get_token()) == waiting.end()) continue;
+    spdlog::warn("job {}: {}; interrupting it", id, reason.str());
+    flags->silent_rank = reason.str();
+    flags->stop.request_stop();
+  }
+}
+
+void RunnerImpl::OnRankAnswers(int rank) {
+  std::lock_guard lock(mutex_);
+  if (held_for_mpi_.empty()) return;
+  spdlog::info("MPI rank {} answers again: resuming {} job(s) it interrupted", rank, held_for_mpi_.size());
+  for (int64_t id : held_for_mpi_) held_.erase(id);
+  held_for_mpi_.clear();
+  wake_.notify_all();
+}
+
+void RunnerImpl::InterruptSilent(int64_t id, const std::string& reason) {
+  if (!Transition(
+          id, {S::kRunning}, S::kInterrupted,
+          "interrupted: " + reason +
+              "; it resumes from its last checkpoint when the rank answers again, on POST /resume, or "
+              "at the next start")) {
+    return;  // paused, cancelled or deleted meanwhile: that state stands
+  }
+  std::lock_guard lock(mutex_);
+  held_.insert(id);
+  held_for_mpi_.insert(id);
 }
 
 void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
@@ -472,6 +541,7 @@ void RunnerImpl::Notify(int64_t id) {
     auto it = active_.find(id);
     if (it != active_.end()) flags = it->second;
     held_.erase(id);  // resumed (or otherwise changed) by request: no longer held after a store fault
+    held_for_mpi_.erase(id);
     wake_.notify_all();
   }
   Changed(id, "job");

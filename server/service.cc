@@ -521,6 +521,27 @@ Expected<nlohmann::json> Service::Health() {
     health["status"] = "degraded";
     health["store"] = *fault;
   }
+  // Degraded while the MPI watchdog finds an evaluator rank silent (docs/mpi.md): it gets no tasks, and
+  // the jobs that waited on it are interrupted.
+  if (options_.remote) {
+    const std::vector<SilentRank> silent = options_.remote->SilentRanks();
+    if (!silent.empty()) {
+      health["status"] = "degraded";
+      nlohmann::json ranks = nlohmann::json::array();
+      std::string text;
+      for (const SilentRank& rank : silent) {
+        const double silent_s = std::round(rank.silent_s * 10) / 10;
+        ranks.push_back({{"rank", rank.rank}, {"silent_s", silent_s}});
+        text += (text.empty() ? "" : "; ") + std::string("rank ") + std::to_string(rank.rank) +
+                " has answered nothing for " + base::ShortestNumber(silent_s) + " s";
+      }
+      health["mpi_silent_ranks"] = std::move(ranks);
+      health["mpi"] =
+          text + " (--mpi-watchdog-s " + base::ShortestNumber(options_.remote->watchdog_s()) +
+          (silent.size() == 1 ? "): it gets no tasks, and the jobs that waited on it are interrupted"
+                              : "): they get no tasks, and the jobs that waited on them are interrupted");
+    }
+  }
   return health;
 }
 

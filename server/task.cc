@@ -95,7 +95,7 @@ sim::Result<TaskSetup> DecodeSetup(std::string_view text) {
 
 namespace {
 
-enum class Type : uint8_t { kHello = 1, kTask = 2, kCancel = 3, kResult = 4, kStop = 5 };
+enum class Type : uint8_t { kHello = 1, kTask = 2, kCancel = 3, kResult = 4, kStop = 5, kPing = 6 };
 
 class Writer {
  public:
@@ -253,6 +253,8 @@ std::string EncodeMessage(const Message& message) {
           WriteEvaluation(w, m.evaluation);
           w.F64(m.seconds);
           w.Text(m.error);
+        } else if constexpr (std::is_same_v<M, PingMessage>) {
+          w.U8(static_cast<uint8_t>(Type::kPing));
         } else {
           w.U8(static_cast<uint8_t>(Type::kStop));
         }
@@ -299,6 +301,9 @@ std::optional<Message> DecodeMessage(std::string_view bytes) {
     }
     case Type::kStop:
       message = StopMessage{};
+      break;
+    case Type::kPing:
+      message = PingMessage{};
       break;
     default:
       return std::nullopt;

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -99,8 +100,13 @@ struct ResultMessage {
 };
 // Rank 0 -> evaluator: leave (the daemon is stopping).
 struct StopMessage {};
+// Rank 0 -> evaluator: are you there (the MPI watchdog asks a rank it has not heard from for a quarter of
+// its time); evaluator -> rank 0: here I am, sent by the rank's communicator thread, which answers
+// whatever its evaluations are doing.
+struct PingMessage {};
 
-using Message = std::variant<HelloMessage, TaskMessage, CancelMessage, ResultMessage, StopMessage>;
+using Message =
+    std::variant<HelloMessage, TaskMessage, CancelMessage, ResultMessage, StopMessage, PingMessage>;
 
 // The bytes of a message: a type byte, then its fields (integers little-endian, doubles by their bits,
 // strings and arrays with a 32-bit length), so that every number arrives bit for bit.
@@ -123,11 +129,37 @@ struct TaskOutcome {
   std::string error;
 };
 
+// An evaluator rank the watchdog finds silent: it has answered nothing (no result, no reply to a ping)
+// for `silent_s` seconds, at least the watchdog's time.
+struct SilentRank {
+  int rank = 0;
+  double silent_s = 0.0;
+};
+
+// What a remote evaluator's watchdog tells its watcher (the runner). Both are called on the evaluator's
+// communicator thread: they must return quickly, and never call the evaluator.
+struct WatchHandlers {
+  // `rank` went silent. `waiting` holds the stop tokens given to Run by the callers now waiting for a task
+  // that rank holds (or, while every evaluator rank is silent, for a queued task): their work cannot end
+  // unless they are stopped. Called once per rank going silent, and again for tasks queued later while
+  // no rank answers.
+  std::function<void(const SilentRank& rank, const std::vector<std::stop_token>& waiting)> silent;
+  // `rank`, silent before, answers again.
+  std::function<void(int rank)> answers;
+};
+
 // Runs tasks on other processes (the evaluator ranks of an MPI job, server/mpi.h). Thread safety: Run
 // may be called from any number of threads at once.
 class RemoteEvaluator {
  public:
   virtual ~RemoteEvaluator() = default;
+  // ---- the watchdog (docs/mpi.md); an evaluator without one keeps these defaults ----
+  // The time after which a rank that answers nothing is silent, in seconds (0: no watchdog).
+  virtual double watchdog_s() const { return 0.0; }
+  // The ranks silent now, in rank order.
+  virtual std::vector<SilentRank> SilentRanks() const { return {}; }
+  // Sets the watcher (empty handlers: none). Returns once no call of the previous handlers is running.
+  virtual void Watch(WatchHandlers handlers) { (void)handlers; }
   // The processes of the job, this one included (MPI's world size).
   virtual int ranks() const = 0;
   // How many tasks the evaluators run at once, over all of them (the evaluation pool's width).

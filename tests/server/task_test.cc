@@ -89,6 +89,20 @@ TEST(TaskMessageTest, EveryMessageRoundTripsBitForBit) {
   EXPECT_EQ(std::get<CancelMessage>(*cancel).id, 5u);
   auto stop = DecodeMessage(EncodeMessage(StopMessage{}));
   EXPECT_TRUE(stop && std::holds_alternative<StopMessage>(*stop));
+  // The watchdog's ping (both ways): the type byte alone.
+  EXPECT_EQ(EncodeMessage(PingMessage{}), std::string(1, '\x06'));
+  auto ping = DecodeMessage(EncodeMessage(PingMessage{}));
+  EXPECT_TRUE(ping && std::holds_alternative<PingMessage>(*ping));
+  EXPECT_FALSE(DecodeMessage(EncodeMessage(PingMessage{}) + 'x'));
+}
+
+TEST(TaskMessageTest, ASetUpNestedTooDeepIsRefusedNotParsedDeep) {
+  // The set-up text is JSON read by base::ParseJson: nesting past 64 levels is an error naming the set-up.
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  auto setup = DecodeSetup(deep);
+  ASSERT_FALSE(setup.ok());
+  EXPECT_EQ(setup.error().field, "setup");
+  EXPECT_EQ(setup.error().message, "nests deeper than 64 levels of objects and arrays");
 }
 
 TEST(TaskMessageTest, BadInputIsRefused) {
