@@ -106,6 +106,12 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   app.add_option("--backup-reserve-mib", options.backup_reserve_mib,
                  "free space [MiB] a backup must leave on its file system, beyond the database's size")
       ->check(CLI::Range(int64_t{0}, int64_t{1} << 30))
+  // The MPI watchdog (docs/mpi.md).
+  app.add_option(
+         "--mpi-watchdog-s", options.mpi_watchdog_s,
+         "under mpirun: an evaluator rank silent this long makes /healthz degraded and interrupts its "
+         "jobs (0: off)")
+      ->check(CLI::Range(0.0, 86400.0))
       ->capture_default_str();
   // Anomaly tests only: "write:N" fails the Nth store write after start-up (see store/ fault injection).
   app.add_option("--fault-injection", options.fault_spec)->group("");
@@ -125,6 +131,12 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   // Checks that span values CLI11 cannot express.
   if (!SplitListen(listen, options.host, options.port)) {
     std::cerr << "tensegrityd: --listen: expected host:port, got '" << listen << "'\n";
+    parsed.exit_code = 2;
+    return parsed;
+  }
+  if (options.mpi_watchdog_s > 0 && options.mpi_watchdog_s < 1) {
+    std::cerr << "tensegrityd: --mpi-watchdog-s: must be 0 (off) or at least 1, got "
+              << options.mpi_watchdog_s << "\n";
     parsed.exit_code = 2;
     return parsed;
   }

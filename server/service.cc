@@ -334,6 +334,7 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   const std::string field = body.contains("generations") ? "generations" : "evaluations";
   const std::string message = "extend " + body.dump();
   S extended_from = S::kQueued;
+  std::optional<ApiError> refusal;  // an API refusal found inside the transaction (it rolls back)
   auto change = [&](const store::JobRecord& job) -> store::Result<store::SpecUpdate> {
     if (job.kind != store::JobKind::kOptimize) {
       return store::Conflict("kind", "An evaluation job cannot be extended.");
@@ -366,6 +367,11 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
             CheckJobSteps(spec.value("algorithm", nlohmann::json::object()), *normalised, *episode)) {
       return store::InvalidArgument(field, error->message);
     }
+    // A budget the job can use: not one its algorithm never reaches, nor one of a job that ended by itself.
+    refusal = CheckExtension(spec.value("algorithm", nlohmann::json::object()),
+                             spec.value("budget", nlohmann::json::object()), *normalised, job.progress.generation,
+                             job.progress.evaluations, state == S::kCompleted);
+    if (refusal) return store::Conflict("budget", refusal->detail);
     spec["budget"] = *normalised;
 
     store::SpecUpdate update;
@@ -376,6 +382,7 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
     return update;
   };
   auto updated = store_.UpdateJobSpec(*id, change);
+  if (refusal) return *refusal;
   if (!updated) return FromStoreError(updated.error(), "job");
   spdlog::info("job {}: extended by {}{}", *id, body.dump(),
                extended_from == S::kCompleted ? "; completed -> queued" : "");
@@ -533,6 +540,27 @@ Expected<nlohmann::json> Service::Health() {
   if (auto fault = runner_.StoreFault()) {
     health["status"] = "degraded";
     health["store"] = *fault;
+  }
+  // Degraded while the MPI watchdog finds an evaluator rank silent (docs/mpi.md): it gets no tasks, and
+  // the jobs that waited on it are interrupted.
+  if (options_.remote) {
+    const std::vector<SilentRank> silent = options_.remote->SilentRanks();
+    if (!silent.empty()) {
+      health["status"] = "degraded";
+      nlohmann::json ranks = nlohmann::json::array();
+      std::string text;
+      for (const SilentRank& rank : silent) {
+        const double silent_s = std::round(rank.silent_s * 10) / 10;
+        ranks.push_back({{"rank", rank.rank}, {"silent_s", silent_s}});
+        text += (text.empty() ? "" : "; ") + std::string("rank ") + std::to_string(rank.rank) +
+                " has answered nothing for " + base::ShortestNumber(silent_s) + " s";
+      }
+      health["mpi_silent_ranks"] = std::move(ranks);
+      health["mpi"] =
+          text + " (--mpi-watchdog-s " + base::ShortestNumber(options_.remote->watchdog_s()) +
+          (silent.size() == 1 ? "): it gets no tasks, and the jobs that waited on it are interrupted"
+                              : "): they get no tasks, and the jobs that waited on them are interrupted");
+    }
   }
   return health;
 }

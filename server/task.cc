@@ -4,6 +4,8 @@
 #include <limits>
 #include <type_traits>
 
+#include "base/json.h"
+
 namespace server {
 
 sim::Result<TaskSetup> PolicySetup(const sim::RobotSpec& robot, const sim::Condition& condition,
@@ -64,7 +66,9 @@ EncodedSetup EncodeSetup(const TaskSetup& setup) {
 }
 
 sim::Result<TaskSetup> DecodeSetup(std::string_view text) {
-  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  auto parsed = base::ParseJson(text);
+  if (!parsed) return sim::InvalidField("setup", parsed.error().message);
+  const nlohmann::json& j = *parsed;
   if (!j.is_object()) return sim::InvalidField("setup", "must be a JSON object");
   for (const char* key : {"robot", "condition", "episode"}) {
     if (!j.contains(key)) return sim::InvalidField(key, "is required");
@@ -91,7 +95,7 @@ sim::Result<TaskSetup> DecodeSetup(std::string_view text) {
 
 namespace {
 
-enum class Type : uint8_t { kHello = 1, kTask = 2, kCancel = 3, kResult = 4, kStop = 5 };
+enum class Type : uint8_t { kHello = 1, kTask = 2, kCancel = 3, kResult = 4, kStop = 5, kPing = 6 };
 
 class Writer {
  public:
@@ -249,6 +253,8 @@ std::string EncodeMessage(const Message& message) {
           WriteEvaluation(w, m.evaluation);
           w.F64(m.seconds);
           w.Text(m.error);
+        } else if constexpr (std::is_same_v<M, PingMessage>) {
+          w.U8(static_cast<uint8_t>(Type::kPing));
         } else {
           w.U8(static_cast<uint8_t>(Type::kStop));
         }
@@ -295,6 +301,9 @@ std::optional<Message> DecodeMessage(std::string_view bytes) {
     }
     case Type::kStop:
       message = StopMessage{};
+      break;
+    case Type::kPing:
+      message = PingMessage{};
       break;
     default:
       return std::nullopt;

@@ -89,6 +89,20 @@ TEST(TaskMessageTest, EveryMessageRoundTripsBitForBit) {
   EXPECT_EQ(std::get<CancelMessage>(*cancel).id, 5u);
   auto stop = DecodeMessage(EncodeMessage(StopMessage{}));
   EXPECT_TRUE(stop && std::holds_alternative<StopMessage>(*stop));
+  // The watchdog's ping (both ways): the type byte alone.
+  EXPECT_EQ(EncodeMessage(PingMessage{}), std::string(1, '\x06'));
+  auto ping = DecodeMessage(EncodeMessage(PingMessage{}));
+  EXPECT_TRUE(ping && std::holds_alternative<PingMessage>(*ping));
+  EXPECT_FALSE(DecodeMessage(EncodeMessage(PingMessage{}) + 'x'));
+}
+
+TEST(TaskMessageTest, ASetUpNestedTooDeepIsRefusedNotParsedDeep) {
+  // The set-up text is JSON read by base::ParseJson: nesting past 64 levels is an error naming the set-up.
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  auto setup = DecodeSetup(deep);
+  ASSERT_FALSE(setup.ok());
+  EXPECT_EQ(setup.error().field, "setup");
+  EXPECT_EQ(setup.error().message, "nests deeper than 64 levels of objects and arrays");
 }
 
 TEST(TaskMessageTest, BadInputIsRefused) {
@@ -230,7 +244,11 @@ TEST(RemoteEvaluationTest, AJobOfTasksGivesTheInProcessHistoryAndBest) {
   for (const char* algorithm : {"ccea", "centralized", "handcoded"}) {
     nlohmann::json algo = {{"name", algorithm}};
     if (std::string(algorithm) == "ccea") algo["samples"] = 4;
-    if (std::string(algorithm) == "handcoded") algo["grid"] = {2, 2};
+    // A 2 x 2 grid, 2 points a generation: walked in the 2 generations of the budget.
+    if (std::string(algorithm) == "handcoded") {
+      algo["grid"] = {2, 2};
+      algo["samples"] = 2;
+    }
     const JobSpec spec = Spec({{"algorithm", algo},
                                {"budget", {{"generations", 2}}},
                                {"condition", "noise:0.05"},
