@@ -106,6 +106,7 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   app.add_option("--backup-reserve-mib", options.backup_reserve_mib,
                  "free space [MiB] a backup must leave on its file system, beyond the database's size")
       ->check(CLI::Range(int64_t{0}, int64_t{1} << 30))
+      ->capture_default_str();
   // The MPI watchdog (docs/mpi.md).
   app.add_option(
          "--mpi-watchdog-s", options.mpi_watchdog_s,
