@@ -55,6 +55,21 @@ Expected<int64_t> ParseIntParam(const std::string& text, const std::string& fiel
   return value;
 }
 
+Expected<uint64_t> ParseUintParam(const std::string& text, const std::string& field, uint64_t min,
+                                  uint64_t max) {
+  uint64_t value = 0;
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(text.data(), end, value);
+  if (text.empty() || ec != std::errc() || ptr != end) {
+    return InvalidField(field, "must be an unsigned integer, got '" + text.substr(0, 40) + "'");
+  }
+  if (value < min || value > max) {
+    return InvalidField(field, "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
+                                   std::to_string(value));
+  }
+  return value;
+}
+
 Expected<double> ParseDoubleParam(const std::string& text, const std::string& field, double min, double max) {
   char* end = nullptr;
   const double value = text.empty() ? 0.0 : std::strtod(text.c_str(), &end);

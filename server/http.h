@@ -71,6 +71,9 @@ Expected<nlohmann::json> ParseJsonBody(const HttpRequest& request);
 
 // Checked parsers for query values: an integer in [min, max] (422 naming `field` otherwise).
 Expected<int64_t> ParseIntParam(const std::string& text, const std::string& field, int64_t min, int64_t max);
+// The same for an unsigned 64-bit value (seeds).
+Expected<uint64_t> ParseUintParam(const std::string& text, const std::string& field, uint64_t min,
+                                  uint64_t max);
 Expected<double> ParseDoubleParam(const std::string& text, const std::string& field, double min, double max);
 
 // Constant-time comparison of two byte strings (the time depends only on the lengths).

@@ -46,8 +46,8 @@ constexpr int64_t kHistoryChunkRows = 1000;
 constexpr NumberQuery<int64_t> kAfterEventQuery{
     "after", 0, INT64_MAX, 0, "only events after this event id (the next_after of the previous page)"};
 constexpr NumberQuery<double> kFpsQuery{"fps", 1.0, 1000.0, 30.0, "frames per second of simulated time"};
-constexpr NumberQuery<int64_t> kSeedQuery{"seed", 0, INT64_MAX, std::nullopt,
-                                          "the episode's seed; default: the policy's evaluation seed"};
+constexpr NumberQuery<uint64_t> kSeedQuery{"seed", 0, UINT64_MAX, std::nullopt,
+                                           "the episode's seed; default: the policy's evaluation seed"};
 
 // The common list query parameters; each bad one is named.
 Expected<ListQuery> ParseListQuery(const HttpRequest& request) {
@@ -256,8 +256,7 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
   TrajectoryQuery query;
   std::vector<FieldError> errors;
   query.fps = *kFpsQuery.Read(request, errors);
-  if (const std::optional<int64_t> seed = kSeedQuery.Read(request, errors))
-    query.seed = static_cast<uint64_t>(*seed);
+  query.seed = kSeedQuery.Read(request, errors);
   auto csv = WantsCsv(request);
   if (!csv) errors.insert(errors.end(), csv.error().errors.begin(), csv.error().errors.end());
   if (!errors.empty()) return Unprocessable(std::move(errors));

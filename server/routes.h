@@ -28,7 +28,7 @@ struct Param {
 };
 
 // A numeric query parameter, declared once: the route table documents it (ToParam) and its handler reads
-// it (Read) with the same name, bounds and default. T is int64_t or double.
+// it (Read) with the same name, bounds and default. T is int64_t, uint64_t or double.
 template <class T>
 struct NumberQuery {
   const char* name;
@@ -49,7 +49,9 @@ struct NumberQuery {
     const std::optional<std::string> text = request.Query(name);
     if (!text) return fallback;
     Expected<T> parsed = [&]() -> Expected<T> {
-      if constexpr (std::is_integral_v<T>) {
+      if constexpr (std::is_same_v<T, uint64_t>) {
+        return ParseUintParam(*text, name, min, max);
+      } else if constexpr (std::is_integral_v<T>) {
         return ParseIntParam(*text, name, min, max);
       } else {
         return ParseDoubleParam(*text, name, min, max);
