@@ -56,10 +56,13 @@ struct Reply {
   std::vector<std::pair<std::string, std::string>> headers;
   StreamBody stream;  // when set, the body is streamed (chunked) from it instead of `body`
   // Bytes that may stand anywhere between two writes of `stream` without changing what the reader gets
-  // (JSON whitespace, an SSE comment line): the wire sends them once when the client has sent FIN, to
-  // tell a half-closed client (which acknowledges them) from a gone one (which resets). Empty: the
-  // stream cannot be probed, and a gone client is noticed at the stream's next write.
+  // (JSON whitespace): the wire sends them once when the client has sent FIN, to tell a half-closed
+  // client (which acknowledges them) from a gone one (which resets). Empty: the stream cannot be
+  // probed, and a gone client is noticed at the stream's next write.
   std::string stream_probe;
+  // Whether a client's FIN ends the stream (an endless one, the event stream: its reader never
+  // half-closes while it reads, and a TCP forward whose browser left keeps acknowledging bytes).
+  bool stream_ends_on_fin = false;
 };
 
 // A JSON reply with the given status.

@@ -557,6 +557,7 @@ class HttpServer::Impl {
     for (;;) {
       const Peer peer = connection.Look();
       if (peer == Peer::kGone || stopping_.load()) return false;
+      if (peer == Peer::kHalfClosed && reply.stream_ends_on_fin) return false;
       if (peer == Peer::kHalfClosed && !probed) {
         probed = true;
         if (!reply.stream_probe.empty() && !write(reply.stream_probe)) return false;

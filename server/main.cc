@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -27,6 +28,10 @@ int main(int argc, char** argv) {
   sigaddset(&stop_signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
+  // Every file and folder the daemon makes (the database folder, the database and its WAL, the token
+  // files, backups) is its user's alone: another user of the machine could otherwise read every job
+  // with sqlite3, whatever the token.
+  umask(077);
   const server::MpiWorld world = server::InitMpi(&argc, &argv);
   auto parsed = server::ParseDaemonOptions(argc, argv);
   if (!parsed.options) {

@@ -67,14 +67,16 @@ Expected<ListQuery> ParseListQuery(const HttpRequest& request) {
   return query;
 }
 
-// A JSON-valued query parameter (condition=..., episode=...): JSON if it parses with the bounded parser
-// (base::ParseJson), else the raw string (so that shorthands such as condition=noise:0.1 work unquoted).
-// A value nested deeper than base::kMaxJsonDepth is such a string too, which the condition and episode
-// readers refuse (422 naming the parameter): no deep document is built.
-nlohmann::json JsonOrString(const std::string& text) {
+// A JSON-valued query parameter (condition=..., episode=...): JSON if it parses, else the raw string
+// (so that shorthands such as condition=noise:0.1 work unquoted); JSON nested past base::kMaxJsonDepth is
+// a 400 naming the parameter and the bound.
+Expected<nlohmann::json> JsonOrString(const std::string& name, const std::string& text) {
   auto value = base::ParseJson(text);
-  if (!value) return text;
-  return std::move(value).value();
+  if (value) return std::move(value).value();
+  if (value.error().kind == base::JsonError::Kind::kTooDeep) {
+    return BadRequest("The query parameter " + name + " " + value.error().message + ".");
+  }
+  return nlohmann::json(text);
 }
 
 // ---- Handlers -------------------------------------------------------------------------------------
@@ -260,8 +262,13 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
   auto csv = WantsCsv(request);
   if (!csv) errors.insert(errors.end(), csv.error().errors.begin(), csv.error().errors.end());
   if (!errors.empty()) return Unprocessable(std::move(errors));
-  if (auto condition = request.Query("condition")) query.condition = JsonOrString(*condition);
-  if (auto episode = request.Query("episode")) query.episode = JsonOrString(*episode);
+  for (const char* name : {"condition", "episode"}) {
+    const std::optional<std::string> text = request.Query(name);
+    if (!text) continue;
+    auto value = JsonOrString(name, *text);
+    if (!value) return value.error();
+    (std::string_view(name) == "condition" ? query.condition : query.episode) = std::move(value).value();
+  }
   auto plan = service.PlanTrajectory(request.path_params.at(0), query);
   if (!plan) return plan.error();
 
@@ -464,7 +471,7 @@ Expected<Reply> HandleEvents(Service& service, const HttpRequest& request) {
   Reply reply;
   reply.content_type = "text/event-stream";
   reply.headers = {{"Cache-Control", "no-cache"}, {"X-Accel-Buffering", "no"}};
-  reply.stream_probe = ":\n";  // a comment line: readers ignore it
+  reply.stream_ends_on_fin = true;
   reply.stream = [events = *subscription, state = std::make_shared<State>()](const StreamWrite& write) {
     if (!state->started) {
       state->started = true;

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <utility>
 
+#include "base/json.h"
 #include "store/db.h"
 #include "store/store.h"
 #include "store/store_internal.h"
@@ -253,13 +254,17 @@ Result<std::optional<CheckpointRecord>> Store::LatestCheckpoint(int64_t id) cons
       return Error{ErrorCode::kCorrupt, "",
                    "checkpoint of job " + FormatId(id) + " has unknown format " + query->Text(2)};
     }
+    // Through the bounded decoder: a damaged or crafted blob can neither nest past base::kMaxJsonDepth
+    // nor make the decoder recurse without bound.
     const std::vector<unsigned char> bytes = query->BlobBytes(3);
-    checkpoint.state = nlohmann::json::from_msgpack(bytes, /*strict=*/true, /*allow_exceptions=*/false);
-    if (checkpoint.state.is_discarded()) {
+    auto state =
+        base::ParseMessagePack(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+    if (!state) {
       return Error{ErrorCode::kCorrupt, "",
                    "checkpoint " + std::to_string(checkpoint.generation) + " of job " + FormatId(id) +
                        " cannot be decoded"};
     }
+    checkpoint.state = std::move(state).value();
     checkpoint.created_at = query->Text(4);
     return Latest(std::move(checkpoint));
   });

@@ -405,14 +405,14 @@ def nesting_requests(bodies, queries):
     for depth in NESTING_DEPTHS:
         for method, target in bodies:
             for form, body in (("whole", nested(depth)), ("field", b'{"algorithm":' + nested(depth - 1) + b"}")):
-                head = (f"{method} {target} HTTP/1.1\r\nHost: fuzz\r\nContent-Type: application/json\r\n"
+                head = (f"{method} {target} HTTP/1.1\r\nHost: {HOST.decode()}\r\nContent-Type: application/json\r\n"
                         f"Content-Length: {len(body)}\r\nConnection: close\r\n\r\n").encode()
-                cases.append((f"{method} {target} body {form} depth {depth}", head + body, depth, True))
+                cases.append((f"{method} {target} body {form} depth {depth}", authorize(head + body), depth, True))
         for method, target, key in queries:
             value = urllib.parse.quote_from_bytes(nested(depth)).encode()
             request = (method.encode() + b" " + target.encode() + b"?" + key.encode() + b"=" + value +
-                       b" HTTP/1.1\r\nHost: fuzz\r\nConnection: close\r\n\r\n")
-            cases.append((f"{method} {target}?{key} depth {depth}", request, depth, False))
+                       b" HTTP/1.1\r\nHost: " + HOST + b"\r\nConnection: close\r\n\r\n")
+            cases.append((f"{method} {target}?{key} depth {depth}", authorize(request), depth, False))
     return cases
 
 
@@ -450,10 +450,11 @@ def run_nesting(host, port, health, pid, found):
             print(f"FAIL: after {name} the daemon {'died' if not alive else 'stopped answering /healthz'}; "
                   f"the request is saved as {path}", file=sys.stderr)
             return failures + 1
-        refused_for_depth = status == 400 and DEPTH_MESSAGE in body
+        # A query value nested thousands of levels deep makes the request target itself too long: 414.
+        refused_for_depth = (status == 400 and DEPTH_MESSAGE in body) or (not is_body and status == 414)
         if not 400 <= status < 500:
             problem = f"answered {status}, not a 4xx"
-        elif is_body and depth > DEPTH_LIMIT and not refused_for_depth:
+        elif depth > DEPTH_LIMIT and not refused_for_depth:
             problem = f"answered {status} without the depth error: {body[:200]!r}"
         elif depth <= DEPTH_LIMIT and DEPTH_MESSAGE in body:
             problem = f"refused a document within the bound: {body[:200]!r}"

@@ -12,6 +12,9 @@ source "$(dirname "$0")/common.sh"
 
 start_daemon --max-heavy-requests 1
 PORT=${URL##*:}
+# The daemon's files are its user's alone (umask 077): the database folder it made, the database.
+[[ "$(stat -c %a "$(dirname "$DB")")" == 700 ]] || fail "the database folder is $(stat -c %a "$(dirname "$DB")")"
+[[ "$(stat -c %a "$DB")" == 600 ]] || fail "the database is $(stat -c %a "$DB")"
 
 # ---- framing ----------------------------------------------------------------------------------------
 python3 "$(dirname "$0")/http_wire.py" "$URL" --token "$TENSEGRITY_TOKEN" || fail "wire checks"

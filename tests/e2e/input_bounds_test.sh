@@ -3,7 +3,7 @@
 # - JSON nested deeper than 64 levels (base::ParseJson) is refused while parsing: the 60,000-deep bodies
 #   that killed the daemon with SIGSEGV (POST /v1/jobs through algorithm and algorithm.samples, POST
 #   /v1/experiments through base.algorithm and vary) get a 400 naming the bound and the daemon stays up;
-#   64 levels still parse (the routes answer their own 422); a JSON query value nested too deep is a 4xx;
+#   64 levels still parse (the routes answer their own 422); a JSON query value nested too deep is a 400;
 #   a stored spec nested past the bound reads as corrupt, not as a crash; the CLI refuses its files and
 #   flags nested too deep with exit 2.
 # - Validation: a cross-field bound is judged on the values given (survivors 5000 of 10000 is no error),
@@ -53,12 +53,14 @@ for route in /v1/policies /v1/policies/1/evaluate /v1/jobs/1/extend /v1/backup; 
 done
 echo "edge: depth 64 reads (422 on algorithm.samples), depth 65 is the 400 on every JSON route"
 
-# A JSON query value nested too deep: a 4xx, never a deep document.
+# A JSON query value nested too deep: a 400 naming the parameter and the bound, never a deep document.
 req POST /v1/policies -d @../fixtures/handcoded_policy.json
 expect_status 201 "import a policy"
 POLICY=$(json /id <<<"$BODY")
-req GET "/v1/policies/$POLICY/trajectory" -G --data-urlencode "condition=$(nested 1000)"
-[[ $STATUS == 4* ]] || fail "trajectory with a condition nested 1000 deep: $STATUS $BODY"
+# (100 levels: a much deeper one makes the request target longer than 8 KiB, a 414.)
+req GET "/v1/policies/$POLICY/trajectory" -G --data-urlencode "condition=$(nested 100)"
+expect_problem 400
+grep -q 'condition nests deeper than 64' <<<"$BODY" || fail "trajectory with a condition nested 100 deep: $BODY"
 QUERY_STATUS=$STATUS
 alive || fail "the daemon died on a nested query value"
 
@@ -78,7 +80,7 @@ alive || fail "the daemon died reading a nested stored spec"
 req GET /v1/jobs
 alive || fail "the daemon died listing jobs with a nested stored spec"
 sqlite3 "$DB" "DELETE FROM jobs WHERE id = $TINY"
-echo "query value nested 1000 deep: $QUERY_STATUS; stored spec nested 900 deep: corrupt (5xx), daemon up"
+echo "query value nested 100 deep: $QUERY_STATUS; stored spec nested 900 deep: corrupt (5xx), daemon up"
 
 # The CLI: files and flags nested too deep are usage errors (exit 2) naming the bound.
 export TENSEGRITY_URL=$URL

@@ -541,7 +541,7 @@ class OperationsTest(ClientTest):
 
     def test_backup(self):
         # Backups go only under the daemon's backup folder, by default the database's folder.
-        folder = tempfile.mkdtemp(prefix="backup.", dir=DAEMON.dir)
+        folder = tempfile.mkdtemp(prefix="backup.", dir=os.path.join(DAEMON.dir, "data"))
         try:
             path = os.path.join(folder, "copy.db")
             reply = self.client.backup(path)
