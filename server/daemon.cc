@@ -245,6 +245,11 @@ std::optional<Reply> DaemonImpl::CheckHead(HttpRequest& request) const {
   }
 
   const RouteMatch match = MatchRoute(routes, request.method, request.path);
+  if (match.route) {
+    request.matched = match.route;
+    request.route = match.route->path;
+    request.path_params = match.params;
+  }
   const bool is_public = !RequiresToken(routes, request.path);
 
   // A fetch that a page of another site made (an <img>, a form, a script), which no Origin check sees on
@@ -290,8 +295,6 @@ std::optional<Reply> DaemonImpl::CheckHead(HttpRequest& request) const {
     reply->headers.emplace_back("Allow", allow);
     return reply;
   }
-  request.route = match.route->path;
-  request.path_params = match.params;
   if (request.Header("Content-Type").value_or("").starts_with("multipart/form-data")) {
     return refuse(BadRequest("Multipart bodies are not accepted; send JSON."));
   }
@@ -299,15 +302,12 @@ std::optional<Reply> DaemonImpl::CheckHead(HttpRequest& request) const {
 }
 
 Reply DaemonImpl::Handle(const HttpRequest& request) {
-  const RouteMatch match = MatchRoute(routes, request.method, request.path);
-  if (!match.route) return ProblemReply(Internal(), request.path.substr(0, 200));  // CheckHead ran
-  HttpRequest routed = request;
-  routed.route = match.route->path;
-  routed.path_params = match.params;
+  const Route* route = request.matched;  // CheckHead routed it
+  if (!route) return ProblemReply(Internal(), request.path.substr(0, 200));
   // Heavy requests (large replies or simulations) are admitted a few at a time; a streamed reply keeps
   // its slot until it ends.
   std::shared_ptr<HeavyGate::Slot> slot;
-  if (match.route->heavy) {
+  if (route->heavy) {
     slot = heavy->TryEnter();
     if (!slot) {
       Reply reply = ProblemReply(
@@ -319,7 +319,7 @@ Reply DaemonImpl::Handle(const HttpRequest& request) {
       return reply;
     }
   }
-  Reply reply = Dispatch(*match.route, *service, routed);
+  Reply reply = Dispatch(*route, *service, request);
   if (reply.stream && slot) {
     reply.stream = [stream = std::move(reply.stream), slot](const StreamWrite& write) {
       return stream(write);
@@ -347,8 +347,7 @@ HttpCallbacks DaemonImpl::Callbacks() {
                                                     "DELETE", "PATCH", "OPTIONS"};
     const bool standard =
         std::find(std::begin(kMethods), std::end(kMethods), request.method) != std::end(kMethods);
-    const RouteMatch match = MatchRoute(routes, request.method, request.path);
-    metrics.CountRequest(standard ? request.method : "other", match.route ? match.route->path : "unmatched",
+    metrics.CountRequest(standard ? request.method : "other", request.matched ? request.route : "unmatched",
                          status);
   };
   // Every reply: no framing by other sites (clickjacking), no content sniffing.

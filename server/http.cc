@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <type_traits>
 #include <utility>
 
 namespace server {
@@ -41,12 +42,15 @@ Expected<nlohmann::json> ParseJsonBody(const HttpRequest& request) {
   return std::move(body).value();
 }
 
-Expected<int64_t> ParseIntParam(const std::string& text, const std::string& field, int64_t min, int64_t max) {
-  int64_t value = 0;
+template <class T>
+Expected<T> ParseIntegerParam(const std::string& text, const std::string& field, T min, T max) {
+  T value = 0;
   const char* end = text.data() + text.size();
   auto [ptr, ec] = std::from_chars(text.data(), end, value);
   if (text.empty() || ec != std::errc() || ptr != end) {
-    return InvalidField(field, "must be an integer, got '" + text.substr(0, 40) + "'");
+    return InvalidField(
+        field, std::string(std::is_signed_v<T> ? "must be an integer" : "must be an unsigned integer") +
+                   ", got '" + text.substr(0, 40) + "'");
   }
   if (value < min || value > max) {
     return InvalidField(field, "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
@@ -54,21 +58,8 @@ Expected<int64_t> ParseIntParam(const std::string& text, const std::string& fiel
   }
   return value;
 }
-
-Expected<uint64_t> ParseUintParam(const std::string& text, const std::string& field, uint64_t min,
-                                  uint64_t max) {
-  uint64_t value = 0;
-  const char* end = text.data() + text.size();
-  auto [ptr, ec] = std::from_chars(text.data(), end, value);
-  if (text.empty() || ec != std::errc() || ptr != end) {
-    return InvalidField(field, "must be an unsigned integer, got '" + text.substr(0, 40) + "'");
-  }
-  if (value < min || value > max) {
-    return InvalidField(field, "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
-                                   std::to_string(value));
-  }
-  return value;
-}
+template Expected<int64_t> ParseIntegerParam(const std::string&, const std::string&, int64_t, int64_t);
+template Expected<uint64_t> ParseIntegerParam(const std::string&, const std::string&, uint64_t, uint64_t);
 
 Expected<double> ParseDoubleParam(const std::string& text, const std::string& field, double min, double max) {
   char* end = nullptr;

@@ -17,11 +17,14 @@
 
 namespace server {
 
+struct Route;
+
 // One request after routing. Thread safety: constant.
 struct HttpRequest {
   std::string method;                    // "GET", "POST", ...
   std::string path;                      // as received, without the query
   std::string route;                     // the matching template, e.g. "/v1/jobs/{id}"
+  const Route* matched = nullptr;        // its row of the route table (server/routes.h), once routed
   std::vector<std::string> path_params;  // the values of the template's {…} parts, in order
   std::multimap<std::string, std::string> query;
   std::multimap<std::string, std::string> headers;  // names as received
@@ -72,11 +75,10 @@ Reply JsonReply(const nlohmann::json& body, int status = 200);
 // where it broke), and when nested deeper than base::kMaxJsonDepth (64) levels (naming the bound).
 Expected<nlohmann::json> ParseJsonBody(const HttpRequest& request);
 
-// Checked parsers for query values: an integer in [min, max] (422 naming `field` otherwise).
-Expected<int64_t> ParseIntParam(const std::string& text, const std::string& field, int64_t min, int64_t max);
-// The same for an unsigned 64-bit value (seeds).
-Expected<uint64_t> ParseUintParam(const std::string& text, const std::string& field, uint64_t min,
-                                  uint64_t max);
+// Checked parsers for query values: an integer (T is int64_t or uint64_t) or a finite number in
+// [min, max] (422 naming `field` otherwise).
+template <class T>
+Expected<T> ParseIntegerParam(const std::string& text, const std::string& field, T min, T max);
 Expected<double> ParseDoubleParam(const std::string& text, const std::string& field, double min, double max);
 
 // Constant-time comparison of two byte strings (the time depends only on the lengths).

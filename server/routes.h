@@ -49,10 +49,8 @@ struct NumberQuery {
     const std::optional<std::string> text = request.Query(name);
     if (!text) return fallback;
     Expected<T> parsed = [&]() -> Expected<T> {
-      if constexpr (std::is_same_v<T, uint64_t>) {
-        return ParseUintParam(*text, name, min, max);
-      } else if constexpr (std::is_integral_v<T>) {
-        return ParseIntParam(*text, name, min, max);
+      if constexpr (std::is_integral_v<T>) {
+        return ParseIntegerParam<T>(*text, name, min, max);
       } else {
         return ParseDoubleParam(*text, name, min, max);
       }

@@ -1,5 +1,5 @@
 tensegrity_gtest(NAME server_test
-  SOURCES spec_test.cc evaluation_test.cc experiment_test.cc problem_test.cc http_test.cc routes_test.cc daemon_test.cc events_test.cc token_test.cc
+  SOURCES spec_test.cc evaluation_test.cc experiment_test.cc problem_test.cc http_test.cc http_server_test.cc routes_test.cc daemon_test.cc events_test.cc token_test.cc
   LIBS tensegrity_http_internal tensegrity_client
   QUICK TIMEOUT 120)
 
