@@ -169,6 +169,10 @@ class DaemonImpl {
 bool DaemonImpl::IsServedHost(const std::string& host_header) const {
   // Like Jupyter's check: a browser page of another site that resolved its own name to this machine
   // (DNS rebinding) sends that name, never one of these.
+  // A daemon on a non-loopback address is reached by names nobody can list in advance (a container's
+  // host, a cluster node) and always has a token (the listening rule): there the check is on only when
+  // --allow-host names the hosts. On loopback, where --no-token is allowed, it is always on.
+  if (!bound.loopback && options.allowed_hosts.empty()) return true;
   const std::string name = HostName(host_header);
   if (name.empty()) return false;
   if (IsIpLiteral(name) || name == "localhost" || name.ends_with(".localhost")) return true;

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The HTTP layer's bounds and local security of issue 18, through the real daemon and curl:
 # - framing (http_wire.py: half-close, ambiguous lengths, POST without a length, pipelining);
-# - Host against the names served (DNS rebinding), --allow-host; framing and sniffing headers;
+# - Host against the names served (DNS rebinding) on loopback, and on 0.0.0.0 only with --allow-host;
+#   framing and sniffing headers;
 #   cross-site fetches (Sec-Fetch-Site); 405 with Allow; gzip of the dashboard's files;
 # - the listening rule judged on the address bound;
 # - paged histories (JSON and CSV) and populations; a trajectory streamed, equal to the CLI's;
@@ -55,6 +56,21 @@ grep -qi '^Content-Encoding: gzip' "$WORK/headers" || fail "no gzip for app.js"
 curl -s -o "$WORK/app.js" "$URL/assets/app.js"
 gunzip -c "$WORK/app.js.gz" | cmp -s - "$WORK/app.js" || fail "the gzip copy of app.js differs"
 echo "http_limits: Host, headers, cross-site fetches, 405, gzip: ok"
+stop_daemon
+
+# On a non-loopback address (a container's 0.0.0.0; always with a token) any Host is served, unless
+# --allow-host lists the names.
+start_daemon --listen 0.0.0.0:0
+req GET /v1/jobs -H 'Host: node17.cluster.example:8080'
+expect_status 200 "a node's name on 0.0.0.0"
+stop_daemon
+start_daemon --listen 0.0.0.0:0 --allow-host node17.cluster.example
+req GET /v1/jobs -H 'Host: node17.cluster.example:8080'
+expect_status 200 "an allowed name on 0.0.0.0"
+req GET /v1/jobs -H 'Host: evil.example'
+expect_problem 403
+stop_daemon
+start_daemon --max-heavy-requests 1
 
 # ---- the listening rule, on the address bound --------------------------------------------------------
 set +e
