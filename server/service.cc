@@ -503,18 +503,10 @@ Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, con
   auto typed = sim::PolicyFromJson(policy->policy, plan.robot);
   if (!typed) return Internal();
   plan.policy = *typed;
-  // A trajectory is work on the evaluation pool as a job is: it counts against the same admission limit
+  // A trajectory is work on the evaluation pool as a job is: it counts against the same admission limits
   // (besides the heavy-request limit of the HTTP layer).
-  auto counts = store_.CountJobsByState();
-  if (!counts) return FromStoreError(counts.error(), "job");
-  int64_t unfinished = 0;
-  for (const store::JobState state : {store::JobState::kQueued, store::JobState::kRunning,
-                                      store::JobState::kPaused, store::JobState::kInterrupted})
-    unfinished += counts->at(state);
-  if (unfinished >= options_.max_unfinished_jobs) {
-    return Unavailable("The daemon has " + std::to_string(unfinished) + " unfinished jobs, its limit (" +
-                       std::to_string(options_.max_unfinished_jobs) +
-                       " with --max-unfinished-jobs); a trajectory waits until one ends.");
+  if (auto admitted = store_.CheckAdmission(JobAdmission(), 1); !admitted) {
+    return FromStoreError(admitted.error(), "job");
   }
   // The seed: the query's, else the one that scored the policy (a job's nominal best), else 0.
   if (query.seed) {

@@ -73,6 +73,10 @@ Result<Page<JobRecord>> Store::ListJobs(const JobQuery& query) const {
   });
 }
 
+Status Store::CheckAdmission(const Admission& admission, int64_t new_jobs) const {
+  return Read<Done>([&](Connection& connection) { return internal::Admit(connection, admission, new_jobs); });
+}
+
 Result<std::map<JobState, int64_t>> Store::CountJobsByState() const {
   using Counts = std::map<JobState, int64_t>;
   return Read<Counts>([&](Connection& connection) -> Result<Counts> {

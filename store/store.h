@@ -258,6 +258,11 @@ class Store {
   // The number of jobs in each state (every state present, 0 when none), in one query.
   Result<std::map<JobState, int64_t>> CountJobsByState() const;
 
+  // Whether `new_jobs` more unfinished jobs would be admitted now (the check CreateJob makes inside its
+  // transaction, here on a snapshot: for work that is not stored, such as a trajectory). Errors:
+  // "limit_reached", "insufficient_space".
+  Status CheckAdmission(const Admission& admission, int64_t new_jobs) const;
+
   // Every job in one of `states`, oldest first (start-up recovery).
   Result<std::vector<JobRecord>> ListJobsInStates(std::span<const JobState> states) const;
 

@@ -7,7 +7,8 @@
 # - the listening rule judged on the address bound;
 # - paged histories (JSON and CSV) and populations; a trajectory streamed, equal to the CLI's;
 # - heavy requests admitted --max-heavy-requests at once (503 + Retry-After), and a trajectory whose
-#   client left ends its simulation (its slot frees, which it does only once the simulation ended);
+#   client left ends its simulation (its slot frees, which it does only once the simulation ended); a
+#   trajectory counts against --max-unfinished-jobs;
 # - RSS after a storm of parallel population requests returns near its base level.
 source "$(dirname "$0")/common.sh"
 
@@ -148,6 +149,27 @@ done
 ((freed)) || fail "the trajectory of a client that left kept simulating (its slot stayed taken)"
 echo "http_limits: a second heavy request got 503 + Retry-After; the left client's simulation ended within $(($(date +%s%3N) - start_ms)) ms"
 stop_daemon
+
+# ---- a trajectory counts against the job admission limit ----------------------------------------------
+start_daemon --max-unfinished-jobs 1
+req POST /v1/policies -d @../fixtures/handcoded_policy.json
+expect_status 201 "import a policy"
+POLICY=$(json /id <<<"$BODY")
+cat >"$WORK/forever.json" <<'EOF'
+{"name": "forever", "algorithm": {"name": "random", "samples": 1}, "budget": {"generations": 100000},
+ "episode": {"settle_s": 0.1, "duration_s": 0.5}, "seed": 1}
+EOF
+submit "$WORK/forever.json"
+SHORT='%7B%22settle_s%22%3A0.1%2C%22duration_s%22%3A1%7D'
+req GET "/v1/policies/$POLICY/trajectory?fps=1&episode=$SHORT"
+expect_problem 503
+grep -q 'unfinished' <<<"$BODY" || fail "the trajectory's refusal does not name the limit: $BODY"
+req POST "/v1/jobs/$JOB_ID/cancel"
+expect_status 200 "cancel"
+req GET "/v1/policies/$POLICY/trajectory?fps=1&episode=$SHORT"
+expect_status 200 "a trajectory once the job ended"
+stop_daemon
+echo "http_limits: a trajectory is refused (503) at --max-unfinished-jobs, served once a job ended"
 
 # ---- RSS after a storm --------------------------------------------------------------------------------
 # Six parallel population requests of a CCEA job with population 2,000 (48,000 members) at the largest
