@@ -7,6 +7,9 @@
 //   - Docs:    one row per field, for the CLI's --help and the reference tables in docs/.
 // Defaults are the struct's default member initialisers: Schema and Docs read them from a
 // default-constructed value (or from one the caller passes, where defaults depend on context).
+// A block may also declare, with each field, a fact of its own kind (a tag: Fields<S, Tag>, e.g. what a
+// simulation field does to an evaluation, sim/field_effect.h): every adder then takes the field's Tag as
+// its last argument, and a field declared without one does not compile.
 //
 // Example:
 //   struct Episode { double settle_s = 5.0; double duration_s = 60.0; };
@@ -94,10 +97,21 @@ struct FieldDoc {
   bool block = false;  // a nested block whose fields are rows of their own (its default is theirs)
 };
 
-// The fields of a JSON object block read into a struct S. Declared once (usually as a function-local
-// static), then used read-only from any thread.
-template <class S>
+// The tag of a block whose fields declare nothing beyond their JSON (most blocks).
+struct NoTag {};
+
+// The fields of a JSON object block read into a struct S, each with a Tag unless Tag is NoTag. Declared
+// once (usually as a function-local static), then used read-only from any thread.
+template <class S, class Tag = NoTag>
 class Fields {
+  // Whether the trailing arguments of an adder give the field's tag: none in a block without tags, exactly
+  // one Tag in a block with them.
+  template <class... Tags>
+  static constexpr bool kTagArguments = std::is_same_v<Tag, NoTag>
+                                            ? sizeof...(Tags) == 0
+                                            : sizeof...(Tags) == 1 &&
+                                                  (std::is_convertible_v<Tags, Tag> && ...);
+
  public:
   // How a custom field reads, writes and describes itself.
   using ReadFn =
@@ -110,8 +124,9 @@ class Fields {
   static constexpr size_t kUnbounded = std::numeric_limits<size_t>::max();
 
   // A finite number in [min, max].
-  template <class M>
-  Fields& Number(const char* name, M S::*member, double min, double max, const char* unit, const char* doc) {
+  template <class M, class... Tags>
+  requires kTagArguments<Tags...> Fields& Number(const char* name, M S::*member, double min, double max,
+                                                 const char* unit, const char* doc, Tags&&... tag) {
     Field f = Base(name, "number", unit, doc);
     f.range = NumberRange(min, max);
     f.schema = NumberSchema(min, max);
@@ -119,12 +134,14 @@ class Fields {
       if (auto x = ReadNumber(v, path, min, max, e)) out.*member = *x;
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // An optional finite number in [min, max]: null or absent means unset.
-  Fields& OptionalNumber(const char* name, std::optional<double> S::*member, double min, double max,
-                         const char* unit, const char* doc) {
+  template <class... Tags>
+  requires kTagArguments<Tags...> Fields& OptionalNumber(const char* name, std::optional<double> S::*member,
+                                                         double min, double max, const char* unit,
+                                                         const char* doc, Tags&&... tag) {
     Field f = Base(name, "number", unit, doc);
     f.range = NumberRange(min, max).empty() ? "or null" : NumberRange(min, max) + " or null";
     f.schema = NumberSchema(min, max);
@@ -139,13 +156,13 @@ class Fields {
     f.write = [member](const S& s) {
       return s.*member ? nlohmann::json(*(s.*member)) : nlohmann::json(nullptr);
     };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // A JSON integer (not a float) in [min, max], into any integer member.
-  template <class M>
-  Fields& Integer(const char* name, M S::*member, int64_t min, int64_t max, const char* unit,
-                  const char* doc) {
+  template <class M, class... Tags>
+  requires kTagArguments<Tags...> Fields& Integer(const char* name, M S::*member, int64_t min, int64_t max,
+                                                  const char* unit, const char* doc, Tags&&... tag) {
     Field f = Base(name, "integer", unit, doc);
     f.range = "[" + std::to_string(min) + ", " + std::to_string(max) + "]";
     f.schema = {{"type", "integer"}, {"minimum", min}, {"maximum", max}};
@@ -153,13 +170,14 @@ class Fields {
       if (auto x = ReadInteger(v, path, min, max, e)) out.*member = static_cast<M>(*x);
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // An optional integer in [min, max]: null or absent means unset.
-  template <class M>
-  Fields& OptionalInteger(const char* name, std::optional<M> S::*member, int64_t min, int64_t max,
-                          const char* unit, const char* doc) {
+  template <class M, class... Tags>
+  requires kTagArguments<Tags...> Fields& OptionalInteger(const char* name, std::optional<M> S::*member,
+                                                          int64_t min, int64_t max, const char* unit,
+                                                          const char* doc, Tags&&... tag) {
     Field f = Base(name, "integer", unit, doc);
     f.range = "[" + std::to_string(min) + ", " + std::to_string(max) + "] or null";
     f.schema = {{"type", {"integer", "null"}}, {"minimum", min}, {"maximum", max}};
@@ -173,10 +191,12 @@ class Fields {
     f.write = [member](const S& s) {
       return s.*member ? nlohmann::json(*(s.*member)) : nlohmann::json(nullptr);
     };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
-  Fields& Bool(const char* name, bool S::*member, const char* doc) {
+  template <class... Tags>
+  requires kTagArguments<Tags...> Fields& Bool(const char* name, bool S::*member, const char* doc,
+                                               Tags&&... tag) {
     Field f = Base(name, "boolean", "", doc);
     f.schema = {{"type", "boolean"}};
     f.read = [member](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
@@ -184,11 +204,13 @@ class Fields {
       out.*member = v.get<bool>();
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // A string of at most max_length bytes.
-  Fields& String(const char* name, std::string S::*member, size_t max_length, const char* doc) {
+  template <class... Tags>
+  requires kTagArguments<Tags...> Fields& String(const char* name, std::string S::*member, size_t max_length,
+                                                 const char* doc, Tags&&... tag) {
     Field f = Base(name, "string", "", doc);
     f.range = "at most " + std::to_string(max_length) + " bytes";
     f.schema = {{"type", "string"}, {"maxLength", max_length}};
@@ -200,13 +222,14 @@ class Fields {
       out.*member = v.get<std::string>();
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // One of a fixed list of strings, into a member of type M: `values` pairs each name with its value.
-  template <class M>
-  Fields& Enum(const char* name, M S::*member, std::vector<std::pair<std::string, M>> values,
-               const char* doc) {
+  template <class M, class... Tags>
+  requires kTagArguments<Tags...> Fields& Enum(const char* name, M S::*member,
+                                               std::vector<std::pair<std::string, M>> values, const char* doc,
+                                               Tags&&... tag) {
     Field f = Base(name, "string", "", doc);
     std::vector<std::string> names;
     for (const auto& [n, _] : values) names.push_back(n);
@@ -230,12 +253,14 @@ class Fields {
       }
       return nlohmann::json(nullptr);
     };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // A nested block, read by its own Fields.
-  template <class M>
-  Fields& Object(const char* name, M S::*member, const Fields<M>& fields, const char* doc) {
+  template <class M, class MTag, class... Tags>
+  requires kTagArguments<Tags...> Fields& Object(const char* name, M S::*member,
+                                                 const Fields<M, MTag>& fields, const char* doc,
+                                                 Tags&&... tag) {
     Field f = Base(name, "object", "", doc);
     f.schema = fields.Schema(M{});
     f.nested = [&fields](const std::string& prefix) { return fields.Docs(M{}, prefix); };
@@ -244,13 +269,14 @@ class Fields {
     };
     f.write = [member, &fields](const S& s) { return fields.Write(s.*member); };
     f.reset = [member](S& s) { s.*member = M{}; };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // An optional nested block: null or absent means unset; a present block reads over M{}.
-  template <class M>
-  Fields& OptionalObject(const char* name, std::optional<M> S::*member, const Fields<M>& fields,
-                         const char* doc) {
+  template <class M, class MTag, class... Tags>
+  requires kTagArguments<Tags...> Fields& OptionalObject(const char* name, std::optional<M> S::*member,
+                                                         const Fields<M, MTag>& fields, const char* doc,
+                                                         Tags&&... tag) {
     Field f = Base(name, "object", "", doc);
     f.range = "or null";
     f.schema = Nullable(fields.Schema(M{}));
@@ -262,13 +288,14 @@ class Fields {
     f.write = [member, &fields](const S& s) {
       return s.*member ? fields.Write(*(s.*member)) : nlohmann::json(nullptr);
     };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // An unsigned integer in [0, max] (the whole uint64 range when max is UINT64_MAX).
-  template <class M>
-  requires std::is_unsigned_v<M> Fields& Unsigned(const char* name, M S::*member, uint64_t max,
-                                                  const char* unit, const char* doc) {
+  template <class M, class... Tags>
+  requires(std::is_unsigned_v<M>&& kTagArguments<Tags...>) Fields& Unsigned(const char* name, M S::*member,
+                                                                            uint64_t max, const char* unit,
+                                                                            const char* doc, Tags&&... tag) {
     Field f = Base(name, "integer", unit, doc);
     f.range = "[0, " + std::to_string(max) + "]";
     f.schema = {{"type", "integer"}, {"minimum", 0}, {"maximum", max}};
@@ -276,15 +303,17 @@ class Fields {
       if (auto x = ReadIntegral<uint64_t>(v, path, 0, max, e)) out.*member = static_cast<M>(*x);
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // An array of [min_items, max_items] integers, each in [min, max] (unsigned element types read the
   // whole uint64 range); element errors name "name[i]".
-  template <class M, class T = std::conditional_t<std::is_unsigned_v<M>, uint64_t, int64_t>>
-  Fields& IntegerArray(const char* name, std::vector<M> S::*member, std::type_identity_t<T> min,
-                       std::type_identity_t<T> max, size_t min_items, size_t max_items, const char* unit,
-                       const char* doc) {
+  template <class M, class... Tags, class T = std::conditional_t<std::is_unsigned_v<M>, uint64_t, int64_t>>
+  requires kTagArguments<Tags...> Fields& IntegerArray(const char* name, std::vector<M> S::*member,
+                                                       std::type_identity_t<T> min,
+                                                       std::type_identity_t<T> max, size_t min_items,
+                                                       size_t max_items, const char* unit, const char* doc,
+                                                       Tags&&... tag) {
     Field f = Base(name, "array", unit, doc);
     f.range =
         ItemsRange(min_items, max_items) + " of [" + std::to_string(min) + ", " + std::to_string(max) + "]";
@@ -298,12 +327,15 @@ class Fields {
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
     f.reset = [member](S& s) { (s.*member).clear(); };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // An array of [min_items, max_items] finite numbers, each in [min, max].
-  Fields& NumberArray(const char* name, std::vector<double> S::*member, double min, double max,
-                      size_t min_items, size_t max_items, const char* unit, const char* doc) {
+  template <class... Tags>
+  requires kTagArguments<Tags...> Fields& NumberArray(const char* name, std::vector<double> S::*member,
+                                                      double min, double max, size_t min_items,
+                                                      size_t max_items, const char* unit, const char* doc,
+                                                      Tags&&... tag) {
     Field f = Base(name, "array", unit, doc);
     const std::string range = NumberRange(min, max);
     f.range = ItemsRange(min_items, max_items) + (range.empty() ? " numbers" : " of " + range);
@@ -315,13 +347,14 @@ class Fields {
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
     f.reset = [member](S& s) { (s.*member).clear(); };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // An array of [min_items, max_items] blocks, each read by `fields` over M{}; errors name "name[i].key".
-  template <class M>
-  Fields& ObjectArray(const char* name, std::vector<M> S::*member, const Fields<M>& fields, size_t min_items,
-                      size_t max_items, const char* doc) {
+  template <class M, class MTag, class... Tags>
+  requires kTagArguments<Tags...> Fields& ObjectArray(const char* name, std::vector<M> S::*member,
+                                                      const Fields<M, MTag>& fields, size_t min_items,
+                                                      size_t max_items, const char* doc, Tags&&... tag) {
     Field f = Base(name, "array", "", doc);
     f.range = ItemsRange(min_items, max_items);
     f.schema = ArraySchema(fields.Schema(M{}), min_items, max_items);
@@ -341,14 +374,15 @@ class Fields {
       return a;
     };
     f.reset = [member](S& s) { (s.*member).clear(); };
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // The fields of another block M, declared once, inline at this level, read into `member` (with M's
-  // cross-field checks).
-  template <class M>
-  Fields& Embed(M S::*member, const Fields<M>& fields) {
-    for (const typename Fields<M>::Field& g : fields.fields_) {
+  // cross-field checks). Only into a block without tags (M's tags, if any, are about M).
+  template <class M, class MTag>
+  Fields& Embed(M S::*member, const Fields<M, MTag>& fields) {
+    static_assert(std::is_same_v<Tag, NoTag>, "Fields::Embed: the fields of M would have no tag here");
+    for (const typename Fields<M, MTag>::Field& g : fields.fields_) {
       Field f;
       f.name = g.name;
       f.type = g.type;
@@ -376,14 +410,16 @@ class Fields {
   // Anything else (arrays, shorthands, unions): the caller reads, writes and describes it. `schema` is
   // the field's JSON Schema (without description and default, which are added), `type` and `range` its
   // row in the docs.
-  Fields& Custom(const char* name, const char* type, const char* range, nlohmann::json schema, ReadFn read,
-                 WriteFn write, const char* unit, const char* doc) {
+  template <class... Tags>
+  requires kTagArguments<Tags...> Fields& Custom(const char* name, const char* type, const char* range,
+                                                 nlohmann::json schema, ReadFn read, WriteFn write,
+                                                 const char* unit, const char* doc, Tags&&... tag) {
     Field f = Base(name, type, unit, doc);
     f.range = range;
     f.schema = std::move(schema);
     f.read = std::move(read);
     f.write = std::move(write);
-    return Add(std::move(f));
+    return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
   // Marks the last declared field as required: a block without it is refused.
@@ -547,6 +583,13 @@ class Fields {
   }
   const std::string& description() const { return description_; }
 
+  // Each declared field of a block with tags, in order: fn(name, tag, write), where write(value) is the
+  // field's JSON in a value of the block.
+  template <class Fn>
+  requires(!std::is_same_v<Tag, NoTag>) void ForEachTag(Fn&& fn) const {
+    for (const Field& f : fields_) fn(f.name, *f.tag, f.write);
+  }
+
   // The shared checks, for custom fields: a finite number in [min, max], an integer in [min, max].
   static std::optional<double> ReadNumber(const nlohmann::json& v, const std::string& path, double min,
                                           double max, FieldErrors& e) {
@@ -597,7 +640,7 @@ class Fields {
   }
 
  private:
-  template <class>
+  template <class, class>
   friend class Fields;
 
   struct Field {
@@ -609,6 +652,7 @@ class Fields {
     WriteFn write;
     std::function<void(S&)> reset;  // sets the empty value (null reads as it), if the field has one
     std::function<std::vector<FieldDoc>(const std::string&)> nested;
+    std::optional<Tag> tag;  // always set (optional only because a Tag need not be default-constructible)
   };
 
   // "[min, max]", with an unbounded side (the largest finite double) left out; "" when both are.
@@ -681,7 +725,9 @@ class Fields {
     f.doc = doc;
     return f;
   }
-  Fields& Add(Field f) {
+  template <class... Tags>
+  Fields& Add(Field f, Tags&&... tag) {
+    f.tag.emplace(std::forward<Tags>(tag)...);
     fields_.push_back(std::move(f));
     return *this;
   }

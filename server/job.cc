@@ -45,11 +45,12 @@ int GenomeSize(const optim::AlgorithmConfig& config) {
 }
 
 // What the optimiser knows of the simulated objective: noisy when two evaluations of one policy can differ
-// (actuation noise or start jitter), and the phase gene of every cable (gene 4i+3) wraps around. The
-// hand-coded reduced genome has no phase gene (and is walked as a grid).
-optim::Problem SimProblem(const optim::AlgorithmConfig& config, const sim::Condition& condition) {
+// (sim::Stochastic: as the spec's fields declare it, e.g. noise, start jitter, obstacles without a
+// layout_seed), and the phase gene of every cable (gene 4i+3) wraps around. The hand-coded reduced genome
+// has no phase gene (and is walked as a grid).
+optim::Problem SimProblem(const optim::AlgorithmConfig& config, const JobSpec& spec) {
   optim::Problem problem;
-  problem.noisy = condition.noise > 0 || condition.start_jitter_m > 0;
+  problem.noisy = sim::Stochastic(spec.robot, spec.condition, spec.episode);
   if (!ReducedGenome(config)) {
     for (int cable = 0; cable < sim::kNumCables; ++cable)
       problem.periodic_genes.push_back(cable * sim::kGenesPerCable + 3);
@@ -272,7 +273,7 @@ JobResult<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, Evaluatio
     impl->reported_best_score = impl->optimizer->reported_best().score;
   } else {
     auto made = optim::MakeOptimizer(impl->config, GenomeSize(impl->config), spec.seed,
-                                     SimProblem(impl->config, spec.condition));
+                                     SimProblem(impl->config, spec));
     if (!made) return Failure(JobErrorCode::kInvalidSpec, made.error().message, made.error().field);
     impl->optimizer = std::move(made).value();
   }

@@ -11,6 +11,7 @@ tensegrity_headers(tensegrity_sim
     condition.h
     error.h
     evaluate.h
+    field_effect.h
     policy.h
     robot.h
   INTERNAL

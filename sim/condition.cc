@@ -99,23 +99,33 @@ Condition FromShorthand(const std::string& s, const std::string& prefix, base::F
 
 }  // namespace
 
-const base::Fields<Obstacles>& ObstaclesFields() {
+const SimFields<Obstacles>& ObstaclesFields() {
   // At most 10 obstacles per m^2 (the radii would overlap long before), radii between 1 cm and 100 m.
+  // The field exists only in the control phase (the robot settles on flat ground), so the settle depends
+  // on none of its keys; a field laid out from each evaluation's seed is stochastic.
+  using Effect = FieldEffect<Obstacles>;
   static const auto* fields =
-      &(*new base::Fields<Obstacles>(
+      &(*new SimFields<Obstacles>(
             "A field of static half spheres centred on the ground (DESIGN.md §7); the string \"default\" "
             "means every default."))
            .Number("density_per_100m2", &Obstacles::density_per_100m2, 0.0, 1000.0, "1/(100 m^2)",
-                   "obstacles per 100 m^2 of ground")
-           .Number("radius_min_m", &Obstacles::radius_min_m, 0.01, 100.0, "m", "smallest sphere radius")
+                   "obstacles per 100 m^2 of ground", Effect::Deterministic(Settle::kIndependent))
+           .Number("radius_min_m", &Obstacles::radius_min_m, 0.01, 100.0, "m", "smallest sphere radius",
+                   Effect::Deterministic(Settle::kIndependent))
            .Number("radius_max_m", &Obstacles::radius_max_m, 0.01, 100.0, "m",
-                   "largest sphere radius, at least radius_min_m")
+                   "largest sphere radius, at least radius_min_m",
+                   Effect::Deterministic(Settle::kIndependent))
            .OptionalNumber("extent_m", &Obstacles::extent_m, 1.0, 1e4, "m",
-                           "radius of the disc the centres cover; null: the reach radius of the episode")
+                           "radius of the disc the centres cover; null: the reach radius of the episode",
+                           Effect::Deterministic(Settle::kIndependent))
            .OptionalInteger("layout_seed", &Obstacles::layout_seed, 0, int64_t{1} << 62, "",
-                            "one fixed layout; null: each evaluation lays the field out from its own seed")
+                            "one fixed layout; null: each evaluation lays the field out from its own seed",
+                            Effect::Stochastic(
+                                Settle::kIndependent,
+                                [](const Obstacles& o) { return !o.layout_seed && o.density_per_100m2 > 0; }))
            .Number("clearance_m", &Obstacles::clearance_m, 0.0, 1e4, "m",
-                   "no sphere surface within this distance of the start")
+                   "no sphere surface within this distance of the start",
+                   Effect::Deterministic(Settle::kIndependent))
            .Shorthand(
                [](const std::string& s, const std::string& path, base::FieldErrors& errors) {
                  if (s != "default") errors.Add(path, "must be an object, null or \"default\"");
@@ -136,22 +146,30 @@ const base::Fields<Obstacles>& ObstaclesFields() {
   return *fields;
 }
 
-const base::Fields<Condition>& ConditionFields() {
+const SimFields<Condition>& ConditionFields() {
+  using Effect = FieldEffect<Condition>;
   static const auto* fields =
-      &(*new base::Fields<Condition>(
+      &(*new SimFields<Condition>(
             "The test condition (DESIGN.md §7); also the shorthands \"nominal\", \"noise:X\", "
             "\"broken:I[,J...]\" and \"obstacles\"."))
+           // Noise is drawn from each evaluation's seed during control only.
            .Number("noise", &Condition::noise, 0.0, 10.0, "",
-                   "standard deviation of the rest-length noise, as a fraction of each cable's amplitude")
+                   "standard deviation of the rest-length noise, as a fraction of each cable's amplitude",
+                   Effect::Stochastic(Settle::kIndependent, [](const Condition& c) { return c.noise > 0; }))
            .IntegerArray("broken_cables", &Condition::broken_cables, 0, kNumCables - 1, 0,
-                         base::Fields<Condition>::kUnbounded, "",
-                         "indices of the actuated cables removed from the robot")
+                         SimFields<Condition>::kUnbounded, "",
+                         "indices of the actuated cables removed from the robot",
+                         Effect::Deterministic(Settle::kDepends))
            .OptionalObject("obstacles", &Condition::obstacles, ObstaclesFields(),
-                           "half-sphere obstacles; null: flat ground")
+                           "half-sphere obstacles; null: flat ground",
+                           Effect::Block(&Condition::obstacles, ObstaclesFields()))
            .Number("max_speed_m_s", &Condition::max_speed_m_s, 1e-3, 1000.0, "m/s",
-                   "motor speed limit of rest-length change")
-           .Number("start_jitter_m", &Condition::start_jitter_m, 0.0, 5.0, "m",
-                   "per-evaluation perturbation of the drop position")
+                   "motor speed limit of rest-length change", Effect::Deterministic(Settle::kIndependent))
+           // The drop is perturbed from each evaluation's seed before the settle.
+           .Number(
+               "start_jitter_m", &Condition::start_jitter_m, 0.0, 5.0, "m",
+               "per-evaluation perturbation of the drop position",
+               Effect::Stochastic(Settle::kDepends, [](const Condition& c) { return c.start_jitter_m > 0; }))
            .Shorthand(FromShorthand,
                       {{"type", "string"},
                        {"pattern", "^(nominal|obstacles|noise:.+|broken:[0-9]{1,2}(,[0-9]{1,2})*)$"},
@@ -161,13 +179,17 @@ const base::Fields<Condition>& ConditionFields() {
   return *fields;
 }
 
-const base::Fields<Episode>& EpisodeFields() {
+const SimFields<Episode>& EpisodeFields() {
   // Limits: one episode is at most an hour of simulated time, and a step is between 10 us and 10 ms.
+  using Effect = FieldEffect<Episode>;
   static const auto* fields =
-      &(*new base::Fields<Episode>("Episode timing (DESIGN.md §6)."))
-           .Number("settle_s", &Episode::settle_s, 0.0, 600.0, "s", "settling time before control starts")
-           .Number("duration_s", &Episode::duration_s, 0.0, 3600.0, "s", "controlled time")
-           .Number("dt_s", &Episode::dt_s, 1e-5, 0.01, "s", "physics time step");
+      &(*new SimFields<Episode>("Episode timing (DESIGN.md §6)."))
+           .Number("settle_s", &Episode::settle_s, 0.0, 600.0, "s", "settling time before control starts",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("duration_s", &Episode::duration_s, 0.0, 3600.0, "s", "controlled time",
+                   Effect::Deterministic(Settle::kIndependent))
+           .Number("dt_s", &Episode::dt_s, 1e-5, 0.01, "s", "physics time step",
+                   Effect::Deterministic(Settle::kDepends));
   return *fields;
 }
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "base/fields.h"
 #include "sim/error.h"
+#include "sim/field_effect.h"
 
 namespace sim {
 
@@ -53,9 +53,11 @@ struct Condition {
 
 // The declared fields of the `obstacles` block (also read from the string "default") and of the
 // `condition` block (also read from the shorthands "nominal", "noise:X", "broken:I[,J..]", "obstacles"):
-// the one declaration behind their parsers, JSON, schemas and reference tables.
-const base::Fields<Obstacles>& ObstaclesFields();
-const base::Fields<Condition>& ConditionFields();
+// the one declaration behind their parsers, JSON, schemas and reference tables, and of what each field
+// does to an evaluation (sim/field_effect.h: noise, start jitter and obstacles without a layout_seed are
+// stochastic; broken cables and start jitter change the settle).
+const SimFields<Obstacles>& ObstaclesFields();
+const SimFields<Condition>& ConditionFields();
 
 // JSON object with every field (obstacles as null or an object with every field of Obstacles; an unset
 // extent_m or layout_seed as null).
@@ -71,7 +73,8 @@ struct Episode {
   double dt_s = 0.001;
 };
 
-const base::Fields<Episode>& EpisodeFields();
+// The declared fields of the `episode` block (settle_s and dt_s change the settle; none is stochastic).
+const SimFields<Episode>& EpisodeFields();
 nlohmann::json ToJson(const Episode& episode);
 // Accepts null (the defaults) or the object form; the first error.
 Result<Episode> EpisodeFromJson(const nlohmann::json& j, const std::string& prefix = "episode");

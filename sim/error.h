@@ -40,9 +40,9 @@ inline Error InvalidField(std::string field, std::string message) {
 
 // Reads `j` (at dotted path `prefix`) with `fields` (null as the defaults if `null_is_default`); the first
 // error, if any.
-template <class S>
-Result<S> ReadFirstError(const base::Fields<S>& fields, const nlohmann::json& j, const std::string& prefix,
-                         bool null_is_default) {
+template <class S, class Tag>
+Result<S> ReadFirstError(const base::Fields<S, Tag>& fields, const nlohmann::json& j,
+                         const std::string& prefix, bool null_is_default) {
   if (null_is_default && j.is_null()) return S{};
   base::FieldErrors errors;
   S value = fields.Read(j, prefix, errors);

@@ -113,19 +113,6 @@ NodePositions DropPose(const RobotSpec& robot, const Condition& condition, uint6
   return nodes;
 }
 
-std::string SettleKey(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                      uint64_t seed) {
-  std::vector<int> broken = condition.broken_cables;
-  std::sort(broken.begin(), broken.end());
-  nlohmann::json key = {
-      {"robot", ToJson(robot)}, {"broken", broken}, {"settle_s", episode.settle_s}, {"dt_s", episode.dt_s}};
-  if (condition.start_jitter_m > 0) {
-    key["jitter_m"] = condition.start_jitter_m;
-    key["seed"] = seed;
-  }
-  return key.dump();
-}
-
 // Whether `stop` is raised, looked at every kStopCheckSteps steps only.
 bool StopAt(long step, const std::stop_token& stop) {
   return step % kStopCheckSteps == 0 && stop.stop_requested();
@@ -133,9 +120,9 @@ bool StopAt(long step, const std::stop_token& stop) {
 
 // Drops the robot and lets it settle with the controller off (DESIGN.md §6) in a world of its own. Null
 // when `stop` was raised before the end.
-std::shared_ptr<const SettledState> Settle(const RobotSpec& robot, const Condition& condition,
-                                           const Episode& episode, uint64_t seed, const Observer& observe,
-                                           const std::stop_token& stop) {
+std::shared_ptr<const SettledState> SettleRobot(const RobotSpec& robot, const Condition& condition,
+                                                const Episode& episode, uint64_t seed,
+                                                const Observer& observe, const std::stop_token& stop) {
   World world(robot.Settling(), DropPose(robot, condition, seed), PresentCables(condition), {});
   std::array<double, kNumCables> rest;
   rest.fill(robot.settle_rest_length_m());
@@ -158,10 +145,10 @@ std::shared_ptr<const SettledState> Settle(const RobotSpec& robot, const Conditi
 std::shared_ptr<const SettledState> SettledFor(const RobotSpec& robot, const Condition& condition,
                                                const Episode& episode, uint64_t seed, SettledCache* cache,
                                                const std::stop_token& stop) {
-  if (!cache) return Settle(robot, condition, episode, seed, {}, stop);
+  if (!cache) return SettleRobot(robot, condition, episode, seed, {}, stop);
   const std::string key = SettleKey(robot, condition, episode, seed);
   if (auto found = cache->Find(key)) return found;
-  auto state = Settle(robot, condition, episode, seed, {}, stop);
+  auto state = SettleRobot(robot, condition, episode, seed, {}, stop);
   if (state) cache->Insert(key, state);
   return state;
 }
@@ -471,6 +458,22 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
 
 }  // namespace
 
+bool Stochastic(const RobotSpec& robot, const Condition& condition, const Episode& episode) {
+  return AnyStochastic(RobotFields(), robot) || AnyStochastic(ConditionFields(), condition) ||
+         AnyStochastic(EpisodeFields(), episode);
+}
+
+std::string SettleKey(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                      uint64_t seed) {
+  nlohmann::json key;
+  bool seeded = false;
+  AddSettleKey(RobotFields(), robot, key["robot"], seeded);
+  AddSettleKey(ConditionFields(), condition, key["condition"], seeded);
+  AddSettleKey(EpisodeFields(), episode, key["episode"], seeded);
+  if (seeded) key["seed"] = seed;
+  return key.dump();
+}
+
 Evaluation Evaluate(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                     const Policy& policy, uint64_t seed, SettledCache* cache, std::stop_token stop) {
   const auto settled = SettledFor(robot, condition, episode, seed, cache, stop);
@@ -515,7 +518,7 @@ Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, 
     }
   } recorder{&on_frame, fps};
   const Observer observe{&Recorder::Observe, &recorder};
-  const auto settled = Settle(robot, condition, episode, seed, observe, stop);
+  const auto settled = SettleRobot(robot, condition, episode, seed, observe, stop);
   return Control(robot, condition, episode, policy, seed, settled.get(), observe, stop);
 }
 

@@ -48,8 +48,21 @@ struct Evaluation {
 // JSON of an evaluation, with the condition and episode echoed (DESIGN.md §12).
 nlohmann::json ToJson(const Evaluation& evaluation, const Condition& condition, const Episode& episode);
 
+// Whether two evaluations of one policy on different seeds can differ under this robot, condition and
+// episode: whether any of their fields is stochastic at its value, as each field declares it
+// (sim/field_effect.h): actuation noise, start jitter, obstacles without a layout_seed. When false, an
+// evaluation does not depend on its seed, bit for bit. The optimiser's `noisy` (docs/algorithms.md).
+bool Stochastic(const RobotSpec& robot, const Condition& condition, const Episode& episode);
+
+// The settled-state cache's key of an evaluation: the JSON of every field of the robot, condition and
+// episode that the settle depends on, as each field declares it (the robot but its control damping and
+// stretch limit, the broken cables, the start jitter, settle_s and dt_s), plus `seed` when one of them is
+// stochastic at its value (start jitter).
+std::string SettleKey(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                      uint64_t seed);
+
 // Body poses and velocities of a settled robot: the state after the settle phase. Depends only on the
-// robot, the broken cables and (with start jitter) the evaluation seed.
+// fields SettleKey holds.
 struct SettledState {
   struct Body {
     std::array<double, 3> p_WB;  // position, m

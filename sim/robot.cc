@@ -112,43 +112,59 @@ std::array<std::array<double, 3>, kNumNodes> OctahedronNodePositions(double rod_
            {h, 0, -s}}};
 }
 
-const base::Fields<RobotSpec>& RobotFields() {
+const SimFields<RobotSpec>& RobotFields() {
   using R = RobotSpec;
+  using Effect = FieldEffect<R>;
   // Ranges admit absurd-but-finite robots (the simulator reports them unstable); they exclude values
   // that make the model meaningless (zero or negative sizes and masses).
   static const auto* fields =
-      &(*new base::Fields<R>("Every physical parameter of the robot and its world (DESIGN.md §4)."))
-           .Number("rod_length_m", &R::rod_length_m, 0.1, 100.0, "m", "rod length L")
-           .Number("rod_radius_m", &R::rod_radius_m, 0.001, 5.0, "m", "rod radius")
-           .Number("rod_mass_kg", &R::rod_mass_kg, 0.01, 1e4, "kg", "mass of one rod")
+      &(*new SimFields<R>("Every physical parameter of the robot and its world (DESIGN.md §4)."))
+           .Number("rod_length_m", &R::rod_length_m, 0.1, 100.0, "m", "rod length L",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("rod_radius_m", &R::rod_radius_m, 0.001, 5.0, "m", "rod radius",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("rod_mass_kg", &R::rod_mass_kg, 0.01, 1e4, "kg", "mass of one rod",
+                   Effect::Deterministic(Settle::kDepends))
            .Number("payload_radius_m", &R::payload_radius_m, 0.001, 10.0, "m",
-                   "payload sphere radius, below the payload cable rest length")
-           .Number("payload_mass_kg", &R::payload_mass_kg, 0.01, 1e4, "kg", "payload mass")
-           .Number("stiffness_N_per_m", &R::stiffness_N_per_m, 0.0, 1e12, "N/m", "actuated cable stiffness")
+                   "payload sphere radius, below the payload cable rest length",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("payload_mass_kg", &R::payload_mass_kg, 0.01, 1e4, "kg", "payload mass",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("stiffness_N_per_m", &R::stiffness_N_per_m, 0.0, 1e12, "N/m", "actuated cable stiffness",
+                   Effect::Deterministic(Settle::kDepends))
            .Number("damping_N_s_per_m", &R::damping_N_s_per_m, 0.0, 1e9, "N s/m",
-                   "actuated cable damping under control")
+                   "actuated cable damping under control", Effect::Deterministic(Settle::kIndependent))
            .Number("settle_damping_N_s_per_m", &R::settle_damping_N_s_per_m, 0.0, 1e9, "N s/m",
-                   "actuated cable damping while settling")
+                   "actuated cable damping while settling", Effect::Deterministic(Settle::kDepends))
            .Number("payload_stiffness_N_per_m", &R::payload_stiffness_N_per_m, 0.0, 1e12, "N/m",
-                   "payload cable stiffness")
+                   "payload cable stiffness", Effect::Deterministic(Settle::kDepends))
            .Number("payload_damping_N_s_per_m", &R::payload_damping_N_s_per_m, 0.0, 1e9, "N s/m",
-                   "payload cable damping")
+                   "payload cable damping", Effect::Deterministic(Settle::kDepends))
            .Number("payload_rest_ratio", &R::payload_rest_ratio, 0.1, 2.0, "",
-                   "payload cable rest length, as a fraction of the centre-to-end distance sqrt(5)/4 L")
+                   "payload cable rest length, as a fraction of the centre-to-end distance sqrt(5)/4 L",
+                   Effect::Deterministic(Settle::kDepends))
            .Number("settle_rest_ratio", &R::settle_rest_ratio, 0.1, 1.2, "",
-                   "actuated rest length while settling, as a fraction of the anchored cable length")
+                   "actuated rest length while settling, as a fraction of the anchored cable length",
+                   Effect::Deterministic(Settle::kDepends))
            .Number("cable_anchor_offset_m", &R::cable_anchor_offset_m, 0.0, 5.0, "m",
-                   "radial offset of the cable anchors from the rod axis, at most rod_radius_m")
+                   "radial offset of the cable anchors from the rod axis, at most rod_radius_m",
+                   Effect::Deterministic(Settle::kDepends))
            .Number("rod_axial_damping_N_m_s_per_rad", &R::rod_axial_damping_N_m_s_per_rad, 0.0, 1e6,
-                   "N m s/rad", "damping of a rod's spin about its own axis")
-           .Number("friction", &R::friction, 0.0, 10.0, "", "friction coefficient of ground and bodies")
-           .Number("restitution", &R::restitution, 0.0, 1.0, "", "restitution coefficient")
-           .Number("gravity_m_per_s2", &R::gravity_m_per_s2, 0.0, 100.0, "m/s^2", "gravity, along -z")
+                   "N m s/rad", "damping of a rod's spin about its own axis",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("friction", &R::friction, 0.0, 10.0, "", "friction coefficient of ground and bodies",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("restitution", &R::restitution, 0.0, 1.0, "", "restitution coefficient",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("gravity_m_per_s2", &R::gravity_m_per_s2, 0.0, 100.0, "m/s^2", "gravity, along -z",
+                   Effect::Deterministic(Settle::kDepends))
            .Number("drop_height_m", &R::drop_height_m, 0.0, 100.0, "m",
-                   "lowest point above the ground at placement")
-           .Bool("ground", &R::ground, "false: no ground plane (form-finding tests)")
+                   "lowest point above the ground at placement", Effect::Deterministic(Settle::kDepends))
+           .Bool("ground", &R::ground, "false: no ground plane (form-finding tests)",
+                 Effect::Deterministic(Settle::kDepends))
            .Number("max_stretch", &R::max_stretch, 0.0, 10.0, "",
-                   "cable strain (l - l0)/l0 above which the motor never shortens")
+                   "cable strain (l - l0)/l0 above which the motor never shortens",
+                   Effect::Deterministic(Settle::kIndependent))
            .Check([](const R& r, const std::string& prefix, base::FieldErrors& errors) {
              if (r.cable_anchor_offset_m > r.rod_radius_m) {
                errors.Add(base::FieldPath(prefix, "cable_anchor_offset_m"),

@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "base/fields.h"
 #include "sim/error.h"
+#include "sim/field_effect.h"
 
 namespace sim {
 
@@ -94,11 +94,12 @@ std::array<Vector3, 3> RodAxes(const NodePositions& nodes, int rod);
 // cable_anchor_offset_m from the axis towards the cable's other end in the rest geometry.
 std::array<std::array<Vector3, 2>, kNumCables> CableAnchors(const RobotSpec& robot);
 
+// The declared fields of the `robot` block: the one declaration behind its parser, JSON, schema and
+// reference table, and of what each does to an evaluation (sim/field_effect.h: none is stochastic; the
+// settle depends on all but the control damping and the stretch limit).
+const SimFields<RobotSpec>& RobotFields();
 // JSON with every field. Parsing starts from the defaults, applies the given keys, and rejects unknown
 // keys, wrong types and out-of-range values with an Error naming `prefix.key`.
-// The declared fields of the `robot` block: the one declaration behind its parser, JSON, schema and
-// reference table.
-const base::Fields<RobotSpec>& RobotFields();
 nlohmann::json ToJson(const RobotSpec& robot);
 Result<RobotSpec> RobotFromJson(const nlohmann::json& j, const std::string& prefix = "robot");
 

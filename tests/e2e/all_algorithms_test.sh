@@ -133,6 +133,24 @@ check_reevaluations() {
   echo "job $id: $previous re-evaluation episodes in $rows generations, apart from the evaluations"
 }
 check_reevaluations "$JOB_ID" "$BODY"
+# Obstacles without a layout_seed lay a new field out from each evaluation's seed, so they are stochastic
+# (declared with the condition's fields, sim/field_effect.h) and the best is re-evaluated like a noisy one;
+# a fixed layout is deterministic and its best has no re-evaluation.
+for layout in null 7; do
+  printf '{"name": "obstacles-%s", "algorithm": %s, %s, "condition": {"obstacles": {"layout_seed": %s}}, "budget": %s, "seed": 4}\n' \
+    "$layout" '{"name": "centralized", "population": 6, "survivors": 3, "reeval": 2}' "$EPISODE" "$layout" \
+    '{"generations": 2}' >"$WORK/obstacles-$layout.json"
+  submit "$WORK/obstacles-$layout.json"
+  wait_state "$JOB_ID" completed 120
+  obstacle_best=$(curl -s "$URL/v1/jobs/$JOB_ID/best")
+  if [[ $layout == null ]]; then
+    [[ "$(json /reevaluation/seeds <<<"$obstacle_best")" == 2 ]] ||
+      fail "obstacles without a layout_seed: the best was not re-evaluated: $obstacle_best"
+  else
+    ! json /reevaluation/seeds <<<"$obstacle_best" >/dev/null 2>&1 ||
+      fail "obstacles with a fixed layout: the best was re-evaluated: $obstacle_best"
+  fi
+done
 # The exported noisy best (with its reevaluation block) imports unchanged and evaluates locally.
 req POST /v1/policies -d "$best"
 expect_status 201 "import of the noisy best"

@@ -5,7 +5,7 @@ tensegrity_gtest(NAME sim_physics_tests QUICK LABELS sim
   SOURCES world_test.cc
   LIBS tensegrity_sim_internal)
 tensegrity_gtest(NAME sim_episode_tests LABELS sim
-  SOURCES evaluate_test.cc evaluate_stop_test.cc gait_test.cc
+  SOURCES evaluate_test.cc evaluate_stop_test.cc gait_test.cc field_effect_test.cc
   LIBS tensegrity_sim_internal)
 # gait_test.cc evaluates the policy of tests/fixtures.
 target_compile_definitions(sim_episode_tests PRIVATE TENSEGRITY_FIXTURES_DIR="${PROJECT_SOURCE_DIR}/tests/fixtures")
