@@ -22,6 +22,7 @@
 #include "base/json.h"
 #include "bench/bench.h"
 #include "server/client.h"
+#include "server/experiment.h"
 #include "server/job.h"
 #include "server/spec.h"
 #include "sim/condition.h"
@@ -455,26 +456,37 @@ void PrintExperiment(const nlohmann::json& experiment) {
     const std::string interval =
         ci.is_array() && ci.size() == 2 ? "[" + Cell(ci[0], true) + ", " + Cell(ci[1], true) + "]" : "-";
     arms.push_back({Cell(Field(arm, "arm")), Cell(Field(arm, "completed")) + "/" + Cell(Field(arm, "runs")),
-                    Cell(Field(arm, "final_mean_m"), true), Cell(Field(arm, "final_sd_m"), true), interval,
-                    Cell(Field(arm, "final_median_m"), true), Cell(Field(arm, "final_q1_m"), true),
-                    Cell(Field(arm, "final_q3_m"), true)});
+                    Cell(Field(arm, "n_eff")), Cell(Field(arm, "final_mean_m"), true),
+                    Cell(Field(arm, "final_sd_m"), true), interval, Cell(Field(arm, "final_median_m"), true),
+                    Cell(Field(arm, "final_q1_m"), true), Cell(Field(arm, "final_q3_m"), true)});
   }
   std::cout << "\n";
-  PrintTable({"arm", "completed", "mean_m", "sd_m", "ci95_m", "median_m", "q1_m", "q3_m"}, arms);
+  PrintTable({"arm", "completed", "n_eff", "mean_m", "sd_m", "ci95_m", "median_m", "q1_m", "q3_m"}, arms);
+  // A p-value, or why it is absent ("identical_runs", "algorithm_differs", ...).
+  const auto p_or_reason = [](const nlohmann::json& c, const char* p, const char* absent) {
+    return Field(c, p).is_null() && Field(c, absent).is_string() ? Cell(Field(c, absent))
+                                                                 : Significant(Field(c, p));
+  };
   std::vector<std::vector<std::string>> comparisons;
   for (const auto& c : Field(summary, "comparisons")) {
     comparisons.push_back(
         {Cell(Field(c, "a")), Cell(Field(c, "b")), Cell(Field(c, "mean_difference_m"), true),
-         Significant(Field(c, "t")), Significant(Field(c, "df")), Significant(Field(c, "p_value")),
-         Significant(Field(c, "effect_size")), Significant(Field(c, "mann_whitney_u")),
-         Significant(Field(c, "mann_whitney_p")), Cell(Field(c, "mann_whitney_method")),
-         Significant(Field(c, "a12")), Cell(Field(c, "pairs")), Significant(Field(c, "wilcoxon_p"))});
+         Significant(Field(c, "effect_size")), Significant(Field(c, "t")), Significant(Field(c, "df")),
+         p_or_reason(c, "p_value", "welch_absent"), Significant(Field(c, "p_value_holm")),
+         Significant(Field(c, "mann_whitney_u")), Significant(Field(c, "a12")),
+         p_or_reason(c, "mann_whitney_p", "mann_whitney_absent"),
+         Significant(Field(c, "mann_whitney_p_holm")), Cell(Field(c, "pairs")),
+         p_or_reason(c, "wilcoxon_p", "wilcoxon_absent"), Significant(Field(c, "wilcoxon_p_holm")),
+         p_or_reason(c, "runs_for_80_power", "runs_for_80_power_absent")});
   }
   if (!comparisons.empty()) {
-    std::cout << "\nComparisons over completed runs (Welch's t-test; Mann-Whitney U; Wilcoxon signed-rank of "
-                 "the runs paired by seed; two-sided):\n";
-    PrintTable({"a", "b", "diff_m", "t", "df", "p_value", "cohens_d", "U", "mw_p", "mw_method", "A12",
-                "pairs", "wilcoxon_p"},
+    std::cout
+        << "\nComparisons over completed runs (two-sided; *_holm: Holm-adjusted over all pairs of arms; "
+           "Welch's t-test; Mann-Whitney U; Wilcoxon signed-rank of the real pairs, runs with the same "
+           "algorithm and seed; runs_80: runs per arm for 80 % power at this effect; "
+           "docs/experiments.md):\n";
+    PrintTable({"a", "b", "diff_m", "cohens_d", "t", "df", "p_welch", "p_welch_holm", "U", "A12", "p_mw",
+                "p_mw_holm", "pairs", "p_wilcoxon", "p_wilcoxon_holm", "runs_80"},
                comparisons);
   }
 }
@@ -644,9 +656,12 @@ server::ClientResponse WholeHistory(server::ApiClient& client, const std::string
     if (csv) {
       // The header once; a page with fewer rows than asked is the last.
       const size_t header_end = page.body.find('\n');
-      const std::string body = page.body.substr(header_end == std::string::npos ? page.body.size() : header_end + 1);
-      if (whole.body.empty()) whole = page;
-      else whole.body += body;
+      const std::string body =
+          page.body.substr(header_end == std::string::npos ? page.body.size() : header_end + 1);
+      if (whole.body.empty())
+        whole = page;
+      else
+        whole.body += body;
       const auto count = static_cast<int64_t>(std::count(body.begin(), body.end(), '\n'));
       if (count < kHistoryPageRows || body.empty()) return whole;
       const size_t last_start = body.rfind('\n', body.size() - 2);
@@ -883,12 +898,16 @@ int main(int argc, char** argv) {
       add_client_on(*experiment, "wait", "wait for every job of an experiment to end, with a progress bar",
                     "experiment id");
   experiment_wait->add_flag("--quiet", quiet, "no progress bar");
-  std::string export_table = "curves";
+  std::string export_table(server::kExperimentCsvTables[0]);
   std::string export_output;
-  CLI::App* experiment_export =
-      add_client_on(*experiment, "export", "an experiment's tidy CSV (curves or runs)", "experiment id");
-  experiment_export->add_option("--table", export_table, "curves (one row per arm, run, generation) or runs")
-      ->check(CLI::IsMember({"curves", "runs"}));
+  CLI::App* experiment_export = add_client_on(
+      *experiment, "export", "an experiment's tidy CSV (curves, runs or comparisons)", "experiment id");
+  experiment_export
+      ->add_option(
+          "--table", export_table,
+          "curves (one row per arm, run, generation), runs or comparisons (one row per pair of arms)")
+      ->check(CLI::IsMember(std::vector<std::string>(server::kExperimentCsvTables.begin(),
+                                                     server::kExperimentCsvTables.end())));
   experiment_export->add_option("-o,--output", export_output, "write to this file (default: stdout)");
   CLI::App* experiments = add_client("experiments", "list experiments", "");
   experiments->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));

@@ -1,6 +1,7 @@
 #include "optim/stats.h"
 
 #include <algorithm>
+#include <boost/math/distributions/non_central_t.hpp>
 #include <boost/math/distributions/normal.hpp>
 #include <boost/math/distributions/students_t.hpp>
 #include <cmath>
@@ -236,6 +237,73 @@ WilcoxonTest Wilcoxon(std::span<const double> a, std::span<const double> b) {
   const double z = (test.statistic - total / 2.0) / sd;
   test.p_value = std::min(1.0, 2.0 * NormalUpperTail(std::abs(z)));
   return test;
+}
+
+std::vector<double> HolmAdjusted(std::span<const double> p_values) {
+  // The family: the indices of the p-values that exist, ascending by p (ties in index order).
+  std::vector<std::size_t> family;
+  for (std::size_t i = 0; i < p_values.size(); ++i) {
+    if (std::isnan(p_values[i])) continue;
+    OPTIM_DEMAND(p_values[i] >= 0.0 && p_values[i] <= 1.0);
+    family.push_back(i);
+  }
+  std::stable_sort(family.begin(), family.end(),
+                   [&](std::size_t x, std::size_t y) { return p_values[x] < p_values[y]; });
+  // Step down: the i-th smallest (from 0) is multiplied by m - i, and the running maximum keeps the
+  // adjusted values in the order of the raw ones.
+  std::vector<double> adjusted(p_values.size(), kNaN);
+  const std::size_t m = family.size();
+  double running = 0.0;
+  for (std::size_t i = 0; i < m; ++i) {
+    running = std::min(1.0, std::max(running, static_cast<double>(m - i) * p_values[family[i]]));
+    adjusted[family[i]] = running;
+  }
+  return adjusted;
+}
+
+namespace {
+
+// Boost.Math's distributions that answer NaN instead of throwing when they cannot evaluate (no
+// exception may leave a request's handler).
+using QuietPolicy = boost::math::policies::policy<
+    boost::math::policies::domain_error<boost::math::policies::ignore_error>,
+    boost::math::policies::pole_error<boost::math::policies::ignore_error>,
+    boost::math::policies::overflow_error<boost::math::policies::ignore_error>,
+    boost::math::policies::evaluation_error<boost::math::policies::ignore_error>>;
+
+}  // namespace
+
+double TwoSampleTPower(double effect_size, std::size_t n_per_arm, double alpha) {
+  OPTIM_DEMAND(n_per_arm >= 2 && alpha > 0.0 && alpha < 1.0 && std::isfinite(effect_size));
+  const double n = static_cast<double>(n_per_arm);
+  const double df = 2.0 * n - 2.0;
+  const double critical =
+      boost::math::quantile(boost::math::students_t_distribution<double, QuietPolicy>(df), 1.0 - alpha / 2.0);
+  const boost::math::non_central_t_distribution<double, QuietPolicy> shifted(
+      df, std::fabs(effect_size) * std::sqrt(n / 2.0));
+  return boost::math::cdf(boost::math::complement(shifted, critical)) + boost::math::cdf(shifted, -critical);
+}
+
+std::size_t RunsForPower(double effect_size, double power, double alpha) {
+  OPTIM_DEMAND(power > 0.0 && power < 1.0 && alpha > 0.0 && alpha < 1.0);
+  if (!std::isfinite(effect_size) || effect_size == 0.0) return 0;
+  const auto enough = [&](std::size_t n) { return TwoSampleTPower(effect_size, n, alpha) >= power; };
+  // Start from the normal approximation n = 2 (z_(1 - alpha/2) + z_power)^2 / d^2, within a run or two of
+  // the answer (the t's heavier tails need a little more), then step to the smallest n that is enough:
+  // the power grows with n, so the answer is where enough() turns true.
+  const double z = NormalQuantile(1.0 - alpha / 2.0) + NormalQuantile(power);
+  const double guess = std::ceil(2.0 * z * z / (effect_size * effect_size));
+  std::size_t n = guess >= static_cast<double>(kMaxRunsForPower)
+                      ? kMaxRunsForPower
+                      : std::max<std::size_t>(2, static_cast<std::size_t>(guess));
+  if (enough(n)) {
+    while (n > 2 && enough(n - 1)) --n;
+    return n;
+  }
+  while (++n <= kMaxRunsForPower) {
+    if (enough(n)) return n;
+  }
+  return 0;  // (a NaN power is never enough either)
 }
 
 std::vector<double> CurveGrid(std::span<const RunCurve> runs) {

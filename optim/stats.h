@@ -108,6 +108,28 @@ struct WilcoxonTest {
 inline constexpr std::size_t kWilcoxonExactMax = 50;
 WilcoxonTest Wilcoxon(std::span<const double> a, std::span<const double> b);
 
+// Holm's step-down adjustment of a family of p-values (Holm 1979; statsmodels' multipletests(method=
+// "holm")): the NaN entries are not part of the family and stay NaN; the m others, sorted ascending as
+// p_(1) <= ... <= p_(m) (ties in index order), get p~_(i) = min(1, max over j <= i of (m - j + 1) p_(j)).
+// Rejecting the hypotheses with p~ <= alpha keeps the family-wise error rate at most alpha under any
+// dependence between the tests. Precondition: every non-NaN entry is in [0, 1]. Pure.
+std::vector<double> HolmAdjusted(std::span<const double> p_values);
+
+// The exact power of the two-sided two-sample Student t-test at level `alpha` with n_per_arm runs in
+// each of two arms and a true standardised effect `effect_size` (Cohen's d = difference of the means /
+// the common standard deviation): with df = 2 n - 2, delta = |d| sqrt(n / 2) and t_c the 1 - alpha / 2
+// quantile of Student's t(df), the power is P(T > t_c) + P(T < -t_c) for T ~ noncentral t(df, delta)
+// (Boost.Math's non_central_t). NaN when Boost cannot evaluate it. Preconditions: n_per_arm >= 2,
+// 0 < alpha < 1, effect_size finite. Pure.
+double TwoSampleTPower(double effect_size, std::size_t n_per_arm, double alpha);
+
+// The smallest runs per arm n >= 2 at which TwoSampleTPower(effect_size, n, alpha) >= power, searched
+// up to kMaxRunsForPower from the normal approximation's n (the power grows with n); 0 when the effect
+// is zero or not finite or needs more than kMaxRunsForPower runs. Preconditions: 0 < power < 1,
+// 0 < alpha < 1. Pure.
+inline constexpr std::size_t kMaxRunsForPower = 1000;
+std::size_t RunsForPower(double effect_size, double power, double alpha);
+
 // One run's learning curve: its history rows' x (generation or evaluation count, ascending) and the
 // best-so-far fitness at each.
 struct RunCurve {

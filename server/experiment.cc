@@ -348,21 +348,54 @@ std::vector<double> Finals(const std::vector<const ExperimentRun*>& runs) {
   return finals;
 }
 
-// The finals of arms a and b paired by run: run r of each, both completed, with the same seed (an arm
-// that varies the seed has no pairs).
-std::pair<std::vector<double>, std::vector<double>> PairedFinals(const std::vector<const ExperimentRun*>& a,
-                                                                 const std::vector<const ExperimentRun*>& b) {
-  std::pair<std::vector<double>, std::vector<double>> pairs;
-  for (const ExperimentRun* x : a) {
-    for (const ExperimentRun* y : b) {
-      if (x->run == y->run && x->seed == y->seed) {
-        pairs.first.push_back(*x->best_fitness_m);
-        pairs.second.push_back(*y->best_fitness_m);
+// The real pairs of arms a and b (docs/experiments.md, "Which tests are run"): run r of each, both
+// completed, whose jobs have the same algorithm block and seed, and so the same random streams. Each
+// algorithm draws from its own DerivedSeed domain of the job seed (optim/algorithms.h), so runs of two
+// algorithms (or of one algorithm with different parameters or seeds) share nothing to pair on.
+struct Pairs {
+  std::vector<double> a;
+  std::vector<double> b;
+  const char* absent = nullptr;  // why there are none: kAlgorithmDiffers, kSeedDiffers or kNoPairs
+};
+Pairs RealPairs(const std::vector<const ExperimentRun*>& runs_a,
+                const std::vector<const ExperimentRun*>& runs_b) {
+  Pairs pairs;
+  bool algorithm_differs = false;
+  bool seed_differs = false;
+  const auto completed = [](const ExperimentRun& run) {
+    return run.state == "completed" && run.best_fitness_m && std::isfinite(*run.best_fitness_m);
+  };
+  for (const ExperimentRun* x : runs_a) {
+    for (const ExperimentRun* y : runs_b) {
+      if (y->run != x->run) continue;
+      // The design first, whatever the states: are these two runs a pair at all?
+      if (x->algorithm != y->algorithm) {
+        algorithm_differs = true;
+      } else if (x->seed != y->seed) {
+        seed_differs = true;
+      } else if (completed(*x) && completed(*y)) {
+        pairs.a.push_back(*x->best_fitness_m);
+        pairs.b.push_back(*y->best_fitness_m);
       }
     }
   }
+  if (pairs.a.empty()) {
+    pairs.absent = algorithm_differs ? kAlgorithmDiffers : seed_differs ? kSeedDiffers : kNoPairs;
+  }
   return pairs;
 }
+
+// Whether a sample of more than one value has all its values equal: its runs are one observation.
+bool AllIdentical(const std::vector<double>& finals) {
+  return finals.size() > 1 &&
+         std::all_of(finals.begin(), finals.end(), [&](double x) { return x == finals[0]; });
+}
+
+// A test's p-value, or NaN with the reason it is absent (null when it exists).
+struct Tested {
+  double p_value = std::numeric_limits<double>::quiet_NaN();
+  const char* absent = nullptr;
+};
 
 // How a test's p was computed: "exact", "asymptotic", or null when there is no p.
 nlohmann::json PMethod(double p_value, bool exact) {
@@ -372,6 +405,9 @@ nlohmann::json PMethod(double p_value, bool exact) {
 
 }  // namespace
 
+// The description of runs_for_80_power (kComparisonColumns) names the cap.
+static_assert(optim::kMaxRunsForPower == 1000, "update runs_for_80_power's description");
+
 std::string FinalFigureName(const optim::SummaryFigure& figure) {
   return std::string("final_") + figure.name + "_m";
 }
@@ -380,61 +416,136 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                                  const std::vector<ExperimentRun>& runs) {
   nlohmann::json arm_rows = nlohmann::json::array();
   std::vector<std::vector<double>> finals(arms.size());
-  std::vector<std::vector<const ExperimentRun*>> completed_runs(arms.size());
   std::vector<optim::SampleSummary> summaries(arms.size());
+  std::vector<char> identical(arms.size());
+  std::vector<std::vector<const ExperimentRun*>> arm_runs(arms.size());  // every run, by arm
+  for (const ExperimentRun& run : runs) {
+    if (run.arm_index >= 0 && run.arm_index < static_cast<int64_t>(arms.size())) {
+      arm_runs[static_cast<size_t>(run.arm_index)].push_back(&run);
+    }
+  }
   int64_t completed = 0;
   for (size_t a = 0; a < arms.size(); ++a) {
-    const std::vector<const ExperimentRun*>& done = completed_runs[a] =
-        CompletedRuns(runs, static_cast<int64_t>(a));
+    const std::vector<const ExperimentRun*> done = CompletedRuns(runs, static_cast<int64_t>(a));
     finals[a] = Finals(done);
     completed += static_cast<int64_t>(done.size());
     summaries[a] = optim::Summarize(finals[a]);
+    identical[a] = AllIdentical(finals[a]);
     const optim::SampleSummary& s = summaries[a];
     const auto total = std::count_if(runs.begin(), runs.end(), [&](const ExperimentRun& r) {
       return r.arm_index == static_cast<int64_t>(a);
     });
-    nlohmann::json row = {{"arm", arms[a].name},      {"arm_index", a},
-                          {"set", arms[a].set},       {"runs", total},
-                          {"completed", done.size()}, {"ci95_m", {Figure(s.ci95_low), Figure(s.ci95_high)}}};
+    nlohmann::json row = {{"arm", arms[a].name},
+                          {"arm_index", a},
+                          {"set", arms[a].set},
+                          {"runs", total},
+                          {"completed", done.size()},
+                          {"n_eff", identical[a] ? size_t{1} : done.size()},
+                          {"ci95_m", {Figure(s.ci95_low), Figure(s.ci95_high)}}};
     for (const optim::SummaryFigure& figure : optim::kSummaryFigures) {
       row[FinalFigureName(figure)] = Figure(s.*figure.member);
     }
     row["curve"] = {{"evaluations", CurveJson(done, true)}, {"generations", CurveJson(done, false)}};
     arm_rows.push_back(std::move(row));
   }
+
+  // Every pair of arms: the tests, each withheld (p null) with the first reason that applies.
   nlohmann::json comparisons = nlohmann::json::array();
+  std::vector<Tested> welch_p, mann_whitney_p, wilcoxon_p;
   for (size_t a = 0; a < arms.size(); ++a) {
     for (size_t b = a + 1; b < arms.size(); ++b) {
+      const bool one_observation = identical[a] || identical[b];
       const optim::WelchTest welch = optim::Welch(finals[a], finals[b]);
+      Tested welch_test{welch.p_value};
+      if (finals[a].size() < 2 || finals[b].size() < 2) {
+        welch_test = {std::numeric_limits<double>::quiet_NaN(), kTooFewRuns};
+      } else if (one_observation) {
+        welch_test = {std::numeric_limits<double>::quiet_NaN(), kIdenticalRuns};
+      }
       const optim::MannWhitneyTest mw = optim::MannWhitney(finals[a], finals[b]);
-      const auto [paired_a, paired_b] = PairedFinals(completed_runs[a], completed_runs[b]);
-      const optim::WilcoxonTest wilcoxon = optim::Wilcoxon(paired_a, paired_b);
+      Tested mw_test{mw.p_value};
+      if (finals[a].empty() || finals[b].empty()) {
+        mw_test = {std::numeric_limits<double>::quiet_NaN(), kTooFewRuns};
+      } else if (one_observation) {
+        mw_test = {std::numeric_limits<double>::quiet_NaN(), kIdenticalRuns};
+      }
+      const Pairs pairs = RealPairs(arm_runs[a], arm_runs[b]);
+      const optim::WilcoxonTest wilcoxon = optim::Wilcoxon(pairs.a, pairs.b);
+      Tested wilcoxon_test{wilcoxon.p_value, pairs.absent};
+      if (pairs.absent) {
+        wilcoxon_test.p_value = std::numeric_limits<double>::quiet_NaN();
+      } else if (one_observation) {
+        wilcoxon_test = {std::numeric_limits<double>::quiet_NaN(), kIdenticalRuns};
+      } else if (std::isnan(wilcoxon.p_value)) {
+        wilcoxon_test.absent = kNoDifference;
+      }
+      // The runs per arm for 80 % power at the observed effect.
+      nlohmann::json runs_for_power = nullptr;
+      const char* power_absent = nullptr;
+      if (std::isnan(welch.cohens_d)) {
+        power_absent = one_observation ? kIdenticalRuns : kTooFewRuns;
+      } else if (one_observation) {
+        power_absent = kIdenticalRuns;
+      } else if (welch.cohens_d == 0.0) {
+        power_absent = kNoEffect;
+      } else if (const size_t n = optim::RunsForPower(welch.cohens_d, kTargetPower, kPowerAlpha); n == 0) {
+        power_absent = kBeyondCap;
+      } else {
+        runs_for_power = n;
+      }
       const double difference = finals[a].empty() || finals[b].empty()
                                     ? std::numeric_limits<double>::quiet_NaN()
                                     : summaries[a].mean - summaries[b].mean;
+      const auto reason = [](const char* absent) {
+        return absent ? nlohmann::json(absent) : nlohmann::json();
+      };
       comparisons.push_back({{"a", arms[a].name},
                              {"b", arms[b].name},
                              {"n_a", finals[a].size()},
                              {"n_b", finals[b].size()},
                              {"mean_difference_m", Figure(difference)},
+                             {"effect_size", Figure(welch.cohens_d)},
                              {"t", Figure(welch.t)},
                              {"df", Figure(welch.df)},
-                             {"p_value", Figure(welch.p_value)},
-                             {"effect_size", Figure(welch.cohens_d)},
+                             {"p_value", Figure(welch_test.p_value)},
+                             {"welch_absent", reason(welch_test.absent)},
                              {"mann_whitney_u", Figure(mw.u)},
-                             {"mann_whitney_p", Figure(mw.p_value)},
-                             {"mann_whitney_method", PMethod(mw.p_value, mw.exact)},
                              {"a12", Figure(mw.a12)},
-                             {"pairs", paired_a.size()},
-                             {"wilcoxon_w", Figure(wilcoxon.statistic)},
-                             {"wilcoxon_p", Figure(wilcoxon.p_value)},
-                             {"wilcoxon_method", PMethod(wilcoxon.p_value, wilcoxon.exact)}});
+                             {"mann_whitney_p", Figure(mw_test.p_value)},
+                             {"mann_whitney_method", PMethod(mw_test.p_value, mw.exact)},
+                             {"mann_whitney_absent", reason(mw_test.absent)},
+                             {"pairs", pairs.a.size()},
+                             {"wilcoxon_w", Figure(pairs.absent ? std::numeric_limits<double>::quiet_NaN()
+                                                                : wilcoxon.statistic)},
+                             {"wilcoxon_p", Figure(wilcoxon_test.p_value)},
+                             {"wilcoxon_method", PMethod(wilcoxon_test.p_value, wilcoxon.exact)},
+                             {"wilcoxon_absent", reason(wilcoxon_test.absent)},
+                             {"runs_for_80_power", runs_for_power},
+                             {"runs_for_80_power_absent", reason(power_absent)}});
+      welch_p.push_back(welch_test);
+      mann_whitney_p.push_back(mw_test);
+      wilcoxon_p.push_back(wilcoxon_test);
     }
+  }
+
+  // Holm's adjustment within each test's family: the comparisons' p-values that exist.
+  nlohmann::json family_sizes = nlohmann::json::object();
+  const std::array<std::pair<const std::vector<Tested>*, const char*>, kHolmFamilies.size()> families = {
+      {{&welch_p, "p_value"}, {&mann_whitney_p, "mann_whitney_p"}, {&wilcoxon_p, "wilcoxon_p"}}};
+  for (size_t f = 0; f < families.size(); ++f) {
+    const auto& [tested, key] = families[f];
+    std::vector<double> raw;
+    for (const Tested& t : *tested) raw.push_back(t.p_value);
+    const std::vector<double> adjusted = optim::HolmAdjusted(raw);
+    for (size_t c = 0; c < adjusted.size(); ++c)
+      comparisons[c][std::string(key) + "_holm"] = Figure(adjusted[c]);
+    family_sizes[kHolmFamilies[f]] = std::ranges::count_if(raw, [](double p) { return !std::isnan(p); });
   }
   return {{"completed_runs", completed},
           {"total_runs", runs.size()},
           {"arms", std::move(arm_rows)},
-          {"comparisons", std::move(comparisons)}};
+          {"comparisons", std::move(comparisons)},
+          {"holm_family_sizes", std::move(family_sizes)}};
 }
 
 std::string ExperimentRunsCsv(const std::vector<ExperimentArm>& arms,
@@ -460,6 +571,23 @@ std::string ExperimentCurvesCsv(const std::vector<ExperimentArm>& arms,
       out += prefix + std::to_string(row.generation) + "," + std::to_string(row.evaluations) + "," +
              CsvNumber(row.best_so_far_m) + "," + CsvNumber(row.best_m) + "," + CsvNumber(row.mean_m) + "\n";
     }
+  }
+  return out;
+}
+
+std::string ExperimentComparisonsCsv(const nlohmann::json& summary) {
+  std::string out;
+  for (size_t i = 0; i < kComparisonColumns.size(); ++i) {
+    if (i > 0) out += ',';
+    out += kComparisonColumns[i].name;
+  }
+  out += '\n';
+  for (const nlohmann::json& comparison : summary.at("comparisons")) {
+    for (size_t i = 0; i < kComparisonColumns.size(); ++i) {
+      if (i > 0) out += ',';
+      out += base::CsvCell(comparison.value(kComparisonColumns[i].name, nlohmann::json()));
+    }
+    out += '\n';
   }
   return out;
 }

@@ -108,6 +108,8 @@ void AddExperimentSchemas(json& s) {
               {"set", set},
               {"runs", Integer("its runs")},
               {"completed", Integer("its completed runs, over which everything below is computed")},
+              {"n_eff", Integer("its independent observations: 1 when its completed runs are all identical "
+                                "(a deterministic arm, not tested), else completed")},
               {"ci95_m",
                {{"type", "array"},
                 {"items", nullable},
@@ -127,39 +129,56 @@ void AddExperimentSchemas(json& s) {
   s["ExperimentArmSummary"] =
       Object("One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).",
              std::move(arm));
-  // How a p-value was computed: from the exact null distribution or the normal approximation.
-  auto method = [](const char* description) {
-    return json{{"type", {"string", "null"}},
-                {"enum", {"exact", "asymptotic", nullptr}},
-                {"description", description}};
-  };
+  // The comparison's columns, as declared once (server/experiment.h).
+  json comparison = json::object();
+  for (const ComparisonColumn& column : kComparisonColumns) {
+    json& property = comparison[column.name];
+    switch (column.value) {
+      case ComparisonValue::kText:
+        property = String(column.description);
+        break;
+      case ComparisonValue::kCount:
+        property = Integer(column.description);
+        break;
+      case ComparisonValue::kFigure:
+        property = figure(column.description);
+        break;
+      case ComparisonValue::kCountOrNull:
+        property = {{"type", {"integer", "null"}},
+                    {"minimum", 2},
+                    {"maximum", optim::kMaxRunsForPower},
+                    {"description", column.description}};
+        break;
+      case ComparisonValue::kMethod:
+        // From the exact null distribution or the normal approximation.
+        property = {{"type", {"string", "null"}},
+                    {"enum", {"exact", "asymptotic", nullptr}},
+                    {"description", column.description}};
+        break;
+      case ComparisonValue::kReason: {
+        json reasons = json::array();
+        for (const char* reason : column.reasons) reasons.push_back(reason);
+        reasons.push_back(nullptr);
+        property = {
+            {"type", {"string", "null"}}, {"enum", std::move(reasons)}, {"description", column.description}};
+        break;
+      }
+    }
+  }
   s["ExperimentComparison"] =
-      Object("Arm a against arm b over their completed runs' final fitness.",
-             {{"a", String("arm a")},
-              {"b", String("arm b")},
-              {"n_a", Integer("completed runs of a")},
-              {"n_b", Integer("completed runs of b")},
-              {"mean_difference_m", figure("mean of a minus mean of b [m]")},
-              {"t", figure("Welch's t")},
-              {"df", figure("Welch-Satterthwaite degrees of freedom")},
-              {"p_value", figure("Welch's two-sided p")},
-              {"effect_size", figure("Cohen's d (pooled standard deviation)")},
-              {"mann_whitney_u", figure("Mann-Whitney U of a")},
-              {"mann_whitney_p", figure("Mann-Whitney two-sided p")},
-              {"mann_whitney_method", method("how its p was computed")},
-              {"a12", figure("Vargha-Delaney A12 = U / (n_a n_b)")},
-              {"pairs", Integer("runs completed in both arms with the same run index and "
-                                "seed, paired for the signed-rank test")},
-              {"wilcoxon_w", figure("Wilcoxon signed-rank statistic min(W+, W-) of "
-                                    "the pairs' differences a - b")},
-              {"wilcoxon_p", figure("Wilcoxon signed-rank two-sided p")},
-              {"wilcoxon_method", method("how the signed-rank p was computed")}});
+      Object("Arm a against arm b over their completed runs' final fitness (docs/experiments.md).",
+             std::move(comparison));
+  json families = json::object();
+  for (const char* family : kHolmFamilies) families[family] = Integer("p-values in the family");
   s["ExperimentSummary"] =
       Object("The statistics of an experiment (docs/experiments.md).",
              {{"completed_runs", Integer("completed runs, over which the statistics are computed")},
               {"total_runs", Integer("all runs")},
               {"arms", Array(Ref("ExperimentArmSummary"), "one per arm")},
-              {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")}});
+              {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")},
+              {"holm_family_sizes",
+               Object("Per test, the comparisons whose p exists: the family m of Holm's adjustment.",
+                      std::move(families))}});
   s["ExperimentJob"] = Object(
       "One job of an experiment.",
       {{"job_id", Id("the job")},

@@ -8,6 +8,7 @@
 #include <chrono>
 
 #include "base/history.h"
+#include "server/experiment.h"
 #include "server/http_server.h"
 #include "server/openapi.h"
 #include "server/service.h"
@@ -585,9 +586,9 @@ std::vector<Route> RouteTable() {
      {LimitParam(), PageTokenParam()},
      "", false, {O{200, "One page of experiments", "ExperimentList"}}, {422, 503}, true},
     {"GET", "/v1/experiments/{id}", &HandleGetExperiment, "getExperiment", "experiments", "An experiment and its summary",
-     "Its jobs with their states, progress over all of them, and per arm the final fitness mean, sd, 95 % CI, median and quartiles and the mean learning curve with its standard error (against evaluations and generations); Welch and Mann-Whitney tests between every pair of arms. Statistics are over completed runs. ?format=csv gives a tidy table instead: ?table=curves (one row per arm, run and generation) or ?table=runs.",
+     "Its jobs with their states, progress over all of them, and per arm the final fitness mean, sd, 95 % CI, median and quartiles and the mean learning curve with its standard error (against evaluations and generations); Welch, Mann-Whitney and (for real pairs only) Wilcoxon signed-rank tests between every pair of arms, each p beside its Holm-adjusted value, with the runs per arm for 80 % power; an arm whose runs are all identical has n_eff 1 and is not tested. Statistics are over completed runs. ?format=csv gives a tidy table instead: ?table=curves (one row per arm, run and generation), ?table=runs or ?table=comparisons.",
      {{"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"},
-      {"table", {{"type", "string"}, {"enum", {"curves", "runs"}}, {"default", "curves"}}, "with format=csv: curves or runs"}},
+      {"table", {{"type", "string"}, {"enum", kExperimentCsvTables}, {"default", kExperimentCsvTables[0]}}, "with format=csv: curves, runs or comparisons (one row per pair of arms, the columns of summary.comparisons)"}},
      "", false, {O{200, "The experiment (JSON), or a CSV table with a header row", "Experiment", kJson, false, true}}, {404, 422, 503}, true, /*heavy=*/true},
     {"DELETE", "/v1/experiments/{id}", &HandleDeleteExperiment, "deleteExperiment", "experiments", "Delete an experiment and its jobs",
      "Deletes the experiment with all its jobs (their histories and checkpoints); refused while one of them runs.",

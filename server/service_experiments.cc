@@ -45,6 +45,7 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
     run.job_id = store::FormatId(link.job_id);
     run.state = store::ToString(job->state);
     run.seed = job->spec.value("seed", uint64_t{0});
+    run.algorithm = job->spec.value("algorithm", nlohmann::json());
     run.best_fitness_m = job->progress.best_fitness_m;
     run.generation = job->progress.generation;
     run.evaluations = job->progress.evaluations;
@@ -204,11 +205,14 @@ Expected<nlohmann::json> Service::GetExperiment(const std::string& id) {
 }
 
 Expected<std::string> Service::ExperimentCsv(const std::string& id, const std::string& table) {
-  if (table != "runs" && table != "curves") return InvalidField("table", "must be runs or curves");
+  if (std::ranges::find(kExperimentCsvTables, table) == kExperimentCsvTables.end()) {
+    return InvalidField("table", "must be curves, runs or comparisons");
+  }
   auto loaded = Load(store_, id, table == "curves");
   if (!loaded) return loaded.error();
-  return table == "runs" ? ExperimentRunsCsv(loaded->arms, loaded->runs)
-                         : ExperimentCurvesCsv(loaded->arms, loaded->runs);
+  if (table == "runs") return ExperimentRunsCsv(loaded->arms, loaded->runs);
+  if (table == "comparisons") return ExperimentComparisonsCsv(ExperimentSummary(loaded->arms, loaded->runs));
+  return ExperimentCurvesCsv(loaded->arms, loaded->runs);
 }
 
 Expected<nlohmann::json> Service::DeleteExperiment(const std::string& id_text) {

@@ -27,9 +27,9 @@ page.on('console', (m) => { if (m.type() === 'error' && !/status of 422/.test(m.
 const shot = (name) => page.screenshot({ path: path.join(artifacts, `${name}.png`) });
 
 try {
-  // An experiment runs in the background meanwhile: 2 arms x 2 runs of a tiny job.
+  // An experiment runs in the background meanwhile: 3 arms x 2 runs of a tiny job.
   const experiment = await daemon.post('/v1/experiments', {
-    name: 'browser test', runs: 2, vary: { 'algorithm.population': [4, 8] },
+    name: 'browser test', runs: 2, vary: { 'algorithm.population': [4, 6, 8] },
     base: { algorithm: { name: 'centralized', survivors: 2 }, budget: { generations: 4 }, episode: { settle_s: 0.1, duration_s: 0.5 }, seed: 11 },
   });
 
@@ -196,17 +196,34 @@ try {
   await page.waitForSelector('#sweeps .sweep[data-field="noise"] canvas');
   pass(`the sweep's job page lists both levels' distances as the API has them, and the policy page plots distance vs noise`);
 
-  // 9. The experiment page: one band per arm.
+  // 9. The experiment page: one band per arm; one comparison row per pair of arms, with the raw and
+  // the Holm-adjusted p-values as the API has them, and the reason there is no signed-rank test.
   await waitFor('the experiment to complete', async () => (await daemon.get(`/v1/experiments/${experiment.id}`)).state === 'completed', 120000, 500);
+  const finished = await daemon.get(`/v1/experiments/${experiment.id}`);
   await page.goto(`${base}/#/experiments/${experiment.id}`);
   await page.waitForSelector('#arms-chart canvas');
   const bands = await page.getAttribute('#arms-chart', 'data-bands');
   const arms = await page.getAttribute('#arms-chart', 'data-arms');
-  if (arms !== '2' || bands !== arms) throw new Error(`arms ${arms}, bands ${bands}`);
-  const rows = await page.$$eval('#comparisons tbody tr', (trs) => trs.length);
-  if (rows !== 1) throw new Error(`comparisons: ${rows} rows`);
+  if (arms !== '3' || bands !== arms) throw new Error(`arms ${arms}, bands ${bands}`);
+  const table = await page.$$eval('#comparisons tbody tr', (trs) => trs.map((tr) => Object.fromEntries(
+    [...tr.querySelectorAll('td[data-key]')].map((td) => [td.dataset.key, td.textContent]))));
+  const comparisons = finished.summary.comparisons;
+  if (table.length !== 3 || comparisons.length !== 3) throw new Error(`comparisons: ${table.length} rows on the page, ${comparisons.length} in the API`);
+  const shown = (p) => (p === null ? '–' : p < 1e-4 ? p.toExponential(1) : p.toFixed(4));
+  let adjusted = 0;
+  for (const [i, c] of comparisons.entries()) {
+    const row = table[i];
+    for (const key of ['p_value', 'p_value_holm', 'mann_whitney_p', 'mann_whitney_p_holm']) {
+      if (row[key] !== shown(c[key])) throw new Error(`comparison ${c.a} vs ${c.b}: ${key} ${row[key]} on the page, ${c[key]} in the API`);
+    }
+    if (c.wilcoxon_absent !== 'algorithm_differs' || row.wilcoxon_p !== 'algorithm differs') {
+      throw new Error(`comparison ${c.a} vs ${c.b}: the signed-rank cell reads ${row.wilcoxon_p} (API: ${c.wilcoxon_absent})`);
+    }
+    if (c.p_value !== null && c.p_value_holm > c.p_value) adjusted++;
+  }
+  if (finished.summary.holm_family_sizes.welch === 3 && adjusted === 0) throw new Error('three Welch tests, none adjusted upwards');
   await shot('experiment');
-  pass(`the experiment page shows ${bands} bands for ${arms} arms and the comparison with its p-value`);
+  pass(`the experiment page shows ${bands} bands for ${arms} arms and the ${table.length} comparisons with their raw and Holm-adjusted p-values, and why there is no signed-rank test`);
 
   if (consoleErrors.length) throw new Error(`errors in the page: ${consoleErrors.join(' | ')}`);
   await daemon.post(`/v1/jobs/${jobId}/cancel`).catch(() => {});

@@ -159,6 +159,89 @@ jq -e '
   | .summary.comparisons[0] | ((.t - $t) | fabs) < 1e-9 and .p_value > 0 and .p_value <= 1
     and .mann_whitney_method == "exact" and .mann_whitney_p > 0' <<<"$EXP" >/dev/null ||
   fail "comparison: $(jq .summary.comparisons <<<"$EXP")"
+# Centralized and CMA-ES draw from their own seed domains: run r of one shares no random stream with run
+# r of the other, so there is no signed-rank test, and why; one comparison: Holm leaves each p alone.
+jq -e '.summary.comparisons[0] | .pairs == 0 and .wilcoxon_p == null and .wilcoxon_w == null
+    and .wilcoxon_absent == "algorithm_differs" and .welch_absent == null
+    and .p_value_holm == .p_value and .mann_whitney_p_holm == .mann_whitney_p' <<<"$EXP" >/dev/null &&
+  jq -e '.summary.holm_family_sizes == {"welch": 1, "mann_whitney": 1, "wilcoxon": 0}
+    and (.summary.arms | all(.n_eff == 3))' <<<"$EXP" >/dev/null ||
+  fail "pairing of two algorithms: $(jq -c '.summary | {comparisons, holm_family_sizes}' <<<"$EXP")"
+
+# ---- the statistics a reviewer accepts (docs/experiments.md, "Which tests are run") --------------------
+# A deterministic arm (the hand-coded grid search: every run ends on the same best, whatever its seed)
+# and three arms of one algorithm that differ only in the condition, so that their run r shares its
+# random streams (the same algorithm block and seed): real pairs.
+STATS='{"name": "stats", "runs": 3,
+  "base": {"episode": {"settle_s": 0.2, "duration_s": 0.5}, "budget": {"evaluations": 4}, "seed": 5,
+           "algorithm": {"name": "random", "samples": 2}},
+  "arms": [{"name": "grid", "set": {"algorithm": {"name": "handcoded", "grid": [2, 2], "samples": 4}}},
+           {"name": "nominal"},
+           {"name": "jitter", "set": {"condition.start_jitter_m": 0.05}},
+           {"name": "noise", "set": {"condition.noise": 0.1}}]}'
+req POST /v1/experiments -d "$STATS"
+expect_status 201 "create the statistics experiment"
+S=$(jq -r .id <<<"$BODY")
+wait_experiment "$S"
+req GET "/v1/experiments/$S"
+EXP=$BODY
+# The grid arm: 3 completed runs, all identical, so one observation; the others vary.
+jq -e '.summary.arms[0] | .completed == 3 and .n_eff == 1 and .final_sd_m == 0' <<<"$EXP" >/dev/null &&
+  jq -e '.summary.arms[1:] | all(.completed == 3 and .n_eff == 3 and .final_sd_m > 0)' <<<"$EXP" >/dev/null ||
+  fail "n_eff: $(jq -c '[.summary.arms[] | {arm, completed, n_eff, final_sd_m}]' <<<"$EXP")"
+# Its three comparisons are not tested (nor paired: its algorithm differs); the other three are, with
+# real pairs.
+jq -e '[.summary.comparisons[] | select(.a == "grid")] | length == 3 and all(
+    .p_value == null and .p_value_holm == null and .welch_absent == "identical_runs"
+    and .mann_whitney_p == null and .mann_whitney_absent == "identical_runs"
+    and .wilcoxon_p == null and .wilcoxon_absent == "algorithm_differs" and .pairs == 0
+    and .runs_for_80_power == null and .runs_for_80_power_absent == "identical_runs"
+    and .mean_difference_m != null)' <<<"$EXP" >/dev/null ||
+  fail "comparisons with the identical arm: $(jq -c '.summary.comparisons[:3]' <<<"$EXP")"
+jq -e '[.summary.comparisons[] | select(.a != "grid")] | length == 3 and all(
+    .pairs == 3 and .wilcoxon_p != null and .wilcoxon_absent == null and .wilcoxon_method == "exact"
+    and .welch_absent == null and .mann_whitney_absent == null
+    and ((.runs_for_80_power != null and .runs_for_80_power >= 2 and .runs_for_80_power <= 1000
+          and .runs_for_80_power_absent == null)
+         or (.runs_for_80_power == null and .runs_for_80_power_absent == "beyond_cap")))' <<<"$EXP" >/dev/null ||
+  fail "comparisons of the paired arms: $(jq -c '.summary.comparisons[3:]' <<<"$EXP")"
+# Holm's step-down, recomputed here over each family (the p-values that exist, m = 3 each); the CSV
+# table of the comparisons: the JSON's keys as columns, one row per pair, the same values.
+printf '%s' "$EXP" >"$WORK/stats.json"
+curl -s "$URL/v1/experiments/$S?format=csv&table=comparisons" >"$WORK/comparisons.csv"
+python3 - "$WORK/stats.json" "$WORK/comparisons.csv" <<'PY' || fail "Holm or the comparisons CSV: $(cat "$WORK/comparisons.csv")"
+import csv, json, sys
+summary = json.load(open(sys.argv[1]))["summary"]
+comparisons = summary["comparisons"]
+assert summary["holm_family_sizes"] == {"welch": 3, "mann_whitney": 3, "wilcoxon": 3}, summary["holm_family_sizes"]
+for key in ("p_value", "mann_whitney_p", "wilcoxon_p"):
+    family = sorted((c[key], i) for i, c in enumerate(comparisons) if c[key] is not None)
+    running = 0.0
+    for rank, (p, i) in enumerate(family):
+        running = max(running, min(1.0, (len(family) - rank) * p))  # (m - j + 1) p_(j), j = rank + 1
+        assert abs(comparisons[i][key + "_holm"] - running) < 1e-12, (key, i, comparisons[i], running)
+    for c in comparisons:
+        assert (c[key] is None) == (c[key + "_holm"] is None), (key, c)
+rows = list(csv.DictReader(open(sys.argv[2])))
+assert len(rows) == len(comparisons) == 6, (len(rows), len(comparisons))
+assert set(rows[0]) == set(comparisons[0]), set(rows[0]) ^ set(comparisons[0])
+for row, c in zip(rows, comparisons):
+    for key, value in c.items():
+        text = row[key]
+        if value is None:
+            assert text == "", (key, text)
+        elif isinstance(value, str):
+            assert text == value, (key, text, value)
+        else:
+            assert float(text) == value, (key, text, value)
+PY
+cli experiment export "$S" --table comparisons
+[[ $RC == 0 ]] && cmp -s "$WORK/comparisons.csv" "$WORK/out" || fail "experiment export --table comparisons: $RC $ERR"
+# The CLI's table: n_eff, and the reasons where a p is absent.
+cli experiment status "$S"
+[[ $RC == 0 ]] && grep -q "^grid  *3/3  *1 " <<<"$OUT" && grep -q "^grid  *nominal .*identical_runs.*algorithm_differs" <<<"$OUT" ||
+  fail "experiment status: $RC $OUT $ERR"
+grep -q "p_welch_holm" <<<"$OUT" || fail "no Holm column: $OUT"
 
 # ---- CSV -----------------------------------------------------------------------------------------------
 curl -s "$URL/v1/experiments/$A?format=csv" >"$WORK/curves.csv"
@@ -172,6 +255,9 @@ curl -s "$URL/v1/experiments/$A?format=csv&table=runs" >"$WORK/runs.csv"
   fail "runs header: $(head -n 1 "$WORK/runs.csv")"
 [[ $(wc -l <"$WORK/runs.csv") == 7 ]] || fail "runs rows: $(cat "$WORK/runs.csv")"
 [[ $(grep -c ',completed,' "$WORK/runs.csv") == 6 ]] || fail "runs states: $(cat "$WORK/runs.csv")"
+curl -s "$URL/v1/experiments/$A?format=csv&table=comparisons" >"$WORK/comparisons.csv"
+[[ $(head -n 1 "$WORK/comparisons.csv") == a,b,n_a,n_b,mean_difference_m,effect_size,t,df,p_value,p_value_holm,* &&
+   $(wc -l <"$WORK/comparisons.csv") == 2 ]] || fail "comparisons table: $(cat "$WORK/comparisons.csv")"
 req GET "/v1/experiments/$A?format=csv&table=nope"
 expect_problem 422 table
 cli experiment export "$A" --table runs -o "$WORK/cli_runs.csv"

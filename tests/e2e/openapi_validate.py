@@ -224,15 +224,18 @@ check_stream("/v1/events")
 check("GET", "/assets/app.js", 200, token=False)
 check("GET", "/assets/style.css", 200, token=False)
 check("GET", "/assets/no-such-file.js", 404, token=False)
-# Experiments (docs/experiments.md): a tiny one, 2 arms x 2 runs of TINY.
+# Experiments (docs/experiments.md): a tiny one, 4 arms x 2 runs of TINY (pairs of arms with the same
+# algorithm block are real pairs with a signed-rank test, the others say why they have none).
 _, experiment = check("POST", "/v1/experiments", 201,
-                      {"name": "tiny", "base": TINY, "vary": {"algorithm.population": [4, 6]}, "runs": 2})
+                      {"name": "tiny", "base": TINY, "runs": 2,
+                       "vary": {"algorithm.population": [4, 6], "episode.duration_s": [0.5, 0.6]}})
 eid = experiment["id"]
 for experiment_job in experiment["jobs"]:
     wait_state(experiment_job["job_id"], {"completed"})
 check("GET", f"/v1/experiments/{eid}", 200)
 check("GET", f"/v1/experiments/{eid}?format=csv", 200)
 check("GET", f"/v1/experiments/{eid}?format=csv&table=runs", 200)
+check("GET", f"/v1/experiments/{eid}?format=csv&table=comparisons", 200)
 check("GET", "/v1/experiments", 200)
 check("GET", "/v1/experiments?limit=1", 200)
 check("POST", f"/v1/experiments/{eid}/pause", 200)

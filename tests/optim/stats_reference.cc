@@ -96,8 +96,45 @@ int main() {
                          {"t_3", optim::StudentTQuantile(p, 3)},
                          {"t_7_5", optim::StudentTQuantile(p, 7.5)}});
   }
-  std::printf(
-      "%s\n",
-      nlohmann::json{{"cases", out}, {"wilcoxon", wilcoxon}, {"quantiles", quantiles}}.dump(2).c_str());
+  // Holm's adjustment of families of p-values: the Welch p's of the cases above (all pairs in one family,
+  // as an experiment's comparisons are), the Mann-Whitney p's, with a missing p and ties.
+  std::vector<std::vector<double>> families;
+  std::vector<double> welch_family, mann_whitney_family;
+  for (const Case& c : cases) {
+    welch_family.push_back(optim::Welch(c.a, c.b).p_value);
+    mann_whitney_family.push_back(optim::MannWhitney(c.a, c.b).p_value);
+  }
+  families.push_back(welch_family);
+  families.push_back(mann_whitney_family);
+  families.push_back({0.01, 0.04, 0.03, std::nan(""), 0.005});
+  families.push_back({0.02, 0.02, 0.5, 0.01, 0.9, 0.03, 0.02});
+  families.push_back({0.7, 0.6});
+  nlohmann::json holm = nlohmann::json::array();
+  for (const std::vector<double>& family : families) {
+    nlohmann::json raw = nlohmann::json::array(), adjusted = nlohmann::json::array();
+    for (double p : family) raw.push_back(Number(p));
+    for (double p : optim::HolmAdjusted(family)) adjusted.push_back(Number(p));
+    holm.push_back({{"p", raw}, {"holm", adjusted}});
+  }
+  // The power of the two-sample t-test, and the runs for 80 % of it, at the effects of the cases above
+  // and a few more.
+  nlohmann::json power = nlohmann::json::array();
+  std::vector<double> effects = {0.2, 0.5, 0.8, 1.0, 1.4, 3.36, 6.9, -2.5};
+  for (const Case& c : cases) effects.push_back(optim::Welch(c.a, c.b).cohens_d);
+  for (double d : effects) {
+    if (!std::isfinite(d)) continue;
+    nlohmann::json at = nlohmann::json::object();
+    for (std::size_t n : {2u, 3u, 5u, 10u, 30u, 200u})
+      at[std::to_string(n)] = optim::TwoSampleTPower(d, n, 0.05);
+    power.push_back({{"d", d}, {"power", at}, {"runs_for_80", optim::RunsForPower(d, 0.8, 0.05)}});
+  }
+  std::printf("%s\n", nlohmann::json{{"cases", out},
+                                     {"wilcoxon", wilcoxon},
+                                     {"quantiles", quantiles},
+                                     {"holm", holm},
+                                     {"power", power},
+                                     {"max_runs_for_power", optim::kMaxRunsForPower}}
+                          .dump(2)
+                          .c_str());
   return 0;
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """optim/stats against scipy.stats: runs the stats_reference program (argv[1]), which prints its figures
 for fixed samples, and checks every p-value, t, df and quantile within 1e-6 of scipy's (Debian's
-python3-scipy, from .ci/install-deps)."""
+python3-scipy, from .ci/install-deps); Holm's adjustment against a reference written here from its
+definition, and the t-test's power (and the runs for 80 % of it) against scipy.stats.nct."""
 import json
 import math
 import subprocess
@@ -9,7 +10,7 @@ import sys
 import warnings
 
 import numpy as np
-from scipy import stats
+from scipy import integrate, stats
 
 TOL = 1e-6
 failures = []
@@ -89,9 +90,77 @@ for case in report["wilcoxon"]:
 if paired < 7:
     failures.append(f"only {paired} paired cases")
 
+
+def holm_reference(p):
+    """Holm's step-down method written from its definition (statsmodels' multipletests(method="holm")
+    is not installed): the NaN entries are left out of the family; reject in order while p_(j) <=
+    alpha / (m - j + 1); the adjusted p~_(i) is the smallest alpha at which H_(i) is rejected, i.e.
+    max over j <= i of min(1, (m - j + 1) p_(j))."""
+    family = [i for i, x in enumerate(p) if x is not None]
+    order = sorted(family, key=lambda i: (p[i], i))
+    m = len(order)
+    out = [None] * len(p)
+    for rank, i in enumerate(order):
+        out[i] = max(min(1.0, (m - j) * p[order[j]]) for j in range(rank + 1))
+    return out
+
+
+holms = 0
+for family in report["holm"]:
+    theirs = holm_reference(family["p"])
+    for k, (ours, ref) in enumerate(zip(family["holm"], theirs)):
+        check(f"holm {family['p']}[{k}]", ours, ref)
+    holms += 1
+if holms < 5:
+    failures.append(f"only {holms} Holm families")
+
+
+def power_reference(d, n, alpha=0.05):
+    """The two-sided two-sample t-test's power from scipy.stats.nct: df 2n - 2, noncentrality
+    |d| sqrt(n / 2)."""
+    df = 2 * n - 2
+    critical = stats.t.ppf(1 - alpha / 2, df)
+    delta = abs(d) * math.sqrt(n / 2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # scipy 1.10's nct warns (and clips) at df 2
+        return float(stats.nct.sf(critical, df, delta) + stats.nct.cdf(-critical, df, delta))
+
+
+def power_by_integral(d, n, alpha=0.05):
+    """The same power from the definition, independently of Boost (which scipy's nct wraps too): T =
+    (Z + delta) / sqrt(V / df) with Z standard normal and V chi-squared(df), so P(|T| > c) is the
+    integral over v of [P(Z > c sqrt(v / df) - delta) + P(Z < -c sqrt(v / df) - delta)] f_V(v), taken
+    over the chi-squared's central 1 - 2e-15."""
+    df = 2 * n - 2
+    critical = stats.t.ppf(1 - alpha / 2, df)
+    delta = abs(d) * math.sqrt(n / 2)
+
+    def integrand(v):
+        scaled = critical * math.sqrt(v / df)
+        return (stats.norm.sf(scaled - delta) + stats.norm.cdf(-scaled - delta)) * stats.chi2.pdf(v, df)
+
+    low, high = stats.chi2.ppf(1e-15, df), stats.chi2.isf(1e-15, df)
+    return integrate.quad(integrand, low, high, limit=200, epsabs=1e-12, epsrel=1e-10)[0]
+
+
+powers = 0
+cap = report["max_runs_for_power"]
+for case in report["power"]:
+    d = case["d"]
+    for n, ours in case["power"].items():
+        check(f"power d={d} n={n}", ours, power_reference(d, int(n)))
+        check(f"power d={d} n={n} (integral)", ours, power_by_integral(d, int(n)))
+    # The smallest n >= 2 with power >= 0.8, by a plain scan up to the cap (0: none within it).
+    needed = next((n for n in range(2, cap + 1) if power_reference(d, n) >= 0.8), 0)
+    if case["runs_for_80"] != needed:
+        failures.append(f"runs for 80 % power at d={d}: ours {case['runs_for_80']}, scipy's scan {needed}")
+    powers += 1
+if powers < 10:
+    failures.append(f"only {powers} power cases")
+
 if checked < 5:
     failures.append(f"only {checked} cases")
 for f in failures:
     print("FAIL", f)
-print(f"{checked} cases, {paired} paired cases, {len(failures)} failures")
+print(f"{checked} cases, {paired} paired cases, {holms} Holm families, {powers} power cases, {len(failures)} failures")
 sys.exit(1 if failures else 0)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -173,6 +174,75 @@ TEST(StatsTest, NormalQuantileAndCdf) {
   EXPECT_NEAR(NormalQuantile(0.975), 1.959963984540054, 1e-12);
   EXPECT_NEAR(NormalCdf(0.0), 0.5, 1e-15);
   EXPECT_NEAR(NormalCdf(NormalQuantile(0.1)), 0.1, 1e-12);
+}
+
+TEST(StatsTest, HolmAdjustedByHand) {
+  // Five comparisons, one without a p (left out of the family, so m = 4). Sorted: 0.005 (index 4),
+  // 0.01 (0), 0.03 (2), 0.04 (1). Step down with multipliers m - j + 1 = 4, 3, 2, 1:
+  //   4 * 0.005 = 0.02;  3 * 0.01 = 0.03 -> max(0.02, 0.03) = 0.03;  2 * 0.03 = 0.06 -> 0.06;
+  //   1 * 0.04 = 0.04 -> max(0.06, 0.04) = 0.06 (the running maximum keeps the order of the raw p's).
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<double> raw = {0.01, 0.04, 0.03, nan, 0.005};
+  const std::vector<double> adjusted = HolmAdjusted(raw);
+  ASSERT_EQ(adjusted.size(), 5u);
+  EXPECT_NEAR(adjusted[0], 0.03, kTol);
+  EXPECT_NEAR(adjusted[1], 0.06, kTol);
+  EXPECT_NEAR(adjusted[2], 0.06, kTol);
+  EXPECT_TRUE(std::isnan(adjusted[3]));
+  EXPECT_NEAR(adjusted[4], 0.02, kTol);
+  // Capped at 1: 2 * 0.6 = 1.2 -> 1, then max(1, 0.7) = 1.
+  const std::vector<double> large = {0.7, 0.6};
+  EXPECT_EQ(HolmAdjusted(large), (std::vector<double>{1.0, 1.0}));
+  // Ties: 2 * 0.01 = 0.02 for the first, max(0.02, 0.01) = 0.02 for the second.
+  const std::vector<double> tied = {0.01, 0.01};
+  EXPECT_NEAR(HolmAdjusted(tied)[0], 0.02, kTol);
+  EXPECT_NEAR(HolmAdjusted(tied)[1], 0.02, kTol);
+  // A family of one is its own p; an empty family (or only NaN) adjusts nothing.
+  const std::vector<double> one = {0.2, nan};
+  EXPECT_EQ(HolmAdjusted(one)[0], 0.2);
+  EXPECT_TRUE(HolmAdjusted({}).empty());
+}
+
+TEST(StatsTest, TwoSampleTPowerAtNoEffectIsTheLevel) {
+  // With d = 0 the noncentral t is Student's t, so the power is the two-sided level itself.
+  for (std::size_t n : {2u, 3u, 10u, 100u}) EXPECT_NEAR(TwoSampleTPower(0.0, n, 0.05), 0.05, 1e-12);
+  // The sign of the effect does not matter (two-sided), and the power grows with n.
+  EXPECT_NEAR(TwoSampleTPower(-0.7, 12, 0.05), TwoSampleTPower(0.7, 12, 0.05), 1e-14);
+  double last = 0.0;
+  for (std::size_t n = 2; n <= 60; ++n) {
+    const double power = TwoSampleTPower(0.7, n, 0.05);
+    EXPECT_GT(power, last);
+    last = power;
+  }
+  // At n = 5000 per arm (df 9998) the t is all but normal: power ~ Phi(delta - z) + Phi(-delta - z) with
+  // delta = 0.05 sqrt(2500) = 2.5 and z = 1.959964 (the t quantile differs by ~2e-4 at this df).
+  const double z = NormalQuantile(0.975);
+  EXPECT_NEAR(TwoSampleTPower(0.05, 5000, 0.05), NormalCdf(2.5 - z) + NormalCdf(-2.5 - z), 1e-3);
+}
+
+TEST(StatsTest, RunsForPowerIsTheSmallestEnough) {
+  // Cohen (1988), Table 2.4.1 (two-tailed alpha 0.05, power 0.80): 64 per group at d = 0.5, 26 at 0.8,
+  // 17 at 1.0 (as G*Power and R's pwr.t.test give, rounded up).
+  EXPECT_EQ(RunsForPower(0.5, 0.8, 0.05), 64u);
+  EXPECT_EQ(RunsForPower(0.8, 0.8, 0.05), 26u);
+  EXPECT_EQ(RunsForPower(-1.0, 0.8, 0.05), 17u);
+  // The defining relation, at the observed effects of a few experiments.
+  for (double d : {0.3, 1.4, 3.36, 6.9}) {
+    const std::size_t n = RunsForPower(d, 0.8, 0.05);
+    ASSERT_GE(n, 2u) << d;
+    EXPECT_GE(TwoSampleTPower(d, n, 0.05), 0.8) << d;
+    if (n > 2) {
+      EXPECT_LT(TwoSampleTPower(d, n - 1, 0.05), 0.8) << d;
+    }
+  }
+  // A huge effect needs the least, 2; none, or one that needs more than the cap, gives 0.
+  EXPECT_EQ(RunsForPower(50.0, 0.8, 0.05), 2u);
+  EXPECT_EQ(RunsForPower(0.0, 0.8, 0.05), 0u);
+  EXPECT_EQ(RunsForPower(std::numeric_limits<double>::quiet_NaN(), 0.8, 0.05), 0u);
+  // At the cap: d = 0.126 needs about 2 (1.96 + 0.84)^2 / d^2 = 988 runs, d = 0.124 about 1020.
+  EXPECT_GT(RunsForPower(0.126, 0.8, 0.05), 900u);
+  EXPECT_LE(RunsForPower(0.126, 0.8, 0.05), kMaxRunsForPower);
+  EXPECT_EQ(RunsForPower(0.124, 0.8, 0.05), 0u);
 }
 
 TEST(StatsTest, LearningCurvesAtEqualCost) {

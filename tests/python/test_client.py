@@ -593,6 +593,10 @@ class ExperimentsTest(ClientTest):
         self.assertEqual(len(comparisons), 1)
         self.assertIn("p_value", comparisons[0])
         self.assertIn("mann_whitney_p", comparisons[0])
+        # One comparison: Holm leaves its p alone; two algorithm blocks share no random stream to pair on.
+        self.assertEqual(comparisons[0]["p_value_holm"], comparisons[0]["p_value"])
+        self.assertEqual(comparisons[0]["wilcoxon_absent"], "algorithm_differs")
+        self.assertEqual([arm["n_eff"] for arm in arms], [2, 2])
 
         curves = read_csv(self.client.experiment_csv(experiment_id))  # table=curves, the default
         self.assertEqual(len(curves), 4 * 2)  # one row per arm, run and generation
@@ -600,6 +604,9 @@ class ExperimentsTest(ClientTest):
         runs = read_csv(self.client.experiment_csv(experiment_id, table="runs"))
         self.assertEqual(len(runs), 4)
         self.assertIn("final_fitness_m", runs[0])
+        table = read_csv(self.client.experiment_csv(experiment_id, table="comparisons"))
+        self.assertEqual(len(table), 1)
+        self.assertEqual(set(table[0]), set(comparisons[0]))
 
         page = self.client.experiments(limit=1)
         self.assertEqual(len(page["experiments"]), 1)

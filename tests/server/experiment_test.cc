@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
+#include "base/wire.h"
 #include "optim/stats.h"
 
 namespace server {
@@ -179,9 +181,10 @@ ExperimentRun MakeRun(int64_t arm, int64_t run, const std::string& state, double
 }
 
 TEST(ExperimentTest, SummaryOverCompletedRuns) {
-  const std::vector<ExperimentArm> arms = {{"a", {{"algorithm.population", 4}}, {}},
-                                           {"b", {{"algorithm.population", 8}}, {}}};
-  // Arm a commits every 4 evaluations, arm b every 8; arm b's third run is still running.
+  const std::vector<ExperimentArm> arms = {{"a", {{"episode.duration_s", 4}}, {}},
+                                           {"b", {{"episode.duration_s", 8}}, {}}};
+  // Arm a commits every 4 evaluations, arm b every 8 (same algorithm and seeds: real pairs); arm b's
+  // third run is still running.
   const std::vector<ExperimentRun> runs = {
       MakeRun(0, 0, "completed", 3.0, {{4, 1.0}, {8, 2.0}, {12, 3.0}}),
       MakeRun(0, 1, "completed", 5.0, {{4, 2.0}, {8, 5.0}, {12, 5.0}}),
@@ -233,26 +236,216 @@ TEST(ExperimentTest, SummaryOverCompletedRuns) {
   EXPECT_EQ(c["mann_whitney_method"], "exact");
   EXPECT_NEAR(c["mann_whitney_p"].get<double>(), 0.2, 1e-12);  // 2 / C(5, 2)
   EXPECT_EQ(c["a12"], 0.0);
-  // Paired by run and seed: runs 0 and 1 completed in both arms (3 - 6, 5 - 9); b's run 2 still runs.
+  // Paired by run: runs 0 and 1 completed in both arms (3 - 6, 5 - 9); b's run 2 still runs.
   EXPECT_EQ(c["pairs"], 2);
   EXPECT_EQ(c["wilcoxon_w"], 0.0);  // both differences negative
   EXPECT_EQ(c["wilcoxon_method"], "exact");
   EXPECT_DOUBLE_EQ(c["wilcoxon_p"].get<double>(), 0.5);  // 2 P(W <= 0) = 2 / 2^2
+  EXPECT_TRUE(c["wilcoxon_absent"].is_null());
+  // A family of one comparison: Holm leaves each p as it is.
+  EXPECT_EQ(c["p_value_holm"], c["p_value"]);
+  EXPECT_EQ(c["mann_whitney_p_holm"], c["mann_whitney_p"]);
+  EXPECT_EQ(c["wilcoxon_p_holm"], c["wilcoxon_p"]);
+  EXPECT_EQ(summary["holm_family_sizes"],
+            (nlohmann::json{{"welch", 1}, {"mann_whitney", 1}, {"wilcoxon", 1}}));
+  EXPECT_EQ(a["n_eff"], 3);
+  EXPECT_EQ(b["n_eff"], 2);
 }
 
-TEST(ExperimentTest, OnlyRunsWithTheSameSeedArePaired) {
-  const std::vector<ExperimentArm> arms = {{"a", {}, {}}, {"b", {{"seed", 100}}, {}}};
-  std::vector<ExperimentRun> runs = {
-      MakeRun(0, 0, "completed", 3.0, {{4, 3.0}}), MakeRun(0, 1, "completed", 5.0, {{4, 5.0}}),
-      MakeRun(1, 0, "completed", 6.0, {{4, 6.0}}), MakeRun(1, 1, "completed", 9.0, {{4, 9.0}})};
-  for (ExperimentRun& run : runs) {
-    if (run.arm_index == 1) run.seed += 100;  // the arm varies the seed: no run shares its stream
+// Runs of two arms `a` and `b` with the given finals, run r of each with seed r + 1 and the given
+// algorithm blocks.
+std::vector<ExperimentRun> TwoArms(const std::vector<double>& a, const std::vector<double>& b,
+                                   const nlohmann::json& algorithm_a, const nlohmann::json& algorithm_b) {
+  std::vector<ExperimentRun> runs;
+  for (size_t r = 0; r < a.size(); ++r) {
+    runs.push_back(MakeRun(0, static_cast<int64_t>(r), "completed", a[r], {{4, a[r]}}));
+    runs.back().algorithm = algorithm_a;
   }
-  const nlohmann::json c = ExperimentSummary(arms, runs)["comparisons"][0];
+  for (size_t r = 0; r < b.size(); ++r) {
+    runs.push_back(MakeRun(1, static_cast<int64_t>(r), "completed", b[r], {{4, b[r]}}));
+    runs.back().algorithm = algorithm_b;
+  }
+  return runs;
+}
+
+const std::vector<ExperimentArm> kTwoArms = {{"a", {}, {}}, {"b", {}, {}}};
+
+TEST(ExperimentTest, PairsOnlyRunsThatShareTheirRandomStreams) {
+  const nlohmann::json ccea = {{"name", "ccea"}, {"population", 10}};
+  const nlohmann::json cmaes = {{"name", "cmaes"}, {"population", 4}};
+  const std::vector<double> fa = {3.0, 5.0, 4.5, 7.0};
+  const std::vector<double> fb = {6.0, 9.0, 4.0, 8.5};
+  // The same algorithm block and seeds (arms that differ in, say, the condition): real pairs.
+  nlohmann::json c = ExperimentSummary(kTwoArms, TwoArms(fa, fb, ccea, ccea))["comparisons"][0];
+  EXPECT_EQ(c["pairs"], 4);
+  EXPECT_EQ(c["wilcoxon_p"], optim::Wilcoxon(fa, fb).p_value);
+  EXPECT_TRUE(c["wilcoxon_absent"].is_null());
+  // Two algorithms: each draws from its own seed domain, so run r of one shares nothing with run r of
+  // the other. No pairs, no signed-rank figures, and the reason; the unpaired tests still compare them.
+  c = ExperimentSummary(kTwoArms, TwoArms(fa, fb, ccea, cmaes))["comparisons"][0];
   EXPECT_EQ(c["pairs"], 0);
+  EXPECT_TRUE(c["wilcoxon_w"].is_null());
   EXPECT_TRUE(c["wilcoxon_p"].is_null());
+  EXPECT_TRUE(c["wilcoxon_p_holm"].is_null());
   EXPECT_TRUE(c["wilcoxon_method"].is_null());
-  EXPECT_FALSE(c["p_value"].is_null());  // the unpaired tests still compare them
+  EXPECT_EQ(c["wilcoxon_absent"], "algorithm_differs");
+  EXPECT_FALSE(c["p_value"].is_null());
+  EXPECT_FALSE(c["mann_whitney_p"].is_null());
+  // One algorithm with other parameters draws differently from the same seed too.
+  nlohmann::json bigger = ccea;
+  bigger["population"] = 20;
+  c = ExperimentSummary(kTwoArms, TwoArms(fa, fb, ccea, bigger))["comparisons"][0];
+  EXPECT_EQ(c["wilcoxon_absent"], "algorithm_differs");
+  // The same algorithm with other seeds (an arm that sets "seed").
+  std::vector<ExperimentRun> runs = TwoArms(fa, fb, ccea, ccea);
+  for (ExperimentRun& run : runs) {
+    if (run.arm_index == 1) run.seed += 100;
+  }
+  c = ExperimentSummary(kTwoArms, runs)["comparisons"][0];
+  EXPECT_EQ(c["pairs"], 0);
+  EXPECT_EQ(c["wilcoxon_absent"], "seed_differs");
+  // Real pairs by design, but no run index completed in both arms yet.
+  runs = TwoArms(fa, fb, ccea, ccea);
+  for (ExperimentRun& run : runs) run.state = run.arm_index == 0 ? "completed" : "running";
+  c = ExperimentSummary(kTwoArms, runs)["comparisons"][0];
+  EXPECT_EQ(c["wilcoxon_absent"], "no_pairs");
+  // Every paired difference zero: the signed-rank test has nothing to rank.
+  c = ExperimentSummary(kTwoArms, TwoArms(fa, fa, ccea, ccea))["comparisons"][0];
+  EXPECT_EQ(c["pairs"], 4);
+  EXPECT_TRUE(c["wilcoxon_p"].is_null());
+  EXPECT_EQ(c["wilcoxon_absent"], "no_difference");
+}
+
+TEST(ExperimentTest, IdenticalRunsAreOneObservation) {
+  // Arm "grid" is deterministic: its three runs end on the same final (as a grid search does, whatever
+  // its seed). Arms "x" and "y" vary.
+  const std::vector<ExperimentArm> arms = {{"grid", {}, {}}, {"x", {}, {}}, {"y", {}, {}}};
+  const std::vector<double> grid = {5.0, 5.0, 5.0};
+  const std::vector<double> x = {3.0, 4.0, 4.5};
+  const std::vector<double> y = {6.0, 7.5, 9.0};
+  std::vector<ExperimentRun> runs;
+  const std::vector<std::vector<double>> finals = {grid, x, y};
+  for (size_t arm = 0; arm < finals.size(); ++arm) {
+    for (size_t r = 0; r < finals[arm].size(); ++r) {
+      runs.push_back(MakeRun(static_cast<int64_t>(arm), static_cast<int64_t>(r), "completed", finals[arm][r],
+                             {{4, finals[arm][r]}}));
+    }
+  }
+  const nlohmann::json summary = ExperimentSummary(arms, runs);
+  EXPECT_EQ(summary["arms"][0]["completed"], 3);
+  EXPECT_EQ(summary["arms"][0]["n_eff"], 1);
+  EXPECT_EQ(summary["arms"][0]["final_sd_m"], 0.0);
+  EXPECT_EQ(summary["arms"][1]["n_eff"], 3);
+  // grid vs x and grid vs y: described (difference, U, A12) but not tested as if grid had 3 independent
+  // runs (Welch's t against a zero spread is a one-sample test with df 2).
+  for (int k : {0, 1}) {
+    const nlohmann::json& c = summary["comparisons"][k];
+    EXPECT_EQ(c["a"], "grid");
+    EXPECT_FALSE(c["mean_difference_m"].is_null());
+    EXPECT_FALSE(c["a12"].is_null());
+    for (const char* key :
+         {"p_value", "p_value_holm", "mann_whitney_p", "mann_whitney_p_holm", "mann_whitney_method",
+          "wilcoxon_p", "wilcoxon_p_holm", "wilcoxon_method", "runs_for_80_power"}) {
+      EXPECT_TRUE(c[key].is_null()) << key << " " << c.dump();
+    }
+    for (const char* key :
+         {"welch_absent", "mann_whitney_absent", "wilcoxon_absent", "runs_for_80_power_absent"}) {
+      EXPECT_EQ(c[key], "identical_runs") << key;
+    }
+  }
+  // x vs y is tested, alone in each family: its Holm p's are the raw ones.
+  const nlohmann::json& xy = summary["comparisons"][2];
+  EXPECT_EQ(xy["p_value"], optim::Welch(x, y).p_value);
+  EXPECT_EQ(xy["p_value_holm"], xy["p_value"]);
+  EXPECT_EQ(xy["mann_whitney_p_holm"], xy["mann_whitney_p"]);
+  EXPECT_EQ(xy["wilcoxon_p_holm"], xy["wilcoxon_p"]);
+  EXPECT_TRUE(xy["welch_absent"].is_null());
+  EXPECT_EQ(summary["holm_family_sizes"],
+            (nlohmann::json{{"welch", 1}, {"mann_whitney", 1}, {"wilcoxon", 1}}));
+}
+
+TEST(ExperimentTest, HolmAdjustsEachTestAcrossAllPairs) {
+  // Four arms, six comparisons: every test's p's form one family of m = 6.
+  const std::vector<ExperimentArm> arms = {{"a", {}, {}}, {"b", {}, {}}, {"c", {}, {}}, {"d", {}, {}}};
+  const std::vector<std::vector<double>> finals = {{3.0, 4.0, 4.5, 3.5, 4.2},
+                                                   {6.0, 7.5, 9.0, 6.5, 8.0},
+                                                   {4.1, 5.0, 3.9, 4.8, 4.4},
+                                                   {10.0, 12.5, 9.5, 11.0, 10.2}};
+  std::vector<ExperimentRun> runs;
+  for (size_t arm = 0; arm < finals.size(); ++arm) {
+    for (size_t r = 0; r < finals[arm].size(); ++r) {
+      runs.push_back(MakeRun(static_cast<int64_t>(arm), static_cast<int64_t>(r), "completed", finals[arm][r],
+                             {{4, finals[arm][r]}}));
+    }
+  }
+  const nlohmann::json summary = ExperimentSummary(arms, runs);
+  ASSERT_EQ(summary["comparisons"].size(), 6u);
+  EXPECT_EQ(summary["holm_family_sizes"],
+            (nlohmann::json{{"welch", 6}, {"mann_whitney", 6}, {"wilcoxon", 6}}));
+  for (const char* key : {"p_value", "mann_whitney_p", "wilcoxon_p"}) {
+    std::vector<double> raw;
+    for (const nlohmann::json& c : summary["comparisons"]) raw.push_back(c[key].get<double>());
+    const std::vector<double> adjusted = optim::HolmAdjusted(raw);
+    bool changed = false;
+    for (size_t i = 0; i < raw.size(); ++i) {
+      const double holm = summary["comparisons"][i][std::string(key) + "_holm"].get<double>();
+      EXPECT_EQ(holm, adjusted[i]) << key << " " << i;
+      EXPECT_GE(holm, raw[i]);
+      changed = changed || holm > raw[i];
+    }
+    EXPECT_TRUE(changed) << key;  // six tests: the smallest p is multiplied by 6
+  }
+  // The smallest raw Welch p of the six, recomputed from the finals, is multiplied by m = 6.
+  const double smallest =
+      std::min({optim::Welch(finals[0], finals[1]).p_value, optim::Welch(finals[0], finals[2]).p_value,
+                optim::Welch(finals[0], finals[3]).p_value, optim::Welch(finals[1], finals[2]).p_value,
+                optim::Welch(finals[1], finals[3]).p_value, optim::Welch(finals[2], finals[3]).p_value});
+  double smallest_holm = 1.0;
+  for (const nlohmann::json& c : summary["comparisons"])
+    smallest_holm = std::min(smallest_holm, c["p_value_holm"].get<double>());
+  EXPECT_DOUBLE_EQ(smallest_holm, std::min(1.0, 6.0 * smallest));
+}
+
+TEST(ExperimentTest, RunsForEightyPercentPower) {
+  // Observed d = (mean_a - mean_b) / pooled sd: a = {3, 4, 5} (mean 4, sd 1), b = {4, 5, 6} (mean 5, sd
+  // 1): d = -1, which needs 17 runs per arm (Cohen 1988, Table 2.4.1; tests/optim/stats_test.cc).
+  nlohmann::json c = ExperimentSummary(kTwoArms, TwoArms({3, 4, 5}, {4, 5, 6}, {}, {}))["comparisons"][0];
+  EXPECT_DOUBLE_EQ(c["effect_size"].get<double>(), -1.0);
+  EXPECT_EQ(c["runs_for_80_power"], optim::RunsForPower(-1.0, 0.8, 0.05));
+  EXPECT_EQ(c["runs_for_80_power"], 17);
+  EXPECT_TRUE(c["runs_for_80_power_absent"].is_null());
+  // Equal means: no effect to detect.
+  c = ExperimentSummary(kTwoArms, TwoArms({3, 4, 5}, {5, 4, 3}, {}, {}))["comparisons"][0];
+  EXPECT_TRUE(c["runs_for_80_power"].is_null());
+  EXPECT_EQ(c["runs_for_80_power_absent"], "no_effect");
+  // d = 0.1 / 1 needs about 2 (1.96 + 0.84)^2 / 0.01 = 1570 runs, past the cap of 1000.
+  c = ExperimentSummary(kTwoArms, TwoArms({3, 4, 5}, {2.9, 3.9, 4.9}, {}, {}))["comparisons"][0];
+  EXPECT_NEAR(c["effect_size"].get<double>(), 0.1, 1e-12);
+  EXPECT_TRUE(c["runs_for_80_power"].is_null());
+  EXPECT_EQ(c["runs_for_80_power_absent"], "beyond_cap");
+  // One run in an arm: no spread, no d, no Welch test (Mann-Whitney still ranks them).
+  c = ExperimentSummary(kTwoArms, TwoArms({3}, {4, 5, 6}, {}, {}))["comparisons"][0];
+  EXPECT_EQ(c["runs_for_80_power_absent"], "too_few_runs");
+  EXPECT_EQ(c["welch_absent"], "too_few_runs");
+  EXPECT_TRUE(c["mann_whitney_absent"].is_null());
+  EXPECT_FALSE(c["mann_whitney_p"].is_null());
+}
+
+TEST(ExperimentTest, ComparisonsHaveTheDeclaredColumns) {
+  const nlohmann::json summary = ExperimentSummary(kTwoArms, TwoArms({3, 4, 5}, {4, 5, 7}, {}, {}));
+  std::set<std::string> declared;
+  for (const ComparisonColumn& column : kComparisonColumns) EXPECT_TRUE(declared.insert(column.name).second);
+  std::set<std::string> keys;
+  for (const auto& [key, _] : summary["comparisons"][0].items()) keys.insert(key);
+  EXPECT_EQ(keys, declared);
+  // Every reason given is one the column declares.
+  for (const ComparisonColumn& column : kComparisonColumns) {
+    if (column.value != ComparisonValue::kReason) continue;
+    const nlohmann::json& value = summary["comparisons"][0][column.name];
+    if (value.is_null()) continue;
+    EXPECT_NE(std::ranges::find(column.reasons, value.get<std::string>()), column.reasons.end())
+        << column.name;
+  }
 }
 
 TEST(ExperimentTest, SummaryWithoutCompletedRunsIsNull) {
@@ -264,7 +457,14 @@ TEST(ExperimentTest, SummaryWithoutCompletedRunsIsNull) {
   EXPECT_TRUE(summary["arms"][0]["final_mean_m"].is_null());
   EXPECT_TRUE(summary["arms"][0]["curve"]["evaluations"].empty());
   EXPECT_TRUE(summary["comparisons"][0]["p_value"].is_null());
+  EXPECT_TRUE(summary["comparisons"][0]["p_value_holm"].is_null());
   EXPECT_TRUE(summary["comparisons"][0]["mann_whitney_method"].is_null());
+  EXPECT_EQ(summary["comparisons"][0]["welch_absent"], "too_few_runs");
+  EXPECT_EQ(summary["comparisons"][0]["mann_whitney_absent"], "too_few_runs");
+  EXPECT_EQ(summary["comparisons"][0]["wilcoxon_absent"], "no_pairs");
+  EXPECT_EQ(summary["arms"][0]["n_eff"], 0);
+  EXPECT_EQ(summary["holm_family_sizes"],
+            (nlohmann::json{{"welch", 0}, {"mann_whitney", 0}, {"wilcoxon", 0}}));
   // JSON without NaN: it dumps.
   EXPECT_NO_THROW((void)summary.dump());
 }
@@ -282,6 +482,30 @@ TEST(ExperimentTest, TidyCsv) {
             "\"x=1, y=2\",0,0,1,completed,1,4,1,1,0.5\n"
             "\"x=1, y=2\",0,0,1,completed,2,8,2.5,2.5,1.25\n"
             "\"x=1, y=2\",0,1,2,running,1,4,0.5,0.5,0.25\n");
+}
+
+TEST(ExperimentTest, ComparisonsCsv) {
+  // One row per comparison, the declared columns in order; null cells empty, names quoted as needed.
+  const std::vector<ExperimentArm> arms = {{"x=1, y=2", {}, {}}, {"b", {}, {}}};
+  const nlohmann::json summary = ExperimentSummary(arms, TwoArms({3, 4, 5}, {4, 5, 6}, {}, {}));
+  const std::string csv = ExperimentComparisonsCsv(summary);
+  std::string header;
+  for (const ComparisonColumn& column : kComparisonColumns) {
+    if (!header.empty()) header += ',';
+    header += column.name;
+  }
+  ASSERT_TRUE(csv.starts_with(header + "\n")) << csv;
+  const std::string row = csv.substr(header.size() + 1);
+  ASSERT_EQ(std::ranges::count(row, '\n'), 1) << csv;
+  const nlohmann::json& c = summary["comparisons"][0];
+  // a, b, n_a, n_b, the difference -1 and d -1; p_value and p_value_holm (equal, one comparison);
+  // welch_absent empty.
+  const std::string p = base::ShortestNumber(c["p_value"].get<double>());
+  EXPECT_TRUE(row.starts_with("\"x=1, y=2\",b,3,3,-1,-1,")) << row;
+  EXPECT_NE(row.find("," + p + "," + p + ",,"), std::string::npos) << row;
+  EXPECT_TRUE(row.ends_with(",17,\n")) << row;  // runs_for_80_power, and no reason
+  // No comparisons (one arm): the header alone.
+  EXPECT_EQ(ExperimentComparisonsCsv(ExperimentSummary({{"only", {}, {}}}, {})), header + "\n");
 }
 
 }  // namespace

@@ -48,8 +48,13 @@ api "$URL/v1/experiments/$EXP" | jq -c '.summary.arms[] | {arm, completed, final
 # The mean learning curve of the first arm at equal evaluation counts, with its standard error.
 api "$URL/v1/experiments/$EXP" | jq -c '.summary.arms[0].curve.evaluations'
 
-# Between arms: Welch's t-test and the Mann-Whitney U test with their p-values, and the effect sizes.
-api "$URL/v1/experiments/$EXP" | jq -c '.summary.comparisons[] | {a, b, t, df, p_value, mann_whitney_u, mann_whitney_p, effect_size}'
+# Between arms: Welch's t-test and the Mann-Whitney U test with their p-values beside the Holm-adjusted
+# ones (over all pairs of arms), the effect sizes, the runs per arm for 80 % power, and why the
+# signed-rank test is absent (the two arms' algorithms share no random stream to pair runs on).
+api "$URL/v1/experiments/$EXP" | jq -c '.summary.comparisons[] | {a, b, t, df, p_value, p_value_holm, mann_whitney_u, mann_whitney_p, mann_whitney_p_holm, effect_size, runs_for_80_power, wilcoxon_absent}'
+
+# The same comparisons as a CSV table, one row per pair of arms.
+api "$URL/v1/experiments/$EXP?format=csv&table=comparisons"
 
 # GET /v1/experiments/{id}?format=csv: the tidy curves table (one row per arm, run and generation).
 api "$URL/v1/experiments/$EXP?format=csv"
