@@ -7,6 +7,7 @@ tensegrity_headers(tensegrity_base
     fields.h
     history.h
     json.h
+    reduced_genome.h
     result.h
     rng.h
     wire.h

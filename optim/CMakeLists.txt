@@ -9,6 +9,7 @@ add_library(tensegrity_optim STATIC
   centralized.cc
   ccea.cc
   handcoded.cc
+  wave_grid.cc
   nlopt_optimizer.cc
   cmaes.cc
   evaluator.cc

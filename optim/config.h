@@ -26,8 +26,8 @@ inline constexpr int kMaxSamples = 100000;               // genomes per batch or
 inline constexpr int kMaxAgents = 1000;                  // ccea agents, and genes per agent
 inline constexpr int kMaxRepeats = 1000;                 // evaluations averaged per candidate
 inline constexpr int kMaxReeval = 10000;                 // re-evaluations of the reported best
-inline constexpr int kMaxGridAxes = 8;                   // handcoded reduced-genome dimension
-inline constexpr int64_t kMaxGridPoints = 100000;        // handcoded grid points in total
+inline constexpr int kMaxGridAxes = 8;                   // wave_grid reduced-genome dimension
+inline constexpr int64_t kMaxGridPoints = 100000;        // wave_grid grid points in total
 inline constexpr int64_t kMaxGenesInFlight = 10000000;   // population x dimension, samples x dimension
 inline constexpr int64_t kMaxGenerations = 10000000;     // budget.generations
 inline constexpr int64_t kMaxEvaluations = 10000000000;  // budget.evaluations
@@ -68,6 +68,13 @@ struct AlgorithmConfig {
 // outside the declared ranges, with Error.field naming the value ("algorithm.samples",
 // "algorithm.grid[1]").
 Result<AlgorithmConfig> AlgorithmFromJson(const nlohmann::json& j, const std::string& prefix = "algorithm");
+
+// An `algorithm` block as an earlier version stored it (a job spec's, a checkpoint's), in today's terms:
+// a block whose name then meant another algorithm (Algorithm::former_meaning) and that has one of that
+// meaning's keys gets the name that algorithm has now (`handcoded` with `grid` or `samples` is
+// `wave_grid`); any other block, well-formed or not, is returned as it is. AlgorithmFromJson does not
+// apply it: a request with the old meaning is refused, naming the new name.
+nlohmann::json UpgradeStoredAlgorithm(nlohmann::json algorithm);
 
 // The JSON of a configuration: `name`, `repeats`, `reeval` and every field of that algorithm, defaults
 // included. AlgorithmFromJson(ToJson(c)) gives c back.

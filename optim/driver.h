@@ -76,7 +76,7 @@ using GenerationCallback = std::function<bool(const GenerationOutcome& generatio
 // Why RunGenerations returned normally.
 enum class StopReason {
   kBudget,     // the budget is spent
-  kExhausted,  // the algorithm has nothing more to ask (handcoded grid done)
+  kExhausted,  // the algorithm has nothing more to ask (a wave_grid grid done)
   kCallback,   // the callback returned false
 };
 

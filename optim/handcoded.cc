@@ -1,144 +1,90 @@
-// `handcoded` (DESIGN.md §8): a grid search over the reduced genome of the paper's hand-coded controller.
-// The mapping of the reduced genome to a policy (8 triangle groups, one shared omega, a travelling wave
-// of phases) belongs to the caller (sim::HandcodedGenomeToPolicy); here the algorithm only walks the grid.
-//
-// Grid points are numbered row-major (the first axis varies slowest); point p has, on axis a with r_a
-// values, index i_a and gene (i_a + 0.5) / r_a. Each generation asks the next `samples` points after the
-// c told so far, [c, c + samples) (the last batch may be shorter; a truncated Tell leaves the rest to
-// the next generation); the algorithm is exhausted when every point was asked once. There is
-// no randomness, so the saved state is just the envelope.
-#include <algorithm>
+// `handcoded` (DESIGN.md §8): the paper's hand-set controller, evaluated as given, with no search. The
+// controller (8 triangle groups, amplitudes set by hand, one shared omega, a travelling wave of phases)
+// belongs to the caller (sim::HandcodedGenomeToPolicy); here the algorithm asks the one reduced genome of
+// its hand-set omega and wave direction (base::ReducedGenome) and is exhausted once it was told. There is
+// no randomness, so the saved state is just the envelope. The grid search over the same genome, which
+// earlier versions called `handcoded`, is `wave_grid` (optim/wave_grid.cc).
 #include <stdexcept>
 #include <string>
 #include <utility>
 
+#include "base/reduced_genome.h"
 #include "optim/algorithms.h"
-#include "optim/json_util.h"
 #include "optim/registry.h"
 
 namespace optim::internal {
 
-// The parameters of `handcoded`.
+// The parameters of `handcoded`: the hand-set values (docs/algorithms.md says how they were chosen).
 struct HandcodedConfig {
-  // Grid resolution per reduced-genome axis (the default: 16 omega values x 8 wave directions); the
-  // reduced genome has grid.size() genes.
-  std::vector<int> grid = {16, 8};
-  int samples = 16;  // grid points per generation
+  // The shared frequency: the largest whole number of rad/s whose peak rest-length speed A omega (A =
+  // 0.2 l_g = 1.22 m on the default robot) stays under the 5 m/s motor limit: 4 rad/s gives 4.90 m/s.
+  double omega_rad_s = 4.0;
+  // The heading of the wave in the placed robot's frame: its x axis, set before any evaluation.
+  double direction_rad = 0.0;
 };
 
 namespace {
 
-// The largest resolution of one grid axis.
-constexpr int kMaxGridResolution = 10000;
-
-// Reads `grid`: 1 to kMaxGridAxes integers in [1, kMaxGridResolution], at most kMaxGridPoints points.
-void ReadGrid(const nlohmann::json& v, const std::string& path, HandcodedConfig& out,
-              base::FieldErrors& errors) {
-  if (!v.is_array() || v.empty() || v.size() > static_cast<size_t>(kMaxGridAxes)) {
-    return errors.Add(path, "must be an array of 1 to " + std::to_string(kMaxGridAxes) + " integers");
-  }
-  std::vector<int> axes;
-  int64_t points = 1;
-  for (size_t i = 0; i < v.size(); ++i) {
-    const auto r = base::Fields<HandcodedConfig>::ReadInteger(v[i], path + "[" + std::to_string(i) + "]", 1,
-                                                              kMaxGridResolution, errors);
-    if (!r) return;
-    axes.push_back(static_cast<int>(*r));
-    points *= *r;
-  }
-  if (points > kMaxGridPoints) {
-    return errors.Add(
-        path, "has " + std::to_string(points) + " points, more than " + std::to_string(kMaxGridPoints));
-  }
-  out.grid = std::move(axes);
-}
-
 const base::Fields<HandcodedConfig>& HandcodedFields() {
-  static const auto* fields = [] {
-    auto* f =
-        new base::Fields<HandcodedConfig>("A grid search over the hand-coded controller's reduced genome.");
-    const std::string range = "1 to " + std::to_string(kMaxGridAxes) + " axes, each [1, " +
-                              std::to_string(kMaxGridResolution) + "], at most " +
-                              std::to_string(kMaxGridPoints) + " points";
-    f->Custom(
-         "grid", "array", range.c_str(),
-         {{"type", "array"},
-          {"minItems", 1},
-          {"maxItems", kMaxGridAxes},
-          {"items", {{"type", "integer"}, {"minimum", 1}, {"maximum", kMaxGridResolution}}}},
-         ReadGrid, [](const HandcodedConfig& p) { return nlohmann::json(p.grid); }, "",
-         "values per reduced-genome axis (omega, wave direction); point i of an axis of r values sits at "
-         "(i + 0.5) / r")
-        .Integer("samples", &HandcodedConfig::samples, 1, kMaxSamples, "",
-                 "grid points evaluated per generation");
-    return f;
-  }();
+  static const auto* fields =
+      &(*new base::Fields<HandcodedConfig>("The paper's hand-set controller, evaluated as given."))
+           .Number("omega_rad_s", &HandcodedConfig::omega_rad_s, 0.0, base::kOmegaMax_rad_s, "rad/s",
+                   "the frequency every triangle shares")
+           .Number("direction_rad", &HandcodedConfig::direction_rad, 0.0, base::kTwoPi, "rad",
+                   "the heading of the travelling wave (its rolling axis is horizontal and perpendicular "
+                   "to it)");
   return *fields;
 }
+
+// What a request with a key of the grid search gets: the name of the grid search.
+constexpr const char* kNowWaveGrid =
+    "handcoded is now the paper's hand-set controller, evaluated as given; the grid search over its omega "
+    "and wave direction is \"wave_grid\"";
 
 class Handcoded final : public Optimizer {
  public:
   Handcoded(const AlgorithmConfig& config, const HandcodedConfig& params, int dimension, uint64_t seed,
             const Problem& problem)
-      : Optimizer(config, dimension, seed, problem), params_(params) {
-    total_points_ = 1;
-    for (int r : params_.grid) total_points_ *= r;
-  }
+      : Optimizer(config, dimension, seed, problem), params_(params) {}
 
   std::vector<Genome> Ask() override {
-    std::vector<Genome> batch;
-    const int64_t first = candidates_;
-    const int64_t end = std::min<int64_t>(total_points_, first + params_.samples);
-    for (int64_t p = first; p < end; ++p) batch.push_back(GridPoint(p));
-    return batch;
+    if (exhausted()) return {};
+    return {Candidate()};
   }
 
   void Tell(std::span<const double> scores) override {
-    const std::vector<Genome> batch = Ask();
-    OPTIM_DEMAND(scores.size() <= batch.size());
-    if (scores.empty()) return;
-    RecordScores(batch, scores);
+    OPTIM_DEMAND(!exhausted() && scores.size() == 1);
+    RecordScores(std::vector<Genome>{Candidate()}, scores);
     ++generation_;
   }
 
-  bool exhausted() const override { return candidates_ >= total_points_; }
+  bool exhausted() const override { return candidates_ >= 1; }
 
   nlohmann::json Save() const override { return SaveEnvelope(nlohmann::json::object()); }
 
   nlohmann::json population(MemberPage page) const override {
-    const int64_t first = candidates_;
-    const int64_t end = std::min<int64_t>(total_points_, first + params_.samples);
     PopulationPager pager(page);
-    pager.Add("grid batch", static_cast<size_t>(std::max<int64_t>(end - first, 0)),
-              [&](size_t i) { return MemberView(GridPoint(first + static_cast<int64_t>(i)), -HUGE_VAL, 0); });
+    pager.Add("hand-set", exhausted() ? 0 : 1, [&](size_t) { return MemberView(Candidate(), -HUGE_VAL, 0); });
     return std::move(pager).Finish({{"algorithm", "handcoded"},
                                     {"generation", generation_},
-                                    {"grid", params_.grid},
-                                    {"points_total", total_points_},
-                                    {"points_asked", std::min<int64_t>(total_points_, first)}});
+                                    {"omega_rad_s", params_.omega_rad_s},
+                                    {"direction_rad", params_.direction_rad}});
   }
 
   // Restores the envelope; throws std::invalid_argument when its counters disagree.
   void LoadState(const nlohmann::json& saved) {
     LoadProgress(saved);
-    CheckCandidateCount(params_.samples);
-    if (candidates_ > total_points_) throw std::invalid_argument("more candidates than grid points");
+    CheckCandidateCount(1);
+    if (candidates_ > 1) throw std::invalid_argument("more than the one hand-set candidate");
   }
 
  private:
-  // The genes of grid point p (row-major, cell midpoints).
-  Genome GridPoint(int64_t p) const {
-    Genome genome(params_.grid.size());
-    for (size_t a = genome.size(); a-- > 0;) {
-      const int r = params_.grid[a];
-      genome[a] = (static_cast<double>(p % r) + 0.5) / r;
-      p /= r;
-    }
-    return genome;
+  Genome Candidate() const {
+    const auto genes = base::ReducedGenome(params_.omega_rad_s, params_.direction_rad);
+    return Genome(genes.begin(), genes.end());
   }
 
   const HandcodedConfig params_;
-  int64_t total_points_ = 0;
 };
 
 }  // namespace
@@ -146,25 +92,18 @@ class Handcoded final : public Optimizer {
 const Algorithm& HandcodedAlgorithm() {
   static const auto* row = new AlgorithmRow<HandcodedConfig>({
       .name = "handcoded",
-      .summary = "The paper's hand-coded controller: a grid search over its reduced genome (omega, wave "
-                 "direction).",
+      .summary = "The paper's hand-set controller, evaluated as given with no search: 8 triangle groups "
+                 "with amplitudes set by hand, one shared frequency and a travelling wave of phases.",
       .traits = {.reduced_genome = true, .exhaustive = true},
+      .former_meaning = FormerMeaning{{"grid", "samples"}, "wave_grid", kNowWaveGrid},
       .fields = &HandcodedFields(),
-      .required_dimension = [](const HandcodedConfig& p) -> std::optional<DimensionRequirement> {
-        return DimensionRequirement{static_cast<int>(p.grid.size()), "algorithm.grid"};
+      .required_dimension = [](const HandcodedConfig&) -> std::optional<DimensionRequirement> {
+        return DimensionRequirement{base::kReducedGenomeSize, "algorithm.name"};
       },
-      .largest_batch = [](const HandcodedConfig& p, int) -> int64_t { return p.samples; },
-      // The grid is walked once, `samples` points a generation.
-      .exhaustion = [](const HandcodedConfig& p) -> std::optional<Exhaustion> {
-        int64_t points = 1;
-        std::string axes;
-        for (int r : p.grid) {
-          points *= r;
-          axes += (axes.empty() ? "" : ", ") + std::to_string(r);
-        }
-        return Exhaustion{
-            points, (points + p.samples - 1) / p.samples,
-            "the grid [" + axes + "] has " + std::to_string(points) + " point" + (points == 1 ? "" : "s")};
+      .largest_batch = [](const HandcodedConfig&, int) -> int64_t { return 1; },
+      // One candidate in one generation.
+      .exhaustion = [](const HandcodedConfig&) -> std::optional<Exhaustion> {
+        return Exhaustion{1, 1, "the hand-set controller is 1 candidate"};
       },
       .make = MakeOf<Handcoded, HandcodedConfig>,
       .load = LoadOf<Handcoded, HandcodedConfig>,

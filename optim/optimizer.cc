@@ -227,7 +227,8 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
                                                 std::to_string(kStateSchemaVersion) + ")");
     }
     if (!saved.contains("algorithm")) return InvalidState("algorithm", "missing");
-    auto config = AlgorithmFromJson(saved["algorithm"], "algorithm");
+    // A state saved by an earlier version names its algorithm as that version did.
+    auto config = AlgorithmFromJson(UpgradeStoredAlgorithm(saved["algorithm"]), "algorithm");
     if (!config.ok()) return config.error();
     // Typed before they are read: a float converted to an integer is undefined behaviour.
     const nlohmann::json& dimension_json = saved.at("dimension");

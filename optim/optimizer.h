@@ -99,7 +99,7 @@ class Optimizer {
   // Takes the scores of the current batch, in Ask()'s order, and advances. The scores may cover only a
   // prefix of the batch (the last, truncated generation of an evaluations budget, see CandidatesLeft):
   // the candidates past it count as never evaluated (centralized and ccea: their members keep their
-  // previous fitness; cmaes: the distribution is not updated; handcoded: the grid goes on from the first
+  // previous fitness; cmaes: the distribution is not updated; wave_grid: the grid goes on from the first
   // point not told). Precondition: 1 <= scores.size() <= Ask().size().
   virtual void Tell(std::span<const double> scores) = 0;
   // The complete state: {"schema_version", "algorithm" (ToJson of the config), "dimension", "seed",
@@ -130,7 +130,8 @@ class Optimizer {
   // has nothing to do; nlopt starts its next generation with the next point, so that a job extended
   // after the cut numbers its generations on.
   virtual void CloseGeneration() {}
-  // Whether the algorithm has nothing more to ask (handcoded: the grid is done).
+  // Whether the algorithm has nothing more to ask (wave_grid: the grid is done; handcoded: its one point
+  // was told).
   virtual bool exhausted() const { return false; }
   // Why the optimiser cannot go on (nlopt: a replayed point mismatched, or NLopt failed), if it cannot.
   virtual std::optional<Error> failure() const { return std::nullopt; }
@@ -216,21 +217,23 @@ class Optimizer {
 // `problem` (default: deterministic, no periodic genes). Errors: a periodic gene outside
 // [0, dimension) or out of order (field "problem.periodic_genes"),
 // a dimension outside [1, kMaxDimension] (field "dimension"), one that does not match
-// the algorithm's required_dimension (field "algorithm.agents" or "algorithm.grid"), or a state that would
+// the algorithm's required_dimension (field "algorithm.agents", "algorithm.grid" or, for handcoded,
+// "algorithm.name"), or a state that would
 // exceed kMaxGenesInFlight ("algorithm.population" / "algorithm.samples"), or for cmaes and nlopt a dimension
 // above kMaxMatrixDimension ("dimension").
 Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                                  const Problem& problem = {});
 
 // Rebuilds an optimiser from Save()'s JSON (also after a dump/parse round trip); it continues exactly as
-// the saved one would have. `evaluations` are, for an optimiser that replays_evaluations() (nlopt), every
-// candidate told before the save, in order (ignored by the others); a state saved before evaluations
-// left the checkpoint holds them itself as "state.records" [{"x", "score"}], used when `evaluations` is
-// empty. Errors: "invalid_state" for a malformed or inconsistent state (field "schema_version",
-// "state", "generation", "evaluations" (also: fewer or more evaluations than the state counts), "best",
-// "evaluations[i].genome", ...; the message says what is wrong), "invalid_field" for a bad "algorithm"
-// block or dimension, and for nlopt "replay_mismatch" when a recorded point differs from the one NLopt
-// proposes on replay (field "evaluations[i].genome", i the first mismatching evaluation).
+// the saved one would have. A state saved by an earlier version whose algorithm was named as then (a
+// `handcoded` grid search) loads under today's name (UpgradeStoredAlgorithm). `evaluations` are, for an
+// optimiser that replays_evaluations() (nlopt), every candidate told before the save, in order (ignored by
+// the others); a state saved before evaluations left the checkpoint holds them itself as "state.records"
+// [{"x", "score"}], used when `evaluations` is empty. Errors: "invalid_state" for a malformed or inconsistent
+// state (field "schema_version", "state", "generation", "evaluations" (also: fewer or more evaluations than
+// the state counts), "best", "evaluations[i].genome", ...; the message says what is wrong), "invalid_field"
+// for a bad "algorithm" block or dimension, and for nlopt "replay_mismatch" when a recorded point differs
+// from the one NLopt proposes on replay (field "evaluations[i].genome", i the first mismatching evaluation).
 Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
                                         std::span<const EvaluationRecord> evaluations = {});
 

@@ -11,6 +11,7 @@ namespace optim {
   ROW(CentralizedAlgorithm)       \
   ROW(CceaAlgorithm)              \
   ROW(HandcodedAlgorithm)         \
+  ROW(WaveGridAlgorithm)          \
   ROW(NloptAlgorithm)             \
   ROW(CmaesAlgorithm)
 
@@ -162,11 +163,14 @@ std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std:
   // The shared keys and the algorithm's own; any other key is unknown.
   nlohmann::json shared = nlohmann::json::object(), own = nlohmann::json::object();
   const std::vector<std::string> own_names = row->ParamNames();
+  const std::optional<FormerMeaning>& former = row->former_meaning();
   for (const auto& [key, value] : j.items()) {
     if (SharedFields().Has(key)) {
       shared[key] = value;
     } else if (std::find(own_names.begin(), own_names.end(), key) != own_names.end()) {
       own[key] = value;
+    } else if (former && std::find(former->keys.begin(), former->keys.end(), key) != former->keys.end()) {
+      errors.Add(base::FieldPath(prefix, key), former->message);
     } else {
       std::vector<std::string> known = SharedFields().Names();
       known.insert(known.end(), own_names.begin(), own_names.end());
@@ -184,6 +188,23 @@ Result<AlgorithmConfig> AlgorithmFromJson(const nlohmann::json& j, const std::st
   auto config = ReadAlgorithm(j, prefix, errors);
   if (!config) return InvalidField(errors.front().field, errors.front().message);
   return *std::move(config);
+}
+
+nlohmann::json UpgradeStoredAlgorithm(nlohmann::json algorithm) {
+  if (!algorithm.is_object()) return algorithm;
+  const auto name = algorithm.find("name");
+  const Algorithm* row = name != algorithm.end() && name->is_string()
+                             ? FindAlgorithm(name->get_ref<const std::string&>())
+                             : nullptr;
+  if (row == nullptr || !row->former_meaning()) return algorithm;
+  const FormerMeaning& former = *row->former_meaning();
+  for (const std::string& key : former.keys) {
+    if (algorithm.contains(key)) {
+      algorithm["name"] = former.now_named;
+      break;
+    }
+  }
+  return algorithm;
 }
 
 nlohmann::json ToJson(const AlgorithmConfig& config) {

@@ -44,23 +44,34 @@ struct AlgorithmTraits {
   // It asks one point at a time, and a generation is a block of `samples` consecutive points (NLopt):
   // Optimizer::batch_offset() is the position in the block, and the daemon records every evaluation.
   bool per_point = false;
-  // It walks a fixed finite set without randomness (the handcoded grid) and ends by itself
+  // It walks a fixed finite set without randomness (the wave_grid grid, the one handcoded point) and ends
+  // by itself
   // (Optimizer::exhausted()) once the set is done: its result does not depend on the seed, and a budget
   // beyond the set's size is never spent.
   bool exhaustive = false;
 };
 
-// The genome size an algorithm's configuration fixes (ccea: agents x genes_per_agent; handcoded: one
+// The genome size an algorithm's configuration fixes (ccea: agents x genes_per_agent; wave_grid: one
 // gene per grid axis): `genes`, and the field of the `algorithm` block that sets it, named in errors.
 struct DimensionRequirement {
   int genes = 0;
   std::string field;  // "algorithm.agents", "algorithm.grid"
 };
 
+// What an algorithm's name meant in earlier versions, when another algorithm had it (`handcoded` was the
+// grid search now called `wave_grid`): the keys only that meaning had, its name now, and the message a
+// request that gives one of the keys is refused with (it names the new name). A stored block with one of
+// the keys is read under the new name (UpgradeStoredAlgorithm), so that old jobs and checkpoints resume.
+struct FormerMeaning {
+  std::vector<std::string> keys;
+  std::string now_named;
+  std::string message;
+};
+
 // What an exhaustive configuration (AlgorithmTraits::exhaustive) asks in all before it ends by itself,
 // known before it runs.
 struct Exhaustion {
-  int64_t candidates = 0;   // candidates asked in all (handcoded: the grid's points)
+  int64_t candidates = 0;   // candidates asked in all (wave_grid: the grid's points)
   int64_t generations = 0;  // the generations that takes
   std::string what;         // the set, for messages ("the grid [1, 1] has 1 point")
 };
@@ -74,6 +85,8 @@ class Algorithm {
   virtual const std::string& name() const = 0;
   virtual const std::string& summary() const = 0;
   virtual const AlgorithmTraits& traits() const = 0;
+  // What the name meant in earlier versions, if another algorithm had it.
+  virtual const std::optional<FormerMeaning>& former_meaning() const = 0;
 
   // ---- its own parameters (the fields besides name, repeats and reeval) ----
   // The declared keys, in order.
@@ -101,8 +114,9 @@ class Algorithm {
   // The algorithm's limits on the dimension (matrix sizes, genes held at once), as an invalid_field
   // Error naming "dimension" or the field that makes it too large. required_dimension is checked apart.
   virtual std::optional<Error> CheckDimension(const AlgorithmConfig& config, int dimension) const = 0;
-  // What the configuration asks before it ends by itself, when that is known before it runs (handcoded:
-  // its grid); none for the others (an NLopt run may still end by itself: Optimizer::exhausted()).
+  // What the configuration asks before it ends by itself, when that is known before it runs (wave_grid:
+  // its grid; handcoded: its one point); none for the others (an NLopt run may still end by itself:
+  // Optimizer::exhausted()).
   virtual std::optional<Exhaustion> exhaustion(const AlgorithmConfig& config) const = 0;
 
   // ---- factory and loader (called by MakeOptimizer and Load once the envelope is checked) ----
@@ -136,7 +150,8 @@ std::vector<std::string> AlgorithmNames();
 
 // Reads an `algorithm` block (dotted path `prefix`) into `errors`, collecting every problem: not an
 // object; `name` missing or not registered (the message lists the registered names); keys that are
-// neither shared nor the algorithm's ("is not a known field; known: ..."); wrong types and ranges, and the
+// neither shared nor the algorithm's ("is not a known field; known: ...", or for a key of the name's former
+// meaning, that meaning's message); wrong types and ranges, and the
 // algorithm's cross-field bounds. Returns the configuration when no problem was added.
 std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std::string& prefix,
                                              base::FieldErrors& errors);
@@ -149,7 +164,7 @@ void CheckBudgetReachable(const AlgorithmConfig& config, const Budget& budget, c
                           base::FieldErrors& errors);
 
 // The budget of an empty `budget` block for `config`: 100 generations, or fewer when its exhaustion()
-// ends it sooner (handcoded: the generations its grid takes).
+// ends it sooner (wave_grid: the generations its grid takes; handcoded: 1).
 Budget DefaultBudgetFor(const AlgorithmConfig& config);
 
 // The fields every algorithm shares (name, repeats, reeval): their doc rows.
@@ -193,6 +208,7 @@ struct AlgorithmSpec {
   std::string name{};
   std::string summary{};
   AlgorithmTraits traits{};
+  std::optional<FormerMeaning> former_meaning{};
   // The parameters' fields, with their cross-field bounds (base::Fields::Check, each naming the fields it
   // reads, so that it is judged on the values given and skipped when one of them was refused).
   const base::Fields<P>* fields = nullptr;
@@ -217,6 +233,7 @@ class AlgorithmRow final : public Algorithm {
   const std::string& name() const override { return spec_.name; }
   const std::string& summary() const override { return spec_.summary; }
   const AlgorithmTraits& traits() const override { return spec_.traits; }
+  const std::optional<FormerMeaning>& former_meaning() const override { return spec_.former_meaning; }
 
   std::vector<std::string> ParamNames() const override { return spec_.fields->Names(); }
   std::any ReadParams(const nlohmann::json& own, const std::string& prefix,

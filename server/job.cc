@@ -38,8 +38,8 @@ bool ReducedGenome(const optim::AlgorithmConfig& config) {
   return optim::AlgorithmOf(config).traits().reduced_genome;
 }
 
-// The genome size the simulator gives an algorithm: the reduced 2-gene genome for handcoded, else one
-// gene per cable parameter.
+// The genome size the simulator gives an algorithm: the reduced 2-gene genome for handcoded and wave_grid,
+// else one gene per cable parameter.
 int GenomeSize(const optim::AlgorithmConfig& config) {
   return ReducedGenome(config) ? sim::kHandcodedGenomeSize : sim::kGenomeSize;
 }
@@ -204,8 +204,8 @@ class JobRunImpl {
     stored.policy = {{"cables", sim::ToJson(policy, spec.robot).at("cables")}};
     // The optimiser's exact genome, not the one re-derived from the cables (an ulp off, and distance is
     // chaotic): PolicyFromJson prefers it, so the stored policy re-evaluates bit for bit. A reduced
-    // (handcoded) genome is kept instead: its policy may lie outside the 96-gene box, so the cables alone
-    // describe it exactly.
+    // (handcoded, wave_grid) genome is kept instead: its policy may lie outside the 96-gene box, so the
+    // cables alone describe it exactly.
     stored.policy[ReducedGenome(config) ? "reduced_genome" : "genome"] = best.genome;
     if (best.reevaluation_seeds > 0) {
       stored.policy["reevaluation"] = {{"seeds", best.reevaluation_seeds},

@@ -25,7 +25,7 @@ namespace server {
 
 // optim's validation of the "algorithm" and "budget" blocks, returning them with every default filled
 // in. Errors name the field ("algorithm.samples"); an algorithm whose genome size does not fit the
-// robot (ccea agents x genes_per_agent != 96, a handcoded grid of other than 2 axes) is refused too.
+// robot (ccea agents x genes_per_agent != 96, a wave_grid grid of other than 2 axes) is refused too.
 sim::Result<nlohmann::json> NormaliseAlgorithm(const nlohmann::json& algorithm);
 sim::Result<nlohmann::json> NormaliseBudget(const nlohmann::json& budget);
 

@@ -347,7 +347,7 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
     }
 
     // Add to each given budget key (a key without a limit yet counts from the job's progress).
-    nlohmann::json spec = job.spec;
+    nlohmann::json spec = UpgradeStoredSpec(job.spec);
     nlohmann::json budget = spec.value("budget", nlohmann::json::object());
     const auto add = [&](const char* key, std::optional<int64_t> amount, int64_t done) {
       if (!amount) return;

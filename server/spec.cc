@@ -398,8 +398,15 @@ Expected<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
 
 Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) { return ReadJobSpec(spec, /*submitted=*/true); }
 
+nlohmann::json UpgradeStoredSpec(nlohmann::json stored) {
+  if (stored.is_object() && stored.contains("algorithm")) {
+    stored["algorithm"] = optim::UpgradeStoredAlgorithm(std::move(stored["algorithm"]));
+  }
+  return stored;
+}
+
 Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) {
-  return ReadJobSpec(stored, /*submitted=*/false);
+  return ReadJobSpec(UpgradeStoredSpec(stored), /*submitted=*/false);
 }
 
 std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const nlohmann::json& budget,

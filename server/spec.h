@@ -62,9 +62,9 @@ nlohmann::json ToJson(const JobSpec& spec);
 // (object or shorthand string), "episode". Every bad field is reported (422 with one entry each), not
 // only the first, and each cross-field bound is judged on the values given; a spec that is not an
 // object is a 422 on field "spec". The budget follows the algorithm: an empty or absent one is
-// optim::DefaultBudgetFor it (handcoded: at most the generations its grid takes), and a limit the
-// algorithm can never reach (a handcoded budget beyond its grid) is a 422 on budget.generations /
-// budget.evaluations naming the grid's size.
+// optim::DefaultBudgetFor it (wave_grid: at most the generations its grid takes; handcoded: 1), and a
+// limit the algorithm can never reach (a wave_grid budget beyond its grid, a handcoded one beyond its one
+// candidate) is a 422 on budget.generations / budget.evaluations naming the set's size.
 Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec);
 
 // One level of a robustness sweep: the request's base condition with one field changed (`field` as
@@ -138,7 +138,7 @@ Expected<ExtendRequest> ParseExtendRequest(const nlohmann::json& body);
 
 // Why an optimisation job with `algorithm` and `budget` (its stored spec's), which ended at `generation`
 // generations and `evaluations` evaluations, ended before its budget was spent: "its algorithm has
-// nothing more to ask (the grid [1, 1] has 1 point, all asked)" (handcoded), or "... (its run ended by
+// nothing more to ask (the grid [1, 1] has 1 point, all asked)" (wave_grid), or "... (its run ended by
 // itself, and a restart would repeat it)" (an NLopt run that ends, Optimizer::exhausted()). None when the
 // budget was spent.
 std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const nlohmann::json& budget,
@@ -148,8 +148,8 @@ std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const 
 // `algorithm` and `budget`, now at `generation` generations and `evaluations` evaluations (`completed`:
 // it has ended), when its budget would become `extended` (normalised), if it must:
 //   - 409 when the job completed before its budget was spent: its algorithm ended by itself (the
-//     handcoded grid is walked; an NLopt run ended that a restart would repeat), and a larger budget
-//     would run nothing;
+//     wave_grid grid is walked, the handcoded point evaluated; an NLopt run ended that a restart would
+//     repeat), and a larger budget would run nothing;
 //   - 422 on "generations" / "evaluations" for a limit the algorithm can never reach
 //     (optim::CheckBudgetReachable), or when the extended budget is still spent (the other limit binds,
 //     or too few evaluations are added for one more candidate of `repeats` evaluations).
@@ -188,8 +188,12 @@ struct SpecBlock {
 };
 std::vector<SpecBlock> JobSpecBlocks();
 
-// Re-reads a stored spec (written by ToJson above); the store holds only validated specs (accepted under
-// the rules of their time: the budget rules of ParseJobSpec are not applied again).
+// A stored job spec in today's terms: its `algorithm` block as optim::UpgradeStoredAlgorithm reads it (a
+// `handcoded` block with a `grid` was the grid search now called `wave_grid`); the rest as it is.
+nlohmann::json UpgradeStoredSpec(nlohmann::json stored);
+// Re-reads a stored spec (written by ToJson above, by this or an earlier version: UpgradeStoredSpec); the
+// store holds only validated specs (accepted under the rules of their time: the budget rules of
+// ParseJobSpec are not applied again).
 Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored);
 Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored);
 

@@ -10,7 +10,7 @@
 namespace sim {
 namespace {
 
-constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
+using base::kTwoPi;
 // Relative tolerance for "cables and genome agree" and "inside the bounds": a few ulps of the mapping's
 // round trip, far below any physical significance.
 constexpr double kAgreementTol = 1e-9;

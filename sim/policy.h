@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "base/fields.h"
+#include "base/reduced_genome.h"
 #include "sim/error.h"
 #include "sim/robot.h"
 
@@ -31,7 +32,7 @@ struct Policy {
 
 // Bounds of the physical parameters, as fractions of l_g (DESIGN.md §5).
 inline constexpr double kCMinRatio = 0.5, kCMaxRatio = 1.0, kAMaxRatio = 0.3;
-inline constexpr double kOmegaMax_rad_s = 4.0 * 3.14159265358979323846;
+inline constexpr double kOmegaMax_rad_s = base::kOmegaMax_rad_s;
 inline constexpr double kTargetMin_m = 0.1, kTargetMaxRatio = 1.2;
 
 // Maps a normalised genome in [0,1]^96 (agent i owns genes 4i..4i+3: C, A, omega, phi) to a policy.
@@ -71,8 +72,9 @@ Result<Policy> PolicyFromJson(const nlohmann::json& j, const RobotSpec& robot);
 // fixed by hand, one omega, phases a travelling wave over the triangles around a rolling axis that is
 // horizontal and perpendicular to the heading `direction_rad` (in the placed robot's frame).
 Policy HandcodedPolicy(const RobotSpec& robot, double omega_rad_s, double direction_rad);
-// The reduced genome of the hand-coded controller: [omega / omega_max, direction / 2 pi] in [0,1]^2.
-inline constexpr int kHandcodedGenomeSize = 2;
+// The reduced genome of the hand-coded controller (base/reduced_genome.h): [omega / omega_max, direction /
+// 2 pi] in [0,1]^2.
+inline constexpr int kHandcodedGenomeSize = base::kReducedGenomeSize;
 Policy HandcodedGenomeToPolicy(std::span<const double> reduced_genome, const RobotSpec& robot);
 
 }  // namespace sim

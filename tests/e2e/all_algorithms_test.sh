@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every algorithm through the real daemon (DESIGN.md §8): random; centralized with and without
-# crossover; ccea with each fitness; handcoded; nlopt with each of its 8 algorithms; cmaes. Each job runs
+# crossover; ccea with each fitness; handcoded (the hand-set controller) and wave_grid (the grid search
+# over its omega and wave direction); nlopt with each of its 8 algorithms; cmaes. Each job runs
 # to completion on a tiny episode and budget; its progress never passes an evaluations budget; and its
 # best policy, re-evaluated by `tensegrity eval` on the seed the job recorded (same robot, condition and
 # episode, taken from the policy) and by the daemon's own evaluation job, gives exactly the distance the
@@ -27,8 +28,10 @@ for fitness in average leniency historical; do
   add_case "ccea_$fitness" "{\"name\": \"ccea\", \"population\": 4, \"survivors\": 2, \"samples\": 6, \"fitness\": \"$fitness\"}" \
     '{"generations": 3}'
 done
+# The hand-set controller, evaluated as given: 1 candidate in 1 generation.
+add_case handcoded '{"name": "handcoded"}' '{"generations": 1}'
 # The 8 points of its grid, 4 a generation: 2 generations (a larger budget is refused: docs/algorithms.md).
-add_case handcoded '{"name": "handcoded", "grid": [4, 2], "samples": 4}' '{"generations": 2}'
+add_case wave_grid '{"name": "wave_grid", "grid": [4, 2], "samples": 4}' '{"generations": 2}'
 for name in GN_CRS2_LM GN_ISRES GN_ESCH LN_SBPLX LN_NELDERMEAD LN_BOBYQA LN_COBYLA GN_DIRECT_L; do
   add_case "nlopt_$name" "{\"name\": \"nlopt\", \"nlopt_algorithm\": \"$name\", \"samples\": 5}" '{"generations": 3}'
 done
@@ -89,6 +92,37 @@ for label in "${CASES[@]}"; do
   echo "$label: $rows generations, $evaluations evaluations, best $fitness m reproduced"
 done
 
+# The hand-set controller: one episode of its hand-set policy (omega 4 rad/s on every cable; reduced
+# genome 4 / (4 pi) = 1 / pi, direction 0), and no search.
+hand_set=$(cat "$WORK/handcoded.best.json")
+[[ "$(json /progress/evaluations <<<"$(curl -s "$URL/v1/jobs/${IDS[handcoded]}")")" == 1 ]] ||
+  fail "the hand-set controller was evaluated more than once"
+for cable in 0 11 23; do
+  [[ "$(json "/cables/$cable/omega_rad_s" <<<"$hand_set")" == 4 ]] || fail "hand-set cable $cable: $hand_set"
+done
+python3 -c 'import json, math, sys; g = json.load(sys.stdin)["reduced_genome"]; sys.exit(abs(g[0] - 1 / math.pi) > 1e-15 or g[1] != 0)' \
+  <<<"$hand_set" || fail "the hand-set best's reduced genome: $hand_set"
+# The grid search's keys under the old name are refused, naming the algorithm that has them now.
+for key in '"grid": [6, 6]' '"samples": 4'; do
+  req POST /v1/jobs -d "{\"algorithm\": {\"name\": \"handcoded\", $key}}"
+  field=algorithm.$(cut -d'"' -f2 <<<"$key")
+  expect_problem 422 "$field"
+  grep -q 'handcoded is now the paper.s hand-set controller, evaluated as given; the grid search over its omega and wave direction is \\"wave_grid\\"' \
+    <<<"$BODY" || fail "the 422 on $field does not name wave_grid: $BODY"
+done
+# A budget beyond its one candidate is refused at submit.
+req POST /v1/jobs -d '{"algorithm": {"name": "handcoded"}, "budget": {"generations": 2}}'
+expect_problem 422 budget.generations
+grep -q 'the hand-set controller is 1 candidate' <<<"$BODY" || fail "the budget 422: $BODY"
+# The CLI refuses the same spec with exit 2 (an invalid file), naming the field and wave_grid.
+echo '{"algorithm": {"name": "handcoded", "grid": [6, 6]}}' >"$WORK/old_handcoded.json"
+status=0
+"$TENSEGRITY" optimize --spec "$WORK/old_handcoded.json" >/dev/null 2>"$WORK/old_handcoded.err" || status=$?
+((status == 2)) || fail "tensegrity optimize of a handcoded grid exits $status, not 2: $(cat "$WORK/old_handcoded.err")"
+grep -q 'algorithm.grid' "$WORK/old_handcoded.err" && grep -q 'wave_grid' "$WORK/old_handcoded.err" ||
+  fail "the CLI's message: $(cat "$WORK/old_handcoded.err")"
+echo "handcoded: one episode of the hand-set policy; the old grid keys refused naming wave_grid (422, exit 2)"
+
 # Centralized under nominal conditions evaluates only its new copies: 6, then 3 per generation.
 history=$(curl -s "$URL/v1/jobs/${IDS[centralized]}/history")
 for g in 0 1 2 3 4; do
@@ -132,6 +166,12 @@ check_reevaluations() {
     fail "job $id: CSV history without reevaluations"
   echo "job $id: $previous re-evaluation episodes in $rows generations, apart from the evaluations"
 }
+check_reevaluations "$JOB_ID" "$BODY"
+# The hand-set controller's best is re-evaluated under noise as every algorithm's.
+run_noisy noisy_handcoded '{"name": "handcoded", "reeval": 2}' '{"generations": 1}' 4
+[[ "$(json /progress/evaluations <<<"$BODY")" == 1 ]] || fail "noisy handcoded evaluations: $BODY"
+hand_set=$(curl -s "$URL/v1/jobs/$JOB_ID/best")
+[[ "$(json /reevaluation/seeds <<<"$hand_set")" == 2 ]] || fail "noisy hand-set best without its re-evaluation: $hand_set"
 check_reevaluations "$JOB_ID" "$BODY"
 # Obstacles without a layout_seed lay a new field out from each evaluation's seed, so they are stochastic
 # (declared with the condition's fields, sim/field_effect.h) and the best is re-evaluated like a noisy one;

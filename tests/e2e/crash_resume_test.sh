@@ -3,7 +3,8 @@
 # after a commit, and in the middle of a generation), restart it, let the job finish: its final best
 # genome and whole history (wall_s aside) are bit-identical to an uninterrupted run of the same spec;
 # PRAGMA integrity_check is ok after every kill. Then SIGTERM mid-job: it stops within 2 s and the job
-# resumes at the next start. Run for centralized, nlopt (resumed by replay), ccea, handcoded and cmaes.
+# resumes at the next start. Run for centralized, nlopt (resumed by replay), ccea, wave_grid and cmaes.
+# Then a job interrupted under an earlier version, when wave_grid was called handcoded, resumes.
 source "$(dirname "$0")/common.sh"
 
 run_case() {
@@ -80,8 +81,8 @@ cat >"$WORK/ccea.json" <<'EOF'
 {"algorithm": {"name": "ccea", "population": 4, "survivors": 2, "samples": 8},
  "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 6}
 EOF
-cat >"$WORK/handcoded.json" <<'EOF'
-{"algorithm": {"name": "handcoded", "grid": [16, 4], "samples": 8},
+cat >"$WORK/wave_grid.json" <<'EOF'
+{"algorithm": {"name": "wave_grid", "grid": [16, 4], "samples": 8},
  "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 7}
 EOF
 cat >"$WORK/cmaes.json" <<'EOF'
@@ -92,6 +93,49 @@ EOF
 run_case centralized "$WORK/centralized.json"
 run_case nlopt "$WORK/nlopt.json"
 run_case ccea "$WORK/ccea.json"
-run_case handcoded "$WORK/handcoded.json"
+run_case wave_grid "$WORK/wave_grid.json"
 run_case cmaes "$WORK/cmaes.json"
+
+# A job interrupted under an earlier version, when the grid search was called handcoded: its stored spec
+# and its checkpoint name the algorithm "handcoded" with a "grid" (optim::UpgradeStoredAlgorithm reads
+# that as wave_grid). Made from a wave_grid job killed after a commit by writing the old name into the
+# store (the checkpoint is MessagePack, where either name is a 9-byte string), it resumes as wave_grid and
+# ends with the history of an uninterrupted run.
+cat >"$WORK/old_name.json" <<'EOF'
+{"algorithm": {"name": "wave_grid", "grid": [4, 4], "samples": 4},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 4}, "seed": 7}
+EOF
+DB="$WORK/old-name.db"
+start_daemon
+submit "$WORK/old_name.json"
+OLD_ID=$JOB_ID
+wait_generation "$OLD_ID" 1
+kill9_daemon
+python3 - "$DB" "$OLD_ID" <<'EOF'
+import sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+job = int(sys.argv[2])
+db.execute("UPDATE jobs SET spec = json_set(spec, '$.algorithm.name', 'handcoded') WHERE id = ?", (job,))
+rows = db.execute("SELECT generation, state FROM checkpoints WHERE job_id = ?", (job,)).fetchall()
+assert rows, "no checkpoint to rewrite"
+for generation, state in rows:
+    assert state.count(b"\xa9wave_grid") == 1, state
+    db.execute("UPDATE checkpoints SET state = ? WHERE job_id = ? AND generation = ?",
+               (state.replace(b"\xa9wave_grid", b"\xa9handcoded"), job, generation))
+db.commit()
+EOF
+start_daemon
+req GET "/v1/jobs/$OLD_ID"
+[[ $(json /spec/algorithm/name <<<"$BODY") == handcoded ]] || fail "the old spec was not written: $BODY"
+(($(json /progress/generation <<<"$BODY") < 4)) || fail "the old-name job ended before the kill; make it slower"
+wait_state "$OLD_ID" completed
+submit "$WORK/old_name.json"
+wait_state "$JOB_ID" completed
+[[ "$(history_without_wall "$OLD_ID")" == "$(history_without_wall "$JOB_ID")" ]] ||
+  fail "the resumed old-name job's history differs:"$'\n'"$(history_without_wall "$OLD_ID")"$'\n'"$(history_without_wall "$JOB_ID")"
+[[ "$(curl -s "$URL/v1/jobs/$OLD_ID/best" | json /cables)" == "$(curl -s "$URL/v1/jobs/$JOB_ID/best" | json /cables)" ]] ||
+  fail "the resumed old-name job's best differs"
+stop_daemon
+check_integrity
+echo "old name: a handcoded grid job of an earlier version resumed as wave_grid, identical history and best"
 echo "PASS crash_resume"

@@ -169,13 +169,13 @@ jq -e '.summary.comparisons[0] | .pairs == 0 and .wilcoxon_p == null and .wilcox
   fail "pairing of two algorithms: $(jq -c '.summary | {comparisons, holm_family_sizes}' <<<"$EXP")"
 
 # ---- the statistics a reviewer accepts (docs/experiments.md, "Which tests are run") --------------------
-# A deterministic arm (the hand-coded grid search: every run ends on the same best, whatever its seed)
+# A deterministic arm (the wave_grid grid search: every run ends on the same best, whatever its seed)
 # and three arms of one algorithm that differ only in the condition, so that their run r shares its
 # random streams (the same algorithm block and seed): real pairs.
 STATS='{"name": "stats", "runs": 3,
   "base": {"episode": {"settle_s": 0.2, "duration_s": 0.5}, "budget": {"evaluations": 4}, "seed": 5,
            "algorithm": {"name": "random", "samples": 2}},
-  "arms": [{"name": "grid", "set": {"algorithm": {"name": "handcoded", "grid": [2, 2], "samples": 4}}},
+  "arms": [{"name": "grid", "set": {"algorithm": {"name": "wave_grid", "grid": [2, 2], "samples": 4}}},
            {"name": "nominal"},
            {"name": "jitter", "set": {"condition.start_jitter_m": 0.05}},
            {"name": "noise", "set": {"condition.noise": 0.1}}]}'

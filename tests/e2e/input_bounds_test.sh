@@ -7,7 +7,7 @@
 #   a stored spec nested past the bound reads as corrupt, not as a crash; the CLI refuses its files and
 #   flags nested too deep with exit 2.
 # - Validation: a cross-field bound is judged on the values given (survivors 5000 of 10000 is no error),
-#   a handcoded budget beyond its grid is refused at submit (422 naming budget.generations and the grid),
+#   a wave_grid budget beyond its grid is refused at submit (422 naming budget.generations and the grid),
 #   an empty budget is the grid's, and an extension that cannot run is refused (422, or 409 when the job
 #   ended by itself) instead of a silent 200.
 source "$(dirname "$0")/common.sh"
@@ -105,7 +105,7 @@ expect_problem 422 algorithm.mutation_rate
 [[ $(json --length /errors <<<"$BODY") == 1 ]] || fail "a false error besides mutation_rate: $BODY"
 echo "population 10000, survivors 5000, mutation_rate 2: one error, on mutation_rate"
 
-GRID='"algorithm": {"name": "handcoded", "grid": [1, 1]}, "episode": {"settle_s": 0.1, "duration_s": 0.2}'
+GRID='"algorithm": {"name": "wave_grid", "grid": [1, 1]}, "episode": {"settle_s": 0.1, "duration_s": 0.2}'
 req POST /v1/jobs -d "{$GRID, \"budget\": {\"generations\": 3}}"
 expect_problem 422 budget.generations
 grep -q 'the grid \[1, 1\] has 1 point' <<<"$BODY" || fail "the 422 does not give the grid's size: $BODY"

@@ -1,23 +1,26 @@
 #!/usr/bin/env bash
-# No exception leaves a job thread (issue 7): hand-coded jobs run to completion through the daemon (they
-# used to abort it on their `reduced_genome`), and a job whose run throws ends `failed` with the message
+# No exception leaves a job thread (issue 7): jobs of the hand-coded controller's reduced genome (the
+# wave_grid search, the hand-set handcoded) run to completion through the daemon (they used to abort it on
+# their `reduced_genome`), and a job whose run throws ends `failed` with the message
 # in `error`, without taking the daemon down, and is not resumed into a crash loop at the next start.
 source "$(dirname "$0")/common.sh"
 
 start_daemon
 
-# The issue's reproduction: a short hand-coded job (128 grid points of a 3 s episode).
-req POST /v1/jobs -d '{"algorithm":{"name":"handcoded"},"episode":{"settle_s":1,"duration_s":2}}'
-expect_status 201 "submit handcoded"
-HANDCODED=$(json /id <<<"$BODY")
-wait_state "$HANDCODED" completed 120
-kill -0 "$DAEMON_PID" 2>/dev/null || fail "the daemon died on a hand-coded job"
-req GET "/v1/jobs/$HANDCODED/best"
-expect_status 200 "handcoded best"
-[[ "$(json /reduced_genome/1 <<<"$BODY")" != "" ]] || fail "handcoded best without reduced_genome: $BODY"
-json /cables/23/omega_rad_s <<<"$BODY" >/dev/null || fail "handcoded best without cables: $BODY"
+# The issue's reproduction: a short grid job (128 grid points of a 3 s episode; the grid search was then
+# called handcoded).
+req POST /v1/jobs -d '{"algorithm":{"name":"wave_grid"},"episode":{"settle_s":1,"duration_s":2}}'
+expect_status 201 "submit wave_grid"
+GRID=$(json /id <<<"$BODY")
+wait_state "$GRID" completed 120
+kill -0 "$DAEMON_PID" 2>/dev/null || fail "the daemon died on a wave_grid job"
+req GET "/v1/jobs/$GRID/best"
+expect_status 200 "wave_grid best"
+[[ "$(json /reduced_genome/1 <<<"$BODY")" != "" ]] || fail "wave_grid best without reduced_genome: $BODY"
+json /cables/23/omega_rad_s <<<"$BODY" >/dev/null || fail "wave_grid best without cables: $BODY"
 
-# The README's example (noise 0.1, re-evaluated best), through the daemon, to completion.
+# The README's example (the hand-set controller under noise 0.1, its best re-evaluated), through the
+# daemon, to completion.
 submit ../../clients/examples/noisy_handcoded.json
 NOISY=$JOB_ID
 wait_state "$NOISY" completed 240

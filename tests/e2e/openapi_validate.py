@@ -143,14 +143,14 @@ _, best = check("GET", f"/v1/jobs/{jid}/best", 200)
 check("POST", f"/v1/jobs/{jid}/extend", 200, {"generations": 1})
 wait_state(jid, {"completed"})
 
-# Other algorithms' jobs validate too (CCEA's population has one entry per agent, hand-coded a reduced genome).
+# Other algorithms' jobs validate too (CCEA's population has one entry per agent, wave_grid a reduced genome).
 for algorithm in ({"name": "ccea", "population": 4, "survivors": 2, "samples": 2},
-                  {"name": "handcoded", "samples": 2}, {"name": "cmaes"}, {"name": "random", "samples": 3}):
+                  {"name": "wave_grid", "samples": 2}, {"name": "cmaes"}, {"name": "random", "samples": 3}):
     _, other = check("POST", "/v1/jobs", 201, dict(TINY, algorithm=algorithm, budget={"evaluations": 6}))
     if other:
         wait_state(other["id"], {"completed"})
         check("GET", f"/v1/jobs/{other['id']}/best", 200)
-        if algorithm["name"] != "handcoded":
+        if algorithm["name"] != "wave_grid":
             check("GET", f"/v1/jobs/{other['id']}/population", 200)
 
 # Pause, resume, cancel, delete on a long job.

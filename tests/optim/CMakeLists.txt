@@ -1,10 +1,12 @@
 # Unit tests of optim/ (tests/optim/<file>_test.cc tests optim/<file>.cc), all in the quick tier and
 # labelled "optim" (`ctest -L optim`).
-foreach(name rng stats config registry evaluator driver ccea centralized handcoded random_search cmaes nlopt_optimizer optimizer)
+foreach(name rng stats config registry evaluator driver ccea centralized handcoded wave_grid random_search cmaes nlopt_optimizer optimizer)
   tensegrity_gtest(NAME optim_${name}_test SOURCES ${name}_test.cc LIBS tensegrity_optim_internal LABELS optim QUICK TIMEOUT 120)
 endforeach()
 # The registry test compares docs/algorithms.md with the tables it generates.
 target_compile_definitions(optim_registry_test PRIVATE TENSEGRITY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The handcoded test loads a state an earlier version saved (tests/fuzz/corpus/optim_load).
+target_compile_definitions(optim_handcoded_test PRIVATE TENSEGRITY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Builds and smoke-tests the overhead benchmark the `tensegrity bench` command calls (timing is printed by
 # the benchmark, never asserted).

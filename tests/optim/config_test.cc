@@ -47,8 +47,8 @@ TEST(AlgorithmConfigTest, DefaultsAreThoseOfDesignSection8) {
   const json nlopt = ToJson(AlgorithmFromJson({{"name", "nlopt"}}).value());
   EXPECT_EQ(nlopt["nlopt_algorithm"], "GN_CRS2_LM");
   EXPECT_EQ(nlopt["samples"], 50);
-  const json handcoded = ToJson(AlgorithmFromJson({{"name", "handcoded"}}).value());
-  EXPECT_EQ(handcoded["grid"], json({16, 8}));
+  const json wave_grid = ToJson(AlgorithmFromJson({{"name", "wave_grid"}}).value());
+  EXPECT_EQ(wave_grid["grid"], json({16, 8}));
 }
 
 TEST(AlgorithmConfigTest, EchoRoundTripsForEveryAlgorithm) {
@@ -82,7 +82,7 @@ TEST(AlgorithmConfigTest, WrongTypeIsNamed) {
   EXPECT_EQ(ErrorField({{"name", "ccea"}, {"samples", 50.5}}), "algorithm.samples");
   EXPECT_EQ(ErrorField({{"name", "centralized"}, {"crossover", 1}}), "algorithm.crossover");
   EXPECT_EQ(ErrorField({{"name", "centralized"}, {"mutation_scale", "big"}}), "algorithm.mutation_scale");
-  EXPECT_EQ(ErrorField({{"name", "handcoded"}, {"grid", {16, "8"}}}), "algorithm.grid[1]");
+  EXPECT_EQ(ErrorField({{"name", "wave_grid"}, {"grid", {16, "8"}}}), "algorithm.grid[1]");
   EXPECT_EQ(ErrorField({{"name", "nlopt"}, {"nlopt_algorithm", 7}}), "algorithm.nlopt_algorithm");
   EXPECT_EQ(ErrorField(json::array()), "algorithm");
 }
@@ -105,9 +105,9 @@ TEST(AlgorithmConfigTest, OutOfRangeIsNamed) {
             "algorithm.genes_per_agent");
   EXPECT_EQ(ErrorField({{"name", "random"}, {"repeats", 0}}), "algorithm.repeats");
   EXPECT_EQ(ErrorField({{"name", "random"}, {"reeval", kMaxReeval + 1}}), "algorithm.reeval");
-  EXPECT_EQ(ErrorField({{"name", "handcoded"}, {"grid", {16, 0}}}), "algorithm.grid[1]");
-  EXPECT_EQ(ErrorField({{"name", "handcoded"}, {"grid", json::array()}}), "algorithm.grid");
-  EXPECT_EQ(ErrorField({{"name", "handcoded"}, {"grid", {1000, 1000}}}), "algorithm.grid");
+  EXPECT_EQ(ErrorField({{"name", "wave_grid"}, {"grid", {16, 0}}}), "algorithm.grid[1]");
+  EXPECT_EQ(ErrorField({{"name", "wave_grid"}, {"grid", json::array()}}), "algorithm.grid");
+  EXPECT_EQ(ErrorField({{"name", "wave_grid"}, {"grid", {1000, 1000}}}), "algorithm.grid");
   EXPECT_EQ(ErrorField({{"name", "nlopt"}, {"nlopt_algorithm", "LD_MMA"}}), "algorithm.nlopt_algorithm");
   EXPECT_EQ(ErrorField({{"name", "nlopt"}, {"xtol_rel", 2.0}}), "algorithm.xtol_rel");
   EXPECT_EQ(ErrorField({{"name", "cmaes"}, {"sigma0", 0.0}}), "algorithm.sigma0");
@@ -161,9 +161,11 @@ TEST(AlgorithmConfigTest, MakeOptimizerChecksTheDimension) {
   auto wrong = MakeOptimizer(ccea, 95, 1);
   ASSERT_FALSE(wrong.ok());
   EXPECT_EQ(wrong.error().field, "algorithm.agents");
+  auto wave_grid = AlgorithmFromJson({{"name", "wave_grid"}}).value();
+  ASSERT_FALSE(MakeOptimizer(wave_grid, 96, 1).ok());
+  EXPECT_EQ(MakeOptimizer(wave_grid, 96, 1).error().field, "algorithm.grid");
   auto handcoded = AlgorithmFromJson({{"name", "handcoded"}}).value();
-  ASSERT_FALSE(MakeOptimizer(handcoded, 96, 1).ok());
-  EXPECT_EQ(MakeOptimizer(handcoded, 96, 1).error().field, "algorithm.grid");
+  EXPECT_EQ(MakeOptimizer(handcoded, 96, 1).error().field, "algorithm.name");
   auto random = AlgorithmFromJson({{"name", "random"}}).value();
   EXPECT_EQ(MakeOptimizer(random, 0, 1).error().field, "dimension");
   EXPECT_EQ(MakeOptimizer(random, kMaxDimension + 1, 1).error().field, "dimension");
@@ -203,13 +205,13 @@ std::vector<std::string> Unreachable(const json& algorithm, const json& budget) 
 TEST(BudgetTest, AGridBudgetMayNotExceedTheGrid) {
   using Lines = std::vector<std::string>;
   // Issue 18 finding 10: grid [1, 1] and 3 generations ran 1 generation and stopped.
-  const json one = {{"name", "handcoded"}, {"grid", {1, 1}}};
+  const json one = {{"name", "wave_grid"}, {"grid", {1, 1}}};
   EXPECT_EQ(Unreachable(one, {{"generations", 3}}),
             Lines{"budget.generations: must be at most 1: the grid [1, 1] has 1 point, all asked in 1 "
                   "generation, got 3"});
   EXPECT_EQ(Unreachable(one, {{"generations", 1}}), Lines{});
   // 8 points, 4 a generation: 2 generations, 8 evaluations (16 with 2 repeats).
-  const json grid = {{"name", "handcoded"}, {"grid", {4, 2}}, {"samples", 4}};
+  const json grid = {{"name", "wave_grid"}, {"grid", {4, 2}}, {"samples", 4}};
   EXPECT_EQ(Unreachable(grid, {{"generations", 2}}), Lines{});
   EXPECT_EQ(Unreachable(grid, {{"generations", 3}}).size(), 1u);
   EXPECT_EQ(Unreachable(grid, {{"evaluations", 8}}), Lines{});
@@ -234,9 +236,9 @@ TEST(BudgetTest, AGridBudgetMayNotExceedTheGrid) {
 
 TEST(BudgetTest, AnEmptyBudgetIsAtMostTheGrid) {
   // 100 generations, or the grid's when fewer: 16 x 8 points, 16 a generation, take 8.
-  EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "handcoded"}}).value())),
+  EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "wave_grid"}}).value())),
             json({{"generations", 8}}));
-  EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "handcoded"}, {"grid", {100, 50}}}).value())),
+  EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "wave_grid"}, {"grid", {100, 50}}}).value())),
             json({{"generations", 100}}));
   EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "random"}}).value())),
             json({{"generations", 100}}));

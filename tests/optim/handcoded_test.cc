@@ -1,62 +1,143 @@
+// `handcoded`: the hand-set controller, one candidate evaluated as given; requests with the grid search's
+// keys are refused naming `wave_grid`, and what earlier versions stored under `handcoded` with a grid is
+// read as `wave_grid`.
 #include <gtest/gtest.h>
 
-#include <set>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <string>
 
+#include "optim/registry.h"
 #include "tests/optim/test_objectives.h"
 
 namespace optim {
 namespace {
 
-TEST(HandcodedTest, AsksEveryGridPointOnceAtCellMidpoints) {
+using nlohmann::json;
+
+TEST(HandcodedTest, AsksTheHandSetGenomeOnceThenIsExhausted) {
   auto optimizer = testing::Make({{"name", "handcoded"}}, 2, 1);
-  std::set<std::vector<double>> asked;
-  while (!optimizer->exhausted()) {
-    const auto batch = optimizer->Ask();
-    ASSERT_FALSE(batch.empty());
-    for (const auto& point : batch) EXPECT_TRUE(asked.insert(point).second);
-    optimizer->Tell(std::vector<double>(batch.size(), 0.0));
-  }
-  // 16 omega values x 8 directions, in 128 / 16 = 8 generations, at ((i + 0.5) / 16, (j + 0.5) / 8).
-  EXPECT_EQ(asked.size(), 128u);
-  EXPECT_EQ(optimizer->generation(), 8);
-  for (int i = 0; i < 16; ++i) {
-    for (int j = 0; j < 8; ++j)
-      EXPECT_EQ(asked.count(std::vector<double>{(i + 0.5) / 16, (j + 0.5) / 8}), 1u);
-  }
+  const auto batch = optimizer->Ask();
+  ASSERT_EQ(batch.size(), 1u);
+  // omega 4 rad/s of omega_max 4 pi rad/s is 1 / pi; direction 0 rad of 2 pi is 0.
+  EXPECT_DOUBLE_EQ(batch[0][0], 1.0 / std::numbers::pi);
+  EXPECT_EQ(batch[0][1], 0.0);
+  optimizer->Tell(std::vector<double>{3.0});
+  EXPECT_TRUE(optimizer->exhausted());
   EXPECT_TRUE(optimizer->Ask().empty());
+  EXPECT_EQ(optimizer->generation(), 1);
+  EXPECT_EQ(optimizer->evaluations(), 1);
+  EXPECT_EQ(optimizer->best().genome, batch[0]);
+  EXPECT_EQ(optimizer->best().score, 3.0);
   EXPECT_TRUE(optimizer->Done(Budget{1000, std::nullopt}));
 }
 
-TEST(HandcodedTest, FindsTheBestGridPoint) {
-  // Reference: brute force over the same grid (5 x 7 points, batches of 4, so the last one is short).
-  ThreadPool pool(2);
-  auto optimizer = testing::Make({{"name", "handcoded"}, {"grid", {5, 7}}, {"samples", 4}}, 2, 1);
-  auto outcome =
-      RunGenerations(*optimizer, pool, testing::ShiftedSphere, 1, Budget{100, std::nullopt}, nullptr);
-  ASSERT_TRUE(outcome.ok());
-  EXPECT_EQ(outcome->reason, StopReason::kExhausted);
-  EXPECT_EQ(outcome->generations_run, 9);  // ceil(35 / 4)
-  EXPECT_EQ(optimizer->evaluations(), 35);
-  double best = -HUGE_VAL;
-  for (int i = 0; i < 5; ++i) {
-    for (int j = 0; j < 7; ++j) {
-      const std::vector<double> point = {(i + 0.5) / 5, (j + 0.5) / 7};
-      best = std::max(best, testing::ShiftedSphere(point, 0));
-    }
-  }
-  EXPECT_EQ(optimizer->best().score, best);
-  // The best point is within half a cell of the optimum on each axis: error <= (1/10)^2 + (1/14)^2.
-  EXPECT_LE(-best, 0.01 + 1.0 / 196.0);
+TEST(HandcodedTest, TheGivenValuesAreItsGenome) {
+  // omega 2 pi of 4 pi and direction pi of 2 pi: both genes 1/2 (powers of two, exact).
+  auto optimizer = testing::Make(
+      {{"name", "handcoded"}, {"omega_rad_s", 2 * std::numbers::pi}, {"direction_rad", std::numbers::pi}}, 2,
+      1);
+  EXPECT_EQ(optimizer->Ask(), (std::vector<Genome>{{0.5, 0.5}}));
 }
 
-TEST(HandcodedTest, ThreeAxisGridsWork) {
-  auto optimizer = testing::Make({{"name", "handcoded"}, {"grid", {2, 3, 4}}, {"samples", 100}}, 3, 1);
-  const auto batch = optimizer->Ask();
-  ASSERT_EQ(batch.size(), 24u);
-  // Row-major: the last axis varies fastest.
-  EXPECT_EQ(batch[0], (std::vector<double>{0.25, 1.0 / 6.0, 0.125}));
-  EXPECT_EQ(batch[1], (std::vector<double>{0.25, 1.0 / 6.0, 0.375}));
-  EXPECT_EQ(batch[4], (std::vector<double>{0.25, 0.5, 0.125}));
+TEST(HandcodedTest, RepeatsAndTheReevaluationOfANoisyBestAreSpentOnTheOneCandidate) {
+  ThreadPool pool(2);
+  auto optimizer =
+      testing::Make({{"name", "handcoded"}, {"repeats", 3}, {"reeval", 4}}, 2, 1, Problem{true, {}});
+  auto outcome = RunGenerations(*optimizer, pool, testing::NoisySphere, 1, Budget{1, std::nullopt}, nullptr);
+  ASSERT_TRUE(outcome.ok());
+  EXPECT_EQ(outcome->reason, StopReason::kExhausted);
+  EXPECT_EQ(optimizer->evaluations(), 3);
+  EXPECT_EQ(optimizer->candidates(), 1);
+  // Under noise its best is re-evaluated on fresh seeds, as every algorithm's.
+  EXPECT_EQ(optimizer->reevaluations(), 4);
+  EXPECT_EQ(optimizer->reported_best().reevaluation_seeds, 4);
+  EXPECT_EQ(optimizer->reported_best().genome, optimizer->best().genome);
+}
+
+// The problems CheckBudgetReachable finds in `budget` for the default handcoded block.
+std::vector<std::string> Unreachable(const json& budget) {
+  base::FieldErrors errors;
+  CheckBudgetReachable(AlgorithmFromJson({{"name", "handcoded"}}).value(), BudgetFromJson(budget).value(),
+                       "budget", errors);
+  std::vector<std::string> out;
+  for (const base::FieldError& e : errors.list()) out.push_back(e.field + ": " + e.message);
+  return out;
+}
+
+TEST(HandcodedTest, ABudgetBeyondItsOneCandidateIsUnreachable) {
+  using Lines = std::vector<std::string>;
+  EXPECT_EQ(Unreachable({{"generations", 1}}), Lines{});
+  EXPECT_EQ(Unreachable({{"evaluations", 1}}), Lines{});
+  EXPECT_EQ(
+      Unreachable({{"generations", 2}}),
+      Lines{"budget.generations: must be at most 1: the hand-set controller is 1 candidate, all asked in "
+            "1 generation, got 2"});
+  EXPECT_EQ(Unreachable({{"evaluations", 2}}),
+            Lines{"budget.evaluations: must be at most 1: the hand-set controller is 1 candidate, got 2"});
+  EXPECT_EQ(ToJson(DefaultBudgetFor(AlgorithmFromJson({{"name", "handcoded"}}).value())),
+            json({{"generations", 1}}));
+}
+
+TEST(HandcodedTest, ItsValuesAreBounded) {
+  for (const auto& [key, value] : std::vector<std::pair<std::string, double>>{
+           {"omega_rad_s", -0.1}, {"omega_rad_s", 13.0}, {"direction_rad", -0.1}, {"direction_rad", 6.3}}) {
+    auto config = AlgorithmFromJson({{"name", "handcoded"}, {key, value}});
+    ASSERT_FALSE(config.ok()) << key << " " << value;
+    EXPECT_EQ(config.error().field, "algorithm." + key);
+  }
+}
+
+TEST(HandcodedTest, TheGridSearchsKeysAreRefusedNamingWaveGrid) {
+  for (const auto& [key, value] :
+       std::vector<std::pair<std::string, json>>{{"grid", {6, 6}}, {"samples", 4}}) {
+    auto config = AlgorithmFromJson({{"name", "handcoded"}, {key, value}});
+    ASSERT_FALSE(config.ok()) << key;
+    EXPECT_EQ(config.error().field, "algorithm." + key);
+    EXPECT_EQ(
+        config.error().message,
+        "handcoded is now the paper's hand-set controller, evaluated as given; the grid search over its "
+        "omega and wave direction is \"wave_grid\"");
+  }
+  // wave_grid takes them.
+  EXPECT_TRUE(AlgorithmFromJson({{"name", "wave_grid"}, {"grid", {6, 6}}, {"samples", 4}}).ok());
+}
+
+TEST(HandcodedTest, AStoredBlockWithAGridIsTheGridSearch) {
+  const json old = {{"name", "handcoded"}, {"repeats", 1}, {"reeval", 10}, {"grid", {6, 6}}, {"samples", 36}};
+  json now = old;
+  now["name"] = "wave_grid";
+  EXPECT_EQ(UpgradeStoredAlgorithm(old), now);
+  EXPECT_EQ(UpgradeStoredAlgorithm({{"name", "handcoded"}, {"samples", 4}})["name"], "wave_grid");
+  // Today's blocks, and anything that is not a block of an old name, are left as they are.
+  for (const json& kept :
+       {json{{"name", "handcoded"}}, json{{"name", "handcoded"}, {"omega_rad_s", 4.0}},
+        json{{"name", "wave_grid"}, {"grid", {2, 2}}}, json{{"name", "ccea"}, {"samples", 3}},
+        json{{"name", 3}, {"grid", {2, 2}}}, json{{"grid", {2, 2}}}, json(42)}) {
+    EXPECT_EQ(UpgradeStoredAlgorithm(kept), kept);
+  }
+}
+
+TEST(HandcodedTest, AStateAnEarlierVersionSavedResumesAsWaveGrid) {
+  // A handcoded grid search saved after 2 of its 3 generations (grid [3, 2], 2 points a generation).
+  std::ifstream in(std::string(TENSEGRITY_SOURCE_DIR) + "/tests/fuzz/corpus/optim_load/handcoded_g2.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  const json saved = json::parse(text.str());
+  ASSERT_EQ(saved["algorithm"]["name"], "handcoded");
+  auto loaded = Load(saved);
+  ASSERT_TRUE(loaded.ok()) << loaded.error().field << ": " << loaded.error().message;
+  Optimizer& optimizer = *loaded.value();
+  EXPECT_EQ(optimizer.config().name, "wave_grid");
+  EXPECT_EQ(optimizer.generation(), 2);
+  // Its last generation: points 4 and 5 of the row-major grid, (2, 0) and (2, 1) at cell midpoints.
+  EXPECT_EQ(optimizer.Ask(), (std::vector<Genome>{{2.5 / 3, 0.25}, {2.5 / 3, 0.75}}));
+  optimizer.Tell(std::vector<double>{0.0, 2.0});
+  EXPECT_TRUE(optimizer.exhausted());
+  EXPECT_EQ(optimizer.best().score, 2.0);
+  // Saved again, it is a wave_grid state.
+  EXPECT_EQ(optimizer.Save()["algorithm"]["name"], "wave_grid");
 }
 
 }  // namespace

@@ -56,7 +56,9 @@ std::vector<Case> AllCases() {
        96,
        6,
        {1, 4}},
-      {"handcoded", {{"name", "handcoded"}}, 2, 8, {1, 4, 7}},
+      {"wave_grid", {{"name", "wave_grid"}}, 2, 8, {1, 4, 7}},
+      // The hand-set controller: one candidate in one generation, cut before it.
+      {"handcoded", {{"name", "handcoded"}}, 2, 1, {0}},
       {"cmaes", {{"name", "cmaes"}}, 96, 8, {1, 4, 7}},
       // At d = 10 the eigendecomposition is refreshed every 3 generations, so cuts fall between updates.
       {"cmaes_d10", {{"name", "cmaes"}}, 10, 20, {1, 7, 14}},
@@ -84,7 +86,13 @@ std::vector<Case> AllCases() {
                    {1, 3, 5},
                    noisy,
                    110});
-  cases.push_back({"handcoded_truncated", {{"name", "handcoded"}, {"samples", 10}}, 2, 8, {1, 4, 7}, {}, 75});
+  cases.push_back({"wave_grid_truncated", {{"name", "wave_grid"}, {"samples", 10}}, 2, 8, {1, 4, 7}, {}, 75});
+  cases.push_back({"handcoded_noisy_repeats",
+                   {{"name", "handcoded"}, {"repeats", 2}, {"reeval", 3}},
+                   2,
+                   1,
+                   {0},
+                   Problem{true, {}}});
   cases.push_back({"nlopt_noisy",
                    {{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}, {"samples", 10}, {"reeval", 2}},
                    8,
@@ -286,7 +294,7 @@ TEST(LoadTest, RejectsMalformedStatesWithAnError) {
 // closed form in test_objectives.h). Random search with the same budget only reaches about 0.65 E0
 // (trial: 6.6; the error's sd at a random genome is ~1.1, and the best of 5000 lies ~4 sd below E0), so
 // passing needs real optimisation; the weakest here (centralized) reaches ~1.3 = 0.13 E0. (random and
-// handcoded have their own criteria in their tests.)
+// wave_grid have their own criteria in their tests; handcoded does not search.)
 TEST(ImprovementTest, EveryAlgorithmImprovesSubstantiallyOnTheShiftedSphere) {
   constexpr int64_t kEvaluations = 5000;
   const double e0 = testing::SphereUniformMeanError(96);

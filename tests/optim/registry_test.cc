@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -56,8 +57,26 @@ TEST(RegistryTest, NamesAreUniqueAndFound) {
   EXPECT_EQ(AlgorithmNames().size(), Algorithms().size());
   EXPECT_EQ(FindAlgorithm("simulated_annealing"), nullptr);
   // DESIGN.md §8's algorithms, in the order names are listed.
-  EXPECT_EQ(AlgorithmNames(),
-            (std::vector<std::string>{"random", "centralized", "ccea", "handcoded", "nlopt", "cmaes"}));
+  EXPECT_EQ(AlgorithmNames(), (std::vector<std::string>{"random", "centralized", "ccea", "handcoded",
+                                                        "wave_grid", "nlopt", "cmaes"}));
+}
+
+TEST(RegistryTest, AFormerMeaningNamesTheAlgorithmThatHasItsKeysNow) {
+  // A request with a key of the old meaning is refused with a message naming the algorithm that takes it;
+  // a stored block with it is read as that algorithm, which must accept the key.
+  for (const Algorithm* row : Algorithms()) {
+    const auto& former = row->former_meaning();
+    if (!former) continue;
+    const Algorithm* now = FindAlgorithm(former->now_named);
+    ASSERT_NE(now, nullptr) << row->name();
+    EXPECT_NE(former->message.find("\"" + former->now_named + "\""), std::string::npos) << row->name();
+    const std::vector<std::string> own = row->ParamNames(), theirs = now->ParamNames();
+    for (const std::string& key : former->keys) {
+      EXPECT_EQ(std::find(own.begin(), own.end(), key), own.end()) << row->name() << "." << key;
+      EXPECT_NE(std::find(theirs.begin(), theirs.end(), key), theirs.end()) << now->name() << "." << key;
+    }
+  }
+  EXPECT_EQ(FindAlgorithm("handcoded")->former_meaning()->now_named, "wave_grid");
 }
 
 TEST(RegistryTest, UnknownNameListsTheRegisteredNames) {
@@ -153,6 +172,7 @@ TEST(RegistryTest, FactoryAndLoaderRoundTripAFreshAndAToldOptimizer) {
       EXPECT_EQ((*loaded)->Save(), saved);
       EXPECT_EQ((*loaded)->Ask(), optimizer->Ask());
       EXPECT_EQ((*loaded)->config().name, row->name());
+      if (optimizer->exhausted()) break;  // handcoded: its one candidate told
       // One generation on the sphere.
       const Budget budget{generation + 1, std::nullopt};
       testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 11, budget, &evaluations);
@@ -178,7 +198,8 @@ TEST(RegistryTest, TraitsDescribeWhatTheOptimizersDo) {
       EXPECT_EQ((*a)->batch_offset(), 0);
       EXPECT_EQ((*a)->candidates(), ToJson(config)["samples"].get<int64_t>());
     } else {
-      EXPECT_GT(batch.size(), 1u);
+      // A whole generation at once: its largest batch (handcoded: its one candidate).
+      EXPECT_EQ(static_cast<int64_t>(batch.size()), row->LargestBatch(config, dimension));
       EXPECT_EQ((*a)->batch_offset(), 0);
     }
     // exhaustive: the seed changes nothing, and the run ends by itself before a large budget.

@@ -4,10 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <stop_token>
 #include <vector>
 
 #include "optim/optimizer.h"
+#include "sim/policy.h"
 
 namespace server {
 namespace {
@@ -24,6 +26,38 @@ const nlohmann::json kShortEpisode = {{"settle_s", 2}, {"duration_s", 4}, {"dt_s
 nlohmann::json WithoutWallTime(nlohmann::json history) {
   for (auto& row : history) row.erase("wall_s");
   return history;
+}
+
+// The daemon's path without the daemon: each Step of `run` is one commit, until it is done.
+std::vector<store::GenerationCommit> StepToTheEnd(JobRun& run) {
+  std::vector<store::GenerationCommit> commits;
+  while (!run.Done()) {
+    auto commit = run.Step();
+    if (!commit.ok()) {
+      ADD_FAILURE() << commit.error().message;
+      break;
+    }
+    commits.push_back(*commit);
+  }
+  return commits;
+}
+
+// Steps `resumed` (rebuilt from the checkpoint of commits[from - 1]) through the rest of `commits` and
+// expects each of its commits to be the uninterrupted run's, wall time aside.
+void ExpectContinuesAs(JobRun& resumed, const std::vector<store::GenerationCommit>& commits, size_t from) {
+  for (size_t g = from; g < commits.size(); ++g) {
+    auto commit = resumed.Step();
+    ASSERT_TRUE(commit.ok()) << commit.error().message;
+    nlohmann::json got = commit->stats, want = commits[g].stats;
+    got.erase("wall_s");
+    want.erase("wall_s");
+    EXPECT_EQ(got, want) << "generation " << g + 1;
+    EXPECT_EQ(commit->checkpoint->state, commits[g].checkpoint->state);
+    ASSERT_EQ(commit->best_policy.has_value(), commits[g].best_policy.has_value());
+    if (commit->best_policy) {
+      EXPECT_EQ(commit->best_policy->policy, commits[g].best_policy->policy);
+    }
+  }
 }
 
 TEST(JobTest, ShortCceaRunImprovesOnItsGenerationZeroBest) {
@@ -44,15 +78,39 @@ TEST(JobTest, ShortCceaRunImprovesOnItsGenerationZeroBest) {
   }
 }
 
-TEST(JobTest, HandcodedBaselineMovesTheRobotMeasurably) {
+TEST(JobTest, WaveGridBaselineMovesTheRobotMeasurably) {
   const JobSpec spec = Spec(
-      {{"algorithm", {{"name", "handcoded"}, {"grid", {4, 4}}}}, {"episode", kShortEpisode}, {"seed", 1}});
+      {{"algorithm", {{"name", "wave_grid"}, {"grid", {4, 4}}}}, {"episode", kShortEpisode}, {"seed", 1}});
   auto result = RunJobLocally(spec, 2, nullptr);
   ASSERT_TRUE(result.ok());
   // A robot at rest drifts under 1 cm/s (tests/sim/world_test.cc), i.e. under 4 cm in 4 s of control; the
   // best travelling wave must move it at least 25 times that.
   EXPECT_GT((*result)["history"].back()["best_so_far_m"].get<double>(), 1.0) << (*result)["history"].dump();
   EXPECT_FALSE((*result)["best"].is_null());
+}
+
+TEST(JobTest, TheHandSetControllerIsEvaluatedOnceAsGiven) {
+  const JobSpec spec =
+      Spec({{"algorithm", {{"name", "handcoded"}}}, {"episode", kShortEpisode}, {"seed", 1}});
+  auto result = RunJobLocally(spec, 2, nullptr);
+  ASSERT_TRUE(result.ok());
+  // One generation of one episode, whose best is sim's hand-set policy at omega 4 rad/s, direction 0.
+  ASSERT_EQ((*result)["history"].size(), 1u) << (*result)["history"].dump();
+  EXPECT_EQ((*result)["history"][0]["evaluations"], 1);
+  const sim::Policy hand_set = sim::HandcodedPolicy(spec.robot, 4.0, 0.0);
+  EXPECT_EQ((*result)["best"]["cables"], sim::ToJson(hand_set, spec.robot).at("cables"));
+  EXPECT_EQ((*result)["best"]["reduced_genome"], nlohmann::json({4.0 / sim::kOmegaMax_rad_s, 0.0}));
+}
+
+TEST(JobTest, TheHandSetOmegaIsTheLargestWholeRadPerSecondUnderTheMotorLimit) {
+  // docs/algorithms.md's rule: the peak rest-length speed A omega of the hand-set amplitude A (0.2 l_g,
+  // 1.22 m on the default robot) stays under the motor limit (5 m/s) at 4 rad/s and not at 5 rad/s.
+  const JobSpec spec = Spec({{"algorithm", {{"name", "handcoded"}}}});
+  const double omega_rad_s = spec.algorithm.at("omega_rad_s");
+  EXPECT_EQ(omega_rad_s, std::floor(omega_rad_s));
+  const double amplitude_m = sim::HandcodedPolicy(spec.robot, omega_rad_s, 0.0).cables[0].A_m;
+  EXPECT_LT(amplitude_m * omega_rad_s, spec.condition.max_speed_m_s);
+  EXPECT_GE(amplitude_m * (omega_rad_s + 1), spec.condition.max_speed_m_s);
 }
 
 TEST(JobTest, OneAndTwoThreadsGiveBitIdenticalRunsOnTheSimulator) {
@@ -82,12 +140,7 @@ TEST(JobTest, NloptCheckpointsStayConstantSizeAndResumeByReplayingTheirEvaluatio
   EvaluationPool pool(2);
   auto whole = JobRun::Create(spec, pool, nullptr, std::nullopt, {}, {}, nullptr);
   ASSERT_TRUE(whole.ok()) << whole.error().message;
-  std::vector<store::GenerationCommit> commits;
-  while (!(*whole)->Done()) {
-    auto commit = (*whole)->Step();
-    ASSERT_TRUE(commit.ok()) << commit.error().message;
-    commits.push_back(*commit);
-  }
+  const std::vector<store::GenerationCommit> commits = StepToTheEnd(**whole);
   ASSERT_EQ(commits.size(), 6u);
   std::vector<base::EvaluationRecord> first_three;
   for (size_t g = 0; g < commits.size(); ++g) {
@@ -103,29 +156,40 @@ TEST(JobTest, NloptCheckpointsStayConstantSizeAndResumeByReplayingTheirEvaluatio
 
   auto resumed = JobRun::Create(spec, pool, nullptr, commits[2].checkpoint->state, first_three, {}, nullptr);
   ASSERT_TRUE(resumed.ok()) << resumed.error().message;
-  for (size_t g = 3; g < 6; ++g) {
-    auto commit = (*resumed)->Step();
-    ASSERT_TRUE(commit.ok()) << commit.error().message;
-    nlohmann::json got = commit->stats, want = commits[g].stats;
-    got.erase("wall_s");
-    want.erase("wall_s");
-    EXPECT_EQ(got, want) << "generation " << g + 1;
-    EXPECT_EQ(commit->checkpoint->state, commits[g].checkpoint->state);
-    ASSERT_EQ(commit->best_policy.has_value(), commits[g].best_policy.has_value());
-    if (commit->best_policy) {
-      EXPECT_EQ(commit->best_policy->policy, commits[g].best_policy->policy);
-    }
-  }
+  ExpectContinuesAs(**resumed, commits, 3);
   // Without its evaluations the checkpoint does not load.
   auto bare = JobRun::Create(spec, pool, nullptr, commits[2].checkpoint->state, {}, {}, nullptr);
   ASSERT_FALSE(bare.ok());
   EXPECT_EQ(bare.error().code, JobErrorCode::kInvalidCheckpoint);
 }
 
-TEST(JobTest, AStoppedRunReportsStoppedAndAHandcodedBestIsTyped) {
+TEST(JobTest, AGridJobStoredAsHandcodedByAnEarlierVersionResumesAsWaveGrid) {
+  // An earlier version called the grid search handcoded: its stored spec and checkpoints name it so.
+  // Rebuilt from them (the runner reads the spec with JobSpecFromStored), the run continues as the
+  // uninterrupted wave_grid run.
+  const JobSpec spec = Spec({{"algorithm", {{"name", "wave_grid"}, {"grid", {2, 3}}, {"samples", 2}}},
+                             {"episode", {{"settle_s", 0.5}, {"duration_s", 1}}},
+                             {"seed", 3}});
+  EvaluationPool pool(2);
+  auto whole = JobRun::Create(spec, pool, nullptr, std::nullopt, {}, {}, nullptr);
+  ASSERT_TRUE(whole.ok()) << whole.error().message;
+  const std::vector<store::GenerationCommit> commits = StepToTheEnd(**whole);
+  ASSERT_EQ(commits.size(), 3u);
+  nlohmann::json stored = ToJson(spec), checkpoint = commits[0].checkpoint->state;
+  stored["algorithm"]["name"] = "handcoded";
+  checkpoint["algorithm"]["name"] = "handcoded";
+  auto old = JobSpecFromStored(stored);
+  ASSERT_TRUE(old.ok()) << old.error().detail;
+  auto resumed = JobRun::Create(*old, pool, nullptr, checkpoint, {}, {}, nullptr);
+  ASSERT_TRUE(resumed.ok()) << resumed.error().message;
+  ExpectContinuesAs(**resumed, commits, 1);
+  EXPECT_TRUE((*resumed)->Done());
+}
+
+TEST(JobTest, AStoppedRunReportsStoppedAndAWaveGridBestIsTyped) {
   // A stop raised before a generation gives kStopped (never a failure); the hand-coded best carries its
   // reduced genome (the crash of the untyped hand-off).
-  const JobSpec spec = Spec({{"algorithm", {{"name", "handcoded"}, {"grid", {2, 2}}, {"samples", 2}}},
+  const JobSpec spec = Spec({{"algorithm", {{"name", "wave_grid"}, {"grid", {2, 2}}, {"samples", 2}}},
                              {"episode", {{"settle_s", 0.5}, {"duration_s", 1}}},
                              {"seed", 2}});
   EvaluationPool pool(2);

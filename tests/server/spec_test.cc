@@ -87,7 +87,7 @@ TEST(SpecTest, CrossFieldBoundsAreJudgedOnTheValuesGiven) {
 
 TEST(SpecTest, AGridBudgetBeyondTheGridIsRefusedAtSubmit) {
   using Lines = std::vector<std::string>;
-  const nlohmann::json grid = {{"name", "handcoded"}, {"grid", {1, 1}}};
+  const nlohmann::json grid = {{"name", "wave_grid"}, {"grid", {1, 1}}};
   // Issue 18 finding 10: grid [1, 1] with 3 generations stopped after 1.
   EXPECT_EQ(
       Problems({{"algorithm", grid}, {"budget", {{"generations", 3}}}}),
@@ -99,7 +99,7 @@ TEST(SpecTest, AGridBudgetBeyondTheGridIsRefusedAtSubmit) {
     ASSERT_TRUE(defaulted.ok());
     EXPECT_EQ(defaulted->budget, nlohmann::json({{"generations", 1}}));
   }
-  auto absent = ParseJobSpec({{"algorithm", {{"name", "handcoded"}}}});
+  auto absent = ParseJobSpec({{"algorithm", {{"name", "wave_grid"}}}});
   ASSERT_TRUE(absent.ok());
   EXPECT_EQ(absent->budget, nlohmann::json({{"generations", 8}}));  // 16 x 8 points, 16 a generation
   // A job stored before the rule reads back as it was.
@@ -110,8 +110,55 @@ TEST(SpecTest, AGridBudgetBeyondTheGridIsRefusedAtSubmit) {
   EXPECT_EQ(old->budget, stored["budget"]);
 }
 
+TEST(SpecTest, TheHandSetControllerIsOneCandidateAndRefusesTheGridSearchsKeys) {
+  using Lines = std::vector<std::string>;
+  // Its one candidate in one generation: an empty budget is that, a larger one is refused.
+  auto absent = ParseJobSpec({{"algorithm", {{"name", "handcoded"}}}});
+  ASSERT_TRUE(absent.ok());
+  EXPECT_EQ(absent->budget, nlohmann::json({{"generations", 1}}));
+  EXPECT_EQ(absent->algorithm, nlohmann::json({{"name", "handcoded"},
+                                               {"repeats", 1},
+                                               {"reeval", 10},
+                                               {"omega_rad_s", 4.0},
+                                               {"direction_rad", 0.0}}));
+  EXPECT_EQ(
+      Problems({{"algorithm", {{"name", "handcoded"}}}, {"budget", {{"generations", 5}}}}),
+      Lines{"budget.generations: must be at most 1: the hand-set controller is 1 candidate, all asked in "
+            "1 generation, got 5"});
+  // The request of an earlier version's grid search names the algorithm it is now.
+  const std::string now =
+      "handcoded is now the paper's hand-set controller, evaluated as given; the grid search over its omega "
+      "and wave direction is \"wave_grid\"";
+  EXPECT_EQ(Problems({{"algorithm", {{"name", "handcoded"}, {"grid", {6, 6}}}}}),
+            Lines{"algorithm.grid: " + now});
+  EXPECT_EQ(Problems({{"algorithm", {{"name", "handcoded"}, {"samples", 36}}}}),
+            Lines{"algorithm.samples: " + now});
+}
+
+TEST(SpecTest, AGridSearchStoredAsHandcodedReadsBackAsWaveGrid) {
+  // What an earlier version stored for {"algorithm": {"name": "handcoded", "grid": [6, 6]}}: every
+  // default filled in, the grid search under its old name.
+  auto today = ParseJobSpec({{"algorithm", {{"name", "wave_grid"}, {"grid", {6, 6}}}}, {"seed", 11}});
+  ASSERT_TRUE(today.ok());
+  nlohmann::json stored = ToJson(*today);
+  stored["algorithm"]["name"] = "handcoded";
+  auto old = JobSpecFromStored(stored);
+  ASSERT_TRUE(old.ok()) << old.error().detail;
+  EXPECT_EQ(ToJson(*old), ToJson(*today));
+  EXPECT_EQ(UpgradeStoredSpec(stored), ToJson(*today));
+  // A stored hand-set controller stays what it is.
+  auto hand_set = ParseJobSpec({{"algorithm", {{"name", "handcoded"}}}});
+  ASSERT_TRUE(hand_set.ok());
+  EXPECT_EQ(UpgradeStoredSpec(ToJson(*hand_set)), ToJson(*hand_set));
+  // An extension of the old job is judged as the grid search's: the 36 points take 3 generations of 16.
+  auto beyond = CheckExtension(UpgradeStoredSpec(stored)["algorithm"], stored["budget"], {{"generations", 4}},
+                               3, 36, true);
+  ASSERT_TRUE(beyond);
+  EXPECT_EQ(beyond->status, 422);
+}
+
 TEST(SpecTest, AnExtensionThatCannotRunIsRefused) {
-  const nlohmann::json grid = {{"name", "handcoded"}, {"grid", {2, 2}}, {"samples", 2}, {"repeats", 1}};
+  const nlohmann::json grid = {{"name", "wave_grid"}, {"grid", {2, 2}}, {"samples", 2}, {"repeats", 1}};
   const nlohmann::json random = {{"name", "random"}, {"repeats", 3}};
   const nlohmann::json g2 = {{"generations", 2}};
   // A grid walked: 409 (and a larger budget than the grid is a 422 whatever the state).

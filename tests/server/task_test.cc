@@ -241,11 +241,11 @@ nlohmann::json History(const JobSpec& spec, EvaluationPool& pool, nlohmann::json
 }
 
 TEST(RemoteEvaluationTest, AJobOfTasksGivesTheInProcessHistoryAndBest) {
-  for (const char* algorithm : {"ccea", "centralized", "handcoded"}) {
+  for (const char* algorithm : {"ccea", "centralized", "wave_grid"}) {
     nlohmann::json algo = {{"name", algorithm}};
     if (std::string(algorithm) == "ccea") algo["samples"] = 4;
     // A 2 x 2 grid, 2 points a generation: walked in the 2 generations of the budget.
-    if (std::string(algorithm) == "handcoded") {
+    if (std::string(algorithm) == "wave_grid") {
       algo["grid"] = {2, 2};
       algo["samples"] = 2;
     }
