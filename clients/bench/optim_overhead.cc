@@ -91,7 +91,7 @@ json MeasureOptimizerOverhead(double seconds_per_evaluation, int generations) {
       {"ccea n=10 k=5 s=50 historical", {{"name", "ccea"}, {"fitness", "historical"}}},
       {"ccea n=10 k=5 s=1000 average", {{"name", "ccea"}, {"samples", 1000}}},
       {"ccea n=10 k=5 s=1000 historical", {{"name", "ccea"}, {"samples", 1000}, {"fitness", "historical"}}},
-      {"handcoded 16x8", {{"name", "handcoded"}}},
+      {"wave_grid 16x8", {{"name", "wave_grid"}}},
       {"cmaes", {{"name", "cmaes"}}},
   };
   for (const auto name : optim::kNloptAlgorithmNames) {
@@ -99,7 +99,7 @@ json MeasureOptimizerOverhead(double seconds_per_evaluation, int generations) {
   }
   json rows = json::array();
   for (const auto& [label, algorithm] : cases) {
-    const int dimension = algorithm["name"] == "handcoded" ? 2 : 96;
+    const int dimension = algorithm["name"] == "wave_grid" ? 2 : 96;
     rows.push_back(MeasureOne(label, algorithm, dimension, seconds_per_evaluation, generations));
   }
   return {

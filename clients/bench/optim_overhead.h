@@ -8,8 +8,9 @@
 namespace tensegrity::bench {
 
 // Runs every algorithm (random; centralized n = 10, k = 5, with and without crossover; ccea n = 10,
-// k = 5 with s = 50 under each fitness and with s = 1000; handcoded; cmaes; nlopt with each listed
-// algorithm, s = 50) on a trivial objective over the 96-gene box (2 genes for handcoded) for
+// k = 5 with s = 50 under each fitness and with s = 1000; wave_grid; cmaes; nlopt with each listed
+// algorithm, s = 50; not handcoded, which evaluates one candidate and has no search to time) on a
+// trivial objective over the 96-gene box (2 genes for wave_grid) for
 // `generations` generations, timing Ask(), Tell() and Save().dump() (a checkpoint) per generation. The
 // objective is not timed; instead the evaluation time of a generation is modelled as
 // evaluations_per_generation x seconds_per_evaluation (the caller measures one evaluation of the real

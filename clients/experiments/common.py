@@ -54,15 +54,15 @@ HOPPING_AIRBORNE_FRACTION = 0.25
 
 SCALES = {
     "paper": {"settle_s": 5.0, "duration_s": 60.0, "runs": 10, "evaluations": 5000, "population": 10,
-              "survivors": 5, "samples": 50, "handcoded_grid": [100, 50], "handcoded_samples": 50,
+              "survivors": 5, "samples": 50, "wave_grid": [100, 50], "wave_grid_samples": 50,
               "cmaes_population": 0, "nlopt_samples": 50, "eval_seeds": 10, "repeats": 5, "poll_s": 5.0, "screen_runs": 3,
               "screen_evaluations": 1000},
     "quick": {"settle_s": 5.0, "duration_s": 20.0, "runs": 5, "evaluations": 400, "population": 10,
-              "survivors": 5, "samples": 10, "handcoded_grid": [20, 20], "handcoded_samples": 20,
+              "survivors": 5, "samples": 10, "wave_grid": [20, 20], "wave_grid_samples": 20,
               "cmaes_population": 0, "nlopt_samples": 10, "eval_seeds": 5, "repeats": 3, "poll_s": 2.0, "screen_runs": 2,
               "screen_evaluations": 200},
     "smoke": {"settle_s": 0.1, "duration_s": 0.3, "runs": 2, "evaluations": 8, "population": 4,
-              "survivors": 2, "samples": 4, "handcoded_grid": [4, 2], "handcoded_samples": 4,
+              "survivors": 2, "samples": 4, "wave_grid": [4, 2], "wave_grid_samples": 4,
               "cmaes_population": 4, "nlopt_samples": 4, "eval_seeds": 2, "repeats": 2, "poll_s": 0.1, "screen_runs": 1,
               "screen_evaluations": 4},
 }
@@ -124,8 +124,18 @@ def centralized(params, **fields):
                 **fields)
 
 
-def handcoded(params):
-    return {"name": "handcoded", "grid": params["handcoded_grid"], "samples": params["handcoded_samples"]}
+# The budget of the hand-set controller: its one candidate (a larger budget is refused at submit).
+HAND_SET_BUDGET = {"generations": 1}
+
+
+def handcoded():
+    """The paper's hand-set controller, evaluated as given (docs/algorithms.md); run it on HAND_SET_BUDGET."""
+    return {"name": "handcoded"}
+
+
+def wave_grid(params):
+    """The grid search over the hand-set controller's omega and wave direction."""
+    return {"name": "wave_grid", "grid": params["wave_grid"], "samples": params["wave_grid_samples"]}
 
 
 def cmaes(params):

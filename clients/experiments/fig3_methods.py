@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Figure 3 of the paper: hand-coded vs centralized vs CCEA at equal evaluations, plus CMA-ES and NLopt.
 
-One experiment of five arms on the same budget of evaluations (simulated episodes), every arm on the
-same seeds, nominal condition:
-- handcoded: the paper's hand-coded controller, a grid search over (omega, wave direction); under the
-  nominal condition its grid and its episodes do not depend on the seed, so its runs are equal (sd 0);
+One experiment of six arms, every arm on the same seeds, nominal condition; all but the first on the
+same budget of evaluations (simulated episodes):
+- handcoded: the paper's hand-set controller, evaluated as given (docs/algorithms.md): one episode, no
+  search, so its budget is its one candidate; under the nominal condition its runs are equal (sd 0);
+- wave_grid: a grid search over that controller's omega and wave direction (the arm this figure called
+  handcoded before); its grid and its episodes do not depend on the seed, so its runs are equal too;
 - centralized: n = 10 whole genomes, the k = 5 worst replaced each generation (paper scale);
 - ccea: one population of n = 10 per cable, k = 5, s teams per generation, historical fitness;
 - cmaes: CMA-ES (beyond the paper), Hansen's default population at paper scale;
@@ -12,7 +14,7 @@ same seeds, nominal condition:
 
 The paper reads Figure 3 against generations; here every curve is against evaluations (the summary's
 curve.evaluations), because the arms spend different numbers of episodes per generation (docs/experiments.md).
-The paper's claim: CCEA about 2x centralized and about 5x hand-coded.
+The paper's claim: CCEA about 2x centralized and about 5x hand-coded (the hand-set controller).
 
 NLopt method: first a screen, one experiment of the eight NLopt methods the daemon offers
 (docs/algorithms.md) on screen_runs runs of screen_evaluations evaluations (quick: 2 x 200, paper: 3 x
@@ -20,8 +22,8 @@ NLopt method: first a screen, one experiment of the eight NLopt methods the daem
 screen.
 
 Scales (common.py): paper 5000 evaluations x 10 runs of 60 s episodes; quick 400 evaluations x 5 runs of
-5 s + 20 s episodes, CCEA s = 10, hand-coded grid 20 x 20 (10000 episodes, plus 3200 in the screen: about
-15 minutes on 2 cores).
+5 s + 20 s episodes, CCEA s = 10, wave_grid 20 x 20 (10000 episodes and 5 of the hand-set controller, plus
+3200 in the screen: about 15 minutes on 2 cores).
 """
 
 import sys
@@ -57,7 +59,8 @@ def main():
     if nlopt_method is None:
         nlopt_method, screen = screen_nlopt(args)
         common.log(args, f"the NLopt screen chose {nlopt_method}")
-    arms = [("handcoded", {"algorithm": common.handcoded(p)}),
+    arms = [("handcoded", {"algorithm": common.handcoded(), "budget": common.HAND_SET_BUDGET}),
+            ("wave_grid", {"algorithm": common.wave_grid(p)}),
             ("centralized", {"algorithm": common.centralized(p)}),
             ("ccea", {"algorithm": common.ccea(p)}),
             ("cmaes", {"algorithm": common.cmaes(p)}),
@@ -66,11 +69,13 @@ def main():
     plot = common.plot_curves(args, result, "fig3_methods.png",
                               "Figure 3: methods at equal evaluations (nominal)")
     descriptions, _ = common.describe_bests(args, result)
-    ratios = common.ratio_lines(result, [("ccea", "centralized"), ("ccea", "handcoded"),
+    ratios = common.ratio_lines(result, [("ccea", "centralized"), ("ccea", "handcoded"), ("ccea", "wave_grid"),
                                          ("ccea", "cmaes"), ("ccea", f"nlopt {nlopt_method}")])
     sections = [
         common.statistics_section(result, "Final fitness at equal evaluations"),
-        ["## Ratios of the means", "", "The paper: CCEA about 2x centralized and about 5x hand-coded.", "",
+        ["## Ratios of the means", "",
+         "The paper: CCEA about 2x centralized and about 5x hand-coded (the hand-set controller, `handcoded`; "
+         "`wave_grid` is the grid search over it).", "",
          *ratios],
         ["## Learning curves", "", f"![mean best-so-far against evaluations, SE band]({plot})"],
         common.movement_section(args, descriptions)]

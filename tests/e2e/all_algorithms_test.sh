@@ -98,7 +98,7 @@ hand_set=$(cat "$WORK/handcoded.best.json")
 [[ "$(json /progress/evaluations <<<"$(curl -s "$URL/v1/jobs/${IDS[handcoded]}")")" == 1 ]] ||
   fail "the hand-set controller was evaluated more than once"
 for cable in 0 11 23; do
-  [[ "$(json "/cables/$cable/omega_rad_s" <<<"$hand_set")" == 4 ]] || fail "hand-set cable $cable: $hand_set"
+  [[ "$(json "/cables/$cable/omega_rad_s" <<<"$hand_set")" == 4.0 ]] || fail "hand-set cable $cable: $hand_set"
 done
 python3 -c 'import json, math, sys; g = json.load(sys.stdin)["reduced_genome"]; sys.exit(abs(g[0] - 1 / math.pi) > 1e-15 or g[1] != 0)' \
   <<<"$hand_set" || fail "the hand-set best's reduced genome: $hand_set"

@@ -18,7 +18,7 @@ export PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the source tree
 start_daemon
 
 # script -> its arms
-declare -A ARMS=([fig3_methods]=5 [fig4_fitness]=3 [fig5_samples]=4 [fig7_noise]=2 [fig8_conditions]=3
+declare -A ARMS=([fig3_methods]=6 [fig4_fitness]=3 [fig5_samples]=4 [fig7_noise]=2 [fig8_conditions]=3
                  [robust_jitter]=2)
 for script in fig3_methods fig4_fitness fig5_samples fig7_noise fig8_conditions robust_jitter; do
   out="$WORK/results/$script"

@@ -14,7 +14,7 @@ TEST(OptimOverheadTest, ReportsEveryAlgorithmWithTheDocumentedFields) {
   const nlohmann::json report = tensegrity::bench::MeasureOptimizerOverhead(1.0, 2);
   EXPECT_EQ(report["seconds_per_evaluation"], 1.0);
   ASSERT_TRUE(report["algorithms"].is_array());
-  // random, 2 centralized, 5 ccea, handcoded, cmaes and each NLopt algorithm.
+  // random, 2 centralized, 5 ccea, wave_grid, cmaes and each NLopt algorithm.
   EXPECT_EQ(report["algorithms"].size(), 10u + optim::kNloptAlgorithmNames.size());
   for (const auto& row : report["algorithms"]) {
     for (const char* key : {"label", "algorithm", "dimension", "evaluations_per_generation", "ask_s",
