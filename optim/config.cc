@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <limits>
 
+#include "optim/rng.h"
+
 namespace optim {
 namespace {
 
@@ -25,6 +27,26 @@ void AddLimit(base::Fields<Budget>& fields, const char* name, std::optional<int6
 Budget DefaultBudget() { return Budget{100, std::nullopt}; }
 
 }  // namespace
+
+const base::Fields<ObjectiveSpec>& ObjectiveFields() {
+  static const auto* fields =
+      &(*new base::Fields<ObjectiveSpec>(
+            "What a candidate's score is: the mean of `repeats` episodes, each perturbed as the condition "
+            "declares (start_jitter_m, noise, obstacles without a layout_seed; DESIGN.md §8)."))
+           .Integer("repeats", &ObjectiveSpec::repeats, 1, kMaxRepeats, "",
+                    "episodes of each candidate on distinct seeds, averaged into its score")
+           .Bool("common_random_numbers", &ObjectiveSpec::common_random_numbers,
+                 "every candidate of a generation sees the same `repeats` episode seeds (compared on equal "
+                 "draws); false: each candidate draws its own");
+  return *fields;
+}
+
+uint64_t CandidateEpisodeSeed(const ObjectiveSpec& objective, uint64_t job_seed, uint64_t generation,
+                              uint64_t index, uint64_t repeat) {
+  const auto repeats = static_cast<uint64_t>(objective.repeats);
+  return EvaluationSeed(job_seed, generation,
+                        objective.common_random_numbers ? repeat : index * repeats + repeat);
+}
 
 const base::Fields<Budget>& BudgetFields() {
   static const auto* fields = [] {

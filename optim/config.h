@@ -45,10 +45,8 @@ inline constexpr std::array<std::string_view, 8> kNloptAlgorithmNames = {
 struct AlgorithmConfig {
   // A registered algorithm's name (optim::AlgorithmNames()).
   std::string name;
-  // Evaluations per candidate on distinct seeds, averaged into its score: [1, kMaxRepeats].
-  int repeats = 1;
-  // Fresh-seed re-evaluations of the reported best, used by the caller for noisy conditions (noise or
-  // start jitter); 0 disables: [0, kMaxReeval].
+  // Fresh-seed re-evaluations of the reported best, used by the caller for noisy conditions (noise, start
+  // jitter, obstacles laid out per seed); 0 disables: [0, kMaxReeval].
   int reeval = 10;
   // The algorithm's own parameters, of the type its row declares (read with Params<P>()).
   std::any params;
@@ -69,9 +67,32 @@ struct AlgorithmConfig {
 // "algorithm.grid[1]").
 Result<AlgorithmConfig> AlgorithmFromJson(const nlohmann::json& j, const std::string& prefix = "algorithm");
 
-// The JSON of a configuration: `name`, `repeats`, `reeval` and every field of that algorithm, defaults
+// The JSON of a configuration: `name`, `reeval` and every field of that algorithm, defaults
 // included. AlgorithmFromJson(ToJson(c)) gives c back.
 nlohmann::json ToJson(const AlgorithmConfig& config);
+
+// The `objective` block of a job spec (DESIGN.md §8): what a candidate's score is. It is the mean of
+// `repeats` episodes, each perturbed as the job's condition declares (its stochastic fields: start jitter,
+// actuation noise, obstacles laid out per seed; sim/field_effect.h), so that the perturbation is declared
+// once, in the condition. Without common random numbers, repeat r of candidate j of a generation is
+// seeded EvaluationSeed(job seed, generation, j x repeats + r): every candidate draws its own
+// perturbations. With them, every candidate of a generation sees the same `repeats` seeds
+// EvaluationSeed(job seed, generation, r), so candidates are compared on equal draws (less variance in
+// their ranking); the seeds still change from generation to generation. A value; saved with the
+// optimiser's state (Problem).
+struct ObjectiveSpec {
+  int repeats = 1;  // [1, kMaxRepeats]
+  bool common_random_numbers = false;
+};
+
+// The declaration of the `objective` block's fields: its parser, echo, schema and doc rows.
+const base::Fields<ObjectiveSpec>& ObjectiveFields();
+
+// The seed of repeat `repeat` of candidate `index` of generation `generation` under `objective` (see
+// ObjectiveSpec): the one definition, used by EvaluateBatch and by whoever names a best's episode seed.
+// Pure.
+uint64_t CandidateEpisodeSeed(const ObjectiveSpec& objective, uint64_t job_seed, uint64_t generation,
+                              uint64_t index, uint64_t repeat);
 
 // The `budget` block: a run stops after `generations` generations or `evaluations` evaluations
 // (simulated episodes, every repeat counted; re-evaluations of the best are counted apart and not

@@ -73,7 +73,7 @@ Result<BatchOutcome> RunBatch(Optimizer& optimizer, ThreadPool& pool, const Obje
   // Evaluate with the seeds of the batch's place in its generation, tell, re-evaluate a new best.
   auto scores =
       EvaluateBatch(pool, objective, outcome.genomes, job_seed, static_cast<uint64_t>(outcome.generation),
-                    optimizer.config().repeats, static_cast<uint64_t>(outcome.offset), stop);
+                    optimizer.problem().objective, static_cast<uint64_t>(outcome.offset), stop);
   if (!scores.ok()) return scores.error();
   outcome.scores = std::move(scores).value();
   optimizer.Tell(outcome.scores);
@@ -97,11 +97,10 @@ Result<std::optional<GenerationOutcome>> RunGeneration(Optimizer& optimizer, Thr
     if (replayed) {
       for (size_t j = 0; j < batch.value().genomes.size(); ++j) {
         const int64_t idx = batch.value().offset + static_cast<int64_t>(j);
-        const uint64_t first_episode =
-            static_cast<uint64_t>(idx) * static_cast<uint64_t>(optimizer.config().repeats);
         outcome.evaluations.push_back(
             {index + 1, idx, batch.value().genomes[j], batch.value().scores[j],
-             EvaluationSeed(job_seed, static_cast<uint64_t>(index), first_episode)});
+             CandidateEpisodeSeed(optimizer.problem().objective, job_seed, static_cast<uint64_t>(index),
+                                  static_cast<uint64_t>(idx), 0)});
       }
     }
     scores.insert(scores.end(), batch.value().scores.begin(), batch.value().scores.end());

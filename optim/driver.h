@@ -42,7 +42,7 @@ struct BatchOutcome {
 
 // One step of every run: settles a pending re-evaluation first (a state saved between Tell and its
 // re-evaluation), then Ask, cut to optimizer.CandidatesLeft(budget) candidates, EvaluateBatch with seeds
-// EvaluationSeed(job_seed, generation, (offset + j) * repeats + r), Tell, and when that Tell found a new
+// CandidateEpisodeSeed(objective, job_seed, generation, offset + j, r), Tell, and when that Tell found a new
 // best under noise, Reevaluate it (`reeval` seeds of its stream) and TellReevaluation. An empty
 // `genomes` means the optimiser asked for nothing (or the budget allows nothing). Errors as
 // EvaluateBatch ("cancelled", "objective_failed"); after "cancelled" the optimiser holds the state of

@@ -135,17 +135,18 @@ Result<std::vector<double>> RunTasks(ThreadPool& pool, const Objective& objectiv
 
 Result<std::vector<double>> EvaluateBatch(ThreadPool& pool, const Objective& objective,
                                           std::span<const Genome> genomes, uint64_t job_seed,
-                                          uint64_t generation, int repeats, uint64_t first_index,
-                                          std::stop_token stop) {
-  OPTIM_DEMAND(repeats >= 1);
-  const auto r_count = static_cast<uint64_t>(repeats);
-  // One task per (genome, repeat), seeded by its index in the generation.
+                                          uint64_t generation, const ObjectiveSpec& episodes,
+                                          uint64_t first_index, std::stop_token stop) {
+  OPTIM_DEMAND(episodes.repeats >= 1);
+  const auto r_count = static_cast<uint64_t>(episodes.repeats);
+  // One task per (genome, repeat), seeded by its place in the generation (or, with common random numbers,
+  // by the repeat alone).
   std::vector<Task> tasks;
   tasks.reserve(genomes.size() * r_count);
   for (size_t j = 0; j < genomes.size(); ++j) {
     for (uint64_t r = 0; r < r_count; ++r) {
       tasks.push_back({genomes[j].data(), genomes[j].size(),
-                       EvaluationSeed(job_seed, generation, (first_index + j) * r_count + r)});
+                       CandidateEpisodeSeed(episodes, job_seed, generation, first_index + j, r)});
     }
   }
   auto raw = RunTasks(pool, objective, std::move(tasks), stop);
@@ -154,13 +155,13 @@ Result<std::vector<double>> EvaluateBatch(ThreadPool& pool, const Objective& obj
   // Average the repeats in repeat order.
   std::vector<double> scores(genomes.size());
   for (size_t j = 0; j < genomes.size(); ++j) {
-    if (repeats == 1) {
+    if (r_count == 1) {
       scores[j] = raw.value()[j];
       continue;
     }
     double sum = 0.0;
     for (uint64_t r = 0; r < r_count; ++r) sum += raw.value()[j * r_count + r];
-    scores[j] = sum / static_cast<double>(repeats);
+    scores[j] = sum / static_cast<double>(r_count);
   }
   return scores;
 }

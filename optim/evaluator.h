@@ -1,7 +1,7 @@
 // Parallel batch evaluation (DESIGN.md §8-§10): a thread pool shared by all jobs of a process, and batch
 // and re-evaluation functions whose results are bit-identical for any thread count, because every
-// evaluation's seed is EvaluationSeed(job seed, generation, index) and repeats are averaged in a fixed
-// order.
+// evaluation's seed is EvaluationSeed(job seed, generation, index) (CandidateEpisodeSeed) and repeats are
+// averaged in a fixed order.
 #pragma once
 
 #include <condition_variable>
@@ -54,18 +54,20 @@ class ThreadPool {
   std::vector<std::thread> workers_;
 };
 
-// Evaluates every genome `repeats` times on `pool` and returns one score per genome, the mean of its
-// repeats summed in repeat order (so repeats = 1 returns the objective's value unchanged). Repeat r of
-// genomes[j] is seeded EvaluationSeed(job_seed, generation, (first_index + j) * repeats + r); pass
-// first_index = Optimizer::batch_offset() when a generation is asked in several batches (nlopt).
+// Evaluates every genome `episodes.repeats` times on `pool` and returns one score per genome, the mean of
+// its repeats summed in repeat order (so one repeat returns the objective's value unchanged). Repeat r of
+// genomes[j] is seeded CandidateEpisodeSeed(episodes, job_seed, generation, first_index + j, r)
+// (optim/config.h: EvaluationSeed(job_seed, generation, (first_index + j) x repeats + r), or with common
+// random numbers EvaluationSeed(job_seed, generation, r) for every genome); pass first_index =
+// Optimizer::batch_offset() when a generation is asked in several batches (nlopt).
 // Errors: "cancelled" when `stop` is requested before the batch is complete or an evaluation was stopped
 // (the call returns once the evaluations already running have finished; queued ones are skipped),
-// "objective_failed" when the objective threw (the lowest failing index is reported). Precondition: repeats
-// >= 1.
+// "objective_failed" when the objective threw (the lowest failing index is reported). Precondition:
+// episodes.repeats >= 1.
 Result<std::vector<double>> EvaluateBatch(ThreadPool& pool, const Objective& objective,
                                           std::span<const Genome> genomes, uint64_t job_seed,
-                                          uint64_t generation, int repeats, uint64_t first_index = 0,
-                                          std::stop_token stop = {});
+                                          uint64_t generation, const ObjectiveSpec& episodes,
+                                          uint64_t first_index = 0, std::stop_token stop = {});
 
 // The result of re-evaluating one genome on fresh seeds.
 struct Reevaluation {

@@ -15,7 +15,9 @@
 namespace optim {
 
 void to_json(nlohmann::json& j, const Problem& problem) {
-  j = nlohmann::json{{"noisy", problem.noisy}, {"periodic_genes", problem.periodic_genes}};
+  j = nlohmann::json{{"noisy", problem.noisy},
+                     {"periodic_genes", problem.periodic_genes},
+                     {"objective", ObjectiveFields().Write(problem.objective)}};
 }
 
 void from_json(const nlohmann::json& j, Problem& problem) {
@@ -23,6 +25,18 @@ void from_json(const nlohmann::json& j, Problem& problem) {
   if (!j.is_object()) throw std::invalid_argument("problem must be an object");
   if (j.contains("noisy")) problem.noisy = j.at("noisy").get<bool>();
   if (j.contains("periodic_genes")) problem.periodic_genes = j.at("periodic_genes").get<std::vector<int>>();
+  if (j.contains("objective")) {
+    base::FieldErrors errors;
+    problem.objective = ObjectiveFields().Read(j.at("objective"), "problem.objective", errors);
+    if (!errors.empty()) throw std::invalid_argument(errors.front().field + ": " + errors.front().message);
+  }
+}
+
+void MoveRepeatsToObjective(nlohmann::json& algorithm, nlohmann::json& objective) {
+  if (!algorithm.is_object() || !algorithm.contains("repeats")) return;
+  if (objective.is_null()) objective = nlohmann::json::object();
+  if (objective.is_object() && !objective.contains("repeats")) objective["repeats"] = algorithm["repeats"];
+  algorithm.erase("repeats");
 }
 
 namespace {
@@ -68,12 +82,12 @@ Optimizer::Optimizer(AlgorithmConfig config, int dimension, uint64_t seed, Probl
 Optimizer::~Optimizer() = default;
 
 bool Optimizer::Done(const Budget& budget) const {
-  if (BudgetSpent(budget, generation(), evaluations_, config_.repeats)) return true;
+  if (BudgetSpent(budget, generation(), evaluations_, repeats())) return true;
   return exhausted() || failure().has_value();
 }
 
 int64_t Optimizer::CandidatesLeft(const Budget& budget) const {
-  return optim::CandidatesLeft(budget, evaluations_, config_.repeats);
+  return optim::CandidatesLeft(budget, evaluations_, repeats());
 }
 
 void Optimizer::RecordScores(std::span<const Genome> genomes, std::span<const double> scores) {
@@ -93,7 +107,7 @@ void Optimizer::RecordScores(std::span<const Genome> genomes, std::span<const do
     }
   }
   candidates_ += static_cast<int64_t>(scores.size());
-  evaluations_ += static_cast<int64_t>(scores.size()) * config_.repeats;
+  evaluations_ += static_cast<int64_t>(scores.size()) * repeats();
 }
 
 void Optimizer::TellReevaluation(double mean_m, double sd_m) {
@@ -143,13 +157,13 @@ void Optimizer::LoadProgress(const nlohmann::json& saved) {
   // States saved before episodes were counted hold candidates in "evaluations".
   if (!saved.contains("candidates")) {
     candidates_ = evaluations_;
-    evaluations_ = candidates_ * config_.repeats;
+    evaluations_ = candidates_ * repeats();
   } else {
     candidates_ = saved["candidates"].get<int64_t>();
   }
   if (generation_ < 0 || evaluations_ < 0 || candidates_ < 0)
     throw std::invalid_argument("negative generation, evaluations or candidates");
-  if (evaluations_ != candidates_ * config_.repeats)
+  if (evaluations_ != candidates_ * repeats())
     throw std::invalid_argument("evaluations must be candidates x repeats");
   best_ = BestFromJson(saved.at("best"), dimension_);
   LoadReevaluationProgress(saved);
@@ -196,6 +210,9 @@ std::optional<Error> CheckDimension(const Algorithm& algorithm, const AlgorithmC
 
 // Checks the periodic genes against the dimension.
 std::optional<Error> CheckProblem(const Problem& problem, int dimension) {
+  if (problem.objective.repeats < 1 || problem.objective.repeats > kMaxRepeats) {
+    return InvalidField("objective.repeats", "must be in [1, " + std::to_string(kMaxRepeats) + "]");
+  }
   for (size_t i = 0; i < problem.periodic_genes.size(); ++i) {
     const int gene = problem.periodic_genes[i];
     if (gene < 0 || gene >= dimension || (i > 0 && gene <= problem.periodic_genes[i - 1])) {
@@ -227,7 +244,15 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
                                                 std::to_string(kStateSchemaVersion) + ")");
     }
     if (!saved.contains("algorithm")) return InvalidState("algorithm", "missing");
-    auto config = AlgorithmFromJson(saved["algorithm"], "algorithm");
+    // A state saved before `repeats` moved to the objective holds it in its algorithm block.
+    nlohmann::json algorithm_json = saved["algorithm"];
+    nlohmann::json problem_json = saved.contains("problem") ? saved["problem"] : nlohmann::json::object();
+    if (problem_json.is_object()) {
+      nlohmann::json& objective = problem_json["objective"];
+      MoveRepeatsToObjective(algorithm_json, objective);
+      if (objective.is_null()) problem_json.erase("objective");
+    }
+    auto config = AlgorithmFromJson(algorithm_json, "algorithm");
     if (!config.ok()) return config.error();
     // Typed before they are read: a float converted to an integer is undefined behaviour.
     const nlohmann::json& dimension_json = saved.at("dimension");
@@ -244,7 +269,7 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
     const uint64_t seed = seed_json.get<uint64_t>();
     const Algorithm& algorithm = AlgorithmOf(*config);
     if (auto error = CheckDimension(algorithm, *config, dimension)) return *error;
-    const Problem problem = saved.contains("problem") ? saved["problem"].get<Problem>() : Problem{};
+    const Problem problem = problem_json.get<Problem>();
     if (auto error = CheckProblem(problem, dimension)) return *error;
     if (!saved.contains("state") || !saved["state"].is_object()) return InvalidState("state", "missing");
 

@@ -41,12 +41,20 @@ struct Problem {
   // Genes that wrap around (a phase): 0 and 1 are the same point, so mutation and sampling take them
   // mod 1 instead of clipping them to [0, 1]. Sorted, distinct, each in [0, dimension).
   std::vector<int> periodic_genes;
+  // The job's `objective` block: episodes per candidate and how they are seeded (optim/config.h).
+  ObjectiveSpec objective;
 };
 
-// {"noisy", "periodic_genes"}.
+// {"noisy", "periodic_genes", "objective"}.
 void to_json(nlohmann::json& j, const Problem& problem);
 // Throws std::exception on a malformed object; missing keys keep the defaults.
 void from_json(const nlohmann::json& j, Problem& problem);
+
+// Upgrades, in place, an `algorithm` block stored by an earlier version (in a job spec or in a saved
+// state's envelope) whose "repeats" has since moved to the `objective` block: moves it into `objective`
+// (made an object when it is null; a "repeats" already there is kept). Anything else is left alone,
+// whatever its JSON. The one place that knows the old form.
+void MoveRepeatsToObjective(nlohmann::json& algorithm, nlohmann::json& objective);
 
 // The best genome and its score. Before any Tell, `genome` is empty, `score` is -infinity and
 // `generation` is -1. Ties keep the earliest.
@@ -56,7 +64,7 @@ struct Best {
   // reported best of a noisy problem the mean of its re-evaluations.
   double score = -HUGE_VAL;
   // The generation in which it was evaluated, and its index among the candidates of that generation (so
-  // that its first episode was seeded EvaluationSeed(job seed, generation, index x repeats)).
+  // that its first episode was seeded CandidateEpisodeSeed(objective, job seed, generation, index, 0)).
   int64_t generation = -1;
   int64_t index = -1;
   // The score told during the run (equal to `score` when it was not re-evaluated).
@@ -168,6 +176,8 @@ class Optimizer {
   int64_t reevaluations() const { return reevaluations_; }
   // What the optimiser knows of its objective.
   const Problem& problem() const { return problem_; }
+  // Episodes per candidate (the objective's repeats).
+  int repeats() const { return problem_.objective.repeats; }
   // The configuration, dimension and seed the optimiser was made with.
   const AlgorithmConfig& config() const { return config_; }
   int dimension() const { return dimension_; }

@@ -54,8 +54,6 @@ const base::Fields<AlgorithmConfig>& SharedFields() {
          },
          [](const AlgorithmConfig& c) { return nlohmann::json(c.name); }, "", "the algorithm (DESIGN.md §8)")
         .Required()
-        .Integer("repeats", &AlgorithmConfig::repeats, 1, kMaxRepeats, "",
-                 "evaluations of each candidate on distinct seeds, averaged into its score")
         .Integer(
             "reeval", &AlgorithmConfig::reeval, 0, kMaxReeval, "",
             "under noise, fresh-seed re-evaluations of a new best before it may be reported; 0 disables");
@@ -110,12 +108,12 @@ std::vector<base::FieldDoc> Algorithm::Docs() const {
 
 std::vector<base::FieldDoc> SharedAlgorithmDocs() { return SharedFields().Docs(); }
 
-void CheckBudgetReachable(const AlgorithmConfig& config, const Budget& budget, const std::string& prefix,
-                          base::FieldErrors& errors) {
+void CheckBudgetReachable(const AlgorithmConfig& config, int repeats, const Budget& budget,
+                          const std::string& prefix, base::FieldErrors& errors) {
   const std::optional<Exhaustion> end = AlgorithmOf(config).exhaustion(config);
   if (!end) return;
   // Spent at or before the end: the budget binds (or both end together).
-  if (BudgetSpent(budget, end->generations, end->candidates * config.repeats, config.repeats)) return;
+  if (BudgetSpent(budget, end->generations, end->candidates * repeats, repeats)) return;
   const std::string generations =
       std::to_string(end->generations) + " generation" + (end->generations == 1 ? "" : "s");
   if (budget.generations) {
@@ -124,12 +122,12 @@ void CheckBudgetReachable(const AlgorithmConfig& config, const Budget& budget, c
                    generations + ", got " + std::to_string(*budget.generations));
   }
   if (budget.evaluations) {
-    const int64_t most = end->candidates * config.repeats;
-    errors.Add(
-        base::FieldPath(prefix, "evaluations"),
-        "must be at most " + std::to_string(most) + ": " + end->what +
-            (config.repeats > 1 ? ", each evaluated " + std::to_string(config.repeats) + " times" : "") +
-            ", got " + std::to_string(*budget.evaluations));
+    const int64_t most = end->candidates * repeats;
+    errors.Add(base::FieldPath(prefix, "evaluations"),
+               "must be at most " + std::to_string(most) + ": " + end->what +
+                   (repeats > 1 ? ", each evaluated " + std::to_string(repeats) + " times (objective.repeats)"
+                                : "") +
+                   ", got " + std::to_string(*budget.evaluations));
   }
 }
 
@@ -163,7 +161,11 @@ std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std:
   nlohmann::json shared = nlohmann::json::object(), own = nlohmann::json::object();
   const std::vector<std::string> own_names = row->ParamNames();
   for (const auto& [key, value] : j.items()) {
-    if (SharedFields().Has(key)) {
+    if (key == "repeats") {
+      // Moved (a spec written for an earlier version): say where it went.
+      errors.Add(base::FieldPath(prefix, key),
+                 "has moved to the objective block: give \"objective\": {\"repeats\": N} (DESIGN.md §8)");
+    } else if (SharedFields().Has(key)) {
       shared[key] = value;
     } else if (std::find(own_names.begin(), own_names.end(), key) != own_names.end()) {
       own[key] = value;

@@ -9,7 +9,7 @@
 //   - its factory (configuration + dimension + seed + Problem -> a fresh Optimizer) and its loader (saved
 //     state -> an Optimizer that continues bit for bit);
 //   - the traits the daemon asks of it (AlgorithmTraits, required_dimension, LargestBatch).
-// The fields every algorithm shares (`name`, `repeats`, `reeval`) are declared once, here.
+// The fields every algorithm shares (`name`, `reeval`) are declared once, here.
 //
 // Adding an algorithm: one new file that defines its row (see internal::AlgorithmRow below and
 // optim/random_search.cc, the smallest), one line in the list of optim/registry.cc, and the file in
@@ -75,7 +75,7 @@ class Algorithm {
   virtual const std::string& summary() const = 0;
   virtual const AlgorithmTraits& traits() const = 0;
 
-  // ---- its own parameters (the fields besides name, repeats and reeval) ----
+  // ---- its own parameters (the fields besides name and reeval) ----
   // The declared keys, in order.
   virtual std::vector<std::string> ParamNames() const = 0;
   // Reads the JSON object `own` (only this algorithm's keys; dotted path `prefix`) over the defaults,
@@ -116,12 +116,12 @@ class Algorithm {
                                                   std::span<const EvaluationRecord> evaluations) const = 0;
 
   // ---- derived from the above and the shared fields ----
-  // The configuration with every default (name, repeats 1, reeval 10, the parameters' defaults).
+  // The configuration with every default (name, reeval 10, the parameters' defaults).
   AlgorithmConfig Defaults() const;
   // The JSON Schema of this algorithm's `algorithm` block: an object whose `name` is this row's name
   // (required) with the shared fields and its own, no others.
   nlohmann::json Schema() const;
-  // One row per field of the block, the shared ones first (name, repeats, reeval), with its defaults.
+  // One row per field of the block, the shared ones first (name, reeval), with its defaults.
   std::vector<base::FieldDoc> Docs() const;
 };
 
@@ -145,14 +145,14 @@ std::optional<AlgorithmConfig> ReadAlgorithm(const nlohmann::json& j, const std:
 // Algorithm::exhaustion(), asked `repeats` times per candidate): an error on `prefix`.generations and/or
 // `prefix`.evaluations, for each such limit given, naming the set and the most that can be spent. None
 // when the budget is spent first, or the algorithm's end is not known before it runs.
-void CheckBudgetReachable(const AlgorithmConfig& config, const Budget& budget, const std::string& prefix,
-                          base::FieldErrors& errors);
+void CheckBudgetReachable(const AlgorithmConfig& config, int repeats, const Budget& budget,
+                          const std::string& prefix, base::FieldErrors& errors);
 
 // The budget of an empty `budget` block for `config`: 100 generations, or fewer when its exhaustion()
 // ends it sooner (handcoded: the generations its grid takes).
 Budget DefaultBudgetFor(const AlgorithmConfig& config);
 
-// The fields every algorithm shares (name, repeats, reeval): their doc rows.
+// The fields every algorithm shares (name, reeval): their doc rows.
 std::vector<base::FieldDoc> SharedAlgorithmDocs();
 
 // The JSON Schema (JSON Schema 2020-12, as OpenAPI 3.1 uses) of the `algorithm` block: {"oneOf": [one

@@ -14,8 +14,8 @@ using base::Mix64;
 using base::Rng;
 
 // The seed of evaluation `index` of generation `generation` of the job seeded `job_seed` (DESIGN.md §9):
-// a hash of the three numbers only, never of a thread or rank. With repeats R, repeat r of candidate j
-// of a batch uses index (first_index + j) * R + r (see EvaluateBatch). Pure.
+// a hash of the three numbers only, never of a thread or rank. Which index an episode of a candidate
+// uses is CandidateEpisodeSeed's (optim/config.h). Pure.
 uint64_t EvaluationSeed(uint64_t job_seed, uint64_t generation, uint64_t index);
 
 // The seed of re-evaluation `index` in re-evaluation stream `stream` of a job (see Reevaluate): a hash in

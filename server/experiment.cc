@@ -349,9 +349,9 @@ std::vector<double> Finals(const std::vector<const ExperimentRun*>& runs) {
 }
 
 // The real pairs of arms a and b (docs/experiments.md, "Which tests are run"): run r of each, both
-// completed, whose jobs have the same algorithm block and seed, and so the same random streams. Each
-// algorithm draws from its own DerivedSeed domain of the job seed (optim/algorithms.h), so runs of two
-// algorithms (or of one algorithm with different parameters or seeds) share nothing to pair on.
+// completed, whose jobs have the same algorithm and objective blocks and seed, and so the same random
+// streams. Each algorithm draws from its own DerivedSeed domain of the job seed (optim/algorithms.h), so runs
+// of two algorithms (or of one algorithm with different parameters or seeds) share nothing to pair on.
 struct Pairs {
   std::vector<double> a;
   std::vector<double> b;

@@ -59,9 +59,10 @@ struct ExperimentRun {
   std::string job_id;
   std::string state;  // the job's state name
   uint64_t seed = 0;
-  // The job spec's algorithm block (defaults filled in): with the seed, what the job's random streams
-  // derive from (each algorithm draws from its own DerivedSeed domain of the seed, and the episode seeds
-  // derive from the seed), so it decides which runs of two arms are real pairs.
+  // The job spec's algorithm and objective blocks ({"algorithm", "objective"}, defaults filled in): with
+  // the seed, what the job's random streams derive from (each algorithm draws from its own DerivedSeed
+  // domain of the seed, and the episode seeds derive from the seed and the objective), so it decides which
+  // runs of two arms are real pairs.
   nlohmann::json algorithm;
   std::optional<double> best_fitness_m;  // the job's own best (progress.best_fitness_m)
   int64_t generation = 0;                // the job's progress: generations committed
@@ -126,7 +127,8 @@ inline constexpr std::array<ComparisonColumn, 25> kComparisonColumns = {{
     {"mann_whitney_absent", ComparisonValue::kReason, "why the Mann-Whitney p is null (null when it exists)",
      kMannWhitneyAbsent},
     {"pairs", ComparisonValue::kCount,
-     "real pairs: run indices completed in both arms whose jobs have the same algorithm block and seed "
+     "real pairs: run indices completed in both arms whose jobs have the same algorithm and objective blocks "
+     "and seed "
      "(the same random streams)"},
     {"wilcoxon_w", ComparisonValue::kFigure,
      "Wilcoxon signed-rank statistic min(W+, W-) of the pairs' differences a - b"},

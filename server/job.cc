@@ -51,6 +51,7 @@ int GenomeSize(const optim::AlgorithmConfig& config) {
 optim::Problem SimProblem(const optim::AlgorithmConfig& config, const JobSpec& spec) {
   optim::Problem problem;
   problem.noisy = sim::Stochastic(spec.robot, spec.condition, spec.episode);
+  problem.objective = spec.objective;
   if (!ReducedGenome(config)) {
     for (int cable = 0; cable < sim::kNumCables; ++cable)
       problem.periodic_genes.push_back(cable * sim::kGenesPerCable + 3);
@@ -212,10 +213,11 @@ class JobRunImpl {
                                        {"mean_m", best.score},
                                        {"sd_m", best.reevaluation_sd},
                                        {"training_fitness_m", best.training_score}};
-    } else if (config.repeats == 1 && best.index >= 0) {
+    } else if (spec.objective.repeats == 1 && best.index >= 0) {
       // The seed of the one episode behind fitness_m: `tensegrity eval --seed` reproduces it bit for bit.
-      stored.policy["evaluation_seed"] = optim::EvaluationSeed(
-          spec.seed, static_cast<uint64_t>(best.generation), static_cast<uint64_t>(best.index));
+      stored.policy["evaluation_seed"] =
+          optim::CandidateEpisodeSeed(spec.objective, spec.seed, static_cast<uint64_t>(best.generation),
+                                      static_cast<uint64_t>(best.index), 0);
     }
     stored.fitness_m = best.score;
     stored.generation = best.generation + 1;  // the history's numbering (from 1)

@@ -407,9 +407,9 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     if ((*run)->Done()) {
       // Completed (the budget spent, or the algorithm ended by itself: say which); an extension that
       // raced with the completion re-queues the job.
-      const std::string reason =
-          EndedByItself(spec->algorithm, budget, (*run)->generation(), (*run)->evaluations())
-              .value_or("budget spent");
+      const std::string reason = EndedByItself(spec->algorithm, spec->objective.repeats, budget,
+                                               (*run)->generation(), (*run)->evaluations())
+                                     .value_or("budget spent");
       if (!Transition(id, {S::kRunning}, S::kCompleted, reason)) return InterruptIfRunning(id, flags);
       auto now = store_.GetJob(id);
       if (now && now->spec.value("budget", nlohmann::json::object()) != budget &&

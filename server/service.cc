@@ -360,16 +360,15 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
     auto normalised = NormaliseBudget(budget);
     if (!normalised) return store::InvalidArgument(normalised.error().field, normalised.error().message);
     // The extended job stays within the physics steps of a job.
-    auto episode = sim::EpisodeFromJson(spec.value("episode", nlohmann::json::object()));
-    if (!episode)
-      return store::Error{store::ErrorCode::kInternal, "", "job " + id_text + ": stored episode invalid"};
+    auto stored = JobSpecFromStored(job.spec);
+    if (!stored)
+      return store::Error{store::ErrorCode::kInternal, "", "job " + id_text + ": stored spec invalid"};
     if (auto error =
-            CheckJobSteps(spec.value("algorithm", nlohmann::json::object()), *normalised, *episode)) {
+            CheckJobSteps(stored->algorithm, stored->objective.repeats, *normalised, stored->episode)) {
       return store::InvalidArgument(field, error->message);
     }
     // A budget the job can use: not one its algorithm never reaches, nor one of a job that ended by itself.
-    refusal = CheckExtension(spec.value("algorithm", nlohmann::json::object()),
-                             spec.value("budget", nlohmann::json::object()), *normalised,
+    refusal = CheckExtension(stored->algorithm, stored->objective.repeats, stored->budget, *normalised,
                              job.progress.generation, job.progress.evaluations, state == S::kCompleted);
     if (refusal) return store::Conflict("budget", refusal->detail);
     spec["budget"] = *normalised;

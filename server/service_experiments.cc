@@ -45,7 +45,8 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
     run.job_id = store::FormatId(link.job_id);
     run.state = store::ToString(job->state);
     run.seed = job->spec.value("seed", uint64_t{0});
-    run.algorithm = job->spec.value("algorithm", nlohmann::json());
+    run.algorithm = {{"algorithm", job->spec.value("algorithm", nlohmann::json())},
+                     {"objective", job->spec.value("objective", nlohmann::json())}};
     run.best_fitness_m = job->progress.best_fitness_m;
     run.generation = job->progress.generation;
     run.evaluations = job->progress.evaluations;

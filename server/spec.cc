@@ -40,15 +40,15 @@ std::optional<FieldError> CheckEpisodeSteps(const sim::Episode& episode, const s
                                StepsText(kMaxStepsPerEpisode) + " physics steps, got " + StepsText(steps)};
 }
 
-std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, const nlohmann::json& budget,
-                                        const sim::Episode& episode) {
+std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, int repeats,
+                                        const nlohmann::json& budget, const sim::Episode& episode) {
   // Episodes: the evaluation budget, or the generations times the largest batch (the algorithm's
   // bound, times repeats), whichever is smaller.
   double batch = 1;
   if (auto config = optim::AlgorithmFromJson(algorithm); config.ok()) {
     // The full genome bounds every algorithm's batch (cmaes's default lambda grows with it).
-    batch = static_cast<double>(optim::AlgorithmOf(*config).LargestBatch(*config, sim::kGenomeSize)) *
-            config->repeats;
+    batch =
+        static_cast<double>(optim::AlgorithmOf(*config).LargestBatch(*config, sim::kGenomeSize)) * repeats;
   }
   double episodes = HUGE_VAL;
   if (budget.contains("evaluations") && budget.at("evaluations").is_number()) {
@@ -107,6 +107,10 @@ const base::Fields<JobSpec>& JobSpecFields() {
                },
                [](const JobSpec& spec) { return spec.budget; }, "",
                "when the run stops: \"generations\" and/or \"evaluations\"")
+           .Object("objective", &JobSpec::objective, optim::ObjectiveFields(),
+                   "what a candidate's score is: the mean of `repeats` episodes perturbed as the condition "
+                   "declares, optionally on common random numbers")
+           .Nullable()
            .Object("robot", &JobSpec::robot, sim::RobotFields(), "the robot and its world")
            .Object("condition", &JobSpec::condition, sim::ConditionFields(),
                    "the test condition, or a shorthand string")
@@ -378,7 +382,7 @@ Expected<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
     if (config && (given == spec.end() || given->is_null() || given->empty())) {
       parsed.budget = optim::ToJson(optim::DefaultBudgetFor(*config));
     } else if (config && budget) {
-      optim::CheckBudgetReachable(*config, *budget, "budget", errors);
+      optim::CheckBudgetReachable(*config, parsed.objective.repeats, *budget, "budget", errors);
     }
   }
   // The physics steps of one episode and of the whole job (for blocks that read without error).
@@ -386,7 +390,8 @@ Expected<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
     if (auto error = CheckEpisodeSteps(parsed.episode, "episode")) errors.Add(error->field, error->message);
   }
   if (parsed.algorithm.is_object() && !HasErrorIn(errors, "budget") && !HasErrorIn(errors, "episode")) {
-    if (auto error = CheckJobSteps(parsed.algorithm, parsed.budget, parsed.episode)) {
+    if (auto error =
+            CheckJobSteps(parsed.algorithm, parsed.objective.repeats, parsed.budget, parsed.episode)) {
       errors.Add(error->field, error->message);
     }
   }
@@ -399,14 +404,21 @@ Expected<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
 Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) { return ReadJobSpec(spec, /*submitted=*/true); }
 
 Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) {
-  return ReadJobSpec(stored, /*submitted=*/false);
+  if (!stored.is_object() || !stored.contains("algorithm")) return ReadJobSpec(stored, /*submitted=*/false);
+  // A spec stored by an earlier version may hold the objective's repeats in its algorithm block.
+  nlohmann::json upgraded = stored;
+  nlohmann::json objective = upgraded.value("objective", nlohmann::json());
+  optim::MoveRepeatsToObjective(upgraded["algorithm"], objective);
+  if (!objective.is_null()) upgraded["objective"] = std::move(objective);
+  return ReadJobSpec(upgraded, /*submitted=*/false);
 }
 
-std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const nlohmann::json& budget,
-                                         int64_t generation, int64_t evaluations) {
+std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, int repeats,
+                                         const nlohmann::json& budget, int64_t generation,
+                                         int64_t evaluations) {
   auto config = optim::AlgorithmFromJson(algorithm);
   auto parsed = optim::BudgetFromJson(budget);
-  if (!config || !parsed || optim::BudgetSpent(*parsed, generation, evaluations, config->repeats)) {
+  if (!config || !parsed || optim::BudgetSpent(*parsed, generation, evaluations, repeats)) {
     return std::nullopt;
   }
   const std::optional<optim::Exhaustion> end = optim::AlgorithmOf(*config).exhaustion(*config);
@@ -416,23 +428,22 @@ std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const 
          ")";
 }
 
-std::optional<ApiError> CheckExtension(const nlohmann::json& algorithm, const nlohmann::json& budget,
-                                       const nlohmann::json& extended, int64_t generation,
-                                       int64_t evaluations, bool completed) {
+std::optional<ApiError> CheckExtension(const nlohmann::json& algorithm, int repeats,
+                                       const nlohmann::json& budget, const nlohmann::json& extended,
+                                       int64_t generation, int64_t evaluations, bool completed) {
   auto config = optim::AlgorithmFromJson(algorithm);
   auto after = optim::BudgetFromJson(extended);
   if (!config || !after) return Internal();
-  const int repeats = config->repeats;
   // Completed with budget left: the algorithm ended by itself, and would end again at once.
   if (completed) {
-    if (auto reason = EndedByItself(algorithm, budget, generation, evaluations)) {
+    if (auto reason = EndedByItself(algorithm, repeats, budget, generation, evaluations)) {
       return Conflict("The job completed before its budget was spent: " + *reason +
                       ", so a larger budget would run nothing.");
     }
   }
   // A limit the algorithm can never reach.
   base::FieldErrors errors(kAllErrors);
-  optim::CheckBudgetReachable(*config, *after, "", errors);
+  optim::CheckBudgetReachable(*config, repeats, *after, "", errors);
   if (!errors.empty()) return Unprocessable(errors);
   // Still spent: the other limit binds, or too few evaluations for one more candidate.
   if (!optim::BudgetSpent(*after, generation, evaluations, repeats)) return std::nullopt;
@@ -444,7 +455,7 @@ std::optional<ApiError> CheckExtension(const nlohmann::json& algorithm, const nl
   const int64_t left = *after->evaluations - evaluations;
   return InvalidField("evaluations", "leaves " + std::to_string(left) +
                                          " evaluations, and one more candidate needs " +
-                                         std::to_string(repeats) + " (repeats): give at least " +
+                                         std::to_string(repeats) + " (objective.repeats): give at least " +
                                          std::to_string(repeats - left) + " evaluations to add");
 }
 
@@ -481,6 +492,7 @@ std::vector<SpecBlock> JobSpecBlocks() {
        "The optimiser's settings every algorithm shares; each algorithm's own are in docs/algorithms.md.",
        prefixed("algorithm", optim::SharedAlgorithmDocs())},
       {"budget", optim::BudgetFields().description(), optim::BudgetFields().Docs(optim::Budget{}, "budget")},
+      {"objective", optim::ObjectiveFields().description(), rows(job, "objective")},
       {"evaluate", EvaluationRequestFields().description(),
        [&] {
          // The top level and the sweep's lists (the condition and episode have tables of their own).

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "base/fields.h"
+#include "optim/config.h"
 #include "server/problem.h"
 #include "sim/condition.h"
 #include "sim/robot.h"
@@ -27,7 +28,7 @@ inline constexpr int kMaxSweepLevels = 100;
 inline constexpr double kMaxStepsPerEpisode = 2e6;
 // Physics steps of one job, episodes x steps per episode, at most: 1e11 steps take about 13 CPU-days.
 // An optimisation job's episodes are its budget (`evaluations`, or `generations` x the largest batch
-// of its algorithm, max(samples, population) x repeats, whichever is smaller); an evaluation job's
+// of its algorithm, max(samples, population) x objective.repeats, whichever is smaller); an evaluation job's
 // are its seeds.
 inline constexpr double kMaxStepsPerJob = 1e11;
 
@@ -38,9 +39,10 @@ double EpisodeSteps(const sim::Episode& episode);
 std::optional<FieldError> CheckEpisodeSteps(const sim::Episode& episode, const std::string& field);
 
 // The 422 entry (on field "budget") for an optimisation job whose normalised `algorithm` and `budget`
-// would simulate more than kMaxStepsPerJob steps of `episode`, if it would.
-std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, const nlohmann::json& budget,
-                                        const sim::Episode& episode);
+// (with `repeats` episodes per candidate) would simulate more than kMaxStepsPerJob steps of `episode`,
+// if it would.
+std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, int repeats,
+                                        const nlohmann::json& budget, const sim::Episode& episode);
 
 // A validated optimisation job spec. `algorithm` and `budget` hold the blocks with every default filled
 // in, as optim's AlgorithmFromJson/BudgetFromJson normalise them. Thread safety: constant.
@@ -48,6 +50,7 @@ struct JobSpec {
   std::string name;
   nlohmann::json algorithm;
   nlohmann::json budget;
+  optim::ObjectiveSpec objective;
   sim::RobotSpec robot;
   sim::Condition condition;
   sim::Episode episode;
@@ -141,8 +144,9 @@ Expected<ExtendRequest> ParseExtendRequest(const nlohmann::json& body);
 // nothing more to ask (the grid [1, 1] has 1 point, all asked)" (handcoded), or "... (its run ended by
 // itself, and a restart would repeat it)" (an NLopt run that ends, Optimizer::exhausted()). None when the
 // budget was spent.
-std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const nlohmann::json& budget,
-                                         int64_t generation, int64_t evaluations);
+std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, int repeats,
+                                         const nlohmann::json& budget, int64_t generation,
+                                         int64_t evaluations);
 
 // Why POST /v1/jobs/{id}/extend must be refused for an optimisation job whose stored spec has
 // `algorithm` and `budget`, now at `generation` generations and `evaluations` evaluations (`completed`:
@@ -153,9 +157,9 @@ std::optional<std::string> EndedByItself(const nlohmann::json& algorithm, const 
 //   - 422 on "generations" / "evaluations" for a limit the algorithm can never reach
 //     (optim::CheckBudgetReachable), or when the extended budget is still spent (the other limit binds,
 //     or too few evaluations are added for one more candidate of `repeats` evaluations).
-std::optional<ApiError> CheckExtension(const nlohmann::json& algorithm, const nlohmann::json& budget,
-                                       const nlohmann::json& extended, int64_t generation,
-                                       int64_t evaluations, bool completed);
+std::optional<ApiError> CheckExtension(const nlohmann::json& algorithm, int repeats,
+                                       const nlohmann::json& budget, const nlohmann::json& extended,
+                                       int64_t generation, int64_t evaluations, bool completed);
 
 // The body of POST /v1/backup: where to write the copy.
 struct BackupRequest {
@@ -179,8 +183,8 @@ nlohmann::json BackupRequestSchema();
 // The reference of one block of the spec files: its name ("condition"), a sentence, and one row per
 // field with its dotted path ("condition.noise"). JobSpecBlocks() lists "job" (the top level),
 // "condition", "obstacles", "episode", "robot", "algorithm" (the fields every algorithm shares),
-// "budget", "evaluate" (an evaluation request) and "policy" (a policy file); `tensegrity spec` prints
-// them and docs/jobs.md holds their markdown tables.
+// "budget", "objective", "evaluate" (an evaluation request) and "policy" (a policy file); `tensegrity spec`
+// prints them and docs/jobs.md holds their markdown tables.
 struct SpecBlock {
   std::string name;
   std::string description;
@@ -189,7 +193,9 @@ struct SpecBlock {
 std::vector<SpecBlock> JobSpecBlocks();
 
 // Re-reads a stored spec (written by ToJson above); the store holds only validated specs (accepted under
-// the rules of their time: the budget rules of ParseJobSpec are not applied again).
+// the rules of their time: the budget rules of ParseJobSpec are not applied again). A spec stored before
+// `repeats` moved from the algorithm block to the objective block is read with it moved
+// (optim::MoveRepeatsToObjective).
 Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored);
 Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored);
 

@@ -48,7 +48,7 @@ double BatchSeconds(const std::vector<optim::Genome>& genomes, int threads, cons
   const optim::Objective objective = [&](std::span<const double> genome, uint64_t seed) {
     return sim::Evaluate(robot, {}, episode, sim::GenomeToPolicy(genome, robot), seed, cache).distance_m;
   };
-  return Seconds([&] { (void)optim::EvaluateBatch(pool, objective, genomes, 1, 0, 1); });
+  return Seconds([&] { (void)optim::EvaluateBatch(pool, objective, genomes, 1, 0, optim::ObjectiveSpec{}); });
 }
 
 // Runs the bare Bullet rollout of each policy on `threads` plain threads: the scaling the machine itself

@@ -3,7 +3,7 @@
 
 Training: one experiment of two CCEA arms on the same budget of evaluations (a candidate evaluated with
 repeats r counts r): "nominal" (repeats 1, no jitter) and "jitter 0.1 m x r" (condition.start_jitter_m =
-TRAIN_JITTER_M, algorithm.repeats = r: a candidate's fitness is its mean over r jittered starts; r = 5 at
+TRAIN_JITTER_M, objective.repeats = r: a candidate's fitness is its mean over r jittered starts; r = 5 at
 paper scale, 3 at quick). The arms' final fitnesses are not the same measure (nominal distance vs a
 re-evaluated mean under jitter); the comparison is the sweep: every completed run's best evaluated at
 start jitter 0, 0.05, 0.1 and 0.2 m on fresh seeds, mean over runs with the SE across runs. The question
@@ -28,7 +28,7 @@ def main():
     robust = f"jitter {TRAIN_JITTER_M} m x {p['repeats']}"
     arms = [("nominal", {"condition": {"noise": 0}, "algorithm": common.ccea(p)}),
             (robust, {"condition": {"noise": 0, "start_jitter_m": TRAIN_JITTER_M},
-                      "algorithm": common.ccea(p, repeats=p["repeats"])})]
+                      "algorithm": common.ccea(p), "objective": {"repeats": p["repeats"]}})]
     result = common.run_experiment(args, "jitter", common.base_spec(args), arms)
     curves = common.plot_curves(args, result, "robust_jitter_training.png", "Training under start jitter")
     policies = common.best_policies(args, result)

@@ -98,11 +98,11 @@ for g in 0 1 2 3 4; do
 done
 # Under noise: survivors are re-evaluated (6 evaluations in every generation), and the best is reported
 # by the mean of its `reeval` re-evaluations, counted apart from the evaluations.
-# run_noisy LABEL ALGORITHM_JSON BUDGET_JSON SEED: runs a job under noise 0.1 to completion (sets JOB_ID
-# and BODY, the completed job).
+# run_noisy LABEL ALGORITHM_JSON BUDGET_JSON SEED [EXTRA]: runs a job under noise 0.1 to completion (sets JOB_ID
+# and BODY, the completed job); EXTRA, if given, is added to the spec's top level (", key: value").
 run_noisy() {
-  printf '{"name": "%s", "algorithm": %s, %s, "condition": {"noise": 0.1}, "budget": %s, "seed": %s}\n' \
-    "$1" "$2" "$EPISODE" "$3" "$4" >"$WORK/$1.json"
+  printf '{"name": "%s", "algorithm": %s, %s, "condition": {"noise": 0.1}, "budget": %s, "seed": %s%s}\n' \
+    "$1" "$2" "$EPISODE" "$3" "$4" "${5:-}" >"$WORK/$1.json"
   submit "$WORK/$1.json"
   wait_state "$JOB_ID" completed 120
 }
@@ -163,11 +163,11 @@ req POST /v1/policies -d "$bad"
 expect_problem 422 evaluation_seed
 "$TENSEGRITY" eval --policy "$WORK/noisy.best.json" >/dev/null || fail "tensegrity eval of the noisy best failed"
 
-# Under noise with repeats 2 and an evaluations budget of 30: 12 episodes per generation (6 candidates
-# x 2), the third generation cut to 3 candidates (6 episodes), so `evaluations` is exactly the budget's
-# 30 episodes; re-evaluations are counted apart and not charged to it.
-run_noisy noisy_budget '{"name": "centralized", "population": 6, "survivors": 3, "repeats": 2, "reeval": 2}' \
-  '{"evaluations": 30}' 5
+# Under noise with the objective's repeats 2 (on common random numbers) and an evaluations budget of 30:
+# 12 episodes per generation (6 candidates x 2), the third generation cut to 3 candidates (6 episodes), so
+# `evaluations` is exactly the budget's 30 episodes; re-evaluations are counted apart and not charged to it.
+run_noisy noisy_budget '{"name": "centralized", "population": 6, "survivors": 3, "reeval": 2}' \
+  '{"evaluations": 30}' 5 ', "objective": {"repeats": 2, "common_random_numbers": true}' 
 [[ "$(json /progress/evaluations <<<"$BODY")" == 30 ]] || fail "noisy budget job evaluations: $BODY"
 history=$(curl -s "$URL/v1/jobs/$JOB_ID/history")
 for g in 0 1 2; do
@@ -175,6 +175,12 @@ for g in 0 1 2; do
     fail "noisy budget generation $((g + 1)) evaluations: $history"
 done
 check_reevaluations "$JOB_ID" "$BODY"
+[[ "$(json /spec/objective/repeats <<<"$BODY")" == 2 && "$(json /spec/objective/common_random_numbers <<<"$BODY")" == true ]] ||
+  fail "the objective is not echoed: $BODY"
+# repeats in the algorithm block (where it was) is refused, naming it and where it went.
+req POST /v1/jobs -d '{"algorithm": {"name": "random", "repeats": 2}}'
+expect_problem 422 algorithm.repeats
+grep -q 'objective' <<<"$BODY" || fail "the refusal does not say where repeats went: $BODY"
 stop_daemon
 check_integrity
 echo "PASS all_algorithms"

@@ -89,9 +89,18 @@ cat >"$WORK/cmaes.json" <<'EOF'
  "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 8}
 EOF
 
+# The robust objective: 2 jittered episodes per candidate on common random numbers (the seeds of a
+# generation's repeats, shared by its candidates), so kills land between a generation's draws too.
+cat >"$WORK/robust.json" <<'EOF'
+{"algorithm": {"name": "centralized", "population": 6, "survivors": 3},
+ "objective": {"repeats": 2, "common_random_numbers": true}, "condition": {"start_jitter_m": 0.05},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 6}, "seed": 10}
+EOF
+
 run_case centralized "$WORK/centralized.json"
 run_case nlopt "$WORK/nlopt.json"
 run_case ccea "$WORK/ccea.json"
 run_case handcoded "$WORK/handcoded.json"
 run_case cmaes "$WORK/cmaes.json"
+run_case robust "$WORK/robust.json"
 echo "PASS crash_resume"

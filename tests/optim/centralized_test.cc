@@ -46,7 +46,7 @@ TEST(CentralizedTest, WorstKAreReplacedByCopiesOfTheBestK) {
 
 TEST(CentralizedTest, WithoutReevaluationOnlyTheCopiesAreAsked) {
   auto optimizer =
-      testing::Make({{"name", "centralized"}, {"reevaluate_survivors", false}}, 4, 2, Problem{true, {}});
+      testing::Make({{"name", "centralized"}, {"reevaluate_survivors", false}}, 4, 2, Problem{true, {}, {}});
   EXPECT_EQ(optimizer->Ask().size(), 10u);  // generation 0 evaluates everyone
   optimizer->Tell(FirstGene(optimizer->Ask()));
   EXPECT_EQ(optimizer->Ask().size(), 5u);
@@ -61,7 +61,7 @@ TEST(CentralizedTest, SurvivorsAreReevaluatedOnlyUnderNoiseAndAveraged) {
   plain->Tell(FirstGene(plain->Ask()));
   EXPECT_EQ(plain->Ask().size(), 5u);
 
-  auto noisy = testing::Make({{"name", "centralized"}, {"mutation_scale", 0.0}}, 4, 2, Problem{true, {}});
+  auto noisy = testing::Make({{"name", "centralized"}, {"mutation_scale", 0.0}}, 4, 2, Problem{true, {}, {}});
   const auto first = noisy->Ask();
   noisy->Tell(FirstGene(first));
   const auto second = noisy->Ask();
@@ -90,7 +90,7 @@ TEST(CentralizedTest, SurvivorsAreReevaluatedOnlyUnderNoiseAndAveraged) {
   EXPECT_GT(survivors, 0);
   // With reevaluate_survivors off, even a noisy problem evaluates only the copies.
   auto off =
-      testing::Make({{"name", "centralized"}, {"reevaluate_survivors", false}}, 4, 2, Problem{true, {}});
+      testing::Make({{"name", "centralized"}, {"reevaluate_survivors", false}}, 4, 2, Problem{true, {}, {}});
   off->Tell(FirstGene(off->Ask()));
   EXPECT_EQ(off->Ask().size(), 5u);
 }
@@ -100,7 +100,7 @@ TEST(CentralizedTest, PhaseGenesWrapAroundInsteadOfClipping) {
   // periodic gene comes back near 0 (never exactly 1), the other piles up at exactly 1.
   auto optimizer = testing::Make(
       {{"name", "centralized"}, {"mutation_scale", 0.5}, {"population", 100}, {"survivors", 50}}, 2, 3,
-      Problem{false, {1}});
+      Problem{false, {1}, {}});
   int wrapped = 0, clipped = 0;
   for (int generation = 0; generation < 5; ++generation) {
     for (const auto& genome : optimizer->Ask()) {

@@ -48,7 +48,7 @@ TEST(CmaesTest, AdaptsToAnIllConditionedEllipsoid) {
 TEST(CmaesTest, PeriodicGenesWrapInsteadOfClipping) {
   // sigma0 = 1 puts many samples outside [0, 1]: the plain gene 0 is clipped onto exactly 0 or 1, the
   // periodic gene 1 is wrapped into [0, 1) and never lands exactly on an end.
-  auto optimizer = testing::Make({{"name", "cmaes"}, {"sigma0", 1.0}}, 2, 4, Problem{false, {1}});
+  auto optimizer = testing::Make({{"name", "cmaes"}, {"sigma0", 1.0}}, 2, 4, Problem{false, {1}, {}});
   int clipped = 0, periodic_at_an_end = 0;
   for (int generation = 0; generation < 5; ++generation) {
     const auto batch = optimizer->Ask();

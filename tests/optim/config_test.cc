@@ -24,7 +24,6 @@ TEST(AlgorithmConfigTest, DefaultsAreThoseOfDesignSection8) {
   // DESIGN.md §8 fixes these defaults; the echo must show every one of them.
   const json ccea = ToJson(AlgorithmFromJson({{"name", "ccea"}}).value());
   EXPECT_EQ(ccea, json({{"name", "ccea"},
-                        {"repeats", 1},
                         {"reeval", 10},
                         {"agents", 24},
                         {"genes_per_agent", 4},
@@ -36,7 +35,6 @@ TEST(AlgorithmConfigTest, DefaultsAreThoseOfDesignSection8) {
                         {"fitness", "historical"}}));
   const json centralized = ToJson(AlgorithmFromJson({{"name", "centralized"}}).value());
   EXPECT_EQ(centralized, json({{"name", "centralized"},
-                               {"repeats", 1},
                                {"reeval", 10},
                                {"population", 10},
                                {"survivors", 5},
@@ -58,7 +56,7 @@ TEST(AlgorithmConfigTest, EchoRoundTripsForEveryAlgorithm) {
     ASSERT_TRUE(again.ok()) << name << ": " << again.error().field << " " << again.error().message;
     EXPECT_EQ(ToJson(again.value()), echo) << name;
   }
-  const json custom = {{"name", "ccea"}, {"fitness", "historical"}, {"samples", 1000}, {"repeats", 3},
+  const json custom = {{"name", "ccea"}, {"fitness", "historical"}, {"samples", 1000}, {"reeval", 3},
                        {"agents", 2},    {"genes_per_agent", 3},    {"population", 7}, {"survivors", 3}};
   const json echo = ToJson(AlgorithmFromJson(custom).value());
   for (const auto& [key, value] : custom.items()) EXPECT_EQ(echo[key], value) << key;
@@ -103,7 +101,10 @@ TEST(AlgorithmConfigTest, OutOfRangeIsNamed) {
   EXPECT_EQ(ErrorField({{"name", "ccea"}, {"fitness", "greedy"}}), "algorithm.fitness");
   EXPECT_EQ(ErrorField({{"name", "ccea"}, {"agents", 1000}, {"genes_per_agent", 11}}),
             "algorithm.genes_per_agent");
-  EXPECT_EQ(ErrorField({{"name", "random"}, {"repeats", 0}}), "algorithm.repeats");
+  // repeats moved to the objective block: the algorithm block says where.
+  EXPECT_EQ(ErrorField({{"name", "random"}, {"repeats", 2}}), "algorithm.repeats");
+  EXPECT_NE(AlgorithmFromJson({{"name", "random"}, {"repeats", 2}}).error().message.find("objective"),
+            std::string::npos);
   EXPECT_EQ(ErrorField({{"name", "random"}, {"reeval", kMaxReeval + 1}}), "algorithm.reeval");
   EXPECT_EQ(ErrorField({{"name", "handcoded"}, {"grid", {16, 0}}}), "algorithm.grid[1]");
   EXPECT_EQ(ErrorField({{"name", "handcoded"}, {"grid", json::array()}}), "algorithm.grid");
@@ -191,10 +192,10 @@ TEST(BudgetTest, ParsesDefaultsAndRejectsBadValues) {
 }
 
 // The problems CheckBudgetReachable finds in `budget` for `algorithm`.
-std::vector<std::string> Unreachable(const json& algorithm, const json& budget) {
+std::vector<std::string> Unreachable(const json& algorithm, const json& budget, int repeats = 1) {
   base::FieldErrors errors;
-  CheckBudgetReachable(AlgorithmFromJson(algorithm).value(), BudgetFromJson(budget).value(), "budget",
-                       errors);
+  CheckBudgetReachable(AlgorithmFromJson(algorithm).value(), repeats, BudgetFromJson(budget).value(),
+                       "budget", errors);
   std::vector<std::string> out;
   for (const base::FieldError& e : errors.list()) out.push_back(e.field + ": " + e.message);
   return out;
@@ -215,14 +216,12 @@ TEST(BudgetTest, AGridBudgetMayNotExceedTheGrid) {
   EXPECT_EQ(Unreachable(grid, {{"evaluations", 8}}), Lines{});
   EXPECT_EQ(Unreachable(grid, {{"evaluations", 9}}),
             Lines{"budget.evaluations: must be at most 8: the grid [4, 2] has 8 points, got 9"});
-  json repeated = grid;
-  repeated["repeats"] = 2;
-  // 17 evaluations fit 8 candidates of 2: spent when the grid is; 18 fit a ninth.
-  EXPECT_EQ(Unreachable(repeated, {{"evaluations", 17}}), Lines{});
+  // 17 evaluations fit 8 candidates of 2 repeats: spent when the grid is; 18 fit a ninth.
+  EXPECT_EQ(Unreachable(grid, {{"evaluations", 17}}, 2), Lines{});
   EXPECT_EQ(
-      Unreachable(repeated, {{"evaluations", 18}}),
-      Lines{"budget.evaluations: must be at most 16: the grid [4, 2] has 8 points, each evaluated 2 times, "
-            "got 18"});
+      Unreachable(grid, {{"evaluations", 18}}, 2),
+      Lines{"budget.evaluations: must be at most 16: the grid [4, 2] has 8 points, each evaluated 2 times "
+            "(objective.repeats), got 18"});
   // Whichever limit comes first binds: a generations limit past the grid is fine when evaluations end first.
   EXPECT_EQ(Unreachable(grid, {{"generations", 100}, {"evaluations", 8}}), Lines{});
   EXPECT_EQ(Unreachable(grid, {{"generations", 100}, {"evaluations", 100}}).size(), 2u);

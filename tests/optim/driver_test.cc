@@ -117,7 +117,7 @@ TEST(RunGenerationsTest, EvaluationsCountEveryRepeatAndTheBudgetCutsWholeCandida
   // random, 10 samples, 3 repeats: 30 episodes per generation. A budget of 50 episodes allows generation
   // 0 (30) and then floor((50 - 30) / 3) = 6 candidates (18 episodes): 48, and not one more candidate.
   ThreadPool pool(2);
-  auto optimizer = testing::Make({{"name", "random"}, {"samples", 10}, {"repeats", 3}}, 4, 1);
+  auto optimizer = testing::Make({{"name", "random"}, {"samples", 10}}, 4, 1, testing::WithRepeats(3));
   const Budget budget{std::nullopt, 50};
   const auto rows = testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 1, budget);
   ASSERT_EQ(rows.size(), 2u);
@@ -126,10 +126,10 @@ TEST(RunGenerationsTest, EvaluationsCountEveryRepeatAndTheBudgetCutsWholeCandida
   EXPECT_EQ(optimizer->candidates(), 16);
   EXPECT_EQ(optimizer->CandidatesLeft(budget), 0);
   // The cut batch is the prefix of the full one: its scores are those of the first 6 genomes.
-  auto fresh = testing::Make({{"name", "random"}, {"samples", 10}, {"repeats", 3}}, 4, 1);
+  auto fresh = testing::Make({{"name", "random"}, {"samples", 10}}, 4, 1, testing::WithRepeats(3));
   testing::RunToBudget(*fresh, pool, testing::NoisySphere, 1, Budget{1, std::nullopt});
   const auto full = fresh->Ask();
-  auto scores = EvaluateBatch(pool, testing::NoisySphere, std::span(full).first(6), 1, 1, 3);
+  auto scores = EvaluateBatch(pool, testing::NoisySphere, std::span(full).first(6), 1, 1, ObjectiveSpec{3});
   ASSERT_TRUE(scores.ok());
   double best = rows[0]["best_m"].get<double>();
   for (double s : scores.value()) best = std::max(best, s);
@@ -157,7 +157,7 @@ double VeryNoisySphere(std::span<const double> x, uint64_t seed) {
 
 TEST(RunGenerationsTest, UnderNoiseTheReportedBestIsItsReevaluatedMean) {
   ThreadPool pool(2);
-  const Problem noisy{true, {}};
+  const Problem noisy{true, {}, {}};
   auto optimizer = testing::Make({{"name", "random"}, {"samples", 20}, {"reeval", 8}}, 3, 5, noisy);
   const auto rows = testing::RunToBudget(*optimizer, pool, VeryNoisySphere, 5, Budget{5, std::nullopt});
   const Best& reported = optimizer->reported_best();
@@ -185,10 +185,11 @@ TEST(ReevaluationTest, ANewBestDrawIsReevaluatedOnItsOwnStreamAndRankedByTheMean
   // reported best is the mean of exactly those scores (Reevaluate on the requested stream).
   ThreadPool pool(2);
   auto optimizer =
-      testing::Make({{"name", "random"}, {"samples", 10}, {"reeval", 4}}, 3, 6, Problem{true, {}});
+      testing::Make({{"name", "random"}, {"samples", 10}, {"reeval", 4}}, 3, 6, Problem{true, {}, {}});
   for (int generation = 0; generation < 3; ++generation) {
     const auto batch = optimizer->Ask();
-    auto scores = EvaluateBatch(pool, VeryNoisySphere, batch, 6, static_cast<uint64_t>(generation), 1);
+    auto scores =
+        EvaluateBatch(pool, VeryNoisySphere, batch, 6, static_cast<uint64_t>(generation), ObjectiveSpec{});
     ASSERT_TRUE(scores.ok());
     const double best_before = optimizer->best().score;
     const double reported_before = optimizer->reported_best().score;
@@ -253,8 +254,8 @@ TEST(RunGenerationTest, NloptReportsEveryEvaluationWithItsSeedAndTheCutLastGener
   // with its generation (from 1), index and first episode's seed; with repeats 2 the seed of candidate
   // j is that of episode 2j. A budget of 25 evaluations = 12 candidates: generations of 5, 5 and 2.
   ThreadPool pool(1);
-  auto optimizer = testing::Make(
-      {{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}, {"samples", 5}, {"repeats", 2}}, 4, 3);
+  auto optimizer = testing::Make({{"name", "nlopt"}, {"nlopt_algorithm", "LN_SBPLX"}, {"samples", 5}}, 4, 3,
+                                 testing::WithRepeats(2));
   const Budget budget{std::nullopt, 25};
   std::vector<GenerationOutcome> generations;
   while (!optimizer->Done(budget)) {
@@ -342,9 +343,9 @@ TEST(RunGenerationsTest, RepeatsAverageSeededEvaluations) {
   // With repeats 3 the scores told are means of three evaluations at indices 3j..3j+2 (reference:
   // EvaluateBatch, itself checked against a hand computation in evaluator_test).
   ThreadPool pool(2);
-  auto optimizer = testing::Make({{"name", "random"}, {"samples", 5}, {"repeats", 3}}, 4, 8);
+  auto optimizer = testing::Make({{"name", "random"}, {"samples", 5}}, 4, 8, testing::WithRepeats(3));
   const auto batch = optimizer->Ask();
-  const auto expected = EvaluateBatch(pool, testing::NoisySphere, batch, 8, 0, 3).value();
+  const auto expected = EvaluateBatch(pool, testing::NoisySphere, batch, 8, 0, ObjectiveSpec{3}).value();
   const auto rows = testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 8, Budget{1, std::nullopt});
   EXPECT_EQ(rows[0]["best_m"], *std::max_element(expected.begin(), expected.end()));
 }

@@ -5,6 +5,9 @@
 #include <atomic>
 #include <cmath>
 #include <future>
+#include <map>
+#include <mutex>
+#include <set>
 #include <stdexcept>
 #include <thread>
 
@@ -33,13 +36,14 @@ std::vector<Genome> SomeGenomes(int count, int dimension) {
 TEST(EvaluateBatchTest, EachEvaluationGetsTheSeedOfItsIndex) {
   ThreadPool pool(2);
   const auto genomes = SomeGenomes(10, 3);
-  auto scores = EvaluateBatch(pool, SeedValue, genomes, /*job_seed=*/7, /*generation=*/4, /*repeats=*/1);
+  auto scores = EvaluateBatch(pool, SeedValue, genomes, /*job_seed=*/7, /*generation=*/4, ObjectiveSpec{});
   ASSERT_TRUE(scores.ok());
   for (size_t j = 0; j < genomes.size(); ++j) {
     EXPECT_EQ(scores.value()[j], static_cast<double>(EvaluationSeed(7, 4, j) >> 11));
   }
   // An offset batch (nlopt asks one point at a time) continues the indices.
-  auto offset = EvaluateBatch(pool, SeedValue, std::span(genomes).subspan(0, 1), 7, 4, 1, /*first_index=*/6);
+  auto offset = EvaluateBatch(pool, SeedValue, std::span(genomes).subspan(0, 1), 7, 4, ObjectiveSpec{},
+                              /*first_index=*/6);
   EXPECT_EQ(offset.value()[0], static_cast<double>(EvaluationSeed(7, 4, 6) >> 11));
 }
 
@@ -49,7 +53,7 @@ TEST(EvaluateBatchTest, RepeatsAreAveragedInRepeatOrder) {
   ThreadPool pool(2);
   const auto genomes = SomeGenomes(5, 2);
   auto noisy = [](std::span<const double> g, uint64_t seed) { return testing::NoisySphere(g, seed); };
-  auto scores = EvaluateBatch(pool, noisy, genomes, 11, 2, kRepeats);
+  auto scores = EvaluateBatch(pool, noisy, genomes, 11, 2, ObjectiveSpec{kRepeats});
   ASSERT_TRUE(scores.ok());
   for (size_t j = 0; j < genomes.size(); ++j) {
     double sum = 0.0;
@@ -58,13 +62,59 @@ TEST(EvaluateBatchTest, RepeatsAreAveragedInRepeatOrder) {
   }
 }
 
+// With common random numbers every candidate of a generation sees the same `repeats` seeds, those of
+// repeats 0..R-1 of the generation (EvaluationSeed index r), in every batch of it (nlopt's offsets too);
+// another generation sees others. Without them each candidate has seeds of its own.
+TEST(EvaluateBatchTest, CommonRandomNumbersGiveEveryCandidateTheSameSeeds) {
+  constexpr int kRepeats = 3;
+  ThreadPool pool(2);
+  const auto genomes = SomeGenomes(4, 2);
+  // The seeds each candidate saw: an objective that records them (and scores by the seed alone).
+  std::mutex mu;
+  std::map<const double*, std::set<uint64_t>> seen;
+  auto recording = [&](std::span<const double> g, uint64_t seed) {
+    std::lock_guard lock(mu);
+    seen[g.data()].insert(seed);
+    return SeedValue(g, seed);
+  };
+  const ObjectiveSpec crn{kRepeats, /*common_random_numbers=*/true};
+  auto scores = EvaluateBatch(pool, recording, genomes, 11, 2, crn);
+  ASSERT_TRUE(scores.ok());
+  std::set<uint64_t> expected;
+  double sum = 0.0;
+  for (uint64_t r = 0; r < kRepeats; ++r) {
+    expected.insert(EvaluationSeed(11, 2, r));
+    sum += SeedValue({}, EvaluationSeed(11, 2, r));
+  }
+  ASSERT_EQ(seen.size(), genomes.size());
+  for (const Genome& g : genomes) EXPECT_EQ(seen[g.data()], expected);
+  // Equal draws, so equal scores for candidates whose score depends on the seed alone.
+  for (double score : scores.value()) EXPECT_EQ(score, sum / kRepeats);
+  // A later batch of the same generation (an offset) sees the same seeds; the next generation others.
+  seen.clear();
+  ASSERT_TRUE(EvaluateBatch(pool, recording, std::span(genomes).subspan(0, 1), 11, 2, crn, 3).ok());
+  EXPECT_EQ(seen[genomes[0].data()], expected);
+  seen.clear();
+  ASSERT_TRUE(EvaluateBatch(pool, recording, std::span(genomes).subspan(0, 1), 11, 3, crn).ok());
+  for (uint64_t seed : seen[genomes[0].data()]) EXPECT_FALSE(expected.contains(seed));
+  // Without them, no two candidates share a seed.
+  seen.clear();
+  ASSERT_TRUE(EvaluateBatch(pool, recording, genomes, 11, 2, ObjectiveSpec{kRepeats}).ok());
+  std::set<uint64_t> all;
+  for (const auto& [genome, seeds] : seen) {
+    EXPECT_EQ(seeds.size(), size_t{kRepeats});
+    all.insert(seeds.begin(), seeds.end());
+  }
+  EXPECT_EQ(all.size(), genomes.size() * kRepeats);
+}
+
 TEST(EvaluateBatchTest, ResultsAreBitIdenticalForAnyThreadCount) {
   const auto genomes = SomeGenomes(64, 96);
   std::vector<std::vector<double>> results;
   for (int threads : {1, 2, 3}) {
     ThreadPool pool(threads);
     EXPECT_EQ(pool.size(), threads);
-    results.push_back(EvaluateBatch(pool, testing::NoisySphere, genomes, 5, 9, 2).value());
+    results.push_back(EvaluateBatch(pool, testing::NoisySphere, genomes, 5, 9, ObjectiveSpec{2}).value());
   }
   EXPECT_EQ(results[0], results[1]);
   EXPECT_EQ(results[0], results[2]);
@@ -79,11 +129,13 @@ TEST(EvaluateBatchTest, ConcurrentBatchesOnOneSharedPoolGiveTheirOwnResults) {
   // Two "jobs" submit to the same pool at once; each gets what it would get alone.
   ThreadPool pool(2);
   const auto a = SomeGenomes(40, 8), b = SomeGenomes(30, 8);
-  const auto alone_a = EvaluateBatch(pool, testing::NoisySphere, a, 1, 0, 1).value();
-  const auto alone_b = EvaluateBatch(pool, testing::NoisySphere, b, 2, 0, 1).value();
+  const auto alone_a = EvaluateBatch(pool, testing::NoisySphere, a, 1, 0, ObjectiveSpec{}).value();
+  const auto alone_b = EvaluateBatch(pool, testing::NoisySphere, b, 2, 0, ObjectiveSpec{}).value();
   std::vector<double> together_a, together_b;
-  std::thread job_a([&] { together_a = EvaluateBatch(pool, testing::NoisySphere, a, 1, 0, 1).value(); });
-  std::thread job_b([&] { together_b = EvaluateBatch(pool, testing::NoisySphere, b, 2, 0, 1).value(); });
+  std::thread job_a(
+      [&] { together_a = EvaluateBatch(pool, testing::NoisySphere, a, 1, 0, ObjectiveSpec{}).value(); });
+  std::thread job_b(
+      [&] { together_b = EvaluateBatch(pool, testing::NoisySphere, b, 2, 0, ObjectiveSpec{}).value(); });
   job_a.join();
   job_b.join();
   EXPECT_EQ(together_a, alone_a);
@@ -106,14 +158,15 @@ TEST(EvaluateBatchTest, StopRequestReturnsEarlyWithCancelled) {
   const auto genomes = SomeGenomes(20, 2);
   std::stop_source stop;
   Result<std::vector<double>> result = Error{};
-  std::thread job([&] { result = EvaluateBatch(pool, counting, genomes, 1, 0, 1, 0, stop.get_token()); });
+  std::thread job(
+      [&] { result = EvaluateBatch(pool, counting, genomes, 1, 0, ObjectiveSpec{}, 0, stop.get_token()); });
   stop.request_stop();
   job.join();  // returns while the gate still blocks the pool
   ASSERT_FALSE(result.ok());
   EXPECT_EQ(result.error().code, optim::ErrorCode::kCancelled);
   gate.set_value();
   // The pool still works after a cancelled batch, and the skipped tasks called nothing.
-  EXPECT_TRUE(EvaluateBatch(pool, SeedValue, genomes, 1, 0, 1).ok());
+  EXPECT_TRUE(EvaluateBatch(pool, SeedValue, genomes, 1, 0, ObjectiveSpec{}).ok());
   EXPECT_EQ(calls.load(), 0);
 }
 
@@ -124,7 +177,7 @@ TEST(EvaluateBatchTest, ThrowingObjectiveFailsTheBatch) {
     return 1.0;
   };
   std::vector<Genome> genomes = {{0.1}, {0.9}, {0.2}};
-  auto result = EvaluateBatch(pool, throwing, genomes, 1, 0, 1);
+  auto result = EvaluateBatch(pool, throwing, genomes, 1, 0, ObjectiveSpec{});
   ASSERT_FALSE(result.ok());
   EXPECT_EQ(result.error().code, optim::ErrorCode::kObjectiveFailed);
   EXPECT_NE(result.error().message.find("evaluation 1"), std::string::npos);
@@ -159,7 +212,7 @@ TEST(ReevaluateTest, UsesSeedsDistinctFromTheGenerationSeeds) {
   ThreadPool pool(1);
   const Genome genome = {0.5};
   auto reeval = Reevaluate(pool, SeedValue, genome, 3, 0, 50).value();
-  auto batch = EvaluateBatch(pool, SeedValue, std::vector<Genome>(50, genome), 3, 0, 1).value();
+  auto batch = EvaluateBatch(pool, SeedValue, std::vector<Genome>(50, genome), 3, 0, ObjectiveSpec{}).value();
   for (double r : reeval.scores) EXPECT_EQ(std::count(batch.begin(), batch.end(), r), 0);
 }
 

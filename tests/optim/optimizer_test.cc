@@ -52,10 +52,11 @@ std::vector<Case> AllCases() {
       {"ccea_average", {{"name", "ccea"}}, 96, 6, {1, 3, 5}},
       {"ccea_leniency", {{"name", "ccea"}, {"fitness", "leniency"}}, 96, 6, {1, 3, 5}},
       {"ccea_historical_repeats",
-       {{"name", "ccea"}, {"fitness", "historical"}, {"repeats", 2}},
+       {{"name", "ccea"}, {"fitness", "historical"}},
        96,
        6,
-       {1, 4}},
+       {1, 4},
+       testing::WithRepeats(2)},
       {"handcoded", {{"name", "handcoded"}}, 2, 8, {1, 4, 7}},
       {"cmaes", {{"name", "cmaes"}}, 96, 8, {1, 4, 7}},
       // At d = 10 the eigendecomposition is refreshed every 3 generations, so cuts fall between updates.
@@ -70,11 +71,20 @@ std::vector<Case> AllCases() {
   // Noisy problems with periodic genes: survivors and new bests are re-evaluated, phases wrap; and
   // evaluations budgets that cut the last generation (12 x 10 - 5 for centralized's first 10 + 5 per
   // generation: 10 + 5 x 11 = 65 fits 12 generations, 62 cuts the 12th to 2 of its 5).
-  const Problem noisy{true, PhaseGenes(96)};
+  const Problem noisy{true, PhaseGenes(96), {}};
   cases.push_back({"centralized_noisy", {{"name", "centralized"}, {"reeval", 3}}, 96, 8, {1, 4, 7}, noisy});
   cases.push_back({"centralized_truncated", {{"name", "centralized"}}, 96, 12, {1, 6, 11}, {}, 62});
   cases.push_back({"ccea_noisy", {{"name", "ccea"}, {"reeval", 2}}, 96, 6, {1, 3, 5}, noisy});
-  cases.push_back({"ccea_truncated_repeats", {{"name", "ccea"}, {"repeats", 2}}, 96, 4, {1, 3}, {}, 310});
+  cases.push_back(
+      {"ccea_truncated_repeats", {{"name", "ccea"}}, 96, 4, {1, 3}, testing::WithRepeats(2), 310});
+  // The robust objective: 3 repeats on common random numbers under noise.
+  Problem robust = noisy;
+  robust.objective = ObjectiveSpec{3, /*common_random_numbers=*/true};
+  cases.push_back(
+      {"centralized_noisy_crn", {{"name", "centralized"}, {"reeval", 3}}, 96, 6, {1, 3, 5}, robust});
+  Problem robust10 = robust;
+  robust10.periodic_genes = PhaseGenes(10);
+  cases.push_back({"cmaes_crn_truncated", {{"name", "cmaes"}}, 10, 6, {1, 3, 5}, robust10, 170});
   cases.push_back({"cmaes_noisy", {{"name", "cmaes"}, {"reeval", 2}}, 96, 6, {1, 3, 5}, noisy});
   cases.push_back({"cmaes_truncated", {{"name", "cmaes"}}, 10, 8, {1, 4, 7}, {}, 75});
   cases.push_back({"random_noisy_truncated",
@@ -90,7 +100,7 @@ std::vector<Case> AllCases() {
                    8,
                    12,
                    {1, 5, 11},
-                   Problem{true, PhaseGenes(8)}});
+                   Problem{true, PhaseGenes(8), {}}});
   for (const auto name : kNloptAlgorithmNames) {
     cases.push_back({"nlopt_" + std::string(name),
                      {{"name", "nlopt"}, {"nlopt_algorithm", name}, {"samples", 10}},
@@ -279,6 +289,29 @@ TEST(LoadTest, RejectsMalformedStatesWithAnError) {
     ASSERT_FALSE(loaded.ok()) << field;
     EXPECT_EQ(loaded.error().field, field) << loaded.error().message;
   }
+}
+
+// A state saved before `repeats` moved from the algorithm block to the objective holds it in "algorithm":
+// it loads with that objective (and its counters, candidates x repeats, agree), and continues as the
+// state saved today does.
+TEST(LoadTest, AStateWithRepeatsInItsAlgorithmBlockLoadsWithThatObjective) {
+  ThreadPool pool(1);
+  auto today = testing::Make({{"name", "random"}, {"samples", 3}}, 4, 5, testing::WithRepeats(2));
+  testing::RunToBudget(*today, pool, testing::NoisySphere, 5, Budget{2, std::nullopt});
+  const json saved = today->Save();
+  ASSERT_EQ(saved["problem"]["objective"]["repeats"], 2);
+  ASSERT_FALSE(saved["algorithm"].contains("repeats"));
+  json old = saved;
+  old["algorithm"]["repeats"] = 2;
+  old["problem"].erase("objective");
+  auto loaded = Load(old);
+  ASSERT_TRUE(loaded.ok()) << loaded.error().field << ": " << loaded.error().message;
+  EXPECT_EQ((*loaded)->repeats(), 2);
+  EXPECT_EQ((*loaded)->Save(), saved);
+  // An objective given in the problem wins over a stale algorithm key; the key is gone either way.
+  json both = saved;
+  both["algorithm"]["repeats"] = 7;
+  EXPECT_EQ(Load(both).value()->Save(), saved);
 }
 
 // "Substantial" improvement on the shifted sphere in [0,1]^96, with 5000 evaluations: the best error

@@ -79,7 +79,7 @@ TEST(RegistryTest, EveryRowParsesItsDefaultsAndEchoesEveryField) {
     // The echo has exactly the shared fields and the row's own.
     std::set<std::string> keys;
     for (const auto& [key, value] : echo.items()) keys.insert(key);
-    std::set<std::string> declared = {"name", "repeats", "reeval"};
+    std::set<std::string> declared = {"name", "reeval"};
     for (const auto& name : row->ParamNames()) EXPECT_TRUE(declared.insert(name).second) << name;
     EXPECT_EQ(keys, declared);
     // Read(Write(x)) gives x back.
@@ -272,7 +272,7 @@ TEST(RegistryDocsTest, MarkedTablesListEveryField) {
     for (const auto& name : row->ParamNames())
       EXPECT_NE(markdown.find("| `" + name + "` |"), std::string::npos);
   }
-  for (const char* shared : {"name", "repeats", "reeval"}) {
+  for (const char* shared : {"name", "reeval"}) {
     EXPECT_NE(markdown.find("| `" + std::string(shared) + "` |"), std::string::npos);
   }
 }

@@ -108,6 +108,13 @@ inline AlgorithmConfig Config(const nlohmann::json& j) {
 }
 
 // A fresh optimiser; aborts on a bad configuration (a test bug).
+// A problem whose objective evaluates each candidate `repeats` times (on common random numbers if `crn`).
+inline Problem WithRepeats(int repeats, bool crn = false) {
+  Problem problem;
+  problem.objective = ObjectiveSpec{repeats, crn};
+  return problem;
+}
+
 inline std::unique_ptr<Optimizer> Make(const nlohmann::json& j, int dimension, uint64_t seed,
                                        const Problem& problem = {}) {
   auto optimizer = MakeOptimizer(Config(j), dimension, seed, problem);

@@ -78,11 +78,41 @@ TEST(SpecTest, CrossFieldBoundsAreJudgedOnTheValuesGiven) {
   // Every bad key is still named, each once.
   EXPECT_EQ(Problems({{"algorithm", {{"name", "centralized"}, {"population", 1}, {"survivors", 9}, {"x", 1}}},
                       {"budget", {{"generations", 0}, {"evaluations", 0}}}}),
-            (Lines{"algorithm.x: is not a known field; known: name, repeats, reeval, population, survivors, "
+            (Lines{"algorithm.x: is not a known field; known: name, reeval, population, survivors, "
                    "mutation_scale, mutation_rate, crossover, reevaluate_survivors",
                    "algorithm.population: must be in [2, 10000], got 1",
                    "budget.generations: must be in [1, 10000000], got 0",
                    "budget.evaluations: must be in [1, 10000000000], got 0"}));
+}
+
+// The objective block: its defaults in the echo, its fields' errors named, and `repeats` in the algorithm
+// block (where it was) refused with a message that says where it went. Repeats count in the job's steps.
+TEST(SpecTest, TheObjectiveBlockIsReadEchoedAndChecked) {
+  auto defaults = ParseJobSpec({{"algorithm", {{"name", "random"}}}});
+  ASSERT_TRUE(defaults.ok());
+  EXPECT_EQ(ToJson(*defaults).at("objective"),
+            nlohmann::json({{"repeats", 1}, {"common_random_numbers", false}}));
+  auto robust = ParseJobSpec({{"algorithm", {{"name", "random"}}},
+                              {"objective", {{"repeats", 4}, {"common_random_numbers", true}}},
+                              {"condition", {{"start_jitter_m", 0.05}}}});
+  ASSERT_TRUE(robust.ok());
+  EXPECT_EQ(robust->objective.repeats, 4);
+  EXPECT_TRUE(robust->objective.common_random_numbers);
+  EXPECT_EQ(JobSpecFromStored(ToJson(*robust)).value().objective.repeats, 4);
+  EXPECT_EQ(Fields(ParseJobSpec({{"algorithm", {{"name", "random"}}},
+                                 {"objective", {{"repeats", 0}, {"common_random_numbers", 1}, {"x", 1}}}})
+                       .error()),
+            (std::set<std::string>{"objective.repeats", "objective.common_random_numbers", "objective.x"}));
+  auto moved = ParseJobSpec({{"algorithm", {{"name", "random"}, {"repeats", 2}}}});
+  ASSERT_FALSE(moved.ok());
+  EXPECT_EQ(Fields(moved.error()), std::set<std::string>{"algorithm.repeats"});
+  EXPECT_NE(moved.error().errors.at(0).message.find("objective"), std::string::npos);
+  // 10 samples x 1000 repeats x 10000 generations of a 65 s episode: past the steps of a job.
+  auto heavy = ParseJobSpec({{"algorithm", {{"name", "random"}}},
+                             {"objective", {{"repeats", 1000}}},
+                             {"budget", {{"generations", 10000}}}});
+  ASSERT_FALSE(heavy.ok());
+  EXPECT_EQ(Fields(heavy.error()), std::set<std::string>{"budget"});
 }
 
 TEST(SpecTest, AGridBudgetBeyondTheGridIsRefusedAtSubmit) {
@@ -111,42 +141,43 @@ TEST(SpecTest, AGridBudgetBeyondTheGridIsRefusedAtSubmit) {
 }
 
 TEST(SpecTest, AnExtensionThatCannotRunIsRefused) {
-  const nlohmann::json grid = {{"name", "handcoded"}, {"grid", {2, 2}}, {"samples", 2}, {"repeats", 1}};
-  const nlohmann::json random = {{"name", "random"}, {"repeats", 3}};
+  const nlohmann::json grid = {{"name", "handcoded"}, {"grid", {2, 2}}, {"samples", 2}};
+  const nlohmann::json random = {{"name", "random"}};  // with 3 repeats (the objective's)
   const nlohmann::json g2 = {{"generations", 2}};
   // A grid walked: 409 (and a larger budget than the grid is a 422 whatever the state).
-  auto walked = CheckExtension(grid, g2, {{"generations", 3}}, 2, 4, true);
+  auto walked = CheckExtension(grid, 1, g2, {{"generations", 3}}, 2, 4, true);
   ASSERT_TRUE(walked);
   EXPECT_EQ(walked->status, 422);
   EXPECT_EQ(walked->errors.at(0).field, "generations");
   // Completed with budget left: the algorithm ended by itself (an old stored grid job, or NLopt).
-  auto ended = CheckExtension(grid, {{"generations", 5}}, {{"generations", 6}}, 2, 4, true);
+  auto ended = CheckExtension(grid, 1, {{"generations", 5}}, {{"generations", 6}}, 2, 4, true);
   ASSERT_TRUE(ended);
   EXPECT_EQ(ended->status, 409);
   EXPECT_NE(ended->detail.find("the grid [2, 2] has 4 points, all asked"), std::string::npos)
       << ended->detail;
-  auto nlopt = CheckExtension({{"name", "nlopt"}, {"nlopt_algorithm", "GN_DIRECT_L"}}, g2,
+  auto nlopt = CheckExtension({{"name", "nlopt"}, {"nlopt_algorithm", "GN_DIRECT_L"}}, 1, g2,
                               {{"generations", 3}}, 1, 20, true);
   ASSERT_TRUE(nlopt);
   EXPECT_EQ(nlopt->status, 409);
   // The other limit binds: extending one alone runs nothing.
-  auto other = CheckExtension(random, {{"generations", 10}, {"evaluations", 30}},
+  auto other = CheckExtension(random, 3, {{"generations", 10}, {"evaluations", 30}},
                               {{"generations", 10}, {"evaluations", 60}}, 10, 30, true);
   ASSERT_TRUE(other);
   EXPECT_EQ(other->status, 422);
   EXPECT_EQ(other->errors.at(0).field, "generations");
   // Too few evaluations for one more candidate of 3 repeats: 2 left after adding 2.
-  auto few = CheckExtension(random, {{"evaluations", 30}}, {{"evaluations", 32}}, 10, 30, true);
+  auto few = CheckExtension(random, 3, {{"evaluations", 30}}, {{"evaluations", 32}}, 10, 30, true);
   ASSERT_TRUE(few);
   EXPECT_EQ(few->errors.at(0).field, "evaluations");
   EXPECT_EQ(
       few->errors.at(0).message,
-      "leaves 2 evaluations, and one more candidate needs 3 (repeats): give at least 1 evaluations to add");
+      "leaves 2 evaluations, and one more candidate needs 3 (objective.repeats): give at least 1 evaluations "
+      "to add");
   // Budgets that let the job run.
-  EXPECT_FALSE(CheckExtension(random, {{"evaluations", 30}}, {{"evaluations", 33}}, 10, 30, true));
-  EXPECT_FALSE(CheckExtension(random, g2, {{"generations", 3}}, 2, 6, true));
-  EXPECT_FALSE(CheckExtension(grid, {{"generations", 1}}, g2, 1, 2, true));
-  EXPECT_FALSE(CheckExtension(random, g2, {{"generations", 3}}, 1, 3, false));
+  EXPECT_FALSE(CheckExtension(random, 3, {{"evaluations", 30}}, {{"evaluations", 33}}, 10, 30, true));
+  EXPECT_FALSE(CheckExtension(random, 3, g2, {{"generations", 3}}, 2, 6, true));
+  EXPECT_FALSE(CheckExtension(grid, 1, {{"generations", 1}}, g2, 1, 2, true));
+  EXPECT_FALSE(CheckExtension(random, 3, g2, {{"generations", 3}}, 1, 3, false));
 }
 
 TEST(SpecTest, EveryUnknownKeyIsNamedOnce) {
@@ -276,7 +307,14 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     const nlohmann::json& stored = Captured().at(key);
     auto spec = JobSpecFromStored(stored);
     ASSERT_TRUE(spec.ok()) << key << ": " << spec.error().detail;
-    EXPECT_EQ(ToJson(*spec), stored) << key;
+    // The same, but for `repeats`, which has since moved from the algorithm block to the objective.
+    nlohmann::json expected = stored;
+    expected["objective"] = {{"repeats", stored["algorithm"]["repeats"]}, {"common_random_numbers", false}};
+    expected["algorithm"].erase("repeats");
+    EXPECT_EQ(ToJson(*spec), expected) << key;
+    nlohmann::json repeated = stored;
+    repeated["algorithm"]["repeats"] = 3;
+    EXPECT_EQ(JobSpecFromStored(repeated).value().objective.repeats, 3) << key;
   }
   const nlohmann::json& evaluation = Captured().at("evaluation_spec");
   auto spec = EvaluationSpecFromStored(evaluation);
@@ -355,7 +393,7 @@ TEST(SpecTest, TheReferenceListsEveryBlock) {
     EXPECT_FALSE(block.rows.empty()) << block.name;
   }
   EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "episode", "robot", "algorithm",
-                                          "budget", "evaluate", "policy"}));
+                                          "budget", "objective", "evaluate", "policy"}));
 }
 
 TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {
