@@ -90,6 +90,14 @@ cat >"$WORK/cmaes.json" <<'EOF'
  "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 8}
 EOF
 
+# The robust objective: 2 jittered episodes per candidate on common random numbers (the seeds of a
+# generation's repeats, shared by its candidates), so kills land between a generation's draws too.
+cat >"$WORK/robust.json" <<'EOF'
+{"algorithm": {"name": "centralized", "population": 6, "survivors": 3},
+ "objective": {"repeats": 2, "common_random_numbers": true}, "condition": {"start_jitter_m": 0.05},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 6}, "seed": 10}
+EOF
+
 run_case centralized "$WORK/centralized.json"
 run_case nlopt "$WORK/nlopt.json"
 run_case ccea "$WORK/ccea.json"
@@ -138,4 +146,5 @@ wait_state "$JOB_ID" completed
 stop_daemon
 check_integrity
 echo "old name: a handcoded grid job of an earlier version resumed as wave_grid, identical history and best"
+run_case robust "$WORK/robust.json"
 echo "PASS crash_resume"

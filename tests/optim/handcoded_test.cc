@@ -44,7 +44,7 @@ TEST(HandcodedTest, TheGivenValuesAreItsGenome) {
 TEST(HandcodedTest, RepeatsAndTheReevaluationOfANoisyBestAreSpentOnTheOneCandidate) {
   ThreadPool pool(2);
   auto optimizer =
-      testing::Make({{"name", "handcoded"}, {"repeats", 3}, {"reeval", 4}}, 2, 1, Problem{true, {}});
+      testing::Make({{"name", "handcoded"}, {"reeval", 4}}, 2, 1, Problem{true, {}, ObjectiveSpec{3}});
   auto outcome = RunGenerations(*optimizer, pool, testing::NoisySphere, 1, Budget{1, std::nullopt}, nullptr);
   ASSERT_TRUE(outcome.ok());
   EXPECT_EQ(outcome->reason, StopReason::kExhausted);
@@ -59,8 +59,8 @@ TEST(HandcodedTest, RepeatsAndTheReevaluationOfANoisyBestAreSpentOnTheOneCandida
 // The problems CheckBudgetReachable finds in `budget` for the default handcoded block.
 std::vector<std::string> Unreachable(const json& budget) {
   base::FieldErrors errors;
-  CheckBudgetReachable(AlgorithmFromJson({{"name", "handcoded"}}).value(), BudgetFromJson(budget).value(),
-                       "budget", errors);
+  CheckBudgetReachable(AlgorithmFromJson({{"name", "handcoded"}}).value(), /*repeats=*/1,
+                       BudgetFromJson(budget).value(), "budget", errors);
   std::vector<std::string> out;
   for (const base::FieldError& e : errors.list()) out.push_back(e.field + ": " + e.message);
   return out;
