@@ -68,8 +68,11 @@ SCALES = {
 }
 
 
-def parse_args(figure, doc):
-    """The arguments every script takes; figure names the default output directory."""
+def parse_args(figure, doc, scales=None, defaults=None, options=None):
+    """The arguments every script takes; figure names the default output directory. A script with scales
+    of its own passes them (default SCALES: the same names, quick, paper and the hidden smoke), defaults
+    of its own ({"seed": 11}) and options(parser) to add arguments of its own."""
+    scales = scales or SCALES
     parser = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--url", help="the daemon (default $TENSEGRITY_URL, else http://127.0.0.1:8080)")
     parser.add_argument("--scale", default="quick", help="quick (under 20 minutes on 2 cores) or paper")
@@ -77,8 +80,11 @@ def parse_args(figure, doc):
     parser.add_argument("--runs", type=int, help="runs (seeds) per arm, overriding the scale's")
     parser.add_argument("--seed", type=int, default=1, help="the first seed of every arm (default 1)")
     parser.add_argument("--timeout", type=float, default=None, help="give up waiting after this many seconds")
+    if options is not None:
+        options(parser)
+    parser.set_defaults(**(defaults or {}))
     args = parser.parse_args()
-    if args.scale not in SCALES:
+    if args.scale not in scales:
         parser.error(f"--scale must be quick or paper, not {args.scale!r}")
     if args.runs is not None and not 1 <= args.runs <= 100:
         parser.error("--runs must be in [1, 100]")
@@ -89,7 +95,7 @@ def parse_args(figure, doc):
                      "the script with that python (/usr/bin/python3)")
     args.figure = figure
     args.figure_script = os.path.basename(sys.argv[0])
-    args.params = dict(SCALES[args.scale])
+    args.params = dict(scales[args.scale])
     if args.runs is not None:
         args.params["runs"] = args.runs
     args.out = args.out or os.path.join(REPO, "docs", "results", figure)
@@ -412,8 +418,8 @@ def write_report(args, title, sections, results):
     for section in sections:
         lines.extend(section)
         lines.append("")
-    lines.append("## The experiments as requested")
-    lines.append("")
+    if results:
+        lines.extend(["## The experiments as requested", ""])
     for result in results:
         lines.extend([f"### {result['name']} (experiment {result['experiment']['id']})", "", "```json",
                       json.dumps(result["request"], indent=1), "```", ""])

@@ -2,7 +2,7 @@
 # The paper's scripts (clients/experiments/) at their hidden smoke scale (tiny episodes, 2 runs, 1-2
 # generations) against a live daemon: each must end with 0 and write its report, with one row per arm
 # in the statistics table, one comparison per pair of arms, the machine and commit, and every PNG plot
-# the report shows.
+# the report shows. Then the dt study (dt_study.py), which has tables of its own.
 source "$(dirname "$0")/common.sh" "$@"
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
 
@@ -53,4 +53,36 @@ for script in fig3_methods fig4_fitness fig5_samples fig7_noise fig8_conditions 
   for csv in "${csvs[@]}"; do [[ -s "$csv" ]] || fail "$script: $csv is empty"; done
   echo "ok $script ($((SECONDS - start)) s, $want arms, plots: $(echo $plots))"
 done
+# The dt study (dt_study.py): its own report, no experiment. With no policies in --out it trains both gaits
+# (at smoke scale), evaluates the three gaits at the four dt and times `tensegrity eval`.
+out="$WORK/results/dt_study"
+start=$SECONDS
+if ! "$PYTHON" "$REPO/clients/experiments/dt_study.py" --url "$URL" --scale smoke --out "$out" --timeout 120 \
+    --cli "$TENSEGRITY" >"$WORK/dt_study.log" 2>&1; then
+  tail -n 40 "$WORK/dt_study.log" >&2
+  fail "dt_study.py failed"
+fi
+report="$out/report.md"
+[[ -s "$report" ]] || fail "dt_study: no report.md"
+grep -q '^- commit: `[0-9a-f]\{40\}' "$report" || fail "dt_study: the report does not name the commit"
+for file in grid_best_policy.json ccea_best_policy.json training.json dt_study.png; do
+  [[ -s "$out/$file" ]] || fail "dt_study: no $file"
+done
+[[ "$(head -c 4 "$out/dt_study.png" | od -An -c | tr -d ' ')" == "211PNG" ]] || fail "dt_study: dt_study.png is not a PNG"
+# One row per gait and dt in the results table (3 x 4), 3 of them the 0.25 ms reference; one per gait, dt
+# and set (test, nominal) in the movement table; one per dt in the time table.
+rows=$(grep -c '^| \(grid\|ccea\|fixture\) | [0-9.]* | 2 | [0-9]' "$report")
+[[ "$rows" == 12 ]] || fail "dt_study: $rows rows of test fitness, expected 12: $(cat "$report")"
+[[ "$(grep -c '| (reference) |' "$report")" == 3 ]] || fail "dt_study: not 3 reference rows"
+[[ "$(grep -c '^| \(grid\|ccea\|fixture\) | [0-9.]* | \(test\|nominal\) |' "$report")" == 24 ]] \
+  || fail "dt_study: the movement table has not 24 rows"
+[[ "$(grep -c '^| \(2\|1\|0.5\|0.25\) | [0-9]* | [0-9.]* |' "$report")" == 4 ]] || fail "dt_study: no time per dt"
+# Every episode in the CSV: per gait and dt 2 test seeds and 1 nominal, and the 6 seeds of the issue.
+[[ "$(($(wc -l <"$out/dt_study_episodes.csv") - 1))" == "$((3 * 4 * 3 + 6))" ]] || fail "dt_study: episodes missing from the CSV"
+# Run again: it reads the trained policies back instead of training (the committed study re-runs so).
+"$PYTHON" "$REPO/clients/experiments/dt_study.py" --url "$URL" --scale smoke --out "$out" --timeout 120 \
+  --cli "$TENSEGRITY" >"$WORK/dt_study2.log" 2>&1 || fail "dt_study.py (second run) failed: $(tail "$WORK/dt_study2.log")"
+if grep -q 'training' "$WORK/dt_study2.log"; then fail "dt_study: the second run trained again: $(cat "$WORK/dt_study2.log")"; fi
+grep -q 'trained by job' "$report" || fail "dt_study: the second report does not say how the gaits were trained"
+echo "ok dt_study ($((SECONDS - start)) s)"
 echo "PASS paper_scripts"
