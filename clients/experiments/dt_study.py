@@ -60,6 +60,8 @@ FIRST_TEST_SEED = 1000
 ISSUE_SEEDS = [1, 2, 3, 4, 5, 6]
 # A difference CI wider (half-width) than this share of the 0.25 ms mean is too wide to conclude from.
 TOO_WIDE_FRACTION = 0.2
+# The conclusions say how many seeds a difference CI of this share of the 0.25 ms mean would need.
+NEEDED_FRACTION = 0.1
 # The rod ends' distance from the centre, sqrt(5)/4 L for the default L = 10 m (DESIGN.md §4).
 ROD_END_RADIUS_M = math.sqrt(5) / 4 * 10.0
 FIXTURE = os.path.join(common.REPO, "tests", "fixtures", "handcoded_policy.json")
@@ -140,6 +142,15 @@ def welch(a, b):
     df = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
     half = t_quantile(0.975, df) * se
     return difference, (difference - half, difference + half), 2.0 * (1.0 - t_cdf(abs(difference) / se, df))
+
+
+def correlation(a, b):
+    """Pearson's r of two equally long samples, or None when undefined."""
+    if len(a) != len(b) or len(a) < 2:
+        return None
+    ma, mb = sum(a) / len(a), sum(b) / len(b)
+    sa, sb = math.sqrt(sum((x - ma) ** 2 for x in a)), math.sqrt(sum((y - mb) ** 2 for y in b))
+    return None if sa == 0 or sb == 0 else sum((x - ma) * (y - mb) for x, y in zip(a, b)) / (sa * sb)
 
 
 # ---- the gaits --------------------------------------------------------------------------------
@@ -315,6 +326,13 @@ def agreement(results, gait, dt):
     return welch(distances(results[(gait, dt, "test")]), distances(results[(gait, REFERENCE_DT_MS, "test")]))
 
 
+def same_seed_correlation(results, gait, dt):
+    """r of the per-seed distances at dt and at REFERENCE_DT_MS (the same seeds: the same jittered starts)."""
+    by_seed = {row["seed"]: row["distance_m"] for row in results[(gait, REFERENCE_DT_MS, "test")]["rows"]}
+    rows = [row for row in results[(gait, dt, "test")]["rows"] if row["seed"] in by_seed]
+    return correlation([row["distance_m"] for row in rows], [by_seed[row["seed"]] for row in rows])
+
+
 def too_wide(results, gait, comparison):
     reference = results[(gait, REFERENCE_DT_MS, "test")]["level"]["mean"]
     low, high = comparison[1]
@@ -323,8 +341,8 @@ def too_wide(results, gait, comparison):
 
 def results_table(gaits, results):
     lines = [f"| gait | dt (ms) | n | test mean (m) | sd | 95 % CI | nominal draw (m) | difference from "
-             f"{REFERENCE_DT_MS:g} ms: mean [95 % Welch CI] | p (Welch) | agrees | unstable |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"{REFERENCE_DT_MS:g} ms: mean [95 % Welch CI] | p (Welch) | agrees | r (same seeds) | unstable |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for gait in gaits:
         for dt in DT_MS:
             level = results[(gait, dt, "test")]["level"]
@@ -332,16 +350,17 @@ def results_table(gaits, results):
             unstable = sum(1 for row in results[(gait, dt, "test")]["rows"] + results[(gait, dt, "nominal")]["rows"]
                            if not row["stable"])
             if dt == REFERENCE_DT_MS:
-                cells = "(reference) | - | - "
+                cells = "(reference) | - | - | - "
             else:
                 comparison = agreement(results, gait, dt)
                 if comparison is None:
-                    cells = "- | - | - "
+                    cells = "- | - | - | - "
                 else:
                     difference, (low, high), p = comparison
                     verdict = "yes" if low <= 0 <= high else "**no**"
                     verdict += " (CI too wide)" if too_wide(results, gait, comparison) and low <= 0 <= high else ""
-                    cells = f"{common.fmt(difference)} [{common.fmt(low)}, {common.fmt(high)}] | {common.fmt(p, 3)} | {verdict} "
+                    cells = (f"{common.fmt(difference)} [{common.fmt(low)}, {common.fmt(high)}] | {common.fmt(p, 3)} | "
+                             f"{verdict} | {common.fmt(same_seed_correlation(results, gait, dt))} ")
             lines.append(f"| {gait} | {dt:g} | {level['n']} | {common.fmt(level['mean'])} | {common.fmt(level['sd'])} | "
                          f"[{common.fmt(level['ci95_low'])}, {common.fmt(level['ci95_high'])}] | {common.fmt(nominal)} | "
                          f"{cells}| {unstable} |")
@@ -431,8 +450,16 @@ def conclusions(args, gaits, results, timing):
                 f", but the CI is too wide to conclude (half-width {(high - low) / 2:.1f} m > "
                 f"{100 * TOO_WIDE_FRACTION:.0f} % of the reference mean)" if wide and agrees else "")
             parts.append(f"{dt:g} ms {verdict}: {difference:+.1f} m [{low:+.1f}, {high:+.1f}], p = {p:.3f}")
+        widest = max(((c[1][1] - c[1][0]) / 2 for c in (agreement(results, gait, dt) for dt in DT_MS
+                                                           if dt != REFERENCE_DT_MS) if c is not None), default=None)
+        needed = ""
+        if widest is not None and reference["mean"]:
+            seeds = math.ceil(args.params["runs"] * (widest / (NEEDED_FRACTION * reference["mean"])) ** 2)
+            needed = (f" A difference CI of ±{100 * NEEDED_FRACTION:.0f} % of the reference mean would need about "
+                      f"{seeds} seeds per dt (half-widths shrink as 1/sqrt(T)).")
         lines.append(f"- **{gait}** (0.25 ms: {common.fmt(reference['mean'])} m, 95 % CI "
-                     f"[{common.fmt(reference['ci95_low'])}, {common.fmt(reference['ci95_high'])}]): " + "; ".join(parts) + ".")
+                     f"[{common.fmt(reference['ci95_low'])}, {common.fmt(reference['ci95_high'])}]): " + "; ".join(parts) +
+                     "." + needed)
     every = [dt for dt in DT_MS if dt != REFERENCE_DT_MS and all(dt in agreeing[g] for g in gaits)]
     lines.append("")
     if every:
@@ -441,18 +468,18 @@ def conclusions(args, gaits, results, timing):
                      f"T = {args.params['runs']}, not that there is none; see the half-widths above).")
     else:
         lines.append("- No dt above 0.25 ms agrees with 0.25 ms for every gait.")
+    cpu1, cpu2 = (timing[dt]["full"][1] - timing[dt]["settle"][1] for dt in (1.0, 2.0))
+    full1, full2 = timing[1.0]["full"][1], timing[2.0]["full"][1]
+    episodes = 5000
+    saving = (f"{100 * (1 - full2 / full1):.0f} % of an episode's CPU time ({full1:.2f} s -> {full2:.2f} s with the "
+              f"settle; {cpu1:.2f} s -> {cpu2:.2f} s for the control alone, which is what a training episode costs "
+              f"once the settled state is cached): for one paper-scale run of {episodes} episodes, "
+              f"{episodes * cpu1 / 3600:.2f} -> {episodes * cpu2 / 3600:.2f} CPU hours")
     if 2.0 in every:
-        cpu1, cpu2 = (timing[dt]["full"][1] - timing[dt]["settle"][1] for dt in (1.0, 2.0))
-        full1, full2 = timing[1.0]["full"][1], timing[2.0]["full"][1]
-        episodes = 5000
-        lines.append(f"- 2 ms agrees, so making it the default would save {100 * (1 - full2 / full1):.0f} % of an "
-                     f"episode's CPU time ({full1:.2f} s -> {full2:.2f} s with the settle; {cpu1:.2f} s -> {cpu2:.2f} s "
-                     f"for the control alone, which is what a training episode costs once the settled state is "
-                     f"cached): for one paper-scale run of {episodes} episodes, "
-                     f"{episodes * cpu1 / 3600:.2f} -> {episodes * cpu2 / 3600:.2f} CPU hours.")
+        lines.append(f"- 2 ms agrees for every gait, so making it the default would save {saving}.")
     else:
-        lines.append("- 2 ms does not agree with 0.25 ms for every gait, so it is no candidate for the default; "
-                     "the time table says what it would have saved.")
+        lines.append(f"- 2 ms does not agree with 0.25 ms for every gait, so it is no candidate for the default. "
+                     f"Had it agreed, it would have saved {saving}.")
     return lines
 
 
@@ -505,8 +532,11 @@ def main():
         ["## Test fitness against dt", "",
          f"Mean, sd and 95 % CI (Student's t) of the distance over the {p['runs']} seeds; the difference from the "
          f"{REFERENCE_DT_MS:g} ms mean with its 95 % Welch CI and p; agrees: that CI contains 0 (too wide: its "
-         f"half-width exceeds {100 * TOO_WIDE_FRACTION:.0f} % of the {REFERENCE_DT_MS:g} ms mean); unstable: "
-         "episodes the simulation flagged unstable (fitness 0).", "", *results_table(gaits, results), "",
+         f"half-width exceeds {100 * TOO_WIDE_FRACTION:.0f} % of the {REFERENCE_DT_MS:g} ms mean); r: Pearson's "
+         f"correlation of the per-seed distances with those at {REFERENCE_DT_MS:g} ms (the same seeds are the same "
+         "jittered starts; r near 0 means a change of dt gives a fresh draw, so the arms are independent samples "
+         "and Welch's test, not a paired one, is the right one; with r > 0 Welch's CI is conservative); unstable: episodes the simulation flagged "
+         "unstable (fitness 0).", "", *results_table(gaits, results), "",
          f"![distance against dt]({picture})"],
         ["## How it moves", "",
          "Means over the episodes of the set. Rolling radius: distance / rotation_rad; a ball rolling without "
