@@ -384,7 +384,10 @@ def plot_levels(args, series, filename, title, xlabel, log_x=False):
     return save_plot(args, figure, axes, filename, title, xlabel, "distance (m), mean ± SE over runs")
 
 
-def machine_lines():
+def machine_lines(out=None):
+    """The date, machine and commit lines of a report; a change under out (the script's own output
+    directory, whose tracked CSVs and plots a re-run rewrites before the report) does not count as an
+    uncommitted change."""
     try:
         uname = subprocess.run(["uname", "-a"], capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
@@ -392,7 +395,8 @@ def machine_lines():
     try:
         commit = subprocess.run(["git", "-C", REPO, "rev-parse", "HEAD"], capture_output=True, text=True,
                                 check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "--untracked-files=no"],
+        exclude = [f":(exclude){os.path.relpath(out, REPO)}"] if out and not os.path.relpath(out, REPO).startswith("..") else []
+        dirty = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "--untracked-files=no", "--", ".", *exclude],
                                capture_output=True, text=True, check=True).stdout.strip()
         commit += " (with uncommitted changes)" if dirty else ""
     except (OSError, subprocess.CalledProcessError):
@@ -410,7 +414,7 @@ def write_report(args, title, sections, results):
         health = args.client.health()
     except Exception:  # noqa: BLE001  (the report must be written even when the daemon went away)
         pass
-    lines = [f"# {title}", "", *machine_lines(),
+    lines = [f"# {title}", "", *machine_lines(args.out),
              f"- scale: `{args.scale}` ({json.dumps(args.params)})",
              f"- daemon: {args.client.url} (version {health.get('version', 'unknown')})",
              f"- wall time: {time.monotonic() - args.started:.0f} s",

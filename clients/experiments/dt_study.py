@@ -33,8 +33,8 @@ A dt agrees with 0.25 ms when the Welch 95 % CI of the difference of the means c
 says so per gait and dt, and says when that CI is too wide (half-width above TOO_WIDE_FRACTION of the
 0.25 ms mean) for the agreement to mean much.
 
-Scales: quick (default) T = 30, about 15 minutes on 2 shared cores with the committed policies (about 5
-more to train); paper T = 100; smoke (hidden, tests/e2e/paper_scripts_test.sh): 0.1 s + 0.3 s episodes, 2
+Scales: quick (default) T = 30, about 10 minutes on 2 shared cores with the committed policies (about 6
+more to train); paper T = 100, about 25 minutes (the committed report, docs/results/dt_study/); smoke (hidden, tests/e2e/paper_scripts_test.sh): 0.1 s + 0.3 s episodes, 2
 seeds, tiny training. --seed is the training seed (default 11, the issue's); --runs is T.
 """
 
@@ -198,8 +198,8 @@ def train(args):
         training[gait] = {"spec": specs[gait], "job_id": job_id, "fitness_m": best.get("fitness_m"),
                           "evaluations": job["progress"]["evaluations"],
                           "wall_s_since_queued": round(time.monotonic() - started, 1),
-                          "trained_at": common.machine_lines()[0][len("- date: "):],
-                          "commit": common.machine_lines()[2][len("- commit: "):].strip("`")}
+                          "trained_at": common.machine_lines(args.out)[0][len("- date: "):],
+                          "commit": common.machine_lines(args.out)[2][len("- commit: "):].strip("`")}
     common.write(args, "training.json", json.dumps(training, indent=1))
     return training
 
@@ -449,7 +449,7 @@ def conclusions(args, gaits, results, timing):
             verdict = ("agrees" if agrees else "differs") + (
                 f", but the CI is too wide to conclude (half-width {(high - low) / 2:.1f} m > "
                 f"{100 * TOO_WIDE_FRACTION:.0f} % of the reference mean)" if wide and agrees else "")
-            parts.append(f"{dt:g} ms {verdict}: {difference:+.1f} m [{low:+.1f}, {high:+.1f}], p = {p:.3f}")
+            parts.append(f"{dt:g} ms {verdict}: {difference:+.1f} m [{low:+.1f}, {high:+.1f}], p = {common.fmt(p, 3)}")
         widest = max(((c[1][1] - c[1][0]) / 2 for c in (agreement(results, gait, dt) for dt in DT_MS
                                                            if dt != REFERENCE_DT_MS) if c is not None), default=None)
         needed = ""
