@@ -50,8 +50,8 @@ import time
 
 import common
 
-# The grid search's algorithm name: the one place it is written (it is being renamed wave_grid).
-GRID_SEARCH = "handcoded"
+# The grid search's algorithm name: the one place it is written (before wave_grid it was "handcoded").
+GRID_SEARCH = "wave_grid"
 DT_MS = [2.0, 1.0, 0.5, 0.25]
 REFERENCE_DT_MS = 0.25
 TEST_JITTER_M = 0.05
