@@ -421,6 +421,17 @@ void PrintJobSummary(const nlohmann::json& job) {
       {"kind", Cell(Field(job, "kind"))}, {"state", state},
       {"algorithm", Algorithm(job)},      {"generation", generation},
       {"evaluations", evaluations},       {"best_fitness_m", Cell(Field(progress, "best_fitness_m"), true)}};
+  // The held-out test of the best beside its training fitness: mean, 95 % CI, seeds and perturbation.
+  const nlohmann::json test = Field(job, "best_test");
+  if (test.is_object()) {
+    const nlohmann::json ci = Field(test, "ci95_m");
+    const std::string interval = ci.is_array() && ci.size() == 2 && ci[0].is_number()
+                                     ? "[" + Cell(ci[0], true) + ", " + Cell(ci[1], true) + "]"
+                                     : "-";
+    lines.emplace_back("test_mean_m", Cell(Field(test, "mean_m"), true) + "  95 % CI " + interval + " on " +
+                                          Cell(Field(test, "seeds")) + " held-out seeds, start_jitter_m " +
+                                          Cell(Field(Field(test, "perturbation"), "start_jitter_m")));
+  }
   if (state == "running" && !Field(progress, "eta_s").is_null()) {
     lines.emplace_back("eta_s", std::to_string(std::lround(Field(progress, "eta_s").get<double>())));
   }

@@ -1,5 +1,5 @@
-// The seed hashes of DESIGN.md §9: which seed each evaluation and re-evaluation of a job uses. The
-// generator itself is base::Rng.
+// The seed hashes of DESIGN.md §9: which seed each evaluation, re-evaluation and test episode of a job
+// uses. The generator itself is base::Rng.
 #pragma once
 
 #include <cstdint>
@@ -21,5 +21,10 @@ uint64_t EvaluationSeed(uint64_t job_seed, uint64_t generation, uint64_t index);
 // The seed of re-evaluation `index` in re-evaluation stream `stream` of a job (see Reevaluate): a hash in
 // a domain distinct from EvaluationSeed, so that re-evaluations never reuse a generation's seed. Pure.
 uint64_t ReevaluationSeed(uint64_t job_seed, uint64_t stream, uint64_t index);
+
+// The seed of held-out test episode `index` of the policies of the job seeded `job_seed` (DESIGN.md §9,
+// the test of a reported best): a hash in a domain of its own, distinct from EvaluationSeed's and
+// ReevaluationSeed's, so that a test never reuses a seed that training or re-evaluation saw. Pure.
+uint64_t TestSeed(uint64_t job_seed, uint64_t index);
 
 }  // namespace optim

@@ -11,6 +11,7 @@ add_library(tensegrity_jobs STATIC
   problem.cc
   spec.cc
   task.cc
+  test_fitness.cc
 )
 tensegrity_headers(tensegrity_jobs
   PUBLIC
@@ -20,6 +21,7 @@ tensegrity_headers(tensegrity_jobs
     problem.h
     spec.h
     task.h
+    test_fitness.h
 )
 target_link_libraries(tensegrity_jobs
   PUBLIC tensegrity_sim tensegrity_optim tensegrity_records nlohmann_json::nlohmann_json Threads::Threads)
@@ -52,6 +54,7 @@ add_library(tensegrity_http STATIC
   service_experiments.cc
   trajectory_stream.cc
   token.cc
+  work_stream.cc
 )
 tensegrity_headers(tensegrity_http
   PUBLIC
@@ -68,6 +71,7 @@ tensegrity_headers(tensegrity_http
     service_internal.h
     trajectory_stream.h
     web_assets.h
+    work_stream.h
 )
 target_link_libraries(tensegrity_http
   PUBLIC tensegrity_runner tensegrity_jobs tensegrity_store nlohmann_json::nlohmann_json Threads::Threads

@@ -18,6 +18,7 @@
 #include "optim/optimizer.h"
 #include "optim/registry.h"
 #include "optim/rng.h"
+#include "server/test_fitness.h"
 #include "sim/policy.h"
 
 namespace server {
@@ -408,15 +409,32 @@ JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
   if (!run) return run.error();
   std::vector<base::GenerationStats> history;
   nlohmann::json best = nullptr;
+  std::optional<store::NewPolicy> generation_best;
   while (!(*run)->Done()) {
     auto generation = (*run)->Step();
     if (!generation) return generation.error();
     history.push_back(generation->stats);
-    if (generation->best_policy) best = LocalPolicyJson(*generation->best_policy);
+    if (generation->best_policy) {
+      best = LocalPolicyJson(*generation->best_policy);
+      generation_best = generation->best_policy;
+    }
     if (progress) {
       progress({generation->stats.generation, generation->stats.evaluations, generation->stats.best_so_far_m,
                 generation->eta_s});
     }
+  }
+  // The held-out test of the best, as the daemon's runner stores it when the job completes.
+  if (generation_best && spec.test.seeds > 0) {
+    store::PolicyRecord record;
+    record.policy = generation_best->policy;
+    record.condition = generation_best->condition;
+    record.robot = generation_best->robot;
+    record.episode = generation_best->episode;
+    auto plan = PlanPolicyTest(record, spec.seed, spec.test);
+    if (!plan) return Failure(JobErrorCode::kInvalidSpec, plan.error().detail);
+    auto test = RunPolicyTest(*plan, pool, &cache, {}, nullptr);
+    if (!test) return test.error();
+    best["test"] = std::move(test).value();
   }
   return nlohmann::json{{"best", best}, {"history", history}};
 }

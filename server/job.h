@@ -140,7 +140,8 @@ struct LocalProgress {
 };
 
 // Runs a job in this process (`tensegrity optimize`): {"best": policy, "history": [rows]} with the rows
-// of DESIGN.md §12. The same generations, seeds and results as the daemon's runner (JobRun::Step).
+// of DESIGN.md §12, the best with its held-out "test" (test_fitness.h) unless spec.test disables it. The
+// same generations, seeds and results as the daemon's runner (JobRun::Step, and its completion).
 JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
                                         const std::function<void(const LocalProgress&)>& progress);
 

@@ -9,6 +9,7 @@
 #include "server/experiment.h"
 #include "server/problem.h"
 #include "server/spec.h"
+#include "server/test_fitness.h"
 #include "sim/condition.h"
 #include "sim/policy.h"
 #include "store/records.h"
@@ -255,6 +256,8 @@ json ResponseSchemas() {
       {{"generation", Integer("generations committed")},
        {"evaluations", Integer("episodes evaluated for selection")},
        {"reevaluations", Integer("episodes spent re-evaluating survivors and the best")},
+       {"test_evaluations",
+        Integer("episodes spent on the held-out test of the best (not charged to the budget)")},
        {"best_fitness_m", NullableNumber("the best fitness so far [m], null before the first generation")},
        {"eta_s", NullableNumber("estimated seconds to the end of the budget; null unless running")}});
   s["EvaluationResult"] = {
@@ -284,6 +287,9 @@ json ResponseSchemas() {
          {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
           {"description", "the spec with every default filled in"}}},
         {"progress", Ref("Progress")},
+        {"best_test",
+         {{"anyOf", {Ref("PolicyTest"), {{"type", "null"}}}},
+          {"description", "an optimisation job's held-out test of its best policy (null until it has one)"}}},
         {"error", NullableString("why a failed or interrupted job stopped")},
         {"created_at", Timestamp("when the job was submitted (UTC)")},
         {"updated_at", Timestamp("its last state or progress change (UTC)")},
@@ -410,9 +416,17 @@ json ResponseSchemas() {
         {"robot", {{"type", {"object", "null"}}, {"description", "the robot it was found on"}}},
         {"condition", NullableRef("Condition", "the condition it was found under")},
         {"episode", NullableRef("Episode", "the episode it was found with")},
+        {"test", Ref("PolicyTest")},
         {"created_at", Timestamp("when it was stored (UTC)")},
         {"updated_at", Timestamp("its last change (UTC)")}}},
       {"required", {"id", "cables", "created_at"}}};
+  s["PolicyTest"] = PolicyTestSchema();
+  s["PolicyTestReply"] =
+      Object("The held-out test of a policy.",
+             {{"policy_id", Id("the policy")},
+              {"test", Ref("PolicyTest")},
+              {"stored",
+               {{"type", "boolean"}, {"description", "whether this is the test stored with the policy"}}}});
   s["PolicyList"] =
       Object("One page of policies.",
              {{"policies", Array(Ref("Policy"), "the policies of this page")},
@@ -638,6 +652,7 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   schemas["ExtendRequest"] = ExtendRequestSchema();
   schemas["BackupRequest"] = BackupRequestSchema();
   schemas["PolicyImport"] = PolicyImportSchema();
+  schemas["PolicyTestRequest"] = TestFields().Schema();
   schemas["Condition"] = sim::ConditionFields().Schema();
   schemas["Episode"] = sim::EpisodeFields().Schema();
 

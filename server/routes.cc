@@ -13,6 +13,7 @@
 #include "server/openapi.h"
 #include "server/service.h"
 #include "server/web_assets.h"
+#include "server/work_stream.h"
 #include "store/records.h"
 
 namespace server {
@@ -242,14 +243,39 @@ Expected<Reply> HandleImportPolicy(Service& service, const HttpRequest& request)
   return Created(service.ImportPolicy(*body), "/v1/policies/", 201);
 }
 
+// A body that may be empty (an empty object then), else JSON.
+Expected<nlohmann::json> OptionalJsonBody(const HttpRequest& request) {
+  if (request.body.empty()) return nlohmann::json::object();
+  return ParseJsonBody(request);
+}
+
 Expected<Reply> HandleEvaluatePolicy(Service& service, const HttpRequest& request) {
-  nlohmann::json body = nlohmann::json::object();
-  if (!request.body.empty()) {
-    auto parsed = ParseJsonBody(request);
-    if (!parsed) return parsed.error();
-    body = *parsed;
-  }
-  return Created(service.EvaluatePolicy(request.path_params.at(0), body), "/v1/jobs/", 202);
+  auto body = OptionalJsonBody(request);
+  if (!body) return body.error();
+  return Created(service.EvaluatePolicy(request.path_params.at(0), *body), "/v1/jobs/", 202);
+}
+
+// The stored test at once; else the test computed on the evaluation pool while the reply waits (chunked,
+// JSON whitespace between waits), stopped when the client goes; a test that cannot end (the daemon is
+// stopping) aborts the reply.
+Expected<Reply> HandleTestPolicy(Service& service, const HttpRequest& request) {
+  auto body = OptionalJsonBody(request);
+  if (!body) return body.error();
+  auto plan = service.PlanTest(request.path_params.at(0), *body);
+  if (!plan) return plan.error();
+  if (plan->stored) return JsonReply(*plan->stored);
+  auto work = std::make_shared<WorkStream>([&service, plan = std::move(plan).value()](std::stop_token stop) {
+    return service.RunTest(plan, stop);
+  });
+  Reply reply;
+  reply.stream_probe = "\n";
+  reply.stream = [work](const StreamWrite& write) {
+    const auto result = work->Wait(std::chrono::milliseconds(500));
+    if (!result) return StreamStep::kMore;
+    if (!*result) return StreamStep::kAbort;
+    return write(DumpJson(**result)) ? StreamStep::kEnd : StreamStep::kAbort;
+  };
+  return reply;
 }
 
 // The frames as they are simulated (chunked): the JSON object's fps, layout and obstacles first, then
@@ -570,6 +596,9 @@ std::vector<Route> RouteTable() {
     {"POST", "/v1/policies/{id}/evaluate", &HandleEvaluatePolicy, "evaluatePolicy", "policies", "Evaluate a policy (an evaluation job)",
      "Queues an evaluation job that runs the policy on the given seeds (or `count` seeds from `seed`) under a condition and episode (default: the policy's own), and with a `sweep` on each of its levels (noise, start jitter, obstacle densities, each broken cable). The body may be empty.",
      {}, "EvaluationRequest", false, {O{202, "The evaluation job, queued", "Job", kJson, true}}, {400, 404, 413, 422, 503, 507}, true},
+    {"POST", "/v1/policies/{id}/test", &HandleTestPolicy, "testPolicy", "policies", "The held-out test of a policy",
+     "The policy's distances on `seeds` fresh seeds that training never used (optim::TestSeed of its job's seed, 0 for an imported policy), under its condition with the start jitter set to `start_jitter_m` (defaults: its job's test block, else 10 seeds and 0.05 m): the stored test when it is that one, else computed on the evaluation pool (as an evaluation job's episodes) and stored when the policy has none yet (`stored`). A computed reply is streamed while the episodes run and stops when the client goes. The body may be empty.",
+     {}, "PolicyTestRequest", false, {O{200, "The test, stored or computed", "PolicyTestReply"}}, {400, 404, 413, 422, 503, 507}, true, /*heavy=*/true},
     {"GET", "/v1/policies/{id}/trajectory", &HandleGetTrajectory, "getPolicyTrajectory", "policies", "Frames of a policy's episode",
      "Simulates one episode of the policy on the evaluation pool and returns its frames for replay.",
      {kFpsQuery.ToParam(),

@@ -12,6 +12,7 @@
 #include "server/job.h"
 #include "server/spec.h"
 #include "server/task.h"
+#include "server/test_fitness.h"
 #include "sim/evaluate.h"
 #include "store/store.h"
 
@@ -76,6 +77,7 @@ class RunnerImpl {
   bool WaitUntilInactive(int64_t id, int timeout_ms) const;
   std::optional<std::string> StoreFault() const;
   void RunOnPool(const std::function<void(std::stop_token)>& work);
+  JobResult<nlohmann::json> TestPolicy(const PolicyTestPlan& plan, std::stop_token stop);
   void JoinAll();
 
  private:
@@ -88,7 +90,13 @@ class RunnerImpl {
   // running in the store and is recovered at the next start).
   void FailJob(int64_t id, const std::string& error);
   bool Transition(int64_t id, std::vector<S> from, S to, const std::string& message,
-                  std::optional<std::string> error = std::nullopt);
+                  std::optional<std::string> error = std::nullopt,
+                  std::optional<store::PolicyTestUpdate> best_test = std::nullopt);
+  // The held-out test of job `id`'s reported best (spec.test), to be stored as the job completes: none
+  // when the spec disables it or the best has it already (stored once). An error when it was stopped
+  // (kStopped: the job is left as it is) or cannot run.
+  JobResult<std::optional<store::PolicyTestUpdate>> TestBest(int64_t id, const JobSpec& spec,
+                                                             ActiveJob& flags);
   // A store write of job `id` failed (disk full, I/O error, busy): the job is interrupted, not failed.
   // Records it `interrupted` (retrying with backoff until that is recorded or the job is asked to
   // stop: then it stays `running` in the store and the next start resumes it), holds it until POST
@@ -133,12 +141,14 @@ class RunnerImpl {
 };
 
 bool RunnerImpl::Transition(int64_t id, std::vector<S> from, S to, const std::string& message,
-                            std::optional<std::string> error) {
+                            std::optional<std::string> error,
+                            std::optional<store::PolicyTestUpdate> best_test) {
   store::JobTransition transition;
   transition.allowed_from = std::move(from);
   transition.to = to;
   transition.message = message;
   transition.error = std::move(error);
+  transition.best_test = std::move(best_test);
   auto before = store_.GetJob(id);
   // A failed disk write is retried a few times (a transient I/O error must not strand the job).
   auto after = store_.TransitionJob(id, transition);
@@ -410,7 +420,17 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
       const std::string reason =
           EndedByItself(spec->algorithm, budget, (*run)->generation(), (*run)->evaluations())
               .value_or("budget spent");
-      if (!Transition(id, {S::kRunning}, S::kCompleted, reason)) return InterruptIfRunning(id, flags);
+      // The held-out test of the reported best first, stored in the transaction that completes the job.
+      // Stopped (pause, cancel, shutdown): nothing is kept, and the resumed job tests again on the same
+      // seeds.
+      auto test = TestBest(id, *spec, flags);
+      if (!test) {
+        if (test.error().code == JobErrorCode::kStopped) return;
+        return FailJob(id, "the held-out test failed: " + test.error().message);
+      }
+      if (!Transition(id, {S::kRunning}, S::kCompleted, reason, std::nullopt, std::move(test).value())) {
+        return InterruptIfRunning(id, flags);
+      }
       auto now = store_.GetJob(id);
       if (now && now->spec.value("budget", nlohmann::json::object()) != budget &&
           !Transition(id, {S::kCompleted}, S::kQueued, "extended while completing")) {
@@ -447,6 +467,35 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     StoreHealthy();
     Changed(id, "generation");
   }
+}
+
+JobResult<std::optional<store::PolicyTestUpdate>> RunnerImpl::TestBest(int64_t id, const JobSpec& spec,
+                                                                       ActiveJob& flags) {
+  using Update = std::optional<store::PolicyTestUpdate>;
+  if (spec.test.seeds == 0) return Update();
+  auto best = store_.BestPolicy(id);
+  if (!best) {
+    return JobError{JobErrorCode::kEvaluationFailed, "",
+                    "cannot read the best policy: " + best.error().message};
+  }
+  if (!best->has_value()) return Update();
+  auto plan = PlanPolicyTest(**best, spec.seed, spec.test);
+  if (!plan) return JobError{JobErrorCode::kInvalidSpec, "", plan.error().detail};
+  if (StoredTest(**best, *plan)) return Update();
+  spdlog::info("job {}: testing its best on {} held-out seeds", id, spec.test.seeds);
+  auto test = RunPolicyTest(*plan, *pool_, &cache_, flags.stop.get_token(),
+                            [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
+  if (!test) return test.error();
+  return Update(TestUpdate(*plan, std::move(test).value()));
+}
+
+JobResult<nlohmann::json> RunnerImpl::TestPolicy(const PolicyTestPlan& plan, std::stop_token stop) {
+  // Either the caller's stop (its client went) or the daemon's stop ends the episodes.
+  std::stop_source both;
+  const std::stop_callback on_stop(stop, [&] { both.request_stop(); });
+  const std::stop_callback on_shutdown(shutdown_.get_token(), [&] { both.request_stop(); });
+  return RunPolicyTest(plan, *pool_, &cache_, both.get_token(),
+                       [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
 }
 
 void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
@@ -611,5 +660,8 @@ bool Runner::WaitUntilInactive(int64_t id, int timeout_ms) const {
 }
 std::optional<std::string> Runner::StoreFault() const { return impl_->StoreFault(); }
 void Runner::RunOnPool(const std::function<void(std::stop_token)>& work) { impl_->RunOnPool(work); }
+JobResult<nlohmann::json> Runner::TestPolicy(const PolicyTestPlan& plan, std::stop_token stop) {
+  return impl_->TestPolicy(plan, std::move(stop));
+}
 
 }  // namespace server

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "server/metrics.h"
+#include "server/test_fitness.h"
 
 namespace store {
 class Store;
@@ -83,6 +84,11 @@ class Runner {
   // and waits for it. `work` gets the runner's shutdown token: Stop raises it, and the work should end
   // within a few milliseconds then. An exception of `work` is rethrown here.
   void RunOnPool(const std::function<void(std::stop_token)>& work);
+
+  // Runs the held-out test `plan` from the calling thread (not a pool thread), its episodes on the shared
+  // evaluation pool (the MPI ranks under MPI), as a job's completion does: the test block. Ends early,
+  // with kStopped, when `stop` or the runner's Stop is raised.
+  JobResult<nlohmann::json> TestPolicy(const PolicyTestPlan& plan, std::stop_token stop);
 
  private:
   std::unique_ptr<RunnerImpl> impl_;

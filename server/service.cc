@@ -164,6 +164,13 @@ Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
   nlohmann::json resource = *job;
+  if (job->kind == store::JobKind::kOptimize) {
+    // The held-out test of its best (null until the job completed with one).
+    auto best = store_.BestPolicy(*id);
+    if (!best) return FromStoreError(best.error(), "job");
+    resource["best_test"] =
+        best->has_value() && (*best)->policy.contains("test") ? (*best)->policy.at("test") : nlohmann::json();
+  }
   if (job->kind == store::JobKind::kEvaluate) {
     auto results = store_.ListEvaluationResults(*id);
     if (!results) return FromStoreError(results.error(), "job");
@@ -520,6 +527,72 @@ Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, con
 
 std::unique_ptr<FrameStream> Service::StartTrajectory(TrajectoryPlan plan) {
   return std::make_unique<FrameStream>(runner_, std::move(plan));
+}
+
+namespace {
+
+// The reply of a held-out test.
+nlohmann::json TestReply(int64_t policy_id, nlohmann::json test, bool stored) {
+  return {{"policy_id", store::FormatId(policy_id)}, {"test", std::move(test)}, {"stored", stored}};
+}
+
+}  // namespace
+
+Expected<PolicyTestRequest> Service::PlanTest(const std::string& id_text, const nlohmann::json& body) {
+  auto id = ParsePathId(id_text, "policy");
+  if (!id) return id.error();
+  if (!body.is_object()) return InvalidField("body", "must be an object");
+  auto policy = store_.GetPolicy(*id);
+  if (!policy) return FromStoreError(policy.error(), "policy");
+
+  // The defaults and the seeds' base: the policy's job's (its test block and seed), else TestSpec's and 0.
+  TestSpec defaults;
+  uint64_t base_seed = 0;
+  if (policy->job_id) {
+    auto job = store_.GetJob(*policy->job_id);
+    if (!job) return FromStoreError(job.error(), "policy");
+    auto spec = JobSpecFromStored(job->spec);
+    if (!spec) return Internal();
+    defaults = spec->test;
+    base_seed = spec->seed;
+  }
+  base::FieldErrors errors;
+  const TestSpec test = TestFields().Read(body, "", errors, defaults);
+  if (!errors.empty()) return Unprocessable(errors);
+  auto plan = PlanPolicyTest(*policy, base_seed, test);
+  if (!plan) return plan.error();
+
+  PolicyTestRequest request;
+  request.policy_id = *id;
+  request.plan = std::move(plan).value();
+  if (auto stored = StoredTest(*policy, request.plan)) {
+    request.stored = TestReply(*id, *stored, true);
+    return request;
+  }
+  // Work on the evaluation pool counts against the job limits, as a trajectory does.
+  if (auto admitted = store_.CheckAdmission(JobAdmission(), 1); !admitted) {
+    return FromStoreError(admitted.error(), "job");
+  }
+  return request;
+}
+
+Expected<nlohmann::json> Service::RunTest(const PolicyTestRequest& request, std::stop_token stop) {
+  auto test = runner_.TestPolicy(request.plan, std::move(stop));
+  if (!test) {
+    if (test.error().code == JobErrorCode::kStopped) return Unavailable("The test was stopped.");
+    spdlog::error("policy {}: the held-out test failed: {}", request.policy_id, test.error().message);
+    return Internal();
+  }
+  // Stored only when the policy has no test yet and is still the one tested; else the reply is the
+  // computation alone (the stored test stays).
+  auto stored = store_.SetPolicyTest(request.policy_id, TestUpdate(request.plan, *test));
+  if (!stored && stored.error().code != store::ErrorCode::kConflict) {
+    spdlog::warn("policy {}: its held-out test could not be stored: {}", request.policy_id,
+                 stored.error().message);
+  }
+  if (stored)
+    spdlog::info("policy {}: held-out test on {} seeds stored", request.policy_id, request.plan.test.seeds);
+  return TestReply(request.policy_id, std::move(test).value(), stored.ok());
 }
 
 // ---- operations -----------------------------------------------------------------------------------

@@ -16,6 +16,7 @@
 #include "server/openapi.h"
 #include "server/options.h"
 #include "server/problem.h"
+#include "server/test_fitness.h"
 #include "server/trajectory_stream.h"
 #include "sim/evaluate.h"
 
@@ -46,6 +47,14 @@ struct TrajectoryQuery {
   std::optional<nlohmann::json> condition;
   std::optional<nlohmann::json> episode;
   std::optional<uint64_t> seed;  // default: the policy's evaluation_seed, else 0
+};
+
+// One held-out test request (POST /v1/policies/{id}/test): the policy, the plan, and the reply when the
+// policy's stored test is that one.
+struct PolicyTestRequest {
+  int64_t policy_id = 0;
+  PolicyTestPlan plan;
+  std::optional<nlohmann::json> stored;
 };
 
 // Thread safety: basic (every method may be called from any HTTP thread at once).
@@ -90,6 +99,15 @@ class Service {
   // Starts simulating `plan` on the evaluation pool; its frames come out of the stream, and destroying
   // the stream ends the simulation.
   std::unique_ptr<FrameStream> StartTrajectory(TrajectoryPlan plan);
+  // The held-out test of policy `id` with the body's {"seeds", "start_jitter_m"} over its job's test
+  // block (the defaults for an imported policy), on the seeds optim::TestSeed(its job's seed, or 0, i):
+  // `stored` is the reply {"policy_id", "test", "stored": true} when the policy's stored test is that
+  // one. A bad field is a 422 naming it; the limits of a job apply (503, 507), as for a trajectory.
+  Expected<PolicyTestRequest> PlanTest(const std::string& id, const nlohmann::json& body);
+  // Computes the test of `request` from the calling thread (its episodes on the evaluation pool) and
+  // stores it with the policy when the policy has none yet: the reply {"policy_id", "test", "stored"}.
+  // A 503 when `stop` or the daemon's stop ended it.
+  Expected<nlohmann::json> RunTest(const PolicyTestRequest& request, std::stop_token stop);
 
   // Experiments (service_experiments.cc; docs/experiments.md). The resource is {"id", "name", "base",
   // "vary", "arms", "runs", "state", "progress", "jobs", "summary", "created_at", "updated_at"}.

@@ -79,6 +79,24 @@ nlohmann::json BudgetSchema() {
   return schema;
 }
 
+}  // namespace
+
+const base::Fields<TestSpec>& TestFields() {
+  static const auto* fields =
+      &(*new base::Fields<TestSpec>(
+            "The held-out test of the job's reported best: when the job completes, its best policy is "
+            "evaluated on `seeds` fresh seeds that training never used, under the job's condition with its "
+            "start jitter set to `start_jitter_m` (the test perturbation); stored with the policy as its "
+            "`test`."))
+           .Integer("seeds", &TestSpec::seeds, 0, kMaxTestSeeds, "",
+                    "test episodes, each on its own seed; 0: no test")
+           .Number("start_jitter_m", &TestSpec::start_jitter_m, 0.0, sim::kMaxStartJitter_m, "m",
+                   "the test condition's start jitter (the condition's start_jitter_m replaced)");
+  return *fields;
+}
+
+namespace {
+
 // The top level of a job spec. The optimiser blocks are optim's: read (and normalised) by optim's
 // parsers, their schemas are optim's declarations (the algorithm registry's, the budget's).
 const base::Fields<JobSpec>& JobSpecFields() {
@@ -112,6 +130,8 @@ const base::Fields<JobSpec>& JobSpecFields() {
                    "the test condition, or a shorthand string")
            .Nullable()
            .Object("episode", &JobSpec::episode, sim::EpisodeFields(), "episode timing")
+           .Nullable()
+           .Object("test", &JobSpec::test, TestFields(), "the held-out test of the reported best")
            .Nullable();
   return *fields;
 }
@@ -349,7 +369,9 @@ const ImportFields& PolicyImportFields() {
             "reduced_genome", "array", "", {{"type", "array"}, {"items", {{"type", "number"}}}},
             Informational("reduced_genome", IsFlat<&nlohmann::json::is_array>, "must be an array of numbers"),
             none, "", "informational: the genome of a reduced controller (hand-coded)");
-    for (const char* key : {"id", "job_id", "generation", "name", "created_at", "updated_at"}) {
+    // A held-out test belongs to the stored policy it was run for (its seeds derive from that policy's
+    // job): an imported copy is tested anew (POST /v1/policies/{id}/test).
+    for (const char* key : {"id", "job_id", "generation", "name", "created_at", "updated_at", "test"}) {
       f->Custom(key, "any", "", nlohmann::json::object(), ignore, none, "",
                 "ignored (a field of an exported policy record)");
     }
@@ -481,6 +503,7 @@ std::vector<SpecBlock> JobSpecBlocks() {
        "The optimiser's settings every algorithm shares; each algorithm's own are in docs/algorithms.md.",
        prefixed("algorithm", optim::SharedAlgorithmDocs())},
       {"budget", optim::BudgetFields().description(), optim::BudgetFields().Docs(optim::Budget{}, "budget")},
+      {"test", TestFields().description(), rows(job, "test")},
       {"evaluate", EvaluationRequestFields().description(),
        [&] {
          // The top level and the sweep's lists (the condition and episode have tables of their own).

@@ -42,6 +42,17 @@ std::optional<FieldError> CheckEpisodeSteps(const sim::Episode& episode, const s
 std::optional<FieldError> CheckJobSteps(const nlohmann::json& algorithm, const nlohmann::json& budget,
                                         const sim::Episode& episode);
 
+// The held-out test of a job's reported best (DESIGN.md §12, "test"): when the job completes, its best
+// policy is evaluated on `seeds` fresh seeds (optim::TestSeed(job seed, i), i = 0..seeds-1) under the
+// test condition, the job's condition with its start jitter set to `start_jitter_m`; 0 seeds: no test.
+inline constexpr int kMaxTestSeeds = 100;
+struct TestSpec {
+  int seeds = 10;
+  double start_jitter_m = 0.05;
+};
+// The block's declaration (the job spec's "test", and the body of POST /v1/policies/{id}/test).
+const base::Fields<TestSpec>& TestFields();
+
 // A validated optimisation job spec. `algorithm` and `budget` hold the blocks with every default filled
 // in, as optim's AlgorithmFromJson/BudgetFromJson normalise them. Thread safety: constant.
 struct JobSpec {
@@ -52,6 +63,7 @@ struct JobSpec {
   sim::Condition condition;
   sim::Episode episode;
   uint64_t seed = 1;
+  TestSpec test;
 };
 
 // The spec with every field (what the job resource shows and the store keeps).
@@ -59,7 +71,7 @@ nlohmann::json ToJson(const JobSpec& spec);
 
 // Validates a whole job spec: unknown top-level keys, "name" (string, at most kMaxJobNameLength bytes),
 // "seed" (non-negative integer), and the blocks "algorithm" (required), "budget", "robot", "condition"
-// (object or shorthand string), "episode". Every bad field is reported (422 with one entry each), not
+// (object or shorthand string), "episode", "test". Every bad field is reported (422 with one entry each), not
 // only the first, and each cross-field bound is judged on the values given; a spec that is not an
 // object is a 422 on field "spec". The budget follows the algorithm: an empty or absent one is
 // optim::DefaultBudgetFor it (handcoded: at most the generations its grid takes), and a limit the
@@ -180,7 +192,7 @@ nlohmann::json BackupRequestSchema();
 // field with its dotted path ("condition.noise"). JobSpecBlocks() lists "job" (the top level),
 // "condition", "obstacles", "episode", "robot", "algorithm" (the fields every algorithm shares),
 // "budget", "evaluate" (an evaluation request) and "policy" (a policy file); `tensegrity spec` prints
-// them and docs/jobs.md holds their markdown tables.
+// them and docs/jobs.md holds their markdown tables. "test" is the held-out test block.
 struct SpecBlock {
   std::string name;
   std::string description;

@@ -167,7 +167,7 @@ const SimFields<Condition>& ConditionFields() {
                    "motor speed limit of rest-length change", Effect::Deterministic(Settle::kIndependent))
            // The drop is perturbed from each evaluation's seed before the settle.
            .Number(
-               "start_jitter_m", &Condition::start_jitter_m, 0.0, 5.0, "m",
+               "start_jitter_m", &Condition::start_jitter_m, 0.0, kMaxStartJitter_m, "m",
                "per-evaluation perturbation of the drop position",
                Effect::Stochastic(Settle::kDepends, [](const Condition& c) { return c.start_jitter_m > 0; }))
            .Shorthand(FromShorthand,

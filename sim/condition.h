@@ -38,6 +38,9 @@ inline constexpr double kReachSpeed_m_s = 5.0;
 // default density) is shrunk to the radius that holds this many.
 inline constexpr int kMaxObstacles = 20000;
 
+// The largest start jitter of a condition (and of a job's test perturbation) [m].
+inline constexpr double kMaxStartJitter_m = 5.0;
+
 // One obstacle: a sphere of `radius_m` centred at (x_m, y_m, 0).
 struct Obstacle {
   double x_m, y_m, radius_m;

@@ -147,6 +147,16 @@ Result<JobRecord> Store::TransitionJob(int64_t id, const JobTransition& transiti
         transition.error.value_or(""), id);
     if (!updated) return updated.error();
 
+    // The best policy's held-out test, with its episodes counted, in the same transaction.
+    if (transition.best_test) {
+      Result<int64_t> stored =
+          internal::StorePolicyTest(connection, "job_id", id, *transition.best_test, /*replace=*/true);
+      if (!stored) return stored.error();
+      Status counted = connection.Run("UPDATE jobs SET test_evaluations = test_evaluations + ? WHERE id = ?",
+                                      transition.best_test->episodes, id);
+      if (!counted) return counted.error();
+    }
+
     // The event, in the same transaction.
     std::string message = std::string(ToString(*from)) + " -> " + std::string(ToString(transition.to));
     if (!transition.message.empty()) message += ": " + transition.message;

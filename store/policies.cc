@@ -35,6 +35,27 @@ Result<PolicyRecord> PolicyFromRow(const Statement& row) {
   return policy;
 }
 
+// The policy whose `column` ("id" or "job_id") is `key`, if there is one.
+Result<std::optional<PolicyRecord>> FindPolicy(Connection& connection, std::string_view column, int64_t key) {
+  Result<Statement> query = connection.Prepare("SELECT " + std::string(kPolicyColumns) +
+                                               " FROM policies WHERE " + std::string(column) + " = ?");
+  if (!query) return query.error();
+  if (Status bound = query->BindAll(key); !bound) return bound.error();
+  Result<bool> row = query->Step();
+  if (!row) return row.error();
+  if (!*row) return std::optional<PolicyRecord>();
+  Result<PolicyRecord> policy = PolicyFromRow(*query);
+  if (!policy) return policy.error();
+  return std::optional<PolicyRecord>(std::move(policy).value());
+}
+
+// The policy FindPolicy found, or "not_found" for policy `policy_id`.
+Result<PolicyRecord> Found(Result<std::optional<PolicyRecord>> found, int64_t policy_id) {
+  if (!found) return found.error();
+  if (!found->has_value()) return NotFound("id", "no policy " + FormatId(policy_id));
+  return std::move(**found);
+}
+
 // Page tokens of the policy list. Newest-first pages: "<id>". Best-first pages: "<id>:<fitness>" where
 // <fitness> is the 16 hex digits of the last fitness's bits, or "null" for a policy without fitness.
 struct PolicyPosition {
@@ -123,35 +144,61 @@ Status UpsertBestPolicy(Connection& connection, int64_t id, const NewPolicy& pol
       id, policy_generation, policy.fitness_m, text.policy, text.condition, text.robot, text.episode);
 }
 
+Result<int64_t> StorePolicyTest(Connection& connection, std::string_view column, int64_t key,
+                                const PolicyTestUpdate& update, bool replace) {
+  // Read the policy's body in the caller's transaction ...
+  Result<std::optional<PolicyRecord>> found = FindPolicy(connection, column, key);
+  if (!found) return found.error();
+  if (!found->has_value()) return Conflict("policy", "there is no policy to store the test with");
+  const int64_t policy_id = (*found)->id;
+  nlohmann::json* body = &(*found)->policy;
+
+  // ... check that it is the one tested ...
+  nlohmann::json untested = *body;
+  untested.erase("test");
+  if (untested != update.tested) {
+    return Conflict("policy", "policy " + FormatId(policy_id) + " changed while it was tested");
+  }
+  if (!replace && body->contains("test")) {
+    return Conflict("test", "policy " + FormatId(policy_id) + " has a stored test already");
+  }
+
+  // ... and write it with its test.
+  (*body)["test"] = update.test;
+  Result<std::string> text = DumpJson(*body, "policy");
+  if (!text) return text.error();
+  Status updated =
+      connection.Run("UPDATE policies SET policy = ?, updated_at = " + std::string(kNowSql) + " WHERE id = ?",
+                     *text, policy_id);
+  if (!updated) return updated.error();
+  return policy_id;
+}
+
 }  // namespace internal
+
+Result<PolicyRecord> Store::SetPolicyTest(int64_t policy_id, const PolicyTestUpdate& update) {
+  return Write<PolicyRecord>("SetPolicyTest", [&](Connection& connection) -> Result<PolicyRecord> {
+    if (Result<PolicyRecord> policy = Found(FindPolicy(connection, "id", policy_id), policy_id); !policy) {
+      return policy.error();
+    }
+    Result<int64_t> stored =
+        internal::StorePolicyTest(connection, "id", policy_id, update, /*replace=*/false);
+    if (!stored) return stored.error();
+    return Found(FindPolicy(connection, "id", policy_id), policy_id);
+  });
+}
 
 Result<std::optional<PolicyRecord>> Store::BestPolicy(int64_t id) const {
   using Best = std::optional<PolicyRecord>;
   return Read<Best>([&](Connection& connection) -> Result<Best> {
     if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
-    Result<Statement> query =
-        connection.Prepare("SELECT " + std::string(kPolicyColumns) + " FROM policies WHERE job_id = ?");
-    if (!query) return query.error();
-    if (Status bound = query->BindAll(id); !bound) return bound.error();
-    Result<bool> row = query->Step();
-    if (!row) return row.error();
-    if (!*row) return Best();
-    Result<PolicyRecord> policy = PolicyFromRow(*query);
-    if (!policy) return policy.error();
-    return Best(std::move(policy).value());
+    return FindPolicy(connection, "job_id", id);
   });
 }
 
 Result<PolicyRecord> Store::GetPolicy(int64_t policy_id) const {
   return Read<PolicyRecord>([&](Connection& connection) -> Result<PolicyRecord> {
-    Result<Statement> query =
-        connection.Prepare("SELECT " + std::string(kPolicyColumns) + " FROM policies WHERE id = ?");
-    if (!query) return query.error();
-    if (Status bound = query->BindAll(policy_id); !bound) return bound.error();
-    Result<bool> row = query->Step();
-    if (!row) return row.error();
-    if (!*row) return NotFound("id", "no policy " + FormatId(policy_id));
-    return PolicyFromRow(*query);
+    return Found(FindPolicy(connection, "id", policy_id), policy_id);
   });
 }
 

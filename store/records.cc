@@ -75,6 +75,7 @@ void to_json(nlohmann::json& j, const JobProgress& progress) {
   j = nlohmann::json{{"generation", progress.generation},
                      {"evaluations", progress.evaluations},
                      {"reevaluations", progress.reevaluations},
+                     {"test_evaluations", progress.test_evaluations},
                      {"best_fitness_m", OrNull(progress.best_fitness_m)},
                      {"eta_s", OrNull(progress.eta_s)}};
 }

@@ -37,12 +37,15 @@ Result<JobKind> ParseJobKind(std::string_view name);
 // generation (0 before the first: generations are numbered from 1); `evaluations` counts evaluations
 // committed so far (simulated episodes, repeats included, as the budget counts them); `reevaluations`
 // counts the episodes spent re-evaluating candidates for the best under noise (not charged to the
-// budget); `best_fitness_m` is the best fitness so far (absent before the first generation);
+// budget); `test_evaluations` counts the episodes spent on the held-out test of its reported best (not
+// charged to the budget either); `best_fitness_m` is the best fitness so far (absent before the first
+// generation);
 // `eta_s` is the runner's estimate of the remaining wall time (absent when unknown).
 struct JobProgress {
   int64_t generation = 0;
   int64_t evaluations = 0;
   int64_t reevaluations = 0;
+  int64_t test_evaluations = 0;
   std::optional<double> best_fitness_m;
   std::optional<double> eta_s;
 };
@@ -110,6 +113,16 @@ struct NewPolicy {
   nlohmann::json condition;
   nlohmann::json robot;
   nlohmann::json episode;
+};
+
+// A held-out test result to store in a policy's body as its "test" (DESIGN.md §12): `test` is the block,
+// `tested` the policy body it was computed for (without "test"; the write is a "conflict" when the
+// stored body differs: the policy changed meanwhile), `episodes` the test episodes it took (added to
+// its job's progress.test_evaluations when it is stored by the job's completion).
+struct PolicyTestUpdate {
+  nlohmann::json test;
+  nlohmann::json tested;
+  int64_t episodes = 0;
 };
 
 // One row of `policies`: the best policy of a job (job_id set, one row per job, updated in place so its

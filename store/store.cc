@@ -490,6 +490,7 @@ Result<JobRecord> JobFromRow(const Statement& row) {
   job.created_at = row.Text(11);
   job.updated_at = row.Text(12);
   job.progress.reevaluations = row.Int(13);
+  job.progress.test_evaluations = row.Int(14);
   return job;
 }
 

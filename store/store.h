@@ -119,11 +119,14 @@ inline constexpr int64_t kWalLimitBytes = int64_t{8} << 20;
 // A state change of Store::TransitionJob: the job moves to `to` only if it is in one of `allowed_from`.
 // `error`, when present, becomes the job's error (an empty string clears it). `message` goes into the
 // event row.
+// `best_test`, when present, is stored in the job's best policy in the same transaction (a completion
+// with its held-out test: durable together), and its episodes are added to progress.test_evaluations.
 struct JobTransition {
   std::vector<JobState> allowed_from;
   JobState to = JobState::kQueued;
   std::optional<std::string> error;
   std::string message;
+  std::optional<PolicyTestUpdate> best_test;
 };
 
 // A change of a job's spec (POST /v1/jobs/{id}/extend): the job takes `spec` (its complete new spec,
@@ -268,8 +271,9 @@ class Store {
 
   // Compare-and-set of a job's state: moves job `id` to transition.to if it is in one of
   // transition.allowed_from, and records a "state" event, in one transaction. Moving to running also
-  // sets the heartbeat. Returns the updated job. "not_found"; "conflict" when the job is in another
-  // state (the message names it).
+  // sets the heartbeat. With transition.best_test, the job's best policy takes it as its "test" in the
+  // same transaction. Returns the updated job. "not_found"; "conflict" when the job is in another
+  // state (the message names it), or (best_test) has no best policy or one other than best_test.tested.
   Result<JobRecord> TransitionJob(int64_t id, const JobTransition& transition);
 
   // Reads job `id`, computes its update with `change` from what it read, and writes the new spec (and
@@ -336,6 +340,12 @@ class Store {
 
   // A page of policies (see PolicyQuery). "invalid_argument" (limit), "invalid_id" (page_token).
   Result<Page<PolicyRecord>> ListPolicies(const PolicyQuery& query) const;
+
+  // Stores `update.test` as the "test" of policy `policy_id` (in its body) and returns the policy, in one
+  // transaction, if the policy has no test yet and its body is update.tested (a held-out test computed
+  // on request: POST /v1/policies/{id}/test). Job progress is not touched. "not_found"; "conflict" when
+  // the policy has a test already or its body changed.
+  Result<PolicyRecord> SetPolicyTest(int64_t policy_id, const PolicyTestUpdate& update);
 
   // Stores an imported policy (no job) and returns it. "invalid_argument" when policy.policy is not an
   // object.

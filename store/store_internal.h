@@ -76,7 +76,7 @@ namespace internal {
 // The columns of a job row, in the order JobFromRow reads them.
 inline constexpr std::string_view kJobColumns =
     "id, kind, name, spec, state, generation, evaluations, best_fitness_m, eta_s, heartbeat_at, error, "
-    "created_at, updated_at, reevaluations";
+    "created_at, updated_at, reevaluations, test_evaluations";
 
 // The job of the current row of a statement that selected kJobColumns.
 Result<JobRecord> JobFromRow(const Statement& row);
@@ -109,6 +109,12 @@ Result<PolicyText> SerialisePolicy(const NewPolicy& policy, const std::string& f
 // is policy.generation, else `generation`.
 Status UpsertBestPolicy(Connection& connection, int64_t id, const NewPolicy& policy, const PolicyText& text,
                         int64_t generation);
+
+// Stores update.test as the "test" of the policy whose `column` ("id" or "job_id") is `key`, if its body
+// is update.tested (a "test" of its own aside), replacing a test it has only when `replace`; returns the
+// policy's id. "conflict" when there is no such policy, its body differs, or (!replace) it has a test.
+Result<int64_t> StorePolicyTest(Connection& connection, std::string_view column, int64_t key,
+                                const PolicyTestUpdate& update, bool replace);
 
 // The database's pages in use and free, in bytes (PRAGMA page_count, freelist_count, page_size).
 Result<StoreSize> LoadSize(Connection& connection);

@@ -196,6 +196,24 @@ try {
   await page.waitForSelector('#sweeps .sweep[data-field="noise"] canvas');
   pass(`the sweep's job page lists both levels' distances as the API has them, and the policy page plots distance vs noise`);
 
+  // 8b. A completed job's page shows its best's held-out test (mean ± the CI's half width) beside the
+  // training fitness, as the API has it.
+  const tested = await daemon.post('/v1/jobs', { name: 'tested', algorithm: { name: 'random', samples: 2 }, budget: { generations: 1 },
+    episode: { settle_s: 0.1, duration_s: 0.5 }, test: { seeds: 3 } });
+  await waitFor('the tested job to complete', async () => (await daemon.get(`/v1/jobs/${tested.id}`)).state === 'completed', 120000, 300);
+  const testedJob = await daemon.get(`/v1/jobs/${tested.id}`);
+  await page.goto(`${base}/#/jobs/${tested.id}`);
+  await page.waitForSelector('#job-test[data-mean]');
+  const shownTest = await page.$eval('#job-test', (el) => ({ text: el.textContent, mean: Number(el.dataset.mean), seeds: Number(el.dataset.seeds), title: el.title }));
+  const apiTest = testedJob.best_test;
+  const half = (apiTest.ci95_m[1] - apiTest.ci95_m[0]) / 2;
+  if (shownTest.mean !== apiTest.mean_m || shownTest.seeds !== 3 || !shownTest.text.includes(' ± ') ||
+      !(Math.abs(Number(shownTest.text.split(' ± ')[1].replace(' m', '')) - half) <= 0.0051 * Math.max(1, half)) ||
+      !shownTest.title.includes('3 held-out seeds')) {
+    throw new Error(`the held-out test on the job page: ${JSON.stringify(shownTest)}; API: ${JSON.stringify(apiTest)}`);
+  }
+  pass(`the job page shows the best's held-out test ${shownTest.text} as the API has it (mean ${apiTest.mean_m.toFixed(3)} m on 3 seeds)`);
+
   // 9. The experiment page: one band per arm; one comparison row per pair of arms, with the raw and
   // the Holm-adjusted p-values as the API has them, and the reason there is no signed-rank test.
   await waitFor('the experiment to complete', async () => (await daemon.get(`/v1/experiments/${experiment.id}`)).state === 'completed', 120000, 500);

@@ -159,5 +159,28 @@ TEST(ReevaluationSeedTest, IsDisjointFromEvaluationSeeds) {
   }
 }
 
+// The held-out test seeds of a job are none of the seeds its training (generations x candidates x
+// repeats) or its re-evaluations (streams x seeds) used, nor each other; and they are the job's own (two
+// job seeds give two sets).
+TEST(TestSeedTest, IsDisjointFromTrainingAndReevaluationSeeds) {
+  for (uint64_t job : {0ull, 1ull, 11ull, 0xffffffffffffffffull}) {
+    std::set<uint64_t> training;
+    for (uint64_t g = 0; g < 200; ++g) {
+      for (uint64_t i = 0; i < 200; ++i) {
+        training.insert(EvaluationSeed(job, g, i));
+        training.insert(ReevaluationSeed(job, g, i));
+      }
+    }
+    std::set<uint64_t> test;
+    for (uint64_t i = 0; i < 1000; ++i) {
+      EXPECT_EQ(training.count(TestSeed(job, i)), 0u) << "job " << job << " test seed " << i;
+      test.insert(TestSeed(job, i));
+    }
+    EXPECT_EQ(test.size(), 1000u);
+  }
+  EXPECT_NE(TestSeed(1, 0), TestSeed(2, 0));
+  EXPECT_EQ(TestSeed(7, 3), TestSeed(7, 3));
+}
+
 }  // namespace
 }  // namespace optim

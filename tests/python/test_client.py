@@ -322,6 +322,26 @@ class PoliciesTest(ClientTest):
         self.assertTrue(scored)
         self.assertEqual(scored, sorted(scored, reverse=True))
 
+    def test_a_completed_jobs_best_has_its_held_out_test(self):
+        job = self.completed
+        best = self.client.best(job["id"])
+        test = job["best_test"]
+        self.assertEqual(test, best["test"])
+        self.assertEqual(test["seeds"], 10)  # the default test block
+        self.assertEqual(len(test["distances_m"]), 10)
+        self.assertAlmostEqual(test["mean_m"], sum(test["distances_m"]) / 10, places=12)
+        self.assertEqual(test["perturbation"], {"start_jitter_m": 0.05})
+        self.assertEqual(job["progress"]["test_evaluations"], 10)
+        # The stored test is returned; a test on the first 2 seeds is recomputed equal and not stored.
+        reply = self.client.test(best["id"])
+        self.assertEqual(reply, {"policy_id": best["id"], "test": test, "stored": True})
+        subset = self.client.test(best["id"], seeds=2)
+        self.assertFalse(subset["stored"])
+        self.assertEqual(subset["test"]["distances_m"], test["distances_m"][:2])
+        with self.assertRaises(ApiError) as caught:
+            self.client.test(best["id"], seeds=101)
+        self.assertEqual(caught.exception.fields, ["seeds"])
+
     def test_import_keeps_the_cables(self):
         best = self.client.best(self.completed["id"])
         imported = self.client.import_policy({"cables": best["cables"]})

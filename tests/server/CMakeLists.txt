@@ -9,6 +9,12 @@ tensegrity_gtest(NAME server_job_test
   LIBS tensegrity_jobs
   LABELS optim-sim TIMEOUT 300)
 
+# The held-out test of a policy (server/test_fitness.h) on tiny episodes.
+tensegrity_gtest(NAME server_test_fitness_test
+  SOURCES test_fitness_test.cc
+  LIBS tensegrity_jobs
+  QUICK TIMEOUT 120)
+
 # Evaluation tasks (the MPI wire form) and a job run through a loopback remote evaluator: tiny episodes.
 tensegrity_gtest(NAME server_task_test
   SOURCES task_test.cc

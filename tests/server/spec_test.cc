@@ -276,7 +276,11 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     const nlohmann::json& stored = Captured().at(key);
     auto spec = JobSpecFromStored(stored);
     ASSERT_TRUE(spec.ok()) << key << ": " << spec.error().detail;
-    EXPECT_EQ(ToJson(*spec), stored) << key;
+    // A spec stored before the held-out test existed reads with the default test block (its job, once
+    // it completes, is tested as a new one is); everything else echoes as stored.
+    nlohmann::json echoed = stored;
+    echoed["test"] = {{"seeds", 10}, {"start_jitter_m", 0.05}};
+    EXPECT_EQ(ToJson(*spec), echoed) << key;
   }
   const nlohmann::json& evaluation = Captured().at("evaluation_spec");
   auto spec = EvaluationSpecFromStored(evaluation);
@@ -355,7 +359,7 @@ TEST(SpecTest, TheReferenceListsEveryBlock) {
     EXPECT_FALSE(block.rows.empty()) << block.name;
   }
   EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "episode", "robot", "algorithm",
-                                          "budget", "evaluate", "policy"}));
+                                          "budget", "test", "evaluate", "policy"}));
 }
 
 TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {

@@ -48,6 +48,54 @@ TEST_F(StorePoliciesTest, ImportThenGet) {
   EXPECT_EQ(store_->ImportPolicy(bad).error().code, store::ErrorCode::kInvalidArgument);
 }
 
+// A job completes with its best's held-out test in the same transaction: the test is in the policy's
+// body and its episodes in the job's progress; a later request may not store another over it (stored
+// once), and a test of a policy body other than the stored one is refused (it changed meanwhile).
+TEST_F(StorePoliciesTest, ACompletionStoresItsBestsTestOnceWithItsEpisodes) {
+  const int64_t job = store_->CreateJob(MakeJob()).value().id;
+  store_->TransitionJob(job, Move({JobState::kQueued}, JobState::kRunning)).value();
+  store_->CommitGeneration(job, MakeCommit(1)).value();
+  const PolicyRecord best = store_->BestPolicy(job).value().value();
+  const nlohmann::json test = {{"mean_m", 1.5}, {"seeds", 2}, {"distances_m", {1.0, 2.0}}};
+
+  // A test of another body is refused, and nothing of the transition is kept.
+  JobTransition stale = Move({JobState::kRunning}, JobState::kCompleted, "budget spent");
+  stale.best_test = PolicyTestUpdate{test, {{"genome", {0.5}}}, 2};
+  EXPECT_EQ(store_->TransitionJob(job, stale).error().code, ErrorCode::kConflict);
+  EXPECT_EQ(store_->GetJob(job).value().state, JobState::kRunning);
+  EXPECT_FALSE(store_->BestPolicy(job).value()->policy.contains("test"));
+
+  JobTransition completion = Move({JobState::kRunning}, JobState::kCompleted, "budget spent");
+  completion.best_test = PolicyTestUpdate{test, best.policy, 2};
+  const JobRecord completed = store_->TransitionJob(job, completion).value();
+  EXPECT_EQ(completed.state, JobState::kCompleted);
+  EXPECT_EQ(completed.progress.test_evaluations, 2);
+  EXPECT_EQ(completed.progress.evaluations, 3);  // MakeCommit(1): not charged to the budget's count
+  const PolicyRecord tested = store_->BestPolicy(job).value().value();
+  EXPECT_EQ(tested.id, best.id);
+  EXPECT_EQ(tested.policy.at("test"), test);
+  nlohmann::json body = tested.policy;
+  body.erase("test");
+  EXPECT_EQ(body, best.policy);
+
+  // Stored once: a request's test does not replace it.
+  const PolicyTestUpdate other{{{"mean_m", 9.0}}, best.policy, 1};
+  EXPECT_EQ(store_->SetPolicyTest(best.id, other).error().code, ErrorCode::kConflict);
+  EXPECT_EQ(store_->GetPolicy(best.id).value().policy.at("test"), test);
+  EXPECT_EQ(store_->SetPolicyTest(best.id + 100, other).error().code, ErrorCode::kNotFound);
+}
+
+// A request's test is stored with a policy that has none, and leaves job progress alone.
+TEST_F(StorePoliciesTest, ARequestStoresATestWithAnUntestedPolicy) {
+  const PolicyRecord imported = store_->ImportPolicy(Imported(3.5)).value();
+  const nlohmann::json test = {{"mean_m", 2.5}, {"seeds", 1}};
+  EXPECT_EQ(store_->SetPolicyTest(imported.id, {test, {{"genome", {0.1}}}, 1}).error().code,
+            ErrorCode::kConflict);
+  const PolicyRecord tested = store_->SetPolicyTest(imported.id, {test, imported.policy, 1}).value();
+  EXPECT_EQ(tested.policy.at("test"), test);
+  EXPECT_EQ(store_->GetPolicy(imported.id).value().policy.at("test"), test);
+}
+
 TEST_F(StorePoliciesTest, JobWithoutGenerationsHasNoBestPolicy) {
   const int64_t job = store_->CreateJob(MakeJob()).value().id;
   EXPECT_FALSE(store_->BestPolicy(job).value());

@@ -380,6 +380,14 @@ class Client:
                      dict(extra, condition=condition, episode=episode, seeds=seeds).items() if value is not None})
         return self.request("POST", f"/v1/policies/{_quote(policy_id)}/evaluate", body)
 
+    def test(self, policy_id, seeds=None, start_jitter_m=None):
+        """POST /v1/policies/{id}/test: the policy's held-out test, {"policy_id", "test", "stored"}: the
+        stored one when it is that one, else computed (the call waits for its episodes) and stored when
+        the policy has none yet. seeds and start_jitter_m default to its job's test block."""
+        body = {key: value for key, value in (("seeds", seeds), ("start_jitter_m", start_jitter_m))
+                if value is not None}
+        return self.request("POST", f"/v1/policies/{_quote(policy_id)}/test", body)
+
     def trajectory(self, policy_id, fps=None, condition=None, episode=None, seed=None, **query):
         """GET /v1/policies/{id}/trajectory: the frames of one episode (a dict; DESIGN.md §12).
         condition is a dict or a shorthand ("noise:0.1"); episode a dict; more query keys pass through."""

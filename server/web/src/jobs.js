@@ -75,6 +75,18 @@ export async function jobPage(main, signal, id) {
   };
   const bestLink = h('span', { id: 'best-link' });
   let shownBest = null;  // the best distance whose policy the link shows
+  let shownState = null;  // the state at the last look at the best (its test comes as the job completes)
+  // The best's held-out test beside its training fitness: mean ± the 95 % CI's half width.
+  const testEl = h('span', { id: 'job-test' }, '–');
+  function showTest(test) {
+    if (!test) { testEl.textContent = '–'; testEl.title = 'not tested yet (the test runs as the job completes)'; return; }
+    const [low, high] = test.ci95_m ?? [null, null];
+    const half = low === null || high === null ? null : (high - low) / 2;
+    testEl.textContent = `${fmt(test.mean_m)}${half === null ? '' : ' ± ' + fmt(half)} m`;
+    testEl.title = `95 % CI [${fmt(low)}, ${fmt(high)}] m on ${test.seeds} held-out seeds, start jitter ${test.perturbation?.start_jitter_m} m`;
+    testEl.dataset.mean = String(test.mean_m);
+    testEl.dataset.seeds = String(test.seeds);
+  }
 
   // The job's event log (GET /v1/jobs/{id}/events), newest on top; fetched again after each state change.
   let lastEvent = 0;
@@ -110,17 +122,23 @@ export async function jobPage(main, signal, id) {
       h('div', {}, progressBar(jobFraction(j)), ` generation ${p.generation ?? 0}${budget.generations ? ' / ' + budget.generations : ''}`,
         ` · evaluations ${fmt(p.evaluations ?? 0)}${budget.evaluations ? ' / ' + fmt(budget.evaluations) : ''}`,
         p.eta_s ? ` · ETA ${duration(p.eta_s)}` : ''),
-      h('div', {}, h('b', {}, 'best distance '), h('span', { id: 'job-best' }, `${fmt(p.best_fitness_m)} m`), ' ', bestLink),
+      h('div', {}, h('b', {}, 'best distance '), h('span', { id: 'job-best' }, `${fmt(p.best_fitness_m)} m`),
+        ...(j.kind !== 'evaluate' ? [' · ', h('b', { title: 'the best on seeds training never used' }, 'held-out test '), testEl] : []),
+        ' ', bestLink),
       ...(j.error ? [h('div', { class: 'error' }, j.error)] : []));
     const s = j.state;
     buttons.pause.disabled = !['queued', 'running', 'interrupted'].includes(s);
     buttons.resume.disabled = !['paused', 'interrupted'].includes(s);
     buttons.cancel.disabled = ['completed', 'failed', 'cancelled'].includes(s);
     buttons.extend.disabled = j.kind === 'evaluate' || ['failed', 'cancelled'].includes(s);
-    if (p.best_fitness_m !== null && p.best_fitness_m !== undefined && j.kind !== 'evaluate' && p.best_fitness_m !== shownBest) {
+    if ('best_test' in j) showTest(j.best_test);
+    if (p.best_fitness_m !== null && p.best_fitness_m !== undefined && j.kind !== 'evaluate' &&
+        (p.best_fitness_m !== shownBest || j.state !== shownState)) {
       shownBest = p.best_fitness_m;
+      shownState = j.state;
       get(`/v1/jobs/${id}/best`).then((best) => {
         bestLink.replaceChildren(h('a', { href: `#/policies/${best.id}`, id: 'best-policy' }, `policy ${best.id} (replay)`));
+        showTest(best.test);
       }).catch(() => {});
     }
   }

@@ -1,0 +1,126 @@
+#include "server/test_fitness.h"
+
+#include <cmath>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "optim/rng.h"
+#include "optim/stats.h"
+
+namespace server {
+
+namespace {
+
+// A figure of the block: null when it is not finite (the spread of one seed).
+nlohmann::json Finite(double value) {
+  return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json();
+}
+
+}  // namespace
+
+Expected<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
+                                        const TestSpec& test) {
+  if (test.seeds < 1) {
+    return InvalidField("seeds", "must be at least 1 (the job's test block disables the test: give seeds)");
+  }
+  PolicyTestPlan plan;
+  plan.test = test;
+  plan.tested = policy.policy.is_object() ? policy.policy : nlohmann::json::object();
+  plan.tested.erase("test");
+
+  // The episodes as an evaluation request would give them: the policy's condition with the test's
+  // start jitter, on the test seeds.
+  nlohmann::json condition = policy.condition.is_object() ? policy.condition : nlohmann::json::object();
+  condition["start_jitter_m"] = test.start_jitter_m;
+  nlohmann::json seeds = nlohmann::json::array();
+  for (int i = 0; i < test.seeds; ++i) seeds.push_back(optim::TestSeed(base_seed, static_cast<uint64_t>(i)));
+  nlohmann::json stored = plan.tested;
+  stored["robot"] = policy.robot;
+  stored["condition"] = policy.condition;
+  stored["episode"] = policy.episode;
+  auto episodes =
+      ParseEvaluationRequest(std::to_string(policy.id), stored, {{"condition", condition}, {"seeds", seeds}});
+  if (!episodes) return episodes.error();
+  plan.episodes = std::move(episodes).value();
+  return plan;
+}
+
+std::optional<nlohmann::json> StoredTest(const store::PolicyRecord& policy, const PolicyTestPlan& plan) {
+  if (!policy.policy.is_object() || !policy.policy.contains("test")) return std::nullopt;
+  const nlohmann::json& test = policy.policy.at("test");
+  if (!test.is_object()) return std::nullopt;
+  const nlohmann::json perturbation = {{"start_jitter_m", plan.test.start_jitter_m}};
+  if (test.value("episode_seeds", nlohmann::json()) != nlohmann::json(plan.episodes.seeds) ||
+      test.value("perturbation", nlohmann::json()) != perturbation) {
+    return std::nullopt;
+  }
+  return test;
+}
+
+JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EvaluationPool& pool,
+                                        sim::SettledCache* cache, std::stop_token stop,
+                                        ObserveEvaluationFn observe) {
+  std::vector<int64_t> indices(plan.episodes.EpisodeCount());
+  std::iota(indices.begin(), indices.end(), int64_t{0});
+  auto results = EvaluateSeeds(plan.episodes, indices, pool, cache, std::move(stop), std::move(observe));
+  if (!results) return results.error();
+
+  // The distances in seed order, and their summary (summed in that order: the same figures every time).
+  std::vector<double> distances;
+  for (const nlohmann::json& evaluation : *results)
+    distances.push_back(evaluation.at("distance_m").get<double>());
+  const optim::SampleSummary summary = optim::Summarize(distances);
+  return nlohmann::json{{"mean_m", Finite(summary.mean)},
+                        {"sd_m", Finite(summary.sd)},
+                        {"ci95_m", {Finite(summary.ci95_low), Finite(summary.ci95_high)}},
+                        {"seeds", plan.test.seeds},
+                        {"perturbation", {{"start_jitter_m", plan.test.start_jitter_m}}},
+                        {"episode_seeds", plan.episodes.seeds},
+                        {"distances_m", distances}};
+}
+
+store::PolicyTestUpdate TestUpdate(const PolicyTestPlan& plan, nlohmann::json test) {
+  return {std::move(test), plan.tested, static_cast<int64_t>(plan.episodes.EpisodeCount())};
+}
+
+nlohmann::json PolicyTestSchema() {
+  const auto number = [](const char* description) {
+    return nlohmann::json{{"type", "number"}, {"description", description}};
+  };
+  const auto nullable = [](const char* description) {
+    return nlohmann::json{{"type", {"number", "null"}}, {"description", description}};
+  };
+  return {
+      {"type", "object"},
+      {"description",
+       "The held-out test of a policy: its distances on `seeds` fresh seeds that training never used, "
+       "under its condition with the start jitter set to perturbation.start_jitter_m."},
+      {"properties",
+       {{"mean_m", number("mean distance over the test seeds [m]")},
+        {"sd_m", nullable("their sample standard deviation [m] (null for one seed)")},
+        {"ci95_m",
+         {{"type", "array"},
+          {"items", {{"type", {"number", "null"}}}},
+          {"minItems", 2},
+          {"maxItems", 2},
+          {"description", "the two-sided 95 % confidence interval of the mean (Student t) [m]"}}},
+        {"seeds",
+         {{"type", "integer"}, {"minimum", 1}, {"maximum", kMaxTestSeeds}, {"description", "test episodes"}}},
+        {"perturbation",
+         {{"type", "object"},
+          {"properties", {{"start_jitter_m", number("the test condition's start jitter [m]")}}},
+          {"required", {"start_jitter_m"}},
+          {"description", "how the test condition differs from the policy's"}}},
+        {"episode_seeds",
+         {{"type", "array"},
+          {"items", {{"type", "integer"}, {"minimum", 0}}},
+          {"description", "the episodes' seeds, in order (optim::TestSeed(job seed, i))"}}},
+        {"distances_m",
+         {{"type", "array"},
+          {"items", {{"type", "number"}}},
+          {"description", "the episodes' distances [m], in seed order"}}}}},
+      {"required", {"mean_m", "sd_m", "ci95_m", "seeds", "perturbation", "episode_seeds", "distances_m"}}};
+}
+
+}  // namespace server
