@@ -84,6 +84,13 @@ store::PolicyTestUpdate TestUpdate(const PolicyTestPlan& plan, nlohmann::json te
   return {std::move(test), plan.tested, static_cast<int64_t>(plan.episodes.EpisodeCount())};
 }
 
+std::optional<double> TestMean(const nlohmann::json& policy_body) {
+  if (!policy_body.is_object() || !policy_body.contains("test")) return std::nullopt;
+  const nlohmann::json& test = policy_body.at("test");
+  if (!test.is_object() || !test.contains("mean_m") || !test.at("mean_m").is_number()) return std::nullopt;
+  return test.at("mean_m").get<double>();
+}
+
 nlohmann::json PolicyTestSchema() {
   const auto number = [](const char* description) {
     return nlohmann::json{{"type", "number"}, {"description", description}};

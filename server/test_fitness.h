@@ -48,6 +48,10 @@ JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EvaluationPo
 // The store's update that records `test` (RunPolicyTest's block) as the test of the plan's policy.
 store::PolicyTestUpdate TestUpdate(const PolicyTestPlan& plan, nlohmann::json test);
 
+// The held-out test mean [m] in a stored policy's body (its "test"), if it has been tested: what an
+// experiment compares runs by (a run's best policy, Store::BestPolicy).
+std::optional<double> TestMean(const nlohmann::json& policy_body);
+
 // The JSON Schema of the test block (the API document's PolicyTest).
 nlohmann::json PolicyTestSchema();
 

@@ -112,8 +112,8 @@ req GET "/v1/policies?job_id=$FORM_ID"
 [[ "$(json --length /policies <<<"$BODY")" == 1 ]] || fail "policies of a job: $BODY"
 METRICS=$(curl -s "$URL/metrics")
 grep -q '^tensegrity_jobs{state="completed"} 2$' <<<"$METRICS" || fail "metrics jobs by state"
-# Two jobs of 15 evaluations each (6 + 3 x 3).
-grep -q '^tensegrity_evaluations_total{rank="0"} 30$' <<<"$METRICS" || fail "metrics evaluations"
+# Two jobs of 15 evaluations each (6 + 3 x 3), and the 10 episodes of each one's held-out test.
+grep -q '^tensegrity_evaluations_total{rank="0"} 50$' <<<"$METRICS" || fail "metrics evaluations"
 grep -q '^tensegrity_generation_commit_seconds_count 8$' <<<"$METRICS" || fail "metrics commits"
 grep -q 'tensegrity_http_requests_total{method="POST",route="/v1/jobs",status="201"} 2' <<<"$METRICS" ||
   fail "metrics requests"

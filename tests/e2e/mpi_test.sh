@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # tensegrityd under Open MPI (docs/mpi.md), 3 ranks on this machine: rank 0 serves the API, ranks 1 and 2
-# evaluate. A tiny job and a tiny experiment give the same history and best genome (bit for bit) as on a
+# evaluate. A tiny job and a tiny experiment give the same history, best genome and held-out test (bit for bit) as on a
 # single-process daemon; /healthz says mpi_ranks 3 and /metrics counts evaluations on ranks 1 and 2;
 # kill -9 of one evaluator rank mid-job ends the MPI job, and the daemon restarted under mpirun resumes
 # the job from its checkpoint and ends with the same result. The watchdog (--mpi-watchdog-s 2): an
@@ -35,10 +35,11 @@ cat >"$WORK/experiment.json" <<'JSON'
  "runs": 2}
 JSON
 
-# result JOB_ID: its history (wall_s aside) and best genome, one text.
+# result JOB_ID: its history (wall_s aside), best genome and the best's held-out test (its episodes run
+# on the evaluator ranks too), one text.
 result() {
   history_without_wall "$1"
-  curl -s "$URL/v1/jobs/$1/best" | jq -c .genome
+  curl -s "$URL/v1/jobs/$1/best" | jq -c '[.genome, .test]'
 }
 
 # run_experiment: creates the experiment, waits until it completes; sets EXPERIMENT_JOBS (job ids).

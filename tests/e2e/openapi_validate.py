@@ -176,6 +176,10 @@ _, evaluation = check("POST", f"/v1/policies/{pid}/evaluate", 202,
 if evaluation:
     wait_state(evaluation["id"], {"completed"})
 check("POST", f"/v1/policies/{pid}/evaluate", 202, raw=b"")
+# The held-out test: the stored one (the job completed with it), one computed on 2 seeds, a bad field.
+check("POST", f"/v1/policies/{pid}/test", 200, raw=b"")
+check("POST", f"/v1/policies/{pid}/test", 200, {"seeds": 2, "start_jitter_m": 0.1})
+check("POST", f"/v1/policies/{pid}/test", 422, {"seeds": 0})
 _, sweep = check("POST", f"/v1/policies/{pid}/evaluate", 202,
                  {"count": 2, "seed": 3, "sweep": {"noise": [0, 0.1], "broken_cable": [3]},
                   "episode": {"settle_s": 0.2, "duration_s": 0.5}})

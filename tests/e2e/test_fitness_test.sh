@@ -132,6 +132,33 @@ wait_state "$REF" completed
 REF_TEST=$(json /best_test <<<"$BODY")
 [[ $(json /progress/test_evaluations <<<"$BODY") == 100 ]] || fail "reference test_evaluations: $BODY"
 
+# A computed test whose client goes stops its episodes: 100 seeds of the reference's best, curl killed
+# once some episodes ran; the episode counter stops well short of 100, and the stored test stays.
+episodes() { curl -s "$URL/metrics" | sed -n 's/^tensegrity_evaluations_total{rank="0"} //p'; }
+REF_POLICY=$(curl -s "$URL/v1/jobs/$REF/best" | json /id)
+BEFORE=$(episodes)
+curl -s -X POST -d '{"seeds": 100, "start_jitter_m": 0.2}' "$URL/v1/policies/$REF_POLICY/test" >/dev/null &
+CURL=$!
+START=$SECONDS
+while (($(episodes) < BEFORE + 4)); do
+  ((SECONDS - START < 30)) || fail "the requested test ran no episodes"
+  sleep 0.02
+done
+kill -9 "$CURL"
+wait "$CURL" 2>/dev/null || true
+# Poll until the counter holds still for half a second (at most 10 s).
+LAST=$(episodes) START=$SECONDS
+while :; do
+  sleep 0.5
+  NOW=$(episodes)
+  [[ $NOW == "$LAST" ]] && break
+  ((SECONDS - START < 10)) || fail "the test episodes went on after the client left ($NOW)"
+  LAST=$NOW
+done
+((LAST - BEFORE < 100)) || fail "a test whose client left ran all its $((LAST - BEFORE)) episodes"
+[[ $(curl -s "$URL/v1/policies/$REF_POLICY" | json /test) == "$REF_TEST" ]] || fail "a cut test changed the stored one"
+echo "a test whose client left stopped after $((LAST - BEFORE)) of 100 episodes"
+
 # wait_test_phase ID: polls until the job has committed its last generation and is still running without
 # a test: its test episodes are running.
 wait_test_phase() {

@@ -73,7 +73,9 @@ TEST(TestFitnessTest, RecomputingGivesTheSameNumbersAndTheStoredTestIsFoundOnlyB
 
   store::PolicyRecord stored = policy;
   EXPECT_FALSE(StoredTest(stored, *plan));
+  EXPECT_FALSE(TestMean(stored.policy));
   stored.policy["test"] = *first;
+  EXPECT_EQ(TestMean(stored.policy), first->at("mean_m").get<double>());
   EXPECT_EQ(StoredTest(stored, *plan), *first);
   EXPECT_FALSE(StoredTest(stored, *PlanPolicyTest(policy, 8, {4, 0.05})));  // other seeds
   EXPECT_FALSE(StoredTest(stored, *PlanPolicyTest(policy, 7, {3, 0.05})));
