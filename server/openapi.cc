@@ -652,7 +652,9 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   schemas["ExtendRequest"] = ExtendRequestSchema();
   schemas["BackupRequest"] = BackupRequestSchema();
   schemas["PolicyImport"] = PolicyImportSchema();
+  // The test block as a request: a test of no seeds is refused (the job spec's 0 disables its test).
   schemas["PolicyTestRequest"] = TestFields().Schema();
+  schemas["PolicyTestRequest"]["properties"]["seeds"]["minimum"] = 1;
   schemas["Condition"] = sim::ConditionFields().Schema();
   schemas["Episode"] = sim::EpisodeFields().Schema();
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Policies, route by route: list, read, import, evaluate (an evaluation job), trajectory for replay.
+# Policies, route by route: list, read, import, evaluate (an evaluation job), held-out test, trajectory for
+# replay.
 # Run against a daemon: TENSEGRITY_URL=http://127.0.0.1:8080 bash clients/examples/curl/02_policies.sh
 source "$(dirname "$0")/common.sh"
 
@@ -43,6 +44,16 @@ api "$URL/v1/jobs/$EVAL?format=csv" | cut -c1-160
 EVAL0=$(api -X POST "$URL/v1/policies/$IMPORTED/evaluate" | jq -r .id)
 wait_job "$EVAL0" completed
 api "$URL/v1/jobs/$EVAL0" | jq -c '[.results[] | {seed, distance_m, rotation_rad, airborne_fraction}]'
+
+# The job's best carries its held-out test (10 seeds training never used, start jitter 0.05 m), shown
+# beside the training fitness in GET /v1/jobs/{id} as best_test.
+api "$URL/v1/jobs/$JOB" | jq -c '{best_fitness_m: .progress.best_fitness_m, test_mean_m: .best_test.mean_m,
+                                  ci95_m: .best_test.ci95_m, seeds: .best_test.seeds}'
+
+# POST /v1/policies/{id}/test: the stored test (stored: true), or, for other seeds or jitter, one computed
+# while the request waits; its first 3 distances are the stored test's first 3.
+api -X POST "$URL/v1/policies/$PID/test" | jq -c '{stored, mean_m: .test.mean_m}'
+api -d '{"seeds": 3}' "$URL/v1/policies/$PID/test" | jq -c '{stored, distances_m: .test.distances_m}'
 
 # GET /v1/policies/{id}/trajectory?fps=10: node and payload positions, rest lengths and tensions per frame,
 # with the robot's layout (rods, cables) and the obstacles, for replay; simulated on the evaluation pool.
