@@ -896,6 +896,15 @@ int main(int argc, char** argv) {
                        "a sweep field and its levels: noise=0,0.1,0.5 | start_jitter_m=0,0.1 | "
                        "obstacles=0.6,1.2 (densities) | broken_cable=each or =3,7 (repeatable)");
   evaluate->add_flag("--wait", evaluate_wait, "wait for the job, then print its levels");
+  int test_seeds = 0;
+  double test_start_jitter_m = 0.0;
+  CLI::App* test = add_client(
+      "test", "a stored policy's held-out test: the stored one, else computed on the daemon", "policy id");
+  test->add_option("--seeds", test_seeds, "test seeds (default: its job's test block, else 10)")
+      ->check(CLI::Range(1, 100));
+  test->add_option("--start-jitter-m", test_start_jitter_m,
+                   "the test condition's start jitter [m] (default: its job's, else 0.05)")
+      ->check(CLI::Range(0.0, 5.0));
   // Experiments.
   CLI::App* experiment =
       app.add_subcommand("experiment", "an experiment: arms x runs of jobs, with statistics");
@@ -1017,6 +1026,12 @@ int main(int argc, char** argv) {
       const nlohmann::json job = ReplyJson(created.body);
       if (job.is_discarded() || !job.contains("id")) return show(created, View::kJob);
       return RunWait(client, client_flags, job.at("id").get<std::string>(), true);
+    }
+    if (*test) {
+      nlohmann::json body = nlohmann::json::object();
+      if (test->count("--seeds") > 0) body["seeds"] = test_seeds;
+      if (test->count("--start-jitter-m") > 0) body["start_jitter_m"] = test_start_jitter_m;
+      return show(client.Post("/v1/policies/" + id + "/test", body.dump()), View::kJson);
     }
     const std::string experiment_path = "/v1/experiments/" + id;
     if (*experiment_create) {

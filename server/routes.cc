@@ -255,9 +255,13 @@ Expected<Reply> HandleEvaluatePolicy(Service& service, const HttpRequest& reques
   return Created(service.EvaluatePolicy(request.path_params.at(0), *body), "/v1/jobs/", 202);
 }
 
-// The stored test at once; else the test computed on the evaluation pool while the reply waits (chunked,
-// JSON whitespace between waits), stopped when the client goes; a test that cannot end (the daemon is
-// stopping) aborts the reply.
+// Waits of 0.5 s between two newlines of a held-out test's reply while its episodes run (5 s).
+constexpr int kTestKeepAliveWaits = 10;
+
+// The stored test at once; else the test computed on the evaluation pool while the reply waits (chunked:
+// a JSON whitespace every kTestKeepAliveWaits waits, so that a client's read timeout and a proxy see the
+// reply alive), stopped when the client goes; a test that cannot end (the daemon is stopping) aborts the
+// reply.
 Expected<Reply> HandleTestPolicy(Service& service, const HttpRequest& request) {
   auto body = OptionalJsonBody(request);
   if (!body) return body.error();
@@ -269,9 +273,10 @@ Expected<Reply> HandleTestPolicy(Service& service, const HttpRequest& request) {
   });
   Reply reply;
   reply.stream_probe = "\n";
-  reply.stream = [work](const StreamWrite& write) {
+  reply.stream = [work, waits = 0](const StreamWrite& write) mutable {
     const auto result = work->Wait(std::chrono::milliseconds(500));
-    if (!result) return StreamStep::kMore;
+    if (!result)
+      return ++waits % kTestKeepAliveWaits != 0 || write("\n") ? StreamStep::kMore : StreamStep::kAbort;
     if (!*result) return StreamStep::kAbort;
     return write(DumpJson(**result)) ? StreamStep::kEnd : StreamStep::kAbort;
   };

@@ -6,7 +6,7 @@
 # an evaluation job on its episode_seeds under the test condition; POST /v1/policies/{id}/test returns the
 # stored test, recomputes a subset identically, tests an imported policy once and refuses bad fields at
 # and past their limits; a pause and a kill -9 during the test phase, then a resume, give the same numbers
-# bit for bit; the CLI's status shows it.
+# bit for bit; the CLI's status shows it and `tensegrity test` runs it.
 source "$(dirname "$0")/common.sh"
 
 # py EXPR: evaluates a Python expression over the JSON documents in $A and $B (a, b); prints the result.
@@ -119,6 +119,15 @@ req POST "/v1/policies/$IMPORTED/test" -d '{"seeds": 2}'
 TENSEGRITY_URL=$URL TENSEGRITY_TOKEN=$TOKEN "$TENSEGRITY" status "$ID" >"$WORK/status.txt"
 grep -q "^test_mean_m: .*95 % CI \[.*\] on 5 held-out seeds, start_jitter_m 0.05" "$WORK/status.txt" ||
   fail "tensegrity status: $(cat "$WORK/status.txt")"
+# tensegrity test: the stored test, and a computed one on 2 seeds.
+TENSEGRITY_URL=$URL TENSEGRITY_TOKEN=$TOKEN "$TENSEGRITY" test "$POLICY" >"$WORK/cli_test.json"
+[[ $(json /test <"$WORK/cli_test.json") == "$TEST" ]] || fail "tensegrity test: $(cat "$WORK/cli_test.json")"
+TENSEGRITY_URL=$URL TENSEGRITY_TOKEN=$TOKEN "$TENSEGRITY" test "$POLICY" --seeds 2 --start-jitter-m 0.05 >"$WORK/cli_test.json"
+A=$(cat "$WORK/cli_test.json") B=$TEST py "a['test']['distances_m'] == b['distances_m'][:2] and not a['stored']" | grep -qx True ||
+  fail "tensegrity test --seeds 2: $(cat "$WORK/cli_test.json")"
+RC=0
+TENSEGRITY_URL=$URL TENSEGRITY_TOKEN=$TOKEN "$TENSEGRITY" test "$POLICY" --seeds 101 >/dev/null 2>&1 || RC=$?
+[[ $RC == 2 ]] || fail "tensegrity test --seeds 101 exited $RC, not 2"
 
 # ---- interrupted during the test phase: the same numbers -------------------------------------------
 # 100 test episodes of 1 + 3 s: a test phase of a few seconds, long enough to land a pause and a kill.
