@@ -353,7 +353,10 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     auto spec = JobSpecFromStored(stored);
     ASSERT_TRUE(spec.ok()) << key << ": " << spec.error().detail;
     // The same, but for `repeats`, which has since moved from the algorithm block to the objective.
+    // A spec stored before the held-out test existed reads with the default test block (its job, once
+    // it completes, is tested as a new one is).
     nlohmann::json expected = stored;
+    expected["test"] = {{"seeds", 10}, {"start_jitter_m", 0.05}};
     expected["objective"] = {{"repeats", stored["algorithm"]["repeats"]}, {"common_random_numbers", false}};
     expected["algorithm"].erase("repeats");
     EXPECT_EQ(ToJson(*spec), expected) << key;
@@ -438,7 +441,7 @@ TEST(SpecTest, TheReferenceListsEveryBlock) {
     EXPECT_FALSE(block.rows.empty()) << block.name;
   }
   EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "episode", "robot", "algorithm",
-                                          "budget", "objective", "evaluate", "policy"}));
+                                          "budget", "objective", "test", "evaluate", "policy"}));
 }
 
 TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {
