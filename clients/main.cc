@@ -451,18 +451,11 @@ std::string Significant(const nlohmann::json& value) {
   return text;
 }
 
-// An experiment: its state and progress, the arms table, then the comparisons table.
-void PrintExperiment(const nlohmann::json& experiment) {
-  const nlohmann::json progress = Field(experiment, "progress");
-  const nlohmann::json summary = Field(experiment, "summary");
-  std::printf(
-      "experiment %s  %s  state %s  jobs %s/%s completed  (%.0f %% of the budgets)\n",
-      Cell(Field(experiment, "id")).c_str(), Cell(Field(experiment, "name")).c_str(),
-      Cell(Field(experiment, "state")).c_str(), Cell(Field(progress, "completed")).c_str(),
-      Cell(Field(progress, "jobs")).c_str(),
-      100.0 * (Field(progress, "fraction").is_number() ? progress.at("fraction").get<double>() : 0.0));
+// The arms table and the comparisons table of one measure of an experiment's summary (summary, or
+// summary.test), under `title`.
+void PrintExperimentMeasure(const nlohmann::json& block, const std::string& title) {
   std::vector<std::vector<std::string>> arms;
-  for (const auto& arm : Field(summary, "arms")) {
+  for (const auto& arm : Field(block, "arms")) {
     const nlohmann::json ci = Field(arm, "ci95_m");
     const std::string interval =
         ci.is_array() && ci.size() == 2 ? "[" + Cell(ci[0], true) + ", " + Cell(ci[1], true) + "]" : "-";
@@ -471,7 +464,7 @@ void PrintExperiment(const nlohmann::json& experiment) {
                     Cell(Field(arm, "final_sd_m"), true), interval, Cell(Field(arm, "final_median_m"), true),
                     Cell(Field(arm, "final_q1_m"), true), Cell(Field(arm, "final_q3_m"), true)});
   }
-  std::cout << "\n";
+  std::cout << "\n" << title << ":\n";
   PrintTable({"arm", "completed", "n_eff", "mean_m", "sd_m", "ci95_m", "median_m", "q1_m", "q3_m"}, arms);
   // A p-value, or why it is absent ("identical_runs", "algorithm_differs", ...).
   const auto p_or_reason = [](const nlohmann::json& c, const char* p, const char* absent) {
@@ -479,7 +472,7 @@ void PrintExperiment(const nlohmann::json& experiment) {
                                                                  : Significant(Field(c, p));
   };
   std::vector<std::vector<std::string>> comparisons;
-  for (const auto& c : Field(summary, "comparisons")) {
+  for (const auto& c : Field(block, "comparisons")) {
     comparisons.push_back(
         {Cell(Field(c, "a")), Cell(Field(c, "b")), Cell(Field(c, "mean_difference_m"), true),
          Significant(Field(c, "effect_size")), Significant(Field(c, "t")), Significant(Field(c, "df")),
@@ -492,14 +485,30 @@ void PrintExperiment(const nlohmann::json& experiment) {
   }
   if (!comparisons.empty()) {
     std::cout
-        << "\nComparisons over completed runs (two-sided; *_holm: Holm-adjusted over all pairs of arms; "
-           "Welch's t-test; Mann-Whitney U; Wilcoxon signed-rank of the real pairs, runs with the same "
-           "algorithm and seed; runs_80: runs per arm for 80 % power at this effect; "
-           "docs/experiments.md):\n";
+        << "\nComparisons (two-sided; *_holm: Holm-adjusted over all pairs of arms; Welch's t-test; "
+           "Mann-Whitney U; Wilcoxon signed-rank of the real pairs, runs with the same algorithm, objective "
+           "and seed; runs_80: runs per arm for 80 % power at this effect; docs/experiments.md):\n";
     PrintTable({"a", "b", "diff_m", "cohens_d", "t", "df", "p_welch", "p_welch_holm", "U", "A12", "p_mw",
                 "p_mw_holm", "pairs", "p_wilcoxon", "p_wilcoxon_holm", "runs_80"},
                comparisons);
   }
+}
+
+// An experiment: its state and progress, then the arms and comparisons tables on the held-out test
+// fitness (what to compare on), then on the training fitness.
+void PrintExperiment(const nlohmann::json& experiment) {
+  const nlohmann::json progress = Field(experiment, "progress");
+  const nlohmann::json summary = Field(experiment, "summary");
+  std::printf(
+      "experiment %s  %s  state %s  jobs %s/%s completed  (%.0f %% of the budgets)\n",
+      Cell(Field(experiment, "id")).c_str(), Cell(Field(experiment, "name")).c_str(),
+      Cell(Field(experiment, "state")).c_str(), Cell(Field(progress, "completed")).c_str(),
+      Cell(Field(progress, "jobs")).c_str(),
+      100.0 * (Field(progress, "fraction").is_number() ? progress.at("fraction").get<double>() : 0.0));
+  PrintExperimentMeasure(
+      Field(summary, "test"),
+      "Held-out test fitness of each run's best (compare on this; completed: runs tested)");
+  PrintExperimentMeasure(summary, "Training fitness (each run's best as found: the luckiest draw)");
 }
 
 // Polls an experiment until every job has ended, with one progress line over all its jobs; then prints
@@ -921,7 +930,8 @@ int main(int argc, char** argv) {
   std::string export_table(server::kExperimentCsvTables[0]);
   std::string export_output;
   CLI::App* experiment_export = add_client_on(
-      *experiment, "export", "an experiment's tidy CSV (curves, runs or comparisons)", "experiment id");
+      *experiment, "export", "an experiment's tidy CSV (curves, runs, comparisons or test_comparisons)",
+      "experiment id");
   experiment_export
       ->add_option(
           "--table", export_table,

@@ -303,14 +303,21 @@ nlohmann::json ExperimentRequestSchema() { return ExperimentFields().Schema(); }
 
 namespace {
 
-// The rows of the completed runs of arm `arm_index`, in run order.
-std::vector<const ExperimentRun*> CompletedRuns(const std::vector<ExperimentRun>& runs, int64_t arm_index) {
+// What a summary compares the runs on: their test fitness or their training fitness (a member of
+// ExperimentRun).
+using Measure = std::optional<double> ExperimentRun::*;
+
+// Whether a run completed with a finite value of `measure`.
+bool Measured(const ExperimentRun& run, Measure measure) {
+  return run.state == "completed" && (run.*measure).has_value() && std::isfinite(*(run.*measure));
+}
+
+// The rows of the completed runs of arm `arm_index` with a value of `measure`, in run order.
+std::vector<const ExperimentRun*> CompletedRuns(const std::vector<ExperimentRun>& runs, int64_t arm_index,
+                                                Measure measure) {
   std::vector<const ExperimentRun*> out;
   for (const ExperimentRun& run : runs) {
-    if (run.arm_index == arm_index && run.state == "completed" && run.best_fitness_m &&
-        std::isfinite(*run.best_fitness_m)) {
-      out.push_back(&run);
-    }
+    if (run.arm_index == arm_index && Measured(run, measure)) out.push_back(&run);
   }
   return out;
 }
@@ -342,9 +349,9 @@ std::string ArmName(const std::vector<ExperimentArm>& arms, int64_t index) {
   return index >= 0 && index < static_cast<int64_t>(arms.size()) ? arms[static_cast<size_t>(index)].name : "";
 }
 
-std::vector<double> Finals(const std::vector<const ExperimentRun*>& runs) {
+std::vector<double> Finals(const std::vector<const ExperimentRun*>& runs, Measure measure) {
   std::vector<double> finals;
-  for (const ExperimentRun* run : runs) finals.push_back(*run->best_fitness_m);
+  for (const ExperimentRun* run : runs) finals.push_back(*(run->*measure));
   return finals;
 }
 
@@ -358,13 +365,11 @@ struct Pairs {
   const char* absent = nullptr;  // why there are none: kAlgorithmDiffers, kSeedDiffers or kNoPairs
 };
 Pairs RealPairs(const std::vector<const ExperimentRun*>& runs_a,
-                const std::vector<const ExperimentRun*>& runs_b) {
+                const std::vector<const ExperimentRun*>& runs_b, Measure measure) {
   Pairs pairs;
   bool algorithm_differs = false;
   bool seed_differs = false;
-  const auto completed = [](const ExperimentRun& run) {
-    return run.state == "completed" && run.best_fitness_m && std::isfinite(*run.best_fitness_m);
-  };
+  const auto completed = [measure](const ExperimentRun& run) { return Measured(run, measure); };
   for (const ExperimentRun* x : runs_a) {
     for (const ExperimentRun* y : runs_b) {
       if (y->run != x->run) continue;
@@ -374,8 +379,8 @@ Pairs RealPairs(const std::vector<const ExperimentRun*>& runs_a,
       } else if (x->seed != y->seed) {
         seed_differs = true;
       } else if (completed(*x) && completed(*y)) {
-        pairs.a.push_back(*x->best_fitness_m);
-        pairs.b.push_back(*y->best_fitness_m);
+        pairs.a.push_back(*(x->*measure));
+        pairs.b.push_back(*(y->*measure));
       }
     }
   }
@@ -412,8 +417,12 @@ std::string FinalFigureName(const optim::SummaryFigure& figure) {
   return std::string("final_") + figure.name + "_m";
 }
 
-nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
-                                 const std::vector<ExperimentRun>& runs) {
+namespace {
+
+// The statistics of DESIGN.md §12 on one measure: {"arms": [...], "comparisons": [...],
+// "holm_family_sizes": {...}, "completed_runs"} (the arms' learning curves only when `curves`).
+nlohmann::json MeasureSummary(const std::vector<ExperimentArm>& arms, const std::vector<ExperimentRun>& runs,
+                              Measure measure, bool curves) {
   nlohmann::json arm_rows = nlohmann::json::array();
   std::vector<std::vector<double>> finals(arms.size());
   std::vector<optim::SampleSummary> summaries(arms.size());
@@ -426,8 +435,8 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
   }
   int64_t completed = 0;
   for (size_t a = 0; a < arms.size(); ++a) {
-    const std::vector<const ExperimentRun*> done = CompletedRuns(runs, static_cast<int64_t>(a));
-    finals[a] = Finals(done);
+    const std::vector<const ExperimentRun*> done = CompletedRuns(runs, static_cast<int64_t>(a), measure);
+    finals[a] = Finals(done, measure);
     completed += static_cast<int64_t>(done.size());
     summaries[a] = optim::Summarize(finals[a]);
     identical[a] = AllIdentical(finals[a]);
@@ -445,7 +454,9 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
     for (const optim::SummaryFigure& figure : optim::kSummaryFigures) {
       row[FinalFigureName(figure)] = Figure(s.*figure.member);
     }
-    row["curve"] = {{"evaluations", CurveJson(done, true)}, {"generations", CurveJson(done, false)}};
+    if (curves) {
+      row["curve"] = {{"evaluations", CurveJson(done, true)}, {"generations", CurveJson(done, false)}};
+    }
     arm_rows.push_back(std::move(row));
   }
 
@@ -469,7 +480,7 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
       } else if (one_observation) {
         mw_test = {std::numeric_limits<double>::quiet_NaN(), kIdenticalRuns};
       }
-      const Pairs pairs = RealPairs(arm_runs[a], arm_runs[b]);
+      const Pairs pairs = RealPairs(arm_runs[a], arm_runs[b], measure);
       const optim::WilcoxonTest wilcoxon = optim::Wilcoxon(pairs.a, pairs.b);
       Tested wilcoxon_test{wilcoxon.p_value, pairs.absent};
       if (pairs.absent) {
@@ -542,10 +553,22 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
     family_sizes[kHolmFamilies[f]] = std::ranges::count_if(raw, [](double p) { return !std::isnan(p); });
   }
   return {{"completed_runs", completed},
-          {"total_runs", runs.size()},
           {"arms", std::move(arm_rows)},
           {"comparisons", std::move(comparisons)},
           {"holm_family_sizes", std::move(family_sizes)}};
+}
+
+}  // namespace
+
+nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
+                                 const std::vector<ExperimentRun>& runs) {
+  nlohmann::json summary = MeasureSummary(arms, runs, &ExperimentRun::best_fitness_m, /*curves=*/true);
+  summary["total_runs"] = runs.size();
+  nlohmann::json test = MeasureSummary(arms, runs, &ExperimentRun::test_mean_m, /*curves=*/false);
+  test["tested_runs"] = test["completed_runs"];
+  test.erase("completed_runs");
+  summary["test"] = std::move(test);
+  return summary;
 }
 
 std::string ExperimentRunsCsv(const std::vector<ExperimentArm>& arms,

@@ -64,9 +64,11 @@ struct ExperimentRun {
   // domain of the seed, and the episode seeds derive from the seed and the objective), so it decides which
   // runs of two arms are real pairs.
   nlohmann::json algorithm;
-  std::optional<double> best_fitness_m;  // the job's own best (progress.best_fitness_m)
-  int64_t generation = 0;                // the job's progress: generations committed
-  int64_t evaluations = 0;               // and episodes evaluated
+  std::optional<double> best_fitness_m;  // the job's own best (progress.best_fitness_m): training fitness
+  // The held-out test mean of its best (the best policy's test.mean_m), when it completed with one.
+  std::optional<double> test_mean_m;
+  int64_t generation = 0;   // the job's progress: generations committed
+  int64_t evaluations = 0;  // and episodes evaluated
   std::vector<base::GenerationStats> history;
 };
 
@@ -152,8 +154,10 @@ inline constexpr std::array<ComparisonColumn, 25> kComparisonColumns = {{
 // optim::kSummaryFigures ("final_mean_m", "final_sd_m", ...), "curve": {"evaluations": [...],
 // "generations": [...]}}], "comparisons": [{column: value} for kComparisonColumns] (every pair of arms, a
 // before b), "holm_family_sizes": {"welch", "mann_whitney", "wilcoxon"} (the p-values that exist, which
-// Holm's adjustment runs over)}. `arms` gives each arm's name and settings, by arm index. Figures that
-// do not exist are null.
+// Holm's adjustment runs over), "test": {"tested_runs", "arms", "comparisons", "holm_family_sizes"}}: the
+// top-level figures are on the runs' training fitness (best_fitness_m), "test" has the same statistics
+// (without curves) on their held-out test means (test_mean_m; a run counts there when it completed with
+// a test). `arms` gives each arm's name and settings, by arm index. Figures that do not exist are null.
 nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                                  const std::vector<ExperimentRun>& runs);
 // The keys of summary.holm_family_sizes: the families of p-values, one per test.
@@ -162,7 +166,8 @@ inline constexpr std::array<const char*, 3> kHolmFamilies = {"welch", "mann_whit
 std::string FinalFigureName(const optim::SummaryFigure& figure);
 
 // The tables of GET /v1/experiments/{id}?format=csv&table=..., the default first.
-inline constexpr std::array<std::string_view, 3> kExperimentCsvTables = {"curves", "runs", "comparisons"};
+inline constexpr std::array<std::string_view, 4> kExperimentCsvTables = {"curves", "runs", "comparisons",
+                                                                         "test_comparisons"};
 
 // The tidy CSV tables: "runs" (one row per arm and run) and "curves" (one row per arm, run and history
 // row). Columns in docs/experiments.md.

@@ -368,7 +368,8 @@ Expected<Reply> HandleListExperiments(Service& service, const HttpRequest& reque
   return Json(service.ListExperiments(*query));
 }
 
-// JSON with the summary, or ?format=csv: the table ?table=curves (default) or runs.
+// JSON with the summary, or ?format=csv: the table ?table=curves (default), runs, comparisons or
+// test_comparisons.
 Expected<Reply> HandleGetExperiment(Service& service, const HttpRequest& request) {
   auto csv = WantsCsv(request);
   if (!csv) return csv.error();
@@ -622,7 +623,7 @@ std::vector<Route> RouteTable() {
     {"GET", "/v1/experiments/{id}", &HandleGetExperiment, "getExperiment", "experiments", "An experiment and its summary",
      "Its jobs with their states, progress over all of them, and per arm the final fitness mean, sd, 95 % CI, median and quartiles and the mean learning curve with its standard error (against evaluations and generations); Welch, Mann-Whitney and (for real pairs only) Wilcoxon signed-rank tests between every pair of arms, each p beside its Holm-adjusted value, with the runs per arm for 80 % power; an arm whose runs are all identical has n_eff 1 and is not tested. Statistics are over completed runs. ?format=csv gives a tidy table instead: ?table=curves (one row per arm, run and generation), ?table=runs or ?table=comparisons.",
      {{"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"},
-      {"table", {{"type", "string"}, {"enum", kExperimentCsvTables}, {"default", kExperimentCsvTables[0]}}, "with format=csv: curves, runs or comparisons (one row per pair of arms, the columns of summary.comparisons)"}},
+      {"table", {{"type", "string"}, {"enum", kExperimentCsvTables}, {"default", kExperimentCsvTables[0]}}, "with format=csv: curves, runs, comparisons (one row per pair of arms, the columns of summary.comparisons: training fitness) or test_comparisons (the same on the held-out test means, summary.test.comparisons)"}},
      "", false, {O{200, "The experiment (JSON), or a CSV table with a header row", "Experiment", kJson, false, true}}, {404, 422, 503}, true, /*heavy=*/true},
     {"DELETE", "/v1/experiments/{id}", &HandleDeleteExperiment, "deleteExperiment", "experiments", "Delete an experiment and its jobs",
      "Deletes the experiment with all its jobs (their histories and checkpoints); refused while one of them runs.",

@@ -8,6 +8,7 @@
 #include "server/runner.h"
 #include "server/service.h"
 #include "server/service_internal.h"
+#include "server/test_fitness.h"
 #include "store/store.h"
 
 namespace server {
@@ -48,6 +49,11 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
     run.algorithm = {{"algorithm", job->spec.value("algorithm", nlohmann::json())},
                      {"objective", job->spec.value("objective", nlohmann::json())}};
     run.best_fitness_m = job->progress.best_fitness_m;
+    if (run.state == "completed") {
+      auto best = store.BestPolicy(link.job_id);
+      if (!best) return FromStoreError(best.error(), "experiment");
+      if (best->has_value()) run.test_mean_m = TestMean((*best)->policy);
+    }
     run.generation = job->progress.generation;
     run.evaluations = job->progress.evaluations;
     if (with_history) {
@@ -117,7 +123,8 @@ nlohmann::json Resource(const LoadedExperiment& e, bool summary) {
                     {"state", run.state},
                     {"generation", run.generation},
                     {"evaluations", run.evaluations},
-                    {"best_fitness_m", run.best_fitness_m ? nlohmann::json(*run.best_fitness_m) : nullptr}});
+                    {"best_fitness_m", run.best_fitness_m ? nlohmann::json(*run.best_fitness_m) : nullptr},
+                    {"test_mean_m", run.test_mean_m ? nlohmann::json(*run.test_mean_m) : nullptr}});
     by_state[run.state] = by_state.value(run.state, 0) + 1;
     fraction += JobFraction(job);
     evaluations += job.progress.evaluations;
@@ -207,12 +214,15 @@ Expected<nlohmann::json> Service::GetExperiment(const std::string& id) {
 
 Expected<std::string> Service::ExperimentCsv(const std::string& id, const std::string& table) {
   if (std::ranges::find(kExperimentCsvTables, table) == kExperimentCsvTables.end()) {
-    return InvalidField("table", "must be curves, runs or comparisons");
+    return InvalidField("table", "must be curves, runs, comparisons or test_comparisons");
   }
   auto loaded = Load(store_, id, table == "curves");
   if (!loaded) return loaded.error();
   if (table == "runs") return ExperimentRunsCsv(loaded->arms, loaded->runs);
   if (table == "comparisons") return ExperimentComparisonsCsv(ExperimentSummary(loaded->arms, loaded->runs));
+  if (table == "test_comparisons") {
+    return ExperimentComparisonsCsv(ExperimentSummary(loaded->arms, loaded->runs).at("test"));
+  }
   return ExperimentCurvesCsv(loaded->arms, loaded->runs);
 }
 

@@ -242,6 +242,35 @@ cli experiment status "$S"
 [[ $RC == 0 ]] && grep -q "^grid  *3/3  *1 " <<<"$OUT" && grep -q "^grid  *nominal .*identical_runs.*algorithm_differs" <<<"$OUT" ||
   fail "experiment status: $RC $OUT $ERR"
 grep -q "p_welch_holm" <<<"$OUT" || fail "no Holm column: $OUT"
+grep -q "^Held-out test fitness" <<<"$OUT" && grep -q "^Training fitness" <<<"$OUT" ||
+  fail "experiment status without the test and training tables: $OUT"
+# The held-out test: every completed run has its best's test mean (the jobs' own), and summary.test has
+# the same statistics on those means (the grid arm's runs are one policy tested on each run's own seeds,
+# so they differ there); its comparisons export as the table test_comparisons.
+printf '%s' "$EXP" >"$WORK/stats.json"
+curl -s "$URL/v1/experiments/$S?format=csv&table=test_comparisons" >"$WORK/test_comparisons.csv"
+for job in $(jq -r '.jobs[].job_id' <<<"$EXP"); do
+  curl -s "$URL/v1/jobs/$job/best" | jq -c '{job: "'"$job"'", test: .test.mean_m}'
+done >"$WORK/tests.jsonl"
+python3 - "$WORK/stats.json" "$WORK/tests.jsonl" "$WORK/test_comparisons.csv" <<'PY' || fail "summary.test: $(jq -c .summary.test <<<"$EXP")"
+import csv, json, statistics, sys
+experiment = json.load(open(sys.argv[1]))
+tests = {row["job"]: row["test"] for row in map(json.loads, open(sys.argv[2]))}
+test = experiment["summary"]["test"]
+assert test["tested_runs"] == 12, test["tested_runs"]
+for run in experiment["jobs"]:
+    assert run["test_mean_m"] == tests[run["job_id"]] and run["test_mean_m"] is not None, run
+for a, arm in enumerate(test["arms"]):
+    means = [r["test_mean_m"] for r in experiment["jobs"] if r["arm_index"] == a]
+    assert arm["completed"] == 3 and arm["n_eff"] == 3, arm
+    assert abs(arm["final_mean_m"] - statistics.fmean(means)) < 1e-12, (arm, means)
+    assert "curve" not in arm
+assert len(test["comparisons"]) == 6 and test["holm_family_sizes"]["welch"] == 6, test
+rows = list(csv.DictReader(open(sys.argv[3])))
+assert [(r["a"], r["b"]) for r in rows] == [(c["a"], c["b"]) for c in test["comparisons"]]
+for row, c in zip(rows, test["comparisons"]):
+    assert (row["p_value"] == "") == (c["p_value"] is None) and (c["p_value"] is None or float(row["p_value"]) == c["p_value"]), (row, c)
+PY
 
 # ---- CSV -----------------------------------------------------------------------------------------------
 curl -s "$URL/v1/experiments/$A?format=csv" >"$WORK/curves.csv"

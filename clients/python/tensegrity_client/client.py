@@ -422,8 +422,9 @@ class Client:
         return self._pages("/v1/experiments", "experiments", {"limit": page_size})
 
     def experiment_csv(self, experiment_id, table=None):
-        """GET /v1/experiments/{id}?format=csv: the tidy CSV text (table: "curves", "runs" or
-        "comparisons", one row per pair of arms with the columns of summary.comparisons; None: the
+        """GET /v1/experiments/{id}?format=csv: the tidy CSV text (table: "curves", "runs",
+        "comparisons", one row per pair of arms with the columns of summary.comparisons (training
+        fitness), or "test_comparisons", the same on the held-out test means (summary.test); None: the
         daemon's default, "curves")."""
         return self.request("GET", f"/v1/experiments/{_quote(experiment_id)}",
                             query={"format": "csv", "table": table}, text=True)
