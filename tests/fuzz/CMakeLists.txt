@@ -33,7 +33,8 @@ add_subdirectory(${repo}/optim optim)
 # The request decoders and the MPI task messages alone of server/ (the rest needs httplib, the store
 # and the runner).
 add_library(fuzz_server_spec STATIC ${repo}/server/spec.cc ${repo}/server/problem.cc ${repo}/server/job.cc
-            ${repo}/server/experiment.cc ${repo}/server/task.cc)
+            ${repo}/server/experiment.cc ${repo}/server/task.cc ${repo}/server/test_fitness.cc
+            ${repo}/store/records.cc)
 target_link_libraries(fuzz_server_spec PUBLIC tensegrity_sim tensegrity_optim nlohmann_json::nlohmann_json)
 
 foreach(harness job_spec policy condition optim_load experiment_request evaluation_request task_message)
