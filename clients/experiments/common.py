@@ -281,32 +281,80 @@ def fmt(value, digits=2):
     return str(value)
 
 
-def arm_table(result):
-    """The statistics table: one row per arm (final fitness over the completed runs)."""
-    lines = ["| arm | runs | mean (m) | sd | 95 % CI | median [q1, q3] | min..max |",
-             "|---|---|---|---|---|---|---|"]
-    for arm in result["experiment"]["summary"]["arms"]:
+def arm_table(result, test=False):
+    """The statistics table: one row per arm, over the completed runs: their final (training) fitness, or
+    with test=True their held-out test means (summary.test.arms, docs/experiments.md)."""
+    summary = result["experiment"]["summary"]
+    arms = (summary.get("test") or {}).get("arms") or [] if test else summary["arms"]
+    measure = "test mean" if test else "mean"
+    lines = [f"| arm | {'tested' if test else 'runs'} | n_eff | {measure} (m) | sd | 95 % CI | median [q1, q3] | min..max |",
+             "|---|---|---|---|---|---|---|---|"]
+    for arm in arms:
         low, high = arm["ci95_m"]
-        lines.append(f"| {arm['arm']} | {arm['completed']}/{arm['runs']} | {fmt(arm['final_mean_m'])} | "
-                     f"{fmt(arm['final_sd_m'])} | [{fmt(low)}, {fmt(high)}] | {fmt(arm['final_median_m'])} "
-                     f"[{fmt(arm['final_q1_m'])}, {fmt(arm['final_q3_m'])}] | "
+        lines.append(f"| {arm['arm']} | {arm['completed']}/{arm['runs']} | {fmt(arm.get('n_eff'))} | "
+                     f"{fmt(arm['final_mean_m'])} | {fmt(arm['final_sd_m'])} | [{fmt(low)}, {fmt(high)}] | "
+                     f"{fmt(arm['final_median_m'])} [{fmt(arm['final_q1_m'])}, {fmt(arm['final_q3_m'])}] | "
                      f"{fmt(arm['final_min_m'])}..{fmt(arm['final_max_m'])} |")
     return lines
 
 
-def comparison_table(result):
-    lines = ["| a vs b | mean difference (m) | Welch t (df) | p (Welch) | Cohen's d | Mann-Whitney U | p (MW) | A12 |",
-             "|---|---|---|---|---|---|---|---|"]
-    for c in result["experiment"]["summary"]["comparisons"]:
+def p_cell(p, holm, absent, method=None):
+    """A p-value with its Holm-adjusted value, or why it is absent."""
+    if p is None:
+        return f"- ({absent})" if absent else "-"
+    return f"{fmt(p, 4)}{' ' + method if method else ''} | {fmt(holm, 4)}"
+
+
+def comparison_table(result, test=False):
+    """Every pair of arms (summary.comparisons, or summary.test.comparisons with test=True): Welch,
+    Mann-Whitney and Wilcoxon p raw and Holm-adjusted (or why absent), the effect sizes and the runs per
+    arm for 80 % power at the observed effect."""
+    summary = result["experiment"]["summary"]
+    comparisons = (summary.get("test") or {}).get("comparisons") or [] if test else summary["comparisons"]
+    lines = ["| a vs b | mean difference (m) | Welch t (df) | p (Welch) | p Holm (Welch) | Cohen's d | "
+             "Mann-Whitney U | p (MW) | p Holm (MW) | A12 | Wilcoxon p | p Holm (Wilcoxon) | runs for 80 % power |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in comparisons:
+        welch = p_cell(c["p_value"], c.get("p_value_holm"), c.get("welch_absent"))
+        mw = p_cell(c["mann_whitney_p"], c.get("mann_whitney_p_holm"), c.get("mann_whitney_absent"),
+                    c.get("mann_whitney_method"))
+        wilcoxon = p_cell(c.get("wilcoxon_p"), c.get("wilcoxon_p_holm"), c.get("wilcoxon_absent"),
+                          c.get("wilcoxon_method"))
+        power = fmt(c.get("runs_for_80_power")) if c.get("runs_for_80_power") is not None else \
+            f"- ({c.get('runs_for_80_power_absent') or '?'})"
+        # An absent p fills both of its cells.
+        welch = welch if " | " in welch else f"{welch} | -"
+        mw = mw if " | " in mw else f"{mw} | -"
+        wilcoxon = wilcoxon if " | " in wilcoxon else f"{wilcoxon} | -"
         lines.append(f"| {c['a']} vs {c['b']} | {fmt(c['mean_difference_m'])} | {fmt(c['t'])} ({fmt(c['df'], 1)}) | "
-                     f"{fmt(c['p_value'], 4)} | {fmt(c['effect_size'])} | {fmt(c['mann_whitney_u'], 1)} | "
-                     f"{fmt(c['mann_whitney_p'], 4)} {c['mann_whitney_method'] or ''} | {fmt(c['a12'])} |")
+                     f"{welch} | {fmt(c['effect_size'])} | {fmt(c['mann_whitney_u'], 1)} | {mw} | {fmt(c['a12'])} | "
+                     f"{wilcoxon} | {power} |")
     return lines
 
 
-def ratio_lines(result, pairs):
-    """Lines 'a / b = r' of the arms' final means, for the pairs (a, b) given."""
-    means = {arm["arm"]: arm["final_mean_m"] for arm in result["experiment"]["summary"]["arms"]}
+def training_vs_test_table(result):
+    """Per arm, over its runs with a test: the mean of their training fitness (best_fitness_m), the mean
+    of their held-out test means with its 95 % CI (summary.test.arms), and test / training."""
+    summary = result["experiment"]["summary"]
+    test_arms = {arm["arm"]: arm for arm in (summary.get("test") or {}).get("arms") or []}
+    lines = ["| arm | tested runs | training mean (m) | test mean (m) | test 95 % CI | test / training |",
+             "|---|---|---|---|---|---|"]
+    for arm in [a["arm"] for a in summary["arms"]]:
+        runs = [job for job in result["experiment"]["jobs"]
+                if job["arm"] == arm and job.get("test_mean_m") is not None and job.get("best_fitness_m") is not None]
+        training = statistics.fmean(job["best_fitness_m"] for job in runs) if runs else None
+        test = statistics.fmean(job["test_mean_m"] for job in runs) if runs else None
+        low, high = (test_arms.get(arm) or {}).get("ci95_m") or [None, None]
+        ratio = f"{test / training:.2f}" if training and test is not None else "-"
+        lines.append(f"| {arm} | {len(runs)} | {fmt(training)} | {fmt(test)} | [{fmt(low)}, {fmt(high)}] | {ratio} |")
+    return lines
+
+
+def ratio_lines(result, pairs, test=False):
+    """Lines 'a / b = r' of the arms' final means (their test means with test=True), for the pairs (a, b)."""
+    summary = result["experiment"]["summary"]
+    arms = (summary.get("test") or {}).get("arms") or [] if test else summary["arms"]
+    means = {arm["arm"]: arm["final_mean_m"] for arm in arms}
     lines = []
     for a, b in pairs:
         if means.get(a) is not None and means.get(b):
@@ -442,8 +490,35 @@ def write_report(args, title, sections, results):
 
 
 def statistics_section(result, heading):
-    return [f"## {heading}", "", "Final fitness (the reported best of each run) over the completed runs:", "",
+    """The statistics of an experiment: first on the runs' held-out test means (summary.test), then training
+    against test per arm, then on the training fitness (the top-level summary)."""
+    test = result["experiment"]["summary"].get("test") or {}
+    families = test.get("holm_family_sizes") or {}
+    return [f"## {heading}: test fitness", "",
+            f"Each run's reported best on {test_seeds(result)} held-out seeds training never used, under "
+            f"{test_jitter(result)} m start jitter (docs/jobs.md, \"Test fitness\"); the mean over those "
+            f"seeds is the run's test mean, and the arms are compared on them ({test.get('tested_runs', 0)} tested "
+            f"runs):", "", *arm_table(result, test=True), "",
+            "Between arms (two-sided; Holm's adjustment over the family of each test, of sizes "
+            f"{json.dumps(families)}; an absent p names its reason):", "", *comparison_table(result, test=True), "",
+            "### Training vs test", "", *training_vs_test_table(result), "",
+            f"## {heading}: training fitness", "",
+            "Final fitness (the reported best of each run, the best of many draws) over the completed runs:", "",
             *arm_table(result), "", "Between arms (two-sided):", "", *comparison_table(result)]
+
+
+# The daemon's defaults of the spec's test block (docs/jobs.md, "Test fitness").
+TEST_DEFAULTS = {"seeds": 10, "start_jitter_m": 0.05}
+
+
+def test_seeds(result):
+    """The test's seeds of the experiment's base spec (the daemon's default otherwise)."""
+    return (result["request"]["base"].get("test") or {}).get("seeds", TEST_DEFAULTS["seeds"])
+
+
+def test_jitter(result):
+    """The test's start jitter of the experiment's base spec (the daemon's default otherwise)."""
+    return (result["request"]["base"].get("test") or {}).get("start_jitter_m", TEST_DEFAULTS["start_jitter_m"])
 
 
 def movement_section(args, descriptions):

@@ -10,7 +10,14 @@ same budget of evaluations (simulated episodes):
 - centralized: n = 10 whole genomes, the k = 5 worst replaced each generation (paper scale);
 - ccea: one population of n = 10 per cable, k = 5, s teams per generation, historical fitness;
 - cmaes: CMA-ES (beyond the paper), Hansen's default population at paper scale;
-- nlopt: the best NLopt method of a screen (beyond the paper).
+- nlopt: the best NLopt method of a screen (beyond the paper);
+- ccea_robust (beyond the paper): the ccea arm trained with the robust objective, each candidate's score
+  the mean of `repeats` episodes (quick 3, paper 5) under 0.05 m start jitter (the test's perturbation)
+  on common random numbers; evaluations count every episode, so at the same budget it makes `repeats`
+  times fewer generations.
+
+Every arm is compared first on held-out test fitness (each run's best on 10 fresh seeds under 0.05 m
+start jitter, summary.test), then on training fitness.
 
 The paper reads Figure 3 against generations; here every curve is against evaluations (the summary's
 curve.evaluations), because the arms spend different numbers of episodes per generation (docs/experiments.md).
@@ -29,6 +36,9 @@ Scales (common.py): paper 5000 evaluations x 10 runs of 60 s episodes; quick 400
 import sys
 
 import common
+
+# The start jitter the robust arm trains under: the test's (docs/jobs.md, "Test fitness").
+ROBUST_JITTER_M = 0.05
 
 NLOPT_METHODS = ["GN_CRS2_LM", "GN_ISRES", "GN_ESCH", "GN_DIRECT_L", "LN_SBPLX", "LN_NELDERMEAD", "LN_BOBYQA",
                  "LN_COBYLA"]
@@ -64,19 +74,24 @@ def main():
             ("centralized", {"algorithm": common.centralized(p)}),
             ("ccea", {"algorithm": common.ccea(p)}),
             ("cmaes", {"algorithm": common.cmaes(p)}),
-            (f"nlopt {nlopt_method}", {"algorithm": common.nlopt(p, nlopt_method)})]
+            (f"nlopt {nlopt_method}", {"algorithm": common.nlopt(p, nlopt_method)}),
+            ("ccea_robust", {"algorithm": common.ccea(p), "condition": dict(common.base_spec(args)["condition"],
+                                                                            start_jitter_m=ROBUST_JITTER_M),
+                             "objective": {"repeats": p["repeats"], "common_random_numbers": True}})]
     result = common.run_experiment(args, "methods", common.base_spec(args), arms)
     plot = common.plot_curves(args, result, "fig3_methods.png",
-                              "Figure 3: methods at equal evaluations (nominal)")
+                              "Figure 3: methods at equal evaluations (training fitness)")
     descriptions, _ = common.describe_bests(args, result)
-    ratios = common.ratio_lines(result, [("ccea", "centralized"), ("ccea", "handcoded"), ("ccea", "wave_grid"),
-                                         ("ccea", "cmaes"), ("ccea", f"nlopt {nlopt_method}")])
+    pairs = [("ccea", "centralized"), ("ccea", "handcoded"), ("ccea", "wave_grid"), ("ccea", "cmaes"),
+             ("ccea", f"nlopt {nlopt_method}"), ("ccea_robust", "ccea")]
+    ratios = common.ratio_lines(result, pairs, test=True)
+    training_ratios = common.ratio_lines(result, pairs)
     sections = [
         common.statistics_section(result, "Final fitness at equal evaluations"),
         ["## Ratios of the means", "",
          "The paper: CCEA about 2x centralized and about 5x hand-coded (the hand-set controller, `handcoded`; "
          "`wave_grid` is the grid search over it).", "",
-         *ratios],
+         "Of the test means:", "", *ratios, "", "Of the training means:", "", *training_ratios],
         ["## Learning curves", "", f"![mean best-so-far against evaluations, SE band]({plot})"],
         common.movement_section(args, descriptions)]
     if screen is not None:
