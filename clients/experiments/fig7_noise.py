@@ -33,7 +33,7 @@ def main():
         if arm in policies:
             per_run = common.sweep_runs(args, policies[arm], {"noise": common.NOISE_LEVELS}, {"noise": 0})
             series.append((arm, common.level_means(per_run)))
-    sections = [common.statistics_section(result, "Training: final fitness"),
+    sections = [common.statistics_section(result, "Final fitness"),
                 ["## Training curves", "", f"![mean best-so-far against evaluations, SE band]({curves})"]]
     if series:
         plot = common.plot_levels(args, series, "fig7_noise.png", "Figure 7: distance under actuation noise",

@@ -52,7 +52,7 @@ def main():
         again = "-" if retrained is None else f"{common.fmt(retrained[1])} ± {common.fmt(retrained[2])} (n={retrained[3]})"
         table.append(f"| {label} | {common.fmt(nominal_row[1])} ± {common.fmt(nominal_row[2])} (n={nominal_row[3]}) | "
                      f"{kept} | {again} |")
-    sections = [common.statistics_section(result, "Training: final fitness (each arm in its own condition)"),
+    sections = [common.statistics_section(result, "Final fitness (each arm in its own condition)"),
                 ["## Training curves", "", f"![mean best-so-far against evaluations, SE band]({curves})"],
                 ["## The nominal policy in each condition, and retrained", "",
                  f"Each run's best on {p['eval_seeds']} fresh seeds. The paper: obstacles halve a nominal "

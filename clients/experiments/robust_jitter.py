@@ -35,7 +35,7 @@ def main():
     series = [(arm, common.level_means(common.sweep_runs(args, policies[arm], {"start_jitter_m": SWEEP_JITTER_M},
                                                          {"noise": 0})))
               for arm, _ in arms if arm in policies]
-    sections = [common.statistics_section(result, "Training: final fitness (not the same measure, see above)"),
+    sections = [common.statistics_section(result, "Final fitness (the training one is not the same measure across arms, see above)"),
                 ["## Training curves", "", f"![mean best-so-far against evaluations, SE band]({curves})"]]
     if series:
         plot = common.plot_levels(args, series, "robust_jitter.png", "Distance kept under start jitter",

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The paper's scripts (clients/experiments/) at their hidden smoke scale (tiny episodes, 2 runs, 1-2
 # generations) against a live daemon: each must end with 0 and write its report, with one row per arm
-# in the statistics table, one comparison per pair of arms, the machine and commit, and every PNG plot
-# the report shows. Then the dt study (dt_study.py), which has tables of its own.
+# in the statistics tables (held-out test fitness first, training vs test, then training fitness), one
+# comparison per pair of arms with its Holm-adjusted p, the machine and commit, and every PNG plot the
+# report shows. Then the dt study (dt_study.py), which has tables of its own.
 source "$(dirname "$0")/common.sh" "$@"
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
 
@@ -18,7 +19,7 @@ export PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the source tree
 start_daemon
 
 # script -> its arms
-declare -A ARMS=([fig3_methods]=6 [fig4_fitness]=3 [fig5_samples]=4 [fig7_noise]=2 [fig8_conditions]=3
+declare -A ARMS=([fig3_methods]=7 [fig4_fitness]=3 [fig5_samples]=4 [fig7_noise]=2 [fig8_conditions]=3
                  [robust_jitter]=2)
 for script in fig3_methods fig4_fitness fig5_samples fig7_noise fig8_conditions robust_jitter; do
   out="$WORK/results/$script"
@@ -31,13 +32,21 @@ for script in fig3_methods fig4_fitness fig5_samples fig7_noise fig8_conditions 
   report="$out/report.md"
   [[ -s "$report" ]] || fail "$script: no report.md"
   want=${ARMS[$script]}
-  # The statistics table: the rows after its header and separator, up to the first line not a row.
-  rows=$(awk '/^\| arm \| runs \|/ { on = 1; getline; next } on && /^\|/ { n++; next } on { exit } END { print n + 0 }' "$report")
-  [[ "$rows" == "$want" ]] || fail "$script: $rows rows in the statistics table, expected $want: $(cat "$report")"
-  pairs=$(awk '/^\| a vs b \|/ { on = 1; getline; next } on && /^\|/ { n++; next } on { exit } END { print n + 0 }' "$report")
+  # A table's rows: those after the first header matching $1 and its separator, up to the first line not a row.
+  table_rows() { header="$1" awk '$0 ~ ENVIRON["header"] { on = 1; getline; next } on && /^\|/ { n++; next } on { exit } END { print n + 0 }' "$report"; }
+  for header in '^\| arm \| tested \|' '^\| arm \| tested runs \| training mean' '^\| arm \| runs \|'; do
+    rows=$(table_rows "$header")
+    [[ "$rows" == "$want" ]] || fail "$script: $rows rows in the table '$header', expected $want: $(cat "$report")"
+  done
+  # The test comparisons come first: one per pair, with the Holm-adjusted p.
+  pairs=$(table_rows '^\| a vs b \|')
   [[ "$pairs" == "$((want * (want - 1) / 2))" ]] || fail "$script: $pairs comparisons for $want arms"
-  # Every arm completed both runs (2/2), and has a mean.
-  [[ "$(grep -c '^| [^|]* | 2/2 | [0-9-]' "$report")" == "$want" ]] || fail "$script: an arm without 2/2 runs: $(cat "$report")"
+  grep -q '^## .*: test fitness$' "$report" || fail "$script: no test-fitness section"
+  grep -q '| p Holm (Welch) |' "$report" || fail "$script: no Holm-adjusted p"
+  [[ "$(grep -n -m1 '^## .*: test fitness$' "$report" | cut -d: -f1)" -lt \
+     "$(grep -n -m1 '^## .*: training fitness$' "$report" | cut -d: -f1)" ]] || fail "$script: training before test"
+  # Every arm completed and tested both runs (2/2), and has a mean: once in the test table, once in the training one.
+  [[ "$(grep -c '^| [^|]* | 2/2 | [0-9-]' "$report")" == "$((2 * want))" ]] || fail "$script: an arm without 2/2 runs: $(cat "$report")"
   grep -q '^- commit: `[0-9a-f]\{40\}' "$report" || fail "$script: the report does not name the commit"
   grep -q '^- machine: `Linux' "$report" || fail "$script: the report does not name the machine"
   grep -q '"runs": 2' "$report" || fail "$script: the report does not show the spec"
