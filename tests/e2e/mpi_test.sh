@@ -16,7 +16,9 @@ if ! command -v mpirun >/dev/null 2>&1; then
   echo "SKIP: mpirun not found (apt-get install openmpi-bin libopenmpi-dev, as .ci/install-deps does)"
   exit 77
 fi
-if ! ldd "$TENSEGRITYD" | grep -q 'libmpi'; then
+# ldd's whole output first: `ldd | grep -q` under pipefail fails when grep exits at the first match and
+# ldd dies of SIGPIPE, which skipped this test on an MPI build.
+if ! grep -q 'libmpi' <<<"$(ldd "$TENSEGRITYD")"; then
   echo "SKIP: $TENSEGRITYD was built without MPI (-DTENSEGRITY_MPI=OFF, or MPI not found by CMake)"
   exit 77
 fi
