@@ -95,6 +95,7 @@ add_subdirectory(base)
 add_subdirectory(sim)
 add_subdirectory(optim)
 add_subdirectory(store)
+add_subdirectory(jobs)
 add_subdirectory(server)
 add_subdirectory(clients)
 

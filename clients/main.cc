@@ -21,10 +21,10 @@
 
 #include "base/json.h"
 #include "bench/bench.h"
+#include "jobs/experiment.h"
+#include "jobs/job.h"
+#include "jobs/spec.h"
 #include "server/client.h"
-#include "server/experiment.h"
-#include "server/job.h"
-#include "server/spec.h"
 #include "sim/condition.h"
 #include "sim/evaluate.h"
 #include "sim/policy.h"
@@ -119,7 +119,7 @@ struct LocalRun {
 };
 
 LocalRun LoadLocalRun(const LocalFlags& flags) {
-  const nlohmann::json file = server::PolicyFileInTodaysTerms(
+  const nlohmann::json file = jobs::PolicyFileInTodaysTerms(
       ParseJsonText(ReadFile(flags.policy_path), "--policy " + flags.policy_path));
   if (!file.is_object()) throw UsageError{"--policy " + flags.policy_path + ": must hold a JSON object"};
   auto block = [&](const std::string& flag_value, const std::string& key, const std::string& flag) {
@@ -217,7 +217,7 @@ void DrawProgress(int64_t generation, std::optional<int64_t> generations, int64_
 
 int RunOptimize(const std::string& spec_path, int threads, bool quiet) {
   const nlohmann::json spec_json = ParseJsonText(ReadFile(spec_path), "--spec " + spec_path);
-  auto spec = server::ParseJobSpec(spec_json);
+  auto spec = jobs::ParseJobSpec(spec_json);
   if (!spec) {
     std::string message = "--spec " + spec_path + ": invalid job spec";
     for (const auto& e : spec.error().errors) message += "\n  " + e.field + ": " + e.message;
@@ -226,7 +226,7 @@ int RunOptimize(const std::string& spec_path, int threads, bool quiet) {
   }
   const std::optional<int64_t> generations = spec->budget.generations;
   const auto limit = [](std::optional<int64_t> n) { return n ? std::optional<double>(*n) : std::nullopt; };
-  auto result = server::RunJobLocally(*spec, threads, [&](const server::LocalProgress& p) {
+  auto result = jobs::RunJobLocally(*spec, threads, [&](const jobs::LocalProgress& p) {
     if (!quiet) {
       DrawProgress(p.generation, generations, p.evaluations,
                    store::BudgetFraction(p.generation, p.evaluations, limit(generations),
@@ -753,10 +753,10 @@ int RunSpec(const std::string& block, bool markdown) {
     }
     return 0;
   }
-  const std::vector<server::SpecBlock> blocks = server::JobSpecBlocks();
+  const std::vector<jobs::SpecBlock> blocks = jobs::JobSpecBlocks();
   std::string names;
   bool found = false;
-  for (const server::SpecBlock& b : blocks) {
+  for (const jobs::SpecBlock& b : blocks) {
     names += (names.empty() ? "" : ", ") + b.name;
     if (!block.empty() && b.name != block) continue;
     found = true;
@@ -923,7 +923,7 @@ int main(int argc, char** argv) {
   evaluate_seeds_option->excludes(evaluate_count_option);
   evaluate->add_option("--sweep", evaluate_sweeps,
                        "a sweep field and its levels, repeatable: FIELD=V1,V2,... for FIELD one of " +
-                           base::Join(server::SweepFieldNames()) +
+                           base::Join(jobs::SweepFieldNames()) +
                            " (e.g. noise=0,0.1,0.5, obstacles=0.6,1.2 as densities, "
                            "broken_cable=each or =3,7)");
   evaluate->add_flag("--wait", evaluate_wait, "wait for the job, then print its levels");
@@ -949,7 +949,7 @@ int main(int argc, char** argv) {
       add_client_on(*experiment, "wait", "wait for every job of an experiment to end, with a progress bar",
                     "experiment id");
   experiment_wait->add_flag("--quiet", quiet, "no progress bar");
-  std::string export_table(server::kExperimentCsvTables[0]);
+  std::string export_table(jobs::kExperimentCsvTables[0]);
   std::string export_output;
   CLI::App* experiment_export = add_client_on(
       *experiment, "export", "an experiment's tidy CSV (curves, runs, comparisons or test_comparisons)",
@@ -958,8 +958,8 @@ int main(int argc, char** argv) {
       ->add_option(
           "--table", export_table,
           "curves (one row per arm, run, generation), runs or comparisons (one row per pair of arms)")
-      ->check(CLI::IsMember(std::vector<std::string>(server::kExperimentCsvTables.begin(),
-                                                     server::kExperimentCsvTables.end())));
+      ->check(CLI::IsMember(
+          std::vector<std::string>(jobs::kExperimentCsvTables.begin(), jobs::kExperimentCsvTables.end())));
   experiment_export->add_option("-o,--output", export_output, "write to this file (default: stdout)");
   CLI::App* experiments = add_client("experiments", "list experiments", "");
   experiments->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));

@@ -1,6 +1,6 @@
 // The generation step and the generation loop of every run: RunGeneration (Ask -> EvaluateBatch -> Tell,
 // batch after batch until the generation is complete, then its statistics), and RunGenerations, the one
-// loop over it, which the daemon's job runner and `tensegrity optimize` run (server/job.cc, JobRun::Run,
+// loop over it, which the daemon's job runner and `tensegrity optimize` run (jobs/job.cc, JobRun::Run,
 // committing each generation in its callback) and so do the tests.
 #pragma once
 

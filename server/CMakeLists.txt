@@ -1,32 +1,7 @@
-# server/: four libraries, one way (DESIGN.md §2). Only client includes httplib (the daemon's HTTP wire is
-# server/http_server.cc, on Boost.Beast's parser); only runner and http include the store.
+# server/: four libraries on jobs/, one way (DESIGN.md §2). Only client includes httplib (the daemon's
+# HTTP wire is server/http_server.cc, on Boost.Beast's parser); only runner and http include the store;
+# only http speaks HTTP (problem.h maps the errors of jobs and the store to problem details).
 
-# tensegrity_jobs: job specs (validation, problem details) and running one job in-process, producing the
-# store's record types (tensegrity_records) but not the store: the `tensegrity optimize` CLI verb runs
-# jobs with it.
-add_library(tensegrity_jobs STATIC
-  evaluation.cc
-  experiment.cc
-  job.cc
-  problem.cc
-  spec.cc
-  task.cc
-  test_fitness.cc
-)
-tensegrity_headers(tensegrity_jobs
-  PUBLIC
-    evaluation.h
-    experiment.h
-    job.h
-    problem.h
-    spec.h
-    task.h
-    test_fitness.h
-)
-target_link_libraries(tensegrity_jobs
-  PUBLIC tensegrity_sim tensegrity_optim tensegrity_records nlohmann_json::nlohmann_json Threads::Threads)
-
-# tensegrity_runner: the daemon's jobs on the store (queue, evaluation pool, checkpoints) and its metrics.
 add_library(tensegrity_runner STATIC
   metrics.cc
   runner.cc
@@ -48,6 +23,7 @@ add_library(tensegrity_http STATIC
   http_server.cc
   openapi.cc
   options.cc
+  problem.cc
   routes.cc
   service.cc
   service_events.cc
@@ -66,6 +42,7 @@ tensegrity_headers(tensegrity_http
     http.h
     http_server.h
     openapi.h
+    problem.h
     routes.h
     service.h
     service_internal.h

@@ -91,7 +91,7 @@ class Outbox {
 
 struct Received {
   int rank = 0;
-  std::optional<Message> message;  // none: the bytes did not decode
+  std::optional<jobs::Message> message;  // none: the bytes did not decode
 };
 
 Received ReceiveFrom(const MPI_Status& status) {
@@ -99,7 +99,7 @@ Received ReceiveFrom(const MPI_Status& status) {
   MPI_Get_count(&status, MPI_BYTE, &count);
   std::string bytes(static_cast<size_t>(count), '\0');
   MPI_Recv(bytes.data(), count, MPI_BYTE, status.MPI_SOURCE, kTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-  Received received{status.MPI_SOURCE, DecodeMessage(bytes)};
+  Received received{status.MPI_SOURCE, jobs::DecodeMessage(bytes)};
   if (!received.message)
     spdlog::error("mpi: an undecodable message of {} bytes from rank {}", count, status.MPI_SOURCE);
   return received;
@@ -163,10 +163,10 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
   int slots() const override { return slots_; }
   double watchdog_s() const override { return watchdog_s_; }
 
-  std::vector<SilentRank> SilentRanks() const override {
+  std::vector<jobs::SilentRank> SilentRanks() const override {
     std::lock_guard lock(mutex_);
     const auto now = Clock::now();
-    std::vector<SilentRank> silent;
+    std::vector<jobs::SilentRank> silent;
     for (int rank = 1; rank < world_.size; ++rank) {
       if (silent_[static_cast<size_t>(rank)])
         silent.push_back({rank, Seconds(now - heard_[static_cast<size_t>(rank)])});
@@ -174,13 +174,13 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
     return silent;
   }
 
-  void Watch(WatchHandlers handlers) override {
+  void Watch(jobs::WatchHandlers handlers) override {
     std::lock_guard lock(watch_mutex_);
     handlers_ = std::move(handlers);
   }
 
-  TaskOutcome Run(const EncodedSetup& setup, std::span<const double> genome, uint64_t seed,
-                  std::stop_token stop) override {
+  jobs::TaskOutcome Run(const jobs::EncodedSetup& setup, std::span<const double> genome, uint64_t seed,
+                        std::stop_token stop) override {
     auto task = std::make_shared<Task>();
     task->setup = setup;
     task->genome.assign(genome.begin(), genome.end());
@@ -222,27 +222,27 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
  private:
   struct Task {
     uint64_t id = 0;
-    EncodedSetup setup;
+    jobs::EncodedSetup setup;
     std::vector<double> genome;
     uint64_t seed = 0;
     std::stop_token stop;  // the caller's: the watchdog names it when the task cannot end by itself
     int rank = 0;
     bool done = false;
     bool reported = false;  // queued while no rank answers, and named to the watcher
-    TaskOutcome outcome;
+    jobs::TaskOutcome outcome;
   };
 
   // What one watchdog round found, to act on outside the lock.
   struct WatchRound {
     std::vector<int> pings;  // ranks to ask
-    std::vector<std::pair<SilentRank, std::vector<std::stop_token> > > silent;
+    std::vector<std::pair<jobs::SilentRank, std::vector<std::stop_token> > > silent;
     std::vector<int> answers;  // ranks silent before that answered again
   };
 
   static double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
-  static TaskOutcome Stopped() { return TaskOutcome{TaskStatus::kStopped, {}, 0.0, 0, ""}; }
-  static void Finish(Task& task, TaskOutcome outcome) {
+  static jobs::TaskOutcome Stopped() { return jobs::TaskOutcome{jobs::TaskStatus::kStopped, {}, 0.0, 0, ""}; }
+  static void Finish(Task& task, jobs::TaskOutcome outcome) {
     if (task.done) return;
     task.outcome = std::move(outcome);
     task.done = true;
@@ -282,7 +282,7 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
         for (const auto& [id, task] : running_) {
           if (task->rank == rank && !task->done) waiting.push_back(task->stop);
         }
-        round.silent.push_back({SilentRank{rank, Seconds(silence)}, std::move(waiting)});
+        round.silent.push_back({jobs::SilentRank{rank, Seconds(silence)}, std::move(waiting)});
       }
       if (silent_[r] && first_silent == 0) first_silent = rank;
     }
@@ -295,14 +295,14 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
       }
       const auto r = static_cast<size_t>(first_silent);
       if (!waiting.empty())
-        round.silent.push_back({SilentRank{first_silent, Seconds(now - heard_[r])}, waiting});
+        round.silent.push_back({jobs::SilentRank{first_silent, Seconds(now - heard_[r])}, waiting});
     }
     return round;
   }
 
   // Outside the lock: pings the ranks, logs and tells the watcher.
   void Act(WatchRound& round, Outbox& outbox) {
-    for (int rank : round.pings) outbox.Send(rank, EncodeMessage(PingMessage{}));
+    for (int rank : round.pings) outbox.Send(rank, jobs::EncodeMessage(jobs::PingMessage{}));
     if (round.silent.empty() && round.answers.empty()) return;
     std::lock_guard lock(watch_mutex_);
     for (const auto& [rank, waiting] : round.silent) {
@@ -323,7 +323,8 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
     std::vector<std::pair<int, std::string> > sends;
     for (uint64_t id : cancels_) {
       const auto it = running_.find(id);
-      if (it != running_.end()) sends.emplace_back(it->second->rank, EncodeMessage(CancelMessage{id}));
+      if (it != running_.end())
+        sends.emplace_back(it->second->rank, jobs::EncodeMessage(jobs::CancelMessage{id}));
     }
     cancels_.clear();
     for (int rank = FreeRank(); rank > 0 && !queue_.empty(); rank = FreeRank()) {
@@ -332,7 +333,7 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
       --free_[rank];
       task->rank = rank;
       running_[task->id] = task;
-      TaskMessage message;
+      jobs::TaskMessage message;
       message.id = task->id;
       message.key = task->setup.key;
       message.genome = task->genome;
@@ -346,7 +347,7 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
         held.insert(task->setup.key);
         message.setup = task->setup.text;
       }
-      sends.emplace_back(rank, EncodeMessage(message));
+      sends.emplace_back(rank, jobs::EncodeMessage(message));
     }
     return sends;
   }
@@ -363,13 +364,13 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
       }
     }
     if (!received.message) return;
-    const auto* result = std::get_if<ResultMessage>(&*received.message);
+    const auto* result = std::get_if<jobs::ResultMessage>(&*received.message);
     if (!result) return;
     const auto it = running_.find(result->id);
     if (it == running_.end()) return;
     ++free_[it->second->rank];
-    Finish(*it->second,
-           TaskOutcome{result->status, result->evaluation, result->seconds, received.rank, result->error});
+    Finish(*it->second, jobs::TaskOutcome{result->status, result->evaluation, result->seconds, received.rank,
+                                          result->error});
     running_.erase(it);
     done_.notify_all();
   }
@@ -416,7 +417,8 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
     // The stop message to every evaluator; each answers with one when its tasks have ended. With the
     // watchdog, a rank that has not answered within its time (a stopped process) ends the MPI job: MPI
     // could not finalise with it (the jobs were stopped first and resume at the next start).
-    for (int rank = 1; rank < world_.size; ++rank) outbox.Send(rank, EncodeMessage(StopMessage{}));
+    for (int rank = 1; rank < world_.size; ++rank)
+      outbox.Send(rank, jobs::EncodeMessage(jobs::StopMessage{}));
     const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                              std::chrono::duration<double>(watchdog_s_));
     std::set<int> left;
@@ -440,7 +442,7 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
         std::this_thread::sleep_for(kIdleFirst);
         continue;
       }
-      if (received->message && std::holds_alternative<StopMessage>(*received->message))
+      if (received->message && std::holds_alternative<jobs::StopMessage>(*received->message))
         left.insert(received->rank);
     }
     outbox.Flush();
@@ -464,7 +466,7 @@ class MpiEvaluatorImpl final : public MpiEvaluator {
   uint64_t next_id_ = 1;
   bool stopping_ = false;
   std::mutex watch_mutex_;  // held while the handlers run, and to replace them
-  WatchHandlers handlers_;
+  jobs::WatchHandlers handlers_;
   std::thread thread_;
 };
 
@@ -500,7 +502,7 @@ std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world, double wa
   std::vector<int> threads(static_cast<size_t>(world.size), 0);
   for (int hellos = 0; hellos < world.size - 1;) {
     const Received received = Receive();
-    const auto* hello = received.message ? std::get_if<HelloMessage>(&*received.message) : nullptr;
+    const auto* hello = received.message ? std::get_if<jobs::HelloMessage>(&*received.message) : nullptr;
     if (!hello || threads[static_cast<size_t>(received.rank)] != 0) continue;
     threads[static_cast<size_t>(received.rank)] = hello->threads;
     ++hellos;
@@ -516,28 +518,29 @@ std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world, double wa
 int ServeMpiTasks(const MpiWorld& world, int threads) {
   // Declared before the pool: its tasks use them until the pool has joined.
   sim::SettledCache cache;
-  std::map<uint64_t, sim::Result<std::shared_ptr<const TaskSetup> > > setups;
+  std::map<uint64_t, sim::Result<std::shared_ptr<const jobs::TaskSetup> > > setups;
   std::mutex mutex;
   std::condition_variable wake;
-  std::deque<ResultMessage> done;                                  // guarded by mutex
+  std::deque<jobs::ResultMessage> done;                            // guarded by mutex
   std::map<uint64_t, std::shared_ptr<std::stop_source> > running;  // the communicator's
   Outbox outbox;
   bool stopping = false;
   try {
     // Declared before the pool, whose tasks call it until the pool has joined.
-    auto finished = [&](ResultMessage result) {
+    auto finished = [&](jobs::ResultMessage result) {
       std::lock_guard lock(mutex);
       done.push_back(std::move(result));
       wake.notify_one();
     };
     optim::ThreadPool pool(threads);
-    outbox.Send(0, EncodeMessage(HelloMessage{pool.size()}));
-    auto on_task = [&](TaskMessage& task) {
+    outbox.Send(0, jobs::EncodeMessage(jobs::HelloMessage{pool.size()}));
+    auto on_task = [&](jobs::TaskMessage& task) {
       if (task.reset) setups.clear();
       if (!task.setup.empty()) {
-        auto setup = DecodeSetup(task.setup);
+        auto setup = jobs::DecodeSetup(task.setup);
         if (setup) {
-          setups.insert_or_assign(task.key, std::make_shared<const TaskSetup>(std::move(setup).value()));
+          setups.insert_or_assign(task.key,
+                                  std::make_shared<const jobs::TaskSetup>(std::move(setup).value()));
         } else {
           setups.insert_or_assign(task.key, setup.error());
         }
@@ -546,25 +549,25 @@ int ServeMpiTasks(const MpiWorld& world, int threads) {
       std::string error = it == setups.end() ? "rank " + std::to_string(world.rank) + " holds no such set-up"
                           : !it->second.ok() ? "the set-up is invalid: " + it->second.error().field + ": " +
                                                    it->second.error().message
-                                             : TaskGenomeError(**it->second, task.genome).value_or("");
+                                             : jobs::TaskGenomeError(**it->second, task.genome).value_or("");
       if (!error.empty()) {
-        finished(ResultMessage{task.id, TaskStatus::kFailed, {}, 0.0, std::move(error)});
+        finished(jobs::ResultMessage{task.id, jobs::TaskStatus::kFailed, {}, 0.0, std::move(error)});
         return;
       }
       auto stop = std::make_shared<std::stop_source>();
       running[task.id] = stop;
       pool.Submit([&finished, &cache, setup = *it->second, stop, id = task.id,
                    genome = std::move(task.genome), seed = task.seed] {
-        ResultMessage result{id, TaskStatus::kOk, {}, 0.0, ""};
+        jobs::ResultMessage result{id, jobs::TaskStatus::kOk, {}, 0.0, ""};
         const auto start = Clock::now();
         try {
-          result.evaluation = RunTask(*setup, genome, seed, &cache, stop->get_token());
-          if (result.evaluation.stopped) result.status = TaskStatus::kStopped;
+          result.evaluation = jobs::RunTask(*setup, genome, seed, &cache, stop->get_token());
+          if (result.evaluation.stopped) result.status = jobs::TaskStatus::kStopped;
         } catch (const std::exception& e) {
-          result.status = TaskStatus::kFailed;
+          result.status = jobs::TaskStatus::kFailed;
           result.error = e.what();
         } catch (...) {
-          result.status = TaskStatus::kFailed;
+          result.status = jobs::TaskStatus::kFailed;
           result.error = "unknown exception";
         }
         result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
@@ -583,26 +586,27 @@ int ServeMpiTasks(const MpiWorld& world, int threads) {
       while (auto received = Poll()) {
         active = true;
         if (!received->message) continue;
-        if (auto* task = std::get_if<TaskMessage>(&*received->message)) {
+        if (auto* task = std::get_if<jobs::TaskMessage>(&*received->message)) {
           on_task(*task);
-        } else if (const auto* cancel = std::get_if<CancelMessage>(&*received->message)) {
+        } else if (const auto* cancel = std::get_if<jobs::CancelMessage>(&*received->message)) {
           const auto it = running.find(cancel->id);
           if (it != running.end()) it->second->request_stop();
-        } else if (std::holds_alternative<PingMessage>(*received->message)) {
-          outbox.Send(0, EncodeMessage(PingMessage{}));  // the watchdog's question, answered at once
-        } else if (std::holds_alternative<StopMessage>(*received->message)) {
+        } else if (std::holds_alternative<jobs::PingMessage>(*received->message)) {
+          outbox.Send(0,
+                      jobs::EncodeMessage(jobs::PingMessage{}));  // the watchdog's question, answered at once
+        } else if (std::holds_alternative<jobs::StopMessage>(*received->message)) {
           stopping = true;
           for (auto& [id, stop] : running) stop->request_stop();
         }
       }
-      std::deque<ResultMessage> results;
+      std::deque<jobs::ResultMessage> results;
       {
         std::lock_guard lock(mutex);
         results.swap(done);
       }
-      for (ResultMessage& result : results) {
+      for (jobs::ResultMessage& result : results) {
         running.erase(result.id);
-        outbox.Send(0, EncodeMessage(result));
+        outbox.Send(0, jobs::EncodeMessage(result));
         active = true;
         last_result = Clock::now();
       }
@@ -620,7 +624,7 @@ int ServeMpiTasks(const MpiWorld& world, int threads) {
           static_cast<int>(running.size()) < pool.size() && Clock::now() - last_result < kExpectTaskWithin;
       idle = expecting ? kIdleFirst : std::min<Clock::duration>(idle * 2, kIdleMost);
     }
-    outbox.Send(0, EncodeMessage(StopMessage{}));
+    outbox.Send(0, jobs::EncodeMessage(jobs::StopMessage{}));
     outbox.Flush();
   } catch (...) {
     AbortJob("an evaluator rank");

@@ -1,12 +1,12 @@
 // tensegrityd under Open MPI (docs/mpi.md): rank 0 is the daemon (API, scheduler, store) and hands every
-// evaluation as a task (server/task.h) to the evaluator ranks 1..N-1 through one communicator thread, the
+// evaluation as a task (jobs/task.h) to the evaluator ranks 1..N-1 through one communicator thread, the
 // only thread of rank 0 that calls MPI after start-up (MPI_THREAD_SERIALIZED). Without MPI in the build,
 // or when not started by mpirun/srun, the process is rank 0 of 1 and nothing here talks to anyone.
 #pragma once
 
 #include <memory>
 
-#include "server/task.h"
+#include "jobs/task.h"
 
 namespace server {
 
@@ -37,7 +37,7 @@ void FinalizeMpi(const MpiWorld& world);
 // no more tasks, and the watcher (RemoteEvaluator::Watch, the runner) is given the stop tokens of the
 // evaluations waiting for it, until it answers again. At Shutdown, a rank that does not answer the stop
 // message within watchdog_s ends the MPI job (MPI_Abort: MPI cannot finalise without it).
-class MpiEvaluator : public RemoteEvaluator {
+class MpiEvaluator : public jobs::RemoteEvaluator {
  public:
   virtual void Shutdown() = 0;
 };

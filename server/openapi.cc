@@ -5,12 +5,12 @@
 #include <set>
 #include <sstream>
 
+#include "jobs/evaluation_job.h"
+#include "jobs/experiment.h"
+#include "jobs/spec.h"
+#include "jobs/test_fitness.h"
 #include "optim/registry.h"
-#include "server/evaluation.h"
-#include "server/experiment.h"
 #include "server/problem.h"
-#include "server/spec.h"
-#include "server/test_fitness.h"
 #include "sim/condition.h"
 #include "sim/policy.h"
 #include "store/records.h"
@@ -59,7 +59,7 @@ json Object(const char* description, json properties) {
           {"required", std::move(required)}};
 }
 
-// The components of an evaluation job's results per level (server/evaluation.h).
+// The components of an evaluation job's results per level (jobs/evaluation_job.h).
 json EvaluationSchemas() {
   const auto figure = NullableNumber;
   json s = json::object();
@@ -74,7 +74,7 @@ json EvaluationSchemas() {
                  {{"type", {"string", "null"}},
                   {"enum",
                    [] {
-                     json names = SweepFieldNames();
+                     json names = jobs::SweepFieldNames();
                      names.push_back(nullptr);
                      return names;
                    }()},
@@ -85,7 +85,7 @@ json EvaluationSchemas() {
                 {"runs", Integer("episodes done")},
                 {"distance_m", Ref("SampleSummary")},
                 {"stable_fraction", figure("fraction of stable episodes")}};
-  for (const LevelFigure& f : kLevelFigures) {
+  for (const jobs::LevelFigure& f : jobs::kLevelFigures) {
     level[std::string(f.key) + "_" + f.statistic] = figure(f.description);
   }
   s["EvaluationLevel"] = Object(
@@ -95,7 +95,7 @@ json EvaluationSchemas() {
   return s;
 }
 
-// The experiment replies (server/service_experiments.cc, server/experiment.cc; docs/experiments.md).
+// The experiment replies (server/service_experiments.cc, jobs/experiment.cc; docs/experiments.md).
 void AddExperimentSchemas(json& s) {
   const json nullable = {{"type", {"number", "null"}}};
   const auto figure = [](const char* description) { return NullableNumber(description); };
@@ -122,7 +122,8 @@ void AddExperimentSchemas(json& s) {
                  "95 % confidence interval of the mean (Student-t) [m]: final_ci95_low_m, "
                  "final_ci95_high_m as a pair"}}}};
   for (const optim::SummaryFigure& f : optim::kSummaryFigures) {
-    arm[FinalFigureName(f)] = figure((std::string(f.description) + " of the final fitness [m]").c_str());
+    arm[jobs::FinalFigureName(f)] =
+        figure((std::string(f.description) + " of the final fitness [m]").c_str());
   }
   arm["curve"] = Object(
       "The mean learning curve with its standard error.",
@@ -132,33 +133,33 @@ void AddExperimentSchemas(json& s) {
   s["ExperimentArmSummary"] =
       Object("One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).",
              std::move(arm));
-  // The comparison's columns, as declared once (server/experiment.h).
+  // The comparison's columns, as declared once (jobs/experiment.h).
   json comparison = json::object();
-  for (const ComparisonColumn& column : kComparisonColumns) {
+  for (const jobs::ComparisonColumn& column : jobs::kComparisonColumns) {
     json& property = comparison[column.name];
     switch (column.value) {
-      case ComparisonValue::kText:
+      case jobs::ComparisonValue::kText:
         property = String(column.description);
         break;
-      case ComparisonValue::kCount:
+      case jobs::ComparisonValue::kCount:
         property = Integer(column.description);
         break;
-      case ComparisonValue::kFigure:
+      case jobs::ComparisonValue::kFigure:
         property = figure(column.description);
         break;
-      case ComparisonValue::kCountOrNull:
+      case jobs::ComparisonValue::kCountOrNull:
         property = {{"type", {"integer", "null"}},
                     {"minimum", 2},
                     {"maximum", optim::kMaxRunsForPower},
                     {"description", column.description}};
         break;
-      case ComparisonValue::kMethod:
+      case jobs::ComparisonValue::kMethod:
         // From the exact null distribution or the normal approximation.
         property = {{"type", {"string", "null"}},
                     {"enum", {"exact", "asymptotic", nullptr}},
                     {"description", column.description}};
         break;
-      case ComparisonValue::kReason: {
+      case jobs::ComparisonValue::kReason: {
         json reasons = json::array();
         for (const char* reason : column.reasons) reasons.push_back(reason);
         reasons.push_back(nullptr);
@@ -172,7 +173,7 @@ void AddExperimentSchemas(json& s) {
       Object("Arm a against arm b over their completed runs' final fitness (docs/experiments.md).",
              std::move(comparison));
   json families = json::object();
-  for (const char* family : kHolmFamilies) families[family] = Integer("p-values in the family");
+  for (const char* family : jobs::kHolmFamilies) families[family] = Integer("p-values in the family");
   s["ExperimentSummary"] =
       Object("The statistics of an experiment (docs/experiments.md).",
              {{"completed_runs", Integer("completed runs, over which the statistics are computed")},
@@ -432,7 +433,7 @@ json ResponseSchemas() {
         {"created_at", Timestamp("when it was stored (UTC)")},
         {"updated_at", Timestamp("its last change (UTC)")}}},
       {"required", {"id", "cables", "created_at"}}};
-  s["PolicyTest"] = PolicyTestSchema();
+  s["PolicyTest"] = jobs::PolicyTestSchema();
   s["PolicyTestReply"] =
       Object("The held-out test of a policy.",
              {{"policy_id", Id("the policy")},
@@ -647,8 +648,8 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   }
 
   json schemas = ResponseSchemas();
-  schemas["JobSpec"] = JobSpecSchema();
-  schemas["ExperimentRequest"] = ExperimentRequestSchema();
+  schemas["JobSpec"] = jobs::JobSpecSchema();
+  schemas["ExperimentRequest"] = jobs::ExperimentRequestSchema();
   // The algorithm block (of a job spec, and of an experiment's base spec) as references to one component
   // per registry row: a discriminator can select only named schemas.
   for (json* algorithm : {&schemas["JobSpec"]["properties"]["algorithm"],
@@ -660,12 +661,12 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   for (const optim::Algorithm* row : optim::Algorithms()) {
     schemas[optim::AlgorithmSchemaName(*row)] = row->Schema();
   }
-  schemas["EvaluationRequest"] = EvaluationRequestSchema();
-  schemas["ExtendRequest"] = ExtendRequestSchema();
-  schemas["BackupRequest"] = BackupRequestSchema();
-  schemas["PolicyImport"] = PolicyImportSchema();
+  schemas["EvaluationRequest"] = jobs::EvaluationRequestSchema();
+  schemas["ExtendRequest"] = jobs::ExtendRequestSchema();
+  schemas["BackupRequest"] = jobs::BackupRequestSchema();
+  schemas["PolicyImport"] = jobs::PolicyImportSchema();
   // The test block as a request: a test of no seeds is refused (the job spec's 0 disables its test).
-  schemas["PolicyTestRequest"] = TestFields().Schema();
+  schemas["PolicyTestRequest"] = jobs::TestFields().Schema();
   schemas["PolicyTestRequest"]["properties"]["seeds"]["minimum"] = 1;
   schemas["Condition"] = sim::ConditionFields().Schema();
   schemas["Episode"] = sim::EpisodeFields().Schema();

@@ -7,9 +7,11 @@
 #include <string>
 #include <vector>
 
-namespace server {
-
+namespace jobs {
 class RemoteEvaluator;
+}
+
+namespace server {
 
 // Everything the daemon is configured with. Defaults are DESIGN.md §13's. Thread safety: constant.
 struct DaemonOptions {
@@ -17,7 +19,7 @@ struct DaemonOptions {
   std::string host = "127.0.0.1";     // loopback by default
   int port = 8080;                    // 0: any free port (tests)
   int threads = 0;                    // evaluation threads; 0 = all cores
-  int concurrent_jobs = 2;            // jobs running at once, sharing the evaluation pool
+  int concurrent_jobs = 2;            // jobs running at once, sharing the episode pool
   size_t body_limit_bytes = 1 << 20;  // 1 MiB (DESIGN.md §11: 413 past it)
   int read_timeout_s = 10;
   int write_timeout_s = 10;
@@ -43,7 +45,7 @@ struct DaemonOptions {
   // 0 turns the watchdog off.
   double mpi_watchdog_s = 60.0;
   // Not a flag: under mpirun, rank 0's evaluator ranks (server/mpi.h, docs/mpi.md); null runs here.
-  std::shared_ptr<RemoteEvaluator> remote;
+  std::shared_ptr<jobs::RemoteEvaluator> remote;
 };
 
 // The folder backups go to: --backup-dir, else the folder of the --db file (made absolute).

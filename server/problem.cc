@@ -28,6 +28,18 @@ ApiError InvalidField(std::string field, std::string message) {
   return Unprocessable({FieldError{std::move(field), std::move(message)}});
 }
 
+ApiError ProblemOf(const jobs::SpecError& error) {
+  switch (error.code) {
+    case jobs::SpecErrorCode::kInvalid:
+      return Unprocessable(error.errors);
+    case jobs::SpecErrorCode::kConflict:
+      return Conflict(error.detail);
+    case jobs::SpecErrorCode::kCorrupt:
+      return Internal();
+  }
+  return Internal();
+}
+
 std::string StatusTitle(int status) {
   switch (status) {
     case 100:

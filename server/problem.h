@@ -1,5 +1,7 @@
 // The one error value of server/: an HTTP status plus the RFC 9457 problem details that describe it.
-// Every failing handler returns an ApiError; routes.cc turns it into application/problem+json.
+// Every failing handler returns an ApiError; routes.cc turns it into application/problem+json. The
+// errors of the modules below (a refused job spec, the store's) become ApiErrors here and in
+// service.cc, nowhere else.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -7,15 +9,14 @@
 #include <utility>
 #include <vector>
 
-#include "sim/error.h"
+#include "base/fields.h"
+#include "base/result.h"
+#include "jobs/error.h"
 
 namespace server {
 
 // One offending input value: `field` is its dotted path ("algorithm.samples"), `message` says why.
-struct FieldError {
-  std::string field;
-  std::string message;
-};
+using base::FieldError;
 
 // An expected failure of a request. `status` is the HTTP status (400, 401, 404, 409, 413, 422, 500, 501,
 // 503, 507); `detail` is a sentence for humans that never contains internals (SQL, paths, exception text).
@@ -40,6 +41,10 @@ ApiError Unavailable(std::string detail);                       // 503
 // the field whose value needs the space ("path").
 ApiError InsufficientStorage(std::string detail, std::vector<FieldError> errors = {});
 
+// The problem of a refused request or spec: kInvalid is 422 with every field, kConflict 409 with its
+// detail, kCorrupt (a stored value this service did not write) 500, which says nothing more.
+ApiError ProblemOf(const jobs::SpecError& error);
+
 // The reason phrase of an HTTP status ("Unprocessable Content" for 422): the problem title and the
 // status line's phrase.
 std::string StatusTitle(int status);
@@ -60,8 +65,8 @@ std::string DumpJson(const nlohmann::json& value);
 inline constexpr const char* kProblemContentType = "application/problem+json";
 inline constexpr const char* kJsonContentType = "application/json";
 
-// A value or an ApiError: sim's Result with the API's error type.
+// A value or an ApiError.
 template <class T>
-using Expected = sim::Result<T, ApiError>;
+using Expected = base::Result<T, ApiError>;
 
 }  // namespace server

@@ -8,7 +8,7 @@
 #include <chrono>
 
 #include "base/history.h"
-#include "server/experiment.h"
+#include "jobs/experiment.h"
 #include "server/http_server.h"
 #include "server/openapi.h"
 #include "server/service.h"
@@ -262,7 +262,7 @@ Expected<Reply> HandleEvaluatePolicy(Service& service, const HttpRequest& reques
 // Waits of 0.5 s between two newlines of a held-out test's reply while its episodes run (5 s).
 constexpr int kTestKeepAliveWaits = 10;
 
-// The stored test at once; else the test computed on the evaluation pool while the reply waits (chunked:
+// The stored test at once; else the test computed on the episode pool while the reply waits (chunked:
 // a JSON whitespace every kTestKeepAliveWaits waits, so that a client's read timeout and a proxy see the
 // reply alive), stopped when the client goes; a test that cannot end (the daemon is stopping) aborts the
 // reply.
@@ -607,10 +607,10 @@ std::vector<Route> RouteTable() {
      "Queues an evaluation job that runs the policy on the given seeds (or `count` seeds from `seed`) under a condition and episode (default: the policy's own), and with a `sweep` on each of its levels (noise, start jitter, obstacle densities, each broken cable). The body may be empty.",
      {}, "EvaluationRequest", false, {O{202, "The evaluation job, queued", "Job", kJson, true}}, {400, 404, 413, 422, 503, 507}, true},
     {"POST", "/v1/policies/{id}/test", &HandleTestPolicy, "testPolicy", "policies", "The held-out test of a policy",
-     "The policy's distances on `seeds` fresh seeds that training never used (optim::TestSeed of its job's seed, 0 for an imported policy), under its condition with the start jitter set to `start_jitter_m` (defaults: its job's test block, else 10 seeds and 0.05 m): the stored test when it is that one, else computed on the evaluation pool (as an evaluation job's episodes) and stored when the policy has none yet (`stored`). A computed reply is streamed while the episodes run and stops when the client goes. The body may be empty.",
+     "The policy's distances on `seeds` fresh seeds that training never used (optim::TestSeed of its job's seed, 0 for an imported policy), under its condition with the start jitter set to `start_jitter_m` (defaults: its job's test block, else 10 seeds and 0.05 m): the stored test when it is that one, else computed on the episode pool (as an evaluation job's episodes) and stored when the policy has none yet (`stored`). A computed reply is streamed while the episodes run and stops when the client goes. The body may be empty.",
      {}, "PolicyTestRequest", false, {O{200, "The test, stored or computed", "PolicyTestReply"}}, {400, 404, 413, 422, 503, 507}, true, /*heavy=*/true},
     {"GET", "/v1/policies/{id}/trajectory", &HandleGetTrajectory, "getPolicyTrajectory", "policies", "Frames of a policy's episode",
-     "Simulates one episode of the policy on the evaluation pool and returns its frames for replay.",
+     "Simulates one episode of the policy on the episode pool and returns its frames for replay.",
      {kFpsQuery.ToParam(),
       {"condition", {{"type", "string"}}, "a condition as JSON or a shorthand (nominal, noise:X, broken:I[,J...], obstacles); default: the policy's"},
       {"episode", {{"type", "string"}}, "an episode as JSON; default: the policy's"},
@@ -627,7 +627,7 @@ std::vector<Route> RouteTable() {
     {"GET", "/v1/experiments/{id}", &HandleGetExperiment, "getExperiment", "experiments", "An experiment and its summary",
      "Its jobs with their states, progress over all of them, and per arm the final fitness mean, sd, 95 % CI, median and quartiles and the mean learning curve with its standard error (against evaluations and generations); Welch, Mann-Whitney and (for real pairs only) Wilcoxon signed-rank tests between every pair of arms, each p beside its Holm-adjusted value, with the runs per arm for 80 % power; an arm whose runs are all identical has n_eff 1 and is not tested. Statistics are over completed runs. ?format=csv gives a tidy table instead: ?table=curves (one row per arm, run and generation), ?table=runs or ?table=comparisons.",
      {{"format", {{"type", "string"}, {"enum", {"json", "csv"}}, {"default", "json"}}, "json or csv"},
-      {"table", {{"type", "string"}, {"enum", kExperimentCsvTables}, {"default", kExperimentCsvTables[0]}}, "with format=csv: curves, runs, comparisons (one row per pair of arms, the columns of summary.comparisons: training fitness) or test_comparisons (the same on the held-out test means, summary.test.comparisons)"}},
+      {"table", {{"type", "string"}, {"enum", jobs::kExperimentCsvTables}, {"default", jobs::kExperimentCsvTables[0]}}, "with format=csv: curves, runs, comparisons (one row per pair of arms, the columns of summary.comparisons: training fitness) or test_comparisons (the same on the held-out test means, summary.test.comparisons)"}},
      "", false, {O{200, "The experiment (JSON), or a CSV table with a header row", "Experiment", kJson, false, true}}, {404, 422, 503}, true, /*heavy=*/true},
     {"DELETE", "/v1/experiments/{id}", &HandleDeleteExperiment, "deleteExperiment", "experiments", "Delete an experiment and its jobs",
      "Deletes the experiment with all its jobs (their histories and checkpoints); refused while one of them runs.",

@@ -9,10 +9,10 @@
 #include <sstream>
 #include <stop_token>
 
-#include "server/job.h"
-#include "server/spec.h"
-#include "server/task.h"
-#include "server/test_fitness.h"
+#include "jobs/job.h"
+#include "jobs/spec.h"
+#include "jobs/task.h"
+#include "jobs/test_fitness.h"
 #include "sim/evaluate.h"
 #include "store/store.h"
 
@@ -54,13 +54,14 @@ class RunnerImpl {
       : options_(options),
         store_(store),
         metrics_(metrics),
-        pool_(MakeEvaluationPool(options.threads, options.remote)) {
+        pool_(jobs::MakeEpisodePool(options.threads, options.remote)) {
     // The MPI watchdog's reports (docs/mpi.md).
     if (options_.remote) {
-      options_.remote->Watch({[this](const SilentRank& rank, const std::vector<std::stop_token>& waiting) {
-                                OnRankSilent(rank, waiting);
-                              },
-                              [this](int rank) { OnRankAnswers(rank); }});
+      options_.remote->Watch(
+          {[this](const jobs::SilentRank& rank, const std::vector<std::stop_token>& waiting) {
+             OnRankSilent(rank, waiting);
+           },
+           [this](int rank) { OnRankAnswers(rank); }});
     }
   }
   ~RunnerImpl() {
@@ -77,7 +78,7 @@ class RunnerImpl {
   bool WaitUntilInactive(int64_t id, int timeout_ms) const;
   std::optional<std::string> StoreFault() const;
   void RunOnPool(const std::function<void(std::stop_token)>& work);
-  JobResult<nlohmann::json> TestPolicy(const PolicyTestPlan& plan, std::stop_token stop);
+  jobs::JobResult<nlohmann::json> TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop);
   void JoinAll();
 
  private:
@@ -97,8 +98,8 @@ class RunnerImpl {
   // The held-out test of job `id`'s reported best (spec.test), to be stored as the job completes: none
   // when the spec disables it or the best has it already (stored once). An error when it was stopped
   // (kStopped: the job is left as it is) or cannot run.
-  JobResult<std::optional<store::PolicyTestUpdate>> TestBest(int64_t id, const JobSpec& spec,
-                                                             ActiveJob& flags);
+  jobs::JobResult<std::optional<store::PolicyTestUpdate>> TestBest(int64_t id, const jobs::JobSpec& spec,
+                                                                   ActiveJob& flags);
   // A store write of job `id` failed (disk full, I/O error, busy): the job is interrupted, not failed.
   // Records it `interrupted` (retrying with backoff until that is recorded or the job is asked to
   // stop: then it stays `running` in the store and the next start resumes it), holds it until POST
@@ -117,7 +118,7 @@ class RunnerImpl {
   // The MPI watchdog found `rank` silent: every active job whose stop token is in `waiting` (it waits for
   // an evaluation that rank holds) is stopped, to be recorded `interrupted` by its own thread
   // (InterruptSilent). Called on the evaluator's thread.
-  void OnRankSilent(const SilentRank& rank, const std::vector<std::stop_token>& waiting);
+  void OnRankSilent(const jobs::SilentRank& rank, const std::vector<std::stop_token>& waiting);
   // A silent rank answers again: the jobs it interrupted are no longer held.
   void OnRankAnswers(int rank);
   // A job stopped by the watchdog: records it `interrupted` (resumable: its last checkpoint stands) and
@@ -127,7 +128,7 @@ class RunnerImpl {
   const RunnerOptions options_;
   store::Store& store_;
   Metrics& metrics_;
-  std::unique_ptr<EvaluationPool> pool_;
+  std::unique_ptr<jobs::EpisodePool> pool_;
   sim::SettledCache cache_;  // shared by every job (settled states depend on robot and broken cables)
 
   std::stop_source shutdown_;  // raised by Stop: ends work run through RunOnPool
@@ -333,7 +334,7 @@ void RunnerImpl::RunJob(int64_t id, ActiveJob& flags) {
   if (silent) InterruptSilent(id, *silent);
 }
 
-void RunnerImpl::OnRankSilent(const SilentRank& rank, const std::vector<std::stop_token>& waiting) {
+void RunnerImpl::OnRankSilent(const jobs::SilentRank& rank, const std::vector<std::stop_token>& waiting) {
   std::ostringstream reason;
   reason << "MPI rank " << rank.rank << " answered nothing for " << std::fixed << std::setprecision(1)
          << rank.silent_s << " s (--mpi-watchdog-s " << options_.remote->watchdog_s() << ")";
@@ -371,8 +372,8 @@ void RunnerImpl::InterruptSilent(int64_t id, const std::string& reason) {
 
 void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
   const int64_t id = job.id;
-  auto spec = JobSpecFromStored(job.spec);
-  if (!spec) return FailJob(id, "the stored spec is invalid: " + spec.error().detail);
+  auto spec = jobs::JobSpecFromStored(job.spec);
+  if (!spec) return FailJob(id, "the stored spec is invalid: " + jobs::ToString(spec.error()));
 
   // The optimiser: fresh, or loaded from the latest checkpoint and the evaluations recorded up to it (NLopt
   // replays them; the other algorithms record none). The lost part of a generation is recomputed with
@@ -389,8 +390,9 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     if (!recorded) return FailJob(id, "cannot read the evaluations: " + recorded.error().message);
     evaluations = std::move(recorded).value();
   }
-  auto run = JobRun::Create(*spec, *pool_, &cache_, state, evaluations, flags.stop.get_token(),
-                            [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
+  auto run =
+      jobs::JobRun::Create(*spec, *pool_, &cache_, state, evaluations, flags.stop.get_token(),
+                           [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
   if (!run) return FailJob(id, "cannot build the optimiser: " + run.error().message);
   evaluations.clear();
   if (checkpoint_generation > 0) {
@@ -451,22 +453,22 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
   auto ran = (*run)->Run(commit, safe_point);
   if (!ran) {
     // Stopped: abandoned, the checkpoint of the last generation stays.
-    if (ran.error().code == JobErrorCode::kStopped) return;
+    if (ran.error().code == jobs::JobErrorCode::kStopped) return;
     return FailJob(id, ran.error().message);
   }
   if (!*ran) return;  // a safe point or a commit ended it
 
   // Completed (the budget spent, or the algorithm ended by itself: say which); an extension that
   // raced with the completion re-queues the job.
-  const std::string reason = EndedByItself(spec->algorithm, spec->objective.repeats, budget,
-                                           (*run)->generation(), (*run)->evaluations())
+  const std::string reason = jobs::EndedByItself(spec->algorithm, spec->objective.repeats, budget,
+                                                 (*run)->generation(), (*run)->evaluations())
                                  .value_or("budget spent");
   // The held-out test of the reported best first, stored in the transaction that completes the job.
   // Stopped (pause, cancel, shutdown): nothing is kept, and the resumed job tests again on the same
   // seeds.
   auto test = TestBest(id, *spec, flags);
   if (!test) {
-    if (test.error().code == JobErrorCode::kStopped) return;
+    if (test.error().code == jobs::JobErrorCode::kStopped) return;
     return FailJob(id, "the held-out test failed: " + test.error().message);
   }
   if (!Transition(id, store::JobEvent::kComplete, reason, std::nullopt, std::move(test).value())) {
@@ -480,38 +482,41 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
   }
 }
 
-JobResult<std::optional<store::PolicyTestUpdate>> RunnerImpl::TestBest(int64_t id, const JobSpec& spec,
-                                                                       ActiveJob& flags) {
+jobs::JobResult<std::optional<store::PolicyTestUpdate>> RunnerImpl::TestBest(int64_t id,
+                                                                             const jobs::JobSpec& spec,
+                                                                             ActiveJob& flags) {
   using Update = std::optional<store::PolicyTestUpdate>;
   if (spec.test.seeds == 0) return Update();
   auto best = store_.BestPolicy(id);
   if (!best) {
-    return JobError{JobErrorCode::kEvaluationFailed, "",
-                    "cannot read the best policy: " + best.error().message};
+    return jobs::JobError{jobs::JobErrorCode::kEvaluationFailed, "",
+                          "cannot read the best policy: " + best.error().message};
   }
   if (!best->has_value()) return Update();
-  auto plan = PlanPolicyTest(**best, spec.seed, spec.test);
-  if (!plan) return JobError{JobErrorCode::kInvalidSpec, "", plan.error().detail};
-  if (StoredTest(**best, *plan)) return Update();
+  auto plan = jobs::PlanPolicyTest(**best, spec.seed, spec.test);
+  if (!plan) return jobs::JobError{jobs::JobErrorCode::kInvalidSpec, "", jobs::ToString(plan.error())};
+  if (jobs::StoredTest(**best, *plan)) return Update();
   spdlog::info("job {}: testing its best on {} held-out seeds", id, spec.test.seeds);
-  auto test = RunPolicyTest(*plan, *pool_, &cache_, flags.stop.get_token(),
-                            [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
+  auto test =
+      jobs::RunPolicyTest(*plan, *pool_, &cache_, flags.stop.get_token(),
+                          [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
   if (!test) return test.error();
-  return Update(TestUpdate(*plan, std::move(test).value()));
+  return Update(jobs::TestUpdate(*plan, std::move(test).value()));
 }
 
-JobResult<nlohmann::json> RunnerImpl::TestPolicy(const PolicyTestPlan& plan, std::stop_token stop) {
+jobs::JobResult<nlohmann::json> RunnerImpl::TestPolicy(const jobs::PolicyTestPlan& plan,
+                                                       std::stop_token stop) {
   // Either the caller's stop (its client went) or the daemon's stop ends the episodes.
   std::stop_source both;
   const std::stop_callback on_stop(stop, [&] { both.request_stop(); });
   const std::stop_callback on_shutdown(shutdown_.get_token(), [&] { both.request_stop(); });
-  return RunPolicyTest(plan, *pool_, &cache_, both.get_token(),
-                       [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
+  return jobs::RunPolicyTest(plan, *pool_, &cache_, both.get_token(),
+                             [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
 }
 
 void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
   const int64_t id = job.id;
-  auto spec = EvaluationSpecFromStored(job.spec);
+  auto spec = jobs::EvaluationSpecFromStored(job.spec);
   if (!spec) return FailJob(id, "the stored evaluation spec is invalid");
   auto done = store_.ListEvaluationResults(id);
   if (!done) return FailJob(id, "cannot read results: " + done.error().message);
@@ -531,8 +536,8 @@ void RunnerImpl::RunEvaluateJob(const store::JobRecord& job, ActiveJob& flags) {
         todo.begin() + static_cast<std::ptrdiff_t>(start),
         todo.begin() + static_cast<std::ptrdiff_t>(std::min(todo.size(), start + chunk)));
     auto results =
-        EvaluateSeeds(*spec, indices, *pool_, &cache_, flags.stop.get_token(),
-                      [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
+        jobs::EvaluateSeeds(*spec, indices, *pool_, &cache_, flags.stop.get_token(),
+                            [this](double seconds, int rank) { metrics_.ObserveEvaluation(seconds, rank); });
     if (flags.stop.stop_requested()) return;
     if (!results) return FailJob(id, results.error().message);
     std::vector<store::EvaluationResult> rows;
@@ -671,7 +676,7 @@ bool Runner::WaitUntilInactive(int64_t id, int timeout_ms) const {
 }
 std::optional<std::string> Runner::StoreFault() const { return impl_->StoreFault(); }
 void Runner::RunOnPool(const std::function<void(std::stop_token)>& work) { impl_->RunOnPool(work); }
-JobResult<nlohmann::json> Runner::TestPolicy(const PolicyTestPlan& plan, std::stop_token stop) {
+jobs::JobResult<nlohmann::json> Runner::TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop) {
   return impl_->TestPolicy(plan, std::move(stop));
 }
 

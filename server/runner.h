@@ -1,5 +1,5 @@
 // The job runner and scheduler (DESIGN.md §10): runs up to `concurrent_jobs` queued jobs at once on one
-// shared evaluation pool, commits every generation in one store transaction, and resumes interrupted
+// shared episode pool, commits every generation in one store transaction, and resumes interrupted
 // jobs from their last checkpoint.
 #pragma once
 
@@ -16,8 +16,8 @@
 #include <thread>
 #include <vector>
 
+#include "jobs/test_fitness.h"
 #include "server/metrics.h"
-#include "server/test_fitness.h"
 
 namespace store {
 class Store;
@@ -26,14 +26,16 @@ namespace sim {
 class SettledCache;
 }
 
+namespace jobs {
+class RemoteEvaluator;
+}
+
 namespace server {
 
-class RemoteEvaluator;
-
 struct RunnerOptions {
-  int threads = 0;                          // evaluation threads; 0 = all cores
-  int concurrent_jobs = 2;                  // jobs running at once
-  std::shared_ptr<RemoteEvaluator> remote;  // the MPI evaluator ranks, or null (EvaluationPool)
+  int threads = 0;                                // evaluation threads; 0 = all cores
+  int concurrent_jobs = 2;                        // jobs running at once
+  std::shared_ptr<jobs::RemoteEvaluator> remote;  // the MPI evaluator ranks, or null (EpisodePool)
   // Called after a job's state changed (kind "job": a transition of the runner, or Notify) or a
   // generation was committed ("generation"), on the thread that did it; must return quickly. What it
   // throws is logged and dropped.
@@ -80,15 +82,15 @@ class Runner {
   // pause, cancel or delete leaves within a few milliseconds). Returns whether none does.
   bool WaitUntilInactive(int64_t id, int timeout_ms) const;
 
-  // Runs `work` on one thread of the shared evaluation pool (not on the caller's, e.g. an HTTP thread)
+  // Runs `work` on one thread of the shared episode pool (not on the caller's, e.g. an HTTP thread)
   // and waits for it. `work` gets the runner's shutdown token: Stop raises it, and the work should end
   // within a few milliseconds then. An exception of `work` is rethrown here.
   void RunOnPool(const std::function<void(std::stop_token)>& work);
 
   // Runs the held-out test `plan` from the calling thread (not a pool thread), its episodes on the shared
-  // evaluation pool (the MPI ranks under MPI), as a job's completion does: the test block. Ends early,
+  // episode pool (the MPI ranks under MPI), as a job's completion does: the test block. Ends early,
   // with kStopped, when `stop` or the runner's Stop is raised.
-  JobResult<nlohmann::json> TestPolicy(const PolicyTestPlan& plan, std::stop_token stop);
+  jobs::JobResult<nlohmann::json> TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop);
 
  private:
   std::unique_ptr<RunnerImpl> impl_;

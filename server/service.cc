@@ -5,12 +5,12 @@
 #include <cmath>
 #include <utility>
 
+#include "jobs/evaluation_job.h"
+#include "jobs/job.h"
+#include "jobs/spec.h"
 #include "optim/stats.h"
-#include "server/evaluation.h"
-#include "server/job.h"
 #include "server/runner.h"
 #include "server/service_internal.h"
-#include "server/spec.h"
 #include "sim/evaluate.h"
 #include "sim/policy.h"
 #include "store/store.h"
@@ -103,9 +103,9 @@ nlohmann::json Summary(const std::vector<store::EvaluationResult>& results) {
 
 // The stored spec of an evaluation job, or none when the row cannot be read (a damaged row throws in
 // the decoder: the job then fails when it runs, and its resource must still read).
-std::optional<EvaluationSpec> StoredEvaluationSpec(const nlohmann::json& stored) {
+std::optional<jobs::EvaluationSpec> StoredEvaluationSpec(const nlohmann::json& stored) {
   try {
-    auto spec = EvaluationSpecFromStored(stored);
+    auto spec = jobs::EvaluationSpecFromStored(stored);
     if (spec) return std::move(spec).value();
   } catch (const std::exception& e) {
     spdlog::warn("an evaluation job's stored spec cannot be read: {}", e.what());
@@ -136,8 +136,8 @@ store::Admission Service::JobAdmission() const {
 // ---- jobs -----------------------------------------------------------------------------------------
 
 Expected<nlohmann::json> Service::CreateJob(const nlohmann::json& body) {
-  auto spec = ParseJobSpec(body);
-  if (!spec) return spec.error();
+  auto spec = jobs::ParseJobSpec(body);
+  if (!spec) return ProblemOf(spec.error());
 
   // Stored with the admission limits checked in the same transaction (STYLE §5: refuse rather than
   // grow without bound).
@@ -187,7 +187,7 @@ Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
   if (job->kind == store::JobKind::kEvaluate) {
     auto results = store_.ListEvaluationResults(*id);
     if (!results) return FromStoreError(results.error(), "job");
-    const std::optional<EvaluationSpec> spec = StoredEvaluationSpec(job->spec);
+    const std::optional<jobs::EvaluationSpec> spec = StoredEvaluationSpec(job->spec);
     // The per-seed rows (each with its level) and the summary of each level.
     nlohmann::json evaluations = nlohmann::json::array();
     for (const auto& r : *results) {
@@ -196,7 +196,7 @@ Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
     }
     resource["results"] = evaluations;
     resource["summary"] = Summary(*results);
-    resource["levels"] = spec ? EvaluationLevelSummaries(*spec, *results) : nlohmann::json();
+    resource["levels"] = spec ? jobs::EvaluationLevelSummaries(*spec, *results) : nlohmann::json();
   }
   return resource;
 }
@@ -212,9 +212,9 @@ Expected<std::string> Service::EvaluationResultsCsv(const std::string& id_text) 
   }
   auto results = store_.ListEvaluationResults(*id);
   if (!results) return FromStoreError(results.error(), "job");
-  const std::optional<EvaluationSpec> spec = StoredEvaluationSpec(job->spec);
+  const std::optional<jobs::EvaluationSpec> spec = StoredEvaluationSpec(job->spec);
   if (!spec) return Internal();
-  return EvaluationCsv(*spec, *results);
+  return jobs::EvaluationCsv(*spec, *results);
 }
 
 Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
@@ -253,7 +253,7 @@ Expected<double> Service::HistoryFroudePerSquareMetre(const std::string& id_text
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
   if (job->kind != store::JobKind::kOptimize) return 0.0;
-  auto spec = JobSpecFromStored(job->spec);
+  auto spec = jobs::JobSpecFromStored(job->spec);
   if (!spec) return Internal();
   return sim::FroudePerSquareMetre(spec->robot, spec->episode);
 }
@@ -285,7 +285,8 @@ Expected<nlohmann::json> Service::Population(const std::string& id_text, int64_t
   }
   auto evaluations = store_.ListEvaluations(*id, 0, (*checkpoint)->generation);
   if (!evaluations) return FromStoreError(evaluations.error(), "job");
-  nlohmann::json population = PopulationFromCheckpoint((*checkpoint)->state, *evaluations, {after, limit});
+  nlohmann::json population =
+      jobs::PopulationFromCheckpoint((*checkpoint)->state, *evaluations, {after, limit});
   population["job_id"] = store::FormatId(*id);
   population["generation"] = (*checkpoint)->generation;
   const int64_t total = population.value("members_total", int64_t{0});
@@ -350,8 +351,8 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   auto id = ParsePathId(id_text, "job");
   if (!id) return id.error();
 
-  auto request = ParseExtendRequest(body);
-  if (!request) return request.error();
+  auto request = jobs::ParseExtendRequest(body);
+  if (!request) return ProblemOf(request.error());
 
   // The new budget is computed from the job as read inside the write transaction (one read-modify-write:
   // concurrent extends each add their amount). Refusals are store errors that FromStoreError turns into
@@ -359,7 +360,7 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   const std::string field = body.contains("generations") ? "generations" : "evaluations";
   const std::string message = "extend " + body.dump();
   S extended_from = S::kQueued;
-  std::optional<ApiError> refusal;  // an API refusal found inside the transaction (it rolls back)
+  std::optional<jobs::SpecError> refusal;  // a refusal found inside the transaction (it rolls back)
   auto change = [&](const store::JobRecord& job) -> store::Result<store::SpecUpdate> {
     if (job.kind != store::JobKind::kOptimize) {
       return store::Conflict("kind", "An evaluation job cannot be extended.");
@@ -373,7 +374,7 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
     }
 
     // Add to each given budget key (a key without a limit yet counts from the job's progress).
-    nlohmann::json spec = UpgradeStoredSpec(job.spec);
+    nlohmann::json spec = jobs::UpgradeStoredSpec(job.spec);
     nlohmann::json budget = spec.value("budget", nlohmann::json::object());
     const auto add = [&](const char* key, std::optional<int64_t> amount, int64_t done) {
       if (!amount) return;
@@ -386,16 +387,16 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
     auto extended = optim::BudgetFromJson(budget);
     if (!extended) return store::InvalidArgument(extended.error().field, extended.error().message);
     // The extended job stays within the physics steps of a job.
-    auto stored = JobSpecFromStored(job.spec);
+    auto stored = jobs::JobSpecFromStored(job.spec);
     if (!stored)
       return store::Error{store::ErrorCode::kInternal, "", "job " + id_text + ": stored spec invalid"};
     if (auto error =
-            CheckJobSteps(stored->algorithm, stored->objective.repeats, *extended, stored->episode)) {
+            jobs::CheckJobSteps(stored->algorithm, stored->objective.repeats, *extended, stored->episode)) {
       return store::InvalidArgument(field, error->message);
     }
     // A budget the job can use: not one its algorithm never reaches, nor one of a job that ended by itself.
-    refusal = CheckExtension(stored->algorithm, stored->objective.repeats, stored->budget, *extended,
-                             job.progress.generation, job.progress.evaluations, state == S::kCompleted);
+    refusal = jobs::CheckExtension(stored->algorithm, stored->objective.repeats, stored->budget, *extended,
+                                   job.progress.generation, job.progress.evaluations, state == S::kCompleted);
     if (refusal) return store::Conflict("budget", refusal->detail);
     spec["budget"] = optim::ToJson(*extended);
 
@@ -407,7 +408,7 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
     return update;
   };
   auto updated = store_.UpdateJobSpec(*id, change);
-  if (refusal) return *refusal;
+  if (refusal) return ProblemOf(*refusal);
   if (!updated) return FromStoreError(updated.error(), "job");
   spdlog::info("job {}: extended by {}{}", *id, body.dump(),
                extended_from == S::kCompleted ? "; completed -> queued" : "");
@@ -448,8 +449,8 @@ Expected<nlohmann::json> Service::GetPolicy(const std::string& id_text) {
 }
 
 Expected<nlohmann::json> Service::ImportPolicy(const nlohmann::json& body) {
-  auto parsed = ParsePolicyImport(body);
-  if (!parsed) return parsed.error();
+  auto parsed = jobs::ParsePolicyImport(body);
+  if (!parsed) return ProblemOf(parsed.error());
   store::NewPolicy policy;
   policy.policy = std::move(parsed->policy);
   policy.fitness_m = parsed->fitness_m;
@@ -473,8 +474,8 @@ Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, con
   stored["robot"] = policy->robot;
   stored["condition"] = policy->condition;
   stored["episode"] = policy->episode;
-  auto spec = ParseEvaluationRequest(store::FormatId(*id), stored, body);
-  if (!spec) return spec.error();
+  auto spec = jobs::ParseEvaluationRequest(store::FormatId(*id), stored, body);
+  if (!spec) return ProblemOf(spec.error());
 
   store::NewJob job;
   job.kind = store::JobKind::kEvaluate;
@@ -515,7 +516,7 @@ Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, con
   auto episode = sim::EpisodeFromJson(episode_json, "episode");
   if (!episode) errors.push_back({episode.error().field, episode.error().message});
   if (episode) {
-    if (auto error = CheckEpisodeSteps(*episode, "episode")) errors.push_back(*error);
+    if (auto error = jobs::CheckEpisodeSteps(*episode, "episode")) errors.push_back(*error);
   }
   if (!errors.empty()) return Unprocessable(std::move(errors));
   plan.condition = *condition;
@@ -531,7 +532,7 @@ Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, con
   auto typed = sim::PolicyFromJson(policy->policy, plan.robot);
   if (!typed) return Internal();
   plan.policy = *typed;
-  // A trajectory is work on the evaluation pool as a job is: it counts against the same admission limits
+  // A trajectory is work on the episode pool as a job is: it counts against the same admission limits
   // (besides the heavy-request limit of the HTTP layer).
   if (auto admitted = store_.CheckAdmission(JobAdmission(), 1); !admitted) {
     return FromStoreError(admitted.error(), "job");
@@ -568,30 +569,30 @@ Expected<PolicyTestRequest> Service::PlanTest(const std::string& id_text, const 
   UpgradeStoredPolicy(*policy);
 
   // The defaults and the seeds' base: the policy's job's (its test block and seed), else TestSpec's and 0.
-  TestSpec defaults;
+  jobs::TestSpec defaults;
   uint64_t base_seed = 0;
   if (policy->job_id) {
     auto job = store_.GetJob(*policy->job_id);
     if (!job) return FromStoreError(job.error(), "policy");
-    auto spec = JobSpecFromStored(job->spec);
+    auto spec = jobs::JobSpecFromStored(job->spec);
     if (!spec) return Internal();
     defaults = spec->test;
     base_seed = spec->seed;
   }
   base::FieldErrors errors;
-  const TestSpec test = TestFields().Read(body, "", errors, defaults);
-  if (!errors.empty()) return Unprocessable(errors);
-  auto plan = PlanPolicyTest(*policy, base_seed, test);
-  if (!plan) return plan.error();
+  const jobs::TestSpec test = jobs::TestFields().Read(body, "", errors, defaults);
+  if (!errors.empty()) return Unprocessable(errors.list());
+  auto plan = jobs::PlanPolicyTest(*policy, base_seed, test);
+  if (!plan) return ProblemOf(plan.error());
 
   PolicyTestRequest request;
   request.policy_id = *id;
   request.plan = std::move(plan).value();
-  if (auto stored = StoredTest(*policy, request.plan)) {
+  if (auto stored = jobs::StoredTest(*policy, request.plan)) {
     request.stored = TestReply(*id, *stored, true);
     return request;
   }
-  // Work on the evaluation pool counts against the job limits, as a trajectory does.
+  // Work on the episode pool counts against the job limits, as a trajectory does.
   if (auto admitted = store_.CheckAdmission(JobAdmission(), 1); !admitted) {
     return FromStoreError(admitted.error(), "job");
   }
@@ -601,13 +602,13 @@ Expected<PolicyTestRequest> Service::PlanTest(const std::string& id_text, const 
 Expected<nlohmann::json> Service::RunTest(const PolicyTestRequest& request, std::stop_token stop) {
   auto test = runner_.TestPolicy(request.plan, std::move(stop));
   if (!test) {
-    if (test.error().code == JobErrorCode::kStopped) return Unavailable("The test was stopped.");
+    if (test.error().code == jobs::JobErrorCode::kStopped) return Unavailable("The test was stopped.");
     spdlog::error("policy {}: the held-out test failed: {}", request.policy_id, test.error().message);
     return Internal();
   }
   // Stored only when the policy has no test yet and is still the one tested; else the reply is the
   // computation alone (the stored test stays).
-  auto stored = store_.SetPolicyTest(request.policy_id, TestUpdate(request.plan, *test));
+  auto stored = store_.SetPolicyTest(request.policy_id, jobs::TestUpdate(request.plan, *test));
   if (!stored && stored.error().code != store::ErrorCode::kConflict) {
     spdlog::warn("policy {}: its held-out test could not be stored: {}", request.policy_id,
                  stored.error().message);
@@ -620,8 +621,8 @@ Expected<nlohmann::json> Service::RunTest(const PolicyTestRequest& request, std:
 // ---- operations -----------------------------------------------------------------------------------
 
 Expected<nlohmann::json> Service::Backup(const nlohmann::json& body) {
-  auto request = ParseBackupRequest(body);
-  if (!request) return request.error();
+  auto request = jobs::ParseBackupRequest(body);
+  if (!request) return ProblemOf(request.error());
 
   auto backup = store_.Backup(request->path, {BackupFolder(options_), options_.backup_reserve_mib << 20});
   if (!backup) return FromStoreError(backup.error(), "backup");
@@ -644,12 +645,12 @@ Expected<nlohmann::json> Service::Health() {
   // Degraded while the MPI watchdog finds an evaluator rank silent (docs/mpi.md): it gets no tasks, and
   // the jobs that waited on it are interrupted.
   if (options_.remote) {
-    const std::vector<SilentRank> silent = options_.remote->SilentRanks();
+    const std::vector<jobs::SilentRank> silent = options_.remote->SilentRanks();
     if (!silent.empty()) {
       health["status"] = "degraded";
       nlohmann::json ranks = nlohmann::json::array();
       std::string text;
-      for (const SilentRank& rank : silent) {
+      for (const jobs::SilentRank& rank : silent) {
         const double silent_s = std::round(rank.silent_s * 10) / 10;
         ranks.push_back({{"rank", rank.rank}, {"silent_s", silent_s}});
         text += (text.empty() ? "" : "; ") + std::string("rank ") + std::to_string(rank.rank) +

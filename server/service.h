@@ -11,12 +11,12 @@
 #include <vector>
 
 #include "base/history.h"
+#include "jobs/test_fitness.h"
 #include "server/events.h"
 #include "server/metrics.h"
 #include "server/openapi.h"
 #include "server/options.h"
 #include "server/problem.h"
-#include "server/test_fitness.h"
 #include "server/trajectory_stream.h"
 #include "sim/evaluate.h"
 
@@ -53,7 +53,7 @@ struct TrajectoryQuery {
 // policy's stored test is that one.
 struct PolicyTestRequest {
   int64_t policy_id = 0;
-  PolicyTestPlan plan;
+  jobs::PolicyTestPlan plan;
   std::optional<nlohmann::json> stored;
 };
 
@@ -69,7 +69,7 @@ class Service {
   Expected<nlohmann::json> CreateJob(const nlohmann::json& spec);
   Expected<nlohmann::json> ListJobs(const ListQuery& query);  // {"jobs": [...], "next_page_token"}
   Expected<nlohmann::json> GetJob(const std::string& id);
-  // An evaluation job's results as CSV (server/evaluation.h); 422 on "format" for another job.
+  // An evaluation job's results as CSV (jobs/evaluation_job.h); 422 on "format" for another job.
   Expected<std::string> EvaluationResultsCsv(const std::string& id);
   Expected<nlohmann::json> DeleteJob(const std::string& id);
   // The history rows of job `id` with generation > after, at most `limit` (the routes write them as JSON
@@ -99,7 +99,7 @@ class Service {
   // What a trajectory of policy `id` under `query` simulates; a bad query field is a 422 naming it, an
   // episode of more than kMaxTrajectoryFrames frames a 422 on "fps".
   Expected<TrajectoryPlan> PlanTrajectory(const std::string& id, const TrajectoryQuery& query);
-  // Starts simulating `plan` on the evaluation pool; its frames come out of the stream, and destroying
+  // Starts simulating `plan` on the episode pool; its frames come out of the stream, and destroying
   // the stream ends the simulation.
   std::unique_ptr<FrameStream> StartTrajectory(TrajectoryPlan plan);
   // The held-out test of policy `id` with the body's {"seeds", "start_jitter_m"} over its job's test
@@ -107,7 +107,7 @@ class Service {
   // `stored` is the reply {"policy_id", "test", "stored": true} when the policy's stored test is that
   // one. A bad field is a 422 naming it; the limits of a job apply (503, 507), as for a trajectory.
   Expected<PolicyTestRequest> PlanTest(const std::string& id, const nlohmann::json& body);
-  // Computes the test of `request` from the calling thread (its episodes on the evaluation pool) and
+  // Computes the test of `request` from the calling thread (its episodes on the episode pool) and
   // stores it with the policy when the policy has none yet: the reply {"policy_id", "test", "stored"}.
   // A 503 when `stop` or the daemon's stop ended it.
   Expected<nlohmann::json> RunTest(const PolicyTestRequest& request, std::stop_token stop);

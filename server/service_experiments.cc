@@ -4,11 +4,11 @@
 
 #include <algorithm>
 
-#include "server/experiment.h"
+#include "jobs/experiment.h"
+#include "jobs/test_fitness.h"
 #include "server/runner.h"
 #include "server/service.h"
 #include "server/service_internal.h"
-#include "server/test_fitness.h"
 #include "store/store.h"
 
 namespace server {
@@ -21,8 +21,8 @@ constexpr int kRunEndWait_ms = 1000;
 // An experiment with its jobs read back: the arms (by index), the runs with their history.
 struct LoadedExperiment {
   store::ExperimentRecord record;
-  std::vector<ExperimentArm> arms;
-  std::vector<ExperimentRun> runs;
+  std::vector<jobs::ExperimentArm> arms;
+  std::vector<jobs::ExperimentRun> runs;
   std::vector<store::JobRecord> jobs;  // parallel to runs
 };
 
@@ -40,7 +40,7 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
     loaded.arms[index].set = link.arm.value("set", nlohmann::json::object());
     auto job = store.GetJob(link.job_id);
     if (!job) return FromStoreError(job.error(), "experiment");
-    ExperimentRun run;
+    jobs::ExperimentRun run;
     run.arm_index = link.arm_index;
     run.run = link.run;
     run.job_id = store::FormatId(link.job_id);
@@ -53,8 +53,8 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
       auto best = store.BestPolicy(link.job_id);
       if (!best) return FromStoreError(best.error(), "experiment");
       if (best->has_value()) {
-        run.test_mean_m = TestMean((*best)->policy);
-        run.test_froude_number = TestFigure((*best)->policy, "froude_number_mean");
+        run.test_mean_m = jobs::TestMean((*best)->policy);
+        run.test_froude_number = jobs::TestFigure((*best)->policy, "froude_number_mean");
       }
     }
     run.generation = job->progress.generation;
@@ -91,13 +91,13 @@ std::string ExperimentState(const std::vector<store::JobRecord>& jobs) {
 // The resource of GET /v1/experiments/{id}, with the summary when `summary`.
 nlohmann::json Resource(const LoadedExperiment& e, bool summary) {
   nlohmann::json arms = nlohmann::json::array();
-  for (const ExperimentArm& arm : e.arms) arms.push_back({{"name", arm.name}, {"set", arm.set}});
+  for (const jobs::ExperimentArm& arm : e.arms) arms.push_back({{"name", arm.name}, {"set", arm.set}});
   nlohmann::json jobs = nlohmann::json::array();
   nlohmann::json by_state = nlohmann::json::object();
   double fraction = 0.0;
   int64_t evaluations = 0;
   for (size_t i = 0; i < e.runs.size(); ++i) {
-    const ExperimentRun& run = e.runs[i];
+    const jobs::ExperimentRun& run = e.runs[i];
     const store::JobRecord& job = e.jobs[i];
     jobs.push_back(
         {{"job_id", run.job_id},
@@ -132,15 +132,15 @@ nlohmann::json Resource(const LoadedExperiment& e, bool summary) {
                              {"jobs", std::move(jobs)},
                              {"created_at", e.record.created_at},
                              {"updated_at", e.record.updated_at}};
-  if (summary) resource["summary"] = ExperimentSummary(e.arms, e.runs);
+  if (summary) resource["summary"] = jobs::ExperimentSummary(e.arms, e.runs);
   return resource;
 }
 
 }  // namespace
 
 Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
-  auto plan = ParseExperimentRequest(body);
-  if (!plan) return plan.error();
+  auto plan = jobs::ParseExperimentRequest(body);
+  if (!plan) return ProblemOf(plan.error());
 
   store::NewExperiment experiment;
   experiment.name = plan->name;
@@ -148,7 +148,7 @@ Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
   // The varied fields as given: the "vary" object, or the list of named arms.
   experiment.vary = plan->vary.is_null() ? plan->arms_given : plan->vary;
   experiment.runs = plan->runs;
-  for (const ExperimentArm& arm : plan->arms) {
+  for (const jobs::ExperimentArm& arm : plan->arms) {
     store::NewExperimentArm stored;
     stored.arm = {{"name", arm.name}, {"set", arm.set}};
     for (const nlohmann::json& spec : arm.specs) {
@@ -199,17 +199,18 @@ Expected<nlohmann::json> Service::GetExperiment(const std::string& id) {
 }
 
 Expected<std::string> Service::ExperimentCsv(const std::string& id, const std::string& table) {
-  if (std::ranges::find(kExperimentCsvTables, table) == kExperimentCsvTables.end()) {
+  if (std::ranges::find(jobs::kExperimentCsvTables, table) == jobs::kExperimentCsvTables.end()) {
     return InvalidField("table", "must be curves, runs, comparisons or test_comparisons");
   }
   auto loaded = Load(store_, id, table == "curves");
   if (!loaded) return loaded.error();
-  if (table == "runs") return ExperimentRunsCsv(loaded->arms, loaded->runs);
-  if (table == "comparisons") return ExperimentComparisonsCsv(ExperimentSummary(loaded->arms, loaded->runs));
+  if (table == "runs") return jobs::ExperimentRunsCsv(loaded->arms, loaded->runs);
+  if (table == "comparisons")
+    return jobs::ExperimentComparisonsCsv(jobs::ExperimentSummary(loaded->arms, loaded->runs));
   if (table == "test_comparisons") {
-    return ExperimentComparisonsCsv(ExperimentSummary(loaded->arms, loaded->runs).at("test"));
+    return jobs::ExperimentComparisonsCsv(jobs::ExperimentSummary(loaded->arms, loaded->runs).at("test"));
   }
-  return ExperimentCurvesCsv(loaded->arms, loaded->runs);
+  return jobs::ExperimentCurvesCsv(loaded->arms, loaded->runs);
 }
 
 Expected<nlohmann::json> Service::DeleteExperiment(const std::string& id_text) {

@@ -1,4 +1,4 @@
-// One policy's episode simulated on the evaluation pool for a streamed reply (GET
+// One policy's episode simulated on the episode pool for a streamed reply (GET
 // /v1/policies/{id}/trajectory): the simulation hands each frame to a bounded queue, the reply takes them
 // out and writes them, so that memory stays flat however long the episode, and a client that leaves
 // ends the simulation (docs/http.md, "Trajectories").
@@ -38,7 +38,7 @@ inline constexpr size_t kFrameQueueCapacity = 256;
 // Thread safety: Next() from one thread (the reply's); construction and destruction from that thread.
 class FrameStream {
  public:
-  // Starts simulating `plan` on `runner`'s evaluation pool (from a thread of its own, which waits for
+  // Starts simulating `plan` on `runner`'s episode pool (from a thread of its own, which waits for
   // the pool as an HTTP thread would).
   FrameStream(Runner& runner, TrajectoryPlan plan);
   // Stops the simulation (at its next stop check) and waits for it to end.

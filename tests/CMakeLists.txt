@@ -34,7 +34,7 @@ function(tensegrity_gtest)
   gtest_discover_tests(${T_NAME} PROPERTIES ${properties} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(dir base sim optim store server e2e layering)
+foreach(dir base sim optim store jobs server e2e layering)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

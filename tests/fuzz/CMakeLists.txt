@@ -1,6 +1,6 @@
 # The libFuzzer harnesses: a CMake project of its own, configured and built with clang by
 # run_fuzzers.sh (never part of the main g++ build). It compiles the decoders' modules (base, sim, optim
-# through their own CMake lists, and the two server files of the job-spec decoder) with
+# through their own CMake lists, the decoders of jobs/, and server/problem.cc that maps their errors) with
 # -fsanitize=fuzzer-no-link,address,undefined, and links each harness with -fsanitize=fuzzer.
 cmake_minimum_required(VERSION 3.25)
 project(tensegrity_fuzz LANGUAGES C CXX)
@@ -30,10 +30,10 @@ find_package(Boost 1.74 REQUIRED)  # Boost.Math in optim/stats.cc
 add_subdirectory(${repo}/base base)
 add_subdirectory(${repo}/sim sim)
 add_subdirectory(${repo}/optim optim)
-# The request decoders and the MPI task messages alone of server/ (the rest needs httplib, the store
-# and the runner).
-add_library(fuzz_server_spec STATIC ${repo}/server/spec.cc ${repo}/server/problem.cc ${repo}/server/job.cc
-            ${repo}/server/experiment.cc ${repo}/server/task.cc ${repo}/server/test_fitness.cc
+# The request decoders and the MPI task messages of jobs/, and the problem details of server/ (the rest
+# of server/ needs the store and the runner).
+add_library(fuzz_server_spec STATIC ${repo}/jobs/error.cc ${repo}/jobs/spec.cc ${repo}/server/problem.cc
+            ${repo}/jobs/job.cc ${repo}/jobs/experiment.cc ${repo}/jobs/task.cc ${repo}/jobs/test_fitness.cc
             ${repo}/store/records.cc)
 target_link_libraries(fuzz_server_spec PUBLIC tensegrity_sim tensegrity_optim nlohmann_json::nlohmann_json)
 

@@ -1,41 +1,41 @@
-// libFuzzer harness of the evaluation-request decoder (server::ParseEvaluationRequest, the body of
+// libFuzzer harness of the evaluation-request decoder (jobs::ParseEvaluationRequest, the body of
 // POST /v1/policies/{id}/evaluate with its count, seeds and sweep block), against a fixed stored policy.
 // Properties: no exception and no sanitizer finding for any input; a refused request's problem+json body
 // serialises as the daemon sends it; an accepted one has 1..kMaxEvaluationSeeds seeds and at most
 // kMaxEvaluationEpisodes episodes, its stored form serialises, and its plain form (the condition,
 // episode and seeds it resolved to, without the sweep) decodes again to the same condition, episode and
-// seeds. The stored decoder (server::EvaluationSpecFromStored, at every resume of an evaluation job) never
+// seeds. The stored decoder (jobs::EvaluationSpecFromStored, at every resume of an evaluation job) never
 // throws on any input, and decodes an accepted spec's stored form to the same stored form.
 #include <vector>
 
+#include "jobs/spec.h"
 #include "server/problem.h"
-#include "server/spec.h"
 #include "sim/policy.h"
 #include "tests/fuzz/fuzz_json.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
   if (!input) return 0;
-  (void)server::EvaluationSpecFromStored(*input);
+  (void)jobs::EvaluationSpecFromStored(*input);
   // A stored policy as the store gives it: a mid-range genome on the default robot.
   static const nlohmann::json policy = {{"genome", std::vector<double>(96, 0.5)}};
-  server::Expected<server::EvaluationSpec> spec = server::ParseEvaluationRequest("p1", policy, *input);
+  jobs::SpecResult<jobs::EvaluationSpec> spec = jobs::ParseEvaluationRequest("p1", policy, *input);
   if (!spec) {
-    (void)server::ProblemJson(spec.error(), "/v1/policies/p1/evaluate").dump();
+    (void)server::ProblemJson(server::ProblemOf(spec.error()), "/v1/policies/p1/evaluate").dump();
     return 0;
   }
-  FUZZ_CHECK(!spec->seeds.empty() && spec->seeds.size() <= static_cast<size_t>(server::kMaxEvaluationSeeds));
+  FUZZ_CHECK(!spec->seeds.empty() && spec->seeds.size() <= static_cast<size_t>(jobs::kMaxEvaluationSeeds));
   FUZZ_CHECK(spec->EpisodeCount() >= 1 &&
-             spec->EpisodeCount() <= static_cast<size_t>(server::kMaxEvaluationEpisodes));
-  const nlohmann::json stored = server::ToJson(*spec);
-  server::Expected<server::EvaluationSpec> resumed = server::EvaluationSpecFromStored(stored);
+             spec->EpisodeCount() <= static_cast<size_t>(jobs::kMaxEvaluationEpisodes));
+  const nlohmann::json stored = jobs::ToJson(*spec);
+  jobs::SpecResult<jobs::EvaluationSpec> resumed = jobs::EvaluationSpecFromStored(stored);
   FUZZ_CHECK(resumed.ok());
-  FUZZ_CHECK(server::ToJson(*resumed) == stored);
-  (void)server::EvaluationLevelsJson(*spec).dump();
+  FUZZ_CHECK(jobs::ToJson(*resumed) == stored);
+  (void)jobs::EvaluationLevelsJson(*spec).dump();
   const nlohmann::json plain = {{"condition", sim::ToJson(spec->condition)},
                                 {"episode", sim::ToJson(spec->episode)},
                                 {"seeds", spec->seeds}};
-  server::Expected<server::EvaluationSpec> again = server::ParseEvaluationRequest("p1", policy, plain);
+  jobs::SpecResult<jobs::EvaluationSpec> again = jobs::ParseEvaluationRequest("p1", policy, plain);
   FUZZ_CHECK(again.ok());
   FUZZ_CHECK(sim::ToJson(again->condition) == plain.at("condition"));
   FUZZ_CHECK(sim::ToJson(again->episode) == plain.at("episode"));

@@ -1,39 +1,39 @@
-// libFuzzer harness of the experiment decoder (server::ParseExperimentRequest, the body of
+// libFuzzer harness of the experiment decoder (jobs::ParseExperimentRequest, the body of
 // POST /v1/experiments). Properties: no exception and no sanitizer finding for any input; a refused
 // request's problem+json body serialises as the daemon sends it; an accepted request stays inside the
 // limits (arms, runs, jobs), every expanded spec is a job spec in normal form (it decodes again to
 // itself), and the summary of the plan before any run has completed is well-formed.
-#include "server/experiment.h"
+#include "jobs/experiment.h"
+#include "jobs/spec.h"
 #include "server/problem.h"
-#include "server/spec.h"
 #include "tests/fuzz/fuzz_json.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
   if (!input) return 0;
-  server::Expected<server::ExperimentPlan> plan = server::ParseExperimentRequest(*input);
+  jobs::SpecResult<jobs::ExperimentPlan> plan = jobs::ParseExperimentRequest(*input);
   if (!plan) {
-    (void)server::ProblemJson(plan.error(), "/v1/experiments").dump();
+    (void)server::ProblemJson(server::ProblemOf(plan.error()), "/v1/experiments").dump();
     return 0;
   }
-  FUZZ_CHECK(!plan->arms.empty() && plan->arms.size() <= server::kMaxExperimentArms);
-  FUZZ_CHECK(plan->runs >= 1 && plan->runs <= server::kMaxExperimentRuns);
-  FUZZ_CHECK(static_cast<int64_t>(plan->arms.size()) * plan->runs <= server::kMaxExperimentJobs);
-  std::vector<server::ExperimentRun> runs;
+  FUZZ_CHECK(!plan->arms.empty() && plan->arms.size() <= jobs::kMaxExperimentArms);
+  FUZZ_CHECK(plan->runs >= 1 && plan->runs <= jobs::kMaxExperimentRuns);
+  FUZZ_CHECK(static_cast<int64_t>(plan->arms.size()) * plan->runs <= jobs::kMaxExperimentJobs);
+  std::vector<jobs::ExperimentRun> runs;
   for (size_t a = 0; a < plan->arms.size(); ++a) {
-    const server::ExperimentArm& arm = plan->arms[a];
+    const jobs::ExperimentArm& arm = plan->arms[a];
     FUZZ_CHECK(static_cast<int64_t>(arm.specs.size()) == plan->runs);
     for (size_t r = 0; r < arm.specs.size(); ++r) {
-      server::Expected<server::JobSpec> again = server::ParseJobSpec(arm.specs[r]);
+      jobs::SpecResult<jobs::JobSpec> again = jobs::ParseJobSpec(arm.specs[r]);
       FUZZ_CHECK(again.ok());
-      FUZZ_CHECK(server::ToJson(*again) == arm.specs[r]);
+      FUZZ_CHECK(jobs::ToJson(*again) == arm.specs[r]);
       runs.push_back(
           {.arm_index = static_cast<int64_t>(a), .run = static_cast<int64_t>(r), .state = "queued"});
     }
   }
-  const nlohmann::json summary = server::ExperimentSummary(plan->arms, runs);
+  const nlohmann::json summary = jobs::ExperimentSummary(plan->arms, runs);
   FUZZ_CHECK(summary.at("arms").size() == plan->arms.size());
   (void)summary.dump();
-  (void)server::ExperimentRunsCsv(plan->arms, runs);
+  (void)jobs::ExperimentRunsCsv(plan->arms, runs);
   return 0;
 }

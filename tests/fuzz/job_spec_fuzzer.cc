@@ -1,33 +1,33 @@
-// libFuzzer harness of the job-spec decoders: server::ParseJobSpec (the body of POST /v1/jobs) and
-// server::JobSpecFromStored (a stored spec, decoded without request limits at every resume).
+// libFuzzer harness of the job-spec decoders: jobs::ParseJobSpec (the body of POST /v1/jobs) and
+// jobs::JobSpecFromStored (a stored spec, decoded without request limits at every resume).
 // Properties: no exception and no sanitizer finding for any input, through either; a refused spec's
 // problem+json body serialises as the daemon sends it; an accepted spec's normal form (ToJson) decodes
 // again to itself, as a request and as a stored spec; a stored spec that decodes re-decodes from its
 // normal form to the same.
+#include "jobs/spec.h"
 #include "server/problem.h"
-#include "server/spec.h"
 #include "tests/fuzz/fuzz_json.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
   if (!input) return 0;
-  if (server::Expected<server::JobSpec> stored = server::JobSpecFromStored(*input)) {
-    const nlohmann::json normal = server::ToJson(*stored);
-    server::Expected<server::JobSpec> again = server::JobSpecFromStored(normal);
+  if (jobs::SpecResult<jobs::JobSpec> stored = jobs::JobSpecFromStored(*input)) {
+    const nlohmann::json normal = jobs::ToJson(*stored);
+    jobs::SpecResult<jobs::JobSpec> again = jobs::JobSpecFromStored(normal);
     FUZZ_CHECK(again.ok());
-    FUZZ_CHECK(server::ToJson(*again) == normal);
+    FUZZ_CHECK(jobs::ToJson(*again) == normal);
   }
-  server::Expected<server::JobSpec> spec = server::ParseJobSpec(*input);
+  jobs::SpecResult<jobs::JobSpec> spec = jobs::ParseJobSpec(*input);
   if (!spec) {
-    (void)server::ProblemJson(spec.error(), "/v1/jobs").dump();
+    (void)server::ProblemJson(server::ProblemOf(spec.error()), "/v1/jobs").dump();
     return 0;
   }
-  const nlohmann::json normal = server::ToJson(*spec);
-  server::Expected<server::JobSpec> again = server::ParseJobSpec(normal);
+  const nlohmann::json normal = jobs::ToJson(*spec);
+  jobs::SpecResult<jobs::JobSpec> again = jobs::ParseJobSpec(normal);
   FUZZ_CHECK(again.ok());
-  FUZZ_CHECK(server::ToJson(*again) == normal);
-  server::Expected<server::JobSpec> resumed = server::JobSpecFromStored(normal);
+  FUZZ_CHECK(jobs::ToJson(*again) == normal);
+  jobs::SpecResult<jobs::JobSpec> resumed = jobs::JobSpecFromStored(normal);
   FUZZ_CHECK(resumed.ok());
-  FUZZ_CHECK(server::ToJson(*resumed) == normal);
+  FUZZ_CHECK(jobs::ToJson(*resumed) == normal);
   return 0;
 }

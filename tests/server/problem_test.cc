@@ -29,6 +29,24 @@ TEST(ProblemTest, StatusesOfTheCommonErrors) {
   EXPECT_EQ(Internal().status, 500);
 }
 
+TEST(ProblemTest, ARefusedSpecIsMappedHereAndOnlyHere) {
+  // jobs/ speaks no HTTP: its refusals become problems at the door.
+  base::FieldErrors errors;
+  errors.Add("algorithm.samples", "must be at least 2");
+  errors.Add("seed", "must be a non-negative integer");
+  const ApiError invalid = ProblemOf(jobs::Invalid(errors));
+  EXPECT_EQ(invalid.status, 422);
+  ASSERT_EQ(invalid.errors.size(), 2u);
+  EXPECT_EQ(invalid.errors[1], (FieldError{"seed", "must be a non-negative integer"}));
+  EXPECT_NE(invalid.detail.find("algorithm.samples: must be at least 2"), std::string::npos);
+  const ApiError conflict = ProblemOf(jobs::Conflict("The job completed before its budget was spent"));
+  EXPECT_EQ(conflict.status, 409);
+  EXPECT_EQ(conflict.detail, "The job completed before its budget was spent");
+  const ApiError corrupt = ProblemOf(jobs::Corrupt("the stored policy is invalid"));
+  EXPECT_EQ(corrupt.status, 500);
+  EXPECT_EQ(corrupt.detail, Internal().detail);  // a stored value's trouble is the log's, not the client's
+}
+
 TEST(ProblemTest, InternalErrorLeaksNothing) {
   const nlohmann::json problem = ProblemJson(Internal(), "/v1/jobs/1");
   EXPECT_EQ(problem["status"], 500);

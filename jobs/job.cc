@@ -1,4 +1,4 @@
-#include "server/job.h"
+#include "jobs/job.h"
 
 #include <algorithm>
 #include <atomic>
@@ -12,16 +12,16 @@
 #include <stdexcept>
 #include <thread>
 
+#include "jobs/test_fitness.h"
 #include "optim/config.h"
 #include "optim/driver.h"
 #include "optim/evaluator.h"
 #include "optim/optimizer.h"
 #include "optim/registry.h"
 #include "optim/rng.h"
-#include "server/test_fitness.h"
 #include "sim/policy.h"
 
-namespace server {
+namespace jobs {
 
 namespace {
 
@@ -70,80 +70,73 @@ std::optional<base::FieldError> CheckGenomeFits(const optim::AlgorithmConfig& co
                                                std::to_string(required->genes)};
 }
 
-// ---- the evaluation pool --------------------------------------------------------------------------
+// ---- the episode pool -----------------------------------------------------------------------------
 
-// optim's pool, plus a parallel-for for work that is not a batch of scores (evaluation jobs).
-class EvaluationPoolImpl {
+// optim's pool and the remote evaluator, if any.
+class EpisodePoolImpl {
  public:
-  EvaluationPoolImpl(int threads, std::shared_ptr<RemoteEvaluator> remote_evaluator)
+  EpisodePoolImpl(int threads, std::shared_ptr<RemoteEvaluator> remote_evaluator)
       : remote(std::move(remote_evaluator)), pool(remote ? std::max(1, remote->slots()) : threads) {}
-
-  // Runs fn(0..count-1) on the pool and returns when all are done. An exception of fn never leaves
-  // a pool thread: the first one (lowest index) is rethrown here, on the caller's thread, once every
-  // call has ended.
-  void ParallelFor(size_t count, const std::function<void(size_t)>& fn) {
-    std::mutex mutex;
-    std::condition_variable done;
-    size_t remaining = count;
-    std::vector<std::exception_ptr> errors(count);
-    for (size_t i = 0; i < count; ++i) {
-      pool.Submit([&, i] {
-        try {
-          fn(i);
-        } catch (...) {
-          errors[i] = std::current_exception();
-        }
-        std::lock_guard lock(mutex);
-        if (--remaining == 0) done.notify_all();
-      });
-    }
-    std::unique_lock lock(mutex);
-    done.wait(lock, [&] { return remaining == 0; });
-    for (const auto& error : errors) {
-      if (error) std::rethrow_exception(error);
-    }
-  }
-
-  // Runs one task, on the remote evaluator when there is one, else here, and observes its wall time:
-  // none when it was stopped. Throws std::runtime_error when the task could not run.
-  std::optional<sim::Evaluation> Run(const TaskSetup& setup, const EncodedSetup& encoded,
-                                     std::span<const double> genome, uint64_t seed, sim::SettledCache* cache,
-                                     std::stop_token stop, const ObserveEvaluationFn& observe) {
-    if (remote) {
-      TaskOutcome outcome = remote->Run(encoded, genome, seed, std::move(stop));
-      if (outcome.status == TaskStatus::kStopped) return std::nullopt;
-      if (outcome.status == TaskStatus::kFailed) throw std::runtime_error(outcome.error);
-      if (observe) observe(outcome.seconds, outcome.rank);
-      return outcome.evaluation;
-    }
-    const auto start = Clock::now();
-    sim::Evaluation evaluation = RunTask(setup, genome, seed, cache, std::move(stop));
-    if (evaluation.stopped) return std::nullopt;
-    if (observe) observe(SecondsSince(start), 0);
-    return evaluation;
-  }
-
-  // The set-up's wire form when it is to travel (an empty one without a remote evaluator).
-  EncodedSetup Encode(const TaskSetup& setup) const { return remote ? EncodeSetup(setup) : EncodedSetup{}; }
 
   const std::shared_ptr<RemoteEvaluator> remote;
   optim::ThreadPool pool;
 };
 
-struct EvaluationPoolAccess {
-  static EvaluationPoolImpl& Of(EvaluationPool& pool) { return *pool.impl_; }
-};
+EpisodePool::EpisodePool(int threads, std::shared_ptr<RemoteEvaluator> remote)
+    : impl_(std::make_unique<EpisodePoolImpl>(threads, std::move(remote))) {}
+EpisodePool::~EpisodePool() = default;
+int EpisodePool::size() const { return impl_->pool.size(); }
+optim::ThreadPool& EpisodePool::threads() { return impl_->pool; }
 
-EvaluationPool::EvaluationPool(int threads, std::shared_ptr<RemoteEvaluator> remote)
-    : impl_(std::make_unique<EvaluationPoolImpl>(threads, std::move(remote))) {}
-EvaluationPool::~EvaluationPool() = default;
-int EvaluationPool::size() const { return impl_->pool.size(); }
-void EvaluationPool::ParallelFor(size_t count, const std::function<void(size_t)>& fn) {
-  impl_->ParallelFor(count, fn);
+// An exception of fn never leaves a pool thread: the first one (lowest index) is rethrown here, on the
+// caller's thread, once every call has ended.
+void EpisodePool::ParallelFor(size_t count, const std::function<void(size_t)>& fn) {
+  std::mutex mutex;
+  std::condition_variable done;
+  size_t remaining = count;
+  std::vector<std::exception_ptr> errors(count);
+  for (size_t i = 0; i < count; ++i) {
+    impl_->pool.Submit([&, i] {
+      try {
+        fn(i);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+      std::lock_guard lock(mutex);
+      if (--remaining == 0) done.notify_all();
+    });
+  }
+  std::unique_lock lock(mutex);
+  done.wait(lock, [&] { return remaining == 0; });
+  for (const auto& error : errors) {
+    if (error) std::rethrow_exception(error);
+  }
 }
 
-std::unique_ptr<EvaluationPool> MakeEvaluationPool(int threads, std::shared_ptr<RemoteEvaluator> remote) {
-  return std::make_unique<EvaluationPool>(threads, std::move(remote));
+EncodedSetup EpisodePool::Encode(const TaskSetup& setup) const {
+  return impl_->remote ? EncodeSetup(setup) : EncodedSetup{};
+}
+
+std::optional<sim::Evaluation> EpisodePool::RunEpisode(const TaskSetup& setup, const EncodedSetup& encoded,
+                                                       std::span<const double> genome, uint64_t seed,
+                                                       sim::SettledCache* cache, std::stop_token stop,
+                                                       const ObserveEvaluationFn& observe) {
+  if (impl_->remote) {
+    TaskOutcome outcome = impl_->remote->Run(encoded, genome, seed, std::move(stop));
+    if (outcome.status == TaskStatus::kStopped) return std::nullopt;
+    if (outcome.status == TaskStatus::kFailed) throw std::runtime_error(outcome.error);
+    if (observe) observe(outcome.seconds, outcome.rank);
+    return outcome.evaluation;
+  }
+  const auto start = Clock::now();
+  sim::Evaluation evaluation = RunTask(setup, genome, seed, cache, std::move(stop));
+  if (evaluation.stopped) return std::nullopt;
+  if (observe) observe(SecondsSince(start), 0);
+  return evaluation;
+}
+
+std::unique_ptr<EpisodePool> MakeEpisodePool(int threads, std::shared_ptr<RemoteEvaluator> remote) {
+  return std::make_unique<EpisodePool>(threads, std::move(remote));
 }
 
 // ---- one run --------------------------------------------------------------------------------------
@@ -164,7 +157,7 @@ class JobRunImpl {
   TaskSetup setup;       // what every evaluation of the run depends on besides genome and seed
   EncodedSetup encoded;  // its wire form (with a remote evaluator)
   std::unique_ptr<optim::Optimizer> optimizer;
-  EvaluationPool* pool = nullptr;
+  EpisodePool* pool = nullptr;
   sim::SettledCache* cache = nullptr;
   std::stop_token stop;
   ObserveEvaluationFn observe;
@@ -172,13 +165,13 @@ class JobRunImpl {
   double wall_per_generation_s = 0;        // running mean, for eta
   int64_t generations_timed = 0;
 
-  optim::ThreadPool& threads() { return pool->impl_->pool; }
+  optim::ThreadPool& threads() { return pool->threads(); }
 
   // The objective of DESIGN.md §6: the distance of the genome's policy in one seeded episode; none when
   // the episode was stopped (the batch then ends as cancelled and the generation is abandoned).
   optim::Objective Objective() const {
     return [this](std::span<const double> genome, uint64_t seed) -> std::optional<double> {
-      auto evaluation = pool->impl_->Run(setup, encoded, genome, seed, cache, stop, observe);
+      auto evaluation = pool->RunEpisode(setup, encoded, genome, seed, cache, stop, observe);
       if (!evaluation) return std::nullopt;
       return evaluation->distance_m;
     };
@@ -231,7 +224,7 @@ class JobRunImpl {
   }
 };
 
-JobResult<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EvaluationPool& pool,
+JobResult<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePool& pool,
                                                   sim::SettledCache* cache,
                                                   const std::optional<nlohmann::json>& checkpoint,
                                                   std::span<const base::EvaluationRecord> evaluations,
@@ -244,7 +237,7 @@ JobResult<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, Evaluatio
   impl->setup.condition = spec.condition;
   impl->setup.episode = spec.episode;
   impl->setup.reduced_genome = ReducedGenome(spec.algorithm);
-  impl->encoded = EvaluationPoolAccess::Of(pool).Encode(impl->setup);
+  impl->encoded = pool.Encode(impl->setup);
   impl->pool = &pool;
   impl->cache = cache;
   impl->stop = std::move(stop);
@@ -344,7 +337,7 @@ nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
 }
 
 JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
-                                                     std::span<const int64_t> indices, EvaluationPool& pool,
+                                                     std::span<const int64_t> indices, EpisodePool& pool,
                                                      sim::SettledCache* cache, std::stop_token stop,
                                                      ObserveEvaluationFn observe) {
   std::vector<nlohmann::json> results(indices.size());
@@ -359,7 +352,7 @@ JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
       return Failure(JobErrorCode::kInvalidSpec, "the stored policy is invalid: " + setup.error().message,
                      setup.error().field);
     }
-    EncodedSetup encoded = EvaluationPoolAccess::Of(pool).Encode(*setup);
+    EncodedSetup encoded = pool.Encode(*setup);
     setups.emplace(level, std::pair{std::move(setup).value(), std::move(encoded)});
   }
   std::atomic<bool> stopped{false};
@@ -370,8 +363,7 @@ JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
     }
     const size_t k = static_cast<size_t>(indices[i]);
     const auto& [setup, encoded] = setups.at(k / spec.seeds.size());
-    auto evaluation =
-        EvaluationPoolAccess::Of(pool).Run(setup, encoded, {}, spec.SeedOf(k), cache, stop, observe);
+    auto evaluation = pool.RunEpisode(setup, encoded, {}, spec.SeedOf(k), cache, stop, observe);
     if (!evaluation) {
       stopped = true;
       return;
@@ -401,7 +393,7 @@ nlohmann::json LocalPolicyJson(const store::NewPolicy& policy) {
 
 JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
                                         const std::function<void(const LocalProgress&)>& progress) {
-  EvaluationPool pool(threads);
+  EpisodePool pool(threads);
   sim::SettledCache cache;
   auto run = JobRun::Create(spec, pool, &cache, std::nullopt, {}, {}, nullptr);
   if (!run) return run.error();
@@ -439,4 +431,4 @@ JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
       {"history", base::HistoryJson(history, sim::FroudePerSquareMetre(spec.robot, spec.episode))}};
 }
 
-}  // namespace server
+}  // namespace jobs

@@ -1,17 +1,17 @@
-#include "server/spec.h"
+#include "jobs/spec.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <utility>
 
+#include "jobs/job.h"
 #include "optim/config.h"
 #include "optim/registry.h"
-#include "server/job.h"
 #include "sim/evaluate.h"
 #include "sim/policy.h"
 
-namespace server {
+namespace jobs {
 
 namespace {
 
@@ -34,15 +34,16 @@ double EpisodeSteps(const sim::Episode& episode) {
   return std::round(episode.settle_s / episode.dt_s) + std::round(episode.duration_s / episode.dt_s);
 }
 
-std::optional<FieldError> CheckEpisodeSteps(const sim::Episode& episode, const std::string& field) {
+std::optional<base::FieldError> CheckEpisodeSteps(const sim::Episode& episode, const std::string& field) {
   const double steps = EpisodeSteps(episode);
   if (steps <= kMaxStepsPerEpisode) return std::nullopt;
-  return FieldError{field, "(settle_s + duration_s) / dt_s must be at most " +
-                               StepsText(kMaxStepsPerEpisode) + " physics steps, got " + StepsText(steps)};
+  return base::FieldError{field, "(settle_s + duration_s) / dt_s must be at most " +
+                                     StepsText(kMaxStepsPerEpisode) + " physics steps, got " +
+                                     StepsText(steps)};
 }
 
-std::optional<FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,
-                                        const optim::Budget& budget, const sim::Episode& episode) {
+std::optional<base::FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,
+                                              const optim::Budget& budget, const sim::Episode& episode) {
   // Episodes: the evaluation budget, or the generations times the largest batch (the algorithm's
   // bound, times repeats), whichever is smaller. The full genome bounds every algorithm's batch
   // (cmaes's default lambda grows with it).
@@ -53,15 +54,9 @@ std::optional<FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm,
   if (budget.generations) episodes = std::min(episodes, static_cast<double>(*budget.generations) * batch);
   const double steps = episodes * EpisodeSteps(episode);
   if (steps <= kMaxStepsPerJob) return std::nullopt;
-  return FieldError{"budget", "episodes x (settle_s + duration_s) / dt_s must be at most " +
-                                  StepsText(kMaxStepsPerJob) + " physics steps per job, got about " +
-                                  StepsText(steps)};
-}
-
-ApiError Unprocessable(const base::FieldErrors& errors) {
-  std::vector<FieldError> list;
-  for (const base::FieldError& e : errors.list()) list.push_back({e.field, e.message});
-  return Unprocessable(std::move(list));
+  return base::FieldError{"budget", "episodes x (settle_s + duration_s) / dt_s must be at most " +
+                                        StepsText(kMaxStepsPerJob) + " physics steps per job, got about " +
+                                        StepsText(steps)};
 }
 
 namespace {
@@ -423,7 +418,7 @@ namespace {
 // optim::DefaultBudgetFor it, a given one must be reachable (optim::CheckBudgetReachable). One read back
 // from the store was accepted under the limits and rules of its time, and is only decoded
 // (base::Limits::kStored).
-Expected<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
+SpecResult<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
   if (!spec.is_object()) return InvalidField("spec", "must be an object");
   base::FieldErrors errors(kAllErrors, submitted ? base::Limits::kApply : base::Limits::kStored);
   JobSpec parsed = JobSpecFields().Read(spec, "", errors, DefaultJobSpec());
@@ -447,13 +442,13 @@ Expected<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
       errors.Add(error->field, error->message);
     }
   }
-  if (!errors.empty()) return Unprocessable(errors);
+  if (!errors.empty()) return Invalid(errors);
   return parsed;
 }
 
 }  // namespace
 
-Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec) { return ReadJobSpec(spec, /*submitted=*/true); }
+SpecResult<JobSpec> ParseJobSpec(const nlohmann::json& spec) { return ReadJobSpec(spec, /*submitted=*/true); }
 
 nlohmann::json UpgradeStoredSpec(nlohmann::json stored) {
   if (stored.is_object() && stored.contains("algorithm")) {
@@ -470,7 +465,7 @@ nlohmann::json PolicyFileInTodaysTerms(nlohmann::json file) {
   return file;
 }
 
-Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored) {
+SpecResult<JobSpec> JobSpecFromStored(const nlohmann::json& stored) {
   return ReadJobSpec(UpgradeStoredSpec(stored), /*submitted=*/false);
 }
 
@@ -485,9 +480,9 @@ std::optional<std::string> EndedByItself(const optim::AlgorithmConfig& algorithm
          ")";
 }
 
-std::optional<ApiError> CheckExtension(const optim::AlgorithmConfig& algorithm, int repeats,
-                                       const optim::Budget& budget, const optim::Budget& extended,
-                                       int64_t generation, int64_t evaluations, bool completed) {
+std::optional<SpecError> CheckExtension(const optim::AlgorithmConfig& algorithm, int repeats,
+                                        const optim::Budget& budget, const optim::Budget& extended,
+                                        int64_t generation, int64_t evaluations, bool completed) {
   // Completed with budget left: the algorithm ended by itself, and would end again at once.
   if (completed) {
     if (auto reason = EndedByItself(algorithm, repeats, budget, generation, evaluations)) {
@@ -498,7 +493,7 @@ std::optional<ApiError> CheckExtension(const optim::AlgorithmConfig& algorithm, 
   // A limit the algorithm can never reach.
   base::FieldErrors errors(kAllErrors);
   optim::CheckBudgetReachable(algorithm, repeats, extended, "", errors);
-  if (!errors.empty()) return Unprocessable(errors);
+  if (!errors.empty()) return Invalid(errors);
   // Still spent: the other limit binds, or too few evaluations for one more candidate.
   if (!optim::BudgetSpent(extended, generation, evaluations, repeats)) return std::nullopt;
   if (extended.generations && generation >= *extended.generations) {
@@ -621,9 +616,9 @@ nlohmann::json EvaluationLevelsJson(const EvaluationSpec& spec) {
   return levels;
 }
 
-Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
-                                                const nlohmann::json& stored_policy,
-                                                const nlohmann::json& body) {
+SpecResult<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
+                                                  const nlohmann::json& stored_policy,
+                                                  const nlohmann::json& body) {
   if (!body.is_object()) return InvalidField("body", "must be an object");
   nlohmann::json policy = stored_policy;
   sim::UpgradeStoredBlocks(policy);
@@ -634,7 +629,7 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
   // The policy's robot, then the request's condition and episode over the policy's own.
   if (policy.contains("robot") && policy.at("robot").is_object()) {
     auto robot = sim::RobotFromJson(policy.at("robot"), "policy.robot", base::Limits::kStored);
-    if (!robot) return Internal();
+    if (!robot) return Corrupt("the stored policy's robot is invalid");
     spec.robot = *robot;
   }
   EvaluationRequest defaults;
@@ -658,31 +653,29 @@ Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
   // box (a hand-coded policy keeps a reduced genome instead), and PolicyFromJson prefers a genome to the
   // cables: the episodes would then run another policy than the one stored.
   auto typed = sim::PolicyFromJson(policy, spec.robot);
-  if (!typed) return Internal();
+  if (!typed) return Corrupt("the stored policy is invalid");
   spec.policy = {{"cables", sim::ToJson(*typed, spec.robot).at("cables")}};
   if (policy.contains("genome")) spec.policy["genome"] = policy.at("genome");
 
-  if (!errors.empty()) return Unprocessable(errors);
+  if (!errors.empty()) return Invalid(errors);
   return spec;
 }
 
-Expected<ExtendRequest> ParseExtendRequest(const nlohmann::json& body) {
+SpecResult<ExtendRequest> ParseExtendRequest(const nlohmann::json& body) {
   base::FieldErrors errors(kAllErrors);
   const ExtendRequest request = ExtendRequestFields().Read(body, "", errors);
-  if (!errors.empty())
-    return body.is_object() ? Unprocessable(errors) : InvalidField("body", "must be an object");
+  if (!errors.empty()) return body.is_object() ? Invalid(errors) : InvalidField("body", "must be an object");
   return request;
 }
 
-Expected<BackupRequest> ParseBackupRequest(const nlohmann::json& body) {
+SpecResult<BackupRequest> ParseBackupRequest(const nlohmann::json& body) {
   base::FieldErrors errors(kAllErrors);
   const BackupRequest request = BackupRequestFields().Read(body, "", errors);
-  if (!errors.empty())
-    return body.is_object() ? Unprocessable(errors) : InvalidField("body", "must be an object");
+  if (!errors.empty()) return body.is_object() ? Invalid(errors) : InvalidField("body", "must be an object");
   return request;
 }
 
-Expected<PolicyImport> ParsePolicyImport(const nlohmann::json& file) {
+SpecResult<PolicyImport> ParsePolicyImport(const nlohmann::json& file) {
   if (!file.is_object()) return InvalidField("body", "must be an object");
   const nlohmann::json body = PolicyFileInTodaysTerms(file);
   base::FieldErrors errors(kAllErrors);
@@ -713,14 +706,15 @@ Expected<PolicyImport> ParsePolicyImport(const nlohmann::json& file) {
       out.policy.update(read.informational);
     }
   }
-  if (!errors.empty()) return Unprocessable(errors);
+  if (!errors.empty()) return Invalid(errors);
   return out;
 }
 
-Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored_spec) {
+SpecResult<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored_spec) {
   // Decoded, never judged against today's request limits, and never thrown from: a stored spec that is
-  // not what ToJson wrote is an internal error.
-  if (!stored_spec.is_object()) return Internal();
+  // not what ToJson wrote is corrupt.
+  const SpecError corrupt = Corrupt("the stored evaluation spec is invalid");
+  if (!stored_spec.is_object()) return corrupt;
   nlohmann::json stored = stored_spec;
   sim::UpgradeStoredBlocks(stored);
   const auto member = [&](const char* key) -> const nlohmann::json* {
@@ -736,12 +730,12 @@ Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored_s
   const nlohmann::json* levels = member("levels");
   if (!policy || !robot_json || !condition_json || !episode_json || !seeds || !seeds->is_array() ||
       seeds->empty() || (policy_id && !policy_id->is_string()) || (levels && !levels->is_array())) {
-    return Internal();
+    return corrupt;
   }
   auto robot = sim::RobotFromJson(*robot_json, "robot", base::Limits::kStored);
   auto condition = sim::ConditionFromJson(*condition_json, "condition", base::Limits::kStored);
   auto episode = sim::EpisodeFromJson(*episode_json, "episode", base::Limits::kStored);
-  if (!robot || !condition || !episode) return Internal();
+  if (!robot || !condition || !episode) return corrupt;
   EvaluationSpec spec;
   spec.policy_id = policy_id ? policy_id->get<std::string>() : "";
   spec.policy = *policy;
@@ -749,20 +743,19 @@ Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored_s
   spec.condition = *condition;
   spec.episode = *episode;
   for (const auto& seed : *seeds) {
-    if (!seed.is_number_integer() || (!seed.is_number_unsigned() && seed.get<int64_t>() < 0))
-      return Internal();
+    if (!seed.is_number_integer() || (!seed.is_number_unsigned() && seed.get<int64_t>() < 0)) return corrupt;
     spec.seeds.push_back(seed.get<uint64_t>());
   }
   for (const auto& level : levels ? *levels : nlohmann::json::array()) {
     if (!level.is_object() || !level.contains("field") || !level["field"].is_string() ||
         !level.contains("value") || !level.contains("condition")) {
-      return Internal();
+      return corrupt;
     }
     auto level_condition = sim::ConditionFromJson(level["condition"], "condition", base::Limits::kStored);
-    if (!level_condition) return Internal();
+    if (!level_condition) return corrupt;
     spec.levels.push_back({level["field"].get<std::string>(), level["value"], *level_condition});
   }
   return spec;
 }
 
-}  // namespace server
+}  // namespace jobs

@@ -1,6 +1,6 @@
-// Experiment requests (server/experiment.cc): expansion into job specs, seeds, errors naming the request
+// Experiment requests (jobs/experiment.cc): expansion into job specs, seeds, errors naming the request
 // field, and the summary and CSV of given runs.
-#include "server/experiment.h"
+#include "jobs/experiment.h"
 
 #include <gtest/gtest.h>
 
@@ -11,17 +11,17 @@
 #include "base/wire.h"
 #include "optim/stats.h"
 
-namespace server {
+namespace jobs {
 namespace {
 
 // "field: message" of every error, for failure messages.
-std::string Describe(const ApiError& error) {
+std::string Describe(const SpecError& error) {
   std::string text;
   for (const auto& e : error.errors) text += e.field + ": " + e.message + "\n";
   return text;
 }
 
-std::set<std::string> Fields(const ApiError& error) {
+std::set<std::string> Fields(const SpecError& error) {
   std::set<std::string> fields;
   for (const auto& e : error.errors) fields.insert(e.field);
   return fields;
@@ -89,7 +89,7 @@ TEST(ExperimentTest, ErrorsNameTheRequestField) {
   nlohmann::json body = {{"base", Base()}, {"vary", {{"algorithm.name", {"centralized", "nosuch"}}}}};
   auto plan = ParseExperimentRequest(body);
   ASSERT_FALSE(plan.ok());
-  EXPECT_EQ(plan.error().status, 422);
+  EXPECT_EQ(plan.error().code, SpecErrorCode::kInvalid);
   EXPECT_TRUE(Fields(plan.error()).contains("vary.algorithm.name[1]")) << *Fields(plan.error()).begin();
 
   // A bad setting of a named arm: arms[i].set.<field>.
@@ -510,4 +510,4 @@ TEST(ExperimentTest, ComparisonsCsv) {
 }
 
 }  // namespace
-}  // namespace server
+}  // namespace jobs

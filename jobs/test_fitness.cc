@@ -1,4 +1,4 @@
-#include "server/test_fitness.h"
+#include "jobs/test_fitness.h"
 
 #include <cmath>
 #include <numeric>
@@ -8,7 +8,7 @@
 #include "optim/rng.h"
 #include "optim/stats.h"
 
-namespace server {
+namespace jobs {
 
 namespace {
 
@@ -19,8 +19,8 @@ nlohmann::json Finite(double value) {
 
 }  // namespace
 
-Expected<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
-                                        const TestSpec& test) {
+SpecResult<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
+                                          const TestSpec& test) {
   if (test.seeds < 1) {
     return InvalidField("seeds", "must be at least 1 (the job's test block disables the test: give seeds)");
   }
@@ -58,7 +58,7 @@ std::optional<nlohmann::json> StoredTest(const store::PolicyRecord& policy, cons
   return test;
 }
 
-JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EvaluationPool& pool,
+JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EpisodePool& pool,
                                         sim::SettledCache* cache, std::stop_token stop,
                                         ObserveEvaluationFn observe) {
   std::vector<int64_t> indices(plan.episodes.EpisodeCount());
@@ -140,4 +140,4 @@ nlohmann::json PolicyTestSchema() {
       {"required", {"mean_m", "sd_m", "ci95_m", "seeds", "perturbation", "episode_seeds", "distances_m"}}};
 }
 
-}  // namespace server
+}  // namespace jobs

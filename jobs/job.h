@@ -14,72 +14,63 @@
 #include <vector>
 
 #include "base/history.h"
+#include "jobs/error.h"
+#include "jobs/spec.h"
+#include "jobs/task.h"
 #include "optim/driver.h"
 #include "optim/optimizer.h"
-#include "server/spec.h"
-#include "server/task.h"
 #include "sim/error.h"
 #include "sim/evaluate.h"
 #include "store/records.h"
 
-namespace server {
+namespace jobs {
 
 // The problem, if any, with an algorithm whose genome does not fit the robot (ccea agents x
 // genes_per_agent != 96, a wave_grid grid of other than 2 axes), naming the field.
 std::optional<base::FieldError> CheckGenomeFits(const optim::AlgorithmConfig& config);
 
-class EvaluationPoolImpl;
-class JobRunImpl;
-
-// The evaluation threads shared by every job of a process. Thread safety: basic (batches from several
-// jobs may run at once).
-class EvaluationPool {
- public:
-  // `threads` 0 means all cores. With a `remote` evaluator (an MPI job's rank 0, docs/mpi.md) every
-  // evaluation runs as a task on the evaluator ranks instead, and the pool has remote->slots() threads,
-  // each waiting for one task's outcome (the order and seeds of the tasks, hence the results, are the
-  // same).
-  explicit EvaluationPool(int threads, std::shared_ptr<RemoteEvaluator> remote = nullptr);
-  ~EvaluationPool();
-  int size() const;
-  // Runs fn(0..count-1) on the pool threads and returns when every call has ended; the first exception
-  // of fn (lowest index) is rethrown on the calling thread.
-  void ParallelFor(size_t count, const std::function<void(size_t)>& fn);
-
- private:
-  friend class JobRunImpl;             // runs its generations on the pool's threads
-  friend struct EvaluationPoolAccess;  // evaluation jobs' episodes (EvaluateSeeds)
-  std::unique_ptr<EvaluationPoolImpl> impl_;
-};
-
-std::unique_ptr<EvaluationPool> MakeEvaluationPool(int threads,
-                                                   std::shared_ptr<RemoteEvaluator> remote = nullptr);
-
 // Called after every evaluation with its wall time and the MPI rank that ran it (0 without MPI) (metrics).
 // Must be thread-safe.
 using ObserveEvaluationFn = std::function<void(double seconds, int rank)>;
 
-// Why a run or an evaluation chunk cannot go on. These never reach a client as such: the runner fails
-// (or, when stopped, leaves) the job with the message, the CLI prints it.
-enum class JobErrorCode {
-  kStopped,            // the stop token was raised: nothing of the generation or chunk is kept
-  kInvalidSpec,        // the stored spec, algorithm, budget or policy is invalid (`field` names it)
-  kInvalidCheckpoint,  // the checkpoint, with the evaluations it replays, does not load
-  kEvaluationFailed,   // an evaluation failed
-  kOptimizerFailed,    // the optimiser failed (nlopt) or had nothing to ask
+class EpisodePoolImpl;
+
+// The threads that run the episodes of every job of a process. Thread safety: basic (batches from
+// several jobs may run at once).
+class EpisodePool {
+ public:
+  // `threads` 0 means all cores. With a `remote` evaluator (an MPI job's rank 0, docs/mpi.md) every
+  // episode runs as a task on the evaluator ranks instead, and the pool has remote->slots() threads,
+  // each waiting for one task's outcome (the order and seeds of the tasks, hence the results, are the
+  // same).
+  explicit EpisodePool(int threads, std::shared_ptr<RemoteEvaluator> remote = nullptr);
+  ~EpisodePool();
+  int size() const;
+  // Runs fn(0..count-1) on the pool threads and returns when every call has ended; the first exception
+  // of fn (lowest index) is rethrown on the calling thread.
+  void ParallelFor(size_t count, const std::function<void(size_t)>& fn);
+  // The set-up's wire form when episodes travel to the remote evaluator (empty without one).
+  EncodedSetup Encode(const TaskSetup& setup) const;
+  // Runs one episode of `setup` (its wire form `encoded`), on the remote evaluator when there is one,
+  // else on the calling thread, and observes its wall time: none when it was stopped. Throws
+  // std::runtime_error when the task could not run (caught by ParallelFor or optim's batch evaluator).
+  std::optional<sim::Evaluation> RunEpisode(const TaskSetup& setup, const EncodedSetup& encoded,
+                                            std::span<const double> genome, uint64_t seed,
+                                            sim::SettledCache* cache, std::stop_token stop,
+                                            const ObserveEvaluationFn& observe);
+  // optim's thread pool under it, for optim's batch evaluator.
+  optim::ThreadPool& threads();
+
+ private:
+  std::unique_ptr<EpisodePoolImpl> impl_;
 };
 
-struct JobError {
-  JobErrorCode code = JobErrorCode::kOptimizerFailed;
-  std::string field;
-  std::string message;
-};
-
-template <class T>
-using JobResult = sim::Result<T, JobError>;
+std::unique_ptr<EpisodePool> MakeEpisodePool(int threads, std::shared_ptr<RemoteEvaluator> remote = nullptr);
 
 // One optimisation run of a spec, driven one generation at a time. Thread safety: none (one thread drives
 // it; its evaluations run on the shared pool).
+class JobRunImpl;
+
 class JobRun {
  public:
   // Builds the optimiser from the spec, or loads it from `checkpoint` (a Save() of an earlier run of
@@ -87,7 +78,7 @@ class JobRun {
   // in order, for an algorithm that replays them: nlopt; ignored by the others). `cache` is shared
   // between jobs and may be null. When `stop` is requested, the batch in progress ends early and Run
   // returns kStopped: the generation is abandoned.
-  static JobResult<std::unique_ptr<JobRun>> Create(const JobSpec& spec, EvaluationPool& pool,
+  static JobResult<std::unique_ptr<JobRun>> Create(const JobSpec& spec, EpisodePool& pool,
                                                    sim::SettledCache* cache,
                                                    const std::optional<nlohmann::json>& checkpoint,
                                                    std::span<const base::EvaluationRecord> evaluations,
@@ -132,7 +123,7 @@ nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
 // kStopped when `stop` was raised (nothing of the chunk is kept); kInvalidSpec when the stored policy is
 // invalid. An exception of an evaluation is rethrown on the calling thread.
 JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
-                                                     std::span<const int64_t> indices, EvaluationPool& pool,
+                                                     std::span<const int64_t> indices, EpisodePool& pool,
                                                      sim::SettledCache* cache, std::stop_token stop,
                                                      ObserveEvaluationFn observe);
 
@@ -150,4 +141,4 @@ struct LocalProgress {
 JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
                                         const std::function<void(const LocalProgress&)>& progress);
 
-}  // namespace server
+}  // namespace jobs

@@ -1,4 +1,4 @@
-#include "server/evaluation.h"
+#include "jobs/evaluation_job.h"
 
 #include <cmath>
 #include <vector>
@@ -6,7 +6,7 @@
 #include "base/wire.h"
 #include "optim/stats.h"
 
-namespace server {
+namespace jobs {
 
 namespace {
 
@@ -89,4 +89,4 @@ std::string EvaluationCsv(const EvaluationSpec& spec, std::span<const store::Eva
   return out;
 }
 
-}  // namespace server
+}  // namespace jobs

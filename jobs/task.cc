@@ -1,4 +1,4 @@
-#include "server/task.h"
+#include "jobs/task.h"
 
 #include <bit>
 #include <limits>
@@ -6,7 +6,7 @@
 
 #include "base/json.h"
 
-namespace server {
+namespace jobs {
 
 sim::Result<TaskSetup> PolicySetup(const sim::RobotSpec& robot, const sim::Condition& condition,
                                    const sim::Episode& episode, const nlohmann::json& policy_json) {
@@ -316,4 +316,4 @@ std::optional<Message> DecodeMessage(std::string_view bytes) {
   return message;
 }
 
-}  // namespace server
+}  // namespace jobs

@@ -1,6 +1,6 @@
 // The optimisers on the real simulator, through the one wiring the daemon and `tensegrity optimize`
-// share (server/job.h), with short episodes so that each test takes seconds.
-#include "server/job.h"
+// share (jobs/job.h), with short episodes so that each test takes seconds.
+#include "jobs/job.h"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include "optim/optimizer.h"
 #include "sim/policy.h"
 
-namespace server {
+namespace jobs {
 namespace {
 
 JobSpec Spec(const nlohmann::json& j) {
@@ -136,7 +136,7 @@ TEST(JobTest, NloptCheckpointsStayConstantSizeAndResumeByReplayingTheirEvaluatio
             {"budget", {{"generations", 6}}},
             {"episode", {{"settle_s", 0.5}, {"duration_s", 1}}},
             {"seed", 4}});
-  EvaluationPool pool(2);
+  EpisodePool pool(2);
   auto whole = JobRun::Create(spec, pool, nullptr, std::nullopt, {}, {}, nullptr);
   ASSERT_TRUE(whole.ok()) << whole.error().message;
   const std::vector<store::GenerationCommit> commits = RunToTheEnd(**whole);
@@ -169,7 +169,7 @@ TEST(JobTest, AGridJobStoredAsHandcodedByAnEarlierVersionResumesAsWaveGrid) {
   const JobSpec spec = Spec({{"algorithm", {{"name", "wave_grid"}, {"grid", {2, 3}}, {"samples", 2}}},
                              {"episode", {{"settle_s", 0.5}, {"duration_s", 1}}},
                              {"seed", 3}});
-  EvaluationPool pool(2);
+  EpisodePool pool(2);
   auto whole = JobRun::Create(spec, pool, nullptr, std::nullopt, {}, {}, nullptr);
   ASSERT_TRUE(whole.ok()) << whole.error().message;
   const std::vector<store::GenerationCommit> commits = RunToTheEnd(**whole);
@@ -191,7 +191,7 @@ TEST(JobTest, AStoppedRunReportsStoppedAndAWaveGridBestIsTyped) {
   const JobSpec spec = Spec({{"algorithm", {{"name", "wave_grid"}, {"grid", {2, 2}}, {"samples", 2}}},
                              {"episode", {{"settle_s", 0.5}, {"duration_s", 1}}},
                              {"seed", 2}});
-  EvaluationPool pool(2);
+  EpisodePool pool(2);
   std::stop_source stop;
   auto run = JobRun::Create(spec, pool, nullptr, std::nullopt, {}, stop.get_token(), nullptr);
   ASSERT_TRUE(run.ok());
@@ -215,4 +215,4 @@ TEST(JobTest, AStoppedRunReportsStoppedAndAWaveGridBestIsTyped) {
 }
 
 }  // namespace
-}  // namespace server
+}  // namespace jobs

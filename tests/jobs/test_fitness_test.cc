@@ -1,5 +1,5 @@
-// Tests of server/test_fitness.cc: the held-out test of a policy on the real simulator, with tiny episodes.
-#include "server/test_fitness.h"
+// Tests of jobs/test_fitness.cc: the held-out test of a policy on the real simulator, with tiny episodes.
+#include "jobs/test_fitness.h"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include "sim/condition.h"
 #include "sim/evaluate.h"
 
-namespace server {
+namespace jobs {
 namespace {
 
 // A stored policy: the 96-gene genome of 0.4s, found under 0.01 noise, with a 0.2 s settle and 0.5 s of
@@ -49,7 +49,7 @@ TEST(TestFitnessTest, RecomputingGivesTheSameNumbersAndTheStoredTestIsFoundOnlyB
   const store::PolicyRecord policy = Policy();
   auto plan = PlanPolicyTest(policy, 7, {4, 0.05});
   ASSERT_TRUE(plan.ok());
-  EvaluationPool one(1), two(2);
+  EpisodePool one(1), two(2);
   auto first = RunPolicyTest(*plan, one, nullptr, {}, nullptr);
   ASSERT_TRUE(first.ok()) << first.error().message;
   auto again = RunPolicyTest(*plan, one, nullptr, {}, nullptr);
@@ -87,7 +87,7 @@ TEST(TestFitnessTest, RecomputingGivesTheSameNumbersAndTheStoredTestIsFoundOnlyB
 TEST(TestFitnessTest, AStoppedTestReportsStopped) {
   auto plan = PlanPolicyTest(Policy(), 7, {2, 0.05});
   ASSERT_TRUE(plan.ok());
-  EvaluationPool pool(1);
+  EpisodePool pool(1);
   std::stop_source stop;
   stop.request_stop();
   auto test = RunPolicyTest(*plan, pool, nullptr, stop.get_token(), nullptr);
@@ -96,4 +96,4 @@ TEST(TestFitnessTest, AStoppedTestReportsStopped) {
 }
 
 }  // namespace
-}  // namespace server
+}  // namespace jobs

@@ -1,4 +1,4 @@
-#include "server/experiment.h"
+#include "jobs/experiment.h"
 
 #include <algorithm>
 #include <cctype>
@@ -8,10 +8,10 @@
 #include <utility>
 
 #include "base/fields.h"
+#include "jobs/spec.h"
 #include "optim/stats.h"
-#include "server/spec.h"
 
-namespace server {
+namespace jobs {
 
 namespace {
 
@@ -202,11 +202,11 @@ constexpr auto& Figure = base::FiniteOrNull;  // NaN (and infinities) as null
 
 }  // namespace
 
-Expected<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
+SpecResult<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
   if (!body.is_object()) return InvalidField("body", "must be an object");
   base::FieldErrors errors(std::numeric_limits<size_t>::max());
   const ExperimentRequest request = ExperimentFields().Read(body, "", errors);
-  if (!errors.empty()) return Unprocessable(errors);
+  if (!errors.empty()) return Invalid(errors);
 
   // The arms and their settings.
   std::vector<std::pair<std::string, std::vector<Setting>>> arms;
@@ -287,7 +287,8 @@ Expected<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
       run_spec["name"] = Truncated(label + " / " + name + " / run " + std::to_string(r), kMaxJobNameLength);
       auto parsed = ParseJobSpec(run_spec);
       if (!parsed) {
-        for (const FieldError& e : parsed.error().errors) errors.Add(SourceOf(e.field, settings), e.message);
+        for (const base::FieldError& e : parsed.error().errors)
+          errors.Add(SourceOf(e.field, settings), e.message);
         if (parsed.error().errors.empty()) errors.Add("base", parsed.error().detail);
         break;
       }
@@ -295,7 +296,7 @@ Expected<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
     }
     plan.arms.push_back(std::move(arm));
   }
-  if (!errors.empty()) return Unprocessable(errors);
+  if (!errors.empty()) return Invalid(errors);
   return plan;
 }
 
@@ -617,4 +618,4 @@ std::string ExperimentComparisonsCsv(const nlohmann::json& summary) {
   return out;
 }
 
-}  // namespace server
+}  // namespace jobs

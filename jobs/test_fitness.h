@@ -1,7 +1,7 @@
 // The held-out test of a policy (DESIGN.md §12, "test"; docs/jobs.md, "Test fitness"): the policy run on T
 // fresh seeds optim::TestSeed(job seed, i) that training never used, under its condition with the start
 // jitter set to the test perturbation, and summarised as the `test` block stored with the policy. The
-// episodes run as an evaluation job's do (EvaluateSeeds: the evaluation pool, the MPI ranks under MPI),
+// episodes run as an evaluation job's do (EvaluateSeeds: the episode pool, the MPI ranks under MPI),
 // so POST /v1/policies/{id}/evaluate on the block's episode_seeds and condition gives the same distances.
 #pragma once
 
@@ -10,12 +10,12 @@
 #include <optional>
 #include <stop_token>
 
-#include "server/job.h"
-#include "server/problem.h"
-#include "server/spec.h"
+#include "jobs/error.h"
+#include "jobs/job.h"
+#include "jobs/spec.h"
 #include "store/records.h"
 
-namespace server {
+namespace jobs {
 
 // What one held-out test evaluates, validated: the episodes (as an evaluation job's spec: the policy's
 // signals on its robot and episode under the test condition, one episode per test seed), the test's
@@ -27,11 +27,11 @@ struct PolicyTestPlan {
 };
 
 // The test of stored `policy` with `test` on the seeds optim::TestSeed(base_seed, i), i < test.seeds
-// (base_seed: the seed of the policy's job; 0 for an imported policy). Errors: 422 on "seeds" when
+// (base_seed: the seed of the policy's job; 0 for an imported policy). Errors: kInvalid on "seeds" when
 // test.seeds is 0 (a job's test block that disables the test), on "episode" when the policy's episode
-// is over the steps of an episode; 500 when the stored policy cannot be read.
-Expected<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
-                                        const TestSpec& test);
+// is over the steps of an episode; kCorrupt when the stored policy cannot be read.
+SpecResult<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
+                                          const TestSpec& test);
 
 // The test stored in `policy`, if it is the one `plan` computes (the same episode seeds, the same
 // perturbation): the test is computed once, then read.
@@ -41,7 +41,7 @@ std::optional<nlohmann::json> StoredTest(const store::PolicyRecord& policy, cons
 // "sd_m", "ci95_m" ([low, high], Student t; sd and CI null for one seed), "seeds", "perturbation":
 // {"start_jitter_m"}, "episode_seeds", "distances_m"}. The same plan gives the same block bit for bit
 // (any thread count, MPI ranks, interruption). Errors: kStopped when `stop` was raised; kInvalidSpec.
-JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EvaluationPool& pool,
+JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EpisodePool& pool,
                                         sim::SettledCache* cache, std::stop_token stop,
                                         ObserveEvaluationFn observe);
 
@@ -59,4 +59,4 @@ inline std::optional<double> TestMean(const nlohmann::json& policy_body) {
 // The JSON Schema of the test block (the API document's PolicyTest).
 nlohmann::json PolicyTestSchema();
 
-}  // namespace server
+}  // namespace jobs

@@ -1,8 +1,8 @@
-// Evaluation tasks (server/task.h): the messages' wire form round-trips bit for bit and refuses bad
+// Evaluation tasks (jobs/task.h): the messages' wire form round-trips bit for bit and refuses bad
 // input, a set-up survives its text form, and a job whose every evaluation travels as a task (a loopback
 // remote evaluator that encodes, decodes and runs it on its own threads, as an MPI evaluator rank does)
 // gives the history, best and evaluation records of the in-process run.
-#include "server/task.h"
+#include "jobs/task.h"
 
 #include <gtest/gtest.h>
 
@@ -12,10 +12,10 @@
 #include <map>
 #include <mutex>
 
+#include "jobs/job.h"
 #include "optim/evaluator.h"
-#include "server/job.h"
 
-namespace server {
+namespace jobs {
 namespace {
 
 uint64_t Bits(double x) { return std::bit_cast<uint64_t>(x); }
@@ -223,7 +223,7 @@ class LoopbackEvaluator final : public RemoteEvaluator {
 };
 
 // The generations of a job as the daemon steps them, without wall times.
-nlohmann::json History(const JobSpec& spec, EvaluationPool& pool, nlohmann::json* best) {
+nlohmann::json History(const JobSpec& spec, EpisodePool& pool, nlohmann::json* best) {
   sim::SettledCache cache;
   auto run = JobRun::Create(spec, pool, &cache, std::nullopt, {}, {}, nullptr);
   EXPECT_TRUE(run.ok());
@@ -254,9 +254,9 @@ TEST(RemoteEvaluationTest, AJobOfTasksGivesTheInProcessHistoryAndBest) {
                                {"condition", "noise:0.05"},
                                {"episode", kTinyEpisode},
                                {"seed", 4}});
-    EvaluationPool local(2);
+    EpisodePool local(2);
     auto remote = std::make_shared<LoopbackEvaluator>();
-    EvaluationPool distributed(1, remote);
+    EpisodePool distributed(1, remote);
     EXPECT_EQ(distributed.size(), 2);
     nlohmann::json local_best, remote_best;
     const nlohmann::json local_history = History(spec, local, &local_best);
@@ -285,9 +285,9 @@ TEST(RemoteEvaluationTest, AnEvaluationSweepOfTasksGivesTheInProcessRecords) {
     spec.levels.push_back(level);
   }
   const std::vector<int64_t> indices = {0, 1, 2, 3};
-  EvaluationPool local(2);
+  EpisodePool local(2);
   auto remote = std::make_shared<LoopbackEvaluator>();
-  EvaluationPool distributed(1, remote);
+  EpisodePool distributed(1, remote);
   auto here = EvaluateSeeds(spec, indices, local, nullptr, {}, nullptr);
   auto there = EvaluateSeeds(spec, indices, distributed, nullptr, {}, nullptr);
   ASSERT_TRUE(here.ok());
@@ -298,4 +298,4 @@ TEST(RemoteEvaluationTest, AnEvaluationSweepOfTasksGivesTheInProcessRecords) {
 }
 
 }  // namespace
-}  // namespace server
+}  // namespace jobs

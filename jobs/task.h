@@ -24,7 +24,7 @@
 #include "sim/policy.h"
 #include "sim/robot.h"
 
-namespace server {
+namespace jobs {
 
 // What an evaluation depends on besides the genome and the seed.
 struct TaskSetup {
@@ -162,7 +162,7 @@ class RemoteEvaluator {
   virtual void Watch(WatchHandlers handlers) { (void)handlers; }
   // The processes of the job, this one included (MPI's world size).
   virtual int ranks() const = 0;
-  // How many tasks the evaluators run at once, over all of them (the evaluation pool's width).
+  // How many tasks the evaluators run at once, over all of them (the episode pool's width).
   virtual int slots() const = 0;
   // Runs one task on whichever evaluator is free first and waits for its outcome. When `stop` is raised
   // first, returns kStopped at once (the task is taken off the queue, or cancelled where it runs).
@@ -170,4 +170,4 @@ class RemoteEvaluator {
                           std::stop_token stop) = 0;
 };
 
-}  // namespace server
+}  // namespace jobs

@@ -9,12 +9,12 @@
 #include <vector>
 
 #include "base/fields.h"
+#include "jobs/error.h"
 #include "optim/config.h"
-#include "server/problem.h"
 #include "sim/condition.h"
 #include "sim/robot.h"
 
-namespace server {
+namespace jobs {
 
 inline constexpr size_t kMaxJobNameLength = 200;
 inline constexpr int kMaxEvaluationSeeds = 1000;  // seeds of one evaluation job
@@ -35,13 +35,13 @@ inline constexpr double kMaxStepsPerJob = 1e11;
 // The physics steps of one episode: settle plus control.
 double EpisodeSteps(const sim::Episode& episode);
 
-// The 422 entry for an episode over kMaxStepsPerEpisode (on field `field`), if it is.
-std::optional<FieldError> CheckEpisodeSteps(const sim::Episode& episode, const std::string& field);
+// The invalid-field entry for an episode over kMaxStepsPerEpisode (on field `field`), if it is.
+std::optional<base::FieldError> CheckEpisodeSteps(const sim::Episode& episode, const std::string& field);
 
-// The 422 entry (on field "budget") for an optimisation job whose `algorithm` and `budget` (with `repeats`
-// episodes per candidate) would simulate more than kMaxStepsPerJob steps of `episode`, if it would.
-std::optional<FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,
-                                        const optim::Budget& budget, const sim::Episode& episode);
+// The invalid-field entry (on field "budget") for an optimisation job whose `algorithm` and `budget` (with
+// `repeats` episodes per candidate) would simulate more than kMaxStepsPerJob steps of `episode`, if it would.
+std::optional<base::FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,
+                                              const optim::Budget& budget, const sim::Episode& episode);
 
 // The held-out test of a job's reported best (DESIGN.md §12, "test"): when the job completes, its best
 // policy is evaluated on `seeds` fresh seeds (optim::TestSeed(job seed, i), i = 0..seeds-1) under the
@@ -73,18 +73,18 @@ nlohmann::json ToJson(const JobSpec& spec);
 
 // Validates a whole job spec: unknown top-level keys, "name" (string, at most kMaxJobNameLength bytes),
 // "seed" (non-negative integer), and the blocks "algorithm" (required), "budget", "robot", "condition"
-// (object or shorthand string), "episode", "test". Every bad field is reported (422 with one entry each), not
-// only the first, and each cross-field bound is judged on the values given; a spec that is not an
-// object is a 422 on field "spec". The budget follows the algorithm: an empty or absent one is
+// (object or shorthand string), "episode", "test". Every bad field is reported (kInvalid, one entry each),
+// not only the first, and each cross-field bound is judged on the values given; a spec that is not an object
+// is invalid on field "spec". The budget follows the algorithm: an empty or absent one is
 // optim::DefaultBudgetFor it (wave_grid: at most the generations its grid takes; handcoded: 1), and a
 // limit the algorithm can never reach (a wave_grid budget beyond its grid, a handcoded one beyond its one
-// candidate) is a 422 on budget.generations / budget.evaluations naming the set's size.
-Expected<JobSpec> ParseJobSpec(const nlohmann::json& spec);
+// candidate) is invalid on budget.generations / budget.evaluations naming the set's size.
+SpecResult<JobSpec> ParseJobSpec(const nlohmann::json& spec);
 
 // The fields an evaluation request can sweep, in the order of their levels: each level is the base
 // condition with one of them changed. The one list behind the levels, the OpenAPI enum of a level's
 // `field`, the message of an empty sweep and the CLI's --sweep help (the sweep block's own declaration,
-// with each field's doc and ranges, is in server/spec.cc beside it).
+// with each field's doc and ranges, is in jobs/spec.cc beside it).
 const std::vector<std::string>& SweepFieldNames();
 
 // One level of a robustness sweep: the request's base condition with one field changed (`field` as
@@ -130,8 +130,8 @@ nlohmann::json EvaluationLevelsJson(const EvaluationSpec& spec);
 // defaults to 0). A "sweep" gives the levels (in the order of SweepFieldNames(); each value a list,
 // broken_cable also "each" for all 24 cables); at most
 // kMaxEvaluationEpisodes episodes and kMaxStepsPerJob physics steps in all.
-Expected<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
-                                                const nlohmann::json& body);
+SpecResult<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
+                                                  const nlohmann::json& body);
 
 // A policy given to POST /v1/policies (an exported one, or one written by hand): its signals on its
 // robot, and what the store keeps of it. The record fields of an exported policy ("id", "job_id",
@@ -145,15 +145,15 @@ struct PolicyImport {
   nlohmann::json episode;    // null when not given
 };
 
-// Validates the body of POST /v1/policies, every bad field named (422).
-Expected<PolicyImport> ParsePolicyImport(const nlohmann::json& body);
+// Validates the body of POST /v1/policies, every bad field named (kInvalid).
+SpecResult<PolicyImport> ParsePolicyImport(const nlohmann::json& body);
 
 // The body of POST /v1/jobs/{id}/extend: what to ADD to the job's budget, at least one of the two.
 struct ExtendRequest {
   std::optional<int64_t> generations;
   std::optional<int64_t> evaluations;
 };
-Expected<ExtendRequest> ParseExtendRequest(const nlohmann::json& body);
+SpecResult<ExtendRequest> ParseExtendRequest(const nlohmann::json& body);
 
 // Why an optimisation job with `algorithm` and `budget` (its stored spec's), which ended at `generation`
 // generations and `evaluations` evaluations, ended before its budget was spent: "its algorithm has
@@ -167,24 +167,21 @@ std::optional<std::string> EndedByItself(const optim::AlgorithmConfig& algorithm
 // Why POST /v1/jobs/{id}/extend must be refused for an optimisation job whose stored spec has
 // `algorithm` and `budget`, now at `generation` generations and `evaluations` evaluations (`completed`:
 // it has ended), when its budget would become `extended`, if it must:
-//   - 409 when the job completed before its budget was spent: its algorithm ended by itself (the
+//   - kConflict when the job completed before its budget was spent: its algorithm ended by itself (the
 //     wave_grid grid is walked, the handcoded point evaluated; an NLopt run ended that a restart would
 //     repeat), and a larger budget would run nothing;
-//   - 422 on "generations" / "evaluations" for a limit the algorithm can never reach
+//   - kInvalid on "generations" / "evaluations" for a limit the algorithm can never reach
 //     (optim::CheckBudgetReachable), or when the extended budget is still spent (the other limit binds,
 //     or too few evaluations are added for one more candidate of `repeats` evaluations).
-std::optional<ApiError> CheckExtension(const optim::AlgorithmConfig& algorithm, int repeats,
-                                       const optim::Budget& budget, const optim::Budget& extended,
-                                       int64_t generation, int64_t evaluations, bool completed);
+std::optional<SpecError> CheckExtension(const optim::AlgorithmConfig& algorithm, int repeats,
+                                        const optim::Budget& budget, const optim::Budget& extended,
+                                        int64_t generation, int64_t evaluations, bool completed);
 
 // The body of POST /v1/backup: where to write the copy.
 struct BackupRequest {
   std::string path;
 };
-Expected<BackupRequest> ParseBackupRequest(const nlohmann::json& body);
-
-// The 422 of every error in `errors`.
-ApiError Unprocessable(const base::FieldErrors& errors);
+SpecResult<BackupRequest> ParseBackupRequest(const nlohmann::json& body);
 
 // The JSON Schemas of the request bodies, derived from the same declarations as the parsers (for the
 // OpenAPI document): the job spec (POST /v1/jobs), an evaluation request (POST
@@ -222,8 +219,8 @@ nlohmann::json PolicyFileInTodaysTerms(nlohmann::json file);
 // store holds only specs accepted under the limits and rules of their time, so no request limit is
 // applied again (base::Limits::kStored: no declared range, length or size range, no step limit, no budget
 // rule), and a limit tightened since never stops a job from resuming. Types, unknown keys and shapes are
-// still checked: a spec that is not what ToJson wrote is an error (500), never an exception.
-Expected<JobSpec> JobSpecFromStored(const nlohmann::json& stored);
-Expected<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored);
+// still checked: a spec that is not what ToJson wrote is kCorrupt, never an exception.
+SpecResult<JobSpec> JobSpecFromStored(const nlohmann::json& stored);
+SpecResult<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored);
 
-}  // namespace server
+}  // namespace jobs

@@ -6,10 +6,10 @@
 #include <span>
 #include <string>
 
-#include "server/spec.h"
+#include "jobs/spec.h"
 #include "store/records.h"
 
-namespace server {
+namespace jobs {
 
 // A figure each level summary gives of an evaluation key: its mean ("<key>_mean") or its largest value
 // ("<key>_max"), with the description the OpenAPI document gives it.
@@ -71,4 +71,4 @@ inline constexpr const char* kEvaluationCsvColumns[] = {"level",
 // numbers in the shortest exact form, as the JSON has them; a plain evaluation's field and value empty.
 std::string EvaluationCsv(const EvaluationSpec& spec, std::span<const store::EvaluationResult> results);
 
-}  // namespace server
+}  // namespace jobs

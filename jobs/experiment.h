@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "base/history.h"
+#include "jobs/error.h"
 #include "optim/stats.h"
-#include "server/problem.h"
 
-namespace server {
+namespace jobs {
 
 // The limits of one experiment request.
 inline constexpr int64_t kMaxExperimentRuns = 100;   // runs (seeds) per arm
@@ -46,8 +46,8 @@ struct ExperimentPlan {
 // is the cartesian product of its fields' values (keys in sorted order, the last varying fastest; arm
 // names "key=value, key=value"); "arms" a list of named arms. Run r of an arm uses its spec's seed + r.
 // Each expanded spec goes through ParseJobSpec; its errors name the request field that caused them
-// ("vary.algorithm.name[1]", "arms[2].set.condition.noise", else "base.<field>"). 422 otherwise.
-Expected<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body);
+// ("vary.algorithm.name[1]", "arms[2].set.condition.noise", else "base.<field>"), all of them (kInvalid).
+SpecResult<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body);
 
 // The JSON Schema of the request body (for the OpenAPI document).
 nlohmann::json ExperimentRequestSchema();
@@ -179,4 +179,4 @@ std::string ExperimentCurvesCsv(const std::vector<ExperimentArm>& arms,
 // columns those of kComparisonColumns.
 std::string ExperimentComparisonsCsv(const nlohmann::json& summary);
 
-}  // namespace server
+}  // namespace jobs

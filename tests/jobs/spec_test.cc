@@ -1,5 +1,5 @@
-// Job spec validation (server/spec.cc): every bad field is named, defaults are filled in.
-#include "server/spec.h"
+// Job spec validation (jobs/spec.cc): every bad field is named, defaults are filled in.
+#include "jobs/spec.h"
 
 #include <gtest/gtest.h>
 
@@ -12,18 +12,18 @@
 #include "sim/evaluate.h"
 #include "sim/policy.h"
 
-namespace server {
+namespace jobs {
 namespace {
 
 // CheckExtension on the blocks as JSON (as a stored spec holds them).
-std::optional<ApiError> Extension(const nlohmann::json& algorithm, int repeats, const nlohmann::json& budget,
-                                  const nlohmann::json& extended, int64_t generation, int64_t evaluations,
-                                  bool completed) {
+std::optional<SpecError> Extension(const nlohmann::json& algorithm, int repeats, const nlohmann::json& budget,
+                                   const nlohmann::json& extended, int64_t generation, int64_t evaluations,
+                                   bool completed) {
   return CheckExtension(*optim::AlgorithmFromJson(algorithm), repeats, *optim::BudgetFromJson(budget),
                         *optim::BudgetFromJson(extended), generation, evaluations, completed);
 }
 
-std::set<std::string> Fields(const ApiError& error) {
+std::set<std::string> Fields(const SpecError& error) {
   std::set<std::string> fields;
   for (const auto& e : error.errors) fields.insert(e.field);
   return fields;
@@ -57,7 +57,7 @@ TEST(SpecTest, EveryBadFieldIsNamed) {
   })");
   auto parsed = ParseJobSpec(spec);
   ASSERT_FALSE(parsed.ok());
-  EXPECT_EQ(parsed.error().status, 422);
+  EXPECT_EQ(parsed.error().code, SpecErrorCode::kInvalid);
   const auto fields = Fields(parsed.error());
   for (const char* field : {"name", "seed", "bogus", "algorithm.population", "algorithm.mutation_rate",
                             "algorithm.nope", "robot.rod_length_m", "robot.rod_mass_kg", "episode.dt_s",
@@ -196,7 +196,7 @@ TEST(SpecTest, AGridSearchStoredAsHandcodedReadsBackAsWaveGrid) {
   auto beyond = Extension(UpgradeStoredSpec(stored)["algorithm"], 1, stored["budget"], {{"generations", 4}},
                           3, 36, true);
   ASSERT_TRUE(beyond);
-  EXPECT_EQ(beyond->status, 422);
+  EXPECT_EQ(beyond->code, SpecErrorCode::kInvalid);
 }
 
 TEST(SpecTest, AnExtensionThatCannotRunIsRefused) {
@@ -206,23 +206,23 @@ TEST(SpecTest, AnExtensionThatCannotRunIsRefused) {
   // A grid walked: 409 (and a larger budget than the grid is a 422 whatever the state).
   auto walked = Extension(grid, 1, g2, {{"generations", 3}}, 2, 4, true);
   ASSERT_TRUE(walked);
-  EXPECT_EQ(walked->status, 422);
+  EXPECT_EQ(walked->code, SpecErrorCode::kInvalid);
   EXPECT_EQ(walked->errors.at(0).field, "generations");
   // Completed with budget left: the algorithm ended by itself (an old stored grid job, or NLopt).
   auto ended = Extension(grid, 1, {{"generations", 5}}, {{"generations", 6}}, 2, 4, true);
   ASSERT_TRUE(ended);
-  EXPECT_EQ(ended->status, 409);
+  EXPECT_EQ(ended->code, SpecErrorCode::kConflict);
   EXPECT_NE(ended->detail.find("the grid [2, 2] has 4 points, all asked"), std::string::npos)
       << ended->detail;
   auto nlopt = Extension({{"name", "nlopt"}, {"nlopt_algorithm", "GN_DIRECT_L"}}, 1, g2, {{"generations", 3}},
                          1, 20, true);
   ASSERT_TRUE(nlopt);
-  EXPECT_EQ(nlopt->status, 409);
+  EXPECT_EQ(nlopt->code, SpecErrorCode::kConflict);
   // The other limit binds: extending one alone runs nothing.
   auto other = Extension(random, 3, {{"generations", 10}, {"evaluations", 30}},
                          {{"generations", 10}, {"evaluations", 60}}, 10, 30, true);
   ASSERT_TRUE(other);
-  EXPECT_EQ(other->status, 422);
+  EXPECT_EQ(other->code, SpecErrorCode::kInvalid);
   EXPECT_EQ(other->errors.at(0).field, "generations");
   // Too few evaluations for one more candidate of 3 repeats: 2 left after adding 2.
   auto few = Extension(random, 3, {{"evaluations", 30}}, {{"evaluations", 32}}, 10, 30, true);
@@ -250,12 +250,11 @@ TEST(SpecTest, EveryUnknownKeyIsNamedOnce) {
   }
   auto parsed = ParseJobSpec(spec);
   ASSERT_FALSE(parsed);
-  EXPECT_EQ(parsed.error().status, 422);
+  EXPECT_EQ(parsed.error().code, SpecErrorCode::kInvalid);
   const std::set<std::string> fields = Fields(parsed.error());
   EXPECT_EQ(fields.size(), parsed.error().errors.size());  // no duplicates
   EXPECT_TRUE(fields.count("k19999"));
   EXPECT_TRUE(fields.count("episode.e19999"));
-  EXPECT_LT(DumpJson(ProblemJson(parsed.error(), "/v1/jobs")).size(), size_t{65536});
 }
 
 TEST(SpecTest, AlgorithmIsRequiredAndNamesAreChecked) {
@@ -311,7 +310,7 @@ TEST(SpecTest, CceaGenomeMustFitTheRobot) {
 TEST(SpecTest, NonObjectSpecIsRefused) {
   auto parsed = ParseJobSpec(nlohmann::json::parse("[1, 2]"));
   ASSERT_FALSE(parsed.ok());
-  EXPECT_EQ(parsed.error().status, 422);
+  EXPECT_EQ(parsed.error().code, SpecErrorCode::kInvalid);
   EXPECT_TRUE(Fields(parsed.error()).count("spec"));
 }
 
@@ -329,7 +328,7 @@ TEST(SpecTest, StepsPerEpisodeAreLimitedAtTheEdge) {
   // One more millisecond of control: 2e6 + 1 steps.
   auto past = ParseJobSpec(SpecWith(R"({"settle_s": 1, "duration_s": 1999.001})", R"({"generations": 1})"));
   ASSERT_FALSE(past.ok());
-  EXPECT_EQ(past.error().status, 422);
+  EXPECT_EQ(past.error().code, SpecErrorCode::kInvalid);
   EXPECT_EQ(Fields(past.error()), std::set<std::string>{"episode"});
   // The issue's request: 3600 s at dt 1e-5 is 3.6e8 steps of control plus 5e5 of settling.
   auto huge = ParseJobSpec(SpecWith(R"({"duration_s": 3600, "dt_s": 1e-5})", R"({"generations": 1})"));
@@ -466,7 +465,7 @@ TEST(SpecTest, APolicyImportNamesEveryBadField) {
   auto bad = ParsePolicyImport(nlohmann::json::parse(
       R"({"genome": [0.5], "robot": {"x": 1}, "evaluation_seed": -1, "reduced_genome": {}, "zz": 1})"));
   ASSERT_FALSE(bad.ok());
-  EXPECT_EQ(bad.error().status, 422);
+  EXPECT_EQ(bad.error().code, SpecErrorCode::kInvalid);
   EXPECT_EQ(Fields(bad.error()),
             (std::set<std::string>{"zz", "evaluation_seed", "reduced_genome", "robot.x", "genome"}));
   // The informational blocks hold numbers only: nothing nested is stored.
@@ -587,7 +586,7 @@ TEST(SpecTest, AStoredEvaluationSpecIsDecodedWithoutLimitsAndNeverThrows) {
   id["policy_id"] = 3;
   bad.push_back(id);
   for (const nlohmann::json& b : bad) {
-    Expected<EvaluationSpec> result = InvalidField("x", "unset");
+    SpecResult<EvaluationSpec> result = InvalidField("x", "unset");
     EXPECT_NO_THROW(result = EvaluationSpecFromStored(b)) << b.dump();
     EXPECT_FALSE(result.ok()) << b.dump();
   }
@@ -615,7 +614,7 @@ TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {
   // Nothing to add, a zero, a fraction and an unknown key: each named.
   auto empty = ParseExtendRequest(nlohmann::json::object());
   ASSERT_FALSE(empty.has_value());
-  EXPECT_EQ(empty.error().status, 422);
+  EXPECT_EQ(empty.error().code, SpecErrorCode::kInvalid);
   EXPECT_EQ(empty.error().errors.at(0).field, "generations");
   EXPECT_EQ(empty.error().errors.at(0).message, "is required, unless evaluations is given");
   auto bad = ParseExtendRequest({{"generations", 0}, {"evaluations", 1.5}, {"epochs", 2}});
@@ -648,4 +647,4 @@ TEST(SpecTest, BackupRequestNeedsAPathString) {
 }
 
 }  // namespace
-}  // namespace server
+}  // namespace jobs

@@ -1,19 +1,19 @@
 // Robustness evaluation requests (count, seeds, sweep) and the per-level summaries and CSV of their
-// results (server/evaluation.h).
-#include "server/evaluation.h"
+// results (jobs/evaluation_job.h).
+#include "jobs/evaluation_job.h"
 
 #include <gtest/gtest.h>
 
 #include <set>
 #include <sstream>
 
-#include "server/spec.h"
+#include "jobs/spec.h"
 #include "sim/policy.h"
 
-namespace server {
+namespace jobs {
 namespace {
 
-std::set<std::string> ErrorFields(const ApiError& error) {
+std::set<std::string> ErrorFields(const SpecError& error) {
   std::set<std::string> fields;
   for (const auto& e : error.errors) fields.insert(e.field);
   return fields;
@@ -29,7 +29,7 @@ const nlohmann::json& Policy() {
   return policy;
 }
 
-Expected<EvaluationSpec> Parse(const char* body) {
+SpecResult<EvaluationSpec> Parse(const char* body) {
   return ParseEvaluationRequest("7", Policy(), nlohmann::json::parse(body));
 }
 
@@ -250,4 +250,4 @@ TEST(EvaluationSummaryTest, TheCsvHasOneRowPerLevelAndSeed) {
 }
 
 }  // namespace
-}  // namespace server
+}  // namespace jobs
