@@ -13,8 +13,10 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -81,8 +83,9 @@ T OrUsage(sim::Result<T> result, const std::string& what) {
   return std::move(result).value();
 }
 
-// ---- local simulation -----------------------------------------------------------------------------
+// ---- the verbs' arguments -------------------------------------------------------------------------
 
+// The options of the local runs (eval, trajectory).
 struct LocalFlags {
   std::string policy_path;
   std::string condition;
@@ -92,6 +95,121 @@ struct LocalFlags {
   double fps = 30.0;
   bool csv = false;  // trajectory: one row per frame (sim::TrajectoryCsv)
 };
+
+constexpr const char* kDefaultUrl = "http://127.0.0.1:8080";
+
+// The options every client verb has.
+struct ClientFlags {
+  std::string url;         // --url, else $TENSEGRITY_URL, else kDefaultUrl
+  std::string token_file;  // --token-file; else Token() looks further (docs/cli.md, "The token")
+  bool json = false;
+};
+
+// Every value the verbs' options and arguments fill. One call runs one verb, so the verbs share one
+// struct (a value two verbs have, such as --limit, is one member); each initial value is the default
+// the help shows.
+struct Args {
+  LocalFlags local;       // eval, trajectory
+  ClientFlags client;     // the client verbs, and trajectory with --policy-id
+  std::string id;         // the client verbs' positional id
+  std::string policy_id;  // trajectory --policy-id
+  std::string spec_path;  // optimize, submit, experiment create: --spec
+  int threads = 0;        // optimize
+  bool quiet = false;     // optimize, wait, experiment wait
+  std::string spec_block;
+  bool spec_markdown = false;
+  bench::BenchOptions bench;
+  std::string status_filter;  // jobs --status
+  std::string job_filter;     // policies --job
+  int64_t limit = 50;         // jobs, policies, events, experiments
+  int64_t extend_generations = 0;
+  int64_t extend_evaluations = 0;
+  bool history_csv = false;
+  int64_t events_after = 0;
+  std::string evaluate_condition;
+  std::string evaluate_episode;
+  std::vector<uint64_t> evaluate_seeds;
+  int64_t evaluate_count = 0;
+  uint64_t evaluate_first_seed = 0;
+  std::vector<std::string> evaluate_sweeps;
+  bool evaluate_wait = false;
+  int test_seeds = 0;
+  double test_start_jitter_m = 0.0;
+  std::string export_table{server::kExperimentCsvTables[0]};
+  std::string export_output;
+  std::string backup_file;
+};
+
+// ---- the verb table's row -------------------------------------------------------------------------
+
+// How a successful reply is shown without --json.
+enum class View {
+  kJob,
+  kJobs,
+  kPolicies,
+  kHistory,
+  kEvents,
+  kJson,
+  kRaw,
+  kDeleted,
+  kExperiment,
+  kExperiments
+};
+
+// A local verb runs here; a client verb talks to a daemon (with --url, --token-file and --json); a
+// group only holds verbs (experiment create, ...).
+enum class VerbKind { kLocal, kClient, kGroup };
+
+// The daemon a client verb talks to: the client at the resolved URL with its token, and the flags its
+// replies are printed with.
+struct Daemon {
+  server::ApiClient client;
+  ClientFlags flags;
+};
+
+// What a verb sends to its route besides the path: query parameters (percent-encoded by ApiClient), a
+// query string appended after '?' as written, and a POST's JSON body.
+struct Request {
+  std::vector<std::pair<std::string, std::string>> query = {};
+  std::string raw_query = "";
+  std::string body = "{}";
+};
+
+struct Call;
+
+// One verb of the CLI, everything main() knows of it: `group` is "" for a top-level verb, else the
+// group verb it sits under; `id_help`, for a client verb, is the help of its required positional id
+// ("" for none); `add` adds its own options; `method` and `path` are the daemon route it calls, with
+// {id} its id; `request` builds what it sends there (none: an empty query and "{}"); `run` runs it
+// (none: send `request` to the route and print the reply in `view`).
+struct Verb {
+  const char* group = "";
+  const char* name;
+  const char* help;
+  VerbKind kind;
+  const char* id_help = "";
+  void (*add)(CLI::App& command, Args& args) = nullptr;
+  const char* method = "";
+  const char* path = "";
+  Request (*request)(const Call& call) = nullptr;
+  int (*run)(const Call& call) = nullptr;
+  View view = View::kJson;
+};
+
+// A verb chosen on the command line: its row, the parsed arguments, its subcommand (which options
+// were given) and, for a client verb, its daemon.
+struct Call {
+  const Verb& verb;
+  const Args& args;
+  const CLI::App& command;
+  Daemon* daemon = nullptr;
+};
+
+// The route of one job, and of one experiment.
+constexpr const char* kJobPath = "/v1/jobs/{id}";
+constexpr const char* kExperimentPath = "/v1/experiments/{id}";
+
+// ---- local simulation -----------------------------------------------------------------------------
 
 // Returns the --policy option (required unless the caller says otherwise).
 CLI::Option* AddLocalFlags(CLI::App& command, LocalFlags& flags, bool with_fps) {
@@ -142,16 +260,17 @@ LocalRun LoadLocalRun(const LocalFlags& flags) {
   return run;
 }
 
-int RunEval(const LocalFlags& flags) {
-  const LocalRun run = LoadLocalRun(flags);
+int RunEval(const Call& call) {
+  const LocalRun run = LoadLocalRun(call.args.local);
   sim::SettledCache cache;
   const sim::Evaluation evaluation =
-      sim::Evaluate(run.robot, run.condition, run.episode, run.policy, flags.seed, &cache);
+      sim::Evaluate(run.robot, run.condition, run.episode, run.policy, call.args.local.seed, &cache);
   std::cout << sim::ToJson(evaluation, run.condition, run.episode).dump(2) << "\n";
   return 0;
 }
 
-int RunTrajectory(const LocalFlags& flags) {
+// The trajectory of a policy file, simulated here.
+int RunLocalTrajectory(const LocalFlags& flags) {
   const LocalRun run = LoadLocalRun(flags);
   const sim::Trajectory trajectory =
       sim::RecordTrajectory(run.robot, run.condition, run.episode, run.policy, flags.seed, flags.fps);
@@ -215,7 +334,9 @@ void DrawProgress(int64_t generation, std::optional<int64_t> generations, int64_
 
 // ---- optimize -------------------------------------------------------------------------------------
 
-int RunOptimize(const std::string& spec_path, int threads, bool quiet) {
+int RunOptimize(const Call& call) {
+  const std::string& spec_path = call.args.spec_path;
+  const bool quiet = call.args.quiet;
   const nlohmann::json spec_json = ParseJsonText(ReadFile(spec_path), "--spec " + spec_path);
   auto spec = server::ParseJobSpec(spec_json);
   if (!spec) {
@@ -226,7 +347,7 @@ int RunOptimize(const std::string& spec_path, int threads, bool quiet) {
   }
   const std::optional<int64_t> generations = spec->budget.generations;
   const auto limit = [](std::optional<int64_t> n) { return n ? std::optional<double>(*n) : std::nullopt; };
-  auto result = server::RunJobLocally(*spec, threads, [&](const server::LocalProgress& p) {
+  auto result = server::RunJobLocally(*spec, call.args.threads, [&](const server::LocalProgress& p) {
     if (!quiet) {
       DrawProgress(p.generation, generations, p.evaluations,
                    store::BudgetFraction(p.generation, p.evaluations, limit(generations),
@@ -249,13 +370,6 @@ int RunOptimize(const std::string& spec_path, int threads, bool quiet) {
 // for did not complete), 2 a usage or input error, 3 no daemon answered at the URL.
 constexpr int kDaemonError = 1;
 constexpr int kUnreachable = 3;
-constexpr const char* kDefaultUrl = "http://127.0.0.1:8080";
-
-struct ClientFlags {
-  std::string url;         // --url, else $TENSEGRITY_URL, else kDefaultUrl
-  std::string token_file;  // --token-file; else Token() looks further (docs/cli.md, "The token")
-  bool json = false;
-};
 
 // The default token file of a daemon started here with its default --db (data/tensegrity.db).
 constexpr const char* kDefaultTokenFile = "data/tensegrity.token";
@@ -342,6 +456,37 @@ int PrintBadReply(const server::ClientResponse& response) {
 bool Succeeded(const server::ClientResponse& response) {
   return response.ok && response.status >= 200 && response.status < 300;
 }
+
+// The daemon of `flags`: at --url, else $TENSEGRITY_URL, else kDefaultUrl, with the token of Token().
+Daemon Connect(ClientFlags flags) {
+  if (flags.url.empty()) {
+    const char* env = std::getenv("TENSEGRITY_URL");
+    flags.url = env != nullptr && *env != '\0' ? env : kDefaultUrl;
+  }
+  const std::string token = Token(flags);
+  return Daemon{server::ApiClient(flags.url, token), flags};
+}
+
+// A route's path template with `id` in its {id} (as given: the daemon checks it).
+std::string Expand(std::string path, const std::string& id) {
+  if (const size_t at = path.find("{id}"); at != std::string::npos) path.replace(at, 4, id);
+  return path;
+}
+
+// The call's verb sends its request to its route, with `id` in the path.
+server::ClientResponse Send(const Call& call, const std::string& id) {
+  const Request request = call.verb.request != nullptr ? call.verb.request(call) : Request{};
+  server::ApiClient& client = call.daemon->client;
+  std::string path = Expand(call.verb.path, id);
+  if (!request.raw_query.empty()) path += "?" + request.raw_query;
+  const std::string_view method = call.verb.method;
+  if (method == "POST") return client.Post(path, request.body);
+  if (method == "DELETE") return client.Delete(path);
+  return request.query.empty() ? client.Get(path) : client.Get(path, request.query);
+}
+
+// The call's verb sends its request to its route for the verb's positional id.
+server::ClientResponse Send(const Call& call) { return Send(call, call.args.id); }
 
 // A cell of a table: numbers in their shortest form (fitness to the millimetre), null and "" as "-".
 std::string Cell(const nlohmann::json& value, bool metres = false) {
@@ -520,59 +665,6 @@ void PrintExperiment(const nlohmann::json& experiment) {
   PrintExperimentMeasure(summary, "Training fitness (each run's best as found: the luckiest draw)");
 }
 
-// Polls an experiment until every job has ended, with one progress line over all its jobs; then prints
-// it. Exit 0 when every job completed.
-int RunExperimentWait(server::ApiClient& client, const ClientFlags& flags, const std::string& id,
-                      bool quiet) {
-  const std::string path = "/v1/experiments/" + id;
-  for (;;) {
-    auto response = client.Get(path);
-    if (!Succeeded(response)) return PrintFailure(response, flags.url);
-    const nlohmann::json experiment = ReplyJson(response.body);
-    if (!experiment.is_object()) return PrintBadReply(response);
-    const std::string state = experiment.value("state", "");
-    const nlohmann::json progress = Field(experiment, "progress");
-    if (!quiet) {
-      constexpr int kWidth = 24;
-      const double fraction =
-          Field(progress, "fraction").is_number() ? progress.at("fraction").get<double>() : 0.0;
-      const int filled = static_cast<int>(kWidth * std::clamp(fraction, 0.0, 1.0));
-      const nlohmann::json by_state = Field(progress, "by_state");
-      std::fprintf(stderr, "\r[%s%s] %3.0f %%  jobs %s/%s completed  running %s  evaluations %s   ",
-                   std::string(filled, '#').c_str(), std::string(kWidth - filled, ' ').c_str(),
-                   100.0 * fraction, Cell(Field(progress, "completed")).c_str(),
-                   Cell(Field(progress, "jobs")).c_str(),
-                   by_state.is_object() ? std::to_string(by_state.value("running", 0)).c_str() : "0",
-                   Cell(Field(progress, "evaluations")).c_str());
-      std::fflush(stderr);
-    }
-    if (state == "completed" || state == "failed" || state == "cancelled") {
-      if (!quiet) std::fprintf(stderr, "\n");
-      if (flags.json) {
-        std::cout << experiment.dump(2) << "\n";
-      } else {
-        PrintExperiment(experiment);
-      }
-      return state == "completed" ? 0 : kDaemonError;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  }
-}
-
-// How a successful reply is shown without --json.
-enum class View {
-  kJob,
-  kJobs,
-  kPolicies,
-  kHistory,
-  kEvents,
-  kJson,
-  kRaw,
-  kDeleted,
-  kExperiment,
-  kExperiments
-};
-
 void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
   switch (view) {
     case View::kJob:
@@ -669,19 +761,17 @@ int PrintReply(const server::ClientResponse& response, const ClientFlags& flags,
   }
   return 0;
 }
-
-// Job `job_path`'s whole history, page after page (the daemon sends at most kHistoryPageRows rows a
-// page), as one reply: JSON {"job_id", "history", "next_after": null} or one CSV with one header row.
-// A failed page is the reply.
-server::ClientResponse WholeHistory(server::ApiClient& client, const std::string& job_path, bool csv) {
+// The whole history at `history_path` (a job's GET /v1/jobs/{id}/history), page after page (the daemon sends
+// at most kHistoryPageRows rows a page), as one reply: JSON {"job_id", "history", "next_after": null} or one
+// CSV with one header row. A failed page is the reply.
+server::ClientResponse WholeHistory(server::ApiClient& client, const std::string& history_path, bool csv) {
   constexpr int64_t kHistoryPageRows = 10000;
   server::ClientResponse whole;
   nlohmann::json rows = nlohmann::json::array();
   for (int64_t after = -1;;) {
-    server::ClientResponse page =
-        client.Get(job_path + "/history", {{"after", std::to_string(after)},
-                                           {"limit", std::to_string(kHistoryPageRows)},
-                                           {"format", csv ? "csv" : "json"}});
+    server::ClientResponse page = client.Get(history_path, {{"after", std::to_string(after)},
+                                                            {"limit", std::to_string(kHistoryPageRows)},
+                                                            {"format", csv ? "csv" : "json"}});
     if (!page.ok || page.status != 200) return page;
     if (csv) {
       // The header once; a page with fewer rows than asked is the last.
@@ -710,53 +800,110 @@ server::ClientResponse WholeHistory(server::ApiClient& client, const std::string
   }
 }
 
-int RunWait(server::ApiClient& client, const ClientFlags& flags, const std::string& id, bool quiet) {
-  const std::string path = "/v1/jobs/" + id;
+// ---- waiting --------------------------------------------------------------------------------------
+
+bool HasEnded(const std::string& state) {
+  return state == "completed" || state == "failed" || state == "cancelled";
+}
+
+// The progress bar of a job (DrawProgress) from its JSON.
+void DrawJobProgress(const nlohmann::json& job) {
+  const nlohmann::json progress = Field(job, "progress");
+  const nlohmann::json generations = Field(Field(Field(job, "spec"), "budget"), "generations");
+  auto number = [&](const char* key) {
+    return Field(progress, key).is_number() ? std::optional<double>(progress.at(key).get<double>())
+                                            : std::nullopt;
+  };
+  DrawProgress(progress.value("generation", int64_t{0}),
+               generations.is_number() ? std::optional<int64_t>(generations.get<int64_t>()) : std::nullopt,
+               progress.value("evaluations", int64_t{0}), number("fraction"), number("best_fitness_m"),
+               number("eta_s"), job.value("state", "") == "running");
+}
+
+// Polls the job at `job_path` until it has ended, with a progress bar unless `quiet`; then prints it.
+// Exit 0 when it completed.
+int WaitForJob(Daemon& daemon, const std::string& job_path, bool quiet) {
   for (;;) {
-    auto response = client.Get(path);
-    if (!Succeeded(response)) return PrintFailure(response, flags.url);
+    auto response = daemon.client.Get(job_path);
+    if (!Succeeded(response)) return PrintFailure(response, daemon.flags.url);
     const nlohmann::json job = ReplyJson(response.body);
     if (!job.is_object()) return PrintBadReply(response);
     const std::string state = job.value("state", "");
-    const nlohmann::json progress = Field(job, "progress");
-    const nlohmann::json generations = Field(Field(Field(job, "spec"), "budget"), "generations");
-    auto number = [&](const char* key) {
-      return Field(progress, key).is_number() ? std::optional<double>(progress.at(key).get<double>())
-                                              : std::nullopt;
-    };
-    if (!quiet) {
-      DrawProgress(
-          progress.value("generation", int64_t{0}),
-          generations.is_number() ? std::optional<int64_t>(generations.get<int64_t>()) : std::nullopt,
-          progress.value("evaluations", int64_t{0}), number("fraction"), number("best_fitness_m"),
-          number("eta_s"), state == "running");
-    }
-    if (state == "completed" || state == "failed" || state == "cancelled") {
+    if (!quiet) DrawJobProgress(job);
+    if (HasEnded(state)) {
       if (!quiet) std::fprintf(stderr, "\n");
-      PrintReply(response, flags, View::kJob);
+      PrintReply(response, daemon.flags, View::kJob);
       return state == "completed" ? 0 : kDaemonError;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
 }
 
+// One progress line over all the jobs of an experiment, from its JSON.
+void DrawExperimentProgress(const nlohmann::json& experiment) {
+  constexpr int kWidth = 24;
+  const nlohmann::json progress = Field(experiment, "progress");
+  const double fraction =
+      Field(progress, "fraction").is_number() ? progress.at("fraction").get<double>() : 0.0;
+  const int filled = static_cast<int>(kWidth * std::clamp(fraction, 0.0, 1.0));
+  const nlohmann::json by_state = Field(progress, "by_state");
+  std::fprintf(stderr, "\r[%s%s] %3.0f %%  jobs %s/%s completed  running %s  evaluations %s   ",
+               std::string(filled, '#').c_str(), std::string(kWidth - filled, ' ').c_str(), 100.0 * fraction,
+               Cell(Field(progress, "completed")).c_str(), Cell(Field(progress, "jobs")).c_str(),
+               by_state.is_object() ? std::to_string(by_state.value("running", 0)).c_str() : "0",
+               Cell(Field(progress, "evaluations")).c_str());
+  std::fflush(stderr);
+}
+
+// experiment wait: polls the experiment until every job has ended, with one progress line over all its
+// jobs; then prints it. Exit 0 when every job completed.
+int RunExperimentWait(const Call& call) {
+  Daemon& daemon = *call.daemon;
+  for (;;) {
+    auto response = Send(call);
+    if (!Succeeded(response)) return PrintFailure(response, daemon.flags.url);
+    const nlohmann::json experiment = ReplyJson(response.body);
+    if (!experiment.is_object()) return PrintBadReply(response);
+    const std::string state = experiment.value("state", "");
+    if (!call.args.quiet) DrawExperimentProgress(experiment);
+    if (HasEnded(state)) {
+      if (!call.args.quiet) std::fprintf(stderr, "\n");
+      if (daemon.flags.json) {
+        std::cout << experiment.dump(2) << "\n";
+      } else {
+        PrintExperiment(experiment);
+      }
+      return state == "completed" ? 0 : kDaemonError;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+}
+
+// ---- spec -----------------------------------------------------------------------------------------
+
+// docs/jobs.md's table of the job states (store/records.h).
+void PrintLifeCycleTable() {
+  std::cout << "| event | what | from | to |\n|---|---|---|---|\n";
+  for (const store::JobEventRule& rule : store::JobEventRules()) {
+    std::vector<std::string> from;
+    for (store::JobState state : rule.from) from.emplace_back(store::ToString(state));
+    std::cout << "| " << rule.name << " | " << rule.what << " | " << base::Join(from) << " | "
+              << (rule.keeps_state ? "(unchanged)" : std::string(store::ToString(rule.to))) << " |\n";
+  }
+}
+
 // `tensegrity spec [BLOCK]`: the field reference of the spec files, from the declarations the daemon
 // validates with; --markdown prints the tables of docs/jobs.md.
-int RunSpec(const std::string& block, bool markdown) {
-  if (markdown && block == "life_cycle") {  // docs/jobs.md's table of the job states (store/records.h)
-    std::cout << "| event | what | from | to |\n|---|---|---|---|\n";
-    for (const store::JobEventRule& rule : store::JobEventRules()) {
-      std::vector<std::string> from;
-      for (store::JobState state : rule.from) from.emplace_back(store::ToString(state));
-      std::cout << "| " << rule.name << " | " << rule.what << " | " << base::Join(from) << " | "
-                << (rule.keeps_state ? "(unchanged)" : std::string(store::ToString(rule.to))) << " |\n";
-    }
+int RunSpec(const Call& call) {
+  const std::string& block = call.args.spec_block;
+  const bool markdown = call.args.spec_markdown;
+  if (markdown && block == "life_cycle") {
+    PrintLifeCycleTable();
     return 0;
   }
-  const std::vector<server::SpecBlock> blocks = server::JobSpecBlocks();
   std::string names;
   bool found = false;
-  for (const server::SpecBlock& b : blocks) {
+  for (const server::SpecBlock& b : server::JobSpecBlocks()) {
     names += (names.empty() ? "" : ", ") + b.name;
     if (!block.empty() && b.name != block) continue;
     found = true;
@@ -771,328 +918,439 @@ int RunSpec(const std::string& block, bool markdown) {
   return 0;
 }
 
+// ---- the verbs' options ---------------------------------------------------------------------------
+
+// The options every client verb has, and its required positional id when `id_help` is not empty.
+void AddClientFlags(CLI::App& command, Args& args, const std::string& id_help) {
+  // Not CLI11's envname: it would fill the one shared variable from every subcommand's option.
+  command.add_option("--url", args.client.url, "daemon URL (else $TENSEGRITY_URL)")->default_str(kDefaultUrl);
+  command
+      .add_option("--token-file", args.client.token_file,
+                  "bearer token file (else $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, data/tensegrity.token)")
+      ->check(CLI::ExistingFile);
+  command.add_flag("--json", args.client.json, "print the daemon's JSON reply (for scripts)");
+  if (!id_help.empty()) command.add_option("id", args.id, id_help)->required();
+}
+
+void AddEvalOptions(CLI::App& command, Args& args) { AddLocalFlags(command, args.local, false); }
+
+// A policy file's options, or --policy-id of a stored policy with the daemon's --url and --token-file.
+void AddTrajectoryOptions(CLI::App& command, Args& args) {
+  CLI::Option* policy = AddLocalFlags(command, args.local, true);
+  policy->required(false);
+  CLI::Option* remote = command.add_option("--policy-id,--id", args.policy_id,
+                                           "a stored policy's id (simulated by the daemon)");
+  remote->excludes(policy)->excludes("--robot");
+  command.add_option("--url", args.client.url, "daemon URL, with --policy-id (else $TENSEGRITY_URL)")
+      ->default_str(kDefaultUrl)
+      ->needs(remote);
+  command.add_option("--token-file", args.client.token_file, "bearer token file, with --policy-id")
+      ->check(CLI::ExistingFile)
+      ->needs(remote);
+}
+
+void AddOptimizeOptions(CLI::App& command, Args& args) {
+  command.add_option("--spec", args.spec_path, "job spec JSON file")->required();
+  command.add_option("--threads", args.threads, "evaluation threads (0: all cores)")
+      ->check(CLI::Range(0, 4096));
+  command.add_flag("--quiet", args.quiet, "no progress bar");
+}
+
+void AddSpecOptions(CLI::App& command, Args& args) {
+  command.add_option(
+      "block", args.spec_block,
+      "one block: job, condition, obstacles, episode, robot, algorithm, budget, evaluate, policy "
+      "(default: all)");
+  command.add_flag("--markdown", args.spec_markdown, "markdown tables (as in docs/jobs.md)")->group("");
+}
+
+void AddBenchOptions(CLI::App& command, Args& args) {
+  command.footer(bench::kBenchDescription);
+  command.add_flag("--quick", args.bench.quick, "short episodes and single runs: a smoke run, not figures");
+  command.add_option("--threads", args.bench.threads, "workers of the batch benchmark")
+      ->check(CLI::Range(1, 4096));
+}
+
+void AddSubmitOptions(CLI::App& command, Args& args) {
+  command.add_option("--spec", args.spec_path, "job spec JSON file")->required();
+  command.footer("The fields of a job spec, with their ranges and defaults: tensegrity spec [BLOCK].");
+}
+
+void AddQuietOption(CLI::App& command, Args& args) {
+  command.add_flag("--quiet", args.quiet, "no progress bar");
+}
+
+void AddLimitOption(CLI::App& command, Args& args) {
+  command.add_option("--limit", args.limit, "page size")->check(CLI::Range(1, 1000));
+}
+
+void AddJobsOptions(CLI::App& command, Args& args) {
+  command.add_option("--status", args.status_filter, "only jobs in these states (comma-separated)");
+  AddLimitOption(command, args);
+}
+
+void AddPoliciesOptions(CLI::App& command, Args& args) {
+  command.add_option("--job", args.job_filter, "only the policy of this job");
+  AddLimitOption(command, args);
+}
+
+void AddExtendOptions(CLI::App& command, Args& args) {
+  CLI::Option* generations =
+      command.add_option("--generations", args.extend_generations, "generations to add")
+          ->check(CLI::PositiveNumber);
+  CLI::Option* evaluations =
+      command.add_option("--evaluations", args.extend_evaluations, "evaluations to add")
+          ->check(CLI::PositiveNumber);
+  generations->excludes(evaluations)->default_str("");
+  evaluations->default_str("");
+}
+
+void AddHistoryOptions(CLI::App& command, Args& args) {
+  command.add_flag("--csv", args.history_csv, "the daemon's CSV (every column, exact numbers)");
+}
+
+void AddEventsOptions(CLI::App& command, Args& args) {
+  command.add_option("--after", args.events_after, "only events after this event id")
+      ->check(CLI::NonNegativeNumber);
+  AddLimitOption(command, args);
+}
+
+void AddEvaluateOptions(CLI::App& command, Args& args) {
+  command.add_option("--condition", args.evaluate_condition,
+                     "condition JSON or shorthand (default: the policy's; with --sweep, the base)");
+  command.add_option("--episode", args.evaluate_episode, "episode JSON (default: the policy's)");
+  CLI::Option* seeds =
+      command.add_option("--seeds", args.evaluate_seeds, "evaluation seeds (default: 0)")->delimiter(',');
+  CLI::Option* count = command.add_option("--count", args.evaluate_count, "N seeds: --seed, --seed + 1, ...")
+                           ->check(CLI::PositiveNumber)
+                           ->default_str("");
+  command.add_option("--seed", args.evaluate_first_seed, "with --count: the first seed")->needs(count);
+  seeds->excludes(count);
+  command.add_option("--sweep", args.evaluate_sweeps,
+                     "a sweep field and its levels, repeatable: FIELD=V1,V2,... for FIELD one of " +
+                         base::Join(server::SweepFieldNames()) +
+                         " (e.g. noise=0,0.1,0.5, obstacles=0.6,1.2 as densities, "
+                         "broken_cable=each or =3,7)");
+  command.add_flag("--wait", args.evaluate_wait, "wait for the job, then print its levels");
+}
+
+void AddTestOptions(CLI::App& command, Args& args) {
+  command.add_option("--seeds", args.test_seeds, "test seeds (default: its job's test block, else 10)")
+      ->check(CLI::Range(1, 100));
+  command
+      .add_option("--start-jitter-m", args.test_start_jitter_m,
+                  "the test condition's start jitter [m] (default: its job's, else 0.05)")
+      ->check(CLI::Range(0.0, 5.0));
+}
+
+void AddExperimentCreateOptions(CLI::App& command, Args& args) {
+  command.add_option("--spec", args.spec_path, "experiment request JSON file (docs/experiments.md)")
+      ->required();
+}
+
+void AddExportOptions(CLI::App& command, Args& args) {
+  command
+      .add_option("--table", args.export_table,
+                  "curves (one row per arm, run, generation), runs or comparisons (one row per pair of arms)")
+      ->check(CLI::IsMember(std::vector<std::string>(server::kExperimentCsvTables.begin(),
+                                                     server::kExperimentCsvTables.end())));
+  command.add_option("-o,--output", args.export_output, "write to this file (default: stdout)");
+}
+
+void AddBackupOptions(CLI::App& command, Args& args) {
+  command.add_option("file", args.backup_file, "the new file, on the daemon's machine (made absolute here)")
+      ->required();
+}
+
+// ---- what the client verbs send -------------------------------------------------------------------
+
+// submit, experiment create: the --spec file's JSON.
+Request SpecFileBody(const Call& call) {
+  const std::string& path = call.args.spec_path;
+  return {.body = ParseJsonText(ReadFile(path), "--spec " + path).dump()};
+}
+
+// trajectory --policy-id: the options given, as query parameters.
+Request TrajectoryQuery(const Call& call) {
+  const LocalFlags& flags = call.args.local;
+  Request request;
+  if (call.command.count("--fps") > 0) request.query.emplace_back("fps", nlohmann::json(flags.fps).dump());
+  if (call.command.count("--seed") > 0) request.query.emplace_back("seed", std::to_string(flags.seed));
+  if (!flags.condition.empty()) request.query.emplace_back("condition", flags.condition);
+  if (!flags.episode.empty()) request.query.emplace_back("episode", flags.episode);
+  if (flags.csv) request.query.emplace_back("format", "csv");
+  return request;
+}
+
+Request JobsQuery(const Call& call) {
+  std::string query = "limit=" + std::to_string(call.args.limit);
+  if (!call.args.status_filter.empty()) query += "&status=" + call.args.status_filter;
+  return {.raw_query = query};
+}
+
+Request PoliciesQuery(const Call& call) {
+  std::string query = "limit=" + std::to_string(call.args.limit);
+  if (!call.args.job_filter.empty()) query += "&job_id=" + call.args.job_filter;
+  return {.raw_query = query};
+}
+
+Request ExtendBody(const Call& call) {
+  const bool generations = call.command.count("--generations") > 0;
+  if (!generations && call.command.count("--evaluations") == 0) {
+    throw UsageError{"extend: give --generations N or --evaluations N"};
+  }
+  const nlohmann::json body = generations ? nlohmann::json{{"generations", call.args.extend_generations}}
+                                          : nlohmann::json{{"evaluations", call.args.extend_evaluations}};
+  return {.body = body.dump()};
+}
+
+Request EventsQuery(const Call& call) {
+  return {.query = {{"after", std::to_string(call.args.events_after)},
+                    {"limit", std::to_string(call.args.limit)}}};
+}
+
+Request EvaluateBody(const Call& call) {
+  const Args& args = call.args;
+  nlohmann::json body = nlohmann::json::object();
+  if (!args.evaluate_condition.empty())
+    body["condition"] = JsonOrString(args.evaluate_condition, "--condition");
+  if (!args.evaluate_episode.empty()) body["episode"] = ParseJsonText(args.evaluate_episode, "--episode");
+  if (!args.evaluate_seeds.empty()) body["seeds"] = args.evaluate_seeds;
+  if (call.command.count("--count") > 0) {
+    body["count"] = args.evaluate_count;
+    if (call.command.count("--seed") > 0) body["seed"] = args.evaluate_first_seed;
+  }
+  if (!args.evaluate_sweeps.empty()) body["sweep"] = SweepBody(args.evaluate_sweeps);
+  return {.body = body.dump()};
+}
+
+Request TestBody(const Call& call) {
+  nlohmann::json body = nlohmann::json::object();
+  if (call.command.count("--seeds") > 0) body["seeds"] = call.args.test_seeds;
+  if (call.command.count("--start-jitter-m") > 0) body["start_jitter_m"] = call.args.test_start_jitter_m;
+  return {.body = body.dump()};
+}
+
+Request ExportQuery(const Call& call) { return {.raw_query = "format=csv&table=" + call.args.export_table}; }
+
+Request ExperimentsQuery(const Call& call) {
+  return {.raw_query = "limit=" + std::to_string(call.args.limit)};
+}
+
+// backup: the file as an absolute path (the daemon wants one; a relative one is taken from this
+// shell's folder).
+Request BackupBody(const Call& call) {
+  const std::string path = std::filesystem::absolute(call.args.backup_file).lexically_normal().string();
+  return {.body =
+              nlohmann::json{{"path", path}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)};
+}
+
+// ---- how the verbs run ----------------------------------------------------------------------------
+
+// The reply of a client verb, printed in its view.
+int Show(const Call& call, const server::ClientResponse& response) {
+  return PrintReply(response, call.daemon->flags, call.verb.view);
+}
+
+// A client verb that is one call of its route.
+int RunRoute(const Call& call) { return Show(call, Send(call)); }
+
+// trajectory: of a policy file here, or (--policy-id) of a stored policy on the daemon.
+int RunTrajectory(const Call& call) {
+  if (call.command.count("--policy-id") == 0) {
+    if (call.command.count("--policy") == 0)
+      throw UsageError{"trajectory: give --policy FILE or --policy-id ID"};
+    return RunLocalTrajectory(call.args.local);
+  }
+  Daemon daemon = Connect(call.args.client);
+  const server::ClientResponse response =
+      Send({call.verb, call.args, call.command, &daemon}, call.args.policy_id);
+  if (!Succeeded(response)) return PrintFailure(response, daemon.flags.url);
+  std::cout << response.body << (response.body.ends_with('\n') ? "" : "\n");
+  return 0;
+}
+
+int RunBench(const Call& call) { return bench::RunBench(call.args.bench); }
+
+int RunWait(const Call& call) {
+  return WaitForJob(*call.daemon, Expand(call.verb.path, call.args.id), call.args.quiet);
+}
+
+// history: every page, as one table or one CSV.
+int RunHistory(const Call& call) {
+  const bool csv = call.args.history_csv;
+  const server::ClientResponse history =
+      WholeHistory(call.daemon->client, Expand(call.verb.path, call.args.id), csv);
+  return PrintReply(history, call.daemon->flags, csv ? View::kRaw : View::kHistory);
+}
+
+// evaluate: creates the evaluation job; with --wait, waits for it and prints its levels.
+int RunEvaluate(const Call& call) {
+  const server::ClientResponse created = Send(call);
+  if (!call.args.evaluate_wait || !Succeeded(created)) return Show(call, created);
+  const nlohmann::json job = ReplyJson(created.body);
+  if (job.is_discarded() || !job.contains("id")) return Show(call, created);
+  return WaitForJob(*call.daemon, Expand(kJobPath, job.at("id").get<std::string>()), true);
+}
+
+// experiment export: the CSV on stdout, or in --output.
+int RunExport(const Call& call) {
+  const server::ClientResponse response = Send(call);
+  if (!Succeeded(response)) return PrintFailure(response, call.daemon->flags.url);
+  const std::string& output = call.args.export_output;
+  if (output.empty()) {
+    std::cout << response.body;
+    return 0;
+  }
+  std::ofstream out(output, std::ios::binary);
+  out << response.body;
+  if (!out.flush()) throw UsageError{"cannot write '" + output + "'"};
+  return 0;
+}
+
+// ---- the verb table -------------------------------------------------------------------------------
+
+// Every verb of the CLI, in the order of the help: what it is called and does, its options, the daemon
+// route a client verb calls, and how it runs (a client verb without `run` is one call of its route,
+// printed in `view`).
+// clang-format off
+std::vector<Verb> VerbTable() {
+  using enum VerbKind;
+  using enum View;
+  return {
+    // Local verbs: no daemon (trajectory --policy-id asks one).
+    {.name = "eval", .help = "simulate a policy locally and print its evaluation",
+     .kind = kLocal, .add = AddEvalOptions, .run = RunEval},
+    {.name = "trajectory",
+     .help = "print the frames of a policy's episode: of a file (--policy), or of a stored policy on the "
+             "daemon (--policy-id, with --url and --token-file)",
+     .kind = kLocal, .add = AddTrajectoryOptions,
+     .method = "GET", .path = "/v1/policies/{id}/trajectory", .request = TrajectoryQuery,
+     .run = RunTrajectory},
+    {.name = "optimize", .help = "run a job locally in the foreground",
+     .kind = kLocal, .add = AddOptimizeOptions, .run = RunOptimize},
+    {.name = "spec",
+     .help = "print the field reference of job spec files: every field's type, unit, range, default",
+     .kind = kLocal, .add = AddSpecOptions, .run = RunSpec},
+    {.name = "bench", .help = "measure the simulator's and the optimisers' speed (JSON)",
+     .kind = kLocal, .add = AddBenchOptions, .run = RunBench},
+    // Jobs and policies.
+    {.name = "submit", .help = "submit a job spec", .kind = kClient, .add = AddSubmitOptions,
+     .method = "POST", .path = "/v1/jobs", .request = SpecFileBody, .view = kJob},
+    {.name = "status", .help = "show a job", .kind = kClient, .id_help = "job id",
+     .method = "GET", .path = kJobPath, .view = kJob},
+    {.name = "wait", .help = "wait for a job to end, with a progress bar", .kind = kClient,
+     .id_help = "job id", .add = AddQuietOption, .method = "GET", .path = kJobPath, .run = RunWait},
+    {.name = "jobs", .help = "list jobs", .kind = kClient, .add = AddJobsOptions,
+     .method = "GET", .path = "/v1/jobs", .request = JobsQuery, .view = kJobs},
+    {.name = "best", .help = "print a job's best policy (JSON, ready for eval --policy)", .kind = kClient,
+     .id_help = "job id", .method = "GET", .path = "/v1/jobs/{id}/best", .view = kJson},
+    {.name = "policies", .help = "list policies", .kind = kClient, .add = AddPoliciesOptions,
+     .method = "GET", .path = "/v1/policies", .request = PoliciesQuery, .view = kPolicies},
+    {.name = "pause", .help = "pause a job", .kind = kClient, .id_help = "job id",
+     .method = "POST", .path = "/v1/jobs/{id}/pause", .view = kJob},
+    {.name = "resume", .help = "resume a paused job", .kind = kClient, .id_help = "job id",
+     .method = "POST", .path = "/v1/jobs/{id}/resume", .view = kJob},
+    {.name = "cancel", .help = "cancel a job", .kind = kClient, .id_help = "job id",
+     .method = "POST", .path = "/v1/jobs/{id}/cancel", .view = kJob},
+    {.name = "extend", .help = "add generations or evaluations to a job's budget (re-queues a completed job)",
+     .kind = kClient, .id_help = "job id", .add = AddExtendOptions,
+     .method = "POST", .path = "/v1/jobs/{id}/extend", .request = ExtendBody, .view = kJob},
+    {.name = "delete", .help = "delete a job that is not running", .kind = kClient, .id_help = "job id",
+     .method = "DELETE", .path = kJobPath, .view = kDeleted},
+    {.name = "history", .help = "a job's per-generation statistics", .kind = kClient, .id_help = "job id",
+     .add = AddHistoryOptions, .method = "GET", .path = "/v1/jobs/{id}/history", .run = RunHistory},
+    {.name = "events", .help = "a job's event log: its creation, state changes, extensions", .kind = kClient,
+     .id_help = "job id", .add = AddEventsOptions,
+     .method = "GET", .path = "/v1/jobs/{id}/events", .request = EventsQuery, .view = kEvents},
+    {.name = "population", .help = "print a job's current population(s) (JSON)", .kind = kClient,
+     .id_help = "job id", .method = "GET", .path = "/v1/jobs/{id}/population", .view = kJson},
+    {.name = "evaluate",
+     .help = "evaluate a stored policy on the daemon (an evaluation job, optionally a sweep)",
+     .kind = kClient, .id_help = "policy id", .add = AddEvaluateOptions,
+     .method = "POST", .path = "/v1/policies/{id}/evaluate", .request = EvaluateBody, .run = RunEvaluate,
+     .view = kJob},
+    {.name = "test", .help = "a stored policy's held-out test: the stored one, else computed on the daemon",
+     .kind = kClient, .id_help = "policy id", .add = AddTestOptions,
+     .method = "POST", .path = "/v1/policies/{id}/test", .request = TestBody, .view = kJson},
+    // Experiments.
+    {.name = "experiment", .help = "an experiment: arms x runs of jobs, with statistics", .kind = kGroup},
+    {.group = "experiment", .name = "create", .help = "submit an experiment request", .kind = kClient,
+     .add = AddExperimentCreateOptions,
+     .method = "POST", .path = "/v1/experiments", .request = SpecFileBody, .view = kExperiment},
+    {.group = "experiment", .name = "status", .help = "an experiment's arms and comparisons tables",
+     .kind = kClient, .id_help = "experiment id",
+     .method = "GET", .path = kExperimentPath, .view = kExperiment},
+    {.group = "experiment", .name = "wait",
+     .help = "wait for every job of an experiment to end, with a progress bar", .kind = kClient,
+     .id_help = "experiment id", .add = AddQuietOption,
+     .method = "GET", .path = kExperimentPath, .run = RunExperimentWait},
+    {.group = "experiment", .name = "export",
+     .help = "an experiment's tidy CSV (curves, runs, comparisons or test_comparisons)", .kind = kClient,
+     .id_help = "experiment id", .add = AddExportOptions,
+     .method = "GET", .path = kExperimentPath, .request = ExportQuery, .run = RunExport},
+    {.name = "experiments", .help = "list experiments", .kind = kClient, .add = AddLimitOption,
+     .method = "GET", .path = "/v1/experiments", .request = ExperimentsQuery, .view = kExperiments},
+    // The database.
+    {.name = "backup", .help = "write a consistent copy of the daemon's database to a new .db file",
+     .kind = kClient, .add = AddBackupOptions,
+     .method = "POST", .path = "/v1/backup", .request = BackupBody, .view = kJson},
+  };
+}
+// clang-format on
+
+// Adds each verb to `app` (below its group, if it has one) in table order: a client verb's --url,
+// --token-file, --json and id, then the verb's own options. Returns the verbs' subcommands, row for row.
+std::vector<CLI::App*> AddVerbs(CLI::App& app, std::span<const Verb> verbs, Args& args) {
+  std::vector<CLI::App*> commands;
+  for (const Verb& verb : verbs) {
+    CLI::App& parent = std::string_view(verb.group).empty() ? app : *app.get_subcommand(verb.group);
+    CLI::App* command = parent.add_subcommand(verb.name, verb.help);
+    if (verb.kind == VerbKind::kGroup) command->require_subcommand(1);
+    if (verb.kind == VerbKind::kClient) AddClientFlags(*command, args, verb.id_help);
+    if (verb.add != nullptr) verb.add(*command, args);
+    commands.push_back(command);
+  }
+  return commands;
+}
+
+// Runs the chosen verb: a client verb once its daemon is connected.
+int RunVerb(const Verb& verb, const CLI::App& command, const Args& args) {
+  const auto run = verb.run != nullptr ? verb.run : RunRoute;
+  if (verb.kind == VerbKind::kLocal) return run({verb, args, command});
+  Daemon daemon = Connect(args.client);
+  return run({verb, args, command, &daemon});
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The app: its version and footer, then every verb of the table with its options.
   CLI::App app{"tensegrity: simulate, optimise and manage tensegrity gaits"};
   app.option_defaults()->always_capture_default();
   app.set_version_flag("--version", std::string("tensegrity ") + TENSEGRITY_VERSION);
   app.require_subcommand(1);
   app.footer(
       "Client verbs talk to the tensegrityd at --url ($TENSEGRITY_URL, default http://127.0.0.1:8080) with "
-      "the "
-      "token of --token-file, else $TENSEGRITY_TOKEN, else $TENSEGRITY_TOKEN_FILE, else "
-      "data/tensegrity.token "
-      "(loopback URLs only). Exit codes: 0 success, 1 the daemon refused or the job "
+      "the token of --token-file, else $TENSEGRITY_TOKEN, else $TENSEGRITY_TOKEN_FILE, else "
+      "data/tensegrity.token (loopback URLs only). Exit codes: 0 success, 1 the daemon refused or the job "
       "did not complete, 2 usage or input error, 3 no daemon answered.\n");
+  Args args;
+  const std::vector<Verb> verbs = VerbTable();
+  const std::vector<CLI::App*> commands = AddVerbs(app, verbs, args);
 
-  LocalFlags eval_flags;
-  CLI::App* eval = app.add_subcommand("eval", "simulate a policy locally and print its evaluation");
-  AddLocalFlags(*eval, eval_flags, false);
-  LocalFlags trajectory_flags;
-  CLI::App* trajectory = app.add_subcommand(
-      "trajectory",
-      "print the frames of a policy's episode: of a file (--policy), or of a stored policy on "
-      "the daemon (--policy-id, with --url and --token-file)");
-  CLI::Option* trajectory_policy = AddLocalFlags(*trajectory, trajectory_flags, true);
-  trajectory_policy->required(false);
-
-  std::string spec_path;
-  int threads = 0;
-  bool quiet = false;
-  CLI::App* optimize = app.add_subcommand("optimize", "run a job locally in the foreground");
-  optimize->add_option("--spec", spec_path, "job spec JSON file")->required();
-  optimize->add_option("--threads", threads, "evaluation threads (0: all cores)")->check(CLI::Range(0, 4096));
-  optimize->add_flag("--quiet", quiet, "no progress bar");
-
-  std::string spec_block;
-  bool spec_markdown = false;
-  CLI::App* spec = app.add_subcommand(
-      "spec", "print the field reference of job spec files: every field's type, unit, range, default");
-  spec->add_option(
-      "block", spec_block,
-      "one block: job, condition, obstacles, episode, robot, algorithm, budget, evaluate, policy "
-      "(default: all)");
-  spec->add_flag("--markdown", spec_markdown, "markdown tables (as in docs/jobs.md)")->group("");
-
-  bench::BenchOptions bench_options;
-  CLI::App* bench = app.add_subcommand("bench", "measure the simulator's and the optimisers' speed (JSON)");
-  bench->footer(bench::kBenchDescription);
-  bench->add_flag("--quick", bench_options.quick, "short episodes and single runs: a smoke run, not figures");
-  bench->add_option("--threads", bench_options.threads, "workers of the batch benchmark")
-      ->check(CLI::Range(1, 4096));
-
-  // Client verbs against a daemon.
-  ClientFlags client_flags;
-  std::string id;
-  std::string status_filter;
-  std::string job_filter;
-  int64_t limit = 50;
-  // A client verb below `parent` (the app, or a verb group such as `experiment`).
-  auto add_client_on = [&](CLI::App& parent, const std::string& name, const std::string& help,
-                           const std::string& id_help) {
-    CLI::App* command = parent.add_subcommand(name, help);
-    // Not CLI11's envname: it would fill the one shared variable from every subcommand's option.
-    command->add_option("--url", client_flags.url, "daemon URL (else $TENSEGRITY_URL)")
-        ->default_str(kDefaultUrl);
-    command
-        ->add_option(
-            "--token-file", client_flags.token_file,
-            "bearer token file (else $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, data/tensegrity.token)")
-        ->check(CLI::ExistingFile);
-    command->add_flag("--json", client_flags.json, "print the daemon's JSON reply (for scripts)");
-    if (!id_help.empty()) command->add_option("id", id, id_help)->required();
-    return command;
-  };
-  auto add_client = [&](const std::string& name, const std::string& help, const std::string& id_help) {
-    return add_client_on(app, name, help, id_help);
-  };
-  // trajectory of a stored policy: the daemon simulates it with the policy's own robot.
-  std::string trajectory_policy_id;
-  CLI::Option* trajectory_remote = trajectory->add_option("--policy-id,--id", trajectory_policy_id,
-                                                          "a stored policy's id (simulated by the daemon)");
-  trajectory_remote->excludes(trajectory_policy)->excludes("--robot");
-  CLI::Option* trajectory_url = trajectory
-                                    ->add_option("--url", client_flags.url,
-                                                 "daemon URL, with --policy-id (else "
-                                                 "$TENSEGRITY_URL)")
-                                    ->default_str(kDefaultUrl);
-  CLI::Option* trajectory_token =
-      trajectory->add_option("--token-file", client_flags.token_file, "bearer token file, with --policy-id")
-          ->check(CLI::ExistingFile);
-  trajectory_url->needs(trajectory_remote);
-  trajectory_token->needs(trajectory_remote);
-  CLI::App* submit = add_client("submit", "submit a job spec", "");
-  submit->add_option("--spec", spec_path, "job spec JSON file")->required();
-  submit->footer("The fields of a job spec, with their ranges and defaults: tensegrity spec [BLOCK].");
-  CLI::App* status = add_client("status", "show a job", "job id");
-  CLI::App* wait = add_client("wait", "wait for a job to end, with a progress bar", "job id");
-  wait->add_flag("--quiet", quiet, "no progress bar");
-  CLI::App* jobs = add_client("jobs", "list jobs", "");
-  jobs->add_option("--status", status_filter, "only jobs in these states (comma-separated)");
-  jobs->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));
-  CLI::App* best = add_client("best", "print a job's best policy (JSON, ready for eval --policy)", "job id");
-  CLI::App* policies = add_client("policies", "list policies", "");
-  policies->add_option("--job", job_filter, "only the policy of this job");
-  policies->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));
-  CLI::App* pause = add_client("pause", "pause a job", "job id");
-  CLI::App* resume = add_client("resume", "resume a paused job", "job id");
-  CLI::App* cancel = add_client("cancel", "cancel a job", "job id");
-  int64_t extend_generations = 0;
-  int64_t extend_evaluations = 0;
-  CLI::App* extend = add_client(
-      "extend", "add generations or evaluations to a job's budget (re-queues a completed job)", "job id");
-  auto* extend_g = extend->add_option("--generations", extend_generations, "generations to add")
-                       ->check(CLI::PositiveNumber);
-  auto* extend_e = extend->add_option("--evaluations", extend_evaluations, "evaluations to add")
-                       ->check(CLI::PositiveNumber);
-  extend_g->excludes(extend_e)->default_str("");
-  extend_e->default_str("");
-  CLI::App* remove = add_client("delete", "delete a job that is not running", "job id");
-  bool csv = false;
-  CLI::App* history = add_client("history", "a job's per-generation statistics", "job id");
-  history->add_flag("--csv", csv, "the daemon's CSV (every column, exact numbers)");
-  int64_t events_after = 0;
-  CLI::App* events =
-      add_client("events", "a job's event log: its creation, state changes, extensions", "job id");
-  events->add_option("--after", events_after, "only events after this event id")
-      ->check(CLI::NonNegativeNumber);
-  events->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));
-  CLI::App* population = add_client("population", "print a job's current population(s) (JSON)", "job id");
-  std::string evaluate_condition;
-  std::string evaluate_episode;
-  std::vector<uint64_t> evaluate_seeds;
-  int64_t evaluate_count = 0;
-  uint64_t evaluate_first_seed = 0;
-  std::vector<std::string> evaluate_sweeps;
-  bool evaluate_wait = false;
-  CLI::App* evaluate =
-      add_client("evaluate", "evaluate a stored policy on the daemon (an evaluation job, optionally a sweep)",
-                 "policy id");
-  evaluate->add_option("--condition", evaluate_condition,
-                       "condition JSON or shorthand (default: the policy's; with --sweep, the base)");
-  evaluate->add_option("--episode", evaluate_episode, "episode JSON (default: the policy's)");
-  auto* evaluate_seeds_option =
-      evaluate->add_option("--seeds", evaluate_seeds, "evaluation seeds (default: 0)")->delimiter(',');
-  auto* evaluate_count_option =
-      evaluate->add_option("--count", evaluate_count, "N seeds: --seed, --seed + 1, ...")
-          ->check(CLI::PositiveNumber)
-          ->default_str("");
-  evaluate->add_option("--seed", evaluate_first_seed, "with --count: the first seed")
-      ->needs(evaluate_count_option);
-  evaluate_seeds_option->excludes(evaluate_count_option);
-  evaluate->add_option("--sweep", evaluate_sweeps,
-                       "a sweep field and its levels, repeatable: FIELD=V1,V2,... for FIELD one of " +
-                           base::Join(server::SweepFieldNames()) +
-                           " (e.g. noise=0,0.1,0.5, obstacles=0.6,1.2 as densities, "
-                           "broken_cable=each or =3,7)");
-  evaluate->add_flag("--wait", evaluate_wait, "wait for the job, then print its levels");
-  int test_seeds = 0;
-  double test_start_jitter_m = 0.0;
-  CLI::App* test = add_client(
-      "test", "a stored policy's held-out test: the stored one, else computed on the daemon", "policy id");
-  test->add_option("--seeds", test_seeds, "test seeds (default: its job's test block, else 10)")
-      ->check(CLI::Range(1, 100));
-  test->add_option("--start-jitter-m", test_start_jitter_m,
-                   "the test condition's start jitter [m] (default: its job's, else 0.05)")
-      ->check(CLI::Range(0.0, 5.0));
-  // Experiments.
-  CLI::App* experiment =
-      app.add_subcommand("experiment", "an experiment: arms x runs of jobs, with statistics");
-  experiment->require_subcommand(1);
-  CLI::App* experiment_create = add_client_on(*experiment, "create", "submit an experiment request", "");
-  experiment_create->add_option("--spec", spec_path, "experiment request JSON file (docs/experiments.md)")
-      ->required();
-  CLI::App* experiment_status =
-      add_client_on(*experiment, "status", "an experiment's arms and comparisons tables", "experiment id");
-  CLI::App* experiment_wait =
-      add_client_on(*experiment, "wait", "wait for every job of an experiment to end, with a progress bar",
-                    "experiment id");
-  experiment_wait->add_flag("--quiet", quiet, "no progress bar");
-  std::string export_table(server::kExperimentCsvTables[0]);
-  std::string export_output;
-  CLI::App* experiment_export = add_client_on(
-      *experiment, "export", "an experiment's tidy CSV (curves, runs, comparisons or test_comparisons)",
-      "experiment id");
-  experiment_export
-      ->add_option(
-          "--table", export_table,
-          "curves (one row per arm, run, generation), runs or comparisons (one row per pair of arms)")
-      ->check(CLI::IsMember(std::vector<std::string>(server::kExperimentCsvTables.begin(),
-                                                     server::kExperimentCsvTables.end())));
-  experiment_export->add_option("-o,--output", export_output, "write to this file (default: stdout)");
-  CLI::App* experiments = add_client("experiments", "list experiments", "");
-  experiments->add_option("--limit", limit, "page size")->check(CLI::Range(1, 1000));
-  std::string backup_file;
-  CLI::App* backup =
-      add_client("backup", "write a consistent copy of the daemon's database to a new .db file", "");
-  backup->add_option("file", backup_file, "the new file, on the daemon's machine (made absolute here)")
-      ->required();
-
+  // --help and --version exit 0 here, a usage error 2.
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : kUsageError;
   }
-
+  // The one verb given (below its group, for experiment create, ...).
   try {
-    if (*eval) return RunEval(eval_flags);
-    if (*trajectory && !*trajectory_remote) {
-      if (!*trajectory_policy) throw UsageError{"trajectory: give --policy FILE or --policy-id ID"};
-      return RunTrajectory(trajectory_flags);
-    }
-    if (*optimize) return RunOptimize(spec_path, threads, quiet);
-    if (*spec) return RunSpec(spec_block, spec_markdown);
-    if (*bench) return bench::RunBench(bench_options);
-
-    if (client_flags.url.empty()) {
-      const char* env = std::getenv("TENSEGRITY_URL");
-      client_flags.url = env != nullptr && *env != '\0' ? env : kDefaultUrl;
-    }
-    server::ApiClient client(client_flags.url, Token(client_flags));
-    auto show = [&](const server::ClientResponse& response, View view) {
-      return PrintReply(response, client_flags, view);
-    };
-    const std::string job_path = "/v1/jobs/" + id;
-    if (*trajectory) {
-      std::vector<std::pair<std::string, std::string>> query;
-      if (trajectory->count("--fps") > 0)
-        query.emplace_back("fps", nlohmann::json(trajectory_flags.fps).dump());
-      if (trajectory->count("--seed") > 0) query.emplace_back("seed", std::to_string(trajectory_flags.seed));
-      if (!trajectory_flags.condition.empty()) query.emplace_back("condition", trajectory_flags.condition);
-      if (!trajectory_flags.episode.empty()) query.emplace_back("episode", trajectory_flags.episode);
-      if (trajectory_flags.csv) query.emplace_back("format", "csv");
-      const server::ClientResponse response =
-          client.Get("/v1/policies/" + trajectory_policy_id + "/trajectory", query);
-      if (!Succeeded(response)) return PrintFailure(response, client_flags.url);
-      std::cout << response.body << (response.body.ends_with('\n') ? "" : "\n");
-      return 0;
-    }
-    if (*submit) {
-      const nlohmann::json spec = ParseJsonText(ReadFile(spec_path), "--spec " + spec_path);
-      return show(client.Post("/v1/jobs", spec.dump()), View::kJob);
-    }
-    if (*status) return show(client.Get(job_path), View::kJob);
-    if (*wait) return RunWait(client, client_flags, id, quiet);
-    if (*jobs) {
-      std::string path = "/v1/jobs?limit=" + std::to_string(limit);
-      if (!status_filter.empty()) path += "&status=" + status_filter;
-      return show(client.Get(path), View::kJobs);
-    }
-    if (*best) return show(client.Get(job_path + "/best"), View::kJson);
-    if (*policies) {
-      std::string path = "/v1/policies?limit=" + std::to_string(limit);
-      if (!job_filter.empty()) path += "&job_id=" + job_filter;
-      return show(client.Get(path), View::kPolicies);
-    }
-    if (*pause) return show(client.Post(job_path + "/pause", "{}"), View::kJob);
-    if (*resume) return show(client.Post(job_path + "/resume", "{}"), View::kJob);
-    if (*cancel) return show(client.Post(job_path + "/cancel", "{}"), View::kJob);
-    if (*extend) {
-      if (!*extend_g && !*extend_e) throw UsageError{"extend: give --generations N or --evaluations N"};
-      const nlohmann::json body = *extend_g ? nlohmann::json{{"generations", extend_generations}}
-                                            : nlohmann::json{{"evaluations", extend_evaluations}};
-      return show(client.Post(job_path + "/extend", body.dump()), View::kJob);
-    }
-    if (*remove) return show(client.Delete(job_path), View::kDeleted);
-    if (*history) return show(WholeHistory(client, job_path, csv), csv ? View::kRaw : View::kHistory);
-    if (*events) {
-      return show(client.Get(job_path + "/events",
-                             {{"after", std::to_string(events_after)}, {"limit", std::to_string(limit)}}),
-                  View::kEvents);
-    }
-    if (*population) return show(client.Get(job_path + "/population"), View::kJson);
-    if (*evaluate) {
-      nlohmann::json body = nlohmann::json::object();
-      if (!evaluate_condition.empty()) body["condition"] = JsonOrString(evaluate_condition, "--condition");
-      if (!evaluate_episode.empty()) body["episode"] = ParseJsonText(evaluate_episode, "--episode");
-      if (!evaluate_seeds.empty()) body["seeds"] = evaluate_seeds;
-      if (evaluate->count("--count") > 0) {
-        body["count"] = evaluate_count;
-        if (evaluate->count("--seed") > 0) body["seed"] = evaluate_first_seed;
-      }
-      if (!evaluate_sweeps.empty()) body["sweep"] = SweepBody(evaluate_sweeps);
-      const server::ClientResponse created = client.Post("/v1/policies/" + id + "/evaluate", body.dump());
-      if (!evaluate_wait || !Succeeded(created)) return show(created, View::kJob);
-      const nlohmann::json job = ReplyJson(created.body);
-      if (job.is_discarded() || !job.contains("id")) return show(created, View::kJob);
-      return RunWait(client, client_flags, job.at("id").get<std::string>(), true);
-    }
-    if (*test) {
-      nlohmann::json body = nlohmann::json::object();
-      if (test->count("--seeds") > 0) body["seeds"] = test_seeds;
-      if (test->count("--start-jitter-m") > 0) body["start_jitter_m"] = test_start_jitter_m;
-      return show(client.Post("/v1/policies/" + id + "/test", body.dump()), View::kJson);
-    }
-    const std::string experiment_path = "/v1/experiments/" + id;
-    if (*experiment_create) {
-      const nlohmann::json request = ParseJsonText(ReadFile(spec_path), "--spec " + spec_path);
-      return show(client.Post("/v1/experiments", request.dump()), View::kExperiment);
-    }
-    if (*experiment_status) return show(client.Get(experiment_path), View::kExperiment);
-    if (*experiment_wait) return RunExperimentWait(client, client_flags, id, quiet);
-    if (*experiment_export) {
-      const server::ClientResponse response =
-          client.Get(experiment_path + "?format=csv&table=" + export_table);
-      if (!Succeeded(response)) return PrintFailure(response, client_flags.url);
-      if (export_output.empty()) {
-        std::cout << response.body;
-        return 0;
-      }
-      std::ofstream out(export_output, std::ios::binary);
-      out << response.body;
-      if (!out.flush()) throw UsageError{"cannot write '" + export_output + "'"};
-      return 0;
-    }
-    if (*experiments)
-      return show(client.Get("/v1/experiments?limit=" + std::to_string(limit)), View::kExperiments);
-    if (*backup) {
-      // The daemon wants an absolute path; a relative one is taken from this shell's folder.
-      const std::string path = std::filesystem::absolute(backup_file).lexically_normal().string();
-      return show(client.Post("/v1/backup", nlohmann::json{{"path", path}}.dump(
-                                                -1, ' ', false, nlohmann::json::error_handler_t::replace)),
-                  View::kJson);
+    for (size_t i = 0; i < verbs.size(); ++i) {
+      if (verbs[i].kind != VerbKind::kGroup && commands[i]->parsed())
+        return RunVerb(verbs[i], *commands[i], args);
     }
   } catch (const UsageError& e) {
     std::cerr << "tensegrity: " << e.message << "\n";
