@@ -473,7 +473,8 @@ std::string Expand(std::string path, const std::string& id) {
   return path;
 }
 
-// The call's verb sends its request to its route, with `id` in the path.
+// Sends what the call's verb sends (its `request`, else an empty query and "{}") to its route, with `id`
+// in the path; returns the reply.
 server::ClientResponse Send(const Call& call, const std::string& id) {
   const Request request = call.verb.request != nullptr ? call.verb.request(call) : Request{};
   server::ApiClient& client = call.daemon->client;
@@ -485,7 +486,7 @@ server::ClientResponse Send(const Call& call, const std::string& id) {
   return request.query.empty() ? client.Get(path) : client.Get(path, request.query);
 }
 
-// The call's verb sends its request to its route for the verb's positional id.
+// Send for the verb's positional id.
 server::ClientResponse Send(const Call& call) { return Send(call, call.args.id); }
 
 // A cell of a table: numbers in their shortest form (fitness to the millimetre), null and "" as "-".
@@ -665,77 +666,98 @@ void PrintExperiment(const nlohmann::json& experiment) {
   PrintExperimentMeasure(summary, "Training fitness (each run's best as found: the luckiest draw)");
 }
 
+// ---- replies --------------------------------------------------------------------------------------
+
+// The jobs of GET /v1/jobs, one row each.
+void PrintJobs(const nlohmann::json& body) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& job : Field(body, "jobs")) {
+    const nlohmann::json progress = Field(job, "progress");
+    rows.push_back({Cell(Field(job, "id")), Cell(Field(job, "name")), Cell(Field(job, "state")),
+                    Algorithm(job), Cell(Field(progress, "generation")), Cell(Field(progress, "evaluations")),
+                    Cell(Field(progress, "best_fitness_m"), true), Cell(Field(job, "updated_at"))});
+  }
+  PrintTable(
+      {"id", "name", "state", "algorithm", "generation", "evaluations", "best_fitness_m", "updated_at"},
+      rows);
+  if (!Field(body, "next_page_token").is_null()) std::cout << "(more: raise --limit)\n";
+}
+
+// The policies of GET /v1/policies, one row each.
+void PrintPolicies(const nlohmann::json& body) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& policy : Field(body, "policies")) {
+    rows.push_back({Cell(Field(policy, "id")), Cell(Field(policy, "job_id")),
+                    Cell(Field(policy, "generation")), Cell(Field(policy, "fitness_m"), true),
+                    Cell(Field(policy, "created_at"))});
+  }
+  PrintTable({"id", "job_id", "generation", "fitness_m", "created_at"}, rows);
+}
+
+// A job's history, one row per generation.
+void PrintHistory(const nlohmann::json& body) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& row : Field(body, "history")) {
+    rows.push_back({Cell(Field(row, "generation")), Cell(Field(row, "evaluations")),
+                    Cell(Field(row, "best_m"), true), Cell(Field(row, "best_so_far_m"), true),
+                    Cell(Field(row, "best_so_far_froude_number"), true), Cell(Field(row, "mean_m"), true),
+                    Cell(Field(row, "median_m"), true), Cell(Field(row, "worst_m"), true)});
+  }
+  PrintTable(
+      {"generation", "evaluations", "best_m", "best_so_far_m", "froude", "mean_m", "median_m", "worst_m"},
+      rows);
+}
+
+// A page of a job's event log, one row per event.
+void PrintEvents(const nlohmann::json& body) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& event : Field(body, "events")) {
+    rows.push_back({Cell(Field(event, "id")), Cell(Field(event, "at")), Cell(Field(event, "kind")),
+                    Cell(Field(event, "message"))});
+  }
+  PrintTable({"id", "at", "kind", "message"}, rows);
+  if (!Field(body, "next_after").is_null()) {
+    std::cout << "(more: --after " << Cell(Field(body, "next_after")) << ")\n";
+  }
+}
+
+// The experiments of GET /v1/experiments, one row each.
+void PrintExperiments(const nlohmann::json& body) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& e : Field(body, "experiments")) {
+    rows.push_back({Cell(Field(e, "id")), Cell(Field(e, "name")), std::to_string(Field(e, "arms").size()),
+                    Cell(Field(e, "runs")), Cell(Field(e, "jobs")), Cell(Field(e, "created_at"))});
+  }
+  PrintTable({"id", "name", "arms", "runs", "jobs", "created_at"}, rows);
+  if (!Field(body, "next_page_token").is_null()) std::cout << "(more: raise --limit)\n";
+}
+
 void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
   switch (view) {
     case View::kJob:
       PrintJobSummary(body);
       return;
-    case View::kJobs: {
-      std::vector<std::vector<std::string>> rows;
-      for (const auto& job : Field(body, "jobs")) {
-        const nlohmann::json progress = Field(job, "progress");
-        rows.push_back({Cell(Field(job, "id")), Cell(Field(job, "name")), Cell(Field(job, "state")),
-                        Algorithm(job), Cell(Field(progress, "generation")),
-                        Cell(Field(progress, "evaluations")), Cell(Field(progress, "best_fitness_m"), true),
-                        Cell(Field(job, "updated_at"))});
-      }
-      PrintTable(
-          {"id", "name", "state", "algorithm", "generation", "evaluations", "best_fitness_m", "updated_at"},
-          rows);
-      if (!Field(body, "next_page_token").is_null()) std::cout << "(more: raise --limit)\n";
+    case View::kJobs:
+      PrintJobs(body);
       return;
-    }
-    case View::kPolicies: {
-      std::vector<std::vector<std::string>> rows;
-      for (const auto& policy : Field(body, "policies")) {
-        rows.push_back({Cell(Field(policy, "id")), Cell(Field(policy, "job_id")),
-                        Cell(Field(policy, "generation")), Cell(Field(policy, "fitness_m"), true),
-                        Cell(Field(policy, "created_at"))});
-      }
-      PrintTable({"id", "job_id", "generation", "fitness_m", "created_at"}, rows);
+    case View::kPolicies:
+      PrintPolicies(body);
       return;
-    }
-    case View::kHistory: {
-      std::vector<std::vector<std::string>> rows;
-      for (const auto& row : Field(body, "history")) {
-        rows.push_back({Cell(Field(row, "generation")), Cell(Field(row, "evaluations")),
-                        Cell(Field(row, "best_m"), true), Cell(Field(row, "best_so_far_m"), true),
-                        Cell(Field(row, "best_so_far_froude_number"), true), Cell(Field(row, "mean_m"), true),
-                        Cell(Field(row, "median_m"), true), Cell(Field(row, "worst_m"), true)});
-      }
-      PrintTable(
-          {"generation", "evaluations", "best_m", "best_so_far_m", "froude", "mean_m", "median_m", "worst_m"},
-          rows);
+    case View::kHistory:
+      PrintHistory(body);
       return;
-    }
-    case View::kEvents: {
-      std::vector<std::vector<std::string>> rows;
-      for (const auto& event : Field(body, "events")) {
-        rows.push_back({Cell(Field(event, "id")), Cell(Field(event, "at")), Cell(Field(event, "kind")),
-                        Cell(Field(event, "message"))});
-      }
-      PrintTable({"id", "at", "kind", "message"}, rows);
-      if (!Field(body, "next_after").is_null()) {
-        std::cout << "(more: --after " << Cell(Field(body, "next_after")) << ")\n";
-      }
+    case View::kEvents:
+      PrintEvents(body);
       return;
-    }
     case View::kDeleted:
       std::cout << "deleted\n";
       return;
     case View::kExperiment:
       PrintExperiment(body);
       return;
-    case View::kExperiments: {
-      std::vector<std::vector<std::string>> rows;
-      for (const auto& e : Field(body, "experiments")) {
-        rows.push_back({Cell(Field(e, "id")), Cell(Field(e, "name")), std::to_string(Field(e, "arms").size()),
-                        Cell(Field(e, "runs")), Cell(Field(e, "jobs")), Cell(Field(e, "created_at"))});
-      }
-      PrintTable({"id", "name", "arms", "runs", "jobs", "created_at"}, rows);
-      if (!Field(body, "next_page_token").is_null()) std::cout << "(more: raise --limit)\n";
+    case View::kExperiments:
+      PrintExperiments(body);
       return;
-    }
     case View::kJson:
       std::cout << body.dump(2) << "\n";
       return;
