@@ -303,7 +303,8 @@ json ResponseSchemas() {
         {"error", NullableString("why a failed or interrupted job stopped")},
         {"created_at", Timestamp("when the job was submitted (UTC)")},
         {"updated_at", Timestamp("its last state or progress change (UTC)")},
-        {"heartbeat_at", NullableString("the last heartbeat of the thread running it")},
+        {"heartbeat_at", NullableString("when the job last showed it is alive: set when it starts running, "
+                                        "at every commit and every 15 s between commits while it runs")},
         {"results",
          {{"type", {"array", "null"}},
           {"items", Ref("EvaluationResult")},

@@ -83,6 +83,8 @@ class RunnerImpl {
 
  private:
   void SchedulerLoop();
+  // Refreshes the heartbeat of every job a thread is running (the lock is released meanwhile).
+  void Heartbeat(std::unique_lock<std::mutex>& lock);
   void StartJob(int64_t id);
   void RunJob(int64_t id, ActiveJob& flags);
   void RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags);
@@ -242,6 +244,7 @@ void RunnerImpl::Start() {
 
 void RunnerImpl::SchedulerLoop() {
   std::unique_lock lock(mutex_);
+  Clock::time_point next_heartbeat = Clock::now() + options_.heartbeat_interval;
   while (!stopping_) {
     // Reap finished job threads.
     for (auto it = active_.begin(); it != active_.end();) {
@@ -271,9 +274,30 @@ void RunnerImpl::SchedulerLoop() {
         StartJob(id);
       }
     }
+    if (Clock::now() >= next_heartbeat) {
+      Heartbeat(lock);
+      next_heartbeat = Clock::now() + options_.heartbeat_interval;
+    }
     // Sleep until notified; the timeout is a safety net, not the mechanism.
-    wake_.wait_for(lock, std::chrono::seconds(1));
+    wake_.wait_for(lock, std::min<Clock::duration>(std::chrono::seconds(1), options_.heartbeat_interval));
   }
+}
+
+void RunnerImpl::Heartbeat(std::unique_lock<std::mutex>& lock) {
+  std::vector<int64_t> running;
+  for (const auto& [id, job] : active_) {
+    if (!job->finished) running.push_back(id);
+  }
+  lock.unlock();
+  for (int64_t id : running) {
+    // A job that has just left `running` is refused (conflict), and a store fault here is met again by
+    // the job's next commit, which interrupts it: neither needs more than a log line.
+    if (store::Status beat = store_.Heartbeat(id);
+        !beat && beat.error().code != store::ErrorCode::kConflict) {
+      spdlog::debug("job {}: heartbeat not recorded: {}", id, beat.error().message);
+    }
+  }
+  lock.lock();
 }
 
 void RunnerImpl::StartJob(int64_t id) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -36,6 +37,9 @@ struct RunnerOptions {
   int threads = 0;                                // evaluation threads; 0 = all cores
   int concurrent_jobs = 2;                        // jobs running at once
   std::shared_ptr<jobs::RemoteEvaluator> remote;  // the MPI evaluator ranks, or null (EpisodePool)
+  // How often a running job's heartbeat_at is refreshed between its commits (Store::Heartbeat), so that
+  // a generation of many long episodes still shows the job alive.
+  std::chrono::milliseconds heartbeat_interval{15000};
   // Called after a job's state changed (kind "job": a transition of the runner, or Notify) or a
   // generation was committed ("generation"), on the thread that did it; must return quickly. What it
   // throws is logged and dropped.

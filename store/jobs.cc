@@ -194,14 +194,17 @@ Result<JobRecord> Store::UpdateJobSpec(int64_t id, const SpecChange& change) {
   });
 }
 
-Status Store::Heartbeat(int64_t id, std::optional<double> eta_s) {
+Status Store::Heartbeat(int64_t id) {
   return Write<Done>("Heartbeat", [&](Connection& connection) -> Status {
-    Status updated = connection.Run("UPDATE jobs SET heartbeat_at = " + std::string(internal::kNowSql) +
-                                        ", eta_s = CASE WHEN ?1 THEN ?2 ELSE eta_s END WHERE id = ?3",
-                                    int64_t{eta_s.has_value()}, eta_s, id);
+    Status updated = connection.Run(
+        "UPDATE jobs SET heartbeat_at = " + std::string(internal::kNowSql) + " WHERE id = ?1 AND state = ?2",
+        id, ToString(JobState::kRunning));
     if (!updated) return updated.error();
-    if (connection.Changes() == 0) return NotFound("id", "no job " + FormatId(id));
-    return Done{};
+    if (connection.Changes() > 0) return Done{};
+    Result<JobState> state = internal::LoadJobState(connection, id);
+    if (!state) return state.error();
+    return Conflict("state",
+                    "job " + FormatId(id) + " is " + std::string(ToString(*state)) + ", not running");
   });
 }
 
@@ -223,13 +226,6 @@ Status Store::DeleteJob(int64_t id) {
     TruncateWal();
   }
   return deleted;
-}
-
-Status Store::AddEvent(int64_t id, std::string_view kind, std::string_view message) {
-  return Write<Done>("AddEvent", [&](Connection& connection) -> Status {
-    if (Status exists = internal::RequireJob(connection, id); !exists) return exists;
-    return internal::InsertEvent(connection, id, kind, message);
-  });
 }
 
 Result<std::vector<EventRecord>> Store::ListEvents(int64_t id, int64_t after_event_id, int64_t limit) const {

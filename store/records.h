@@ -102,7 +102,7 @@ struct JobRecord {
   nlohmann::json spec;
   JobState state = JobState::kQueued;
   JobProgress progress;
-  std::optional<std::string> heartbeat_at;  // last commit or Store::Heartbeat while running
+  std::optional<std::string> heartbeat_at;  // the last commit or Store::Heartbeat while running
   std::optional<std::string> error;         // why the job failed, when it did
   std::string created_at;
   std::string updated_at;
@@ -118,8 +118,8 @@ double ProgressFraction(const JobRecord& job);
 double BudgetFraction(int64_t generation, int64_t evaluations, std::optional<double> generations,
                       std::optional<double> evaluations_limit);
 
-// One line of a job's event log: state changes ("state", "queued -> running: started"), budget
-// extensions ("extend"), and whatever the runner records (Store::AddEvent).
+// One line of a job's event log: its creation and state changes ("state", "queued -> running: started")
+// and budget extensions ("extend").
 struct EventRecord {
   int64_t id = 0;
   int64_t job_id = 0;

@@ -291,17 +291,15 @@ class Store {
   // "not_found"; whatever `change` returns; "invalid_argument" (the new spec is not an object).
   Result<JobRecord> UpdateJobSpec(int64_t id, const SpecChange& change);
 
-  // Sets job `id`'s heartbeat to now (and its eta when given). "not_found".
-  Status Heartbeat(int64_t id, std::optional<double> eta_s = std::nullopt);
+  // Sets running job `id`'s heartbeat to now (the runner's sign of life between commits). "not_found";
+  // "conflict" when it is not running.
+  Status Heartbeat(int64_t id);
 
   // Deletes job `id` and everything of it (history, checkpoints, best policy, evaluations, events,
   // results, experiment links), and gives the freed pages back to the file system (incremental vacuum,
   // in the same transaction; the file shrinks at the WAL checkpoint that follows). "not_found";
   // "conflict" while it is running.
   Status DeleteJob(int64_t id);
-
-  // Appends an event to job `id`'s log. "not_found".
-  Status AddEvent(int64_t id, std::string_view kind, std::string_view message);
 
   // Job `id`'s events with ids above `after_event_id`, oldest first, at most `limit` (1..kMaxListLimit).
   Result<std::vector<EventRecord>> ListEvents(int64_t id, int64_t after_event_id = 0,

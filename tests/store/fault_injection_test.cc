@@ -144,9 +144,7 @@ std::vector<Step> Sequence() {
   });
   steps.push_back(Transition({JobState::kQueued}, JobState::kRunning));
   for (int64_t g = 1; g <= 4; ++g) steps.push_back(Commit(g));
-  steps.push_back([](Store& store, Expected& expected) { return store.Heartbeat(expected.job, 5.0); });
-  steps.push_back(
-      [](Store& store, Expected& expected) { return store.AddEvent(expected.job, "note", "hello"); });
+  steps.push_back([](Store& store, Expected& expected) { return store.Heartbeat(expected.job); });
   steps.push_back(Transition({JobState::kRunning}, JobState::kPaused));
   steps.push_back([](Store& store, Expected& expected) -> Status {
     Result<JobRecord> job =

@@ -436,26 +436,37 @@ TEST_F(StoreJobsTest, StoreSizeLimitRefusesNewJobsOnly) {
   EXPECT_EQ(store_->GetJob(running).value().state, JobState::kRunning);
 }
 
-TEST_F(StoreJobsTest, HeartbeatUpdatesEta) {
+TEST_F(StoreJobsTest, TheHeartbeatOfARunningJobAdvancesAndNoOtherJobHasOne) {
   const int64_t id = store_->CreateJob(MakeJob()).value().id;
-  ASSERT_TRUE(store_->Heartbeat(id, 12.5).ok());
-  JobRecord job = store_->GetJob(id).value();
-  EXPECT_TRUE(job.heartbeat_at);
-  EXPECT_EQ(job.progress.eta_s, 12.5);
-  // Without an eta the stored one stays.
+  Status queued = store_->Heartbeat(id);
+  ASSERT_FALSE(queued.ok());
+  EXPECT_EQ(queued.error().code, ErrorCode::kConflict);
+  EXPECT_FALSE(store_->GetJob(id).value().heartbeat_at);
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  const std::string started = store_->GetJob(id).value().heartbeat_at.value();
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));  // the clock has millisecond steps
   ASSERT_TRUE(store_->Heartbeat(id).ok());
-  EXPECT_EQ(store_->GetJob(id).value().progress.eta_s, 12.5);
+  const std::string beat = store_->GetJob(id).value().heartbeat_at.value();
+  EXPECT_GT(beat, started);  // ISO 8601 UTC strings order as times
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kRunning}, JobState::kPaused)).ok());
+  EXPECT_EQ(store_->Heartbeat(id).error().code, ErrorCode::kConflict);
+  EXPECT_EQ(store_->GetJob(id).value().heartbeat_at, beat);
 }
 
 TEST_F(StoreJobsTest, EventsPageByAfterId) {
   const int64_t id = store_->CreateJob(MakeJob()).value().id;
-  for (int i = 0; i < 5; ++i)
-    ASSERT_TRUE(store_->AddEvent(id, "note", std::string("n").append(std::to_string(i))).ok());
+  // Creation, then queued -> running -> paused -> queued (resume) -> running -> paused: 6 events.
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kRunning}, JobState::kPaused)).ok());
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kPaused}, JobState::kQueued)).ok());
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kRunning}, JobState::kPaused, "last")).ok());
   std::vector<EventRecord> first = store_->ListEvents(id, 0, 3).value();
   ASSERT_EQ(first.size(), 3u);
   std::vector<EventRecord> rest = store_->ListEvents(id, first.back().id).value();
-  ASSERT_EQ(rest.size(), 3u);  // 1 creation event + 5 notes = 6
-  EXPECT_EQ(rest.back().message, "n4");
+  ASSERT_EQ(rest.size(), 3u);
+  EXPECT_GT(rest.front().id, first.back().id);
+  EXPECT_NE(rest.back().message.find("last"), std::string::npos);
 }
 
 TEST_F(StoreJobsTest, EvaluationResultsRoundTripAndReplace) {
