@@ -590,6 +590,19 @@ class Fields {
     return schema;
   }
 
+  // The JSON Schema of the block as a record this service writes (Write) rather than reads: every field
+  // is always present (required) and none has a default.
+  nlohmann::json RecordSchema() const {
+    nlohmann::json schema = Schema();
+    nlohmann::json required = nlohmann::json::array();
+    for (auto& [name, property] : schema["properties"].items()) {
+      property.erase("default");
+      required.push_back(name);
+    }
+    schema["required"] = std::move(required);
+    return schema;
+  }
+
   // One row per field (nested blocks expanded below their row), with the defaults of `defaults`; names
   // below `prefix`.
   std::vector<FieldDoc> Docs(const S& defaults = S{}, const std::string& prefix = "") const {

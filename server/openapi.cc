@@ -133,6 +133,8 @@ void AddExperimentSchemas(json& s) {
   s["ExperimentArmSummary"] =
       Object("One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).",
              std::move(arm));
+  // The held-out test's arms (summary.test.arms) have no learning curve.
+  std::erase(s["ExperimentArmSummary"]["required"].get_ref<json::array_t&>(), json("curve"));
   // The comparison's columns, as declared once (jobs/experiment.h).
   json comparison = json::object();
   for (const jobs::ComparisonColumn& column : jobs::kComparisonColumns) {
@@ -174,15 +176,21 @@ void AddExperimentSchemas(json& s) {
              std::move(comparison));
   json families = json::object();
   for (const char* family : jobs::kHolmFamilies) families[family] = Integer("p-values in the family");
-  s["ExperimentSummary"] =
-      Object("The statistics of an experiment (docs/experiments.md).",
-             {{"completed_runs", Integer("completed runs, over which the statistics are computed")},
-              {"total_runs", Integer("all runs")},
-              {"arms", Array(Ref("ExperimentArmSummary"), "one per arm")},
-              {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")},
-              {"holm_family_sizes",
-               Object("Per test, the comparisons whose p exists: the family m of Holm's adjustment.",
-                      std::move(families))}});
+  s["ExperimentSummary"] = Object(
+      "The statistics of an experiment (docs/experiments.md).",
+      {{"completed_runs", Integer("completed runs, over which the statistics are computed")},
+       {"total_runs", Integer("all runs")},
+       {"arms", Array(Ref("ExperimentArmSummary"), "one per arm")},
+       {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")},
+       {"holm_family_sizes",
+        Object("Per test, the comparisons whose p exists: the family m of Holm's adjustment.", families)},
+       {"test",
+        Object("The same statistics on the runs' held-out test means (test_mean_m), over the runs "
+               "tested.",
+               {{"tested_runs", Integer("runs with a held-out test")},
+                {"arms", Array(Ref("ExperimentArmSummary"), "one per arm (no curves)")},
+                {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")},
+                {"holm_family_sizes", Object("Per test, the family m of Holm's adjustment.", families)}})}});
   s["ExperimentJob"] = Object(
       "One job of an experiment.",
       {{"job_id", Id("the job")},
@@ -270,17 +278,13 @@ json ResponseSchemas() {
        {"fraction", Number("the fraction of its budget done, in [0, 1] (store::ProgressFraction): 1 once "
                            "completed; the larger of generation / budget.generations and evaluations / "
                            "budget.evaluations; 0 for an evaluation job until it completes")}});
-  s["EvaluationResult"] = {
-      {"type", "object"},
-      {"description", "One episode of an evaluation job (sim::Evaluation as JSON)."},
-      {"properties",
-       {{"seed", Integer("the episode's seed")},
-        {"distance_m", Number("horizontal distance of the centre of mass from its settled start [m]")},
-        {"stable", {{"type", "boolean"}, {"description", "false when the simulation became unstable"}}},
-        {"level", Integer("the sweep level it belongs to (0 for a plain evaluation)")},
-        {"condition", Ref("Condition")},
-        {"episode", Ref("Episode")}}},
-      {"required", {"seed", "distance_m", "stable"}}};
+  // One episode as sim::EvaluationFields() declares and writes it, plus what the job adds.
+  s["EvaluationResult"] = sim::EvaluationFields().RecordSchema();
+  s["EvaluationResult"]["description"] = "One episode of an evaluation job (sim::Evaluation as JSON).";
+  s["EvaluationResult"]["properties"]["level"] =
+      Integer("the sweep level it belongs to (0 for a plain evaluation)");
+  s["EvaluationResult"]["properties"]["condition"] = Ref("Condition");
+  s["EvaluationResult"]["properties"]["episode"] = Ref("Episode");
   s.update(EvaluationSchemas());
   s["Job"] = {
       {"type", "object"},
@@ -389,19 +393,38 @@ json ResponseSchemas() {
        {"members_total", Integer("the members of every population")},
        {"next_after", NullableInteger("pass as ?after= for the next page; null on the last page")},
        {"populations",
-        Array(
-            {{"type", "object"},
-             {"properties",
-              {{"name", String("the population's name (an agent, or \"population\")")},
-               {"members", Array({{"type", "object"},
-                                  {"properties",
-                                   {{"genome", Array({{"type", "number"}, {"minimum", 0}, {"maximum", 1}},
-                                                     "the member's genes in [0, 1]")},
-                                    {"fitness_m", NullableNumber("its fitness [m], null when not finite")}}},
-                                  {"required", {"genome", "fitness_m"}}},
-                                 "the members")}}},
-             {"required", {"name", "members"}}},
-            "the populations")}});
+        Array({{"type", "object"},
+               {"properties",
+                {{"name", String("the population's name (an agent, or \"population\")")},
+                 {"members",
+                  Array({{"type", "object"},
+                         {"properties",
+                          {{"genome", Array({{"type", "number"}, {"minimum", 0}, {"maximum", 1}},
+                                            "the member's genes in [0, 1]")},
+                           {"fitness_m", NullableNumber("its fitness [m], null when not finite")},
+                           {"history_length",
+                            Integer(
+                                "the episodes its fitness is the mean of (CCEA: its history of teams; 0 when "
+                                "not yet scored)")}}},
+                         {"required", {"genome", "fitness_m", "history_length"}}},
+                        "the members")}}},
+               {"required", {"name", "members"}}},
+              "the populations")}});
+  // What each algorithm adds to its view (optim/*.cc, Optimizer::PopulationView), present only for it.
+  const json extras = {
+      {"fitness", String("ccea: the agents' fitness assignment (generational average, leniency, ...)")},
+      {"mean", Array({{"type", "number"}}, "cmaes: the distribution's mean, in the unit box")},
+      {"sigma", Number("cmaes: the step size")},
+      {"lambda", Integer("cmaes: the candidates per generation")},
+      {"nlopt_algorithm", String("nlopt: the NLopt algorithm")},
+      {"restarts", Integer("nlopt: the restarts of the NLopt run so far")},
+      {"pending", Array({{"type", "number"}}, "nlopt: the point NLopt has asked and awaits, in the box")},
+      {"omega_rad_s", Number("handcoded: the hand-set angular frequency [rad/s]")},
+      {"direction_rad", Number("handcoded: the hand-set rolling direction [rad]")},
+      {"grid", Array({{"type", "integer"}}, "wave_grid: the grid's points per axis")},
+      {"points_total", Integer("wave_grid: the grid's points")},
+      {"points_asked", Integer("wave_grid: the points asked so far")}};
+  for (const auto& [key, schema] : extras.items()) s["Population"]["properties"][key] = schema;
   s["Cable"] = Object("One cable's sinusoid y(t) = C + A sin(omega t + phi) (DESIGN.md §5).",
                       {{"C_m", Number("centre rest length [m]")},
                        {"A_m", Number("amplitude [m]")},

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "base/history.h"
@@ -616,28 +617,64 @@ Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, 
   return trajectory;
 }
 
+const base::Fields<Evaluation>& EvaluationFields() {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  static const base::Fields<Evaluation> fields = [] {
+    base::Fields<Evaluation> f("What one episode measured (sim::Evaluation).");
+    f.Number("distance_m", &Evaluation::distance_m, 0, kInf, "m",
+             "horizontal distance of the centre of mass from its settled start to the end of control; 0 "
+             "when unstable")
+        .Number("path_length_m", &Evaluation::path_length_m, 0, kInf, "m",
+                "horizontal path length of the centre of mass during control")
+        .Custom(
+            "final_com_m", "array", "3 numbers",
+            {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}},
+            [](const nlohmann::json&, const std::string&, Evaluation&, base::FieldErrors&) {},
+            [](const Evaluation& e) { return nlohmann::json(e.final_com_m); }, "m",
+            "the centre of mass at the end of control (x, y, z)")
+        .Number("rotation_rad", &Evaluation::rotation_rad, 0, kInf, "rad",
+                "|integral of the structure's horizontal angular velocity| during control")
+        .Integer("face_changes", &Evaluation::face_changes, 0, std::numeric_limits<int>::max(), "",
+                 "changes of the set of rod ends touching the ground")
+        .Number("rod_axial_spin_rad_s", &Evaluation::rod_axial_spin_rad_s, 0, kInf, "rad/s",
+                "mean |axial spin| of the rods during control")
+        .Number("airborne_fraction", &Evaluation::airborne_fraction, 0, 1, "",
+                "fraction of control samples with no body on the ground")
+        .Number("energy_J", &Evaluation::energy_J, 0, kInf, "J",
+                "positive work of cable shortening by the motors")
+        .Number("peak_tension_N", &Evaluation::peak_tension_N, 0, kInf, "N",
+                "largest actuated cable tension during control")
+        .Number("peak_motor_speed_m_s", &Evaluation::peak_motor_speed_m_s, 0, kInf, "m/s",
+                "largest |d l0/dt| of an actuated cable")
+        .Number("stretch_blocked_fraction", &Evaluation::stretch_blocked_fraction, 0, 1, "",
+                "cable-steps in which the stretch limit blocked shortening")
+        .Number("speed_capped_fraction", &Evaluation::speed_capped_fraction, 0, 1, "",
+                "cable-steps after the first second of control in which the speed limit held the motor back")
+        .Number(
+            "acceleration_capped_fraction", &Evaluation::acceleration_capped_fraction, 0, 1, "",
+            "cable-steps after the first second of control in which the acceleration limit held the motor "
+            "back")
+        .Number("froude_number", &Evaluation::froude_number, 0, kInf, "",
+                "the mean speed's Froude number v^2 / (g R) (at most 1 for a ball that stays on the ground)")
+        .Number("rotation_rate_rpm", &Evaluation::rotation_rate_rpm, 0, kInf, "rpm",
+                "rotation_rad in revolutions per minute of control")
+        .Integer("obstacles_touched", &Evaluation::obstacles_touched, 0, std::numeric_limits<int>::max(), "",
+                 "distinct obstacles any robot body contacted during control")
+        .Number("noise_rest_length_dev_rel", &Evaluation::noise_rest_length_dev_rel, 0, kInf, "",
+                "under noise, the RMS of the rest length's deviation from a noiseless twin, per amplitude; 0 "
+                "without noise")
+        .Bool("stable", &Evaluation::stable, "false when the simulation became unstable")
+        .Unsigned("seed", &Evaluation::seed, std::numeric_limits<uint64_t>::max(), "", "the episode's seed");
+    return f;
+  }();
+  return fields;
+}
+
 nlohmann::json ToJson(const Evaluation& e, const Condition& condition, const Episode& episode) {
-  return {{"distance_m", e.distance_m},
-          {"path_length_m", e.path_length_m},
-          {"final_com_m", e.final_com_m},
-          {"rotation_rad", e.rotation_rad},
-          {"face_changes", e.face_changes},
-          {"rod_axial_spin_rad_s", e.rod_axial_spin_rad_s},
-          {"airborne_fraction", e.airborne_fraction},
-          {"energy_J", e.energy_J},
-          {"peak_tension_N", e.peak_tension_N},
-          {"peak_motor_speed_m_s", e.peak_motor_speed_m_s},
-          {"stretch_blocked_fraction", e.stretch_blocked_fraction},
-          {"speed_capped_fraction", e.speed_capped_fraction},
-          {"acceleration_capped_fraction", e.acceleration_capped_fraction},
-          {"froude_number", e.froude_number},
-          {"rotation_rate_rpm", e.rotation_rate_rpm},
-          {"obstacles_touched", e.obstacles_touched},
-          {"noise_rest_length_dev_rel", e.noise_rest_length_dev_rel},
-          {"stable", e.stable},
-          {"seed", e.seed},
-          {"condition", ToJson(condition)},
-          {"episode", ToJson(episode)}};
+  nlohmann::json j = EvaluationFields().Write(e);
+  j["condition"] = ToJson(condition);
+  j["episode"] = ToJson(episode);
+  return j;
 }
 
 nlohmann::json ToJson(const Trajectory& t) {

@@ -70,7 +70,11 @@ inline double FroudePerSquareMetre(const RobotSpec& robot, const Episode& episod
   return scale > 0 ? 1.0 / scale : 0.0;
 }
 
-// JSON of an evaluation, with the condition and episode echoed (DESIGN.md §12).
+// The declaration of what an evaluation reports, once: ToJson writes it and the OpenAPI document's
+// EvaluationResult schema is its RecordSchema (every member always present).
+const base::Fields<Evaluation>& EvaluationFields();
+
+// JSON of an evaluation (EvaluationFields), with the condition and episode echoed (DESIGN.md §12).
 nlohmann::json ToJson(const Evaluation& evaluation, const Condition& condition, const Episode& episode);
 
 // Whether two evaluations of one policy on different seeds can differ under this robot, condition and

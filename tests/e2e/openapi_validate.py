@@ -50,6 +50,24 @@ def request(method, path, body=None, raw=None, headers=None, token=True):
 status, _, body = request("GET", "/v1/openapi.json", token=False)
 assert status == 200, f"/v1/openapi.json answered {status} without a token"
 DOC = json.loads(body)
+
+
+def closed(node):
+    """Every object schema that lists its properties and says nothing of others is validated as closed
+    (additionalProperties: false): a reply member the document does not declare fails, so the response
+    schemas cannot fall behind their writers. The document itself leaves them open, for clients of a
+    newer daemon."""
+    if isinstance(node, dict):
+        if "properties" in node and "additionalProperties" not in node:
+            node["additionalProperties"] = False
+        for value in node.values():
+            closed(value)
+    elif isinstance(node, list):
+        for value in node:
+            closed(value)
+
+
+closed(DOC)
 RESOLVER = jsonschema.RefResolver(base_uri="", referrer=DOC)
 
 OPERATIONS = []  # (regex, method, path template, operation)
