@@ -7,6 +7,7 @@
 #include <string>
 #include <utility>
 
+#include "base/demand.h"
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
 #include "optim/registry.h"
@@ -92,7 +93,7 @@ std::vector<Genome> CceaTeamGenomes(const CceaState& state) {
 
 void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
                 std::span<const double> team_scores, std::vector<std::vector<CceaMember>>& agents) {
-  OPTIM_DEMAND(teams.size() == team_scores.size());
+  BASE_DEMAND(teams.size() == team_scores.size());
   // This call's scores per member: sum, max and count.
   struct Tally {
     double sum = 0.0;
@@ -103,10 +104,10 @@ void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
   for (size_t a = 0; a < agents.size(); ++a) tallies[a].resize(agents[a].size());
   for (size_t t = 0; t < teams.size(); ++t) {
     const double score = SanitizeScore(team_scores[t]);
-    OPTIM_DEMAND(teams[t].size() == agents.size());
+    BASE_DEMAND(teams[t].size() == agents.size());
     for (size_t a = 0; a < agents.size(); ++a) {
       const auto m = static_cast<size_t>(teams[t][a]);
-      OPTIM_DEMAND(m < agents[a].size());
+      BASE_DEMAND(m < agents[a].size());
       Tally& tally = tallies[a][m];
       tally.sum += score;
       tally.max = std::max(tally.max, score);
@@ -140,11 +141,11 @@ void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
 void CceaReplaceWorst(const CceaConfig& config, std::span<const char> periodic,
                       std::vector<std::vector<CceaMember>>& agents, Rng& rng) {
   const auto genes = static_cast<size_t>(config.genes_per_agent);
-  OPTIM_DEMAND(periodic.size() == agents.size() * genes);
+  BASE_DEMAND(periodic.size() == agents.size() * genes);
   for (size_t a = 0; a < agents.size(); ++a) {
     auto& agent = agents[a];
     const int n = static_cast<int>(agent.size()), k = config.survivors;
-    OPTIM_DEMAND(2 * k <= n);
+    BASE_DEMAND(2 * k <= n);
     std::vector<double> fitness;
     for (const auto& member : agent) fitness.push_back(member.fitness);
     const std::vector<int> order = RankDescending(fitness);
@@ -173,7 +174,7 @@ std::vector<std::vector<int>> CceaDrawTeams(const CceaConfig& config, Rng& rng) 
 
 CceaState CceaTell(const CceaConfig& config, std::span<const char> periodic, CceaState state,
                    std::span<const double> team_scores) {
-  OPTIM_DEMAND(!team_scores.empty() && team_scores.size() <= state.teams.size());
+  BASE_DEMAND(!team_scores.empty() && team_scores.size() <= state.teams.size());
   const std::vector<std::vector<int>> told(
       state.teams.begin(), state.teams.begin() + static_cast<std::ptrdiff_t>(team_scores.size()));
   CceaCredit(config.fitness, told, team_scores, state.agents);
@@ -197,7 +198,7 @@ std::string FitnessName(CceaFitness fitness) {
   for (const auto& [name, value] : FitnessNames()) {
     if (value == fitness) return name;
   }
-  OPTIM_DEMAND(false);
+  BASE_DEMAND(false);
   return "";
 }
 

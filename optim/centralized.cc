@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "base/demand.h"
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
 #include "optim/registry.h"
@@ -75,7 +76,7 @@ class Centralized final : public Optimizer {
   }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(!scores.empty() && scores.size() <= pending_.size());
+    BASE_DEMAND(!scores.empty() && scores.size() <= pending_.size());
     // Credit the scores (a truncated batch credits its prefix only).
     RecordScores(Ask(), scores);
     for (size_t i = 0; i < scores.size(); ++i) {

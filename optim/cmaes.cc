@@ -25,6 +25,7 @@
 #include <string>
 #include <utility>
 
+#include "base/demand.h"
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
 #include "optim/registry.h"
@@ -207,7 +208,7 @@ class Cmaes final : public Optimizer {
   }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(!scores.empty() && scores.size() <= candidates_.size());
+    BASE_DEMAND(!scores.empty() && scores.size() <= candidates_.size());
     RecordScores(Ask(), scores);
     // A truncated generation (the end of an evaluations budget) is too few samples to adapt on: keep the
     // distribution, draw the next candidates.

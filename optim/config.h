@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "base/demand.h"
 #include "base/fields.h"
 #include "optim/error.h"
 
@@ -55,7 +56,7 @@ struct AlgorithmConfig {
   template <class P>
   const P& Params() const {
     const P* p = std::any_cast<P>(&params);
-    OPTIM_DEMAND(p != nullptr);
+    BASE_DEMAND(p != nullptr);
     return *p;
   }
 };

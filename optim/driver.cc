@@ -5,6 +5,7 @@
 #include <optional>
 #include <vector>
 
+#include "base/demand.h"
 #include "optim/json_util.h"
 #include "optim/rng.h"
 
@@ -12,7 +13,7 @@ namespace optim {
 
 GenerationStats ComputeStats(int64_t generation, int64_t evaluations, std::span<const double> scores,
                              double best_so_far_m) {
-  OPTIM_DEMAND(!scores.empty());
+  BASE_DEMAND(!scores.empty());
   std::vector<double> sorted;
   sorted.reserve(scores.size());
   double sum = 0.0;

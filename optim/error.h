@@ -7,9 +7,6 @@
 
 #include "base/result.h"
 
-// Aborts with file and line when a programmer invariant is broken (base/demand.h). Never caught.
-#define OPTIM_DEMAND(cond) BASE_DEMAND(cond)
-
 namespace optim {
 
 // The stable codes of optim's errors; ToString gives the snake_case name used in logs and messages.

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "base/demand.h"
 #include "optim/rng.h"
 
 namespace optim {
@@ -137,7 +138,7 @@ Result<std::vector<double>> EvaluateBatch(ThreadPool& pool, const Objective& obj
                                           std::span<const Genome> genomes, uint64_t job_seed,
                                           uint64_t generation, const ObjectiveSpec& episodes,
                                           uint64_t first_index, std::stop_token stop) {
-  OPTIM_DEMAND(episodes.repeats >= 1);
+  BASE_DEMAND(episodes.repeats >= 1);
   const auto r_count = static_cast<uint64_t>(episodes.repeats);
   // One task per (genome, repeat), seeded by its place in the generation (or, with common random numbers,
   // by the repeat alone).
@@ -168,7 +169,7 @@ Result<std::vector<double>> EvaluateBatch(ThreadPool& pool, const Objective& obj
 
 Result<Reevaluation> Reevaluate(ThreadPool& pool, const Objective& objective, std::span<const double> genome,
                                 uint64_t job_seed, uint64_t stream, int reeval, std::stop_token stop) {
-  OPTIM_DEMAND(reeval >= 1);
+  BASE_DEMAND(reeval >= 1);
   std::vector<Task> tasks;
   for (int i = 0; i < reeval; ++i) {
     tasks.push_back(

@@ -8,6 +8,7 @@
 #include <string>
 #include <utility>
 
+#include "base/demand.h"
 #include "base/reduced_genome.h"
 #include "optim/algorithms.h"
 #include "optim/registry.h"
@@ -53,7 +54,7 @@ class Handcoded final : public Optimizer {
   }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(!exhausted() && scores.size() == 1);
+    BASE_DEMAND(!exhausted() && scores.size() == 1);
     RecordScores(std::vector<Genome>{Candidate()}, scores);
     ++generation_;
   }

@@ -36,6 +36,7 @@
 #include <thread>
 #include <utility>
 
+#include "base/demand.h"
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
 #include "optim/registry.h"
@@ -143,10 +144,10 @@ class NloptOptimizer final : public Optimizer {
       std::unique_lock lock(mu_);
       WaitSettled(lock);
       if (!pending_) {
-        OPTIM_DEMAND(scores.empty());
+        BASE_DEMAND(scores.empty());
         return;
       }
-      OPTIM_DEMAND(scores.size() == 1);
+      BASE_DEMAND(scores.size() == 1);
       genome = ClipToBox(*pending_);
       records_.push_back({genome, scores[0]});
       pending_.reset();

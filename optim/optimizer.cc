@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "base/demand.h"
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
 #include "optim/registry.h"
@@ -67,7 +68,7 @@ Optimizer::Optimizer(AlgorithmConfig config, int dimension, uint64_t seed, Probl
     : config_(std::move(config)), dimension_(dimension), seed_(seed), problem_(std::move(problem)) {
   periodic_mask_.assign(static_cast<size_t>(dimension_), 0);
   for (int gene : problem_.periodic_genes) {
-    OPTIM_DEMAND(gene >= 0 && gene < dimension_);
+    BASE_DEMAND(gene >= 0 && gene < dimension_);
     periodic_mask_[static_cast<size_t>(gene)] = 1;
   }
 }
@@ -84,7 +85,7 @@ int64_t Optimizer::CandidatesLeft(const Budget& budget) const {
 }
 
 void Optimizer::RecordScores(std::span<const Genome> genomes, std::span<const double> scores) {
-  OPTIM_DEMAND(scores.size() <= genomes.size());
+  BASE_DEMAND(scores.size() <= genomes.size());
   const bool reevaluate = problem_.noisy && config_.reeval > 0;
   for (size_t i = 0; i < scores.size(); ++i) {
     const double score = internal::SanitizeScore(scores[i]);
@@ -104,7 +105,7 @@ void Optimizer::RecordScores(std::span<const Genome> genomes, std::span<const do
 }
 
 void Optimizer::TellReevaluation(double mean_m, double sd_m) {
-  OPTIM_DEMAND(pending_.has_value());
+  BASE_DEMAND(pending_.has_value());
   const double mean = internal::SanitizeScore(mean_m);
   const double sd = std::isfinite(sd_m) ? sd_m : 0.0;
   reevaluations_ += config_.reeval;
@@ -274,7 +275,7 @@ namespace internal {
 
 void MutateGenes(std::span<double> genes, std::span<const char> periodic, double scale, double rate,
                  Rng& rng) {
-  OPTIM_DEMAND(periodic.size() == genes.size());
+  BASE_DEMAND(periodic.size() == genes.size());
   for (size_t i = 0; i < genes.size(); ++i) {
     if (rate >= 1.0 || rng.Uniform() < rate) {
       const double moved = genes[i] + rng.Uniform(-scale, scale);

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "base/demand.h"
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
 #include "optim/registry.h"
@@ -40,7 +41,7 @@ class RandomSearch final : public Optimizer {
   }
 
   void Tell(std::span<const double> scores) override {
-    OPTIM_DEMAND(!scores.empty() && scores.size() <= static_cast<size_t>(params_.samples));
+    BASE_DEMAND(!scores.empty() && scores.size() <= static_cast<size_t>(params_.samples));
     const std::vector<Genome> batch = Ask();
     RecordScores(batch, scores);
     ++generation_;

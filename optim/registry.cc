@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 
+#include "base/demand.h"
+
 namespace optim {
 
 // ---- the registry: one line per algorithm, in the order names are listed ---------------------------
@@ -69,7 +71,7 @@ const Algorithm* FindAlgorithm(std::string_view name) {
 
 const Algorithm& AlgorithmOf(const AlgorithmConfig& config) {
   const Algorithm* row = FindAlgorithm(config.name);
-  OPTIM_DEMAND(row != nullptr);
+  BASE_DEMAND(row != nullptr);
   return *row;
 }
 

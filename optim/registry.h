@@ -28,6 +28,7 @@
 #include <utility>
 #include <vector>
 
+#include "base/demand.h"
 #include "base/fields.h"
 #include "optim/config.h"
 #include "optim/error.h"
@@ -227,7 +228,7 @@ template <class P>
 class AlgorithmRow final : public Algorithm {
  public:
   explicit AlgorithmRow(AlgorithmSpec<P> spec) : spec_(std::move(spec)) {
-    OPTIM_DEMAND(spec_.fields != nullptr && spec_.make && spec_.load);
+    BASE_DEMAND(spec_.fields != nullptr && spec_.make && spec_.load);
   }
 
   const std::string& name() const override { return spec_.name; }

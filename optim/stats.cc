@@ -9,6 +9,7 @@
 #include <numeric>
 #include <vector>
 
+#include "base/demand.h"
 #include "optim/error.h"
 
 namespace optim {
@@ -29,12 +30,12 @@ double SortedQuantile(const std::vector<double>& sorted, double p) {
 }  // namespace
 
 double StudentTQuantile(double p, double df) {
-  OPTIM_DEMAND(df > 0.0 && p > 0.0 && p < 1.0);
+  BASE_DEMAND(df > 0.0 && p > 0.0 && p < 1.0);
   return boost::math::quantile(boost::math::students_t_distribution<double>(df), p);
 }
 
 double Quantile(std::span<const double> values, double p) {
-  OPTIM_DEMAND(p >= 0.0 && p <= 1.0);
+  BASE_DEMAND(p >= 0.0 && p <= 1.0);
   std::vector<double> sorted(values.begin(), values.end());
   std::sort(sorted.begin(), sorted.end());
   return SortedQuantile(sorted, p);
@@ -76,7 +77,7 @@ SampleSummary Summarize(std::span<const double> values) {
 double NormalCdf(double x) { return boost::math::cdf(boost::math::normal_distribution<double>(), x); }
 
 double NormalQuantile(double p) {
-  OPTIM_DEMAND(p > 0.0 && p < 1.0);
+  BASE_DEMAND(p > 0.0 && p < 1.0);
   return boost::math::quantile(boost::math::normal_distribution<double>(), p);
 }
 
@@ -197,7 +198,7 @@ MannWhitneyTest MannWhitney(std::span<const double> a, std::span<const double> b
 }
 
 WilcoxonTest Wilcoxon(std::span<const double> a, std::span<const double> b) {
-  OPTIM_DEMAND(a.size() == b.size());
+  BASE_DEMAND(a.size() == b.size());
   WilcoxonTest test;
   test.statistic = test.w_plus = test.p_value = kNaN;
   std::vector<double> d;  // the nonzero differences
@@ -244,7 +245,7 @@ std::vector<double> HolmAdjusted(std::span<const double> p_values) {
   std::vector<std::size_t> family;
   for (std::size_t i = 0; i < p_values.size(); ++i) {
     if (std::isnan(p_values[i])) continue;
-    OPTIM_DEMAND(p_values[i] >= 0.0 && p_values[i] <= 1.0);
+    BASE_DEMAND(p_values[i] >= 0.0 && p_values[i] <= 1.0);
     family.push_back(i);
   }
   std::stable_sort(family.begin(), family.end(),
@@ -274,7 +275,7 @@ using QuietPolicy = boost::math::policies::policy<
 }  // namespace
 
 double TwoSampleTPower(double effect_size, std::size_t n_per_arm, double alpha) {
-  OPTIM_DEMAND(n_per_arm >= 2 && alpha > 0.0 && alpha < 1.0 && std::isfinite(effect_size));
+  BASE_DEMAND(n_per_arm >= 2 && alpha > 0.0 && alpha < 1.0 && std::isfinite(effect_size));
   const double n = static_cast<double>(n_per_arm);
   const double df = 2.0 * n - 2.0;
   const double critical =
@@ -285,7 +286,7 @@ double TwoSampleTPower(double effect_size, std::size_t n_per_arm, double alpha) 
 }
 
 std::size_t RunsForPower(double effect_size, double power, double alpha) {
-  OPTIM_DEMAND(power > 0.0 && power < 1.0 && alpha > 0.0 && alpha < 1.0);
+  BASE_DEMAND(power > 0.0 && power < 1.0 && alpha > 0.0 && alpha < 1.0);
   if (!std::isfinite(effect_size) || effect_size == 0.0) return 0;
   const auto enough = [&](std::size_t n) { return TwoSampleTPower(effect_size, n, alpha) >= power; };
   // Start from the normal approximation n = 2 (z_(1 - alpha/2) + z_power)^2 / d^2, within a run or two of

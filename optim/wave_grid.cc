@@ -13,6 +13,7 @@
 #include <string>
 #include <utility>
 
+#include "base/demand.h"
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
 #include "optim/registry.h"
@@ -96,7 +97,7 @@ class WaveGrid final : public Optimizer {
 
   void Tell(std::span<const double> scores) override {
     const std::vector<Genome> batch = Ask();
-    OPTIM_DEMAND(scores.size() <= batch.size());
+    BASE_DEMAND(scores.size() <= batch.size());
     if (scores.empty()) return;
     RecordScores(batch, scores);
     ++generation_;

@@ -7,9 +7,6 @@
 #include "base/fields.h"
 #include "base/result.h"
 
-// Aborts with file and line when a programmer invariant is broken (base/demand.h). Never caught.
-#define SIM_DEMAND(cond) BASE_DEMAND(cond)
-
 namespace sim {
 
 // An expected failure: `code` is one of ErrorCode (sim reads input only, so it has one); `field` is the

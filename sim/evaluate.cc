@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "base/demand.h"
 #include "base/history.h"
 #include "sim/rng.h"
 #include "sim/world.h"
@@ -578,7 +579,7 @@ Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, 
 Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                             const Policy& policy, uint64_t seed, double fps,
                             const std::function<void(const Frame&)>& on_frame, std::stop_token stop) {
-  SIM_DEMAND(fps > 0);
+  BASE_DEMAND(fps > 0);
   struct Recorder {
     const std::function<void(const Frame&)>* on_frame;
     double fps;

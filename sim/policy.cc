@@ -5,6 +5,7 @@
 #include <limits>
 #include <optional>
 
+#include "base/demand.h"
 #include "sim/placement.h"
 
 namespace sim {
@@ -22,7 +23,7 @@ double Clip01(double x) { return std::clamp(x, 0.0, 1.0); }
 }  // namespace
 
 Policy GenomeToPolicy(std::span<const double> genome, const RobotSpec& robot) {
-  SIM_DEMAND(genome.size() == static_cast<size_t>(kGenomeSize));
+  BASE_DEMAND(genome.size() == static_cast<size_t>(kGenomeSize));
   const double l_g = robot.cable_length_m();
   Policy policy;
   for (int i = 0; i < kNumCables; ++i) {
@@ -187,7 +188,7 @@ Policy HandcodedPolicy(const RobotSpec& robot, double omega_rad_s, double direct
 }
 
 Policy HandcodedGenomeToPolicy(std::span<const double> reduced_genome, const RobotSpec& robot) {
-  SIM_DEMAND(reduced_genome.size() == static_cast<size_t>(kHandcodedGenomeSize));
+  BASE_DEMAND(reduced_genome.size() == static_cast<size_t>(kHandcodedGenomeSize));
   return HandcodedPolicy(robot, kOmegaMax_rad_s * reduced_genome[0], kTwoPi * reduced_genome[1]);
 }
 

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "base/demand.h"
+
 namespace sim {
 
 const std::array<std::array<int, 2>, kNumCables> kCables = {{
@@ -53,7 +55,7 @@ std::array<Vector3, 3> RodAxes(const NodePositions& nodes, int rod) {
   centre = Scale(centre, 1.0 / kNumNodes);
   const Vector3 z = Unit(Sub(b, a));
   const Vector3 outward = Perpendicular(Sub(Scale({a[0] + b[0], a[1] + b[1], a[2] + b[2]}, 0.5), centre), z);
-  SIM_DEMAND(Dot(outward, outward) > 1e-12);
+  BASE_DEMAND(Dot(outward, outward) > 1e-12);
   const Vector3 x = Unit(outward);
   return {x, Cross(z, x), z};
 }

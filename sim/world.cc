@@ -6,6 +6,7 @@
 #include <cmath>
 #include <optional>
 
+#include "base/demand.h"
 #include "sim/cable_law.h"
 #include "sim/field_collision.h"
 
@@ -175,7 +176,7 @@ const btRigidBody& World::body(int i) const { return *impl_->bodies[i]; }
 double World::body_mass_kg(int i) const { return impl_->mass_kg[i]; }
 
 void World::SetState(const SettledState& state) {
-  SIM_DEMAND(state.bodies.size() == static_cast<size_t>(kNumBodies));
+  BASE_DEMAND(state.bodies.size() == static_cast<size_t>(kNumBodies));
   for (int i = 0; i < kNumBodies; ++i) {
     const SettledState::Body& s = state.bodies[i];
     btRigidBody& body = *impl_->bodies[i];

@@ -7,9 +7,6 @@
 
 #include "base/result.h"
 
-// Aborts with file and line when a programmer invariant is broken (base/demand.h). Never caught.
-#define STORE_DEMAND(cond) BASE_DEMAND(cond)
-
 namespace store {
 
 // The stable codes of store's errors; ToString gives the snake_case name used in logs and messages.

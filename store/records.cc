@@ -4,6 +4,7 @@
 #include <array>
 #include <utility>
 
+#include "base/demand.h"
 #include "store/store.h"
 
 namespace store {
@@ -105,7 +106,7 @@ const std::vector<JobEventRule>& JobEventRules() {
 const JobEventRule& RuleOf(JobEvent event) {
   const auto& rules = JobEventRules();
   const size_t i = static_cast<size_t>(event);
-  STORE_DEMAND(i < rules.size() && rules[i].event == event);
+  BASE_DEMAND(i < rules.size() && rules[i].event == event);
   return rules[i];
 }
 
@@ -117,7 +118,7 @@ std::string_view ToString(JobState state) {
   for (const auto& [value, name] : kStateNames) {
     if (value == state) return name;
   }
-  STORE_DEMAND(false);
+  BASE_DEMAND(false);
   return {};
 }
 
@@ -125,7 +126,7 @@ std::string_view ToString(JobKind kind) {
   for (const auto& [value, name] : kKindNames) {
     if (value == kind) return name;
   }
-  STORE_DEMAND(false);
+  BASE_DEMAND(false);
   return {};
 }
 

@@ -14,6 +14,7 @@
 #include <optional>
 #include <utility>
 
+#include "base/demand.h"
 #include "store/db.h"
 #include "store/migration.h"
 #include "store/store_internal.h"
@@ -65,8 +66,8 @@ Status ConfigureWriter(internal::Connection& writer, const std::string& path, co
 // Applies the embedded migrations newer than the file's schema version, in one transaction.
 Status Migrate(internal::Connection& writer, const std::string& path) {
   std::span<const internal::Migration> migrations = internal::EmbeddedMigrations();
-  STORE_DEMAND(!migrations.empty());
-  for (size_t i = 0; i < migrations.size(); ++i) STORE_DEMAND(migrations[i].version == int64_t(i) + 1);
+  BASE_DEMAND(!migrations.empty());
+  for (size_t i = 0; i < migrations.size(); ++i) BASE_DEMAND(migrations[i].version == int64_t(i) + 1);
   const int64_t latest = migrations.back().version;
 
   // The version is read inside the write transaction, so that two processes opening a fresh file at

@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "base/demand.h"
 #include "optim/config.h"
 #include "optim/error.h"
 #include "optim/optimizer.h"
@@ -28,9 +29,9 @@ double Trivial(const optim::Genome& genome) {
 json MeasureOne(const std::string& label, const json& algorithm, int dimension, double seconds_per_evaluation,
                 int generations) {
   auto config = optim::AlgorithmFromJson(algorithm);
-  OPTIM_DEMAND(config.ok());
+  BASE_DEMAND(config.ok());
   auto made = optim::MakeOptimizer(config.value(), dimension, 1);
-  OPTIM_DEMAND(made.ok());
+  BASE_DEMAND(made.ok());
   auto& optimizer = *made.value();
 
   double ask_s = 0.0, tell_s = 0.0, last_save_s = 0.0, total_save_s = 0.0;
@@ -58,7 +59,7 @@ json MeasureOne(const std::string& label, const json& algorithm, int dimension, 
     last_save_s = Seconds(Clock::now() - start);
     total_save_s += last_save_s;
   }
-  OPTIM_DEMAND(timed >= 1);
+  BASE_DEMAND(timed >= 1);
   const double per_generation = static_cast<double>(evaluations) / timed;
   const double save_s = nlopt ? last_save_s : total_save_s / timed;
   const double overhead_s = (ask_s + tell_s) / timed + save_s;
@@ -80,7 +81,7 @@ json MeasureOne(const std::string& label, const json& algorithm, int dimension, 
 }  // namespace
 
 json MeasureOptimizerOverhead(double seconds_per_evaluation, int generations) {
-  OPTIM_DEMAND(seconds_per_evaluation > 0.0 && generations >= 1);
+  BASE_DEMAND(seconds_per_evaluation > 0.0 && generations >= 1);
   std::vector<std::pair<std::string, json>> cases = {
       {"random s=50", {{"name", "random"}}},
       {"centralized n=10 k=5", {{"name", "centralized"}, {"population", 10}, {"survivors", 5}}},

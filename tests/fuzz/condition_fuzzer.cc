@@ -2,6 +2,7 @@
 // sim::EpisodeFromJson, the "condition" and "episode" blocks of job specs, evaluation requests and
 // `tensegrity eval`). Properties: no exception and no sanitizer finding; an accepted block's normal form
 // (ToJson) decodes again to itself.
+#include "base/demand.h"
 #include "sim/condition.h"
 #include "tests/fuzz/fuzz_json.h"
 
@@ -17,8 +18,8 @@ void CheckDecoder(const nlohmann::json& input, Decode decode) {
   }
   const nlohmann::json normal = sim::ToJson(*decoded);
   auto again = decode(normal);
-  FUZZ_CHECK(again.ok());
-  FUZZ_CHECK(sim::ToJson(*again) == normal);
+  BASE_DEMAND(again.ok());
+  BASE_DEMAND(sim::ToJson(*again) == normal);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 // throws on any input, and decodes an accepted spec's stored form to the same stored form.
 #include <vector>
 
+#include "base/demand.h"
 #include "server/problem.h"
 #include "server/spec.h"
 #include "sim/policy.h"
@@ -24,21 +25,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)server::ProblemJson(spec.error(), "/v1/policies/p1/evaluate").dump();
     return 0;
   }
-  FUZZ_CHECK(!spec->seeds.empty() && spec->seeds.size() <= static_cast<size_t>(server::kMaxEvaluationSeeds));
-  FUZZ_CHECK(spec->EpisodeCount() >= 1 &&
-             spec->EpisodeCount() <= static_cast<size_t>(server::kMaxEvaluationEpisodes));
+  BASE_DEMAND(!spec->seeds.empty() && spec->seeds.size() <= static_cast<size_t>(server::kMaxEvaluationSeeds));
+  BASE_DEMAND(spec->EpisodeCount() >= 1 &&
+              spec->EpisodeCount() <= static_cast<size_t>(server::kMaxEvaluationEpisodes));
   const nlohmann::json stored = server::ToJson(*spec);
   server::Expected<server::EvaluationSpec> resumed = server::EvaluationSpecFromStored(stored);
-  FUZZ_CHECK(resumed.ok());
-  FUZZ_CHECK(server::ToJson(*resumed) == stored);
+  BASE_DEMAND(resumed.ok());
+  BASE_DEMAND(server::ToJson(*resumed) == stored);
   (void)server::EvaluationLevelsJson(*spec).dump();
   const nlohmann::json plain = {{"condition", sim::ToJson(spec->condition)},
                                 {"episode", sim::ToJson(spec->episode)},
                                 {"seeds", spec->seeds}};
   server::Expected<server::EvaluationSpec> again = server::ParseEvaluationRequest("p1", policy, plain);
-  FUZZ_CHECK(again.ok());
-  FUZZ_CHECK(sim::ToJson(again->condition) == plain.at("condition"));
-  FUZZ_CHECK(sim::ToJson(again->episode) == plain.at("episode"));
-  FUZZ_CHECK(again->seeds == spec->seeds);
+  BASE_DEMAND(again.ok());
+  BASE_DEMAND(sim::ToJson(again->condition) == plain.at("condition"));
+  BASE_DEMAND(sim::ToJson(again->episode) == plain.at("episode"));
+  BASE_DEMAND(again->seeds == spec->seeds);
   return 0;
 }

@@ -3,6 +3,7 @@
 // request's problem+json body serialises as the daemon sends it; an accepted request stays inside the
 // limits (arms, runs, jobs), every expanded spec is a job spec in normal form (it decodes again to
 // itself), and the summary of the plan before any run has completed is well-formed.
+#include "base/demand.h"
 #include "server/experiment.h"
 #include "server/problem.h"
 #include "server/spec.h"
@@ -16,23 +17,23 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)server::ProblemJson(plan.error(), "/v1/experiments").dump();
     return 0;
   }
-  FUZZ_CHECK(!plan->arms.empty() && plan->arms.size() <= server::kMaxExperimentArms);
-  FUZZ_CHECK(plan->runs >= 1 && plan->runs <= server::kMaxExperimentRuns);
-  FUZZ_CHECK(static_cast<int64_t>(plan->arms.size()) * plan->runs <= server::kMaxExperimentJobs);
+  BASE_DEMAND(!plan->arms.empty() && plan->arms.size() <= server::kMaxExperimentArms);
+  BASE_DEMAND(plan->runs >= 1 && plan->runs <= server::kMaxExperimentRuns);
+  BASE_DEMAND(static_cast<int64_t>(plan->arms.size()) * plan->runs <= server::kMaxExperimentJobs);
   std::vector<server::ExperimentRun> runs;
   for (size_t a = 0; a < plan->arms.size(); ++a) {
     const server::ExperimentArm& arm = plan->arms[a];
-    FUZZ_CHECK(static_cast<int64_t>(arm.specs.size()) == plan->runs);
+    BASE_DEMAND(static_cast<int64_t>(arm.specs.size()) == plan->runs);
     for (size_t r = 0; r < arm.specs.size(); ++r) {
       server::Expected<server::JobSpec> again = server::ParseJobSpec(arm.specs[r]);
-      FUZZ_CHECK(again.ok());
-      FUZZ_CHECK(server::ToJson(*again) == arm.specs[r]);
+      BASE_DEMAND(again.ok());
+      BASE_DEMAND(server::ToJson(*again) == arm.specs[r]);
       runs.push_back(
           {.arm_index = static_cast<int64_t>(a), .run = static_cast<int64_t>(r), .state = "queued"});
     }
   }
   const nlohmann::json summary = server::ExperimentSummary(plan->arms, runs);
-  FUZZ_CHECK(summary.at("arms").size() == plan->arms.size());
+  BASE_DEMAND(summary.at("arms").size() == plan->arms.size());
   (void)summary.dump();
   (void)server::ExperimentRunsCsv(plan->arms, runs);
   return 0;

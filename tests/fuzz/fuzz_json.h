@@ -1,7 +1,7 @@
 // Shared by the libFuzzer harnesses: the fuzzer's bytes as a JSON document, as the daemon decodes a
 // request body (base::ParseJson: not JSON, or nested deeper than base::kMaxJsonDepth, means nothing to
-// decode), and a check that aborts (a crash the fuzzer reports) when a property of the decoder does not
-// hold.
+// decode). A property of the decoder that does not hold is a BASE_DEMAND (base/demand.h): it aborts, a
+// crash the fuzzer reports.
 #pragma once
 
 #include <cstddef>
@@ -11,7 +11,6 @@
 #include <string_view>
 #include <utility>
 
-#include "base/demand.h"
 #include "base/json.h"
 
 namespace fuzz {
@@ -24,6 +23,3 @@ inline std::optional<nlohmann::json> ParseInput(const uint8_t* data, size_t size
 }
 
 }  // namespace fuzz
-
-// Aborts with file, line and the failed property when `cond` is false (a crash the fuzzer reports).
-#define FUZZ_CHECK(cond) BASE_DEMAND(cond)

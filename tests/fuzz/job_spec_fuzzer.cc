@@ -4,6 +4,7 @@
 // problem+json body serialises as the daemon sends it; an accepted spec's normal form (ToJson) decodes
 // again to itself, as a request and as a stored spec; a stored spec that decodes re-decodes from its
 // normal form to the same.
+#include "base/demand.h"
 #include "server/problem.h"
 #include "server/spec.h"
 #include "tests/fuzz/fuzz_json.h"
@@ -14,8 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (server::Expected<server::JobSpec> stored = server::JobSpecFromStored(*input)) {
     const nlohmann::json normal = server::ToJson(*stored);
     server::Expected<server::JobSpec> again = server::JobSpecFromStored(normal);
-    FUZZ_CHECK(again.ok());
-    FUZZ_CHECK(server::ToJson(*again) == normal);
+    BASE_DEMAND(again.ok());
+    BASE_DEMAND(server::ToJson(*again) == normal);
   }
   server::Expected<server::JobSpec> spec = server::ParseJobSpec(*input);
   if (!spec) {
@@ -24,10 +25,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   const nlohmann::json normal = server::ToJson(*spec);
   server::Expected<server::JobSpec> again = server::ParseJobSpec(normal);
-  FUZZ_CHECK(again.ok());
-  FUZZ_CHECK(server::ToJson(*again) == normal);
+  BASE_DEMAND(again.ok());
+  BASE_DEMAND(server::ToJson(*again) == normal);
   server::Expected<server::JobSpec> resumed = server::JobSpecFromStored(normal);
-  FUZZ_CHECK(resumed.ok());
-  FUZZ_CHECK(server::ToJson(*resumed) == normal);
+  BASE_DEMAND(resumed.ok());
+  BASE_DEMAND(server::ToJson(*resumed) == normal);
   return 0;
 }

@@ -2,6 +2,7 @@
 // Properties: no exception and no sanitizer finding for any state; a loaded optimiser saves a state
 // that loads again to the same state, and asks a batch of genomes of its dimension with every gene in
 // [0, 1] (or nothing, when exhausted or failed).
+#include "base/demand.h"
 #include "optim/json_util.h"
 #include "optim/optimizer.h"
 #include "tests/fuzz/fuzz_json.h"
@@ -29,11 +30,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
   }
   optim::Result<std::unique_ptr<optim::Optimizer>> again = optim::Load(saved, evaluations);
-  FUZZ_CHECK(again.ok());
-  FUZZ_CHECK((*again)->Save() == saved);
+  BASE_DEMAND(again.ok());
+  BASE_DEMAND((*again)->Save() == saved);
   for (const optim::Genome& genome : optimizer.Ask()) {
-    FUZZ_CHECK(genome.size() == static_cast<size_t>(optimizer.dimension()));
-    for (double gene : genome) FUZZ_CHECK(gene >= 0.0 && gene <= 1.0);
+    BASE_DEMAND(genome.size() == static_cast<size_t>(optimizer.dimension()));
+    for (double gene : genome) BASE_DEMAND(gene >= 0.0 && gene <= 1.0);
   }
   return 0;
 }

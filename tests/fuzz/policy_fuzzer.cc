@@ -1,6 +1,7 @@
 // libFuzzer harness of the policy decoder (sim::PolicyFromJson, policies given to POST /v1/policies and
 // `tensegrity eval`), with the default robot. Properties: no exception and no sanitizer finding; an
 // accepted policy's JSON (ToJson) is accepted again.
+#include "base/demand.h"
 #include "sim/policy.h"
 #include "sim/robot.h"
 #include "tests/fuzz/fuzz_json.h"
@@ -14,6 +15,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)nlohmann::json{{"field", policy.error().field}, {"message", policy.error().message}}.dump();
     return 0;
   }
-  FUZZ_CHECK(sim::PolicyFromJson(sim::ToJson(*policy, robot), robot).ok());
+  BASE_DEMAND(sim::PolicyFromJson(sim::ToJson(*policy, robot), robot).ok());
   return 0;
 }

@@ -4,27 +4,28 @@
 // same bytes; an accepted set-up's text decodes again to the same text.
 #include <string_view>
 
+#include "base/demand.h"
 #include "server/task.h"
 #include "tests/fuzz/fuzz_json.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
   if (auto message = server::DecodeMessage(bytes)) {
-    FUZZ_CHECK(server::EncodeMessage(*message) == bytes);
+    BASE_DEMAND(server::EncodeMessage(*message) == bytes);
     if (const auto* task = std::get_if<server::TaskMessage>(&*message)) {
       if (auto setup = server::DecodeSetup(task->setup)) {
         const server::EncodedSetup encoded = server::EncodeSetup(*setup);
         auto again = server::DecodeSetup(encoded.text);
-        FUZZ_CHECK(again.ok());
-        FUZZ_CHECK(server::EncodeSetup(*again).text == encoded.text);
+        BASE_DEMAND(again.ok());
+        BASE_DEMAND(server::EncodeSetup(*again).text == encoded.text);
       }
     }
   }
   if (auto setup = server::DecodeSetup(bytes)) {
     const server::EncodedSetup encoded = server::EncodeSetup(*setup);
     auto again = server::DecodeSetup(encoded.text);
-    FUZZ_CHECK(again.ok());
-    FUZZ_CHECK(server::EncodeSetup(*again).text == encoded.text);
+    BASE_DEMAND(again.ok());
+    BASE_DEMAND(server::EncodeSetup(*again).text == encoded.text);
   }
   return 0;
 }

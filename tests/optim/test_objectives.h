@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "base/demand.h"
 #include "optim/config.h"
 #include "optim/driver.h"
 #include "optim/evaluator.h"
@@ -103,7 +104,7 @@ inline double NoisySphere(std::span<const double> x, uint64_t seed) {
 // The configuration parsed from JSON; aborts the test binary on a bad literal (a test bug).
 inline AlgorithmConfig Config(const nlohmann::json& j) {
   auto config = AlgorithmFromJson(j);
-  OPTIM_DEMAND(config.ok());
+  BASE_DEMAND(config.ok());
   return config.value();
 }
 
@@ -118,7 +119,7 @@ inline Problem WithRepeats(int repeats, bool crn = false) {
 inline std::unique_ptr<Optimizer> Make(const nlohmann::json& j, int dimension, uint64_t seed,
                                        const Problem& problem = {}) {
   auto optimizer = MakeOptimizer(Config(j), dimension, seed, problem);
-  OPTIM_DEMAND(optimizer.ok());
+  BASE_DEMAND(optimizer.ok());
   return std::move(optimizer).value();
 }
 
@@ -138,7 +139,7 @@ inline std::vector<nlohmann::json> RunToBudget(Optimizer& optimizer, ThreadPool&
         if (evaluations) evaluations->insert(evaluations->end(), g.evaluations.begin(), g.evaluations.end());
         return true;
       });
-  OPTIM_DEMAND(outcome.ok());
+  BASE_DEMAND(outcome.ok());
   return rows;
 }
 

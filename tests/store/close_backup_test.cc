@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "base/demand.h"
 #include "store/store.h"
 #include "tests/store/store_test_util.h"
 
@@ -32,8 +33,8 @@ using testing::TempDir;
 // A running job of `store` with generations 1..generations committed; returns its id.
 int64_t JobWithGenerations(Store& store, int64_t generations) {
   const int64_t job = store.CreateJob(MakeJob()).value().id;
-  STORE_DEMAND(store.TransitionJob(job, Move({JobState::kQueued}, JobState::kRunning)).ok());
-  for (int64_t g = 1; g <= generations; ++g) STORE_DEMAND(store.CommitGeneration(job, MakeCommit(g)).ok());
+  BASE_DEMAND(store.TransitionJob(job, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  for (int64_t g = 1; g <= generations; ++g) BASE_DEMAND(store.CommitGeneration(job, MakeCommit(g)).ok());
   return job;
 }
 
@@ -141,8 +142,7 @@ TEST(StoreBackupTest, BackupsTakenWhileGenerationsCommitAreConsistent) {
   const int64_t job = JobWithGenerations(*store, 1);
   constexpr int64_t kGenerations = 200;
   std::thread writer([&] {
-    for (int64_t g = 2; g <= kGenerations; ++g)
-      STORE_DEMAND(store->CommitGeneration(job, MakeCommit(g)).ok());
+    for (int64_t g = 2; g <= kGenerations; ++g) BASE_DEMAND(store->CommitGeneration(job, MakeCommit(g)).ok());
   });
   std::vector<int64_t> seen;
   for (int i = 0; i < 8; ++i) {

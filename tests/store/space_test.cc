@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "base/demand.h"
 #include "store/store.h"
 #include "tests/store/store_test_util.h"
 
@@ -28,9 +29,9 @@ constexpr int kBigCheckpointDoubles = 300000;
 // `checkpoint_doubles` doubles; returns its id.
 int64_t JobWithCheckpoints(Store& store, int64_t generations, int checkpoint_doubles) {
   const int64_t job = store.CreateJob(MakeJob()).value().id;
-  STORE_DEMAND(store.TransitionJob(job, Move({JobState::kQueued}, JobState::kRunning)).ok());
+  BASE_DEMAND(store.TransitionJob(job, Move({JobState::kQueued}, JobState::kRunning)).ok());
   for (int64_t g = 1; g <= generations; ++g) {
-    STORE_DEMAND(store.CommitGeneration(job, MakeCommit(g, 3, true, checkpoint_doubles)).ok());
+    BASE_DEMAND(store.CommitGeneration(job, MakeCommit(g, 3, true, checkpoint_doubles)).ok());
   }
   return job;
 }

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "base/demand.h"
 #include "store/store.h"
 
 namespace store::testing {
@@ -31,7 +32,7 @@ class TempDir {
     std::filesystem::path base = std::filesystem::temp_directory_path();
     if (fs == TempFs::kMemory && access("/dev/shm", W_OK | X_OK) == 0) base = "/dev/shm";
     std::string pattern = (base / "tensegrity-store-XXXXXX").string();
-    STORE_DEMAND(mkdtemp(pattern.data()) != nullptr);
+    BASE_DEMAND(mkdtemp(pattern.data()) != nullptr);
     path_ = pattern;
   }
   ~TempDir() {
@@ -60,7 +61,7 @@ inline std::unique_ptr<Store> OpenOrDie(const std::string& path, StoreOptions op
   Result<std::unique_ptr<Store>> store = Store::Open(path, std::move(options));
   if (!store)
     std::fprintf(stderr, "%s: %s\n", store::ToString(store.error().code), store.error().message.c_str());
-  STORE_DEMAND(store.ok());
+  BASE_DEMAND(store.ok());
   return std::move(store).value();
 }
 
@@ -77,7 +78,7 @@ class FreshStoreTest : public ::testing::Test {
 class RawDb {
  public:
   explicit RawDb(const std::string& path) {
-    STORE_DEMAND(sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE, nullptr) == SQLITE_OK);
+    BASE_DEMAND(sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE, nullptr) == SQLITE_OK);
     sqlite3_busy_timeout(db_, 5000);
   }
   ~RawDb() { sqlite3_close_v2(db_); }
