@@ -3,7 +3,6 @@
 #include "optim/ccea.h"
 
 #include <algorithm>
-#include <stdexcept>
 #include <string>
 #include <utility>
 
@@ -25,37 +24,55 @@ void to_json(nlohmann::json& j, const CceaState& state) {
   j = nlohmann::json{{"agents", state.agents}, {"teams", state.teams}, {"rng", state.rng}};
 }
 
-CceaState CceaStateFromJson(const nlohmann::json& j, const CceaConfig& config) {
+Result<CceaState> CceaStateFromJson(const nlohmann::json& j, const CceaConfig& config) {
   CceaState state;
+  // The agents' populations.
   const auto& agents = j.at("agents");
   if (!agents.is_array() || agents.size() != static_cast<size_t>(config.agents)) {
-    throw std::invalid_argument("state.agents must have `agents` entries");
+    return InvalidState("state.agents", "state.agents must have `agents` entries");
   }
-  for (const auto& agent : agents) {
+  for (size_t a = 0; a < agents.size(); ++a) {
+    const auto& agent = agents[a];
+    const std::string agent_field = "state.agents[" + std::to_string(a) + "]";
     if (!agent.is_array() || agent.size() != static_cast<size_t>(config.population)) {
-      throw std::invalid_argument("every agent must have `population` members");
+      return InvalidState(agent_field, "every agent must have `population` members");
     }
     std::vector<CceaMember> members;
-    for (const auto& m : agent) {
+    for (size_t i = 0; i < agent.size(); ++i) {
+      const auto& m = agent[i];
+      const std::string field = agent_field + "[" + std::to_string(i) + "]";
       CceaMember member;
-      member.genes = GenesFromJson(m.at("genes"), static_cast<size_t>(config.genes_per_agent));
-      member.fitness = ScoreFromJson(m.at("fitness"));
-      member.history_sum = ScoreFromJson(m.at("history_sum"));
+      auto genes =
+          GenesFromJson(m.at("genes"), static_cast<size_t>(config.genes_per_agent), field + ".genes");
+      if (!genes) return genes.error();
+      member.genes = std::move(genes).value();
+      auto fitness = ScoreFromJson(m.at("fitness"), field + ".fitness");
+      if (!fitness) return fitness.error();
+      member.fitness = *fitness;
+      auto history_sum = ScoreFromJson(m.at("history_sum"), field + ".history_sum");
+      if (!history_sum) return history_sum.error();
+      member.history_sum = *history_sum;
       member.history_count = m.at("history_count").get<int64_t>();
-      if (member.history_count < 0) throw std::invalid_argument("negative history_count");
+      if (member.history_count < 0) return InvalidState(field + ".history_count", "negative history_count");
       members.push_back(std::move(member));
     }
     state.agents.push_back(std::move(members));
   }
+  // The current teams, one member index per agent.
   state.teams = j.at("teams").get<std::vector<std::vector<int>>>();
   if (state.teams.size() != static_cast<size_t>(config.samples)) {
-    throw std::invalid_argument("state.teams must have `samples` teams");
+    return InvalidState("state.teams", "state.teams must have `samples` teams");
   }
-  for (const auto& team : state.teams) {
-    if (team.size() != static_cast<size_t>(config.agents))
-      throw std::invalid_argument("a team needs one member per agent");
-    for (int m : team) {
-      if (m < 0 || m >= config.population) throw std::invalid_argument("team member index out of range");
+  for (size_t t = 0; t < state.teams.size(); ++t) {
+    const std::string team_field = "state.teams[" + std::to_string(t) + "]";
+    if (state.teams[t].size() != static_cast<size_t>(config.agents)) {
+      return InvalidState(team_field, "a team needs one member per agent");
+    }
+    for (size_t a = 0; a < state.teams[t].size(); ++a) {
+      const int m = state.teams[t][a];
+      if (m < 0 || m >= config.population) {
+        return InvalidState(team_field + "[" + std::to_string(a) + "]", "team member index out of range");
+      }
     }
   }
   state.rng = j.at("rng").get<Rng>();
@@ -261,11 +278,13 @@ class Ccea final : public Optimizer {
         {{"algorithm", "ccea"}, {"generation", generation_}, {"fitness", FitnessName(params_.fitness)}});
   }
 
-  // Restores the state; throws std::exception when it is malformed.
-  void LoadState(const nlohmann::json& saved) {
-    LoadProgress(saved);
-    state_ = CceaStateFromJson(saved.at("state"), params_);
-    CheckCandidateCount(params_.samples);
+  // Restores the state; an invalid_state Error when it is malformed.
+  Status LoadState(const nlohmann::json& saved) {
+    if (Status loaded = LoadProgress(saved); !loaded) return loaded;
+    auto state = CceaStateFromJson(saved.at("state"), params_);
+    if (!state) return state.error();
+    state_ = std::move(state).value();
+    return CheckCandidateCount(params_.samples);
   }
 
  private:

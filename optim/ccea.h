@@ -59,9 +59,11 @@ struct CceaState {
 
 void to_json(nlohmann::json& j, const CceaMember& member);
 void to_json(nlohmann::json& j, const CceaState& state);
-// Restores a state saved by to_json, checking its shape against `config`. Throws std::exception when it
-// is malformed.
-CceaState CceaStateFromJson(const nlohmann::json& j, const CceaConfig& config);
+// Restores a state saved by to_json (the "state" of a saved optimiser), checking its shape against
+// `config`; a malformed one is an invalid_state Error naming the offending value ("state.agents[1][2]",
+// "state.teams[0][3]"). A missing key or a value of the wrong type throws nlohmann::json::exception,
+// which optim::Load, its one caller, turns into an Error.
+Result<CceaState> CceaStateFromJson(const nlohmann::json& j, const CceaConfig& config);
 
 // The first generation: `population` uniform random members per agent (fitness -infinity, empty history)
 // and the first `samples` teams, from a generator seeded with DerivedSeed(kCceaDomain, seed, 0).

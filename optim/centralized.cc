@@ -10,7 +10,7 @@
 // State: the members, the sums and counts of their scores (fitness = sum / count, -infinity until
 // scored), which members the current batch holds, and the generator. Ask() only reads the state.
 #include <algorithm>
-#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "base/demand.h"
@@ -145,31 +145,44 @@ class Centralized final : public Optimizer {
     return std::move(pager).Finish({{"algorithm", "centralized"}, {"generation", generation_}});
   }
 
-  // Restores the state; throws std::exception when it is malformed or inconsistent with the config.
-  void LoadState(const nlohmann::json& saved) {
-    LoadProgress(saved);
+  // Restores the state; an invalid_state Error when it is malformed or inconsistent with the config.
+  Status LoadState(const nlohmann::json& saved) {
+    if (Status loaded = LoadProgress(saved); !loaded) return loaded;
     const auto& state = saved.at("state");
     const auto n = static_cast<size_t>(params_.population);
+    // The members and their score sums, one per member.
     const auto& members = state.at("members");
     const auto& sums = state.at("score_sum");
-    if (!members.is_array() || members.size() != n || !sums.is_array() || sums.size() != n) {
-      throw std::invalid_argument("state.members and state.score_sum must have population entries");
+    for (const auto& [field, list] : {std::pair{"state.members", &members}, {"state.score_sum", &sums}}) {
+      if (!list->is_array() || list->size() != n) {
+        return InvalidState(field, "state.members and state.score_sum must have population entries");
+      }
     }
     for (size_t i = 0; i < n; ++i) {
-      members_[i] = GenesFromJson(members[i], static_cast<size_t>(dimension_));
-      score_sum_[i] = ScoreFromJson(sums[i]);
+      const std::string index = "[" + std::to_string(i) + "]";
+      auto genes = GenesFromJson(members[i], static_cast<size_t>(dimension_), "state.members" + index);
+      if (!genes) return genes.error();
+      members_[i] = std::move(genes).value();
+      auto sum = ScoreFromJson(sums[i], "state.score_sum" + index);
+      if (!sum) return sum.error();
+      score_sum_[i] = *sum;
     }
+    // How often each member was scored, and the members still to evaluate.
     scored_ = state.at("scored").get<std::vector<int64_t>>();
     pending_ = state.at("pending").get<std::vector<int>>();
-    if (scored_.size() != n) throw std::invalid_argument("state.scored must have population entries");
-    for (int64_t count : scored_) {
-      if (count < 0) throw std::invalid_argument("state.scored must not be negative");
+    if (scored_.size() != n) return InvalidState("state.scored", "state.scored must have population entries");
+    for (size_t i = 0; i < n; ++i) {
+      if (scored_[i] < 0) {
+        return InvalidState("state.scored[" + std::to_string(i) + "]", "state.scored must not be negative");
+      }
     }
-    for (int index : pending_) {
-      if (index < 0 || static_cast<size_t>(index) >= n)
-        throw std::invalid_argument("state.pending out of range");
+    for (size_t i = 0; i < pending_.size(); ++i) {
+      if (pending_[i] < 0 || static_cast<size_t>(pending_[i]) >= n) {
+        return InvalidState("state.pending[" + std::to_string(i) + "]", "state.pending out of range");
+      }
     }
     rng_ = state.at("rng").get<Rng>();
+    return base::Done{};
   }
 
  private:

@@ -21,8 +21,8 @@
 // recommends), the current unclipped candidates and the generator.
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 #include <string>
+#include <tuple>
 #include <utility>
 
 #include "base/demand.h"
@@ -165,16 +165,20 @@ void SymmetricEigen(std::vector<double> a, int n, std::vector<double>& values, s
   for (size_t i = 0; i < N; ++i) values[i] = a[i * N + i];
 }
 
-// Reads an array of `size` finite numbers. Throws std::invalid_argument otherwise.
-std::vector<double> FiniteVector(const nlohmann::json& j, size_t size, const char* what) {
+// Reads an array of `size` finite numbers saved as `what` ("C", "candidates[2]"); otherwise an
+// invalid_state Error on "state.<what>", or on the offending number ("state.C[4]").
+Result<std::vector<double>> FiniteVector(const nlohmann::json& j, size_t size, const std::string& what) {
+  const std::string field = "state." + what;
   if (!j.is_array() || j.size() != size) {
-    throw std::invalid_argument(std::string(what) + " must have " + std::to_string(size) + " numbers");
+    return InvalidState(field, what + " must have " + std::to_string(size) + " numbers");
   }
   std::vector<double> out;
   out.reserve(size);
-  for (const auto& value : j) {
-    const double x = value.get<double>();
-    if (!std::isfinite(x)) throw std::invalid_argument(std::string(what) + " must be finite");
+  for (size_t i = 0; i < size; ++i) {
+    // A non-number is not finite: it is refused here, not by nlohmann::json's get.
+    const double x = j[i].is_number() ? j[i].get<double>() : std::nan("");
+    if (!std::isfinite(x))
+      return InvalidState(field + "[" + std::to_string(i) + "]", what + " must be finite");
     out.push_back(x);
   }
   return out;
@@ -305,33 +309,45 @@ class Cmaes final : public Optimizer {
                                     {"lambda", params_.lambda}});
   }
 
-  // Restores the state; throws std::exception when it is malformed.
-  void LoadState(const nlohmann::json& saved) {
-    LoadProgress(saved);
+  // Restores the state; an invalid_state Error when it is malformed.
+  Status LoadState(const nlohmann::json& saved) {
+    if (Status loaded = LoadProgress(saved); !loaded) return loaded;
     const auto& state = saved.at("state");
     const auto n = static_cast<size_t>(dimension_);
-    mean_ = GenesFromJson(state.at("mean"), n);
+    // The distribution: mean, step size, covariance and its paths, eigendecomposition.
+    auto mean = GenesFromJson(state.at("mean"), n, "state.mean");
+    if (!mean) return mean.error();
+    mean_ = std::move(mean).value();
     sigma_ = state.at("sigma").get<double>();
-    if (!(sigma_ > 0.0 && sigma_ <= kMaxSigma)) throw std::invalid_argument("sigma out of range");
-    C_ = FiniteVector(state.at("C"), n * n, "C");
-    p_sigma_ = FiniteVector(state.at("p_sigma"), n, "p_sigma");
-    p_c_ = FiniteVector(state.at("p_c"), n, "p_c");
-    B_ = FiniteVector(state.at("B"), n * n, "B");
-    D_ = FiniteVector(state.at("D"), n, "D");
-    for (double d : D_) {
-      if (!(d > 0.0)) throw std::invalid_argument("D must be positive");
+    if (!(sigma_ > 0.0 && sigma_ <= kMaxSigma)) return InvalidState("state.sigma", "sigma out of range");
+    for (const auto& [key, size, vector] : {std::tuple{"C", n * n, &C_},
+                                            {"p_sigma", n, &p_sigma_},
+                                            {"p_c", n, &p_c_},
+                                            {"B", n * n, &B_},
+                                            {"D", n, &D_}}) {
+      auto read = FiniteVector(state.at(key), size, key);
+      if (!read) return read.error();
+      *vector = std::move(read).value();
+    }
+    for (size_t i = 0; i < D_.size(); ++i) {
+      if (!(D_[i] > 0.0)) return InvalidState("state.D[" + std::to_string(i) + "]", "D must be positive");
     }
     eigen_generation_ = state.at("eigen_generation").get<int64_t>();
-    if (eigen_generation_ < 0 || eigen_generation_ > generation_)
-      throw std::invalid_argument("bad eigen_generation");
+    if (eigen_generation_ < 0 || eigen_generation_ > generation_) {
+      return InvalidState("state.eigen_generation", "bad eigen_generation");
+    }
+    // The current generation's candidates.
     const auto& candidates = state.at("candidates");
     if (!candidates.is_array() || candidates.size() != static_cast<size_t>(params_.lambda)) {
-      throw std::invalid_argument("candidates must have lambda entries");
+      return InvalidState("state.candidates", "candidates must have lambda entries");
     }
-    for (size_t k = 0; k < candidates_.size(); ++k)
-      candidates_[k] = FiniteVector(candidates[k], n, "candidate");
+    for (size_t k = 0; k < candidates_.size(); ++k) {
+      auto candidate = FiniteVector(candidates[k], n, "candidates[" + std::to_string(k) + "]");
+      if (!candidate) return candidate.error();
+      candidates_[k] = std::move(candidate).value();
+    }
     rng_ = state.at("rng").get<Rng>();
-    CheckCandidateCount(params_.lambda);
+    return CheckCandidateCount(params_.lambda);
   }
 
  private:

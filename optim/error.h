@@ -45,6 +45,9 @@ using Error = base::Error<ErrorCode>;
 template <class T>
 using Result = base::Result<T, Error>;
 
+// Success or an Error.
+using Status = Result<base::Done>;
+
 // An Error for an input value that is missing, of the wrong type or out of range.
 inline Error InvalidField(std::string field, std::string message) {
   return Error{ErrorCode::kInvalidField, std::move(field), std::move(message)};

@@ -4,7 +4,6 @@
 // its hand-set omega and wave direction (base::ReducedGenome) and is exhausted once it was told. There is
 // no randomness, so the saved state is just the envelope. The grid search over the same genome, which
 // earlier versions called `handcoded`, is `wave_grid` (optim/wave_grid.cc).
-#include <stdexcept>
 #include <string>
 #include <utility>
 
@@ -72,11 +71,12 @@ class Handcoded final : public Optimizer {
                                     {"direction_rad", params_.direction_rad}});
   }
 
-  // Restores the envelope; throws std::invalid_argument when its counters disagree.
-  void LoadState(const nlohmann::json& saved) {
-    LoadProgress(saved);
-    CheckCandidateCount(1);
-    if (candidates_ > 1) throw std::invalid_argument("more than the one hand-set candidate");
+  // Restores the envelope; an invalid_state Error when its counters disagree.
+  Status LoadState(const nlohmann::json& saved) {
+    if (Status loaded = LoadProgress(saved); !loaded) return loaded;
+    if (Status counted = CheckCandidateCount(1); !counted) return counted;
+    if (candidates_ > 1) return InvalidState("candidates", "more than the one hand-set candidate");
+    return base::Done{};
   }
 
  private:

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <stdexcept>
+#include <string>
 
 namespace optim::internal {
 
@@ -14,7 +14,7 @@ nlohmann::json ScoreToJson(double score) {
   return score > 0 ? "inf" : "-inf";
 }
 
-double ScoreFromJson(const nlohmann::json& j) {
+Result<double> ScoreFromJson(const nlohmann::json& j, const std::string& field) {
   if (j.is_number()) return j.get<double>();
   if (j.is_string()) {
     const auto& s = j.get_ref<const std::string&>();
@@ -22,7 +22,7 @@ double ScoreFromJson(const nlohmann::json& j) {
     if (s == "-inf") return -std::numeric_limits<double>::infinity();
     if (s == "nan") return std::numeric_limits<double>::quiet_NaN();
   }
-  throw std::invalid_argument("a score must be a number or \"inf\", \"-inf\", \"nan\"");
+  return InvalidState(field, "a score must be a number or \"inf\", \"-inf\", \"nan\"");
 }
 
 nlohmann::json ScoreForDisplay(double score) {
@@ -30,16 +30,18 @@ nlohmann::json ScoreForDisplay(double score) {
   return nullptr;
 }
 
-std::vector<double> GenesFromJson(const nlohmann::json& j, size_t size) {
+Result<std::vector<double>> GenesFromJson(const nlohmann::json& j, size_t size, const std::string& field) {
   if (!j.is_array() || j.size() != size) {
-    throw std::invalid_argument("must be an array of " + std::to_string(size) + " genes");
+    return InvalidState(field, "must be an array of " + std::to_string(size) + " genes");
   }
   std::vector<double> genes;
   genes.reserve(size);
-  for (const auto& value : j) {
-    if (!value.is_number()) throw std::invalid_argument("genes must be numbers");
+  for (size_t i = 0; i < size; ++i) {
+    const nlohmann::json& value = j[i];
+    const std::string gene_field = field + "[" + std::to_string(i) + "]";
+    if (!value.is_number()) return InvalidState(gene_field, "genes must be numbers");
     const double gene = value.get<double>();
-    if (!(gene >= 0.0 && gene <= 1.0)) throw std::invalid_argument("genes must lie in [0, 1]");
+    if (!(gene >= 0.0 && gene <= 1.0)) return InvalidState(gene_field, "genes must lie in [0, 1]");
     genes.push_back(gene);
   }
   return genes;

@@ -167,7 +167,7 @@ class NloptOptimizer final : public Optimizer {
   }
 
   // Restores the re-evaluation progress of a saved state (replay recomputes everything else).
-  void RestoreReevaluations(const nlohmann::json& saved) { LoadReevaluationProgress(saved); }
+  Status RestoreReevaluations(const nlohmann::json& saved) { return LoadReevaluationProgress(saved); }
 
   // The evaluations are replayed from the caller's records, not saved (see the file comment).
   nlohmann::json Save() const override { return SaveEnvelope(nlohmann::json::object()); }
@@ -233,7 +233,9 @@ class NloptOptimizer final : public Optimizer {
   }
 
   // The objective NLopt calls on the worker thread: serves a recorded score while replaying, else hands
-  // the point over and waits for Tell(). Throws nlopt::forced_stop to end the run.
+  // the point over and waits for Tell(). Throws nlopt::forced_stop to end the run: the one place optim
+  // throws, since NLopt's C++ API ends its loop from a callback only by that exception (WorkerMain
+  // catches it on the same thread; it never leaves this file).
   double Objective(unsigned n, const double* x) {
     std::unique_lock lock(mu_);
     // Once stopping, every call ends at once: some algorithms (e.g. CRS2 while building its population)
@@ -356,7 +358,9 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
         record.genome.push_back(value.get<double>());
       }
       record.genome = ClipToBox(record.genome);
-      record.score = ScoreFromJson(list[i].at("score"));
+      auto score = ScoreFromJson(list[i].at("score"), "state.records[" + std::to_string(i) + "].score");
+      if (!score) return score.error();
+      record.score = *score;
       records.push_back(std::move(record));
     }
   }
@@ -392,7 +396,7 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
                           "does not match the " + std::to_string(replay_count) + " evaluations replayed");
     }
   }
-  optimizer->RestoreReevaluations(saved);
+  if (Status restored = optimizer->RestoreReevaluations(saved); !restored) return restored.error();
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }
 

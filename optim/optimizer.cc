@@ -4,7 +4,6 @@
 #include <cmath>
 #include <exception>
 #include <limits>
-#include <stdexcept>
 #include <string>
 
 #include "base/demand.h"
@@ -21,16 +20,31 @@ void to_json(nlohmann::json& j, const Problem& problem) {
                      {"objective", ObjectiveFields().Write(problem.objective)}};
 }
 
-void from_json(const nlohmann::json& j, Problem& problem) {
-  problem = Problem{};
-  if (!j.is_object()) throw std::invalid_argument("problem must be an object");
-  if (j.contains("noisy")) problem.noisy = j.at("noisy").get<bool>();
-  if (j.contains("periodic_genes")) problem.periodic_genes = j.at("periodic_genes").get<std::vector<int>>();
+Result<Problem> ProblemFromJson(const nlohmann::json& j) {
+  Problem problem;
+  if (!j.is_object()) return InvalidState("problem", "problem must be an object");
+  if (j.contains("noisy")) {
+    if (!j["noisy"].is_boolean()) return InvalidState("problem.noisy", "must be a boolean");
+    problem.noisy = j["noisy"].get<bool>();
+  }
+  if (j.contains("periodic_genes")) {
+    const nlohmann::json& genes = j["periodic_genes"];
+    if (!genes.is_array()) return InvalidState("problem.periodic_genes", "must be an array");
+    for (size_t i = 0; i < genes.size(); ++i) {
+      // Typed before it is read: a float or a huge integer converted to an int is undefined behaviour.
+      if (!genes[i].is_number_integer() || genes[i].get<int64_t>() < 0 ||
+          genes[i].get<int64_t>() > kMaxGenesInFlight) {
+        return InvalidState("problem.periodic_genes[" + std::to_string(i) + "]", "must be a gene index");
+      }
+      problem.periodic_genes.push_back(static_cast<int>(genes[i].get<int64_t>()));
+    }
+  }
   if (j.contains("objective")) {
     base::FieldErrors errors;
-    problem.objective = ObjectiveFields().Read(j.at("objective"), "problem.objective", errors);
-    if (!errors.empty()) throw std::invalid_argument(errors.front().field + ": " + errors.front().message);
+    problem.objective = ObjectiveFields().Read(j["objective"], "problem.objective", errors);
+    if (!errors.empty()) return InvalidState(errors.front().field, errors.front().message);
   }
+  return problem;
 }
 
 namespace {
@@ -48,15 +62,26 @@ nlohmann::json BestToJson(const Best& best) {
                         {"reevaluation_sd", best.reevaluation_sd}};
 }
 
-Best BestFromJson(const nlohmann::json& j, int dimension) {
+// The best saved at `field` ("best", "reported_best"); an invalid_state Error naming the bad key.
+Result<Best> BestFromJson(const nlohmann::json& j, int dimension, const std::string& field) {
   Best best;
-  best.score = internal::ScoreFromJson(j.at("score"));
+  auto score = internal::ScoreFromJson(j.at("score"), field + ".score");
+  if (!score) return score.error();
+  best.score = *score;
   best.generation = j.at("generation").get<int64_t>();
   best.index = j.value("index", int64_t{-1});
   const auto& genome = j.at("genome");
-  best.genome = genome.empty() ? Genome{} : internal::GenesFromJson(genome, static_cast<size_t>(dimension));
-  best.training_score =
-      j.contains("training_score") ? internal::ScoreFromJson(j["training_score"]) : best.score;
+  if (!genome.empty()) {
+    auto genes = internal::GenesFromJson(genome, static_cast<size_t>(dimension), field + ".genome");
+    if (!genes) return genes.error();
+    best.genome = std::move(genes).value();
+  }
+  best.training_score = best.score;
+  if (j.contains("training_score")) {
+    auto training = internal::ScoreFromJson(j["training_score"], field + ".training_score");
+    if (!training) return training.error();
+    best.training_score = *training;
+  }
   best.reevaluation_seeds = j.value("reevaluation_seeds", int64_t{0});
   best.reevaluation_sd = j.value("reevaluation_sd", 0.0);
   return best;
@@ -145,7 +170,7 @@ nlohmann::json Optimizer::SaveEnvelope(nlohmann::json state) const {
                         {"state", std::move(state)}};
 }
 
-void Optimizer::LoadProgress(const nlohmann::json& saved) {
+Status Optimizer::LoadProgress(const nlohmann::json& saved) {
   generation_ = saved.at("generation").get<int64_t>();
   evaluations_ = saved.at("evaluations").get<int64_t>();
   // States saved before episodes were counted hold candidates in "evaluations".
@@ -155,32 +180,44 @@ void Optimizer::LoadProgress(const nlohmann::json& saved) {
   } else {
     candidates_ = saved["candidates"].get<int64_t>();
   }
-  if (generation_ < 0 || evaluations_ < 0 || candidates_ < 0)
-    throw std::invalid_argument("negative generation, evaluations or candidates");
-  if (evaluations_ != candidates_ * repeats())
-    throw std::invalid_argument("evaluations must be candidates x repeats");
-  best_ = BestFromJson(saved.at("best"), dimension_);
-  LoadReevaluationProgress(saved);
-}
-
-void Optimizer::CheckCandidateCount(int64_t per_generation) const {
-  if (candidates_ < generation_ || candidates_ > generation_ * per_generation) {
-    throw std::invalid_argument("candidates must be between generation and generation x " +
-                                std::to_string(per_generation));
+  if (generation_ < 0) return InvalidState("generation", "negative generation, evaluations or candidates");
+  if (evaluations_ < 0) return InvalidState("evaluations", "negative generation, evaluations or candidates");
+  if (candidates_ < 0) return InvalidState("candidates", "negative generation, evaluations or candidates");
+  if (evaluations_ != candidates_ * repeats()) {
+    return InvalidState("evaluations", "evaluations must be candidates x repeats");
   }
+  auto best = BestFromJson(saved.at("best"), dimension_, "best");
+  if (!best) return best.error();
+  best_ = std::move(best).value();
+  return LoadReevaluationProgress(saved);
 }
 
-void Optimizer::LoadReevaluationProgress(const nlohmann::json& saved) {
+Status Optimizer::CheckCandidateCount(int64_t per_generation) const {
+  if (candidates_ < generation_ || candidates_ > generation_ * per_generation) {
+    return InvalidState("candidates", "candidates must be between generation and generation x " +
+                                          std::to_string(per_generation));
+  }
+  return base::Done{};
+}
+
+Status Optimizer::LoadReevaluationProgress(const nlohmann::json& saved) {
   reevaluations_ = saved.value("reevaluations", int64_t{0});
-  if (reevaluations_ < 0) throw std::invalid_argument("negative reevaluations");
-  reported_ = saved.contains("reported_best") ? BestFromJson(saved["reported_best"], dimension_) : Best{};
+  if (reevaluations_ < 0) return InvalidState("reevaluations", "negative reevaluations");
+  reported_ = Best{};
+  if (saved.contains("reported_best")) {
+    auto reported = BestFromJson(saved["reported_best"], dimension_, "reported_best");
+    if (!reported) return reported.error();
+    reported_ = std::move(reported).value();
+  }
   pending_.reset();
   if (saved.contains("pending_reevaluation") && !saved["pending_reevaluation"].is_null()) {
     const auto& pending = saved["pending_reevaluation"];
-    pending_ =
-        ReevaluationRequest{internal::GenesFromJson(pending.at("genome"), static_cast<size_t>(dimension_)),
-                            pending.at("stream").get<uint64_t>()};
+    auto genome = internal::GenesFromJson(pending.at("genome"), static_cast<size_t>(dimension_),
+                                          "pending_reevaluation.genome");
+    if (!genome) return genome.error();
+    pending_ = ReevaluationRequest{std::move(genome).value(), pending.at("stream").get<uint64_t>()};
   }
+  return base::Done{};
 }
 
 namespace {
@@ -230,6 +267,10 @@ Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, 
 
 Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
                                         std::span<const EvaluationRecord> evaluations) {
+  // The one boundary for nlohmann::json's own exceptions: `.at()` of a missing key and `.get<>()` of a
+  // value of the wrong type, anywhere in the envelope or an algorithm's state (and, until it returns a
+  // Result, base::Rng's from_json), become an invalid_state Error here. Every check of optim's own
+  // returns its Error, with the offending key, instead.
   try {
     // The envelope: version, configuration, dimension, seed.
     if (!saved.is_object()) return InvalidState("", "a saved state must be a JSON object");
@@ -260,12 +301,13 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
     const uint64_t seed = seed_json.get<uint64_t>();
     const Algorithm& algorithm = AlgorithmOf(*config);
     if (auto error = CheckDimension(algorithm, *config, dimension)) return *error;
-    const Problem problem = problem_json.get<Problem>();
-    if (auto error = CheckProblem(problem, dimension)) return *error;
+    auto problem = ProblemFromJson(problem_json);
+    if (!problem) return problem.error();
+    if (auto error = CheckProblem(*problem, dimension)) return *error;
     if (!saved.contains("state") || !saved["state"].is_object()) return InvalidState("state", "missing");
 
     // The algorithm's own state.
-    return algorithm.Load(*config, dimension, seed, problem, saved, evaluations);
+    return algorithm.Load(*config, dimension, seed, *problem, saved, evaluations);
   } catch (const std::exception& e) {
     return InvalidState("state", std::string("malformed saved state: ") + e.what());
   }

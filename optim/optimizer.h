@@ -47,8 +47,9 @@ struct Problem {
 
 // {"noisy", "periodic_genes", "objective"}.
 void to_json(nlohmann::json& j, const Problem& problem);
-// Throws std::exception on a malformed object; missing keys keep the defaults.
-void from_json(const nlohmann::json& j, Problem& problem);
+// The inverse of to_json: missing keys keep the defaults; a malformed block is an invalid_state Error on
+// "problem" or the offending key ("problem.periodic_genes", "problem.objective.repeats").
+Result<Problem> ProblemFromJson(const nlohmann::json& j);
 
 // The best genome and its score. Before any Tell, `genome` is empty, `score` is -infinity and
 // `generation` is -1. Ties keep the earliest.
@@ -192,14 +193,14 @@ class Optimizer {
   nlohmann::json SaveEnvelope(nlohmann::json state) const;
   // Restores generation, evaluations, candidates, best and the re-evaluation progress from a Save()
   // envelope (states saved before candidates and reevaluations existed get candidates = evaluations and
-  // no re-evaluations). Throws std::exception on a malformed envelope.
-  void LoadProgress(const nlohmann::json& saved);
-  // Throws std::invalid_argument unless generation() <= candidates() <= generation() x per_generation
-  // (every generation told 1 to per_generation candidates).
-  void CheckCandidateCount(int64_t per_generation) const;
+  // no re-evaluations). A malformed envelope is an invalid_state Error naming its key.
+  Status LoadProgress(const nlohmann::json& saved);
+  // An invalid_state Error on "candidates" unless generation() <= candidates() <= generation() x
+  // per_generation (every generation told 1 to per_generation candidates).
+  Status CheckCandidateCount(int64_t per_generation) const;
   // Restores only the re-evaluation progress (reported best, pending request, count); nlopt replays the
-  // rest.
-  void LoadReevaluationProgress(const nlohmann::json& saved);
+  // rest. A malformed value is an invalid_state Error naming its key.
+  Status LoadReevaluationProgress(const nlohmann::json& saved);
 
   AlgorithmConfig config_;
   int dimension_;

@@ -2,7 +2,6 @@
 //
 // Generation g's batch is drawn from a generator seeded with DerivedSeed(kRandomDomain, seed, g), so the
 // batch is a pure function of (seed, generation) and the saved state is just the envelope.
-#include <stdexcept>
 #include <utility>
 
 #include "base/demand.h"
@@ -63,10 +62,10 @@ class RandomSearch final : public Optimizer {
     return std::move(pager).Finish({{"algorithm", "random"}, {"generation", generation_}});
   }
 
-  // Restores the envelope; throws std::invalid_argument when its counters disagree.
-  void LoadState(const nlohmann::json& saved) {
-    LoadProgress(saved);
-    CheckCandidateCount(params_.samples);
+  // Restores the envelope; an invalid_state Error when its counters disagree.
+  Status LoadState(const nlohmann::json& saved) {
+    if (Status loaded = LoadProgress(saved); !loaded) return loaded;
+    return CheckCandidateCount(params_.samples);
   }
 
  private:

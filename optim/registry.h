@@ -124,8 +124,10 @@ class Algorithm {
   virtual std::unique_ptr<Optimizer> Make(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                           const Problem& problem) const = 0;
   // Rebuilds from a Save() JSON whose envelope (config, dimension, seed, problem) was checked, and (for an
-  // optimiser that replays_evaluations(), nlopt) the evaluations told before the save. May throw
-  // std::exception on a malformed state (Load turns it into an Error).
+  // optimiser that replays_evaluations(), nlopt) the evaluations told before the save. A malformed state
+  // is an invalid_state Error naming the offending key ("state.members[3]"); only nlohmann::json's own
+  // exceptions (a missing key, a value of the wrong type) are left to optim::Load, which turns them into
+  // an Error.
   virtual Result<std::unique_ptr<Optimizer>> Load(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                                   const Problem& problem, const nlohmann::json& saved,
                                                   std::span<const EvaluationRecord> evaluations) const = 0;
@@ -277,8 +279,8 @@ class AlgorithmRow final : public Algorithm {
 };
 
 // The factory and loader of an Optimizer class T constructed as T(config, params, dimension, seed, problem)
-// whose LoadState(saved) restores a Save() JSON (throwing std::exception on a malformed one); it replays
-// no evaluations.
+// whose `Status LoadState(saved)` restores a Save() JSON (an invalid_state Error on a malformed one); it
+// replays no evaluations.
 template <class T, class P>
 std::unique_ptr<Optimizer> MakeOf(const AlgorithmConfig& config, const P& params, int dimension,
                                   uint64_t seed, const Problem& problem) {
@@ -289,7 +291,7 @@ Result<std::unique_ptr<Optimizer>> LoadOf(const AlgorithmConfig& config, const P
                                           uint64_t seed, const Problem& problem, const nlohmann::json& saved,
                                           std::span<const EvaluationRecord> /*evaluations*/) {
   auto optimizer = std::make_unique<T>(config, params, dimension, seed, problem);
-  optimizer->LoadState(saved);
+  if (Status loaded = optimizer->LoadState(saved); !loaded) return loaded.error();
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }
 

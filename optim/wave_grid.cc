@@ -9,7 +9,6 @@
 // the next generation); the algorithm is exhausted when every point was asked once. There is
 // no randomness, so the saved state is just the envelope.
 #include <algorithm>
-#include <stdexcept>
 #include <string>
 #include <utility>
 
@@ -120,11 +119,12 @@ class WaveGrid final : public Optimizer {
                                     {"points_asked", std::min<int64_t>(total_points_, first)}});
   }
 
-  // Restores the envelope; throws std::invalid_argument when its counters disagree.
-  void LoadState(const nlohmann::json& saved) {
-    LoadProgress(saved);
-    CheckCandidateCount(params_.samples);
-    if (candidates_ > total_points_) throw std::invalid_argument("more candidates than grid points");
+  // Restores the envelope; an invalid_state Error when its counters disagree.
+  Status LoadState(const nlohmann::json& saved) {
+    if (Status loaded = LoadProgress(saved); !loaded) return loaded;
+    if (Status counted = CheckCandidateCount(params_.samples); !counted) return counted;
+    if (candidates_ > total_points_) return InvalidState("candidates", "more candidates than grid points");
+    return base::Done{};
   }
 
  private:

@@ -25,7 +25,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     for (const auto& record : (*input)["state"]["records"]) {
       optim::EvaluationRecord evaluation;
       evaluation.genome = optim::internal::ClipToBox(record.at("x").get<std::vector<double>>());
-      evaluation.score = optim::internal::ScoreFromJson(record.at("score"));
+      evaluation.score = optim::internal::ScoreFromJson(record.at("score"), "score").value();
       evaluations.push_back(std::move(evaluation));
     }
   }

@@ -226,16 +226,28 @@ TEST(CceaStateTest, JsonRoundTrip) {
   for (size_t i = 0; i < scores.size(); ++i) scores[i] = static_cast<double>(i) / 7.0;
   state = CceaTell(config, std::vector<char>(96, 0), state, scores);
   const nlohmann::json j = state;
-  const CceaState loaded = CceaStateFromJson(nlohmann::json::parse(j.dump()), config);
+  const CceaState loaded = CceaStateFromJson(nlohmann::json::parse(j.dump()), config).value();
   EXPECT_EQ(nlohmann::json(loaded), j);
   EXPECT_EQ(loaded.rng, state.rng);
-  // Shape errors are reported, not crashed on.
+  // Shape errors are returned as invalid_state Errors naming the value, not thrown or crashed on.
+  const auto expect_invalid = [&](const nlohmann::json& broken, const std::string& field) {
+    Result<CceaState> result = CceaStateFromJson(broken, config);
+    ASSERT_FALSE(result.ok()) << field;
+    EXPECT_EQ(result.error().code, ErrorCode::kInvalidState) << field;
+    EXPECT_EQ(result.error().field, field) << result.error().message;
+  };
   nlohmann::json broken = j;
   broken["teams"][0][0] = 10;
-  EXPECT_THROW(CceaStateFromJson(broken, config), std::exception);
+  expect_invalid(broken, "state.teams[0][0]");
   broken = j;
   broken["agents"].erase(0);
-  EXPECT_THROW(CceaStateFromJson(broken, config), std::exception);
+  expect_invalid(broken, "state.agents");
+  broken = j;
+  broken["agents"][1][2]["genes"][3] = -0.5;
+  expect_invalid(broken, "state.agents[1][2].genes[3]");
+  broken = j;
+  broken["agents"][0][1]["history_count"] = -1;
+  expect_invalid(broken, "state.agents[0][1].history_count");
 }
 
 }  // namespace

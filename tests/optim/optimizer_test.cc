@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 
 #include "optim/json_util.h"
 #include "tests/optim/test_objectives.h"
@@ -209,6 +210,56 @@ TEST_P(EveryAlgorithmTest, StateJsonRoundTripsAtEveryStage) {
   }
 }
 
+// A corrupt saved state of every algorithm is an invalid_state Error naming the value, never an
+// exception: the envelope's counters and bests made impossible, and each key of the algorithm's own state
+// erased, given a value of the wrong type, or (for an array) given a wrong first element.
+TEST_P(EveryAlgorithmTest, ACorruptStateIsAnInvalidStateErrorNotAnException) {
+  const Case& c = GetParam();
+  ThreadPool pool(1);
+  auto optimizer = Make(c.config, c.dimension, 5, c.problem);
+  std::vector<EvaluationRecord> evaluations;
+  testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 5, Budget{1, std::nullopt}, &evaluations);
+  const json good = optimizer->Save();
+  ASSERT_TRUE(Load(good, evaluations).ok());
+
+  // Each corrupt state with the start of the field its Error must name.
+  std::vector<std::pair<json, std::string>> corruptions;
+  json j = good;
+  j["generation"] = -1;
+  corruptions.push_back({j, "generation"});
+  j = good;
+  j["evaluations"] = -1;
+  corruptions.push_back({j, "evaluations"});
+  j = good;
+  j["best"]["score"] = "high";
+  corruptions.push_back({j, "best"});
+  j = good;
+  j["reported_best"]["genome"] = {2.0};
+  corruptions.push_back({j, "reported_best.genome"});
+  for (const auto& [key, value] : good["state"].items()) {
+    j = good;
+    j["state"].erase(key);
+    corruptions.push_back({j, "state"});
+    j = good;
+    j["state"][key] = "corrupt";
+    corruptions.push_back({j, "state"});
+    if (value.is_array() && !value.empty()) {
+      j = good;
+      j["state"][key][0] = "corrupt";
+      corruptions.push_back({j, "state"});
+    }
+  }
+  for (const auto& [corrupt, field] : corruptions) {
+    std::optional<Result<std::unique_ptr<Optimizer>>> loaded;
+    EXPECT_NO_THROW(loaded.emplace(Load(corrupt, evaluations))) << corrupt.dump();
+    ASSERT_TRUE(loaded.has_value());
+    ASSERT_FALSE(loaded->ok()) << corrupt.dump();
+    EXPECT_EQ(loaded->error().code, ErrorCode::kInvalidState) << loaded->error().field;
+    EXPECT_EQ(loaded->error().field.substr(0, field.size()), field)
+        << loaded->error().field << ": " << loaded->error().message;
+  }
+}
+
 TEST_P(EveryAlgorithmTest, PopulationPagesTogetherAreTheWholeView) {
   // Pages of every size, laid end to end, give each population's members exactly once and in order,
   // with the same total; the extras of the view do not depend on the page.
@@ -268,7 +319,11 @@ TEST(LoadTest, RejectsMalformedStatesWithAnError) {
   testing::RunToBudget(*optimizer, pool, testing::ShiftedSphere, 1, Budget{2, std::nullopt});
   const json good = optimizer->Save();
 
-  // Each corruption is reported as an Error naming a field, never a crash.
+  auto cmaes = Make({{"name", "cmaes"}}, 4, 1);
+  testing::RunToBudget(*cmaes, pool, testing::ShiftedSphere, 1, Budget{2, std::nullopt});
+  const json good_cmaes = cmaes->Save();
+
+  // Each corruption is reported as an Error naming the most precise field, never a crash.
   std::vector<std::pair<std::string, json>> corruptions;
   json j = good;
   j["schema_version"] = 99;
@@ -278,10 +333,13 @@ TEST(LoadTest, RejectsMalformedStatesWithAnError) {
   corruptions.push_back({"state", j});
   j = good;
   j["state"]["members"].erase(0);
-  corruptions.push_back({"state", j});
+  corruptions.push_back({"state.members", j});
   j = good;
   j["state"]["members"][0][0] = 1.5;
-  corruptions.push_back({"state", j});
+  corruptions.push_back({"state.members[0][0]", j});
+  j = good;
+  j["state"]["scored"][3] = -2;
+  corruptions.push_back({"state.scored[3]", j});
   j = good;
   j["state"]["rng"] = "zero";
   corruptions.push_back({"state", j});
@@ -290,11 +348,34 @@ TEST(LoadTest, RejectsMalformedStatesWithAnError) {
   corruptions.push_back({"algorithm.survivors", j});
   j = good;
   j["dimension"] = 95;
-  corruptions.push_back({"state", j});
+  corruptions.push_back({"best.genome", j});
+  j = good;
+  j["problem"]["periodic_genes"] = {1.5};
+  corruptions.push_back({"problem.periodic_genes[0]", j});
+  j = good;
+  j["candidates"] = 1000;
+  corruptions.push_back({"evaluations", j});  // no longer candidates x repeats
+  j = good_cmaes;
+  j["candidates"] = 1000;
+  j["evaluations"] = 1000;
+  corruptions.push_back({"candidates", j});  // more than 2 generations of lambda ask
+  j = good_cmaes;
+  j["state"]["C"][4] = "x";
+  corruptions.push_back({"state.C[4]", j});
+  j = good_cmaes;
+  j["state"]["candidates"][2][1] = nullptr;
+  corruptions.push_back({"state.candidates[2][1]", j});
+  j = good_cmaes;
+  j["state"]["sigma"] = -1.0;
+  corruptions.push_back({"state.sigma", j});
   corruptions.push_back({"", json(42)});
   for (const auto& [field, corrupt] : corruptions) {
     auto loaded = Load(corrupt);
     ASSERT_FALSE(loaded.ok()) << field;
+    // The algorithm block is refused as a configuration is (invalid_field); the rest as a state.
+    const ErrorCode code =
+        field.starts_with("algorithm.") ? ErrorCode::kInvalidField : ErrorCode::kInvalidState;
+    EXPECT_EQ(loaded.error().code, code) << field;
     EXPECT_EQ(loaded.error().field, field) << loaded.error().message;
   }
 }
