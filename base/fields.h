@@ -31,7 +31,6 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -39,6 +38,7 @@
 #include <utility>
 #include <vector>
 
+#include "base/demand.h"
 #include "base/wire.h"
 
 namespace base {
@@ -452,7 +452,7 @@ class Fields {
   // (M{}, an empty array).
   Fields& Nullable() {
     Field& f = fields_.back();
-    if (!f.reset) throw std::logic_error("Fields::Nullable: field " + f.name + " has no empty value");
+    BASE_DEMAND_MSG(f.reset, "Fields::Nullable: field " + f.name + " has no empty value");
     f.nullable = true;
     f.schema = Nullable(std::move(f.schema));
     f.range = f.range.empty() ? "or null" : f.range + " or null";
@@ -491,10 +491,8 @@ class Fields {
   // which none of them was refused (other fields of the block may have been), so that a bad value
   // elsewhere does not hide it.
   Fields& Check(std::vector<std::string> reads, CheckFn check) {
-    for (const std::string& name : reads) {
-      if (!Has(name)) throw std::logic_error("Fields::Check: no field " + name);
-    }
-    if (reads.empty()) throw std::logic_error("Fields::Check: a check reads at least one field");
+    for (const std::string& name : reads) BASE_DEMAND_MSG(Has(name), "Fields::Check: no field " + name);
+    BASE_DEMAND_MSG(!reads.empty(), "Fields::Check: a check reads at least one field");
     checks_.push_back({std::move(reads), std::move(check)});
     return *this;
   }
@@ -503,9 +501,8 @@ class Fields {
   // empty otherwise, e.g. what to add to a budget): Read names the first when none is present, and the
   // schema says the same with an anyOf of requireds.
   Fields& AtLeastOneOf(std::vector<std::string> names) {
-    for (const std::string& name : names) {
-      if (!Has(name)) throw std::logic_error("Fields::AtLeastOneOf: no field " + name);
-    }
+    for (const std::string& name : names)
+      BASE_DEMAND_MSG(Has(name), "Fields::AtLeastOneOf: no field " + name);
     at_least_one_of_ = std::move(names);
     return *this;
   }

@@ -8,11 +8,12 @@
 #include <cstdint>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <stdexcept>
+#include <string>
 #include <utility>
 #include <vector>
 
 #include "base/demand.h"
+#include "base/result.h"
 
 namespace base {
 
@@ -121,21 +122,26 @@ inline void to_json(nlohmann::json& j, const Rng& rng) {
   j = nlohmann::json{{"xoshiro256ss", {s[0], s[1], s[2], s[3]}}};
 }
 
-// Restores a generator from its JSON. Throws nlohmann::json::exception on a malformed value and
-// std::invalid_argument on a word that is not a uint64 (a float would convert with undefined behaviour,
-// a negative number wrap) or an all-zero state; callers at module boundaries turn these into an error.
-inline void from_json(const nlohmann::json& j, Rng& rng) {
-  const nlohmann::json& stored = j.at("xoshiro256ss");
-  for (const nlohmann::json& word : stored) {
+// Restores a generator from its JSON (what to_json writes), or says what is wrong with it, for the
+// caller to report at the value's path: not that shape, a word that is not a uint64 (a float would
+// convert with undefined behaviour, a negative number wrap), or an all-zero state. Never throws.
+inline Result<Rng, std::string> RngFromJson(const nlohmann::json& j) {
+  if (!j.is_object() || !j.contains("xoshiro256ss") || !j["xoshiro256ss"].is_array() ||
+      j["xoshiro256ss"].size() != 4) {
+    return std::string("must be {\"xoshiro256ss\": [four uint64 words]}");
+  }
+  std::array<uint64_t, 4> words{};
+  for (size_t i = 0; i < words.size(); ++i) {
+    const nlohmann::json& word = j["xoshiro256ss"][i];
     const bool is_uint64 =
         word.is_number_unsigned() || (word.is_number_integer() && word.get<int64_t>() >= 0);
-    if (!is_uint64) throw std::invalid_argument("xoshiro256ss: a word is not a uint64");
+    if (!is_uint64) return std::string("xoshiro256ss: a word is not a uint64");
+    words[i] = word.get<uint64_t>();
   }
-  const auto words = stored.get<std::array<uint64_t, 4>>();
   if (words[0] == 0 && words[1] == 0 && words[2] == 0 && words[3] == 0) {
-    throw std::invalid_argument("all-zero xoshiro256** state");
+    return std::string("all-zero xoshiro256** state");
   }
-  rng = Rng::FromState(words);
+  return Rng::FromState(words);
 }
 
 }  // namespace base

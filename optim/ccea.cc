@@ -75,7 +75,9 @@ Result<CceaState> CceaStateFromJson(const nlohmann::json& j, const CceaConfig& c
       }
     }
   }
-  state.rng = j.at("rng").get<Rng>();
+  auto rng = RngFromJson(j.at("rng"));
+  if (!rng) return InvalidState("state.rng", rng.error());
+  state.rng = *rng;
   return state;
 }
 

@@ -181,7 +181,9 @@ class Centralized final : public Optimizer {
         return InvalidState("state.pending[" + std::to_string(i) + "]", "state.pending out of range");
       }
     }
-    rng_ = state.at("rng").get<Rng>();
+    auto rng = RngFromJson(state.at("rng"));
+    if (!rng) return InvalidState("state.rng", rng.error());
+    rng_ = *rng;
     return base::Done{};
   }
 

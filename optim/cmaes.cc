@@ -346,7 +346,9 @@ class Cmaes final : public Optimizer {
       if (!candidate) return candidate.error();
       candidates_[k] = std::move(candidate).value();
     }
-    rng_ = state.at("rng").get<Rng>();
+    auto rng = RngFromJson(state.at("rng"));
+    if (!rng) return InvalidState("state.rng", rng.error());
+    rng_ = *rng;
     return CheckCandidateCount(params_.lambda);
   }
 

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <limits>
 #include <string>
 
@@ -268,9 +267,8 @@ Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, 
 Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
                                         std::span<const EvaluationRecord> evaluations) {
   // The one boundary for nlohmann::json's own exceptions: `.at()` of a missing key and `.get<>()` of a
-  // value of the wrong type, anywhere in the envelope or an algorithm's state (and, until it returns a
-  // Result, base::Rng's from_json), become an invalid_state Error here. Every check of optim's own
-  // returns its Error, with the offending key, instead.
+  // value of the wrong type, anywhere in the envelope or an algorithm's state, become an invalid_state
+  // Error here. Every check of optim's own returns its Error, with the offending key, instead.
   try {
     // The envelope: version, configuration, dimension, seed.
     if (!saved.is_object()) return InvalidState("", "a saved state must be a JSON object");
@@ -308,7 +306,7 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
 
     // The algorithm's own state.
     return algorithm.Load(*config, dimension, seed, *problem, saved, evaluations);
-  } catch (const std::exception& e) {
+  } catch (const nlohmann::json::exception& e) {
     return InvalidState("state", std::string("malformed saved state: ") + e.what());
   }
 }

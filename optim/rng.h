@@ -12,6 +12,7 @@ namespace optim {
 using base::DerivedSeed;
 using base::Mix64;
 using base::Rng;
+using base::RngFromJson;
 
 // The seed of evaluation `index` of generation `generation` of the job seeded `job_seed` (DESIGN.md §9):
 // a hash of the three numbers only, never of a thread or rank. Which index an episode of a candidate

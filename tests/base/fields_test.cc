@@ -217,8 +217,6 @@ TEST(FieldsTest, ChecksThatNameTheirFieldsRunWhenOnlyOtherFieldsWereRefused) {
   EXPECT_EQ(problems({{"low", 20}, {"high", -1}}),
             std::vector<std::string>{"p.high: must be in [0, 100], got -1"});
   EXPECT_EQ(problems({{"low", "x"}, {"high", 5}}), std::vector<std::string>{"p.low: must be an integer"});
-  EXPECT_THROW(Fields<Pair>("").Integer("low", &Pair::low, 0, 1, "", "").Check({"lo"}, nullptr),
-               std::logic_error);
 }
 
 TEST(FieldsTest, AtLeastOneOfRefusesAnEmptyBlockAndSaysSoInItsSchema) {
@@ -237,8 +235,19 @@ TEST(FieldsTest, AtLeastOneOfRefusesAnEmptyBlockAndSaysSoInItsSchema) {
   EXPECT_EQ(errors.front().field, "b.x");
   EXPECT_EQ(errors.front().message, "is required, unless n is given");
   EXPECT_EQ(fields.Schema()["anyOf"], nlohmann::json::parse(R"([{"required": ["x"]}, {"required": ["n"]}])"));
-  EXPECT_THROW(Fields<Inner>("").Number("x", &Inner::x, 0.0, 1.0, "", "").AtLeastOneOf({"y"}),
-               std::logic_error);
+}
+
+// A declaration that names a field the block does not have is a programmer error: building the table
+// aborts (BASE_DEMAND_MSG) with a message naming the field.
+TEST(FieldsDeathTest, ADeclarationNamingAnUndeclaredFieldAborts) {
+  EXPECT_DEATH(Fields<Inner>("").Integer("n", &Inner::n, 0, 5, "", "").Check({"m"}, nullptr),
+               "Fields::Check: no field m");
+  EXPECT_DEATH(Fields<Inner>("").Integer("n", &Inner::n, 0, 5, "", "").Check({}, nullptr),
+               "Fields::Check: a check reads at least one field");
+  EXPECT_DEATH(Fields<Inner>("").Number("x", &Inner::x, 0.0, 1.0, "", "").AtLeastOneOf({"y"}),
+               "Fields::AtLeastOneOf: no field y");
+  EXPECT_DEATH(Fields<Inner>("").Number("x", &Inner::x, 0.0, 1.0, "", "").Nullable(),
+               "Fields::Nullable: field x has no empty value");
 }
 
 TEST(FieldsTest, IntegersOutsideInt64AreOutOfRangeNotNonIntegers) {

@@ -342,7 +342,7 @@ TEST(LoadTest, RejectsMalformedStatesWithAnError) {
   corruptions.push_back({"state.scored[3]", j});
   j = good;
   j["state"]["rng"] = "zero";
-  corruptions.push_back({"state", j});
+  corruptions.push_back({"state.rng", j});
   j = good;
   j["algorithm"]["survivors"] = 50;
   corruptions.push_back({"algorithm.survivors", j});

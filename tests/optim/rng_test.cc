@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -74,15 +76,27 @@ TEST(RngTest, JsonRoundTripContinuesTheSequence) {
   Rng rng(5);
   for (int i = 0; i < 17; ++i) rng.Next();
   const nlohmann::json j = rng;
-  Rng loaded = nlohmann::json::parse(j.dump()).get<Rng>();
+  Rng loaded = RngFromJson(nlohmann::json::parse(j.dump())).value();
   EXPECT_EQ(loaded, rng);
   for (int i = 0; i < 10; ++i) EXPECT_EQ(loaded.Next(), rng.Next());
 }
 
 TEST(RngTest, AllZeroStateIsRejected) {
   const nlohmann::json j = {{"xoshiro256ss", {0, 0, 0, 0}}};
-  EXPECT_THROW(j.get<Rng>(), std::invalid_argument);
-  EXPECT_THROW(nlohmann::json({{"xoshiro256ss", {1, 2}}}).get<Rng>(), nlohmann::json::exception);
+  ASSERT_FALSE(RngFromJson(j).ok());
+  EXPECT_EQ(RngFromJson(j).error(), "all-zero xoshiro256** state");
+}
+
+TEST(RngTest, AStateOfAnotherShapeIsRejectedWithoutAnException) {
+  for (const char* text :
+       {R"({"xoshiro256ss": [1, 2]})", R"({"xoshiro256ss": [1, 2, 3, 4, 5]})", R"({"xoshiro256ss": "1234"})",
+        R"({"xoshiro": [1, 2, 3, 4]})", R"("zero")", "null", "[1, 2, 3, 4]"}) {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    std::optional<base::Result<Rng, std::string>> loaded;
+    EXPECT_NO_THROW(loaded.emplace(RngFromJson(j))) << text;
+    ASSERT_TRUE(loaded.has_value());
+    EXPECT_FALSE(loaded->ok()) << text;
+  }
 }
 
 TEST(RngTest, StateWordsThatAreNotUint64AreRejected) {
@@ -91,7 +105,7 @@ TEST(RngTest, StateWordsThatAreNotUint64AreRejected) {
   for (const char* words :
        {"[1, 7.4e38, 3, 4]", "[1, 2.5, 3, 4]", "[1, -2, 3, 4]", "[1, 2, 3]", "[1, \"2\", 3, 4]"}) {
     const nlohmann::json j = {{"xoshiro256ss", nlohmann::json::parse(words)}};
-    EXPECT_ANY_THROW(j.get<Rng>()) << words;
+    EXPECT_FALSE(RngFromJson(j).ok()) << words;
   }
 }
 
