@@ -1,5 +1,9 @@
 // Error values for optim/: expected failures (bad configuration, a corrupt or mismatching saved state,
-// a cancelled batch) are returned, never thrown.
+// a cancelled batch) are returned, never thrown. optim throws nothing of its own: nlohmann::json's
+// exceptions on a malformed saved state (a missing key, a value of the wrong type) stop at optim::Load,
+// their one boundary, which returns them as invalid_state; nlopt::forced_stop, NLopt's one way to end its
+// loop from the objective callback, is thrown and caught inside nlopt_optimizer.cc. Broken invariants
+// abort (BASE_DEMAND, base/demand.h).
 #pragma once
 
 #include <string>

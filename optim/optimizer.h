@@ -239,6 +239,9 @@ Result<std::unique_ptr<Optimizer>> MakeOptimizer(const AlgorithmConfig& config, 
 // the state counts), "best", "evaluations[i].genome", ...; the message says what is wrong), "invalid_field"
 // for a bad "algorithm" block or dimension, and for nlopt "replay_mismatch" when a recorded point differs
 // from the one NLopt proposes on replay (field "evaluations[i].genome", i the first mismatching evaluation).
+// invalid_state names the most precise value it can ("state.members[3][5]", "state.rng", "best.genome");
+// only a missing key or a value of the wrong type, which nlohmann::json reports by an exception caught
+// here, is named "state" with nlohmann's message. Never throws.
 Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
                                         std::span<const EvaluationRecord> evaluations = {});
 

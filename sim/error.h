@@ -1,4 +1,5 @@
-// Error values for sim/: expected failures (bad input, unreadable files) are returned, never thrown.
+// Error values for sim/: expected failures (bad input, unreadable files) are returned, never thrown;
+// broken invariants abort (BASE_DEMAND, base/demand.h).
 #pragma once
 
 #include <string>

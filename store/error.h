@@ -1,5 +1,6 @@
 // Error values for store/: expected failures (unknown ids, wrong job states, disk errors, a busy or corrupt
-// database) are returned, never thrown.
+// database) are returned, never thrown (an exception from a library call inside a transaction's body is
+// caught there and returned as kInternal); broken invariants abort (BASE_DEMAND, base/demand.h).
 #pragma once
 
 #include <string>
