@@ -3,10 +3,10 @@
 #include "optim/ccea.h"
 
 #include <algorithm>
-#include <stdexcept>
 #include <string>
 #include <utility>
 
+#include "base/demand.h"
 #include "optim/algorithms.h"
 #include "optim/json_util.h"
 #include "optim/registry.h"
@@ -24,40 +24,60 @@ void to_json(nlohmann::json& j, const CceaState& state) {
   j = nlohmann::json{{"agents", state.agents}, {"teams", state.teams}, {"rng", state.rng}};
 }
 
-CceaState CceaStateFromJson(const nlohmann::json& j, const CceaConfig& config) {
+Result<CceaState> CceaStateFromJson(const nlohmann::json& j, const CceaConfig& config) {
   CceaState state;
+  // The agents' populations.
   const auto& agents = j.at("agents");
   if (!agents.is_array() || agents.size() != static_cast<size_t>(config.agents)) {
-    throw std::invalid_argument("state.agents must have `agents` entries");
+    return InvalidState("state.agents", "state.agents must have `agents` entries");
   }
-  for (const auto& agent : agents) {
+  for (size_t a = 0; a < agents.size(); ++a) {
+    const auto& agent = agents[a];
+    const std::string agent_field = "state.agents[" + std::to_string(a) + "]";
     if (!agent.is_array() || agent.size() != static_cast<size_t>(config.population)) {
-      throw std::invalid_argument("every agent must have `population` members");
+      return InvalidState(agent_field, "every agent must have `population` members");
     }
     std::vector<CceaMember> members;
-    for (const auto& m : agent) {
+    for (size_t i = 0; i < agent.size(); ++i) {
+      const auto& m = agent[i];
+      const std::string field = agent_field + "[" + std::to_string(i) + "]";
       CceaMember member;
-      member.genes = GenesFromJson(m.at("genes"), static_cast<size_t>(config.genes_per_agent));
-      member.fitness = ScoreFromJson(m.at("fitness"));
-      member.history_sum = ScoreFromJson(m.at("history_sum"));
+      auto genes =
+          GenesFromJson(m.at("genes"), static_cast<size_t>(config.genes_per_agent), field + ".genes");
+      if (!genes) return genes.error();
+      member.genes = std::move(genes).value();
+      auto fitness = ScoreFromJson(m.at("fitness"), field + ".fitness");
+      if (!fitness) return fitness.error();
+      member.fitness = *fitness;
+      auto history_sum = ScoreFromJson(m.at("history_sum"), field + ".history_sum");
+      if (!history_sum) return history_sum.error();
+      member.history_sum = *history_sum;
       member.history_count = m.at("history_count").get<int64_t>();
-      if (member.history_count < 0) throw std::invalid_argument("negative history_count");
+      if (member.history_count < 0) return InvalidState(field + ".history_count", "negative history_count");
       members.push_back(std::move(member));
     }
     state.agents.push_back(std::move(members));
   }
+  // The current teams, one member index per agent.
   state.teams = j.at("teams").get<std::vector<std::vector<int>>>();
   if (state.teams.size() != static_cast<size_t>(config.samples)) {
-    throw std::invalid_argument("state.teams must have `samples` teams");
+    return InvalidState("state.teams", "state.teams must have `samples` teams");
   }
-  for (const auto& team : state.teams) {
-    if (team.size() != static_cast<size_t>(config.agents))
-      throw std::invalid_argument("a team needs one member per agent");
-    for (int m : team) {
-      if (m < 0 || m >= config.population) throw std::invalid_argument("team member index out of range");
+  for (size_t t = 0; t < state.teams.size(); ++t) {
+    const std::string team_field = "state.teams[" + std::to_string(t) + "]";
+    if (state.teams[t].size() != static_cast<size_t>(config.agents)) {
+      return InvalidState(team_field, "a team needs one member per agent");
+    }
+    for (size_t a = 0; a < state.teams[t].size(); ++a) {
+      const int m = state.teams[t][a];
+      if (m < 0 || m >= config.population) {
+        return InvalidState(team_field + "[" + std::to_string(a) + "]", "team member index out of range");
+      }
     }
   }
-  state.rng = j.at("rng").get<Rng>();
+  auto rng = RngFromJson(j.at("rng"));
+  if (!rng) return InvalidState("state.rng", rng.error());
+  state.rng = *rng;
   return state;
 }
 
@@ -92,7 +112,7 @@ std::vector<Genome> CceaTeamGenomes(const CceaState& state) {
 
 void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
                 std::span<const double> team_scores, std::vector<std::vector<CceaMember>>& agents) {
-  OPTIM_DEMAND(teams.size() == team_scores.size());
+  BASE_DEMAND(teams.size() == team_scores.size());
   // This call's scores per member: sum, max and count.
   struct Tally {
     double sum = 0.0;
@@ -103,10 +123,10 @@ void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
   for (size_t a = 0; a < agents.size(); ++a) tallies[a].resize(agents[a].size());
   for (size_t t = 0; t < teams.size(); ++t) {
     const double score = SanitizeScore(team_scores[t]);
-    OPTIM_DEMAND(teams[t].size() == agents.size());
+    BASE_DEMAND(teams[t].size() == agents.size());
     for (size_t a = 0; a < agents.size(); ++a) {
       const auto m = static_cast<size_t>(teams[t][a]);
-      OPTIM_DEMAND(m < agents[a].size());
+      BASE_DEMAND(m < agents[a].size());
       Tally& tally = tallies[a][m];
       tally.sum += score;
       tally.max = std::max(tally.max, score);
@@ -140,11 +160,11 @@ void CceaCredit(CceaFitness fitness, const std::vector<std::vector<int>>& teams,
 void CceaReplaceWorst(const CceaConfig& config, std::span<const char> periodic,
                       std::vector<std::vector<CceaMember>>& agents, Rng& rng) {
   const auto genes = static_cast<size_t>(config.genes_per_agent);
-  OPTIM_DEMAND(periodic.size() == agents.size() * genes);
+  BASE_DEMAND(periodic.size() == agents.size() * genes);
   for (size_t a = 0; a < agents.size(); ++a) {
     auto& agent = agents[a];
     const int n = static_cast<int>(agent.size()), k = config.survivors;
-    OPTIM_DEMAND(2 * k <= n);
+    BASE_DEMAND(2 * k <= n);
     std::vector<double> fitness;
     for (const auto& member : agent) fitness.push_back(member.fitness);
     const std::vector<int> order = RankDescending(fitness);
@@ -173,7 +193,7 @@ std::vector<std::vector<int>> CceaDrawTeams(const CceaConfig& config, Rng& rng) 
 
 CceaState CceaTell(const CceaConfig& config, std::span<const char> periodic, CceaState state,
                    std::span<const double> team_scores) {
-  OPTIM_DEMAND(!team_scores.empty() && team_scores.size() <= state.teams.size());
+  BASE_DEMAND(!team_scores.empty() && team_scores.size() <= state.teams.size());
   const std::vector<std::vector<int>> told(
       state.teams.begin(), state.teams.begin() + static_cast<std::ptrdiff_t>(team_scores.size()));
   CceaCredit(config.fitness, told, team_scores, state.agents);
@@ -197,7 +217,7 @@ std::string FitnessName(CceaFitness fitness) {
   for (const auto& [name, value] : FitnessNames()) {
     if (value == fitness) return name;
   }
-  OPTIM_DEMAND(false);
+  BASE_DEMAND(false);
   return "";
 }
 
@@ -260,11 +280,13 @@ class Ccea final : public Optimizer {
         {{"algorithm", "ccea"}, {"generation", generation_}, {"fitness", FitnessName(params_.fitness)}});
   }
 
-  // Restores the state; throws std::exception when it is malformed.
-  void LoadState(const nlohmann::json& saved) {
-    LoadProgress(saved);
-    state_ = CceaStateFromJson(saved.at("state"), params_);
-    CheckCandidateCount(params_.samples);
+  // Restores the state; an invalid_state Error when it is malformed.
+  Status LoadState(const nlohmann::json& saved) {
+    if (Status loaded = LoadProgress(saved); !loaded) return loaded;
+    auto state = CceaStateFromJson(saved.at("state"), params_);
+    if (!state) return state.error();
+    state_ = std::move(state).value();
+    return CheckCandidateCount(params_.samples);
   }
 
  private:

@@ -1,14 +1,15 @@
 // Error values for optim/: expected failures (bad configuration, a corrupt or mismatching saved state,
-// a cancelled batch) are returned, never thrown.
+// a cancelled batch) are returned, never thrown. optim throws nothing of its own: nlohmann::json's
+// exceptions on a malformed saved state (a missing key, a value of the wrong type) stop at optim::Load,
+// their one boundary, which returns them as invalid_state; nlopt::forced_stop, NLopt's one way to end its
+// loop from the objective callback, is thrown and caught inside nlopt_optimizer.cc. Broken invariants
+// abort (BASE_DEMAND, base/demand.h).
 #pragma once
 
 #include <string>
 #include <utility>
 
 #include "base/result.h"
-
-// Aborts with file and line when a programmer invariant is broken (base/demand.h). Never caught.
-#define OPTIM_DEMAND(cond) BASE_DEMAND(cond)
 
 namespace optim {
 
@@ -47,6 +48,9 @@ using Error = base::Error<ErrorCode>;
 // A value or an Error (std::expected once we reach C++23).
 template <class T>
 using Result = base::Result<T, Error>;
+
+// Success or an Error.
+using Status = Result<base::Done>;
 
 // An Error for an input value that is missing, of the wrong type or out of range.
 inline Error InvalidField(std::string field, std::string message) {

@@ -28,6 +28,7 @@
 #include <utility>
 #include <vector>
 
+#include "base/demand.h"
 #include "base/fields.h"
 #include "optim/config.h"
 #include "optim/error.h"
@@ -123,8 +124,10 @@ class Algorithm {
   virtual std::unique_ptr<Optimizer> Make(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                           const Problem& problem) const = 0;
   // Rebuilds from a Save() JSON whose envelope (config, dimension, seed, problem) was checked, and (for an
-  // optimiser that replays_evaluations(), nlopt) the evaluations told before the save. May throw
-  // std::exception on a malformed state (Load turns it into an Error).
+  // optimiser that replays_evaluations(), nlopt) the evaluations told before the save. A malformed state
+  // is an invalid_state Error naming the offending key ("state.members[3]"); only nlohmann::json's own
+  // exceptions (a missing key, a value of the wrong type) are left to optim::Load, which turns them into
+  // an Error.
   virtual Result<std::unique_ptr<Optimizer>> Load(const AlgorithmConfig& config, int dimension, uint64_t seed,
                                                   const Problem& problem, const nlohmann::json& saved,
                                                   std::span<const EvaluationRecord> evaluations) const = 0;
@@ -227,7 +230,7 @@ template <class P>
 class AlgorithmRow final : public Algorithm {
  public:
   explicit AlgorithmRow(AlgorithmSpec<P> spec) : spec_(std::move(spec)) {
-    OPTIM_DEMAND(spec_.fields != nullptr && spec_.make && spec_.load);
+    BASE_DEMAND(spec_.fields != nullptr && spec_.make && spec_.load);
   }
 
   const std::string& name() const override { return spec_.name; }
@@ -276,8 +279,8 @@ class AlgorithmRow final : public Algorithm {
 };
 
 // The factory and loader of an Optimizer class T constructed as T(config, params, dimension, seed, problem)
-// whose LoadState(saved) restores a Save() JSON (throwing std::exception on a malformed one); it replays
-// no evaluations.
+// whose `Status LoadState(saved)` restores a Save() JSON (an invalid_state Error on a malformed one); it
+// replays no evaluations.
 template <class T, class P>
 std::unique_ptr<Optimizer> MakeOf(const AlgorithmConfig& config, const P& params, int dimension,
                                   uint64_t seed, const Problem& problem) {
@@ -288,7 +291,7 @@ Result<std::unique_ptr<Optimizer>> LoadOf(const AlgorithmConfig& config, const P
                                           uint64_t seed, const Problem& problem, const nlohmann::json& saved,
                                           std::span<const EvaluationRecord> /*evaluations*/) {
   auto optimizer = std::make_unique<T>(config, params, dimension, seed, problem);
-  optimizer->LoadState(saved);
+  if (Status loaded = optimizer->LoadState(saved); !loaded) return loaded.error();
   return std::unique_ptr<Optimizer>(std::move(optimizer));
 }
 

@@ -1,4 +1,5 @@
-// Error values for sim/: expected failures (bad input, unreadable files) are returned, never thrown.
+// Error values for sim/: expected failures (bad input, unreadable files) are returned, never thrown;
+// broken invariants abort (BASE_DEMAND, base/demand.h).
 #pragma once
 
 #include <string>
@@ -6,9 +7,6 @@
 
 #include "base/fields.h"
 #include "base/result.h"
-
-// Aborts with file and line when a programmer invariant is broken (base/demand.h). Never caught.
-#define SIM_DEMAND(cond) BASE_DEMAND(cond)
 
 namespace sim {
 

@@ -8,6 +8,7 @@
 // throws on any input, and decodes an accepted spec's stored form to the same stored form.
 #include <vector>
 
+#include "base/demand.h"
 #include "jobs/spec.h"
 #include "server/problem.h"
 #include "sim/policy.h"
@@ -24,21 +25,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)server::ProblemJson(server::ProblemOf(spec.error()), "/v1/policies/p1/evaluate").dump();
     return 0;
   }
-  FUZZ_CHECK(!spec->seeds.empty() && spec->seeds.size() <= static_cast<size_t>(jobs::kMaxEvaluationSeeds));
-  FUZZ_CHECK(spec->EpisodeCount() >= 1 &&
-             spec->EpisodeCount() <= static_cast<size_t>(jobs::kMaxEvaluationEpisodes));
+  BASE_DEMAND(!spec->seeds.empty() && spec->seeds.size() <= static_cast<size_t>(jobs::kMaxEvaluationSeeds));
+  BASE_DEMAND(spec->EpisodeCount() >= 1 &&
+              spec->EpisodeCount() <= static_cast<size_t>(jobs::kMaxEvaluationEpisodes));
   const nlohmann::json stored = jobs::ToJson(*spec);
   jobs::SpecResult<jobs::EvaluationSpec> resumed = jobs::EvaluationSpecFromStored(stored);
-  FUZZ_CHECK(resumed.ok());
-  FUZZ_CHECK(jobs::ToJson(*resumed) == stored);
+  BASE_DEMAND(resumed.ok());
+  BASE_DEMAND(jobs::ToJson(*resumed) == stored);
   (void)jobs::EvaluationLevelsJson(*spec).dump();
   const nlohmann::json plain = {{"condition", sim::ToJson(spec->condition)},
                                 {"episode", sim::ToJson(spec->episode)},
                                 {"seeds", spec->seeds}};
   jobs::SpecResult<jobs::EvaluationSpec> again = jobs::ParseEvaluationRequest("p1", policy, plain);
-  FUZZ_CHECK(again.ok());
-  FUZZ_CHECK(sim::ToJson(again->condition) == plain.at("condition"));
-  FUZZ_CHECK(sim::ToJson(again->episode) == plain.at("episode"));
-  FUZZ_CHECK(again->seeds == spec->seeds);
+  BASE_DEMAND(again.ok());
+  BASE_DEMAND(sim::ToJson(again->condition) == plain.at("condition"));
+  BASE_DEMAND(sim::ToJson(again->episode) == plain.at("episode"));
+  BASE_DEMAND(again->seeds == spec->seeds);
   return 0;
 }

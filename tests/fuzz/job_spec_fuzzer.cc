@@ -4,6 +4,7 @@
 // problem+json body serialises as the daemon sends it; an accepted spec's normal form (ToJson) decodes
 // again to itself, as a request and as a stored spec; a stored spec that decodes re-decodes from its
 // normal form to the same.
+#include "base/demand.h"
 #include "jobs/spec.h"
 #include "server/problem.h"
 #include "tests/fuzz/fuzz_json.h"
@@ -14,8 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (jobs::SpecResult<jobs::JobSpec> stored = jobs::JobSpecFromStored(*input)) {
     const nlohmann::json normal = jobs::ToJson(*stored);
     jobs::SpecResult<jobs::JobSpec> again = jobs::JobSpecFromStored(normal);
-    FUZZ_CHECK(again.ok());
-    FUZZ_CHECK(jobs::ToJson(*again) == normal);
+    BASE_DEMAND(again.ok());
+    BASE_DEMAND(jobs::ToJson(*again) == normal);
   }
   jobs::SpecResult<jobs::JobSpec> spec = jobs::ParseJobSpec(*input);
   if (!spec) {
@@ -24,10 +25,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   const nlohmann::json normal = jobs::ToJson(*spec);
   jobs::SpecResult<jobs::JobSpec> again = jobs::ParseJobSpec(normal);
-  FUZZ_CHECK(again.ok());
-  FUZZ_CHECK(jobs::ToJson(*again) == normal);
+  BASE_DEMAND(again.ok());
+  BASE_DEMAND(jobs::ToJson(*again) == normal);
   jobs::SpecResult<jobs::JobSpec> resumed = jobs::JobSpecFromStored(normal);
-  FUZZ_CHECK(resumed.ok());
-  FUZZ_CHECK(jobs::ToJson(*resumed) == normal);
+  BASE_DEMAND(resumed.ok());
+  BASE_DEMAND(jobs::ToJson(*resumed) == normal);
   return 0;
 }
