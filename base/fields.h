@@ -7,6 +7,9 @@
 //   - Docs:    one row per field, for the CLI's --help and the reference tables in docs/.
 // Defaults are the struct's default member initialisers: Schema and Docs read them from a
 // default-constructed value (or from one the caller passes, where defaults depend on context).
+// A field may also declare its summary (Summary): a short text template that a one-line summary of the
+// block shows while the field is set, emitted into its schema as "x-summary" (e.g. the dashboard's
+// condition text).
 // A block may also declare, with each field, a fact of its own kind (a tag: Fields<S, Tag>, e.g. what a
 // simulation field does to an evaluation, sim/field_effect.h): every adder then takes the field's Tag as
 // its last argument, and a field declared without one does not compile.
@@ -412,6 +415,7 @@ class Fields {
       f.required = g.required;
       f.schema = g.schema;
       f.nested = g.nested;
+      f.summary = g.summary;
       f.read = [member, read = g.read](const nlohmann::json& v, const std::string& path, S& out,
                                        FieldErrors& e) { read(v, path, out.*member, e); };
       f.write = [member, write = g.write](const S& s) { return write(s.*member); };
@@ -445,6 +449,18 @@ class Fields {
   // Marks the last declared field as required: a block without it is refused.
   Fields& Required() {
     fields_.back().required = true;
+    return *this;
+  }
+
+  // Declares the summary of the last declared field: the text that a one-line summary of a value of the
+  // block shows while the field is set (present, not null, not an empty array and not at its default),
+  // emitted as the field's "x-summary" in Schema. In `text`, "{}" stands for the field's value (an array's
+  // items joined by ","), "{key}" for `key` of the field's value when that is an object, else for the
+  // block's field `key` (absent: its default). "" declares that summaries do not show the field (it may
+  // appear in another field's text); a field declared without Summary says nothing either way. A summary
+  // shows the fields in the order declared: the block's schema lists them as "x-summary-order".
+  Fields& Summary(std::string text) {
+    fields_.back().summary = std::move(text);
     return *this;
   }
 
@@ -575,15 +591,20 @@ class Fields {
   nlohmann::json Schema(const S& defaults = S{}) const {
     nlohmann::json properties = nlohmann::json::object();
     nlohmann::json required = nlohmann::json::array();
+    nlohmann::json summary_order = nlohmann::json::array();
     for (const Field& f : fields_) {
       nlohmann::json p = f.schema;
       p["description"] = Describe(f);
       if (!f.required) p["default"] = f.write(defaults);
+      if (f.summary) p["x-summary"] = *f.summary;
+      if (f.summary && !f.summary->empty()) summary_order.push_back(f.name);
       properties[f.name] = std::move(p);
       if (f.required) required.push_back(f.name);
     }
     nlohmann::json schema = {{"type", "object"}, {"additionalProperties", false}, {"properties", properties}};
     if (!required.empty()) schema["required"] = required;
+    // A JSON object's keys have no order: the order of the summaries is a list of its own.
+    if (!summary_order.empty()) schema["x-summary-order"] = summary_order;
     for (const std::string& name : at_least_one_of_) schema["anyOf"].push_back({{"required", {name}}});
     if (shorthand_) schema = {{"oneOf", {std::move(schema), string_schema_}}};
     if (!description_.empty()) schema["description"] = description_;
@@ -689,6 +710,7 @@ class Fields {
     WriteFn write;
     std::function<void(S&)> reset;  // sets the empty value (null reads as it), if the field has one
     std::function<std::vector<FieldDoc>(const std::string&)> nested;
+    std::optional<std::string> summary;  // its summary template (Summary); "": summaries omit it
     std::optional<Tag> tag;  // always set (optional only because a Tag need not be default-constructible)
   };
 

@@ -155,6 +155,8 @@ std::array<double, 3> GravityDown(const Condition& condition) {
 }
 
 const SimFields<Condition>& ConditionFields() {
+  // Each field also declares what a condition's one-line summary (the dashboard's condition text) shows
+  // of it while it is set, in the order declared ("noise 0.1, broken 3, jitter 0.05 m").
   using Effect = FieldEffect<Condition>;
   static const auto* fields =
       &(*new SimFields<Condition>(
@@ -164,31 +166,39 @@ const SimFields<Condition>& ConditionFields() {
            .Number("noise", &Condition::noise, 0.0, 10.0, "",
                    "standard deviation of the rest-length noise, as a fraction of each cable's amplitude",
                    Effect::Stochastic(Settle::kIndependent, [](const Condition& c) { return c.noise > 0; }))
+           .Summary("noise {}")
            .IntegerArray("broken_cables", &Condition::broken_cables, 0, kNumCables - 1, 0,
                          SimFields<Condition>::kUnbounded, "",
                          "indices of the actuated cables removed from the robot",
                          Effect::Deterministic(Settle::kDepends))
-           .OptionalObject("obstacles", &Condition::obstacles, ObstaclesFields(),
-                           "half-sphere obstacles; null: flat ground",
-                           Effect::Block(&Condition::obstacles, ObstaclesFields()))
-           .Number("max_speed_m_s", &Condition::max_speed_m_s, 1e-3, 1000.0, "m/s",
-                   "motor speed limit of rest-length change", Effect::Deterministic(Settle::kIndependent))
-           // The motor runs during control only.
-           .OptionalNumber("max_acceleration_m_s2", &Condition::max_acceleration_m_s2, 1e-3, 1e6, "m/s^2",
-                           "motor acceleration limit of rest-length change; null: none",
-                           Effect::Deterministic(Settle::kIndependent))
+           .Summary("broken {}")
            // The drop is perturbed from each evaluation's seed before the settle.
            .Number(
                "start_jitter_m", &Condition::start_jitter_m, 0.0, kMaxStartJitter_m, "m",
                "per-evaluation perturbation of the drop position",
                Effect::Stochastic(Settle::kDepends, [](const Condition& c) { return c.start_jitter_m > 0; }))
+           .Summary("jitter {} m")
+           .OptionalObject("obstacles", &Condition::obstacles, ObstaclesFields(),
+                           "half-sphere obstacles; null: flat ground",
+                           Effect::Block(&Condition::obstacles, ObstaclesFields()))
+           .Summary("obstacles {density_per_100m2}/100 m²")
+           .Number("max_speed_m_s", &Condition::max_speed_m_s, 1e-3, 1000.0, "m/s",
+                   "motor speed limit of rest-length change", Effect::Deterministic(Settle::kIndependent))
+           .Summary("")
+           // The motor runs during control only.
+           .OptionalNumber("max_acceleration_m_s2", &Condition::max_acceleration_m_s2, 1e-3, 1e6, "m/s^2",
+                           "motor acceleration limit of rest-length change; null: none",
+                           Effect::Deterministic(Settle::kIndependent))
+           .Summary("")
            // The settle is on the slope too.
            .Number("slope_deg", &Condition::slope_deg, 0.0, kMaxSlope_deg, "deg",
                    "ground slope: the ground rises this much toward slope_direction_rad (0: flat)",
                    Effect::Deterministic(Settle::kDepends))
+           .Summary("slope {}° toward {slope_direction_rad} rad")
            .Number("slope_direction_rad", &Condition::slope_direction_rad, -2 * std::numbers::pi,
                    2 * std::numbers::pi, "rad", "the uphill direction, from +x toward +y",
                    Effect::Deterministic(Settle::kDepends))
+           .Summary("")  // shown in slope_deg's
            .Shorthand(FromShorthand,
                       {{"type", "string"},
                        {"pattern", "^(nominal|obstacles|noise:.+|broken:[0-9]{1,2}(,[0-9]{1,2})*)$"},

@@ -302,6 +302,39 @@ TEST(FieldsTest, SchemaDescribesTypesBoundsDefaultsAndAlternatives) {
   EXPECT_EQ(inner.at("description"), "inner");
 }
 
+TEST(FieldsTest, SummariesAreInTheSchemaInTheirDeclaredOrder) {
+  // Declared out of alphabetical order, as a JSON object's keys come out: the order is a list of its own.
+  struct Block {
+    double b = 0.0;
+    double a = 0.0;
+    double hidden = 0.0;
+    double plain = 0.0;
+  };
+  Fields<Block> fields;
+  fields.Number("b", &Block::b, 0.0, 1.0, "m", "first")
+      .Summary("b {} m and {a}")
+      .Number("a", &Block::a, 0.0, 1.0, "", "second")
+      .Summary("a {}")
+      .Number("hidden", &Block::hidden, 0.0, 1.0, "", "shown in no summary")
+      .Summary("")
+      .Number("plain", &Block::plain, 0.0, 1.0, "", "declares nothing");
+  const nlohmann::json s = fields.Schema();
+  EXPECT_EQ(s.at("properties").at("b").at("x-summary"), "b {} m and {a}");
+  EXPECT_EQ(s.at("properties").at("a").at("x-summary"), "a {}");
+  EXPECT_EQ(s.at("properties").at("hidden").at("x-summary"), "");
+  EXPECT_FALSE(s.at("properties").at("plain").contains("x-summary"));
+  EXPECT_EQ(s.at("x-summary-order"), (nlohmann::json{"b", "a"}));
+  // A block without summaries says nothing of them; an embedded block brings its own along.
+  EXPECT_FALSE(OuterFields().Schema().contains("x-summary-order"));
+  struct Wrapper {
+    Block block;
+  };
+  Fields<Wrapper> wrapper;
+  wrapper.Embed(&Wrapper::block, fields);
+  EXPECT_EQ(wrapper.Schema().at("properties"), s.at("properties"));
+  EXPECT_EQ(wrapper.Schema().at("x-summary-order"), s.at("x-summary-order"));
+}
+
 TEST(FieldsTest, DocsExpandNestedBlocksAndArraysOfBlocks) {
   std::vector<std::string> names;
   for (const FieldDoc& row : OuterFields().Docs({}, "top")) names.push_back(row.name);

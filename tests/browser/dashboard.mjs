@@ -111,13 +111,20 @@ try {
   }
   pass(`the job page lists the job's ${logged.length} stored events, the pause on top`);
 
-  // 5. The list shows it, and a job's condition as its spec has it (a job paused before it ran).
+  // 5. The list shows it, and a job's condition as its spec has it (a job paused before it ran), in the
+  // words the Condition schema declares (x-summary).
   const conditioned = await daemon.post('/v1/jobs', { name: 'conditions', algorithm: { name: 'random' },
     condition: { noise: 0.1, broken_cables: [3], start_jitter_m: 0.05, obstacles: { density_per_100m2: 2 } }, budget: { generations: 1000 }, episode: { settle_s: 0.1, duration_s: 0.5 } });
   await daemon.post(`/v1/jobs/${conditioned.id}/pause`, {});
+  const sloped = await daemon.post('/v1/jobs', { name: 'slope', algorithm: { name: 'random' },
+    condition: { slope_deg: 10, slope_direction_rad: 1.5, max_speed_m_s: 4 }, budget: { generations: 1000 }, episode: { settle_s: 0.1, duration_s: 0.5 } });
+  await daemon.post(`/v1/jobs/${sloped.id}/pause`, {});
   await page.goto(`${base}/#/jobs`);
   const conditionCell = await page.textContent(`#jobs tr[data-job="${conditioned.id}"]`);
   if (!conditionCell.includes('noise 0.1, broken 3, jitter 0.05 m, obstacles 2/100 m²')) throw new Error(`condition in the list: ${conditionCell}`);
+  // A field declared as not shown (max_speed_m_s) is not.
+  const slopeCell = await page.textContent(`#jobs tr[data-job="${sloped.id}"] td:nth-child(5)`);
+  if (slopeCell !== 'slope 10° toward 1.5 rad') throw new Error(`slope condition in the list: ${slopeCell}`);
   await page.waitForSelector(`#jobs tr[data-job="${jobId}"]`);
   const rowText = await page.textContent(`#jobs tr[data-job="${jobId}"]`);
   if (!rowText.includes('from the browser') || !rowText.includes('centralized') || !rowText.includes('paused')) throw new Error(`row: ${rowText}`);

@@ -149,6 +149,25 @@ TEST(RoutesTest, TheDocumentIsTyped) {
   }
 }
 
+// The dashboard writes a condition as text from the Condition schema of this document alone
+// (server/web/src/util.js): every field's "x-summary" and their order (tests/sim/condition_test.cc checks
+// the declarations themselves).
+TEST(RoutesTest, TheConditionSchemaCarriesTheSummaryOfEveryField) {
+  const nlohmann::json document = OpenApiDocument(RouteTable(), {false, "0"});
+  const nlohmann::json& condition = document["components"]["schemas"]["Condition"];
+  ASSERT_TRUE(condition.contains("oneOf"));  // the object or a shorthand string
+  const nlohmann::json& object = condition["oneOf"][0];
+  ASSERT_TRUE(object.contains("properties"));
+  for (const auto& [name, field] : object["properties"].items()) {
+    EXPECT_TRUE(field.contains("x-summary")) << name;
+  }
+  ASSERT_TRUE(object.contains("x-summary-order"));
+  for (const auto& name : object["x-summary-order"]) {
+    EXPECT_FALSE(object["properties"][name.get<std::string>()]["x-summary"].get<std::string>().empty())
+        << name;
+  }
+}
+
 TEST(RoutesTest, SecurityIsDeclaredOnlyWithAToken) {
   const nlohmann::json open = OpenApiDocument(RouteTable(), {false, "0"});
   EXPECT_FALSE(open.contains("security"));

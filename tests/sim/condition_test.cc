@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <regex>
 #include <string>
 #include <utility>
 #include <vector>
@@ -82,8 +83,8 @@ TEST(ConditionTest, TheDeclaredFieldsReportEveryBadFieldInBaseWording) {
       {"condition.obstacles.radius_min_m", "must be in [0.01, 100], got 0"},
       {"condition.max_speed_m_s", "must be a number"},
       {"condition.wind",
-       "is not a known field; known: noise, broken_cables, obstacles, max_speed_m_s, "
-       "max_acceleration_m_s2, start_jitter_m, slope_deg, slope_direction_rad"},
+       "is not a known field; known: noise, broken_cables, start_jitter_m, obstacles, max_speed_m_s, "
+       "max_acceleration_m_s2, slope_deg, slope_direction_rad"},
   };
   EXPECT_EQ(got, expected);
   // "default" obstacles and null obstacles.
@@ -92,6 +93,43 @@ TEST(ConditionTest, TheDeclaredFieldsReportEveryBadFieldInBaseWording) {
   EXPECT_TRUE(c->obstacles.has_value());
   EXPECT_FALSE(ConditionFromJson({{"obstacles", "some"}}).ok());
   EXPECT_FALSE(ConditionFromJson({{"obstacles", nullptr}})->obstacles.has_value());
+}
+
+// The object form a schema describes, through its alternatives (a shorthand's oneOf, null); null if none.
+const nlohmann::json* ObjectForm(const nlohmann::json& schema) {
+  if (schema.contains("properties")) return &schema;
+  if (!schema.contains("oneOf")) return nullptr;
+  for (const nlohmann::json& alternative : schema["oneOf"]) {
+    if (const nlohmann::json* object = ObjectForm(alternative)) return object;
+  }
+  return nullptr;
+}
+
+// A condition's text (the dashboard's) comes from the declarations alone, so a field added without
+// saying what the text shows of it would silently be left out: every field declares it, each "{key}"
+// names a key there is, and the schema lists the summaries in the order declared.
+TEST(ConditionTest, EveryFieldDeclaresWhatTheConditionTextShowsOfIt) {
+  const nlohmann::json schema = ConditionFields().Schema();
+  const nlohmann::json* object = ObjectForm(schema);
+  ASSERT_NE(object, nullptr);
+  const nlohmann::json& properties = object->at("properties");
+  nlohmann::json shown = nlohmann::json::array();
+  const std::regex placeholder(R"(\{([^{}]*)\})");
+  for (const std::string& name : ConditionFields().Names()) {
+    const nlohmann::json& field = properties.at(name);
+    ASSERT_TRUE(field.contains("x-summary") && field["x-summary"].is_string())
+        << "condition." << name << " declares no Summary (\"\" when the text does not show it)";
+    const std::string text = field["x-summary"].get<std::string>();
+    if (!text.empty()) shown.push_back(name);
+    const nlohmann::json* own = ObjectForm(field);
+    for (std::sregex_iterator m(text.begin(), text.end(), placeholder), end; m != end; ++m) {
+      const std::string key = (*m)[1];
+      if (key.empty()) continue;
+      EXPECT_TRUE(own ? own->at("properties").contains(key) : properties.contains(key))
+          << "condition." << name << "'s summary \"" << text << "\" names no key " << key;
+    }
+  }
+  EXPECT_EQ(object->at("x-summary-order"), shown);
 }
 
 TEST(ConditionTest, DefaultObstaclesCoverAFewPercentOfTheReachableGround) {

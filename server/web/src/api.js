@@ -34,6 +34,14 @@ export async function request(method, path, body) {
 export const get = (path) => request('GET', path);
 export const post = (path, body) => request('POST', path, body);
 
+// The daemon's OpenAPI document (GET /v1/openapi.json, which needs no token), fetched once per page and
+// again only after a failure: the submit form and the condition text are written from its schemas.
+let documentPromise = null;
+export function apiDocument() {
+  documentPromise ??= get('/v1/openapi.json').catch((e) => { documentPromise = null; throw e; });
+  return documentPromise;
+}
+
 // A URL that downloads with the token (for links: CSV). EventSource and <a> cannot send headers; the
 // CSV routes need the header, so downloads go through fetch and a blob.
 export async function download(path, filename) {

@@ -1,6 +1,6 @@
 // The dashboard's entry: the token field, the live-update indicator and a hash router over the pages.
 import { setToken, token, connectEvents, onLiveMode, ApiError } from './api.js';
-import { h } from './util.js';
+import { h, loadConditionSchema } from './util.js';
 import { jobsPage, jobPage } from './jobs.js';
 import { submitPage } from './submit.js';
 import { experimentsPage, experimentPage } from './experiments.js';
@@ -26,6 +26,11 @@ async function route() {
   for (const a of document.querySelectorAll('nav a[data-nav]')) a.classList.toggle('active', found && a.dataset.nav === found[2]);
   if (!found) { main.replaceChildren(h('h1', {}, 'Not found'), h('p', {}, h('a', { href: '#/jobs' }, 'Jobs'))); return; }
   const match = path.match(found[0]);
+  // The lists write conditions from the daemon's schema: loaded before the first page renders (a page
+  // that cannot reach the daemon reports that itself).
+  const { signal } = controller;
+  await loadConditionSchema().catch((e) => console.error(e));
+  if (signal.aborted) return;
   try {
     await found[1](main, controller.signal, match[1], new URLSearchParams(query));
   } catch (e) {

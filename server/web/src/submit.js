@@ -1,14 +1,8 @@
 // The submit form: built from the JobSpec schema of /v1/openapi.json (every default filled in), it sends
 // only the fields changed from their defaults, and shows the daemon's 422 `errors[].field` beside the
 // fields they name.
-import { get, post } from './api.js';
+import { apiDocument, post } from './api.js';
 import { h } from './util.js';
-
-let documentCache = null;
-async function apiDocument() {
-  documentCache ??= await get('/v1/openapi.json');
-  return documentCache;
-}
 
 function resolve(doc, schema) {
   let s = schema;

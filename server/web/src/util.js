@@ -1,4 +1,5 @@
 // Small DOM and number helpers shared by the pages.
+import { apiDocument } from './api.js';
 
 // h('div', {class: 'x', onclick: fn}, child, ...): an element; strings become text nodes.
 export function h(tag, attrs = {}, ...children) {
@@ -47,16 +48,57 @@ export function progressBar(fraction) {
   return h('span', { class: 'bar', title: `${Math.round(fraction * 100)} %` }, h('i', { style: `width:${(fraction * 100).toFixed(1)}%` }));
 }
 
-// A condition as a short text ("nominal", "noise 0.1", "broken 3").
+// The object form of the daemon's Condition schema (loadConditionSchema), from which conditionText writes.
+let conditionSchema = null;
+
+// The object form a schema describes, through its alternatives (a shorthand's oneOf, null); null if none.
+function objectForm(schema) {
+  if (!schema) return null;
+  if (schema.properties) return schema;
+  for (const alternative of schema.oneOf || []) {
+    const object = objectForm(alternative);
+    if (object) return object;
+  }
+  return null;
+}
+
+// Loads the Condition schema of /v1/openapi.json, once; the router awaits it before a page renders.
+export async function loadConditionSchema() {
+  conditionSchema ??= objectForm((await apiDocument()).components?.schemas?.Condition);
+}
+
+// Whether a field's value is set: present, not null, not an empty array and not its default.
+function isSet(value, def) {
+  if (value === undefined || value === null || (Array.isArray(value) && !value.length)) return false;
+  return JSON.stringify(value) !== JSON.stringify(def);
+}
+
+function summaryValue(v) { return Array.isArray(v) ? v.join(',') : String(v); }
+
+// A field's summary template filled in (base::Fields::Summary): "{}" is the field's value, "{key}" the key
+// of the value when the field is an object, else the condition's field `key`; absent, its default.
+function fillSummary(field, value, condition) {
+  const own = objectForm(field);
+  const [from, properties] = own ? [value, own.properties] : [condition, conditionSchema.properties];
+  return field['x-summary'].replace(/\{([^{}]*)\}/g, (_, key) => {
+    if (!key) return summaryValue(value);
+    const v = (typeof from === 'object' ? from?.[key] : undefined) ?? properties[key]?.default;
+    return v === undefined || v === null ? '' : summaryValue(v);
+  });
+}
+
+// A condition as a short text ("nominal", "noise 0.1", "broken 3"): the summary of each field that is
+// set, as the Condition schema declares it (x-summary, in the order of x-summary-order). Before the
+// schema is loaded (it could not be), the condition's JSON.
 export function conditionText(c) {
   if (!c) return 'nominal';
   if (typeof c === 'string') return c;
+  if (!conditionSchema) return JSON.stringify(c);
   const parts = [];
-  if (c.noise) parts.push(`noise ${c.noise}`);
-  if (c.broken_cables?.length) parts.push(`broken ${c.broken_cables.join(',')}`);
-  if (c.start_jitter_m) parts.push(`jitter ${c.start_jitter_m} m`);
-  if (c.obstacles) parts.push(`obstacles ${c.obstacles.density_per_100m2 ?? ''}/100 m²`);
-  if (c.slope_deg) parts.push(`slope ${c.slope_deg}° toward ${c.slope_direction_rad ?? 0} rad`);
+  for (const name of conditionSchema['x-summary-order'] || []) {
+    const field = conditionSchema.properties[name];
+    if (isSet(c[name], field.default)) parts.push(fillSummary(field, c[name], c));
+  }
   return parts.length ? parts.join(', ') : 'nominal';
 }
 
