@@ -104,3 +104,10 @@ class Result {
 struct Done {};
 
 }  // namespace base
+
+// The one way to pass an error up: BASE_TRY(x, expr) declares `auto x = (expr)`, a Result, and returns
+// its error from the enclosing function when it holds one (the function's own Result converts from that
+// error type); after it, *x is the value.
+#define BASE_TRY(name, ...)  \
+  auto name = (__VA_ARGS__); \
+  if (!name) return name.error()

@@ -395,8 +395,7 @@ JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
                                         const std::function<void(const LocalProgress&)>& progress) {
   EpisodePool pool(threads);
   sim::SettledCache cache;
-  auto run = JobRun::Create(spec, pool, &cache, std::nullopt, {}, {}, nullptr);
-  if (!run) return run.error();
+  BASE_TRY(run, JobRun::Create(spec, pool, &cache, std::nullopt, {}, {}, nullptr));
   std::vector<base::GenerationStats> history;
   nlohmann::json best = nullptr;
   std::optional<store::NewPolicy> generation_best;
@@ -422,8 +421,7 @@ JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
     record.episode = generation_best->episode;
     auto plan = PlanPolicyTest(record, spec.seed, spec.test);
     if (!plan) return Failure(JobErrorCode::kInvalidSpec, plan.error().detail);
-    auto test = RunPolicyTest(*plan, pool, &cache, {}, nullptr);
-    if (!test) return test.error();
+    BASE_TRY(test, RunPolicyTest(*plan, pool, &cache, {}, nullptr));
     best["test"] = std::move(test).value();
   }
   return nlohmann::json{

@@ -10,8 +10,7 @@ namespace jobs {
 
 sim::Result<TaskSetup> PolicySetup(const sim::RobotSpec& robot, const sim::Condition& condition,
                                    const sim::Episode& episode, const nlohmann::json& policy_json) {
-  auto policy = sim::PolicyFromJson(policy_json, robot);
-  if (!policy) return policy.error();
+  BASE_TRY(policy, sim::PolicyFromJson(policy_json, robot));
   TaskSetup setup;
   setup.robot = robot;
   setup.condition = condition;
@@ -73,12 +72,9 @@ sim::Result<TaskSetup> DecodeSetup(std::string_view text) {
   for (const char* key : {"robot", "condition", "episode"}) {
     if (!j.contains(key)) return sim::InvalidField(key, "is required");
   }
-  auto robot = sim::RobotFromJson(j.at("robot"));
-  if (!robot) return robot.error();
-  auto condition = sim::ConditionFromJson(j.at("condition"));
-  if (!condition) return condition.error();
-  auto episode = sim::EpisodeFromJson(j.at("episode"));
-  if (!episode) return episode.error();
+  BASE_TRY(robot, sim::RobotFromJson(j.at("robot")));
+  BASE_TRY(condition, sim::ConditionFromJson(j.at("condition")));
+  BASE_TRY(episode, sim::EpisodeFromJson(j.at("episode")));
   if (j.contains("policy")) return PolicySetup(*robot, *condition, *episode, j.at("policy"));
   const auto reduced = j.find("reduced_genome");
   if (reduced == j.end() || !reduced->is_boolean())

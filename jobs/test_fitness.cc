@@ -63,8 +63,7 @@ JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EpisodePool&
                                         ObserveEvaluationFn observe) {
   std::vector<int64_t> indices(plan.episodes.EpisodeCount());
   std::iota(indices.begin(), indices.end(), int64_t{0});
-  auto results = EvaluateSeeds(plan.episodes, indices, pool, cache, std::move(stop), std::move(observe));
-  if (!results) return results.error();
+  BASE_TRY(results, EvaluateSeeds(plan.episodes, indices, pool, cache, std::move(stop), std::move(observe)));
 
   // The distances in seed order, and their summary (summed in that order: the same figures every time).
   std::vector<double> distances, froude, rpm;

@@ -46,11 +46,9 @@ Result<CceaState> CceaStateFromJson(const nlohmann::json& j, const CceaConfig& c
           GenesFromJson(m.at("genes"), static_cast<size_t>(config.genes_per_agent), field + ".genes");
       if (!genes) return genes.error();
       member.genes = std::move(genes).value();
-      auto fitness = ScoreFromJson(m.at("fitness"), field + ".fitness");
-      if (!fitness) return fitness.error();
+      BASE_TRY(fitness, ScoreFromJson(m.at("fitness"), field + ".fitness"));
       member.fitness = *fitness;
-      auto history_sum = ScoreFromJson(m.at("history_sum"), field + ".history_sum");
-      if (!history_sum) return history_sum.error();
+      BASE_TRY(history_sum, ScoreFromJson(m.at("history_sum"), field + ".history_sum"));
       member.history_sum = *history_sum;
       member.history_count = m.at("history_count").get<int64_t>();
       if (member.history_count < 0) return InvalidState(field + ".history_count", "negative history_count");
@@ -283,8 +281,7 @@ class Ccea final : public Optimizer {
   // Restores the state; an invalid_state Error when it is malformed.
   Status LoadState(const nlohmann::json& saved) {
     if (Status loaded = LoadProgress(saved); !loaded) return loaded;
-    auto state = CceaStateFromJson(saved.at("state"), params_);
-    if (!state) return state.error();
+    BASE_TRY(state, CceaStateFromJson(saved.at("state"), params_));
     state_ = std::move(state).value();
     return CheckCandidateCount(params_.samples);
   }

@@ -160,11 +160,9 @@ class Centralized final : public Optimizer {
     }
     for (size_t i = 0; i < n; ++i) {
       const std::string index = "[" + std::to_string(i) + "]";
-      auto genes = GenesFromJson(members[i], static_cast<size_t>(dimension_), "state.members" + index);
-      if (!genes) return genes.error();
+      BASE_TRY(genes, GenesFromJson(members[i], static_cast<size_t>(dimension_), "state.members" + index));
       members_[i] = std::move(genes).value();
-      auto sum = ScoreFromJson(sums[i], "state.score_sum" + index);
-      if (!sum) return sum.error();
+      BASE_TRY(sum, ScoreFromJson(sums[i], "state.score_sum" + index));
       score_sum_[i] = *sum;
     }
     // How often each member was scored, and the members still to evaluate.

@@ -315,8 +315,7 @@ class Cmaes final : public Optimizer {
     const auto& state = saved.at("state");
     const auto n = static_cast<size_t>(dimension_);
     // The distribution: mean, step size, covariance and its paths, eigendecomposition.
-    auto mean = GenesFromJson(state.at("mean"), n, "state.mean");
-    if (!mean) return mean.error();
+    BASE_TRY(mean, GenesFromJson(state.at("mean"), n, "state.mean"));
     mean_ = std::move(mean).value();
     sigma_ = state.at("sigma").get<double>();
     if (!(sigma_ > 0.0 && sigma_ <= kMaxSigma)) return InvalidState("state.sigma", "sigma out of range");
@@ -325,8 +324,7 @@ class Cmaes final : public Optimizer {
                                             {"p_c", n, &p_c_},
                                             {"B", n * n, &B_},
                                             {"D", n, &D_}}) {
-      auto read = FiniteVector(state.at(key), size, key);
-      if (!read) return read.error();
+      BASE_TRY(read, FiniteVector(state.at(key), size, key));
       *vector = std::move(read).value();
     }
     for (size_t i = 0; i < D_.size(); ++i) {
@@ -342,8 +340,7 @@ class Cmaes final : public Optimizer {
       return InvalidState("state.candidates", "candidates must have lambda entries");
     }
     for (size_t k = 0; k < candidates_.size(); ++k) {
-      auto candidate = FiniteVector(candidates[k], n, "candidates[" + std::to_string(k) + "]");
-      if (!candidate) return candidate.error();
+      BASE_TRY(candidate, FiniteVector(candidates[k], n, "candidates[" + std::to_string(k) + "]"));
       candidates_[k] = std::move(candidate).value();
     }
     auto rng = RngFromJson(state.at("rng"));

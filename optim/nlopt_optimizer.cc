@@ -358,8 +358,7 @@ Result<std::unique_ptr<Optimizer>> LoadNlopt(const AlgorithmConfig& config, int 
         record.genome.push_back(value.get<double>());
       }
       record.genome = ClipToBox(record.genome);
-      auto score = ScoreFromJson(list[i].at("score"), "state.records[" + std::to_string(i) + "].score");
-      if (!score) return score.error();
+      BASE_TRY(score, ScoreFromJson(list[i].at("score"), "state.records[" + std::to_string(i) + "].score"));
       record.score = *score;
       records.push_back(std::move(record));
     }

@@ -64,21 +64,18 @@ nlohmann::json BestToJson(const Best& best) {
 // The best saved at `field` ("best", "reported_best"); an invalid_state Error naming the bad key.
 Result<Best> BestFromJson(const nlohmann::json& j, int dimension, const std::string& field) {
   Best best;
-  auto score = internal::ScoreFromJson(j.at("score"), field + ".score");
-  if (!score) return score.error();
+  BASE_TRY(score, internal::ScoreFromJson(j.at("score"), field + ".score"));
   best.score = *score;
   best.generation = j.at("generation").get<int64_t>();
   best.index = j.value("index", int64_t{-1});
   const auto& genome = j.at("genome");
   if (!genome.empty()) {
-    auto genes = internal::GenesFromJson(genome, static_cast<size_t>(dimension), field + ".genome");
-    if (!genes) return genes.error();
+    BASE_TRY(genes, internal::GenesFromJson(genome, static_cast<size_t>(dimension), field + ".genome"));
     best.genome = std::move(genes).value();
   }
   best.training_score = best.score;
   if (j.contains("training_score")) {
-    auto training = internal::ScoreFromJson(j["training_score"], field + ".training_score");
-    if (!training) return training.error();
+    BASE_TRY(training, internal::ScoreFromJson(j["training_score"], field + ".training_score"));
     best.training_score = *training;
   }
   best.reevaluation_seeds = j.value("reevaluation_seeds", int64_t{0});
@@ -185,8 +182,7 @@ Status Optimizer::LoadProgress(const nlohmann::json& saved) {
   if (evaluations_ != candidates_ * repeats()) {
     return InvalidState("evaluations", "evaluations must be candidates x repeats");
   }
-  auto best = BestFromJson(saved.at("best"), dimension_, "best");
-  if (!best) return best.error();
+  BASE_TRY(best, BestFromJson(saved.at("best"), dimension_, "best"));
   best_ = std::move(best).value();
   return LoadReevaluationProgress(saved);
 }
@@ -204,16 +200,14 @@ Status Optimizer::LoadReevaluationProgress(const nlohmann::json& saved) {
   if (reevaluations_ < 0) return InvalidState("reevaluations", "negative reevaluations");
   reported_ = Best{};
   if (saved.contains("reported_best")) {
-    auto reported = BestFromJson(saved["reported_best"], dimension_, "reported_best");
-    if (!reported) return reported.error();
+    BASE_TRY(reported, BestFromJson(saved["reported_best"], dimension_, "reported_best"));
     reported_ = std::move(reported).value();
   }
   pending_.reset();
   if (saved.contains("pending_reevaluation") && !saved["pending_reevaluation"].is_null()) {
     const auto& pending = saved["pending_reevaluation"];
-    auto genome = internal::GenesFromJson(pending.at("genome"), static_cast<size_t>(dimension_),
-                                          "pending_reevaluation.genome");
-    if (!genome) return genome.error();
+    BASE_TRY(genome, internal::GenesFromJson(pending.at("genome"), static_cast<size_t>(dimension_),
+                                             "pending_reevaluation.genome"));
     pending_ = ReevaluationRequest{std::move(genome).value(), pending.at("stream").get<uint64_t>()};
   }
   return base::Done{};
@@ -299,8 +293,7 @@ Result<std::unique_ptr<Optimizer>> Load(const nlohmann::json& saved,
     const uint64_t seed = seed_json.get<uint64_t>();
     const Algorithm& algorithm = AlgorithmOf(*config);
     if (auto error = CheckDimension(algorithm, *config, dimension)) return *error;
-    auto problem = ProblemFromJson(problem_json);
-    if (!problem) return problem.error();
+    BASE_TRY(problem, ProblemFromJson(problem_json));
     if (auto error = CheckProblem(*problem, dimension)) return *error;
     if (!saved.contains("state") || !saved["state"].is_object()) return InvalidState("state", "missing");
 

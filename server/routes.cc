@@ -84,14 +84,12 @@ Expected<nlohmann::json> JsonOrString(const std::string& name, const std::string
 // ---- Handlers -------------------------------------------------------------------------------------
 
 Expected<Reply> HandleCreateJob(Service& service, const HttpRequest& request) {
-  auto body = ParseJsonBody(request);
-  if (!body) return body.error();
+  BASE_TRY(body, ParseJsonBody(request));
   return Created(service.CreateJob(*body), "/v1/jobs/", 201);
 }
 
 Expected<Reply> HandleListJobs(Service& service, const HttpRequest& request) {
-  auto query = ParseListQuery(request);
-  if (!query) return query.error();
+  BASE_TRY(query, ParseListQuery(request));
   return Json(service.ListJobs(*query));
 }
 
@@ -111,8 +109,7 @@ Expected<Reply> CsvReply(const Expected<std::string>& result) {
 }
 
 Expected<Reply> HandleGetJob(Service& service, const HttpRequest& request) {
-  auto csv = WantsCsv(request);
-  if (!csv) return csv.error();
+  BASE_TRY(csv, WantsCsv(request));
   if (*csv) return CsvReply(service.EvaluationResultsCsv(request.path_params.at(0)));
   return Json(service.GetJob(request.path_params.at(0)));
 }
@@ -130,14 +127,11 @@ Expected<Reply> HandleGetHistory(Service& service, const HttpRequest& request) {
   const int64_t after = *kAfterQuery.Read(request, errors);
   const int64_t limit = *kHistoryLimitQuery.Read(request, errors);
   if (!errors.empty()) return Unprocessable(std::move(errors));
-  auto csv = WantsCsv(request);
-  if (!csv) return csv.error();
+  BASE_TRY(csv, WantsCsv(request));
   const std::string& id = request.path_params.at(0);
   // The first chunk before the reply starts, so that an unknown job is a 404.
-  auto first = service.History(id, after, std::min(limit, kHistoryChunkRows));
-  if (!first) return first.error();
-  auto froude_per_m2 = service.HistoryFroudePerSquareMetre(id);
-  if (!froude_per_m2) return froude_per_m2.error();
+  BASE_TRY(first, service.History(id, after, std::min(limit, kHistoryChunkRows)));
+  BASE_TRY(froude_per_m2, service.HistoryFroudePerSquareMetre(id));
 
   struct State {
     std::string id;
@@ -226,14 +220,12 @@ Expected<Reply> HandleCancelJob(Service& service, const HttpRequest& request) {
 }
 
 Expected<Reply> HandleExtendJob(Service& service, const HttpRequest& request) {
-  auto body = ParseJsonBody(request);
-  if (!body) return body.error();
+  BASE_TRY(body, ParseJsonBody(request));
   return Json(service.Extend(request.path_params.at(0), *body));
 }
 
 Expected<Reply> HandleListPolicies(Service& service, const HttpRequest& request) {
-  auto query = ParseListQuery(request);
-  if (!query) return query.error();
+  BASE_TRY(query, ParseListQuery(request));
   return Json(service.ListPolicies(*query));
 }
 
@@ -242,8 +234,7 @@ Expected<Reply> HandleGetPolicy(Service& service, const HttpRequest& request) {
 }
 
 Expected<Reply> HandleImportPolicy(Service& service, const HttpRequest& request) {
-  auto body = ParseJsonBody(request);
-  if (!body) return body.error();
+  BASE_TRY(body, ParseJsonBody(request));
   return Created(service.ImportPolicy(*body), "/v1/policies/", 201);
 }
 
@@ -254,8 +245,7 @@ Expected<nlohmann::json> OptionalJsonBody(const HttpRequest& request) {
 }
 
 Expected<Reply> HandleEvaluatePolicy(Service& service, const HttpRequest& request) {
-  auto body = OptionalJsonBody(request);
-  if (!body) return body.error();
+  BASE_TRY(body, OptionalJsonBody(request));
   return Created(service.EvaluatePolicy(request.path_params.at(0), *body), "/v1/jobs/", 202);
 }
 
@@ -267,10 +257,8 @@ constexpr int kTestKeepAliveWaits = 10;
 // reply alive), stopped when the client goes; a test that cannot end (the daemon is stopping) aborts the
 // reply.
 Expected<Reply> HandleTestPolicy(Service& service, const HttpRequest& request) {
-  auto body = OptionalJsonBody(request);
-  if (!body) return body.error();
-  auto plan = service.PlanTest(request.path_params.at(0), *body);
-  if (!plan) return plan.error();
+  BASE_TRY(body, OptionalJsonBody(request));
+  BASE_TRY(plan, service.PlanTest(request.path_params.at(0), *body));
   if (plan->stored) return JsonReply(*plan->stored);
   auto work = std::make_shared<WorkStream>([&service, plan = std::move(plan).value()](std::stop_token stop) {
     return service.RunTest(plan, stop);
@@ -301,12 +289,10 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
   for (const char* name : {"condition", "episode"}) {
     const std::optional<std::string> text = request.Query(name);
     if (!text) continue;
-    auto value = JsonOrString(name, *text);
-    if (!value) return value.error();
+    BASE_TRY(value, JsonOrString(name, *text));
     (std::string_view(name) == "condition" ? query.condition : query.episode) = std::move(value).value();
   }
-  auto plan = service.PlanTrajectory(request.path_params.at(0), query);
-  if (!plan) return plan.error();
+  BASE_TRY(plan, service.PlanTrajectory(request.path_params.at(0), query));
 
   struct State {
     bool csv = false;
@@ -361,22 +347,19 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
 // ---- experiments (docs/experiments.md) ------------------------------------------------------------
 
 Expected<Reply> HandleCreateExperiment(Service& service, const HttpRequest& request) {
-  auto body = ParseJsonBody(request);
-  if (!body) return body.error();
+  BASE_TRY(body, ParseJsonBody(request));
   return Created(service.CreateExperiment(*body), "/v1/experiments/", 201);
 }
 
 Expected<Reply> HandleListExperiments(Service& service, const HttpRequest& request) {
-  auto query = ParseListQuery(request);
-  if (!query) return query.error();
+  BASE_TRY(query, ParseListQuery(request));
   return Json(service.ListExperiments(*query));
 }
 
 // JSON with the summary, or ?format=csv: the table ?table=curves (default), runs, comparisons or
 // test_comparisons.
 Expected<Reply> HandleGetExperiment(Service& service, const HttpRequest& request) {
-  auto csv = WantsCsv(request);
-  if (!csv) return csv.error();
+  BASE_TRY(csv, WantsCsv(request));
   const std::optional<std::string> table = request.Query("table");
   if (!*csv) {
     if (table) return InvalidField("table", "applies only with format=csv");
@@ -402,8 +385,7 @@ Expected<Reply> HandleCancelExperiment(Service& service, const HttpRequest& requ
 }
 
 Expected<Reply> HandleBackup(Service& service, const HttpRequest& request) {
-  auto body = ParseJsonBody(request);
-  if (!body) return body.error();
+  BASE_TRY(body, ParseJsonBody(request));
   return Json(service.Backup(*body));
 }
 
@@ -497,8 +479,7 @@ Expected<Reply> HandleAsset(Service&, const HttpRequest& request) {
 // The event stream: a preamble, then each event as it comes, a comment line after kEventHeartbeatSeconds
 // of silence, and a "resync" event when this reader fell behind and lost some (the page reloads then).
 Expected<Reply> HandleEvents(Service& service, const HttpRequest& request) {
-  auto subscription = service.SubscribeEvents(request.remote_address);
-  if (!subscription) return subscription.error();
+  BASE_TRY(subscription, service.SubscribeEvents(request.remote_address));
   using Clock = std::chrono::steady_clock;
   struct State {
     bool started = false;

@@ -155,8 +155,7 @@ Expected<nlohmann::json> Service::CreateJob(const nlohmann::json& body) {
 Expected<nlohmann::json> Service::ListJobs(const ListQuery& query) {
   store::JobQuery q;
   if (query.status) {
-    auto states = ParseStates(*query.status);
-    if (!states) return states.error();
+    BASE_TRY(states, ParseStates(*query.status));
     q.states = *states;
   }
   q.limit = query.limit;
@@ -172,8 +171,7 @@ Expected<nlohmann::json> Service::ListJobs(const ListQuery& query) {
 }
 
 Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
   nlohmann::json resource = *job;
@@ -202,8 +200,7 @@ Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
 }
 
 Expected<std::string> Service::EvaluationResultsCsv(const std::string& id_text) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
   if (job->kind != store::JobKind::kEvaluate) {
@@ -218,8 +215,7 @@ Expected<std::string> Service::EvaluationResultsCsv(const std::string& id_text) 
 }
 
 Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
   if (job->state == store::JobState::kRunning) {
@@ -240,16 +236,14 @@ Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
 
 Expected<std::vector<base::GenerationStats>> Service::History(const std::string& id_text, int64_t after,
                                                               int64_t limit) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto rows = store_.ListGenerations(*id, std::max<int64_t>(after, 0), limit);
   if (!rows) return FromStoreError(rows.error(), "job");
   return std::move(rows).value();
 }
 
 Expected<double> Service::HistoryFroudePerSquareMetre(const std::string& id_text) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
   if (job->kind != store::JobKind::kOptimize) return 0.0;
@@ -259,8 +253,7 @@ Expected<double> Service::HistoryFroudePerSquareMetre(const std::string& id_text
 }
 
 Expected<nlohmann::json> Service::Events(const std::string& id_text, int64_t after, int64_t limit) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto events = store_.ListEvents(*id, after, limit);
   if (!events) return FromStoreError(events.error(), "job");
   nlohmann::json next_after = nullptr;
@@ -269,8 +262,7 @@ Expected<nlohmann::json> Service::Events(const std::string& id_text, int64_t aft
 }
 
 Expected<nlohmann::json> Service::Population(const std::string& id_text, int64_t after, int64_t limit) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
   if (job->kind != store::JobKind::kOptimize) return NotFound("An evaluation job has no population.");
@@ -295,8 +287,7 @@ Expected<nlohmann::json> Service::Population(const std::string& id_text, int64_t
 }
 
 Expected<nlohmann::json> Service::Best(const std::string& id_text) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto best = store_.BestPolicy(*id);
   if (!best) return FromStoreError(best.error(), "job");
   if (!best->has_value()) return NotFound("The job has no best policy yet.");
@@ -308,8 +299,7 @@ namespace {
 // One API state change through the store's compare-and-set, logged.
 Expected<nlohmann::json> Transition(store::Store& store, Runner& runner, const std::string& id_text,
                                     store::JobEvent event) {
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
   auto before = store.GetJob(*id);
   if (!before) return FromStoreError(before.error(), "job");
   const std::string verb(store::RuleOf(event).name);
@@ -348,8 +338,7 @@ Expected<nlohmann::json> Service::Cancel(const std::string& id) {
 
 Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohmann::json& body) {
   using S = store::JobState;
-  auto id = ParsePathId(id_text, "job");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "job"));
 
   auto request = jobs::ParseExtendRequest(body);
   if (!request) return ProblemOf(request.error());
@@ -440,8 +429,7 @@ Expected<nlohmann::json> Service::ListPolicies(const ListQuery& query) {
 }
 
 Expected<nlohmann::json> Service::GetPolicy(const std::string& id_text) {
-  auto id = ParsePathId(id_text, "policy");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "policy"));
   auto policy = store_.GetPolicy(*id);
   if (!policy) return FromStoreError(policy.error(), "policy");
   UpgradeStoredPolicy(*policy);
@@ -465,8 +453,7 @@ Expected<nlohmann::json> Service::ImportPolicy(const nlohmann::json& body) {
 }
 
 Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, const nlohmann::json& body) {
-  auto id = ParsePathId(id_text, "policy");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "policy"));
   auto policy = store_.GetPolicy(*id);
   if (!policy) return FromStoreError(policy.error(), "policy");
   UpgradeStoredPolicy(*policy);
@@ -490,8 +477,7 @@ Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, con
 }
 
 Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, const TrajectoryQuery& query) {
-  auto id = ParsePathId(id_text, "policy");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "policy"));
   auto policy = store_.GetPolicy(*id);
   if (!policy) return FromStoreError(policy.error(), "policy");
   UpgradeStoredPolicy(*policy);
@@ -561,8 +547,7 @@ nlohmann::json TestReply(int64_t policy_id, nlohmann::json test, bool stored) {
 }  // namespace
 
 Expected<PolicyTestRequest> Service::PlanTest(const std::string& id_text, const nlohmann::json& body) {
-  auto id = ParsePathId(id_text, "policy");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "policy"));
   if (!body.is_object()) return InvalidField("body", "must be an object");
   auto policy = store_.GetPolicy(*id);
   if (!policy) return FromStoreError(policy.error(), "policy");

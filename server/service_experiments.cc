@@ -27,8 +27,7 @@ struct LoadedExperiment {
 };
 
 Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text, bool with_history) {
-  auto id = ParsePathId(id_text, "experiment");
-  if (!id) return id.error();
+  BASE_TRY(id, ParsePathId(id_text, "experiment"));
   auto record = store.GetExperiment(*id);
   if (!record) return FromStoreError(record.error(), "experiment");
   LoadedExperiment loaded;
@@ -193,8 +192,7 @@ Expected<nlohmann::json> Service::ListExperiments(const ListQuery& query) {
 }
 
 Expected<nlohmann::json> Service::GetExperiment(const std::string& id) {
-  auto loaded = Load(store_, id, true);
-  if (!loaded) return loaded.error();
+  BASE_TRY(loaded, Load(store_, id, true));
   return Resource(*loaded, true);
 }
 
@@ -202,8 +200,7 @@ Expected<std::string> Service::ExperimentCsv(const std::string& id, const std::s
   if (std::ranges::find(jobs::kExperimentCsvTables, table) == jobs::kExperimentCsvTables.end()) {
     return InvalidField("table", "must be curves, runs, comparisons or test_comparisons");
   }
-  auto loaded = Load(store_, id, table == "curves");
-  if (!loaded) return loaded.error();
+  BASE_TRY(loaded, Load(store_, id, table == "curves"));
   if (table == "runs") return jobs::ExperimentRunsCsv(loaded->arms, loaded->runs);
   if (table == "comparisons")
     return jobs::ExperimentComparisonsCsv(jobs::ExperimentSummary(loaded->arms, loaded->runs));
@@ -214,8 +211,7 @@ Expected<std::string> Service::ExperimentCsv(const std::string& id, const std::s
 }
 
 Expected<nlohmann::json> Service::DeleteExperiment(const std::string& id_text) {
-  auto loaded = Load(store_, id_text, false);
-  if (!loaded) return loaded.error();
+  BASE_TRY(loaded, Load(store_, id_text, false));
   for (const store::JobRecord& job : loaded->jobs) {
     if (job.state == store::JobState::kRunning) {
       return Conflict("Job " + store::FormatId(job.id) +
@@ -237,8 +233,7 @@ Expected<nlohmann::json> Service::DeleteExperiment(const std::string& id_text) {
 }
 
 Expected<nlohmann::json> Service::ExperimentAction(const std::string& id, const std::string& verb) {
-  auto loaded = Load(store_, id, false);
-  if (!loaded) return loaded.error();
+  BASE_TRY(loaded, Load(store_, id, false));
   const store::JobEvent event = verb == "pause"    ? store::JobEvent::kPause
                                 : verb == "resume" ? store::JobEvent::kResume
                                                    : store::JobEvent::kCancel;

@@ -140,8 +140,7 @@ base::Result<std::string, TokenError> ReadDefaultToken(const std::string& path) 
   }
   if (fd.get() < 0) return IoError("open", path);
   if (auto checked = CheckPrivate(fd.get(), path); !checked) return checked.error();
-  auto text = ReadAll(fd.get(), path);
-  if (!text) return text.error();
+  BASE_TRY(text, ReadAll(fd.get(), path));
   std::string token = TrimEnd(std::move(text).value());
   if (!IsTokenText(token)) {
     return Fail(TokenErrorCode::kNotToken,
@@ -173,10 +172,8 @@ base::Result<std::string, TokenError> WriteTemporary(const std::string& path, co
 // at the same moment can see the name with a partial token. Returns "" when the name exists already
 // (then read that file).
 base::Result<std::string, TokenError> CreateDefaultToken(const std::string& path) {
-  auto token = NewToken();
-  if (!token) return token.error();
-  auto temporary = WriteTemporary(path, token.value() + "\n");
-  if (!temporary) return temporary.error();
+  BASE_TRY(token, NewToken());
+  BASE_TRY(temporary, WriteTemporary(path, token.value() + "\n"));
   const int linked = link(temporary->c_str(), path.c_str());
   const int link_errno = errno;
   unlink(temporary->c_str());
@@ -197,8 +194,7 @@ bool HoldsPrivately(const std::string& path, const std::string& text) {
 // Writes `text` to `path` with mode 0600: a temporary file renamed over it, so the name never shows a
 // partial file, and a symlink there is replaced, not followed.
 base::Result<base::Done, TokenError> WritePrivately(const std::string& path, const std::string& text) {
-  auto temporary = WriteTemporary(path, text);
-  if (!temporary) return temporary.error();
+  BASE_TRY(temporary, WriteTemporary(path, text));
   if (rename(temporary->c_str(), path.c_str()) != 0) {
     const TokenError error = IoError("write", path);
     unlink(temporary->c_str());
@@ -217,8 +213,7 @@ DefaultTokenFiles DefaultTokenFilesOf(const std::string& db_path) {
 base::Result<std::string, TokenError> ReadTokenFile(const std::string& path) {
   const Fd fd(open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK));
   if (fd.get() < 0) return IoError("read", path);
-  auto text = ReadAll(fd.get(), path);
-  if (!text) return text.error();
+  BASE_TRY(text, ReadAll(fd.get(), path));
   std::string token = TrimEnd(std::move(text).value());
   if (token.empty()) return Fail(TokenErrorCode::kNotToken, "'" + path + "' holds no token");
   // A token others can read protects nothing (a warning only: mounted secrets are often 0444).
@@ -242,12 +237,10 @@ base::Result<std::string, TokenError> LoadOrCreateDefaultToken(const DefaultToke
 
   // The token: made at the first start, read at every later one.
   std::string token;
-  auto created = CreateDefaultToken(files.token_path);
-  if (!created) return created.error();
+  BASE_TRY(created, CreateDefaultToken(files.token_path));
   token = std::move(created).value();
   if (token.empty()) {
-    auto read = ReadDefaultToken(files.token_path);
-    if (!read) return read.error();
+    BASE_TRY(read, ReadDefaultToken(files.token_path));
     token = std::move(read).value();
   } else {
     spdlog::info("made a new bearer token in {}", files.token_path);
@@ -268,8 +261,7 @@ base::Result<base::Done, TokenError> ResolveDefaultToken(DaemonOptions& options)
     return Fail(TokenErrorCode::kUnsafe,
                 "--db " + options.db_path + ": the default token files would replace it; name it NAME.db");
   }
-  auto token = LoadOrCreateDefaultToken(files);
-  if (!token) return token.error();
+  BASE_TRY(token, LoadOrCreateDefaultToken(files));
   options.token = std::move(token).value();
   return base::Done{};
 }

@@ -122,8 +122,7 @@ Result<bool> Statement::Step() {
 
 Status Statement::Run() {
   for (;;) {
-    Result<bool> row = Step();
-    if (!row) return row.error();
+    BASE_TRY(row, Step());
     if (!*row) return Done{};
   }
 }
@@ -184,8 +183,7 @@ Result<std::unique_ptr<Connection>> Connection::Open(const std::string& path, bo
   // The file-level fault hook needs its own VFS (tests only); everyone else uses the default one.
   std::unique_ptr<FaultVfs> vfs;
   if (writer && file_fault_hook) {
-    Result<std::unique_ptr<FaultVfs>> registered = FaultVfs::Register(std::move(file_fault_hook));
-    if (!registered) return registered.error();
+    BASE_TRY(registered, FaultVfs::Register(std::move(file_fault_hook)));
     vfs = std::move(registered).value();
   }
 
@@ -269,8 +267,7 @@ Result<std::string> Connection::QueryDirect(std::string_view sql) {
 }
 
 Status Connection::Commit() {
-  Result<Statement> commit = Prepare("COMMIT");
-  if (!commit) return commit.error();
+  BASE_TRY(commit, Prepare("COMMIT"));
   return commit->Run();
 }
 

@@ -113,8 +113,7 @@ class Connection {
   // Prepares, binds and runs one statement to its end.
   template <class... Values>
   Status Run(std::string_view sql, const Values&... values) {
-    Result<Statement> statement = Prepare(sql);
-    if (!statement) return statement.error();
+    BASE_TRY(statement, Prepare(sql));
     if (Status bound = statement->BindAll(values...); !bound) return bound.error();
     return statement->Run();
   }

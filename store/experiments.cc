@@ -20,35 +20,29 @@ Result<ExperimentRecord> LoadExperiment(Connection& connection, int64_t experime
       connection.Prepare("SELECT " + std::string(kExperimentColumns) + " FROM experiments WHERE id = ?");
   if (!query) return query.error();
   if (Status bound = query->BindAll(experiment_id); !bound) return bound.error();
-  Result<bool> row = query->Step();
-  if (!row) return row.error();
+  BASE_TRY(row, query->Step());
   if (!*row) return NotFound("id", "no experiment " + FormatId(experiment_id));
 
   ExperimentRecord experiment;
   experiment.id = query->Int(0);
   experiment.name = query->Text(1);
-  Result<nlohmann::json> base = internal::ParseJsonColumn(query->Text(2), "experiment base");
-  if (!base) return base.error();
+  BASE_TRY(base, internal::ParseJsonColumn(query->Text(2), "experiment base"));
   experiment.base = std::move(base).value();
-  Result<nlohmann::json> vary = internal::ParseJsonColumn(query->Text(3), "experiment vary");
-  if (!vary) return vary.error();
+  BASE_TRY(vary, internal::ParseJsonColumn(query->Text(3), "experiment vary"));
   experiment.vary = std::move(vary).value();
   experiment.runs = query->Int(4);
   experiment.created_at = query->Text(5);
   experiment.updated_at = query->Text(6);
 
   // Its jobs, by arm and run.
-  Result<Statement> jobs = connection.Prepare(
-      "SELECT arm_index, arm, run, job_id FROM experiment_jobs WHERE experiment_id = ? ORDER BY arm_index, "
-      "run");
-  if (!jobs) return jobs.error();
+  BASE_TRY(jobs, connection.Prepare("SELECT arm_index, arm, run, job_id FROM experiment_jobs WHERE "
+                                    "experiment_id = ? ORDER BY arm_index, "
+                                    "run"));
   if (Status bound = jobs->BindAll(experiment_id); !bound) return bound.error();
   for (;;) {
-    Result<bool> job_row = jobs->Step();
-    if (!job_row) return job_row.error();
+    BASE_TRY(job_row, jobs->Step());
     if (!*job_row) break;
-    Result<nlohmann::json> arm = internal::ParseJsonColumn(jobs->Text(1), "experiment arm");
-    if (!arm) return arm.error();
+    BASE_TRY(arm, internal::ParseJsonColumn(jobs->Text(1), "experiment arm"));
     experiment.jobs.push_back(
         ExperimentJob{jobs->Int(0), std::move(arm).value(), jobs->Int(2), jobs->Int(3)});
   }
@@ -62,10 +56,8 @@ Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment
   // Preamble: shape and JSON of everything before the transaction starts.
   if (experiment.runs < 1) return InvalidArgument("runs", "must be >= 1");
   if (!experiment.base.is_object()) return InvalidArgument("base", "a job spec is a JSON object");
-  Result<std::string> base = internal::DumpJson(experiment.base, "base");
-  if (!base) return base.error();
-  Result<std::string> vary = internal::DumpJson(experiment.vary, "vary");
-  if (!vary) return vary.error();
+  BASE_TRY(base, internal::DumpJson(experiment.base, "base"));
+  BASE_TRY(vary, internal::DumpJson(experiment.vary, "vary"));
   std::vector<std::string> arms;
   for (size_t a = 0; a < experiment.arms.size(); ++a) {
     const std::string field = "arms[" + std::to_string(a) + "]";
@@ -81,8 +73,7 @@ Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment
                                "a job spec is a JSON object");
       }
     }
-    Result<std::string> text = internal::DumpJson(arm.arm, field + ".arm");
-    if (!text) return text.error();
+    BASE_TRY(text, internal::DumpJson(arm.arm, field + ".arm"));
     arms.push_back(std::move(text).value());
   }
 
@@ -95,22 +86,22 @@ Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment
 
     // The experiment row.
     const std::string now(internal::kNowSql);
-    Status inserted = connection.Run(
-        "INSERT INTO experiments (name, base, vary, runs, created_at, updated_at) VALUES (?, ?, ?, ?, " +
-            now + ", " + now + ")",
-        experiment.name, *base, *vary, experiment.runs);
-    if (!inserted) return inserted.error();
+    BASE_TRY(
+        inserted,
+        connection.Run(
+            "INSERT INTO experiments (name, base, vary, runs, created_at, updated_at) VALUES (?, ?, ?, ?, " +
+                now + ", " + now + ")",
+            experiment.name, *base, *vary, experiment.runs));
     const int64_t experiment_id = connection.LastInsertRowId();
 
     // Its jobs, each linked to its arm and run.
     for (size_t a = 0; a < experiment.arms.size(); ++a) {
       for (size_t r = 0; r < experiment.arms[a].jobs.size(); ++r) {
-        Result<int64_t> job_id = internal::InsertJob(connection, experiment.arms[a].jobs[r]);
-        if (!job_id) return job_id.error();
-        Status linked = connection.Run(
-            "INSERT INTO experiment_jobs (experiment_id, arm_index, arm, run, job_id) VALUES (?, ?, ?, ?, ?)",
-            experiment_id, static_cast<int64_t>(a), arms[a], static_cast<int64_t>(r), *job_id);
-        if (!linked) return linked.error();
+        BASE_TRY(job_id, internal::InsertJob(connection, experiment.arms[a].jobs[r]));
+        BASE_TRY(linked, connection.Run("INSERT INTO experiment_jobs (experiment_id, arm_index, arm, run, "
+                                        "job_id) VALUES (?, ?, ?, ?, ?)",
+                                        experiment_id, static_cast<int64_t>(a), arms[a],
+                                        static_cast<int64_t>(r), *job_id));
       }
     }
     return LoadExperiment(connection, experiment_id);
@@ -126,21 +117,19 @@ Result<Page<ExperimentRecord>> Store::ListExperiments(int64_t limit, std::string
   if (Status checked = internal::CheckLimit(limit, "limit"); !checked) return checked.error();
   std::optional<int64_t> before_id;
   if (!page_token.empty()) {
-    Result<int64_t> id = internal::ParseIdPageToken(page_token);
-    if (!id) return id.error();
+    BASE_TRY(id, internal::ParseIdPageToken(page_token));
     before_id = *id;
   }
 
   return Read<Page<ExperimentRecord>>([&](Connection& connection) -> Result<Page<ExperimentRecord>> {
     // Newest first, keyset-paginated by id; one id past the page tells whether another follows.
-    Result<Statement> query = connection.Prepare(
-        "SELECT id FROM experiments WHERE (?1 IS NULL OR id < ?1) ORDER BY id DESC LIMIT ?2");
-    if (!query) return query.error();
+    BASE_TRY(query,
+             connection.Prepare(
+                 "SELECT id FROM experiments WHERE (?1 IS NULL OR id < ?1) ORDER BY id DESC LIMIT ?2"));
     if (Status bound = query->BindAll(before_id, limit + 1); !bound) return bound.error();
     std::vector<int64_t> ids;
     for (;;) {
-      Result<bool> row = query->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, query->Step());
       if (!*row) break;
       ids.push_back(query->Int(0));
     }
@@ -150,8 +139,7 @@ Result<Page<ExperimentRecord>> Store::ListExperiments(int64_t limit, std::string
         page.next_page_token = FormatId(page.items.back().id);
         break;
       }
-      Result<ExperimentRecord> experiment = LoadExperiment(connection, id);
-      if (!experiment) return experiment.error();
+      BASE_TRY(experiment, LoadExperiment(connection, id));
       page.items.push_back(std::move(experiment).value());
     }
     return page;
@@ -160,17 +148,13 @@ Result<Page<ExperimentRecord>> Store::ListExperiments(int64_t limit, std::string
 
 Status Store::DeleteExperiment(int64_t experiment_id) {
   Status deleted = Write<Done>("DeleteExperiment", [&](Connection& connection) -> Status {
-    Result<ExperimentRecord> experiment = LoadExperiment(connection, experiment_id);
-    if (!experiment) return experiment.error();
+    BASE_TRY(experiment, LoadExperiment(connection, experiment_id));
 
     // None of its jobs may be running.
-    Result<Statement> running = connection.Prepare(
-        "SELECT j.id FROM experiment_jobs e JOIN jobs j ON j.id = e.job_id "
-        "WHERE e.experiment_id = ? AND j.state = 'running' LIMIT 1");
-    if (!running) return running.error();
+    BASE_TRY(running, connection.Prepare("SELECT j.id FROM experiment_jobs e JOIN jobs j ON j.id = e.job_id "
+                                         "WHERE e.experiment_id = ? AND j.state = 'running' LIMIT 1"));
     if (Status bound = running->BindAll(experiment_id); !bound) return bound;
-    Result<bool> row = running->Step();
-    if (!row) return row.error();
+    BASE_TRY(row, running->Step());
     if (*row) {
       return Conflict("state", "job " + FormatId(running->Int(0)) + " of experiment " +
                                    FormatId(experiment_id) + " is running; cancel or pause it first");

@@ -63,11 +63,9 @@ GenerationStats StatsFromRow(const Statement& row) {
 
 // The id of job `id`'s best policy, if it has one.
 Result<std::optional<int64_t>> BestPolicyId(Connection& connection, int64_t id) {
-  Result<Statement> query = connection.Prepare("SELECT id FROM policies WHERE job_id = ?");
-  if (!query) return query.error();
+  BASE_TRY(query, connection.Prepare("SELECT id FROM policies WHERE job_id = ?"));
   if (Status bound = query->BindAll(id); !bound) return bound.error();
-  Result<bool> row = query->Step();
-  if (!row) return row.error();
+  BASE_TRY(row, query->Step());
   if (!*row) return std::optional<int64_t>();
   return std::optional<int64_t>(query->Int(0));
 }
@@ -109,15 +107,13 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
   }
   std::optional<internal::PolicyText> policy_text;
   if (commit.best_policy) {
-    Result<internal::PolicyText> text = internal::SerialisePolicy(*commit.best_policy, "best_policy");
-    if (!text) return text.error();
+    BASE_TRY(text, internal::SerialisePolicy(*commit.best_policy, "best_policy"));
     policy_text = std::move(text).value();
   }
 
   return Write<CommitOutcome>("CommitGeneration", [&](Connection& connection) -> Result<CommitOutcome> {
     // The job must be in an allowed state (a cancelled or paused job takes no more generations).
-    Result<JobRecord> job = internal::LoadJob(connection, id);
-    if (!job) return job.error();
+    BASE_TRY(job, internal::LoadJob(connection, id));
     if (!internal::Contains(commit.allowed_states, job->state)) {
       return Conflict("state", "job " + FormatId(id) + " is " + std::string(ToString(job->state)) + ", not " +
                                    internal::JoinStates(commit.allowed_states));
@@ -126,19 +122,16 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
     // A generation already committed: a no-op when it matches, else a conflict. A gap is a conflict.
     const int64_t last = job->progress.generation;
     if (generation <= last) {
-      Result<Statement> query = connection.Prepare("SELECT " + std::string(kGenerationColumns) +
-                                                   " FROM generations WHERE job_id = ? AND generation = ?");
-      if (!query) return query.error();
+      BASE_TRY(query, connection.Prepare("SELECT " + std::string(kGenerationColumns) +
+                                         " FROM generations WHERE job_id = ? AND generation = ?"));
       if (Status bound = query->BindAll(id, generation); !bound) return bound.error();
-      Result<bool> row = query->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, query->Step());
       if (!*row || !SameStatistics(StatsFromRow(*query), stats)) {
         return Conflict("stats.generation", "generation " + std::to_string(generation) + " of job " +
                                                 FormatId(id) +
                                                 " was already committed with other statistics");
       }
-      Result<std::optional<int64_t>> policy_id = BestPolicyId(connection, id);
-      if (!policy_id) return policy_id.error();
+      BASE_TRY(policy_id, BestPolicyId(connection, id));
       return CommitOutcome{true, *policy_id};
     }
     if (generation != last + 1) {
@@ -159,17 +152,17 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
     // first lets the new checkpoint reuse the freed pages in this same transaction, so that a job's
     // checkpoints take the pages of checkpoint_retention + 1 states, not one more.
     if (commit.checkpoint) {
-      Status pruned = connection.Run(
-          "DELETE FROM checkpoints WHERE job_id = ?1 AND generation NOT IN "
-          "(SELECT generation FROM checkpoints WHERE job_id = ?1 ORDER BY generation DESC LIMIT ?2)",
-          id, int64_t{options_.checkpoint_retention});
-      if (!pruned) return pruned.error();
-      Status saved = connection.Run(
-          "INSERT INTO checkpoints (job_id, generation, schema_version, format, state, created_at) "
-          "VALUES (?, ?, ?, 'msgpack', ?, " +
-              std::string(internal::kNowSql) + ")",
-          id, generation, commit.checkpoint->schema_version, internal::Blob{checkpoint_bytes});
-      if (!saved) return saved.error();
+      BASE_TRY(pruned,
+               connection.Run(
+                   "DELETE FROM checkpoints WHERE job_id = ?1 AND generation NOT IN "
+                   "(SELECT generation FROM checkpoints WHERE job_id = ?1 ORDER BY generation DESC LIMIT ?2)",
+                   id, int64_t{options_.checkpoint_retention}));
+      BASE_TRY(saved,
+               connection.Run(
+                   "INSERT INTO checkpoints (job_id, generation, schema_version, format, state, created_at) "
+                   "VALUES (?, ?, ?, 'msgpack', ?, " +
+                       std::string(internal::kNowSql) + ")",
+                   id, generation, commit.checkpoint->schema_version, internal::Blob{checkpoint_bytes}));
     }
 
     // The best policy, when it improved.
@@ -181,15 +174,13 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
 
     // This generation's evaluations.
     if (!commit.evaluations.empty()) {
-      Result<Statement> insert = connection.Prepare(
-          "INSERT INTO evaluations (job_id, generation, idx, genome, score, seed) VALUES (?, ?, ?, ?, ?, ?)");
-      if (!insert) return insert.error();
+      BASE_TRY(insert, connection.Prepare("INSERT INTO evaluations (job_id, generation, idx, genome, score, "
+                                          "seed) VALUES (?, ?, ?, ?, ?, ?)"));
       for (const EvaluationRecord& evaluation : commit.evaluations) {
         const std::vector<unsigned char> genome = GenomeBytes(evaluation.genome);
         // Seeds are unsigned 64-bit; the column holds their two's-complement bit pattern.
-        Status bound = insert->BindAll(id, generation, evaluation.idx, internal::Blob{genome},
-                                       evaluation.score, static_cast<int64_t>(evaluation.seed));
-        if (!bound) return bound.error();
+        BASE_TRY(bound, insert->BindAll(id, generation, evaluation.idx, internal::Blob{genome},
+                                        evaluation.score, static_cast<int64_t>(evaluation.seed)));
         if (Status run = insert->Run(); !run) return run.error();
         insert->Reset();
       }
@@ -198,15 +189,14 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
     // The job's progress and heartbeat.
     const double best_fitness_m = commit.best_fitness_m.value_or(stats.best_so_far_m);
     const std::string now(internal::kNowSql);
-    Status progress = connection.Run(
-        "UPDATE jobs SET generation = ?, evaluations = ?, reevaluations = ?, best_fitness_m = ?, "
-        "eta_s = ?, heartbeat_at = " +
-            now + ", updated_at = " + now + " WHERE id = ?",
-        generation, stats.evaluations, stats.reevaluations, best_fitness_m, commit.eta_s, id);
-    if (!progress) return progress.error();
+    BASE_TRY(progress,
+             connection.Run(
+                 "UPDATE jobs SET generation = ?, evaluations = ?, reevaluations = ?, best_fitness_m = ?, "
+                 "eta_s = ?, heartbeat_at = " +
+                     now + ", updated_at = " + now + " WHERE id = ?",
+                 generation, stats.evaluations, stats.reevaluations, best_fitness_m, commit.eta_s, id));
 
-    Result<std::optional<int64_t>> policy_id = BestPolicyId(connection, id);
-    if (!policy_id) return policy_id.error();
+    BASE_TRY(policy_id, BestPolicyId(connection, id));
     return CommitOutcome{false, *policy_id};
   });
 }
@@ -216,15 +206,14 @@ Result<std::vector<GenerationStats>> Store::ListGenerations(int64_t id, int64_t 
   return Read<std::vector<GenerationStats>>(
       [&](Connection& connection) -> Result<std::vector<GenerationStats>> {
         if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
-        Result<Statement> query = connection.Prepare(
-            "SELECT " + std::string(kGenerationColumns) +
-            " FROM generations WHERE job_id = ? AND generation > ? ORDER BY generation LIMIT ?");
-        if (!query) return query.error();
+        BASE_TRY(query,
+                 connection.Prepare(
+                     "SELECT " + std::string(kGenerationColumns) +
+                     " FROM generations WHERE job_id = ? AND generation > ? ORDER BY generation LIMIT ?"));
         if (Status bound = query->BindAll(id, after, limit); !bound) return bound.error();
         std::vector<GenerationStats> rows;
         for (;;) {
-          Result<bool> row = query->Step();
-          if (!row) return row.error();
+          BASE_TRY(row, query->Step());
           if (!*row) break;
           rows.push_back(StatsFromRow(*query));
         }
@@ -236,13 +225,13 @@ Result<std::optional<CheckpointRecord>> Store::LatestCheckpoint(int64_t id) cons
   using Latest = std::optional<CheckpointRecord>;
   return Read<Latest>([&](Connection& connection) -> Result<Latest> {
     if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
-    Result<Statement> query = connection.Prepare(
-        "SELECT generation, schema_version, format, state, created_at FROM checkpoints WHERE job_id = ? "
-        "ORDER BY generation DESC LIMIT 1");
-    if (!query) return query.error();
+    BASE_TRY(
+        query,
+        connection.Prepare(
+            "SELECT generation, schema_version, format, state, created_at FROM checkpoints WHERE job_id = ? "
+            "ORDER BY generation DESC LIMIT 1"));
     if (Status bound = query->BindAll(id); !bound) return bound.error();
-    Result<bool> row = query->Step();
-    if (!row) return row.error();
+    BASE_TRY(row, query->Step());
     if (!*row) return Latest();
 
     // Decode the state (the format column leaves room for others later).
@@ -279,8 +268,7 @@ Result<std::vector<int64_t>> Store::ListCheckpointGenerations(int64_t id) const 
     if (Status bound = query->BindAll(id); !bound) return bound.error();
     std::vector<int64_t> generations;
     for (;;) {
-      Result<bool> row = query->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, query->Step());
       if (!*row) break;
       generations.push_back(query->Int(0));
     }
@@ -290,26 +278,24 @@ Result<std::vector<int64_t>> Store::ListCheckpointGenerations(int64_t id) const 
 
 Result<std::vector<EvaluationRecord>> Store::ListEvaluations(int64_t id, int64_t after_generation,
                                                              int64_t through_generation) const {
-  return Read<std::vector<EvaluationRecord>>([&](Connection& connection)
-                                                 -> Result<std::vector<EvaluationRecord>> {
-    if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
-    Result<Statement> query = connection.Prepare(
-        "SELECT generation, idx, genome, score, seed FROM evaluations WHERE job_id = ? AND generation > ? "
-        "AND generation <= ? ORDER BY generation, idx");
-    if (!query) return query.error();
-    if (Status bound = query->BindAll(id, after_generation, through_generation); !bound) return bound.error();
-    std::vector<EvaluationRecord> evaluations;
-    for (;;) {
-      Result<bool> row = query->Step();
-      if (!row) return row.error();
-      if (!*row) break;
-      Result<std::vector<double>> genome = GenomeFromBytes(query->BlobBytes(2));
-      if (!genome) return genome.error();
-      evaluations.push_back(EvaluationRecord{query->Int(0), query->Int(1), std::move(genome).value(),
-                                             query->Double(3), static_cast<uint64_t>(query->Int(4))});
-    }
-    return evaluations;
-  });
+  return Read<std::vector<EvaluationRecord>>(
+      [&](Connection& connection) -> Result<std::vector<EvaluationRecord>> {
+        if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
+        BASE_TRY(query, connection.Prepare("SELECT generation, idx, genome, score, seed FROM evaluations "
+                                           "WHERE job_id = ? AND generation > ? "
+                                           "AND generation <= ? ORDER BY generation, idx"));
+        if (Status bound = query->BindAll(id, after_generation, through_generation); !bound)
+          return bound.error();
+        std::vector<EvaluationRecord> evaluations;
+        for (;;) {
+          BASE_TRY(row, query->Step());
+          if (!*row) break;
+          BASE_TRY(genome, GenomeFromBytes(query->BlobBytes(2)));
+          evaluations.push_back(EvaluationRecord{query->Int(0), query->Int(1), std::move(genome).value(),
+                                                 query->Double(3), static_cast<uint64_t>(query->Int(4))});
+        }
+        return evaluations;
+      });
 }
 
 }  // namespace store

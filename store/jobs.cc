@@ -14,8 +14,7 @@ Result<JobRecord> Store::CreateJob(const NewJob& job, const Admission& admission
   if (!job.spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
   return Write<JobRecord>("CreateJob", [&](Connection& connection) -> Result<JobRecord> {
     if (Status admitted = internal::Admit(connection, admission, 1); !admitted) return admitted.error();
-    Result<int64_t> id = internal::InsertJob(connection, job);
-    if (!id) return id.error();
+    BASE_TRY(id, internal::InsertJob(connection, job));
     return internal::LoadJob(connection, *id);
   });
 }
@@ -29,8 +28,7 @@ Result<Page<JobRecord>> Store::ListJobs(const JobQuery& query) const {
   if (Status limit = internal::CheckLimit(query.limit, "limit"); !limit) return limit.error();
   std::optional<int64_t> before_id;
   if (!query.page_token.empty()) {
-    Result<int64_t> id = internal::ParseIdPageToken(query.page_token);
-    if (!id) return id.error();
+    BASE_TRY(id, internal::ParseIdPageToken(query.page_token));
     before_id = *id;
   }
 
@@ -43,8 +41,7 @@ Result<Page<JobRecord>> Store::ListJobs(const JobQuery& query) const {
   sql += " ORDER BY id DESC LIMIT ?";
 
   return Read<Page<JobRecord>>([&](Connection& connection) -> Result<Page<JobRecord>> {
-    Result<Statement> statement = connection.Prepare(sql);
-    if (!statement) return statement.error();
+    BASE_TRY(statement, connection.Prepare(sql));
     int index = 0;
     Status bound = Done{};
     if (before_id) bound = statement->Bind(++index, *before_id);
@@ -58,15 +55,13 @@ Result<Page<JobRecord>> Store::ListJobs(const JobQuery& query) const {
 
     Page<JobRecord> page;
     for (;;) {
-      Result<bool> row = statement->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, statement->Step());
       if (!*row) break;
       if (static_cast<int64_t>(page.items.size()) == query.limit) {
         page.next_page_token = FormatId(page.items.back().id);
         break;
       }
-      Result<JobRecord> job = internal::JobFromRow(*statement);
-      if (!job) return job.error();
+      BASE_TRY(job, internal::JobFromRow(*statement));
       page.items.push_back(std::move(job).value());
     }
     return page;
@@ -80,16 +75,14 @@ Status Store::CheckAdmission(const Admission& admission, int64_t new_jobs) const
 Result<std::map<JobState, int64_t>> Store::CountJobsByState() const {
   using Counts = std::map<JobState, int64_t>;
   return Read<Counts>([&](Connection& connection) -> Result<Counts> {
-    Result<Statement> statement = connection.Prepare("SELECT state, COUNT(*) FROM jobs GROUP BY state");
-    if (!statement) return statement.error();
+    BASE_TRY(statement, connection.Prepare("SELECT state, COUNT(*) FROM jobs GROUP BY state"));
     Counts counts;
     for (JobState state : {JobState::kQueued, JobState::kRunning, JobState::kPaused, JobState::kInterrupted,
                            JobState::kCompleted, JobState::kFailed, JobState::kCancelled}) {
       counts[state] = 0;
     }
     for (;;) {
-      Result<bool> row = statement->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, statement->Step());
       if (!*row) break;
       Result<JobState> state = ParseJobState(statement->Text(0));
       if (!state) return Error{ErrorCode::kCorrupt, "", "a job has the unknown state " + statement->Text(0)};
@@ -104,8 +97,7 @@ Result<std::vector<JobRecord>> Store::ListJobsInStates(std::span<const JobState>
   const std::string sql = "SELECT " + std::string(internal::kJobColumns) + " FROM jobs WHERE state IN (" +
                           internal::Placeholders(states.size()) + ") ORDER BY id";
   return Read<std::vector<JobRecord>>([&](Connection& connection) -> Result<std::vector<JobRecord>> {
-    Result<Statement> statement = connection.Prepare(sql);
-    if (!statement) return statement.error();
+    BASE_TRY(statement, connection.Prepare(sql));
     for (size_t i = 0; i < states.size(); ++i) {
       if (Status bound = statement->Bind(static_cast<int>(i) + 1, ToString(states[i])); !bound) {
         return bound.error();
@@ -113,11 +105,9 @@ Result<std::vector<JobRecord>> Store::ListJobsInStates(std::span<const JobState>
     }
     std::vector<JobRecord> jobs;
     for (;;) {
-      Result<bool> row = statement->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, statement->Step());
       if (!*row) break;
-      Result<JobRecord> job = internal::JobFromRow(*statement);
-      if (!job) return job.error();
+      BASE_TRY(job, internal::JobFromRow(*statement));
       jobs.push_back(std::move(job).value());
     }
     return jobs;
@@ -130,8 +120,7 @@ Result<JobRecord> Store::TransitionJob(int64_t id, const JobTransition& transiti
   }
   return Write<JobRecord>("TransitionJob", [&](Connection& connection) -> Result<JobRecord> {
     // Compare: the job must be in one of the allowed states.
-    Result<JobState> from = internal::LoadJobState(connection, id);
-    if (!from) return from.error();
+    BASE_TRY(from, internal::LoadJobState(connection, id));
     if (!internal::Contains(transition.allowed_from, *from)) {
       return Conflict("state", "job " + FormatId(id) + " is " + std::string(ToString(*from)) + ", not " +
                                    internal::JoinStates(transition.allowed_from));
@@ -140,21 +129,21 @@ Result<JobRecord> Store::TransitionJob(int64_t id, const JobTransition& transiti
     // Set: state, timestamps, heartbeat when it starts running, error when given ("" clears it).
     const std::string now(internal::kNowSql);
     const bool running = transition.to == JobState::kRunning;
-    Status updated = connection.Run(
-        "UPDATE jobs SET state = ?1, updated_at = " + now + ", heartbeat_at = CASE WHEN ?2 THEN " + now +
-            " ELSE heartbeat_at END, error = CASE WHEN ?3 THEN NULLIF(?4, '') ELSE error END WHERE id = ?5",
-        ToString(transition.to), int64_t{running}, int64_t{transition.error.has_value()},
-        transition.error.value_or(""), id);
-    if (!updated) return updated.error();
+    BASE_TRY(updated,
+             connection.Run("UPDATE jobs SET state = ?1, updated_at = " + now +
+                                ", heartbeat_at = CASE WHEN ?2 THEN " + now +
+                                " ELSE heartbeat_at END, error = CASE WHEN ?3 THEN NULLIF(?4, '') ELSE error "
+                                "END WHERE id = ?5",
+                            ToString(transition.to), int64_t{running}, int64_t{transition.error.has_value()},
+                            transition.error.value_or(""), id));
 
     // The best policy's held-out test, with its episodes counted, in the same transaction.
     if (transition.best_test) {
       Result<int64_t> stored =
           internal::StorePolicyTest(connection, "job_id", id, *transition.best_test, /*replace=*/true);
       if (!stored) return stored.error();
-      Status counted = connection.Run("UPDATE jobs SET test_evaluations = test_evaluations + ? WHERE id = ?",
-                                      transition.best_test->episodes, id);
-      if (!counted) return counted.error();
+      BASE_TRY(counted, connection.Run("UPDATE jobs SET test_evaluations = test_evaluations + ? WHERE id = ?",
+                                       transition.best_test->episodes, id));
     }
 
     // The event, in the same transaction.
@@ -168,15 +157,12 @@ Result<JobRecord> Store::TransitionJob(int64_t id, const JobTransition& transiti
 Result<JobRecord> Store::UpdateJobSpec(int64_t id, const SpecChange& change) {
   return Write<JobRecord>("UpdateJobSpec", [&](Connection& connection) -> Result<JobRecord> {
     // Read: the job as it is now, under the write lock, so that nothing changes it before the write.
-    Result<JobRecord> job = internal::LoadJob(connection, id);
-    if (!job) return job.error();
+    BASE_TRY(job, internal::LoadJob(connection, id));
 
     // Modify.
-    Result<SpecUpdate> update = change(*job);
-    if (!update) return update.error();
+    BASE_TRY(update, change(*job));
     if (!update->spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
-    Result<std::string> spec = internal::DumpJson(update->spec, "spec");
-    if (!spec) return spec.error();
+    BASE_TRY(spec, internal::DumpJson(update->spec, "spec"));
 
     // Write the spec (and the state), with the event.
     const JobState from = job->state;
@@ -196,13 +182,11 @@ Result<JobRecord> Store::UpdateJobSpec(int64_t id, const SpecChange& change) {
 
 Status Store::Heartbeat(int64_t id) {
   return Write<Done>("Heartbeat", [&](Connection& connection) -> Status {
-    Status updated = connection.Run(
-        "UPDATE jobs SET heartbeat_at = " + std::string(internal::kNowSql) + " WHERE id = ?1 AND state = ?2",
-        id, ToString(JobState::kRunning));
-    if (!updated) return updated.error();
+    BASE_TRY(updated, connection.Run("UPDATE jobs SET heartbeat_at = " + std::string(internal::kNowSql) +
+                                         " WHERE id = ?1 AND state = ?2",
+                                     id, ToString(JobState::kRunning)));
     if (connection.Changes() > 0) return Done{};
-    Result<JobState> state = internal::LoadJobState(connection, id);
-    if (!state) return state.error();
+    BASE_TRY(state, internal::LoadJobState(connection, id));
     return Conflict("state",
                     "job " + FormatId(id) + " is " + std::string(ToString(*state)) + ", not running");
   });
@@ -210,8 +194,7 @@ Status Store::Heartbeat(int64_t id) {
 
 Status Store::DeleteJob(int64_t id) {
   Status deleted = Write<Done>("DeleteJob", [&](Connection& connection) -> Status {
-    Result<JobState> state = internal::LoadJobState(connection, id);
-    if (!state) return state.error();
+    BASE_TRY(state, internal::LoadJobState(connection, id));
     if (*state == JobState::kRunning) {
       return Conflict("state", "job " + FormatId(id) + " is running; cancel or pause it first");
     }
@@ -232,14 +215,12 @@ Result<std::vector<EventRecord>> Store::ListEvents(int64_t id, int64_t after_eve
   if (Status checked = internal::CheckLimit(limit, "limit"); !checked) return checked.error();
   return Read<std::vector<EventRecord>>([&](Connection& connection) -> Result<std::vector<EventRecord>> {
     if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
-    Result<Statement> query = connection.Prepare(
-        "SELECT id, job_id, at, kind, message FROM events WHERE job_id = ? AND id > ? ORDER BY id LIMIT ?");
-    if (!query) return query.error();
+    BASE_TRY(query, connection.Prepare("SELECT id, job_id, at, kind, message FROM events WHERE job_id = ? "
+                                       "AND id > ? ORDER BY id LIMIT ?"));
     if (Status bound = query->BindAll(id, after_event_id, limit); !bound) return bound.error();
     std::vector<EventRecord> events;
     for (;;) {
-      Result<bool> row = query->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, query->Step());
       if (!*row) break;
       events.push_back(
           EventRecord{query->Int(0), query->Int(1), query->Text(2), query->Text(3), query->Text(4)});
@@ -257,17 +238,16 @@ Status Store::AddEvaluationResults(int64_t id, std::span<const EvaluationResult>
     if (results[i].idx < 0) return InvalidArgument(field + ".idx", "must be >= 0");
     if (!results[i].evaluation.is_object())
       return InvalidArgument(field + ".evaluation", "must be an object");
-    Result<std::string> text = internal::DumpJson(results[i].evaluation, field + ".evaluation");
-    if (!text) return text.error();
+    BASE_TRY(text, internal::DumpJson(results[i].evaluation, field + ".evaluation"));
     evaluations.push_back(std::move(text).value());
   }
 
   return Write<Done>("AddEvaluationResults", [&](Connection& connection) -> Status {
     if (Status exists = internal::RequireJob(connection, id); !exists) return exists;
-    Result<Statement> insert = connection.Prepare(
-        "INSERT INTO evaluation_results (job_id, idx, seed, evaluation) VALUES (?, ?, ?, ?) "
-        "ON CONFLICT (job_id, idx) DO UPDATE SET seed = excluded.seed, evaluation = excluded.evaluation");
-    if (!insert) return insert.error();
+    BASE_TRY(insert, connection.Prepare(
+                         "INSERT INTO evaluation_results (job_id, idx, seed, evaluation) VALUES (?, ?, ?, ?) "
+                         "ON CONFLICT (job_id, idx) DO UPDATE SET seed = excluded.seed, evaluation = "
+                         "excluded.evaluation"));
     for (size_t i = 0; i < results.size(); ++i) {
       // Seeds are unsigned 64-bit; the column holds their two's-complement bit pattern.
       Status bound =
@@ -284,17 +264,15 @@ Result<std::vector<EvaluationResult>> Store::ListEvaluationResults(int64_t id) c
   return Read<std::vector<EvaluationResult>>(
       [&](Connection& connection) -> Result<std::vector<EvaluationResult>> {
         if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
-        Result<Statement> query = connection.Prepare(
-            "SELECT idx, seed, evaluation FROM evaluation_results WHERE job_id = ? ORDER BY idx");
-        if (!query) return query.error();
+        BASE_TRY(query,
+                 connection.Prepare(
+                     "SELECT idx, seed, evaluation FROM evaluation_results WHERE job_id = ? ORDER BY idx"));
         if (Status bound = query->BindAll(id); !bound) return bound.error();
         std::vector<EvaluationResult> results;
         for (;;) {
-          Result<bool> row = query->Step();
-          if (!row) return row.error();
+          BASE_TRY(row, query->Step());
           if (!*row) break;
-          Result<nlohmann::json> evaluation = internal::ParseJsonColumn(query->Text(2), "evaluation result");
-          if (!evaluation) return evaluation.error();
+          BASE_TRY(evaluation, internal::ParseJsonColumn(query->Text(2), "evaluation result"));
           results.push_back(EvaluationResult{query->Int(0), static_cast<uint64_t>(query->Int(1)),
                                              std::move(evaluation).value()});
         }

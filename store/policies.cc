@@ -26,8 +26,7 @@ Result<PolicyRecord> PolicyFromRow(const Statement& row) {
   const std::string what = "policy " + FormatId(policy.id);
   for (auto [column, target] : {std::pair{4, &policy.policy}, std::pair{5, &policy.condition},
                                 std::pair{6, &policy.robot}, std::pair{7, &policy.episode}}) {
-    Result<nlohmann::json> value = internal::ParseJsonColumn(row.Text(column), what);
-    if (!value) return value.error();
+    BASE_TRY(value, internal::ParseJsonColumn(row.Text(column), what));
     *target = std::move(value).value();
   }
   policy.created_at = row.Text(8);
@@ -37,15 +36,12 @@ Result<PolicyRecord> PolicyFromRow(const Statement& row) {
 
 // The policy whose `column` ("id" or "job_id") is `key`, if there is one.
 Result<std::optional<PolicyRecord>> FindPolicy(Connection& connection, std::string_view column, int64_t key) {
-  Result<Statement> query = connection.Prepare("SELECT " + std::string(kPolicyColumns) +
-                                               " FROM policies WHERE " + std::string(column) + " = ?");
-  if (!query) return query.error();
+  BASE_TRY(query, connection.Prepare("SELECT " + std::string(kPolicyColumns) + " FROM policies WHERE " +
+                                     std::string(column) + " = ?"));
   if (Status bound = query->BindAll(key); !bound) return bound.error();
-  Result<bool> row = query->Step();
-  if (!row) return row.error();
+  BASE_TRY(row, query->Step());
   if (!*row) return std::optional<PolicyRecord>();
-  Result<PolicyRecord> policy = PolicyFromRow(*query);
-  if (!policy) return policy.error();
+  BASE_TRY(policy, PolicyFromRow(*query));
   return std::optional<PolicyRecord>(std::move(policy).value());
 }
 
@@ -115,8 +111,7 @@ Result<PolicyText> SerialisePolicy(const NewPolicy& policy, const std::string& f
                                      std::tuple{&policy.condition, &text.condition, ".condition"},
                                      std::tuple{&policy.robot, &text.robot, ".robot"},
                                      std::tuple{&policy.episode, &text.episode, ".episode"}}) {
-    Result<std::string> dumped = DumpJson(*value, field + name);
-    if (!dumped) return dumped.error();
+    BASE_TRY(dumped, DumpJson(*value, field + name));
     *target = std::move(dumped).value();
   }
   return text;
@@ -147,8 +142,7 @@ Status UpsertBestPolicy(Connection& connection, int64_t id, const NewPolicy& pol
 Result<int64_t> StorePolicyTest(Connection& connection, std::string_view column, int64_t key,
                                 const PolicyTestUpdate& update, bool replace) {
   // Read the policy's body in the caller's transaction ...
-  Result<std::optional<PolicyRecord>> found = FindPolicy(connection, column, key);
-  if (!found) return found.error();
+  BASE_TRY(found, FindPolicy(connection, column, key));
   if (!found->has_value()) return Conflict("policy", "there is no policy to store the test with");
   const int64_t policy_id = (*found)->id;
   nlohmann::json* body = &(*found)->policy;
@@ -165,8 +159,7 @@ Result<int64_t> StorePolicyTest(Connection& connection, std::string_view column,
 
   // ... and write it with its test.
   (*body)["test"] = update.test;
-  Result<std::string> text = DumpJson(*body, "policy");
-  if (!text) return text.error();
+  BASE_TRY(text, DumpJson(*body, "policy"));
   Status updated =
       connection.Run("UPDATE policies SET policy = ?, updated_at = " + std::string(kNowSql) + " WHERE id = ?",
                      *text, policy_id);
@@ -207,8 +200,7 @@ Result<Page<PolicyRecord>> Store::ListPolicies(const PolicyQuery& query) const {
   if (Status limit = internal::CheckLimit(query.limit, "limit"); !limit) return limit.error();
   std::optional<PolicyPosition> after;
   if (!query.page_token.empty()) {
-    Result<PolicyPosition> position = ParsePolicyToken(query.page_token, query.sort);
-    if (!position) return position.error();
+    BASE_TRY(position, ParsePolicyToken(query.page_token, query.sort));
     after = *position;
   }
 
@@ -227,24 +219,20 @@ Result<Page<PolicyRecord>> Store::ListPolicies(const PolicyQuery& query) const {
   sql += " LIMIT ?4";
 
   return Read<Page<PolicyRecord>>([&](Connection& connection) -> Result<Page<PolicyRecord>> {
-    Result<Statement> statement = connection.Prepare(sql);
-    if (!statement) return statement.error();
+    BASE_TRY(statement, connection.Prepare(sql));
     // One row past the page tells whether another page follows.
-    Status bound = statement->BindAll(query.job_id, after ? std::optional(after->id) : std::nullopt,
-                                      after ? after->fitness_m : std::nullopt, query.limit + 1);
-    if (!bound) return bound.error();
+    BASE_TRY(bound, statement->BindAll(query.job_id, after ? std::optional(after->id) : std::nullopt,
+                                       after ? after->fitness_m : std::nullopt, query.limit + 1));
     Page<PolicyRecord> page;
     for (;;) {
-      Result<bool> row = statement->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, statement->Step());
       if (!*row) break;
       if (static_cast<int64_t>(page.items.size()) == query.limit) {
         page.next_page_token = query.sort == PolicySort::kCreatedDesc ? FormatId(page.items.back().id)
                                                                       : FitnessToken(page.items.back());
         break;
       }
-      Result<PolicyRecord> policy = PolicyFromRow(*statement);
-      if (!policy) return policy.error();
+      BASE_TRY(policy, PolicyFromRow(*statement));
       page.items.push_back(std::move(policy).value());
     }
     return page;
@@ -252,23 +240,21 @@ Result<Page<PolicyRecord>> Store::ListPolicies(const PolicyQuery& query) const {
 }
 
 Result<PolicyRecord> Store::ImportPolicy(const NewPolicy& policy) {
-  Result<internal::PolicyText> text = internal::SerialisePolicy(policy, "policy");
-  if (!text) return text.error();
+  BASE_TRY(text, internal::SerialisePolicy(policy, "policy"));
   return Write<PolicyRecord>("ImportPolicy", [&](Connection& connection) -> Result<PolicyRecord> {
     const std::string now(internal::kNowSql);
-    Status inserted = connection.Run(
-        "INSERT INTO policies (job_id, generation, fitness_m, policy, condition, robot, episode, created_at, "
-        "updated_at) VALUES (NULL, ?, ?, ?, ?, ?, ?, " +
-            now + ", " + now + ")",
-        policy.generation, policy.fitness_m, text->policy, text->condition, text->robot, text->episode);
-    if (!inserted) return inserted.error();
+    BASE_TRY(inserted, connection.Run("INSERT INTO policies (job_id, generation, fitness_m, policy, "
+                                      "condition, robot, episode, created_at, "
+                                      "updated_at) VALUES (NULL, ?, ?, ?, ?, ?, ?, " +
+                                          now + ", " + now + ")",
+                                      policy.generation, policy.fitness_m, text->policy, text->condition,
+                                      text->robot, text->episode));
     const int64_t policy_id = connection.LastInsertRowId();
     Result<Statement> query =
         connection.Prepare("SELECT " + std::string(kPolicyColumns) + " FROM policies WHERE id = ?");
     if (!query) return query.error();
     if (Status bound = query->BindAll(policy_id); !bound) return bound.error();
-    Result<bool> row = query->Step();
-    if (!row) return row.error();
+    BASE_TRY(row, query->Step());
     if (!*row) return Error{ErrorCode::kInternal, "", "imported policy vanished"};
     return PolicyFromRow(*query);
   });

@@ -37,8 +37,7 @@ Status ConfigureWriter(internal::Connection& writer, const std::string& path, co
   if (Status set = writer.ExecDirect("PRAGMA auto_vacuum = INCREMENTAL"); !set) return set.error();
 
   // WAL, so that readers never wait for the writer; it persists in the file once set.
-  Result<std::string> journal_mode = writer.QueryDirect("PRAGMA journal_mode = WAL");
-  if (!journal_mode) return journal_mode.error();
+  BASE_TRY(journal_mode, writer.QueryDirect("PRAGMA journal_mode = WAL"));
   if (*journal_mode != "wal") {
     return Error{ErrorCode::kIoError, "path",
                  "database \"" + path + "\" cannot use WAL (journal_mode is \"" + *journal_mode +
@@ -326,8 +325,7 @@ Result<BackupInfo> Store::Backup(const std::string& path, const BackupPolicy& po
   }
 
   // A reader for the copy (one read transaction: a consistent snapshot), and the size it will take.
-  Result<std::unique_ptr<internal::Connection>> leased = readers_->Acquire();
-  if (!leased) return leased.error();
+  BASE_TRY(leased, readers_->Acquire());
   std::unique_ptr<internal::Connection> source = std::move(leased).value();
   auto release = [&] {
     if (source) readers_->Release(std::move(source));
@@ -406,9 +404,8 @@ Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions
   if (options.max_page_count < 0) return InvalidArgument("max_page_count", "must be >= 0");
 
   // The writer connection: pragmas, then the migrations.
-  Result<std::unique_ptr<internal::Connection>> writer = internal::Connection::Open(
-      path, /*writer=*/true, options.busy_timeout_ms, options.fault_hook, options.file_fault_hook);
-  if (!writer) return writer.error();
+  BASE_TRY(writer, internal::Connection::Open(path, /*writer=*/true, options.busy_timeout_ms,
+                                              options.fault_hook, options.file_fault_hook));
   if (Status configured = ConfigureWriter(**writer, path, options); !configured) return configured.error();
   if (Status migrated = Migrate(**writer, path); !migrated) return migrated.error();
   Compact(**writer, options.checkpoint_retention);
@@ -424,10 +421,8 @@ int64_t Store::LatestSchemaVersion() { return internal::EmbeddedMigrations().bac
 
 Result<int64_t> Store::SchemaVersion() const {
   return Read<int64_t>([](internal::Connection& connection) -> Result<int64_t> {
-    Result<internal::Statement> query = connection.Prepare("PRAGMA user_version");
-    if (!query) return query.error();
-    Result<bool> row = query->Step();
-    if (!row) return row.error();
+    BASE_TRY(query, connection.Prepare("PRAGMA user_version"));
+    BASE_TRY(row, query->Step());
     return *row ? query->Int(0) : 0;
   });
 }
@@ -453,12 +448,10 @@ Result<ConnectionSettings> Store::Settings() {
 
 Result<std::string> Store::IntegrityCheck() const {
   return Read<std::string>([](internal::Connection& connection) -> Result<std::string> {
-    Result<internal::Statement> query = connection.Prepare("PRAGMA integrity_check");
-    if (!query) return query.error();
+    BASE_TRY(query, connection.Prepare("PRAGMA integrity_check"));
     std::string findings;
     for (;;) {
-      Result<bool> row = query->Step();
-      if (!row) return row.error();
+      BASE_TRY(row, query->Step());
       if (!*row) break;
       if (!findings.empty()) findings += "\n";
       findings += query->Text(0);
@@ -476,8 +469,7 @@ Result<JobRecord> JobFromRow(const Statement& row) {
   if (!kind) return Error{ErrorCode::kCorrupt, "", "job " + FormatId(job.id) + " has an unknown kind"};
   job.kind = *kind;
   job.name = row.Text(2);
-  Result<nlohmann::json> spec = ParseJsonColumn(row.Text(3), "job spec");
-  if (!spec) return spec.error();
+  BASE_TRY(spec, ParseJsonColumn(row.Text(3), "job spec"));
   job.spec = std::move(spec).value();
   Result<JobState> state = ParseJobState(row.Text(4));
   if (!state) return Error{ErrorCode::kCorrupt, "", "job " + FormatId(job.id) + " has an unknown state"};
@@ -500,18 +492,15 @@ Result<JobRecord> LoadJob(Connection& connection, int64_t id) {
       connection.Prepare("SELECT " + std::string(kJobColumns) + " FROM jobs WHERE id = ?");
   if (!query) return query.error();
   if (Status bound = query->BindAll(id); !bound) return bound.error();
-  Result<bool> row = query->Step();
-  if (!row) return row.error();
+  BASE_TRY(row, query->Step());
   if (!*row) return NotFound("id", "no job " + FormatId(id));
   return JobFromRow(*query);
 }
 
 Result<JobState> LoadJobState(Connection& connection, int64_t id) {
-  Result<Statement> query = connection.Prepare("SELECT state FROM jobs WHERE id = ?");
-  if (!query) return query.error();
+  BASE_TRY(query, connection.Prepare("SELECT state FROM jobs WHERE id = ?"));
   if (Status bound = query->BindAll(id); !bound) return bound.error();
-  Result<bool> row = query->Step();
-  if (!row) return row.error();
+  BASE_TRY(row, query->Step());
   if (!*row) return NotFound("id", "no job " + FormatId(id));
   Result<JobState> state = ParseJobState(query->Text(0));
   if (!state) return Error{ErrorCode::kCorrupt, "", "job " + FormatId(id) + " has an unknown state"};
@@ -519,24 +508,21 @@ Result<JobState> LoadJobState(Connection& connection, int64_t id) {
 }
 
 Status RequireJob(Connection& connection, int64_t id) {
-  Result<JobState> state = LoadJobState(connection, id);
-  if (!state) return state.error();
+  BASE_TRY(state, LoadJobState(connection, id));
   return Done{};
 }
 
 Result<int64_t> InsertJob(Connection& connection, const NewJob& job) {
   if (!job.spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
-  Result<std::string> spec = DumpJson(job.spec, "spec");
-  if (!spec) return spec.error();
+  BASE_TRY(spec, DumpJson(job.spec, "spec"));
   const std::string now(kNowSql);
-  Status inserted = connection.Run(
-      "INSERT INTO jobs (kind, name, spec, state, created_at, updated_at) VALUES (?, ?, ?, ?, " + now + ", " +
-          now + ")",
-      ToString(job.kind), job.name, *spec, ToString(job.state));
-  if (!inserted) return inserted.error();
+  BASE_TRY(inserted,
+           connection.Run(
+               "INSERT INTO jobs (kind, name, spec, state, created_at, updated_at) VALUES (?, ?, ?, ?, " +
+                   now + ", " + now + ")",
+               ToString(job.kind), job.name, *spec, ToString(job.state)));
   const int64_t id = connection.LastInsertRowId();
-  Status event = InsertEvent(connection, id, "state", "created as " + std::string(ToString(job.state)));
-  if (!event) return event.error();
+  BASE_TRY(event, InsertEvent(connection, id, "state", "created as " + std::string(ToString(job.state))));
   return id;
 }
 
@@ -550,10 +536,8 @@ Result<StoreSize> LoadSize(Connection& connection) {
   int64_t values[3] = {0, 0, 0};
   const char* pragmas[3] = {"PRAGMA page_count", "PRAGMA freelist_count", "PRAGMA page_size"};
   for (int i = 0; i < 3; ++i) {
-    Result<Statement> query = connection.Prepare(pragmas[i]);
-    if (!query) return query.error();
-    Result<bool> row = query->Step();
-    if (!row) return row.error();
+    BASE_TRY(query, connection.Prepare(pragmas[i]));
+    BASE_TRY(row, query->Step());
     if (*row) values[i] = query->Int(0);
   }
   return StoreSize{(values[0] - values[1]) * values[2], values[1] * values[2]};
@@ -563,11 +547,10 @@ Status ReclaimFreePages(Connection& connection) { return connection.Run("PRAGMA 
 
 Status Admit(Connection& connection, const Admission& admission, int64_t new_jobs) {
   if (admission.max_unfinished_jobs > 0) {
-    Result<Statement> query = connection.Prepare(
-        "SELECT COUNT(*) FROM jobs WHERE state IN ('queued', 'running', 'paused', 'interrupted')");
-    if (!query) return query.error();
-    Result<bool> row = query->Step();
-    if (!row) return row.error();
+    BASE_TRY(query,
+             connection.Prepare(
+                 "SELECT COUNT(*) FROM jobs WHERE state IN ('queued', 'running', 'paused', 'interrupted')"));
+    BASE_TRY(row, query->Step());
     const int64_t unfinished = *row ? query->Int(0) : 0;
     if (unfinished + new_jobs > admission.max_unfinished_jobs) {
       return Error{ErrorCode::kLimitReached, "",
@@ -579,8 +562,7 @@ Status Admit(Connection& connection, const Admission& admission, int64_t new_job
     }
   }
   if (admission.max_store_bytes > 0) {
-    Result<StoreSize> size = LoadSize(connection);
-    if (!size) return size.error();
+    BASE_TRY(size, LoadSize(connection));
     if (size->used_bytes > admission.max_store_bytes) {
       return Error{ErrorCode::kInsufficientSpace, "",
                    "the database holds " + std::to_string(size->used_bytes) + " bytes, past its limit of " +

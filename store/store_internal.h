@@ -50,8 +50,7 @@ Result<T> Store::Write(std::string_view operation, Body&& body) {
 
 template <class T, class Body>
 Result<T> Store::Read(Body&& body) const {
-  Result<std::unique_ptr<internal::Connection>> leased = readers_->Acquire();
-  if (!leased) return leased.error();
+  BASE_TRY(leased, readers_->Acquire());
   std::unique_ptr<internal::Connection> connection = std::move(leased).value();
 
   // One read transaction, so that the body's statements see one snapshot.
