@@ -39,9 +39,8 @@ SpecResult<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uin
   stored["robot"] = policy.robot;
   stored["condition"] = policy.condition;
   stored["episode"] = policy.episode;
-  auto episodes =
-      ParseEvaluationRequest(std::to_string(policy.id), stored, {{"condition", condition}, {"seeds", seeds}});
-  if (!episodes) return episodes.error();
+  BASE_TRY(episodes, ParseEvaluationRequest(std::to_string(policy.id), stored,
+                                            {{"condition", condition}, {"seeds", seeds}}));
   plan.episodes = std::move(episodes).value();
   return plan;
 }

@@ -42,9 +42,8 @@ Result<CceaState> CceaStateFromJson(const nlohmann::json& j, const CceaConfig& c
       const auto& m = agent[i];
       const std::string field = agent_field + "[" + std::to_string(i) + "]";
       CceaMember member;
-      auto genes =
-          GenesFromJson(m.at("genes"), static_cast<size_t>(config.genes_per_agent), field + ".genes");
-      if (!genes) return genes.error();
+      BASE_TRY(genes,
+               GenesFromJson(m.at("genes"), static_cast<size_t>(config.genes_per_agent), field + ".genes"));
       member.genes = std::move(genes).value();
       BASE_TRY(fitness, ScoreFromJson(m.at("fitness"), field + ".fitness"));
       member.fitness = *fitness;

@@ -36,12 +36,13 @@ Result<std::vector<double>> GenesFromJson(const nlohmann::json& j, size_t size, 
   }
   std::vector<double> genes;
   genes.reserve(size);
+  // The offending gene's path is built only for the error: a checkpoint holds thousands of genes.
+  const auto gene_field = [&](size_t i) { return field + "[" + std::to_string(i) + "]"; };
   for (size_t i = 0; i < size; ++i) {
     const nlohmann::json& value = j[i];
-    const std::string gene_field = field + "[" + std::to_string(i) + "]";
-    if (!value.is_number()) return InvalidState(gene_field, "genes must be numbers");
+    if (!value.is_number()) return InvalidState(gene_field(i), "genes must be numbers");
     const double gene = value.get<double>();
-    if (!(gene >= 0.0 && gene <= 1.0)) return InvalidState(gene_field, "genes must lie in [0, 1]");
+    if (!(gene >= 0.0 && gene <= 1.0)) return InvalidState(gene_field(i), "genes must lie in [0, 1]");
     genes.push_back(gene);
   }
   return genes;

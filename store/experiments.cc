@@ -16,9 +16,8 @@ constexpr std::string_view kExperimentColumns = "id, name, base, vary, runs, cre
 
 // Experiment `experiment_id` with its jobs; "not_found".
 Result<ExperimentRecord> LoadExperiment(Connection& connection, int64_t experiment_id) {
-  Result<Statement> query =
-      connection.Prepare("SELECT " + std::string(kExperimentColumns) + " FROM experiments WHERE id = ?");
-  if (!query) return query.error();
+  BASE_TRY(query, connection.Prepare("SELECT " + std::string(kExperimentColumns) +
+                                     " FROM experiments WHERE id = ?"));
   if (Status bound = query->BindAll(experiment_id); !bound) return bound.error();
   BASE_TRY(row, query->Step());
   if (!*row) return NotFound("id", "no experiment " + FormatId(experiment_id));

@@ -141,12 +141,11 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
     }
 
     // The statistics row.
-    Status history =
-        connection.Run("INSERT INTO generations (job_id, " + std::string(kGenerationColumns) +
-                           ") VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                       id, generation, stats.evaluations, stats.reevaluations, stats.best_m,
-                       stats.best_so_far_m, stats.mean_m, stats.median_m, stats.worst_m, stats.wall_s);
-    if (!history) return history.error();
+    BASE_TRY(history,
+             connection.Run("INSERT INTO generations (job_id, " + std::string(kGenerationColumns) +
+                                ") VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                            id, generation, stats.evaluations, stats.reevaluations, stats.best_m,
+                            stats.best_so_far_m, stats.mean_m, stats.median_m, stats.worst_m, stats.wall_s));
 
     // Retention, then the checkpoint: the newest checkpoint_retention stay beside the new one. Pruning
     // first lets the new checkpoint reuse the freed pages in this same transaction, so that a job's
@@ -167,9 +166,8 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
 
     // The best policy, when it improved.
     if (commit.best_policy) {
-      Status upserted =
-          internal::UpsertBestPolicy(connection, id, *commit.best_policy, *policy_text, generation);
-      if (!upserted) return upserted.error();
+      BASE_TRY(upserted,
+               internal::UpsertBestPolicy(connection, id, *commit.best_policy, *policy_text, generation));
     }
 
     // This generation's evaluations.
@@ -262,9 +260,8 @@ Result<std::optional<CheckpointRecord>> Store::LatestCheckpoint(int64_t id) cons
 Result<std::vector<int64_t>> Store::ListCheckpointGenerations(int64_t id) const {
   return Read<std::vector<int64_t>>([&](Connection& connection) -> Result<std::vector<int64_t>> {
     if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();
-    Result<Statement> query =
-        connection.Prepare("SELECT generation FROM checkpoints WHERE job_id = ? ORDER BY generation");
-    if (!query) return query.error();
+    BASE_TRY(query,
+             connection.Prepare("SELECT generation FROM checkpoints WHERE job_id = ? ORDER BY generation"));
     if (Status bound = query->BindAll(id); !bound) return bound.error();
     std::vector<int64_t> generations;
     for (;;) {

@@ -139,9 +139,8 @@ Result<JobRecord> Store::TransitionJob(int64_t id, const JobTransition& transiti
 
     // The best policy's held-out test, with its episodes counted, in the same transaction.
     if (transition.best_test) {
-      Result<int64_t> stored =
-          internal::StorePolicyTest(connection, "job_id", id, *transition.best_test, /*replace=*/true);
-      if (!stored) return stored.error();
+      BASE_TRY(stored,
+               internal::StorePolicyTest(connection, "job_id", id, *transition.best_test, /*replace=*/true));
       BASE_TRY(counted, connection.Run("UPDATE jobs SET test_evaluations = test_evaluations + ? WHERE id = ?",
                                        transition.best_test->episodes, id));
     }
@@ -167,11 +166,9 @@ Result<JobRecord> Store::UpdateJobSpec(int64_t id, const SpecChange& change) {
     // Write the spec (and the state), with the event.
     const JobState from = job->state;
     const JobState to = update->to.value_or(from);
-    Status updated =
-        connection.Run("UPDATE jobs SET spec = ?, state = ?, updated_at = " + std::string(internal::kNowSql) +
-                           " WHERE id = ?",
-                       *spec, ToString(to), id);
-    if (!updated) return updated.error();
+    BASE_TRY(updated, connection.Run("UPDATE jobs SET spec = ?, state = ?, updated_at = " +
+                                         std::string(internal::kNowSql) + " WHERE id = ?",
+                                     *spec, ToString(to), id));
     std::string message = "spec updated";
     if (to != from) message += "; " + std::string(ToString(from)) + " -> " + std::string(ToString(to));
     if (!update->message.empty()) message += ": " + update->message;

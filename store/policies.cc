@@ -160,10 +160,9 @@ Result<int64_t> StorePolicyTest(Connection& connection, std::string_view column,
   // ... and write it with its test.
   (*body)["test"] = update.test;
   BASE_TRY(text, DumpJson(*body, "policy"));
-  Status updated =
-      connection.Run("UPDATE policies SET policy = ?, updated_at = " + std::string(kNowSql) + " WHERE id = ?",
-                     *text, policy_id);
-  if (!updated) return updated.error();
+  BASE_TRY(updated, connection.Run("UPDATE policies SET policy = ?, updated_at = " + std::string(kNowSql) +
+                                       " WHERE id = ?",
+                                   *text, policy_id));
   return policy_id;
 }
 
@@ -174,9 +173,7 @@ Result<PolicyRecord> Store::SetPolicyTest(int64_t policy_id, const PolicyTestUpd
     if (Result<PolicyRecord> policy = Found(FindPolicy(connection, "id", policy_id), policy_id); !policy) {
       return policy.error();
     }
-    Result<int64_t> stored =
-        internal::StorePolicyTest(connection, "id", policy_id, update, /*replace=*/false);
-    if (!stored) return stored.error();
+    BASE_TRY(stored, internal::StorePolicyTest(connection, "id", policy_id, update, /*replace=*/false));
     return Found(FindPolicy(connection, "id", policy_id), policy_id);
   });
 }
@@ -250,9 +247,8 @@ Result<PolicyRecord> Store::ImportPolicy(const NewPolicy& policy) {
                                       policy.generation, policy.fitness_m, text->policy, text->condition,
                                       text->robot, text->episode));
     const int64_t policy_id = connection.LastInsertRowId();
-    Result<Statement> query =
-        connection.Prepare("SELECT " + std::string(kPolicyColumns) + " FROM policies WHERE id = ?");
-    if (!query) return query.error();
+    BASE_TRY(query,
+             connection.Prepare("SELECT " + std::string(kPolicyColumns) + " FROM policies WHERE id = ?"));
     if (Status bound = query->BindAll(policy_id); !bound) return bound.error();
     BASE_TRY(row, query->Step());
     if (!*row) return Error{ErrorCode::kInternal, "", "imported policy vanished"};

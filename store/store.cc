@@ -488,9 +488,7 @@ Result<JobRecord> JobFromRow(const Statement& row) {
 }
 
 Result<JobRecord> LoadJob(Connection& connection, int64_t id) {
-  Result<Statement> query =
-      connection.Prepare("SELECT " + std::string(kJobColumns) + " FROM jobs WHERE id = ?");
-  if (!query) return query.error();
+  BASE_TRY(query, connection.Prepare("SELECT " + std::string(kJobColumns) + " FROM jobs WHERE id = ?"));
   if (Status bound = query->BindAll(id); !bound) return bound.error();
   BASE_TRY(row, query->Step());
   if (!*row) return NotFound("id", "no job " + FormatId(id));
