@@ -8,6 +8,7 @@ tensegrity_headers(tensegrity_base
     history.h
     json.h
     reduced_genome.h
+    error.h
     result.h
     rng.h
     wire.h

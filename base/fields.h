@@ -42,16 +42,10 @@
 #include <vector>
 
 #include "base/demand.h"
+#include "base/error.h"
 #include "base/wire.h"
 
 namespace base {
-
-// One offending input value: `field` is its dotted path ("algorithm.samples"), `message` says why.
-struct FieldError {
-  std::string field;
-  std::string message;
-  friend bool operator==(const FieldError&, const FieldError&) = default;
-};
 
 // Whether a read applies the declared ranges, lengths and array sizes (the limits of a request), or decodes
 // a value read back from the store, accepted under the limits of its time: then only types, required
@@ -92,6 +86,9 @@ class FieldErrors {
   std::vector<FieldError> list_;
   std::unordered_set<std::string> seen_;
 };
+
+// kInvalidField naming every problem of `errors` (not empty).
+inline Error InvalidFields(const FieldErrors& errors) { return InvalidFields(errors.list()); }
 
 // The items one after the other, `separator` between them ("a, b, c"): every list of names in a message.
 inline std::string Join(const std::vector<std::string>& items, std::string_view separator = ", ") {

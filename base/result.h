@@ -12,22 +12,15 @@
 #endif
 
 #include "base/demand.h"
+#include "base/error.h"
 
 namespace base {
 
-// An expected failure of a module: `code` is the module's own enum (or, for modules that have not moved
-// to one, a stable string), `field` the dotted path of the offending input value
-// ("robot.stiffness_N_per_m"), empty when none applies, `message` what is wrong, for people.
-template <class Code>
-struct Error {
-  Code code{};
-  std::string field;
-  std::string message;
-};
-
 #if defined(__cpp_lib_expected)
-// A value of type T or an error of type E. Thread safety: that of T and E.
-template <class T, class E>
+// A value of type T or an error of type E: base::Error (base/error.h), the one vocabulary of every
+// module, except where an error is a format of its own (server's HTTP problem details, the JSON reader's
+// syntax errors). Thread safety: that of T and E.
+template <class T, class E = Error>
 class Result : public std::expected<T, E> {
   using Base = std::expected<T, E>;
 
@@ -65,7 +58,7 @@ class Result : public std::expected<T, E> {
 // <expected> (it needs C++20 concepts at level 202002), and clang builds only the libFuzzer harnesses
 // (tests/fuzz/). The same interface as above on std::variant; g++ builds, which make every shipped
 // binary and every result, use std::expected.
-template <class T, class E>
+template <class T, class E = Error>
 class Result {
  public:
   Result(T value) : v_(std::in_place_index<0>, std::move(value)) {}  // NOLINT: implicit by design
@@ -102,6 +95,9 @@ class Result {
 
 // The value of a Result that carries nothing but success.
 struct Done {};
+
+// Success or an Error.
+using Status = Result<Done>;
 
 }  // namespace base
 

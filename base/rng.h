@@ -122,24 +122,25 @@ inline void to_json(nlohmann::json& j, const Rng& rng) {
   j = nlohmann::json{{"xoshiro256ss", {s[0], s[1], s[2], s[3]}}};
 }
 
-// Restores a generator from its JSON (what to_json writes), or says what is wrong with it, for the
-// caller to report at the value's path: not that shape, a word that is not a uint64 (a float would
-// convert with undefined behaviour, a negative number wrap), or an all-zero state. Never throws.
-inline Result<Rng, std::string> RngFromJson(const nlohmann::json& j) {
+// Restores a generator from its JSON (what to_json writes), or an invalid_state Error at `field` (the
+// value's dotted path) that says what is wrong with it: not that shape, a word that is not a uint64 (a
+// float would convert with undefined behaviour, a negative number wrap), or an all-zero state. Never
+// throws.
+inline Result<Rng> RngFromJson(const nlohmann::json& j, const std::string& field) {
   if (!j.is_object() || !j.contains("xoshiro256ss") || !j["xoshiro256ss"].is_array() ||
       j["xoshiro256ss"].size() != 4) {
-    return std::string("must be {\"xoshiro256ss\": [four uint64 words]}");
+    return InvalidState(field, "must be {\"xoshiro256ss\": [four uint64 words]}");
   }
   std::array<uint64_t, 4> words{};
   for (size_t i = 0; i < words.size(); ++i) {
     const nlohmann::json& word = j["xoshiro256ss"][i];
     const bool is_uint64 =
         word.is_number_unsigned() || (word.is_number_integer() && word.get<int64_t>() >= 0);
-    if (!is_uint64) return std::string("xoshiro256ss: a word is not a uint64");
+    if (!is_uint64) return InvalidState(field, "xoshiro256ss: a word is not a uint64");
     words[i] = word.get<uint64_t>();
   }
   if (words[0] == 0 && words[1] == 0 && words[2] == 0 && words[3] == 0) {
-    return std::string("all-zero xoshiro256** state");
+    return InvalidState(field, "all-zero xoshiro256** state");
   }
   return Rng::FromState(words);
 }

@@ -75,7 +75,7 @@ nlohmann::json ReplyJson(const std::string& body) {
 }
 
 template <class T>
-T OrUsage(sim::Result<T> result, const std::string& what) {
+T OrUsage(base::Result<T> result, const std::string& what) {
   if (!result) {
     const auto& e = result.error();
     throw UsageError{what + ": " + (e.field.empty() ? "" : e.field + ": ") + e.message};
@@ -342,7 +342,7 @@ int RunOptimize(const Call& call) {
   if (!spec) {
     std::string message = "--spec " + spec_path + ": invalid job spec";
     for (const auto& e : spec.error().errors) message += "\n  " + e.field + ": " + e.message;
-    if (spec.error().errors.empty()) message += ": " + spec.error().detail;
+    if (spec.error().errors.empty()) message += ": " + spec.error().message;
     throw UsageError{message};
   }
   const std::optional<int64_t> generations = spec->budget.generations;

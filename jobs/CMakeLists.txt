@@ -1,9 +1,8 @@
 # jobs/: job specs (decoded once at the door, and from the store without today's limits) and running one
 # job in-process, producing the store's record types (tensegrity_records) but not the store, and speaking
-# no HTTP: its errors are its own (jobs/error.h), mapped to problem details only by server/. The daemon's
+# no HTTP: its errors are base::Error values (jobs/error.h), mapped to problem details only by server/. The daemon's
 # runner and the `tensegrity optimize` CLI verb run jobs with it (DESIGN.md §2).
 add_library(tensegrity_jobs STATIC
-  error.cc
   evaluation_job.cc
   experiment.cc
   job.cc

@@ -202,11 +202,11 @@ constexpr auto& Figure = base::FiniteOrNull;  // NaN (and infinities) as null
 
 }  // namespace
 
-SpecResult<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
+Result<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
   if (!body.is_object()) return InvalidField("body", "must be an object");
   base::FieldErrors errors(std::numeric_limits<size_t>::max());
   const ExperimentRequest request = ExperimentFields().Read(body, "", errors);
-  if (!errors.empty()) return Invalid(errors);
+  if (!errors.empty()) return InvalidFields(errors);
 
   // The arms and their settings.
   std::vector<std::pair<std::string, std::vector<Setting>>> arms;
@@ -289,14 +289,14 @@ SpecResult<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
       if (!parsed) {
         for (const base::FieldError& e : parsed.error().errors)
           errors.Add(SourceOf(e.field, settings), e.message);
-        if (parsed.error().errors.empty()) errors.Add("base", parsed.error().detail);
+        if (parsed.error().errors.empty()) errors.Add("base", parsed.error().message);
         break;
       }
       arm.specs.push_back(ToJson(*parsed));
     }
     plan.arms.push_back(std::move(arm));
   }
-  if (!errors.empty()) return Invalid(errors);
+  if (!errors.empty()) return InvalidFields(errors);
   return plan;
 }
 

@@ -47,7 +47,7 @@ struct ExperimentPlan {
 // names "key=value, key=value"); "arms" a list of named arms. Run r of an arm uses its spec's seed + r.
 // Each expanded spec goes through ParseJobSpec; its errors name the request field that caused them
 // ("vary.algorithm.name[1]", "arms[2].set.condition.noise", else "base.<field>"), all of them (kInvalid).
-SpecResult<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body);
+Result<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body);
 
 // The JSON Schema of the request body (for the OpenAPI document).
 nlohmann::json ExperimentRequestSchema();

@@ -143,8 +143,8 @@ std::unique_ptr<EpisodePool> MakeEpisodePool(int threads, std::shared_ptr<Remote
 
 namespace {
 
-JobError Failure(JobErrorCode code, std::string message, std::string field = "") {
-  return JobError{code, std::move(field), std::move(message)};
+Error Failure(ErrorCode code, std::string message, std::string field = "") {
+  return Error{code, std::move(field), std::move(message)};
 }
 
 }  // namespace
@@ -224,11 +224,11 @@ class JobRunImpl {
   }
 };
 
-JobResult<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePool& pool,
-                                                  sim::SettledCache* cache,
-                                                  const std::optional<nlohmann::json>& checkpoint,
-                                                  std::span<const base::EvaluationRecord> evaluations,
-                                                  std::stop_token stop, ObserveEvaluationFn observe) {
+Result<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePool& pool,
+                                               sim::SettledCache* cache,
+                                               const std::optional<nlohmann::json>& checkpoint,
+                                               std::span<const base::EvaluationRecord> evaluations,
+                                               std::stop_token stop, ObserveEvaluationFn observe) {
   auto impl = std::make_unique<JobRunImpl>();
   impl->spec = spec;
   impl->config = spec.algorithm;
@@ -245,15 +245,15 @@ JobResult<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePo
   if (checkpoint) {
     auto loaded = optim::Load(*checkpoint, evaluations);
     if (!loaded) {
-      return Failure(JobErrorCode::kInvalidCheckpoint,
-                     "the checkpoint cannot be loaded: " + loaded.error().message, loaded.error().field);
+      return Failure(ErrorCode::kInvalidState, "the checkpoint cannot be loaded: " + loaded.error().message,
+                     loaded.error().field);
     }
     impl->optimizer = std::move(loaded).value();
     impl->reported_best_score = impl->optimizer->reported_best().score;
   } else {
     auto made = optim::MakeOptimizer(impl->config, GenomeSize(impl->config), spec.seed,
                                      SimProblem(impl->config, spec));
-    if (!made) return Failure(JobErrorCode::kInvalidSpec, made.error().message, made.error().field);
+    if (!made) return Failure(ErrorCode::kInvalidField, made.error().message, made.error().field);
     impl->optimizer = std::move(made).value();
   }
   return std::unique_ptr<JobRun>(new JobRun(std::move(impl)));
@@ -271,18 +271,18 @@ void JobRun::UpdateBudget(const optim::Budget& budget) { impl_->budget = budget;
 namespace {
 
 // A failure of optim's generation step as a job's error.
-JobError GenerationFailure(const optim::Error& error) {
-  if (error.code == optim::ErrorCode::kCancelled) return Failure(JobErrorCode::kStopped, "stopped");
-  if (error.code == optim::ErrorCode::kObjectiveFailed) {
-    return Failure(JobErrorCode::kEvaluationFailed, "the evaluation failed: " + error.message);
+Error GenerationFailure(const base::Error& error) {
+  if (error.code == base::ErrorCode::kCancelled) return Failure(ErrorCode::kCancelled, "stopped");
+  if (error.code == base::ErrorCode::kObjectiveFailed) {
+    return Failure(ErrorCode::kObjectiveFailed, "the evaluation failed: " + error.message);
   }
-  return Failure(JobErrorCode::kOptimizerFailed, "the optimiser failed: " + error.message);
+  return Failure(ErrorCode::kOptimizerFailed, "the optimiser failed: " + error.message);
 }
 
 }  // namespace
 
-JobResult<bool> JobRun::Run(const std::function<bool(store::GenerationCommit&&)>& on_commit,
-                            const std::function<bool()>& safe_point) {
+Result<bool> JobRun::Run(const std::function<bool(store::GenerationCommit&&)>& on_commit,
+                         const std::function<bool()>& safe_point) {
   JobRunImpl& run = *impl_;
   if (safe_point && !safe_point()) return false;
   bool stopped = false;
@@ -296,7 +296,7 @@ JobResult<bool> JobRun::Run(const std::function<bool(store::GenerationCommit&&)>
       run.stop);
   if (!outcome) return GenerationFailure(outcome.error());
   if (stopped) return false;
-  if (!Done()) return Failure(JobErrorCode::kOptimizerFailed, "the optimiser asked for nothing");
+  if (!Done()) return Failure(ErrorCode::kOptimizerFailed, "the optimiser asked for nothing");
   return true;
 }
 
@@ -336,10 +336,10 @@ nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
   return (*loaded)->population(page);
 }
 
-JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
-                                                     std::span<const int64_t> indices, EpisodePool& pool,
-                                                     sim::SettledCache* cache, std::stop_token stop,
-                                                     ObserveEvaluationFn observe) {
+Result<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
+                                                  std::span<const int64_t> indices, EpisodePool& pool,
+                                                  sim::SettledCache* cache, std::stop_token stop,
+                                                  ObserveEvaluationFn observe) {
   std::vector<nlohmann::json> results(indices.size());
   // One set-up per level of the chunk (its condition), with its wire form.
   std::map<size_t, std::pair<TaskSetup, EncodedSetup>> setups;
@@ -349,7 +349,7 @@ JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
     auto setup =
         PolicySetup(spec.robot, spec.ConditionOf(static_cast<size_t>(index)), spec.episode, spec.policy);
     if (!setup) {
-      return Failure(JobErrorCode::kInvalidSpec, "the stored policy is invalid: " + setup.error().message,
+      return Failure(ErrorCode::kInvalidField, "the stored policy is invalid: " + setup.error().message,
                      setup.error().field);
     }
     EncodedSetup encoded = pool.Encode(*setup);
@@ -371,7 +371,7 @@ JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
     results[i] = sim::ToJson(*evaluation, setup.condition, spec.episode);
   });
   // A stopped evaluation is never returned, so never stored.
-  if (stopped) return Failure(JobErrorCode::kStopped, "stopped");
+  if (stopped) return Failure(ErrorCode::kCancelled, "stopped");
   return results;
 }
 
@@ -391,8 +391,8 @@ nlohmann::json LocalPolicyJson(const store::NewPolicy& policy) {
 
 }  // namespace
 
-JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
-                                        const std::function<void(const LocalProgress&)>& progress) {
+Result<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
+                                     const std::function<void(const LocalProgress&)>& progress) {
   EpisodePool pool(threads);
   sim::SettledCache cache;
   BASE_TRY(run, JobRun::Create(spec, pool, &cache, std::nullopt, {}, {}, nullptr));
@@ -420,7 +420,7 @@ JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
     record.robot = generation_best->robot;
     record.episode = generation_best->episode;
     auto plan = PlanPolicyTest(record, spec.seed, spec.test);
-    if (!plan) return Failure(JobErrorCode::kInvalidSpec, plan.error().detail);
+    if (!plan) return Failure(ErrorCode::kInvalidField, base::Describe(plan.error()));
     BASE_TRY(test, RunPolicyTest(*plan, pool, &cache, {}, nullptr));
     best["test"] = std::move(test).value();
   }

@@ -78,11 +78,11 @@ class JobRun {
   // in order, for an algorithm that replays them: nlopt; ignored by the others). `cache` is shared
   // between jobs and may be null. When `stop` is requested, the batch in progress ends early and Run
   // returns kStopped: the generation is abandoned.
-  static JobResult<std::unique_ptr<JobRun>> Create(const JobSpec& spec, EpisodePool& pool,
-                                                   sim::SettledCache* cache,
-                                                   const std::optional<nlohmann::json>& checkpoint,
-                                                   std::span<const base::EvaluationRecord> evaluations,
-                                                   std::stop_token stop, ObserveEvaluationFn observe);
+  static Result<std::unique_ptr<JobRun>> Create(const JobSpec& spec, EpisodePool& pool,
+                                                sim::SettledCache* cache,
+                                                const std::optional<nlohmann::json>& checkpoint,
+                                                std::span<const base::EvaluationRecord> evaluations,
+                                                std::stop_token stop, ObserveEvaluationFn observe);
   ~JobRun();
 
   // Whether the budget is spent (or the algorithm has nothing more to ask).
@@ -98,8 +98,8 @@ class JobRun {
   // returns false to stop. Returns true when the run got to Done(), false when a callback stopped it.
   // Errors: kStopped when `stop` was raised (nothing of the generation in progress is kept);
   // kEvaluationFailed, kOptimizerFailed.
-  JobResult<bool> Run(const std::function<bool(store::GenerationCommit&&)>& on_commit,
-                      const std::function<bool()>& safe_point = {});
+  Result<bool> Run(const std::function<bool(store::GenerationCommit&&)>& on_commit,
+                   const std::function<bool()>& safe_point = {});
   // Replaces the budget (POST /v1/jobs/{id}/extend while running).
   void UpdateBudget(const optim::Budget& budget);
   int64_t generation() const;
@@ -122,10 +122,10 @@ nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
 // evaluation job on the pool: the evaluation JSON of §12 for each, in the order of `indices`. Errors:
 // kStopped when `stop` was raised (nothing of the chunk is kept); kInvalidSpec when the stored policy is
 // invalid. An exception of an evaluation is rethrown on the calling thread.
-JobResult<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
-                                                     std::span<const int64_t> indices, EpisodePool& pool,
-                                                     sim::SettledCache* cache, std::stop_token stop,
-                                                     ObserveEvaluationFn observe);
+Result<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
+                                                  std::span<const int64_t> indices, EpisodePool& pool,
+                                                  sim::SettledCache* cache, std::stop_token stop,
+                                                  ObserveEvaluationFn observe);
 
 // Progress of a local run, after each generation.
 struct LocalProgress {
@@ -138,7 +138,7 @@ struct LocalProgress {
 // Runs a job in this process (`tensegrity optimize`): {"best": policy, "history": [rows]} with the rows
 // of DESIGN.md §12, the best with its held-out "test" (test_fitness.h) unless spec.test disables it. The
 // same generations, seeds and results as the daemon's runner (JobRun::Run, and its completion).
-JobResult<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
-                                        const std::function<void(const LocalProgress&)>& progress);
+Result<nlohmann::json> RunJobLocally(const JobSpec& spec, int threads,
+                                     const std::function<void(const LocalProgress&)>& progress);
 
 }  // namespace jobs

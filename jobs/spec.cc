@@ -418,7 +418,7 @@ namespace {
 // optim::DefaultBudgetFor it, a given one must be reachable (optim::CheckBudgetReachable). One read back
 // from the store was accepted under the limits and rules of its time, and is only decoded
 // (base::Limits::kStored).
-SpecResult<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
+Result<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
   if (!spec.is_object()) return InvalidField("spec", "must be an object");
   base::FieldErrors errors(kAllErrors, submitted ? base::Limits::kApply : base::Limits::kStored);
   JobSpec parsed = JobSpecFields().Read(spec, "", errors, DefaultJobSpec());
@@ -442,13 +442,13 @@ SpecResult<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
       errors.Add(error->field, error->message);
     }
   }
-  if (!errors.empty()) return Invalid(errors);
+  if (!errors.empty()) return InvalidFields(errors);
   return parsed;
 }
 
 }  // namespace
 
-SpecResult<JobSpec> ParseJobSpec(const nlohmann::json& spec) { return ReadJobSpec(spec, /*submitted=*/true); }
+Result<JobSpec> ParseJobSpec(const nlohmann::json& spec) { return ReadJobSpec(spec, /*submitted=*/true); }
 
 nlohmann::json UpgradeStoredSpec(nlohmann::json stored) {
   if (stored.is_object() && stored.contains("algorithm")) {
@@ -465,7 +465,7 @@ nlohmann::json PolicyFileInTodaysTerms(nlohmann::json file) {
   return file;
 }
 
-SpecResult<JobSpec> JobSpecFromStored(const nlohmann::json& stored) {
+Result<JobSpec> JobSpecFromStored(const nlohmann::json& stored) {
   return ReadJobSpec(UpgradeStoredSpec(stored), /*submitted=*/false);
 }
 
@@ -480,20 +480,20 @@ std::optional<std::string> EndedByItself(const optim::AlgorithmConfig& algorithm
          ")";
 }
 
-std::optional<SpecError> CheckExtension(const optim::AlgorithmConfig& algorithm, int repeats,
-                                        const optim::Budget& budget, const optim::Budget& extended,
-                                        int64_t generation, int64_t evaluations, bool completed) {
+std::optional<Error> CheckExtension(const optim::AlgorithmConfig& algorithm, int repeats,
+                                    const optim::Budget& budget, const optim::Budget& extended,
+                                    int64_t generation, int64_t evaluations, bool completed) {
   // Completed with budget left: the algorithm ended by itself, and would end again at once.
   if (completed) {
     if (auto reason = EndedByItself(algorithm, repeats, budget, generation, evaluations)) {
-      return Conflict("The job completed before its budget was spent: " + *reason +
-                      ", so a larger budget would run nothing.");
+      return base::Conflict("", "The job completed before its budget was spent: " + *reason +
+                                    ", so a larger budget would run nothing.");
     }
   }
   // A limit the algorithm can never reach.
   base::FieldErrors errors(kAllErrors);
   optim::CheckBudgetReachable(algorithm, repeats, extended, "", errors);
-  if (!errors.empty()) return Invalid(errors);
+  if (!errors.empty()) return InvalidFields(errors);
   // Still spent: the other limit binds, or too few evaluations for one more candidate.
   if (!optim::BudgetSpent(extended, generation, evaluations, repeats)) return std::nullopt;
   if (extended.generations && generation >= *extended.generations) {
@@ -616,9 +616,9 @@ nlohmann::json EvaluationLevelsJson(const EvaluationSpec& spec) {
   return levels;
 }
 
-SpecResult<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
-                                                  const nlohmann::json& stored_policy,
-                                                  const nlohmann::json& body) {
+Result<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
+                                              const nlohmann::json& stored_policy,
+                                              const nlohmann::json& body) {
   if (!body.is_object()) return InvalidField("body", "must be an object");
   nlohmann::json policy = stored_policy;
   sim::UpgradeStoredBlocks(policy);
@@ -629,7 +629,7 @@ SpecResult<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
   // The policy's robot, then the request's condition and episode over the policy's own.
   if (policy.contains("robot") && policy.at("robot").is_object()) {
     auto robot = sim::RobotFromJson(policy.at("robot"), "policy.robot", base::Limits::kStored);
-    if (!robot) return Corrupt("the stored policy's robot is invalid");
+    if (!robot) return base::Corrupt("", "the stored policy's robot is invalid");
     spec.robot = *robot;
   }
   EvaluationRequest defaults;
@@ -653,29 +653,31 @@ SpecResult<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
   // box (a hand-coded policy keeps a reduced genome instead), and PolicyFromJson prefers a genome to the
   // cables: the episodes would then run another policy than the one stored.
   auto typed = sim::PolicyFromJson(policy, spec.robot);
-  if (!typed) return Corrupt("the stored policy is invalid");
+  if (!typed) return base::Corrupt("", "the stored policy is invalid");
   spec.policy = {{"cables", sim::ToJson(*typed, spec.robot).at("cables")}};
   if (policy.contains("genome")) spec.policy["genome"] = policy.at("genome");
 
-  if (!errors.empty()) return Invalid(errors);
+  if (!errors.empty()) return InvalidFields(errors);
   return spec;
 }
 
-SpecResult<ExtendRequest> ParseExtendRequest(const nlohmann::json& body) {
+Result<ExtendRequest> ParseExtendRequest(const nlohmann::json& body) {
   base::FieldErrors errors(kAllErrors);
   const ExtendRequest request = ExtendRequestFields().Read(body, "", errors);
-  if (!errors.empty()) return body.is_object() ? Invalid(errors) : InvalidField("body", "must be an object");
+  if (!errors.empty())
+    return body.is_object() ? InvalidFields(errors) : InvalidField("body", "must be an object");
   return request;
 }
 
-SpecResult<BackupRequest> ParseBackupRequest(const nlohmann::json& body) {
+Result<BackupRequest> ParseBackupRequest(const nlohmann::json& body) {
   base::FieldErrors errors(kAllErrors);
   const BackupRequest request = BackupRequestFields().Read(body, "", errors);
-  if (!errors.empty()) return body.is_object() ? Invalid(errors) : InvalidField("body", "must be an object");
+  if (!errors.empty())
+    return body.is_object() ? InvalidFields(errors) : InvalidField("body", "must be an object");
   return request;
 }
 
-SpecResult<PolicyImport> ParsePolicyImport(const nlohmann::json& file) {
+Result<PolicyImport> ParsePolicyImport(const nlohmann::json& file) {
   if (!file.is_object()) return InvalidField("body", "must be an object");
   const nlohmann::json body = PolicyFileInTodaysTerms(file);
   base::FieldErrors errors(kAllErrors);
@@ -706,14 +708,14 @@ SpecResult<PolicyImport> ParsePolicyImport(const nlohmann::json& file) {
       out.policy.update(read.informational);
     }
   }
-  if (!errors.empty()) return Invalid(errors);
+  if (!errors.empty()) return InvalidFields(errors);
   return out;
 }
 
-SpecResult<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored_spec) {
+Result<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored_spec) {
   // Decoded, never judged against today's request limits, and never thrown from: a stored spec that is
   // not what ToJson wrote is corrupt.
-  const SpecError corrupt = Corrupt("the stored evaluation spec is invalid");
+  const Error corrupt = base::Corrupt("", "the stored evaluation spec is invalid");
   if (!stored_spec.is_object()) return corrupt;
   nlohmann::json stored = stored_spec;
   sim::UpgradeStoredBlocks(stored);

@@ -79,7 +79,7 @@ nlohmann::json ToJson(const JobSpec& spec);
 // optim::DefaultBudgetFor it (wave_grid: at most the generations its grid takes; handcoded: 1), and a
 // limit the algorithm can never reach (a wave_grid budget beyond its grid, a handcoded one beyond its one
 // candidate) is invalid on budget.generations / budget.evaluations naming the set's size.
-SpecResult<JobSpec> ParseJobSpec(const nlohmann::json& spec);
+Result<JobSpec> ParseJobSpec(const nlohmann::json& spec);
 
 // The fields an evaluation request can sweep, in the order of their levels: each level is the base
 // condition with one of them changed. The one list behind the levels, the OpenAPI enum of a level's
@@ -130,8 +130,8 @@ nlohmann::json EvaluationLevelsJson(const EvaluationSpec& spec);
 // defaults to 0). A "sweep" gives the levels (in the order of SweepFieldNames(); each value a list,
 // broken_cable also "each" for all 24 cables); at most
 // kMaxEvaluationEpisodes episodes and kMaxStepsPerJob physics steps in all.
-SpecResult<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
-                                                  const nlohmann::json& body);
+Result<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, const nlohmann::json& policy,
+                                              const nlohmann::json& body);
 
 // A policy given to POST /v1/policies (an exported one, or one written by hand): its signals on its
 // robot, and what the store keeps of it. The record fields of an exported policy ("id", "job_id",
@@ -146,14 +146,14 @@ struct PolicyImport {
 };
 
 // Validates the body of POST /v1/policies, every bad field named (kInvalid).
-SpecResult<PolicyImport> ParsePolicyImport(const nlohmann::json& body);
+Result<PolicyImport> ParsePolicyImport(const nlohmann::json& body);
 
 // The body of POST /v1/jobs/{id}/extend: what to ADD to the job's budget, at least one of the two.
 struct ExtendRequest {
   std::optional<int64_t> generations;
   std::optional<int64_t> evaluations;
 };
-SpecResult<ExtendRequest> ParseExtendRequest(const nlohmann::json& body);
+Result<ExtendRequest> ParseExtendRequest(const nlohmann::json& body);
 
 // Why an optimisation job with `algorithm` and `budget` (its stored spec's), which ended at `generation`
 // generations and `evaluations` evaluations, ended before its budget was spent: "its algorithm has
@@ -173,15 +173,15 @@ std::optional<std::string> EndedByItself(const optim::AlgorithmConfig& algorithm
 //   - kInvalid on "generations" / "evaluations" for a limit the algorithm can never reach
 //     (optim::CheckBudgetReachable), or when the extended budget is still spent (the other limit binds,
 //     or too few evaluations are added for one more candidate of `repeats` evaluations).
-std::optional<SpecError> CheckExtension(const optim::AlgorithmConfig& algorithm, int repeats,
-                                        const optim::Budget& budget, const optim::Budget& extended,
-                                        int64_t generation, int64_t evaluations, bool completed);
+std::optional<Error> CheckExtension(const optim::AlgorithmConfig& algorithm, int repeats,
+                                    const optim::Budget& budget, const optim::Budget& extended,
+                                    int64_t generation, int64_t evaluations, bool completed);
 
 // The body of POST /v1/backup: where to write the copy.
 struct BackupRequest {
   std::string path;
 };
-SpecResult<BackupRequest> ParseBackupRequest(const nlohmann::json& body);
+Result<BackupRequest> ParseBackupRequest(const nlohmann::json& body);
 
 // The JSON Schemas of the request bodies, derived from the same declarations as the parsers (for the
 // OpenAPI document): the job spec (POST /v1/jobs), an evaluation request (POST
@@ -220,7 +220,7 @@ nlohmann::json PolicyFileInTodaysTerms(nlohmann::json file);
 // applied again (base::Limits::kStored: no declared range, length or size range, no step limit, no budget
 // rule), and a limit tightened since never stops a job from resuming. Types, unknown keys and shapes are
 // still checked: a spec that is not what ToJson wrote is kCorrupt, never an exception.
-SpecResult<JobSpec> JobSpecFromStored(const nlohmann::json& stored);
-SpecResult<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored);
+Result<JobSpec> JobSpecFromStored(const nlohmann::json& stored);
+Result<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored);
 
 }  // namespace jobs

@@ -8,8 +8,8 @@
 
 namespace jobs {
 
-sim::Result<TaskSetup> PolicySetup(const sim::RobotSpec& robot, const sim::Condition& condition,
-                                   const sim::Episode& episode, const nlohmann::json& policy_json) {
+base::Result<TaskSetup> PolicySetup(const sim::RobotSpec& robot, const sim::Condition& condition,
+                                    const sim::Episode& episode, const nlohmann::json& policy_json) {
   BASE_TRY(policy, sim::PolicyFromJson(policy_json, robot));
   TaskSetup setup;
   setup.robot = robot;
@@ -64,7 +64,7 @@ EncodedSetup EncodeSetup(const TaskSetup& setup) {
   return encoded;
 }
 
-sim::Result<TaskSetup> DecodeSetup(std::string_view text) {
+base::Result<TaskSetup> DecodeSetup(std::string_view text) {
   auto parsed = base::ParseJson(text);
   if (!parsed) return sim::InvalidField("setup", parsed.error().message);
   const nlohmann::json& j = *parsed;

@@ -42,8 +42,8 @@ struct TaskSetup {
 
 // The set-up of an evaluation job's episodes under `condition`: its policy parsed from `policy_json`.
 // Errors: the policy is invalid (the field named).
-sim::Result<TaskSetup> PolicySetup(const sim::RobotSpec& robot, const sim::Condition& condition,
-                                   const sim::Episode& episode, const nlohmann::json& policy_json);
+base::Result<TaskSetup> PolicySetup(const sim::RobotSpec& robot, const sim::Condition& condition,
+                                    const sim::Episode& episode, const nlohmann::json& policy_json);
 // Why `genome` cannot run under `setup` (a fixed policy takes no genome; else the genome has the
 // controller's size), or nothing.
 std::optional<std::string> TaskGenomeError(const TaskSetup& setup, std::span<const double> genome);
@@ -63,7 +63,7 @@ struct EncodedSetup {
 };
 EncodedSetup EncodeSetup(const TaskSetup& setup);
 // Reads a set-up's text back (the same objects as the ones encoded). Errors name the bad field.
-sim::Result<TaskSetup> DecodeSetup(std::string_view text);
+base::Result<TaskSetup> DecodeSetup(std::string_view text);
 
 // ---- messages between rank 0 and the evaluator ranks ---------------------------------------------
 

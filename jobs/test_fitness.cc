@@ -19,8 +19,8 @@ nlohmann::json Finite(double value) {
 
 }  // namespace
 
-SpecResult<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
-                                          const TestSpec& test) {
+Result<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
+                                      const TestSpec& test) {
   if (test.seeds < 1) {
     return InvalidField("seeds", "must be at least 1 (the job's test block disables the test: give seeds)");
   }
@@ -57,9 +57,8 @@ std::optional<nlohmann::json> StoredTest(const store::PolicyRecord& policy, cons
   return test;
 }
 
-JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EpisodePool& pool,
-                                        sim::SettledCache* cache, std::stop_token stop,
-                                        ObserveEvaluationFn observe) {
+Result<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EpisodePool& pool, sim::SettledCache* cache,
+                                     std::stop_token stop, ObserveEvaluationFn observe) {
   std::vector<int64_t> indices(plan.episodes.EpisodeCount());
   std::iota(indices.begin(), indices.end(), int64_t{0});
   BASE_TRY(results, EvaluateSeeds(plan.episodes, indices, pool, cache, std::move(stop), std::move(observe)));

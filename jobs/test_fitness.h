@@ -30,8 +30,8 @@ struct PolicyTestPlan {
 // (base_seed: the seed of the policy's job; 0 for an imported policy). Errors: kInvalid on "seeds" when
 // test.seeds is 0 (a job's test block that disables the test), on "episode" when the policy's episode
 // is over the steps of an episode; kCorrupt when the stored policy cannot be read.
-SpecResult<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
-                                          const TestSpec& test);
+Result<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
+                                      const TestSpec& test);
 
 // The test stored in `policy`, if it is the one `plan` computes (the same episode seeds, the same
 // perturbation): the test is computed once, then read.
@@ -41,9 +41,8 @@ std::optional<nlohmann::json> StoredTest(const store::PolicyRecord& policy, cons
 // "sd_m", "ci95_m" ([low, high], Student t; sd and CI null for one seed), "seeds", "perturbation":
 // {"start_jitter_m"}, "episode_seeds", "distances_m"}. The same plan gives the same block bit for bit
 // (any thread count, MPI ranks, interruption). Errors: kStopped when `stop` was raised; kInvalidSpec.
-JobResult<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EpisodePool& pool,
-                                        sim::SettledCache* cache, std::stop_token stop,
-                                        ObserveEvaluationFn observe);
+Result<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EpisodePool& pool, sim::SettledCache* cache,
+                                     std::stop_token stop, ObserveEvaluationFn observe);
 
 // The store's update that records `test` (RunPolicyTest's block) as the test of the plan's policy.
 store::PolicyTestUpdate TestUpdate(const PolicyTestPlan& plan, nlohmann::json test);

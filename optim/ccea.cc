@@ -72,8 +72,7 @@ Result<CceaState> CceaStateFromJson(const nlohmann::json& j, const CceaConfig& c
       }
     }
   }
-  auto rng = RngFromJson(j.at("rng"));
-  if (!rng) return InvalidState("state.rng", rng.error());
+  BASE_TRY(rng, RngFromJson(j.at("rng"), "state.rng"));
   state.rng = *rng;
   return state;
 }

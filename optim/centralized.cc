@@ -179,8 +179,7 @@ class Centralized final : public Optimizer {
         return InvalidState("state.pending[" + std::to_string(i) + "]", "state.pending out of range");
       }
     }
-    auto rng = RngFromJson(state.at("rng"));
-    if (!rng) return InvalidState("state.rng", rng.error());
+    BASE_TRY(rng, RngFromJson(state.at("rng"), "state.rng"));
     rng_ = *rng;
     return base::Done{};
   }

@@ -343,8 +343,7 @@ class Cmaes final : public Optimizer {
       BASE_TRY(candidate, FiniteVector(candidates[k], n, "candidates[" + std::to_string(k) + "]"));
       candidates_[k] = std::move(candidate).value();
     }
-    auto rng = RngFromJson(state.at("rng"));
-    if (!rng) return InvalidState("state.rng", rng.error());
+    BASE_TRY(rng, RngFromJson(state.at("rng"), "state.rng"));
     rng_ = *rng;
     return CheckCandidateCount(params_.lambda);
   }

@@ -23,7 +23,7 @@
 // next run. Runs are a pure function of the seed and the scores, so replay reproduces them. GN_DIRECT_L is
 // deterministic and ignores the start point, so when its run ends the optimiser is exhausted (a restart
 // would repeat it point for point), and so is one whose run ends without asking any point. An NLopt error
-// (invalid arguments, out of memory, failure) is reported by failure() ("nlopt_failed").
+// (invalid arguments, out of memory, failure) is reported by failure() ("optimizer_failed").
 //
 // Destroying the optimiser stops NLopt mid-run (the blocked callback throws nlopt::forced_stop, which
 // NLopt's C++ wrapper turns into force_stop) and joins the worker thread.
@@ -288,11 +288,11 @@ class NloptOptimizer final : public Optimizer {
       } catch (const nlopt::forced_stop&) {
         std::lock_guard lock(mu_);
         if (!shutdown_ && !failure_)
-          failure_ = Error{ErrorCode::kNloptFailed, "", "NLopt stopped unexpectedly"};
+          failure_ = Error{ErrorCode::kOptimizerFailed, "", "NLopt stopped unexpectedly"};
       } catch (const std::exception& e) {
         std::lock_guard lock(mu_);
         if (!shutdown_ && !failure_)
-          failure_ = Error{ErrorCode::kNloptFailed, "", std::string("NLopt: ") + e.what()};
+          failure_ = Error{ErrorCode::kOptimizerFailed, "", std::string("NLopt: ") + e.what()};
       }
       std::lock_guard lock(mu_);
       if (shutdown_ || failure_) break;

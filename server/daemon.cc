@@ -362,7 +362,7 @@ HttpCallbacks DaemonImpl::Callbacks() {
   return callbacks;
 }
 
-sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOptions& options) {
+base::Result<std::unique_ptr<Daemon>> Daemon::Create(const DaemonOptions& options) {
   auto impl = std::make_unique<DaemonImpl>();
   impl->options = options;
 
@@ -371,21 +371,22 @@ sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOpti
   std::error_code ec;
   if (db_path.has_parent_path()) std::filesystem::create_directories(db_path.parent_path(), ec);
   if (ec) {
-    return StartError{StartErrorCode::kDatabase,
-                      "cannot create the folder of --db " + options.db_path + ": " + ec.message()};
+    return base::Error{base::ErrorCode::kIoError, "--db",
+                       "cannot create the folder of --db " + options.db_path + ": " + ec.message()};
   }
   store::StoreOptions store_options;
   bool fault_ok = true;
   impl->faults = ParseFaultSpec(options.fault_spec, fault_ok);
   if (!fault_ok)
-    return StartError{StartErrorCode::kInvalidOption, "--fault-injection: expected N or N+ with N >= 1"};
+    return base::Error{base::ErrorCode::kInvalidField, "--fault-injection",
+                       "--fault-injection: expected N or N+ with N >= 1"};
   if (impl->faults) {
     store_options.fault_hook = [faults = impl->faults](std::string_view) { return faults->Next(); };
   }
   auto opened = store::Store::Open(options.db_path, store_options);
   if (!opened) {
-    return StartError{StartErrorCode::kDatabase,
-                      "cannot open the database " + options.db_path + ": " + opened.error().message};
+    return base::Error{base::ErrorCode::kIoError, "--db",
+                       "cannot open the database " + options.db_path + ": " + opened.error().message};
   }
   impl->store = std::move(opened).value();
   if (impl->faults) impl->faults->armed = true;
@@ -410,14 +411,14 @@ sim::Result<std::unique_ptr<Daemon>, StartError> Daemon::Create(const DaemonOpti
   wire.write_timeout_s = options.write_timeout_s;
   wire.max_connections = static_cast<size_t>(options.http_threads);
   auto http = HttpServer::Listen(options.host, options.port, wire, impl->Callbacks());
-  if (!http) return StartError{StartErrorCode::kListen, http.error()};
+  if (!http) return base::Error{base::ErrorCode::kIoError, "--listen", http.error()};
   impl->http = std::move(http).value();
   impl->bound = impl->http->bound();
   // The listening rule, judged on the address actually bound (a name such as 127.evil.example may
   // resolve anywhere): only loopback is reachable without a token.
   if (!impl->bound.loopback && options.token.empty() && !options.insecure) {
-    return StartError{
-        StartErrorCode::kInvalidOption,
+    return base::Error{
+        base::ErrorCode::kInvalidField, "--listen",
         "--listen " + options.host + " bound " + impl->bound.address +
             ", which is not a loopback address: it needs a token: drop --no-token (the default token, or "
             "--token-file), or add --insecure to serve it unauthenticated"};

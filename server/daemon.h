@@ -5,31 +5,23 @@
 #include <memory>
 #include <string>
 
+#include "base/result.h"
 #include "server/options.h"
-#include "sim/error.h"
 
 namespace server {
 
 class DaemonImpl;
 
-// Why the daemon cannot start.
-enum class StartErrorCode {
-  kInvalidOption,  // an option is malformed (main exits with 2, as for a usage error)
-  kDatabase,       // the database folder or file cannot be created or opened
-  kListen,         // the listening socket cannot be bound
-};
-
-struct StartError {
-  StartErrorCode code = StartErrorCode::kDatabase;
-  std::string message;  // what failed, for the log
-};
+// Why the daemon cannot start: a base::Error whose message says what failed, for the log, with the code
+// kInvalidField (an option is malformed: main exits with 2, as for a usage error) or kIoError (the
+// database folder or file cannot be created or opened, or the listening socket cannot be bound).
 
 // Thread safety: Stop() may be called from any thread; the rest from the owning thread.
 class Daemon {
  public:
   // Creates the database folder, opens the store (running migrations), recovers interrupted jobs and
   // binds the listening socket (options.port 0: any free port). The error says what failed.
-  static sim::Result<std::unique_ptr<Daemon>, StartError> Create(const DaemonOptions& options);
+  static base::Result<std::unique_ptr<Daemon>> Create(const DaemonOptions& options);
   ~Daemon();
 
   // The bound port.

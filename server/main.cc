@@ -59,14 +59,14 @@ int main(int argc, char** argv) {
   if (auto token = server::ResolveDefaultToken(*parsed.options); !token) {
     spdlog::error("{}", token.error().message);
     end_mpi();
-    return token.error().code == server::TokenErrorCode::kIo ? 1 : 2;
+    return token.error().code == base::ErrorCode::kIoError ? 1 : 2;
   }
 
   auto daemon = server::Daemon::Create(*parsed.options);
   if (!daemon) {
     spdlog::error("{}", daemon.error().message);
     end_mpi();
-    return daemon.error().code == server::StartErrorCode::kInvalidOption ? 2 : 1;
+    return daemon.error().code == base::ErrorCode::kInvalidField ? 2 : 1;
   }
   server::Daemon& d = *daemon.value();
   // Tests read the chosen port from this line when --listen asks for port 0.

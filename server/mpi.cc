@@ -518,7 +518,7 @@ std::shared_ptr<MpiEvaluator> StartMpiEvaluator(const MpiWorld& world, double wa
 int ServeMpiTasks(const MpiWorld& world, int threads) {
   // Declared before the pool: its tasks use them until the pool has joined.
   sim::SettledCache cache;
-  std::map<uint64_t, sim::Result<std::shared_ptr<const jobs::TaskSetup> > > setups;
+  std::map<uint64_t, base::Result<std::shared_ptr<const jobs::TaskSetup> > > setups;
   std::mutex mutex;
   std::condition_variable wake;
   std::deque<jobs::ResultMessage> done;                            // guarded by mutex

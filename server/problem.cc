@@ -1,5 +1,7 @@
 #include "server/problem.h"
 
+#include <spdlog/spdlog.h>
+
 namespace server {
 
 ApiError BadRequest(std::string detail) { return ApiError{400, std::move(detail), {}}; }
@@ -28,15 +30,42 @@ ApiError InvalidField(std::string field, std::string message) {
   return Unprocessable({FieldError{std::move(field), std::move(message)}});
 }
 
-ApiError ProblemOf(const jobs::SpecError& error) {
+ApiError ProblemOf(const base::Error& error, const std::string& what) {
+  using C = base::ErrorCode;
   switch (error.code) {
-    case jobs::SpecErrorCode::kInvalid:
-      return Unprocessable(error.errors);
-    case jobs::SpecErrorCode::kConflict:
-      return Conflict(error.detail);
-    case jobs::SpecErrorCode::kCorrupt:
-      return Internal();
+    case C::kInvalidField:
+      if (error.field.empty() && error.errors.empty()) return InvalidField("body", error.message);
+      return Unprocessable(base::FieldErrorsOf(error));
+    case C::kInvalidId:
+      if (error.field == "page_token") return InvalidField("page_token", error.message);
+      return NotFound("No " + what + " with that id.");
+    case C::kNotFound:
+      return NotFound("No " + what + " with that id.");
+    case C::kConflict:
+      return Conflict(error.message);
+    case C::kCancelled:
+      return Unavailable("The work was stopped: the daemon is stopping.");
+    case C::kIoError:
+    case C::kBusy:
+      spdlog::error("{} error ({}): {}", what, base::ToString(error.code), error.message);
+      return Unavailable("The database is unavailable.");
+    case C::kLimitReached:
+      return Unavailable("Too many unfinished jobs: " + error.message + " (--max-unfinished-jobs).");
+    case C::kInsufficientSpace:
+      if (!error.field.empty()) return InsufficientStorage(error.message, {{error.field, error.message}});
+      return InsufficientStorage("The store is full: " + error.message +
+                                 " (--max-store-mib); delete jobs to make room. Running jobs go on.");
+    case C::kUnsafe:
+    case C::kInvalidState:
+    case C::kReplayMismatch:
+    case C::kCorrupt:
+    case C::kUnsupportedSchema:
+    case C::kObjectiveFailed:
+    case C::kOptimizerFailed:
+    case C::kInternal:
+      break;
   }
+  spdlog::error("{} error ({}): {}", what, base::ToString(error.code), base::Describe(error));
   return Internal();
 }
 

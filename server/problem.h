@@ -1,7 +1,7 @@
-// The one error value of server/: an HTTP status plus the RFC 9457 problem details that describe it.
-// Every failing handler returns an ApiError; routes.cc turns it into application/problem+json. The
-// errors of the modules below (a refused job spec, the store's) become ApiErrors here and in
-// service.cc, nowhere else.
+// The error value of server/'s handlers: an HTTP status plus the RFC 9457 problem details that describe
+// it. It is not a second error vocabulary but HTTP's own: every failing handler returns an ApiError, and
+// routes.cc turns it into application/problem+json. The modules' errors (base::Error) become ApiErrors
+// in one place, ProblemOf.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -11,7 +11,6 @@
 
 #include "base/fields.h"
 #include "base/result.h"
-#include "jobs/error.h"
 
 namespace server {
 
@@ -41,9 +40,12 @@ ApiError Unavailable(std::string detail);                       // 503
 // the field whose value needs the space ("path").
 ApiError InsufficientStorage(std::string detail, std::vector<FieldError> errors = {});
 
-// The problem of a refused request or spec: kInvalid is 422 with every field, kConflict 409 with its
-// detail, kCorrupt (a stored value this service did not write) 500, which says nothing more.
-ApiError ProblemOf(const jobs::SpecError& error);
+// The problem details of a module's error (base/error.h): the one mapping of error codes to HTTP. A
+// refused value is 422 naming every field, a malformed id 404 (a page token 422), an unknown id 404 ("No
+// `what` with that id."), a wrong state 409, a stopped piece of work or an unavailable or busy store 503,
+// the unfinished-jobs limit 503, a full store 507; anything else (a stored value this service did not
+// write, a bug) is 500, which says nothing more. Store failures and 500s are logged with their message.
+ApiError ProblemOf(const base::Error& error, const std::string& what = "record");
 
 // The reason phrase of an HTTP status ("Unprocessable Content" for 422): the problem title and the
 // status line's phrase.

@@ -78,7 +78,7 @@ class RunnerImpl {
   bool WaitUntilInactive(int64_t id, int timeout_ms) const;
   std::optional<std::string> StoreFault() const;
   void RunOnPool(const std::function<void(std::stop_token)>& work);
-  jobs::JobResult<nlohmann::json> TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop);
+  base::Result<nlohmann::json> TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop);
   void JoinAll();
 
  private:
@@ -100,16 +100,16 @@ class RunnerImpl {
   // The held-out test of job `id`'s reported best (spec.test), to be stored as the job completes: none
   // when the spec disables it or the best has it already (stored once). An error when it was stopped
   // (kStopped: the job is left as it is) or cannot run.
-  jobs::JobResult<std::optional<store::PolicyTestUpdate>> TestBest(int64_t id, const jobs::JobSpec& spec,
-                                                                   ActiveJob& flags);
+  base::Result<std::optional<store::PolicyTestUpdate>> TestBest(int64_t id, const jobs::JobSpec& spec,
+                                                                ActiveJob& flags);
   // A store write of job `id` failed (disk full, I/O error, busy): the job is interrupted, not failed.
   // Records it `interrupted` (retrying with backoff until that is recorded or the job is asked to
   // stop: then it stays `running` in the store and the next start resumes it), holds it until POST
   // /resume or the next start, and reports the store degraded until a write succeeds again.
   void InterruptJob(int64_t id, const std::string& error, ActiveJob& flags);
   // Whether `error` is a storage fault (an interruption) rather than a refusal of the write.
-  static bool IsStoreFault(store::ErrorCode code) {
-    return code == store::ErrorCode::kIoError || code == store::ErrorCode::kBusy;
+  static bool IsStoreFault(base::ErrorCode code) {
+    return code == base::ErrorCode::kIoError || code == base::ErrorCode::kBusy;
   }
   // After a state change could not be recorded: a job still `running` in the store met a store fault.
   void InterruptIfRunning(int64_t id, ActiveJob& flags) {
@@ -157,7 +157,7 @@ bool RunnerImpl::Transition(int64_t id, store::JobEvent event, const std::string
   auto after = store_.TransitionJob(id, transition);
   for (int attempt = 1;
        attempt < 4 && !after &&
-       (after.error().code == store::ErrorCode::kIoError || after.error().code == store::ErrorCode::kBusy);
+       (after.error().code == base::ErrorCode::kIoError || after.error().code == base::ErrorCode::kBusy);
        ++attempt) {
     spdlog::warn("job {}: state {} not recorded ({}); retrying", id, store::ToString(to),
                  after.error().message);
@@ -165,8 +165,8 @@ bool RunnerImpl::Transition(int64_t id, store::JobEvent event, const std::string
     after = store_.TransitionJob(id, transition);
   }
   if (!after) {
-    if (after.error().code != store::ErrorCode::kConflict &&
-        after.error().code != store::ErrorCode::kNotFound) {
+    if (after.error().code != base::ErrorCode::kConflict &&
+        after.error().code != base::ErrorCode::kNotFound) {
       spdlog::error("job {}: cannot record state {}: {}", id, store::ToString(to), after.error().message);
     }
     if (IsStoreFault(after.error().code)) {
@@ -292,8 +292,7 @@ void RunnerImpl::Heartbeat(std::unique_lock<std::mutex>& lock) {
   for (int64_t id : running) {
     // A job that has just left `running` is refused (conflict), and a store fault here is met again by
     // the job's next commit, which interrupts it: neither needs more than a log line.
-    if (store::Status beat = store_.Heartbeat(id);
-        !beat && beat.error().code != store::ErrorCode::kConflict) {
+    if (base::Status beat = store_.Heartbeat(id); !beat && beat.error().code != base::ErrorCode::kConflict) {
       spdlog::debug("job {}: heartbeat not recorded: {}", id, beat.error().message);
     }
   }
@@ -397,7 +396,7 @@ void RunnerImpl::InterruptSilent(int64_t id, const std::string& reason) {
 void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
   const int64_t id = job.id;
   auto spec = jobs::JobSpecFromStored(job.spec);
-  if (!spec) return FailJob(id, "the stored spec is invalid: " + jobs::ToString(spec.error()));
+  if (!spec) return FailJob(id, "the stored spec is invalid: " + base::Describe(spec.error()));
 
   // The optimiser: fresh, or loaded from the latest checkpoint and the evaluations recorded up to it (NLopt
   // replays them; the other algorithms record none). The lost part of a generation is recomputed with
@@ -454,8 +453,8 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
     auto outcome = store_.CommitGeneration(id, generation);
     metrics_.ObserveCommit(SecondsSince(commit_start));
     if (!outcome) {
-      if (outcome.error().code == store::ErrorCode::kConflict ||
-          outcome.error().code == store::ErrorCode::kNotFound) {
+      if (outcome.error().code == base::ErrorCode::kConflict ||
+          outcome.error().code == base::ErrorCode::kNotFound) {
         // Paused, cancelled or deleted while the generation ran: the generation is not taken.
         spdlog::info("job {}: generation {} not committed ({})", id, generation.stats.generation,
                      outcome.error().message);
@@ -477,7 +476,7 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
   auto ran = (*run)->Run(commit, safe_point);
   if (!ran) {
     // Stopped: abandoned, the checkpoint of the last generation stays.
-    if (ran.error().code == jobs::JobErrorCode::kStopped) return;
+    if (ran.error().code == base::ErrorCode::kCancelled) return;
     return FailJob(id, ran.error().message);
   }
   if (!*ran) return;  // a safe point or a commit ended it
@@ -492,33 +491,33 @@ void RunnerImpl::RunOptimizeJob(const store::JobRecord& job, ActiveJob& flags) {
   // seeds.
   auto test = TestBest(id, *spec, flags);
   if (!test) {
-    if (test.error().code == jobs::JobErrorCode::kStopped) return;
+    if (test.error().code == base::ErrorCode::kCancelled) return;
     return FailJob(id, "the held-out test failed: " + test.error().message);
   }
   if (!Transition(id, store::JobEvent::kComplete, reason, std::nullopt, std::move(test).value())) {
     return InterruptIfRunning(id, flags);
   }
   auto now = store_.GetJob(id);
-  const auto extended = now ? stored_budget(*now) : optim::Result<optim::Budget>(budget);
+  const auto extended = now ? stored_budget(*now) : base::Result<optim::Budget>(budget);
   if (extended && *extended != budget &&
       !Transition(id, store::JobEvent::kExtendCompleted, "extended while completing")) {
     spdlog::error("job {}: extended while completing, but could not be queued again", id);
   }
 }
 
-jobs::JobResult<std::optional<store::PolicyTestUpdate>> RunnerImpl::TestBest(int64_t id,
-                                                                             const jobs::JobSpec& spec,
-                                                                             ActiveJob& flags) {
+base::Result<std::optional<store::PolicyTestUpdate>> RunnerImpl::TestBest(int64_t id,
+                                                                          const jobs::JobSpec& spec,
+                                                                          ActiveJob& flags) {
   using Update = std::optional<store::PolicyTestUpdate>;
   if (spec.test.seeds == 0) return Update();
   auto best = store_.BestPolicy(id);
   if (!best) {
-    return jobs::JobError{jobs::JobErrorCode::kEvaluationFailed, "",
-                          "cannot read the best policy: " + best.error().message};
+    return base::Error{base::ErrorCode::kObjectiveFailed, "",
+                       "cannot read the best policy: " + best.error().message};
   }
   if (!best->has_value()) return Update();
   auto plan = jobs::PlanPolicyTest(**best, spec.seed, spec.test);
-  if (!plan) return jobs::JobError{jobs::JobErrorCode::kInvalidSpec, "", jobs::ToString(plan.error())};
+  if (!plan) return base::Error{base::ErrorCode::kInvalidField, "", base::Describe(plan.error())};
   if (jobs::StoredTest(**best, *plan)) return Update();
   spdlog::info("job {}: testing its best on {} held-out seeds", id, spec.test.seeds);
   auto test =
@@ -528,8 +527,7 @@ jobs::JobResult<std::optional<store::PolicyTestUpdate>> RunnerImpl::TestBest(int
   return Update(jobs::TestUpdate(*plan, std::move(test).value()));
 }
 
-jobs::JobResult<nlohmann::json> RunnerImpl::TestPolicy(const jobs::PolicyTestPlan& plan,
-                                                       std::stop_token stop) {
+base::Result<nlohmann::json> RunnerImpl::TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop) {
   // Either the caller's stop (its client went) or the daemon's stop ends the episodes.
   std::stop_source both;
   const std::stop_callback on_stop(stop, [&] { both.request_stop(); });
@@ -700,7 +698,7 @@ bool Runner::WaitUntilInactive(int64_t id, int timeout_ms) const {
 }
 std::optional<std::string> Runner::StoreFault() const { return impl_->StoreFault(); }
 void Runner::RunOnPool(const std::function<void(std::stop_token)>& work) { impl_->RunOnPool(work); }
-jobs::JobResult<nlohmann::json> Runner::TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop) {
+base::Result<nlohmann::json> Runner::TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop) {
   return impl_->TestPolicy(plan, std::move(stop));
 }
 

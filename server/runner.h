@@ -94,7 +94,7 @@ class Runner {
   // Runs the held-out test `plan` from the calling thread (not a pool thread), its episodes on the shared
   // episode pool (the MPI ranks under MPI), as a job's completion does: the test block. Ends early,
   // with kStopped, when `stop` or the runner's Stop is raised.
-  jobs::JobResult<nlohmann::json> TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop);
+  base::Result<nlohmann::json> TestPolicy(const jobs::PolicyTestPlan& plan, std::stop_token stop);
 
  private:
   std::unique_ptr<RunnerImpl> impl_;

@@ -17,37 +17,6 @@
 
 namespace server {
 
-ApiError FromStoreError(const store::Error& error, const std::string& what) {
-  using C = store::ErrorCode;
-  switch (error.code) {
-    case C::kNotFound:
-      return NotFound("No " + what + " with that id.");
-    case C::kConflict:
-      return Conflict(error.message);
-    case C::kInvalidId:
-      if (error.field == "page_token") return InvalidField("page_token", error.message);
-      return NotFound("No " + what + " with that id.");
-    case C::kInvalidArgument:
-      return InvalidField(error.field.empty() ? "body" : error.field, error.message);
-    case C::kIoError:
-    case C::kBusy:
-      spdlog::error("store error ({}): {}", store::ToString(error.code), error.message);
-      return Unavailable("The database is unavailable.");
-    case C::kLimitReached:
-      return Unavailable("Too many unfinished jobs: " + error.message + " (--max-unfinished-jobs).");
-    case C::kInsufficientSpace:
-      if (!error.field.empty()) return InsufficientStorage(error.message, {{error.field, error.message}});
-      return InsufficientStorage("The store is full: " + error.message +
-                                 " (--max-store-mib); delete jobs to make room. Running jobs go on.");
-    case C::kCorrupt:
-    case C::kUnsupportedSchema:
-    case C::kInternal:
-      break;
-  }
-  spdlog::error("store error ({}): {}", store::ToString(error.code), error.message);
-  return Internal();
-}
-
 Expected<int64_t> ParsePathId(const std::string& text, const std::string& what) {
   auto id = store::ParseId(text);
   if (!id) return NotFound("No " + what + " with id '" + text.substr(0, 40) + "'.");
@@ -146,7 +115,7 @@ Expected<nlohmann::json> Service::CreateJob(const nlohmann::json& body) {
   job.name = spec->name;
   job.spec = ToJson(*spec);
   auto created = store_.CreateJob(job, JobAdmission());
-  if (!created) return FromStoreError(created.error(), "job");
+  if (!created) return ProblemOf(created.error(), "job");
   spdlog::info("job {}: created -> queued ({})", created->id, spec->algorithm.name);
   runner_.Notify(created->id);
   return nlohmann::json(*created);
@@ -161,7 +130,7 @@ Expected<nlohmann::json> Service::ListJobs(const ListQuery& query) {
   q.limit = query.limit;
   q.page_token = query.page_token.value_or("");
   auto page = store_.ListJobs(q);
-  if (!page) return FromStoreError(page.error(), "job");
+  if (!page) return ProblemOf(page.error(), "job");
   nlohmann::json jobs = nlohmann::json::array();
   for (const auto& job : page->items) jobs.push_back(job);
   return nlohmann::json{
@@ -173,18 +142,18 @@ Expected<nlohmann::json> Service::ListJobs(const ListQuery& query) {
 Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
-  if (!job) return FromStoreError(job.error(), "job");
+  if (!job) return ProblemOf(job.error(), "job");
   nlohmann::json resource = *job;
   if (job->kind == store::JobKind::kOptimize) {
     // The held-out test of its best (null until the job completed with one).
     auto best = store_.BestPolicy(*id);
-    if (!best) return FromStoreError(best.error(), "job");
+    if (!best) return ProblemOf(best.error(), "job");
     resource["best_test"] =
         best->has_value() && (*best)->policy.contains("test") ? (*best)->policy.at("test") : nlohmann::json();
   }
   if (job->kind == store::JobKind::kEvaluate) {
     auto results = store_.ListEvaluationResults(*id);
-    if (!results) return FromStoreError(results.error(), "job");
+    if (!results) return ProblemOf(results.error(), "job");
     const std::optional<jobs::EvaluationSpec> spec = StoredEvaluationSpec(job->spec);
     // The per-seed rows (each with its level) and the summary of each level.
     nlohmann::json evaluations = nlohmann::json::array();
@@ -202,13 +171,13 @@ Expected<nlohmann::json> Service::GetJob(const std::string& id_text) {
 Expected<std::string> Service::EvaluationResultsCsv(const std::string& id_text) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
-  if (!job) return FromStoreError(job.error(), "job");
+  if (!job) return ProblemOf(job.error(), "job");
   if (job->kind != store::JobKind::kEvaluate) {
     return InvalidField("format",
                         "csv is for evaluation jobs (an optimisation job's rows: /history?format=csv)");
   }
   auto results = store_.ListEvaluationResults(*id);
-  if (!results) return FromStoreError(results.error(), "job");
+  if (!results) return ProblemOf(results.error(), "job");
   const std::optional<jobs::EvaluationSpec> spec = StoredEvaluationSpec(job->spec);
   if (!spec) return Internal();
   return jobs::EvaluationCsv(*spec, *results);
@@ -217,7 +186,7 @@ Expected<std::string> Service::EvaluationResultsCsv(const std::string& id_text) 
 Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
-  if (!job) return FromStoreError(job.error(), "job");
+  if (!job) return ProblemOf(job.error(), "job");
   if (job->state == store::JobState::kRunning) {
     return Conflict("The job is running; pause or cancel it first.");
   }
@@ -228,7 +197,7 @@ Expected<nlohmann::json> Service::DeleteJob(const std::string& id_text) {
                     " but its run has not ended yet; try again.");
   }
   auto deleted = store_.DeleteJob(*id);
-  if (!deleted) return FromStoreError(deleted.error(), "job");
+  if (!deleted) return ProblemOf(deleted.error(), "job");
   spdlog::info("job {}: deleted", *id);
   runner_.Notify(*id);
   return nlohmann::json{{"id", store::FormatId(*id)}, {"deleted", true}};
@@ -238,14 +207,14 @@ Expected<std::vector<base::GenerationStats>> Service::History(const std::string&
                                                               int64_t limit) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto rows = store_.ListGenerations(*id, std::max<int64_t>(after, 0), limit);
-  if (!rows) return FromStoreError(rows.error(), "job");
+  if (!rows) return ProblemOf(rows.error(), "job");
   return std::move(rows).value();
 }
 
 Expected<double> Service::HistoryFroudePerSquareMetre(const std::string& id_text) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
-  if (!job) return FromStoreError(job.error(), "job");
+  if (!job) return ProblemOf(job.error(), "job");
   if (job->kind != store::JobKind::kOptimize) return 0.0;
   auto spec = jobs::JobSpecFromStored(job->spec);
   if (!spec) return Internal();
@@ -255,7 +224,7 @@ Expected<double> Service::HistoryFroudePerSquareMetre(const std::string& id_text
 Expected<nlohmann::json> Service::Events(const std::string& id_text, int64_t after, int64_t limit) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto events = store_.ListEvents(*id, after, limit);
-  if (!events) return FromStoreError(events.error(), "job");
+  if (!events) return ProblemOf(events.error(), "job");
   nlohmann::json next_after = nullptr;
   if (std::cmp_equal(events->size(), limit)) next_after = store::FormatId(events->back().id);
   return nlohmann::json{{"job_id", store::FormatId(*id)}, {"events", *events}, {"next_after", next_after}};
@@ -264,10 +233,10 @@ Expected<nlohmann::json> Service::Events(const std::string& id_text, int64_t aft
 Expected<nlohmann::json> Service::Population(const std::string& id_text, int64_t after, int64_t limit) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
-  if (!job) return FromStoreError(job.error(), "job");
+  if (!job) return ProblemOf(job.error(), "job");
   if (job->kind != store::JobKind::kOptimize) return NotFound("An evaluation job has no population.");
   auto checkpoint = store_.LatestCheckpoint(*id);
-  if (!checkpoint) return FromStoreError(checkpoint.error(), "job");
+  if (!checkpoint) return ProblemOf(checkpoint.error(), "job");
   if (!checkpoint->has_value()) {
     return nlohmann::json{{"job_id", store::FormatId(*id)},
                           {"generation", 0},
@@ -276,7 +245,7 @@ Expected<nlohmann::json> Service::Population(const std::string& id_text, int64_t
                           {"next_after", nullptr}};
   }
   auto evaluations = store_.ListEvaluations(*id, 0, (*checkpoint)->generation);
-  if (!evaluations) return FromStoreError(evaluations.error(), "job");
+  if (!evaluations) return ProblemOf(evaluations.error(), "job");
   nlohmann::json population =
       jobs::PopulationFromCheckpoint((*checkpoint)->state, *evaluations, {after, limit});
   population["job_id"] = store::FormatId(*id);
@@ -289,7 +258,7 @@ Expected<nlohmann::json> Service::Population(const std::string& id_text, int64_t
 Expected<nlohmann::json> Service::Best(const std::string& id_text) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto best = store_.BestPolicy(*id);
-  if (!best) return FromStoreError(best.error(), "job");
+  if (!best) return ProblemOf(best.error(), "job");
   if (!best->has_value()) return NotFound("The job has no best policy yet.");
   return nlohmann::json(**best);
 }
@@ -301,20 +270,20 @@ Expected<nlohmann::json> Transition(store::Store& store, Runner& runner, const s
                                     store::JobEvent event) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto before = store.GetJob(*id);
-  if (!before) return FromStoreError(before.error(), "job");
+  if (!before) return ProblemOf(before.error(), "job");
   const std::string verb(store::RuleOf(event).name);
   const auto transition = store::JobTransition::Of(event, verb + " requested");
   const store::JobState to = transition.to;
   auto after = store.TransitionJob(*id, transition);
   if (!after) {
-    if (after.error().code == store::ErrorCode::kConflict) {
+    if (after.error().code == base::ErrorCode::kConflict) {
       // The compare-and-set lost: name the state the job is in now (another request may have changed
       // it since `before` was read).
       auto now = store.GetJob(*id);
-      if (!now) return FromStoreError(now.error(), "job");
+      if (!now) return ProblemOf(now.error(), "job");
       return Conflict("Cannot " + verb + " a job that is " + std::string(store::ToString(now->state)) + ".");
     }
-    return FromStoreError(after.error(), "job");
+    return ProblemOf(after.error(), "job");
   }
   spdlog::info("job {}: {} -> {} ({})", *id, store::ToString(before->state), store::ToString(to), verb);
   runner.Notify(*id);
@@ -344,13 +313,13 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   if (!request) return ProblemOf(request.error());
 
   // The new budget is computed from the job as read inside the write transaction (one read-modify-write:
-  // concurrent extends each add their amount). Refusals are store errors that FromStoreError turns into
+  // concurrent extends each add their amount). Refusals are store errors that ProblemOf turns into
   // the same 409s and 422s.
   const std::string field = body.contains("generations") ? "generations" : "evaluations";
   const std::string message = "extend " + body.dump();
   S extended_from = S::kQueued;
-  std::optional<jobs::SpecError> refusal;  // a refusal found inside the transaction (it rolls back)
-  auto change = [&](const store::JobRecord& job) -> store::Result<store::SpecUpdate> {
+  std::optional<base::Error> refusal;  // a refusal found inside the transaction (it rolls back)
+  auto change = [&](const store::JobRecord& job) -> base::Result<store::SpecUpdate> {
     if (job.kind != store::JobKind::kOptimize) {
       return store::Conflict("kind", "An evaluation job cannot be extended.");
     }
@@ -374,19 +343,19 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
     add("generations", request->generations, job.progress.generation);
     add("evaluations", request->evaluations, job.progress.evaluations);
     auto extended = optim::BudgetFromJson(budget);
-    if (!extended) return store::InvalidArgument(extended.error().field, extended.error().message);
+    if (!extended) return store::InvalidField(extended.error().field, extended.error().message);
     // The extended job stays within the physics steps of a job.
     auto stored = jobs::JobSpecFromStored(job.spec);
     if (!stored)
-      return store::Error{store::ErrorCode::kInternal, "", "job " + id_text + ": stored spec invalid"};
+      return base::Error{base::ErrorCode::kInternal, "", "job " + id_text + ": stored spec invalid"};
     if (auto error =
             jobs::CheckJobSteps(stored->algorithm, stored->objective.repeats, *extended, stored->episode)) {
-      return store::InvalidArgument(field, error->message);
+      return store::InvalidField(field, error->message);
     }
     // A budget the job can use: not one its algorithm never reaches, nor one of a job that ended by itself.
     refusal = jobs::CheckExtension(stored->algorithm, stored->objective.repeats, stored->budget, *extended,
                                    job.progress.generation, job.progress.evaluations, state == S::kCompleted);
-    if (refusal) return store::Conflict("budget", refusal->detail);
+    if (refusal) return store::Conflict("budget", refusal->message);
     spec["budget"] = optim::ToJson(*extended);
 
     store::SpecUpdate update;
@@ -398,7 +367,7 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
   };
   auto updated = store_.UpdateJobSpec(*id, change);
   if (refusal) return ProblemOf(*refusal);
-  if (!updated) return FromStoreError(updated.error(), "job");
+  if (!updated) return ProblemOf(updated.error(), "job");
   spdlog::info("job {}: extended by {}{}", *id, body.dump(),
                extended_from == S::kCompleted ? "; completed -> queued" : "");
   runner_.Notify(*id);
@@ -419,7 +388,7 @@ Expected<nlohmann::json> Service::ListPolicies(const ListQuery& query) {
   q.limit = query.limit;
   q.page_token = query.page_token.value_or("");
   auto page = store_.ListPolicies(q);
-  if (!page) return FromStoreError(page.error(), "policy");
+  if (!page) return ProblemOf(page.error(), "policy");
   nlohmann::json policies = nlohmann::json::array();
   for (const auto& policy : page->items) policies.push_back(policy);
   return nlohmann::json{
@@ -431,7 +400,7 @@ Expected<nlohmann::json> Service::ListPolicies(const ListQuery& query) {
 Expected<nlohmann::json> Service::GetPolicy(const std::string& id_text) {
   BASE_TRY(id, ParsePathId(id_text, "policy"));
   auto policy = store_.GetPolicy(*id);
-  if (!policy) return FromStoreError(policy.error(), "policy");
+  if (!policy) return ProblemOf(policy.error(), "policy");
   UpgradeStoredPolicy(*policy);
   return nlohmann::json(*policy);
 }
@@ -447,7 +416,7 @@ Expected<nlohmann::json> Service::ImportPolicy(const nlohmann::json& body) {
   policy.episode = std::move(parsed->episode);
 
   auto stored = store_.ImportPolicy(policy);
-  if (!stored) return FromStoreError(stored.error(), "policy");
+  if (!stored) return ProblemOf(stored.error(), "policy");
   spdlog::info("policy {}: imported", stored->id);
   return nlohmann::json(*stored);
 }
@@ -455,7 +424,7 @@ Expected<nlohmann::json> Service::ImportPolicy(const nlohmann::json& body) {
 Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, const nlohmann::json& body) {
   BASE_TRY(id, ParsePathId(id_text, "policy"));
   auto policy = store_.GetPolicy(*id);
-  if (!policy) return FromStoreError(policy.error(), "policy");
+  if (!policy) return ProblemOf(policy.error(), "policy");
   UpgradeStoredPolicy(*policy);
   nlohmann::json stored = policy->policy;
   stored["robot"] = policy->robot;
@@ -469,7 +438,7 @@ Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, con
   job.name = "evaluate policy " + store::FormatId(*id);
   job.spec = ToJson(*spec);
   auto created = store_.CreateJob(job, JobAdmission());
-  if (!created) return FromStoreError(created.error(), "job");
+  if (!created) return ProblemOf(created.error(), "job");
   spdlog::info("job {}: created -> queued (evaluate policy {} on {} seeds)", created->id, *id,
                spec->seeds.size());
   runner_.Notify(created->id);
@@ -479,7 +448,7 @@ Expected<nlohmann::json> Service::EvaluatePolicy(const std::string& id_text, con
 Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, const TrajectoryQuery& query) {
   BASE_TRY(id, ParsePathId(id_text, "policy"));
   auto policy = store_.GetPolicy(*id);
-  if (!policy) return FromStoreError(policy.error(), "policy");
+  if (!policy) return ProblemOf(policy.error(), "policy");
   UpgradeStoredPolicy(*policy);
 
   // The policy's own robot, condition and episode unless the query overrides them.
@@ -521,7 +490,7 @@ Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, con
   // A trajectory is work on the episode pool as a job is: it counts against the same admission limits
   // (besides the heavy-request limit of the HTTP layer).
   if (auto admitted = store_.CheckAdmission(JobAdmission(), 1); !admitted) {
-    return FromStoreError(admitted.error(), "job");
+    return ProblemOf(admitted.error(), "job");
   }
   // The seed: the query's, else the one that scored the policy (a job's nominal best), else 0.
   if (query.seed) {
@@ -550,7 +519,7 @@ Expected<PolicyTestRequest> Service::PlanTest(const std::string& id_text, const 
   BASE_TRY(id, ParsePathId(id_text, "policy"));
   if (!body.is_object()) return InvalidField("body", "must be an object");
   auto policy = store_.GetPolicy(*id);
-  if (!policy) return FromStoreError(policy.error(), "policy");
+  if (!policy) return ProblemOf(policy.error(), "policy");
   UpgradeStoredPolicy(*policy);
 
   // The defaults and the seeds' base: the policy's job's (its test block and seed), else TestSpec's and 0.
@@ -558,7 +527,7 @@ Expected<PolicyTestRequest> Service::PlanTest(const std::string& id_text, const 
   uint64_t base_seed = 0;
   if (policy->job_id) {
     auto job = store_.GetJob(*policy->job_id);
-    if (!job) return FromStoreError(job.error(), "policy");
+    if (!job) return ProblemOf(job.error(), "policy");
     auto spec = jobs::JobSpecFromStored(job->spec);
     if (!spec) return Internal();
     defaults = spec->test;
@@ -579,7 +548,7 @@ Expected<PolicyTestRequest> Service::PlanTest(const std::string& id_text, const 
   }
   // Work on the episode pool counts against the job limits, as a trajectory does.
   if (auto admitted = store_.CheckAdmission(JobAdmission(), 1); !admitted) {
-    return FromStoreError(admitted.error(), "job");
+    return ProblemOf(admitted.error(), "job");
   }
   return request;
 }
@@ -587,14 +556,14 @@ Expected<PolicyTestRequest> Service::PlanTest(const std::string& id_text, const 
 Expected<nlohmann::json> Service::RunTest(const PolicyTestRequest& request, std::stop_token stop) {
   auto test = runner_.TestPolicy(request.plan, std::move(stop));
   if (!test) {
-    if (test.error().code == jobs::JobErrorCode::kStopped) return Unavailable("The test was stopped.");
+    if (test.error().code == base::ErrorCode::kCancelled) return Unavailable("The test was stopped.");
     spdlog::error("policy {}: the held-out test failed: {}", request.policy_id, test.error().message);
     return Internal();
   }
   // Stored only when the policy has no test yet and is still the one tested; else the reply is the
   // computation alone (the stored test stays).
   auto stored = store_.SetPolicyTest(request.policy_id, jobs::TestUpdate(request.plan, *test));
-  if (!stored && stored.error().code != store::ErrorCode::kConflict) {
+  if (!stored && stored.error().code != base::ErrorCode::kConflict) {
     spdlog::warn("policy {}: its held-out test could not be stored: {}", request.policy_id,
                  stored.error().message);
   }
@@ -610,7 +579,7 @@ Expected<nlohmann::json> Service::Backup(const nlohmann::json& body) {
   if (!request) return ProblemOf(request.error());
 
   auto backup = store_.Backup(request->path, {BackupFolder(options_), options_.backup_reserve_mib << 20});
-  if (!backup) return FromStoreError(backup.error(), "backup");
+  if (!backup) return ProblemOf(backup.error(), "backup");
   spdlog::info("backup written to {} ({} bytes)", backup->path, backup->size_bytes);
   return nlohmann::json{{"path", backup->path}, {"size_bytes", backup->size_bytes}};
 }

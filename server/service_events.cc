@@ -23,7 +23,7 @@ void Service::PublishJobEvent(int64_t id, const char* kind) {
   if (job) {
     // The job resource without an evaluation job's results (GET /v1/jobs/{id} has them).
     data = *job;
-  } else if (job.error().code == store::ErrorCode::kNotFound) {
+  } else if (job.error().code == base::ErrorCode::kNotFound) {
     data = {{"id", std::to_string(id)}, {"state", "deleted"}};
   } else {
     spdlog::warn("job {}: no {} event ({})", id, kind, job.error().message);

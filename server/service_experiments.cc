@@ -29,7 +29,7 @@ struct LoadedExperiment {
 Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text, bool with_history) {
   BASE_TRY(id, ParsePathId(id_text, "experiment"));
   auto record = store.GetExperiment(*id);
-  if (!record) return FromStoreError(record.error(), "experiment");
+  if (!record) return ProblemOf(record.error(), "experiment");
   LoadedExperiment loaded;
   loaded.record = std::move(record).value();
   for (const store::ExperimentJob& link : loaded.record.jobs) {
@@ -38,7 +38,7 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
     loaded.arms[index].name = link.arm.value("name", "");
     loaded.arms[index].set = link.arm.value("set", nlohmann::json::object());
     auto job = store.GetJob(link.job_id);
-    if (!job) return FromStoreError(job.error(), "experiment");
+    if (!job) return ProblemOf(job.error(), "experiment");
     jobs::ExperimentRun run;
     run.arm_index = link.arm_index;
     run.run = link.run;
@@ -50,7 +50,7 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
     run.best_fitness_m = job->progress.best_fitness_m;
     if (run.state == "completed") {
       auto best = store.BestPolicy(link.job_id);
-      if (!best) return FromStoreError(best.error(), "experiment");
+      if (!best) return ProblemOf(best.error(), "experiment");
       if (best->has_value()) {
         run.test_mean_m = jobs::TestMean((*best)->policy);
         run.test_froude_number = jobs::TestFigure((*best)->policy, "froude_number_mean");
@@ -60,7 +60,7 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
     run.evaluations = job->progress.evaluations;
     if (with_history) {
       auto rows = store.ListGenerations(link.job_id, 0);
-      if (!rows) return FromStoreError(rows.error(), "experiment");
+      if (!rows) return ProblemOf(rows.error(), "experiment");
       run.history = std::move(rows).value();
     }
     loaded.runs.push_back(std::move(run));
@@ -161,7 +161,7 @@ Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
   }
   // The admission limits hold for all its jobs at once, checked in the creating transaction (STYLE §5).
   auto created = store_.CreateExperiment(experiment, JobAdmission());
-  if (!created) return FromStoreError(created.error(), "experiment");
+  if (!created) return ProblemOf(created.error(), "experiment");
   spdlog::info("experiment {}: created ({} arms x {} runs)", created->id, plan->arms.size(), plan->runs);
   // One wake-up: the scheduler takes every queued job.
   if (!created->jobs.empty()) runner_.Notify(created->jobs.front().job_id);
@@ -170,7 +170,7 @@ Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
 
 Expected<nlohmann::json> Service::ListExperiments(const ListQuery& query) {
   auto page = store_.ListExperiments(query.limit, query.page_token.value_or(""));
-  if (!page) return FromStoreError(page.error(), "experiment");
+  if (!page) return ProblemOf(page.error(), "experiment");
   nlohmann::json experiments = nlohmann::json::array();
   for (const store::ExperimentRecord& record : page->items) {
     nlohmann::json arms = nlohmann::json::array();
@@ -226,7 +226,7 @@ Expected<nlohmann::json> Service::DeleteExperiment(const std::string& id_text) {
     }
   }
   auto deleted = store_.DeleteExperiment(loaded->record.id);
-  if (!deleted) return FromStoreError(deleted.error(), "experiment");
+  if (!deleted) return ProblemOf(deleted.error(), "experiment");
   spdlog::info("experiment {}: deleted with its {} jobs", loaded->record.id, loaded->jobs.size());
   for (const store::JobRecord& job : loaded->jobs) runner_.Notify(job.id);
   return nlohmann::json{{"id", store::FormatId(loaded->record.id)}, {"deleted", true}};

@@ -20,10 +20,12 @@ constexpr size_t kTokenBytes = 32;           // 256 bits from the CSPRNG, writte
 constexpr size_t kMaxTokenFileBytes = 4096;  // a token file longer than this is not a token file
 constexpr const char* kHeaderPrefix = "Authorization: Bearer ";
 
-TokenError Fail(TokenErrorCode code, std::string message) { return TokenError{code, "", std::move(message)}; }
+base::Error Fail(base::ErrorCode code, std::string message) {
+  return base::Error{code, "", std::move(message)};
+}
 
-TokenError IoError(const std::string& what, const std::string& path) {
-  return Fail(TokenErrorCode::kIo, "cannot " + what + " " + path + ": " + std::strerror(errno));
+base::Error IoError(const std::string& what, const std::string& path) {
+  return Fail(base::ErrorCode::kIoError, "cannot " + what + " " + path + ": " + std::strerror(errno));
 }
 
 // Closes a file descriptor when it goes out of scope.
@@ -60,7 +62,7 @@ std::string TrimEnd(std::string text) {
 }
 
 // Reads at most kMaxTokenFileBytes + 1 bytes of an open file.
-base::Result<std::string, TokenError> ReadAll(int fd, const std::string& path) {
+base::Result<std::string> ReadAll(int fd, const std::string& path) {
   std::string text;
   std::array<char, 1024> buffer{};
   while (text.size() <= kMaxTokenFileBytes) {
@@ -95,13 +97,13 @@ bool IsTokenText(const std::string& token) {
 }
 
 // 32 bytes of getrandom(2) (the kernel's CSPRNG, blocking only until it is seeded at boot), as hex.
-base::Result<std::string, TokenError> NewToken() {
+base::Result<std::string> NewToken() {
   std::array<unsigned char, kTokenBytes> bytes{};
   size_t filled = 0;
   while (filled < bytes.size()) {
     const ssize_t n = getrandom(bytes.data() + filled, bytes.size() - filled, 0);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return Fail(TokenErrorCode::kIo, std::string("getrandom: ") + std::strerror(errno));
+    if (n < 0) return Fail(base::ErrorCode::kIoError, std::string("getrandom: ") + std::strerror(errno));
     filled += static_cast<size_t>(n);
   }
   constexpr const char* kHex = "0123456789abcdef";
@@ -114,28 +116,28 @@ base::Result<std::string, TokenError> NewToken() {
 }
 
 // The mode, owner and type rules of the default token file, on the open file.
-base::Result<base::Done, TokenError> CheckPrivate(int fd, const std::string& path) {
+base::Result<base::Done> CheckPrivate(int fd, const std::string& path) {
   struct stat info {};
   if (fstat(fd, &info) != 0) return IoError("stat", path);
   const std::string remedy = "; delete " + path + " to have a new token made at the next start";
-  if (!S_ISREG(info.st_mode)) return Fail(TokenErrorCode::kUnsafe, path + " is not a regular file" + remedy);
+  if (!S_ISREG(info.st_mode)) return Fail(base::ErrorCode::kUnsafe, path + " is not a regular file" + remedy);
   if (info.st_uid != geteuid()) {
-    return Fail(TokenErrorCode::kUnsafe, path + " is owned by uid " + std::to_string(info.st_uid) +
-                                             ", not by the daemon's user (uid " + std::to_string(geteuid()) +
-                                             ")" + remedy);
+    return Fail(base::ErrorCode::kUnsafe, path + " is owned by uid " + std::to_string(info.st_uid) +
+                                              ", not by the daemon's user (uid " + std::to_string(geteuid()) +
+                                              ")" + remedy);
   }
   if ((info.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
-    return Fail(TokenErrorCode::kUnsafe, path + " may be read or written by group or others (mode " +
-                                             Octal(info.st_mode & 0777) + "): chmod 600 it" + remedy);
+    return Fail(base::ErrorCode::kUnsafe, path + " may be read or written by group or others (mode " +
+                                              Octal(info.st_mode & 0777) + "): chmod 600 it" + remedy);
   }
   return base::Done{};
 }
 
 // Opens the default token file without following a symlink, checks it, and reads its token.
-base::Result<std::string, TokenError> ReadDefaultToken(const std::string& path) {
+base::Result<std::string> ReadDefaultToken(const std::string& path) {
   const Fd fd(open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK));
   if (fd.get() < 0 && errno == ELOOP) {
-    return Fail(TokenErrorCode::kUnsafe,
+    return Fail(base::ErrorCode::kUnsafe,
                 path + " is a symbolic link; the token file must be a file of its own: delete the link");
   }
   if (fd.get() < 0) return IoError("open", path);
@@ -143,7 +145,7 @@ base::Result<std::string, TokenError> ReadDefaultToken(const std::string& path) 
   BASE_TRY(text, ReadAll(fd.get(), path));
   std::string token = TrimEnd(std::move(text).value());
   if (!IsTokenText(token)) {
-    return Fail(TokenErrorCode::kNotToken,
+    return Fail(base::ErrorCode::kInvalidField,
                 path + " holds no token (expected 1 to " + std::to_string(kMaxTokenFileBytes) +
                     " visible ASCII characters, no space); delete it to have a new "
                     "token made at the next start");
@@ -153,13 +155,13 @@ base::Result<std::string, TokenError> ReadDefaultToken(const std::string& path) 
 
 // A new file beside `path` (mkostemp: O_CREAT|O_EXCL, never an existing name or link) with mode 0600,
 // holding `text`, fsynced; its name, for link() or rename() into place.
-base::Result<std::string, TokenError> WriteTemporary(const std::string& path, const std::string& text) {
+base::Result<std::string> WriteTemporary(const std::string& path, const std::string& text) {
   std::string temporary = path + ".XXXXXX";
   const Fd fd(mkostemp(temporary.data(), O_CLOEXEC));
   if (fd.get() < 0) return IoError("create a file beside", path);
   // mkostemp makes it 0600 whatever the umask; say so once more, as the file's whole point.
   if (fchmod(fd.get(), 0600) != 0 || !WriteAll(fd.get(), text)) {
-    const TokenError error = IoError("write", temporary);
+    const base::Error error = IoError("write", temporary);
     unlink(temporary.c_str());
     return error;
   }
@@ -171,7 +173,7 @@ base::Result<std::string, TokenError> WriteTemporary(const std::string& path, co
 // name (a symlink included, which it never follows). So neither a kill -9 nor a second daemon starting
 // at the same moment can see the name with a partial token. Returns "" when the name exists already
 // (then read that file).
-base::Result<std::string, TokenError> CreateDefaultToken(const std::string& path) {
+base::Result<std::string> CreateDefaultToken(const std::string& path) {
   BASE_TRY(token, NewToken());
   BASE_TRY(temporary, WriteTemporary(path, token.value() + "\n"));
   const int linked = link(temporary->c_str(), path.c_str());
@@ -193,10 +195,10 @@ bool HoldsPrivately(const std::string& path, const std::string& text) {
 
 // Writes `text` to `path` with mode 0600: a temporary file renamed over it, so the name never shows a
 // partial file, and a symlink there is replaced, not followed.
-base::Result<base::Done, TokenError> WritePrivately(const std::string& path, const std::string& text) {
+base::Result<base::Done> WritePrivately(const std::string& path, const std::string& text) {
   BASE_TRY(temporary, WriteTemporary(path, text));
   if (rename(temporary->c_str(), path.c_str()) != 0) {
-    const TokenError error = IoError("write", path);
+    const base::Error error = IoError("write", path);
     unlink(temporary->c_str());
     return error;
   }
@@ -210,12 +212,12 @@ DefaultTokenFiles DefaultTokenFilesOf(const std::string& db_path) {
   return {path.replace_extension(".token").string(), path.replace_extension(".header").string()};
 }
 
-base::Result<std::string, TokenError> ReadTokenFile(const std::string& path) {
+base::Result<std::string> ReadTokenFile(const std::string& path) {
   const Fd fd(open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK));
   if (fd.get() < 0) return IoError("read", path);
   BASE_TRY(text, ReadAll(fd.get(), path));
   std::string token = TrimEnd(std::move(text).value());
-  if (token.empty()) return Fail(TokenErrorCode::kNotToken, "'" + path + "' holds no token");
+  if (token.empty()) return Fail(base::ErrorCode::kInvalidField, "'" + path + "' holds no token");
   // A token others can read protects nothing (a warning only: mounted secrets are often 0444).
   struct stat info {};
   if (fstat(fd.get(), &info) == 0 && (info.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
@@ -225,14 +227,14 @@ base::Result<std::string, TokenError> ReadTokenFile(const std::string& path) {
   return token;
 }
 
-base::Result<std::string, TokenError> LoadOrCreateDefaultToken(const DefaultTokenFiles& files) {
+base::Result<std::string> LoadOrCreateDefaultToken(const DefaultTokenFiles& files) {
   // The folder (the database's, which the daemon makes anyway).
   const std::filesystem::path folder = std::filesystem::path(files.token_path).parent_path();
   std::error_code ec;
   if (!folder.empty()) std::filesystem::create_directories(folder, ec);
   if (ec) {
-    return Fail(TokenErrorCode::kIo, "cannot create the folder " + folder.string() + " of " +
-                                         files.token_path + ": " + ec.message());
+    return Fail(base::ErrorCode::kIoError, "cannot create the folder " + folder.string() + " of " +
+                                               files.token_path + ": " + ec.message());
   }
 
   // The token: made at the first start, read at every later one.
@@ -254,11 +256,11 @@ base::Result<std::string, TokenError> LoadOrCreateDefaultToken(const DefaultToke
   return token;
 }
 
-base::Result<base::Done, TokenError> ResolveDefaultToken(DaemonOptions& options) {
+base::Result<base::Done> ResolveDefaultToken(DaemonOptions& options) {
   if (!UsesDefaultToken(options)) return base::Done{};
   const DefaultTokenFiles files = DefaultTokenFilesOf(options.db_path);
   if (files.token_path == options.db_path || files.header_path == options.db_path) {
-    return Fail(TokenErrorCode::kUnsafe,
+    return Fail(base::ErrorCode::kUnsafe,
                 "--db " + options.db_path + ": the default token files would replace it; name it NAME.db");
   }
   BASE_TRY(token, LoadOrCreateDefaultToken(files));

@@ -10,15 +10,10 @@
 
 namespace server {
 
-// Why a token cannot be had.
-enum class TokenErrorCode {
-  kUnsafe,    // the default token file is a symlink, not a regular file, someone else's, or open to others
-  kNotToken,  // a token file holds no token (empty, too long, or with characters a header cannot carry)
-  kIo,        // a token or header file cannot be created, read or written
-};
-
-// `message` names the file and says what to do; `field` is unused.
-using TokenError = base::Error<TokenErrorCode>;
+// Why a token cannot be had: a base::Error (base/error.h) whose `message` names the file and says what
+// to do, with the code kUnsafe (the default token file is a symlink, not a regular file, someone else's, or
+// open to others), kInvalidField (a token file holds no token: empty, too long, or with characters a
+// header cannot carry) or kIoError (a token or header file cannot be created, read or written).
 
 // The default token's files beside the database `db_path` (its extension replaced): for
 // data/tensegrity.db, data/tensegrity.token (the token: 64 hex digits, then a newline) and
@@ -31,7 +26,7 @@ DefaultTokenFiles DefaultTokenFilesOf(const std::string& db_path);
 
 // The token of a --token-file: its text without trailing white space. Errors (kIo, kNotToken) when it
 // cannot be read or holds nothing; warns (log) when group or others may read it, as before.
-base::Result<std::string, TokenError> ReadTokenFile(const std::string& path);
+base::Result<std::string> ReadTokenFile(const std::string& path);
 
 // The default token. When files.token_path does not exist, creates it (and its folder), mode 0600,
 // holding 32 bytes of the kernel's CSPRNG (getrandom) as 64 hex digits: written to a temporary file
@@ -40,12 +35,12 @@ base::Result<std::string, TokenError> ReadTokenFile(const std::string& path);
 // a regular file, a file not owned by the effective user, or one whose mode lets group or others read or
 // write it, and (kNotToken) a file that holds no token. Then writes files.header_path (mode 0600, atomically
 // by rename) unless it already holds that header. Thread safety: none (files).
-base::Result<std::string, TokenError> LoadOrCreateDefaultToken(const DefaultTokenFiles& files);
+base::Result<std::string> LoadOrCreateDefaultToken(const DefaultTokenFiles& files);
 
 // Fills options.token from the default files beside options.db_path, unless --token-file gave one or
 // --no-token is set. main() calls it on rank 0 only: the evaluator ranks of docs/mpi.md serve no HTTP and
 // must not make files on their nodes.
-base::Result<base::Done, TokenError> ResolveDefaultToken(DaemonOptions& options);
+base::Result<base::Done> ResolveDefaultToken(DaemonOptions& options);
 
 // True when options.token is the default one (neither --token-file nor --no-token): only that token
 // is shown in the logged dashboard URL, as Jupyter shows only the token it generated.

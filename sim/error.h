@@ -1,4 +1,4 @@
-// Error values for sim/: expected failures (bad input, unreadable files) are returned, never thrown;
+// The errors of sim/: expected failures (bad input) are returned as base::Error values, never thrown;
 // broken invariants abort (BASE_DEMAND, base/demand.h).
 #pragma once
 
@@ -10,31 +10,11 @@
 
 namespace sim {
 
-// An expected failure: `code` is one of ErrorCode (sim reads input only, so it has one); `field` is the
-// dotted path of the offending input value ("robot.stiffness_N_per_m"), empty when none applies.
-// The stable codes of sim's errors; ToString gives the snake_case name used in logs and messages.
-enum class ErrorCode {
-  kInvalidField,  // an input value is missing, of the wrong type or out of range
-};
-
-inline const char* ToString(ErrorCode code) {
-  switch (code) {
-    case ErrorCode::kInvalidField:
-      return "invalid_field";
-  }
-  return "unknown";
-}
-
-using Error = base::Error<ErrorCode>;
-
-// A value or an error, by default sim's Error (std::expected once we reach C++23). server/ uses it with
-// its own error type.
-template <class T, class E = Error>
-using Result = base::Result<T, E>;
-
-inline Error InvalidField(std::string field, std::string message) {
-  return Error{ErrorCode::kInvalidField, std::move(field), std::move(message)};
-}
+// sim's errors are base::Error (base/error.h); sim reads input only, so it returns kInvalidField alone.
+using base::Error;
+using base::ErrorCode;
+using base::InvalidField;
+using base::Result;
 
 // Reads `j` (at dotted path `prefix`) with `fields` (null as the defaults if `null_is_default`), applying
 // the declared limits or not (base::Limits); the first error, if any.

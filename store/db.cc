@@ -33,7 +33,7 @@ Error SqliteError(int rc, sqlite3* db, std::string_view context) {
       return Error{ErrorCode::kCorrupt, "", std::move(message)};
     case SQLITE_CONSTRAINT:
     case SQLITE_TOOBIG:
-      return Error{ErrorCode::kInvalidArgument, "", std::move(message)};
+      return Error{ErrorCode::kInvalidField, "", std::move(message)};
     default:
       return Error{ErrorCode::kInternal, "", std::move(message)};
   }
@@ -360,7 +360,7 @@ Result<std::string> DumpJson(const nlohmann::json& value, std::string_view field
   try {
     return value.dump();
   } catch (const nlohmann::json::exception& e) {
-    return InvalidArgument(std::string(field), std::string("cannot be stored as JSON: ") + e.what());
+    return InvalidField(std::string(field), std::string("cannot be stored as JSON: ") + e.what());
   }
 }
 

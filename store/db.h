@@ -1,5 +1,5 @@
 // Thin RAII wrappers over SQLite connections and statements (internal to store/; the only header that
-// includes sqlite3.h). Every failure comes back as a store::Error; nothing throws.
+// includes sqlite3.h). Every failure comes back as a base::Error; nothing throws.
 #pragma once
 
 #include <sqlite3.h>
@@ -24,7 +24,7 @@ namespace store::internal {
 inline constexpr std::string_view kNowSql = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
 // The store Error of SQLite result code `rc` on `db` (may be null), with `context` (what was being
-// done) in the message. Codes: busy, io_error, corrupt, invalid_argument (constraints), internal.
+// done) in the message. Codes: busy, io_error, corrupt, invalid_field (constraints), internal.
 Error SqliteError(int rc, sqlite3* db, std::string_view context);
 
 // A value bound to a statement parameter: NULL, an integer, a double (NaN binds as NULL), text or a blob.
@@ -179,7 +179,7 @@ Error ClosedError();
 // so that the file stands alone. The destination must be an empty or missing file.
 Status BackupDatabase(Connection& source, const std::string& destination, int busy_timeout_ms);
 
-// JSON text of a value for a JSON column; "invalid_argument" (naming `field`) when it cannot be
+// JSON text of a value for a JSON column; "invalid_field" (naming `field`) when it cannot be
 // serialised (invalid UTF-8 in a string).
 Result<std::string> DumpJson(const nlohmann::json& value, std::string_view field);
 

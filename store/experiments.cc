@@ -53,8 +53,8 @@ Result<ExperimentRecord> LoadExperiment(Connection& connection, int64_t experime
 Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment,
                                                  const Admission& admission) {
   // Preamble: shape and JSON of everything before the transaction starts.
-  if (experiment.runs < 1) return InvalidArgument("runs", "must be >= 1");
-  if (!experiment.base.is_object()) return InvalidArgument("base", "a job spec is a JSON object");
+  if (experiment.runs < 1) return InvalidField("runs", "must be >= 1");
+  if (!experiment.base.is_object()) return InvalidField("base", "a job spec is a JSON object");
   BASE_TRY(base, internal::DumpJson(experiment.base, "base"));
   BASE_TRY(vary, internal::DumpJson(experiment.vary, "vary"));
   std::vector<std::string> arms;
@@ -62,14 +62,12 @@ Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment
     const std::string field = "arms[" + std::to_string(a) + "]";
     const NewExperimentArm& arm = experiment.arms[a];
     if (static_cast<int64_t>(arm.jobs.size()) != experiment.runs) {
-      return InvalidArgument(field + ".jobs", "an arm has one job per run (" +
-                                                  std::to_string(experiment.runs) + "), not " +
-                                                  std::to_string(arm.jobs.size()));
+      return InvalidField(field + ".jobs", "an arm has one job per run (" + std::to_string(experiment.runs) +
+                                               "), not " + std::to_string(arm.jobs.size()));
     }
     for (size_t r = 0; r < arm.jobs.size(); ++r) {
       if (!arm.jobs[r].spec.is_object()) {
-        return InvalidArgument(field + ".jobs[" + std::to_string(r) + "].spec",
-                               "a job spec is a JSON object");
+        return InvalidField(field + ".jobs[" + std::to_string(r) + "].spec", "a job spec is a JSON object");
       }
     }
     BASE_TRY(text, internal::DumpJson(arm.arm, field + ".arm"));

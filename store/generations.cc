@@ -76,33 +76,33 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
   // Preamble: validate and serialise everything before the transaction starts.
   const GenerationStats& stats = commit.stats;
   const int64_t generation = stats.generation;
-  if (generation < 1) return InvalidArgument("stats.generation", "generations are numbered from 1");
-  if (stats.evaluations < 0) return InvalidArgument("stats.evaluations", "must be >= 0");
-  if (stats.reevaluations < 0) return InvalidArgument("stats.reevaluations", "must be >= 0");
+  if (generation < 1) return InvalidField("stats.generation", "generations are numbered from 1");
+  if (stats.evaluations < 0) return InvalidField("stats.evaluations", "must be >= 0");
+  if (stats.reevaluations < 0) return InvalidField("stats.reevaluations", "must be >= 0");
   if (commit.allowed_states.empty()) {
-    return InvalidArgument("allowed_states", "a commit needs at least one state the job may be in");
+    return InvalidField("allowed_states", "a commit needs at least one state the job may be in");
   }
   std::vector<int64_t> indices;
   for (size_t i = 0; i < commit.evaluations.size(); ++i) {
     if (commit.evaluations[i].idx < 0) {
-      return InvalidArgument("evaluations[" + std::to_string(i) + "].idx", "must be >= 0");
+      return InvalidField("evaluations[" + std::to_string(i) + "].idx", "must be >= 0");
     }
     if (commit.evaluations[i].generation != generation) {
-      return InvalidArgument("evaluations[" + std::to_string(i) + "].generation",
-                             "must be the commit's generation " + std::to_string(generation));
+      return InvalidField("evaluations[" + std::to_string(i) + "].generation",
+                          "must be the commit's generation " + std::to_string(generation));
     }
     indices.push_back(commit.evaluations[i].idx);
   }
   std::sort(indices.begin(), indices.end());
   if (std::adjacent_find(indices.begin(), indices.end()) != indices.end()) {
-    return InvalidArgument("evaluations", "two evaluations have the same idx");
+    return InvalidField("evaluations", "two evaluations have the same idx");
   }
   std::vector<unsigned char> checkpoint_bytes;
   if (commit.checkpoint) {
     try {
       nlohmann::json::to_msgpack(commit.checkpoint->state, checkpoint_bytes);
     } catch (const nlohmann::json::exception& e) {
-      return InvalidArgument("checkpoint.state", std::string("cannot be encoded: ") + e.what());
+      return InvalidField("checkpoint.state", std::string("cannot be encoded: ") + e.what());
     }
   }
   std::optional<internal::PolicyText> policy_text;
@@ -200,7 +200,7 @@ Result<CommitOutcome> Store::CommitGeneration(int64_t id, const GenerationCommit
 }
 
 Result<std::vector<GenerationStats>> Store::ListGenerations(int64_t id, int64_t after, int64_t limit) const {
-  if (limit < 1) return InvalidArgument("limit", "must be >= 1");
+  if (limit < 1) return InvalidField("limit", "must be >= 1");
   return Read<std::vector<GenerationStats>>(
       [&](Connection& connection) -> Result<std::vector<GenerationStats>> {
         if (Status exists = internal::RequireJob(connection, id); !exists) return exists.error();

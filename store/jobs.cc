@@ -11,7 +11,7 @@ using internal::Connection;
 using internal::Statement;
 
 Result<JobRecord> Store::CreateJob(const NewJob& job, const Admission& admission) {
-  if (!job.spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
+  if (!job.spec.is_object()) return InvalidField("spec", "a job spec is a JSON object");
   return Write<JobRecord>("CreateJob", [&](Connection& connection) -> Result<JobRecord> {
     if (Status admitted = internal::Admit(connection, admission, 1); !admitted) return admitted.error();
     BASE_TRY(id, internal::InsertJob(connection, job));
@@ -116,7 +116,7 @@ Result<std::vector<JobRecord>> Store::ListJobsInStates(std::span<const JobState>
 
 Result<JobRecord> Store::TransitionJob(int64_t id, const JobTransition& transition) {
   if (transition.allowed_from.empty()) {
-    return InvalidArgument("allowed_from", "a transition needs at least one state to start from");
+    return InvalidField("allowed_from", "a transition needs at least one state to start from");
   }
   return Write<JobRecord>("TransitionJob", [&](Connection& connection) -> Result<JobRecord> {
     // Compare: the job must be in one of the allowed states.
@@ -160,7 +160,7 @@ Result<JobRecord> Store::UpdateJobSpec(int64_t id, const SpecChange& change) {
 
     // Modify.
     BASE_TRY(update, change(*job));
-    if (!update->spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
+    if (!update->spec.is_object()) return InvalidField("spec", "a job spec is a JSON object");
     BASE_TRY(spec, internal::DumpJson(update->spec, "spec"));
 
     // Write the spec (and the state), with the event.
@@ -232,9 +232,8 @@ Status Store::AddEvaluationResults(int64_t id, std::span<const EvaluationResult>
   evaluations.reserve(results.size());
   for (size_t i = 0; i < results.size(); ++i) {
     const std::string field = "results[" + std::to_string(i) + "]";
-    if (results[i].idx < 0) return InvalidArgument(field + ".idx", "must be >= 0");
-    if (!results[i].evaluation.is_object())
-      return InvalidArgument(field + ".evaluation", "must be an object");
+    if (results[i].idx < 0) return InvalidField(field + ".idx", "must be >= 0");
+    if (!results[i].evaluation.is_object()) return InvalidField(field + ".evaluation", "must be an object");
     BASE_TRY(text, internal::DumpJson(results[i].evaluation, field + ".evaluation"));
     evaluations.push_back(std::move(text).value());
   }

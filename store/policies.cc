@@ -105,7 +105,7 @@ Result<PolicyPosition> ParsePolicyToken(std::string_view token, PolicySort sort)
 namespace internal {
 
 Result<PolicyText> SerialisePolicy(const NewPolicy& policy, const std::string& field) {
-  if (!policy.policy.is_object()) return InvalidArgument(field + ".policy", "a policy body is a JSON object");
+  if (!policy.policy.is_object()) return InvalidField(field + ".policy", "a policy body is a JSON object");
   PolicyText text;
   for (auto [value, target, name] : {std::tuple{&policy.policy, &text.policy, ".policy"},
                                      std::tuple{&policy.condition, &text.condition, ".condition"},

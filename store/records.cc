@@ -134,16 +134,15 @@ Result<JobState> ParseJobState(std::string_view name) {
   for (const auto& [value, known] : kStateNames) {
     if (known == name) return value;
   }
-  return InvalidArgument("state",
-                         "unknown job state \"" + std::string(name) +
-                             "\" (queued, running, paused, interrupted, completed, failed, cancelled)");
+  return InvalidField("state", "unknown job state \"" + std::string(name) +
+                                   "\" (queued, running, paused, interrupted, completed, failed, cancelled)");
 }
 
 Result<JobKind> ParseJobKind(std::string_view name) {
   for (const auto& [value, known] : kKindNames) {
     if (known == name) return value;
   }
-  return InvalidArgument("kind", "unknown job kind \"" + std::string(name) + "\" (optimize, evaluate)");
+  return InvalidField("kind", "unknown job kind \"" + std::string(name) + "\" (optimize, evaluate)");
 }
 
 void to_json(nlohmann::json& j, const JobProgress& progress) {

@@ -65,7 +65,7 @@ std::string_view ToString(JobKind kind);
 // Every state's wire name, in declaration order (the enum of the API's `state` and `?status=`).
 std::vector<std::string> JobStateNames();
 
-// Parses a wire name; "invalid_argument" (field "state" or "kind") for anything else.
+// Parses a wire name; "invalid_field" (field "state" or "kind") for anything else.
 Result<JobState> ParseJobState(std::string_view name);
 Result<JobKind> ParseJobKind(std::string_view name);
 

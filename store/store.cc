@@ -286,12 +286,12 @@ Result<BackupInfo> Store::Backup(const std::string& path, const BackupPolicy& po
   // Preamble: an absolute, normal path of a new .db file in an existing folder.
   const fs::path target(path);
   if (path.empty() || !target.is_absolute()) {
-    return InvalidArgument("path", "the backup path must be absolute, not \"" + path + "\"");
+    return InvalidField("path", "the backup path must be absolute, not \"" + path + "\"");
   }
   if (target.lexically_normal() != target || !target.has_filename()) {
-    return InvalidArgument("path", "the backup path must be a normal file path (no \".\" or \"..\" parts)");
+    return InvalidField("path", "the backup path must be a normal file path (no \".\" or \"..\" parts)");
   }
-  if (target.extension() != ".db") return InvalidArgument("path", "the backup file name must end in \".db\"");
+  if (target.extension() != ".db") return InvalidField("path", "the backup file name must end in \".db\"");
 
   // The folder, symbolic links resolved, must be the backup folder or below it, on its file system.
   std::error_code ec;
@@ -302,12 +302,12 @@ Result<BackupInfo> Store::Backup(const std::string& path, const BackupPolicy& po
   }
   const fs::path folder = fs::canonical(target.parent_path(), ec);
   if (ec || !fs::is_directory(folder, ec)) {
-    return InvalidArgument("path", "the folder " + target.parent_path().string() + " does not exist");
+    return InvalidField("path", "the folder " + target.parent_path().string() + " does not exist");
   }
   if (!IsWithin(folder, root)) {
-    return InvalidArgument("path", "backups are written only in the backup folder " + root.string() +
-                                       " (--backup-dir) or below it; " + target.parent_path().string() +
-                                       " is not (symbolic links resolved)");
+    return InvalidField("path", "backups are written only in the backup folder " + root.string() +
+                                    " (--backup-dir) or below it; " + target.parent_path().string() +
+                                    " is not (symbolic links resolved)");
   }
   struct stat root_info {
   }, folder_info{};
@@ -316,12 +316,12 @@ Result<BackupInfo> Store::Backup(const std::string& path, const BackupPolicy& po
                  "cannot read the folder " + folder.string() + ": " + std::strerror(errno)};
   }
   if (root_info.st_dev != folder_info.st_dev) {
-    return InvalidArgument("path", "the folder " + target.parent_path().string() +
-                                       " is on another file system than the backup folder " + root.string());
+    return InvalidField("path", "the folder " + target.parent_path().string() +
+                                    " is on another file system than the backup folder " + root.string());
   }
   const fs::path destination = folder / target.filename();
   if (fs::symlink_status(destination, ec).type() != fs::file_type::not_found) {
-    return InvalidArgument("path", "the file " + path + " exists; a backup never overwrites a file");
+    return InvalidField("path", "the file " + path + " exists; a backup never overwrites a file");
   }
 
   // A reader for the copy (one read transaction: a consistent snapshot), and the size it will take.
@@ -381,7 +381,7 @@ Result<BackupInfo> Store::Backup(const std::string& path, const BackupPolicy& po
   if (link(temporary.c_str(), destination.c_str()) != 0) {
     const int link_errno = errno;
     if (link_errno == EEXIST) {
-      return fail(InvalidArgument("path", "the file " + path + " exists; a backup never overwrites a file"));
+      return fail(InvalidField("path", "the file " + path + " exists; a backup never overwrites a file"));
     }
     return fail(
         Error{ErrorCode::kIoError, "path", "cannot create " + path + ": " + std::strerror(link_errno)});
@@ -396,12 +396,12 @@ Result<BackupInfo> Store::Backup(const std::string& path, const BackupPolicy& po
 Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
   // Preamble: the path must name a file (readers open it too), the options must be in range.
   if (path.empty() || path == ":memory:" || path.starts_with("file:")) {
-    return InvalidArgument("path", "the store needs a database file path, not \"" + path + "\"");
+    return InvalidField("path", "the store needs a database file path, not \"" + path + "\"");
   }
-  if (options.busy_timeout_ms < 0) return InvalidArgument("busy_timeout_ms", "must be >= 0");
-  if (options.checkpoint_retention < 0) return InvalidArgument("checkpoint_retention", "must be >= 0");
-  if (options.max_idle_readers < 0) return InvalidArgument("max_idle_readers", "must be >= 0");
-  if (options.max_page_count < 0) return InvalidArgument("max_page_count", "must be >= 0");
+  if (options.busy_timeout_ms < 0) return InvalidField("busy_timeout_ms", "must be >= 0");
+  if (options.checkpoint_retention < 0) return InvalidField("checkpoint_retention", "must be >= 0");
+  if (options.max_idle_readers < 0) return InvalidField("max_idle_readers", "must be >= 0");
+  if (options.max_page_count < 0) return InvalidField("max_page_count", "must be >= 0");
 
   // The writer connection: pragmas, then the migrations.
   BASE_TRY(writer, internal::Connection::Open(path, /*writer=*/true, options.busy_timeout_ms,
@@ -511,7 +511,7 @@ Status RequireJob(Connection& connection, int64_t id) {
 }
 
 Result<int64_t> InsertJob(Connection& connection, const NewJob& job) {
-  if (!job.spec.is_object()) return InvalidArgument("spec", "a job spec is a JSON object");
+  if (!job.spec.is_object()) return InvalidField("spec", "a job spec is a JSON object");
   BASE_TRY(spec, DumpJson(job.spec, "spec"));
   const std::string now(kNowSql);
   BASE_TRY(inserted,
@@ -572,8 +572,8 @@ Status Admit(Connection& connection, const Admission& admission, int64_t new_job
 
 Status CheckLimit(int64_t limit, std::string_view field) {
   if (limit < 1 || limit > kMaxListLimit) {
-    return InvalidArgument(std::string(field), "limit " + std::to_string(limit) + " is not in 1.." +
-                                                   std::to_string(kMaxListLimit));
+    return InvalidField(std::string(field),
+                        "limit " + std::to_string(limit) + " is not in 1.." + std::to_string(kMaxListLimit));
   }
   return Done{};
 }

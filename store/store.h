@@ -212,7 +212,7 @@ class Store {
   // busy timeout, and applies the embedded migrations that are newer than the file's schema version, all
   // in one transaction. Errors: "io_error" (cannot open or create, read-only file, disk failure),
   // "unsupported_schema" (the file's schema version is newer than this binary's), "corrupt" (not a
-  // database), "busy", "invalid_argument" (bad options, or a path where WAL is impossible such as
+  // database), "busy", "invalid_field" (bad options, or a path where WAL is impossible such as
   // ":memory:").
   static Result<std::unique_ptr<Store>> Open(const std::string& path, StoreOptions options = {});
 
@@ -247,7 +247,7 @@ class Store {
   // with a flock while it is written) and linked into place. `path` must be absolute and normal (no "."
   // or ".." components), end in ".db", lie in an existing folder whose real path (symbolic links
   // resolved) is policy.folder's real path or below it, on the same file system, and name nothing that
-  // exists (not even a symbolic link): anything else is "invalid_argument" with field "path". When the
+  // exists (not even a symbolic link): anything else is "invalid_field" with field "path". When the
   // target's file system has less free space than the database's size plus policy.reserve_bytes, it is
   // "insufficient_space" with field "path", and nothing is written. Disk failures are "io_error".
   Result<BackupInfo> Backup(const std::string& path, const BackupPolicy& policy) const;
@@ -258,13 +258,13 @@ class Store {
   // --- jobs ------------------------------------------------------------------------------------------
 
   // Creates a job (and its "created" event) and returns it, if `admission` allows one more job.
-  // "invalid_argument" when spec is not an object; "limit_reached", "insufficient_space" (Admission).
+  // "invalid_field" when spec is not an object; "limit_reached", "insufficient_space" (Admission).
   Result<JobRecord> CreateJob(const NewJob& job, const Admission& admission = {});
 
   // The job `id`; "not_found" when there is none.
   Result<JobRecord> GetJob(int64_t id) const;
 
-  // A page of jobs (see JobQuery); "invalid_argument" for a limit out of range, "invalid_id" (field
+  // A page of jobs (see JobQuery); "invalid_field" for a limit out of range, "invalid_id" (field
   // "page_token") for a token this store did not hand out.
   Result<Page<JobRecord>> ListJobs(const JobQuery& query) const;
 
@@ -288,7 +288,7 @@ class Store {
 
   // Reads job `id`, computes its update with `change` from what it read, and writes the new spec (and
   // state, see SpecUpdate) with an "extend" event, all in one transaction. Returns the updated job.
-  // "not_found"; whatever `change` returns; "invalid_argument" (the new spec is not an object).
+  // "not_found"; whatever `change` returns; "invalid_field" (the new spec is not an object).
   Result<JobRecord> UpdateJobSpec(int64_t id, const SpecChange& change);
 
   // Sets running job `id`'s heartbeat to now (the runner's sign of life between commits). "not_found";
@@ -317,7 +317,7 @@ class Store {
   // crash) is an error-free no-op when its statistics equal the stored ones bit for bit (wall_s aside),
   // reported as outcome.replayed; if they differ it is a "conflict" (the run is not deterministic).
   // Errors: "not_found"; "conflict" (job not in commit.allowed_states, gap, mismatching replay);
-  // "invalid_argument" (generation < 1, negative counts, duplicate or negative evaluation idx,
+  // "invalid_field" (generation < 1, negative counts, duplicate or negative evaluation idx,
   // non-object JSON); "io_error" and the other storage errors.
   Result<CommitOutcome> CommitGeneration(int64_t id, const GenerationCommit& commit);
 
@@ -346,7 +346,7 @@ class Store {
   // The policy `policy_id`. "not_found".
   Result<PolicyRecord> GetPolicy(int64_t policy_id) const;
 
-  // A page of policies (see PolicyQuery). "invalid_argument" (limit), "invalid_id" (page_token).
+  // A page of policies (see PolicyQuery). "invalid_field" (limit), "invalid_id" (page_token).
   Result<Page<PolicyRecord>> ListPolicies(const PolicyQuery& query) const;
 
   // Stores `update.test` as the "test" of policy `policy_id` (in its body) and returns the policy, in one
@@ -355,7 +355,7 @@ class Store {
   // the policy has a test already or its body changed.
   Result<PolicyRecord> SetPolicyTest(int64_t policy_id, const PolicyTestUpdate& update);
 
-  // Stores an imported policy (no job) and returns it. "invalid_argument" when policy.policy is not an
+  // Stores an imported policy (no job) and returns it. "invalid_field" when policy.policy is not an
   // object.
   Result<PolicyRecord> ImportPolicy(const NewPolicy& policy);
 
@@ -363,7 +363,7 @@ class Store {
 
   // Stores results of evaluation job `id` in one transaction; a result with an idx already stored
   // replaces it (evaluations are deterministic, so a recomputed result is the same). "not_found",
-  // "invalid_argument" (negative idx, non-object evaluation).
+  // "invalid_field" (negative idx, non-object evaluation).
   Status AddEvaluationResults(int64_t id, std::span<const EvaluationResult> results);
 
   // The results of evaluation job `id`, ordered by idx. "not_found".
@@ -372,7 +372,7 @@ class Store {
   // --- experiments -----------------------------------------------------------------------------------
 
   // Creates an experiment with all its jobs (each with a "created" event) in one transaction and returns
-  // it, if `admission` allows all its jobs. "invalid_argument" when runs < 1, an arm has other than
+  // it, if `admission` allows all its jobs. "invalid_field" when runs < 1, an arm has other than
   // `runs` jobs, or JSON is malformed; "limit_reached", "insufficient_space" (Admission).
   Result<ExperimentRecord> CreateExperiment(const NewExperiment& experiment, const Admission& admission = {});
 

@@ -100,7 +100,7 @@ struct PolicyText {
   std::string policy, condition, robot, episode;
 };
 
-// The JSON columns of `policy`; "invalid_argument" (naming `field`.policy etc.) when the body is not an
+// The JSON columns of `policy`; "invalid_field" (naming `field`.policy etc.) when the body is not an
 // object or a value cannot be serialised.
 Result<PolicyText> SerialisePolicy(const NewPolicy& policy, const std::string& field);
 
@@ -127,7 +127,7 @@ Status ReclaimFreePages(Connection& connection);
 // the caller's write transaction.
 Status Admit(Connection& connection, const Admission& admission, int64_t new_jobs);
 
-// "invalid_argument" (naming `field`) unless 1 <= limit <= kMaxListLimit.
+// "invalid_field" (naming `field`) unless 1 <= limit <= kMaxListLimit.
 Status CheckLimit(int64_t limit, std::string_view field);
 
 // The ids of a page token that holds one id ("invalid_id", field "page_token", for anything else).

@@ -26,16 +26,18 @@ pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Boost 1.74 REQUIRED)  # Boost.Math in optim/stats.cc
+find_package(spdlog REQUIRED)      # server/problem.cc logs the errors it maps to 5xx
 
 add_subdirectory(${repo}/base base)
 add_subdirectory(${repo}/sim sim)
 add_subdirectory(${repo}/optim optim)
 # The request decoders and the MPI task messages of jobs/, and the problem details of server/ (the rest
 # of server/ needs the store and the runner).
-add_library(fuzz_server_spec STATIC ${repo}/jobs/error.cc ${repo}/jobs/spec.cc ${repo}/server/problem.cc
+add_library(fuzz_server_spec STATIC ${repo}/jobs/spec.cc ${repo}/server/problem.cc
             ${repo}/jobs/job.cc ${repo}/jobs/experiment.cc ${repo}/jobs/task.cc ${repo}/jobs/test_fitness.cc
             ${repo}/store/records.cc)
-target_link_libraries(fuzz_server_spec PUBLIC tensegrity_sim tensegrity_optim nlohmann_json::nlohmann_json)
+target_link_libraries(fuzz_server_spec PUBLIC tensegrity_sim tensegrity_optim nlohmann_json::nlohmann_json
+                                              spdlog::spdlog_header_only)
 
 foreach(harness job_spec policy condition optim_load experiment_request evaluation_request task_message)
   add_executable(${harness}_fuzzer ${harness}_fuzzer.cc)

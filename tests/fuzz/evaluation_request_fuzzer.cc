@@ -20,7 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   (void)jobs::EvaluationSpecFromStored(*input);
   // A stored policy as the store gives it: a mid-range genome on the default robot.
   static const nlohmann::json policy = {{"genome", std::vector<double>(96, 0.5)}};
-  jobs::SpecResult<jobs::EvaluationSpec> spec = jobs::ParseEvaluationRequest("p1", policy, *input);
+  base::Result<jobs::EvaluationSpec> spec = jobs::ParseEvaluationRequest("p1", policy, *input);
   if (!spec) {
     (void)server::ProblemJson(server::ProblemOf(spec.error()), "/v1/policies/p1/evaluate").dump();
     return 0;
@@ -29,14 +29,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   BASE_DEMAND(spec->EpisodeCount() >= 1 &&
               spec->EpisodeCount() <= static_cast<size_t>(jobs::kMaxEvaluationEpisodes));
   const nlohmann::json stored = jobs::ToJson(*spec);
-  jobs::SpecResult<jobs::EvaluationSpec> resumed = jobs::EvaluationSpecFromStored(stored);
+  base::Result<jobs::EvaluationSpec> resumed = jobs::EvaluationSpecFromStored(stored);
   BASE_DEMAND(resumed.ok());
   BASE_DEMAND(jobs::ToJson(*resumed) == stored);
   (void)jobs::EvaluationLevelsJson(*spec).dump();
   const nlohmann::json plain = {{"condition", sim::ToJson(spec->condition)},
                                 {"episode", sim::ToJson(spec->episode)},
                                 {"seeds", spec->seeds}};
-  jobs::SpecResult<jobs::EvaluationSpec> again = jobs::ParseEvaluationRequest("p1", policy, plain);
+  base::Result<jobs::EvaluationSpec> again = jobs::ParseEvaluationRequest("p1", policy, plain);
   BASE_DEMAND(again.ok());
   BASE_DEMAND(sim::ToJson(again->condition) == plain.at("condition"));
   BASE_DEMAND(sim::ToJson(again->episode) == plain.at("episode"));

@@ -12,7 +12,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
   if (!input) return 0;
-  jobs::SpecResult<jobs::ExperimentPlan> plan = jobs::ParseExperimentRequest(*input);
+  base::Result<jobs::ExperimentPlan> plan = jobs::ParseExperimentRequest(*input);
   if (!plan) {
     (void)server::ProblemJson(server::ProblemOf(plan.error()), "/v1/experiments").dump();
     return 0;
@@ -25,7 +25,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const jobs::ExperimentArm& arm = plan->arms[a];
     BASE_DEMAND(static_cast<int64_t>(arm.specs.size()) == plan->runs);
     for (size_t r = 0; r < arm.specs.size(); ++r) {
-      jobs::SpecResult<jobs::JobSpec> again = jobs::ParseJobSpec(arm.specs[r]);
+      base::Result<jobs::JobSpec> again = jobs::ParseJobSpec(arm.specs[r]);
       BASE_DEMAND(again.ok());
       BASE_DEMAND(jobs::ToJson(*again) == arm.specs[r]);
       runs.push_back(

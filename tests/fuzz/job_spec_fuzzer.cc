@@ -12,22 +12,22 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
   if (!input) return 0;
-  if (jobs::SpecResult<jobs::JobSpec> stored = jobs::JobSpecFromStored(*input)) {
+  if (base::Result<jobs::JobSpec> stored = jobs::JobSpecFromStored(*input)) {
     const nlohmann::json normal = jobs::ToJson(*stored);
-    jobs::SpecResult<jobs::JobSpec> again = jobs::JobSpecFromStored(normal);
+    base::Result<jobs::JobSpec> again = jobs::JobSpecFromStored(normal);
     BASE_DEMAND(again.ok());
     BASE_DEMAND(jobs::ToJson(*again) == normal);
   }
-  jobs::SpecResult<jobs::JobSpec> spec = jobs::ParseJobSpec(*input);
+  base::Result<jobs::JobSpec> spec = jobs::ParseJobSpec(*input);
   if (!spec) {
     (void)server::ProblemJson(server::ProblemOf(spec.error()), "/v1/jobs").dump();
     return 0;
   }
   const nlohmann::json normal = jobs::ToJson(*spec);
-  jobs::SpecResult<jobs::JobSpec> again = jobs::ParseJobSpec(normal);
+  base::Result<jobs::JobSpec> again = jobs::ParseJobSpec(normal);
   BASE_DEMAND(again.ok());
   BASE_DEMAND(jobs::ToJson(*again) == normal);
-  jobs::SpecResult<jobs::JobSpec> resumed = jobs::JobSpecFromStored(normal);
+  base::Result<jobs::JobSpec> resumed = jobs::JobSpecFromStored(normal);
   BASE_DEMAND(resumed.ok());
   BASE_DEMAND(jobs::ToJson(*resumed) == normal);
   return 0;

@@ -10,7 +10,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
   if (!input) return 0;
-  optim::Result<std::unique_ptr<optim::Optimizer>> loaded = optim::Load(*input);
+  base::Result<std::unique_ptr<optim::Optimizer>> loaded = optim::Load(*input);
   if (!loaded) {
     (void)nlohmann::json{{"field", loaded.error().field}, {"message", loaded.error().message}}.dump();
     return 0;
@@ -29,7 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       evaluations.push_back(std::move(evaluation));
     }
   }
-  optim::Result<std::unique_ptr<optim::Optimizer>> again = optim::Load(saved, evaluations);
+  base::Result<std::unique_ptr<optim::Optimizer>> again = optim::Load(saved, evaluations);
   BASE_DEMAND(again.ok());
   BASE_DEMAND((*again)->Save() == saved);
   for (const optim::Genome& genome : optimizer.Ask()) {

@@ -10,7 +10,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::optional<nlohmann::json> input = fuzz::ParseInput(data, size);
   if (!input) return 0;
   const sim::RobotSpec robot;
-  sim::Result<sim::Policy> policy = sim::PolicyFromJson(*input, robot);
+  base::Result<sim::Policy> policy = sim::PolicyFromJson(*input, robot);
   if (!policy) {
     (void)nlohmann::json{{"field", policy.error().field}, {"message", policy.error().message}}.dump();
     return 0;

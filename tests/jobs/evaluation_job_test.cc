@@ -13,7 +13,7 @@
 namespace jobs {
 namespace {
 
-std::set<std::string> ErrorFields(const SpecError& error) {
+std::set<std::string> ErrorFields(const Error& error) {
   std::set<std::string> fields;
   for (const auto& e : error.errors) fields.insert(e.field);
   return fields;
@@ -29,13 +29,13 @@ const nlohmann::json& Policy() {
   return policy;
 }
 
-SpecResult<EvaluationSpec> Parse(const char* body) {
+Result<EvaluationSpec> Parse(const char* body) {
   return ParseEvaluationRequest("7", Policy(), nlohmann::json::parse(body));
 }
 
 TEST(EvaluationRequestTest, CountGivesConsecutiveSeedsFromSeed) {
   auto spec = Parse(R"({"count": 3, "seed": 10})");
-  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  ASSERT_TRUE(spec.ok()) << spec.error().message;
   EXPECT_EQ(spec->seeds, (std::vector<uint64_t>{10, 11, 12}));
   EXPECT_TRUE(spec->levels.empty());
   EXPECT_EQ(spec->EpisodeCount(), 3u);
@@ -69,7 +69,7 @@ TEST(EvaluationRequestTest, ASweepDerivesOneLevelPerValueFromTheBaseCondition) {
       R"({"condition": {"max_speed_m_s": 3, "broken_cables": [5]}, "seeds": [1, 2],
           "sweep": {"noise": [0, 0.1], "start_jitter_m": [0.05], "obstacles": [0.6],
                     "broken_cable": [3, 7]}})");
-  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  ASSERT_TRUE(spec.ok()) << spec.error().message;
   ASSERT_EQ(spec->levels.size(), 6u);
   EXPECT_EQ(spec->EpisodeCount(), 12u);
   const std::vector<std::string> fields = {"noise",     "noise",        "start_jitter_m",
@@ -97,7 +97,7 @@ TEST(EvaluationRequestTest, ASweepDerivesOneLevelPerValueFromTheBaseCondition) {
 
 TEST(EvaluationRequestTest, BrokenCableEachBreaksEveryCableInTurn) {
   auto spec = Parse(R"({"sweep": {"broken_cable": "each"}})");
-  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  ASSERT_TRUE(spec.ok()) << spec.error().message;
   ASSERT_EQ(spec->levels.size(), 24u);
   for (int i = 0; i < 24; ++i) EXPECT_EQ(spec->levels[i].condition.broken_cables, std::vector<int>{i});
 }
@@ -140,7 +140,7 @@ TEST(EvaluationRequestTest, APolicyWithoutAGenomeRunsOnItsStoredCables) {
   const nlohmann::json cables = sim::ToJson(handcoded, robot).at("cables");
   const nlohmann::json stored = {{"cables", cables}, {"reduced_genome", {0.35, 0.625}}};
   auto spec = ParseEvaluationRequest("17", stored, nlohmann::json::object());
-  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  ASSERT_TRUE(spec.ok()) << spec.error().message;
   EXPECT_FALSE(spec->policy.contains("genome")) << spec->policy.dump();
   auto run = sim::PolicyFromJson(spec->policy, robot);
   ASSERT_TRUE(run.ok());

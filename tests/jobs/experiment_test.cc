@@ -14,14 +14,7 @@
 namespace jobs {
 namespace {
 
-// "field: message" of every error, for failure messages.
-std::string Describe(const SpecError& error) {
-  std::string text;
-  for (const auto& e : error.errors) text += e.field + ": " + e.message + "\n";
-  return text;
-}
-
-std::set<std::string> Fields(const SpecError& error) {
+std::set<std::string> Fields(const Error& error) {
   std::set<std::string> fields;
   for (const auto& e : error.errors) fields.insert(e.field);
   return fields;
@@ -89,7 +82,7 @@ TEST(ExperimentTest, ErrorsNameTheRequestField) {
   nlohmann::json body = {{"base", Base()}, {"vary", {{"algorithm.name", {"centralized", "nosuch"}}}}};
   auto plan = ParseExperimentRequest(body);
   ASSERT_FALSE(plan.ok());
-  EXPECT_EQ(plan.error().code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(plan.error().code, ErrorCode::kInvalidField);
   EXPECT_TRUE(Fields(plan.error()).contains("vary.algorithm.name[1]")) << *Fields(plan.error()).begin();
 
   // A bad setting of a named arm: arms[i].set.<field>.

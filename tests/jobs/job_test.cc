@@ -159,7 +159,7 @@ TEST(JobTest, NloptCheckpointsStayConstantSizeAndResumeByReplayingTheirEvaluatio
   // Without its evaluations the checkpoint does not load.
   auto bare = JobRun::Create(spec, pool, nullptr, commits[2].checkpoint->state, {}, {}, nullptr);
   ASSERT_FALSE(bare.ok());
-  EXPECT_EQ(bare.error().code, JobErrorCode::kInvalidCheckpoint);
+  EXPECT_EQ(bare.error().code, ErrorCode::kInvalidState);
 }
 
 TEST(JobTest, AGridJobStoredAsHandcodedByAnEarlierVersionResumesAsWaveGrid) {
@@ -178,7 +178,7 @@ TEST(JobTest, AGridJobStoredAsHandcodedByAnEarlierVersionResumesAsWaveGrid) {
   stored["algorithm"]["name"] = "handcoded";
   checkpoint["algorithm"]["name"] = "handcoded";
   auto old = JobSpecFromStored(stored);
-  ASSERT_TRUE(old.ok()) << old.error().detail;
+  ASSERT_TRUE(old.ok()) << old.error().message;
   auto resumed = JobRun::Create(*old, pool, nullptr, checkpoint, {}, {}, nullptr);
   ASSERT_TRUE(resumed.ok()) << resumed.error().message;
   ExpectContinuesAs(**resumed, commits, 1);
@@ -211,7 +211,7 @@ TEST(JobTest, AStoppedRunReportsStoppedAndAWaveGridBestIsTyped) {
   stop.request_stop();
   auto stopped = (*run)->Run([](store::GenerationCommit&&) { return true; });
   ASSERT_FALSE(stopped.ok());
-  EXPECT_EQ(stopped.error().code, JobErrorCode::kStopped);
+  EXPECT_EQ(stopped.error().code, ErrorCode::kCancelled);
 }
 
 }  // namespace

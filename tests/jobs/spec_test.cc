@@ -16,14 +16,14 @@ namespace jobs {
 namespace {
 
 // CheckExtension on the blocks as JSON (as a stored spec holds them).
-std::optional<SpecError> Extension(const nlohmann::json& algorithm, int repeats, const nlohmann::json& budget,
-                                   const nlohmann::json& extended, int64_t generation, int64_t evaluations,
-                                   bool completed) {
+std::optional<Error> Extension(const nlohmann::json& algorithm, int repeats, const nlohmann::json& budget,
+                               const nlohmann::json& extended, int64_t generation, int64_t evaluations,
+                               bool completed) {
   return CheckExtension(*optim::AlgorithmFromJson(algorithm), repeats, *optim::BudgetFromJson(budget),
                         *optim::BudgetFromJson(extended), generation, evaluations, completed);
 }
 
-std::set<std::string> Fields(const SpecError& error) {
+std::set<std::string> Fields(const Error& error) {
   std::set<std::string> fields;
   for (const auto& e : error.errors) fields.insert(e.field);
   return fields;
@@ -57,7 +57,7 @@ TEST(SpecTest, EveryBadFieldIsNamed) {
   })");
   auto parsed = ParseJobSpec(spec);
   ASSERT_FALSE(parsed.ok());
-  EXPECT_EQ(parsed.error().code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(parsed.error().code, ErrorCode::kInvalidField);
   const auto fields = Fields(parsed.error());
   for (const char* field : {"name", "seed", "bogus", "algorithm.population", "algorithm.mutation_rate",
                             "algorithm.nope", "robot.rod_length_m", "robot.rod_mass_kg", "episode.dt_s",
@@ -185,7 +185,7 @@ TEST(SpecTest, AGridSearchStoredAsHandcodedReadsBackAsWaveGrid) {
   nlohmann::json stored = ToJson(*today);
   stored["algorithm"]["name"] = "handcoded";
   auto old = JobSpecFromStored(stored);
-  ASSERT_TRUE(old.ok()) << old.error().detail;
+  ASSERT_TRUE(old.ok()) << old.error().message;
   EXPECT_EQ(ToJson(*old), ToJson(*today));
   EXPECT_EQ(UpgradeStoredSpec(stored), ToJson(*today));
   // A stored hand-set controller stays what it is.
@@ -196,7 +196,7 @@ TEST(SpecTest, AGridSearchStoredAsHandcodedReadsBackAsWaveGrid) {
   auto beyond = Extension(UpgradeStoredSpec(stored)["algorithm"], 1, stored["budget"], {{"generations", 4}},
                           3, 36, true);
   ASSERT_TRUE(beyond);
-  EXPECT_EQ(beyond->code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(beyond->code, ErrorCode::kInvalidField);
 }
 
 TEST(SpecTest, AnExtensionThatCannotRunIsRefused) {
@@ -206,23 +206,23 @@ TEST(SpecTest, AnExtensionThatCannotRunIsRefused) {
   // A grid walked: 409 (and a larger budget than the grid is a 422 whatever the state).
   auto walked = Extension(grid, 1, g2, {{"generations", 3}}, 2, 4, true);
   ASSERT_TRUE(walked);
-  EXPECT_EQ(walked->code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(walked->code, ErrorCode::kInvalidField);
   EXPECT_EQ(walked->errors.at(0).field, "generations");
   // Completed with budget left: the algorithm ended by itself (an old stored grid job, or NLopt).
   auto ended = Extension(grid, 1, {{"generations", 5}}, {{"generations", 6}}, 2, 4, true);
   ASSERT_TRUE(ended);
-  EXPECT_EQ(ended->code, SpecErrorCode::kConflict);
-  EXPECT_NE(ended->detail.find("the grid [2, 2] has 4 points, all asked"), std::string::npos)
-      << ended->detail;
+  EXPECT_EQ(ended->code, ErrorCode::kConflict);
+  EXPECT_NE(ended->message.find("the grid [2, 2] has 4 points, all asked"), std::string::npos)
+      << ended->message;
   auto nlopt = Extension({{"name", "nlopt"}, {"nlopt_algorithm", "GN_DIRECT_L"}}, 1, g2, {{"generations", 3}},
                          1, 20, true);
   ASSERT_TRUE(nlopt);
-  EXPECT_EQ(nlopt->code, SpecErrorCode::kConflict);
+  EXPECT_EQ(nlopt->code, ErrorCode::kConflict);
   // The other limit binds: extending one alone runs nothing.
   auto other = Extension(random, 3, {{"generations", 10}, {"evaluations", 30}},
                          {{"generations", 10}, {"evaluations", 60}}, 10, 30, true);
   ASSERT_TRUE(other);
-  EXPECT_EQ(other->code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(other->code, ErrorCode::kInvalidField);
   EXPECT_EQ(other->errors.at(0).field, "generations");
   // Too few evaluations for one more candidate of 3 repeats: 2 left after adding 2.
   auto few = Extension(random, 3, {{"evaluations", 30}}, {{"evaluations", 32}}, 10, 30, true);
@@ -250,7 +250,7 @@ TEST(SpecTest, EveryUnknownKeyIsNamedOnce) {
   }
   auto parsed = ParseJobSpec(spec);
   ASSERT_FALSE(parsed);
-  EXPECT_EQ(parsed.error().code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(parsed.error().code, ErrorCode::kInvalidField);
   const std::set<std::string> fields = Fields(parsed.error());
   EXPECT_EQ(fields.size(), parsed.error().errors.size());  // no duplicates
   EXPECT_TRUE(fields.count("k19999"));
@@ -310,7 +310,7 @@ TEST(SpecTest, CceaGenomeMustFitTheRobot) {
 TEST(SpecTest, NonObjectSpecIsRefused) {
   auto parsed = ParseJobSpec(nlohmann::json::parse("[1, 2]"));
   ASSERT_FALSE(parsed.ok());
-  EXPECT_EQ(parsed.error().code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(parsed.error().code, ErrorCode::kInvalidField);
   EXPECT_TRUE(Fields(parsed.error()).count("spec"));
 }
 
@@ -328,7 +328,7 @@ TEST(SpecTest, StepsPerEpisodeAreLimitedAtTheEdge) {
   // One more millisecond of control: 2e6 + 1 steps.
   auto past = ParseJobSpec(SpecWith(R"({"settle_s": 1, "duration_s": 1999.001})", R"({"generations": 1})"));
   ASSERT_FALSE(past.ok());
-  EXPECT_EQ(past.error().code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(past.error().code, ErrorCode::kInvalidField);
   EXPECT_EQ(Fields(past.error()), std::set<std::string>{"episode"});
   // The issue's request: 3600 s at dt 1e-5 is 3.6e8 steps of control plus 5e5 of settling.
   auto huge = ParseJobSpec(SpecWith(R"({"duration_s": 3600, "dt_s": 1e-5})", R"({"generations": 1})"));
@@ -387,7 +387,7 @@ TEST(SpecTest, ASpecStoredBeforeTheModelChangedEvaluatesAsItDidThen) {
                          {"max_speed_m_s", 5.0},
                          {"start_jitter_m", 0.0}};
   auto spec = ParseEvaluationRequest("1", stored, nlohmann::json::object());
-  ASSERT_TRUE(spec.ok()) << spec.error().detail;
+  ASSERT_TRUE(spec.ok()) << spec.error().message;
   auto policy = sim::PolicyFromJson(stored, spec->robot);
   ASSERT_TRUE(policy.ok());
   const sim::Evaluation then = sim::Evaluate(spec->robot, spec->condition, spec->episode, *policy, 0);
@@ -401,7 +401,7 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
   for (const char* key : {"job_spec", "job_spec_shorthand"}) {
     const nlohmann::json& stored = Captured().at(key);
     auto spec = JobSpecFromStored(stored);
-    ASSERT_TRUE(spec.ok()) << key << ": " << spec.error().detail;
+    ASSERT_TRUE(spec.ok()) << key << ": " << spec.error().message;
     // The same, but for `repeats`, which has since moved from the algorithm block to the objective.
     // A spec stored before the held-out test existed reads with the default test block (its job, once
     // it completes, is tested as a new one is).
@@ -429,7 +429,7 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
 
 TEST(SpecTest, AnExportedPolicyImportsAsBefore) {
   auto imported = ParsePolicyImport(Captured().at("exported_policy"));
-  ASSERT_TRUE(imported.ok()) << imported.error().detail;
+  ASSERT_TRUE(imported.ok()) << imported.error().message;
   const nlohmann::json& before = Captured().at("imported_policy");
   EXPECT_EQ(imported->policy.at("cables"), before.at("cables"));
   EXPECT_EQ(imported->policy.at("genome"), before.at("genome"));
@@ -450,12 +450,12 @@ TEST(SpecTest, APolicyFileReadsAsStoredOnlyWhenItIsAnExport) {
                          {"robot", {{"stiffness_N_per_m", 1000}}},
                          {"episode", {{"duration_s", 1}}}};
   auto submitted = ParsePolicyImport(file);
-  ASSERT_TRUE(submitted.ok()) << submitted.error().detail;
+  ASSERT_TRUE(submitted.ok()) << submitted.error().message;
   EXPECT_EQ(submitted->robot.at("rod_inertia"), "solid_cylinder");
   EXPECT_EQ(submitted->episode.at("ramp_s"), 1.0);
   file["created_at"] = "2026-12-17T19:56:42.602Z";
   auto exported = ParsePolicyImport(file);
-  ASSERT_TRUE(exported.ok()) << exported.error().detail;
+  ASSERT_TRUE(exported.ok()) << exported.error().message;
   EXPECT_EQ(exported->robot.at("rod_inertia"), "bullet_capsule_box");
   EXPECT_EQ(exported->robot.at("stiffness_N_per_m"), 1000.0);
   EXPECT_EQ(exported->episode.at("ramp_s"), 0.0);
@@ -465,7 +465,7 @@ TEST(SpecTest, APolicyImportNamesEveryBadField) {
   auto bad = ParsePolicyImport(nlohmann::json::parse(
       R"({"genome": [0.5], "robot": {"x": 1}, "evaluation_seed": -1, "reduced_genome": {}, "zz": 1})"));
   ASSERT_FALSE(bad.ok());
-  EXPECT_EQ(bad.error().code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(bad.error().code, ErrorCode::kInvalidField);
   EXPECT_EQ(Fields(bad.error()),
             (std::set<std::string>{"zz", "evaluation_seed", "reduced_genome", "robot.x", "genome"}));
   // The informational blocks hold numbers only: nothing nested is stored.
@@ -534,7 +534,7 @@ TEST(SpecTest, AStoredJobSpecIsDecodedWithoutTodaysRequestLimits) {
   EXPECT_EQ(fields, (std::set<std::string>{"test.seeds", "name", "episode.duration_s", "algorithm.samples",
                                            "budget.generations"}));
   const auto resumed = JobSpecFromStored(stored);
-  ASSERT_TRUE(resumed.ok()) << resumed.error().detail;
+  ASSERT_TRUE(resumed.ok()) << resumed.error().message;
   EXPECT_EQ(resumed->test.seeds, kMaxTestSeeds + 50);
   EXPECT_EQ(resumed->episode.duration_s, 7200.0);
   EXPECT_EQ(resumed->budget.generations, optim::kMaxGenerations * 10);
@@ -558,7 +558,7 @@ TEST(SpecTest, AStoredEvaluationSpecIsDecodedWithoutLimitsAndNeverThrows) {
   nlohmann::json stored = ToJson(spec);
   stored["episode"]["settle_s"] = 900.0;  // over the 600 s of a request
   const auto decoded = EvaluationSpecFromStored(stored);
-  ASSERT_TRUE(decoded.ok()) << decoded.error().detail;
+  ASSERT_TRUE(decoded.ok()) << decoded.error().message;
   EXPECT_EQ(decoded->episode.settle_s, 900.0);
   EXPECT_EQ(decoded->seeds, (std::vector<uint64_t>{1, 2}));
   EXPECT_EQ(decoded->levels.size(), 1u);
@@ -586,7 +586,7 @@ TEST(SpecTest, AStoredEvaluationSpecIsDecodedWithoutLimitsAndNeverThrows) {
   id["policy_id"] = 3;
   bad.push_back(id);
   for (const nlohmann::json& b : bad) {
-    SpecResult<EvaluationSpec> result = InvalidField("x", "unset");
+    Result<EvaluationSpec> result = InvalidField("x", "unset");
     EXPECT_NO_THROW(result = EvaluationSpecFromStored(b)) << b.dump();
     EXPECT_FALSE(result.ok()) << b.dump();
   }
@@ -614,7 +614,7 @@ TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {
   // Nothing to add, a zero, a fraction and an unknown key: each named.
   auto empty = ParseExtendRequest(nlohmann::json::object());
   ASSERT_FALSE(empty.has_value());
-  EXPECT_EQ(empty.error().code, SpecErrorCode::kInvalid);
+  EXPECT_EQ(empty.error().code, ErrorCode::kInvalidField);
   EXPECT_EQ(empty.error().errors.at(0).field, "generations");
   EXPECT_EQ(empty.error().errors.at(0).message, "is required, unless evaluations is given");
   auto bad = ParseExtendRequest({{"generations", 0}, {"evaluations", 1.5}, {"epochs", 2}});

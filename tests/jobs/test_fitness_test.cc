@@ -29,7 +29,7 @@ store::PolicyRecord Policy() {
 
 TEST(TestFitnessTest, ThePlanRunsTheTestSeedsUnderTheConditionWithTheTestJitter) {
   auto plan = PlanPolicyTest(Policy(), 7, {3, 0.25});
-  ASSERT_TRUE(plan.ok()) << plan.error().detail;
+  ASSERT_TRUE(plan.ok()) << plan.error().message;
   ASSERT_EQ(plan->episodes.seeds.size(), 3u);
   for (uint64_t i = 0; i < 3; ++i) EXPECT_EQ(plan->episodes.seeds[i], optim::TestSeed(7, i));
   EXPECT_EQ(plan->episodes.condition.start_jitter_m, 0.25);
@@ -92,7 +92,7 @@ TEST(TestFitnessTest, AStoppedTestReportsStopped) {
   stop.request_stop();
   auto test = RunPolicyTest(*plan, pool, nullptr, stop.get_token(), nullptr);
   ASSERT_FALSE(test.ok());
-  EXPECT_EQ(test.error().code, JobErrorCode::kStopped);
+  EXPECT_EQ(test.error().code, ErrorCode::kCancelled);
 }
 
 }  // namespace

@@ -228,7 +228,7 @@ TEST(RunGenerationsTest, StopTokenCancels) {
       },
       stop.get_token());
   ASSERT_FALSE(outcome.ok());
-  EXPECT_EQ(outcome.error().code, optim::ErrorCode::kCancelled);
+  EXPECT_EQ(outcome.error().code, base::ErrorCode::kCancelled);
   // The optimizer keeps the state of its last Tell: the checkpoint of generation 2 is valid.
   EXPECT_EQ(optimizer->generation(), 2);
 }
@@ -245,7 +245,7 @@ TEST(RunGenerationsTest, AStoppedEvaluationCancelsTheGeneration) {
   };
   auto outcome = RunGenerations(*optimizer, pool, stopping, 1, Budget{5, std::nullopt}, nullptr);
   ASSERT_FALSE(outcome.ok());
-  EXPECT_EQ(outcome.error().code, optim::ErrorCode::kCancelled);
+  EXPECT_EQ(outcome.error().code, base::ErrorCode::kCancelled);
   EXPECT_EQ(optimizer->generation(), 1);
   EXPECT_EQ(optimizer->evaluations(), 6);
 }
@@ -336,7 +336,7 @@ TEST(RunGenerationsTest, ObjectiveFailureIsReturned) {
   auto failing = [](std::span<const double>, uint64_t) -> double { throw std::runtime_error("sim crashed"); };
   auto outcome = RunGenerations(*optimizer, pool, failing, 1, Budget{5, std::nullopt}, nullptr);
   ASSERT_FALSE(outcome.ok());
-  EXPECT_EQ(outcome.error().code, optim::ErrorCode::kObjectiveFailed);
+  EXPECT_EQ(outcome.error().code, base::ErrorCode::kObjectiveFailed);
   EXPECT_EQ(optimizer->generation(), 0);
 }
 

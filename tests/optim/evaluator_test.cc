@@ -163,7 +163,7 @@ TEST(EvaluateBatchTest, StopRequestReturnsEarlyWithCancelled) {
   stop.request_stop();
   job.join();  // returns while the gate still blocks the pool
   ASSERT_FALSE(result.ok());
-  EXPECT_EQ(result.error().code, optim::ErrorCode::kCancelled);
+  EXPECT_EQ(result.error().code, base::ErrorCode::kCancelled);
   gate.set_value();
   // The pool still works after a cancelled batch, and the skipped tasks called nothing.
   EXPECT_TRUE(EvaluateBatch(pool, SeedValue, genomes, 1, 0, ObjectiveSpec{}).ok());
@@ -179,7 +179,7 @@ TEST(EvaluateBatchTest, ThrowingObjectiveFailsTheBatch) {
   std::vector<Genome> genomes = {{0.1}, {0.9}, {0.2}};
   auto result = EvaluateBatch(pool, throwing, genomes, 1, 0, ObjectiveSpec{});
   ASSERT_FALSE(result.ok());
-  EXPECT_EQ(result.error().code, optim::ErrorCode::kObjectiveFailed);
+  EXPECT_EQ(result.error().code, base::ErrorCode::kObjectiveFailed);
   EXPECT_NE(result.error().message.find("evaluation 1"), std::string::npos);
 }
 

@@ -76,7 +76,7 @@ TEST(NloptTest, AStateThatHoldsItsEvaluationsStillLoads) {
   // Without its evaluations a state of 60 evaluations does not load.
   auto bare = Load(saved.state);
   ASSERT_FALSE(bare.ok());
-  EXPECT_EQ(bare.error().code, optim::ErrorCode::kInvalidState);
+  EXPECT_EQ(bare.error().code, base::ErrorCode::kInvalidState);
 }
 
 TEST(NloptTest, EveryAlgorithmImprovesOnItsFirstGeneration) {
@@ -141,7 +141,7 @@ TEST(NloptTest, TamperedRecordedPointIsReported) {
   gene = std::nextafter(gene, 2.0);
   auto loaded = Load(saved.state, saved.evaluations);
   ASSERT_FALSE(loaded.ok());
-  EXPECT_EQ(loaded.error().code, optim::ErrorCode::kReplayMismatch);
+  EXPECT_EQ(loaded.error().code, base::ErrorCode::kReplayMismatch);
   EXPECT_EQ(loaded.error().field, "evaluations[37].genome");
 }
 
@@ -154,7 +154,7 @@ TEST(NloptTest, RemovedOrExtraRecordsAreReported) {
   fewer["evaluations"] = 59;
   auto loaded = Load(fewer, removed);
   ASSERT_FALSE(loaded.ok());
-  EXPECT_EQ(loaded.error().code, optim::ErrorCode::kReplayMismatch);
+  EXPECT_EQ(loaded.error().code, base::ErrorCode::kReplayMismatch);
   EXPECT_EQ(loaded.error().field, "evaluations[20].genome");
   // A changed score that makes an evaluation the best changes NLopt's path or the best: either is
   // reported.
@@ -167,7 +167,7 @@ TEST(NloptTest, RemovedOrExtraRecordsAreReported) {
   EXPECT_EQ(Load(miscounted, saved.evaluations).error().field, "evaluations");
   std::vector<EvaluationRecord> truncated = saved.evaluations;
   truncated.pop_back();
-  EXPECT_EQ(Load(saved.state, truncated).error().code, optim::ErrorCode::kInvalidState);
+  EXPECT_EQ(Load(saved.state, truncated).error().code, base::ErrorCode::kInvalidState);
 }
 
 TEST(NloptTest, DestructionStopsTheWorkerMidRun) {

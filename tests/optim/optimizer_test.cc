@@ -150,7 +150,7 @@ TEST_P(EveryAlgorithmTest, SaveLoadContinueEqualsAnUninterruptedRun) {
     const std::string checkpoint = first->Save().dump();
     first.reset();
     auto loaded = Load(json::parse(checkpoint), evaluations);
-    ASSERT_TRUE(loaded.ok()) << optim::ToString(loaded.error().code) << " " << loaded.error().field << " "
+    ASSERT_TRUE(loaded.ok()) << base::ToString(loaded.error().code) << " " << loaded.error().field << " "
                              << loaded.error().message;
     auto second = std::move(loaded).value();
     EXPECT_EQ(second->generation(), cut);

@@ -76,15 +76,15 @@ TEST(RngTest, JsonRoundTripContinuesTheSequence) {
   Rng rng(5);
   for (int i = 0; i < 17; ++i) rng.Next();
   const nlohmann::json j = rng;
-  Rng loaded = RngFromJson(nlohmann::json::parse(j.dump())).value();
+  Rng loaded = RngFromJson(nlohmann::json::parse(j.dump()), "rng").value();
   EXPECT_EQ(loaded, rng);
   for (int i = 0; i < 10; ++i) EXPECT_EQ(loaded.Next(), rng.Next());
 }
 
 TEST(RngTest, AllZeroStateIsRejected) {
   const nlohmann::json j = {{"xoshiro256ss", {0, 0, 0, 0}}};
-  ASSERT_FALSE(RngFromJson(j).ok());
-  EXPECT_EQ(RngFromJson(j).error(), "all-zero xoshiro256** state");
+  ASSERT_FALSE(RngFromJson(j, "rng").ok());
+  EXPECT_EQ(RngFromJson(j, "rng").error().message, "all-zero xoshiro256** state");
 }
 
 TEST(RngTest, AStateOfAnotherShapeIsRejectedWithoutAnException) {
@@ -92,8 +92,8 @@ TEST(RngTest, AStateOfAnotherShapeIsRejectedWithoutAnException) {
        {R"({"xoshiro256ss": [1, 2]})", R"({"xoshiro256ss": [1, 2, 3, 4, 5]})", R"({"xoshiro256ss": "1234"})",
         R"({"xoshiro": [1, 2, 3, 4]})", R"("zero")", "null", "[1, 2, 3, 4]"}) {
     const nlohmann::json j = nlohmann::json::parse(text);
-    std::optional<base::Result<Rng, std::string>> loaded;
-    EXPECT_NO_THROW(loaded.emplace(RngFromJson(j))) << text;
+    std::optional<base::Result<Rng>> loaded;
+    EXPECT_NO_THROW(loaded.emplace(RngFromJson(j, "rng"))) << text;
     ASSERT_TRUE(loaded.has_value());
     EXPECT_FALSE(loaded->ok()) << text;
   }
@@ -105,7 +105,7 @@ TEST(RngTest, StateWordsThatAreNotUint64AreRejected) {
   for (const char* words :
        {"[1, 7.4e38, 3, 4]", "[1, 2.5, 3, 4]", "[1, -2, 3, 4]", "[1, 2, 3]", "[1, \"2\", 3, 4]"}) {
     const nlohmann::json j = {{"xoshiro256ss", nlohmann::json::parse(words)}};
-    EXPECT_FALSE(RngFromJson(j).ok()) << words;
+    EXPECT_FALSE(RngFromJson(j, "rng").ok()) << words;
   }
 }
 

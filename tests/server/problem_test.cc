@@ -3,6 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <set>
+#include <utility>
+#include <vector>
+
 namespace server {
 namespace {
 
@@ -34,17 +39,60 @@ TEST(ProblemTest, ARefusedSpecIsMappedHereAndOnlyHere) {
   base::FieldErrors errors;
   errors.Add("algorithm.samples", "must be at least 2");
   errors.Add("seed", "must be a non-negative integer");
-  const ApiError invalid = ProblemOf(jobs::Invalid(errors));
+  const ApiError invalid = ProblemOf(base::InvalidFields(errors));
   EXPECT_EQ(invalid.status, 422);
   ASSERT_EQ(invalid.errors.size(), 2u);
   EXPECT_EQ(invalid.errors[1], (FieldError{"seed", "must be a non-negative integer"}));
   EXPECT_NE(invalid.detail.find("algorithm.samples: must be at least 2"), std::string::npos);
-  const ApiError conflict = ProblemOf(jobs::Conflict("The job completed before its budget was spent"));
+  const ApiError conflict = ProblemOf(base::Conflict("", "The job completed before its budget was spent"));
   EXPECT_EQ(conflict.status, 409);
   EXPECT_EQ(conflict.detail, "The job completed before its budget was spent");
-  const ApiError corrupt = ProblemOf(jobs::Corrupt("the stored policy is invalid"));
+  const ApiError corrupt = ProblemOf(base::Corrupt("", "the stored policy is invalid"));
   EXPECT_EQ(corrupt.status, 500);
   EXPECT_EQ(corrupt.detail, Internal().detail);  // a stored value's trouble is the log's, not the client's
+}
+
+TEST(ProblemTest, EveryErrorCodeHasOneProblemThatLeaksNoInternals) {
+  // The one mapping of the one error vocabulary (base/error.h) to HTTP: every code, in declaration order.
+  using C = base::ErrorCode;
+  const std::vector<std::pair<C, int>> want = {{C::kInvalidField, 422},
+                                               {C::kInvalidId, 404},
+                                               {C::kNotFound, 404},
+                                               {C::kConflict, 409},
+                                               {C::kUnsafe, 500},
+                                               {C::kInvalidState, 500},
+                                               {C::kReplayMismatch, 500},
+                                               {C::kCorrupt, 500},
+                                               {C::kUnsupportedSchema, 500},
+                                               {C::kCancelled, 503},
+                                               {C::kObjectiveFailed, 500},
+                                               {C::kOptimizerFailed, 500},
+                                               {C::kIoError, 503},
+                                               {C::kBusy, 503},
+                                               {C::kLimitReached, 503},
+                                               {C::kInsufficientSpace, 507},
+                                               {C::kInternal, 500}};
+  std::set<std::string> names;
+  for (int c = 0; c <= static_cast<int>(C::kInternal); ++c) {
+    const C code = static_cast<C>(c);
+    const std::string name = base::ToString(code);
+    EXPECT_NE(name, "unknown") << c;
+    EXPECT_TRUE(names.insert(name).second) << name << " names two codes";
+    const auto row = std::find_if(want.begin(), want.end(), [&](const auto& r) { return r.first == code; });
+    ASSERT_NE(row, want.end()) << name << " has no expected status in this test";
+    const ApiError problem =
+        ProblemOf(base::Error{code, "secret_field", "SELECT secret FROM sqlite_master"}, "job");
+    EXPECT_EQ(problem.status, row->second) << name;
+    if (problem.status == 500) {  // 503 and 507 quote the store's words for the operator
+      EXPECT_EQ(problem.detail.find("SELECT"), std::string::npos) << name << ": " << problem.detail;
+    }
+  }
+  EXPECT_EQ(names.size(), want.size());
+  // What the client is told names the resource and the field.
+  EXPECT_EQ(ProblemOf(base::NotFound("id", "no row"), "policy").detail, "No policy with that id.");
+  EXPECT_EQ(ProblemOf(base::InvalidField("", "must be an object")).errors,
+            (std::vector<FieldError>{{"body", "must be an object"}}));
+  EXPECT_EQ(ProblemOf(base::InvalidId("page_token", "is not a page token")).status, 422);
 }
 
 TEST(ProblemTest, InternalErrorLeaksNothing) {

@@ -26,7 +26,7 @@ TEST(RunnerTest, ARunningJobsHeartbeatAdvancesWhileItsFirstGenerationRuns) {
   auto spec = jobs::ParseJobSpec(nlohmann::json::parse(
       R"({"algorithm": {"name": "random", "samples": 20}, "episode": {"duration_s": 30},
           "budget": {"generations": 1}})"));
-  ASSERT_TRUE(spec.ok()) << jobs::ToString(spec.error());
+  ASSERT_TRUE(spec.ok()) << base::Describe(spec.error());
   store::NewJob job;
   job.name = "heartbeat";
   job.spec = jobs::ToJson(*spec);

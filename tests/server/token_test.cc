@@ -118,30 +118,31 @@ TEST_F(TokenTest, UnsafeTokenFilesAreRefusedAndLeftAlone) {
   struct Case {
     const char* what;
     std::function<void()> make;
-    TokenErrorCode code;
+    base::ErrorCode code;
     const char* says;
   };
   const std::string target = (dir_ / "target").string();
   const std::vector<Case> cases = {
-      {"group-readable", [&] { Write(files_.token_path, good, 0640); }, TokenErrorCode::kUnsafe,
+      {"group-readable", [&] { Write(files_.token_path, good, 0640); }, base::ErrorCode::kUnsafe,
        "may be read or written by group or others (mode 640)"},
-      {"others-writable", [&] { Write(files_.token_path, good, 0602); }, TokenErrorCode::kUnsafe,
+      {"others-writable", [&] { Write(files_.token_path, good, 0602); }, base::ErrorCode::kUnsafe,
        "(mode 602)"},
       {"symlink",
        [&] {
          Write(target, good, 0600);
          std::filesystem::create_symlink(target, files_.token_path);
        },
-       TokenErrorCode::kUnsafe, "is a symbolic link"},
+       base::ErrorCode::kUnsafe, "is a symbolic link"},
       {"dangling symlink", [&] { std::filesystem::create_symlink(dir_ / "nowhere", files_.token_path); },
-       TokenErrorCode::kUnsafe, "is a symbolic link"},
-      {"folder", [&] { std::filesystem::create_directory(files_.token_path); }, TokenErrorCode::kUnsafe,
+       base::ErrorCode::kUnsafe, "is a symbolic link"},
+      {"folder", [&] { std::filesystem::create_directory(files_.token_path); }, base::ErrorCode::kUnsafe,
        "is not a regular file"},
-      {"empty", [&] { Write(files_.token_path, "\n", 0600); }, TokenErrorCode::kNotToken, "holds no token"},
-      {"a space", [&] { Write(files_.token_path, "a b\n", 0600); }, TokenErrorCode::kNotToken,
+      {"empty", [&] { Write(files_.token_path, "\n", 0600); }, base::ErrorCode::kInvalidField,
        "holds no token"},
-      {"too long", [&] { Write(files_.token_path, std::string(4097, 'a'), 0600); }, TokenErrorCode::kNotToken,
+      {"a space", [&] { Write(files_.token_path, "a b\n", 0600); }, base::ErrorCode::kInvalidField,
        "holds no token"},
+      {"too long", [&] { Write(files_.token_path, std::string(4097, 'a'), 0600); },
+       base::ErrorCode::kInvalidField, "holds no token"},
   };
   for (const Case& c : cases) {
     std::filesystem::remove_all(files_.token_path);
@@ -229,10 +230,10 @@ TEST_F(TokenTest, ATokenFileOfTheUsersOwnIsTrimmed) {
   Write(path, " \n", 0600);
   auto empty = ReadTokenFile(path);
   ASSERT_FALSE(empty.ok());
-  EXPECT_EQ(empty.error().code, TokenErrorCode::kNotToken);
+  EXPECT_EQ(empty.error().code, base::ErrorCode::kInvalidField);
   auto missing = ReadTokenFile((dir_ / "missing").string());
   ASSERT_FALSE(missing.ok());
-  EXPECT_EQ(missing.error().code, TokenErrorCode::kIo);
+  EXPECT_EQ(missing.error().code, base::ErrorCode::kIoError);
 }
 
 }  // namespace

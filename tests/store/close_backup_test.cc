@@ -81,10 +81,10 @@ TEST(StoreCloseTest, EveryCallFailsAfterCloseAndCloseIsIdempotent) {
   // A job thread that outlives the daemon's stop can neither write nor read.
   Result<CommitOutcome> late = store->CommitGeneration(job, MakeCommit(3));
   ASSERT_FALSE(late.ok());
-  EXPECT_EQ(late.error().code, store::ErrorCode::kIoError);
-  EXPECT_EQ(store->GetJob(job).error().code, store::ErrorCode::kIoError);
-  EXPECT_EQ(store->Settings().error().code, store::ErrorCode::kIoError);
-  EXPECT_EQ(store->Backup(dir.File("b.db"), {dir.File("")}).error().code, store::ErrorCode::kIoError);
+  EXPECT_EQ(late.error().code, base::ErrorCode::kIoError);
+  EXPECT_EQ(store->GetJob(job).error().code, base::ErrorCode::kIoError);
+  EXPECT_EQ(store->Settings().error().code, base::ErrorCode::kIoError);
+  EXPECT_EQ(store->Backup(dir.File("b.db"), {dir.File("")}).error().code, base::ErrorCode::kIoError);
 
   // The file still holds generation 2 only.
   store.reset();
@@ -175,7 +175,7 @@ TEST(StoreBackupTest, BadPathsAreRefusedNamingThePath) {
         dir.File("x.txt"), dir.File("missing/x.db"), existing, dir.File("")}) {
     Result<BackupInfo> backup = store->Backup(path, {dir.File("")});
     ASSERT_FALSE(backup.ok()) << path;
-    EXPECT_EQ(backup.error().code, store::ErrorCode::kInvalidArgument) << path;
+    EXPECT_EQ(backup.error().code, base::ErrorCode::kInvalidField) << path;
     EXPECT_EQ(backup.error().field, "path") << path;
   }
   // The existing file is untouched and no temporary file is left.
@@ -204,7 +204,7 @@ TEST(StoreBackupTest, BackupsStayInTheBackupFolderWithSymbolicLinksResolved) {
         dir.File("root/dangling.db"), std::string("/dev/shm/x.db"), std::string("/proc/self/x.db")}) {
     Result<BackupInfo> backup = store->Backup(path, policy);
     ASSERT_FALSE(backup.ok()) << path;
-    EXPECT_EQ(backup.error().code, store::ErrorCode::kInvalidArgument) << path;
+    EXPECT_EQ(backup.error().code, base::ErrorCode::kInvalidField) << path;
     EXPECT_EQ(backup.error().field, "path") << path;
   }
   EXPECT_TRUE(fs::is_empty(dir.File("outside")));
@@ -231,7 +231,7 @@ TEST(StoreBackupTest, TooLittleFreeSpaceIsRefusedBeforeAnythingIsWritten) {
   JobWithGenerations(*store, 1);
   Result<BackupInfo> backup = store->Backup(dir.File("full.db"), {dir.File(""), int64_t{1} << 60});
   ASSERT_FALSE(backup.ok());
-  EXPECT_EQ(backup.error().code, store::ErrorCode::kInsufficientSpace);
+  EXPECT_EQ(backup.error().code, base::ErrorCode::kInsufficientSpace);
   EXPECT_EQ(backup.error().field, "path");
   EXPECT_NE(backup.error().message.find("bytes free"), std::string::npos) << backup.error().message;
   EXPECT_FALSE(fs::exists(dir.File("full.db")));
@@ -280,7 +280,7 @@ TEST(StoreBackupTest, StaleTemporaryFilesAreRemovedAndNothingElse) {
   EXPECT_TRUE(fs::is_directory(folder + "/.partial-backup-DIR001"));
   EXPECT_TRUE(fs::exists(folder + "/.partial-backup-LIVE01"));
   EXPECT_TRUE(fs::exists(folder + "/.partial-backup-LIVE01-journal"));
-  EXPECT_EQ(RemoveStaleBackupFiles(dir.File("missing")).error().code, store::ErrorCode::kIoError);
+  EXPECT_EQ(RemoveStaleBackupFiles(dir.File("missing")).error().code, base::ErrorCode::kIoError);
 }
 
 }  // namespace

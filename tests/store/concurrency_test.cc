@@ -163,7 +163,7 @@ TEST(StoreConcurrencyTest, AWriteLockHeldElsewhereIsBusyNotAHang) {
   ASSERT_TRUE(inside_commit.Wait(kHangGuard));
   Result<JobRecord> refused = other->CreateJob(MakeJob("other"));
   ASSERT_FALSE(refused.ok());
-  EXPECT_EQ(refused.error().code, store::ErrorCode::kBusy) << refused.error().message;
+  EXPECT_EQ(refused.error().code, base::ErrorCode::kBusy) << refused.error().message;
   EXPECT_TRUE(other->ListJobs({}).value().items.empty());
   release.Notify();
   writer.join();

@@ -82,7 +82,7 @@ TEST_F(StoreExperimentsTest, ListPagesNewestFirst) {
     for (const ExperimentRecord& e : page.items) seen.push_back(e.id);
   }
   EXPECT_EQ(seen, std::vector<int64_t>(ids.rbegin(), ids.rend()));
-  EXPECT_EQ(store_->ListExperiments(2, "nope").error().code, store::ErrorCode::kInvalidId);
+  EXPECT_EQ(store_->ListExperiments(2, "nope").error().code, base::ErrorCode::kInvalidId);
 }
 
 TEST_F(StoreExperimentsTest, DeleteRemovesItsJobsButNotWhileOneRuns) {
@@ -91,14 +91,14 @@ TEST_F(StoreExperimentsTest, DeleteRemovesItsJobsButNotWhileOneRuns) {
   ASSERT_TRUE(store_->TransitionJob(running, Move({JobState::kQueued}, JobState::kRunning)).ok());
   Status refused = store_->DeleteExperiment(experiment.id);
   ASSERT_FALSE(refused.ok());
-  EXPECT_EQ(refused.error().code, store::ErrorCode::kConflict);
+  EXPECT_EQ(refused.error().code, base::ErrorCode::kConflict);
   EXPECT_TRUE(store_->GetExperiment(experiment.id).ok());
 
   ASSERT_TRUE(store_->TransitionJob(running, Move({JobState::kRunning}, JobState::kCancelled)).ok());
   ASSERT_TRUE(store_->DeleteExperiment(experiment.id).ok());
-  EXPECT_EQ(store_->GetExperiment(experiment.id).error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->GetExperiment(experiment.id).error().code, base::ErrorCode::kNotFound);
   for (const ExperimentJob& link : experiment.jobs)
-    EXPECT_EQ(store_->GetJob(link.job_id).error().code, store::ErrorCode::kNotFound);
+    EXPECT_EQ(store_->GetJob(link.job_id).error().code, base::ErrorCode::kNotFound);
 }
 
 TEST_F(StoreExperimentsTest, DeletingAJobUnlinksIt) {

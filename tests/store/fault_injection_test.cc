@@ -215,7 +215,7 @@ TEST(StoreFaultInjectionTest, EveryFailedWriteRollsBackAndTheStoreCarriesOn) {
       // The injected fault, reported as an I/O error; nothing of the operation is stored.
       ++failures;
       ASSERT_TRUE(plan->fired) << "step " << s << " failed on its own: " << status.error().message;
-      EXPECT_EQ(status.error().code, store::ErrorCode::kIoError) << status.error().message;
+      EXPECT_EQ(status.error().code, base::ErrorCode::kIoError) << status.error().message;
       CheckConsistent(*store, path, expected,
                       "after failing step " + std::to_string(s) + " at " + plan->failed_sql);
 
@@ -261,7 +261,7 @@ TEST(StoreFaultInjectionTest, FailedFileWritesAndSyncsInsideSqliteLeaveTheDataba
         if (status.ok()) continue;
         ++failures;
         ASSERT_TRUE(plan->fired) << "step " << s << " failed on its own: " << status.error().message;
-        EXPECT_EQ(status.error().code, store::ErrorCode::kIoError) << status.error().message;
+        EXPECT_EQ(status.error().code, base::ErrorCode::kIoError) << status.error().message;
         CheckConsistent(*store, path, expected,
                         "after failing step " + std::to_string(s) + " at " + plan->failed_sql);
         Status retried = steps[s](*store, expected);
@@ -296,7 +296,7 @@ TEST(StoreFaultInjectionTest, FailedMigrationLeavesAnEmptyFileThatOpensLater) {
       EXPECT_GT(n, 10);  // the first migration has more than ten statements
       break;
     }
-    EXPECT_EQ(store.error().code, store::ErrorCode::kIoError) << store.error().message;
+    EXPECT_EQ(store.error().code, base::ErrorCode::kIoError) << store.error().message;
     {
       RawDb raw(path);
       EXPECT_EQ(raw.Int("PRAGMA user_version"), 0);

@@ -113,14 +113,14 @@ TEST_F(StoreGenerationsTest, ReevaluationsRoundTripApartFromEvaluations) {
   commit.stats.reevaluations = 10;
   Result<CommitOutcome> replay = store_->CommitGeneration(job_, commit);
   ASSERT_FALSE(replay.ok());
-  EXPECT_EQ(replay.error().code, store::ErrorCode::kConflict);
+  EXPECT_EQ(replay.error().code, base::ErrorCode::kConflict);
 
   // A negative count is refused, naming the field.
   GenerationCommit negative = MakeCommit(2);
   negative.stats.reevaluations = -1;
   Result<CommitOutcome> refused = store_->CommitGeneration(job_, negative);
   ASSERT_FALSE(refused.ok());
-  EXPECT_EQ(refused.error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(refused.error().code, base::ErrorCode::kInvalidField);
   EXPECT_EQ(refused.error().field, "stats.reevaluations");
 }
 
@@ -167,7 +167,7 @@ TEST_F(StoreGenerationsTest, HistoryAfterAndLimit) {
   ASSERT_EQ(two.size(), 2u);
   EXPECT_EQ(two.back().generation, 8);
   EXPECT_TRUE(store_->ListGenerations(job_, 10).value().empty());
-  EXPECT_EQ(store_->ListGenerations(job_, 0, 0).error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(store_->ListGenerations(job_, 0, 0).error().code, base::ErrorCode::kInvalidField);
 }
 
 TEST_F(StoreGenerationsTest, ReplayingACommittedGenerationIsANoOp) {
@@ -197,7 +197,7 @@ TEST_F(StoreGenerationsTest, ReplayWithOtherStatisticsIsAConflict) {
   other.stats.mean_m = std::nextafter(other.stats.mean_m, 1e9);  // one ulp apart
   Result<CommitOutcome> outcome = store_->CommitGeneration(job_, other);
   ASSERT_FALSE(outcome.ok());
-  EXPECT_EQ(outcome.error().code, store::ErrorCode::kConflict);
+  EXPECT_EQ(outcome.error().code, base::ErrorCode::kConflict);
   EXPECT_EQ(store_->ListGenerations(job_).value()[0].mean_m, MakeCommit(1).stats.mean_m);
 }
 
@@ -205,7 +205,7 @@ TEST_F(StoreGenerationsTest, AGapIsAConflict) {
   Start();
   Result<CommitOutcome> outcome = store_->CommitGeneration(job_, MakeCommit(2));
   ASSERT_FALSE(outcome.ok());
-  EXPECT_EQ(outcome.error().code, store::ErrorCode::kConflict);
+  EXPECT_EQ(outcome.error().code, base::ErrorCode::kConflict);
   EXPECT_TRUE(store_->ListGenerations(job_).value().empty());
   EXPECT_FALSE(store_->LatestCheckpoint(job_).value());
 }
@@ -215,7 +215,7 @@ TEST_F(StoreGenerationsTest, OnlyARunningJobTakesACommit) {
   ASSERT_TRUE(store_->TransitionJob(job_, Move({JobState::kRunning}, JobState::kCancelled)).ok());
   Result<CommitOutcome> outcome = store_->CommitGeneration(job_, MakeCommit(1));
   ASSERT_FALSE(outcome.ok());
-  EXPECT_EQ(outcome.error().code, store::ErrorCode::kConflict);
+  EXPECT_EQ(outcome.error().code, base::ErrorCode::kConflict);
   EXPECT_TRUE(store_->ListGenerations(job_).value().empty());
 
   // The caller may allow other states.
@@ -312,7 +312,7 @@ TEST_F(StoreGenerationsTest, InvalidCommitsAreRefusedBeforeAnyWrite) {
 
   GenerationCommit duplicate = MakeCommit(1);
   duplicate.evaluations[1].idx = duplicate.evaluations[0].idx;
-  EXPECT_EQ(store_->CommitGeneration(job_, duplicate).error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(store_->CommitGeneration(job_, duplicate).error().code, base::ErrorCode::kInvalidField);
 
   GenerationCommit negative = MakeCommit(1);
   negative.evaluations[2].idx = -1;
@@ -366,7 +366,7 @@ TEST_F(StoreGenerationsTest, FullDatabaseFailsTheCommitCleanly) {
   }
   ASSERT_GT(committed, 0);
   ASSERT_LT(committed, 100) << "the database never filled up";
-  EXPECT_EQ(failure.code, store::ErrorCode::kIoError) << failure.message;
+  EXPECT_EQ(failure.code, base::ErrorCode::kIoError) << failure.message;
   EXPECT_NE(failure.message.find("full"), std::string::npos) << failure.message;
 
   // The failed generation is absent, the rest whole, the file sound, the store still serves.

@@ -80,15 +80,15 @@ TEST_F(StoreJobsTest, IdsAreNeverReused) {
 TEST_F(StoreJobsTest, UnknownJobIsNotFound) {
   Result<JobRecord> job = store_->GetJob(12345);
   ASSERT_FALSE(job.ok());
-  EXPECT_EQ(job.error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(job.error().code, base::ErrorCode::kNotFound);
   EXPECT_EQ(store_->TransitionJob(12345, Move({JobState::kQueued}, JobState::kRunning)).error().code,
-            store::ErrorCode::kNotFound);
-  EXPECT_EQ(store_->DeleteJob(12345).error().code, store::ErrorCode::kNotFound);
-  EXPECT_EQ(store_->Heartbeat(12345).error().code, store::ErrorCode::kNotFound);
-  EXPECT_EQ(store_->ListGenerations(12345).error().code, store::ErrorCode::kNotFound);
-  EXPECT_EQ(store_->LatestCheckpoint(12345).error().code, store::ErrorCode::kNotFound);
-  EXPECT_EQ(store_->BestPolicy(12345).error().code, store::ErrorCode::kNotFound);
-  EXPECT_EQ(store_->ListEvents(12345).error().code, store::ErrorCode::kNotFound);
+            base::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->DeleteJob(12345).error().code, base::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->Heartbeat(12345).error().code, base::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->ListGenerations(12345).error().code, base::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->LatestCheckpoint(12345).error().code, base::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->BestPolicy(12345).error().code, base::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->ListEvents(12345).error().code, base::ErrorCode::kNotFound);
 }
 
 TEST_F(StoreJobsTest, SpecMustBeAnObject) {
@@ -96,7 +96,7 @@ TEST_F(StoreJobsTest, SpecMustBeAnObject) {
   job.spec = nlohmann::json::array();
   Result<JobRecord> created = store_->CreateJob(job);
   ASSERT_FALSE(created.ok());
-  EXPECT_EQ(created.error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(created.error().code, base::ErrorCode::kInvalidField);
   EXPECT_EQ(created.error().field, "spec");
 }
 
@@ -105,7 +105,7 @@ TEST_F(StoreJobsTest, InvalidUtf8IsRefusedNotThrown) {
   job.spec["name"] = std::string("\xff\xfe");
   Result<JobRecord> created = store_->CreateJob(job);
   ASSERT_FALSE(created.ok());
-  EXPECT_EQ(created.error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(created.error().code, base::ErrorCode::kInvalidField);
 }
 
 TEST_F(StoreJobsTest, PaginationVisitsEveryJobOnceNewestFirst) {
@@ -191,14 +191,14 @@ TEST_F(StoreJobsTest, BadLimitsAndTokensAreRefused) {
     query.limit = limit;
     Result<Page<JobRecord>> page = store_->ListJobs(query);
     ASSERT_FALSE(page.ok());
-    EXPECT_EQ(page.error().code, store::ErrorCode::kInvalidArgument);
+    EXPECT_EQ(page.error().code, base::ErrorCode::kInvalidField);
   }
   query.limit = 10;
   for (const char* token : {"x", "-1", "0", "1 OR 1=1", "../2", "1:2"}) {
     query.page_token = token;
     Result<Page<JobRecord>> page = store_->ListJobs(query);
     ASSERT_FALSE(page.ok()) << token;
-    EXPECT_EQ(page.error().code, store::ErrorCode::kInvalidId);
+    EXPECT_EQ(page.error().code, base::ErrorCode::kInvalidId);
     EXPECT_EQ(page.error().field, "page_token");
   }
 }
@@ -215,7 +215,7 @@ TEST_F(StoreJobsTest, TransitionIsACompareAndSet) {
   // Not allowed: the job is no longer queued; nothing changes.
   Result<JobRecord> again = store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning));
   ASSERT_FALSE(again.ok());
-  EXPECT_EQ(again.error().code, store::ErrorCode::kConflict);
+  EXPECT_EQ(again.error().code, base::ErrorCode::kConflict);
   EXPECT_NE(again.error().message.find("running"), std::string::npos) << again.error().message;
   EXPECT_EQ(store_->GetJob(id).value().state, JobState::kRunning);
 
@@ -250,7 +250,7 @@ TEST_F(StoreJobsTest, ConcurrentTransitionsLetExactlyOneWin) {
       Result<JobRecord> result = store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning));
       if (result.ok()) {
         ++wins;
-      } else if (result.error().code == store::ErrorCode::kConflict) {
+      } else if (result.error().code == base::ErrorCode::kConflict) {
         ++conflicts;
       }
     });
@@ -265,7 +265,7 @@ TEST_F(StoreJobsTest, DeleteWhileRunningIsAConflict) {
   ASSERT_TRUE(store_->TransitionJob(id, Move({JobState::kQueued}, JobState::kRunning)).ok());
   Status deleted = store_->DeleteJob(id);
   ASSERT_FALSE(deleted.ok());
-  EXPECT_EQ(deleted.error().code, store::ErrorCode::kConflict);
+  EXPECT_EQ(deleted.error().code, base::ErrorCode::kConflict);
   EXPECT_TRUE(store_->GetJob(id).ok());
 }
 
@@ -281,7 +281,7 @@ TEST_F(StoreJobsTest, DeleteCascadesToEveryChild) {
   ASSERT_TRUE(store_->AddEvaluationResults(id, std::span(&result, 1)).ok());
 
   ASSERT_TRUE(store_->DeleteJob(id).ok());
-  EXPECT_EQ(store_->GetJob(id).error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->GetJob(id).error().code, base::ErrorCode::kNotFound);
 
   // Nothing of the deleted job is left; the other job is whole.
   RawDb raw(path_);
@@ -329,7 +329,7 @@ TEST_F(StoreJobsTest, UpdateSpecExtendsTheBudget) {
   const size_t events = store_->ListEvents(id).value().size();
   Result<JobRecord> refused = store_->UpdateJobSpec(id, AddGenerations(899, {JobState::kCompleted}));
   ASSERT_FALSE(refused.ok());
-  EXPECT_EQ(refused.error().code, store::ErrorCode::kConflict);
+  EXPECT_EQ(refused.error().code, base::ErrorCode::kConflict);
   EXPECT_EQ(refused.error().message, "job is queued");
   EXPECT_EQ(store_->GetJob(id).value().spec["budget"]["generations"], before + 100);
   EXPECT_EQ(store_->ListEvents(id).value().size(), events);
@@ -339,9 +339,9 @@ TEST_F(StoreJobsTest, UpdateSpecExtendsTheBudget) {
     return SpecUpdate{nlohmann::json::array(), std::nullopt, ""};
   });
   ASSERT_FALSE(malformed.ok());
-  EXPECT_EQ(malformed.error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(malformed.error().code, base::ErrorCode::kInvalidField);
   EXPECT_EQ(store_->UpdateJobSpec(999, AddGenerations(1, {JobState::kQueued})).error().code,
-            store::ErrorCode::kNotFound);
+            base::ErrorCode::kNotFound);
 }
 
 TEST_F(StoreJobsTest, ConcurrentSpecChangesEachApplyToTheStoredSpec) {

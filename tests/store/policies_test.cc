@@ -35,11 +35,11 @@ TEST_F(StorePoliciesTest, ImportThenGet) {
   EXPECT_EQ(fetched.policy, imported.policy);
   EXPECT_EQ(fetched.condition, "nominal");
   EXPECT_TRUE(fetched.robot.is_null());
-  EXPECT_EQ(store_->GetPolicy(imported.id + 100).error().code, store::ErrorCode::kNotFound);
+  EXPECT_EQ(store_->GetPolicy(imported.id + 100).error().code, base::ErrorCode::kNotFound);
 
   NewPolicy bad = Imported(1.0);
   bad.policy = nlohmann::json::array();
-  EXPECT_EQ(store_->ImportPolicy(bad).error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(store_->ImportPolicy(bad).error().code, base::ErrorCode::kInvalidField);
 }
 
 // A job completes with its best's held-out test in the same transaction: the test is in the policy's
@@ -167,11 +167,11 @@ TEST_F(StorePoliciesTest, ForeignTokensAreRefused) {
   PolicyQuery query;
   for (const char* token : {"1", "1:", "1:zz", "x:null", "1:7ff8000000000000" /* NaN */, "1:null:2"}) {
     query.page_token = token;
-    EXPECT_EQ(store_->ListPolicies(query).error().code, store::ErrorCode::kInvalidId) << token;
+    EXPECT_EQ(store_->ListPolicies(query).error().code, base::ErrorCode::kInvalidId) << token;
   }
   query.sort = PolicySort::kCreatedDesc;
   query.page_token = "1:null";
-  EXPECT_EQ(store_->ListPolicies(query).error().code, store::ErrorCode::kInvalidId);
+  EXPECT_EQ(store_->ListPolicies(query).error().code, base::ErrorCode::kInvalidId);
 }
 
 }  // namespace

@@ -20,8 +20,8 @@ TEST(StoreRecordsTest, StateAndKindNamesRoundTrip) {
   }
   for (JobKind kind : {JobKind::kOptimize, JobKind::kEvaluate})
     EXPECT_EQ(ParseJobKind(ToString(kind)).value(), kind);
-  EXPECT_EQ(ParseJobState("Running").error().code, store::ErrorCode::kInvalidArgument);
-  EXPECT_EQ(ParseJobKind("").error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(ParseJobState("Running").error().code, base::ErrorCode::kInvalidField);
+  EXPECT_EQ(ParseJobKind("").error().code, base::ErrorCode::kInvalidField);
 }
 
 TEST(StoreRecordsTest, PolicyJsonHasTheBodyAndStringIds) {

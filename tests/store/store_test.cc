@@ -65,7 +65,7 @@ TEST(StoreOpenTest, NewerSchemaIsRefused) {
   }
   Result<std::unique_ptr<Store>> store = Store::Open(path);
   ASSERT_FALSE(store.ok());
-  EXPECT_EQ(store.error().code, store::ErrorCode::kUnsupportedSchema);
+  EXPECT_EQ(store.error().code, base::ErrorCode::kUnsupportedSchema);
   EXPECT_NE(store.error().message.find("newer"), std::string::npos) << store.error().message;
 
   // Refusing changed nothing.
@@ -155,15 +155,15 @@ TEST(StoreOpenTest, BadPathsAreErrorsNotCrashes) {
   TempDir dir;
   Result<std::unique_ptr<Store>> missing_dir = Store::Open(dir.File("no/such/dir/t.db"));
   ASSERT_FALSE(missing_dir.ok());
-  EXPECT_EQ(missing_dir.error().code, store::ErrorCode::kIoError);
+  EXPECT_EQ(missing_dir.error().code, base::ErrorCode::kIoError);
 
   Result<std::unique_ptr<Store>> memory = Store::Open(":memory:");
   ASSERT_FALSE(memory.ok());
-  EXPECT_EQ(memory.error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(memory.error().code, base::ErrorCode::kInvalidField);
 
   Result<std::unique_ptr<Store>> empty = Store::Open("");
   ASSERT_FALSE(empty.ok());
-  EXPECT_EQ(empty.error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(empty.error().code, base::ErrorCode::kInvalidField);
 }
 
 TEST(StoreOpenTest, NotADatabaseIsCorrupt) {
@@ -175,7 +175,7 @@ TEST(StoreOpenTest, NotADatabaseIsCorrupt) {
   }
   Result<std::unique_ptr<Store>> store = Store::Open(path);
   ASSERT_FALSE(store.ok());
-  EXPECT_EQ(store.error().code, store::ErrorCode::kCorrupt) << store.error().message;
+  EXPECT_EQ(store.error().code, base::ErrorCode::kCorrupt) << store.error().message;
 }
 
 TEST(StoreOpenTest, ReadOnlyFileIsAnIoError) {
@@ -186,7 +186,7 @@ TEST(StoreOpenTest, ReadOnlyFileIsAnIoError) {
   ASSERT_EQ(chmod(path.c_str(), 0444), 0);
   Result<std::unique_ptr<Store>> store = Store::Open(path);
   ASSERT_FALSE(store.ok());
-  EXPECT_EQ(store.error().code, store::ErrorCode::kIoError) << store.error().message;
+  EXPECT_EQ(store.error().code, base::ErrorCode::kIoError) << store.error().message;
 }
 
 TEST(StoreOpenTest, BadOptionsAreRefused) {
@@ -195,7 +195,7 @@ TEST(StoreOpenTest, BadOptionsAreRefused) {
   options.checkpoint_retention = -1;
   Result<std::unique_ptr<Store>> store = Store::Open(dir.File("t.db"), options);
   ASSERT_FALSE(store.ok());
-  EXPECT_EQ(store.error().code, store::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(store.error().code, base::ErrorCode::kInvalidField);
   EXPECT_EQ(store.error().field, "checkpoint_retention");
 }
 
@@ -247,7 +247,7 @@ TEST(StoreParseIdTest, RejectsEverythingElse) {
                                   "abc"s}) {
     Result<int64_t> id = ParseId(text);
     ASSERT_FALSE(id.ok()) << "accepted \"" << text << "\"";
-    EXPECT_EQ(id.error().code, store::ErrorCode::kInvalidId);
+    EXPECT_EQ(id.error().code, base::ErrorCode::kInvalidId);
     EXPECT_EQ(id.error().field, "id");
   }
 }
