@@ -5,6 +5,12 @@
 //   - Write:   the JSON of a value with every field (how stored specs echo their defaults);
 //   - Schema:  the JSON Schema of the block (for the OpenAPI document);
 //   - Docs:    one row per field, for the CLI's --help and the reference tables in docs/.
+// A response record (a struct this service writes rather than reads, e.g. sim::Evaluation or the history
+// row) is declared the same way, and its writers and schema come from that one declaration too:
+//   - Write:        the reply's JSON object;
+//   - RecordSchema: its JSON Schema for the OpenAPI document (every field required, no defaults);
+//   - CsvHeader, AppendCsvRow: the same record as CSV (for flat records: one column per field).
+// A record's figure that may be undefined (NaN) is a NumberOrNull: null in JSON, an empty CSV field.
 // Defaults are the struct's default member initialisers: Schema and Docs read them from a
 // default-constructed value (or from one the caller passes, where defaults depend on context).
 // A field may also declare its summary (Summary): a short text template that a one-line summary of the
@@ -182,13 +188,35 @@ class Fields {
     return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
-  // A JSON integer (not a float) in [min, max], into any integer member.
+  // A number that may be undefined, such as a record's figure over no values: written as null when it is
+  // not finite (an empty field in CSV); reads null as NaN and anything else as Number does.
+  template <class... Tags>
+  requires kTagArguments<Tags...> Fields& NumberOrNull(const char* name, double S::*member, double min,
+                                                       double max, const char* unit, const char* doc,
+                                                       Tags&&... tag) {
+    Field f = Base(name, "number", unit, doc);
+    f.range = NumberRange(min, max).empty() ? "or null" : NumberRange(min, max) + " or null";
+    f.schema = NumberSchema(min, max);
+    f.schema["type"] = {"number", "null"};
+    f.read = [member, min, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+      if (v.is_null()) {
+        out.*member = std::numeric_limits<double>::quiet_NaN();
+      } else if (auto x = ReadNumber(v, path, min, max, e)) {
+        out.*member = *x;
+      }
+    };
+    f.write = [member](const S& s) { return FiniteOrNull(s.*member); };
+    return Add(std::move(f), std::forward<Tags>(tag)...);
+  }
+
+  // A JSON integer (not a float) in [min, max], into any integer member. A side at the limit of int64_t
+  // is unbounded: the range and the schema leave it out ("at least 1").
   template <class M, class... Tags>
   requires kTagArguments<Tags...> Fields& Integer(const char* name, M S::*member, int64_t min, int64_t max,
                                                   const char* unit, const char* doc, Tags&&... tag) {
     Field f = Base(name, "integer", unit, doc);
-    f.range = "[" + std::to_string(min) + ", " + std::to_string(max) + "]";
-    f.schema = {{"type", "integer"}, {"minimum", min}, {"maximum", max}};
+    f.range = IntegerRange(min, max);
+    f.schema = IntegerSchema(min, max);
     f.read = [member, min, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (auto x = ReadInteger(v, path, min, max, e)) out.*member = static_cast<M>(*x);
     };
@@ -196,14 +224,15 @@ class Fields {
     return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
-  // An optional integer in [min, max]: null or absent means unset.
+  // An optional integer in [min, max] (unbounded sides as for Integer): null or absent means unset.
   template <class M, class... Tags>
   requires kTagArguments<Tags...> Fields& OptionalInteger(const char* name, std::optional<M> S::*member,
                                                           int64_t min, int64_t max, const char* unit,
                                                           const char* doc, Tags&&... tag) {
     Field f = Base(name, "integer", unit, doc);
-    f.range = "[" + std::to_string(min) + ", " + std::to_string(max) + "] or null";
-    f.schema = {{"type", {"integer", "null"}}, {"minimum", min}, {"maximum", max}};
+    f.range = IntegerRange(min, max).empty() ? "or null" : IntegerRange(min, max) + " or null";
+    f.schema = IntegerSchema(min, max);
+    f.schema["type"] = {"integer", "null"};
     f.read = [member, min, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (v.is_null()) {
         (out.*member).reset();
@@ -230,13 +259,14 @@ class Fields {
     return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
-  // A string of at most max_length bytes.
+  // A string of at most max_length bytes (kUnbounded: of any length, e.g. a record's text).
   template <class... Tags>
   requires kTagArguments<Tags...> Fields& String(const char* name, std::string S::*member, size_t max_length,
                                                  const char* doc, Tags&&... tag) {
     Field f = Base(name, "string", "", doc);
-    f.range = "at most " + std::to_string(max_length) + " bytes";
-    f.schema = {{"type", "string"}, {"maxLength", max_length}};
+    f.range = max_length == kUnbounded ? "" : "at most " + std::to_string(max_length) + " bytes";
+    f.schema = {{"type", "string"}};
+    if (max_length != kUnbounded) f.schema["maxLength"] = max_length;
     f.read = [member, max_length](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (!v.is_string()) return e.Add(path, "must be a string");
       if (e.applies_limits() && v.get_ref<const std::string&>().size() > max_length) {
@@ -286,6 +316,7 @@ class Fields {
                                                  Tags&&... tag) {
     Field f = Base(name, "object", "", doc);
     f.schema = fields.Schema(M{});
+    f.record_schema = [&fields] { return fields.RecordSchema(); };
     f.nested = [&fields](const std::string& prefix) { return fields.Docs(M{}, prefix); };
     f.read = [member, &fields](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       out.*member = fields.Read(v, path, e, out.*member);
@@ -303,6 +334,7 @@ class Fields {
     Field f = Base(name, "object", "", doc);
     f.range = "or null";
     f.schema = Nullable(fields.Schema(M{}));
+    f.record_schema = [&fields] { return Nullable(fields.RecordSchema()); };
     f.nested = [&fields](const std::string& prefix) { return fields.Docs(M{}, prefix); };
     f.read = [member, &fields](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (v.is_null()) return (out.*member).reset();
@@ -381,6 +413,9 @@ class Fields {
     Field f = Base(name, "array", "", doc);
     f.range = ItemsRange(min_items, max_items);
     f.schema = ArraySchema(fields.Schema(M{}), min_items, max_items);
+    f.record_schema = [&fields, min_items, max_items] {
+      return ArraySchema(fields.RecordSchema(), min_items, max_items);
+    };
     f.nested = [&fields](const std::string& prefix) { return fields.Docs(M{}, prefix + "[]"); };
     f.read = [=, &fields](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       ReadArray(v, path, min_items, max_items, "objects", e, out.*member,
@@ -414,6 +449,7 @@ class Fields {
       f.doc = g.doc;
       f.required = g.required;
       f.schema = g.schema;
+      f.record_schema = g.record_schema;
       f.nested = g.nested;
       f.summary = g.summary;
       f.read = [member, read = g.read](const nlohmann::json& v, const std::string& path, S& out,
@@ -471,6 +507,7 @@ class Fields {
     BASE_DEMAND_MSG(f.reset, "Fields::Nullable: field " + f.name + " has no empty value");
     f.nullable = true;
     f.schema = Nullable(std::move(f.schema));
+    if (f.record_schema) f.record_schema = [inner = std::move(f.record_schema)] { return Nullable(inner()); };
     f.range = f.range.empty() ? "or null" : f.range + " or null";
     return *this;
   }
@@ -609,16 +646,41 @@ class Fields {
   }
 
   // The JSON Schema of the block as a record this service writes (Write) rather than reads: every field
-  // is always present (required) and none has a default.
+  // is always present (required; a nullable or optional one may be null), none has a default, keys not
+  // declared are refused, and a nested block (Object, OptionalObject, ObjectArray) is described as a
+  // record too. Summaries and the alternatives of a read (AtLeastOneOf, Shorthand) are about requests and
+  // are left out.
   nlohmann::json RecordSchema() const {
-    nlohmann::json schema = Schema();
+    nlohmann::json properties = nlohmann::json::object();
     nlohmann::json required = nlohmann::json::array();
-    for (auto& [name, property] : schema["properties"].items()) {
-      property.erase("default");
-      required.push_back(name);
+    for (const Field& f : fields_) {
+      nlohmann::json p = f.record_schema ? f.record_schema() : f.schema;
+      p["description"] = Describe(f);
+      properties[f.name] = std::move(p);
+      required.push_back(f.name);
     }
-    schema["required"] = std::move(required);
+    nlohmann::json schema = {{"type", "object"},
+                             {"additionalProperties", false},
+                             {"properties", std::move(properties)},
+                             {"required", std::move(required)}};
+    if (!description_.empty()) schema["description"] = description_;
     return schema;
+  }
+
+  // The CSV header line of the block as a record: the declared keys, in order, comma-separated, ending
+  // in a line break.
+  std::string CsvHeader() const { return base::Join(Names(), ",") + "\n"; }
+
+  // Appends `value` as one CSV line (ending in a line break) to `out`: each field's JSON (what Write
+  // gives it) as a CsvCell (base/wire.h), in declared order: numbers in the shortest text that reads back
+  // exactly, integers as integers, null (a NumberOrNull that is not finite, an unset optional) an empty
+  // field. For flat records: a field whose JSON is an object or an array is an empty field too.
+  void AppendCsvRow(const S& value, std::string& out) const {
+    for (const Field& f : fields_) {
+      if (&f != &fields_.front()) out += ',';
+      out += CsvCell(f.write(value));
+    }
+    out += '\n';
   }
 
   // One row per field (nested blocks expanded below their row), with the defaults of `defaults`; names
@@ -716,6 +778,9 @@ class Fields {
     bool required = false;
     bool nullable = false;
     nlohmann::json schema;
+    // A nested block's schema as a record (its fields required, no defaults), for RecordSchema; unset for
+    // a field that nests no block.
+    std::function<nlohmann::json()> record_schema;
     ReadFn read;
     WriteFn write;
     std::function<void(S&)> reset;  // sets the empty value (null reads as it), if the field has one
@@ -731,6 +796,20 @@ class Fields {
     if (min <= -kBig) return "at most " + ShortestNumber(max);
     if (max >= kBig) return "at least " + ShortestNumber(min);
     return "[" + ShortestNumber(min) + ", " + ShortestNumber(max) + "]";
+  }
+  // "[min, max]", "at least min", "at most max" or "", a side at the limit of int64_t left out.
+  static std::string IntegerRange(int64_t min, int64_t max) {
+    constexpr int64_t kLow = std::numeric_limits<int64_t>::min(), kHigh = std::numeric_limits<int64_t>::max();
+    if (min == kLow && max == kHigh) return "";
+    if (min == kLow) return "at most " + std::to_string(max);
+    if (max == kHigh) return "at least " + std::to_string(min);
+    return "[" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  }
+  static nlohmann::json IntegerSchema(int64_t min, int64_t max) {
+    nlohmann::json schema = {{"type", "integer"}};
+    if (min > std::numeric_limits<int64_t>::min()) schema["minimum"] = min;
+    if (max < std::numeric_limits<int64_t>::max()) schema["maximum"] = max;
+    return schema;
   }
   static nlohmann::json NumberSchema(double min, double max) {
     constexpr double kBig = std::numeric_limits<double>::max();

@@ -6,11 +6,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "tests/base/record_schema.h"
 
 namespace base {
 namespace {
@@ -354,6 +357,135 @@ TEST(FieldsTest, DocsExpandNestedBlocksAndArraysOfBlocks) {
   EXPECT_NE(text.find("1 to 3 items of [0, 18446744073709551615] (default [0])"), std::string::npos) << text;
   EXPECT_NE(text.find("genes"), std::string::npos);
   EXPECT_NE(text.find("2 items of [0, 1] or null"), std::string::npos) << text;
+}
+
+// A response record: what Write gives, its RecordSchema and its CSV come from one declaration.
+struct Record {
+  int64_t count = 0;
+  double figure = 0.0;
+  std::optional<double> level;
+  std::string text;
+  Inner inner;
+  std::optional<Inner> maybe;
+  std::vector<Inner> items;
+};
+
+const Fields<Record>& RecordFields() {
+  constexpr double kAny = std::numeric_limits<double>::max();
+  static const auto* fields =
+      &(*new Fields<Record>("A record."))
+           .Integer("count", &Record::count, 1, std::numeric_limits<int64_t>::max(), "", "a count from 1")
+           .NumberOrNull("figure", &Record::figure, -kAny, kAny, "m", "a figure, null when undefined")
+           .OptionalNumber("level", &Record::level, 0.0, 1.0, "", "a level, null when unset")
+           .String("text", &Record::text, Fields<Record>::kUnbounded, "any text")
+           .Object("inner", &Record::inner, InnerFields(), "a nested record")
+           .OptionalObject("maybe", &Record::maybe, InnerFields(), "a nested record or null")
+           .ObjectArray("items", &Record::items, InnerFields(), 0, Fields<Record>::kUnbounded, "records")
+           .Nullable();
+  return *fields;
+}
+
+TEST(FieldsTest, NumberOrNullWritesAFigureThatIsNotFiniteAsNullAndReadsNullAsNaN) {
+  Record r;
+  for (double undefined : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                           -std::numeric_limits<double>::infinity()}) {
+    r.figure = undefined;
+    EXPECT_TRUE(RecordFields().Write(r).at("figure").is_null());
+  }
+  r.figure = 0.1;
+  EXPECT_EQ(RecordFields().Write(r).at("figure"), 0.1);
+  FieldErrors errors;
+  const Record read = RecordFields().Read({{"figure", nullptr}}, "", errors);
+  EXPECT_TRUE(errors.empty());
+  EXPECT_TRUE(std::isnan(read.figure));
+  RecordFields().Read({{"figure", "x"}}, "", errors);
+  EXPECT_EQ(Paths(errors), (std::vector<std::string>{"figure"}));
+  const nlohmann::json property = RecordFields().Schema().at("properties").at("figure");
+  EXPECT_EQ(property.at("type"), (nlohmann::json{"number", "null"}));
+  EXPECT_FALSE(property.contains("minimum"));
+  EXPECT_EQ(RecordFields().Docs()[1].range, "or null");
+}
+
+TEST(FieldsTest, AnIntegerSideAtTheLimitOfInt64AndAStringOfAnyLengthAreUnbounded) {
+  const nlohmann::json p = RecordFields().Schema().at("properties");
+  EXPECT_EQ(p.at("count"),
+            (nlohmann::json{
+                {"type", "integer"}, {"minimum", 1}, {"default", 0}, {"description", "a count from 1"}}));
+  EXPECT_EQ(p.at("text"), (nlohmann::json{{"type", "string"}, {"default", ""}, {"description", "any text"}}));
+  EXPECT_EQ(RecordFields().Docs()[0].range, "at least 1");
+  EXPECT_EQ(RecordFields().Docs()[3].range, "");
+  Fields<Inner> any;
+  any.Integer("n", &Inner::n, std::numeric_limits<int64_t>::min(), std::numeric_limits<int64_t>::max(), "",
+              "any integer");
+  EXPECT_EQ(any.Schema().at("properties").at("n").at("type"), "integer");
+  EXPECT_FALSE(any.Schema().at("properties").at("n").contains("maximum"));
+  EXPECT_EQ(any.Docs()[0].range, "");
+  // A bounded side is still judged.
+  FieldErrors errors;
+  RecordFields().Read({{"count", 0}}, "", errors);
+  EXPECT_EQ(Paths(errors), (std::vector<std::string>{"count"}));
+}
+
+TEST(FieldsTest, ARecordsWriteHasExactlyTheKeysOfItsRecordSchemaAndConforms) {
+  const nlohmann::json schema = RecordFields().RecordSchema();
+  EXPECT_EQ(schema.at("description"), "A record.");
+  EXPECT_EQ(schema.at("additionalProperties"), false);
+  EXPECT_EQ(schema.at("required"), nlohmann::json(RecordFields().Names()));
+  // No property has a default, nested records included, and every nested record requires its fields.
+  for (const auto& [name, property] : schema.at("properties").items())
+    EXPECT_FALSE(property.contains("default")) << name;
+  const nlohmann::json inner = InnerFields().RecordSchema();
+  EXPECT_EQ(inner.at("required"), (nlohmann::json{"x", "n"}));
+  EXPECT_FALSE(inner.contains("oneOf"));  // the shorthand is for requests
+  EXPECT_EQ(schema.at("properties").at("inner").at("required"), inner.at("required"));
+  EXPECT_EQ(schema.at("properties").at("maybe").at("type"), (nlohmann::json{"object", "null"}));
+  EXPECT_EQ(schema.at("properties").at("maybe").at("required"), inner.at("required"));
+  EXPECT_EQ(schema.at("properties").at("items").at("type"), (nlohmann::json{"array", "null"}));
+  EXPECT_EQ(schema.at("properties").at("items").at("items").at("required"), inner.at("required"));
+  EXPECT_FALSE(schema.at("properties").at("items").at("items").at("properties").at("x").contains("default"));
+
+  // Unset and undefined values (null), then set ones: each Write has the schema's keys and conforms.
+  Record r;
+  r.count = 3;
+  r.figure = std::numeric_limits<double>::quiet_NaN();
+  for (int pass = 0; pass < 2; ++pass) {
+    SCOPED_TRACE(pass);
+    const nlohmann::json j = RecordFields().Write(r);
+    EXPECT_EQ(testing::Keys(j), testing::Keys(schema.at("properties")));
+    EXPECT_EQ(testing::SchemaMismatches(schema, j), std::vector<std::string>{});
+    r.figure = -2.5;
+    r.level = 0.5;
+    r.text = std::string(300, 'x');
+    r.maybe = Inner{};
+    r.items = {Inner{}, Inner{}};
+  }
+  // The check sees a mismatch (so that its silence above means something).
+  nlohmann::json bad = RecordFields().Write(r);
+  bad["count"] = 0;
+  bad["extra"] = 1;
+  EXPECT_EQ(testing::SchemaMismatches(schema, bad).size(), 2u);
+}
+
+TEST(FieldsTest, ARecordsCsvRowIsItsWriteInDeclaredOrder) {
+  Fields<Record> fields("A flat record.");
+  fields.Integer("count", &Record::count, 0, 10, "", "a count")
+      .NumberOrNull("figure", &Record::figure, -1e9, 1e9, "", "a figure")
+      .OptionalNumber("level", &Record::level, 0.0, 1.0, "", "a level")
+      .String("text", &Record::text, Fields<Record>::kUnbounded, "text");
+  EXPECT_EQ(fields.CsvHeader(), "count,figure,level,text\n");
+  std::string csv;
+  Record r;
+  r.count = 3;
+  r.figure = 0.1 + 0.2;
+  r.text = "a, \"b\"";
+  fields.AppendCsvRow(r, csv);
+  r.figure = std::numeric_limits<double>::quiet_NaN();
+  r.level = 1e-7;
+  r.text.clear();
+  fields.AppendCsvRow(r, csv);
+  // Integers as integers, numbers in the shortest exact text, null (not finite, unset) an empty field,
+  // text quoted when it must be (base/wire.h).
+  EXPECT_EQ(csv, "3,0.30000000000000004,,\"a, \"\"b\"\"\"\n3,,1e-07,\n");
 }
 
 }  // namespace
