@@ -5,6 +5,7 @@
 #include <set>
 #include <sstream>
 
+#include "base/history.h"
 #include "jobs/evaluation_job.h"
 #include "jobs/experiment.h"
 #include "jobs/spec.h"
@@ -351,19 +352,8 @@ json ResponseSchemas() {
       Object("One page of jobs, newest first.",
              {{"jobs", Array(Ref("Job"), "the jobs of this page")},
               {"next_page_token", NullableString("pass as page_token for the next page; null on the last")}});
-  s["HistoryRow"] = Object(
-      "The statistics of one generation (DESIGN.md §12).",
-      {{"generation", Integer("the generation, from 1", 1)},
-       {"evaluations", Integer("episodes evaluated for selection so far")},
-       {"reevaluations", Integer("re-evaluation episodes so far")},
-       {"best_m", Number("the best fitness of this generation [m]")},
-       {"best_so_far_m", Number("the best fitness up to this generation [m]")},
-       {"mean_m", Number("mean fitness of this generation [m]")},
-       {"median_m", Number("median fitness of this generation [m]")},
-       {"worst_m", Number("worst fitness of this generation [m]")},
-       {"wall_s", Number("wall-clock seconds the generation took [s]")},
-       {"best_froude_number", Number("the Froude number v^2 / (g R) of best_m's mean speed (docs/model.md)")},
-       {"best_so_far_froude_number", Number("the Froude number of best_so_far_m")}});
+  // The history row as base::HistoryRowFields() declares and writes it (JSON and CSV).
+  s["HistoryRow"] = base::HistoryRowFields().RecordSchema();
   s["History"] =
       Object("A job's learning curve.",
              {{"job_id", Id("the job")},
