@@ -267,18 +267,8 @@ json ResponseSchemas() {
                                {{"field", String("its dotted path, e.g. algorithm.samples")},
                                 {"message", String("why it was refused")}}),
                         "one entry per bad field (422), at most 100 plus one that counts the rest")}});
-  s["Progress"] = Object(
-      "How far a job is.",
-      {{"generation", Integer("generations committed")},
-       {"evaluations", Integer("episodes evaluated for selection")},
-       {"reevaluations", Integer("episodes spent re-evaluating survivors and the best")},
-       {"test_evaluations",
-        Integer("episodes spent on the held-out test of the best (not charged to the budget)")},
-       {"best_fitness_m", NullableNumber("the best fitness so far [m], null before the first generation")},
-       {"eta_s", NullableNumber("estimated seconds to the end of the budget; null unless running")},
-       {"fraction", Number("the fraction of its budget done, in [0, 1] (store::ProgressFraction): 1 once "
-                           "completed; the larger of generation / budget.generations and evaluations / "
-                           "budget.evaluations; 0 for an evaluation job until it completes")}});
+  // A job's progress as store::ProgressFields() declares and writes it.
+  s["Progress"] = store::ProgressFields().RecordSchema();
   // One episode as sim::EvaluationFields() declares and writes it, plus what the job adds.
   s["EvaluationResult"] = sim::EvaluationFields().RecordSchema();
   s["EvaluationResult"]["description"] = "One episode of an evaluation job (sim::Evaluation as JSON).";
@@ -360,15 +350,8 @@ json ResponseSchemas() {
               {"history", Array(Ref("HistoryRow"), "one row per generation, in order")},
               {"next_after",
                NullableInteger("pass as ?after= for the next page; null when this page was not full")}});
-  s["Event"] = Object(
-      "One line of a job's event log.",
-      {{"id", Id("the event (ids grow over the whole database)")},
-       {"job_id", Id("its job")},
-       {"at", String("when (UTC, ISO 8601)")},
-       {"kind",
-        String(
-            "state (the creation and every state change, with its reason) or extend (a budget extension)")},
-       {"message", String("what happened, e.g. \"queued -> running: started\"")}});
+  // One event as store::EventFields() declares and writes it.
+  s["Event"] = store::EventFields().RecordSchema();
   s["EventList"] =
       Object("One page of a job's event log, oldest first.",
              {{"job_id", Id("the job")},

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <utility>
 
 #include "base/demand.h"
@@ -9,6 +10,9 @@
 
 namespace store {
 namespace {
+
+// Largest id ParseId accepts: 18 digits keep every id below 2^63 (about 9.2e18).
+constexpr size_t kMaxIdDigits = 18;
 
 constexpr std::array<std::pair<JobState, std::string_view>, 7> kStateNames = {{
     {JobState::kQueued, "queued"},
@@ -31,9 +35,40 @@ nlohmann::json OrNull(const std::optional<T>& value) {
   return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
 }
 
+// Any length of a record's text.
+constexpr size_t kAnyLength = base::Fields<EventRecord>::kUnbounded;
+
+// Declares the id `member` of a record as the API shows it: a decimal string (FormatId; read with
+// ParseId).
+template <class S>
+void AddId(base::Fields<S>& fields, const char* name, int64_t S::*member, const char* doc) {
+  fields.Custom(
+      name, "string", "a positive decimal integer", {{"type", "string"}, {"pattern", "^[1-9][0-9]*$"}},
+      [member](const nlohmann::json& v, const std::string& path, S& out, base::FieldErrors& e) {
+        if (!v.is_string()) return e.Add(path, "must be a string of decimal digits");
+        auto id = ParseId(v.get<std::string>());
+        if (!id) return e.Add(path, id.error().message);
+        out.*member = *id;
+      },
+      [member](const S& s) { return nlohmann::json(FormatId(s.*member)); }, "", doc);
+}
+
 }  // namespace
 
 std::string FormatId(int64_t id) { return std::to_string(id); }
+
+Result<int64_t> ParseId(std::string_view text) {
+  if (text.empty() || text.size() > kMaxIdDigits) {
+    return InvalidId("id", "an id is 1 to 18 decimal digits");
+  }
+  int64_t value = 0;
+  for (char c : text) {
+    if (c < '0' || c > '9') return InvalidId("id", "an id is 1 to 18 decimal digits");
+    value = value * 10 + (c - '0');
+  }
+  if (text[0] == '0') return InvalidId("id", "an id has no leading zero and is at least 1");
+  return value;
+}
 
 std::vector<std::string> JobStateNames() {
   std::vector<std::string> names;
@@ -146,13 +181,61 @@ Result<JobKind> ParseJobKind(std::string_view name) {
   return InvalidArgument("kind", "unknown job kind \"" + std::string(name) + "\" (optimize, evaluate)");
 }
 
-void to_json(nlohmann::json& j, const JobProgress& progress) {
-  j = nlohmann::json{{"generation", progress.generation},
-                     {"evaluations", progress.evaluations},
-                     {"reevaluations", progress.reevaluations},
-                     {"test_evaluations", progress.test_evaluations},
-                     {"best_fitness_m", OrNull(progress.best_fitness_m)},
-                     {"eta_s", OrNull(progress.eta_s)}};
+const base::Fields<JobProgress>& JobProgressFields() {
+  constexpr double kBig = std::numeric_limits<double>::max();
+  constexpr int64_t kMaxCount = std::numeric_limits<int64_t>::max();
+  static const base::Fields<JobProgress> fields = [] {
+    base::Fields<JobProgress> f("How far a job is.");
+    f.Integer("generation", &JobProgress::generation, 0, kMaxCount, "", "generations committed")
+        .Integer("evaluations", &JobProgress::evaluations, 0, kMaxCount, "",
+                 "episodes evaluated for selection")
+        .Integer("reevaluations", &JobProgress::reevaluations, 0, kMaxCount, "",
+                 "episodes spent re-evaluating survivors and the best")
+        .Integer("test_evaluations", &JobProgress::test_evaluations, 0, kMaxCount, "",
+                 "episodes spent on the held-out test of the best (not charged to the budget)")
+        .OptionalNumber("best_fitness_m", &JobProgress::best_fitness_m, -kBig, kBig, "m",
+                        "the best fitness so far, null before the first generation")
+        .OptionalNumber("eta_s", &JobProgress::eta_s, 0, kBig, "s",
+                        "estimated seconds to the end of the budget; null unless running");
+    return f;
+  }();
+  return fields;
+}
+
+const base::Fields<ShownProgress>& ProgressFields() {
+  static const base::Fields<ShownProgress> fields = [] {
+    base::Fields<ShownProgress> f(JobProgressFields().description());
+    f.Embed(&ShownProgress::progress, JobProgressFields())
+        .Number("fraction", &ShownProgress::fraction, 0, 1, "",
+                "the fraction of its budget done, in [0, 1] (store::ProgressFraction): 1 once completed; the "
+                "larger of generation / budget.generations and evaluations / budget.evaluations; 0 for an "
+                "evaluation job until it completes");
+    return f;
+  }();
+  return fields;
+}
+
+const base::Fields<EventRecord>& EventFields() {
+  static const base::Fields<EventRecord> fields = [] {
+    base::Fields<EventRecord> f("One line of a job's event log.");
+    AddId(f, "id", &EventRecord::id, "the event (ids grow over the whole database)");
+    AddId(f, "job_id", &EventRecord::job_id, "its job");
+    f.String("at", &EventRecord::at, kAnyLength, "when (UTC, ISO 8601)")
+        .String("kind", &EventRecord::kind, kAnyLength,
+                "state (the creation and every state change, with its reason) or extend (a budget extension)")
+        .String("message", &EventRecord::message, kAnyLength,
+                "what happened, e.g. \"queued -> running: started\"");
+    return f;
+  }();
+  return fields;
+}
+
+void to_json(nlohmann::json& j, const JobProgress& progress) { j = JobProgressFields().Write(progress); }
+
+ShownProgress ShowProgress(const JobRecord& job) {
+  ShownProgress shown{job.progress, ProgressFraction(job)};
+  if (job.state != JobState::kRunning) shown.progress.eta_s.reset();
+  return shown;
 }
 
 double BudgetFraction(int64_t generation, int64_t evaluations, std::optional<double> generations,
@@ -185,14 +268,11 @@ void to_json(nlohmann::json& j, const JobRecord& job) {
                      {"kind", ToString(job.kind)},
                      {"state", ToString(job.state)},
                      {"spec", job.spec},
-                     {"progress", job.progress},
+                     {"progress", ProgressFields().Write(ShowProgress(job))},
                      {"created_at", job.created_at},
                      {"updated_at", job.updated_at},
                      {"heartbeat_at", OrNull(job.heartbeat_at)},
                      {"error", OrNull(job.error)}};
-  // An ETA means something only while the job runs; a finished, paused or queued job shows none.
-  if (job.state != JobState::kRunning) j["progress"]["eta_s"] = nullptr;
-  j["progress"]["fraction"] = ProgressFraction(job);
 }
 
 void to_json(nlohmann::json& j, const PolicyRecord& policy) {
@@ -209,13 +289,7 @@ void to_json(nlohmann::json& j, const PolicyRecord& policy) {
   j["updated_at"] = policy.updated_at;
 }
 
-void to_json(nlohmann::json& j, const EventRecord& event) {
-  j = nlohmann::json{{"id", FormatId(event.id)},
-                     {"job_id", FormatId(event.job_id)},
-                     {"at", event.at},
-                     {"kind", event.kind},
-                     {"message", event.message}};
-}
+void to_json(nlohmann::json& j, const EventRecord& event) { j = EventFields().Write(event); }
 
 void to_json(nlohmann::json& j, const ExperimentRecord& experiment) {
   nlohmann::json jobs = nlohmann::json::array();

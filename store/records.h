@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "base/fields.h"
 #include "base/history.h"
 #include "store/error.h"
 
@@ -127,6 +128,24 @@ struct EventRecord {
   std::string kind;
   std::string message;
 };
+
+// A job's progress as its resource shows it (the API's Progress): the stored progress, its eta_s only
+// while the job runs (an ETA means nothing for a finished, paused or queued job), and the fraction of
+// its work done (ProgressFraction).
+struct ShownProgress {
+  JobProgress progress;
+  double fraction = 0.0;  // [-]
+};
+// The progress that job `job` shows.
+ShownProgress ShowProgress(const JobRecord& job);
+
+// The records of the API declared once (base/fields.h), each giving its record's JSON (Write) and its
+// OpenAPI schema (RecordSchema): the stored progress (JobProgress), the progress a job shows (the
+// schema Progress: JobProgressFields and fraction) and one event of a job's log (the schema Event; ids
+// as decimal strings).
+const base::Fields<JobProgress>& JobProgressFields();
+const base::Fields<ShownProgress>& ProgressFields();
+const base::Fields<EventRecord>& EventFields();
 
 // The statistics of one generation: the history row of DESIGN.md §12 (base/history.h, with its JSON and
 // CSV writers). `generation` counts from 1. A NaN fitness is stored as NULL and read back as NaN.

@@ -22,9 +22,6 @@
 namespace store {
 namespace {
 
-// Largest id ParseId accepts: 18 digits keep every id below 2^63 (about 9.2e18).
-constexpr size_t kMaxIdDigits = 18;
-
 // Sets the connection-level pragmas of the writer and checks that WAL is on.
 Status ConfigureWriter(internal::Connection& writer, const std::string& path, const StoreOptions& options) {
   // A database SQLite could open only read-only (a write-protected file) cannot take a job's state.
@@ -139,19 +136,6 @@ void Compact(internal::Connection& writer, int retention) {
 }
 
 }  // namespace
-
-Result<int64_t> ParseId(std::string_view text) {
-  if (text.empty() || text.size() > kMaxIdDigits) {
-    return InvalidId("id", "an id is 1 to 18 decimal digits");
-  }
-  int64_t value = 0;
-  for (char c : text) {
-    if (c < '0' || c > '9') return InvalidId("id", "an id is 1 to 18 decimal digits");
-    value = value * 10 + (c - '0');
-  }
-  if (text[0] == '0') return InvalidId("id", "an id has no leading zero and is at least 1");
-  return value;
-}
 
 Store::Store(std::string path, StoreOptions options, std::unique_ptr<internal::Connection> writer,
              std::unique_ptr<internal::ReaderPool> readers)

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "store/store.h"
+#include "tests/base/record_schema.h"
 
 namespace store {
 namespace {
@@ -81,6 +82,11 @@ TEST(StoreRecordsTest, HistoryCsvWritesTheShortestExactNumbersOfTheJson) {
       "2,9,4,0.3333333333333333,0.3333333333333333,,,,0.25,0.2222222222222222,0.2222222222222222\n");
   const nlohmann::json j = base::HistoryRowJson(rows[1], 2.0);
   EXPECT_TRUE(j["mean_m"].is_null());
+  EXPECT_EQ(j.dump(),
+            "{\"best_froude_number\":0.2222222222222222,\"best_m\":0.3333333333333333,"
+            "\"best_so_far_froude_number\":0.2222222222222222,\"best_so_far_m\":0.3333333333333333,"
+            "\"evaluations\":9,\"generation\":2,\"mean_m\":null,\"median_m\":null,\"reevaluations\":4,"
+            "\"wall_s\":0.25,\"worst_m\":null}");
   EXPECT_TRUE(j["median_m"].is_null());
   // The JSON text of every finite number is the CSV's (but for the ".0" JSON gives an integral double).
   EXPECT_EQ(
@@ -109,6 +115,70 @@ TEST(StoreRecordsTest, JobResourceHasTheDesignFields) {
   EXPECT_EQ(j["progress"]["best_fitness_m"], 2.0);
   EXPECT_EQ(j["progress"]["reevaluations"], 30);
   EXPECT_TRUE(j["progress"]["eta_s"].is_null());
+}
+
+// Each record's Write has exactly the keys of its RecordSchema, in order, and conforms to it.
+void ExpectWriteConforms(const nlohmann::json& schema, const nlohmann::json& written) {
+  EXPECT_EQ(base::testing::Keys(written), base::testing::Keys(schema.at("properties")));
+  EXPECT_EQ(schema.at("required").size(), schema.at("properties").size());
+  EXPECT_EQ(base::testing::SchemaMismatches(schema, written), std::vector<std::string>{});
+}
+
+TEST(StoreRecordsTest, TheHistoryRowsJsonAndCsvAreItsOneDeclarationsAndConformToItsSchema) {
+  const nlohmann::json schema = base::HistoryRowFields().RecordSchema();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const GenerationStats& stats : {GenerationStats{3, 150, 20, 9.5, 10.0, 4.0, 3.5, 0.5, 12.25},
+                                       GenerationStats{1, 6, 0, nan, HUGE_VAL, -HUGE_VAL, nan, nan, 0.0}}) {
+    SCOPED_TRACE(stats.best_m);
+    ExpectWriteConforms(schema, base::HistoryRowJson(stats, 0.01));
+  }
+  // The columns are the declared names, in order: the CSV header, the JSON keys.
+  const std::vector<std::string> names = base::HistoryRowFields().Names();
+  EXPECT_EQ(names, (std::vector<std::string>{"generation", "evaluations", "reevaluations", "best_m",
+                                             "best_so_far_m", "mean_m", "median_m", "worst_m", "wall_s",
+                                             "best_froude_number", "best_so_far_froude_number"}));
+  EXPECT_EQ(base::HistoryCsvHeader(), base::Join(names, ",") + "\n");
+  // Units and descriptions come along into the schema.
+  EXPECT_EQ(schema.at("properties").at("best_m").at("description"),
+            "the best fitness of this generation [m]");
+  EXPECT_EQ(schema.at("properties").at("wall_s").at("description"),
+            "wall-clock seconds the generation took [s]");
+  EXPECT_EQ(schema.at("properties").at("generation").at("minimum"), 1);
+}
+
+TEST(StoreRecordsTest, ProgressAndEventWritesConformToTheirSchemas) {
+  JobRecord job;
+  job.state = JobState::kPaused;
+  job.spec = {{"budget", {{"generations", 10}}}};
+  job.progress.generation = 4;
+  job.progress.eta_s = 30.0;  // not shown: the job does not run
+  ShownProgress shown = ShowProgress(job);
+  EXPECT_FALSE(shown.progress.eta_s.has_value());
+  EXPECT_EQ(shown.fraction, 0.4);
+  const nlohmann::json progress_schema = ProgressFields().RecordSchema();
+  ExpectWriteConforms(progress_schema, ProgressFields().Write(shown));
+  job.state = JobState::kRunning;
+  job.progress.best_fitness_m = -1.5;
+  shown = ShowProgress(job);
+  EXPECT_EQ(shown.progress.eta_s, 30.0);
+  ExpectWriteConforms(progress_schema, ProgressFields().Write(shown));
+  // The job resource's progress is that record.
+  EXPECT_EQ(nlohmann::json(job)["progress"], ProgressFields().Write(shown));
+  EXPECT_EQ(progress_schema.at("properties").at("eta_s").at("type"), (nlohmann::json{"number", "null"}));
+
+  EventRecord event{12, 3, "2024-01-01T00:00:00.000Z", "state", "queued -> running: started"};
+  const nlohmann::json j = event;
+  ExpectWriteConforms(EventFields().RecordSchema(), j);
+  EXPECT_EQ(j.dump(),
+            "{\"at\":\"2024-01-01T00:00:00.000Z\",\"id\":\"12\",\"job_id\":\"3\",\"kind\":\"state\","
+            "\"message\":\"queued -> running: started\"}");
+  // An id is a decimal string; its read takes the API's spelling only.
+  base::FieldErrors errors;
+  EXPECT_EQ(EventFields().Read(j, "", errors).id, 12);
+  EXPECT_TRUE(errors.empty());
+  EventFields().Read({{"id", "012"}}, "", errors);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors.front().field, "id");
 }
 
 }  // namespace
