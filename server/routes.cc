@@ -130,8 +130,7 @@ Expected<Reply> HandleGetHistory(Service& service, const HttpRequest& request) {
   BASE_TRY(csv, WantsCsv(request));
   const std::string& id = request.path_params.at(0);
   // The first chunk before the reply starts, so that an unknown job is a 404.
-  BASE_TRY(first, service.History(id, after, std::min(limit, kHistoryChunkRows)));
-  BASE_TRY(froude_per_m2, service.HistoryFroudePerSquareMetre(id));
+  BASE_TRY(first, service.StartHistory(id, after, std::min(limit, kHistoryChunkRows)));
 
   struct State {
     std::string id;
@@ -148,8 +147,8 @@ Expected<Reply> HandleGetHistory(Service& service, const HttpRequest& request) {
   state->csv = *csv;
   state->remaining = limit;
   state->cursor = std::max<int64_t>(after, 0);
-  state->chunk = std::move(first).value();
-  state->froude_per_m2 = *froude_per_m2;
+  state->chunk = std::move(first->rows);
+  state->froude_per_m2 = first->froude_per_m2;
   Reply reply;
   reply.content_type = state->csv ? "text/csv" : kJsonContentType;
   reply.stream_probe = state->csv ? "" : "\n";

@@ -242,14 +242,21 @@ Expected<std::vector<base::GenerationStats>> Service::History(const std::string&
   return std::move(rows).value();
 }
 
-Expected<double> Service::HistoryFroudePerSquareMetre(const std::string& id_text) {
+Expected<Service::HistoryStart> Service::StartHistory(const std::string& id_text, int64_t after,
+                                                      int64_t limit) {
   BASE_TRY(id, ParsePathId(id_text, "job"));
   auto job = store_.GetJob(*id);
   if (!job) return FromStoreError(job.error(), "job");
-  if (job->kind != store::JobKind::kOptimize) return 0.0;
-  auto spec = jobs::JobSpecFromStored(job->spec);
-  if (!spec) return Internal();
-  return sim::FroudePerSquareMetre(spec->robot, spec->episode);
+  HistoryStart start;
+  if (job->kind == store::JobKind::kOptimize) {
+    auto spec = jobs::JobSpecFromStored(job->spec);
+    if (!spec) return Internal();
+    start.froude_per_m2 = sim::FroudePerSquareMetre(spec->robot, spec->episode);
+  }
+  auto rows = store_.ListGenerations(*id, std::max<int64_t>(after, 0), limit);
+  if (!rows) return FromStoreError(rows.error(), "job");
+  start.rows = std::move(rows).value();
+  return start;
 }
 
 Expected<nlohmann::json> Service::Events(const std::string& id_text, int64_t after, int64_t limit) {

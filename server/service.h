@@ -75,9 +75,14 @@ class Service {
   // The history rows of job `id` with generation > after, at most `limit` (the routes write them as JSON
   // or CSV).
   Expected<std::vector<base::GenerationStats>> History(const std::string& id, int64_t after, int64_t limit);
-  // The Froude factor of job `id`'s distances, sim::FroudePerSquareMetre of its robot and episode (0 for
-  // an evaluation job, which has no history): the history's Froude columns.
-  Expected<double> HistoryFroudePerSquareMetre(const std::string& id);
+  // The first rows of job `id`'s history (as History) with the Froude factor of its distances,
+  // sim::FroudePerSquareMetre of its robot and episode (0 for an evaluation job, which has no history):
+  // the history's Froude columns. One read of the job for both.
+  struct HistoryStart {
+    std::vector<base::GenerationStats> rows;
+    double froude_per_m2 = 0.0;  // [1/m^2]
+  };
+  Expected<HistoryStart> StartHistory(const std::string& id, int64_t after, int64_t limit);
   // Job `id`'s event log after event id `after`, at most `limit` events, oldest first; `next_after` is
   // the last id when the page is full (more may follow), else null.
   Expected<nlohmann::json> Events(const std::string& id, int64_t after, int64_t limit);
