@@ -278,6 +278,31 @@ class Fields {
     return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
+  // An optional string of at most max_length bytes (kUnbounded: of any length): null or absent means
+  // unset.
+  template <class... Tags>
+  requires kTagArguments<Tags...> Fields& OptionalString(const char* name,
+                                                         std::optional<std::string> S::*member,
+                                                         size_t max_length, const char* doc, Tags&&... tag) {
+    Field f = Base(name, "string", "", doc);
+    f.range =
+        max_length == kUnbounded ? "or null" : "at most " + std::to_string(max_length) + " bytes or null";
+    f.schema = {{"type", {"string", "null"}}};
+    if (max_length != kUnbounded) f.schema["maxLength"] = max_length;
+    f.read = [member, max_length](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+      if (v.is_null()) return (out.*member).reset();
+      if (!v.is_string()) return e.Add(path, "must be a string or null");
+      if (e.applies_limits() && v.get_ref<const std::string&>().size() > max_length) {
+        return e.Add(path, "must be at most " + std::to_string(max_length) + " bytes");
+      }
+      out.*member = v.get<std::string>();
+    };
+    f.write = [member](const S& s) {
+      return s.*member ? nlohmann::json(*(s.*member)) : nlohmann::json(nullptr);
+    };
+    return Add(std::move(f), std::forward<Tags>(tag)...);
+  }
+
   // One of a fixed list of strings, into a member of type M: `values` pairs each name with its value.
   template <class M, class... Tags>
   requires kTagArguments<Tags...> Fields& Enum(const char* name, M S::*member,

@@ -277,45 +277,27 @@ json ResponseSchemas() {
   s["EvaluationResult"]["properties"]["condition"] = Ref("Condition");
   s["EvaluationResult"]["properties"]["episode"] = Ref("Episode");
   s.update(EvaluationSchemas());
-  s["Job"] = {
-      {"type", "object"},
-      {"description", "A job: its spec with every default filled in, its state and progress."},
-      {"properties",
-       {{"id", Id("the job id")},
-        {"kind",
-         {{"type", "string"},
-          {"enum", {"optimize", "evaluate"}},
-          {"description", "optimisation or evaluation job"}}},
-        {"name", String("the spec's name")},
-        {"state", {{"type", "string"}, {"enum", store::JobStateNames()}, {"description", "the job's state"}}},
-        {"spec",
-         {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
-          {"description", "the spec with every default filled in"}}},
-        {"progress", Ref("Progress")},
-        {"best_test",
-         {{"anyOf", {Ref("PolicyTest"), {{"type", "null"}}}},
-          {"description", "an optimisation job's held-out test of its best policy (null until it has one)"}}},
-        {"error", NullableString("why a failed or interrupted job stopped")},
-        {"created_at", Timestamp("when the job was submitted (UTC)")},
-        {"updated_at", Timestamp("its last state or progress change (UTC)")},
-        {"heartbeat_at", NullableString("when the job last showed it is alive: set when it starts running, "
-                                        "at every commit and every 15 s between commits while it runs")},
-        {"results",
-         {{"type", {"array", "null"}},
-          {"items", Ref("EvaluationResult")},
-          {"description", "an evaluation job's episodes, one per seed (null until it ran)"}}},
-        {"summary",
-         {{"anyOf", {Ref("EvaluationSummary"), {{"type", "null"}}}},
-          {"description", "an evaluation job's summary over every episode (null until it ran)"}}},
-        {"levels",
-         {{"type", {"array", "null"}},
-          {"items", Ref("EvaluationLevel")},
-          {"description",
-           "an evaluation job's levels (one for a plain evaluation), each with its summary over seeds "
-           "(null when its stored spec cannot be read)"}}}}},
-      {"required",
-       {"id", "kind", "name", "state", "spec", "progress", "error", "created_at", "updated_at",
-        "heartbeat_at"}}};
+  // The job resource: the members store::JobFields() declares and writes, with its nested records as
+  // references to their components, then what the service adds to it (server/service.cc).
+  s["Job"] = store::JobFields().RecordSchema();
+  json& job = s["Job"]["properties"];
+  job["spec"] = {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
+                 {"description", job["spec"]["description"]}};
+  job["progress"] = Ref("Progress");
+  job["best_test"] = {
+      {"anyOf", {Ref("PolicyTest"), {{"type", "null"}}}},
+      {"description", "an optimisation job's held-out test of its best policy (null until it has one)"}};
+  job["results"] = {{"type", {"array", "null"}},
+                    {"items", Ref("EvaluationResult")},
+                    {"description", "an evaluation job's episodes, one per seed (null until it ran)"}};
+  job["summary"] = {{"anyOf", {Ref("EvaluationSummary"), {{"type", "null"}}}},
+                    {"description", "an evaluation job's summary over every episode (null until it ran)"}};
+  job["levels"] = {
+      {"type", {"array", "null"}},
+      {"items", Ref("EvaluationLevel")},
+      {"description",
+       "an evaluation job's levels (one for a plain evaluation), each with its summary over seeds "
+       "(null when its stored spec cannot be read)"}};
   s["EvaluationSummary"] =
       Object("An evaluation job's summary.",
              {{"runs", Integer("episodes")},

@@ -53,6 +53,27 @@ void AddId(base::Fields<S>& fields, const char* name, int64_t S::*member, const 
       [member](const S& s) { return nlohmann::json(FormatId(s.*member)); }, "", doc);
 }
 
+// Declares the timestamp `member` of a record: UTC ISO 8601 with milliseconds ("2024-05-01T12:34:56.789Z").
+template <class S>
+void AddTimestamp(base::Fields<S>& fields, const char* name, std::string S::*member, const char* doc) {
+  fields.Custom(
+      name, "string", "UTC ISO 8601", {{"type", "string"}, {"format", "date-time"}},
+      [member](const nlohmann::json& v, const std::string& path, S& out, base::FieldErrors& e) {
+        if (!v.is_string()) return e.Add(path, "must be a string");
+        out.*member = v.get<std::string>();
+      },
+      [member](const S& s) { return nlohmann::json(s.*member); }, "", doc);
+}
+
+// The (value, name) pairs of a name table as Fields::Enum takes them.
+template <class E, size_t N>
+std::vector<std::pair<std::string, E>> EnumValues(
+    const std::array<std::pair<E, std::string_view>, N>& names) {
+  std::vector<std::pair<std::string, E>> values;
+  for (const auto& [value, name] : names) values.emplace_back(std::string(name), value);
+  return values;
+}
+
 }  // namespace
 
 std::string FormatId(int64_t id) { return std::to_string(id); }
@@ -262,18 +283,39 @@ double ProgressFraction(const JobRecord& job) {
                         limit("evaluations"));
 }
 
-void to_json(nlohmann::json& j, const JobRecord& job) {
-  j = nlohmann::json{{"id", FormatId(job.id)},
-                     {"name", job.name},
-                     {"kind", ToString(job.kind)},
-                     {"state", ToString(job.state)},
-                     {"spec", job.spec},
-                     {"progress", ProgressFields().Write(ShowProgress(job))},
-                     {"created_at", job.created_at},
-                     {"updated_at", job.updated_at},
-                     {"heartbeat_at", OrNull(job.heartbeat_at)},
-                     {"error", OrNull(job.error)}};
+const base::Fields<JobRecord>& JobFields() {
+  static const base::Fields<JobRecord> fields = [] {
+    base::Fields<JobRecord> f("A job: its spec with every default filled in, its state and progress.");
+    AddId(f, "id", &JobRecord::id, "the job id");
+    f.String("name", &JobRecord::name, kAnyLength, "the spec's name")
+        .Enum("kind", &JobRecord::kind, EnumValues(kKindNames), "optimisation or evaluation job")
+        .Enum("state", &JobRecord::state, EnumValues(kStateNames), "the job's state")
+        .Custom(
+            "spec", "object", "", {{"type", "object"}},
+            [](const nlohmann::json& v, const std::string& path, JobRecord& out, base::FieldErrors& e) {
+              if (!v.is_object()) return e.Add(path, "must be an object");
+              out.spec = v;
+            },
+            [](const JobRecord& job) { return job.spec; }, "", "the spec with every default filled in")
+        .Custom(
+            "progress", "object", "", ProgressFields().RecordSchema(),
+            [](const nlohmann::json& v, const std::string& path, JobRecord& out, base::FieldErrors& e) {
+              out.progress = ProgressFields().Read(v, path, e).progress;
+            },
+            [](const JobRecord& job) { return ProgressFields().Write(ShowProgress(job)); }, "",
+            "how far it is (ShowProgress)");
+    AddTimestamp(f, "created_at", &JobRecord::created_at, "when the job was submitted (UTC)");
+    AddTimestamp(f, "updated_at", &JobRecord::updated_at, "its last state or progress change (UTC)");
+    f.OptionalString("heartbeat_at", &JobRecord::heartbeat_at, kAnyLength,
+                     "when the job last showed it is alive: set when it starts running, at every commit and "
+                     "every 15 s between commits while it runs")
+        .OptionalString("error", &JobRecord::error, kAnyLength, "why a failed or interrupted job stopped");
+    return f;
+  }();
+  return fields;
 }
+
+void to_json(nlohmann::json& j, const JobRecord& job) { j = JobFields().Write(job); }
 
 void to_json(nlohmann::json& j, const PolicyRecord& policy) {
   // The policy body ("cables", "genome", ...) with the record's fields beside it.

@@ -141,11 +141,13 @@ ShownProgress ShowProgress(const JobRecord& job);
 
 // The records of the API declared once (base/fields.h), each giving its record's JSON (Write) and its
 // OpenAPI schema (RecordSchema): the stored progress (JobProgress), the progress a job shows (the
-// schema Progress: JobProgressFields and fraction) and one event of a job's log (the schema Event; ids
-// as decimal strings).
+// schema Progress: JobProgressFields and fraction), one event of a job's log (the schema Event) and the
+// members of the job resource that the store knows (the schema Job, to which the service adds an
+// evaluation job's results and an optimisation job's best_test). Ids are decimal strings (FormatId).
 const base::Fields<JobProgress>& JobProgressFields();
 const base::Fields<ShownProgress>& ProgressFields();
 const base::Fields<EventRecord>& EventFields();
+const base::Fields<JobRecord>& JobFields();
 
 // The statistics of one generation: the history row of DESIGN.md §12 (base/history.h, with its JSON and
 // CSV writers). `generation` counts from 1. A NaN fitness is stored as NULL and read back as NaN.

@@ -488,5 +488,31 @@ TEST(FieldsTest, ARecordsCsvRowIsItsWriteInDeclaredOrder) {
   EXPECT_EQ(csv, "3,0.30000000000000004,,\"a, \"\"b\"\"\"\n3,,1e-07,\n");
 }
 
+TEST(FieldsTest, OptionalStringReadsAndWritesNullAsUnset) {
+  struct Note {
+    std::optional<std::string> text;
+  };
+  Fields<Note> fields;
+  fields.OptionalString("text", &Note::text, 4, "a short note");
+  EXPECT_TRUE(fields.Write(Note{}).at("text").is_null());
+  EXPECT_EQ(fields.Write(Note{"abc"}).at("text"), "abc");
+  FieldErrors errors;
+  EXPECT_EQ(fields.Read({{"text", "ab"}}, "", errors).text, "ab");
+  EXPECT_FALSE(fields.Read({{"text", nullptr}}, "", errors, Note{"x"}).text.has_value());
+  EXPECT_TRUE(errors.empty());
+  fields.Read({{"text", "abcde"}}, "", errors);
+  fields.Read({{"text", 1}}, "", errors);
+  ASSERT_EQ(errors.size(), 2u);
+  EXPECT_EQ(errors.list()[0].message, "must be at most 4 bytes");
+  EXPECT_EQ(errors.list()[1].message, "must be a string or null");
+  EXPECT_EQ(
+      fields.RecordSchema().at("properties").at("text"),
+      (nlohmann::json{{"type", {"string", "null"}}, {"maxLength", 4}, {"description", "a short note"}}));
+  EXPECT_EQ(fields.Docs()[0].range, "at most 4 bytes or null");
+  Fields<Note> any;
+  any.OptionalString("text", &Note::text, Fields<Note>::kUnbounded, "any note");
+  EXPECT_FALSE(any.RecordSchema().at("properties").at("text").contains("maxLength"));
+}
+
 }  // namespace
 }  // namespace base

@@ -181,5 +181,49 @@ TEST(StoreRecordsTest, ProgressAndEventWritesConformToTheirSchemas) {
   EXPECT_EQ(errors.front().field, "id");
 }
 
+TEST(StoreRecordsTest, TheJobResourceIsItsDeclarationsWriteAndConformsToItsSchema) {
+  JobRecord job;
+  job.id = 7;
+  job.kind = JobKind::kEvaluate;
+  job.name = "a, \"name\"";
+  job.spec = {{"budget", {{"evaluations", 100}}}};
+  job.state = JobState::kRunning;
+  job.progress = {2, 50, 3, 4, 1.25, 9.0};
+  job.created_at = "2024-01-01T00:00:00.000Z";
+  job.updated_at = "2024-01-01T00:00:01.000Z";
+  const nlohmann::json schema = JobFields().RecordSchema();
+  for (int pass = 0; pass < 2; ++pass) {
+    SCOPED_TRACE(pass);
+    const nlohmann::json j = job;
+    ExpectWriteConforms(schema, j);
+    // The same object as the resource's hand-written writer before its declaration (the reference).
+    const auto or_null = [](const std::optional<std::string>& v) {
+      return v ? nlohmann::json(*v) : nlohmann::json();
+    };
+    nlohmann::json progress = job.progress;
+    if (job.state != JobState::kRunning) progress["eta_s"] = nullptr;
+    progress["fraction"] = ProgressFraction(job);
+    EXPECT_EQ(j.dump(), (nlohmann::json{{"id", FormatId(job.id)},
+                                        {"name", job.name},
+                                        {"kind", ToString(job.kind)},
+                                        {"state", ToString(job.state)},
+                                        {"spec", job.spec},
+                                        {"progress", progress},
+                                        {"created_at", job.created_at},
+                                        {"updated_at", job.updated_at},
+                                        {"heartbeat_at", or_null(job.heartbeat_at)},
+                                        {"error", or_null(job.error)}})
+                            .dump());
+    job.state = JobState::kFailed;
+    job.kind = JobKind::kOptimize;
+    job.heartbeat_at = "2024-01-01T00:00:02.000Z";
+    job.error = "diverged";
+    job.progress.best_fitness_m.reset();
+  }
+  EXPECT_EQ(schema.at("properties").at("state").at("enum"), nlohmann::json(JobStateNames()));
+  EXPECT_EQ(schema.at("properties").at("kind").at("enum"), (nlohmann::json{"optimize", "evaluate"}));
+  EXPECT_EQ(schema.at("properties").at("created_at").at("format"), "date-time");
+}
+
 }  // namespace
 }  // namespace store
