@@ -10,6 +10,7 @@
 #include "base/fields.h"
 #include "jobs/spec.h"
 #include "optim/stats.h"
+#include "store/records.h"
 
 namespace jobs {
 
@@ -616,6 +617,42 @@ std::string ExperimentComparisonsCsv(const nlohmann::json& summary) {
     out += '\n';
   }
   return out;
+}
+
+const base::Fields<ExperimentRun>& ExperimentRunFields() {
+  constexpr double kBig = std::numeric_limits<double>::max();
+  constexpr int64_t kMaxCount = std::numeric_limits<int64_t>::max();
+  constexpr size_t kAnyLength = base::Fields<ExperimentRun>::kUnbounded;
+  static const base::Fields<ExperimentRun> fields = [] {
+    base::Fields<ExperimentRun> f("One job of an experiment.");
+    std::vector<std::pair<std::string, std::string>> states;
+    for (const std::string& name : store::JobStateNames()) states.emplace_back(name, name);
+    f.Custom(
+         "job_id", "string", "a positive decimal integer", {{"type", "string"}, {"pattern", "^[1-9][0-9]*$"}},
+         [](const nlohmann::json& v, const std::string& path, ExperimentRun& out, base::FieldErrors& e) {
+           if (!v.is_string()) return e.Add(path, "must be a string");
+           out.job_id = v.get<std::string>();
+         },
+         [](const ExperimentRun& run) { return nlohmann::json(run.job_id); }, "", "the job")
+        .String("arm", &ExperimentRun::arm, kAnyLength, "its arm")
+        .Integer("arm_index", &ExperimentRun::arm_index, 0, kMaxCount, "", "its arm's index")
+        .Integer("run", &ExperimentRun::run, 0, kMaxCount, "", "its run, from 0")
+        .Unsigned("seed", &ExperimentRun::seed, std::numeric_limits<uint64_t>::max(), "",
+                  "its seed (the arm's seed + run)")
+        .Enum("state", &ExperimentRun::state, std::move(states), "the job's state")
+        .Integer("generation", &ExperimentRun::generation, 0, kMaxCount, "", "generations committed")
+        .Integer("evaluations", &ExperimentRun::evaluations, 0, kMaxCount, "", "episodes evaluated")
+        .OptionalNumber("best_fitness_m", &ExperimentRun::best_fitness_m, -kBig, kBig, "m",
+                        "its best fitness so far")
+        .OptionalNumber("test_mean_m", &ExperimentRun::test_mean_m, -kBig, kBig, "m",
+                        "its best's held-out test mean, null until tested")
+        .OptionalNumber(
+            "test_froude_number", &ExperimentRun::test_froude_number, -kBig, kBig, "",
+            "its best's held-out test mean Froude number v^2 / (g R), null until tested (or tested "
+            "before it was measured)");
+    return f;
+  }();
+  return fields;
 }
 
 }  // namespace jobs

@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "base/fields.h"
 #include "base/history.h"
 #include "jobs/error.h"
 #include "optim/stats.h"
@@ -55,6 +56,7 @@ nlohmann::json ExperimentRequestSchema();
 // One job of an experiment as the summary needs it.
 struct ExperimentRun {
   int64_t arm_index = 0;
+  std::string arm;  // its arm's name
   int64_t run = 0;
   std::string job_id;
   std::string state;  // the job's state name
@@ -161,6 +163,10 @@ inline constexpr std::array<ComparisonColumn, 25> kComparisonColumns = {{
 // a test). `arms` gives each arm's name and settings, by arm index. Figures that do not exist are null.
 nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                                  const std::vector<ExperimentRun>& runs);
+// One job of an experiment as its resource lists it (the API's ExperimentJob), declared once
+// (base/fields.h): the JSON of a run (Write; its algorithm and history are left out) and its OpenAPI schema
+// (RecordSchema).
+const base::Fields<ExperimentRun>& ExperimentRunFields();
 // The keys of summary.holm_family_sizes: the families of p-values, one per test.
 inline constexpr std::array<const char*, 3> kHolmFamilies = {"welch", "mann_whitney", "wilcoxon"};
 // The key of a summary figure of the final fitness in an arm's row: "final_" + name + "_m".

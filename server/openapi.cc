@@ -192,21 +192,8 @@ void AddExperimentSchemas(json& s) {
                 {"arms", Array(Ref("ExperimentArmSummary"), "one per arm (no curves)")},
                 {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")},
                 {"holm_family_sizes", Object("Per test, the family m of Holm's adjustment.", families)}})}});
-  s["ExperimentJob"] = Object(
-      "One job of an experiment.",
-      {{"job_id", Id("the job")},
-       {"arm", String("its arm")},
-       {"arm_index", Integer("its arm's index")},
-       {"run", Integer("its run, from 0")},
-       {"seed", Integer("its seed (the arm's seed + run)")},
-       {"state", {{"type", "string"}, {"enum", store::JobStateNames()}, {"description", "the job's state"}}},
-       {"generation", Integer("generations committed")},
-       {"evaluations", Integer("episodes evaluated")},
-       {"best_fitness_m", figure("its best fitness so far [m]")},
-       {"test_mean_m", figure("its best's held-out test mean [m], null until tested")},
-       {"test_froude_number",
-        figure("its best's held-out test mean Froude number v^2 / (g R), null until tested (or tested "
-               "before it was measured)")}});
+  // One job of an experiment as jobs::ExperimentRunFields() declares and writes it.
+  s["ExperimentJob"] = jobs::ExperimentRunFields().RecordSchema();
   s["Experiment"] = Object(
       "An experiment: its request, its jobs with their states, and its summary.",
       {{"id", Id("the experiment id")},

@@ -41,6 +41,7 @@ Expected<LoadedExperiment> Load(store::Store& store, const std::string& id_text,
     if (!job) return FromStoreError(job.error(), "experiment");
     jobs::ExperimentRun run;
     run.arm_index = link.arm_index;
+    run.arm = loaded.arms[index].name;
     run.run = link.run;
     run.job_id = store::FormatId(link.job_id);
     run.state = store::ToString(job->state);
@@ -98,18 +99,7 @@ nlohmann::json Resource(const LoadedExperiment& e, bool summary) {
   for (size_t i = 0; i < e.runs.size(); ++i) {
     const jobs::ExperimentRun& run = e.runs[i];
     const store::JobRecord& job = e.jobs[i];
-    jobs.push_back(
-        {{"job_id", run.job_id},
-         {"arm", e.arms[static_cast<size_t>(run.arm_index)].name},
-         {"arm_index", run.arm_index},
-         {"run", run.run},
-         {"seed", run.seed},
-         {"state", run.state},
-         {"generation", run.generation},
-         {"evaluations", run.evaluations},
-         {"best_fitness_m", run.best_fitness_m ? nlohmann::json(*run.best_fitness_m) : nullptr},
-         {"test_mean_m", run.test_mean_m ? nlohmann::json(*run.test_mean_m) : nullptr},
-         {"test_froude_number", run.test_froude_number ? nlohmann::json(*run.test_froude_number) : nullptr}});
+    jobs.push_back(jobs::ExperimentRunFields().Write(run));
     by_state[run.state] = by_state.value(run.state, 0) + 1;
     fraction += store::ProgressFraction(job);
     evaluations += job.progress.evaluations;

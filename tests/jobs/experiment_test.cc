@@ -10,6 +10,7 @@
 
 #include "base/wire.h"
 #include "optim/stats.h"
+#include "tests/base/record_schema.h"
 
 namespace jobs {
 namespace {
@@ -507,6 +508,39 @@ TEST(ExperimentTest, ComparisonsCsv) {
   EXPECT_TRUE(row.ends_with(",17,\n")) << row;  // runs_for_80_power, and no reason
   // No comparisons (one arm): the header alone.
   EXPECT_EQ(ExperimentComparisonsCsv(ExperimentSummary({{"only", {}, {}}}, {})), header + "\n");
+}
+
+TEST(ExperimentTest, AJobRowIsItsDeclarationsWriteAndConformsToItsSchema) {
+  ExperimentRun run = MakeRun(1, 2, "running", 3.5, {{4, 3.5}});
+  run.arm = "b";
+  const nlohmann::json schema = ExperimentRunFields().RecordSchema();
+  for (int pass = 0; pass < 2; ++pass) {
+    SCOPED_TRACE(pass);
+    const nlohmann::json row = ExperimentRunFields().Write(run);
+    EXPECT_EQ(base::testing::Keys(row), base::testing::Keys(schema.at("properties")));
+    EXPECT_EQ(schema.at("required").size(), row.size());
+    EXPECT_EQ(base::testing::SchemaMismatches(schema, row), std::vector<std::string>{});
+    // The same object as the resource's hand-written rows before the declaration (the reference).
+    const auto or_null = [](const std::optional<double>& v) {
+      return v ? nlohmann::json(*v) : nlohmann::json();
+    };
+    EXPECT_EQ(row.dump(), (nlohmann::json{{"job_id", run.job_id},
+                                          {"arm", run.arm},
+                                          {"arm_index", run.arm_index},
+                                          {"run", run.run},
+                                          {"seed", run.seed},
+                                          {"state", run.state},
+                                          {"generation", run.generation},
+                                          {"evaluations", run.evaluations},
+                                          {"best_fitness_m", or_null(run.best_fitness_m)},
+                                          {"test_mean_m", or_null(run.test_mean_m)},
+                                          {"test_froude_number", or_null(run.test_froude_number)}})
+                              .dump());
+    run.state = "completed";
+    run.test_mean_m = 2.5;
+    run.test_froude_number = 0.125;
+    run.best_fitness_m.reset();
+  }
 }
 
 }  // namespace
