@@ -292,11 +292,11 @@ struct Page {
   std::string next_page_token;
 };
 
-// The API shapes of DESIGN.md §12, ids as decimal strings: the job resource {"id", "name", "kind",
-// "state", "spec", "progress", "created_at", "updated_at", "heartbeat_at", "error"} (the history row's
-// writer is base::to_json);
-// the policy {"id", policy body..., "fitness_m", "job_id", "generation", "condition", "robot", "episode",
-// "created_at"}; the event; the experiment with its jobs.
+// The API shapes of DESIGN.md §12, ids as decimal strings: the stored progress (JobProgressFields), the
+// job resource {"id", "name", "kind", "state", "spec", "progress", "created_at", "updated_at",
+// "heartbeat_at", "error"} (JobFields; the history row's declaration is base::HistoryRowFields); the
+// policy {"id", policy body..., "fitness_m", "job_id", "generation", "condition", "robot", "episode",
+// "created_at", "updated_at"}; the event (EventFields); the experiment with its jobs.
 void to_json(nlohmann::json& j, const JobProgress& progress);
 void to_json(nlohmann::json& j, const JobRecord& job);
 void to_json(nlohmann::json& j, const PolicyRecord& policy);
