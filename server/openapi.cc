@@ -5,6 +5,7 @@
 #include <set>
 #include <sstream>
 
+#include "base/history.h"
 #include "jobs/evaluation_job.h"
 #include "jobs/experiment.h"
 #include "jobs/spec.h"
@@ -191,21 +192,8 @@ void AddExperimentSchemas(json& s) {
                 {"arms", Array(Ref("ExperimentArmSummary"), "one per arm (no curves)")},
                 {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")},
                 {"holm_family_sizes", Object("Per test, the family m of Holm's adjustment.", families)}})}});
-  s["ExperimentJob"] = Object(
-      "One job of an experiment.",
-      {{"job_id", Id("the job")},
-       {"arm", String("its arm")},
-       {"arm_index", Integer("its arm's index")},
-       {"run", Integer("its run, from 0")},
-       {"seed", Integer("its seed (the arm's seed + run)")},
-       {"state", {{"type", "string"}, {"enum", store::JobStateNames()}, {"description", "the job's state"}}},
-       {"generation", Integer("generations committed")},
-       {"evaluations", Integer("episodes evaluated")},
-       {"best_fitness_m", figure("its best fitness so far [m]")},
-       {"test_mean_m", figure("its best's held-out test mean [m], null until tested")},
-       {"test_froude_number",
-        figure("its best's held-out test mean Froude number v^2 / (g R), null until tested (or tested "
-               "before it was measured)")}});
+  // One job of an experiment as jobs::ExperimentRunFields() declares and writes it.
+  s["ExperimentJob"] = jobs::ExperimentRunFields().RecordSchema();
   s["Experiment"] = Object(
       "An experiment: its request, its jobs with their states, and its summary.",
       {{"id", Id("the experiment id")},
@@ -266,18 +254,8 @@ json ResponseSchemas() {
                                {{"field", String("its dotted path, e.g. algorithm.samples")},
                                 {"message", String("why it was refused")}}),
                         "one entry per bad field (422), at most 100 plus one that counts the rest")}});
-  s["Progress"] = Object(
-      "How far a job is.",
-      {{"generation", Integer("generations committed")},
-       {"evaluations", Integer("episodes evaluated for selection")},
-       {"reevaluations", Integer("episodes spent re-evaluating survivors and the best")},
-       {"test_evaluations",
-        Integer("episodes spent on the held-out test of the best (not charged to the budget)")},
-       {"best_fitness_m", NullableNumber("the best fitness so far [m], null before the first generation")},
-       {"eta_s", NullableNumber("estimated seconds to the end of the budget; null unless running")},
-       {"fraction", Number("the fraction of its budget done, in [0, 1] (store::ProgressFraction): 1 once "
-                           "completed; the larger of generation / budget.generations and evaluations / "
-                           "budget.evaluations; 0 for an evaluation job until it completes")}});
+  // A job's progress as store::ProgressFields() declares and writes it.
+  s["Progress"] = store::ProgressFields().RecordSchema();
   // One episode as sim::EvaluationFields() declares and writes it, plus what the job adds.
   s["EvaluationResult"] = sim::EvaluationFields().RecordSchema();
   s["EvaluationResult"]["description"] = "One episode of an evaluation job (sim::Evaluation as JSON).";
@@ -286,45 +264,27 @@ json ResponseSchemas() {
   s["EvaluationResult"]["properties"]["condition"] = Ref("Condition");
   s["EvaluationResult"]["properties"]["episode"] = Ref("Episode");
   s.update(EvaluationSchemas());
-  s["Job"] = {
-      {"type", "object"},
-      {"description", "A job: its spec with every default filled in, its state and progress."},
-      {"properties",
-       {{"id", Id("the job id")},
-        {"kind",
-         {{"type", "string"},
-          {"enum", {"optimize", "evaluate"}},
-          {"description", "optimisation or evaluation job"}}},
-        {"name", String("the spec's name")},
-        {"state", {{"type", "string"}, {"enum", store::JobStateNames()}, {"description", "the job's state"}}},
-        {"spec",
-         {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
-          {"description", "the spec with every default filled in"}}},
-        {"progress", Ref("Progress")},
-        {"best_test",
-         {{"anyOf", {Ref("PolicyTest"), {{"type", "null"}}}},
-          {"description", "an optimisation job's held-out test of its best policy (null until it has one)"}}},
-        {"error", NullableString("why a failed or interrupted job stopped")},
-        {"created_at", Timestamp("when the job was submitted (UTC)")},
-        {"updated_at", Timestamp("its last state or progress change (UTC)")},
-        {"heartbeat_at", NullableString("when the job last showed it is alive: set when it starts running, "
-                                        "at every commit and every 15 s between commits while it runs")},
-        {"results",
-         {{"type", {"array", "null"}},
-          {"items", Ref("EvaluationResult")},
-          {"description", "an evaluation job's episodes, one per seed (null until it ran)"}}},
-        {"summary",
-         {{"anyOf", {Ref("EvaluationSummary"), {{"type", "null"}}}},
-          {"description", "an evaluation job's summary over every episode (null until it ran)"}}},
-        {"levels",
-         {{"type", {"array", "null"}},
-          {"items", Ref("EvaluationLevel")},
-          {"description",
-           "an evaluation job's levels (one for a plain evaluation), each with its summary over seeds "
-           "(null when its stored spec cannot be read)"}}}}},
-      {"required",
-       {"id", "kind", "name", "state", "spec", "progress", "error", "created_at", "updated_at",
-        "heartbeat_at"}}};
+  // The job resource: the members store::JobFields() declares and writes, with its nested records as
+  // references to their components, then what the service adds to it (server/service.cc).
+  s["Job"] = store::JobFields().RecordSchema();
+  json& job = s["Job"]["properties"];
+  job["spec"] = {{"anyOf", {Ref("JobSpec"), Ref("EvaluationJobSpec")}},
+                 {"description", job["spec"]["description"]}};
+  job["progress"] = Ref("Progress");
+  job["best_test"] = {
+      {"anyOf", {Ref("PolicyTest"), {{"type", "null"}}}},
+      {"description", "an optimisation job's held-out test of its best policy (null until it has one)"}};
+  job["results"] = {{"type", {"array", "null"}},
+                    {"items", Ref("EvaluationResult")},
+                    {"description", "an evaluation job's episodes, one per seed (null until it ran)"}};
+  job["summary"] = {{"anyOf", {Ref("EvaluationSummary"), {{"type", "null"}}}},
+                    {"description", "an evaluation job's summary over every episode (null until it ran)"}};
+  job["levels"] = {
+      {"type", {"array", "null"}},
+      {"items", Ref("EvaluationLevel")},
+      {"description",
+       "an evaluation job's levels (one for a plain evaluation), each with its summary over seeds "
+       "(null when its stored spec cannot be read)"}};
   s["EvaluationSummary"] =
       Object("An evaluation job's summary.",
              {{"runs", Integer("episodes")},
@@ -351,34 +311,16 @@ json ResponseSchemas() {
       Object("One page of jobs, newest first.",
              {{"jobs", Array(Ref("Job"), "the jobs of this page")},
               {"next_page_token", NullableString("pass as page_token for the next page; null on the last")}});
-  s["HistoryRow"] = Object(
-      "The statistics of one generation (DESIGN.md §12).",
-      {{"generation", Integer("the generation, from 1", 1)},
-       {"evaluations", Integer("episodes evaluated for selection so far")},
-       {"reevaluations", Integer("re-evaluation episodes so far")},
-       {"best_m", Number("the best fitness of this generation [m]")},
-       {"best_so_far_m", Number("the best fitness up to this generation [m]")},
-       {"mean_m", Number("mean fitness of this generation [m]")},
-       {"median_m", Number("median fitness of this generation [m]")},
-       {"worst_m", Number("worst fitness of this generation [m]")},
-       {"wall_s", Number("wall-clock seconds the generation took [s]")},
-       {"best_froude_number", Number("the Froude number v^2 / (g R) of best_m's mean speed (docs/model.md)")},
-       {"best_so_far_froude_number", Number("the Froude number of best_so_far_m")}});
+  // The history row as base::HistoryRowFields() declares and writes it (JSON and CSV).
+  s["HistoryRow"] = base::HistoryRowFields().RecordSchema();
   s["History"] =
       Object("A job's learning curve.",
              {{"job_id", Id("the job")},
               {"history", Array(Ref("HistoryRow"), "one row per generation, in order")},
               {"next_after",
                NullableInteger("pass as ?after= for the next page; null when this page was not full")}});
-  s["Event"] = Object(
-      "One line of a job's event log.",
-      {{"id", Id("the event (ids grow over the whole database)")},
-       {"job_id", Id("its job")},
-       {"at", String("when (UTC, ISO 8601)")},
-       {"kind",
-        String(
-            "state (the creation and every state change, with its reason) or extend (a budget extension)")},
-       {"message", String("what happened, e.g. \"queued -> running: started\"")}});
+  // One event as store::EventFields() declares and writes it.
+  s["Event"] = store::EventFields().RecordSchema();
   s["EventList"] =
       Object("One page of a job's event log, oldest first.",
              {{"job_id", Id("the job")},

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "base/fields.h"
 #include "base/history.h"
 #include "store/error.h"
 
@@ -127,6 +128,26 @@ struct EventRecord {
   std::string kind;
   std::string message;
 };
+
+// A job's progress as its resource shows it (the API's Progress): the stored progress, its eta_s only
+// while the job runs (an ETA means nothing for a finished, paused or queued job), and the fraction of
+// its work done (ProgressFraction).
+struct ShownProgress {
+  JobProgress progress;
+  double fraction = 0.0;  // [-]
+};
+// The progress that job `job` shows.
+ShownProgress ShowProgress(const JobRecord& job);
+
+// The records of the API declared once (base/fields.h), each giving its record's JSON (Write) and its
+// OpenAPI schema (RecordSchema): the stored progress (JobProgress), the progress a job shows (the
+// schema Progress: JobProgressFields and fraction), one event of a job's log (the schema Event) and the
+// members of the job resource that the store knows (the schema Job, to which the service adds an
+// evaluation job's results and an optimisation job's best_test). Ids are decimal strings (FormatId).
+const base::Fields<JobProgress>& JobProgressFields();
+const base::Fields<ShownProgress>& ProgressFields();
+const base::Fields<EventRecord>& EventFields();
+const base::Fields<JobRecord>& JobFields();
 
 // The statistics of one generation: the history row of DESIGN.md §12 (base/history.h, with its JSON and
 // CSV writers). `generation` counts from 1. A NaN fitness is stored as NULL and read back as NaN.
@@ -271,11 +292,11 @@ struct Page {
   std::string next_page_token;
 };
 
-// The API shapes of DESIGN.md §12, ids as decimal strings: the job resource {"id", "name", "kind",
-// "state", "spec", "progress", "created_at", "updated_at", "heartbeat_at", "error"} (the history row's
-// writer is base::to_json);
-// the policy {"id", policy body..., "fitness_m", "job_id", "generation", "condition", "robot", "episode",
-// "created_at"}; the event; the experiment with its jobs.
+// The API shapes of DESIGN.md §12, ids as decimal strings: the stored progress (JobProgressFields), the
+// job resource {"id", "name", "kind", "state", "spec", "progress", "created_at", "updated_at",
+// "heartbeat_at", "error"} (JobFields; the history row's declaration is base::HistoryRowFields); the
+// policy {"id", policy body..., "fitness_m", "job_id", "generation", "condition", "robot", "episode",
+// "created_at", "updated_at"}; the event (EventFields); the experiment with its jobs.
 void to_json(nlohmann::json& j, const JobProgress& progress);
 void to_json(nlohmann::json& j, const JobRecord& job);
 void to_json(nlohmann::json& j, const PolicyRecord& policy);
