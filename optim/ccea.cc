@@ -297,6 +297,10 @@ const Algorithm& CceaAlgorithm() {
       .summary = "Cooperative coevolution: one population per agent (a cable), teams evaluated together "
                  "(Iscen et al. 2013, Algorithm 1).",
       .fields = &CceaFields(),
+      .population_extras = nlohmann::json::object(
+          {{"fitness",
+            {{"type", "string"},
+             {"description", "the agents' fitness assignment (generational average, leniency, ...)"}}}}),
       .required_dimension = [](const CceaConfig& p) -> std::optional<DimensionRequirement> {
         return DimensionRequirement{p.agents * p.genes_per_agent, "algorithm.agents"};
       },

@@ -391,6 +391,14 @@ const Algorithm& CmaesAlgorithm() {
       .name = "cmaes",
       .summary = "CMA-ES, a reference evolution strategy beyond the paper (Hansen 2016).",
       .fields = &CmaesFields(),
+      .population_extras = nlohmann::json::object(
+          {{"mean",
+            {{"type", "array"},
+             {"items", {{"type", "number"}}},
+             {"description", "the distribution's mean, in the unit box"}}},
+           {"sigma", {{"type", "number"}, {"description", "the step size"}}},
+           {"lambda",
+            {{"type", "integer"}, {"minimum", 0}, {"description", "the candidates per generation"}}}}),
       // The step limit's bound as documented in docs/jobs.md: `population` as given (the default lambda,
       // 0 here, depends on the dimension and counts as 1).
       .largest_batch = [](const CmaesConfig& c, int dimension) -> int64_t {

@@ -98,6 +98,9 @@ const Algorithm& HandcodedAlgorithm() {
       .traits = {.reduced_genome = true, .exhaustive = true},
       .former_meaning = FormerMeaning{{"grid", "samples"}, "wave_grid", kNowWaveGrid},
       .fields = &HandcodedFields(),
+      .population_extras = nlohmann::json::object(
+          {{"omega_rad_s", {{"type", "number"}, {"description", "the hand-set angular frequency [rad/s]"}}},
+           {"direction_rad", {{"type", "number"}, {"description", "the hand-set rolling direction [rad]"}}}}),
       .required_dimension = [](const HandcodedConfig&) -> std::optional<DimensionRequirement> {
         return DimensionRequirement{base::kReducedGenomeSize, "algorithm.name"};
       },

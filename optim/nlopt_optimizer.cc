@@ -406,6 +406,14 @@ const Algorithm& NloptAlgorithm() {
                  "a time.",
       .traits = {.per_point = true},
       .fields = &NloptFields(),
+      .population_extras = nlohmann::json::object(
+          {{"nlopt_algorithm", {{"type", "string"}, {"description", "the NLopt algorithm"}}},
+           {"restarts",
+            {{"type", "integer"}, {"minimum", 0}, {"description", "the restarts of the NLopt run so far"}}},
+           {"pending",
+            {{"type", "array"},
+             {"items", {{"type", "number"}}},
+             {"description", "the point NLopt has asked and awaits, in the box (absent when none)"}}}}),
       // The step limit's bound as documented in docs/jobs.md (a generation is `samples` evaluations).
       .largest_batch = [](const NloptConfig& c, int) -> int64_t { return std::max(c.samples, c.population); },
       .check_dimension = [](const NloptConfig&,

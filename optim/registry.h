@@ -105,6 +105,11 @@ class Algorithm {
   virtual nlohmann::json ParamsSchema() const = 0;
   virtual std::vector<base::FieldDoc> ParamsDocs() const = 0;
 
+  // What its population() view adds to the common members ({"algorithm", "generation", "members_total",
+  // "populations", "next_after"}): the JSON Schema of each added key ({"key": schema}), an empty object
+  // when it adds none. The OpenAPI Population schema is built from these; a test holds every view to them.
+  virtual const nlohmann::json& population_extras() const = 0;
+
   // ---- traits that depend on the configuration ----
   // The genome size the configuration fixes, if it fixes one.
   virtual std::optional<DimensionRequirement> required_dimension(const AlgorithmConfig& config) const = 0;
@@ -215,6 +220,8 @@ struct AlgorithmSpec {
   // The parameters' fields, with their cross-field bounds (base::Fields::Check, each naming the fields it
   // reads, so that it is judged on the values given and skipped when one of them was refused).
   const base::Fields<P>* fields = nullptr;
+  // See Algorithm::population_extras (absent: none).
+  nlohmann::json population_extras = nlohmann::json::object();
   // See Algorithm::required_dimension, LargestBatch, CheckDimension and exhaustion (absent: none, 1,
   // none, none).
   std::function<std::optional<DimensionRequirement>(const P& params)> required_dimension{};
@@ -249,6 +256,7 @@ class AlgorithmRow final : public Algorithm {
   std::any DefaultParams() const override { return P{}; }
   nlohmann::json ParamsSchema() const override { return spec_.fields->Schema(); }
   std::vector<base::FieldDoc> ParamsDocs() const override { return spec_.fields->Docs(); }
+  const nlohmann::json& population_extras() const override { return spec_.population_extras; }
 
   std::optional<DimensionRequirement> required_dimension(const AlgorithmConfig& config) const override {
     return spec_.required_dimension ? spec_.required_dimension(Of(config)) : std::nullopt;

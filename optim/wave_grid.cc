@@ -152,6 +152,14 @@ const Algorithm& WaveGridAlgorithm() {
                  "controller: a structured low-dimensional search.",
       .traits = {.reduced_genome = true, .exhaustive = true},
       .fields = &WaveGridFields(),
+      .population_extras = nlohmann::json::object(
+          {{"grid",
+            {{"type", "array"},
+             {"items", {{"type", "integer"}}},
+             {"description", "the grid's points per axis"}}},
+           {"points_total", {{"type", "integer"}, {"minimum", 0}, {"description", "the grid's points"}}},
+           {"points_asked",
+            {{"type", "integer"}, {"minimum", 0}, {"description", "the points asked so far"}}}}),
       .required_dimension = [](const WaveGridConfig& p) -> std::optional<DimensionRequirement> {
         return DimensionRequirement{static_cast<int>(p.grid.size()), "algorithm.grid"};
       },

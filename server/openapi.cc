@@ -352,21 +352,16 @@ json ResponseSchemas() {
                         "the members")}}},
                {"required", {"name", "members"}}},
               "the populations")}});
-  // What each algorithm adds to its view (optim/*.cc, Optimizer::PopulationView), present only for it.
-  const json extras = {
-      {"fitness", String("ccea: the agents' fitness assignment (generational average, leniency, ...)")},
-      {"mean", Array({{"type", "number"}}, "cmaes: the distribution's mean, in the unit box")},
-      {"sigma", Number("cmaes: the step size")},
-      {"lambda", Integer("cmaes: the candidates per generation")},
-      {"nlopt_algorithm", String("nlopt: the NLopt algorithm")},
-      {"restarts", Integer("nlopt: the restarts of the NLopt run so far")},
-      {"pending", Array({{"type", "number"}}, "nlopt: the point NLopt has asked and awaits, in the box")},
-      {"omega_rad_s", Number("handcoded: the hand-set angular frequency [rad/s]")},
-      {"direction_rad", Number("handcoded: the hand-set rolling direction [rad]")},
-      {"grid", Array({{"type", "integer"}}, "wave_grid: the grid's points per axis")},
-      {"points_total", Integer("wave_grid: the grid's points")},
-      {"points_asked", Integer("wave_grid: the points asked so far")}};
-  for (const auto& [key, schema] : extras.items()) s["Population"]["properties"][key] = schema;
+  // What each algorithm adds to its view, as its registry row declares it (optim/registry.h,
+  // Algorithm::population_extras), present only for it. A key two algorithms add must mean one thing.
+  for (const optim::Algorithm* algorithm : optim::Algorithms()) {
+    for (const auto& [key, schema] : algorithm->population_extras().items()) {
+      json& property = s["Population"]["properties"][key];
+      BASE_DEMAND_MSG(property.is_null(), key + " is added to the population view by two algorithms");
+      property = schema;
+      property["description"] = algorithm->name() + ": " + schema.value("description", "");
+    }
+  }
   s["Cable"] = Object("One cable's sinusoid y(t) = C + A sin(omega t + phi) (DESIGN.md §5).",
                       {{"C_m", Number("centre rest length [m]")},
                        {"A_m", Number("amplitude [m]")},

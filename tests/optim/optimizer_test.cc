@@ -7,8 +7,10 @@
 
 #include <cmath>
 #include <optional>
+#include <set>
 
 #include "optim/json_util.h"
+#include "optim/registry.h"
 #include "tests/optim/test_objectives.h"
 
 namespace optim {
@@ -208,6 +210,41 @@ TEST_P(EveryAlgorithmTest, StateJsonRoundTripsAtEveryStage) {
       }
     }
   }
+}
+
+// Every key of an algorithm's population view is a common one or an extra its registry row declares (the
+// OpenAPI Population schema is built from those), of the declared JSON type, and every declared extra
+// shows up at some stage of a run.
+TEST_P(EveryAlgorithmTest, PopulationViewAddsOnlyWhatItsRowDeclares) {
+  const Case& c = GetParam();
+  ThreadPool pool(2);
+  auto optimizer = Make(c.config, c.dimension, 5, c.problem);
+  const json& extras = AlgorithmOf(optimizer->config()).population_extras();
+  const std::set<std::string> common = {"algorithm", "generation", "members_total", "populations",
+                                        "next_after"};
+  std::set<std::string> seen;
+  const auto is_type = [](const json& value, const std::string& type) {
+    if (type == "number") return value.is_number();
+    if (type == "integer") return value.is_number_integer();
+    if (type == "string") return value.is_string();
+    if (type == "array") return value.is_array();
+    return false;
+  };
+  for (int64_t generation = 0; generation <= 3; ++generation) {
+    if (generation > 0)
+      testing::RunToBudget(*optimizer, pool, testing::NoisySphere, 5, Budget{generation, std::nullopt});
+    for (const json& view : {optimizer->population(), (optimizer->Ask(), optimizer->population())}) {
+      for (const auto& [key, value] : view.items()) {
+        if (common.contains(key)) continue;
+        ASSERT_TRUE(extras.contains(key)) << c.label << " adds the undeclared key " << key;
+        EXPECT_TRUE(is_type(value, extras[key].at("type").get<std::string>()))
+            << c.label << " " << key << ": " << value;
+        seen.insert(key);
+      }
+    }
+  }
+  for (const auto& [key, schema] : extras.items())
+    EXPECT_TRUE(seen.contains(key)) << c.label << " never shows " << key;
 }
 
 // A corrupt saved state of every algorithm is an invalid_state Error naming the value, never an
