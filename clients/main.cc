@@ -36,14 +36,21 @@ namespace {
 
 constexpr int kUsageError = 2;
 
-// A usage or input error: printed as "tensegrity: <message>", exit code 2.
-struct UsageError {
-  std::string message;
-};
+// A usage or input error, a value like every error (base/error.h): printed as "tensegrity: <message>",
+// exit code 2 (UsageFailure).
+base::Error Usage(std::string message) {
+  return base::Error{base::ErrorCode::kInvalidField, "", std::move(message)};
+}
 
-std::string ReadFile(const std::string& path) {
+// Prints a usage or input error; its exit code.
+int UsageFailure(const base::Error& error) {
+  std::cerr << "tensegrity: " << error.message << "\n";
+  return kUsageError;
+}
+
+base::Result<std::string> ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError{"cannot read '" + path + "'"};
+  if (!in) return Usage("cannot read '" + path + "'");
   std::stringstream text;
   text << in.rdbuf();
   return text.str();
@@ -51,21 +58,26 @@ std::string ReadFile(const std::string& path) {
 
 // A file or flag value `what` as JSON (base::ParseJson): a usage error (exit 2) when it is not JSON or
 // nests deeper than base::kMaxJsonDepth levels.
-nlohmann::json ParseJsonText(const std::string& text, const std::string& what) {
+base::Result<nlohmann::json> ParseJsonText(const std::string& text, const std::string& what) {
   auto parsed = base::ParseJson(text);
-  if (!parsed) throw UsageError{what + " " + parsed.error().message};
+  if (!parsed) return Usage(what + " " + parsed.error().message);
   return std::move(parsed).value();
+}
+
+// The file at `path` as JSON, named `what` in its errors (ReadFile, ParseJsonText).
+base::Result<nlohmann::json> ReadJsonFile(const std::string& path, const std::string& what) {
+  BASE_TRY(text, ReadFile(path));
+  return ParseJsonText(*text, what);
 }
 
 // A flag value `what` that is JSON, or a bare string (condition shorthands such as noise:0.1); JSON nested
 // deeper than base::kMaxJsonDepth levels is a usage error.
-nlohmann::json JsonOrString(const std::string& text, const std::string& what) {
+base::Result<nlohmann::json> JsonOrString(const std::string& text, const std::string& what) {
   auto parsed = base::ParseJson(text);
   if (parsed) return std::move(parsed).value();
-  if (parsed.error().kind == base::JsonError::Kind::kTooDeep) {
-    throw UsageError{what + " " + parsed.error().message};
-  }
-  return text;
+  if (parsed.error().kind == base::JsonError::Kind::kTooDeep)
+    return Usage(what + " " + parsed.error().message);
+  return nlohmann::json(text);
 }
 
 // A reply of the daemon as JSON (base::ParseJson), or a discarded value when it does not read.
@@ -74,13 +86,12 @@ nlohmann::json ReplyJson(const std::string& body) {
   return parsed ? std::move(parsed).value() : nlohmann::json(nlohmann::json::value_t::discarded);
 }
 
+// `result`, or its error as a usage error about `what` ("--robot: stiffness_N_per_m: must be ...").
 template <class T>
-T OrUsage(base::Result<T> result, const std::string& what) {
-  if (!result) {
-    const auto& e = result.error();
-    throw UsageError{what + ": " + (e.field.empty() ? "" : e.field + ": ") + e.message};
-  }
-  return std::move(result).value();
+base::Result<T> OrUsage(base::Result<T> result, const std::string& what) {
+  if (result) return result;
+  const base::Error& e = result.error();
+  return Usage(what + ": " + (e.field.empty() ? "" : e.field + ": ") + e.message);
 }
 
 // ---- the verbs' arguments -------------------------------------------------------------------------
@@ -191,7 +202,7 @@ struct Verb {
   void (*add)(CLI::App& command, Args& args) = nullptr;
   const char* method = "";
   const char* path = "";
-  Request (*request)(const Call& call) = nullptr;
+  base::Result<Request> (*request)(const Call& call) = nullptr;
   int (*run)(const Call& call) = nullptr;
   View view = View::kJson;
 };
@@ -236,32 +247,44 @@ struct LocalRun {
   sim::Policy policy;
 };
 
-LocalRun LoadLocalRun(const LocalFlags& flags) {
-  const nlohmann::json file = jobs::PolicyFileInTodaysTerms(
-      ParseJsonText(ReadFile(flags.policy_path), "--policy " + flags.policy_path));
-  if (!file.is_object()) throw UsageError{"--policy " + flags.policy_path + ": must hold a JSON object"};
-  auto block = [&](const std::string& flag_value, const std::string& key, const std::string& flag) {
-    if (!flag_value.empty()) return std::make_pair(JsonOrString(flag_value, flag), flag);
-    if (file.contains(key) && !file.at(key).is_null()) return std::make_pair(file.at(key), flags.policy_path);
-    return std::make_pair(nlohmann::json::object(), std::string("default"));
+base::Result<LocalRun> LoadLocalRun(const LocalFlags& flags) {
+  BASE_TRY(read, ReadJsonFile(flags.policy_path, "--policy " + flags.policy_path));
+  const nlohmann::json file = jobs::PolicyFileInTodaysTerms(*read);
+  if (!file.is_object()) return Usage("--policy " + flags.policy_path + ": must hold a JSON object");
+  // A block's JSON and where it came from (the flag, the policy file or the defaults).
+  using Block = std::pair<nlohmann::json, std::string>;
+  auto block = [&](const std::string& flag_value, const std::string& key,
+                   const std::string& flag) -> base::Result<Block> {
+    if (!flag_value.empty()) {
+      BASE_TRY(value, JsonOrString(flag_value, flag));
+      return Block(*value, flag);
+    }
+    if (file.contains(key) && !file.at(key).is_null()) return Block(file.at(key), flags.policy_path);
+    return Block(nlohmann::json::object(), "default");
   };
   LocalRun run;
-  auto [robot_json, robot_from] = block(flags.robot, "robot", "--robot");
-  run.robot = OrUsage(sim::RobotFromJson(robot_json), robot_from);
-  auto [condition_json, condition_from] = block(flags.condition, "condition", "--condition");
-  run.condition = OrUsage(sim::ConditionFromJson(condition_json), condition_from);
-  auto [episode_json, episode_from] = block(flags.episode, "episode", "--episode");
-  run.episode = OrUsage(sim::EpisodeFromJson(episode_json), episode_from);
+  BASE_TRY(robot, block(flags.robot, "robot", "--robot"));
+  BASE_TRY(robot_spec, OrUsage(sim::RobotFromJson(robot->first), robot->second));
+  run.robot = *robot_spec;
+  BASE_TRY(condition, block(flags.condition, "condition", "--condition"));
+  BASE_TRY(condition_value, OrUsage(sim::ConditionFromJson(condition->first), condition->second));
+  run.condition = *condition_value;
+  BASE_TRY(episode, block(flags.episode, "episode", "--episode"));
+  BASE_TRY(episode_value, OrUsage(sim::EpisodeFromJson(episode->first), episode->second));
+  run.episode = *episode_value;
   nlohmann::json signals = nlohmann::json::object();
   if (file.contains("cables")) signals["cables"] = file.at("cables");
   if (file.contains("genome")) signals["genome"] = file.at("genome");
-  if (signals.empty()) throw UsageError{"--policy " + flags.policy_path + ": needs \"cables\" or \"genome\""};
-  run.policy = OrUsage(sim::PolicyFromJson(signals, run.robot), "--policy " + flags.policy_path);
+  if (signals.empty()) return Usage("--policy " + flags.policy_path + ": needs \"cables\" or \"genome\"");
+  BASE_TRY(policy, OrUsage(sim::PolicyFromJson(signals, run.robot), "--policy " + flags.policy_path));
+  run.policy = *policy;
   return run;
 }
 
 int RunEval(const Call& call) {
-  const LocalRun run = LoadLocalRun(call.args.local);
+  const auto loaded = LoadLocalRun(call.args.local);
+  if (!loaded) return UsageFailure(loaded.error());
+  const LocalRun& run = *loaded;
   sim::SettledCache cache;
   const sim::Evaluation evaluation =
       sim::Evaluate(run.robot, run.condition, run.episode, run.policy, call.args.local.seed, &cache);
@@ -271,7 +294,9 @@ int RunEval(const Call& call) {
 
 // The trajectory of a policy file, simulated here.
 int RunLocalTrajectory(const LocalFlags& flags) {
-  const LocalRun run = LoadLocalRun(flags);
+  const auto loaded = LoadLocalRun(flags);
+  if (!loaded) return UsageFailure(loaded.error());
+  const LocalRun& run = *loaded;
   const sim::Trajectory trajectory =
       sim::RecordTrajectory(run.robot, run.condition, run.episode, run.policy, flags.seed, flags.fps);
   if (flags.csv) {
@@ -284,13 +309,12 @@ int RunLocalTrajectory(const LocalFlags& flags) {
 
 // The sweep block of `evaluate --sweep FIELD=V1,V2,...` (repeatable): each value JSON if it parses (a
 // number), else the string (broken_cable=each); the daemon names a bad field or value.
-nlohmann::json SweepBody(const std::vector<std::string>& flags) {
+base::Result<nlohmann::json> SweepBody(const std::vector<std::string>& flags) {
   nlohmann::json sweep = nlohmann::json::object();
   for (const std::string& flag : flags) {
     const size_t equals = flag.find('=');
     if (equals == std::string::npos || equals == 0 || equals + 1 == flag.size()) {
-      throw UsageError{"--sweep " + flag +
-                       ": must be FIELD=V1,V2,... (e.g. noise=0,0.1 or broken_cable=each)"};
+      return Usage("--sweep " + flag + ": must be FIELD=V1,V2,... (e.g. noise=0,0.1 or broken_cable=each)");
     }
     const std::string field = flag.substr(0, equals);
     const std::string values = flag.substr(equals + 1);
@@ -300,8 +324,10 @@ nlohmann::json SweepBody(const std::vector<std::string>& flags) {
     }
     nlohmann::json list = nlohmann::json::array();
     std::stringstream stream(values);
-    for (std::string value; std::getline(stream, value, ',');)
-      list.push_back(JsonOrString(value, "--sweep " + field));
+    for (std::string value; std::getline(stream, value, ',');) {
+      BASE_TRY(item, JsonOrString(value, "--sweep " + field));
+      list.push_back(*item);
+    }
     sweep[field] = list;
   }
   return sweep;
@@ -337,13 +363,14 @@ void DrawProgress(int64_t generation, std::optional<int64_t> generations, int64_
 int RunOptimize(const Call& call) {
   const std::string& spec_path = call.args.spec_path;
   const bool quiet = call.args.quiet;
-  const nlohmann::json spec_json = ParseJsonText(ReadFile(spec_path), "--spec " + spec_path);
-  auto spec = jobs::ParseJobSpec(spec_json);
+  const auto spec_json = ReadJsonFile(spec_path, "--spec " + spec_path);
+  if (!spec_json) return UsageFailure(spec_json.error());
+  auto spec = jobs::ParseJobSpec(*spec_json);
   if (!spec) {
     std::string message = "--spec " + spec_path + ": invalid job spec";
     for (const auto& e : spec.error().errors) message += "\n  " + e.field + ": " + e.message;
     if (spec.error().errors.empty()) message += ": " + spec.error().message;
-    throw UsageError{message};
+    return UsageFailure(Usage(message));
   }
   const std::optional<int64_t> generations = spec->budget.generations;
   const auto limit = [](std::optional<int64_t> n) { return n ? std::optional<double>(*n) : std::nullopt; };
@@ -398,18 +425,21 @@ bool IsLoopbackUrl(const std::string& url) {
 // The bearer token, first found of: --token-file, $TENSEGRITY_TOKEN (the token itself),
 // $TENSEGRITY_TOKEN_FILE, and the daemon's default file data/tensegrity.token in the working folder, the
 // last for a loopback URL only (a token made for a local daemon is never sent elsewhere). "" if none.
-std::string Token(const ClientFlags& flags) {
+base::Result<std::string> Token(const ClientFlags& flags) {
   std::string token;
   const char* env_token = std::getenv("TENSEGRITY_TOKEN");
   const char* env_file = std::getenv("TENSEGRITY_TOKEN_FILE");
   if (!flags.token_file.empty()) {
-    token = ReadFile(flags.token_file);
+    BASE_TRY(text, ReadFile(flags.token_file));
+    token = *text;
   } else if (env_token != nullptr && *env_token != '\0') {
     token = env_token;
   } else if (env_file != nullptr && *env_file != '\0') {
-    token = ReadFile(env_file);
+    BASE_TRY(text, ReadFile(env_file));
+    token = *text;
   } else if (IsLoopbackUrl(flags.url) && std::filesystem::exists(kDefaultTokenFile)) {
-    token = ReadFile(kDefaultTokenFile);
+    BASE_TRY(text, ReadFile(kDefaultTokenFile));
+    token = *text;
   }
   while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
   return token;
@@ -458,13 +488,13 @@ bool Succeeded(const server::ClientResponse& response) {
 }
 
 // The daemon of `flags`: at --url, else $TENSEGRITY_URL, else kDefaultUrl, with the token of Token().
-Daemon Connect(ClientFlags flags) {
+base::Result<Daemon> Connect(ClientFlags flags) {
   if (flags.url.empty()) {
     const char* env = std::getenv("TENSEGRITY_URL");
     flags.url = env != nullptr && *env != '\0' ? env : kDefaultUrl;
   }
-  const std::string token = Token(flags);
-  return Daemon{server::ApiClient(flags.url, token), flags};
+  BASE_TRY(token, Token(flags));
+  return Daemon{server::ApiClient(flags.url, *token), flags};
 }
 
 // A route's path template with `id` in its {id} (as given: the daemon checks it).
@@ -475,8 +505,12 @@ std::string Expand(std::string path, const std::string& id) {
 
 // Sends what the call's verb sends (its `request`, else an empty query and "{}") to its route, with `id`
 // in the path; returns the reply.
-server::ClientResponse Send(const Call& call, const std::string& id) {
-  const Request request = call.verb.request != nullptr ? call.verb.request(call) : Request{};
+base::Result<server::ClientResponse> Send(const Call& call, const std::string& id) {
+  Request request;
+  if (call.verb.request != nullptr) {
+    BASE_TRY(made, call.verb.request(call));
+    request = std::move(made).value();
+  }
   server::ApiClient& client = call.daemon->client;
   std::string path = Expand(call.verb.path, id);
   if (!request.raw_query.empty()) path += "?" + request.raw_query;
@@ -487,7 +521,7 @@ server::ClientResponse Send(const Call& call, const std::string& id) {
 }
 
 // Send for the verb's positional id.
-server::ClientResponse Send(const Call& call) { return Send(call, call.args.id); }
+base::Result<server::ClientResponse> Send(const Call& call) { return Send(call, call.args.id); }
 
 // A cell of a table: numbers in their shortest form (fitness to the millimetre), null and "" as "-".
 std::string Cell(const nlohmann::json& value, bool metres = false) {
@@ -882,7 +916,9 @@ void DrawExperimentProgress(const nlohmann::json& experiment) {
 int RunExperimentWait(const Call& call) {
   Daemon& daemon = *call.daemon;
   for (;;) {
-    auto response = Send(call);
+    const auto sent = Send(call);
+    if (!sent) return UsageFailure(sent.error());
+    const server::ClientResponse& response = *sent;
     if (!Succeeded(response)) return PrintFailure(response, daemon.flags.url);
     const nlohmann::json experiment = ReplyJson(response.body);
     if (!experiment.is_object()) return PrintBadReply(response);
@@ -935,7 +971,7 @@ int RunSpec(const Call& call) {
       std::cout << b.name << ": " << b.description << "\n" << base::TextTable(b.rows) << "\n";
     }
   }
-  if (!found) throw UsageError{"spec: unknown block '" + block + "'; known: " + names};
+  if (!found) return UsageFailure(Usage("spec: unknown block '" + block + "'; known: " + names));
   if (!markdown && block.empty()) std::cout << "Each algorithm's own fields: docs/algorithms.md.\n";
   return 0;
 }
@@ -1087,13 +1123,14 @@ void AddBackupOptions(CLI::App& command, Args& args) {
 // ---- what the client verbs send -------------------------------------------------------------------
 
 // submit, experiment create: the --spec file's JSON.
-Request SpecFileBody(const Call& call) {
+base::Result<Request> SpecFileBody(const Call& call) {
   const std::string& path = call.args.spec_path;
-  return {.body = ParseJsonText(ReadFile(path), "--spec " + path).dump()};
+  BASE_TRY(spec, ReadJsonFile(path, "--spec " + path));
+  return Request{.body = spec->dump()};
 }
 
 // trajectory --policy-id: the options given, as query parameters.
-Request TrajectoryQuery(const Call& call) {
+base::Result<Request> TrajectoryQuery(const Call& call) {
   const LocalFlags& flags = call.args.local;
   Request request;
   if (call.command.count("--fps") > 0) request.query.emplace_back("fps", nlohmann::json(flags.fps).dump());
@@ -1104,67 +1141,77 @@ Request TrajectoryQuery(const Call& call) {
   return request;
 }
 
-Request JobsQuery(const Call& call) {
+base::Result<Request> JobsQuery(const Call& call) {
   std::string query = "limit=" + std::to_string(call.args.limit);
   if (!call.args.status_filter.empty()) query += "&status=" + call.args.status_filter;
-  return {.raw_query = query};
+  return Request{.raw_query = query};
 }
 
-Request PoliciesQuery(const Call& call) {
+base::Result<Request> PoliciesQuery(const Call& call) {
   std::string query = "limit=" + std::to_string(call.args.limit);
   if (!call.args.job_filter.empty()) query += "&job_id=" + call.args.job_filter;
-  return {.raw_query = query};
+  return Request{.raw_query = query};
 }
 
-Request ExtendBody(const Call& call) {
+base::Result<Request> ExtendBody(const Call& call) {
   const bool generations = call.command.count("--generations") > 0;
   if (!generations && call.command.count("--evaluations") == 0) {
-    throw UsageError{"extend: give --generations N or --evaluations N"};
+    return Usage("extend: give --generations N or --evaluations N");
   }
   const nlohmann::json body = generations ? nlohmann::json{{"generations", call.args.extend_generations}}
                                           : nlohmann::json{{"evaluations", call.args.extend_evaluations}};
-  return {.body = body.dump()};
+  return Request{.body = body.dump()};
 }
 
-Request EventsQuery(const Call& call) {
-  return {.query = {{"after", std::to_string(call.args.events_after)},
-                    {"limit", std::to_string(call.args.limit)}}};
+base::Result<Request> EventsQuery(const Call& call) {
+  return Request{.query = {{"after", std::to_string(call.args.events_after)},
+                           {"limit", std::to_string(call.args.limit)}}};
 }
 
-Request EvaluateBody(const Call& call) {
+base::Result<Request> EvaluateBody(const Call& call) {
   const Args& args = call.args;
   nlohmann::json body = nlohmann::json::object();
-  if (!args.evaluate_condition.empty())
-    body["condition"] = JsonOrString(args.evaluate_condition, "--condition");
-  if (!args.evaluate_episode.empty()) body["episode"] = ParseJsonText(args.evaluate_episode, "--episode");
+  if (!args.evaluate_condition.empty()) {
+    BASE_TRY(condition, JsonOrString(args.evaluate_condition, "--condition"));
+    body["condition"] = *condition;
+  }
+  if (!args.evaluate_episode.empty()) {
+    BASE_TRY(episode, ParseJsonText(args.evaluate_episode, "--episode"));
+    body["episode"] = *episode;
+  }
   if (!args.evaluate_seeds.empty()) body["seeds"] = args.evaluate_seeds;
   if (call.command.count("--count") > 0) {
     body["count"] = args.evaluate_count;
     if (call.command.count("--seed") > 0) body["seed"] = args.evaluate_first_seed;
   }
-  if (!args.evaluate_sweeps.empty()) body["sweep"] = SweepBody(args.evaluate_sweeps);
-  return {.body = body.dump()};
+  if (!args.evaluate_sweeps.empty()) {
+    BASE_TRY(sweep, SweepBody(args.evaluate_sweeps));
+    body["sweep"] = *sweep;
+  }
+  return Request{.body = body.dump()};
 }
 
-Request TestBody(const Call& call) {
+base::Result<Request> TestBody(const Call& call) {
   nlohmann::json body = nlohmann::json::object();
   if (call.command.count("--seeds") > 0) body["seeds"] = call.args.test_seeds;
   if (call.command.count("--start-jitter-m") > 0) body["start_jitter_m"] = call.args.test_start_jitter_m;
-  return {.body = body.dump()};
+  return Request{.body = body.dump()};
 }
 
-Request ExportQuery(const Call& call) { return {.raw_query = "format=csv&table=" + call.args.export_table}; }
+base::Result<Request> ExportQuery(const Call& call) {
+  return Request{.raw_query = "format=csv&table=" + call.args.export_table};
+}
 
-Request ExperimentsQuery(const Call& call) {
-  return {.raw_query = "limit=" + std::to_string(call.args.limit)};
+base::Result<Request> ExperimentsQuery(const Call& call) {
+  return Request{.raw_query = "limit=" + std::to_string(call.args.limit)};
 }
 
 // backup: the file as an absolute path (the daemon wants one; a relative one is taken from this
 // shell's folder).
-Request BackupBody(const Call& call) {
+base::Result<Request> BackupBody(const Call& call) {
   const std::string path = std::filesystem::absolute(call.args.backup_file).lexically_normal().string();
-  return {.body =
-              nlohmann::json{{"path", path}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)};
+  return Request{
+      .body = nlohmann::json{{"path", path}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)};
 }
 
 // ---- how the verbs run ----------------------------------------------------------------------------
@@ -1175,19 +1222,24 @@ int Show(const Call& call, const server::ClientResponse& response) {
 }
 
 // A client verb that is one call of its route.
-int RunRoute(const Call& call) { return Show(call, Send(call)); }
+int RunRoute(const Call& call) {
+  const auto sent = Send(call);
+  return sent ? Show(call, *sent) : UsageFailure(sent.error());
+}
 
 // trajectory: of a policy file here, or (--policy-id) of a stored policy on the daemon.
 int RunTrajectory(const Call& call) {
   if (call.command.count("--policy-id") == 0) {
     if (call.command.count("--policy") == 0)
-      throw UsageError{"trajectory: give --policy FILE or --policy-id ID"};
+      return UsageFailure(Usage("trajectory: give --policy FILE or --policy-id ID"));
     return RunLocalTrajectory(call.args.local);
   }
-  Daemon daemon = Connect(call.args.client);
-  const server::ClientResponse response =
-      Send({call.verb, call.args, call.command, &daemon}, call.args.policy_id);
-  if (!Succeeded(response)) return PrintFailure(response, daemon.flags.url);
+  auto daemon = Connect(call.args.client);
+  if (!daemon) return UsageFailure(daemon.error());
+  const auto sent = Send({call.verb, call.args, call.command, &*daemon}, call.args.policy_id);
+  if (!sent) return UsageFailure(sent.error());
+  const server::ClientResponse& response = *sent;
+  if (!Succeeded(response)) return PrintFailure(response, daemon->flags.url);
   std::cout << response.body << (response.body.ends_with('\n') ? "" : "\n");
   return 0;
 }
@@ -1208,7 +1260,9 @@ int RunHistory(const Call& call) {
 
 // evaluate: creates the evaluation job; with --wait, waits for it and prints its levels.
 int RunEvaluate(const Call& call) {
-  const server::ClientResponse created = Send(call);
+  const auto sent = Send(call);
+  if (!sent) return UsageFailure(sent.error());
+  const server::ClientResponse& created = *sent;
   if (!call.args.evaluate_wait || !Succeeded(created)) return Show(call, created);
   const nlohmann::json job = ReplyJson(created.body);
   if (job.is_discarded() || !job.contains("id")) return Show(call, created);
@@ -1217,7 +1271,9 @@ int RunEvaluate(const Call& call) {
 
 // experiment export: the CSV on stdout, or in --output.
 int RunExport(const Call& call) {
-  const server::ClientResponse response = Send(call);
+  const auto sent = Send(call);
+  if (!sent) return UsageFailure(sent.error());
+  const server::ClientResponse& response = *sent;
   if (!Succeeded(response)) return PrintFailure(response, call.daemon->flags.url);
   const std::string& output = call.args.export_output;
   if (output.empty()) {
@@ -1226,7 +1282,7 @@ int RunExport(const Call& call) {
   }
   std::ofstream out(output, std::ios::binary);
   out << response.body;
-  if (!out.flush()) throw UsageError{"cannot write '" + output + "'"};
+  if (!out.flush()) return UsageFailure(Usage("cannot write '" + output + "'"));
   return 0;
 }
 
@@ -1340,8 +1396,9 @@ std::vector<CLI::App*> AddVerbs(CLI::App& app, std::span<const Verb> verbs, Args
 int RunVerb(const Verb& verb, const CLI::App& command, const Args& args) {
   const auto run = verb.run != nullptr ? verb.run : RunRoute;
   if (verb.kind == VerbKind::kLocal) return run({verb, args, command});
-  Daemon daemon = Connect(args.client);
-  return run({verb, args, command, &daemon});
+  auto daemon = Connect(args.client);
+  if (!daemon) return UsageFailure(daemon.error());
+  return run({verb, args, command, &*daemon});
 }
 
 }  // namespace
@@ -1369,14 +1426,9 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : kUsageError;
   }
   // The one verb given (below its group, for experiment create, ...).
-  try {
-    for (size_t i = 0; i < verbs.size(); ++i) {
-      if (verbs[i].kind != VerbKind::kGroup && commands[i]->parsed())
-        return RunVerb(verbs[i], *commands[i], args);
-    }
-  } catch (const UsageError& e) {
-    std::cerr << "tensegrity: " << e.message << "\n";
-    return kUsageError;
+  for (size_t i = 0; i < verbs.size(); ++i) {
+    if (verbs[i].kind != VerbKind::kGroup && commands[i]->parsed())
+      return RunVerb(verbs[i], *commands[i], args);
   }
   return kUsageError;
 }

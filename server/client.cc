@@ -38,6 +38,8 @@ ApiClient::ApiClient(const std::string& url, const std::string& token, int timeo
     : impl_(std::make_unique<ApiClientImpl>(url, token, timeout_s)) {}
 
 ApiClient::~ApiClient() = default;
+ApiClient::ApiClient(ApiClient&&) noexcept = default;
+ApiClient& ApiClient::operator=(ApiClient&&) noexcept = default;
 
 ClientResponse ApiClient::Get(const std::string& path) {
   return impl_->From(impl_->client.Get(path.c_str(), impl_->headers));

@@ -29,6 +29,8 @@ class ApiClient {
   // "Authorization: Bearer <token>".
   ApiClient(const std::string& url, const std::string& token, int timeout_s = 30);
   ~ApiClient();
+  ApiClient(ApiClient&&) noexcept;  // a moved-from client may only be destroyed
+  ApiClient& operator=(ApiClient&&) noexcept;
 
   ClientResponse Get(const std::string& path);
   // GET with query parameters (name, value), percent-encoded here.
