@@ -6,7 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <set>
+#include <sstream>
 
 #include "base/wire.h"
 #include "optim/stats.h"
@@ -501,6 +504,53 @@ TEST(ExperimentTest, ComparisonsCsv) {
   EXPECT_TRUE(row.ends_with(",17,\n")) << row;  // runs_for_80_power, and no reason
   // No comparisons (one arm): the header alone.
   EXPECT_EQ(ExperimentComparisonsCsv(ExperimentSummary({{"only", {}, {}}}, {})), header + "\n");
+}
+
+// The runs of a real small plan (2 x 2 arms varied over the base, 3 runs each) as the service would list
+// them: the plan's seeds and algorithm blocks, every kind of state, an arm whose runs are all identical,
+// some runs with a held-out test and some without.
+std::pair<ExperimentPlan, std::vector<ExperimentRun>> SmallExperiment() {
+  auto plan =
+      ParseExperimentRequest({{"name", "small"},
+                              {"base", Base()},
+                              {"vary", {{"algorithm.survivors", {1, 2}}, {"condition.noise", {0.0, 0.1}}}},
+                              {"runs", 3}});
+  EXPECT_TRUE(plan.ok()) << Describe(plan.error());
+  std::vector<ExperimentRun> runs;
+  const std::vector<std::vector<double>> finals = {
+      {3.0, 4.5, 5.25}, {2.0, 2.0, 2.0}, {6.5, 1.0, 4.0}, {7.0, 8.5, 6.0}};
+  const std::vector<std::string> states = {"completed", "completed", "failed", "running"};
+  for (size_t a = 0; a < plan->arms.size(); ++a) {
+    const ExperimentArm& arm = plan->arms[a];
+    for (size_t r = 0; r < arm.specs.size(); ++r) {
+      const double final = finals[a][r];
+      const std::string& state = a == 2 && r == 1 ? states[2] : a == 3 && r == 2 ? states[3] : states[0];
+      ExperimentRun run =
+          MakeRun(static_cast<int64_t>(a), static_cast<int64_t>(r), state, final,
+                  {{6, final / 2}, {12, final * 0.75}, {18 + 6 * static_cast<int64_t>(r), final}});
+      run.arm = arm.name;
+      run.seed = arm.specs[r].at("seed").get<uint64_t>();
+      run.algorithm = {{"algorithm", arm.specs[r].at("algorithm")},
+                       {"objective", arm.specs[r].value("objective", nlohmann::json())}};
+      if (r != 1 || a == 1) run.test_mean_m = final * 0.9 - 0.1 * static_cast<double>(a);
+      runs.push_back(std::move(run));
+    }
+  }
+  return {std::move(*plan), std::move(runs)};
+}
+
+// The summary of SmallExperiment, as the hand-written writer before the declarations wrote it (captured
+// from it once: TENSEGRITY_WRITE_GOLDEN=1 rewrites the file).
+TEST(ExperimentTest, SummaryOfASmallPlanIsTheCapturedOne) {
+  const auto [plan, runs] = SmallExperiment();
+  const std::string written = ExperimentSummary(plan.arms, runs).dump(1) + "\n";
+  const std::string path = std::string(TENSEGRITY_FIXTURES_DIR) + "/experiment_summary.json";
+  if (std::getenv("TENSEGRITY_WRITE_GOLDEN") != nullptr) std::ofstream(path) << written;
+  std::ifstream in(path);
+  ASSERT_TRUE(in) << path;
+  std::stringstream captured;
+  captured << in.rdbuf();
+  EXPECT_EQ(written, captured.str());
 }
 
 TEST(ExperimentTest, AJobRowIsItsDeclarationsWriteAndConformsToItsSchema) {
