@@ -10,7 +10,9 @@
 //   - Write:        the reply's JSON object;
 //   - RecordSchema: its JSON Schema for the OpenAPI document (every field required, no defaults);
 //   - CsvHeader, AppendCsvRow: the same record as CSV (for flat records: one column per field).
-// A record's figure that may be undefined (NaN) is a NumberOrNull: null in JSON, an empty CSV field.
+// A record's figure that may be undefined (NaN) is a NumberOrNull: null in JSON, an empty CSV field. A
+// record's member that some records have and others lack (not null: absent) is an OmittableObject: Write
+// leaves its key out while it is unset, and RecordSchema does not list it as required.
 // Defaults are the struct's default member initialisers: Schema and Docs read them from a
 // default-constructed value (or from one the caller passes, where defaults depend on context).
 // A field may also declare its summary (Summary): a short text template that a one-line summary of the
@@ -368,6 +370,31 @@ class Fields {
     return Add(std::move(f), std::forward<Tags>(tag)...);
   }
 
+  // An optional nested block that is absent, not null, while unset (a record's member that only some
+  // records have, e.g. a learning curve): Write leaves the key out while unset, Schema gives it no
+  // default, RecordSchema describes it as M's record (not nullable) and does not list it as required;
+  // Read takes an absent key as unset and a present block over M{} (null is refused, as it is never
+  // written).
+  template <class M, class MTag, class... Tags>
+  requires kTagArguments<Tags...> Fields& OmittableObject(const char* name, std::optional<M> S::*member,
+                                                          const Fields<M, MTag>& fields, const char* doc,
+                                                          Tags&&... tag) {
+    Field f = Base(name, "object", "", doc);
+    f.range = "or absent";
+    f.omittable = true;
+    f.schema = fields.Schema(M{});
+    f.record_schema = [&fields] { return fields.RecordSchema(); };
+    f.nested = [&fields](const std::string& prefix) { return fields.Docs(M{}, prefix); };
+    f.read = [member, &fields](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+      out.*member = fields.Read(v, path, e, M{});
+    };
+    f.write = [member, &fields](const S& s) {
+      return s.*member ? fields.Write(*(s.*member)) : nlohmann::json(nullptr);
+    };
+    f.present = [member](const S& s) { return (s.*member).has_value(); };
+    return Add(std::move(f), std::forward<Tags>(tag)...);
+  }
+
   // An unsigned integer in [0, max] (the whole uint64 range when max is UINT64_MAX).
   template <class M, class... Tags>
   requires(std::is_unsigned_v<M>&& kTagArguments<Tags...>) Fields& Unsigned(const char* name, M S::*member,
@@ -470,6 +497,7 @@ class Fields {
       f.range = g.range;
       f.doc = g.doc;
       f.required = g.required;
+      f.omittable = g.omittable;
       f.schema = g.schema;
       f.record_schema = g.record_schema;
       f.nested = g.nested;
@@ -478,6 +506,7 @@ class Fields {
                                        FieldErrors& e) { read(v, path, out.*member, e); };
       f.write = [member, write = g.write](const S& s) { return write(s.*member); };
       if (g.reset) f.reset = [member, reset = g.reset](S& s) { reset(s.*member); };
+      if (g.present) f.present = [member, present = g.present](const S& s) { return present(s.*member); };
       Add(std::move(f));
     }
     for (const auto& check : fields.checks_) {
@@ -636,10 +665,12 @@ class Fields {
     return defaults;
   }
 
-  // The JSON object of `value` with every field.
+  // The JSON object of `value` with every field (but an OmittableObject that is unset).
   nlohmann::json Write(const S& value) const {
     nlohmann::json j = nlohmann::json::object();
-    for (const Field& f : fields_) j[f.name] = f.write(value);
+    for (const Field& f : fields_) {
+      if (!f.present || f.present(value)) j[f.name] = f.write(value);
+    }
     return j;
   }
 
@@ -651,7 +682,7 @@ class Fields {
     for (const Field& f : fields_) {
       nlohmann::json p = f.schema;
       p["description"] = Describe(f);
-      if (!f.required) p["default"] = f.write(defaults);
+      if (!f.required && !f.omittable) p["default"] = f.write(defaults);
       if (f.summary) p["x-summary"] = *f.summary;
       if (f.summary && !f.summary->empty()) summary_order.push_back(f.name);
       properties[f.name] = std::move(p);
@@ -668,7 +699,8 @@ class Fields {
   }
 
   // The JSON Schema of the block as a record this service writes (Write) rather than reads: every field
-  // is always present (required; a nullable or optional one may be null), none has a default, keys not
+  // is always present (required; a nullable or optional one may be null) but an OmittableObject (not
+  // required, never null), none has a default, keys not
   // declared are refused, and a nested block (Object, OptionalObject, ObjectArray) is described as a
   // record too. Summaries and the alternatives of a read (AtLeastOneOf, Shorthand) are about requests and
   // are left out.
@@ -679,7 +711,7 @@ class Fields {
       nlohmann::json p = f.record_schema ? f.record_schema() : f.schema;
       p["description"] = Describe(f);
       properties[f.name] = std::move(p);
-      required.push_back(f.name);
+      if (!f.omittable) required.push_back(f.name);
     }
     nlohmann::json schema = {{"type", "object"},
                              {"additionalProperties", false},
@@ -799,13 +831,15 @@ class Fields {
     std::string name, type, unit, range, doc;
     bool required = false;
     bool nullable = false;
+    bool omittable = false;  // an OmittableObject: not required in a record, absent while unset
     nlohmann::json schema;
     // A nested block's schema as a record (its fields required, no defaults), for RecordSchema; unset for
     // a field that nests no block.
     std::function<nlohmann::json()> record_schema;
     ReadFn read;
     WriteFn write;
-    std::function<void(S&)> reset;  // sets the empty value (null reads as it), if the field has one
+    std::function<void(S&)> reset;          // sets the empty value (null reads as it), if the field has one
+    std::function<bool(const S&)> present;  // whether Write gives the field (none: it always does)
     std::function<std::vector<FieldDoc>(const std::string&)> nested;
     std::optional<std::string> summary;  // its summary template (Summary); "": summaries omit it
     std::optional<Tag> tag;  // always set (optional only because a Tag need not be default-constructible)

@@ -466,6 +466,67 @@ TEST(FieldsTest, ARecordsWriteHasExactlyTheKeysOfItsRecordSchemaAndConforms) {
   EXPECT_EQ(testing::SchemaMismatches(schema, bad).size(), 2u);
 }
 
+// A record with a member only some records have: absent (not null) while unset.
+struct Sometimes {
+  int64_t count = 0;
+  std::optional<Inner> extra;
+};
+
+const Fields<Sometimes>& SometimesFields() {
+  static const auto* fields =
+      &(*new Fields<Sometimes>("A record that may lack extra."))
+           .Integer("count", &Sometimes::count, 0, 10, "", "a count")
+           .OmittableObject("extra", &Sometimes::extra, InnerFields(), "a nested record, absent when unset");
+  return *fields;
+}
+
+TEST(FieldsTest, AnOmittableObjectIsAbsentWhileUnsetAndNotRequired) {
+  const nlohmann::json schema = SometimesFields().RecordSchema();
+  EXPECT_EQ(schema.at("required"), (nlohmann::json{"count"}));
+  // Its record schema is the nested record's, not nullable, and the request schema gives no default.
+  EXPECT_EQ(schema.at("properties").at("extra").at("type"), "object");
+  EXPECT_EQ(schema.at("properties").at("extra").at("required"), InnerFields().RecordSchema().at("required"));
+  EXPECT_EQ(schema.at("properties").at("extra").at("description"), "a nested record, absent when unset");
+  EXPECT_FALSE(SometimesFields().Schema().at("properties").at("extra").contains("default"));
+  EXPECT_FALSE(SometimesFields().Schema().contains("required"));
+  EXPECT_EQ(SometimesFields().Docs()[1].range, "or absent");
+
+  Sometimes value;
+  value.count = 2;
+  const nlohmann::json without = SometimesFields().Write(value);
+  EXPECT_EQ(without, (nlohmann::json{{"count", 2}}));
+  EXPECT_EQ(testing::SchemaMismatches(schema, without), std::vector<std::string>{});
+  value.extra = Inner{};
+  value.extra->n = 3;
+  const nlohmann::json with = SometimesFields().Write(value);
+  EXPECT_EQ(testing::Keys(with), (std::vector<std::string>{"count", "extra"}));
+  EXPECT_EQ(with.at("extra"), InnerFields().Write(*value.extra));
+  EXPECT_EQ(testing::SchemaMismatches(schema, with), std::vector<std::string>{});
+  // Null is never written, so the record's schema refuses it.
+  nlohmann::json null_extra = without;
+  null_extra["extra"] = nullptr;
+  EXPECT_EQ(testing::SchemaMismatches(schema, null_extra).size(), 1u);
+  // An unset member is an empty CSV field.
+  std::string row;
+  SometimesFields().AppendCsvRow(Sometimes{}, row);
+  EXPECT_EQ(row, "0,\n");
+
+  // Reads: absent is unset, a block reads over M{}, null is refused; and so through an Embed.
+  FieldErrors errors;
+  EXPECT_FALSE(SometimesFields().Read({{"count", 1}}, "", errors).extra.has_value());
+  EXPECT_EQ(SometimesFields().Read(with, "", errors).extra->n, 3);
+  EXPECT_TRUE(errors.empty());
+  SometimesFields().Read(null_extra, "s", errors);
+  EXPECT_EQ(Paths(errors), (std::vector<std::string>{"s.extra"}));
+  struct Outer2 {
+    Sometimes inner;
+  };
+  Fields<Outer2> embedding;
+  embedding.Embed(&Outer2::inner, SometimesFields());
+  EXPECT_EQ(embedding.Write(Outer2{}), (nlohmann::json{{"count", 0}}));
+  EXPECT_EQ(embedding.RecordSchema().at("required"), (nlohmann::json{"count"}));
+}
+
 TEST(FieldsTest, ARecordsCsvRowIsItsWriteInDeclaredOrder) {
   Fields<Record> fields("A flat record.");
   fields.Integer("count", &Record::count, 0, 10, "", "a count")
