@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <span>
+#include <tuple>
 #include <utility>
 
 #include "base/fields.h"
@@ -325,7 +326,7 @@ std::vector<const ExperimentRun*> CompletedRuns(const std::vector<ExperimentRun>
 }
 
 // The mean curve of `runs` against evaluations (by_evaluations) or generations.
-nlohmann::json CurveJson(const std::vector<const ExperimentRun*>& runs, bool by_evaluations) {
+std::vector<ExperimentCurvePoint> Curve(const std::vector<const ExperimentRun*>& runs, bool by_evaluations) {
   std::vector<optim::RunCurve> curves;
   for (const ExperimentRun* run : runs) {
     optim::RunCurve curve;
@@ -336,12 +337,9 @@ nlohmann::json CurveJson(const std::vector<const ExperimentRun*>& runs, bool by_
     curves.push_back(std::move(curve));
   }
   const std::vector<double> grid = optim::CurveGrid(curves);
-  nlohmann::json points = nlohmann::json::array();
+  std::vector<ExperimentCurvePoint> points;
   for (const optim::CurvePoint& p : optim::MeanCurve(curves, grid)) {
-    points.push_back({{by_evaluations ? "evaluations" : "generation", static_cast<int64_t>(p.x)},
-                      {"n", p.n},
-                      {"mean_m", Figure(p.mean)},
-                      {"se_m", Figure(p.se)}});
+    points.push_back({static_cast<int64_t>(p.x), static_cast<int64_t>(p.n), p.mean, p.se});
   }
   return points;
 }
@@ -404,15 +402,15 @@ struct Tested {
   const char* absent = nullptr;
 };
 
-// How a test's p was computed: "exact", "asymptotic", or null when there is no p.
-nlohmann::json PMethod(double p_value, bool exact) {
+// How a test's p was computed: "exact", "asymptotic", or nullptr when there is no p.
+const char* PMethod(double p_value, bool exact) {
   if (!std::isfinite(p_value)) return nullptr;
-  return exact ? "exact" : "asymptotic";
+  return exact ? kPMethods[0] : kPMethods[1];
 }
 
 }  // namespace
 
-// The description of runs_for_80_power (kComparisonColumns) names the cap.
+// The description of runs_for_80_power (ExperimentComparisonFields) names the cap.
 static_assert(optim::kMaxRunsForPower == 1000, "update runs_for_80_power's description");
 
 std::string FinalFigureName(const optim::SummaryFigure& figure) {
@@ -421,11 +419,11 @@ std::string FinalFigureName(const optim::SummaryFigure& figure) {
 
 namespace {
 
-// The statistics of DESIGN.md §12 on one measure: {"arms": [...], "comparisons": [...],
-// "holm_family_sizes": {...}, "completed_runs"} (the arms' learning curves only when `curves`).
-nlohmann::json MeasureSummary(const std::vector<ExperimentArm>& arms, const std::vector<ExperimentRun>& runs,
-                              Measure measure, bool curves) {
-  nlohmann::json arm_rows = nlohmann::json::array();
+// The statistics of DESIGN.md §12 on one measure (the arms' learning curves only when `curves`).
+ExperimentMeasureSummary MeasureSummary(const std::vector<ExperimentArm>& arms,
+                                        const std::vector<ExperimentRun>& runs, Measure measure,
+                                        bool curves) {
+  ExperimentMeasureSummary out;
   std::vector<std::vector<double>> finals(arms.size());
   std::vector<optim::SampleSummary> summaries(arms.size());
   std::vector<char> identical(arms.size());
@@ -435,35 +433,26 @@ nlohmann::json MeasureSummary(const std::vector<ExperimentArm>& arms, const std:
       arm_runs[static_cast<size_t>(run.arm_index)].push_back(&run);
     }
   }
-  int64_t completed = 0;
   for (size_t a = 0; a < arms.size(); ++a) {
     const std::vector<const ExperimentRun*> done = CompletedRuns(runs, static_cast<int64_t>(a), measure);
     finals[a] = Finals(done, measure);
-    completed += static_cast<int64_t>(done.size());
+    out.runs += static_cast<int64_t>(done.size());
     summaries[a] = optim::Summarize(finals[a]);
     identical[a] = AllIdentical(finals[a]);
-    const optim::SampleSummary& s = summaries[a];
-    const auto total = std::count_if(runs.begin(), runs.end(), [&](const ExperimentRun& r) {
-      return r.arm_index == static_cast<int64_t>(a);
-    });
-    nlohmann::json row = {{"arm", arms[a].name},
-                          {"arm_index", a},
-                          {"set", arms[a].set},
-                          {"runs", total},
-                          {"completed", done.size()},
-                          {"n_eff", identical[a] ? size_t{1} : done.size()},
-                          {"ci95_m", {Figure(s.ci95_low), Figure(s.ci95_high)}}};
-    for (const optim::SummaryFigure& figure : optim::kSummaryFigures) {
-      row[FinalFigureName(figure)] = Figure(s.*figure.member);
-    }
-    if (curves) {
-      row["curve"] = {{"evaluations", CurveJson(done, true)}, {"generations", CurveJson(done, false)}};
-    }
-    arm_rows.push_back(std::move(row));
+    ExperimentArmSummary row;
+    row.arm = arms[a].name;
+    row.arm_index = static_cast<int64_t>(a);
+    row.set = arms[a].set;
+    row.runs =
+        std::ranges::count_if(runs, [&](const ExperimentRun& r) { return r.arm_index == row.arm_index; });
+    row.completed = static_cast<int64_t>(done.size());
+    row.n_eff = identical[a] ? 1 : row.completed;
+    row.summary = summaries[a];
+    if (curves) row.curve = ExperimentCurve{Curve(done, true), Curve(done, false)};
+    out.arms.push_back(std::move(row));
   }
 
   // Every pair of arms: the tests, each withheld (p null) with the first reason that applies.
-  nlohmann::json comparisons = nlohmann::json::array();
   std::vector<Tested> welch_p, mann_whitney_p, wilcoxon_p;
   for (size_t a = 0; a < arms.size(); ++a) {
     for (size_t b = a + 1; b < arms.size(); ++b) {
@@ -492,49 +481,41 @@ nlohmann::json MeasureSummary(const std::vector<ExperimentArm>& arms, const std:
       } else if (std::isnan(wilcoxon.p_value)) {
         wilcoxon_test.absent = kNoDifference;
       }
+      ExperimentComparison c;
       // The runs per arm for 80 % power at the observed effect.
-      nlohmann::json runs_for_power = nullptr;
-      const char* power_absent = nullptr;
       if (std::isnan(welch.cohens_d)) {
-        power_absent = one_observation ? kIdenticalRuns : kTooFewRuns;
+        c.runs_for_80_power_absent = one_observation ? kIdenticalRuns : kTooFewRuns;
       } else if (one_observation) {
-        power_absent = kIdenticalRuns;
+        c.runs_for_80_power_absent = kIdenticalRuns;
       } else if (welch.cohens_d == 0.0) {
-        power_absent = kNoEffect;
+        c.runs_for_80_power_absent = kNoEffect;
       } else if (const size_t n = optim::RunsForPower(welch.cohens_d, kTargetPower, kPowerAlpha); n == 0) {
-        power_absent = kBeyondCap;
+        c.runs_for_80_power_absent = kBeyondCap;
       } else {
-        runs_for_power = n;
+        c.runs_for_80_power = static_cast<int64_t>(n);
       }
-      const double difference = finals[a].empty() || finals[b].empty()
-                                    ? std::numeric_limits<double>::quiet_NaN()
-                                    : summaries[a].mean - summaries[b].mean;
-      const auto reason = [](const char* absent) {
-        return absent ? nlohmann::json(absent) : nlohmann::json();
-      };
-      comparisons.push_back({{"a", arms[a].name},
-                             {"b", arms[b].name},
-                             {"n_a", finals[a].size()},
-                             {"n_b", finals[b].size()},
-                             {"mean_difference_m", Figure(difference)},
-                             {"effect_size", Figure(welch.cohens_d)},
-                             {"t", Figure(welch.t)},
-                             {"df", Figure(welch.df)},
-                             {"p_value", Figure(welch_test.p_value)},
-                             {"welch_absent", reason(welch_test.absent)},
-                             {"mann_whitney_u", Figure(mw.u)},
-                             {"a12", Figure(mw.a12)},
-                             {"mann_whitney_p", Figure(mw_test.p_value)},
-                             {"mann_whitney_method", PMethod(mw_test.p_value, mw.exact)},
-                             {"mann_whitney_absent", reason(mw_test.absent)},
-                             {"pairs", pairs.a.size()},
-                             {"wilcoxon_w", Figure(pairs.absent ? std::numeric_limits<double>::quiet_NaN()
-                                                                : wilcoxon.statistic)},
-                             {"wilcoxon_p", Figure(wilcoxon_test.p_value)},
-                             {"wilcoxon_method", PMethod(wilcoxon_test.p_value, wilcoxon.exact)},
-                             {"wilcoxon_absent", reason(wilcoxon_test.absent)},
-                             {"runs_for_80_power", runs_for_power},
-                             {"runs_for_80_power_absent", reason(power_absent)}});
+      c.a = arms[a].name;
+      c.b = arms[b].name;
+      c.n_a = static_cast<int64_t>(finals[a].size());
+      c.n_b = static_cast<int64_t>(finals[b].size());
+      if (!finals[a].empty() && !finals[b].empty())
+        c.mean_difference_m = summaries[a].mean - summaries[b].mean;
+      c.effect_size = welch.cohens_d;
+      c.t = welch.t;
+      c.df = welch.df;
+      c.p_value = welch_test.p_value;
+      c.welch_absent = welch_test.absent;
+      c.mann_whitney_u = mw.u;
+      c.a12 = mw.a12;
+      c.mann_whitney_p = mw_test.p_value;
+      c.mann_whitney_method = PMethod(mw_test.p_value, mw.exact);
+      c.mann_whitney_absent = mw_test.absent;
+      c.pairs = static_cast<int64_t>(pairs.a.size());
+      if (!pairs.absent) c.wilcoxon_w = wilcoxon.statistic;
+      c.wilcoxon_p = wilcoxon_test.p_value;
+      c.wilcoxon_method = PMethod(wilcoxon_test.p_value, wilcoxon.exact);
+      c.wilcoxon_absent = wilcoxon_test.absent;
+      out.comparisons.push_back(std::move(c));
       welch_p.push_back(welch_test);
       mann_whitney_p.push_back(mw_test);
       wilcoxon_p.push_back(wilcoxon_test);
@@ -542,35 +523,257 @@ nlohmann::json MeasureSummary(const std::vector<ExperimentArm>& arms, const std:
   }
 
   // Holm's adjustment within each test's family: the comparisons' p-values that exist.
-  nlohmann::json family_sizes = nlohmann::json::object();
-  const std::array<std::pair<const std::vector<Tested>*, const char*>, kHolmFamilies.size()> families = {
-      {{&welch_p, "p_value"}, {&mann_whitney_p, "mann_whitney_p"}, {&wilcoxon_p, "wilcoxon_p"}}};
-  for (size_t f = 0; f < families.size(); ++f) {
-    const auto& [tested, key] = families[f];
+  using Family = std::tuple<const std::vector<Tested>*, double ExperimentComparison::*, int64_t*>;
+  const std::array<Family, 3> families = {{
+      {&welch_p, &ExperimentComparison::p_value_holm, &out.holm_family_sizes.welch},
+      {&mann_whitney_p, &ExperimentComparison::mann_whitney_p_holm, &out.holm_family_sizes.mann_whitney},
+      {&wilcoxon_p, &ExperimentComparison::wilcoxon_p_holm, &out.holm_family_sizes.wilcoxon},
+  }};
+  for (const auto& [tested, holm, size] : families) {
     std::vector<double> raw;
     for (const Tested& t : *tested) raw.push_back(t.p_value);
     const std::vector<double> adjusted = optim::HolmAdjusted(raw);
-    for (size_t c = 0; c < adjusted.size(); ++c)
-      comparisons[c][std::string(key) + "_holm"] = Figure(adjusted[c]);
-    family_sizes[kHolmFamilies[f]] = std::ranges::count_if(raw, [](double p) { return !std::isnan(p); });
+    for (size_t c = 0; c < adjusted.size(); ++c) out.comparisons[c].*holm = adjusted[c];
+    *size = std::ranges::count_if(raw, [](double p) { return !std::isnan(p); });
   }
-  return {{"completed_runs", completed},
-          {"arms", std::move(arm_rows)},
-          {"comparisons", std::move(comparisons)},
-          {"holm_family_sizes", std::move(family_sizes)}};
+  return out;
+}
+
+constexpr double kBig = std::numeric_limits<double>::max();
+constexpr int64_t kMaxCount = std::numeric_limits<int64_t>::max();
+
+// A text that is one of `choices` or null (why a test is absent, how a p was computed), in a member that
+// points at one of them (nullptr: null).
+template <class S>
+void Choice(base::Fields<S>& fields, const char* name, const char* S::*member,
+            std::span<const char* const> choices, const char* doc) {
+  nlohmann::json values = nlohmann::json::array();
+  std::vector<std::string> names;
+  for (const char* choice : choices) {
+    values.push_back(choice);
+    names.emplace_back(choice);
+  }
+  values.push_back(nullptr);
+  const std::string range = "one of: " + base::Join(names) + " or null";
+  fields.Custom(
+      name, "string", range.c_str(), {{"type", {"string", "null"}}, {"enum", std::move(values)}},
+      [member, choices, range](const nlohmann::json& v, const std::string& path, S& out,
+                               base::FieldErrors& e) {
+        if (v.is_null()) {
+          out.*member = nullptr;
+          return;
+        }
+        for (const char* choice : choices) {
+          if (v.is_string() && v.get_ref<const std::string&>() == choice) {
+            out.*member = choice;
+            return;
+          }
+        }
+        e.Add(path, "must be " + range);
+      },
+      [member](const S& value) { return value.*member ? nlohmann::json(value.*member) : nlohmann::json(); },
+      "", doc);
+}
+
+// A point of a curve at x = `x` ("evaluations" or "generation").
+base::Fields<ExperimentCurvePoint> CurvePointFields(const char* x, const char* description) {
+  base::Fields<ExperimentCurvePoint> f(description);
+  f.Integer(x, &ExperimentCurvePoint::x, 0, kMaxCount, "", x)
+      .Integer("n", &ExperimentCurvePoint::n, 0, kMaxCount, "", "completed runs at this point")
+      .NumberOrNull("mean_m", &ExperimentCurvePoint::mean_m, -kBig, kBig, "m", "mean best-so-far fitness")
+      .NumberOrNull("se_m", &ExperimentCurvePoint::se_m, -kBig, kBig, "m",
+                    "its standard error, null below 2 runs");
+  return f;
+}
+
+const base::Fields<ExperimentCurve>& CurveFields() {
+  static const auto* evaluations =
+      new base::Fields<ExperimentCurvePoint>(CurvePointFields("evaluations", "At an evaluation count."));
+  static const auto* generations =
+      new base::Fields<ExperimentCurvePoint>(CurvePointFields("generation", "At a generation."));
+  static const auto* fields =
+      &(*new base::Fields<ExperimentCurve>("The mean learning curve with its standard error."))
+           .ObjectArray("evaluations", &ExperimentCurve::evaluations, *evaluations, 0,
+                        base::Fields<ExperimentCurve>::kUnbounded, "against evaluations (equal cost)")
+           .ObjectArray("generations", &ExperimentCurve::generations, *generations, 0,
+                        base::Fields<ExperimentCurve>::kUnbounded, "against generations");
+  return *fields;
+}
+
+// The figures of optim::kSummaryFigures of the final values, as "final_<figure>_m".
+const base::Fields<optim::SampleSummary>& FinalFigureFields() {
+  static const auto* fields = [] {
+    auto* f = new base::Fields<optim::SampleSummary>();
+    for (const optim::SummaryFigure& figure : optim::kSummaryFigures) {
+      f->NumberOrNull(FinalFigureName(figure).c_str(), figure.member, -kBig, kBig, "m",
+                      (std::string(figure.description) + " of the final fitness").c_str());
+    }
+    return f;
+  }();
+  return *fields;
+}
+
+const base::Fields<ExperimentHolmFamilySizes>& HolmFamilySizesFields() {
+  static const auto* fields =
+      &(*new base::Fields<ExperimentHolmFamilySizes>(
+            "Per test, the comparisons whose p exists: the family m of Holm's adjustment."))
+           .Integer("welch", &ExperimentHolmFamilySizes::welch, 0, kMaxCount, "",
+                    "Welch p-values in the family")
+           .Integer("mann_whitney", &ExperimentHolmFamilySizes::mann_whitney, 0, kMaxCount, "",
+                    "Mann-Whitney p-values in the family")
+           .Integer("wilcoxon", &ExperimentHolmFamilySizes::wilcoxon, 0, kMaxCount, "",
+                    "signed-rank p-values in the family");
+  return *fields;
+}
+
+// The statistics on one measure, its count of runs named `runs` ("completed_runs", "tested_runs").
+base::Fields<ExperimentMeasureSummary> MeasureFields(const char* runs, const char* runs_doc,
+                                                     const char* arms_doc, const char* description) {
+  constexpr size_t kAny = base::Fields<ExperimentMeasureSummary>::kUnbounded;
+  base::Fields<ExperimentMeasureSummary> f(description);
+  f.Integer(runs, &ExperimentMeasureSummary::runs, 0, kMaxCount, "", runs_doc)
+      .ObjectArray("arms", &ExperimentMeasureSummary::arms, ExperimentArmSummaryFields(), 0, kAny, arms_doc)
+      .ObjectArray("comparisons", &ExperimentMeasureSummary::comparisons, ExperimentComparisonFields(), 0,
+                   kAny, "every pair of arms")
+      .Object("holm_family_sizes", &ExperimentMeasureSummary::holm_family_sizes, HolmFamilySizesFields(),
+              "per test, the comparisons whose p exists: the family m of Holm's adjustment");
+  return f;
 }
 
 }  // namespace
 
+const base::Fields<ExperimentArmSummary>& ExperimentArmSummaryFields() {
+  static const base::Fields<ExperimentArmSummary> fields = [] {
+    base::Fields<ExperimentArmSummary> f(
+        "One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).");
+    const nlohmann::json nullable = {{"type", {"number", "null"}}};
+    f.String("arm", &ExperimentArmSummary::arm, base::Fields<ExperimentArmSummary>::kUnbounded,
+             "the arm's name")
+        .Integer("arm_index", &ExperimentArmSummary::arm_index, 0, kMaxCount, "", "its index")
+        .Custom(
+            "set", "object", "dotted spec field -> value", {{"type", "object"}},
+            [](const nlohmann::json& v, const std::string& path, ExperimentArmSummary& out,
+               base::FieldErrors& e) {
+              if (!v.is_object()) return e.Add(path, "must be an object");
+              out.set = v;
+            },
+            [](const ExperimentArmSummary& arm) { return arm.set; }, "",
+            "the dotted spec fields the arm sets over the base")
+        .Integer("runs", &ExperimentArmSummary::runs, 0, kMaxCount, "", "its runs")
+        .Integer("completed", &ExperimentArmSummary::completed, 0, kMaxCount, "",
+                 "its completed runs, over which everything below is computed")
+        .Integer("n_eff", &ExperimentArmSummary::n_eff, 0, kMaxCount, "",
+                 "its independent observations: 1 when its completed runs are all identical (a deterministic "
+                 "arm, not tested), else completed")
+        .Custom(
+            "ci95_m", "array", "2 numbers or null",
+            {{"type", "array"}, {"items", nullable}, {"minItems", 2}, {"maxItems", 2}},
+            [](const nlohmann::json& v, const std::string& path, ExperimentArmSummary& out,
+               base::FieldErrors& e) {
+              if (!v.is_array() || v.size() != 2) return e.Add(path, "must be an array of 2 numbers or null");
+              double* ends[] = {&out.summary.ci95_low, &out.summary.ci95_high};
+              for (size_t i = 0; i < 2; ++i) {
+                *ends[i] = v[i].is_number() ? v[i].get<double>() : std::numeric_limits<double>::quiet_NaN();
+              }
+            },
+            [](const ExperimentArmSummary& arm) {
+              return nlohmann::json{Figure(arm.summary.ci95_low), Figure(arm.summary.ci95_high)};
+            },
+            "m",
+            "95 % confidence interval of the mean (Student-t): final_ci95_low_m, final_ci95_high_m as a pair")
+        .Embed(&ExperimentArmSummary::summary, FinalFigureFields())
+        .OmittableObject("curve", &ExperimentArmSummary::curve, CurveFields(),
+                         "the mean learning curve with its standard error (absent in summary.test's arms)");
+    return f;
+  }();
+  return fields;
+}
+
+const base::Fields<ExperimentComparison>& ExperimentComparisonFields() {
+  static const base::Fields<ExperimentComparison> fields = [] {
+    using C = ExperimentComparison;
+    constexpr size_t kAnyLength = base::Fields<C>::kUnbounded;
+    base::Fields<C> f("Arm a against arm b over their completed runs' final fitness (docs/experiments.md).");
+    const auto figure = [&f](const char* name, double C::*member, const char* unit, const char* doc) {
+      f.NumberOrNull(name, member, -kBig, kBig, unit, doc);
+    };
+    const auto count = [&f](const char* name, int64_t C::*member, const char* doc) {
+      f.Integer(name, member, 0, kMaxCount, "", doc);
+    };
+    f.String("a", &C::a, kAnyLength, "arm a (the earlier)")
+        .String("b", &C::b, kAnyLength, "arm b (the later)");
+    count("n_a", &C::n_a, "completed runs of a");
+    count("n_b", &C::n_b, "completed runs of b");
+    figure("mean_difference_m", &C::mean_difference_m, "m", "mean of a minus mean of b");
+    figure("effect_size", &C::effect_size, "", "Cohen's d (pooled standard deviation)");
+    figure("t", &C::t, "", "Welch's t");
+    figure("df", &C::df, "", "Welch-Satterthwaite degrees of freedom");
+    figure("p_value", &C::p_value, "", "Welch's two-sided p; null when welch_absent says why");
+    figure("p_value_holm", &C::p_value_holm, "",
+           "Welch's p, Holm-adjusted over the experiment's Welch p-values that exist");
+    Choice(f, "welch_absent", &C::welch_absent, kWelchAbsent, "why Welch's p is null (null when it exists)");
+    figure("mann_whitney_u", &C::mann_whitney_u, "", "Mann-Whitney U of a");
+    figure("a12", &C::a12, "", "Vargha-Delaney A12 = U / (n_a n_b)");
+    figure("mann_whitney_p", &C::mann_whitney_p, "",
+           "Mann-Whitney two-sided p; null when mann_whitney_absent says why");
+    figure("mann_whitney_p_holm", &C::mann_whitney_p_holm, "",
+           "the Mann-Whitney p, Holm-adjusted over the experiment's Mann-Whitney p-values that exist");
+    Choice(f, "mann_whitney_method", &C::mann_whitney_method, kPMethods, "how its p was computed");
+    Choice(f, "mann_whitney_absent", &C::mann_whitney_absent, kMannWhitneyAbsent,
+           "why the Mann-Whitney p is null (null when it exists)");
+    count("pairs", &C::pairs,
+          "real pairs: run indices completed in both arms whose jobs have the same algorithm and objective "
+          "blocks and seed (the same random streams)");
+    figure("wilcoxon_w", &C::wilcoxon_w, "",
+           "Wilcoxon signed-rank statistic min(W+, W-) of the pairs' differences a - b");
+    figure("wilcoxon_p", &C::wilcoxon_p, "",
+           "Wilcoxon signed-rank two-sided p; null when wilcoxon_absent says why");
+    figure("wilcoxon_p_holm", &C::wilcoxon_p_holm, "",
+           "the signed-rank p, Holm-adjusted over the experiment's signed-rank p-values that exist");
+    Choice(f, "wilcoxon_method", &C::wilcoxon_method, kPMethods, "how the signed-rank p was computed");
+    Choice(f, "wilcoxon_absent", &C::wilcoxon_absent, kWilcoxonAbsent,
+           "why there is no signed-rank test (null when there is)");
+    f.OptionalInteger(
+        "runs_for_80_power", &C::runs_for_80_power, 2, static_cast<int64_t>(optim::kMaxRunsForPower), "",
+        "runs per arm that give the two-sided two-sample t-test at alpha 0.05 80 % power at the "
+        "observed effect size (exact, noncentral t), 2 to 1000; null when runs_for_80_power_absent "
+        "says why");
+    Choice(f, "runs_for_80_power_absent", &C::runs_for_80_power_absent, kPowerAbsent,
+           "why runs_for_80_power is null (null when it exists)");
+    return f;
+  }();
+  return fields;
+}
+
+const base::Fields<ExperimentSummaryRecord>& ExperimentSummaryFields() {
+  static const auto* training = new base::Fields<ExperimentMeasureSummary>(
+      MeasureFields("completed_runs", "completed runs, over which the statistics are computed", "one per arm",
+                    "The statistics on the runs' training fitness."));
+  static const auto* test = new base::Fields<ExperimentMeasureSummary>(MeasureFields(
+      "tested_runs", "runs with a held-out test", "one per arm (no curves)",
+      "The same statistics on the runs' held-out test means (test_mean_m), over the runs tested."));
+  static const auto* fields =
+      &(*new base::Fields<ExperimentSummaryRecord>("The statistics of an experiment (docs/experiments.md)."))
+           .Embed(&ExperimentSummaryRecord::training, *training)
+           .Integer("total_runs", &ExperimentSummaryRecord::total_runs, 0, kMaxCount, "", "all runs")
+           .Object(
+               "test", &ExperimentSummaryRecord::test, *test,
+               "the same statistics on the runs' held-out test means (test_mean_m), over the runs tested");
+  return *fields;
+}
+
+ExperimentSummaryRecord SummarizeExperiment(const std::vector<ExperimentArm>& arms,
+                                            const std::vector<ExperimentRun>& runs) {
+  ExperimentSummaryRecord summary;
+  summary.training = MeasureSummary(arms, runs, &ExperimentRun::best_fitness_m, /*curves=*/true);
+  summary.total_runs = static_cast<int64_t>(runs.size());
+  summary.test = MeasureSummary(arms, runs, &ExperimentRun::test_mean_m, /*curves=*/false);
+  return summary;
+}
+
 nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                                  const std::vector<ExperimentRun>& runs) {
-  nlohmann::json summary = MeasureSummary(arms, runs, &ExperimentRun::best_fitness_m, /*curves=*/true);
-  summary["total_runs"] = runs.size();
-  nlohmann::json test = MeasureSummary(arms, runs, &ExperimentRun::test_mean_m, /*curves=*/false);
-  test["tested_runs"] = test["completed_runs"];
-  test.erase("completed_runs");
-  summary["test"] = std::move(test);
-  return summary;
+  return ExperimentSummaryFields().Write(SummarizeExperiment(arms, runs));
 }
 
 std::string ExperimentRunsCsv(const std::vector<ExperimentArm>& arms,
@@ -603,16 +806,13 @@ std::string ExperimentCurvesCsv(const std::vector<ExperimentArm>& arms,
 }
 
 std::string ExperimentComparisonsCsv(const nlohmann::json& summary) {
-  std::string out;
-  for (size_t i = 0; i < kComparisonColumns.size(); ++i) {
-    if (i > 0) out += ',';
-    out += kComparisonColumns[i].name;
-  }
-  out += '\n';
+  const base::Fields<ExperimentComparison>& fields = ExperimentComparisonFields();
+  std::string out = fields.CsvHeader();
+  const std::vector<std::string> names = fields.Names();
   for (const nlohmann::json& comparison : summary.at("comparisons")) {
-    for (size_t i = 0; i < kComparisonColumns.size(); ++i) {
+    for (size_t i = 0; i < names.size(); ++i) {
       if (i > 0) out += ',';
-      out += base::CsvCell(comparison.value(kComparisonColumns[i].name, nlohmann::json()));
+      out += base::CsvCell(comparison.value(names[i], nlohmann::json()));
     }
     out += '\n';
   }

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
@@ -75,18 +76,6 @@ struct ExperimentRun {
   std::vector<base::GenerationStats> history;
 };
 
-// What a column of summary.comparisons[] (and of the CSV table "comparisons") holds: text, a count, a
-// figure (a number, or null when it does not exist), a count or null, how a p-value was computed
-// ("exact", "asymptotic", or null without a p), or why a test is absent (one of `reasons`; null when the
-// test is there).
-enum class ComparisonValue { kText, kCount, kFigure, kCountOrNull, kMethod, kReason };
-struct ComparisonColumn {
-  const char* name;
-  ComparisonValue value;
-  const char* description;
-  std::span<const char* const> reasons = {};  // kReason: its values besides null, in order of precedence
-};
-
 // Why a comparison's test is absent (docs/experiments.md, "Which tests are run"), checked in this order.
 inline constexpr const char* kTooFewRuns = "too_few_runs";             // Welch: < 2 completed runs in an arm;
                                                                        // Mann-Whitney: none
@@ -107,68 +96,118 @@ inline constexpr const char* kPowerAbsent[] = {kTooFewRuns, kIdenticalRuns, kNoE
 inline constexpr double kPowerAlpha = 0.05;
 inline constexpr double kTargetPower = 0.8;
 
-// The columns of a comparison of arm a with arm b, in order: the JSON objects have exactly these keys,
-// the CSV table these columns, and the OpenAPI schema is made from them.
-inline constexpr std::array<ComparisonColumn, 25> kComparisonColumns = {{
-    {"a", ComparisonValue::kText, "arm a (the earlier)"},
-    {"b", ComparisonValue::kText, "arm b (the later)"},
-    {"n_a", ComparisonValue::kCount, "completed runs of a"},
-    {"n_b", ComparisonValue::kCount, "completed runs of b"},
-    {"mean_difference_m", ComparisonValue::kFigure, "mean of a minus mean of b [m]"},
-    {"effect_size", ComparisonValue::kFigure, "Cohen's d (pooled standard deviation)"},
-    {"t", ComparisonValue::kFigure, "Welch's t"},
-    {"df", ComparisonValue::kFigure, "Welch-Satterthwaite degrees of freedom"},
-    {"p_value", ComparisonValue::kFigure, "Welch's two-sided p; null when welch_absent says why"},
-    {"p_value_holm", ComparisonValue::kFigure,
-     "Welch's p, Holm-adjusted over the experiment's Welch p-values that exist"},
-    {"welch_absent", ComparisonValue::kReason, "why Welch's p is null (null when it exists)", kWelchAbsent},
-    {"mann_whitney_u", ComparisonValue::kFigure, "Mann-Whitney U of a"},
-    {"a12", ComparisonValue::kFigure, "Vargha-Delaney A12 = U / (n_a n_b)"},
-    {"mann_whitney_p", ComparisonValue::kFigure,
-     "Mann-Whitney two-sided p; null when mann_whitney_absent says why"},
-    {"mann_whitney_p_holm", ComparisonValue::kFigure,
-     "the Mann-Whitney p, Holm-adjusted over the experiment's Mann-Whitney p-values that exist"},
-    {"mann_whitney_method", ComparisonValue::kMethod, "how its p was computed"},
-    {"mann_whitney_absent", ComparisonValue::kReason, "why the Mann-Whitney p is null (null when it exists)",
-     kMannWhitneyAbsent},
-    {"pairs", ComparisonValue::kCount,
-     "real pairs: run indices completed in both arms whose jobs have the same algorithm and objective blocks "
-     "and seed "
-     "(the same random streams)"},
-    {"wilcoxon_w", ComparisonValue::kFigure,
-     "Wilcoxon signed-rank statistic min(W+, W-) of the pairs' differences a - b"},
-    {"wilcoxon_p", ComparisonValue::kFigure,
-     "Wilcoxon signed-rank two-sided p; null when wilcoxon_absent says why"},
-    {"wilcoxon_p_holm", ComparisonValue::kFigure,
-     "the signed-rank p, Holm-adjusted over the experiment's signed-rank p-values that exist"},
-    {"wilcoxon_method", ComparisonValue::kMethod, "how the signed-rank p was computed"},
-    {"wilcoxon_absent", ComparisonValue::kReason, "why there is no signed-rank test (null when there is)",
-     kWilcoxonAbsent},
-    {"runs_for_80_power", ComparisonValue::kCountOrNull,
-     "runs per arm that give the two-sided two-sample t-test at alpha 0.05 80 % power at the observed "
-     "effect size (exact, noncentral t), 2 to 1000; null when runs_for_80_power_absent says why"},
-    {"runs_for_80_power_absent", ComparisonValue::kReason,
-     "why runs_for_80_power is null (null when it exists)", kPowerAbsent},
-}};
+// One point of an arm's mean learning curve: over the n runs that reached x evaluations (or x
+// generations), the mean best-so-far fitness and its standard error (NaN when undefined, null in JSON).
+struct ExperimentCurvePoint {
+  int64_t x = 0;
+  int64_t n = 0;
+  double mean_m = std::numeric_limits<double>::quiet_NaN();
+  double se_m = std::numeric_limits<double>::quiet_NaN();
+};
+
+// An arm's mean learning curve against evaluations (equal cost) and against generations.
+struct ExperimentCurve {
+  std::vector<ExperimentCurvePoint> evaluations;
+  std::vector<ExperimentCurvePoint> generations;
+};
+
+// One arm's statistics over its completed runs (the API's ExperimentArmSummary).
+struct ExperimentArmSummary {
+  std::string arm;
+  int64_t arm_index = 0;
+  nlohmann::json set = nlohmann::json::object();
+  int64_t runs = 0;                      // its runs
+  int64_t completed = 0;                 // its completed runs (with a value of the measure)
+  int64_t n_eff = 0;                     // 1 when its completed runs are all identical, else completed
+  optim::SampleSummary summary;          // of the completed runs' final values ("final_<figure>_m", "ci95_m")
+  std::optional<ExperimentCurve> curve;  // on the training fitness only; absent in summary.test
+};
+
+// Arm a (the earlier) against arm b over their completed runs' final values (the API's
+// ExperimentComparison, one row of the CSV table "comparisons"). Figures that do not exist are NaN (null
+// in JSON); a reason or a method that does not apply is nullptr (null).
+struct ExperimentComparison {
+  std::string a;
+  std::string b;
+  int64_t n_a = 0;
+  int64_t n_b = 0;
+  double mean_difference_m = std::numeric_limits<double>::quiet_NaN();
+  double effect_size = std::numeric_limits<double>::quiet_NaN();
+  double t = std::numeric_limits<double>::quiet_NaN();
+  double df = std::numeric_limits<double>::quiet_NaN();
+  double p_value = std::numeric_limits<double>::quiet_NaN();
+  double p_value_holm = std::numeric_limits<double>::quiet_NaN();
+  const char* welch_absent = nullptr;  // one of kWelchAbsent
+  double mann_whitney_u = std::numeric_limits<double>::quiet_NaN();
+  double a12 = std::numeric_limits<double>::quiet_NaN();
+  double mann_whitney_p = std::numeric_limits<double>::quiet_NaN();
+  double mann_whitney_p_holm = std::numeric_limits<double>::quiet_NaN();
+  const char* mann_whitney_method = nullptr;  // one of kPMethods
+  const char* mann_whitney_absent = nullptr;  // one of kMannWhitneyAbsent
+  int64_t pairs = 0;
+  double wilcoxon_w = std::numeric_limits<double>::quiet_NaN();
+  double wilcoxon_p = std::numeric_limits<double>::quiet_NaN();
+  double wilcoxon_p_holm = std::numeric_limits<double>::quiet_NaN();
+  const char* wilcoxon_method = nullptr;  // one of kPMethods
+  const char* wilcoxon_absent = nullptr;  // one of kWilcoxonAbsent
+  std::optional<int64_t> runs_for_80_power;
+  const char* runs_for_80_power_absent = nullptr;  // one of kPowerAbsent
+};
+
+// How a test's p-value was computed (null without a p): from the exact null distribution or the normal
+// approximation.
+inline constexpr const char* kPMethods[] = {"exact", "asymptotic"};
+
+// Per test, the comparisons whose p-value exists: the family m of Holm's adjustment.
+struct ExperimentHolmFamilySizes {
+  int64_t welch = 0;
+  int64_t mann_whitney = 0;
+  int64_t wilcoxon = 0;
+};
+
+// The statistics on one measure (the runs' training fitness, or their held-out test means).
+struct ExperimentMeasureSummary {
+  int64_t runs = 0;  // the runs with a value of the measure ("completed_runs", "tested_runs")
+  std::vector<ExperimentArmSummary> arms;
+  std::vector<ExperimentComparison> comparisons;
+  ExperimentHolmFamilySizes holm_family_sizes;
+};
+
+// The summary of an experiment (the API's ExperimentSummary): the training statistics at the top level,
+// with the total of runs, and the same on the held-out test means in "test".
+struct ExperimentSummaryRecord {
+  ExperimentMeasureSummary training;
+  int64_t total_runs = 0;
+  ExperimentMeasureSummary test;
+};
 
 // The summary of DESIGN.md §12 over the completed runs: {"completed_runs", "total_runs", "arms": [{"arm",
 // "arm_index", "set", "runs", "completed", "n_eff" (1 when the completed runs are all identical, else
 // completed), "ci95_m" (the interval as a pair), "final_<figure>_m" for every figure of
 // optim::kSummaryFigures ("final_mean_m", "final_sd_m", ...), "curve": {"evaluations": [...],
-// "generations": [...]}}], "comparisons": [{column: value} for kComparisonColumns] (every pair of arms, a
-// before b), "holm_family_sizes": {"welch", "mann_whitney", "wilcoxon"} (the p-values that exist, which
-// Holm's adjustment runs over), "test": {"tested_runs", "arms", "comparisons", "holm_family_sizes"}}: the
+// "generations": [...]}}], "comparisons": [ExperimentComparison] (every pair of arms, a before b),
+// "holm_family_sizes": {"welch", "mann_whitney", "wilcoxon"} (the p-values that exist, which Holm's
+// adjustment runs over), "test": {"tested_runs", "arms", "comparisons", "holm_family_sizes"}}: the
 // top-level figures are on the runs' training fitness (best_fitness_m), "test" has the same statistics
 // (without curves) on their held-out test means (test_mean_m; a run counts there when it completed with
 // a test). `arms` gives each arm's name and settings, by arm index. Figures that do not exist are null.
+ExperimentSummaryRecord SummarizeExperiment(const std::vector<ExperimentArm>& arms,
+                                            const std::vector<ExperimentRun>& runs);
+// The JSON of SummarizeExperiment: ExperimentSummaryFields().Write of it.
 nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
                                  const std::vector<ExperimentRun>& runs);
+
+// The summary's records, each declared once (base/fields.h): their JSON (Write) and their OpenAPI schemas
+// (RecordSchema). An arm's curve is an OmittableObject: absent in summary.test's arms.
+const base::Fields<ExperimentArmSummary>& ExperimentArmSummaryFields();
+// The columns of a comparison, in order: the JSON objects have exactly these keys, the CSV table these
+// columns.
+const base::Fields<ExperimentComparison>& ExperimentComparisonFields();
+const base::Fields<ExperimentSummaryRecord>& ExperimentSummaryFields();
 // One job of an experiment as its resource lists it (the API's ExperimentJob), declared once
 // (base/fields.h): the JSON of a run (Write; its algorithm and history are left out) and its OpenAPI schema
 // (RecordSchema).
 const base::Fields<ExperimentRun>& ExperimentRunFields();
-// The keys of summary.holm_family_sizes: the families of p-values, one per test.
-inline constexpr std::array<const char*, 3> kHolmFamilies = {"welch", "mann_whitney", "wilcoxon"};
 // The key of a summary figure of the final fitness in an arm's row: "final_" + name + "_m".
 std::string FinalFigureName(const optim::SummaryFigure& figure);
 
@@ -182,7 +221,7 @@ std::string ExperimentRunsCsv(const std::vector<ExperimentArm>& arms, const std:
 std::string ExperimentCurvesCsv(const std::vector<ExperimentArm>& arms,
                                 const std::vector<ExperimentRun>& runs);
 // The CSV table "comparisons": one row per entry of summary.comparisons (an ExperimentSummary), its
-// columns those of kComparisonColumns.
+// columns those of ExperimentComparisonFields().
 std::string ExperimentComparisonsCsv(const nlohmann::json& summary);
 
 }  // namespace jobs

@@ -98,100 +98,17 @@ json EvaluationSchemas() {
 
 // The experiment replies (server/service_experiments.cc, jobs/experiment.cc; docs/experiments.md).
 void AddExperimentSchemas(json& s) {
-  const json nullable = {{"type", {"number", "null"}}};
-  const auto figure = [](const char* description) { return NullableNumber(description); };
   const json set = {{"type", "object"}, {"description", "the dotted spec fields the arm sets over the base"}};
-  const auto curve_point = [&](const char* x, const char* description) {
-    return Object(description, {{x, Integer(x)},
-                                {"n", Integer("completed runs at this point")},
-                                {"mean_m", figure("mean best-so-far fitness [m]")},
-                                {"se_m", figure("its standard error [m], null below 2 runs")}});
-  };
-  json arm = {{"arm", String("the arm's name")},
-              {"arm_index", Integer("its index")},
-              {"set", set},
-              {"runs", Integer("its runs")},
-              {"completed", Integer("its completed runs, over which everything below is computed")},
-              {"n_eff", Integer("its independent observations: 1 when its completed runs are all identical "
-                                "(a deterministic arm, not tested), else completed")},
-              {"ci95_m",
-               {{"type", "array"},
-                {"items", nullable},
-                {"minItems", 2},
-                {"maxItems", 2},
-                {"description",
-                 "95 % confidence interval of the mean (Student-t) [m]: final_ci95_low_m, "
-                 "final_ci95_high_m as a pair"}}}};
-  for (const optim::SummaryFigure& f : optim::kSummaryFigures) {
-    arm[jobs::FinalFigureName(f)] =
-        figure((std::string(f.description) + " of the final fitness [m]").c_str());
+  // The summary's records as jobs/experiment.cc declares and writes them; the summary refers to its arms
+  // and comparisons by component.
+  s["ExperimentArmSummary"] = jobs::ExperimentArmSummaryFields().RecordSchema();
+  s["ExperimentComparison"] = jobs::ExperimentComparisonFields().RecordSchema();
+  json summary = jobs::ExperimentSummaryFields().RecordSchema();
+  for (json* level : {&summary, &summary["properties"]["test"]}) {
+    (*level)["properties"]["arms"]["items"] = Ref("ExperimentArmSummary");
+    (*level)["properties"]["comparisons"]["items"] = Ref("ExperimentComparison");
   }
-  arm["curve"] = Object(
-      "The mean learning curve with its standard error.",
-      {{"evaluations",
-        Array(curve_point("evaluations", "At an evaluation count."), "against evaluations (equal cost)")},
-       {"generations", Array(curve_point("generation", "At a generation."), "against generations")}});
-  s["ExperimentArmSummary"] =
-      Object("One arm's statistics over its completed runs (final fitness = the job's best_fitness_m).",
-             std::move(arm));
-  // The held-out test's arms (summary.test.arms) have no learning curve.
-  std::erase(s["ExperimentArmSummary"]["required"].get_ref<json::array_t&>(), json("curve"));
-  // The comparison's columns, as declared once (jobs/experiment.h).
-  json comparison = json::object();
-  for (const jobs::ComparisonColumn& column : jobs::kComparisonColumns) {
-    json& property = comparison[column.name];
-    switch (column.value) {
-      case jobs::ComparisonValue::kText:
-        property = String(column.description);
-        break;
-      case jobs::ComparisonValue::kCount:
-        property = Integer(column.description);
-        break;
-      case jobs::ComparisonValue::kFigure:
-        property = figure(column.description);
-        break;
-      case jobs::ComparisonValue::kCountOrNull:
-        property = {{"type", {"integer", "null"}},
-                    {"minimum", 2},
-                    {"maximum", optim::kMaxRunsForPower},
-                    {"description", column.description}};
-        break;
-      case jobs::ComparisonValue::kMethod:
-        // From the exact null distribution or the normal approximation.
-        property = {{"type", {"string", "null"}},
-                    {"enum", {"exact", "asymptotic", nullptr}},
-                    {"description", column.description}};
-        break;
-      case jobs::ComparisonValue::kReason: {
-        json reasons = json::array();
-        for (const char* reason : column.reasons) reasons.push_back(reason);
-        reasons.push_back(nullptr);
-        property = {
-            {"type", {"string", "null"}}, {"enum", std::move(reasons)}, {"description", column.description}};
-        break;
-      }
-    }
-  }
-  s["ExperimentComparison"] =
-      Object("Arm a against arm b over their completed runs' final fitness (docs/experiments.md).",
-             std::move(comparison));
-  json families = json::object();
-  for (const char* family : jobs::kHolmFamilies) families[family] = Integer("p-values in the family");
-  s["ExperimentSummary"] = Object(
-      "The statistics of an experiment (docs/experiments.md).",
-      {{"completed_runs", Integer("completed runs, over which the statistics are computed")},
-       {"total_runs", Integer("all runs")},
-       {"arms", Array(Ref("ExperimentArmSummary"), "one per arm")},
-       {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")},
-       {"holm_family_sizes",
-        Object("Per test, the comparisons whose p exists: the family m of Holm's adjustment.", families)},
-       {"test",
-        Object("The same statistics on the runs' held-out test means (test_mean_m), over the runs "
-               "tested.",
-               {{"tested_runs", Integer("runs with a held-out test")},
-                {"arms", Array(Ref("ExperimentArmSummary"), "one per arm (no curves)")},
-                {"comparisons", Array(Ref("ExperimentComparison"), "every pair of arms")},
-                {"holm_family_sizes", Object("Per test, the family m of Holm's adjustment.", families)}})}});
+  s["ExperimentSummary"] = std::move(summary);
   // One job of an experiment as jobs::ExperimentRunFields() declares and writes it.
   s["ExperimentJob"] = jobs::ExperimentRunFields().RecordSchema();
   s["Experiment"] = Object(

@@ -431,18 +431,22 @@ TEST(ExperimentTest, RunsForEightyPercentPower) {
 TEST(ExperimentTest, ComparisonsHaveTheDeclaredColumns) {
   const nlohmann::json summary = ExperimentSummary(kTwoArms, TwoArms({3, 4, 5}, {4, 5, 7}, {}, {}));
   std::set<std::string> declared;
-  for (const ComparisonColumn& column : kComparisonColumns) EXPECT_TRUE(declared.insert(column.name).second);
+  for (const std::string& name : ExperimentComparisonFields().Names())
+    EXPECT_TRUE(declared.insert(name).second);
   std::set<std::string> keys;
   for (const auto& [key, _] : summary["comparisons"][0].items()) keys.insert(key);
   EXPECT_EQ(keys, declared);
-  // Every reason given is one the column declares.
-  for (const ComparisonColumn& column : kComparisonColumns) {
-    if (column.value != ComparisonValue::kReason) continue;
-    const nlohmann::json& value = summary["comparisons"][0][column.name];
-    if (value.is_null()) continue;
-    EXPECT_NE(std::ranges::find(column.reasons, value.get<std::string>()), column.reasons.end())
-        << column.name;
+  // Every reason given is one the column declares (its schema's enum).
+  const nlohmann::json schema = ExperimentComparisonFields().RecordSchema();
+  for (const char* column :
+       {"welch_absent", "mann_whitney_absent", "wilcoxon_absent", "runs_for_80_power_absent"}) {
+    const nlohmann::json& reasons = schema.at("properties").at(column).at("enum");
+    EXPECT_NE(std::find(reasons.begin(), reasons.end(), summary["comparisons"][0][column]), reasons.end())
+        << column;
   }
+  EXPECT_EQ(schema.at("properties").at("wilcoxon_absent").at("enum"),
+            (nlohmann::json{"algorithm_differs", "seed_differs", "no_pairs", "identical_runs",
+                            "no_difference", nullptr}));
 }
 
 TEST(ExperimentTest, SummaryWithoutCompletedRunsIsNull) {
@@ -488,9 +492,9 @@ TEST(ExperimentTest, ComparisonsCsv) {
   const nlohmann::json summary = ExperimentSummary(arms, TwoArms({3, 4, 5}, {4, 5, 6}, {}, {}));
   const std::string csv = ExperimentComparisonsCsv(summary);
   std::string header;
-  for (const ComparisonColumn& column : kComparisonColumns) {
+  for (const std::string& name : ExperimentComparisonFields().Names()) {
     if (!header.empty()) header += ',';
-    header += column.name;
+    header += name;
   }
   ASSERT_TRUE(csv.starts_with(header + "\n")) << csv;
   const std::string row = csv.substr(header.size() + 1);
@@ -551,6 +555,52 @@ TEST(ExperimentTest, SummaryOfASmallPlanIsTheCapturedOne) {
   std::stringstream captured;
   captured << in.rdbuf();
   EXPECT_EQ(written, captured.str());
+}
+
+// The summary's records and their schemas come from one declaration each: the summary of a real plan
+// conforms to its RecordSchema, arm by arm and comparison by comparison, and each record's keys are its
+// schema's (a training arm with its curve, a test arm without).
+TEST(ExperimentTest, SummaryOfASmallPlanConformsToItsRecordSchemas) {
+  const auto [plan, runs] = SmallExperiment();
+  const nlohmann::json summary = ExperimentSummary(plan.arms, runs);
+  const nlohmann::json schema = ExperimentSummaryFields().RecordSchema();
+  EXPECT_EQ(base::testing::SchemaMismatches(schema, summary), std::vector<std::string>{});
+  EXPECT_EQ(base::testing::Keys(summary), base::testing::Keys(schema.at("properties")));
+  EXPECT_EQ(base::testing::Keys(summary["test"]),
+            base::testing::Keys(schema["properties"]["test"]["properties"]));
+  const nlohmann::json arm = ExperimentArmSummaryFields().RecordSchema();
+  const nlohmann::json comparison = ExperimentComparisonFields().RecordSchema();
+  // The curve is the one member that is not required: absent in the test's arms.
+  std::vector<std::string> required = ExperimentArmSummaryFields().Names();
+  std::erase(required, "curve");
+  EXPECT_EQ(arm.at("required"), nlohmann::json(required));
+  EXPECT_EQ(comparison.at("required"), nlohmann::json(ExperimentComparisonFields().Names()));
+  ASSERT_EQ(summary["arms"].size(), 4u);
+  ASSERT_EQ(summary["comparisons"].size(), 6u);
+  for (const char* level : {"training", "test"}) {
+    const nlohmann::json& at = std::string(level) == "test" ? summary["test"] : summary;
+    for (const nlohmann::json& a : at["arms"]) {
+      EXPECT_EQ(base::testing::SchemaMismatches(arm, a), std::vector<std::string>{}) << level;
+      EXPECT_EQ(a.contains("curve"), std::string(level) == "training");
+      std::vector<std::string> keys = base::testing::Keys(arm.at("properties"));
+      if (!a.contains("curve")) std::erase(keys, "curve");
+      EXPECT_EQ(base::testing::Keys(a), keys) << level;
+    }
+    for (const nlohmann::json& c : at["comparisons"]) {
+      EXPECT_EQ(base::testing::SchemaMismatches(comparison, c), std::vector<std::string>{}) << level;
+      EXPECT_EQ(base::testing::Keys(c), base::testing::Keys(comparison.at("properties"))) << level;
+    }
+  }
+  // The plan has a failed and a running run, a deterministic arm and untested runs: nulls, reasons and
+  // numbers are all there.
+  EXPECT_EQ(summary["completed_runs"], 10);
+  EXPECT_EQ(summary["test"]["tested_runs"], 8);
+  EXPECT_EQ(summary["arms"][1]["n_eff"], 1);
+  // The checker sees a mismatch (so that its silence above means something): a curve in null, a key more.
+  nlohmann::json bad = summary;
+  bad["arms"][0]["curve"] = nullptr;
+  bad["test"]["comparisons"][0]["extra"] = 1;
+  EXPECT_EQ(base::testing::SchemaMismatches(schema, bad).size(), 2u);
 }
 
 TEST(ExperimentTest, AJobRowIsItsDeclarationsWriteAndConformsToItsSchema) {
