@@ -203,6 +203,8 @@ const base::Fields<ExperimentArmSummary>& ExperimentArmSummaryFields();
 // The columns of a comparison, in order: the JSON objects have exactly these keys, the CSV table these
 // columns.
 const base::Fields<ExperimentComparison>& ExperimentComparisonFields();
+// The whole summary: the training statistics inline with total_runs, and "test" (whose arms have no
+// curve).
 const base::Fields<ExperimentSummaryRecord>& ExperimentSummaryFields();
 // One job of an experiment as its resource lists it (the API's ExperimentJob), declared once
 // (base/fields.h): the JSON of a run (Write; its algorithm and history are left out) and its OpenAPI schema
