@@ -6,7 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <set>
+#include <sstream>
 
 #include "base/wire.h"
 #include "optim/stats.h"
@@ -428,18 +431,22 @@ TEST(ExperimentTest, RunsForEightyPercentPower) {
 TEST(ExperimentTest, ComparisonsHaveTheDeclaredColumns) {
   const nlohmann::json summary = ExperimentSummary(kTwoArms, TwoArms({3, 4, 5}, {4, 5, 7}, {}, {}));
   std::set<std::string> declared;
-  for (const ComparisonColumn& column : kComparisonColumns) EXPECT_TRUE(declared.insert(column.name).second);
+  for (const std::string& name : ExperimentComparisonFields().Names())
+    EXPECT_TRUE(declared.insert(name).second);
   std::set<std::string> keys;
   for (const auto& [key, _] : summary["comparisons"][0].items()) keys.insert(key);
   EXPECT_EQ(keys, declared);
-  // Every reason given is one the column declares.
-  for (const ComparisonColumn& column : kComparisonColumns) {
-    if (column.value != ComparisonValue::kReason) continue;
-    const nlohmann::json& value = summary["comparisons"][0][column.name];
-    if (value.is_null()) continue;
-    EXPECT_NE(std::ranges::find(column.reasons, value.get<std::string>()), column.reasons.end())
-        << column.name;
+  // Every reason given is one the column declares (its schema's enum).
+  const nlohmann::json schema = ExperimentComparisonFields().RecordSchema();
+  for (const char* column :
+       {"welch_absent", "mann_whitney_absent", "wilcoxon_absent", "runs_for_80_power_absent"}) {
+    const nlohmann::json& reasons = schema.at("properties").at(column).at("enum");
+    EXPECT_NE(std::find(reasons.begin(), reasons.end(), summary["comparisons"][0][column]), reasons.end())
+        << column;
   }
+  EXPECT_EQ(schema.at("properties").at("wilcoxon_absent").at("enum"),
+            (nlohmann::json{"algorithm_differs", "seed_differs", "no_pairs", "identical_runs",
+                            "no_difference", nullptr}));
 }
 
 TEST(ExperimentTest, SummaryWithoutCompletedRunsIsNull) {
@@ -485,9 +492,9 @@ TEST(ExperimentTest, ComparisonsCsv) {
   const nlohmann::json summary = ExperimentSummary(arms, TwoArms({3, 4, 5}, {4, 5, 6}, {}, {}));
   const std::string csv = ExperimentComparisonsCsv(summary);
   std::string header;
-  for (const ComparisonColumn& column : kComparisonColumns) {
+  for (const std::string& name : ExperimentComparisonFields().Names()) {
     if (!header.empty()) header += ',';
-    header += column.name;
+    header += name;
   }
   ASSERT_TRUE(csv.starts_with(header + "\n")) << csv;
   const std::string row = csv.substr(header.size() + 1);
@@ -501,6 +508,99 @@ TEST(ExperimentTest, ComparisonsCsv) {
   EXPECT_TRUE(row.ends_with(",17,\n")) << row;  // runs_for_80_power, and no reason
   // No comparisons (one arm): the header alone.
   EXPECT_EQ(ExperimentComparisonsCsv(ExperimentSummary({{"only", {}, {}}}, {})), header + "\n");
+}
+
+// The runs of a real small plan (2 x 2 arms varied over the base, 3 runs each) as the service would list
+// them: the plan's seeds and algorithm blocks, every kind of state, an arm whose runs are all identical,
+// some runs with a held-out test and some without.
+std::pair<ExperimentPlan, std::vector<ExperimentRun>> SmallExperiment() {
+  auto plan =
+      ParseExperimentRequest({{"name", "small"},
+                              {"base", Base()},
+                              {"vary", {{"algorithm.survivors", {1, 2}}, {"condition.noise", {0.0, 0.1}}}},
+                              {"runs", 3}});
+  EXPECT_TRUE(plan.ok()) << Describe(plan.error());
+  std::vector<ExperimentRun> runs;
+  const std::vector<std::vector<double>> finals = {
+      {3.0, 4.5, 5.25}, {2.0, 2.0, 2.0}, {6.5, 1.0, 4.0}, {7.0, 8.5, 6.0}};
+  const std::vector<std::string> states = {"completed", "completed", "failed", "running"};
+  for (size_t a = 0; a < plan->arms.size(); ++a) {
+    const ExperimentArm& arm = plan->arms[a];
+    for (size_t r = 0; r < arm.specs.size(); ++r) {
+      const double final = finals[a][r];
+      const std::string& state = a == 2 && r == 1 ? states[2] : a == 3 && r == 2 ? states[3] : states[0];
+      ExperimentRun run =
+          MakeRun(static_cast<int64_t>(a), static_cast<int64_t>(r), state, final,
+                  {{6, final / 2}, {12, final * 0.75}, {18 + 6 * static_cast<int64_t>(r), final}});
+      run.arm = arm.name;
+      run.seed = arm.specs[r].at("seed").get<uint64_t>();
+      run.algorithm = {{"algorithm", arm.specs[r].at("algorithm")},
+                       {"objective", arm.specs[r].value("objective", nlohmann::json())}};
+      if (r != 1 || a == 1) run.test_mean_m = final * 0.9 - 0.1 * static_cast<double>(a);
+      runs.push_back(std::move(run));
+    }
+  }
+  return {std::move(*plan), std::move(runs)};
+}
+
+// The summary of SmallExperiment, as the hand-written writer before the declarations wrote it (captured
+// from it once: TENSEGRITY_WRITE_GOLDEN=1 rewrites the file).
+TEST(ExperimentTest, SummaryOfASmallPlanIsTheCapturedOne) {
+  const auto [plan, runs] = SmallExperiment();
+  const std::string written = ExperimentSummary(plan.arms, runs).dump(1) + "\n";
+  const std::string path = std::string(TENSEGRITY_FIXTURES_DIR) + "/experiment_summary.json";
+  if (std::getenv("TENSEGRITY_WRITE_GOLDEN") != nullptr) std::ofstream(path) << written;
+  std::ifstream in(path);
+  ASSERT_TRUE(in) << path;
+  std::stringstream captured;
+  captured << in.rdbuf();
+  EXPECT_EQ(written, captured.str());
+}
+
+// The summary's records and their schemas come from one declaration each: the summary of a real plan
+// conforms to its RecordSchema, arm by arm and comparison by comparison, and each record's keys are its
+// schema's (a training arm with its curve, a test arm without).
+TEST(ExperimentTest, SummaryOfASmallPlanConformsToItsRecordSchemas) {
+  const auto [plan, runs] = SmallExperiment();
+  const nlohmann::json summary = ExperimentSummary(plan.arms, runs);
+  const nlohmann::json schema = ExperimentSummaryFields().RecordSchema();
+  EXPECT_EQ(base::testing::SchemaMismatches(schema, summary), std::vector<std::string>{});
+  EXPECT_EQ(base::testing::Keys(summary), base::testing::Keys(schema.at("properties")));
+  EXPECT_EQ(base::testing::Keys(summary["test"]),
+            base::testing::Keys(schema["properties"]["test"]["properties"]));
+  const nlohmann::json arm = ExperimentArmSummaryFields().RecordSchema();
+  const nlohmann::json comparison = ExperimentComparisonFields().RecordSchema();
+  // The curve is the one member that is not required: absent in the test's arms.
+  std::vector<std::string> required = ExperimentArmSummaryFields().Names();
+  std::erase(required, "curve");
+  EXPECT_EQ(arm.at("required"), nlohmann::json(required));
+  EXPECT_EQ(comparison.at("required"), nlohmann::json(ExperimentComparisonFields().Names()));
+  ASSERT_EQ(summary["arms"].size(), 4u);
+  ASSERT_EQ(summary["comparisons"].size(), 6u);
+  for (const char* level : {"training", "test"}) {
+    const nlohmann::json& at = std::string(level) == "test" ? summary["test"] : summary;
+    for (const nlohmann::json& a : at["arms"]) {
+      EXPECT_EQ(base::testing::SchemaMismatches(arm, a), std::vector<std::string>{}) << level;
+      EXPECT_EQ(a.contains("curve"), std::string(level) == "training");
+      std::vector<std::string> keys = base::testing::Keys(arm.at("properties"));
+      if (!a.contains("curve")) std::erase(keys, "curve");
+      EXPECT_EQ(base::testing::Keys(a), keys) << level;
+    }
+    for (const nlohmann::json& c : at["comparisons"]) {
+      EXPECT_EQ(base::testing::SchemaMismatches(comparison, c), std::vector<std::string>{}) << level;
+      EXPECT_EQ(base::testing::Keys(c), base::testing::Keys(comparison.at("properties"))) << level;
+    }
+  }
+  // The plan has a failed and a running run, a deterministic arm and untested runs: nulls, reasons and
+  // numbers are all there.
+  EXPECT_EQ(summary["completed_runs"], 10);
+  EXPECT_EQ(summary["test"]["tested_runs"], 8);
+  EXPECT_EQ(summary["arms"][1]["n_eff"], 1);
+  // The checker sees a mismatch (so that its silence above means something): a curve in null, a key more.
+  nlohmann::json bad = summary;
+  bad["arms"][0]["curve"] = nullptr;
+  bad["test"]["comparisons"][0]["extra"] = 1;
+  EXPECT_EQ(base::testing::SchemaMismatches(schema, bad).size(), 2u);
 }
 
 TEST(ExperimentTest, AJobRowIsItsDeclarationsWriteAndConformsToItsSchema) {
