@@ -170,10 +170,7 @@ class Fields {
   requires kTagArguments<Tags...> Fields& OptionalNumber(const char* name, std::optional<double> S::*member,
                                                          double min, double max, const char* unit,
                                                          const char* doc, Tags&&... tag) {
-    Field f = Base(name, "number", unit, doc);
-    f.range = NumberRange(min, max).empty() ? "or null" : NumberRange(min, max) + " or null";
-    f.schema = NumberSchema(min, max);
-    f.schema["type"] = {"number", "null"};
+    Field f = NullableNumberBase(name, min, max, unit, doc);
     f.read = [member, min, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (v.is_null()) {
         (out.*member).reset();
@@ -193,10 +190,7 @@ class Fields {
   requires kTagArguments<Tags...> Fields& NumberOrNull(const char* name, double S::*member, double min,
                                                        double max, const char* unit, const char* doc,
                                                        Tags&&... tag) {
-    Field f = Base(name, "number", unit, doc);
-    f.range = NumberRange(min, max).empty() ? "or null" : NumberRange(min, max) + " or null";
-    f.schema = NumberSchema(min, max);
-    f.schema["type"] = {"number", "null"};
+    Field f = NullableNumberBase(name, min, max, unit, doc);
     f.read = [member, min, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (v.is_null()) {
         out.*member = std::numeric_limits<double>::quiet_NaN();
@@ -262,16 +256,9 @@ class Fields {
   template <class... Tags>
   requires kTagArguments<Tags...> Fields& String(const char* name, std::string S::*member, size_t max_length,
                                                  const char* doc, Tags&&... tag) {
-    Field f = Base(name, "string", "", doc);
-    f.range = max_length == kUnbounded ? "" : "at most " + std::to_string(max_length) + " bytes";
-    f.schema = {{"type", "string"}};
-    if (max_length != kUnbounded) f.schema["maxLength"] = max_length;
+    Field f = StringBase(name, max_length, doc);
     f.read = [member, max_length](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
-      if (!v.is_string()) return e.Add(path, "must be a string");
-      if (e.applies_limits() && v.get_ref<const std::string&>().size() > max_length) {
-        return e.Add(path, "must be at most " + std::to_string(max_length) + " bytes");
-      }
-      out.*member = v.get<std::string>();
+      if (auto text = ReadString(v, path, max_length, "must be a string", e)) out.*member = std::move(*text);
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
     return Add(std::move(f), std::forward<Tags>(tag)...);
@@ -283,18 +270,13 @@ class Fields {
   requires kTagArguments<Tags...> Fields& OptionalString(const char* name,
                                                          std::optional<std::string> S::*member,
                                                          size_t max_length, const char* doc, Tags&&... tag) {
-    Field f = Base(name, "string", "", doc);
-    f.range =
-        max_length == kUnbounded ? "or null" : "at most " + std::to_string(max_length) + " bytes or null";
-    f.schema = {{"type", {"string", "null"}}};
-    if (max_length != kUnbounded) f.schema["maxLength"] = max_length;
+    Field f = StringBase(name, max_length, doc);
+    f.range = f.range.empty() ? "or null" : f.range + " or null";
+    f.schema["type"] = {"string", "null"};
     f.read = [member, max_length](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
       if (v.is_null()) return (out.*member).reset();
-      if (!v.is_string()) return e.Add(path, "must be a string or null");
-      if (e.applies_limits() && v.get_ref<const std::string&>().size() > max_length) {
-        return e.Add(path, "must be at most " + std::to_string(max_length) + " bytes");
-      }
-      out.*member = v.get<std::string>();
+      if (auto text = ReadString(v, path, max_length, "must be a string or null", e))
+        out.*member = std::move(*text);
     };
     f.write = [member](const S& s) {
       return s.*member ? nlohmann::json(*(s.*member)) : nlohmann::json(nullptr);
@@ -381,7 +363,6 @@ class Fields {
                                                           Tags&&... tag) {
     Field f = Base(name, "object", "", doc);
     f.range = "or absent";
-    f.omittable = true;
     f.schema = fields.Schema(M{});
     f.record_schema = [&fields] { return fields.RecordSchema(); };
     f.nested = [&fields](const std::string& prefix) { return fields.Docs(M{}, prefix); };
@@ -497,7 +478,6 @@ class Fields {
       f.range = g.range;
       f.doc = g.doc;
       f.required = g.required;
-      f.omittable = g.omittable;
       f.schema = g.schema;
       f.record_schema = g.record_schema;
       f.nested = g.nested;
@@ -682,7 +662,7 @@ class Fields {
     for (const Field& f : fields_) {
       nlohmann::json p = f.schema;
       p["description"] = Describe(f);
-      if (!f.required && !f.omittable) p["default"] = f.write(defaults);
+      if (!f.required && !f.present) p["default"] = f.write(defaults);
       if (f.summary) p["x-summary"] = *f.summary;
       if (f.summary && !f.summary->empty()) summary_order.push_back(f.name);
       properties[f.name] = std::move(p);
@@ -711,7 +691,7 @@ class Fields {
       nlohmann::json p = f.record_schema ? f.record_schema() : f.schema;
       p["description"] = Describe(f);
       properties[f.name] = std::move(p);
-      if (!f.omittable) required.push_back(f.name);
+      if (!f.present) required.push_back(f.name);
     }
     nlohmann::json schema = {{"type", "object"},
                              {"additionalProperties", false},
@@ -831,15 +811,16 @@ class Fields {
     std::string name, type, unit, range, doc;
     bool required = false;
     bool nullable = false;
-    bool omittable = false;  // an OmittableObject: not required in a record, absent while unset
     nlohmann::json schema;
     // A nested block's schema as a record (its fields required, no defaults), for RecordSchema; unset for
     // a field that nests no block.
     std::function<nlohmann::json()> record_schema;
     ReadFn read;
     WriteFn write;
-    std::function<void(S&)> reset;          // sets the empty value (null reads as it), if the field has one
-    std::function<bool(const S&)> present;  // whether Write gives the field (none: it always does)
+    std::function<void(S&)> reset;  // sets the empty value (null reads as it), if the field has one
+    // Whether Write gives the field; set only for an OmittableObject (none: it always does), which is
+    // also what makes it not required in a record and without a default.
+    std::function<bool(const S&)> present;
     std::function<std::vector<FieldDoc>(const std::string&)> nested;
     std::optional<std::string> summary;  // its summary template (Summary); "": summaries omit it
     std::optional<Tag> tag;  // always set (optional only because a Tag need not be default-constructible)
@@ -923,6 +904,38 @@ class Fields {
     if (ok) out = std::move(items);
   }
 
+  // A string field of at most max_length bytes (kUnbounded: any): its range text and schema (String,
+  // OptionalString).
+  static Field StringBase(const char* name, size_t max_length, const char* doc) {
+    Field f = Base(name, "string", "", doc);
+    f.range = max_length == kUnbounded ? "" : "at most " + std::to_string(max_length) + " bytes";
+    f.schema = {{"type", "string"}};
+    if (max_length != kUnbounded) f.schema["maxLength"] = max_length;
+    return f;
+  }
+  // The text of `v` at `path`, or nothing with its error: `not_string` when it is not a string, its length
+  // when past max_length (only where the reads apply limits).
+  static std::optional<std::string> ReadString(const nlohmann::json& v, const std::string& path,
+                                               size_t max_length, const char* not_string, FieldErrors& e) {
+    if (!v.is_string()) {
+      e.Add(path, not_string);
+      return std::nullopt;
+    }
+    if (e.applies_limits() && v.get_ref<const std::string&>().size() > max_length) {
+      e.Add(path, "must be at most " + std::to_string(max_length) + " bytes");
+      return std::nullopt;
+    }
+    return v.get<std::string>();
+  }
+  // A number field in [min, max] that may be null: its range text and schema (OptionalNumber, NumberOrNull).
+  static Field NullableNumberBase(const char* name, double min, double max, const char* unit,
+                                  const char* doc) {
+    Field f = Base(name, "number", unit, doc);
+    f.range = NumberRange(min, max).empty() ? "or null" : NumberRange(min, max) + " or null";
+    f.schema = NumberSchema(min, max);
+    f.schema["type"] = {"number", "null"};
+    return f;
+  }
   static Field Base(const char* name, const char* type, const char* unit, const char* doc) {
     Field f;
     f.name = name;
