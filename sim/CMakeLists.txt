@@ -13,8 +13,10 @@ tensegrity_headers(tensegrity_sim
     error.h
     evaluate.h
     field_effect.h
+    goal.h
     policy.h
     robot.h
+    sensors.h
   INTERNAL
     cable_law.h
     field_collision.h
