@@ -272,11 +272,9 @@ base::Result<LocalRun> LoadLocalRun(const LocalFlags& flags) {
   BASE_TRY(episode, block(flags.episode, "episode", "--episode"));
   BASE_TRY(episode_value, OrUsage(sim::EpisodeFromJson(episode->first), episode->second));
   run.episode = *episode_value;
-  nlohmann::json signals = nlohmann::json::object();
-  if (file.contains("cables")) signals["cables"] = file.at("cables");
-  if (file.contains("genome")) signals["genome"] = file.at("genome");
-  if (signals.empty()) return Usage("--policy " + flags.policy_path + ": needs \"cables\" or \"genome\"");
-  BASE_TRY(policy, OrUsage(sim::PolicyFromJson(signals, run.robot), "--policy " + flags.policy_path));
+  if (!file.is_object() || (!file.contains("cables") && !file.contains("genome")))
+    return Usage("--policy " + flags.policy_path + ": needs \"cables\" or \"genome\"");
+  BASE_TRY(policy, OrUsage(sim::PolicyFromJson(file, run.robot), "--policy " + flags.policy_path));
   run.policy = *policy;
   return run;
 }

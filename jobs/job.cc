@@ -19,6 +19,7 @@
 #include "optim/optimizer.h"
 #include "optim/registry.h"
 #include "optim/rng.h"
+#include "sim/controller.h"
 #include "sim/policy.h"
 
 namespace jobs {
@@ -36,37 +37,44 @@ bool ReducedGenome(const optim::AlgorithmConfig& config) {
   return optim::AlgorithmOf(config).traits().reduced_genome;
 }
 
-// The genome size the simulator gives an algorithm: the reduced 2-gene genome for handcoded and wave_grid,
-// else one gene per cable parameter.
-int GenomeSize(const optim::AlgorithmConfig& config) {
-  return ReducedGenome(config) ? sim::kHandcodedGenomeSize : sim::kGenomeSize;
-}
-
 // What the optimiser knows of the simulated objective: noisy when two evaluations of one policy can differ
 // (sim::Stochastic: as the spec's fields declare it, e.g. noise, start jitter, obstacles without a
-// layout_seed), and the phase gene of every cable (gene 4i+3) wraps around. The hand-coded reduced genome
-// has no phase gene (and is walked as a grid).
+// layout_seed), and the family's phase genes wrap around (a sinusoid's gene 4i+3). The hand-coded reduced
+// genome has no phase gene (and is walked as a grid).
 optim::Problem SimProblem(const optim::AlgorithmConfig& config, const JobSpec& spec) {
   optim::Problem problem;
   problem.noisy = sim::Stochastic(spec.robot, spec.condition, spec.episode);
   problem.objective = spec.objective;
-  if (!ReducedGenome(config)) {
-    for (int cable = 0; cable < sim::kNumCables; ++cable)
-      problem.periodic_genes.push_back(cable * sim::kGenesPerCable + 3);
-  }
+  if (!ReducedGenome(config)) problem.periodic_genes = sim::FamilyOf(spec.policy.kind).periodic_genes;
   return problem;
 }
 
 }  // namespace
 
-std::optional<base::FieldError> CheckGenomeFits(const optim::AlgorithmConfig& config) {
+int GenomeSize(const optim::AlgorithmConfig& config, sim::PolicyKind kind) {
+  return ReducedGenome(config) ? sim::kHandcodedGenomeSize : sim::FamilyOf(kind).genome_size;
+}
+
+std::optional<base::FieldError> CheckGenomeFits(const optim::AlgorithmConfig& config, sim::PolicyKind kind) {
+  const sim::PolicyFamily& family = sim::FamilyOf(kind);
+  if (ReducedGenome(config) && kind != sim::PolicyKind::kSinusoid) {
+    return base::FieldError{
+        "policy.kind",
+        config.name + " searches the hand-coded sinusoid controller, not " + family.name + " policies"};
+  }
   const auto required = optim::AlgorithmOf(config).required_dimension(config);
-  if (!required || required->genes == GenomeSize(config)) return std::nullopt;
+  if (!required || required->genes == GenomeSize(config, kind)) return std::nullopt;
   if (ReducedGenome(config)) {
     return base::FieldError{required->field, "the hand-coded controller has 2 axes (omega, direction)"};
   }
-  return base::FieldError{required->field, "must make a genome of " + std::to_string(sim::kGenomeSize) +
-                                               " genes (24 cables x 4), not " +
+  const std::string layout =
+      family.genes_per_cable > 0
+          ? " genes (24 cables x " + std::to_string(family.genes_per_cable) + ")"
+          : " genes, shared by every cable (it cannot give each cable an agent: one agent per gene is "
+            "agents " +
+                std::to_string(family.genome_size) + ", genes_per_agent 1)";
+  return base::FieldError{required->field, "a " + family.name + " policy has a genome of " +
+                                               std::to_string(family.genome_size) + layout + ", not " +
                                                std::to_string(required->genes)};
 }
 
@@ -183,11 +191,15 @@ class JobRunImpl {
   store::NewPolicy Policy(const optim::Best& best) const {
     const sim::Policy policy = TaskPolicy(setup, best.genome);
     store::NewPolicy stored;
-    stored.policy = {{"cables", sim::ToJson(policy, spec.robot).at("cables")}};
     // The optimiser's exact genome, not the one re-derived from the cables (an ulp off, and distance is
     // chaotic): PolicyFromJson prefers it, so the stored policy re-evaluates bit for bit. A reduced
     // (handcoded, wave_grid) genome is kept instead: its policy may lie outside the 96-gene box, so the
-    // cables alone describe it exactly.
+    // cables alone describe it exactly. Another family than the sinusoid: its kind, parameters and genome.
+    if (policy.kind == sim::PolicyKind::kSinusoid) {
+      stored.policy = {{"cables", sim::ToJson(policy, spec.robot).at("cables")}};
+    } else {
+      stored.policy = sim::ToJson(policy, spec.robot);
+    }
     stored.policy[ReducedGenome(config) ? "reduced_genome" : "genome"] = best.genome;
     if (best.reevaluation_seeds > 0) {
       stored.policy["reevaluation"] = {{"seeds", best.reevaluation_seeds},
@@ -237,6 +249,7 @@ Result<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePool&
   impl->setup.condition = spec.condition;
   impl->setup.episode = spec.episode;
   impl->setup.reduced_genome = ReducedGenome(spec.algorithm);
+  impl->setup.kind = spec.policy.kind;
   impl->encoded = pool.Encode(impl->setup);
   impl->pool = &pool;
   impl->cache = cache;
@@ -251,7 +264,7 @@ Result<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePool&
     impl->optimizer = std::move(loaded).value();
     impl->reported_best_score = impl->optimizer->reported_best().score;
   } else {
-    auto made = optim::MakeOptimizer(impl->config, GenomeSize(impl->config), spec.seed,
+    auto made = optim::MakeOptimizer(impl->config, GenomeSize(impl->config, spec.policy.kind), spec.seed,
                                      SimProblem(impl->config, spec));
     if (!made) return Failure(ErrorCode::kInvalidField, made.error().message, made.error().field);
     impl->optimizer = std::move(made).value();

@@ -25,9 +25,14 @@
 
 namespace jobs {
 
-// The problem, if any, with an algorithm whose genome does not fit the robot (ccea agents x
-// genes_per_agent != 96, a wave_grid grid of other than 2 axes), naming the field.
-std::optional<base::FieldError> CheckGenomeFits(const optim::AlgorithmConfig& config);
+// The genome size of an algorithm searching policies of `kind`: the hand-coded controller's 2 genes for
+// the algorithms that search it (handcoded, wave_grid), else the family's layout (sim/controller.h).
+int GenomeSize(const optim::AlgorithmConfig& config, sim::PolicyKind kind);
+
+// The problem, if any, with an algorithm whose genome does not fit the controller family (ccea agents x
+// genes_per_agent != the family's genes, a wave_grid grid of other than 2 axes; a reduced-genome
+// algorithm asked for another family than the sinusoid), naming the field.
+std::optional<base::FieldError> CheckGenomeFits(const optim::AlgorithmConfig& config, sim::PolicyKind kind);
 
 // Called after every evaluation with its wall time and the MPI rank that ran it (0 without MPI) (metrics).
 // Must be thread-safe.

@@ -8,6 +8,7 @@
 #include "jobs/job.h"
 #include "optim/config.h"
 #include "optim/registry.h"
+#include "sim/controller.h"
 #include "sim/evaluate.h"
 #include "sim/policy.h"
 
@@ -43,12 +44,14 @@ std::optional<base::FieldError> CheckEpisodeSteps(const sim::Episode& episode, c
 }
 
 std::optional<base::FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,
-                                              const optim::Budget& budget, const sim::Episode& episode) {
+                                              const optim::Budget& budget, const sim::Episode& episode,
+                                              sim::PolicyKind kind) {
   // Episodes: the evaluation budget, or the generations times the largest batch (the algorithm's
-  // bound, times repeats), whichever is smaller. The full genome bounds every algorithm's batch
+  // bound, times repeats), whichever is smaller. The family's full genome bounds every algorithm's batch
   // (cmaes's default lambda grows with it).
+  const int dimension = sim::FamilyOf(kind).genome_size;
   const double batch =
-      static_cast<double>(optim::AlgorithmOf(algorithm).LargestBatch(algorithm, sim::kGenomeSize)) * repeats;
+      static_cast<double>(optim::AlgorithmOf(algorithm).LargestBatch(algorithm, dimension)) * repeats;
   double episodes = HUGE_VAL;
   if (budget.evaluations) episodes = static_cast<double>(*budget.evaluations);
   if (budget.generations) episodes = std::min(episodes, static_cast<double>(*budget.generations) * batch);
@@ -84,6 +87,21 @@ const base::Fields<TestSpec>& TestFields() {
   return *fields;
 }
 
+const base::Fields<PolicyBlock>& PolicyBlockFields() {
+  static const auto* fields = [] {
+    std::vector<std::pair<std::string, sim::PolicyKind>> kinds;
+    std::string doc = "the controller family:";
+    for (const sim::PolicyFamily& family : sim::PolicyFamilies()) {
+      kinds.emplace_back(family.name, family.kind);
+      doc += " " + family.name + " (" + std::to_string(family.genome_size) + " genes)";
+    }
+    auto* f = new base::Fields<PolicyBlock>("The controller family an optimisation job searches.");
+    f->Enum("kind", &PolicyBlock::kind, kinds, doc.c_str());
+    return f;
+  }();
+  return *fields;
+}
+
 namespace {
 
 // The top level of a job spec. The optimiser blocks are optim's: read (and normalised) by optim's
@@ -97,10 +115,9 @@ const base::Fields<JobSpec>& JobSpecFields() {
                "algorithm", "object", "", optim::AlgorithmSchema(),
                [](const nlohmann::json& v, const std::string& path, JobSpec& out, base::FieldErrors& errors) {
                  // optim's reader names every bad field and judges each cross-field bound on the values
-                 // given; then the genome size the robot needs.
+                 // given (the genome size the controller family needs is checked once both are read).
                  auto config = optim::ReadAlgorithm(v, path, errors);
                  if (!config) return;
-                 if (auto error = CheckGenomeFits(*config)) return errors.Add(error->field, error->message);
                  out.algorithm = std::move(*config);
                },
                // A spec always has one (the field is required); the default spec has none.
@@ -127,6 +144,9 @@ const base::Fields<JobSpec>& JobSpecFields() {
            .Object("episode", &JobSpec::episode, sim::EpisodeFields(), "episode timing")
            .Nullable()
            .Object("test", &JobSpec::test, TestFields(), "the held-out test of the reported best")
+           .Nullable()
+           .Object("policy", &JobSpec::policy, PolicyBlockFields(),
+                   "the controller family the optimiser searches (docs/model.md, \"Controllers\")")
            .Nullable();
   return *fields;
 }
@@ -423,6 +443,10 @@ Result<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
   base::FieldErrors errors(kAllErrors, submitted ? base::Limits::kApply : base::Limits::kStored);
   JobSpec parsed = JobSpecFields().Read(spec, "", errors, DefaultJobSpec());
   const bool algorithm_read = !parsed.algorithm.name.empty() && !HasErrorIn(errors, "algorithm");
+  if (algorithm_read && !HasErrorIn(errors, "policy")) {
+    if (auto error = CheckGenomeFits(parsed.algorithm, parsed.policy.kind))
+      errors.Add(error->field, error->message);
+  }
   if (submitted && algorithm_read && !HasErrorIn(errors, "budget")) {
     const auto given = spec.find("budget");
     if (given == spec.end() || given->is_null() || given->empty()) {
@@ -437,8 +461,8 @@ Result<JobSpec> ReadJobSpec(const nlohmann::json& spec, bool submitted) {
     if (auto error = CheckEpisodeSteps(parsed.episode, "episode")) errors.Add(error->field, error->message);
   }
   if (submitted && algorithm_read && !HasErrorIn(errors, "budget") && !HasErrorIn(errors, "episode")) {
-    if (auto error =
-            CheckJobSteps(parsed.algorithm, parsed.objective.repeats, parsed.budget, parsed.episode)) {
+    if (auto error = CheckJobSteps(parsed.algorithm, parsed.objective.repeats, parsed.budget, parsed.episode,
+                                   parsed.policy.kind)) {
       errors.Add(error->field, error->message);
     }
   }
@@ -654,8 +678,7 @@ Result<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
   // cables: the episodes would then run another policy than the one stored.
   auto typed = sim::PolicyFromJson(policy, spec.robot);
   if (!typed) return base::Corrupt("", "the stored policy is invalid");
-  spec.policy = {{"cables", sim::ToJson(*typed, spec.robot).at("cables")}};
-  if (policy.contains("genome")) spec.policy["genome"] = policy.at("genome");
+  spec.policy = sim::ExactPolicyJson(*typed, policy, spec.robot);
 
   if (!errors.empty()) return InvalidFields(errors);
   return spec;

@@ -12,6 +12,7 @@
 #include "jobs/error.h"
 #include "optim/config.h"
 #include "sim/condition.h"
+#include "sim/policy.h"
 #include "sim/robot.h"
 
 namespace jobs {
@@ -41,7 +42,8 @@ std::optional<base::FieldError> CheckEpisodeSteps(const sim::Episode& episode, c
 // The invalid-field entry (on field "budget") for an optimisation job whose `algorithm` and `budget` (with
 // `repeats` episodes per candidate) would simulate more than kMaxStepsPerJob steps of `episode`, if it would.
 std::optional<base::FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,
-                                              const optim::Budget& budget, const sim::Episode& episode);
+                                              const optim::Budget& budget, const sim::Episode& episode,
+                                              sim::PolicyKind kind);
 
 // The held-out test of a job's reported best (DESIGN.md §12, "test"): when the job completes, its best
 // policy is evaluated on `seeds` fresh seeds (optim::TestSeed(job seed, i), i = 0..seeds-1) under the
@@ -54,6 +56,12 @@ struct TestSpec {
 // The block's declaration (the job spec's "test", and the body of POST /v1/policies/{id}/test).
 const base::Fields<TestSpec>& TestFields();
 
+// The `policy` block of an optimisation job: the controller family (sim/controller.h) its genomes encode.
+struct PolicyBlock {
+  sim::PolicyKind kind = sim::PolicyKind::kSinusoid;
+};
+const base::Fields<PolicyBlock>& PolicyBlockFields();
+
 // A validated optimisation job spec, every block typed: the algorithm as optim reads it (its genome fitting
 // the robot), the budget with its default filled in. Thread safety: constant.
 struct JobSpec {
@@ -64,6 +72,7 @@ struct JobSpec {
   sim::RobotSpec robot;
   sim::Condition condition;
   sim::Episode episode;
+  PolicyBlock policy;
   uint64_t seed = 1;
   TestSpec test;
 };

@@ -5,6 +5,7 @@
 #include <type_traits>
 
 #include "base/json.h"
+#include "sim/controller.h"
 
 namespace jobs {
 
@@ -25,7 +26,8 @@ std::optional<std::string> TaskGenomeError(const TaskSetup& setup, std::span<con
     if (!genome.empty()) return "a task of a fixed policy takes no genome";
     return std::nullopt;
   }
-  const size_t genes = setup.reduced_genome ? sim::kHandcodedGenomeSize : sim::kGenomeSize;
+  const size_t genes = setup.reduced_genome ? sim::kHandcodedGenomeSize
+                                            : static_cast<size_t>(sim::FamilyOf(setup.kind).genome_size);
   if (genome.size() != genes) {
     return "the genome has " + std::to_string(genome.size()) + " genes, not " + std::to_string(genes);
   }
@@ -35,7 +37,7 @@ std::optional<std::string> TaskGenomeError(const TaskSetup& setup, std::span<con
 sim::Policy TaskPolicy(const TaskSetup& setup, std::span<const double> genome) {
   if (setup.policy) return *setup.policy;
   return setup.reduced_genome ? sim::HandcodedGenomeToPolicy(genome, setup.robot)
-                              : sim::GenomeToPolicy(genome, setup.robot);
+                              : sim::GenomeToPolicy(setup.kind, genome, setup.robot);
 }
 
 sim::Evaluation RunTask(const TaskSetup& setup, std::span<const double> genome, uint64_t seed,
@@ -52,6 +54,7 @@ EncodedSetup EncodeSetup(const TaskSetup& setup) {
     j["policy"] = setup.policy_json;
   } else {
     j["reduced_genome"] = setup.reduced_genome;
+    j["policy_kind"] = sim::PolicyKindName(setup.kind);
   }
   EncodedSetup encoded;
   encoded.text = j.dump();
@@ -84,6 +87,11 @@ base::Result<TaskSetup> DecodeSetup(std::string_view text) {
   setup.condition = std::move(condition).value();
   setup.episode = std::move(episode).value();
   setup.reduced_genome = reduced->get<bool>();
+  const auto kind = j.find("policy_kind");
+  const auto named =
+      kind != j.end() && kind->is_string() ? sim::PolicyKindNamed(kind->get<std::string>()) : std::nullopt;
+  if (!named) return sim::InvalidField("policy_kind", "must name a controller family");
+  setup.kind = *named;
   return setup;
 }
 

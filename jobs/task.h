@@ -38,6 +38,7 @@ struct TaskSetup {
   nlohmann::json policy_json;
   std::optional<sim::Policy> policy;
   bool reduced_genome = false;
+  sim::PolicyKind kind = sim::PolicyKind::kSinusoid;  // the family a genome encodes (optimisation jobs)
 };
 
 // The set-up of an evaluation job's episodes under `condition`: its policy parsed from `policy_json`.
@@ -55,7 +56,8 @@ sim::Policy TaskPolicy(const TaskSetup& setup, std::span<const double> genome);
 sim::Evaluation RunTask(const TaskSetup& setup, std::span<const double> genome, uint64_t seed,
                         sim::SettledCache* cache, std::stop_token stop);
 
-// A set-up in its wire form: its JSON text ({"robot", "condition", "episode", "policy" | "reduced_genome"})
+// A set-up in its wire form: its JSON text ({"robot", "condition", "episode", "policy" | "reduced_genome"
+// with "policy_kind"})
 // and the key that names it (FNV-1a 64 of the text).
 struct EncodedSetup {
   std::string text;

@@ -355,8 +355,8 @@ Expected<nlohmann::json> Service::Extend(const std::string& id_text, const nlohm
     auto stored = jobs::JobSpecFromStored(job.spec);
     if (!stored)
       return base::Error{base::ErrorCode::kInternal, "", "job " + id_text + ": stored spec invalid"};
-    if (auto error =
-            jobs::CheckJobSteps(stored->algorithm, stored->objective.repeats, *extended, stored->episode)) {
+    if (auto error = jobs::CheckJobSteps(stored->algorithm, stored->objective.repeats, *extended,
+                                         stored->episode, stored->policy.kind)) {
       return store::InvalidField(field, error->message);
     }
     // A budget the job can use: not one its algorithm never reaches, nor one of a job that ended by itself.

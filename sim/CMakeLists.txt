@@ -2,14 +2,17 @@ add_library(tensegrity_sim STATIC
   robot.cc
   condition.cc
   policy.cc
+  controller.cc
   placement.cc
   world.cc
   field_collision.cc
   evaluate.cc
+  sensors.cc
 )
 tensegrity_headers(tensegrity_sim
   PUBLIC
     condition.h
+    controller.h
     error.h
     evaluate.h
     field_effect.h

@@ -147,6 +147,45 @@ const SimFields<Obstacles>& ObstaclesFields() {
   return *fields;
 }
 
+const SimFields<SensorSpec>& SensorFields() {
+  // Sensors are read during control (and in recorded trajectories); the settle reads none of them. Noise
+  // is drawn from each evaluation's seed: stochastic where a controller family reads the channel (the
+  // feedback map reads the orientation, the rate and the contacts; the cpg the contacts). The lengths,
+  // tensions and the accelerometer are recorded but read by no family, so their noise changes no
+  // evaluation (tests/sim/field_effect_test.cc holds each declaration to the simulation).
+  using Effect = FieldEffect<SensorSpec>;
+  const auto noisy = [](double SensorSpec::*member) {
+    return Effect::Stochastic(Settle::kIndependent, [member](const SensorSpec& s) { return s.*member > 0; });
+  };
+  const auto recorded_only = [](double SensorSpec::*) { return Effect::Deterministic(Settle::kIndependent); };
+  static const auto* fields =
+      &(*new SimFields<SensorSpec>(
+            "The sensors' rate and noise (docs/model.md, \"Sensing\"): rod-end contacts, cable lengths and "
+            "tensions, the IMU and the base face."))
+           .Number("rate_hz", &SensorSpec::rate_hz, 0.1, 1e5, "Hz",
+                   "readings per second (at most one per physics step); closed-loop controllers see the "
+                   "latest reading",
+                   Effect::Deterministic(Settle::kIndependent))
+           .Number("length_noise_m", &SensorSpec::length_noise_m, 0.0, 10.0, "m",
+                   "standard deviation of each cable length reading",
+                   recorded_only(&SensorSpec::length_noise_m))
+           .Number("tension_noise_rel", &SensorSpec::tension_noise_rel, 0.0, 10.0, "",
+                   "standard deviation of each tension reading, as a fraction of the tension",
+                   recorded_only(&SensorSpec::tension_noise_rel))
+           .Number("orientation_noise_rad", &SensorSpec::orientation_noise_rad, 0.0, 3.0, "rad",
+                   "standard deviation of each axis of a random rotation of the IMU's orientation",
+                   noisy(&SensorSpec::orientation_noise_rad))
+           .Number("rate_noise_rad_s", &SensorSpec::rate_noise_rad_s, 0.0, 100.0, "rad/s",
+                   "standard deviation of each gyro axis", noisy(&SensorSpec::rate_noise_rad_s))
+           .Number("accel_noise_m_s2", &SensorSpec::accel_noise_m_s2, 0.0, 1000.0, "m/s^2",
+                   "standard deviation of each accelerometer axis",
+                   recorded_only(&SensorSpec::accel_noise_m_s2))
+           .Number("contact_miss_probability", &SensorSpec::contact_miss_probability, 0.0, 1.0, "",
+                   "chance that a touching rod end reads as not touching",
+                   noisy(&SensorSpec::contact_miss_probability));
+  return *fields;
+}
+
 std::array<double, 3> GravityDown(const Condition& condition) {
   if (condition.slope_deg == 0.0) return {0.0, 0.0, -1.0};
   const double a = condition.slope_deg * std::numbers::pi / 180.0;
@@ -199,6 +238,14 @@ const SimFields<Condition>& ConditionFields() {
                    2 * std::numbers::pi, "rad", "the uphill direction, from +x toward +y",
                    Effect::Deterministic(Settle::kDepends))
            .Summary("")  // shown in slope_deg's
+           .Integer("start_face", &Condition::start_face, 0, kNumTriangles - 1, "",
+                    "the closed cable triangle (0..7, docs/model.md \"Sensing\") the robot is placed on",
+                    Effect::Deterministic(Settle::kDepends))
+           .Summary("face {}")
+           .OptionalObject("sensors", &Condition::sensors, SensorFields(),
+                           "the sensors' rate and noise; null: 100 Hz without noise",
+                           Effect::Block(&Condition::sensors, SensorFields()))
+           .Summary("")
            .Shorthand(FromShorthand,
                       {{"type", "string"},
                        {"pattern", "^(nominal|obstacles|noise:.+|broken:[0-9]{1,2}(,[0-9]{1,2})*)$"},

@@ -11,6 +11,7 @@
 
 #include "sim/error.h"
 #include "sim/field_effect.h"
+#include "sim/sensors.h"
 
 namespace sim {
 
@@ -61,7 +62,14 @@ struct Condition {
   // plane z = 0 and gravity tilts (GravityDown), for the settle and the control alike.
   double slope_deg = 0.0;
   double slope_direction_rad = 0.0;
+  // The closed cable triangle (kFaces 0..7) the robot is placed on, facing the ground.
+  int start_face = 0;
+  // The sensors' rate and noise (sim/sensors.h); null: SensorSpec's defaults (100 Hz, no noise).
+  std::optional<SensorSpec> sensors;
 };
+
+// The sensors of a condition: its block, or the defaults.
+inline SensorSpec SensorsOf(const Condition& condition) { return condition.sensors.value_or(SensorSpec{}); }
 
 // The most slope a condition may ask for: past it the robot slides or tips off any rest.
 inline constexpr double kMaxSlope_deg = 60.0;
@@ -76,6 +84,7 @@ std::array<double, 3> GravityDown(const Condition& condition);
 // does to an evaluation (sim/field_effect.h: noise, start jitter and obstacles without a layout_seed are
 // stochastic; broken cables and start jitter change the settle).
 const SimFields<Obstacles>& ObstaclesFields();
+const SimFields<SensorSpec>& SensorFields();
 const SimFields<Condition>& ConditionFields();
 
 // JSON object with every field (obstacles as null or an object with every field of Obstacles; an unset

@@ -9,7 +9,9 @@
 
 #include "base/demand.h"
 #include "base/history.h"
+#include "sim/controller.h"
 #include "sim/rng.h"
+#include "sim/sensors.h"
 #include "sim/world.h"
 
 namespace sim {
@@ -55,16 +57,22 @@ constexpr double kFaceDebounce_s = 0.2;
 constexpr double kSaneHorizontal_m = 1e4, kSaneBelow_m = -10.0, kSaneAbove_m = 1e3, kSaneSpeed_m_s = 1e3;
 
 using ObserveFn = void (*)(void* context, const World& world, double t_s,
-                           const std::array<double, kNumCables>& rest_lengths_m);
+                           const std::array<double, kNumCables>& rest_lengths_m,
+                           const SensorReading& sensors);
 
 // Per-step callback for trajectory recording (null in plain evaluations).
 struct Observer {
   ObserveFn fn = nullptr;
   void* context = nullptr;
-  void operator()(const World& world, double t_s, const std::array<double, kNumCables>& rest) const {
-    if (fn) fn(context, world, t_s, rest);
+  void operator()(const World& world, double t_s, const std::array<double, kNumCables>& rest,
+                  const SensorReading& sensors) const {
+    if (fn) fn(context, world, t_s, rest, sensors);
   }
+  bool recording() const { return fn != nullptr; }
 };
+
+// The reading of an episode without sensors (an open-loop controller that nobody records).
+const SensorReading kNoReading{};
 
 std::array<bool, kNumCables> PresentCables(const Condition& condition) {
   std::array<bool, kNumCables> present;
@@ -96,7 +104,7 @@ int SampleEvery(const Episode& episode) {
 // The drop pose: placed (§4), then with start jitter a seeded yaw and node displacements; the structure
 // is lifted again so that its lowest cap is at the drop height.
 NodePositions DropPose(const RobotSpec& robot, const Condition& condition, uint64_t seed) {
-  NodePositions nodes = PlacedNodePositions(robot);
+  NodePositions nodes = PlacedNodePositions(robot, condition.start_face);
   if (condition.start_jitter_m <= 0) return nodes;
   internal::Rng rng(seed ^ kJitterStream);
   const double yaw = rng.Uniform(0.0, 2.0 * std::numbers::pi);
@@ -134,13 +142,22 @@ std::shared_ptr<const SettledState> SettleRobot(const RobotSpec& robot, const Co
   const long steps = std::lround(episode.settle_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
   bool stable = true;
-  observe(world, 0.0, rest);
+  // Sensors only for a recording: nothing in the settle reads them.
+  std::optional<Sensors> sensors;
+  if (observe.recording()) {
+    sensors.emplace(robot, SensorsOf(condition), PresentCables(condition), GravityDown(condition),
+                    episode.dt_s, seed);
+    sensors->Observe(world, 0.0);
+  }
+  const auto reading = [&]() -> const SensorReading& { return sensors ? sensors->reading() : kNoReading; };
+  observe(world, 0.0, rest, reading());
   for (long k = 0; k < steps && stable; ++k) {
     if (StopAt(k, stop)) return nullptr;
     world.Sense();
+    if (sensors && k > 0) sensors->Observe(world, k * episode.dt_s);
     stable = world.ActuateAndStep(rest, episode.dt_s);
     if ((k + 1) % sample_every == 0 || k + 1 == steps) stable = stable && BodiesSane(world);
-    observe(world, (k + 1) * episode.dt_s, rest);
+    observe(world, (k + 1) * episode.dt_s, rest, reading());
   }
   auto state = std::make_shared<SettledState>(world.GetState());
   state->stable = stable;
@@ -174,26 +191,9 @@ Com CentreOfMass(const World& world) {
   return {p / mass, v / mass};
 }
 
-// The structure's angular velocity: its angular momentum about the centre of mass divided by its inertia
-// tensor about that point, w = I^-1 L, over all bodies.
+// The structure's angular velocity about its centre of mass (World::StructureAngularVelocity).
 btVector3 StructureAngularVelocity(const World& world, const Com& com) {
-  btVector3 L(0, 0, 0);
-  btMatrix3x3 I(0, 0, 0, 0, 0, 0, 0, 0, 0);
-  for (int i = 0; i < World::kNumBodies; ++i) {
-    const btRigidBody& body = world.body(i);
-    const double m = world.body_mass_kg(i);
-    const btMatrix3x3& R = body.getWorldTransform().getBasis();
-    const btVector3 I_B = body.getLocalInertia();
-    const btMatrix3x3 I_W = R.scaled(I_B) * R.transpose();
-    const btVector3 r = body.getWorldTransform().getOrigin() - com.p;
-    L += r.cross(body.getLinearVelocity() - com.v) * m + I_W * body.getAngularVelocity();
-    const double r2 = r.length2();
-    const btMatrix3x3 parallel(r2 - r.x() * r.x(), -r.x() * r.y(), -r.x() * r.z(),  //
-                               -r.y() * r.x(), r2 - r.y() * r.y(), -r.y() * r.z(),  //
-                               -r.z() * r.x(), -r.z() * r.y(), r2 - r.z() * r.z());
-    for (int a = 0; a < 3; ++a) I[a] += I_W[a] + parallel[a] * m;
-  }
-  return I.inverse() * L;
+  return world.StructureAngularVelocity(com.p, com.v);
 }
 
 // The obstacles of one evaluation's control phase (none without the condition).
@@ -221,19 +221,20 @@ struct MotorStep {
   int noise_deviations = 0;
 };
 
-// The motor stage (DESIGN.md §5). Reads the policy's target y_i(t) (blended in from the settled rest length
-// over the episode's ramp_s), the actuation noise (drawn from the
+// The motor stage (DESIGN.md §5). Reads the controller's target y_i(t) (sim/controller.h: the policy's
+// signal, or its response to the latest sensor reading and the goal; blended in from the settled rest
+// length over the episode's ramp_s), the actuation noise (drawn from the
 // evaluation seed's noise stream, one draw per cable and step) and the cable lengths of the World's last
 // Sense; writes the actuated rest lengths l0, which follow the (noisy, clamped) target at most max_speed,
 // and never shortens a cable stretched past max_stretch. Under noise a noiseless twin of the motor (same
 // model, same cable lengths) measures the noise's realised effect on the rest lengths. Thread safety: none.
 class Motor {
  public:
-  Motor(const RobotSpec& robot, const Condition& condition, const Episode& episode, const Policy& policy,
+  Motor(const RobotSpec& robot, const Condition& condition, const Episode& episode, Controller& controller,
         uint64_t seed, const std::array<bool, kNumCables>& present)
       : robot_(robot),
         condition_(condition),
-        policy_(policy),
+        controller_(controller),
         present_(present),
         target_max_m_(kTargetMaxRatio * robot.cable_length_m()),
         settle_rest_m_(robot.settle_rest_length_m()),
@@ -251,18 +252,21 @@ class Motor {
   // The actuated rest lengths, m: the settle rest length until the first Step.
   const std::array<double, kNumCables>& rest_lengths_m() const { return rest_m_; }
 
-  // Advances every rest length by one step towards its target at control time t_s.
-  MotorStep Step(const World& world, double t_s) {
+  // Advances every rest length by one step towards its target at control time t_s, given the latest sensor
+  // reading and the goal's direction.
+  MotorStep Step(const World& world, double t_s, const SensorReading& reading,
+                 const std::array<double, 2>& goal) {
     MotorStep step;
+    controller_.Targets(t_s, reading, goal, targets_m_);
+    const std::array<double, kNumCables>& amplitude_m = controller_.amplitudes_m();
     // The ramp's weight w of the policy's signal (1 after the ramp).
     const bool ramping = t_s < ramp_s_;
     const double w = ramping ? 0.5 * (1.0 - std::cos(std::numbers::pi * t_s / ramp_s_)) : 1.0;
     for (int i = 0; i < kNumCables; ++i) {
-      const CableSignal& c = policy_.cables[i];
-      double clean_target = c.C_m + c.A_m * std::sin(c.omega_rad_s * t_s + c.phi_rad);
+      double clean_target = targets_m_[i];
       if (ramping) clean_target = settle_rest_m_ + w * (clean_target - settle_rest_m_);
       double target = clean_target;
-      if (noisy_) target += condition_.noise * c.A_m * noise_rng_.Normal();
+      if (noisy_) target += condition_.noise * amplitude_m[i] * noise_rng_.Normal();
       Limits limits;
       const double delta = StepTowards(world, i, target, rest_m_[i], step_m_[i], &limits);
       if (present_[i]) {
@@ -272,12 +276,12 @@ class Motor {
       }
       rest_m_[i] += delta;
       step_m_[i] = delta;
-      if (noisy_ && present_[i] && c.A_m > 0) {
+      if (noisy_ && present_[i] && amplitude_m[i] > 0) {
         const double clean_delta =
             StepTowards(world, i, clean_target, clean_rest_m_[i], clean_step_m_[i], &limits);
         clean_rest_m_[i] += clean_delta;
         clean_step_m_[i] = clean_delta;
-        step.noise_deviation_rel[step.noise_deviations++] = (rest_m_[i] - clean_rest_m_[i]) / c.A_m;
+        step.noise_deviation_rel[step.noise_deviations++] = (rest_m_[i] - clean_rest_m_[i]) / amplitude_m[i];
       }
       step.delta_m[i] = delta;
     }
@@ -328,7 +332,7 @@ class Motor {
 
   const RobotSpec& robot_;
   const Condition& condition_;
-  const Policy& policy_;
+  Controller& controller_;
   const std::array<bool, kNumCables> present_;
   const double target_max_m_;                      // the upper target bound, kTargetMaxRatio l_g
   const double settle_rest_m_;                     // the settled rest length, where the ramp starts
@@ -341,6 +345,7 @@ class Motor {
   std::array<double, kNumCables> clean_rest_m_;  // the noiseless twin's rest lengths
   std::array<double, kNumCables> step_m_{};      // each rest length's last step (the motor's speed x dt)
   std::array<double, kNumCables> clean_step_m_{};
+  std::array<double, kNumCables> targets_m_{};  // the controller's targets of this step
 };
 
 // The gait meter: accumulates every statistic of the control phase (Evaluation) from the state the other
@@ -497,17 +502,27 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
     return out;
   }
   const std::array<bool, kNumCables> present = PresentCables(condition);
-  World world(robot, PlacedNodePositions(robot), present, ObstacleLayout(robot, condition, episode, seed),
-              GravityDown(condition));
+  World world(robot, PlacedNodePositions(robot, condition.start_face), present,
+              ObstacleLayout(robot, condition, episode, seed), GravityDown(condition));
   world.SetState(*settled);
 
-  Motor motor(robot, condition, episode, policy, seed, present);
+  const std::unique_ptr<Controller> controller =
+      MakeController(policy, robot, episode.dt_s, GravityDown(condition));
+  Motor motor(robot, condition, episode, *controller, seed, present);
   GaitMeter meter(robot, episode, present, world);
   const long steps = std::lround(episode.duration_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
   const double settle_end_s = episode.settle_s;
   bool stable = true;
-  observe(world, settle_end_s, motor.rest_lengths_m());
+  // Sensors when the controller reads them or the episode is recorded; the goal's direction.
+  std::optional<Sensors> sensors;
+  if (FamilyOf(policy.kind).closed_loop || observe.recording()) {
+    sensors.emplace(robot, SensorsOf(condition), present, GravityDown(condition), episode.dt_s, seed);
+    sensors->Observe(world, 0.0);
+  }
+  const auto reading = [&]() -> const SensorReading& { return sensors ? sensors->reading() : kNoReading; };
+  const std::array<double, 2> goal_direction = {1.0, 0.0};
+  observe(world, settle_end_s, motor.rest_lengths_m(), reading());
 
   for (long k = 0; k < steps && stable; ++k) {
     if (StopAt(k, stop)) {
@@ -518,10 +533,11 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
     }
     // Sensors, motor, physics, the per-step statistics, then the recorder (trajectories only).
     world.Sense();
-    const MotorStep motor_step = motor.Step(world, k * episode.dt_s);
+    if (sensors && k > 0) sensors->Observe(world, k * episode.dt_s);
+    const MotorStep motor_step = motor.Step(world, k * episode.dt_s, reading(), goal_direction);
     stable = world.ActuateAndStep(motor.rest_lengths_m(), episode.dt_s);
     meter.ObserveStep(motor_step, world);
-    observe(world, settle_end_s + (k + 1) * episode.dt_s, motor.rest_lengths_m());
+    observe(world, settle_end_s + (k + 1) * episode.dt_s, motor.rest_lengths_m(), reading());
 
     // Every sample period: the stability check, then the sampled statistics on a fresh Sense.
     if ((k + 1) % sample_every != 0) continue;
@@ -586,7 +602,7 @@ Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, 
     double fps;
     long next_frame = 0;
     static void Observe(void* context, const World& world, double t_s,
-                        const std::array<double, kNumCables>& rest) {
+                        const std::array<double, kNumCables>& rest, const SensorReading& sensors) {
       auto* self = static_cast<Recorder*>(context);
       // A frame whenever simulated time reaches the next frame time (within a rounding margin).
       if (t_s + 1e-9 < self->next_frame / self->fps) return;
@@ -596,6 +612,7 @@ Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, 
       const btVector3& p = world.body(kNumRods).getWorldTransform().getOrigin();
       frame.payload = {p.x(), p.y(), p.z()};
       frame.rest_lengths_m = rest;
+      frame.sensors = sensors;
       for (int i = 0; i < kNumCables; ++i) {
         frame.tensions_N[i] = world.cable_tension_N(i);
         frame.cable_lengths_m[i] = world.CableSpan_m(i);
@@ -696,12 +713,28 @@ nlohmann::json ToJson(const Trajectory& t) {
   return {{"fps", t.fps}, {"layout", layout}, {"obstacles", obstacles}, {"frames", frames}};
 }
 
+nlohmann::json SensorReadingJson(const SensorReading& r) {
+  nlohmann::json contacts = nlohmann::json::array();
+  for (int n = 0; n < kNumNodes; ++n) {
+    if (r.contacts >> n & 1u) contacts.push_back(n);
+  }
+  return {{"t_s", r.t_s},
+          {"contacts", contacts},
+          {"cable_length_m", r.cable_length_m},
+          {"cable_tension_N", r.cable_tension_N},
+          {"orientation", r.orientation_WB},
+          {"rate_rad_s", r.rate_B_rad_s},
+          {"specific_force_m_s2", r.specific_force_B_m_s2},
+          {"base_face", r.base_face}};
+}
+
 nlohmann::json FrameJson(const Frame& f) {
   return {{"t_s", f.t_s},
           {"nodes", f.nodes},
           {"payload", f.payload},
           {"rest_lengths_m", f.rest_lengths_m},
-          {"tensions_N", f.tensions_N}};
+          {"tensions_N", f.tensions_N},
+          {"sensors", SensorReadingJson(f.sensors)}};
 }
 
 std::vector<std::string> TrajectoryCsvColumns() {
@@ -713,6 +746,16 @@ std::vector<std::string> TrajectoryCsvColumns() {
   for (const char* axis : {"x", "y", "z"}) columns.push_back(std::string("payload_") + axis + "_m");
   for (int i = 0; i < kNumCables; ++i) columns.push_back("rest_length" + std::to_string(i) + "_m");
   for (int i = 0; i < kNumCables; ++i) columns.push_back("tension" + std::to_string(i) + "_N");
+  // The latest sensor reading (docs/model.md, "Sensing").
+  columns.push_back("sensed_t_s");
+  for (int n = 0; n < kNumNodes; ++n) columns.push_back("contact" + std::to_string(n));
+  for (int i = 0; i < kNumCables; ++i) columns.push_back("sensed_length" + std::to_string(i) + "_m");
+  for (int i = 0; i < kNumCables; ++i) columns.push_back("sensed_tension" + std::to_string(i) + "_N");
+  for (int k = 0; k < 9; ++k)
+    columns.push_back("orientation" + std::to_string(k / 3) + std::to_string(k % 3));
+  for (const char* axis : {"x", "y", "z"}) columns.push_back(std::string("rate_") + axis + "_rad_s");
+  for (const char* axis : {"x", "y", "z"}) columns.push_back(std::string("specific_force_") + axis + "_m_s2");
+  columns.push_back("base_face");
   return columns;
 }
 
@@ -742,6 +785,15 @@ void AppendTrajectoryCsvRow(const Frame& f, std::string& out) {
   for (double x : f.payload) cell(x);
   for (double x : f.rest_lengths_m) cell(x);
   for (double x : f.tensions_N) cell(x);
+  const SensorReading& r = f.sensors;
+  cell(r.t_s);
+  for (int n = 0; n < kNumNodes; ++n) out += (r.contacts >> n & 1u) ? ",1" : ",0";
+  for (double x : r.cable_length_m) cell(x);
+  for (double x : r.cable_tension_N) cell(x);
+  for (double x : r.orientation_WB) cell(x);
+  for (double x : r.rate_B_rad_s) cell(x);
+  for (double x : r.specific_force_B_m_s2) cell(x);
+  out += ',' + std::to_string(r.base_face);
   out += '\n';
 }
 

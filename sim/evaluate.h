@@ -18,6 +18,7 @@
 #include "sim/condition.h"
 #include "sim/policy.h"
 #include "sim/robot.h"
+#include "sim/sensors.h"
 
 namespace sim {
 
@@ -153,6 +154,7 @@ struct Frame {
   std::array<double, kNumCables> rest_lengths_m;
   std::array<double, kNumCables> tensions_N;       // as of the last step (0 at the drop)
   std::array<double, kNumCables> cable_lengths_m;  // between the anchors (not in the JSON)
+  SensorReading sensors;                           // the latest reading as of the frame
 };
 // A recorded episode with what a viewer needs to draw it: the rod and payload radii (the topology is
 // kCables and kPayloadNodes) and the obstacle layout of the control phase.
@@ -177,8 +179,13 @@ Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, 
 // What a trajectory holds besides its frames (fps, radii, obstacle layout), as RecordTrajectory gives it.
 Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                             uint64_t seed, double fps);
-// One frame as the trajectory's JSON has it: {"t_s", "nodes", "payload", "rest_lengths_m", "tensions_N"}.
+// One frame as the trajectory's JSON has it: {"t_s", "nodes", "payload", "rest_lengths_m", "tensions_N",
+// "sensors"}, the sensors as SensorReadingJson.
 nlohmann::json FrameJson(const Frame& frame);
+// A sensor reading's JSON: {"t_s", "contacts" (the touching rod ends' node indices), "cable_length_m",
+// "cable_tension_N", "orientation" (row-major, body to world), "rate_rad_s", "specific_force_m_s2" (both in
+// the body frame), "base_face"}.
+nlohmann::json SensorReadingJson(const SensorReading& reading);
 // One frame as a row of TrajectoryCsv (with its newline).
 void AppendTrajectoryCsvRow(const Frame& frame, std::string& out);
 // TrajectoryCsv's header row (with its newline).
@@ -187,7 +194,9 @@ std::string TrajectoryCsvHeader();
 //  "obstacles": [{"center_m", "radius_m"}], "frames": [...]} (DESIGN.md §12).
 nlohmann::json ToJson(const Trajectory& trajectory);
 // The frames as CSV, one row per frame: t_s, node{i}_x_m, node{i}_y_m, node{i}_z_m (i = 0..11),
-// payload_x_m, payload_y_m, payload_z_m, rest_length{j}_m (j = 0..23), tension{j}_N (j = 0..23), numbers
+// payload_x_m, payload_y_m, payload_z_m, rest_length{j}_m (j = 0..23), tension{j}_N (j = 0..23), then the
+// latest sensor reading: sensed_t_s, contact{i} (0 or 1), sensed_length{j}_m, sensed_tension{j}_N,
+// orientation{r}{c}, rate_{x,y,z}_rad_s, specific_force_{x,y,z}_m_s2, base_face; numbers
 // in the shortest exact form (as the JSON has them; one not finite is empty). The header names come from
 // TrajectoryCsvColumns.
 std::vector<std::string> TrajectoryCsvColumns();

@@ -3,14 +3,18 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/demand.h"
+#include "sim/sensors.h"
+
 namespace sim {
 
-NodePositions PlacedNodePositions(const RobotSpec& robot) {
+NodePositions PlacedNodePositions(const RobotSpec& robot, int face) {
+  BASE_DEMAND(face >= 0 && face < kNumTriangles);
   NodePositions nodes = RestNodePositions(robot.rod_length_m);
-  // Outward normal of triangle 0 (nodes 0, 4, 10): its centroid direction, by the triangle's three-fold
-  // symmetry about that axis. Rotate it onto -z by the shortest arc (Rodrigues' formula).
+  // Outward normal of the triangle: its centroid direction, by the triangle's three-fold symmetry about
+  // that axis. Rotate it onto -z by the shortest arc (Rodrigues' formula).
   double n[3] = {0, 0, 0};
-  for (int node : {0, 4, 10}) {
+  for (int node : kFaces[face]) {
     for (int k = 0; k < 3; ++k) n[k] += nodes[node][k];
   }
   const double norm = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);

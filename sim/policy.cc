@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "base/demand.h"
+#include "sim/controller.h"
 #include "sim/placement.h"
 
 namespace sim {
@@ -18,44 +19,81 @@ constexpr double kAgreementTol = 1e-9;
 
 constexpr const char* kNeedsSignals = "a policy needs \"cables\" or \"genome\"";
 
-double Clip01(double x) { return std::clamp(x, 0.0, 1.0); }
+}  // namespace
+
+const std::string& PolicyKindName(PolicyKind kind) { return FamilyOf(kind).name; }
+
+std::optional<PolicyKind> PolicyKindNamed(const std::string& name) {
+  for (const PolicyFamily& family : PolicyFamilies()) {
+    if (family.name == name) return family.kind;
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+// The parameters block of a family other than the sinusoid, in physical units: its key and its JSON.
+const char* ParametersKey(PolicyKind kind) { return kind == PolicyKind::kCpg ? "oscillators" : "gains"; }
+
+nlohmann::json ParametersJson(const Policy& policy) {
+  if (policy.kind == PolicyKind::kCpg) {
+    nlohmann::json oscillators = nlohmann::json::array();
+    for (int i = 0; i < kNumCables; ++i) {
+      nlohmann::json o = CableSignalFields().Write(policy.cables[i]);
+      o["coupling_per_s"] = policy.oscillators[i].coupling_per_s;
+      o["reset_phase_rad"] = policy.oscillators[i].reset_phase_rad;
+      o["reset_gain"] = policy.oscillators[i].reset_gain;
+      oscillators.push_back(std::move(o));
+    }
+    return oscillators;
+  }
+  const FeedbackGains& k = policy.feedback;
+  return {{"C_m", k.C_m},           {"A_m", k.A_m},         {"bias", k.bias},
+          {"along", k.along},       {"height", k.height},   {"along_height", k.along_height},
+          {"lateral2", k.lateral2}, {"contact", k.contact}, {"roll_rate", k.roll_rate}};
+}
+
+// Whether a given parameters block says what the derived one does: the same shape, numbers within the
+// agreement tolerance of the larger magnitude (at least 1). Arrays and objects nest two deep at most.
+bool SameParameters(const nlohmann::json& given, const nlohmann::json& derived, int depth = 0) {
+  if (derived.is_number()) {
+    if (!given.is_number()) return false;
+    const double a = given.get<double>(), b = derived.get<double>();
+    return std::abs(a - b) <= kAgreementTol * std::max({1.0, std::abs(a), std::abs(b)});
+  }
+  if (depth > 2 || given.type() != derived.type() || given.size() != derived.size()) return false;
+  if (derived.is_array()) {
+    for (size_t i = 0; i < derived.size(); ++i) {
+      if (!SameParameters(given[i], derived[i], depth + 1)) return false;
+    }
+    return true;
+  }
+  for (const auto& [key, value] : derived.items()) {
+    if (!given.contains(key) || !SameParameters(given.at(key), value, depth + 1)) return false;
+  }
+  return true;
+}
 
 }  // namespace
 
-Policy GenomeToPolicy(std::span<const double> genome, const RobotSpec& robot) {
-  BASE_DEMAND(genome.size() == static_cast<size_t>(kGenomeSize));
-  const double l_g = robot.cable_length_m();
-  Policy policy;
-  for (int i = 0; i < kNumCables; ++i) {
-    const double* g = &genome[kGenesPerCable * i];
-    CableSignal& c = policy.cables[i];
-    c.C_m = l_g * (kCMinRatio + (kCMaxRatio - kCMinRatio) * g[0]);
-    c.A_m = l_g * kAMaxRatio * g[1];
-    c.omega_rad_s = kOmegaMax_rad_s * g[2];
-    c.phi_rad = kTwoPi * g[3];
-  }
-  return policy;
-}
-
-std::vector<double> PolicyToGenome(const Policy& policy, const RobotSpec& robot) {
-  const double l_g = robot.cable_length_m();
-  std::vector<double> genome(kGenomeSize);
-  for (int i = 0; i < kNumCables; ++i) {
-    const CableSignal& c = policy.cables[i];
-    double* g = &genome[kGenesPerCable * i];
-    g[0] = Clip01((c.C_m / l_g - kCMinRatio) / (kCMaxRatio - kCMinRatio));
-    g[1] = Clip01(c.A_m / (l_g * kAMaxRatio));
-    g[2] = Clip01(c.omega_rad_s / kOmegaMax_rad_s);
-    const double phi = std::fmod(std::fmod(c.phi_rad, kTwoPi) + kTwoPi, kTwoPi);
-    g[3] = Clip01(phi / kTwoPi);
-  }
-  return genome;
-}
-
 nlohmann::json ToJson(const Policy& policy, const RobotSpec& robot) {
+  if (policy.kind != PolicyKind::kSinusoid) {
+    return {{"kind", PolicyKindName(policy.kind)},
+            {ParametersKey(policy.kind), ParametersJson(policy)},
+            {"genome", PolicyToGenome(policy, robot)}};
+  }
   nlohmann::json cables = nlohmann::json::array();
   for (const CableSignal& c : policy.cables) cables.push_back(CableSignalFields().Write(c));
   return {{"cables", cables}, {"genome", PolicyToGenome(policy, robot)}};
+}
+
+nlohmann::json ExactPolicyJson(const Policy& policy, const nlohmann::json& given, const RobotSpec& robot) {
+  if (policy.kind != PolicyKind::kSinusoid) {
+    return {{"kind", PolicyKindName(policy.kind)}, {"genome", given.at("genome")}};
+  }
+  nlohmann::json exact = {{"cables", ToJson(policy, robot).at("cables")}};
+  if (given.is_object() && given.contains("genome")) exact["genome"] = given.at("genome");
+  return exact;
 }
 
 const base::Fields<CableSignal>& CableSignalFields() {
@@ -76,20 +114,48 @@ const base::Fields<CableSignal>& CableSignalFields() {
 }
 
 const base::Fields<PolicySignals>& PolicySignalsFields() {
-  static const auto* fields =
-      &(*new base::Fields<PolicySignals>(
-            "An open-loop policy (DESIGN.md §5): \"cables\", \"genome\" or both (then they must agree)."))
-           .ObjectArray("cables", &PolicySignals::cables, CableSignalFields(), kNumCables, kNumCables,
-                        "the 24 cable signals")
-           .Nullable()
-           .NumberArray("genome", &PolicySignals::genome, 0.0, 1.0, kGenomeSize, kGenomeSize, "",
-                        "the normalised genome: C, A, omega, phi of cable i in genes 4i..4i+3")
-           .Nullable()
-           .Check([](const PolicySignals& p, const std::string& prefix, base::FieldErrors& errors) {
-             if (p.cables.empty() && p.genome.empty()) {
-               errors.Add(base::FieldPath(prefix, "cables"), kNeedsSignals);
-             }
-           });
+  static const auto* fields = [] {
+    size_t largest = 0;
+    std::vector<std::pair<std::string, PolicyKind>> kinds;
+    for (const PolicyFamily& family : PolicyFamilies()) {
+      largest = std::max(largest, static_cast<size_t>(family.genome_size));
+      kinds.emplace_back(family.name, family.kind);
+    }
+    // A parameters block as given; PolicyFromSignals compares it with the genome's.
+    const auto parameters = [](const char* key, const char* type, const char* doc) {
+      return std::tuple(
+          key, type, doc,
+          [](const nlohmann::json& v, const std::string&, PolicySignals& out, base::FieldErrors&) {
+            out.parameters = v;
+          },
+          [](const PolicySignals& p) { return p.parameters; });
+    };
+    auto* f = new base::Fields<PolicySignals>(
+        "A policy (DESIGN.md §5, docs/model.md \"Controllers\"): its kind; a sinusoid's \"cables\", "
+        "\"genome\" or both (then they must agree); another family's \"genome\".");
+    f->Enum("kind", &PolicySignals::kind, kinds, "the controller family (absent: sinusoid)")
+        .ObjectArray("cables", &PolicySignals::cables, CableSignalFields(), kNumCables, kNumCables,
+                     "a sinusoid's 24 cable signals")
+        .Nullable()
+        .NumberArray(
+            "genome", &PolicySignals::genome, 0.0, 1.0, 1, largest, "",
+            "the normalised genome of the family's layout: a sinusoid's C, A, omega, phi of cable i in "
+            "genes 4i..4i+3 (96); cpg 7 genes a cable (168); feedback 9")
+        .Nullable();
+    for (const auto& [key, type, doc, read, write] :
+         {parameters("oscillators", "array",
+                     "a cpg policy's 24 oscillators in physical units (derived from the "
+                     "genome; when given it must agree)"),
+          parameters("gains", "object",
+                     "a feedback policy's gains in physical units (derived from the genome; "
+                     "when given it must agree)")}) {
+      f->Custom(key, type, "", {{"type", {type, "null"}}}, read, write, "", doc);
+    }
+    f->Check([](const PolicySignals& p, const std::string& prefix, base::FieldErrors& errors) {
+      if (p.cables.empty() && p.genome.empty()) errors.Add(base::FieldPath(prefix, "cables"), kNeedsSignals);
+    });
+    return f;
+  }();
   return *fields;
 }
 
@@ -107,9 +173,45 @@ void CheckBound(double value, double lo, double hi, const std::string& path, bas
 
 }  // namespace
 
+namespace {
+
+// A policy of a family other than the sinusoid: its genome of the family's size, and its parameters
+// block, when given, agreeing with it.
+std::optional<Policy> FamilyPolicy(const PolicySignals& signals, const RobotSpec& robot,
+                                   const std::string& prefix, base::FieldErrors& errors) {
+  const PolicyFamily& family = FamilyOf(signals.kind);
+  if (!signals.cables.empty()) {
+    errors.Add(base::FieldPath(prefix, "cables"),
+               "a " + family.name + " policy has no cables; give its genome");
+    return std::nullopt;
+  }
+  if (signals.genome.size() != static_cast<size_t>(family.genome_size)) {
+    errors.Add(base::FieldPath(prefix, "genome"), "a " + family.name + " policy needs a genome of " +
+                                                      std::to_string(family.genome_size) + " genes, got " +
+                                                      std::to_string(signals.genome.size()));
+    return std::nullopt;
+  }
+  Policy policy = GenomeToPolicy(signals.kind, signals.genome, robot);
+  const char* key = ParametersKey(signals.kind);
+  if (!signals.parameters.is_null() && !SameParameters(signals.parameters, ParametersJson(policy))) {
+    errors.Add(base::FieldPath(prefix, key), "disagrees with the genome (it is derived from the genome)");
+    return std::nullopt;
+  }
+  return policy;
+}
+
+}  // namespace
+
 std::optional<Policy> PolicyFromSignals(const PolicySignals& signals, const RobotSpec& robot,
                                         const std::string& prefix, base::FieldErrors& errors) {
   const size_t before = errors.size();
+  if (signals.kind != PolicyKind::kSinusoid) return FamilyPolicy(signals, robot, prefix, errors);
+  if (signals.genome.size() != 0 && signals.genome.size() != static_cast<size_t>(kGenomeSize)) {
+    errors.Add(base::FieldPath(prefix, "genome"), "a sinusoid policy's genome has " +
+                                                      std::to_string(kGenomeSize) + " genes, got " +
+                                                      std::to_string(signals.genome.size()));
+    return std::nullopt;
+  }
   if (signals.cables.empty() && signals.genome.empty()) {
     errors.Add(base::FieldPath(prefix, "cables"), kNeedsSignals);
     return std::nullopt;
@@ -146,12 +248,12 @@ std::optional<Policy> PolicyFromSignals(const PolicySignals& signals, const Robo
 
 Result<Policy> PolicyFromJson(const nlohmann::json& j, const RobotSpec& robot) {
   if (!j.is_object()) return InvalidField("policy", "must be an object with \"cables\" or \"genome\"");
-  nlohmann::json signals = nlohmann::json::object();
-  for (const char* key : {"cables", "genome"}) {
-    if (j.contains(key)) signals[key] = j.at(key);
+  nlohmann::json given = nlohmann::json::object();
+  for (const char* key : {"kind", "cables", "genome", "oscillators", "gains"}) {
+    if (j.contains(key)) given[key] = j.at(key);
   }
   base::FieldErrors errors;
-  const PolicySignals read = PolicySignalsFields().Read(signals, "", errors);
+  const PolicySignals read = PolicySignalsFields().Read(given, "", errors);
   std::optional<Policy> policy;
   if (errors.empty()) policy = PolicyFromSignals(read, robot, "", errors);
   if (!errors.empty()) return InvalidField(errors.front().field, errors.front().message);

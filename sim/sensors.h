@@ -26,19 +26,19 @@ inline constexpr int kNumFaces = 20;
 // The `sensors` block of a condition: the rate and the noise of every sensor. Noise is Gaussian, drawn
 // per reading and per channel from the evaluation seed (stochastic when any is > 0).
 struct SensorSpec {
-  double rate_hz = 100.0;               // readings per second of control (<= 1 / dt_s: at most every step)
-  double length_noise_m = 0.0;          // sd of each cable length reading
-  double tension_noise_rel = 0.0;       // sd of each tension reading, as a fraction of it
-  double orientation_noise_rad = 0.0;   // sd of a small random rotation applied to the IMU's orientation
-  double rate_noise_rad_s = 0.0;        // sd of each gyro axis
-  double accel_noise_m_s2 = 0.0;        // sd of each accelerometer axis
+  double rate_hz = 100.0;                 // readings per second of control (<= 1 / dt_s: at most every step)
+  double length_noise_m = 0.0;            // sd of each cable length reading
+  double tension_noise_rel = 0.0;         // sd of each tension reading, as a fraction of it
+  double orientation_noise_rad = 0.0;     // sd of a small random rotation applied to the IMU's orientation
+  double rate_noise_rad_s = 0.0;          // sd of each gyro axis
+  double accel_noise_m_s2 = 0.0;          // sd of each accelerometer axis
   double contact_miss_probability = 0.0;  // chance that a touching rod end reads as not touching
 };
 
 // One reading of every sensor, taken at control time t_s.
 struct SensorReading {
   double t_s = 0.0;
-  uint32_t contacts = 0;                              // bit n set: rod end n touches the ground (or an obstacle)
+  uint32_t contacts = 0;  // bit n set: rod end n touches the ground (or an obstacle)
   std::array<double, kNumCables> cable_length_m{};   // between the anchors (0 for a broken cable)
   std::array<double, kNumCables> cable_tension_N{};  // 0 for a broken or slack cable
   std::array<double, 9> orientation_WB{};            // payload body -> world rotation, row-major

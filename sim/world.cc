@@ -337,6 +337,53 @@ double World::MechanicalEnergy(const std::array<double, kNumCables>& rest_length
   return energy_J;
 }
 
+btVector3 World::StructureAngularVelocity(const btVector3& com_m, const btVector3& com_v_m_s) const {
+  btVector3 L(0, 0, 0);
+  btMatrix3x3 I(0, 0, 0, 0, 0, 0, 0, 0, 0);
+  for (int i = 0; i < kNumBodies; ++i) {
+    const btRigidBody& b = *impl_->bodies[i];
+    const double m = impl_->mass_kg[i];
+    const btMatrix3x3& R = b.getWorldTransform().getBasis();
+    const btVector3 I_B = b.getLocalInertia();
+    const btMatrix3x3 I_W = R.scaled(I_B) * R.transpose();
+    const btVector3 r = b.getWorldTransform().getOrigin() - com_m;
+    L += r.cross(b.getLinearVelocity() - com_v_m_s) * m + I_W * b.getAngularVelocity();
+    const double r2 = r.length2();
+    const btMatrix3x3 parallel(r2 - r.x() * r.x(), -r.x() * r.y(), -r.x() * r.z(),  //
+                               -r.y() * r.x(), r2 - r.y() * r.y(), -r.y() * r.z(),  //
+                               -r.z() * r.x(), -r.z() * r.y(), r2 - r.z() * r.z());
+    for (int a = 0; a < 3; ++a) I[a] += I_W[a] + parallel[a] * m;
+  }
+  return I.inverse() * L;
+}
+
+uint32_t World::RodEndContacts(double max_distance_m) const {
+  const Impl& m = *impl_;
+  // A point on a rod's cap: farther from the rod's centre along its axis than the cylinder reaches.
+  const double cap_from_m = m.half_length_m - m.robot.rod_radius_m;
+  uint32_t touching = 0;
+  const btCollisionDispatcher& dispatcher = m.dispatcher;
+  for (int i = 0; i < dispatcher.getNumManifolds(); ++i) {
+    const btPersistentManifold* manifold = dispatcher.getManifoldByIndexInternal(i);
+    for (int side = 0; side < 2; ++side) {
+      const btCollisionObject* rod = side == 0 ? manifold->getBody0() : manifold->getBody1();
+      const btCollisionObject* other = side == 0 ? manifold->getBody1() : manifold->getBody0();
+      if (!other->isStaticObject()) continue;
+      int r = 0;
+      while (r < kNumRods && m.bodies[r].get() != rod) ++r;
+      if (r == kNumRods) continue;
+      for (int c = 0; c < manifold->getNumContacts(); ++c) {
+        const btManifoldPoint& point = manifold->getContactPoint(c);
+        if (point.getDistance() > max_distance_m) continue;
+        const double z = (side == 0 ? point.m_localPointA : point.m_localPointB).z();
+        if (z <= -cap_from_m) touching |= 1u << (2 * r);
+        if (z >= cap_from_m) touching |= 1u << (2 * r + 1);
+      }
+    }
+  }
+  return touching;
+}
+
 std::array<double, 3> World::LinearMomentum() const {
   btVector3 momentum(0, 0, 0);
   for (int i = 0; i < kNumBodies; ++i) momentum += impl_->bodies[i]->getLinearVelocity() * impl_->mass_kg[i];

@@ -83,6 +83,14 @@ class World {
   int obstacles_touched() const;
   // Total linear momentum, kg m/s.
   std::array<double, 3> LinearMomentum() const;
+  // The structure's angular velocity in the world frame, rad/s: its angular momentum about the centre of
+  // mass `com_m` (moving at `com_v_m_s`) divided by its inertia tensor about that point, w = I^-1 L, over
+  // all bodies.
+  btVector3 StructureAngularVelocity(const btVector3& com_m, const btVector3& com_v_m_s) const;
+  // The rod ends in contact with a static body (the ground, the terrain, an obstacle) in the current body
+  // state: bit n for node n, set when a contact point of a rod and a static body lies within
+  // `max_distance_m` on the rod's end cap at node n (in the last step's contact manifolds).
+  uint32_t RodEndContacts(double max_distance_m) const;
 
   // Bodies: 0..5 rods, 6 payload.
   static constexpr int kNumBodies = kNumRods + 1;

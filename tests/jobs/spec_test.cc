@@ -412,6 +412,11 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     // The motor's acceleration limit came later too: unset, as the job ran; and so did the robot's
     // preset, its rod inertia and the control ramp: the capsule box and no ramp, as the job ran.
     expected["condition"]["max_acceleration_m_s2"] = nullptr;
+    // The start face, the sensors and the controller family came later still: the paper's face, the
+    // default sensors, the sinusoid.
+    expected["condition"]["start_face"] = 0;
+    expected["condition"]["sensors"] = nullptr;
+    expected["policy"] = {{"kind", "sinusoid"}};
     AddStoredWithout(expected);
     EXPECT_EQ(ToJson(*spec), expected) << key;
     nlohmann::json repeated = stored;
@@ -423,6 +428,8 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
   ASSERT_TRUE(spec.ok());
   nlohmann::json expected = evaluation;
   expected["condition"]["max_acceleration_m_s2"] = nullptr;
+  expected["condition"]["start_face"] = 0;
+  expected["condition"]["sensors"] = nullptr;
   AddStoredWithout(expected);
   EXPECT_EQ(ToJson(*spec), expected);
 }
@@ -436,6 +443,8 @@ TEST(SpecTest, AnExportedPolicyImportsAsBefore) {
   EXPECT_EQ(imported->policy.at("reevaluation"), before.at("reevaluation"));
   nlohmann::json blocks = before;
   blocks["condition"]["max_acceleration_m_s2"] = nullptr;  // declared since: unset
+  blocks["condition"]["start_face"] = 0;                   // and these: their defaults
+  blocks["condition"]["sensors"] = nullptr;
   AddStoredWithout(blocks);
   EXPECT_EQ(imported->robot, blocks.at("robot"));
   EXPECT_EQ(imported->condition, blocks.at("condition"));
@@ -511,7 +520,8 @@ TEST(SpecTest, SchemasAreDerivedFromTheDeclarations) {
   EXPECT_TRUE(job.at("properties").at("budget").at("properties").contains("evaluations"));
   EXPECT_TRUE(job.at("properties").at("algorithm").contains("oneOf"));  // the registry's rows
   EXPECT_EQ(EvaluationRequestSchema().at("properties").at("seeds").at("maxItems"), kMaxEvaluationSeeds);
-  EXPECT_EQ(PolicyImportSchema().at("properties").at("genome").at("maxItems"), 96);
+  // The largest family's genome (cpg: 24 cables x 7 genes); each family's size is checked on reading.
+  EXPECT_EQ(PolicyImportSchema().at("properties").at("genome").at("maxItems"), 168);
 }
 
 // A stored spec is decoded, not judged against today's request limits (which may have been tightened

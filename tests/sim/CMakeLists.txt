@@ -2,7 +2,7 @@ tensegrity_gtest(NAME sim_unit_tests QUICK LABELS sim
   SOURCES robot_test.cc condition_test.cc policy_test.cc json_fuzz_test.cc cable_law_test.cc
   LIBS tensegrity_sim_internal)
 tensegrity_gtest(NAME sim_physics_tests QUICK LABELS sim
-  SOURCES world_test.cc
+  SOURCES world_test.cc sensors_test.cc controller_test.cc
   LIBS tensegrity_sim_internal)
 tensegrity_gtest(NAME sim_episode_tests LABELS sim
   SOURCES evaluate_test.cc evaluate_stop_test.cc gait_test.cc field_effect_test.cc

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/controller.h"
 #include "sim/evaluate.h"
 #include "sim_test_util.h"
 
@@ -70,6 +71,8 @@ struct Perturbation {
   std::string field;
   nlohmann::json before;
   nlohmann::json after;
+  // The controller family evaluated: the sensors' fields are read by closed-loop controllers only.
+  PolicyKind kind = PolicyKind::kSinusoid;
 };
 
 nlohmann::json Robot(const char* key, nlohmann::json value) { return {{"robot", {{key, value}}}}; }
@@ -125,6 +128,22 @@ std::vector<Perturbation> Perturbations() {
       {"condition.slope_direction_rad",
        Cond("slope_deg", 10.0),
        {{"condition", {{"slope_deg", 10.0}, {"slope_direction_rad", 1.0}}}}},
+      {"condition.start_face", base, Cond("start_face", 3)},
+      {"condition.sensors", base, Cond("sensors", {{"orientation_noise_rad", 0.2}}), PolicyKind::kFeedback},
+      {"condition.sensors.rate_hz", Cond("sensors", nlohmann::json::object()),
+       Cond("sensors", {{"rate_hz", 5}}), PolicyKind::kFeedback},
+      {"condition.sensors.length_noise_m", Cond("sensors", nlohmann::json::object()),
+       Cond("sensors", {{"length_noise_m", 0.01}}), PolicyKind::kFeedback},
+      {"condition.sensors.tension_noise_rel", Cond("sensors", nlohmann::json::object()),
+       Cond("sensors", {{"tension_noise_rel", 0.1}}), PolicyKind::kFeedback},
+      {"condition.sensors.orientation_noise_rad", Cond("sensors", nlohmann::json::object()),
+       Cond("sensors", {{"orientation_noise_rad", 0.2}}), PolicyKind::kFeedback},
+      {"condition.sensors.rate_noise_rad_s", Cond("sensors", nlohmann::json::object()),
+       Cond("sensors", {{"rate_noise_rad_s", 0.5}}), PolicyKind::kFeedback},
+      {"condition.sensors.accel_noise_m_s2", Cond("sensors", nlohmann::json::object()),
+       Cond("sensors", {{"accel_noise_m_s2", 0.5}}), PolicyKind::kFeedback},
+      {"condition.sensors.contact_miss_probability", Cond("sensors", nlohmann::json::object()),
+       Cond("sensors", {{"contact_miss_probability", 0.5}}), PolicyKind::kFeedback},
       {"episode.settle_s", base, Ep("settle_s", 0.6)},
       {"episode.duration_s", base, Ep("duration_s", 1.2)},
       {"episode.dt_s", base, Ep("dt_s", 0.0009)},
@@ -156,6 +175,11 @@ Settle DeclaredSettle(const std::string& field) {
   const auto below = [&](const std::string& prefix) { return field.substr(prefix.size()); };
   if (field.starts_with("robot.")) return DeclaredSettle(RobotFields(), below("robot."));
   if (field.starts_with("episode.")) return DeclaredSettle(EpisodeFields(), below("episode."));
+  if (field.starts_with("condition.sensors.")) {
+    const bool both = DeclaredSettle(ConditionFields(), "sensors") == Settle::kDepends &&
+                      DeclaredSettle(SensorFields(), below("condition.sensors.")) == Settle::kDepends;
+    return both ? Settle::kDepends : Settle::kIndependent;
+  }
   if (field.starts_with("condition.obstacles.")) {
     const bool both = DeclaredSettle(ConditionFields(), "obstacles") == Settle::kDepends &&
                       DeclaredSettle(ObstaclesFields(), below("condition.obstacles.")) == Settle::kDepends;
@@ -168,9 +192,9 @@ Evaluation EvaluateIn(const Setting& s, const Policy& policy, uint64_t seed, Set
   return Evaluate(s.robot, s.condition, s.episode, policy, seed, cache);
 }
 
-Policy RandomPolicy(const RobotSpec& robot) {
+Policy RandomPolicy(const RobotSpec& robot, PolicyKind kind = PolicyKind::kSinusoid) {
   internal::Rng rng(7);
-  return GenomeToPolicy(testing::RandomGenome(rng), robot);
+  return GenomeToPolicy(kind, testing::RandomGenome(rng, FamilyOf(kind).genome_size), robot);
 }
 
 TEST(FieldEffectTest, EveryDeclaredFieldIsPerturbed) {
@@ -194,7 +218,7 @@ TEST(FieldEffectTest, TheSettleKeyHoldsWhatTheSettleDependsOn) {
                              SettleKey(after.robot, after.condition, after.episode, 1);
     EXPECT_EQ(key_changed, DeclaredSettle(p.field) == Settle::kDepends);
 
-    const Policy policy = RandomPolicy(after.robot);
+    const Policy policy = RandomPolicy(after.robot, p.kind);
     SettledCache cache;
     EvaluateIn(before, policy, 1, &cache);
     EXPECT_TRUE(SameBits(EvaluateIn(after, policy, 1, &cache), EvaluateIn(after, policy, 1)));
@@ -209,7 +233,7 @@ TEST(FieldEffectTest, StochasticSaysWhetherTheSeedChangesTheEvaluation) {
   for (const Perturbation& p : Perturbations()) {
     SCOPED_TRACE(p.field + ": " + p.after.dump());
     const Setting after = Patched(p.after);
-    const Policy policy = RandomPolicy(after.robot);
+    const Policy policy = RandomPolicy(after.robot, p.kind);
     const Evaluation one = EvaluateIn(after, policy, 1), two = EvaluateIn(after, policy, 2);
     if (Stochastic(after.robot, after.condition, after.episode)) {
       ++stochastic;
@@ -218,8 +242,9 @@ TEST(FieldEffectTest, StochasticSaysWhetherTheSeedChangesTheEvaluation) {
       EXPECT_TRUE(SameBits(one, two));
     }
   }
-  // Noise, start jitter, and the three obstacle fields without a layout seed.
-  EXPECT_EQ(stochastic, 5);
+  // Noise, start jitter, the three obstacle fields without a layout seed, and the noise of the sensors a
+  // closed-loop controller reads (its block and three of its fields: orientation, rate, contacts).
+  EXPECT_EQ(stochastic, 9);
 }
 
 TEST(FieldEffectTest, ObstaclesAreStochasticExactlyWithoutALayoutSeed) {
