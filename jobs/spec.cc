@@ -540,14 +540,17 @@ nlohmann::json PolicyImportSchema() { return PolicyImportFields().Schema(); }
 
 std::vector<SpecBlock> JobSpecBlocks() {
   const std::vector<base::FieldDoc> job = JobSpecFields().Docs(DefaultJobSpec());
-  // The rows of `all` below `prefix` (without those below `except`), or the top level when prefix is "".
+  // The rows of `all` below `prefix` (without those below any of `except`), or the top level when prefix
+  // is "".
   const auto rows = [](const std::vector<base::FieldDoc>& all, const std::string& prefix,
-                       const std::string& except = "") {
+                       const std::vector<std::string>& except = {}) {
     std::vector<base::FieldDoc> out;
     for (const base::FieldDoc& row : all) {
       const bool in = prefix.empty() ? row.name.find_first_of(".[") == std::string::npos
                                      : row.name.starts_with(prefix + ".");
-      if (in && (except.empty() || !row.name.starts_with(except + "."))) out.push_back(row);
+      const bool excepted = std::ranges::any_of(
+          except, [&](const std::string& block) { return row.name.starts_with(block + "."); });
+      if (in && !excepted) out.push_back(row);
     }
     return out;
   };
@@ -557,8 +560,11 @@ std::vector<SpecBlock> JobSpecBlocks() {
   };
   return {
       {"job", JobSpecFields().description(), rows(job, "")},
-      {"condition", sim::ConditionFields().description(), rows(job, "condition", "condition.obstacles")},
+      {"condition", sim::ConditionFields().description(),
+       rows(job, "condition", {"condition.obstacles", "condition.sensors"})},
       {"obstacles", sim::ObstaclesFields().description(), rows(job, "condition.obstacles")},
+      {"sensors", sim::SensorFields().description(), rows(job, "condition.sensors")},
+      {"controller", PolicyBlockFields().description(), rows(job, "policy")},
       {"episode", sim::EpisodeFields().description(), rows(job, "episode")},
       {"robot", sim::RobotFields().description(), rows(job, "robot")},
       {"algorithm",

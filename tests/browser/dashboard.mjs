@@ -185,6 +185,19 @@ try {
   if (drawn.objects !== 2 || drawn.rendered !== 2) throw new Error(`at the end of the replay (robot ${drawn.travelled.toFixed(1)} m from its start) the renderer drew ${drawn.rendered} of the ${drawn.objects} cable objects`);
   pass(`after rolling ${drawn.travelled.toFixed(1)} m the replay still draws the cables and the payload's cables`);
 
+  // The replay shows the sensors: the rod ends the frame's reading has touching are drawn green, and the
+  // readout names the reading's base face.
+  const sensed = await page.evaluate(() => {
+    const r = window.__replay.replays[0];
+    const f = r.frames[Math.floor(r.lastIndex)];
+    const green = r.nodes.filter((m) => m.material.color.getHexString() === '16a34a').length;
+    return { contacts: f.sensors.contacts.length, green, text: r.readout.textContent, face: f.sensors.base_face };
+  });
+  if (sensed.contacts === 0 || sensed.green !== sensed.contacts || !sensed.text.includes(`base face ${sensed.face}`)) {
+    throw new Error(`the replay shows ${sensed.green} touching ends for a reading of ${sensed.contacts}, readout "${sensed.text}"`);
+  }
+  pass(`the replay shows the sensed contacts (${sensed.green} ends green) and "${sensed.text}"`);
+
   // 8. A sweep of that policy: its evaluation job's page lists each level's distance as the API has it,
   // and the policy's page plots distance against the swept field.
   const sweep = await daemon.post(`/v1/policies/${best.id}/evaluate`, { count: 2, episode: { settle_s: 0.1, duration_s: 0.5 }, sweep: { noise: [0, 0.1] } });

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Every algorithm through the real daemon (DESIGN.md §8): random; centralized with and without
 # crossover; ccea with each fitness; handcoded (the hand-set controller) and wave_grid (the grid search
-# over its omega and wave direction); nlopt with each of its 8 algorithms; cmaes. Each job runs
+# over its omega and wave direction); nlopt with each of its 8 algorithms; cmaes; and every algorithm
+# that searches a genome over the other controller families (cpg, feedback). Each job runs
 # to completion on a tiny episode and budget; its progress never passes an evaluations budget; and its
 # best policy, re-evaluated by `tensegrity eval` on the seed the job recorded (same robot, condition and
 # episode, taken from the policy) and by the daemon's own evaluation job, gives exactly the distance the
@@ -11,11 +12,11 @@ source "$(dirname "$0")/common.sh"
 EPISODE='"episode": {"settle_s": 0.5, "duration_s": 1}'
 CASES=()
 
-# add_case LABEL ALGORITHM_JSON BUDGET_JSON: writes $WORK/LABEL.json.
+# add_case LABEL ALGORITHM_JSON BUDGET_JSON [POLICY_KIND]: writes $WORK/LABEL.json.
 add_case() {
-  local label=$1 algorithm=$2 budget=$3
-  printf '{"name": "%s", "algorithm": %s, %s, "budget": %s, "seed": 3}\n' \
-    "$label" "$algorithm" "$EPISODE" "$budget" >"$WORK/$label.json"
+  local label=$1 algorithm=$2 budget=$3 kind=${4:-sinusoid}
+  printf '{"name": "%s", "algorithm": %s, %s, "budget": %s, "policy": {"kind": "%s"}, "seed": 3}\n' \
+    "$label" "$algorithm" "$EPISODE" "$budget" "$kind" >"$WORK/$label.json"
   CASES+=("$label")
 }
 
@@ -36,6 +37,19 @@ for name in GN_CRS2_LM GN_ISRES GN_ESCH LN_SBPLX LN_NELDERMEAD LN_BOBYQA LN_COBY
   add_case "nlopt_$name" "{\"name\": \"nlopt\", \"nlopt_algorithm\": \"$name\", \"samples\": 5}" '{"generations": 3}'
 done
 add_case cmaes '{"name": "cmaes", "population": 6}' '{"generations": 3}'
+# The other families under every algorithm that searches a genome (the hand-coded ones search the
+# sinusoid's wave only). CCEA gives a cpg's cables an agent each (7 genes) and a feedback map's 9 shared
+# genes an agent each.
+for kind in cpg feedback; do
+  add_case "random_$kind" '{"name": "random", "samples": 4}' '{"generations": 2}' "$kind"
+  add_case "centralized_$kind" '{"name": "centralized", "population": 4, "survivors": 2}' '{"generations": 2}' "$kind"
+  add_case "nlopt_$kind" '{"name": "nlopt", "nlopt_algorithm": "LN_SBPLX", "samples": 4}' '{"generations": 2}' "$kind"
+  add_case "cmaes_$kind" '{"name": "cmaes", "population": 4}' '{"generations": 2}' "$kind"
+done
+add_case ccea_cpg '{"name": "ccea", "population": 4, "survivors": 2, "samples": 6, "genes_per_agent": 7}' \
+  '{"generations": 2}' cpg
+add_case ccea_feedback '{"name": "ccea", "population": 4, "survivors": 2, "samples": 6, "agents": 9, "genes_per_agent": 1}' \
+  '{"generations": 2}' feedback
 
 start_daemon --concurrent-jobs 2
 declare -A IDS

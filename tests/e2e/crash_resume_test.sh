@@ -3,10 +3,21 @@
 # after a commit, and in the middle of a generation), restart it, let the job finish: its final best
 # genome and whole history (wall_s aside) are bit-identical to an uninterrupted run of the same spec;
 # PRAGMA integrity_check is ok after every kill. Then SIGTERM mid-job: it stops within 2 s and the job
-# resumes at the next start. Run for centralized, nlopt (resumed by replay), ccea, wave_grid and cmaes.
+# resumes at the next start. Run for centralized, nlopt (resumed by replay), ccea, wave_grid and cmaes,
+# and for the controller families beyond the sinusoid: a cpg searched by ccea (one agent per cable) and a
+# feedback policy searched by centralized evolution.
 # Then a job interrupted under an earlier version, when wave_grid was called handcoded, resumes, and so
 # does one stored under looser request limits than today's.
 source "$(dirname "$0")/common.sh"
+
+# The best policy of a job, without what names its record: its kind, signals and genome.
+best_policy() {
+  curl -s "$URL/v1/jobs/$1/best" | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+print(json.dumps({k: d.get(k) for k in ("kind", "cables", "genome", "reduced_genome", "oscillators", "gains")},
+                 sort_keys=True))'
+}
 
 run_case() {
   local label=$1 spec=$2
@@ -21,7 +32,7 @@ run_case() {
   wait_state "$ref_id" completed
   local ref_history ref_best
   ref_history=$(history_without_wall "$ref_id")
-  ref_best=$(curl -s "$URL/v1/jobs/$ref_id/best" | json /cables)
+  ref_best=$(best_policy "$ref_id")
   stop_daemon
   [[ $(wc -l <<<"$ref_history") == $((generations + 1)) ]] || fail "$label reference history: $ref_history"
 
@@ -52,7 +63,7 @@ run_case() {
   wait_state "$id" completed
   [[ "$(history_without_wall "$id")" == "$ref_history" ]] ||
     fail "$label history after $kills kills differs:"$'\n'"$(history_without_wall "$id")"$'\n'"reference:"$'\n'"$ref_history"
-  [[ "$(curl -s "$URL/v1/jobs/$id/best" | json /cables)" == "$ref_best" ]] || fail "$label best policy differs"
+  [[ "$(best_policy "$id")" == "$ref_best" ]] || fail "$label best policy differs"
 
   # SIGTERM while running: stops within 2 s; the job resumes and ends the same.
   submit "$spec"
@@ -99,7 +110,23 @@ cat >"$WORK/robust.json" <<'EOF'
  "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 6}, "seed": 10}
 EOF
 
+# The other controller families: a cpg (7 genes a cable, CCEA's one agent per cable) and a feedback map
+# (9 shared genes) that reads the sensors at 50 Hz with noise, so the kills land inside closed-loop
+# episodes whose sensor draws must resume too.
+cat >"$WORK/cpg.json" <<'EOF'
+{"algorithm": {"name": "ccea", "population": 4, "survivors": 2, "samples": 8, "genes_per_agent": 7},
+ "policy": {"kind": "cpg"},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 11}
+EOF
+cat >"$WORK/feedback.json" <<'EOF'
+{"algorithm": {"name": "centralized", "population": 8, "survivors": 4}, "policy": {"kind": "feedback"},
+ "condition": {"sensors": {"rate_hz": 50, "orientation_noise_rad": 0.02, "contact_miss_probability": 0.1}},
+ "episode": {"settle_s": 1, "duration_s": 3}, "budget": {"generations": 8}, "seed": 12}
+EOF
+
 run_case centralized "$WORK/centralized.json"
+run_case cpg "$WORK/cpg.json"
+run_case feedback "$WORK/feedback.json"
 run_case nlopt "$WORK/nlopt.json"
 run_case ccea "$WORK/ccea.json"
 run_case wave_grid "$WORK/wave_grid.json"

@@ -1,12 +1,14 @@
 // The 3-D replay of a trajectory (DESIGN.md §12) with three.js: rods, cables coloured by tension, the
-// payload, the ground with a grid, the obstacles, the path on the ground and a camera that follows the
-// robot. A Player drives one or more replays (side by side) on one clock.
+// payload, the ground with a grid, the obstacles, the path on the ground, the sensors (rod ends sensed
+// touching drawn green, a readout of the base face and the IMU) and a camera that follows the robot. A Player drives one or more replays (side by side) on one clock.
 import * as THREE from 'three';
 
 const UP = new THREE.Vector3(0, 1, 0);
 const tensionLow = new THREE.Color('#3b82f6');
 const tensionHigh = new THREE.Color('#ef4444');
 const slack = new THREE.Color('#9ca3af');
+const nodeColour = '#111827';
+const touchingColour = '#16a34a';
 
 // The centre of mass of a frame's nodes, as [x, y, z].
 export function centroid(frame) {
@@ -35,6 +37,9 @@ export class Replay {
     this.canvas = this.renderer.domElement;
     container.replaceChildren(this.canvas);
     if (label) container.append(Object.assign(document.createElement('span'), { className: 'label', textContent: label }));
+    // The frame's latest sensor reading (docs/model.md, "Sensing").
+    this.readout = Object.assign(document.createElement('span'), { className: 'sensors' });
+    container.append(this.readout);
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color('#dfe6ee');
     this.camera = new THREE.PerspectiveCamera(45, 1, 0.01, 500);
@@ -95,7 +100,7 @@ export class Replay {
     s.add(this.payload);
     // Node markers.
     this.nodes = this.frames[0].nodes.map(() => {
-      const m = new THREE.Mesh(new THREE.SphereGeometry(rodRadius * 2.5, 10, 8), new THREE.MeshStandardMaterial({ color: '#111827' }));
+      const m = new THREE.Mesh(new THREE.SphereGeometry(rodRadius * 2.5, 10, 8), new THREE.MeshStandardMaterial({ color: nodeColour }));
       s.add(m);
       return m;
     });
@@ -153,6 +158,13 @@ export class Replay {
       f0.nodes[j][2] + (f1.nodes[j][2] - f0.nodes[j][2]) * a);
     const p = this.frames[0].nodes.map((_, j) => node(j));
     p.forEach((v, j) => this.nodes[j].position.copy(v));
+    const sensed = f0.sensors;
+    if (sensed) {
+      const touching = new Set(sensed.contacts);
+      this.nodes.forEach((m, j) => m.material.color.set(touching.has(j) ? touchingColour : nodeColour));
+      const w = Math.hypot(...sensed.rate_rad_s);
+      this.readout.textContent = `base face ${sensed.base_face} · ${touching.size} ends touching · ${w.toFixed(2)} rad/s`;
+    }
     this.t.layout.rods.forEach(([x, y], r) => {
       const mid = p[x].clone().add(p[y]).multiplyScalar(0.5);
       const dir = p[y].clone().sub(p[x]);
