@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "sim/condition.h"
+#include "sim/controller.h"
 #include "sim/policy.h"
 #include "sim/rng.h"
 
@@ -69,13 +70,18 @@ TEST(JsonFuzzTest, LoadersNeverCrashAndNameTheField) {
   Condition rich;
   rich.obstacles = Obstacles{};
   rich.broken_cables = {1, 2};
+  rich.sensors = SensorSpec{};
+  rich.sensors->orientation_noise_rad = 0.01;
+  rich.start_face = 5;
   const nlohmann::json condition_json = ToJson(rich);
   const nlohmann::json episode_json = ToJson(Episode{});
-  const nlohmann::json policy_json =
-      ToJson(GenomeToPolicy(std::vector<double>(kGenomeSize, 0.3), robot), robot);
+  // A policy of each controller family.
+  std::vector<nlohmann::json> policies;
+  for (const PolicyFamily& family : PolicyFamilies())
+    policies.push_back(ToJson(GenomeToPolicy(family.kind, std::vector<double>(family.genome_size, 0.3), robot), robot));
   internal::Rng rng(2024);
   for (int i = 0; i < 3000; ++i) {
-    nlohmann::json r = robot_json, c = condition_json, e = episode_json, p = policy_json;
+    nlohmann::json r = robot_json, c = condition_json, e = episode_json, p = policies[i % policies.size()];
     const int mutations = 1 + rng.Next() % 3;
     for (int m = 0; m < mutations; ++m) Mutate(r, rng), Mutate(c, rng), Mutate(e, rng), Mutate(p, rng);
     ExpectValueOrNamedError(RobotFromJson(r), r);
