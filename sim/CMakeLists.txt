@@ -1,6 +1,7 @@
 add_library(tensegrity_sim STATIC
   robot.cc
   condition.cc
+  terrain.cc
   policy.cc
   placement.cc
   world.cc
@@ -17,11 +18,13 @@ tensegrity_headers(tensegrity_sim
     policy.h
     robot.h
     sensors.h
+    terrain.h
   INTERNAL
     cable_law.h
     field_collision.h
     placement.h
     rng.h
+    terrain_grid.h
     world.h
 )
 target_link_libraries(tensegrity_sim PUBLIC tensegrity_base PkgConfig::BULLET nlohmann_json::nlohmann_json Threads::Threads)

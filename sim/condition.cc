@@ -72,6 +72,10 @@ Condition FromShorthand(const std::string& s, const std::string& prefix, base::F
     c.obstacles = Obstacles{};
     return c;
   }
+  if (s == "terrain") {
+    c.terrain = Terrain{};
+    return c;
+  }
   if (s.rfind("noise:", 0) == 0) {
     if (!number_after(6, &c.noise) || c.noise < 0 || c.noise > 10) {
       errors.Add(prefix, "\"noise:X\" needs X in [0, 10], got \"" + s + "\"");
@@ -94,7 +98,8 @@ Condition FromShorthand(const std::string& s, const std::string& prefix, base::F
     return c;
   }
   errors.Add(prefix, "unknown condition \"" + s +
-                         "\"; use an object or one of \"nominal\", \"noise:X\", \"broken:I\", \"obstacles\"");
+                         "\"; use an object or one of \"nominal\", \"noise:X\", \"broken:I\", \"obstacles\", "
+                         "\"terrain\"");
   return c;
 }
 
@@ -147,6 +152,49 @@ const SimFields<Obstacles>& ObstaclesFields() {
   return *fields;
 }
 
+const SimFields<Terrain>& TerrainFields() {
+  // The robot settles on the terrain, so the settle depends on every key; a field drawn from each
+  // evaluation's seed is stochastic (and so is the settle on it). Wavelengths from 1 m (four rod radii)
+  // to 1 km, heights up to 5 m RMS.
+  using Effect = FieldEffect<Terrain>;
+  static const auto* fields =
+      &(*new SimFields<Terrain>(
+            "Rough terrain in place of the flat ground: a smooth random height field, a sum of plane waves "
+            "of one wavelength (docs/model.md, \"Terrain\"); the string \"default\" means every default."))
+           .Number("amplitude_m", &Terrain::amplitude_m, 0.0, 5.0, "m",
+                   "RMS height of the terrain over a large area (each of the 16 waves peaks at "
+                   "amplitude_m sqrt(2/16))",
+                   Effect::Deterministic(Settle::kDepends))
+           .Number("wavelength_m", &Terrain::wavelength_m, 1.0, 1000.0, "m",
+                   "wavelength of every wave; the physics samples the field wavelength_m / 8 apart",
+                   Effect::Deterministic(Settle::kDepends))
+           .OptionalNumber("extent_m", &Terrain::extent_m, 1.0, 1e4, "m",
+                           "half side of the square the terrain covers (past it there is no ground); null: "
+                           "the reach radius of the episode",
+                           Effect::Deterministic(Settle::kDepends))
+           .OptionalInteger(
+               "layout_seed", &Terrain::layout_seed, 0, int64_t{1} << 62, "",
+               "one fixed terrain; null: each evaluation draws the terrain from its own seed",
+               Effect::Stochastic(Settle::kDepends,
+                                  [](const Terrain& t) { return !t.layout_seed && t.amplitude_m > 0; }))
+           .Shorthand(
+               [](const std::string& s, const std::string& path, base::FieldErrors& errors) {
+                 if (s != "default") errors.Add(path, "must be an object, null or \"default\"");
+                 return Terrain{};
+               },
+               {{"type", "string"}, {"enum", {"default"}}, {"description", "every default"}})
+           .Check([](const Terrain& t, const std::string& prefix, base::FieldErrors& errors) {
+             // Bound the memory of one height field.
+             if (t.extent_m && TerrainSamplesPerSide(t, *t.extent_m) * TerrainSamplesPerSide(t, *t.extent_m) >
+                                   kMaxTerrainSamples) {
+               errors.Add(base::FieldPath(prefix, "extent_m"), "with this wavelength_m needs more than " +
+                                                                   std::to_string(kMaxTerrainSamples) +
+                                                                   " height samples");
+             }
+           });
+  return *fields;
+}
+
 std::array<double, 3> GravityDown(const Condition& condition) {
   if (condition.slope_deg == 0.0) return {0.0, 0.0, -1.0};
   const double a = condition.slope_deg * std::numbers::pi / 180.0;
@@ -161,7 +209,7 @@ const SimFields<Condition>& ConditionFields() {
   static const auto* fields =
       &(*new SimFields<Condition>(
             "The test condition (DESIGN.md §7); also the shorthands \"nominal\", \"noise:X\", "
-            "\"broken:I[,J...]\" and \"obstacles\"."))
+            "\"broken:I[,J...]\", \"obstacles\" and \"terrain\"."))
            // Noise is drawn from each evaluation's seed during control only.
            .Number("noise", &Condition::noise, 0.0, 10.0, "",
                    "standard deviation of the rest-length noise, as a fraction of each cable's amplitude",
@@ -199,12 +247,16 @@ const SimFields<Condition>& ConditionFields() {
                    2 * std::numbers::pi, "rad", "the uphill direction, from +x toward +y",
                    Effect::Deterministic(Settle::kDepends))
            .Summary("")  // shown in slope_deg's
+           .OptionalObject("terrain", &Condition::terrain, TerrainFields(),
+                           "rough terrain in place of the flat ground; null: flat ground",
+                           Effect::Block(&Condition::terrain, TerrainFields()))
+           .Summary("terrain {amplitude_m} m RMS")
            .Shorthand(FromShorthand,
                       {{"type", "string"},
-                       {"pattern", "^(nominal|obstacles|noise:.+|broken:[0-9]{1,2}(,[0-9]{1,2})*)$"},
+                       {"pattern", "^(nominal|obstacles|terrain|noise:.+|broken:[0-9]{1,2}(,[0-9]{1,2})*)$"},
                        {"description",
                         "\"nominal\", \"noise:X\" (X in [0, 10]), "
-                        "\"broken:I[,J...]\" (indices in [0, 23]) or \"obstacles\""}});
+                        "\"broken:I[,J...]\" (indices in [0, 23]), \"obstacles\" or \"terrain\""}});
   return *fields;
 }
 

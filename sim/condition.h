@@ -1,5 +1,5 @@
 // Test conditions of DESIGN.md §7: actuation noise, broken cables, half-sphere obstacles, motor speed,
-// start jitter.
+// start jitter, slope, rough terrain.
 #pragma once
 
 #include <array>
@@ -11,6 +11,7 @@
 
 #include "sim/error.h"
 #include "sim/field_effect.h"
+#include "sim/terrain.h"
 
 namespace sim {
 
@@ -42,9 +43,11 @@ inline constexpr int kMaxObstacles = 20000;
 // The largest start jitter of a condition (and of a job's test perturbation) [m].
 inline constexpr double kMaxStartJitter_m = 5.0;
 
-// One obstacle: a sphere of `radius_m` centred at (x_m, y_m, 0).
+// One obstacle: a sphere of `radius_m` centred at (x_m, y_m, z_m); z_m is the terrain's height there (0
+// without terrain).
 struct Obstacle {
   double x_m, y_m, radius_m;
+  double z_m = 0.0;
 };
 
 struct Condition {
@@ -61,6 +64,9 @@ struct Condition {
   // plane z = 0 and gravity tilts (GravityDown), for the settle and the control alike.
   double slope_deg = 0.0;
   double slope_direction_rad = 0.0;
+  // Rough terrain (sim/terrain.h) in place of the flat ground plane, in the incline's frame; none by
+  // default.
+  std::optional<Terrain> terrain;
 };
 
 // The most slope a condition may ask for: past it the robot slides or tips off any rest.
@@ -70,12 +76,15 @@ inline constexpr double kMaxSlope_deg = 60.0;
 // -(sin(a) u + cos(a) z) for the slope angle a and the uphill direction u = (cos d, sin d, 0).
 std::array<double, 3> GravityDown(const Condition& condition);
 
-// The declared fields of the `obstacles` block (also read from the string "default") and of the
-// `condition` block (also read from the shorthands "nominal", "noise:X", "broken:I[,J..]", "obstacles"):
+// The declared fields of the `obstacles` and `terrain` blocks (each also read from the string "default")
+// and of the `condition` block (also read from the shorthands "nominal", "noise:X", "broken:I[,J..]",
+// "obstacles", "terrain"):
 // the one declaration behind their parsers, JSON, schemas and reference tables, and of what each field
 // does to an evaluation (sim/field_effect.h: noise, start jitter and obstacles without a layout_seed are
-// stochastic; broken cables and start jitter change the settle).
+// stochastic, and so is terrain without a layout_seed; broken cables, start jitter, slope and terrain
+// change the settle).
 const SimFields<Obstacles>& ObstaclesFields();
+const SimFields<Terrain>& TerrainFields();
 const SimFields<Condition>& ConditionFields();
 
 // JSON object with every field (obstacles as null or an object with every field of Obstacles; an unset

@@ -45,8 +45,9 @@ constexpr uint64_t kJitterStream = 0x6a09e667f3bcc909ULL;
 constexpr uint64_t kNoiseStream = 0xbb67ae8584caa73bULL;
 // Measurements are sampled every 10 ms of simulated time (at least every step).
 constexpr double kSamplePeriod_s = 0.01;
-// A rod end touches the ground when its node is within its cap radius plus this margin of z = 0; the
-// margin covers contact penetration and the resting sag of a cap on its contact patch.
+// A rod end touches the ground when its node is within its cap radius plus this margin of the ground (z =
+// 0, or the terrain's height under it); the margin covers contact penetration and the resting sag of a cap on
+// its contact patch.
 constexpr double kTouchMargin_m = 0.1;
 // A new set of touching rod ends counts as a face change once it has held for this long, so that contact
 // chatter and bounces within one face do not count (rolling over a 6 m edge takes seconds).
@@ -117,6 +118,26 @@ NodePositions DropPose(const RobotSpec& robot, const Condition& condition, uint6
   return nodes;
 }
 
+// The terrain of one evaluation (none without the condition or without ground).
+std::optional<TerrainLayout> TerrainFor(const RobotSpec& robot, const Condition& condition,
+                                        const Episode& episode, uint64_t seed) {
+  if (!condition.terrain || !robot.ground) return std::nullopt;
+  return LayTerrain(*condition.terrain, robot.rod_length_m, episode.duration_s, seed);
+}
+
+// A drop pose moved up or down so that its lowest cap is the drop height above the terrain under it:
+// min over nodes of z - rod_radius - h(x, y) becomes drop_height_m. Unchanged without terrain.
+NodePositions OnTerrain(const RobotSpec& robot, const std::optional<TerrainLayout>& terrain,
+                        NodePositions nodes) {
+  if (!terrain) return nodes;
+  double clearance_m = std::numeric_limits<double>::infinity();
+  for (const auto& p : nodes) {
+    clearance_m = std::min(clearance_m, p[2] - robot.rod_radius_m - TerrainHeight_m(*terrain, p[0], p[1]));
+  }
+  for (auto& p : nodes) p[2] += robot.drop_height_m - clearance_m;
+  return nodes;
+}
+
 // Whether `stop` is raised, looked at every kStopCheckSteps steps only.
 bool StopAt(long step, const std::stop_token& stop) {
   return step % kStopCheckSteps == 0 && stop.stop_requested();
@@ -127,8 +148,9 @@ bool StopAt(long step, const std::stop_token& stop) {
 std::shared_ptr<const SettledState> SettleRobot(const RobotSpec& robot, const Condition& condition,
                                                 const Episode& episode, uint64_t seed,
                                                 const Observer& observe, const std::stop_token& stop) {
-  World world(robot.Settling(), DropPose(robot, condition, seed), PresentCables(condition), {},
-              GravityDown(condition));
+  const std::optional<TerrainLayout> terrain = TerrainFor(robot, condition, episode, seed);
+  World world(robot.Settling(), OnTerrain(robot, terrain, DropPose(robot, condition, seed)),
+              PresentCables(condition), {}, GravityDown(condition), terrain ? &*terrain : nullptr);
   std::array<double, kNumCables> rest;
   rest.fill(robot.settle_rest_length_m());
   const long steps = std::lround(episode.settle_s / episode.dt_s);
@@ -196,11 +218,16 @@ btVector3 StructureAngularVelocity(const World& world, const Com& com) {
   return I.inverse() * L;
 }
 
-// The obstacles of one evaluation's control phase (none without the condition).
+// The obstacles of one evaluation's control phase (none without the condition), centred on the terrain
+// when there is one.
 std::vector<Obstacle> ObstacleLayout(const RobotSpec& robot, const Condition& condition,
                                      const Episode& episode, uint64_t seed) {
   if (!condition.obstacles) return {};
-  return PlaceObstacles(*condition.obstacles, robot.rod_length_m, episode, seed);
+  std::vector<Obstacle> obstacles = PlaceObstacles(*condition.obstacles, robot.rod_length_m, episode, seed);
+  if (const std::optional<TerrainLayout> terrain = TerrainFor(robot, condition, episode, seed)) {
+    for (Obstacle& o : obstacles) o.z_m = TerrainHeight_m(*terrain, o.x_m, o.y_m);
+  }
+  return obstacles;
 }
 
 // One control step is a chain of named stages, as MuJoCo's forward pass is (docs/model.md, "The control
@@ -350,8 +377,9 @@ class GaitMeter {
  public:
   // `world` in its state at the start of control, sensed.
   GaitMeter(const RobotSpec& robot, const Episode& episode, const std::array<bool, kNumCables>& present,
-            const World& world)
-      : dt_s_(episode.dt_s),
+            const World& world, const TerrainLayout* terrain)
+      : terrain_(terrain),
+        dt_s_(episode.dt_s),
         steps_(std::lround(episode.duration_s / episode.dt_s)),
         cap_warmup_steps_(std::lround(kCapWarmup_s / episode.dt_s)),
         duration_s_(episode.duration_s),
@@ -449,15 +477,19 @@ class GaitMeter {
   }
 
  private:
-  // The rod ends (bit n for node n) within touch height of the ground, as of the World's last Sense.
+  // The rod ends (bit n for node n) within touch height of the ground (the terrain's height under them,
+  // with terrain), as of the World's last Sense.
   unsigned TouchingMask(const World& world) const {
     unsigned mask = 0;
     for (int n = 0; n < kNumNodes; ++n) {
-      if (world.node(n).p_WN[2] < touch_z_m_) mask |= 1u << n;
+      const std::array<double, 3>& p = world.node(n).p_WN;
+      const double ground_m = terrain_ ? TerrainHeight_m(*terrain_, p[0], p[1]) : 0.0;
+      if (p[2] - ground_m < touch_z_m_) mask |= 1u << n;
     }
     return mask;
   }
 
+  const TerrainLayout* const terrain_;  // null: the ground plane z = 0
   const double dt_s_;
   const long steps_;             // control steps of the episode
   const long cap_warmup_steps_;  // the first steps, not counted at the speed and acceleration caps
@@ -497,12 +529,13 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
     return out;
   }
   const std::array<bool, kNumCables> present = PresentCables(condition);
+  const std::optional<TerrainLayout> terrain = TerrainFor(robot, condition, episode, seed);
   World world(robot, PlacedNodePositions(robot), present, ObstacleLayout(robot, condition, episode, seed),
-              GravityDown(condition));
+              GravityDown(condition), terrain ? &*terrain : nullptr);
   world.SetState(*settled);
 
   Motor motor(robot, condition, episode, policy, seed, present);
-  GaitMeter meter(robot, episode, present, world);
+  GaitMeter meter(robot, episode, present, world, terrain ? &*terrain : nullptr);
   const long steps = std::lround(episode.duration_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
   const double settle_end_s = episode.settle_s;
@@ -574,6 +607,7 @@ Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, 
   trajectory.rod_radius_m = robot.rod_radius_m;
   trajectory.payload_radius_m = robot.payload_radius_m;
   trajectory.obstacles = ObstacleLayout(robot, condition, episode, seed);
+  trajectory.terrain = TerrainFor(robot, condition, episode, seed);
   return trajectory;
 }
 
@@ -689,11 +723,27 @@ nlohmann::json ToJson(const Trajectory& t) {
                                  {"payload_radius_m", t.payload_radius_m}};
   nlohmann::json obstacles = nlohmann::json::array();
   for (const Obstacle& o : t.obstacles) {
-    obstacles.push_back({{"center_m", {o.x_m, o.y_m, 0.0}}, {"radius_m", o.radius_m}});
+    obstacles.push_back({{"center_m", {o.x_m, o.y_m, o.z_m}}, {"radius_m", o.radius_m}});
   }
   nlohmann::json frames = nlohmann::json::array();
   for (const Frame& f : t.frames) frames.push_back(FrameJson(f));
-  return {{"fps", t.fps}, {"layout", layout}, {"obstacles", obstacles}, {"frames", frames}};
+  return {{"fps", t.fps},
+          {"layout", layout},
+          {"obstacles", obstacles},
+          {"terrain", t.terrain ? TerrainJson(*t.terrain) : nullptr},
+          {"frames", frames}};
+}
+
+nlohmann::json TerrainJson(const TerrainLayout& terrain) {
+  nlohmann::json waves = nlohmann::json::array();
+  for (const TerrainWave& w : terrain.waves) {
+    waves.push_back({{"k_rad_per_m", {w.kx_rad_per_m, w.ky_rad_per_m}}, {"phase_rad", w.phase_rad}});
+  }
+  return {{"peak_m", terrain.peak_m},
+          {"waves", waves},
+          {"cell_m", terrain.cell_m},
+          {"extent_m", terrain.extent_m},
+          {"samples_per_side", terrain.samples_per_side}};
 }
 
 nlohmann::json FrameJson(const Frame& f) {

@@ -11,6 +11,7 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stop_token>
 #include <string>
 #include <vector>
@@ -155,12 +156,14 @@ struct Frame {
   std::array<double, kNumCables> cable_lengths_m;  // between the anchors (not in the JSON)
 };
 // A recorded episode with what a viewer needs to draw it: the rod and payload radii (the topology is
-// kCables and kPayloadNodes) and the obstacle layout of the control phase.
+// kCables and kPayloadNodes), the obstacle layout of the control phase and the terrain (none on flat
+// ground).
 struct Trajectory {
   double fps;
   double rod_radius_m = 0.0;
   double payload_radius_m = 0.0;
   std::vector<Obstacle> obstacles;
+  std::optional<TerrainLayout> terrain;
   std::vector<Frame> frames;
   Evaluation evaluation;
 };
@@ -177,6 +180,10 @@ Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, 
 // What a trajectory holds besides its frames (fps, radii, obstacle layout), as RecordTrajectory gives it.
 Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                             uint64_t seed, double fps);
+// A terrain as the trajectory's JSON has it: {"peak_m", "waves": [{"k_rad_per_m": [kx, ky], "phase_rad"}],
+// "cell_m", "extent_m", "samples_per_side"}, from which h = peak_m sum cos(kx x + ky y + phase_rad)
+// (TerrainHeight_m) and the physics grid (samples cell_m apart over [-extent_m, extent_m]^2) follow.
+nlohmann::json TerrainJson(const TerrainLayout& terrain);
 // One frame as the trajectory's JSON has it: {"t_s", "nodes", "payload", "rest_lengths_m", "tensions_N"}.
 nlohmann::json FrameJson(const Frame& frame);
 // One frame as a row of TrajectoryCsv (with its newline).
@@ -184,7 +191,8 @@ void AppendTrajectoryCsvRow(const Frame& frame, std::string& out);
 // TrajectoryCsv's header row (with its newline).
 std::string TrajectoryCsvHeader();
 // {"fps", "layout": {"rods", "cables", "payload_cables", "rod_radius_m", "payload_radius_m"},
-//  "obstacles": [{"center_m", "radius_m"}], "frames": [...]} (DESIGN.md §12).
+//  "obstacles": [{"center_m", "radius_m"}], "terrain": null or TerrainJson, "frames": [...]} (DESIGN.md
+//  §12).
 nlohmann::json ToJson(const Trajectory& trajectory);
 // The frames as CSV, one row per frame: t_s, node{i}_x_m, node{i}_y_m, node{i}_z_m (i = 0..11),
 // payload_x_m, payload_y_m, payload_z_m, rest_length{j}_m (j = 0..23), tension{j}_N (j = 0..23), numbers

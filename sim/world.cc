@@ -1,5 +1,6 @@
 #include "sim/world.h"
 
+#include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
 #include <btBulletDynamicsCommon.h>
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 #include "base/demand.h"
 #include "sim/cable_law.h"
 #include "sim/field_collision.h"
+#include "sim/terrain_grid.h"
 
 namespace sim::internal {
 namespace {
@@ -42,6 +44,10 @@ struct World::Impl {
   std::unique_ptr<btCapsuleShapeZ> rod_shape;
   std::unique_ptr<btSphereShape> payload_shape;
   std::unique_ptr<btStaticPlaneShape> ground_shape;
+  // Rough terrain in place of the ground plane: the height field's samples (the shape reads them, it does
+  // not copy them) and the shape.
+  std::vector<double> terrain_heights_m;
+  std::unique_ptr<btHeightfieldTerrainShape> terrain_shape;
   // The obstacle field: one static body whose compound shape holds a sphere per obstacle (child k is
   // obstacle k), so that Bullet's per-step work over collision objects does not grow with the field; it
   // collides with the robot through FieldCollisionAlgorithm (sim/field_collision.h), whose work per step
@@ -116,7 +122,7 @@ struct World::Impl {
 
 World::World(const RobotSpec& robot, const NodePositions& nodes,
              const std::array<bool, kNumCables>& cable_present, const std::vector<Obstacle>& obstacles,
-             const Vector3& down)
+             const Vector3& down, const TerrainLayout* terrain)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.robot = robot;
@@ -150,7 +156,19 @@ World::World(const RobotSpec& robot, const NodePositions& nodes,
   m.AddBody(m.payload_shape.get(), robot.payload_mass_kg, btTransform(btQuaternion::getIdentity(), centre));
   m.mass_kg[kNumRods] = robot.payload_mass_kg;
 
-  if (robot.ground) {
+  if (robot.ground && terrain) {
+    // The terrain's samples as a Bullet height field (z up, samples cell_m apart). Bullet centres the
+    // field on its body in x and y, and in z on the middle of its height range: the body sits there.
+    m.terrain_heights_m = SampleTerrain(*terrain);
+    const auto [lowest, highest] =
+        std::minmax_element(m.terrain_heights_m.begin(), m.terrain_heights_m.end());
+    const int n = terrain->samples_per_side;
+    m.terrain_shape = std::make_unique<btHeightfieldTerrainShape>(n, n, m.terrain_heights_m.data(), *lowest,
+                                                                  *highest, 2, false);
+    m.terrain_shape->setLocalScaling(btVector3(terrain->cell_m, terrain->cell_m, 1.0));
+    m.AddBody(m.terrain_shape.get(), 0,
+              btTransform(btQuaternion::getIdentity(), btVector3(0, 0, (*lowest + *highest) / 2)));
+  } else if (robot.ground) {
     m.ground_shape = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), 0);
     m.AddBody(m.ground_shape.get(), 0, btTransform::getIdentity());
   }
@@ -159,7 +177,7 @@ World::World(const RobotSpec& robot, const NodePositions& nodes,
     m.field_shape = std::make_unique<btCompoundShape>(true, static_cast<int>(obstacles.size()));
     for (const Obstacle& o : obstacles) {
       m.obstacle_shapes.push_back(std::make_unique<btSphereShape>(o.radius_m));
-      m.field_shape->addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(o.x_m, o.y_m, 0)),
+      m.field_shape->addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(o.x_m, o.y_m, o.z_m)),
                                    m.obstacle_shapes.back().get());
     }
     m.field = m.AddBody(m.field_shape.get(), 0, btTransform::getIdentity());

@@ -38,16 +38,19 @@ class ScopedFieldCollision {
   FieldCollision saved_;
 };
 
-// Owns a fresh btDiscreteDynamicsWorld with 6 capsule rods, the payload sphere, an optional ground plane
-// and optional static half-sphere obstacles, and applies the cable forces each step. Never reused across
-// rollouts. Thread safety: none (one World per thread).
+// Owns a fresh btDiscreteDynamicsWorld with 6 capsule rods, the payload sphere, an optional ground (a
+// plane, or a height field of rough terrain) and optional static half-sphere obstacles, and applies the cable
+// forces each step. Never reused across rollouts. Thread safety: none (one World per thread).
 class World {
  public:
   // Bodies start at rest in the pose given by `nodes` (each rod from its two ends; the payload at the
   // centre of the nodes). `cable_present[i]` false removes actuated cable i.
-  // Gravity pulls along the unit vector `down` (GravityDown of the condition: -z unless on a slope).
+  // Gravity pulls along the unit vector `down` (GravityDown of the condition: -z unless on a slope). With
+  // `terrain` (and robot.ground) the ground is its height field, sampled on its grid, instead of the plane
+  // z = 0.
   World(const RobotSpec& robot, const NodePositions& nodes, const std::array<bool, kNumCables>& cable_present,
-        const std::vector<Obstacle>& obstacles, const Vector3& down = {0.0, 0.0, -1.0});
+        const std::vector<Obstacle>& obstacles, const Vector3& down = {0.0, 0.0, -1.0},
+        const TerrainLayout* terrain = nullptr);
   ~World();
   World(const World&) = delete;
   World& operator=(const World&) = delete;
