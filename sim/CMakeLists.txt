@@ -6,6 +6,7 @@ add_library(tensegrity_sim STATIC
   placement.cc
   world.cc
   field_collision.cc
+  terrain_collision.cc
   evaluate.cc
 )
 tensegrity_headers(tensegrity_sim
@@ -24,6 +25,7 @@ tensegrity_headers(tensegrity_sim
     field_collision.h
     placement.h
     rng.h
+    terrain_collision.h
     terrain_grid.h
     world.h
 )

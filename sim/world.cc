@@ -10,6 +10,7 @@
 #include "base/demand.h"
 #include "sim/cable_law.h"
 #include "sim/field_collision.h"
+#include "sim/terrain_collision.h"
 #include "sim/terrain_grid.h"
 
 namespace sim::internal {
@@ -159,6 +160,7 @@ World::World(const RobotSpec& robot, const NodePositions& nodes,
   if (robot.ground && terrain) {
     // The terrain's samples as a Bullet height field (z up, samples cell_m apart). Bullet centres the
     // field on its body in x and y, and in z on the middle of its height range: the body sits there.
+    if (field_collision == FieldCollision::kNearChildren) UseTerrainCollision(m.dispatcher);
     m.terrain_heights_m = SampleTerrain(*terrain);
     const auto [lowest, highest] =
         std::minmax_element(m.terrain_heights_m.begin(), m.terrain_heights_m.end());

@@ -25,7 +25,9 @@ struct NodeState {
 // How robot bodies collide with the obstacle field: through FieldCollisionAlgorithm (sim/field_collision.h,
 // the default), or through Bullet's own compound algorithm, the reference it equals bit for bit at a cost
 // that grows with the field. Tests and the benchmark choose it for the Worlds their thread constructs while
-// a ScopedFieldCollision lives.
+// a ScopedFieldCollision lives. The same choice picks how they collide with terrain: through
+// TerrainCollisionAlgorithm (sim/terrain_collision.h, the default) or Bullet's convex-concave algorithm,
+// which it also equals bit for bit.
 enum class FieldCollision { kNearChildren, kBulletCompound };
 class ScopedFieldCollision {
  public:
