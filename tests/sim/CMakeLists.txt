@@ -1,5 +1,6 @@
 tensegrity_gtest(NAME sim_unit_tests QUICK LABELS sim
   SOURCES robot_test.cc condition_test.cc policy_test.cc json_fuzz_test.cc cable_law_test.cc
+    terrain_test.cc
   LIBS tensegrity_sim_internal)
 tensegrity_gtest(NAME sim_physics_tests QUICK LABELS sim
   SOURCES world_test.cc
@@ -14,3 +15,7 @@ tensegrity_gtest(NAME sim_provenance_test QUICK LABELS sim
   SOURCES provenance_test.cc
   LIBS tensegrity_sim_internal)
 target_compile_definitions(sim_provenance_test PRIVATE TENSEGRITY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Episodes on rough terrain (condition.terrain).
+tensegrity_gtest(NAME sim_terrain_tests LABELS sim
+  SOURCES terrain_episode_test.cc
+  LIBS tensegrity_sim_internal)
