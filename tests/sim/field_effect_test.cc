@@ -64,6 +64,15 @@ nlohmann::json DenseField(const nlohmann::json& patch = nlohmann::json::object()
   return {{"condition", {{"obstacles", field}}}};
 }
 
+// Rough terrain under the robot (a fixed draw, rough enough to change a 1 s episode, a small extent to
+// keep the height field small): the base of the perturbations of its fields.
+const nlohmann::json kRoughTerrain = {{"amplitude_m", 0.3}, {"extent_m", 30}, {"layout_seed", 5}};
+nlohmann::json RoughTerrain(const nlohmann::json& patch = nlohmann::json::object()) {
+  nlohmann::json terrain = kRoughTerrain;
+  terrain.merge_patch(patch);
+  return {{"condition", {{"terrain", terrain}}}};
+}
+
 // One change of one declared field (its dotted name as the reference tables have it, below its block):
 // the set-ups before and after, as patches of the base.
 struct Perturbation {
@@ -125,6 +134,15 @@ std::vector<Perturbation> Perturbations() {
       {"condition.slope_direction_rad",
        Cond("slope_deg", 10.0),
        {{"condition", {{"slope_deg", 10.0}, {"slope_direction_rad", 1.0}}}}},
+      {"condition.terrain", base, RoughTerrain()},
+      {"condition.terrain", base, RoughTerrain({{"layout_seed", nullptr}})},
+      {"condition.terrain.amplitude_m", RoughTerrain(), RoughTerrain({{"amplitude_m", 0.5}})},
+      {"condition.terrain.amplitude_m", RoughTerrain({{"layout_seed", nullptr}, {"amplitude_m", 0}}),
+       RoughTerrain({{"layout_seed", nullptr}})},
+      {"condition.terrain.wavelength_m", RoughTerrain(), RoughTerrain({{"wavelength_m", 5.0}})},
+      {"condition.terrain.extent_m", RoughTerrain(), RoughTerrain({{"extent_m", 40}})},
+      {"condition.terrain.layout_seed", RoughTerrain(), RoughTerrain({{"layout_seed", 6}})},
+      {"condition.terrain.layout_seed", RoughTerrain(), RoughTerrain({{"layout_seed", nullptr}})},
       {"episode.settle_s", base, Ep("settle_s", 0.6)},
       {"episode.duration_s", base, Ep("duration_s", 1.2)},
       {"episode.dt_s", base, Ep("dt_s", 0.0009)},
@@ -159,6 +177,11 @@ Settle DeclaredSettle(const std::string& field) {
   if (field.starts_with("condition.obstacles.")) {
     const bool both = DeclaredSettle(ConditionFields(), "obstacles") == Settle::kDepends &&
                       DeclaredSettle(ObstaclesFields(), below("condition.obstacles.")) == Settle::kDepends;
+    return both ? Settle::kDepends : Settle::kIndependent;
+  }
+  if (field.starts_with("condition.terrain.")) {
+    const bool both = DeclaredSettle(ConditionFields(), "terrain") == Settle::kDepends &&
+                      DeclaredSettle(TerrainFields(), below("condition.terrain.")) == Settle::kDepends;
     return both ? Settle::kDepends : Settle::kIndependent;
   }
   return DeclaredSettle(ConditionFields(), below("condition."));
@@ -218,8 +241,8 @@ TEST(FieldEffectTest, StochasticSaysWhetherTheSeedChangesTheEvaluation) {
       EXPECT_TRUE(SameBits(one, two));
     }
   }
-  // Noise, start jitter, and the three obstacle fields without a layout seed.
-  EXPECT_EQ(stochastic, 5);
+  // Noise, start jitter, the three obstacle fields and the three terrain fields without a layout seed.
+  EXPECT_EQ(stochastic, 8);
 }
 
 TEST(FieldEffectTest, ObstaclesAreStochasticExactlyWithoutALayoutSeed) {
@@ -236,7 +259,8 @@ TEST(FieldEffectTest, ObstaclesAreStochasticExactlyWithoutALayoutSeed) {
   EXPECT_TRUE(stochastic({{"condition", {{"obstacles", {{"layout_seed", 3}}}, {"noise", 0.1}}}}));
 }
 
-// Under start jitter the settle depends on the evaluation seed (its key holds it); otherwise it does not.
+// Under start jitter, and on terrain drawn from each seed, the settle depends on the evaluation seed (its
+// key holds it); otherwise it does not.
 TEST(FieldEffectTest, TheSettleKeyHoldsTheSeedOnlyWhenTheSettleIsStochastic) {
   for (const nlohmann::json& patch : {nlohmann::json::object(), Cond("noise", 0.1),
                                       DenseField({{"layout_seed", nullptr}}), Cond("broken_cables", {5})}) {
@@ -244,9 +268,16 @@ TEST(FieldEffectTest, TheSettleKeyHoldsTheSeedOnlyWhenTheSettleIsStochastic) {
     EXPECT_EQ(SettleKey(s.robot, s.condition, s.episode, 1), SettleKey(s.robot, s.condition, s.episode, 2))
         << patch.dump();
   }
-  const Setting jitter = Patched(Cond("start_jitter_m", 0.1));
-  EXPECT_NE(SettleKey(jitter.robot, jitter.condition, jitter.episode, 1),
-            SettleKey(jitter.robot, jitter.condition, jitter.episode, 2));
+  for (const nlohmann::json& patch :
+       {Cond("start_jitter_m", 0.1), RoughTerrain({{"layout_seed", nullptr}})}) {
+    const Setting s = Patched(patch);
+    EXPECT_NE(SettleKey(s.robot, s.condition, s.episode, 1), SettleKey(s.robot, s.condition, s.episode, 2))
+        << patch.dump();
+  }
+  // A fixed terrain settles alike on every seed.
+  const Setting fixed = Patched(RoughTerrain());
+  EXPECT_EQ(SettleKey(fixed.robot, fixed.condition, fixed.episode, 1),
+            SettleKey(fixed.robot, fixed.condition, fixed.episode, 2));
 }
 
 // A block declared the same way, with a field added later: both derived facts pick it up from its
