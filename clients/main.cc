@@ -1017,7 +1017,7 @@ void AddOptimizeOptions(CLI::App& command, Args& args) {
 void AddSpecOptions(CLI::App& command, Args& args) {
   command.add_option(
       "block", args.spec_block,
-      "one block: job, condition, obstacles, episode, robot, algorithm, budget, evaluate, policy "
+      "one block: job, condition, obstacles, terrain, episode, robot, algorithm, budget, evaluate, policy "
       "(default: all)");
   command.add_flag("--markdown", args.spec_markdown, "markdown tables (as in docs/jobs.md)")->group("");
 }
@@ -1084,11 +1084,12 @@ void AddEvaluateOptions(CLI::App& command, Args& args) {
                            ->default_str("");
   command.add_option("--seed", args.evaluate_first_seed, "with --count: the first seed")->needs(count);
   seeds->excludes(count);
-  command.add_option("--sweep", args.evaluate_sweeps,
-                     "a sweep field and its levels, repeatable: FIELD=V1,V2,... for FIELD one of " +
-                         base::Join(jobs::SweepFieldNames()) +
-                         " (e.g. noise=0,0.1,0.5, obstacles=0.6,1.2 as densities, "
-                         "broken_cable=each or =3,7)");
+  command.add_option(
+      "--sweep", args.evaluate_sweeps,
+      "a sweep field and its levels, repeatable: FIELD=V1,V2,... for FIELD one of " +
+          base::Join(jobs::SweepFieldNames()) +
+          " (e.g. noise=0,0.1,0.5, obstacles=0.6,1.2 as densities, terrain=0.1,0.3 as RMS heights, "
+          "broken_cable=each or =3,7)");
   command.add_flag("--wait", args.evaluate_wait, "wait for the job, then print its levels");
 }
 

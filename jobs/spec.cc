@@ -145,6 +145,7 @@ struct Sweep {
   std::vector<double> obstacles;  // densities per 100 m^2
   std::vector<int> broken_cable;  // "each": 0 .. kNumCables - 1
   std::vector<double> slope_deg;
+  std::vector<double> terrain;  // RMS heights, m
 };
 
 // One sweepable field (SweepFieldNames): its values in a Sweep, and what a level of value `v` changes in
@@ -174,6 +175,11 @@ const std::vector<SweepDimension>& SweepDimensions() {
        [](nlohmann::json& c, const nlohmann::json& v) { c["broken_cables"] = {v}; }},
       {"slope_deg", Values<&Sweep::slope_deg>,
        [](nlohmann::json& c, const nlohmann::json& v) { c["slope_deg"] = v; }},
+      {"terrain", Values<&Sweep::terrain>,
+       [](nlohmann::json& c, const nlohmann::json& v) {
+         if (c["terrain"].is_null()) c["terrain"] = sim::TerrainFields().Write(sim::Terrain{});
+         c["terrain"]["amplitude_m"] = v;
+       }},
   };
   return *dimensions;
 }
@@ -232,6 +238,10 @@ const base::Fields<Sweep>& SweepFields() {
            .NumberArray("slope_deg", &Sweep::slope_deg, -kAny, kAny, 1, kMaxSweepLevels, "deg",
                         "ground slopes (each a condition.slope_deg, rising toward the base condition's "
                         "slope_direction_rad)")
+           .Nullable()
+           .NumberArray("terrain", &Sweep::terrain, -kAny, kAny, 1, kMaxSweepLevels, "m",
+                        "terrain RMS heights (each a condition.terrain.amplitude_m, over the base "
+                        "condition's terrain or the default one)")
            .Nullable();
   return *fields;
 }
@@ -527,14 +537,23 @@ std::vector<SpecBlock> JobSpecBlocks() {
     }
     return out;
   };
+  // The rows but those of the nested blocks below `blocks`.
+  const auto except = [](std::vector<base::FieldDoc> docs, const std::vector<std::string>& blocks) {
+    std::erase_if(docs, [&](const base::FieldDoc& row) {
+      return std::ranges::any_of(blocks, [&](const std::string& b) { return row.name.starts_with(b + "."); });
+    });
+    return docs;
+  };
   const auto prefixed = [](const std::string& prefix, std::vector<base::FieldDoc> docs) {
     for (base::FieldDoc& row : docs) row.name = base::FieldPath(prefix, row.name);
     return docs;
   };
   return {
       {"job", JobSpecFields().description(), rows(job, "")},
-      {"condition", sim::ConditionFields().description(), rows(job, "condition", "condition.obstacles")},
+      {"condition", sim::ConditionFields().description(),
+       except(rows(job, "condition"), {"condition.obstacles", "condition.terrain"})},
       {"obstacles", sim::ObstaclesFields().description(), rows(job, "condition.obstacles")},
+      {"terrain", sim::TerrainFields().description(), rows(job, "condition.terrain")},
       {"episode", sim::EpisodeFields().description(), rows(job, "episode")},
       {"robot", sim::RobotFields().description(), rows(job, "robot")},
       {"algorithm",

@@ -337,9 +337,11 @@ json ResponseSchemas() {
                  {"payload_radius_m", Number("payload radius [m]")}})},
         {"obstacles",
          Array(Object("A half sphere on the ground.",
-                      {{"center_m", Array({{"type", "number"}}, "its centre x, y, z (z = 0) [m]")},
+                      {{"center_m", Array({{"type", "number"}},
+                                          "its centre x, y, z (z = 0, or the terrain's height there) [m]")},
                        {"radius_m", Number("its radius [m]")}}),
                "the obstacles")},
+        {"terrain", NullableRef("TrajectoryTerrain", "the terrain of the episode; null: flat ground")},
         {"frames",
          Array(Object("The state at one time.",
                       {{"t_s", Number("time since the drop (the settle phase comes first) [s]")},
@@ -348,7 +350,19 @@ json ResponseSchemas() {
                        {"rest_lengths_m", Array({{"type", "number"}}, "the 24 cables' rest lengths [m]")},
                        {"tensions_N", Array({{"type", "number"}}, "the 24 cables' tensions [N]")}}),
                "the frames in time order")}}},
-      {"required", {"fps", "layout", "obstacles", "frames"}}};
+      {"required", {"fps", "layout", "obstacles", "terrain", "frames"}}};
+  s["TrajectoryTerrain"] = Object(
+      "Rough terrain (condition.terrain, docs/model.md \"Terrain\"): the height at (x, y) is peak_m sum_j "
+      "cos(k_j . (x, y) + phase_j); the physics samples it cell_m apart over [-extent_m, extent_m]^2, each "
+      "grid square split along its diagonal from (i, j + 1) to (i + 1, j).",
+      {{"peak_m", Number("each wave's peak height: the RMS height amplitude_m x sqrt(2 / 16) [m]")},
+       {"waves", Array(Object("One plane wave.",
+                              {{"k_rad_per_m", Array({{"type", "number"}}, "its wave vector kx, ky [rad/m]")},
+                               {"phase_rad", Number("its phase [rad]")}}),
+                       "the 16 waves")},
+       {"cell_m", Number("the grid spacing of the physics height field [m]")},
+       {"extent_m", Number("the half side of the square the height field covers [m]")},
+       {"samples_per_side", Integer("grid samples per side of the square", 1)}});
   s["Health"] = {
       {"type", "object"},
       {"description",

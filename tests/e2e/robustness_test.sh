@@ -157,7 +157,7 @@ EPISODE_Q=$(jq -rn --arg e "$EPISODE" '$e | @uri')
 req GET "/v1/policies/$POLICY/trajectory?fps=10&episode=$EPISODE_Q&condition=obstacles"
 expect_status 200 trajectory
 echo "$BODY" >"$WORK/trajectory.json"
-jq -e '(keys == ["fps", "frames", "layout", "obstacles"]) and
+jq -e '(keys == ["fps", "frames", "layout", "obstacles", "terrain"]) and .terrain == null and
        (.layout | keys == ["cables", "payload_cables", "payload_radius_m", "rod_radius_m", "rods"]) and
        (.layout.rods | length) == 6 and (.layout.cables | length) == 24 and (.layout.payload_cables | length) == 8 and
        (.obstacles | length) > 0 and (.obstacles[0] | keys == ["center_m", "radius_m"]) and

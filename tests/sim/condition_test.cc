@@ -84,7 +84,7 @@ TEST(ConditionTest, TheDeclaredFieldsReportEveryBadFieldInBaseWording) {
       {"condition.max_speed_m_s", "must be a number"},
       {"condition.wind",
        "is not a known field; known: noise, broken_cables, start_jitter_m, obstacles, max_speed_m_s, "
-       "max_acceleration_m_s2, slope_deg, slope_direction_rad"},
+       "max_acceleration_m_s2, slope_deg, slope_direction_rad, terrain"},
   };
   EXPECT_EQ(got, expected);
   // "default" obstacles and null obstacles.

@@ -68,6 +68,8 @@ TEST(JsonFuzzTest, LoadersNeverCrashAndNameTheField) {
   const nlohmann::json robot_json = ToJson(robot);
   Condition rich;
   rich.obstacles = Obstacles{};
+  rich.terrain = Terrain{};
+  rich.terrain->layout_seed = 3;
   rich.broken_cables = {1, 2};
   const nlohmann::json condition_json = ToJson(rich);
   const nlohmann::json episode_json = ToJson(Episode{});

@@ -23,7 +23,7 @@ export async function policiesPage(main) {
 
 // The second replay's choices: the trajectory route's condition shorthands.
 const CONDITIONS = [['', 'none (single replay)'], ['noise:0.1', 'noise 0.1'], ['noise:0.3', 'noise 0.3'],
-  ['broken:0', 'broken cable 0'], ['broken:5', 'broken cable 5'], ['obstacles', 'obstacles']];
+  ['broken:0', 'broken cable 0'], ['broken:5', 'broken cable 5'], ['obstacles', 'obstacles'], ['terrain', 'terrain']];
 
 function trajectoryPath(id, fps, condition, episode) {
   const q = new URLSearchParams({ fps: String(fps) });

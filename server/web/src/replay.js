@@ -1,6 +1,6 @@
 // The 3-D replay of a trajectory (DESIGN.md §12) with three.js: rods, cables coloured by tension, the
-// payload, the ground with a grid, the obstacles, the path on the ground and a camera that follows the
-// robot. A Player drives one or more replays (side by side) on one clock.
+// payload, the ground with a grid (or the terrain's surface), the obstacles, the path on the ground and a
+// camera that follows the robot. A Player drives one or more replays (side by side) on one clock.
 import * as THREE from 'three';
 
 const UP = new THREE.Vector3(0, 1, 0);
@@ -23,6 +23,55 @@ export function distances(trajectory) {
     return Math.hypot(c[0] - c0[0], c[1] - c0[1]);
   });
 }
+
+// The terrain's height at (x, y) [m] from the trajectory's terrain (sim::TerrainJson): the one height
+// function of sim/terrain.h, peak_m sum cos(kx x + ky y + phase_rad).
+export function terrainHeight(terrain, x, y) {
+  let sum = 0;
+  for (const w of terrain.waves) sum += Math.cos(w.k_rad_per_m[0] * x + w.k_rad_per_m[1] * y + w.phase_rad);
+  return terrain.peak_m * sum;
+}
+
+// The terrain's surface as the physics has it, around the frames' centroids (margin m on every side,
+// within the terrain's extent): the height at every grid point (cell_m apart from -extent_m, the samples
+// of the Bullet height field) and each grid square split into two triangles along the same diagonal as
+// Bullet's, from (i, j + 1) to (i + 1, j). A wider region takes every second, fourth, ... grid line so
+// that the mesh stays within maxVertices.
+export function terrainGeometry(terrain, centroids, margin = 40, maxVertices = 250000) {
+  const n = terrain.samples_per_side;
+  const coordinate = (i) => terrain.cell_m * (i - (n - 1) / 2);
+  const index = (v) => Math.min(n - 1, Math.max(0, Math.round(v / terrain.cell_m + (n - 1) / 2)));
+  let [x0, x1, y0, y1] = [Infinity, -Infinity, Infinity, -Infinity];
+  for (const c of centroids) { x0 = Math.min(x0, c[0]); x1 = Math.max(x1, c[0]); y0 = Math.min(y0, c[1]); y1 = Math.max(y1, c[1]); }
+  const [i0, i1, j0, j1] = [index(x0 - margin), index(x1 + margin), index(y0 - margin), index(y1 + margin)];
+  let step = 1;
+  while (((i1 - i0) / step + 1) * ((j1 - j0) / step + 1) > maxVertices) step *= 2;
+  const is = [];
+  for (let i = i0; i <= i1; i += step) is.push(i);
+  const js = [];
+  for (let j = j0; j <= j1; j += step) js.push(j);
+  const positions = new Float32Array(is.length * js.length * 3);
+  js.forEach((j, b) => is.forEach((i, a) => {
+    const x = coordinate(i), y = coordinate(j);
+    positions.set([x, y, terrainHeight(terrain, x, y)], (b * is.length + a) * 3);
+  }));
+  const indices = [];
+  for (let b = 0; b + 1 < js.length; b++) {
+    for (let a = 0; a + 1 < is.length; a++) {
+      const v = b * is.length + a;
+      const [v00, v10, v01, v11] = [v, v + 1, v + is.length, v + is.length + 1];
+      indices.push(v00, v10, v01, v10, v11, v01);
+    }
+  }
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
+  geometry.setIndex(indices);
+  geometry.computeVertexNormals();
+  return geometry;
+}
+
+// The terrain's colour in the replay.
+export const TERRAIN_COLOR = '#b08d57';
 
 export class Replay {
   constructor(container, trajectory, label) {
@@ -58,14 +107,25 @@ export class Replay {
     const sun = new THREE.DirectionalLight('#ffffff', 1.6);
     sun.position.set(3, -4, 8);
     s.add(sun);
-    // The ground (z = 0) with a 0.5 m grid, large enough for a long roll.
+    // The ground (z = 0) with a 0.5 m grid, large enough for a long roll; with terrain, its surface around
+    // the path instead, above a plain ground below its lowest point.
     const extent = 200;
+    const terrain = this.t.terrain;
+    this.centroids = this.frames.map(centroid);
     const ground = new THREE.Mesh(new THREE.PlaneGeometry(extent, extent), new THREE.MeshLambertMaterial({ color: '#eef1f4' }));
     s.add(ground);
-    const grid = new THREE.GridHelper(extent, extent * 2, '#b8c0ca', '#d3d9e0');
-    grid.rotation.x = Math.PI / 2;
-    grid.position.z = 0.001;
-    s.add(grid);
+    if (terrain) {
+      ground.position.z = -terrain.peak_m * terrain.waves.length - 0.05;
+      this.terrainMesh = new THREE.Mesh(terrainGeometry(terrain, this.centroids),
+        new THREE.MeshLambertMaterial({ color: TERRAIN_COLOR, side: THREE.DoubleSide }));
+      this.terrainMesh.name = 'terrain';
+      s.add(this.terrainMesh);
+    } else {
+      const grid = new THREE.GridHelper(extent, extent * 2, '#b8c0ca', '#d3d9e0');
+      grid.rotation.x = Math.PI / 2;
+      grid.position.z = 0.001;
+      s.add(grid);
+    }
     const layout = this.t.layout;
     const rodRadius = layout.rod_radius_m || 0.01;
     const rodMaterial = new THREE.MeshStandardMaterial({ color: '#374151', roughness: 0.5, metalness: 0.3 });
@@ -104,10 +164,9 @@ export class Replay {
       m.position.set(...o.center_m);
       s.add(m);
     }
-    // The path of the centroid on the ground, drawn up to the current frame.
-    this.centroids = this.frames.map(centroid);
+    // The path of the centroid on the ground (or just above the terrain), drawn up to the current frame.
     const path = new Float32Array(this.frames.length * 3);
-    this.centroids.forEach((c, i) => path.set([c[0], c[1], 0.003], i * 3));
+    this.centroids.forEach((c, i) => path.set([c[0], c[1], (terrain ? terrainHeight(terrain, c[0], c[1]) + 0.02 : 0) + 0.003], i * 3));
     this.pathGeometry = new THREE.BufferGeometry();
     this.pathGeometry.setAttribute('position', new THREE.BufferAttribute(path, 3));
     s.add(new THREE.Line(this.pathGeometry, new THREE.LineBasicMaterial({ color: '#dc2626' })));
@@ -190,6 +249,7 @@ export class Replay {
 
   dispose() {
     this.ro.disconnect();
+    if (this.terrainMesh) this.terrainMesh.geometry.dispose();
     this.renderer.dispose();
   }
 }
