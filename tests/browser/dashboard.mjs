@@ -185,6 +185,52 @@ try {
   if (drawn.objects !== 2 || drawn.rendered !== 2) throw new Error(`at the end of the replay (robot ${drawn.travelled.toFixed(1)} m from its start) the renderer drew ${drawn.rendered} of the ${drawn.objects} cable objects`);
   pass(`after rolling ${drawn.travelled.toFixed(1)} m the replay still draws the cables and the payload's cables`);
 
+  // The replay of an episode on terrain draws the terrain's surface: a mesh whose vertices lie on the
+  // height function of the trajectory's waves (docs/model.md, "Terrain"), drawn by the renderer, and
+  // pixels of the terrain's colour that go when the mesh is hidden.
+  const onTerrain = await daemon.post('/v1/policies', { cables: gait.cables, condition: { terrain: { amplitude_m: 0.3, layout_seed: 4, extent_m: 60 } } });
+  await page.goto(`${base}/#/policies/${onTerrain.id}?fps=10&episode=${encodeURIComponent(JSON.stringify({ settle_s: 1, duration_s: 3 }))}`);
+  await page.waitForFunction(() => window.__replay && window.__replay.replays[0].t.terrain, null, { timeout: 120000 });
+  await page.waitForSelector('#view-a canvas');
+  const brownish = (stats) => {
+    let n = 0;
+    for (let i = 0; i < stats.pixels.length; i += 4) {
+      const [r, g, b] = [stats.pixels[i], stats.pixels[i + 1], stats.pixels[i + 2]];
+      if (r > g + 12 && g > b + 20 && r - b > 50) n += 1;
+    }
+    return n;
+  };
+  const surface = await page.evaluate(() => {
+    const player = window.__replay;
+    const r = player.replays[0];
+    const t = r.t.terrain;
+    const mesh = r.scene.getObjectByName('terrain');
+    if (!mesh) return { mesh: false };
+    const p = mesh.geometry.getAttribute('position');
+    let worst = 0;
+    for (let v = 0; v < p.count; v += 7) {
+      const [x, y, z] = [p.getX(v), p.getY(v), p.getZ(v)];
+      let sum = 0;
+      for (const w of t.waves) sum += Math.cos(w.k_rad_per_m[0] * x + w.k_rad_per_m[1] * y + w.phase_rad);
+      worst = Math.max(worst, Math.abs(z - t.peak_m * sum));
+    }
+    let rendered = false;
+    mesh.onAfterRender = () => { rendered = true; };
+    r.elevation = 0.8;
+    player.seek(player.duration * 0.5);
+    return { mesh: true, vertices: p.count, worst, rendered, peak: t.peak_m };
+  });
+  if (!surface.mesh) throw new Error('the replay of a trajectory on terrain has no terrain mesh');
+  // Float32 vertices: a coordinate of 60 m is rounded by 4e-6 m, the height by 1e-7 m.
+  if (!(surface.vertices > 100 && surface.worst < 1e-4 && surface.rendered)) throw new Error(`terrain mesh: ${JSON.stringify(surface)}`);
+  const withTerrain = brownish(await canvasStats(page, '#view-a canvas'));
+  await page.evaluate(() => { const player = window.__replay; player.replays[0].scene.getObjectByName('terrain').visible = false; player.seek(player.duration * 0.5); });
+  const withoutTerrain = brownish(await canvasStats(page, '#view-a canvas'));
+  await page.evaluate(() => { const player = window.__replay; player.replays[0].scene.getObjectByName('terrain').visible = true; player.seek(player.duration * 0.5); });
+  await shot('replay-terrain');
+  if (withTerrain - withoutTerrain < 400) throw new Error(`the terrain covers only ${withTerrain - withoutTerrain} of 4096 sampled pixels (${withTerrain} with it, ${withoutTerrain} without)`);
+  pass(`the replay on terrain draws its surface (${surface.vertices} vertices on the height function within ${surface.worst.toExponential(1)} m, ${withTerrain - withoutTerrain} of 4096 sampled pixels of its colour)`);
+
   // 8. A sweep of that policy: its evaluation job's page lists each level's distance as the API has it,
   // and the policy's page plots distance against the swept field.
   const sweep = await daemon.post(`/v1/policies/${best.id}/evaluate`, { count: 2, episode: { settle_s: 0.1, duration_s: 0.5 }, sweep: { noise: [0, 0.1] } });

@@ -178,7 +178,7 @@ TEST_P(GaitTest, StatisticsAgreeWithTheTrajectory) {
 
 INSTANTIATE_TEST_SUITE_P(Conditions, GaitTest,
                          ::testing::Values(Case{"nominal", 1}, Case{"noise:0.1", 3}, Case{"broken:3", 1},
-                                           Case{"obstacles", 2}),
+                                           Case{"obstacles", 2}, Case{"terrain", 2}),
                          [](const ::testing::TestParamInfo<Case>& info) {
                            std::string name = info.param.condition;
                            return name.substr(0, name.find(':'));
