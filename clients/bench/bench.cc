@@ -113,6 +113,23 @@ int RunBench(const BenchOptions& options) {
         MedianSeconds(repeats, [&] { sim::Evaluate(robot, field, episode, rolling, 1, nullptr); });
   }
 
+  // The default terrain (one draw) under the same gait, against open ground; and, as the before figure,
+  // through Bullet's own convex-concave algorithm, which the terrain's algorithm equals bit for bit
+  // (sim/terrain_collision.h).
+  std::fprintf(stderr, "bench: a rolling gait on the default terrain\n");
+  sim::Condition rough;
+  rough.terrain = sim::Terrain{};
+  rough.terrain->layout_seed = 1;
+  sim::Evaluation on_terrain;
+  const double terrain_s =
+      MedianSeconds(repeats, [&] { on_terrain = sim::Evaluate(robot, rough, episode, rolling, 1, nullptr); });
+  double bullet_terrain_s = 0;
+  {
+    const sim::internal::ScopedFieldCollision bullet(sim::internal::FieldCollision::kBulletCompound);
+    bullet_terrain_s =
+        MedianSeconds(repeats, [&] { sim::Evaluate(robot, rough, episode, rolling, 1, nullptr); });
+  }
+
   std::fprintf(stderr, "bench: settled-state reuse\n");
   sim::SettledCache cache;
   sim::Evaluate(robot, {}, episode, policy, 1, &cache);  // warm the cache
@@ -167,6 +184,16 @@ int RunBench(const BenchOptions& options) {
         {"target_ratio_max", 1.15},
         {"seconds_in_field_bullet_compound", bullet_field_s},
         {"bullet_compound_ratio_to_open_ground", bullet_field_s / open_s}}},
+      {"terrain",
+       {{"samples_per_side",
+         sim::TerrainSamplesPerSide(
+             *rough.terrain, sim::TerrainExtent_m(*rough.terrain, robot.rod_length_m, episode.duration_s))},
+        {"distance_m", on_terrain.distance_m},
+        {"seconds_open_ground", open_s},
+        {"seconds_on_terrain", terrain_s},
+        {"ratio_to_open_ground", terrain_s / open_s},
+        {"seconds_on_terrain_bullet_convex_concave", bullet_terrain_s},
+        {"bullet_convex_concave_ratio_to_open_ground", bullet_terrain_s / open_s}}},
       {"settled_state_reuse",
        {{"seconds_without_cache", eval_s},
         {"seconds_with_cache", cached_s},

@@ -11,6 +11,8 @@ inline constexpr const char* kBenchDescription =
     "  obstacles            a rolling hand-coded gait in the default obstacle field (one layout) against\n"
     "                       open ground (target: at most 1.15 times), and through Bullet's own compound\n"
     "                       algorithm (the before figure; bit-identical results)\n"
+    "  terrain              the same gait on the default terrain (one draw) against open ground, and\n"
+    "                       through Bullet's own convex-concave algorithm (the before figure)\n"
     "  settled_state_reuse  the saving of reusing the cached settled state (the first 5 s)\n"
     "  batch_of_8           8 evaluations on 1 and on --threads workers of the evaluator, their speedup\n"
     "                       (target: at least 1.8 on 2 threads) and that of bare Bullet threads\n"
