@@ -74,7 +74,8 @@ std::array<bool, kNumCables> PresentCables(const Condition& condition) {
   return present;
 }
 
-bool BodiesSane(const World& world) {
+// `below_m`: the lowest sane height (kSaneBelow_m under the lowest ground).
+bool BodiesSane(const World& world, double below_m = kSaneBelow_m) {
   for (int i = 0; i < World::kNumBodies; ++i) {
     const btRigidBody& body = world.body(i);
     const btVector3& p = body.getWorldTransform().getOrigin();
@@ -83,7 +84,7 @@ bool BodiesSane(const World& world) {
     const bool finite = std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()) &&
                         std::isfinite(v.length2()) && std::isfinite(w.length2());
     if (!finite || std::abs(p.x()) > kSaneHorizontal_m || std::abs(p.y()) > kSaneHorizontal_m ||
-        p.z() < kSaneBelow_m || p.z() > kSaneAbove_m || v.length() > kSaneSpeed_m_s) {
+        p.z() < below_m || p.z() > kSaneAbove_m || v.length() > kSaneSpeed_m_s) {
       return false;
     }
   }
@@ -125,6 +126,12 @@ std::optional<TerrainLayout> TerrainFor(const RobotSpec& robot, const Condition&
   return LayTerrain(*condition.terrain, robot.rod_length_m, episode.duration_s, seed);
 }
 
+// The lowest sane height of a body: kSaneBelow_m under the lowest the ground can be (the terrain's K
+// waves all at their troughs).
+double SaneBelow_m(const std::optional<TerrainLayout>& terrain) {
+  return terrain ? kSaneBelow_m - terrain->peak_m * kTerrainWaves : kSaneBelow_m;
+}
+
 // A drop pose moved up or down so that its lowest cap is the drop height above the terrain under it:
 // min over nodes of z - rod_radius - h(x, y) becomes drop_height_m. Unchanged without terrain.
 NodePositions OnTerrain(const RobotSpec& robot, const std::optional<TerrainLayout>& terrain,
@@ -161,7 +168,8 @@ std::shared_ptr<const SettledState> SettleRobot(const RobotSpec& robot, const Co
     if (StopAt(k, stop)) return nullptr;
     world.Sense();
     stable = world.ActuateAndStep(rest, episode.dt_s);
-    if ((k + 1) % sample_every == 0 || k + 1 == steps) stable = stable && BodiesSane(world);
+    if ((k + 1) % sample_every == 0 || k + 1 == steps)
+      stable = stable && BodiesSane(world, SaneBelow_m(terrain));
     observe(world, (k + 1) * episode.dt_s, rest);
   }
   auto state = std::make_shared<SettledState>(world.GetState());
@@ -558,7 +566,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
 
     // Every sample period: the stability check, then the sampled statistics on a fresh Sense.
     if ((k + 1) % sample_every != 0) continue;
-    stable = stable && BodiesSane(world);
+    stable = stable && BodiesSane(world, SaneBelow_m(terrain));
     if (!stable) break;
     world.Sense();
     meter.ObserveSample(world);

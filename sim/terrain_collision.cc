@@ -42,8 +42,38 @@ class NearSegment final : public btTriangleCallback {
   btScalar reach_;
 };
 
+// The box of field cells worth visiting for the segment from a to b (in the field's frame): around the
+// part of the segment within `reach` of the field's height range (no triangle is nearer any other part),
+// grown by `reach`, within the box Bullet's triangle callback tests against (`lo`, `hi` on entry). False
+// when that is empty. Every triangle NearSegment passes lies in it, so visiting only these cells, in
+// Bullet's order, drops no triangle that Bullet's test could give a contact.
+bool NearBox(const btConcaveShape& field, const btVector3& a, const btVector3& b, btScalar reach,
+             btVector3& lo, btVector3& hi) {
+  btVector3 field_lo, field_hi;
+  field.getAabb(btTransform::getIdentity(), field_lo, field_hi);
+  const btScalar z_lo = field_lo.z() - reach, z_hi = field_hi.z() + reach;
+  btScalar t0 = 0, t1 = 1;
+  const btScalar dz = b.z() - a.z();
+  if (dz == 0) {
+    if (a.z() < z_lo || a.z() > z_hi) return false;
+  } else {
+    btScalar enter = (z_lo - a.z()) / dz, leave = (z_hi - a.z()) / dz;
+    if (enter > leave) std::swap(enter, leave);
+    t0 = std::max(t0, enter);
+    t1 = std::min(t1, leave);
+    if (t0 > t1) return false;
+  }
+  const btVector3 p0 = a + (b - a) * t0, p1 = a + (b - a) * t1;
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = std::max(lo[k], std::min(p0[k], p1[k]) - reach);
+    hi[k] = std::min(hi[k], std::max(p0[k], p1[k]) + reach);
+    if (lo[k] > hi[k]) return false;
+  }
+  return true;
+}
+
 // Bullet's btConvexConcaveCollisionAlgorithm::processCollision for a capsule or sphere against a height
-// field, with NearSegment in front of its triangle callback.
+// field, with NearSegment in front of its triangle callback, over the cells of NearBox only.
 class TerrainCollisionAlgorithm final : public btActivatingCollisionAlgorithm {
  public:
   TerrainCollisionAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
@@ -82,8 +112,12 @@ class TerrainCollisionAlgorithm final : public btActivatingCollisionAlgorithm {
     }
     const btScalar reach = radius + triangle_margin + callback_.m_manifoldPtr->getContactBreakingThreshold() +
                            result->m_closestPointDistanceThreshold + kSlack_m;
-    NearSegment near(&callback_, X_TW * a, X_TW * b, reach);
-    field->processAllTriangles(&near, callback_.getAabbMin(), callback_.getAabbMax());
+    const btVector3 a_T = X_TW * a, b_T = X_TW * b;
+    btVector3 lo = callback_.getAabbMin(), hi = callback_.getAabbMax();
+    if (NearBox(*field, a_T, b_T, reach, lo, hi)) {
+      NearSegment near(&callback_, a_T, b_T, reach);
+      field->processAllTriangles(&near, lo, hi);
+    }
     result->refreshContactPoints();
     callback_.clearWrapperData();
   }

@@ -210,6 +210,7 @@ check("GET", f"/v1/policies/{pid}/trajectory?fps=5&format=csv&episode=%7B%22sett
 check("GET", f"/v1/jobs/{jid}?format=csv", 422)
 check("GET", f"/v1/policies/{pid}/trajectory?fps=5&seed=1&condition=noise:0.1&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D", 200)
 check("GET", f"/v1/policies/{pid}/trajectory?fps=5&condition=obstacles&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D", 200)
+check("GET", f"/v1/policies/{pid}/trajectory?fps=5&condition=terrain&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D", 200)
 
 # Operations and documentation.
 check("GET", "/healthz", 200, token=False)

@@ -153,6 +153,25 @@ TEST(TerrainEpisodeTest, TouchingIsMeasuredFromTheTerrain) {
   EXPECT_EQ(e.face_changes, 0);
 }
 
+// The stability check's floor follows the terrain: a passive robot resting in a trough so deep (17 m) that
+// its bodies are below the flat ground's sane floor (kSaneBelow_m = -10 m) is stable. The first such
+// layout seed is found by search (a few thousand draws).
+TEST(TerrainEpisodeTest, ARobotInADeepTroughIsStable) {
+  const RobotSpec robot;
+  const Episode episode{2.0, 1.0, 0.001};
+  Condition deep = OnTerrain(5.0);
+  deep.terrain->wavelength_m = 300;
+  uint64_t seed = 1;
+  for (;; ++seed) {
+    deep.terrain->layout_seed = seed;
+    if (TerrainHeight_m(LayTerrain(*deep.terrain, robot.rod_length_m, episode.duration_s, 0), 0, 0) < -17)
+      break;
+  }
+  const Evaluation e = Evaluate(robot, deep, episode, Passive(robot), 1);
+  EXPECT_TRUE(e.stable);
+  EXPECT_LT(e.final_com_m[2], -12.0);
+}
+
 // On terrain an evaluation is a function of its spec and seed: the same twice, on two threads as on one,
 // with the settle cache as without; another seed draws another terrain; a layout_seed fixes it.
 TEST(TerrainEpisodeTest, EvaluationsOnTerrainAreDeterministic) {
