@@ -410,8 +410,10 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     expected["objective"] = {{"repeats", stored["algorithm"]["repeats"]}, {"common_random_numbers", false}};
     expected["algorithm"].erase("repeats");
     // The motor's acceleration limit came later too: unset, as the job ran; and so did the robot's
-    // preset, its rod inertia and the control ramp: the capsule box and no ramp, as the job ran.
+    // preset, its rod inertia and the control ramp: the capsule box and no ramp, as the job ran; and the
+    // terrain: none, flat ground as the job ran.
     expected["condition"]["max_acceleration_m_s2"] = nullptr;
+    expected["condition"]["terrain"] = nullptr;
     AddStoredWithout(expected);
     EXPECT_EQ(ToJson(*spec), expected) << key;
     nlohmann::json repeated = stored;
@@ -423,6 +425,7 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
   ASSERT_TRUE(spec.ok());
   nlohmann::json expected = evaluation;
   expected["condition"]["max_acceleration_m_s2"] = nullptr;
+  expected["condition"]["terrain"] = nullptr;
   AddStoredWithout(expected);
   EXPECT_EQ(ToJson(*spec), expected);
 }
@@ -436,6 +439,7 @@ TEST(SpecTest, AnExportedPolicyImportsAsBefore) {
   EXPECT_EQ(imported->policy.at("reevaluation"), before.at("reevaluation"));
   nlohmann::json blocks = before;
   blocks["condition"]["max_acceleration_m_s2"] = nullptr;  // declared since: unset
+  blocks["condition"]["terrain"] = nullptr;                // likewise
   AddStoredWithout(blocks);
   EXPECT_EQ(imported->robot, blocks.at("robot"));
   EXPECT_EQ(imported->condition, blocks.at("condition"));
@@ -598,8 +602,8 @@ TEST(SpecTest, TheReferenceListsEveryBlock) {
     names.insert(block.name);
     EXPECT_FALSE(block.rows.empty()) << block.name;
   }
-  EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "episode", "robot", "algorithm",
-                                          "budget", "objective", "test", "evaluate", "policy"}));
+  EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "terrain", "episode", "robot",
+                                          "algorithm", "budget", "objective", "test", "evaluate", "policy"}));
 }
 
 TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {
