@@ -1,11 +1,13 @@
 add_library(tensegrity_sim STATIC
   robot.cc
   condition.cc
+  terrain.cc
   policy.cc
   controller.cc
   placement.cc
   world.cc
   field_collision.cc
+  terrain_collision.cc
   evaluate.cc
   sensors.cc
 )
@@ -20,11 +22,14 @@ tensegrity_headers(tensegrity_sim
     policy.h
     robot.h
     sensors.h
+    terrain.h
   INTERNAL
     cable_law.h
     field_collision.h
     placement.h
     rng.h
+    terrain_collision.h
+    terrain_grid.h
     world.h
 )
 target_link_libraries(tensegrity_sim PUBLIC tensegrity_base PkgConfig::BULLET nlohmann_json::nlohmann_json Threads::Threads)

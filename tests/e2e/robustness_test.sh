@@ -157,13 +157,13 @@ EPISODE_Q=$(jq -rn --arg e "$EPISODE" '$e | @uri')
 req GET "/v1/policies/$POLICY/trajectory?fps=10&episode=$EPISODE_Q&condition=obstacles"
 expect_status 200 trajectory
 echo "$BODY" >"$WORK/trajectory.json"
-jq -e '(keys == ["fps", "frames", "layout", "obstacles"]) and
+jq -e '(keys == ["fps", "frames", "layout", "obstacles", "terrain"]) and .terrain == null and
        (.layout | keys == ["cables", "payload_cables", "payload_radius_m", "rod_radius_m", "rods"]) and
        (.layout.rods | length) == 6 and (.layout.cables | length) == 24 and (.layout.payload_cables | length) == 8 and
        (.obstacles | length) > 0 and (.obstacles[0] | keys == ["center_m", "radius_m"]) and
        (.frames | length) == 41 and .frames[0].t_s == 0 and
        (.frames[-1].t_s - 4 | if . < 0 then -. else . end) < 1e-6 and
-       (.frames | all((keys == ["nodes", "payload", "rest_lengths_m", "t_s", "tensions_N"]) and
+       (.frames | all((keys == ["nodes", "payload", "rest_lengths_m", "sensors", "t_s", "tensions_N"]) and
                       (.nodes | length) == 12 and (.payload | length) == 3 and
                       (.rest_lengths_m | length) == 24 and (.tensions_N | length) == 24))' \
   "$WORK/trajectory.json" >/dev/null ||
@@ -172,7 +172,10 @@ curl -sf "$URL/v1/policies/$POLICY/trajectory?fps=10&episode=$EPISODE_Q&conditio
   >"$WORK/trajectory.csv" || fail "trajectory CSV"
 (($(wc -l <"$WORK/trajectory.csv") == 42)) || fail "trajectory CSV rows: $(wc -l <"$WORK/trajectory.csv")"
 COLUMNS_CSV=$(head -n 1 "$WORK/trajectory.csv")
-(($(tr ',' '\n' <<<"$COLUMNS_CSV" | wc -l) == 1 + 36 + 3 + 24 + 24)) || fail "trajectory CSV columns: $COLUMNS_CSV"
+# t_s, 12 nodes x 3, the payload, rest lengths and tensions; then the sensor reading: its time, 12 contacts,
+# 24 lengths, 24 tensions, 9 orientation entries, 3 rates, 3 specific forces and the base face.
+(($(tr ',' '\n' <<<"$COLUMNS_CSV" | wc -l) == 1 + 36 + 3 + 24 + 24 + 1 + 12 + 24 + 24 + 9 + 3 + 3 + 1)) ||
+  fail "trajectory CSV columns: $COLUMNS_CSV"
 [[ "$COLUMNS_CSV" == t_s,node0_x_m,node0_y_m,node0_z_m,node1_x_m,*,node11_z_m,payload_x_m,payload_y_m,payload_z_m,rest_length0_m,*,rest_length23_m,tension0_N,*,tension23_N ]] ||
   fail "trajectory CSV header: $COLUMNS_CSV"
 csv_x=$(sed -n 42p "$WORK/trajectory.csv" | cut -d, -f2)

@@ -410,13 +410,15 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     expected["objective"] = {{"repeats", stored["algorithm"]["repeats"]}, {"common_random_numbers", false}};
     expected["algorithm"].erase("repeats");
     // The motor's acceleration limit came later too: unset, as the job ran; and so did the robot's
-    // preset, its rod inertia and the control ramp: the capsule box and no ramp, as the job ran.
+    // preset, its rod inertia and the control ramp: the capsule box and no ramp, as the job ran; and the
+    // terrain: none, flat ground as the job ran.
     expected["condition"]["max_acceleration_m_s2"] = nullptr;
     // The start face, the sensors and the controller family came later still: the paper's face, the
     // default sensors, the sinusoid.
     expected["condition"]["start_face"] = 0;
     expected["condition"]["sensors"] = nullptr;
     expected["policy"] = {{"kind", "sinusoid"}};
+    expected["condition"]["terrain"] = nullptr;
     AddStoredWithout(expected);
     EXPECT_EQ(ToJson(*spec), expected) << key;
     nlohmann::json repeated = stored;
@@ -430,6 +432,7 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
   expected["condition"]["max_acceleration_m_s2"] = nullptr;
   expected["condition"]["start_face"] = 0;
   expected["condition"]["sensors"] = nullptr;
+  expected["condition"]["terrain"] = nullptr;
   AddStoredWithout(expected);
   EXPECT_EQ(ToJson(*spec), expected);
 }
@@ -445,6 +448,7 @@ TEST(SpecTest, AnExportedPolicyImportsAsBefore) {
   blocks["condition"]["max_acceleration_m_s2"] = nullptr;  // declared since: unset
   blocks["condition"]["start_face"] = 0;                   // and these: their defaults
   blocks["condition"]["sensors"] = nullptr;
+  blocks["condition"]["terrain"] = nullptr;                // likewise
   AddStoredWithout(blocks);
   EXPECT_EQ(imported->robot, blocks.at("robot"));
   EXPECT_EQ(imported->condition, blocks.at("condition"));
@@ -608,8 +612,9 @@ TEST(SpecTest, TheReferenceListsEveryBlock) {
     names.insert(block.name);
     EXPECT_FALSE(block.rows.empty()) << block.name;
   }
-  EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "episode", "robot", "algorithm",
-                                          "budget", "objective", "test", "evaluate", "policy"}));
+  EXPECT_EQ(names, (std::set<std::string>{"job", "condition", "obstacles", "terrain", "sensors", "controller",
+                                          "episode", "robot", "algorithm", "budget", "objective", "test",
+                                          "evaluate", "policy"}));
 }
 
 TEST(SpecTest, ExtendRequestNeedsOnePositiveAmount) {

@@ -69,6 +69,8 @@ TEST(JsonFuzzTest, LoadersNeverCrashAndNameTheField) {
   const nlohmann::json robot_json = ToJson(robot);
   Condition rich;
   rich.obstacles = Obstacles{};
+  rich.terrain = Terrain{};
+  rich.terrain->layout_seed = 3;
   rich.broken_cables = {1, 2};
   rich.sensors = SensorSpec{};
   rich.sensors->orientation_noise_rad = 0.01;
