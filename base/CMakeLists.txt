@@ -11,6 +11,7 @@ tensegrity_headers(tensegrity_base
     error.h
     result.h
     rng.h
+    task.h
     wire.h
 )
 target_link_libraries(tensegrity_base INTERFACE nlohmann_json::nlohmann_json)

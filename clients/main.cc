@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "base/json.h"
+#include "base/task.h"
 #include "bench/bench.h"
 #include "jobs/experiment.h"
 #include "jobs/job.h"
@@ -102,6 +103,7 @@ struct LocalFlags {
   std::string condition;
   std::string episode;
   std::string robot;
+  std::string task;
   uint64_t seed = 0;
   double fps = 30.0;
   bool csv = false;  // trajectory: one row per frame (sim::TrajectoryCsv)
@@ -230,7 +232,9 @@ CLI::Option* AddLocalFlags(CLI::App& command, LocalFlags& flags, bool with_fps) 
   command.add_option("--condition", flags.condition, "condition JSON or shorthand (default: the policy's)");
   command.add_option("--episode", flags.episode, "episode JSON (default: the policy's, else DESIGN.md §6)");
   command.add_option("--robot", flags.robot, "robot JSON (default: the policy's, else DESIGN.md §4)");
-  command.add_option("--seed", flags.seed, "evaluation seed (noise and start jitter)");
+  command.add_option("--task", flags.task,
+                     "task JSON, objective.task (default: the policy's, else distance; docs/evaluation.md)");
+  command.add_option("--seed", flags.seed, "evaluation seed (noise, start jitter and the task's goal)");
   if (with_fps) {
     command.add_option("--fps", flags.fps, "frames per second")->check(CLI::Range(1.0, 1000.0));
     command.add_flag("--csv", flags.csv, "CSV, one row per frame (columns: docs/http.md), instead of JSON");
@@ -244,6 +248,7 @@ struct LocalRun {
   sim::RobotSpec robot;
   sim::Condition condition;
   sim::Episode episode;
+  base::Task task;
   sim::Policy policy;
 };
 
@@ -272,6 +277,12 @@ base::Result<LocalRun> LoadLocalRun(const LocalFlags& flags) {
   BASE_TRY(episode, block(flags.episode, "episode", "--episode"));
   BASE_TRY(episode_value, OrUsage(sim::EpisodeFromJson(episode->first), episode->second));
   run.episode = *episode_value;
+  BASE_TRY(task, block(flags.task, "task", "--task"));
+  base::FieldErrors task_errors;
+  run.task = base::TaskFields().Read(task->first, "task", task_errors);
+  if (!task_errors.empty()) {
+    return Usage(task->second + ": " + task_errors.front().field + " " + task_errors.front().message);
+  }
   nlohmann::json signals = nlohmann::json::object();
   if (file.contains("cables")) signals["cables"] = file.at("cables");
   if (file.contains("genome")) signals["genome"] = file.at("genome");
@@ -286,9 +297,14 @@ int RunEval(const Call& call) {
   if (!loaded) return UsageFailure(loaded.error());
   const LocalRun& run = *loaded;
   sim::SettledCache cache;
-  const sim::Evaluation evaluation =
-      sim::Evaluate(run.robot, run.condition, run.episode, run.policy, call.args.local.seed, &cache);
-  std::cout << sim::ToJson(evaluation, run.condition, run.episode).dump(2) << "\n";
+  const uint64_t seed = call.args.local.seed;
+  const sim::Evaluation evaluation = sim::Evaluate(run.robot, run.condition, run.episode, run.policy, seed,
+                                                   &cache, {}, sim::DrawGoal(run.task, seed));
+  // The evaluation, and its fitness under the task (what a job of that task reports).
+  nlohmann::json out = sim::ToJson(evaluation, run.condition, run.episode);
+  out["task"] = base::TaskFields().Write(run.task);
+  out["fitness_m"] = sim::TaskFitness_m(run.task, evaluation);
+  std::cout << out.dump(2) << "\n";
   return 0;
 }
 
@@ -297,8 +313,9 @@ int RunLocalTrajectory(const LocalFlags& flags) {
   const auto loaded = LoadLocalRun(flags);
   if (!loaded) return UsageFailure(loaded.error());
   const LocalRun& run = *loaded;
-  const sim::Trajectory trajectory =
-      sim::RecordTrajectory(run.robot, run.condition, run.episode, run.policy, flags.seed, flags.fps);
+  const sim::Trajectory trajectory = sim::RecordTrajectory(run.robot, run.condition, run.episode, run.policy,
+                                                           flags.seed, flags.fps, {},
+                                                           sim::DrawGoal(run.task, flags.seed));
   if (flags.csv) {
     std::cout << sim::TrajectoryCsv(trajectory);
   } else {
@@ -563,7 +580,7 @@ std::string Algorithm(const nlohmann::json& job) {
 }
 
 // An evaluation job's levels, one row each: what the level changes, the distance over seeds (mean, sd,
-// 95 % CI, median) and how the policy moved and loaded its hardware (means; maxima of peak tension and
+// 95 % CI, median), the mean fitness under the job's task (the distance's for distance) and how the policy moved and loaded its hardware (means; maxima of peak tension and
 // motor speed).
 void PrintEvaluationLevels(const nlohmann::json& levels) {
   if (!levels.is_array() || levels.empty()) return;
@@ -581,12 +598,12 @@ void PrintEvaluationLevels(const nlohmann::json& levels) {
         {Cell(Field(level, "level")), condition,
          Cell(Field(level, "runs")) + "/" + Cell(Field(level, "seeds")), Cell(Field(distance, "mean"), true),
          Cell(Field(distance, "sd"), true), ci, Cell(Field(distance, "median"), true),
-         Cell(Field(level, "froude_number_mean"), true), Cell(Field(level, "rotation_rate_rpm_mean"), true),
+         Cell(Field(Field(level, "fitness_m"), "mean"), true), Cell(Field(level, "froude_number_mean"), true), Cell(Field(level, "rotation_rate_rpm_mean"), true),
          Cell(Field(level, "airborne_fraction_mean"), true), Cell(Field(level, "peak_tension_N_max"), true),
          Cell(Field(level, "peak_motor_speed_m_s_max"), true)});
   }
   std::cout << "\n";
-  PrintTable({"level", "condition", "runs", "mean_m", "sd_m", "ci95_m", "median_m", "froude", "rpm",
+  PrintTable({"level", "condition", "runs", "mean_m", "sd_m", "ci95_m", "median_m", "fitness_m", "froude", "rpm",
               "airborne", "max_tension_N", "max_motor_m_s"},
              rows);
 }

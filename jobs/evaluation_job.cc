@@ -47,6 +47,11 @@ nlohmann::json EvaluationLevelSummaries(const EvaluationSpec& spec,
     level["runs"] = rows.size();
     const std::vector<double> distance = Column(rows, "distance_m");
     level["distance_m"] = SummaryJson(optim::Summarize(distance));
+    std::vector<double> fitness = Column(rows, "fitness_m");
+    for (size_t i = 0; i < fitness.size(); ++i) {
+      if (!rows[i]->contains("fitness_m")) fitness[i] = distance[i];
+    }
+    level["fitness_m"] = SummaryJson(optim::Summarize(fitness));
     for (const LevelFigure& figure : kLevelFigures) {
       std::vector<double> column = Column(rows, figure.key);
       std::erase_if(column, [](double x) { return std::isnan(x); });

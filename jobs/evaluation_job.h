@@ -19,6 +19,8 @@ struct LevelFigure {
   const char* description;
 };
 inline constexpr LevelFigure kLevelFigures[] = {
+    {"heading_displacement_m", "mean", "mean displacement along the goal heading [m]"},
+    {"target_progress_m", "mean", "mean progress toward the target [m]"},
     {"rotation_rad", "mean", "mean net rotation [rad]"},
     {"rotation_rate_rpm", "mean", "mean rotation rate [rpm]"},
     {"froude_number", "mean", "mean Froude number of the mean speed, v^2 / (g R)"},
@@ -38,9 +40,10 @@ inline constexpr LevelFigure kLevelFigures[] = {
 // One summary per level of `spec` over the results recorded so far (results in idx order, as the store
 // lists them): {"level", "field", "value", "condition", "seeds" (planned), "runs" (done),
 // "distance_m": {"n", "mean", "sd", "se", "ci95_low", "ci95_high", "min", "q1", "median", "q3", "max"}
-// (optim::Summarize; a figure that is not defined, e.g. sd of one run, is null), "<key>_<statistic>" for
-// every kLevelFigures row, and "stable_fraction"} (the figures null while a level has no run, or when no
-// run has the key: results stored before it was measured). Pure.
+// (optim::Summarize; a figure that is not defined, e.g. sd of one run, is null), "fitness_m" the same of
+// the task's fitness (a row without "fitness_m", stored before tasks existed, measured the distance),
+// "<key>_<statistic>" for every kLevelFigures row, and "stable_fraction"} (the figures null while a level has
+// no run, or when no run has the key: results stored before it was measured). Pure.
 nlohmann::json EvaluationLevelSummaries(const EvaluationSpec& spec,
                                         std::span<const store::EvaluationResult> results);
 
@@ -65,6 +68,10 @@ inline constexpr const char* kEvaluationCsvColumns[] = {"level",
                                                         "rotation_rate_rpm",
                                                         "obstacles_touched",
                                                         "noise_rest_length_dev_rel",
+                                                        "goal_heading_rad",
+                                                        "heading_displacement_m",
+                                                        "target_progress_m",
+                                                        "fitness_m",
                                                         "stable"};
 
 // The results as CSV: a header of kEvaluationCsvColumns, then one row per level and seed (idx order);

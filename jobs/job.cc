@@ -44,11 +44,11 @@ int GenomeSize(const optim::AlgorithmConfig& config) {
 
 // What the optimiser knows of the simulated objective: noisy when two evaluations of one policy can differ
 // (sim::Stochastic: as the spec's fields declare it, e.g. noise, start jitter, obstacles without a
-// layout_seed), and the phase gene of every cable (gene 4i+3) wraps around. The hand-coded reduced genome
-// has no phase gene (and is walked as a grid).
+// layout_seed, or a goal drawn per episode), and the phase gene of every cable (gene 4i+3) wraps around. The
+// hand-coded reduced genome has no phase gene (and is walked as a grid).
 optim::Problem SimProblem(const optim::AlgorithmConfig& config, const JobSpec& spec) {
   optim::Problem problem;
-  problem.noisy = sim::Stochastic(spec.robot, spec.condition, spec.episode);
+  problem.noisy = sim::Stochastic(spec.robot, spec.condition, spec.episode, spec.objective.task);
   problem.objective = spec.objective;
   if (!ReducedGenome(config)) {
     for (int cable = 0; cable < sim::kNumCables; ++cable)
@@ -167,13 +167,14 @@ class JobRunImpl {
 
   optim::ThreadPool& threads() { return pool->threads(); }
 
-  // The objective of DESIGN.md §6: the distance of the genome's policy in one seeded episode; none when
-  // the episode was stopped (the batch then ends as cancelled and the generation is abandoned).
+  // The objective of DESIGN.md §6: the task's fitness of the genome's policy in one seeded episode (the
+  // distance rolled by default; sim::TaskFitness_m); none when the episode was stopped (the batch then
+  // ends as cancelled and the generation is abandoned).
   optim::Objective Objective() const {
     return [this](std::span<const double> genome, uint64_t seed) -> std::optional<double> {
       auto evaluation = pool->RunEpisode(setup, encoded, genome, seed, cache, stop, observe);
       if (!evaluation) return std::nullopt;
-      return evaluation->distance_m;
+      return sim::TaskFitness_m(setup.task, *evaluation);
     };
   }
 
@@ -189,6 +190,10 @@ class JobRunImpl {
     // (handcoded, wave_grid) genome is kept instead: its policy may lie outside the 96-gene box, so the
     // cables alone describe it exactly.
     stored.policy[ReducedGenome(config) ? "reduced_genome" : "genome"] = best.genome;
+    // The task its fitness measures, when not the distance (a policy without one was trained for distance):
+    // its evaluations default to it.
+    if (spec.objective.task != base::Task{})
+      stored.policy["task"] = base::TaskFields().Write(spec.objective.task);
     if (best.reevaluation_seeds > 0) {
       stored.policy["reevaluation"] = {{"seeds", best.reevaluation_seeds},
                                        {"mean_m", best.score},
@@ -237,6 +242,7 @@ Result<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePool&
   impl->setup.condition = spec.condition;
   impl->setup.episode = spec.episode;
   impl->setup.reduced_genome = ReducedGenome(spec.algorithm);
+  impl->setup.task = spec.objective.task;
   impl->encoded = pool.Encode(impl->setup);
   impl->pool = &pool;
   impl->cache = cache;
@@ -352,6 +358,7 @@ Result<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
       return Failure(ErrorCode::kInvalidField, "the stored policy is invalid: " + setup.error().message,
                      setup.error().field);
     }
+    setup->task = spec.task;
     EncodedSetup encoded = pool.Encode(*setup);
     setups.emplace(level, std::pair{std::move(setup).value(), std::move(encoded)});
   }
@@ -369,6 +376,7 @@ Result<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,
       return;
     }
     results[i] = sim::ToJson(*evaluation, setup.condition, spec.episode);
+    results[i]["fitness_m"] = sim::TaskFitness_m(spec.task, *evaluation);
   });
   // A stopped evaluation is never returned, so never stored.
   if (stopped) return Failure(ErrorCode::kCancelled, "stopped");

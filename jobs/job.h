@@ -119,7 +119,8 @@ nlohmann::json PopulationFromCheckpoint(const nlohmann::json& checkpoint,
                                         optim::MemberPage page = {});
 
 // Evaluates episodes `indices` (k in [0, spec.EpisodeCount()): level k / seeds, seed k % seeds) of an
-// evaluation job on the pool: the evaluation JSON of §12 for each, in the order of `indices`. Errors:
+// evaluation job on the pool: the evaluation JSON of §12 for each, with its "fitness_m" under the spec's
+// task (sim::TaskFitness_m), in the order of `indices`. Errors:
 // kStopped when `stop` was raised (nothing of the chunk is kept); kInvalidSpec when the stored policy is
 // invalid. An exception of an evaluation is rethrown on the calling thread.
 Result<std::vector<nlohmann::json>> EvaluateSeeds(const EvaluationSpec& spec,

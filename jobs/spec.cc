@@ -240,6 +240,7 @@ const base::Fields<Sweep>& SweepFields() {
 struct EvaluationRequest {
   sim::Condition condition;
   sim::Episode episode;
+  base::Task task;
   std::vector<uint64_t> seeds = {0};
   std::optional<int64_t> count;
   uint64_t seed = 0;
@@ -249,13 +250,17 @@ struct EvaluationRequest {
 const base::Fields<EvaluationRequest>& EvaluationRequestFields() {
   static const auto* fields =
       &(*new base::Fields<EvaluationRequest>(
-            "An evaluation of a stored policy: POST /v1/policies/{id}/evaluate. The condition and episode "
-            "default to the policy's own. The seeds are `seeds`, or `count` consecutive ones from `seed`; "
+            "An evaluation of a stored policy: POST /v1/policies/{id}/evaluate. The condition, episode and "
+            "task default to the policy's own. The seeds are `seeds`, or `count` consecutive ones from "
+            "`seed`; "
             "a `sweep` runs each of its levels on those seeds."))
            .Object("condition", &EvaluationRequest::condition, sim::ConditionFields(),
                    "the test condition, or a shorthand string; with a sweep, the base of every level")
            .Nullable()
            .Object("episode", &EvaluationRequest::episode, sim::EpisodeFields(), "episode timing")
+           .Nullable()
+           .Object("task", &EvaluationRequest::task, base::TaskFields(),
+                   "what each episode's fitness measures (objective.task); default: the policy's own")
            .Nullable()
            .IntegerArray("seeds", &EvaluationRequest::seeds, 0, UINT64_MAX, 1, kMaxEvaluationSeeds, "",
                          "one episode per seed (not with count)")
@@ -331,6 +336,7 @@ struct PolicyImportBody {
   std::optional<sim::RobotSpec> robot;
   std::optional<sim::Condition> condition;
   std::optional<sim::Episode> episode;
+  std::optional<base::Task> task;
   std::optional<double> fitness_m;
   nlohmann::json informational = nlohmann::json::object();  // the informational keys, as given
 };
@@ -371,6 +377,8 @@ const ImportFields& PolicyImportFields() {
                         "the condition it was found for")
         .OptionalObject("episode", &PolicyImportBody::episode, sim::EpisodeFields(),
                         "the episode it was found for")
+        .OptionalObject("task", &PolicyImportBody::task, base::TaskFields(),
+                        "the task it was trained for (objective.task); null: distance")
         .OptionalNumber("fitness_m", &PolicyImportBody::fitness_m, -kAny, kAny, "m", "its fitness");
     f->Custom("evaluation_seed", "integer", "[0, 18446744073709551615]",
               {{"type", "integer"}, {"minimum", 0}, {"maximum", UINT64_MAX}},
@@ -599,7 +607,8 @@ nlohmann::json ToJson(const EvaluationSpec& spec) {
   nlohmann::json j = {{"policy_id", spec.policy_id},          {"policy", spec.policy},
                       {"robot", sim::ToJson(spec.robot)},     {"condition", sim::ToJson(spec.condition)},
                       {"episode", sim::ToJson(spec.episode)}, {"seeds", spec.seeds}};
-  // A plain evaluation is stored as before sweeps existed.
+  // An evaluation of the distance is stored as before tasks existed, a plain one as before sweeps did.
+  if (spec.task != base::Task{}) j["task"] = base::TaskFields().Write(spec.task);
   if (!spec.levels.empty()) j["levels"] = EvaluationLevelsJson(spec);
   return j;
 }
@@ -639,9 +648,13 @@ Result<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id,
   if (policy.contains("episode") && !policy.at("episode").is_null()) {
     defaults.episode = sim::EpisodeFields().Read(policy.at("episode"), "episode", errors);
   }
+  if (policy.contains("task") && !policy.at("task").is_null()) {
+    defaults.task = base::TaskFields().Read(policy.at("task"), "task", errors);
+  }
   const EvaluationRequest request = EvaluationRequestFields().Read(body, "", errors, defaults);
   spec.condition = request.condition;
   spec.episode = request.episode;
+  spec.task = request.task;
   spec.seeds = request.seeds;
   if (!HasErrorIn(errors, "episode")) {
     if (auto error = CheckEpisodeSteps(spec.episode, "episode")) errors.Add(error->field, error->message);
@@ -706,6 +719,7 @@ Result<PolicyImport> ParsePolicyImport(const nlohmann::json& file) {
         }
       }
       out.policy.update(read.informational);
+      if (read.task && *read.task != base::Task{}) out.policy["task"] = base::TaskFields().Write(*read.task);
     }
   }
   if (!errors.empty()) return InvalidFields(errors);
@@ -730,6 +744,7 @@ Result<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored_spe
   const nlohmann::json* seeds = member("seeds");
   const nlohmann::json* policy_id = member("policy_id");
   const nlohmann::json* levels = member("levels");
+  const nlohmann::json* task = member("task");
   if (!policy || !robot_json || !condition_json || !episode_json || !seeds || !seeds->is_array() ||
       seeds->empty() || (policy_id && !policy_id->is_string()) || (levels && !levels->is_array())) {
     return corrupt;
@@ -744,6 +759,12 @@ Result<EvaluationSpec> EvaluationSpecFromStored(const nlohmann::json& stored_spe
   spec.robot = *robot;
   spec.condition = *condition;
   spec.episode = *episode;
+  // A spec stored before tasks existed evaluated the distance.
+  if (task) {
+    base::FieldErrors errors(1, base::Limits::kStored);
+    spec.task = base::TaskFields().Read(*task, "task", errors);
+    if (!errors.empty()) return corrupt;
+  }
   for (const auto& seed : *seeds) {
     if (!seed.is_number_integer() || (!seed.is_number_unsigned() && seed.get<int64_t>() < 0)) return corrupt;
     spec.seeds.push_back(seed.get<uint64_t>());

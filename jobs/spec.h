@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "base/fields.h"
+#include "base/task.h"
 #include "jobs/error.h"
 #include "optim/config.h"
 #include "sim/condition.h"
@@ -108,6 +109,9 @@ struct EvaluationSpec {
   sim::Episode episode;
   std::vector<uint64_t> seeds;
   std::vector<EvaluationLevel> levels;
+  // What each episode's fitness measures (its goal drawn from the task and its seed): the request's, else
+  // the policy's own (the task of the job that trained it), else distance.
+  base::Task task;
 
   // Levels (at least 1) and episodes (levels x seeds); the condition and seed of episode `k`.
   size_t LevelCount() const { return levels.empty() ? 1 : levels.size(); }
@@ -123,9 +127,9 @@ nlohmann::json ToJson(const EvaluationSpec& spec);
 // value null for a plain evaluation).
 nlohmann::json EvaluationLevelsJson(const EvaluationSpec& spec);
 
-// Validates the body {condition, episode, seeds | count [+ seed], sweep} of an evaluation request
+// Validates the body {condition, episode, task, seeds | count [+ seed], sweep} of an evaluation request
 // against the stored policy (its JSON from the store: "cables"/"genome", "robot", "condition",
-// "episode"). Every bad field is named. "seeds" defaults to [0]; at most kMaxEvaluationSeeds
+// "episode", "task"). Every bad field is named. "seeds" defaults to [0]; at most kMaxEvaluationSeeds
 // non-negative integers; "count": N stands for the seeds seed, seed + 1, ..., seed + N - 1 ("seed"
 // defaults to 0). A "sweep" gives the levels (in the order of SweepFieldNames(); each value a list,
 // broken_cable also "each" for all 24 cables); at most
@@ -134,9 +138,10 @@ Result<EvaluationSpec> ParseEvaluationRequest(const std::string& policy_id, cons
                                               const nlohmann::json& body);
 
 // A policy given to POST /v1/policies (an exported one, or one written by hand): its signals on its
-// robot, and what the store keeps of it. The record fields of an exported policy ("id", "job_id",
-// "generation", "name", "created_at", "updated_at") are accepted and ignored; how a job's best came
-// about ("evaluation_seed", "reevaluation", "reduced_genome") is kept as given when well-formed.
+// robot, and what the store keeps of it (a `task` other than distance in its body). The record fields of an
+// exported policy ("id", "job_id", "generation", "name", "created_at", "updated_at") are accepted and
+// ignored; how a job's best came about ("evaluation_seed", "reevaluation", "reduced_genome") is kept as given
+// when well-formed.
 struct PolicyImport {
   nlohmann::json policy;  // {"cables", "genome"} plus the informational keys given
   std::optional<double> fitness_m;

@@ -41,13 +41,14 @@ sim::Policy TaskPolicy(const TaskSetup& setup, std::span<const double> genome) {
 sim::Evaluation RunTask(const TaskSetup& setup, std::span<const double> genome, uint64_t seed,
                         sim::SettledCache* cache, std::stop_token stop) {
   return sim::Evaluate(setup.robot, setup.condition, setup.episode, TaskPolicy(setup, genome), seed, cache,
-                       std::move(stop));
+                       std::move(stop), sim::DrawGoal(setup.task, seed));
 }
 
 EncodedSetup EncodeSetup(const TaskSetup& setup) {
   nlohmann::json j = {{"robot", sim::ToJson(setup.robot)},
                       {"condition", sim::ToJson(setup.condition)},
-                      {"episode", sim::ToJson(setup.episode)}};
+                      {"episode", sim::ToJson(setup.episode)},
+                      {"task", base::TaskFields().Write(setup.task)}};
   if (setup.policy) {
     j["policy"] = setup.policy_json;
   } else {
@@ -75,7 +76,17 @@ base::Result<TaskSetup> DecodeSetup(std::string_view text) {
   BASE_TRY(robot, sim::RobotFromJson(j.at("robot")));
   BASE_TRY(condition, sim::ConditionFromJson(j.at("condition")));
   BASE_TRY(episode, sim::EpisodeFromJson(j.at("episode")));
-  if (j.contains("policy")) return PolicySetup(*robot, *condition, *episode, j.at("policy"));
+  base::Task task;
+  if (const auto given = j.find("task"); given != j.end()) {
+    base::FieldErrors errors;
+    task = base::TaskFields().Read(*given, "task", errors);
+    if (!errors.empty()) return sim::InvalidField(errors.front().field, errors.front().message);
+  }
+  if (j.contains("policy")) {
+    BASE_TRY(setup, PolicySetup(*robot, *condition, *episode, j.at("policy")));
+    setup->task = task;
+    return setup;
+  }
   const auto reduced = j.find("reduced_genome");
   if (reduced == j.end() || !reduced->is_boolean())
     return sim::InvalidField("reduced_genome", "must be a boolean");
@@ -84,6 +95,7 @@ base::Result<TaskSetup> DecodeSetup(std::string_view text) {
   setup.condition = std::move(condition).value();
   setup.episode = std::move(episode).value();
   setup.reduced_genome = reduced->get<bool>();
+  setup.task = task;
   return setup;
 }
 
@@ -209,6 +221,9 @@ void ForEachField(E& e, Fn&& fn) {
   fn(e.rotation_rate_rpm);
   fn(e.obstacles_touched);
   fn(e.noise_rest_length_dev_rel);
+  fn(e.goal_heading_rad);
+  fn(e.heading_displacement_m);
+  fn(e.target_progress_m);
   fn(e.stable);
   fn(e.stopped);
   fn(e.seed);

@@ -18,6 +18,7 @@
 #include <variant>
 #include <vector>
 
+#include "base/task.h"
 #include "sim/condition.h"
 #include "sim/error.h"
 #include "sim/evaluate.h"
@@ -38,6 +39,8 @@ struct TaskSetup {
   nlohmann::json policy_json;
   std::optional<sim::Policy> policy;
   bool reduced_genome = false;
+  // What the episodes' fitness measures: each episode's goal is sim::DrawGoal(task, seed).
+  base::Task task;
 };
 
 // The set-up of an evaluation job's episodes under `condition`: its policy parsed from `policy_json`.
@@ -50,12 +53,14 @@ std::optional<std::string> TaskGenomeError(const TaskSetup& setup, std::span<con
 // The policy of `genome` under `setup` (its fixed policy when it has one). Precondition: no
 // TaskGenomeError.
 sim::Policy TaskPolicy(const TaskSetup& setup, std::span<const double> genome);
-// Runs the task: sim::Evaluate of TaskPolicy(setup, genome) seeded `seed`. Thread safety: constant.
+// Runs the task: sim::Evaluate of TaskPolicy(setup, genome) seeded `seed`, toward the goal
+// sim::DrawGoal(setup.task, seed). Thread safety: constant.
 // Precondition: no TaskGenomeError.
 sim::Evaluation RunTask(const TaskSetup& setup, std::span<const double> genome, uint64_t seed,
                         sim::SettledCache* cache, std::stop_token stop);
 
-// A set-up in its wire form: its JSON text ({"robot", "condition", "episode", "policy" | "reduced_genome"})
+// A set-up in its wire form: its JSON text ({"robot", "condition", "episode", "task", "policy" |
+// "reduced_genome"}; a text without "task" reads as the distance task)
 // and the key that names it (FNV-1a 64 of the text).
 struct EncodedSetup {
   std::string text;

@@ -17,6 +17,12 @@ nlohmann::json Finite(double value) {
   return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json();
 }
 
+// The "task" of the plan's test block: null for distance (a block without one, as before tasks existed).
+nlohmann::json TaskOfTest(const PolicyTestPlan& plan) {
+  if (plan.episodes.task == base::Task{}) return nullptr;
+  return base::TaskFields().Write(plan.episodes.task);
+}
+
 }  // namespace
 
 Result<PolicyTestPlan> PlanPolicyTest(const store::PolicyRecord& policy, uint64_t base_seed,
@@ -51,7 +57,8 @@ std::optional<nlohmann::json> StoredTest(const store::PolicyRecord& policy, cons
   if (!test.is_object()) return std::nullopt;
   const nlohmann::json perturbation = {{"start_jitter_m", plan.test.start_jitter_m}};
   if (test.value("episode_seeds", nlohmann::json()) != nlohmann::json(plan.episodes.seeds) ||
-      test.value("perturbation", nlohmann::json()) != perturbation) {
+      test.value("perturbation", nlohmann::json()) != perturbation ||
+      test.value("task", nlohmann::json()) != TaskOfTest(plan)) {
     return std::nullopt;
   }
   return test;
@@ -63,23 +70,31 @@ Result<nlohmann::json> RunPolicyTest(const PolicyTestPlan& plan, EpisodePool& po
   std::iota(indices.begin(), indices.end(), int64_t{0});
   BASE_TRY(results, EvaluateSeeds(plan.episodes, indices, pool, cache, std::move(stop), std::move(observe)));
 
-  // The distances in seed order, and their summary (summed in that order: the same figures every time).
-  std::vector<double> distances, froude, rpm;
+  // The fitnesses (the task's: the distances for distance) and distances in seed order, and their summary
+  // (summed in that order: the same figures every time).
+  std::vector<double> fitnesses, distances, froude, rpm;
   for (const nlohmann::json& evaluation : *results) {
     distances.push_back(evaluation.at("distance_m").get<double>());
+    fitnesses.push_back(evaluation.value("fitness_m", distances.back()));
     froude.push_back(evaluation.value("froude_number", 0.0));
     rpm.push_back(evaluation.value("rotation_rate_rpm", 0.0));
   }
-  const optim::SampleSummary summary = optim::Summarize(distances);
-  return nlohmann::json{{"mean_m", Finite(summary.mean)},
-                        {"sd_m", Finite(summary.sd)},
-                        {"ci95_m", {Finite(summary.ci95_low), Finite(summary.ci95_high)}},
-                        {"froude_number_mean", Finite(optim::Summarize(froude).mean)},
-                        {"rotation_rate_rpm_mean", Finite(optim::Summarize(rpm).mean)},
-                        {"seeds", plan.test.seeds},
-                        {"perturbation", {{"start_jitter_m", plan.test.start_jitter_m}}},
-                        {"episode_seeds", plan.episodes.seeds},
-                        {"distances_m", distances}};
+  const optim::SampleSummary summary = optim::Summarize(fitnesses);
+  nlohmann::json test = {{"mean_m", Finite(summary.mean)},
+                         {"sd_m", Finite(summary.sd)},
+                         {"ci95_m", {Finite(summary.ci95_low), Finite(summary.ci95_high)}},
+                         {"froude_number_mean", Finite(optim::Summarize(froude).mean)},
+                         {"rotation_rate_rpm_mean", Finite(optim::Summarize(rpm).mean)},
+                         {"seeds", plan.test.seeds},
+                         {"perturbation", {{"start_jitter_m", plan.test.start_jitter_m}}},
+                         {"episode_seeds", plan.episodes.seeds},
+                         {"distances_m", distances}};
+  // A task other than distance: what the figures measure, and each episode's fitness.
+  if (const nlohmann::json task = TaskOfTest(plan); !task.is_null()) {
+    test["task"] = task;
+    test["fitnesses_m"] = fitnesses;
+  }
+  return test;
 }
 
 store::PolicyTestUpdate TestUpdate(const PolicyTestPlan& plan, nlohmann::json test) {
@@ -103,10 +118,12 @@ nlohmann::json PolicyTestSchema() {
   return {
       {"type", "object"},
       {"description",
-       "The held-out test of a policy: its distances on `seeds` fresh seeds that training never used, "
+       "The held-out test of a policy: its fitnesses under its task (the distances for distance) on `seeds` "
+       "fresh seeds that training never used, "
        "under its condition with the start jitter set to perturbation.start_jitter_m."},
       {"properties",
-       {{"mean_m", number("mean distance over the test seeds [m]")},
+       {{"mean_m",
+         number("mean fitness over the test seeds (under the policy's task; the distance by default) [m]")},
         {"sd_m", nullable("their sample standard deviation [m] (null for one seed)")},
         {"ci95_m",
          {{"type", "array"},
@@ -133,7 +150,13 @@ nlohmann::json PolicyTestSchema() {
         {"distances_m",
          {{"type", "array"},
           {"items", {{"type", "number"}}},
-          {"description", "the episodes' distances [m], in seed order"}}}}},
+          {"description", "the episodes' distances [m], in seed order"}}},
+        {"task", base::TaskFields().Schema()},
+        {"fitnesses_m",
+         {{"type", "array"},
+          {"items", {{"type", "number"}}},
+          {"description",
+           "the episodes' fitnesses under the task [m], in seed order (absent for distance)"}}}}},
       {"required", {"mean_m", "sd_m", "ci95_m", "seeds", "perturbation", "episode_seeds", "distances_m"}}};
 }
 

@@ -32,12 +32,17 @@ const base::Fields<ObjectiveSpec>& ObjectiveFields() {
   static const auto* fields =
       &(*new base::Fields<ObjectiveSpec>(
             "What a candidate's score is: the mean of `repeats` episodes, each perturbed as the condition "
-            "declares (start_jitter_m, noise, obstacles without a layout_seed; DESIGN.md §8)."))
+            "declares (start_jitter_m, noise, obstacles without a layout_seed; DESIGN.md §8), each scored "
+            "by the task."))
            .Integer("repeats", &ObjectiveSpec::repeats, 1, kMaxRepeats, "",
                     "episodes of each candidate on distinct seeds, averaged into its score")
            .Bool("common_random_numbers", &ObjectiveSpec::common_random_numbers,
                  "every candidate of a generation sees the same `repeats` episode seeds (compared on equal "
-                 "draws); false: each candidate draws its own");
+                 "draws); false: each candidate draws its own")
+           .Object("task", &ObjectiveSpec::task, base::TaskFields(),
+                   "what an episode's score measures: the distance rolled (the default), the displacement "
+                   "along a goal heading or the progress toward a target")
+           .Nullable();
   return *fields;
 }
 

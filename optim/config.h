@@ -14,6 +14,7 @@
 
 #include "base/demand.h"
 #include "base/fields.h"
+#include "base/task.h"
 #include "optim/error.h"
 
 namespace optim {
@@ -94,9 +95,12 @@ nlohmann::json ToJson(const AlgorithmConfig& config);
 // EvaluationSeed(job seed, generation, r), so candidates are compared on equal draws (less variance in
 // their ranking); the seeds still change from generation to generation. A value; saved with the
 // optimiser's state (Problem).
+// `task` says what an episode's score measures (base/task.h: the distance rolled by default, or the
+// progress along a goal heading or toward a target, the goal possibly drawn per episode from its seed).
 struct ObjectiveSpec {
   int repeats = 1;  // [1, kMaxRepeats]
   bool common_random_numbers = false;
+  base::Task task{};
 };
 
 // The declaration of the `objective` block's fields: its parser, echo, schema and doc rows.

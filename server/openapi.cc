@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "base/history.h"
+#include "base/task.h"
 #include "jobs/evaluation_job.h"
 #include "jobs/experiment.h"
 #include "jobs/spec.h"
@@ -85,6 +86,7 @@ json EvaluationSchemas() {
                 {"seeds", Integer("episodes planned (the seeds)")},
                 {"runs", Integer("episodes done")},
                 {"distance_m", Ref("SampleSummary")},
+                {"fitness_m", Ref("SampleSummary")},
                 {"stable_fraction", figure("fraction of stable episodes")}};
   for (const jobs::LevelFigure& f : jobs::kLevelFigures) {
     level[std::string(f.key) + "_" + f.statistic] = figure(f.description);
@@ -180,6 +182,8 @@ json ResponseSchemas() {
       Integer("the sweep level it belongs to (0 for a plain evaluation)");
   s["EvaluationResult"]["properties"]["condition"] = Ref("Condition");
   s["EvaluationResult"]["properties"]["episode"] = Ref("Episode");
+  s["EvaluationResult"]["properties"]["fitness_m"] =
+      Number("the episode's fitness under the evaluation's task (sim::TaskFitness_m) [m]");
   s.update(EvaluationSchemas());
   // The job resource: the members store::JobFields() declares and writes, with its nested records as
   // references to their components, then what the service adds to it (server/service.cc).
@@ -202,11 +206,12 @@ json ResponseSchemas() {
       {"description",
        "an evaluation job's levels (one for a plain evaluation), each with its summary over seeds "
        "(null when its stored spec cannot be read)"}};
-  s["EvaluationSummary"] =
-      Object("An evaluation job's summary.",
-             {{"runs", Integer("episodes")},
-              {"distance_mean_m", Number("mean distance [m]")},
-              {"distance_sd_m", Number("sample standard deviation of the distance [m]")}});
+  s["EvaluationSummary"] = Object("An evaluation job's summary.",
+                                  {{"runs", Integer("episodes")},
+                                   {"distance_mean_m", Number("mean distance [m]")},
+                                   {"distance_sd_m", Number("sample standard deviation of the distance [m]")},
+                                   {"fitness_mean_m", Number("mean fitness under the evaluation's task [m]")},
+                                   {"fitness_sd_m", Number("sample standard deviation of the fitness [m]")}});
   s["EvaluationJobSpec"] = {
       {"type", "object"},
       {"description", "The stored spec of an evaluation job."},
@@ -217,6 +222,7 @@ json ResponseSchemas() {
         {"condition", Ref("Condition")},
         {"episode", Ref("Episode")},
         {"seeds", Array(Integer("a seed"), "the episodes' seeds")},
+        {"task", Ref("Task")},
         {"levels",
          Array(Object("One level of a sweep.", {{"level", Integer("its index")},
                                                 {"field", String("the swept field")},
@@ -307,6 +313,7 @@ json ResponseSchemas() {
         {"robot", {{"type", {"object", "null"}}, {"description", "the robot it was found on"}}},
         {"condition", NullableRef("Condition", "the condition it was found under")},
         {"episode", NullableRef("Episode", "the episode it was found with")},
+        {"task", Ref("Task")},
         {"test", Ref("PolicyTest")},
         {"created_at", Timestamp("when it was stored (UTC)")},
         {"updated_at", Timestamp("its last change (UTC)")}}},
@@ -548,6 +555,7 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   schemas["PolicyTestRequest"]["properties"]["seeds"]["minimum"] = 1;
   schemas["Condition"] = sim::ConditionFields().Schema();
   schemas["Episode"] = sim::EpisodeFields().Schema();
+  schemas["Task"] = base::TaskFields().Schema();
 
   json tag_list = json::array();
   const std::map<std::string, std::string> kTagText = {

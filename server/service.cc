@@ -59,15 +59,22 @@ Expected<std::vector<store::JobState>> ParseStates(const std::string& text) {
 }
 
 // The overall summary of an evaluation job's results, over every episode (of every level): runs,
-// distance mean and sample standard deviation (0 for one run).
+// distance mean and sample standard deviation (0 for one run), and the same of the task's fitness (a row
+// stored before tasks existed measured the distance).
 nlohmann::json Summary(const std::vector<store::EvaluationResult>& results) {
   if (results.empty()) return nullptr;
-  std::vector<double> distances;
-  for (const auto& r : results) distances.push_back(r.evaluation.value("distance_m", 0.0));
+  std::vector<double> distances, fitnesses;
+  for (const auto& r : results) {
+    distances.push_back(r.evaluation.value("distance_m", 0.0));
+    fitnesses.push_back(r.evaluation.value("fitness_m", distances.back()));
+  }
   const optim::SampleSummary summary = optim::Summarize(distances);
+  const optim::SampleSummary fitness = optim::Summarize(fitnesses);
   return {{"runs", results.size()},
           {"distance_mean_m", summary.mean},
-          {"distance_sd_m", results.size() > 1 ? summary.sd : 0.0}};
+          {"distance_sd_m", results.size() > 1 ? summary.sd : 0.0},
+          {"fitness_mean_m", fitness.mean},
+          {"fitness_sd_m", results.size() > 1 ? fitness.sd : 0.0}};
 }
 
 // The stored spec of an evaluation job, or none when the row cannot be read (a damaged row throws in

@@ -6,6 +6,7 @@ add_library(tensegrity_sim STATIC
   world.cc
   field_collision.cc
   evaluate.cc
+  goal.cc
 )
 tensegrity_headers(tensegrity_sim
   PUBLIC

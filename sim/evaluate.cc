@@ -349,8 +349,9 @@ class Motor {
 class GaitMeter {
  public:
   // `world` in its state at the start of control, sensed.
+  // `goal` is the episode's, a target from the start resolved here at the start of control.
   GaitMeter(const RobotSpec& robot, const Episode& episode, const std::array<bool, kNumCables>& present,
-            const World& world)
+            const World& world, const Goal& goal)
       : dt_s_(episode.dt_s),
         steps_(std::lround(episode.duration_s / episode.dt_s)),
         cap_warmup_steps_(std::lround(kCapWarmup_s / episode.dt_s)),
@@ -361,9 +362,13 @@ class GaitMeter {
         touch_z_m_(robot.rod_radius_m + kTouchMargin_m),
         face_debounce_samples_(std::max(1, static_cast<int>(std::lround(kFaceDebounce_s / sample_dt_s_)))),
         start_(CentreOfMass(world)),
+        goal_(ResolveGoal(goal, start_.p.x(), start_.p.y())),
         last_com_(start_.p),
         face_(TouchingMask(world)),
         candidate_(face_) {}
+
+  // The episode's goal, a target as a world point.
+  const Goal& goal() const { return goal_; }
 
   // Every step, after the physics stage: the motors' positive work against the cable tensions (a
   // shortening cable's tension times its shortening), peak motor speed and tension, blocked cable-steps
@@ -423,6 +428,7 @@ class GaitMeter {
     out.stable = stable && std::isfinite(end.p.x()) && std::isfinite(end.p.y()) && std::isfinite(end.p.z());
     if (!out.stable) return out;
     out.distance_m = std::hypot(end.p.x() - start_.p.x(), end.p.y() - start_.p.y());
+    MeasureGoal(end, out);
     out.path_length_m = path_length_m_;
     out.final_com_m = {end.p.x(), end.p.y(), end.p.z()};
     out.rotation_rad = rotation_.length();
@@ -449,6 +455,23 @@ class GaitMeter {
   }
 
  private:
+  // The goal's figures, start to `end` of control: its heading (a target's bearing), the displacement
+  // along it and, toward a target, the progress |T - start| - |T - end|.
+  void MeasureGoal(const Com& end, Evaluation& out) const {
+    const double dx = end.p.x() - start_.p.x(), dy = end.p.y() - start_.p.y();
+    if (goal_.kind == Goal::Kind::kNone) {
+      out.heading_displacement_m = dx;
+      return;
+    }
+    out.goal_heading_rad = goal_.heading_rad;
+    if (goal_.kind == Goal::Kind::kTarget) {
+      const double tx = goal_.target_m[0], ty = goal_.target_m[1];
+      out.target_progress_m =
+          std::hypot(tx - start_.p.x(), ty - start_.p.y()) - std::hypot(tx - end.p.x(), ty - end.p.y());
+    }
+    out.heading_displacement_m = dx * std::cos(out.goal_heading_rad) + dy * std::sin(out.goal_heading_rad);
+  }
+
   // The rod ends (bit n for node n) within touch height of the ground, as of the World's last Sense.
   unsigned TouchingMask(const World& world) const {
     unsigned mask = 0;
@@ -467,6 +490,7 @@ class GaitMeter {
   const double touch_z_m_;
   const int face_debounce_samples_;
   const Com start_;
+  const Goal goal_;
   btVector3 last_com_;
   btVector3 rotation_{0, 0, 0};
   // The current face (touching set) and a candidate that becomes it once held for the debounce time.
@@ -485,7 +509,7 @@ class GaitMeter {
 // between two looks at `stop`.
 Evaluation Control(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                    const Policy& policy, uint64_t seed, const SettledState* settled, const Observer& observe,
-                   const std::stop_token& stop) {
+                   const std::stop_token& stop, const Goal& goal) {
   Evaluation out;
   out.seed = seed;
   if (!settled) {
@@ -502,7 +526,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   world.SetState(*settled);
 
   Motor motor(robot, condition, episode, policy, seed, present);
-  GaitMeter meter(robot, episode, present, world);
+  GaitMeter meter(robot, episode, present, world, goal);
   const long steps = std::lround(episode.duration_s / episode.dt_s);
   const int sample_every = SampleEvery(episode);
   const double settle_end_s = episode.settle_s;
@@ -538,9 +562,22 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
 
 }  // namespace
 
-bool Stochastic(const RobotSpec& robot, const Condition& condition, const Episode& episode) {
+bool Stochastic(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                const base::Task& task) {
   return AnyStochastic(RobotFields(), robot) || AnyStochastic(ConditionFields(), condition) ||
-         AnyStochastic(EpisodeFields(), episode);
+         AnyStochastic(EpisodeFields(), episode) || base::GoalDrawnPerEpisode(task);
+}
+
+double TaskFitness_m(const base::Task& task, const Evaluation& evaluation) {
+  switch (task.kind) {
+    case base::TaskKind::kDistance:
+      return evaluation.distance_m;
+    case base::TaskKind::kHeading:
+      return evaluation.heading_displacement_m;
+    case base::TaskKind::kTarget:
+      return evaluation.target_progress_m;
+  }
+  return evaluation.distance_m;
 }
 
 void UpgradeStoredBlocks(nlohmann::json& holder) {
@@ -562,9 +599,10 @@ std::string SettleKey(const RobotSpec& robot, const Condition& condition, const 
 }
 
 Evaluation Evaluate(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                    const Policy& policy, uint64_t seed, SettledCache* cache, std::stop_token stop) {
+                    const Policy& policy, uint64_t seed, SettledCache* cache, std::stop_token stop,
+                    const Goal& goal) {
   const auto settled = SettledFor(robot, condition, episode, seed, cache, stop);
-  return Control(robot, condition, episode, policy, seed, settled.get(), {}, stop);
+  return Control(robot, condition, episode, policy, seed, settled.get(), {}, stop, goal);
 }
 
 Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, const Episode& episode,
@@ -579,7 +617,8 @@ Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, 
 
 Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                             const Policy& policy, uint64_t seed, double fps,
-                            const std::function<void(const Frame&)>& on_frame, std::stop_token stop) {
+                            const std::function<void(const Frame&)>& on_frame, std::stop_token stop,
+                            const Goal& goal) {
   BASE_DEMAND(fps > 0);
   struct Recorder {
     const std::function<void(const Frame&)>* on_frame;
@@ -606,15 +645,16 @@ Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, 
   } recorder{&on_frame, fps};
   const Observer observe{&Recorder::Observe, &recorder};
   const auto settled = SettleRobot(robot, condition, episode, seed, observe, stop);
-  return Control(robot, condition, episode, policy, seed, settled.get(), observe, stop);
+  return Control(robot, condition, episode, policy, seed, settled.get(), observe, stop, goal);
 }
 
 Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                            const Policy& policy, uint64_t seed, double fps, std::stop_token stop) {
+                            const Policy& policy, uint64_t seed, double fps, std::stop_token stop,
+                            const Goal& goal) {
   Trajectory trajectory = TrajectoryHeader(robot, condition, episode, seed, fps);
   trajectory.evaluation = StreamTrajectory(
       robot, condition, episode, policy, seed, fps,
-      [&trajectory](const Frame& frame) { trajectory.frames.push_back(frame); }, stop);
+      [&trajectory](const Frame& frame) { trajectory.frames.push_back(frame); }, stop, goal);
   return trajectory;
 }
 
@@ -664,6 +704,15 @@ const base::Fields<Evaluation>& EvaluationFields() {
         .Number("noise_rest_length_dev_rel", &Evaluation::noise_rest_length_dev_rel, 0, kInf, "",
                 "under noise, the RMS of the rest length's deviation from a noiseless twin, per amplitude; 0 "
                 "without noise")
+        .Number("goal_heading_rad", &Evaluation::goal_heading_rad, -kInf, kInf, "rad",
+                "the episode's goal heading (a target's bearing from the start), from +x toward +y; 0 "
+                "without a goal")
+        .Number("heading_displacement_m", &Evaluation::heading_displacement_m, -kInf, kInf, "m",
+                "displacement of the centre of mass along the goal heading (along +x without a goal), "
+                "start to end of control; the heading task's fitness")
+        .Number("target_progress_m", &Evaluation::target_progress_m, -kInf, kInf, "m",
+                "progress toward the target, |T - start| - |T - end|; 0 without a target; the target "
+                "task's fitness")
         .Bool("stable", &Evaluation::stable, "false when the simulation became unstable")
         .Unsigned("seed", &Evaluation::seed, std::numeric_limits<uint64_t>::max(), "", "the episode's seed");
     return f;

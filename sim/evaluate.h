@@ -15,7 +15,9 @@
 #include <string>
 #include <vector>
 
+#include "base/task.h"
 #include "sim/condition.h"
+#include "sim/goal.h"
 #include "sim/policy.h"
 #include "sim/robot.h"
 
@@ -47,6 +49,13 @@ struct Evaluation {
   // l0' is the rest length of a noiseless twin of the motor (same model and cable lengths, target without
   // noise). 0 without noise.
   double noise_rest_length_dev_rel = 0.0;
+  // The episode's goal and how the centre of mass moved against it (docs/evaluation.md "Tasks"), start to
+  // end of control: the goal heading (a target's bearing from the start; 0 without a goal), the
+  // displacement along it (along +x without a goal; negative when the ball rolled away from it) and the
+  // progress toward the target |T - start| - |T - end| (0 without a target). 0 when unstable.
+  double goal_heading_rad = 0.0;
+  double heading_displacement_m = 0.0;
+  double target_progress_m = 0.0;
   bool stable = true;
   // The stop token was raised before the episode ended: the measurements are incomplete and callers
   // discard the evaluation (it is never stored, counted or reported).
@@ -81,7 +90,14 @@ nlohmann::json ToJson(const Evaluation& evaluation, const Condition& condition, 
 // episode: whether any of their fields is stochastic at its value, as each field declares it
 // (sim/field_effect.h): actuation noise, start jitter, obstacles without a layout_seed. When false, an
 // evaluation does not depend on its seed, bit for bit. The optimiser's `noisy` (docs/algorithms.md).
-bool Stochastic(const RobotSpec& robot, const Condition& condition, const Episode& episode);
+// With a `task` whose goal is drawn per episode (base::GoalDrawnPerEpisode) two evaluations differ too.
+bool Stochastic(const RobotSpec& robot, const Condition& condition, const Episode& episode,
+                const base::Task& task = {});
+
+// The fitness of an evaluation under `task` (the task whose goal the episode had): distance_m for
+// distance, heading_displacement_m for heading, target_progress_m for target. The one definition behind an
+// optimisation's objective, a held-out test and an evaluation job's fitness summary.
+double TaskFitness_m(const base::Task& task, const Evaluation& evaluation);
 
 // A stored job spec, evaluation spec or policy in today's terms: its "robot", "condition" and "episode"
 // objects (those present) get the value each field added since meant for a block stored without it
@@ -133,13 +149,14 @@ class SettledCache {
 };
 
 // Runs one episode of `policy` from a fresh Bullet world and returns what it measured. `seed` drives the
-// actuation noise and start jitter. `cache` may be null (then the settle is always simulated); results are
-// bit-identical with and without it. `stop` is checked every kStopCheckSteps physics steps (settle and
-// control); once it is raised the episode ends early with `stopped` set (a stopped settle is not cached).
-// Thread safety: constant (any number of concurrent calls).
+// actuation noise and start jitter. `goal` is the episode's goal (DrawGoal; a target from the start is
+// resolved at the settled start), which the evaluation measures the episode against. `cache` may be null
+// (then the settle is always simulated); results are bit-identical with and without it. `stop` is checked
+// every kStopCheckSteps physics steps (settle and control); once it is raised the episode ends early with
+// `stopped` set (a stopped settle is not cached). Thread safety: constant (any number of concurrent calls).
 Evaluation Evaluate(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                     const Policy& policy, uint64_t seed, SettledCache* cache = nullptr,
-                    std::stop_token stop = {});
+                    std::stop_token stop = {}, const Goal& goal = {});
 
 // Physics steps between two checks of a stop token: 256 steps of 1 ms take about 3 ms of CPU.
 inline constexpr long kStopCheckSteps = 256;
@@ -164,16 +181,18 @@ struct Trajectory {
   std::vector<Frame> frames;
   Evaluation evaluation;
 };
-// Records the frames of one episode. `stop` as for Evaluate: once raised, the recording ends early with
-// `evaluation.stopped` set (the frames are then incomplete).
+// Records the frames of one episode. `stop` and `goal` as for Evaluate: once `stop` is raised, the
+// recording ends early with `evaluation.stopped` set (the frames are then incomplete).
 Trajectory RecordTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
-                            const Policy& policy, uint64_t seed, double fps, std::stop_token stop = {});
+                            const Policy& policy, uint64_t seed, double fps, std::stop_token stop = {},
+                            const Goal& goal = {});
 // The same episode, each frame handed to `on_frame` as soon as it is recorded (on the calling thread)
 // instead of kept: for replies that stream frames, whose memory must not grow with the episode. Returns
 // what the episode measured. RecordTrajectory is this with a sink that keeps every frame.
 Evaluation StreamTrajectory(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                             const Policy& policy, uint64_t seed, double fps,
-                            const std::function<void(const Frame&)>& on_frame, std::stop_token stop = {});
+                            const std::function<void(const Frame&)>& on_frame, std::stop_token stop = {},
+                            const Goal& goal = {});
 // What a trajectory holds besides its frames (fps, radii, obstacle layout), as RecordTrajectory gives it.
 Trajectory TrajectoryHeader(const RobotSpec& robot, const Condition& condition, const Episode& episode,
                             uint64_t seed, double fps);

@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "base/task.h"
 #include "jobs/spec.h"
 #include "sim/policy.h"
 
@@ -239,14 +240,65 @@ TEST(EvaluationSummaryTest, TheCsvHasOneRowPerLevelAndSeed) {
   for (std::string line; std::getline(lines, line);) rows.push_back(line);
   ASSERT_EQ(rows.size(), 5u);
   EXPECT_EQ(rows[0].substr(0, 30), "level,field,value,seed,distanc");
-  // Results without the cap fractions, Froude number and rotation rate (stored before they were
-  // measured) leave their cells empty.
-  EXPECT_EQ(rows[1], "0,noise,0,1,1,2.5,0,0,0,0.25,100,5,0,0,,,,,0,0,true");
-  EXPECT_EQ(rows[4], "1,noise,0.5,2,20,2.5,3,3,0,0.25,100,40,1.5,0,,,,,0,0,false");
+  // Results without the cap fractions, Froude number and rotation rate, or the goal's figures and the
+  // fitness (stored before they were measured) leave their cells empty.
+  EXPECT_EQ(rows[1], "0,noise,0,1,1,2.5,0,0,0,0.25,100,5,0,0,,,,,0,0,,,,,true");
+  EXPECT_EQ(rows[4], "1,noise,0.5,2,20,2.5,3,3,0,0.25,100,40,1.5,0,,,,,0,0,,,,,false");
   // A plain evaluation: field and value empty.
   auto plain = Parse(R"({"seeds": [1, 2, 3, 4]})");
   ASSERT_TRUE(plain.ok());
   EXPECT_NE(EvaluationCsv(*plain, Results()).find("\n0,,,2,3,"), std::string::npos);
+}
+
+TEST(EvaluationSummaryTest, TheFitnessSummaryIsTheTasksAndOldRowsMeasuredTheDistance) {
+  auto spec = Parse(R"({"seeds": [1, 2], "sweep": {"noise": [0, 0.5]}})");
+  ASSERT_TRUE(spec.ok());
+  // Without a fitness in its rows (stored before tasks existed), the fitness is the distance.
+  std::vector<store::EvaluationResult> results = Results();
+  nlohmann::json levels = EvaluationLevelSummaries(*spec, results);
+  EXPECT_EQ(levels[0].at("fitness_m"), levels[0].at("distance_m"));
+  EXPECT_EQ(levels[1].at("fitness_m"), levels[1].at("distance_m"));
+  // With one: its summary, the distance's unchanged; a row of a level without one falls back alone.
+  for (size_t k = 0; k < 3; ++k) results[k].evaluation["fitness_m"] = -1.0 * static_cast<double>(k + 1);
+  levels = EvaluationLevelSummaries(*spec, results);
+  EXPECT_EQ(levels[0].at("fitness_m").at("mean"), -1.5);
+  EXPECT_EQ(levels[0].at("distance_m").at("mean"), 2.0);
+  // Level 1: fitness -3 and the distance 20 of the row without one.
+  EXPECT_EQ(levels[1].at("fitness_m").at("mean"), 8.5);
+}
+
+TEST(EvaluationRequestTest, TheTaskIsTheRequestsElseThePolicysElseDistance) {
+  auto plain = Parse(R"({"seeds": [1]})");
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(plain->task, base::Task{});
+  // Stored as before tasks existed, and read back so.
+  EXPECT_FALSE(ToJson(*plain).contains("task"));
+  EXPECT_EQ(EvaluationSpecFromStored(ToJson(*plain)).value().task, base::Task{});
+
+  auto given = Parse(R"({"seeds": [1], "task": {"kind": "target", "target_distance_m": 15}})");
+  ASSERT_TRUE(given.ok()) << given.error().message;
+  EXPECT_EQ(given->task.kind, base::TaskKind::kTarget);
+  EXPECT_EQ(given->task.target_distance_m, 15.0);
+  EXPECT_EQ(EvaluationSpecFromStored(ToJson(*given)).value().task, given->task);
+
+  // A policy trained for a heading task is evaluated on it unless the request says otherwise.
+  nlohmann::json trained = Policy();
+  trained["task"] = {{"kind", "heading"}, {"heading_rad", 1.0}, {"goal_headings", 2}};
+  auto own = ParseEvaluationRequest("7", trained, {{"seeds", {1}}});
+  ASSERT_TRUE(own.ok()) << own.error().message;
+  EXPECT_EQ(own->task.kind, base::TaskKind::kHeading);
+  EXPECT_EQ(own->task.goal_headings, 2);
+  auto over = ParseEvaluationRequest("7", trained, {{"task", {{"goal_headings", 1}}}});
+  ASSERT_TRUE(over.ok());
+  EXPECT_EQ(over->task.kind, base::TaskKind::kHeading);  // the request's keys over the policy's task
+  EXPECT_EQ(over->task.goal_headings, 1);
+  auto distance = ParseEvaluationRequest("7", trained, {{"task", {{"kind", "distance"}}}});
+  ASSERT_TRUE(distance.ok());
+  EXPECT_EQ(distance->task.kind, base::TaskKind::kDistance);
+
+  auto bad = Parse(R"({"task": {"kind": 3, "goal_headings": 100000}})");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(ErrorFields(bad.error()), (std::set<std::string>{"task.kind", "task.goal_headings"}));
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "base/task.h"
 #include "optim/config.h"
 #include "sim/evaluate.h"
 #include "sim/policy.h"
@@ -104,7 +105,10 @@ TEST(SpecTest, TheObjectiveBlockIsReadEchoedAndChecked) {
   auto defaults = ParseJobSpec({{"algorithm", {{"name", "random"}}}});
   ASSERT_TRUE(defaults.ok());
   EXPECT_EQ(ToJson(*defaults).at("objective"),
-            nlohmann::json({{"repeats", 1}, {"common_random_numbers", false}}));
+            nlohmann::json({{"repeats", 1},
+                            {"common_random_numbers", false},
+                            {"task", base::TaskFields().Write(base::Task{})}}));
+  EXPECT_EQ(ToJson(*defaults).at("objective").at("task").at("kind"), "distance");
   auto robust = ParseJobSpec({{"algorithm", {{"name", "random"}}},
                               {"objective", {{"repeats", 4}, {"common_random_numbers", true}}},
                               {"condition", {{"start_jitter_m", 0.05}}}});
@@ -126,6 +130,46 @@ TEST(SpecTest, TheObjectiveBlockIsReadEchoedAndChecked) {
                              {"budget", {{"generations", 10000}}}});
   ASSERT_FALSE(heavy.ok());
   EXPECT_EQ(Fields(heavy.error()), std::set<std::string>{"budget"});
+}
+
+TEST(SpecTest, TheTaskBlockIsReadEchoedStoredAndChecked) {
+  const nlohmann::json heading = {{"kind", "heading"}, {"heading_rad", 0.5}, {"goal_headings", 4}};
+  auto spec = ParseJobSpec({{"algorithm", {{"name", "random"}}}, {"objective", {{"task", heading}}}});
+  ASSERT_TRUE(spec.ok()) << spec.error().message;
+  EXPECT_EQ(spec->objective.task.kind, base::TaskKind::kHeading);
+  EXPECT_EQ(spec->objective.task.goal_headings, 4);
+  EXPECT_EQ(spec->objective.task.heading_jitter_rad, 0.0);
+  // The echo has every field, and reads back as the same task.
+  const nlohmann::json echo = ToJson(*spec).at("objective").at("task");
+  EXPECT_EQ(echo.at("heading_rad"), 0.5);
+  EXPECT_EQ(echo.at("target_distance_m"), base::Task{}.target_distance_m);
+  EXPECT_EQ(JobSpecFromStored(ToJson(*spec)).value().objective.task, spec->objective.task);
+  // Four goal headings make two episodes of one policy differ: the objective is noisy.
+  EXPECT_TRUE(sim::Stochastic(spec->robot, spec->condition, spec->episode, spec->objective.task));
+  EXPECT_FALSE(sim::Stochastic(spec->robot, spec->condition, spec->episode, base::Task{}));
+  // A stored spec without a task, or with a null one, measures the distance.
+  nlohmann::json stored = ToJson(*spec);
+  stored["objective"].erase("task");
+  EXPECT_EQ(JobSpecFromStored(stored).value().objective.task, base::Task{});
+  stored["objective"]["task"] = nullptr;
+  EXPECT_EQ(JobSpecFromStored(stored).value().objective.task, base::Task{});
+  // Every bad value is named by its dotted path.
+  auto bad = ParseJobSpec({{"algorithm", {{"name", "random"}}},
+                           {"objective",
+                            {{"task",
+                              {{"kind", "north"},
+                               {"goal_headings", 0},
+                               {"heading_jitter_rad", -1},
+                               {"target_distance_m", 1e6},
+                               {"radius", 1}}}}}});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(Fields(bad.error()),
+            (std::set<std::string>{"objective.task.kind", "objective.task.goal_headings",
+                                   "objective.task.heading_jitter_rad", "objective.task.target_distance_m",
+                                   "objective.task.radius"}));
+  auto not_object = ParseJobSpec({{"algorithm", {{"name", "random"}}}, {"objective", {{"task", "heading"}}}});
+  ASSERT_FALSE(not_object.ok());
+  EXPECT_EQ(Fields(not_object.error()), std::set<std::string>{"objective.task"});
 }
 
 TEST(SpecTest, AGridBudgetBeyondTheGridIsRefusedAtSubmit) {
@@ -407,7 +451,10 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     // it completes, is tested as a new one is).
     nlohmann::json expected = stored;
     expected["test"] = {{"seeds", 10}, {"start_jitter_m", 0.05}};
-    expected["objective"] = {{"repeats", stored["algorithm"]["repeats"]}, {"common_random_numbers", false}};
+    // Nor did it know tasks: it measured the distance.
+    expected["objective"] = {{"repeats", stored["algorithm"]["repeats"]},
+                             {"common_random_numbers", false},
+                             {"task", base::TaskFields().Write(base::Task{})}};
     expected["algorithm"].erase("repeats");
     // The motor's acceleration limit came later too: unset, as the job ran; and so did the robot's
     // preset, its rod inertia and the control ramp: the capsule box and no ramp, as the job ran.

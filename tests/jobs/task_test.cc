@@ -11,6 +11,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <numbers>
 
 #include "jobs/job.h"
 #include "optim/evaluator.h"
@@ -41,6 +42,9 @@ ResultMessage SampleResult() {
   result.evaluation.face_changes = -3;
   result.evaluation.obstacles_touched = 12;
   result.evaluation.noise_rest_length_dev_rel = 1e-300;
+  result.evaluation.goal_heading_rad = -std::numbers::pi;
+  result.evaluation.heading_displacement_m = -1.0 / 7.0;
+  result.evaluation.target_progress_m = std::numeric_limits<double>::denorm_min();
   result.evaluation.stable = false;
   result.evaluation.stopped = true;
   result.evaluation.seed = 99;
@@ -74,6 +78,9 @@ TEST(TaskMessageTest, EveryMessageRoundTripsBitForBit) {
   EXPECT_TRUE(std::isnan(r.evaluation.final_com_m[2]));
   EXPECT_EQ(r.evaluation.face_changes, -3);
   EXPECT_EQ(r.evaluation.obstacles_touched, 12);
+  EXPECT_EQ(Bits(r.evaluation.goal_heading_rad), Bits(-std::numbers::pi));
+  EXPECT_EQ(Bits(r.evaluation.heading_displacement_m), Bits(-1.0 / 7.0));
+  EXPECT_EQ(Bits(r.evaluation.target_progress_m), Bits(std::numeric_limits<double>::denorm_min()));
   EXPECT_FALSE(r.evaluation.stable);
   EXPECT_TRUE(r.evaluation.stopped);
   EXPECT_EQ(r.evaluation.seed, 99u);
@@ -170,6 +177,40 @@ TEST(TaskSetupTest, ASetupSurvivesItsTextAndRunsBitForBit) {
   nlohmann::json bad = nlohmann::json::parse(encoded.text);
   bad["reduced_genome"] = "yes";
   EXPECT_FALSE(DecodeSetup(bad.dump()).ok());
+}
+
+TEST(TaskSetupTest, ATasksGoalTravelsWithItsSetupAndIsDrawnPerSeed) {
+  const JobSpec spec = Spec({{"algorithm", {{"name", "random"}}}, {"episode", kTinyEpisode}});
+  TaskSetup setup;
+  setup.robot = spec.robot;
+  setup.episode = spec.episode;
+  setup.task.kind = base::TaskKind::kTarget;
+  setup.task.goal_headings = 4;
+  setup.task.heading_jitter_rad = 0.1;
+  setup.task.target_distance_m = 7.5;
+  const EncodedSetup encoded = EncodeSetup(setup);
+  auto decoded = DecodeSetup(encoded.text);
+  ASSERT_TRUE(decoded.ok()) << decoded.error().message;
+  EXPECT_EQ(decoded->task, setup.task);
+  // The same goal on both sides: the same figures, bit for bit; another seed draws another heading.
+  const std::vector<double> genome(sim::kGenomeSize, 0.3);
+  const sim::Evaluation here = RunTask(setup, genome, 5, nullptr, {});
+  const sim::Evaluation there = RunTask(*decoded, genome, 5, nullptr, {});
+  EXPECT_EQ(Bits(here.goal_heading_rad), Bits(sim::DrawGoal(setup.task, 5).heading_rad));
+  EXPECT_EQ(Bits(here.goal_heading_rad), Bits(there.goal_heading_rad));
+  EXPECT_EQ(Bits(here.target_progress_m), Bits(there.target_progress_m));
+  EXPECT_EQ(Bits(here.heading_displacement_m), Bits(there.heading_displacement_m));
+  EXPECT_NE(RunTask(setup, genome, 6, nullptr, {}).goal_heading_rad, here.goal_heading_rad);
+  // A set-up text without a task (of an earlier version) measures the distance; a bad one is refused.
+  nlohmann::json j = nlohmann::json::parse(encoded.text);
+  j.erase("task");
+  auto old = DecodeSetup(j.dump());
+  ASSERT_TRUE(old.ok());
+  EXPECT_EQ(old->task, base::Task{});
+  j["task"] = {{"kind", "sideways"}};
+  auto bad = DecodeSetup(j.dump());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().field, "task.kind");
 }
 
 // An evaluator rank in this process: each task goes through its wire form (task message, set-up text

@@ -1,5 +1,5 @@
 tensegrity_gtest(NAME sim_unit_tests QUICK LABELS sim
-  SOURCES robot_test.cc condition_test.cc policy_test.cc json_fuzz_test.cc cable_law_test.cc
+  SOURCES robot_test.cc condition_test.cc policy_test.cc json_fuzz_test.cc cable_law_test.cc goal_test.cc
   LIBS tensegrity_sim_internal)
 tensegrity_gtest(NAME sim_physics_tests QUICK LABELS sim
   SOURCES world_test.cc

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <thread>
 
 #include "sim/world.h"
@@ -543,6 +544,81 @@ TEST(EvaluateTest, HandcodedWaveRollsRatherThanSlides) {
   EXPECT_LT(e.rotation_rad, 2.0 * e.distance_m / 5.0 + 3.0);
   EXPECT_GE(e.face_changes, 2);
   EXPECT_LT(e.rod_axial_spin_rad_s, 5.0);
+}
+
+TEST(EvaluateTest, HeadingDisplacementAndTargetProgressFollowTheirClosedForms) {
+  // The goal changes what is measured, never the physics: one episode of the rolling policy, measured
+  // against several goals. Without a goal the heading displacement is the displacement along +x, dx;
+  // along +y (heading pi / 2) it is dy. Then for any heading h it is dx cos h + dy sin h, and toward a
+  // target D along h from the start the progress is D - |D (cos h, sin h) - (dx, dy)|.
+  // Tolerance: the figures are a few roundings of numbers of tens of metres, 1e-9 m.
+  constexpr double kTol_m = 1e-9;
+  const RobotSpec robot;
+  const Episode episode = Short(12);
+  SettledCache cache;
+  const Policy policy = RollingPolicy(robot, episode, &cache);
+  const Evaluation none = Evaluate(robot, {}, episode, policy, 1, &cache);
+  ASSERT_GT(none.distance_m, 5.0);
+  EXPECT_EQ(none.goal_heading_rad, 0.0);
+  EXPECT_EQ(none.target_progress_m, 0.0);
+  const auto heading = [&](double h) {
+    return Evaluate(robot, {}, episode, policy, 1, &cache, {}, Goal{Goal::Kind::kHeading, h, {}});
+  };
+  const double dx = none.heading_displacement_m;
+  const double dy = heading(std::numbers::pi / 2).heading_displacement_m;
+  EXPECT_NEAR(std::hypot(dx, dy), none.distance_m, kTol_m);
+  EXPECT_NEAR(heading(0.0).heading_displacement_m, dx, kTol_m);
+  // The direction it rolled: its heading displacement is its distance, the opposite one minus it.
+  const double rolled_rad = std::atan2(dy, dx);
+  const Evaluation along = heading(rolled_rad);
+  EXPECT_NEAR(along.heading_displacement_m, none.distance_m, kTol_m);
+  EXPECT_EQ(along.goal_heading_rad, rolled_rad);
+  EXPECT_NEAR(heading(rolled_rad + std::numbers::pi).heading_displacement_m, -none.distance_m, kTol_m);
+  for (double h : {0.4, 2.0, -1.3}) {
+    const Evaluation e = heading(h);
+    EXPECT_EQ(e.distance_m, none.distance_m);
+    EXPECT_EQ(e.final_com_m, none.final_com_m);
+    EXPECT_NEAR(e.heading_displacement_m, dx * std::cos(h) + dy * std::sin(h), kTol_m);
+    // A target 10 m along h from the settled start (resolved there), and one given in the world frame.
+    for (double D : {10.0, 100.0}) {
+      base::Task task;
+      task.kind = base::TaskKind::kTarget;
+      task.heading_rad = h;
+      task.target_distance_m = D;
+      const Evaluation t = Evaluate(robot, {}, episode, policy, 1, &cache, {}, DrawGoal(task, 1));
+      EXPECT_NEAR(t.target_progress_m, D - std::hypot(D * std::cos(h) - dx, D * std::sin(h) - dy), kTol_m);
+      EXPECT_NEAR(t.heading_displacement_m, e.heading_displacement_m, kTol_m);
+      EXPECT_LE(t.target_progress_m, none.distance_m + kTol_m);  // the triangle inequality
+    }
+  }
+  // The fitness of each task is its figure.
+  base::Task task;
+  EXPECT_EQ(TaskFitness_m(task, along), along.distance_m);
+  task.kind = base::TaskKind::kHeading;
+  EXPECT_EQ(TaskFitness_m(task, along), along.heading_displacement_m);
+  task.kind = base::TaskKind::kTarget;
+  EXPECT_EQ(TaskFitness_m(task, along), along.target_progress_m);
+}
+
+TEST(EvaluateTest, AHandcodedWaveRollsAlongItsDirectionTowardAHeadingGoal) {
+  // The hand-coded wave of direction d (DESIGN.md §8) rolls along d: its heading displacement toward d
+  // is close to its distance (the gait wobbles: within 20 %), toward d + pi close to minus it (exactly
+  // minus the former), and the trajectory recorder measures the same.
+  const RobotSpec robot;
+  const Episode episode = Short(12);
+  SettledCache cache;
+  for (double d : {0.0, 2.0 * std::numbers::pi / 3, -std::numbers::pi / 2}) {
+    const Policy policy = HandcodedPolicy(robot, 4.0, d);
+    const Goal forward{Goal::Kind::kHeading, d, {}};
+    const Goal backward{Goal::Kind::kHeading, d + std::numbers::pi, {}};
+    const Evaluation f = Evaluate(robot, {}, episode, policy, 1, &cache, {}, forward);
+    const Evaluation b = Evaluate(robot, {}, episode, policy, 1, &cache, {}, backward);
+    ASSERT_GT(f.distance_m, 5.0) << d;
+    EXPECT_GT(f.heading_displacement_m, 0.8 * f.distance_m) << d;
+    EXPECT_NEAR(b.heading_displacement_m, -f.heading_displacement_m, 1e-9) << d;
+    const Trajectory t = RecordTrajectory(robot, {}, episode, policy, 1, 5, {}, forward);
+    EXPECT_TRUE(SameBits(t.evaluation, f));
+  }
 }
 
 }  // namespace

@@ -75,7 +75,9 @@ inline bool SameBits(const Evaluation& a, const Evaluation& b) {
          a.froude_number == b.froude_number && a.rotation_rate_rpm == b.rotation_rate_rpm &&
          a.stable == b.stable && a.airborne_fraction == b.airborne_fraction &&
          a.obstacles_touched == b.obstacles_touched &&
-         a.noise_rest_length_dev_rel == b.noise_rest_length_dev_rel;
+         a.noise_rest_length_dev_rel == b.noise_rest_length_dev_rel &&
+         a.goal_heading_rad == b.goal_heading_rad && a.heading_displacement_m == b.heading_displacement_m &&
+         a.target_progress_m == b.target_progress_m;
 }
 
 }  // namespace sim::testing
