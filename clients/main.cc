@@ -313,9 +313,9 @@ int RunLocalTrajectory(const LocalFlags& flags) {
   const auto loaded = LoadLocalRun(flags);
   if (!loaded) return UsageFailure(loaded.error());
   const LocalRun& run = *loaded;
-  const sim::Trajectory trajectory = sim::RecordTrajectory(run.robot, run.condition, run.episode, run.policy,
-                                                           flags.seed, flags.fps, {},
-                                                           sim::DrawGoal(run.task, flags.seed));
+  const sim::Trajectory trajectory =
+      sim::RecordTrajectory(run.robot, run.condition, run.episode, run.policy, flags.seed, flags.fps, {},
+                            sim::DrawGoal(run.task, flags.seed));
   if (flags.csv) {
     std::cout << sim::TrajectoryCsv(trajectory);
   } else {
@@ -580,8 +580,8 @@ std::string Algorithm(const nlohmann::json& job) {
 }
 
 // An evaluation job's levels, one row each: what the level changes, the distance over seeds (mean, sd,
-// 95 % CI, median), the mean fitness under the job's task (the distance's for distance) and how the policy moved and loaded its hardware (means; maxima of peak tension and
-// motor speed).
+// 95 % CI, median), the mean fitness under the job's task (the distance's for distance) and how the policy
+// moved and loaded its hardware (means; maxima of peak tension and motor speed).
 void PrintEvaluationLevels(const nlohmann::json& levels) {
   if (!levels.is_array() || levels.empty()) return;
   std::vector<std::vector<std::string>> rows;
@@ -598,13 +598,14 @@ void PrintEvaluationLevels(const nlohmann::json& levels) {
         {Cell(Field(level, "level")), condition,
          Cell(Field(level, "runs")) + "/" + Cell(Field(level, "seeds")), Cell(Field(distance, "mean"), true),
          Cell(Field(distance, "sd"), true), ci, Cell(Field(distance, "median"), true),
-         Cell(Field(Field(level, "fitness_m"), "mean"), true), Cell(Field(level, "froude_number_mean"), true), Cell(Field(level, "rotation_rate_rpm_mean"), true),
+         Cell(Field(Field(level, "fitness_m"), "mean"), true), Cell(Field(level, "froude_number_mean"), true),
+         Cell(Field(level, "rotation_rate_rpm_mean"), true),
          Cell(Field(level, "airborne_fraction_mean"), true), Cell(Field(level, "peak_tension_N_max"), true),
          Cell(Field(level, "peak_motor_speed_m_s_max"), true)});
   }
   std::cout << "\n";
-  PrintTable({"level", "condition", "runs", "mean_m", "sd_m", "ci95_m", "median_m", "fitness_m", "froude", "rpm",
-              "airborne", "max_tension_N", "max_motor_m_s"},
+  PrintTable({"level", "condition", "runs", "mean_m", "sd_m", "ci95_m", "median_m", "fitness_m", "froude",
+              "rpm", "airborne", "max_tension_N", "max_motor_m_s"},
              rows);
 }
 

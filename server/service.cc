@@ -501,6 +501,12 @@ Expected<TrajectoryPlan> Service::PlanTrajectory(const std::string& id_text, con
   auto typed = sim::PolicyFromJson(policy->policy, plan.robot);
   if (!typed) return Internal();
   plan.policy = *typed;
+  // The task it was trained for (none stored: distance), whose goal the episode has.
+  if (const auto task = policy->policy.find("task"); task != policy->policy.end()) {
+    base::FieldErrors task_errors(1, base::Limits::kStored);
+    plan.task = base::TaskFields().Read(*task, "task", task_errors);
+    if (!task_errors.empty()) return Internal();
+  }
   // A trajectory is work on the episode pool as a job is: it counts against the same admission limits
   // (besides the heavy-request limit of the HTTP layer).
   if (auto admitted = store_.CheckAdmission(JobAdmission(), 1); !admitted) {

@@ -24,7 +24,7 @@ FrameStream::FrameStream(Runner& runner, TrajectoryPlan plan) {
             queue_.push_back(frame);
             changed_.notify_all();
           },
-          stop);
+          stop, sim::DrawGoal(plan.task, plan.seed));
       std::lock_guard lock(mutex_);
       stopped_ = evaluation.stopped;
     });

@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "base/task.h"
 #include "sim/evaluate.h"
 #include "sim/policy.h"
 #include "sim/robot.h"
@@ -30,6 +31,7 @@ struct TrajectoryPlan {
   sim::Policy policy;
   uint64_t seed = 0;
   double fps = 30.0;
+  base::Task task;  // the policy's: the episode's goal is sim::DrawGoal(task, seed)
 };
 
 // Frames waiting between the simulation and the reply, past which the simulation waits for the reader.

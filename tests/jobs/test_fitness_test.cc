@@ -3,10 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 #include <stop_token>
 #include <vector>
 
+#include "base/task.h"
 #include "optim/rng.h"
 #include "sim/condition.h"
 #include "sim/evaluate.h"
@@ -82,6 +84,45 @@ TEST(TestFitnessTest, RecomputingGivesTheSameNumbersAndTheStoredTestIsFoundOnlyB
   EXPECT_FALSE(StoredTest(stored, *PlanPolicyTest(policy, 7, {4, 0.1})));  // another perturbation
   // The tested body is the policy's without its test.
   EXPECT_EQ(PlanPolicyTest(stored, 7, {4, 0.05})->tested, policy.policy);
+}
+
+// A policy trained for a task is tested on it: the figures are of its fitnesses (each the heading
+// displacement of the episode whose distance is beside it), the block names the task, and a stored test
+// of another task is not its test.
+TEST(TestFitnessTest, ATaskPolicyIsTestedOnItsTask) {
+  store::PolicyRecord policy = Policy();
+  base::Task task;
+  task.kind = base::TaskKind::kHeading;
+  task.goal_headings = 3;
+  policy.policy["task"] = base::TaskFields().Write(task);
+  auto plan = PlanPolicyTest(policy, 7, {3, 0.05});
+  ASSERT_TRUE(plan.ok()) << plan.error().message;
+  EXPECT_EQ(plan->episodes.task, task);
+  EpisodePool pool(1);
+  auto test = RunPolicyTest(*plan, pool, nullptr, {}, nullptr);
+  ASSERT_TRUE(test.ok()) << test.error().message;
+  EXPECT_EQ(test->at("task"), base::TaskFields().Write(task));
+  const auto fitnesses = test->at("fitnesses_m").get<std::vector<double>>();
+  const auto distances = test->at("distances_m").get<std::vector<double>>();
+  ASSERT_EQ(fitnesses.size(), 3u);
+  double sum = 0.0;
+  for (size_t i = 0; i < 3; ++i) {
+    sum += fitnesses[i];
+    EXPECT_LE(std::abs(fitnesses[i]), distances[i] + 1e-9) << i;  // a displacement along h, |.| <= distance
+  }
+  EXPECT_EQ(test->at("mean_m").get<double>(), sum / 3);
+  // The distance task's plan of the same policy body without its task: the distances, no fitnesses.
+  auto distance_plan = PlanPolicyTest(Policy(), 7, {3, 0.05});
+  auto distance_test = RunPolicyTest(*distance_plan, pool, nullptr, {}, nullptr);
+  ASSERT_TRUE(distance_test.ok());
+  EXPECT_FALSE(distance_test->contains("task"));
+  EXPECT_FALSE(distance_test->contains("fitnesses_m"));
+  EXPECT_EQ(distance_test->at("distances_m").get<std::vector<double>>(), distances);
+  store::PolicyRecord stored = policy;
+  stored.policy["test"] = *distance_test;
+  EXPECT_FALSE(StoredTest(stored, *plan));
+  stored.policy["test"] = *test;
+  EXPECT_EQ(StoredTest(stored, *plan), *test);
 }
 
 TEST(TestFitnessTest, AStoppedTestReportsStopped) {

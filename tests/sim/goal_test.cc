@@ -152,9 +152,13 @@ TEST(GoalTest, TheTaskBlockReadsItsDefaultsAndRefusesBadValuesByName) {
   EXPECT_TRUE(errors.empty());
   EXPECT_EQ(task, base::Task{});
   EXPECT_EQ(base::TaskFields().Write(task).at("kind"), "distance");
-  for (const auto& [key, value] : std::vector<std::pair<std::string, nlohmann::json>>{
-           {"kind", "north"}, {"goal_headings", 0}, {"goal_headings", 1.5}, {"heading_jitter_rad", -0.1},
-           {"target_distance_m", 0}, {"heading_rad", 100}}) {
+  for (const auto& [key, value] :
+       std::vector<std::pair<std::string, nlohmann::json>>{{"kind", "north"},
+                                                           {"goal_headings", 0},
+                                                           {"goal_headings", 1.5},
+                                                           {"heading_jitter_rad", -0.1},
+                                                           {"target_distance_m", 0},
+                                                           {"heading_rad", 100}}) {
     base::FieldErrors bad;
     base::TaskFields().Read({{key, value}}, "objective.task", bad);
     ASSERT_FALSE(bad.empty()) << key;
