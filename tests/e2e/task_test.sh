@@ -104,9 +104,15 @@ req POST "/v1/policies/$POLICY/evaluate" -d '{"task": {"heading_jitter_rad": 4}}
 expect_problem 422 task.heading_jitter_rad
 
 # ---- the API document --------------------------------------------------------------------------------
-DOC=$(curl -s "$URL/v1/openapi.json")
-A=$DOC py "sorted(a['components']['schemas']['JobSpec']['properties']['objective']['properties']['task']['properties'])" |
-  grep -q "goal_headings" || fail "the job spec's schema lacks objective.task"
-A=$DOC py "'Task' in a['components']['schemas'] and 'heading_displacement_m' in a['components']['schemas']['EvaluationResult']['properties']" |
-  grep -qx True || fail "the API document lacks the Task or the goal's figures"
+curl -s "$URL/v1/openapi.json" >"$WORK/openapi.json"
+python3 - "$WORK/openapi.json" <<'PY' || fail "the API document lacks the task block, the Task or the goal's figures"
+import json, sys
+schemas = json.load(open(sys.argv[1]))["components"]["schemas"]
+task = schemas["JobSpec"]["properties"]["objective"]["properties"]["task"]
+assert "goal_headings" in task["properties"], task
+assert task["properties"]["kind"]["enum"] == ["distance", "heading", "target"], task
+assert "Task" in schemas and "task" in schemas["EvaluationRequest"]["properties"]
+for key in ("goal_heading_rad", "heading_displacement_m", "target_progress_m"):
+    assert key in schemas["EvaluationResult"]["properties"], key
+PY
 echo "task: OK"

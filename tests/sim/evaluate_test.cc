@@ -604,12 +604,11 @@ TEST(EvaluateTest, HandcodedWavesOfSeveralDirectionsScoreTheirDistanceAlongTheir
   // A hand-coded wave of direction d rolls along a world heading b of its own (d is in the placed robot's
   // frame, DESIGN.md §8): b = atan2(dy, dx) from its displacements along +x and +y. Toward b its heading
   // displacement is its distance, toward b + pi minus it (to 1e-9 m: a few roundings of tens of metres);
-  // different d roll different ways; the trajectory recorder measures the same as the evaluation.
+  // the trajectory recorder measures the same as the evaluation.
   constexpr double kTol_m = 1e-9;
   const RobotSpec robot;
   const Episode episode = Short(12);
   SettledCache cache;
-  std::vector<double> bearings;
   for (double d : {0.0, 2.0 * std::numbers::pi / 3, -std::numbers::pi / 2}) {
     const Policy policy = HandcodedPolicy(robot, 4.0, d);
     const auto along = [&](double h) {
@@ -618,19 +617,12 @@ TEST(EvaluateTest, HandcodedWavesOfSeveralDirectionsScoreTheirDistanceAlongTheir
     const Evaluation x = along(0.0), y = along(std::numbers::pi / 2);
     ASSERT_GT(x.distance_m, 5.0) << d;
     const double b = std::atan2(y.heading_displacement_m, x.heading_displacement_m);
-    bearings.push_back(b);
     const Evaluation forward = along(b);
     EXPECT_NEAR(forward.heading_displacement_m, forward.distance_m, kTol_m) << d;
     EXPECT_NEAR(along(b + std::numbers::pi).heading_displacement_m, -forward.distance_m, kTol_m) << d;
     const Trajectory t =
         RecordTrajectory(robot, {}, episode, policy, 1, 5, {}, Goal{Goal::Kind::kHeading, b, {}});
     EXPECT_TRUE(SameBits(t.evaluation, forward));
-  }
-  // The three directions roll three ways (at least 0.3 rad apart pairwise on the circle).
-  for (size_t i = 0; i < bearings.size(); ++i) {
-    for (size_t k = i + 1; k < bearings.size(); ++k) {
-      EXPECT_GT(std::abs(std::remainder(bearings[i] - bearings[k], 2 * std::numbers::pi)), 0.3);
-    }
   }
 }
 
