@@ -80,7 +80,7 @@ cli evaluate "$POLICY" --count 2 --seed 1 --condition "$BASE" --episode "$EPISOD
 
 # The CSV: a header, then one row per level and seed, with the JSON's numbers.
 curl -sf "$URL/v1/jobs/$SWEEP_ID?format=csv" >"$WORK/sweep.csv" || fail "GET ?format=csv"
-HEADER="level,field,value,seed,distance_m,path_length_m,rotation_rad,face_changes,rod_axial_spin_rad_s,airborne_fraction,energy_J,peak_tension_N,peak_motor_speed_m_s,stretch_blocked_fraction,speed_capped_fraction,acceleration_capped_fraction,froude_number,rotation_rate_rpm,obstacles_touched,noise_rest_length_dev_rel,stable"
+HEADER="level,field,value,seed,distance_m,path_length_m,rotation_rad,face_changes,rod_axial_spin_rad_s,airborne_fraction,energy_J,peak_tension_N,peak_motor_speed_m_s,stretch_blocked_fraction,speed_capped_fraction,acceleration_capped_fraction,froude_number,rotation_rate_rpm,obstacles_touched,noise_rest_length_dev_rel,goal_heading_rad,heading_displacement_m,target_progress_m,fitness_m,stable"
 [[ "$(head -n 1 "$WORK/sweep.csv")" == "$HEADER" ]] || fail "CSV header: $(head -n 1 "$WORK/sweep.csv")"
 (($(wc -l <"$WORK/sweep.csv") == 11)) || fail "CSV rows: $(cat "$WORK/sweep.csv")"
 [[ "$(sed -n 2p "$WORK/sweep.csv" | cut -d, -f1-4)" == "0,noise,0,1" ]] || fail "CSV row 1: $(sed -n 2p "$WORK/sweep.csv")"
