@@ -252,8 +252,7 @@ const base::Fields<EvaluationRequest>& EvaluationRequestFields() {
       &(*new base::Fields<EvaluationRequest>(
             "An evaluation of a stored policy: POST /v1/policies/{id}/evaluate. The condition, episode and "
             "task default to the policy's own. The seeds are `seeds`, or `count` consecutive ones from "
-            "`seed`; "
-            "a `sweep` runs each of its levels on those seeds."))
+            "`seed`; a `sweep` runs each of its levels on those seeds."))
            .Object("condition", &EvaluationRequest::condition, sim::ConditionFields(),
                    "the test condition, or a shorthand string; with a sweep, the base of every level")
            .Nullable()

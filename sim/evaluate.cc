@@ -348,8 +348,8 @@ class Motor {
 // nodes) and the motor's steps; writes only its own sums. Thread safety: none.
 class GaitMeter {
  public:
-  // `world` in its state at the start of control, sensed.
-  // `goal` is the episode's, a target from the start resolved here at the start of control.
+  // `world` in its state at the start of control, sensed; `goal` the episode's (a target from the start is
+  // resolved here, at the start of control's centre of mass).
   GaitMeter(const RobotSpec& robot, const Episode& episode, const std::array<bool, kNumCables>& present,
             const World& world, const Goal& goal)
       : dt_s_(episode.dt_s),
@@ -367,7 +367,7 @@ class GaitMeter {
         face_(TouchingMask(world)),
         candidate_(face_) {}
 
-  // The episode's goal, a target as a world point.
+  // The episode's goal, a target as a world point (what a closed-loop controller's stage reads).
   const Goal& goal() const { return goal_; }
 
   // Every step, after the physics stage: the motors' positive work against the cable tensions (a
