@@ -623,6 +623,13 @@ void PrintJobSummary(const nlohmann::json& job) {
       {"kind", Cell(Field(job, "kind"))}, {"state", state},
       {"algorithm", Algorithm(job)},      {"generation", generation},
       {"evaluations", evaluations},       {"best_fitness_m", Cell(Field(progress, "best_fitness_m"), true)}};
+  // What the fitness measures, when not the distance: the task (an optimisation job's objective.task, an
+  // evaluation job's task), as JSON.
+  const nlohmann::json spec = Field(job, "spec");
+  const nlohmann::json task = Field(Field(spec, "objective"), "task").is_object()
+                                  ? Field(Field(spec, "objective"), "task")
+                                  : Field(spec, "task");
+  if (task.is_object() && Field(task, "kind") != "distance") lines.emplace_back("task", task.dump());
   // The held-out test of the best beside its training fitness: mean, 95 % CI, seeds and perturbation.
   const nlohmann::json test = Field(job, "best_test");
   if (test.is_object()) {

@@ -27,6 +27,7 @@ wait_state "$ID" completed
 JOB=$BODY
 [[ $(json /spec/objective/task/kind <<<"$JOB") == heading ]] || fail "the task is not echoed: $JOB"
 [[ $(json /spec/objective/task/goal_headings <<<"$JOB") == 1 ]] || fail "goal_headings default: $JOB"
+TENSEGRITY_URL=$URL "$TENSEGRITY" status "$ID" | grep -q '^task: .*"heading"' || fail "tensegrity status does not show the task"
 req GET "/v1/jobs/$ID/best"
 BEST=$BODY
 echo "$BEST" >"$WORK/best.json"
