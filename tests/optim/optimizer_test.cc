@@ -440,6 +440,32 @@ TEST(LoadTest, AStateWithRepeatsInItsAlgorithmBlockLoadsWithThatObjective) {
   EXPECT_EQ(Load(both).value()->Save(), saved);
 }
 
+TEST(LoadTest, AStatesTaskRoundTripsAndAStateWithoutOneMeasuredTheDistance) {
+  ThreadPool pool(1);
+  Problem problem = testing::WithRepeats(1);
+  problem.objective.task.kind = base::TaskKind::kTarget;
+  problem.objective.task.goal_headings = 3;
+  problem.objective.task.target_distance_m = 12.5;
+  auto run = testing::Make({{"name", "random"}, {"samples", 3}}, 4, 5, problem);
+  testing::RunToBudget(*run, pool, testing::NoisySphere, 5, Budget{1, std::nullopt});
+  const json saved = run->Save();
+  EXPECT_EQ(saved["problem"]["objective"]["task"]["kind"], "target");
+  auto loaded = Load(saved);
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  EXPECT_EQ((*loaded)->problem().objective.task, problem.objective.task);
+  EXPECT_EQ((*loaded)->Save(), saved);
+  // A state saved before tasks existed: its objective measured the distance.
+  json old = saved;
+  old["problem"]["objective"].erase("task");
+  EXPECT_EQ(Load(old).value()->problem().objective.task, base::Task{});
+  // A bad task is an error naming it, never an exception.
+  json bad = saved;
+  bad["problem"]["objective"]["task"]["kind"] = "up";
+  auto refused = Load(bad);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().field, "problem.objective.task.kind");
+}
+
 // "Substantial" improvement on the shifted sphere in [0,1]^96, with 5000 evaluations: the best error
 // sum (x_i - c_i)^2 must be at most a quarter of E0 = E[error of a uniform random genome] (about 10.0,
 // closed form in test_objectives.h). Random search with the same budget only reaches about 0.65 E0
