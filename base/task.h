@@ -45,7 +45,7 @@ inline const Fields<Task>& TaskFields() {
          "kind", &Task::kind,
          {{"distance", TaskKind::kDistance}, {"heading", TaskKind::kHeading}, {"target", TaskKind::kTarget}},
          "distance: the horizontal distance rolled; heading: the displacement along the goal heading (can "
-         "be negative); target: |T - start| - |T - end| for the target T")
+         "be negative); target: the progress toward the target T, dist(T, start) - dist(T, end)")
         .Number("heading_rad", &Task::heading_rad, -2 * kPi, 2 * kPi, "rad",
                 "the first goal heading, from +x toward +y (heading and target)")
         .Integer("goal_headings", &Task::goal_headings, 1, kMaxGoalHeadings, "",

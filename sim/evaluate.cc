@@ -711,7 +711,7 @@ const base::Fields<Evaluation>& EvaluationFields() {
                 "displacement of the centre of mass along the goal heading (along +x without a goal), "
                 "start to end of control; the heading task's fitness")
         .Number("target_progress_m", &Evaluation::target_progress_m, -kInf, kInf, "m",
-                "progress toward the target, |T - start| - |T - end|; 0 without a target; the target "
+                "progress toward the target, dist(T, start) - dist(T, end); 0 without a target; the target "
                 "task's fitness")
         .Bool("stable", &Evaluation::stable, "false when the simulation became unstable")
         .Unsigned("seed", &Evaluation::seed, std::numeric_limits<uint64_t>::max(), "", "the episode's seed");

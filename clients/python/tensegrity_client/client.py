@@ -375,7 +375,7 @@ class Client:
     def evaluate(self, policy_id, request=None, *, condition=None, episode=None, seeds=None, **extra):
         """POST /v1/policies/{id}/evaluate: queues an evaluation job and returns it (wait() for its
         results). request is the whole body as a dict; condition, episode, seeds and any other keyword
-        (e.g. count=, sweep=) are added to it as given."""
+        (e.g. count=, sweep=, task= for what the fitness measures) are added to it as given."""
         body = dict(request or {})
         body.update({key: value for key, value in
                      dict(extra, condition=condition, episode=episode, seeds=seeds).items() if value is not None})
