@@ -10,6 +10,7 @@ add_library(tensegrity_sim STATIC
   terrain_collision.cc
   evaluate.cc
   sensors.cc
+  goal.cc
 )
 tensegrity_headers(tensegrity_sim
   PUBLIC

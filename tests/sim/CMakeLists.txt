@@ -1,6 +1,6 @@
 tensegrity_gtest(NAME sim_unit_tests QUICK LABELS sim
   SOURCES robot_test.cc condition_test.cc policy_test.cc json_fuzz_test.cc cable_law_test.cc
-    terrain_test.cc
+    terrain_test.cc goal_test.cc
   LIBS tensegrity_sim_internal)
 tensegrity_gtest(NAME sim_physics_tests QUICK LABELS sim
   SOURCES world_test.cc sensors_test.cc controller_test.cc
