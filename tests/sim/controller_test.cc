@@ -241,3 +241,27 @@ TEST(ControllerTest, AClosedLoopPolicyIsDeterministicAndReadsItsSensors) {
 
 }  // namespace
 }  // namespace sim
+
+namespace sim {
+namespace {
+
+// The goal reaches a closed-loop controller and no open-loop one: a feedback policy acts differently
+// toward two headings, a sinusoid the same (only its measured figures follow the goal).
+TEST(ControllerTest, TheGoalSteersAClosedLoopPolicyOnly) {
+  const RobotSpec robot;
+  Goal east, west;
+  east.kind = west.kind = Goal::Kind::kHeading;
+  east.heading_rad = 0.0;
+  west.heading_rad = std::numbers::pi;
+  const Policy feedback = GenomeToPolicy(PolicyKind::kFeedback, RandomGenes(9, 4), robot);
+  const Policy sinusoid = GenomeToPolicy(PolicyKind::kSinusoid, RandomGenes(96, 4), robot);
+  EXPECT_NE(Evaluate(robot, {}, Short(), feedback, 9, nullptr, {}, east).final_com_m,
+            Evaluate(robot, {}, Short(), feedback, 9, nullptr, {}, west).final_com_m);
+  const Evaluation a = Evaluate(robot, {}, Short(), sinusoid, 9, nullptr, {}, east);
+  const Evaluation b = Evaluate(robot, {}, Short(), sinusoid, 9, nullptr, {}, west);
+  EXPECT_EQ(a.final_com_m, b.final_com_m);
+  EXPECT_NEAR(a.heading_displacement_m, -b.heading_displacement_m, 1e-9);
+}
+
+}  // namespace
+}  // namespace sim
