@@ -22,7 +22,7 @@ TERRAIN = {"amplitude_m": 0.2, "wavelength_m": 8.0}
 
 
 def main():
-    args = common.parse_args("beyond_terrain", __doc__)
+    args = common.parse_args("beyond/terrain", __doc__)
     p = args.params
     condition = {"noise": 0, "terrain": TERRAIN}
     arms = [("open loop", {"algorithm": common.centralized(p), "policy": {"kind": "sinusoid"}}),

@@ -89,6 +89,36 @@ for script in fig3_methods fig4_fitness fig5_samples fig7_noise fig8_conditions 
   for csv in "${csvs[@]}"; do [[ -s "$csv" ]] || fail "$script: $csv is empty"; done
   echo "ok $script ($((SECONDS - start)) s, $want arms, plots: $(echo $plots))"
 done
+# The scripts beyond the paper (issue 22): terrain (open loop vs feedback, the experiment's statistics and
+# the movement table), slopes (the uphill table per slope, Holm-adjusted) and steering (the displacement
+# along the goal per heading for the specialists and the generalist, and its share).
+for script in beyond_terrain beyond_slopes beyond_steering; do
+  out="$WORK/results/$script"
+  run_script "$script" "$out"
+  report="$out/report.md"
+  [[ -s "$report" ]] || fail "$script: no report.md"
+  grep -q '^## .*: test fitness$' "$report" || fail "$script: no test-fitness section"
+  grep -q '^- commit: `[0-9a-f]\{40\}' "$report" || fail "$script: the report does not name the commit"
+  case $script in
+    beyond_terrain)
+      grep -q '^| open loop | 2/2 |' "$report" && grep -q '^| feedback | 2/2 |' "$report" ||
+        fail "$script: both arms, 2 tested runs each: $(cat "$report")"
+      grep -q '^| best of |' "$report" || fail "$script: no movement table" ;;
+    beyond_slopes)
+      for slope in 0 5 10 15; do
+        grep -Eq "^\| $slope \| [-0-9.]+ ± [-0-9.]+ \(n=2\) \| [-0-9.]+ ± [-0-9.]+ \(n=2\) \|" "$report" ||
+          fail "$script: no row for slope $slope: $(cat "$report")"
+      done
+      grep -q '| p (Welch) | p Holm |' "$report" || fail "$script: no Holm-adjusted p" ;;
+    beyond_steering)
+      for heading in 0 45 90 135 180 225 270 315; do
+        grep -Eq "^\| $heading \| [-0-9.]+ \| ±[-0-9.e]+ \| 16 \| [-0-9.]+ \| ±[-0-9.e]+ \| 16 \|" "$report" ||
+          fail "$script: no row for heading $heading (2 runs x 8 faces a side): $(cat "$report")"
+      done
+      grep -q "of the specialists' mean (target: at least 0.5)" "$report" || fail "$script: no share line" ;;
+  esac
+  echo "$script: report with its tables"
+done
 # The dt study (dt_study.py): its own report, no experiment. With no policies in --out it trains both gaits
 # (at smoke scale), evaluates the three gaits at the four dt and times `tensegrity eval`.
 out="$WORK/results/dt_study"
