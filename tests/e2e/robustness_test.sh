@@ -176,7 +176,7 @@ COLUMNS_CSV=$(head -n 1 "$WORK/trajectory.csv")
 # 24 lengths, 24 tensions, 9 orientation entries, 3 rates, 3 specific forces and the base face.
 (($(tr ',' '\n' <<<"$COLUMNS_CSV" | wc -l) == 1 + 36 + 3 + 24 + 24 + 1 + 12 + 24 + 24 + 9 + 3 + 3 + 1)) ||
   fail "trajectory CSV columns: $COLUMNS_CSV"
-[[ "$COLUMNS_CSV" == t_s,node0_x_m,node0_y_m,node0_z_m,node1_x_m,*,node11_z_m,payload_x_m,payload_y_m,payload_z_m,rest_length0_m,*,rest_length23_m,tension0_N,*,tension23_N ]] ||
+[[ "$COLUMNS_CSV" == t_s,node0_x_m,node0_y_m,node0_z_m,node1_x_m,*,node11_z_m,payload_x_m,payload_y_m,payload_z_m,rest_length0_m,*,rest_length23_m,tension0_N,*,tension23_N,sensed_t_s,contact0,*,contact11,sensed_length0_m,*,sensed_tension23_N,orientation00,*,orientation22,rate_x_rad_s,rate_y_rad_s,rate_z_rad_s,specific_force_x_m_s2,specific_force_y_m_s2,specific_force_z_m_s2,base_face ]] ||
   fail "trajectory CSV header: $COLUMNS_CSV"
 csv_x=$(sed -n 42p "$WORK/trajectory.csv" | cut -d, -f2)
 jq -e --argjson x "$csv_x" '.frames[-1].nodes[0][0] == $x' "$WORK/trajectory.json" >/dev/null ||
