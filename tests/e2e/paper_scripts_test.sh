@@ -106,13 +106,13 @@ for script in beyond_terrain beyond_slopes beyond_steering; do
       grep -q '^| best of |' "$report" || fail "$script: no movement table" ;;
     beyond_slopes)
       for slope in 0 5 10 15; do
-        grep -Eq "^\| $slope \| [-0-9.]+ ± [-0-9.]+ \(n=2\) \| [-0-9.]+ ± [-0-9.]+ \(n=2\) \|" "$report" ||
+        grep -Eq "^\| $slope \| [-0-9.e+]+ ± [-0-9.e+]+ \(n=2\) \| [-0-9.e+]+ ± [-0-9.e+]+ \(n=2\) \|" "$report" ||
           fail "$script: no row for slope $slope: $(cat "$report")"
       done
       grep -q '| p (Welch) | p Holm |' "$report" || fail "$script: no Holm-adjusted p" ;;
     beyond_steering)
       for heading in 0 45 90 135 180 225 270 315; do
-        grep -Eq "^\| $heading \| [-0-9.]+ \| ±[-0-9.e]+ \| 16 \| [-0-9.]+ \| ±[-0-9.e]+ \| 16 \|" "$report" ||
+        grep -Eq "^\| $heading \| [-0-9.e+]+ \| ±[-0-9.e+]+ \| 16 \| [-0-9.e+]+ \| ±[-0-9.e+]+ \| 16 \|" "$report" ||
           fail "$script: no row for heading $heading (2 runs x 8 faces a side): $(cat "$report")"
       done
       grep -q "of the specialists' mean (target: at least 0.5)" "$report" || fail "$script: no share line" ;;
