@@ -26,6 +26,7 @@ tensegrity_headers(tensegrity_sim
     terrain.h
   INTERNAL
     cable_law.h
+    collision_create.h
     field_collision.h
     placement.h
     rng.h

@@ -205,26 +205,7 @@ std::shared_ptr<const SettledState> SettledFor(const RobotSpec& robot, const Con
   return state;
 }
 
-struct Com {
-  btVector3 p, v;
-};
-
-Com CentreOfMass(const World& world) {
-  btVector3 p(0, 0, 0), v(0, 0, 0);
-  double mass = 0;
-  for (int i = 0; i < World::kNumBodies; ++i) {
-    const double m = world.body_mass_kg(i);
-    p += world.body(i).getWorldTransform().getOrigin() * m;
-    v += world.body(i).getLinearVelocity() * m;
-    mass += m;
-  }
-  return {p / mass, v / mass};
-}
-
-// The structure's angular velocity about its centre of mass (World::StructureAngularVelocity).
-btVector3 StructureAngularVelocity(const World& world, const Com& com) {
-  return world.StructureAngularVelocity(com.p, com.v);
-}
+using internal::Com;
 
 // The obstacles of one evaluation's control phase (none without the condition), centred on the terrain
 // when there is one.
@@ -402,7 +383,7 @@ class GaitMeter {
         sample_dt_s_(SampleEvery(episode) * episode.dt_s),
         touch_z_m_(robot.rod_radius_m + kTouchMargin_m),
         face_debounce_samples_(std::max(1, static_cast<int>(std::lround(kFaceDebounce_s / sample_dt_s_)))),
-        start_(CentreOfMass(world)),
+        start_(world.CentreOfMass()),
         goal_(ResolveGoal(goal, start_.p.x(), start_.p.y())),
         last_com_(start_.p),
         face_(TouchingMask(world)),
@@ -440,10 +421,10 @@ class GaitMeter {
   // structure's horizontal rotation, the rods' axial spin, airborne samples and debounced face changes.
   void ObserveSample(const World& world) {
     ++samples_;
-    const Com com = CentreOfMass(world);
+    const Com com = world.CentreOfMass();
     path_length_m_ += std::hypot(com.p.x() - last_com_.x(), com.p.y() - last_com_.y());
     last_com_ = com.p;
-    const btVector3 w = StructureAngularVelocity(world, com);
+    const btVector3 w = world.StructureAngularVelocity(com);
     rotation_ += btVector3(w.x(), w.y(), 0) * sample_dt_s_;
     for (int r = 0; r < kNumRods; ++r) {
       const btRigidBody& rod = world.body(r);
@@ -465,7 +446,7 @@ class GaitMeter {
   // A diverged rollout scores 0 and reports no measurements (the documented penalty).
   Evaluation Finish(const World& world, bool stable) const {
     Evaluation out;
-    const Com end = CentreOfMass(world);
+    const Com end = world.CentreOfMass();
     out.stable = stable && std::isfinite(end.p.x()) && std::isfinite(end.p.y()) && std::isfinite(end.p.z());
     if (!out.stable) return out;
     out.distance_m = std::hypot(end.p.x() - start_.p.x(), end.p.y() - start_.p.y());
@@ -590,7 +571,7 @@ Evaluation Control(const RobotSpec& robot, const Condition& condition, const Epi
   // The goal's direction as a closed-loop controller sees it: from the centre of mass at each fresh
   // reading (constant for a heading; toward the target for a target).
   const auto direction = [&] {
-    const Com com = CentreOfMass(world);
+    const Com com = world.CentreOfMass();
     return GoalDirection(meter.goal(), com.p.x(), com.p.y());
   };
   std::array<double, 2> goal_direction = sensors ? direction() : std::array<double, 2>{1.0, 0.0};

@@ -9,6 +9,8 @@
 #include <new>
 #include <vector>
 
+#include "sim/collision_create.h"
+
 namespace sim::internal {
 namespace {
 
@@ -172,26 +174,10 @@ class FieldCollisionAlgorithm final : public btCompoundCollisionAlgorithm {
   btNodeStack stack_;
 };
 
-// Allocated outside the dispatcher's pool, whose blocks are sized for Bullet's own algorithms (a larger
-// request would overrun one); the dispatcher frees what is not from its pool with btAlignedFree.
-class FieldCreateFunc final : public btCollisionAlgorithmCreateFunc {
- public:
-  explicit FieldCreateFunc(bool swapped) : swapped_(swapped) {}
-  btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
-                                                 const btCollisionObjectWrapper* body0,
-                                                 const btCollisionObjectWrapper* body1) override {
-    void* memory = btAlignedAlloc(sizeof(FieldCollisionAlgorithm), 16);
-    return new (memory) FieldCollisionAlgorithm(ci, body0, body1, swapped_);
-  }
-
- private:
-  bool swapped_;
-};
-
 }  // namespace
 
 void UseFieldCollision(btCollisionDispatcher& dispatcher) {
-  static FieldCreateFunc field_first(false), field_second(true);
+  static OwnCreateFunc<FieldCollisionAlgorithm> field_first(false), field_second(true);
   for (const int convex : {CAPSULE_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE}) {
     dispatcher.registerCollisionCreateFunc(COMPOUND_SHAPE_PROXYTYPE, convex, &field_first);
     dispatcher.registerCollisionCreateFunc(convex, COMPOUND_SHAPE_PROXYTYPE, &field_second);

@@ -149,15 +149,7 @@ bool Sensors::Observe(const internal::World& world, double t_s) {
     for (int c = 0; c < 3; ++c) out.orientation_WB[3 * r + c] = R[r][c];
   }
   // The structure's rate and the payload's specific force, in the (sensed) body frame.
-  btVector3 p(0, 0, 0), com_v(0, 0, 0);
-  double mass = 0;
-  for (int i = 0; i < internal::World::kNumBodies; ++i) {
-    const double mi = world.body_mass_kg(i);
-    p += world.body(i).getWorldTransform().getOrigin() * mi;
-    com_v += world.body(i).getLinearVelocity() * mi;
-    mass += mi;
-  }
-  const btVector3 w_B = R.transpose() * world.StructureAngularVelocity(p / mass, com_v / mass);
+  const btVector3 w_B = R.transpose() * world.StructureAngularVelocity(world.CentreOfMass());
   const btVector3 f_B = R.transpose() * (m.payload_a - m.gravity_m_s2);
   for (int k = 0; k < 3; ++k) {
     out.rate_B_rad_s[k] = w_B[k] + m.Normal(m.spec.rate_noise_rad_s);

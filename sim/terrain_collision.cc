@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <new>
 
+#include "sim/collision_create.h"
+
 namespace sim::internal {
 namespace {
 
@@ -139,26 +141,10 @@ class TerrainCollisionAlgorithm final : public btActivatingCollisionAlgorithm {
   bool swapped_;
 };
 
-// Allocated outside the dispatcher's pool (as FieldCollisionAlgorithm is): the dispatcher frees what is
-// not from its pool with btAlignedFree.
-class TerrainCreateFunc final : public btCollisionAlgorithmCreateFunc {
- public:
-  explicit TerrainCreateFunc(bool swapped) : swapped_(swapped) {}
-  btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
-                                                 const btCollisionObjectWrapper* body0,
-                                                 const btCollisionObjectWrapper* body1) override {
-    void* memory = btAlignedAlloc(sizeof(TerrainCollisionAlgorithm), 16);
-    return new (memory) TerrainCollisionAlgorithm(ci, body0, body1, swapped_);
-  }
-
- private:
-  bool swapped_;
-};
-
 }  // namespace
 
 void UseTerrainCollision(btCollisionDispatcher& dispatcher) {
-  static TerrainCreateFunc convex_first(false), terrain_first(true);
+  static OwnCreateFunc<TerrainCollisionAlgorithm> convex_first(false), terrain_first(true);
   for (const int convex : {CAPSULE_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE}) {
     dispatcher.registerCollisionCreateFunc(convex, TERRAIN_SHAPE_PROXYTYPE, &convex_first);
     dispatcher.registerCollisionCreateFunc(TERRAIN_SHAPE_PROXYTYPE, convex, &terrain_first);

@@ -357,7 +357,19 @@ double World::MechanicalEnergy(const std::array<double, kNumCables>& rest_length
   return energy_J;
 }
 
-btVector3 World::StructureAngularVelocity(const btVector3& com_m, const btVector3& com_v_m_s) const {
+Com World::CentreOfMass() const {
+  btVector3 p(0, 0, 0), v(0, 0, 0);
+  double mass = 0;
+  for (int i = 0; i < kNumBodies; ++i) {
+    const double m = impl_->mass_kg[i];
+    p += impl_->bodies[i]->getWorldTransform().getOrigin() * m;
+    v += impl_->bodies[i]->getLinearVelocity() * m;
+    mass += m;
+  }
+  return {p / mass, v / mass};
+}
+
+btVector3 World::StructureAngularVelocity(const Com& com) const {
   btVector3 L(0, 0, 0);
   btMatrix3x3 I(0, 0, 0, 0, 0, 0, 0, 0, 0);
   for (int i = 0; i < kNumBodies; ++i) {
@@ -366,8 +378,8 @@ btVector3 World::StructureAngularVelocity(const btVector3& com_m, const btVector
     const btMatrix3x3& R = b.getWorldTransform().getBasis();
     const btVector3 I_B = b.getLocalInertia();
     const btMatrix3x3 I_W = R.scaled(I_B) * R.transpose();
-    const btVector3 r = b.getWorldTransform().getOrigin() - com_m;
-    L += r.cross(b.getLinearVelocity() - com_v_m_s) * m + I_W * b.getAngularVelocity();
+    const btVector3 r = b.getWorldTransform().getOrigin() - com.p;
+    L += r.cross(b.getLinearVelocity() - com.v) * m + I_W * b.getAngularVelocity();
     const double r2 = r.length2();
     const btMatrix3x3 parallel(r2 - r.x() * r.x(), -r.x() * r.y(), -r.x() * r.z(),  //
                                -r.y() * r.x(), r2 - r.y() * r.y(), -r.y() * r.z(),  //

@@ -16,6 +16,11 @@ class btRigidBody;
 
 namespace sim::internal {
 
+// The centre of mass of all bodies, m, and its velocity, m/s.
+struct Com {
+  btVector3 p, v;
+};
+
 // The state of one node (rod end): world position and velocity.
 struct NodeState {
   std::array<double, 3> p_WN;
@@ -88,10 +93,12 @@ class World {
   int obstacles_touched() const;
   // Total linear momentum, kg m/s.
   std::array<double, 3> LinearMomentum() const;
+  // The centre of mass of all bodies and its velocity, in the current body state.
+  Com CentreOfMass() const;
   // The structure's angular velocity in the world frame, rad/s: its angular momentum about the centre of
-  // mass `com_m` (moving at `com_v_m_s`) divided by its inertia tensor about that point, w = I^-1 L, over
-  // all bodies.
-  btVector3 StructureAngularVelocity(const btVector3& com_m, const btVector3& com_v_m_s) const;
+  // mass `com` (CentreOfMass) divided by its inertia tensor about that point, w = I^-1 L, over all
+  // bodies.
+  btVector3 StructureAngularVelocity(const Com& com) const;
   // The rod ends in contact with a static body (the ground, the terrain, an obstacle) in the current body
   // state: bit n for node n, set when a contact point of a rod and a static body lies within
   // `max_distance_m` on the rod's end cap at node n (in the last step's contact manifolds).
