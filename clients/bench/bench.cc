@@ -9,6 +9,7 @@
 #include <iostream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "bare_bullet.h"
@@ -103,15 +104,18 @@ int RunBench(const BenchOptions& options) {
   field.obstacles->layout_seed = 1;
   const double open_s =
       MedianSeconds(repeats, [&] { sim::Evaluate(robot, {}, episode, rolling, 1, nullptr); });
-  sim::Evaluation in_field;
-  const double field_s =
-      MedianSeconds(repeats, [&] { in_field = sim::Evaluate(robot, field, episode, rolling, 1, nullptr); });
-  double bullet_field_s = 0;
-  {
+  // The gait's median seconds under `condition` through our collision algorithms (its evaluation kept in
+  // `kept`), and through Bullet's own.
+  const auto ours_and_bullets = [&](const sim::Condition& condition, sim::Evaluation& kept) {
+    const double ours_s =
+        MedianSeconds(repeats, [&] { kept = sim::Evaluate(robot, condition, episode, rolling, 1, nullptr); });
     const sim::internal::ScopedFieldCollision bullet(sim::internal::FieldCollision::kBulletCompound);
-    bullet_field_s =
-        MedianSeconds(repeats, [&] { sim::Evaluate(robot, field, episode, rolling, 1, nullptr); });
-  }
+    const double bullet_s =
+        MedianSeconds(repeats, [&] { sim::Evaluate(robot, condition, episode, rolling, 1, nullptr); });
+    return std::pair{ours_s, bullet_s};
+  };
+  sim::Evaluation in_field;
+  const auto [field_s, bullet_field_s] = ours_and_bullets(field, in_field);
 
   // The default terrain (one draw) under the same gait, against open ground; and, as the before figure,
   // through Bullet's own convex-concave algorithm, which the terrain's algorithm equals bit for bit
@@ -121,14 +125,7 @@ int RunBench(const BenchOptions& options) {
   rough.terrain = sim::Terrain{};
   rough.terrain->layout_seed = 1;
   sim::Evaluation on_terrain;
-  const double terrain_s =
-      MedianSeconds(repeats, [&] { on_terrain = sim::Evaluate(robot, rough, episode, rolling, 1, nullptr); });
-  double bullet_terrain_s = 0;
-  {
-    const sim::internal::ScopedFieldCollision bullet(sim::internal::FieldCollision::kBulletCompound);
-    bullet_terrain_s =
-        MedianSeconds(repeats, [&] { sim::Evaluate(robot, rough, episode, rolling, 1, nullptr); });
-  }
+  const auto [terrain_s, bullet_terrain_s] = ours_and_bullets(rough, on_terrain);
 
   std::fprintf(stderr, "bench: settled-state reuse\n");
   sim::SettledCache cache;
