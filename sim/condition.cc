@@ -265,6 +265,12 @@ const SimFields<Condition>& ConditionFields() {
                "per-evaluation perturbation of the drop position",
                Effect::Stochastic(Settle::kDepends, [](const Condition& c) { return c.start_jitter_m > 0; }))
            .Summary("jitter {} m")
+           .Number("start_yaw_jitter_rad", &Condition::start_yaw_jitter_rad, 0.0, std::numbers::pi, "rad",
+                   "half-width of the seeded yaw turn that start jitter applies (pi: any heading, 0: none)",
+                   Effect::Stochastic(
+                       Settle::kDepends,
+                       [](const Condition& c) { return c.start_jitter_m > 0 && c.start_yaw_jitter_rad > 0; }))
+           .Summary("yaw ±{} rad")
            .OptionalObject("obstacles", &Condition::obstacles, ObstaclesFields(),
                            "half-sphere obstacles; null: flat ground",
                            Effect::Block(&Condition::obstacles, ObstaclesFields()))

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -60,6 +61,10 @@ struct Condition {
   // to max_speed_m_s in one step). With it the motor also brakes in time to stop at its target.
   std::optional<double> max_acceleration_m_s2;
   double start_jitter_m = 0.0;  // per-evaluation perturbation of the drop
+  // The half-width of the seeded yaw turn that start jitter applies to the drop [rad]: uniform in
+  // [-start_yaw_jitter_rad, start_yaw_jitter_rad]; pi (the default) is any heading, 0 keeps the placed
+  // heading (a heading task tested under jitter then tests the heading it was trained for).
+  double start_yaw_jitter_rad = std::numbers::pi;
   // A ground slope: the ground plane rises by slope_deg toward the horizontal direction
   // slope_direction_rad (from +x toward +y). Simulated in the incline's own frame: the ground stays the
   // plane z = 0 and gravity tilts (GravityDown), for the settle and the control alike.

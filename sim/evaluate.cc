@@ -103,13 +103,15 @@ int SampleEvery(const Episode& episode) {
   return std::max(1, static_cast<int>(std::lround(kSamplePeriod_s / episode.dt_s)));
 }
 
-// The drop pose: placed (§4), then with start jitter a seeded yaw and node displacements; the structure
-// is lifted again so that its lowest cap is at the drop height.
+// The drop pose: placed (§4), then with start jitter a seeded yaw in [-start_yaw_jitter_rad,
+// start_yaw_jitter_rad] and node displacements; the structure is lifted again so that its lowest cap is
+// at the drop height. The full turn (pi) is drawn in [0, 2 pi), the same distribution, as it always was.
 NodePositions DropPose(const RobotSpec& robot, const Condition& condition, uint64_t seed) {
   NodePositions nodes = PlacedNodePositions(robot, condition.start_face);
   if (condition.start_jitter_m <= 0) return nodes;
   internal::Rng rng(seed ^ kJitterStream);
-  const double yaw = rng.Uniform(0.0, 2.0 * std::numbers::pi);
+  const double w = condition.start_yaw_jitter_rad;
+  const double yaw = w >= std::numbers::pi ? rng.Uniform(0.0, 2.0 * std::numbers::pi) : rng.Uniform(-w, w);
   const double c = std::cos(yaw), s = std::sin(yaw);
   for (auto& p : nodes) {
     const double x = c * p[0] - s * p[1], y = s * p[0] + c * p[1];

@@ -6,7 +6,8 @@ Training: two arms of open-loop policies (policy.kind sinusoid) on centralized e
 budget, both scored by the displacement uphill (objective.task {"kind": "heading", "heading_rad": 0}, the
 slope's uphill direction slope_direction_rad 0): "flat" on flat ground, "10 deg" on a 10 degree slope
 (docs/model.md, "Slopes"). Test: every run's best at slopes 0, 5, 10 and 15 degrees (a sweep of
-condition.slope_deg) on fresh seeds (1000, ...) under the test's 0.05 m start jitter; the table gives the
+condition.slope_deg) on fresh seeds (1000, ...) under the test's 0.05 m start jitter without its yaw turn
+(condition.start_yaw_jitter_rad 0: the uphill heading the policies learnt stays uphill); the table gives the
 uphill displacement per slope, mean over runs with the SE across runs, and Welch's p between the arms per
 slope, Holm-adjusted over the four slopes.
 
@@ -32,9 +33,10 @@ def main():
     args = common.parse_args("beyond/slopes", __doc__, scales=SCALES)
     p = args.params
     arms = [("flat", {"algorithm": common.centralized(p), "objective": {"task": UPHILL},
-                      "condition": {"noise": 0, "slope_deg": 0}}),
+                      "condition": {"noise": 0, "slope_deg": 0, "start_yaw_jitter_rad": 0}}),
             (f"{TRAIN_SLOPE_DEG} deg", {"algorithm": common.centralized(p), "objective": {"task": UPHILL},
-                                        "condition": {"noise": 0, "slope_deg": TRAIN_SLOPE_DEG}})]
+                                        "condition": {"noise": 0, "slope_deg": TRAIN_SLOPE_DEG,
+                                                      "start_yaw_jitter_rad": 0}})]
     result = common.run_experiment(args, "slopes", common.base_spec(args), arms)
     curves = common.plot_curves(args, result, "beyond_slopes_training.png", "Training uphill")
     policies = common.best_policies(args, result)
@@ -45,7 +47,7 @@ def main():
         for _, _, policy in policies.get(arm, []):
             request = {"count": p["eval_seeds"], "seed": 1000, "episode": common.episode(p), "task": UPHILL,
                        "sweep": {"slope_deg": SLOPES_DEG},
-                       "condition": {"noise": 0, "slope_deg": 0,
+                       "condition": {"noise": 0, "slope_deg": 0, "start_yaw_jitter_rad": 0,
                                      "start_jitter_m": common.TEST_DEFAULTS["start_jitter_m"]}}
             jobs.append(args.client.evaluate(policy["id"], request)["id"])
         for job_id in jobs:
@@ -70,7 +72,8 @@ def main():
         table.append(f"| {slope} | " + " | ".join(cells) + f" | {common.fmt(p_value, 4)} | {common.fmt(p_holm, 4)} |")
     sections = [["## Uphill displacement per slope", "",
                  f"Each run's best on {p['eval_seeds']} fresh seeds per slope at "
-                 f"{common.TEST_DEFAULTS['start_jitter_m']} m start jitter; mean over runs, SE across runs.", "",
+                 f"{common.TEST_DEFAULTS['start_jitter_m']} m start jitter without a yaw turn; mean over runs, "
+                 "SE across runs.", "",
                  *table],
                 common.statistics_section(result, "Final fitness (uphill displacement, each arm on its own slope)"),
                 ["## Training curves", "", f"![mean best-so-far against evaluations, SE band]({curves})"]]

@@ -9,7 +9,8 @@ docs/model.md "Controllers") trained with its goal heading drawn per episode fro
 evolution.
 
 Test: each run's best on fresh seeds (1000, 1001, ...; training never used them) under the test's 0.05 m
-start jitter, from each of the 8 closed base faces (condition.start_face 0..7): a specialist toward its own
+start jitter without its yaw turn (condition.start_yaw_jitter_rad 0: a turned start would turn an open-loop
+specialist's heading at random), from each of the 8 closed base faces (condition.start_face 0..7): a specialist toward its own
 heading, the generalist toward every heading. The report gives the displacement along the goal per
 heading (mean over runs, faces and seeds, with a 95 % CI over the runs x faces cell means) and the
 generalist's share of the specialists' mean (the issue's target: at least half, with one policy), with a
@@ -28,6 +29,8 @@ import common
 
 HEADINGS = 8
 FACES = 8
+# The jobs' condition: their own held-out test (the job's test block) keeps the trained heading too.
+NO_YAW = {"start_yaw_jitter_rad": 0}
 
 SCALES = {name: dict(scale) for name, scale in common.SCALES.items()}
 SCALES["quick"].update(runs=2, evaluations=400, test_seeds=10)
@@ -59,7 +62,7 @@ def test_cells(args, policy, heading_indices):
     jobs = {}
     for k in heading_indices:
         for face in range(FACES):
-            condition = dict(policy.get("condition") or {}, start_face=face,
+            condition = dict(policy.get("condition") or {}, start_face=face, start_yaw_jitter_rad=0,
                              start_jitter_m=common.TEST_DEFAULTS["start_jitter_m"])
             request = {"count": p["test_seeds"], "seed": 1000, "episode": common.episode(p), "condition": condition,
                        "task": {"kind": "heading", "heading_rad": heading_rad(k)}}
@@ -80,10 +83,11 @@ def main():
     specialist_budget = {"evaluations": p["evaluations"]}
     arms = [(f"open loop {45 * k} deg", {"algorithm": common.centralized(p), "policy": {"kind": "sinusoid"},
                                          "objective": {"task": {"kind": "heading", "heading_rad": heading_rad(k)}},
-                                         "budget": specialist_budget})
+                                         "condition": NO_YAW, "budget": specialist_budget})
             for k in range(HEADINGS)]
     arms.append(("feedback, 8 headings", {"algorithm": common.centralized(p), "policy": {"kind": "feedback"},
                                            "objective": {"task": {"kind": "heading", "goal_headings": HEADINGS}},
+                                           "condition": NO_YAW,
                                            "budget": {"evaluations": HEADINGS * p["evaluations"]}}))
     result = common.run_experiment(args, "steering", common.base_spec(args), arms)
     policies = common.best_policies(args, result)
@@ -122,7 +126,7 @@ def main():
                    f"(target: at least 0.5); Welch p = {common.fmt(p_value, 4)}."]
     sections = [["## Displacement along the goal, per heading", "",
                  f"Each cell is one run's best from one base face toward one heading, the mean over "
-                 f"{p['test_seeds']} fresh seeds at {common.TEST_DEFAULTS['start_jitter_m']} m start jitter; "
+                 f"{p['test_seeds']} fresh seeds at {common.TEST_DEFAULTS['start_jitter_m']} m start jitter without a yaw turn; "
                  f"{p['runs']} runs per arm, {FACES} faces.", "", *lines, "", *overall],
                 common.statistics_section(result, "Training (each arm's own task; not comparable across arms)")]
     common.write_report(args, "One closed-loop policy that steers, against open-loop specialists", sections, [result])

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <numbers>
 #include <set>
 #include <string>
 #include <vector>
@@ -466,6 +467,8 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     expected["condition"]["sensors"] = nullptr;
     expected["policy"] = {{"kind", "sinusoid"}};
     expected["condition"]["terrain"] = nullptr;
+    // And the yaw of start jitter: the full turn, as the job ran.
+    expected["condition"]["start_yaw_jitter_rad"] = std::numbers::pi;
     AddStoredWithout(expected);
     EXPECT_EQ(ToJson(*spec), expected) << key;
     nlohmann::json repeated = stored;
@@ -480,6 +483,7 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
   expected["condition"]["start_face"] = 0;
   expected["condition"]["sensors"] = nullptr;
   expected["condition"]["terrain"] = nullptr;
+  expected["condition"]["start_yaw_jitter_rad"] = std::numbers::pi;
   AddStoredWithout(expected);
   EXPECT_EQ(ToJson(*spec), expected);
 }
@@ -495,7 +499,8 @@ TEST(SpecTest, AnExportedPolicyImportsAsBefore) {
   blocks["condition"]["max_acceleration_m_s2"] = nullptr;  // declared since: unset
   blocks["condition"]["start_face"] = 0;                   // and these: their defaults
   blocks["condition"]["sensors"] = nullptr;
-  blocks["condition"]["terrain"] = nullptr;                // likewise
+  blocks["condition"]["terrain"] = nullptr;  // likewise
+  blocks["condition"]["start_yaw_jitter_rad"] = std::numbers::pi;
   AddStoredWithout(blocks);
   EXPECT_EQ(imported->robot, blocks.at("robot"));
   EXPECT_EQ(imported->condition, blocks.at("condition"));

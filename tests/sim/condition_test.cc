@@ -83,7 +83,8 @@ TEST(ConditionTest, TheDeclaredFieldsReportEveryBadFieldInBaseWording) {
       {"condition.obstacles.radius_min_m", "must be in [0.01, 100], got 0"},
       {"condition.max_speed_m_s", "must be a number"},
       {"condition.wind",
-       "is not a known field; known: noise, broken_cables, start_jitter_m, obstacles, max_speed_m_s, "
+       "is not a known field; known: noise, broken_cables, start_jitter_m, start_yaw_jitter_rad, obstacles, "
+       "max_speed_m_s, "
        "max_acceleration_m_s2, slope_deg, slope_direction_rad, start_face, sensors, terrain"},
   };
   EXPECT_EQ(got, expected);

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <thread>
 
+#include "sim/placement.h"
 #include "sim/world.h"
 #include "sim_test_util.h"
 
@@ -490,6 +491,42 @@ TEST(EvaluateTest, StartJitterPerturbsTheDropPerSeed) {
   EXPECT_TRUE(SameBits(a, Evaluate(robot, jitter, Short(), policy, 1)));
   EXPECT_NE(a.final_com_m, Evaluate(robot, jitter, Short(), policy, 2).final_com_m);
   EXPECT_TRUE(a.stable);
+}
+
+// The yaw of start jitter: the full turn by default, none at start_yaw_jitter_rad 0 (each rod's centre, the
+// mean of its two jittered ends, then stays within start_jitter_m of its placed one, horizontally), and at
+// most the half-width between.
+TEST(EvaluateTest, StartYawJitterBoundsTheTurnOfTheDrop) {
+  const RobotSpec robot;
+  const NodePositions placed = PlacedNodePositions(robot);
+  const auto centre = [](const auto& nodes, int r, int k) {
+    return (nodes[2 * r][k] + nodes[2 * r + 1][k]) / 2;
+  };
+  // The largest horizontal displacement of a rod's centre at the drop.
+  const auto largest_shift_m = [&](const Condition& condition, uint64_t seed) {
+    const Trajectory t = RecordTrajectory(robot, condition, Short(0.2), RandomPolicy(7), seed, 30);
+    double largest = 0;
+    for (int r = 0; r < kNumRods; ++r)
+      largest = std::max(largest, std::hypot(centre(t.frames.front().nodes, r, 0) - centre(placed, r, 0),
+                                             centre(t.frames.front().nodes, r, 1) - centre(placed, r, 1)));
+    return largest;
+  };
+  Condition jitter;
+  jitter.start_jitter_m = 0.05;
+  double full_turn_m = 0, none_m = 0, small_m = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    jitter.start_yaw_jitter_rad = std::numbers::pi;
+    full_turn_m = std::max(full_turn_m, largest_shift_m(jitter, seed));
+    jitter.start_yaw_jitter_rad = 0;
+    none_m = std::max(none_m, largest_shift_m(jitter, seed));
+    jitter.start_yaw_jitter_rad = 0.1;
+    small_m = std::max(small_m, largest_shift_m(jitter, seed));
+  }
+  EXPECT_LE(none_m, 0.05 + 1e-9);
+  // A turn by at most 0.1 rad moves a rod centre (within half a rod length of the axis) at most
+  // 2 (L / 2) sin(0.05) more; the full turn moves some centre by far more.
+  EXPECT_LE(small_m, 0.05 + robot.rod_length_m * std::sin(0.05));
+  EXPECT_GT(full_turn_m, robot.rod_length_m / 8);
 }
 
 TEST(EvaluateTest, TrajectoryReplaysTheEvaluationFromDropToEnd) {

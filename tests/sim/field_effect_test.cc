@@ -133,6 +133,9 @@ std::vector<Perturbation> Perturbations() {
       {"condition.max_speed_m_s", base, Cond("max_speed_m_s", 2.0)},
       {"condition.max_acceleration_m_s2", base, Cond("max_acceleration_m_s2", 20.0)},
       {"condition.start_jitter_m", base, Cond("start_jitter_m", 0.1)},
+      {"condition.start_yaw_jitter_rad",
+       Cond("start_jitter_m", 0.1),
+       {{"condition", {{"start_jitter_m", 0.1}, {"start_yaw_jitter_rad", 0.3}}}}},
       {"condition.slope_deg", base, Cond("slope_deg", 10.0)},
       {"condition.slope_direction_rad",
        Cond("slope_deg", 10.0),
@@ -265,10 +268,10 @@ TEST(FieldEffectTest, StochasticSaysWhetherTheSeedChangesTheEvaluation) {
       EXPECT_TRUE(SameBits(one, two));
     }
   }
-  // Noise, start jitter, the three obstacle fields and the three terrain fields without a layout seed,
-  // and the noise of the sensors a closed-loop controller reads (its block and three of its fields:
+  // Noise, start jitter and its yaw, the three obstacle fields and the three terrain fields without a layout
+  // seed, and the noise of the sensors a closed-loop controller reads (its block and three of its fields:
   // orientation, rate, contacts).
-  EXPECT_EQ(stochastic, 12);
+  EXPECT_EQ(stochastic, 13);
 }
 
 TEST(FieldEffectTest, ObstaclesAreStochasticExactlyWithoutALayoutSeed) {
@@ -277,6 +280,8 @@ TEST(FieldEffectTest, ObstaclesAreStochasticExactlyWithoutALayoutSeed) {
     return Stochastic(s.robot, s.condition, s.episode);
   };
   EXPECT_FALSE(stochastic(nlohmann::json::object()));
+  EXPECT_FALSE(stochastic(Cond("start_yaw_jitter_rad", 0.3)));  // no start jitter: no yaw turn either
+  EXPECT_TRUE(stochastic({{"condition", {{"start_jitter_m", 0.1}, {"start_yaw_jitter_rad", 0}}}}));
   EXPECT_TRUE(stochastic(Cond("obstacles", "default")));
   EXPECT_TRUE(stochastic({{"condition", "obstacles"}}));
   EXPECT_FALSE(stochastic(Cond("obstacles", {{"layout_seed", 3}})));
