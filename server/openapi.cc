@@ -561,7 +561,7 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
       operation["requestBody"] = {{"required", route.body_required},
                                   {"content", {{kJsonContentType, {{"schema", Ref(route.request)}}}}}};
     }
-    if (!route.auth || !options.token_required) operation["security"] = json::array();
+    if (!route.auth) operation["security"] = json::array();
     tags.insert(route.tag);
     paths[route.path][Lower(route.method)] = operation;
   }
@@ -619,11 +619,17 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
       {"tags", tag_list},
       {"paths", paths},
       {"components", {{"schemas", schemas}}}};
-  if (options.token_required) {
-    document["components"]["securitySchemes"] = {
-        {"bearer", {{"type", "http"}, {"scheme", "bearer"}, {"description", "the token of --token-file"}}}};
-    document["security"] = {{{"bearer", json::array()}}};
-  }
+  // The bearer scheme is always declared, so that a client generated from a daemon without a token
+  // authenticates to one with a token; without a token it is optional (the empty requirement: none).
+  document["components"]["securitySchemes"] = {
+      {"bearer",
+       {{"type", "http"},
+        {"scheme", "bearer"},
+        {"description", options.token_required
+                            ? "the token of --token-file (this daemon requires it)"
+                            : "the token of --token-file (this daemon runs with --no-token: optional)"}}}};
+  document["security"] = options.token_required ? json::array({{{"bearer", json::array()}}})
+                                                : json::array({json::object(), {{"bearer", json::array()}}});
   return document;
 }
 
@@ -699,6 +705,10 @@ std::string FieldTable(const json& schema) {
 }  // namespace
 
 std::string DocsHtml(const json& document) {
+  // The token is required unless the document's requirements offer none (the empty alternative).
+  const bool token_required =
+      document.contains("security") &&
+      std::ranges::none_of(document["security"], [](const json& requirement) { return requirement.empty(); });
   std::ostringstream out;
   out << "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>tensegrityd API "
          "reference</title>"
@@ -706,9 +716,7 @@ std::string DocsHtml(const json& document) {
       << HtmlEscape(document["info"].value("description", "")) << "</p><p>Version "
       << HtmlEscape(document["info"].value("version", "")) << ". The machine-readable document is "
       << "<a href=\"/v1/openapi.json\">/v1/openapi.json</a> (OpenAPI 3.1)."
-      << (document.contains("security")
-              ? " Every route marked 🔒 needs <code>Authorization: Bearer TOKEN</code>."
-              : "")
+      << (token_required ? " Every route marked 🔒 needs <code>Authorization: Bearer TOKEN</code>." : "")
       << "</p>";
   for (const auto& tag : document["tags"]) {
     const std::string name = tag["name"];
@@ -717,7 +725,7 @@ std::string DocsHtml(const json& document) {
     for (const auto& [path, methods] : document["paths"].items()) {
       for (const auto& [method, operation] : methods.items()) {
         if (operation["tags"][0] != name) continue;
-        const bool secured = document.contains("security") && !operation.contains("security");
+        const bool secured = token_required && !operation.contains("security");
         out << "<div class=\"op\" id=\"op-" << HtmlEscape(operation["operationId"])
             << "\"><h3><span class=\"m\">" << HtmlEscape(method) << "</span> <code>" << HtmlEscape(path)
             << "</code>" << (secured ? " 🔒" : "") << "</h3><p><b>"

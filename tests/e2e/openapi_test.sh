@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The API document against the live daemon: every route's replies validate against the schemas of
 # /v1/openapi.json (tests/e2e/openapi_validate.py), with --no-token and with the default bearer token;
-# security is declared only when a token is set; /docs and the problem pages are served without a token.
+# the bearer scheme is always declared (optional without a token); /docs and the problem pages are served without a token.
 source "$(dirname "$0")/common.sh" "$@"
 
 # Debian's python3 with Debian's python3-jsonschema (from .ci/install-deps), whatever python3 is first on PATH.
@@ -12,7 +12,10 @@ PY=/usr/bin/python3
 start_daemon --no-token --backup-dir /tmp
 "$PY" "$(dirname "$0")/openapi_validate.py" "$URL" || fail "replies do not match the document (no token)"
 doc=$(curl -sf "$URL/v1/openapi.json")
-[[ $(json /security <<<"$doc" 2>/dev/null || echo absent) == absent ]] || fail "security declared without a token"
+# The bearer scheme is declared without a token too (a generated client must reach a daemon with one),
+# as optional: the requirements are none or the bearer token.
+[[ $(json /components/securitySchemes/bearer/scheme <<<"$doc") == bearer ]] || fail "no bearer scheme without a token"
+[[ $(json /security/0 <<<"$doc") == "{}" ]] || fail "the token is not optional without one"
 stop_daemon
 
 # The default token (made beside the database); curl -q: without it.

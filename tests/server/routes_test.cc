@@ -168,13 +168,16 @@ TEST(RoutesTest, TheConditionSchemaCarriesTheSummaryOfEveryField) {
   }
 }
 
-TEST(RoutesTest, SecurityIsDeclaredOnlyWithAToken) {
+// The bearer scheme is declared with or without a token (a client generated from a local daemon must
+// authenticate to a cluster one): required with a token, optional (an empty alternative) without.
+TEST(RoutesTest, TheBearerSchemeIsAlwaysDeclaredAndRequiredOnlyWithAToken) {
   const nlohmann::json open = OpenApiDocument(RouteTable(), {false, "0"});
-  EXPECT_FALSE(open.contains("security"));
-  EXPECT_FALSE(open["components"].contains("securitySchemes"));
+  EXPECT_EQ(open["components"]["securitySchemes"]["bearer"]["scheme"], "bearer");
+  EXPECT_EQ(open["security"], nlohmann::json::parse(R"([{}, {"bearer": []}])"));
   EXPECT_FALSE(open["paths"]["/v1/jobs"]["get"]["responses"].contains("401"));
   const nlohmann::json secured = OpenApiDocument(RouteTable(), {true, "0"});
   EXPECT_EQ(secured["components"]["securitySchemes"]["bearer"]["scheme"], "bearer");
+  EXPECT_EQ(secured["security"], nlohmann::json::parse(R"([{"bearer": []}])"));
   EXPECT_TRUE(secured["paths"]["/v1/jobs"]["get"]["responses"].contains("401"));
   EXPECT_EQ(secured["paths"]["/healthz"]["get"]["security"], nlohmann::json::array());
 }
