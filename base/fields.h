@@ -109,6 +109,31 @@ inline std::string Join(const std::vector<std::string>& items, std::string_view 
 }
 
 // The dotted path of `key` below `prefix` ("condition" + "noise" = "condition.noise").
+// The largest integer a JSON reader that keeps numbers as doubles (JavaScript, jq 1.6) holds exactly,
+// 2^53 - 1. An integer field whose range goes past it (the 64-bit seeds) also reads a string of decimal
+// digits, "18446744073709551615", so that such clients can send it exactly.
+inline constexpr uint64_t kMaxExactDouble = (uint64_t{1} << 53) - 1;
+inline constexpr const char* kDecimalStringPattern = "^[0-9]{1,20}$";
+
+// An unsigned 64-bit integer given as a JSON integer or a string of 1 to 20 decimal digits; none for
+// anything else (a sign, a space, a fraction, a value past 2^64 - 1).
+inline std::optional<uint64_t> DecimalUint64(const nlohmann::json& v) {
+  if (v.is_number_unsigned()) return v.get<uint64_t>();
+  if (v.is_number_integer()) {
+    const int64_t i = v.get<int64_t>();
+    return i < 0 ? std::nullopt : std::optional<uint64_t>(static_cast<uint64_t>(i));
+  }
+  if (!v.is_string()) return std::nullopt;
+  const std::string& text = v.get_ref<const std::string&>();
+  if (text.empty() || text.size() > 20 ||
+      !std::ranges::all_of(text, [](char c) { return c >= '0' && c <= '9'; }))
+    return std::nullopt;
+  uint64_t x = 0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), x);
+  if (error != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return x;
+}
+
 inline std::string FieldPath(const std::string& prefix, const std::string& key) {
   return prefix.empty() ? key : prefix + "." + key;
 }
@@ -222,14 +247,19 @@ class Fields {
   requires kTagArguments<Tags...> Fields& OptionalInteger(const char* name, std::optional<M> S::*member,
                                                           int64_t min, int64_t max, const char* unit,
                                                           const char* doc, Tags&&... tag) {
-    Field f = Base(name, "integer", unit, doc);
+    // A bounded range past 2^53 (a layout seed) also reads decimal strings.
+    const bool strings =
+        max != std::numeric_limits<int64_t>::max() && max > 0 && static_cast<uint64_t>(max) > kMaxExactDouble;
+    Field f = Base(name, strings ? "integer | string" : "integer", unit, doc);
     f.range = IntegerRange(min, max).empty() ? "or null" : IntegerRange(min, max) + " or null";
     f.schema = IntegerSchema(min, max);
     f.schema["type"] = {"integer", "null"};
-    f.read = [member, min, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
+    f.schema = WithDecimalString(std::move(f.schema), strings);
+    f.read = [member, min, max, strings](const nlohmann::json& v, const std::string& path, S& out,
+                                         FieldErrors& e) {
       if (v.is_null()) {
         (out.*member).reset();
-      } else if (auto x = ReadInteger(v, path, min, max, e)) {
+      } else if (auto x = ReadIntegral<int64_t>(v, path, min, max, e, strings)) {
         out.*member = static_cast<M>(*x);
       }
     };
@@ -381,11 +411,13 @@ class Fields {
   requires(std::is_unsigned_v<M>&& kTagArguments<Tags...>) Fields& Unsigned(const char* name, M S::*member,
                                                                             uint64_t max, const char* unit,
                                                                             const char* doc, Tags&&... tag) {
-    Field f = Base(name, "integer", unit, doc);
+    const bool strings = max > kMaxExactDouble;
+    Field f = Base(name, strings ? "integer | string" : "integer", unit, doc);
     f.range = "[0, " + std::to_string(max) + "]";
-    f.schema = {{"type", "integer"}, {"minimum", 0}, {"maximum", max}};
-    f.read = [member, max](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
-      if (auto x = ReadIntegral<uint64_t>(v, path, 0, max, e)) out.*member = static_cast<M>(*x);
+    f.schema = WithDecimalString({{"type", "integer"}, {"minimum", 0}, {"maximum", max}}, strings);
+    f.read = [member, max, strings](const nlohmann::json& v, const std::string& path, S& out,
+                                    FieldErrors& e) {
+      if (auto x = ReadIntegral<uint64_t>(v, path, 0, max, e, strings)) out.*member = static_cast<M>(*x);
     };
     f.write = [member](const S& s) { return nlohmann::json(s.*member); };
     return Add(std::move(f), std::forward<Tags>(tag)...);
@@ -399,14 +431,17 @@ class Fields {
                                                        std::type_identity_t<T> max, size_t min_items,
                                                        size_t max_items, const char* unit, const char* doc,
                                                        Tags&&... tag) {
+    const bool strings = std::is_unsigned_v<T> && static_cast<uint64_t>(max) > kMaxExactDouble;
     Field f = Base(name, "array", unit, doc);
     f.range =
         ItemsRange(min_items, max_items) + " of [" + std::to_string(min) + ", " + std::to_string(max) + "]";
-    f.schema = ArraySchema({{"type", "integer"}, {"minimum", min}, {"maximum", max}}, min_items, max_items);
+    f.schema =
+        ArraySchema(WithDecimalString({{"type", "integer"}, {"minimum", min}, {"maximum", max}}, strings),
+                    min_items, max_items);
     f.read = [=](const nlohmann::json& v, const std::string& path, S& out, FieldErrors& e) {
-      ReadArray(v, path, min_items, max_items, "integers", e, out.*member,
-                [&](const nlohmann::json& x, const std::string& at) -> std::optional<M> {
-                  if (auto i = ReadIntegral<T>(x, at, min, max, e)) return static_cast<M>(*i);
+      ReadArray(v, path, min_items, max_items, strings ? "integers or decimal strings" : "integers", e,
+                out.*member, [&](const nlohmann::json& x, const std::string& at) -> std::optional<M> {
+                  if (auto i = ReadIntegral<T>(x, at, min, max, e, strings)) return static_cast<M>(*i);
                   return std::nullopt;
                 });
     };
@@ -777,11 +812,20 @@ class Fields {
     return ReadIntegral<int64_t>(v, path, min, max, e);
   }
   // A JSON integer in [min, max] as T (int64_t or uint64_t); integers outside T's range are out of range.
+  // With `strings`, a string of decimal digits (DecimalUint64) reads as the integer it spells.
   template <class T>
   static std::optional<T> ReadIntegral(const nlohmann::json& v, const std::string& path, T min, T max,
-                                       FieldErrors& e) {
+                                       FieldErrors& e, bool strings = false) {
+    if (strings && v.is_string()) {
+      const std::optional<uint64_t> u = DecimalUint64(v);
+      if (!u) {
+        e.Add(path, "must be an integer or a string of decimal digits, got " + v.dump());
+        return std::nullopt;
+      }
+      return ReadIntegral<T>(nlohmann::json(*u), path, min, max, e);
+    }
     if (!v.is_number_integer()) {
-      e.Add(path, "must be an integer");
+      e.Add(path, strings ? "must be an integer or a string of decimal digits" : "must be an integer");
       return std::nullopt;
     }
     bool in_range;
@@ -841,6 +885,11 @@ class Fields {
     if (min == kLow) return "at most " + std::to_string(max);
     if (max == kHigh) return "at least " + std::to_string(min);
     return "[" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  }
+  // An integer's schema, or with `strings` either it or a string of decimal digits.
+  static nlohmann::json WithDecimalString(nlohmann::json integer, bool strings) {
+    if (!strings) return integer;
+    return {{"anyOf", {std::move(integer), {{"type", "string"}, {"pattern", kDecimalStringPattern}}}}};
   }
   static nlohmann::json IntegerSchema(int64_t min, int64_t max) {
     nlohmann::json schema = {{"type", "integer"}};

@@ -12,12 +12,6 @@ namespace {
 
 constexpr auto& Figure = base::FiniteOrNull;  // a figure that is not defined (NaN) is null
 
-nlohmann::json SummaryJson(const optim::SampleSummary& s) {
-  nlohmann::json j = {{"n", s.n}};
-  for (const optim::SummaryFigure& figure : optim::kSummaryFigures) j[figure.name] = Figure(s.*figure.member);
-  return j;
-}
-
 // The values of `key` over `rows` (a missing or non-numeric value counts as NaN).
 std::vector<double> Column(const std::vector<const nlohmann::json*>& rows, const char* key) {
   std::vector<double> values;
@@ -32,6 +26,12 @@ std::vector<double> Column(const std::vector<const nlohmann::json*>& rows, const
 using base::CsvCell;
 
 }  // namespace
+
+nlohmann::json SummaryJson(const optim::SampleSummary& s) {
+  nlohmann::json j = {{"n", s.n}};
+  for (const optim::SummaryFigure& figure : optim::kSummaryFigures) j[figure.name] = Figure(s.*figure.member);
+  return j;
+}
 
 nlohmann::json EvaluationLevelSummaries(const EvaluationSpec& spec,
                                         std::span<const store::EvaluationResult> results) {

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "jobs/spec.h"
+#include "optim/stats.h"
 #include "store/records.h"
 
 namespace jobs {
@@ -44,6 +45,10 @@ inline constexpr LevelFigure kLevelFigures[] = {
 // the task's fitness (a row without "fitness_m", stored before tasks existed, measured the distance),
 // "<key>_<statistic>" for every kLevelFigures row, and "stable_fraction"} (the figures null while a level has
 // no run, or when no run has the key: results stored before it was measured). Pure.
+// A sample's summary as the API writes it (the SampleSummary schema): {"n", and each of
+// optim::kSummaryFigures}, a figure that is not defined null.
+nlohmann::json SummaryJson(const optim::SampleSummary& s);
+
 nlohmann::json EvaluationLevelSummaries(const EvaluationSpec& spec,
                                         std::span<const store::EvaluationResult> results);
 

@@ -276,7 +276,7 @@ Result<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
     // Seeds: the arm's spec seed (default 1) + run.
     uint64_t seed = 1;
     const bool seed_given = spec.contains("seed");
-    if (seed_given && spec.at("seed").is_number_unsigned()) seed = spec.at("seed").get<uint64_t>();
+    if (seed_given) seed = base::DecimalUint64(spec.at("seed")).value_or(seed);
     if (seed > std::numeric_limits<uint64_t>::max() - static_cast<uint64_t>(request.runs - 1)) {
       errors.Add(SourceOf("seed", settings), "seed + runs - 1 must fit in 64 bits");
       continue;
@@ -778,15 +778,20 @@ nlohmann::json ExperimentSummary(const std::vector<ExperimentArm>& arms,
 
 std::string ExperimentRunsCsv(const std::vector<ExperimentArm>& arms,
                               const std::vector<ExperimentRun>& runs) {
+  // The columns are named as the runs' JSON names them (docs/http.md, "One name per quantity"); the last
+  // two repeat generation and best_fitness_m under their names of release 0.1, deprecated.
   std::string out =
-      "arm,arm_index,run,job_id,seed,state,generations,evaluations,final_fitness_m,test_mean_m\n";
+      "arm,arm_index,run,job_id,seed,state,generation,evaluations,best_fitness_m,test_mean_m,"
+      "generations,final_fitness_m\n";
   for (const ExperimentRun& run : runs) {
     const std::string arm = ArmName(arms, run.arm_index);
+    const std::string generation = std::to_string(run.generation);
+    const std::string best = run.best_fitness_m ? CsvNumber(*run.best_fitness_m) : std::string();
     out += CsvText(arm) + "," + std::to_string(run.arm_index) + "," + std::to_string(run.run) + "," +
-           run.job_id + "," + std::to_string(run.seed) + "," + run.state + "," +
-           std::to_string(run.generation) + "," + std::to_string(run.evaluations) + "," +
-           (run.best_fitness_m ? CsvNumber(*run.best_fitness_m) : std::string()) + "," +
-           (run.test_mean_m ? CsvNumber(*run.test_mean_m) : std::string()) + "\n";
+           run.job_id + "," + std::to_string(run.seed) + "," + run.state + "," + generation + "," +
+           std::to_string(run.evaluations) + "," + best + "," +
+           (run.test_mean_m ? CsvNumber(*run.test_mean_m) : std::string()) + "," + generation + "," + best +
+           "\n";
   }
   return out;
 }

@@ -29,6 +29,11 @@ json NullableRef(const std::string& component, const char* description) {
 }
 
 json Number(const char* description) { return {{"type", "number"}, {"description", description}}; }
+// A property kept under its old name for one release (docs/http.md, "One name per quantity").
+json Deprecated(json schema) {
+  schema["deprecated"] = true;
+  return schema;
+}
 json NullableNumber(const char* description) {
   return {{"type", {"number", "null"}}, {"description", description}};
 }
@@ -206,12 +211,15 @@ json ResponseSchemas() {
       {"description",
        "an evaluation job's levels (one for a plain evaluation), each with its summary over seeds "
        "(null when its stored spec cannot be read)"}};
-  s["EvaluationSummary"] = Object("An evaluation job's summary.",
-                                  {{"runs", Integer("episodes")},
-                                   {"distance_mean_m", Number("mean distance [m]")},
-                                   {"distance_sd_m", Number("sample standard deviation of the distance [m]")},
-                                   {"fitness_mean_m", Number("mean fitness under the evaluation's task [m]")},
-                                   {"fitness_sd_m", Number("sample standard deviation of the fitness [m]")}});
+  s["EvaluationSummary"] =
+      Object("An evaluation job's summary.",
+             {{"runs", Integer("episodes")},
+              {"distance_m", Ref("SampleSummary")},
+              {"fitness_m", Ref("SampleSummary")},
+              {"distance_mean_m", Deprecated(Number("deprecated: distance_m.mean [m]"))},
+              {"distance_sd_m", Deprecated(Number("deprecated: distance_m.sd (0 for one run) [m]"))},
+              {"fitness_mean_m", Deprecated(Number("deprecated: fitness_m.mean [m]"))},
+              {"fitness_sd_m", Deprecated(Number("deprecated: fitness_m.sd (0 for one run) [m]"))}});
   s["EvaluationJobSpec"] = {
       {"type", "object"},
       {"description", "The stored spec of an evaluation job."},

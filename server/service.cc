@@ -70,7 +70,11 @@ nlohmann::json Summary(const std::vector<store::EvaluationResult>& results) {
   }
   const optim::SampleSummary summary = optim::Summarize(distances);
   const optim::SampleSummary fitness = optim::Summarize(fitnesses);
+  // distance_m and fitness_m as each level has them; the four flat figures are their names of release
+  // 0.1, deprecated (docs/http.md, "One name per quantity").
   return {{"runs", results.size()},
+          {"distance_m", jobs::SummaryJson(summary)},
+          {"fitness_m", jobs::SummaryJson(fitness)},
           {"distance_mean_m", summary.mean},
           {"distance_sd_m", results.size() > 1 ? summary.sd : 0.0},
           {"fitness_mean_m", fitness.mean},

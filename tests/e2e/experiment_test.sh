@@ -280,7 +280,7 @@ rows=0
 for job in "${A_JOBS[@]}"; do rows=$((rows + $(curl -s "$URL/v1/jobs/$job/history" | jq '.history | length'))); done
 [[ $(($(wc -l <"$WORK/curves.csv") - 1)) == "$rows" ]] || fail "curves rows: $(wc -l <"$WORK/curves.csv") for $rows history rows"
 curl -s "$URL/v1/experiments/$A?format=csv&table=runs" >"$WORK/runs.csv"
-[[ $(head -n 1 "$WORK/runs.csv") == "arm,arm_index,run,job_id,seed,state,generations,evaluations,final_fitness_m,test_mean_m" ]] ||
+[[ $(head -n 1 "$WORK/runs.csv") == "arm,arm_index,run,job_id,seed,state,generation,evaluations,best_fitness_m,test_mean_m,generations,final_fitness_m" ]] ||
   fail "runs header: $(head -n 1 "$WORK/runs.csv")"
 # Each run's held-out test mean, as jobs[].test_mean_m has it (17 significant digits: the same double).
 want=$(curl -s "$URL/v1/experiments/$A" | jq -r '.jobs[] | "\(.job_id) \(.test_mean_m)"' | sort)

@@ -476,9 +476,10 @@ TEST(ExperimentTest, TidyCsv) {
                                      MakeRun(0, 1, "running", 0.5, {{4, 0.5}})};
   runs[0].test_mean_m = 1.25;  // the completed run's held-out test; the running one has none yet
   EXPECT_EQ(ExperimentRunsCsv(arms, runs),
-            "arm,arm_index,run,job_id,seed,state,generations,evaluations,final_fitness_m,test_mean_m\n"
-            "\"x=1, y=2\",0,0,1,1,completed,2,8,2.5,1.25\n"
-            "\"x=1, y=2\",0,1,2,2,running,1,4,0.5,\n");
+            "arm,arm_index,run,job_id,seed,state,generation,evaluations,best_fitness_m,test_mean_m,"
+            "generations,final_fitness_m\n"
+            "\"x=1, y=2\",0,0,1,1,completed,2,8,2.5,1.25,2,2.5\n"
+            "\"x=1, y=2\",0,1,2,2,running,1,4,0.5,,1,0.5\n");
   EXPECT_EQ(ExperimentCurvesCsv(arms, runs),
             "arm,arm_index,run,job_id,state,generation,evaluations,best_so_far_m,best_m,mean_m\n"
             "\"x=1, y=2\",0,0,1,completed,1,4,1,1,0.5\n"
