@@ -2,7 +2,7 @@
 add_executable(e2e_json json_get.cc)
 target_link_libraries(e2e_json PRIVATE nlohmann_json::nlohmann_json)
 
-foreach(name api cli crash_resume lifecycle bad_input input_bounds http_limits fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi dockerfile robustness examples experiment paper_scripts mpi bench_scripts events browser token concurrency_fuzz disk test_fitness terrain task)
+foreach(name api cli crash_resume lifecycle bad_input input_bounds http_limits fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi dockerfile robustness examples experiment paper_scripts mpi bench_scripts events browser token concurrency_fuzz disk test_fitness terrain task slurm)
   add_test(NAME e2e_${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
                    $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
@@ -11,6 +11,9 @@ foreach(name api cli crash_resume lifecycle bad_input input_bounds http_limits f
 endforeach()
 # mpi_test.sh skips (77) only without mpirun or with a daemon built without MPI.
 set_tests_properties(e2e_mpi PROPERTIES SKIP_RETURN_CODE 77)
+# slurm_test.sh (the README's Slurm recipe under a private single-node Slurm, about 1.5 min) skips (77)
+# only when not root.
+set_tests_properties(e2e_slurm PROPERTIES SKIP_RETURN_CODE 77)
 
 # The HTTP fuzz: 10,000 malformed requests, /healthz checked after each (about 15 s).
 add_test(NAME e2e_http_fuzz
