@@ -21,8 +21,9 @@
 #   PORT        the port rank 0 listens on, on every interface (default 8080; 0: any free port).
 #   THREADS     evaluation threads per evaluator rank (default 1, one a task's CPU; 0: all its node's).
 #   TENSEGRITYD the daemon, default $SLURM_SUBMIT_DIR/build/release/server/tensegrityd.
-#   LAUNCH      the MPI launcher, default "srun --mpi=pmix --kill-on-bad-exit=1" (or "mpirun", which
-#               reads Slurm's allocation).
+#   LAUNCH      the MPI launcher, default "srun --mpi=pmix --kill-on-bad-exit=1". "mpirun" (which reads
+#               Slurm's allocation) runs too, but on Slurm's SIGTERM it kills the ranks at once: no clean
+#               stop (the jobs still resume from their last checkpoints).
 #   MAX_RESTARTS how many times the job requeues itself after its MPI job died (default 10).
 #
 # Clients find the daemon in ${DB%.db}.url (http://FIRST_NODE:PORT, written once rank 0 listens and
