@@ -11,7 +11,7 @@
 # (--overcommit alone would allocate one CPU a node; --ntasks-per-node=33 would ask for 4 x 33 = 132
 # tasks, and 33 cores a node).
 #
-# Environment (sbatch passes the submitting shell's):
+# Environment (sbatch passes the submitting shell's: DB=/project/me/t.db sbatch ...):
 #   DB          the database, default $SLURM_SUBMIT_DIR/data/tensegrity.db. It MUST be on storage that
 #               every node sees (home, project or scratch space, not a node's /tmp or local disk): a
 #               requeued job may start on other nodes, and resumes its jobs from this file. Only rank 0

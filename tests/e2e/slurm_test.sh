@@ -11,7 +11,7 @@
 #   3. kill -9 of an evaluator rank (the MPI job dies): the script requeues its own job.
 # Each restart finds the database in the shared folder (DB), publishes the new URL, and resumes the job;
 # its final history and best policy must be bit-identical to an uninterrupted run of the same spec on a
-# plain daemon (no Slurm, no MPI). Skipped (77) only when not root (slurmd must run as root).
+# plain daemon (no Slurm, no MPI), which runs meanwhile. Skipped (77) only when not root (slurmd must run as root).
 source "$(dirname "$0")/common.sh"
 
 if ((EUID != 0)); then
@@ -41,18 +41,12 @@ result() {
   "$TENSEGRITY" best "$1" | jq -S 'walk(if type == "object" then del(.created_at, .updated_at) else . end)'
 }
 
-# ---- the reference: a plain daemon, no Slurm, no MPI -------------------------------------------------
+# ---- the reference: a plain daemon, no Slurm, no MPI, its job running meanwhile ------------------------
 DB="$WORK/reference.db"
-start_daemon
+DAEMON_THREADS=1 start_daemon
 submit "$WORK/job.json"
-wait_state "$JOB_ID" completed
-export TENSEGRITY_URL=$URL
-REFERENCE=$(result "$JOB_ID")
-[[ $(grep -c . <<<"$REFERENCE") -gt $GENERATIONS ]] || fail "reference result too short: $REFERENCE"
-stop_daemon
-unset TENSEGRITY_URL
+REFERENCE_URL=$URL REFERENCE_TOKEN=$TOKEN REFERENCE_JOB=$JOB_ID REFERENCE_PID=$DAEMON_PID
 use_token ""
-echo "reference: $GENERATIONS generations on a plain daemon ($SECONDS s)"
 
 # ---- a private single-node Slurm ---------------------------------------------------------------------
 # munged refuses a socket in a folder that not everyone may enter.
@@ -150,8 +144,10 @@ echo "slurm: node $NODE idle after $((SECONDS - start)) s"
 SHARED_DB="$WORK/shared/tensegrity.db"
 URL_FILE="$WORK/shared/tensegrity.url"
 export TENSEGRITY_TOKEN_FILE="$WORK/shared/tensegrity.token"
-SLURM_JOB=$(sbatch --parsable --nodes=1 --ntasks=3 --exclusive --overcommit --time=20 --output="$WORK/slurm/job.log" \
-  --export="ALL,DB=$SHARED_DB,PORT=0,TENSEGRITYD=$TENSEGRITYD" "$RECIPE") || slurm_fail "sbatch refused the recipe"
+# The recipe's variables come from the submitting shell (sbatch's default --export=ALL); an explicit
+# --export=ALL,DB=... would make slurmd load root's login environment again at each restart (5 s here).
+SLURM_JOB=$(DB=$SHARED_DB PORT=0 TENSEGRITYD=$TENSEGRITYD sbatch --parsable --nodes=1 --ntasks=3 --exclusive \
+  --overcommit --time=20 --output="$WORK/slurm/job.log" "$RECIPE") || slurm_fail "sbatch refused the recipe"
 
 # job_field NAME: a field of the Slurm job (scontrol show job), e.g. JobState or Restarts.
 job_field() { scontrol show job -o "$SLURM_JOB" | tr ' ' '\n' | sed -n "s/^$1=//p"; }
@@ -232,7 +228,7 @@ interrupted_then_restarted() {
   check_integrity
   STORED=$(sqlite3 "$DB" "SELECT generation FROM jobs WHERE id = $JOB_ID AND state != 'completed'")
   [[ -n $STORED ]] || fail "$what: the job had completed already: no interruption tested"
-  echo "$what: requeued after $((SECONDS - start)) s, the job stored at generation $STORED of $GENERATIONS"
+  echo "$what: requeued after $((SECONDS - start)) s, the job stored at generation $STORED of $GENERATIONS ($SECONDS s)"
   scontrol update JobId="$SLURM_JOB" StartTime=now
   wait_daemon "$restarts"
 }
@@ -268,12 +264,20 @@ interrupted_then_restarted 3 "kill -9 of rank 1"
 grep -q "died after it had served: requeued" "$WORK/slurm/job.log" || slurm_fail "the script did not requeue itself after rank 1 died"
 
 # ---- the result ----------------------------------------------------------------------------------------
-start=$SECONDS
-until [[ $("$TENSEGRITY" status "$JOB_ID" --json | jq -r .state) == completed ]]; do
-  ((SECONDS - start < 60)) || slurm_fail "job $JOB_ID did not complete within 60 s of the last restart"
-  sleep 0.1
-done
+# wait_completed ID: waits until the job of the daemon at $TENSEGRITY_URL has completed.
+wait_completed() {
+  local start=$SECONDS
+  until [[ $("$TENSEGRITY" status "$1" --json | jq -r .state) == completed ]]; do
+    ((SECONDS - start < 120)) || slurm_fail "job $1 at $TENSEGRITY_URL did not complete within 120 s"
+    sleep 0.1
+  done
+}
+wait_completed "$JOB_ID"
 RESULT=$(result "$JOB_ID")
+[[ $(grep -c . <<<"$RESULT") -gt $GENERATIONS ]] || fail "result too short: $RESULT"
+TENSEGRITY_URL=$REFERENCE_URL TENSEGRITY_TOKEN=$REFERENCE_TOKEN wait_completed "$REFERENCE_JOB"
+REFERENCE=$(TENSEGRITY_URL=$REFERENCE_URL TENSEGRITY_TOKEN=$REFERENCE_TOKEN result "$REFERENCE_JOB")
+DAEMON_PID=$REFERENCE_PID stop_daemon
 [[ $RESULT == "$REFERENCE" ]] || fail "the job, interrupted three times under Slurm, differs from the uninterrupted run:
 $(diff <(echo "$REFERENCE") <(echo "$RESULT") | head -n 20)"
-echo "result: history and best policy bit-identical to the uninterrupted run ($SECONDS s)"
+echo "result: history and best policy bit-identical to the uninterrupted run on a plain daemon ($SECONDS s)"
