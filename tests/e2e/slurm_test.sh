@@ -60,8 +60,10 @@ SLURM_PIDS=()
 # stop_slurm: cancels the job, stops slurmd, slurmctld and munged, then kills whatever of the job is
 # left (every process whose environment names this test's slurm.conf: the batch shell, srun, the ranks),
 # before common.sh's cleanup removes $WORK.
+# Best effort: nothing here may end the trap early (set +e), and the test's own exit status stays.
 stop_slurm() {
-  local pid
+  local status=$? pid i
+  set +e
   [[ -n "${SLURM_JOB:-}" ]] && timeout 10 scancel "$SLURM_JOB" 2>/dev/null
   for ((i = 0; i < 100; i++)); do
     [[ -n "${SLURM_JOB:-}" ]] || break
@@ -76,6 +78,7 @@ stop_slurm() {
   done
   sleep 0.2
   cleanup
+  exit "$status"
 }
 trap stop_slurm EXIT
 
