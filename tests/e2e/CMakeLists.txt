@@ -11,7 +11,7 @@ foreach(name api cli crash_resume lifecycle bad_input input_bounds http_limits f
 endforeach()
 # mpi_test.sh skips (77) only without mpirun or with a daemon built without MPI.
 set_tests_properties(e2e_mpi PROPERTIES SKIP_RETURN_CODE 77)
-# slurm_test.sh (the README's Slurm recipe under a private single-node Slurm, about 1.5 min) skips (77)
+# slurm_test.sh (the README's Slurm recipe under a private single-node Slurm, about a minute) skips (77)
 # only when not root.
 set_tests_properties(e2e_slurm PROPERTIES SKIP_RETURN_CODE 77)
 

@@ -28,7 +28,7 @@ REPO=$(cd "$(dirname "$0")/../.." && pwd)
 RECIPE="$REPO/clients/slurm/tensegrityd.sbatch"
 NODE=$(hostname -s)
 getent hosts "$NODE" >/dev/null || fail "this machine's name $NODE does not resolve: the recipe's URL names the node"
-GENERATIONS=24
+GENERATIONS=36
 cat >"$WORK/job.json" <<JSON
 {"name": "slurm", "algorithm": {"name": "ccea", "samples": 4}, "budget": {"generations": $GENERATIONS},
  "condition": "noise:0.05", "episode": {"settle_s": 0.1, "duration_s": 3}, "seed": 7}
@@ -114,7 +114,8 @@ SelectType=select/cons_tres
 SelectTypeParameters=CR_Core
 MpiDefault=none
 ReturnToService=2
-JobRequeue=1
+# Jobs are not requeueable by default here: only the recipe's own #SBATCH --requeue makes it so.
+JobRequeue=0
 # SIGKILL 5 s after SIGTERM (30 s by default): rank 0 stops in well under a second, but after an evaluator
 # was killed it waits for that rank's answer until then.
 KillWait=5
@@ -237,6 +238,7 @@ interrupted_then_restarted() {
 }
 
 DB=$SHARED_DB
+[[ $(job_field Requeue) == 1 ]] || slurm_fail "the batch job is not requeueable: the recipe's #SBATCH --requeue was not read"
 wait_daemon 0
 echo "recipe: job $SLURM_JOB serves at $URL with 3 MPI ranks"
 JOB_ID=$("$TENSEGRITY" submit --spec "$WORK/job.json" --json | jq -r .id)
