@@ -7,11 +7,13 @@
 #   1. `scontrol requeue` (what Slurm does after a node failure or a preemption): rank 0 stops cleanly
 #      on Slurm's SIGTERM, the batch job is requeued and restarts;
 #   2. SIGUSR1 to the batch shell (what --signal=B:USR1@300 sends before the time limit): the script
-#      stops the daemon and requeues its own job;
+#      requeues its own job, the same clean stop;
 #   3. kill -9 of an evaluator rank (the MPI job dies): the script requeues its own job.
-# Each restart finds the database in the shared folder (DB), publishes the new URL, and resumes the job;
-# its final history and best policy must be bit-identical to an uninterrupted run of the same spec on a
-# plain daemon (no Slurm, no MPI), which runs meanwhile. Skipped (77) only when not root (slurmd must run as root).
+# (The evaluator ranks are SIGSTOPped just before each interruption, so that it lands mid-run however
+# fast the job runs; Slurm sends SIGCONT before SIGTERM.) Each restart finds the database in the shared
+# folder (DB), publishes the new URL, and resumes the job; its final history and best policy must be
+# bit-identical to an uninterrupted run of the same spec on a plain daemon (no Slurm, no MPI), which
+# runs meanwhile. Skipped (77) only when not root (slurmd must run as root).
 source "$(dirname "$0")/common.sh"
 
 if ((EUID != 0)); then
