@@ -113,6 +113,73 @@ foreach(dir ${header_dirs})
   endforeach()
 endforeach()
 
+# Packages (docs/install.md): `cpack --config build/release/CPackConfig.cmake` (or the `package` target) makes
+#   tensegrityd-<version>-Linux-<arch>.tar.gz  relocatable, for users without root: bin/, lib/ with every
+#                                              shared library the two binaries load but the C and C++
+#                                              runtimes (below), share/doc/tensegrityd/;
+#   tensegrityd_<version>_<arch>.deb           /usr/bin and the docs, depending on Debian's runtime packages.
+# Components: Runtime (the binaries), Docs, Bundled (lib/: the tarball only).
+find_program(TENSEGRITY_PATCHELF patchelf)
+# The binaries find lib/ beside bin/ wherever the tarball is unpacked (DT_RUNPATH, so LD_LIBRARY_PATH still
+# wins: a cluster's own Open MPI, docs/install.md).
+set_target_properties(tensegrityd tensegrity PROPERTIES INSTALL_RPATH "$ORIGIN/../lib")
+install(TARGETS tensegrityd tensegrity RUNTIME_DEPENDENCY_SET tensegrity_bundled
+        RUNTIME DESTINATION bin COMPONENT Runtime)
+# Every library the binaries load (transitively), but those of the packages every Debian 12 (and every
+# glibc >= 2.36 system the binaries can run on) has: libc6 (libc, libm, the loader), libstdc++6 and
+# libgcc-s1. Open MPI's libraries are bundled so that the daemon starts without Open MPI; it then runs in one
+# process, as it does without mpirun (docs/install.md says how to use a system's Open MPI for mpirun).
+install(RUNTIME_DEPENDENCY_SET tensegrity_bundled
+        DESTINATION lib COMPONENT Bundled
+        PRE_EXCLUDE_REGEXES "^ld-linux" "^linux-vdso" "^libc\\.so" "^libm\\.so" "^libstdc\\+\\+\\.so"
+                            "^libgcc_s\\.so" "^libpthread\\.so" "^libdl\\.so" "^librt\\.so")
+# A bundled library finds the ones it needs beside itself (DT_RUNPATH $ORIGIN): the binaries' DT_RUNPATH
+# serves only their own direct dependencies (libmpi's libopen-pal, httplib's libssl are not). CMake cannot
+# add a run path to a library that has none, patchelf can.
+install(CODE "
+  set(lib \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/lib\")
+  file(GLOB bundled LIST_DIRECTORIES false \"\${lib}/*.so*\")
+  if(bundled AND NOT EXISTS \"${TENSEGRITY_PATCHELF}\")
+    message(FATAL_ERROR \"patchelf is needed to package lib/ (apt-get install patchelf; .ci/install-deps)\")
+  endif()
+  foreach(file \${bundled})
+    if(NOT IS_SYMLINK \"\${file}\")
+      execute_process(COMMAND \"${TENSEGRITY_PATCHELF}\" --set-rpath [[\$ORIGIN]] \"\${file}\"
+                      COMMAND_ERROR_IS_FATAL ANY)
+    endif()
+  endforeach()
+" COMPONENT Bundled)
+install(FILES README.md DESTINATION share/doc/tensegrityd COMPONENT Docs)
+install(DIRECTORY docs/ DESTINATION share/doc/tensegrityd/docs COMPONENT Docs)
+install(DIRECTORY clients/examples/ DESTINATION share/doc/tensegrityd/examples USE_SOURCE_PERMISSIONS COMPONENT Docs)
+
+set(CPACK_PACKAGE_NAME tensegrityd)
+set(CPACK_PACKAGE_VENDOR tensegrityd)
+# No mailing address yet: .invalid is the reserved domain that names none (a .deb needs a Maintainer).
+set(CPACK_PACKAGE_CONTACT "tensegrityd maintainers <maintainers@tensegrityd.invalid>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Evolves controllers for tensegrity robots (HTTP daemon and CLI)")
+set(CPACK_PACKAGE_FILE_NAME ${CPACK_PACKAGE_NAME}-${PROJECT_VERSION}-${CMAKE_SYSTEM_NAME}-${CMAKE_SYSTEM_PROCESSOR})
+set(CPACK_GENERATOR TGZ DEB)
+set(CPACK_STRIP_FILES ON)
+# Packages and cpack's scratch folder in the build tree, wherever cpack is run from (-B overrides).
+set(CPACK_PACKAGE_DIRECTORY ${PROJECT_BINARY_DIR}/packages)
+set(CPACK_COMPONENTS_ALL Runtime Docs Bundled)
+# The .deb is one package of the Runtime and Docs components (its libraries come from Debian's packages, by
+# dpkg-shlibdeps); the tarball is one archive of everything.
+set(CPACK_DEB_COMPONENT_INSTALL ON)
+set(CPACK_COMPONENTS_GROUPING ALL_COMPONENTS_IN_ONE)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+# Read by cpack once per generator, with CPACK_GENERATOR set to it.
+file(WRITE ${PROJECT_BINARY_DIR}/CPackProjectConfig.cmake [[
+if(CPACK_GENERATOR STREQUAL "DEB")
+  set(CPACK_COMPONENTS_ALL Runtime Docs)
+endif()
+]])
+set(CPACK_PROJECT_CONFIG_FILE ${PROJECT_BINARY_DIR}/CPackProjectConfig.cmake)
+include(CPack)
+
 if(TENSEGRITY_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()

@@ -12,6 +12,15 @@ endforeach()
 # mpi_test.sh skips (77) only without mpirun or with a daemon built without MPI.
 set_tests_properties(e2e_mpi PROPERTIES SKIP_RETURN_CODE 77)
 
+# The packages (docs/install.md): cpack's tarball run by nobody in a root of the C and C++ runtimes only,
+# and the .deb's metadata (about 20 s, most of it cpack).
+add_test(NAME e2e_package
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh $<TARGET_FILE:tensegrityd>
+                 $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json> ${CMAKE_CPACK_COMMAND}
+                 ${PROJECT_BINARY_DIR}/CPackConfig.cmake
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(e2e_package PROPERTIES LABELS "e2e" TIMEOUT 300)
+
 # The HTTP fuzz: 10,000 malformed requests, /healthz checked after each (about 15 s).
 add_test(NAME e2e_http_fuzz
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/http_fuzz_test.sh $<TARGET_FILE:tensegrityd>
