@@ -121,8 +121,10 @@ endforeach()
 # Components: Runtime (the binaries), Docs, Bundled (lib/: the tarball only).
 find_program(TENSEGRITY_PATCHELF patchelf)
 # The binaries find lib/ beside bin/ wherever the tarball is unpacked (DT_RUNPATH, so LD_LIBRARY_PATH still
-# wins: a cluster's own Open MPI, docs/install.md).
-set_target_properties(tensegrityd tensegrity PROPERTIES INSTALL_RPATH "$ORIGIN/../lib")
+# wins: a cluster's own Open MPI, docs/install.md). Linked so in the build tree too (its build/lib does not
+# exist; the libraries are where the system finds them): rewritten at install time, a build-tree run path
+# would be padded with empty entries, which the loader reads as the working folder.
+set_target_properties(tensegrityd tensegrity PROPERTIES INSTALL_RPATH "$ORIGIN/../lib" BUILD_WITH_INSTALL_RPATH ON)
 install(TARGETS tensegrityd tensegrity RUNTIME_DEPENDENCY_SET tensegrity_bundled
         RUNTIME DESTINATION bin COMPONENT Runtime)
 # Every library the binaries load (transitively), but those of the packages every Debian 12 (and every
