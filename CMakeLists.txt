@@ -118,7 +118,8 @@ endforeach()
 #                                              shared library the two binaries load but the C and C++
 #                                              runtimes (below), share/doc/tensegrityd/;
 #   tensegrityd_<version>_<arch>.deb           /usr/bin and the docs, depending on Debian's runtime packages.
-# Components: Runtime (the binaries), Docs, Bundled (lib/: the tarball only).
+# Components: Runtime (the binaries), Docs, Bundled (lib/: the tarball only; left out of a plain
+# `cmake --install`, which must not copy Debian's libraries into /usr/local/lib).
 find_program(TENSEGRITY_PATCHELF patchelf)
 # The binaries find lib/ beside bin/ wherever the tarball is unpacked (DT_RUNPATH, so LD_LIBRARY_PATH still
 # wins: a cluster's own Open MPI, docs/install.md). Linked so in the build tree too (its build/lib does not
@@ -132,7 +133,7 @@ install(TARGETS tensegrityd tensegrity RUNTIME_DEPENDENCY_SET tensegrity_bundled
 # libgcc-s1. Open MPI's libraries are bundled so that the daemon starts without Open MPI; it then runs in one
 # process, as it does without mpirun (docs/install.md says how to use a system's Open MPI for mpirun).
 install(RUNTIME_DEPENDENCY_SET tensegrity_bundled
-        DESTINATION lib COMPONENT Bundled
+        DESTINATION lib COMPONENT Bundled EXCLUDE_FROM_ALL
         PRE_EXCLUDE_REGEXES "^ld-linux" "^linux-vdso" "^libc\\.so" "^libm\\.so" "^libstdc\\+\\+\\.so"
                             "^libgcc_s\\.so" "^libpthread\\.so" "^libdl\\.so" "^librt\\.so")
 # A bundled library finds the ones it needs beside itself (DT_RUNPATH $ORIGIN): the binaries' DT_RUNPATH
@@ -150,7 +151,7 @@ install(CODE "
                       COMMAND_ERROR_IS_FATAL ANY)
     endif()
   endforeach()
-" COMPONENT Bundled)
+" COMPONENT Bundled EXCLUDE_FROM_ALL)
 install(FILES README.md DESTINATION share/doc/tensegrityd COMPONENT Docs)
 install(DIRECTORY docs/ DESTINATION share/doc/tensegrityd/docs COMPONENT Docs)
 install(DIRECTORY clients/examples/ DESTINATION share/doc/tensegrityd/examples USE_SOURCE_PERMISSIONS COMPONENT Docs)
@@ -167,7 +168,8 @@ set(CPACK_STRIP_FILES ON)
 set(CPACK_PACKAGE_DIRECTORY ${PROJECT_BINARY_DIR}/packages)
 set(CPACK_COMPONENTS_ALL Runtime Docs Bundled)
 # The .deb is one package of the Runtime and Docs components (its libraries come from Debian's packages, by
-# dpkg-shlibdeps); the tarball is one archive of everything.
+# dpkg-shlibdeps); the tarball is one archive of all three.
+set(CPACK_ARCHIVE_COMPONENT_INSTALL ON)
 set(CPACK_DEB_COMPONENT_INSTALL ON)
 set(CPACK_COMPONENTS_GROUPING ALL_COMPONENTS_IN_ONE)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
@@ -177,6 +179,9 @@ set(CPACK_DEBIAN_PACKAGE_SECTION science)
 file(WRITE ${PROJECT_BINARY_DIR}/CPackProjectConfig.cmake [[
 if(CPACK_GENERATOR STREQUAL "DEB")
   set(CPACK_COMPONENTS_ALL Runtime Docs)
+else()
+  # A component archive has no top folder of its own otherwise.
+  set(CPACK_COMPONENT_INCLUDE_TOPLEVEL_DIRECTORY ON)
 endif()
 ]])
 set(CPACK_PROJECT_CONFIG_FILE ${PROJECT_BINARY_DIR}/CPackProjectConfig.cmake)

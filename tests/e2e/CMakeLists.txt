@@ -13,7 +13,7 @@ endforeach()
 set_tests_properties(e2e_mpi PROPERTIES SKIP_RETURN_CODE 77)
 
 # The packages (docs/install.md): cpack's tarball run by nobody in a root of the C and C++ runtimes only,
-# and the .deb's metadata (about 20 s, most of it cpack).
+# and the .deb's metadata (about 25 s of CPU, most of it cpack).
 add_test(NAME e2e_package
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh $<TARGET_FILE:tensegrityd>
                  $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json> ${CMAKE_CPACK_COMMAND}
