@@ -2,6 +2,7 @@
 // trajectory, optimize, bench); the others talk to a tensegrityd at --url.
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -21,9 +22,11 @@
 #include <utility>
 #include <vector>
 
+#include "base/demand.h"
 #include "base/json.h"
 #include "base/task.h"
 #include "bench/bench.h"
+#include "cli_docs.h"
 #include "jobs/experiment.h"
 #include "jobs/job.h"
 #include "jobs/spec.h"
@@ -49,12 +52,39 @@ int UsageFailure(const base::Error& error) {
   return kUsageError;
 }
 
+// The file at `path`, or standard input for "-" (`--spec -`, `--policy -`, `--token-file -`).
 base::Result<std::string> ReadFile(const std::string& path) {
+  std::stringstream text;
+  if (path == "-") {
+    text << std::cin.rdbuf();
+    if (std::cin.bad()) return Usage("cannot read standard input");
+    return text.str();
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return Usage("cannot read '" + path + "'");
-  std::stringstream text;
   text << in.rdbuf();
   return text.str();
+}
+
+// A file that exists, or "-" for standard input (CLI::ExistingFile, which refuses "-").
+CLI::Validator FileOrStdin() {
+  return CLI::Validator(
+      [](std::string& path) { return path == "-" ? std::string() : CLI::ExistingFile(path); }, "FILE|-");
+}
+
+// A job, policy or experiment id as the API writes them: 1 to 18 decimal digits, no leading zero
+// (docs/http.md; the daemon checks the same rule, store::ParseId). Checked here so that `wait ''` is a
+// usage error, not a request to another route.
+CLI::Validator IdCheck() {
+  return CLI::Validator(
+      [](std::string& id) -> std::string {
+        const bool digits = !id.empty() && id.size() <= 18 &&
+                            std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; });
+        if (!digits) return "'" + id + "': an id is 1 to 18 decimal digits";
+        if (id.front() == '0') return "'" + id + "': an id has no leading zero and is at least 1";
+        return "";
+      },
+      "ID");
 }
 
 // A file or flag value `what` as JSON (base::ParseJson): a usage error (exit 2) when it is not JSON or
@@ -111,11 +141,21 @@ struct LocalFlags {
 
 constexpr const char* kDefaultUrl = "http://127.0.0.1:8080";
 
-// The options every client verb has.
+// How a client verb prints the daemon's reply: `table` for people (tables, a job's key: value lines),
+// `json` the daemon's reply, `csv` the table's rows (or the daemon's own CSV where the route has one).
+enum class Format { kTable, kJson, kCsv };
+
+// -o's values, in the order of the help.
+constexpr std::string_view kFormatNames[] = {"table", "json", "csv"};
+constexpr const char* kFormatList = "table json csv";
+
+// The options every client verb has, before or after the verb.
 struct ClientFlags {
-  std::string url;         // --url, else $TENSEGRITY_URL, else kDefaultUrl
-  std::string token_file;  // --token-file; else Token() looks further (docs/cli.md, "The token")
-  bool json = false;
+  std::string url;                 // --url, else $TENSEGRITY_URL, else kDefaultUrl
+  std::string token_file;          // --token-file; else Token() looks further (docs/cli.md, "The token")
+  bool json = false;               // --json, the same as -o json
+  std::string output;              // -o, --output: one of kFormatNames ("" when not given)
+  Format format = Format::kTable;  // from --json and -o (ResolveFormat)
 };
 
 // Every value the verbs' options and arguments fill. One call runs one verb, so the verbs share one
@@ -128,7 +168,10 @@ struct Args {
   std::string policy_id;  // trajectory --policy-id
   std::string spec_path;  // optimize, submit, experiment create: --spec
   int threads = 0;        // optimize
-  bool quiet = false;     // optimize, wait, experiment wait
+  bool quiet = false;     // optimize, wait, submit --wait, experiment wait
+  bool submit_wait = false;
+  bool all = false;   // the listings: follow the pages past --limit
+  std::string shell;  // completion
   std::string spec_block;
   bool spec_markdown = false;
   bench::BenchOptions bench;
@@ -149,7 +192,7 @@ struct Args {
   int test_seeds = 0;
   double test_start_jitter_m = 0.0;
   std::string export_table{jobs::kExperimentCsvTables[0]};
-  std::string export_output;
+  std::string export_file;
   std::string backup_file;
 };
 
@@ -227,7 +270,8 @@ constexpr const char* kExperimentPath = "/v1/experiments/{id}";
 // Returns the --policy option (required unless the caller says otherwise).
 CLI::Option* AddLocalFlags(CLI::App& command, LocalFlags& flags, bool with_fps) {
   CLI::Option* policy =
-      command.add_option("--policy", flags.policy_path, "policy JSON file (cables and/or genome)")
+      command
+          .add_option("--policy", flags.policy_path, "policy JSON file (cables and/or genome; - for stdin)")
           ->required();
   command.add_option("--condition", flags.condition, "condition JSON or shorthand (default: the policy's)");
   command.add_option("--episode", flags.episode, "episode JSON (default: the policy's, else DESIGN.md §6)");
@@ -350,11 +394,38 @@ base::Result<nlohmann::json> SweepBody(const std::vector<std::string>& flags) {
 
 // ---- progress bar ---------------------------------------------------------------------------------
 
-// One line on stderr, redrawn in place: generation, evaluations, best and, while the job runs, the eta
-// (a paused, cancelled or ended job has none that means anything).
-void DrawProgress(int64_t generation, std::optional<int64_t> generations, int64_t evaluations,
-                  std::optional<double> fraction, std::optional<double> best_m, std::optional<double> eta_s,
-                  bool running) {
+// The progress line on stderr. On a terminal it is redrawn in place ("\r" frames); elsewhere (a file, a
+// pipe, a CI log) no frames are written, only the last line, once, when the wait ends. `quiet`: nothing.
+class ProgressLine {
+ public:
+  explicit ProgressLine(bool quiet) : quiet_(quiet), terminal_(isatty(STDERR_FILENO) == 1) {}
+
+  // Shows `line` now (on a terminal) and keeps it as the last.
+  void Draw(std::string line) {
+    if (quiet_) return;
+    last_ = std::move(line);
+    if (!terminal_) return;
+    std::fprintf(stderr, "\r%s   ", last_.c_str());
+    std::fflush(stderr);
+  }
+
+  // Ends the line: a newline after the frames, else the last line alone.
+  void End() {
+    if (quiet_ || last_.empty()) return;
+    std::fprintf(stderr, terminal_ ? "\n" : "%s\n", last_.c_str());
+  }
+
+ private:
+  bool quiet_;
+  bool terminal_;
+  std::string last_;
+};
+
+// A progress line: generation, evaluations, best and, while the job runs, the eta (a paused, cancelled
+// or ended job has none that means anything).
+std::string ProgressText(int64_t generation, std::optional<int64_t> generations, int64_t evaluations,
+                         std::optional<double> fraction, std::optional<double> best_m,
+                         std::optional<double> eta_s, bool running) {
   constexpr int kWidth = 24;
   std::string bar;
   if (fraction) {
@@ -366,11 +437,9 @@ void DrawProgress(int64_t generation, std::optional<int64_t> generations, int64_
     eta = "  eta " +
           (eta_s ? std::to_string(static_cast<int64_t>(std::lround(*eta_s))) + " s" : std::string("-"));
   }
-  std::fprintf(
-      stderr, "\r%sgeneration %lld%s  evaluations %lld  best %s m%s   ", bar.c_str(),
-      static_cast<long long>(generation), generations ? ("/" + std::to_string(*generations)).c_str() : "",
-      static_cast<long long>(evaluations), best_m ? std::to_string(*best_m).c_str() : "-", eta.c_str());
-  std::fflush(stderr);
+  return bar + "generation " + std::to_string(generation) +
+         (generations ? "/" + std::to_string(*generations) : "") + "  evaluations " +
+         std::to_string(evaluations) + "  best " + (best_m ? std::to_string(*best_m) : "-") + " m" + eta;
 }
 
 // ---- optimize -------------------------------------------------------------------------------------
@@ -389,15 +458,14 @@ int RunOptimize(const Call& call) {
   }
   const std::optional<int64_t> generations = spec->budget.generations;
   const auto limit = [](std::optional<int64_t> n) { return n ? std::optional<double>(*n) : std::nullopt; };
+  ProgressLine line(quiet);
   auto result = jobs::RunJobLocally(*spec, call.args.threads, [&](const jobs::LocalProgress& p) {
-    if (!quiet) {
-      DrawProgress(p.generation, generations, p.evaluations,
-                   store::BudgetFraction(p.generation, p.evaluations, limit(generations),
-                                         limit(spec->budget.evaluations)),
-                   p.best_so_far_m, p.eta_s, true);
-    }
+    line.Draw(ProgressText(p.generation, generations, p.evaluations,
+                           store::BudgetFraction(p.generation, p.evaluations, limit(generations),
+                                                 limit(spec->budget.evaluations)),
+                           p.best_so_far_m, p.eta_s, true));
   });
-  if (!quiet) std::fprintf(stderr, "\n");
+  line.End();
   if (!result) {
     std::cerr << "tensegrity: optimize failed: " << result.error().message << "\n";
     return 1;
@@ -518,14 +586,14 @@ std::string Expand(std::string path, const std::string& id) {
   return path;
 }
 
-// Sends what the call's verb sends (its `request`, else an empty query and "{}") to its route, with `id`
-// in the path; returns the reply.
-base::Result<server::ClientResponse> Send(const Call& call, const std::string& id) {
-  Request request;
-  if (call.verb.request != nullptr) {
-    BASE_TRY(made, call.verb.request(call));
-    request = std::move(made).value();
-  }
+// What the call's verb sends (its `request`, else an empty query and "{}").
+base::Result<Request> MakeRequest(const Call& call) {
+  if (call.verb.request == nullptr) return Request{};
+  return call.verb.request(call);
+}
+
+// Sends `request` to the call's route, with `id` in the path; returns the reply.
+server::ClientResponse Send(const Call& call, const Request& request, const std::string& id) {
   server::ApiClient& client = call.daemon->client;
   std::string path = Expand(call.verb.path, id);
   if (!request.raw_query.empty()) path += "?" + request.raw_query;
@@ -533,6 +601,12 @@ base::Result<server::ClientResponse> Send(const Call& call, const std::string& i
   if (method == "POST") return client.Post(path, request.body);
   if (method == "DELETE") return client.Delete(path);
   return request.query.empty() ? client.Get(path) : client.Get(path, request.query);
+}
+
+// Sends what the call's verb sends to its route, with `id` in the path; returns the reply.
+base::Result<server::ClientResponse> Send(const Call& call, const std::string& id) {
+  BASE_TRY(request, MakeRequest(call));
+  return Send(call, *request, id);
 }
 
 // Send for the verb's positional id.
@@ -548,6 +622,32 @@ std::string Cell(const nlohmann::json& value, bool metres = false) {
     return text;
   }
   return value.dump();
+}
+
+// What a listing shows: a header and rows of cells (Cell), printed as a table or as CSV.
+struct Table {
+  std::vector<std::string> header = {};
+  std::vector<std::vector<std::string>> rows = {};
+};
+
+// A CSV field (RFC 4180): quoted when it holds a comma, a quote or a line break; "-" (no value) empty.
+std::string CsvField(const std::string& cell) {
+  if (cell == "-") return "";
+  if (cell.find_first_of(",\"\r\n") == std::string::npos) return cell;
+  std::string quoted = "\"";
+  for (char c : cell) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
+// Prints the header and the rows as CSV.
+void PrintCsv(const Table& table) {
+  auto line = [](const std::vector<std::string>& cells) {
+    std::string text;
+    for (size_t c = 0; c < cells.size(); ++c) text += (c == 0 ? "" : ",") + CsvField(cells[c]);
+    std::cout << text << "\n";
+  };
+  line(table.header);
+  for (const auto& row : table.rows) line(row);
 }
 
 // Prints rows under a header, each column as wide as its widest cell.
@@ -607,8 +707,8 @@ void PrintEvaluationLevels(const nlohmann::json& levels) {
              rows);
 }
 
-// A job in a few lines: what it is, where it stands, and the eta only while it runs.
-void PrintJobSummary(const nlohmann::json& job) {
+// A job in a few key: value lines: what it is, where it stands, and the eta only while it runs.
+std::vector<std::pair<std::string, std::string>> JobSummaryLines(const nlohmann::json& job) {
   const nlohmann::json progress = Field(job, "progress");
   const nlohmann::json budget = Field(Field(job, "spec"), "budget");
   const std::string state = Cell(Field(job, "state"));
@@ -649,8 +749,24 @@ void PrintJobSummary(const nlohmann::json& job) {
   }
   lines.emplace_back("updated_at", Cell(Field(job, "updated_at")));
   if (!Field(job, "error").is_null()) lines.emplace_back("error", Cell(Field(job, "error")));
-  for (const auto& [key, value] : lines) std::printf("%-15s %s\n", (key + ":").c_str(), value.c_str());
+  return lines;
+}
+
+// A job's summary lines, then an evaluation job's levels.
+void PrintJobSummary(const nlohmann::json& job) {
+  for (const auto& [key, value] : JobSummaryLines(job))
+    std::printf("%-15s %s\n", (key + ":").c_str(), value.c_str());
   PrintEvaluationLevels(Field(job, "levels"));
+}
+
+// A job's summary lines as one CSV row under their keys.
+Table JobSummaryTable(const nlohmann::json& job) {
+  Table table{.rows = {{}}};
+  for (const auto& [key, value] : JobSummaryLines(job)) {
+    table.header.push_back(key);
+    table.rows.front().push_back(value);
+  }
+  return table;
 }
 
 // ---- experiments (docs/experiments.md) ------------------------------------------------------------
@@ -663,9 +779,11 @@ std::string Significant(const nlohmann::json& value) {
   return text;
 }
 
-// The arms table and the comparisons table of one measure of an experiment's summary (summary, or
-// summary.test), under `title`.
-void PrintExperimentMeasure(const nlohmann::json& block, const std::string& title) {
+// The header of the arms table, and its rows for one measure (summary, or summary.test).
+std::vector<std::string> ArmsHeader() {
+  return {"arm", "completed", "n_eff", "mean_m", "sd_m", "ci95_m", "median_m", "q1_m", "q3_m"};
+}
+std::vector<std::vector<std::string>> ArmRows(const nlohmann::json& block) {
   std::vector<std::vector<std::string>> arms;
   for (const auto& arm : Field(block, "arms")) {
     const nlohmann::json ci = Field(arm, "ci95_m");
@@ -676,8 +794,14 @@ void PrintExperimentMeasure(const nlohmann::json& block, const std::string& titl
                     Cell(Field(arm, "final_sd_m"), true), interval, Cell(Field(arm, "final_median_m"), true),
                     Cell(Field(arm, "final_q1_m"), true), Cell(Field(arm, "final_q3_m"), true)});
   }
+  return arms;
+}
+
+// The arms table and the comparisons table of one measure of an experiment's summary (summary, or
+// summary.test), under `title`.
+void PrintExperimentMeasure(const nlohmann::json& block, const std::string& title) {
   std::cout << "\n" << title << ":\n";
-  PrintTable({"arm", "completed", "n_eff", "mean_m", "sd_m", "ci95_m", "median_m", "q1_m", "q3_m"}, arms);
+  PrintTable(ArmsHeader(), ArmRows(block));
   // A p-value, or why it is absent ("identical_runs", "algorithm_differs", ...).
   const auto p_or_reason = [](const nlohmann::json& c, const char* p, const char* absent) {
     return Field(c, p).is_null() && Field(c, absent).is_string() ? Cell(Field(c, absent))
@@ -725,95 +849,144 @@ void PrintExperiment(const nlohmann::json& experiment) {
 
 // ---- replies --------------------------------------------------------------------------------------
 
+// The arms tables of an experiment as one table: the held-out test's rows, then the training fitness's,
+// each with its measure (test, training).
+Table ExperimentArmsTable(const nlohmann::json& experiment) {
+  Table table{.header = ArmsHeader()};
+  table.header.insert(table.header.begin(), "measure");
+  const nlohmann::json summary = Field(experiment, "summary");
+  for (const auto& [measure, block] :
+       {std::pair{"test", Field(summary, "test")}, std::pair{"training", summary}}) {
+    for (std::vector<std::string>& row : ArmRows(block)) {
+      row.insert(row.begin(), measure);
+      table.rows.push_back(std::move(row));
+    }
+  }
+  return table;
+}
+
 // The jobs of GET /v1/jobs, one row each.
-void PrintJobs(const nlohmann::json& body) {
-  std::vector<std::vector<std::string>> rows;
+Table JobsTable(const nlohmann::json& body) {
+  Table table{.header = {"id", "name", "state", "algorithm", "generation", "evaluations", "best_fitness_m",
+                         "updated_at"}};
   for (const auto& job : Field(body, "jobs")) {
     const nlohmann::json progress = Field(job, "progress");
-    rows.push_back({Cell(Field(job, "id")), Cell(Field(job, "name")), Cell(Field(job, "state")),
-                    Algorithm(job), Cell(Field(progress, "generation")), Cell(Field(progress, "evaluations")),
-                    Cell(Field(progress, "best_fitness_m"), true), Cell(Field(job, "updated_at"))});
+    table.rows.push_back({Cell(Field(job, "id")), Cell(Field(job, "name")), Cell(Field(job, "state")),
+                          Algorithm(job), Cell(Field(progress, "generation")),
+                          Cell(Field(progress, "evaluations")), Cell(Field(progress, "best_fitness_m"), true),
+                          Cell(Field(job, "updated_at"))});
   }
-  PrintTable(
-      {"id", "name", "state", "algorithm", "generation", "evaluations", "best_fitness_m", "updated_at"},
-      rows);
-  if (!Field(body, "next_page_token").is_null()) std::cout << "(more: raise --limit)\n";
+  return table;
 }
 
 // The policies of GET /v1/policies, one row each.
-void PrintPolicies(const nlohmann::json& body) {
-  std::vector<std::vector<std::string>> rows;
+Table PoliciesTable(const nlohmann::json& body) {
+  Table table{.header = {"id", "job_id", "generation", "fitness_m", "created_at"}};
   for (const auto& policy : Field(body, "policies")) {
-    rows.push_back({Cell(Field(policy, "id")), Cell(Field(policy, "job_id")),
-                    Cell(Field(policy, "generation")), Cell(Field(policy, "fitness_m"), true),
-                    Cell(Field(policy, "created_at"))});
+    table.rows.push_back({Cell(Field(policy, "id")), Cell(Field(policy, "job_id")),
+                          Cell(Field(policy, "generation")), Cell(Field(policy, "fitness_m"), true),
+                          Cell(Field(policy, "created_at"))});
   }
-  PrintTable({"id", "job_id", "generation", "fitness_m", "created_at"}, rows);
+  return table;
 }
 
 // A job's history, one row per generation.
-void PrintHistory(const nlohmann::json& body) {
-  std::vector<std::vector<std::string>> rows;
+Table HistoryTable(const nlohmann::json& body) {
+  Table table{.header = {"generation", "evaluations", "best_m", "best_so_far_m", "froude", "mean_m",
+                         "median_m", "worst_m"}};
   for (const auto& row : Field(body, "history")) {
-    rows.push_back({Cell(Field(row, "generation")), Cell(Field(row, "evaluations")),
-                    Cell(Field(row, "best_m"), true), Cell(Field(row, "best_so_far_m"), true),
-                    Cell(Field(row, "best_so_far_froude_number"), true), Cell(Field(row, "mean_m"), true),
-                    Cell(Field(row, "median_m"), true), Cell(Field(row, "worst_m"), true)});
+    table.rows.push_back({Cell(Field(row, "generation")), Cell(Field(row, "evaluations")),
+                          Cell(Field(row, "best_m"), true), Cell(Field(row, "best_so_far_m"), true),
+                          Cell(Field(row, "best_so_far_froude_number"), true),
+                          Cell(Field(row, "mean_m"), true), Cell(Field(row, "median_m"), true),
+                          Cell(Field(row, "worst_m"), true)});
   }
-  PrintTable(
-      {"generation", "evaluations", "best_m", "best_so_far_m", "froude", "mean_m", "median_m", "worst_m"},
-      rows);
+  return table;
 }
 
 // A page of a job's event log, one row per event.
-void PrintEvents(const nlohmann::json& body) {
-  std::vector<std::vector<std::string>> rows;
+Table EventsTable(const nlohmann::json& body) {
+  Table table{.header = {"id", "at", "kind", "message"}};
   for (const auto& event : Field(body, "events")) {
-    rows.push_back({Cell(Field(event, "id")), Cell(Field(event, "at")), Cell(Field(event, "kind")),
-                    Cell(Field(event, "message"))});
+    table.rows.push_back({Cell(Field(event, "id")), Cell(Field(event, "at")), Cell(Field(event, "kind")),
+                          Cell(Field(event, "message"))});
   }
-  PrintTable({"id", "at", "kind", "message"}, rows);
-  if (!Field(body, "next_after").is_null()) {
-    std::cout << "(more: --after " << Cell(Field(body, "next_after")) << ")\n";
-  }
+  return table;
 }
 
 // The experiments of GET /v1/experiments, one row each.
-void PrintExperiments(const nlohmann::json& body) {
-  std::vector<std::vector<std::string>> rows;
+Table ExperimentsTable(const nlohmann::json& body) {
+  Table table{.header = {"id", "name", "arms", "runs", "jobs", "created_at"}};
   for (const auto& e : Field(body, "experiments")) {
-    rows.push_back({Cell(Field(e, "id")), Cell(Field(e, "name")), std::to_string(Field(e, "arms").size()),
-                    Cell(Field(e, "runs")), Cell(Field(e, "jobs")), Cell(Field(e, "created_at"))});
+    table.rows.push_back({Cell(Field(e, "id")), Cell(Field(e, "name")),
+                          std::to_string(Field(e, "arms").size()), Cell(Field(e, "runs")),
+                          Cell(Field(e, "jobs")), Cell(Field(e, "created_at"))});
   }
-  PrintTable({"id", "name", "arms", "runs", "jobs", "created_at"}, rows);
-  if (!Field(body, "next_page_token").is_null()) std::cout << "(more: raise --limit)\n";
+  return table;
 }
 
+// The rows of a listing view (jobs, policies, history, events, experiments, a job, an experiment's arms).
+Table ViewTable(View view, const nlohmann::json& body) {
+  switch (view) {
+    case View::kJob:
+      return JobSummaryTable(body);
+    case View::kJobs:
+      return JobsTable(body);
+    case View::kPolicies:
+      return PoliciesTable(body);
+    case View::kHistory:
+      return HistoryTable(body);
+    case View::kEvents:
+      return EventsTable(body);
+    case View::kExperiment:
+      return ExperimentArmsTable(body);
+    case View::kExperiments:
+      return ExperimentsTable(body);
+    case View::kJson:
+    case View::kRaw:
+    case View::kDeleted:
+      break;
+  }
+  BASE_DEMAND(false);  // Supports(): these views have no table
+  return {};
+}
+
+// True when a reply shown in `view` can be printed in `format`: JSON replies (best, population, ...) in
+// json (and table: their JSON), the raw CSV of experiment export in csv (and table), `deleted` in table
+// and json; every listing in all three.
+bool Supports(View view, Format format) {
+  switch (view) {
+    case View::kJson:
+    case View::kDeleted:
+      return format != Format::kCsv;
+    case View::kRaw:
+      return format != Format::kJson;
+    default:
+      return true;
+  }
+}
+
+// A listing's hint that a page follows ("" for none).
+std::string MoreHint(View view, const nlohmann::json& body) {
+  if (view == View::kEvents && !Field(body, "next_after").is_null())
+    return "(more: --all, or --after " + Cell(Field(body, "next_after")) + ")";
+  if ((view == View::kJobs || view == View::kPolicies || view == View::kExperiments) &&
+      !Field(body, "next_page_token").is_null())
+    return "(more: --all, or raise --limit)";
+  return "";
+}
+
+// Prints a reply's body for people (the table format).
 void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
   switch (view) {
     case View::kJob:
       PrintJobSummary(body);
       return;
-    case View::kJobs:
-      PrintJobs(body);
-      return;
-    case View::kPolicies:
-      PrintPolicies(body);
-      return;
-    case View::kHistory:
-      PrintHistory(body);
-      return;
-    case View::kEvents:
-      PrintEvents(body);
-      return;
-    case View::kDeleted:
-      std::cout << "deleted\n";
-      return;
     case View::kExperiment:
       PrintExperiment(body);
       return;
-    case View::kExperiments:
-      PrintExperiments(body);
+    case View::kDeleted:
+      std::cout << "deleted\n";
       return;
     case View::kJson:
       std::cout << body.dump(2) << "\n";
@@ -821,25 +994,35 @@ void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
     case View::kRaw:
       std::cout << raw;
       return;
+    default: {
+      const Table table = ViewTable(view, body);
+      PrintTable(table.header, table.rows);
+      if (const std::string hint = MoreHint(view, body); !hint.empty()) std::cout << hint << "\n";
+    }
   }
 }
 
-// Prints a reply: for 2xx, the body on stdout (as JSON with --json, else in `view`; exit 0); otherwise
-// the failure on stderr (exit 1 or 3).
+// Prints a successful reply's body in `format` (Supports(view, format) holds).
+void PrintBody(View view, Format format, const nlohmann::json& body, const std::string& raw) {
+  if (view == View::kRaw || body.is_discarded()) {
+    std::cout << raw << (raw.ends_with('\n') ? "" : "\n");
+  } else if (format == Format::kJson) {
+    std::cout << body.dump(2) << "\n";
+  } else if (format == Format::kCsv) {
+    PrintCsv(ViewTable(view, body));
+  } else {
+    PrintHuman(view, body, raw);
+  }
+}
+
+// Prints a reply: for 2xx, the body on stdout in the flags' format and `view` (exit 0); otherwise the
+// failure on stderr (exit 1 or 3).
 int PrintReply(const server::ClientResponse& response, const ClientFlags& flags, View view) {
   if (!Succeeded(response)) return PrintFailure(response, flags.url);
-  nlohmann::json body = ReplyJson(response.body);
-  if (view == View::kRaw) {
-    PrintHuman(view, body, response.body);
-  } else if (body.is_discarded()) {
-    std::cout << response.body << "\n";
-  } else if (flags.json) {
-    std::cout << body.dump(2) << "\n";
-  } else {
-    PrintHuman(view, body, response.body);
-  }
+  PrintBody(view, flags.format, ReplyJson(response.body), response.body);
   return 0;
 }
+
 // The whole history at `history_path` (a job's GET /v1/jobs/{id}/history), page after page (the daemon sends
 // at most kHistoryPageRows rows a page), as one reply: JSON {"job_id", "history", "next_after": null} or one
 // CSV with one header row. A failed page is the reply.
@@ -879,38 +1062,96 @@ server::ClientResponse WholeHistory(server::ApiClient& client, const std::string
   }
 }
 
+// How a listing pages (docs/http.md): the key of its items, the key of the next page's cursor in a
+// reply, and the query parameter that asks for it.
+struct Paging {
+  const char* items;
+  const char* next;
+  const char* parameter;
+};
+
+Paging PagingOf(View view) {
+  switch (view) {
+    case View::kJobs:
+      return {"jobs", "next_page_token", "page_token"};
+    case View::kPolicies:
+      return {"policies", "next_page_token", "page_token"};
+    case View::kExperiments:
+      return {"experiments", "next_page_token", "page_token"};
+    case View::kEvents:
+      return {"events", "next_after", "after"};
+    default:
+      BASE_DEMAND(false);  // only the listings page
+      return {};
+  }
+}
+
+// A listing (jobs, policies, events, experiments): one page of --limit items, or with --all every page,
+// following the reply's cursor, printed as one reply whose cursor is null.
+int RunList(const Call& call) {
+  const Paging paging = PagingOf(call.verb.view);
+  auto made = MakeRequest(call);
+  if (!made) return UsageFailure(made.error());
+  Request request = std::move(made).value();
+  nlohmann::json whole;
+  for (;;) {
+    const server::ClientResponse response = Send(call, request, call.args.id);
+    if (!Succeeded(response)) return PrintFailure(response, call.daemon->flags.url);
+    nlohmann::json page = ReplyJson(response.body);
+    if (!page.is_object() || !Field(page, paging.items).is_array()) return PrintBadReply(response);
+    const nlohmann::json next = Field(page, paging.next);
+    if (whole.is_null()) {
+      whole = std::move(page);
+    } else {
+      for (auto& item : page[paging.items]) whole[paging.items].push_back(std::move(item));
+    }
+    whole[paging.next] = next;
+    if (!call.args.all || next.is_null()) break;
+    // The next page: the cursor in place of the previous one.
+    std::erase_if(request.query, [&](const auto& parameter) { return parameter.first == paging.parameter; });
+    request.query.emplace_back(paging.parameter, next.is_string() ? next.get<std::string>() : next.dump());
+  }
+  PrintBody(call.verb.view, call.daemon->flags.format, whole, "");
+  return 0;
+}
+
 // ---- waiting --------------------------------------------------------------------------------------
 
 bool HasEnded(const std::string& state) {
   return state == "completed" || state == "failed" || state == "cancelled";
 }
 
-// The progress bar of a job (DrawProgress) from its JSON.
-void DrawJobProgress(const nlohmann::json& job) {
+// The progress line of a job (ProgressText) from its JSON.
+std::string JobProgressText(const nlohmann::json& job) {
   const nlohmann::json progress = Field(job, "progress");
   const nlohmann::json generations = Field(Field(Field(job, "spec"), "budget"), "generations");
   auto number = [&](const char* key) {
     return Field(progress, key).is_number() ? std::optional<double>(progress.at(key).get<double>())
                                             : std::nullopt;
   };
-  DrawProgress(progress.value("generation", int64_t{0}),
-               generations.is_number() ? std::optional<int64_t>(generations.get<int64_t>()) : std::nullopt,
-               progress.value("evaluations", int64_t{0}), number("fraction"), number("best_fitness_m"),
-               number("eta_s"), job.value("state", "") == "running");
+  return ProgressText(
+      progress.value("generation", int64_t{0}),
+      generations.is_number() ? std::optional<int64_t>(generations.get<int64_t>()) : std::nullopt,
+      progress.value("evaluations", int64_t{0}), number("fraction"), number("best_fitness_m"),
+      number("eta_s"), job.value("state", "") == "running");
 }
 
-// Polls the job at `job_path` until it has ended, with a progress bar unless `quiet`; then prints it.
-// Exit 0 when it completed.
+// Polls the job at `job_path` until it has ended, with a progress line unless `quiet` (ProgressLine);
+// then prints it. Exit 0 when it completed.
 int WaitForJob(Daemon& daemon, const std::string& job_path, bool quiet) {
+  ProgressLine line(quiet);
   for (;;) {
     auto response = daemon.client.Get(job_path);
-    if (!Succeeded(response)) return PrintFailure(response, daemon.flags.url);
+    if (!Succeeded(response)) {
+      line.End();
+      return PrintFailure(response, daemon.flags.url);
+    }
     const nlohmann::json job = ReplyJson(response.body);
     if (!job.is_object()) return PrintBadReply(response);
     const std::string state = job.value("state", "");
-    if (!quiet) DrawJobProgress(job);
+    line.Draw(JobProgressText(job));
     if (HasEnded(state)) {
-      if (!quiet) std::fprintf(stderr, "\n");
+      line.End();
       PrintReply(response, daemon.flags, View::kJob);
       return state == "completed" ? 0 : kDaemonError;
     }
@@ -919,41 +1160,41 @@ int WaitForJob(Daemon& daemon, const std::string& job_path, bool quiet) {
 }
 
 // One progress line over all the jobs of an experiment, from its JSON.
-void DrawExperimentProgress(const nlohmann::json& experiment) {
+std::string ExperimentProgressText(const nlohmann::json& experiment) {
   constexpr int kWidth = 24;
   const nlohmann::json progress = Field(experiment, "progress");
   const double fraction =
       Field(progress, "fraction").is_number() ? progress.at("fraction").get<double>() : 0.0;
   const int filled = static_cast<int>(kWidth * std::clamp(fraction, 0.0, 1.0));
   const nlohmann::json by_state = Field(progress, "by_state");
-  std::fprintf(stderr, "\r[%s%s] %3.0f %%  jobs %s/%s completed  running %s  evaluations %s   ",
-               std::string(filled, '#').c_str(), std::string(kWidth - filled, ' ').c_str(), 100.0 * fraction,
-               Cell(Field(progress, "completed")).c_str(), Cell(Field(progress, "jobs")).c_str(),
-               by_state.is_object() ? std::to_string(by_state.value("running", 0)).c_str() : "0",
-               Cell(Field(progress, "evaluations")).c_str());
-  std::fflush(stderr);
+  char percent[16];
+  std::snprintf(percent, sizeof percent, "%3.0f %%", 100.0 * fraction);
+  return "[" + std::string(filled, '#') + std::string(kWidth - filled, ' ') + "] " + percent + "  jobs " +
+         Cell(Field(progress, "completed")) + "/" + Cell(Field(progress, "jobs")) + " completed  running " +
+         (by_state.is_object() ? std::to_string(by_state.value("running", 0)) : "0") + "  evaluations " +
+         Cell(Field(progress, "evaluations"));
 }
 
 // experiment wait: polls the experiment until every job has ended, with one progress line over all its
 // jobs; then prints it. Exit 0 when every job completed.
 int RunExperimentWait(const Call& call) {
   Daemon& daemon = *call.daemon;
+  ProgressLine line(call.args.quiet);
   for (;;) {
     const auto sent = Send(call);
     if (!sent) return UsageFailure(sent.error());
     const server::ClientResponse& response = *sent;
-    if (!Succeeded(response)) return PrintFailure(response, daemon.flags.url);
+    if (!Succeeded(response)) {
+      line.End();
+      return PrintFailure(response, daemon.flags.url);
+    }
     const nlohmann::json experiment = ReplyJson(response.body);
     if (!experiment.is_object()) return PrintBadReply(response);
     const std::string state = experiment.value("state", "");
-    if (!call.args.quiet) DrawExperimentProgress(experiment);
+    line.Draw(ExperimentProgressText(experiment));
     if (HasEnded(state)) {
-      if (!call.args.quiet) std::fprintf(stderr, "\n");
-      if (daemon.flags.json) {
-        std::cout << experiment.dump(2) << "\n";
-      } else {
-        PrintExperiment(experiment);
-      }
+      line.End();
+      PrintBody(View::kExperiment, daemon.flags.format, experiment, response.body);
       return state == "completed" ? 0 : kDaemonError;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -1001,16 +1242,40 @@ int RunSpec(const Call& call) {
 
 // ---- the verbs' options ---------------------------------------------------------------------------
 
-// The options every client verb has, and its required positional id when `id_help` is not empty.
-void AddClientFlags(CLI::App& command, Args& args, const std::string& id_help) {
+// -o's values: json, csv or table; a file name (experiment export's -o before) is refused with the
+// option that took its place.
+CLI::Validator FormatCheck() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        if (std::ranges::find(kFormatNames, value) != std::end(kFormatNames)) return "";
+        return "'" + value +
+               "': must be table, json or csv (experiment export writes a file with --output-file FILE)";
+      },
+      "table|json|csv");
+}
+
+// The options every client verb has: on the app, so that they may come before the verb, and on each
+// client verb (after it, and in its --help); both fill the same ClientFlags.
+void AddGlobalFlags(CLI::App& command, ClientFlags& flags) {
   // Not CLI11's envname: it would fill the one shared variable from every subcommand's option.
-  command.add_option("--url", args.client.url, "daemon URL (else $TENSEGRITY_URL)")->default_str(kDefaultUrl);
+  command.add_option("--url", flags.url, "daemon URL (else $TENSEGRITY_URL)")->default_str(kDefaultUrl);
   command
-      .add_option("--token-file", args.client.token_file,
-                  "bearer token file (else $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, data/tensegrity.token)")
-      ->check(CLI::ExistingFile);
-  command.add_flag("--json", args.client.json, "print the daemon's JSON reply (for scripts)");
-  if (!id_help.empty()) command.add_option("id", args.id, id_help)->required();
+      .add_option("--token-file", flags.token_file,
+                  "bearer token file, - for stdin (else $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, "
+                  "data/tensegrity.token)")
+      ->check(FileOrStdin());
+  command
+      .add_option("-o,--output", flags.output,
+                  "output format: table (for people), json (the daemon's reply) or csv (the table's rows)")
+      ->check(FormatCheck())
+      ->default_str("table");
+  command.add_flag("--json", flags.json, "the same as -o json (for scripts)");
+}
+
+// A client verb's options (AddGlobalFlags), and its required positional id when `id_help` is not empty.
+void AddClientFlags(CLI::App& command, Args& args, const std::string& id_help) {
+  AddGlobalFlags(command, args.client);
+  if (!id_help.empty()) command.add_option("id", args.id, id_help)->required()->check(IdCheck());
 }
 
 void AddEvalOptions(CLI::App& command, Args& args) { AddLocalFlags(command, args.local, false); }
@@ -1019,19 +1284,22 @@ void AddEvalOptions(CLI::App& command, Args& args) { AddLocalFlags(command, args
 void AddTrajectoryOptions(CLI::App& command, Args& args) {
   CLI::Option* policy = AddLocalFlags(command, args.local, true);
   policy->required(false);
-  CLI::Option* remote = command.add_option("--policy-id,--id", args.policy_id,
-                                           "a stored policy's id (simulated by the daemon)");
+  CLI::Option* remote =
+      command
+          .add_option("--policy-id,--id", args.policy_id, "a stored policy's id (simulated by the daemon)")
+          ->check(IdCheck());
   remote->excludes(policy)->excludes("--robot");
   command.add_option("--url", args.client.url, "daemon URL, with --policy-id (else $TENSEGRITY_URL)")
       ->default_str(kDefaultUrl)
       ->needs(remote);
-  command.add_option("--token-file", args.client.token_file, "bearer token file, with --policy-id")
-      ->check(CLI::ExistingFile)
+  command
+      .add_option("--token-file", args.client.token_file, "bearer token file (- for stdin), with --policy-id")
+      ->check(FileOrStdin())
       ->needs(remote);
 }
 
 void AddOptimizeOptions(CLI::App& command, Args& args) {
-  command.add_option("--spec", args.spec_path, "job spec JSON file")->required();
+  command.add_option("--spec", args.spec_path, "job spec JSON file (- for stdin)")->required();
   command.add_option("--threads", args.threads, "evaluation threads (0: all cores)")
       ->check(CLI::Range(0, 4096));
   command.add_flag("--quiet", args.quiet, "no progress bar");
@@ -1053,7 +1321,9 @@ void AddBenchOptions(CLI::App& command, Args& args) {
 }
 
 void AddSubmitOptions(CLI::App& command, Args& args) {
-  command.add_option("--spec", args.spec_path, "job spec JSON file")->required();
+  command.add_option("--spec", args.spec_path, "job spec JSON file (- for stdin)")->required();
+  command.add_flag("--wait", args.submit_wait, "wait for the job to end, with a progress bar, then print it");
+  command.add_flag("--quiet", args.quiet, "with --wait: no progress bar");
   command.footer("The fields of a job spec, with their ranges and defaults: tensegrity spec [BLOCK].");
 }
 
@@ -1061,8 +1331,10 @@ void AddQuietOption(CLI::App& command, Args& args) {
   command.add_flag("--quiet", args.quiet, "no progress bar");
 }
 
+// A listing's page size, and --all to follow the pages.
 void AddLimitOption(CLI::App& command, Args& args) {
   command.add_option("--limit", args.limit, "page size")->check(CLI::Range(1, 1000));
+  command.add_flag("--all", args.all, "every page, --limit items at a time");
 }
 
 void AddJobsOptions(CLI::App& command, Args& args) {
@@ -1071,7 +1343,7 @@ void AddJobsOptions(CLI::App& command, Args& args) {
 }
 
 void AddPoliciesOptions(CLI::App& command, Args& args) {
-  command.add_option("--job", args.job_filter, "only the policy of this job");
+  command.add_option("--job", args.job_filter, "only the policy of this job")->check(IdCheck());
   AddLimitOption(command, args);
 }
 
@@ -1087,7 +1359,8 @@ void AddExtendOptions(CLI::App& command, Args& args) {
 }
 
 void AddHistoryOptions(CLI::App& command, Args& args) {
-  command.add_flag("--csv", args.history_csv, "the daemon's CSV (every column, exact numbers)");
+  command.add_flag("--csv", args.history_csv,
+                   "the same as -o csv: the daemon's CSV (every column, exact numbers)");
 }
 
 void AddEventsOptions(CLI::App& command, Args& args) {
@@ -1126,7 +1399,8 @@ void AddTestOptions(CLI::App& command, Args& args) {
 }
 
 void AddExperimentCreateOptions(CLI::App& command, Args& args) {
-  command.add_option("--spec", args.spec_path, "experiment request JSON file (docs/experiments.md)")
+  command
+      .add_option("--spec", args.spec_path, "experiment request JSON file, - for stdin (docs/experiments.md)")
       ->required();
 }
 
@@ -1136,7 +1410,17 @@ void AddExportOptions(CLI::App& command, Args& args) {
                   "curves (one row per arm, run, generation), runs or comparisons (one row per pair of arms)")
       ->check(CLI::IsMember(
           std::vector<std::string>(jobs::kExperimentCsvTables.begin(), jobs::kExperimentCsvTables.end())));
-  command.add_option("-o,--output", args.export_output, "write to this file (default: stdout)");
+  command.add_option("--output-file", args.export_file, "write to this file (default: stdout)");
+}
+
+void AddCompletionOptions(CLI::App& command, Args& args) {
+  command.add_option("shell", args.shell, "bash, zsh or fish")
+      ->required()
+      ->check(CLI::IsMember(std::vector<std::string>(std::begin(clients::kCompletionShells),
+                                                     std::end(clients::kCompletionShells))));
+  command.footer(
+      "bash: source <(tensegrity completion bash); zsh: source <(tensegrity completion zsh); fish: "
+      "tensegrity completion fish | source");
 }
 
 void AddBackupOptions(CLI::App& command, Args& args) {
@@ -1166,15 +1450,15 @@ base::Result<Request> TrajectoryQuery(const Call& call) {
 }
 
 base::Result<Request> JobsQuery(const Call& call) {
-  std::string query = "limit=" + std::to_string(call.args.limit);
-  if (!call.args.status_filter.empty()) query += "&status=" + call.args.status_filter;
-  return Request{.raw_query = query};
+  Request request{.query = {{"limit", std::to_string(call.args.limit)}}};
+  if (!call.args.status_filter.empty()) request.query.emplace_back("status", call.args.status_filter);
+  return request;
 }
 
 base::Result<Request> PoliciesQuery(const Call& call) {
-  std::string query = "limit=" + std::to_string(call.args.limit);
-  if (!call.args.job_filter.empty()) query += "&job_id=" + call.args.job_filter;
-  return Request{.raw_query = query};
+  Request request{.query = {{"limit", std::to_string(call.args.limit)}}};
+  if (!call.args.job_filter.empty()) request.query.emplace_back("job_id", call.args.job_filter);
+  return request;
 }
 
 base::Result<Request> ExtendBody(const Call& call) {
@@ -1227,7 +1511,7 @@ base::Result<Request> ExportQuery(const Call& call) {
 }
 
 base::Result<Request> ExperimentsQuery(const Call& call) {
-  return Request{.raw_query = "limit=" + std::to_string(call.args.limit)};
+  return Request{.query = {{"limit", std::to_string(call.args.limit)}}};
 }
 
 // backup: the file as an absolute path (the daemon wants one; a relative one is taken from this
@@ -1274,12 +1558,36 @@ int RunWait(const Call& call) {
   return WaitForJob(*call.daemon, Expand(call.verb.path, call.args.id), call.args.quiet);
 }
 
-// history: every page, as one table or one CSV.
+// history: every page, as one table, one JSON reply or the daemon's CSV (-o csv, --csv).
 int RunHistory(const Call& call) {
-  const bool csv = call.args.history_csv;
+  const bool csv = call.args.history_csv || call.daemon->flags.format == Format::kCsv;
   const server::ClientResponse history =
       WholeHistory(call.daemon->client, Expand(call.verb.path, call.args.id), csv);
   return PrintReply(history, call.daemon->flags, csv ? View::kRaw : View::kHistory);
+}
+
+// submit: creates the job; with --wait, waits for it as `wait` does (progress line, then the job; exit 1
+// unless it completed).
+int RunSubmit(const Call& call) {
+  const auto sent = Send(call);
+  if (!sent) return UsageFailure(sent.error());
+  const server::ClientResponse& created = *sent;
+  if (!call.args.submit_wait || !Succeeded(created)) return Show(call, created);
+  const nlohmann::json job = ReplyJson(created.body);
+  if (!Field(job, "id").is_string()) return PrintBadReply(created);
+  return WaitForJob(*call.daemon, Expand(kJobPath, job.at("id").get<std::string>()), call.args.quiet);
+}
+
+// completion SHELL: the completion script of the app's verbs.
+int RunCompletion(const Call& call) {
+  std::cout << clients::CompletionScript(*call.command.get_parent(), call.args.shell, kFormatList);
+  return 0;
+}
+
+// man: the man page of the app's verbs.
+int RunMan(const Call& call) {
+  std::cout << clients::ManPage(*call.command.get_parent(), std::string("tensegrity ") + TENSEGRITY_VERSION);
+  return 0;
 }
 
 // evaluate: creates the evaluation job; with --wait, waits for it and prints its levels.
@@ -1293,13 +1601,13 @@ int RunEvaluate(const Call& call) {
   return WaitForJob(*call.daemon, Expand(kJobPath, job.at("id").get<std::string>()), true);
 }
 
-// experiment export: the CSV on stdout, or in --output.
+// experiment export: the CSV on stdout, or in --output-file.
 int RunExport(const Call& call) {
   const auto sent = Send(call);
   if (!sent) return UsageFailure(sent.error());
   const server::ClientResponse& response = *sent;
   if (!Succeeded(response)) return PrintFailure(response, call.daemon->flags.url);
-  const std::string& output = call.args.export_output;
+  const std::string& output = call.args.export_file;
   if (output.empty()) {
     std::cout << response.body;
     return 0;
@@ -1336,19 +1644,25 @@ std::vector<Verb> VerbTable() {
      .kind = kLocal, .add = AddSpecOptions, .run = RunSpec},
     {.name = "bench", .help = "measure the simulator's and the optimisers' speed (JSON)",
      .kind = kLocal, .add = AddBenchOptions, .run = RunBench},
+    {.name = "completion", .help = "print a shell completion script of these verbs (bash, zsh or fish)",
+     .kind = kLocal, .add = AddCompletionOptions, .run = RunCompletion},
+    {.name = "man", .help = "print the man page of these verbs (roff: tensegrity man | man -l -)",
+     .kind = kLocal, .run = RunMan},
     // Jobs and policies.
-    {.name = "submit", .help = "submit a job spec", .kind = kClient, .add = AddSubmitOptions,
-     .method = "POST", .path = "/v1/jobs", .request = SpecFileBody, .view = kJob},
+    {.name = "submit", .help = "submit a job spec; with --wait, wait for it as wait does", .kind = kClient,
+     .add = AddSubmitOptions, .method = "POST", .path = "/v1/jobs", .request = SpecFileBody, .run = RunSubmit,
+     .view = kJob},
     {.name = "status", .help = "show a job", .kind = kClient, .id_help = "job id",
      .method = "GET", .path = kJobPath, .view = kJob},
     {.name = "wait", .help = "wait for a job to end, with a progress bar", .kind = kClient,
-     .id_help = "job id", .add = AddQuietOption, .method = "GET", .path = kJobPath, .run = RunWait},
+     .id_help = "job id", .add = AddQuietOption, .method = "GET", .path = kJobPath, .run = RunWait,
+     .view = kJob},
     {.name = "jobs", .help = "list jobs", .kind = kClient, .add = AddJobsOptions,
-     .method = "GET", .path = "/v1/jobs", .request = JobsQuery, .view = kJobs},
+     .method = "GET", .path = "/v1/jobs", .request = JobsQuery, .run = RunList, .view = kJobs},
     {.name = "best", .help = "print a job's best policy (JSON, ready for eval --policy)", .kind = kClient,
      .id_help = "job id", .method = "GET", .path = "/v1/jobs/{id}/best", .view = kJson},
     {.name = "policies", .help = "list policies", .kind = kClient, .add = AddPoliciesOptions,
-     .method = "GET", .path = "/v1/policies", .request = PoliciesQuery, .view = kPolicies},
+     .method = "GET", .path = "/v1/policies", .request = PoliciesQuery, .run = RunList, .view = kPolicies},
     {.name = "pause", .help = "pause a job", .kind = kClient, .id_help = "job id",
      .method = "POST", .path = "/v1/jobs/{id}/pause", .view = kJob},
     {.name = "resume", .help = "resume a paused job", .kind = kClient, .id_help = "job id",
@@ -1361,10 +1675,11 @@ std::vector<Verb> VerbTable() {
     {.name = "delete", .help = "delete a job that is not running", .kind = kClient, .id_help = "job id",
      .method = "DELETE", .path = kJobPath, .view = kDeleted},
     {.name = "history", .help = "a job's per-generation statistics", .kind = kClient, .id_help = "job id",
-     .add = AddHistoryOptions, .method = "GET", .path = "/v1/jobs/{id}/history", .run = RunHistory},
+     .add = AddHistoryOptions, .method = "GET", .path = "/v1/jobs/{id}/history", .run = RunHistory,
+     .view = kHistory},
     {.name = "events", .help = "a job's event log: its creation, state changes, extensions", .kind = kClient,
      .id_help = "job id", .add = AddEventsOptions,
-     .method = "GET", .path = "/v1/jobs/{id}/events", .request = EventsQuery, .view = kEvents},
+     .method = "GET", .path = "/v1/jobs/{id}/events", .request = EventsQuery, .run = RunList, .view = kEvents},
     {.name = "population", .help = "print a job's current population(s) (JSON)", .kind = kClient,
      .id_help = "job id", .method = "GET", .path = "/v1/jobs/{id}/population", .view = kJson},
     {.name = "evaluate",
@@ -1386,13 +1701,24 @@ std::vector<Verb> VerbTable() {
     {.group = "experiment", .name = "wait",
      .help = "wait for every job of an experiment to end, with a progress bar", .kind = kClient,
      .id_help = "experiment id", .add = AddQuietOption,
-     .method = "GET", .path = kExperimentPath, .run = RunExperimentWait},
+     .method = "GET", .path = kExperimentPath, .run = RunExperimentWait, .view = kExperiment},
     {.group = "experiment", .name = "export",
      .help = "an experiment's tidy CSV (curves, runs, comparisons or test_comparisons)", .kind = kClient,
      .id_help = "experiment id", .add = AddExportOptions,
-     .method = "GET", .path = kExperimentPath, .request = ExportQuery, .run = RunExport},
+     .method = "GET", .path = kExperimentPath, .request = ExportQuery, .run = RunExport, .view = kRaw},
+    {.group = "experiment", .name = "pause", .help = "pause every queued or running job of an experiment",
+     .kind = kClient, .id_help = "experiment id",
+     .method = "POST", .path = "/v1/experiments/{id}/pause", .view = kExperiment},
+    {.group = "experiment", .name = "resume", .help = "resume an experiment's paused jobs", .kind = kClient,
+     .id_help = "experiment id", .method = "POST", .path = "/v1/experiments/{id}/resume", .view = kExperiment},
+    {.group = "experiment", .name = "cancel", .help = "cancel an experiment's unfinished jobs", .kind = kClient,
+     .id_help = "experiment id", .method = "POST", .path = "/v1/experiments/{id}/cancel", .view = kExperiment},
+    {.group = "experiment", .name = "delete", .help = "delete an experiment and its jobs (none may be running)",
+     .kind = kClient, .id_help = "experiment id",
+     .method = "DELETE", .path = kExperimentPath, .view = kDeleted},
     {.name = "experiments", .help = "list experiments", .kind = kClient, .add = AddLimitOption,
-     .method = "GET", .path = "/v1/experiments", .request = ExperimentsQuery, .view = kExperiments},
+     .method = "GET", .path = "/v1/experiments", .request = ExperimentsQuery, .run = RunList,
+     .view = kExperiments},
     // The database.
     {.name = "backup", .help = "write a consistent copy of the daemon's database to a new .db file",
      .kind = kClient, .add = AddBackupOptions,
@@ -1416,13 +1742,69 @@ std::vector<CLI::App*> AddVerbs(CLI::App& app, std::span<const Verb> verbs, Args
   return commands;
 }
 
-// Runs the chosen verb: a client verb once its daemon is connected.
-int RunVerb(const Verb& verb, const CLI::App& command, const Args& args) {
+// The output format of --json and -o (-o json and --json agree; -o csv or table with --json is a usage
+// error).
+base::Result<Format> ResolveFormat(const ClientFlags& flags) {
+  Format format = Format::kTable;
+  if (flags.output == "json") format = Format::kJson;
+  if (flags.output == "csv") format = Format::kCsv;
+  if (flags.json && !flags.output.empty() && format != Format::kJson)
+    return Usage("--json and -o " + flags.output + " disagree: give one");
+  return flags.json ? Format::kJson : format;
+}
+
+// The app's own options (AddGlobalFlags) given before a local verb: a usage error unless the verb has the
+// option too (trajectory --policy-id has --url and --token-file); nullopt when there is none.
+std::optional<base::Error> GlobalFlagsError(const CLI::App& app, const Verb& verb, const CLI::App& command) {
+  if (verb.kind != VerbKind::kLocal) return std::nullopt;
+  for (const CLI::Option* option : app.get_options()) {
+    if (option->get_positional() || option->count() == 0 || option == app.get_help_ptr() ||
+        option == app.get_version_ptr())
+      continue;
+    if (command.get_option_no_throw(option->get_name()) == nullptr)
+      return Usage(option->get_name() + " is for the client verbs; " + verb.name + " runs here");
+  }
+  return std::nullopt;
+}
+
+// Runs the chosen verb: a client verb once its format is known and its daemon connected.
+int RunVerb(const Verb& verb, const CLI::App& command, Args& args) {
   const auto run = verb.run != nullptr ? verb.run : RunRoute;
   if (verb.kind == VerbKind::kLocal) return run({verb, args, command});
+  const auto format = ResolveFormat(args.client);
+  if (!format) return UsageFailure(format.error());
+  args.client.format = *format;
+  if (!Supports(verb.view, *format)) {
+    return UsageFailure(Usage(std::string(verb.name) + " prints " +
+                              (verb.view == View::kRaw ? "CSV: -o csv" : "JSON: -o json") + ", not -o " +
+                              args.client.output));
+  }
   auto daemon = Connect(args.client);
   if (!daemon) return UsageFailure(daemon.error());
   return run({verb, args, command, &*daemon});
+}
+
+// The error of a verb or option a group does not know (`tensegrity frobnicate`, `tensegrity experiment
+// frob`, `tensegrity --bogus`), which CLI11 would only call a missing subcommand; nullopt for any other
+// parse error.
+std::optional<base::Error> UnknownVerb(const CLI::App& app) {
+  const CLI::App* level = &app;
+  std::string path = "tensegrity";
+  for (bool deeper = true; deeper;) {
+    deeper = false;
+    for (const CLI::App* sub : level->get_subcommands([](const CLI::App*) { return true; })) {
+      if (!sub->parsed()) continue;
+      path += " " + sub->get_name();
+      level = sub;
+      deeper = true;
+      break;
+    }
+  }
+  const std::vector<std::string> remaining = level->remaining();
+  if (level->get_subcommands([](const CLI::App*) { return true; }).empty() || remaining.empty())
+    return std::nullopt;
+  const std::string what = remaining.front().starts_with('-') ? "option" : "verb";
+  return Usage("unknown " + what + " '" + remaining.front() + "' (" + path + " --help lists them)");
 }
 
 }  // namespace
@@ -1439,6 +1821,7 @@ int main(int argc, char** argv) {
       "data/tensegrity.token (loopback URLs only). Exit codes: 0 success, 1 the daemon refused or the job "
       "did not complete, 2 usage or input error, 3 no daemon answered.\n");
   Args args;
+  AddGlobalFlags(app, args.client);
   const std::vector<Verb> verbs = VerbTable();
   const std::vector<CLI::App*> commands = AddVerbs(app, verbs, args);
 
@@ -1446,13 +1829,15 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    if (const auto unknown = UnknownVerb(app)) return UsageFailure(*unknown);
     const int code = app.exit(e);
     return code == 0 ? 0 : kUsageError;
   }
   // The one verb given (below its group, for experiment create, ...).
   for (size_t i = 0; i < verbs.size(); ++i) {
-    if (verbs[i].kind != VerbKind::kGroup && commands[i]->parsed())
-      return RunVerb(verbs[i], *commands[i], args);
+    if (verbs[i].kind == VerbKind::kGroup || !commands[i]->parsed()) continue;
+    if (const auto error = GlobalFlagsError(app, verbs[i], *commands[i])) return UsageFailure(*error);
+    return RunVerb(verbs[i], *commands[i], args);
   }
   return kUsageError;
 }

@@ -153,8 +153,8 @@ grep -q 'running -> paused' <<<"$OUT" || fail "events lack the pause: $OUT"
 grep -q ' extend ' <<<"$OUT" || fail "events lack the extension: $OUT"
 tail -n 1 <<<"$OUT" | grep -q -- '-> cancelled' || fail "the last event is the cancellation: $OUT"
 cli events "$LONG" --limit 1
-(($(wc -l <<<"$OUT") == 3)) && grep -q '^(more: --after [0-9]*)$' <<<"$OUT" || fail "events --limit 1: $OUT"
-cli events "$LONG" --json --after "$(sed -n 's/^(more: --after \([0-9]*\))$/\1/p' <<<"$OUT")"
+(($(wc -l <<<"$OUT") == 3)) && grep -q '^(more: --all, or --after [0-9]*)$' <<<"$OUT" || fail "events --limit 1: $OUT"
+cli events "$LONG" --json --after "$(sed -n 's/^(more: --all, or --after \([0-9]*\))$/\1/p' <<<"$OUT")"
 [[ "$(json /events/0/message <<<"$OUT")" == "queued -> running"* ]] || fail "events --after: $OUT"
 cli events "$LONG" --after -1
 expect_rc 2 "events --after -1"
@@ -211,6 +211,256 @@ cli status "$LONG"
 expect_rc 1 "status of a deleted job"
 grep -q "HTTP 404" <<<"$ERR" || fail "deleted: $ERR"
 
+# ---- the conventions of gh and kubectl (docs/cli.md) ----
+
+# The client flags go before or after the verb; before a local verb they are a usage error.
+TENSEGRITY_URL=$DEAD_URL cli --url "$URL" jobs
+expect_rc 0 "--url before the verb"
+TENSEGRITY_URL=$DEAD_URL cli --url "$URL" --json status "$SHORT"
+expect_rc 0 "--url --json before the verb"
+[[ "$(json /id <<<"$OUT")" == "$SHORT" ]] || fail "--json before the verb: $OUT"
+cli -o json experiment status 999999
+expect_rc 1 "-o before a grouped verb"
+grep -q "HTTP 404" <<<"$ERR" || fail "-o before experiment status: $ERR"
+cli --url "$URL" eval --policy "$WORK/best.json"
+expect_rc 2 "--url before a local verb"
+grep -q -- "--url is for the client verbs" <<<"$ERR" || fail "--url before eval: $ERR"
+
+# "-" reads standard input: --spec - from a pipe, --policy -.
+OUT=$(cat "$WORK/short.json" | "$TENSEGRITY" submit --spec - -o json) || fail "submit --spec - from a pipe"
+[[ "$(json /name <<<"$OUT")" == "short walk" ]] || fail "submit --spec -: $OUT"
+PIPED=$(json /id <<<"$OUT")
+FROM_FILE=$("$TENSEGRITY" eval --policy "$WORK/best.json" --seed 4 | json /distance_m)
+FROM_STDIN=$("$TENSEGRITY" eval --policy - --seed 4 <"$WORK/best.json" | json /distance_m) || fail "eval --policy -"
+[[ "$FROM_STDIN" == "$FROM_FILE" ]] || fail "eval --policy - gives $FROM_STDIN, the file $FROM_FILE"
+
+# submit --wait: the progress, then the summary, exit 0 once completed. Stderr is a file here, not a
+# terminal: no \r frames, only the last progress line, once.
+cli submit --spec "$WORK/short.json" --wait
+expect_rc 0 "submit --wait"
+grep -q '^state: *completed' <<<"$OUT" || fail "submit --wait summary: $OUT"
+[[ "$ERR" != *$'\r'* ]] || fail "submit --wait wrote \\r frames to a redirected stderr: $(od -c <<<"$ERR" | head)"
+(($(wc -l <<<"$ERR") == 1)) && grep -Eq '^(\[[# ]+\] )?generation 2/2  evaluations [0-9]+  best [0-9.-]+ m$' <<<"$ERR" ||
+  fail "submit --wait: expected one plain progress line on stderr: $ERR"
+cli wait "$SHORT"
+[[ "$ERR" != *$'\r'* ]] || fail "wait wrote \\r frames to a redirected stderr"
+cli submit --spec "$WORK/short.json" --wait --quiet -o json
+expect_rc 0 "submit --wait --quiet -o json"
+[[ "$(json /state <<<"$OUT")" == completed && -z "$ERR" ]] || fail "submit --wait --quiet -o json: $OUT $ERR"
+# A job cancelled while submit --wait waits: exit 1, like wait.
+"$TENSEGRITY" submit --spec "$WORK/long.json" --wait --quiet -o json >"$WORK/waited" 2>&1 &
+WAITER=$!
+WAITED=""
+for _ in $(seq 200); do
+  WAITED=$("$TENSEGRITY" jobs --status queued,running -o json | json /jobs/0/id 2>/dev/null) && break
+  sleep 0.05
+done
+[[ -n "$WAITED" ]] || fail "the job of submit --wait did not appear"
+wait_state "$WAITED" running
+cli cancel "$WAITED"
+expect_rc 0 "cancel the job submit --wait waits for"
+RC=0
+wait "$WAITER" || RC=$?
+OUT=$(cat "$WORK/waited")
+expect_rc 1 "submit --wait of a cancelled job"
+[[ "$(json /state <<<"$OUT")" == cancelled ]] || fail "submit --wait of a cancelled job: $OUT"
+
+# Experiments: create (from stdin), pause, resume, wait, cancel, delete.
+cat >"$WORK/tiny_experiment.json" <<'JSON'
+{"name": "tiny", "base": {"episode": {"settle_s": 1, "duration_s": 2}, "budget": {"generations": 1}, "seed": 1},
+ "arms": [{"name": "two", "set": {"algorithm": {"name": "random", "samples": 2}}},
+          {"name": "three", "set": {"algorithm": {"name": "random", "samples": 3}}}],
+ "runs": 1}
+JSON
+OUT=$("$TENSEGRITY" experiment create --spec - -o json <"$WORK/tiny_experiment.json") || fail "experiment create --spec -"
+EXP=$(json /id <<<"$OUT")
+cli experiment pause "$EXP" -o json
+expect_rc 0 "experiment pause"
+[[ "$(json /state <<<"$OUT")" == paused ]] || fail "experiment pause: $OUT"
+[[ "$(json /progress/by_state/paused <<<"$OUT")" == 2 ]] || fail "experiment pause: not both jobs paused: $OUT"
+cli experiment resume "$EXP"
+expect_rc 0 "experiment resume"
+grep -q "^experiment $EXP .* state \(queued\|running\|completed\)" <<<"$OUT" || fail "experiment resume: $OUT"
+cli experiment wait "$EXP" --quiet
+expect_rc 0 "experiment wait"
+cli experiment export "$EXP" --output-file "$WORK/curves.csv"
+expect_rc 0 "experiment export --output-file"
+head -n 1 "$WORK/curves.csv" | grep -q '^arm,arm_index,run,job_id' || fail "export --output-file: $(head -n 2 "$WORK/curves.csv")"
+cli experiment export "$EXP" -o "$WORK/curves.csv"
+expect_rc 2 "experiment export -o FILE (now --output-file)"
+grep -q -- "--output-file" <<<"$ERR" || fail "export -o FILE does not name --output-file: $ERR"
+OUT=$("$TENSEGRITY" experiment create --spec "$WORK/tiny_experiment.json" -o json) || fail "experiment create"
+EXP2=$(json /id <<<"$OUT")
+cli experiment cancel "$EXP2" -o json
+expect_rc 0 "experiment cancel"
+[[ "$(json /progress/by_state/cancelled <<<"$OUT")" == 2 ]] || fail "experiment cancel: $OUT"
+OUT=$("$TENSEGRITY" experiment create --spec "$WORK/tiny_experiment.json" -o json) || fail "experiment create"
+EXP3=$(json /id <<<"$OUT")
+cli experiment cancel "$EXP3"
+expect_rc 0 "experiment cancel"
+cli experiment delete "$EXP3"
+expect_rc 0 "experiment delete"
+[[ "$OUT" == deleted ]] || fail "experiment delete: $OUT"
+cli experiment status "$EXP3"
+expect_rc 1 "status of a deleted experiment"
+grep -q "HTTP 404" <<<"$ERR" || fail "deleted experiment: $ERR"
+
+# -o table|json|csv on every listing: table is the default, json the daemon's reply (as many items as
+# the table has rows), csv the table's rows under its header, comma-separated.
+# check_formats LABEL POINTER VERB...: POINTER is the JSON array the rows come from ("" for one row).
+check_formats() {
+  local label=$1 pointer=$2 rows
+  shift 2
+  cli "$@"
+  expect_rc 0 "$label"
+  local table=$OUT
+  cli "$@" -o table
+  [[ "$OUT" == "$table" ]] || fail "$label -o table differs from the default: $OUT"
+  cli "$@" -o json
+  expect_rc 0 "$label -o json"
+  if [[ -n "$pointer" ]]; then rows=$(json --length "$pointer" <<<"$OUT") || fail "$label -o json: $OUT"; else
+    rows=1
+    json /id <<<"$OUT" >/dev/null || fail "$label -o json: $OUT"
+  fi
+  ((rows > 0)) || fail "$label: nothing to list"
+  cli "$@" -o csv
+  expect_rc 0 "$label -o csv"
+  (($(wc -l <<<"$OUT") == rows + 1)) || fail "$label -o csv: expected a header and $rows rows: $OUT"
+  local header
+  header=$(head -n 1 <<<"$table" | tr -s ' ' ',')
+  [[ "$label" == status* ]] || [[ "$(head -n 1 <<<"$OUT")" == "$header" ]] ||
+    fail "$label -o csv header: $(head -n 1 <<<"$OUT"), the table's: $header"
+}
+check_formats jobs /jobs jobs
+check_formats policies /policies policies
+check_formats experiments /experiments experiments
+check_formats events /events events "$SHORT"
+check_formats "status" "" status "$SHORT"
+cli status "$SHORT" -o csv
+head -n 1 <<<"$OUT" | grep -q '^job,name,kind,state,algorithm,generation' || fail "status -o csv header: $OUT"
+[[ "$(sed -n 2p <<<"$OUT" | cut -d, -f1,4)" == "$SHORT,completed" ]] || fail "status -o csv row: $OUT"
+cli history "$SHORT" -o csv
+[[ "$OUT" == "$(curl -s "$URL/v1/jobs/$SHORT/history?format=csv")" ]] || fail "history -o csv differs from the API"
+cli history "$SHORT" -o json
+[[ "$(json --length /history <<<"$OUT")" == 2 ]] || fail "history -o json: $OUT"
+cli experiment status "$EXP" -o csv
+expect_rc 0 "experiment status -o csv"
+head -n 1 <<<"$OUT" | grep -qx 'measure,arm,completed,n_eff,mean_m,sd_m,ci95_m,median_m,q1_m,q3_m' ||
+  fail "experiment status -o csv header: $OUT"
+(($(grep -c '^test,' <<<"$OUT") == 2 && $(grep -c '^training,' <<<"$OUT") == 2)) ||
+  fail "experiment status -o csv: expected 2 arms per measure: $OUT"
+cli experiment status "$EXP" -o json
+[[ "$(json /id <<<"$OUT")" == "$EXP" ]] || fail "experiment status -o json: $OUT"
+
+# --all follows the pages past --limit: every item, each once, in the order of one big page.
+cli jobs -o json --limit 1000
+ALL_JOBS=$(json /jobs <<<"$OUT" | tr -d ' \n')
+(($(json --length /jobs <<<"$OUT") > 5)) || fail "too few jobs to page: $OUT"
+cli jobs --limit 2
+grep -qx '(more: --all, or raise --limit)' <<<"$OUT" || fail "jobs --limit 2 lacks the hint: $OUT"
+cli jobs -o json --limit 2 --all
+expect_rc 0 "jobs --all"
+[[ "$(json /jobs <<<"$OUT" | tr -d ' \n')" == "$ALL_JOBS" ]] || fail "jobs --limit 2 --all differs from one page"
+[[ "$(json /next_page_token <<<"$OUT")" == null ]] || fail "jobs --all leaves a page token: $OUT"
+cli jobs --limit 2 --all -o csv
+(($(wc -l <<<"$OUT") == $(json --length "" <<<"$ALL_JOBS") + 1)) || fail "jobs --all -o csv: $OUT"
+for listing in policies experiments "events $SHORT"; do
+  # shellcheck disable=SC2086  # the listing's words
+  cli $listing -o json --limit 1000
+  key=${listing%% *}
+  WHOLE=$(json "/$key" <<<"$OUT" | tr -d ' \n')
+  # shellcheck disable=SC2086
+  cli $listing -o json --limit 1 --all
+  expect_rc 0 "$listing --all"
+  [[ "$(json "/$key" <<<"$OUT" | tr -d ' \n')" == "$WHOLE" ]] || fail "$listing --limit 1 --all differs from one page: $OUT"
+  (($(json --length "/$key" <<<"$OUT") > 1)) || fail "$listing: one item only, no paging tested"
+done
+
+# Usage errors exit 2 before any request (the URL is a dead one: a request would exit 3), with a message.
+export TENSEGRITY_URL=$DEAD_URL
+usage_error() {
+  local what=$1 message=$2
+  shift 2
+  cli "$@"
+  expect_rc 2 "$what"
+  grep -q -- "$message" <<<"$ERR" || fail "$what: the message lacks '$message': $ERR"
+}
+usage_error "wait ''" "an id is 1 to 18 decimal digits" wait ''
+usage_error "status abc" "an id is 1 to 18 decimal digits" status abc
+usage_error "status 01" "no leading zero" status 01
+usage_error "experiment pause -1" "" experiment pause -1
+usage_error "policies --job x" "an id is" policies --job x
+usage_error "trajectory --policy-id ''" "an id is" trajectory --policy-id ''
+usage_error "jobs -o xml" "must be table, json or csv" jobs -o xml
+usage_error "--json -o csv" "disagree" --json jobs -o csv
+usage_error "best -o csv" "best prints JSON" best "$SHORT" -o csv
+usage_error "jobs --limit 0" "limit" jobs --limit 0
+usage_error "an unknown verb" "frobnicate" frobnicate
+usage_error "completion tcsh" "tcsh" completion tcsh
+usage_error "no verb" "" ""
+export TENSEGRITY_URL=$URL
+
+# Shell completion from the verb table: bash's script is valid and completes verbs, grouped verbs,
+# options and -o's values; zsh's and fish's parse where those shells are installed.
+cli completion bash
+expect_rc 0 "completion bash"
+echo "$OUT" >"$WORK/completion.bash"
+bash -n "$WORK/completion.bash" || fail "completion bash does not parse"
+# completes WORD...: what the completion offers for the last word of `WORD...`.
+completes() {
+  bash -c 'source "$1"; shift; COMP_WORDS=("$@"); COMP_CWORD=$(($# - 1)); _tensegrity; printf "%s\n" "${COMPREPLY[@]}"' \
+    _ "$WORK/completion.bash" "$@"
+}
+[[ "$(completes tensegrity sub)" == submit ]] || fail "completing 'tensegrity sub': $(completes tensegrity sub)"
+[[ "$(completes tensegrity --url "$URL" experiment pa)" == pause ]] || fail "completing 'experiment pa'"
+grep -qx -- --url <<<"$(completes tensegrity experiment status --u)" || fail "completing 'experiment status --u'"
+[[ "$(completes tensegrity jobs -o '' | sort | tr '\n' ' ')" == "csv json table " ]] || fail "completing -o's values"
+cli --help
+VERBS=$(sed -n '/^Subcommands:/,/^$/p' <<<"$OUT" | awk 'NR > 1 && NF { print $1 }')
+[[ -n "$VERBS" ]] || fail "no verbs in --help: $OUT"
+OFFERED=$(completes tensegrity '')
+for verb in $VERBS; do
+  grep -qx "$verb" <<<"$OFFERED" || fail "completion does not offer $verb: $OFFERED"
+done
+cli completion zsh
+expect_rc 0 "completion zsh"
+echo "$OUT" >"$WORK/completion.zsh"
+if command -v zsh >/dev/null; then
+  zsh -n "$WORK/completion.zsh" || fail "completion zsh does not parse"
+  zsh -c "source '$WORK/completion.zsh' && (( \$+functions[_tensegrity] ))" || fail "completion zsh defines no _tensegrity"
+else
+  echo "SKIP: no zsh here: the zsh completion is not parsed"
+fi
+cli completion fish
+expect_rc 0 "completion fish"
+grep -v '^#' <<<"$OUT" | grep -v '^complete -c tensegrity ' && fail "completion fish: a line that is not a complete command"
+grep -q "complete -c tensegrity -n '__fish_use_subcommand' -a submit " <<<"$OUT" || fail "completion fish lacks submit: $OUT"
+if command -v fish >/dev/null; then
+  fish -n <<<"$OUT" || fail "completion fish does not parse"
+else
+  echo "SKIP: no fish here: the fish completion is only checked line by line"
+fi
+
+# The man page, from the same declarations: every verb has its section; groff reads it without a
+# warning; the build wrote the same page beside the binary.
+cli man
+expect_rc 0 man
+echo "$OUT" >"$WORK/tensegrity.1"
+for verb in $VERBS; do
+  grep -q "^\.SS \"tensegrity $verb" "$WORK/tensegrity.1" || fail "the man page lacks $verb"
+done
+grep -q '^\.SS "tensegrity experiment pause ID"' "$WORK/tensegrity.1" || fail "the man page lacks experiment pause"
+if command -v groff >/dev/null; then
+  groff -man -Tutf8 -ww -z "$WORK/tensegrity.1" 2>"$WORK/groff.err" || fail "groff refuses the man page"
+  [[ ! -s "$WORK/groff.err" ]] || fail "groff warns on the man page: $(head "$WORK/groff.err")"
+  RENDERED=$(groff -man -Tutf8 -P-cbou "$WORK/tensegrity.1" 2>/dev/null)
+  grep -q '^ *tensegrity experiment pause ID$' <<<"$RENDERED" || fail "the rendered man page lacks experiment pause"
+else
+  echo "SKIP: no groff here: the man page is not rendered"
+fi
+BUILT_MAN="$(dirname "$TENSEGRITY")/tensegrity.1"
+[[ -f "$BUILT_MAN" ]] && cmp -s "$BUILT_MAN" <("$TENSEGRITY" man) || fail "the build's $BUILT_MAN differs from tensegrity man"
+
 # TENSEGRITY_TOKEN: used when no --token-file is given; --token-file wins.
 stop_daemon
 echo "s3cret-token-of-the-cli-test" >"$WORK/token"
@@ -226,6 +476,11 @@ TENSEGRITY_TOKEN=s3cret-token-of-the-cli-test cli jobs --token-file "$WORK/wrong
 expect_rc 1 "--token-file over TENSEGRITY_TOKEN"
 cli jobs --token-file "$WORK/token"
 expect_rc 0 "--token-file"
+cli --token-file "$WORK/token" jobs
+expect_rc 0 "--token-file before the verb"
+RC=0
+"$TENSEGRITY" jobs --token-file - <"$WORK/token" >/dev/null || RC=$?
+expect_rc 0 "--token-file - (stdin)"
 stop_daemon
 
 # The default token (docs/cli.md, "The token"): with no flag and no environment, the CLI reads

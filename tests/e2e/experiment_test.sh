@@ -294,7 +294,7 @@ curl -s "$URL/v1/experiments/$A?format=csv&table=comparisons" >"$WORK/comparison
    $(wc -l <"$WORK/comparisons.csv") == 2 ]] || fail "comparisons table: $(cat "$WORK/comparisons.csv")"
 req GET "/v1/experiments/$A?format=csv&table=nope"
 expect_problem 422 table
-cli experiment export "$A" --table runs -o "$WORK/cli_runs.csv"
+cli experiment export "$A" --table runs --output-file "$WORK/cli_runs.csv"
 [[ $RC == 0 ]] && cmp -s "$WORK/runs.csv" "$WORK/cli_runs.csv" || fail "experiment export: $RC $ERR"
 cli experiment status "$A" --json
 [[ $RC == 0 && $(jq -S .summary <<<"$OUT") == "$SUMMARY_A" ]] || fail "experiment status --json: $RC $ERR"
