@@ -244,6 +244,13 @@ grep -q '^state: *completed' <<<"$OUT" || fail "submit --wait summary: $OUT"
   fail "submit --wait: expected one plain progress line on stderr: $ERR"
 cli wait "$SHORT"
 [[ "$ERR" != *$'\r'* ]] || fail "wait wrote \\r frames to a redirected stderr"
+# On a terminal (script(1) gives the CLI one) the line is drawn in place, with \r.
+if command -v script >/dev/null; then
+  script -qec "$(printf '%q ' "$TENSEGRITY" wait "$SHORT")" /dev/null >"$WORK/tty" </dev/null || fail "wait on a terminal"
+  grep -q $'\r.*generation 2/2' "$WORK/tty" || fail "wait on a terminal drew no \\r frame: $(od -c "$WORK/tty" | head)"
+else
+  echo "SKIP: no script(1) here: the frames on a terminal are not checked"
+fi
 cli submit --spec "$WORK/short.json" --wait --quiet -o json
 expect_rc 0 "submit --wait --quiet -o json"
 [[ "$(json /state <<<"$OUT")" == completed && -z "$ERR" ]] || fail "submit --wait --quiet -o json: $OUT $ERR"
@@ -427,7 +434,11 @@ expect_rc 0 "completion zsh"
 echo "$OUT" >"$WORK/completion.zsh"
 if command -v zsh >/dev/null; then
   zsh -n "$WORK/completion.zsh" || fail "completion zsh does not parse"
-  zsh -c "source '$WORK/completion.zsh' && (( \$+functions[_tensegrity] ))" || fail "completion zsh defines no _tensegrity"
+  # bashcompinit calls the function in sh emulation (0-based arrays), as here.
+  # shellcheck disable=SC2016  # zsh expands it
+  ZSH_OFFERS=$(zsh -c 'source "$1"; offer() { emulate -L sh; COMP_WORDS=(tensegrity sub); COMP_CWORD=1; _tensegrity; echo "${COMPREPLY[@]}"; }; offer' \
+    _ "$WORK/completion.zsh") || fail "completion zsh: sourcing it failed"
+  [[ "$ZSH_OFFERS" == submit ]] || fail "completion zsh: 'tensegrity sub' offers '$ZSH_OFFERS'"
 else
   echo "SKIP: no zsh here: the zsh completion is not parsed"
 fi
@@ -436,7 +447,11 @@ expect_rc 0 "completion fish"
 grep -v '^#' <<<"$OUT" | grep -v '^complete -c tensegrity ' && fail "completion fish: a line that is not a complete command"
 grep -q "complete -c tensegrity -n '__fish_use_subcommand' -a submit " <<<"$OUT" || fail "completion fish lacks submit: $OUT"
 if command -v fish >/dev/null; then
-  fish -n <<<"$OUT" || fail "completion fish does not parse"
+  echo "$OUT" >"$WORK/completion.fish"
+  fish -n "$WORK/completion.fish" || fail "completion fish does not parse"
+  # shellcheck disable=SC2016  # fish expands it
+  FISH_OFFERS=$(fish -c 'source $argv[1]; complete -C "tensegrity sub"; complete -C "tensegrity experiment pa"' "$WORK/completion.fish" | cut -f 1 | tr '\n' ' ')
+  [[ "$FISH_OFFERS" == "submit pause " ]] || fail "completion fish offers '$FISH_OFFERS' for 'sub' and 'experiment pa'"
 else
   echo "SKIP: no fish here: the fish completion is only checked line by line"
 fi
