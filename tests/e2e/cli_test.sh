@@ -2,7 +2,10 @@
 # The tensegrity CLI as a newcomer meets it, through the real binary against a live daemon: --version,
 # the connection error with no daemon (exit 3), TENSEGRITY_URL / TENSEGRITY_TOKEN and flags winning over
 # them, the daemon's default token file found in the working folder (loopback URLs only), tables by default and --json for scripts, the eta only while a job runs, and the thin verbs
-# (extend, delete, history, population, evaluate) with their exit codes.
+# (extend, delete, history, population, evaluate) with their exit codes; and the conventions of gh and
+# kubectl: client flags before or after the verb, "-" as stdin, submit --wait, -o table|json|csv on every
+# listing, --all across pages, the experiment verbs, usage errors (exit 2) before any request, no \r
+# frames on a redirected stderr, and the completion scripts and man page generated from the verb table.
 source "$(dirname "$0")/common.sh"
 
 # cli ARGS...: runs the CLI; sets RC, OUT (stdout) and ERR (stderr).
