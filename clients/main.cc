@@ -145,16 +145,24 @@ constexpr const char* kDefaultUrl = "http://127.0.0.1:8080";
 // `json` the daemon's reply, `csv` the table's rows (or the daemon's own CSV where the route has one).
 enum class Format { kTable, kJson, kCsv };
 
-// -o's values, in the order of the help.
-constexpr std::string_view kFormatNames[] = {"table", "json", "csv"};
-constexpr const char* kFormatList = "table json csv";
+// -o's values and what each means, in the order of the help.
+constexpr std::pair<std::string_view, Format> kFormats[] = {
+    {"table", Format::kTable}, {"json", Format::kJson}, {"csv", Format::kCsv}};
+
+// -o's values, separated by `separator`.
+std::string FormatNames(std::string_view separator) {
+  std::string names;
+  for (const auto& [name, format] : kFormats)
+    names += (names.empty() ? "" : std::string(separator)) + std::string(name);
+  return names;
+}
 
 // The options every client verb has, before or after the verb.
 struct ClientFlags {
   std::string url;                 // --url, else $TENSEGRITY_URL, else kDefaultUrl
   std::string token_file;          // --token-file; else Token() looks further (docs/cli.md, "The token")
   bool json = false;               // --json, the same as -o json
-  std::string output;              // -o, --output: one of kFormatNames ("" when not given)
+  std::string output;              // -o, --output: one of kFormats ("" when not given)
   Format format = Format::kTable;  // from --json and -o (ResolveFormat)
 };
 
@@ -412,7 +420,11 @@ class ProgressLine {
   // Ends the line: a newline after the frames, else the last line alone.
   void End() {
     if (quiet_ || last_.empty()) return;
-    std::fprintf(stderr, terminal_ ? "\n" : "%s\n", last_.c_str());
+    if (terminal_) {
+      std::fputs("\n", stderr);
+    } else {
+      std::fprintf(stderr, "%s\n", last_.c_str());
+    }
   }
 
  private:
@@ -1247,11 +1259,13 @@ int RunSpec(const Call& call) {
 CLI::Validator FormatCheck() {
   return CLI::Validator(
       [](std::string& value) -> std::string {
-        if (std::ranges::find(kFormatNames, value) != std::end(kFormatNames)) return "";
-        return "'" + value +
-               "': must be table, json or csv (experiment export writes a file with --output-file FILE)";
+        for (const auto& [name, format] : kFormats) {
+          if (value == name) return "";
+        }
+        return "'" + value + "': must be " + FormatNames(", ") +
+               " (experiment export writes a file with --output-file FILE)";
       },
-      "table|json|csv");
+      FormatNames("|"));
 }
 
 // The options every client verb has: on the app, so that they may come before the verb, and on each
@@ -1580,7 +1594,7 @@ int RunSubmit(const Call& call) {
 
 // completion SHELL: the completion script of the app's verbs.
 int RunCompletion(const Call& call) {
-  std::cout << clients::CompletionScript(*call.command.get_parent(), call.args.shell, kFormatList);
+  std::cout << clients::CompletionScript(*call.command.get_parent(), call.args.shell, FormatNames(" "));
   return 0;
 }
 
@@ -1746,8 +1760,9 @@ std::vector<CLI::App*> AddVerbs(CLI::App& app, std::span<const Verb> verbs, Args
 // error).
 base::Result<Format> ResolveFormat(const ClientFlags& flags) {
   Format format = Format::kTable;
-  if (flags.output == "json") format = Format::kJson;
-  if (flags.output == "csv") format = Format::kCsv;
+  for (const auto& [name, value] : kFormats) {
+    if (flags.output == name) format = value;
+  }
   if (flags.json && !flags.output.empty() && format != Format::kJson)
     return Usage("--json and -o " + flags.output + " disagree: give one");
   return flags.json ? Format::kJson : format;

@@ -401,7 +401,7 @@ usage_error "status 01" "no leading zero" status 01
 usage_error "experiment pause -1" "" experiment pause -1
 usage_error "policies --job x" "an id is" policies --job x
 usage_error "trajectory --policy-id ''" "an id is" trajectory --policy-id ''
-usage_error "jobs -o xml" "must be table, json or csv" jobs -o xml
+usage_error "jobs -o xml" "must be table, json, csv" jobs -o xml
 usage_error "--json -o csv" "disagree" --json jobs -o csv
 usage_error "best -o csv" "best prints JSON" best "$SHORT" -o csv
 usage_error "jobs --limit 0" "limit" jobs --limit 0
