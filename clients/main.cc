@@ -127,6 +127,7 @@ struct Args {
   std::string id;         // the client verbs' positional id
   std::string policy_id;  // trajectory --policy-id
   std::string spec_path;  // optimize, submit, experiment create: --spec
+  bool dry_run = false;   // submit --dry-run
   int threads = 0;        // optimize
   bool quiet = false;     // optimize, wait, experiment wait
   std::string spec_block;
@@ -1054,6 +1055,9 @@ void AddBenchOptions(CLI::App& command, Args& args) {
 
 void AddSubmitOptions(CLI::App& command, Args& args) {
   command.add_option("--spec", args.spec_path, "job spec JSON file")->required();
+  command.add_flag("--dry-run", args.dry_run,
+                   "validate the spec and print what the job would cost (episodes, physics steps, core and "
+                   "wall time on the daemon); create nothing");
   command.footer("The fields of a job spec, with their ranges and defaults: tensegrity spec [BLOCK].");
 }
 
@@ -1151,6 +1155,13 @@ base::Result<Request> SpecFileBody(const Call& call) {
   const std::string& path = call.args.spec_path;
   BASE_TRY(spec, ReadJsonFile(path, "--spec " + path));
   return Request{.body = spec->dump()};
+}
+
+// submit: the --spec file's JSON, with ?dry_run=true for --dry-run.
+base::Result<Request> SubmitBody(const Call& call) {
+  BASE_TRY(request, SpecFileBody(call));
+  if (call.args.dry_run) request->query.emplace_back("dry_run", "true");
+  return request;
 }
 
 // trajectory --policy-id: the options given, as query parameters.
@@ -1251,6 +1262,63 @@ int RunRoute(const Call& call) {
   return sent ? Show(call, *sent) : UsageFailure(sent.error());
 }
 
+// A number printed with printf's `format` ("%.3g"): the CLI's figures.
+std::string Printed(const char* format, double value) {
+  char text[64];
+  std::snprintf(text, sizeof text, format, value);
+  return text;
+}
+
+// A duration for people: "42.0 s", "3 min 20 s", "5 h 7 min", "2 d 3 h".
+std::string HumanDuration(double seconds) {
+  const auto whole = static_cast<int64_t>(std::llround(seconds));
+  if (seconds < 60) return Printed("%.1f s", seconds);
+  if (whole < 3600) return std::to_string(whole / 60) + " min " + std::to_string(whole % 60) + " s";
+  if (whole < 86400) return std::to_string(whole / 3600) + " h " + std::to_string(whole % 3600 / 60) + " min";
+  return std::to_string(whole / 86400) + " d " + std::to_string(whole % 86400 / 3600) + " h";
+}
+
+// submit --dry-run: the estimate of a dry run (POST /v1/jobs?dry_run=true) for people.
+void PrintEstimate(const nlohmann::json& reply) {
+  const nlohmann::json& e = reply.at("estimate");
+  const auto count = [&](const char* key) { return std::to_string(e.at(key).get<int64_t>()); };
+  const auto number = [&](const char* key) { return e.at(key).get<double>(); };
+  const bool exact = e.at("exact").get<bool>();
+  const std::string reevaluations =
+      exact ? count("reevaluation_episodes_max")
+            : count("reevaluation_episodes_min") + "-" + count("reevaluation_episodes_max");
+  const int64_t slots = e.at("slots").get<int64_t>();
+  std::cout << "dry run: the spec is valid; nothing was created\n"
+            << "generations    " << count("generations") << "\n"
+            << "episodes       " << (exact ? "" : "at most ") << count("episodes") << " ("
+            << count("training_episodes") << " training, " << reevaluations << " re-evaluation, "
+            << count("test_episodes") << " test)\n"
+            << "physics steps  " << Printed("%.3g", number("physics_steps")) << " ("
+            << count("steps_per_episode") << " per episode; settles "
+            << (e.at("settles_shared").get<bool>() ? "shared" : "one per seed") << "; the job limit counts "
+            << Printed("%.3g", number("limit_steps")) << " of 1e11)\n"
+            << "core time      " << HumanDuration(number("core_seconds")) << " ("
+            << Printed("%.3g", number("core_seconds") / 3600) << " core-hours at "
+            << Printed("%.2f", 1e6 * number("core_s_per_step")) << " us a step, measured on the daemon)\n"
+            << "wall time      " << HumanDuration(number("wall_seconds")) << " on " << slots
+            << " evaluation slot" << (slots == 1 ? "" : "s")
+            << (e.at("ranks").get<int64_t>() > 1 ? " (" + count("ranks") + " MPI ranks)" : "") << "\n"
+            << "(--json: the reply, with the spec and every default filled in)\n";
+}
+
+// submit: the job created, or with --dry-run the estimate (--json: the reply as it is).
+int RunSubmit(const Call& call) {
+  const auto sent = Send(call);
+  if (!sent) return UsageFailure(sent.error());
+  const nlohmann::json reply = ReplyJson(sent->body);
+  if (!call.args.dry_run || call.daemon->flags.json || !Succeeded(*sent) || reply.is_discarded() ||
+      !reply.contains("estimate")) {
+    return Show(call, *sent);
+  }
+  PrintEstimate(reply);
+  return 0;
+}
+
 // trajectory: of a policy file here, or (--policy-id) of a stored policy on the daemon.
 int RunTrajectory(const Call& call) {
   if (call.command.count("--policy-id") == 0) {
@@ -1338,7 +1406,7 @@ std::vector<Verb> VerbTable() {
      .kind = kLocal, .add = AddBenchOptions, .run = RunBench},
     // Jobs and policies.
     {.name = "submit", .help = "submit a job spec", .kind = kClient, .add = AddSubmitOptions,
-     .method = "POST", .path = "/v1/jobs", .request = SpecFileBody, .view = kJob},
+     .method = "POST", .path = "/v1/jobs", .request = SubmitBody, .run = RunSubmit, .view = kJob},
     {.name = "status", .help = "show a job", .kind = kClient, .id_help = "job id",
      .method = "GET", .path = kJobPath, .view = kJob},
     {.name = "wait", .help = "wait for a job to end, with a progress bar", .kind = kClient,

@@ -3,6 +3,7 @@
 # no HTTP: its errors are base::Error values (jobs/error.h), mapped to problem details only by server/. The daemon's
 # runner and the `tensegrity optimize` CLI verb run jobs with it (DESIGN.md §2).
 add_library(tensegrity_jobs STATIC
+  estimate.cc
   evaluation_job.cc
   experiment.cc
   job.cc
@@ -13,6 +14,7 @@ add_library(tensegrity_jobs STATIC
 tensegrity_headers(tensegrity_jobs
   PUBLIC
     error.h
+    estimate.h
     evaluation_job.h
     experiment.h
     job.h

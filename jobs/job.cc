@@ -37,19 +37,29 @@ bool ReducedGenome(const optim::AlgorithmConfig& config) {
   return optim::AlgorithmOf(config).traits().reduced_genome;
 }
 
-// What the optimiser knows of the simulated objective: noisy when two evaluations of one policy can differ
-// (sim::Stochastic: as the spec's fields declare it, e.g. noise, start jitter, obstacles without a
-// layout_seed, or a goal drawn per episode), and the family's phase genes wrap around (a sinusoid's gene
-// 4i+3). The hand-coded reduced genome has no phase gene (and is walked as a grid).
-optim::Problem SimProblem(const optim::AlgorithmConfig& config, const JobSpec& spec) {
+}  // namespace
+
+// The problem is noisy when two evaluations of one policy can differ (sim::Stochastic: as the spec's fields
+// declare it), and the family's phase genes wrap around (a sinusoid's gene 4i+3). The hand-coded reduced
+// genome has no phase gene (and is walked as a grid).
+optim::Problem SimProblem(const JobSpec& spec) {
   optim::Problem problem;
   problem.noisy = sim::Stochastic(spec.robot, spec.condition, spec.episode, spec.objective.task);
   problem.objective = spec.objective;
-  if (!ReducedGenome(config)) problem.periodic_genes = sim::FamilyOf(spec.policy.kind).periodic_genes;
+  if (!ReducedGenome(spec.algorithm)) problem.periodic_genes = sim::FamilyOf(spec.policy.kind).periodic_genes;
   return problem;
 }
 
-}  // namespace
+TaskSetup JobTaskSetup(const JobSpec& spec) {
+  TaskSetup setup;
+  setup.robot = spec.robot;
+  setup.condition = spec.condition;
+  setup.episode = spec.episode;
+  setup.reduced_genome = ReducedGenome(spec.algorithm);
+  setup.kind = spec.policy.kind;
+  setup.task = spec.objective.task;
+  return setup;
+}
 
 int GenomeSize(const optim::AlgorithmConfig& config, sim::PolicyKind kind) {
   return ReducedGenome(config) ? sim::kHandcodedGenomeSize : sim::FamilyOf(kind).genome_size;
@@ -250,12 +260,7 @@ Result<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePool&
   impl->spec = spec;
   impl->config = spec.algorithm;
   impl->budget = spec.budget;
-  impl->setup.robot = spec.robot;
-  impl->setup.condition = spec.condition;
-  impl->setup.episode = spec.episode;
-  impl->setup.reduced_genome = ReducedGenome(spec.algorithm);
-  impl->setup.kind = spec.policy.kind;
-  impl->setup.task = spec.objective.task;
+  impl->setup = JobTaskSetup(spec);
   impl->encoded = pool.Encode(impl->setup);
   impl->pool = &pool;
   impl->cache = cache;
@@ -271,7 +276,7 @@ Result<std::unique_ptr<JobRun>> JobRun::Create(const JobSpec& spec, EpisodePool&
     impl->reported_best_score = impl->optimizer->reported_best().score;
   } else {
     auto made = optim::MakeOptimizer(impl->config, GenomeSize(impl->config, spec.policy.kind), spec.seed,
-                                     SimProblem(impl->config, spec));
+                                     SimProblem(spec));
     if (!made) return Failure(ErrorCode::kInvalidField, made.error().message, made.error().field);
     impl->optimizer = std::move(made).value();
   }

@@ -34,6 +34,15 @@ int GenomeSize(const optim::AlgorithmConfig& config, sim::PolicyKind kind);
 // algorithm asked for another family than the sinusoid), naming the field.
 std::optional<base::FieldError> CheckGenomeFits(const optim::AlgorithmConfig& config, sim::PolicyKind kind);
 
+// What the optimiser of job `spec` knows of its simulated objective: noisy when two evaluations of one
+// policy can differ (sim::Stochastic: e.g. noise, start jitter, obstacles without a layout_seed, or a goal
+// drawn per episode), the controller family's periodic genes, and the objective block.
+optim::Problem SimProblem(const JobSpec& spec);
+
+// What every training episode of job `spec` depends on besides its genome and seed: its robot,
+// condition, episode, task and how a genome becomes a policy.
+TaskSetup JobTaskSetup(const JobSpec& spec);
+
 // Called after every evaluation with its wall time and the MPI rank that ran it (0 without MPI) (metrics).
 // Must be thread-safe.
 using ObserveEvaluationFn = std::function<void(double seconds, int rank)>;

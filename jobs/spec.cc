@@ -43,9 +43,8 @@ std::optional<base::FieldError> CheckEpisodeSteps(const sim::Episode& episode, c
                                      StepsText(steps)};
 }
 
-std::optional<base::FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,
-                                              const optim::Budget& budget, const sim::Episode& episode,
-                                              sim::PolicyKind kind) {
+double JobStepBound(const optim::AlgorithmConfig& algorithm, int repeats, const optim::Budget& budget,
+                    const sim::Episode& episode, sim::PolicyKind kind) {
   // Episodes: the evaluation budget, or the generations times the largest batch (the algorithm's
   // bound, times repeats), whichever is smaller. The family's full genome bounds every algorithm's batch
   // (cmaes's default lambda grows with it).
@@ -55,7 +54,13 @@ std::optional<base::FieldError> CheckJobSteps(const optim::AlgorithmConfig& algo
   double episodes = HUGE_VAL;
   if (budget.evaluations) episodes = static_cast<double>(*budget.evaluations);
   if (budget.generations) episodes = std::min(episodes, static_cast<double>(*budget.generations) * batch);
-  const double steps = episodes * EpisodeSteps(episode);
+  return episodes * EpisodeSteps(episode);
+}
+
+std::optional<base::FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,
+                                              const optim::Budget& budget, const sim::Episode& episode,
+                                              sim::PolicyKind kind) {
+  const double steps = JobStepBound(algorithm, repeats, budget, episode, kind);
   if (steps <= kMaxStepsPerJob) return std::nullopt;
   return base::FieldError{"budget", "episodes x (settle_s + duration_s) / dt_s must be at most " +
                                         StepsText(kMaxStepsPerJob) + " physics steps per job, got about " +

@@ -40,6 +40,12 @@ double EpisodeSteps(const sim::Episode& episode);
 // The invalid-field entry for an episode over kMaxStepsPerEpisode (on field `field`), if it is.
 std::optional<base::FieldError> CheckEpisodeSteps(const sim::Episode& episode, const std::string& field);
 
+// The physics steps the job step limit counts for an optimisation job whose `algorithm` and `budget`
+// (with `repeats` episodes per candidate) simulate `episode`: its episodes (the bound above) times
+// EpisodeSteps. A bound, not an estimate: jobs/estimate.h counts what the job runs.
+double JobStepBound(const optim::AlgorithmConfig& algorithm, int repeats, const optim::Budget& budget,
+                    const sim::Episode& episode, sim::PolicyKind kind);
+
 // The invalid-field entry (on field "budget") for an optimisation job whose `algorithm` and `budget` (with
 // `repeats` episodes per candidate) would simulate more than kMaxStepsPerJob steps of `episode`, if it would.
 std::optional<base::FieldError> CheckJobSteps(const optim::AlgorithmConfig& algorithm, int repeats,

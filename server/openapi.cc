@@ -7,6 +7,7 @@
 
 #include "base/history.h"
 #include "base/task.h"
+#include "jobs/estimate.h"
 #include "jobs/evaluation_job.h"
 #include "jobs/experiment.h"
 #include "jobs/spec.h"
@@ -230,6 +231,14 @@ json ResponseSchemas() {
                                                 {"condition", Ref("Condition")}}),
                "a sweep's levels (absent for a plain evaluation)")}}},
       {"required", {"policy_id", "policy", "condition", "episode", "seeds"}}};
+  // The dry run of a submission (POST /v1/jobs?dry_run=true): the estimate as jobs::JobEstimateFields()
+  // declares and writes it.
+  s["JobEstimate"] = jobs::JobEstimateFields().RecordSchema();
+  s["JobEstimateReply"] =
+      Object("What a submission of the spec would run and cost; nothing is created.",
+             {{"dry_run", {{"type", "boolean"}, {"const", true}, {"description", "always true"}}},
+              {"spec", Ref("JobSpec")},
+              {"estimate", Ref("JobEstimate")}});
   s["JobList"] =
       Object("One page of jobs, newest first.",
              {{"jobs", Array(Ref("Job"), "the jobs of this page")},

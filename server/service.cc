@@ -2,12 +2,15 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
+#include <thread>
 #include <utility>
 
 #include "jobs/evaluation_job.h"
 #include "jobs/job.h"
 #include "jobs/spec.h"
+#include "jobs/task.h"
 #include "optim/stats.h"
 #include "server/runner.h"
 #include "server/service_internal.h"
@@ -126,6 +129,37 @@ Expected<nlohmann::json> Service::CreateJob(const nlohmann::json& body) {
   spdlog::info("job {}: created -> queued ({})", created->id, spec->algorithm.name);
   runner_.Notify(created->id);
   return nlohmann::json(*created);
+}
+
+Expected<nlohmann::json> Service::EstimateJob(const nlohmann::json& body) {
+  auto spec = jobs::ParseJobSpec(body);
+  if (!spec) return ProblemOf(spec.error());
+  auto episodes = jobs::CountJobEpisodes(*spec);
+  if (!episodes) return ProblemOf(episodes.error());
+
+  // The per-step cost of the spec's set-up: measured once, on this thread.
+  const std::string key = jobs::StepCostKey(*spec);
+  std::optional<jobs::StepCost> cost;
+  {
+    std::lock_guard lock(step_costs_mutex_);
+    if (auto found = step_costs_.find(key); found != step_costs_.end()) cost = found->second;
+  }
+  if (!cost) {
+    cost = jobs::MeasureStepCost(*spec);
+    std::lock_guard lock(step_costs_mutex_);
+    if (step_costs_.size() >= kMaxStepCosts) step_costs_.clear();
+    step_costs_.emplace(key, *cost);
+  }
+
+  // The evaluation slots: the MPI evaluators', else --threads (0: every core, as the episode pool counts).
+  const int slots = options_.remote ? options_.remote->slots()
+                    : options_.threads > 0
+                        ? options_.threads
+                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int ranks = options_.remote ? options_.remote->ranks() : 1;
+  const jobs::JobEstimate estimate = jobs::EstimateJob(*spec, *episodes, *cost, slots, ranks);
+  return nlohmann::json{
+      {"dry_run", true}, {"spec", ToJson(*spec)}, {"estimate", jobs::JobEstimateFields().Write(estimate)}};
 }
 
 Expected<nlohmann::json> Service::ListJobs(const ListQuery& query) {

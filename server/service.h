@@ -5,12 +5,14 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "base/history.h"
+#include "jobs/estimate.h"
 #include "jobs/test_fitness.h"
 #include "server/events.h"
 #include "server/metrics.h"
@@ -67,6 +69,11 @@ class Service {
 
   // Jobs. Each returns the job resource of DESIGN.md §12 unless said otherwise.
   Expected<nlohmann::json> CreateJob(const nlohmann::json& spec);
+  // What CreateJob of `spec` would run and cost, creating nothing (POST /v1/jobs?dry_run=true): the spec
+  // validated as CreateJob validates it (the same 422s), then {"dry_run": true, "spec": the spec with
+  // every default filled in, "estimate": jobs::JobEstimate} on this daemon's evaluation slots. The
+  // per-step cost of a set-up is measured once (jobs::MeasureStepCost) and kept (kMaxStepCosts set-ups).
+  Expected<nlohmann::json> EstimateJob(const nlohmann::json& spec);
   Expected<nlohmann::json> ListJobs(const ListQuery& query);  // {"jobs": [...], "next_page_token"}
   Expected<nlohmann::json> GetJob(const std::string& id);
   // An evaluation job's results as CSV (jobs/evaluation_job.h); 422 on "format" for another job.
@@ -150,6 +157,11 @@ class Service {
  private:
   // The limits of a request that creates jobs (--max-unfinished-jobs, --max-store-mib).
   store::Admission JobAdmission() const;
+
+  // The per-step costs measured so far, by jobs::StepCostKey (forgotten all at once past kMaxStepCosts).
+  static constexpr size_t kMaxStepCosts = 256;
+  std::mutex step_costs_mutex_;
+  std::map<std::string, jobs::StepCost> step_costs_;
 
   const DaemonOptions& options_;
   store::Store& store_;

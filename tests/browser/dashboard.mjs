@@ -82,6 +82,22 @@ try {
   await fill('budget.generations', 20000);  // runs until paused
   await fill('episode.settle_s', 0.1);
   await fill('episode.duration_s', 0.5);
+  // The estimate follows the edits: centralized evaluates its 6 members in generation 1 and its 2
+  // mutated copies in each of the 19,999 others (a deterministic objective: nothing re-evaluated), plus
+  // the 10 test seeds; every episode is (0.1 + 0.5) s / 1 ms = 600 steps.
+  const episodes = 6 + 19999 * 2 + 10;
+  await page.waitForSelector(`#estimate[data-episodes="${episodes}"]`, { timeout: 30000 });
+  const estimate = await page.evaluate(() => ({ ...document.getElementById('estimate').dataset, text: document.getElementById('estimate').textContent }));
+  const core = Number(estimate.coreSeconds), wall = Number(estimate.wallSeconds), slots = Number(estimate.slots);
+  // Plausible: physics steps are episodes x 600; a step costs between 0.1 us and 1 ms of a core; the
+  // wall time is at least the core time spread over the slots, and at most all of it on one.
+  const perStep = core / Number(estimate.physicsSteps);
+  if (Number(estimate.physicsSteps) !== episodes * 600) throw new Error(`physics steps: ${JSON.stringify(estimate)}`);
+  if (!(perStep > 1e-7 && perStep < 1e-3)) throw new Error(`core time per step ${perStep} s: ${JSON.stringify(estimate)}`);
+  if (!(wall >= core / slots * 0.99 && wall <= core * 1.01)) throw new Error(`wall time ${wall} s for ${core} core-s on ${slots} slots`);
+  if (!/core-hours/.test(estimate.text) || !/on \d+ evaluation slot/.test(estimate.text)) throw new Error(`estimate text: ${estimate.text}`);
+  await shot('submit-estimate');
+  pass(`the form shows the dry run's estimate as the spec is edited: ${episodes} episodes, ${core.toFixed(1)} core-s, ${wall.toFixed(1)} s wall on ${slots} slots`);
   await page.click('#submit');
   await page.waitForURL(/#\/jobs\/\d+$/);
   const jobId = page.url().match(/#\/jobs\/(\d+)$/)[1];

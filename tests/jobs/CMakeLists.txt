@@ -22,3 +22,9 @@ tensegrity_gtest(NAME jobs_task_test
   SOURCES task_test.cc
   LIBS tensegrity_jobs
   QUICK TIMEOUT 120)
+
+# The cost of a job before it runs (jobs/estimate.h): episode counts against whole optimiser runs.
+tensegrity_gtest(NAME jobs_estimate_test
+  SOURCES estimate_test.cc
+  LIBS tensegrity_jobs
+  QUICK TIMEOUT 120)

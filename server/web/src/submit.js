@@ -1,8 +1,12 @@
 // The submit form: built from the JobSpec schema of /v1/openapi.json (every default filled in), it sends
 // only the fields changed from their defaults, and shows the daemon's 422 `errors[].field` beside the
-// fields they name.
+// fields they name. Beside it, what the job would cost (episodes, physics steps, core and wall time), from
+// the daemon's dry run of the spec (POST /v1/jobs?dry_run=true), asked again a moment after each edit.
 import { apiDocument, post } from './api.js';
-import { h } from './util.js';
+import { duration, fmt, h } from './util.js';
+
+// How long the form waits after an edit before it asks for the estimate again [ms].
+const ESTIMATE_DELAY_MS = 400;
 
 function resolve(doc, schema) {
   let s = schema;
@@ -98,6 +102,7 @@ export async function submitPage(main) {
   const form = h('form', { class: 'spec', id: 'submit-form', novalidate: true });
   const general = h('div', { class: 'error', id: 'form-errors' });
   const preview = h('pre', { id: 'spec-preview' });
+  const estimate = h('div', { id: 'estimate', class: 'muted' }, 'Estimating…');
   let inputs = [];
   const algorithmSchema = resolve(doc, spec.properties.algorithm);
   const choices = algorithmChoices(doc, algorithmSchema);
@@ -127,7 +132,44 @@ export async function submitPage(main) {
     }
     return out;
   }
-  function update() { preview.textContent = JSON.stringify(current(), null, 2); }
+  function update() {
+    preview.textContent = JSON.stringify(current(), null, 2);
+    scheduleEstimate();
+  }
+  // The dry run of the spec, a moment after the last edit; a reply to an older spec is dropped.
+  let estimateTimer = null;
+  let estimateAsked = 0;
+  function scheduleEstimate() {
+    clearTimeout(estimateTimer);
+    estimateTimer = setTimeout(showEstimate, ESTIMATE_DELAY_MS);
+  }
+  async function showEstimate() {
+    const asked = ++estimateAsked;
+    let reply;
+    try {
+      reply = await post('/v1/jobs?dry_run=true', current());
+    } catch (e) {
+      if (asked !== estimateAsked) return;
+      const errors = (e.problem?.errors || []).map((x) => `${x.field}: ${x.message}`);
+      estimate.className = 'error';
+      delete estimate.dataset.episodes;
+      estimate.replaceChildren(h('div', {}, 'No estimate: ', e.problem?.detail || e.message), ...errors.map((t) => h('div', {}, t)));
+      return;
+    }
+    if (asked !== estimateAsked) return;
+    const x = reply.estimate;
+    const bound = x.exact ? '' : 'at most ';
+    const reevaluations = x.exact ? x.reevaluation_episodes_max : `${x.reevaluation_episodes_min}–${x.reevaluation_episodes_max}`;
+    const row = (label, id, ...text) => [h('dt', {}, label), h('dd', { id }, ...text)];
+    estimate.className = '';
+    Object.assign(estimate.dataset, { episodes: x.episodes, physicsSteps: x.physics_steps, coreSeconds: x.core_seconds, wallSeconds: x.wall_seconds, slots: x.slots, generations: x.generations });
+    estimate.replaceChildren(h('dl', { class: 'estimate' },
+      row('generations', 'estimate-generations', fmt(x.generations)),
+      row('episodes', 'estimate-episodes', `${bound}${fmt(x.episodes)} (${fmt(x.training_episodes)} training, ${reevaluations} re-evaluation, ${fmt(x.test_episodes)} test)`),
+      row('physics steps', 'estimate-steps', `${x.physics_steps.toPrecision(3)} (${fmt(x.steps_per_episode)} per episode; settles ${x.settles_shared ? 'shared' : 'one per seed'})`),
+      row('core time', 'estimate-core', `${duration(x.core_seconds)} (${fmt(x.core_seconds / 3600)} core-hours at ${fmt(x.core_s_per_step * 1e6)} µs a step, measured on the daemon)`),
+      row('wall time', 'estimate-wall', `${duration(x.wall_seconds)} on ${x.slots} evaluation slot${x.slots === 1 ? '' : 's'}${x.ranks > 1 ? ` (${x.ranks} MPI ranks)` : ''}`)));
+  }
   function clearErrors() {
     general.replaceChildren();
     for (const f of form.querySelectorAll('.field')) { f.classList.remove('invalid'); f.querySelector('.field-error').textContent = ''; }
@@ -169,5 +211,5 @@ export async function submitPage(main) {
   build();
   main.replaceChildren(h('h1', {}, 'Submit a job'),
     h('p', { class: 'muted' }, 'The fields and their defaults come from the daemon\'s JobSpec schema (/v1/openapi.json); only changed fields are sent.'),
-    h('div', { class: 'grid2' }, h('div', { class: 'card' }, form), h('div', { class: 'card' }, h('h2', {}, 'Spec to send'), preview)));
+    h('div', { class: 'grid2' }, h('div', { class: 'card' }, form), h('div', { class: 'card' }, h('h2', {}, 'Spec to send'), preview, h('h2', {}, 'What it would cost'), estimate)));
 }
