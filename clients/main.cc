@@ -1160,7 +1160,7 @@ base::Result<Request> SpecFileBody(const Call& call) {
 // submit: the --spec file's JSON, with ?dry_run=true for --dry-run.
 base::Result<Request> SubmitBody(const Call& call) {
   BASE_TRY(request, SpecFileBody(call));
-  if (call.args.dry_run) request->query.emplace_back("dry_run", "true");
+  if (call.args.dry_run) request->raw_query = "dry_run=true";
   return request;
 }
 

@@ -154,12 +154,18 @@ StepCost MeasureStepCost(const JobSpec& spec) {
   std::vector<double> genome(static_cast<size_t>(GenomeSize(spec.algorithm, spec.policy.kind)));
   for (double& gene : genome) gene = rng.Uniform();
 
-  // One episode from a fresh world, settle included (no cache), on this thread's CPU clock.
+  // The episode from a fresh world, settle included (no cache), on this thread's CPU clock, kProbeRuns
+  // times: the fastest counts (the first run of a process also pays for its first allocations and page
+  // faults, about 2-3 times the step cost of the runs after it).
   StepCost cost;
   cost.probe_steps = std::max<int64_t>(1, std::llround(EpisodeSteps(setup.episode)));
-  const double start_s = ThreadCpuSeconds();
-  RunTask(setup, genome, optim::EvaluationSeed(spec.seed, 0, 0), nullptr, {});
-  cost.core_s_per_step = (ThreadCpuSeconds() - start_s) / static_cast<double>(cost.probe_steps);
+  double fastest_s = HUGE_VAL;
+  for (int run = 0; run < kProbeRuns; ++run) {
+    const double start_s = ThreadCpuSeconds();
+    RunTask(setup, genome, optim::EvaluationSeed(spec.seed, 0, 0), nullptr, {});
+    fastest_s = std::min(fastest_s, ThreadCpuSeconds() - start_s);
+  }
+  cost.core_s_per_step = fastest_s / static_cast<double>(cost.probe_steps);
   return cost;
 }
 

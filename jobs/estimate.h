@@ -46,11 +46,13 @@ struct JobEpisodes {
 // optimiser cannot be made (as a submission of the spec would fail).
 Result<JobEpisodes> CountJobEpisodes(const JobSpec& spec);
 
-// A per-step cost measured on this machine: one probe episode of the spec's own robot, condition, episode
+// A per-step cost measured on this machine: a probe episode of the spec's own robot, condition, episode
 // step and controller family (a random genome drawn from the spec's seed), shortened to at most
-// kProbeSettle_s + kProbeControl_s, timed by the calling thread's CPU clock.
+// kProbeSettle_s + kProbeControl_s, timed by the calling thread's CPU clock, the fastest of kProbeRuns
+// runs (about 20 ms each at the default step).
 inline constexpr double kProbeSettle_s = 1.0;
 inline constexpr double kProbeControl_s = 2.0;
+inline constexpr int kProbeRuns = 2;
 struct StepCost {
   double core_s_per_step = 0.0;  // [s] of one core, world construction included
   int64_t probe_steps = 0;
