@@ -96,6 +96,7 @@ try {
   if (!(perStep > 1e-7 && perStep < 1e-3)) throw new Error(`core time per step ${perStep} s: ${JSON.stringify(estimate)}`);
   if (!(wall >= core / slots * 0.99 && wall <= core * 1.01)) throw new Error(`wall time ${wall} s for ${core} core-s on ${slots} slots`);
   if (!/core-hours/.test(estimate.text) || !/on \d+ evaluation slot/.test(estimate.text)) throw new Error(`estimate text: ${estimate.text}`);
+  await page.locator('#estimate').scrollIntoViewIfNeeded();
   await shot('submit-estimate');
   pass(`the form shows the dry run's estimate as the spec is edited: ${episodes} episodes, ${core.toFixed(1)} core-s, ${wall.toFixed(1)} s wall on ${slots} slots`);
   await page.click('#submit');

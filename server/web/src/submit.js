@@ -211,5 +211,5 @@ export async function submitPage(main) {
   build();
   main.replaceChildren(h('h1', {}, 'Submit a job'),
     h('p', { class: 'muted' }, 'The fields and their defaults come from the daemon\'s JobSpec schema (/v1/openapi.json); only changed fields are sent.'),
-    h('div', { class: 'grid2' }, h('div', { class: 'card' }, form), h('div', { class: 'card' }, h('h2', {}, 'Spec to send'), preview, h('h2', {}, 'What it would cost'), estimate)));
+    h('div', { class: 'grid2' }, h('div', { class: 'card' }, form), h('div', { class: 'card sticky' }, h('h2', {}, 'Spec to send'), preview, h('h2', {}, 'What it would cost'), estimate)));
 }
