@@ -51,19 +51,25 @@ constexpr NumberQuery<double> kFpsQuery{"fps", 1.0, 1000.0, 30.0, "frames per se
 constexpr NumberQuery<uint64_t> kSeedQuery{"seed", 0, UINT64_MAX, std::nullopt,
                                            "the episode's seed; default: the policy's evaluation seed"};
 
-// ?dry_run=true on POST /v1/jobs: validate and estimate, store nothing (docs/jobs.md, "Cost before running").
-Param DryRunParam() {
-  return {"dry_run",
-          {{"type", "string"}, {"enum", {"true", "false"}}, {"default", "false"}},
-          "true: validate the spec exactly as a submission and reply 200 with its cost estimate "
-          "(JobEstimateReply), creating nothing"};
-}
-// Its value: true or false (absent: false), else a 422 naming it.
-Expected<bool> ReadDryRun(const HttpRequest& request) {
-  const std::string text = request.Query("dry_run").value_or("false");
-  if (text != "true" && text != "false") return InvalidField("dry_run", "must be true or false");
-  return text == "true";
-}
+// A true/false query parameter, declared once for its route's document and its handler: absent is false,
+// anything but true or false a 422 naming it.
+struct FlagQuery {
+  const char* name;
+  const char* description;
+
+  Param ToParam() const {
+    return {name, {{"type", "string"}, {"enum", {"true", "false"}}, {"default", "false"}}, description};
+  }
+  Expected<bool> Read(const HttpRequest& request) const {
+    const std::string text = request.Query(name).value_or("false");
+    if (text != "true" && text != "false") return InvalidField(name, "must be true or false");
+    return text == "true";
+  }
+};
+// POST /v1/jobs?dry_run=true: validate and estimate, store nothing (docs/jobs.md, "Cost before running").
+constexpr FlagQuery kDryRunQuery{
+    "dry_run",
+    "true: validate the spec exactly as a submission and reply 200 with its cost estimate, creating nothing"};
 
 // The common list query parameters; each bad one is named.
 Expected<ListQuery> ParseListQuery(const HttpRequest& request) {
@@ -98,7 +104,7 @@ Expected<nlohmann::json> JsonOrString(const std::string& name, const std::string
 // ---- Handlers -------------------------------------------------------------------------------------
 
 Expected<Reply> HandleCreateJob(Service& service, const HttpRequest& request) {
-  BASE_TRY(dry_run, ReadDryRun(request));
+  BASE_TRY(dry_run, kDryRunQuery.Read(request));
   BASE_TRY(body, ParseJsonBody(request));
   if (*dry_run) return Json(service.EstimateJob(*body));
   return Created(service.CreateJob(*body), "/v1/jobs/", 201);
@@ -549,7 +555,7 @@ std::vector<Route> RouteTable() {
   return {
     {"POST", "/v1/jobs", &HandleCreateJob, "createJob", "jobs", "Submit a job spec",
      "Validates the spec (every bad field is named in one 422), stores it with every default filled in and queues it. The job runs when a worker is free. Refused with 503 when --max-unfinished-jobs jobs (queued, running, paused or interrupted) exist, and with 507 while the database is past --max-store-mib. With ?dry_run=true the spec is validated the same way (the same 422s) and the reply is 200 with the spec, every default filled in, and what the job would cost (episodes, physics steps, core and wall seconds on this daemon); nothing is created.",
-     {DryRunParam()}, "JobSpec", true, {O{201, "The job, queued", "Job", kJson, true}, O{200, "?dry_run=true: the spec with its defaults and its cost estimate; nothing created", "JobEstimateReply"}}, {400, 413, 422, 503, 507}, true},
+     {kDryRunQuery.ToParam()}, "JobSpec", true, {O{201, "The job, queued", "Job", kJson, true}, O{200, "?dry_run=true: the spec with its defaults and its cost estimate; nothing created", "JobEstimateReply"}}, {400, 413, 422, 503, 507}, true},
     {"GET", "/v1/jobs", &HandleListJobs, "listJobs", "jobs", "List jobs",
      "Newest first, one page at a time.",
      {{"status", {{"type", "string"}, {"enum", store::JobStateNames()}}, "only jobs in this state"},

@@ -145,7 +145,9 @@ TINY = {"name": "tiny", "algorithm": {"name": "centralized", "population": 4, "s
         "budget": {"generations": 2}, "episode": {"settle_s": 0.2, "duration_s": 0.5}, "seed": 3}
 LONG = dict(TINY, name="long", budget={"generations": 100000})
 
-# Jobs: create, read, list, history, population, best.
+# Jobs: a dry run (the estimate, nothing created), create, read, list, history, population, best.
+check("POST", "/v1/jobs?dry_run=true", 200, TINY)
+check("POST", "/v1/jobs?dry_run=maybe", 422, TINY)
 _, job = check("POST", "/v1/jobs", 201, TINY)
 jid = job["id"]
 wait_state(jid, {"completed"})
