@@ -175,6 +175,7 @@ struct Args {
   std::string id;         // the client verbs' positional id
   std::string policy_id;  // trajectory --policy-id
   std::string spec_path;  // optimize, submit, experiment create: --spec
+  bool dry_run = false;   // submit --dry-run
   int threads = 0;        // optimize
   bool quiet = false;     // optimize, wait, submit --wait, experiment wait
   bool submit_wait = false;
@@ -1338,6 +1339,10 @@ void AddSubmitOptions(CLI::App& command, Args& args) {
   command.add_option("--spec", args.spec_path, "job spec JSON file (- for stdin)")->required();
   command.add_flag("--wait", args.submit_wait, "wait for the job to end, with a progress bar, then print it");
   command.add_flag("--quiet", args.quiet, "with --wait: no progress bar");
+  command.add_flag("--dry-run", args.dry_run,
+                   "validate the spec and print what the job would cost (episodes, physics steps, core and "
+                   "wall time on the daemon); create nothing")
+      ->excludes("--wait");
   command.footer("The fields of a job spec, with their ranges and defaults: tensegrity spec [BLOCK].");
 }
 
@@ -1451,6 +1456,13 @@ base::Result<Request> SpecFileBody(const Call& call) {
   return Request{.body = spec->dump()};
 }
 
+// submit: the --spec file's JSON, with ?dry_run=true for --dry-run.
+base::Result<Request> SubmitBody(const Call& call) {
+  BASE_TRY(request, SpecFileBody(call));
+  if (call.args.dry_run) request->raw_query = "dry_run=true";
+  return request;
+}
+
 // trajectory --policy-id: the options given, as query parameters.
 base::Result<Request> TrajectoryQuery(const Call& call) {
   const LocalFlags& flags = call.args.local;
@@ -1549,6 +1561,50 @@ int RunRoute(const Call& call) {
   return sent ? Show(call, *sent) : UsageFailure(sent.error());
 }
 
+// A number printed with printf's `format` ("%.3g"): the CLI's figures.
+std::string Printed(const char* format, double value) {
+  char text[64];
+  std::snprintf(text, sizeof text, format, value);
+  return text;
+}
+
+// A duration for people: "42.0 s", "3 min 20 s", "5 h 7 min", "2 d 3 h".
+std::string HumanDuration(double seconds) {
+  const auto whole = static_cast<int64_t>(std::llround(seconds));
+  if (seconds < 60) return Printed("%.1f s", seconds);
+  if (whole < 3600) return std::to_string(whole / 60) + " min " + std::to_string(whole % 60) + " s";
+  if (whole < 86400) return std::to_string(whole / 3600) + " h " + std::to_string(whole % 3600 / 60) + " min";
+  return std::to_string(whole / 86400) + " d " + std::to_string(whole % 86400 / 3600) + " h";
+}
+
+// submit --dry-run: the estimate of a dry run (POST /v1/jobs?dry_run=true) for people.
+void PrintEstimate(const nlohmann::json& reply) {
+  const nlohmann::json& e = reply.at("estimate");
+  const auto count = [&](const char* key) { return std::to_string(e.at(key).get<int64_t>()); };
+  const auto number = [&](const char* key) { return e.at(key).get<double>(); };
+  const bool exact = e.at("exact").get<bool>();
+  const std::string reevaluations =
+      exact ? count("reevaluation_episodes_max")
+            : count("reevaluation_episodes_min") + "-" + count("reevaluation_episodes_max");
+  const int64_t slots = e.at("slots").get<int64_t>();
+  std::cout << "dry run: the spec is valid; nothing was created\n"
+            << "generations    " << count("generations") << "\n"
+            << "episodes       " << (exact ? "" : "at most ") << count("episodes") << " ("
+            << count("training_episodes") << " training, " << reevaluations << " re-evaluation, "
+            << count("test_episodes") << " test)\n"
+            << "physics steps  " << Printed("%.3g", number("physics_steps")) << " ("
+            << count("steps_per_episode") << " per episode; settles "
+            << (e.at("settles_shared").get<bool>() ? "shared" : "one per seed") << "; the job limit counts "
+            << Printed("%.3g", number("limit_steps")) << " of 1e11)\n"
+            << "core time      " << HumanDuration(number("core_seconds")) << " ("
+            << Printed("%.3g", number("core_seconds") / 3600) << " core-hours at "
+            << Printed("%.2f", 1e6 * number("core_s_per_step")) << " us a step, measured on the daemon)\n"
+            << "wall time      " << HumanDuration(number("wall_seconds")) << " on " << slots
+            << " evaluation slot" << (slots == 1 ? "" : "s")
+            << (e.at("ranks").get<int64_t>() > 1 ? " (" + count("ranks") + " MPI ranks)" : "") << "\n"
+            << "(--json: the reply, with the spec and every default filled in)\n";
+}
+
 // trajectory: of a policy file here, or (--policy-id) of a stored policy on the daemon.
 int RunTrajectory(const Call& call) {
   if (call.command.count("--policy-id") == 0) {
@@ -1581,11 +1637,20 @@ int RunHistory(const Call& call) {
 }
 
 // submit: creates the job; with --wait, waits for it as `wait` does (progress line, then the job; exit 1
-// unless it completed).
+// unless it completed); with --dry-run, prints the estimate (-o json: the reply as it is).
 int RunSubmit(const Call& call) {
   const auto sent = Send(call);
   if (!sent) return UsageFailure(sent.error());
   const server::ClientResponse& created = *sent;
+  if (call.args.dry_run) {
+    const nlohmann::json reply = ReplyJson(created.body);
+    if (call.daemon->flags.format != Format::kTable || !Succeeded(created) || reply.is_discarded() ||
+        !reply.contains("estimate")) {
+      return Show(call, created);
+    }
+    PrintEstimate(reply);
+    return 0;
+  }
   if (!call.args.submit_wait || !Succeeded(created)) return Show(call, created);
   const nlohmann::json job = ReplyJson(created.body);
   if (!Field(job, "id").is_string()) return PrintBadReply(created);
@@ -1663,9 +1728,9 @@ std::vector<Verb> VerbTable() {
     {.name = "man", .help = "print the man page of these verbs (roff: tensegrity man | man -l -)",
      .kind = kLocal, .run = RunMan},
     // Jobs and policies.
-    {.name = "submit", .help = "submit a job spec; with --wait, wait for it as wait does", .kind = kClient,
-     .add = AddSubmitOptions, .method = "POST", .path = "/v1/jobs", .request = SpecFileBody, .run = RunSubmit,
-     .view = kJob},
+    {.name = "submit", .help = "submit a job spec; with --wait, wait for it as wait does; with --dry-run, print its cost",
+     .kind = kClient, .add = AddSubmitOptions, .method = "POST", .path = "/v1/jobs", .request = SubmitBody,
+     .run = RunSubmit, .view = kJob},
     {.name = "status", .help = "show a job", .kind = kClient, .id_help = "job id",
      .method = "GET", .path = kJobPath, .view = kJob},
     {.name = "wait", .help = "wait for a job to end, with a progress bar", .kind = kClient,
