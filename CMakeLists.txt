@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
-project(tensegrityd VERSION 0.1.0 LANGUAGES C CXX)
+# The version, written once: the Python client's package (clients/python) reads the same file.
+file(STRINGS clients/python/tensegrity_client/VERSION tensegrity_version LIMIT_COUNT 1)
+project(tensegrityd VERSION ${tensegrity_version} LANGUAGES C CXX)
 
 # C++23 (std::expected), no compiler extensions, and no value-changing floating-point optimisations: results must be
 # bit-identical for one build whatever the thread count (DESIGN.md §9).

@@ -30,6 +30,7 @@ struct ExperimentRequest {
   nlohmann::json vary;  // null when absent
   std::vector<ArmRequest> arms;
   int64_t runs = 1;
+  Labels labels;
 };
 
 constexpr size_t kMaxDottedSegments = 8;
@@ -93,6 +94,7 @@ const base::Fields<ExperimentRequest>& ExperimentFields() {
     auto* f = new base::Fields<ExperimentRequest>(
         "An experiment (docs/experiments.md): POST /v1/experiments, tensegrity experiment create.");
     f->String("name", &ExperimentRequest::name, kMaxExperimentNameLength, "a label for people")
+        .Embed(&ExperimentRequest::labels, LabelsFields())
         .Custom(
             "base", "object", "", base_schema,
             [](const nlohmann::json& v, const std::string& path, ExperimentRequest& out,
@@ -255,6 +257,7 @@ Result<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
   // Each arm's spec per run, validated by the job-spec parser.
   ExperimentPlan plan;
   plan.name = request.name;
+  plan.labels = request.labels;
   plan.base = request.base;
   plan.vary = request.vary;
   if (request.vary.is_null()) plan.arms_given = body.at("arms");

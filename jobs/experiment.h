@@ -16,6 +16,7 @@
 #include "base/fields.h"
 #include "base/history.h"
 #include "jobs/error.h"
+#include "jobs/spec.h"
 #include "optim/stats.h"
 
 namespace jobs {
@@ -37,6 +38,7 @@ struct ExperimentArm {
 // A validated, expanded experiment request.
 struct ExperimentPlan {
   std::string name;
+  Labels labels;  // the request's tags and user_attrs (its jobs' own are the base's)
   nlohmann::json base = nlohmann::json::object();  // the base spec as given
   nlohmann::json vary;                             // the request's "vary", or null with "arms"
   nlohmann::json arms_given;                       // the request's "arms", or null with "vary"

@@ -104,12 +104,107 @@ const base::Fields<PolicyBlock>& PolicyBlockFields() {
 
 namespace {
 
+// The characters of a tag and of a user attribute's key: safe in a query string and in a SQL JSON path.
+bool AllOf(std::string_view text, std::string_view extra) {
+  return std::ranges::all_of(text, [&](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+           extra.find(c) != std::string_view::npos;
+  });
+}
+
+const char kTagRule[] = "a tag is 1 to 64 characters of A-Z a-z 0-9 _ . : / + -";
+const char kKeyRule[] = "a user attribute's key is 1 to 64 characters of A-Z a-z 0-9 _ . -";
+
+}  // namespace
+
+bool IsTag(std::string_view text) {
+  return !text.empty() && text.size() <= kMaxTagLength && AllOf(text, "_.:/+-");
+}
+
+bool IsUserAttrKey(std::string_view text) {
+  return !text.empty() && text.size() <= kMaxUserAttrKeyLength && AllOf(text, "_.-");
+}
+
+const base::Fields<Labels>& LabelsFields() {
+  static const auto* fields = [] {
+    const nlohmann::json tags_schema = {
+        {"type", "array"},
+        {"maxItems", kMaxTags},
+        {"uniqueItems", true},
+        {"items", {{"type", "string"}, {"pattern", "^[A-Za-z0-9_.:/+-]{1,64}$"}}}};
+    const nlohmann::json attrs_schema = {{"type", "object"},
+                                         {"maxProperties", kMaxUserAttrs},
+                                         {"propertyNames", {{"pattern", "^[A-Za-z0-9_.-]{1,64}$"}}},
+                                         {"additionalProperties",
+                                          {{"oneOf",
+                                            {{{"type", "string"}, {"maxLength", kMaxUserAttrStringLength}},
+                                             {{"type", "number"}},
+                                             {{"type", "boolean"}}}}}}};
+    auto* f = new base::Fields<Labels>("Labels to find jobs and experiments by.");
+    f->Custom(
+         "tags", "array", "0-32 distinct tags of 1-64 characters [A-Za-z0-9_.:/+-]", tags_schema,
+         [](const nlohmann::json& v, const std::string& path, Labels& out, base::FieldErrors& errors) {
+           if (v.is_null()) return;
+           if (!v.is_array()) return errors.Add(path, "must be an array of tags (strings)");
+           if (v.size() > kMaxTags) {
+             return errors.Add(path, "must hold at most " + std::to_string(kMaxTags) + " tags, got " +
+                                         std::to_string(v.size()));
+           }
+           for (size_t i = 0; i < v.size(); ++i) {
+             const std::string at = path + "[" + std::to_string(i) + "]";
+             if (!v[i].is_string() || !IsTag(v[i].get_ref<const std::string&>())) {
+               errors.Add(at, kTagRule);
+             } else if (std::ranges::find(out.tags, v[i].get<std::string>()) != out.tags.end()) {
+               errors.Add(at, "repeats the tag '" + v[i].get<std::string>() + "'");
+             } else {
+               out.tags.push_back(v[i].get<std::string>());
+             }
+           }
+         },
+         [](const Labels& labels) { return nlohmann::json(labels.tags); }, "",
+         "labels to find it by (GET ...?tag=); never read by the run")
+        .Custom(
+            "user_attrs", "object", "0-32 keys [A-Za-z0-9_.-]{1,64} -> string (<= 256 bytes), number or bool",
+            attrs_schema,
+            [](const nlohmann::json& v, const std::string& path, Labels& out, base::FieldErrors& errors) {
+              if (v.is_null()) return;
+              if (!v.is_object())
+                return errors.Add(path, "must be an object of key -> string, number or bool");
+              if (v.size() > kMaxUserAttrs) {
+                return errors.Add(path, "must hold at most " + std::to_string(kMaxUserAttrs) +
+                                            " attributes, got " + std::to_string(v.size()));
+              }
+              for (const auto& [key, value] : v.items()) {
+                const std::string at = path + "." + key.substr(0, kMaxUserAttrKeyLength + 1);
+                if (!IsUserAttrKey(key)) {
+                  errors.Add(at, kKeyRule);
+                } else if (value.is_string() &&
+                           value.get_ref<const std::string&>().size() > kMaxUserAttrStringLength) {
+                  errors.Add(
+                      at, "a string value is at most " + std::to_string(kMaxUserAttrStringLength) + " bytes");
+                } else if (!value.is_string() && !value.is_number() && !value.is_boolean()) {
+                  errors.Add(at, "must be a string, a number or a bool");
+                } else {
+                  out.user_attrs[key] = value;
+                }
+              }
+            },
+            [](const Labels& labels) { return nlohmann::json(labels.user_attrs); }, "",
+            "attributes to find it by (GET ...?attr=KEY:VALUE); never read by the run");
+    return f;
+  }();
+  return *fields;
+}
+
+namespace {
+
 // The top level of a job spec. The optimiser blocks are optim's: read (and normalised) by optim's
 // parsers, their schemas are optim's declarations (the algorithm registry's, the budget's).
 const base::Fields<JobSpec>& JobSpecFields() {
   static const auto* fields =
       &(*new base::Fields<JobSpec>("An optimisation job (DESIGN.md §12): POST /v1/jobs, tensegrity submit."))
            .String("name", &JobSpec::name, kMaxJobNameLength, "a label for people")
+           .Embed(&JobSpec::labels, LabelsFields())
            .Unsigned("seed", &JobSpec::seed, UINT64_MAX, "", "the seed of the whole run")
            .Custom(
                "algorithm", "object", "", optim::AlgorithmSchema(),

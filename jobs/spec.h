@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -63,10 +64,30 @@ struct PolicyBlock {
 };
 const base::Fields<PolicyBlock>& PolicyBlockFields();
 
+// The labels people find jobs and experiments by (GET /v1/jobs?tag=...&attr=KEY:VALUE, docs/http.md): short
+// tags and user attributes, stored and echoed, never read by the run. Bounded so that a spec stays small.
+inline constexpr size_t kMaxTags = 32;
+inline constexpr size_t kMaxTagLength = 64;  // bytes
+inline constexpr size_t kMaxUserAttrs = 32;
+inline constexpr size_t kMaxUserAttrKeyLength = 64;      // bytes
+inline constexpr size_t kMaxUserAttrStringLength = 256;  // bytes of a string value
+struct Labels {
+  std::vector<std::string> tags;  // distinct, each 1..kMaxTagLength bytes of [A-Za-z0-9_.:/+-]
+  // key ([A-Za-z0-9_.-], 1..kMaxUserAttrKeyLength bytes) -> string, number or bool
+  std::map<std::string, nlohmann::json> user_attrs;
+};
+// The two fields "tags" and "user_attrs", declared once: embedded at the top level of a job spec and
+// of an experiment request. Every bad tag or attribute is named ("tags[2]", "user_attrs.owner").
+const base::Fields<Labels>& LabelsFields();
+// Whether `text` may be a tag / a user attribute's key (what the list filters accept too).
+bool IsTag(std::string_view text);
+bool IsUserAttrKey(std::string_view text);
+
 // A validated optimisation job spec, every block typed: the algorithm as optim reads it (its genome fitting
 // the robot), the budget with its default filled in. Thread safety: constant.
 struct JobSpec {
   std::string name;
+  Labels labels;
   optim::AlgorithmConfig algorithm;
   optim::Budget budget;
   optim::ObjectiveSpec objective;

@@ -113,10 +113,14 @@ void AddExperimentSchemas(json& s) {
   s["ExperimentSummary"] = std::move(summary);
   // One job of an experiment as jobs::ExperimentRunFields() declares and writes it.
   s["ExperimentJob"] = jobs::ExperimentRunFields().RecordSchema();
+  // Its labels as the request declares them (jobs::LabelsFields).
+  const json labels = jobs::LabelsFields().Schema().at("properties");
   s["Experiment"] = Object(
       "An experiment: its request, its jobs with their states, and its summary.",
       {{"id", Id("the experiment id")},
        {"name", String("its name")},
+       {"tags", labels.at("tags")},
+       {"user_attrs", labels.at("user_attrs")},
        {"base", {{"type", "object"}, {"description", "the base job spec as given"}}},
        {"vary",
         {{"type", {"object", "null"}}, {"description", "the varied fields as given (null with arms)"}}},
@@ -146,6 +150,8 @@ void AddExperimentSchemas(json& s) {
   s["ExperimentListItem"] =
       Object("An experiment in a list.", {{"id", Id("the experiment id")},
                                           {"name", String("its name")},
+                                          {"tags", labels.at("tags")},
+                                          {"user_attrs", labels.at("user_attrs")},
                                           {"arms", Array(String("an arm's name"), "its arms' names")},
                                           {"runs", Integer("runs per arm", 1)},
                                           {"jobs", Integer("its jobs")},

@@ -69,6 +69,49 @@ Expected<ListQuery> ParseListQuery(const HttpRequest& request) {
   return query;
 }
 
+// The label filters of GET /v1/jobs and GET /v1/experiments (NameFilterParam, TagFilterParam,
+// AttrFilterParam): name=, tag= (repeated or a comma list: all must match) and attr=KEY:VALUE (repeated:
+// all must match); each bad one is named.
+Expected<ListQuery> ParseLabelFilters(const HttpRequest& request, ListQuery query) {
+  std::vector<FieldError> errors;
+  query.name = request.Query("name");
+  auto [tag_begin, tag_end] = request.query.equal_range("tag");
+  for (auto it = tag_begin; it != tag_end; ++it) {
+    std::string_view list = it->second;
+    for (;;) {
+      const size_t comma = list.find(',');
+      const std::string tag(list.substr(0, comma));
+      if (!jobs::IsTag(tag)) {
+        std::string message = "is not a tag (1 to 64 characters of A-Z a-z 0-9 _ . : / + -): ";
+        message.append(tag, 0, 80);
+        errors.push_back({"tag", std::move(message)});
+      } else if (std::ranges::find(query.tags, tag) == query.tags.end()) {
+        query.tags.push_back(tag);
+      }
+      if (comma == std::string_view::npos) break;
+      list.remove_prefix(comma + 1);
+    }
+  }
+  auto [attr_begin, attr_end] = request.query.equal_range("attr");
+  for (auto it = attr_begin; it != attr_end; ++it) {
+    const size_t colon = it->second.find(':');
+    const std::string key = it->second.substr(0, colon);
+    if (colon == std::string::npos || !jobs::IsUserAttrKey(key)) {
+      std::string message = "must be KEY:VALUE with a key of 1 to 64 characters of A-Z a-z 0-9 _ . -, got ";
+      message.append(it->second, 0, 80);
+      errors.push_back({"attr", std::move(message)});
+      continue;
+    }
+    query.attrs.emplace_back(key, it->second.substr(colon + 1));
+  }
+  if (query.tags.size() + query.attrs.size() > jobs::kMaxTags + jobs::kMaxUserAttrs) {
+    errors.push_back({"tag", "at most " + std::to_string(jobs::kMaxTags + jobs::kMaxUserAttrs) +
+                                 " tags and attributes together"});
+  }
+  if (!errors.empty()) return Unprocessable(std::move(errors));
+  return query;
+}
+
 // A JSON-valued query parameter (condition=..., episode=...): JSON if it parses, else the raw string
 // (so that shorthands such as condition=noise:0.1 work unquoted); JSON nested past base::kMaxJsonDepth is
 // a 400 naming the parameter and the bound.
@@ -89,7 +132,8 @@ Expected<Reply> HandleCreateJob(Service& service, const HttpRequest& request) {
 }
 
 Expected<Reply> HandleListJobs(Service& service, const HttpRequest& request) {
-  BASE_TRY(query, ParseListQuery(request));
+  BASE_TRY(common, ParseListQuery(request));
+  BASE_TRY(query, ParseLabelFilters(request, *common));
   return Json(service.ListJobs(*query));
 }
 
@@ -351,7 +395,8 @@ Expected<Reply> HandleCreateExperiment(Service& service, const HttpRequest& requ
 }
 
 Expected<Reply> HandleListExperiments(Service& service, const HttpRequest& request) {
-  BASE_TRY(query, ParseListQuery(request));
+  BASE_TRY(common, ParseListQuery(request));
+  BASE_TRY(query, ParseLabelFilters(request, *common));
   return Json(service.ListExperiments(*query));
 }
 
@@ -523,6 +568,20 @@ Param FormatParam() {
 Param PageTokenParam() {
   return {"page_token", {{"type", "string"}}, "the next_page_token of the previous page"};
 }
+// The label filters of the job and experiment lists (ParseLabelFilters reads them).
+Param NameFilterParam() { return {"name", {{"type", "string"}}, "only those with exactly this name"}; }
+Param TagFilterParam() {
+  return {"tag",
+          {{"type", "string"}},
+          "only those with every one of these tags (repeat tag= or give a comma list)"};
+}
+Param AttrFilterParam() {
+  return {
+      "attr",
+      {{"type", "string"}, {"pattern", "^[A-Za-z0-9_.-]{1,64}:"}},
+      "KEY:VALUE: only those whose user attribute KEY is VALUE (a string equal to it, a number equal to it, "
+      "a bool by true or false); repeat for several, all must match"};
+}
 
 }  // namespace
 
@@ -535,9 +594,9 @@ std::vector<Route> RouteTable() {
      "Validates the spec (every bad field is named in one 422), stores it with every default filled in and queues it. The job runs when a worker is free. Refused with 503 when --max-unfinished-jobs jobs (queued, running, paused or interrupted) exist, and with 507 while the database is past --max-store-mib.",
      {}, "JobSpec", true, {O{201, "The job, queued", "Job", kJson, true}}, {400, 413, 422, 503, 507}, true},
     {"GET", "/v1/jobs", &HandleListJobs, "listJobs", "jobs", "List jobs",
-     "Newest first, one page at a time.",
+     "Newest first, one page at a time; name=, tag= and attr= narrow the list (every filter must match) without breaking the paging.",
      {{"status", {{"type", "string"}, {"enum", store::JobStateNames()}}, "only jobs in this state"},
-      LimitParam(), PageTokenParam()},
+      LimitParam(), PageTokenParam(), NameFilterParam(), TagFilterParam(), AttrFilterParam()},
      "", false, {O{200, "One page of jobs", "JobList"}}, {422, 503}, true},
     {"GET", "/v1/jobs/{id}", &HandleGetJob, "getJob", "jobs", "A job: spec, state, progress",
      "The job with its spec, state, progress (with an ETA while it runs) and, for an evaluation job, its results: one row per level and seed, and per level the summary over seeds (?format=csv: the rows as CSV).",
@@ -601,8 +660,8 @@ std::vector<Route> RouteTable() {
      "Expands a base job spec over arms (\"vary\": the cartesian product of dotted fields' values, or named \"arms\") times runs (run r uses the arm's seed + r), validates every job spec (errors name the request field) and queues the jobs in one transaction. At most 1000 jobs; all of them count against --max-unfinished-jobs (503) and --max-store-mib (507) like single jobs.",
      {}, "ExperimentRequest", true, {O{201, "The experiment, its jobs queued", "Experiment", kJson, true}}, {400, 413, 422, 503, 507}, true},
     {"GET", "/v1/experiments", &HandleListExperiments, "listExperiments", "experiments", "List experiments",
-     "Newest first, one page at a time.",
-     {LimitParam(), PageTokenParam()},
+     "Newest first, one page at a time; name=, tag= and attr= narrow the list (every filter must match) without breaking the paging.",
+     {LimitParam(), PageTokenParam(), NameFilterParam(), TagFilterParam(), AttrFilterParam()},
      "", false, {O{200, "One page of experiments", "ExperimentList"}}, {422, 503}, true},
     {"GET", "/v1/experiments/{id}", &HandleGetExperiment, "getExperiment", "experiments", "An experiment and its summary",
      "Its jobs with their states, progress over all of them, and per arm the final fitness mean, sd, 95 % CI, median and quartiles and the mean learning curve with its standard error (against evaluations and generations); Welch, Mann-Whitney and (for real pairs only) Wilcoxon signed-rank tests between every pair of arms, each p beside its Holm-adjusted value, with the runs per arm for 80 % power; an arm whose runs are all identical has n_eff 1 and is not tested. Statistics are over completed runs. ?format=csv gives a tidy table instead: ?table=curves (one row per arm, run and generation), ?table=runs or ?table=comparisons.",

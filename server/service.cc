@@ -136,6 +136,7 @@ Expected<nlohmann::json> Service::ListJobs(const ListQuery& query) {
   }
   q.limit = query.limit;
   q.page_token = query.page_token.value_or("");
+  q.labels = {query.name, query.tags, query.attrs};
   auto page = store_.ListJobs(q);
   if (!page) return ProblemOf(page.error(), "job");
   nlohmann::json jobs = nlohmann::json::array();

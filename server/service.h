@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "base/history.h"
@@ -36,6 +37,11 @@ struct ListQuery {
   std::string sort = "-fitness";      // policies: -fitness | -created_at
   int64_t limit = 50;
   std::optional<std::string> page_token;
+  // jobs and experiments: only those with this name, every one of these tags and these user attributes
+  // (key, value as given: store::LabelFilter)
+  std::optional<std::string> name;
+  std::vector<std::string> tags;
+  std::vector<std::pair<std::string, std::string>> attrs;
 };
 
 // The most frames of one trajectory (fps x (settle_s + duration_s)): about 34 MB of JSON.

@@ -88,6 +88,14 @@ std::string ExperimentState(const std::vector<store::JobRecord>& jobs) {
   return "cancelled";
 }
 
+// An experiment's labels as its resource shows them: [] and {} when it has none.
+nlohmann::json Tags(const store::ExperimentRecord& record) {
+  return record.labels.value("tags", nlohmann::json::array());
+}
+nlohmann::json UserAttrs(const store::ExperimentRecord& record) {
+  return record.labels.value("user_attrs", nlohmann::json::object());
+}
+
 // The resource of GET /v1/experiments/{id}, with the summary when `summary`.
 nlohmann::json Resource(const LoadedExperiment& e, bool summary) {
   nlohmann::json arms = nlohmann::json::array();
@@ -107,6 +115,8 @@ nlohmann::json Resource(const LoadedExperiment& e, bool summary) {
   const auto total = static_cast<int64_t>(e.runs.size());
   nlohmann::json resource = {{"id", store::FormatId(e.record.id)},
                              {"name", e.record.name},
+                             {"tags", Tags(e.record)},
+                             {"user_attrs", UserAttrs(e.record)},
                              {"base", e.record.base},
                              {"vary", e.record.vary.is_object() ? e.record.vary : nlohmann::json(nullptr)},
                              {"arms", std::move(arms)},
@@ -133,6 +143,7 @@ Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
 
   store::NewExperiment experiment;
   experiment.name = plan->name;
+  experiment.labels = {{"tags", plan->labels.tags}, {"user_attrs", plan->labels.user_attrs}};
   experiment.base = plan->base;
   // The varied fields as given: the "vary" object, or the list of named arms.
   experiment.vary = plan->vary.is_null() ? plan->arms_given : plan->vary;
@@ -159,7 +170,8 @@ Expected<nlohmann::json> Service::CreateExperiment(const nlohmann::json& body) {
 }
 
 Expected<nlohmann::json> Service::ListExperiments(const ListQuery& query) {
-  auto page = store_.ListExperiments(query.limit, query.page_token.value_or(""));
+  auto page = store_.ListExperiments(query.limit, query.page_token.value_or(""),
+                                     {query.name, query.tags, query.attrs});
   if (!page) return ProblemOf(page.error(), "experiment");
   nlohmann::json experiments = nlohmann::json::array();
   for (const store::ExperimentRecord& record : page->items) {
@@ -169,6 +181,8 @@ Expected<nlohmann::json> Service::ListExperiments(const ListQuery& query) {
     }
     experiments.push_back({{"id", store::FormatId(record.id)},
                            {"name", record.name},
+                           {"tags", Tags(record)},
+                           {"user_attrs", UserAttrs(record)},
                            {"arms", std::move(arms)},
                            {"runs", record.runs},
                            {"jobs", record.jobs.size()},

@@ -1,4 +1,5 @@
 // Store: experiments (a base spec varied over arms, several runs each) and their jobs.
+#include <limits>
 #include <utility>
 
 #include "store/db.h"
@@ -12,7 +13,7 @@ using internal::Statement;
 
 namespace {
 
-constexpr std::string_view kExperimentColumns = "id, name, base, vary, runs, created_at, updated_at";
+constexpr std::string_view kExperimentColumns = "id, name, base, vary, runs, created_at, updated_at, labels";
 
 // Experiment `experiment_id` with its jobs; "not_found".
 Result<ExperimentRecord> LoadExperiment(Connection& connection, int64_t experiment_id) {
@@ -32,6 +33,8 @@ Result<ExperimentRecord> LoadExperiment(Connection& connection, int64_t experime
   experiment.runs = query->Int(4);
   experiment.created_at = query->Text(5);
   experiment.updated_at = query->Text(6);
+  BASE_TRY(labels, internal::ParseJsonColumn(query->Text(7), "experiment labels"));
+  experiment.labels = std::move(labels).value();
 
   // Its jobs, by arm and run.
   BASE_TRY(jobs, connection.Prepare("SELECT arm_index, arm, run, job_id FROM experiment_jobs WHERE "
@@ -57,6 +60,8 @@ Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment
   if (!experiment.base.is_object()) return InvalidField("base", "a job spec is a JSON object");
   BASE_TRY(base, internal::DumpJson(experiment.base, "base"));
   BASE_TRY(vary, internal::DumpJson(experiment.vary, "vary"));
+  if (!experiment.labels.is_object()) return InvalidField("labels", "must be a JSON object");
+  BASE_TRY(labels, internal::DumpJson(experiment.labels, "labels"));
   std::vector<std::string> arms;
   for (size_t a = 0; a < experiment.arms.size(); ++a) {
     const std::string field = "arms[" + std::to_string(a) + "]";
@@ -83,12 +88,11 @@ Result<ExperimentRecord> Store::CreateExperiment(const NewExperiment& experiment
 
     // The experiment row.
     const std::string now(internal::kNowSql);
-    BASE_TRY(
-        inserted,
-        connection.Run(
-            "INSERT INTO experiments (name, base, vary, runs, created_at, updated_at) VALUES (?, ?, ?, ?, " +
-                now + ", " + now + ")",
-            experiment.name, *base, *vary, experiment.runs));
+    BASE_TRY(inserted, connection.Run("INSERT INTO experiments (name, base, vary, runs, labels, created_at, "
+                                      "updated_at) VALUES (?, ?, ?, "
+                                      "?, ?, " +
+                                          now + ", " + now + ")",
+                                      experiment.name, *base, *vary, experiment.runs, *labels));
     const int64_t experiment_id = connection.LastInsertRowId();
 
     // Its jobs, each linked to its arm and run.
@@ -110,7 +114,8 @@ Result<ExperimentRecord> Store::GetExperiment(int64_t experiment_id) const {
       [&](Connection& connection) { return LoadExperiment(connection, experiment_id); });
 }
 
-Result<Page<ExperimentRecord>> Store::ListExperiments(int64_t limit, std::string_view page_token) const {
+Result<Page<ExperimentRecord>> Store::ListExperiments(int64_t limit, std::string_view page_token,
+                                                      const LabelFilter& labels) const {
   if (Status checked = internal::CheckLimit(limit, "limit"); !checked) return checked.error();
   std::optional<int64_t> before_id;
   if (!page_token.empty()) {
@@ -120,10 +125,15 @@ Result<Page<ExperimentRecord>> Store::ListExperiments(int64_t limit, std::string
 
   return Read<Page<ExperimentRecord>>([&](Connection& connection) -> Result<Page<ExperimentRecord>> {
     // Newest first, keyset-paginated by id; one id past the page tells whether another follows.
-    BASE_TRY(query,
-             connection.Prepare(
-                 "SELECT id FROM experiments WHERE (?1 IS NULL OR id < ?1) ORDER BY id DESC LIMIT ?2"));
-    if (Status bound = query->BindAll(before_id, limit + 1); !bound) return bound.error();
+    // The label filter is in the WHERE clause, before the LIMIT: a filtered page is as full as it can be.
+    BASE_TRY(query, connection.Prepare("SELECT id FROM experiments WHERE id < ?" +
+                                       internal::LabelFilterSql(labels, "name", "labels") +
+                                       " ORDER BY id DESC LIMIT ?"));
+    int index = 1;
+    Status bound = query->Bind(index, before_id.value_or(std::numeric_limits<int64_t>::max()));
+    if (bound) bound = internal::BindLabelFilter(*query, index, labels);
+    if (bound) bound = query->Bind(++index, limit + 1);
+    if (!bound) return bound.error();
     std::vector<int64_t> ids;
     for (;;) {
       BASE_TRY(row, query->Step());

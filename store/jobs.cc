@@ -38,6 +38,7 @@ Result<Page<JobRecord>> Store::ListJobs(const JobQuery& query) const {
   if (before_id) sql += " AND id < ?";
   if (!query.states.empty()) sql += " AND state IN (" + internal::Placeholders(query.states.size()) + ")";
   if (query.kind) sql += " AND kind = ?";
+  sql += internal::LabelFilterSql(query.labels, "name", "spec");
   sql += " ORDER BY id DESC LIMIT ?";
 
   return Read<Page<JobRecord>>([&](Connection& connection) -> Result<Page<JobRecord>> {
@@ -49,6 +50,7 @@ Result<Page<JobRecord>> Store::ListJobs(const JobQuery& query) const {
       if (bound) bound = statement->Bind(++index, ToString(state));
     }
     if (bound && query.kind) bound = statement->Bind(++index, ToString(*query.kind));
+    if (bound) bound = internal::BindLabelFilter(*statement, index, query.labels);
     // One row past the page tells whether another page follows.
     if (bound) bound = statement->Bind(++index, query.limit + 1);
     if (!bound) return bound.error();

@@ -259,6 +259,7 @@ struct NewExperimentArm {
 // number of runs per arm, and the arms with their jobs (each arm has exactly `runs` jobs).
 struct NewExperiment {
   std::string name;
+  nlohmann::json labels = nlohmann::json::object();  // {"tags": [...], "user_attrs": {...}}
   nlohmann::json base = nlohmann::json::object();
   nlohmann::json vary = nlohmann::json::object();
   int64_t runs = 1;
@@ -277,6 +278,7 @@ struct ExperimentJob {
 struct ExperimentRecord {
   int64_t id = 0;
   std::string name;
+  nlohmann::json labels = nlohmann::json::object();  // {"tags": [...], "user_attrs": {...}}
   nlohmann::json base;
   nlohmann::json vary;
   int64_t runs = 0;

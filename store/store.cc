@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -572,6 +573,45 @@ std::string Placeholders(size_t n) {
   std::string text = "?";
   for (size_t i = 1; i < n; ++i) text += ", ?";
   return text;
+}
+
+std::string LabelFilterSql(const LabelFilter& filter, std::string_view name, std::string_view labels) {
+  const std::string column(labels);
+  std::string sql;
+  if (filter.name) sql += " AND " + std::string(name) + " = ?";
+  for (size_t i = 0; i < filter.tags.size(); ++i) {
+    sql += " AND EXISTS (SELECT 1 FROM json_each(" + column + ", '$.tags') WHERE value = ?)";
+  }
+  // An attribute's value as the query spells it: a string equal to it, "true" or "false" for a bool, a
+  // number equal to the number it parses to (NULL when it does not parse, matching no number).
+  for (size_t i = 0; i < filter.attrs.size(); ++i) {
+    sql += " AND EXISTS (SELECT 1 FROM json_each(" + column +
+           ", '$.user_attrs') WHERE key = ? AND CASE type WHEN 'text' THEN value = ? WHEN 'true' THEN ? = "
+           "'true' WHEN 'false' THEN ? = 'false' ELSE value = ? END)";
+  }
+  return sql;
+}
+
+Status BindLabelFilter(Statement& statement, int& index, const LabelFilter& filter) {
+  Status bound = Done{};
+  if (filter.name) bound = statement.Bind(++index, *filter.name);
+  for (const std::string& tag : filter.tags) {
+    if (bound) bound = statement.Bind(++index, tag);
+  }
+  for (const auto& [key, value] : filter.attrs) {
+    std::optional<double> number;
+    double parsed = 0.0;
+    const char* end = value.data() + value.size();
+    if (auto [at, error] = std::from_chars(value.data(), end, parsed); error == std::errc{} && at == end) {
+      number = parsed;
+    }
+    for (auto step : {0, 1, 2, 3}) {
+      if (!bound) break;
+      bound = step == 0 ? statement.Bind(++index, key) : statement.Bind(++index, value);
+    }
+    if (bound) bound = statement.Bind(++index, number);
+  }
+  return bound;
 }
 
 std::string JoinStates(std::span<const JobState> states) {

@@ -83,12 +83,23 @@ struct StoreOptions {
   BeforeCommitHook before_commit_hook = nullptr;
 };
 
-// Which jobs Store::ListJobs returns: those in any of `states` (all when empty) and of `kind` (any when
-// absent), newest first, at most `limit` (1..kMaxListLimit) after the position `page_token` (from the
-// previous page; empty for the first page).
+// What a list of jobs or experiments is narrowed to by their labels (docs/http.md, "Lists"): the name
+// equal to `name` (when present), every tag of `tags`, and every attribute of `attrs` (key, value as
+// the query gave it: it matches a string attribute equal to it, a number attribute whose value it
+// parses to, and a bool attribute by "true" or "false"). Empty: no narrowing.
+struct LabelFilter {
+  std::optional<std::string> name;
+  std::vector<std::string> tags;
+  std::vector<std::pair<std::string, std::string>> attrs;
+};
+
+// Which jobs Store::ListJobs returns: those in any of `states` (all when empty), of `kind` (any when
+// absent) and passing `labels` (the spec's name, tags and user_attrs), newest first, at most `limit`
+// (1..kMaxListLimit) after the position `page_token` (from the previous page; empty for the first page).
 struct JobQuery {
   std::vector<JobState> states;
   std::optional<JobKind> kind;
+  LabelFilter labels;
   int64_t limit = 50;
   std::string page_token;
 };
@@ -380,7 +391,8 @@ class Store {
   Result<ExperimentRecord> GetExperiment(int64_t experiment_id) const;
 
   // A page of experiments, newest first, at most `limit` (1..kMaxListLimit) after `page_token`.
-  Result<Page<ExperimentRecord>> ListExperiments(int64_t limit = 50, std::string_view page_token = {}) const;
+  Result<Page<ExperimentRecord>> ListExperiments(int64_t limit = 50, std::string_view page_token = {},
+                                                 const LabelFilter& labels = {}) const;
 
   // Deletes an experiment and all its jobs, and gives the freed pages back as DeleteJob does.
   // "not_found"; "conflict" while one of its jobs is running.

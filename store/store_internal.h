@@ -136,6 +136,13 @@ Result<int64_t> ParseIdPageToken(std::string_view token);
 // "?, ?, ?" for n parameters (n >= 1).
 std::string Placeholders(size_t n);
 
+// The conditions of `filter`, each " AND ...", on rows whose name is the column `name` and whose labels
+// are the JSON text column `labels` ($.tags, $.user_attrs: a job's spec, an experiment's labels).
+std::string LabelFilterSql(const LabelFilter& filter, std::string_view name, std::string_view labels);
+
+// Binds the parameters of LabelFilterSql(filter, ...) from index `index` + 1 on, advancing `index`.
+Status BindLabelFilter(Statement& statement, int& index, const LabelFilter& filter);
+
 // "queued, paused": states for messages.
 std::string JoinStates(std::span<const JobState> states);
 

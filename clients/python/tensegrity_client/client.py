@@ -1,20 +1,34 @@
-"""A standard-library-only client of the tensegrityd HTTP API (docs/DESIGN.md §11, §12).
+"""A client of the tensegrityd HTTP API (docs/DESIGN.md §11, §12), standard library only at its core.
 
 Every method is one route: it sends the request, and returns the parsed JSON reply (a dict), or the text
 of a CSV or Prometheus reply. An error reply raises ApiError carrying the problem+json; no daemon at the
-URL raises DaemonUnreachable.
+URL raises DaemonUnreachable. The *_df methods return pandas DataFrames when pandas is importable (else
+lists of records with numbers parsed); the plot_* methods need matplotlib (the [plot] extra).
 """
 
-import csv
-import io
+from __future__ import annotations
+
+import http.client
 import ipaddress
 import json
 import os
+import queue
 import sys
+import threading
 import time
 import urllib.error
 import urllib.parse
 import urllib.request
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import Any, Literal, Optional, Union
+
+from . import frames, plots
+
+JsonDict = dict[str, Any]
+# A progress argument of wait(): None/False (none), True (a bar on stderr) or a callable of each resource.
+Progress = Union[None, bool, Callable[[JsonDict], Any]]
+# A user attribute's value (a spec's "user_attrs").
+AttrValue = Union[str, int, float, bool]
 
 DEFAULT_URL = "http://127.0.0.1:8080"
 # The token file of a daemon started in the working folder with its default --db (data/tensegrity.db).
@@ -54,6 +68,15 @@ class ApiError(Exception):
         return [error.get("field", "") for error in self.errors]
 
 
+class AlreadyExists(ValueError):
+    """submit or create_experiment with if_exists: a job or experiment of that name exists (if_exists
+    "error"), or exists with a different request (if_exists "load"). existing is its resource."""
+
+    def __init__(self, message, existing):
+        self.existing = existing
+        super().__init__(message)
+
+
 class DaemonUnreachable(ConnectionError):
     """No daemon answered at the URL (refused, unknown host, timed out)."""
 
@@ -66,11 +89,19 @@ class DaemonUnreachable(ConnectionError):
             f"tensegrityd --db data/tensegrity.db --listen {host_port}")
 
 
+class Repeated(list):
+    """A query parameter given once per item (attr=a:1&attr=b:2), where a list is sent as JSON."""
+
+
 def _query(params):
-    """The query string of the params whose value is not None; dict or list values are sent as JSON."""
+    """The query string of the params whose value is not None; dict or list values are sent as JSON, a
+    Repeated value once per item."""
     items = []
     for key, value in params.items():
         if value is None:
+            continue
+        if isinstance(value, Repeated):
+            items.extend((key, str(item)) for item in value)
             continue
         if isinstance(value, (dict, list)):
             value = json.dumps(value, separators=(",", ":"))
@@ -78,6 +109,35 @@ def _query(params):
             value = "true" if value else "false"
         items.append((key, str(value)))
     return "?" + urllib.parse.urlencode(items) if items else ""
+
+
+def _attr_text(value: AttrValue) -> str:
+    """A user attribute's value as the attr= filter spells it: true/false, a number's repr, or the text."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _label_query(name: Optional[str], tags: Optional[Sequence[str]],
+                 attrs: Optional[Mapping[str, AttrValue]]) -> JsonDict:
+    """The name=, tag= and attr= filters of the job and experiment lists (docs/http.md)."""
+    if isinstance(tags, str):
+        tags = [tags]
+    return {"name": name, "tag": ",".join(tags) if tags else None,
+            "attr": Repeated(f"{key}:{_attr_text(value)}" for key, value in (attrs or {}).items()) or None}
+
+
+def _matches(given: Any, stored: Any) -> bool:
+    """Whether every field given is the stored one (the stored spec has every default filled in too)."""
+    if isinstance(given, dict) and isinstance(stored, dict):
+        return all(key in stored and _matches(value, stored[key]) for key, value in given.items())
+    if isinstance(given, bool) or isinstance(stored, bool):
+        return given is stored
+    if isinstance(given, (int, float)) and isinstance(stored, (int, float)):
+        return float(given) == float(stored)
+    if isinstance(given, list) and isinstance(stored, list):
+        return len(given) == len(stored) and all(_matches(a, b) for a, b in zip(given, stored))
+    return given == stored
 
 
 def _quote(identifier):
@@ -165,6 +225,97 @@ def find_token(url, token=None, token_file=None):
     return None
 
 
+class EventStream:
+    """GET /v1/events, read on a thread of its own: next(timeout_s) gives the next (event, data) pair,
+    data parsed from JSON, or None when none came in time; closed is true once the stream ended. The
+    stream's comment lines (its preamble, heartbeats) are skipped. Use it as a context manager."""
+
+    def __init__(self, client: "Client", connect_timeout_s: float = 5.0):
+        parts = urllib.parse.urlsplit(client.url)
+        connection_type = http.client.HTTPSConnection if parts.scheme == "https" else http.client.HTTPConnection
+        # The daemon sends a heartbeat every 15 s of silence: a read waits a little longer than that.
+        self._connection = connection_type(parts.hostname, parts.port, timeout=connect_timeout_s)
+        headers = {"Accept": "text/event-stream"}
+        if client.token:
+            headers["Authorization"] = "Bearer " + client.token
+        try:
+            self._connection.request("GET", (parts.path or "") + "/v1/events", headers=headers)
+            reply = self._connection.getresponse()
+        except (OSError, http.client.HTTPException) as error:
+            self._connection.close()
+            raise DaemonUnreachable(client.url, error) from None
+        if reply.status != 200 or not reply.getheader("Content-Type", "").startswith("text/event-stream"):
+            payload = reply.read()
+            self._connection.close()
+            try:
+                problem = json.loads(payload)
+            except ValueError:
+                problem = {}
+            raise ApiError(reply.status, problem if isinstance(problem, dict) else {}, "GET", "/v1/events")
+        if self._connection.sock is not None:
+            self._connection.sock.settimeout(30.0)
+        self._reply = reply
+        self._queue: queue.Queue = queue.Queue()
+        self.closed = False
+        self._thread = threading.Thread(target=self._read, name="tensegrity-events", daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        event, data = "message", []
+        try:
+            while True:
+                line = self._reply.readline()
+                if not line:
+                    break
+                line = line.decode("utf-8").rstrip("\r\n")
+                if not line:
+                    if data:
+                        self._queue.put((event, "\n".join(data)))
+                    event, data = "message", []
+                elif line.startswith(":"):
+                    continue
+                elif line.startswith("event:"):
+                    event = line[6:].strip()
+                elif line.startswith("data:"):
+                    data.append(line[5:].removeprefix(" "))
+        except (OSError, ValueError, http.client.HTTPException):
+            pass
+        finally:
+            self._queue.put(None)
+
+    def next(self, timeout_s: Optional[float]) -> Optional[tuple[str, Any]]:
+        """The next event as (name, data), or None when none came within timeout_s or the stream ended."""
+        if self.closed:
+            return None
+        try:
+            item = self._queue.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+        if item is None:
+            self.closed = True
+            return None
+        name, text = item
+        try:
+            return name, json.loads(text)
+        except ValueError:
+            return name, text
+
+    def close(self) -> None:
+        self.closed = True
+        try:
+            if self._connection.sock is not None:
+                self._connection.sock.shutdown(2)
+        except OSError:
+            pass
+        self._connection.close()
+
+    def __enter__(self) -> "EventStream":
+        return self
+
+    def __exit__(self, *_exc: Any) -> None:
+        self.close()
+
+
 class Client:
     """The daemon at url (else $TENSEGRITY_URL, else http://127.0.0.1:8080), sending the bearer token found
     by find_token (token, token_file, $TENSEGRITY_TOKEN, $TENSEGRITY_TOKEN_FILE, data/tensegrity.token for a
@@ -174,6 +325,8 @@ class Client:
         self.url = (url or os.environ.get("TENSEGRITY_URL") or DEFAULT_URL).rstrip("/")
         self.token = find_token(self.url, token, token_file)
         self.timeout_s = timeout_s
+        # Whether wait() and wait_experiment() follow GET /v1/events (else they poll).
+        self.use_events = True
 
     # ---- the one request function --------------------------------------------------------------
 
@@ -228,44 +381,143 @@ class Client:
                 return
             query["page_token"] = token
 
-    def _wait(self, get, is_done, timeout_s, poll_s, progress, default_bar):
-        """Polls get() until is_done(resource); progress is None/False, True (default_bar on stderr) or
-        a callable given each resource. Raises TimeoutError after timeout_s (None: no limit)."""
+    def _wait(self, get, is_done, timeout_s, poll_s, progress, default_bar, relevant=None):
+        """Waits until is_done(get()) and returns that resource; progress is None/False, True (default_bar
+        on stderr) or a callable given each resource seen. Follows GET /v1/events when it can (relevant
+        (event, data) says which events call for a new get(); None: every event's data is the resource),
+        else, or once the stream fails, polls every poll_s. Raises TimeoutError after timeout_s (None: no
+        limit)."""
         draw = default_bar if progress is True else (progress or None)
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
+
+        def remaining(limit):
+            return limit if deadline is None else max(0.0, min(limit, deadline - time.monotonic()))
+
+        def timed_out(resource):
+            if deadline is not None and time.monotonic() >= deadline:
+                raise TimeoutError(f"still not done after {timeout_s} s: {resource.get('state', '')}")
+
+        stream = None
+        if self.use_events:
+            try:
+                stream = EventStream(self, connect_timeout_s=min(5.0, self.timeout_s))
+            except (ApiError, DaemonUnreachable):
+                stream = None  # e.g. 503: too many streams open; poll instead
         try:
+            # Opened before the first read, the stream misses no change after it.
+            resource = get()
             while True:
-                resource = get()
                 if draw:
                     draw(resource)
                 if is_done(resource):
                     return resource
-                if deadline is not None and time.monotonic() >= deadline:
-                    raise TimeoutError(f"still not done after {timeout_s} s: {resource.get('state', '')}")
-                time.sleep(poll_s if deadline is None else max(0.0, min(poll_s, deadline - time.monotonic())))
+                timed_out(resource)
+                if stream is not None and not stream.closed:
+                    got = stream.next(remaining(1.0))
+                    if got is None:
+                        if stream.closed:
+                            resource = get()  # the stream ended: poll from here on
+                        continue
+                    event, data = got
+                    if event == "resync":
+                        resource = get()
+                    elif relevant is not None:
+                        if relevant(event, data):
+                            resource = get()
+                        else:
+                            continue
+                    elif isinstance(data, dict) and str(data.get("id")) == str(resource.get("id")):
+                        resource = get() if data.get("state") in FINAL_STATES or data.get("state") == "deleted" else data
+                    else:
+                        continue
+                else:
+                    time.sleep(remaining(poll_s))
+                    resource = get()
         finally:
+            if stream is not None:
+                stream.close()
             if progress is True:
                 sys.stderr.write("\n")
                 sys.stderr.flush()
 
     # ---- jobs ----------------------------------------------------------------------------------
 
-    def submit(self, spec):
-        """POST /v1/jobs: submits a job spec (a dict); returns the job resource (state queued)."""
+    def submit(self, spec: JsonDict, if_exists: Optional[Literal["load", "error"]] = None) -> JsonDict:
+        """POST /v1/jobs: submits a job spec (a dict); returns the job resource (state queued).
+
+        if_exists (the spec needs a "name"): "load" returns the newest job of that name when every field
+        the spec gives equals the stored spec's (which has the defaults filled in), and raises
+        AlreadyExists when it differs; "error" raises AlreadyExists when a job of that name exists.
+        None submits in any case."""
+        if if_exists is not None:
+            existing = self._existing("jobs", spec, if_exists)
+            if existing is not None:
+                if not _matches(spec, existing.get("spec") or {}):
+                    raise AlreadyExists(f"job {existing['id']} is named {spec['name']!r} with another spec",
+                                        existing)
+                return existing
         return self.request("POST", "/v1/jobs", spec)
+
+    def _existing(self, what: str, request: JsonDict, if_exists: str) -> Optional[JsonDict]:
+        """The newest job or experiment named as `request` is, for if_exists; None when there is none."""
+        if if_exists not in ("load", "error"):
+            raise ValueError("if_exists must be 'load', 'error' or None")
+        name = request.get("name")
+        if not name:
+            raise ValueError("if_exists needs the request's name")
+        page = self.request("GET", f"/v1/{what}", query={"name": name, "limit": 1})
+        found = page.get(what) or []
+        if not found:
+            return None
+        existing = self.job(found[0]["id"]) if what == "jobs" else self.experiment(found[0]["id"])
+        if if_exists == "error":
+            raise AlreadyExists(f"{what[:-1]} {existing['id']} is already named {name!r}", existing)
+        return existing
 
     def job(self, job_id):
         """GET /v1/jobs/{id}: spec, state, progress (and an evaluation job's results and summary)."""
         return self.request("GET", f"/v1/jobs/{_quote(job_id)}")
 
-    def jobs(self, status=None, limit=None, page_token=None):
+    def jobs(self, status: Optional[str] = None, limit: Optional[int] = None, page_token: Optional[str] = None,
+             name: Optional[str] = None, tags: Optional[Sequence[str]] = None,
+             attrs: Optional[Mapping[str, AttrValue]] = None) -> JsonDict:
         """GET /v1/jobs: one page, {"jobs": [...], "next_page_token"}; status is a state or a
-        comma-separated list of states."""
-        return self.request("GET", "/v1/jobs", query={"status": status, "limit": limit, "page_token": page_token})
+        comma-separated list of states; name, tags (all must match) and attrs (user attributes, all must
+        match) narrow the list on the daemon."""
+        return self.request("GET", "/v1/jobs", query={"status": status, "limit": limit, "page_token": page_token,
+                                                      **_label_query(name, tags, attrs)})
 
-    def iter_jobs(self, status=None, page_size=None):
-        """Every job (newest first), page after page."""
-        return self._pages("/v1/jobs", "jobs", {"status": status, "limit": page_size})
+    def iter_jobs(self, status: Optional[str] = None, page_size: Optional[int] = None, name: Optional[str] = None,
+                  tags: Optional[Sequence[str]] = None,
+                  attrs: Optional[Mapping[str, AttrValue]] = None) -> Iterator[JsonDict]:
+        """Every job (newest first), page after page, narrowed as in jobs()."""
+        return self._pages("/v1/jobs", "jobs", {"status": status, "limit": page_size,
+                                                **_label_query(name, tags, attrs)})
+
+    def find_jobs(self, name: Optional[str] = None, tags: Optional[Sequence[str]] = None,
+                  attrs: Optional[Mapping[str, AttrValue]] = None, status: Optional[str] = None) -> list[JsonDict]:
+        """Every job (newest first) with this name, all these tags and all these user attributes
+        ({"owner": "ana", "lr": 0.1}), filtered by the daemon."""
+        return list(self.iter_jobs(status=status, page_size=1000, name=name, tags=tags, attrs=attrs))
+
+    def jobs_df(self, status: Optional[str] = None, name: Optional[str] = None,
+                tags: Optional[Sequence[str]] = None, attrs: Optional[Mapping[str, AttrValue]] = None) -> Any:
+        """The jobs of find_jobs as a table, one row per job: id, name, kind, state, tags, generation,
+        evaluations, best_fitness_m, eta_s, created_at, updated_at and one attr.KEY column per user
+        attribute; a DataFrame with pandas, else a list of frames.JobRecord."""
+        records = []
+        for job in self.find_jobs(name=name, tags=tags, attrs=attrs, status=status):
+            spec = job.get("spec") or {}
+            progress = job.get("progress") or {}
+            record = {"id": job.get("id"), "name": job.get("name"), "kind": job.get("kind"),
+                      "state": job.get("state"), "tags": list(spec.get("tags") or []),
+                      "generation": progress.get("generation"), "evaluations": progress.get("evaluations"),
+                      "best_fitness_m": progress.get("best_fitness_m"), "eta_s": progress.get("eta_s"),
+                      "created_at": job.get("created_at"), "updated_at": job.get("updated_at")}
+            for key, value in (spec.get("user_attrs") or {}).items():
+                record["attr." + key] = value
+            records.append(record)
+        return frames.to_frame(records)
 
     def job_csv(self, job_id):
         """GET /v1/jobs/{id}?format=csv: an evaluation job's results as CSV text (one row per level and
@@ -301,6 +553,20 @@ class Client:
             if len(rows) < self.HISTORY_PAGE_ROWS:
                 return text
             after = int(rows[-1].split(",", 1)[0])
+
+    def history_df(self, job_id: Union[str, int]) -> Any:
+        """The job's history (one row per committed generation: generation, evaluations, best_m,
+        best_so_far_m, mean_m, ...) as a DataFrame with numeric dtypes when pandas is importable, else a
+        list of frames.HistoryRecord (numbers as int or float, null as None)."""
+        rows = self.history(job_id)
+        columns = list(rows[0]) if rows else ["generation", "evaluations", "best_m", "best_so_far_m", "mean_m",
+                                              "median_m", "worst_m", "wall_s"]
+        return frames.to_frame(rows, columns)
+
+    def plot_history(self, job: Any, ax: Any = None) -> Any:
+        """The learning curve of a job (its id, or a history_df frame) on ax (a new figure's axes when
+        None); returns the matplotlib Axes. Needs matplotlib (pip install 'tensegrity-client[plot]')."""
+        return plots.plot_history(self, job, ax)
 
     def events(self, job_id, after=None):
         """GET /v1/jobs/{id}/events: the job's event log (dicts with id, at, kind, message), oldest first;
@@ -344,11 +610,14 @@ class Client:
         """DELETE /v1/jobs/{id} (409 ApiError while it runs); returns {"id", "deleted": true}."""
         return self.request("DELETE", f"/v1/jobs/{_quote(job_id)}")
 
-    def wait(self, job_id, timeout_s=None, poll_s=0.5, progress=None):
-        """Polls the job until it is completed, failed or cancelled and returns it (check its "state").
+    def wait(self, job_id: Union[str, int], timeout_s: Optional[float] = None, poll_s: float = 0.5,
+             progress: Progress = None) -> JsonDict:
+        """Waits until the job is completed, failed or cancelled and returns it (check its "state").
 
-        progress: True draws a progress bar on stderr; a callable is called with each job resource
-        polled. Raises TimeoutError after timeout_s seconds (None: wait for ever)."""
+        Follows the daemon's event stream (GET /v1/events) and falls back to polling every poll_s when the
+        stream is unavailable (too many open, a proxy in the way) or ends. progress: True draws a progress
+        bar on stderr; a callable is called with each job resource seen. Raises TimeoutError after
+        timeout_s seconds (None: wait for ever)."""
         return self._wait(lambda: self.job(job_id), lambda job: job.get("state") in FINAL_STATES, timeout_s,
                           poll_s, progress, progress_bar)
 
@@ -402,25 +671,68 @@ class Client:
 
     # ---- experiments ---------------------------------------------------------------------------
 
-    def create_experiment(self, request=None, *, name=None, base=None, vary=None, arms=None, runs=None, **extra):
-        """POST /v1/experiments {name, base: job spec, vary: {"dotted.field": [values]} | arms: [{"name",
-        "set": {...}}], runs}; returns the experiment (its jobs are ordinary jobs, queued)."""
+    def create_experiment(self, request: Optional[JsonDict] = None, *, name: Optional[str] = None,
+                          base: Optional[JsonDict] = None, vary: Optional[JsonDict] = None,
+                          arms: Optional[list[JsonDict]] = None, runs: Optional[int] = None,
+                          tags: Optional[Sequence[str]] = None, user_attrs: Optional[Mapping[str, AttrValue]] = None,
+                          if_exists: Optional[Literal["load", "error"]] = None, **extra: Any) -> JsonDict:
+        """POST /v1/experiments {name, tags, user_attrs, base: job spec, vary: {"dotted.field": [values]} |
+        arms: [{"name", "set": {...}}], runs}; returns the experiment (its jobs are ordinary jobs, queued).
+
+        if_exists (needs a name): "load" returns the newest experiment of that name when its request (base,
+        vary or arms, runs, tags, user_attrs) is this one, else raises AlreadyExists; "error" raises
+        AlreadyExists when one of that name exists; None creates it in any case."""
         body = dict(request or {})
         body.update({key: value for key, value in
-                     dict(extra, name=name, base=base, vary=vary, arms=arms, runs=runs).items() if value is not None})
+                     dict(extra, name=name, base=base, vary=vary, arms=arms, runs=runs, tags=tags,
+                          user_attrs=user_attrs).items() if value is not None})
+        if "tags" in body:
+            body["tags"] = list(body["tags"])
+        if if_exists is not None:
+            existing = self._existing("experiments", body, if_exists)
+            if existing is not None:
+                if not _same_experiment(body, existing):
+                    raise AlreadyExists(f"experiment {existing['id']} is named {body['name']!r} with another "
+                                        "request", existing)
+                return existing
         return self.request("POST", "/v1/experiments", body)
 
     def experiment(self, experiment_id):
         """GET /v1/experiments/{id}: its jobs with their states and the summary per arm and between arms."""
         return self.request("GET", f"/v1/experiments/{_quote(experiment_id)}")
 
-    def experiments(self, limit=None, page_token=None):
-        """GET /v1/experiments: one page, {"experiments": [...], "next_page_token"}."""
-        return self.request("GET", "/v1/experiments", query={"limit": limit, "page_token": page_token})
+    def experiments(self, limit: Optional[int] = None, page_token: Optional[str] = None, name: Optional[str] = None,
+                    tags: Optional[Sequence[str]] = None, attrs: Optional[Mapping[str, AttrValue]] = None) -> JsonDict:
+        """GET /v1/experiments: one page, {"experiments": [...], "next_page_token"}, narrowed by name, tags
+        and user attributes (all must match) as in jobs()."""
+        return self.request("GET", "/v1/experiments", query={"limit": limit, "page_token": page_token,
+                                                             **_label_query(name, tags, attrs)})
 
-    def iter_experiments(self, page_size=None):
-        """Every experiment, page after page."""
-        return self._pages("/v1/experiments", "experiments", {"limit": page_size})
+    def iter_experiments(self, page_size: Optional[int] = None, name: Optional[str] = None,
+                         tags: Optional[Sequence[str]] = None,
+                         attrs: Optional[Mapping[str, AttrValue]] = None) -> Iterator[JsonDict]:
+        """Every experiment, page after page, narrowed as in experiments()."""
+        return self._pages("/v1/experiments", "experiments", {"limit": page_size, **_label_query(name, tags, attrs)})
+
+    def find_experiments(self, name: Optional[str] = None, tags: Optional[Sequence[str]] = None,
+                         attrs: Optional[Mapping[str, AttrValue]] = None) -> list[JsonDict]:
+        """Every experiment (newest first, list items) with this name, all these tags and attributes."""
+        return list(self.iter_experiments(page_size=1000, name=name, tags=tags, attrs=attrs))
+
+    def experiment_df(self, experiment_id: Union[str, int],
+                      table: Literal["curves", "runs", "comparisons", "test_comparisons"] = "curves") -> Any:
+        """One of the experiment's tidy tables (experiment_csv) as a DataFrame with numeric dtypes when
+        pandas is importable, else a list of records (frames.CurveRecord for curves) with numbers parsed.
+        curves: one row per arm, run and generation; runs: one per run; comparisons: one per pair of arms."""
+        text = self.experiment_csv(experiment_id, table=table)
+        return frames.to_frame(frames.read_records(text), frames.csv_header(text))
+
+    def plot_experiment(self, experiment_id: Union[str, int], ax: Any = None, x: str = "evaluations",
+                        band: str = "se") -> Any:
+        """Each arm's mean best-so-far with its SE band (band="ci95": 95 % CI) against evaluations (or
+        x="generations") on ax (a new figure's axes when None); returns the matplotlib Axes. Needs
+        matplotlib (pip install 'tensegrity-client[plot]')."""
+        return plots.plot_experiment(self, str(experiment_id), ax, x=x, band=band)
 
     def experiment_csv(self, experiment_id, table=None):
         """GET /v1/experiments/{id}?format=csv: the tidy CSV text (table: "curves", "runs",
@@ -446,9 +758,12 @@ class Client:
         """POST /v1/experiments/{id}/cancel: cancels its unfinished jobs."""
         return self.request("POST", f"/v1/experiments/{_quote(experiment_id)}/cancel")
 
-    def wait_experiment(self, experiment_id, timeout_s=None, poll_s=1.0, progress=None):
-        """Polls the experiment until it is completed, failed or cancelled (none of its jobs queued,
-        running or paused) and returns it, with its final summary. progress and timeout_s as in wait()."""
+    def wait_experiment(self, experiment_id: Union[str, int], timeout_s: Optional[float] = None,
+                        poll_s: float = 1.0, progress: Progress = None) -> JsonDict:
+        """Waits until the experiment is completed, failed or cancelled (none of its jobs queued, running
+        or paused) and returns it, with its final summary. Follows GET /v1/events (reading the experiment
+        again when one of its jobs changes state, and for progress at most every poll_s on a generation),
+        else polls every poll_s. progress and timeout_s as in wait()."""
 
         def done(experiment):
             if "state" in experiment:
@@ -456,8 +771,21 @@ class Client:
             jobs = experiment.get("jobs") or []
             return bool(jobs) and all(job.get("state") in FINAL_STATES for job in jobs)
 
-        return self._wait(lambda: self.experiment(experiment_id), done, timeout_s, poll_s, progress,
-                          experiment_progress_bar)
+        job_ids: set[str] = set()
+        last_get = [0.0]
+
+        def get():
+            experiment = self.experiment(experiment_id)
+            job_ids.update(str(job.get("job_id")) for job in experiment.get("jobs") or [])
+            last_get[0] = time.monotonic()
+            return experiment
+
+        def relevant(event, data):
+            if not isinstance(data, dict) or str(data.get("id")) not in job_ids:
+                return False
+            return event == "job" or (progress and time.monotonic() - last_get[0] >= poll_s)
+
+        return self._wait(get, done, timeout_s, poll_s, progress, experiment_progress_bar, relevant)
 
     # ---- operations ----------------------------------------------------------------------------
 
@@ -479,6 +807,22 @@ class Client:
         return self.request("GET", "/v1/openapi.json")
 
 
-def read_csv(text):
-    """The rows of a CSV reply as dicts of strings (csv.DictReader); no pandas needed."""
-    return list(csv.DictReader(io.StringIO(text)))
+def _same_experiment(request: JsonDict, existing: JsonDict) -> bool:
+    """Whether a stored experiment is the one `request` asks for: its base, vary or arms, runs and labels."""
+    given_arms = [{"name": arm.get("name"), "set": arm.get("set") or {}} for arm in request.get("arms") or []]
+    return (request.get("base") == existing.get("base") and request.get("vary") == existing.get("vary")
+            and (not given_arms or given_arms == existing.get("arms"))
+            and request.get("runs", 1) == existing.get("runs")
+            and list(request.get("tags") or []) == list(existing.get("tags") or [])
+            and dict(request.get("user_attrs") or {}) == dict(existing.get("user_attrs") or {}))
+
+
+def read_csv(text: str, numbers: bool = True) -> list[dict[str, Any]]:
+    """The rows of a CSV reply as dicts; no pandas needed. Numbers are int or float (an empty cell None)
+    except in identifier columns (id, job_id, arm, name, ...: frames.TEXT_COLUMNS); numbers=False gives
+    every cell as its text, as before version 0.1.0 of the package did by default."""
+    if not numbers:
+        import csv
+        import io
+        return list(csv.DictReader(io.StringIO(text)))
+    return frames.read_records(text)
