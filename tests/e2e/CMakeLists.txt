@@ -2,7 +2,7 @@
 add_executable(e2e_json json_get.cc)
 target_link_libraries(e2e_json PRIVATE nlohmann_json::nlohmann_json)
 
-foreach(name api cli crash_resume lifecycle bad_input input_bounds http_limits fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi dockerfile robustness examples experiment paper_scripts mpi bench_scripts events browser token concurrency_fuzz disk test_fitness terrain task)
+foreach(name api cli crash_resume lifecycle bad_input input_bounds http_limits fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi dockerfile robustness examples experiment paper_scripts mpi bench_scripts events browser token concurrency_fuzz disk test_fitness terrain task labels)
   add_test(NAME e2e_${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
                    $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>
@@ -36,6 +36,14 @@ add_test(NAME e2e_python_client
          COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/python/test_client.py $<TARGET_FILE:tensegrityd>
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tests/python)
 set_tests_properties(e2e_python_client PROPERTIES LABELS "e2e" TIMEOUT 300)
+# The Python client as a user installs it: a fresh venv (Debian's python3 -m venv --system-site-packages),
+# pip install --no-build-isolation --no-index ./clients/python, then tests/python/test_installed.py with
+# that venv's python against a live daemon (version, typed frames, a two-arm experiment to a PNG plot,
+# events-based waits, find by name/tag/attr, if_exists). About 40 s, most of it pip.
+add_test(NAME e2e_python_package
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/python/test_package.py $<TARGET_FILE:tensegrityd>
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/tests/python)
+set_tests_properties(e2e_python_package PROPERTIES LABELS "e2e" TIMEOUT 300)
 # The paper scripts' sweep statistics (clients/experiments/common.py: Student's t, paired and Welch tests,
 # Holm, a sweep table), no daemon.
 add_test(NAME paper_statistics COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/python/test_paper_stats.py)

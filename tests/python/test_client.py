@@ -97,6 +97,10 @@ class Daemon:
 
 
 DAEMON = None
+# The methods that need pandas or matplotlib or the labels, tested on the installed package
+# (tests/python/test_installed.py, ctest e2e_python_package).
+TESTED_INSTALLED = {"experiment_df", "find_experiments", "find_jobs", "history_df", "jobs_df", "plot_experiment",
+                    "plot_history"}
 CALLED = set()  # the public methods of Client the tests called
 EXPERIMENTS_SKIPPED = []
 
@@ -124,7 +128,8 @@ def tearDownModule():
     if DAEMON is not None:
         DAEMON.stop()
     # Every method of the client was called by some test (the experiments ones unless skipped).
-    expected = {name for name in PUBLIC_METHODS if not (EXPERIMENTS_SKIPPED and "experiment" in name)}
+    expected = {name for name in PUBLIC_METHODS
+                if not (EXPERIMENTS_SKIPPED and "experiment" in name) and name not in TESTED_INSTALLED}
     if not unittest_selected_tests() and expected - CALLED:
         raise AssertionError(f"methods of Client no test called: {sorted(expected - CALLED)}")
 

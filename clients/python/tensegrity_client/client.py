@@ -278,8 +278,8 @@ class EventStream:
                     event = line[6:].strip()
                 elif line.startswith("data:"):
                     data.append(line[5:].removeprefix(" "))
-        except (OSError, ValueError, http.client.HTTPException):
-            pass
+        except (OSError, ValueError, AttributeError, http.client.HTTPException):
+            pass  # the stream ended, or close() closed it under this read (http.client then trips on None)
         finally:
             self._queue.put(None)
 
