@@ -43,7 +43,13 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.join(REPO, "clients", "python"))
 
-from tensegrity_client import ApiError, Client, read_csv  # noqa: E402  (after the path is set)
+from tensegrity_client import ApiError, Client  # noqa: E402  (after the path is set)
+from tensegrity_client import read_csv as _read_csv  # noqa: E402
+
+
+def read_csv(text):
+    """The rows of a CSV reply as dicts of strings, as the scripts' tables copy them through unchanged."""
+    return _read_csv(text, numbers=False)
 
 # The sweep of the paper's Figure 7 (docs/evaluation.md).
 NOISE_LEVELS = [0, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0]

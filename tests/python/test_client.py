@@ -382,7 +382,7 @@ class PoliciesTest(ClientTest):
             self.skipTest("this daemon has no evaluation CSV yet (GET /v1/jobs/{id}?format=csv answers JSON)")
         rows = read_csv(text)
         self.assertEqual(len(rows), 2)  # one level, two seeds
-        self.assertEqual(sorted(row["seed"] for row in rows), ["1", "2"])
+        self.assertEqual(sorted(row["seed"] for row in rows), [1, 2])  # read_csv parses numbers
         self.assertEqual(sorted(float(row["distance_m"]) for row in rows),
                          sorted(result["distance_m"] for result in job["results"]))
 
