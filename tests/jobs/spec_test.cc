@@ -470,6 +470,9 @@ TEST(SpecTest, SpecsStoredBeforeTheDeclaredFieldsReadBackAndEchoTheSame) {
     // And the yaw of start jitter: the full turn, as the job ran.
     expected["condition"]["start_yaw_jitter_rad"] = std::numbers::pi;
     AddStoredWithout(expected);
+    // The labels came later: none (they are never read by the run).
+    expected["tags"] = nlohmann::json::array();
+    expected["user_attrs"] = nlohmann::json::object();
     EXPECT_EQ(ToJson(*spec), expected) << key;
     nlohmann::json repeated = stored;
     repeated["algorithm"]["repeats"] = 3;
