@@ -86,7 +86,9 @@ class InstalledTest(unittest.TestCase):
     def test_events_wait_sees_generations_and_the_end(self):
         job = self.client.submit(dict(TINY, name="pkg-events", budget={"generations": 3}))
         seen = []
+        started = time.monotonic()
         done = self.client.wait(job["id"], timeout_s=60, poll_s=30, progress=seen.append)
+        self.assertLess(time.monotonic() - started, 25)
         # poll_s=30 would take 30 s per poll: ending within the test's time means the events woke it.
         self.assertEqual(done["state"], "completed")
         generations = [r["progress"]["generation"] for r in seen]
