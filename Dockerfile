@@ -1,8 +1,16 @@
 # tensegrityd in two stages: build with the full toolchain, run with the runtime libraries only.
-#   docker build -t tensegrityd .
+#   docker build --build-arg REVISION=$(git rev-parse --short=12 HEAD) -t tensegrityd .
 #   docker run ... (README.md, "Docker": a volume for /data, which also keeps the bearer token)
+# The base images are given by tag; to pin them by digest (docs/operations.md, "Container image"):
+#   docker buildx imagetools inspect debian:bookworm       (the "Digest:" line of the index)
+#   docker build --build-arg BUILD_IMAGE=debian:bookworm@sha256:... \
+#                --build-arg RUNTIME_IMAGE=debian:bookworm-slim@sha256:... .
+ARG BUILD_IMAGE=debian:bookworm
+ARG RUNTIME_IMAGE=debian:bookworm-slim
 
-FROM debian:bookworm AS build
+FROM ${BUILD_IMAGE} AS build
+# The git commit of tensegrity_build_info (/metrics): the build context has no .git (.dockerignore).
+ARG REVISION=unknown
 WORKDIR /src
 COPY .ci/install-deps .ci/install-deps
 # The dashboard's npm packages too (server/web: embedded in tensegrityd at build time).
@@ -11,11 +19,24 @@ RUN bash .ci/install-deps && rm -rf /var/lib/apt/lists/*
 COPY . .
 # Warnings are not errors here: a newer compiler's new warning must not break a user's image build.
 RUN cmake --preset release -DTENSEGRITY_WERROR=OFF -DTENSEGRITY_BUILD_TESTS=OFF \
+      -DTENSEGRITY_GIT_COMMIT="${REVISION}" \
     && cmake --build --preset release \
     && install -d /out \
     && install -m 755 -s build/release/server/tensegrityd build/release/clients/tensegrity /out/
 
-FROM debian:bookworm-slim
+FROM ${RUNTIME_IMAGE}
+ARG REVISION=unknown
+# CMakeLists.txt's project VERSION (tests/e2e/dockerfile_test.sh keeps them equal).
+ARG VERSION=0.1.0
+# Where the source lives (the repository's URL), for the source label: give it with --build-arg.
+ARG SOURCE=
+# OCI image annotations (https://github.com/opencontainers/image-spec/blob/main/annotations.md).
+LABEL org.opencontainers.image.title="tensegrityd" \
+      org.opencontainers.image.description="Evolves controllers for six-rod tensegrity robots in Bullet, over an HTTP API with a web dashboard" \
+      org.opencontainers.image.version="${VERSION}" \
+      org.opencontainers.image.revision="${REVISION}" \
+      org.opencontainers.image.source="${SOURCE}" \
+      org.opencontainers.image.base.name="${RUNTIME_IMAGE}"
 # The shared libraries the two binaries load (ldd, then dpkg -S), by Debian package: Bullet (double
 # precision), NLopt, SQLite, spdlog, fmt, cpp-httplib and what it is built with (OpenSSL, zlib, Brotli),
 # Open MPI's library and what it loads (libevent, hwloc, udev: tensegrityd links MPI, docs/mpi.md; the
@@ -33,9 +54,10 @@ USER tensegrity
 WORKDIR /data
 VOLUME /data
 EXPOSE 8080
-# /healthz needs no token; "degraded" (the database cannot be written) still answers 200.
+# /healthz needs no token. It answers 200 while the daemon serves, "degraded" included (the database
+# cannot be written, an MPI rank is silent): the check fails unless the status is "ok".
 HEALTHCHECK --interval=30s --timeout=5s --start-period=10s --retries=3 \
-  CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+  CMD curl -fsS http://127.0.0.1:8080/healthz | grep -q '"status":"ok"' || exit 1
 # A non-loopback --listen needs a token (docs/http.md): the default one, made at the first start beside
 # the database in the volume (/data/tensegrity.token, 0600, and /data/tensegrity.header for curl), and
 # reused after. Give --token-file FILE after the image name to use a token of your own instead.

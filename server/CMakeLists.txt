@@ -21,6 +21,7 @@ add_library(tensegrity_http STATIC
   events.cc
   http.cc
   http_server.cc
+  log.cc
   openapi.cc
   options.cc
   problem.cc
@@ -35,6 +36,7 @@ add_library(tensegrity_http STATIC
 tensegrity_headers(tensegrity_http
   PUBLIC
     daemon.h
+    log.h
     options.h
     token.h
   INTERNAL
@@ -65,6 +67,23 @@ tensegrity_headers(tensegrity_client
 target_link_libraries(tensegrity_client PRIVATE PkgConfig::HTTPLIB)
 
 target_compile_definitions(tensegrity_http PRIVATE TENSEGRITY_VERSION="${PROJECT_VERSION}")
+# The git commit of tensegrity_build_info (/metrics): -DTENSEGRITY_GIT_COMMIT=... when given (the
+# Dockerfile's build context has no .git), else git's short commit at configure time (with "-dirty" for
+# uncommitted changes), else "unknown". On service.cc alone, so that a new commit recompiles one file.
+if(NOT DEFINED TENSEGRITY_GIT_COMMIT OR TENSEGRITY_GIT_COMMIT STREQUAL "")
+  set(TENSEGRITY_GIT_COMMIT unknown)
+  find_package(Git QUIET)
+  if(GIT_FOUND)
+    execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --abbrev=12 --match=NeVeR
+                    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE git_commit
+                    OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE git_result)
+    if(git_result EQUAL 0 AND NOT git_commit STREQUAL "")
+      set(TENSEGRITY_GIT_COMMIT ${git_commit})
+    endif()
+  endif()
+endif()
+message(STATUS "tensegrity_build_info commit: ${TENSEGRITY_GIT_COMMIT}")
+set_property(SOURCE service.cc APPEND PROPERTY COMPILE_DEFINITIONS TENSEGRITY_COMMIT="${TENSEGRITY_GIT_COMMIT}")
 
 # tensegrity_mpi: rank 0's communicator and the evaluator ranks of `mpirun -np N tensegrityd` (docs/mpi.md);
 # without MPI it is rank 0 of 1.

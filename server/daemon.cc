@@ -10,12 +10,14 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <mutex>
 #include <string_view>
 
 #include "server/events.h"
 #include "server/http_server.h"
+#include "server/log.h"
 #include "server/routes.h"
 #include "server/runner.h"
 #include "server/service.h"
@@ -283,8 +285,10 @@ std::optional<Reply> DaemonImpl::CheckHead(HttpRequest& request) const {
     if (match.allowed.empty()) {
       return refuse(NotFound("No route matches " + request.method.substr(0, 20) + " " + instance + "."));
     }
+    // The route table's methods of the path, and OPTIONS, which every path answers (this 204).
     std::string allow;
-    for (const std::string& method : match.allowed) allow += (allow.empty() ? "" : ", ") + method;
+    for (const std::string& method : match.allowed) allow += method + ", ";
+    allow += "OPTIONS";
     if (request.method == "OPTIONS") {
       Reply reply;
       reply.status = 204;
@@ -343,16 +347,24 @@ HttpCallbacks DaemonImpl::Callbacks() {
     if (status >= 500 && status != 503 && status != 505) error = Internal();
     return ProblemReply(error, head.path.substr(0, 200));
   };
-  // Request metrics, labelled by route template so that ids do not make new series. Any bytes may
-  // stand in the method: only the standard ones become label values, so that clients can neither add
-  // series without bound nor break the exposition format.
-  callbacks.log = [this](const HttpRequest& request, int status) {
+  // Request metrics and the access log, labelled by route template so that ids do not make new series
+  // (and the log never holds a query, which may carry the token). Any bytes may stand in the method:
+  // only the standard ones become label values, so that clients can neither add series without bound
+  // nor break the exposition format.
+  callbacks.log = [this](const HttpRequest& request, const ReplyRecord& reply) {
     static constexpr std::string_view kMethods[] = {"GET",    "HEAD",  "POST",   "PUT",
                                                     "DELETE", "PATCH", "OPTIONS"};
     const bool standard =
         std::find(std::begin(kMethods), std::end(kMethods), request.method) != std::end(kMethods);
-    metrics.CountRequest(standard ? request.method : "other", request.matched ? request.route : "unmatched",
-                         status);
+    const std::string method = standard ? request.method : "other";
+    const std::string route = request.matched ? request.route : "unmatched";
+    metrics.ObserveRequest(method, route, reply.status, reply.duration_s);
+    nlohmann::ordered_json fields = {
+        {"method", method},          {"route", route},
+        {"status", reply.status},    {"duration_ms", std::round(reply.duration_s * 1e6) / 1e3},
+        {"bytes", reply.body_bytes}, {"peer", request.remote_address}};
+    if (!reply.completed) fields["completed"] = false;
+    LogInfoWithFields("request", fields);
   };
   // Every reply: no framing by other sites (clickjacking), no content sniffing.
   callbacks.common_headers = {{"X-Content-Type-Options", "nosniff"},

@@ -276,7 +276,8 @@ class HttpServer::Impl {
       HttpRequest none;
       Reply reply = Problem(503, "Too many open connections; try again.", none);
       reply.headers.emplace_back("Retry-After", "1");
-      WriteReply(connection, reply, {.close = true});
+      size_t sent = 0;
+      WriteReply(connection, reply, {.close = true}, sent);
       ::close(fd);
       return;
     }
@@ -331,9 +332,13 @@ class HttpServer::Impl {
     return reply;
   }
 
-  void Log(const HttpRequest& request, int status) const {
+  // Reports one reply of a request whose first byte was read at `start`.
+  void Log(const HttpRequest& request, int status, size_t body_bytes, bool completed,
+           Clock::time_point start) const {
     try {
-      if (callbacks_.log) callbacks_.log(request, status);
+      const ReplyRecord record{status, body_bytes,
+                               std::chrono::duration<double>(Clock::now() - start).count(), completed};
+      if (callbacks_.log) callbacks_.log(request, record);
     } catch (...) {
       spdlog::error("exception in the HTTP log callback");
     }
@@ -355,7 +360,8 @@ class HttpServer::Impl {
 
   // Reads, answers and logs one request. True when the connection may carry another.
   bool ServeRequest(Connection& connection) {
-    const auto deadline = Clock::now() + std::chrono::seconds(options_.read_timeout_s);
+    const Clock::time_point start = Clock::now();
+    const auto deadline = start + std::chrono::seconds(options_.read_timeout_s);
     http::request_parser<http::string_body> parser;
     parser.header_limit(static_cast<std::uint32_t>(options_.max_header_bytes));
     parser.body_limit(options_.body_limit_bytes);
@@ -366,8 +372,9 @@ class HttpServer::Impl {
     // A refusal by the wire: the reply, then the connection closes (its framing cannot be trusted).
     const auto refuse = [&](int status, const std::string& detail) {
       Reply reply = Problem(status, detail, request);
-      WriteReply(connection, reply, {.close = true});
-      Log(request, status);
+      size_t sent = 0;
+      const bool written = WriteReply(connection, reply, {.close = true}, sent);
+      Log(request, status, sent, written, start);
       connection.LingeringClose();
       return false;
     };
@@ -441,11 +448,13 @@ class HttpServer::Impl {
     const bool has_body = parser.chunked() || (parser.content_length() && *parser.content_length() > 0);
     if (refused) {
       const bool unread = has_body && !parser.is_done();
-      WriteReply(connection, *refused,
-                 {.close = unread || !message.keep_alive(),
-                  .head_only = request.method == "HEAD",
-                  .http10 = message.version() == 10});
-      Log(request, refused->status);
+      size_t sent = 0;
+      const bool written = WriteReply(connection, *refused,
+                                      {.close = unread || !message.keep_alive(),
+                                       .head_only = request.method == "HEAD",
+                                       .http10 = message.version() == 10},
+                                      sent);
+      Log(request, refused->status, sent, written, start);
       if (unread) connection.LingeringClose();
       return !unread && message.keep_alive() && !connection.saw_eof();
     }
@@ -487,10 +496,11 @@ class HttpServer::Impl {
     }
     // A client that half-closed after its request gets its reply, and then the connection closes.
     const bool close = !message.keep_alive() || connection.saw_eof() || stopping_.load();
+    size_t sent = 0;
     const bool written = WriteReply(
         connection, reply,
-        {.close = close, .head_only = request.method == "HEAD", .http10 = message.version() == 10});
-    Log(request, reply.status);
+        {.close = close, .head_only = request.method == "HEAD", .http10 = message.version() == 10}, sent);
+    Log(request, reply.status, sent, written, start);
     return written && !close;
   }
 
@@ -518,8 +528,9 @@ class HttpServer::Impl {
     bool http10 = false;
   };
 
-  // Writes `reply` (its head, then its body or its stream). False when the client is gone.
-  bool WriteReply(Connection& connection, Reply& reply, ReplyMode mode) {
+  // Writes `reply` (its head, then its body or its stream), adding the body bytes written to `sent`.
+  // False when the client is gone.
+  bool WriteReply(Connection& connection, Reply& reply, ReplyMode mode, size_t& sent) {
     const auto timeout = std::chrono::milliseconds(options_.write_timeout_s * 1000);
     const bool no_body =
         reply.status == 204 || reply.status == 304 || (reply.status >= 100 && reply.status < 200);
@@ -538,20 +549,28 @@ class HttpServer::Impl {
     head += "\r\n";
     if (no_body || head_only || !reply.stream) {
       if (!no_body && !head_only) head += reply.body;
-      return connection.WriteAll(head, timeout);
+      if (!connection.WriteAll(head, timeout)) return false;
+      if (!no_body && !head_only) sent += reply.body.size();
+      return true;
     }
     if (!connection.WriteAll(head, timeout)) return false;
 
     // The stream, in chunks; between calls, a look at the client (and one probe once it sent FIN).
     const StreamWrite write = [&](std::string_view data) {
       if (data.empty()) return true;
-      if (!chunked) return connection.WriteAll(data, timeout);
-      char size[32];
-      const int n = std::snprintf(size, sizeof size, "%zx\r\n", data.size());
-      std::string chunk(size, static_cast<size_t>(n));
-      chunk.append(data);
-      chunk += "\r\n";
-      return connection.WriteAll(chunk, timeout);
+      bool ok = false;
+      if (!chunked) {
+        ok = connection.WriteAll(data, timeout);
+      } else {
+        char size[32];
+        const int n = std::snprintf(size, sizeof size, "%zx\r\n", data.size());
+        std::string chunk(size, static_cast<size_t>(n));
+        chunk.append(data);
+        chunk += "\r\n";
+        ok = connection.WriteAll(chunk, timeout);
+      }
+      if (ok) sent += data.size();
+      return ok;
     };
     bool probed = false;
     for (;;) {

@@ -39,6 +39,14 @@ struct HttpServerOptions {
   size_t max_header_bytes = 64 << 10;  // a longer head gets 431
 };
 
+// What the wire knows of one reply once it is written (or abandoned): the access log and the metrics.
+struct ReplyRecord {
+  int status = 0;
+  size_t body_bytes = 0;  // body bytes written (a stream's data without its chunk framing; 0 for HEAD)
+  double duration_s = 0;  // from the request's first byte read to its reply's last byte written [s]
+  bool completed = true;  // false when the client went away or a stream was cut short
+};
+
 // The daemon's side of the wire. Each callback runs on a connection thread and may run on many at once.
 struct HttpCallbacks {
   // Called once a request's head has been read, before its body: a reply refuses the request (its body
@@ -50,8 +58,8 @@ struct HttpCallbacks {
   // The reply for a request the wire refuses itself (400, 408, 413, 414, 417, 431, 501, 503, 505):
   // `head` holds what was read of it (possibly only the method and path, or nothing).
   std::function<Reply(int status, const std::string& detail, const HttpRequest& head)> problem;
-  // Called once per reply written (or abandoned), with its status: metrics.
-  std::function<void(const HttpRequest& request, int status)> log;
+  // Called once per reply written (or abandoned): the access log and metrics.
+  std::function<void(const HttpRequest& request, const ReplyRecord& reply)> log;
   // Headers added to every reply (security headers).
   std::vector<std::pair<std::string, std::string>> common_headers;
 };

@@ -2,7 +2,6 @@
 // Under mpirun (docs/mpi.md) rank 0 is the daemon, its evaluations run on ranks 1..N-1, which serve
 // tasks until rank 0 stops them.
 #include <signal.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -13,13 +12,15 @@
 #include <thread>
 
 #include "server/daemon.h"
+#include "server/log.h"
 #include "server/mpi.h"
 #include "server/options.h"
 #include "server/token.h"
 
 int main(int argc, char** argv) {
-  // Logs go to stderr (option warnings included); stdout carries only the "listening on" line.
-  spdlog::set_default_logger(spdlog::stderr_color_mt("tensegrityd"));
+  // Logs go to stderr (option warnings included); stdout carries only the "listening on" line. Text at
+  // info until the flags say otherwise (--log-format, --log-level).
+  server::InstallLogger("tensegrityd", "text", "info");
   // Block the stop signals in every thread (MPI's own threads too: before MPI starts them); one thread
   // waits for them with sigwait.
   sigset_t stop_signals;
@@ -38,10 +39,12 @@ int main(int argc, char** argv) {
     server::FinalizeMpi(world);
     return parsed.exit_code;
   }
+  const std::string logger_name =
+      world.rank > 0 ? "tensegrityd-rank" + std::to_string(world.rank) : "tensegrityd";
+  server::InstallLogger(logger_name, parsed.options->log_format, parsed.options->log_level);
 
   // An evaluator rank: the stop signals stay blocked (mpirun forwards them; rank 0 stops it).
   if (world.rank > 0) {
-    spdlog::set_default_logger(spdlog::stderr_color_mt("tensegrityd-rank" + std::to_string(world.rank)));
     const int code = server::ServeMpiTasks(world, parsed.options->threads);
     server::FinalizeMpi(world);
     return code;

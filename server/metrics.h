@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -23,25 +24,48 @@ struct Histogram {
   void Observe(double value_s);
 };
 
+// The build of the daemon: tensegrity_build_info{version, commit}.
+struct BuildInfo {
+  std::string version;
+  std::string commit;  // git's short commit at configure time, "unknown" outside a git checkout
+};
+
+// The process's own figures at scrape time (read from /proc/self by ReadProcessStats); an absent one
+// is not exported.
+struct ProcessStats {
+  std::optional<double> cpu_s;           // user and system CPU time since start [s]
+  std::optional<double> resident_bytes;  // resident set size [B]
+  std::optional<double> start_time_s;    // start, since the Unix epoch [s]
+  std::optional<double> open_fds;        // open file descriptors
+  std::optional<double> max_fds;         // the soft limit of open file descriptors
+};
+
+// The process figures of Linux's /proc/self/stat, /proc/stat, /proc/self/fd and getrlimit; whatever
+// cannot be read stays absent.
+ProcessStats ReadProcessStats();
+
 // Every metric the daemon exports. Thread safety: basic (internally locked; shared by all threads).
 class Metrics {
  public:
   Metrics();
 
-  // One HTTP request answered: `route` is the route template (or "unmatched"), `status` the HTTP status.
-  void CountRequest(const std::string& method, const std::string& route, int status);
+  // One HTTP request answered: `route` is the route template (or "unmatched"), `status` the HTTP status,
+  // `duration_s` the time from its first byte to its reply's last (a stream's whole life).
+  void ObserveRequest(const std::string& method, const std::string& route, int status, double duration_s);
   // One evaluation took `seconds` of wall time on MPI rank `rank` (0 without MPI).
   void ObserveEvaluation(double seconds, int rank = 0);
   // One generation's store transaction took `seconds`.
   void ObserveCommit(double seconds);
 
-  // The Prometheus text. `jobs_by_state` (from the store) and `event_streams` (open GET /v1/events
-  // streams) are sampled by the caller at scrape time.
-  std::string Render(const std::map<std::string, int64_t>& jobs_by_state, size_t event_streams = 0) const;
+  // The Prometheus text. `jobs_by_state` (from the store), `event_streams` (open GET /v1/events
+  // streams) and `process` are sampled by the caller at scrape time.
+  std::string Render(const std::map<std::string, int64_t>& jobs_by_state, size_t event_streams = 0,
+                     const BuildInfo& build = {}, const ProcessStats& process = {}) const;
 
  private:
   mutable std::mutex mutex_;
   std::map<std::tuple<std::string, std::string, int>, uint64_t> requests_;
+  std::map<std::string, Histogram> request_seconds_;  // by route template (or "unmatched")
   std::map<int, uint64_t> evaluations_by_rank_;
   Histogram evaluation_seconds_;
   Histogram commit_seconds_;

@@ -393,9 +393,12 @@ json ResponseSchemas() {
   s["Health"] = {
       {"type", "object"},
       {"description",
-       "Liveness: `degraded` (still 200) when the store is failing, or an MPI evaluator rank is silent."},
+       "Liveness: `degraded` (still 200: the daemon serves; the container's health check fails on it) when "
+       "the store is failing, or an MPI evaluator rank is silent."},
       {"properties",
        {{"status", {{"type", "string"}, {"enum", {"ok", "degraded"}}}},
+        {"version", String("the daemon's version (as tensegrity_build_info of /metrics)")},
+        {"uptime_s", Number("time since the daemon started [s]")},
         {"active_jobs", Integer("jobs running now")},
         {"mpi_ranks", Integer("processes of the MPI job the daemon runs in (1 without MPI; docs/mpi.md)", 1)},
         {"store", String("the store's fault, when degraded")},
@@ -405,7 +408,7 @@ json ResponseSchemas() {
                       {{"rank", Integer("its MPI rank", 1)},
                        {"silent_s", Number("since its last message [s]")}}),
                "the silent MPI ranks, when degraded by the MPI watchdog")}}},
-      {"required", {"status", "active_jobs", "mpi_ranks"}}};
+      {"required", {"status", "version", "uptime_s", "active_jobs", "mpi_ranks"}}};
   s["Deleted"] =
       Object("A deleted job.", {{"deleted", {{"type", "boolean"}, {"const", true}}}, {"id", Id("the job")}});
   s["BackupResult"] = Object("A backup written.",
@@ -435,7 +438,8 @@ const std::vector<ProblemType> kProblemTypes = {
     {"range-not-satisfiable", 416,
      "A malformed Range header (well-formed ones are ignored: replies are always whole)."},
     {"unprocessable-content", 422,
-     "The body or a query parameter is well-formed but invalid: `errors` names every bad field with its "
+     "The body or a query parameter is well-formed but invalid, or a query parameter is not one the route "
+     "takes: `errors` names every bad field (or parameter) with its "
      "dotted path and why."},
     {"internal-server-error", 500, "A bug in the daemon; the log has the cause."},
     {"not-implemented", 501, "The route is part of the API but not built yet."},
@@ -544,6 +548,7 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
     std::vector<int> problems = route.problems;
     if (route.auth && options.token_required) problems.push_back(401);
     if (std::string(route.method) != "GET") problems.push_back(403);
+    problems.push_back(422);  // any route: a query parameter it does not declare
     problems.push_back(500);
     for (int status : problems) {
       const std::string key = std::to_string(status);

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "server/log.h"
 #include "server/token.h"
 
 namespace server {
@@ -113,6 +114,15 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
          "under mpirun: an evaluator rank silent this long makes /healthz degraded and interrupts its "
          "jobs (0: off)")
       ->check(CLI::Range(0.0, 86400.0))
+      ->capture_default_str();
+  // The log (server/log.h): its format and the lowest level written.
+  app.add_option("--log-format", options.log_format,
+                 "the log on stderr: text, or json (one object per line: ts, level, logger, msg and fields)")
+      ->check(CLI::IsMember(kLogFormats))
+      ->capture_default_str();
+  app.add_option("--log-level", options.log_level,
+                 "the lowest level logged: trace, debug, info (one access line per request), warn or error")
+      ->check(CLI::IsMember(kLogLevels))
       ->capture_default_str();
   // Anomaly tests only: "write:N" fails the Nth store write after start-up (see store/ fault injection).
   app.add_option("--fault-injection", options.fault_spec)->group("");

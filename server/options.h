@@ -44,6 +44,10 @@ struct DaemonOptions {
   // ping) for this long makes /healthz degraded and interrupts the jobs waiting on it (docs/mpi.md);
   // 0 turns the watchdog off.
   double mpi_watchdog_s = 60.0;
+  // The log on stderr (server/log.h, docs/operations.md): --log-format text|json, --log-level
+  // trace|debug|info|warn|error.
+  std::string log_format = "text";
+  std::string log_level = "info";
   // Not a flag: under mpirun, rank 0's evaluator ranks (server/mpi.h, docs/mpi.md); null runs here.
   std::shared_ptr<jobs::RemoteEvaluator> remote;
 };

@@ -625,10 +625,10 @@ std::vector<Route> RouteTable() {
      "Copies the database, while jobs keep running, into a new file on the daemon's machine, in the daemon's backup folder (--backup-dir, by default the database's folder) or below it: `path` is refused with 422 when it is relative, not a new .db file, or outside that folder once symbolic links are resolved, and with 507 when its file system has less free space than the database's size plus --backup-reserve-mib.",
      {}, "BackupRequest", true, {O{200, "The backup written", "BackupResult"}}, {400, 409, 413, 422, 503, 507}, true, /*heavy=*/true},
     {"GET", "/healthz", &HandleHealth, "getHealth", "operations", "Liveness",
-     "Always 200 while the daemon serves; `degraded` when the store is failing. Needs no token.",
+     "Always 200 while the daemon serves, with its version and uptime; `status` is `degraded` when the store is failing or an MPI evaluator rank is silent (the Docker image's health check fails then). Needs no token.",
      {}, "", false, {O{200, "The daemon's health", "Health"}}, {}, false},
     {"GET", "/metrics", &HandleMetrics, "getMetrics", "operations", "Prometheus metrics",
-     "Jobs by state, evaluations, requests by route and status, in the Prometheus text format.",
+     "The build (tensegrity_build_info), the process (CPU, memory, start time, file descriptors), jobs by state, evaluations, requests by route and status, and request durations by route (http_request_duration_seconds), in the Prometheus text format.",
      {}, "", false, {O{200, "The metrics", "", "text/plain; version=0.0.4"}}, {}, true},
     {"GET", "/v1/openapi.json", &HandleOpenApi, "getOpenApi", "documentation", "This document",
      "The OpenAPI 3.1 document of the API. Needs no token.",
@@ -747,8 +747,31 @@ Reply ExceptionReply(std::exception_ptr exception, const std::string& instance) 
   return ProblemReply(Internal(), instance);
 }
 
+namespace {
+
+// The query parameters of `request` that `route` does not declare, each named with the ones it takes
+// (a misspelt filter must not silently list everything).
+std::vector<FieldError> UnknownQueryParams(const Route& route, const HttpRequest& request) {
+  std::string known;
+  for (const Param& param : route.query) known += (known.empty() ? "" : ", ") + std::string(param.name);
+  std::vector<FieldError> errors;
+  for (auto it = request.query.begin(); it != request.query.end(); it = request.query.upper_bound(it->first)) {
+    const std::string& name = it->first;
+    const bool declared = std::any_of(route.query.begin(), route.query.end(),
+                                      [&](const Param& param) { return name == param.name; });
+    if (declared) continue;
+    errors.push_back({name.substr(0, 100), std::string("is not a query parameter of ") + route.method + " " +
+                                               route.path + (known.empty() ? "; it takes none" : "; it takes " + known)});
+  }
+  return errors;
+}
+
+}  // namespace
+
 Reply Dispatch(const Route& route, Service& service, const HttpRequest& request) {
   try {
+    if (std::vector<FieldError> unknown = UnknownQueryParams(route, request); !unknown.empty())
+      return ProblemReply(Unprocessable(std::move(unknown)), request.path);
     Expected<Reply> reply = route.handler(service, request);
     if (!reply) return ProblemReply(reply.error(), request.path);
     return std::move(reply).value();

@@ -76,8 +76,10 @@ struct Outcome {
 
 // One route, everything the daemon and its API document know of it: `path` is an OpenAPI template
 // ("/v1/jobs/{id}"); `operation_id` is stable (clients generate method names from it); `request` names
-// the component schema of the JSON body ("" for none); `problems` lists the error statuses the handler
-// answers with (401 when a token is set, 403 for state changes and 500 are added to every route);
+// the component schema of the JSON body ("" for none); `query` declares every query parameter the route
+// takes (one line each: Dispatch refuses any other with 422 naming it, and the API document lists them);
+// `problems` lists the error statuses the handler answers with (401 when a token is set, 403 for state
+// changes, 422 for an undeclared query parameter and 500 are added to every route);
 // `auth` is false for the routes anyone may read (/healthz, the documentation); `heavy` marks a route
 // whose work or reply is large (a simulation, a checkpoint decoded, many rows): at most
 // --max-heavy-requests of them run at once, the rest get 503 with Retry-After.
@@ -119,8 +121,9 @@ RouteMatch MatchRoute(std::span<const Route> routes, std::string_view method, st
 // routes declared with auth = false; an unknown path needs it (so that a 401 hides which paths exist).
 bool RequiresToken(std::span<const Route> routes, std::string_view path);
 
-// Runs a route's handler and turns its outcome into a reply: an ApiError becomes problem+json; any
-// exception becomes a 500 that says nothing about its cause (logged instead).
+// Runs a route's handler and turns its outcome into a reply: a query parameter the route does not declare
+// is a 422 naming it (the handler does not run); an ApiError becomes problem+json; any exception becomes
+// a 500 that says nothing about its cause (logged instead).
 Reply Dispatch(const Route& route, Service& service, const HttpRequest& request);
 
 // The one place that turns an ApiError into a reply (application/problem+json).

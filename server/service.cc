@@ -609,7 +609,10 @@ OpenApiOptions Service::ApiOptions() const { return {!options_.token.empty(), TE
 Expected<nlohmann::json> Service::Health() {
   // Degraded while job writes fail (disk full, I/O error, busy): reads still work, and the jobs hit
   // are interrupted, to be resumed once the disk recovers (docs/jobs.md).
+  const double uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
   nlohmann::json health = {{"status", "ok"},
+                           {"version", TENSEGRITY_VERSION},
+                           {"uptime_s", std::round(uptime_s * 1000) / 1000},
                            {"active_jobs", runner_.active()},
                            {"mpi_ranks", options_.remote ? options_.remote->ranks() : 1}};
   if (auto fault = runner_.StoreFault()) {
@@ -649,7 +652,8 @@ std::string Service::MetricsText() {
     // The metrics stay available without the job counts (the store's fault shows in /healthz).
     spdlog::warn("metrics: cannot count the jobs: {}", counts.error().message);
   }
-  return metrics_.Render(by_state, events_->subscribers());
+  return metrics_.Render(by_state, events_->subscribers(), {TENSEGRITY_VERSION, TENSEGRITY_COMMIT},
+                         ReadProcessStats());
 }
 
 }  // namespace server

@@ -2,6 +2,7 @@
 // serialise; the Service validates against the store and the runner and never sees HTTP.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -155,6 +156,7 @@ class Service {
   store::Store& store_;
   Runner& runner_;
   Metrics& metrics_;
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();  // uptime_s
   std::shared_ptr<EventBus> events_ =
       EventBus::Create(kMaxEventStreams, kMaxEventStreamsPerClient, kEventQueueCapacity);
 };

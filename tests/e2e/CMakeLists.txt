@@ -2,7 +2,7 @@
 add_executable(e2e_json json_get.cc)
 target_link_libraries(e2e_json PRIVATE nlohmann_json::nlohmann_json)
 
-foreach(name api cli crash_resume lifecycle bad_input input_bounds http_limits fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi dockerfile robustness examples experiment paper_scripts mpi bench_scripts events browser token concurrency_fuzz disk test_fitness terrain task)
+foreach(name api cli observability crash_resume lifecycle bad_input input_bounds http_limits fault_injection job_failure http_hardening database stop race steps_limit slow_clients all_algorithms readme docs_tables openapi dockerfile robustness examples experiment paper_scripts mpi bench_scripts events browser token concurrency_fuzz disk test_fitness terrain task)
   add_test(NAME e2e_${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.sh $<TARGET_FILE:tensegrityd>
                    $<TARGET_FILE:tensegrity> $<TARGET_FILE:e2e_json>

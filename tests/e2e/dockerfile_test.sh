@@ -4,7 +4,11 @@
 # debian:bookworm-slim base: libc6, libgcc-s1, libstdc++6, which apt itself needs), every package named
 # there exists in Debian, and the image runs as a non-root user with a health check on /healthz and a
 # bearer token (the default one, beside the database in the volume);
-# .dockerignore keeps host build trees and databases out of the build context.
+# .dockerignore keeps host build trees and databases out of the build context. The base images are
+# debian:bookworm and debian:bookworm-slim, by build arguments that may pin a digest; the OCI labels
+# are there (the version CMake's); and the health check's own command, run against a real daemon,
+# succeeds while /healthz is ok and fails while it is degraded (store writes failing) and when the
+# daemon is gone.
 # Usage: dockerfile_test.sh TENSEGRITYD TENSEGRITY E2E_JSON
 source "$(dirname "$0")/common.sh"
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
@@ -13,7 +17,28 @@ BASE_IMAGE_PACKAGES="libc6 libgcc-s1 libstdc++6"
 
 # The runtime stage: everything after the last FROM.
 RUNTIME=$(awk '/^FROM /{stage=""} {stage = stage $0 "\n"} END {printf "%s", stage}' "$DOCKERFILE")
-grep -q '^FROM debian:bookworm-slim' <<<"$RUNTIME" || fail "the runtime stage is not debian:bookworm-slim"
+# The base images: FROM ${ARG} with the ARG's default declared before the first FROM, a tag or a digest.
+base_of() {  # base_of FROM-LINE: the image it names, its ${ARG} resolved
+  local image=${1#FROM } name
+  image=${image%% *}
+  if [[ $image =~ ^\$\{([A-Z_]+)\}$ ]]; then
+    name=${BASH_REMATCH[1]}
+    image=$(sed -n "0,/^FROM /s/^ARG $name=\(.*\)$/\1/p" "$DOCKERFILE")
+  fi
+  echo "$image"
+}
+BUILD_BASE=$(base_of "$(grep -m1 '^FROM ' "$DOCKERFILE")")
+RUNTIME_BASE=$(base_of "$(grep '^FROM ' <<<"$RUNTIME")")
+[[ $BUILD_BASE =~ ^debian:bookworm(@sha256:[0-9a-f]{64})?$ ]] || fail "the build stage is not debian:bookworm: $BUILD_BASE"
+[[ $RUNTIME_BASE =~ ^debian:bookworm-slim(@sha256:[0-9a-f]{64})?$ ]] || fail "the runtime stage is not debian:bookworm-slim: $RUNTIME_BASE"
+# OCI labels; the version is CMake's project version, the revision also reaches tensegrity_build_info.
+VERSION=$(sed -n 's/^project(tensegrityd VERSION \([0-9.]*\).*/\1/p' "$ROOT/CMakeLists.txt")
+grep -q "^ARG VERSION=$VERSION\$" <<<"$RUNTIME" || fail "the image's VERSION is not CMakeLists.txt's $VERSION"
+for label in title description version revision source; do
+  grep -q "org\.opencontainers\.image\.$label=\"[^\"]*\"" <<<"$RUNTIME" || fail "no OCI label image.$label"
+done
+grep -q 'org.opencontainers.image.revision="${REVISION}"' <<<"$RUNTIME" || fail "the revision label is not the REVISION argument"
+grep -q -- '-DTENSEGRITY_GIT_COMMIT="${REVISION}"' "$DOCKERFILE" || fail "the build does not pass REVISION to CMake"
 # The packages of its apt-get install line(s): words after --no-install-recommends up to the next &&.
 RUNTIME_PACKAGES=$(tr '\\\n' '  ' <<<"$RUNTIME" | grep -o 'no-install-recommends[^&]*' |
   sed 's/no-install-recommends//' | tr -s ' ' '\n' | sed '/^$/d' | sort -u)
@@ -57,4 +82,28 @@ grep -q '"--db", "/data/' <<<"$ENTRY" && grep -q '^VOLUME /data' <<<"$RUNTIME" |
 for pattern in build/ data/ '*.db'; do
   grep -qxF "$pattern" "$ROOT/.dockerignore" || fail ".dockerignore lacks $pattern"
 done
-echo "PASS: Dockerfile runtime stage covers $checked library loads; $(wc -w <<<"$RUNTIME_PACKAGES") packages exist"
+# The health check's command (the shell form of its CMD), run here against a real daemon on its port.
+CHECK=$(tr '\\\n' '  ' <<<"$RUNTIME" | grep -o 'HEALTHCHECK .*' | sed 's/^.* CMD //; s/ ENTRYPOINT.*//; s/ # .*//')
+grep -q 'http://127.0.0.1:8080/healthz' <<<"$CHECK" || fail "the health check does not ask /healthz on 8080: $CHECK"
+run_check() { sh -c "${CHECK//http:\/\/127.0.0.1:8080/$URL}" >/dev/null 2>&1; }
+DB="$WORK/healthy.db"
+start_daemon --no-token
+run_check || fail "the health check fails on a healthy daemon: $CHECK"
+stop_daemon
+! run_check || fail "the health check passes with no daemon"
+# Every store write from the 4th on fails (past the submission): the job's writes fail, /healthz is
+# degraded (still 200).
+DB="$WORK/degraded.db"
+start_daemon --no-token --fault-injection 4+
+req POST /v1/jobs -d '{"algorithm": {"name": "random", "samples": 2}, "episode": {"settle_s": 0.2, "duration_s": 0.5}, "budget": {"generations": 3}, "seed": 1}'
+expect_status 201 "a job on a failing store"
+for ((i = 0; i < 600; i++)); do
+  [[ $(curl -s "$URL/healthz" | json /status) == degraded ]] && break
+  sleep 0.05
+done
+req GET /healthz
+[[ $STATUS == 200 && $(json /status <<<"$BODY") == degraded ]] || fail "no degraded /healthz: $STATUS $BODY"
+! run_check || fail "the health check passes while /healthz is degraded: $CHECK"
+stop_daemon
+
+echo "PASS: Dockerfile runtime stage covers $checked library loads; $(wc -w <<<"$RUNTIME_PACKAGES") packages exist; bases $BUILD_BASE, $RUNTIME_BASE; the health check fails while degraded"
