@@ -113,7 +113,8 @@ for ((i = 0; i < 5; i++)); do curl -sf "$URL/healthz" >/dev/null; done
 curl -sf "$URL/metrics" >"$WORK/after.prom"
 # procps' view of the daemon, an independent reader of the same figures: elapsed s, RSS KiB, CPU s.
 read -r ps_elapsed_s ps_rss_kib ps_cpu_s < <(ps -o etimes=,rss=,times= -p "$DAEMON_PID")
-"$PY" - "$WORK/before.prom" "$WORK/after.prom" "$version" "$DAEMON_PID" "$ps_elapsed_s" "$ps_rss_kib" "$ps_cpu_s" <<'EOF' || fail "/metrics"
+ps_start_s=$(($(date +%s) - ps_elapsed_s))
+"$PY" - "$WORK/before.prom" "$WORK/after.prom" "$version" "$DAEMON_PID" "$ps_start_s" "$ps_rss_kib" "$ps_cpu_s" <<'EOF' || fail "/metrics"
 import os, re, sys, time
 SAMPLE = re.compile(r'^([a-zA-Z_:][a-zA-Z0-9_:]*)(\{(.*)\})? (\S+)$')
 LABEL = re.compile(r'([a-zA-Z_][a-zA-Z0-9_]*)="((?:[^"\\]|\\.)*)"')
@@ -137,7 +138,7 @@ def parse(path):
 before, _ = parse(sys.argv[1])
 after, types = parse(sys.argv[2])
 version, pid = sys.argv[3], int(sys.argv[4])
-ps_elapsed_s, ps_rss_kib, ps_cpu_s = (float(x) for x in sys.argv[5:8])
+ps_start_s, ps_rss_kib, ps_cpu_s = (float(x) for x in sys.argv[5:8])
 
 info = [k for k in after if k[0] == "tensegrity_build_info"]
 assert len(info) == 1 and after[info[0]] == 1, info
@@ -147,12 +148,12 @@ assert labels["version"] == version and labels["commit"], labels
 for name, kind in (("process_cpu_seconds_total", "counter"), ("process_resident_memory_bytes", "gauge"),
                    ("process_start_time_seconds", "gauge"), ("process_open_fds", "gauge")):
     assert types.get(name) == kind, f"{name}: {types.get(name)}"
-# Against ps and /proc/PID/fd read from here. Tolerances: ps rounds the elapsed time down to whole
-# seconds and the start time has clock-tick (10 ms) resolution, so 2 s; RSS moves between the two reads
+# Against ps and /proc/PID/fd read from here. Tolerances: ps's start (the clock when ps ran minus the
+# elapsed time) is in whole seconds, rounded both ways, and ours has clock-tick (10 ms) resolution, so 2 s; RSS moves between the two reads
 # (a few MiB while curl talks to it), so a factor of 2; ps's CPU time is whole seconds, so 1 s; a file
 # descriptor or two open and close between the reads (connections), so 4.
 value = lambda name: after[(name, frozenset())]
-assert abs(value("process_start_time_seconds") - (time.time() - ps_elapsed_s)) < 2, value("process_start_time_seconds")
+assert abs(value("process_start_time_seconds") - ps_start_s) < 2, (value("process_start_time_seconds"), ps_start_s)
 rss_bytes = ps_rss_kib * 1024
 assert rss_bytes / 2 < value("process_resident_memory_bytes") < rss_bytes * 2, (value("process_resident_memory_bytes"), rss_bytes)
 assert abs(value("process_cpu_seconds_total") - ps_cpu_s) <= 1, (value("process_cpu_seconds_total"), ps_cpu_s)
