@@ -755,13 +755,15 @@ std::vector<FieldError> UnknownQueryParams(const Route& route, const HttpRequest
   std::string known;
   for (const Param& param : route.query) known += (known.empty() ? "" : ", ") + std::string(param.name);
   std::vector<FieldError> errors;
-  for (auto it = request.query.begin(); it != request.query.end(); it = request.query.upper_bound(it->first)) {
+  for (auto it = request.query.begin(); it != request.query.end();
+       it = request.query.upper_bound(it->first)) {
     const std::string& name = it->first;
     const bool declared = std::any_of(route.query.begin(), route.query.end(),
                                       [&](const Param& param) { return name == param.name; });
     if (declared) continue;
     errors.push_back({name.substr(0, 100), std::string("is not a query parameter of ") + route.method + " " +
-                                               route.path + (known.empty() ? "; it takes none" : "; it takes " + known)});
+                                               route.path +
+                                               (known.empty() ? "; it takes none" : "; it takes " + known)});
   }
   return errors;
 }

@@ -179,6 +179,26 @@ TEST(RoutesTest, SecurityIsDeclaredOnlyWithAToken) {
   EXPECT_EQ(secured["paths"]["/healthz"]["get"]["security"], nlohmann::json::array());
 }
 
+// Dispatch refuses a query parameter a route does not declare with 422 on every route, so the document
+// lists 422 on every operation, and each declared parameter once (the route table's one declaration).
+TEST(RoutesTest, EveryOperationDocumentsTheUndeclaredParameter422AndItsParametersOnce) {
+  const std::vector<Route> routes = RouteTable();
+  const nlohmann::json document = OpenApiDocument(routes, {false, "0"});
+  for (const Route& route : routes) {
+    std::string method = route.method;
+    for (char& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    const nlohmann::json& operation = document["paths"][route.path][method];
+    EXPECT_TRUE(operation["responses"].contains("422")) << route.operation_id;
+    std::set<std::string> names;
+    for (const nlohmann::json& parameter : operation.value("parameters", nlohmann::json::array())) {
+      if (parameter["in"] == "query") {
+        EXPECT_TRUE(names.insert(parameter["name"]).second) << parameter;
+      }
+    }
+    EXPECT_EQ(names.size(), route.query.size()) << route.operation_id;
+  }
+}
+
 TEST(RoutesTest, EveryProblemTypeHasAPage) {
   for (const ProblemType& type : ProblemTypes()) {
     EXPECT_NE(ProblemPageHtml(type.slug).find(std::to_string(type.status)), std::string::npos) << type.slug;
