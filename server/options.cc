@@ -39,6 +39,7 @@ std::string BackupFolder(const DaemonOptions& options) {
 ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   DaemonOptions options;
   CLI::App app{"tensegrityd: optimisation jobs for a six-rod tensegrity robot, over HTTP"};
+  app.set_version_flag("--version", "tensegrityd " TENSEGRITY_VERSION);
   std::string listen = options.host + ":" + std::to_string(options.port);
   app.add_option("--db", options.db_path, "SQLite database file (its folder is created)")
       ->capture_default_str();

@@ -29,8 +29,8 @@ cat >"$WORK/short.json" <<'JSON'
 JSON
 
 # --version prints the project version of CMakeLists.txt.
-VERSION=$(sed -n 's/^project(tensegrityd VERSION \([0-9.]*\) .*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
-[[ -n "$VERSION" ]] || fail "no version in CMakeLists.txt"
+VERSION=$(head -n 1 "$(dirname "$0")/../../clients/python/tensegrity_client/VERSION")
+[[ -n "$VERSION" ]] || fail "no version in clients/python/tensegrity_client/VERSION"
 cli --version
 expect_rc 0 --version
 [[ "$OUT" == "tensegrity $VERSION" ]] || fail "--version: $OUT"

@@ -32,7 +32,7 @@ RUNTIME_BASE=$(base_of "$(grep '^FROM ' <<<"$RUNTIME")")
 [[ $BUILD_BASE =~ ^debian:bookworm(@sha256:[0-9a-f]{64})?$ ]] || fail "the build stage is not debian:bookworm: $BUILD_BASE"
 [[ $RUNTIME_BASE =~ ^debian:bookworm-slim(@sha256:[0-9a-f]{64})?$ ]] || fail "the runtime stage is not debian:bookworm-slim: $RUNTIME_BASE"
 # OCI labels; the version is CMake's project version, the revision also reaches tensegrity_build_info.
-VERSION=$(sed -n 's/^project(tensegrityd VERSION \([0-9.]*\).*/\1/p' "$ROOT/CMakeLists.txt")
+VERSION=$(head -n 1 "$ROOT/clients/python/tensegrity_client/VERSION")
 grep -q "^ARG VERSION=$VERSION\$" <<<"$RUNTIME" || fail "the image's VERSION is not CMakeLists.txt's $VERSION"
 for label in title description version revision source; do
   grep -q "org\.opencontainers\.image\.$label=\"[^\"]*\"" <<<"$RUNTIME" || fail "no OCI label image.$label"

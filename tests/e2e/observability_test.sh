@@ -99,7 +99,7 @@ EOF
 first=$(curl -sf "$URL/healthz")
 version=$(json /version <<<"$first")
 [[ -n $version ]] || fail "/healthz has no version: $first"
-[[ $version == $(sed -n 's/^project(tensegrityd VERSION \([0-9.]*\).*/\1/p' "$(dirname "$0")/../../CMakeLists.txt") ]] ||
+[[ $version == $(head -n 1 "$(dirname "$0")/../../clients/python/tensegrity_client/VERSION") ]] ||
   fail "/healthz version $version is not CMakeLists.txt's"
 sleep 0.2
 second=$(curl -sf "$URL/healthz")

@@ -11,8 +11,8 @@ source "$(dirname "$0")/common.sh"
 CPACK=${4:?path of cpack}
 CPACK_CONFIG=${5:?path of the build tree CPackConfig.cmake}
 BASE_PACKAGES="libc6 libstdc++6 libgcc-s1"
-VERSION=$(sed -n 's/^project(tensegrityd VERSION \([0-9.]*\) .*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
-[[ -n "$VERSION" ]] || fail "no version in CMakeLists.txt"
+VERSION=$(head -n 1 "$(dirname "$0")/../../clients/python/tensegrity_client/VERSION")
+[[ -n "$VERSION" ]] || fail "no version in clients/python/tensegrity_client/VERSION"
 TOP="tensegrityd-$VERSION-Linux-$(uname -m)"
 
 # Both packages, in a folder of the test's own (the build tree's packages/ is left alone).
