@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -142,7 +143,7 @@ TEST(FieldsTest, ReportsEveryBadFieldByItsPath) {
   EXPECT_EQ(message("top.seed"), "must be in [0, 18446744073709551615], got -1");
   EXPECT_EQ(message("top.picks[1]"), "must be in [0, 23], got 24");
   EXPECT_EQ(message("top.picks[2]"), "must be an integer");
-  EXPECT_EQ(message("top.seeds"), "must be an array of 1 to 3 integers");
+  EXPECT_EQ(message("top.seeds"), "must be an array of 1 to 3 integers or decimal strings");
   EXPECT_EQ(message("top.genes[1]"), "must be in [0, 1], got 2");
   EXPECT_EQ(message("top.inner"), "unknown shorthand");
   EXPECT_EQ(message("top.maybe.n"), "must be 0 when x > 9");  // the cross-field check
@@ -293,12 +294,40 @@ TEST(FieldsTest, EmbedDeclaresAnotherBlocksFieldsInline) {
   EXPECT_EQ(errors.front().field, "n");
 }
 
+// Integers past 2^53 (seeds) also read as strings of decimal digits, exactly; nothing else does.
+TEST(FieldsTest, SeedsReadAsDecimalStringsExactly) {
+  EXPECT_EQ(DecimalUint64(nlohmann::json("18446744073709551615")), UINT64_MAX);
+  EXPECT_EQ(DecimalUint64(nlohmann::json("9007199254740993")), 9007199254740993ULL);  // 2^53 + 1
+  EXPECT_EQ(DecimalUint64(nlohmann::json(7)), 7u);
+  for (const char* bad : {"", "-1", "+1", " 1", "1 ", "1.0", "0x10", "18446744073709551616", "1e3"})
+    EXPECT_FALSE(DecimalUint64(nlohmann::json(bad)).has_value()) << bad;
+  EXPECT_FALSE(DecimalUint64(nlohmann::json(-1)).has_value());
+  EXPECT_FALSE(DecimalUint64(nlohmann::json(1.5)).has_value());
+  FieldErrors errors;
+  const Outer o = OuterFields().Read(
+      nlohmann::json::parse(R"({"name": "x", "seed": "18446744073709551614", "seeds": ["3", 4]})"), "top",
+      errors);
+  EXPECT_TRUE(errors.empty()) << errors.list().front().field << ": " << errors.list().front().message;
+  EXPECT_EQ(o.seed, UINT64_MAX - 1);
+  EXPECT_EQ(o.seeds, (std::vector<uint64_t>{3, 4}));
+  FieldErrors bad;
+  (void)OuterFields().Read(nlohmann::json::parse(R"({"name": "x", "seed": "-1", "picks": ["3"]})"), "top",
+                           bad);
+  std::map<std::string, std::string> messages;
+  for (const FieldError& e : bad.list()) messages[e.field] = e.message;
+  EXPECT_EQ(messages["top.seed"], "must be an integer or a string of decimal digits, got \"-1\"");
+  EXPECT_EQ(messages["top.picks[0]"], "must be an integer");  // a small range: no strings
+}
+
 TEST(FieldsTest, SchemaDescribesTypesBoundsDefaultsAndAlternatives) {
   const nlohmann::json s = OuterFields().Schema();
   EXPECT_EQ(s.at("additionalProperties"), false);
   const nlohmann::json& p = s.at("properties");
-  EXPECT_EQ(p.at("seed").at("maximum"), UINT64_MAX);
-  EXPECT_EQ(p.at("seeds").at("items").at("type"), "integer");
+  // A 64-bit seed is an integer or a string of its decimal digits (past 2^53, what doubles hold exactly).
+  EXPECT_EQ(p.at("seed").at("anyOf").at(0).at("maximum"), UINT64_MAX);
+  EXPECT_EQ(p.at("seed").at("anyOf").at(1),
+            (nlohmann::json{{"type", "string"}, {"pattern", "^[0-9]{1,20}$"}}));
+  EXPECT_EQ(p.at("seeds").at("items").at("anyOf").at(0).at("type"), "integer");
   EXPECT_EQ(p.at("seeds").at("maxItems"), 3);
   EXPECT_EQ(p.at("seeds").at("default"), nlohmann::json::array({0}));
   EXPECT_FALSE(p.at("picks").contains("maxItems"));

@@ -312,7 +312,7 @@ TEST(SpecTest, AlgorithmIsRequiredAndNamesAreChecked) {
 }
 
 TEST(SpecTest, SeedMustBeANonNegativeInteger) {
-  for (const char* seed : {"-1", "1.5", "\"1\"", "null"}) {
+  for (const char* seed : {"-1", "1.5", "\"-1\"", "\"1.5\"", "\" 1\"", "\"18446744073709551616\"", "null"}) {
     auto parsed = ParseJobSpec(
         nlohmann::json::parse(std::string(R"({"algorithm": {"name": "random"}, "seed": )") + seed + "}"));
     ASSERT_FALSE(parsed.ok()) << seed;
@@ -322,6 +322,11 @@ TEST(SpecTest, SeedMustBeANonNegativeInteger) {
       nlohmann::json::parse(R"({"algorithm": {"name": "random"}, "seed": 18446744073709551615})"));
   ASSERT_TRUE(big.ok());
   EXPECT_EQ(big->seed, 18446744073709551615ULL);
+  // The same as a string of its digits (for clients whose numbers are doubles), exactly.
+  auto text = ParseJobSpec(
+      nlohmann::json::parse(R"({"algorithm": {"name": "random"}, "seed": "18446744073709551615"})"));
+  ASSERT_TRUE(text.ok());
+  EXPECT_EQ(text->seed, 18446744073709551615ULL);
 }
 
 TEST(SpecTest, NameLengthIsLimitedAtTheEdge) {
