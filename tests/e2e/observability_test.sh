@@ -47,9 +47,9 @@ expect_405 POST /healthz "GET, HEAD, OPTIONS"
 [[ $(curl -s -o /dev/null -w '%{http_code}' -X OPTIONS "$URL/v1/jobs") == 204 ]] || fail "OPTIONS is not 204"
 
 # ---- unknown query parameters -------------------------------------------------------------------
-req GET "/v1/jobs?name=x"
+req GET "/v1/jobs?named=x"
 expect_problem 422
-[[ $(json /errors/0/field <<<"$BODY") == name ]] || fail "the 422 does not name the parameter: $BODY"
+[[ $(json /errors/0/field <<<"$BODY") == named ]] || fail "the 422 does not name the parameter: $BODY"
 json /errors/0/message <<<"$BODY" | grep -q "status, limit, page_token" || fail "the 422 does not list the known parameters: $BODY"
 req GET "/v1/jobs?limit=1&bogus=1&other=2&limit=2"
 expect_problem 422

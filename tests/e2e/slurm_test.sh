@@ -235,6 +235,9 @@ interrupted_then_restarted() {
   STORED=$(sqlite3 "$DB" "SELECT generation FROM jobs WHERE id = $JOB_ID AND state != 'completed'")
   [[ -n $STORED ]] || fail "$what: the job had completed already: no interruption tested"
   echo "$what: requeued after $((SECONDS - start)) s, the job stored at generation $STORED of $GENERATIONS ($SECONDS s)"
+  # Slurm revokes the old launch's credential and refuses a new launch within the same second ("Job
+  # credential revoked": the job then fails), so the hold is released a little later.
+  sleep 2
   scontrol update JobId="$SLURM_JOB" StartTime=now
   wait_daemon "$restarts"
 }
