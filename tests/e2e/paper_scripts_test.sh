@@ -119,6 +119,15 @@ for script in beyond_terrain beyond_slopes beyond_steering; do
   esac
   echo "$script: report with its tables"
 done
+# The steering policy under sensor noise (beyond_sensor_noise.py): the smoke steering experiment's feedback
+# arm, 2 runs x 4 headings a level, at the four noise levels.
+out="$WORK/results/beyond_sensor_noise"
+run_script beyond_sensor_noise "$out"
+for level in 0 1 2 4; do
+  grep -Eq "^\| ${level}x \| [0-9.]+ \| [0-9.]+ \| [0-9.]+ % \| [-0-9.e+]+ \| ±[-0-9.e+]+ \| 8 \|" "$out/report.md" ||
+    fail "beyond_sensor_noise: no row for noise ${level}x (2 runs x 4 headings): $(cat "$out/report.md")"
+done
+echo "beyond_sensor_noise: report with its table"
 # The dt study (dt_study.py): its own report, no experiment. With no policies in --out it trains both gaits
 # (at smoke scale), evaluates the three gaits at the four dt and times `tensegrity eval`.
 out="$WORK/results/dt_study"
