@@ -134,6 +134,9 @@ ParsedOptions ParseDaemonOptions(int argc, char** argv) {
   } catch (const CLI::CallForHelp& e) {
     parsed.exit_code = app.exit(e);
     return parsed;
+  } catch (const CLI::CallForVersion& e) {
+    parsed.exit_code = app.exit(e);  // prints the version on stdout, exit code 0
+    return parsed;
   } catch (const CLI::ParseError& e) {
     std::cerr << "tensegrityd: " << e.what() << "\n";
     parsed.exit_code = 2;

@@ -98,6 +98,7 @@ EOF
 # ---- /healthz -------------------------------------------------------------------------------------
 first=$(curl -sf "$URL/healthz")
 version=$(json /version <<<"$first")
+[[ $("$TENSEGRITYD" --version) == "tensegrityd $version" ]] || fail "tensegrityd --version: $("$TENSEGRITYD" --version 2>&1)"
 [[ -n $version ]] || fail "/healthz has no version: $first"
 [[ $version == $(head -n 1 "$(dirname "$0")/../../clients/python/tensegrity_client/VERSION") ]] ||
   fail "/healthz version $version is not CMakeLists.txt's"
