@@ -27,6 +27,10 @@ namespace optim {
 // not throw; if it does, the batch fails with "objective_failed".
 using Objective = std::function<std::optional<double>(std::span<const double> genome, uint64_t seed)>;
 
+// The workers a ThreadPool of `threads` starts: `threads`, or with 0 (or less)
+// std::thread::hardware_concurrency(), at least 1.
+int PoolSize(int threads);
+
 // A fixed set of worker threads running queued tasks in FIFO order. Several callers (jobs) may submit
 // and wait at once; their tasks interleave in submission order. The destructor runs the tasks still
 // queued, then joins. Thread safety: all members may be called from any thread, except that tasks must

@@ -4,13 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 #include <utility>
 
 #include "jobs/evaluation_job.h"
 #include "jobs/job.h"
 #include "jobs/spec.h"
 #include "jobs/task.h"
+#include "optim/evaluator.h"
 #include "optim/stats.h"
 #include "server/runner.h"
 #include "server/service_internal.h"
@@ -156,10 +156,7 @@ Expected<nlohmann::json> Service::EstimateJob(const nlohmann::json& body) {
   }
 
   // The evaluation slots: the MPI evaluators', else --threads (0: every core, as the episode pool counts).
-  const int slots = options_.remote ? options_.remote->slots()
-                    : options_.threads > 0
-                        ? options_.threads
-                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int slots = options_.remote ? options_.remote->slots() : optim::PoolSize(options_.threads);
   const int ranks = options_.remote ? options_.remote->ranks() : 1;
   const jobs::JobEstimate estimate = jobs::EstimateJob(*spec, *episodes, *cost, slots, ranks);
   return nlohmann::json{
