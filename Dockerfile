@@ -1,12 +1,13 @@
 # tensegrityd in two stages: build with the full toolchain, run with the runtime libraries only.
 #   docker build --build-arg REVISION=$(git rev-parse --short=12 HEAD) -t tensegrityd .
 #   docker run ... (README.md, "Docker": a volume for /data, which also keeps the bearer token)
-# The base images are given by tag; to pin them by digest (docs/operations.md, "Container image"):
-#   docker buildx imagetools inspect debian:bookworm       (the "Digest:" line of the index)
-#   docker build --build-arg BUILD_IMAGE=debian:bookworm@sha256:... \
-#                --build-arg RUNTIME_IMAGE=debian:bookworm-slim@sha256:... .
-ARG BUILD_IMAGE=debian:bookworm
-ARG RUNTIME_IMAGE=debian:bookworm-slim
+# The base images are pinned by digest: Debian's dated snapshot tags of 2026-11-23, the digests of their
+# multi-platform indexes as docker-library/repo-info records them (repos/debian/remote/bookworm-20261123.md
+# and bookworm-20261123-slim.md). With a tag and a digest, Docker pulls the digest; the tag says what it is.
+# To move to a newer snapshot, or to check these where Docker runs (docs/operations.md, "Container image"):
+#   docker buildx imagetools inspect debian:bookworm-YYYYMMDD       (the "Digest:" line of the index)
+ARG BUILD_IMAGE=debian:bookworm-20261123@sha256:1d04200c2ece1d4d75a2a6f8e11ebce7d86a2ae28b34bb2c9cbb3ee9f4953e75
+ARG RUNTIME_IMAGE=debian:bookworm-20261123-slim@sha256:e67eeead736ff7bbe258ef088bff683635c561b1fcfefad0806c1df4ab49ce0e
 
 FROM ${BUILD_IMAGE} AS build
 # The git commit of tensegrity_build_info (/metrics): the build context has no .git (.dockerignore).

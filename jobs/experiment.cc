@@ -277,9 +277,11 @@ Result<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
     }
     if (!ok) continue;
     // Seeds: the arm's spec seed (default 1) + run.
+    // A seed that is no seed (negative, a fraction, not digits) is left as given, for ParseJobSpec to name.
     uint64_t seed = 1;
-    const bool seed_given = spec.contains("seed");
-    if (seed_given) seed = base::DecimalUint64(spec.at("seed")).value_or(seed);
+    const std::optional<uint64_t> given =
+        spec.contains("seed") ? base::DecimalUint64(spec.at("seed")) : std::optional<uint64_t>(1);
+    if (given) seed = *given;
     if (seed > std::numeric_limits<uint64_t>::max() - static_cast<uint64_t>(request.runs - 1)) {
       errors.Add(SourceOf("seed", settings), "seed + runs - 1 must fit in 64 bits");
       continue;
@@ -287,8 +289,7 @@ Result<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
     const std::string label = request.name.empty() ? std::string("experiment") : request.name;
     for (int64_t r = 0; r < request.runs; ++r) {
       nlohmann::json run_spec = spec;
-      if (!seed_given || spec.at("seed").is_number_unsigned())
-        run_spec["seed"] = seed + static_cast<uint64_t>(r);
+      if (given) run_spec["seed"] = seed + static_cast<uint64_t>(r);
       run_spec["name"] = Truncated(label + " / " + name + " / run " + std::to_string(r), kMaxJobNameLength);
       auto parsed = ParseJobSpec(run_spec);
       if (!parsed) {

@@ -509,12 +509,19 @@ const ImportFields& PolicyImportFields() {
         .OptionalObject("task", &PolicyImportBody::task, base::TaskFields(),
                         "the task it was trained for (objective.task); null: distance")
         .OptionalNumber("fitness_m", &PolicyImportBody::fitness_m, -kAny, kAny, "m", "its fitness");
+    // A seed as a reply may write it (?seeds=string: its decimal digits), kept as the integer it spells.
+    const auto evaluation_seed = [](const nlohmann::json& v, const std::string& path, PolicyImportBody& out,
+                                    base::FieldErrors& errors) {
+      const std::optional<uint64_t> seed = base::DecimalUint64(v);
+      if (!seed)
+        return errors.Add(path, "must be an unsigned 64-bit integer, or a string of its decimal digits");
+      out.informational["evaluation_seed"] = *seed;
+    };
     f->Custom("evaluation_seed", "integer", "[0, 18446744073709551615]",
-              {{"type", "integer"}, {"minimum", 0}, {"maximum", UINT64_MAX}},
-              Informational(
-                  "evaluation_seed", [](const nlohmann::json& v) { return v.is_number_unsigned(); },
-                  "must be an unsigned 64-bit integer"),
-              none, "", "informational: the seed of the evaluation that scored it")
+              {{"anyOf",
+                {{{"type", "integer"}, {"minimum", 0}, {"maximum", UINT64_MAX}},
+                 {{"type", "string"}, {"pattern", base::kDecimalStringPattern}}}}},
+              evaluation_seed, none, "", "informational: the seed of the evaluation that scored it")
         .Custom("reevaluation", "object", "",
                 {{"type", "object"}, {"additionalProperties", {{"type", {"number", "null"}}}}},
                 Informational("reevaluation", IsFlat<&nlohmann::json::is_object>,

@@ -26,6 +26,7 @@ add_library(tensegrity_http STATIC
   options.cc
   problem.cc
   routes.cc
+  seeds.cc
   service.cc
   service_events.cc
   service_experiments.cc
@@ -46,6 +47,7 @@ tensegrity_headers(tensegrity_http
     openapi.h
     problem.h
     routes.h
+    seeds.h
     service.h
     service_internal.h
     trajectory_stream.h

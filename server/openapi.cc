@@ -14,6 +14,7 @@
 #include "jobs/test_fitness.h"
 #include "optim/registry.h"
 #include "server/problem.h"
+#include "server/seeds.h"
 #include "sim/condition.h"
 #include "sim/policy.h"
 #include "store/records.h"
@@ -618,6 +619,8 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
   schemas["Condition"] = sim::ConditionFields().Schema();
   schemas["Episode"] = sim::EpisodeFields().Schema();
   schemas["Task"] = base::TaskFields().Schema();
+  // A reply's seeds are strings with ?seeds=string (server/seeds.h): every seed's schema says so.
+  SeedSchemasAsStrings(schemas);
 
   json tag_list = json::array();
   const std::map<std::string, std::string> kTagText = {

@@ -11,6 +11,7 @@
 #include "jobs/experiment.h"
 #include "server/http_server.h"
 #include "server/openapi.h"
+#include "server/seeds.h"
 #include "server/service.h"
 #include "server/web_assets.h"
 #include "server/work_stream.h"
@@ -325,16 +326,18 @@ Expected<Reply> HandleTestPolicy(Service& service, const HttpRequest& request) {
   BASE_TRY(body, OptionalJsonBody(request));
   BASE_TRY(plan, service.PlanTest(request.path_params.at(0), *body));
   if (plan->stored) return JsonReply(*plan->stored);
+  BASE_TRY(seeds_as_strings, SeedsAsStrings(request));
   auto work = std::make_shared<WorkStream>([&service, plan = std::move(plan).value()](std::stop_token stop) {
     return service.RunTest(plan, stop);
   });
   Reply reply;
   reply.stream_probe = "\n";
-  reply.stream = [work, waits = 0](const StreamWrite& write) mutable {
-    const auto result = work->Wait(std::chrono::milliseconds(500));
+  reply.stream = [work, waits = 0, strings = *seeds_as_strings](const StreamWrite& write) mutable {
+    auto result = work->Wait(std::chrono::milliseconds(500));
     if (!result)
       return ++waits % kTestKeepAliveWaits != 0 || write("\n") ? StreamStep::kMore : StreamStep::kAbort;
     if (!*result) return StreamStep::kAbort;
+    if (strings) WriteSeedsAsStrings(**result);
     return write(DumpJson(**result)) ? StreamStep::kEnd : StreamStep::kAbort;
   };
   return reply;
@@ -357,6 +360,7 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
     BASE_TRY(value, JsonOrString(name, *text));
     (std::string_view(name) == "condition" ? query.condition : query.episode) = std::move(value).value();
   }
+  BASE_TRY(seeds_as_strings, SeedsAsStrings(request));
   BASE_TRY(plan, service.PlanTrajectory(request.path_params.at(0), query));
 
   struct State {
@@ -375,6 +379,7 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
     nlohmann::json head = sim::ToJson(
         sim::TrajectoryHeader(plan->robot, plan->condition, plan->episode, plan->seed, plan->fps));
     head.erase("frames");
+    if (*seeds_as_strings) WriteSeedsAsStrings(head);
     state->prefix = DumpJson(head);
     state->prefix.pop_back();
     state->prefix += ",\"frames\":[";
@@ -545,6 +550,7 @@ Expected<Reply> HandleAsset(Service&, const HttpRequest& request) {
 // The event stream: a preamble, then each event as it comes, a comment line after kEventHeartbeatSeconds
 // of silence, and a "resync" event when this reader fell behind and lost some (the page reloads then).
 Expected<Reply> HandleEvents(Service& service, const HttpRequest& request) {
+  BASE_TRY(seeds_as_strings, SeedsAsStrings(request));
   BASE_TRY(subscription, service.SubscribeEvents(request.remote_address));
   using Clock = std::chrono::steady_clock;
   struct State {
@@ -556,7 +562,8 @@ Expected<Reply> HandleEvents(Service& service, const HttpRequest& request) {
   reply.content_type = "text/event-stream";
   reply.headers = {{"Cache-Control", "no-cache"}, {"X-Accel-Buffering", "no"}};
   reply.stream_ends_on_fin = true;
-  reply.stream = [events = *subscription, state = std::make_shared<State>()](const StreamWrite& write) {
+  reply.stream = [events = *subscription, state = std::make_shared<State>(),
+                  strings = *seeds_as_strings](const StreamWrite& write) {
     if (!state->started) {
       state->started = true;
       state->last_write = Clock::now();
@@ -574,7 +581,7 @@ Expected<Reply> HandleEvents(Service& service, const HttpRequest& request) {
       blocks.push_back(": heartbeat\n\n");
     }
     for (const std::string& block : blocks) {
-      if (!write(block)) return StreamStep::kAbort;
+      if (!write(strings ? SseBlockSeedsAsStrings(block) : block)) return StreamStep::kAbort;
     }
     state->last_write = Clock::now();
     return StreamStep::kMore;
@@ -605,10 +612,26 @@ Param AttrFilterParam() {
       "a bool by true or false); repeat for several, all must match"};
 }
 
+// The table as written below, before the parameters shared by every route with a JSON reply.
+std::vector<Route> DeclaredRoutes();
+
 }  // namespace
 
-// clang-format off
 std::vector<Route> RouteTable() {
+  std::vector<Route> routes = DeclaredRoutes();
+  for (Route& route : routes) {
+    const bool json_reply = std::ranges::any_of(route.responses, [](const Outcome& outcome) {
+      return outcome.schema[0] != '\0' && std::string_view(outcome.media) == kJsonContentType;
+    });
+    if (json_reply || std::string_view(route.path) == kEventsPath) route.query.push_back(SeedsParam());
+  }
+  return routes;
+}
+
+namespace {
+
+// clang-format off
+std::vector<Route> DeclaredRoutes() {
   using O = Outcome;
   const char* kJson = kJsonContentType;
   return {
@@ -734,8 +757,6 @@ std::vector<Route> RouteTable() {
 }
 // clang-format on
 
-namespace {
-
 // The path's segments after its leading '/', each percent-decoded; nullopt for a malformed escape.
 std::optional<std::vector<std::string>> DecodedSegments(std::string_view path) {
   std::vector<std::string> segments;
@@ -855,8 +876,14 @@ Reply Dispatch(const Route& route, Service& service, const HttpRequest& request)
   try {
     if (std::vector<FieldError> unknown = UnknownQueryParams(route, request); !unknown.empty())
       return ProblemReply(Unprocessable(std::move(unknown)), request.path);
+    // ?seeds=string (declared on the routes with a JSON reply): a reply in one piece is rewritten here,
+    // a streamed one by its handler.
+    Expected<bool> seeds_as_strings = SeedsAsStrings(request);
+    if (!seeds_as_strings) return ProblemReply(seeds_as_strings.error(), request.path);
     Expected<Reply> reply = route.handler(service, request);
     if (!reply) return ProblemReply(reply.error(), request.path);
+    if (*seeds_as_strings && !reply->stream && reply->content_type == kJsonContentType)
+      reply->body = SeedsAsStringsText(reply->body);
     return std::move(reply).value();
   } catch (...) {
     return ExceptionReply(std::current_exception(), request.path);

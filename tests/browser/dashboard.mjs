@@ -30,8 +30,8 @@ try {
   // An experiment runs in the background meanwhile: 3 arms x 2 runs of a tiny job.
   const experiment = await daemon.post('/v1/experiments', {
     name: 'browser test', runs: 2, vary: { 'algorithm.population': [4, 6, 8] },
-    base: { algorithm: { name: 'centralized', survivors: 2 }, budget: { generations: 4 }, episode: { settle_s: 0.1, duration_s: 0.5 }, seed: 11 },
-  });
+    base: { algorithm: { name: 'centralized', survivors: 2 }, budget: { generations: 4 }, episode: { settle_s: 0.1, duration_s: 0.5 }, seed: '9007199254740993' },
+  });  // 2^53 + 1, given as its digits: past what a JavaScript number holds (the runs table shows it exactly)
 
   // 1. The start page through the logged URL: the token is taken from the fragment (which no request
   // carries), kept for the tab and removed from the address bar and the history; the jobs list, live.
@@ -349,6 +349,11 @@ try {
   if (runTests.length !== finished.jobs.length || !finished.jobs.every((j, i) => j.test_mean_m !== null && same(runTests[i], j.test_mean_m))) {
     throw new Error(`runs' test means ${runTests} on the page, ${finished.jobs.map((j) => j.test_mean_m)} in the API`);
   }
+  // The runs' seeds, 2^53 + 1 + run, exactly (the page reads them with ?seeds=string; as numbers they
+  // would show 9007199254740992 and 9007199254740994).
+  const seeds = await page.$$eval('td[data-key="seed"]', (tds) => tds.map((td) => td.textContent));
+  const wanted = finished.jobs.map((j) => String(9007199254740993n + BigInt(j.run)));
+  if (seeds.join() !== wanted.join()) throw new Error(`runs' seeds ${seeds} on the page, not ${wanted}`);
   await shot('experiment');
   pass(`the experiment page shows ${bands} bands for ${arms} arms, the held-out test statistics first (${testTable.length} test comparisons, each run's test mean) and the ${table.length} training comparisons, with their raw and Holm-adjusted p-values, and why there is no signed-rank test`);
 

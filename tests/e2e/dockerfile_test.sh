@@ -5,7 +5,8 @@
 # there exists in Debian, and the image runs as a non-root user with a health check on /healthz and a
 # bearer token (the default one, beside the database in the volume);
 # .dockerignore keeps host build trees and databases out of the build context. The base images are
-# debian:bookworm and debian:bookworm-slim, by build arguments that may pin a digest; the OCI labels
+# debian:bookworm and debian:bookworm-slim of one dated snapshot, each pinned by digest (build arguments
+# that a user may override); the OCI labels
 # are there (the version CMake's); and the health check's own command, run against a real daemon,
 # succeeds while /healthz is ok and fails while it is degraded (store writes failing) and when the
 # daemon is gone.
@@ -29,8 +30,14 @@ base_of() {  # base_of FROM-LINE: the image it names, its ${ARG} resolved
 }
 BUILD_BASE=$(base_of "$(grep -m1 '^FROM ' "$DOCKERFILE")")
 RUNTIME_BASE=$(base_of "$(grep '^FROM ' <<<"$RUNTIME")")
-[[ $BUILD_BASE =~ ^debian:bookworm(@sha256:[0-9a-f]{64})?$ ]] || fail "the build stage is not debian:bookworm: $BUILD_BASE"
-[[ $RUNTIME_BASE =~ ^debian:bookworm-slim(@sha256:[0-9a-f]{64})?$ ]] || fail "the runtime stage is not debian:bookworm-slim: $RUNTIME_BASE"
+[[ $BUILD_BASE =~ ^debian:bookworm(-([0-9]{8}))?@sha256:[0-9a-f]{64}$ ]] ||
+  fail "the build stage is not debian:bookworm pinned by digest: $BUILD_BASE"
+BUILD_SNAPSHOT=${BASH_REMATCH[2]}
+[[ $RUNTIME_BASE =~ ^debian:bookworm(-([0-9]{8}))?-slim@sha256:[0-9a-f]{64}$ ]] ||
+  fail "the runtime stage is not debian:bookworm-slim pinned by digest: $RUNTIME_BASE"
+[[ ${BASH_REMATCH[2]} == "$BUILD_SNAPSHOT" ]] ||
+  fail "the two stages are of different snapshots: $BUILD_BASE, $RUNTIME_BASE"
+[[ ${BUILD_BASE#*@} != "${RUNTIME_BASE#*@}" ]] || fail "the two stages have one digest: $BUILD_BASE"
 # OCI labels; the version is CMake's project version, the revision also reaches tensegrity_build_info.
 VERSION=$(head -n 1 "$ROOT/clients/python/tensegrity_client/VERSION")
 grep -q "^ARG VERSION=$VERSION\$" <<<"$RUNTIME" || fail "the image's VERSION is not CMakeLists.txt's $VERSION"

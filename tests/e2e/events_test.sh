@@ -7,20 +7,34 @@
 source "$(dirname "$0")/common.sh"
 
 TINY='{"name": "sse", "algorithm": {"name": "centralized", "population": 4, "survivors": 2},
-       "budget": {"generations": 3}, "episode": {"settle_s": 0.1, "duration_s": 0.5}, "seed": 5}'
+       "budget": {"generations": 3}, "episode": {"settle_s": 0.1, "duration_s": 0.5}, "seed": "18446744073709551615"}'
 
 start_daemon
 curl -sN "$URL/v1/events" >"$WORK/events" 2>/dev/null &
 STREAM=$!
+curl -sN "$URL/v1/events?seeds=string" >"$WORK/events.strings" 2>/dev/null &
+STRINGS_STREAM=$!
 for ((i = 0; i < 600; i++)); do grep -q 'tensegrityd events' "$WORK/events" && break; sleep 0.05; done
+for ((i = 0; i < 600; i++)); do grep -q 'tensegrityd events' "$WORK/events.strings" && break; sleep 0.05; done
 grep -q '^retry: ' "$WORK/events" || fail "no stream preamble: $(cat "$WORK/events")"
+grep -q '^retry: ' "$WORK/events.strings" || fail "no stream preamble with ?seeds=string"
 req POST /v1/jobs -d "$TINY"
 expect_status 201 "submit"
 JOB_ID=$(json /id <<<"$BODY")
 wait_state "$JOB_ID" completed
 for ((i = 0; i < 100; i++)); do grep -q '"state":"completed"' "$WORK/events" && break; sleep 0.05; done
-kill "$STREAM" 2>/dev/null || true
-wait "$STREAM" 2>/dev/null || true
+for ((i = 0; i < 100; i++)); do grep -q '"state":"completed"' "$WORK/events.strings" && break; sleep 0.05; done
+kill "$STREAM" "$STRINGS_STREAM" 2>/dev/null || true
+wait "$STREAM" "$STRINGS_STREAM" 2>/dev/null || true
+# The same events on both streams; the seed (2^64 - 1) an integer on one, its digits on the other.
+grep -q '"seed":18446744073709551615[,}]' "$WORK/events" || fail "no integer seed in the events"
+grep -q '"seed":"18446744073709551615"' "$WORK/events.strings" || fail "no string seed with ?seeds=string"
+grep -q '"seed":18446744073709551615' "$WORK/events.strings" && fail "an integer seed with ?seeds=string"
+sed 's/"seed":"\([0-9]*\)"/"seed":\1/g' "$WORK/events.strings" | grep -v '^: heartbeat' >"$WORK/events.strings.int"
+diff <(grep -v '^: heartbeat' "$WORK/events") "$WORK/events.strings.int" >/dev/null ||
+  fail "?seeds=string changed more than the seeds: $(diff <(grep -v '^: heartbeat' "$WORK/events") "$WORK/events.strings.int" | head -5)"
+req GET '/v1/events?seeds=str' --max-time 5
+expect_problem 422 seeds
 
 # Each event: an event line, then one data line with the job (id, state, progress).
 generations=$(grep -c '^event: generation$' "$WORK/events" || true)

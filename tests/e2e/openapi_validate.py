@@ -266,6 +266,73 @@ check("GET", "/v1/experiments?limit=1", 200)
 check("POST", f"/v1/experiments/{eid}/pause", 200)
 check("POST", f"/v1/experiments/{eid}/resume", 200)
 check("POST", f"/v1/experiments/{eid}/cancel", 200)
+
+# ?seeds=string (server/seeds.h): the same replies with every seed as its decimal digits, valid against
+# the same schemas; the integer under a count of seeds stays a number, and the user's attributes stay.
+SEED_KEYS, SEED_ARRAYS = {"seed", "evaluation_seed", "layout_seed"}, {"seeds", "episode_seeds"}
+
+
+def seeds_of(node, where=""):
+    """The seeds of a reply by where they are, the rule of server/seeds.h."""
+    found = {}
+    if isinstance(node, list):
+        for i, item in enumerate(node):
+            found.update(seeds_of(item, f"{where}/{i}"))
+    elif isinstance(node, dict):
+        for key, child in node.items():
+            if key == "user_attrs":
+                continue
+            if key in SEED_KEYS and child is not None and not isinstance(child, (dict, list)):
+                found[f"{where}/{key}"] = child
+            elif key in SEED_ARRAYS and isinstance(child, list):
+                for i, seed in enumerate(child):
+                    if not isinstance(seed, (dict, list)):
+                        found[f"{where}/{key}/{i}"] = seed
+            found.update(seeds_of(child, f"{where}/{key}"))
+    return found
+
+
+def check_seeds_as_strings(method, path, expect=200, body=None):
+    _, plain = check(method, path, expect, body)
+    _, strings = check(method, path + ("&" if "?" in path else "?") + "seeds=string", expect, body)
+    if plain is None or strings is None:
+        return 0
+    as_ints, as_strings = seeds_of(plain), seeds_of(strings)
+    if sorted(as_ints) != sorted(as_strings):
+        fail(f"{method} {path}: ?seeds=string moved seeds: {sorted(as_ints)} vs {sorted(as_strings)}")
+    for where, seed in as_ints.items():
+        if not isinstance(seed, int) or as_strings.get(where) != str(seed):
+            fail(f"{method} {path}: seed {where} is {seed!r}, with ?seeds=string {as_strings.get(where)!r}")
+    return len(as_ints)
+
+
+TRAJECTORY = f"/v1/policies/{pid}/trajectory?fps=5&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D"
+seed_count = sum([
+    check_seeds_as_strings("GET", f"/v1/jobs/{jid}"),
+    check_seeds_as_strings("GET", f"/v1/policies/{pid}"),
+    check_seeds_as_strings("GET", f"/v1/jobs/{jid}/best"),
+    check_seeds_as_strings("GET", "/v1/jobs?limit=5"),
+    check_seeds_as_strings("GET", f"/v1/experiments/{eid}"),
+    check_seeds_as_strings("POST", "/v1/jobs?dry_run=true", body=TINY),
+    check_seeds_as_strings("POST", f"/v1/policies/{pid}/test", body={"seeds": 2, "start_jitter_m": 0.1}),
+    check_seeds_as_strings("GET", TRAJECTORY + "&condition=obstacles"),
+    *([check_seeds_as_strings("GET", f"/v1/jobs/{sweep['id']}")] if sweep else []),
+])
+if seed_count < 20:
+    fail(f"?seeds=string: only {seed_count} seeds in the replies checked")
+print(f"openapi_validate: ?seeds=string wrote all {seed_count} seeds of 9 replies as their digits")
+_, stringly = check("GET", f"/v1/policies/{pid}?seeds=string", 200)
+if stringly and not isinstance(stringly.get("evaluation_seed"), str):
+    fail(f"?seeds=string: the policy's evaluation_seed is {stringly.get('evaluation_seed')!r}")
+# A policy read with string seeds imports as it is, and its evaluation seed is the integer again.
+if stringly:
+    _, reimported = check("POST", "/v1/policies", 201,
+                          {k: stringly[k] for k in ("cables", "evaluation_seed", "condition", "episode")
+                           if k in stringly})
+    if reimported and reimported.get("evaluation_seed") != int(stringly["evaluation_seed"]):
+        fail(f"import of a string evaluation_seed: {reimported.get('evaluation_seed')!r}")
+check("GET", f"/v1/jobs/{jid}?seeds=strings", 422)
+
 check("POST", "/v1/experiments", 422, {"base": TINY, "vary": {"algorithm.population": [0]}})
 check("POST", "/v1/experiments", 400, raw=b"{not json")
 check("GET", f"/v1/experiments/{eid}?format=csv&table=nope", 422)

@@ -81,6 +81,34 @@ TEST(ExperimentTest, NamedArmsSetWholeBlocksAndDefaultSeed) {
   EXPECT_TRUE(plan->arms_given.is_array());
 }
 
+TEST(ExperimentTest, ASeedGivenAsItsDigitsCountsRunsOnLikeAnInteger) {
+  // 2^53 + 1 and 2^64 - runs: past a double, exact; each run its own seed (a string seed once gave every
+  // run the same one).
+  for (const auto& [given, first] :
+       {std::pair<nlohmann::json, uint64_t>{"9007199254740993", 9007199254740993u},
+        {"18446744073709551613", UINT64_MAX - 2},
+        {uint64_t{9007199254740993}, 9007199254740993u}}) {
+    nlohmann::json base = Base();
+    base["seed"] = given;
+    auto plan =
+        ParseExperimentRequest({{"base", base}, {"vary", {{"condition.noise", {0, 0.1}}}}, {"runs", 3}});
+    ASSERT_TRUE(plan.ok()) << Describe(plan.error());
+    for (const ExperimentArm& arm : plan->arms) {
+      ASSERT_EQ(arm.specs.size(), 3u);
+      for (uint64_t r = 0; r < 3; ++r) EXPECT_EQ(arm.specs[r]["seed"].get<uint64_t>(), first + r) << given;
+    }
+  }
+  // One past what 3 runs can count to, and seeds that are no seeds: named.
+  for (const nlohmann::json& bad :
+       {nlohmann::json("18446744073709551614"), nlohmann::json(-1), nlohmann::json("1x")}) {
+    nlohmann::json base = Base();
+    base["seed"] = bad;
+    auto plan = ParseExperimentRequest({{"base", base}, {"vary", {{"condition.noise", {0}}}}, {"runs", 3}});
+    ASSERT_FALSE(plan.ok()) << bad;
+    EXPECT_TRUE(Fields(plan.error()).contains("base.seed")) << bad << ": " << *Fields(plan.error()).begin();
+  }
+}
+
 TEST(ExperimentTest, ErrorsNameTheRequestField) {
   // A bad value of a varied field: vary.<field>[i].
   nlohmann::json body = {{"base", Base()}, {"vary", {{"algorithm.name", {"centralized", "nosuch"}}}}};

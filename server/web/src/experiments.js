@@ -50,16 +50,16 @@ export async function experimentPage(main, signal, id) {
       ...statisticsTables('', s, 'Training fitness per arm', "each run's reported best, the best of many draws"));
     runs.replaceChildren(h('h2', {}, 'Runs'), h('table', {}, h('thead', {}, h('tr', {}, ['job', 'arm', 'run', 'seed', 'state', 'generation', 'best [m]', 'test [m]', 'test Froude'].map((t) => h('th', {}, t)))),
       h('tbody', {}, (e.jobs || []).map((j) => h('tr', {}, h('td', {}, h('a', { href: `#/jobs/${j.job_id}` }, j.job_id)), h('td', {}, j.arm), h('td', {}, j.run),
-        h('td', {}, j.seed), h('td', {}, stateBadge(j.state)), h('td', {}, j.generation), h('td', { class: 'num' }, fmt(j.best_fitness_m)),
+        h('td', { 'data-key': 'seed' }, j.seed), h('td', {}, stateBadge(j.state)), h('td', {}, j.generation), h('td', { class: 'num' }, fmt(j.best_fitness_m)),
         h('td', { class: 'num', 'data-key': 'test_mean_m' }, fmt(j.test_mean_m)),
         h('td', { class: 'num', 'data-key': 'test_froude_number' }, fmt(j.test_froude_number, 3)))))));
   }
-  render(await get(`/v1/experiments/${id}`));
+  render(await get(`/v1/experiments/${id}?seeds=string`));
   // Live: reload (at most every 2 s) when one of its jobs changes.
   let pending = null;
   const off = onJobEvent((kind, job) => {
     if (kind !== 'resync' && !(last?.jobs || []).some((j) => String(j.job_id) === String(job.id))) return;
-    pending ??= setTimeout(() => { pending = null; get(`/v1/experiments/${id}`).then(render).catch(() => {}); }, 2000);
+    pending ??= setTimeout(() => { pending = null; get(`/v1/experiments/${id}?seeds=string`).then(render).catch(() => {}); }, 2000);
   });
   signal.addEventListener('abort', () => { off(); clearTimeout(pending); plot?.destroy(); });
 }

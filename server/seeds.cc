@@ -1,0 +1,137 @@
+#include "server/seeds.h"
+
+#include <algorithm>
+#include <array>
+#include <ranges>
+#include <utility>
+#include <vector>
+
+#include "base/fields.h"
+#include "server/events.h"
+
+namespace server {
+
+namespace {
+
+using nlohmann::json;
+
+// The keys whose integer value is a seed, and those whose array holds seeds.
+constexpr std::array<std::string_view, 3> kSeedKeys = {"seed", "evaluation_seed", "layout_seed"};
+constexpr std::array<std::string_view, 2> kSeedArrayKeys = {"seeds", "episode_seeds"};
+// The user's own object, whatever its keys are called.
+constexpr std::string_view kUserKeys = "user_attrs";
+
+bool IsSeedKey(std::string_view key) { return std::ranges::find(kSeedKeys, key) != kSeedKeys.end(); }
+bool IsSeedArrayKey(std::string_view key) {
+  return std::ranges::find(kSeedArrayKeys, key) != kSeedArrayKeys.end();
+}
+
+void ToDecimalString(json& v) {
+  if (v.is_number_unsigned()) {
+    v = std::to_string(v.get<uint64_t>());
+  } else if (v.is_number_integer()) {
+    v = std::to_string(v.get<int64_t>());
+  }
+}
+
+// Calls `visit` on every object in `root`, depth first with a stack of its own (no recursion), except
+// inside a user_attrs object; `visit` may change an object's values but not its keys.
+template <class Visit>
+void ForEachObject(json& root, Visit visit) {
+  std::vector<json*> stack = {&root};
+  while (!stack.empty()) {
+    json& node = *stack.back();
+    stack.pop_back();
+    if (node.is_object()) visit(node);
+    if (node.is_array()) {
+      for (json& item : node) stack.push_back(&item);
+    } else if (node.is_object()) {
+      for (auto& [key, child] : node.items()) {
+        if (key != kUserKeys && child.is_structured()) stack.push_back(&child);
+      }
+    }
+  }
+}
+
+// An integer schema (or a nullable one) as "that, or a string of decimal digits"; any other as it is.
+void WidenIntegerSchema(json& schema) {
+  if (!schema.is_object() || !schema.contains("type")) return;
+  const json& type = schema["type"];
+  if (type != "integer" && !(type.is_array() && std::ranges::find(type, json("integer")) != type.end()))
+    return;
+  schema = {{"anyOf", {std::move(schema), {{"type", "string"}, {"pattern", base::kDecimalStringPattern}}}}};
+}
+
+}  // namespace
+
+Param SeedsParam() {
+  return {"seeds",
+          {{"type", "string"}, {"enum", {"integer", "string"}}, {"default", "integer"}},
+          "string: every seed of the reply (seed, evaluation_seed, layout_seed, the elements of seeds and "
+          "episode_seeds) as a string of decimal digits, for readers that keep numbers as doubles "
+          "(JavaScript, jq 1.6); integer: as JSON integers"};
+}
+
+Expected<bool> SeedsAsStrings(const HttpRequest& request) {
+  const std::optional<std::string> value = request.Query("seeds");
+  if (!value || *value == "integer") return false;
+  if (*value == "string") return true;
+  return Unprocessable({{"seeds", "must be integer or string"}});
+}
+
+void WriteSeedsAsStrings(json& value) {
+  ForEachObject(value, [](json& object) {
+    for (auto& [key, child] : object.items()) {
+      if (IsSeedKey(key)) {
+        ToDecimalString(child);
+      } else if (IsSeedArrayKey(key) && child.is_array()) {
+        for (json& seed : child) ToDecimalString(seed);
+      }
+    }
+  });
+}
+
+std::string SeedsAsStringsText(std::string_view text) {
+  // The daemon's own text: nlohmann's parser (no recursion), without the bound that input gets.
+  json parsed = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (parsed.is_discarded()) return std::string(text);
+  WriteSeedsAsStrings(parsed);
+  return DumpJson(parsed);
+}
+
+std::string SseBlockSeedsAsStrings(const std::string& block) {
+  // "event: NAME\n" then one "data: " line per line of the data, then an empty line (SseBlock).
+  std::string event;
+  std::string data;
+  bool has_data = false;
+  for (size_t start = 0; start < block.size();) {
+    const size_t end = std::min(block.find('\n', start), block.size());
+    const std::string_view line(block.data() + start, end - start);
+    if (line.starts_with("event: ")) {
+      event = line.substr(7);
+    } else if (line.starts_with("data: ")) {
+      data += (has_data ? "\n" : "") + std::string(line.substr(6));
+      has_data = true;
+    } else if (!line.empty()) {
+      return block;  // not a block of SseBlock's (a comment): as it is
+    }
+    start = end + 1;
+  }
+  if (event.empty() || !has_data) return block;
+  return SseBlock(event, SeedsAsStringsText(data));
+}
+
+void SeedSchemasAsStrings(json& schemas) {
+  ForEachObject(schemas, [](json& schema) {
+    if (!schema.contains("properties") || !schema["properties"].is_object()) return;
+    for (auto& [key, property] : schema["properties"].items()) {
+      if (IsSeedKey(key)) {
+        WidenIntegerSchema(property);
+      } else if (IsSeedArrayKey(key) && property.is_object() && property.contains("items")) {
+        WidenIntegerSchema(property["items"]);
+      }
+    }
+  });
+}
+
+}  // namespace server
