@@ -16,7 +16,7 @@ WORKDIR /src
 COPY .ci/install-deps .ci/install-deps
 # The dashboard's npm packages too (server/web: embedded in tensegrityd at build time).
 COPY server/web/package.json server/web/package-lock.json server/web/
-RUN bash .ci/install-deps && rm -rf /var/lib/apt/lists/*
+RUN bash .ci/install-deps --build && rm -rf /var/lib/apt/lists/*
 COPY . .
 # Warnings are not errors here: a newer compiler's new warning must not break a user's image build.
 RUN cmake --preset release -DTENSEGRITY_WERROR=OFF -DTENSEGRITY_BUILD_TESTS=OFF \

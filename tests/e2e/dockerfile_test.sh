@@ -9,7 +9,8 @@
 # that a user may override); the OCI labels
 # are there (the version CMake's); and the health check's own command, run against a real daemon,
 # succeeds while /healthz is ok and fails while it is degraded (store writes failing) and when the
-# daemon is gone.
+# daemon is gone. The build stage installs only what the build needs (install-deps --build), and that is
+# enough for every system header the build includes.
 # Usage: dockerfile_test.sh TENSEGRITYD TENSEGRITY E2E_JSON
 source "$(dirname "$0")/common.sh"
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
@@ -89,6 +90,29 @@ grep -q '"--db", "/data/' <<<"$ENTRY" && grep -q '^VOLUME /data' <<<"$RUNTIME" |
 for pattern in build/ data/ '*.db'; do
   grep -qxF "$pattern" "$ROOT/.dockerignore" || fail ".dockerignore lacks $pattern"
 done
+# The build stage installs only the build's packages (.ci/install-deps --build), and they suffice: every
+# system header that the daemon's and the CLI's objects were compiled against here (ninja's dependency
+# log of this build, the test objects left out) belongs to one of them or to a package they depend on.
+grep -q '^RUN bash .ci/install-deps --build ' "$DOCKERFILE" || fail "the build stage does not install-deps --build"
+BUILD_DIR=$(cd "$(dirname "$TENSEGRITYD")/../.." && pwd)
+[[ -f "$BUILD_DIR/build.ninja" ]] || BUILD_DIR=$(cd "$(dirname "$TENSEGRITYD")/.." && pwd)
+mapfile -t BUILD_ONLY < <(bash "$ROOT/.ci/install-deps" --build --list)
+mapfile -t EVERYTHING < <(bash "$ROOT/.ci/install-deps" --list)
+((${#BUILD_ONLY[@]} < ${#EVERYTHING[@]})) || fail "--build installs as much as everything"
+for p in libgtest-dev chromium slurm-wlm clang; do
+  printf '%s\n' "${BUILD_ONLY[@]}" | grep -qx "$p" && fail "--build installs the test package $p"
+done
+HEADERS=$(ninja -C "$BUILD_DIR" -t deps | awk '/^[^ ].*: #deps/ {target = $1; next} /^    \// {print target, $1}' |
+  grep -v '^tests/' | awk '$2 ~ /^\/usr\// {print $2}' | sort -u)
+(($(wc -l <<<"$HEADERS") > 100)) || fail "ninja's log lists only $(wc -l <<<"$HEADERS") system headers in $BUILD_DIR"
+HEADER_PACKAGES=$(xargs dpkg -S <<<"$HEADERS" 2>/dev/null | cut -d: -f1 | tr ', ' '\n\n' | sed '/^$/d' | sort -u)
+CLOSURE=$(apt-cache depends --recurse --no-recommends --no-suggests --no-conflicts --no-breaks --no-replaces \
+  --no-enhances "${BUILD_ONLY[@]}" 2>/dev/null | grep -v '^ ' | sed 's/:amd64$//' | sort -u)
+for package in $HEADER_PACKAGES; do
+  grep -qx "${package%:*}" <<<"$CLOSURE" || fail "the build includes headers of $package, which --build does not install"
+done
+echo "dockerfile: the build's $(wc -l <<<"$HEADERS") system headers come from $(wc -w <<<"$HEADER_PACKAGES") packages, all within --build's ${#BUILD_ONLY[@]} (of ${#EVERYTHING[@]})"
+
 # The health check's command (the shell form of its CMD), run here against a real daemon on its port.
 CHECK=$(tr '\\\n' '  ' <<<"$RUNTIME" | grep -o 'HEALTHCHECK .*' | sed 's/^.* CMD //; s/ ENTRYPOINT.*//; s/ # .*//')
 grep -q 'http://127.0.0.1:8080/healthz' <<<"$CHECK" || fail "the health check does not ask /healthz on 8080: $CHECK"
