@@ -35,6 +35,7 @@
 #include "sim/evaluate.h"
 #include "sim/policy.h"
 #include "sim/robot.h"
+#include "store/records.h"
 
 namespace {
 
@@ -73,16 +74,13 @@ CLI::Validator FileOrStdin() {
 }
 
 // A job, policy or experiment id as the API writes them: 1 to 18 decimal digits, no leading zero
-// (docs/http.md; the daemon checks the same rule, store::ParseId). Checked here so that `wait ''` is a
-// usage error, not a request to another route.
+// (docs/http.md), checked here by the daemon's own rule (store::ParseId) so that `wait ''` is a usage
+// error, not a request to another route.
 CLI::Validator IdCheck() {
   return CLI::Validator(
       [](std::string& id) -> std::string {
-        const bool digits = !id.empty() && id.size() <= 18 &&
-                            std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; });
-        if (!digits) return "'" + id + "': an id is 1 to 18 decimal digits";
-        if (id.front() == '0') return "'" + id + "': an id has no leading zero and is at least 1";
-        return "";
+        const auto parsed = store::ParseId(id);  // the daemon's own rule
+        return parsed ? "" : "'" + id + "': " + parsed.error().message;
       },
       "ID");
 }
@@ -1339,9 +1337,10 @@ void AddSubmitOptions(CLI::App& command, Args& args) {
   command.add_option("--spec", args.spec_path, "job spec JSON file (- for stdin)")->required();
   command.add_flag("--wait", args.submit_wait, "wait for the job to end, with a progress bar, then print it");
   command.add_flag("--quiet", args.quiet, "with --wait: no progress bar");
-  command.add_flag("--dry-run", args.dry_run,
-                   "validate the spec and print what the job would cost (episodes, physics steps, core and "
-                   "wall time on the daemon); create nothing")
+  command
+      .add_flag("--dry-run", args.dry_run,
+                "validate the spec and print what the job would cost (episodes, physics steps, core and "
+                "wall time on the daemon); create nothing")
       ->excludes("--wait");
   command.footer("The fields of a job spec, with their ranges and defaults: tensegrity spec [BLOCK].");
 }

@@ -1,5 +1,5 @@
 // Plain records read from and written to the store. JSON columns are carried as nlohmann::json; ids are
-// SQLite integers (1 and up) that the API shows as decimal strings (FormatId, ParseId in store/store.h).
+// SQLite integers (1 and up) that the API shows as decimal strings (FormatId, ParseId below).
 #pragma once
 
 #include <cstdint>
@@ -14,6 +14,15 @@
 #include "store/error.h"
 
 namespace store {
+
+// Parses an id as the API shows it: 1 to 18 ASCII decimal digits, no leading zero (so "0" and "007"
+// are refused and every id has one spelling). Anything else (signs, spaces, dots, slashes, "..",
+// percent escapes, NUL, 19 digits) is "invalid_id" with field "id". The server validates every id from
+// a path or query through this before it reaches SQL, and the CLI every id it is given before it asks.
+Result<int64_t> ParseId(std::string_view text);
+
+// The API spelling of an id: its decimal digits.
+std::string FormatId(int64_t id);
 
 // The life cycle of a job (DESIGN.md §10): queued -> running -> completed | failed | cancelled, plus
 // paused (by request) and interrupted (stopped while running: found running at start-up, a store fault,

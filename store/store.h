@@ -31,15 +31,6 @@ class Connection;
 class ReaderPool;
 }  // namespace internal
 
-// Parses an id as the API shows it: 1 to 18 ASCII decimal digits, no leading zero (so "0" and "007"
-// are refused and every id has one spelling). Anything else (signs, spaces, dots, slashes, "..",
-// percent escapes, NUL, 19 digits) is "invalid_id" with field "id". The server validates every id from
-// a path or query through this before it reaches SQL.
-Result<int64_t> ParseId(std::string_view text);
-
-// The API spelling of an id: its decimal digits.
-std::string FormatId(int64_t id);
-
 // A simulated disk failure for fault-injection tests: the write fails as if SQLite had returned
 // SQLITE_IOERR (kIoError) or SQLITE_FULL (kDiskFull).
 enum class InjectedFault { kNone, kIoError, kDiskFull };
