@@ -516,6 +516,69 @@ std::string Lower(std::string s) {
 
 const std::vector<ProblemType>& ProblemTypes() { return kProblemTypes; }
 
+// The document's component schemas, made once: the replies' (ResponseSchemas) and the requests' (their
+// field declarations), with every seed's schema widened to "or its digits" (server/seeds.h).
+const json& ComponentSchemas() {
+  static const json* schemas = [] {
+    auto* made = new json(ResponseSchemas());
+    json& schemas = *made;
+    schemas["JobSpec"] = jobs::JobSpecSchema();
+    schemas["ExperimentRequest"] = jobs::ExperimentRequestSchema();
+    // The algorithm block (of a job spec, and of an experiment's base spec) as references to one component
+    // per registry row: a discriminator can select only named schemas.
+    for (json* algorithm : {&schemas["JobSpec"]["properties"]["algorithm"],
+                            &schemas["ExperimentRequest"]["properties"]["base"]["properties"]["algorithm"]}) {
+      const json description = algorithm->value("description", json(""));
+      *algorithm = optim::AlgorithmSchema("#/components/schemas/");
+      (*algorithm)["description"] = description;
+    }
+    for (const optim::Algorithm* row : optim::Algorithms()) {
+      schemas[optim::AlgorithmSchemaName(*row)] = row->Schema();
+    }
+    schemas["EvaluationRequest"] = jobs::EvaluationRequestSchema();
+    schemas["ExtendRequest"] = jobs::ExtendRequestSchema();
+    schemas["BackupRequest"] = jobs::BackupRequestSchema();
+    schemas["PolicyImport"] = jobs::PolicyImportSchema();
+    // The test block as a request: a test of no seeds is refused (the job spec's 0 disables its test).
+    schemas["PolicyTestRequest"] = jobs::TestFields().Schema();
+    schemas["PolicyTestRequest"]["properties"]["seeds"]["minimum"] = 1;
+    schemas["Condition"] = sim::ConditionFields().Schema();
+    schemas["Episode"] = sim::EpisodeFields().Schema();
+    schemas["Task"] = base::TaskFields().Schema();
+    // A reply's seeds are strings with ?seeds=string (server/seeds.h): every seed's schema says so.
+    SeedSchemasAsStrings(schemas);
+    return made;
+  }();
+  return *schemas;
+}
+
+bool SchemaHoldsSeeds(const std::string& name) {
+  const json& schemas = ComponentSchemas();
+  std::set<std::string> seen;
+  std::vector<const json*> stack;
+  const auto push_ref = [&](const std::string& ref) {
+    const std::string component = ref.substr(ref.rfind('/') + 1);
+    if (seen.insert(component).second && schemas.contains(component)) stack.push_back(&schemas[component]);
+  };
+  push_ref(name);
+  while (!stack.empty()) {
+    const json& node = *stack.back();
+    stack.pop_back();
+    if (node.is_object()) {
+      if (node.contains("$ref") && node["$ref"].is_string()) push_ref(node["$ref"]);
+      if (node.contains("properties") && node["properties"].is_object()) {
+        for (const auto& [key, property] : node["properties"].items()) {
+          if (IsSeedProperty(key, property)) return true;
+        }
+      }
+    }
+    if (node.is_structured()) {
+      for (const json& child : node) stack.push_back(&child);
+    }
+  }
+  return false;
+}
+
 json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& options) {
   const std::regex kParam(R"(\{([a-z_]+)\})");
   json paths = json::object();
@@ -595,32 +658,7 @@ json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& opt
     paths[route.path][Lower(route.method)] = operation;
   }
 
-  json schemas = ResponseSchemas();
-  schemas["JobSpec"] = jobs::JobSpecSchema();
-  schemas["ExperimentRequest"] = jobs::ExperimentRequestSchema();
-  // The algorithm block (of a job spec, and of an experiment's base spec) as references to one component
-  // per registry row: a discriminator can select only named schemas.
-  for (json* algorithm : {&schemas["JobSpec"]["properties"]["algorithm"],
-                          &schemas["ExperimentRequest"]["properties"]["base"]["properties"]["algorithm"]}) {
-    const json description = algorithm->value("description", json(""));
-    *algorithm = optim::AlgorithmSchema("#/components/schemas/");
-    (*algorithm)["description"] = description;
-  }
-  for (const optim::Algorithm* row : optim::Algorithms()) {
-    schemas[optim::AlgorithmSchemaName(*row)] = row->Schema();
-  }
-  schemas["EvaluationRequest"] = jobs::EvaluationRequestSchema();
-  schemas["ExtendRequest"] = jobs::ExtendRequestSchema();
-  schemas["BackupRequest"] = jobs::BackupRequestSchema();
-  schemas["PolicyImport"] = jobs::PolicyImportSchema();
-  // The test block as a request: a test of no seeds is refused (the job spec's 0 disables its test).
-  schemas["PolicyTestRequest"] = jobs::TestFields().Schema();
-  schemas["PolicyTestRequest"]["properties"]["seeds"]["minimum"] = 1;
-  schemas["Condition"] = sim::ConditionFields().Schema();
-  schemas["Episode"] = sim::EpisodeFields().Schema();
-  schemas["Task"] = base::TaskFields().Schema();
-  // A reply's seeds are strings with ?seeds=string (server/seeds.h): every seed's schema says so.
-  SeedSchemasAsStrings(schemas);
+  const json& schemas = ComponentSchemas();
 
   json tag_list = json::array();
   const std::map<std::string, std::string> kTagText = {

@@ -23,6 +23,10 @@ struct OpenApiOptions {
 // the route answers with the schema of each body, and the component schemas.
 nlohmann::json OpenApiDocument(const std::vector<Route>& routes, const OpenApiOptions& options);
 
+// Whether the component schema `name` ("Job") holds a seed anywhere, through its references: its
+// route takes ?seeds= (server/seeds.h).
+bool SchemaHoldsSeeds(const std::string& name);
+
 // One problem type of the API: its slug (`type` is "/problems/" + slug), HTTP status and what it means.
 struct ProblemType {
   std::string slug;

@@ -360,7 +360,6 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
     BASE_TRY(value, JsonOrString(name, *text));
     (std::string_view(name) == "condition" ? query.condition : query.episode) = std::move(value).value();
   }
-  BASE_TRY(seeds_as_strings, SeedsAsStrings(request));
   BASE_TRY(plan, service.PlanTrajectory(request.path_params.at(0), query));
 
   struct State {
@@ -379,7 +378,6 @@ Expected<Reply> HandleGetTrajectory(Service& service, const HttpRequest& request
     nlohmann::json head = sim::ToJson(
         sim::TrajectoryHeader(plan->robot, plan->condition, plan->episode, plan->seed, plan->fps));
     head.erase("frames");
-    if (*seeds_as_strings) WriteSeedsAsStrings(head);
     state->prefix = DumpJson(head);
     state->prefix.pop_back();
     state->prefix += ",\"frames\":[";
@@ -618,12 +616,17 @@ std::vector<Route> DeclaredRoutes();
 }  // namespace
 
 std::vector<Route> RouteTable() {
+  // ?seeds= on the routes whose reply can hold a seed: a JSON reply whose schema has one, and the event
+  // stream (its data are Job resources).
   std::vector<Route> routes = DeclaredRoutes();
   for (Route& route : routes) {
-    const bool json_reply = std::ranges::any_of(route.responses, [](const Outcome& outcome) {
-      return outcome.schema[0] != '\0' && std::string_view(outcome.media) == kJsonContentType;
-    });
-    if (json_reply || std::string_view(route.path) == kEventsPath) route.query.push_back(SeedsParam());
+    const bool seeds = std::string_view(route.path) == kEventsPath
+                           ? SchemaHoldsSeeds("Job")
+                           : std::ranges::any_of(route.responses, [](const Outcome& outcome) {
+                               return std::string_view(outcome.media) == kJsonContentType &&
+                                      outcome.schema[0] != '\0' && SchemaHoldsSeeds(outcome.schema);
+                             });
+    if (seeds) route.query.push_back(SeedsParam());
   }
   return routes;
 }

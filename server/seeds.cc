@@ -121,6 +121,10 @@ std::string SseBlockSeedsAsStrings(const std::string& block) {
   return SseBlock(event, SeedsAsStringsText(data));
 }
 
+bool IsSeedProperty(std::string_view key, const json& property) {
+  return IsSeedKey(key) || (IsSeedArrayKey(key) && property.is_object() && property.contains("items"));
+}
+
 void SeedSchemasAsStrings(json& schemas) {
   ForEachObject(schemas, [](json& schema) {
     if (!schema.contains("properties") || !schema["properties"].is_object()) return;

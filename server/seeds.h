@@ -16,7 +16,7 @@
 namespace server {
 
 // The query parameter ?seeds=integer|string (default integer). RouteTable declares it on every route
-// whose reply is JSON with a schema, and on the event stream.
+// whose reply can hold a seed (SchemaHoldsSeeds), the event stream included.
 Param SeedsParam();
 
 // Whether `request` asks for seeds as strings; a value other than "integer" or "string" is a 422 naming
@@ -34,6 +34,10 @@ std::string SeedsAsStringsText(std::string_view text);
 
 // A server-sent event block of SseBlock's with its data's seeds as strings; any other block as it is.
 std::string SseBlockSeedsAsStrings(const std::string& block);
+
+// Whether property `key` of an object schema, with schema `property`, is a seed or an array of seeds by
+// the rule above (a `seeds` that is not an array is a count).
+bool IsSeedProperty(std::string_view key, const nlohmann::json& property);
 
 // The same rule on JSON Schemas: each integer schema of a seed (the keys above, as properties) becomes
 // "an integer, or a string of decimal digits", as the seed fields of requests read (base/fields.h).

@@ -306,7 +306,6 @@ def check_seeds_as_strings(method, path, expect=200, body=None):
     return len(as_ints)
 
 
-TRAJECTORY = f"/v1/policies/{pid}/trajectory?fps=5&episode=%7B%22settle_s%22:0.2,%22duration_s%22:0.5%7D"
 seed_count = sum([
     check_seeds_as_strings("GET", f"/v1/jobs/{jid}"),
     check_seeds_as_strings("GET", f"/v1/policies/{pid}"),
@@ -315,12 +314,14 @@ seed_count = sum([
     check_seeds_as_strings("GET", f"/v1/experiments/{eid}"),
     check_seeds_as_strings("POST", "/v1/jobs?dry_run=true", body=TINY),
     check_seeds_as_strings("POST", f"/v1/policies/{pid}/test", body={"seeds": 2, "start_jitter_m": 0.1}),
-    check_seeds_as_strings("GET", TRAJECTORY + "&condition=obstacles"),
     *([check_seeds_as_strings("GET", f"/v1/jobs/{sweep['id']}")] if sweep else []),
 ])
 if seed_count < 20:
     fail(f"?seeds=string: only {seed_count} seeds in the replies checked")
-print(f"openapi_validate: ?seeds=string wrote all {seed_count} seeds of 9 replies as their digits")
+print(f"openapi_validate: ?seeds=string wrote all {seed_count} seeds of 8 replies as their digits")
+# A route whose reply holds no seed does not take it (undeclared: 422).
+check("GET", f"/v1/policies/{pid}/trajectory?fps=5&seeds=string", 422)
+check("GET", "/healthz?seeds=string", 422, token=False)
 _, stringly = check("GET", f"/v1/policies/{pid}?seeds=string", 200)
 if stringly and not isinstance(stringly.get("evaluation_seed"), str):
     fail(f"?seeds=string: the policy's evaluation_seed is {stringly.get('evaluation_seed')!r}")

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 
 #include "base/fields.h"
@@ -75,16 +76,20 @@ TEST(SeedsTest, TheParameterIsIntegerOrString) {
   EXPECT_EQ(bad.error().errors.at(0).field, "seeds");
 }
 
-TEST(SeedsTest, EveryRouteWithAJsonReplyTakesItAndItsSchemasSaySeedsMayBeStrings) {
+TEST(SeedsTest, TheRoutesWhoseRepliesHoldSeedsTakeItAndTheirSchemasSaySeedsMayBeStrings) {
+  std::set<std::string> taking;
   for (const Route& route : RouteTable()) {
-    const bool json = std::ranges::any_of(route.responses, [](const Outcome& o) {
-      return o.schema[0] != '\0' && std::string_view(o.media) == kJsonContentType;
-    });
-    const bool takes =
-        std::ranges::any_of(route.query, [](const Param& p) { return p.name == std::string("seeds"); });
-    EXPECT_EQ(takes, json || std::string_view(route.path) == kEventsPath)
-        << route.method << " " << route.path;
+    if (std::ranges::any_of(route.query, [](const Param& p) { return p.name == std::string("seeds"); }))
+      taking.insert(route.operation_id);
   }
+  for (const char* id :
+       {"createJob", "listJobs", "getJob", "getJobBest", "pauseJob", "extendJob", "listPolicies", "getPolicy",
+        "importPolicy", "evaluatePolicy", "testPolicy", "createExperiment", "getExperiment", "streamEvents"})
+    EXPECT_TRUE(taking.contains(id)) << id;
+  for (const char* id :
+       {"getHealth", "getMetrics", "getOpenApi", "getJobHistory", "getJobEvents", "getDocs", "getDashboard",
+        "backupDatabase", "deleteJob", "getPolicyTrajectory", "listExperiments"})
+    EXPECT_FALSE(taking.contains(id)) << id << ": its reply holds no seed";
   const json document = OpenApiDocument(RouteTable(), {});
   const json& schemas = document["components"]["schemas"];
   // A seed in a reply's schema: an integer or its digits.
