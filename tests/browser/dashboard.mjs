@@ -299,6 +299,34 @@ try {
   }
   pass(`the job page shows the best's held-out test ${shownTest.text} as the API has it (mean ${apiTest.mean_m.toFixed(3)} m on 3 seeds)`);
 
+  // 8c. A job's page says which controller it evolves and what its fitness measures: the default
+  // sinusoid on the distance rolled above, a feedback policy steering toward one of 4 headings here.
+  const plain = await page.$eval('#job-summary', (el) => el.textContent);
+  if (!/controller sinusoid · task distance rolled/.test(plain) || !/best distance/.test(plain)) throw new Error(`the tested job's summary: ${plain}`);
+  const steering = await daemon.post('/v1/jobs', { name: 'steering', algorithm: { name: 'random', samples: 2 }, budget: { generations: 1 },
+    policy: { kind: 'feedback' }, objective: { task: { kind: 'heading', heading_rad: Math.PI / 2, goal_headings: 4 } },
+    episode: { settle_s: 0.1, duration_s: 0.5 }, test: { seeds: 0 } });
+  await page.goto(`${base}/#/jobs/${steering.id}`);
+  await page.waitForFunction(() => document.querySelector('#job-task')?.textContent.includes('heading'), null, { timeout: 20000 });
+  const said = await page.$eval('#job-summary', (el) => ({ controller: el.querySelector('#job-controller').textContent, task: el.querySelector('#job-task').textContent, text: el.textContent }));
+  if (said.controller !== 'feedback' || said.task !== 'displacement along 90°, one of 4 headings' || !/best fitness/.test(said.text)) {
+    throw new Error(`the steering job's summary: ${JSON.stringify(said)}`);
+  }
+  pass(`a job's page names its controller and task: "${said.controller}", "${said.task}"`);
+
+  // 8d. A page that loads late does not draw over the one asked for after it: the jobs list, its reply
+  // held back 1.5 s, then at once a job's page; the job's page stays.
+  const slowList = /\/v1\/jobs\?limit=200$/;
+  await page.route(slowList, async (r) => { await new Promise((done) => setTimeout(done, 1500)); await r.continue().catch(() => {}); });
+  await page.goto(`${base}/#/jobs`);
+  await page.goto(`${base}/#/jobs/${steering.id}`);
+  await page.waitForSelector('#job-task');
+  await page.waitForTimeout(2500);
+  const overdrawn = !(await page.$('#job-task')) || (await page.$('#jobs')) !== null;
+  await page.unroute(slowList);
+  if (overdrawn) throw new Error('the jobs list, loaded late, drew over the job page asked for after it');
+  pass('a page that loads late (the jobs list, held back 1.5 s) does not draw over the page asked for after it');
+
   // 9. The experiment page: one band per arm; one comparison row per pair of arms, with the raw and
   // the Holm-adjusted p-values as the API has them, and the reason there is no signed-rank test.
   await waitFor('the experiment to complete', async () => (await daemon.get(`/v1/experiments/${experiment.id}`)).state === 'completed', 120000, 500);

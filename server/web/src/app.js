@@ -29,14 +29,18 @@ async function route() {
   // The lists write conditions from the daemon's schema: loaded before the first page renders (a page
   // that cannot reach the daemon reports that itself).
   const { signal } = controller;
+  // Each page draws into a view of its own: once a later route has replaced it, whatever an earlier page
+  // still draws after its awaits (a list that loaded late) goes nowhere instead of over the new page.
+  const view = h('div', { class: 'view' });
+  main.replaceChildren(view);
   await loadConditionSchema().catch((e) => console.error(e));
   if (signal.aborted) return;
   try {
-    await found[1](main, controller.signal, match[1], new URLSearchParams(query));
+    await found[1](view, signal, match[1], new URLSearchParams(query));
   } catch (e) {
-    if (controller.signal.aborted) return;
+    if (signal.aborted) return;
     const needsToken = e instanceof ApiError && e.status === 401;
-    main.replaceChildren(h('h1', {}, needsToken ? 'A token is needed' : 'Something went wrong'),
+    view.replaceChildren(h('h1', {}, needsToken ? 'A token is needed' : 'Something went wrong'),
       h('p', { class: 'error', id: 'page-error' }, needsToken ? 'This daemon needs its token: open the link it logged at start-up (…/#token=…), or enter the token of its token file (data/tensegrity.token by default) above.' : e.message));
   }
 }

@@ -8,6 +8,18 @@ function algorithmName(job) {
   return job.kind === 'evaluate' ? 'evaluation' : (job.spec?.algorithm?.name || '–');
 }
 
+// What a job's fitness measures (objective.task, docs/evaluation.md "Tasks"), in a few words.
+export function taskText(task) {
+  const degrees = (rad) => `${+(rad * 180 / Math.PI).toFixed(1)}°`;
+  if (!task || !task.kind || task.kind === 'distance') return 'distance rolled';
+  let text = task.kind === 'target'
+    ? `progress to a target ${fmt(task.target_distance_m ?? 20)} m away at ${degrees(task.heading_rad ?? 0)}`
+    : `displacement along ${degrees(task.heading_rad ?? 0)}`;
+  if ((task.goal_headings ?? 1) > 1) text += `, one of ${task.goal_headings} headings`;
+  if (task.heading_jitter_rad) text += ` ± ${degrees(task.heading_jitter_rad)}`;
+  return text;
+}
+
 function jobRow(job) {
   const p = job.progress || {};
   return h('tr', { 'data-job': job.id },
@@ -121,11 +133,14 @@ export async function jobPage(main, signal, id) {
     const budget = j.spec?.budget || {};
     document.getElementById('job-state')?.replaceChildren(stateBadge(j.state));
     summary.replaceChildren(
-      h('div', {}, h('b', {}, 'algorithm '), algorithmName(j), ' · ', h('b', {}, 'condition '), conditionText(j.spec?.condition)),
+      h('div', {}, h('b', {}, 'algorithm '), algorithmName(j), ' · ', h('b', {}, 'controller '),
+        h('span', { id: 'job-controller' }, j.spec?.policy?.kind ?? 'sinusoid'), ' · ', h('b', {}, 'task '),
+        h('span', { id: 'job-task' }, taskText(j.spec?.objective?.task)), ' · ', h('b', {}, 'condition '), conditionText(j.spec?.condition)),
       h('div', {}, progressBar(jobFraction(j)), ` generation ${p.generation ?? 0}${budget.generations ? ' / ' + budget.generations : ''}`,
         ` · evaluations ${fmt(p.evaluations ?? 0)}${budget.evaluations ? ' / ' + fmt(budget.evaluations) : ''}`,
         p.eta_s ? ` · ETA ${duration(p.eta_s)}` : ''),
-      h('div', {}, h('b', {}, 'best distance '), h('span', { id: 'job-best' }, `${fmt(p.best_fitness_m)} m`),
+      h('div', {}, h('b', {}, (j.spec?.objective?.task?.kind ?? 'distance') === 'distance' ? 'best distance ' : 'best fitness '),
+        h('span', { id: 'job-best' }, `${fmt(p.best_fitness_m)} m`),
         ...(j.kind !== 'evaluate' ? [' · ', h('b', { title: 'the best on seeds training never used' }, 'held-out test '), testEl] : []),
         ' ', bestLink),
       ...(j.error ? [h('div', { class: 'error' }, j.error)] : []));
