@@ -610,7 +610,7 @@ Param AttrFilterParam() {
       "a bool by true or false); repeat for several, all must match"};
 }
 
-// The table as written below, before the parameters shared by every route with a JSON reply.
+// The table as written below, before RouteTable adds ?seeds= to the routes whose reply can hold a seed.
 std::vector<Route> DeclaredRoutes();
 
 }  // namespace
@@ -879,8 +879,8 @@ Reply Dispatch(const Route& route, Service& service, const HttpRequest& request)
   try {
     if (std::vector<FieldError> unknown = UnknownQueryParams(route, request); !unknown.empty())
       return ProblemReply(Unprocessable(std::move(unknown)), request.path);
-    // ?seeds=string (declared on the routes with a JSON reply): a reply in one piece is rewritten here,
-    // a streamed one by its handler.
+    // ?seeds=string (declared on the routes whose reply can hold a seed): a reply in one piece is
+    // rewritten here, a streamed one by its handler.
     Expected<bool> seeds_as_strings = SeedsAsStrings(request);
     if (!seeds_as_strings) return ProblemReply(seeds_as_strings.error(), request.path);
     Expected<Reply> reply = route.handler(service, request);
