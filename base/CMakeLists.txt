@@ -11,6 +11,7 @@ tensegrity_headers(tensegrity_base
     error.h
     result.h
     rng.h
+    seeds.h
     task.h
     wire.h
 )

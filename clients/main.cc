@@ -24,6 +24,7 @@
 
 #include "base/demand.h"
 #include "base/json.h"
+#include "base/seeds.h"
 #include "base/task.h"
 #include "bench/bench.h"
 #include "cli_docs.h"
@@ -162,6 +163,8 @@ struct ClientFlags {
   bool json = false;               // --json, the same as -o json
   std::string output;              // -o, --output: one of kFormats ("" when not given)
   Format format = Format::kTable;  // from --json and -o (ResolveFormat)
+  std::string seed_format =
+      "integer";  // --seed-format: integer, or string (each seed of the output as digits)
 };
 
 // Every value the verbs' options and arguments fill. One call runs one verb, so the verbs share one
@@ -1013,8 +1016,17 @@ void PrintHuman(View view, const nlohmann::json& body, const std::string& raw) {
   }
 }
 
-// Prints a successful reply's body in `format` (Supports(view, format) holds).
-void PrintBody(View view, Format format, const nlohmann::json& body, const std::string& raw) {
+// Prints a successful reply's body in the flags' format (Supports(view, format) holds), with its seeds
+// as strings of their digits under --seed-format string (base/seeds.h: for jq 1.6 and JavaScript).
+void PrintBody(View view, const ClientFlags& flags, const nlohmann::json& reply, const std::string& raw) {
+  const Format format = flags.format;
+  nlohmann::json with_strings;
+  const bool strings = flags.seed_format == "string" && !reply.is_discarded();
+  if (strings) {
+    with_strings = reply;
+    base::WriteSeedsAsStrings(with_strings);
+  }
+  const nlohmann::json& body = strings ? with_strings : reply;
   if (view == View::kRaw || body.is_discarded()) {
     std::cout << raw << (raw.ends_with('\n') ? "" : "\n");
   } else if (format == Format::kJson) {
@@ -1030,7 +1042,7 @@ void PrintBody(View view, Format format, const nlohmann::json& body, const std::
 // failure on stderr (exit 1 or 3).
 int PrintReply(const server::ClientResponse& response, const ClientFlags& flags, View view) {
   if (!Succeeded(response)) return PrintFailure(response, flags.url);
-  PrintBody(view, flags.format, ReplyJson(response.body), response.body);
+  PrintBody(view, flags, ReplyJson(response.body), response.body);
   return 0;
 }
 
@@ -1122,7 +1134,7 @@ int RunList(const Call& call) {
     std::erase_if(request.query, [&](const auto& parameter) { return parameter.first == paging.parameter; });
     request.query.emplace_back(paging.parameter, next.is_string() ? next.get<std::string>() : next.dump());
   }
-  PrintBody(call.verb.view, call.daemon->flags.format, whole, "");
+  PrintBody(call.verb.view, call.daemon->flags, whole, "");
   return 0;
 }
 
@@ -1205,7 +1217,7 @@ int RunExperimentWait(const Call& call) {
     line.Draw(ExperimentProgressText(experiment));
     if (HasEnded(state)) {
       line.End();
-      PrintBody(View::kExperiment, daemon.flags.format, experiment, response.body);
+      PrintBody(View::kExperiment, daemon.flags, experiment, response.body);
       return state == "completed" ? 0 : kDaemonError;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -1283,6 +1295,12 @@ void AddGlobalFlags(CLI::App& command, ClientFlags& flags) {
       ->check(FormatCheck())
       ->default_str("table");
   command.add_flag("--json", flags.json, "the same as -o json (for scripts)");
+  command
+      .add_option("--seed-format", flags.seed_format,
+                  "integer, or string: every seed of the output as a string of its digits (for jq 1.6 and "
+                  "JavaScript, which round integers past 2^53)")
+      ->check(CLI::IsMember({"integer", "string"}))
+      ->default_str("integer");
 }
 
 // A client verb's options (AddGlobalFlags), and its required positional id when `id_help` is not empty.

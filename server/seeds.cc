@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "base/fields.h"
+#include "base/seeds.h"
 #include "server/events.h"
 
 namespace server {
@@ -15,43 +16,9 @@ namespace {
 
 using nlohmann::json;
 
-// The keys whose integer value is a seed, and those whose array holds seeds.
-constexpr std::array<std::string_view, 3> kSeedKeys = {"seed", "evaluation_seed", "layout_seed"};
-constexpr std::array<std::string_view, 2> kSeedArrayKeys = {"seeds", "episode_seeds"};
-// The user's own object, whatever its keys are called.
-constexpr std::string_view kUserKeys = "user_attrs";
-
-bool IsSeedKey(std::string_view key) { return std::ranges::find(kSeedKeys, key) != kSeedKeys.end(); }
-bool IsSeedArrayKey(std::string_view key) {
-  return std::ranges::find(kSeedArrayKeys, key) != kSeedArrayKeys.end();
-}
-
-void ToDecimalString(json& v) {
-  if (v.is_number_unsigned()) {
-    v = std::to_string(v.get<uint64_t>());
-  } else if (v.is_number_integer()) {
-    v = std::to_string(v.get<int64_t>());
-  }
-}
-
-// Calls `visit` on every object in `root`, depth first with a stack of its own (no recursion), except
-// inside a user_attrs object; `visit` may change an object's values but not its keys.
-template <class Visit>
-void ForEachObject(json& root, Visit visit) {
-  std::vector<json*> stack = {&root};
-  while (!stack.empty()) {
-    json& node = *stack.back();
-    stack.pop_back();
-    if (node.is_object()) visit(node);
-    if (node.is_array()) {
-      for (json& item : node) stack.push_back(&item);
-    } else if (node.is_object()) {
-      for (auto& [key, child] : node.items()) {
-        if (key != kUserKeys && child.is_structured()) stack.push_back(&child);
-      }
-    }
-  }
-}
+using base::ForEachObject;
+using base::IsSeedArrayKey;
+using base::IsSeedKey;
 
 // An integer schema (or a nullable one) as "that, or a string of decimal digits"; any other as it is.
 void WidenIntegerSchema(json& schema) {
@@ -79,17 +46,7 @@ Expected<bool> SeedsAsStrings(const HttpRequest& request) {
   return Unprocessable({{"seeds", "must be integer or string"}});
 }
 
-void WriteSeedsAsStrings(json& value) {
-  ForEachObject(value, [](json& object) {
-    for (auto& [key, child] : object.items()) {
-      if (IsSeedKey(key)) {
-        ToDecimalString(child);
-      } else if (IsSeedArrayKey(key) && child.is_array()) {
-        for (json& seed : child) ToDecimalString(seed);
-      }
-    }
-  });
-}
+void WriteSeedsAsStrings(json& value) { base::WriteSeedsAsStrings(value); }
 
 std::string SeedsAsStringsText(std::string_view text) {
   // The daemon's own text: nlohmann's parser (no recursion), without the bound that input gets.

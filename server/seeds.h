@@ -2,7 +2,8 @@
 // 2^53 that JavaScript numbers and jq 1.6 keep exactly (an evaluation seed is a hash: most are). Replies
 // write seeds as JSON integers, exact in the text; a request with ?seeds=string gets every seed of its
 // reply as a string of decimal digits instead, which every seed field of a request also reads. Which
-// values are seeds is declared here once, for the replies and for the API document's schemas.
+// values are seeds is declared once, in base/seeds.h (the CLI's --seeds string uses it too); here it
+// drives the replies, the API document's schemas and which routes take the parameter.
 #pragma once
 
 #include <nlohmann/json.hpp>

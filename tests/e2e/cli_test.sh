@@ -175,6 +175,24 @@ cli best "$SHORT"
 expect_rc 0 best
 POLICY=$(json /id <<<"$OUT")
 FITNESS=$(json /fitness_m <<<"$OUT")
+# --seed-format string (before or after the verb): every seed as its digits, for jq 1.6, which rounds
+# integers past 2^53; the policy written so evaluates, at its evaluation seed, to its fitness.
+BEST_OUT=$OUT
+SEED=$(json /evaluation_seed <<<"$OUT")
+[[ $SEED =~ ^[0-9]+$ ]] || fail "best has no evaluation_seed: $OUT"
+cli --seed-format string best "$SHORT"
+expect_rc 0 "best --seed-format string"
+grep -q "\"evaluation_seed\": \"$SEED\"" <<<"$OUT" || fail "--seed-format string: $(grep evaluation_seed <<<"$OUT")"
+echo "$OUT" >"$WORK/best_strings.json"
+cli eval --policy "$WORK/best_strings.json" --seed "$SEED"
+expect_rc 0 "eval of a policy file with its seed as digits"
+[[ "$(json /distance_m <<<"$OUT")" == "$FITNESS" ]] ||
+  fail "the policy with string seeds evaluates to $(json /distance_m <<<"$OUT") m at its seed, not $FITNESS"
+cli status "$SHORT" -o json --seed-format string
+expect_rc 0 "status -o json --seed-format string"
+[[ $(json /spec/seed <<<"$OUT") =~ ^[0-9]+$ ]] && grep -q '"seed": "[0-9]*"' <<<"$OUT" ||
+  fail "status --seed-format string: the spec's seed is not a string: $(grep '"seed"' <<<"$OUT")"
+OUT=$BEST_OUT
 
 # trajectory of a stored policy (--policy-id, simulated by the daemon) equals the local trajectory of
 # its exported JSON (same robot, condition, episode, seed); --policy and --policy-id exclude each other,
@@ -405,6 +423,7 @@ usage_error "jobs -o xml" "must be table, json, csv" jobs -o xml
 usage_error "--json -o csv" "disagree" --json jobs -o csv
 usage_error "best -o csv" "best prints JSON" best "$SHORT" -o csv
 usage_error "jobs --limit 0" "limit" jobs --limit 0
+usage_error "--seed-format bogus" "integer,string" jobs --seed-format bogus
 usage_error "an unknown verb" "frobnicate" frobnicate
 usage_error "completion tcsh" "tcsh" completion tcsh
 usage_error "no verb" "" ""
