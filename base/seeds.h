@@ -1,5 +1,5 @@
 // Which values of a JSON document are seeds (DESIGN.md §3, docs/http.md "Seeds"), declared once for the
-// daemon's replies (server/seeds.h: ?seeds=string) and the CLI's JSON output (--seeds string). A seed is
+// daemon's replies (server/seeds.h: ?seeds=string) and the CLI's output (--seed-format string). A seed is
 // an unsigned 64-bit integer, past the 2^53 that JavaScript numbers and jq 1.6 keep exactly; written as a
 // string of its decimal digits, it reads back into any seed field of a request (base::DecimalUint64).
 #pragma once

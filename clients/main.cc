@@ -158,13 +158,12 @@ std::string FormatNames(std::string_view separator) {
 
 // The options every client verb has, before or after the verb.
 struct ClientFlags {
-  std::string url;                 // --url, else $TENSEGRITY_URL, else kDefaultUrl
-  std::string token_file;          // --token-file; else Token() looks further (docs/cli.md, "The token")
-  bool json = false;               // --json, the same as -o json
-  std::string output;              // -o, --output: one of kFormats ("" when not given)
-  Format format = Format::kTable;  // from --json and -o (ResolveFormat)
-  std::string seed_format =
-      "integer";  // --seed-format: integer, or string (each seed of the output as digits)
+  std::string url;                      // --url, else $TENSEGRITY_URL, else kDefaultUrl
+  std::string token_file;               // --token-file; else Token() looks further (docs/cli.md, "The token")
+  bool json = false;                    // --json, the same as -o json
+  std::string output;                   // -o, --output: one of kFormats ("" when not given)
+  Format format = Format::kTable;       // from --json and -o (ResolveFormat)
+  std::string seed_format = "integer";  // --seed-format: integer, or string (seeds as digits)
 };
 
 // Every value the verbs' options and arguments fill. One call runs one verb, so the verbs share one

@@ -278,10 +278,9 @@ Result<ExperimentPlan> ParseExperimentRequest(const nlohmann::json& body) {
     if (!ok) continue;
     // Seeds: the arm's spec seed (default 1) + run.
     // A seed that is no seed (negative, a fraction, not digits) is left as given, for ParseJobSpec to name.
-    uint64_t seed = 1;
     const std::optional<uint64_t> given =
         spec.contains("seed") ? base::DecimalUint64(spec.at("seed")) : std::optional<uint64_t>(1);
-    if (given) seed = *given;
+    const uint64_t seed = given.value_or(1);
     if (seed > std::numeric_limits<uint64_t>::max() - static_cast<uint64_t>(request.runs - 1)) {
       errors.Add(SourceOf("seed", settings), "seed + runs - 1 must fit in 64 bits");
       continue;

@@ -19,13 +19,12 @@ std::string SseBlock(const std::string& event, const std::string& data) {
 
 EventSubscription::~EventSubscription() { bus_->Remove(this); }
 
-std::vector<std::string> EventSubscription::Wait(std::chrono::milliseconds timeout) {
+std::vector<Event> EventSubscription::Wait(std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
   ready_.wait_for(lock, timeout, [this] { return !queue_.empty() || closed_; });
-  std::vector<std::string> blocks(std::make_move_iterator(queue_.begin()),
-                                  std::make_move_iterator(queue_.end()));
+  std::vector<Event> events(std::make_move_iterator(queue_.begin()), std::make_move_iterator(queue_.end()));
   queue_.clear();
-  return blocks;
+  return events;
 }
 
 size_t EventSubscription::dropped() const {
@@ -38,7 +37,7 @@ bool EventSubscription::closed() const {
   return closed_;
 }
 
-void EventSubscription::Push(std::string block, size_t capacity) {
+void EventSubscription::Push(Event event, size_t capacity) {
   {
     std::lock_guard lock(mutex_);
     if (closed_) return;
@@ -46,7 +45,7 @@ void EventSubscription::Push(std::string block, size_t capacity) {
       queue_.pop_front();
       ++dropped_;
     }
-    queue_.push_back(std::move(block));
+    queue_.push_back(std::move(event));
   }
   ready_.notify_one();
 }
@@ -77,9 +76,8 @@ std::unique_ptr<EventSubscription> EventBus::Subscribe(const std::string& client
 }
 
 void EventBus::Publish(const std::string& event, const std::string& data) {
-  const std::string block = SseBlock(event, data);
   std::lock_guard lock(mutex_);  // subscribers unregister under it, so each pointer is alive here
-  for (EventSubscription* subscription : subscribers_) subscription->Push(block, queue_capacity_);
+  for (EventSubscription* subscription : subscribers_) subscription->Push({event, data}, queue_capacity_);
 }
 
 bool EventBus::HasSubscribers() const {

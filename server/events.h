@@ -29,6 +29,14 @@ inline constexpr int kEventHeartbeatSeconds = 15;
 // One event as a server-sent event block ("event: job\ndata: {...}\n\n").
 std::string SseBlock(const std::string& event, const std::string& data);
 
+// One published event: its name ("job", "generation") and its data (JSON text). A reader writes it with
+// SseBlock, after whatever rewrite it was asked for (?seeds=string).
+struct Event {
+  std::string name;
+  std::string data;
+  friend bool operator==(const Event&, const Event&) = default;
+};
+
 class EventBus;
 
 // A reader's queue. Thread safety: basic. Unsubscribes when destroyed.
@@ -38,9 +46,9 @@ class EventSubscription {
   EventSubscription(const EventSubscription&) = delete;
   EventSubscription& operator=(const EventSubscription&) = delete;
 
-  // Waits at most `timeout` for events, then returns (and removes) every queued block, oldest first;
+  // Waits at most `timeout` for events, then returns (and removes) every queued one, oldest first;
   // empty when none came or the bus is closing.
-  std::vector<std::string> Wait(std::chrono::milliseconds timeout);
+  std::vector<Event> Wait(std::chrono::milliseconds timeout);
 
   // How many events were dropped because this reader was too slow.
   size_t dropped() const;
@@ -52,14 +60,14 @@ class EventSubscription {
   friend class EventBus;
   EventSubscription(std::shared_ptr<EventBus> bus, std::string client)
       : bus_(std::move(bus)), client_(std::move(client)) {}
-  void Push(std::string block, size_t capacity);
+  void Push(Event event, size_t capacity);
   void Close();
 
   std::shared_ptr<EventBus> bus_;
   const std::string client_;
   mutable std::mutex mutex_;
   std::condition_variable ready_;
-  std::deque<std::string> queue_;
+  std::deque<Event> queue_;
   size_t dropped_ = 0;
   bool closed_ = false;
 };

@@ -8,6 +8,7 @@
 #include <chrono>
 
 #include "base/history.h"
+#include "base/seeds.h"
 #include "jobs/experiment.h"
 #include "server/http_server.h"
 #include "server/openapi.h"
@@ -337,7 +338,7 @@ Expected<Reply> HandleTestPolicy(Service& service, const HttpRequest& request) {
     if (!result)
       return ++waits % kTestKeepAliveWaits != 0 || write("\n") ? StreamStep::kMore : StreamStep::kAbort;
     if (!*result) return StreamStep::kAbort;
-    if (strings) WriteSeedsAsStrings(**result);
+    if (strings) base::WriteSeedsAsStrings(**result);
     return write(DumpJson(**result)) ? StreamStep::kEnd : StreamStep::kAbort;
   };
   return reply;
@@ -567,19 +568,20 @@ Expected<Reply> HandleEvents(Service& service, const HttpRequest& request) {
       state->last_write = Clock::now();
       return write("retry: 3000\n: tensegrityd events\n\n") ? StreamStep::kMore : StreamStep::kAbort;
     }
-    std::vector<std::string> blocks = events->Wait(std::chrono::milliseconds(500));
+    std::vector<Event> pending = events->Wait(std::chrono::milliseconds(500));
     if (events->closed()) return StreamStep::kEnd;
     if (const size_t dropped = events->dropped(); dropped != state->dropped) {
-      blocks.push_back(SseBlock("resync", "{\"dropped\":" + std::to_string(dropped - state->dropped) + "}"));
+      pending.push_back({"resync", "{\"dropped\":" + std::to_string(dropped - state->dropped) + "}"});
       state->dropped = dropped;
     }
-    if (blocks.empty()) {
+    if (pending.empty()) {
       if (Clock::now() - state->last_write < std::chrono::seconds(kEventHeartbeatSeconds))
         return StreamStep::kMore;
-      blocks.push_back(": heartbeat\n\n");
+      if (!write(": heartbeat\n\n")) return StreamStep::kAbort;
     }
-    for (const std::string& block : blocks) {
-      if (!write(strings ? SseBlockSeedsAsStrings(block) : block)) return StreamStep::kAbort;
+    for (const Event& event : pending) {
+      if (!write(SseBlock(event.name, strings ? SeedsAsStringsText(event.data) : event.data)))
+        return StreamStep::kAbort;
     }
     state->last_write = Clock::now();
     return StreamStep::kMore;
@@ -616,19 +618,23 @@ std::vector<Route> DeclaredRoutes();
 }  // namespace
 
 std::vector<Route> RouteTable() {
-  // ?seeds= on the routes whose reply can hold a seed: a JSON reply whose schema has one, and the event
-  // stream (its data are Job resources).
-  std::vector<Route> routes = DeclaredRoutes();
-  for (Route& route : routes) {
-    const bool seeds = std::string_view(route.path) == kEventsPath
-                           ? SchemaHoldsSeeds("Job")
-                           : std::ranges::any_of(route.responses, [](const Outcome& outcome) {
-                               return std::string_view(outcome.media) == kJsonContentType &&
-                                      outcome.schema[0] != '\0' && SchemaHoldsSeeds(outcome.schema);
-                             });
-    if (seeds) route.query.push_back(SeedsParam());
-  }
-  return routes;
+  // Made once (the schema walks of SchemaHoldsSeeds are not redone for each /v1/openapi.json): ?seeds= on
+  // the routes whose reply can hold a seed, a JSON reply whose schema has one and the event stream (its
+  // data are Job resources).
+  static const std::vector<Route> table = [] {
+    std::vector<Route> routes = DeclaredRoutes();
+    for (Route& route : routes) {
+      const bool seeds = std::string_view(route.path) == kEventsPath
+                             ? SchemaHoldsSeeds("Job")
+                             : std::ranges::any_of(route.responses, [](const Outcome& outcome) {
+                                 return std::string_view(outcome.media) == kJsonContentType &&
+                                        outcome.schema[0] != '\0' && SchemaHoldsSeeds(outcome.schema);
+                               });
+      if (seeds) route.query.push_back(SeedsParam());
+    }
+    return routes;
+  }();
+  return table;
 }
 
 namespace {

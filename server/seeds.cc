@@ -8,7 +8,6 @@
 
 #include "base/fields.h"
 #include "base/seeds.h"
-#include "server/events.h"
 
 namespace server {
 
@@ -46,36 +45,12 @@ Expected<bool> SeedsAsStrings(const HttpRequest& request) {
   return Unprocessable({{"seeds", "must be integer or string"}});
 }
 
-void WriteSeedsAsStrings(json& value) { base::WriteSeedsAsStrings(value); }
-
 std::string SeedsAsStringsText(std::string_view text) {
   // The daemon's own text: nlohmann's parser (no recursion), without the bound that input gets.
   json parsed = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (parsed.is_discarded()) return std::string(text);
-  WriteSeedsAsStrings(parsed);
+  base::WriteSeedsAsStrings(parsed);
   return DumpJson(parsed);
-}
-
-std::string SseBlockSeedsAsStrings(const std::string& block) {
-  // "event: NAME\n" then one "data: " line per line of the data, then an empty line (SseBlock).
-  std::string event;
-  std::string data;
-  bool has_data = false;
-  for (size_t start = 0; start < block.size();) {
-    const size_t end = std::min(block.find('\n', start), block.size());
-    const std::string_view line(block.data() + start, end - start);
-    if (line.starts_with("event: ")) {
-      event = line.substr(7);
-    } else if (line.starts_with("data: ")) {
-      data += (has_data ? "\n" : "") + std::string(line.substr(6));
-      has_data = true;
-    } else if (!line.empty()) {
-      return block;  // not a block of SseBlock's (a comment): as it is
-    }
-    start = end + 1;
-  }
-  if (event.empty() || !has_data) return block;
-  return SseBlock(event, SeedsAsStringsText(data));
 }
 
 bool IsSeedProperty(std::string_view key, const json& property) {
@@ -86,11 +61,7 @@ void SeedSchemasAsStrings(json& schemas) {
   ForEachObject(schemas, [](json& schema) {
     if (!schema.contains("properties") || !schema["properties"].is_object()) return;
     for (auto& [key, property] : schema["properties"].items()) {
-      if (IsSeedKey(key)) {
-        WidenIntegerSchema(property);
-      } else if (IsSeedArrayKey(key) && property.is_object() && property.contains("items")) {
-        WidenIntegerSchema(property["items"]);
-      }
+      if (IsSeedProperty(key, property)) WidenIntegerSchema(IsSeedKey(key) ? property : property["items"]);
     }
   });
 }

@@ -2,7 +2,7 @@
 // 2^53 that JavaScript numbers and jq 1.6 keep exactly (an evaluation seed is a hash: most are). Replies
 // write seeds as JSON integers, exact in the text; a request with ?seeds=string gets every seed of its
 // reply as a string of decimal digits instead, which every seed field of a request also reads. Which
-// values are seeds is declared once, in base/seeds.h (the CLI's --seeds string uses it too); here it
+// values are seeds is declared once, in base/seeds.h (the CLI's --seed-format string uses it too); here it
 // drives the replies, the API document's schemas and which routes take the parameter.
 #pragma once
 
@@ -24,20 +24,12 @@ Param SeedsParam();
 // `seeds`.
 Expected<bool> SeedsAsStrings(const HttpRequest& request);
 
-// Writes every seed in `value` as a string of its decimal digits: the integer values of the keys `seed`,
-// `evaluation_seed` and `layout_seed`, and the integer elements of the arrays under `seeds` and
-// `episode_seeds` (an integer under `seeds` is a count, and stays a number). A `user_attrs` object is
-// the user's own and is left as it is.
-void WriteSeedsAsStrings(nlohmann::json& value);
-
-// `text` (a JSON document) with its seeds as strings; `text` as it is when it is not JSON.
+// `text` (a JSON document) with its seeds as strings (base::WriteSeedsAsStrings); `text` as it is when
+// it is not JSON.
 std::string SeedsAsStringsText(std::string_view text);
 
-// A server-sent event block of SseBlock's with its data's seeds as strings; any other block as it is.
-std::string SseBlockSeedsAsStrings(const std::string& block);
-
 // Whether property `key` of an object schema, with schema `property`, is a seed or an array of seeds by
-// the rule above (a `seeds` that is not an array is a count).
+// base/seeds.h's rule (a `seeds` that is not an array is a count).
 bool IsSeedProperty(std::string_view key, const nlohmann::json& property);
 
 // The same rule on JSON Schemas: each integer schema of a seed (the keys above, as properties) becomes

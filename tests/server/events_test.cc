@@ -27,10 +27,10 @@ TEST(EventBusTest, EveryReaderGetsEveryEventInOrder) {
   bus->Publish("job", "1");
   bus->Publish("generation", "2");
   for (auto* reader : {a.get(), b.get()}) {
-    const std::vector<std::string> blocks = reader->Wait(milliseconds(0));
-    ASSERT_EQ(blocks.size(), 2u);
-    EXPECT_EQ(blocks[0], SseBlock("job", "1"));
-    EXPECT_EQ(blocks[1], SseBlock("generation", "2"));
+    const std::vector<Event> events = reader->Wait(milliseconds(0));
+    ASSERT_EQ(events.size(), 2u);
+    EXPECT_EQ(events[0], (Event{"job", "1"}));
+    EXPECT_EQ(events[1], (Event{"generation", "2"}));
     EXPECT_TRUE(reader->Wait(milliseconds(0)).empty());
   }
 }
@@ -39,10 +39,10 @@ TEST(EventBusTest, ASlowReaderLosesItsOldestEventsAndIsToldHowMany) {
   auto bus = EventBus::Create(4, 4, 3);
   auto reader = bus->Subscribe("a");
   for (int i = 0; i < 10; ++i) bus->Publish("job", std::to_string(i));  // returns at once: nobody reads
-  const std::vector<std::string> blocks = reader->Wait(milliseconds(0));
-  ASSERT_EQ(blocks.size(), 3u);
-  EXPECT_EQ(blocks[0], SseBlock("job", "7"));
-  EXPECT_EQ(blocks[2], SseBlock("job", "9"));
+  const std::vector<Event> events = reader->Wait(milliseconds(0));
+  ASSERT_EQ(events.size(), 3u);
+  EXPECT_EQ(events[0], (Event{"job", "7"}));
+  EXPECT_EQ(events[2], (Event{"job", "9"}));
   EXPECT_EQ(reader->dropped(), 7u);
 }
 
@@ -77,9 +77,9 @@ TEST(EventBusTest, WaitWakesOnPublishAndOnClose) {
     bus->Publish("job", "late");
   });
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<std::string> blocks = reader->Wait(milliseconds(5000));
+  const std::vector<Event> events = reader->Wait(milliseconds(5000));
   publisher.join();
-  ASSERT_EQ(blocks.size(), 1u);
+  ASSERT_EQ(events.size(), 1u);
   EXPECT_LT(std::chrono::steady_clock::now() - start, milliseconds(4000));
 
   std::thread closer([&] {

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "base/fields.h"
+#include "base/seeds.h"
 #include "server/events.h"
 #include "server/openapi.h"
 #include "server/routes.h"
@@ -28,7 +29,7 @@ TEST(SeedsTest, EverySeedBecomesItsDecimalDigitsAndNothingElseChanges) {
       {"seeds", {json::array({0, 1})}},  // an array of arrays: only its own integer elements are seeds
       {"runs", {{{"seed", 12}, {"run", 0}}, {{"seed", nullptr}, {"run", 1}}}},
   };
-  WriteSeedsAsStrings(reply);
+  base::WriteSeedsAsStrings(reply);
   EXPECT_EQ(reply["spec"]["seed"], "18446744073709551615");
   EXPECT_EQ(reply["spec"]["generations"], 5);
   EXPECT_EQ(reply["spec"]["user_attrs"], (json{{"seed", 3}, {"seeds", {1, 2}}})) << "the user's own keys";
@@ -49,16 +50,13 @@ TEST(SeedsTest, EverySeedBecomesItsDecimalDigitsAndNothingElseChanges) {
   EXPECT_EQ(base::DecimalUint64(reply["policy"]["evaluation_seed"]), 9007199254740993u);
 }
 
-TEST(SeedsTest, TextsAndEventBlocksAreRewrittenOnlyWhenTheyAreJson) {
+TEST(SeedsTest, TextsAreRewrittenOnlyWhenTheyAreJson) {
   EXPECT_EQ(SeedsAsStringsText(R"({"seed":18446744073709551615,"x":[1]})"),
             R"({"seed":"18446744073709551615","x":[1]})");
   EXPECT_EQ(SeedsAsStringsText("not json {"), "not json {");
-  const std::string block = SseBlock("job", R"({"id":"3","spec":{"seed":9007199254740993}})");
-  EXPECT_EQ(SseBlockSeedsAsStrings(block),
+  // An event's data, as the event stream writes it with ?seeds=string.
+  EXPECT_EQ(SseBlock("job", SeedsAsStringsText(R"({"id":"3","spec":{"seed":9007199254740993}})")),
             SseBlock("job", R"({"id":"3","spec":{"seed":"9007199254740993"}})"));
-  EXPECT_EQ(SseBlockSeedsAsStrings(": heartbeat\n\n"), ": heartbeat\n\n");
-  EXPECT_EQ(SseBlockSeedsAsStrings("retry: 3000\n: tensegrityd events\n\n"),
-            "retry: 3000\n: tensegrityd events\n\n");
 }
 
 TEST(SeedsTest, TheParameterIsIntegerOrString) {

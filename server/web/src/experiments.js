@@ -54,12 +54,14 @@ export async function experimentPage(main, signal, id) {
         h('td', { class: 'num', 'data-key': 'test_mean_m' }, fmt(j.test_mean_m)),
         h('td', { class: 'num', 'data-key': 'test_froude_number' }, fmt(j.test_froude_number, 3)))))));
   }
-  render(await get(`/v1/experiments/${id}?seeds=string`));
+  // Seeds as strings: a run's seed may lie past 2^53, which a JavaScript number rounds.
+  const path = `/v1/experiments/${id}?seeds=string`;
+  render(await get(path));
   // Live: reload (at most every 2 s) when one of its jobs changes.
   let pending = null;
   const off = onJobEvent((kind, job) => {
     if (kind !== 'resync' && !(last?.jobs || []).some((j) => String(j.job_id) === String(job.id))) return;
-    pending ??= setTimeout(() => { pending = null; get(`/v1/experiments/${id}?seeds=string`).then(render).catch(() => {}); }, 2000);
+    pending ??= setTimeout(() => { pending = null; get(path).then(render).catch(() => {}); }, 2000);
   });
   signal.addEventListener('abort', () => { off(); clearTimeout(pending); plot?.destroy(); });
 }

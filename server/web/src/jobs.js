@@ -8,10 +8,13 @@ function algorithmName(job) {
   return job.kind === 'evaluate' ? 'evaluation' : (job.spec?.algorithm?.name || '–');
 }
 
+// Whether a job's fitness is the distance rolled (objective.task absent or of kind distance).
+const isDistance = (task) => (task?.kind ?? 'distance') === 'distance';
+
 // What a job's fitness measures (objective.task, docs/evaluation.md "Tasks"), in a few words.
 export function taskText(task) {
   const degrees = (rad) => `${+(rad * 180 / Math.PI).toFixed(1)}°`;
-  if (!task || !task.kind || task.kind === 'distance') return 'distance rolled';
+  if (isDistance(task)) return 'distance rolled';
   let text = task.kind === 'target'
     ? `progress to a target ${fmt(task.target_distance_m ?? 20)} m away at ${degrees(task.heading_rad ?? 0)}`
     : `displacement along ${degrees(task.heading_rad ?? 0)}`;
@@ -139,7 +142,7 @@ export async function jobPage(main, signal, id) {
       h('div', {}, progressBar(jobFraction(j)), ` generation ${p.generation ?? 0}${budget.generations ? ' / ' + budget.generations : ''}`,
         ` · evaluations ${fmt(p.evaluations ?? 0)}${budget.evaluations ? ' / ' + fmt(budget.evaluations) : ''}`,
         p.eta_s ? ` · ETA ${duration(p.eta_s)}` : ''),
-      h('div', {}, h('b', {}, (j.spec?.objective?.task?.kind ?? 'distance') === 'distance' ? 'best distance ' : 'best fitness '),
+      h('div', {}, h('b', {}, isDistance(j.spec?.objective?.task) ? 'best distance ' : 'best fitness '),
         h('span', { id: 'job-best' }, `${fmt(p.best_fitness_m)} m`),
         ...(j.kind !== 'evaluate' ? [' · ', h('b', { title: 'the best on seeds training never used' }, 'held-out test '), testEl] : []),
         ' ', bestLink),
